@@ -1,0 +1,454 @@
+//! The `rig` command line: argument parsing (clap) and the subcommands, which call the library
+//! stages and print reports. The binary `src/bin/rig.rs` only calls [`main`].
+//!
+//! Units at this edge: millimetres and degrees in flags and printed tables, SI inside.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use crate::cpc::{AxisKind, CpcModel};
+use crate::identify::{Identification, JointFit, point_method};
+use crate::measurement::{Group, MeasurementSet};
+use crate::output::write_atomic;
+use crate::perturb::PerturbationSpec;
+use crate::robot::Robot;
+use crate::score::{self, InvariantComparison, PointScore, TruthScore};
+use crate::synth::{SynthSpec, synthesize};
+use crate::urdf;
+
+/// A virtual test rig for robot kinematic calibration.
+#[derive(Debug, Parser)]
+#[command(name = "rig", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Identify a robot's kinematic parameters from a measurement CSV file (point method).
+    Identify(IdentifyArgs),
+    /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
+    Synth(SynthArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// The nominal URDF of the robot (its structure and joint names).
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// The measurement file (CSV; see the README for the format).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Directory to write calibrated.urdf and model.json into.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The true URDF, when known (e.g. from `rig synth`): also score against it.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// The nominal URDF.
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// The measurement file to write; the true URDF goes beside it as <stem>_true.urdf.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of every random draw (truth, motion, noise).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Standard deviation of the point noise per coordinate, mm.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_mm: f64,
+    /// Calibration samples per joint (at least 3).
+    #[arg(long, default_value_t = 20)]
+    pub samples_per_joint: usize,
+    /// Held-out test configurations.
+    #[arg(long, default_value_t = 19)]
+    pub test_samples: usize,
+    /// Std of joint-origin position errors of the true robot, mm.
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_mm)]
+    pub origin_mm: f64,
+    /// Std of joint-origin rotation errors, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_deg)]
+    pub origin_deg: f64,
+    /// Std of joint-axis tilts, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().axis_deg)]
+    pub axis_deg: f64,
+    /// Std of encoder zero offsets of revolute joints, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().encoder_deg)]
+    pub encoder_deg: f64,
+    /// Fraction of each joint's range that its sweep covers, in (0, 1].
+    #[arg(long, default_value_t = 0.8)]
+    pub range_fraction: f64,
+    /// Move the joints before the calibrated one at random within each group.
+    #[arg(long)]
+    pub move_earlier_joints: bool,
+}
+
+/// Parses the command line, runs it, and reports an error chain on stderr.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(report) => {
+            print!("{report}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs a parsed command; returns what it prints on stdout.
+pub fn run(cli: Cli) -> Result<String> {
+    match cli.command {
+        Command::Identify(args) => identify(&args),
+        Command::Synth(args) => synth(&args),
+    }
+}
+
+fn load_urdf(path: &Path) -> Result<Robot> {
+    Ok(urdf::load(path)?)
+}
+
+/// Everything `rig identify` writes to model.json.
+#[derive(Debug, Serialize)]
+struct IdentifyReport<'a> {
+    robot: &'a str,
+    method: &'static str,
+    data: String,
+    model: &'a CpcModel,
+    fits: &'a [JointFit],
+    invariants: &'a [InvariantComparison],
+    test: Option<&'a PointScore>,
+    truth: Option<&'a TruthScore>,
+}
+
+fn identify(args: &IdentifyArgs) -> Result<String> {
+    let nominal = load_urdf(&args.urdf)?;
+    let data = MeasurementSet::read_csv(&args.data, &nominal)?;
+    let id: Identification = point_method(&nominal, &data).with_context(|| {
+        format!(
+            "{}: cannot identify '{}'",
+            args.data.display(),
+            nominal.name()
+        )
+    })?;
+    let end_links: Vec<usize> = id
+        .model
+        .ends
+        .iter()
+        .map(|e| {
+            nominal
+                .link_index(&e.name)
+                .expect("ends come from the robot")
+        })
+        .collect();
+    let nominal_model = CpcModel::from_robot(&nominal, &Isometry3::identity(), &end_links)?;
+    let invariants = score::compare_invariants(&nominal_model, &id.model);
+    let test = score::against_test_points(&id.model, &nominal, &data);
+    let truth = match &args.truth {
+        Some(path) => {
+            let truth = load_urdf(path)?;
+            if truth.movable_names() != nominal.movable_names() {
+                bail!(
+                    "{}: its movable joints ({}) differ from those of {} ({})",
+                    path.display(),
+                    truth.movable_names().join(", "),
+                    args.urdf.display(),
+                    nominal.movable_names().join(", ")
+                );
+            }
+            let links: Vec<usize> = id
+                .model
+                .ends
+                .iter()
+                .map(|e| {
+                    truth.link_index(&e.name).with_context(|| {
+                        format!(
+                            "{}: no link '{}' (an end in the data)",
+                            path.display(),
+                            e.name
+                        )
+                    })
+                })
+                .collect::<Result<_>>()?;
+            let truth_model = CpcModel::from_robot(&truth, &Isometry3::identity(), &links)?;
+            let configs: Vec<Vec<f64>> = data.group(Group::Test).map(|s| s.q.clone()).collect();
+            if configs.is_empty() {
+                bail!(
+                    "{}: --truth needs test rows (group 'test') to score on",
+                    args.data.display()
+                );
+            }
+            Some(score::against_truth(&id.model, &truth_model, &configs))
+        }
+        None => None,
+    };
+    let calibrated = id
+        .model
+        .to_robot(&nominal)
+        .context("cannot export the calibrated URDF")?;
+
+    let mut out = String::new();
+    let n_cal = data
+        .samples
+        .iter()
+        .filter(|s| s.group != Group::Test)
+        .count();
+    let n_test = data.group(Group::Test).count();
+    writeln!(
+        out,
+        "rig identify: robot '{}', point method (Method-I)\ndata: {}: {} calibration samples, {} test configurations\n",
+        nominal.name(),
+        args.data.display(),
+        n_cal,
+        n_test
+    )?;
+    write_fits(&mut out, &id)?;
+    write_invariants(&mut out, &invariants)?;
+    match &test {
+        Some(t) => write_point_score(&mut out, t)?,
+        None => writeln!(out, "no test rows: no held-out position errors\n")?,
+    }
+    if let (Some(t), Some(path)) = (&truth, &args.truth) {
+        write_truth_score(&mut out, t, &path.display().to_string())?;
+    }
+    match &args.out {
+        Some(dir) => {
+            let report = IdentifyReport {
+                robot: nominal.name(),
+                method: "point",
+                data: args.data.display().to_string(),
+                model: &id.model,
+                fits: &id.fits,
+                invariants: &invariants,
+                test: test.as_ref(),
+                truth: truth.as_ref(),
+            };
+            let json = serde_json::to_string_pretty(&report)?;
+            let urdf_path = dir.join("calibrated.urdf");
+            let json_path = dir.join("model.json");
+            write_atomic(&urdf_path, urdf::to_string(&calibrated)?.as_bytes())
+                .with_context(|| format!("cannot write {}", urdf_path.display()))?;
+            write_atomic(&json_path, json.as_bytes())
+                .with_context(|| format!("cannot write {}", json_path.display()))?;
+            writeln!(
+                out,
+                "wrote {} and {}",
+                urdf_path.display(),
+                json_path.display()
+            )?;
+        }
+        None => writeln!(
+            out,
+            "(use --out DIR to write calibrated.urdf and model.json)"
+        )?,
+    }
+    Ok(out)
+}
+
+fn fmt_range(kind: AxisKind, range: f64) -> String {
+    match kind {
+        AxisKind::Revolute => format!("{:.2} deg", range.to_degrees()),
+        AxisKind::Prismatic => format!("{:.2} mm", range * 1e3),
+    }
+}
+
+fn write_fits(out: &mut String, id: &Identification) -> Result<()> {
+    writeln!(
+        out,
+        "{:<14} {:<9} {:>4} {:>7} {:>12} {:>10} {:>11}   axis in parent frame        ends",
+        "joint", "kind", "sign", "samples", "range", "radius_mm", "residual_mm"
+    )?;
+    for (f, j) in id.fits.iter().zip(&id.model.joints) {
+        let kind = match f.kind {
+            AxisKind::Revolute => "revolute",
+            AxisKind::Prismatic => "prismatic",
+        };
+        let radius = f
+            .radius_m
+            .map_or("-".to_string(), |r| format!("{:.3}", r * 1e3));
+        let skipped = if f.skipped > 0 {
+            format!(" ({} skipped)", f.skipped)
+        } else {
+            String::new()
+        };
+        writeln!(
+            out,
+            "{:<14} {:<9} {:>+4} {:>7} {:>12} {:>10} {:>11.4}   ({:+.6}, {:+.6}, {:+.6})  {}{}",
+            f.joint,
+            kind,
+            f.sign as i32,
+            f.samples,
+            fmt_range(f.kind, f.range),
+            radius,
+            f.residual_rms_m * 1e3,
+            j.axis.x,
+            j.axis.y,
+            j.axis.z,
+            f.ends.join("+"),
+            skipped
+        )?;
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
+fn write_invariants(out: &mut String, inv: &[InvariantComparison]) -> Result<()> {
+    if inv.is_empty() {
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "consecutive axes against the nominal: angle (deg) and common normal (mm)\n{:<14} {:<14} {:>11} {:>11} {:>9} {:>11} {:>11} {:>9}",
+        "joint", "after", "nominal", "identified", "diff", "nominal", "identified", "diff"
+    )?;
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.3}", v * 1e3));
+    for c in inv {
+        let diff = match (c.nominal_common_normal_m, c.identified_common_normal_m) {
+            (Some(a), Some(b)) => format!("{:+.3}", (b - a) * 1e3),
+            _ => "-".to_string(),
+        };
+        writeln!(
+            out,
+            "{:<14} {:<14} {:>11.4} {:>11.4} {:>+9.4} {:>11} {:>11} {:>9}",
+            c.joint,
+            c.parent,
+            c.nominal_angle_rad.to_degrees(),
+            c.identified_angle_rad.to_degrees(),
+            (c.identified_angle_rad - c.nominal_angle_rad).to_degrees(),
+            mm(c.nominal_common_normal_m),
+            mm(c.identified_common_normal_m),
+            diff
+        )?;
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
+fn write_stats_line(out: &mut String, label: &str, s: &crate::score::ErrorStats) -> Result<()> {
+    writeln!(
+        out,
+        "  {:<16} mean {:>9.4} mm   RMS {:>9.4} mm   max {:>9.4} mm   ({} points)",
+        label,
+        s.mean_m * 1e3,
+        s.rms_m * 1e3,
+        s.max_m * 1e3,
+        s.count
+    )?;
+    Ok(())
+}
+
+fn write_point_score(out: &mut String, t: &PointScore) -> Result<()> {
+    writeln!(
+        out,
+        "held-out position error against the measured test points ({} configurations):",
+        t.configurations
+    )?;
+    write_stats_line(out, "all ends", &t.position)?;
+    for e in &t.ends {
+        write_stats_line(out, &e.end, &e.position)?;
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
+fn write_truth_score(out: &mut String, t: &TruthScore, path: &str) -> Result<()> {
+    writeln!(
+        out,
+        "against the true robot {path}, at the test configurations:"
+    )?;
+    write_stats_line(out, "position, all", &t.position)?;
+    for e in &t.ends {
+        write_stats_line(out, &e.end, &e.position)?;
+    }
+    writeln!(
+        out,
+        "  {:<14} {:>20} {:>20}",
+        "joint", "direction err (deg)", "location err (mm)"
+    )?;
+    for j in &t.joints {
+        let loc = j
+            .location_m
+            .map_or("-".to_string(), |v| format!("{:.4}", v * 1e3));
+        writeln!(
+            out,
+            "  {:<14} {:>20.5} {:>20}",
+            j.joint,
+            j.direction_rad.to_degrees(),
+            loc
+        )?;
+    }
+    for a in &t.last_axes {
+        writeln!(
+            out,
+            "  last axis of {} ({}): {:.5} deg",
+            a.end,
+            a.joint,
+            a.angle_rad.to_degrees()
+        )?;
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
+fn synth(args: &SynthArgs) -> Result<String> {
+    let nominal = load_urdf(&args.urdf)?;
+    let spec = SynthSpec {
+        seed: args.seed,
+        noise_m: args.noise_mm * 1e-3,
+        samples_per_joint: args.samples_per_joint,
+        test_samples: args.test_samples,
+        perturbation: PerturbationSpec {
+            origin_mm: args.origin_mm,
+            origin_deg: args.origin_deg,
+            axis_deg: args.axis_deg,
+            encoder_deg: args.encoder_deg,
+        },
+        range_fraction: args.range_fraction,
+        move_earlier_joints: args.move_earlier_joints,
+    };
+    if let Err(msg) = spec.validate() {
+        bail!("invalid option: {msg}");
+    }
+    let problem = synthesize(&nominal, &spec)?;
+    let mut csv = Vec::new();
+    problem.data.write_csv(&mut csv, &problem.truth)?;
+    let stem = args
+        .out
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "data".to_string());
+    let truth_path = args.out.with_file_name(format!("{stem}_true.urdf"));
+    write_atomic(&args.out, &csv)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    write_atomic(&truth_path, urdf::to_string(&problem.truth)?.as_bytes())
+        .with_context(|| format!("cannot write {}", truth_path.display()))?;
+    let ends: Vec<&str> = problem
+        .ends
+        .iter()
+        .map(|&e| problem.truth.links()[e].name.as_str())
+        .collect();
+    Ok(format!(
+        "wrote {} ({} calibration samples per joint for {} joints, {} test configurations, ends {}, noise {} mm, seed {}) and the true robot {}\n",
+        args.out.display(),
+        spec.samples_per_joint,
+        nominal.dof(),
+        spec.test_samples,
+        ends.join(", "),
+        args.noise_mm,
+        args.seed,
+        truth_path.display()
+    ))
+}

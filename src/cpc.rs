@@ -1,0 +1,469 @@
+//! The CPC (complete and parametrically continuous) kinematic model of a tree of revolute and
+//! prismatic joints (MATH.md §1): its forward kinematics, the exact conversion from a URDF tree,
+//! its export as a calibrated URDF, and the frame-invariant description of consecutive axes.
+//!
+//! Frames. Movable joint `k` has frame `{k}`, whose z axis is the joint axis; `{k'}` is `{k}`
+//! after the joint's motion `Q_k(q) = Rot_z(s_k q)` (revolute) or `Trans(0, 0, s_k q)`
+//! (prismatic). The link matrix `V_k = R(b_k) · Trans(l_x, l_y, 0)` maps `{p'}` (the moved frame
+//! of the parent joint `p`, or the measurement frame for a first joint) to `{k}`; `R(b)` is the
+//! rotation that takes `e_z` to the unit vector `b` about `e_z × b`. Every end carries a point `y`
+//! fixed in the moved frame of the last joint on its chain. The sign `s_k = ±1` keeps `b_z ≥ 0`.
+//!
+//! Redundant parameters are fixed to zero: `β` always, `l_z` for a revolute joint, and all of `l`
+//! for a prismatic one (MATH.md §1). So a prismatic joint has 2 free parameters, a revolute one 4,
+//! and every end 3.
+
+use nalgebra::{
+    Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector2, Vector3,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::robot::{Joint, Robot};
+
+/// The two kinds of axis the model knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxisKind {
+    Revolute,
+    Prismatic,
+}
+
+/// One movable joint of a CPC model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CpcJoint {
+    /// Joint name (as in the URDF).
+    pub name: String,
+    pub kind: AxisKind,
+    /// Index of the previous movable joint on the chain; `None` if the parent frame is the
+    /// measurement frame.
+    pub parent: Option<usize>,
+    /// Unit direction of this joint's axis in the parent's moved frame, `b_z ≥ 0`.
+    pub axis: Vector3<f64>,
+    /// `(l_x, l_y)` in metres (zero for a prismatic joint).
+    pub offset_m: Vector2<f64>,
+    /// `s = ±1`: the joint moves by `s·q` about (along) `+z` of its frame.
+    pub sign: f64,
+}
+
+impl CpcJoint {
+    /// `V`: the parent's moved frame from this joint's frame.
+    pub fn parent_from_joint(&self) -> Isometry3<f64> {
+        let r = rotation_from_axis(&self.axis);
+        let l = Vector3::new(self.offset_m.x, self.offset_m.y, 0.0);
+        Isometry3::from_parts(
+            Translation3::from(r * l),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
+    }
+
+    /// `Q(q)`: the joint frame from its moved frame.
+    pub fn joint_from_moved(&self, q: f64) -> Isometry3<f64> {
+        match self.kind {
+            AxisKind::Revolute => Isometry3::rotation(Vector3::z() * (self.sign * q)),
+            AxisKind::Prismatic => Isometry3::translation(0.0, 0.0, self.sign * q),
+        }
+    }
+}
+
+/// A calibration point carried by an end link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CpcEnd {
+    /// The URDF link carrying the point.
+    pub name: String,
+    /// Last movable joint on the chain (`None`: the point is fixed in the measurement frame).
+    pub joint: Option<usize>,
+    /// The point in the moved frame of `joint`, metres.
+    pub point_m: Vector3<f64>,
+}
+
+/// A complete CPC model of a tree, in the measurement frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CpcModel {
+    /// Movable joints, parents before children; index = configuration index.
+    pub joints: Vec<CpcJoint>,
+    pub ends: Vec<CpcEnd>,
+}
+
+/// The frame-invariant geometry of a joint axis relative to the previous one on its chain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AxisPair {
+    pub joint: String,
+    pub parent: String,
+    /// Angle between the two (signed) axis directions, radians in `[0, π]`.
+    pub angle_rad: f64,
+    /// Length of the common normal of the two axis lines, metres; `None` when either joint is
+    /// prismatic (a prismatic axis has no location).
+    pub common_normal_m: Option<f64>,
+}
+
+/// Why a model cannot be built or exported.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CpcError {
+    #[error("link index {0} is not a link of the robot")]
+    NoSuchLink(usize),
+    #[error(
+        "the model's joints ({model}) do not match the movable joints of robot '{robot_name}' ({robot})"
+    )]
+    JointMismatch {
+        robot_name: String,
+        model: String,
+        robot: String,
+    },
+    #[error("end '{0}' of the model is not a link of the robot")]
+    UnknownEnd(String),
+    #[error(
+        "end '{end}' is the moving link of joint '{joint}' itself, but its point is {distance_mm:.3} mm off that joint's axis: put the point on a link fixed below the joint"
+    )]
+    EndOffAxis {
+        end: String,
+        joint: String,
+        distance_mm: f64,
+    },
+}
+
+/// `R(b)`: the rotation taking `e_z` onto the unit vector `b` about `e_z × b` (MATH.md §1).
+/// Singular only at `b_z = -1`.
+pub fn rotation_from_axis(b: &Vector3<f64>) -> Rotation3<f64> {
+    let (bx, by, bz) = (b.x, b.y, b.z);
+    let c = 1.0 / (1.0 + bz);
+    Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        1.0 - bx * bx * c,
+        -bx * by * c,
+        bx,
+        -bx * by * c,
+        1.0 - by * by * c,
+        by,
+        -bx,
+        -by,
+        bz,
+    ))
+}
+
+impl CpcModel {
+    /// Number of movable joints (the configuration length).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Index of the end called `name`.
+    pub fn end_index(&self, name: &str) -> Option<usize> {
+        self.ends.iter().position(|e| e.name == name)
+    }
+
+    /// Index of the joint called `name`.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// The moved frame of every joint at configuration `q`: `world_from_moved[k]` = `{k'}`.
+    pub fn world_from_moved(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        assert_eq!(q.len(), self.joints.len(), "configuration length");
+        let mut frames: Vec<Isometry3<f64>> = Vec::with_capacity(self.joints.len());
+        for (k, j) in self.joints.iter().enumerate() {
+            let parent = j.parent.map_or(Isometry3::identity(), |p| frames[p]);
+            frames.push(parent * j.parent_from_joint() * j.joint_from_moved(q[k]));
+        }
+        frames
+    }
+
+    /// Frame `{k}` of every joint (before its own motion) at configuration `q`.
+    pub fn world_from_joint(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let moved = self.world_from_moved(q);
+        self.joints
+            .iter()
+            .map(|j| j.parent.map_or(Isometry3::identity(), |p| moved[p]) * j.parent_from_joint())
+            .collect()
+    }
+
+    /// Every end's point in the measurement frame at configuration `q`.
+    pub fn end_points(&self, q: &[f64]) -> Vec<Point3<f64>> {
+        let frames = self.world_from_moved(q);
+        self.end_points_from_frames(&frames)
+    }
+
+    /// Every end's point, given the moved frames from [`CpcModel::world_from_moved`].
+    pub fn end_points_from_frames(&self, frames: &[Isometry3<f64>]) -> Vec<Point3<f64>> {
+        self.ends
+            .iter()
+            .map(|e| {
+                let frame = e.joint.map_or(Isometry3::identity(), |k| frames[k]);
+                frame * Point3::from(e.point_m)
+            })
+            .collect()
+    }
+
+    /// The axis line of joint `k` at configuration `q`: a point on it and the unit direction of
+    /// positive motion (`s·z` of frame `{k}`), in the measurement frame.
+    pub fn axis_in_world(&self, k: usize, q: &[f64]) -> (Point3<f64>, Unit<Vector3<f64>>) {
+        let frame = self.world_from_joint(q)[k];
+        let dir = frame.rotation * Vector3::z() * self.joints[k].sign;
+        (
+            Point3::from(frame.translation.vector),
+            Unit::new_normalize(dir),
+        )
+    }
+
+    /// The exact CPC model of a robot whose root sits at `world_from_root` in the measurement
+    /// frame, with calibration points at the origins of the links `end_links`.
+    pub fn from_robot(
+        robot: &Robot,
+        world_from_root: &Isometry3<f64>,
+        end_links: &[usize],
+    ) -> Result<CpcModel, CpcError> {
+        let zero = vec![0.0; robot.dof()];
+        let world_from_link: Vec<Isometry3<f64>> = robot
+            .root_from_links(&zero)
+            .into_iter()
+            .map(|p| world_from_root * p)
+            .collect();
+        let mut moved: Vec<Isometry3<f64>> = Vec::with_capacity(robot.dof());
+        let mut joints = Vec::with_capacity(robot.dof());
+        for k in 0..robot.dof() {
+            let j_index = robot.movable_joints()[k];
+            let joint: &Joint = &robot.joints()[j_index];
+            let parent = robot.movable_parent(k);
+            let world_from_parent = parent.map_or(Isometry3::identity(), |p| moved[p]);
+            let (parent_link, _) = robot.joint_links(j_index);
+            let world_from_urdf_joint = world_from_link[parent_link] * joint.parent_from_joint;
+            let parent_from_urdf_joint = world_from_parent.inverse() * world_from_urdf_joint;
+            let a = parent_from_urdf_joint.rotation * joint.axis.into_inner();
+            let p = parent_from_urdf_joint.translation.vector;
+            let (sign, b) = if a.z < 0.0 { (-1.0, -a) } else { (1.0, a) };
+            let b = b.normalize();
+            let kind = if joint.kind.is_rotary() {
+                AxisKind::Revolute
+            } else {
+                AxisKind::Prismatic
+            };
+            let offset_m = match kind {
+                AxisKind::Revolute => {
+                    let w = rotation_from_axis(&b).transpose() * p;
+                    Vector2::new(w.x, w.y)
+                }
+                AxisKind::Prismatic => Vector2::zeros(),
+            };
+            let cj = CpcJoint {
+                name: joint.name.clone(),
+                kind,
+                parent,
+                axis: b,
+                offset_m,
+                sign,
+            };
+            moved.push(world_from_parent * cj.parent_from_joint());
+            joints.push(cj);
+        }
+        let mut ends = Vec::with_capacity(end_links.len());
+        for &link in end_links {
+            if link >= robot.links().len() {
+                return Err(CpcError::NoSuchLink(link));
+            }
+            let joint = robot.last_movable_of_link(link);
+            let frame = joint.map_or(Isometry3::identity(), |k| moved[k]);
+            let point = frame.inverse() * Point3::from(world_from_link[link].translation.vector);
+            ends.push(CpcEnd {
+                name: robot.links()[link].name.clone(),
+                joint,
+                point_m: point.coords,
+            });
+        }
+        Ok(CpcModel { joints, ends })
+    }
+
+    /// For each joint with a parent joint, the angle between the two axes and the length of their
+    /// common normal. These do not depend on the measurement frame or the configuration, so they
+    /// compare a model identified from real data with the nominal one.
+    pub fn axis_pairs(&self) -> Vec<AxisPair> {
+        let mut out = Vec::new();
+        for j in &self.joints {
+            let Some(p) = j.parent else { continue };
+            let parent = &self.joints[p];
+            // In the parent's moved frame: parent axis along s_p·e_z through the origin.
+            let d_parent = Vector3::z() * parent.sign;
+            let v = j.parent_from_joint();
+            let d_child = v.rotation * Vector3::z() * j.sign;
+            let angle_rad = angle_between(&d_parent, &d_child);
+            let common_normal_m = match (parent.kind, j.kind) {
+                (AxisKind::Revolute, AxisKind::Revolute) => Some(line_distance(
+                    &Vector3::zeros(),
+                    &d_parent,
+                    &v.translation.vector,
+                    &d_child,
+                )),
+                _ => None,
+            };
+            out.push(AxisPair {
+                joint: j.name.clone(),
+                parent: parent.name.clone(),
+                angle_rad,
+                common_normal_m,
+            });
+        }
+        out
+    }
+
+    /// Exports the model as a robot with the structure, names, limits and geometry of
+    /// `template` (usually the nominal robot): its root frame is the measurement frame, its axes
+    /// are the model's, and each end link's origin is that end's calibration point, so its
+    /// forward kinematics reproduce the model.
+    ///
+    /// What points cannot identify is taken from the template, chained from the root: each
+    /// link keeps its nominal pose relative to its parent link, turned by the smallest rotation
+    /// that aligns its joint axis with the identified one, and (for a revolute joint) moved onto
+    /// the identified axis. Links before the first revolute joint therefore keep their nominal
+    /// offsets from the measurement frame.
+    pub fn to_robot(&self, template: &Robot) -> Result<Robot, CpcError> {
+        let names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
+        let kinds_match = self.joints.iter().enumerate().all(|(k, j)| {
+            k < template.dof()
+                && template.movable(k).kind.is_rotary() == (j.kind == AxisKind::Revolute)
+        });
+        if names != template.movable_names() || !kinds_match {
+            return Err(CpcError::JointMismatch {
+                robot_name: template.name().to_string(),
+                model: names.join(", "),
+                robot: template.movable_names().join(", "),
+            });
+        }
+        let mut end_of_link = vec![None; template.links().len()];
+        for (e, end) in self.ends.iter().enumerate() {
+            let link = template
+                .link_index(&end.name)
+                .ok_or_else(|| CpcError::UnknownEnd(end.name.clone()))?;
+            end_of_link[link] = Some(e);
+        }
+        let zero = vec![0.0; self.dof()];
+        let nominal = template.root_from_links(&zero);
+        let frames = self.world_from_joint(&zero);
+        let points = self.end_points(&zero);
+        let mut world_from_link = vec![Isometry3::identity(); template.links().len()];
+        let mut joints: Vec<Joint> = template.joints().to_vec();
+        for &j in template.joint_order() {
+            let (p, c) = template.joint_links(j);
+            let joint = &template.joints()[j];
+            let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
+            let mut axis = joint.axis;
+            if let Some(k) = template.movable_index(j) {
+                let frame = frames[k];
+                let dir = frame.rotation * Vector3::z() * self.joints[k].sign;
+                let guess = pose.rotation * joint.axis.into_inner();
+                let turn = UnitQuaternion::rotation_between(&guess, &dir).unwrap_or_else(|| {
+                    // Opposite directions: half a turn about any perpendicular.
+                    let perp = guess
+                        .cross(&Vector3::x())
+                        .try_normalize(1e-6)
+                        .unwrap_or(Vector3::y());
+                    UnitQuaternion::from_axis_angle(
+                        &Unit::new_unchecked(perp),
+                        std::f64::consts::PI,
+                    )
+                });
+                pose.rotation = turn * pose.rotation;
+                if self.joints[k].kind == AxisKind::Revolute {
+                    let on_axis = project_onto_line(
+                        &pose.translation.vector,
+                        &frame.translation.vector,
+                        &dir,
+                    );
+                    pose.translation.vector = on_axis;
+                }
+                axis = Unit::new_normalize(pose.rotation.inverse() * dir);
+            }
+            if let Some(e) = end_of_link[c] {
+                let target = points[e].coords;
+                if let Some(k) = template.movable_index(j)
+                    && self.joints[k].kind == AxisKind::Revolute
+                {
+                    // The moving link's origin must stay on its axis.
+                    let frame = frames[k];
+                    let dir = frame.rotation * Vector3::z();
+                    let foot = project_onto_line(&target, &frame.translation.vector, &dir);
+                    let off = (target - foot).norm();
+                    if off > 1e-9 {
+                        return Err(CpcError::EndOffAxis {
+                            end: self.ends[e].name.clone(),
+                            joint: joint.name.clone(),
+                            distance_mm: off * 1e3,
+                        });
+                    }
+                }
+                pose.translation.vector = target;
+            }
+            world_from_link[c] = pose;
+            joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
+            joints[j].axis = axis;
+        }
+        Robot::new(
+            template.name(),
+            template.links().to_vec(),
+            joints,
+            template.materials().to_vec(),
+        )
+        .map_err(|e| CpcError::JointMismatch {
+            robot_name: template.name().to_string(),
+            model: e.to_string(),
+            robot: String::new(),
+        })
+    }
+}
+
+/// The angle between two vectors, accurate for small angles (`acos` of a dot product is not:
+/// it cannot resolve angles below about 1e-8 rad).
+pub fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.cross(b).norm().atan2(a.dot(b))
+}
+
+/// The point on the line through `a` with unit direction `d` nearest to `x`.
+pub fn project_onto_line(x: &Vector3<f64>, a: &Vector3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
+    a + d * d.dot(&(x - a))
+}
+
+/// Distance between two lines (`a1 + t·d1`, `a2 + t·d2`, unit directions): the length of the
+/// common normal, or the distance between parallel lines.
+pub fn line_distance(
+    a1: &Vector3<f64>,
+    d1: &Vector3<f64>,
+    a2: &Vector3<f64>,
+    d2: &Vector3<f64>,
+) -> f64 {
+    let n = d1.cross(d2);
+    let w = a2 - a1;
+    if n.norm() < 1e-9 {
+        (w - d1 * d1.dot(&w)).norm()
+    } else {
+        w.dot(&n).abs() / n.norm()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn r_of_b_maps_z_onto_b_and_is_orthonormal() {
+        for b in [
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(0.3, -0.2, 0.9).normalize(),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(-0.6, 0.8, 1e-3).normalize(),
+        ] {
+            let r = rotation_from_axis(&b);
+            assert!((r * Vector3::z() - b).norm() < 1e-15);
+            let m = r.matrix();
+            assert!((m.transpose() * m - nalgebra::Matrix3::identity()).norm() < 1e-15);
+            assert!((m.determinant() - 1.0).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn line_distance_cases() {
+        let z = Vector3::z();
+        let x = Vector3::x();
+        // Skew lines 0.2 apart.
+        let d = line_distance(&Vector3::zeros(), &z, &Vector3::new(0.0, 0.2, 5.0), &x);
+        assert!((d - 0.2).abs() < 1e-15);
+        // Parallel lines 0.3 apart.
+        let d = line_distance(&Vector3::zeros(), &z, &Vector3::new(0.3, 0.0, 1.0), &z);
+        assert!((d - 0.3).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,166 @@
+//! Purely kinematic synthetic problems: a perturbed true robot, per-joint calibration sweeps,
+//! held-out test configurations and optional Gaussian point noise, with the truth kept for
+//! scoring. A fixture for tests and benchmarks, and the data behind `rig synth`.
+//!
+//! The plan: for each movable joint in configuration order, `samples_per_joint` values evenly
+//! spaced over the central `range_fraction` of the joint's range, every other joint at home
+//! (zero clamped into its limits), or, with `move_earlier_joints`, the joints before it at random
+//! values within their swept ranges. Test configurations are uniform within the swept ranges.
+//! Points are the true robot's URDF forward kinematics at the end links (the measurement frame is
+//! the true robot's root frame), plus N(0, σ²) per coordinate.
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::cpc::{CpcError, CpcModel};
+use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::perturb::{PerturbationSpec, perturb};
+use crate::random::{self, normal, uniform};
+use crate::robot::Robot;
+
+/// What to synthesise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSpec {
+    pub seed: u64,
+    /// Standard deviation of the point noise per coordinate, metres.
+    pub noise_m: f64,
+    pub samples_per_joint: usize,
+    pub test_samples: usize,
+    pub perturbation: PerturbationSpec,
+    /// Fraction of each joint's range that its sweep covers, centred in the range, in (0, 1].
+    pub range_fraction: f64,
+    /// Move the joints before the calibrated one at random within each group.
+    pub move_earlier_joints: bool,
+}
+
+impl Default for SynthSpec {
+    fn default() -> Self {
+        SynthSpec {
+            seed: 1,
+            noise_m: 0.0,
+            samples_per_joint: 20,
+            test_samples: 19,
+            perturbation: PerturbationSpec::default(),
+            range_fraction: 0.8,
+            move_earlier_joints: false,
+        }
+    }
+}
+
+impl SynthSpec {
+    /// Checks the spec; the message names the field at fault.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+            return Err(format!(
+                "noise must be a finite, non-negative number (got {} mm)",
+                self.noise_m * 1e3
+            ));
+        }
+        if self.samples_per_joint < 3 {
+            return Err(format!(
+                "samples per joint must be at least 3 (got {})",
+                self.samples_per_joint
+            ));
+        }
+        if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
+            return Err(format!(
+                "range fraction must be in (0, 1] (got {})",
+                self.range_fraction
+            ));
+        }
+        self.perturbation.validate()
+    }
+}
+
+/// A synthetic calibration problem with its ground truth.
+#[derive(Debug, Clone)]
+pub struct SynthProblem {
+    pub truth: Robot,
+    /// The true robot's exact CPC model, for scoring.
+    pub truth_model: CpcModel,
+    pub data: MeasurementSet,
+    /// Link indices of the ends measured (the leaf links).
+    pub ends: Vec<usize>,
+}
+
+impl SynthProblem {
+    /// The configurations of the test rows.
+    pub fn test_configurations(&self) -> Vec<Vec<f64>> {
+        self.data.group(Group::Test).map(|s| s.q.clone()).collect()
+    }
+}
+
+/// The range a joint is swept over.
+pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
+    let (lo, hi) = robot.movable(m).range();
+    let centre = 0.5 * (lo + hi);
+    let half = 0.5 * (hi - lo) * fraction;
+    (centre - half, centre + half)
+}
+
+/// Builds a problem from the nominal robot. Panics if `spec` is invalid (see
+/// [`SynthSpec::validate`]).
+pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, CpcError> {
+    spec.validate().expect("invalid synthesis spec");
+    let truth = perturb(nominal, &spec.perturbation, spec.seed);
+    let ends = truth.leaf_links();
+    let truth_model = CpcModel::from_robot(&truth, &Isometry3::identity(), &ends)?;
+    let mut motion = random::rng(spec.seed, random::stream::CONFIGURATIONS);
+    let mut noise = random::rng(spec.seed, random::stream::POINT_NOISE);
+    let home = truth.home();
+    let ranges: Vec<(f64, f64)> = (0..truth.dof())
+        .map(|m| swept_range(&truth, m, spec.range_fraction))
+        .collect();
+    let mut measure = |group: Group, id: u64, q: Vec<f64>| {
+        let poses = truth.root_from_links(&q);
+        let points = ends
+            .iter()
+            .map(|&e| {
+                let n = Vector3::new(normal(&mut noise), normal(&mut noise), normal(&mut noise));
+                PointMeasurement {
+                    end: e,
+                    point_in_world: nalgebra::Point3::from(
+                        poses[e].translation.vector + n * spec.noise_m,
+                    ),
+                    world_from_plate_rotation: None,
+                    line: 0,
+                }
+            })
+            .collect();
+        Sample {
+            group,
+            id,
+            q,
+            points,
+        }
+    };
+    let mut samples = Vec::new();
+    let m_count = spec.samples_per_joint;
+    for k in 0..truth.dof() {
+        let (lo, hi) = ranges[k];
+        for i in 0..m_count {
+            let mut q = home.clone();
+            if spec.move_earlier_joints {
+                for (a, value) in q.iter_mut().enumerate() {
+                    if truth.is_movable_ancestor(a, k) {
+                        *value = uniform(&mut motion, ranges[a].0, ranges[a].1);
+                    }
+                }
+            }
+            q[k] = lo + (hi - lo) * i as f64 / (m_count - 1) as f64;
+            samples.push(measure(Group::Joint(k), i as u64, q));
+        }
+    }
+    for i in 0..spec.test_samples {
+        let q = ranges
+            .iter()
+            .map(|&(lo, hi)| uniform(&mut motion, lo, hi))
+            .collect();
+        samples.push(measure(Group::Test, i as u64, q));
+    }
+    Ok(SynthProblem {
+        truth,
+        truth_model,
+        data: MeasurementSet { samples },
+        ends,
+    })
+}

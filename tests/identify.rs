@@ -1,0 +1,136 @@
+//! Method-I against ground truth: exact recovery from noise-free data on every shipped robot,
+//! accuracy under point noise, the sign rule, and the calibrated-URDF round trip.
+
+mod common;
+
+use rig::identify::point_method;
+use rig::score::against_truth;
+use rig::synth::{SynthSpec, synthesize};
+
+fn noise_free_recovery(name: &str, move_earlier_joints: bool) {
+    let nominal = common::robot(name);
+    for seed in 1..=5 {
+        let spec = SynthSpec {
+            seed,
+            move_earlier_joints,
+            ..SynthSpec::default()
+        };
+        let problem = synthesize(&nominal, &spec).unwrap();
+        let id = point_method(&nominal, &problem.data).unwrap();
+        let score = against_truth(
+            &id.model,
+            &problem.truth_model,
+            &problem.test_configurations(),
+        );
+        assert_eq!(score.position.count, 19 * problem.ends.len());
+        assert!(
+            score.position.max_m < 1e-9,
+            "{name} seed {seed}: held-out position error {} m",
+            score.position.max_m
+        );
+        for j in &score.joints {
+            assert!(
+                j.direction_rad < 1e-9,
+                "{name} seed {seed}: joint {} direction error {} rad",
+                j.joint,
+                j.direction_rad
+            );
+            if let Some(loc) = j.location_m {
+                assert!(
+                    loc < 1e-9,
+                    "{name}: joint {} location error {loc} m",
+                    j.joint
+                );
+            }
+        }
+        for f in &id.fits {
+            assert!(
+                f.residual_rms_m < 1e-9,
+                "{name}: {} residual {}",
+                f.joint,
+                f.residual_rms_m
+            );
+        }
+    }
+}
+
+#[test]
+fn noise_free_head_is_recovered_exactly() {
+    noise_free_recovery("iis_head", false);
+}
+
+#[test]
+fn noise_free_head_is_recovered_when_earlier_joints_move_within_groups() {
+    noise_free_recovery("iis_head", true);
+}
+
+#[test]
+fn noise_free_scara_is_recovered_exactly() {
+    noise_free_recovery("scara", true);
+}
+
+#[test]
+fn noise_free_six_joint_arm_is_recovered_exactly() {
+    noise_free_recovery("arm6", true);
+}
+
+#[test]
+fn downward_axes_get_sign_minus_one_and_still_fit() {
+    // The SCARA's quill and roll axes point down (-z): both the exact conversion and the
+    // identifier must choose s = -1 with b_z >= 0.
+    let nominal = common::robot("scara");
+    let problem = synthesize(&nominal, &SynthSpec::default()).unwrap();
+    let id = point_method(&nominal, &problem.data).unwrap();
+    for name in ["quill", "roll"] {
+        let k = nominal.movable_index_by_name(name).unwrap();
+        assert_eq!(problem.truth_model.joints[k].sign, -1.0, "truth {name}");
+        assert_eq!(id.model.joints[k].sign, -1.0, "identified {name}");
+        assert!(id.model.joints[k].axis.z >= 0.0);
+        assert!(id.fits[k].residual_rms_m < 1e-12, "{name} fits");
+    }
+    for name in ["joint1", "joint2"] {
+        let k = nominal.movable_index_by_name(name).unwrap();
+        assert_eq!(id.model.joints[k].sign, 1.0, "{name}");
+    }
+}
+
+#[test]
+fn head_with_point_noise_stays_below_half_a_millimetre_over_50_seeds() {
+    // 0.1 mm Gaussian noise per coordinate, 20 samples per joint, 19 held-out configurations.
+    let nominal = common::robot("iis_head");
+    let mut means = Vec::new();
+    for seed in 0..50 {
+        let spec = SynthSpec {
+            seed,
+            noise_m: 0.1e-3,
+            ..SynthSpec::default()
+        };
+        let problem = synthesize(&nominal, &spec).unwrap();
+        let id = point_method(&nominal, &problem.data).unwrap();
+        let score = against_truth(
+            &id.model,
+            &problem.truth_model,
+            &problem.test_configurations(),
+        );
+        assert!(
+            score.position.mean_m < 0.5e-3,
+            "seed {seed}: mean held-out error {} mm",
+            score.position.mean_m * 1e3
+        );
+        means.push(score.position.mean_m);
+    }
+    let overall = means.iter().sum::<f64>() / means.len() as f64;
+    let worst = means.iter().copied().fold(0.0, f64::max);
+    println!(
+        "head, 0.1 mm noise, M = 20, 50 seeds: mean held-out position error {:.4} mm (worst seed {:.4} mm)",
+        overall * 1e3,
+        worst * 1e3
+    );
+    // The noise-free error is zero, so the error must be of the order of the noise: neither
+    // far below it (which would mean the noise was not applied) nor near the limit.
+    assert!(
+        overall > 0.01e-3 && overall < 0.3e-3,
+        "mean {} mm",
+        overall * 1e3
+    );
+}
