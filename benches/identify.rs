@@ -1,1 +1,41 @@
-fn main() {}
+//! Speed of the identifier: Method-I on the IIS head with 20 samples per joint (target: well
+//! under a millisecond), and the pieces around it.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Isometry3;
+use rig::cpc::CpcModel;
+use rig::identify::point_method;
+use rig::synth::{SynthSpec, synthesize};
+
+fn head() -> rig::robot::Robot {
+    rig::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf")).unwrap()
+}
+
+fn bench_identify(c: &mut Criterion) {
+    let nominal = head();
+    let spec = SynthSpec {
+        noise_m: 0.1e-3,
+        samples_per_joint: 20,
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&nominal, &spec).unwrap();
+    c.bench_function("point_method/iis_head/M=20", |b| {
+        b.iter(|| point_method(black_box(&nominal), black_box(&problem.data)).unwrap())
+    });
+    let ends = problem.ends.clone();
+    c.bench_function("cpc_from_urdf/iis_head", |b| {
+        b.iter(|| {
+            CpcModel::from_robot(black_box(&problem.truth), &Isometry3::identity(), &ends).unwrap()
+        })
+    });
+    let q = nominal.home();
+    c.bench_function("cpc_forward_kinematics/iis_head", |b| {
+        b.iter(|| problem.truth_model.end_points(black_box(&q)))
+    });
+}
+
+criterion_group!(benches, bench_identify);
+criterion_main!(benches);

@@ -35,6 +35,7 @@ pub enum Command {
     /// Identify a robot's kinematic parameters from a measurement CSV file (point method).
     Identify(IdentifyArgs),
     /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
+    #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
 }
 
@@ -215,7 +216,7 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
         n_cal,
         n_test
     )?;
-    write_fits(&mut out, &id)?;
+    write_fits(&mut out, &id, &nominal.home())?;
     write_invariants(&mut out, &invariants)?;
     match &test {
         Some(t) => write_point_score(&mut out, t)?,
@@ -265,13 +266,21 @@ fn fmt_range(kind: AxisKind, range: f64) -> String {
     }
 }
 
-fn write_fits(out: &mut String, id: &Identification) -> Result<()> {
+fn write_fits(out: &mut String, id: &Identification, home: &[f64]) -> Result<()> {
     writeln!(
         out,
-        "{:<14} {:<9} {:>4} {:>7} {:>12} {:>10} {:>11}   axis in parent frame        ends",
-        "joint", "kind", "sign", "samples", "range", "radius_mm", "residual_mm"
+        "{:<14} {:<9} {:>4} {:>7} {:>12} {:>10} {:>11}   {:<33} ends",
+        "joint",
+        "kind",
+        "sign",
+        "samples",
+        "range",
+        "radius_mm",
+        "residual_mm",
+        "axis (measurement frame, home)"
     )?;
-    for (f, j) in id.fits.iter().zip(&id.model.joints) {
+    for (k, f) in id.fits.iter().enumerate() {
+        let (_, dir) = id.model.axis_in_world(k, home);
         let kind = match f.kind {
             AxisKind::Revolute => "revolute",
             AxisKind::Prismatic => "prismatic",
@@ -294,9 +303,9 @@ fn write_fits(out: &mut String, id: &Identification) -> Result<()> {
             fmt_range(f.kind, f.range),
             radius,
             f.residual_rms_m * 1e3,
-            j.axis.x,
-            j.axis.y,
-            j.axis.z,
+            dir.x,
+            dir.y,
+            dir.z,
             f.ends.join("+"),
             skipped
         )?;

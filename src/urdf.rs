@@ -152,8 +152,21 @@ fn pose_from_urdf(p: &urdf_rs::Pose) -> Isometry3<f64> {
     )
 }
 
+/// URDF roll-pitch-yaw of a rotation (`R = Rz(yaw)·Ry(pitch)·Rx(roll)`), accurate to rounding
+/// everywhere, including at and near pitch = ±90° (where `asin`-based formulas lose half the
+/// digits). Yaw is taken first from the first column; with it removed, the rest is
+/// `Ry(pitch)·Rx(roll)`, whose entries give pitch and roll by `atan2` of well-scaled numbers.
+pub fn rpy_from_rotation(rotation: &UnitQuaternion<f64>) -> (f64, f64, f64) {
+    let r = rotation.to_rotation_matrix().into_inner();
+    let yaw = r[(1, 0)].atan2(r[(0, 0)]);
+    let rest = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -yaw).into_inner() * r;
+    let pitch = (-rest[(2, 0)]).atan2(rest[(0, 0)]);
+    let roll = (-rest[(1, 2)]).atan2(rest[(1, 1)]);
+    (roll, pitch, yaw)
+}
+
 fn pose_to_urdf(p: &Isometry3<f64>) -> urdf_rs::Pose {
-    let (roll, pitch, yaw) = p.rotation.euler_angles();
+    let (roll, pitch, yaw) = rpy_from_rotation(&p.rotation);
     let t = p.translation.vector;
     urdf_rs::Pose {
         xyz: urdf_rs::Vec3([clean(t.x), clean(t.y), clean(t.z)]),
@@ -392,6 +405,26 @@ mod tests {
         assert_eq!((ia.mass, ia.inertia), (ib.mass, ib.inertia));
         let di = ia.link_from_inertial.inverse() * ib.link_from_inertial;
         assert!(di.translation.vector.norm() < 1e-15 && di.rotation.imag().norm() < 1e-15);
+    }
+
+    #[test]
+    fn rpy_is_exact_near_gimbal_lock() {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for (roll, pitch, yaw) in [
+            (0.0, half_pi, 0.0),
+            (0.3, half_pi, -1.2),
+            (0.3, -half_pi, 0.7),
+            (0.1, half_pi - 1e-9, 0.2),
+            (-2.0, half_pi - 1e-5, 3.0),
+            (1.0, -0.4, 2.5),
+            (3.1, 0.0, -3.1),
+        ] {
+            let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+            let (r, p, y) = rpy_from_rotation(&q);
+            let back = UnitQuaternion::from_euler_angles(r, p, y);
+            let err = (q.inverse() * back).imag().norm() * 2.0;
+            assert!(err < 1e-15, "rpy ({roll}, {pitch}, {yaw}): error {err} rad");
+        }
     }
 
     #[test]

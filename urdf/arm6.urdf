@@ -122,14 +122,14 @@
       <inertia ixx="0.0013675" ixy="0" ixz="0" iyy="0.0013675" iyz="0" izz="0.000735"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.5707963268 0 0"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
       <geometry>
         <cylinder radius="0.035" length="0.1"/>
       </geometry>
       <material name="blue"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.5707963268 0 0"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
       <geometry>
         <cylinder radius="0.035" length="0.1"/>
       </geometry>
@@ -175,14 +175,14 @@
       <inertia ixx="6.79167e-05" ixy="0" ixz="0" iyy="6.79167e-05" iyz="0" izz="0.0001225"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.5707963268 0 0"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
       <geometry>
         <cylinder radius="0.035" length="0.02"/>
       </geometry>
       <material name="black"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.5707963268 0 0"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
       <geometry>
         <cylinder radius="0.035" length="0.02"/>
       </geometry>

@@ -170,7 +170,7 @@
   <joint name="plate_left_mount" type="fixed">
     <parent link="verge_left_link"/>
     <child link="plate_left"/>
-    <origin xyz="0.06 0 0.02" rpy="0 1.5707963268 0"/>
+    <origin xyz="0.06 0 0.02" rpy="0 1.5707963267948966 0"/>
   </joint>
   <link name="plate_left">
     <inertial>
@@ -223,7 +223,7 @@
   <joint name="plate_right_mount" type="fixed">
     <parent link="verge_right_link"/>
     <child link="plate_right"/>
-    <origin xyz="0.06 0 0.02" rpy="0 1.5707963268 0"/>
+    <origin xyz="0.06 0 0.02" rpy="0 1.5707963267948966 0"/>
   </joint>
   <link name="plate_right">
     <inertial>

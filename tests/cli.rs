@@ -1,0 +1,177 @@
+//! The `rig` binary end to end: `synth` then `identify`, its outputs, and its errors (a message
+//! naming the file at fault, a non-zero exit, and no half-written output).
+
+mod common;
+
+use std::path::Path;
+
+fn head_urdf() -> String {
+    common::crate_path("urdf/iis_head.urdf")
+        .display()
+        .to_string()
+}
+
+fn synth(dir: &Path, extra: &[&str]) {
+    let urdf = head_urdf();
+    let mut args = vec!["synth", "--urdf", &urdf, "--out", "head.csv"];
+    args.extend_from_slice(extra);
+    let (ok, stdout, stderr) = common::run_rig(dir, &args);
+    assert!(ok, "synth failed: {stderr}");
+    assert!(stdout.contains("wrote head.csv"), "{stdout}");
+}
+
+#[test]
+fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), &["--noise-mm", "0.1", "--seed", "3"]);
+    assert!(dir.path().join("head_true.urdf").exists());
+    let urdf = head_urdf();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            &urdf,
+            "--data",
+            "head.csv",
+            "--out",
+            "out",
+            "--truth",
+            "head_true.urdf",
+        ],
+    );
+    assert!(ok, "identify failed: {stderr}");
+    for expected in [
+        "point method",
+        "verge_right",
+        "consecutive axes against the nominal",
+        "held-out position error against the measured test points (19 configurations)",
+        "against the true robot head_true.urdf",
+        "wrote out/calibrated.urdf and out/model.json",
+    ] {
+        assert!(
+            stdout.contains(expected),
+            "missing '{expected}' in:\n{stdout}"
+        );
+    }
+    let calibrated = rig::urdf::load(&dir.path().join("out/calibrated.urdf")).unwrap();
+    assert_eq!(
+        calibrated.movable_names(),
+        common::robot("iis_head").movable_names()
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/model.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["model"]["joints"].as_array().unwrap().len(), 6);
+    let truth_mean = json["truth"]["position"]["mean_m"].as_f64().unwrap();
+    assert!(
+        truth_mean > 0.0 && truth_mean < 0.5e-3,
+        "mean error {truth_mean} m"
+    );
+    // The model file reads back into the library's type.
+    let model: rig::cpc::CpcModel = serde_json::from_value(json["model"].clone()).unwrap();
+    assert_eq!(model.ends.len(), 2);
+}
+
+#[test]
+fn identify_errors_name_the_file_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), &[]);
+    let text = std::fs::read_to_string(dir.path().join("head.csv")).unwrap();
+    let bad = text.replacen("plate_left", "plate_lft", 1);
+    std::fs::write(dir.path().join("bad.csv"), bad).unwrap();
+    let urdf = head_urdf();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify", "--urdf", &urdf, "--data", "bad.csv", "--out", "out",
+        ],
+    );
+    assert!(!ok);
+    assert!(stdout.is_empty());
+    assert_eq!(
+        stderr.trim(),
+        "error: bad.csv line 2: end 'plate_lft' is not a link of 'iis_head'"
+    );
+    assert!(!dir.path().join("out").exists(), "no output on failure");
+
+    // An identification failure names the data file and the group.
+    let only_two: String = text
+        .lines()
+        .filter(|l| !l.starts_with("tilt,") || l.starts_with("tilt,0,") || l.starts_with("tilt,1,"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.path().join("short.csv"), only_two).unwrap();
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            &urdf,
+            "--data",
+            "short.csv",
+            "--out",
+            "out",
+        ],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.starts_with(
+            "error: short.csv: cannot identify 'iis_head': group 'tilt': 2 usable samples"
+        ),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("out").exists());
+
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &["identify", "--urdf", "missing.urdf", "--data", "head.csv"],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.starts_with("error: missing.urdf: cannot read"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn synth_rejects_bad_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = head_urdf();
+    for (flag, value, message) in [
+        (
+            "--noise-mm",
+            "-1",
+            "noise must be a finite, non-negative number",
+        ),
+        (
+            "--samples-per-joint",
+            "2",
+            "samples per joint must be at least 3",
+        ),
+        (
+            "--range-fraction",
+            "1.5",
+            "range fraction must be in (0, 1]",
+        ),
+        (
+            "--axis-deg",
+            "-0.5",
+            "axis_deg must be a finite, non-negative number",
+        ),
+    ] {
+        let (ok, _, stderr) = common::run_rig(
+            dir.path(),
+            &["synth", "--urdf", &urdf, "--out", "x.csv", flag, value],
+        );
+        assert!(!ok, "{flag} {value} accepted");
+        assert!(stderr.contains(message), "{flag}: {stderr}");
+    }
+    assert!(!dir.path().join("x.csv").exists());
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &["synth", "--urdf", &urdf, "--out", "x.csv", "--seed", "abc"],
+    );
+    assert!(!ok);
+    assert!(stderr.contains("--seed"), "{stderr}");
+}
