@@ -201,8 +201,8 @@ pub enum RobotError {
         link: String,
         other: String,
     },
-    #[error("no root link: every link is the child of a joint, so the joints form a loop")]
-    NoRoot,
+    #[error("no root link: every link is the child of a joint; joints {0} form a loop")]
+    NoRoot(String),
     #[error(
         "ambiguous root: links {0} are not the child of any joint (the tree must be connected)"
     )]
@@ -211,7 +211,9 @@ pub enum RobotError {
     Unreachable(String),
     #[error("joint '{0}' has a zero or non-finite axis")]
     BadAxis(String),
-    #[error("joint '{joint}' has lower limit {lower} above upper limit {upper}")]
+    #[error(
+        "joint '{joint}' has an empty or inverted range (lower limit {lower}, upper limit {upper}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed"
+    )]
     BadLimits {
         joint: String,
         lower: f64,
@@ -306,7 +308,7 @@ impl Robot {
                 return Err(RobotError::BadOrigin(joint.name.clone()));
             }
             if let Some(l) = joint.limits
-                && (l.lower.is_nan() || l.upper.is_nan() || l.lower > l.upper)
+                && (l.lower.is_nan() || l.upper.is_nan() || l.lower >= l.upper)
             {
                 return Err(RobotError::BadLimits {
                     joint: joint.name.clone(),
@@ -319,7 +321,25 @@ impl Robot {
             .filter(|&i| parent_joint[i].is_none())
             .collect();
         let root = match roots.as_slice() {
-            [] => return Err(RobotError::NoRoot),
+            [] => {
+                // Walk up from any link until a link repeats: the joints walked form a loop.
+                let mut seen = vec![false; links.len()];
+                let mut link = 0;
+                let mut walked = Vec::new();
+                while !seen[link] {
+                    seen[link] = true;
+                    let j = parent_joint[link].expect("every link has a parent joint");
+                    walked.push((link, j));
+                    link = joint_links[j].0;
+                }
+                let start = walked.iter().position(|&(l, _)| l == link).unwrap_or(0);
+                let names: Vec<String> = walked[start..]
+                    .iter()
+                    .rev()
+                    .map(|&(_, j)| format!("'{}'", joints[j].name))
+                    .collect();
+                return Err(RobotError::NoRoot(names.join(", ")));
+            }
             [r] => *r,
             many => {
                 return Err(RobotError::SeveralRoots(
@@ -617,6 +637,6 @@ mod tests {
             joint("j3", JointKind::Fixed, "b", "c"),
         ];
         let e = Robot::new("t", links, cycle, vec![]).unwrap_err();
-        assert_eq!(e, RobotError::NoRoot);
+        assert_eq!(e, RobotError::NoRoot("'j1', 'j2'".into()));
     }
 }

@@ -16,6 +16,7 @@ use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
 use crate::perturb::{PerturbationSpec, perturb};
 use crate::random::{self, normal, uniform};
 use crate::robot::Robot;
+use crate::score::{TruthScore, against_truth};
 
 /// What to synthesise.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,6 +87,11 @@ impl SynthProblem {
     /// The configurations of the test rows.
     pub fn test_configurations(&self) -> Vec<Vec<f64>> {
         self.data.group(Group::Test).map(|s| s.q.clone()).collect()
+    }
+
+    /// Scores an identified model against the truth at the test configurations.
+    pub fn score(&self, identified: &CpcModel) -> TruthScore {
+        against_truth(identified, &self.truth_model, &self.test_configurations())
     }
 }
 

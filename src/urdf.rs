@@ -448,6 +448,15 @@ mod tests {
         let zero = TWO_LINK.replace("0 0 2", "0 0 0");
         let e = parse(&zero, "z.urdf").unwrap_err().to_string();
         assert!(e.contains("'j'") && e.contains("axis"), "{e}");
+        let no_limit = TWO_LINK.replace(
+            "<limit lower=\"-1\" upper=\"1\" effort=\"5\" velocity=\"2\"/>",
+            "",
+        );
+        let e = parse(&no_limit, "n.urdf").unwrap_err().to_string();
+        assert!(
+            e.starts_with("n.urdf: joint 'j' has an empty or inverted range"),
+            "{e}"
+        );
         let unknown = TWO_LINK.replace("<child link=\"b\"/>", "<child link=\"c\"/>");
         let e = parse(&unknown, "u.urdf").unwrap_err().to_string();
         assert!(e.contains("unknown link 'c'"), "{e}");

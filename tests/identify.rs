@@ -4,7 +4,6 @@
 mod common;
 
 use rig::identify::point_method;
-use rig::score::against_truth;
 use rig::synth::{SynthSpec, synthesize};
 
 fn noise_free_recovery(name: &str, move_earlier_joints: bool) {
@@ -17,11 +16,7 @@ fn noise_free_recovery(name: &str, move_earlier_joints: bool) {
         };
         let problem = synthesize(&nominal, &spec).unwrap();
         let id = point_method(&nominal, &problem.data).unwrap();
-        let score = against_truth(
-            &id.model,
-            &problem.truth_model,
-            &problem.test_configurations(),
-        );
+        let score = problem.score(&id.model);
         assert_eq!(score.position.count, 19 * problem.ends.len());
         assert!(
             score.position.max_m < 1e-9,
@@ -107,11 +102,7 @@ fn head_with_point_noise_stays_below_half_a_millimetre_over_50_seeds() {
         };
         let problem = synthesize(&nominal, &spec).unwrap();
         let id = point_method(&nominal, &problem.data).unwrap();
-        let score = against_truth(
-            &id.model,
-            &problem.truth_model,
-            &problem.test_configurations(),
-        );
+        let score = problem.score(&id.model);
         assert!(
             score.position.mean_m < 0.5e-3,
             "seed {seed}: mean held-out error {} mm",
