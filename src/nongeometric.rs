@@ -1,0 +1,215 @@
+//! Non-geometric error parameters: what makes the true robot differ from any kinematic model.
+//!
+//! This module owns the parameter types the physics ([`crate::physics`]) reads and scenarios will
+//! fill in: per joint, the servo stiffness between drive and link, the backlash (half-play) and
+//! the friction that decides whether a joint counts as loaded; per link, an optional lumped
+//! compliance at the link's root. All in SI: stiffness in N·m/rad (revolute) or N/m (prismatic),
+//! backlash in rad or m, friction in N·m or N, link compliance in N·m/rad about the link frame's
+//! x, y, z axes.
+//!
+//! No Rapier type appears here.
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot::Robot;
+
+/// A joint's servo and transmission.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointPhysics {
+    /// Stiffness between the drive (commanded position) and the link: N·m/rad or N/m.
+    pub stiffness: f64,
+    /// Half the play between drive and link, rad or m: the link rests within ±backlash of the
+    /// drive, on the side the load pushes it to, or (unloaded) the side it was last driven from.
+    pub backlash: f64,
+    /// Static friction at the link, N·m or N: a joint whose load is below this counts as unloaded.
+    pub friction: f64,
+}
+
+impl JointPhysics {
+    /// A joint that is stiff enough to be rigid for calibration purposes, without play.
+    pub fn rigid() -> Self {
+        JointPhysics {
+            stiffness: 1e7,
+            backlash: 0.0,
+            friction: 1e-3,
+        }
+    }
+}
+
+/// A lumped compliant joint at a link's root (between its parent joint and the link body).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkCompliance {
+    /// The URDF link that bends.
+    pub link: String,
+    /// Rotational stiffness about the link frame's x, y and z axes, N·m/rad.
+    pub stiffness: [f64; 3],
+}
+
+/// Every non-geometric parameter of a robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NonGeometric {
+    /// Parameters of joints by name; movable joints not listed use `default_revolute` or
+    /// `default_prismatic`.
+    pub joints: Vec<(String, JointPhysics)>,
+    pub default_revolute: JointPhysics,
+    pub default_prismatic: JointPhysics,
+    /// Links made elastic.
+    pub links: Vec<LinkCompliance>,
+    /// Gravity along −z of the robot's root frame, m/s².
+    pub gravity: f64,
+}
+
+/// A parameter set that does not fit the robot.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParameterError {
+    #[error("non-geometric parameters name joint '{0}', which is not a movable joint of the robot")]
+    UnknownJoint(String),
+    #[error("link compliance names link '{0}', which is not a link of the robot")]
+    UnknownLink(String),
+    #[error("link compliance on '{0}', the root link: the root is fixed and cannot bend")]
+    RootLink(String),
+    #[error("{what} must be {rule} (got {value})")]
+    OutOfRange {
+        what: String,
+        rule: &'static str,
+        value: f64,
+    },
+}
+
+impl NonGeometric {
+    /// No non-geometric error: rigid joints without play, no compliant links, Earth gravity.
+    pub fn ideal() -> Self {
+        NonGeometric {
+            joints: Vec::new(),
+            default_revolute: JointPhysics::rigid(),
+            default_prismatic: JointPhysics::rigid(),
+            links: Vec::new(),
+            gravity: 9.81,
+        }
+    }
+
+    /// A realistic set for the IIS head (`urdf/iis_head.urdf`): spur-gear backlash of 0.05° on
+    /// the rotary joints and 10 µm on the ball-screw table, servo stiffnesses of a small head,
+    /// and camera mounts (the vergence links) that bend under the plates they carry. On the head
+    /// this moves the plates by up to about 0.2 mm from pure kinematics.
+    pub fn realistic_head() -> Self {
+        let rotary = |stiffness: f64, backlash_deg: f64, friction: f64| JointPhysics {
+            stiffness,
+            backlash: backlash_deg.to_radians(),
+            friction,
+        };
+        let table = JointPhysics {
+            stiffness: 2e6,
+            backlash: 10e-6,
+            friction: 2.0,
+        };
+        NonGeometric {
+            joints: vec![
+                ("table_x".into(), table),
+                ("table_y".into(), table),
+                ("pan".into(), rotary(800.0, 0.05, 0.05)),
+                ("tilt".into(), rotary(600.0, 0.05, 0.05)),
+                ("verge_left".into(), rotary(150.0, 0.05, 0.02)),
+                ("verge_right".into(), rotary(150.0, 0.05, 0.02)),
+            ],
+            default_revolute: rotary(500.0, 0.05, 0.05),
+            default_prismatic: table,
+            links: vec![
+                LinkCompliance {
+                    link: "verge_left_link".into(),
+                    stiffness: [300.0, 300.0, 2000.0],
+                },
+                LinkCompliance {
+                    link: "verge_right_link".into(),
+                    stiffness: [300.0, 300.0, 2000.0],
+                },
+            ],
+            gravity: 9.81,
+        }
+    }
+
+    /// The parameters of movable joint `m` of `robot`.
+    pub fn joint(&self, robot: &Robot, m: usize) -> JointPhysics {
+        let joint = robot.movable(m);
+        self.joints
+            .iter()
+            .rev()
+            .find(|(name, _)| *name == joint.name)
+            .map(|(_, p)| *p)
+            .unwrap_or(if joint.kind.is_rotary() {
+                self.default_revolute
+            } else {
+                self.default_prismatic
+            })
+    }
+
+    /// Sets (or replaces) the parameters of joint `name`.
+    pub fn set_joint(&mut self, name: &str, physics: JointPhysics) {
+        self.joints.retain(|(n, _)| n != name);
+        self.joints.push((name.to_string(), physics));
+    }
+
+    /// Checks every value and every name against `robot`.
+    pub fn validate(&self, robot: &Robot) -> Result<(), ParameterError> {
+        let range = |what: String, value: f64, rule: &'static str, ok: bool| {
+            if ok {
+                Ok(())
+            } else {
+                Err(ParameterError::OutOfRange { what, rule, value })
+            }
+        };
+        let check = |label: &str, p: &JointPhysics| -> Result<(), ParameterError> {
+            range(
+                format!("{label} stiffness"),
+                p.stiffness,
+                "finite and positive",
+                p.stiffness.is_finite() && p.stiffness > 0.0,
+            )?;
+            range(
+                format!("{label} backlash"),
+                p.backlash,
+                "finite and non-negative",
+                p.backlash.is_finite() && p.backlash >= 0.0,
+            )?;
+            range(
+                format!("{label} friction"),
+                p.friction,
+                "finite and non-negative",
+                p.friction.is_finite() && p.friction >= 0.0,
+            )
+        };
+        check("default revolute joint", &self.default_revolute)?;
+        check("default prismatic joint", &self.default_prismatic)?;
+        for (name, p) in &self.joints {
+            if robot.movable_index_by_name(name).is_none() {
+                return Err(ParameterError::UnknownJoint(name.clone()));
+            }
+            check(&format!("joint '{name}'"), p)?;
+        }
+        for c in &self.links {
+            let Some(link) = robot.link_index(&c.link) else {
+                return Err(ParameterError::UnknownLink(c.link.clone()));
+            };
+            if link == robot.root() {
+                return Err(ParameterError::RootLink(c.link.clone()));
+            }
+            for (axis, k) in ["x", "y", "z"].iter().zip(c.stiffness) {
+                range(
+                    format!("link '{}' compliance stiffness about {axis}", c.link),
+                    k,
+                    "finite and positive",
+                    k.is_finite() && k > 0.0,
+                )?;
+            }
+        }
+        range(
+            "gravity".to_string(),
+            self.gravity,
+            "finite and non-negative",
+            self.gravity.is_finite() && self.gravity >= 0.0,
+        )
+    }
+}
