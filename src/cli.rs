@@ -37,6 +37,40 @@ pub enum Command {
     /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
     #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
+    /// Simulate a robot with backlash and compliance at one or more configurations and show how
+    /// far physics moves its end links from pure kinematics.
+    #[command(allow_negative_numbers = true)]
+    Sim(SimArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// The robot (nominal, or a true robot written by `rig synth`).
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// Starting parameter set: `ideal` (rigid, no play) or `realistic` (the IIS head's).
+    #[arg(long, default_value = "realistic")]
+    pub preset: String,
+    /// Backlash (half-play) of every revolute joint, degrees.
+    #[arg(long)]
+    pub backlash_deg: Option<f64>,
+    /// Backlash (half-play) of every prismatic joint, mm.
+    #[arg(long)]
+    pub backlash_mm: Option<f64>,
+    /// Servo stiffness of every revolute joint, N·m/rad.
+    #[arg(long)]
+    pub stiffness_nm_per_rad: Option<f64>,
+    /// Servo stiffness of every prismatic joint, N/m.
+    #[arg(long)]
+    pub stiffness_n_per_m: Option<f64>,
+    /// Make a link compliant: LINK=K (N·m/rad about all three axes) or LINK=KX,KY,KZ. Repeatable.
+    #[arg(long, value_name = "LINK=K")]
+    pub compliance: Vec<String>,
+    /// A configuration to move to: NAME=VALUE[,NAME=VALUE...], values in URDF units (rad, m)
+    /// or with a unit: 10deg, 0.2rad, 15mm, 0.015m. Joints not named keep their previous value
+    /// (home at first). Repeatable: the configurations are visited in order.
+    #[arg(long, value_name = "NAME=VALUE,...", required = true)]
+    pub q: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -115,6 +149,7 @@ pub fn run(cli: Cli) -> Result<String> {
     match cli.command {
         Command::Identify(args) => identify(&args),
         Command::Synth(args) => synth(&args),
+        Command::Sim(args) => sim(&args),
     }
 }
 
@@ -460,4 +495,257 @@ fn synth(args: &SynthArgs) -> Result<String> {
         args.seed,
         truth_path.display()
     ))
+}
+
+/// `v` with a negative zero (or a value that prints as one at `decimals`) shown as 0.
+fn tidy(v: f64, decimals: i32) -> f64 {
+    if v.abs() < 0.5 * 10f64.powi(-decimals) {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// Parses `10deg`, `0.2rad`, `15mm`, `0.015m` or a bare number (URDF units) for a joint.
+fn parse_joint_value(text: &str, rotary: bool, joint: &str) -> Result<f64> {
+    let t = text.trim();
+    let (number, scale, unit_rotary) = if let Some(v) = t.strip_suffix("deg") {
+        (v, std::f64::consts::PI / 180.0, Some(true))
+    } else if let Some(v) = t.strip_suffix("rad") {
+        (v, 1.0, Some(true))
+    } else if let Some(v) = t.strip_suffix("mm") {
+        (v, 1e-3, Some(false))
+    } else if let Some(v) = t.strip_suffix('m') {
+        (v, 1.0, Some(false))
+    } else {
+        (t, 1.0, None)
+    };
+    if let Some(u) = unit_rotary
+        && u != rotary
+    {
+        bail!(
+            "--q: joint '{joint}' is {} but '{text}' has a {} unit",
+            if rotary { "revolute" } else { "prismatic" },
+            if u { "angle" } else { "length" }
+        );
+    }
+    let v: f64 = number
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .with_context(|| format!("--q: joint '{joint}': '{text}' is not a number"))?;
+    Ok(v * scale)
+}
+
+fn sim(args: &SimArgs) -> Result<String> {
+    use crate::nongeometric::{LinkCompliance, NonGeometric};
+    use crate::physics::{PhysicalRobot, SimSettings};
+
+    let robot = load_urdf(&args.urdf)?;
+    let mut params = match args.preset.as_str() {
+        "ideal" => NonGeometric::ideal(),
+        "realistic" => NonGeometric::realistic_head(),
+        other => bail!("--preset: unknown preset '{other}' (ideal or realistic)"),
+    };
+    if args.preset == "realistic" {
+        // The realistic set names the head's joints and links; keep those the robot has.
+        params
+            .joints
+            .retain(|(name, _)| robot.movable_index_by_name(name).is_some());
+        params.links.retain(|c| robot.link_index(&c.link).is_some());
+    }
+    let positive = |flag: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            bail!("{flag} must be a positive number (got {v})")
+        }
+    };
+    let non_negative = |flag: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            bail!("{flag} must be a finite, non-negative number (got {v})")
+        }
+    };
+    let revolute: Vec<String> = (0..robot.dof())
+        .filter(|&m| robot.movable(m).kind.is_rotary())
+        .map(|m| robot.movable(m).name.clone())
+        .collect();
+    let prismatic: Vec<String> = (0..robot.dof())
+        .filter(|&m| !robot.movable(m).kind.is_rotary())
+        .map(|m| robot.movable(m).name.clone())
+        .collect();
+    let mut apply = |names: &[String], f: &dyn Fn(&mut crate::nongeometric::JointPhysics)| {
+        let mut d = if names.first().is_some_and(|n| revolute.contains(n)) {
+            params.default_revolute
+        } else {
+            params.default_prismatic
+        };
+        f(&mut d);
+        for name in names {
+            let m = robot.movable_index_by_name(name).expect("movable");
+            let mut p = params.joint(&robot, m);
+            f(&mut p);
+            params.set_joint(name, p);
+        }
+    };
+    if let Some(v) = args.backlash_deg {
+        let v = non_negative("--backlash-deg", v)?.to_radians();
+        apply(&revolute, &|p| p.backlash = v);
+    }
+    if let Some(v) = args.backlash_mm {
+        let v = non_negative("--backlash-mm", v)? * 1e-3;
+        apply(&prismatic, &|p| p.backlash = v);
+    }
+    if let Some(v) = args.stiffness_nm_per_rad {
+        let v = positive("--stiffness-nm-per-rad", v)?;
+        apply(&revolute, &|p| p.stiffness = v);
+    }
+    if let Some(v) = args.stiffness_n_per_m {
+        let v = positive("--stiffness-n-per-m", v)?;
+        apply(&prismatic, &|p| p.stiffness = v);
+    }
+    for spec in &args.compliance {
+        let (link, values) = spec
+            .split_once('=')
+            .with_context(|| format!("--compliance '{spec}': expected LINK=K or LINK=KX,KY,KZ"))?;
+        if robot.link_index(link).is_none() {
+            bail!("--compliance: '{link}' is not a link of '{}'", robot.name());
+        }
+        let ks: Vec<f64> = values
+            .split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|k| k.is_finite() && *k > 0.0)
+                    .with_context(|| {
+                        format!(
+                            "--compliance '{spec}': '{v}' is not a positive stiffness (N·m/rad)"
+                        )
+                    })
+            })
+            .collect::<Result<_>>()?;
+        let stiffness = match ks.as_slice() {
+            [k] => [*k; 3],
+            [x, y, z] => [*x, *y, *z],
+            _ => bail!("--compliance '{spec}': give one stiffness or three"),
+        };
+        params.links.retain(|c| c.link != link);
+        params.links.push(LinkCompliance {
+            link: link.to_string(),
+            stiffness,
+        });
+    }
+    params.validate(&robot)?;
+    // Parse every configuration before simulating anything.
+    let mut configs = Vec::new();
+    let mut q = robot.home();
+    for spec in &args.q {
+        for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
+            let (name, value) = item
+                .split_once('=')
+                .with_context(|| format!("--q '{item}': expected NAME=VALUE"))?;
+            let name = name.trim();
+            let m = robot.movable_index_by_name(name).with_context(|| {
+                format!(
+                    "--q: '{name}' is not a movable joint of '{}' ({})",
+                    robot.name(),
+                    robot.movable_names().join(", ")
+                )
+            })?;
+            q[m] = parse_joint_value(value, robot.movable(m).kind.is_rotary(), name)?;
+        }
+        configs.push(q.clone());
+    }
+    let start = std::time::Instant::now();
+    let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default())?;
+    let mut out = String::new();
+    writeln!(
+        out,
+        "rig sim: robot '{}', preset {}, {} configuration(s); built and homed in {:.1} ms\n",
+        robot.name(),
+        args.preset,
+        configs.len(),
+        start.elapsed().as_secs_f64() * 1e3
+    )?;
+    let ends = robot.leaf_links();
+    for (i, q) in configs.iter().enumerate() {
+        let t = std::time::Instant::now();
+        let r = phys.move_to(q)?;
+        let elapsed = t.elapsed().as_secs_f64() * 1e3;
+        let fk = robot.root_from_links(q);
+        writeln!(
+            out,
+            "configuration {}: {}\n  moved in {} steps, settled in {} steps ({} pass{}), {:.1} ms",
+            i + 1,
+            (0..robot.dof())
+                .map(|m| {
+                    let j = robot.movable(m);
+                    if j.kind.is_rotary() {
+                        format!("{}={:.3}deg", j.name, q[m].to_degrees())
+                    } else {
+                        format!("{}={:.3}mm", j.name, q[m] * 1e3)
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
+            r.move_steps,
+            r.settle_steps,
+            r.passes,
+            if r.passes == 1 { "" } else { "es" },
+            elapsed
+        )?;
+        writeln!(
+            out,
+            "  {:<16} {:>10} {:>10} {:>10} {:>14} {:>16}",
+            "end link", "x_mm", "y_mm", "z_mm", "from_kin_um", "from_kin_urad"
+        )?;
+        for &e in &ends {
+            let p = r.root_from_link[e].translation.vector;
+            let d = (p - fk[e].translation.vector).norm();
+            let rot = (fk[e].rotation.inverse() * r.root_from_link[e].rotation)
+                .imag()
+                .norm()
+                * 2.0;
+            writeln!(
+                out,
+                "  {:<16} {:>10.4} {:>10.4} {:>10.4} {:>14.2} {:>16.2}",
+                robot.links()[e].name,
+                p.x * 1e3,
+                p.y * 1e3,
+                p.z * 1e3,
+                d * 1e6,
+                rot * 1e6
+            )?;
+        }
+        writeln!(
+            out,
+            "  {:<16} {:>14} {:>14} {:>16}",
+            "joint", "encoder", "link side", "link - encoder"
+        )?;
+        for m in 0..robot.dof() {
+            let j = robot.movable(m);
+            let (scale, unit, dunit, dscale) = if j.kind.is_rotary() {
+                (180.0 / std::f64::consts::PI, "deg", "urad", 1e6)
+            } else {
+                (1e3, "mm", "um", 1e6)
+            };
+            writeln!(
+                out,
+                "  {:<16} {:>10.4} {:<3} {:>10.4} {:<3} {:>12.2} {}",
+                j.name,
+                tidy(r.encoder[m] * scale, 4),
+                unit,
+                tidy(r.link_side[m] * scale, 4),
+                unit,
+                tidy((r.link_side[m] - r.encoder[m]) * dscale, 2),
+                dunit
+            )?;
+        }
+        writeln!(out)?;
+    }
+    Ok(out)
 }

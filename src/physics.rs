@@ -725,3 +725,38 @@ fn collider(shape: &Shape, link_from_shape: &Isometry3<f64>) -> Option<ColliderB
             .active_collision_types(ActiveCollisionTypes::empty()),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Inertial;
+
+    #[test]
+    fn inertial_rpy_rotates_the_inertia_tensor_into_the_link_frame() {
+        // A rod along the inertial frame's x axis, turned 90° about z: along y in the link frame.
+        let inertial = Inertial {
+            link_from_inertial: Isometry3::from_parts(
+                Translation3::new(0.1, 0.2, 0.3),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+            ),
+            mass: 2.0,
+            inertia: Matrix3::from_diagonal(&Vector3::new(0.001, 0.05, 0.05)),
+        };
+        let link = Link {
+            name: "rod".into(),
+            inertial: Some(inertial),
+            visuals: vec![],
+            collisions: vec![],
+        };
+        let mp = mass_properties(&link);
+        let m = mp.reconstruct_inertia_matrix();
+        assert!((mp.mass() - 2.0).abs() < 1e-15);
+        assert!((mp.local_com - RVector::new(0.1, 0.2, 0.3)).length() < 1e-15);
+        // About the link's y axis (the rod's axis) the inertia is the small one. (Rapier stores
+        // principal moments from an eigen-decomposition that holds two equal moments to ~3e-10.)
+        assert!((m.y_axis.y - 0.001).abs() < 1e-9, "{m:?}");
+        assert!((m.x_axis.x - 0.05).abs() < 1e-9, "{m:?}");
+        assert!((m.z_axis.z - 0.05).abs() < 1e-9, "{m:?}");
+        assert!(m.x_axis.y.abs() < 1e-9 && m.x_axis.z.abs() < 1e-9, "{m:?}");
+    }
+}

@@ -175,3 +175,82 @@ fn synth_rejects_bad_options() {
     assert!(!ok);
     assert!(stderr.contains("--seed"), "{stderr}");
 }
+
+#[test]
+fn sim_shows_how_far_physics_moves_the_plates() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = head_urdf();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "sim",
+            "--urdf",
+            &urdf,
+            "--q",
+            "verge_left=-10deg",
+            "--q",
+            "verge_left=0,tilt=0.1",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("configuration 2: "), "{stdout}");
+    // Parse the plate_left deviation of the second configuration: realistic play and compliance
+    // move it by tens to hundreds of micrometres.
+    let block = stdout.split("configuration 2: ").nth(1).unwrap();
+    let row = block
+        .lines()
+        .find(|l| l.trim_start().starts_with("plate_left"))
+        .unwrap();
+    let um: f64 = row.split_whitespace().nth(4).unwrap().parse().unwrap();
+    assert!(um > 10.0 && um < 500.0, "{row}");
+    // The ideal preset leaves them where kinematics puts them.
+    let (ok, stdout, _) = common::run_rig(
+        dir.path(),
+        &[
+            "sim",
+            "--urdf",
+            &urdf,
+            "--preset",
+            "ideal",
+            "--q",
+            "pan=30deg,table_x=20mm",
+        ],
+    );
+    assert!(ok);
+    let row = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("plate_left"))
+        .unwrap();
+    let um: f64 = row.split_whitespace().nth(4).unwrap().parse().unwrap();
+    assert!(um < 1.0, "{row}");
+
+    for (args, message) in [
+        (
+            vec!["--q", "pann=1"],
+            "'pann' is not a movable joint of 'iis_head'",
+        ),
+        (
+            vec!["--q", "pan=10mm"],
+            "joint 'pan' is revolute but '10mm' has a length unit",
+        ),
+        (vec!["--q", "pan=abc"], "joint 'pan': 'abc' is not a number"),
+        (
+            vec!["--q", "pan=1", "--backlash-deg", "-1"],
+            "--backlash-deg must be a finite, non-negative number",
+        ),
+        (
+            vec!["--q", "pan=1", "--compliance", "bracket=100"],
+            "'bracket' is not a link",
+        ),
+        (
+            vec!["--q", "pan=1", "--preset", "soft"],
+            "unknown preset 'soft'",
+        ),
+    ] {
+        let mut all = vec!["sim", "--urdf", urdf.as_str()];
+        all.extend(args);
+        let (ok, _, stderr) = common::run_rig(dir.path(), &all);
+        assert!(!ok, "{all:?} accepted");
+        assert!(stderr.contains(message), "{all:?}: {stderr}");
+    }
+}
