@@ -9,17 +9,21 @@
 //! Units are SI throughout (m, rad); millimetres and degrees appear only at the edges (the
 //! command line in [`cli`], file formats that name their units).
 
+pub mod camera;
 pub mod cli;
 pub mod cpc;
 pub mod fit;
 pub mod identify;
 pub mod measurement;
 pub mod nongeometric;
+pub mod observe;
 pub mod output;
 pub mod perturb;
 pub mod physics;
+pub mod plate;
 pub mod random;
 pub mod robot;
+pub mod scene;
 pub mod score;
 pub mod synth;
 pub mod urdf;

@@ -1,0 +1,621 @@
+//! The virtual measurement system at work: which disks of which plates the stereo pair sees,
+//! where their images are (two observation models), the triangulated disk centres and the
+//! plate poses fitted to them, ready for the identifier's measurement format.
+//!
+//! * Visibility: a disk is measured when, for both cameras, it is wholly in front, its image lies
+//!   inside the image (with a margin), it is seen at less than `max_angle_rad` from its normal,
+//!   and no link of the robot lies between the camera and the disk (rays to the disk's centre and
+//!   eight rim points, or, when rendering, every sample that would land on the disk).
+//! * `gaussian`: the image of a disk is the centre of its projected ellipse plus N(0, σ²) per
+//!   pixel coordinate.
+//! * `render`: each disk's image patch is rendered by casting rays against the plate's disks,
+//!   the plate and every link: five per pixel (corners and centre), and `samples²` in pixels
+//!   where those five disagree (edges); grey levels get Gaussian sensor noise and are
+//!   quantised to 8 bits; the disk's image position is the centroid of the grey levels above
+//!   the plate's (those more than three noise deviations above it).
+//! * Each disk is triangulated; the plate pose is the rigid fit of the plate model to the
+//!   measured disks (so a hidden disk does not bias it), and the calibration point is the pose's
+//!   translation. The perspective shift of each disk's image centre is then predicted from the
+//!   fitted pose and removed (eccentricity correction), and the fit repeated, so that noise-free
+//!   observations give the exact pose.
+
+use nalgebra::{Isometry3, Matrix3, Matrix6, Point2, Point3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::camera::{Camera, StereoRig, Triangulated};
+use crate::measurement::PointMeasurement;
+use crate::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
+use crate::random::{Rng, normal};
+use crate::robot::Robot;
+use crate::scene::Scene;
+
+/// How disk images are made.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum ObservationModel {
+    /// Ellipse centres plus Gaussian pixel noise (σ in pixels).
+    Gaussian { sigma_px: f64 },
+    /// Rendered patches and their centroids.
+    Render(RenderSettings),
+}
+
+/// Rendering of disk patches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RenderSettings {
+    /// Samples per pixel along each axis (`samples²` rays per pixel).
+    pub samples: usize,
+    /// Grey levels (0..255) of a white disk, the plate, another link, and the background.
+    pub disk_level: f64,
+    pub plate_level: f64,
+    pub link_level: f64,
+    pub background_level: f64,
+    /// Standard deviation of the sensor noise, grey levels.
+    pub noise_level: f64,
+    /// The centroid noise these settings give, pixels: used for the triangulation covariance
+    /// (measured by `tests/camera.rs`).
+    pub centroid_sigma_px: f64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            samples: 8,
+            disk_level: 200.0,
+            plate_level: 30.0,
+            link_level: 80.0,
+            background_level: 10.0,
+            noise_level: 2.0,
+            centroid_sigma_px: 0.007,
+        }
+    }
+}
+
+/// What counts as a visible disk and a measured plate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Visibility {
+    /// Largest angle between a disk's normal and its direction to a camera, rad.
+    pub max_angle_rad: f64,
+    /// Smallest distance of a disk's image from the image border, pixels.
+    pub margin_px: f64,
+    /// Fewest disks for a plate pose (at least 3, not all on one line).
+    pub min_disks: usize,
+}
+
+impl Default for Visibility {
+    fn default() -> Self {
+        Visibility {
+            max_angle_rad: 70f64.to_radians(),
+            margin_px: 2.0,
+            min_disks: 4,
+        }
+    }
+}
+
+/// The measurement system: the stereo pair, the plate model, how disks are imaged and seen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementSystem {
+    pub rig: StereoRig,
+    pub plate: PlateModel,
+    pub model: ObservationModel,
+    pub visibility: Visibility,
+    /// Remove the predicted perspective shift of each disk's image centre.
+    pub eccentricity_correction: bool,
+}
+
+impl MeasurementSystem {
+    /// The paper's system with the given observation model.
+    pub fn paper(model: ObservationModel) -> Self {
+        MeasurementSystem {
+            rig: StereoRig::paper(),
+            plate: PlateModel::default(),
+            model,
+            visibility: Visibility::default(),
+            eccentricity_correction: true,
+        }
+    }
+
+    /// The pixel noise per coordinate of this system's disk images.
+    pub fn sigma_px(&self) -> f64 {
+        match self.model {
+            ObservationModel::Gaussian { sigma_px } => sigma_px,
+            ObservationModel::Render(r) => r.centroid_sigma_px,
+        }
+    }
+}
+
+/// Why a disk was not measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum DiskStatus {
+    Measured,
+    Behind {
+        camera: String,
+    },
+    OutsideImage {
+        camera: String,
+    },
+    TooOblique {
+        camera: String,
+        angle_rad: f64,
+    },
+    Occluded {
+        camera: String,
+        link: String,
+    },
+    /// The two image positions did not triangulate.
+    NotTriangulated,
+}
+
+/// One disk as the measurement system saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiskObservation {
+    pub status: DiskStatus,
+    /// Image positions (before any eccentricity correction).
+    pub left_px: Option<Point2<f64>>,
+    pub right_px: Option<Point2<f64>>,
+    /// The triangulated centre (after correction), with its covariance.
+    pub triangulated: Option<Triangulated>,
+}
+
+/// A measured plate pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatePose {
+    pub world_from_plate: Isometry3<f64>,
+    /// First-order covariance of (rotation vector, translation), from the disks' covariances.
+    pub covariance: Matrix6<f64>,
+    pub disks_used: usize,
+    /// RMS distance between the measured disks and the fitted model, metres.
+    pub residual_m: f64,
+}
+
+/// One plate as the measurement system saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlateObservation {
+    /// Link index of the end carrying the plate.
+    pub end: usize,
+    pub disks: Vec<DiskObservation>,
+    /// The pose, or why the plate was not measured.
+    pub pose: Result<PlatePose, String>,
+}
+
+impl PlateObservation {
+    /// The calibration point measurement (plate centre and orientation), if measured.
+    pub fn to_point(&self) -> Option<PointMeasurement> {
+        let pose = self.pose.as_ref().ok()?;
+        Some(PointMeasurement {
+            end: self.end,
+            point_in_world: Point3::from(pose.world_from_plate.translation.vector),
+            world_from_plate_rotation: Some(pose.world_from_plate.rotation),
+            line: 0,
+        })
+    }
+
+    /// The point's 3×3 covariance (the translation block of the pose covariance), m².
+    pub fn point_covariance(&self) -> Option<Matrix3<f64>> {
+        let pose = self.pose.as_ref().ok()?;
+        Some(pose.covariance.fixed_view::<3, 3>(3, 3).into_owned())
+    }
+}
+
+/// The eight rim directions used for occlusion tests.
+fn rim_points(centre: &Point3<f64>, normal: &Vector3<f64>, radius: f64) -> Vec<Point3<f64>> {
+    let helper = if normal.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let a = normal.cross(&helper).normalize();
+    let b = normal.cross(&a);
+    let mut pts = vec![*centre];
+    for k in 0..8 {
+        let phi = k as f64 * std::f64::consts::FRAC_PI_4;
+        pts.push(centre + (a * phi.cos() + b * phi.sin()) * radius);
+    }
+    pts
+}
+
+/// Distance tolerance deciding whether a ray reaches a surface or is blocked in front of it.
+const SURFACE_EPS: f64 = 1e-7;
+
+impl MeasurementSystem {
+    /// Observes the plates carried by the end links `ends` of `robot`, whose links are at
+    /// `world_from_link` (the plate frame is the end link's frame). Noise comes from `rng`.
+    pub fn observe(
+        &self,
+        robot: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+        rng: &mut Rng,
+    ) -> Vec<PlateObservation> {
+        let scene = Scene::new(robot, world_from_link);
+        ends.iter()
+            .map(|&end| self.observe_plate(robot, &scene, end, &world_from_link[end], rng))
+            .collect()
+    }
+
+    fn observe_plate(
+        &self,
+        robot: &Robot,
+        scene: &Scene,
+        end: usize,
+        world_from_plate: &Isometry3<f64>,
+        rng: &mut Rng,
+    ) -> PlateObservation {
+        let normal = world_from_plate.rotation * Vector3::z();
+        let centres: Vec<Point3<f64>> = self
+            .plate
+            .disks
+            .iter()
+            .map(|d| world_from_plate * d)
+            .collect();
+        let mut disks = Vec::with_capacity(centres.len());
+        for c in &centres {
+            let mut status = DiskStatus::Measured;
+            let mut images = [None, None];
+            for (slot, cam) in [&self.rig.left, &self.rig.right].into_iter().enumerate() {
+                // Draw the noise whatever happens, so that one disk's visibility never shifts
+                // another's noise.
+                let noise = Vector2::new(normal_draw(rng), normal_draw(rng));
+                if status != DiskStatus::Measured {
+                    continue;
+                }
+                match self.image_of(
+                    robot,
+                    scene,
+                    cam,
+                    end,
+                    world_from_plate,
+                    c,
+                    &normal,
+                    noise,
+                    rng,
+                ) {
+                    Ok(px) => images[slot] = Some(px),
+                    Err(s) => status = s,
+                }
+            }
+            let triangulated = match (status == DiskStatus::Measured, images) {
+                (true, [Some(l), Some(r)]) => {
+                    let t = self.rig.triangulate(&l, &r, self.sigma_px());
+                    if t.is_none() {
+                        status = DiskStatus::NotTriangulated;
+                    }
+                    t
+                }
+                _ => None,
+            };
+            disks.push(DiskObservation {
+                status,
+                left_px: images[0],
+                right_px: images[1],
+                triangulated,
+            });
+        }
+        let pose = self.fit_pose(&mut disks);
+        PlateObservation { end, disks, pose }
+    }
+
+    /// The image position of one disk in one camera, or why there is none.
+    #[allow(clippy::too_many_arguments)]
+    fn image_of(
+        &self,
+        robot: &Robot,
+        scene: &Scene,
+        cam: &Camera,
+        plate_link: usize,
+        world_from_plate: &Isometry3<f64>,
+        centre: &Point3<f64>,
+        normal: &Vector3<f64>,
+        noise: Vector2<f64>,
+        rng: &mut Rng,
+    ) -> Result<Point2<f64>, DiskStatus> {
+        let radius = self.plate.radius();
+        let camera = || cam.name.clone();
+        let Some(ellipse) = cam.disk_image_centre(centre, normal, radius) else {
+            return Err(DiskStatus::Behind { camera: camera() });
+        };
+        let to_camera = cam.centre() - centre;
+        let angle = crate::cpc::angle_between(normal, &to_camera);
+        if angle > self.visibility.max_angle_rad {
+            return Err(DiskStatus::TooOblique {
+                camera: camera(),
+                angle_rad: angle,
+            });
+        }
+        let depth = (cam.world_from_camera.inverse() * centre).z;
+        let r_px = cam.intrinsics.focal_px() * radius / depth;
+        if !cam.in_image(&ellipse, r_px + self.visibility.margin_px) {
+            return Err(DiskStatus::OutsideImage { camera: camera() });
+        }
+        match self.model {
+            ObservationModel::Gaussian { sigma_px } => {
+                for p in rim_points(centre, normal, radius) {
+                    let (dir, dist) = unit(p - cam.centre());
+                    if let Some(hit) = scene.first_hit(&cam.centre(), &dir, dist - SURFACE_EPS) {
+                        return Err(DiskStatus::Occluded {
+                            camera: camera(),
+                            link: robot.links()[hit.link].name.clone(),
+                        });
+                    }
+                }
+                Ok(ellipse + noise * sigma_px)
+            }
+            ObservationModel::Render(settings) => self
+                .render_centroid(
+                    robot,
+                    scene,
+                    cam,
+                    plate_link,
+                    world_from_plate,
+                    &ellipse,
+                    r_px,
+                    settings,
+                    rng,
+                )
+                .map_err(|link| DiskStatus::Occluded {
+                    camera: camera(),
+                    link,
+                }),
+        }
+    }
+
+    /// Renders the patch around a disk's image and returns its centroid; `Err(link)` if a link
+    /// covers any part of the disk.
+    #[allow(clippy::too_many_arguments)]
+    fn render_centroid(
+        &self,
+        robot: &Robot,
+        scene: &Scene,
+        cam: &Camera,
+        plate_link: usize,
+        world_from_plate: &Isometry3<f64>,
+        ellipse: &Point2<f64>,
+        r_px: f64,
+        s: RenderSettings,
+        rng: &mut Rng,
+    ) -> Result<Point2<f64>, String> {
+        let plate_from_world = world_from_plate.inverse();
+        let r2 = self.plate.radius().powi(2);
+        let this_disk = self.nearest_disk(world_from_plate, cam, ellipse);
+        let level_of = |link: usize| {
+            if link == plate_link {
+                s.plate_level
+            } else {
+                s.link_level
+            }
+        };
+        // What one ray sees: a disk of this plate, a link, or nothing; Err if a link hides
+        // part of this disk.
+        #[derive(Clone, Copy, PartialEq)]
+        enum Seen {
+            Disk,
+            Link(usize),
+            Nothing,
+        }
+        let trace = |px: &Point2<f64>| -> Result<Seen, String> {
+            let (origin, dir) = cam.ray(px);
+            let scene_hit = scene.first_hit(&origin, &dir, f64::INFINITY);
+            // The plate's front face, seen from the front.
+            let o = plate_from_world * origin;
+            let d = plate_from_world.rotation * dir;
+            let face = (d.z < 0.0 && o.z > 0.0).then(|| -o.z / d.z);
+            let disk = face.and_then(|t| {
+                let p = o + d * t;
+                self.plate
+                    .disks
+                    .iter()
+                    .position(|c| (p.x - c.x).powi(2) + (p.y - c.y).powi(2) <= r2)
+                    .map(|k| (t, k))
+            });
+            Ok(match (disk, scene_hit) {
+                (Some((t, k)), Some(h)) if h.distance < t - SURFACE_EPS => {
+                    if k == this_disk {
+                        return Err(robot.links()[h.link].name.clone());
+                    }
+                    Seen::Link(h.link)
+                }
+                (Some(_), _) => Seen::Disk,
+                (None, Some(h)) => Seen::Link(h.link),
+                (None, None) => Seen::Nothing,
+            })
+        };
+        let level = |seen: Seen| match seen {
+            Seen::Disk => s.disk_level,
+            Seen::Link(l) => level_of(l),
+            Seen::Nothing => s.background_level,
+        };
+        let half = (1.3 * r_px + 2.0).ceil() as i64;
+        let (u0, v0) = (ellipse.x.round() as i64, ellipse.y.round() as i64);
+        let threshold = s.plate_level + 3.0 * s.noise_level + 0.5;
+        let n = s.samples.max(1);
+        let mut sum = Vector2::zeros();
+        let mut weight = 0.0;
+        for v in (v0 - half)..=(v0 + half) {
+            for u in (u0 - half)..=(u0 + half) {
+                // Adaptive supersampling: a pixel whose corners and centre all see the same
+                // surface is uniform; only the others are sampled n × n.
+                let (uf, vf) = (u as f64, v as f64);
+                let probes = [
+                    trace(&Point2::new(uf, vf))?,
+                    trace(&Point2::new(uf - 0.5, vf - 0.5))?,
+                    trace(&Point2::new(uf + 0.5, vf - 0.5))?,
+                    trace(&Point2::new(uf - 0.5, vf + 0.5))?,
+                    trace(&Point2::new(uf + 0.5, vf + 0.5))?,
+                ];
+                let radiance = if probes.iter().all(|p| *p == probes[0]) {
+                    level(probes[0])
+                } else {
+                    let mut total = 0.0;
+                    for sv in 0..n {
+                        for su in 0..n {
+                            total += level(trace(&Point2::new(
+                                uf - 0.5 + (su as f64 + 0.5) / n as f64,
+                                vf - 0.5 + (sv as f64 + 0.5) / n as f64,
+                            ))?);
+                        }
+                    }
+                    total / (n * n) as f64
+                };
+                let grey = (radiance + s.noise_level * normal(rng))
+                    .round()
+                    .clamp(0.0, 255.0);
+                if grey > threshold {
+                    let w = grey - s.plate_level;
+                    sum += Vector2::new(uf, vf) * w;
+                    weight += w;
+                }
+            }
+        }
+        if weight <= 0.0 {
+            return Err(robot.links()[plate_link].name.clone());
+        }
+        Ok(Point2::from(sum / weight))
+    }
+
+    /// The disk of the plate whose image centre lies nearest `px` in `cam`.
+    fn nearest_disk(
+        &self,
+        world_from_plate: &Isometry3<f64>,
+        cam: &Camera,
+        px: &Point2<f64>,
+    ) -> usize {
+        let mut best = (f64::INFINITY, 0);
+        for (i, d) in self.plate.disks.iter().enumerate() {
+            if let Some(p) = cam.project(&(world_from_plate * d)) {
+                let dist = (p - px).norm();
+                if dist < best.0 {
+                    best = (dist, i);
+                }
+            }
+        }
+        best.1
+    }
+
+    /// Fits the plate pose to the measured disks, with eccentricity correction.
+    fn fit_pose(&self, disks: &mut [DiskObservation]) -> Result<PlatePose, String> {
+        let used: Vec<usize> = (0..disks.len())
+            .filter(|&i| disks[i].status == DiskStatus::Measured)
+            .collect();
+        if used.len() < self.visibility.min_disks.max(3) {
+            return Err(self.not_measured_reason(disks, used.len()));
+        }
+        let model: Vec<Point3<f64>> = used.iter().map(|&i| self.plate.disks[i]).collect();
+        let fit_once = |disks: &[DiskObservation]| -> Option<Isometry3<f64>> {
+            let measured: Vec<Point3<f64>> = used
+                .iter()
+                .map(|&i| disks[i].triangulated.expect("measured").point_in_world)
+                .collect();
+            rigid_fit(&model, &measured)
+        };
+        let Some(mut pose) = fit_once(disks) else {
+            return Err(format!(
+                "the {} visible disks lie on one line: no orientation",
+                used.len()
+            ));
+        };
+        if self.eccentricity_correction {
+            let radius = self.plate.radius();
+            for _ in 0..3 {
+                let normal = pose.rotation * Vector3::z();
+                for &i in &used {
+                    let c = pose * self.plate.disks[i];
+                    let shift = |cam: &Camera| -> Option<Vector2<f64>> {
+                        Some(cam.disk_image_centre(&c, &normal, radius)? - cam.project(&c)?)
+                    };
+                    let (Some(sl), Some(sr)) = (shift(&self.rig.left), shift(&self.rig.right))
+                    else {
+                        continue;
+                    };
+                    let d = &mut disks[i];
+                    let (l, r) = (
+                        d.left_px.expect("measured") - sl,
+                        d.right_px.expect("measured") - sr,
+                    );
+                    if let Some(t) = self.rig.triangulate(&l, &r, self.sigma_px()) {
+                        d.triangulated = Some(t);
+                    }
+                }
+                match fit_once(disks) {
+                    Some(p) => pose = p,
+                    None => break,
+                }
+            }
+        }
+        let covariances: Vec<Matrix3<f64>> = used
+            .iter()
+            .map(|&i| disks[i].triangulated.expect("measured").covariance)
+            .collect();
+        let residual_m = (used
+            .iter()
+            .zip(&model)
+            .map(|(&i, m)| {
+                (pose * m - disks[i].triangulated.expect("measured").point_in_world).norm_squared()
+            })
+            .sum::<f64>()
+            / used.len() as f64)
+            .sqrt();
+        Ok(PlatePose {
+            world_from_plate: pose,
+            covariance: rigid_fit_covariance(&pose, &model, &covariances),
+            disks_used: used.len(),
+            residual_m,
+        })
+    }
+
+    fn not_measured_reason(&self, disks: &[DiskObservation], visible: usize) -> String {
+        let mut counts: Vec<(String, usize)> = Vec::new();
+        for d in disks {
+            let why = match &d.status {
+                DiskStatus::Measured => continue,
+                DiskStatus::Behind { camera } => format!("behind the {camera} camera"),
+                DiskStatus::OutsideImage { camera } => format!("outside the {camera} image"),
+                DiskStatus::TooOblique { camera, .. } => {
+                    format!("too oblique to the {camera} camera")
+                }
+                DiskStatus::Occluded { camera, link } => {
+                    format!("hidden from the {camera} camera by {link}")
+                }
+                DiskStatus::NotTriangulated => "not triangulated".to_string(),
+            };
+            match counts.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, n)) => *n += 1,
+                None => counts.push((why, 1)),
+            }
+        }
+        let parts: Vec<String> = counts.iter().map(|(w, n)| format!("{n} {w}")).collect();
+        format!(
+            "only {visible} of {} disks visible, {} needed ({})",
+            disks.len(),
+            self.visibility.min_disks.max(3),
+            parts.join(", ")
+        )
+    }
+}
+
+fn normal_draw(rng: &mut Rng) -> f64 {
+    normal(rng)
+}
+
+fn unit(v: Vector3<f64>) -> (Vector3<f64>, f64) {
+    let n = v.norm();
+    (v / n, n)
+}
+
+/// Where a robot stands in front of the rig: its `+x` towards the cameras (the measurement
+/// frame's `−z`), its `+z` up (`−y`), and the mean of its `ends` at home `distance_m` ahead of
+/// the rig on the optical axis. The head's plates face `+x`, so they face the cameras.
+pub fn facing_the_rig(robot: &Robot, ends: &[usize], distance_m: f64) -> Isometry3<f64> {
+    // Columns: the root's x, y, z axes in the measurement frame.
+    let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+        -Vector3::z(),
+        Vector3::x(),
+        -Vector3::y(),
+    ]));
+    let rotation = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
+    let poses = robot.root_from_links(&robot.home());
+    let mean = ends
+        .iter()
+        .map(|&e| poses[e].translation.vector)
+        .sum::<Vector3<f64>>()
+        / ends.len().max(1) as f64;
+    let t = Vector3::new(0.0, 0.0, distance_m) - rotation * mean;
+    Isometry3::from_parts(nalgebra::Translation3::from(t), rotation)
+}

@@ -1,0 +1,119 @@
+//! The robot's collision geometry at its current pose, for ray casts (`parry3d-f64`): what the
+//! virtual camera uses to find occluding links and to render image patches. This is the only
+//! module that sees parry types.
+//!
+//! Mesh geometry is skipped (no stage reads mesh files), so a link drawn only by meshes never
+//! occludes anything.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use parry3d_f64::math::{Pose, Vector};
+use parry3d_f64::query::Ray;
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape};
+
+use crate::robot::{Robot, Shape};
+
+struct Item {
+    link: usize,
+    shape: Box<dyn ParryShape>,
+    world_from_shape: Pose,
+    /// Bounding sphere in the measurement frame, for a cheap early-out.
+    centre: Vector3<f64>,
+    radius: f64,
+}
+
+/// Every collision shape of a robot, placed in the measurement frame.
+pub struct Scene {
+    items: Vec<Item>,
+}
+
+/// A ray's first hit: distance along the (unit) direction and the link hit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    pub distance: f64,
+    pub link: usize,
+}
+
+impl Scene {
+    /// The collision shapes of `robot` with its links at `world_from_link`.
+    pub fn new(robot: &Robot, world_from_link: &[Isometry3<f64>]) -> Scene {
+        let along_z = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let mut items = Vec::new();
+        for (link, l) in robot.links().iter().enumerate() {
+            for g in &l.collisions {
+                let pose = world_from_link[link] * g.link_from_shape;
+                let (shape, pose): (Box<dyn ParryShape>, Isometry3<f64>) = match &g.shape {
+                    Shape::Box { size } => (
+                        Box::new(Cuboid::new(Vector::new(
+                            size.x / 2.0,
+                            size.y / 2.0,
+                            size.z / 2.0,
+                        ))),
+                        pose,
+                    ),
+                    Shape::Cylinder { radius, length } => {
+                        // parry's cylinders lie along y, URDF's along z.
+                        (
+                            Box::new(Cylinder::new(length / 2.0, *radius)),
+                            pose * along_z,
+                        )
+                    }
+                    Shape::Capsule { radius, length } => {
+                        (Box::new(Capsule::new_z(length / 2.0, *radius)), pose)
+                    }
+                    Shape::Sphere { radius } => (Box::new(Ball::new(*radius)), pose),
+                    Shape::Mesh { .. } => continue,
+                };
+                let sphere = shape.compute_local_bounding_sphere();
+                let c = sphere.center();
+                let centre = pose * Point3::new(c.x, c.y, c.z);
+                items.push(Item {
+                    link,
+                    shape,
+                    world_from_shape: Pose::from(pose),
+                    centre: centre.coords,
+                    radius: sphere.radius(),
+                });
+            }
+        }
+        Scene { items }
+    }
+
+    /// The nearest shape hit by the ray from `origin` along the unit vector `direction`, within
+    /// `max_distance`.
+    pub fn first_hit(
+        &self,
+        origin: &Point3<f64>,
+        direction: &Vector3<f64>,
+        max_distance: f64,
+    ) -> Option<Hit> {
+        let ray = Ray::new(
+            Vector::new(origin.x, origin.y, origin.z),
+            Vector::new(direction.x, direction.y, direction.z),
+        );
+        let mut best: Option<Hit> = None;
+        for item in &self.items {
+            // Early out: the ray misses the bounding sphere.
+            let oc = item.centre - origin.coords;
+            let along = oc.dot(direction);
+            let miss2 = oc.norm_squared() - along * along;
+            if miss2 > item.radius * item.radius || along + item.radius < 0.0 {
+                continue;
+            }
+            let limit = best.map_or(max_distance, |b| b.distance);
+            if let Some(t) = item
+                .shape
+                .cast_ray(&item.world_from_shape, &ray, limit, true)
+                && best.is_none_or(|b| t < b.distance)
+            {
+                best = Some(Hit {
+                    distance: t,
+                    link: item.link,
+                });
+            }
+        }
+        best
+    }
+}

@@ -1,0 +1,306 @@
+//! The virtual stereo camera against ground truth and first-order predictions: exact without
+//! noise, the paper's Figures 13 and 14, rendered centroids, and occlusion by a link.
+
+mod common;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+use rig::observe::{
+    DiskStatus, MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig,
+};
+use rig::plate::rigid_fit_covariance;
+use rig::random::{self, uniform};
+use rig::robot::Robot;
+
+fn head_in_front(robot: &Robot) -> Isometry3<f64> {
+    facing_the_rig(robot, &robot.leaf_links(), 1.5)
+}
+
+fn world_poses(robot: &Robot, world_from_root: &Isometry3<f64>, q: &[f64]) -> Vec<Isometry3<f64>> {
+    robot
+        .root_from_links(q)
+        .into_iter()
+        .map(|p| world_from_root * p)
+        .collect()
+}
+
+fn rotation_error(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+    (a.inverse() * b).imag().norm() * 2.0
+}
+
+#[test]
+fn noise_free_disks_and_plate_poses_are_exact() {
+    let head = common::robot("iis_head");
+    let truth = rig::perturb::perturb(&head, &Default::default(), 3);
+    let place = head_in_front(&truth);
+    let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.0 });
+    let mut rng = random::rng(1, 10);
+    let mut measured = 0;
+    let mut worst_disk: f64 = 0.0;
+    let (mut worst_pos, mut worst_rot): (f64, f64) = (0.0, 0.0);
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..truth.dof())
+            .map(|m| {
+                let (lo, hi) = truth.movable(m).range();
+                uniform(&mut rng, 0.6 * lo, 0.6 * hi)
+            })
+            .collect();
+        let poses = world_poses(&truth, &place, &q);
+        for obs in system.observe(&truth, &poses, &truth.leaf_links(), &mut rng) {
+            let Ok(pose) = &obs.pose else { continue };
+            measured += 1;
+            let true_pose = poses[obs.end];
+            for (d, disk) in obs.disks.iter().zip(&system.plate.disks) {
+                if let Some(t) = d.triangulated {
+                    worst_disk = worst_disk.max((t.point_in_world - true_pose * disk).norm());
+                }
+            }
+            worst_pos = worst_pos.max(
+                (pose.world_from_plate.translation.vector - true_pose.translation.vector).norm(),
+            );
+            worst_rot = worst_rot.max(rotation_error(
+                &pose.world_from_plate.rotation,
+                &true_pose.rotation,
+            ));
+        }
+    }
+    println!(
+        "noise-free: {measured} plates measured; disks within {worst_disk:e} m, poses within {worst_pos:e} m and {worst_rot:e} rad"
+    );
+    assert!(measured >= 30, "only {measured} of 40 plates measured");
+    assert!(worst_disk < 1e-9 && worst_pos < 1e-9 && worst_rot < 1e-9);
+}
+
+/// A plate facing the rig 1.5 m ahead, slightly off the axis.
+fn frontal_plate() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(0.013, -0.007, 1.5),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    )
+}
+
+/// A one-link "robot" that is just a plate (box collision shape behind its front face).
+fn plate_robot() -> Robot {
+    rig::urdf::parse(
+        r#"<robot name="plate"><link name="plate"><collision><origin xyz="0 0 -0.002"/>
+           <geometry><box size="0.08 0.08 0.004"/></geometry></collision></link></robot>"#,
+        "plate.urdf",
+    )
+    .unwrap()
+}
+
+#[test]
+fn figure_13_disk_error_matches_the_first_order_prediction() {
+    let robot = plate_robot();
+    let plate = frontal_plate();
+    println!("Figure 13: per-axis RMS error of a disk at 1.5 m, 1000 trials (mm)");
+    println!("sigma_px   x (MC / 1st order)   y (MC / 1st order)   z (MC / 1st order)");
+    for step in 1..=10 {
+        let sigma = 0.1 * step as f64;
+        let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: sigma });
+        let centre = plate * system.plate.disks[4];
+        let predicted = system.rig.predicted_covariance(&centre, sigma).unwrap();
+        let mut rng = random::rng(13, step);
+        let mut sq = Vector3::zeros();
+        let trials = 1000;
+        for _ in 0..trials {
+            let obs = &system.observe(&robot, &[plate], &[0], &mut rng)[0];
+            let e = obs.disks[4].triangulated.unwrap().point_in_world - centre;
+            sq += e.component_mul(&e);
+        }
+        let rms = (sq / trials as f64).map(f64::sqrt);
+        let first =
+            Vector3::new(predicted[(0, 0)], predicted[(1, 1)], predicted[(2, 2)]).map(f64::sqrt);
+        println!(
+            "{sigma:8.1}   {:7.4} / {:7.4}      {:7.4} / {:7.4}      {:7.4} / {:7.4}",
+            rms.x * 1e3,
+            first.x * 1e3,
+            rms.y * 1e3,
+            first.y * 1e3,
+            rms.z * 1e3,
+            first.z * 1e3
+        );
+        for axis in 0..3 {
+            let ratio = rms[axis] / first[axis];
+            assert!(
+                (ratio - 1.0).abs() < 0.10,
+                "σ = {sigma} px, axis {axis}: MC/prediction {ratio}"
+            );
+        }
+        if step == 1 {
+            // The paper: about 0.4 mm in depth and 0.2 mm laterally at 0.1 px.
+            assert!((first.z - 0.4e-3).abs() < 0.05e-3, "depth {}", first.z);
+        }
+    }
+}
+
+#[test]
+fn figure_14_plate_orientation_error_matches_the_first_order_prediction() {
+    let robot = plate_robot();
+    let plate = frontal_plate();
+    println!("Figure 14: RMS plate orientation error, 1000 trials (deg)");
+    println!("sigma_px   Monte Carlo   first order");
+    for step in 1..=10 {
+        let sigma = 0.1 * step as f64;
+        let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: sigma });
+        let model = &system.plate.disks;
+        let covariances: Vec<Matrix3<f64>> = model
+            .iter()
+            .map(|d| {
+                system
+                    .rig
+                    .predicted_covariance(&(plate * d), sigma)
+                    .unwrap()
+            })
+            .collect();
+        let cov = rigid_fit_covariance(&plate, model, &covariances);
+        let predicted = (cov[(0, 0)] + cov[(1, 1)] + cov[(2, 2)]).sqrt();
+        let mut rng = random::rng(14, step);
+        let trials = 1000;
+        let mut sq = 0.0;
+        for _ in 0..trials {
+            let obs = &system.observe(&robot, &[plate], &[0], &mut rng)[0];
+            let pose = obs.pose.as_ref().unwrap();
+            sq += rotation_error(&pose.world_from_plate.rotation, &plate.rotation).powi(2);
+        }
+        let rms = (sq / trials as f64).sqrt();
+        println!(
+            "{sigma:8.1}   {:11.4}   {:11.4}",
+            rms.to_degrees(),
+            predicted.to_degrees()
+        );
+        let ratio = rms / predicted;
+        assert!(
+            (ratio - 1.0).abs() < 0.15,
+            "σ = {sigma} px: MC/prediction {ratio}"
+        );
+        if step == 1 {
+            println!(
+                "default plate (3×3 disks, 20 mm pitch) at 0.1 px: {:.3}° (the paper: about 0.25°)",
+                rms.to_degrees()
+            );
+        }
+    }
+}
+
+#[test]
+fn rendered_centroids_are_unbiased_with_stated_noise() {
+    let robot = plate_robot();
+    let settings = RenderSettings::default();
+    let render = MeasurementSystem::paper(ObservationModel::Render(settings));
+    let exact = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.0 });
+    // Several sub-pixel phases: move the plate by fractions of a pixel (1 px ≈ 1 mm at 1.5 m).
+    let mut worst_bias: f64 = 0.0;
+    let mut sq = 0.0;
+    let mut n = 0.0;
+    for (i, shift) in [0.0, 0.25e-3, 0.5e-3, 0.33e-3].iter().enumerate() {
+        let plate = Translation3::new(*shift, 0.6 * shift, 0.0) * frontal_plate();
+        let truth = &exact.observe(&robot, &[plate], &[0], &mut random::rng(0, 0))[0];
+        let mut rng = random::rng(15, i as u64);
+        let trials = 30;
+        let mut sum = vec![nalgebra::Vector2::zeros(); truth.disks.len()];
+        for _ in 0..trials {
+            let obs = &render.observe(&robot, &[plate], &[0], &mut rng)[0];
+            for (k, (d, t)) in obs.disks.iter().zip(&truth.disks).enumerate() {
+                assert_eq!(d.status, DiskStatus::Measured);
+                let e = d.left_px.unwrap() - t.left_px.unwrap();
+                sum[k] += e;
+                sq += e.norm_squared();
+                n += 2.0;
+            }
+        }
+        for s in &sum {
+            worst_bias = worst_bias.max((s / trials as f64).norm());
+        }
+    }
+    let noise = (sq / n).sqrt();
+    println!(
+        "render mode, default exposure: centroid noise {noise:.4} px per coordinate (includes the sampling error), largest mean offset from the exact ellipse centre {worst_bias:.4} px"
+    );
+    assert!(worst_bias < 0.02, "bias {worst_bias} px");
+    // The covariance the render mode reports must be honest about its noise.
+    let stated = settings.centroid_sigma_px;
+    assert!(
+        (noise / stated - 1.0).abs() < 0.3,
+        "measured {noise} px, stated {stated} px"
+    );
+}
+
+/// The head with a visor: a thin bar on the left camera mount, 40 mm in front of the plate's top
+/// row of disks.
+fn head_with_visor() -> Robot {
+    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
+    let visor = r#"<link name="visor"><inertial><mass value="0.01"/>
+        <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+        <collision><geometry><box size="0.004 0.08 0.012"/></geometry></collision></link>
+      <joint name="visor_mount" type="fixed"><parent link="verge_left_link"/><child link="visor"/>
+        <origin xyz="0.10 0 0.04"/></joint>
+    </robot>"#;
+    let text = text.replace("</robot>", visor);
+    rig::urdf::parse(&text, "visor.urdf").unwrap()
+}
+
+#[test]
+fn an_occluding_link_removes_exactly_the_disks_it_covers() {
+    let robot = head_with_visor();
+    let place = head_in_front(&robot);
+    let poses = world_poses(&robot, &place, &robot.home());
+    let left = robot.link_index("plate_left").unwrap();
+    let right = robot.link_index("plate_right").unwrap();
+    // Top row of the left plate: plate x = -20 mm is up on the mount (disks 0, 3, 6).
+    let hidden = [0, 3, 6];
+    for model in [
+        ObservationModel::Gaussian { sigma_px: 0.0 },
+        ObservationModel::Render(RenderSettings::default()),
+    ] {
+        let system = MeasurementSystem::paper(model);
+        let obs = system.observe(&robot, &poses, &[left, right], &mut random::rng(2, 2));
+        for (k, d) in obs[0].disks.iter().enumerate() {
+            if hidden.contains(&k) {
+                assert!(
+                    matches!(&d.status, DiskStatus::Occluded { link, .. } if link == "visor"),
+                    "{model:?}: disk {k} should be hidden by the visor: {:?}",
+                    d.status
+                );
+            } else {
+                assert_eq!(d.status, DiskStatus::Measured, "{model:?}: disk {k}");
+            }
+        }
+        assert!(
+            obs[1]
+                .disks
+                .iter()
+                .all(|d| d.status == DiskStatus::Measured)
+        );
+        // The six visible disks still give the plate's centre without bias.
+        let pose = obs[0].pose.as_ref().unwrap();
+        assert_eq!(pose.disks_used, 6);
+        let err =
+            (pose.world_from_plate.translation.vector - poses[left].translation.vector).norm();
+        let tol = if matches!(model, ObservationModel::Gaussian { .. }) {
+            1e-9
+        } else {
+            0.2e-3
+        };
+        assert!(err < tol, "{model:?}: centre off by {err} m");
+    }
+}
+
+#[test]
+fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
+    let robot = plate_robot();
+    // Turned 80° away from the rig: every disk is too oblique.
+    let plate = frontal_plate() * Isometry3::rotation(Vector3::y() * 80f64.to_radians());
+    let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 });
+    let obs = &system.observe(&robot, &[plate], &[0], &mut random::rng(3, 3))[0];
+    let reason = obs.pose.as_ref().unwrap_err();
+    assert!(
+        reason.starts_with("only 0 of 9 disks visible, 4 needed (9 too oblique to the left camera"),
+        "{reason}"
+    );
+    assert!(obs.to_point().is_none());
+    // Facing the rig, the measurement carries the pose for the identifier's file format.
+    let obs = &system.observe(&robot, &[frontal_plate()], &[0], &mut random::rng(3, 3))[0];
+    let point = obs.to_point().unwrap();
+    assert!((point.point_in_world - Point3::new(0.013, -0.007, 1.5)).norm() < 2e-3);
+    assert!(point.world_from_plate_rotation.is_some());
+}
