@@ -15,6 +15,7 @@ use serde::Serialize;
 use crate::cpc::{AxisKind, CpcModel};
 use crate::identify::{Identification, JointFit, point_method};
 use crate::measurement::{Group, MeasurementSet};
+use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings};
 use crate::output::write_atomic;
 use crate::perturb::PerturbationSpec;
 use crate::robot::Robot;
@@ -127,6 +128,13 @@ pub struct SynthArgs {
     /// Move the joints before the calibrated one at random within each group.
     #[arg(long)]
     pub move_earlier_joints: bool,
+    /// How points are measured: `none` (the true points plus --noise-mm), or through the virtual
+    /// stereo camera: `gaussian` (disk images plus --noise-px) or `render` (rendered images).
+    #[arg(long, default_value = "none")]
+    pub camera: String,
+    /// Image noise of the `gaussian` camera, pixels per coordinate.
+    #[arg(long, default_value_t = 0.1)]
+    pub noise_px: f64,
 }
 
 /// Parses the command line, runs it, and reports an error chain on stderr.
@@ -462,6 +470,24 @@ fn synth(args: &SynthArgs) -> Result<String> {
         },
         range_fraction: args.range_fraction,
         move_earlier_joints: args.move_earlier_joints,
+        camera: match args.camera.as_str() {
+            "none" => None,
+            "gaussian" => {
+                if !(args.noise_px.is_finite() && args.noise_px >= 0.0) {
+                    bail!(
+                        "invalid option: --noise-px must be a finite, non-negative number (got {})",
+                        args.noise_px
+                    );
+                }
+                Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+                    sigma_px: args.noise_px,
+                }))
+            }
+            "render" => Some(MeasurementSystem::paper(ObservationModel::Render(
+                RenderSettings::default(),
+            ))),
+            other => bail!("invalid option: --camera '{other}' (none, gaussian or render)"),
+        },
     };
     if let Err(msg) = spec.validate() {
         bail!("invalid option: {msg}");
@@ -477,21 +503,43 @@ fn synth(args: &SynthArgs) -> Result<String> {
     let truth_path = args.out.with_file_name(format!("{stem}_true.urdf"));
     write_atomic(&args.out, &csv)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
-    write_atomic(&truth_path, urdf::to_string(&problem.truth)?.as_bytes())
+    // The true robot as it stands in the measurement frame, so that `identify --truth` compares
+    // like with like.
+    let truth_in_world = if problem.world_from_root == Isometry3::identity() {
+        problem.truth.clone()
+    } else {
+        problem.truth.on_base(
+            "measurement_frame",
+            "measurement_frame_mount",
+            problem.world_from_root,
+        )?
+    };
+    write_atomic(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())
         .with_context(|| format!("cannot write {}", truth_path.display()))?;
     let ends: Vec<&str> = problem
         .ends
         .iter()
         .map(|&e| problem.truth.links()[e].name.as_str())
         .collect();
+    let noise = match args.camera.as_str() {
+        "none" => format!("point noise {} mm", args.noise_mm),
+        "gaussian" => format!("stereo camera, image noise {} px", args.noise_px),
+        _ => "stereo camera, rendered images".to_string(),
+    };
+    let rows: usize = problem.data.samples.iter().map(|s| s.points.len()).sum();
+    let possible = problem.data.samples.len() * problem.ends.len();
+    let seen = if rows < possible {
+        format!("; {} of {} plate views measured", rows, possible)
+    } else {
+        String::new()
+    };
     Ok(format!(
-        "wrote {} ({} calibration samples per joint for {} joints, {} test configurations, ends {}, noise {} mm, seed {}) and the true robot {}\n",
+        "wrote {} ({} calibration samples per joint for {} joints, {} test configurations, ends {}, {noise}, seed {}{seen}) and the true robot {}\n",
         args.out.display(),
         spec.samples_per_joint,
         nominal.dof(),
         spec.test_samples,
         ends.join(", "),
-        args.noise_mm,
         args.seed,
         truth_path.display()
     ))

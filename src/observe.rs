@@ -12,7 +12,9 @@
 //!   the plate and every link: five per pixel (corners and centre), and `samples²` in pixels
 //!   where those five disagree (edges); grey levels get Gaussian sensor noise and are
 //!   quantised to 8 bits; the disk's image position is the centroid of the grey levels above
-//!   the plate's (those more than three noise deviations above it).
+//!   the plate's over the disk's blob (the pixels more than three noise deviations above the
+//!   plate, connected to the predicted centre). A blob that touches another link is rejected as
+//!   occluded by it.
 //! * Each disk is triangulated; the plate pose is the rigid fit of the plate model to the
 //!   measured disks (so a hidden disk does not bias it), and the calibration point is the pose's
 //!   translation. The perspective shift of each disk's image centre is then predicted from the
@@ -426,10 +428,12 @@ impl MeasurementSystem {
         let (u0, v0) = (ellipse.x.round() as i64, ellipse.y.round() as i64);
         let threshold = s.plate_level + 3.0 * s.noise_level + 0.5;
         let n = s.samples.max(1);
-        let mut sum = Vector2::zeros();
-        let mut weight = 0.0;
-        for v in (v0 - half)..=(v0 + half) {
-            for u in (u0 - half)..=(u0 + half) {
+        let side = (2 * half + 1) as usize;
+        // Per pixel of the patch: its grey level, and a link other than the plate it shows.
+        let mut grey = vec![0.0; side * side];
+        let mut foreign: Vec<Option<usize>> = vec![None; side * side];
+        for (iv, v) in ((v0 - half)..=(v0 + half)).enumerate() {
+            for (iu, u) in ((u0 - half)..=(u0 + half)).enumerate() {
                 // Adaptive supersampling: a pixel whose corners and centre all see the same
                 // surface is uniform; only the others are sampled n × n.
                 let (uf, vf) = (u as f64, v as f64);
@@ -440,29 +444,63 @@ impl MeasurementSystem {
                     trace(&Point2::new(uf - 0.5, vf + 0.5))?,
                     trace(&Point2::new(uf + 0.5, vf + 0.5))?,
                 ];
+                let mut other = probes.iter().find_map(|p| match p {
+                    Seen::Link(l) if *l != plate_link => Some(*l),
+                    _ => None,
+                });
                 let radiance = if probes.iter().all(|p| *p == probes[0]) {
                     level(probes[0])
                 } else {
                     let mut total = 0.0;
                     for sv in 0..n {
                         for su in 0..n {
-                            total += level(trace(&Point2::new(
+                            let seen = trace(&Point2::new(
                                 uf - 0.5 + (su as f64 + 0.5) / n as f64,
                                 vf - 0.5 + (sv as f64 + 0.5) / n as f64,
-                            ))?);
+                            ))?;
+                            if let Seen::Link(l) = seen
+                                && l != plate_link
+                            {
+                                other = Some(l);
+                            }
+                            total += level(seen);
                         }
                     }
                     total / (n * n) as f64
                 };
-                let grey = (radiance + s.noise_level * normal(rng))
+                let i = iv * side + iu;
+                grey[i] = (radiance + s.noise_level * normal(rng))
                     .round()
                     .clamp(0.0, 255.0);
-                if grey > threshold {
-                    let w = grey - s.plate_level;
-                    sum += Vector2::new(uf, vf) * w;
-                    weight += w;
-                }
+                foreign[i] = other;
             }
+        }
+        // The disk's blob: pixels above the threshold connected to the patch centre. A blob that
+        // touches another link or the patch border cannot be told from its surroundings.
+        let centre = half as usize * side + half as usize;
+        let mut in_blob = vec![false; side * side];
+        let mut stack = vec![centre];
+        let mut sum = Vector2::zeros();
+        let mut weight = 0.0;
+        while let Some(i) = stack.pop() {
+            if in_blob[i] || grey[i] <= threshold {
+                continue;
+            }
+            in_blob[i] = true;
+            let (iu, iv) = (i % side, i / side);
+            if let Some(l) = foreign[i] {
+                return Err(robot.links()[l].name.clone());
+            }
+            if iu == 0 || iv == 0 || iu == side - 1 || iv == side - 1 {
+                return Err(robot.links()[plate_link].name.clone());
+            }
+            let w = grey[i] - s.plate_level;
+            sum += Vector2::new(
+                (u0 - half + iu as i64) as f64,
+                (v0 - half + iv as i64) as f64,
+            ) * w;
+            weight += w;
+            stack.extend([i - 1, i + 1, i - side, i + side]);
         }
         if weight <= 0.0 {
             return Err(robot.links()[plate_link].name.clone());

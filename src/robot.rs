@@ -569,6 +569,36 @@ impl Robot {
     pub fn set_name(&mut self, name: impl Into<String>) {
         self.name = name.into();
     }
+
+    /// The same robot standing on a new root link `base_name`, whose frame the old root sits at
+    /// `base_from_root` in, through a fixed joint `joint_name`. Movable joints keep their names
+    /// and order.
+    pub fn on_base(
+        &self,
+        base_name: &str,
+        joint_name: &str,
+        base_from_root: Isometry3<f64>,
+    ) -> Result<Robot, RobotError> {
+        let mut links = vec![Link {
+            name: base_name.to_string(),
+            inertial: None,
+            visuals: vec![],
+            collisions: vec![],
+        }];
+        links.extend(self.links.iter().cloned());
+        let mut joints = vec![Joint {
+            name: joint_name.to_string(),
+            kind: JointKind::Fixed,
+            parent: base_name.to_string(),
+            child: self.links[self.root].name.clone(),
+            parent_from_joint: base_from_root,
+            axis: Vector3::x_axis(),
+            limits: None,
+            dynamics: None,
+        }];
+        joints.extend(self.joints.iter().cloned());
+        Robot::new(self.name.clone(), links, joints, self.materials.clone())
+    }
 }
 
 #[cfg(test)]

@@ -7,12 +7,15 @@
 //! (zero clamped into its limits), or, with `move_earlier_joints`, the joints before it at random
 //! values within their swept ranges. Test configurations are uniform within the swept ranges.
 //! Points are the true robot's URDF forward kinematics at the end links (the measurement frame is
-//! the true robot's root frame), plus N(0, σ²) per coordinate.
+//! the true robot's root frame), plus N(0, σ²) per coordinate; or, with a camera, the plate
+//! centres and orientations the virtual stereo camera measures (the measurement frame is then the
+//! rig's, with the robot facing it).
 
 use nalgebra::{Isometry3, Vector3};
 
 use crate::cpc::{CpcError, CpcModel};
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::observe::{MeasurementSystem, facing_the_rig};
 use crate::perturb::{PerturbationSpec, perturb};
 use crate::random::{self, normal, uniform};
 use crate::robot::Robot;
@@ -31,6 +34,10 @@ pub struct SynthSpec {
     pub range_fraction: f64,
     /// Move the joints before the calibrated one at random within each group.
     pub move_earlier_joints: bool,
+    /// Measure through a virtual stereo camera instead of adding point noise: the robot stands
+    /// in front of the rig ([`facing_the_rig`], at the rig's fixation distance) and every
+    /// end link carries a plate; `noise_m` is then not used.
+    pub camera: Option<MeasurementSystem>,
 }
 
 impl Default for SynthSpec {
@@ -43,6 +50,7 @@ impl Default for SynthSpec {
             perturbation: PerturbationSpec::default(),
             range_fraction: 0.8,
             move_earlier_joints: false,
+            camera: None,
         }
     }
 }
@@ -68,6 +76,11 @@ impl SynthSpec {
                 self.range_fraction
             ));
         }
+        if let Some(c) = &self.camera {
+            c.plate.validate()?;
+            c.rig.left.intrinsics.validate()?;
+            c.rig.right.intrinsics.validate()?;
+        }
         self.perturbation.validate()
     }
 }
@@ -81,6 +94,8 @@ pub struct SynthProblem {
     pub data: MeasurementSet,
     /// Link indices of the ends measured (the leaf links).
     pub ends: Vec<usize>,
+    /// Where the true robot's root stands in the measurement frame.
+    pub world_from_root: Isometry3<f64>,
 }
 
 impl SynthProblem {
@@ -109,7 +124,11 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Cpc
     spec.validate().expect("invalid synthesis spec");
     let truth = perturb(nominal, &spec.perturbation, spec.seed);
     let ends = truth.leaf_links();
-    let truth_model = CpcModel::from_robot(&truth, &Isometry3::identity(), &ends)?;
+    let world_from_root = match &spec.camera {
+        Some(_) => facing_the_rig(&truth, &ends, 1.5),
+        None => Isometry3::identity(),
+    };
+    let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
     let mut motion = random::rng(spec.seed, random::stream::CONFIGURATIONS);
     let mut noise = random::rng(spec.seed, random::stream::POINT_NOISE);
     let home = truth.home();
@@ -118,20 +137,32 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Cpc
         .collect();
     let mut measure = |group: Group, id: u64, q: Vec<f64>| {
         let poses = truth.root_from_links(&q);
-        let points = ends
-            .iter()
-            .map(|&e| {
-                let n = Vector3::new(normal(&mut noise), normal(&mut noise), normal(&mut noise));
-                PointMeasurement {
-                    end: e,
-                    point_in_world: nalgebra::Point3::from(
-                        poses[e].translation.vector + n * spec.noise_m,
-                    ),
-                    world_from_plate_rotation: None,
-                    line: 0,
-                }
-            })
-            .collect();
+        let points = match &spec.camera {
+            Some(system) => {
+                let world: Vec<Isometry3<f64>> =
+                    poses.iter().map(|p| world_from_root * p).collect();
+                system
+                    .observe(&truth, &world, &ends, &mut noise)
+                    .iter()
+                    .filter_map(|o| o.to_point())
+                    .collect()
+            }
+            None => ends
+                .iter()
+                .map(|&e| {
+                    let n =
+                        Vector3::new(normal(&mut noise), normal(&mut noise), normal(&mut noise));
+                    PointMeasurement {
+                        end: e,
+                        point_in_world: nalgebra::Point3::from(
+                            poses[e].translation.vector + n * spec.noise_m,
+                        ),
+                        world_from_plate_rotation: None,
+                        line: 0,
+                    }
+                })
+                .collect(),
+        };
         Sample {
             group,
             id,
@@ -163,10 +194,13 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Cpc
             .collect();
         samples.push(measure(Group::Test, i as u64, q));
     }
+    // A configuration where the camera saw no plate leaves no row.
+    samples.retain(|s| !s.points.is_empty());
     Ok(SynthProblem {
         truth,
         truth_model,
         data: MeasurementSet { samples },
         ends,
+        world_from_root,
     })
 }

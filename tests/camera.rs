@@ -304,3 +304,50 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
     assert!((point.point_in_world - Point3::new(0.013, -0.007, 1.5)).norm() < 2e-3);
     assert!(point.world_from_plate_rotation.is_some());
 }
+
+#[test]
+fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
+    use rig::identify::point_method;
+    use rig::measurement::MeasurementSet;
+    use rig::synth::{SynthSpec, synthesize};
+    let head = common::robot("iis_head");
+    let spec = SynthSpec {
+        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+            sigma_px: 0.0,
+        })),
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&head, &spec).unwrap();
+    let mut csv = Vec::new();
+    problem.data.write_csv(&mut csv, &head).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    assert!(text.starts_with(
+        "group,sample,end,table_x,table_y,pan,tilt,verge_left,verge_right,x,y,z,qw,qx,qy,qz\n"
+    ));
+    let data = MeasurementSet::from_reader(text.as_bytes(), "camera.csv", &head).unwrap();
+    assert!(data.has_orientation());
+    // Orientations are the plates' true ones.
+    for s in &data.samples {
+        let poses = problem.truth.root_from_links(&s.q);
+        for p in &s.points {
+            let truth = problem.world_from_root * poses[p.end];
+            let err = rotation_error(&p.world_from_plate_rotation.unwrap(), &truth.rotation);
+            assert!(err < 1e-9, "orientation off by {err} rad");
+        }
+    }
+    let id = point_method(&head, &data).unwrap();
+    let score = problem.score(&id.model);
+    assert!(
+        score.position.max_m < 1e-9,
+        "held-out error {} m",
+        score.position.max_m
+    );
+    for j in &score.joints {
+        assert!(
+            j.direction_rad < 1e-9,
+            "{}: {} rad",
+            j.joint,
+            j.direction_rad
+        );
+    }
+}

@@ -135,6 +135,35 @@ fn identify_errors_name_the_file_and_write_nothing() {
 }
 
 #[test]
+fn synth_through_the_camera_then_identify() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), &["--camera", "gaussian", "--noise-px", "0.1"]);
+    let text = std::fs::read_to_string(dir.path().join("head.csv")).unwrap();
+    assert!(text.lines().next().unwrap().ends_with(",x,y,z,qw,qx,qy,qz"));
+    let urdf = head_urdf();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            &urdf,
+            "--data",
+            "head.csv",
+            "--truth",
+            "head_true.urdf",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    // The true URDF stands in the rig's measurement frame, so the comparison is meaningful.
+    let line = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("position, all"))
+        .unwrap();
+    let mean_mm: f64 = line.split_whitespace().nth(3).unwrap().parse().unwrap();
+    assert!(mean_mm > 0.0 && mean_mm < 0.5, "{line}");
+}
+
+#[test]
 fn synth_rejects_bad_options() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = head_urdf();
