@@ -38,10 +38,25 @@ pub enum Command {
     /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
     #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
+    /// Run a scenario (TOML): truth, physics, camera, identification and scoring over many
+    /// trials, with a report. A bare name like `noisy.toml` is looked up in `scenarios/`.
+    Scenario(ScenarioArgs),
     /// Simulate a robot with backlash and compliance at one or more configurations and show how
     /// far physics moves its end links from pure kinematics.
     #[command(allow_negative_numbers = true)]
     Sim(SimArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// Report directory (default `results/<scenario name>/`); replaced atomically.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 #[derive(Debug, Args)]
@@ -158,6 +173,7 @@ pub fn run(cli: Cli) -> Result<String> {
         Command::Identify(args) => identify(&args),
         Command::Synth(args) => synth(&args),
         Command::Sim(args) => sim(&args),
+        Command::Scenario(args) => scenario(&args),
     }
 }
 
@@ -795,5 +811,37 @@ fn sim(args: &SimArgs) -> Result<String> {
         }
         writeln!(out)?;
     }
+    Ok(out)
+}
+
+fn scenario(args: &ScenarioArgs) -> Result<String> {
+    use crate::runner::{RunOptions, run};
+    let path = crate::scenario::resolve(&args.file);
+    let set = crate::scenario::load(&path)?;
+    if args.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let start = std::time::Instant::now();
+    let result = run(
+        &set,
+        RunOptions {
+            threads: args.threads,
+            progress: true,
+        },
+    )?;
+    let summary = crate::report::summarize(&set, &result);
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
+    crate::report::write(&set, &result, &summary, &out_dir)?;
+    let mut out = crate::report::tables(&summary);
+    writeln!(
+        out,
+        "\nwrote {} (summary.json, trials.csv, data/, truth.urdf, calibrated_*.urdf{}) in {:.1} s",
+        out_dir.display(),
+        if set.sweep.is_some() { ", *.svg" } else { "" },
+        start.elapsed().as_secs_f64()
+    )?;
     Ok(out)
 }

@@ -30,7 +30,7 @@ impl JointPhysics {
     /// A joint that is stiff enough to be rigid for calibration purposes, without play.
     pub fn rigid() -> Self {
         JointPhysics {
-            stiffness: 1e7,
+            stiffness: 1e12,
             backlash: 0.0,
             friction: 1e-3,
         }

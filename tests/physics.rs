@@ -83,9 +83,8 @@ fn rigid_physics_equals_kinematics_over_20_configurations() {
         }
     }
     println!(
-        "rigid head: plates within {:.4} µm and {:.4} µrad of kinematics",
-        worst_pos * 1e6,
-        worst_rot * 1e6
+        "rigid head: plates within {:.3e} m and {:.3e} rad of kinematics",
+        worst_pos, worst_rot
     );
     assert!(worst_pos < 1e-6 && worst_rot < 10e-6);
 }

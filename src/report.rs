@@ -1,0 +1,553 @@
+//! Reports of a scenario run: the summary (per sweep point and method), the printed tables, and
+//! the output directory: `summary.json` (every figure), `trials.csv` (one row per trial and
+//! method), `data/` (every trial's measurements in the identifier's format), the true and
+//! calibrated URDFs of the first trial, and SVG plots of each figure against a sweep's values.
+//!
+//! The directory is built beside its destination and renamed into place, so a reader never sees
+//! half a report. Nothing here depends on timing or thread count: the same run gives the same
+//! bytes.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use plotters::prelude::*;
+use serde::Serialize;
+
+use crate::runner::RunResult;
+use crate::scenario::ScenarioSet;
+
+/// Mean, RMS and max of a figure, in the unit its key names.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Figure {
+    /// Mean over trials of each trial's mean.
+    pub mean: f64,
+    /// Root of the mean over trials of each trial's mean square.
+    pub rms: f64,
+    /// Largest single value.
+    pub max: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointSummary {
+    pub joint: String,
+    /// Mean over trials of the axis direction error, degrees.
+    pub direction_deg: f64,
+    /// Mean over trials of the axis location error, mm (revolute joints).
+    pub location_mm: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EndAxis {
+    pub end: String,
+    pub joint: String,
+    /// Mean over trials of the last axis's orientation error, degrees.
+    pub error_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodSummary {
+    pub method: String,
+    pub trials_ok: usize,
+    /// Why the other trials failed (reason, count).
+    pub failures: Vec<(String, usize)>,
+    /// Held-out position error against the true geometric points, mm.
+    pub truth_position_mm: Option<Figure>,
+    /// Held-out position error against the measured test points, mm.
+    pub test_position_mm: Option<Figure>,
+    /// Last-axis orientation error, mean over ends and trials, degrees.
+    pub last_axis_deg: Option<f64>,
+    pub last_axes: Vec<EndAxis>,
+    pub joints: Vec<JointSummary>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointSummary {
+    /// The swept key's value at this point.
+    pub value: Option<f64>,
+    pub trials: usize,
+    pub views_measured: usize,
+    pub views_commanded: usize,
+    pub methods: Vec<MethodSummary>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub description: Option<String>,
+    pub robot: String,
+    pub seed: u64,
+    pub sweep_key: Option<String>,
+    pub points: Vec<PointSummary>,
+}
+
+fn figure(per_trial: &[(f64, f64, f64)]) -> Option<Figure> {
+    if per_trial.is_empty() {
+        return None;
+    }
+    let n = per_trial.len() as f64;
+    Some(Figure {
+        mean: per_trial.iter().map(|t| t.0).sum::<f64>() / n,
+        rms: (per_trial.iter().map(|t| t.1 * t.1).sum::<f64>() / n).sqrt(),
+        max: per_trial.iter().map(|t| t.2).fold(0.0, f64::max),
+    })
+}
+
+/// Aggregates a run.
+pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
+    let mut points = Vec::new();
+    for (p, s) in set.points.iter().enumerate() {
+        let trials: Vec<_> = run.trials.iter().filter(|t| t.point == p).collect();
+        let mut methods = Vec::new();
+        for (mi, method) in s.methods.iter().enumerate() {
+            let mut failures: Vec<(String, usize)> = Vec::new();
+            let mut truth = Vec::new();
+            let mut test = Vec::new();
+            let mut joints: Vec<(String, f64, Option<f64>)> = Vec::new();
+            let mut axes: Vec<(String, String, f64)> = Vec::new();
+            let mut ok = 0;
+            for t in &trials {
+                match &t.methods[mi].result {
+                    Err(reason) => match failures.iter_mut().find(|(r, _)| r == reason) {
+                        Some((_, n)) => *n += 1,
+                        None => failures.push((reason.clone(), 1)),
+                    },
+                    Ok(score) => {
+                        ok += 1;
+                        let mm = |v: f64| v * 1e3;
+                        let tp = &score.truth.position;
+                        truth.push((mm(tp.mean_m), mm(tp.rms_m), mm(tp.max_m)));
+                        if let Some(ts) = &score.test {
+                            let p = &ts.position;
+                            test.push((mm(p.mean_m), mm(p.rms_m), mm(p.max_m)));
+                        }
+                        if joints.is_empty() {
+                            joints = score
+                                .truth
+                                .joints
+                                .iter()
+                                .map(|j| (j.joint.clone(), 0.0, j.location_m.map(|_| 0.0)))
+                                .collect();
+                            axes = score
+                                .truth
+                                .last_axes
+                                .iter()
+                                .map(|a| (a.end.clone(), a.joint.clone(), 0.0))
+                                .collect();
+                        }
+                        for (acc, j) in joints.iter_mut().zip(&score.truth.joints) {
+                            acc.1 += j.direction_rad.to_degrees();
+                            if let (Some(a), Some(l)) = (acc.2.as_mut(), j.location_m) {
+                                *a += l * 1e3;
+                            }
+                        }
+                        for (acc, a) in axes.iter_mut().zip(&score.truth.last_axes) {
+                            acc.2 += a.angle_rad.to_degrees();
+                        }
+                    }
+                }
+            }
+            let n = ok.max(1) as f64;
+            let last_axes: Vec<EndAxis> = axes
+                .into_iter()
+                .map(|(end, joint, sum)| EndAxis {
+                    end,
+                    joint,
+                    error_deg: sum / n,
+                })
+                .collect();
+            methods.push(MethodSummary {
+                method: method.name().to_string(),
+                trials_ok: ok,
+                failures,
+                truth_position_mm: figure(&truth),
+                test_position_mm: figure(&test),
+                last_axis_deg: (!last_axes.is_empty()).then(|| {
+                    last_axes.iter().map(|a| a.error_deg).sum::<f64>() / last_axes.len() as f64
+                }),
+                last_axes,
+                joints: joints
+                    .into_iter()
+                    .map(|(joint, d, l)| JointSummary {
+                        joint,
+                        direction_deg: d / n,
+                        location_mm: l.map(|v| v / n),
+                    })
+                    .collect(),
+            });
+        }
+        points.push(PointSummary {
+            value: set.sweep.as_ref().map(|(_, v)| v[p]),
+            trials: trials.len(),
+            views_measured: trials.iter().map(|t| t.views_measured).sum(),
+            views_commanded: trials.iter().map(|t| t.views_commanded).sum(),
+            methods,
+        });
+    }
+    let first = &set.points[0];
+    Summary {
+        scenario: set.name.clone(),
+        description: first.description.clone(),
+        robot: first.robot.name().to_string(),
+        seed: first.seed,
+        sweep_key: set.sweep.as_ref().map(|(k, _)| k.clone()),
+        points,
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// The summary tables printed on stdout.
+pub fn tables(summary: &Summary) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "scenario '{}' (robot '{}', seed {})",
+        summary.scenario, summary.robot, summary.seed
+    );
+    if let Some(d) = &summary.description {
+        let _ = writeln!(out, "{d}");
+    }
+    let _ = writeln!(
+        out,
+        "\nheld-out position error (mm) against the true points and against the measured test points; last-axis orientation error (deg)"
+    );
+    let value_col = summary.sweep_key.clone().unwrap_or_default();
+    let _ = writeln!(
+        out,
+        "{:>14} {:<8} {:>6}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9}  {:>11}",
+        value_col,
+        "method",
+        "ok",
+        "true mean",
+        "RMS",
+        "max",
+        "meas mean",
+        "RMS",
+        "max",
+        "axis deg",
+        "views"
+    );
+    for p in &summary.points {
+        for m in &p.methods {
+            let t = m.truth_position_mm;
+            let s = m.test_position_mm;
+            let _ = writeln!(
+                out,
+                "{:>14} {:<8} {:>6}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9}  {:>11}",
+                p.value.map_or(String::new(), |v| format!("{v}")),
+                m.method,
+                format!("{}/{}", m.trials_ok, p.trials),
+                opt(t.map(|f| f.mean), 4),
+                opt(t.map(|f| f.rms), 4),
+                opt(t.map(|f| f.max), 4),
+                opt(s.map(|f| f.mean), 4),
+                opt(s.map(|f| f.rms), 4),
+                opt(s.map(|f| f.max), 4),
+                opt(m.last_axis_deg, 4),
+                format!("{}/{}", p.views_measured, p.views_commanded)
+            );
+            for (reason, n) in &m.failures {
+                let _ = writeln!(out, "{:>14} {:<8} {n} trial(s) failed: {reason}", "", "");
+            }
+        }
+    }
+    // Per-joint errors: the only point, or the last one of a sweep.
+    if let Some(p) = summary.points.last() {
+        let at = p
+            .value
+            .map_or(String::new(), |v| format!(" at {} = {v}", value_col));
+        let _ = writeln!(
+            out,
+            "\nper-joint axis errors against the truth{at} (mean over trials)"
+        );
+        for m in &p.methods {
+            let _ = writeln!(out, "  {}:", m.method);
+            let _ = writeln!(
+                out,
+                "    {:<14} {:>16} {:>16}",
+                "joint", "direction (deg)", "location (mm)"
+            );
+            for j in &m.joints {
+                let _ = writeln!(
+                    out,
+                    "    {:<14} {:>16.5} {:>16}",
+                    j.joint,
+                    j.direction_deg,
+                    opt(j.location_mm, 4)
+                );
+            }
+            for a in &m.last_axes {
+                let _ = writeln!(
+                    out,
+                    "    last axis of {} ({}): {:.5} deg",
+                    a.end, a.joint, a.error_deg
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Writes the report into `out_dir`, replacing any report there, atomically.
+pub fn write(
+    set: &ScenarioSet,
+    run: &RunResult,
+    summary: &Summary,
+    out_dir: &Path,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let parent = match out_dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent)
+        .with_context(|| format!("cannot create {}", parent.display()))?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".rig-report-")
+        .tempdir_in(&parent)
+        .with_context(|| format!("cannot create a directory in {}", parent.display()))?;
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(summary)? + "\n",
+    )?;
+    // trials.csv
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    let sweep_col = set.sweep.as_ref().map(|(k, _)| k.clone());
+    let mut header = Vec::new();
+    if let Some(k) = &sweep_col {
+        header.push(k.clone());
+    }
+    header.extend(
+        [
+            "trial",
+            "method",
+            "status",
+            "true_mean_mm",
+            "true_rms_mm",
+            "true_max_mm",
+            "meas_mean_mm",
+            "meas_rms_mm",
+            "meas_max_mm",
+            "last_axis_deg",
+            "views_measured",
+            "views_commanded",
+        ]
+        .map(String::from),
+    );
+    csv.write_record(&header)?;
+    for t in &run.trials {
+        for m in &t.methods {
+            let mut row = Vec::new();
+            if let Some((_, values)) = &set.sweep {
+                row.push(values[t.point].to_string());
+            }
+            row.push(t.trial.to_string());
+            row.push(m.method.name().to_string());
+            match &m.result {
+                Ok(s) => {
+                    row.push("ok".into());
+                    let p = &s.truth.position;
+                    row.extend([p.mean_m, p.rms_m, p.max_m].map(|v| (v * 1e3).to_string()));
+                    match &s.test {
+                        Some(ts) => {
+                            let p = &ts.position;
+                            row.extend([p.mean_m, p.rms_m, p.max_m].map(|v| (v * 1e3).to_string()));
+                        }
+                        None => row.extend(["", "", ""].map(String::from)),
+                    }
+                    let axes = &s.truth.last_axes;
+                    let mean = axes.iter().map(|a| a.angle_rad.to_degrees()).sum::<f64>()
+                        / axes.len().max(1) as f64;
+                    row.push(mean.to_string());
+                }
+                Err(reason) => {
+                    row.push(format!("failed: {reason}"));
+                    row.extend(std::iter::repeat_n(String::new(), 7));
+                }
+            }
+            row.push(t.views_measured.to_string());
+            row.push(t.views_commanded.to_string());
+            csv.write_record(&row)?;
+        }
+    }
+    std::fs::write(dir.join("trials.csv"), csv.into_inner()?)?;
+    // Measurements of every trial, re-identifiable with `rig identify`.
+    let data_dir = dir.join("data");
+    std::fs::create_dir_all(&data_dir)?;
+    for t in &run.trials {
+        let robot = &set.points[t.point].robot;
+        let name = match &set.sweep {
+            Some(_) => format!("point{:02}_trial{:03}.csv", t.point, t.trial),
+            None => format!("trial{:03}.csv", t.trial),
+        };
+        let mut bytes = Vec::new();
+        t.data.write_csv(&mut bytes, robot)?;
+        std::fs::write(data_dir.join(name), bytes)?;
+    }
+    // The first trial's true and calibrated robots.
+    if let Some(t) = run.trials.first() {
+        let s = &set.points[t.point];
+        let truth = if t.world_from_root == nalgebra::Isometry3::identity() {
+            t.truth.clone()
+        } else {
+            t.truth.on_base(
+                "measurement_frame",
+                "measurement_frame_mount",
+                t.world_from_root,
+            )?
+        };
+        std::fs::write(dir.join("truth.urdf"), crate::urdf::to_string(&truth)?)?;
+        for m in &t.methods {
+            if let Ok(score) = &m.result {
+                let calibrated = score.model.to_robot(&s.robot)?;
+                std::fs::write(
+                    dir.join(format!("calibrated_{}.urdf", m.method.name())),
+                    crate::urdf::to_string(&calibrated)?,
+                )?;
+            }
+        }
+    }
+    if let Some((key, _)) = &set.sweep {
+        plot(
+            dir,
+            summary,
+            key,
+            "truth_position_mm",
+            "held-out position error against the truth (mm)",
+            |m| m.truth_position_mm.map(|f| f.mean),
+        )?;
+        plot(
+            dir,
+            summary,
+            key,
+            "test_position_mm",
+            "held-out position error against the measured points (mm)",
+            |m| m.test_position_mm.map(|f| f.mean),
+        )?;
+        plot(
+            dir,
+            summary,
+            key,
+            "last_axis_deg",
+            "last-axis orientation error (deg)",
+            |m| m.last_axis_deg,
+        )?;
+    }
+    // Swap the new report into place.
+    let fresh = tmp.keep();
+    if out_dir.exists() {
+        let old = parent.join(format!(
+            ".rig-old-{}",
+            out_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default()
+        ));
+        let _ = std::fs::remove_dir_all(&old);
+        std::fs::rename(out_dir, &old)
+            .with_context(|| format!("cannot replace {}", out_dir.display()))?;
+        std::fs::rename(&fresh, out_dir)
+            .with_context(|| format!("cannot write {}", out_dir.display()))?;
+        let _ = std::fs::remove_dir_all(&old);
+    } else {
+        std::fs::rename(&fresh, out_dir)
+            .with_context(|| format!("cannot write {}", out_dir.display()))?;
+    }
+    Ok(())
+}
+
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+/// One SVG: a figure against the swept value, a line per method.
+fn plot(
+    dir: &Path,
+    summary: &Summary,
+    key: &str,
+    file: &str,
+    caption: &str,
+    value: impl Fn(&MethodSummary) -> Option<f64>,
+) -> anyhow::Result<()> {
+    let methods: Vec<String> = summary.points[0]
+        .methods
+        .iter()
+        .map(|m| m.method.clone())
+        .collect();
+    let series: Vec<Vec<(f64, f64)>> = methods
+        .iter()
+        .enumerate()
+        .map(|(mi, _)| {
+            summary
+                .points
+                .iter()
+                .filter_map(|p| Some((p.value?, value(&p.methods[mi])?)))
+                .collect()
+        })
+        .collect();
+    let xs: Vec<f64> = series.iter().flatten().map(|p| p.0).collect();
+    let ys: Vec<f64> = series.iter().flatten().map(|p| p.1).collect();
+    if xs.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1) = (
+        xs.iter().copied().fold(f64::INFINITY, f64::min),
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let y1 = ys.iter().copied().fold(0.0, f64::max);
+    let (x0, x1) = if x1 > x0 {
+        (x0, x1)
+    } else {
+        (x0 - 1.0, x1 + 1.0)
+    };
+    let y1 = if y1 > 0.0 { y1 * 1.1 } else { 1.0 };
+    let path = dir.join(format!("{file}.svg"));
+    let root = SVGBackend::new(&path, (720, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{}: {caption}", summary.scenario),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, 0.0..y1)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(key)
+        .y_desc(caption)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    for (i, (name, pts)) in methods.iter().zip(&series).enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|&(x, y)| Circle::new((x, y), 3, colour.filled())),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(())
+}

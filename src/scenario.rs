@@ -1,0 +1,950 @@
+//! Scenario files: a TOML description of a whole rig run, deserialised raw (every key known,
+//! units in the key names) and validated once into a typed [`Scenario`]. A `[sweep]` table
+//! varies one numeric key over a list of values; each value gives its own validated scenario.
+//!
+//! Every key, its unit and its default are documented in `scenarios/README.md`. Errors name the
+//! file and the key (`noisy.toml: camera.noise_px: ...`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::{Intrinsics, StereoRig};
+use crate::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
+use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
+use crate::perturb::PerturbationSpec;
+use crate::plate::PlateModel;
+use crate::robot::Robot;
+
+/// A scenario file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: {key}: {message}")]
+    Key {
+        file: String,
+        key: String,
+        message: String,
+    },
+}
+
+/// One of the identification methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Method-I, the closed-form point method.
+    Point,
+}
+
+impl Method {
+    pub const ALL: [Method; 1] = [Method::Point];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Point => "point",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The raw file.
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    description: Option<String>,
+    robot: String,
+    #[serde(default = "one")]
+    seed: u64,
+    #[serde(default = "twenty")]
+    trials: usize,
+    #[serde(default = "point_only")]
+    methods: Vec<String>,
+    #[serde(default)]
+    truth: RawTruth,
+    #[serde(default)]
+    nongeometric: RawNonGeometric,
+    #[serde(default)]
+    camera: RawCamera,
+    #[serde(default)]
+    plan: RawPlan,
+    sweep: Option<RawSweep>,
+}
+
+fn one() -> u64 {
+    1
+}
+fn twenty() -> usize {
+    20
+}
+fn point_only() -> Vec<String> {
+    vec!["point".into()]
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawTruth {
+    origin_mm: f64,
+    origin_deg: f64,
+    axis_deg: f64,
+    encoder_deg: f64,
+    per_trial: bool,
+}
+
+impl Default for RawTruth {
+    fn default() -> Self {
+        let p = PerturbationSpec::default();
+        RawTruth {
+            origin_mm: p.origin_mm,
+            origin_deg: p.origin_deg,
+            axis_deg: p.axis_deg,
+            encoder_deg: p.encoder_deg,
+            per_trial: false,
+        }
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJointPhysics {
+    backlash_deg: Option<f64>,
+    backlash_mm: Option<f64>,
+    stiffness_nm_per_rad: Option<f64>,
+    stiffness_n_per_m: Option<f64>,
+    friction_nm: Option<f64>,
+    friction_n: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum OneOrThree {
+    One(f64),
+    Three([f64; 3]),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLinkCompliance {
+    link: String,
+    stiffness_nm_per_rad: OneOrThree,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawNonGeometric {
+    preset: String,
+    backlash_deg: Option<f64>,
+    backlash_mm: Option<f64>,
+    stiffness_nm_per_rad: Option<f64>,
+    stiffness_n_per_m: Option<f64>,
+    friction_nm: Option<f64>,
+    friction_n: Option<f64>,
+    joints: BTreeMap<String, RawJointPhysics>,
+    links: Option<Vec<RawLinkCompliance>>,
+    gravity_m_per_s2: Option<f64>,
+}
+
+impl Default for RawNonGeometric {
+    fn default() -> Self {
+        RawNonGeometric {
+            preset: "realistic".into(),
+            backlash_deg: None,
+            backlash_mm: None,
+            stiffness_nm_per_rad: None,
+            stiffness_n_per_m: None,
+            friction_nm: None,
+            friction_n: None,
+            joints: BTreeMap::new(),
+            links: None,
+            gravity_m_per_s2: None,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawPlate {
+    rows: usize,
+    cols: usize,
+    pitch_mm: f64,
+    disk_diameter_mm: f64,
+}
+
+impl Default for RawPlate {
+    fn default() -> Self {
+        RawPlate {
+            rows: 3,
+            cols: 3,
+            pitch_mm: 20.0,
+            disk_diameter_mm: 8.0,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawCamera {
+    model: String,
+    noise_px: f64,
+    point_noise_mm: f64,
+    baseline_mm: f64,
+    focal_mm: f64,
+    pixel_um: f64,
+    image_px: [u32; 2],
+    distance_mm: f64,
+    max_angle_deg: f64,
+    min_disks: usize,
+    eccentricity_correction: bool,
+    plate: RawPlate,
+}
+
+impl Default for RawCamera {
+    fn default() -> Self {
+        let i = Intrinsics::paper();
+        RawCamera {
+            model: "gaussian".into(),
+            noise_px: 0.1,
+            point_noise_mm: 0.1,
+            baseline_mm: 524.0,
+            focal_mm: i.focal_mm,
+            pixel_um: i.pixel_um,
+            image_px: i.size_px,
+            distance_mm: 1500.0,
+            max_angle_deg: Visibility::default().max_angle_rad.to_degrees(),
+            min_disks: Visibility::default().min_disks,
+            eccentricity_correction: true,
+            plate: RawPlate::default(),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawRange {
+    Symmetric(f64),
+    Interval([f64; 2]),
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJointPlan {
+    range_deg: Option<RawRange>,
+    range_mm: Option<RawRange>,
+    home_deg: Option<f64>,
+    home_mm: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawPlan {
+    samples_per_joint: usize,
+    test_configurations: usize,
+    range_fraction: f64,
+    move_earlier_joints: bool,
+    joints: BTreeMap<String, RawJointPlan>,
+}
+
+impl Default for RawPlan {
+    fn default() -> Self {
+        RawPlan {
+            samples_per_joint: 20,
+            test_configurations: 19,
+            range_fraction: 0.8,
+            move_earlier_joints: false,
+            joints: BTreeMap::new(),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    key: String,
+    values: Vec<f64>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// The validated scenario.
+
+/// How the calibration points are measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Measurement {
+    /// The true (physical) points plus Gaussian noise per coordinate, metres; the measurement
+    /// frame is the robot's root frame.
+    Points { noise_m: f64 },
+    /// The virtual stereo camera; the robot faces the rig `distance_m` ahead.
+    Camera {
+        system: MeasurementSystem,
+        distance_m: f64,
+    },
+}
+
+/// The calibration plan: what the robot is commanded to.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    pub samples_per_joint: usize,
+    pub test_configurations: usize,
+    /// Swept range of every movable joint (m or rad), in configuration order.
+    pub ranges: Vec<(f64, f64)>,
+    /// Value of every joint when it is not the one swept.
+    pub home: Vec<f64>,
+    pub move_earlier_joints: bool,
+}
+
+/// A validated scenario (one point of a sweep).
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub description: Option<String>,
+    pub robot_path: PathBuf,
+    pub robot: Robot,
+    pub seed: u64,
+    pub trials: usize,
+    pub methods: Vec<Method>,
+    pub truth: PerturbationSpec,
+    /// Draw a new true robot for every trial (else one for all).
+    pub truth_per_trial: bool,
+    /// Non-geometric error simulated by physics; `None`: pure kinematics, no physics.
+    pub physics: Option<NonGeometric>,
+    pub measurement: Measurement,
+    pub plan: Plan,
+}
+
+/// A scenario file: one scenario, or one per value of its sweep.
+#[derive(Debug, Clone)]
+pub struct ScenarioSet {
+    pub name: String,
+    pub source: PathBuf,
+    /// The swept key and its values, if the file has a `[sweep]`.
+    pub sweep: Option<(String, Vec<f64>)>,
+    pub points: Vec<Scenario>,
+}
+
+/// Finds a scenario file: the path as given, or a bare name in `scenarios/`.
+pub fn resolve(name: &Path) -> PathBuf {
+    if name.exists() || name.components().count() > 1 {
+        return name.to_path_buf();
+    }
+    let in_dir = Path::new("scenarios").join(name);
+    if in_dir.exists() {
+        return in_dir;
+    }
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
+    if shipped.exists() {
+        return shipped;
+    }
+    name.to_path_buf()
+}
+
+/// Reads and validates a scenario file.
+pub fn load(path: &Path) -> Result<ScenarioSet, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
+/// Parses and validates scenario text; `path` names the file in errors and anchors relative
+/// paths (the robot URDF is found relative to the scenario file's directory).
+pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
+    let file = path.display().to_string();
+    let parse_err = |e: toml::de::Error| ScenarioError::Parse {
+        file: file.clone(),
+        message: e.to_string().trim_end().to_string(),
+    };
+    // First the file as written, for messages with line numbers.
+    let raw: RawScenario = toml::from_str(text).map_err(parse_err)?;
+    let base_dir = path.parent().unwrap_or(Path::new("."));
+    let robot_path = base_dir.join(&raw.robot);
+    let robot = crate::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
+        file: file.clone(),
+        key: "robot".into(),
+        message: e.to_string(),
+    })?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "scenario".into());
+    let name = raw.name.clone().unwrap_or(stem);
+    let Some(sweep) = &raw.sweep else {
+        let point = validate(raw, &file, &name, robot_path, robot)?;
+        return Ok(ScenarioSet {
+            name,
+            source: path.to_path_buf(),
+            sweep: None,
+            points: vec![point],
+        });
+    };
+    if sweep.values.is_empty() {
+        return Err(ScenarioError::Key {
+            file,
+            key: "sweep.values".into(),
+            message: "give at least one value".into(),
+        });
+    }
+    let key = sweep.key.clone();
+    let values = sweep.values.clone();
+    let mut doc: toml::Table = text.parse().map_err(parse_err)?;
+    doc.remove("sweep");
+    let mut points = Vec::with_capacity(values.len());
+    for &value in &values {
+        let mut variant = doc.clone();
+        set_key(&mut variant, &key, value).map_err(|message| ScenarioError::Key {
+            file: file.clone(),
+            key: "sweep.key".into(),
+            message,
+        })?;
+        let raw: RawScenario =
+            toml::Value::Table(variant)
+                .try_into()
+                .map_err(|e: toml::de::Error| ScenarioError::Key {
+                    file: file.clone(),
+                    key: format!("sweep ({key} = {value})"),
+                    message: e.to_string().trim_end().to_string(),
+                })?;
+        points.push(validate(
+            raw,
+            &file,
+            &name,
+            robot_path.clone(),
+            robot.clone(),
+        )?);
+    }
+    Ok(ScenarioSet {
+        name,
+        source: path.to_path_buf(),
+        sweep: Some((key, values)),
+        points,
+    })
+}
+
+/// Sets the dotted `key` of a TOML table to a number (an integer when it is whole and the key
+/// held an integer or nothing), creating tables on the way.
+fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("'{key}' is not a dotted key"));
+    }
+    let mut cur = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("'{part}' in '{key}' is not a table"))?;
+    }
+    let last = parts[parts.len() - 1];
+    let integer = match cur.get(last) {
+        Some(toml::Value::Float(_)) => false,
+        Some(toml::Value::Integer(_)) | None => value.fract() == 0.0 && value.abs() < 9e15,
+        Some(other) => {
+            return Err(format!(
+                "'{key}' holds {}, not a number, so it cannot be swept",
+                other.type_str()
+            ));
+        }
+    };
+    let v = if integer {
+        toml::Value::Integer(value as i64)
+    } else {
+        toml::Value::Float(value)
+    };
+    cur.insert(last.to_string(), v);
+    Ok(())
+}
+
+fn validate(
+    raw: RawScenario,
+    file: &str,
+    name: &str,
+    robot_path: PathBuf,
+    robot: Robot,
+) -> Result<Scenario, ScenarioError> {
+    let err = |key: &str, message: String| ScenarioError::Key {
+        file: file.to_string(),
+        key: key.to_string(),
+        message,
+    };
+    let non_negative = |key: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(err(
+                key,
+                format!("must be a finite, non-negative number (got {v})"),
+            ))
+        }
+    };
+    let positive = |key: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(err(key, format!("must be a positive number (got {v})")))
+        }
+    };
+    if raw.trials == 0 {
+        return Err(err("trials", "must be at least 1".into()));
+    }
+    let mut methods = Vec::new();
+    for m in &raw.methods {
+        let method = Method::from_name(m).ok_or_else(|| {
+            err(
+                "methods",
+                format!(
+                    "unknown method '{m}' (known: {})",
+                    Method::ALL.map(|m| m.name()).join(", ")
+                ),
+            )
+        })?;
+        if !methods.contains(&method) {
+            methods.push(method);
+        }
+    }
+    if methods.is_empty() {
+        return Err(err("methods", "name at least one method".into()));
+    }
+    let truth = PerturbationSpec {
+        origin_mm: non_negative("truth.origin_mm", raw.truth.origin_mm)?,
+        origin_deg: non_negative("truth.origin_deg", raw.truth.origin_deg)?,
+        axis_deg: non_negative("truth.axis_deg", raw.truth.axis_deg)?,
+        encoder_deg: non_negative("truth.encoder_deg", raw.truth.encoder_deg)?,
+    };
+
+    // Non-geometric error.
+    let ng = &raw.nongeometric;
+    let mut physics = match ng.preset.as_str() {
+        "kinematic" => None,
+        "ideal" => Some(NonGeometric::ideal()),
+        "realistic" => {
+            let mut p = NonGeometric::realistic_head();
+            p.joints
+                .retain(|(n, _)| robot.movable_index_by_name(n).is_some());
+            p.links.retain(|c| robot.link_index(&c.link).is_some());
+            Some(p)
+        }
+        other => {
+            return Err(err(
+                "nongeometric.preset",
+                format!("unknown preset '{other}' (kinematic, ideal or realistic)"),
+            ));
+        }
+    };
+    let overrides_given = ng.all().any()
+        || !ng.joints.is_empty()
+        || ng.links.is_some()
+        || ng.gravity_m_per_s2.is_some();
+    if physics.is_none() && overrides_given {
+        return Err(err(
+            "nongeometric",
+            "the kinematic preset simulates no physics, so it takes no other keys".into(),
+        ));
+    }
+    if let Some(p) = physics.as_mut() {
+        for m in 0..robot.dof() {
+            let joint = robot.movable(m);
+            let mut jp = p.joint(&robot, m);
+            apply_joint(
+                &mut jp,
+                &ng.all(),
+                joint.kind.is_rotary(),
+                "nongeometric",
+                &err,
+            )?;
+            if let Some(own) = ng.joints.get(&joint.name) {
+                if let Some(key) = own.wrong_kind(joint.kind.is_rotary()) {
+                    return Err(err(
+                        &format!("nongeometric.joints.{}.{key}", joint.name),
+                        format!(
+                            "'{}' is {}: use the {} keys",
+                            joint.name,
+                            if joint.kind.is_rotary() {
+                                "revolute"
+                            } else {
+                                "prismatic"
+                            },
+                            if joint.kind.is_rotary() {
+                                "_deg/_nm_per_rad/_nm"
+                            } else {
+                                "_mm/_n_per_m/_n"
+                            }
+                        ),
+                    ));
+                }
+                apply_joint(
+                    &mut jp,
+                    own,
+                    joint.kind.is_rotary(),
+                    &format!("nongeometric.joints.{}", joint.name),
+                    &err,
+                )?;
+            }
+            p.set_joint(&joint.name, jp);
+        }
+        for name in ng.joints.keys() {
+            if robot.movable_index_by_name(name).is_none() {
+                return Err(err(
+                    &format!("nongeometric.joints.{name}"),
+                    format!(
+                        "'{name}' is not a movable joint of '{}' ({})",
+                        robot.name(),
+                        robot.movable_names().join(", ")
+                    ),
+                ));
+            }
+        }
+        if let Some(links) = &ng.links {
+            p.links.clear();
+            for (i, l) in links.iter().enumerate() {
+                let key = format!("nongeometric.links[{i}]");
+                if robot.link_index(&l.link).is_none() {
+                    return Err(err(
+                        &format!("{key}.link"),
+                        format!("'{}' is not a link of '{}'", l.link, robot.name()),
+                    ));
+                }
+                let stiffness = match l.stiffness_nm_per_rad {
+                    OneOrThree::One(k) => [k; 3],
+                    OneOrThree::Three(k) => k,
+                };
+                for k in stiffness {
+                    positive(&format!("{key}.stiffness_nm_per_rad"), k)?;
+                }
+                p.links.push(LinkCompliance {
+                    link: l.link.clone(),
+                    stiffness,
+                });
+            }
+        }
+        if let Some(g) = ng.gravity_m_per_s2 {
+            p.gravity = non_negative("nongeometric.gravity_m_per_s2", g)?;
+        }
+        p.validate(&robot)
+            .map_err(|e| err("nongeometric", e.to_string()))?;
+    }
+
+    // Measurement.
+    let c = &raw.camera;
+    let measurement = match c.model.as_str() {
+        "points" => Measurement::Points {
+            noise_m: non_negative("camera.point_noise_mm", c.point_noise_mm)? * 1e-3,
+        },
+        "gaussian" | "render" => {
+            let intrinsics = Intrinsics {
+                focal_mm: positive("camera.focal_mm", c.focal_mm)?,
+                pixel_um: positive("camera.pixel_um", c.pixel_um)?,
+                principal_px: [
+                    (c.image_px[0] as f64 - 1.0) / 2.0,
+                    (c.image_px[1] as f64 - 1.0) / 2.0,
+                ],
+                size_px: c.image_px,
+            };
+            intrinsics
+                .validate()
+                .map_err(|m| err("camera.image_px", m))?;
+            let distance_m = positive("camera.distance_mm", c.distance_mm)? * 1e-3;
+            let rig = StereoRig::converging(
+                positive("camera.baseline_mm", c.baseline_mm)? * 1e-3,
+                distance_m,
+                intrinsics,
+            );
+            let model = if c.model == "gaussian" {
+                ObservationModel::Gaussian {
+                    sigma_px: non_negative("camera.noise_px", c.noise_px)?,
+                }
+            } else {
+                ObservationModel::Render(RenderSettings::default())
+            };
+            let angle = c.max_angle_deg;
+            if !(angle > 0.0 && angle < 90.0) {
+                return Err(err(
+                    "camera.max_angle_deg",
+                    format!("must be in (0, 90) (got {angle})"),
+                ));
+            }
+            if c.min_disks < 3 {
+                return Err(err(
+                    "camera.min_disks",
+                    format!("must be at least 3 (got {})", c.min_disks),
+                ));
+            }
+            let plate = PlateModel::grid(
+                c.plate.rows,
+                c.plate.cols,
+                positive("camera.plate.pitch_mm", c.plate.pitch_mm)? * 1e-3,
+                positive("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm)? * 1e-3,
+            );
+            plate.validate().map_err(|m| err("camera.plate", m))?;
+            if c.min_disks > plate.disks.len() {
+                return Err(err(
+                    "camera.min_disks",
+                    format!("is more than the plate's {} disks", plate.disks.len()),
+                ));
+            }
+            Measurement::Camera {
+                system: MeasurementSystem {
+                    rig,
+                    plate,
+                    model,
+                    visibility: Visibility {
+                        max_angle_rad: angle.to_radians(),
+                        margin_px: Visibility::default().margin_px,
+                        min_disks: c.min_disks,
+                    },
+                    eccentricity_correction: c.eccentricity_correction,
+                },
+                distance_m,
+            }
+        }
+        other => {
+            return Err(err(
+                "camera.model",
+                format!("unknown model '{other}' (gaussian, render or points)"),
+            ));
+        }
+    };
+
+    // Plan.
+    let p = &raw.plan;
+    if p.samples_per_joint < 3 {
+        return Err(err(
+            "plan.samples_per_joint",
+            format!("must be at least 3 (got {})", p.samples_per_joint),
+        ));
+    }
+    if p.test_configurations == 0 {
+        return Err(err("plan.test_configurations", "must be at least 1".into()));
+    }
+    if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
+        return Err(err(
+            "plan.range_fraction",
+            format!("must be in (0, 1] (got {})", p.range_fraction),
+        ));
+    }
+    for name in p.joints.keys() {
+        if robot.movable_index_by_name(name).is_none() {
+            return Err(err(
+                &format!("plan.joints.{name}"),
+                format!(
+                    "'{name}' is not a movable joint of '{}' ({})",
+                    robot.name(),
+                    robot.movable_names().join(", ")
+                ),
+            ));
+        }
+    }
+    let mut ranges = Vec::with_capacity(robot.dof());
+    let mut home = robot.home();
+    for m in 0..robot.dof() {
+        let joint = robot.movable(m);
+        let rotary = joint.kind.is_rotary();
+        let (lo_lim, hi_lim) = joint.range();
+        let mut range = crate::synth::swept_range(&robot, m, p.range_fraction);
+        let key = format!("plan.joints.{}", joint.name);
+        if let Some(jp) = p.joints.get(&joint.name) {
+            let (given, unit_key, scale, wrong) = match (rotary, &jp.range_deg, &jp.range_mm) {
+                (true, Some(r), None) => (Some(r), "range_deg", std::f64::consts::PI / 180.0, None),
+                (false, None, Some(r)) => (Some(r), "range_mm", 1e-3, None),
+                (true, _, Some(_)) => (
+                    None,
+                    "",
+                    1.0,
+                    Some("range_mm (a revolute joint takes range_deg)"),
+                ),
+                (false, Some(_), _) => (
+                    None,
+                    "",
+                    1.0,
+                    Some("range_deg (a prismatic joint takes range_mm)"),
+                ),
+                _ => (None, "", 1.0, None),
+            };
+            if let Some(w) = wrong {
+                return Err(err(&key, format!("unexpected {w}")));
+            }
+            if let Some(r) = given {
+                let (lo, hi) = match r {
+                    RawRange::Symmetric(v) => (-v * scale, v * scale),
+                    RawRange::Interval([a, b]) => (a * scale, b * scale),
+                };
+                let shown = |v: f64| v / scale;
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(err(
+                        &format!("{key}.{unit_key}"),
+                        format!(
+                            "must be an interval with lower < upper (got [{}, {}])",
+                            shown(lo),
+                            shown(hi)
+                        ),
+                    ));
+                }
+                if lo < lo_lim - 1e-12 || hi > hi_lim + 1e-12 {
+                    return Err(err(
+                        &format!("{key}.{unit_key}"),
+                        format!(
+                            "[{}, {}] leaves the joint's limits [{}, {}]",
+                            shown(lo),
+                            shown(hi),
+                            shown(lo_lim),
+                            shown(hi_lim)
+                        ),
+                    ));
+                }
+                range = (lo, hi);
+            }
+            let home_given = match (rotary, jp.home_deg, jp.home_mm) {
+                (true, Some(v), None) => Some((v.to_radians(), "home_deg", v)),
+                (false, None, Some(v)) => Some((v * 1e-3, "home_mm", v)),
+                (true, _, Some(_)) => {
+                    return Err(err(
+                        &key,
+                        "unexpected home_mm (a revolute joint takes home_deg)".into(),
+                    ));
+                }
+                (false, Some(_), _) => {
+                    return Err(err(
+                        &key,
+                        "unexpected home_deg (a prismatic joint takes home_mm)".into(),
+                    ));
+                }
+                _ => None,
+            };
+            if let Some((v, unit_key, shown)) = home_given {
+                if !(v >= lo_lim && v <= hi_lim) {
+                    return Err(err(
+                        &format!("{key}.{unit_key}"),
+                        format!("{shown} leaves the joint's limits"),
+                    ));
+                }
+                home[m] = v;
+            }
+        }
+        ranges.push(range);
+    }
+    Ok(Scenario {
+        name: name.to_string(),
+        description: raw.description,
+        robot_path,
+        robot,
+        seed: raw.seed,
+        trials: raw.trials,
+        methods,
+        truth,
+        truth_per_trial: raw.truth.per_trial,
+        physics,
+        measurement,
+        plan: Plan {
+            samples_per_joint: p.samples_per_joint,
+            test_configurations: p.test_configurations,
+            ranges,
+            home,
+            move_earlier_joints: p.move_earlier_joints,
+        },
+    })
+}
+
+impl RawNonGeometric {
+    /// The keys that apply to every joint (of the matching kind).
+    fn all(&self) -> RawJointPhysics {
+        RawJointPhysics {
+            backlash_deg: self.backlash_deg,
+            backlash_mm: self.backlash_mm,
+            stiffness_nm_per_rad: self.stiffness_nm_per_rad,
+            stiffness_n_per_m: self.stiffness_n_per_m,
+            friction_nm: self.friction_nm,
+            friction_n: self.friction_n,
+        }
+    }
+}
+
+impl RawJointPhysics {
+    /// A key of the other kind of joint, if one is given.
+    fn wrong_kind(&self, rotary: bool) -> Option<&'static str> {
+        if rotary {
+            [
+                (self.backlash_mm.is_some(), "backlash_mm"),
+                (self.stiffness_n_per_m.is_some(), "stiffness_n_per_m"),
+                (self.friction_n.is_some(), "friction_n"),
+            ]
+        } else {
+            [
+                (self.backlash_deg.is_some(), "backlash_deg"),
+                (self.stiffness_nm_per_rad.is_some(), "stiffness_nm_per_rad"),
+                (self.friction_nm.is_some(), "friction_nm"),
+            ]
+        }
+        .into_iter()
+        .find_map(|(given, key)| given.then_some(key))
+    }
+
+    fn any(&self) -> bool {
+        self.backlash_deg.is_some()
+            || self.backlash_mm.is_some()
+            || self.stiffness_nm_per_rad.is_some()
+            || self.stiffness_n_per_m.is_some()
+            || self.friction_nm.is_some()
+            || self.friction_n.is_some()
+    }
+}
+
+/// Applies the keys of `raw` that fit a joint of this kind (rotary keys to revolute joints,
+/// linear ones to prismatic joints).
+fn apply_joint(
+    p: &mut JointPhysics,
+    raw: &RawJointPhysics,
+    rotary: bool,
+    prefix: &str,
+    err: &dyn Fn(&str, String) -> ScenarioError,
+) -> Result<(), ScenarioError> {
+    let check = |key: &str, v: f64, positive: bool| -> Result<f64, ScenarioError> {
+        let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+        if ok {
+            Ok(v)
+        } else {
+            Err(err(
+                &format!("{prefix}.{key}"),
+                format!(
+                    "must be a finite, {} number (got {v})",
+                    if positive { "positive" } else { "non-negative" }
+                ),
+            ))
+        }
+    };
+    if rotary {
+        if let Some(v) = raw.backlash_deg {
+            p.backlash = check("backlash_deg", v, false)?.to_radians();
+        }
+        if let Some(v) = raw.stiffness_nm_per_rad {
+            p.stiffness = check("stiffness_nm_per_rad", v, true)?;
+        }
+        if let Some(v) = raw.friction_nm {
+            p.friction = check("friction_nm", v, false)?;
+        }
+    } else {
+        if let Some(v) = raw.backlash_mm {
+            p.backlash = check("backlash_mm", v, false)? * 1e-3;
+        }
+        if let Some(v) = raw.stiffness_n_per_m {
+            p.stiffness = check("stiffness_n_per_m", v, true)?;
+        }
+        if let Some(v) = raw.friction_n {
+            p.friction = check("friction_n", v, false)?;
+        }
+    }
+    Ok(())
+}
