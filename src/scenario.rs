@@ -286,7 +286,7 @@ pub enum Measurement {
     Points { noise_m: f64 },
     /// The virtual stereo camera; the robot faces the rig `distance_m` ahead.
     Camera {
-        system: MeasurementSystem,
+        system: Box<MeasurementSystem>,
         distance_m: f64,
     },
 }
@@ -697,7 +697,7 @@ fn validate(
                 ));
             }
             Measurement::Camera {
-                system: MeasurementSystem {
+                system: Box::new(MeasurementSystem {
                     rig,
                     plate,
                     model,
@@ -707,7 +707,7 @@ fn validate(
                         min_disks: c.min_disks,
                     },
                     eccentricity_correction: c.eccentricity_correction,
-                },
+                }),
                 distance_m,
             }
         }
@@ -750,7 +750,7 @@ fn validate(
     }
     let mut ranges = Vec::with_capacity(robot.dof());
     let mut home = robot.home();
-    for m in 0..robot.dof() {
+    for (m, home_m) in home.iter_mut().enumerate() {
         let joint = robot.movable(m);
         let rotary = joint.kind.is_rotary();
         let (lo_lim, hi_lim) = joint.range();
@@ -831,7 +831,7 @@ fn validate(
                         format!("{shown} leaves the joint's limits"),
                     ));
                 }
-                home[m] = v;
+                *home_m = v;
             }
         }
         ranges.push(range);
