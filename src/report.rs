@@ -542,8 +542,18 @@ fn plot(
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?;
     }
+    // The legend goes in the upper corner the curves leave empty.
+    let rising = series
+        .iter()
+        .filter(|p| p.len() > 1)
+        .any(|p| p[p.len() - 1].1 > p[0].1);
     chart
         .configure_series_labels()
+        .position(if rising {
+            SeriesLabelPosition::UpperLeft
+        } else {
+            SeriesLabelPosition::UpperRight
+        })
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()

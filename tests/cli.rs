@@ -283,3 +283,47 @@ fn sim_shows_how_far_physics_moves_the_plates() {
         assert!(stderr.contains(message), "{all:?}: {stderr}");
     }
 }
+
+#[test]
+fn scenario_by_bare_name_prints_the_summary_and_writes_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ideal");
+    let out_s = out.display().to_string();
+    // Run from the crate root, as `cargo run` does: a bare name is found in scenarios/.
+    let (ok, stdout, stderr) = common::run_rig(
+        &common::crate_path(""),
+        &["scenario", "ideal.toml", "--out", &out_s, "--threads", "2"],
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("scenario 'ideal'"), "{stdout}");
+    assert!(
+        stdout.contains("per-joint axis errors against the truth"),
+        "{stdout}"
+    );
+    assert!(out.join("summary.json").exists() && out.join("data/trial000.csv").exists());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let max = json["points"][0]["methods"][0]["truth_position_mm"]["max"]
+        .as_f64()
+        .unwrap();
+    assert!(max < 1e-6, "ideal max error {max} mm");
+
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "robot = \"x.urdf\"\ntrails = 2\n",
+    )
+    .unwrap();
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "bad.toml"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("unknown field `trails`"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("results").exists(),
+        "nothing written on error"
+    );
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "nothere.toml"]);
+    assert!(!ok);
+    assert!(stderr.contains("nothere.toml: cannot read"), "{stderr}");
+}
