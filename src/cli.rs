@@ -13,7 +13,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::cpc::{AxisKind, CpcModel};
-use crate::identify::{Identification, JointFit, point_method};
+use crate::identify::{Identification, JointFit};
 use crate::measurement::{Group, MeasurementSet};
 use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings};
 use crate::output::write_atomic;
@@ -103,6 +103,10 @@ pub struct IdentifyArgs {
     /// The true URDF, when known (e.g. from `rig synth`): also score against it.
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// Identification method: `point` (Method-I), `pose-joint` (Method-III) or `pose-all`
+    /// (Method-II); the pose methods need the qw,qx,qy,qz columns.
+    #[arg(long, default_value = "point")]
+    pub method: String,
 }
 
 #[derive(Debug, Args)]
@@ -196,8 +200,21 @@ struct IdentifyReport<'a> {
 
 fn identify(args: &IdentifyArgs) -> Result<String> {
     let nominal = load_urdf(&args.urdf)?;
+    let method = crate::scenario::Method::from_name(&args.method).with_context(|| {
+        format!(
+            "--method: unknown method '{}' (point, pose-joint or pose-all)",
+            args.method
+        )
+    })?;
     let data = MeasurementSet::read_csv(&args.data, &nominal)?;
-    let id: Identification = point_method(&nominal, &data).with_context(|| {
+    if method.needs_orientation() && !data.has_orientation() {
+        bail!(
+            "{}: method '{}' needs the plate orientation columns qw, qx, qy, qz on every row",
+            args.data.display(),
+            method.name()
+        );
+    }
+    let id: Identification = method.identify(&nominal, &data).with_context(|| {
         format!(
             "{}: cannot identify '{}'",
             args.data.display(),
@@ -269,8 +286,14 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
     let n_test = data.group(Group::Test).count();
     writeln!(
         out,
-        "rig identify: robot '{}', point method (Method-I)\ndata: {}: {} calibration samples, {} test configurations\n",
+        "rig identify: robot '{}', {} method ({})\ndata: {}: {} calibration samples, {} test configurations\n",
         nominal.name(),
+        method.name(),
+        match method {
+            crate::scenario::Method::Point => "Method-I",
+            crate::scenario::Method::PoseJoint => "Method-III",
+            crate::scenario::Method::PoseAll => "Method-II",
+        },
         args.data.display(),
         n_cal,
         n_test
@@ -288,7 +311,7 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
         Some(dir) => {
             let report = IdentifyReport {
                 robot: nominal.name(),
-                method: "point",
+                method: method.name(),
                 data: args.data.display().to_string(),
                 model: &id.model,
                 fits: &id.fits,

@@ -74,6 +74,14 @@ pub enum IdentifyError {
         "group '{joint}': end '{end}' is carried by joint '{joint}' (its last joint) but is never measured in that group"
     )]
     EndNotInGroup { joint: String, end: String },
+    #[error(
+        "group '{joint}': the pose methods need plate orientations (columns qw, qx, qy, qz), and sample {sample} has none for end '{end}'"
+    )]
+    NoOrientation {
+        joint: String,
+        end: String,
+        sample: u64,
+    },
     #[error("the data measure no end of the robot outside the test group")]
     NoData,
 }
@@ -254,9 +262,48 @@ pub fn chain_frame(joints: &[CpcJoint], p: Option<usize>, q: &[f64]) -> Isometry
     })
 }
 
+/// What a per-joint fit gets from the base-first driver.
+pub struct FitInput<'a> {
+    /// The movable joint being calibrated.
+    pub k: usize,
+    /// Its checked group.
+    pub group: &'a GroupData<'a>,
+    /// The joints identified so far (all of `k`'s chain).
+    pub joints: &'a [CpcJoint],
+    /// The pseudo point (mean of the group's ends) of every usable sample, in `{(k-1)'}`.
+    pub points: Vec<Vector3<f64>>,
+    /// The joint's value in every usable sample.
+    pub values: Vec<f64>,
+}
+
 /// Identifies every joint and end of `robot` (only its structure is used) from `data` with the
 /// point method.
 pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
+    base_first(robot, data, |input| {
+        let joint = robot.movable(input.k);
+        if joint.kind.is_rotary() {
+            fit_circle(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
+                joint: joint.name.clone(),
+                what: "circle",
+            })
+        } else {
+            fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
+                joint: joint.name.clone(),
+                what: "line",
+            })
+        }
+    })
+}
+
+/// The base-first procedure shared by the closed-form methods: for each joint in configuration
+/// order, check its group, bring the pseudo points into the previous joint's moved frame with
+/// the joints identified so far, fit the joint with `fit`, then find the points of the ends it
+/// carries last.
+pub fn base_first(
+    robot: &Robot,
+    data: &MeasurementSet,
+    mut fit: impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
+) -> Result<Identification, IdentifyError> {
     let ends = measured_ends(robot, data);
     if ends.is_empty() {
         return Err(IdentifyError::NoData);
@@ -286,18 +333,13 @@ pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identificati
         } else {
             AxisKind::Prismatic
         };
-        let fit: JointFitResult = match kind {
-            AxisKind::Revolute => {
-                fit_circle(&points, &values).ok_or(IdentifyError::Degenerate {
-                    joint: joint.name.clone(),
-                    what: "circle",
-                })?
-            }
-            AxisKind::Prismatic => fit_line(&points, &values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "line",
-            })?,
-        };
+        let fit: JointFitResult = fit(&FitInput {
+            k,
+            group: &g,
+            joints: &joints,
+            points,
+            values,
+        })?;
         if let Some(radius) = fit.radius_m
             && radius <= (3.0 * fit.residual_rms_m).max(1e-6)
         {

@@ -21,6 +21,7 @@ pub mod output;
 pub mod perturb;
 pub mod physics;
 pub mod plate;
+pub mod pose;
 pub mod random;
 pub mod report;
 pub mod robot;

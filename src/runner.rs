@@ -15,7 +15,6 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use crate::cpc::CpcModel;
-use crate::identify::point_method;
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
 use crate::observe::facing_the_rig;
 use crate::perturb::perturb;
@@ -261,9 +260,7 @@ fn run_trial(
         .methods
         .iter()
         .map(|&method| {
-            let identified = match method {
-                Method::Point => point_method(nominal, &data),
-            };
+            let identified = method.identify(nominal, &data);
             MethodOutcome {
                 method,
                 result: identified.map_err(|e| e.to_string()).map(|id| MethodScore {

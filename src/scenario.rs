@@ -41,14 +41,38 @@ pub enum ScenarioError {
 pub enum Method {
     /// Method-I, the closed-form point method.
     Point,
+    /// Method-III, pose-based, translations joint by joint.
+    PoseJoint,
+    /// Method-II, pose-based, all translations at once.
+    PoseAll,
 }
 
 impl Method {
-    pub const ALL: [Method; 1] = [Method::Point];
+    pub const ALL: [Method; 3] = [Method::Point, Method::PoseJoint, Method::PoseAll];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Point => "point",
+            Method::PoseJoint => "pose-joint",
+            Method::PoseAll => "pose-all",
+        }
+    }
+
+    /// Whether the method needs plate orientations.
+    pub fn needs_orientation(self) -> bool {
+        self != Method::Point
+    }
+
+    /// Identifies `robot` from `data` with this method.
+    pub fn identify(
+        self,
+        robot: &Robot,
+        data: &crate::measurement::MeasurementSet,
+    ) -> Result<crate::identify::Identification, crate::identify::IdentifyError> {
+        match self {
+            Method::Point => crate::identify::point_method(robot, data),
+            Method::PoseJoint => crate::pose::pose_joint_method(robot, data),
+            Method::PoseAll => crate::pose::pose_all_method(robot, data),
         }
     }
 
@@ -718,6 +742,18 @@ fn validate(
             ));
         }
     };
+
+    if let (Measurement::Points { .. }, Some(m)) =
+        (&measurement, methods.iter().find(|m| m.needs_orientation()))
+    {
+        return Err(err(
+            "methods",
+            format!(
+                "method '{}' needs plate orientations, which camera.model = \"points\" does not measure",
+                m.name()
+            ),
+        ));
+    }
 
     // Plan.
     let p = &raw.plan;
