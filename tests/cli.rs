@@ -327,3 +327,45 @@ fn scenario_by_bare_name_prints_the_summary_and_writes_the_report() {
     assert!(!ok);
     assert!(stderr.contains("nothere.toml: cannot read"), "{stderr}");
 }
+
+#[test]
+fn identify_with_the_pose_methods() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), &["--camera", "gaussian", "--noise-px", "0.1"]);
+    let urdf = head_urdf();
+    for method in ["pose-joint", "pose-all"] {
+        let (ok, stdout, stderr) = common::run_rig(
+            dir.path(),
+            &[
+                "identify", "--urdf", &urdf, "--data", "head.csv", "--method", method, "--out",
+                method,
+            ],
+        );
+        assert!(ok, "{method}: {stderr}");
+        assert!(stdout.contains(&format!("{method} method")), "{stdout}");
+        let json = std::fs::read_to_string(dir.path().join(method).join("model.json")).unwrap();
+        assert!(json.contains(&format!("\"method\": \"{method}\"")));
+    }
+    // Without orientation columns the pose methods say what they need.
+    synth(dir.path(), &["--noise-mm", "0.1"]);
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "pose-all",
+        ],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.contains(
+            "head.csv: method 'pose-all' needs the plate orientation columns qw, qx, qy, qz"
+        ),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "magic",
+        ],
+    );
+    assert!(!ok && stderr.contains("unknown method 'magic'"), "{stderr}");
+}
