@@ -15,6 +15,8 @@
 //! * `x,y,z`: the point in the measurement frame, metres.
 //! * `qw,qx,qy,qz` (optional, all four or none): the plate's orientation in the measurement frame
 //!   as a unit quaternion, for the pose-based methods.
+//! * `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2` (optional, all six or none): the
+//!   point's covariance in m², for the weighted refinement.
 //!
 //! Columns may come in any order; unknown columns are an error (so a misspelt joint is caught).
 //! Every error names the file and the line.
@@ -23,7 +25,7 @@ use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Point3, Quaternion, UnitQuaternion};
+use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 
 use crate::robot::Robot;
 
@@ -45,6 +47,8 @@ pub struct PointMeasurement {
     pub point_in_world: Point3<f64>,
     /// The plate's orientation in the measurement frame, when measured.
     pub world_from_plate_rotation: Option<UnitQuaternion<f64>>,
+    /// The point's 3×3 covariance, m², when known (for weighted refinement).
+    pub covariance_m2: Option<Matrix3<f64>>,
     /// Line of the file it came from (0 when made in memory).
     pub line: u64,
 }
@@ -100,6 +104,14 @@ pub enum DataError {
 
 const FIXED_COLUMNS: [&str; 6] = ["group", "sample", "end", "x", "y", "z"];
 const ORIENTATION_COLUMNS: [&str; 4] = ["qw", "qx", "qy", "qz"];
+const COVARIANCE_COLUMNS: [&str; 6] = [
+    "cov_xx_m2",
+    "cov_xy_m2",
+    "cov_xz_m2",
+    "cov_yy_m2",
+    "cov_yz_m2",
+    "cov_zz_m2",
+];
 
 impl MeasurementSet {
     /// Reads a measurement file for `robot`.
@@ -134,10 +146,11 @@ impl MeasurementSet {
         for (i, name) in headers.iter().enumerate() {
             let known = FIXED_COLUMNS.contains(&name)
                 || ORIENTATION_COLUMNS.contains(&name)
+                || COVARIANCE_COLUMNS.contains(&name)
                 || joint_names.contains(&name);
             if !known {
                 return Err(header_err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz, and the movable joints of '{}': {})",
+                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz and cov_xx_m2 ... cov_zz_m2, and the movable joints of '{}': {})",
                     robot.name(),
                     joint_names.join(", ")
                 )));
@@ -158,6 +171,15 @@ impl MeasurementSet {
         if n_orient != 0 && n_orient != 4 {
             return Err(header_err(
                 "orientation needs all four columns qw, qx, qy, qz, or none".to_string(),
+            ));
+        }
+        let n_cov = COVARIANCE_COLUMNS
+            .iter()
+            .filter(|c| column.contains_key(*c))
+            .count();
+        if n_cov != 0 && n_cov != 6 {
+            return Err(header_err(
+                "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string(),
             ));
         }
         let joint_cols: Vec<usize> = joint_names.iter().map(|n| column[n]).collect();
@@ -232,10 +254,26 @@ impl MeasurementSet {
             } else {
                 None
             };
+            let covariance_m2 = if n_cov == 6 {
+                let v: Vec<f64> = COVARIANCE_COLUMNS
+                    .iter()
+                    .map(|c| number(c))
+                    .collect::<Result<_, _>>()?;
+                let cov = Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]);
+                if cov.cholesky().is_none() {
+                    return Err(row_err(
+                        "covariance (cov_*_m2) is not positive definite".to_string(),
+                    ));
+                }
+                Some(cov)
+            } else {
+                None
+            };
             let measurement = PointMeasurement {
                 end,
                 point_in_world,
                 world_from_plate_rotation,
+                covariance_m2,
                 line,
             };
             match index.get(&(group, id)) {
@@ -294,16 +332,29 @@ impl MeasurementSet {
         self.samples.iter().filter(move |s| s.group == group)
     }
 
-    /// Writes the set in the CSV format above (orientation columns when every point has one).
+    /// Whether every point carries a covariance.
+    pub fn has_covariance(&self) -> bool {
+        self.samples
+            .iter()
+            .flat_map(|s| &s.points)
+            .all(|p| p.covariance_m2.is_some())
+    }
+
+    /// Writes the set in the CSV format above (orientation and covariance columns when every
+    /// point has them).
     pub fn write_csv(&self, writer: impl Write, robot: &Robot) -> Result<(), DataError> {
         let err = |e: csv::Error| DataError::Write(e.to_string());
         let orient = !self.samples.is_empty() && self.has_orientation();
+        let cov = !self.samples.is_empty() && self.has_covariance();
         let mut w = csv::Writer::from_writer(writer);
         let mut header: Vec<String> = vec!["group".into(), "sample".into(), "end".into()];
         header.extend(robot.movable_names().iter().map(|s| s.to_string()));
         header.extend(["x", "y", "z"].map(String::from));
         if orient {
             header.extend(ORIENTATION_COLUMNS.map(String::from));
+        }
+        if cov {
+            header.extend(COVARIANCE_COLUMNS.map(String::from));
         }
         w.write_record(&header).map_err(err)?;
         for s in &self.samples {
@@ -321,6 +372,13 @@ impl MeasurementSet {
                 row.extend(p.point_in_world.coords.iter().map(|v| v.to_string()));
                 if let (true, Some(r)) = (orient, p.world_from_plate_rotation) {
                     row.extend([r.w, r.i, r.j, r.k].iter().map(|v| v.to_string()));
+                }
+                if let (true, Some(c)) = (cov, p.covariance_m2) {
+                    row.extend(
+                        [c[(0, 0)], c[(0, 1)], c[(0, 2)], c[(1, 1)], c[(1, 2)], c[(2, 2)]]
+                            .iter()
+                            .map(|v| v.to_string()),
+                    );
                 }
                 w.write_record(&row).map_err(err)?;
             }

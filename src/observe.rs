@@ -186,6 +186,7 @@ impl PlateObservation {
             end: self.end,
             point_in_world: Point3::from(pose.world_from_plate.translation.vector),
             world_from_plate_rotation: Some(pose.world_from_plate.rotation),
+            covariance_m2: self.point_covariance().filter(|c| c.cholesky().is_some()),
             line: 0,
         })
     }

@@ -228,6 +228,8 @@ fn run_trial(
                         end: e,
                         point_in_world: Point3::from(world[e].translation.vector + n * *noise_m),
                         world_from_plate_rotation: None,
+                        covariance_m2: (*noise_m > 0.0)
+                            .then(|| nalgebra::Matrix3::identity() * noise_m.powi(2)),
                         line: 0,
                     }
                 })

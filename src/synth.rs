@@ -11,7 +11,7 @@
 //! centres and orientations the virtual stereo camera measures (the measurement frame is then the
 //! rig's, with the robot facing it).
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::cpc::{CpcError, CpcModel};
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
@@ -158,6 +158,8 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Cpc
                             poses[e].translation.vector + n * spec.noise_m,
                         ),
                         world_from_plate_rotation: None,
+                        covariance_m2: (spec.noise_m > 0.0)
+                            .then(|| Matrix3::identity() * spec.noise_m.powi(2)),
                         line: 0,
                     }
                 })
