@@ -1,5 +1,6 @@
 //! Speed of the identifier: Method-I on the IIS head with 20 samples per joint (target: well
-//! under a millisecond), and the pieces around it.
+//! under a millisecond), the pieces around it, the maximum-likelihood refinement and the
+//! Cramér–Rao bound of one plan.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -8,6 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
 use rig::cpc::CpcModel;
 use rig::identify::point_method;
+use rig::observe::{MeasurementSystem, ObservationModel};
 use rig::synth::{SynthSpec, synthesize};
 
 fn head() -> rig::robot::Robot {
@@ -34,6 +36,29 @@ fn bench_identify(c: &mut Criterion) {
     let q = nominal.home();
     c.bench_function("cpc_forward_kinematics/iis_head", |b| {
         b.iter(|| problem.truth_model.end_points(black_box(&q)))
+    });
+    // Refinement and the bound, on the camera's data (with covariances).
+    let camera = SynthSpec {
+        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+            sigma_px: 0.1,
+        })),
+        ..SynthSpec::default()
+    };
+    let measured = synthesize(&nominal, &camera).unwrap();
+    let start = point_method(&nominal, &measured.data).unwrap().model;
+    c.bench_function("refine/iis_head/M=20", |b| {
+        b.iter(|| rig::refine::refine(black_box(&nominal), &measured.data, &start))
+    });
+    let tests = measured.test_configurations();
+    c.bench_function("cramer_rao_bound/iis_head/M=20", |b| {
+        b.iter(|| {
+            rig::refine::bound_rms(
+                &measured.truth_model,
+                &nominal,
+                black_box(&measured.data),
+                &tests,
+            )
+        })
     });
 }
 

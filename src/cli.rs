@@ -103,8 +103,9 @@ pub struct IdentifyArgs {
     /// The true URDF, when known (e.g. from `rig synth`): also score against it.
     #[arg(long)]
     pub truth: Option<PathBuf>,
-    /// Identification method: `point` (Method-I), `pose-joint` (Method-III) or `pose-all`
-    /// (Method-II); the pose methods need the qw,qx,qy,qz columns.
+    /// Identification method: `point` (Method-I), `pose-joint` (Method-III), `pose-all`
+    /// (Method-II) or `refined` (maximum likelihood from Method-I); the pose methods need the
+    /// qw,qx,qy,qz columns, the refinement uses the cov_*_m2 columns when present.
     #[arg(long, default_value = "point")]
     pub method: String,
 }
@@ -196,13 +197,14 @@ struct IdentifyReport<'a> {
     invariants: &'a [InvariantComparison],
     test: Option<&'a PointScore>,
     truth: Option<&'a TruthScore>,
+    refinement: Option<&'a crate::refine::RefineReport>,
 }
 
 fn identify(args: &IdentifyArgs) -> Result<String> {
     let nominal = load_urdf(&args.urdf)?;
     let method = crate::scenario::Method::from_name(&args.method).with_context(|| {
         format!(
-            "--method: unknown method '{}' (point, pose-joint or pose-all)",
+            "--method: unknown method '{}' (point, pose-joint, pose-all or refined)",
             args.method
         )
     })?;
@@ -214,13 +216,15 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
             method.name()
         );
     }
-    let id: Identification = method.identify(&nominal, &data).with_context(|| {
-        format!(
-            "{}: cannot identify '{}'",
-            args.data.display(),
-            nominal.name()
-        )
-    })?;
+    let (id, refine_report): (Identification, _) = method
+        .identify_with_report(&nominal, &data)
+        .with_context(|| {
+            format!(
+                "{}: cannot identify '{}'",
+                args.data.display(),
+                nominal.name()
+            )
+        })?;
     let end_links: Vec<usize> = id
         .model
         .ends
@@ -293,12 +297,35 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
             crate::scenario::Method::Point => "Method-I",
             crate::scenario::Method::PoseJoint => "Method-III",
             crate::scenario::Method::PoseAll => "Method-II",
+            crate::scenario::Method::Refined => "maximum likelihood from Method-I",
         },
         args.data.display(),
         n_cal,
         n_test
     )?;
     write_fits(&mut out, &id, &nominal.home())?;
+    if let Some(r) = &refine_report {
+        writeln!(
+            out,
+            "refinement: {} after {} iterations; {} χ² {:.1} -> {:.1} on {} degrees of freedom ({:.2} per dof){}\n",
+            r.termination,
+            r.iterations,
+            if r.weighted {
+                "weighted by the point covariances,"
+            } else {
+                "unweighted (no covariance columns),"
+            },
+            r.initial_chi2,
+            r.chi2,
+            r.dof,
+            r.chi2 / r.dof.max(1) as f64,
+            if r.model_mismatch {
+                ": the residuals are larger than the stated noise explains (non-geometric error, or noise underestimated)"
+            } else {
+                ""
+            }
+        )?;
+    }
     write_invariants(&mut out, &invariants)?;
     match &test {
         Some(t) => write_point_score(&mut out, t)?,
@@ -318,6 +345,7 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
                 invariants: &invariants,
                 test: test.as_ref(),
                 truth: truth.as_ref(),
+                refinement: refine_report.as_ref(),
             };
             let json = serde_json::to_string_pretty(&report)?;
             let urdf_path = dir.join("calibrated.urdf");

@@ -23,6 +23,7 @@ pub mod physics;
 pub mod plate;
 pub mod pose;
 pub mod random;
+pub mod refine;
 pub mod report;
 pub mod robot;
 pub mod runner;

@@ -375,9 +375,16 @@ impl MeasurementSet {
                 }
                 if let (true, Some(c)) = (cov, p.covariance_m2) {
                     row.extend(
-                        [c[(0, 0)], c[(0, 1)], c[(0, 2)], c[(1, 1)], c[(1, 2)], c[(2, 2)]]
-                            .iter()
-                            .map(|v| v.to_string()),
+                        [
+                            c[(0, 0)],
+                            c[(0, 1)],
+                            c[(0, 2)],
+                            c[(1, 1)],
+                            c[(1, 2)],
+                            c[(2, 2)],
+                        ]
+                        .iter()
+                        .map(|v| v.to_string()),
                     );
                 }
                 w.write_record(&row).map_err(err)?;

@@ -58,6 +58,12 @@ pub struct MethodSummary {
     pub last_axis_deg: Option<f64>,
     pub last_axes: Vec<EndAxis>,
     pub joints: Vec<JointSummary>,
+    /// The RMS held-out error against the truth over the Cramér–Rao bound (1: efficient).
+    pub rms_over_bound: Option<f64>,
+    /// Refined method: trials whose residuals exceed what the stated noise explains, and the
+    /// mean χ²/dof.
+    pub model_mismatch_trials: Option<usize>,
+    pub mean_chi2_per_dof: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -67,6 +73,9 @@ pub struct PointSummary {
     pub trials: usize,
     pub views_measured: usize,
     pub views_commanded: usize,
+    /// The Cramér–Rao bound on the RMS held-out position error, mm (root mean square over
+    /// trials), when the measurements carry covariances.
+    pub bound_rms_mm: Option<f64>,
     pub methods: Vec<MethodSummary>,
 }
 
@@ -97,6 +106,10 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
     let mut points = Vec::new();
     for (p, s) in set.points.iter().enumerate() {
         let trials: Vec<_> = run.trials.iter().filter(|t| t.point == p).collect();
+        let bounds: Vec<f64> = trials.iter().filter_map(|t| t.bound_rms_m).collect();
+        let bound_rms_mm = (bounds.len() == trials.len() && !bounds.is_empty()).then(|| {
+            (bounds.iter().map(|b| b * b).sum::<f64>() / bounds.len() as f64).sqrt() * 1e3
+        });
         let mut methods = Vec::new();
         for (mi, method) in s.methods.iter().enumerate() {
             let mut failures: Vec<(String, usize)> = Vec::new();
@@ -105,6 +118,8 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
             let mut joints: Vec<(String, f64, Option<f64>)> = Vec::new();
             let mut axes: Vec<(String, String, f64)> = Vec::new();
             let mut ok = 0;
+            let mut mismatch = 0;
+            let mut chi2 = Vec::new();
             for t in &trials {
                 match &t.methods[mi].result {
                     Err(reason) => match failures.iter_mut().find(|(r, _)| r == reason) {
@@ -113,6 +128,12 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
                     },
                     Ok(score) => {
                         ok += 1;
+                        if let Some(r) = &score.refine {
+                            mismatch += usize::from(r.model_mismatch);
+                            if r.dof > 0 {
+                                chi2.push(r.chi2 / r.dof as f64);
+                            }
+                        }
                         let mm = |v: f64| v * 1e3;
                         let tp = &score.truth.position;
                         truth.push((mm(tp.mean_m), mm(tp.rms_m), mm(tp.max_m)));
@@ -147,6 +168,8 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
                 }
             }
             let n = ok.max(1) as f64;
+            let truth_figure = figure(&truth);
+            let is_refined = *method == crate::scenario::Method::Refined;
             let last_axes: Vec<EndAxis> = axes
                 .into_iter()
                 .map(|(end, joint, sum)| EndAxis {
@@ -159,7 +182,14 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
                 method: method.name().to_string(),
                 trials_ok: ok,
                 failures,
-                truth_position_mm: figure(&truth),
+                truth_position_mm: truth_figure,
+                rms_over_bound: match (truth_figure, bound_rms_mm) {
+                    (Some(f), Some(b)) if b > 0.0 => Some(f.rms / b),
+                    _ => None,
+                },
+                model_mismatch_trials: is_refined.then_some(mismatch),
+                mean_chi2_per_dof: (is_refined && !chi2.is_empty())
+                    .then(|| chi2.iter().sum::<f64>() / chi2.len() as f64),
                 test_position_mm: figure(&test),
                 last_axis_deg: (!last_axes.is_empty()).then(|| {
                     last_axes.iter().map(|a| a.error_deg).sum::<f64>() / last_axes.len() as f64
@@ -180,6 +210,7 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
             trials: trials.len(),
             views_measured: trials.iter().map(|t| t.views_measured).sum(),
             views_commanded: trials.iter().map(|t| t.views_commanded).sum(),
+            bound_rms_mm,
             methods,
         });
     }
@@ -235,7 +266,7 @@ pub fn tables(summary: &Summary) -> String {
             let s = m.test_position_mm;
             let _ = writeln!(
                 out,
-                "{:>14} {:<8} {:>6}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9}  {:>11}",
+                "{:>14} {:<10} {:>6}  {:>9} {:>9} {:>9}  {:>9} {:>9} {:>9}  {:>9}  {:>9}  {:>11}",
                 p.value.map_or(String::new(), |v| format!("{v}")),
                 m.method,
                 format!("{}/{}", m.trials_ok, p.trials),
@@ -246,11 +277,40 @@ pub fn tables(summary: &Summary) -> String {
                 opt(s.map(|f| f.rms), 4),
                 opt(s.map(|f| f.max), 4),
                 opt(m.last_axis_deg, 4),
+                opt(m.rms_over_bound, 3),
                 format!("{}/{}", p.views_measured, p.views_commanded)
             );
-            for (reason, n) in &m.failures {
-                let _ = writeln!(out, "{:>14} {:<8} {n} trial(s) failed: {reason}", "", "");
+            if let (Some(n), Some(c)) = (m.model_mismatch_trials, m.mean_chi2_per_dof) {
+                let _ = writeln!(
+                    out,
+                    "{:>14} {:<10} χ²/dof {c:.2} on average; {n} of {} trials have residuals beyond what the stated noise explains{}",
+                    "",
+                    "",
+                    m.trials_ok,
+                    if n > 0 {
+                        " (non-geometric error, or noise underestimated)"
+                    } else {
+                        ""
+                    }
+                );
             }
+            for (reason, n) in &m.failures {
+                let _ = writeln!(out, "{:>14} {:<10} {n} trial(s) failed: {reason}", "", "");
+            }
+        }
+    }
+    if summary.points.iter().any(|p| p.bound_rms_mm.is_some()) {
+        let _ = writeln!(
+            out,
+            "\nCramér–Rao bound on the RMS held-out position error (mm):"
+        );
+        for p in &summary.points {
+            let _ = writeln!(
+                out,
+                "{:>14} {}",
+                p.value.map_or(String::new(), |v| format!("{v}")),
+                opt(p.bound_rms_mm, 4)
+            );
         }
     }
     // Per-joint errors: the only point, or the last one of a sweep.

@@ -67,6 +67,8 @@ pub struct MethodScore {
     pub truth: TruthScore,
     /// Against the measured test points.
     pub test: Option<PointScore>,
+    /// The refinement's report (refined method only).
+    pub refine: Option<crate::refine::RefineReport>,
 }
 
 /// One trial of one sweep point.
@@ -81,6 +83,9 @@ pub struct TrialOutcome {
     /// Plate (end) views measured, out of those commanded.
     pub views_measured: usize,
     pub views_commanded: usize,
+    /// The Cramér–Rao bound on the RMS held-out position error of this trial's plan and
+    /// measurements, metres (when the measurements carry covariances).
+    pub bound_rms_m: Option<f64>,
     pub methods: Vec<MethodOutcome>,
 }
 
@@ -262,20 +267,25 @@ fn run_trial(
         .methods
         .iter()
         .map(|&method| {
-            let identified = method.identify(nominal, &data);
+            let identified = method.identify_with_report(nominal, &data);
             MethodOutcome {
                 method,
-                result: identified.map_err(|e| e.to_string()).map(|id| MethodScore {
-                    truth: against_truth(&id.model, &truth_model, &test_configs),
-                    test: against_test_points(&id.model, nominal, &data),
-                    model: id.model,
-                }),
+                result: identified
+                    .map_err(|e| e.to_string())
+                    .map(|(id, refine)| MethodScore {
+                        truth: against_truth(&id.model, &truth_model, &test_configs),
+                        test: against_test_points(&id.model, nominal, &data),
+                        model: id.model,
+                        refine,
+                    }),
             }
         })
         .collect();
+    let bound_rms_m = crate::refine::bound_rms(&truth_model, nominal, &data, &test_configs);
     Ok(TrialOutcome {
         point,
         trial,
+        bound_rms_m,
         truth,
         world_from_root,
         data,

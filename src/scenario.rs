@@ -45,22 +45,30 @@ pub enum Method {
     PoseJoint,
     /// Method-II, pose-based, all translations at once.
     PoseAll,
+    /// Maximum-likelihood refinement started from Method-I.
+    Refined,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Point, Method::PoseJoint, Method::PoseAll];
+    pub const ALL: [Method; 4] = [
+        Method::Point,
+        Method::PoseJoint,
+        Method::PoseAll,
+        Method::Refined,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Point => "point",
             Method::PoseJoint => "pose-joint",
             Method::PoseAll => "pose-all",
+            Method::Refined => "refined",
         }
     }
 
     /// Whether the method needs plate orientations.
     pub fn needs_orientation(self) -> bool {
-        self != Method::Point
+        matches!(self, Method::PoseJoint | Method::PoseAll)
     }
 
     /// Identifies `robot` from `data` with this method.
@@ -69,10 +77,28 @@ impl Method {
         robot: &Robot,
         data: &crate::measurement::MeasurementSet,
     ) -> Result<crate::identify::Identification, crate::identify::IdentifyError> {
+        self.identify_with_report(robot, data).map(|(id, _)| id)
+    }
+
+    /// Identifies, with the refinement's report for the refined method.
+    pub fn identify_with_report(
+        self,
+        robot: &Robot,
+        data: &crate::measurement::MeasurementSet,
+    ) -> Result<
+        (
+            crate::identify::Identification,
+            Option<crate::refine::RefineReport>,
+        ),
+        crate::identify::IdentifyError,
+    > {
         match self {
-            Method::Point => crate::identify::point_method(robot, data),
-            Method::PoseJoint => crate::pose::pose_joint_method(robot, data),
-            Method::PoseAll => crate::pose::pose_all_method(robot, data),
+            Method::Point => crate::identify::point_method(robot, data).map(|id| (id, None)),
+            Method::PoseJoint => crate::pose::pose_joint_method(robot, data).map(|id| (id, None)),
+            Method::PoseAll => crate::pose::pose_all_method(robot, data).map(|id| (id, None)),
+            Method::Refined => {
+                crate::refine::refined_method(robot, data).map(|(id, r)| (id, Some(r)))
+            }
         }
     }
 

@@ -139,12 +139,9 @@ fn synth_through_the_camera_then_identify() {
     let dir = tempfile::tempdir().unwrap();
     synth(dir.path(), &["--camera", "gaussian", "--noise-px", "0.1"]);
     let text = std::fs::read_to_string(dir.path().join("head.csv")).unwrap();
-    assert!(
-        text.lines()
-            .next()
-            .unwrap()
-            .ends_with(",x,y,z,qw,qx,qy,qz,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2")
-    );
+    assert!(text.lines().next().unwrap().ends_with(
+        ",x,y,z,qw,qx,qy,qz,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2"
+    ));
     let urdf = head_urdf();
     let (ok, stdout, stderr) = common::run_rig(
         dir.path(),
