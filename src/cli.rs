@@ -41,6 +41,11 @@ pub enum Command {
     /// Run a scenario (TOML): truth, physics, camera, identification and scoring over many
     /// trials, with a report. A bare name like `noisy.toml` is looked up in `scenarios/`.
     Scenario(ScenarioArgs),
+    /// Design a calibration plan: the Cramér–Rao bound on the held-out error against each
+    /// joint's motion range and the samples per joint, and (with --target-mm) the smallest plan
+    /// that reaches a target.
+    #[command(allow_negative_numbers = true)]
+    Design(DesignArgs),
     /// Simulate a robot with backlash and compliance at one or more configurations and show how
     /// far physics moves its end links from pure kinematics.
     #[command(allow_negative_numbers = true)]
@@ -57,6 +62,21 @@ pub struct ScenarioArgs {
     /// Worker threads (default: one per core). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// The scenario file (its robot, truth, measurement system and plan; a sweep is ignored).
+    pub file: PathBuf,
+    /// Target RMS held-out position error, mm: recommend the smallest plan that reaches it.
+    #[arg(long)]
+    pub target_mm: Option<f64>,
+    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined).
+    #[arg(long, default_value_t = 0)]
+    pub confirm: usize,
+    /// Output directory (default `results/<scenario name>_design/`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -179,6 +199,7 @@ pub fn run(cli: Cli) -> Result<String> {
         Command::Synth(args) => synth(&args),
         Command::Sim(args) => sim(&args),
         Command::Scenario(args) => scenario(&args),
+        Command::Design(args) => design(&args),
     }
 }
 
@@ -895,4 +916,211 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
         start.elapsed().as_secs_f64()
     )?;
     Ok(out)
+}
+
+fn design(args: &DesignArgs) -> Result<String> {
+    use crate::design::study;
+    let start = std::time::Instant::now();
+    let path = crate::scenario::resolve(&args.file);
+    let set = crate::scenario::load(&path)?;
+    let s = &set.points[0];
+    if let Some(t) = args.target_mm
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--target-mm must be a positive number (got {t})");
+    }
+    let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
+    let counts = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
+    let d = study(s, &fractions, &counts, args.target_mm.map(|t| t * 1e-3));
+    let mm = |p: &crate::design::Prediction| match (p.bound_rms_m, p.all_visible) {
+        (Some(b), true) => format!("{:.4}", b * 1e3),
+        (Some(b), false) => format!("({:.4}) plates lost", b * 1e3),
+        (None, _) => "not identifiable".to_string(),
+    };
+    let mut out = String::new();
+    writeln!(
+        out,
+        "rig design: scenario '{}' ({} samples per joint planned{}): predicted RMS held-out position error (Cramér–Rao bound, mm) {}\n",
+        s.name,
+        s.plan.samples_per_joint,
+        if set.sweep.is_some() {
+            "; the sweep is ignored"
+        } else {
+            ""
+        },
+        mm(&d.planned)
+    )?;
+    writeln!(
+        out,
+        "against each joint's range (fraction of its limits; the other joints as planned):"
+    )?;
+    write!(out, "{:>8}", "fraction")?;
+    for t in &d.joints {
+        write!(out, " {:>20}", t.joint)?;
+    }
+    writeln!(out)?;
+    for (i, f) in fractions.iter().enumerate() {
+        write!(out, "{f:>8.1}")?;
+        for t in &d.joints {
+            let r = &t.rows[i];
+            let cell = format!(
+                "±{:.0}{} {}",
+                (r.hi - r.lo) / 2.0,
+                t.unit,
+                mm(&r.prediction)
+            );
+            write!(out, " {cell:>20}")?;
+        }
+        writeln!(out)?;
+    }
+    writeln!(out, "\nagainst samples per joint (ranges as planned):")?;
+    for (n, p) in &d.samples {
+        writeln!(out, "  M = {n:>3}: {}", mm(p))?;
+    }
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
+    let mut files = vec![];
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let series: Vec<(String, Vec<(f64, f64)>)> = d
+        .joints
+        .iter()
+        .map(|t| {
+            (
+                t.joint.clone(),
+                t.rows
+                    .iter()
+                    .filter_map(|r| {
+                        Some((
+                            r.fraction,
+                            r.prediction
+                                .bound_rms_m
+                                .filter(|_| r.prediction.all_visible)?
+                                * 1e3,
+                        ))
+                    })
+                    .collect(),
+            )
+        })
+        .collect();
+    crate::report::plot_series(
+        &dir.join("bound_vs_range.svg"),
+        &format!("{}: predicted RMS error against each joint's range", s.name),
+        "range (fraction of the joint's limits)",
+        "Cramér–Rao bound (mm)",
+        &series,
+    )?;
+    crate::report::plot_series(
+        &dir.join("bound_vs_samples.svg"),
+        &format!("{}: predicted RMS error against samples per joint", s.name),
+        "samples per joint",
+        "Cramér–Rao bound (mm)",
+        &[(
+            "bound".to_string(),
+            d.samples
+                .iter()
+                .filter_map(|(n, p)| Some((*n as f64, p.bound_rms_m? * 1e3)))
+                .collect(),
+        )],
+    )?;
+    files.push("bound_vs_range.svg, bound_vs_samples.svg".to_string());
+    if let Some(r) = &d.recommendation {
+        writeln!(
+            out,
+            "\n{} for {:.3} mm: M = {}, predicted {}",
+            if r.reached {
+                "recommended plan"
+            } else {
+                "target not reachable; best plan found"
+            },
+            r.target_m * 1e3,
+            r.samples_per_joint,
+            mm(&r.prediction)
+        )?;
+        let mut snippet = format!(
+            "# rig design: plan for a {:.3} mm RMS held-out error (predicted {})\n[plan]\nsamples_per_joint = {}\n",
+            r.target_m * 1e3,
+            mm(&r.prediction),
+            r.samples_per_joint
+        );
+        for (name, unit, lo, hi) in &r.ranges {
+            writeln!(out, "  {name:<14} [{lo:.1}, {hi:.1}] {unit}")?;
+            snippet.push_str(&format!(
+                "\n[plan.joints.{name}]\nrange_{unit} = [{lo}, {hi}]\n"
+            ));
+        }
+        // The plan as joint configurations a user can command.
+        let mut plan_s = s.clone();
+        plan_s.plan = r.plan.clone();
+        let cmds = crate::runner::commands(&plan_s);
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        let mut header = vec!["group".to_string(), "sample".to_string()];
+        header.extend(s.robot.movable_names().iter().map(|n| n.to_string()));
+        csv.write_record(&header)?;
+        for c in &cmds {
+            let mut row = vec![
+                match c.group {
+                    Group::Joint(m) => s.robot.movable(m).name.clone(),
+                    Group::Test => "test".to_string(),
+                },
+                c.id.to_string(),
+            ];
+            row.extend(c.q.iter().map(|v| v.to_string()));
+            csv.write_record(&row)?;
+        }
+        write_atomic(&dir.join("plan.csv"), &csv.into_inner()?)?;
+        write_atomic(&dir.join("plan.toml"), snippet.as_bytes())?;
+        files.push("plan.csv, plan.toml".to_string());
+        if args.confirm > 0 {
+            let mut confirm = set.clone();
+            confirm.sweep = None;
+            let mut p = plan_s.clone();
+            p.trials = args.confirm;
+            p.methods = vec![
+                crate::scenario::Method::Point,
+                crate::scenario::Method::Refined,
+            ];
+            confirm.points = vec![p];
+            let result = crate::runner::run(
+                &confirm,
+                crate::runner::RunOptions {
+                    threads: None,
+                    progress: true,
+                },
+            )?;
+            let summary = crate::report::summarize(&confirm, &result);
+            writeln!(
+                out,
+                "\nMonte Carlo of the recommended plan ({} trials):",
+                args.confirm
+            )?;
+            for m in &summary.points[0].methods {
+                writeln!(
+                    out,
+                    "  {:<8} RMS held-out error {} mm against the truth (bound {})",
+                    m.method,
+                    opt_mm(m.truth_position_mm.map(|f| f.rms)),
+                    opt_mm(summary.points[0].bound_rms_mm)
+                )?;
+            }
+        }
+    }
+    write_atomic(
+        &dir.join("design.json"),
+        (serde_json::to_string_pretty(&d)? + "\n").as_bytes(),
+    )?;
+    files.push("design.json".to_string());
+    writeln!(
+        out,
+        "\nwrote {} ({}) in {:.1} s",
+        dir.display(),
+        files.join(", "),
+        start.elapsed().as_secs_f64()
+    )?;
+    Ok(out)
+}
+
+fn opt_mm(v: Option<f64>) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.4}"))
 }

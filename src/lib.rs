@@ -12,6 +12,7 @@
 pub mod camera;
 pub mod cli;
 pub mod cpc;
+pub mod design;
 pub mod fit;
 pub mod identify;
 pub mod measurement;

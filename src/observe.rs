@@ -101,6 +101,10 @@ pub struct MeasurementSystem {
     pub visibility: Visibility,
     /// Remove the predicted perspective shift of each disk's image centre.
     pub eccentricity_correction: bool,
+    /// The pixel noise the covariances assume, when it differs from the model's own (set by
+    /// [`MeasurementSystem::observe_expected`]).
+    #[serde(skip)]
+    pub covariance_sigma_px: Option<f64>,
 }
 
 impl MeasurementSystem {
@@ -112,11 +116,15 @@ impl MeasurementSystem {
             model,
             visibility: Visibility::default(),
             eccentricity_correction: true,
+            covariance_sigma_px: None,
         }
     }
 
     /// The pixel noise per coordinate of this system's disk images.
     pub fn sigma_px(&self) -> f64 {
+        if let Some(s) = self.covariance_sigma_px {
+            return s;
+        }
         match self.model {
             ObservationModel::Gaussian { sigma_px } => sigma_px,
             ObservationModel::Render(r) => r.centroid_sigma_px,
@@ -232,6 +240,22 @@ impl MeasurementSystem {
         ends.iter()
             .map(|&end| self.observe_plate(robot, &scene, end, &world_from_link[end], rng))
             .collect()
+    }
+
+    /// What the system measures on average: the exact disk image centres (no noise, no
+    /// rendering), with the covariances of this system's noise. For predictions.
+    pub fn observe_expected(
+        &self,
+        robot: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+    ) -> Vec<PlateObservation> {
+        let sigma_px = self.sigma_px();
+        let mut exact = self.clone();
+        exact.model = ObservationModel::Gaussian { sigma_px: 0.0 };
+        exact.covariance_sigma_px = Some(sigma_px);
+        let mut rng = crate::random::rng(0, 0);
+        exact.observe(robot, world_from_link, ends, &mut rng)
     }
 
     fn observe_plate(

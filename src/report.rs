@@ -540,19 +540,39 @@ fn plot(
         .iter()
         .map(|m| m.method.clone())
         .collect();
-    let series: Vec<Vec<(f64, f64)>> = methods
+    let series: Vec<(String, Vec<(f64, f64)>)> = methods
         .iter()
         .enumerate()
-        .map(|(mi, _)| {
-            summary
-                .points
-                .iter()
-                .filter_map(|p| Some((p.value?, value(&p.methods[mi])?)))
-                .collect()
+        .map(|(mi, name)| {
+            (
+                name.clone(),
+                summary
+                    .points
+                    .iter()
+                    .filter_map(|p| Some((p.value?, value(&p.methods[mi])?)))
+                    .collect(),
+            )
         })
         .collect();
-    let xs: Vec<f64> = series.iter().flatten().map(|p| p.0).collect();
-    let ys: Vec<f64> = series.iter().flatten().map(|p| p.1).collect();
+    plot_series(
+        &dir.join(format!("{file}.svg")),
+        &format!("{}: {caption}", summary.scenario),
+        key,
+        caption,
+        &series,
+    )
+}
+
+/// An SVG line plot of named series of (x, y) points.
+pub fn plot_series(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> anyhow::Result<()> {
+    let xs: Vec<f64> = series.iter().flat_map(|s| &s.1).map(|p| p.0).collect();
+    let ys: Vec<f64> = series.iter().flat_map(|s| &s.1).map(|p| p.1).collect();
     if xs.is_empty() {
         return Ok(());
     }
@@ -567,30 +587,27 @@ fn plot(
         (x0 - 1.0, x1 + 1.0)
     };
     let y1 = if y1 > 0.0 { y1 * 1.1 } else { 1.0 };
-    let path = dir.join(format!("{file}.svg"));
-    let root = SVGBackend::new(&path, (720, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    let e = |e: &dyn std::fmt::Display| anyhow::anyhow!("{e}");
+    root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{}: {caption}", summary.scenario),
-            ("sans-serif", 18),
-        )
+        .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, 0.0..y1)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|x| e(&x))?;
     chart
         .configure_mesh()
-        .x_desc(key)
-        .y_desc(caption)
+        .x_desc(x_label)
+        .y_desc(y_label)
         .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    for (i, (name, pts)) in methods.iter().zip(&series).enumerate() {
+        .map_err(|x| e(&x))?;
+    for (i, (name, pts)) in series.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         chart
             .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .map_err(|x| e(&x))?
             .label(name.clone())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
@@ -600,11 +617,12 @@ fn plot(
                 pts.iter()
                     .map(|&(x, y)| Circle::new((x, y), 3, colour.filled())),
             )
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            .map_err(|x| e(&x))?;
     }
     // The legend goes in the upper corner the curves leave empty.
     let rising = series
         .iter()
+        .map(|s| &s.1)
         .filter(|p| p.len() > 1)
         .any(|p| p[p.len() - 1].1 > p[0].1);
     chart
@@ -617,7 +635,7 @@ fn plot(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
     Ok(())
 }

@@ -132,7 +132,7 @@ pub fn commands(s: &Scenario) -> Vec<Command> {
     }
     for i in 0..plan.test_configurations {
         let q = plan
-            .ranges
+            .test_ranges
             .iter()
             .map(|&(lo, hi)| uniform(&mut rng, lo, hi))
             .collect();

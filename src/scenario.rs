@@ -302,6 +302,7 @@ struct RawPlan {
     samples_per_joint: usize,
     test_configurations: usize,
     range_fraction: f64,
+    test_range_fraction: Option<f64>,
     move_earlier_joints: bool,
     joints: BTreeMap<String, RawJointPlan>,
 }
@@ -312,6 +313,7 @@ impl Default for RawPlan {
             samples_per_joint: 20,
             test_configurations: 19,
             range_fraction: 0.8,
+            test_range_fraction: None,
             move_earlier_joints: false,
             joints: BTreeMap::new(),
         }
@@ -348,6 +350,9 @@ pub struct Plan {
     pub test_configurations: usize,
     /// Swept range of every movable joint (m or rad), in configuration order.
     pub ranges: Vec<(f64, f64)>,
+    /// Range the test configurations are drawn from, per joint (the calibration ranges unless
+    /// `test_range_fraction` is given).
+    pub test_ranges: Vec<(f64, f64)>,
     /// Value of every joint when it is not the one swept.
     pub home: Vec<f64>,
     pub move_earlier_joints: bool,
@@ -757,6 +762,7 @@ fn validate(
                         min_disks: c.min_disks,
                     },
                     eccentricity_correction: c.eccentricity_correction,
+                    covariance_sigma_px: None,
                 }),
                 distance_m,
             }
@@ -898,6 +904,18 @@ fn validate(
         }
         ranges.push(range);
     }
+    let test_ranges = match p.test_range_fraction {
+        None => ranges.clone(),
+        Some(f) if f > 0.0 && f <= 1.0 => (0..robot.dof())
+            .map(|m| crate::synth::swept_range(&robot, m, f))
+            .collect(),
+        Some(f) => {
+            return Err(err(
+                "plan.test_range_fraction",
+                format!("must be in (0, 1] (got {f})"),
+            ));
+        }
+    };
     Ok(Scenario {
         name: name.to_string(),
         description: raw.description,
@@ -914,6 +932,7 @@ fn validate(
             samples_per_joint: p.samples_per_joint,
             test_configurations: p.test_configurations,
             ranges,
+            test_ranges,
             home,
             move_earlier_joints: p.move_earlier_joints,
         },

@@ -371,3 +371,39 @@ fn identify_with_the_pose_methods() {
     );
     assert!(!ok && stderr.contains("unknown method 'magic'"), "{stderr}");
 }
+
+#[test]
+fn design_writes_a_plan_a_robot_can_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("design");
+    let out_s = out.display().to_string();
+    let (ok, stdout, stderr) = common::run_rig(
+        &common::crate_path(""),
+        &[
+            "design",
+            "fig16.toml",
+            "--target-mm",
+            "0.08",
+            "--out",
+            &out_s,
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("recommended plan for 0.080 mm"), "{stdout}");
+    let plan = std::fs::read_to_string(out.join("plan.csv")).unwrap();
+    assert!(plan.starts_with("group,sample,table_x,table_y,pan,tilt,verge_left,verge_right\n"));
+    let snippet = std::fs::read_to_string(out.join("plan.toml")).unwrap();
+    assert!(
+        snippet.contains("[plan]\nsamples_per_joint = ")
+            && snippet.contains("[plan.joints.verge_left]\nrange_deg = [")
+    );
+    assert!(out.join("bound_vs_range.svg").exists() && out.join("design.json").exists());
+    let (ok, _, stderr) = common::run_rig(
+        &common::crate_path(""),
+        &["design", "fig16.toml", "--target-mm", "-1", "--out", &out_s],
+    );
+    assert!(
+        !ok && stderr.contains("--target-mm must be a positive number"),
+        "{stderr}"
+    );
+}

@@ -1,0 +1,280 @@
+//! Designing a calibration plan from the Cramér–Rao bound: how the best achievable held-out
+//! position error depends on each joint's motion range and on the samples per joint, within the
+//! ranges over which the camera keeps seeing the plates, and which plan reaches a target.
+//!
+//! A prediction takes the scenario's first true robot (pure kinematics: the bound is about the
+//! measurement noise), commands the plan, lets the measurement system observe without noise but
+//! with its covariances ([`crate::observe::MeasurementSystem::observe_expected`]), and evaluates
+//! [`crate::refine::bound_rms`] at the plan's test configurations. A plan in which some plate view
+//! is lost is marked: that range is outside what the camera can follow.
+
+use serde::Serialize;
+
+use crate::cpc::CpcModel;
+use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::observe::facing_the_rig;
+use crate::perturb::perturb;
+use crate::runner::commands;
+use crate::scenario::{Measurement, Plan, Scenario};
+
+/// The bound of one plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prediction {
+    /// Predicted RMS held-out position error, metres (`None`: not identifiable).
+    pub bound_rms_m: Option<f64>,
+    /// Whether every plate view of the calibration groups is measured.
+    pub all_visible: bool,
+}
+
+/// Predicts the bound of `plan` for scenario `s`, on the scenario's own test configurations
+/// (the working volume), whatever ranges `plan` calibrates over.
+pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
+    let fixed_tests: Vec<Vec<f64>> = commands(s)
+        .into_iter()
+        .filter(|c| c.group == Group::Test)
+        .map(|c| c.q)
+        .collect();
+    let mut s = s.clone();
+    s.plan = plan.clone();
+    let nominal = &s.robot;
+    let ends = nominal.leaf_links();
+    let truth = perturb(nominal, &s.truth, s.seed);
+    let world_from_root = match &s.measurement {
+        Measurement::Points { .. } => nalgebra::Isometry3::identity(),
+        Measurement::Camera { distance_m, .. } => facing_the_rig(nominal, &ends, *distance_m),
+    };
+    let Ok(truth_model) = CpcModel::from_robot(&truth, &world_from_root, &ends) else {
+        return Prediction {
+            bound_rms_m: None,
+            all_visible: false,
+        };
+    };
+    let cmds = commands(&s);
+    let mut samples = Vec::new();
+    let mut all_visible = true;
+    for c in &cmds {
+        let world: Vec<_> = truth
+            .root_from_links(&c.q)
+            .into_iter()
+            .map(|p| world_from_root * p)
+            .collect();
+        let points: Vec<PointMeasurement> = match &s.measurement {
+            Measurement::Points { noise_m } => ends
+                .iter()
+                .map(|&e| PointMeasurement {
+                    end: e,
+                    point_in_world: nalgebra::Point3::from(world[e].translation.vector),
+                    world_from_plate_rotation: None,
+                    covariance_m2: Some(nalgebra::Matrix3::identity() * noise_m.max(1e-12).powi(2)),
+                    line: 0,
+                })
+                .collect(),
+            Measurement::Camera { system, .. } => system
+                .observe_expected(&truth, &world, &ends)
+                .iter()
+                .filter_map(|o| o.to_point())
+                .collect(),
+        };
+        if c.group != Group::Test && points.len() < ends.len() {
+            all_visible = false;
+        }
+        if !points.is_empty() {
+            samples.push(Sample {
+                group: c.group,
+                id: c.id,
+                q: c.q.clone(),
+                points,
+            });
+        }
+    }
+    let data = MeasurementSet { samples };
+    let tests = fixed_tests;
+    Prediction {
+        bound_rms_m: crate::refine::bound_rms(&truth_model, nominal, &data, &tests),
+        all_visible,
+    }
+}
+
+/// One row of a range table: a joint's range as a fraction of its limits.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RangeRow {
+    pub fraction: f64,
+    /// The swept range, in the joint's display unit (deg or mm).
+    pub lo: f64,
+    pub hi: f64,
+    pub prediction: Prediction,
+}
+
+/// How the bound depends on one joint's range (others as planned).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointTable {
+    pub joint: String,
+    /// "deg" or "mm".
+    pub unit: &'static str,
+    pub rows: Vec<RangeRow>,
+}
+
+/// A design study of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Design {
+    pub scenario: String,
+    /// The scenario's own plan.
+    pub planned: Prediction,
+    pub joints: Vec<JointTable>,
+    /// Bound against samples per joint (ranges as planned).
+    pub samples: Vec<(usize, Prediction)>,
+    /// The recommended plan, when a target was given.
+    pub recommendation: Option<Recommendation>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Recommendation {
+    pub target_m: f64,
+    /// Whether the target is reached; otherwise the plan is the best found.
+    pub reached: bool,
+    pub samples_per_joint: usize,
+    /// Per joint: (name, unit, lo, hi) in display units.
+    pub ranges: Vec<(String, &'static str, f64, f64)>,
+    pub prediction: Prediction,
+    #[serde(skip)]
+    pub plan: Plan,
+}
+
+/// The range of joint `m` covering `fraction` of its limits, centred on the limits' middle.
+fn range_at(s: &Scenario, m: usize, fraction: f64) -> (f64, f64) {
+    crate::synth::swept_range(&s.robot, m, fraction)
+}
+
+fn display(s: &Scenario, m: usize, v: f64) -> (f64, &'static str) {
+    if s.robot.movable(m).kind.is_rotary() {
+        (v.to_degrees(), "deg")
+    } else {
+        (v * 1e3, "mm")
+    }
+}
+
+fn ok(p: &Prediction) -> Option<f64> {
+    p.all_visible.then_some(p.bound_rms_m).flatten()
+}
+
+/// Studies scenario `s`: every joint's range over `fractions`, the samples per joint over
+/// `sample_counts`, and (with a target) the smallest plan that reaches it.
+pub fn study(
+    s: &Scenario,
+    fractions: &[f64],
+    sample_counts: &[usize],
+    target_m: Option<f64>,
+) -> Design {
+    let planned = predict(s, &s.plan);
+    let joints = (0..s.robot.dof())
+        .map(|m| {
+            let rows = fractions
+                .iter()
+                .map(|&f| {
+                    let mut plan = s.plan.clone();
+                    plan.ranges[m] = range_at(s, m, f);
+                    let (lo, unit) = display(s, m, plan.ranges[m].0);
+                    let (hi, _) = display(s, m, plan.ranges[m].1);
+                    let _ = unit;
+                    RangeRow {
+                        fraction: f,
+                        lo,
+                        hi,
+                        prediction: predict(s, &plan),
+                    }
+                })
+                .collect();
+            JointTable {
+                joint: s.robot.movable(m).name.clone(),
+                unit: display(s, m, 0.0).1,
+                rows,
+            }
+        })
+        .collect::<Vec<_>>();
+    let samples = sample_counts
+        .iter()
+        .map(|&n| {
+            let mut plan = s.plan.clone();
+            plan.samples_per_joint = n;
+            (n, predict(s, &plan))
+        })
+        .collect();
+    let recommendation =
+        target_m.map(|target| recommend(s, &joints, fractions, sample_counts, target));
+    Design {
+        scenario: s.name.clone(),
+        planned,
+        joints,
+        samples,
+        recommendation,
+    }
+}
+
+/// Widest visible ranges first; then the fewest samples per joint that reach the target; then,
+/// joint by joint from the base, the smallest range that still reaches it.
+fn recommend(
+    s: &Scenario,
+    joints: &[JointTable],
+    fractions: &[f64],
+    counts: &[usize],
+    target: f64,
+) -> Recommendation {
+    let mut plan = s.plan.clone();
+    for (m, table) in joints.iter().enumerate() {
+        if let Some(best) = table
+            .rows
+            .iter()
+            .filter(|r| ok(&r.prediction).is_some())
+            .map(|r| r.fraction)
+            .fold(None, |a: Option<f64>, f| Some(a.map_or(f, |a| a.max(f))))
+        {
+            plan.ranges[m] = range_at(s, m, best);
+        }
+    }
+    let mut reached = false;
+    let mut best: (f64, usize) = (f64::INFINITY, plan.samples_per_joint);
+    for &n in counts {
+        plan.samples_per_joint = n;
+        if let Some(b) = ok(&predict(s, &plan)) {
+            if b < best.0 {
+                best = (b, n);
+            }
+            if b <= target {
+                reached = true;
+                best = (b, n);
+                break;
+            }
+        }
+    }
+    plan.samples_per_joint = best.1;
+    if reached {
+        for m in 0..s.robot.dof() {
+            let mut sorted: Vec<f64> = fractions.to_vec();
+            sorted.sort_by(f64::total_cmp);
+            for f in sorted {
+                let mut trial = plan.clone();
+                trial.ranges[m] = range_at(s, m, f);
+                if ok(&predict(s, &trial)).is_some_and(|b| b <= target) {
+                    plan = trial;
+                    break;
+                }
+            }
+        }
+    }
+    let prediction = predict(s, &plan);
+    let ranges = (0..s.robot.dof())
+        .map(|m| {
+            let (lo, unit) = display(s, m, plan.ranges[m].0);
+            let (hi, _) = display(s, m, plan.ranges[m].1);
+            (s.robot.movable(m).name.clone(), unit, lo, hi)
+        })
+        .collect();
+    Recommendation {
+        target_m: target,
+        reached,
+        samples_per_joint: plan.samples_per_joint,
+        ranges,
+        prediction,
+        plan,
+    }
+}
