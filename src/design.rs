@@ -11,7 +11,7 @@
 use serde::Serialize;
 
 use crate::cpc::CpcModel;
-use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
 use crate::observe::facing_the_rig;
 use crate::perturb::perturb;
 use crate::runner::commands;
@@ -59,16 +59,9 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
             .map(|p| world_from_root * p)
             .collect();
         let points: Vec<PointMeasurement> = match &s.measurement {
-            Measurement::Points { noise_m } => ends
-                .iter()
-                .map(|&e| PointMeasurement {
-                    end: e,
-                    point_in_world: nalgebra::Point3::from(world[e].translation.vector),
-                    world_from_plate_rotation: None,
-                    covariance_m2: Some(nalgebra::Matrix3::identity() * noise_m.max(1e-12).powi(2)),
-                    line: 0,
-                })
-                .collect(),
+            Measurement::Points { noise_m } => {
+                point_measurements(&ends, &world, noise_m.max(1e-12), None)
+            }
             Measurement::Camera { system, .. } => system
                 .observe_expected(&truth, &world, &ends)
                 .iter()

@@ -53,6 +53,32 @@ pub struct PointMeasurement {
     pub line: u64,
 }
 
+/// The true points of `ends` (link indices) at their poses `world_from_link`, plus N(0, σ²) per
+/// coordinate with σ = `noise_m` drawn from `rng` (none drawn without it), each carrying the
+/// covariance σ²·I (none when σ = 0). Three draws per end, in order.
+pub fn point_measurements(
+    ends: &[usize],
+    world_from_link: &[nalgebra::Isometry3<f64>],
+    noise_m: f64,
+    mut rng: Option<&mut crate::random::Rng>,
+) -> Vec<PointMeasurement> {
+    ends.iter()
+        .map(|&e| {
+            let n = match rng.as_deref_mut() {
+                Some(r) => nalgebra::Vector3::from_fn(|_, _| crate::random::normal(r)),
+                None => nalgebra::Vector3::zeros(),
+            };
+            PointMeasurement {
+                end: e,
+                point_in_world: Point3::from(world_from_link[e].translation.vector + n * noise_m),
+                world_from_plate_rotation: None,
+                covariance_m2: (noise_m > 0.0).then(|| Matrix3::identity() * noise_m.powi(2)),
+                line: 0,
+            }
+        })
+        .collect()
+}
+
 /// One configuration of the robot and the points measured there.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {

@@ -11,15 +11,15 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 use crate::cpc::CpcModel;
-use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
 use crate::observe::facing_the_rig;
 use crate::perturb::perturb;
 use crate::physics::{PhysicalRobot, SimSettings};
-use crate::random::{self, normal, uniform};
+use crate::random::{self, uniform};
 use crate::robot::Robot;
 use crate::scenario::{Measurement, Method, Scenario, ScenarioSet};
 use crate::score::{PointScore, TruthScore, against_test_points, against_truth};
@@ -224,21 +224,9 @@ fn run_trial(
         let world: Vec<Isometry3<f64>> =
             root_from_link.iter().map(|p| world_from_root * p).collect();
         let points: Vec<PointMeasurement> = match &s.measurement {
-            Measurement::Points { noise_m } => ends
-                .iter()
-                .map(|&e| {
-                    let n =
-                        Vector3::new(normal(&mut noise), normal(&mut noise), normal(&mut noise));
-                    PointMeasurement {
-                        end: e,
-                        point_in_world: Point3::from(world[e].translation.vector + n * *noise_m),
-                        world_from_plate_rotation: None,
-                        covariance_m2: (*noise_m > 0.0)
-                            .then(|| nalgebra::Matrix3::identity() * noise_m.powi(2)),
-                        line: 0,
-                    }
-                })
-                .collect(),
+            Measurement::Points { noise_m } => {
+                point_measurements(&ends, &world, *noise_m, Some(&mut noise))
+            }
             Measurement::Camera { system, .. } => system
                 .observe(&truth, &world, &ends, &mut noise)
                 .iter()

@@ -11,13 +11,13 @@
 //! centres and orientations the virtual stereo camera measures (the measurement frame is then the
 //! rig's, with the robot facing it).
 
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::Isometry3;
 
 use crate::cpc::{CpcError, CpcModel};
-use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::measurement::{Group, MeasurementSet, Sample, point_measurements};
 use crate::observe::{MeasurementSystem, facing_the_rig};
 use crate::perturb::{PerturbationSpec, perturb};
-use crate::random::{self, normal, uniform};
+use crate::random::{self, uniform};
 use crate::robot::Robot;
 use crate::score::{TruthScore, against_truth};
 
@@ -147,23 +147,7 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Cpc
                     .filter_map(|o| o.to_point())
                     .collect()
             }
-            None => ends
-                .iter()
-                .map(|&e| {
-                    let n =
-                        Vector3::new(normal(&mut noise), normal(&mut noise), normal(&mut noise));
-                    PointMeasurement {
-                        end: e,
-                        point_in_world: nalgebra::Point3::from(
-                            poses[e].translation.vector + n * spec.noise_m,
-                        ),
-                        world_from_plate_rotation: None,
-                        covariance_m2: (spec.noise_m > 0.0)
-                            .then(|| Matrix3::identity() * spec.noise_m.powi(2)),
-                        line: 0,
-                    }
-                })
-                .collect(),
+            None => point_measurements(&ends, &poses, spec.noise_m, Some(&mut noise)),
         };
         Sample {
             group,
