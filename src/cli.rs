@@ -593,15 +593,9 @@ fn synth(args: &SynthArgs) -> Result<String> {
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     // The true robot as it stands in the measurement frame, so that `identify --truth` compares
     // like with like.
-    let truth_in_world = if problem.world_from_root == Isometry3::identity() {
-        problem.truth.clone()
-    } else {
-        problem.truth.on_base(
-            "measurement_frame",
-            "measurement_frame_mount",
-            problem.world_from_root,
-        )?
-    };
+    let truth_in_world = problem
+        .truth
+        .in_measurement_frame(&problem.world_from_root)?;
     write_atomic(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())
         .with_context(|| format!("cannot write {}", truth_path.display()))?;
     let ends: Vec<&str> = problem
@@ -714,12 +708,6 @@ fn sim(args: &SimArgs) -> Result<String> {
         .map(|m| robot.movable(m).name.clone())
         .collect();
     let mut apply = |names: &[String], f: &dyn Fn(&mut crate::nongeometric::JointPhysics)| {
-        let mut d = if names.first().is_some_and(|n| revolute.contains(n)) {
-            params.default_revolute
-        } else {
-            params.default_prismatic
-        };
-        f(&mut d);
         for name in names {
             let m = robot.movable_index_by_name(name).expect("movable");
             let mut p = params.joint(&robot, m);

@@ -12,7 +12,6 @@ use serde::Serialize;
 
 use crate::cpc::CpcModel;
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
-use crate::observe::facing_the_rig;
 use crate::perturb::perturb;
 use crate::runner::commands;
 use crate::scenario::{Measurement, Plan, Scenario};
@@ -39,10 +38,7 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
     let nominal = &s.robot;
     let ends = nominal.leaf_links();
     let truth = perturb(nominal, &s.truth, s.seed);
-    let world_from_root = match &s.measurement {
-        Measurement::Points { .. } => nalgebra::Isometry3::identity(),
-        Measurement::Camera { distance_m, .. } => facing_the_rig(nominal, &ends, *distance_m),
-    };
+    let world_from_root = s.measurement.world_from_root(nominal, &ends);
     let Ok(truth_model) = CpcModel::from_robot(&truth, &world_from_root, &ends) else {
         return Prediction {
             bound_rms_m: None,
@@ -166,9 +162,8 @@ pub fn study(
                 .map(|&f| {
                     let mut plan = s.plan.clone();
                     plan.ranges[m] = range_at(s, m, f);
-                    let (lo, unit) = display(s, m, plan.ranges[m].0);
+                    let (lo, _) = display(s, m, plan.ranges[m].0);
                     let (hi, _) = display(s, m, plan.ranges[m].1);
-                    let _ = unit;
                     RangeRow {
                         fraction: f,
                         lo,

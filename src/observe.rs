@@ -280,7 +280,7 @@ impl MeasurementSystem {
             for (slot, cam) in [&self.rig.left, &self.rig.right].into_iter().enumerate() {
                 // Draw the noise whatever happens, so that one disk's visibility never shifts
                 // another's noise.
-                let noise = Vector2::new(normal_draw(rng), normal_draw(rng));
+                let noise = Vector2::new(crate::random::normal(rng), crate::random::normal(rng));
                 if status != DiskStatus::Measured {
                     continue;
                 }
@@ -651,10 +651,6 @@ impl MeasurementSystem {
             parts.join(", ")
         )
     }
-}
-
-fn normal_draw(rng: &mut Rng) -> f64 {
-    normal(rng)
 }
 
 fn unit(v: Vector3<f64>) -> (Vector3<f64>, f64) {

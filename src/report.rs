@@ -450,15 +450,7 @@ pub fn write(
     // The first trial's true and calibrated robots.
     if let Some(t) = run.trials.first() {
         let s = &set.points[t.point];
-        let truth = if t.world_from_root == nalgebra::Isometry3::identity() {
-            t.truth.clone()
-        } else {
-            t.truth.on_base(
-                "measurement_frame",
-                "measurement_frame_mount",
-                t.world_from_root,
-            )?
-        };
+        let truth = t.truth.in_measurement_frame(&t.world_from_root)?;
         std::fs::write(dir.join("truth.urdf"), crate::urdf::to_string(&truth)?)?;
         for m in &t.methods {
             if let Ok(score) = &m.result {

@@ -570,6 +570,24 @@ impl Robot {
         self.name = name.into();
     }
 
+    /// The same robot as it stands in a measurement frame: unchanged when `world_from_root` is the
+    /// identity, else on a new root link `measurement_frame` (fixed joint
+    /// `measurement_frame_mount`).
+    pub fn in_measurement_frame(
+        &self,
+        world_from_root: &Isometry3<f64>,
+    ) -> Result<Robot, RobotError> {
+        if *world_from_root == Isometry3::identity() {
+            Ok(self.clone())
+        } else {
+            self.on_base(
+                "measurement_frame",
+                "measurement_frame_mount",
+                *world_from_root,
+            )
+        }
+    }
+
     /// The same robot standing on a new root link `base_name`, whose frame the old root sits at
     /// `base_from_root` in, through a fixed joint `joint_name`. Movable joints keep their names
     /// and order.

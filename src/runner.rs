@@ -16,7 +16,6 @@ use rayon::prelude::*;
 
 use crate::cpc::CpcModel;
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
-use crate::observe::facing_the_rig;
 use crate::perturb::perturb;
 use crate::physics::{PhysicalRobot, SimSettings};
 use crate::random::{self, uniform};
@@ -213,10 +212,7 @@ fn run_trial(
     };
     let truth = perturb(nominal, &s.truth, truth_seed);
     let poses = physical_poses(s, &truth, truth_seed, cmds, cache)?;
-    let world_from_root = match &s.measurement {
-        Measurement::Points { .. } => Isometry3::identity(),
-        Measurement::Camera { distance_m, .. } => facing_the_rig(nominal, &ends, *distance_m),
-    };
+    let world_from_root = s.measurement.world_from_root(nominal, &ends);
     let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
     let mut samples = Vec::with_capacity(cmds.len());
     let mut views_measured = 0;

@@ -343,6 +343,19 @@ pub enum Measurement {
     },
 }
 
+impl Measurement {
+    /// Where the robot's root stands in this measurement's frame: the robot's own root frame for
+    /// `Points`, facing the rig for `Camera`.
+    pub fn world_from_root(&self, robot: &Robot, ends: &[usize]) -> nalgebra::Isometry3<f64> {
+        match self {
+            Measurement::Points { .. } => nalgebra::Isometry3::identity(),
+            Measurement::Camera { distance_m, .. } => {
+                crate::observe::facing_the_rig(robot, ends, *distance_m)
+            }
+        }
+    }
+}
+
 /// The calibration plan: what the robot is commanded to.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Plan {
