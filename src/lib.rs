@@ -10,6 +10,7 @@
 //! command line in [`cli`], file formats that name their units).
 
 pub mod camera;
+pub mod check;
 pub mod cli;
 pub mod cpc;
 pub mod design;

@@ -1,7 +1,7 @@
 //! Round trips between the URDF tree, the CPC model and the calibrated URDF: every conversion is
 //! exact, so forward kinematics agree to 1e-12 m everywhere.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use rig::cpc::CpcModel;

@@ -1,6 +1,6 @@
 //! Maximum-likelihood refinement and the Cramér–Rao bound against Monte Carlo.
 
-mod common;
+use crate::common;
 
 use rig::observe::{MeasurementSystem, ObservationModel};
 use rig::report::summarize;

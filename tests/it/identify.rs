@@ -1,7 +1,7 @@
 //! Method-I against ground truth: exact recovery from noise-free data on every shipped robot,
 //! accuracy under point noise, the sign rule, and the calibrated-URDF round trip.
 
-mod common;
+use crate::common;
 
 use rig::identify::point_method;
 use rig::synth::{SynthSpec, synthesize};

@@ -1,7 +1,7 @@
 //! The `rig` binary end to end: `synth` then `identify`, its outputs, and its errors (a message
 //! naming the file at fault, a non-zero exit, and no half-written output).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! Bad measurement files and data that cannot identify a robot: each gets an error naming the
 //! file, line, column, group or joint at fault.
 
-mod common;
+use crate::common;
 
 use rig::identify::{IdentifyError, point_method};
 use rig::measurement::MeasurementSet;

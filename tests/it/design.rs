@@ -1,6 +1,6 @@
 //! Plan design from the Cramér–Rao bound.
 
-mod common;
+use crate::common;
 
 use rig::design::study;
 use rig::scenario::parse;

@@ -1,6 +1,6 @@
 //! The paper's pose-based baselines against ground truth and against Method-I.
 
-mod common;
+use crate::common;
 
 use rig::observe::{MeasurementSystem, ObservationModel};
 use rig::report::summarize;

@@ -1,7 +1,7 @@
 //! The virtual stereo camera against ground truth and first-order predictions: exact without
 //! noise, the paper's Figures 13 and 14, rendered centroids, and occlusion by a link.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use rig::observe::{

@@ -1,7 +1,7 @@
 //! Whole-rig regression tests: small scenarios through truth → physics → camera → identification
 //! → scoring, asserting on the scores; determinism across thread counts; bad scenario files.
 
-mod common;
+use crate::common;
 
 use rig::report::{Summary, summarize};
 use rig::runner::{RunOptions, run};

@@ -2,7 +2,7 @@
 //! joint deflects by load/stiffness, backlash puts the link on the load's side or the side it was
 //! driven from, a compliant link bends by the lumped-model amount, and runs are deterministic.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Isometry3, Vector3};
 use rig::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};

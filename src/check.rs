@@ -1,0 +1,150 @@
+//! What the rig refuses, in one place: the sane range of every kind of number it reads, the bound
+//! on every count a user can set, and the helpers that check numbers and show them in messages.
+//!
+//! Every number read from a user (URDF, CSV, scenario TOML, flags) must be finite and within the
+//! range stated here; every count is bounded, so that no input can exhaust memory or run for
+//! ever. The README's section "What the rig refuses" lists these limits; keep the two in step.
+//!
+//! Numbers in error messages go through [`show`], so that `1e300` prints as `1e300`, not as 301
+//! digits.
+
+/// Largest length or coordinate the rig reads anywhere (URDF origins, shape sizes, measured
+/// points, plan ranges), metres: 10 km, far beyond any robot or instrument.
+pub const MAX_LENGTH_M: f64 = 1e4;
+/// Largest magnitude of a revolute joint's limit, rad (two turns each way).
+pub const MAX_REVOLUTE_LIMIT_RAD: f64 = 4.0 * std::f64::consts::PI;
+/// Largest magnitude of a prismatic joint's limit, m.
+pub const MAX_PRISMATIC_LIMIT_M: f64 = 100.0;
+/// Largest link mass, kg.
+pub const MAX_MASS_KG: f64 = 1e6;
+/// Largest principal moment of inertia, kg·m².
+pub const MAX_INERTIA_KG_M2: f64 = 1e6;
+/// Largest joint effort (N·m or N), velocity (rad/s or m/s), damping and friction in a URDF.
+pub const MAX_JOINT_DYNAMICS: f64 = 1e9;
+
+/// Most links a robot may have.
+pub const MAX_LINKS: usize = 256;
+/// Most movable joints a robot may have.
+pub const MAX_MOVABLE_JOINTS: usize = 64;
+
+/// Most Monte-Carlo trials of one scenario (or one `rig design --confirm`).
+pub const MAX_TRIALS: usize = 100_000;
+/// Most calibration samples per joint of a plan.
+pub const MAX_SAMPLES_PER_JOINT: usize = 1_000;
+/// Most held-out test configurations of a plan.
+pub const MAX_TEST_CONFIGURATIONS: usize = 10_000;
+/// Most values of a scenario's sweep.
+pub const MAX_SWEEP_VALUES: usize = 1_000;
+/// Most worker threads.
+pub const MAX_THREADS: usize = 256;
+/// Most rows of a measurement file.
+pub const MAX_CSV_ROWS: usize = 2_000_000;
+
+/// Why a number could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NumberError {
+    #[error("'{0}' is not a number")]
+    NotANumber(String),
+    #[error("'{0}' is not finite")]
+    NotFinite(String),
+    #[error("'{0}' is too small to represent (it would read as 0)")]
+    Underflow(String),
+}
+
+/// Reads a decimal number that must be finite: `nan`, `inf` and numbers too large for `f64`
+/// (`1e400`) are refused, and so is a non-zero number too small for a normal `f64` (`1e-400`,
+/// which would silently read as 0).
+pub fn parse_f64(text: &str) -> Result<f64, NumberError> {
+    let t = text.trim();
+    let v: f64 = t
+        .parse()
+        .map_err(|_| NumberError::NotANumber(t.to_string()))?;
+    if !v.is_finite() {
+        return Err(NumberError::NotFinite(t.to_string()));
+    }
+    if v == 0.0 || v.is_subnormal() {
+        let mantissa = t.split(['e', 'E']).next().unwrap_or("");
+        if v.is_subnormal() || mantissa.chars().any(|c| ('1'..='9').contains(&c)) {
+            return Err(NumberError::Underflow(t.to_string()));
+        }
+        return Ok(0.0);
+    }
+    Ok(v)
+}
+
+/// Whether `v` is finite and within `[lo, hi]`.
+pub fn within(v: f64, lo: f64, hi: f64) -> bool {
+    v.is_finite() && v >= lo && v <= hi
+}
+
+/// A number for a message: at most six significant digits, in exponent form when very large or
+/// small, so that no message prints hundreds of digits.
+pub fn show(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let a = v.abs();
+    let s = if (1e-4..1e7).contains(&a) {
+        // Six significant digits, trailing zeros trimmed.
+        let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
+        trim_zeros(&format!("{v:.decimals$}"))
+    } else {
+        let e = format!("{v:.5e}");
+        match e.split_once('e') {
+            Some((m, exp)) => format!("{}e{exp}", trim_zeros(m)),
+            None => e,
+        }
+    };
+    if s == "-0" { "0".to_string() } else { s }
+}
+
+fn trim_zeros(s: &str) -> String {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_read_finite_and_representable() {
+        assert_eq!(parse_f64(" 1.5 "), Ok(1.5));
+        assert_eq!(parse_f64("-0"), Ok(0.0));
+        assert_eq!(parse_f64("0.000e-500"), Ok(0.0));
+        assert_eq!(parse_f64("1e-300"), Ok(1e-300));
+        for bad in ["nan", "NaN", "inf", "-inf", "1e400", "-1e309"] {
+            assert!(
+                matches!(parse_f64(bad), Err(NumberError::NotFinite(_))),
+                "{bad}"
+            );
+        }
+        for tiny in ["1e-400", "-2.5e-330", "1e-310"] {
+            assert!(
+                matches!(parse_f64(tiny), Err(NumberError::Underflow(_))),
+                "{tiny}"
+            );
+        }
+        assert!(matches!(parse_f64("x"), Err(NumberError::NotANumber(_))));
+        assert!(matches!(parse_f64(""), Err(NumberError::NotANumber(_))));
+    }
+
+    #[test]
+    fn shown_numbers_are_short() {
+        assert_eq!(show(0.1), "0.1");
+        assert_eq!(show(-0.0), "0");
+        assert_eq!(show(1.0 / 3.0), "0.333333");
+        assert_eq!(show(123456.789), "123457");
+        assert_eq!(show(1e300), "1e300");
+        assert_eq!(show(-1.234567e-12), "-1.23457e-12");
+        assert_eq!(show(f64::MAX).len(), "1.79769e308".len());
+        assert_eq!(show(f64::NAN), "NaN");
+        assert_eq!(show(2.0), "2");
+    }
+}

@@ -1,0 +1,15 @@
+//! The rig's integration tests, gathered into one test binary so that the crate is linked once.
+//! Each module tests one stage or command; `common` holds the helpers they share.
+
+mod common;
+
+mod bad_input;
+mod camera;
+mod cli;
+mod design;
+mod identify;
+mod physics;
+mod pose;
+mod refine;
+mod round_trip;
+mod scenario;
