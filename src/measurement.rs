@@ -139,6 +139,15 @@ const COVARIANCE_COLUMNS: [&str; 6] = [
     "cov_zz_m2",
 ];
 
+/// Whether `name` is one of the file format's own columns (or the `test` group), so that a joint
+/// of that name could not be told from it: such joint names are refused where URDFs are read.
+pub fn is_reserved_name(name: &str) -> bool {
+    name == "test"
+        || FIXED_COLUMNS.contains(&name)
+        || ORIENTATION_COLUMNS.contains(&name)
+        || COVARIANCE_COLUMNS.contains(&name)
+}
+
 impl MeasurementSet {
     /// Reads a measurement file for `robot`.
     pub fn read_csv(path: &Path, robot: &Robot) -> Result<MeasurementSet, DataError> {
