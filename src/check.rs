@@ -22,6 +22,11 @@ pub const MAX_INERTIA_KG_M2: f64 = 1e6;
 /// Largest joint effort (N·m or N), velocity (rad/s or m/s), damping and friction in a URDF.
 pub const MAX_JOINT_DYNAMICS: f64 = 1e9;
 
+/// Largest standard deviation of simulated point noise, m.
+pub const MAX_POINT_NOISE_M: f64 = 0.1;
+/// Largest standard deviation of simulated image noise, pixels.
+pub const MAX_IMAGE_NOISE_PX: f64 = 100.0;
+
 /// Most links a robot may have.
 pub const MAX_LINKS: usize = 256;
 /// Most movable joints a robot may have.
@@ -37,6 +42,8 @@ pub const MAX_TEST_CONFIGURATIONS: usize = 10_000;
 pub const MAX_SWEEP_VALUES: usize = 1_000;
 /// Most worker threads.
 pub const MAX_THREADS: usize = 256;
+/// Most rows or columns of disks on a calibration plate.
+pub const MAX_PLATE_GRID: usize = 20;
 /// Most rows of a measurement file.
 pub const MAX_CSV_ROWS: usize = 2_000_000;
 

@@ -4,6 +4,7 @@
 //! Units at this edge: millimetres and degrees in flags and printed tables, SI inside.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -12,11 +13,12 @@ use clap::{Args, Parser, Subcommand};
 use nalgebra::Isometry3;
 use serde::Serialize;
 
+use crate::check;
 use crate::cpc::{AxisKind, CpcModel};
 use crate::identify::{Identification, JointFit};
 use crate::measurement::{Group, MeasurementSet};
 use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings};
-use crate::output::write_atomic;
+use crate::output::FileSet;
 use crate::perturb::PerturbationSpec;
 use crate::robot::Robot;
 use crate::score::{self, InvariantComparison, PointScore, TruthScore};
@@ -59,8 +61,8 @@ pub struct ScenarioArgs {
     /// Report directory (default `results/<scenario name>/`); replaced atomically.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: one per core). Results do not depend on it.
-    #[arg(long)]
+    /// Worker threads (default: one per core; at most 256). Results do not depend on it.
+    #[arg(long, value_parser = count::<1, { check::MAX_THREADS }>)]
     pub threads: Option<usize>,
 }
 
@@ -69,11 +71,12 @@ pub struct DesignArgs {
     /// The scenario file (its robot, truth, measurement system and plan; a sweep is ignored).
     pub file: PathBuf,
     /// Target RMS held-out position error, mm: recommend the smallest plan that reaches it.
-    #[arg(long)]
+    #[arg(long, value_parser = number)]
     pub target_mm: Option<f64>,
-    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined).
-    #[arg(long, default_value_t = 0)]
-    pub confirm: usize,
+    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined);
+    /// needs --target-mm.
+    #[arg(long, requires = "target_mm", value_parser = count::<1, { check::MAX_TRIALS }>)]
+    pub confirm: Option<usize>,
     /// Output directory (default `results/<scenario name>_design/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -88,16 +91,16 @@ pub struct SimArgs {
     #[arg(long, default_value = "realistic")]
     pub preset: String,
     /// Backlash (half-play) of every revolute joint, degrees.
-    #[arg(long)]
+    #[arg(long, value_parser = number)]
     pub backlash_deg: Option<f64>,
     /// Backlash (half-play) of every prismatic joint, mm.
-    #[arg(long)]
+    #[arg(long, value_parser = number)]
     pub backlash_mm: Option<f64>,
     /// Servo stiffness of every revolute joint, N·m/rad.
-    #[arg(long)]
+    #[arg(long, value_parser = number)]
     pub stiffness_nm_per_rad: Option<f64>,
     /// Servo stiffness of every prismatic joint, N/m.
-    #[arg(long)]
+    #[arg(long, value_parser = number)]
     pub stiffness_n_per_m: Option<f64>,
     /// Make a link compliant: LINK=K (N·m/rad about all three axes) or LINK=KX,KY,KZ. Repeatable.
     #[arg(long, value_name = "LINK=K")]
@@ -142,28 +145,28 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Standard deviation of the point noise per coordinate, mm.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number)]
     pub noise_mm: f64,
-    /// Calibration samples per joint (at least 3).
-    #[arg(long, default_value_t = 20)]
+    /// Calibration samples per joint (3 to 1000).
+    #[arg(long, default_value_t = 20, value_parser = count::<3, { check::MAX_SAMPLES_PER_JOINT }>)]
     pub samples_per_joint: usize,
-    /// Held-out test configurations.
-    #[arg(long, default_value_t = 19)]
+    /// Held-out test configurations (at most 10 000).
+    #[arg(long, default_value_t = 19, value_parser = count::<0, { check::MAX_TEST_CONFIGURATIONS }>)]
     pub test_samples: usize,
     /// Std of joint-origin position errors of the true robot, mm.
-    #[arg(long, default_value_t = PerturbationSpec::default().origin_mm)]
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_mm, value_parser = number)]
     pub origin_mm: f64,
     /// Std of joint-origin rotation errors, degrees.
-    #[arg(long, default_value_t = PerturbationSpec::default().origin_deg)]
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_deg, value_parser = number)]
     pub origin_deg: f64,
     /// Std of joint-axis tilts, degrees.
-    #[arg(long, default_value_t = PerturbationSpec::default().axis_deg)]
+    #[arg(long, default_value_t = PerturbationSpec::default().axis_deg, value_parser = number)]
     pub axis_deg: f64,
     /// Std of encoder zero offsets of revolute joints, degrees.
-    #[arg(long, default_value_t = PerturbationSpec::default().encoder_deg)]
+    #[arg(long, default_value_t = PerturbationSpec::default().encoder_deg, value_parser = number)]
     pub encoder_deg: f64,
     /// Fraction of each joint's range that its sweep covers, in (0, 1].
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, value_parser = number)]
     pub range_fraction: f64,
     /// Move the joints before the calibrated one at random within each group.
     #[arg(long)]
@@ -173,22 +176,71 @@ pub struct SynthArgs {
     #[arg(long, default_value = "none")]
     pub camera: String,
     /// Image noise of the `gaussian` camera, pixels per coordinate.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = number)]
     pub noise_px: f64,
 }
 
-/// Parses the command line, runs it, and reports an error chain on stderr.
+/// Parses the command line, runs it, prints its report on stdout, and reports an error chain on
+/// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
+/// line clap rejects.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(report) => {
-            print!("{report}");
-            ExitCode::SUCCESS
-        }
+        Ok(report) => print_stdout(&report),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            let mut stderr = std::io::stderr().lock();
+            let _ = writeln!(stderr, "error: {}", error_text(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Prints the report; a closed pipe ends the program quietly, any other failure (a full disk) is
+/// an error exit.
+fn print_stdout(text: &str) -> ExitCode {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(e) => {
+            let _ = writeln!(
+                std::io::stderr().lock(),
+                "error: cannot write to standard output: {e}"
+            );
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// An error and its causes in one line, each cause once: a cause whose text its context already
+/// contains is not repeated.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// A number flag: finite, and not so small that it reads as 0.
+fn number(text: &str) -> Result<f64, check::NumberError> {
+    check::parse_f64(text)
+}
+
+/// A count flag within `LO..=HI`.
+fn count<const LO: usize, const HI: usize>(text: &str) -> Result<usize, String> {
+    let n: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{text}' is not a whole number from {LO} to {HI}"))?;
+    if (LO..=HI).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("{n} is not from {LO} to {HI}"))
     }
 }
 
@@ -222,6 +274,12 @@ struct IdentifyReport<'a> {
 }
 
 fn identify(args: &IdentifyArgs) -> Result<String> {
+    if let Some(dir) = &args.out
+        && dir.exists()
+        && !dir.is_dir()
+    {
+        bail!("--out {}: exists and is not a directory", dir.display());
+    }
     let nominal = load_urdf(&args.urdf)?;
     let method = crate::scenario::Method::from_name(&args.method).with_context(|| {
         format!(
@@ -371,10 +429,11 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
             let json = serde_json::to_string_pretty(&report)?;
             let urdf_path = dir.join("calibrated.urdf");
             let json_path = dir.join("model.json");
-            write_atomic(&urdf_path, urdf::to_string(&calibrated)?.as_bytes())
-                .with_context(|| format!("cannot write {}", urdf_path.display()))?;
-            write_atomic(&json_path, json.as_bytes())
-                .with_context(|| format!("cannot write {}", json_path.display()))?;
+            // Both files or neither.
+            let mut files = FileSet::new();
+            files.add(&urdf_path, urdf::to_string(&calibrated)?.as_bytes())?;
+            files.add(&json_path, (json + "\n").as_bytes())?;
+            files.commit()?;
             writeln!(
                 out,
                 "wrote {} and {}",
@@ -560,17 +619,9 @@ fn synth(args: &SynthArgs) -> Result<String> {
         move_earlier_joints: args.move_earlier_joints,
         camera: match args.camera.as_str() {
             "none" => None,
-            "gaussian" => {
-                if !(args.noise_px.is_finite() && args.noise_px >= 0.0) {
-                    bail!(
-                        "invalid option: --noise-px must be a finite, non-negative number (got {})",
-                        args.noise_px
-                    );
-                }
-                Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-                    sigma_px: args.noise_px,
-                }))
-            }
+            "gaussian" => Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+                sigma_px: args.noise_px,
+            })),
             "render" => Some(MeasurementSystem::paper(ObservationModel::Render(
                 RenderSettings::default(),
             ))),
@@ -589,15 +640,15 @@ fn synth(args: &SynthArgs) -> Result<String> {
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "data".to_string());
     let truth_path = args.out.with_file_name(format!("{stem}_true.urdf"));
-    write_atomic(&args.out, &csv)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
     // The true robot as it stands in the measurement frame, so that `identify --truth` compares
-    // like with like.
+    // like with like. Everything is made before anything is written; then both files or neither.
     let truth_in_world = problem
         .truth
         .in_measurement_frame(&problem.world_from_root)?;
-    write_atomic(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())
-        .with_context(|| format!("cannot write {}", truth_path.display()))?;
+    let mut files = FileSet::new();
+    files.add(&args.out, &csv)?;
+    files.add(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())?;
+    files.commit()?;
     let ends: Vec<&str> = problem
         .ends
         .iter()
@@ -654,17 +705,12 @@ fn parse_joint_value(text: &str, rotary: bool, joint: &str) -> Result<f64> {
         && u != rotary
     {
         bail!(
-            "--q: joint '{joint}' is {} but '{text}' has a {} unit",
+            "--q: joint '{joint}' is {} but '{text}' is {}",
             if rotary { "revolute" } else { "prismatic" },
-            if u { "angle" } else { "length" }
+            if u { "an angle" } else { "a length" }
         );
     }
-    let v: f64 = number
-        .trim()
-        .parse()
-        .ok()
-        .filter(|v: &f64| v.is_finite())
-        .with_context(|| format!("--q: joint '{joint}': '{text}' is not a number"))?;
+    let v = check::parse_f64(number).with_context(|| format!("--q: joint '{joint}'"))?;
     Ok(v * scale)
 }
 
@@ -763,11 +809,21 @@ fn sim(args: &SimArgs) -> Result<String> {
             stiffness,
         });
     }
-    params.validate(&robot)?;
+    params
+        .validate(&robot)
+        .context("the physics parameters (--preset and the physics flags)")?;
     // Parse every configuration before simulating anything.
+    if robot.dof() == 0 {
+        bail!(
+            "{}: robot '{}' has no movable joint: there is nothing to move",
+            args.urdf.display(),
+            robot.name()
+        );
+    }
     let mut configs = Vec::new();
     let mut q = robot.home();
     for spec in &args.q {
+        let mut named = vec![false; robot.dof()];
         for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
             let (name, value) = item
                 .split_once('=')
@@ -780,7 +836,28 @@ fn sim(args: &SimArgs) -> Result<String> {
                     robot.movable_names().join(", ")
                 )
             })?;
-            q[m] = parse_joint_value(value, robot.movable(m).kind.is_rotary(), name)?;
+            if std::mem::replace(&mut named[m], true) {
+                bail!("--q '{spec}': joint '{name}' is given twice");
+            }
+            let joint = robot.movable(m);
+            let v = parse_joint_value(value, joint.kind.is_rotary(), name)?;
+            let (lo, hi) = joint.range();
+            if !(lo..=hi).contains(&v) {
+                let show = |x: f64| {
+                    if joint.kind.is_rotary() {
+                        format!("{}deg", check::show(x.to_degrees()))
+                    } else {
+                        format!("{}mm", check::show(x * 1e3))
+                    }
+                };
+                bail!(
+                    "--q: joint '{name}': {} is outside its limits [{}, {}]",
+                    value.trim(),
+                    show(lo),
+                    show(hi)
+                );
+            }
+            q[m] = v;
         }
         configs.push(q.clone());
     }
@@ -878,9 +955,12 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
     use crate::runner::{RunOptions, run};
     let path = crate::scenario::resolve(&args.file);
     let set = crate::scenario::load(&path)?;
-    if args.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
+    // Refuse a destination that cannot take the report before spending the run on it.
+    crate::output::check_report_destination(&out_dir)?;
     let start = std::time::Instant::now();
     let result = run(
         &set,
@@ -890,10 +970,7 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
         },
     )?;
     let summary = crate::report::summarize(&set, &result);
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
+    crate::report::check_successes(&summary)?;
     crate::report::write(&set, &result, &summary, &out_dir)?;
     let mut out = crate::report::tables(&summary);
     writeln!(
@@ -913,10 +990,18 @@ fn design(args: &DesignArgs) -> Result<String> {
     let set = crate::scenario::load(&path)?;
     let s = &set.points[0];
     if let Some(t) = args.target_mm
-        && !(t.is_finite() && t > 0.0)
+        && !check::within(t, 1e-6, 1e6)
     {
-        bail!("--target-mm must be a positive number (got {t})");
+        bail!(
+            "--target-mm must be a positive number of mm, at most 1e6 (got {})",
+            check::show(t)
+        );
     }
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
+    let report = crate::output::ReportDir::create(&dir, "design")?;
     let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
     let counts = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
     let d = study(s, &fractions, &counts, args.target_mm.map(|t| t * 1e-3));
@@ -965,12 +1050,6 @@ fn design(args: &DesignArgs) -> Result<String> {
     for (n, p) in &d.samples {
         writeln!(out, "  M = {n:>3}: {}", mm(p))?;
     }
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
-    let mut files = vec![];
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let series: Vec<(String, Vec<(f64, f64)>)> = d
         .joints
         .iter()
@@ -992,27 +1071,33 @@ fn design(args: &DesignArgs) -> Result<String> {
             )
         })
         .collect();
-    crate::report::plot_series(
-        &dir.join("bound_vs_range.svg"),
-        &format!("{}: predicted RMS error against each joint's range", s.name),
-        "range (fraction of the joint's limits)",
-        "Cramér–Rao bound (mm)",
-        &series,
+    report.write(
+        "bound_vs_range.svg",
+        crate::report::plot_series(
+            &format!("{}: predicted RMS error against each joint's range", s.name),
+            "range (fraction of the joint's limits)",
+            "Cramér–Rao bound (mm)",
+            &series,
+        )?
+        .as_bytes(),
     )?;
-    crate::report::plot_series(
-        &dir.join("bound_vs_samples.svg"),
-        &format!("{}: predicted RMS error against samples per joint", s.name),
-        "samples per joint",
-        "Cramér–Rao bound (mm)",
-        &[(
-            "bound".to_string(),
-            d.samples
-                .iter()
-                .filter_map(|(n, p)| Some((*n as f64, p.bound_rms_m? * 1e3)))
-                .collect(),
-        )],
+    report.write(
+        "bound_vs_samples.svg",
+        crate::report::plot_series(
+            &format!("{}: predicted RMS error against samples per joint", s.name),
+            "samples per joint",
+            "Cramér–Rao bound (mm)",
+            &[(
+                "bound".to_string(),
+                d.samples
+                    .iter()
+                    .filter_map(|(n, p)| Some((*n as f64, p.bound_rms_m? * 1e3)))
+                    .collect(),
+            )],
+        )?
+        .as_bytes(),
     )?;
-    files.push("bound_vs_range.svg, bound_vs_samples.svg".to_string());
+    let mut files = vec!["bound_vs_range.svg, bound_vs_samples.svg".to_string()];
     if let Some(r) = &d.recommendation {
         writeln!(
             out,
@@ -1057,14 +1142,14 @@ fn design(args: &DesignArgs) -> Result<String> {
             row.extend(c.q.iter().map(|v| v.to_string()));
             csv.write_record(&row)?;
         }
-        write_atomic(&dir.join("plan.csv"), &csv.into_inner()?)?;
-        write_atomic(&dir.join("plan.toml"), snippet.as_bytes())?;
+        report.write("plan.csv", &csv.into_inner()?)?;
+        report.write("plan.toml", snippet.as_bytes())?;
         files.push("plan.csv, plan.toml".to_string());
-        if args.confirm > 0 {
+        if let Some(trials) = args.confirm {
             let mut confirm = set.clone();
             confirm.sweep = None;
             let mut p = plan_s.clone();
-            p.trials = args.confirm;
+            p.trials = trials;
             p.methods = vec![
                 crate::scenario::Method::Point,
                 crate::scenario::Method::Refined,
@@ -1078,10 +1163,10 @@ fn design(args: &DesignArgs) -> Result<String> {
                 },
             )?;
             let summary = crate::report::summarize(&confirm, &result);
+            crate::report::check_successes(&summary)?;
             writeln!(
                 out,
-                "\nMonte Carlo of the recommended plan ({} trials):",
-                args.confirm
+                "\nMonte Carlo of the recommended plan ({trials} trials):"
             )?;
             for m in &summary.points[0].methods {
                 writeln!(
@@ -1094,11 +1179,12 @@ fn design(args: &DesignArgs) -> Result<String> {
             }
         }
     }
-    write_atomic(
-        &dir.join("design.json"),
+    report.write(
+        "design.json",
         (serde_json::to_string_pretty(&d)? + "\n").as_bytes(),
     )?;
     files.push("design.json".to_string());
+    report.commit()?;
     writeln!(
         out,
         "\nwrote {} ({}) in {:.1} s",

@@ -71,7 +71,7 @@ pub enum ParameterError {
     UnknownLink(String),
     #[error("link compliance on '{0}', the root link: the root is fixed and cannot bend")]
     RootLink(String),
-    #[error("{what} must be {rule} (got {value})")]
+    #[error("{what} must be {rule} (got {})", crate::check::show(*value))]
     OutOfRange {
         what: String,
         rule: &'static str,
@@ -152,42 +152,36 @@ impl NonGeometric {
         self.joints.push((name.to_string(), physics));
     }
 
-    /// Checks every value and every name against `robot`.
+    /// Checks every value (against [`Quantity::bounds`]) and every name against `robot`. Joint
+    /// values are checked for the kind of joint they act on (a backlash in rad or m).
     pub fn validate(&self, robot: &Robot) -> Result<(), ParameterError> {
-        let range = |what: String, value: f64, rule: &'static str, ok: bool| {
-            if ok {
-                Ok(())
-            } else {
-                Err(ParameterError::OutOfRange { what, rule, value })
+        let check = |label: &str, p: &JointPhysics, rotary: bool| -> Result<(), ParameterError> {
+            for (quantity, value) in [
+                (Quantity::Stiffness, p.stiffness),
+                (Quantity::Backlash, p.backlash),
+                (Quantity::Friction, p.friction),
+            ] {
+                quantity
+                    .check(rotary, value)
+                    .map_err(|rule| ParameterError::OutOfRange {
+                        what: format!("{label} {}", quantity.name()),
+                        rule,
+                        value,
+                    })?;
             }
+            Ok(())
         };
-        let check = |label: &str, p: &JointPhysics| -> Result<(), ParameterError> {
-            range(
-                format!("{label} stiffness"),
-                p.stiffness,
-                "finite and positive",
-                p.stiffness.is_finite() && p.stiffness > 0.0,
-            )?;
-            range(
-                format!("{label} backlash"),
-                p.backlash,
-                "finite and non-negative",
-                p.backlash.is_finite() && p.backlash >= 0.0,
-            )?;
-            range(
-                format!("{label} friction"),
-                p.friction,
-                "finite and non-negative",
-                p.friction.is_finite() && p.friction >= 0.0,
-            )
-        };
-        check("default revolute joint", &self.default_revolute)?;
-        check("default prismatic joint", &self.default_prismatic)?;
+        check("default revolute joint", &self.default_revolute, true)?;
+        check("default prismatic joint", &self.default_prismatic, false)?;
         for (name, p) in &self.joints {
-            if robot.movable_index_by_name(name).is_none() {
+            let Some(m) = robot.movable_index_by_name(name) else {
                 return Err(ParameterError::UnknownJoint(name.clone()));
-            }
-            check(&format!("joint '{name}'"), p)?;
+            };
+            check(
+                &format!("joint '{name}'"),
+                p,
+                robot.movable(m).kind.is_rotary(),
+            )?;
         }
         for c in &self.links {
             let Some(link) = robot.link_index(&c.link) else {
@@ -197,19 +191,78 @@ impl NonGeometric {
                 return Err(ParameterError::RootLink(c.link.clone()));
             }
             for (axis, k) in ["x", "y", "z"].iter().zip(c.stiffness) {
-                range(
-                    format!("link '{}' compliance stiffness about {axis}", c.link),
-                    k,
-                    "finite and positive",
-                    k.is_finite() && k > 0.0,
-                )?;
+                Quantity::LinkStiffness.check(true, k).map_err(|rule| {
+                    ParameterError::OutOfRange {
+                        what: format!("link '{}' compliance stiffness about {axis}", c.link),
+                        rule,
+                        value: k,
+                    }
+                })?;
             }
         }
-        range(
-            "gravity".to_string(),
-            self.gravity,
-            "finite and non-negative",
-            self.gravity.is_finite() && self.gravity >= 0.0,
-        )
+        Quantity::Gravity
+            .check(true, self.gravity)
+            .map_err(|rule| ParameterError::OutOfRange {
+                what: "gravity".to_string(),
+                rule,
+                value: self.gravity,
+            })
+            .map(|_| ())
+    }
+}
+
+/// The kinds of non-geometric value, each with the range the rig accepts: wide enough for any
+/// real machine, narrow enough that the simulation stays meaningful (a backlash of 180° is no
+/// longer play; a stiffness of 1e20 makes the integration meaningless).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Servo stiffness, N·m/rad or N/m.
+    Stiffness,
+    /// Backlash (half-play), rad or m.
+    Backlash,
+    /// Static friction, N·m or N.
+    Friction,
+    /// Link compliance stiffness, N·m/rad.
+    LinkStiffness,
+    /// Gravity, m/s².
+    Gravity,
+}
+
+impl Quantity {
+    /// The accepted range, in SI units, for a revolute (`rotary`) or prismatic joint.
+    pub fn bounds(self, rotary: bool) -> (f64, f64) {
+        match self {
+            Quantity::Stiffness | Quantity::LinkStiffness => (1e-3, 1e15),
+            Quantity::Backlash if rotary => (0.0, 0.1),
+            Quantity::Backlash => (0.0, 0.01),
+            Quantity::Friction => (0.0, 1e6),
+            Quantity::Gravity => (0.0, 100.0),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Stiffness => "stiffness",
+            Quantity::Backlash => "backlash",
+            Quantity::Friction => "friction",
+            Quantity::LinkStiffness => "compliance stiffness",
+            Quantity::Gravity => "gravity",
+        }
+    }
+
+    /// Checks `value` (SI); on failure, the rule it breaks, in words with units.
+    pub fn check(self, rotary: bool, value: f64) -> Result<f64, &'static str> {
+        let (lo, hi) = self.bounds(rotary);
+        if crate::check::within(value, lo, hi) {
+            return Ok(value);
+        }
+        Err(match (self, rotary) {
+            (Quantity::Stiffness | Quantity::LinkStiffness, true) => "from 1e-3 to 1e15 N·m/rad",
+            (Quantity::Stiffness | Quantity::LinkStiffness, false) => "from 1e-3 to 1e15 N/m",
+            (Quantity::Backlash, true) => "from 0 to 0.1 rad (5.73°)",
+            (Quantity::Backlash, false) => "from 0 to 0.01 m (10 mm)",
+            (Quantity::Friction, _) => "from 0 to 1e6 N·m (or N)",
+            (Quantity::Gravity, _) => "from 0 to 100 m/s²",
+        })
     }
 }

@@ -1,35 +1,501 @@
-//! Writing output files atomically: each file is written to a temporary file in its own
-//! directory and renamed into place, so a reader (or a crash) never sees half a file.
+//! Output files and report directories, written so that a user never loses a file and never
+//! sees half an output.
+//!
+//! * [`FileSet`]: the files of one command (e.g. `rig identify`'s `calibrated.urdf` and
+//!   `model.json`) are staged as temporary files beside their destinations and renamed into place
+//!   together; if any of them cannot be, those already renamed are put back as they were. A
+//!   destination that is a directory is refused.
+//! * [`ReportDir`]: a report directory (`rig scenario`, `rig design`) is built beside its
+//!   destination and swapped in as a whole. It replaces only a directory that is empty or holds a
+//!   previous report of the rig, which every report marks with a small manifest,
+//!   [`MANIFEST`]; anything else (a regular file, a directory of other files, the working
+//!   directory or one above it, `/`) is refused before any work is done and again at the swap.
+//! * [`plain_name`]: names taken from user input that become path components (a scenario's
+//!   `name`) must be plain words, so that they stay inside `results/`.
+//!
+//! Files are created with the usual permissions (`0666` less the umask), directories with
+//! `0777` less the umask.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Writes `contents` to `path` atomically, creating the parent directory if needed.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir)?;
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    tmp.write_all(contents)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
+/// The manifest file that marks a directory as a report of the rig.
+pub const MANIFEST: &str = "rig-report.json";
+
+/// Why an output could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{}: {message}", path.display())]
+    Refused { path: PathBuf, message: String },
+    #[error("cannot write {}: {error}", path.display())]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |error| OutputError::Io {
+        path: path.to_path_buf(),
+        error,
+    }
+}
+
+fn refused(path: &Path, message: impl Into<String>) -> OutputError {
+    OutputError::Refused {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// Checks that `name` is a plain word that can name a file or folder: 1 to 100 characters from
+/// `A-Z a-z 0-9 _ - .`, starting with a letter or digit (so not `.`, `..`, empty, absolute or
+/// containing a separator). Returns why not.
+pub fn plain_name(name: &str) -> Result<(), String> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if name.is_empty() {
+        return Err("is empty".into());
+    }
+    if name.len() > 100 {
+        return Err(format!("is {} characters long (at most 100)", name.len()));
+    }
+    if !name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphanumeric())
+        || !name.chars().all(ok_char)
+    {
+        return Err(format!(
+            "'{name}' is not a plain word: use letters, digits, '_', '-' and '.', starting with a letter or digit"
+        ));
+    }
     Ok(())
+}
+
+fn file_permissions() -> Option<std::fs::Permissions> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        Some(std::fs::Permissions::from_mode(0o666))
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+fn dir_permissions() -> Option<std::fs::Permissions> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        Some(std::fs::Permissions::from_mode(0o777))
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+fn parent_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Creates `dir` and its missing ancestors; returns those it created, deepest first.
+fn create_dirs(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
+    let mut missing = Vec::new();
+    let mut cur = Some(dir);
+    while let Some(d) = cur {
+        if d.as_os_str().is_empty() || d.exists() {
+            break;
+        }
+        missing.push(d.to_path_buf());
+        cur = d.parent();
+    }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    Ok(missing)
+}
+
+fn remove_empty_dirs(dirs: &[PathBuf]) {
+    for d in dirs {
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+/// The files of one command, written together or not at all.
+#[derive(Debug, Default)]
+pub struct FileSet {
+    staged: Vec<(PathBuf, tempfile::NamedTempFile)>,
+    created_dirs: Vec<PathBuf>,
+}
+
+impl FileSet {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stages `contents` for `dest`. Refuses a destination that is a directory (or has no file
+    /// name), or one staged already.
+    pub fn add(&mut self, dest: &Path, contents: &[u8]) -> Result<(), OutputError> {
+        if dest.file_name().is_none() {
+            return Err(refused(dest, "names no file"));
+        }
+        if dest.is_dir() {
+            return Err(refused(
+                dest,
+                "is a directory, not a file the rig can write",
+            ));
+        }
+        if self.staged.iter().any(|(d, _)| d == dest) {
+            return Err(refused(dest, "would be written twice by one command"));
+        }
+        let dir = parent_of(dest);
+        let created = create_dirs(&dir)?;
+        self.created_dirs.splice(0..0, created);
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".rig-");
+        if let Some(p) = file_permissions() {
+            builder.permissions(p);
+        }
+        let mut tmp = builder.tempfile_in(&dir).map_err(io(dest))?;
+        tmp.write_all(contents).map_err(io(dest))?;
+        tmp.as_file().sync_all().map_err(io(dest))?;
+        self.staged.push((dest.to_path_buf(), tmp));
+        Ok(())
+    }
+
+    /// Renames every staged file into place. If one cannot be, the files already renamed are
+    /// restored (or removed, where there was none) and the error is returned.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let staged = std::mem::take(&mut self.staged);
+        let dests: Vec<PathBuf> = staged.iter().map(|(d, _)| d.clone()).collect();
+        if let Some(d) = dests.iter().find(|d| d.is_dir()) {
+            remove_empty_dirs(&self.created_dirs);
+            return Err(refused(d, "is a directory, not a file the rig can write"));
+        }
+        // Keep what is there now, to put it back if a later file fails.
+        let mut backups: Vec<Option<PathBuf>> = Vec::with_capacity(staged.len());
+        for dest in &dests {
+            let backup = if dest.exists() {
+                match backup_of(dest) {
+                    Ok(b) => Some(b),
+                    Err(e) => {
+                        remove_backups(&backups);
+                        remove_empty_dirs(&self.created_dirs);
+                        return Err(e);
+                    }
+                }
+            } else {
+                None
+            };
+            backups.push(backup);
+        }
+        for (i, (dest, tmp)) in staged.into_iter().enumerate() {
+            if let Err(e) = tmp.persist(&dest) {
+                for (done, backup) in dests.iter().zip(&backups).take(i) {
+                    let _ = match backup {
+                        Some(b) => std::fs::rename(b, done),
+                        None => std::fs::remove_file(done),
+                    };
+                }
+                remove_backups(&backups[i..]);
+                remove_empty_dirs(&self.created_dirs);
+                return Err(OutputError::Io {
+                    path: dest,
+                    error: e.error,
+                });
+            }
+        }
+        remove_backups(&backups);
+        Ok(())
+    }
+}
+
+fn remove_backups(backups: &[Option<PathBuf>]) {
+    for b in backups.iter().flatten() {
+        let _ = std::fs::remove_file(b);
+    }
+}
+
+/// A hard link (or else a copy) of `dest` under a fresh name beside it.
+fn backup_of(dest: &Path) -> Result<PathBuf, OutputError> {
+    let dir = parent_of(dest);
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".rig-bak-");
+    let linked = builder.make_in(&dir, |p| std::fs::hard_link(dest, p));
+    let made = match linked {
+        Ok(t) => t.keep().map(|(_, p)| p).map_err(|e| e.error),
+        Err(_) => builder
+            .make_in(&dir, |p| {
+                let mut to = std::fs::OpenOptions::new()
+                    .write(true)
+                    .create_new(true)
+                    .open(p)?;
+                let copied = std::fs::File::open(dest)
+                    .and_then(|mut from| std::io::copy(&mut from, &mut to));
+                if copied.is_err() {
+                    let _ = std::fs::remove_file(p);
+                }
+                copied.map(|_| ())
+            })
+            .and_then(|t| t.keep().map(|(_, p)| p).map_err(|e| e.error)),
+    };
+    made.map_err(io(dest))
+}
+
+/// Writes one file atomically (a [`FileSet`] of one).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
+    let mut set = FileSet::new();
+    set.add(path, contents)?;
+    set.commit()
+}
+
+/// Checks that a report may be written at `dest`: nothing is there, or an empty directory, or a
+/// previous report of the rig (a directory holding [`MANIFEST`]). Refuses anything else, and a
+/// `dest` that is the working directory or one of its ancestors.
+pub fn check_report_destination(dest: &Path) -> Result<(), OutputError> {
+    let why = "the rig replaces only a directory that is empty or holds a previous report of the rig (with its rig-report.json): choose another --out";
+    if dest.file_name().is_none() || dest.as_os_str().is_empty() {
+        return Err(refused(
+            dest,
+            format!("is not a directory the rig can replace; {why}"),
+        ));
+    }
+    let meta = match std::fs::symlink_metadata(dest) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io(dest)(e)),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(refused(dest, format!("is a symbolic link; {why}")));
+    }
+    if !meta.is_dir() {
+        return Err(refused(
+            dest,
+            format!("exists and is not a directory; {why}"),
+        ));
+    }
+    if let (Ok(here), Ok(there)) = (std::env::current_dir(), dest.canonicalize())
+        && here.starts_with(&there)
+    {
+        return Err(refused(
+            dest,
+            format!("is the working directory or contains it; {why}"),
+        ));
+    }
+    let mut entries = std::fs::read_dir(dest).map_err(io(dest))?;
+    if entries.next().is_none() || is_report(dest) {
+        Ok(())
+    } else {
+        Err(refused(
+            dest,
+            format!("holds files that are not a report of the rig; {why}"),
+        ))
+    }
+}
+
+/// Whether `dir` holds a report of the rig (its manifest names it so).
+fn is_report(dir: &Path) -> bool {
+    let path = dir.join(MANIFEST);
+    let Ok(meta) = std::fs::symlink_metadata(&path) else {
+        return false;
+    };
+    if !meta.is_file() || meta.len() > 4096 {
+        return false;
+    }
+    std::fs::read(&path)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .is_some_and(|v| v.get("rig_report").is_some())
+}
+
+/// A report directory under construction: files are written into a fresh directory beside the
+/// destination, which [`ReportDir::commit`] swaps in as a whole. Dropped without a commit, it
+/// leaves nothing behind.
+#[derive(Debug)]
+pub struct ReportDir {
+    tmp: tempfile::TempDir,
+    dest: PathBuf,
+    kind: &'static str,
+}
+
+impl ReportDir {
+    /// Starts a report of `kind` (e.g. `scenario`, `design`) for `dest`, after checking that
+    /// `dest` may be replaced.
+    pub fn create(dest: &Path, kind: &'static str) -> Result<ReportDir, OutputError> {
+        check_report_destination(dest)?;
+        let parent = parent_of(dest);
+        std::fs::create_dir_all(&parent).map_err(io(&parent))?;
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".rig-report-");
+        if let Some(p) = dir_permissions() {
+            builder.permissions(p);
+        }
+        let tmp = builder.tempdir_in(&parent).map_err(io(&parent))?;
+        Ok(ReportDir {
+            tmp,
+            dest: dest.to_path_buf(),
+            kind,
+        })
+    }
+
+    /// Where the report is being built (for writers that need a path, e.g. plots).
+    pub fn path(&self) -> &Path {
+        self.tmp.path()
+    }
+
+    /// The final destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// Writes `contents` to `rel` (a relative path of plain names) inside the report.
+    pub fn write(&self, rel: &str, contents: &[u8]) -> Result<(), OutputError> {
+        let path = self.tmp.path().join(rel);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io(&self.dest.join(rel)))?;
+        }
+        std::fs::write(&path, contents).map_err(io(&self.dest.join(rel)))
+    }
+
+    /// Marks the report with its manifest and swaps it in for `dest`: an old report there is
+    /// replaced as a whole; if the swap fails, the old report is put back.
+    pub fn commit(self) -> Result<(), OutputError> {
+        let manifest = serde_json::json!({
+            "rig_report": self.kind,
+            "rig_version": env!("CARGO_PKG_VERSION"),
+        });
+        self.write(MANIFEST, format!("{manifest:#}\n").as_bytes())?;
+        check_report_destination(&self.dest)?;
+        let dest = self.dest.clone();
+        let fresh = self.tmp.keep();
+        let undo = |e: std::io::Error| {
+            let _ = std::fs::remove_dir_all(&fresh);
+            io(&dest)(e)
+        };
+        if std::fs::symlink_metadata(&dest).is_ok() {
+            let parent = parent_of(&dest);
+            let old = tempfile::Builder::new()
+                .prefix(".rig-old-")
+                .make_in(&parent, |p| std::fs::rename(&dest, p))
+                .and_then(|t| t.keep().map(|(_, p)| p).map_err(|e| e.error));
+            let old = old.map_err(undo)?;
+            if let Err(e) = std::fs::rename(&fresh, &dest) {
+                let _ = std::fs::rename(&old, &dest);
+                return Err(undo(e));
+            }
+            let _ = std::fs::remove_dir_all(&old);
+        } else {
+            std::fs::rename(&fresh, &dest).map_err(undo)?;
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
-    fn writes_and_replaces() {
+    fn writes_and_replaces_files_with_the_usual_permissions() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("sub").join("a.txt");
-        super::write_atomic(&path, b"one").unwrap();
-        super::write_atomic(&path, b"two").unwrap();
+        write_atomic(&path, b"one").unwrap();
+        write_atomic(&path, b"two").unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "two");
         assert_eq!(
             std::fs::read_dir(path.parent().unwrap()).unwrap().count(),
             1
         );
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+            assert_eq!(mode & 0o644, 0o644, "mode {mode:o}");
+        }
+    }
+
+    #[test]
+    fn a_file_set_is_written_whole_or_not_at_all() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.txt");
+        std::fs::write(&a, "old").unwrap();
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        let mut set = FileSet::new();
+        set.add(&a, b"new").unwrap();
+        set.add(&sub.join("b.txt"), b"b").unwrap();
+        // Make the second rename fail: its staged file's folder moves away.
+        std::fs::rename(&sub, dir.path().join("moved")).unwrap();
+        assert!(set.commit().is_err());
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "old", "a restored");
+        let names = |d: &Path| {
+            let mut n: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            n.sort();
+            n
+        };
+        assert_eq!(names(dir.path()), ["a.txt", "moved"], "no backup left");
+        // A destination that is a directory is refused, at staging and at the commit.
+        let mut set = FileSet::new();
+        assert!(set.add(dir.path(), b"b").is_err());
+        let c = dir.path().join("c");
+        set.add(&c, b"c").unwrap();
+        set.add(&a, b"newer").unwrap();
+        std::fs::create_dir(&c).unwrap();
+        assert!(set.commit().is_err());
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "old");
+        assert_eq!(names(dir.path()), ["a.txt", "c", "moved"]);
+    }
+
+    #[test]
+    fn report_directories_replace_only_reports() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("r");
+        let r = ReportDir::create(&dest, "test").unwrap();
+        r.write("data/one.csv", b"1").unwrap();
+        r.commit().unwrap();
+        assert!(dest.join(MANIFEST).is_file() && dest.join("data/one.csv").is_file());
+        // A previous report is replaced whole.
+        let r = ReportDir::create(&dest, "test").unwrap();
+        r.write("two.csv", b"2").unwrap();
+        r.commit().unwrap();
+        assert!(!dest.join("data").exists() && dest.join("two.csv").is_file());
+        // A directory of other files, a regular file, and `/` are refused.
+        let other = dir.path().join("mine");
+        std::fs::create_dir(&other).unwrap();
+        std::fs::write(other.join("thesis.tex"), "x").unwrap();
+        let e = ReportDir::create(&other, "test").unwrap_err().to_string();
+        assert!(e.contains("mine") && e.contains("not a report"), "{e}");
+        let file = dir.path().join("file.txt");
+        std::fs::write(&file, "x").unwrap();
+        let e = ReportDir::create(&file, "test").unwrap_err().to_string();
+        assert!(e.contains("not a directory"), "{e}");
+        assert!(ReportDir::create(Path::new("/"), "test").is_err());
+        assert!(ReportDir::create(Path::new("."), "test").is_err());
+        // Nothing but the two outputs and the refused inputs is left behind.
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["file.txt", "mine", "r"]);
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+    }
+
+    #[test]
+    fn names_must_be_plain_words() {
+        for ok in ["noisy", "fig16_m20", "a.b-c"] {
+            assert!(plain_name(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "", ".", "..", "../../x", "/etc", "a/b", ".hidden", "a b", "é",
+        ] {
+            assert!(plain_name(bad).is_err(), "{bad:?}");
+        }
     }
 }

@@ -49,22 +49,38 @@ impl PerturbationSpec {
         }
     }
 
-    /// Checks that every deviation is finite and non-negative; names the field at fault.
-    pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("origin_mm", self.origin_mm),
-            ("origin_deg", self.origin_deg),
-            ("axis_deg", self.axis_deg),
-            ("encoder_deg", self.encoder_deg),
+    /// Checks that every deviation is finite, non-negative and at most its bound
+    /// ([`PerturbationSpec::MAX`]); gives the field at fault and what is wrong with it.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let max = Self::MAX;
+        for (name, v, hi) in [
+            ("origin_mm", self.origin_mm, max.origin_mm),
+            ("origin_deg", self.origin_deg, max.origin_deg),
+            ("axis_deg", self.axis_deg, max.axis_deg),
+            ("encoder_deg", self.encoder_deg, max.encoder_deg),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!(
-                    "{name} must be a finite, non-negative number (got {v})"
+            if !crate::check::within(v, 0.0, hi) {
+                return Err((
+                    name,
+                    format!(
+                        "must be a number from 0 to {} (got {})",
+                        crate::check::show(hi),
+                        crate::check::show(v)
+                    ),
                 ));
             }
         }
         Ok(())
     }
+
+    /// The largest deviations accepted: a metre, and angles that keep the axes in the same
+    /// half-space.
+    pub const MAX: PerturbationSpec = PerturbationSpec {
+        origin_mm: 1000.0,
+        origin_deg: 90.0,
+        axis_deg: 45.0,
+        encoder_deg: 180.0,
+    };
 }
 
 /// The true robot: `nominal` with errors drawn from `spec` and `seed`.

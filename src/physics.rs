@@ -40,6 +40,7 @@ use rapier3d_f64::prelude::{
     MassProperties, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
+use crate::check::show;
 use crate::nongeometric::{JointPhysics, NonGeometric, ParameterError};
 use crate::robot::{JointKind, Link, Robot, Shape};
 
@@ -59,6 +60,11 @@ pub struct SimSettings {
     pub settle_steps: usize,
     /// Steps after which a robot that has not settled is an error.
     pub max_settle_steps: usize,
+    /// Longest move, in simulated seconds: a move that would take longer (a joint with a tiny
+    /// velocity limit) is an error rather than a hang.
+    pub max_move_s: f64,
+    /// Settling passes (backlash side changes) after which an unresolved side is an error.
+    pub max_backlash_passes: usize,
     /// Speed of a joint whose URDF gives no velocity limit: rad/s or m/s.
     pub default_speed: f64,
 }
@@ -72,6 +78,8 @@ impl Default for SimSettings {
             settle_tolerance: 1e-10,
             settle_steps: 10,
             max_settle_steps: 20_000,
+            max_move_s: 600.0,
+            max_backlash_passes: 4,
             default_speed: 0.5,
         }
     }
@@ -88,6 +96,35 @@ pub enum PhysicsError {
     WrongLength { expected: usize, got: usize },
     #[error("joint '{joint}': commanded value {value} is not finite")]
     NotFinite { joint: String, value: f64 },
+    #[error(
+        "joint '{joint}': commanded value {} is outside its limits [{}, {}]",
+        show(*value), show(*lower), show(*upper)
+    )]
+    OutsideLimits {
+        joint: String,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
+    #[error(
+        "joint '{joint}': moving by {} at its velocity limit of {} per second would take {} s of simulated time; the rig simulates moves of at most {} s (raise the joint's velocity limit in the URDF)",
+        show(*distance), show(*speed), show(*seconds), show(*max_seconds)
+    )]
+    MoveTooLong {
+        joint: String,
+        distance: f64,
+        speed: f64,
+        seconds: f64,
+        max_seconds: f64,
+    },
+    #[error(
+        "the backlash of joint '{joint}' did not come to rest on one side at ({configuration}) within {passes} settling passes"
+    )]
+    BacklashUnresolved {
+        joint: String,
+        configuration: String,
+        passes: usize,
+    },
     #[error("Rapier refused joint '{0}' (the tree could not be built as a multibody)")]
     Build(String),
     #[error(
@@ -434,7 +471,7 @@ impl PhysicalRobot {
             if m > 0 {
                 s.push_str(", ");
             }
-            let _ = write!(s, "{}={v}", self.robot.movable(m).name);
+            let _ = write!(s, "{}={}", self.robot.movable(m).name, show(*v));
         }
         s
     }
@@ -556,14 +593,39 @@ impl PhysicalRobot {
             });
         }
         for (m, &v) in q.iter().enumerate() {
+            let joint = self.robot.movable(m);
             if !v.is_finite() {
                 return Err(PhysicsError::NotFinite {
-                    joint: self.robot.movable(m).name.clone(),
+                    joint: joint.name.clone(),
                     value: v,
+                });
+            }
+            let (lower, upper) = joint.range();
+            let slack = 1e-9 * (upper - lower).abs().max(1.0);
+            if v < lower - slack || v > upper + slack {
+                return Err(PhysicsError::OutsideLimits {
+                    joint: joint.name.clone(),
+                    value: v,
+                    lower,
+                    upper,
                 });
             }
         }
         let start = self.drive.clone();
+        for m in 0..n {
+            let distance = (q[m] - start[m]).abs();
+            let speed = self.servos[m].speed;
+            let seconds = 1.875 * distance / speed;
+            if seconds > self.settings.max_move_s {
+                return Err(PhysicsError::MoveTooLong {
+                    joint: self.robot.movable(m).name.clone(),
+                    distance,
+                    speed,
+                    seconds,
+                    max_seconds: self.settings.max_move_s,
+                });
+            }
+        }
         for m in 0..n {
             let delta = q[m] - start[m];
             if delta.abs() > 1e-12 {
@@ -620,7 +682,7 @@ impl PhysicalRobot {
             self.set_rests(q);
             steps += self.settle(q)?;
             let link = self.link_side();
-            let mut changed = false;
+            let mut changed = None;
             for m in 0..n {
                 let p = self.servos[m].physics;
                 if p.backlash == 0.0 {
@@ -636,11 +698,19 @@ impl PhysicalRobot {
                 self.loaded_side[m] = (load.abs() > p.friction).then_some(side);
                 if side != offsets[m] {
                     offsets[m] = side;
-                    changed = true;
+                    changed = changed.or(Some(m));
                 }
             }
-            if !changed || passes >= 4 {
-                break;
+            match changed {
+                None => break,
+                Some(m) if passes >= self.settings.max_backlash_passes => {
+                    return Err(PhysicsError::BacklashUnresolved {
+                        joint: self.robot.movable(m).name.clone(),
+                        configuration: self.describe(q),
+                        passes,
+                    });
+                }
+                Some(_) => {}
             }
         }
         Ok(Readout {

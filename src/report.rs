@@ -350,34 +350,162 @@ pub fn tables(summary: &Summary) -> String {
     out
 }
 
-/// Writes the report into `out_dir`, replacing any report there, atomically.
+/// Picks one figure of a method's summary, for a plot.
+type PickFigure = fn(&MethodSummary) -> Option<f64>;
+
+/// Why a report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
+    #[error("cannot write {file}: {message}")]
+    Format { file: String, message: String },
+    #[error("{0}")]
+    NoSuccess(String),
+}
+
+/// Refuses a run in which some method succeeded in no trial (at any sweep point): its figures
+/// would be empty, so the run says nothing about it. The message gives each such method's
+/// reasons with their counts.
+pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
+    let Some(first) = summary.points.first() else {
+        return Ok(());
+    };
+    let mut lines = Vec::new();
+    for (mi, m) in first.methods.iter().enumerate() {
+        let ok: usize = summary.points.iter().map(|p| p.methods[mi].trials_ok).sum();
+        if ok > 0 {
+            continue;
+        }
+        let mut reasons: Vec<(String, usize)> = Vec::new();
+        for p in &summary.points {
+            for (r, n) in &p.methods[mi].failures {
+                match reasons.iter_mut().find(|(x, _)| x == r) {
+                    Some((_, c)) => *c += n,
+                    None => reasons.push((r.clone(), *n)),
+                }
+            }
+        }
+        let total: usize = reasons.iter().map(|(_, n)| n).sum();
+        let listed: Vec<String> = reasons
+            .iter()
+            .map(|(r, n)| format!("{n} of {total}: {r}"))
+            .collect();
+        lines.push(format!(
+            "method '{}' succeeded in no trial ({})",
+            m.method,
+            listed.join("; ")
+        ));
+    }
+    if lines.is_empty() {
+        Ok(())
+    } else {
+        Err(ReportError::NoSuccess(format!(
+            "scenario '{}': {}; no report written",
+            summary.scenario,
+            lines.join("; ")
+        )))
+    }
+}
+
+fn format_err(file: &str) -> impl Fn(&dyn std::fmt::Display) -> ReportError + '_ {
+    move |e| ReportError::Format {
+        file: file.to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Formats a number for a report file, refusing a non-finite one (a report holds only finite
+/// numbers).
+fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
+    if v.is_finite() {
+        Ok(v.to_string())
+    } else {
+        Err(ReportError::Format {
+            file: file.to_string(),
+            message: format!("{what} is not finite ({v})"),
+        })
+    }
+}
+
+/// Writes the report into `out_dir`, which must be absent, empty or a previous report of the
+/// rig (see [`crate::output::ReportDir`]); it appears whole or not at all.
 pub fn write(
     set: &ScenarioSet,
     run: &RunResult,
     summary: &Summary,
     out_dir: &Path,
-) -> anyhow::Result<()> {
-    use anyhow::Context;
-    let parent = match out_dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent)
-        .with_context(|| format!("cannot create {}", parent.display()))?;
-    let tmp = tempfile::Builder::new()
-        .prefix(".rig-report-")
-        .tempdir_in(&parent)
-        .with_context(|| format!("cannot create a directory in {}", parent.display()))?;
-    let dir = tmp.path();
-    std::fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(summary)? + "\n",
-    )?;
-    // trials.csv
+) -> Result<(), ReportError> {
+    let report = crate::output::ReportDir::create(out_dir, "scenario")?;
+    let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
+    report.write("summary.json", (json + "\n").as_bytes())?;
+    report.write("trials.csv", &trials_csv(set, run)?)?;
+    // Measurements of every trial, re-identifiable with `rig identify`.
+    for t in &run.trials {
+        let robot = &set.points[t.point].robot;
+        let name = match &set.sweep {
+            Some(_) => format!("data/point{:02}_trial{:03}.csv", t.point, t.trial),
+            None => format!("data/trial{:03}.csv", t.trial),
+        };
+        let mut bytes = Vec::new();
+        t.data
+            .write_csv(&mut bytes, robot)
+            .map_err(|e| format_err(&name)(&e))?;
+        report.write(&name, &bytes)?;
+    }
+    // The first trial's true and calibrated robots.
+    if let Some(t) = run.trials.first() {
+        let s = &set.points[t.point];
+        let truth = t
+            .truth
+            .in_measurement_frame(&t.world_from_root)
+            .map_err(|e| format_err("truth.urdf")(&e))?;
+        let text = crate::urdf::to_string(&truth).map_err(|e| format_err("truth.urdf")(&e))?;
+        report.write("truth.urdf", text.as_bytes())?;
+        for m in &t.methods {
+            if let Ok(score) = &m.result {
+                let file = format!("calibrated_{}.urdf", m.method.name());
+                let text = score
+                    .model
+                    .to_robot(&s.robot)
+                    .map_err(|e| format_err(&file)(&e))
+                    .and_then(|r| crate::urdf::to_string(&r).map_err(|e| format_err(&file)(&e)))?;
+                report.write(&file, text.as_bytes())?;
+            }
+        }
+    }
+    if let Some((key, _)) = &set.sweep {
+        let plots: [(&str, &str, PickFigure); 3] = [
+            (
+                "truth_position_mm",
+                "held-out position error against the truth (mm)",
+                |m| m.truth_position_mm.map(|f| f.mean),
+            ),
+            (
+                "test_position_mm",
+                "held-out position error against the measured points (mm)",
+                |m| m.test_position_mm.map(|f| f.mean),
+            ),
+            ("last_axis_deg", "last-axis orientation error (deg)", |m| {
+                m.last_axis_deg
+            }),
+        ];
+        for (file, caption, value) in plots {
+            let svg = plot(summary, key, caption, value)?;
+            report.write(&format!("{file}.svg"), svg.as_bytes())?;
+        }
+    }
+    report.commit()?;
+    Ok(())
+}
+
+/// `trials.csv`: one row per trial and method.
+fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
+    const FILE: &str = "trials.csv";
+    let e = format_err(FILE);
     let mut csv = csv::Writer::from_writer(Vec::new());
-    let sweep_col = set.sweep.as_ref().map(|(k, _)| k.clone());
     let mut header = Vec::new();
-    if let Some(k) = &sweep_col {
+    if let Some((k, _)) = &set.sweep {
         header.push(k.clone());
     }
     header.extend(
@@ -397,7 +525,8 @@ pub fn write(
         ]
         .map(String::from),
     );
-    csv.write_record(&header)?;
+    csv.write_record(&header).map_err(|x| e(&x))?;
+    let mm = |what: &str, v: f64| finite_cell(FILE, what, v * 1e3);
     for t in &run.trials {
         for m in &t.methods {
             let mut row = Vec::new();
@@ -410,18 +539,22 @@ pub fn write(
                 Ok(s) => {
                     row.push("ok".into());
                     let p = &s.truth.position;
-                    row.extend([p.mean_m, p.rms_m, p.max_m].map(|v| (v * 1e3).to_string()));
+                    for v in [p.mean_m, p.rms_m, p.max_m] {
+                        row.push(mm("the held-out error against the truth", v)?);
+                    }
                     match &s.test {
                         Some(ts) => {
                             let p = &ts.position;
-                            row.extend([p.mean_m, p.rms_m, p.max_m].map(|v| (v * 1e3).to_string()));
+                            for v in [p.mean_m, p.rms_m, p.max_m] {
+                                row.push(mm("the held-out error against the test points", v)?);
+                            }
                         }
                         None => row.extend(["", "", ""].map(String::from)),
                     }
                     let axes = &s.truth.last_axes;
                     let mean = axes.iter().map(|a| a.angle_rad.to_degrees()).sum::<f64>()
                         / axes.len().max(1) as f64;
-                    row.push(mean.to_string());
+                    row.push(finite_cell(FILE, "the last-axis error", mean)?);
                 }
                 Err(reason) => {
                     row.push(format!("failed: {reason}"));
@@ -430,85 +563,10 @@ pub fn write(
             }
             row.push(t.views_measured.to_string());
             row.push(t.views_commanded.to_string());
-            csv.write_record(&row)?;
+            csv.write_record(&row).map_err(|x| e(&x))?;
         }
     }
-    std::fs::write(dir.join("trials.csv"), csv.into_inner()?)?;
-    // Measurements of every trial, re-identifiable with `rig identify`.
-    let data_dir = dir.join("data");
-    std::fs::create_dir_all(&data_dir)?;
-    for t in &run.trials {
-        let robot = &set.points[t.point].robot;
-        let name = match &set.sweep {
-            Some(_) => format!("point{:02}_trial{:03}.csv", t.point, t.trial),
-            None => format!("trial{:03}.csv", t.trial),
-        };
-        let mut bytes = Vec::new();
-        t.data.write_csv(&mut bytes, robot)?;
-        std::fs::write(data_dir.join(name), bytes)?;
-    }
-    // The first trial's true and calibrated robots.
-    if let Some(t) = run.trials.first() {
-        let s = &set.points[t.point];
-        let truth = t.truth.in_measurement_frame(&t.world_from_root)?;
-        std::fs::write(dir.join("truth.urdf"), crate::urdf::to_string(&truth)?)?;
-        for m in &t.methods {
-            if let Ok(score) = &m.result {
-                let calibrated = score.model.to_robot(&s.robot)?;
-                std::fs::write(
-                    dir.join(format!("calibrated_{}.urdf", m.method.name())),
-                    crate::urdf::to_string(&calibrated)?,
-                )?;
-            }
-        }
-    }
-    if let Some((key, _)) = &set.sweep {
-        plot(
-            dir,
-            summary,
-            key,
-            "truth_position_mm",
-            "held-out position error against the truth (mm)",
-            |m| m.truth_position_mm.map(|f| f.mean),
-        )?;
-        plot(
-            dir,
-            summary,
-            key,
-            "test_position_mm",
-            "held-out position error against the measured points (mm)",
-            |m| m.test_position_mm.map(|f| f.mean),
-        )?;
-        plot(
-            dir,
-            summary,
-            key,
-            "last_axis_deg",
-            "last-axis orientation error (deg)",
-            |m| m.last_axis_deg,
-        )?;
-    }
-    // Swap the new report into place.
-    let fresh = tmp.keep();
-    if out_dir.exists() {
-        let old = parent.join(format!(
-            ".rig-old-{}",
-            out_dir
-                .file_name()
-                .map(|n| n.to_string_lossy().to_string())
-                .unwrap_or_default()
-        ));
-        let _ = std::fs::remove_dir_all(&old);
-        std::fs::rename(out_dir, &old)
-            .with_context(|| format!("cannot replace {}", out_dir.display()))?;
-        std::fs::rename(&fresh, out_dir)
-            .with_context(|| format!("cannot write {}", out_dir.display()))?;
-        let _ = std::fs::remove_dir_all(&old);
-    } else {
-        std::fs::rename(&fresh, out_dir)
-            .with_context(|| format!("cannot write {}", out_dir.display()))?;
-    }
-    Ok(())
+    csv.into_inner().map_err(|x| e(&x))
 }
 
 const COLOURS: [RGBColor; 4] = [
@@ -520,13 +578,11 @@ const COLOURS: [RGBColor; 4] = [
 
 /// One SVG: a figure against the swept value, a line per method.
 fn plot(
-    dir: &Path,
     summary: &Summary,
     key: &str,
-    file: &str,
     caption: &str,
     value: impl Fn(&MethodSummary) -> Option<f64>,
-) -> anyhow::Result<()> {
+) -> Result<String, ReportError> {
     let methods: Vec<String> = summary.points[0]
         .methods
         .iter()
@@ -547,7 +603,6 @@ fn plot(
         })
         .collect();
     plot_series(
-        &dir.join(format!("{file}.svg")),
         &format!("{}: {caption}", summary.scenario),
         key,
         caption,
@@ -555,18 +610,18 @@ fn plot(
     )
 }
 
-/// An SVG line plot of named series of (x, y) points.
+/// An SVG line plot of named series of (x, y) points, as SVG text (empty when there is no
+/// point to plot).
 pub fn plot_series(
-    path: &Path,
     title: &str,
     x_label: &str,
     y_label: &str,
     series: &[(String, Vec<(f64, f64)>)],
-) -> anyhow::Result<()> {
+) -> Result<String, ReportError> {
     let xs: Vec<f64> = series.iter().flat_map(|s| &s.1).map(|p| p.0).collect();
     let ys: Vec<f64> = series.iter().flat_map(|s| &s.1).map(|p| p.1).collect();
     if xs.is_empty() {
-        return Ok(());
+        return Ok(String::new());
     }
     let (x0, x1) = (
         xs.iter().copied().fold(f64::INFINITY, f64::min),
@@ -579,8 +634,9 @@ pub fn plot_series(
         (x0 - 1.0, x1 + 1.0)
     };
     let y1 = if y1 > 0.0 { y1 * 1.1 } else { 1.0 };
-    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
-    let e = |e: &dyn std::fmt::Display| anyhow::anyhow!("{e}");
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
+    let e = format_err(title);
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
@@ -629,5 +685,7 @@ pub fn plot_series(
         .draw()
         .map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    Ok(svg)
 }

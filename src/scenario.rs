@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{Intrinsics, StereoRig};
-use crate::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
+use crate::check::{self, show};
+use crate::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
 use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
 use crate::perturb::PerturbationSpec;
 use crate::plate::PlateModel;
@@ -437,6 +438,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     };
     // First the file as written, for messages with line numbers.
     let raw: RawScenario = toml::from_str(text).map_err(parse_err)?;
+    check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
     let robot = crate::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
@@ -448,7 +450,27 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "scenario".into());
-    let name = raw.name.clone().unwrap_or(stem);
+    // The name becomes a folder under `results/`: it must be a plain word.
+    let name = match &raw.name {
+        Some(n) => {
+            crate::output::plain_name(n).map_err(|why| ScenarioError::Key {
+                file: file.clone(),
+                key: "name".into(),
+                message: format!("{why} (it names the report folder results/<name>)"),
+            })?;
+            n.clone()
+        }
+        None => {
+            crate::output::plain_name(&stem).map_err(|why| ScenarioError::Key {
+                file: file.clone(),
+                key: "name".into(),
+                message: format!(
+                    "the file name's stem {why}, so it cannot name the report folder: give the scenario a name"
+                ),
+            })?;
+            stem
+        }
+    };
     let Some(sweep) = &raw.sweep else {
         let point = validate(raw, &file, &name, robot_path, robot)?;
         return Ok(ScenarioSet {
@@ -458,11 +480,22 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             points: vec![point],
         });
     };
-    if sweep.values.is_empty() {
+    if sweep.values.is_empty() || sweep.values.len() > check::MAX_SWEEP_VALUES {
         return Err(ScenarioError::Key {
             file,
             key: "sweep.values".into(),
-            message: "give at least one value".into(),
+            message: format!(
+                "give from 1 to {} values (got {})",
+                check::MAX_SWEEP_VALUES,
+                sweep.values.len()
+            ),
+        });
+    }
+    if let Some(v) = sweep.values.iter().find(|v| !v.is_finite()) {
+        return Err(ScenarioError::Key {
+            file,
+            key: "sweep.values".into(),
+            message: format!("every value must be finite (got {v})"),
         });
     }
     let key = sweep.key.clone();
@@ -499,6 +532,65 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         sweep: Some((key, values)),
         points,
     })
+}
+
+/// Refuses a float that TOML reads as 0 although it is not (`1e-400`), or as a subnormal
+/// number, naming its key and line: such a number is silently a different one.
+fn check_floats(text: &str, file: &str) -> Result<(), ScenarioError> {
+    use toml::de::{DeTable, DeValue};
+    fn walk(
+        value: &DeValue<'_>,
+        key: &str,
+        span: std::ops::Range<usize>,
+        found: &mut Option<(String, String, std::ops::Range<usize>)>,
+    ) {
+        if found.is_some() {
+            return;
+        }
+        match value {
+            DeValue::Float(f) => {
+                if let Err(check::NumberError::Underflow(t)) = check::parse_f64(f.as_str()) {
+                    *found = Some((key.to_string(), t, span));
+                }
+            }
+            DeValue::Array(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    walk(item.get_ref(), &format!("{key}[{i}]"), item.span(), found);
+                }
+            }
+            DeValue::Table(t) => {
+                for (k, v) in t.iter() {
+                    let name = if key.is_empty() {
+                        k.get_ref().to_string()
+                    } else {
+                        format!("{key}.{}", k.get_ref())
+                    };
+                    walk(v.get_ref(), &name, v.span(), found);
+                }
+            }
+            _ => {}
+        }
+    }
+    let Ok(doc) = DeTable::parse(text) else {
+        return Ok(()); // the typed parse has reported any syntax error already
+    };
+    let mut found = None;
+    for (k, v) in doc.get_ref().iter() {
+        walk(v.get_ref(), k.get_ref(), v.span(), &mut found);
+    }
+    match found {
+        None => Ok(()),
+        Some((key, literal, span)) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            Err(ScenarioError::Key {
+                file: file.to_string(),
+                key,
+                message: format!(
+                    "line {line}: {literal} is too small to represent (it would read as 0)"
+                ),
+            })
+        }
+    }
 }
 
 /// Sets the dotted `key` of a TOML table to a number (an integer when it is whole and the key
@@ -566,8 +658,24 @@ fn validate(
             Err(err(key, format!("must be a positive number (got {v})")))
         }
     };
-    if raw.trials == 0 {
-        return Err(err("trials", "must be at least 1".into()));
+    if !(1..=check::MAX_TRIALS).contains(&raw.trials) {
+        return Err(err(
+            "trials",
+            format!(
+                "must be from 1 to {} (got {})",
+                check::MAX_TRIALS,
+                raw.trials
+            ),
+        ));
+    }
+    if robot.dof() == 0 {
+        return Err(err(
+            "robot",
+            format!(
+                "robot '{}' has no movable joint: there is nothing to calibrate",
+                robot.name()
+            ),
+        ));
     }
     let mut methods = Vec::new();
     for m in &raw.methods {
@@ -588,11 +696,14 @@ fn validate(
         return Err(err("methods", "name at least one method".into()));
     }
     let truth = PerturbationSpec {
-        origin_mm: non_negative("truth.origin_mm", raw.truth.origin_mm)?,
-        origin_deg: non_negative("truth.origin_deg", raw.truth.origin_deg)?,
-        axis_deg: non_negative("truth.axis_deg", raw.truth.axis_deg)?,
-        encoder_deg: non_negative("truth.encoder_deg", raw.truth.encoder_deg)?,
+        origin_mm: raw.truth.origin_mm,
+        origin_deg: raw.truth.origin_deg,
+        axis_deg: raw.truth.axis_deg,
+        encoder_deg: raw.truth.encoder_deg,
     };
+    truth
+        .validate()
+        .map_err(|(field, message)| err(&format!("truth.{field}"), message))?;
 
     // Non-geometric error.
     let ng = &raw.nongeometric;
@@ -691,7 +802,12 @@ fn validate(
                     OneOrThree::Three(k) => k,
                 };
                 for k in stiffness {
-                    positive(&format!("{key}.stiffness_nm_per_rad"), k)?;
+                    Quantity::LinkStiffness.check(true, k).map_err(|rule| {
+                        err(
+                            &format!("{key}.stiffness_nm_per_rad"),
+                            format!("must be {rule} (got {})", show(k)),
+                        )
+                    })?;
                 }
                 p.links.push(LinkCompliance {
                     link: l.link.clone(),
@@ -700,17 +816,81 @@ fn validate(
             }
         }
         if let Some(g) = ng.gravity_m_per_s2 {
-            p.gravity = non_negative("nongeometric.gravity_m_per_s2", g)?;
+            p.gravity = Quantity::Gravity.check(true, g).map_err(|rule| {
+                err(
+                    "nongeometric.gravity_m_per_s2",
+                    format!("must be {rule} (got {})", show(g)),
+                )
+            })?;
         }
         p.validate(&robot)
             .map_err(|e| err("nongeometric", e.to_string()))?;
     }
 
-    // Measurement.
+    // Measurement. Every key is checked, whichever model uses it, so that a bad value never
+    // waits silently for the day the model changes.
     let c = &raw.camera;
+    let bounded = |key: &str, v: f64, lo: f64, hi: f64| {
+        if check::within(v, lo, hi) {
+            Ok(v)
+        } else {
+            Err(err(
+                key,
+                format!(
+                    "must be a number from {} to {} (got {})",
+                    show(lo),
+                    show(hi),
+                    show(v)
+                ),
+            ))
+        }
+    };
+    let point_noise_m = bounded(
+        "camera.point_noise_mm",
+        c.point_noise_mm,
+        0.0,
+        check::MAX_POINT_NOISE_M * 1e3,
+    )? * 1e-3;
+    bounded(
+        "camera.noise_px",
+        c.noise_px,
+        0.0,
+        check::MAX_IMAGE_NOISE_PX,
+    )?;
+    let max_mm = check::MAX_LENGTH_M * 1e3;
+    for (key, v) in [
+        ("camera.focal_mm", c.focal_mm),
+        ("camera.pixel_um", c.pixel_um),
+        ("camera.baseline_mm", c.baseline_mm),
+        ("camera.distance_mm", c.distance_mm),
+        ("camera.plate.pitch_mm", c.plate.pitch_mm),
+        ("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm),
+    ] {
+        positive(key, v)?;
+        bounded(key, v, 0.0, max_mm)?;
+    }
+    for (i, px) in c.image_px.iter().enumerate() {
+        if !(2..=100_000).contains(px) {
+            return Err(err(
+                "camera.image_px",
+                format!("image size {i} must be from 2 to 100000 pixels (got {px})"),
+            ));
+        }
+    }
+    for (key, n) in [
+        ("camera.plate.rows", c.plate.rows),
+        ("camera.plate.cols", c.plate.cols),
+    ] {
+        if !(1..=check::MAX_PLATE_GRID).contains(&n) {
+            return Err(err(
+                key,
+                format!("must be from 1 to {} (got {n})", check::MAX_PLATE_GRID),
+            ));
+        }
+    }
     let measurement = match c.model.as_str() {
         "points" => Measurement::Points {
-            noise_m: non_negative("camera.point_noise_mm", c.point_noise_mm)? * 1e-3,
+            noise_m: point_noise_m,
         },
         "gaussian" | "render" => {
             let intrinsics = Intrinsics {
@@ -802,14 +982,25 @@ fn validate(
 
     // Plan.
     let p = &raw.plan;
-    if p.samples_per_joint < 3 {
+    if !(3..=check::MAX_SAMPLES_PER_JOINT).contains(&p.samples_per_joint) {
         return Err(err(
             "plan.samples_per_joint",
-            format!("must be at least 3 (got {})", p.samples_per_joint),
+            format!(
+                "must be from 3 to {} (got {})",
+                check::MAX_SAMPLES_PER_JOINT,
+                p.samples_per_joint
+            ),
         ));
     }
-    if p.test_configurations == 0 {
-        return Err(err("plan.test_configurations", "must be at least 1".into()));
+    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&p.test_configurations) {
+        return Err(err(
+            "plan.test_configurations",
+            format!(
+                "must be from 1 to {} (got {})",
+                check::MAX_TEST_CONFIGURATIONS,
+                p.test_configurations
+            ),
+        ));
     }
     if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
         return Err(err(
@@ -997,7 +1188,7 @@ impl RawJointPhysics {
 }
 
 /// Applies the keys of `raw` that fit a joint of this kind (rotary keys to revolute joints,
-/// linear ones to prismatic joints).
+/// linear ones to prismatic joints), each checked against its [`Quantity`] range.
 fn apply_joint(
     p: &mut JointPhysics,
     raw: &RawJointPhysics,
@@ -1005,39 +1196,53 @@ fn apply_joint(
     prefix: &str,
     err: &dyn Fn(&str, String) -> ScenarioError,
 ) -> Result<(), ScenarioError> {
-    let check = |key: &str, v: f64, positive: bool| -> Result<f64, ScenarioError> {
-        let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
-        if ok {
-            Ok(v)
-        } else {
-            Err(err(
+    // (key, value as written, scale to SI, quantity, target)
+    let keys: [(&str, Option<f64>, f64, Quantity); 3] = if rotary {
+        [
+            (
+                "backlash_deg",
+                raw.backlash_deg,
+                std::f64::consts::PI / 180.0,
+                Quantity::Backlash,
+            ),
+            (
+                "stiffness_nm_per_rad",
+                raw.stiffness_nm_per_rad,
+                1.0,
+                Quantity::Stiffness,
+            ),
+            ("friction_nm", raw.friction_nm, 1.0, Quantity::Friction),
+        ]
+    } else {
+        [
+            ("backlash_mm", raw.backlash_mm, 1e-3, Quantity::Backlash),
+            (
+                "stiffness_n_per_m",
+                raw.stiffness_n_per_m,
+                1.0,
+                Quantity::Stiffness,
+            ),
+            ("friction_n", raw.friction_n, 1.0, Quantity::Friction),
+        ]
+    };
+    for (key, value, scale, quantity) in keys {
+        let Some(v) = value else { continue };
+        let si = quantity.check(rotary, v * scale).map_err(|_| {
+            let (lo, hi) = quantity.bounds(rotary);
+            err(
                 &format!("{prefix}.{key}"),
                 format!(
-                    "must be a finite, {} number (got {v})",
-                    if positive { "positive" } else { "non-negative" }
+                    "must be a finite number from {} to {} (got {})",
+                    show(lo / scale),
+                    show(hi / scale),
+                    show(v)
                 ),
-            ))
-        }
-    };
-    if rotary {
-        if let Some(v) = raw.backlash_deg {
-            p.backlash = check("backlash_deg", v, false)?.to_radians();
-        }
-        if let Some(v) = raw.stiffness_nm_per_rad {
-            p.stiffness = check("stiffness_nm_per_rad", v, true)?;
-        }
-        if let Some(v) = raw.friction_nm {
-            p.friction = check("friction_nm", v, false)?;
-        }
-    } else {
-        if let Some(v) = raw.backlash_mm {
-            p.backlash = check("backlash_mm", v, false)? * 1e-3;
-        }
-        if let Some(v) = raw.stiffness_n_per_m {
-            p.stiffness = check("stiffness_n_per_m", v, true)?;
-        }
-        if let Some(v) = raw.friction_n {
-            p.friction = check("friction_n", v, false)?;
+            )
+        })?;
+        match quantity {
+            Quantity::Backlash => p.backlash = si,
+            Quantity::Stiffness => p.stiffness = si,
+            _ => p.friction = si,
         }
     }
     Ok(())

@@ -58,31 +58,61 @@ impl Default for SynthSpec {
 impl SynthSpec {
     /// Checks the spec; the message names the field at fault.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.noise_m.is_finite() && self.noise_m >= 0.0) {
+        use crate::check::{self, show};
+        if !check::within(self.noise_m, 0.0, check::MAX_POINT_NOISE_M) {
             return Err(format!(
-                "noise must be a finite, non-negative number (got {} mm)",
-                self.noise_m * 1e3
+                "noise must be a number from 0 to {} mm (got {} mm)",
+                show(check::MAX_POINT_NOISE_M * 1e3),
+                show(self.noise_m * 1e3)
             ));
         }
-        if self.samples_per_joint < 3 {
+        if !(3..=check::MAX_SAMPLES_PER_JOINT).contains(&self.samples_per_joint) {
             return Err(format!(
-                "samples per joint must be at least 3 (got {})",
+                "samples per joint must be from 3 to {} (got {})",
+                check::MAX_SAMPLES_PER_JOINT,
                 self.samples_per_joint
+            ));
+        }
+        if self.test_samples > check::MAX_TEST_CONFIGURATIONS {
+            return Err(format!(
+                "test samples must be at most {} (got {})",
+                check::MAX_TEST_CONFIGURATIONS,
+                self.test_samples
             ));
         }
         if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
             return Err(format!(
                 "range fraction must be in (0, 1] (got {})",
-                self.range_fraction
+                show(self.range_fraction)
             ));
         }
         if let Some(c) = &self.camera {
             c.plate.validate()?;
             c.rig.left.intrinsics.validate()?;
             c.rig.right.intrinsics.validate()?;
+            if !check::within(c.sigma_px(), 0.0, check::MAX_IMAGE_NOISE_PX) {
+                return Err(format!(
+                    "image noise must be a number from 0 to {} px (got {} px)",
+                    show(check::MAX_IMAGE_NOISE_PX),
+                    show(c.sigma_px())
+                ));
+            }
         }
-        self.perturbation.validate()
+        self.perturbation
+            .validate()
+            .map_err(|(field, message)| format!("{field} {message}"))
     }
+}
+
+/// Why a synthetic problem could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error("invalid synthesis: {0}")]
+    Spec(String),
+    #[error("robot '{0}' has no movable joint: there is nothing to calibrate")]
+    NoMovableJoint(String),
+    #[error(transparent)]
+    Cpc(#[from] CpcError),
 }
 
 /// A synthetic calibration problem with its ground truth.
@@ -118,10 +148,13 @@ pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
     (centre - half, centre + half)
 }
 
-/// Builds a problem from the nominal robot. Panics if `spec` is invalid (see
-/// [`SynthSpec::validate`]).
-pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, CpcError> {
-    spec.validate().expect("invalid synthesis spec");
+/// Builds a problem from the nominal robot; refuses an invalid `spec` (see
+/// [`SynthSpec::validate`]) and a robot without a movable joint.
+pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, SynthError> {
+    spec.validate().map_err(SynthError::Spec)?;
+    if nominal.dof() == 0 {
+        return Err(SynthError::NoMovableJoint(nominal.name().to_string()));
+    }
     let truth = perturb(nominal, &spec.perturbation, spec.seed);
     let ends = truth.leaf_links();
     let world_from_root = match &spec.camera {

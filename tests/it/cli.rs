@@ -173,12 +173,12 @@ fn synth_rejects_bad_options() {
         (
             "--noise-mm",
             "-1",
-            "noise must be a finite, non-negative number",
+            "noise must be a number from 0 to 100 mm (got -1 mm)",
         ),
         (
             "--samples-per-joint",
             "2",
-            "samples per joint must be at least 3",
+            "--samples-per-joint <SAMPLES_PER_JOINT>': 2 is not from 3 to 1000",
         ),
         (
             "--range-fraction",
@@ -188,7 +188,7 @@ fn synth_rejects_bad_options() {
         (
             "--axis-deg",
             "-0.5",
-            "axis_deg must be a finite, non-negative number",
+            "axis_deg must be a number from 0 to 45 (got -0.5)",
         ),
     ] {
         let (ok, _, stderr) = common::run_rig(
@@ -262,7 +262,7 @@ fn sim_shows_how_far_physics_moves_the_plates() {
         ),
         (
             vec!["--q", "pan=10mm"],
-            "joint 'pan' is revolute but '10mm' has a length unit",
+            "joint 'pan' is revolute but '10mm' is a length",
         ),
         (vec!["--q", "pan=abc"], "joint 'pan': 'abc' is not a number"),
         (

@@ -373,7 +373,7 @@ fn bad_parameters_and_unsettled_runs_are_errors_naming_the_culprit() {
         .unwrap();
     assert_eq!(
         e.to_string(),
-        "joint 'tilt' stiffness must be finite and positive (got -1)"
+        "joint 'tilt' stiffness must be from 1e-3 to 1e15 N·m/rad (got -1)"
     );
     let mut params = NonGeometric::ideal();
     params.set_joint("tlit", JointPhysics::rigid());

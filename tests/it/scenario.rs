@@ -156,10 +156,30 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
     let out = dir.path().join("report");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("stale.txt"), "old").unwrap();
+    // A folder of someone else's files is never replaced, and is left as it was.
+    let e = rig::report::write(&set, &result, &summary, &out)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("report") && e.contains("not a report of the rig"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("stale.txt")).unwrap(),
+        "old"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    // A previous report of the rig (marked by its manifest) is.
+    std::fs::write(
+        out.join(rig::output::MANIFEST),
+        "{\"rig_report\": \"scenario\"}",
+    )
+    .unwrap();
     rig::report::write(&set, &result, &summary, &out).unwrap();
     for f in [
         "summary.json",
         "trials.csv",
+        rig::output::MANIFEST,
         "truth.urdf",
         "calibrated_point.urdf",
         "truth_position_mm.svg",
@@ -212,11 +232,11 @@ fn bad_scenario_files_name_the_key() {
         ("trials = \"many\"\n", "trials"),
         (
             "[camera]\nnoise_px = -0.1\n",
-            "bad.toml: camera.noise_px: must be a finite, non-negative number (got -0.1)",
+            "bad.toml: camera.noise_px: must be a number from 0 to 100 (got -0.1)",
         ),
         (
             "[plan]\nsamples_per_joint = 2\n",
-            "bad.toml: plan.samples_per_joint: must be at least 3 (got 2)",
+            "bad.toml: plan.samples_per_joint: must be from 3 to 1000 (got 2)",
         ),
         (
             "[plan.joints.pan]\nrange_deg = [-100, 100]\n",
@@ -236,7 +256,7 @@ fn bad_scenario_files_name_the_key() {
         ),
         (
             "[nongeometric]\nbacklash_deg = -1\n",
-            "bad.toml: nongeometric.backlash_deg: must be a finite, non-negative number",
+            "bad.toml: nongeometric.backlash_deg: must be a finite number from 0 to 5.72958 (got -1)",
         ),
         (
             "[nongeometric]\npreset = \"kinematic\"\nbacklash_deg = 0.1\n",
@@ -256,7 +276,7 @@ fn bad_scenario_files_name_the_key() {
         ),
         (
             "[sweep]\nkey = \"plan.samples_per_joint\"\nvalues = [10, 2]\n",
-            "bad.toml: plan.samples_per_joint: must be at least 3 (got 2)",
+            "bad.toml: plan.samples_per_joint: must be from 3 to 1000 (got 2)",
         ),
         (
             "[camera]\nmodel = \"gaussian\"\n[sweep]\nkey = \"camera.model\"\nvalues = [1]\n",
