@@ -715,8 +715,9 @@ fn parse_joint_value(text: &str, rotary: bool, joint: &str) -> Result<f64> {
 }
 
 fn sim(args: &SimArgs) -> Result<String> {
-    use crate::nongeometric::{LinkCompliance, NonGeometric};
+    use crate::nongeometric::{LinkCompliance, NonGeometric, Quantity};
     use crate::physics::{PhysicalRobot, SimSettings};
+    use std::f64::consts::PI;
 
     let robot = load_urdf(&args.urdf)?;
     let mut params = match args.preset.as_str() {
@@ -731,19 +732,17 @@ fn sim(args: &SimArgs) -> Result<String> {
             .retain(|(name, _)| robot.movable_index_by_name(name).is_some());
         params.links.retain(|c| robot.link_index(&c.link).is_some());
     }
-    let positive = |flag: &str, v: f64| -> Result<f64> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            bail!("{flag} must be a positive number (got {v})")
-        }
-    };
-    let non_negative = |flag: &str, v: f64| -> Result<f64> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            bail!("{flag} must be a finite, non-negative number (got {v})")
-        }
+    // A physics flag in its own unit (`scale` converts to SI), checked against its range.
+    let flag = |name: &str, quantity: Quantity, rotary: bool, v: f64, scale: f64| -> Result<f64> {
+        quantity.check(rotary, v * scale).map_err(|_| {
+            let (lo, hi) = quantity.bounds(rotary);
+            anyhow::anyhow!(
+                "{name} must be a number from {} to {} (got {})",
+                check::show(lo / scale),
+                check::show(hi / scale),
+                check::show(v)
+            )
+        })
     };
     let revolute: Vec<String> = (0..robot.dof())
         .filter(|&m| robot.movable(m).kind.is_rotary())
@@ -762,19 +761,19 @@ fn sim(args: &SimArgs) -> Result<String> {
         }
     };
     if let Some(v) = args.backlash_deg {
-        let v = non_negative("--backlash-deg", v)?.to_radians();
+        let v = flag("--backlash-deg", Quantity::Backlash, true, v, PI / 180.0)?;
         apply(&revolute, &|p| p.backlash = v);
     }
     if let Some(v) = args.backlash_mm {
-        let v = non_negative("--backlash-mm", v)? * 1e-3;
+        let v = flag("--backlash-mm", Quantity::Backlash, false, v, 1e-3)?;
         apply(&prismatic, &|p| p.backlash = v);
     }
     if let Some(v) = args.stiffness_nm_per_rad {
-        let v = positive("--stiffness-nm-per-rad", v)?;
+        let v = flag("--stiffness-nm-per-rad", Quantity::Stiffness, true, v, 1.0)?;
         apply(&revolute, &|p| p.stiffness = v);
     }
     if let Some(v) = args.stiffness_n_per_m {
-        let v = positive("--stiffness-n-per-m", v)?;
+        let v = flag("--stiffness-n-per-m", Quantity::Stiffness, false, v, 1.0)?;
         apply(&prismatic, &|p| p.stiffness = v);
     }
     for spec in &args.compliance {
@@ -787,13 +786,12 @@ fn sim(args: &SimArgs) -> Result<String> {
         let ks: Vec<f64> = values
             .split(',')
             .map(|v| {
-                v.trim()
-                    .parse::<f64>()
+                check::parse_f64(v)
                     .ok()
-                    .filter(|k| k.is_finite() && *k > 0.0)
+                    .and_then(|k| Quantity::LinkStiffness.check(true, k).ok())
                     .with_context(|| {
                         format!(
-                            "--compliance '{spec}': '{v}' is not a positive stiffness (N·m/rad)"
+                            "--compliance '{spec}': '{v}' is not a stiffness from 1e-3 to 1e15 N·m/rad"
                         )
                     })
             })

@@ -199,6 +199,38 @@ impl PlateObservation {
         })
     }
 
+    /// Why the plate was not measured, in a few words (the most common reason among its lost
+    /// disks: "outside the image", "too oblique", "hidden by LINK", "behind the camera", "not
+    /// triangulated"), or `None` when it was measured.
+    pub fn loss_cause(&self) -> Option<String> {
+        if self.pose.is_ok() {
+            return None;
+        }
+        let mut counts: Vec<(String, usize)> = Vec::new();
+        for d in &self.disks {
+            let why = match &d.status {
+                DiskStatus::Measured => continue,
+                DiskStatus::Behind { .. } => "behind the camera".to_string(),
+                DiskStatus::OutsideImage { .. } => "outside the image".to_string(),
+                DiskStatus::TooOblique { .. } => "too oblique".to_string(),
+                DiskStatus::Occluded { link, .. } => format!("hidden by {link}"),
+                DiskStatus::NotTriangulated => "not triangulated".to_string(),
+            };
+            match counts.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, n)) => *n += 1,
+                None => counts.push((why, 1)),
+            }
+        }
+        // The first of the most common reasons (counts keep the disks' order).
+        let best = counts.iter().map(|(_, n)| *n).max();
+        Some(
+            counts
+                .into_iter()
+                .find(|(_, n)| Some(*n) == best)
+                .map_or("disks in a line".to_string(), |(w, _)| w),
+        )
+    }
+
     /// The point's 3×3 covariance (the translation block of the pose covariance), m².
     pub fn point_covariance(&self) -> Option<Matrix3<f64>> {
         let pose = self.pose.as_ref().ok()?;

@@ -70,6 +70,32 @@ pub struct MethodScore {
     pub refine: Option<crate::refine::RefineReport>,
 }
 
+/// How often one end (plate) was measured in a trial, and why its views were lost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EndViews {
+    pub end: String,
+    pub commanded: usize,
+    pub measured: usize,
+    /// Lost views by cause, most frequent first.
+    pub lost: Vec<(String, usize)>,
+}
+
+impl EndViews {
+    /// "plate_left: 0 of 120 views measured: 120 outside the image".
+    pub fn describe(&self) -> String {
+        let lost: Vec<String> = self.lost.iter().map(|(w, n)| format!("{n} {w}")).collect();
+        let mut s = format!(
+            "{}: {} of {} views measured",
+            self.end, self.measured, self.commanded
+        );
+        if !lost.is_empty() {
+            s.push_str(": ");
+            s.push_str(&lost.join(", "));
+        }
+        s
+    }
+}
+
 /// One trial of one sweep point.
 #[derive(Debug, Clone)]
 pub struct TrialOutcome {
@@ -82,6 +108,8 @@ pub struct TrialOutcome {
     /// Plate (end) views measured, out of those commanded.
     pub views_measured: usize,
     pub views_commanded: usize,
+    /// Per end: views measured and lost.
+    pub views: Vec<EndViews>,
     /// The Cramér–Rao bound on the RMS held-out position error of this trial's plan and
     /// measurements, metres (when the measurements carry covariances).
     pub bound_rms_m: Option<f64>,
@@ -216,6 +244,15 @@ fn run_trial(
     let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
     let mut samples = Vec::with_capacity(cmds.len());
     let mut views_measured = 0;
+    let mut views: Vec<EndViews> = ends
+        .iter()
+        .map(|&e| EndViews {
+            end: nominal.links()[e].name.clone(),
+            commanded: cmds.len(),
+            measured: 0,
+            lost: Vec::new(),
+        })
+        .collect();
     for (c, root_from_link) in cmds.iter().zip(poses.iter()) {
         let world: Vec<Isometry3<f64>> =
             root_from_link.iter().map(|p| world_from_root * p).collect();
@@ -223,12 +260,24 @@ fn run_trial(
             Measurement::Points { noise_m } => {
                 point_measurements(&ends, &world, *noise_m, Some(&mut noise))
             }
-            Measurement::Camera { system, .. } => system
-                .observe(&truth, &world, &ends, &mut noise)
-                .iter()
-                .filter_map(|o| o.to_point())
-                .collect(),
+            Measurement::Camera { system, .. } => {
+                let observed = system.observe(&truth, &world, &ends, &mut noise);
+                for (v, o) in views.iter_mut().zip(&observed) {
+                    if let Some(why) = o.loss_cause() {
+                        match v.lost.iter_mut().find(|(w, _)| *w == why) {
+                            Some((_, n)) => *n += 1,
+                            None => v.lost.push((why, 1)),
+                        }
+                    }
+                }
+                observed.iter().filter_map(|o| o.to_point()).collect()
+            }
         };
+        for p in &points {
+            if let Some(k) = ends.iter().position(|&e| e == p.end) {
+                views[k].measured += 1;
+            }
+        }
         views_measured += points.len();
         if !points.is_empty() {
             samples.push(Sample {
@@ -247,21 +296,36 @@ fn run_trial(
         .filter(|c| c.group == Group::Test)
         .map(|c| c.q.clone())
         .collect();
+    for v in &mut views {
+        v.lost
+            .sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    }
+    // An end the camera never measured is the true cause of any failure: say so, rather than
+    // what the identifier makes of the hole.
+    let unseen: Vec<String> = views
+        .iter()
+        .filter(|v| v.measured == 0)
+        .map(EndViews::describe)
+        .collect();
     let methods = s
         .methods
         .iter()
         .map(|&method| {
-            let identified = method.identify_with_report(nominal, &data);
+            let identified = if unseen.is_empty() {
+                method
+                    .identify_with_report(nominal, &data)
+                    .map_err(|e| e.to_string())
+            } else {
+                Err(unseen.join("; "))
+            };
             MethodOutcome {
                 method,
-                result: identified
-                    .map_err(|e| e.to_string())
-                    .map(|(id, refine)| MethodScore {
-                        truth: against_truth(&id.model, &truth_model, &test_configs),
-                        test: against_test_points(&id.model, nominal, &data),
-                        model: id.model,
-                        refine,
-                    }),
+                result: identified.map(|(id, refine)| MethodScore {
+                    truth: against_truth(&id.model, &truth_model, &test_configs),
+                    test: against_test_points(&id.model, nominal, &data),
+                    model: id.model,
+                    refine,
+                }),
             }
         })
         .collect();
@@ -275,6 +339,7 @@ fn run_trial(
         data,
         views_measured,
         views_commanded: cmds.len() * ends.len(),
+        views,
         methods,
     })
 }

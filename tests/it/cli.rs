@@ -267,7 +267,7 @@ fn sim_shows_how_far_physics_moves_the_plates() {
         (vec!["--q", "pan=abc"], "joint 'pan': 'abc' is not a number"),
         (
             vec!["--q", "pan=1", "--backlash-deg", "-1"],
-            "--backlash-deg must be a finite, non-negative number",
+            "--backlash-deg must be a number from 0 to 5.72958 (got -1)",
         ),
         (
             vec!["--q", "pan=1", "--compliance", "bracket=100"],
