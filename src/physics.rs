@@ -128,7 +128,7 @@ pub enum PhysicsError {
     #[error("Rapier refused joint '{0}' (the tree could not be built as a multibody)")]
     Build(String),
     #[error(
-        "the robot did not settle at ({configuration}) within {steps} steps: joint '{joint}' still moves {change:e} per step"
+        "the robot did not settle at ({configuration}) within {steps} steps: joint '{joint}' still moves {} per step", show(*change)
     )]
     NotSettled {
         joint: String,

@@ -40,8 +40,9 @@ pub struct RunOptions {
 /// Why a scenario could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("{scenario}, trial {trial}: {message}")]
+    #[error("{file}: scenario '{scenario}', trial {trial}: {message}")]
     Trial {
+        file: String,
         scenario: String,
         trial: usize,
         message: String,
@@ -208,16 +209,19 @@ fn physical_poses(
         let mut map = cache.lock().expect("physics cache");
         map.entry(key).or_default().clone()
     };
+    // Physics errors name the section and the robot they come from.
+    let context = |e: crate::physics::PhysicsError| {
+        format!(
+            "[nongeometric] physics of the true {}: {e}",
+            s.robot_path.display()
+        )
+    };
     cell.get_or_init(|| {
         let mut phys =
-            PhysicalRobot::new(truth, params, SimSettings::default()).map_err(|e| e.to_string())?;
+            PhysicalRobot::new(truth, params, SimSettings::default()).map_err(context)?;
         let mut poses = Vec::with_capacity(cmds.len());
         for c in cmds {
-            poses.push(
-                phys.move_to(&c.q)
-                    .map_err(|e| e.to_string())?
-                    .root_from_link,
-            );
+            poses.push(phys.move_to(&c.q).map_err(context)?.root_from_link);
         }
         Ok(Arc::new(poses))
     })
@@ -380,6 +384,7 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
             .map(|&(p, t)| {
                 let s = &set.points[p];
                 let r = run_trial(s, p, t, &cmds[p], &cache).map_err(|message| RunError::Trial {
+                    file: set.source.display().to_string(),
                     scenario: match &set.sweep {
                         Some((key, values)) => format!("{} ({key} = {})", set.name, values[p]),
                         None => set.name.clone(),
