@@ -7,7 +7,16 @@
 //!
 //! A `Robot` is validated once, in [`Robot::new`]: a single root link, every link reached from it
 //! by exactly one chain of joints (no closed loops), unique names, unit joint axes and ordered
-//! limits. Nothing downstream re-checks these.
+//! limits; at most [`crate::check::MAX_LINKS`] links and [`crate::check::MAX_MOVABLE_JOINTS`]
+//! movable joints; every number finite and within the ranges of [`crate::check`] (origins,
+//! shape sizes, limits, efforts, velocities, damping, friction, masses, colours) and every
+//! inertia tensor symmetric positive semi-definite. Names are non-empty, without whitespace at
+//! their ends, control characters, `,` `"` `=` or a leading `#` (they become fields of the
+//! measurement file and `--q NAME=VALUE` arguments); no joint, movable or fixed, may take a
+//! name of the measurement file's own columns ([`crate::measurement::is_reserved_name`]), and
+//! the names [`MEASUREMENT_FRAME_LINK`] and [`MEASUREMENT_FRAME_JOINT`] are kept for the frame
+//! the rig adds ([`Robot::in_measurement_frame`]). Nothing downstream re-checks these, except
+//! that [`Robot::set_joint_frame`] trusts its caller.
 //!
 //! Conventions (those of URDF): a joint's `parent_from_joint` maps joint-frame coordinates to the
 //! parent link's frame; its motion is a rotation about (revolute, continuous) or a translation
@@ -180,11 +189,68 @@ pub struct Link {
     pub collisions: Vec<Geometry>,
 }
 
+/// Whether a name belongs to a link or a joint (for messages).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NameKind {
+    Link,
+    Joint,
+}
+
+impl std::fmt::Display for NameKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NameKind::Link => "link",
+            NameKind::Joint => "joint",
+        })
+    }
+}
+
+/// The link or joint an error is about, so that a reader (the URDF loader) can point at its
+/// element: its kind, its name and which element of that name (0 for the first, 1 for the
+/// second, ...) is at fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Culprit<'a> {
+    pub kind: NameKind,
+    pub name: &'a str,
+    pub occurrence: usize,
+}
+
+/// Name of the root link that [`Robot::in_measurement_frame`] adds; reserved.
+pub const MEASUREMENT_FRAME_LINK: &str = "measurement_frame";
+/// Name of the fixed joint that [`Robot::in_measurement_frame`] adds; reserved.
+pub const MEASUREMENT_FRAME_JOINT: &str = "measurement_frame_mount";
+
+/// Characters a link or joint name may not contain: the measurement file's separator and
+/// quote, and the `=` of `--q NAME=VALUE`.
+const NAME_FORBIDDEN: [char; 3] = [',', '"', '='];
+
 /// Why a set of links and joints is not a robot the rig can use.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RobotError {
     #[error("the robot has no links")]
     NoLinks,
+    #[error("the robot has {count} links; the rig handles at most {max}")]
+    TooManyLinks { count: usize, max: usize },
+    #[error("the robot has {count} movable joints; the rig handles at most {max}")]
+    TooManyMovableJoints { count: usize, max: usize },
+    #[error("{kind} number {number} has an empty name")]
+    EmptyName { kind: NameKind, number: usize },
+    #[error("{kind} name '{name}' {problem}")]
+    BadName {
+        kind: NameKind,
+        name: String,
+        problem: String,
+    },
+    #[error(
+        "joint name '{0}' is a column name of the measurement file (or its 'test' group), so the file could not tell the two apart: rename the joint"
+    )]
+    ReservedJointName(String),
+    #[error(
+        "{kind} name '{name}' is reserved for the measurement frame the rig adds ('{MEASUREMENT_FRAME_LINK}' may only be an empty root link whose one joint is the fixed joint '{MEASUREMENT_FRAME_JOINT}'): rename the {kind}"
+    )]
+    ReservedFrameName { kind: NameKind, name: String },
+    #[error("the robot's name {0}")]
+    BadRobotName(String),
     #[error("link name '{0}' is used twice")]
     DuplicateLink(String),
     #[error("joint name '{0}' is used twice")]
@@ -212,15 +278,398 @@ pub enum RobotError {
     #[error("joint '{0}' has a zero or non-finite axis")]
     BadAxis(String),
     #[error(
-        "joint '{joint}' has an empty or inverted range (lower limit {lower}, upper limit {upper}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed"
+        "joint '{joint}' has an empty or inverted range (lower limit {}, upper limit {}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed",
+        crate::check::show(*.lower),
+        crate::check::show(*.upper)
     )]
     BadLimits {
         joint: String,
         lower: f64,
         upper: f64,
     },
-    #[error("joint '{0}' has a non-finite origin")]
-    BadOrigin(String),
+    /// A value of a joint out of range: `element` names the element and attribute (e.g.
+    /// `<limit> velocity`), `problem` says what is wrong (e.g. `is NaN; it must be ...`).
+    #[error("joint '{joint}': {element} {problem}")]
+    BadJoint {
+        joint: String,
+        element: String,
+        problem: String,
+    },
+    /// A value of a link out of range: `element` names the element (e.g. `collision 1` or
+    /// `<inertial>`), `problem` the attribute and what is wrong with it (e.g.
+    /// `<cylinder> radius is -0.04 m; ...`).
+    #[error("link '{link}': {element} {problem}")]
+    BadLink {
+        link: String,
+        element: String,
+        problem: String,
+    },
+    #[error("material '{material}': {problem}")]
+    BadMaterial { material: String, problem: String },
+}
+
+impl RobotError {
+    /// The link or joint the error is about, if it is about one.
+    pub fn culprit(&self) -> Option<Culprit<'_>> {
+        use RobotError as E;
+        fn first(kind: NameKind, name: &str) -> Culprit<'_> {
+            Culprit {
+                kind,
+                name,
+                occurrence: 0,
+            }
+        }
+        Some(match self {
+            E::BadName { kind, name, .. } | E::ReservedFrameName { kind, name } => {
+                first(*kind, name)
+            }
+            E::DuplicateLink(name) => Culprit {
+                kind: NameKind::Link,
+                name,
+                occurrence: 1,
+            },
+            E::DuplicateJoint(name) => Culprit {
+                kind: NameKind::Joint,
+                name,
+                occurrence: 1,
+            },
+            E::ReservedJointName(joint)
+            | E::UnknownLink { joint, .. }
+            | E::SelfLoop { joint, .. }
+            | E::ClosedLoop { joint, .. }
+            | E::BadAxis(joint)
+            | E::BadLimits { joint, .. }
+            | E::BadJoint { joint, .. } => first(NameKind::Joint, joint),
+            E::BadLink { link, .. } => first(NameKind::Link, link),
+            _ => return None,
+        })
+    }
+}
+
+/// What is wrong with a number that must lie in `[lo, hi]`, in words, or `None` if it does.
+/// `unit` follows each number (e.g. `" m"`); `lo_open` makes the lower bound exclusive.
+fn out_of_range(v: f64, lo: f64, lo_open: bool, hi: f64, unit: &str) -> Option<String> {
+    use crate::check::show;
+    let ok = v.is_finite() && v <= hi && if lo_open { v > lo } else { v >= lo };
+    (!ok).then(|| {
+        let need = if lo_open { ">" } else { "≥" };
+        format!(
+            "is {}{unit}; it must be finite, {need} {} and at most {}{unit}",
+            show(v),
+            show(lo),
+            show(hi)
+        )
+    })
+}
+
+/// What is wrong with a pose (a URDF `origin`), or `None`: a finite translation within
+/// [`crate::check::MAX_LENGTH_M`] of the frame's origin on each axis, and a finite unit rotation.
+fn bad_pose(pose: &Isometry3<f64>) -> Option<String> {
+    use crate::check::{MAX_LENGTH_M, show};
+    let t = pose.translation.vector;
+    for (v, axis) in t.iter().zip(["x", "y", "z"]) {
+        if !crate::check::within(*v, -MAX_LENGTH_M, MAX_LENGTH_M) {
+            return Some(format!(
+                "xyz ({axis}) is {} m; it must be finite and at most {} m in magnitude",
+                show(*v),
+                show(MAX_LENGTH_M)
+            ));
+        }
+    }
+    let q = pose.rotation.coords;
+    if !q.iter().all(|v| v.is_finite()) || (q.norm() - 1.0).abs() > 1e-9 {
+        return Some("rpy does not give a finite rotation".to_string());
+    }
+    None
+}
+
+/// What is wrong with a shape's dimensions, or `None`: every size finite, > 0 (a capsule's
+/// length may be 0) and at most [`crate::check::MAX_LENGTH_M`]; a mesh scale finite and non-zero.
+fn bad_shape(shape: &Shape) -> Option<String> {
+    use crate::check::{MAX_LENGTH_M, show};
+    let size = |v: f64, what: &str, lo_open: bool| {
+        out_of_range(v, 0.0, lo_open, MAX_LENGTH_M, " m").map(|p| format!("{what} {p}"))
+    };
+    match shape {
+        Shape::Box { size: s } => s
+            .iter()
+            .zip(["x", "y", "z"])
+            .find_map(|(v, axis)| size(*v, &format!("<box> size ({axis})"), true)),
+        Shape::Cylinder { radius, length } => size(*radius, "<cylinder> radius", true)
+            .or_else(|| size(*length, "<cylinder> length", true)),
+        Shape::Capsule { radius, length } => size(*radius, "<capsule> radius", true)
+            .or_else(|| size(*length, "<capsule> length", false)),
+        Shape::Sphere { radius } => size(*radius, "<sphere> radius", true),
+        Shape::Mesh { filename, scale } => {
+            if filename.chars().any(char::is_control) {
+                return Some("<mesh> filename contains a control character".to_string());
+            }
+            scale.and_then(|s| {
+                s.iter().zip(["x", "y", "z"]).find_map(|(v, axis)| {
+                    (!v.is_finite() || *v == 0.0 || v.abs() > MAX_SCALE).then(|| {
+                        format!(
+                            "<mesh> scale ({axis}) is {}; it must be finite, non-zero and at most {} in magnitude",
+                            show(*v),
+                            show(MAX_SCALE)
+                        )
+                    })
+                })
+            })
+        }
+    }
+}
+
+/// Largest magnitude of a mesh scale factor.
+pub const MAX_SCALE: f64 = 1e6;
+
+/// What is wrong with a colour, or `None`: four finite components in `[0, 1]`.
+fn bad_rgba(rgba: &[f64; 4]) -> Option<String> {
+    rgba.iter().zip(["r", "g", "b", "a"]).find_map(|(v, c)| {
+        (!crate::check::within(*v, 0.0, 1.0)).then(|| {
+            format!(
+                "<color> rgba ({c}) is {}; it must be finite and within [0, 1]",
+                crate::check::show(*v)
+            )
+        })
+    })
+}
+
+/// What is wrong with mass properties, or `None`: a finite mass in `[0, MAX_MASS_KG]`; a
+/// finite, symmetric, positive semi-definite inertia tensor (eigenvalues ≥ −1e-12 × its largest
+/// entry) whose principal moments are at most [`crate::check::MAX_INERTIA_KG_M2`].
+pub(crate) fn bad_mass_properties(mass: f64, inertia: &Matrix3<f64>) -> Option<String> {
+    use crate::check::{MAX_INERTIA_KG_M2, MAX_MASS_KG, show};
+    if let Some(p) = out_of_range(mass, 0.0, false, MAX_MASS_KG, " kg") {
+        return Some(format!("<mass> value {p}"));
+    }
+    const ENTRIES: [(usize, usize, &str); 6] = [
+        (0, 0, "ixx"),
+        (0, 1, "ixy"),
+        (0, 2, "ixz"),
+        (1, 1, "iyy"),
+        (1, 2, "iyz"),
+        (2, 2, "izz"),
+    ];
+    for (r, c, name) in ENTRIES {
+        let v = inertia[(r, c)];
+        if !v.is_finite() || v.abs() > MAX_INERTIA_KG_M2 {
+            return Some(format!(
+                "<inertia> {name} is {} kg·m²; it must be finite and at most {} kg·m² in magnitude",
+                show(v),
+                show(MAX_INERTIA_KG_M2)
+            ));
+        }
+    }
+    let scale = inertia.amax();
+    if (inertia - inertia.transpose()).amax() > 1e-12 * scale {
+        return Some("<inertia> is not symmetric".to_string());
+    }
+    let eigen = inertia.symmetric_eigen().eigenvalues;
+    let (low, high) = (eigen.min(), eigen.max());
+    if low < -1e-12 * scale {
+        return Some(format!(
+            "<inertia> is not positive semi-definite: its principal moments are {}, {} and {} kg·m² (none may be negative)",
+            show(eigen[0]),
+            show(eigen[1]),
+            show(eigen[2])
+        ));
+    }
+    if high > MAX_INERTIA_KG_M2 {
+        return Some(format!(
+            "<inertia> has a principal moment of {} kg·m²; the rig allows at most {} kg·m²",
+            show(high),
+            show(MAX_INERTIA_KG_M2)
+        ));
+    }
+    None
+}
+
+/// What is wrong with a name, or `None`: names are non-empty, have no whitespace at either end
+/// and no control characters (the measurement file trims its fields), and none of `,` `"` `=`.
+fn bad_name(name: &str) -> Option<String> {
+    if name.trim() != name {
+        return Some("has whitespace at its start or end".to_string());
+    }
+    if name.chars().any(char::is_control) {
+        return Some("contains a control character".to_string());
+    }
+    if name.starts_with('#') {
+        return Some("starts with '#', which starts a comment in the measurement file".to_string());
+    }
+    NAME_FORBIDDEN
+        .iter()
+        .find(|c| name.contains(**c))
+        .map(|c| format!("contains '{c}', which the measurement file and --q use as a separator"))
+}
+
+/// The reserved names appear only as the rig's own measurement frame: an empty root link
+/// [`MEASUREMENT_FRAME_LINK`] whose one joint is the fixed joint [`MEASUREMENT_FRAME_JOINT`]
+/// (as [`Robot::in_measurement_frame`] builds it and the rig writes it in `*_true.urdf`).
+fn check_measurement_frame(
+    links: &[Link],
+    joints: &[Joint],
+    root: usize,
+    joint_links: &[(usize, usize)],
+) -> Result<(), RobotError> {
+    let reserved = |kind, name: &str| RobotError::ReservedFrameName {
+        kind,
+        name: name.to_string(),
+    };
+    for (i, link) in links.iter().enumerate() {
+        if link.name == MEASUREMENT_FRAME_JOINT {
+            return Err(reserved(NameKind::Link, &link.name));
+        }
+        if link.name == MEASUREMENT_FRAME_LINK {
+            let children: Vec<usize> = (0..joints.len())
+                .filter(|&j| joint_links[j].0 == i)
+                .collect();
+            let is_mount = |j: usize| {
+                joints[j].name == MEASUREMENT_FRAME_JOINT && joints[j].kind == JointKind::Fixed
+            };
+            let empty =
+                link.inertial.is_none() && link.visuals.is_empty() && link.collisions.is_empty();
+            if i != root || !empty || children.len() != 1 || !is_mount(children[0]) {
+                return Err(reserved(NameKind::Link, &link.name));
+            }
+        }
+    }
+    for (j, joint) in joints.iter().enumerate() {
+        let parent = &links[joint_links[j].0].name;
+        if joint.name == MEASUREMENT_FRAME_LINK
+            || (joint.name == MEASUREMENT_FRAME_JOINT
+                && (parent != MEASUREMENT_FRAME_LINK || joint.kind != JointKind::Fixed))
+        {
+            return Err(reserved(NameKind::Joint, &joint.name));
+        }
+    }
+    Ok(())
+}
+
+fn check_link(link: &Link) -> Result<(), RobotError> {
+    let bad = |element: String, problem: String| RobotError::BadLink {
+        link: link.name.clone(),
+        element,
+        problem,
+    };
+    if let Some(i) = &link.inertial {
+        if let Some(p) = bad_pose(&i.link_from_inertial) {
+            return Err(bad("<inertial> <origin>".into(), p));
+        }
+        if let Some(p) = bad_mass_properties(i.mass, &i.inertia) {
+            return Err(bad("<inertial>".into(), p));
+        }
+    }
+    for (kind, list) in [("visual", &link.visuals), ("collision", &link.collisions)] {
+        for (n, g) in list.iter().enumerate() {
+            let element = match &g.name {
+                Some(name) => format!("{kind} {} ('{name}')", n + 1),
+                None => format!("{kind} {}", n + 1),
+            };
+            if let Some(p) = bad_pose(&g.link_from_shape) {
+                return Err(bad(format!("{element} <origin>"), p));
+            }
+            if let Some(p) = bad_shape(&g.shape) {
+                return Err(bad(element, p));
+            }
+            if let Some(name) = &g.name
+                && name.chars().any(char::is_control)
+            {
+                return Err(bad(element, "has a name with a control character".into()));
+            }
+            if let Some(m) = &g.material {
+                if m.name.chars().any(char::is_control) {
+                    return Err(bad(
+                        element,
+                        "has a material name with a control character".into(),
+                    ));
+                }
+                if let Some(p) = m.rgba.as_ref().and_then(bad_rgba) {
+                    return Err(bad(format!("{element} <material> '{}'", m.name), p));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks a joint's `<limit>` effort and velocity: finite, ≥ 0 (0: not given) and at most
+/// [`crate::check::MAX_JOINT_DYNAMICS`].
+pub(crate) fn check_effort_velocity(
+    joint: &str,
+    kind: JointKind,
+    effort: f64,
+    velocity: f64,
+) -> Result<(), RobotError> {
+    let (effort_unit, speed_unit) = match kind {
+        JointKind::Prismatic => (" N", " m/s"),
+        _ => (" N·m", " rad/s"),
+    };
+    for (v, name, unit) in [
+        (effort, "effort", effort_unit),
+        (velocity, "velocity", speed_unit),
+    ] {
+        if let Some(problem) = out_of_range(v, 0.0, false, crate::check::MAX_JOINT_DYNAMICS, unit) {
+            return Err(RobotError::BadJoint {
+                joint: joint.to_string(),
+                element: format!("<limit> {name}"),
+                problem,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_joint(joint: &Joint) -> Result<(), RobotError> {
+    use crate::check::{MAX_JOINT_DYNAMICS, MAX_PRISMATIC_LIMIT_M, MAX_REVOLUTE_LIMIT_RAD};
+    let bad = |element: &str, problem: String| RobotError::BadJoint {
+        joint: joint.name.clone(),
+        element: element.to_string(),
+        problem,
+    };
+    let axis = joint.axis.into_inner();
+    if !axis.iter().all(|v| v.is_finite()) || (axis.norm() - 1.0).abs() > 1e-9 {
+        return Err(RobotError::BadAxis(joint.name.clone()));
+    }
+    if let Some(p) = bad_pose(&joint.parent_from_joint) {
+        return Err(bad("<origin>", p));
+    }
+    let (limit, unit) = match joint.kind {
+        JointKind::Prismatic => (MAX_PRISMATIC_LIMIT_M, " m"),
+        _ => (MAX_REVOLUTE_LIMIT_RAD, " rad"),
+    };
+    match (joint.kind, joint.limits) {
+        (JointKind::Revolute | JointKind::Prismatic, None) => {
+            return Err(RobotError::BadLimits {
+                joint: joint.name.clone(),
+                lower: 0.0,
+                upper: 0.0,
+            });
+        }
+        (JointKind::Fixed, _) | (_, None) => {}
+        (_, Some(l)) => {
+            for (v, name) in [(l.lower, "lower"), (l.upper, "upper")] {
+                if let Some(p) = out_of_range(v, -limit, false, limit, unit) {
+                    return Err(bad(&format!("<limit> {name}"), p));
+                }
+            }
+            if l.lower >= l.upper {
+                return Err(RobotError::BadLimits {
+                    joint: joint.name.clone(),
+                    lower: l.lower,
+                    upper: l.upper,
+                });
+            }
+            check_effort_velocity(&joint.name, joint.kind, l.effort, l.velocity)?;
+        }
+    }
+    if let Some(d) = joint.dynamics {
+        for (v, name) in [(d.damping, "damping"), (d.friction, "friction")] {
+            if let Some(p) = out_of_range(v, 0.0, false, MAX_JOINT_DYNAMICS, "") {
+                return Err(bad(&format!("<dynamics> {name}"), p));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A validated kinematic tree.
@@ -255,8 +704,74 @@ impl Robot {
         joints: Vec<Joint>,
         materials: Vec<Material>,
     ) -> Result<Robot, RobotError> {
+        let name = name.into();
         if links.is_empty() {
             return Err(RobotError::NoLinks);
+        }
+        // The measurement-frame link the rig adds does not count against the limit.
+        let added = links.iter().any(|l| l.name == MEASUREMENT_FRAME_LINK) as usize;
+        if links.len() - added > crate::check::MAX_LINKS {
+            return Err(RobotError::TooManyLinks {
+                count: links.len() - added,
+                max: crate::check::MAX_LINKS,
+            });
+        }
+        let movable_count = joints.iter().filter(|j| j.kind.is_movable()).count();
+        if movable_count > crate::check::MAX_MOVABLE_JOINTS {
+            return Err(RobotError::TooManyMovableJoints {
+                count: movable_count,
+                max: crate::check::MAX_MOVABLE_JOINTS,
+            });
+        }
+        if name.chars().any(char::is_control) {
+            return Err(RobotError::BadRobotName(
+                "contains a control character".into(),
+            ));
+        }
+        for (kind, names) in [
+            (
+                NameKind::Link,
+                links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>(),
+            ),
+            (
+                NameKind::Joint,
+                joints.iter().map(|j| j.name.as_str()).collect(),
+            ),
+        ] {
+            for (i, n) in names.iter().enumerate() {
+                if n.is_empty() {
+                    return Err(RobotError::EmptyName {
+                        kind,
+                        number: i + 1,
+                    });
+                }
+                if let Some(problem) = bad_name(n) {
+                    return Err(RobotError::BadName {
+                        kind,
+                        name: n.to_string(),
+                        problem,
+                    });
+                }
+            }
+        }
+        for joint in &joints {
+            if crate::measurement::is_reserved_name(&joint.name) {
+                return Err(RobotError::ReservedJointName(joint.name.clone()));
+            }
+        }
+        for m in &materials {
+            if m.name.chars().any(char::is_control) {
+                return Err(RobotError::BadMaterial {
+                    material: m.name.clone(),
+                    problem: "its name contains a control character".into(),
+                });
+            }
+            if let Some(problem) = m.rgba.as_ref().and_then(bad_rgba) {
+                return Err(RobotError::BadMaterial {
+                    material: m.name.clone(),
+                    problem,
+                });
+            }
         }
         let mut link_index = HashMap::new();
         for (i, link) in links.iter().enumerate() {
@@ -297,25 +812,10 @@ impl Robot {
             }
             parent_joint[child] = Some(j);
             joint_links.push((parent, child));
-            let axis = joint.axis.into_inner();
-            if !axis.iter().all(|v| v.is_finite()) || (axis.norm() - 1.0).abs() > 1e-9 {
-                return Err(RobotError::BadAxis(joint.name.clone()));
-            }
-            let o = &joint.parent_from_joint;
-            if !o.translation.vector.iter().all(|v| v.is_finite())
-                || !o.rotation.coords.iter().all(|v| v.is_finite())
-            {
-                return Err(RobotError::BadOrigin(joint.name.clone()));
-            }
-            if let Some(l) = joint.limits
-                && (l.lower.is_nan() || l.upper.is_nan() || l.lower >= l.upper)
-            {
-                return Err(RobotError::BadLimits {
-                    joint: joint.name.clone(),
-                    lower: l.lower,
-                    upper: l.upper,
-                });
-            }
+            check_joint(joint)?;
+        }
+        for link in &links {
+            check_link(link)?;
         }
         let roots: Vec<usize> = (0..links.len())
             .filter(|&i| parent_joint[i].is_none())
@@ -373,6 +873,7 @@ impl Robot {
                 .collect();
             return Err(RobotError::Unreachable(lost.join(", ")));
         }
+        check_measurement_frame(&links, &joints, root, &joint_links)?;
         let movable: Vec<usize> = joint_order
             .iter()
             .copied()
@@ -395,7 +896,7 @@ impl Robot {
             }
         }
         Ok(Robot {
-            name: name.into(),
+            name,
             links,
             joints,
             materials,
@@ -571,21 +1072,48 @@ impl Robot {
     }
 
     /// The same robot as it stands in a measurement frame: unchanged when `world_from_root` is the
-    /// identity, else on a new root link `measurement_frame` (fixed joint
-    /// `measurement_frame_mount`).
+    /// identity, else on a new root link [`MEASUREMENT_FRAME_LINK`] (fixed joint
+    /// [`MEASUREMENT_FRAME_JOINT`]). A robot that already stands on such a frame (a `*_true.urdf`
+    /// the rig wrote) keeps its one: the mount then carries `world_from_root` times the old one.
     pub fn in_measurement_frame(
         &self,
         world_from_root: &Isometry3<f64>,
     ) -> Result<Robot, RobotError> {
         if *world_from_root == Isometry3::identity() {
-            Ok(self.clone())
-        } else {
-            self.on_base(
-                "measurement_frame",
-                "measurement_frame_mount",
-                *world_from_root,
-            )
+            return Ok(self.clone());
         }
+        if self.links[self.root].name == MEASUREMENT_FRAME_LINK {
+            // Robot::new allows the name only with one child joint, the fixed mount.
+            let mut joints = self.joints.clone();
+            if let Some(mount) = joints
+                .iter_mut()
+                .find(|j| j.name == MEASUREMENT_FRAME_JOINT)
+            {
+                mount.parent_from_joint = world_from_root * mount.parent_from_joint;
+            }
+            return Robot::new(
+                self.name.clone(),
+                self.links.clone(),
+                joints,
+                self.materials.clone(),
+            );
+        }
+        self.on_base(
+            MEASUREMENT_FRAME_LINK,
+            MEASUREMENT_FRAME_JOINT,
+            *world_from_root,
+        )
+    }
+
+    /// Number of mesh shapes among the visual and collision geometry. The rig reads no mesh
+    /// files: meshes take no part in physics (collisions) or in the camera's occlusion test, so
+    /// a front end may want to say so once when this is not zero.
+    pub fn mesh_count(&self) -> usize {
+        self.links
+            .iter()
+            .flat_map(|l| l.visuals.iter().chain(&l.collisions))
+            .filter(|g| matches!(g.shape, Shape::Mesh { .. }))
+            .count()
     }
 
     /// The same robot standing on a new root link `base_name`, whose frame the old root sits at

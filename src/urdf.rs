@@ -3,81 +3,775 @@
 //! This is the only module that sees `urdf-rs` types. It maps URDF elements one to one onto the
 //! rig's own types and rejects what the rig cannot model, naming the joint at fault:
 //! floating, planar and spherical joints, `mimic` joints, zero axes, and (through
-//! [`Robot::new`]) closed loops and a missing or ambiguous root.
+//! [`Robot::new`]) closed loops, a missing or ambiguous root, and every number out of its sane
+//! range (see [`crate::check`] and the `robot` module).
+//!
+//! Reading has three stages, so that no bad file gets past it and every error names the file,
+//! the line and column, the link or joint and the element or attribute at fault:
+//! 1. [quick-xml](quick_xml) checks that the text is well-formed XML with exactly one root element,
+//!    `<robot>`, and nothing but comments, processing instructions, a declaration and a
+//!    document type outside it; then that the elements `urdf-rs` reads have the structure it
+//!    expects (required attributes and children present, no element given twice, one shape per
+//!    `<geometry>`, a known joint `type`, no text inside URDF elements) and that every number
+//!    they hold is a finite `f64` ([`crate::check::parse_f64`]), with the right count of
+//!    numbers (`xyz` has three). `urdf-rs` alone would silently skip a malformed number inside
+//!    `xyz` and report positions in its own rewritten copy of the text.
+//! 2. `urdf-rs` reads the checked text; its remaining complaints (e.g. the URDF 1.2 rules) are
+//!    passed on in plain words.
+//! 3. [`Robot::new`] validates the values; its error is placed at the element of the link or
+//!    joint it names. Values that the conversion drops (the mass of a link given as zero or
+//!    negative, the effort and velocity of a continuous joint) are checked here before they go.
 //!
 //! # Limitations
-//! * `calibration` and `safety_controller` elements are dropped.
-//! * Mesh geometry is kept for round trips but no stage of the rig reads mesh files.
+//! * `calibration` and `safety_controller` elements are dropped (their numbers must still read).
+//! * Mesh geometry is kept for round trips but no stage of the rig reads mesh files; a missing
+//!   mesh file is not an error. [`Robot::mesh_count`] tells a front end whether to say so.
 //! * A link without `<inertial>` has no mass (urdf-rs reads it as mass 0; the rig treats a zero
-//!   mass as "none given").
+//!   mass as "none given", and then ignores its inertia once it has checked it).
+//! * Elements `urdf-rs` ignores (`<gazebo>`, `<transmission>`, unknown children) are not checked.
 //! * Numbers are written with Rust's shortest round-trip formatting, so a written file reads back
-//!   to the same `f64` values.
+//!   to the same `f64` values ([`to_string`] checks that the text it returns reads back).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use quick_xml::events::{BytesStart, Event};
 
 use crate::robot::{
-    Dynamics, Geometry, Inertial, Joint, JointKind, Limits, Link, Material, Robot, RobotError,
-    Shape,
+    Dynamics, Geometry, Inertial, Joint, JointKind, Limits, Link, Material, NameKind, Robot,
+    RobotError, Shape,
 };
 
-/// Why a URDF could not be read or written.
+/// Where in a URDF an error is: the file (or other source name) and, when known, the 1-based
+/// line and column (in characters). Shown as `file:line:column` or `file`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    pub source_name: String,
+    pub line_column: Option<(usize, usize)>,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line_column {
+            Some((line, column)) => write!(f, "{}:{line}:{column}", self.source_name),
+            None => f.write_str(&self.source_name),
+        }
+    }
+}
+
+/// Why a URDF could not be read or written. Each message is complete in itself: no variant
+/// exposes an inner error as its `source`, so a printed cause chain never repeats.
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
+    /// The text is not well-formed XML, or not one `<robot>` element.
+    #[error("{at}: not a well-formed URDF document: {message}")]
+    Xml { at: Location, message: String },
+    /// An element or attribute that `urdf-rs` reads is missing, repeated or malformed.
+    #[error("{at}: {message}")]
+    Element { at: Location, message: String },
+    /// `urdf-rs` refused the (well-formed) document.
     #[error("{source_name}: not valid URDF: {message}")]
     Parse {
         source_name: String,
         message: String,
     },
-    #[error("{source_name}: joint '{joint}' is {what}, which the rig does not model")]
+    #[error("{at}: joint '{joint}' is {what}, which the rig does not model")]
     Unsupported {
-        source_name: String,
+        at: Location,
         joint: String,
         what: String,
     },
-    #[error("{source_name}: {source}")]
+    /// The robot the URDF describes is not one the rig can use.
+    #[error("{at}: {error}")]
     Robot {
-        source_name: String,
-        source: RobotError,
+        at: Location,
+        error: Box<RobotError>,
     },
     #[error("cannot write URDF: {0}")]
     Write(String),
 }
 
+impl UrdfError {
+    /// The robot-level error, if this is one.
+    pub fn robot_error(&self) -> Option<&RobotError> {
+        match self {
+            UrdfError::Robot { error, .. } => Some(error),
+            _ => None,
+        }
+    }
+}
+
 /// Reads and validates a URDF file.
 pub fn load(path: &Path) -> Result<Robot, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| UrdfError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     parse(&text, &path.display().to_string())
 }
 
 /// Parses and validates URDF text; `source_name` (usually the file name) prefixes every error.
 pub fn parse(text: &str, source_name: &str) -> Result<Robot, UrdfError> {
-    let parsed = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
-        source_name: source_name.to_string(),
-        message: e.to_string(),
+    let outline = check_xml(text, source_name)?;
+    let parsed = urdf_rs::read_from_string(text).map_err(|e| {
+        let message = plain_urdf_rs_message(&e.to_string());
+        match outline.joint_named_in(&message) {
+            Some(offset) => UrdfError::Element {
+                at: outline.at(offset),
+                message: format!("not valid URDF: {message}"),
+            },
+            None => UrdfError::Parse {
+                source_name: source_name.to_string(),
+                message,
+            },
+        }
     })?;
-    from_urdf(parsed, source_name)
+    from_urdf(parsed, &outline)
 }
 
-/// Writes a robot as URDF text.
+/// Writes a robot as URDF text. The text is read back before it is returned, so that the rig
+/// never writes a URDF it could not read.
 pub fn to_string(robot: &Robot) -> Result<String, UrdfError> {
     let urdf = to_urdf(robot);
     let body = urdf_rs::write_to_string(&urdf).map_err(|e| UrdfError::Write(e.to_string()))?;
-    Ok(format!("<?xml version=\"1.0\"?>\n{body}\n"))
+    let text = format!("<?xml version=\"1.0\"?>\n{body}\n");
+    if let Err(e) = parse(&text, "the written URDF") {
+        return Err(UrdfError::Write(format!(
+            "robot '{}' would not read back: {e}",
+            robot.name()
+        )));
+    }
+    Ok(text)
 }
 
-fn from_urdf(urdf: urdf_rs::Robot, source_name: &str) -> Result<Robot, UrdfError> {
-    let unsupported = |joint: &str, what: &str| UrdfError::Unsupported {
+/// A message of `urdf-rs` without parser internals: its own checks (URDF 1.2 limits and
+/// shapes, `quat_xyzw`) speak plainly; the deserialiser's complaints about the document's shape
+/// (token names, event types) do not, and are replaced by a plain sentence.
+fn plain_urdf_rs_message(message: &str) -> String {
+    const INTERNAL: [&str; 6] = ["XmlEvent", "Token", "token", "::", "&", "{"];
+    let first_line = message.lines().next().unwrap_or("").trim();
+    if first_line.is_empty() || INTERNAL.iter().any(|i| first_line.contains(i)) {
+        "the elements do not have the structure URDF requires (urdf-rs could not read them)"
+            .to_string()
+    } else {
+        first_line.to_string()
+    }
+}
+
+/// What the XML check learnt: where each link and joint element starts, to place later errors.
+struct Outline<'a> {
+    text: &'a str,
+    source_name: &'a str,
+    /// Byte offsets of the `<link>` elements of each name, in document order.
+    links: HashMap<String, Vec<usize>>,
+    /// Byte offsets of the `<joint>` elements of each name, in document order.
+    joints: HashMap<String, Vec<usize>>,
+}
+
+impl Outline<'_> {
+    fn at(&self, offset: usize) -> Location {
+        Location {
+            source_name: self.source_name.to_string(),
+            line_column: Some(line_column(self.text, offset)),
+        }
+    }
+
+    fn file(&self) -> Location {
+        Location {
+            source_name: self.source_name.to_string(),
+            line_column: None,
+        }
+    }
+
+    fn element_of(&self, kind: NameKind, name: &str, occurrence: usize) -> Location {
+        let map = match kind {
+            NameKind::Link => &self.links,
+            NameKind::Joint => &self.joints,
+        };
+        match map.get(name).and_then(|v| v.get(occurrence).or(v.last())) {
+            Some(&offset) => self.at(offset),
+            None => self.file(),
+        }
+    }
+
+    fn joint(&self, name: &str) -> Location {
+        self.element_of(NameKind::Joint, name, 0)
+    }
+
+    /// The offset of the joint an `urdf-rs` message names as `joint [NAME]`.
+    fn joint_named_in(&self, message: &str) -> Option<usize> {
+        let rest = &message[message.find("joint [")? + "joint [".len()..];
+        let name = &rest[..rest.find(']')?];
+        self.joints.get(name).and_then(|v| v.first().copied())
+    }
+
+    fn robot_error(&self, error: RobotError) -> UrdfError {
+        let at = match error.culprit() {
+            Some(c) => self.element_of(c.kind, c.name, c.occurrence),
+            None => self.file(),
+        };
+        UrdfError::Robot {
+            at,
+            error: Box::new(error),
+        }
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` of `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    )
+}
+
+/// The URDF elements `urdf-rs` reads, by their place in the document.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Node {
+    Robot,
+    Link,
+    Joint,
+    Inertial,
+    Visual,
+    Collision,
+    Geometry,
+    Shape,
+    Origin,
+    Mass,
+    Inertia,
+    Material,
+    Color,
+    Texture,
+    Axis,
+    Limit,
+    Dynamics,
+    LinkRef,
+    Mimic,
+    Calibration,
+    SafetyController,
+    /// An element `urdf-rs` ignores (extensions such as `<gazebo>`), and all inside it.
+    Unknown,
+}
+
+/// Children a node may have at most once.
+const UNIQUE_CHILDREN: &[(Node, &[&str])] = &[
+    (Node::Link, &["inertial"]),
+    (Node::Inertial, &["origin", "mass", "inertia"]),
+    (Node::Visual, &["origin", "geometry", "material"]),
+    (Node::Collision, &["origin", "geometry"]),
+    (Node::Material, &["color", "texture"]),
+    (
+        Node::Joint,
+        &[
+            "origin",
+            "parent",
+            "child",
+            "axis",
+            "limit",
+            "dynamics",
+            "mimic",
+            "calibration",
+            "safety_controller",
+        ],
+    ),
+];
+
+/// Children a node must have.
+const REQUIRED_CHILDREN: &[(Node, &[&str])] = &[
+    (Node::Joint, &["parent", "child"]),
+    (Node::Inertial, &["mass", "inertia"]),
+    (Node::Visual, &["geometry"]),
+    (Node::Collision, &["geometry"]),
+];
+
+const SHAPES: [&str; 5] = ["box", "cylinder", "capsule", "sphere", "mesh"];
+const JOINT_TYPES: [&str; 7] = [
+    "revolute",
+    "continuous",
+    "prismatic",
+    "fixed",
+    "floating",
+    "planar",
+    "spherical",
+];
+
+/// The node of element `name` inside `parent`.
+fn child_node(parent: Node, name: &str) -> Node {
+    use Node as N;
+    match (parent, name) {
+        (N::Robot, "link") => N::Link,
+        (N::Robot, "joint") => N::Joint,
+        (N::Robot, "material") | (N::Visual, "material") => N::Material,
+        (N::Link, "inertial") => N::Inertial,
+        (N::Link, "visual") => N::Visual,
+        (N::Link, "collision") => N::Collision,
+        (N::Inertial | N::Visual | N::Collision | N::Joint, "origin") => N::Origin,
+        (N::Inertial, "mass") => N::Mass,
+        (N::Inertial, "inertia") => N::Inertia,
+        (N::Visual | N::Collision, "geometry") => N::Geometry,
+        (N::Geometry, _) => N::Shape,
+        (N::Material, "color") => N::Color,
+        (N::Material, "texture") => N::Texture,
+        (N::Joint, "parent" | "child") => N::LinkRef,
+        (N::Joint, "axis") => N::Axis,
+        (N::Joint, "limit") => N::Limit,
+        (N::Joint, "dynamics") => N::Dynamics,
+        (N::Joint, "mimic") => N::Mimic,
+        (N::Joint, "calibration") => N::Calibration,
+        (N::Joint, "safety_controller") => N::SafetyController,
+        _ => N::Unknown,
+    }
+}
+
+/// Required attributes of an element (`urdf-rs` has no default for them), and its numeric
+/// attributes with their count of numbers.
+fn attribute_rules(
+    node: Node,
+    element: &str,
+    version: (u32, u32),
+) -> (&'static [&'static str], Vec<(&'static str, usize)>) {
+    use Node as N;
+    let one = |names: &[&'static str]| names.iter().map(|n| (*n, 1)).collect::<Vec<_>>();
+    match (node, element) {
+        (N::Link, _) => (&["name"], vec![]),
+        (N::Joint, _) => (&["name", "type"], vec![]),
+        (N::Material, _) => (&["name"], vec![]),
+        (N::LinkRef, _) => (&["link"], vec![]),
+        (N::Origin, _) => {
+            let mut numbers = vec![("xyz", 3), ("rpy", 3)];
+            if version >= (1, 1) {
+                numbers.push(("quat_xyzw", 4));
+            }
+            (&[], numbers)
+        }
+        (N::Axis, _) => (&["xyz"], vec![("xyz", 3)]),
+        (N::Mass, _) => (&["value"], vec![("value", 1)]),
+        (N::Inertia, _) => {
+            const SIX: [&str; 6] = ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"];
+            (&SIX, one(&SIX))
+        }
+        (N::Limit, _) => {
+            let mut numbers = one(&["lower", "upper", "effort", "velocity"]);
+            if version >= (1, 2) {
+                // URDF 1.2 reads a velocity not given as "no limit".
+                numbers.extend(one(&["acceleration", "deceleration", "jerk"]));
+                (&[], numbers)
+            } else {
+                // Before 1.2, urdf-rs needs the velocity, whatever the joint's type.
+                (&["velocity"], numbers)
+            }
+        }
+        (N::Dynamics, _) => (&[], one(&["damping", "friction"])),
+        (N::Mimic, _) => (&["joint"], one(&["multiplier", "offset"])),
+        (N::Calibration, _) => (&[], one(&["rising", "falling"])),
+        (N::SafetyController, _) => (
+            &["k_velocity"],
+            one(&[
+                "soft_lower_limit",
+                "soft_upper_limit",
+                "k_position",
+                "k_velocity",
+            ]),
+        ),
+        (N::Color, _) => (&["rgba"], vec![("rgba", 4)]),
+        (N::Texture, _) => (&["filename"], vec![]),
+        (N::Shape, "box") => (&["size"], vec![("size", 3)]),
+        (N::Shape, "cylinder" | "capsule") => (&["radius", "length"], one(&["radius", "length"])),
+        (N::Shape, "sphere") => (&["radius"], one(&["radius"])),
+        (N::Shape, "mesh") => (&["filename"], vec![("scale", 3)]),
+        _ => (&[], vec![]),
+    }
+}
+
+/// One open element during the XML check.
+struct Open {
+    node: Node,
+    name: String,
+    offset: usize,
+    /// Names of the URDF children seen so far.
+    children: Vec<String>,
+}
+
+/// Stage 1 of reading (see the module documentation).
+fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, UrdfError> {
+    let mut outline = Outline {
+        text,
+        source_name,
+        links: HashMap::new(),
+        joints: HashMap::new(),
+    };
+    let xml_error = |offset: usize, message: String| UrdfError::Xml {
+        at: outline_at(text, source_name, offset),
+        message,
+    };
+    let element_error = |offset: usize, message: String| UrdfError::Element {
+        at: outline_at(text, source_name, offset),
+        message,
+    };
+    let mut reader = quick_xml::Reader::from_str(text);
+    reader.config_mut().check_comments = true;
+    let mut stack: Vec<Open> = Vec::new();
+    let mut root_seen = false;
+    let mut anything_seen = false;
+    let mut version = (1, 0);
+    // Context for messages: the link or joint being read, and which of its parts.
+    let mut owner = String::new();
+    let mut visuals = 0;
+    let mut collisions = 0;
+    let mut part = String::new();
+    loop {
+        let offset = reader.buffer_position() as usize;
+        let event = reader
+            .read_event()
+            .map_err(|e| xml_error(reader.error_position() as usize, e.to_string()))?;
+        let is_empty = matches!(event, Event::Empty(_));
+        match event {
+            Event::Start(e) | Event::Empty(e) => {
+                anything_seen = true;
+                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                let node = match stack.last_mut() {
+                    None => {
+                        if root_seen {
+                            return Err(xml_error(
+                                offset,
+                                format!(
+                                    "a second root element <{name}> after </robot>: a URDF holds one <robot>"
+                                ),
+                            ));
+                        }
+                        if name != "robot" {
+                            return Err(xml_error(
+                                offset,
+                                format!("the root element is <{name}>, not <robot>"),
+                            ));
+                        }
+                        root_seen = true;
+                        Node::Robot
+                    }
+                    Some(parent) => {
+                        let node = child_node(parent.node, &name);
+                        if parent.node == Node::Geometry && !SHAPES.contains(&name.as_str()) {
+                            return Err(element_error(
+                                offset,
+                                format!(
+                                    "{}: <{name}> is not a shape: <geometry> holds one of <{}>",
+                                    context(&owner, &part),
+                                    SHAPES.join(">, <")
+                                ),
+                            ));
+                        }
+                        if node != Node::Unknown {
+                            let unique = UNIQUE_CHILDREN
+                                .iter()
+                                .any(|(n, c)| *n == parent.node && c.contains(&name.as_str()));
+                            let twice = parent.children.contains(&name)
+                                && (unique || parent.node == Node::Geometry);
+                            if twice {
+                                let what = if parent.node == Node::Geometry {
+                                    "a second shape in <geometry>".to_string()
+                                } else {
+                                    format!("<{name}> given twice in <{}>", parent.name)
+                                };
+                                return Err(element_error(
+                                    offset,
+                                    format!("{}: {what}", context(&owner, &part)),
+                                ));
+                            }
+                            parent.children.push(name.clone());
+                        }
+                        node
+                    }
+                };
+                let attributes =
+                    read_attributes(&e, &reader, text, offset).map_err(|(at, message)| {
+                        element_error(
+                            at,
+                            format!("{}: <{name}>: {message}", context(&owner, &part)),
+                        )
+                    })?;
+                let get = |key: &str| attributes.iter().find(|a| a.key == key);
+                match node {
+                    Node::Robot => {
+                        if let Some(a) = get("version") {
+                            version = urdf_version(&a.value);
+                        }
+                    }
+                    Node::Link => {
+                        let n = get("name").map_or(String::new(), |a| a.value.clone());
+                        outline.links.entry(n.clone()).or_default().push(offset);
+                        owner = format!("link '{n}'");
+                        (visuals, collisions) = (0, 0);
+                    }
+                    Node::Joint => {
+                        let n = get("name").map_or(String::new(), |a| a.value.clone());
+                        outline.joints.entry(n.clone()).or_default().push(offset);
+                        owner = format!("joint '{n}'");
+                    }
+                    Node::Material if stack.len() == 1 => {
+                        let n = get("name").map_or(String::new(), |a| a.value.clone());
+                        owner = format!("material '{n}'");
+                    }
+                    Node::Visual => {
+                        visuals += 1;
+                        part = format!("visual {visuals}");
+                    }
+                    Node::Collision => {
+                        collisions += 1;
+                        part = format!("collision {collisions}");
+                    }
+                    Node::Inertial => part = "<inertial>".to_string(),
+                    _ => {}
+                }
+                if node != Node::Unknown {
+                    let (required, numbers) = attribute_rules(node, &name, version);
+                    let here = context(&owner, &part);
+                    for key in required {
+                        if get(key).is_none() {
+                            return Err(element_error(
+                                offset,
+                                format!("{here}: <{name}> has no '{key}' attribute"),
+                            ));
+                        }
+                    }
+                    for (key, count) in numbers {
+                        if let Some(a) = get(key) {
+                            check_numbers(&a.value, count).map_err(|problem| {
+                                element_error(
+                                    a.offset,
+                                    format!("{here}: <{name}> {key}: {problem}"),
+                                )
+                            })?;
+                        }
+                    }
+                    if node == Node::Joint
+                        && let Some(a) = get("type")
+                        && !JOINT_TYPES.contains(&a.value.as_str())
+                    {
+                        let t = &a.value;
+                        return Err(element_error(
+                            a.offset,
+                            format!(
+                                "{here}: type '{t}' is not a URDF joint type ({})",
+                                JOINT_TYPES.join(", ")
+                            ),
+                        ));
+                    }
+                }
+                let open = Open {
+                    node,
+                    name,
+                    offset,
+                    children: Vec::new(),
+                };
+                if is_empty {
+                    close(&open, &owner, &part).map_err(|m| element_error(offset, m))?;
+                    end_part(open.node, &mut owner, &mut part);
+                } else {
+                    stack.push(open);
+                }
+            }
+            Event::End(_) => {
+                if let Some(open) = stack.pop() {
+                    close(&open, &owner, &part).map_err(|m| element_error(open.offset, m))?;
+                    end_part(open.node, &mut owner, &mut part);
+                }
+            }
+            Event::Text(t) => {
+                if !t.iter().all(u8::is_ascii_whitespace) {
+                    text_error(&stack, offset, &owner, &part, root_seen)
+                        .map_err(|m| xml_error(offset, m))?;
+                }
+            }
+            Event::CData(_) | Event::GeneralRef(_) => {
+                text_error(&stack, offset, &owner, &part, root_seen)
+                    .map_err(|m| xml_error(offset, m))?;
+            }
+            Event::Decl(_) => {
+                if anything_seen || !text[..offset].trim_start_matches('\u{feff}').is_empty() {
+                    return Err(xml_error(
+                        offset,
+                        "the XML declaration <?xml ...?> must come first".to_string(),
+                    ));
+                }
+                anything_seen = true;
+            }
+            Event::DocType(_) => {
+                if root_seen || !stack.is_empty() {
+                    return Err(xml_error(
+                        offset,
+                        "a document type declaration after the root element".to_string(),
+                    ));
+                }
+                anything_seen = true;
+            }
+            Event::Comment(_) | Event::PI(_) => anything_seen = true,
+            Event::Eof => {
+                if let Some(open) = stack.last() {
+                    return Err(xml_error(
+                        text.len(),
+                        format!(
+                            "the document ends inside <{}> (opened at line {}, column {})",
+                            open.name,
+                            line_column(text, open.offset).0,
+                            line_column(text, open.offset).1
+                        ),
+                    ));
+                }
+                if !root_seen {
+                    return Err(xml_error(
+                        text.len(),
+                        "no <robot> element: the document is empty".to_string(),
+                    ));
+                }
+                break;
+            }
+        }
+    }
+    Ok(outline)
+}
+
+fn outline_at(text: &str, source_name: &str, offset: usize) -> Location {
+    Location {
         source_name: source_name.to_string(),
+        line_column: Some(line_column(text, offset)),
+    }
+}
+
+/// `link 'a', collision 2` or `joint 'j'`, for messages.
+fn context(owner: &str, part: &str) -> String {
+    match (owner.is_empty(), part.is_empty()) {
+        (true, _) => "<robot>".to_string(),
+        (false, true) => owner.to_string(),
+        (false, false) => format!("{owner}, {part}"),
+    }
+}
+
+/// Leaves the message context of a link, joint, material or part when its element closes.
+fn end_part(node: Node, owner: &mut String, part: &mut String) {
+    match node {
+        Node::Link | Node::Joint => {
+            owner.clear();
+            part.clear();
+        }
+        Node::Material if part.is_empty() => owner.clear(),
+        Node::Visual | Node::Collision | Node::Inertial => part.clear(),
+        _ => {}
+    }
+}
+
+/// Checks the children an element must have, when it closes.
+fn close(open: &Open, owner: &str, part: &str) -> Result<(), String> {
+    let here = context(owner, part);
+    for (n, required) in REQUIRED_CHILDREN {
+        if *n == open.node {
+            for r in *required {
+                if !open.children.iter().any(|c| c == r) {
+                    return Err(format!("{here}: <{}> has no <{r}>", open.name));
+                }
+            }
+        }
+    }
+    if open.node == Node::Geometry && open.children.is_empty() {
+        return Err(format!(
+            "{here}: <geometry> has no shape (one of <{}>)",
+            SHAPES.join(">, <")
+        ));
+    }
+    Ok(())
+}
+
+/// Text is allowed only inside elements `urdf-rs` ignores.
+fn text_error(
+    stack: &[Open],
+    _offset: usize,
+    owner: &str,
+    part: &str,
+    root_seen: bool,
+) -> Result<(), String> {
+    match stack.last() {
+        None if root_seen => Err("text after the </robot> element".to_string()),
+        None => Err("text before the <robot> element".to_string()),
+        Some(open) if open.node != Node::Unknown => Err(format!(
+            "{}: text inside <{}>, which holds only elements and attributes",
+            context(owner, part),
+            open.name
+        )),
+        Some(_) => Ok(()),
+    }
+}
+
+/// One attribute of an element: its name, its unescaped value and its byte offset in the text.
+struct Attribute {
+    key: String,
+    value: String,
+    offset: usize,
+}
+
+/// The attributes of an element, or the offset and text of what is wrong with them.
+fn read_attributes(
+    e: &BytesStart<'_>,
+    reader: &quick_xml::Reader<&[u8]>,
+    text: &str,
+    element_offset: usize,
+) -> Result<Vec<Attribute>, (usize, String)> {
+    let base = text.as_ptr() as usize;
+    let mut out = Vec::new();
+    for a in e.attributes() {
+        let a = a.map_err(|err| (element_offset, err.to_string()))?;
+        let key_ptr = a.key.as_ref().as_ptr() as usize;
+        let offset = if (base..base + text.len()).contains(&key_ptr) {
+            key_ptr - base
+        } else {
+            element_offset
+        };
+        let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+        let value = a
+            .decode_and_unescape_value(reader.decoder())
+            .map_err(|err| (offset, format!("{key}: {err}")))?
+            .into_owned();
+        out.push(Attribute { key, value, offset });
+    }
+    Ok(out)
+}
+
+/// Checks that `value` holds exactly `count` finite numbers.
+fn check_numbers(value: &str, count: usize) -> Result<(), String> {
+    let tokens: Vec<&str> = value.split_whitespace().collect();
+    if tokens.len() != count {
+        return Err(match count {
+            1 => format!("'{value}' is not one number"),
+            n => format!("'{value}' is not {n} numbers separated by spaces"),
+        });
+    }
+    for t in tokens {
+        crate::check::parse_f64(t).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// The URDF version of the `version` attribute, as `urdf-rs` reads it (1.0 unless it reads).
+fn urdf_version(v: &str) -> (u32, u32) {
+    v.trim()
+        .split_once('.')
+        .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
+        .unwrap_or((1, 0))
+}
+
+fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<Robot, UrdfError> {
+    let unsupported = |joint: &str, what: &str| UrdfError::Unsupported {
+        at: outline.joint(joint),
         joint: joint.to_string(),
         what: what.to_string(),
     };
@@ -99,26 +793,34 @@ fn from_urdf(urdf: urdf_rs::Robot, source_name: &str) -> Result<Robot, UrdfError
             ));
         }
         let raw_axis = Vector3::from(j.axis.xyz.0);
+        // Scaled first, so that an axis of huge components does not overflow its norm.
+        let scaled_axis = raw_axis / raw_axis.amax().max(f64::MIN_POSITIVE);
         let axis = if kind.is_movable() {
             if !raw_axis.iter().all(|v| v.is_finite()) || raw_axis.norm() <= 1e-12 {
-                return Err(UrdfError::Robot {
-                    source_name: source_name.to_string(),
-                    source: RobotError::BadAxis(j.name.clone()),
-                });
+                return Err(outline.robot_error(RobotError::BadAxis(j.name.clone())));
             }
-            Unit::new_normalize(raw_axis)
+            Unit::new_normalize(scaled_axis)
         } else {
             // A fixed joint's axis means nothing; keep a valid unit vector.
-            Unit::try_new(raw_axis, 1e-12).unwrap_or(Vector3::x_axis())
+            Unit::try_new(scaled_axis, 1e-12).unwrap_or(Vector3::x_axis())
         };
+        // URDF 1.2 reads an effort or velocity not given as infinite: the rig's "not given" is 0.
+        let given = |v: f64| if v.is_infinite() && v > 0.0 { 0.0 } else { v };
+        let (effort, velocity) = (given(j.limit.effort), given(j.limit.velocity));
         let limits = match kind {
             JointKind::Revolute | JointKind::Prismatic => Some(Limits {
                 lower: j.limit.lower,
                 upper: j.limit.upper,
-                effort: j.limit.effort,
-                velocity: j.limit.velocity,
+                effort,
+                velocity,
             }),
-            JointKind::Continuous | JointKind::Fixed => None,
+            JointKind::Continuous => {
+                // The rig keeps no limits for a continuous joint; check what is dropped.
+                crate::robot::check_effort_velocity(&j.name, kind, effort, velocity)
+                    .map_err(|e| outline.robot_error(e))?;
+                None
+            }
+            JointKind::Fixed => None,
         };
         joints.push(Joint {
             name: j.name.clone(),
@@ -134,12 +836,12 @@ fn from_urdf(urdf: urdf_rs::Robot, source_name: &str) -> Result<Robot, UrdfError
             }),
         });
     }
-    let links = urdf.links.iter().map(link_from_urdf).collect();
+    let mut links = Vec::with_capacity(urdf.links.len());
+    for l in &urdf.links {
+        links.push(link_from_urdf(l).map_err(|e| outline.robot_error(e))?);
+    }
     let materials = urdf.materials.iter().map(material_from_urdf).collect();
-    Robot::new(urdf.name, links, joints, materials).map_err(|source| UrdfError::Robot {
-        source_name: source_name.to_string(),
-        source,
-    })
+    Robot::new(urdf.name, links, joints, materials).map_err(|e| outline.robot_error(e))
 }
 
 /// URDF `origin` (xyz, then fixed-axis roll-pitch-yaw) as an isometry.
@@ -169,14 +871,19 @@ fn pose_to_urdf(p: &Isometry3<f64>) -> urdf_rs::Pose {
     let (roll, pitch, yaw) = rpy_from_rotation(&p.rotation);
     let t = p.translation.vector;
     urdf_rs::Pose {
-        xyz: urdf_rs::Vec3([clean(t.x), clean(t.y), clean(t.z)]),
+        xyz: clean3(&t),
         rpy: urdf_rs::Vec3([clean(roll), clean(pitch), clean(yaw)]),
     }
 }
 
-/// Writes `-0` as `0`, so files read cleanly.
+/// Writes `-0` as `0` and a subnormal number (which the reader refuses, as it would read a
+/// `1e-400`: too small to represent) as `0`, so files read cleanly.
 fn clean(v: f64) -> f64 {
-    if v == 0.0 { 0.0 } else { v }
+    if v == 0.0 || v.is_subnormal() { 0.0 } else { v }
+}
+
+fn clean3(v: &Vector3<f64>) -> urdf_rs::Vec3 {
+    urdf_rs::Vec3([clean(v.x), clean(v.y), clean(v.z)])
 }
 
 fn material_from_urdf(m: &urdf_rs::Material) -> Material {
@@ -190,7 +897,7 @@ fn material_to_urdf(m: &Material) -> urdf_rs::Material {
     urdf_rs::Material {
         name: m.name.clone(),
         color: m.rgba.map(|rgba| urdf_rs::Color {
-            rgba: urdf_rs::Vec4(rgba),
+            rgba: urdf_rs::Vec4(rgba.map(clean)),
         }),
         texture: None,
     }
@@ -219,37 +926,47 @@ fn shape_from_urdf(g: &urdf_rs::Geometry) -> Shape {
 
 fn shape_to_urdf(s: &Shape) -> urdf_rs::Geometry {
     match s {
-        Shape::Box { size } => urdf_rs::Geometry::Box {
-            size: urdf_rs::Vec3([size.x, size.y, size.z]),
-        },
+        Shape::Box { size } => urdf_rs::Geometry::Box { size: clean3(size) },
         Shape::Cylinder { radius, length } => urdf_rs::Geometry::Cylinder {
-            radius: *radius,
-            length: *length,
+            radius: clean(*radius),
+            length: clean(*length),
         },
         Shape::Capsule { radius, length } => urdf_rs::Geometry::Capsule {
-            radius: *radius,
-            length: *length,
+            radius: clean(*radius),
+            length: clean(*length),
         },
-        Shape::Sphere { radius } => urdf_rs::Geometry::Sphere { radius: *radius },
+        Shape::Sphere { radius } => urdf_rs::Geometry::Sphere {
+            radius: clean(*radius),
+        },
         Shape::Mesh { filename, scale } => urdf_rs::Geometry::Mesh {
             filename: filename.clone(),
-            scale: scale.map(|s| urdf_rs::Vec3([s.x, s.y, s.z])),
+            scale: scale.as_ref().map(clean3),
         },
     }
 }
 
-fn link_from_urdf(l: &urdf_rs::Link) -> Link {
+fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
     let i = &l.inertial.inertia;
-    let inertial = (l.inertial.mass.value > 0.0).then(|| Inertial {
+    let mass = l.inertial.mass.value;
+    let inertia = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, //
+        i.ixy, i.iyy, i.iyz, //
+        i.ixz, i.iyz, i.izz,
+    );
+    // Checked even when the mass is zero and the inertial is dropped.
+    if let Some(problem) = crate::robot::bad_mass_properties(mass, &inertia) {
+        return Err(RobotError::BadLink {
+            link: l.name.clone(),
+            element: "<inertial>".to_string(),
+            problem,
+        });
+    }
+    let inertial = (mass > 0.0).then(|| Inertial {
         link_from_inertial: pose_from_urdf(&l.inertial.origin),
-        mass: l.inertial.mass.value,
-        inertia: Matrix3::new(
-            i.ixx, i.ixy, i.ixz, //
-            i.ixy, i.iyy, i.iyz, //
-            i.ixz, i.iyz, i.izz,
-        ),
+        mass,
+        inertia,
     });
-    Link {
+    Ok(Link {
         name: l.name.clone(),
         inertial,
         visuals: l
@@ -272,21 +989,23 @@ fn link_from_urdf(l: &urdf_rs::Link) -> Link {
                 material: None,
             })
             .collect(),
-    }
+    })
 }
 
 fn link_to_urdf(l: &Link) -> urdf_rs::Link {
     let inertial = match &l.inertial {
         Some(i) => urdf_rs::Inertial {
             origin: pose_to_urdf(&i.link_from_inertial),
-            mass: urdf_rs::Mass { value: i.mass },
+            mass: urdf_rs::Mass {
+                value: clean(i.mass),
+            },
             inertia: urdf_rs::Inertia {
-                ixx: i.inertia[(0, 0)],
-                ixy: i.inertia[(0, 1)],
-                ixz: i.inertia[(0, 2)],
-                iyy: i.inertia[(1, 1)],
-                iyz: i.inertia[(1, 2)],
-                izz: i.inertia[(2, 2)],
+                ixx: clean(i.inertia[(0, 0)]),
+                ixy: clean(i.inertia[(0, 1)]),
+                ixz: clean(i.inertia[(0, 2)]),
+                iyy: clean(i.inertia[(1, 1)]),
+                iyz: clean(i.inertia[(1, 2)]),
+                izz: clean(i.inertia[(2, 2)]),
             },
         },
         None => urdf_rs::Inertial::default(),
@@ -342,18 +1061,18 @@ fn to_urdf(robot: &Robot) -> urdf_rs::Robot {
                 },
                 limit: match j.limits {
                     Some(l) => urdf_rs::JointLimit {
-                        lower: l.lower,
-                        upper: l.upper,
-                        effort: l.effort,
-                        velocity: l.velocity,
+                        lower: clean(l.lower),
+                        upper: clean(l.upper),
+                        effort: clean(l.effort),
+                        velocity: clean(l.velocity),
                         ..Default::default()
                     },
                     None => urdf_rs::JointLimit::default(),
                 },
                 calibration: None,
                 dynamics: j.dynamics.map(|d| urdf_rs::Dynamics {
-                    damping: d.damping,
-                    friction: d.friction,
+                    damping: clean(d.damping),
+                    friction: clean(d.friction),
                 }),
                 mimic: None,
                 safety_controller: None,
@@ -454,7 +1173,7 @@ mod tests {
         );
         let e = parse(&no_limit, "n.urdf").unwrap_err().to_string();
         assert!(
-            e.starts_with("n.urdf: joint 'j' has an empty or inverted range"),
+            e.starts_with("n.urdf:8:7: joint 'j' has an empty or inverted range"),
             "{e}"
         );
         let unknown = TWO_LINK.replace("<child link=\"b\"/>", "<child link=\"c\"/>");
