@@ -120,7 +120,18 @@ pub fn load(path: &Path) -> Result<Robot, UrdfError> {
 pub fn parse(text: &str, source_name: &str) -> Result<Robot, UrdfError> {
     let outline = check_xml(text, source_name)?;
     let parsed = urdf_rs::read_from_string(text).map_err(|e| {
-        let message = plain_urdf_rs_message(&e.to_string());
+        let raw = e.to_string();
+        // urdf-rs's XML parser gives a position in the original text.
+        if let Some((line, column, reason)) = rusty_xml_position(&raw) {
+            return UrdfError::Xml {
+                at: Location {
+                    source_name: source_name.to_string(),
+                    line_column: Some((line, column)),
+                },
+                message: reason,
+            };
+        }
+        let message = plain_urdf_rs_message(&raw);
         match outline.joint_named_in(&message) {
             Some(offset) => UrdfError::Element {
                 at: outline.at(offset),
@@ -148,6 +159,19 @@ pub fn to_string(robot: &Robot) -> Result<String, UrdfError> {
         )));
     }
     Ok(text)
+}
+
+/// Line, column and reason of an error of urdf-rs's XML parser (RustyXML), which reads
+/// `Parse error; Line: 62, Column: 34, Reason: Unbound namespace prefix in tag name`.
+fn rusty_xml_position(message: &str) -> Option<(usize, usize, String)> {
+    let rest = &message[message.find("Line: ")? + "Line: ".len()..];
+    let (line, rest) = rest.split_once(", Column: ")?;
+    let (column, reason) = rest.split_once(", Reason: ")?;
+    Some((
+        line.trim().parse().ok()?,
+        column.trim().parse().ok()?,
+        reason.trim().to_string(),
+    ))
 }
 
 /// A message of `urdf-rs` without parser internals: its own checks (URDF 1.2 limits and
@@ -431,16 +455,27 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
     let mut visuals = 0;
     let mut collisions = 0;
     let mut part = String::new();
+    // Counted here so that a huge file is refused before urdf-rs reads it all.
+    let (mut link_count, mut first_excess_link) = (0, 0);
+    let (mut movable_count, mut first_excess_joint) = (0, 0);
     loop {
         let offset = reader.buffer_position() as usize;
         let event = reader
             .read_event()
-            .map_err(|e| xml_error(reader.error_position() as usize, e.to_string()))?;
+            .map_err(|e| xml_error(reader.error_position() as usize, plain_xml_message(&e)))?;
         let is_empty = matches!(event, Event::Empty(_));
         match event {
             Event::Start(e) | Event::Empty(e) => {
                 anything_seen = true;
                 let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                if !is_xml_name(&name) {
+                    return Err(xml_error(
+                        offset,
+                        format!("<{name}>: '{name}' is not an XML element name"),
+                    ));
+                }
+                // urdf-rs knows elements by their local name (without a namespace prefix).
+                let local = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
                 let node = match stack.last_mut() {
                     None => {
                         if root_seen {
@@ -451,7 +486,7 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                                 ),
                             ));
                         }
-                        if name != "robot" {
+                        if local != "robot" {
                             return Err(xml_error(
                                 offset,
                                 format!("the root element is <{name}>, not <robot>"),
@@ -461,8 +496,8 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                         Node::Robot
                     }
                     Some(parent) => {
-                        let node = child_node(parent.node, &name);
-                        if parent.node == Node::Geometry && !SHAPES.contains(&name.as_str()) {
+                        let node = child_node(parent.node, &local);
+                        if parent.node == Node::Geometry && !SHAPES.contains(&local.as_str()) {
                             return Err(element_error(
                                 offset,
                                 format!(
@@ -472,12 +507,14 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                                 ),
                             ));
                         }
-                        if node != Node::Unknown {
+                        // <robot>'s children need no count (and counting them would cost
+                        // time quadratic in the number of links).
+                        if node != Node::Unknown && parent.node != Node::Robot {
                             let unique = UNIQUE_CHILDREN
                                 .iter()
-                                .any(|(n, c)| *n == parent.node && c.contains(&name.as_str()));
-                            let twice = parent.children.contains(&name)
-                                && (unique || parent.node == Node::Geometry);
+                                .any(|(n, c)| *n == parent.node && c.contains(&local.as_str()));
+                            let twice = (parent.children.contains(&local) && unique)
+                                || (parent.node == Node::Geometry && !parent.children.is_empty());
                             if twice {
                                 let what = if parent.node == Node::Geometry {
                                     "a second shape in <geometry>".to_string()
@@ -489,14 +526,14 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                                     format!("{}: {what}", context(&owner, &part)),
                                 ));
                             }
-                            parent.children.push(name.clone());
+                            parent.children.push(local.clone());
                         }
                         node
                     }
                 };
                 let attributes =
                     read_attributes(&e, &reader, text, offset).map_err(|(at, message)| {
-                        element_error(
+                        xml_error(
                             at,
                             format!("{}: <{name}>: {message}", context(&owner, &part)),
                         )
@@ -510,6 +547,12 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                     }
                     Node::Link => {
                         let n = get("name").map_or(String::new(), |a| a.value.clone());
+                        if n != crate::robot::MEASUREMENT_FRAME_LINK {
+                            link_count += 1;
+                            if link_count == crate::check::MAX_LINKS + 1 {
+                                first_excess_link = offset;
+                            }
+                        }
                         outline.links.entry(n.clone()).or_default().push(offset);
                         owner = format!("link '{n}'");
                         (visuals, collisions) = (0, 0);
@@ -517,6 +560,13 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                     Node::Joint => {
                         let n = get("name").map_or(String::new(), |a| a.value.clone());
                         outline.joints.entry(n.clone()).or_default().push(offset);
+                        let t = get("type").map_or("", |a| a.value.as_str());
+                        if matches!(t, "revolute" | "continuous" | "prismatic") {
+                            movable_count += 1;
+                            if movable_count == crate::check::MAX_MOVABLE_JOINTS + 1 {
+                                first_excess_joint = offset;
+                            }
+                        }
                         owner = format!("joint '{n}'");
                     }
                     Node::Material if stack.len() == 1 => {
@@ -535,7 +585,7 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                     _ => {}
                 }
                 if node != Node::Unknown {
-                    let (required, numbers) = attribute_rules(node, &name, version);
+                    let (required, numbers) = attribute_rules(node, &local, version);
                     let here = context(&owner, &part);
                     for key in required {
                         if get(key).is_none() {
@@ -589,17 +639,18 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                 }
             }
             Event::Text(t) => {
-                if !t.iter().all(u8::is_ascii_whitespace) {
-                    text_error(&stack, offset, &owner, &part, root_seen)
-                        .map_err(|m| xml_error(offset, m))?;
+                let is_space = |b: &u8| matches!(b, b' ' | b'\t' | b'\r' | b'\n');
+                if let Some(first) = t.iter().position(|b| !is_space(b)) {
+                    text_error(&stack, &owner, &part, root_seen)
+                        .map_err(|m| xml_error(offset + first, m))?;
                 }
             }
             Event::CData(_) | Event::GeneralRef(_) => {
-                text_error(&stack, offset, &owner, &part, root_seen)
-                    .map_err(|m| xml_error(offset, m))?;
+                text_error(&stack, &owner, &part, root_seen).map_err(|m| xml_error(offset, m))?;
             }
             Event::Decl(_) => {
-                if anything_seen || !text[..offset].trim_start_matches('\u{feff}').is_empty() {
+                let before = text.get(..offset).unwrap_or("");
+                if anything_seen || !before.trim_start_matches('\u{feff}').is_empty() {
                     return Err(xml_error(
                         offset,
                         "the XML declaration <?xml ...?> must come first".to_string(),
@@ -638,6 +689,28 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                 break;
             }
         }
+    }
+    let too_many = |offset: usize, error: RobotError| UrdfError::Robot {
+        at: outline.at(offset),
+        error: Box::new(error),
+    };
+    if link_count > crate::check::MAX_LINKS {
+        return Err(too_many(
+            first_excess_link,
+            RobotError::TooManyLinks {
+                count: link_count,
+                max: crate::check::MAX_LINKS,
+            },
+        ));
+    }
+    if movable_count > crate::check::MAX_MOVABLE_JOINTS {
+        return Err(too_many(
+            first_excess_joint,
+            RobotError::TooManyMovableJoints {
+                count: movable_count,
+                max: crate::check::MAX_MOVABLE_JOINTS,
+            },
+        ));
     }
     Ok(outline)
 }
@@ -693,13 +766,7 @@ fn close(open: &Open, owner: &str, part: &str) -> Result<(), String> {
 }
 
 /// Text is allowed only inside elements `urdf-rs` ignores.
-fn text_error(
-    stack: &[Open],
-    _offset: usize,
-    owner: &str,
-    part: &str,
-    root_seen: bool,
-) -> Result<(), String> {
+fn text_error(stack: &[Open], owner: &str, part: &str, root_seen: bool) -> Result<(), String> {
     match stack.last() {
         None if root_seen => Err("text after the </robot> element".to_string()),
         None => Err("text before the <robot> element".to_string()),
@@ -719,31 +786,87 @@ struct Attribute {
     offset: usize,
 }
 
-/// The attributes of an element, or the offset and text of what is wrong with them.
+/// The attributes of an element, or the byte offset and text of what is wrong with them.
 fn read_attributes(
     e: &BytesStart<'_>,
     reader: &quick_xml::Reader<&[u8]>,
     text: &str,
     element_offset: usize,
 ) -> Result<Vec<Attribute>, (usize, String)> {
+    use quick_xml::events::attributes::AttrError;
     let base = text.as_ptr() as usize;
+    let offset_of = |bytes: &[u8], fallback: usize| {
+        let p = bytes.as_ptr() as usize;
+        if (base..base + text.len()).contains(&p) {
+            p - base
+        } else {
+            fallback
+        }
+    };
+    // quick-xml counts attribute positions from the byte after '<'.
+    let tag = offset_of(e, element_offset + 1);
     let mut out = Vec::new();
     for a in e.attributes() {
-        let a = a.map_err(|err| (element_offset, err.to_string()))?;
-        let key_ptr = a.key.as_ref().as_ptr() as usize;
-        let offset = if (base..base + text.len()).contains(&key_ptr) {
-            key_ptr - base
-        } else {
-            element_offset
-        };
+        let a = a.map_err(|err| match err {
+            AttrError::ExpectedEq(p) => (
+                tag + p,
+                "an attribute name must be followed by '='".to_string(),
+            ),
+            AttrError::ExpectedValue(p) => (tag + p, "'=' must be followed by a value".to_string()),
+            AttrError::UnquotedValue(p) => {
+                (tag + p, "an attribute value must be in quotes".to_string())
+            }
+            AttrError::ExpectedQuote(p, q) => (
+                tag + p,
+                format!("the attribute value has no closing {}", q as char),
+            ),
+            AttrError::Duplicated(p, first) => {
+                let (l, c) = line_column(text, tag + first);
+                (
+                    tag + p,
+                    format!("an attribute given twice (first at line {l}, column {c})"),
+                )
+            }
+        })?;
+        let offset = offset_of(a.key.as_ref(), element_offset);
         let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+        if !is_xml_name(&key) {
+            return Err((offset, format!("'{key}' is not an XML attribute name")));
+        }
         let value = a
             .decode_and_unescape_value(reader.decoder())
-            .map_err(|err| (offset, format!("{key}: {err}")))?
+            .map_err(|err| {
+                // quick-xml prefixes a byte range ("at 5..6: ") that means nothing to a reader.
+                let m = err.to_string();
+                let m = match m.split_once(": ") {
+                    Some((range, rest)) if range.starts_with("at ") => rest.to_string(),
+                    _ => m,
+                };
+                (offset, format!("{key}: {m}"))
+            })?
             .into_owned();
         out.push(Attribute { key, value, offset });
     }
     Ok(out)
+}
+
+/// Whether `name` is an XML name (a letter, `_` or `:`, then also digits, `-` and `.`; any
+/// non-ASCII letter counts as a letter). quick-xml does not check names; urdf-rs's parser does.
+fn is_xml_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    let start = |c: char| c.is_alphabetic() || c == '_' || c == ':';
+    chars.next().is_some_and(start)
+        && chars.all(|c| start(c) || c.is_alphanumeric() || c == '-' || c == '.')
+}
+
+/// A quick-xml message without its category prefix (the variant already says it is XML).
+fn plain_xml_message(e: &quick_xml::Error) -> String {
+    let m = e.to_string();
+    ["ill-formed document: ", "syntax error: "]
+        .iter()
+        .find_map(|p| m.strip_prefix(p))
+        .unwrap_or(&m)
+        .to_string()
 }
 
 /// Checks that `value` holds exactly `count` finite numbers.
@@ -1059,7 +1182,7 @@ fn to_urdf(robot: &Robot) -> urdf_rs::Robot {
                 axis: urdf_rs::Axis {
                     xyz: urdf_rs::Vec3([clean(a.x), clean(a.y), clean(a.z)]),
                 },
-                limit: match j.limits {
+                limit: match j.limits.filter(|_| j.kind != JointKind::Fixed) {
                     Some(l) => urdf_rs::JointLimit {
                         lower: clean(l.lower),
                         upper: clean(l.upper),

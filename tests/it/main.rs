@@ -7,6 +7,7 @@ mod bad_input;
 mod camera;
 mod cli;
 mod design;
+mod harden_urdf;
 mod identify;
 mod physics;
 mod pose;
