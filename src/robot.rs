@@ -9,8 +9,10 @@
 //! by exactly one chain of joints (no closed loops), unique names, unit joint axes and ordered
 //! limits; at most [`crate::check::MAX_LINKS`] links and [`crate::check::MAX_MOVABLE_JOINTS`]
 //! movable joints; every number finite and within the ranges of [`crate::check`] (origins,
-//! shape sizes, limits, efforts, velocities, damping, friction, masses, colours) and every
-//! inertia tensor symmetric positive semi-definite. Names are non-empty, without whitespace at
+//! shape sizes, limits, efforts, velocities, damping, friction, masses, colours), every
+//! inertia tensor symmetric positive semi-definite, and every link within
+//! [`crate::check::MAX_LENGTH_M`] of the root at any configuration (the lengths of the joint
+//! origins and the prismatic ranges along its chain add up to at most that). Names are non-empty, without whitespace at
 //! their ends, control characters, `,` `"` `=` or a leading `#` (they become fields of the
 //! measurement file and `--q NAME=VALUE` arguments); no joint, movable or fixed, may take a
 //! name of the measurement file's own columns ([`crate::measurement::is_reserved_name`]), and
@@ -306,6 +308,17 @@ pub enum RobotError {
     },
     #[error("material '{material}': {problem}")]
     BadMaterial { material: String, problem: String },
+    #[error(
+        "joint '{joint}' puts link '{link}' up to {} m from the root link '{root}' (the joint origins and prismatic ranges along its chain add up to that); the rig allows at most {} m",
+        crate::check::show(*.reach_m),
+        crate::check::show(crate::check::MAX_LENGTH_M)
+    )]
+    TooFar {
+        joint: String,
+        link: String,
+        root: String,
+        reach_m: f64,
+    },
 }
 
 impl RobotError {
@@ -339,7 +352,8 @@ impl RobotError {
             | E::ClosedLoop { joint, .. }
             | E::BadAxis(joint)
             | E::BadLimits { joint, .. }
-            | E::BadJoint { joint, .. } => first(NameKind::Joint, joint),
+            | E::BadJoint { joint, .. }
+            | E::TooFar { joint, .. } => first(NameKind::Joint, joint),
             E::BadLink { link, .. } => first(NameKind::Link, link),
             _ => return None,
         })
@@ -874,6 +888,26 @@ impl Robot {
             return Err(RobotError::Unreachable(lost.join(", ")));
         }
         check_measurement_frame(&links, &joints, root, &joint_links)?;
+        // Every link within MAX_LENGTH_M of the root at any configuration, so that no point of
+        // the robot (or measured on it) leaves the range the rig reads.
+        let mut reach = vec![0.0_f64; links.len()];
+        for &j in &joint_order {
+            let joint = &joints[j];
+            let (p, c) = joint_links[j];
+            let travel = match (joint.kind, joint.limits) {
+                (JointKind::Prismatic, Some(l)) => l.lower.abs().max(l.upper.abs()),
+                _ => 0.0,
+            };
+            reach[c] = reach[p] + joint.parent_from_joint.translation.vector.norm() + travel;
+            if reach[c] > crate::check::MAX_LENGTH_M {
+                return Err(RobotError::TooFar {
+                    joint: joint.name.clone(),
+                    link: links[c].name.clone(),
+                    root: links[root].name.clone(),
+                    reach_m: reach[c],
+                });
+            }
+        }
         let movable: Vec<usize> = joint_order
             .iter()
             .copied()

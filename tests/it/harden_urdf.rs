@@ -239,6 +239,22 @@ fn origins_must_be_finite_and_within_range() {
         let at = position_of(&bad, "o.urdf", "<link name=\"tilt_link\">");
         assert!(msg.starts_with(&format!("{at}: {expected}")), "{msg}");
     }
+    // Joint origins within range that add up beyond it along a chain.
+    let mut far = text.clone();
+    for joint in ["table_x", "table_y", "pan"] {
+        let anchor = format!("<joint name=\"{joint}\"");
+        let i = far.find(&anchor).unwrap();
+        let o = i + far[i..].find("<origin xyz=\"").unwrap() + "<origin xyz=\"".len();
+        let e = o + far[o..].find('"').unwrap();
+        far.replace_range(o..e, "0 0 4000");
+    }
+    let at = position_of(&far, "far.urdf", "<joint name=\"pan\"");
+    assert_eq!(
+        message(&far, "far.urdf"),
+        format!(
+            "{at}: joint 'pan' puts link 'pan_link' up to 12000.3 m from the root link 'base_link' (the joint origins and prismatic ranges along its chain add up to that); the rig allows at most 10000 m"
+        )
+    );
     // rpy must be finite: refused at the attribute.
     for value in ["0 inf 0", "0 0 NaN", "0 1e400 0"] {
         let (bad, i) = edit(
@@ -1097,9 +1113,22 @@ fn extreme(text: &str, rng: &mut ChaCha8Rng) -> String {
         .map(|(i, _)| (i + 5, i + 5 + out[i + 5..].find('"').unwrap()))
         .collect();
     for &(s, e) in origins.iter().rev() {
-        let axis_like = out[..s].ends_with("<axis xyz=\"");
+        let before = &out[..s];
+        let axis_like = before.ends_with("<axis xyz=\"");
+        let in_joint = before
+            .rfind("<joint")
+            .is_some_and(|j| before.rfind("</joint>").is_none_or(|e| e < j));
         let v = if axis_like {
             pick(&["0 0 1", "1e-3 0 0", "-0 1e300 0", "3 4 0"])
+        } else if in_joint {
+            // Joint origins add up along a chain (at most 8 joints deep here, two prismatic
+            // joints of ±100 m): 8 × 700·√3 + 200 < 10 000 m.
+            format!(
+                "{} {} {}",
+                pick(&["700", "-700", "1e-300", "-0"]),
+                pick(&["700", "-1e-300", "0"]),
+                pick(&["-700", "1e-12", "-0"])
+            )
         } else {
             format!(
                 "{} {} {}",
