@@ -10,14 +10,19 @@
 //! the line and column, the link or joint and the element or attribute at fault:
 //! 1. [quick-xml](quick_xml) checks that the text is well-formed XML with exactly one root element,
 //!    `<robot>`, and nothing but comments, processing instructions, a declaration and a
-//!    document type outside it; then that the elements `urdf-rs` reads have the structure it
-//!    expects (required attributes and children present, no element given twice, one shape per
-//!    `<geometry>`, a known joint `type`, no text inside URDF elements) and that every number
-//!    they hold is a finite `f64` ([`crate::check::parse_f64`]), with the right count of
-//!    numbers (`xyz` has three). `urdf-rs` alone would silently skip a malformed number inside
-//!    `xyz` and report positions in its own rewritten copy of the text.
-//! 2. `urdf-rs` reads the checked text; its remaining complaints (e.g. the URDF 1.2 rules) are
-//!    passed on in plain words.
+//!    document type outside it, and valid XML names (quick-xml does not check them); then that
+//!    the elements `urdf-rs` reads have the structure it expects (required attributes and
+//!    children present, no element given twice, one shape per `<geometry>`, a known joint
+//!    `type`, no text inside URDF elements) and that every number they hold is a finite `f64`
+//!    ([`crate::check::parse_f64`]), with the right count of numbers (`xyz` has three). It also
+//!    counts the links and movable joints, so that a huge file is refused
+//!    ([`crate::check::MAX_LINKS`], [`crate::check::MAX_MOVABLE_JOINTS`]) before `urdf-rs`
+//!    reads it. `urdf-rs` alone would silently skip a malformed number inside `xyz` and report
+//!    positions in its own rewritten copy of the text. Entities other than XML's own are not
+//!    expanded (an undefined one is an error).
+//! 2. `urdf-rs` reads the checked text; its remaining complaints (e.g. the URDF 1.2 rules, an
+//!    unbound namespace prefix) are passed on in plain words, with the line and column or the
+//!    joint when it gives them.
 //! 3. [`Robot::new`] validates the values; its error is placed at the element of the link or
 //!    joint it names. Values that the conversion drops (the mass of a link given as zero or
 //!    negative, the effort and velocity of a continuous joint) are checked here before they go.
