@@ -8,6 +8,7 @@ mod camera;
 mod cli;
 mod design;
 mod harden_cli;
+mod harden_urdf;
 mod identify;
 mod physics;
 mod pose;
