@@ -256,7 +256,22 @@ pub fn run(cli: Cli) -> Result<String> {
 }
 
 fn load_urdf(path: &Path) -> Result<Robot> {
-    Ok(urdf::load(path)?)
+    let robot = urdf::load(path)?;
+    mesh_note(path, &robot);
+    Ok(robot)
+}
+
+/// Says once per file that mesh geometry is kept but not simulated or seen.
+fn mesh_note(path: &Path, robot: &Robot) {
+    let n = robot.mesh_count();
+    if n > 0 {
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "note: {}: {n} mesh shape{} kept in written URDFs but not used for physics or occlusion (only boxes, cylinders, capsules and spheres are)",
+            path.display(),
+            if n == 1 { " is" } else { "s are" }
+        );
+    }
 }
 
 /// Everything `rig identify` writes to model.json.
@@ -953,6 +968,7 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
     use crate::runner::{RunOptions, run};
     let path = crate::scenario::resolve(&args.file);
     let set = crate::scenario::load(&path)?;
+    mesh_note(&set.points[0].robot_path, &set.points[0].robot);
     let out_dir = args
         .out
         .clone()
@@ -987,6 +1003,7 @@ fn design(args: &DesignArgs) -> Result<String> {
     let path = crate::scenario::resolve(&args.file);
     let set = crate::scenario::load(&path)?;
     let s = &set.points[0];
+    mesh_note(&s.robot_path, &s.robot);
     if let Some(t) = args.target_mm
         && !check::within(t, 1e-6, 1e6)
     {

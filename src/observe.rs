@@ -238,6 +238,69 @@ impl PlateObservation {
     }
 }
 
+/// How often one end (plate) was measured over a set of commanded configurations, and why its
+/// views were lost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EndViews {
+    pub end: String,
+    pub commanded: usize,
+    pub measured: usize,
+    /// Lost views by cause (see [`PlateObservation::loss_cause`]), most frequent first once
+    /// [`EndViews::unseen`] has sorted them.
+    pub lost: Vec<(String, usize)>,
+}
+
+impl EndViews {
+    /// One tally per end of `robot` (link indices `ends`), each commanded `commanded` times.
+    pub fn for_ends(robot: &Robot, ends: &[usize], commanded: usize) -> Vec<EndViews> {
+        ends.iter()
+            .map(|&e| EndViews {
+                end: robot.links()[e].name.clone(),
+                commanded,
+                measured: 0,
+                lost: Vec::new(),
+            })
+            .collect()
+    }
+
+    /// Counts the cause of a lost view (nothing for a measured one).
+    pub fn count_loss(&mut self, observation: &PlateObservation) {
+        if let Some(why) = observation.loss_cause() {
+            match self.lost.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, n)) => *n += 1,
+                None => self.lost.push((why, 1)),
+            }
+        }
+    }
+
+    /// Sorts every tally's causes, most frequent first, and describes the ends never measured.
+    pub fn unseen(views: &mut [EndViews]) -> Vec<String> {
+        for v in views.iter_mut() {
+            v.lost
+                .sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+        }
+        views
+            .iter()
+            .filter(|v| v.measured == 0)
+            .map(EndViews::describe)
+            .collect()
+    }
+
+    /// "plate_left: 0 of 120 views measured: 120 outside the image".
+    pub fn describe(&self) -> String {
+        let lost: Vec<String> = self.lost.iter().map(|(w, n)| format!("{n} {w}")).collect();
+        let mut s = format!(
+            "{}: {} of {} views measured",
+            self.end, self.measured, self.commanded
+        );
+        if !lost.is_empty() {
+            s.push_str(": ");
+            s.push_str(&lost.join(", "));
+        }
+        s
+    }
+}
+
 /// The eight rim directions used for occlusion tests.
 fn rim_points(centre: &Point3<f64>, normal: &Vector3<f64>, radius: f64) -> Vec<Point3<f64>> {
     let helper = if normal.x.abs() < 0.9 {

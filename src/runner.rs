@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use crate::cpc::CpcModel;
 use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
+use crate::observe::EndViews;
 use crate::perturb::perturb;
 use crate::physics::{PhysicalRobot, SimSettings};
 use crate::random::{self, uniform};
@@ -69,32 +70,6 @@ pub struct MethodScore {
     pub test: Option<PointScore>,
     /// The refinement's report (refined method only).
     pub refine: Option<crate::refine::RefineReport>,
-}
-
-/// How often one end (plate) was measured in a trial, and why its views were lost.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EndViews {
-    pub end: String,
-    pub commanded: usize,
-    pub measured: usize,
-    /// Lost views by cause, most frequent first.
-    pub lost: Vec<(String, usize)>,
-}
-
-impl EndViews {
-    /// "plate_left: 0 of 120 views measured: 120 outside the image".
-    pub fn describe(&self) -> String {
-        let lost: Vec<String> = self.lost.iter().map(|(w, n)| format!("{n} {w}")).collect();
-        let mut s = format!(
-            "{}: {} of {} views measured",
-            self.end, self.measured, self.commanded
-        );
-        if !lost.is_empty() {
-            s.push_str(": ");
-            s.push_str(&lost.join(", "));
-        }
-        s
-    }
 }
 
 /// One trial of one sweep point.
@@ -248,15 +223,7 @@ fn run_trial(
     let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
     let mut samples = Vec::with_capacity(cmds.len());
     let mut views_measured = 0;
-    let mut views: Vec<EndViews> = ends
-        .iter()
-        .map(|&e| EndViews {
-            end: nominal.links()[e].name.clone(),
-            commanded: cmds.len(),
-            measured: 0,
-            lost: Vec::new(),
-        })
-        .collect();
+    let mut views = EndViews::for_ends(nominal, &ends, cmds.len());
     for (c, root_from_link) in cmds.iter().zip(poses.iter()) {
         let world: Vec<Isometry3<f64>> =
             root_from_link.iter().map(|p| world_from_root * p).collect();
@@ -267,12 +234,7 @@ fn run_trial(
             Measurement::Camera { system, .. } => {
                 let observed = system.observe(&truth, &world, &ends, &mut noise);
                 for (v, o) in views.iter_mut().zip(&observed) {
-                    if let Some(why) = o.loss_cause() {
-                        match v.lost.iter_mut().find(|(w, _)| *w == why) {
-                            Some((_, n)) => *n += 1,
-                            None => v.lost.push((why, 1)),
-                        }
-                    }
+                    v.count_loss(o);
                 }
                 observed.iter().filter_map(|o| o.to_point()).collect()
             }

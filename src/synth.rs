@@ -15,7 +15,7 @@ use nalgebra::Isometry3;
 
 use crate::cpc::{CpcError, CpcModel};
 use crate::measurement::{Group, MeasurementSet, Sample, point_measurements};
-use crate::observe::{MeasurementSystem, facing_the_rig};
+use crate::observe::{EndViews, MeasurementSystem, facing_the_rig};
 use crate::perturb::{PerturbationSpec, perturb};
 use crate::random::{self, uniform};
 use crate::robot::Robot;
@@ -111,6 +111,8 @@ pub enum SynthError {
     Spec(String),
     #[error("robot '{0}' has no movable joint: there is nothing to calibrate")]
     NoMovableJoint(String),
+    #[error("a plate is never measured: {0}")]
+    Unseen(String),
     #[error(transparent)]
     Cpc(#[from] CpcError),
 }
@@ -168,20 +170,27 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
     let ranges: Vec<(f64, f64)> = (0..truth.dof())
         .map(|m| swept_range(&truth, m, spec.range_fraction))
         .collect();
+    let commanded = truth.dof() * spec.samples_per_joint + spec.test_samples;
+    let mut views = EndViews::for_ends(&truth, &ends, commanded);
     let mut measure = |group: Group, id: u64, q: Vec<f64>| {
         let poses = truth.root_from_links(&q);
-        let points = match &spec.camera {
+        let points: Vec<_> = match &spec.camera {
             Some(system) => {
                 let world: Vec<Isometry3<f64>> =
                     poses.iter().map(|p| world_from_root * p).collect();
-                system
-                    .observe(&truth, &world, &ends, &mut noise)
-                    .iter()
-                    .filter_map(|o| o.to_point())
-                    .collect()
+                let observed = system.observe(&truth, &world, &ends, &mut noise);
+                for (v, o) in views.iter_mut().zip(&observed) {
+                    v.count_loss(o);
+                }
+                observed.iter().filter_map(|o| o.to_point()).collect()
             }
             None => point_measurements(&ends, &poses, spec.noise_m, Some(&mut noise)),
         };
+        for p in &points {
+            if let Some(k) = ends.iter().position(|&e| e == p.end) {
+                views[k].measured += 1;
+            }
+        }
         Sample {
             group,
             id,
@@ -213,8 +222,13 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
             .collect();
         samples.push(measure(Group::Test, i as u64, q));
     }
-    // A configuration where the camera saw no plate leaves no row.
+    // A configuration where the camera saw no plate leaves no row; a plate never seen is an
+    // error, not a file without it.
     samples.retain(|s| !s.points.is_empty());
+    let unseen = EndViews::unseen(&mut views);
+    if !unseen.is_empty() {
+        return Err(SynthError::Unseen(unseen.join("; ")));
+    }
     Ok(SynthProblem {
         truth,
         truth_model,

@@ -509,3 +509,56 @@ fn a_robot_without_movable_joints_is_refused_everywhere() {
     }
     assert_eq!(names(d), ["data.csv", "rock.urdf", "s.toml"]);
 }
+
+#[test]
+fn synth_says_once_that_meshes_are_not_used_and_refuses_a_plate_never_seen() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = std::fs::read_to_string(head_urdf()).unwrap();
+    let at = head.find("<link name=\"base_link\">").unwrap();
+    let close = at + head[at..].find("</link>").unwrap();
+    let mesh =
+        "<visual><geometry><mesh filename=\"package://nowhere/base.stl\"/></geometry></visual>";
+    let wall = "<collision><origin xyz=\"0.4 0 0\"/><geometry><box size=\"0.01 20 20\"/></geometry></collision>";
+    std::fs::write(
+        d.join("mesh.urdf"),
+        format!("{}{mesh}{}", &head[..close], &head[close..]),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("walled.urdf"),
+        format!("{}{wall}{}", &head[..close], &head[close..]),
+    )
+    .unwrap();
+    let (ok, _, stderr) = common::run_rig(d, &["synth", "--urdf", "mesh.urdf", "--out", "m.csv"]);
+    assert!(ok, "{stderr}");
+    assert_eq!(
+        stderr
+            .matches("note: mesh.urdf: 1 mesh shape is kept")
+            .count(),
+        1,
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("not used for physics or occlusion"),
+        "{stderr}"
+    );
+    // A wall in front of the plates: every view is hidden, so there is no data to write.
+    fails_naming(
+        d,
+        &[
+            "synth",
+            "--urdf",
+            "walled.urdf",
+            "--out",
+            "w.csv",
+            "--camera",
+            "gaussian",
+        ],
+        &["plate_left: 0 of 139 views measured", "hidden by base_link"],
+    );
+    assert_eq!(
+        names(d),
+        ["m.csv", "m_true.urdf", "mesh.urdf", "walled.urdf"]
+    );
+}
