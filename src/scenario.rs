@@ -515,7 +515,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
                 .try_into()
                 .map_err(|e: toml::de::Error| ScenarioError::Key {
                     file: file.clone(),
-                    key: format!("sweep ({key} = {value})"),
+                    key: format!("sweep ({key} = {})", show(value)),
                     message: e.to_string().trim_end().to_string(),
                 })?;
         points.push(validate(
