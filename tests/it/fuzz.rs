@@ -18,7 +18,8 @@
 //!   processes (`fuzz::worker`) so that a hang (more than [`LIB_TIMEOUT`] for one case) or an
 //!   abort ends only the worker;
 //! * `bin`: the binary (`fuzz::binary`), `identify`, `synth`, `sim`, `scenario` and `design`, each
-//!   run in a fresh sandbox, killed after [`BIN_TIMEOUT`].
+//!   with one mutated file or flag (or stdout on `/dev/full` or a closed pipe), run in a fresh
+//!   sandbox holding files of the user that must survive, killed after [`BIN_TIMEOUT`].
 //!
 //! Every case is generated from the seed, its target and its index alone, so any case can be
 //! rerun by itself. The test prints a tally per target (cases, clean errors, successes, panics,
@@ -37,8 +38,8 @@
 //! * `RIG_FUZZ_JOBS=N`: parallel lanes (default 2).
 //!
 //! Non-failing notes are tallied too: messages that print very long numbers or repeat
-//! themselves, `null`s in written JSON (serde writes NaN as `null`, but also absent values),
-//! successes with an implausible held-out error, runs in which no trial succeeded.
+//! themselves, non-physical values `urdf::parse` accepts (negative sizes, masses), successes with
+//! an implausible held-out error, runs in which no trial succeeded.
 
 mod binary;
 mod inputs;
@@ -521,9 +522,9 @@ fn failure_report(config: &Config, bases: &Bases, failures: &[&CaseResult]) -> S
             "  detail: {}",
             oracle::short(&first.outcome.detail, 500)
         );
-        // Save the inputs of the first few cases of the class.
+        // Save the inputs of the cases of the class (the first 20).
         let mut saved_first = None;
-        for c in cases.iter().take(3) {
+        for c in cases.iter().take(20) {
             let (saved, description) = save_inputs(config, bases, &dir, target, c.index);
             if saved_first.is_none() {
                 saved_first = Some((saved, description));
@@ -542,7 +543,25 @@ fn failure_report(config: &Config, bases: &Bases, failures: &[&CaseResult]) -> S
             config.seed, first.index
         );
     }
-    let _ = std::fs::write(dir.join("REPORT.md"), &out);
+    // Every failing case, one line each, in the file only.
+    let mut all = String::from("\n## every failing case\n");
+    for c in failures {
+        let _ = writeln!(
+            all,
+            "  RIG_FUZZ_SEED={} RIG_FUZZ_CASE={}:{}  [{}] {}",
+            config.seed,
+            c.target,
+            c.index,
+            c.outcome.kind.label(),
+            c.outcome.class
+        );
+    }
+    let _ = std::fs::write(dir.join("REPORT.md"), format!("{out}{all}"));
+    let _ = writeln!(
+        out,
+        "(every failing case with its reproducer: {})",
+        dir.join("REPORT.md").display()
+    );
     out
 }
 

@@ -51,6 +51,7 @@ pub fn serve(spec: &str) {
     let work = library::prepare_work(scratch.path(), &bases);
     oracle::install_panic_hook();
     let out = std::io::stdout();
+    println!();
     let say = |line: String| {
         let mut o = out.lock();
         let _ = writeln!(o, "@@fuzz {line}");
@@ -114,7 +115,9 @@ enum Line {
 }
 
 fn parse_line(line: &str) -> Option<Line> {
-    let rest = line.strip_prefix("@@fuzz ")?;
+    // The test harness prints `test NAME ... ` without a newline before the test's own output,
+    // so the first line may carry a prefix.
+    let rest = &line[line.find("@@fuzz ")? + "@@fuzz ".len()..];
     let (word, rest) = rest.split_once(' ')?;
     let (index, rest) = rest.split_once(' ').unwrap_or((rest, ""));
     let index: u64 = index.parse().ok()?;
