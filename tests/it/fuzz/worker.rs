@@ -16,7 +16,8 @@ use super::inputs::Bases;
 use super::library::{self, Ctx, Target};
 use super::oracle::{self, Kind, Outcome};
 
-/// The variable that makes `fuzz::library_worker` a worker: `TARGET START END SEED`.
+/// The variable that makes `fuzz::library_worker` a worker: `TARGET START END SEED DIR` (DIR: a
+/// scratch directory).
 pub const WORKER_ENV: &str = "RIG_FUZZ_WORKER";
 
 /// Address-space limit of worker processes and of the binary under test, KiB: a runaway
@@ -37,8 +38,8 @@ pub fn limited(program: &std::path::Path) -> Command {
 /// The worker's side: runs the cases named by [`WORKER_ENV`] and reports each on stdout.
 pub fn serve(spec: &str) {
     let parts: Vec<&str> = spec.split_whitespace().collect();
-    let [target, start, end, seed] = parts[..] else {
-        panic!("{WORKER_ENV}: expected 'TARGET START END SEED', got '{spec}'");
+    let [target, start, end, seed, scratch] = parts[..] else {
+        panic!("{WORKER_ENV}: expected 'TARGET START END SEED DIR', got '{spec}'");
     };
     let target = Target::from_name(target).expect("a known target");
     let (start, end, seed): (u64, u64, u64) = (
@@ -47,8 +48,8 @@ pub fn serve(spec: &str) {
         seed.parse().expect("SEED"),
     );
     let bases = Bases::load();
-    let scratch = tempfile::tempdir().expect("a scratch directory");
-    let work = library::prepare_work(scratch.path(), &bases);
+    // The scratch directory belongs to the parent, which removes it even if this worker dies.
+    let work = library::prepare_work(std::path::Path::new(scratch), &bases);
     oracle::install_panic_hook();
     let out = std::io::stdout();
     println!();
@@ -141,6 +142,10 @@ pub fn run_cases(
     timeout: Duration,
 ) -> Vec<(u64, Outcome, Duration)> {
     let exe = std::env::current_exe().expect("the test binary");
+    let scratch = tempfile::Builder::new()
+        .prefix("rig-fuzz-worker-")
+        .tempdir()
+        .expect("a scratch directory");
     let mut results = Vec::new();
     let mut next = range.start;
     while next < range.end {
@@ -154,7 +159,12 @@ pub fn run_cases(
             ])
             .env(
                 WORKER_ENV,
-                format!("{} {next} {} {seed}", target.name(), range.end),
+                format!(
+                    "{} {next} {} {seed} {}",
+                    target.name(),
+                    range.end,
+                    scratch.path().display()
+                ),
             )
             .env("RUST_BACKTRACE", "1")
             .stdin(Stdio::null())
