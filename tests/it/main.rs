@@ -9,6 +9,7 @@ mod cli;
 mod design;
 mod harden_cli;
 mod harden_urdf;
+mod fuzz;
 mod identify;
 mod physics;
 mod pose;
