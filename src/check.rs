@@ -108,6 +108,58 @@ pub fn show(v: f64) -> String {
     if s == "-0" { "0".to_string() } else { s }
 }
 
+/// `text` with every decimal number longer than 24 characters (as some parsers print `1e300`)
+/// replaced by its [`show`] form, so that messages passed on from other crates stay short.
+pub fn shorten_numbers(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < b.len() {
+        let start = i;
+        let mut j = i;
+        if b[j] == b'-' && j + 1 < b.len() && b[j + 1].is_ascii_digit() {
+            j += 1;
+        }
+        if j < b.len()
+            && b[j].is_ascii_digit()
+            && (start == 0 || !b[start - 1].is_ascii_alphanumeric())
+        {
+            while j < b.len() && b[j].is_ascii_digit() {
+                j += 1;
+            }
+            if j + 1 < b.len() && b[j] == b'.' && b[j + 1].is_ascii_digit() {
+                j += 1;
+                while j < b.len() && b[j].is_ascii_digit() {
+                    j += 1;
+                }
+            }
+            if j + 1 < b.len() && (b[j] == b'e' || b[j] == b'E') {
+                let mut k = j + 1;
+                if k < b.len() && (b[k] == b'-' || b[k] == b'+') {
+                    k += 1;
+                }
+                if k < b.len() && b[k].is_ascii_digit() {
+                    while k < b.len() && b[k].is_ascii_digit() {
+                        k += 1;
+                    }
+                    j = k;
+                }
+            }
+            let run = &text[start..j];
+            match run.parse::<f64>() {
+                Ok(v) if run.len() > 24 => out.push_str(&show(v)),
+                _ => out.push_str(run),
+            }
+            i = j;
+        } else {
+            let c = text[i..].chars().next().unwrap_or(' ');
+            out.push(c);
+            i += c.len_utf8();
+        }
+    }
+    out
+}
+
 fn trim_zeros(s: &str) -> String {
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -153,5 +205,21 @@ mod tests {
         assert_eq!(show(f64::MAX).len(), "1.79769e308".len());
         assert_eq!(show(f64::NAN), "NaN");
         assert_eq!(show(2.0), "2");
+    }
+
+    #[test]
+    fn long_numbers_in_messages_are_shortened() {
+        let long = format!("got {} and 0.1 and x1e5 at line 12", 1e300_f64);
+        assert!(long.len() > 300);
+        assert_eq!(
+            shorten_numbers(&long),
+            "got 1e300 and 0.1 and x1e5 at line 12"
+        );
+        let tiny = format!("value {:.330} here", 1e-320_f64);
+        assert_eq!(shorten_numbers(&tiny), "value 9.99989e-321 here");
+        assert_eq!(
+            shorten_numbers("é 12345678901234567890123456789"),
+            "é 1.23457e28"
+        );
     }
 }

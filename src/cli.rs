@@ -223,7 +223,7 @@ fn error_text(e: &anyhow::Error) -> String {
             text.push_str(&c);
         }
     }
-    text
+    check::shorten_numbers(&text)
 }
 
 /// A number flag: finite, and not so small that it reads as 0.

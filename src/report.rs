@@ -429,19 +429,22 @@ fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
 }
 
 /// Writes the report into `out_dir`, which must be absent, empty or a previous report of the
-/// rig (see [`crate::output::ReportDir`]); it appears whole or not at all.
+/// rig (see [`crate::output::ReportDir`]); it appears whole or not at all. A run in which some
+/// method succeeded in no trial is refused ([`check_successes`]); a trial that measured nothing
+/// has no data file.
 pub fn write(
     set: &ScenarioSet,
     run: &RunResult,
     summary: &Summary,
     out_dir: &Path,
 ) -> Result<(), ReportError> {
+    check_successes(summary)?;
     let report = crate::output::ReportDir::create(out_dir, "scenario")?;
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
     report.write("trials.csv", &trials_csv(set, run)?)?;
     // Measurements of every trial, re-identifiable with `rig identify`.
-    for t in &run.trials {
+    for t in run.trials.iter().filter(|t| !t.data.samples.is_empty()) {
         let robot = &set.points[t.point].robot;
         let name = match &set.sweep {
             Some(_) => format!("data/point{:02}_trial{:03}.csv", t.point, t.trial),

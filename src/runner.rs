@@ -348,7 +348,9 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
                 let r = run_trial(s, p, t, &cmds[p], &cache).map_err(|message| RunError::Trial {
                     file: set.source.display().to_string(),
                     scenario: match &set.sweep {
-                        Some((key, values)) => format!("{} ({key} = {})", set.name, crate::check::show(values[p])),
+                        Some((key, values)) => {
+                            format!("{} ({key} = {})", set.name, crate::check::show(values[p]))
+                        }
                         None => set.name.clone(),
                     },
                     trial: t,

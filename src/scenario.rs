@@ -434,7 +434,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     let file = path.display().to_string();
     let parse_err = |e: toml::de::Error| ScenarioError::Parse {
         file: file.clone(),
-        message: e.to_string().trim_end().to_string(),
+        message: check::shorten_numbers(e.to_string().trim_end()),
     };
     // First the file as written, for messages with line numbers.
     let raw: RawScenario = toml::from_str(text).map_err(parse_err)?;
@@ -516,7 +516,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
                 .map_err(|e: toml::de::Error| ScenarioError::Key {
                     file: file.clone(),
                     key: format!("sweep ({key} = {})", show(value)),
-                    message: e.to_string().trim_end().to_string(),
+                    message: check::shorten_numbers(e.to_string().trim_end()),
                 })?;
         points.push(validate(
             raw,
