@@ -39,7 +39,7 @@ pub struct RunOptions {
 }
 
 /// Why a scenario could not run.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum RunError {
     #[error("{file}: scenario '{scenario}', trial {trial}: {message}")]
     Trial {
@@ -341,9 +341,15 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
     let pool = builder
         .build()
         .map_err(|e| RunError::Threads(e.to_string()))?;
-    let results: Vec<Result<TrialOutcome, RunError>> = pool.install(|| {
+    // A trial that cannot run (the physics fails) ends the run: the trials not yet started are
+    // skipped rather than each spending its own time on the same failure.
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let results: Vec<Option<Result<TrialOutcome, RunError>>> = pool.install(|| {
         jobs.par_iter()
             .map(|&(p, t)| {
+                if failed.load(std::sync::atomic::Ordering::Relaxed) {
+                    return None;
+                }
                 let s = &set.points[p];
                 let r = run_trial(s, p, t, &cmds[p], &cache).map_err(|message| RunError::Trial {
                     file: set.source.display().to_string(),
@@ -356,12 +362,18 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
                     trial: t,
                     message,
                 });
+                if r.is_err() {
+                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
                 bar.inc(1);
-                r
+                Some(r)
             })
             .collect()
     });
     bar.finish_and_clear();
-    let trials = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+    if let Some(e) = results.iter().flatten().find_map(|r| r.as_ref().err()) {
+        return Err(e.clone());
+    }
+    let trials = results.into_iter().flatten().collect::<Result<Vec<_>, _>>()?;
     Ok(RunResult { trials })
 }
