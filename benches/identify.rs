@@ -47,7 +47,7 @@ fn bench_identify(c: &mut Criterion) {
     let measured = synthesize(&nominal, &camera).unwrap();
     let start = point_method(&nominal, &measured.data).unwrap().model;
     c.bench_function("refine/iis_head/M=20", |b| {
-        b.iter(|| rig::refine::refine(black_box(&nominal), &measured.data, &start))
+        b.iter(|| rig::refine::refine(black_box(&nominal), &measured.data, &start).unwrap())
     });
     let tests = measured.test_configurations();
     c.bench_function("cramer_rao_bound/iis_head/M=20", |b| {

@@ -14,7 +14,7 @@
 //! and every end 3.
 
 use nalgebra::{
-    Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector2, Vector3,
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector2, Vector3,
 };
 use serde::{Deserialize, Serialize};
 
@@ -102,23 +102,38 @@ pub enum CpcError {
     #[error("link index {0} is not a link of the robot")]
     NoSuchLink(usize),
     #[error(
-        "the model's joints ({model}) do not match the movable joints of robot '{robot_name}' ({robot})"
+        "the model's movable joints ({model}) do not match the movable joints of robot '{robot_name}' ({robot})"
     )]
     JointMismatch {
         robot_name: String,
+        /// The model's joints with their kinds, e.g. `pan (revolute), tilt (revolute)`.
         model: String,
+        /// The robot's movable joints with their kinds.
         robot: String,
     },
     #[error("end '{0}' of the model is not a link of the robot")]
     UnknownEnd(String),
     #[error(
-        "end '{end}' is the moving link of joint '{joint}' itself, but its point is {distance_mm:.3} mm off that joint's axis: put the point on a link fixed below the joint"
+        "end '{end}' is the moving link of joint '{joint}' itself, but its point is {} mm off that joint's axis: put the point on a link fixed below the joint",
+        crate::check::show(*.distance_mm)
     )]
     EndOffAxis {
         end: String,
         joint: String,
         distance_mm: f64,
     },
+    #[error("the calibrated robot built from '{robot_name}' is not valid: {cause}")]
+    Export { robot_name: String, cause: String },
+}
+
+/// `name (kind), ...`, or `none`.
+fn joint_list<'a>(joints: impl Iterator<Item = (&'a str, &'static str)>) -> String {
+    let list: Vec<String> = joints.map(|(n, k)| format!("{n} ({k})")).collect();
+    if list.is_empty() {
+        "none".to_string()
+    } else {
+        list.join(", ")
+    }
 }
 
 /// `R(b)`: the rotation taking `e_z` onto the unit vector `b` about `e_z × b` (MATH.md §1).
@@ -126,7 +141,7 @@ pub enum CpcError {
 pub fn rotation_from_axis(b: &Vector3<f64>) -> Rotation3<f64> {
     let (bx, by, bz) = (b.x, b.y, b.z);
     let c = 1.0 / (1.0 + bz);
-    Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+    Rotation3::from_matrix_unchecked(Matrix3::new(
         1.0 - bx * bx * c,
         -bx * by * c,
         bx,
@@ -137,6 +152,59 @@ pub fn rotation_from_axis(b: &Vector3<f64>) -> Rotation3<f64> {
         -by,
         bz,
     ))
+}
+
+/// Two unit vectors perpendicular to `b` and to each other.
+pub fn tangent_basis(b: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if b.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = b.cross(&helper).normalize();
+    (e1, b.cross(&e1))
+}
+
+/// `∂R(b)/∂b_x`, `∂R(b)/∂b_y`, `∂R(b)/∂b_z` of the formula of MATH.md §1.
+pub fn rotation_partials(b: &Vector3<f64>) -> [Matrix3<f64>; 3] {
+    let (bx, by, bz) = (b.x, b.y, b.z);
+    let c = 1.0 / (1.0 + bz);
+    let c2 = c * c;
+    [
+        Matrix3::new(
+            -2.0 * bx * c,
+            -by * c,
+            1.0,
+            -by * c,
+            0.0,
+            0.0,
+            -1.0,
+            0.0,
+            0.0,
+        ),
+        Matrix3::new(
+            0.0,
+            -bx * c,
+            0.0,
+            -bx * c,
+            -2.0 * by * c,
+            1.0,
+            0.0,
+            -1.0,
+            0.0,
+        ),
+        Matrix3::new(
+            bx * bx * c2,
+            bx * by * c2,
+            0.0,
+            bx * by * c2,
+            by * by * c2,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        ),
+    ]
 }
 
 impl CpcModel {
@@ -318,11 +386,23 @@ impl CpcModel {
             k < template.dof()
                 && template.movable(k).kind.is_rotary() == (j.kind == AxisKind::Revolute)
         });
-        if names != template.movable_names() || !kinds_match {
+        if names != template.movable_names() || !kinds_match || self.dof() != template.dof() {
             return Err(CpcError::JointMismatch {
                 robot_name: template.name().to_string(),
-                model: names.join(", "),
-                robot: template.movable_names().join(", "),
+                model: joint_list(self.joints.iter().map(|j| {
+                    (
+                        j.name.as_str(),
+                        match j.kind {
+                            AxisKind::Revolute => "revolute",
+                            AxisKind::Prismatic => "prismatic",
+                        },
+                    )
+                })),
+                robot: joint_list(
+                    (0..template.dof())
+                        .map(|m| template.movable(m))
+                        .map(|j| (j.name.as_str(), j.kind.as_str())),
+                ),
             });
         }
         let mut end_of_link = vec![None; template.links().len()];
@@ -399,10 +479,9 @@ impl CpcModel {
             joints,
             template.materials().to_vec(),
         )
-        .map_err(|e| CpcError::JointMismatch {
+        .map_err(|e| CpcError::Export {
             robot_name: template.name().to_string(),
-            model: e.to_string(),
-            robot: String::new(),
+            cause: e.to_string(),
         })
     }
 }

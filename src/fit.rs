@@ -5,10 +5,23 @@
 //! Both take points already expressed in the moved frame of the previous joint, `{(k-1)'}`, and
 //! the joint values at which they were measured, and return the CPC parameters of the joint's
 //! link matrix together with the fixed point in the joint's moved frame `{k'}`.
+//!
+//! Each fit also says how well its data determine it: the standard errors of the axis direction
+//! and (revolute joints) of the axis location that the fit's design (the spread of the points and
+//! joint values) predicts from its residual, by linearising the fitted model in its minimal CPC
+//! parameters (`b`, `l`, `y`): covariance `σ²·(JᵀJ)⁻¹` with `σ²` the residual sum of squares per
+//! residual degree of freedom, floored at [`RESIDUAL_FLOOR_M`]² so that noise-free data are judged
+//! by their numerical conditioning rather than trusted without limit. The identifiers
+//! ([`crate::identify`]) refuse a fit whose predicted errors are too large.
 
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, SMatrix, Vector2, Vector3};
 
-use crate::cpc::rotation_from_axis;
+use crate::cpc::{rotation_from_axis, rotation_partials, tangent_basis};
+
+/// The smallest per-coordinate point noise a fit's standard errors assume, metres (1 nm): no
+/// instrument measures better, and below it the double-precision arithmetic of the chain of
+/// frames, not the data, limits what a fit can resolve.
+pub const RESIDUAL_FLOOR_M: f64 = 1e-9;
 
 /// The result of fitting one joint.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,15 +38,105 @@ pub struct JointFitResult {
     pub residual_rms_m: f64,
     /// Radius of the fitted circle (revolute joints), metres.
     pub radius_m: Option<f64>,
+    /// The per-coordinate noise the fit's standard errors assume: its residual per degree of
+    /// freedom, at least [`RESIDUAL_FLOOR_M`], metres.
+    pub sigma_m: f64,
+    /// Predicted standard error of the axis direction (the RMS angle by which it may be tilted),
+    /// rad; infinite when the data cannot determine it at all.
+    pub direction_sd_rad: f64,
+    /// Predicted standard error of the axis location across the axis at the foot of the points'
+    /// centroid (revolute joints), metres; infinite when undetermined.
+    pub location_sd_m: Option<f64>,
+    /// Distance of every point from the fitted line or circle, metres, in input order.
+    pub deviations_m: Vec<f64>,
+    /// When the direction came from plate orientations (the pose methods): the RMS orientation
+    /// residual it is judged against, rad.
+    pub orientation_residual_rad: Option<f64>,
+    /// How far the points move (line fit, m per m) or the plates turn (orientation step, rad per
+    /// rad) per unit of the joint value, fitted freely: 1 when the joint values match the
+    /// measurements. `None` for the circle fit, whose angles are taken as given.
+    pub scale: Option<f64>,
+    /// The standard error of `scale`.
+    pub scale_sd: f64,
+}
+
+impl JointFitResult {
+    /// The point the fit predicts at joint value `q`, in `{(k-1)'}`.
+    pub fn predict(&self, q: f64) -> Vector3<f64> {
+        let r = rotation_from_axis(&self.axis);
+        match self.radius_m {
+            Some(_) => {
+                let l = Vector3::new(self.offset_m.x, self.offset_m.y, 0.0);
+                let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), self.sign * q);
+                r * (l + rz * self.point_m)
+            }
+            None => r * self.point_m + self.axis * (self.sign * q),
+        }
+    }
+}
+
+/// Smallest singular value of a fit's column-scaled Jacobian, relative to its largest, below
+/// which the fit counts as not determined at all (double precision resolves about 1e-16).
+const MIN_RELATIVE_SINGULAR_VALUE: f64 = 1e-14;
+
+/// `σ²·(JᵀJ)⁻¹` for the Jacobian stacked from the 3 × P blocks, or `None` when `J` is singular.
+/// From the singular values of the column-scaled `J` itself, not from `JᵀJ`, whose forming would
+/// square the conditioning and hide a near-singular design in rounding.
+fn covariance<const P: usize>(
+    blocks: &[SMatrix<f64, 3, P>],
+    sigma2: f64,
+) -> Option<SMatrix<f64, P, P>> {
+    let mut norm2 = [0.0; P];
+    for b in blocks {
+        for (c, n) in norm2.iter_mut().enumerate() {
+            *n += b.column(c).norm_squared();
+        }
+    }
+    if norm2.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return None;
+    }
+    let scale: Vec<f64> = norm2.iter().map(|v| 1.0 / v.sqrt()).collect();
+    let jac = nalgebra::DMatrix::from_fn(3 * blocks.len(), P, |r, c| {
+        blocks[r / 3][(r % 3, c)] * scale[c]
+    });
+    let svd = jac.svd(false, true);
+    let v_t = svd.v_t?;
+    let s = &svd.singular_values;
+    let smax = s.max();
+    if s.iter()
+        .any(|&v| !(v.is_finite() && v > MIN_RELATIVE_SINGULAR_VALUE * smax))
+    {
+        return None;
+    }
+    // (JᵀJ)⁻¹ = D·V·Σ⁻²·Vᵀ·D with D the column scaling.
+    let cov = SMatrix::<f64, P, P>::from_fn(|i, j| {
+        let sum: f64 = (0..s.len())
+            .map(|k| v_t[(k, i)] * v_t[(k, j)] / (s[k] * s[k]))
+            .sum();
+        sum * scale[i] * scale[j] * sigma2
+    });
+    cov.iter().all(|v| v.is_finite()).then_some(cov)
+}
+
+/// `σ²` from a residual sum of squares over `dof` degrees of freedom, floored.
+fn sigma2(ssr: f64, dof: usize) -> f64 {
+    (ssr / dof.max(1) as f64).max(RESIDUAL_FLOOR_M * RESIDUAL_FLOOR_M)
+}
+
+/// The directional derivatives of `R(b)` along the two tangent directions of `b`.
+fn tangent_partials(b: &Vector3<f64>) -> ([Matrix3<f64>; 2], [Vector3<f64>; 2]) {
+    let p = rotation_partials(b);
+    let (t1, t2) = tangent_basis(b);
+    let d = |t: &Vector3<f64>| p[0] * t.x + p[1] * t.y + p[2] * t.z;
+    ([d(&t1), d(&t2)], [t1, t2])
 }
 
 /// Fits `p_j = a + s·q_j·b` (MATH.md §2a). Needs at least two distinct joint values.
 pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
-    assert_eq!(points.len(), q.len());
-    let n = points.len() as f64;
-    if points.len() < 2 {
+    if points.len() != q.len() || points.len() < 2 {
         return None;
     }
+    let n = points.len() as f64;
     let p_mean = points.iter().sum::<Vector3<f64>>() / n;
     let q_mean = q.iter().sum::<f64>() / n;
     let cross: Vector3<f64> = points
@@ -42,21 +145,49 @@ pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
         .map(|(p, &qj)| (p - p_mean) * (qj - q_mean))
         .sum();
     let direction = cross.try_normalize(1e-300)?;
+    // The free slope c = cross / Σ(q − q̄)²: |c| is the motion per unit joint value (1 when the
+    // values match the points), its standard error σ/√Σ(q − q̄)² from the free fit's residual.
+    let s_qq: f64 = q.iter().map(|qj| (qj - q_mean).powi(2)).sum();
+    let slope = cross / s_qq;
+    let scale = slope.norm();
+    let free_ssr: f64 = points
+        .iter()
+        .zip(q)
+        .map(|(p, &qj)| (p - p_mean - slope * (qj - q_mean)).norm_squared())
+        .sum();
+    let scale_sd = (sigma2(free_ssr, (3 * points.len()).saturating_sub(6)) / s_qq).sqrt();
     let (sign, axis) = if direction.z < 0.0 {
         (-1.0, -direction)
     } else {
         (1.0, direction)
     };
     let a = p_mean - direction * q_mean;
-    let residual_rms_m = (points
+    let deviations_m: Vec<f64> = points
         .iter()
         .zip(q)
-        .map(|(p, &qj)| (p - a - direction * qj).norm_squared())
-        .sum::<f64>()
-        / n)
-        .sqrt();
+        .map(|(p, &qj)| (p - a - direction * qj).norm())
+        .collect();
+    let ssr: f64 = deviations_m.iter().map(|d| d * d).sum();
+    let residual_rms_m = (ssr / n).sqrt();
     // With V = R(b) (no translation), the point in {k'} is R(b)ᵀ·a.
-    let point_m = rotation_from_axis(&axis).transpose() * a;
+    let r = rotation_from_axis(&axis);
+    let point_m = r.transpose() * a;
+    // Standard errors: p_j = R(b)·y + s·q_j·b in (δ₁, δ₂, y).
+    let (d_r, t) = tangent_partials(&axis);
+    let blocks: Vec<SMatrix<f64, 3, 5>> = q
+        .iter()
+        .map(|&qj| {
+            let mut b = SMatrix::<f64, 3, 5>::zeros();
+            for i in 0..2 {
+                b.set_column(i, &(d_r[i] * point_m + t[i] * (sign * qj)));
+            }
+            b.fixed_view_mut::<3, 3>(0, 2).copy_from(r.matrix());
+            b
+        })
+        .collect();
+    let s2 = sigma2(ssr, 3 * points.len() - 5);
+    let direction_sd_rad =
+        covariance(&blocks, s2).map_or(f64::INFINITY, |c| (c[(0, 0)] + c[(1, 1)]).sqrt());
     Some(JointFitResult {
         axis,
         offset_m: Vector2::zeros(),
@@ -64,6 +195,13 @@ pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
         point_m,
         residual_rms_m,
         radius_m: None,
+        sigma_m: s2.sqrt(),
+        direction_sd_rad,
+        location_sd_m: None,
+        deviations_m,
+        orientation_residual_rad: None,
+        scale: Some(scale),
+        scale_sd,
     })
 }
 
@@ -74,6 +212,7 @@ struct CircleSolution {
     translation: Vector3<f64>,
     radius: f64,
     residual_rms: f64,
+    deviations: Vec<f64>,
 }
 
 fn solve_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<CircleSolution> {
@@ -109,25 +248,27 @@ fn solve_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<CircleSolution> {
     }
     let radius = num / v_var;
     let translation = v_mean * radius - rotation * u_mean;
-    let residual_rms = (points
+    let deviations: Vec<f64> = points
         .iter()
         .zip(&v)
-        .map(|(uj, vj)| (rotation * uj + translation - vj * radius).norm_squared())
-        .sum::<f64>()
-        / n)
-        .sqrt();
+        .map(|(uj, vj)| (rotation * uj + translation - vj * radius).norm())
+        .collect();
+    let residual_rms = (deviations.iter().map(|d| d * d).sum::<f64>() / n).sqrt();
+    if !(residual_rms.is_finite() && radius.is_finite()) {
+        return None;
+    }
     Some(CircleSolution {
         rotation,
         translation,
         radius,
         residual_rms,
+        deviations,
     })
 }
 
 /// Fits `V⁻¹·p_j = Rot_z(s·q_j)·y` (MATH.md §2b, §3). Needs at least three distinct angles.
 pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
-    assert_eq!(points.len(), q.len());
-    if points.len() < 3 {
+    if points.len() != q.len() || points.len() < 3 {
         return None;
     }
     let mut sign = 1.0;
@@ -139,7 +280,7 @@ pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> 
         sol = solve_circle(points, &neg)?;
     }
     let r = sol.rotation.matrix();
-    let axis = Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]).normalize();
+    let axis = Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]).try_normalize(1e-300)?;
     let v_r = rotation_from_axis(&axis);
     // Rot_z(ω) = V_Rᵀ·Rᵀ.
     let m = v_r.matrix().transpose() * r.transpose();
@@ -147,14 +288,76 @@ pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> 
     let rot_omega = Rotation3::from_axis_angle(&Vector3::z_axis(), omega);
     let w = -(rot_omega * sol.translation);
     let point_m = rot_omega * Vector3::new(sol.radius, 0.0, 0.0) + Vector3::new(0.0, 0.0, w.z);
+    let offset_m = Vector2::new(w.x, w.y);
+    let (direction_sd_rad, location_sd_m, s2) =
+        circle_errors(points, q, &axis, &offset_m, sign, &point_m, &sol.deviations);
     Some(JointFitResult {
         axis,
-        offset_m: Vector2::new(w.x, w.y),
+        offset_m,
         sign,
         point_m,
         residual_rms_m: sol.residual_rms,
         radius_m: Some(sol.radius),
+        sigma_m: s2.sqrt(),
+        direction_sd_rad,
+        location_sd_m: Some(location_sd_m),
+        deviations_m: sol.deviations,
+        orientation_residual_rad: None,
+        scale: None,
+        scale_sd: 0.0,
     })
+}
+
+/// Standard errors of a circle fit, `p_j = R(b)·((l, 0) + Rot_z(s·q_j)·y)` in
+/// `(δ₁, δ₂, l_x, l_y, y)`: of the direction (rad), of the axis location at the foot of the
+/// points' centroid (m), and the `σ²` used.
+fn circle_errors(
+    points: &[Vector3<f64>],
+    q: &[f64],
+    axis: &Vector3<f64>,
+    offset: &Vector2<f64>,
+    sign: f64,
+    y: &Vector3<f64>,
+    deviations: &[f64],
+) -> (f64, f64, f64) {
+    let r = *rotation_from_axis(axis).matrix();
+    let (d_r, t) = tangent_partials(axis);
+    let l = Vector3::new(offset.x, offset.y, 0.0);
+    let blocks: Vec<SMatrix<f64, 3, 7>> = q
+        .iter()
+        .map(|&qj| {
+            let rz = *Rotation3::from_axis_angle(&Vector3::z_axis(), sign * qj).matrix();
+            let w = l + rz * y;
+            let mut b = SMatrix::<f64, 3, 7>::zeros();
+            for (i, d) in d_r.iter().enumerate() {
+                b.set_column(i, &(d * w));
+            }
+            b.set_column(2, &r.column(0).into_owned());
+            b.set_column(3, &r.column(1).into_owned());
+            b.fixed_view_mut::<3, 3>(0, 4).copy_from(&(r * rz));
+            b
+        })
+        .collect();
+    let ssr: f64 = deviations.iter().map(|d| d * d).sum();
+    let s2 = sigma2(ssr, 3 * points.len() - 7);
+    let Some(cov) = covariance(&blocks, s2) else {
+        return (f64::INFINITY, f64::INFINITY, s2);
+    };
+    let direction = (cov[(0, 0)] + cov[(1, 1)]).sqrt();
+    // The axis line's point nearest the centroid c: f = a + b·(b·(c − a)), a = R·l; its motion
+    // across the axis, P·df with P = I − b·bᵀ.
+    let c = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
+    let a = r * l;
+    let h = axis.dot(&(c - a));
+    let p = Matrix3::identity() - axis * axis.transpose();
+    let mut g = SMatrix::<f64, 3, 7>::zeros();
+    for (i, (d, ti)) in d_r.iter().zip(&t).enumerate() {
+        g.set_column(i, &(p * (d * l + ti * h)));
+    }
+    g.set_column(2, &r.column(0).into_owned());
+    g.set_column(3, &r.column(1).into_owned());
+    let location = (g * cov * g.transpose()).trace().max(0.0).sqrt();
+    (direction, location, s2)
 }
 
 #[cfg(test)]
@@ -225,5 +428,95 @@ mod tests {
         assert!(fit_circle(&p, &[0.1, 0.1, 0.1]).is_none());
         assert!(fit_line(&p, &[0.0, 0.0, 0.0]).is_none());
         assert!(fit_circle(&p[..2], &[0.0, 0.1]).is_none());
+    }
+}
+
+#[cfg(test)]
+mod standard_error_tests {
+    use super::*;
+    use crate::cpc::{AxisKind, CpcJoint, angle_between};
+    use nalgebra::Point3;
+
+    /// Monte Carlo of a fit against its predicted standard errors: the RMS direction error over
+    /// many noisy draws must match the mean predicted standard error within 15 %.
+    fn check(kind: AxisKind, q: &[f64], noise: f64) -> (f64, f64, f64, f64) {
+        let j = CpcJoint {
+            name: "j".into(),
+            kind,
+            parent: None,
+            axis: Vector3::new(0.1, -0.2, 0.95).normalize(),
+            offset_m: if kind == AxisKind::Revolute {
+                Vector2::new(0.2, -0.1)
+            } else {
+                Vector2::zeros()
+            },
+            sign: 1.0,
+        };
+        let y = Vector3::new(0.05, -0.02, 0.03);
+        let mut rng = crate::random::rng(7, 0);
+        let (mut err2, mut sd2, mut loc_err2, mut loc_sd2) = (0.0, 0.0, 0.0, 0.0);
+        let trials = 400;
+        for _ in 0..trials {
+            let pts: Vec<Vector3<f64>> = q
+                .iter()
+                .map(|&qj| {
+                    let p =
+                        (j.parent_from_joint() * j.joint_from_moved(qj) * Point3::from(y)).coords;
+                    p + Vector3::from_fn(|_, _| crate::random::normal(&mut rng)) * noise
+                })
+                .collect();
+            let fit = match kind {
+                AxisKind::Revolute => fit_circle(&pts, q),
+                AxisKind::Prismatic => fit_line(&pts, q),
+            }
+            .unwrap();
+            err2 += angle_between(&fit.axis, &j.axis).powi(2);
+            sd2 += fit.direction_sd_rad.powi(2);
+            if let Some(sd) = fit.location_sd_m {
+                // Across the axis, at the foot of the centroid of the true points.
+                let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+                let a_true = j.parent_from_joint().translation.vector;
+                let foot = crate::cpc::project_onto_line(&c, &a_true, &j.axis);
+                let r = rotation_from_axis(&fit.axis);
+                let a_fit = r * Vector3::new(fit.offset_m.x, fit.offset_m.y, 0.0);
+                let on_fit = crate::cpc::project_onto_line(&foot, &a_fit, &fit.axis);
+                loc_err2 += (foot - on_fit).norm_squared();
+                loc_sd2 += sd * sd;
+            }
+        }
+        let n = trials as f64;
+        (
+            (err2 / n).sqrt(),
+            (sd2 / n).sqrt(),
+            (loc_err2 / n).sqrt(),
+            (loc_sd2 / n).sqrt(),
+        )
+    }
+
+    #[test]
+    fn predicted_standard_errors_match_monte_carlo() {
+        let wide: Vec<f64> = (0..20).map(|i| -0.6 + 0.06 * i as f64).collect();
+        let narrow: Vec<f64> = (0..20).map(|i| -0.05 + 0.005 * i as f64).collect();
+        // (The narrow sweep with less noise, so that its errors stay small enough for the
+        // linearisation: at 0.1 mm its direction is off by tens of degrees.)
+        for (kind, q, noise) in [
+            (AxisKind::Revolute, &wide, 1e-4),
+            (AxisKind::Revolute, &narrow, 2e-7),
+            (AxisKind::Prismatic, &wide, 1e-4),
+            (AxisKind::Prismatic, &narrow, 1e-4),
+        ] {
+            let (err, sd, loc_err, loc_sd) = check(kind, q, noise);
+            println!(
+                "{kind:?} range {:.2}: direction RMS error {err:.3e} rad, predicted {sd:.3e}; location {loc_err:.3e} m, predicted {loc_sd:.3e}",
+                q[19] - q[0]
+            );
+            assert!((err / sd - 1.0).abs() < 0.15, "{kind:?}: {err} vs {sd}");
+            if kind == AxisKind::Revolute {
+                assert!(
+                    (loc_err / loc_sd - 1.0).abs() < 0.15,
+                    "{kind:?}: {loc_err} vs {loc_sd}"
+                );
+            }
+        }
     }
 }

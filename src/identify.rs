@@ -8,26 +8,88 @@
 //! links), and a line (prismatic) or a circle with known angles (revolute) is fitted. Each end's
 //! own point is then found in the moved frame of its last joint.
 //!
-//! What this module refuses, naming the group and joint: a missing group, fewer than three usable
-//! samples, a joint that never moves (or a revolute joint at fewer than three distinct angles), a
-//! joint after the calibrated one that moves, a joint that no measured end moves with, and a
-//! calibration point on the joint's own axis.
+//! What this module refuses, naming the robot, group, joint, sample or line: a robot with no
+//! movable joint, a missing group, fewer than three usable samples, a joint that never moves (or
+//! a revolute joint at fewer than three distinct angles), a joint after the calibrated one that
+//! moves, a joint that no measured end moves with, a calibration point that does not trace a
+//! circle about its joint (on the axis), joint values that do not match the measurements (a wrong
+//! unit), a held-out (`test`) row of an end no calibration row
+//! measures (it could not be scored), a single sample far off the fit of the others (an
+//! outlier), a fit its data cannot determine, and an identified model that is not finite.
+//!
+//! Determinacy. Every closed-form fit ([`crate::fit`], and the pose methods' orientation step in
+//! [`crate::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
+//! its axis location from its residual and its design (the spread of the points and joint
+//! values), assuming at least [`crate::fit::RESIDUAL_FLOOR_M`] of noise. A fit is refused when
+//!
+//! * the direction's standard error exceeds [`MAX_DIRECTION_SD_RAD`] (15°), or
+//! * the location's standard error exceeds [`MAX_LOCATION_SD_M`] (10 mm).
+//!
+//! These are standard errors, not tolerances: a fit passing them may still be poor, but one
+//! failing them is not determined by its data (a 15° standard error leaves the axis anywhere
+//! within ±45°). The bounds were set against the shipped scenarios (all four methods): every fit
+//! of fig15, fig16, fig17, ideal and noisy predicts at most 4.2° and 1.6 mm, the pose methods at
+//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.5° and 2.5 mm, while the point
+//! method at 5 % and 10 % of the range predicts up to 106° and 26° (its actual errors there reach
+//! 180° and 160°: those trials are now refused), at 15 % at most 11.7°; a sweep of 1e-5 of the
+//! range predicts tens of degrees even without noise (the 1 nm floor), and one of 3e-6 rad
+//! against points that move further is rejected by its residual. (With image noise, which is
+//! larger along the line of sight, the predicted errors are about four times the actual ones;
+//! with isotropic noise they match, see the tests of [`crate::fit`].)
+//!
+//! Units. The line fit and the orientation step also fit the motion per unit joint value freely
+//! (the slope of the points, the rotation of the plates per radian); when that motion is resolved
+//! (its standard error, times √2, within the direction bound) but differs from 1 by more than
+//! [`SCALE_TOLERANCE`] (20 %) and three of its standard errors, the joint values do not match the
+//! measurements (mm for m, a gear ratio) and the fit is refused, naming the group.
+//!
+//! Outliers. After a fit, the sample farthest from it is left out and the fit repeated. When the
+//! refit keeps at least [`OUTLIER_MIN_DOF`] residual degrees of freedom and the sample lies more
+//! than [`OUTLIER_FACTOR`] (100) standard deviations of the refit's residual from it, the sample
+//! is refused as an outlier, naming its sample and lines (the shipped scenarios' worst sample
+//! lies 19 standard deviations off: image noise is not uniform). When a fit fails the checks
+//! above, a sample more than [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off a refit
+//! that passes them is named as the cause instead of the design.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::check::show;
 use crate::cpc::{AxisKind, CpcEnd, CpcJoint, CpcModel};
-use crate::fit::{JointFitResult, fit_circle, fit_line};
+use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_circle, fit_line};
 use crate::measurement::{Group, MeasurementSet, Sample};
 use crate::robot::Robot;
 
 /// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
 /// and "moves" by this threshold.
 pub const STILL_TOLERANCE: f64 = 1e-6;
+/// Largest predicted standard error of a fitted axis direction, rad (15°).
+pub const MAX_DIRECTION_SD_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// Largest predicted standard error of a fitted revolute axis's location near its points, m.
+pub const MAX_LOCATION_SD_M: f64 = 10e-3;
+/// A sample farther than this many standard deviations from the fit of the other samples of its
+/// group is an outlier, whatever the fit (a gross error: a wrong value or unit in the file).
+pub const OUTLIER_FACTOR: f64 = 100.0;
+/// When a fit fails its other checks: a sample farther than this many standard deviations from
+/// the fit of the others, which passes them, is named as the outlier that made the fit fail.
+pub const DIAGNOSIS_OUTLIER_FACTOR: f64 = 20.0;
+/// Residual degrees of freedom the fit without the worst sample needs before every fit is tested
+/// for an outlier.
+pub const OUTLIER_MIN_DOF: usize = 10;
+/// Largest relative deviation from 1 of a fit's motion per unit joint value (points of a
+/// prismatic joint move 1 m per m, the plates of a revolute joint turn 1 rad per rad), beyond
+/// three standard errors: beyond it the joint values do not match the measurements (a wrong unit:
+/// mm for m, degrees for radians).
+pub const SCALE_TOLERANCE: f64 = 0.2;
+/// Largest length in an identified model (axis offsets, end points), m: a hundred times
+/// [`crate::check::MAX_LENGTH_M`], the largest coordinate read.
+pub const MAX_MODEL_LENGTH_M: f64 = 100.0 * crate::check::MAX_LENGTH_M;
 
 /// Why the robot could not be identified from the data.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IdentifyError {
+    #[error("robot '{robot}' has no movable joint: nothing to calibrate")]
+    NothingToCalibrate { robot: String },
     #[error("no samples in group '{joint}': every movable joint needs its own calibration group")]
     MissingGroup { joint: String },
     #[error(
@@ -42,14 +104,16 @@ pub enum IdentifyError {
         usable: usize,
         ends: String,
     },
-    #[error("group '{joint}': the joint never moves (it stays at {value} in every sample)")]
+    #[error("group '{joint}': the joint never moves (it stays at {} in every sample)", show(*.value))]
     NeverMoves { joint: String, value: f64 },
     #[error(
         "group '{joint}': the joint takes only {distinct} distinct values; a circle fit needs at least 3"
     )]
     TooFewAngles { joint: String, distinct: usize },
     #[error(
-        "group '{group}': joint '{joint}' comes after '{group}' but moves (sample {sample_a}: {value_a}, sample {sample_b}: {value_b}); joints after the calibrated one must stay fixed"
+        "group '{group}': joint '{joint}' comes after '{group}' but moves (sample {sample_a}: {}, sample {sample_b}: {}); joints after the calibrated one must stay fixed",
+        show(*.value_a),
+        show(*.value_b)
     )]
     LaterJointMoves {
         group: String,
@@ -60,16 +124,59 @@ pub enum IdentifyError {
         value_b: f64,
     },
     #[error(
-        "group '{joint}': the calibration point ({ends}) lies on the joint's axis (circle radius {radius_mm:.4} mm, fit residual {residual_mm:.4} mm): move the point off the axis"
+        "group '{joint}': the points of {ends} do not trace a circle about the joint: the fitted radius, {} mm, is within three times the fit residual of {} mm RMS (the points spread {} mm RMS about their mean). Either the calibration point lies on the joint's axis (move it off the axis) or the joint values do not match the points",
+        show(*.radius_mm),
+        show(*.residual_mm),
+        show(*.spread_mm)
     )]
     PointOnAxis {
         joint: String,
         ends: String,
         radius_mm: f64,
         residual_mm: f64,
+        spread_mm: f64,
     },
     #[error("group '{joint}': the {what} fit is degenerate")]
     Degenerate { joint: String, what: &'static str },
+    #[error(
+        "group '{joint}': the {what} {} {unit} per {unit} of the joint's value, where the joint {one}: the joint values do not match the measurements (a wrong unit or column?)",
+        show(*.scale)
+    )]
+    ScaleMismatch {
+        joint: String,
+        /// `points move` or `plates turn`.
+        what: &'static str,
+        /// The fitted motion per unit joint value (1 expected).
+        scale: f64,
+        /// `m`, `rad`.
+        unit: &'static str,
+        /// `moves them 1 m per m`, `turns them 1 rad per rad`.
+        one: &'static str,
+    },
+    #[error("group '{joint}': {reason}")]
+    Undetermined {
+        joint: String,
+        /// `direction` or `location`.
+        quantity: &'static str,
+        reason: String,
+    },
+    #[error(
+        "group '{joint}': sample {sample}{} is an outlier: its point lies {} mm from the {shape} fitted to the other {others} samples, {}x their residual of {} mm per coordinate; check or remove it",
+        lines_text(.lines),
+        show(*.off_mm),
+        show((*.off_mm / *.sigma_mm).round()),
+        show(*.sigma_mm)
+    )]
+    Outlier {
+        joint: String,
+        sample: u64,
+        /// File lines of the sample's rows that were used (empty when made in memory).
+        lines: Vec<u64>,
+        shape: &'static str,
+        others: usize,
+        off_mm: f64,
+        sigma_mm: f64,
+    },
     #[error(
         "group '{joint}': end '{end}' is carried by joint '{joint}' (its last joint) but is never measured in that group"
     )]
@@ -84,6 +191,51 @@ pub enum IdentifyError {
     },
     #[error("the data measure no end of the robot outside the test group")]
     NoData,
+    #[error(
+        "test sample {sample}{}: end '{end}' is measured in a held-out row but in no calibration row, so the identified model cannot predict it (calibrated ends: {ends})",
+        lines_text(&[*.line])
+    )]
+    TestEndNotCalibrated {
+        sample: u64,
+        line: u64,
+        end: String,
+        ends: String,
+    },
+    #[error("group '{group}', sample {sample}{}: end '{end}': {reason}", lines_text(&[*.line]))]
+    UnusableRow {
+        group: String,
+        sample: u64,
+        line: u64,
+        end: String,
+        reason: String,
+    },
+    #[error(
+        "the data cannot determine {parameters}: the refinement's weighted Jacobian has relative singular value {} (below {}) along that direction; calibrate the joints named over wider sweeps or with more samples",
+        show(*.relative_singular_value),
+        show(*.threshold)
+    )]
+    RankDeficient {
+        /// The parameters (joint and end names) of the undetermined direction.
+        parameters: String,
+        relative_singular_value: f64,
+        threshold: f64,
+    },
+    #[error("the identified model is not usable: {what}")]
+    BadModel { what: String },
+}
+
+/// ` (line 12)`, ` (lines 12, 13)` or nothing for lines made in memory (0).
+fn lines_text(lines: &[u64]) -> String {
+    let known: Vec<String> = lines
+        .iter()
+        .filter(|&&l| l > 0)
+        .map(|l| l.to_string())
+        .collect();
+    match known.len() {
+        0 => String::new(),
+        1 => format!(" (line {})", known[0]),
+        _ => format!(" (lines {})", known.join(", ")),
+    }
 }
 
 /// What the fit of one joint used and how well it fitted.
@@ -104,6 +256,10 @@ pub struct JointFit {
     /// Radius of the fitted circle, metres (revolute joints).
     pub radius_m: Option<f64>,
     pub sign: f64,
+    /// Predicted standard error of the axis direction, rad (see the module docs).
+    pub direction_sd_rad: f64,
+    /// Predicted standard error of the axis location near the points, m (revolute joints).
+    pub location_sd_m: Option<f64>,
 }
 
 /// An identified model and how it was obtained.
@@ -295,19 +451,224 @@ pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identificati
     })
 }
 
+/// The checks every identifier makes of the data as a whole: the robot has a movable joint, some
+/// end is measured outside the test group, and every held-out row is of a calibrated end (else
+/// the score would silently leave it out). Returns the calibrated ends (link indices).
+pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
+    if robot.dof() == 0 {
+        return Err(IdentifyError::NothingToCalibrate {
+            robot: robot.name().to_string(),
+        });
+    }
+    let ends = measured_ends(robot, data);
+    if ends.is_empty() {
+        return Err(IdentifyError::NoData);
+    }
+    for s in data.group(Group::Test) {
+        if let Some(p) = s.points.iter().find(|p| !ends.contains(&p.end)) {
+            return Err(IdentifyError::TestEndNotCalibrated {
+                sample: s.id,
+                line: p.line,
+                end: robot
+                    .links()
+                    .get(p.end)
+                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                ends: names(robot, &ends),
+            });
+        }
+    }
+    Ok(ends)
+}
+
+/// Checks that every number of an identified model is finite, every axis a unit vector away
+/// from the singularity of `R(b)` at `b_z = -1` (`b_z > -0.5`), every sign ±1 and every length
+/// within [`MAX_MODEL_LENGTH_M`].
+pub fn check_model(model: &CpcModel) -> Result<(), IdentifyError> {
+    let bad = |what: String| Err(IdentifyError::BadModel { what });
+    let long = |v: f64| !crate::check::within(v, -MAX_MODEL_LENGTH_M, MAX_MODEL_LENGTH_M);
+    for j in &model.joints {
+        // R(b) is singular at b_z = -1 (the refinement may carry an axis a little below b_z = 0).
+        let axis_ok = j.axis.iter().all(|v| v.is_finite())
+            && (j.axis.norm() - 1.0).abs() < 1e-6
+            && j.axis.z > -0.5;
+        if !axis_ok {
+            return bad(format!(
+                "joint '{}' has axis ({}, {}, {}), not a finite unit vector with z > -0.5",
+                j.name,
+                show(j.axis.x),
+                show(j.axis.y),
+                show(j.axis.z)
+            ));
+        }
+        if j.offset_m.iter().any(|&v| long(v)) {
+            return bad(format!(
+                "joint '{}' has axis offset ({}, {}) m, beyond ±{} m",
+                j.name,
+                show(j.offset_m.x),
+                show(j.offset_m.y),
+                show(MAX_MODEL_LENGTH_M)
+            ));
+        }
+        if j.sign != 1.0 && j.sign != -1.0 {
+            return bad(format!("joint '{}' has sign {}", j.name, show(j.sign)));
+        }
+    }
+    for e in &model.ends {
+        if e.point_m.iter().any(|&v| long(v)) {
+            return bad(format!(
+                "end '{}' has point ({}, {}, {}) m, beyond ±{} m",
+                e.name,
+                show(e.point_m.x),
+                show(e.point_m.y),
+                show(e.point_m.z),
+                show(MAX_MODEL_LENGTH_M)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A joint's sweep for a message: `0.00017°` or `0.0024 mm`.
+fn sweep_text(rotary: bool, range: f64) -> String {
+    if rotary {
+        format!("{}°", show(range.to_degrees()))
+    } else {
+        format!("{} mm", show(range * 1e3))
+    }
+}
+
+/// An uncertainty of a direction for a message.
+fn angle_text(sd_rad: f64) -> String {
+    if sd_rad.is_finite() && sd_rad.to_degrees() < 180.0 {
+        format!("direction uncertain by ±{}°", show(sd_rad.to_degrees()))
+    } else {
+        "direction not determined at all".to_string()
+    }
+}
+
+/// What the fit's uncertainties are judged against, for a message.
+fn residual_text(fit: &JointFitResult) -> String {
+    match fit.orientation_residual_rad {
+        Some(r) => format!(
+            "against an orientation residual of {}° RMS",
+            show(r.to_degrees())
+        ),
+        None if fit.residual_rms_m < RESIDUAL_FLOOR_M => format!(
+            "against a fit residual of {} mm (taken as at least {} mm, the numerical floor)",
+            show(fit.residual_rms_m * 1e3),
+            show(RESIDUAL_FLOOR_M * 1e3)
+        ),
+        None => format!(
+            "against a fit residual of {} mm RMS",
+            show(fit.residual_rms_m * 1e3)
+        ),
+    }
+}
+
+/// Whether the fit of joint `k` is determined by its data and traces a proper circle.
+fn judge(
+    robot: &Robot,
+    k: usize,
+    g: &GroupData<'_>,
+    input: &FitInput<'_>,
+    fit: &JointFitResult,
+) -> Result<(), IdentifyError> {
+    let joint = robot.movable(k);
+    let name = joint.name.clone();
+    if let Some(radius) = fit.radius_m
+        && (radius.is_nan() || radius <= (3.0 * fit.residual_rms_m).max(1e-6))
+    {
+        let n = input.points.len() as f64;
+        let mean = input.points.iter().sum::<Vector3<f64>>() / n;
+        let spread = (input
+            .points
+            .iter()
+            .map(|p| (p - mean).norm_squared())
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        return Err(IdentifyError::PointOnAxis {
+            joint: name,
+            ends: names(robot, &g.ends),
+            radius_mm: radius * 1e3,
+            residual_mm: fit.residual_rms_m * 1e3,
+            spread_mm: spread * 1e3,
+        });
+    }
+    // (Only when the motion itself is resolved: else the direction check below refuses the fit.)
+    if let Some(scale) = fit.scale
+        && std::f64::consts::SQRT_2 * fit.scale_sd <= MAX_DIRECTION_SD_RAD
+        && !crate::check::within(
+            (scale - 1.0).abs(),
+            0.0,
+            SCALE_TOLERANCE.max(3.0 * fit.scale_sd),
+        )
+    {
+        let rotary = fit.orientation_residual_rad.is_some();
+        return Err(IdentifyError::ScaleMismatch {
+            joint: name,
+            what: if rotary { "plates turn" } else { "points move" },
+            scale,
+            unit: if rotary { "rad" } else { "m" },
+            one: if rotary {
+                "turns them 1 rad per rad"
+            } else {
+                "moves them 1 m per m"
+            },
+        });
+    }
+    let (lo, hi) = extremes(&g.usable, k);
+    let sweep = sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k]);
+    if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
+        return Err(IdentifyError::Undetermined {
+            joint: name,
+            quantity: "direction",
+            reason: format!(
+                "the sweep of {sweep} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                input.points.len(),
+                angle_text(fit.direction_sd_rad),
+                residual_text(fit),
+                show(MAX_DIRECTION_SD_RAD.to_degrees())
+            ),
+        });
+    }
+    if let Some(loc) = fit.location_sd_m
+        && !crate::check::within(loc, 0.0, MAX_LOCATION_SD_M)
+    {
+        let location = if loc.is_finite() {
+            format!("location uncertain by ±{} mm", show(loc * 1e3))
+        } else {
+            "location not determined at all".to_string()
+        };
+        return Err(IdentifyError::Undetermined {
+            joint: name,
+            quantity: "location",
+            reason: format!(
+                "the sweep of {sweep} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                input.points.len(),
+                show(fit.residual_rms_m * 1e3),
+                show(MAX_LOCATION_SD_M * 1e3)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Parameters of a joint's fit (for residual degrees of freedom).
+fn fit_parameters(rotary: bool) -> usize {
+    if rotary { 7 } else { 5 }
+}
+
 /// The base-first procedure shared by the closed-form methods: for each joint in configuration
 /// order, check its group, bring the pseudo points into the previous joint's moved frame with
-/// the joints identified so far, fit the joint with `fit`, then find the points of the ends it
-/// carries last.
+/// the joints identified so far, fit the joint with `fit`, judge the fit (outliers, a point on
+/// the axis, determinacy: see the module docs), then find the points of the ends it carries last.
 pub fn base_first(
     robot: &Robot,
     data: &MeasurementSet,
     mut fit: impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
 ) -> Result<Identification, IdentifyError> {
-    let ends = measured_ends(robot, data);
-    if ends.is_empty() {
-        return Err(IdentifyError::NoData);
-    }
+    let ends = check_data(robot, data)?;
     let mut joints: Vec<CpcJoint> = Vec::with_capacity(robot.dof());
     let mut fits = Vec::with_capacity(robot.dof());
     let mut end_points: Vec<Option<Vector3<f64>>> = vec![None; ends.len()];
@@ -318,12 +679,13 @@ pub fn base_first(
         let mut points = Vec::with_capacity(g.usable.len());
         let mut values = Vec::with_capacity(g.usable.len());
         for s in &g.usable {
-            let mean = g
-                .ends
-                .iter()
-                .map(|&e| s.point_of(e).expect("usable sample").point_in_world.coords)
-                .sum::<Vector3<f64>>()
-                / g.ends.len() as f64;
+            let mut sum = Vector3::zeros();
+            for &e in &g.ends {
+                if let Some(p) = s.point_of(e) {
+                    sum += p.point_in_world.coords;
+                }
+            }
+            let mean = sum / g.ends.len() as f64;
             let in_parent = chain_frame(&joints, parent, &s.q).inverse() * Point3::from(mean);
             points.push(in_parent.coords);
             values.push(s.q[k]);
@@ -333,23 +695,25 @@ pub fn base_first(
         } else {
             AxisKind::Prismatic
         };
-        let fit: JointFitResult = fit(&FitInput {
+        let input = FitInput {
             k,
             group: &g,
             joints: &joints,
             points,
             values,
-        })?;
-        if let Some(radius) = fit.radius_m
-            && radius <= (3.0 * fit.residual_rms_m).max(1e-6)
+        };
+        let result: JointFitResult = fit(&input)?;
+        let verdict = judge(robot, k, &g, &input, &result);
+        let n = input.points.len();
+        let n_par = fit_parameters(joint.kind.is_rotary());
+        let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
+        if refit_dof >= 1
+            && (verdict.is_err() || refit_dof >= OUTLIER_MIN_DOF)
+            && let Some(outlier) = outlier(robot, k, &g, &input, &result, verdict.is_ok(), &mut fit)
         {
-            return Err(IdentifyError::PointOnAxis {
-                joint: joint.name.clone(),
-                ends: names(robot, &g.ends),
-                radius_mm: radius * 1e3,
-                residual_mm: fit.residual_rms_m * 1e3,
-            });
+            return Err(outlier);
         }
+        verdict?;
         let (lo, hi) = extremes(&g.usable, k);
         fits.push(JointFit {
             joint: joint.name.clone(),
@@ -362,17 +726,19 @@ pub fn base_first(
             samples: g.usable.len(),
             skipped: g.all.len() - g.usable.len(),
             range: hi.q[k] - lo.q[k],
-            residual_rms_m: fit.residual_rms_m,
-            radius_m: fit.radius_m,
-            sign: fit.sign,
+            residual_rms_m: result.residual_rms_m,
+            radius_m: result.radius_m,
+            sign: result.sign,
+            direction_sd_rad: result.direction_sd_rad,
+            location_sd_m: result.location_sd_m,
         });
         joints.push(CpcJoint {
             name: joint.name.clone(),
             kind,
             parent,
-            axis: fit.axis,
-            offset_m: fit.offset_m,
-            sign: fit.sign,
+            axis: result.axis,
+            offset_m: result.offset_m,
+            sign: result.sign,
         });
         // Ends whose last joint is k: their own point in {k'}, from every sample measuring them.
         for (i, &e) in ends.iter().enumerate() {
@@ -397,30 +763,114 @@ pub fn base_first(
             end_points[i] = Some(sum / n);
         }
     }
-    // Ends fixed in the measurement frame: the mean of all their calibration measurements.
+    // Ends fixed in the measurement frame: the mean of all their calibration measurements (every
+    // calibrated end has at least one, see `measured_ends`).
+    let mut model_ends = Vec::with_capacity(ends.len());
     for (i, &e) in ends.iter().enumerate() {
-        if end_points[i].is_none() {
-            let pts: Vec<Vector3<f64>> = data
-                .samples
-                .iter()
-                .filter(|s| s.group != Group::Test)
-                .filter_map(|s| s.point_of(e))
-                .map(|p| p.point_in_world.coords)
-                .collect();
-            end_points[i] = Some(pts.iter().sum::<Vector3<f64>>() / pts.len() as f64);
-        }
-    }
-    let ends = ends
-        .iter()
-        .zip(end_points)
-        .map(|(&e, p)| CpcEnd {
+        let point_m = match end_points[i] {
+            Some(p) => p,
+            None => {
+                let pts: Vec<Vector3<f64>> = data
+                    .samples
+                    .iter()
+                    .filter(|s| s.group != Group::Test)
+                    .filter_map(|s| s.point_of(e))
+                    .map(|p| p.point_in_world.coords)
+                    .collect();
+                pts.iter().sum::<Vector3<f64>>() / pts.len().max(1) as f64
+            }
+        };
+        model_ends.push(CpcEnd {
             name: robot.links()[e].name.clone(),
             joint: robot.last_movable_of_link(e),
-            point_m: p.expect("every end has a point"),
-        })
-        .collect();
-    Ok(Identification {
-        model: CpcModel { joints, ends },
-        fits,
+            point_m,
+        });
+    }
+    let model = CpcModel {
+        joints,
+        ends: model_ends,
+    };
+    check_model(&model)?;
+    Ok(Identification { model, fits })
+}
+
+/// Leaves out the sample farthest from `result` and refits: the outlier error when that sample
+/// lies more than [`OUTLIER_FACTOR`] standard deviations from the refit, or, when the first fit
+/// failed its checks, more than [`DIAGNOSIS_OUTLIER_FACTOR`] and the refit passes them; else
+/// `None`.
+fn outlier(
+    robot: &Robot,
+    k: usize,
+    g: &GroupData<'_>,
+    input: &FitInput<'_>,
+    result: &JointFitResult,
+    first_passed: bool,
+    fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
+) -> Option<IdentifyError> {
+    let worst = result
+        .deviations_m
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))?
+        .0;
+    let reduced = GroupData {
+        joint: g.joint,
+        ends: g.ends.clone(),
+        usable: g
+            .usable
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| i != worst)
+            .map(|(_, s)| *s)
+            .collect(),
+        all: g.all.clone(),
+    };
+    let reduced_input = FitInput {
+        k,
+        group: &reduced,
+        joints: input.joints,
+        points: without(&input.points, worst),
+        values: without(&input.values, worst),
+    };
+    let refit = fit(&reduced_input).ok()?;
+    if !first_passed && judge(robot, k, &reduced, &reduced_input, &refit).is_err() {
+        return None;
+    }
+    let off = (refit.predict(input.values[worst]) - input.points[worst]).norm();
+    let factor = if first_passed {
+        OUTLIER_FACTOR
+    } else {
+        DIAGNOSIS_OUTLIER_FACTOR
+    };
+    if off.is_nan() || off <= factor * refit.sigma_m {
+        return None;
+    }
+    let sample = g.usable[worst];
+    Some(IdentifyError::Outlier {
+        joint: robot.movable(k).name.clone(),
+        sample: sample.id,
+        lines: g
+            .ends
+            .iter()
+            .filter_map(|&e| sample.point_of(e))
+            .map(|p| p.line)
+            .collect(),
+        shape: if refit.radius_m.is_some() {
+            "circle"
+        } else {
+            "line"
+        },
+        others: reduced.usable.len(),
+        off_mm: off * 1e3,
+        sigma_mm: refit.sigma_m * 1e3,
     })
+}
+
+/// `v` without its element `i`.
+fn without<T: Copy>(v: &[T], i: usize) -> Vec<T> {
+    v.iter()
+        .enumerate()
+        .filter(|&(j, _)| j != i)
+        .map(|(_, x)| *x)
+        .collect()
 }

@@ -19,7 +19,21 @@
 //!   point's covariance in m², for the weighted refinement.
 //!
 //! Columns may come in any order; unknown columns are an error (so a misspelt joint is caught).
-//! Every error names the file and the line.
+//! Every error names the file and the line (and the column or joint at fault).
+//!
+//! What a file must satisfy to be read (each refusal is a [`DataError`] naming file and line):
+//!
+//! * every number is finite and representable ([`crate::check::parse_f64`]: no `nan`, `inf`,
+//!   `1e400`, nor `1e-400`, which would silently read as 0);
+//! * `x`, `y`, `z` lie within ±[`crate::check::MAX_LENGTH_M`];
+//! * every joint value lies within the joint's URDF limits widened on each side by
+//!   [`JOINT_MARGIN`] (5 %) of the joint's range, so that encoder readings just past a limit
+//!   still read; a continuous joint's value lies within ±[`crate::check::MAX_REVOLUTE_LIMIT_RAD`];
+//! * the orientation is a unit quaternion (norm within 1e-6 of 1);
+//! * the covariance is positive definite with every eigenvalue within
+//!   [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]] = [1e-24, 1e2] m², that is a standard
+//!   deviation from 1e-12 m to 10 m along every direction;
+//! * there are at most [`crate::check::MAX_CSV_ROWS`] rows.
 
 use std::collections::HashMap;
 use std::io::{Read, Write};
@@ -27,7 +41,33 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 
-use crate::robot::Robot;
+use crate::check::{self, NumberError, show};
+use crate::robot::{JointKind, Robot};
+
+/// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
+/// each side (encoders and commanded values may overshoot a limit slightly; a value further out
+/// is a wrong column or unit).
+pub const JOINT_MARGIN: f64 = 0.05;
+/// Smallest eigenvalue of a point covariance, m² (a standard deviation of 1e-12 m).
+pub const MIN_COVARIANCE_M2: f64 = 1e-24;
+/// Largest eigenvalue of a point covariance, m² (a standard deviation of 10 m).
+pub const MAX_COVARIANCE_M2: f64 = 1e2;
+
+/// The range a measured value of movable joint `joint` must lie in: its limits widened by
+/// [`JOINT_MARGIN`] of its range each side, or ±[`check::MAX_REVOLUTE_LIMIT_RAD`] for a
+/// continuous joint.
+pub fn accepted_range(joint: &crate::robot::Joint) -> (f64, f64) {
+    match (joint.kind, joint.limits) {
+        (JointKind::Continuous, _) | (_, None) => (
+            -check::MAX_REVOLUTE_LIMIT_RAD,
+            check::MAX_REVOLUTE_LIMIT_RAD,
+        ),
+        (_, Some(l)) => {
+            let margin = JOINT_MARGIN * (l.upper - l.lower);
+            (l.lower - margin, l.upper + margin)
+        }
+    }
+}
 
 /// Which calibration group a sample belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -106,10 +146,11 @@ pub struct MeasurementSet {
 /// Why a measurement file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
-    #[error("{path}: cannot read: {source}")]
+    /// (The I/O error's text is in the message; it is not also exposed as a source.)
+    #[error("{}: cannot read: {error}", .path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{source_name}: header: {message}")]
     Header {
@@ -124,6 +165,14 @@ pub enum DataError {
     },
     #[error("{source_name}: no measurement rows")]
     Empty { source_name: String },
+    #[error(
+        "{source_name} line {line}: more than {limit} rows: a measurement file may hold at most {limit} rows"
+    )]
+    TooManyRows {
+        source_name: String,
+        line: u64,
+        limit: usize,
+    },
     #[error("cannot write measurements: {0}")]
     Write(String),
 }
@@ -148,12 +197,43 @@ pub fn is_reserved_name(name: &str) -> bool {
         || COVARIANCE_COLUMNS.contains(&name)
 }
 
+/// Checks a point covariance (m²): finite, symmetric, positive definite, every eigenvalue
+/// within [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]]. The error says what is wrong.
+pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(), String> {
+    if cov.iter().any(|v| !v.is_finite()) {
+        return Err("covariance (cov_*_m2) is not finite".to_string());
+    }
+    let scale = cov.amax();
+    if (cov - cov.transpose()).amax() > 1e-12 * scale {
+        return Err("covariance (cov_*_m2) is not symmetric".to_string());
+    }
+    let eigen = cov.symmetric_eigenvalues();
+    let (lo, hi) = (eigen.min(), eigen.max());
+    if lo <= 0.0 {
+        return Err(format!(
+            "covariance (cov_*_m2) is not positive definite (eigenvalues {} .. {} m²)",
+            show(lo),
+            show(hi)
+        ));
+    }
+    if lo < MIN_COVARIANCE_M2 || hi > MAX_COVARIANCE_M2 {
+        return Err(format!(
+            "covariance (cov_*_m2) has eigenvalues {} .. {} m², outside [{}, {}] m² (a standard deviation from 1e-12 m to 10 m)",
+            show(lo),
+            show(hi),
+            show(MIN_COVARIANCE_M2),
+            show(MAX_COVARIANCE_M2)
+        ));
+    }
+    Ok(())
+}
+
 impl MeasurementSet {
     /// Reads a measurement file for `robot`.
     pub fn read_csv(path: &Path, robot: &Robot) -> Result<MeasurementSet, DataError> {
-        let file = std::fs::File::open(path).map_err(|source| DataError::Io {
+        let file = std::fs::File::open(path).map_err(|error| DataError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         Self::from_reader(file, &path.display().to_string(), robot)
     }
@@ -164,6 +244,18 @@ impl MeasurementSet {
         source_name: &str,
         robot: &Robot,
     ) -> Result<MeasurementSet, DataError> {
+        Self::from_reader_with_limit(reader, source_name, robot, check::MAX_CSV_ROWS)
+    }
+
+    /// [`MeasurementSet::from_reader`] with at most `max_rows` rows instead of
+    /// [`check::MAX_CSV_ROWS`] (a tighter budget; and what the tests of the bound use).
+    pub fn from_reader_with_limit(
+        reader: impl Read,
+        source_name: &str,
+        robot: &Robot,
+        max_rows: usize,
+    ) -> Result<MeasurementSet, DataError> {
+        let max_rows = max_rows.min(check::MAX_CSV_ROWS);
         let header_err = |message: String| DataError::Header {
             source_name: source_name.to_string(),
             message,
@@ -220,13 +312,20 @@ impl MeasurementSet {
         let joint_cols: Vec<usize> = joint_names.iter().map(|n| column[n]).collect();
         let mut samples: Vec<Sample> = Vec::new();
         let mut index: HashMap<(Group, u64), usize> = HashMap::new();
-        for record in csv.records() {
+        for (n_rows, record) in csv.records().enumerate() {
             let record = record.map_err(|e| DataError::Row {
                 source_name: source_name.to_string(),
                 line: e.position().map_or(0, |p| p.line()),
                 message: e.to_string(),
             })?;
             let line = record.position().map_or(0, |p| p.line());
+            if n_rows >= max_rows {
+                return Err(DataError::TooManyRows {
+                    source_name: source_name.to_string(),
+                    line,
+                    limit: max_rows,
+                });
+            }
             let row_err = |message: String| DataError::Row {
                 source_name: source_name.to_string(),
                 line,
@@ -235,13 +334,30 @@ impl MeasurementSet {
             let field = |name: &str| record.get(column[name]).unwrap_or("");
             let number = |name: &str| -> Result<f64, DataError> {
                 let text = field(name);
-                match text.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    Ok(_) => Err(row_err(format!("column '{name}' is not finite ('{text}')"))),
-                    Err(_) => Err(row_err(format!(
-                        "column '{name}' is not a number ('{text}')"
-                    ))),
+                check::parse_f64(text).map_err(|e| {
+                    row_err(match e {
+                        NumberError::NotANumber(_) => {
+                            format!("column '{name}' is not a number ('{text}')")
+                        }
+                        NumberError::NotFinite(_) => {
+                            format!("column '{name}' is not finite ('{text}')")
+                        }
+                        NumberError::Underflow(_) => format!(
+                            "column '{name}' is too small to represent ('{text}' would read as 0)"
+                        ),
+                    })
+                })
+            };
+            let coordinate = |name: &str| -> Result<f64, DataError> {
+                let v = number(name)?;
+                if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+                    return Err(row_err(format!(
+                        "column '{name}' = {} m is outside ±{} m, the largest coordinate the rig reads (check::MAX_LENGTH_M)",
+                        show(v),
+                        show(check::MAX_LENGTH_M)
+                    )));
                 }
+                Ok(v)
             };
             let group_text = field("group");
             let group = if group_text == "test" {
@@ -272,17 +388,41 @@ impl MeasurementSet {
                 ))
             })?;
             let mut q = Vec::with_capacity(joint_cols.len());
-            for name in &joint_names {
-                q.push(number(name)?);
+            for (m, name) in joint_names.iter().enumerate() {
+                let v = number(name)?;
+                let joint = robot.movable(m);
+                let (lo, hi) = accepted_range(joint);
+                if !check::within(v, lo, hi) {
+                    let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
+                    let rule = match (joint.kind, joint.limits) {
+                        (JointKind::Continuous, _) | (_, None) => format!(
+                            "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
+                            show(hi)
+                        ),
+                        (_, Some(l)) => format!(
+                            "limits [{}, {}] {unit}, widened by 5 % of the range: [{}, {}] {unit}",
+                            show(l.lower),
+                            show(l.upper),
+                            show(lo),
+                            show(hi)
+                        ),
+                    };
+                    return Err(row_err(format!(
+                        "joint '{name}' = {} {unit} is outside the joint's range ({rule})",
+                        show(v)
+                    )));
+                }
+                q.push(v);
             }
-            let point_in_world = Point3::new(number("x")?, number("y")?, number("z")?);
+            let point_in_world = Point3::new(coordinate("x")?, coordinate("y")?, coordinate("z")?);
             let world_from_plate_rotation = if n_orient == 4 {
                 let w = number("qw")?;
                 let quat = Quaternion::new(w, number("qx")?, number("qy")?, number("qz")?);
                 let norm = quat.norm();
                 if (norm - 1.0).abs() > 1e-6 {
                     return Err(row_err(format!(
-                        "orientation (qw, qx, qy, qz) is not a unit quaternion (norm {norm})"
+                        "orientation (qw, qx, qy, qz) is not a unit quaternion (norm {})",
+                        show(norm)
                     )));
                 }
                 Some(UnitQuaternion::from_quaternion(quat))
@@ -295,11 +435,7 @@ impl MeasurementSet {
                     .map(|c| number(c))
                     .collect::<Result<_, _>>()?;
                 let cov = Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]);
-                if cov.cholesky().is_none() {
-                    return Err(row_err(
-                        "covariance (cov_*_m2) is not positive definite".to_string(),
-                    ));
-                }
+                check_covariance(&cov).map_err(row_err)?;
                 Some(cov)
             } else {
                 None
@@ -324,7 +460,9 @@ impl MeasurementSet {
                         let first = sample.points[0].line;
                         return Err(row_err(format!(
                             "sample {id} of group '{group_text}' has {} = {} here but {} on line {first}: rows of one sample must share their joint values",
-                            joint_names[k], q[k], sample.q[k]
+                            joint_names[k],
+                            show(q[k]),
+                            show(sample.q[k])
                         )));
                     }
                     if let Some(other) = sample.point_of(end) {
@@ -333,6 +471,9 @@ impl MeasurementSet {
                             other.line
                         )));
                     }
+                    // Exactly: a sample holds one row per end, and the default growth would
+                    // reserve four.
+                    sample.points.reserve_exact(1);
                     sample.points.push(measurement);
                 }
                 None => {
@@ -376,7 +517,7 @@ impl MeasurementSet {
     }
 
     /// Writes the set in the CSV format above (orientation and covariance columns when every
-    /// point has them).
+    /// point has them). Refuses a non-finite value rather than write it.
     pub fn write_csv(&self, writer: impl Write, robot: &Robot) -> Result<(), DataError> {
         let err = |e: csv::Error| DataError::Write(e.to_string());
         let orient = !self.samples.is_empty() && self.has_orientation();
@@ -397,7 +538,21 @@ impl MeasurementSet {
                 Group::Joint(m) => robot.movable(m).name.clone(),
                 Group::Test => "test".to_string(),
             };
+            let finite = s.q.iter().all(|v| v.is_finite());
             for p in &s.points {
+                let numbers_finite = finite
+                    && p.point_in_world.iter().all(|v| v.is_finite())
+                    && p.world_from_plate_rotation
+                        .is_none_or(|r| r.coords.iter().all(|v| v.is_finite()))
+                    && p.covariance_m2
+                        .is_none_or(|c| c.iter().all(|v| v.is_finite()));
+                if !numbers_finite {
+                    return Err(DataError::Write(format!(
+                        "sample {} of group '{group}', end '{}': a value is not finite",
+                        s.id,
+                        robot.links()[p.end].name
+                    )));
+                }
                 let mut row = vec![
                     group.clone(),
                     s.id.to_string(),

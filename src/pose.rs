@@ -14,30 +14,60 @@
 //!
 //! Prismatic joints have no orientation signal: both use Method-I's line fit for them. Both need
 //! the plate orientations (`qw,qx,qy,qz`) of the measurement file.
+//!
+//! Determinacy (see [`crate::identify`] for the bounds). The orientation step predicts the
+//! standard error of its direction from the spread of the joint values and the residual of the
+//! relative rotations (`σ_R² / Σ(q − q̄)²` per component, `σ_R` the per-plate orientation noise
+//! it implies, at least [`ORIENTATION_FLOOR_RAD`]); the translation step predicts that of the
+//! axis location from its design and residual, like the circle fit. Method-II's joint solve is
+//! refused when its design is rank deficient (relative singular value below
+//! [`POSE_ALL_RCOND`]), naming the parameters of the undetermined direction.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
 
 use crate::cpc::{AxisKind, CpcModel, rotation_from_axis};
-use crate::fit::{JointFitResult, fit_line};
-use crate::identify::{FitInput, Identification, IdentifyError, base_first, chain_frame};
+use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line};
+use crate::identify::{
+    FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
+};
 use crate::measurement::{Group, MeasurementSet};
 use crate::robot::Robot;
 
-/// The axis of revolute joint `input.k` from plate orientations: `(b, s)` with `b_z ≥ 0`.
-fn orientation_axis(
-    robot: &Robot,
-    input: &FitInput<'_>,
-) -> Result<(Vector3<f64>, f64), IdentifyError> {
+/// The smallest per-plate orientation noise the orientation step's standard error assumes, rad.
+pub const ORIENTATION_FLOOR_RAD: f64 = 1e-9;
+/// Smallest relative singular value (smallest over largest) of Method-II's joint design.
+pub const POSE_ALL_RCOND: f64 = 1e-10;
+
+/// The orientation step's axis with its predicted standard error.
+struct OrientationAxis {
+    axis: Vector3<f64>,
+    sign: f64,
+    direction_sd_rad: f64,
+    /// The per-plate orientation noise implied by the residual, rad.
+    residual_rad: f64,
+    /// The plates' rotation per unit joint value (1 when the values match), and its standard
+    /// error.
+    scale: f64,
+    scale_sd: f64,
+}
+
+/// The axis of revolute joint `input.k` from plate orientations: `(b, s)` with `b_z ≥ 0`, and
+/// its predicted standard error.
+fn orientation_axis(robot: &Robot, input: &FitInput<'_>) -> Result<OrientationAxis, IdentifyError> {
     let k = input.k;
     let joint = robot.movable(k);
     let parent = robot.movable_parent(k);
     let mut num = Vector3::zeros();
     let mut den = 0.0;
+    // Relative rotation vectors with their joint differences, for the residual.
+    let mut pairs: Vec<(f64, Vector3<f64>)> = Vec::new();
+    // Σ n_e²·S_e and Σ n_e·S_e over the ends, S_e = Σ (q − q̄)².
+    let (mut n2s, mut ns) = (0.0, 0.0);
     for &e in &input.group.ends {
         // Plate orientations in {(k-1)'}, with the joint value.
         let mut rotations: Vec<(f64, UnitQuaternion<f64>)> = Vec::new();
         for s in &input.group.usable {
-            let p = s.point_of(e).expect("usable sample measures the end");
+            let Some(p) = s.point_of(e) else { continue };
             let Some(world_from_plate) = p.world_from_plate_rotation else {
                 return Err(IdentifyError::NoOrientation {
                     joint: joint.name.clone(),
@@ -54,27 +84,81 @@ fn orientation_axis(
                 if dq.abs() < 1e-9 || dq.abs() > 0.9 * std::f64::consts::PI {
                     continue;
                 }
-                num += (rj * ri.inverse()).scaled_axis() * dq;
+                let r = (rj * ri.inverse()).scaled_axis();
+                num += r * dq;
                 den += dq * dq;
+                pairs.push((dq, r));
             }
         }
+        let n = rotations.len() as f64;
+        if n > 0.0 {
+            let mean = rotations.iter().map(|(q, _)| q).sum::<f64>() / n;
+            let spread: f64 = rotations.iter().map(|(q, _)| (q - mean).powi(2)).sum();
+            n2s += n * n * spread;
+            ns += n * spread;
+        }
     }
-    let d = (num / den.max(1e-300))
-        .try_normalize(1e-12)
-        .ok_or(IdentifyError::Degenerate {
+    if pairs.is_empty() {
+        let values: Vec<f64> = input.group.usable.iter().map(|s| s.q[k]).collect();
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        return Err(IdentifyError::Undetermined {
             joint: joint.name.clone(),
-            what: "orientation",
-        })?;
-    Ok(if d.z < 0.0 { (-d, -1.0) } else { (d, 1.0) })
+            quantity: "direction",
+            reason: format!(
+                "no two samples' joint values differ by between 1e-9 rad and 0.9π rad, as the orientation step needs to compare their plate orientations (the values span {} to {} rad: a wrong unit?)",
+                crate::check::show(lo),
+                crate::check::show(hi)
+            ),
+        });
+    }
+    let degenerate = || IdentifyError::Degenerate {
+        joint: joint.name.clone(),
+        what: "orientation",
+    };
+    let g = num / den.max(1e-300);
+    let d = g.try_normalize(1e-12).ok_or_else(degenerate)?;
+    // e_ij = r_ij − g·Δq ≈ ε_j − ε_i: E|e|² = 6 σ_R².
+    let ssr: f64 = pairs
+        .iter()
+        .map(|(dq, r)| (r - g * *dq).norm_squared())
+        .sum();
+    let sigma_r = (ssr / (6.0 * pairs.len().max(1) as f64))
+        .sqrt()
+        .max(ORIENTATION_FLOOR_RAD);
+    // var(g) per component = σ_R²·Σ n_e²S_e / (Σ n_e S_e)²; two components across the axis.
+    let component_sd = if ns > 0.0 {
+        (sigma_r * sigma_r * n2s / (ns * ns)).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let direction_sd_rad = 2f64.sqrt() * component_sd / g.norm();
+    let (axis, sign) = if d.z < 0.0 { (-d, -1.0) } else { (d, 1.0) };
+    Ok(OrientationAxis {
+        axis,
+        sign,
+        direction_sd_rad: if direction_sd_rad.is_finite() {
+            direction_sd_rad
+        } else {
+            f64::INFINITY
+        },
+        residual_rad: sigma_r,
+        scale: g.norm(),
+        scale_sd: if component_sd.is_finite() {
+            component_sd
+        } else {
+            f64::INFINITY
+        },
+    })
 }
 
 /// Method-III's translation step for a revolute joint whose rotation is known.
 fn joint_translation(
     input: &FitInput<'_>,
-    axis: Vector3<f64>,
-    sign: f64,
+    orientation: &OrientationAxis,
     name: &str,
 ) -> Result<JointFitResult, IdentifyError> {
+    let (axis, sign) = (orientation.axis, orientation.sign);
     let v_r = rotation_from_axis(&axis);
     let n = input.points.len();
     let mut a = DMatrix::zeros(3 * n, 5);
@@ -95,22 +179,46 @@ fn joint_translation(
         u[r + 1] = w.y;
         u[r + 2] = w.z;
     }
-    let x = a
-        .clone()
-        .svd(true, true)
-        .solve(&u, 1e-12)
-        .map_err(|_| IdentifyError::Degenerate {
-            joint: name.to_string(),
-            what: "translation",
-        })?;
-    let residual = (&a * &x - &u).norm_squared() / n as f64;
+    let degenerate = || IdentifyError::Degenerate {
+        joint: name.to_string(),
+        what: "translation",
+    };
+    let svd = a.clone().svd(true, true);
+    let x = svd.solve(&u, 1e-12).map_err(|_| degenerate())?;
+    let res = &a * &x - &u;
+    let deviations_m: Vec<f64> = (0..n).map(|j| res.fixed_rows::<3>(3 * j).norm()).collect();
+    let ssr = res.norm_squared();
+    let s2 = (ssr / (3 * n).saturating_sub(5).max(1) as f64).max(RESIDUAL_FLOOR_M.powi(2));
+    // cov = σ²·V·Σ⁻²·Vᵀ; the location across the (fixed) axis is (l_x, l_y).
+    let location_sd_m = match &svd.v_t {
+        Some(v_t) => {
+            let smax = svd.singular_values.max();
+            let mut var = 0.0;
+            for (i, &sv) in svd.singular_values.iter().enumerate() {
+                if sv.is_nan() || sv <= 1e-12 * smax {
+                    var = f64::INFINITY;
+                    break;
+                }
+                var += (v_t[(i, 0)].powi(2) + v_t[(i, 1)].powi(2)) / (sv * sv);
+            }
+            (s2 * var).sqrt()
+        }
+        None => f64::INFINITY,
+    };
     Ok(JointFitResult {
         axis,
         offset_m: Vector2::new(x[0], x[1]),
         sign,
         point_m: Vector3::new(x[2], x[3], x[4]),
-        residual_rms_m: residual.sqrt(),
+        residual_rms_m: (ssr / n as f64).sqrt(),
         radius_m: Some(x[2].hypot(x[3])),
+        sigma_m: s2.sqrt(),
+        direction_sd_rad: orientation.direction_sd_rad,
+        location_sd_m: Some(location_sd_m),
+        deviations_m,
+        orientation_residual_rad: Some(orientation.residual_rad),
+        scale: Some(orientation.scale),
+        scale_sd: orientation.scale_sd,
     })
 }
 
@@ -122,8 +230,8 @@ pub fn pose_joint_method(
     base_first(robot, data, |input| {
         let joint = robot.movable(input.k);
         if joint.kind.is_rotary() {
-            let (axis, sign) = orientation_axis(robot, input)?;
-            joint_translation(input, axis, sign, &joint.name)
+            let orientation = orientation_axis(robot, input)?;
+            joint_translation(input, &orientation, &joint.name)
         } else {
             fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
                 joint: joint.name.clone(),
@@ -203,9 +311,39 @@ pub fn pose_all_method(
         let rhs = p - known;
         b.fixed_rows_mut::<3>(3 * r).copy_from(&rhs);
     }
-    let x = a
-        .clone()
-        .svd(true, true)
+    // The joint solve must be of full rank: name the parameters of its weakest direction.
+    let mut names: Vec<String> = Vec::with_capacity(n_unknowns);
+    for (k, j) in model.joints.iter().enumerate() {
+        if col[k].is_some() {
+            names.push(format!("joint '{}' l_x", j.name));
+            names.push(format!("joint '{}' l_y", j.name));
+        }
+    }
+    for e in &model.ends {
+        for c in ["x", "y", "z"] {
+            names.push(format!("end '{}' {c}", e.name));
+        }
+    }
+    let svd = a.clone().svd(true, true);
+    let smax = svd.singular_values.max();
+    if let Some((i, &smin)) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))
+        && (smin.is_nan() || smin <= POSE_ALL_RCOND * smax)
+    {
+        let parameters = match &svd.v_t {
+            Some(v_t) => weak_parameters(&v_t.row(i).transpose(), &names),
+            None => "the translation parameters".to_string(),
+        };
+        return Err(IdentifyError::RankDeficient {
+            parameters,
+            relative_singular_value: if smax > 0.0 { smin / smax } else { 0.0 },
+            threshold: POSE_ALL_RCOND,
+        });
+    }
+    let x = svd
         .solve(&b, 1e-12)
         .map_err(|_| IdentifyError::Degenerate {
             joint: "all joints".into(),
@@ -227,6 +365,28 @@ pub fn pose_all_method(
             f.residual_rms_m = residual;
         }
     }
+    check_model(&model)?;
     id.model = model;
     Ok(id)
+}
+
+/// The parameters that make up a direction of parameter space: those whose components carry
+/// at least a tenth of its weight, largest first.
+pub(crate) fn weak_parameters(direction: &DVector<f64>, names: &[String]) -> String {
+    let mut parts: Vec<(usize, f64)> = direction
+        .iter()
+        .map(|v| v * v)
+        .enumerate()
+        .filter(|&(_, w)| w >= 0.1)
+        .collect();
+    parts.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let list: Vec<&str> = parts
+        .iter()
+        .filter_map(|&(i, _)| names.get(i).map(String::as_str))
+        .collect();
+    if list.is_empty() {
+        "a combination of many parameters".to_string()
+    } else {
+        list.join(", ")
+    }
 }

@@ -16,14 +16,37 @@
 //! The bound: the Fisher information `JᵀΣ⁻¹J` at the true model over the rows of a plan gives
 //! the parameter covariance any unbiased estimator exceeds, and through the Jacobian at the test
 //! configurations the predicted RMS held-out position error.
+//!
+//! Size. Neither the refinement nor the bound forms the whole Jacobian: they accumulate the
+//! normal equations `JᵀWJ`, `JᵀWr` block by block of [`BLOCK_ROWS`] rows, so their memory beyond
+//! the measurements is a few parameter-sized matrices, whatever the number of rows.
+//!
+//! Determinacy. Every calibration row is used, or the refinement fails naming it (an end the
+//! model lacks, a covariance outside [`crate::measurement::check_covariance`]'s range, or one
+//! more than [`MAX_WEIGHT_RATIO`] times smaller than the median row's, which would swamp the
+//! others in rounding). The
+//! weighted Jacobian must have full rank: its singular values, relative to the largest, after
+//! scaling every parameter column to unit norm (the square roots of the eigenvalues of the
+//! scaled normal matrix), must all exceed [`RCOND`]; otherwise the refinement fails naming the
+//! parameters of the undetermined direction, and the bound is `None`.
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Matrix3, Point3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::cpc::{AxisKind, CpcModel, rotation_from_axis};
-use crate::identify::{Identification, IdentifyError, point_method};
-use crate::measurement::{Group, MeasurementSet};
+use crate::cpc::{AxisKind, CpcModel, rotation_from_axis, rotation_partials};
+use crate::identify::{Identification, IdentifyError, check_model, point_method};
+use crate::measurement::{Group, MeasurementSet, check_covariance};
 use crate::robot::Robot;
+
+/// Rows per block of the accumulated normal equations.
+pub const BLOCK_ROWS: usize = 64;
+/// Largest ratio of the median row's covariance to the smallest row's (along their narrowest
+/// directions): a row weighted more than this against the others would swamp them in the
+/// double-precision normal equations.
+pub const MAX_WEIGHT_RATIO: f64 = 1e8;
+/// Smallest singular value of the column-scaled weighted Jacobian, relative to its largest, that
+/// counts as determined.
+pub const RCOND: f64 = 1e-6;
 
 /// Column layout of the parameter vector.
 #[derive(Debug, Clone)]
@@ -58,16 +81,7 @@ impl Layout {
     }
 }
 
-/// Two unit vectors perpendicular to `b` and to each other.
-pub fn tangent_basis(b: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if b.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = b.cross(&helper).normalize();
-    (e1, b.cross(&e1))
-}
+pub use crate::cpc::tangent_basis;
 
 /// The model moved by the local coordinates `delta`.
 pub fn apply(model: &CpcModel, layout: &Layout, delta: &DVector<f64>) -> CpcModel {
@@ -85,48 +99,6 @@ pub fn apply(model: &CpcModel, layout: &Layout, delta: &DVector<f64>) -> CpcMode
     out
 }
 
-/// `∂R(b)/∂b_x`, `∂R(b)/∂b_y`, `∂R(b)/∂b_z` of the formula of MATH.md §1.
-fn rotation_partials(b: &Vector3<f64>) -> [Matrix3<f64>; 3] {
-    let (bx, by, bz) = (b.x, b.y, b.z);
-    let c = 1.0 / (1.0 + bz);
-    let c2 = c * c;
-    [
-        Matrix3::new(
-            -2.0 * bx * c,
-            -by * c,
-            1.0,
-            -by * c,
-            0.0,
-            0.0,
-            -1.0,
-            0.0,
-            0.0,
-        ),
-        Matrix3::new(
-            0.0,
-            -bx * c,
-            0.0,
-            -bx * c,
-            -2.0 * by * c,
-            1.0,
-            0.0,
-            -1.0,
-            0.0,
-        ),
-        Matrix3::new(
-            bx * bx * c2,
-            bx * by * c2,
-            0.0,
-            bx * by * c2,
-            by * by * c2,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        ),
-    ]
-}
-
 /// End `e`'s point at `q` and its Jacobian (3 × `layout.len`) in the local coordinates.
 pub fn point_and_jacobian(
     model: &CpcModel,
@@ -135,84 +107,346 @@ pub fn point_and_jacobian(
     q: &[f64],
 ) -> (Point3<f64>, DMatrix<f64>) {
     let moved = model.world_from_moved(q);
+    let terms = JointTerms::of(model);
+    let mut columns = vec![Vector3::zeros(); layout.len];
+    let p = point_and_columns(model, layout, &terms, e, &moved, &mut columns);
+    let jac = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
+    (p, jac)
+}
+
+/// What the Jacobian needs of every joint, independent of the configuration: `R(b)` and its
+/// derivatives along the two tangent coordinates.
+struct JointTerms {
+    r: Vec<Matrix3<f64>>,
+    d_r: Vec<[Matrix3<f64>; 2]>,
+}
+
+impl JointTerms {
+    fn of(model: &CpcModel) -> JointTerms {
+        let mut r = Vec::with_capacity(model.joints.len());
+        let mut d_r = Vec::with_capacity(model.joints.len());
+        for j in &model.joints {
+            r.push(rotation_from_axis(&j.axis).into_inner());
+            let partials = rotation_partials(&j.axis);
+            let (e1, e2) = tangent_basis(&j.axis);
+            let d = |t: &Vector3<f64>| partials[0] * t.x + partials[1] * t.y + partials[2] * t.z;
+            d_r.push([d(&e1), d(&e2)]);
+        }
+        JointTerms { r, d_r }
+    }
+}
+
+/// End `e`'s point given the moved frames of every joint, and the columns of its Jacobian
+/// (`columns` has `layout.len` entries; those the end does not depend on are set to zero).
+fn point_and_columns(
+    model: &CpcModel,
+    layout: &Layout,
+    terms: &JointTerms,
+    e: usize,
+    moved: &[Isometry3<f64>],
+    columns: &mut [Vector3<f64>],
+) -> Point3<f64> {
+    columns.iter_mut().for_each(|c| *c = Vector3::zeros());
     let end = &model.ends[e];
     let frame = end.joint.map_or(Isometry3::identity(), |k| moved[k]);
     let p = frame * Point3::from(end.point_m);
-    let mut jac = DMatrix::zeros(3, layout.len);
     let r_end = frame.rotation.to_rotation_matrix().into_inner();
-    jac.fixed_view_mut::<3, 3>(0, layout.ends[e])
-        .copy_from(&r_end);
+    for i in 0..3 {
+        columns[layout.ends[e] + i] = r_end.column(i).into_owned();
+    }
     let mut cur = end.joint;
     while let Some(k) = cur {
         let j = &model.joints[k];
         let parent = j.parent.map_or(Isometry3::identity(), |p| moved[p]);
         let a_r = parent.rotation.to_rotation_matrix().into_inner();
-        let r_k = rotation_from_axis(&j.axis).into_inner();
+        let r_k = terms.r[k];
         // The point in the parent's moved frame is R_k (w + l), w in frame {k}.
         let in_parent = parent.inverse() * p;
         let w_plus_l = r_k.transpose() * in_parent.coords;
-        let partials = rotation_partials(&j.axis);
-        let (e1, e2) = tangent_basis(&j.axis);
         let (a_col, l_col) = layout.joints[k];
-        for (i, t) in [e1, e2].iter().enumerate() {
-            let d_r = partials[0] * t.x + partials[1] * t.y + partials[2] * t.z;
-            let col = a_r * d_r * w_plus_l;
-            jac.fixed_view_mut::<3, 1>(0, a_col + i).copy_from(&col);
+        for (i, d_r) in terms.d_r[k].iter().enumerate() {
+            columns[a_col + i] = a_r * (d_r * w_plus_l);
         }
         if let Some(c) = l_col {
             let m = a_r * r_k;
-            jac.fixed_view_mut::<3, 1>(0, c).copy_from(&m.column(0));
-            jac.fixed_view_mut::<3, 1>(0, c + 1).copy_from(&m.column(1));
+            columns[c] = m.column(0).into_owned();
+            columns[c + 1] = m.column(1).into_owned();
         }
         cur = j.parent;
     }
-    (p, jac)
+    p
 }
 
-/// One weighted calibration row: end index in the model, configuration, measured point and the
-/// Cholesky factor `L` of its covariance (`None`: unit weight).
-struct Row<'a> {
-    end: usize,
-    q: &'a [f64],
-    point: Point3<f64>,
-    l_inv: Matrix3<f64>,
+/// The calibration rows of `data` against a model: for every sample outside the test group, its
+/// configuration and, per point, the model's end index, the measured point and the inverse `L⁻¹`
+/// of the Cholesky factor of its covariance (identity when unweighted). Checked once; every row
+/// is used or the whole refinement fails naming it.
+struct Rows<'a> {
+    data: &'a MeasurementSet,
+    /// Model end index of every robot link (`None`: not an end of the model).
+    end_of_link: Vec<Option<usize>>,
+    weighted: bool,
+    count: usize,
 }
 
-fn rows<'a>(model: &CpcModel, robot: &Robot, data: &'a MeasurementSet) -> Vec<Row<'a>> {
-    let weighted = data.has_covariance();
-    data.samples
-        .iter()
-        .filter(|s| s.group != Group::Test)
-        .flat_map(|s| {
-            s.points.iter().filter_map(move |p| {
-                let end = model.end_index(&robot.links()[p.end].name)?;
-                let l_inv = match (weighted, p.covariance_m2) {
-                    (true, Some(c)) => Cholesky::new(c)?.l().try_inverse()?,
+impl<'a> Rows<'a> {
+    fn new(
+        model: &CpcModel,
+        robot: &Robot,
+        data: &'a MeasurementSet,
+    ) -> Result<Rows<'a>, IdentifyError> {
+        let end_of_link: Vec<Option<usize>> = robot
+            .links()
+            .iter()
+            .map(|l| model.end_index(&l.name))
+            .collect();
+        let weighted = data.has_covariance();
+        let mut count = 0;
+        // Per row: the smallest eigenvalue of its covariance, for the weight check below.
+        let mut smallest: Vec<f64> = Vec::new();
+        for s in data.samples.iter().filter(|s| s.group != Group::Test) {
+            for p in &s.points {
+                let unusable = |reason: String| IdentifyError::UnusableRow {
+                    group: match s.group {
+                        Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
+                        _ => "?".to_string(),
+                    },
+                    sample: s.id,
+                    line: p.line,
+                    end: robot
+                        .links()
+                        .get(p.end)
+                        .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                    reason,
+                };
+                if end_of_link.get(p.end).copied().flatten().is_none() {
+                    return Err(unusable(
+                        "the end is not an end of the model being refined".to_string(),
+                    ));
+                }
+                if s.q.len() != model.dof() {
+                    return Err(unusable(format!(
+                        "{} joint values for a model of {} joints",
+                        s.q.len(),
+                        model.dof()
+                    )));
+                }
+                if weighted {
+                    let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
+                    check_covariance(&c).map_err(unusable)?;
+                    if whitening(&c).is_none() {
+                        return Err(unusable(
+                            "covariance (cov_*_m2) cannot be factorised".to_string(),
+                        ));
+                    }
+                    smallest.push(c.symmetric_eigenvalues().min());
+                }
+                count += 1;
+            }
+        }
+        if weighted && !smallest.is_empty() {
+            let lowest = smallest.iter().copied().fold(f64::INFINITY, f64::min);
+            let mid = smallest.len() / 2;
+            let median = *smallest.select_nth_unstable_by(mid, f64::total_cmp).1;
+            if median > MAX_WEIGHT_RATIO * lowest {
+                // Name the row.
+                for s in data.samples.iter().filter(|s| s.group != Group::Test) {
+                    for p in &s.points {
+                        let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
+                        if c.symmetric_eigenvalues().min() == lowest {
+                            return Err(IdentifyError::UnusableRow {
+                                group: match s.group {
+                                    Group::Joint(m) if m < robot.dof() => {
+                                        robot.movable(m).name.clone()
+                                    }
+                                    _ => "?".to_string(),
+                                },
+                                sample: s.id,
+                                line: p.line,
+                                end: robot
+                                    .links()
+                                    .get(p.end)
+                                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                                reason: format!(
+                                    "its covariance ({} m² along its narrowest direction) is more than {} times smaller than the median row's ({} m²): weighted by it, the other rows would be lost in rounding",
+                                    crate::check::show(lowest),
+                                    crate::check::show(MAX_WEIGHT_RATIO),
+                                    crate::check::show(median)
+                                ),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        Ok(Rows {
+            data,
+            end_of_link,
+            weighted,
+            count,
+        })
+    }
+
+    /// Calls `f(end, measured point, L⁻¹, moved frames)` for every row, sample by sample.
+    fn for_each(
+        &self,
+        model: &CpcModel,
+        mut f: impl FnMut(usize, &Point3<f64>, &Matrix3<f64>, &[Isometry3<f64>]),
+    ) {
+        for s in self.data.samples.iter().filter(|s| s.group != Group::Test) {
+            let moved = model.world_from_moved(&s.q);
+            for p in &s.points {
+                let Some(end) = self.end_of_link[p.end] else {
+                    continue; // excluded by `new`
+                };
+                let l_inv = match (self.weighted, p.covariance_m2) {
+                    (true, Some(c)) => whitening(&c).unwrap_or_else(Matrix3::identity),
                     _ => Matrix3::identity(),
                 };
-                Some(Row {
-                    end,
-                    q: s.q.as_slice(),
-                    point: p.point_in_world,
-                    l_inv,
-                })
-            })
-        })
-        .collect()
+                f(end, &p.point_in_world, &l_inv, &moved);
+            }
+        }
+    }
 }
 
-/// Weighted residuals and Jacobian of all rows at `model`.
-fn system(model: &CpcModel, layout: &Layout, rows: &[Row<'_>]) -> (DVector<f64>, DMatrix<f64>) {
-    let mut r = DVector::zeros(3 * rows.len());
-    let mut jac = DMatrix::zeros(3 * rows.len(), layout.len);
-    for (i, row) in rows.iter().enumerate() {
-        let (p, j) = point_and_jacobian(model, layout, row.end, row.q);
-        let res = row.l_inv * (row.point - p);
-        r.fixed_rows_mut::<3>(3 * i).copy_from(&res);
-        let wj = DMatrix::from_fn(3, 3, |a, b| row.l_inv[(a, b)]) * j;
-        jac.view_mut((3 * i, 0), (3, layout.len)).copy_from(&wj);
+/// `L⁻¹` for a covariance `L·Lᵀ`.
+fn whitening(c: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let l_inv = Cholesky::new(*c)?.l().try_inverse()?;
+    l_inv.iter().all(|v| v.is_finite()).then_some(l_inv)
+}
+
+/// The weighted cost `Σ |L⁻¹ (measured − modelled)|²` at `model`.
+fn cost(model: &CpcModel, rows: &Rows<'_>) -> f64 {
+    let mut sum = 0.0;
+    rows.for_each(model, |end, point, l_inv, moved| {
+        let e = &model.ends[end];
+        let frame = e.joint.map_or(Isometry3::identity(), |k| moved[k]);
+        let p = frame * Point3::from(e.point_m);
+        sum += (l_inv * (point - p)).norm_squared();
+    });
+    sum
+}
+
+/// The weighted normal equations at `model`: `JᵀWJ`, `JᵀWr` and the cost, accumulated block by
+/// block of [`BLOCK_ROWS`] rows.
+fn normal_equations(
+    model: &CpcModel,
+    layout: &Layout,
+    rows: &Rows<'_>,
+) -> (DMatrix<f64>, DVector<f64>, f64) {
+    let n = layout.len;
+    let mut h = DMatrix::zeros(n, n);
+    let mut g = DVector::zeros(n);
+    let mut total = 0.0;
+    let mut jb = DMatrix::zeros(3 * BLOCK_ROWS, n);
+    let mut rb = DVector::zeros(3 * BLOCK_ROWS);
+    let mut columns = vec![Vector3::zeros(); n];
+    let terms = JointTerms::of(model);
+    let mut filled = 0;
+    let flush = |jb: &DMatrix<f64>,
+                 rb: &DVector<f64>,
+                 filled: usize,
+                 h: &mut DMatrix<f64>,
+                 g: &mut DVector<f64>| {
+        let j = jb.rows(0, 3 * filled);
+        let r = rb.rows(0, 3 * filled);
+        h.gemm_tr(1.0, &j, &j, 1.0);
+        g.gemv_tr(1.0, &j, &r, 1.0);
+    };
+    rows.for_each(model, |end, point, l_inv, moved| {
+        let p = point_and_columns(model, layout, &terms, end, moved, &mut columns);
+        let res = l_inv * (point - p);
+        total += res.norm_squared();
+        for i in 0..3 {
+            rb[3 * filled + i] = res[i];
+        }
+        for (c, col) in columns.iter().enumerate() {
+            if col.x != 0.0 || col.y != 0.0 || col.z != 0.0 {
+                let w = l_inv * col;
+                for i in 0..3 {
+                    jb[(3 * filled + i, c)] = w[i];
+                }
+            } else {
+                for i in 0..3 {
+                    jb[(3 * filled + i, c)] = 0.0;
+                }
+            }
+        }
+        filled += 1;
+        if filled == BLOCK_ROWS {
+            flush(&jb, &rb, filled, &mut h, &mut g);
+            filled = 0;
+        }
+    });
+    if filled > 0 {
+        flush(&jb, &rb, filled, &mut h, &mut g);
     }
-    (r, jac)
+    (h, g, total)
+}
+
+/// Names of the parameter columns of `layout` for `model`.
+fn parameter_names(model: &CpcModel, layout: &Layout) -> Vec<String> {
+    let mut names = vec![String::new(); layout.len];
+    for (j, &(a, l)) in model.joints.iter().zip(&layout.joints) {
+        names[a] = format!("joint '{}' axis direction", j.name);
+        names[a + 1] = format!("joint '{}' axis direction", j.name);
+        if let Some(c) = l {
+            names[c] = format!("joint '{}' axis location", j.name);
+            names[c + 1] = format!("joint '{}' axis location", j.name);
+        }
+    }
+    for (e, &c) in model.ends.iter().zip(&layout.ends) {
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            names[c + i] = format!("end '{}' {axis}", e.name);
+        }
+    }
+    names
+}
+
+/// The smallest singular value of the column-scaled weighted Jacobian relative to its largest,
+/// from the normal matrix `h`, and the parameters of its direction when it is below [`RCOND`].
+fn rank_check(h: &DMatrix<f64>, model: &CpcModel, layout: &Layout) -> Result<f64, IdentifyError> {
+    let n = h.nrows();
+    if n == 0 {
+        return Ok(1.0);
+    }
+    let names = parameter_names(model, layout);
+    let d: Vec<f64> = (0..n).map(|i| h[(i, i)]).collect();
+    if let Some(i) = d.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(IdentifyError::RankDeficient {
+            parameters: names[i].clone(),
+            relative_singular_value: 0.0,
+            threshold: RCOND,
+        });
+    }
+    let scaled = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (d[i] * d[j]).sqrt());
+    let eigen = scaled.symmetric_eigen();
+    let (mut imin, mut imax) = (0, 0);
+    for i in 0..n {
+        if eigen.eigenvalues[i] < eigen.eigenvalues[imin] {
+            imin = i;
+        }
+        if eigen.eigenvalues[i] > eigen.eigenvalues[imax] {
+            imax = i;
+        }
+    }
+    let ratio = (eigen.eigenvalues[imin].max(0.0) / eigen.eigenvalues[imax]).sqrt();
+    if ratio.is_nan() || ratio < RCOND {
+        let mut seen = Vec::new();
+        let v = eigen.eigenvectors.column(imin).into_owned();
+        let listed = crate::pose::weak_parameters(&v, &names);
+        for part in listed.split(", ") {
+            if !seen.contains(&part) {
+                seen.push(part);
+            }
+        }
+        return Err(IdentifyError::RankDeficient {
+            parameters: seen.join(", "),
+            relative_singular_value: if ratio.is_finite() { ratio } else { 0.0 },
+            threshold: RCOND,
+        });
+    }
+    Ok(ratio)
 }
 
 /// How the refinement ended.
@@ -231,25 +465,34 @@ pub struct RefineReport {
     pub model_mismatch: bool,
     /// Whether the rows carried covariances (else the weights are all one).
     pub weighted: bool,
+    /// Smallest singular value of the column-scaled weighted Jacobian at the start, relative to
+    /// its largest (at least [`RCOND`]).
+    pub relative_singular_value: f64,
 }
 
-/// Refines `start` (usually Method-I's model) against the calibration rows of `data`.
-pub fn refine(robot: &Robot, data: &MeasurementSet, start: &CpcModel) -> (CpcModel, RefineReport) {
-    let rows = rows(start, robot, data);
+/// Refines `start` (usually Method-I's model) against the calibration rows of `data`. Fails,
+/// naming the row, when a row cannot be used, and, naming the parameters, when the rows cannot
+/// determine the model (see the module docs).
+pub fn refine(
+    robot: &Robot,
+    data: &MeasurementSet,
+    start: &CpcModel,
+) -> Result<(CpcModel, RefineReport), IdentifyError> {
+    let rows = Rows::new(start, robot, data)?;
     let mut model = start.clone();
     let mut layout = Layout::of(&model);
-    let (r, _) = system(&model, &layout, &rows);
-    let initial = r.norm_squared();
-    let mut cost = initial;
+    let initial = cost(&model, &rows);
+    let mut cost_now = initial;
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut termination = "stopped: 100 iterations".to_string();
+    let mut relative_singular_value = None;
     for it in 1..=100 {
         iterations = it;
-        let (r, jac) = system(&model, &layout, &rows);
-        let jt = jac.transpose();
-        let h = &jt * &jac;
-        let g = &jt * &r;
+        let (h, g, _) = normal_equations(&model, &layout, &rows);
+        if relative_singular_value.is_none() {
+            relative_singular_value = Some(rank_check(&h, &model, &layout)?);
+        }
         let mut accepted = false;
         while lambda < 1e12 {
             let mut damped = h.clone();
@@ -262,16 +505,15 @@ pub fn refine(robot: &Robot, data: &MeasurementSet, start: &CpcModel) -> (CpcMod
             };
             let delta = chol.solve(&g);
             let candidate = apply(&model, &layout, &delta);
-            let (rc, _) = system(&candidate, &layout, &rows);
-            let new_cost = rc.norm_squared();
-            if new_cost <= cost {
-                let gain = cost - new_cost;
+            let new_cost = cost(&candidate, &rows);
+            if new_cost <= cost_now {
+                let gain = cost_now - new_cost;
                 model = candidate;
                 layout = Layout::of(&model);
-                cost = new_cost;
+                cost_now = new_cost;
                 lambda = (lambda / 3.0).max(1e-12);
                 accepted = true;
-                if gain <= 1e-12 * cost.max(1e-300) || delta.norm() < 1e-13 {
+                if gain <= 1e-12 * cost_now.max(1e-300) || delta.norm() < 1e-13 {
                     termination = format!("converged: cost changed by {gain:.3e}");
                 }
                 break;
@@ -286,21 +528,32 @@ pub fn refine(robot: &Robot, data: &MeasurementSet, start: &CpcModel) -> (CpcMod
             break;
         }
     }
-    let dof = (3 * rows.len()).saturating_sub(layout.len);
-    let weighted = data.has_covariance();
-    let model_mismatch = weighted && cost > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt();
-    (
+    check_model(&model)?;
+    if !(initial.is_finite() && cost_now.is_finite()) {
+        return Err(IdentifyError::BadModel {
+            what: format!(
+                "the refinement's cost is not finite ({} -> {})",
+                crate::check::show(initial),
+                crate::check::show(cost_now)
+            ),
+        });
+    }
+    let dof = (3 * rows.count).saturating_sub(layout.len);
+    let weighted = rows.weighted;
+    let model_mismatch = weighted && cost_now > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt();
+    Ok((
         model,
         RefineReport {
             termination,
             iterations,
             initial_chi2: initial,
-            chi2: cost,
+            chi2: cost_now,
             dof,
             model_mismatch,
             weighted,
+            relative_singular_value: relative_singular_value.unwrap_or(1.0),
         },
-    )
+    ))
 }
 
 /// The refined method: Method-I, then refinement.
@@ -309,14 +562,15 @@ pub fn refined_method(
     data: &MeasurementSet,
 ) -> Result<(Identification, RefineReport), IdentifyError> {
     let mut id = point_method(robot, data)?;
-    let (model, report) = refine(robot, data, &id.model);
+    let (model, report) = refine(robot, data, &id.model)?;
     id.model = model;
     Ok((id, report))
 }
 
 /// The Cramér–Rao bound of a set of calibration rows for the true model `truth`: the predicted
 /// RMS held-out position error over `test_configs` and every end, metres. `None` when the rows
-/// carry no covariances or the information is singular.
+/// carry no covariances, a row cannot be used, or the information is rank deficient (see the
+/// module docs): a plan that cannot determine the model has no bound.
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
@@ -327,25 +581,75 @@ pub fn bound_rms(
         return None;
     }
     let layout = Layout::of(truth);
-    let rows = rows(truth, robot, data);
-    let (_, jac) = system(truth, &layout, &rows);
-    let info = jac.transpose() * &jac;
+    let rows = Rows::new(truth, robot, data).ok()?;
+    let (info, _, _) = normal_equations(truth, &layout, &rows);
+    rank_check(&info, truth, &layout).ok()?;
     let cov = Cholesky::new(info)?.inverse();
     let mut sum = 0.0;
     let mut n = 0.0;
     for q in test_configs {
+        if q.len() != truth.dof() {
+            return None;
+        }
         for e in 0..truth.ends.len() {
             let (_, g) = point_and_jacobian(truth, &layout, e, q);
             sum += (&g * &cov * g.transpose()).trace();
             n += 1.0;
         }
     }
-    (n > 0.0).then(|| (sum / n).sqrt())
+    let rms = (sum / n).sqrt();
+    (n > 0.0 && rms.is_finite()).then_some(rms)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blocked_normal_equations_equal_the_dense_ones() {
+        // More rows than one block, so that several blocks and a partial one are accumulated.
+        let head = crate::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
+        let spec = crate::synth::SynthSpec {
+            noise_m: 0.1e-3,
+            ..Default::default()
+        };
+        let problem = crate::synth::synthesize(&head, &spec).unwrap();
+        let start = crate::identify::point_method(&head, &problem.data)
+            .unwrap()
+            .model;
+        let layout = Layout::of(&start);
+        let rows = Rows::new(&start, &head, &problem.data).unwrap();
+        assert!(rows.count > 3 * BLOCK_ROWS && !rows.count.is_multiple_of(BLOCK_ROWS));
+        let (h, g, c) = normal_equations(&start, &layout, &rows);
+        // Dense reference: stack every row's whitened Jacobian and residual.
+        let mut jac = DMatrix::zeros(3 * rows.count, layout.len);
+        let mut r = DVector::zeros(3 * rows.count);
+        let mut i = 0;
+        for s in problem
+            .data
+            .samples
+            .iter()
+            .filter(|s| s.group != Group::Test)
+        {
+            for p in &s.points {
+                let e = start.end_index(&head.links()[p.end].name).unwrap();
+                let (model_p, j) = point_and_jacobian(&start, &layout, e, &s.q);
+                let l_inv = whitening(&p.covariance_m2.unwrap()).unwrap();
+                let l = DMatrix::from_fn(3, 3, |a, b| l_inv[(a, b)]);
+                jac.view_mut((3 * i, 0), (3, layout.len))
+                    .copy_from(&(&l * j));
+                r.fixed_rows_mut::<3>(3 * i)
+                    .copy_from(&(l_inv * (p.point_in_world - model_p)));
+                i += 1;
+            }
+        }
+        let h_dense = jac.transpose() * &jac;
+        let g_dense = jac.transpose() * &r;
+        assert!((&h - &h_dense).norm() <= 1e-12 * h_dense.norm());
+        assert!((&g - &g_dense).norm() <= 1e-12 * g_dense.norm().max(1e-300));
+        assert!((c - r.norm_squared()).abs() <= 1e-12 * c);
+        assert!((c - cost(&start, &rows)).abs() <= 1e-12 * c);
+    }
 
     #[test]
     fn jacobian_matches_finite_differences() {

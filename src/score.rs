@@ -12,6 +12,9 @@
 //!   (the paper's vergence-axis error).
 //! * Invariant comparison: for consecutive axes, the angle between them and the length of their
 //!   common normal, nominal against identified. Needs no ground truth, so works on real data.
+//!
+//! Held-out rows are never silently left out: the identifiers refuse a test row of an end no
+//! calibration row measures (see [`against_test_points`]).
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -204,6 +207,11 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
 
 /// Position errors of `model` against the measured points of the `test` group of `data`.
 /// `None` when there are no test rows for the model's ends.
+///
+/// A test row of an end the model lacks cannot be scored: the identifiers refuse such data
+/// ([`crate::identify::check_data`], naming the line and the end), so for a model identified
+/// from `data` every test row is scored. Every figure is finite for a model that passed
+/// [`crate::identify::check_model`] and points within the measurement file's ranges.
 pub fn against_test_points(
     model: &CpcModel,
     robot: &Robot,

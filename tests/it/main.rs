@@ -7,6 +7,7 @@ mod bad_input;
 mod camera;
 mod cli;
 mod design;
+mod harden_data;
 mod identify;
 mod physics;
 mod pose;
