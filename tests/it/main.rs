@@ -10,6 +10,7 @@ mod design;
 mod fuzz;
 mod harden_cli;
 mod harden_urdf;
+mod harden_data;
 mod identify;
 mod physics;
 mod pose;
