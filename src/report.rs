@@ -387,10 +387,20 @@ pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
             }
         }
         let total: usize = reasons.iter().map(|(_, n)| n).sum();
-        let listed: Vec<String> = reasons
+        reasons.sort_by(|a, b| b.1.cmp(&a.1));
+        const SHOWN: usize = 3;
+        let mut listed: Vec<String> = reasons
             .iter()
+            .take(SHOWN)
             .map(|(r, n)| format!("{n} of {total}: {r}"))
             .collect();
+        if reasons.len() > SHOWN {
+            let rest: usize = reasons[SHOWN..].iter().map(|(_, n)| n).sum();
+            listed.push(format!(
+                "{rest} more for {} other reasons",
+                reasons.len() - SHOWN
+            ));
+        }
         lines.push(format!(
             "method '{}' succeeded in no trial ({})",
             m.method,

@@ -374,6 +374,9 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
     if let Some(e) = results.iter().flatten().find_map(|r| r.as_ref().err()) {
         return Err(e.clone());
     }
-    let trials = results.into_iter().flatten().collect::<Result<Vec<_>, _>>()?;
+    let trials = results
+        .into_iter()
+        .flatten()
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(RunResult { trials })
 }

@@ -1054,7 +1054,7 @@ fn validate(
                     RawRange::Symmetric(v) => (-v * scale, v * scale),
                     RawRange::Interval([a, b]) => (a * scale, b * scale),
                 };
-                let shown = |v: f64| v / scale;
+                let shown = |v: f64| show(v / scale);
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                     return Err(err(
                         &format!("{key}.{unit_key}"),
@@ -1100,7 +1100,7 @@ fn validate(
                 if !(v >= lo_lim && v <= hi_lim) {
                     return Err(err(
                         &format!("{key}.{unit_key}"),
-                        format!("{shown} leaves the joint's limits"),
+                        format!("{} leaves the joint's limits", show(shown)),
                     ));
                 }
                 *home_m = v;
