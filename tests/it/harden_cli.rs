@@ -504,6 +504,7 @@ fn a_robot_without_movable_joints_is_refused_everywhere() {
         vec!["scenario", "s.toml"],
         vec!["design", "s.toml"],
         vec!["sim", "--urdf", "rock.urdf", "--q", ""],
+        vec!["identify", "--urdf", "rock.urdf", "--data", "data.csv"],
     ] {
         fails_naming(d, &args, &["rock", "no movable joint"]);
     }
