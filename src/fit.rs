@@ -58,6 +58,9 @@ pub struct JointFitResult {
     pub scale: Option<f64>,
     /// The standard error of `scale`.
     pub scale_sd: f64,
+    /// The sample the fit is most sensitive to, and how far it lies from the fit of the others
+    /// (`None` when no sample can be left out).
+    pub leave_one_out: Option<LeaveOneOut>,
 }
 
 impl JointFitResult {
@@ -79,13 +82,18 @@ impl JointFitResult {
 /// which the fit counts as not determined at all (double precision resolves about 1e-16).
 const MIN_RELATIVE_SINGULAR_VALUE: f64 = 1e-14;
 
-/// `σ²·(JᵀJ)⁻¹` for the Jacobian stacked from the 3 × P blocks, or `None` when `J` is singular.
-/// From the singular values of the column-scaled `J` itself, not from `JᵀJ`, whose forming would
-/// square the conditioning and hide a near-singular design in rounding.
-fn covariance<const P: usize>(
+/// `(JᵀJ)⁻¹` for the Jacobian stacked from the 3 × P blocks, or `None` when `J` is singular.
+/// From the triangular factor `R` of the column-scaled `J` itself (`J·D = Q·R`, built row by row
+/// with Givens rotations), not from `JᵀJ`, whose forming would square the conditioning and hide a
+/// near-singular design in rounding. `J` counts as singular when the Frobenius condition number
+/// `‖R‖·‖R⁻¹‖` (at least the 2-norm one, at most `P` times it) exceeds
+/// `1 / MIN_RELATIVE_SINGULAR_VALUE`.
+pub(crate) fn inverse_normal<const P: usize>(
     blocks: &[SMatrix<f64, 3, P>],
-    sigma2: f64,
 ) -> Option<SMatrix<f64, P, P>> {
+    if 3 * blocks.len() < P {
+        return None;
+    }
     let mut norm2 = [0.0; P];
     for b in blocks {
         for (c, n) in norm2.iter_mut().enumerate() {
@@ -95,27 +103,99 @@ fn covariance<const P: usize>(
     if norm2.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
         return None;
     }
-    let scale: Vec<f64> = norm2.iter().map(|v| 1.0 / v.sqrt()).collect();
-    let jac = nalgebra::DMatrix::from_fn(3 * blocks.len(), P, |r, c| {
-        blocks[r / 3][(r % 3, c)] * scale[c]
-    });
-    let svd = jac.svd(false, true);
-    let v_t = svd.v_t?;
-    let s = &svd.singular_values;
-    let smax = s.max();
-    if s.iter()
-        .any(|&v| !(v.is_finite() && v > MIN_RELATIVE_SINGULAR_VALUE * smax))
-    {
+    let scale: [f64; P] = std::array::from_fn(|c| 1.0 / norm2[c].sqrt());
+    let mut r = SMatrix::<f64, P, P>::zeros();
+    for b in blocks {
+        for row in 0..3 {
+            let mut x: [f64; P] = std::array::from_fn(|c| b[(row, c)] * scale[c]);
+            for i in 0..P {
+                if x[i] == 0.0 {
+                    continue;
+                }
+                let rho = (r[(i, i)] * r[(i, i)] + x[i] * x[i]).sqrt();
+                let (c, s) = (r[(i, i)] / rho, x[i] / rho);
+                for (j, xj) in x.iter_mut().enumerate().skip(i) {
+                    let rij = r[(i, j)];
+                    r[(i, j)] = c * rij + s * *xj;
+                    *xj = c * *xj - s * rij;
+                }
+            }
+        }
+    }
+    // R⁻¹ by back substitution.
+    let mut r_inv = SMatrix::<f64, P, P>::zeros();
+    for col in 0..P {
+        for i in (0..=col).rev() {
+            let mut sum = if i == col { 1.0 } else { 0.0 };
+            for j in i + 1..=col {
+                sum -= r[(i, j)] * r_inv[(j, col)];
+            }
+            if r[(i, i)] == 0.0 {
+                return None;
+            }
+            r_inv[(i, col)] = sum / r[(i, i)];
+        }
+    }
+    let condition = r.norm() * r_inv.norm();
+    if !(condition.is_finite() && condition * MIN_RELATIVE_SINGULAR_VALUE < 1.0) {
         return None;
     }
-    // (JᵀJ)⁻¹ = D·V·Σ⁻²·Vᵀ·D with D the column scaling.
-    let cov = SMatrix::<f64, P, P>::from_fn(|i, j| {
-        let sum: f64 = (0..s.len())
-            .map(|k| v_t[(k, i)] * v_t[(k, j)] / (s[k] * s[k]))
-            .sum();
-        sum * scale[i] * scale[j] * sigma2
-    });
-    cov.iter().all(|v| v.is_finite()).then_some(cov)
+    // (JᵀJ)⁻¹ = D·R⁻¹·R⁻ᵀ·D with D the column scaling.
+    let inner = r_inv * r_inv.transpose();
+    let inv = SMatrix::<f64, P, P>::from_fn(|i, j| inner[(i, j)] * scale[i] * scale[j]);
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// The sample a fit is most sensitive to, left out: its distance from the fit of the others and
+/// the others' residual per coordinate (at least [`RESIDUAL_FLOOR_M`]), metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaveOneOut {
+    /// Index of the sample in the fit's input.
+    pub index: usize,
+    /// Distance of its point from the fit without it, m.
+    pub off_m: f64,
+    /// Residual per coordinate of the fit without it, m.
+    pub sigma_m: f64,
+}
+
+/// The sample with the largest externally studentised residual of the linearised fit: for each
+/// sample `i`, `d_i = (I − H_ii)⁻¹·r_i` is its residual from the fit without it (exact for a linear
+/// fit; `H_ii = B_i·(JᵀJ)⁻¹·B_iᵀ`), and `SSR − r_iᵀ·d_i` the others' residual sum of squares.
+/// `None` when no sample can be left out (too few degrees of freedom, or every sample is needed).
+pub(crate) fn leave_one_out<const P: usize>(
+    blocks: &[SMatrix<f64, 3, P>],
+    residuals: &[Vector3<f64>],
+    inv_normal: &SMatrix<f64, P, P>,
+) -> Option<LeaveOneOut> {
+    let n = blocks.len();
+    let dof = (3 * n.checked_sub(1)?).checked_sub(P).filter(|&d| d > 0)?;
+    let ssr: f64 = residuals.iter().map(|r| r.norm_squared()).sum();
+    let mut best: Option<(f64, LeaveOneOut)> = None;
+    for (i, (b, r)) in blocks.iter().zip(residuals).enumerate() {
+        let h = b * inv_normal * b.transpose();
+        let Some(m) = (Matrix3::identity() - h).try_inverse() else {
+            continue;
+        };
+        let d = m * r;
+        let rest = (ssr - r.dot(&d)).max(0.0);
+        let sigma = (rest / dof as f64).sqrt().max(RESIDUAL_FLOOR_M);
+        let off = d.norm();
+        if !(off.is_finite() && sigma.is_finite()) {
+            continue;
+        }
+        let ratio = off / sigma;
+        if best.as_ref().is_none_or(|(b, _)| ratio > *b) {
+            best = Some((
+                ratio,
+                LeaveOneOut {
+                    index: i,
+                    off_m: off,
+                    sigma_m: sigma,
+                },
+            ));
+        }
+    }
+    best.map(|(_, l)| l)
 }
 
 /// `σ²` from a residual sum of squares over `dof` degrees of freedom, floored.
@@ -162,11 +242,12 @@ pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
         (1.0, direction)
     };
     let a = p_mean - direction * q_mean;
-    let deviations_m: Vec<f64> = points
+    let residuals: Vec<Vector3<f64>> = points
         .iter()
         .zip(q)
-        .map(|(p, &qj)| (p - a - direction * qj).norm())
+        .map(|(p, &qj)| p - a - direction * qj)
         .collect();
+    let deviations_m: Vec<f64> = residuals.iter().map(|r| r.norm()).collect();
     let ssr: f64 = deviations_m.iter().map(|d| d * d).sum();
     let residual_rms_m = (ssr / n).sqrt();
     // With V = R(b) (no translation), the point in {k'} is R(b)ᵀ·a.
@@ -186,8 +267,9 @@ pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
         })
         .collect();
     let s2 = sigma2(ssr, 3 * points.len() - 5);
-    let direction_sd_rad =
-        covariance(&blocks, s2).map_or(f64::INFINITY, |c| (c[(0, 0)] + c[(1, 1)]).sqrt());
+    let inv = inverse_normal(&blocks);
+    let direction_sd_rad = inv.map_or(f64::INFINITY, |c| (s2 * (c[(0, 0)] + c[(1, 1)])).sqrt());
+    let leave_one_out = inv.and_then(|c| leave_one_out(&blocks, &residuals, &c));
     Some(JointFitResult {
         axis,
         offset_m: Vector2::zeros(),
@@ -202,6 +284,7 @@ pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
         orientation_residual_rad: None,
         scale: Some(scale),
         scale_sd,
+        leave_one_out,
     })
 }
 
@@ -289,8 +372,7 @@ pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> 
     let w = -(rot_omega * sol.translation);
     let point_m = rot_omega * Vector3::new(sol.radius, 0.0, 0.0) + Vector3::new(0.0, 0.0, w.z);
     let offset_m = Vector2::new(w.x, w.y);
-    let (direction_sd_rad, location_sd_m, s2) =
-        circle_errors(points, q, &axis, &offset_m, sign, &point_m, &sol.deviations);
+    let errors = circle_errors(points, q, &axis, &offset_m, sign, &point_m);
     Some(JointFitResult {
         axis,
         offset_m,
@@ -298,19 +380,28 @@ pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> 
         point_m,
         residual_rms_m: sol.residual_rms,
         radius_m: Some(sol.radius),
-        sigma_m: s2.sqrt(),
-        direction_sd_rad,
-        location_sd_m: Some(location_sd_m),
+        sigma_m: errors.sigma2.sqrt(),
+        direction_sd_rad: errors.direction,
+        location_sd_m: Some(errors.location),
         deviations_m: sol.deviations,
         orientation_residual_rad: None,
         scale: None,
         scale_sd: 0.0,
+        leave_one_out: errors.leave_one_out,
     })
 }
 
-/// Standard errors of a circle fit, `p_j = R(b)·((l, 0) + Rot_z(s·q_j)·y)` in
-/// `(δ₁, δ₂, l_x, l_y, y)`: of the direction (rad), of the axis location at the foot of the
-/// points' centroid (m), and the `σ²` used.
+/// What a circle fit's linearisation says: the standard errors of its direction (rad) and of its
+/// axis location at the foot of the points' centroid (m), the `σ²` they assume, and the sample
+/// it is most sensitive to.
+struct CircleErrors {
+    direction: f64,
+    location: f64,
+    sigma2: f64,
+    leave_one_out: Option<LeaveOneOut>,
+}
+
+/// Linearises a circle fit, `p_j = R(b)·((l, 0) + Rot_z(s·q_j)·y)` in `(δ₁, δ₂, l_x, l_y, y)`.
 fn circle_errors(
     points: &[Vector3<f64>],
     q: &[f64],
@@ -318,16 +409,19 @@ fn circle_errors(
     offset: &Vector2<f64>,
     sign: f64,
     y: &Vector3<f64>,
-    deviations: &[f64],
-) -> (f64, f64, f64) {
+) -> CircleErrors {
     let r = *rotation_from_axis(axis).matrix();
     let (d_r, t) = tangent_partials(axis);
     let l = Vector3::new(offset.x, offset.y, 0.0);
+    let mut residuals = Vec::with_capacity(q.len());
     let blocks: Vec<SMatrix<f64, 3, 7>> = q
         .iter()
-        .map(|&qj| {
-            let rz = *Rotation3::from_axis_angle(&Vector3::z_axis(), sign * qj).matrix();
+        .zip(points)
+        .map(|(&qj, p)| {
+            let (sn, cs) = (sign * qj).sin_cos();
+            let rz = Matrix3::new(cs, -sn, 0.0, sn, cs, 0.0, 0.0, 0.0, 1.0);
             let w = l + rz * y;
+            residuals.push(p - r * w);
             let mut b = SMatrix::<f64, 3, 7>::zeros();
             for (i, d) in d_r.iter().enumerate() {
                 b.set_column(i, &(d * w));
@@ -338,11 +432,17 @@ fn circle_errors(
             b
         })
         .collect();
-    let ssr: f64 = deviations.iter().map(|d| d * d).sum();
+    let ssr: f64 = residuals.iter().map(|d| d.norm_squared()).sum();
     let s2 = sigma2(ssr, 3 * points.len() - 7);
-    let Some(cov) = covariance(&blocks, s2) else {
-        return (f64::INFINITY, f64::INFINITY, s2);
+    let Some(inv) = inverse_normal(&blocks) else {
+        return CircleErrors {
+            direction: f64::INFINITY,
+            location: f64::INFINITY,
+            sigma2: s2,
+            leave_one_out: None,
+        };
     };
+    let cov = inv * s2;
     let direction = (cov[(0, 0)] + cov[(1, 1)]).sqrt();
     // The axis line's point nearest the centroid c: f = a + b·(b·(c − a)), a = R·l; its motion
     // across the axis, P·df with P = I − b·bᵀ.
@@ -357,7 +457,12 @@ fn circle_errors(
     g.set_column(2, &r.column(0).into_owned());
     g.set_column(3, &r.column(1).into_owned());
     let location = (g * cov * g.transpose()).trace().max(0.0).sqrt();
-    (direction, location, s2)
+    CircleErrors {
+        direction,
+        location,
+        sigma2: s2,
+        leave_one_out: leave_one_out(&blocks, &residuals, &inv),
+    }
 }
 
 #[cfg(test)]

@@ -43,13 +43,16 @@
 //! [`SCALE_TOLERANCE`] (20 %) and three of its standard errors, the joint values do not match the
 //! measurements (mm for m, a gear ratio) and the fit is refused, naming the group.
 //!
-//! Outliers. After a fit, the sample farthest from it is left out and the fit repeated. When the
-//! refit keeps at least [`OUTLIER_MIN_DOF`] residual degrees of freedom and the sample lies more
-//! than [`OUTLIER_FACTOR`] (100) standard deviations of the refit's residual from it, the sample
-//! is refused as an outlier, naming its sample and lines (the shipped scenarios' worst sample
-//! lies 19 standard deviations off: image noise is not uniform). When a fit fails the checks
-//! above, a sample more than [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off a refit
-//! that passes them is named as the cause instead of the design.
+//! Outliers. Every fit finds the sample it is most sensitive to and how far that sample lies from
+//! the fit of the others (the externally studentised residual of the linearised fit, see
+//! [`crate::fit::leave_one_out`]). When the fit without it keeps at least [`OUTLIER_MIN_DOF`]
+//! residual degrees of freedom and the sample lies more than [`OUTLIER_FACTOR`] (100) standard
+//! deviations of the others' residual from it, the sample is refused as an outlier, naming its
+//! sample and lines (the shipped scenarios' worst sample lies 19 standard deviations off: image
+//! noise is not uniform). When a fit fails the checks above, the sample farthest from it is left
+//! out and the fit repeated: if the refit passes them and the sample lies more than
+//! [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off it, the sample is named as the
+//! cause instead of the design.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -274,7 +277,9 @@ pub fn measured_ends(robot: &Robot, data: &MeasurementSet) -> Vec<usize> {
     let mut seen = vec![false; robot.links().len()];
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
-            seen[p.end] = true;
+            if let Some(seen) = seen.get_mut(p.end) {
+                *seen = true;
+            }
         }
     }
     (0..seen.len()).filter(|&i| seen[i]).collect()
@@ -451,14 +456,60 @@ pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identificati
     })
 }
 
-/// The checks every identifier makes of the data as a whole: the robot has a movable joint, some
-/// end is measured outside the test group, and every held-out row is of a calibrated end (else
-/// the score would silently leave it out). Returns the calibrated ends (link indices).
+/// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
+/// row fits the robot (its group, joint values and end) and is finite, some end is measured
+/// outside the test group, and every held-out row is of a calibrated end (else the score would
+/// silently leave it out). Returns the calibrated ends (link indices).
 pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
     if robot.dof() == 0 {
         return Err(IdentifyError::NothingToCalibrate {
             robot: robot.name().to_string(),
         });
+    }
+    // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
+    for s in &data.samples {
+        let group = match s.group {
+            Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
+            Group::Joint(m) => format!("#{m}"),
+            Group::Test => "test".to_string(),
+        };
+        let bad =
+            |p: &crate::measurement::PointMeasurement, reason: String| IdentifyError::UnusableRow {
+                group: group.clone(),
+                sample: s.id,
+                line: p.line,
+                end: robot
+                    .links()
+                    .get(p.end)
+                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                reason,
+            };
+        for p in &s.points {
+            if matches!(s.group, Group::Joint(m) if m >= robot.dof()) {
+                return Err(bad(
+                    p,
+                    "the group is not a movable joint of the robot".into(),
+                ));
+            }
+            if s.q.len() != robot.dof() {
+                return Err(bad(
+                    p,
+                    format!(
+                        "{} joint values for a robot of {} movable joints",
+                        s.q.len(),
+                        robot.dof()
+                    ),
+                ));
+            }
+            if p.end >= robot.links().len() {
+                return Err(bad(p, "the end is not a link of the robot".into()));
+            }
+            let finite =
+                s.q.iter().all(|v| v.is_finite()) && p.point_in_world.iter().all(|v| v.is_finite());
+            if !finite {
+                return Err(bad(p, "a joint value or coordinate is not finite".into()));
+            }
+        }
     }
     let ends = measured_ends(robot, data);
     if ends.is_empty() {
@@ -617,14 +668,17 @@ fn judge(
             },
         });
     }
-    let (lo, hi) = extremes(&g.usable, k);
-    let sweep = sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k]);
+    let sweep = || {
+        let (lo, hi) = extremes(&g.usable, k);
+        sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k])
+    };
     if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
         return Err(IdentifyError::Undetermined {
             joint: name,
             quantity: "direction",
             reason: format!(
-                "the sweep of {sweep} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                sweep(),
                 input.points.len(),
                 angle_text(fit.direction_sd_rad),
                 residual_text(fit),
@@ -644,7 +698,8 @@ fn judge(
             joint: name,
             quantity: "location",
             reason: format!(
-                "the sweep of {sweep} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                sweep(),
                 input.points.len(),
                 show(fit.residual_rms_m * 1e3),
                 show(MAX_LOCATION_SD_M * 1e3)
@@ -707,11 +762,24 @@ pub fn base_first(
         let n = input.points.len();
         let n_par = fit_parameters(joint.kind.is_rotary());
         let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
-        if refit_dof >= 1
-            && (verdict.is_err() || refit_dof >= OUTLIER_MIN_DOF)
-            && let Some(outlier) = outlier(robot, k, &g, &input, &result, verdict.is_ok(), &mut fit)
-        {
-            return Err(outlier);
+        match &verdict {
+            // A fit that passed: its most influential sample, from the linearised fit without it.
+            Ok(()) => {
+                if refit_dof >= OUTLIER_MIN_DOF
+                    && let Some(l) = result.leave_one_out
+                    && l.off_m > OUTLIER_FACTOR * l.sigma_m
+                {
+                    return Err(outlier_error(robot, k, &g, l, n, result.radius_m.is_some()));
+                }
+            }
+            // A fit that failed: is one sample to blame? Refit without the worst.
+            Err(_) => {
+                if refit_dof >= 1
+                    && let Some(outlier) = diagnose_outlier(robot, k, &g, &input, &result, &mut fit)
+                {
+                    return Err(outlier);
+                }
+            }
         }
         verdict?;
         let (lo, hi) = extremes(&g.usable, k);
@@ -794,17 +862,41 @@ pub fn base_first(
     Ok(Identification { model, fits })
 }
 
-/// Leaves out the sample farthest from `result` and refits: the outlier error when that sample
-/// lies more than [`OUTLIER_FACTOR`] standard deviations from the refit, or, when the first fit
-/// failed its checks, more than [`DIAGNOSIS_OUTLIER_FACTOR`] and the refit passes them; else
-/// `None`.
-fn outlier(
+/// The outlier error for sample `l.index` of the group's usable samples.
+fn outlier_error(
+    robot: &Robot,
+    k: usize,
+    g: &GroupData<'_>,
+    l: crate::fit::LeaveOneOut,
+    n: usize,
+    circle: bool,
+) -> IdentifyError {
+    let sample = g.usable[l.index];
+    IdentifyError::Outlier {
+        joint: robot.movable(k).name.clone(),
+        sample: sample.id,
+        lines: g
+            .ends
+            .iter()
+            .filter_map(|&e| sample.point_of(e))
+            .map(|p| p.line)
+            .collect(),
+        shape: if circle { "circle" } else { "line" },
+        others: n - 1,
+        off_mm: l.off_m * 1e3,
+        sigma_mm: l.sigma_m * 1e3,
+    }
+}
+
+/// For a fit that failed its checks: leaves out the sample farthest from it and refits; the
+/// outlier error when the refit passes the checks and the sample lies more than
+/// [`DIAGNOSIS_OUTLIER_FACTOR`] standard deviations of its residual from it, else `None`.
+fn diagnose_outlier(
     robot: &Robot,
     k: usize,
     g: &GroupData<'_>,
     input: &FitInput<'_>,
     result: &JointFitResult,
-    first_passed: bool,
     fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
 ) -> Option<IdentifyError> {
     let worst = result
@@ -816,13 +908,7 @@ fn outlier(
     let reduced = GroupData {
         joint: g.joint,
         ends: g.ends.clone(),
-        usable: g
-            .usable
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| i != worst)
-            .map(|(_, s)| *s)
-            .collect(),
+        usable: without(&g.usable, worst),
         all: g.all.clone(),
     };
     let reduced_input = FitInput {
@@ -833,37 +919,24 @@ fn outlier(
         values: without(&input.values, worst),
     };
     let refit = fit(&reduced_input).ok()?;
-    if !first_passed && judge(robot, k, &reduced, &reduced_input, &refit).is_err() {
-        return None;
-    }
+    judge(robot, k, &reduced, &reduced_input, &refit).ok()?;
     let off = (refit.predict(input.values[worst]) - input.points[worst]).norm();
-    let factor = if first_passed {
-        OUTLIER_FACTOR
-    } else {
-        DIAGNOSIS_OUTLIER_FACTOR
-    };
-    if off.is_nan() || off <= factor * refit.sigma_m {
+    if off.is_nan() || off <= DIAGNOSIS_OUTLIER_FACTOR * refit.sigma_m {
         return None;
     }
-    let sample = g.usable[worst];
-    Some(IdentifyError::Outlier {
-        joint: robot.movable(k).name.clone(),
-        sample: sample.id,
-        lines: g
-            .ends
-            .iter()
-            .filter_map(|&e| sample.point_of(e))
-            .map(|p| p.line)
-            .collect(),
-        shape: if refit.radius_m.is_some() {
-            "circle"
-        } else {
-            "line"
-        },
-        others: reduced.usable.len(),
-        off_mm: off * 1e3,
-        sigma_mm: refit.sigma_m * 1e3,
-    })
+    let l = crate::fit::LeaveOneOut {
+        index: worst,
+        off_m: off,
+        sigma_m: refit.sigma_m,
+    };
+    Some(outlier_error(
+        robot,
+        k,
+        g,
+        l,
+        input.points.len(),
+        refit.radius_m.is_some(),
+    ))
 }
 
 /// `v` without its element `i`.

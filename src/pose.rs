@@ -23,10 +23,10 @@
 //! refused when its design is rank deficient (relative singular value below
 //! [`POSE_ALL_RCOND`]), naming the parameters of the undetermined direction.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
 use crate::cpc::{AxisKind, CpcModel, rotation_from_axis};
-use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line};
+use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out};
 use crate::identify::{
     FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
 };
@@ -189,6 +189,14 @@ fn joint_translation(
     let deviations_m: Vec<f64> = (0..n).map(|j| res.fixed_rows::<3>(3 * j).norm()).collect();
     let ssr = res.norm_squared();
     let s2 = (ssr / (3 * n).saturating_sub(5).max(1) as f64).max(RESIDUAL_FLOOR_M.powi(2));
+    let blocks: Vec<SMatrix<f64, 3, 5>> = (0..n)
+        .map(|j| SMatrix::<f64, 3, 5>::from_fn(|r, c| a[(3 * j + r, c)]))
+        .collect();
+    let residuals: Vec<Vector3<f64>> = (0..n)
+        .map(|j| res.fixed_rows::<3>(3 * j).into_owned())
+        .collect();
+    let leave_one_out =
+        inverse_normal(&blocks).and_then(|inv| leave_one_out(&blocks, &residuals, &inv));
     // cov = σ²·V·Σ⁻²·Vᵀ; the location across the (fixed) axis is (l_x, l_y).
     let location_sd_m = match &svd.v_t {
         Some(v_t) => {
@@ -219,6 +227,7 @@ fn joint_translation(
         orientation_residual_rad: Some(orientation.residual_rad),
         scale: Some(orientation.scale),
         scale_sd: orientation.scale_sd,
+        leave_one_out,
     })
 }
 

@@ -698,6 +698,37 @@ fn identified_models_must_be_finite() {
     }
 }
 
+#[test]
+fn data_made_in_memory_are_checked_not_trusted() {
+    let nominal = common::robot("iis_head");
+    let problem = synthesize(&nominal, &noisy()).unwrap();
+    let mut nan = problem.data.clone();
+    nan.samples[5].points[0].point_in_world.y = f64::NAN;
+    let mut short = problem.data.clone();
+    short.samples[9].q.pop();
+    let mut no_link = problem.data.clone();
+    no_link.samples[2].points[1].end = 999;
+    for (data, want) in [
+        (
+            &nan,
+            "group 'table_x', sample 5: end 'plate_left': a joint value or coordinate is not finite",
+        ),
+        (
+            &short,
+            "group 'table_x', sample 9: end 'plate_left': 5 joint values for a robot of 6 movable joints",
+        ),
+        (
+            &no_link,
+            "group 'table_x', sample 2: end '#999': the end is not a link of the robot",
+        ),
+    ] {
+        for method in METHODS {
+            let e = method.identify(&nominal, data).unwrap_err();
+            assert_eq!(e.to_string(), want, "{}", method.name());
+        }
+    }
+}
+
 // ---- 6. Nothing to calibrate ----------------------------------------------------------------
 
 #[test]
