@@ -198,8 +198,9 @@ pub fn is_reserved_name(name: &str) -> bool {
 }
 
 /// Checks a point covariance (m²): finite, symmetric, positive definite, every eigenvalue
-/// within [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]]. The error says what is wrong.
-pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(), String> {
+/// within [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]]. Returns its smallest and largest
+/// eigenvalues; the error says what is wrong.
+pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(f64, f64), String> {
     if cov.iter().any(|v| !v.is_finite()) {
         return Err("covariance (cov_*_m2) is not finite".to_string());
     }
@@ -225,7 +226,7 @@ pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(), String> {
             show(MAX_COVARIANCE_M2)
         ));
     }
-    Ok(())
+    Ok((lo, hi))
 }
 
 impl MeasurementSet {

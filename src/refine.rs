@@ -233,13 +233,13 @@ impl<'a> Rows<'a> {
                 }
                 if weighted {
                     let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
-                    check_covariance(&c).map_err(unusable)?;
+                    let (lo, _) = check_covariance(&c).map_err(unusable)?;
                     if whitening(&c).is_none() {
                         return Err(unusable(
                             "covariance (cov_*_m2) cannot be factorised".to_string(),
                         ));
                     }
-                    smallest.push(c.symmetric_eigenvalues().min());
+                    smallest.push(lo);
                 }
                 count += 1;
             }
@@ -253,7 +253,7 @@ impl<'a> Rows<'a> {
                 for s in data.samples.iter().filter(|s| s.group != Group::Test) {
                     for p in &s.points {
                         let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
-                        if c.symmetric_eigenvalues().min() == lowest {
+                        if check_covariance(&c).is_ok_and(|(lo, _)| lo == lowest) {
                             return Err(IdentifyError::UnusableRow {
                                 group: match s.group {
                                     Group::Joint(m) if m < robot.dof() => {
@@ -585,14 +585,18 @@ pub fn bound_rms(
     let (info, _, _) = normal_equations(truth, &layout, &rows);
     rank_check(&info, truth, &layout).ok()?;
     let cov = Cholesky::new(info)?.inverse();
+    let terms = JointTerms::of(truth);
+    let mut columns = vec![Vector3::zeros(); layout.len];
     let mut sum = 0.0;
     let mut n = 0.0;
     for q in test_configs {
         if q.len() != truth.dof() {
             return None;
         }
+        let moved = truth.world_from_moved(q);
         for e in 0..truth.ends.len() {
-            let (_, g) = point_and_jacobian(truth, &layout, e, q);
+            point_and_columns(truth, &layout, &terms, e, &moved, &mut columns);
+            let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
             sum += (&g * &cov * g.transpose()).trace();
             n += 1.0;
         }
