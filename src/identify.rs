@@ -9,13 +9,14 @@
 //! own point is then found in the moved frame of its last joint.
 //!
 //! What this module refuses, naming the robot, group, joint, sample or line: a robot with no
-//! movable joint, a missing group, fewer than three usable samples, a joint that never moves (or
-//! a revolute joint at fewer than three distinct angles), a joint after the calibrated one that
-//! moves, a joint that no measured end moves with, a calibration point that does not trace a
-//! circle about its joint (on the axis), joint values that do not match the measurements (a wrong
-//! unit), a held-out (`test`) row of an end no calibration row
-//! measures (it could not be scored), a single sample far off the fit of the others (an
-//! outlier), a fit its data cannot determine, and an identified model that is not finite.
+//! movable joint, rows that do not fit the robot or are not finite (data made in memory), a
+//! missing group, fewer than three usable samples, a joint that never moves (or a revolute joint
+//! at fewer than three distinct angles), a joint after the calibrated one that moves, a joint
+//! that no measured end moves with, a calibration point that does not trace a circle about its
+//! joint (on the axis), joint values that do not match the measurements (a wrong unit), a
+//! held-out (`test`) row of an end no calibration row measures (it could not be scored), a
+//! single sample far off the fit of the others (an outlier), a fit its data cannot determine, and
+//! an identified model that is not finite.
 //!
 //! Determinacy. Every closed-form fit ([`crate::fit`], and the pose methods' orientation step in
 //! [`crate::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
@@ -29,12 +30,12 @@
 //! failing them is not determined by its data (a 15° standard error leaves the axis anywhere
 //! within ±45°). The bounds were set against the shipped scenarios (all four methods): every fit
 //! of fig15, fig16, fig17, ideal and noisy predicts at most 4.2° and 1.6 mm, the pose methods at
-//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.5° and 2.5 mm, while the point
+//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.6° and 2.6 mm, while the point
 //! method at 5 % and 10 % of the range predicts up to 106° and 26° (its actual errors there reach
 //! 180° and 160°: those trials are now refused), at 15 % at most 11.7°; a sweep of 1e-5 of the
 //! range predicts tens of degrees even without noise (the 1 nm floor), and one of 3e-6 rad
 //! against points that move further is rejected by its residual. (With image noise, which is
-//! larger along the line of sight, the predicted errors are about four times the actual ones;
+//! larger along the line of sight, the predicted errors are two to four times the actual ones;
 //! with isotropic noise they match, see the tests of [`crate::fit`].)
 //!
 //! Units. The line fit and the orientation step also fit the motion per unit joint value freely
@@ -164,7 +165,7 @@ pub enum IdentifyError {
         reason: String,
     },
     #[error(
-        "group '{joint}': sample {sample}{} is an outlier: its point lies {} mm from the {shape} fitted to the other {others} samples, {}x their residual of {} mm per coordinate; check or remove it",
+        "group '{joint}': sample {sample}{} is an outlier: its point lies {} mm from the {shape} fitted to the other {others} samples, {} times their residual of {} mm per coordinate; check or remove it",
         lines_text(.lines),
         show(*.off_mm),
         show((*.off_mm / *.sigma_mm).round()),

@@ -269,17 +269,27 @@ pub fn pose_all_method(
     }
     let end_col: Vec<usize> = (0..model.ends.len()).map(|e| n_unknowns + 3 * e).collect();
     n_unknowns += 3 * model.ends.len();
-    let rows: Vec<(usize, &[f64], Vector3<f64>)> = data
-        .samples
-        .iter()
-        .filter(|s| s.group != Group::Test)
-        .flat_map(|s| {
-            s.points.iter().filter_map(move |p| {
-                let e = model.end_index(&robot.links()[p.end].name)?;
-                Some((e, s.q.as_slice(), p.point_in_world.coords))
-            })
-        })
-        .collect();
+    // Every calibration row: its end is an end of the model (check_data and base_first make
+    // every measured end one), so none is left out.
+    let mut rows: Vec<(usize, &[f64], Vector3<f64>)> = Vec::new();
+    for s in data.samples.iter().filter(|s| s.group != Group::Test) {
+        for p in &s.points {
+            let name = &robot.links()[p.end].name;
+            let e = model
+                .end_index(name)
+                .ok_or_else(|| IdentifyError::UnusableRow {
+                    group: match s.group {
+                        Group::Joint(m) => robot.movable(m).name.clone(),
+                        Group::Test => "test".to_string(),
+                    },
+                    sample: s.id,
+                    line: p.line,
+                    end: name.clone(),
+                    reason: "the end is not an end of the identified model".to_string(),
+                })?;
+            rows.push((e, s.q.as_slice(), p.point_in_world.coords));
+        }
+    }
     let mut a = DMatrix::zeros(3 * rows.len(), n_unknowns);
     let mut b = DVector::zeros(3 * rows.len());
     for (r, (e, q, p)) in rows.iter().enumerate() {
