@@ -9,13 +9,14 @@
 //! own point is then found in the moved frame of its last joint.
 //!
 //! What this module refuses, naming the robot, group, joint, sample or line: a robot with no
-//! movable joint, a missing group, fewer than three usable samples, a joint that never moves (or
-//! a revolute joint at fewer than three distinct angles), a joint after the calibrated one that
-//! moves, a joint that no measured end moves with, a calibration point that does not trace a
-//! circle about its joint (on the axis), joint values that do not match the measurements (a wrong
-//! unit), a held-out (`test`) row of an end no calibration row
-//! measures (it could not be scored), a single sample far off the fit of the others (an
-//! outlier), a fit its data cannot determine, and an identified model that is not finite.
+//! movable joint, rows that do not fit the robot or are not finite (data made in memory), a
+//! missing group, fewer than three usable samples, a joint that never moves (or a revolute joint
+//! at fewer than three distinct angles), a joint after the calibrated one that moves, a joint
+//! that no measured end moves with, a calibration point that does not trace a circle about its
+//! joint (on the axis), joint values that do not match the measurements (a wrong unit), a
+//! held-out (`test`) row of an end no calibration row measures (it could not be scored), a
+//! single sample far off the fit of the others (an outlier), a fit its data cannot determine, and
+//! an identified model that is not finite.
 //!
 //! Determinacy. Every closed-form fit ([`crate::fit`], and the pose methods' orientation step in
 //! [`crate::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
@@ -29,12 +30,12 @@
 //! failing them is not determined by its data (a 15° standard error leaves the axis anywhere
 //! within ±45°). The bounds were set against the shipped scenarios (all four methods): every fit
 //! of fig15, fig16, fig17, ideal and noisy predicts at most 4.2° and 1.6 mm, the pose methods at
-//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.5° and 2.5 mm, while the point
+//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.6° and 2.6 mm, while the point
 //! method at 5 % and 10 % of the range predicts up to 106° and 26° (its actual errors there reach
 //! 180° and 160°: those trials are now refused), at 15 % at most 11.7°; a sweep of 1e-5 of the
 //! range predicts tens of degrees even without noise (the 1 nm floor), and one of 3e-6 rad
 //! against points that move further is rejected by its residual. (With image noise, which is
-//! larger along the line of sight, the predicted errors are about four times the actual ones;
+//! larger along the line of sight, the predicted errors are two to four times the actual ones;
 //! with isotropic noise they match, see the tests of [`crate::fit`].)
 //!
 //! Units. The line fit and the orientation step also fit the motion per unit joint value freely
@@ -43,13 +44,16 @@
 //! [`SCALE_TOLERANCE`] (20 %) and three of its standard errors, the joint values do not match the
 //! measurements (mm for m, a gear ratio) and the fit is refused, naming the group.
 //!
-//! Outliers. After a fit, the sample farthest from it is left out and the fit repeated. When the
-//! refit keeps at least [`OUTLIER_MIN_DOF`] residual degrees of freedom and the sample lies more
-//! than [`OUTLIER_FACTOR`] (100) standard deviations of the refit's residual from it, the sample
-//! is refused as an outlier, naming its sample and lines (the shipped scenarios' worst sample
-//! lies 19 standard deviations off: image noise is not uniform). When a fit fails the checks
-//! above, a sample more than [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off a refit
-//! that passes them is named as the cause instead of the design.
+//! Outliers. Every fit finds the sample it is most sensitive to and how far that sample lies from
+//! the fit of the others (the externally studentised residual of the linearised fit, see
+//! [`crate::fit::leave_one_out`]). When the fit without it keeps at least [`OUTLIER_MIN_DOF`]
+//! residual degrees of freedom and the sample lies more than [`OUTLIER_FACTOR`] (100) standard
+//! deviations of the others' residual from it, the sample is refused as an outlier, naming its
+//! sample and lines (the shipped scenarios' worst sample lies 19 standard deviations off: image
+//! noise is not uniform). When a fit fails the checks above, the sample farthest from it is left
+//! out and the fit repeated: if the refit passes them and the sample lies more than
+//! [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off it, the sample is named as the
+//! cause instead of the design.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -161,7 +165,7 @@ pub enum IdentifyError {
         reason: String,
     },
     #[error(
-        "group '{joint}': sample {sample}{} is an outlier: its point lies {} mm from the {shape} fitted to the other {others} samples, {}x their residual of {} mm per coordinate; check or remove it",
+        "group '{joint}': sample {sample}{} is an outlier: its point lies {} mm from the {shape} fitted to the other {others} samples, {} times their residual of {} mm per coordinate; check or remove it",
         lines_text(.lines),
         show(*.off_mm),
         show((*.off_mm / *.sigma_mm).round()),
@@ -274,7 +278,9 @@ pub fn measured_ends(robot: &Robot, data: &MeasurementSet) -> Vec<usize> {
     let mut seen = vec![false; robot.links().len()];
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
-            seen[p.end] = true;
+            if let Some(seen) = seen.get_mut(p.end) {
+                *seen = true;
+            }
         }
     }
     (0..seen.len()).filter(|&i| seen[i]).collect()
@@ -451,14 +457,60 @@ pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identificati
     })
 }
 
-/// The checks every identifier makes of the data as a whole: the robot has a movable joint, some
-/// end is measured outside the test group, and every held-out row is of a calibrated end (else
-/// the score would silently leave it out). Returns the calibrated ends (link indices).
+/// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
+/// row fits the robot (its group, joint values and end) and is finite, some end is measured
+/// outside the test group, and every held-out row is of a calibrated end (else the score would
+/// silently leave it out). Returns the calibrated ends (link indices).
 pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
     if robot.dof() == 0 {
         return Err(IdentifyError::NothingToCalibrate {
             robot: robot.name().to_string(),
         });
+    }
+    // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
+    for s in &data.samples {
+        let group = match s.group {
+            Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
+            Group::Joint(m) => format!("#{m}"),
+            Group::Test => "test".to_string(),
+        };
+        let bad =
+            |p: &crate::measurement::PointMeasurement, reason: String| IdentifyError::UnusableRow {
+                group: group.clone(),
+                sample: s.id,
+                line: p.line,
+                end: robot
+                    .links()
+                    .get(p.end)
+                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                reason,
+            };
+        for p in &s.points {
+            if matches!(s.group, Group::Joint(m) if m >= robot.dof()) {
+                return Err(bad(
+                    p,
+                    "the group is not a movable joint of the robot".into(),
+                ));
+            }
+            if s.q.len() != robot.dof() {
+                return Err(bad(
+                    p,
+                    format!(
+                        "{} joint values for a robot of {} movable joints",
+                        s.q.len(),
+                        robot.dof()
+                    ),
+                ));
+            }
+            if p.end >= robot.links().len() {
+                return Err(bad(p, "the end is not a link of the robot".into()));
+            }
+            let finite =
+                s.q.iter().all(|v| v.is_finite()) && p.point_in_world.iter().all(|v| v.is_finite());
+            if !finite {
+                return Err(bad(p, "a joint value or coordinate is not finite".into()));
+            }
+        }
     }
     let ends = measured_ends(robot, data);
     if ends.is_empty() {
@@ -617,14 +669,17 @@ fn judge(
             },
         });
     }
-    let (lo, hi) = extremes(&g.usable, k);
-    let sweep = sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k]);
+    let sweep = || {
+        let (lo, hi) = extremes(&g.usable, k);
+        sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k])
+    };
     if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
         return Err(IdentifyError::Undetermined {
             joint: name,
             quantity: "direction",
             reason: format!(
-                "the sweep of {sweep} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                sweep(),
                 input.points.len(),
                 angle_text(fit.direction_sd_rad),
                 residual_text(fit),
@@ -644,7 +699,8 @@ fn judge(
             joint: name,
             quantity: "location",
             reason: format!(
-                "the sweep of {sweep} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                sweep(),
                 input.points.len(),
                 show(fit.residual_rms_m * 1e3),
                 show(MAX_LOCATION_SD_M * 1e3)
@@ -707,11 +763,24 @@ pub fn base_first(
         let n = input.points.len();
         let n_par = fit_parameters(joint.kind.is_rotary());
         let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
-        if refit_dof >= 1
-            && (verdict.is_err() || refit_dof >= OUTLIER_MIN_DOF)
-            && let Some(outlier) = outlier(robot, k, &g, &input, &result, verdict.is_ok(), &mut fit)
-        {
-            return Err(outlier);
+        match &verdict {
+            // A fit that passed: its most influential sample, from the linearised fit without it.
+            Ok(()) => {
+                if refit_dof >= OUTLIER_MIN_DOF
+                    && let Some(l) = result.leave_one_out
+                    && l.off_m > OUTLIER_FACTOR * l.sigma_m
+                {
+                    return Err(outlier_error(robot, k, &g, l, n, result.radius_m.is_some()));
+                }
+            }
+            // A fit that failed: is one sample to blame? Refit without the worst.
+            Err(_) => {
+                if refit_dof >= 1
+                    && let Some(outlier) = diagnose_outlier(robot, k, &g, &input, &result, &mut fit)
+                {
+                    return Err(outlier);
+                }
+            }
         }
         verdict?;
         let (lo, hi) = extremes(&g.usable, k);
@@ -794,17 +863,41 @@ pub fn base_first(
     Ok(Identification { model, fits })
 }
 
-/// Leaves out the sample farthest from `result` and refits: the outlier error when that sample
-/// lies more than [`OUTLIER_FACTOR`] standard deviations from the refit, or, when the first fit
-/// failed its checks, more than [`DIAGNOSIS_OUTLIER_FACTOR`] and the refit passes them; else
-/// `None`.
-fn outlier(
+/// The outlier error for sample `l.index` of the group's usable samples.
+fn outlier_error(
+    robot: &Robot,
+    k: usize,
+    g: &GroupData<'_>,
+    l: crate::fit::LeaveOneOut,
+    n: usize,
+    circle: bool,
+) -> IdentifyError {
+    let sample = g.usable[l.index];
+    IdentifyError::Outlier {
+        joint: robot.movable(k).name.clone(),
+        sample: sample.id,
+        lines: g
+            .ends
+            .iter()
+            .filter_map(|&e| sample.point_of(e))
+            .map(|p| p.line)
+            .collect(),
+        shape: if circle { "circle" } else { "line" },
+        others: n - 1,
+        off_mm: l.off_m * 1e3,
+        sigma_mm: l.sigma_m * 1e3,
+    }
+}
+
+/// For a fit that failed its checks: leaves out the sample farthest from it and refits; the
+/// outlier error when the refit passes the checks and the sample lies more than
+/// [`DIAGNOSIS_OUTLIER_FACTOR`] standard deviations of its residual from it, else `None`.
+fn diagnose_outlier(
     robot: &Robot,
     k: usize,
     g: &GroupData<'_>,
     input: &FitInput<'_>,
     result: &JointFitResult,
-    first_passed: bool,
     fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
 ) -> Option<IdentifyError> {
     let worst = result
@@ -816,13 +909,7 @@ fn outlier(
     let reduced = GroupData {
         joint: g.joint,
         ends: g.ends.clone(),
-        usable: g
-            .usable
-            .iter()
-            .enumerate()
-            .filter(|&(i, _)| i != worst)
-            .map(|(_, s)| *s)
-            .collect(),
+        usable: without(&g.usable, worst),
         all: g.all.clone(),
     };
     let reduced_input = FitInput {
@@ -833,37 +920,24 @@ fn outlier(
         values: without(&input.values, worst),
     };
     let refit = fit(&reduced_input).ok()?;
-    if !first_passed && judge(robot, k, &reduced, &reduced_input, &refit).is_err() {
-        return None;
-    }
+    judge(robot, k, &reduced, &reduced_input, &refit).ok()?;
     let off = (refit.predict(input.values[worst]) - input.points[worst]).norm();
-    let factor = if first_passed {
-        OUTLIER_FACTOR
-    } else {
-        DIAGNOSIS_OUTLIER_FACTOR
-    };
-    if off.is_nan() || off <= factor * refit.sigma_m {
+    if off.is_nan() || off <= DIAGNOSIS_OUTLIER_FACTOR * refit.sigma_m {
         return None;
     }
-    let sample = g.usable[worst];
-    Some(IdentifyError::Outlier {
-        joint: robot.movable(k).name.clone(),
-        sample: sample.id,
-        lines: g
-            .ends
-            .iter()
-            .filter_map(|&e| sample.point_of(e))
-            .map(|p| p.line)
-            .collect(),
-        shape: if refit.radius_m.is_some() {
-            "circle"
-        } else {
-            "line"
-        },
-        others: reduced.usable.len(),
-        off_mm: off * 1e3,
-        sigma_mm: refit.sigma_m * 1e3,
-    })
+    let l = crate::fit::LeaveOneOut {
+        index: worst,
+        off_m: off,
+        sigma_m: refit.sigma_m,
+    };
+    Some(outlier_error(
+        robot,
+        k,
+        g,
+        l,
+        input.points.len(),
+        refit.radius_m.is_some(),
+    ))
 }
 
 /// `v` without its element `i`.

@@ -23,10 +23,10 @@
 //! refused when its design is rank deficient (relative singular value below
 //! [`POSE_ALL_RCOND`]), naming the parameters of the undetermined direction.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
 use crate::cpc::{AxisKind, CpcModel, rotation_from_axis};
-use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line};
+use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out};
 use crate::identify::{
     FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
 };
@@ -189,6 +189,14 @@ fn joint_translation(
     let deviations_m: Vec<f64> = (0..n).map(|j| res.fixed_rows::<3>(3 * j).norm()).collect();
     let ssr = res.norm_squared();
     let s2 = (ssr / (3 * n).saturating_sub(5).max(1) as f64).max(RESIDUAL_FLOOR_M.powi(2));
+    let blocks: Vec<SMatrix<f64, 3, 5>> = (0..n)
+        .map(|j| SMatrix::<f64, 3, 5>::from_fn(|r, c| a[(3 * j + r, c)]))
+        .collect();
+    let residuals: Vec<Vector3<f64>> = (0..n)
+        .map(|j| res.fixed_rows::<3>(3 * j).into_owned())
+        .collect();
+    let leave_one_out =
+        inverse_normal(&blocks).and_then(|inv| leave_one_out(&blocks, &residuals, &inv));
     // cov = σ²·V·Σ⁻²·Vᵀ; the location across the (fixed) axis is (l_x, l_y).
     let location_sd_m = match &svd.v_t {
         Some(v_t) => {
@@ -219,6 +227,7 @@ fn joint_translation(
         orientation_residual_rad: Some(orientation.residual_rad),
         scale: Some(orientation.scale),
         scale_sd: orientation.scale_sd,
+        leave_one_out,
     })
 }
 
@@ -260,17 +269,27 @@ pub fn pose_all_method(
     }
     let end_col: Vec<usize> = (0..model.ends.len()).map(|e| n_unknowns + 3 * e).collect();
     n_unknowns += 3 * model.ends.len();
-    let rows: Vec<(usize, &[f64], Vector3<f64>)> = data
-        .samples
-        .iter()
-        .filter(|s| s.group != Group::Test)
-        .flat_map(|s| {
-            s.points.iter().filter_map(move |p| {
-                let e = model.end_index(&robot.links()[p.end].name)?;
-                Some((e, s.q.as_slice(), p.point_in_world.coords))
-            })
-        })
-        .collect();
+    // Every calibration row: its end is an end of the model (check_data and base_first make
+    // every measured end one), so none is left out.
+    let mut rows: Vec<(usize, &[f64], Vector3<f64>)> = Vec::new();
+    for s in data.samples.iter().filter(|s| s.group != Group::Test) {
+        for p in &s.points {
+            let name = &robot.links()[p.end].name;
+            let e = model
+                .end_index(name)
+                .ok_or_else(|| IdentifyError::UnusableRow {
+                    group: match s.group {
+                        Group::Joint(m) => robot.movable(m).name.clone(),
+                        Group::Test => "test".to_string(),
+                    },
+                    sample: s.id,
+                    line: p.line,
+                    end: name.clone(),
+                    reason: "the end is not an end of the identified model".to_string(),
+                })?;
+            rows.push((e, s.q.as_slice(), p.point_in_world.coords));
+        }
+    }
     let mut a = DMatrix::zeros(3 * rows.len(), n_unknowns);
     let mut b = DVector::zeros(3 * rows.len());
     for (r, (e, q, p)) in rows.iter().enumerate() {
