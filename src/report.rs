@@ -387,7 +387,7 @@ pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
             }
         }
         let total: usize = reasons.iter().map(|(_, n)| n).sum();
-        reasons.sort_by(|a, b| b.1.cmp(&a.1));
+        reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
         const SHOWN: usize = 3;
         let mut listed: Vec<String> = reasons
             .iter()
