@@ -294,8 +294,17 @@ pub fn tables(summary: &Summary) -> String {
                     }
                 );
             }
-            for (reason, n) in &m.failures {
-                let _ = writeln!(out, "{:>14} {:<10} {n} trial(s) failed: {reason}", "", "");
+            for (reason, n, alike) in group_reasons(&m.failures) {
+                let alike = if alike > 1 {
+                    format!(" (and {} more alike but for their numbers)", alike - 1)
+                } else {
+                    String::new()
+                };
+                let _ = writeln!(
+                    out,
+                    "{:>14} {:<10} {n} trial(s) failed: {reason}{alike}",
+                    "", ""
+                );
             }
         }
     }
@@ -364,6 +373,41 @@ pub enum ReportError {
     NoSuccess(String),
 }
 
+/// Failure reasons grouped by what they say, numbers aside (trials that fail alike differ in
+/// their figures): per group, the first reason, the trials, and how many distinct texts it
+/// holds; most trials first.
+pub fn group_reasons(reasons: &[(String, usize)]) -> Vec<(String, usize, usize)> {
+    let class = |r: &str| -> String {
+        let mut c = String::with_capacity(r.len());
+        let mut in_number = false;
+        for ch in r.chars() {
+            let numeric = ch.is_ascii_digit() || (in_number && matches!(ch, '.' | 'e' | '-'));
+            if numeric {
+                if !in_number {
+                    c.push('#');
+                }
+            } else {
+                c.push(ch);
+            }
+            in_number = numeric;
+        }
+        c
+    };
+    let mut groups: Vec<(String, String, usize, usize)> = Vec::new();
+    for (r, n) in reasons {
+        let k = class(r);
+        match groups.iter_mut().find(|g| g.0 == k) {
+            Some(g) => {
+                g.2 += n;
+                g.3 += 1;
+            }
+            None => groups.push((k, r.clone(), *n, 1)),
+        }
+    }
+    groups.sort_by_key(|g| std::cmp::Reverse(g.2));
+    groups.into_iter().map(|(_, r, n, a)| (r, n, a)).collect()
+}
+
 /// Refuses a run in which some method succeeded in no trial (at any sweep point): its figures
 /// would be empty, so the run says nothing about it. The message gives each such method's
 /// reasons with their counts.
@@ -387,18 +431,21 @@ pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
             }
         }
         let total: usize = reasons.iter().map(|(_, n)| n).sum();
-        reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
+        let groups = group_reasons(&reasons);
         const SHOWN: usize = 3;
-        let mut listed: Vec<String> = reasons
+        let mut listed: Vec<String> = groups
             .iter()
             .take(SHOWN)
-            .map(|(r, n)| format!("{n} of {total}: {r}"))
+            .map(|(r, n, alike)| {
+                let alike = if *alike > 1 { ", or alike" } else { "" };
+                format!("{n} of {total}: {r}{alike}")
+            })
             .collect();
-        if reasons.len() > SHOWN {
-            let rest: usize = reasons[SHOWN..].iter().map(|(_, n)| n).sum();
+        if groups.len() > SHOWN {
+            let rest: usize = groups[SHOWN..].iter().map(|(_, n, _)| n).sum();
             listed.push(format!(
                 "{rest} more for {} other reasons",
-                reasons.len() - SHOWN
+                groups.len() - SHOWN
             ));
         }
         lines.push(format!(
