@@ -373,7 +373,13 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
     let calibrated = id
         .model
         .to_robot(&nominal)
-        .context("cannot export the calibrated URDF")?;
+        .with_context(|| {
+            format!(
+                "{}: cannot export the calibrated URDF of '{}'",
+                args.urdf.display(),
+                nominal.name()
+            )
+        })?;
 
     let mut out = String::new();
     let n_cal = data
