@@ -581,10 +581,14 @@ fn urdf_attribute(rng: &mut Rng, text: &mut Vec<u8>) -> Option<String> {
 fn csv_edit(rng: &mut Rng, text: &mut Vec<u8>) -> Option<String> {
     let s = String::from_utf8_lossy(text).to_string();
     let mut lines: Vec<String> = s.lines().map(String::from).collect();
-    if lines.len() < 2 {
+    let header: Vec<String> = lines
+        .first()
+        .map(|h| h.split(',').map(String::from).collect())
+        .unwrap_or_default();
+    // A header of one column (left by an earlier mutation) has no value column to edit.
+    if lines.len() < 2 || header.len() < 2 {
         return None;
     }
-    let header: Vec<String> = lines[0].split(',').map(String::from).collect();
     let op = match rng.random_range(0..10) {
         0..=3 => {
             // One field.
