@@ -265,6 +265,10 @@ impl StereoRig {
         jac.fixed_view_mut::<2, 3>(0, 0).copy_from(&jl);
         jac.fixed_view_mut::<2, 3>(2, 0).copy_from(&jr);
         let covariance = (jac.transpose() * jac).try_inverse()? * (sigma_px * sigma_px);
+        // A degenerate rig (cameras a hair apart) gives no usable point.
+        if !(x.coords.iter().all(|v| v.is_finite()) && covariance.iter().all(|v| v.is_finite())) {
+            return None;
+        }
         Some(Triangulated {
             point_in_world: x,
             covariance,

@@ -24,8 +24,13 @@ pub const MAX_JOINT_DYNAMICS: f64 = 1e9;
 
 /// Largest standard deviation of simulated point noise, m.
 pub const MAX_POINT_NOISE_M: f64 = 0.1;
+/// Smallest non-zero standard deviation of simulated point noise, m (1 nm: its covariance stays
+/// well inside what the measurement file accepts).
+pub const MIN_POINT_NOISE_M: f64 = 1e-9;
 /// Largest standard deviation of simulated image noise, pixels.
 pub const MAX_IMAGE_NOISE_PX: f64 = 100.0;
+/// Smallest non-zero standard deviation of simulated image noise, pixels.
+pub const MIN_IMAGE_NOISE_PX: f64 = 1e-6;
 
 /// Most links a robot may have.
 pub const MAX_LINKS: usize = 256;

@@ -370,16 +370,13 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
         }
         None => None,
     };
-    let calibrated = id
-        .model
-        .to_robot(&nominal)
-        .with_context(|| {
-            format!(
-                "{}: cannot export the calibrated URDF of '{}'",
-                args.urdf.display(),
-                nominal.name()
-            )
-        })?;
+    let calibrated = id.model.to_robot(&nominal).with_context(|| {
+        format!(
+            "{}: cannot export the calibrated URDF of '{}'",
+            args.urdf.display(),
+            nominal.name()
+        )
+    })?;
 
     let mut out = String::new();
     let n_cal = data
@@ -1132,18 +1129,32 @@ fn design(args: &DesignArgs) -> Result<String> {
             r.samples_per_joint,
             mm(&r.prediction)
         )?;
-        let mut snippet = format!(
-            "# rig design: plan for a {:.3} mm RMS held-out error (predicted {})\n[plan]\nsamples_per_joint = {}\n",
-            r.target_m * 1e3,
-            mm(&r.prediction),
-            r.samples_per_joint
-        );
+        // The `[plan]` snippet, written by the toml crate so that any joint name is quoted as
+        // TOML needs.
+        let mut joints = toml::Table::new();
         for (name, unit, lo, hi) in &r.ranges {
             writeln!(out, "  {name:<14} [{lo:.1}, {hi:.1}] {unit}")?;
-            snippet.push_str(&format!(
-                "\n[plan.joints.{name}]\nrange_{unit} = [{lo}, {hi}]\n"
-            ));
+            let mut joint = toml::Table::new();
+            joint.insert(
+                format!("range_{unit}"),
+                toml::Value::Array(vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]),
+            );
+            joints.insert(name.clone(), toml::Value::Table(joint));
         }
+        let mut plan = toml::Table::new();
+        plan.insert(
+            "samples_per_joint".into(),
+            toml::Value::Integer(r.samples_per_joint as i64),
+        );
+        plan.insert("joints".into(), toml::Value::Table(joints));
+        let mut root = toml::Table::new();
+        root.insert("plan".into(), toml::Value::Table(plan));
+        let snippet = format!(
+            "# rig design: plan for a {:.3} mm RMS held-out error (predicted {})\n{}",
+            r.target_m * 1e3,
+            mm(&r.prediction),
+            toml::to_string(&root)?
+        );
         // The plan as joint configurations a user can command.
         let mut plan_s = s.clone();
         plan_s.plan = r.plan.clone();

@@ -845,29 +845,52 @@ fn validate(
             ))
         }
     };
-    let point_noise_m = bounded(
+    // A noise is 0 (none) or large enough that its covariance is representable.
+    let noise = |key: &str, v: f64, lo: f64, hi: f64| {
+        if v == 0.0 {
+            Ok(0.0)
+        } else {
+            bounded(key, v, lo, hi).map_err(|_| {
+                err(
+                    key,
+                    format!(
+                        "must be 0 or a number from {} to {} (got {})",
+                        show(lo),
+                        show(hi),
+                        show(v)
+                    ),
+                )
+            })
+        }
+    };
+    let point_noise_m = noise(
         "camera.point_noise_mm",
         c.point_noise_mm,
-        0.0,
+        check::MIN_POINT_NOISE_M * 1e3,
         check::MAX_POINT_NOISE_M * 1e3,
     )? * 1e-3;
-    bounded(
+    noise(
         "camera.noise_px",
         c.noise_px,
-        0.0,
+        check::MIN_IMAGE_NOISE_PX,
         check::MAX_IMAGE_NOISE_PX,
     )?;
     let max_mm = check::MAX_LENGTH_M * 1e3;
-    for (key, v) in [
-        ("camera.focal_mm", c.focal_mm),
-        ("camera.pixel_um", c.pixel_um),
-        ("camera.baseline_mm", c.baseline_mm),
-        ("camera.distance_mm", c.distance_mm),
-        ("camera.plate.pitch_mm", c.plate.pitch_mm),
-        ("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm),
+    // (key, value, smallest sane value): a camera pair a hair apart cannot triangulate.
+    for (key, v, min) in [
+        ("camera.focal_mm", c.focal_mm, 0.1),
+        ("camera.pixel_um", c.pixel_um, 0.01),
+        ("camera.baseline_mm", c.baseline_mm, 1.0),
+        ("camera.distance_mm", c.distance_mm, 1.0),
+        ("camera.plate.pitch_mm", c.plate.pitch_mm, 0.01),
+        (
+            "camera.plate.disk_diameter_mm",
+            c.plate.disk_diameter_mm,
+            0.01,
+        ),
     ] {
         positive(key, v)?;
-        bounded(key, v, 0.0, max_mm)?;
+        bounded(key, v, min, max_mm)?;
     }
     for (i, px) in c.image_px.iter().enumerate() {
         if !(2..=100_000).contains(px) {

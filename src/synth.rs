@@ -59,9 +59,15 @@ impl SynthSpec {
     /// Checks the spec; the message names the field at fault.
     pub fn validate(&self) -> Result<(), String> {
         use crate::check::{self, show};
-        if !check::within(self.noise_m, 0.0, check::MAX_POINT_NOISE_M) {
+        let noise_ok = |v: f64, lo: f64, hi: f64| v == 0.0 || check::within(v, lo, hi);
+        if !noise_ok(
+            self.noise_m,
+            check::MIN_POINT_NOISE_M,
+            check::MAX_POINT_NOISE_M,
+        ) {
             return Err(format!(
-                "noise must be a number from 0 to {} mm (got {} mm)",
+                "noise must be 0 or a number from {} to {} mm (got {} mm)",
+                show(check::MIN_POINT_NOISE_M * 1e3),
                 show(check::MAX_POINT_NOISE_M * 1e3),
                 show(self.noise_m * 1e3)
             ));
@@ -90,9 +96,14 @@ impl SynthSpec {
             c.plate.validate()?;
             c.rig.left.intrinsics.validate()?;
             c.rig.right.intrinsics.validate()?;
-            if !check::within(c.sigma_px(), 0.0, check::MAX_IMAGE_NOISE_PX) {
+            if !noise_ok(
+                c.sigma_px(),
+                check::MIN_IMAGE_NOISE_PX,
+                check::MAX_IMAGE_NOISE_PX,
+            ) {
                 return Err(format!(
-                    "image noise must be a number from 0 to {} px (got {} px)",
+                    "image noise must be 0 or a number from {} to {} px (got {} px)",
+                    show(check::MIN_IMAGE_NOISE_PX),
                     show(check::MAX_IMAGE_NOISE_PX),
                     show(c.sigma_px())
                 ));

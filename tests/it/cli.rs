@@ -173,7 +173,7 @@ fn synth_rejects_bad_options() {
         (
             "--noise-mm",
             "-1",
-            "noise must be a number from 0 to 100 mm (got -1 mm)",
+            "noise must be 0 or a number from 1e-6 to 100 mm (got -1 mm)",
         ),
         (
             "--samples-per-joint",

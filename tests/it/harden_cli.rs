@@ -563,3 +563,56 @@ fn synth_says_once_that_meshes_are_not_used_and_refuses_a_plate_never_seen() {
         ["m.csv", "m_true.urdf", "mesh.urdf", "walled.urdf"]
     );
 }
+
+/// Found by the fuzz suite at scale 100: each wrote a file the rig could not read back.
+#[test]
+fn fuzz_findings_stay_fixed() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A joint name TOML cannot take bare: plan.toml quotes it and reads back.
+    let head = std::fs::read_to_string(head_urdf())
+        .unwrap()
+        .replace("\"verge_left\"", "\"état\"");
+    std::fs::write(d.join("robot.urdf"), head).unwrap();
+    let scenario = quick_scenario("", "").replace(&head_urdf(), "robot.urdf");
+    std::fs::write(d.join("s.toml"), scenario).unwrap();
+    let (ok, _, stderr) = common::run_rig(
+        d,
+        &["design", "s.toml", "--target-mm", "0.5", "--out", "des"],
+    );
+    assert!(ok, "{stderr}");
+    let plan: toml::Table = std::fs::read_to_string(d.join("des").join("plan.toml"))
+        .unwrap()
+        .parse()
+        .expect("plan.toml is TOML");
+    let joints = plan["plan"]["joints"].as_table().unwrap();
+    assert!(joints["état"].get("range_deg").is_some(), "{joints:?}");
+    // Image noise so small that its covariances underflow the file format, and a camera pair a
+    // hair apart, are refused where they are given.
+    let urdf = head_urdf();
+    fails_naming(
+        d,
+        &[
+            "synth",
+            "--urdf",
+            &urdf,
+            "--out",
+            "x.csv",
+            "--camera",
+            "gaussian",
+            "--noise-px",
+            "1e-9",
+        ],
+        &["image noise must be 0 or a number from 1e-6 to 100 px"],
+    );
+    for (tables, key) in [
+        ("noise_px = 1e-9\n", "camera.noise_px"),
+        ("baseline_mm = 1e-300\n", "camera.baseline_mm"),
+    ] {
+        let text =
+            quick_scenario("", tables).replace("model = \"points\"\n", "model = \"gaussian\"\n");
+        std::fs::write(d.join("s.toml"), text).unwrap();
+        fails_naming(d, &["scenario", "s.toml"], &["s.toml", key]);
+    }
+    assert!(!d.join("x.csv").exists() && !d.join("results").exists());
+}

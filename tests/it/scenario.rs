@@ -232,7 +232,7 @@ fn bad_scenario_files_name_the_key() {
         ("trials = \"many\"\n", "trials"),
         (
             "[camera]\nnoise_px = -0.1\n",
-            "bad.toml: camera.noise_px: must be a number from 0 to 100 (got -0.1)",
+            "bad.toml: camera.noise_px: must be 0 or a number from 1e-6 to 100 (got -0.1)",
         ),
         (
             "[plan]\nsamples_per_joint = 2\n",
