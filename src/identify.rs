@@ -228,6 +228,31 @@ pub enum IdentifyError {
     BadModel { what: String },
 }
 
+impl IdentifyError {
+    /// A row that cannot be used, named by its group, sample, line and end.
+    pub fn unusable_row(
+        robot: &Robot,
+        sample: &crate::measurement::Sample,
+        point: &crate::measurement::PointMeasurement,
+        reason: String,
+    ) -> IdentifyError {
+        IdentifyError::UnusableRow {
+            group: match sample.group {
+                Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
+                Group::Joint(m) => format!("#{m}"),
+                Group::Test => "test".to_string(),
+            },
+            sample: sample.id,
+            line: point.line,
+            end: robot
+                .links()
+                .get(point.end)
+                .map_or_else(|| format!("#{}", point.end), |l| l.name.clone()),
+            reason,
+        }
+    }
+}
+
 /// ` (line 12)`, ` (lines 12, 13)` or nothing for lines made in memory (0).
 fn lines_text(lines: &[u64]) -> String {
     let known: Vec<String> = lines
@@ -469,22 +494,9 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, Id
     }
     // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
     for s in &data.samples {
-        let group = match s.group {
-            Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
-            Group::Joint(m) => format!("#{m}"),
-            Group::Test => "test".to_string(),
+        let bad = |p: &crate::measurement::PointMeasurement, reason: String| {
+            IdentifyError::unusable_row(robot, s, p, reason)
         };
-        let bad =
-            |p: &crate::measurement::PointMeasurement, reason: String| IdentifyError::UnusableRow {
-                group: group.clone(),
-                sample: s.id,
-                line: p.line,
-                end: robot
-                    .links()
-                    .get(p.end)
-                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
-                reason,
-            };
         for p in &s.points {
             if matches!(s.group, Group::Joint(m) if m >= robot.dof()) {
                 return Err(bad(

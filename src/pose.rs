@@ -275,18 +275,14 @@ pub fn pose_all_method(
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
             let name = &robot.links()[p.end].name;
-            let e = model
-                .end_index(name)
-                .ok_or_else(|| IdentifyError::UnusableRow {
-                    group: match s.group {
-                        Group::Joint(m) => robot.movable(m).name.clone(),
-                        Group::Test => "test".to_string(),
-                    },
-                    sample: s.id,
-                    line: p.line,
-                    end: name.clone(),
-                    reason: "the end is not an end of the identified model".to_string(),
-                })?;
+            let e = model.end_index(name).ok_or_else(|| {
+                IdentifyError::unusable_row(
+                    robot,
+                    s,
+                    p,
+                    "the end is not an end of the identified model".to_string(),
+                )
+            })?;
             rows.push((e, s.q.as_slice(), p.point_in_world.coords));
         }
     }

@@ -206,19 +206,7 @@ impl<'a> Rows<'a> {
         let mut smallest: Vec<f64> = Vec::new();
         for s in data.samples.iter().filter(|s| s.group != Group::Test) {
             for p in &s.points {
-                let unusable = |reason: String| IdentifyError::UnusableRow {
-                    group: match s.group {
-                        Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
-                        _ => "?".to_string(),
-                    },
-                    sample: s.id,
-                    line: p.line,
-                    end: robot
-                        .links()
-                        .get(p.end)
-                        .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
-                    reason,
-                };
+                let unusable = |reason: String| IdentifyError::unusable_row(robot, s, p, reason);
                 if end_of_link.get(p.end).copied().flatten().is_none() {
                     return Err(unusable(
                         "the end is not an end of the model being refined".to_string(),
@@ -254,26 +242,17 @@ impl<'a> Rows<'a> {
                     for p in &s.points {
                         let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
                         if check_covariance(&c).is_ok_and(|(lo, _)| lo == lowest) {
-                            return Err(IdentifyError::UnusableRow {
-                                group: match s.group {
-                                    Group::Joint(m) if m < robot.dof() => {
-                                        robot.movable(m).name.clone()
-                                    }
-                                    _ => "?".to_string(),
-                                },
-                                sample: s.id,
-                                line: p.line,
-                                end: robot
-                                    .links()
-                                    .get(p.end)
-                                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
-                                reason: format!(
+                            return Err(IdentifyError::unusable_row(
+                                robot,
+                                s,
+                                p,
+                                format!(
                                     "its covariance ({} m² along its narrowest direction) is more than {} times smaller than the median row's ({} m²): weighted by it, the other rows would be lost in rounding",
                                     crate::check::show(lowest),
                                     crate::check::show(MAX_WEIGHT_RATIO),
                                     crate::check::show(median)
                                 ),
-                            });
+                            ));
                         }
                     }
                 }
