@@ -118,6 +118,19 @@ pub enum PhysicsError {
         max_seconds: f64,
     },
     #[error(
+        "joint '{joint}' at ({configuration}): its gravity load of {} against a servo stiffness of {} would deflect it by {} {unit}, beyond the {} {unit} the rig simulates (stiffen the servo)",
+        show(*load), show(*stiffness), show(*deflection), show(*max)
+    )]
+    TooCompliant {
+        joint: String,
+        configuration: String,
+        load: f64,
+        stiffness: f64,
+        deflection: f64,
+        max: f64,
+        unit: &'static str,
+    },
+    #[error(
         "the backlash of joint '{joint}' did not come to rest on one side at ({configuration}) within {passes} settling passes"
     )]
     BacklashUnresolved {
@@ -185,6 +198,11 @@ pub struct PhysicalRobot {
     /// m/s², along −z of the root frame.
     gravity: f64,
 }
+
+/// Largest static deflection of a servo (load/stiffness) the rig simulates, rad and m: far
+/// beyond any real servo's, small enough that the robot still stands where it was commanded.
+pub const MAX_DEFLECTION_RAD: f64 = 0.1;
+pub const MAX_DEFLECTION_M: f64 = 0.01;
 
 /// Mass below which a link counts as massless and gets a token mass (kg), and that token inertia.
 const TOKEN_MASS: f64 = 1e-6;
@@ -611,6 +629,30 @@ impl PhysicalRobot {
                 });
             }
         }
+        // The servos must hold the robot up: a deflection beyond the small-deflection range the
+        // rig models (load/stiffness) is a robot that falls over, not a calibration problem, and
+        // would only ring for thousands of steps.
+        let predicted = static_loads(&self.robot, q, self.gravity);
+        for (m, load) in predicted.iter().enumerate() {
+            let rotary = self.robot.movable(m).kind.is_rotary();
+            let deflection = load.abs() / self.servos[m].physics.stiffness;
+            let max = if rotary {
+                MAX_DEFLECTION_RAD
+            } else {
+                MAX_DEFLECTION_M
+            };
+            if deflection > max {
+                return Err(PhysicsError::TooCompliant {
+                    joint: self.robot.movable(m).name.clone(),
+                    configuration: self.describe(q),
+                    load: *load,
+                    stiffness: self.servos[m].physics.stiffness,
+                    deflection,
+                    max,
+                    unit: if rotary { "rad" } else { "m" },
+                });
+            }
+        }
         let start = self.drive.clone();
         for m in 0..n {
             let distance = (q[m] - start[m]).abs();
@@ -660,7 +702,6 @@ impl PhysicalRobot {
         let hysteresis: Vec<f64> = (0..n)
             .map(|m| -self.servos[m].physics.backlash * self.approach[m])
             .collect();
-        let predicted = static_loads(&self.robot, q, self.gravity);
         let mut offsets: Vec<f64> = (0..n)
             .map(|m| {
                 let p = self.servos[m].physics;

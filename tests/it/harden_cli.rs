@@ -616,3 +616,30 @@ fn fuzz_findings_stay_fixed() {
     }
     assert!(!d.join("x.csv").exists() && !d.join("results").exists());
 }
+
+/// Found by the fuzz suite at scale 100: servos too soft to hold the robot up rang for
+/// thousands of steps per configuration (16 s for one trial) before anything was reported.
+#[test]
+fn servos_too_soft_to_hold_the_robot_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = quick_scenario("", "").replace(
+        "preset = \"kinematic\"",
+        "preset = \"ideal\"\nstiffness_nm_per_rad = 0.5",
+    );
+    std::fs::write(d.join("s.toml"), text).unwrap();
+    let start = std::time::Instant::now();
+    fails_naming(
+        d,
+        &["scenario", "s.toml"],
+        &[
+            "s.toml",
+            "[nongeometric]",
+            "joint 'tilt'",
+            "would deflect it by 0.513085 rad",
+            "stiffen the servo",
+        ],
+    );
+    assert!(start.elapsed().as_secs() < 10, "refused before simulating");
+    assert_eq!(names(d), ["s.toml"]);
+}
