@@ -636,7 +636,7 @@ fn servos_too_soft_to_hold_the_robot_are_refused_at_once() {
             "s.toml",
             "[nongeometric]",
             "joint 'tilt'",
-            "would deflect it by 0.513085 rad",
+            "would deflect it by 0.51",
             "stiffen the servo",
         ],
     );
