@@ -987,7 +987,7 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
         },
     )?;
     let summary = crate::report::summarize(&set, &result);
-    crate::report::check_successes(&summary)?;
+    // `write` refuses a run in which a method never succeeded (report::check_successes).
     crate::report::write(&set, &result, &summary, &out_dir)?;
     let mut out = crate::report::tables(&summary);
     writeln!(

@@ -244,10 +244,7 @@ impl IdentifyError {
             },
             sample: sample.id,
             line: point.line,
-            end: robot
-                .links()
-                .get(point.end)
-                .map_or_else(|| format!("#{}", point.end), |l| l.name.clone()),
+            end: link_name(robot, point.end),
             reason,
         }
     }
@@ -482,6 +479,14 @@ pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identificati
     })
 }
 
+/// A link's name, or `#index` for an index the robot does not have (data made in memory).
+fn link_name(robot: &Robot, link: usize) -> String {
+    robot
+        .links()
+        .get(link)
+        .map_or_else(|| format!("#{link}"), |l| l.name.clone())
+}
+
 /// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
 /// row fits the robot (its group, joint values and end) and is finite, some end is measured
 /// outside the test group, and every held-out row is of a calibrated end (else the score would
@@ -533,10 +538,7 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, Id
             return Err(IdentifyError::TestEndNotCalibrated {
                 sample: s.id,
                 line: p.line,
-                end: robot
-                    .links()
-                    .get(p.end)
-                    .map_or_else(|| format!("#{}", p.end), |l| l.name.clone()),
+                end: link_name(robot, p.end),
                 ends: names(robot, &ends),
             });
         }

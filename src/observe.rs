@@ -263,8 +263,25 @@ impl EndViews {
             .collect()
     }
 
+    /// Counts the causes of the lost views among `observed` (one observation per tally, in the
+    /// order of the ends).
+    pub fn count_losses(views: &mut [EndViews], observed: &[PlateObservation]) {
+        for (v, o) in views.iter_mut().zip(observed) {
+            v.count_loss(o);
+        }
+    }
+
+    /// Counts the measured `points` of `ends` (the link indices the tallies were made for).
+    pub fn count_measured(views: &mut [EndViews], ends: &[usize], points: &[PointMeasurement]) {
+        for p in points {
+            if let Some(k) = ends.iter().position(|&e| e == p.end) {
+                views[k].measured += 1;
+            }
+        }
+    }
+
     /// Counts the cause of a lost view (nothing for a measured one).
-    pub fn count_loss(&mut self, observation: &PlateObservation) {
+    fn count_loss(&mut self, observation: &PlateObservation) {
         if let Some(why) = observation.loss_cause() {
             match self.lost.iter_mut().find(|(w, _)| *w == why) {
                 Some((_, n)) => *n += 1,

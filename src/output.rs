@@ -172,7 +172,6 @@ impl FileSet {
         let staged = std::mem::take(&mut self.staged);
         let dests: Vec<PathBuf> = staged.iter().map(|(d, _)| d.clone()).collect();
         if let Some(d) = dests.iter().find(|d| d.is_dir()) {
-            remove_empty_dirs(&self.created_dirs);
             return Err(refused(d, "is a directory, not a file the rig can write"));
         }
         // Keep what is there now, to put it back if a later file fails.
@@ -183,7 +182,6 @@ impl FileSet {
                     Ok(b) => Some(b),
                     Err(e) => {
                         remove_backups(&backups);
-                        remove_empty_dirs(&self.created_dirs);
                         return Err(e);
                     }
                 }
@@ -201,7 +199,6 @@ impl FileSet {
                     };
                 }
                 remove_backups(&backups[i..]);
-                remove_empty_dirs(&self.created_dirs);
                 return Err(OutputError::Io {
                     path: dest,
                     error: e.error,
@@ -216,6 +213,15 @@ impl FileSet {
 fn remove_backups(backups: &[Option<PathBuf>]) {
     for b in backups.iter().flatten() {
         let _ = std::fs::remove_file(b);
+    }
+}
+
+impl Drop for FileSet {
+    /// Whatever happened, folders this set created and left empty (nothing was committed into
+    /// them) are removed; staged files not committed are deleted first.
+    fn drop(&mut self) {
+        self.staged.clear();
+        remove_empty_dirs(&self.created_dirs);
     }
 }
 
@@ -449,6 +455,12 @@ mod tests {
         std::fs::create_dir(&c).unwrap();
         assert!(set.commit().is_err());
         assert_eq!(std::fs::read_to_string(&a).unwrap(), "old");
+        assert_eq!(names(dir.path()), ["a.txt", "c", "moved"]);
+        // A set dropped without a commit leaves neither its files nor the folders it made.
+        let mut set = FileSet::new();
+        set.add(&dir.path().join("new").join("deep").join("d.txt"), b"d")
+            .unwrap();
+        drop(set);
         assert_eq!(names(dir.path()), ["a.txt", "c", "moved"]);
     }
 

@@ -233,17 +233,11 @@ fn run_trial(
             }
             Measurement::Camera { system, .. } => {
                 let observed = system.observe(&truth, &world, &ends, &mut noise);
-                for (v, o) in views.iter_mut().zip(&observed) {
-                    v.count_loss(o);
-                }
+                EndViews::count_losses(&mut views, &observed);
                 observed.iter().filter_map(|o| o.to_point()).collect()
             }
         };
-        for p in &points {
-            if let Some(k) = ends.iter().position(|&e| e == p.end) {
-                views[k].measured += 1;
-            }
-        }
+        EndViews::count_measured(&mut views, &ends, &points);
         views_measured += points.len();
         if !points.is_empty() {
             samples.push(Sample {

@@ -190,18 +190,12 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
                 let world: Vec<Isometry3<f64>> =
                     poses.iter().map(|p| world_from_root * p).collect();
                 let observed = system.observe(&truth, &world, &ends, &mut noise);
-                for (v, o) in views.iter_mut().zip(&observed) {
-                    v.count_loss(o);
-                }
+                EndViews::count_losses(&mut views, &observed);
                 observed.iter().filter_map(|o| o.to_point()).collect()
             }
             None => point_measurements(&ends, &poses, spec.noise_m, Some(&mut noise)),
         };
-        for p in &points {
-            if let Some(k) = ends.iter().position(|&e| e == p.end) {
-                views[k].measured += 1;
-            }
-        }
+        EndViews::count_measured(&mut views, &ends, &points);
         Sample {
             group,
             id,
