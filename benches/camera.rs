@@ -5,11 +5,12 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rig::observe::{MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig};
+use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig};
 
 fn bench_camera(c: &mut Criterion) {
     let head =
-        rig::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf")).unwrap();
+        rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
+            .unwrap();
     let ends = head.leaf_links();
     let place = facing_the_rig(&head, &ends, 1.5);
     let mut q = head.home();
@@ -28,7 +29,7 @@ fn bench_camera(c: &mut Criterion) {
         ),
     ] {
         let system = MeasurementSystem::paper(model);
-        let mut rng = rig::random::rng(1, 1);
+        let mut rng = rig::truth::random::rng(1, 1);
         c.bench_function(&format!("observe_both_plates/iis_head/{label}"), |b| {
             b.iter(|| system.observe(black_box(&head), &poses, &ends, &mut rng))
         });

@@ -7,13 +7,14 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
-use rig::cpc::CpcModel;
+use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::point_method;
-use rig::observe::{MeasurementSystem, ObservationModel};
-use rig::synth::{SynthSpec, synthesize};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
+use rig::model::cpc::CpcModel;
 
-fn head() -> rig::robot::Robot {
-    rig::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf")).unwrap()
+fn head() -> rig::model::robot::Robot {
+    rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
+        .unwrap()
 }
 
 fn bench_identify(c: &mut Criterion) {
@@ -47,12 +48,14 @@ fn bench_identify(c: &mut Criterion) {
     let measured = synthesize(&nominal, &camera).unwrap();
     let start = point_method(&nominal, &measured.data).unwrap().model;
     c.bench_function("refine/iis_head/M=20", |b| {
-        b.iter(|| rig::refine::refine(black_box(&nominal), &measured.data, &start).unwrap())
+        b.iter(|| {
+            rig::identify::refine::refine(black_box(&nominal), &measured.data, &start).unwrap()
+        })
     });
     let tests = measured.test_configurations();
     c.bench_function("cramer_rao_bound/iis_head/M=20", |b| {
         b.iter(|| {
-            rig::refine::bound_rms(
+            rig::identify::refine::bound_rms(
                 &measured.truth_model,
                 &nominal,
                 black_box(&measured.data),

@@ -6,13 +6,14 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rig::nongeometric::NonGeometric;
 use rig::physics::{PhysicalRobot, SimSettings};
-use rig::random::{self, uniform};
+use rig::truth::nongeometric::NonGeometric;
+use rig::truth::random::{self, uniform};
 
 fn bench_physics(c: &mut Criterion) {
     let head =
-        rig::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf")).unwrap();
+        rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
+            .unwrap();
     let params = NonGeometric::realistic_head();
     // A pan sweep as in a calibration plan: 20 samples over 144°, back and forth.
     let pan = head.movable_index_by_name("pan").unwrap();

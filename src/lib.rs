@@ -1,38 +1,38 @@
 //! The rig: a virtual test rig for robot kinematic calibration.
 //!
-//! A nominal robot ([`robot::Robot`], read from URDF by [`urdf`]) is perturbed into a "true"
-//! robot ([`perturb`]); measurements of its calibration points ([`measurement`], made by
-//! [`synth`] or read from a user's CSV file) are given to the identifier ([`identify`], built on
-//! the closed-form fits of [`fit`]), which recovers a CPC model ([`cpc`]); the result is scored
-//! against the truth ([`score`]). `ARCHITECTURE.md` maps the modules and the data flow.
+//! The folders of `src/` are the stages of the pipeline, in the order data flows through them:
 //!
-//! Units are SI throughout (m, rad); millimetres and degrees appear only at the edges (the
-//! command line in [`cli`], file formats that name their units).
+//! 0. [`model`]: the robot ([`model::robot::Robot`], read from URDF by [`model::urdf`]) and the
+//!    identifier's CPC model ([`model::cpc`]).
+//! 1. [`truth`]: the nominal robot perturbed into the "true" one ([`truth::perturb`]) and its
+//!    non-geometric error ([`truth::nongeometric`]), from seeded streams ([`truth::random`]).
+//! 2. [`physics`]: the true robot simulated in Rapier, with backlash and compliance.
+//! 3. [`measure`]: the virtual stereo camera measuring the calibration plates, and the
+//!    measurement set ([`measure::measurement`]) made here or read from a user's CSV file.
+//! 4. [`identify`]: the identifiers: the closed-form point method (Method-I) built on the fits
+//!    of [`identify::fit`], the pose-based methods ([`identify::pose`]), the maximum-likelihood
+//!    refinement and the Cramér–Rao bound ([`identify::refine`]).
+//! 5. [`score`]: the identified model scored against the truth.
+//! 6. [`experiment`]: scenarios, the Monte-Carlo runner, synthetic problems, plan design.
+//! 7. [`report`]: summaries, tables, plots and the report folder, written through
+//!    [`report::output`] so that no file is lost.
+//!
+//! [`check`] holds what every boundary refuses: the sane range of every number read and the
+//! bound on every count. `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
+//! states the mathematics as implemented.
+//!
+//! Units are SI throughout (m, rad, s, kg); millimetres, degrees and pixels appear only at the
+//! edges (the command line, file formats that name their units). The command line itself is the
+//! `rig` binary's (`src/bin/rig/`); no library module parses flags.
 
-pub mod camera;
 pub mod check;
-pub mod cli;
-pub mod cpc;
-pub mod design;
-pub mod fit;
+pub mod experiment;
 pub mod identify;
-pub mod measurement;
-pub mod nongeometric;
-pub mod observe;
-pub mod output;
-pub mod perturb;
+pub mod measure;
+pub mod model;
 pub mod physics;
-pub mod plate;
-pub mod pose;
-pub mod random;
-pub mod refine;
 pub mod report;
-pub mod robot;
-pub mod runner;
-pub mod scenario;
-pub mod scene;
 pub mod score;
-pub mod synth;
-pub mod urdf;
+pub mod truth;
 
 pub use nalgebra;

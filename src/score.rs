@@ -19,9 +19,9 @@
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::cpc::{AxisKind, CpcModel};
-use crate::measurement::{Group, MeasurementSet};
-use crate::robot::Robot;
+use crate::measure::measurement::{Group, MeasurementSet};
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::robot::Robot;
 
 /// Summary of a set of distances, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -153,7 +153,7 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
         for k in 0..n {
             let d_true = f_true[k].rotation * Vector3::z() * truth.joints[k].sign;
             let d_id = f_id[k].rotation * Vector3::z() * identified.joints[k].sign;
-            dir_err[k].push(crate::cpc::angle_between(&d_true, &d_id));
+            dir_err[k].push(crate::model::cpc::angle_between(&d_true, &d_id));
             if truth.joints[k].kind == AxisKind::Revolute {
                 let c_true = f_true[k].translation.vector;
                 let c_id = f_id[k].translation.vector;
@@ -166,8 +166,8 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
                 } else {
                     near.iter().map(|p| p.coords).sum::<Vector3<f64>>() / near.len() as f64
                 };
-                let foot = crate::cpc::project_onto_line(&reference, &c_true, &d_true);
-                let on_id = crate::cpc::project_onto_line(&foot, &c_id, &d_id);
+                let foot = crate::model::cpc::project_onto_line(&reference, &c_true, &d_true);
+                let on_id = crate::model::cpc::project_onto_line(&foot, &c_id, &d_id);
                 loc_err[k].push((foot - on_id).norm());
             }
         }

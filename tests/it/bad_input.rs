@@ -3,10 +3,10 @@
 
 use crate::common;
 
+use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::{IdentifyError, point_method};
-use rig::measurement::MeasurementSet;
-use rig::robot::Robot;
-use rig::synth::{SynthSpec, synthesize};
+use rig::measure::measurement::MeasurementSet;
+use rig::model::robot::Robot;
 
 /// A valid head data set as CSV text (header, then one row per line).
 fn head_csv() -> (Robot, Vec<String>) {
@@ -232,9 +232,9 @@ fn a_calibration_point_on_the_joints_own_axis() {
         1,
     );
     assert_ne!(on_axis, text);
-    let robot = rig::urdf::parse(&on_axis, "on_axis.urdf").unwrap();
+    let robot = rig::model::urdf::parse(&on_axis, "on_axis.urdf").unwrap();
     let spec = SynthSpec {
-        perturbation: rig::perturb::PerturbationSpec::none(),
+        perturbation: rig::truth::perturb::PerturbationSpec::none(),
         noise_m: 0.05e-3,
         ..SynthSpec::default()
     };

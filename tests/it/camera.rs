@@ -4,12 +4,12 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
-use rig::observe::{
+use rig::measure::observe::{
     DiskStatus, MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig,
 };
-use rig::plate::rigid_fit_covariance;
-use rig::random::{self, uniform};
-use rig::robot::Robot;
+use rig::measure::plate::rigid_fit_covariance;
+use rig::model::robot::Robot;
+use rig::truth::random::{self, uniform};
 
 fn head_in_front(robot: &Robot) -> Isometry3<f64> {
     facing_the_rig(robot, &robot.leaf_links(), 1.5)
@@ -30,7 +30,7 @@ fn rotation_error(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
 #[test]
 fn noise_free_disks_and_plate_poses_are_exact() {
     let head = common::robot("iis_head");
-    let truth = rig::perturb::perturb(&head, &Default::default(), 3);
+    let truth = rig::truth::perturb::perturb(&head, &Default::default(), 3);
     let place = head_in_front(&truth);
     let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.0 });
     let mut rng = random::rng(1, 10);
@@ -80,7 +80,7 @@ fn frontal_plate() -> Isometry3<f64> {
 
 /// A one-link "robot" that is just a plate (box collision shape behind its front face).
 fn plate_robot() -> Robot {
-    rig::urdf::parse(
+    rig::model::urdf::parse(
         r#"<robot name="plate"><link name="plate"><collision><origin xyz="0 0 -0.002"/>
            <geometry><box size="0.08 0.08 0.004"/></geometry></collision></link></robot>"#,
         "plate.urdf",
@@ -236,7 +236,7 @@ fn head_with_visor() -> Robot {
         <origin xyz="0.10 0 0.04"/></joint>
     </robot>"#;
     let text = text.replace("</robot>", visor);
-    rig::urdf::parse(&text, "visor.urdf").unwrap()
+    rig::model::urdf::parse(&text, "visor.urdf").unwrap()
 }
 
 #[test]
@@ -307,9 +307,9 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
 
 #[test]
 fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
+    use rig::experiment::synth::{SynthSpec, synthesize};
     use rig::identify::point_method;
-    use rig::measurement::MeasurementSet;
-    use rig::synth::{SynthSpec, synthesize};
+    use rig::measure::measurement::MeasurementSet;
     let head = common::robot("iis_head");
     let spec = SynthSpec {
         camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {

@@ -54,7 +54,7 @@ fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
             "missing '{expected}' in:\n{stdout}"
         );
     }
-    let calibrated = rig::urdf::load(&dir.path().join("out/calibrated.urdf")).unwrap();
+    let calibrated = rig::model::urdf::load(&dir.path().join("out/calibrated.urdf")).unwrap();
     assert_eq!(
         calibrated.movable_names(),
         common::robot("iis_head").movable_names()
@@ -69,7 +69,7 @@ fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
         "mean error {truth_mean} m"
     );
     // The model file reads back into the library's type.
-    let model: rig::cpc::CpcModel = serde_json::from_value(json["model"].clone()).unwrap();
+    let model: rig::model::cpc::CpcModel = serde_json::from_value(json["model"].clone()).unwrap();
     assert_eq!(model.ends.len(), 2);
 }
 

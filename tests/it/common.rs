@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use rig::robot::Robot;
+use rig::model::robot::Robot;
 
 /// Path of a file in the crate.
 pub fn crate_path(rel: &str) -> PathBuf {
@@ -11,7 +11,7 @@ pub fn crate_path(rel: &str) -> PathBuf {
 
 /// One of the shipped robots, by file stem (`iis_head`, `scara`, `arm6`).
 pub fn robot(name: &str) -> Robot {
-    rig::urdf::load(&crate_path(&format!("urdf/{name}.urdf"))).expect("shipped URDF loads")
+    rig::model::urdf::load(&crate_path(&format!("urdf/{name}.urdf"))).expect("shipped URDF loads")
 }
 
 /// Runs the `rig` binary with `args` in `dir`; returns (success, stdout, stderr).

@@ -2,15 +2,18 @@
 
 use crate::common;
 
-use rig::design::study;
-use rig::scenario::parse;
+use rig::experiment::design::study;
+use rig::experiment::scenario::parse;
 
-fn fig16_at_m20() -> rig::scenario::Scenario {
+fn fig16_at_m20() -> rig::experiment::scenario::Scenario {
     let text = std::fs::read_to_string(common::crate_path("scenarios/fig16.toml")).unwrap();
     let set = parse(&text, &common::crate_path("scenarios/fig16.toml")).unwrap();
     let mut s = set.points.last().unwrap().clone();
     assert_eq!(s.plan.samples_per_joint, 20);
-    s.methods = vec![rig::scenario::Method::Point, rig::scenario::Method::Refined];
+    s.methods = vec![
+        rig::experiment::scenario::Method::Point,
+        rig::experiment::scenario::Method::Refined,
+    ];
     s
 }
 
@@ -65,15 +68,15 @@ fn the_bound_predicts_the_monte_carlo_and_a_target_gets_a_plan() {
     let mut confirm = s.clone();
     confirm.plan = r.plan.clone();
     confirm.trials = 40;
-    let set = rig::scenario::ScenarioSet {
+    let set = rig::experiment::scenario::ScenarioSet {
         name: "confirm".into(),
         source: common::crate_path("scenarios/fig16.toml"),
         sweep: None,
         points: vec![confirm],
     };
-    let result = rig::runner::run(
+    let result = rig::experiment::runner::run(
         &set,
-        rig::runner::RunOptions {
+        rig::experiment::runner::RunOptions {
             threads: Some(2),
             progress: false,
         },

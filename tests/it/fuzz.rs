@@ -5,7 +5,7 @@
 //! that does not read back) fails the test.
 //!
 //! What is mutated (`fuzz::mutate`): the shipped URDFs (`urdf/*.urdf`), measurement CSVs made
-//! in-test with `rig::synth::synthesize` and `MeasurementSet::write_csv` (kinematic and camera
+//! in-test with `rig::experiment::synth::synthesize` and `MeasurementSet::write_csv` (kinematic and camera
 //! data of the head, the SCARA and the arm), and the scenario files (`scenarios/*.toml`, plus
 //! three that use the keys the shipped ones leave out): byte flips, dropped, duplicated, swapped
 //! and moved lines, truncation, garbage and repeated documents, numbers swapped for `NaN`, `inf`,

@@ -96,7 +96,7 @@ fn the_report_directory_replaces_only_a_report() {
         let (ok, _, stderr) = common::run_rig(d, &["scenario", "s.toml", "--out", "r"]);
         assert!(ok, "{stderr}");
     }
-    assert!(d.join("r").join(rig::output::MANIFEST).is_file());
+    assert!(d.join("r").join(rig::report::output::MANIFEST).is_file());
     assert_eq!(
         names(d),
         ["mine", "notes.txt", "r", "s.toml"],
@@ -297,7 +297,7 @@ fn moves_are_bounded_and_commands_stay_within_the_limits() {
     let head = common::robot("iis_head");
     let mut phys = rig::physics::PhysicalRobot::new(
         &head,
-        &rig::nongeometric::NonGeometric::ideal(),
+        &rig::truth::nongeometric::NonGeometric::ideal(),
         rig::physics::SimSettings::default(),
     )
     .unwrap();

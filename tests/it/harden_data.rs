@@ -6,13 +6,13 @@
 use crate::common;
 
 use nalgebra::{Matrix3, Vector2, Vector3};
-use rig::cpc::{AxisKind, CpcModel};
+use rig::experiment::scenario::Method;
+use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::{IdentifyError, check_model, point_method};
-use rig::measurement::{DataError, Group, MeasurementSet};
-use rig::observe::{MeasurementSystem, ObservationModel};
-use rig::robot::Robot;
-use rig::scenario::Method;
-use rig::synth::{SynthSpec, synthesize};
+use rig::measure::measurement::{DataError, Group, MeasurementSet};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
+use rig::model::cpc::{AxisKind, CpcModel};
+use rig::model::robot::Robot;
 
 const METHODS: [Method; 4] = [
     Method::Point,
@@ -127,7 +127,7 @@ fn continuous_joints_are_bounded_by_two_turns_each_way() {
         1,
     );
     assert_ne!(continuous, text);
-    let robot = rig::urdf::parse(&continuous, "continuous.urdf").unwrap();
+    let robot = rig::model::urdf::parse(&continuous, "continuous.urdf").unwrap();
     let (_, lines) = head_lines(&noisy());
     let pan = col(&lines, "pan");
     let e = read_err(&robot, &set(&lines, 7, pan, "13"));
@@ -212,19 +212,20 @@ fn covariances_must_be_positive_definite_and_within_sane_sizes() {
     // other: the refinement uses every row.
     let tiny = all("1e-16");
     let data = read(&robot, &tiny).unwrap();
-    let (_, report) = rig::refine::refined_method(&robot, &data).unwrap();
+    let (_, report) = rig::identify::refine::refined_method(&robot, &data).unwrap();
     let rows: usize = data
         .samples
         .iter()
         .filter(|s| s.group != Group::Test)
         .map(|s| s.points.len())
         .sum();
-    let parameters = rig::refine::Layout::of(&point_method(&robot, &data).unwrap().model).len;
+    let parameters =
+        rig::identify::refine::Layout::of(&point_method(&robot, &data).unwrap().model).len;
     assert_eq!(report.dof, 3 * rows - parameters);
     // σ = 1e-12 m is the smallest the file may state; among rows of 1e-4 m it would swamp the
     // others in rounding, so the refinement names it rather than give a number.
     let data = read(&robot, &all("1e-24")).unwrap();
-    let e = rig::refine::refined_method(&robot, &data).unwrap_err();
+    let e = rig::identify::refine::refined_method(&robot, &data).unwrap_err();
     assert!(
         matches!(&e, IdentifyError::UnusableRow { line: 7, .. }),
         "{e}"
@@ -248,7 +249,7 @@ fn the_refinement_never_leaves_a_row_out() {
         .find(|s| s.group != Group::Test && s.id == 3)
         .unwrap();
     s.points[1].covariance_m2 = Some(Matrix3::identity() * 1e-300);
-    let e = rig::refine::refined_method(&nominal, &problem.data).unwrap_err();
+    let e = rig::identify::refine::refined_method(&nominal, &problem.data).unwrap_err();
     assert!(
         matches!(&e, IdentifyError::UnusableRow { group, sample: 3, end, .. } if group == "table_x" && end == "plate_right"),
         "{e}"
@@ -260,7 +261,7 @@ fn the_refinement_never_leaves_a_row_out() {
     // Without covariances the bound has nothing to say, and with a bad row it says nothing.
     let tests = problem.test_configurations();
     assert_eq!(
-        rig::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests),
+        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests),
         None
     );
 }
@@ -534,10 +535,11 @@ fn the_shipped_small_range_pose_experiment_still_identifies() {
         "values = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]",
         "values = [0.05, 0.15]",
     );
-    let set = rig::scenario::parse(&text, &common::crate_path("scenarios/range.toml")).unwrap();
-    let result = rig::runner::run(
+    let set = rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/range.toml"))
+        .unwrap();
+    let result = rig::experiment::runner::run(
         &set,
-        rig::runner::RunOptions {
+        rig::experiment::runner::RunOptions {
             threads: Some(2),
             progress: false,
         },
@@ -621,12 +623,13 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     };
     let problem = synthesize(&nominal, &spec).unwrap();
     let tests = problem.test_configurations();
-    let bound = rig::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
+    let bound =
+        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
     assert!(bound.is_some_and(|b| b > 0.0 && b < 1e-3), "{bound:?}");
     let k = nominal.movable_index_by_name("tilt").unwrap();
     let mut data = problem.data.clone();
     data.samples.retain(|s| s.group != Group::Joint(k));
-    let e = rig::refine::refine(&nominal, &data, &problem.truth_model).unwrap_err();
+    let e = rig::identify::refine::refine(&nominal, &data, &problem.truth_model).unwrap_err();
     assert!(
         matches!(&e, IdentifyError::RankDeficient { parameters, .. } if parameters.contains("joint 'tilt' axis")),
         "{e}"
@@ -637,7 +640,7 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
         "{e}"
     );
     assert_eq!(
-        rig::refine::bound_rms(&problem.truth_model, &nominal, &data, &tests),
+        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &data, &tests),
         None
     );
 }
@@ -738,7 +741,7 @@ fn a_robot_without_movable_joints_is_refused_by_every_identifier() {
         <joint name="weld" type="fixed"><parent link="base"/><child link="tool"/>
           <origin xyz="0 0 0.1"/></joint>
     </robot>"#;
-    let robot = rig::urdf::parse(urdf, "x.urdf").unwrap();
+    let robot = rig::model::urdf::parse(urdf, "x.urdf").unwrap();
     let csv = "group,sample,end,x,y,z\ntest,0,tool,0,0,0.1\n";
     let data = MeasurementSet::from_reader(csv.as_bytes(), "x.csv", &robot).unwrap();
     for method in METHODS {

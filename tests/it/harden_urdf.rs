@@ -8,8 +8,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rig::robot::{Robot, RobotError, Shape};
-use rig::urdf::{UrdfError, parse};
+use rig::model::robot::{Robot, RobotError, Shape};
+use rig::model::urdf::{UrdfError, parse};
 
 use crate::common;
 
@@ -509,7 +509,7 @@ fn damping_and_friction_must_be_finite_and_non_negative() {
 fn joints_may_not_take_the_measurement_files_column_names() {
     let text = head();
     for name in ["x", "group", "test", "qw", "sample", "end", "cov_xx_m2"] {
-        assert!(rig::measurement::is_reserved_name(name));
+        assert!(rig::measure::measurement::is_reserved_name(name));
         let bad = text.replace("name=\"tilt\"", &format!("name=\"{name}\""));
         let msg = message(&bad, "r.urdf");
         let at = position_of(&bad, "r.urdf", &format!("<joint name=\"{name}\""));
@@ -583,7 +583,7 @@ fn a_true_urdf_in_its_measurement_frame_reads_back_and_moves_again() {
         UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
     );
     let framed = head.in_measurement_frame(&w1).unwrap();
-    let text = rig::urdf::to_string(&framed).unwrap();
+    let text = rig::model::urdf::to_string(&framed).unwrap();
     let back = parse(&text, "true.urdf").unwrap();
     assert_eq!(back.links()[back.root()].name, "measurement_frame");
     // Placing it in a second frame composes the mounts instead of adding a second one.
@@ -884,8 +884,8 @@ fn link_and_movable_joint_counts_are_bounded() {
         )
     );
     // Robots built in code are held to the same bounds.
-    let links: Vec<rig::robot::Link> = (0..=MAX_LINKS)
-        .map(|i| rig::robot::Link {
+    let links: Vec<rig::model::robot::Link> = (0..=MAX_LINKS)
+        .map(|i| rig::model::robot::Link {
             name: format!("l{i}"),
             inertial: None,
             visuals: vec![],
@@ -930,7 +930,7 @@ fn causes_are_not_repeated() {
         1,
         "{chain}"
     );
-    let e = rig::urdf::load(Path::new("/nonexistent/none.urdf")).unwrap_err();
+    let e = rig::model::urdf::load(Path::new("/nonexistent/none.urdf")).unwrap_err();
     assert!(e.source().is_none());
     let chain = format!("{:#}", anyhow::Error::from(e));
     assert_eq!(chain.matches("No such file").count(), 1, "{chain}");
@@ -1093,11 +1093,11 @@ fn same_robot(a: &Robot, b: &Robot) {
 fn shipped_robots_round_trip() {
     for name in SHIPPED {
         let robot = common::robot(name);
-        let text = rig::urdf::to_string(&robot).unwrap();
+        let text = rig::model::urdf::to_string(&robot).unwrap();
         let back = parse(&text, "written.urdf").unwrap();
         same_robot(&robot, &back);
         // And once more: the written text is a fixed point.
-        assert_eq!(rig::urdf::to_string(&back).unwrap(), text, "{name}");
+        assert_eq!(rig::model::urdf::to_string(&back).unwrap(), text, "{name}");
     }
 }
 
@@ -1233,7 +1233,7 @@ fn extreme_but_accepted_robots_round_trip() {
             let text = extreme(&shipped_text(name), &mut rng);
             let robot = parse(&text, "extreme.urdf")
                 .unwrap_or_else(|e| panic!("round {round}, {name}: {e}\n{text}"));
-            let written = rig::urdf::to_string(&robot).unwrap();
+            let written = rig::model::urdf::to_string(&robot).unwrap();
             let back = parse(&written, "written.urdf")
                 .unwrap_or_else(|e| panic!("round {round}, {name}: {e}\n{written}"));
             same_robot(&robot, &back);
@@ -1376,7 +1376,7 @@ fn mutated_urdfs_end_cleanly() {
         match result {
             Ok(robot) => {
                 accepted += 1;
-                let written = rig::urdf::to_string(&robot)
+                let written = rig::model::urdf::to_string(&robot)
                     .unwrap_or_else(|e| panic!("case {case}: {e}\n{text}"));
                 let back = parse(&written, "written.urdf")
                     .unwrap_or_else(|e| panic!("case {case}: {e}\n{written}"));

@@ -3,8 +3,8 @@
 
 use crate::common;
 
+use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::point_method;
-use rig::synth::{SynthSpec, synthesize};
 
 fn noise_free_recovery(name: &str, move_earlier_joints: bool) {
     let nominal = common::robot(name);

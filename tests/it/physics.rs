@@ -5,10 +5,10 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Vector3};
-use rig::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
+use rig::model::robot::Robot;
 use rig::physics::{PhysicalRobot, PhysicsError, SimSettings};
-use rig::random::{self, uniform};
-use rig::robot::Robot;
+use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
+use rig::truth::random::{self, uniform};
 
 /// A one-joint robot: a 1 kg point-like mass at `arm` from a joint with `axis`.
 fn pendulum(kind: &str, axis: &str, arm: [f64; 3]) -> Robot {
@@ -27,7 +27,7 @@ fn pendulum(kind: &str, axis: &str, arm: [f64; 3]) -> Robot {
         </robot>"#,
         arm[0], arm[1], arm[2], arm[0], arm[1], arm[2]
     );
-    rig::urdf::parse(&text, "pendulum.urdf").unwrap()
+    rig::model::urdf::parse(&text, "pendulum.urdf").unwrap()
 }
 
 fn params_with(joint: JointPhysics) -> NonGeometric {
@@ -59,7 +59,7 @@ fn rotation_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
 fn rigid_physics_equals_kinematics_over_20_configurations() {
     // A perturbed head, so that no axis is exactly aligned with gravity.
     let nominal = common::robot("iis_head");
-    let truth = rig::perturb::perturb(&nominal, &Default::default(), 4);
+    let truth = rig::truth::perturb::perturb(&nominal, &Default::default(), 4);
     let mut phys =
         PhysicalRobot::new(&truth, &NonGeometric::ideal(), SimSettings::default()).unwrap();
     let mut worst_pos: f64 = 0.0;
@@ -302,7 +302,7 @@ fn a_compliant_link_bends_by_the_lumped_model_amount() {
 #[test]
 fn the_same_commands_give_bit_identical_poses() {
     let head = common::robot("iis_head");
-    let truth = rig::perturb::perturb(&head, &Default::default(), 2);
+    let truth = rig::truth::perturb::perturb(&head, &Default::default(), 2);
     let run = || {
         let mut phys = PhysicalRobot::new(
             &truth,

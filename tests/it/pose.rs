@@ -2,11 +2,11 @@
 
 use crate::common;
 
-use rig::observe::{MeasurementSystem, ObservationModel};
+use rig::experiment::runner::{RunOptions, run};
+use rig::experiment::scenario::{Method, parse};
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::report::summarize;
-use rig::runner::{RunOptions, run};
-use rig::scenario::{Method, parse};
-use rig::synth::{SynthSpec, synthesize};
 
 #[test]
 fn noise_free_pose_data_recover_the_robot_exactly() {

@@ -2,11 +2,11 @@
 
 use crate::common;
 
-use rig::observe::{MeasurementSystem, ObservationModel};
+use rig::experiment::runner::{RunOptions, run};
+use rig::experiment::scenario::{Method, parse};
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::report::summarize;
-use rig::runner::{RunOptions, run};
-use rig::scenario::{Method, parse};
-use rig::synth::{SynthSpec, synthesize};
 
 fn summary(text: &str) -> rig::report::Summary {
     let set = parse(text, &common::crate_path("scenarios/refine.toml")).unwrap();
@@ -31,7 +31,7 @@ fn refinement_keeps_exact_data_exact() {
         ..SynthSpec::default()
     };
     let problem = synthesize(&head, &spec).unwrap();
-    let (id, report) = rig::refine::refined_method(&head, &problem.data).unwrap();
+    let (id, report) = rig::identify::refine::refined_method(&head, &problem.data).unwrap();
     assert!(
         report.termination.starts_with("converged"),
         "{}",

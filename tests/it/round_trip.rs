@@ -4,12 +4,12 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
-use rig::cpc::CpcModel;
+use rig::experiment::synth::{SynthSpec, swept_range, synthesize};
 use rig::identify::point_method;
-use rig::perturb::{PerturbationSpec, perturb};
-use rig::random::{self, uniform};
-use rig::robot::Robot;
-use rig::synth::{SynthSpec, swept_range, synthesize};
+use rig::model::cpc::CpcModel;
+use rig::model::robot::Robot;
+use rig::truth::perturb::{PerturbationSpec, perturb};
+use rig::truth::random::{self, uniform};
 
 const ROBOTS: [&str; 3] = ["iis_head", "scara", "arm6"];
 
@@ -32,8 +32,8 @@ fn assert_round_trip(robot: &Robot, world_from_root: &Isometry3<f64>, label: &st
     let ends = robot.leaf_links();
     let model = CpcModel::from_robot(robot, world_from_root, &ends).unwrap();
     let exported = model.to_robot(robot).unwrap();
-    let text = rig::urdf::to_string(&exported).unwrap();
-    let reread = rig::urdf::parse(&text, "exported.urdf").unwrap();
+    let text = rig::model::urdf::to_string(&exported).unwrap();
+    let reread = rig::model::urdf::parse(&text, "exported.urdf").unwrap();
     assert_eq!(reread.movable_names(), robot.movable_names());
     let mut worst_cpc: f64 = 0.0;
     let mut worst_urdf: f64 = 0.0;
@@ -97,8 +97,8 @@ fn calibrated_urdf_reproduces_the_identified_model() {
         };
         let problem = synthesize(&nominal, &spec).unwrap();
         let id = point_method(&nominal, &problem.data).unwrap();
-        let text = rig::urdf::to_string(&id.model.to_robot(&nominal).unwrap()).unwrap();
-        let calibrated = rig::urdf::parse(&text, "calibrated.urdf").unwrap();
+        let text = rig::model::urdf::to_string(&id.model.to_robot(&nominal).unwrap()).unwrap();
+        let calibrated = rig::model::urdf::parse(&text, "calibrated.urdf").unwrap();
         let ends: Vec<usize> = id
             .model
             .ends

@@ -3,9 +3,9 @@
 
 use crate::common;
 
+use rig::experiment::runner::{RunOptions, run};
+use rig::experiment::scenario::{ScenarioSet, parse};
 use rig::report::{Summary, summarize};
-use rig::runner::{RunOptions, run};
-use rig::scenario::{ScenarioSet, parse};
 
 /// Parses scenario text as if it lived in `scenarios/` (so `../urdf/...` finds the robots).
 fn scenario(text: &str) -> ScenarioSet {
@@ -171,7 +171,7 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     // A previous report of the rig (marked by its manifest) is.
     std::fs::write(
-        out.join(rig::output::MANIFEST),
+        out.join(rig::report::output::MANIFEST),
         "{\"rig_report\": \"scenario\"}",
     )
     .unwrap();
@@ -179,7 +179,7 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
     for f in [
         "summary.json",
         "trials.csv",
-        rig::output::MANIFEST,
+        rig::report::output::MANIFEST,
         "truth.urdf",
         "calibrated_point.urdf",
         "truth_position_mm.svg",
@@ -197,9 +197,11 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
     assert_eq!(leftovers.len(), 1, "no temporary directories left behind");
     // A trial's measurements identify again to exactly the same model.
     let head = common::robot("iis_head");
-    let data =
-        rig::measurement::MeasurementSet::read_csv(&out.join("data/point01_trial001.csv"), &head)
-            .unwrap();
+    let data = rig::measure::measurement::MeasurementSet::read_csv(
+        &out.join("data/point01_trial001.csv"),
+        &head,
+    )
+    .unwrap();
     let again = rig::identify::point_method(&head, &data).unwrap();
     let original = result
         .trials
@@ -211,7 +213,7 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
         assert!((a.axis - b.axis).norm() < 1e-12 && (a.offset_m - b.offset_m).norm() < 1e-12);
     }
     // The true URDF stands in the measurement frame: it scores the model like the run did.
-    let truth = rig::urdf::load(&out.join("truth.urdf")).unwrap();
+    let truth = rig::model::urdf::load(&out.join("truth.urdf")).unwrap();
     assert_eq!(truth.movable_names(), head.movable_names());
     let svg = std::fs::read_to_string(out.join("truth_position_mm.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("point"));

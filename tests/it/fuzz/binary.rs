@@ -1193,7 +1193,7 @@ fn success(
         .find(|(n, _, _)| n == "robot.urdf")
         .and_then(|(_, bytes, _)| {
             std::panic::catch_unwind(|| {
-                rig::urdf::parse(&String::from_utf8_lossy(bytes), "robot.urdf").ok()
+                rig::model::urdf::parse(&String::from_utf8_lossy(bytes), "robot.urdf").ok()
             })
             .ok()
             .flatten()

@@ -1,10 +1,10 @@
 //! The unmutated inputs every case starts from: the shipped URDFs and scenario files (plus two
 //! that use the keys the shipped ones leave out), and measurement files made in-test by
-//! `rig::synth::synthesize` and `MeasurementSet::write_csv`, with their true robots.
+//! `rig::experiment::synth::synthesize` and `MeasurementSet::write_csv`, with their true robots.
 
-use rig::observe::{MeasurementSystem, ObservationModel};
-use rig::robot::Robot;
-use rig::synth::{SynthSpec, synthesize};
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
+use rig::model::robot::Robot;
 
 use crate::common;
 
@@ -167,7 +167,7 @@ fn csv_base(name: &'static str, urdf: &'static str, robot: &Robot, spec: &SynthS
         urdf,
         robot: robot.clone(),
         csv,
-        truth_urdf: rig::urdf::to_string(&truth).expect("the true robot writes"),
+        truth_urdf: rig::model::urdf::to_string(&truth).expect("the true robot writes"),
     }
 }
 
@@ -214,7 +214,7 @@ impl Bases {
                         .expect("shipped URDF");
                 UrdfBase {
                     name,
-                    robot: rig::urdf::parse(&text, name).expect("shipped URDF parses"),
+                    robot: rig::model::urdf::parse(&text, name).expect("shipped URDF parses"),
                     text,
                 }
             })

@@ -2,24 +2,24 @@
 //! index alone) and calls the library's entry points on it, with the checks that decide how it
 //! ended. Run inside the worker process (see `super::worker`).
 //!
-//! * `urdf`: `rig::urdf::parse`; when accepted, the robot written back (`urdf::to_string`) and
+//! * `urdf`: `rig::model::urdf::parse`; when accepted, the robot written back (`urdf::to_string`) and
 //!   re-read, a small kinematic synthesis, its CSV written and re-read, the point method, the
 //!   calibrated URDF written and re-read; for one case in eight also the physics
 //!   (`PhysicalRobot::new` and one `move_to`).
 //! * `csv`: `MeasurementSet::from_reader`; when accepted, every method through
 //!   `Method::identify_with_report`, the held-out score, the score against the true robot, and
 //!   the calibrated URDF written and re-read.
-//! * `scenario`: `rig::scenario::parse` (one case in seven with a mutated robot URDF); for one
-//!   accepted case in eight a cheap run (`rig::runner::run` on a copy reduced to one trial, one
+//! * `scenario`: `rig::experiment::scenario::parse` (one case in seven with a mutated robot URDF); for one
+//!   accepted case in eight a cheap run (`rig::experiment::runner::run` on a copy reduced to one trial, one
 //!   sweep point, at most four samples per joint and three test configurations), its summary and
 //!   its report written and re-read.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
-use rig::measurement::MeasurementSet;
-use rig::robot::Robot;
-use rig::scenario::Method;
+use rig::experiment::scenario::Method;
+use rig::measure::measurement::MeasurementSet;
+use rig::model::robot::Robot;
 
 use super::inputs::Bases;
 use super::mutate::{self, Format, Rng, chance, pick};
@@ -228,7 +228,7 @@ pub fn run(case: &LibCase, bases: &Bases, work: &Path, ctx: &mut Ctx) -> Result<
 fn run_urdf(case: &LibCase, ctx: &mut Ctx) -> Result<Kind, Failure> {
     let text = String::from_utf8_lossy(&case.input).to_string();
     ctx.stage("urdf::parse");
-    let robot = match rig::urdf::parse(&text, "fuzz.urdf") {
+    let robot = match rig::model::urdf::parse(&text, "fuzz.urdf") {
         Ok(r) => r,
         Err(e) => {
             ctx.err(&e.to_string());
@@ -243,7 +243,7 @@ fn run_urdf(case: &LibCase, ctx: &mut Ctx) -> Result<Kind, Failure> {
         ));
     }
     ctx.stage("urdf::to_string");
-    let written = rig::urdf::to_string(&robot).map_err(|e| {
+    let written = rig::model::urdf::to_string(&robot).map_err(|e| {
         fail(
             Kind::Violation,
             "an accepted URDF cannot be written back",
@@ -265,7 +265,7 @@ fn run_urdf(case: &LibCase, ctx: &mut Ctx) -> Result<Kind, Failure> {
 /// inertia that is not positive; a negative velocity limit, effort, damping or friction;
 /// limits the wrong way round), if any.
 fn non_physical(robot: &Robot) -> Option<String> {
-    use rig::robot::Shape;
+    use rig::model::robot::Shape;
     // NaN counts as non-physical too: `positive(NaN)` is false.
     let positive = |v: f64| v > 0.0;
     let non_negative = |v: f64| v >= 0.0;
@@ -321,7 +321,7 @@ fn non_physical(robot: &Robot) -> Option<String> {
 /// A small kinematic synthesis on an accepted robot, written and re-read as `rig synth` would,
 /// and identified with the point method, as `rig identify` would.
 fn synth_and_identify(robot: &Robot, seed: u64, ctx: &mut Ctx) -> Result<(), Failure> {
-    use rig::synth::{SynthSpec, synthesize};
+    use rig::experiment::synth::{SynthSpec, synthesize};
     ctx.stage("synth::synthesize");
     let spec = SynthSpec {
         seed,
@@ -350,7 +350,7 @@ fn synth_and_identify(robot: &Robot, seed: u64, ctx: &mut Ctx) -> Result<(), Fai
     match problem.truth.in_measurement_frame(&problem.world_from_root) {
         Ok(truth) => {
             ctx.ok();
-            let text = rig::urdf::to_string(&truth).map_err(|e| {
+            let text = rig::model::urdf::to_string(&truth).map_err(|e| {
                 fail(
                     Kind::Violation,
                     "the true robot of an accepted URDF cannot be written",
@@ -383,13 +383,17 @@ fn synth_and_identify(robot: &Robot, seed: u64, ctx: &mut Ctx) -> Result<(), Fai
 }
 
 /// The calibrated URDF, written and re-read, as `rig identify --out` would.
-fn export(model: &rig::cpc::CpcModel, nominal: &Robot, ctx: &mut Ctx) -> Result<(), Failure> {
+fn export(
+    model: &rig::model::cpc::CpcModel,
+    nominal: &Robot,
+    ctx: &mut Ctx,
+) -> Result<(), Failure> {
     let stage = ctx.current.clone();
     ctx.stage(&format!("{stage}: CpcModel::to_robot"));
     match model.to_robot(nominal) {
         Ok(calibrated) => {
             ctx.ok();
-            let text = rig::urdf::to_string(&calibrated).map_err(|e| {
+            let text = rig::model::urdf::to_string(&calibrated).map_err(|e| {
                 fail(
                     Kind::Violation,
                     "a calibrated robot cannot be written",
@@ -405,8 +409,8 @@ fn export(model: &rig::cpc::CpcModel, nominal: &Robot, ctx: &mut Ctx) -> Result<
 }
 
 fn physics(robot: &Robot, ctx: &mut Ctx) -> Result<(), Failure> {
-    use rig::nongeometric::NonGeometric;
     use rig::physics::{PhysicalRobot, SimSettings};
+    use rig::truth::nongeometric::NonGeometric;
     let mut params = NonGeometric::realistic_head();
     params
         .joints
@@ -423,7 +427,7 @@ fn physics(robot: &Robot, ctx: &mut Ctx) -> Result<(), Failure> {
     ctx.ok();
     // A quarter of the way into every joint's range.
     let q: Vec<f64> = (0..robot.dof())
-        .map(|m| rig::synth::swept_range(robot, m, 0.5).1)
+        .map(|m| rig::experiment::synth::swept_range(robot, m, 0.5).1)
         .collect();
     ctx.stage("physics::move_to");
     match phys.move_to(&q) {
@@ -453,7 +457,8 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
     };
     ctx.ok();
     finite_value("the measurements from_reader returned", &data)?;
-    let truth = rig::urdf::parse(&base.truth_urdf, "truth.urdf").expect("the base truth parses");
+    let truth =
+        rig::model::urdf::parse(&base.truth_urdf, "truth.urdf").expect("the base truth parses");
     for method in Method::ALL {
         ctx.stage(&format!("{}::identify_with_report", method.name()));
         let (id, report) = match method.identify_with_report(robot, &data) {
@@ -494,14 +499,14 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
             .map(|e| truth.link_index(&e.name))
             .collect();
         let configs: Vec<Vec<f64>> = data
-            .group(rig::measurement::Group::Test)
+            .group(rig::measure::measurement::Group::Test)
             .map(|s| s.q.clone())
             .collect();
         if let Some(links) = links
             && !configs.is_empty()
             && truth.movable_names() == robot.movable_names()
             && let Ok(truth_model) =
-                rig::cpc::CpcModel::from_robot(&truth, &Isometry3::identity(), &links)
+                rig::model::cpc::CpcModel::from_robot(&truth, &Isometry3::identity(), &links)
         {
             let score = rig::score::against_truth(&id.model, &truth_model, &configs);
             finite_value(
@@ -518,7 +523,7 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
             .collect();
         if let Some(ends) = ends
             && let Ok(nominal) =
-                rig::cpc::CpcModel::from_robot(robot, &Isometry3::identity(), &ends)
+                rig::model::cpc::CpcModel::from_robot(robot, &Isometry3::identity(), &ends)
         {
             let inv = rig::score::compare_invariants(&nominal, &id.model);
             finite_value(&format!("the invariants of method {}", method.name()), &inv)?;
@@ -544,7 +549,7 @@ fn run_scenario(
         }
     }
     ctx.stage("scenario::parse");
-    let set = match rig::scenario::parse(&text, &anchor) {
+    let set = match rig::experiment::scenario::parse(&text, &anchor) {
         Ok(s) => s,
         Err(e) => {
             ctx.err(&e.to_string());
@@ -572,9 +577,9 @@ fn run_scenario(
         p.plan.test_configurations = p.plan.test_configurations.min(3);
     }
     ctx.stage("runner::run (reduced)");
-    let result = match rig::runner::run(
+    let result = match rig::experiment::runner::run(
         &reduced,
-        rig::runner::RunOptions {
+        rig::experiment::runner::RunOptions {
             threads: Some(1),
             progress: false,
         },
@@ -634,7 +639,7 @@ fn run_scenario(
 }
 
 /// If no method succeeded in any trial, the first reason.
-fn all_failed(result: &rig::runner::RunResult) -> Option<String> {
+fn all_failed(result: &rig::experiment::runner::RunResult) -> Option<String> {
     let mut reason = None;
     for t in &result.trials {
         for m in &t.methods {

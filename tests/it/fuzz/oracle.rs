@@ -250,7 +250,7 @@ pub fn urdf_numeric_attributes(text: &str) -> String {
 }
 
 /// Checks URDF text written by the rig: its numeric attributes are finite, and it reads back.
-pub fn check_written_urdf(what: &str, text: &str) -> Result<rig::robot::Robot, Failure> {
+pub fn check_written_urdf(what: &str, text: &str) -> Result<rig::model::robot::Robot, Failure> {
     if let Some(ctx) = non_finite_in_text(&urdf_numeric_attributes(text), &[]) {
         return Err(fail(
             Kind::NonFinite,
@@ -258,7 +258,7 @@ pub fn check_written_urdf(what: &str, text: &str) -> Result<rig::robot::Robot, F
             format!("{what}: …{ctx}…"),
         ));
     }
-    rig::urdf::parse(text, what).map_err(|e| {
+    rig::model::urdf::parse(text, what).map_err(|e| {
         fail(
             Kind::Violation,
             format!("{what} does not read back"),
@@ -471,7 +471,7 @@ pub fn normalise(message: &str) -> String {
 /// also for absent values).
 pub fn check_file(
     path: &std::path::Path,
-    robot: Option<&rig::robot::Robot>,
+    robot: Option<&rig::model::robot::Robot>,
     names: &[String],
 ) -> Result<Vec<String>, Failure> {
     let shown = path.file_name().map_or(path.display().to_string(), |f| {
@@ -492,7 +492,11 @@ pub fn check_file(
         _ if text.starts_with("group,sample,end") && robot.is_some() => {
             let robot = robot.expect("checked");
             let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                rig::measurement::MeasurementSet::from_reader(bytes.as_slice(), &shown, robot)
+                rig::measure::measurement::MeasurementSet::from_reader(
+                    bytes.as_slice(),
+                    &shown,
+                    robot,
+                )
             }));
             match read {
                 Ok(Ok(set)) => finite_value(&format!("written {class_name}"), &set)?,
@@ -532,7 +536,7 @@ pub fn check_file(
             })?;
             if let Some(model) = value.get("model")
                 && shown == "model.json"
-                && serde_json::from_value::<rig::cpc::CpcModel>(model.clone()).is_err()
+                && serde_json::from_value::<rig::model::cpc::CpcModel>(model.clone()).is_err()
             {
                 return Err(fail(
                     Kind::NonFinite,

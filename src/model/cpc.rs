@@ -18,7 +18,7 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::robot::{Joint, Robot};
+use crate::model::robot::{Joint, Robot};
 
 /// The two kinds of axis the model knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

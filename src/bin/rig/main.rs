@@ -1,5 +1,7 @@
 //! The `rig` command: see `rig --help` and the README.
 
+mod cli;
+
 fn main() -> std::process::ExitCode {
-    rig::cli::main()
+    cli::main()
 }

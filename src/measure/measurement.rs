@@ -42,7 +42,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 
 use crate::check::{self, NumberError, show};
-use crate::robot::{JointKind, Robot};
+use crate::model::robot::{JointKind, Robot};
 
 /// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
 /// each side (encoders and commanded values may overshoot a limit slightly; a value further out
@@ -56,7 +56,7 @@ pub const MAX_COVARIANCE_M2: f64 = 1e2;
 /// The range a measured value of movable joint `joint` must lie in: its limits widened by
 /// [`JOINT_MARGIN`] of its range each side, or ±[`check::MAX_REVOLUTE_LIMIT_RAD`] for a
 /// continuous joint.
-pub fn accepted_range(joint: &crate::robot::Joint) -> (f64, f64) {
+pub fn accepted_range(joint: &crate::model::robot::Joint) -> (f64, f64) {
     match (joint.kind, joint.limits) {
         (JointKind::Continuous, _) | (_, None) => (
             -check::MAX_REVOLUTE_LIMIT_RAD,
@@ -100,12 +100,12 @@ pub fn point_measurements(
     ends: &[usize],
     world_from_link: &[nalgebra::Isometry3<f64>],
     noise_m: f64,
-    mut rng: Option<&mut crate::random::Rng>,
+    mut rng: Option<&mut crate::truth::random::Rng>,
 ) -> Vec<PointMeasurement> {
     ends.iter()
         .map(|&e| {
             let n = match rng.as_deref_mut() {
-                Some(r) => nalgebra::Vector3::from_fn(|_, _| crate::random::normal(r)),
+                Some(r) => nalgebra::Vector3::from_fn(|_, _| crate::truth::random::normal(r)),
                 None => nalgebra::Vector3::zeros(),
             };
             PointMeasurement {

@@ -13,17 +13,17 @@ use clap::{Args, Parser, Subcommand};
 use nalgebra::Isometry3;
 use serde::Serialize;
 
-use crate::check;
-use crate::cpc::{AxisKind, CpcModel};
-use crate::identify::{Identification, JointFit};
-use crate::measurement::{Group, MeasurementSet};
-use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings};
-use crate::output::FileSet;
-use crate::perturb::PerturbationSpec;
-use crate::robot::Robot;
-use crate::score::{self, InvariantComparison, PointScore, TruthScore};
-use crate::synth::{SynthSpec, synthesize};
-use crate::urdf;
+use rig::check;
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::identify::{Identification, JointFit};
+use rig::measure::measurement::{Group, MeasurementSet};
+use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings};
+use rig::model::cpc::{AxisKind, CpcModel};
+use rig::model::robot::Robot;
+use rig::model::urdf;
+use rig::report::output::FileSet;
+use rig::score::{self, InvariantComparison, PointScore, TruthScore};
+use rig::truth::perturb::PerturbationSpec;
 
 /// A virtual test rig for robot kinematic calibration.
 #[derive(Debug, Parser)]
@@ -285,7 +285,7 @@ struct IdentifyReport<'a> {
     invariants: &'a [InvariantComparison],
     test: Option<&'a PointScore>,
     truth: Option<&'a TruthScore>,
-    refinement: Option<&'a crate::refine::RefineReport>,
+    refinement: Option<&'a rig::identify::refine::RefineReport>,
 }
 
 fn identify(args: &IdentifyArgs) -> Result<String> {
@@ -296,7 +296,7 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
         bail!("--out {}: exists and is not a directory", dir.display());
     }
     let nominal = load_urdf(&args.urdf)?;
-    let method = crate::scenario::Method::from_name(&args.method).with_context(|| {
+    let method = rig::experiment::scenario::Method::from_name(&args.method).with_context(|| {
         format!(
             "--method: unknown method '{}' (point, pose-joint, pose-all or refined)",
             args.method
@@ -391,10 +391,10 @@ fn identify(args: &IdentifyArgs) -> Result<String> {
         nominal.name(),
         method.name(),
         match method {
-            crate::scenario::Method::Point => "Method-I",
-            crate::scenario::Method::PoseJoint => "Method-III",
-            crate::scenario::Method::PoseAll => "Method-II",
-            crate::scenario::Method::Refined => "maximum likelihood from Method-I",
+            rig::experiment::scenario::Method::Point => "Method-I",
+            rig::experiment::scenario::Method::PoseJoint => "Method-III",
+            rig::experiment::scenario::Method::PoseAll => "Method-II",
+            rig::experiment::scenario::Method::Refined => "maximum likelihood from Method-I",
         },
         args.data.display(),
         n_cal,
@@ -554,7 +554,7 @@ fn write_invariants(out: &mut String, inv: &[InvariantComparison]) -> Result<()>
     Ok(())
 }
 
-fn write_stats_line(out: &mut String, label: &str, s: &crate::score::ErrorStats) -> Result<()> {
+fn write_stats_line(out: &mut String, label: &str, s: &rig::score::ErrorStats) -> Result<()> {
     writeln!(
         out,
         "  {:<16} mean {:>9.4} mm   RMS {:>9.4} mm   max {:>9.4} mm   ({} points)",
@@ -733,8 +733,8 @@ fn parse_joint_value(text: &str, rotary: bool, joint: &str) -> Result<f64> {
 }
 
 fn sim(args: &SimArgs) -> Result<String> {
-    use crate::nongeometric::{LinkCompliance, NonGeometric, Quantity};
-    use crate::physics::{PhysicalRobot, SimSettings};
+    use rig::physics::{PhysicalRobot, SimSettings};
+    use rig::truth::nongeometric::{LinkCompliance, NonGeometric, Quantity};
     use std::f64::consts::PI;
 
     let robot = load_urdf(&args.urdf)?;
@@ -770,7 +770,7 @@ fn sim(args: &SimArgs) -> Result<String> {
         .filter(|&m| !robot.movable(m).kind.is_rotary())
         .map(|m| robot.movable(m).name.clone())
         .collect();
-    let mut apply = |names: &[String], f: &dyn Fn(&mut crate::nongeometric::JointPhysics)| {
+    let mut apply = |names: &[String], f: &dyn Fn(&mut rig::truth::nongeometric::JointPhysics)| {
         for name in names {
             let m = robot.movable_index_by_name(name).expect("movable");
             let mut p = params.joint(&robot, m);
@@ -968,16 +968,16 @@ fn sim(args: &SimArgs) -> Result<String> {
 }
 
 fn scenario(args: &ScenarioArgs) -> Result<String> {
-    use crate::runner::{RunOptions, run};
-    let path = crate::scenario::resolve(&args.file);
-    let set = crate::scenario::load(&path)?;
+    use rig::experiment::runner::{RunOptions, run};
+    let path = rig::experiment::scenario::resolve(&args.file);
+    let set = rig::experiment::scenario::load(&path)?;
     mesh_note(&set.points[0].robot_path, &set.points[0].robot);
     let out_dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
     // Refuse a destination that cannot take the report before spending the run on it.
-    crate::output::check_report_destination(&out_dir)?;
+    rig::report::output::check_report_destination(&out_dir)?;
     let start = std::time::Instant::now();
     let result = run(
         &set,
@@ -986,10 +986,10 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
             progress: true,
         },
     )?;
-    let summary = crate::report::summarize(&set, &result);
+    let summary = rig::report::summarize(&set, &result);
     // `write` refuses a run in which a method never succeeded (report::check_successes).
-    crate::report::write(&set, &result, &summary, &out_dir)?;
-    let mut out = crate::report::tables(&summary);
+    rig::report::write(&set, &result, &summary, &out_dir)?;
+    let mut out = rig::report::tables(&summary);
     writeln!(
         out,
         "\nwrote {} (summary.json, trials.csv, data/, truth.urdf, calibrated_*.urdf{}) in {:.1} s",
@@ -1001,10 +1001,10 @@ fn scenario(args: &ScenarioArgs) -> Result<String> {
 }
 
 fn design(args: &DesignArgs) -> Result<String> {
-    use crate::design::study;
+    use rig::experiment::design::study;
     let start = std::time::Instant::now();
-    let path = crate::scenario::resolve(&args.file);
-    let set = crate::scenario::load(&path)?;
+    let path = rig::experiment::scenario::resolve(&args.file);
+    let set = rig::experiment::scenario::load(&path)?;
     let s = &set.points[0];
     mesh_note(&s.robot_path, &s.robot);
     if let Some(t) = args.target_mm
@@ -1019,11 +1019,11 @@ fn design(args: &DesignArgs) -> Result<String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
-    let report = crate::output::ReportDir::create(&dir, "design")?;
+    let report = rig::report::output::ReportDir::create(&dir, "design")?;
     let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
     let counts = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
     let d = study(s, &fractions, &counts, args.target_mm.map(|t| t * 1e-3));
-    let mm = |p: &crate::design::Prediction| match (p.bound_rms_m, p.all_visible) {
+    let mm = |p: &rig::experiment::design::Prediction| match (p.bound_rms_m, p.all_visible) {
         (Some(b), true) => format!("{:.4}", b * 1e3),
         (Some(b), false) => format!("({:.4}) plates lost", b * 1e3),
         (None, _) => "not identifiable".to_string(),
@@ -1091,7 +1091,7 @@ fn design(args: &DesignArgs) -> Result<String> {
         .collect();
     report.write(
         "bound_vs_range.svg",
-        crate::report::plot_series(
+        rig::report::plot_series(
             &format!("{}: predicted RMS error against each joint's range", s.name),
             "range (fraction of the joint's limits)",
             "Cramér–Rao bound (mm)",
@@ -1101,7 +1101,7 @@ fn design(args: &DesignArgs) -> Result<String> {
     )?;
     report.write(
         "bound_vs_samples.svg",
-        crate::report::plot_series(
+        rig::report::plot_series(
             &format!("{}: predicted RMS error against samples per joint", s.name),
             "samples per joint",
             "Cramér–Rao bound (mm)",
@@ -1158,7 +1158,7 @@ fn design(args: &DesignArgs) -> Result<String> {
         // The plan as joint configurations a user can command.
         let mut plan_s = s.clone();
         plan_s.plan = r.plan.clone();
-        let cmds = crate::runner::commands(&plan_s);
+        let cmds = rig::experiment::runner::commands(&plan_s);
         let mut csv = csv::Writer::from_writer(Vec::new());
         let mut header = vec!["group".to_string(), "sample".to_string()];
         header.extend(s.robot.movable_names().iter().map(|n| n.to_string()));
@@ -1183,19 +1183,19 @@ fn design(args: &DesignArgs) -> Result<String> {
             let mut p = plan_s.clone();
             p.trials = trials;
             p.methods = vec![
-                crate::scenario::Method::Point,
-                crate::scenario::Method::Refined,
+                rig::experiment::scenario::Method::Point,
+                rig::experiment::scenario::Method::Refined,
             ];
             confirm.points = vec![p];
-            let result = crate::runner::run(
+            let result = rig::experiment::runner::run(
                 &confirm,
-                crate::runner::RunOptions {
+                rig::experiment::runner::RunOptions {
                     threads: None,
                     progress: true,
                 },
             )?;
-            let summary = crate::report::summarize(&confirm, &result);
-            crate::report::check_successes(&summary)?;
+            let summary = rig::report::summarize(&confirm, &result);
+            rig::report::check_successes(&summary)?;
             writeln!(
                 out,
                 "\nMonte Carlo of the recommended plan ({trials} trials):"

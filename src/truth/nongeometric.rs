@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::robot::Robot;
+use crate::model::robot::Robot;
 
 /// A joint's servo and transmission.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -3,14 +3,14 @@
 //! Every joint's origin is moved and turned by small Gaussian errors, every movable joint's axis
 //! is tilted, and every revolute joint gets an encoder zero offset (its origin turned about its
 //! own axis). The specification holds standard deviations, in millimetres and degrees at this
-//! edge; draws come from the seeded [`crate::random`] stream `TRUTH` in joint declaration order,
+//! edge; draws come from the seeded [`crate::truth::random`] stream `TRUTH` in joint declaration order,
 //! nine per joint whatever its type, so one joint's draws never shift another's.
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::random::{self, normal};
-use crate::robot::Robot;
+use crate::model::robot::Robot;
+use crate::truth::random::{self, normal};
 
 /// Standard deviations of the geometric errors of the true robot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -126,7 +126,7 @@ mod tests {
 
     #[test]
     fn zero_spec_is_identity_and_seed_is_deterministic() {
-        let robot = crate::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
+        let robot = crate::model::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
         let same = perturb(&robot, &PerturbationSpec::none(), 7);
         for (a, b) in same.joints().iter().zip(robot.joints()) {
             let d = a.parent_from_joint.inverse() * b.parent_from_joint;
@@ -144,7 +144,7 @@ mod tests {
             for &j in t.movable_joints() {
                 let a = t.joints()[j].axis.into_inner();
                 let b = robot.joints()[j].axis.into_inner();
-                sum += crate::cpc::angle_between(&a, &b).powi(2);
+                sum += crate::model::cpc::angle_between(&a, &b).powi(2);
                 n += 1.0;
             }
         }

@@ -24,12 +24,12 @@
 use nalgebra::{Isometry3, Matrix3, Matrix6, Point2, Point3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{Camera, StereoRig, Triangulated};
-use crate::measurement::PointMeasurement;
-use crate::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
-use crate::random::{Rng, normal};
-use crate::robot::Robot;
-use crate::scene::Scene;
+use crate::measure::camera::{Camera, StereoRig, Triangulated};
+use crate::measure::measurement::PointMeasurement;
+use crate::measure::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
+use crate::measure::scene::Scene;
+use crate::model::robot::Robot;
+use crate::truth::random::{Rng, normal};
 
 /// How disk images are made.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -366,7 +366,7 @@ impl MeasurementSystem {
         let mut exact = self.clone();
         exact.model = ObservationModel::Gaussian { sigma_px: 0.0 };
         exact.covariance_sigma_px = Some(sigma_px);
-        let mut rng = crate::random::rng(0, 0);
+        let mut rng = crate::truth::random::rng(0, 0);
         exact.observe(robot, world_from_link, ends, &mut rng)
     }
 
@@ -392,7 +392,10 @@ impl MeasurementSystem {
             for (slot, cam) in [&self.rig.left, &self.rig.right].into_iter().enumerate() {
                 // Draw the noise whatever happens, so that one disk's visibility never shifts
                 // another's noise.
-                let noise = Vector2::new(crate::random::normal(rng), crate::random::normal(rng));
+                let noise = Vector2::new(
+                    crate::truth::random::normal(rng),
+                    crate::truth::random::normal(rng),
+                );
                 if status != DiskStatus::Measured {
                     continue;
                 }
@@ -452,7 +455,7 @@ impl MeasurementSystem {
             return Err(DiskStatus::Behind { camera: camera() });
         };
         let to_camera = cam.centre() - centre;
-        let angle = crate::cpc::angle_between(normal, &to_camera);
+        let angle = crate::model::cpc::angle_between(normal, &to_camera);
         if angle > self.visibility.max_angle_rad {
             return Err(DiskStatus::TooOblique {
                 camera: camera(),

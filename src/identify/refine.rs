@@ -22,7 +22,7 @@
 //! the measurements is a few parameter-sized matrices, whatever the number of rows.
 //!
 //! Determinacy. Every calibration row is used, or the refinement fails naming it (an end the
-//! model lacks, a covariance outside [`crate::measurement::check_covariance`]'s range, or one
+//! model lacks, a covariance outside [`crate::measure::measurement::check_covariance`]'s range, or one
 //! more than [`MAX_WEIGHT_RATIO`] times smaller than the median row's, which would swamp the
 //! others in rounding). The
 //! weighted Jacobian must have full rank: its singular values, relative to the largest, after
@@ -33,10 +33,10 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Matrix3, Point3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::cpc::{AxisKind, CpcModel, rotation_from_axis, rotation_partials};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
-use crate::measurement::{Group, MeasurementSet, check_covariance};
-use crate::robot::Robot;
+use crate::measure::measurement::{Group, MeasurementSet, check_covariance};
+use crate::model::cpc::{AxisKind, CpcModel, rotation_from_axis, rotation_partials};
+use crate::model::robot::Robot;
 
 /// Rows per block of the accumulated normal equations.
 pub const BLOCK_ROWS: usize = 64;
@@ -81,7 +81,7 @@ impl Layout {
     }
 }
 
-pub use crate::cpc::tangent_basis;
+pub use crate::model::cpc::tangent_basis;
 
 /// The model moved by the local coordinates `delta`.
 pub fn apply(model: &CpcModel, layout: &Layout, delta: &DVector<f64>) -> CpcModel {
@@ -413,7 +413,7 @@ fn rank_check(h: &DMatrix<f64>, model: &CpcModel, layout: &Layout) -> Result<f64
     if ratio.is_nan() || ratio < RCOND {
         let mut seen = Vec::new();
         let v = eigen.eigenvectors.column(imin).into_owned();
-        let listed = crate::pose::weak_parameters(&v, &names);
+        let listed = crate::identify::pose::weak_parameters(&v, &names);
         for part in listed.split(", ") {
             if !seen.contains(&part) {
                 seen.push(part);
@@ -591,12 +591,12 @@ mod tests {
     #[test]
     fn blocked_normal_equations_equal_the_dense_ones() {
         // More rows than one block, so that several blocks and a partial one are accumulated.
-        let head = crate::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
-        let spec = crate::synth::SynthSpec {
+        let head = crate::model::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
+        let spec = crate::experiment::synth::SynthSpec {
             noise_m: 0.1e-3,
             ..Default::default()
         };
-        let problem = crate::synth::synthesize(&head, &spec).unwrap();
+        let problem = crate::experiment::synth::synthesize(&head, &spec).unwrap();
         let start = crate::identify::point_method(&head, &problem.data)
             .unwrap()
             .model;
@@ -636,9 +636,9 @@ mod tests {
 
     #[test]
     fn jacobian_matches_finite_differences() {
-        let head = crate::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
+        let head = crate::model::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
         for seed in 0..3 {
-            let truth = crate::perturb::perturb(&head, &Default::default(), seed);
+            let truth = crate::truth::perturb::perturb(&head, &Default::default(), seed);
             let model =
                 CpcModel::from_robot(&truth, &Isometry3::identity(), &truth.leaf_links()).unwrap();
             let layout = Layout::of(&model);

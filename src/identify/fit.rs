@@ -16,7 +16,7 @@
 
 use nalgebra::{Matrix3, Rotation3, SMatrix, Vector2, Vector3};
 
-use crate::cpc::{rotation_from_axis, rotation_partials, tangent_basis};
+use crate::model::cpc::{rotation_from_axis, rotation_partials, tangent_basis};
 
 /// The smallest per-coordinate point noise a fit's standard errors assume, metres (1 nm): no
 /// instrument measures better, and below it the double-precision arithmetic of the chain of
@@ -468,7 +468,7 @@ fn circle_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cpc::{AxisKind, CpcJoint};
+    use crate::model::cpc::{AxisKind, CpcJoint};
     use nalgebra::Point3;
 
     fn joint(kind: AxisKind, axis: Vector3<f64>, offset: Vector2<f64>, sign: f64) -> CpcJoint {
@@ -539,7 +539,7 @@ mod tests {
 #[cfg(test)]
 mod standard_error_tests {
     use super::*;
-    use crate::cpc::{AxisKind, CpcJoint, angle_between};
+    use crate::model::cpc::{AxisKind, CpcJoint, angle_between};
     use nalgebra::Point3;
 
     /// Monte Carlo of a fit against its predicted standard errors: the RMS direction error over
@@ -558,7 +558,7 @@ mod standard_error_tests {
             sign: 1.0,
         };
         let y = Vector3::new(0.05, -0.02, 0.03);
-        let mut rng = crate::random::rng(7, 0);
+        let mut rng = crate::truth::random::rng(7, 0);
         let (mut err2, mut sd2, mut loc_err2, mut loc_sd2) = (0.0, 0.0, 0.0, 0.0);
         let trials = 400;
         for _ in 0..trials {
@@ -567,7 +567,7 @@ mod standard_error_tests {
                 .map(|&qj| {
                     let p =
                         (j.parent_from_joint() * j.joint_from_moved(qj) * Point3::from(y)).coords;
-                    p + Vector3::from_fn(|_, _| crate::random::normal(&mut rng)) * noise
+                    p + Vector3::from_fn(|_, _| crate::truth::random::normal(&mut rng)) * noise
                 })
                 .collect();
             let fit = match kind {
@@ -581,10 +581,10 @@ mod standard_error_tests {
                 // Across the axis, at the foot of the centroid of the true points.
                 let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
                 let a_true = j.parent_from_joint().translation.vector;
-                let foot = crate::cpc::project_onto_line(&c, &a_true, &j.axis);
+                let foot = crate::model::cpc::project_onto_line(&c, &a_true, &j.axis);
                 let r = rotation_from_axis(&fit.axis);
                 let a_fit = r * Vector3::new(fit.offset_m.x, fit.offset_m.y, 0.0);
-                let on_fit = crate::cpc::project_onto_line(&foot, &a_fit, &fit.axis);
+                let on_fit = crate::model::cpc::project_onto_line(&foot, &a_fit, &fit.axis);
                 loc_err2 += (foot - on_fit).norm_squared();
                 loc_sd2 += sd * sd;
             }

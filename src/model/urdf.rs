@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use quick_xml::events::{BytesStart, Event};
 
-use crate::robot::{
+use crate::model::robot::{
     Dynamics, Geometry, Inertial, Joint, JointKind, Limits, Link, Material, NameKind, Robot,
     RobotError, Shape,
 };
@@ -552,7 +552,7 @@ fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, Urd
                     }
                     Node::Link => {
                         let n = get("name").map_or(String::new(), |a| a.value.clone());
-                        if n != crate::robot::MEASUREMENT_FRAME_LINK {
+                        if n != crate::model::robot::MEASUREMENT_FRAME_LINK {
                             link_count += 1;
                             if link_count == crate::check::MAX_LINKS + 1 {
                                 first_excess_link = offset;
@@ -944,7 +944,7 @@ fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<Robot, UrdfE
             }),
             JointKind::Continuous => {
                 // The rig keeps no limits for a continuous joint; check what is dropped.
-                crate::robot::check_effort_velocity(&j.name, kind, effort, velocity)
+                crate::model::robot::check_effort_velocity(&j.name, kind, effort, velocity)
                     .map_err(|e| outline.robot_error(e))?;
                 None
             }
@@ -1082,7 +1082,7 @@ fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
         i.ixz, i.iyz, i.izz,
     );
     // Checked even when the mass is zero and the inertial is dropped.
-    if let Some(problem) = crate::robot::bad_mass_properties(mass, &inertia) {
+    if let Some(problem) = crate::model::robot::bad_mass_properties(mass, &inertia) {
         return Err(RobotError::BadLink {
             link: l.name.clone(),
             element: "<inertial>".to_string(),

@@ -1,8 +1,8 @@
 //! The robot as a kinematic tree: links, joints, their geometry and mass, in the rig's own types.
 //!
 //! This module owns the [`Robot`] type that every other stage reads: the URDF loader
-//! ([`crate::urdf`]) builds it, the perturbation ([`crate::perturb`]) derives a "true" robot from
-//! it, the CPC conversion ([`crate::cpc`]) turns it into the identifier's model, and the physics
+//! ([`crate::model::urdf`]) builds it, the perturbation ([`crate::truth::perturb`]) derives a "true" robot from
+//! it, the CPC conversion ([`crate::model::cpc`]) turns it into the identifier's model, and the physics
 //! and camera stages will take mass and collision shapes from it.
 //!
 //! A `Robot` is validated once, in [`Robot::new`]: a single root link, every link reached from it
@@ -15,7 +15,7 @@
 //! origins and the prismatic ranges along its chain add up to at most that). Names are non-empty, without whitespace at
 //! their ends, control characters, `,` `"` `=` or a leading `#` (they become fields of the
 //! measurement file and `--q NAME=VALUE` arguments); no joint, movable or fixed, may take a
-//! name of the measurement file's own columns ([`crate::measurement::is_reserved_name`]), and
+//! name of the measurement file's own columns ([`crate::measure::measurement::is_reserved_name`]), and
 //! the names [`MEASUREMENT_FRAME_LINK`] and [`MEASUREMENT_FRAME_JOINT`] are kept for the frame
 //! the rig adds ([`Robot::in_measurement_frame`]). Nothing downstream re-checks these, except
 //! that [`Robot::set_joint_frame`] trusts its caller.
@@ -769,7 +769,7 @@ impl Robot {
             }
         }
         for joint in &joints {
-            if crate::measurement::is_reserved_name(&joint.name) {
+            if crate::measure::measurement::is_reserved_name(&joint.name) {
                 return Err(RobotError::ReservedJointName(joint.name.clone()));
             }
         }

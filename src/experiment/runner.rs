@@ -14,17 +14,19 @@ use std::sync::{Arc, Mutex, OnceLock};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
-use crate::cpc::CpcModel;
-use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
-use crate::observe::EndViews;
-use crate::perturb::perturb;
+use crate::experiment::scenario::{Measurement, Method, Scenario, ScenarioSet};
+use crate::measure::measurement::{
+    Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
+};
+use crate::measure::observe::EndViews;
+use crate::model::cpc::CpcModel;
+use crate::model::robot::Robot;
 use crate::physics::{PhysicalRobot, SimSettings};
-use crate::random::{self, uniform};
-use crate::robot::Robot;
-use crate::scenario::{Measurement, Method, Scenario, ScenarioSet};
 use crate::score::{PointScore, TruthScore, against_test_points, against_truth};
+use crate::truth::perturb::perturb;
+use crate::truth::random::{self, uniform};
 
-/// Stream numbers of the runner's random draws (see [`crate::random`]).
+/// Stream numbers of the runner's random draws (see [`crate::truth::random`]).
 pub mod stream {
     pub const IMAGE_NOISE: u64 = 4;
 }
@@ -69,7 +71,7 @@ pub struct MethodScore {
     /// Against the measured test points.
     pub test: Option<PointScore>,
     /// The refinement's report (refined method only).
-    pub refine: Option<crate::refine::RefineReport>,
+    pub refine: Option<crate::identify::refine::RefineReport>,
 }
 
 /// One trial of one sweep point.
@@ -289,7 +291,8 @@ fn run_trial(
             }
         })
         .collect();
-    let bound_rms_m = crate::refine::bound_rms(&truth_model, nominal, &data, &test_configs);
+    let bound_rms_m =
+        crate::identify::refine::bound_rms(&truth_model, nominal, &data, &test_configs);
     Ok(TrialOutcome {
         point,
         trial,

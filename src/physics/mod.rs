@@ -41,8 +41,8 @@ use rapier3d_f64::prelude::{
 };
 
 use crate::check::show;
-use crate::nongeometric::{JointPhysics, NonGeometric, ParameterError};
-use crate::robot::{JointKind, Link, Robot, Shape};
+use crate::model::robot::{JointKind, Link, Robot, Shape};
+use crate::truth::nongeometric::{JointPhysics, NonGeometric, ParameterError};
 
 /// Numerical settings of the simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -840,7 +840,7 @@ fn collider(shape: &Shape, link_from_shape: &Isometry3<f64>) -> Option<ColliderB
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::Inertial;
+    use crate::model::robot::Inertial;
 
     #[test]
     fn inertial_rpy_rotates_the_inertia_tensor_into_the_link_frame() {

@@ -10,7 +10,7 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::Ray;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape};
 
-use crate::robot::{Robot, Shape};
+use crate::model::robot::{Robot, Shape};
 
 struct Item {
     link: usize,

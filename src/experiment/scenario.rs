@@ -10,13 +10,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{Intrinsics, StereoRig};
 use crate::check::{self, show};
-use crate::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
-use crate::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
-use crate::perturb::PerturbationSpec;
-use crate::plate::PlateModel;
-use crate::robot::Robot;
+use crate::measure::camera::{Intrinsics, StereoRig};
+use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
+use crate::measure::plate::PlateModel;
+use crate::model::robot::Robot;
+use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
+use crate::truth::perturb::PerturbationSpec;
 
 /// A scenario file that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -76,7 +76,7 @@ impl Method {
     pub fn identify(
         self,
         robot: &Robot,
-        data: &crate::measurement::MeasurementSet,
+        data: &crate::measure::measurement::MeasurementSet,
     ) -> Result<crate::identify::Identification, crate::identify::IdentifyError> {
         self.identify_with_report(robot, data).map(|(id, _)| id)
     }
@@ -85,20 +85,24 @@ impl Method {
     pub fn identify_with_report(
         self,
         robot: &Robot,
-        data: &crate::measurement::MeasurementSet,
+        data: &crate::measure::measurement::MeasurementSet,
     ) -> Result<
         (
             crate::identify::Identification,
-            Option<crate::refine::RefineReport>,
+            Option<crate::identify::refine::RefineReport>,
         ),
         crate::identify::IdentifyError,
     > {
         match self {
             Method::Point => crate::identify::point_method(robot, data).map(|id| (id, None)),
-            Method::PoseJoint => crate::pose::pose_joint_method(robot, data).map(|id| (id, None)),
-            Method::PoseAll => crate::pose::pose_all_method(robot, data).map(|id| (id, None)),
+            Method::PoseJoint => {
+                crate::identify::pose::pose_joint_method(robot, data).map(|id| (id, None))
+            }
+            Method::PoseAll => {
+                crate::identify::pose::pose_all_method(robot, data).map(|id| (id, None))
+            }
             Method::Refined => {
-                crate::refine::refined_method(robot, data).map(|(id, r)| (id, Some(r)))
+                crate::identify::refine::refined_method(robot, data).map(|(id, r)| (id, Some(r)))
             }
         }
     }
@@ -351,7 +355,7 @@ impl Measurement {
         match self {
             Measurement::Points { .. } => nalgebra::Isometry3::identity(),
             Measurement::Camera { distance_m, .. } => {
-                crate::observe::facing_the_rig(robot, ends, *distance_m)
+                crate::measure::observe::facing_the_rig(robot, ends, *distance_m)
             }
         }
     }
@@ -441,7 +445,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
-    let robot = crate::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
+    let robot = crate::model::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
         file: file.clone(),
         key: "robot".into(),
         message: e.to_string(),
@@ -453,7 +457,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     // The name becomes a folder under `results/`: it must be a plain word.
     let name = match &raw.name {
         Some(n) => {
-            crate::output::plain_name(n).map_err(|why| ScenarioError::Key {
+            crate::report::output::plain_name(n).map_err(|why| ScenarioError::Key {
                 file: file.clone(),
                 key: "name".into(),
                 message: format!("{why} (it names the report folder results/<name>)"),
@@ -461,7 +465,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             n.clone()
         }
         None => {
-            crate::output::plain_name(&stem).map_err(|why| ScenarioError::Key {
+            crate::report::output::plain_name(&stem).map_err(|why| ScenarioError::Key {
                 file: file.clone(),
                 key: "name".into(),
                 message: format!(
@@ -1049,7 +1053,7 @@ fn validate(
         let joint = robot.movable(m);
         let rotary = joint.kind.is_rotary();
         let (lo_lim, hi_lim) = joint.range();
-        let mut range = crate::synth::swept_range(&robot, m, p.range_fraction);
+        let mut range = crate::experiment::synth::swept_range(&robot, m, p.range_fraction);
         let key = format!("plan.joints.{}", joint.name);
         if let Some(jp) = p.joints.get(&joint.name) {
             let (given, unit_key, scale, wrong) = match (rotary, &jp.range_deg, &jp.range_mm) {
@@ -1134,7 +1138,7 @@ fn validate(
     let test_ranges = match p.test_range_fraction {
         None => ranges.clone(),
         Some(f) if f > 0.0 && f <= 1.0 => (0..robot.dof())
-            .map(|m| crate::synth::swept_range(&robot, m, f))
+            .map(|m| crate::experiment::synth::swept_range(&robot, m, f))
             .collect(),
         Some(f) => {
             return Err(err(

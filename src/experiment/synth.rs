@@ -13,13 +13,13 @@
 
 use nalgebra::Isometry3;
 
-use crate::cpc::{CpcError, CpcModel};
-use crate::measurement::{Group, MeasurementSet, Sample, point_measurements};
-use crate::observe::{EndViews, MeasurementSystem, facing_the_rig};
-use crate::perturb::{PerturbationSpec, perturb};
-use crate::random::{self, uniform};
-use crate::robot::Robot;
+use crate::measure::measurement::{Group, MeasurementSet, Sample, point_measurements};
+use crate::measure::observe::{EndViews, MeasurementSystem, facing_the_rig};
+use crate::model::cpc::{CpcError, CpcModel};
+use crate::model::robot::Robot;
 use crate::score::{TruthScore, against_truth};
+use crate::truth::perturb::{PerturbationSpec, perturb};
+use crate::truth::random::{self, uniform};
 
 /// What to synthesise.
 #[derive(Debug, Clone, PartialEq)]

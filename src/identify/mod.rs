@@ -18,10 +18,10 @@
 //! single sample far off the fit of the others (an outlier), a fit its data cannot determine, and
 //! an identified model that is not finite.
 //!
-//! Determinacy. Every closed-form fit ([`crate::fit`], and the pose methods' orientation step in
-//! [`crate::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
+//! Determinacy. Every closed-form fit ([`crate::identify::fit`], and the pose methods' orientation step in
+//! [`crate::identify::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
 //! its axis location from its residual and its design (the spread of the points and joint
-//! values), assuming at least [`crate::fit::RESIDUAL_FLOOR_M`] of noise. A fit is refused when
+//! values), assuming at least [`crate::identify::fit::RESIDUAL_FLOOR_M`] of noise. A fit is refused when
 //!
 //! * the direction's standard error exceeds [`MAX_DIRECTION_SD_RAD`] (15°), or
 //! * the location's standard error exceeds [`MAX_LOCATION_SD_M`] (10 mm).
@@ -36,7 +36,7 @@
 //! range predicts tens of degrees even without noise (the 1 nm floor), and one of 3e-6 rad
 //! against points that move further is rejected by its residual. (With image noise, which is
 //! larger along the line of sight, the predicted errors are two to four times the actual ones;
-//! with isotropic noise they match, see the tests of [`crate::fit`].)
+//! with isotropic noise they match, see the tests of [`crate::identify::fit`].)
 //!
 //! Units. The line fit and the orientation step also fit the motion per unit joint value freely
 //! (the slope of the points, the rotation of the plates per radian); when that motion is resolved
@@ -46,7 +46,7 @@
 //!
 //! Outliers. Every fit finds the sample it is most sensitive to and how far that sample lies from
 //! the fit of the others (the externally studentised residual of the linearised fit, see
-//! [`crate::fit::leave_one_out`]). When the fit without it keeps at least [`OUTLIER_MIN_DOF`]
+//! [`crate::identify::fit::leave_one_out`]). When the fit without it keeps at least [`OUTLIER_MIN_DOF`]
 //! residual degrees of freedom and the sample lies more than [`OUTLIER_FACTOR`] (100) standard
 //! deviations of the others' residual from it, the sample is refused as an outlier, naming its
 //! sample and lines (the shipped scenarios' worst sample lies 19 standard deviations off: image
@@ -55,14 +55,18 @@
 //! [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off it, the sample is named as the
 //! cause instead of the design.
 
+pub mod fit;
+pub mod pose;
+pub mod refine;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::check::show;
-use crate::cpc::{AxisKind, CpcEnd, CpcJoint, CpcModel};
-use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_circle, fit_line};
-use crate::measurement::{Group, MeasurementSet, Sample};
-use crate::robot::Robot;
+use crate::identify::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_circle, fit_line};
+use crate::measure::measurement::{Group, MeasurementSet, Sample};
+use crate::model::cpc::{AxisKind, CpcEnd, CpcJoint, CpcModel};
+use crate::model::robot::Robot;
 
 /// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
 /// and "moves" by this threshold.
@@ -232,8 +236,8 @@ impl IdentifyError {
     /// A row that cannot be used, named by its group, sample, line and end.
     pub fn unusable_row(
         robot: &Robot,
-        sample: &crate::measurement::Sample,
-        point: &crate::measurement::PointMeasurement,
+        sample: &crate::measure::measurement::Sample,
+        point: &crate::measure::measurement::PointMeasurement,
         reason: String,
     ) -> IdentifyError {
         IdentifyError::UnusableRow {
@@ -499,7 +503,7 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, Id
     }
     // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
     for s in &data.samples {
-        let bad = |p: &crate::measurement::PointMeasurement, reason: String| {
+        let bad = |p: &crate::measure::measurement::PointMeasurement, reason: String| {
             IdentifyError::unusable_row(robot, s, p, reason)
         };
         for p in &s.points {
@@ -882,7 +886,7 @@ fn outlier_error(
     robot: &Robot,
     k: usize,
     g: &GroupData<'_>,
-    l: crate::fit::LeaveOneOut,
+    l: crate::identify::fit::LeaveOneOut,
     n: usize,
     circle: bool,
 ) -> IdentifyError {
@@ -939,7 +943,7 @@ fn diagnose_outlier(
     if off.is_nan() || off <= DIAGNOSIS_OUTLIER_FACTOR * refit.sigma_m {
         return None;
     }
-    let l = crate::fit::LeaveOneOut {
+    let l = crate::identify::fit::LeaveOneOut {
         index: worst,
         off_m: off,
         sigma_m: refit.sigma_m,

@@ -25,13 +25,15 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
-use crate::cpc::{AxisKind, CpcModel, rotation_from_axis};
-use crate::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out};
+use crate::identify::fit::{
+    JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out,
+};
 use crate::identify::{
     FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
 };
-use crate::measurement::{Group, MeasurementSet};
-use crate::robot::Robot;
+use crate::measure::measurement::{Group, MeasurementSet};
+use crate::model::cpc::{AxisKind, CpcModel, rotation_from_axis};
+use crate::model::robot::Robot;
 
 /// The smallest per-plate orientation noise the orientation step's standard error assumes, rad.
 pub const ORIENTATION_FLOOR_RAD: f64 = 1e-9;

@@ -4,17 +4,19 @@
 //!
 //! A prediction takes the scenario's first true robot (pure kinematics: the bound is about the
 //! measurement noise), commands the plan, lets the measurement system observe without noise but
-//! with its covariances ([`crate::observe::MeasurementSystem::observe_expected`]), and evaluates
-//! [`crate::refine::bound_rms`] at the plan's test configurations. A plan in which some plate view
+//! with its covariances ([`crate::measure::observe::MeasurementSystem::observe_expected`]), and evaluates
+//! [`crate::identify::refine::bound_rms`] at the plan's test configurations. A plan in which some plate view
 //! is lost is marked: that range is outside what the camera can follow.
 
 use serde::Serialize;
 
-use crate::cpc::CpcModel;
-use crate::measurement::{Group, MeasurementSet, PointMeasurement, Sample, point_measurements};
-use crate::perturb::perturb;
-use crate::runner::commands;
-use crate::scenario::{Measurement, Plan, Scenario};
+use crate::experiment::runner::commands;
+use crate::experiment::scenario::{Measurement, Plan, Scenario};
+use crate::measure::measurement::{
+    Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
+};
+use crate::model::cpc::CpcModel;
+use crate::truth::perturb::perturb;
 
 /// The bound of one plan.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -79,7 +81,7 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
     let data = MeasurementSet { samples };
     let tests = fixed_tests;
     Prediction {
-        bound_rms_m: crate::refine::bound_rms(&truth_model, nominal, &data, &tests),
+        bound_rms_m: crate::identify::refine::bound_rms(&truth_model, nominal, &data, &tests),
         all_visible,
     }
 }
@@ -131,7 +133,7 @@ pub struct Recommendation {
 
 /// The range of joint `m` covering `fraction` of its limits, centred on the limits' middle.
 fn range_at(s: &Scenario, m: usize, fraction: f64) -> (f64, f64) {
-    crate::synth::swept_range(&s.robot, m, fraction)
+    crate::experiment::synth::swept_range(&s.robot, m, fraction)
 }
 
 fn display(s: &Scenario, m: usize, v: f64) -> (f64, &'static str) {

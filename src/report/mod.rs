@@ -7,14 +7,16 @@
 //! half a report. Nothing here depends on timing or thread count: the same run gives the same
 //! bytes.
 
+pub mod output;
+
 use std::fmt::Write as _;
 use std::path::Path;
 
 use plotters::prelude::*;
 use serde::Serialize;
 
-use crate::runner::RunResult;
-use crate::scenario::ScenarioSet;
+use crate::experiment::runner::RunResult;
+use crate::experiment::scenario::ScenarioSet;
 
 /// Mean, RMS and max of a figure, in the unit its key names.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -169,7 +171,7 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
             }
             let n = ok.max(1) as f64;
             let truth_figure = figure(&truth);
-            let is_refined = *method == crate::scenario::Method::Refined;
+            let is_refined = *method == crate::experiment::scenario::Method::Refined;
             let last_axes: Vec<EndAxis> = axes
                 .into_iter()
                 .map(|(end, joint, sum)| EndAxis {
@@ -366,7 +368,7 @@ type PickFigure = fn(&MethodSummary) -> Option<f64>;
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     #[error(transparent)]
-    Output(#[from] crate::output::OutputError),
+    Output(#[from] crate::report::output::OutputError),
     #[error("cannot write {file}: {message}")]
     Format { file: String, message: String },
     #[error("{0}")]
@@ -486,7 +488,7 @@ fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
 }
 
 /// Writes the report into `out_dir`, which must be absent, empty or a previous report of the
-/// rig (see [`crate::output::ReportDir`]); it appears whole or not at all. A run in which some
+/// rig (see [`crate::report::output::ReportDir`]); it appears whole or not at all. A run in which some
 /// method succeeded in no trial is refused ([`check_successes`]); a trial that measured nothing
 /// has no data file.
 pub fn write(
@@ -496,7 +498,7 @@ pub fn write(
     out_dir: &Path,
 ) -> Result<(), ReportError> {
     check_successes(summary)?;
-    let report = crate::output::ReportDir::create(out_dir, "scenario")?;
+    let report = crate::report::output::ReportDir::create(out_dir, "scenario")?;
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
     report.write("trials.csv", &trials_csv(set, run)?)?;
@@ -520,7 +522,8 @@ pub fn write(
             .truth
             .in_measurement_frame(&t.world_from_root)
             .map_err(|e| format_err("truth.urdf")(&e))?;
-        let text = crate::urdf::to_string(&truth).map_err(|e| format_err("truth.urdf")(&e))?;
+        let text =
+            crate::model::urdf::to_string(&truth).map_err(|e| format_err("truth.urdf")(&e))?;
         report.write("truth.urdf", text.as_bytes())?;
         for m in &t.methods {
             if let Ok(score) = &m.result {
@@ -529,7 +532,9 @@ pub fn write(
                     .model
                     .to_robot(&s.robot)
                     .map_err(|e| format_err(&file)(&e))
-                    .and_then(|r| crate::urdf::to_string(&r).map_err(|e| format_err(&file)(&e)))?;
+                    .and_then(|r| {
+                        crate::model::urdf::to_string(&r).map_err(|e| format_err(&file)(&e))
+                    })?;
                 report.write(&file, text.as_bytes())?;
             }
         }

@@ -1,0 +1,12 @@
+//! Stage 6, the experiment: what to run and running it.
+//!
+//! * [`scenario`]: scenario files, raw TOML validated once into typed `Scenario`s.
+//! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
+//!   identification, scores), in parallel and in a fixed order.
+//! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
+//! * [`design`]: plan design from the Cramér–Rao bound.
+
+pub mod design;
+pub mod runner;
+pub mod scenario;
+pub mod synth;

@@ -1,0 +1,14 @@
+//! Stage 3, measurement: the virtual stereo camera looking at the calibration plates, and the
+//! measurement set every identifier reads (made here or read from a user's CSV file).
+//!
+//! * [`camera`]: pinhole cameras and the stereo pair: projection, disk images, triangulation.
+//! * [`plate`]: the nine-disk plate model and the rigid fit of a plate pose.
+//! * [`scene`]: the robot's collision geometry for ray casts, the only place that sees parry.
+//! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
+//! * [`measurement`]: the measurement set and its CSV format.
+
+pub mod camera;
+pub mod measurement;
+pub mod observe;
+pub mod plate;
+pub mod scene;

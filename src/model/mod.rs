@@ -1,0 +1,10 @@
+//! Stage 0, the model: what a robot is, in the rig's own types.
+//!
+//! * [`robot`]: the validated kinematic tree ([`robot::Robot`]) every stage reads.
+//! * [`urdf`]: the URDF boundary, the only place that sees `urdf-rs` and `quick-xml`.
+//! * [`cpc`]: the identifier's CPC model, its forward kinematics and the exact conversion from
+//!   and to a `Robot` (docs/MATH.md §1).
+
+pub mod cpc;
+pub mod robot;
+pub mod urdf;
