@@ -1,7 +1,7 @@
 //! Bad measurement files and data that cannot identify a robot: each gets an error naming the
 //! file, line, column, group or joint at fault.
 
-use crate::common;
+use crate::common::{self, column, edit_rows as edit, with_field};
 
 use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::{IdentifyError, point_method};
@@ -10,32 +10,11 @@ use rig::model::robot::Robot;
 
 /// A valid head data set as CSV text (header, then one row per line).
 fn head_csv() -> (Robot, Vec<String>) {
-    let nominal = common::robot("iis_head");
-    let problem = synthesize(&nominal, &SynthSpec::default()).unwrap();
-    let mut bytes = Vec::new();
-    problem.data.write_csv(&mut bytes, &nominal).unwrap();
-    let text = String::from_utf8(bytes).unwrap();
-    (nominal, text.lines().map(String::from).collect())
-}
-
-fn column(lines: &[String], name: &str) -> usize {
-    lines[0].split(',').position(|c| c == name).unwrap()
-}
-
-/// Sets `col` to `value` on every row accepted by `select` (given the row's fields).
-fn edit(lines: &mut [String], col: usize, value: &str, select: impl Fn(&[&str]) -> bool) {
-    for line in lines.iter_mut().skip(1) {
-        let mut fields: Vec<&str> = line.split(',').collect();
-        if select(&fields) {
-            fields[col] = value;
-            *line = fields.join(",");
-        }
-    }
+    common::head_csv_lines(&SynthSpec::default())
 }
 
 fn read(robot: &Robot, lines: &[String]) -> Result<MeasurementSet, String> {
-    let text = lines.join("\n");
-    MeasurementSet::from_reader(text.as_bytes(), "data.csv", robot).map_err(|e| e.to_string())
+    common::read_lines(robot, lines).map_err(|e| e.to_string())
 }
 
 fn identify(robot: &Robot, lines: &[String]) -> Result<(), IdentifyError> {
@@ -108,9 +87,7 @@ fn nan_and_non_numeric_values_are_named() {
         (tilt, "", "column 'tilt' is not a number ('')"),
     ] {
         let mut bad = lines.clone();
-        let mut fields: Vec<&str> = bad[7].split(',').collect();
-        fields[col] = value;
-        bad[7] = fields.join(",");
+        bad[7] = with_field(&bad[7], col, value);
         let e = read(&robot, &bad).unwrap_err();
         assert_eq!(e, format!("data.csv line 8: {what}"));
     }
@@ -129,9 +106,7 @@ fn rows_of_one_sample_must_agree() {
     // Rows 2 and 3 are the two plates of sample 0 of group table_x.
     let mut bad = lines.clone();
     let pan = column(&bad, "pan");
-    let mut fields: Vec<&str> = bad[2].split(',').collect();
-    fields[pan] = "0.5";
-    bad[2] = fields.join(",");
+    bad[2] = with_field(&bad[2], pan, "0.5");
     let e = read(&robot, &bad).unwrap_err();
     assert!(
         e.starts_with(
@@ -225,14 +200,11 @@ fn a_group_in_which_a_later_joint_moves() {
 #[test]
 fn a_calibration_point_on_the_joints_own_axis() {
     // Put the left plate on the left vergence axis.
-    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
-    let on_axis = text.replacen(
+    let robot = common::head_edited(
         "<origin xyz=\"0.06 0 0.02\" rpy=\"0 1.5707963267948966 0\"/>",
         "<origin xyz=\"0 0 0.02\" rpy=\"0 1.5707963267948966 0\"/>",
-        1,
+        "on_axis.urdf",
     );
-    assert_ne!(on_axis, text);
-    let robot = rig::model::urdf::parse(&on_axis, "on_axis.urdf").unwrap();
     let spec = SynthSpec {
         perturbation: rig::truth::perturb::PerturbationSpec::none(),
         noise_m: 0.05e-3,

@@ -228,15 +228,13 @@ fn rendered_centroids_are_unbiased_with_stated_noise() {
 /// The head with a visor: a thin bar on the left camera mount, 40 mm in front of the plate's top
 /// row of disks.
 fn head_with_visor() -> Robot {
-    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
     let visor = r#"<link name="visor"><inertial><mass value="0.01"/>
         <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
         <collision><geometry><box size="0.004 0.08 0.012"/></geometry></collision></link>
       <joint name="visor_mount" type="fixed"><parent link="verge_left_link"/><child link="visor"/>
         <origin xyz="0.10 0 0.04"/></joint>
     </robot>"#;
-    let text = text.replace("</robot>", visor);
-    rig::model::urdf::parse(&text, "visor.urdf").unwrap()
+    common::head_edited("</robot>", visor, "visor.urdf")
 }
 
 #[test]
@@ -307,17 +305,11 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
 
 #[test]
 fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
-    use rig::experiment::synth::{SynthSpec, synthesize};
+    use rig::experiment::synth::synthesize;
     use rig::identify::point_method;
     use rig::measure::measurement::MeasurementSet;
     let head = common::robot("iis_head");
-    let spec = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.0,
-        })),
-        ..SynthSpec::default()
-    };
-    let problem = synthesize(&head, &spec).unwrap();
+    let problem = synthesize(&head, &common::camera_spec(0.0)).unwrap();
     let mut csv = Vec::new();
     problem.data.write_csv(&mut csv, &head).unwrap();
     let text = String::from_utf8(csv).unwrap();
@@ -337,17 +329,5 @@ fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
     }
     let id = point_method(&head, &data).unwrap();
     let score = problem.score(&id.model);
-    assert!(
-        score.position.max_m < 1e-9,
-        "held-out error {} m",
-        score.position.max_m
-    );
-    for j in &score.joints {
-        assert!(
-            j.direction_rad < 1e-9,
-            "{}: {} rad",
-            j.joint,
-            j.direction_rad
-        );
-    }
+    common::assert_exact_positions_and_directions(&score, "camera data through the file");
 }

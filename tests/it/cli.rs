@@ -1,15 +1,9 @@
 //! The `rig` binary end to end: `synth` then `identify`, its outputs, and its errors (a message
 //! naming the file at fault, a non-zero exit, and no half-written output).
 
-use crate::common;
+use crate::common::{self, head_urdf};
 
 use std::path::Path;
-
-fn head_urdf() -> String {
-    common::crate_path("urdf/iis_head.urdf")
-        .display()
-        .to_string()
-}
 
 fn synth(dir: &Path, extra: &[&str]) {
     let urdf = head_urdf();
@@ -20,25 +14,24 @@ fn synth(dir: &Path, extra: &[&str]) {
     assert!(stdout.contains("wrote head.csv"), "{stdout}");
 }
 
+/// Runs `rig identify --urdf <the head> --data <data>` and `extra` in `dir`; returns (success,
+/// stdout, stderr).
+fn identify(dir: &Path, data: &str, extra: &[&str]) -> (bool, String, String) {
+    let urdf = head_urdf();
+    let mut args = vec!["identify", "--urdf", &urdf, "--data", data];
+    args.extend_from_slice(extra);
+    common::run_rig(dir, &args)
+}
+
 #[test]
 fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
     let dir = tempfile::tempdir().unwrap();
     synth(dir.path(), &["--noise-mm", "0.1", "--seed", "3"]);
     assert!(dir.path().join("head_true.urdf").exists());
-    let urdf = head_urdf();
-    let (ok, stdout, stderr) = common::run_rig(
+    let (ok, stdout, stderr) = identify(
         dir.path(),
-        &[
-            "identify",
-            "--urdf",
-            &urdf,
-            "--data",
-            "head.csv",
-            "--out",
-            "out",
-            "--truth",
-            "head_true.urdf",
-        ],
+        "head.csv",
+        &["--out", "out", "--truth", "head_true.urdf"],
     );
     assert!(ok, "identify failed: {stderr}");
     for expected in [
@@ -80,13 +73,7 @@ fn identify_errors_name_the_file_and_write_nothing() {
     let text = std::fs::read_to_string(dir.path().join("head.csv")).unwrap();
     let bad = text.replacen("plate_left", "plate_lft", 1);
     std::fs::write(dir.path().join("bad.csv"), bad).unwrap();
-    let urdf = head_urdf();
-    let (ok, stdout, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "identify", "--urdf", &urdf, "--data", "bad.csv", "--out", "out",
-        ],
-    );
+    let (ok, stdout, stderr) = identify(dir.path(), "bad.csv", &["--out", "out"]);
     assert!(!ok);
     assert!(stdout.is_empty());
     assert_eq!(
@@ -102,18 +89,7 @@ fn identify_errors_name_the_file_and_write_nothing() {
         .map(|l| format!("{l}\n"))
         .collect();
     std::fs::write(dir.path().join("short.csv"), only_two).unwrap();
-    let (ok, _, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "identify",
-            "--urdf",
-            &urdf,
-            "--data",
-            "short.csv",
-            "--out",
-            "out",
-        ],
-    );
+    let (ok, _, stderr) = identify(dir.path(), "short.csv", &["--out", "out"]);
     assert!(!ok);
     assert!(
         stderr.starts_with(
@@ -142,19 +118,7 @@ fn synth_through_the_camera_then_identify() {
     assert!(text.lines().next().unwrap().ends_with(
         ",x,y,z,qw,qx,qy,qz,cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2"
     ));
-    let urdf = head_urdf();
-    let (ok, stdout, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "identify",
-            "--urdf",
-            &urdf,
-            "--data",
-            "head.csv",
-            "--truth",
-            "head_true.urdf",
-        ],
-    );
+    let (ok, stdout, stderr) = identify(dir.path(), "head.csv", &["--truth", "head_true.urdf"]);
     assert!(ok, "{stderr}");
     // The true URDF stands in the rig's measurement frame, so the comparison is meaningful.
     let line = stdout
@@ -334,14 +298,11 @@ fn scenario_by_bare_name_prints_the_summary_and_writes_the_report() {
 fn identify_with_the_pose_methods() {
     let dir = tempfile::tempdir().unwrap();
     synth(dir.path(), &["--camera", "gaussian", "--noise-px", "0.1"]);
-    let urdf = head_urdf();
     for method in ["pose-joint", "pose-all"] {
-        let (ok, stdout, stderr) = common::run_rig(
+        let (ok, stdout, stderr) = identify(
             dir.path(),
-            &[
-                "identify", "--urdf", &urdf, "--data", "head.csv", "--method", method, "--out",
-                method,
-            ],
+            "head.csv",
+            &["--method", method, "--out", method],
         );
         assert!(ok, "{method}: {stderr}");
         assert!(stdout.contains(&format!("{method} method")), "{stdout}");
@@ -350,12 +311,7 @@ fn identify_with_the_pose_methods() {
     }
     // Without orientation columns the pose methods say what they need.
     synth(dir.path(), &["--noise-mm", "0.1"]);
-    let (ok, _, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "pose-all",
-        ],
-    );
+    let (ok, _, stderr) = identify(dir.path(), "head.csv", &["--method", "pose-all"]);
     assert!(!ok);
     assert!(
         stderr.contains(
@@ -363,12 +319,7 @@ fn identify_with_the_pose_methods() {
         ),
         "{stderr}"
     );
-    let (ok, _, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "magic",
-        ],
-    );
+    let (ok, _, stderr) = identify(dir.path(), "head.csv", &["--method", "magic"]);
     assert!(!ok && stderr.contains("unknown method 'magic'"), "{stderr}");
 }
 

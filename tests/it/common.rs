@@ -1,8 +1,20 @@
-//! Helpers shared by the integration tests.
+//! Helpers shared by the integration tests: the crate's files and robots, the `rig` binary,
+//! scenarios run and summarised, synthetic problems identified and scored, the exact-recovery
+//! asserts, and the editing of a measurement file line by line.
 
 use std::path::{Path, PathBuf};
 
+use rig::experiment::runner::{RunOptions, RunResult};
+use rig::experiment::scenario::ScenarioSet;
+use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
+use rig::identify::{Identification, point_method};
+use rig::measure::measurement::{DataError, MeasurementSet};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::model::robot::Robot;
+use rig::report::Summary;
+use rig::score::TruthScore;
+
+// ---- Files and robots -----------------------------------------------------------------------
 
 /// Path of a file in the crate.
 pub fn crate_path(rel: &str) -> PathBuf {
@@ -13,6 +25,22 @@ pub fn crate_path(rel: &str) -> PathBuf {
 pub fn robot(name: &str) -> Robot {
     rig::model::urdf::load(&crate_path(&format!("urdf/{name}.urdf"))).expect("shipped URDF loads")
 }
+
+/// The shipped head's URDF path, as a command-line argument.
+pub fn head_urdf() -> String {
+    crate_path("urdf/iis_head.urdf").display().to_string()
+}
+
+/// The shipped head with the first `from` in its URDF text replaced by `to`, parsed as if it
+/// were the file `file`.
+pub fn head_edited(from: &str, to: &str, file: &str) -> Robot {
+    let text = std::fs::read_to_string(crate_path("urdf/iis_head.urdf")).expect("shipped URDF");
+    let edited = text.replacen(from, to, 1);
+    assert_ne!(edited, text, "'{from}' is not in the head's URDF");
+    rig::model::urdf::parse(&edited, file).expect("the edited URDF parses")
+}
+
+// ---- The binary -----------------------------------------------------------------------------
 
 /// Runs the `rig` binary with `args` in `dir`; returns (success, stdout, stderr).
 pub fn run_rig(dir: &Path, args: &[&str]) -> (bool, String, String) {
@@ -26,4 +54,143 @@ pub fn run_rig(dir: &Path, args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+// ---- Scenarios: parse, run, summarise -------------------------------------------------------
+
+/// Parses scenario text as if it were the crate's file `file` (e.g. `scenarios/test.toml`, so
+/// that `../urdf/...` finds the robots and the set is named after the file).
+pub fn scenario(text: &str, file: &str) -> ScenarioSet {
+    rig::experiment::scenario::parse(text, &crate_path(file)).expect("scenario parses")
+}
+
+/// Runs every trial of `set` on `threads` worker threads, without a progress bar.
+pub fn run(set: &ScenarioSet, threads: usize) -> RunResult {
+    rig::experiment::runner::run(
+        set,
+        RunOptions {
+            threads: Some(threads),
+            progress: false,
+        },
+    )
+    .expect("scenario runs")
+}
+
+/// Runs `set` as [`run`] does and summarises the trials.
+pub fn run_and_summarise(set: &ScenarioSet, threads: usize) -> (RunResult, Summary) {
+    let result = run(set, threads);
+    let summary = rig::report::summarize(set, &result);
+    (result, summary)
+}
+
+// ---- Synthetic problems: synthesise, identify, score ----------------------------------------
+
+/// The default synthesis, measured through the paper's stereo camera with Gaussian image noise
+/// of `sigma_px` pixels per coordinate.
+pub fn camera_spec(sigma_px: f64) -> SynthSpec {
+    SynthSpec {
+        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+            sigma_px,
+        })),
+        ..SynthSpec::default()
+    }
+}
+
+/// A synthetic problem identified by the point method and scored against its truth.
+pub struct PointFit {
+    pub problem: SynthProblem,
+    pub id: Identification,
+    pub score: TruthScore,
+}
+
+/// Synthesises a problem from `nominal` and `spec`, identifies it with the point method and
+/// scores the identified model at the held-out configurations.
+pub fn point_fit(nominal: &Robot, spec: &SynthSpec) -> PointFit {
+    let problem = synthesize(nominal, spec).expect("problem synthesises");
+    let id = point_method(nominal, &problem.data).expect("point method identifies");
+    let score = problem.score(&id.model);
+    PointFit { problem, id, score }
+}
+
+// ---- Exact recovery -------------------------------------------------------------------------
+
+/// Largest error, in metres or radians, that still counts as exact recovery.
+pub const EXACT: f64 = 1e-9;
+
+/// Asserts that `score` has the truth's held-out positions and every joint's axis direction to
+/// [`EXACT`]; `what` names the case in the messages.
+pub fn assert_exact_positions_and_directions(score: &TruthScore, what: &str) {
+    assert!(
+        score.position.max_m < EXACT,
+        "{what}: held-out position error {} m",
+        score.position.max_m
+    );
+    for j in &score.joints {
+        assert!(
+            j.direction_rad < EXACT,
+            "{what}: joint {} direction error {} rad",
+            j.joint,
+            j.direction_rad
+        );
+    }
+}
+
+/// As [`assert_exact_positions_and_directions`], and every revolute joint's axis location too.
+pub fn assert_exact(score: &TruthScore, what: &str) {
+    assert_exact_positions_and_directions(score, what);
+    for j in &score.joints {
+        if let Some(loc) = j.location_m {
+            assert!(
+                loc < EXACT,
+                "{what}: joint {} location error {loc} m",
+                j.joint
+            );
+        }
+    }
+}
+
+// ---- A measurement file, line by line -------------------------------------------------------
+
+/// A head data set synthesised with `spec`, as CSV lines (the header first), with the robot it
+/// is for.
+pub fn head_csv_lines(spec: &SynthSpec) -> (Robot, Vec<String>) {
+    let nominal = robot("iis_head");
+    let problem = synthesize(&nominal, spec).expect("problem synthesises");
+    let mut bytes = Vec::new();
+    problem
+        .data
+        .write_csv(&mut bytes, &nominal)
+        .expect("writes to memory");
+    let text = String::from_utf8(bytes).expect("the CSV is UTF-8");
+    (nominal, text.lines().map(String::from).collect())
+}
+
+/// Index of the column named `name` in the header `lines[0]`.
+pub fn column(lines: &[String], name: &str) -> usize {
+    lines[0]
+        .split(',')
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column '{name}'"))
+}
+
+/// `line` with field `col` set to `value`.
+pub fn with_field(line: &str, col: usize, value: &str) -> String {
+    let mut fields: Vec<&str> = line.split(',').collect();
+    fields[col] = value;
+    fields.join(",")
+}
+
+/// Sets `col` to `value` on every row (not the header) accepted by `select`, given its fields.
+pub fn edit_rows(lines: &mut [String], col: usize, value: &str, select: impl Fn(&[&str]) -> bool) {
+    for line in lines.iter_mut().skip(1) {
+        let fields: Vec<&str> = line.split(',').collect();
+        if select(&fields) {
+            *line = with_field(line, col, value);
+        }
+    }
+}
+
+/// Reads `lines` as the measurement file `data.csv` for `robot`.
+pub fn read_lines(robot: &Robot, lines: &[String]) -> Result<MeasurementSet, DataError> {
+    MeasurementSet::from_reader(lines.join("\n").as_bytes(), "data.csv", robot)
 }

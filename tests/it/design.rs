@@ -3,11 +3,10 @@
 use crate::common;
 
 use rig::experiment::design::study;
-use rig::experiment::scenario::parse;
 
 fn fig16_at_m20() -> rig::experiment::scenario::Scenario {
     let text = std::fs::read_to_string(common::crate_path("scenarios/fig16.toml")).unwrap();
-    let set = parse(&text, &common::crate_path("scenarios/fig16.toml")).unwrap();
+    let set = common::scenario(&text, "scenarios/fig16.toml");
     let mut s = set.points.last().unwrap().clone();
     assert_eq!(s.plan.samples_per_joint, 20);
     s.methods = vec![
@@ -74,15 +73,7 @@ fn the_bound_predicts_the_monte_carlo_and_a_target_gets_a_plan() {
         sweep: None,
         points: vec![confirm],
     };
-    let result = rig::experiment::runner::run(
-        &set,
-        rig::experiment::runner::RunOptions {
-            threads: Some(2),
-            progress: false,
-        },
-    )
-    .unwrap();
-    let summary = rig::report::summarize(&set, &result);
+    let (_, summary) = common::run_and_summarise(&set, 2);
     let refined = &summary.points[0].methods[1];
     let mc = refined.truth_position_mm.unwrap().rms * 1e-3;
     let bound = r.prediction.bound_rms_m.unwrap();

@@ -4,13 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use crate::common;
-
-fn head_urdf() -> String {
-    common::crate_path("urdf/iis_head.urdf")
-        .display()
-        .to_string()
-}
+use crate::common::{self, head_urdf};
 
 /// A quick scenario: the head, pure kinematics, point noise, two trials.
 fn quick_scenario(extra_top: &str, extra_tables: &str) -> String {
@@ -28,6 +22,13 @@ fn names(dir: &Path) -> Vec<String> {
         .collect();
     n.sort();
     n
+}
+
+/// The arguments `<command> --urdf <urdf>` followed by `rest`.
+fn on_urdf<'a>(command: &'a str, urdf: &'a str, rest: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![command, "--urdf", urdf];
+    args.extend_from_slice(rest);
+    args
 }
 
 fn fails_naming(dir: &Path, args: &[&str], culprits: &[&str]) -> String {
@@ -143,27 +144,15 @@ fn huge_counts_are_refused_with_their_limit() {
     let urdf = head_urdf();
     for (args, culprit) in [
         (
-            vec![
+            on_urdf(
                 "synth",
-                "--urdf",
                 &urdf,
-                "--out",
-                "x.csv",
-                "--samples-per-joint",
-                "1000000000",
-            ],
+                &["--out", "x.csv", "--samples-per-joint", "1000000000"],
+            ),
             "--samples-per-joint",
         ),
         (
-            vec![
-                "synth",
-                "--urdf",
-                &urdf,
-                "--out",
-                "x.csv",
-                "--test-samples",
-                "1e9",
-            ],
+            on_urdf("synth", &urdf, &["--out", "x.csv", "--test-samples", "1e9"]),
             "--test-samples",
         ),
         (
@@ -266,31 +255,17 @@ fn moves_are_bounded_and_commands_stay_within_the_limits() {
     assert!(start.elapsed().as_secs() < 60, "a bounded move ends");
     fails_naming(
         d,
-        &["sim", "--urdf", &urdf, "--q", "table_x=1e9mm"],
+        &on_urdf("sim", &urdf, &["--q", "table_x=1e9mm"]),
         &["joint 'table_x'", "outside its limits [-150mm, 150mm]"],
     );
     fails_naming(
         d,
-        &[
-            "sim",
-            "--urdf",
-            &urdf,
-            "--q",
-            "pan=10deg,tilt=1deg,pan=2deg",
-        ],
+        &on_urdf("sim", &urdf, &["--q", "pan=10deg,tilt=1deg,pan=2deg"]),
         &["joint 'pan' is given twice"],
     );
     fails_naming(
         d,
-        &[
-            "sim",
-            "--urdf",
-            &urdf,
-            "--q",
-            "pan=0",
-            "--backlash-deg",
-            "180",
-        ],
+        &on_urdf("sim", &urdf, &["--q", "pan=0", "--backlash-deg", "180"]),
         &["--backlash-deg", "from 0 to 5.72958", "got 180"],
     );
     // The library refuses a command outside the limits too.
@@ -333,12 +308,12 @@ fn numbers_that_are_not_finite_or_not_representable_are_refused() {
     }
     fails_naming(
         d,
-        &["sim", "--urdf", &urdf, "--q", "pan=nan"],
+        &on_urdf("sim", &urdf, &["--q", "pan=nan"]),
         &["joint 'pan'", "not finite"],
     );
     fails_naming(
         d,
-        &["sim", "--urdf", &urdf, "--q", "pan=1e-400deg"],
+        &on_urdf("sim", &urdf, &["--q", "pan=1e-400deg"]),
         &["joint 'pan'", "too small"],
     );
     for (text, key) in [

@@ -3,14 +3,14 @@
 //! size of the refinement. Every refusal must name the file, line, column, group or joint; every
 //! fit that succeeds must still be as accurate as before.
 
-use crate::common;
+// The shared measurement-file helpers, under this file's short names.
+use crate::common::{self, column as col, head_csv_lines as head_lines, read_lines as read};
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use rig::experiment::scenario::Method;
 use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::{IdentifyError, check_model, point_method};
 use rig::measure::measurement::{DataError, Group, MeasurementSet};
-use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::model::cpc::{AxisKind, CpcModel};
 use rig::model::robot::Robot;
 
@@ -21,16 +21,6 @@ const METHODS: [Method; 4] = [
     Method::Refined,
 ];
 
-/// A head data set (0.1 mm point noise, with covariances) as CSV lines.
-fn head_lines(spec: &SynthSpec) -> (Robot, Vec<String>) {
-    let nominal = common::robot("iis_head");
-    let problem = synthesize(&nominal, spec).unwrap();
-    let mut bytes = Vec::new();
-    problem.data.write_csv(&mut bytes, &nominal).unwrap();
-    let text = String::from_utf8(bytes).unwrap();
-    (nominal, text.lines().map(String::from).collect())
-}
-
 fn noisy() -> SynthSpec {
     SynthSpec {
         noise_m: 0.1e-3,
@@ -38,21 +28,11 @@ fn noisy() -> SynthSpec {
     }
 }
 
-fn col(lines: &[String], name: &str) -> usize {
-    lines[0].split(',').position(|c| c == name).unwrap()
-}
-
 /// `lines` with field `c` of line `i` (0 = header) set to `value`.
 fn set(lines: &[String], i: usize, c: usize, value: &str) -> Vec<String> {
     let mut out = lines.to_vec();
-    let mut f: Vec<&str> = lines[i].split(',').collect();
-    f[c] = value;
-    out[i] = f.join(",");
+    out[i] = common::with_field(&lines[i], c, value);
     out
-}
-
-fn read(robot: &Robot, lines: &[String]) -> Result<MeasurementSet, DataError> {
-    MeasurementSet::from_reader(lines.join("\n").as_bytes(), "data.csv", robot)
 }
 
 fn read_err(robot: &Robot, lines: &[String]) -> String {
@@ -120,14 +100,11 @@ fn joint_values_must_lie_within_the_limits_widened_by_five_percent() {
 
 #[test]
 fn continuous_joints_are_bounded_by_two_turns_each_way() {
-    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
-    let continuous = text.replacen(
+    let robot = common::head_edited(
         "<joint name=\"pan\" type=\"revolute\">",
         "<joint name=\"pan\" type=\"continuous\">",
-        1,
+        "continuous.urdf",
     );
-    assert_ne!(continuous, text);
-    let robot = rig::model::urdf::parse(&continuous, "continuous.urdf").unwrap();
     let (_, lines) = head_lines(&noisy());
     let pan = col(&lines, "pan");
     let e = read_err(&robot, &set(&lines, 7, pan, "13"));
@@ -367,10 +344,7 @@ fn a_sweep_of_1e_5_of_the_range_is_refused_with_or_without_noise() {
     // The pose methods' orientation step judges itself too (camera data carry orientations).
     let spec = SynthSpec {
         range_fraction: 1e-5,
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
-        ..SynthSpec::default()
+        ..common::camera_spec(0.1)
     };
     let problem = synthesize(&nominal, &spec).unwrap();
     for method in [Method::PoseJoint, Method::PoseAll] {
@@ -416,12 +390,7 @@ fn a_sweep_of_1e_5_of_the_range_is_refused_with_or_without_noise() {
 fn joint_values_in_the_wrong_unit_are_named_as_such() {
     // A gear ratio of two: the plates turn half as far as the joint values say.
     let nominal = common::robot("iis_head");
-    let spec = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
-        ..SynthSpec::default()
-    };
+    let spec = common::camera_spec(0.1);
     let problem = synthesize(&nominal, &spec).unwrap();
     let tilt = nominal.movable_index_by_name("tilt").unwrap();
     let edit = |f: &dyn Fn(f64) -> f64| {
@@ -494,9 +463,7 @@ fn normal_sweeps_still_identify_to_their_usual_accuracy_within_their_predicted_e
             noise_m: 0.1e-3,
             ..SynthSpec::default()
         };
-        let problem = synthesize(&nominal, &spec).unwrap();
-        let id = point_method(&nominal, &problem.data).unwrap();
-        let score = problem.score(&id.model);
+        let common::PointFit { id, score, .. } = common::point_fit(&nominal, &spec);
         assert!(
             score.position.mean_m < 0.5e-3,
             "seed {seed}: {} m",
@@ -535,16 +502,7 @@ fn the_shipped_small_range_pose_experiment_still_identifies() {
         "values = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]",
         "values = [0.05, 0.15]",
     );
-    let set = rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/range.toml"))
-        .unwrap();
-    let result = rig::experiment::runner::run(
-        &set,
-        rig::experiment::runner::RunOptions {
-            threads: Some(2),
-            progress: false,
-        },
-    )
-    .unwrap();
+    let result = common::run(&common::scenario(&text, "scenarios/range.toml"), 2);
     for t in &result.trials {
         for m in &t.methods {
             match (t.point, m.method, &m.result) {
@@ -615,12 +573,7 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     // Without its group, the tilt joint never moves: its axis is undetermined by the rows. The
     // refinement (started from the truth) and the bound both say so instead of giving a number.
     let nominal = common::robot("iis_head");
-    let spec = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
-        ..SynthSpec::default()
-    };
+    let spec = common::camera_spec(0.1);
     let problem = synthesize(&nominal, &spec).unwrap();
     let tests = problem.test_configurations();
     let bound =
@@ -678,12 +631,7 @@ fn identified_models_must_be_finite() {
             .contains("end 'plate_left' has point")
     );
     // Every method's result and score on clean data is finite.
-    let camera = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
-        ..SynthSpec::default()
-    };
+    let camera = common::camera_spec(0.1);
     let problem = synthesize(&nominal, &camera).unwrap();
     for method in METHODS {
         let id = method.identify(&nominal, &problem.data).unwrap();
@@ -796,18 +744,8 @@ fn the_export_error_names_both_joint_sets() {
 fn numbers_in_identification_messages_are_short() {
     let (robot, lines) = head_lines(&noisy());
     let pan = col(&lines, "pan");
-    let edited: Vec<String> = lines
-        .iter()
-        .map(|l| {
-            if l.starts_with("pan,") {
-                let mut f: Vec<&str> = l.split(',').collect();
-                f[pan] = "0.1234567890123456789";
-                f.join(",")
-            } else {
-                l.clone()
-            }
-        })
-        .collect();
+    let mut edited = lines.clone();
+    common::edit_rows(&mut edited, pan, "0.1234567890123456789", |f| f[0] == "pan");
     let e = point_method(&robot, &read(&robot, &edited).unwrap())
         .unwrap_err()
         .to_string();

@@ -14,30 +14,9 @@ fn noise_free_recovery(name: &str, move_earlier_joints: bool) {
             move_earlier_joints,
             ..SynthSpec::default()
         };
-        let problem = synthesize(&nominal, &spec).unwrap();
-        let id = point_method(&nominal, &problem.data).unwrap();
-        let score = problem.score(&id.model);
+        let common::PointFit { problem, id, score } = common::point_fit(&nominal, &spec);
         assert_eq!(score.position.count, 19 * problem.ends.len());
-        assert!(
-            score.position.max_m < 1e-9,
-            "{name} seed {seed}: held-out position error {} m",
-            score.position.max_m
-        );
-        for j in &score.joints {
-            assert!(
-                j.direction_rad < 1e-9,
-                "{name} seed {seed}: joint {} direction error {} rad",
-                j.joint,
-                j.direction_rad
-            );
-            if let Some(loc) = j.location_m {
-                assert!(
-                    loc < 1e-9,
-                    "{name}: joint {} location error {loc} m",
-                    j.joint
-                );
-            }
-        }
+        common::assert_exact(&score, &format!("{name} seed {seed}"));
         for f in &id.fits {
             assert!(
                 f.residual_rms_m < 1e-9,
@@ -100,9 +79,7 @@ fn head_with_point_noise_stays_below_half_a_millimetre_over_50_seeds() {
             noise_m: 0.1e-3,
             ..SynthSpec::default()
         };
-        let problem = synthesize(&nominal, &spec).unwrap();
-        let id = point_method(&nominal, &problem.data).unwrap();
-        let score = problem.score(&id.model);
+        let score = common::point_fit(&nominal, &spec).score;
         assert!(
             score.position.mean_m < 0.5e-3,
             "seed {seed}: mean held-out error {} mm",

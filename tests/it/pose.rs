@@ -2,11 +2,8 @@
 
 use crate::common;
 
-use rig::experiment::runner::{RunOptions, run};
-use rig::experiment::scenario::{Method, parse};
+use rig::experiment::scenario::Method;
 use rig::experiment::synth::{SynthSpec, synthesize};
-use rig::measure::observe::{MeasurementSystem, ObservationModel};
-use rig::report::summarize;
 
 #[test]
 fn noise_free_pose_data_recover_the_robot_exactly() {
@@ -15,33 +12,13 @@ fn noise_free_pose_data_recover_the_robot_exactly() {
         let spec = SynthSpec {
             seed,
             move_earlier_joints: seed == 3,
-            camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-                sigma_px: 0.0,
-            })),
-            ..SynthSpec::default()
+            ..common::camera_spec(0.0)
         };
         let problem = synthesize(&head, &spec).unwrap();
         for method in [Method::PoseJoint, Method::PoseAll] {
             let id = method.identify(&head, &problem.data).unwrap();
             let score = problem.score(&id.model);
-            assert!(
-                score.position.max_m < 1e-9,
-                "{} seed {seed}: {} m",
-                method.name(),
-                score.position.max_m
-            );
-            for j in &score.joints {
-                assert!(
-                    j.direction_rad < 1e-9,
-                    "{} {}: {} rad",
-                    method.name(),
-                    j.joint,
-                    j.direction_rad
-                );
-                if let Some(l) = j.location_m {
-                    assert!(l < 1e-9, "{} {}: {} m", method.name(), j.joint, l);
-                }
-            }
+            common::assert_exact(&score, &format!("{} seed {seed}", method.name()));
         }
     }
 }
@@ -77,16 +54,8 @@ fn point_method_is_at_least_twice_as_accurate_and_pose_methods_share_orientation
         [plan.joints.pan]
         range_deg = 45
     "#;
-    let set = parse(text, &common::crate_path("scenarios/compare.toml")).unwrap();
-    let result = run(
-        &set,
-        RunOptions {
-            threads: Some(2),
-            progress: false,
-        },
-    )
-    .unwrap();
-    let summary = summarize(&set, &result);
+    let set = common::scenario(text, "scenarios/compare.toml");
+    let (result, summary) = common::run_and_summarise(&set, 2);
     let m = &summary.points[0].methods;
     let mean = |i: usize| m[i].truth_position_mm.unwrap().mean;
     println!(

@@ -2,35 +2,18 @@
 
 use crate::common;
 
-use rig::experiment::runner::{RunOptions, run};
-use rig::experiment::scenario::{Method, parse};
-use rig::experiment::synth::{SynthSpec, synthesize};
-use rig::measure::observe::{MeasurementSystem, ObservationModel};
-use rig::report::summarize;
+use rig::experiment::scenario::Method;
+use rig::experiment::synth::synthesize;
 
+/// The summary of scenario `text` (as if it were `scenarios/refine.toml`) run on two threads.
 fn summary(text: &str) -> rig::report::Summary {
-    let set = parse(text, &common::crate_path("scenarios/refine.toml")).unwrap();
-    let result = run(
-        &set,
-        RunOptions {
-            threads: Some(2),
-            progress: false,
-        },
-    )
-    .unwrap();
-    summarize(&set, &result)
+    common::run_and_summarise(&common::scenario(text, "scenarios/refine.toml"), 2).1
 }
 
 #[test]
 fn refinement_keeps_exact_data_exact() {
     let head = common::robot("iis_head");
-    let spec = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.0,
-        })),
-        ..SynthSpec::default()
-    };
-    let problem = synthesize(&head, &spec).unwrap();
+    let problem = synthesize(&head, &common::camera_spec(0.0)).unwrap();
     let (id, report) = rig::identify::refine::refined_method(&head, &problem.data).unwrap();
     assert!(
         report.termination.starts_with("converged"),

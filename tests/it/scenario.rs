@@ -3,27 +3,18 @@
 
 use crate::common;
 
-use rig::experiment::runner::{RunOptions, run};
+use rig::experiment::runner::{RunOptions, RunResult, run};
 use rig::experiment::scenario::{ScenarioSet, parse};
 use rig::report::{Summary, summarize};
 
 /// Parses scenario text as if it lived in `scenarios/` (so `../urdf/...` finds the robots).
 fn scenario(text: &str) -> ScenarioSet {
-    parse(text, &common::crate_path("scenarios/test.toml")).unwrap()
+    common::scenario(text, "scenarios/test.toml")
 }
 
-fn summary_of(text: &str, threads: usize) -> (ScenarioSet, Summary) {
-    let set = scenario(text);
-    let result = run(
-        &set,
-        RunOptions {
-            threads: Some(threads),
-            progress: false,
-        },
-    )
-    .unwrap();
-    let summary = summarize(&set, &result);
-    (set, summary)
+/// Scenario `text` run on `threads` threads, and its summary.
+fn summary_of(text: &str, threads: usize) -> (RunResult, Summary) {
+    common::run_and_summarise(&scenario(text), threads)
 }
 
 const HEAD: &str = r#"
@@ -124,15 +115,7 @@ fn results_do_not_depend_on_the_thread_count() {
     let mut bytes = Vec::new();
     for threads in [1, 2] {
         let set = scenario(&text);
-        let result = run(
-            &set,
-            RunOptions {
-                threads: Some(threads),
-                progress: false,
-            },
-        )
-        .unwrap();
-        let summary = summarize(&set, &result);
+        let (result, summary) = common::run_and_summarise(&set, threads);
         let out = dir.path().join(format!("t{threads}"));
         rig::report::write(&set, &result, &summary, &out).unwrap();
         bytes.push((
