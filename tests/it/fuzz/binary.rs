@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 
 use rand::RngExt;
 
-use super::inputs::Bases;
+use super::inputs::{Bases, UrdfBase};
 use super::mutate::{self, Format, Rng, chance, pick};
 use super::oracle::{self, Kind, Outcome};
 use super::worker::limited;
@@ -337,6 +337,20 @@ fn file(
     }
 }
 
+/// The case's `robot.urdf`: the shipped URDF `u`, mutated when `mutate` is set.
+fn robot_file(rng: &mut Rng, mutate: bool, u: &UrdfBase, ops: &mut Vec<String>) -> InputFile {
+    let base_name = format!("urdf/{}.urdf", u.name);
+    file(
+        rng,
+        mutate,
+        "robot.urdf",
+        &base_name,
+        u.text.as_bytes(),
+        Format::Urdf,
+        ops,
+    )
+}
+
 /// What one binary case changes: one input file, one flag, or (rarely) both.
 #[derive(Clone, Copy, PartialEq)]
 enum Focus {
@@ -432,15 +446,7 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
                 Format::Csv,
                 &mut ops,
             ));
-            files.push(file(
-                rng,
-                f.file(1),
-                "robot.urdf",
-                &format!("urdf/{}.urdf", u.name),
-                u.text.as_bytes(),
-                Format::Urdf,
-                &mut ops,
-            ));
+            files.push(robot_file(rng, f.file(1), u, &mut ops));
             files.push(file(
                 rng,
                 f.file(2),
@@ -470,15 +476,7 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
         "synth" => {
             let u = &bases.urdfs[robot_base(rng, bases)];
             let f = focus(rng, &[45, 10], 45, stdout);
-            files.push(file(
-                rng,
-                f.file(0),
-                "robot.urdf",
-                &format!("urdf/{}.urdf", u.name),
-                u.text.as_bytes(),
-                Format::Urdf,
-                &mut ops,
-            ));
+            files.push(robot_file(rng, f.file(0), u, &mut ops));
             let out = if f.file(1) {
                 let o = pick(
                     rng,
@@ -516,15 +514,7 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
         "sim" => {
             let u = &bases.urdfs[robot_base(rng, bases)];
             let f = focus(rng, &[40, 35], 25, stdout);
-            files.push(file(
-                rng,
-                f.file(0),
-                "robot.urdf",
-                &format!("urdf/{}.urdf", u.name),
-                u.text.as_bytes(),
-                Format::Urdf,
-                &mut ops,
-            ));
+            files.push(robot_file(rng, f.file(0), u, &mut ops));
             args.extend(["--urdf".into(), "robot.urdf".into()]);
             let robot = &u.robot;
             // Configurations within the limits; with focus 1, one value (or name) is special.
@@ -590,15 +580,7 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
                 Format::Toml,
                 &mut ops,
             );
-            files.push(file(
-                rng,
-                f.file(1),
-                "robot.urdf",
-                &format!("urdf/{}.urdf", u.name),
-                u.text.as_bytes(),
-                Format::Urdf,
-                &mut ops,
-            ));
+            files.push(robot_file(rng, f.file(1), u, &mut ops));
             let name = scenario_name(&scenario.1);
             files.push(scenario);
             args.push("case.toml".into());
@@ -709,27 +691,15 @@ fn normalise_path(path: &Path) -> PathBuf {
 /// Every path under `root` with a hash of its contents (directories: `None`).
 fn snapshot(root: &Path) -> BTreeMap<PathBuf, Option<u64>> {
     let mut map = BTreeMap::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            let rel = p.strip_prefix(root).expect("under root").to_path_buf();
-            match e.file_type() {
-                Ok(t) if t.is_dir() => {
-                    map.insert(rel, None);
-                    stack.push(p);
-                }
-                _ => {
-                    let mut h = std::collections::hash_map::DefaultHasher::new();
-                    std::fs::read(&p).unwrap_or_default().hash(&mut h);
-                    map.insert(rel, Some(h.finish()));
-                }
-            }
-        }
-    }
+    oracle::walk(root, |p, is_dir| {
+        let rel = p.strip_prefix(root).expect("under root").to_path_buf();
+        let hash = (is_dir != Some(true)).then(|| {
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            std::fs::read(p).unwrap_or_default().hash(&mut h);
+            h.finish()
+        });
+        map.insert(rel, hash);
+    });
     map
 }
 
@@ -1066,6 +1036,106 @@ fn error(
     o
 }
 
+/// A violation when `paths` is not empty: the class says `what` was done to which kinds of file
+/// (so that one finding gathers every case of it), the detail `detail` of the listed paths.
+fn none_or_violation(
+    label: &str,
+    paths: &[PathBuf],
+    what: &str,
+    detail: impl FnOnce(String) -> String,
+) -> Result<(), Box<Outcome>> {
+    if paths.is_empty() {
+        return Ok(());
+    }
+    Err(Box::new(Outcome::new(
+        Kind::Violation,
+        format!("{label}: {what} ({})", generic(paths)),
+        detail(list(paths)),
+    )))
+}
+
+/// After an exit 0: the user's files are kept, files that were there before are replaced only
+/// where `synth --out` names them, nothing is deleted or written outside the case's outputs,
+/// and no temporary file is left.
+fn files_kept(
+    case: &BinCase,
+    label: &str,
+    before: &BTreeMap<PathBuf, Option<u64>>,
+    after: &BTreeMap<PathBuf, Option<u64>>,
+    cwd_rel: &Path,
+    (created, changed, deleted): (&[PathBuf], &[PathBuf], &[PathBuf]),
+) -> Result<(), Box<Outcome>> {
+    // The user's files.
+    let touched: Vec<PathBuf> = PRECIOUS
+        .iter()
+        .map(|(p, _)| PathBuf::from(p))
+        .filter(|p| changed.contains(p) || deleted.contains(p))
+        .collect();
+    none_or_violation(
+        label,
+        &touched,
+        "replaced or deleted the user's files",
+        |l| format!("exit 0 but {l} changed or deleted"),
+    )?;
+    // Files that were there before may be replaced only when they are what `synth --out`
+    // names; a report folder never replaces a file.
+    let replaced: Vec<PathBuf> = changed
+        .iter()
+        .chain(deleted)
+        .filter(|p| before.get(*p).is_some_and(|h| h.is_some()))
+        .filter(|p| {
+            case.sub != "synth"
+                || !case
+                    .outputs
+                    .iter()
+                    .any(|o| normalise_path(&cwd_rel.join(o)) == **p)
+        })
+        .cloned()
+        .collect();
+    none_or_violation(
+        label,
+        &replaced,
+        "replaced or deleted existing files",
+        |l| format!("exit 0 but changed or deleted {l}"),
+    )?;
+    let allowed: Vec<PathBuf> = case
+        .outputs
+        .iter()
+        .map(|o| normalise_path(&cwd_rel.join(o)))
+        .collect();
+    let inside = |p: &Path| {
+        allowed
+            .iter()
+            .any(|a| p.starts_with(a) || (before.get(p).is_none() && a.starts_with(p)))
+    };
+    let bad_deleted: Vec<PathBuf> = deleted.iter().filter(|p| !inside(p)).cloned().collect();
+    none_or_violation(label, &bad_deleted, "deleted files it did not write", |l| {
+        format!("exit 0 but deleted {l}")
+    })?;
+    let outside: Vec<PathBuf> = created
+        .iter()
+        .chain(changed)
+        .filter(|p| !inside(p))
+        .cloned()
+        .collect();
+    none_or_violation(label, &outside, "wrote outside its output location", |l| {
+        format!("exit 0; allowed {}, but wrote {l}", list(&allowed))
+    })?;
+    let leftovers: Vec<PathBuf> = after
+        .keys()
+        .filter(|p| {
+            p.components().any(|c| {
+                let s = c.as_os_str().to_string_lossy();
+                s.starts_with(".rig-") || s.starts_with(".tmp")
+            })
+        })
+        .cloned()
+        .collect();
+    none_or_violation(label, &leftovers, "left temporary files", |l| {
+        format!("exit 0 but left {l}")
+    })
+}
+
 #[allow(clippy::too_many_arguments)]
 fn success(
     case: &BinCase,
@@ -1080,104 +1150,9 @@ fn success(
     let label = case.label();
     let root = sb.root.path();
     let (created, changed, deleted) = changes(before, after);
-    // The user's files.
-    let touched: Vec<PathBuf> = PRECIOUS
-        .iter()
-        .map(|(p, _)| PathBuf::from(p))
-        .filter(|p| changed.contains(p) || deleted.contains(p))
-        .collect();
-    if !touched.is_empty() {
-        return Outcome::new(
-            Kind::Violation,
-            format!(
-                "{label}: replaced or deleted the user's files ({})",
-                generic(&touched)
-            ),
-            format!("exit 0 but {} changed or deleted", list(&touched)),
-        );
-    }
-    // Files that were there before may be replaced only when they are what `synth --out`
-    // names; a report folder never replaces a file.
-    let replaced: Vec<PathBuf> = changed
-        .iter()
-        .chain(&deleted)
-        .filter(|p| before.get(*p).is_some_and(|h| h.is_some()))
-        .filter(|p| {
-            case.sub != "synth"
-                || !case
-                    .outputs
-                    .iter()
-                    .any(|o| normalise_path(&cwd_rel.join(o)) == **p)
-        })
-        .cloned()
-        .collect();
-    if !replaced.is_empty() {
-        return Outcome::new(
-            Kind::Violation,
-            format!(
-                "{label}: replaced or deleted existing files ({})",
-                generic(&replaced)
-            ),
-            format!("exit 0 but changed or deleted {}", list(&replaced)),
-        );
-    }
-    let allowed: Vec<PathBuf> = case
-        .outputs
-        .iter()
-        .map(|o| normalise_path(&cwd_rel.join(o)))
-        .collect();
-    let inside = |p: &Path| {
-        allowed
-            .iter()
-            .any(|a| p.starts_with(a) || (before.get(p).is_none() && a.starts_with(p)))
-    };
-    let bad_deleted: Vec<PathBuf> = deleted.iter().filter(|p| !inside(p)).cloned().collect();
-    if !bad_deleted.is_empty() {
-        return Outcome::new(
-            Kind::Violation,
-            format!(
-                "{label}: deleted files it did not write ({})",
-                generic(&bad_deleted)
-            ),
-            format!("exit 0 but deleted {}", list(&bad_deleted)),
-        );
-    }
-    let outside: Vec<PathBuf> = created
-        .iter()
-        .chain(&changed)
-        .filter(|p| !inside(p))
-        .cloned()
-        .collect();
-    if !outside.is_empty() {
-        return Outcome::new(
-            Kind::Violation,
-            format!(
-                "{label}: wrote outside its output location ({})",
-                generic(&outside)
-            ),
-            format!(
-                "exit 0; allowed {}, but wrote {}",
-                list(&allowed),
-                list(&outside)
-            ),
-        );
-    }
-    let leftovers: Vec<PathBuf> = after
-        .keys()
-        .filter(|p| {
-            p.components().any(|c| {
-                let s = c.as_os_str().to_string_lossy();
-                s.starts_with(".rig-") || s.starts_with(".tmp")
-            })
-        })
-        .cloned()
-        .collect();
-    if !leftovers.is_empty() {
-        return Outcome::new(
-            Kind::Violation,
-            format!("{label}: left temporary files ({})", generic(&leftovers)),
-            format!("exit 0 but left {}", list(&leftovers)),
-        );
+    let changes = (&created[..], &changed[..], &deleted[..]);
+    if let Err(o) = files_kept(case, &label, before, after, cwd_rel, changes) {
+        return *o;
     }
     if let Some(ctx) = oracle::non_finite_in_text(stdout, names) {
         return Outcome::new(

@@ -594,9 +594,10 @@ pub fn generic_name(name: &str) -> String {
     out
 }
 
-/// Every file under `dir`, recursively, sorted.
-pub fn files_under(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut out = Vec::new();
+/// Visits every entry under `dir` (not `dir` itself), descending into each directory, with
+/// whether it is a directory (`None`: its type could not be read). Folders that cannot be read
+/// are passed over.
+pub fn walk(dir: &std::path::Path, mut visit: impl FnMut(&std::path::Path, Option<bool>)) {
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         let Ok(entries) = std::fs::read_dir(&d) else {
@@ -604,13 +605,23 @@ pub fn files_under(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
         };
         for e in entries.flatten() {
             let p = e.path();
-            match e.file_type() {
-                Ok(t) if t.is_dir() => stack.push(p),
-                Ok(_) => out.push(p),
-                Err(_) => {}
+            let is_dir = e.file_type().ok().map(|t| t.is_dir());
+            visit(&p, is_dir);
+            if is_dir == Some(true) {
+                stack.push(p);
             }
         }
     }
+}
+
+/// Every file under `dir`, recursively, sorted.
+pub fn files_under(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    walk(dir, |p, is_dir| {
+        if is_dir == Some(false) {
+            out.push(p.to_path_buf());
+        }
+    });
     out.sort();
     out
 }
