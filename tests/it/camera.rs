@@ -331,3 +331,67 @@ fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
     let score = problem.score(&id.model);
     common::assert_exact_positions_and_directions(&score, "camera data through the file");
 }
+
+/// The relative difference (Frobenius norm) between `jacobian` and the central-difference
+/// Jacobian of `camera`'s projection at `point_in_world`.
+fn jacobian_error(
+    camera: &rig::measure::camera::Camera,
+    point_in_world: &Point3<f64>,
+    jacobian: &nalgebra::Matrix2x3<f64>,
+) -> f64 {
+    // Central differences err by O(h²) (truncation) plus O(ε/h) (rounding): h = ε^(1/3) at the
+    // point's scale (about 6e-6 m here) balances the two, far below the tolerance used.
+    let h = f64::EPSILON.cbrt() * point_in_world.coords.norm().max(1.0);
+    let mut numeric = nalgebra::Matrix2x3::zeros();
+    for c in 0..3 {
+        let mut step = Vector3::zeros();
+        step[c] = h;
+        let plus = camera.project(&(point_in_world + step)).expect("in front");
+        let minus = camera.project(&(point_in_world - step)).expect("in front");
+        numeric.set_column(c, &((plus - minus) / (2.0 * h)));
+    }
+    (numeric - jacobian).norm() / jacobian.norm()
+}
+
+#[test]
+fn the_projection_jacobian_matches_central_differences() {
+    use rig::measure::camera::{Camera, Intrinsics, StereoRig};
+    // Both cameras of the paper's rig, and one turned about every axis so that no entry of its
+    // rotation is zero or one.
+    let rig = StereoRig::paper();
+    let tilted = Camera {
+        name: "tilted".to_string(),
+        intrinsics: Intrinsics::paper(),
+        world_from_camera: Isometry3::from_parts(
+            Translation3::new(0.1, -0.05, 0.02),
+            UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+        ),
+    };
+    let tolerance = 1e-6;
+    let mut rng = random::rng(21, 0);
+    let mut worst: f64 = 0.0;
+    for camera in [&rig.left, &rig.right, &tilted] {
+        for k in 0..50 {
+            // Points in the working volume, 0.8 to 2.5 m in front of the rig.
+            let point = Point3::new(
+                uniform(&mut rng, -0.3, 0.3),
+                uniform(&mut rng, -0.3, 0.3),
+                uniform(&mut rng, 0.8, 2.5),
+            );
+            let (px, jacobian) = camera.project_with_jacobian(&point).expect("in front");
+            assert_eq!(Some(px), camera.project(&point), "{}", camera.name);
+            let err = jacobian_error(camera, &point, &jacobian);
+            assert!(
+                err < tolerance,
+                "{} camera at {point}: relative error {err:e} (analytic {jacobian})",
+                camera.name
+            );
+            worst = worst.max(err);
+            // The check can fail: one entry off by 1e-4 of the Jacobian's size is caught.
+            let mut wrong = jacobian;
+            wrong[(k % 2, k % 3)] += 1e-4 * jacobian.norm();
+            assert!(jacobian_error(camera, &point, &wrong) > tolerance);
+        }
+    }
+    println!("projection Jacobian against central differences: worst relative error {worst:e}");
+}
