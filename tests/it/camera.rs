@@ -228,15 +228,13 @@ fn rendered_centroids_are_unbiased_with_stated_noise() {
 /// The head with a visor: a thin bar on the left camera mount, 40 mm in front of the plate's top
 /// row of disks.
 fn head_with_visor() -> Robot {
-    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
     let visor = r#"<link name="visor"><inertial><mass value="0.01"/>
         <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
         <collision><geometry><box size="0.004 0.08 0.012"/></geometry></collision></link>
       <joint name="visor_mount" type="fixed"><parent link="verge_left_link"/><child link="visor"/>
         <origin xyz="0.10 0 0.04"/></joint>
     </robot>"#;
-    let text = text.replace("</robot>", visor);
-    rig::model::urdf::parse(&text, "visor.urdf").unwrap()
+    common::head_edited("</robot>", visor, "visor.urdf")
 }
 
 #[test]
@@ -307,17 +305,11 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
 
 #[test]
 fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
-    use rig::experiment::synth::{SynthSpec, synthesize};
+    use rig::experiment::synth::synthesize;
     use rig::identify::point_method;
     use rig::measure::measurement::MeasurementSet;
     let head = common::robot("iis_head");
-    let spec = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.0,
-        })),
-        ..SynthSpec::default()
-    };
-    let problem = synthesize(&head, &spec).unwrap();
+    let problem = synthesize(&head, &common::camera_spec(0.0)).unwrap();
     let mut csv = Vec::new();
     problem.data.write_csv(&mut csv, &head).unwrap();
     let text = String::from_utf8(csv).unwrap();
@@ -337,17 +329,69 @@ fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
     }
     let id = point_method(&head, &data).unwrap();
     let score = problem.score(&id.model);
-    assert!(
-        score.position.max_m < 1e-9,
-        "held-out error {} m",
-        score.position.max_m
-    );
-    for j in &score.joints {
-        assert!(
-            j.direction_rad < 1e-9,
-            "{}: {} rad",
-            j.joint,
-            j.direction_rad
-        );
+    common::assert_exact_positions_and_directions(&score, "camera data through the file");
+}
+
+/// The relative difference (Frobenius norm) between `jacobian` and the central-difference
+/// Jacobian of `camera`'s projection at `point_in_world`.
+fn jacobian_error(
+    camera: &rig::measure::camera::Camera,
+    point_in_world: &Point3<f64>,
+    jacobian: &nalgebra::Matrix2x3<f64>,
+) -> f64 {
+    // Central differences err by O(h²) (truncation) plus O(ε/h) (rounding): h = ε^(1/3) at the
+    // point's scale (about 6e-6 m here) balances the two, far below the tolerance used.
+    let h = f64::EPSILON.cbrt() * point_in_world.coords.norm().max(1.0);
+    let mut numeric = nalgebra::Matrix2x3::zeros();
+    for c in 0..3 {
+        let mut step = Vector3::zeros();
+        step[c] = h;
+        let plus = camera.project(&(point_in_world + step)).expect("in front");
+        let minus = camera.project(&(point_in_world - step)).expect("in front");
+        numeric.set_column(c, &((plus - minus) / (2.0 * h)));
     }
+    (numeric - jacobian).norm() / jacobian.norm()
+}
+
+#[test]
+fn the_projection_jacobian_matches_central_differences() {
+    use rig::measure::camera::{Camera, Intrinsics, StereoRig};
+    // Both cameras of the paper's rig, and one turned about every axis so that no entry of its
+    // rotation is zero or one.
+    let rig = StereoRig::paper();
+    let tilted = Camera {
+        name: "tilted".to_string(),
+        intrinsics: Intrinsics::paper(),
+        world_from_camera: Isometry3::from_parts(
+            Translation3::new(0.1, -0.05, 0.02),
+            UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+        ),
+    };
+    let tolerance = 1e-6;
+    let mut rng = random::rng(21, 0);
+    let mut worst: f64 = 0.0;
+    for camera in [&rig.left, &rig.right, &tilted] {
+        for k in 0..50 {
+            // Points in the working volume, 0.8 to 2.5 m in front of the rig.
+            let point = Point3::new(
+                uniform(&mut rng, -0.3, 0.3),
+                uniform(&mut rng, -0.3, 0.3),
+                uniform(&mut rng, 0.8, 2.5),
+            );
+            let (px, jacobian) = camera.project_with_jacobian(&point).expect("in front");
+            assert_eq!(Some(px), camera.project(&point), "{}", camera.name);
+            let err = jacobian_error(camera, &point, &jacobian);
+            assert!(
+                err < tolerance,
+                "{} camera at {point}: relative error {err:e} (analytic {jacobian})",
+                camera.name
+            );
+            worst = worst.max(err);
+            // The check can fail: one entry off by 1e-4 of the Jacobian's size is caught.
+            let mut wrong = jacobian;
+            wrong[(k % 2, k % 3)] += 1e-4 * jacobian.norm();
+            assert!(jacobian_error(camera, &point, &wrong) > tolerance);
+        }
+    }
+    println!("projection Jacobian against central differences: worst relative error {worst:e}");
 }
