@@ -102,7 +102,7 @@ impl Default for SimSettings {
 
 impl SimSettings {
     /// Checks that every time step, ratio, tolerance and speed is positive and finite, and that
-    /// the settling counts are at least 1.
+    /// every count is at least 1.
     pub fn validate(&self) -> Result<(), PhysicsError> {
         for (what, value) in [
             ("dt", self.dt),
@@ -120,6 +120,11 @@ impl SimSettings {
         if self.settle_steps == 0 || self.max_settle_steps == 0 {
             return Err(PhysicsError::Settings(
                 "settle_steps and max_settle_steps must be at least 1".into(),
+            ));
+        }
+        if self.max_backlash_passes == 0 {
+            return Err(PhysicsError::Settings(
+                "max_backlash_passes must be at least 1".into(),
             ));
         }
         Ok(())

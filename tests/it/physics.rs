@@ -427,3 +427,57 @@ fn bad_parameters_and_unsettled_runs_are_errors_naming_the_culprit() {
         "joint 'pan': commanded value NaN is not finite"
     );
 }
+
+#[test]
+fn backlash_passes_that_run_out_are_an_error_naming_the_joint() {
+    // A horizontal arm whose gravity load (9.81 × 0.3 = 2.943 N·m) lies 1 % above the friction:
+    // inside the ±2 % band where the kinematic prediction is not trusted, so the first pass
+    // guesses the trailing side (0 before any move) and the second puts the link on +δ.
+    let robot = pendulum("revolute", "0 1 0", [0.3, 0.0, 0.0]);
+    let joint = JointPhysics {
+        stiffness: 200.0,
+        backlash: 0.01,
+        friction: 9.81 * 0.3 / 1.01,
+    };
+    let params = params_with(joint);
+    let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default()).unwrap();
+    let r = phys.move_to(&[0.0]).unwrap();
+    let expected = pendulum_equilibrium(200.0, 0.3, 0.01);
+    assert!(
+        (r.link_side[0] - expected).abs() < 1e-3 * 0.01,
+        "{} vs {expected}",
+        r.link_side[0]
+    );
+    // The first move (to home, from the zero configuration) needed two passes.
+    let fresh_passes = |max_backlash_passes| {
+        let settings = SimSettings {
+            max_backlash_passes,
+            ..SimSettings::default()
+        };
+        PhysicalRobot::new(&robot, &params, settings)
+    };
+    assert!(fresh_passes(2).is_ok());
+    let e = fresh_passes(1).err().unwrap();
+    match &e {
+        PhysicsError::BacklashUnresolved {
+            joint,
+            configuration,
+            passes,
+        } => {
+            assert_eq!(joint, "j");
+            assert_eq!(configuration, "j=0");
+            assert_eq!(*passes, 1);
+        }
+        other => panic!("expected BacklashUnresolved, got {other}"),
+    }
+    assert_eq!(
+        e.to_string(),
+        "the backlash of joint 'j' did not come to rest on one side at (j=0) within 1 settling passes"
+    );
+    // No passes at all is not a setting.
+    let e = fresh_passes(0).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        "simulation settings: max_backlash_passes must be at least 1"
+    );
+}
