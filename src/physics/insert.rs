@@ -2,13 +2,14 @@
 //! joints in joint order, then the servo and compliance springs and their critical damping. The
 //! order of insertion is part of the simulation's determinism: it is the description's order.
 
-use crate::truth::nongeometric::JointPhysics;
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rapier3d_f64::math::{Matrix as RMatrix, Pose as RPose, Vector as RVector};
 use rapier3d_f64::prelude::{
     ActiveCollisionTypes, ColliderBuilder, GenericJointBuilder, InteractionGroups, JointAxesMask,
     MassProperties, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
+
+use crate::truth::nongeometric::JointPhysics;
 
 use super::describe::{
     BodyMass, ColliderDescription, ColliderShape, JointDescription, JointMotion, LinkBody,
