@@ -15,5 +15,6 @@ mod identify;
 mod physics;
 mod pose;
 mod refine;
+mod report;
 mod round_trip;
 mod scenario;

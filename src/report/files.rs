@@ -1,0 +1,192 @@
+//! The report directory of `rig scenario`: `summary.json` (every figure), `trials.csv` (one row
+//! per trial and method), `data/` (every trial's measurements in the identifier's format), the
+//! true and calibrated URDFs of the first trial, and, for a sweep, an SVG plot of each figure.
+//!
+//! The directory is built beside its destination and renamed into place
+//! ([`super::output::ReportDir`]), so a reader never sees half a report. Nothing here depends
+//! on timing or thread count: the same run gives the same bytes.
+
+use std::path::Path;
+
+use super::output::ReportDir;
+use super::plots::{SWEEP_PLOTS, sweep_plot};
+use super::summary::{Summary, check_successes};
+use super::{ReportError, format_err};
+use crate::experiment::runner::{MethodOutcome, RunResult, TrialOutcome};
+use crate::experiment::scenario::ScenarioSet;
+
+/// Writes the report into `out_dir`, which must be absent, empty or a previous report of the
+/// rig (see [`ReportDir`]); it appears whole or not at all. A run in which some method
+/// succeeded in no trial is refused ([`check_successes`]); a trial that measured nothing has
+/// no data file.
+pub fn write(
+    set: &ScenarioSet,
+    run: &RunResult,
+    summary: &Summary,
+    out_dir: &Path,
+) -> Result<(), ReportError> {
+    check_successes(summary)?;
+    let report = ReportDir::create(out_dir, "scenario")?;
+    let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
+    report.write("summary.json", (json + "\n").as_bytes())?;
+    report.write("trials.csv", &trials_csv(set, run)?)?;
+    write_data(&report, set, run)?;
+    if let Some(t) = run.trials.first() {
+        write_robots(&report, set, t)?;
+    }
+    if let Some((key, _)) = &set.sweep {
+        for (file, caption, value) in SWEEP_PLOTS {
+            let svg = sweep_plot(summary, key, caption, value)?;
+            report.write(&format!("{file}.svg"), svg.as_bytes())?;
+        }
+    }
+    report.commit()?;
+    Ok(())
+}
+
+/// The measurements of every trial, re-identifiable with `rig identify`.
+fn write_data(report: &ReportDir, set: &ScenarioSet, run: &RunResult) -> Result<(), ReportError> {
+    for t in run.trials.iter().filter(|t| !t.data.samples.is_empty()) {
+        let robot = &set.points[t.point].robot;
+        let name = match &set.sweep {
+            Some(_) => format!("data/point{:02}_trial{:03}.csv", t.point, t.trial),
+            None => format!("data/trial{:03}.csv", t.trial),
+        };
+        let mut bytes = Vec::new();
+        t.data
+            .write_csv(&mut bytes, robot)
+            .map_err(|e| format_err(&name)(&e))?;
+        report.write(&name, &bytes)?;
+    }
+    Ok(())
+}
+
+/// The true robot of trial `t` (in the measurement frame) and the robot each method
+/// calibrated from it.
+fn write_robots(
+    report: &ReportDir,
+    set: &ScenarioSet,
+    t: &TrialOutcome,
+) -> Result<(), ReportError> {
+    let s = &set.points[t.point];
+    let truth = t
+        .truth
+        .in_measurement_frame(&t.world_from_root)
+        .map_err(|e| format_err("truth.urdf")(&e))?;
+    let text = crate::model::urdf::to_string(&truth).map_err(|e| format_err("truth.urdf")(&e))?;
+    report.write("truth.urdf", text.as_bytes())?;
+    for m in &t.methods {
+        if let Ok(score) = &m.result {
+            let file = format!("calibrated_{}.urdf", m.method.name());
+            let text = score
+                .model
+                .to_robot(&s.robot)
+                .map_err(|e| format_err(&file)(&e))
+                .and_then(|r| {
+                    crate::model::urdf::to_string(&r).map_err(|e| format_err(&file)(&e))
+                })?;
+            report.write(&file, text.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
+/// Formats a number for a report file, refusing a non-finite one (a report holds only finite
+/// numbers).
+fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
+    if v.is_finite() {
+        Ok(v.to_string())
+    } else {
+        Err(ReportError::Format {
+            file: file.to_string(),
+            message: format!("{what} is not finite ({v})"),
+        })
+    }
+}
+
+const TRIALS_CSV: &str = "trials.csv";
+
+/// `trials.csv`: one row per trial and method.
+fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
+    let e = format_err(TRIALS_CSV);
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    let mut header = Vec::new();
+    if let Some((k, _)) = &set.sweep {
+        header.push(k.clone());
+    }
+    header.extend(
+        [
+            "trial",
+            "method",
+            "status",
+            "true_mean_mm",
+            "true_rms_mm",
+            "true_max_mm",
+            "meas_mean_mm",
+            "meas_rms_mm",
+            "meas_max_mm",
+            "last_axis_deg",
+            "views_measured",
+            "views_commanded",
+        ]
+        .map(String::from),
+    );
+    csv.write_record(&header).map_err(|x| e(&x))?;
+    for t in &run.trials {
+        for m in &t.methods {
+            let mut row = Vec::new();
+            if let Some((_, values)) = &set.sweep {
+                row.push(values[t.point].to_string());
+            }
+            row.push(t.trial.to_string());
+            row.push(m.method.name().to_string());
+            row.extend(method_cells(m)?);
+            row.push(t.views_measured.to_string());
+            row.push(t.views_commanded.to_string());
+            csv.write_record(&row).map_err(|x| e(&x))?;
+        }
+    }
+    csv.into_inner().map_err(|x| e(&x))
+}
+
+/// The status and figures of one method in one trial (8 cells; empty figures when it failed).
+fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
+    let mm = |what: &str, v: f64| finite_cell(TRIALS_CSV, what, v * 1e3);
+    let s = match &m.result {
+        Ok(s) => s,
+        Err(reason) => {
+            let mut row = vec![format!("failed: {reason}")];
+            row.extend(std::iter::repeat_n(String::new(), 7));
+            return Ok(row);
+        }
+    };
+    let mut row = vec!["ok".to_string()];
+    let p = &s.truth.position;
+    for v in [p.mean_m, p.rms_m, p.max_m] {
+        row.push(mm("the held-out error against the truth", v)?);
+    }
+    match &s.test {
+        Some(ts) => {
+            let p = &ts.position;
+            for v in [p.mean_m, p.rms_m, p.max_m] {
+                row.push(mm("the held-out error against the test points", v)?);
+            }
+        }
+        None => row.extend(["", "", ""].map(String::from)),
+    }
+    let axes = &s.truth.last_axes;
+    let mean =
+        axes.iter().map(|a| a.angle_rad.to_degrees()).sum::<f64>() / axes.len().max(1) as f64;
+    row.push(finite_cell(TRIALS_CSV, "the last-axis error", mean)?);
+    Ok(row)
+}
+
+/// The line naming the report directory of `rig scenario` and its files (with plots for a
+/// sweep), and the time taken.
+pub fn written_line(dir: &Path, swept: bool, seconds: f64) -> String {
+    format!(
+        "\nwrote {} (summary.json, trials.csv, data/, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
+        dir.display(),
+        if swept { ", *.svg" } else { "" },
+    )
+}

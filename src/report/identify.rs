@@ -1,0 +1,336 @@
+//! What `rig identify` prints (the fits, the refinement, the consecutive-axis invariants, the
+//! held-out scores) and writes (`calibrated.urdf` and `model.json`, both or neither), from an
+//! [`IdentifyOutcome`].
+//!
+//! Lengths are printed in mm, angles in degrees; a joint's kind is the nominal robot's
+//! (`continuous` stays `continuous`, though the CPC model treats it as revolute).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::output::FileSet;
+use super::{ReportError, format_err};
+use crate::experiment::scenario::Method;
+use crate::identify::refine::RefineReport;
+use crate::identify::{Identification, JointFit};
+use crate::measure::measurement::{Group, MeasurementSet};
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::robot::Robot;
+use crate::score::{ErrorStats, InvariantComparison, PointScore, TruthScore};
+
+/// Everything `rig identify` found about a robot from one measurement file.
+#[derive(Debug, Clone)]
+pub struct IdentifyOutcome {
+    pub method: Method,
+    /// The measurement file, as the user named it.
+    pub data_file: String,
+    pub identification: Identification,
+    /// The refinement's report (refined method only).
+    pub refinement: Option<RefineReport>,
+    /// Consecutive axes, nominal against identified.
+    pub invariants: Vec<InvariantComparison>,
+    /// Against the measured test points, when the data has test rows.
+    pub test: Option<PointScore>,
+    /// Against the true robot (its file as the user named it), when given.
+    pub truth: Option<(String, TruthScore)>,
+}
+
+/// The files written by [`write_files`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentifyFiles {
+    pub calibrated_urdf: PathBuf,
+    pub model_json: PathBuf,
+}
+
+/// Everything `rig identify` writes to model.json.
+#[derive(Debug, Serialize)]
+struct ModelJson<'a> {
+    robot: &'a str,
+    method: &'static str,
+    data: &'a str,
+    model: &'a CpcModel,
+    fits: &'a [JointFit],
+    invariants: &'a [InvariantComparison],
+    test: Option<&'a PointScore>,
+    truth: Option<&'a TruthScore>,
+    refinement: Option<&'a RefineReport>,
+}
+
+/// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
+/// neither.
+pub fn write_files(
+    dir: &Path,
+    nominal: &Robot,
+    outcome: &IdentifyOutcome,
+    calibrated: &Robot,
+) -> Result<IdentifyFiles, ReportError> {
+    let id = &outcome.identification;
+    let json = ModelJson {
+        robot: nominal.name(),
+        method: outcome.method.name(),
+        data: &outcome.data_file,
+        model: &id.model,
+        fits: &id.fits,
+        invariants: &outcome.invariants,
+        test: outcome.test.as_ref(),
+        truth: outcome.truth.as_ref().map(|(_, t)| t),
+        refinement: outcome.refinement.as_ref(),
+    };
+    let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
+    let urdf =
+        crate::model::urdf::to_string(calibrated).map_err(|e| format_err("calibrated.urdf")(&e))?;
+    let files = IdentifyFiles {
+        calibrated_urdf: dir.join("calibrated.urdf"),
+        model_json: dir.join("model.json"),
+    };
+    let mut set = FileSet::new();
+    set.add(&files.calibrated_urdf, urdf.as_bytes())?;
+    set.add(&files.model_json, (json + "\n").as_bytes())?;
+    set.commit()?;
+    Ok(files)
+}
+
+/// The paper's name of a method.
+fn paper_name(method: Method) -> &'static str {
+    match method {
+        Method::Point => "Method-I",
+        Method::PoseJoint => "Method-III",
+        Method::PoseAll => "Method-II",
+        Method::Refined => "maximum likelihood from Method-I",
+    }
+}
+
+/// What `rig identify` prints: the outcome, then the files written (or how to write them).
+pub fn text(
+    nominal: &Robot,
+    data: &MeasurementSet,
+    outcome: &IdentifyOutcome,
+    written: Option<&IdentifyFiles>,
+) -> String {
+    let n_cal = data
+        .samples
+        .iter()
+        .filter(|s| s.group != Group::Test)
+        .count();
+    let mut out = format!(
+        "rig identify: robot '{}', {} method ({})\ndata: {}: {} calibration samples, {} test configurations\n\n",
+        nominal.name(),
+        outcome.method.name(),
+        paper_name(outcome.method),
+        outcome.data_file,
+        n_cal,
+        data.group(Group::Test).count()
+    );
+    out.push_str(&fits_table(nominal, &outcome.identification));
+    if let Some(r) = &outcome.refinement {
+        out.push_str(&refinement_line(r));
+    }
+    out.push_str(&invariants_table(&outcome.invariants));
+    match &outcome.test {
+        Some(t) => out.push_str(&point_score(t)),
+        None => out.push_str("no test rows: no held-out position errors\n\n"),
+    }
+    if let Some((path, t)) = &outcome.truth {
+        out.push_str(&truth_score(t, path));
+    }
+    match written {
+        Some(f) => {
+            let _ = writeln!(
+                out,
+                "wrote {} and {}",
+                f.calibrated_urdf.display(),
+                f.model_json.display()
+            );
+        }
+        None => out.push_str("(use --out DIR to write calibrated.urdf and model.json)\n"),
+    }
+    out
+}
+
+/// A joint's motion range over its samples, in degrees or mm.
+pub fn fmt_range(kind: AxisKind, range: f64) -> String {
+    match kind {
+        AxisKind::Revolute => format!("{:.2} deg", range.to_degrees()),
+        AxisKind::Prismatic => format!("{:.2} mm", range * 1e3),
+    }
+}
+
+/// The kind of joint `fit` as the nominal robot names it.
+fn kind_name(nominal: &Robot, fit: &JointFit) -> &'static str {
+    match nominal.movable_index_by_name(&fit.joint) {
+        Some(m) => nominal.movable(m).kind.as_str(),
+        None => match fit.kind {
+            AxisKind::Revolute => "revolute",
+            AxisKind::Prismatic => "prismatic",
+        },
+    }
+}
+
+/// One row per joint fit: kind, sign, samples, range, radius, residual and the identified axis
+/// in the measurement frame at home.
+pub fn fits_table(nominal: &Robot, id: &Identification) -> String {
+    let home = nominal.home();
+    let kinds: Vec<&str> = id.fits.iter().map(|f| kind_name(nominal, f)).collect();
+    let kw = kinds.iter().map(|k| k.len()).chain([9]).max().unwrap_or(9);
+    let mut out = format!(
+        "{:<14} {:<kw$} {:>4} {:>7} {:>12} {:>10} {:>11}   {:<33} ends\n",
+        "joint",
+        "kind",
+        "sign",
+        "samples",
+        "range",
+        "radius_mm",
+        "residual_mm",
+        "axis (measurement frame, home)"
+    );
+    for (k, (f, kind)) in id.fits.iter().zip(&kinds).enumerate() {
+        let (_, dir) = id.model.axis_in_world(k, &home);
+        let radius = f
+            .radius_m
+            .map_or("-".to_string(), |r| format!("{:.3}", r * 1e3));
+        let skipped = if f.skipped > 0 {
+            format!(" ({} skipped)", f.skipped)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            out,
+            "{:<14} {:<kw$} {:>+4} {:>7} {:>12} {:>10} {:>11.4}   ({:+.6}, {:+.6}, {:+.6})  {}{}",
+            f.joint,
+            kind,
+            f.sign as i32,
+            f.samples,
+            fmt_range(f.kind, f.range),
+            radius,
+            f.residual_rms_m * 1e3,
+            dir.x,
+            dir.y,
+            dir.z,
+            f.ends.join("+"),
+            skipped
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// How the refinement ended, and its χ² before and after.
+pub fn refinement_line(r: &RefineReport) -> String {
+    format!(
+        "refinement: {} after {} iterations; {} χ² {:.1} -> {:.1} on {} degrees of freedom ({:.2} per dof){}\n\n",
+        r.termination,
+        r.iterations,
+        if r.weighted {
+            "weighted by the point covariances,"
+        } else {
+            "unweighted (no covariance columns),"
+        },
+        r.initial_chi2,
+        r.chi2,
+        r.dof,
+        r.chi2 / r.dof.max(1) as f64,
+        if r.model_mismatch {
+            ": the residuals are larger than the stated noise explains (non-geometric error, or noise underestimated)"
+        } else {
+            ""
+        }
+    )
+}
+
+/// Consecutive axes against the nominal: angle and common normal (empty without a pair).
+pub fn invariants_table(inv: &[InvariantComparison]) -> String {
+    if inv.is_empty() {
+        return String::new();
+    }
+    let mut out = format!(
+        "consecutive axes against the nominal: angle (deg) and common normal (mm)\n{:<14} {:<14} {:>11} {:>11} {:>9} {:>11} {:>11} {:>9}\n",
+        "joint", "after", "nominal", "identified", "diff", "nominal", "identified", "diff"
+    );
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.3}", v * 1e3));
+    for c in inv {
+        let diff = match (c.nominal_common_normal_m, c.identified_common_normal_m) {
+            (Some(a), Some(b)) => format!("{:+.3}", (b - a) * 1e3),
+            _ => "-".to_string(),
+        };
+        let _ = writeln!(
+            out,
+            "{:<14} {:<14} {:>11.4} {:>11.4} {:>+9.4} {:>11} {:>11} {:>9}",
+            c.joint,
+            c.parent,
+            c.nominal_angle_rad.to_degrees(),
+            c.identified_angle_rad.to_degrees(),
+            (c.identified_angle_rad - c.nominal_angle_rad).to_degrees(),
+            mm(c.nominal_common_normal_m),
+            mm(c.identified_common_normal_m),
+            diff
+        );
+    }
+    out.push('\n');
+    out
+}
+
+/// One line of error statistics, in mm.
+pub fn stats_line(label: &str, s: &ErrorStats) -> String {
+    format!(
+        "  {:<16} mean {:>9.4} mm   RMS {:>9.4} mm   max {:>9.4} mm   ({} points)\n",
+        label,
+        s.mean_m * 1e3,
+        s.rms_m * 1e3,
+        s.max_m * 1e3,
+        s.count
+    )
+}
+
+/// The held-out position error against the measured test points, in all and per end.
+pub fn point_score(t: &PointScore) -> String {
+    let mut out = format!(
+        "held-out position error against the measured test points ({} configurations):\n",
+        t.configurations
+    );
+    out.push_str(&stats_line("all ends", &t.position));
+    for e in &t.ends {
+        out.push_str(&stats_line(&e.end, &e.position));
+    }
+    out.push('\n');
+    out
+}
+
+/// The score against the true robot (file `path`): position errors, per-joint axis errors and
+/// last-axis errors.
+pub fn truth_score(t: &TruthScore, path: &str) -> String {
+    let mut out = format!("against the true robot {path}, at the test configurations:\n");
+    out.push_str(&stats_line("position, all", &t.position));
+    for e in &t.ends {
+        out.push_str(&stats_line(&e.end, &e.position));
+    }
+    let _ = writeln!(
+        out,
+        "  {:<14} {:>20} {:>20}",
+        "joint", "direction err (deg)", "location err (mm)"
+    );
+    for j in &t.joints {
+        let loc = j
+            .location_m
+            .map_or("-".to_string(), |v| format!("{:.4}", v * 1e3));
+        let _ = writeln!(
+            out,
+            "  {:<14} {:>20.5} {:>20}",
+            j.joint,
+            j.direction_rad.to_degrees(),
+            loc
+        );
+    }
+    for a in &t.last_axes {
+        let _ = writeln!(
+            out,
+            "  last axis of {} ({}): {:.5} deg",
+            a.end,
+            a.joint,
+            a.angle_rad.to_degrees()
+        );
+    }
+    out.push('\n');
+    out
+}
