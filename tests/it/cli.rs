@@ -275,7 +275,7 @@ fn sim_shows_how_far_physics_moves_the_plates() {
         ),
         (
             vec!["--q", "pan=1", "--preset", "soft"],
-            "unknown preset 'soft'",
+            "invalid value 'soft' for '--preset <PRESET>'",
         ),
     ] {
         let mut all = vec!["sim", "--urdf", urdf.as_str()];
@@ -369,7 +369,14 @@ fn identify_with_the_pose_methods() {
             "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "magic",
         ],
     );
-    assert!(!ok && stderr.contains("unknown method 'magic'"), "{stderr}");
+    assert!(
+        !ok && stderr.contains("invalid value 'magic' for '--method <METHOD>'"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("[possible values: point, pose-joint, pose-all, refined]"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -404,6 +411,124 @@ fn design_writes_a_plan_a_robot_can_run() {
     );
     assert!(
         !ok && stderr.contains("--target-mm must be a positive number"),
+        "{stderr}"
+    );
+}
+
+/// Runs the `rig` binary with `args` in `dir`; returns (exit code, stderr).
+fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("rig runs");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = head_urdf();
+    // Each bad value is refused before any work, naming the flag and the values it takes.
+    for (args, flag, values) in [
+        (
+            vec![
+                "identify", "--urdf", &urdf, "--data", "x.csv", "--method", "POINT",
+            ],
+            "'POINT' for '--method <METHOD>'",
+            "[possible values: point, pose-joint, pose-all, refined]",
+        ),
+        (
+            vec![
+                "synth", "--urdf", &urdf, "--out", "x.csv", "--camera", "bogus",
+            ],
+            "'bogus' for '--camera <CAMERA>'",
+            "[possible values: none, gaussian, render]",
+        ),
+        (
+            vec![
+                "sim",
+                "--urdf",
+                &urdf,
+                "--q",
+                "pan=1",
+                "--preset",
+                "kinematic",
+            ],
+            "'kinematic' for '--preset <PRESET>'",
+            "[possible values: ideal, realistic]",
+        ),
+    ] {
+        let (code, stderr) = rig_exit(dir.path(), &args);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with(&format!("error: invalid value {flag}")),
+            "{args:?}: {stderr}"
+        );
+        assert!(stderr.contains(values), "{args:?}: {stderr}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    // The spellings they accept are the kebab-case names of old.
+    synth(dir.path(), &["--camera", "none", "--noise-mm", "0.05"]);
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify", "--urdf", &urdf, "--data", "head.csv", "--method", "refined",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("refined method (maximum likelihood from Method-I)"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn continuous_joints_are_printed_as_continuous() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &["synth", "--urdf", &urdf, "--out", "arm6.csv", "--seed", "2"],
+    );
+    assert!(ok, "{stderr}");
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &["identify", "--urdf", &urdf, "--data", "arm6.csv"],
+    );
+    assert!(ok, "{stderr}");
+    // arm6's wrist_3 is continuous, the other five revolute; the kind column stays aligned.
+    let kind_of = |joint: &str| -> (String, usize) {
+        let row = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("{joint} ")))
+            .unwrap_or_else(|| panic!("no row for {joint} in:\n{stdout}"));
+        let kind = row.split_whitespace().nth(1).unwrap().to_string();
+        let sign_end = row.find(['+', '-']).unwrap();
+        (kind, sign_end)
+    };
+    let (kind, sign_at) = kind_of("wrist_3");
+    assert_eq!(kind, "continuous");
+    for joint in [
+        "shoulder_pan",
+        "shoulder_lift",
+        "elbow",
+        "wrist_1",
+        "wrist_2",
+    ] {
+        assert_eq!(kind_of(joint), ("revolute".to_string(), sign_at), "{joint}");
+    }
+    let header = stdout.lines().find(|l| l.starts_with("joint ")).unwrap();
+    assert_eq!(header.find("sign").unwrap() + 3, sign_at + 1, "{header}");
+    // `rig sim` names the kind of a joint given a value in the wrong unit.
+    let (ok, _, stderr) =
+        common::run_rig(dir.path(), &["sim", "--urdf", &urdf, "--q", "wrist_3=10mm"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("--q: joint 'wrist_3' is continuous but '10mm' is a length"),
         "{stderr}"
     );
 }

@@ -1,0 +1,238 @@
+//! The command line as clap parses it: one struct of flags per subcommand, the enumerated
+//! choices (`--method`, `--camera`, `--preset`) as [`ValueEnum`]s, and the parsers of number
+//! and count flags. These are the low-level arguments; each subcommand's module turns them into
+//! the library's arguments.
+//!
+//! Units at this edge: millimetres and degrees in flags, SI inside.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use rig::check;
+use rig::truth::perturb::PerturbationSpec;
+
+/// A virtual test rig for robot kinematic calibration.
+#[derive(Debug, Parser)]
+#[command(name = "rig", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Identify a robot's kinematic parameters from a measurement CSV file (point method).
+    Identify(IdentifyArgs),
+    /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
+    #[command(allow_negative_numbers = true)]
+    Synth(SynthArgs),
+    /// Run a scenario (TOML): truth, physics, camera, identification and scoring over many
+    /// trials, with a report. A bare name like `noisy.toml` is looked up in `scenarios/`.
+    Scenario(ScenarioArgs),
+    /// Design a calibration plan: the Cramér–Rao bound on the held-out error against each
+    /// joint's motion range and the samples per joint, and (with --target-mm) the smallest plan
+    /// that reaches a target.
+    #[command(allow_negative_numbers = true)]
+    Design(DesignArgs),
+    /// Simulate a robot with backlash and compliance at one or more configurations and show how
+    /// far physics moves its end links from pure kinematics.
+    #[command(allow_negative_numbers = true)]
+    Sim(SimArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// The scenario file.
+    pub file: PathBuf,
+    /// Report directory (default `results/<scenario name>/`); replaced atomically.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: one per core; at most 256). Results do not depend on it.
+    #[arg(long, value_parser = count::<1, { check::MAX_THREADS }>)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// The scenario file (its robot, truth, measurement system and plan; a sweep is ignored).
+    pub file: PathBuf,
+    /// Target RMS held-out position error, mm: recommend the smallest plan that reaches it.
+    #[arg(long, value_parser = number)]
+    pub target_mm: Option<f64>,
+    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined);
+    /// needs --target-mm.
+    #[arg(long, requires = "target_mm", value_parser = count::<1, { check::MAX_TRIALS }>)]
+    pub confirm: Option<usize>,
+    /// Output directory (default `results/<scenario name>_design/`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The starting physics parameter set of `rig sim`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// Rigid, no play.
+    Ideal,
+    /// The IIS head's backlash, servo stiffness and link compliance.
+    Realistic,
+}
+
+impl PresetArg {
+    /// The name as given on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PresetArg::Ideal => "ideal",
+            PresetArg::Realistic => "realistic",
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// The robot (nominal, or a true robot written by `rig synth`).
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// Starting parameter set.
+    #[arg(long, value_enum, default_value_t = PresetArg::Realistic)]
+    pub preset: PresetArg,
+    /// Backlash (half-play) of every revolute joint, degrees.
+    #[arg(long, value_parser = number)]
+    pub backlash_deg: Option<f64>,
+    /// Backlash (half-play) of every prismatic joint, mm.
+    #[arg(long, value_parser = number)]
+    pub backlash_mm: Option<f64>,
+    /// Servo stiffness of every revolute joint, N·m/rad.
+    #[arg(long, value_parser = number)]
+    pub stiffness_nm_per_rad: Option<f64>,
+    /// Servo stiffness of every prismatic joint, N/m.
+    #[arg(long, value_parser = number)]
+    pub stiffness_n_per_m: Option<f64>,
+    /// Make a link compliant: LINK=K (N·m/rad about all three axes) or LINK=KX,KY,KZ. Repeatable.
+    #[arg(long, value_name = "LINK=K")]
+    pub compliance: Vec<String>,
+    /// A configuration to move to: NAME=VALUE[,NAME=VALUE...], values in URDF units (rad, m)
+    /// or with a unit: 10deg, 0.2rad, 15mm, 0.015m. Joints not named keep their previous value
+    /// (home at first). Repeatable: the configurations are visited in order.
+    #[arg(long, value_name = "NAME=VALUE,...", required = true)]
+    pub q: Vec<String>,
+}
+
+/// The identification method of `rig identify`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Method-I, the closed-form point method.
+    Point,
+    /// Method-III, pose-based, translations joint by joint (needs qw,qx,qy,qz).
+    PoseJoint,
+    /// Method-II, pose-based, all translations at once (needs qw,qx,qy,qz).
+    PoseAll,
+    /// Maximum likelihood from Method-I (weighted by the cov_*_m2 columns when present).
+    Refined,
+}
+
+impl From<MethodArg> for rig::experiment::scenario::Method {
+    fn from(m: MethodArg) -> Self {
+        use rig::experiment::scenario::Method;
+        match m {
+            MethodArg::Point => Method::Point,
+            MethodArg::PoseJoint => Method::PoseJoint,
+            MethodArg::PoseAll => Method::PoseAll,
+            MethodArg::Refined => Method::Refined,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// The nominal URDF of the robot (its structure and joint names).
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// The measurement file (CSV; see the README for the format).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Directory to write calibrated.urdf and model.json into.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The true URDF, when known (e.g. from `rig synth`): also score against it.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Identification method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Point)]
+    pub method: MethodArg,
+}
+
+/// How `rig synth` measures the plate points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CameraArg {
+    /// The true points plus --noise-mm.
+    None,
+    /// The virtual stereo camera, disk images plus --noise-px.
+    Gaussian,
+    /// The virtual stereo camera, rendered images.
+    Render,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// The nominal URDF.
+    #[arg(long)]
+    pub urdf: PathBuf,
+    /// The measurement file to write; the true URDF goes beside it as <stem>_true.urdf.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of every random draw (truth, motion, noise).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Standard deviation of the point noise per coordinate, mm.
+    #[arg(long, default_value_t = 0.0, value_parser = number)]
+    pub noise_mm: f64,
+    /// Calibration samples per joint (3 to 1000).
+    #[arg(long, default_value_t = 20, value_parser = count::<3, { check::MAX_SAMPLES_PER_JOINT }>)]
+    pub samples_per_joint: usize,
+    /// Held-out test configurations (at most 10 000).
+    #[arg(long, default_value_t = 19, value_parser = count::<0, { check::MAX_TEST_CONFIGURATIONS }>)]
+    pub test_samples: usize,
+    /// Std of joint-origin position errors of the true robot, mm.
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_mm, value_parser = number)]
+    pub origin_mm: f64,
+    /// Std of joint-origin rotation errors, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().origin_deg, value_parser = number)]
+    pub origin_deg: f64,
+    /// Std of joint-axis tilts, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().axis_deg, value_parser = number)]
+    pub axis_deg: f64,
+    /// Std of encoder zero offsets of revolute joints, degrees.
+    #[arg(long, default_value_t = PerturbationSpec::default().encoder_deg, value_parser = number)]
+    pub encoder_deg: f64,
+    /// Fraction of each joint's range that its sweep covers, in (0, 1].
+    #[arg(long, default_value_t = 0.8, value_parser = number)]
+    pub range_fraction: f64,
+    /// Move the joints before the calibrated one at random within each group.
+    #[arg(long)]
+    pub move_earlier_joints: bool,
+    /// How points are measured.
+    #[arg(long, value_enum, default_value_t = CameraArg::None)]
+    pub camera: CameraArg,
+    /// Image noise of the `gaussian` camera, pixels per coordinate.
+    #[arg(long, default_value_t = 0.1, value_parser = number)]
+    pub noise_px: f64,
+}
+
+/// A number flag: finite, and not so small that it reads as 0.
+fn number(text: &str) -> Result<f64, check::NumberError> {
+    check::parse_f64(text)
+}
+
+/// A count flag within `LO..=HI`.
+fn count<const LO: usize, const HI: usize>(text: &str) -> Result<usize, String> {
+    let n: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{text}' is not a whole number from {LO} to {HI}"))?;
+    if (LO..=HI).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("{n} is not from {LO} to {HI}"))
+    }
+}

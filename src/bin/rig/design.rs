@@ -1,0 +1,79 @@
+//! `rig design`: the design study of a scenario ([`study`]), and with `--confirm` a Monte Carlo
+//! of the recommended plan; printed and written by [`rig::report::design`].
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+
+use crate::args::DesignArgs;
+use crate::load;
+use rig::check;
+use rig::experiment::design::{Recommendation, study};
+use rig::experiment::runner::{self, RunOptions};
+use rig::experiment::scenario::{Method, ScenarioSet};
+use rig::report::design::{Confirmation, DesignRun};
+use rig::report::output::ReportDir;
+
+/// The samples per joint the study tries.
+const SAMPLE_COUNTS: [usize; 10] = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
+
+pub fn run(args: &DesignArgs) -> Result<String> {
+    let start = Instant::now();
+    let set = load::scenario(&args.file)?;
+    let s = &set.points[0];
+    if let Some(t) = args.target_mm
+        && !check::within(t, 1e-6, 1e6)
+    {
+        bail!(
+            "--target-mm must be a positive number of mm, at most 1e6 (got {})",
+            check::show(t)
+        );
+    }
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
+    // Refuse a destination that cannot take the design before studying.
+    let report = ReportDir::create(&dir, "design")?;
+    let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
+    let design = study(
+        s,
+        &fractions,
+        &SAMPLE_COUNTS,
+        args.target_mm.map(|t| t * 1e-3),
+    );
+    let confirmation = match (args.confirm, &design.recommendation) {
+        (Some(trials), Some(r)) => Some(confirm(&set, r, trials)?),
+        _ => None,
+    };
+    let run = DesignRun {
+        set: &set,
+        fractions: &fractions,
+        design: &design,
+        confirmation,
+    };
+    let files = rig::report::design::write(report, &run)?;
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(rig::report::design::text(&run) + &rig::report::design::written_line(&dir, &files, seconds))
+}
+
+/// A Monte Carlo of `trials` trials of the recommended plan, point and refined methods, which
+/// both must succeed in some trial.
+fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confirmation> {
+    let mut point = set.points[0].clone();
+    point.plan = r.plan.clone();
+    point.trials = trials;
+    point.methods = vec![Method::Point, Method::Refined];
+    let mut confirm = set.clone();
+    confirm.sweep = None;
+    confirm.points = vec![point];
+    let options = RunOptions {
+        threads: None,
+        progress: true,
+    };
+    let result = runner::run(&confirm, options)?;
+    let summary = rig::report::summarize(&confirm, &result);
+    rig::report::check_successes(&summary)?;
+    Ok(Confirmation { trials, summary })
+}

@@ -1,0 +1,136 @@
+//! `rig identify`: a robot's kinematic parameters from a measurement file, scored against the
+//! test rows and, when given, the true robot; printed and written by
+//! [`rig::report::identify`].
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use nalgebra::Isometry3;
+
+use crate::args::IdentifyArgs;
+use crate::load;
+use rig::experiment::scenario::Method;
+use rig::identify::Identification;
+use rig::measure::measurement::{Group, MeasurementSet};
+use rig::model::cpc::CpcModel;
+use rig::model::robot::Robot;
+use rig::report::identify::IdentifyOutcome;
+use rig::score::{self, InvariantComparison, TruthScore};
+
+pub fn run(args: &IdentifyArgs) -> Result<String> {
+    if let Some(dir) = &args.out
+        && dir.exists()
+        && !dir.is_dir()
+    {
+        bail!("--out {}: exists and is not a directory", dir.display());
+    }
+    let nominal = load::urdf(&args.urdf)?;
+    let method = Method::from(args.method);
+    let data = read_data(&args.data, &nominal, method)?;
+    let (identification, refinement) =
+        method
+            .identify_with_report(&nominal, &data)
+            .with_context(|| {
+                let data = args.data.display();
+                format!("{data}: cannot identify '{}'", nominal.name())
+            })?;
+    let invariants = invariants(&nominal, &identification)?;
+    let test = score::against_test_points(&identification.model, &nominal, &data);
+    let truth = match &args.truth {
+        Some(path) => Some((
+            path.display().to_string(),
+            truth_score(path, args, &nominal, &data, &identification)?,
+        )),
+        None => None,
+    };
+    let calibrated = identification.model.to_robot(&nominal).with_context(|| {
+        let urdf = args.urdf.display();
+        format!(
+            "{urdf}: cannot export the calibrated URDF of '{}'",
+            nominal.name()
+        )
+    })?;
+    let outcome = IdentifyOutcome {
+        method,
+        data_file: args.data.display().to_string(),
+        identification,
+        refinement,
+        invariants,
+        test,
+        truth,
+    };
+    let written = (args.out.as_deref())
+        .map(|dir| rig::report::identify::write_files(dir, &nominal, &outcome, &calibrated))
+        .transpose()?;
+    Ok(rig::report::identify::text(
+        &nominal,
+        &data,
+        &outcome,
+        written.as_ref(),
+    ))
+}
+
+/// The measurement file, which must have what `method` needs.
+fn read_data(path: &Path, nominal: &Robot, method: Method) -> Result<MeasurementSet> {
+    let data = MeasurementSet::read_csv(path, nominal)?;
+    if method.needs_orientation() && !data.has_orientation() {
+        bail!(
+            "{}: method '{}' needs the plate orientation columns qw, qx, qy, qz on every row",
+            path.display(),
+            method.name()
+        );
+    }
+    Ok(data)
+}
+
+/// Consecutive axes of the identified model against the nominal robot's.
+fn invariants(nominal: &Robot, id: &Identification) -> Result<Vec<InvariantComparison>> {
+    let end_links: Vec<usize> = (id.model.ends.iter())
+        .map(|e| {
+            nominal
+                .link_index(&e.name)
+                .expect("ends come from the robot")
+        })
+        .collect();
+    let nominal_model = CpcModel::from_robot(nominal, &Isometry3::identity(), &end_links)?;
+    Ok(score::compare_invariants(&nominal_model, &id.model))
+}
+
+/// The identified model scored against the true robot of `path` at the data's test
+/// configurations; the true robot must have the nominal one's movable joints and the data's
+/// ends.
+fn truth_score(
+    path: &Path,
+    args: &IdentifyArgs,
+    nominal: &Robot,
+    data: &MeasurementSet,
+    id: &Identification,
+) -> Result<TruthScore> {
+    let truth = load::urdf(path)?;
+    if truth.movable_names() != nominal.movable_names() {
+        bail!(
+            "{}: its movable joints ({}) differ from those of {} ({})",
+            path.display(),
+            truth.movable_names().join(", "),
+            args.urdf.display(),
+            nominal.movable_names().join(", ")
+        );
+    }
+    let links: Vec<usize> = (id.model.ends.iter())
+        .map(|e| {
+            truth.link_index(&e.name).with_context(|| {
+                let path = path.display();
+                format!("{path}: no link '{}' (an end in the data)", e.name)
+            })
+        })
+        .collect::<Result<_>>()?;
+    let truth_model = CpcModel::from_robot(&truth, &Isometry3::identity(), &links)?;
+    let configs: Vec<Vec<f64>> = data.group(Group::Test).map(|s| s.q.clone()).collect();
+    if configs.is_empty() {
+        bail!(
+            "{}: --truth needs test rows (group 'test') to score on",
+            args.data.display()
+        );
+    }
+    Ok(score::against_truth(&id.model, &truth_model, &configs))
+}

@@ -1,0 +1,231 @@
+//! `rig sim`: a robot with backlash and compliance moved through the configurations of `--q`
+//! in the Rapier world; printed by [`rig::report::sim`].
+//!
+//! The physics flags are in their own units (degrees, mm, N·m/rad, N/m) and checked against the
+//! library's ranges ([`Quantity`]); `--q` values are in URDF units or carry a unit.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+use crate::args::{PresetArg, SimArgs};
+use crate::load;
+use rig::check;
+use rig::model::robot::Robot;
+use rig::physics::{PhysicalRobot, SimSettings};
+use rig::report::sim::{SimMove, SimRun};
+use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
+
+pub fn run(args: &SimArgs) -> Result<String> {
+    let robot = load::urdf(&args.urdf)?;
+    let params = physics_params(&robot, args)?;
+    // Parse every configuration before simulating anything.
+    if robot.dof() == 0 {
+        bail!(
+            "{}: robot '{}' has no movable joint: there is nothing to move",
+            args.urdf.display(),
+            robot.name()
+        );
+    }
+    let configs = configurations(&robot, &args.q)?;
+    let start = Instant::now();
+    let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default())?;
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let mut moves = Vec::new();
+    for q in configs {
+        let t = Instant::now();
+        let readout = phys.move_to(&q)?;
+        let elapsed_ms = t.elapsed().as_secs_f64() * 1e3;
+        moves.push(SimMove {
+            q,
+            readout,
+            elapsed_ms,
+        });
+    }
+    let run = SimRun {
+        preset: args.preset.name(),
+        build_ms,
+        moves,
+    };
+    Ok(rig::report::sim::text(&robot, &run))
+}
+
+/// The physics parameters: the preset, then the joint flags, then each `--compliance`; checked
+/// against the robot.
+fn physics_params(robot: &Robot, args: &SimArgs) -> Result<NonGeometric> {
+    let mut params = match args.preset {
+        PresetArg::Ideal => NonGeometric::ideal(),
+        PresetArg::Realistic => {
+            // The realistic set names the head's joints and links; keep those the robot has.
+            let mut p = NonGeometric::realistic_head();
+            p.joints
+                .retain(|(name, _)| robot.movable_index_by_name(name).is_some());
+            p.links.retain(|c| robot.link_index(&c.link).is_some());
+            p
+        }
+    };
+    joint_flags(robot, args, &mut params)?;
+    for spec in &args.compliance {
+        let c = link_compliance(robot, spec)?;
+        params.links.retain(|l| l.link != c.link);
+        params.links.push(c);
+    }
+    params
+        .validate(robot)
+        .context("the physics parameters (--preset and the physics flags)")?;
+    Ok(params)
+}
+
+/// A physics flag in its own unit (`scale` converts to SI), checked against its range.
+fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64, scale: f64) -> Result<f64> {
+    quantity.check(rotary, v * scale).map_err(|_| {
+        let (lo, hi) = quantity.bounds(rotary);
+        anyhow::anyhow!(
+            "{name} must be a number from {} to {} (got {})",
+            check::show(lo / scale),
+            check::show(hi / scale),
+            check::show(v)
+        )
+    })
+}
+
+/// Applies the backlash and stiffness flags to every revolute or every prismatic joint.
+fn joint_flags(robot: &Robot, args: &SimArgs, params: &mut NonGeometric) -> Result<()> {
+    let mut apply = |rotary: bool, set: &dyn Fn(&mut JointPhysics)| {
+        for m in (0..robot.dof()).filter(|&m| robot.movable(m).kind.is_rotary() == rotary) {
+            let mut p = params.joint(robot, m);
+            set(&mut p);
+            params.set_joint(&robot.movable(m).name, p);
+        }
+    };
+    if let Some(v) = args.backlash_deg {
+        let v = flag("--backlash-deg", Quantity::Backlash, true, v, PI / 180.0)?;
+        apply(true, &|p| p.backlash = v);
+    }
+    if let Some(v) = args.backlash_mm {
+        let v = flag("--backlash-mm", Quantity::Backlash, false, v, 1e-3)?;
+        apply(false, &|p| p.backlash = v);
+    }
+    if let Some(v) = args.stiffness_nm_per_rad {
+        let v = flag("--stiffness-nm-per-rad", Quantity::Stiffness, true, v, 1.0)?;
+        apply(true, &|p| p.stiffness = v);
+    }
+    if let Some(v) = args.stiffness_n_per_m {
+        let v = flag("--stiffness-n-per-m", Quantity::Stiffness, false, v, 1.0)?;
+        apply(false, &|p| p.stiffness = v);
+    }
+    Ok(())
+}
+
+/// One `--compliance LINK=K` or `LINK=KX,KY,KZ`.
+fn link_compliance(robot: &Robot, spec: &str) -> Result<LinkCompliance> {
+    let (link, values) = spec
+        .split_once('=')
+        .with_context(|| format!("--compliance '{spec}': expected LINK=K or LINK=KX,KY,KZ"))?;
+    if robot.link_index(link).is_none() {
+        bail!("--compliance: '{link}' is not a link of '{}'", robot.name());
+    }
+    let ks: Vec<f64> = values
+        .split(',')
+        .map(|v| {
+            check::parse_f64(v)
+                .ok()
+                .and_then(|k| Quantity::LinkStiffness.check(true, k).ok())
+                .with_context(|| {
+                    format!(
+                        "--compliance '{spec}': '{v}' is not a stiffness from 1e-3 to 1e15 N·m/rad"
+                    )
+                })
+        })
+        .collect::<Result<_>>()?;
+    let stiffness = match ks.as_slice() {
+        [k] => [*k; 3],
+        [x, y, z] => [*x, *y, *z],
+        _ => bail!("--compliance '{spec}': give one stiffness or three"),
+    };
+    Ok(LinkCompliance {
+        link: link.to_string(),
+        stiffness,
+    })
+}
+
+/// The configurations of the `--q` flags: each starts from the one before (home at first).
+fn configurations(robot: &Robot, specs: &[String]) -> Result<Vec<Vec<f64>>> {
+    let mut configs = Vec::new();
+    let mut q = robot.home();
+    for spec in specs {
+        let mut named = vec![false; robot.dof()];
+        for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
+            let (name, value) = item
+                .split_once('=')
+                .with_context(|| format!("--q '{item}': expected NAME=VALUE"))?;
+            let name = name.trim();
+            let m = robot.movable_index_by_name(name).with_context(|| {
+                format!(
+                    "--q: '{name}' is not a movable joint of '{}' ({})",
+                    robot.name(),
+                    robot.movable_names().join(", ")
+                )
+            })?;
+            if std::mem::replace(&mut named[m], true) {
+                bail!("--q '{spec}': joint '{name}' is given twice");
+            }
+            q[m] = joint_value(robot, m, value)?;
+        }
+        configs.push(q.clone());
+    }
+    Ok(configs)
+}
+
+/// The value of `--q NAME=VALUE` for movable joint `m`, within its limits.
+fn joint_value(robot: &Robot, m: usize, value: &str) -> Result<f64> {
+    let joint = robot.movable(m);
+    let rotary = joint.kind.is_rotary();
+    let v = parse_joint_value(value, joint.kind.as_str(), rotary, &joint.name)?;
+    let (lo, hi) = joint.range();
+    if !(lo..=hi).contains(&v) {
+        let show = |x: f64| {
+            if rotary {
+                format!("{}deg", check::show(x.to_degrees()))
+            } else {
+                format!("{}mm", check::show(x * 1e3))
+            }
+        };
+        bail!(
+            "--q: joint '{}': {} is outside its limits [{}, {}]",
+            joint.name,
+            value.trim(),
+            show(lo),
+            show(hi)
+        );
+    }
+    Ok(v)
+}
+
+/// Parses `10deg`, `0.2rad`, `15mm`, `0.015m` or a bare number (URDF units) for a joint of
+/// kind `kind` (its URDF name).
+fn parse_joint_value(text: &str, kind: &str, rotary: bool, joint: &str) -> Result<f64> {
+    let t = text.trim();
+    let (number, scale, unit_rotary) = if let Some(v) = t.strip_suffix("deg") {
+        (v, PI / 180.0, Some(true))
+    } else if let Some(v) = t.strip_suffix("rad") {
+        (v, 1.0, Some(true))
+    } else if let Some(v) = t.strip_suffix("mm") {
+        (v, 1e-3, Some(false))
+    } else if let Some(v) = t.strip_suffix('m') {
+        (v, 1.0, Some(false))
+    } else {
+        (t, 1.0, None)
+    };
+    if let Some(u) = unit_rotary
+        && u != rotary
+    {
+        bail!(
+            "--q: joint '{joint}' is {kind} but '{text}' is {}",
+            if u { "an angle" } else { "a length" }
+        );
+    }
+    let v = check::parse_f64(number).with_context(|| format!("--q: joint '{joint}'"))?;
+    Ok(v * scale)
+}

@@ -1,0 +1,113 @@
+//! `rig synth`: synthetic measurements of a perturbed robot ([`synthesize`]) written as a
+//! measurement file, with the true robot beside it.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+
+use crate::args::{CameraArg, SynthArgs};
+use crate::load;
+use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
+use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings};
+use rig::model::robot::Robot;
+use rig::model::urdf;
+use rig::report::output::FileSet;
+use rig::truth::perturb::PerturbationSpec;
+
+pub fn run(args: &SynthArgs) -> Result<String> {
+    let nominal = load::urdf(&args.urdf)?;
+    let spec = spec(args);
+    if let Err(msg) = spec.validate() {
+        bail!("invalid option: {msg}");
+    }
+    let problem = synthesize(&nominal, &spec)?;
+    let truth_path = write_files(args, &problem)?;
+    Ok(summary_line(args, &spec, &nominal, &problem, &truth_path))
+}
+
+/// The library's specification of the flags (mm and degrees as the perturbation takes them).
+fn spec(args: &SynthArgs) -> SynthSpec {
+    SynthSpec {
+        seed: args.seed,
+        noise_m: args.noise_mm * 1e-3,
+        samples_per_joint: args.samples_per_joint,
+        test_samples: args.test_samples,
+        perturbation: PerturbationSpec {
+            origin_mm: args.origin_mm,
+            origin_deg: args.origin_deg,
+            axis_deg: args.axis_deg,
+            encoder_deg: args.encoder_deg,
+        },
+        range_fraction: args.range_fraction,
+        move_earlier_joints: args.move_earlier_joints,
+        camera: match args.camera {
+            CameraArg::None => None,
+            CameraArg::Gaussian => Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+                sigma_px: args.noise_px,
+            })),
+            CameraArg::Render => Some(MeasurementSystem::paper(ObservationModel::Render(
+                RenderSettings::default(),
+            ))),
+        },
+    }
+}
+
+/// Writes the measurement file and the true robot beside it (`<stem>_true.urdf`); returns the
+/// latter's path.
+fn write_files(args: &SynthArgs, problem: &SynthProblem) -> Result<PathBuf> {
+    let mut csv = Vec::new();
+    problem.data.write_csv(&mut csv, &problem.truth)?;
+    let stem = args
+        .out
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "data".to_string());
+    let truth_path = args.out.with_file_name(format!("{stem}_true.urdf"));
+    // The true robot as it stands in the measurement frame, so that `identify --truth` compares
+    // like with like. Everything is made before anything is written; then both files or neither.
+    let truth_in_world = problem
+        .truth
+        .in_measurement_frame(&problem.world_from_root)?;
+    let mut files = FileSet::new();
+    files.add(&args.out, &csv)?;
+    files.add(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())?;
+    files.commit()?;
+    Ok(truth_path)
+}
+
+/// What `rig synth` prints: the files written and what they hold.
+fn summary_line(
+    args: &SynthArgs,
+    spec: &SynthSpec,
+    nominal: &Robot,
+    problem: &SynthProblem,
+    truth_path: &std::path::Path,
+) -> String {
+    let ends: Vec<&str> = problem
+        .ends
+        .iter()
+        .map(|&e| problem.truth.links()[e].name.as_str())
+        .collect();
+    let noise = match args.camera {
+        CameraArg::None => format!("point noise {} mm", args.noise_mm),
+        CameraArg::Gaussian => format!("stereo camera, image noise {} px", args.noise_px),
+        CameraArg::Render => "stereo camera, rendered images".to_string(),
+    };
+    let rows: usize = problem.data.samples.iter().map(|s| s.points.len()).sum();
+    let possible = problem.data.samples.len() * problem.ends.len();
+    let seen = if rows < possible {
+        format!("; {} of {} plate views measured", rows, possible)
+    } else {
+        String::new()
+    };
+    format!(
+        "wrote {} ({} calibration samples per joint for {} joints, {} test configurations, ends {}, {noise}, seed {}{seen}) and the true robot {}\n",
+        args.out.display(),
+        spec.samples_per_joint,
+        nominal.dof(),
+        spec.test_samples,
+        ends.join(", "),
+        args.seed,
+        truth_path.display()
+    )
+}
