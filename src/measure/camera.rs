@@ -34,11 +34,12 @@ pub struct Intrinsics {
 impl Intrinsics {
     /// The paper's cameras: 15 mm lenses on 10 µm pixels (f = 1500 px), 768 × 576 images.
     pub fn paper() -> Self {
+        use crate::measure::paper;
         Intrinsics {
-            focal_mm: 15.0,
-            pixel_um: 10.0,
-            principal_px: [383.5, 287.5],
-            size_px: [768, 576],
+            focal_mm: paper::FOCAL_LENGTH_M * 1e3,
+            pixel_um: paper::PIXEL_PITCH_M * 1e6,
+            principal_px: paper::centred_principal_point_px(paper::IMAGE_SIZE_PX),
+            size_px: paper::IMAGE_SIZE_PX,
         }
     }
 
@@ -196,7 +197,12 @@ impl StereoRig {
     /// The paper's measurement system: baseline 524 mm, both cameras turned in to look at a
     /// point 1.5 m ahead, with [`Intrinsics::paper`].
     pub fn paper() -> Self {
-        StereoRig::converging(0.524, 1.5, Intrinsics::paper())
+        use crate::measure::paper;
+        StereoRig::converging(
+            paper::BASELINE_M,
+            paper::FIXATION_DISTANCE_M,
+            Intrinsics::paper(),
+        )
     }
 
     /// Two cameras `baseline_m` apart on the measurement frame's x axis, both looking at the

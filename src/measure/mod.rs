@@ -4,11 +4,14 @@
 //! * [`camera`]: pinhole cameras and the stereo pair: projection, disk images, triangulation.
 //! * [`plate`]: the nine-disk plate model and the rigid fit of a plate pose.
 //! * [`scene`]: the robot's collision geometry for ray casts, the only place that sees parry.
+//! * [`paper`]: the paper's measurement system, the defaults every camera, plate and noise
+//!   starts from.
 //! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
 //! * [`measurement`]: the measurement set and its CSV format.
 
 pub mod camera;
 pub mod measurement;
 pub mod observe;
+pub mod paper;
 pub mod plate;
 pub mod scene;

@@ -84,10 +84,11 @@ pub struct Visibility {
 
 impl Default for Visibility {
     fn default() -> Self {
+        use crate::measure::paper;
         Visibility {
-            max_angle_rad: 70f64.to_radians(),
-            margin_px: 2.0,
-            min_disks: 4,
+            max_angle_rad: paper::MAX_VIEW_ANGLE_RAD,
+            margin_px: paper::IMAGE_MARGIN_PX,
+            min_disks: paper::MIN_DISKS,
         }
     }
 }
@@ -115,7 +116,7 @@ impl MeasurementSystem {
             plate: PlateModel::default(),
             model,
             visibility: Visibility::default(),
-            eccentricity_correction: true,
+            eccentricity_correction: crate::measure::paper::ECCENTRICITY_CORRECTION,
             covariance_sigma_px: None,
         }
     }

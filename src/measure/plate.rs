@@ -24,7 +24,13 @@ pub struct PlateModel {
 
 impl Default for PlateModel {
     fn default() -> Self {
-        PlateModel::grid(3, 3, 0.020, 0.008)
+        use crate::measure::paper;
+        PlateModel::grid(
+            paper::PLATE_ROWS,
+            paper::PLATE_COLS,
+            paper::PLATE_PITCH_M,
+            paper::DISK_DIAMETER_M,
+        )
     }
 }
 
