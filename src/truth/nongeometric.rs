@@ -7,10 +7,14 @@
 //! backlash in rad or m, friction in N·m or N, link compliance in N·m/rad about the link frame's
 //! x, y, z axes.
 //!
+//! A value given by a user (a scenario key, a command-line flag) is converted and checked here
+//! once, by [`Quantity::from_user`].
+//!
 //! No Rapier type appears here.
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::show;
 use crate::model::robot::Robot;
 
 /// A joint's servo and transmission.
@@ -33,6 +37,17 @@ impl JointPhysics {
             stiffness: 1e12,
             backlash: 0.0,
             friction: 1e-3,
+        }
+    }
+
+    /// Sets one of the joint quantities ([`Quantity::JOINT`]) to `si`; the link quantities
+    /// ([`Quantity::LinkStiffness`], [`Quantity::Gravity`]) are not a joint's and change nothing.
+    pub fn set(&mut self, quantity: Quantity, si: f64) {
+        match quantity {
+            Quantity::Stiffness => self.stiffness = si,
+            Quantity::Backlash => self.backlash = si,
+            Quantity::Friction => self.friction = si,
+            Quantity::LinkStiffness | Quantity::Gravity => {}
         }
     }
 }
@@ -155,19 +170,24 @@ impl NonGeometric {
     /// Checks every value (against [`Quantity::bounds`]) and every name against `robot`. Joint
     /// values are checked for the kind of joint they act on (a backlash in rad or m).
     pub fn validate(&self, robot: &Robot) -> Result<(), ParameterError> {
+        let in_range = |what: String, quantity: Quantity, rotary: bool, value: f64| {
+            quantity
+                .check(rotary, value)
+                .map(|_| ())
+                .map_err(|rule| ParameterError::OutOfRange { what, rule, value })
+        };
         let check = |label: &str, p: &JointPhysics, rotary: bool| -> Result<(), ParameterError> {
             for (quantity, value) in [
                 (Quantity::Stiffness, p.stiffness),
                 (Quantity::Backlash, p.backlash),
                 (Quantity::Friction, p.friction),
             ] {
-                quantity
-                    .check(rotary, value)
-                    .map_err(|rule| ParameterError::OutOfRange {
-                        what: format!("{label} {}", quantity.name()),
-                        rule,
-                        value,
-                    })?;
+                in_range(
+                    format!("{label} {}", quantity.name()),
+                    quantity,
+                    rotary,
+                    value,
+                )?;
             }
             Ok(())
         };
@@ -191,23 +211,11 @@ impl NonGeometric {
                 return Err(ParameterError::RootLink(c.link.clone()));
             }
             for (axis, k) in ["x", "y", "z"].iter().zip(c.stiffness) {
-                Quantity::LinkStiffness.check(true, k).map_err(|rule| {
-                    ParameterError::OutOfRange {
-                        what: format!("link '{}' compliance stiffness about {axis}", c.link),
-                        rule,
-                        value: k,
-                    }
-                })?;
+                let what = format!("link '{}' compliance stiffness about {axis}", c.link);
+                in_range(what, Quantity::LinkStiffness, true, k)?;
             }
         }
-        Quantity::Gravity
-            .check(true, self.gravity)
-            .map_err(|rule| ParameterError::OutOfRange {
-                what: "gravity".to_string(),
-                rule,
-                value: self.gravity,
-            })
-            .map(|_| ())
+        in_range("gravity".to_string(), Quantity::Gravity, true, self.gravity)
     }
 }
 
@@ -229,6 +237,9 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// The quantities of a joint, in the order scenario keys and flags list them.
+    pub const JOINT: [Quantity; 3] = [Quantity::Backlash, Quantity::Stiffness, Quantity::Friction];
+
     /// The accepted range, in SI units, for a revolute (`rotary`) or prismatic joint.
     pub fn bounds(self, rotary: bool) -> (f64, f64) {
         match self {
@@ -250,19 +261,119 @@ impl Quantity {
         }
     }
 
-    /// Checks `value` (SI); on failure, the rule it breaks, in words with units.
-    pub fn check(self, rotary: bool, value: f64) -> Result<f64, &'static str> {
-        let (lo, hi) = self.bounds(rotary);
-        if crate::check::within(value, lo, hi) {
-            return Ok(value);
-        }
-        Err(match (self, rotary) {
+    /// The accepted range in words with its SI unit ("from 0 to 0.1 rad (5.73°)").
+    pub fn rule(self, rotary: bool) -> &'static str {
+        match (self, rotary) {
             (Quantity::Stiffness | Quantity::LinkStiffness, true) => "from 1e-3 to 1e15 N·m/rad",
             (Quantity::Stiffness | Quantity::LinkStiffness, false) => "from 1e-3 to 1e15 N/m",
             (Quantity::Backlash, true) => "from 0 to 0.1 rad (5.73°)",
             (Quantity::Backlash, false) => "from 0 to 0.01 m (10 mm)",
             (Quantity::Friction, _) => "from 0 to 1e6 N·m (or N)",
             (Quantity::Gravity, _) => "from 0 to 100 m/s²",
-        })
+        }
+    }
+
+    /// The unit a user gives this quantity in for a revolute (`rotary`) or prismatic joint
+    /// (scenario keys, command-line flags): degrees or millimetres for a backlash, SI otherwise.
+    pub fn user_unit(self, rotary: bool) -> UserUnit {
+        match (self, rotary) {
+            (Quantity::Backlash, true) => UserUnit::Degree,
+            (Quantity::Backlash, false) => UserUnit::Millimetre,
+            _ => UserUnit::Si,
+        }
+    }
+
+    /// The scenario key of a joint quantity for a revolute (`rotary`) or prismatic joint, its
+    /// unit in its name ("backlash_deg", "stiffness_n_per_m"; a flag is the same with dashes).
+    pub fn joint_key(self, rotary: bool) -> &'static str {
+        match (self, rotary) {
+            (Quantity::Backlash, true) => "backlash_deg",
+            (Quantity::Backlash, false) => "backlash_mm",
+            (Quantity::Stiffness, true) => "stiffness_nm_per_rad",
+            (Quantity::Stiffness, false) => "stiffness_n_per_m",
+            (Quantity::Friction, true) => "friction_nm",
+            (Quantity::Friction, false) => "friction_n",
+            (Quantity::LinkStiffness, _) => "stiffness_nm_per_rad",
+            (Quantity::Gravity, _) => "gravity_m_per_s2",
+        }
+    }
+
+    /// Converts `value`, given in `unit`, to SI and checks it against [`Quantity::bounds`]: the
+    /// one check of every physics value a user gives.
+    pub fn from_user(self, rotary: bool, value: f64, unit: UserUnit) -> Result<f64, OutOfRange> {
+        let si = value * unit.to_si();
+        let (lo, hi) = self.bounds(rotary);
+        if crate::check::within(si, lo, hi) {
+            Ok(si)
+        } else {
+            Err(OutOfRange {
+                quantity: self,
+                rotary,
+                unit,
+                given: value,
+            })
+        }
+    }
+
+    /// Checks `value` (SI); on failure, the rule it breaks, in words with units.
+    pub fn check(self, rotary: bool, value: f64) -> Result<f64, &'static str> {
+        self.from_user(rotary, value, UserUnit::Si)
+            .map_err(|e| e.rule())
+    }
+}
+
+/// The unit a physics value is given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UserUnit {
+    /// The SI unit of the quantity (N·m/rad, N/m, N·m, N, m/s², rad or m).
+    Si,
+    /// Degrees, for an angle.
+    Degree,
+    /// Millimetres, for a length.
+    Millimetre,
+}
+
+impl UserUnit {
+    /// The factor that converts a value in this unit to SI.
+    pub fn to_si(self) -> f64 {
+        match self {
+            UserUnit::Si => 1.0,
+            UserUnit::Degree => std::f64::consts::PI / 180.0,
+            UserUnit::Millimetre => 1e-3,
+        }
+    }
+}
+
+/// A physics value given by a user outside the range the rig accepts (see
+/// [`Quantity::from_user`]). Displayed with the range in the unit it was given in:
+/// "must be a finite number from 0 to 5.72958 (got -1)".
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("must be a finite number {} (got {})", self.range(), show(self.given))]
+pub struct OutOfRange {
+    pub quantity: Quantity,
+    pub rotary: bool,
+    /// The unit `given` is in.
+    pub unit: UserUnit,
+    /// The value as given.
+    pub given: f64,
+}
+
+impl OutOfRange {
+    /// The accepted range in the unit the value was given in ("from 0 to 5.72958").
+    pub fn range(&self) -> String {
+        let (lo, hi) = self.quantity.bounds(self.rotary);
+        let scale = self.unit.to_si();
+        format!("from {} to {}", show(lo / scale), show(hi / scale))
+    }
+
+    /// The accepted range in words with its SI unit (see [`Quantity::rule`]).
+    pub fn rule(&self) -> &'static str {
+        self.quantity.rule(self.rotary)
+    }
+
+    /// "must be from 1e-3 to 1e15 N·m/rad (got -1)": the rule in SI words, for a value given in
+    /// SI.
+    pub fn in_si_words(&self) -> String {
+        format!("must be {} (got {})", self.rule(), show(self.given))
     }
 }
