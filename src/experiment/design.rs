@@ -10,11 +10,11 @@
 
 use serde::Serialize;
 
-use crate::experiment::runner::commands;
-use crate::experiment::scenario::{Measurement, Plan, Scenario};
-use crate::measure::measurement::{
-    Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
+use crate::experiment::plan::{
+    Observer, Plan, commands, measure, swept_range, test_configurations,
 };
+use crate::experiment::scenario::{Measurement, Scenario};
+use crate::measure::measurement::Group;
 use crate::model::cpc::CpcModel;
 use crate::truth::perturb::perturb;
 
@@ -30,13 +30,7 @@ pub struct Prediction {
 /// Predicts the bound of `plan` for scenario `s`, on the scenario's own test configurations
 /// (the working volume), whatever ranges `plan` calibrates over.
 pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
-    let fixed_tests: Vec<Vec<f64>> = commands(s)
-        .into_iter()
-        .filter(|c| c.group == Group::Test)
-        .map(|c| c.q)
-        .collect();
-    let mut s = s.clone();
-    s.plan = plan.clone();
+    let tests = test_configurations(&commands(&s.robot, &s.plan, s.seed));
     let nominal = &s.robot;
     let ends = nominal.leaf_links();
     let truth = perturb(nominal, &s.truth, s.seed);
@@ -47,42 +41,39 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
             all_visible: false,
         };
     };
-    let cmds = commands(&s);
-    let mut samples = Vec::new();
-    let mut all_visible = true;
-    for c in &cmds {
-        let world: Vec<_> = truth
+    let cmds = commands(nominal, plan, s.seed);
+    let observer = match &s.measurement {
+        Measurement::Points { noise_m } => Observer::Points {
+            noise_m: noise_m.max(1e-12),
+            rng: None,
+        },
+        Measurement::Camera { system, .. } => Observer::Expected { system },
+    };
+    let world_from_links = cmds.iter().map(|c| {
+        truth
             .root_from_links(&c.q)
             .into_iter()
             .map(|p| world_from_root * p)
-            .collect();
-        let points: Vec<PointMeasurement> = match &s.measurement {
-            Measurement::Points { noise_m } => {
-                point_measurements(&ends, &world, noise_m.max(1e-12), None)
-            }
-            Measurement::Camera { system, .. } => system
-                .observe_expected(&truth, &world, &ends)
-                .iter()
-                .filter_map(|o| o.to_point())
-                .collect(),
-        };
-        if c.group != Group::Test && points.len() < ends.len() {
-            all_visible = false;
-        }
-        if !points.is_empty() {
-            samples.push(Sample {
-                group: c.group,
-                id: c.id,
-                q: c.q.clone(),
-                points,
-            });
-        }
-    }
-    let data = MeasurementSet { samples };
-    let tests = fixed_tests;
+            .collect::<Vec<_>>()
+    });
+    let measured = measure(&truth, &ends, &cmds, world_from_links, observer);
+    // Every calibration command measured every end (a sample holds at most one point per end).
+    let calibration_views = cmds.iter().filter(|c| c.group != Group::Test).count() * ends.len();
+    let calibration_measured: usize = measured
+        .data
+        .samples
+        .iter()
+        .filter(|s| s.group != Group::Test)
+        .map(|s| s.points.len())
+        .sum();
     Prediction {
-        bound_rms_m: crate::identify::refine::bound_rms(&truth_model, nominal, &data, &tests),
-        all_visible,
+        bound_rms_m: crate::identify::refine::bound_rms(
+            &truth_model,
+            nominal,
+            &measured.data,
+            &tests,
+        ),
+        all_visible: calibration_measured == calibration_views,
     }
 }
 
@@ -131,11 +122,6 @@ pub struct Recommendation {
     pub plan: Plan,
 }
 
-/// The range of joint `m` covering `fraction` of its limits, centred on the limits' middle.
-fn range_at(s: &Scenario, m: usize, fraction: f64) -> (f64, f64) {
-    crate::experiment::synth::swept_range(&s.robot, m, fraction)
-}
-
 fn display(s: &Scenario, m: usize, v: f64) -> (f64, &'static str) {
     if s.robot.movable(m).kind.is_rotary() {
         (v.to_degrees(), "deg")
@@ -163,7 +149,7 @@ pub fn study(
                 .iter()
                 .map(|&f| {
                     let mut plan = s.plan.clone();
-                    plan.ranges[m] = range_at(s, m, f);
+                    plan.ranges[m] = swept_range(&s.robot, m, f);
                     let (lo, _) = display(s, m, plan.ranges[m].0);
                     let (hi, _) = display(s, m, plan.ranges[m].1);
                     RangeRow {
@@ -218,7 +204,7 @@ fn recommend(
             .map(|r| r.fraction)
             .fold(None, |a: Option<f64>, f| Some(a.map_or(f, |a| a.max(f))))
         {
-            plan.ranges[m] = range_at(s, m, best);
+            plan.ranges[m] = swept_range(&s.robot, m, best);
         }
     }
     let mut reached = false;
@@ -243,7 +229,7 @@ fn recommend(
             sorted.sort_by(f64::total_cmp);
             for f in sorted {
                 let mut trial = plan.clone();
-                trial.ranges[m] = range_at(s, m, f);
+                trial.ranges[m] = swept_range(&s.robot, m, f);
                 if ok(&predict(s, &trial)).is_some_and(|b| b <= target) {
                     plan = trial;
                     break;

@@ -9,22 +9,22 @@
 //! change the measurement reuse them.
 
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
+use crate::experiment::plan::{self, Command, Observer};
 use crate::experiment::scenario::{Measurement, Method, Scenario, ScenarioSet};
-use crate::measure::measurement::{
-    Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
-};
+use crate::identify::IdentifyError;
+use crate::measure::measurement::MeasurementSet;
 use crate::measure::observe::EndViews;
-use crate::model::cpc::CpcModel;
+use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::Robot;
-use crate::physics::{PhysicalRobot, SimSettings};
+use crate::physics::{PhysicalRobot, PhysicsError, SimSettings};
 use crate::score::{PointScore, TruthScore, against_test_points, against_truth};
 use crate::truth::perturb::perturb;
-use crate::truth::random::{self, uniform};
+use crate::truth::random;
 
 /// Stream numbers of the runner's random draws (see [`crate::truth::random`]).
 pub mod stream {
@@ -43,15 +43,43 @@ pub struct RunOptions {
 /// Why a scenario could not run.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum RunError {
-    #[error("{file}: scenario '{scenario}', trial {trial}: {message}")]
+    #[error("{file}: scenario '{scenario}', trial {trial}: {error}")]
     Trial {
         file: String,
+        /// The scenario's name, with the sweep value of the failing point.
         scenario: String,
         trial: usize,
-        message: String,
+        #[source]
+        error: Box<TrialError>,
     },
     #[error("cannot start {0} worker threads")]
     Threads(String),
+}
+
+/// Why one trial could not run (which ends the run).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrialError {
+    /// The physics of the true robot failed; `robot` is the path of the nominal URDF.
+    #[error("[nongeometric] physics of the true {robot}: {source}")]
+    Physics {
+        robot: String,
+        #[source]
+        source: PhysicsError,
+    },
+    /// The true robot has no CPC model in the measurement frame.
+    #[error(transparent)]
+    Cpc(#[from] CpcError),
+}
+
+/// Why one method identified nothing in one trial.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MethodError {
+    /// Some ends were never measured (one description per end, see [`EndViews::describe`]):
+    /// the true cause of any failure, said rather than what the identifier makes of the hole.
+    #[error("{}", .0.join("; "))]
+    Unseen(Vec<String>),
+    #[error(transparent)]
+    Identify(#[from] IdentifyError),
 }
 
 /// What one method gave in one trial.
@@ -59,7 +87,7 @@ pub enum RunError {
 pub struct MethodOutcome {
     pub method: Method,
     /// The identified model and its scores, or why identification failed.
-    pub result: Result<MethodScore, String>,
+    pub result: Result<MethodScore, MethodError>,
 }
 
 /// An identified model with its scores.
@@ -100,54 +128,10 @@ pub struct RunResult {
     pub trials: Vec<TrialOutcome>,
 }
 
-/// One commanded configuration of the plan.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Command {
-    pub group: Group,
-    pub id: u64,
-    pub q: Vec<f64>,
-}
-
-/// The commanded configurations of a scenario's plan, in the order the robot visits them:
-/// every joint's calibration sweep, base first, then the test configurations.
+/// The commanded configurations of a scenario's plan ([`plan::commands`] with the scenario's
+/// robot, plan and seed).
 pub fn commands(s: &Scenario) -> Vec<Command> {
-    let robot = &s.robot;
-    let plan = &s.plan;
-    let mut rng = random::rng(s.seed, random::stream::CONFIGURATIONS);
-    let mut out = Vec::new();
-    let m_count = plan.samples_per_joint;
-    for k in 0..robot.dof() {
-        let (lo, hi) = plan.ranges[k];
-        for i in 0..m_count {
-            let mut q = plan.home.clone();
-            if plan.move_earlier_joints {
-                for (a, value) in q.iter_mut().enumerate() {
-                    if robot.is_movable_ancestor(a, k) {
-                        *value = uniform(&mut rng, plan.ranges[a].0, plan.ranges[a].1);
-                    }
-                }
-            }
-            q[k] = lo + (hi - lo) * i as f64 / (m_count - 1) as f64;
-            out.push(Command {
-                group: Group::Joint(k),
-                id: i as u64,
-                q,
-            });
-        }
-    }
-    for i in 0..plan.test_configurations {
-        let q = plan
-            .test_ranges
-            .iter()
-            .map(|&(lo, hi)| uniform(&mut rng, lo, hi))
-            .collect();
-        out.push(Command {
-            group: Group::Test,
-            id: i as u64,
-            q,
-        });
-    }
-    out
+    plan::commands(&s.robot, &s.plan, s.seed)
 }
 
 /// A seed for trial `trial` derived from the scenario seed (splitmix64).
@@ -159,7 +143,7 @@ pub fn trial_seed(seed: u64, trial: usize) -> u64 {
 }
 
 type Poses = Vec<Vec<Isometry3<f64>>>;
-type Cache = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<Poses>, String>>>>>;
+type Cache = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<Poses>, TrialError>>>>>;
 
 /// Every link's pose (root frame) at every command: from physics, or pure kinematics.
 fn physical_poses(
@@ -168,7 +152,7 @@ fn physical_poses(
     truth_seed: u64,
     cmds: &[Command],
     cache: &Cache,
-) -> Result<Arc<Poses>, String> {
+) -> Result<Arc<Poses>, TrialError> {
     let Some(params) = &s.physics else {
         return Ok(Arc::new(
             cmds.iter().map(|c| truth.root_from_links(&c.q)).collect(),
@@ -183,15 +167,15 @@ fn physical_poses(
         serde_json::to_string(&s.plan).unwrap_or_default()
     );
     let cell = {
-        let mut map = cache.lock().expect("physics cache");
+        // A worker that panicked holding the lock left the map whole (an entry is a cell that
+        // is filled once or not at all): go on with it.
+        let mut map = cache.lock().unwrap_or_else(PoisonError::into_inner);
         map.entry(key).or_default().clone()
     };
     // Physics errors name the section and the robot they come from.
-    let context = |e: crate::physics::PhysicsError| {
-        format!(
-            "[nongeometric] physics of the true {}: {e}",
-            s.robot_path.display()
-        )
+    let context = |source: PhysicsError| TrialError::Physics {
+        robot: s.robot_path.display().to_string(),
+        source,
     };
     cell.get_or_init(|| {
         let mut phys =
@@ -211,7 +195,7 @@ fn run_trial(
     trial: usize,
     cmds: &[Command],
     cache: &Cache,
-) -> Result<TrialOutcome, String> {
+) -> Result<TrialOutcome, TrialError> {
     let nominal = &s.robot;
     let ends = nominal.leaf_links();
     let truth_seed = if s.truth_per_trial {
@@ -223,88 +207,102 @@ fn run_trial(
     let poses = physical_poses(s, &truth, truth_seed, cmds, cache)?;
     let world_from_root = s.measurement.world_from_root(nominal, &ends);
     let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
-    let mut samples = Vec::with_capacity(cmds.len());
-    let mut views_measured = 0;
-    let mut views = EndViews::for_ends(nominal, &ends, cmds.len());
-    for (c, root_from_link) in cmds.iter().zip(poses.iter()) {
-        let world: Vec<Isometry3<f64>> =
-            root_from_link.iter().map(|p| world_from_root * p).collect();
-        let points: Vec<PointMeasurement> = match &s.measurement {
-            Measurement::Points { noise_m } => {
-                point_measurements(&ends, &world, *noise_m, Some(&mut noise))
-            }
-            Measurement::Camera { system, .. } => {
-                let observed = system.observe(&truth, &world, &ends, &mut noise);
-                EndViews::count_losses(&mut views, &observed);
-                observed.iter().filter_map(|o| o.to_point()).collect()
-            }
-        };
-        EndViews::count_measured(&mut views, &ends, &points);
-        views_measured += points.len();
-        if !points.is_empty() {
-            samples.push(Sample {
-                group: c.group,
-                id: c.id,
-                q: c.q.clone(),
-                points,
-            });
-        }
-    }
-    let data = MeasurementSet { samples };
-    let truth_model =
-        CpcModel::from_robot(&truth, &world_from_root, &ends).map_err(|e| e.to_string())?;
-    let test_configs: Vec<Vec<f64>> = cmds
-        .iter()
-        .filter(|c| c.group == Group::Test)
-        .map(|c| c.q.clone())
-        .collect();
-    for v in &mut views {
-        v.lost
-            .sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-    }
-    // An end the camera never measured is the true cause of any failure: say so, rather than
-    // what the identifier makes of the hole.
-    let unseen: Vec<String> = views
-        .iter()
-        .filter(|v| v.measured == 0)
-        .map(EndViews::describe)
-        .collect();
-    let methods = s
-        .methods
-        .iter()
-        .map(|&method| {
-            let identified = if unseen.is_empty() {
-                method
-                    .identify_with_report(nominal, &data)
-                    .map_err(|e| e.to_string())
-            } else {
-                Err(unseen.join("; "))
-            };
-            MethodOutcome {
-                method,
-                result: identified.map(|(id, refine)| MethodScore {
-                    truth: against_truth(&id.model, &truth_model, &test_configs),
-                    test: against_test_points(&id.model, nominal, &data),
-                    model: id.model,
-                    refine,
-                }),
-            }
-        })
-        .collect();
+    let observer = match &s.measurement {
+        Measurement::Points { noise_m } => Observer::Points {
+            noise_m: *noise_m,
+            rng: Some(&mut noise),
+        },
+        Measurement::Camera { system, .. } => Observer::Camera {
+            system,
+            rng: &mut noise,
+        },
+    };
+    let world_from_links = poses.iter().map(|root_from_link| {
+        root_from_link
+            .iter()
+            .map(|p| world_from_root * p)
+            .collect::<Vec<_>>()
+    });
+    let mut measured = plan::measure(&truth, &ends, cmds, world_from_links, observer);
+    let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
+    let test_configs = plan::test_configurations(cmds);
+    let unseen = EndViews::unseen(&mut measured.views);
+    let methods = identify_all(s, &measured.data, unseen, &truth_model, &test_configs);
     let bound_rms_m =
-        crate::identify::refine::bound_rms(&truth_model, nominal, &data, &test_configs);
+        crate::identify::refine::bound_rms(&truth_model, nominal, &measured.data, &test_configs);
     Ok(TrialOutcome {
         point,
         trial,
         bound_rms_m,
         truth,
         world_from_root,
-        data,
-        views_measured,
-        views_commanded: cmds.len() * ends.len(),
-        views,
+        views_measured: measured.views_measured(),
+        views_commanded: measured.views_commanded(),
+        data: measured.data,
+        views: measured.views,
         methods,
     })
+}
+
+/// Identifies the scenario's robot from `data` with every method of the scenario, and scores
+/// each model against the truth at `test_configs`. With ends never measured (`unseen`, their
+/// descriptions), every method fails with that cause.
+fn identify_all(
+    s: &Scenario,
+    data: &MeasurementSet,
+    unseen: Vec<String>,
+    truth_model: &CpcModel,
+    test_configs: &[Vec<f64>],
+) -> Vec<MethodOutcome> {
+    let nominal = &s.robot;
+    s.methods
+        .iter()
+        .map(|&method| {
+            let identified = if unseen.is_empty() {
+                method
+                    .identify_with_report(nominal, data)
+                    .map_err(MethodError::from)
+            } else {
+                Err(MethodError::Unseen(unseen.clone()))
+            };
+            MethodOutcome {
+                method,
+                result: identified.map(|(id, refine)| MethodScore {
+                    truth: against_truth(&id.model, truth_model, test_configs),
+                    test: against_test_points(&id.model, nominal, data),
+                    model: id.model,
+                    refine,
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The progress bar of a run (hidden unless asked for).
+fn progress_bar(set: &ScenarioSet, jobs: usize, options: RunOptions) -> indicatif::ProgressBar {
+    if !options.progress {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(jobs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_message(set.name.clone());
+    bar
+}
+
+/// The scenario's name in an error about sweep point `p`: with the swept key and its value.
+fn point_label(set: &ScenarioSet, p: usize) -> String {
+    match &set.sweep {
+        Some((key, values)) => {
+            format!("{} ({key} = {})", set.name, crate::check::show(values[p]))
+        }
+        None => set.name.clone(),
+    }
 }
 
 /// Runs every sweep point and trial of `set`.
@@ -317,20 +315,7 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
         .collect();
     let cmds: Vec<Vec<Command>> = set.points.iter().map(commands).collect();
     let cache: Cache = Mutex::new(HashMap::new());
-    let bar = if options.progress {
-        let bar = indicatif::ProgressBar::new(jobs.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{msg} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        bar.set_message(set.name.clone());
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(set, jobs.len(), options);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
         builder = builder.num_threads(n);
@@ -348,16 +333,11 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
                     return None;
                 }
                 let s = &set.points[p];
-                let r = run_trial(s, p, t, &cmds[p], &cache).map_err(|message| RunError::Trial {
+                let r = run_trial(s, p, t, &cmds[p], &cache).map_err(|error| RunError::Trial {
                     file: set.source.display().to_string(),
-                    scenario: match &set.sweep {
-                        Some((key, values)) => {
-                            format!("{} ({key} = {})", set.name, crate::check::show(values[p]))
-                        }
-                        None => set.name.clone(),
-                    },
+                    scenario: point_label(set, p),
                     trial: t,
-                    message,
+                    error: Box::new(error),
                 });
                 if r.is_err() {
                     failed.store(true, std::sync::atomic::Ordering::Relaxed);

@@ -11,11 +11,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::check::{self, show};
+use crate::experiment::plan::{self, Plan};
 use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
+use crate::measure::paper;
 use crate::measure::plate::PlateModel;
 use crate::model::robot::Robot;
-use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
+use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
 use crate::truth::perturb::PerturbationSpec;
 
 /// A scenario file that cannot be used.
@@ -240,10 +242,10 @@ struct RawPlate {
 impl Default for RawPlate {
     fn default() -> Self {
         RawPlate {
-            rows: 3,
-            cols: 3,
-            pitch_mm: 20.0,
-            disk_diameter_mm: 8.0,
+            rows: paper::PLATE_ROWS,
+            cols: paper::PLATE_COLS,
+            pitch_mm: paper::PLATE_PITCH_M * 1e3,
+            disk_diameter_mm: paper::DISK_DIAMETER_M * 1e3,
         }
     }
 }
@@ -267,19 +269,18 @@ struct RawCamera {
 
 impl Default for RawCamera {
     fn default() -> Self {
-        let i = Intrinsics::paper();
         RawCamera {
             model: "gaussian".into(),
-            noise_px: 0.1,
-            point_noise_mm: 0.1,
-            baseline_mm: 524.0,
-            focal_mm: i.focal_mm,
-            pixel_um: i.pixel_um,
-            image_px: i.size_px,
-            distance_mm: 1500.0,
-            max_angle_deg: Visibility::default().max_angle_rad.to_degrees(),
-            min_disks: Visibility::default().min_disks,
-            eccentricity_correction: true,
+            noise_px: paper::IMAGE_NOISE_PX,
+            point_noise_mm: paper::POINT_NOISE_M * 1e3,
+            baseline_mm: paper::BASELINE_M * 1e3,
+            focal_mm: paper::FOCAL_LENGTH_M * 1e3,
+            pixel_um: paper::PIXEL_PITCH_M * 1e6,
+            image_px: paper::IMAGE_SIZE_PX,
+            distance_mm: paper::FIXATION_DISTANCE_M * 1e3,
+            max_angle_deg: paper::MAX_VIEW_ANGLE_RAD.to_degrees(),
+            min_disks: paper::MIN_DISKS,
+            eccentricity_correction: paper::ECCENTRICITY_CORRECTION,
             plate: RawPlate::default(),
         }
     }
@@ -315,9 +316,9 @@ struct RawPlan {
 impl Default for RawPlan {
     fn default() -> Self {
         RawPlan {
-            samples_per_joint: 20,
-            test_configurations: 19,
-            range_fraction: 0.8,
+            samples_per_joint: plan::DEFAULT_SAMPLES_PER_JOINT,
+            test_configurations: plan::DEFAULT_TEST_CONFIGURATIONS,
+            range_fraction: plan::DEFAULT_RANGE_FRACTION,
             test_range_fraction: None,
             move_earlier_joints: false,
             joints: BTreeMap::new(),
@@ -359,21 +360,6 @@ impl Measurement {
             }
         }
     }
-}
-
-/// The calibration plan: what the robot is commanded to.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Plan {
-    pub samples_per_joint: usize,
-    pub test_configurations: usize,
-    /// Swept range of every movable joint (m or rad), in configuration order.
-    pub ranges: Vec<(f64, f64)>,
-    /// Range the test configurations are drawn from, per joint (the calibration ranges unless
-    /// `test_range_fraction` is given).
-    pub test_ranges: Vec<(f64, f64)>,
-    /// Value of every joint when it is not the one swept.
-    pub home: Vec<f64>,
-    pub move_earlier_joints: bool,
 }
 
 /// A validated scenario (one point of a sweep).
@@ -633,6 +619,98 @@ fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String>
     Ok(())
 }
 
+/// Makes the errors of one scenario file's keys.
+struct Keys<'a> {
+    file: &'a str,
+}
+
+impl Keys<'_> {
+    fn error(&self, key: &str, message: String) -> ScenarioError {
+        ScenarioError::Key {
+            file: self.file.to_string(),
+            key: key.to_string(),
+            message,
+        }
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.error(
+                key,
+                format!("must be a finite, non-negative number (got {v})"),
+            ))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.error(key, format!("must be a positive number (got {v})")))
+        }
+    }
+
+    fn bounded(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ScenarioError> {
+        if check::within(v, lo, hi) {
+            Ok(v)
+        } else {
+            Err(self.error(
+                key,
+                format!(
+                    "must be a number from {} to {} (got {})",
+                    show(lo),
+                    show(hi),
+                    show(v)
+                ),
+            ))
+        }
+    }
+
+    /// A noise is 0 (none) or large enough that its covariance is representable.
+    fn noise(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ScenarioError> {
+        if v == 0.0 {
+            return Ok(0.0);
+        }
+        if check::within(v, lo, hi) {
+            return Ok(v);
+        }
+        Err(self.error(
+            key,
+            format!(
+                "must be 0 or a number from {} to {} (got {})",
+                show(lo),
+                show(hi),
+                show(v)
+            ),
+        ))
+    }
+
+    /// Refuses a name under `prefix` (`plan.joints`) that is not a movable joint of `robot`.
+    fn movable_names<'n>(
+        &self,
+        prefix: &str,
+        names: impl IntoIterator<Item = &'n String>,
+        robot: &Robot,
+    ) -> Result<(), ScenarioError> {
+        for name in names {
+            if robot.movable_index_by_name(name).is_none() {
+                return Err(self.error(
+                    &format!("{prefix}.{name}"),
+                    format!(
+                        "'{name}' is not a movable joint of '{}' ({})",
+                        robot.name(),
+                        robot.movable_names().join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Validates one scenario (one point of a sweep), section by section.
 fn validate(
     raw: RawScenario,
     file: &str,
@@ -640,40 +718,50 @@ fn validate(
     robot_path: PathBuf,
     robot: Robot,
 ) -> Result<Scenario, ScenarioError> {
-    let err = |key: &str, message: String| ScenarioError::Key {
-        file: file.to_string(),
-        key: key.to_string(),
-        message,
-    };
-    let non_negative = |key: &str, v: f64| {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(err(
-                key,
-                format!("must be a finite, non-negative number (got {v})"),
-            ))
-        }
-    };
-    let positive = |key: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(err(key, format!("must be a positive number (got {v})")))
-        }
-    };
-    if !(1..=check::MAX_TRIALS).contains(&raw.trials) {
-        return Err(err(
-            "trials",
+    let keys = Keys { file };
+    validate_trials(&keys, raw.trials, &robot)?;
+    let methods = validate_methods(&keys, &raw.methods)?;
+    let truth = validate_truth(&keys, &raw.truth)?;
+    let physics = validate_nongeometric(&keys, &raw.nongeometric, &robot)?;
+    let measurement = validate_camera(&keys, &raw.camera)?;
+    if let (Measurement::Points { .. }, Some(m)) =
+        (&measurement, methods.iter().find(|m| m.needs_orientation()))
+    {
+        return Err(keys.error(
+            "methods",
             format!(
-                "must be from 1 to {} (got {})",
-                check::MAX_TRIALS,
-                raw.trials
+                "method '{}' needs plate orientations, which camera.model = \"points\" does not measure",
+                m.name()
             ),
         ));
     }
+    let plan = validate_plan(&keys, &raw.plan, &robot)?;
+    Ok(Scenario {
+        name: name.to_string(),
+        description: raw.description,
+        robot_path,
+        robot,
+        seed: raw.seed,
+        trials: raw.trials,
+        methods,
+        truth,
+        truth_per_trial: raw.truth.per_trial,
+        physics,
+        measurement,
+        plan,
+    })
+}
+
+/// `trials`, and a robot with something to calibrate.
+fn validate_trials(keys: &Keys, trials: usize, robot: &Robot) -> Result<(), ScenarioError> {
+    if !(1..=check::MAX_TRIALS).contains(&trials) {
+        return Err(keys.error(
+            "trials",
+            format!("must be from 1 to {} (got {})", check::MAX_TRIALS, trials),
+        ));
+    }
     if robot.dof() == 0 {
-        return Err(err(
+        return Err(keys.error(
             "robot",
             format!(
                 "robot '{}' has no movable joint: there is nothing to calibrate",
@@ -681,10 +769,15 @@ fn validate(
             ),
         ));
     }
+    Ok(())
+}
+
+/// `methods`: known names, each once, at least one.
+fn validate_methods(keys: &Keys, names: &[String]) -> Result<Vec<Method>, ScenarioError> {
     let mut methods = Vec::new();
-    for m in &raw.methods {
+    for m in names {
         let method = Method::from_name(m).ok_or_else(|| {
-            err(
+            keys.error(
                 "methods",
                 format!(
                     "unknown method '{m}' (known: {})",
@@ -697,188 +790,173 @@ fn validate(
         }
     }
     if methods.is_empty() {
-        return Err(err("methods", "name at least one method".into()));
+        return Err(keys.error("methods", "name at least one method".into()));
     }
+    Ok(methods)
+}
+
+/// `[truth]`: the geometric perturbation.
+fn validate_truth(keys: &Keys, raw: &RawTruth) -> Result<PerturbationSpec, ScenarioError> {
     let truth = PerturbationSpec {
-        origin_mm: raw.truth.origin_mm,
-        origin_deg: raw.truth.origin_deg,
-        axis_deg: raw.truth.axis_deg,
-        encoder_deg: raw.truth.encoder_deg,
+        origin_mm: raw.origin_mm,
+        origin_deg: raw.origin_deg,
+        axis_deg: raw.axis_deg,
+        encoder_deg: raw.encoder_deg,
     };
     truth
         .validate()
-        .map_err(|(field, message)| err(&format!("truth.{field}"), message))?;
+        .map_err(|(field, message)| keys.error(&format!("truth.{field}"), message))?;
+    Ok(truth)
+}
 
-    // Non-geometric error.
-    let ng = &raw.nongeometric;
-    let mut physics = match ng.preset.as_str() {
-        "kinematic" => None,
-        "ideal" => Some(NonGeometric::ideal()),
+/// `[nongeometric]`: the preset, then the keys for every joint, each joint's own keys, the
+/// compliant links and gravity; `None` for the kinematic preset (no physics).
+fn validate_nongeometric(
+    keys: &Keys,
+    ng: &RawNonGeometric,
+    robot: &Robot,
+) -> Result<Option<NonGeometric>, ScenarioError> {
+    let mut p = match ng.preset.as_str() {
+        "kinematic" => {
+            let overrides_given = ng.all().any()
+                || !ng.joints.is_empty()
+                || ng.links.is_some()
+                || ng.gravity_m_per_s2.is_some();
+            if overrides_given {
+                return Err(keys.error(
+                    "nongeometric",
+                    "the kinematic preset simulates no physics, so it takes no other keys".into(),
+                ));
+            }
+            return Ok(None);
+        }
+        "ideal" => NonGeometric::ideal(),
         "realistic" => {
             let mut p = NonGeometric::realistic_head();
             p.joints
                 .retain(|(n, _)| robot.movable_index_by_name(n).is_some());
             p.links.retain(|c| robot.link_index(&c.link).is_some());
-            Some(p)
+            p
         }
         other => {
-            return Err(err(
+            return Err(keys.error(
                 "nongeometric.preset",
                 format!("unknown preset '{other}' (kinematic, ideal or realistic)"),
             ));
         }
     };
-    let overrides_given = ng.all().any()
-        || !ng.joints.is_empty()
-        || ng.links.is_some()
-        || ng.gravity_m_per_s2.is_some();
-    if physics.is_none() && overrides_given {
-        return Err(err(
-            "nongeometric",
-            "the kinematic preset simulates no physics, so it takes no other keys".into(),
+    for m in 0..robot.dof() {
+        let jp = joint_physics(keys, ng, robot, m, &p)?;
+        p.set_joint(&robot.movable(m).name, jp);
+    }
+    keys.movable_names("nongeometric.joints", ng.joints.keys(), robot)?;
+    if let Some(links) = &ng.links {
+        p.links = link_compliances(keys, links, robot)?;
+    }
+    if let Some(g) = ng.gravity_m_per_s2 {
+        p.gravity = Quantity::Gravity
+            .from_user(true, g, UserUnit::Si)
+            .map_err(|e| keys.error("nongeometric.gravity_m_per_s2", e.in_si_words()))?;
+    }
+    p.validate(robot)
+        .map_err(|e| keys.error("nongeometric", e.to_string()))?;
+    Ok(Some(p))
+}
+
+/// The physics of movable joint `m`: `p`'s, then the `[nongeometric]` keys for every joint of
+/// its kind, then its own `[nongeometric.joints.NAME]` keys.
+fn joint_physics(
+    keys: &Keys,
+    ng: &RawNonGeometric,
+    robot: &Robot,
+    m: usize,
+    p: &NonGeometric,
+) -> Result<JointPhysics, ScenarioError> {
+    let joint = robot.movable(m);
+    let rotary = joint.kind.is_rotary();
+    let mut jp = p.joint(robot, m);
+    apply_joint(keys, &mut jp, &ng.all(), rotary, "nongeometric")?;
+    let Some(own) = ng.joints.get(&joint.name) else {
+        return Ok(jp);
+    };
+    if let Some(key) = own.wrong_kind(rotary) {
+        let (kind, suffixes) = if rotary {
+            ("revolute", "_deg/_nm_per_rad/_nm")
+        } else {
+            ("prismatic", "_mm/_n_per_m/_n")
+        };
+        return Err(keys.error(
+            &format!("nongeometric.joints.{}.{key}", joint.name),
+            format!("'{}' is {kind}: use the {suffixes} keys", joint.name),
         ));
     }
-    if let Some(p) = physics.as_mut() {
-        for m in 0..robot.dof() {
-            let joint = robot.movable(m);
-            let mut jp = p.joint(&robot, m);
-            apply_joint(
-                &mut jp,
-                &ng.all(),
-                joint.kind.is_rotary(),
-                "nongeometric",
-                &err,
-            )?;
-            if let Some(own) = ng.joints.get(&joint.name) {
-                if let Some(key) = own.wrong_kind(joint.kind.is_rotary()) {
-                    return Err(err(
-                        &format!("nongeometric.joints.{}.{key}", joint.name),
-                        format!(
-                            "'{}' is {}: use the {} keys",
-                            joint.name,
-                            if joint.kind.is_rotary() {
-                                "revolute"
-                            } else {
-                                "prismatic"
-                            },
-                            if joint.kind.is_rotary() {
-                                "_deg/_nm_per_rad/_nm"
-                            } else {
-                                "_mm/_n_per_m/_n"
-                            }
-                        ),
-                    ));
-                }
-                apply_joint(
-                    &mut jp,
-                    own,
-                    joint.kind.is_rotary(),
-                    &format!("nongeometric.joints.{}", joint.name),
-                    &err,
-                )?;
-            }
-            p.set_joint(&joint.name, jp);
-        }
-        for name in ng.joints.keys() {
-            if robot.movable_index_by_name(name).is_none() {
-                return Err(err(
-                    &format!("nongeometric.joints.{name}"),
-                    format!(
-                        "'{name}' is not a movable joint of '{}' ({})",
-                        robot.name(),
-                        robot.movable_names().join(", ")
-                    ),
-                ));
-            }
-        }
-        if let Some(links) = &ng.links {
-            p.links.clear();
-            for (i, l) in links.iter().enumerate() {
-                let key = format!("nongeometric.links[{i}]");
-                if robot.link_index(&l.link).is_none() {
-                    return Err(err(
-                        &format!("{key}.link"),
-                        format!("'{}' is not a link of '{}'", l.link, robot.name()),
-                    ));
-                }
-                let stiffness = match l.stiffness_nm_per_rad {
-                    OneOrThree::One(k) => [k; 3],
-                    OneOrThree::Three(k) => k,
-                };
-                for k in stiffness {
-                    Quantity::LinkStiffness.check(true, k).map_err(|rule| {
-                        err(
-                            &format!("{key}.stiffness_nm_per_rad"),
-                            format!("must be {rule} (got {})", show(k)),
-                        )
-                    })?;
-                }
-                p.links.push(LinkCompliance {
-                    link: l.link.clone(),
-                    stiffness,
-                });
-            }
-        }
-        if let Some(g) = ng.gravity_m_per_s2 {
-            p.gravity = Quantity::Gravity.check(true, g).map_err(|rule| {
-                err(
-                    "nongeometric.gravity_m_per_s2",
-                    format!("must be {rule} (got {})", show(g)),
-                )
-            })?;
-        }
-        p.validate(&robot)
-            .map_err(|e| err("nongeometric", e.to_string()))?;
-    }
+    let prefix = format!("nongeometric.joints.{}", joint.name);
+    apply_joint(keys, &mut jp, own, rotary, &prefix)?;
+    Ok(jp)
+}
 
-    // Measurement. Every key is checked, whichever model uses it, so that a bad value never
-    // waits silently for the day the model changes.
-    let c = &raw.camera;
-    let bounded = |key: &str, v: f64, lo: f64, hi: f64| {
-        if check::within(v, lo, hi) {
-            Ok(v)
-        } else {
-            Err(err(
-                key,
-                format!(
-                    "must be a number from {} to {} (got {})",
-                    show(lo),
-                    show(hi),
-                    show(v)
-                ),
-            ))
+/// `nongeometric.links`: the compliant links, replacing the preset's.
+fn link_compliances(
+    keys: &Keys,
+    links: &[RawLinkCompliance],
+    robot: &Robot,
+) -> Result<Vec<LinkCompliance>, ScenarioError> {
+    let mut out = Vec::with_capacity(links.len());
+    for (i, l) in links.iter().enumerate() {
+        let key = format!("nongeometric.links[{i}]");
+        if robot.link_index(&l.link).is_none() {
+            return Err(keys.error(
+                &format!("{key}.link"),
+                format!("'{}' is not a link of '{}'", l.link, robot.name()),
+            ));
         }
-    };
-    // A noise is 0 (none) or large enough that its covariance is representable.
-    let noise = |key: &str, v: f64, lo: f64, hi: f64| {
-        if v == 0.0 {
-            Ok(0.0)
-        } else {
-            bounded(key, v, lo, hi).map_err(|_| {
-                err(
-                    key,
-                    format!(
-                        "must be 0 or a number from {} to {} (got {})",
-                        show(lo),
-                        show(hi),
-                        show(v)
-                    ),
-                )
-            })
+        let stiffness = match l.stiffness_nm_per_rad {
+            OneOrThree::One(k) => [k; 3],
+            OneOrThree::Three(k) => k,
+        };
+        for k in stiffness {
+            Quantity::LinkStiffness
+                .from_user(true, k, UserUnit::Si)
+                .map_err(|e| keys.error(&format!("{key}.stiffness_nm_per_rad"), e.in_si_words()))?;
         }
-    };
-    let point_noise_m = noise(
+        out.push(LinkCompliance {
+            link: l.link.clone(),
+            stiffness,
+        });
+    }
+    Ok(out)
+}
+
+/// `[camera]`: every key is checked, whichever model uses it, so that a bad value never waits
+/// silently for the day the model changes; then the model.
+fn validate_camera(keys: &Keys, c: &RawCamera) -> Result<Measurement, ScenarioError> {
+    let point_noise_m = keys.noise(
         "camera.point_noise_mm",
         c.point_noise_mm,
         check::MIN_POINT_NOISE_M * 1e3,
         check::MAX_POINT_NOISE_M * 1e3,
     )? * 1e-3;
-    noise(
+    keys.noise(
         "camera.noise_px",
         c.noise_px,
         check::MIN_IMAGE_NOISE_PX,
         check::MAX_IMAGE_NOISE_PX,
     )?;
+    check_camera_sizes(keys, c)?;
+    match c.model.as_str() {
+        "points" => Ok(Measurement::Points {
+            noise_m: point_noise_m,
+        }),
+        "gaussian" | "render" => camera_measurement(keys, c),
+        other => Err(keys.error(
+            "camera.model",
+            format!("unknown model '{other}' (gaussian, render or points)"),
+        )),
+    }
+}
+
+/// The camera's lengths, image size and plate grid, each within what the rig can represent.
+fn check_camera_sizes(keys: &Keys, c: &RawCamera) -> Result<(), ScenarioError> {
     let max_mm = check::MAX_LENGTH_M * 1e3;
     // (key, value, smallest sane value): a camera pair a hair apart cannot triangulate.
     for (key, v, min) in [
@@ -893,12 +971,12 @@ fn validate(
             0.01,
         ),
     ] {
-        positive(key, v)?;
-        bounded(key, v, min, max_mm)?;
+        keys.positive(key, v)?;
+        keys.bounded(key, v, min, max_mm)?;
     }
     for (i, px) in c.image_px.iter().enumerate() {
         if !(2..=100_000).contains(px) {
-            return Err(err(
+            return Err(keys.error(
                 "camera.image_px",
                 format!("image size {i} must be from 2 to 100000 pixels (got {px})"),
             ));
@@ -909,118 +987,100 @@ fn validate(
         ("camera.plate.cols", c.plate.cols),
     ] {
         if !(1..=check::MAX_PLATE_GRID).contains(&n) {
-            return Err(err(
+            return Err(keys.error(
                 key,
                 format!("must be from 1 to {} (got {n})", check::MAX_PLATE_GRID),
             ));
         }
     }
-    let measurement = match c.model.as_str() {
-        "points" => Measurement::Points {
-            noise_m: point_noise_m,
-        },
-        "gaussian" | "render" => {
-            let intrinsics = Intrinsics {
-                focal_mm: positive("camera.focal_mm", c.focal_mm)?,
-                pixel_um: positive("camera.pixel_um", c.pixel_um)?,
-                principal_px: [
-                    (c.image_px[0] as f64 - 1.0) / 2.0,
-                    (c.image_px[1] as f64 - 1.0) / 2.0,
-                ],
-                size_px: c.image_px,
-            };
-            intrinsics
-                .validate()
-                .map_err(|m| err("camera.image_px", m))?;
-            let distance_m = positive("camera.distance_mm", c.distance_mm)? * 1e-3;
-            let rig = StereoRig::converging(
-                positive("camera.baseline_mm", c.baseline_mm)? * 1e-3,
-                distance_m,
-                intrinsics,
-            );
-            let model = if c.model == "gaussian" {
-                ObservationModel::Gaussian {
-                    sigma_px: non_negative("camera.noise_px", c.noise_px)?,
-                }
-            } else {
-                ObservationModel::Render(RenderSettings::default())
-            };
-            let angle = c.max_angle_deg;
-            if !(angle > 0.0 && angle < 90.0) {
-                return Err(err(
-                    "camera.max_angle_deg",
-                    format!("must be in (0, 90) (got {angle})"),
-                ));
-            }
-            if c.min_disks < 3 {
-                return Err(err(
-                    "camera.min_disks",
-                    format!("must be at least 3 (got {})", c.min_disks),
-                ));
-            }
-            let plate = PlateModel::grid(
-                c.plate.rows,
-                c.plate.cols,
-                positive("camera.plate.pitch_mm", c.plate.pitch_mm)? * 1e-3,
-                positive("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm)? * 1e-3,
-            );
-            plate.validate().map_err(|m| err("camera.plate", m))?;
-            if c.min_disks > plate.disks.len() {
-                return Err(err(
-                    "camera.min_disks",
-                    format!("is more than the plate's {} disks", plate.disks.len()),
-                ));
-            }
-            Measurement::Camera {
-                system: Box::new(MeasurementSystem {
-                    rig,
-                    plate,
-                    model,
-                    visibility: Visibility {
-                        max_angle_rad: angle.to_radians(),
-                        margin_px: Visibility::default().margin_px,
-                        min_disks: c.min_disks,
-                    },
-                    eccentricity_correction: c.eccentricity_correction,
-                    covariance_sigma_px: None,
-                }),
-                distance_m,
-            }
-        }
-        other => {
-            return Err(err(
-                "camera.model",
-                format!("unknown model '{other}' (gaussian, render or points)"),
-            ));
-        }
+    Ok(())
+}
+
+/// The stereo camera of `[camera]` (model `gaussian` or `render`).
+fn camera_measurement(keys: &Keys, c: &RawCamera) -> Result<Measurement, ScenarioError> {
+    let intrinsics = Intrinsics {
+        focal_mm: keys.positive("camera.focal_mm", c.focal_mm)?,
+        pixel_um: keys.positive("camera.pixel_um", c.pixel_um)?,
+        principal_px: paper::centred_principal_point_px(c.image_px),
+        size_px: c.image_px,
     };
+    intrinsics
+        .validate()
+        .map_err(|m| keys.error("camera.image_px", m.to_string()))?;
+    let distance_m = keys.positive("camera.distance_mm", c.distance_mm)? * 1e-3;
+    let rig = StereoRig::converging(
+        keys.positive("camera.baseline_mm", c.baseline_mm)? * 1e-3,
+        distance_m,
+        intrinsics,
+    );
+    let model = if c.model == "gaussian" {
+        ObservationModel::Gaussian {
+            sigma_px: keys.non_negative("camera.noise_px", c.noise_px)?,
+        }
+    } else {
+        ObservationModel::Render(RenderSettings::default())
+    };
+    let (plate, visibility) = plate_and_visibility(keys, c)?;
+    Ok(Measurement::Camera {
+        system: Box::new(MeasurementSystem {
+            rig,
+            plate,
+            model,
+            visibility,
+            eccentricity_correction: c.eccentricity_correction,
+            covariance_sigma_px: None,
+        }),
+        distance_m,
+    })
+}
 
-    if let (Measurement::Points { .. }, Some(m)) =
-        (&measurement, methods.iter().find(|m| m.needs_orientation()))
-    {
-        return Err(err(
-            "methods",
-            format!(
-                "method '{}' needs plate orientations, which camera.model = \"points\" does not measure",
-                m.name()
-            ),
+/// The plate of `[camera.plate]` and what counts as a seen disk and plate.
+fn plate_and_visibility(
+    keys: &Keys,
+    c: &RawCamera,
+) -> Result<(PlateModel, Visibility), ScenarioError> {
+    let angle = c.max_angle_deg;
+    if !(angle > 0.0 && angle < 90.0) {
+        return Err(keys.error(
+            "camera.max_angle_deg",
+            format!("must be in (0, 90) (got {angle})"),
         ));
     }
-
-    // Plan.
-    let p = &raw.plan;
-    if !(3..=check::MAX_SAMPLES_PER_JOINT).contains(&p.samples_per_joint) {
-        return Err(err(
-            "plan.samples_per_joint",
-            format!(
-                "must be from 3 to {} (got {})",
-                check::MAX_SAMPLES_PER_JOINT,
-                p.samples_per_joint
-            ),
+    if c.min_disks < 3 {
+        return Err(keys.error(
+            "camera.min_disks",
+            format!("must be at least 3 (got {})", c.min_disks),
         ));
     }
+    let plate = PlateModel::grid(
+        c.plate.rows,
+        c.plate.cols,
+        keys.positive("camera.plate.pitch_mm", c.plate.pitch_mm)? * 1e-3,
+        keys.positive("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm)? * 1e-3,
+    );
+    plate
+        .validate()
+        .map_err(|m| keys.error("camera.plate", m.to_string()))?;
+    if c.min_disks > plate.disks.len() {
+        return Err(keys.error(
+            "camera.min_disks",
+            format!("is more than the plate's {} disks", plate.disks.len()),
+        ));
+    }
+    let visibility = Visibility {
+        max_angle_rad: angle.to_radians(),
+        margin_px: paper::IMAGE_MARGIN_PX,
+        min_disks: c.min_disks,
+    };
+    Ok((plate, visibility))
+}
+
+/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges.
+fn validate_plan(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Plan, ScenarioError> {
+    plan::check_samples_per_joint(p.samples_per_joint)
+        .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
     if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&p.test_configurations) {
-        return Err(err(
+        return Err(keys.error(
             "plan.test_configurations",
             format!(
                 "must be from 1 to {} (got {})",
@@ -1030,107 +1090,25 @@ fn validate(
         ));
     }
     if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
-        return Err(err(
+        return Err(keys.error(
             "plan.range_fraction",
             format!("must be in (0, 1] (got {})", p.range_fraction),
         ));
     }
-    for name in p.joints.keys() {
-        if robot.movable_index_by_name(name).is_none() {
-            return Err(err(
-                &format!("plan.joints.{name}"),
-                format!(
-                    "'{name}' is not a movable joint of '{}' ({})",
-                    robot.name(),
-                    robot.movable_names().join(", ")
-                ),
-            ));
-        }
-    }
+    keys.movable_names("plan.joints", p.joints.keys(), robot)?;
     let mut ranges = Vec::with_capacity(robot.dof());
     let mut home = robot.home();
     for (m, home_m) in home.iter_mut().enumerate() {
         let joint = robot.movable(m);
-        let rotary = joint.kind.is_rotary();
-        let (lo_lim, hi_lim) = joint.range();
-        let mut range = crate::experiment::synth::swept_range(&robot, m, p.range_fraction);
-        let key = format!("plan.joints.{}", joint.name);
+        let mut range = plan::swept_range(robot, m, p.range_fraction);
         if let Some(jp) = p.joints.get(&joint.name) {
-            let (given, unit_key, scale, wrong) = match (rotary, &jp.range_deg, &jp.range_mm) {
-                (true, Some(r), None) => (Some(r), "range_deg", std::f64::consts::PI / 180.0, None),
-                (false, None, Some(r)) => (Some(r), "range_mm", 1e-3, None),
-                (true, _, Some(_)) => (
-                    None,
-                    "",
-                    1.0,
-                    Some("range_mm (a revolute joint takes range_deg)"),
-                ),
-                (false, Some(_), _) => (
-                    None,
-                    "",
-                    1.0,
-                    Some("range_deg (a prismatic joint takes range_mm)"),
-                ),
-                _ => (None, "", 1.0, None),
-            };
-            if let Some(w) = wrong {
-                return Err(err(&key, format!("unexpected {w}")));
+            let key = format!("plan.joints.{}", joint.name);
+            let rotary = joint.kind.is_rotary();
+            if let Some(given) = joint_range(keys, &key, jp, rotary, joint.range())? {
+                range = given;
             }
-            if let Some(r) = given {
-                let (lo, hi) = match r {
-                    RawRange::Symmetric(v) => (-v * scale, v * scale),
-                    RawRange::Interval([a, b]) => (a * scale, b * scale),
-                };
-                let shown = |v: f64| show(v / scale);
-                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(err(
-                        &format!("{key}.{unit_key}"),
-                        format!(
-                            "must be an interval with lower < upper (got [{}, {}])",
-                            shown(lo),
-                            shown(hi)
-                        ),
-                    ));
-                }
-                if lo < lo_lim - 1e-12 || hi > hi_lim + 1e-12 {
-                    return Err(err(
-                        &format!("{key}.{unit_key}"),
-                        format!(
-                            "[{}, {}] leaves the joint's limits [{}, {}]",
-                            shown(lo),
-                            shown(hi),
-                            shown(lo_lim),
-                            shown(hi_lim)
-                        ),
-                    ));
-                }
-                range = (lo, hi);
-            }
-            let home_given = match (rotary, jp.home_deg, jp.home_mm) {
-                (true, Some(v), None) => Some((v.to_radians(), "home_deg", v)),
-                (false, None, Some(v)) => Some((v * 1e-3, "home_mm", v)),
-                (true, _, Some(_)) => {
-                    return Err(err(
-                        &key,
-                        "unexpected home_mm (a revolute joint takes home_deg)".into(),
-                    ));
-                }
-                (false, Some(_), _) => {
-                    return Err(err(
-                        &key,
-                        "unexpected home_deg (a prismatic joint takes home_mm)".into(),
-                    ));
-                }
-                _ => None,
-            };
-            if let Some((v, unit_key, shown)) = home_given {
-                if !(v >= lo_lim && v <= hi_lim) {
-                    return Err(err(
-                        &format!("{key}.{unit_key}"),
-                        format!("{} leaves the joint's limits", show(shown)),
-                    ));
-                }
-                *home_m = v;
+            if let Some(given) = joint_home(keys, &key, jp, rotary, joint.range())? {
+                *home_m = given;
             }
         }
         ranges.push(range);
@@ -1138,36 +1116,113 @@ fn validate(
     let test_ranges = match p.test_range_fraction {
         None => ranges.clone(),
         Some(f) if f > 0.0 && f <= 1.0 => (0..robot.dof())
-            .map(|m| crate::experiment::synth::swept_range(&robot, m, f))
+            .map(|m| plan::swept_range(robot, m, f))
             .collect(),
         Some(f) => {
-            return Err(err(
+            return Err(keys.error(
                 "plan.test_range_fraction",
                 format!("must be in (0, 1] (got {f})"),
             ));
         }
     };
-    Ok(Scenario {
-        name: name.to_string(),
-        description: raw.description,
-        robot_path,
-        robot,
-        seed: raw.seed,
-        trials: raw.trials,
-        methods,
-        truth,
-        truth_per_trial: raw.truth.per_trial,
-        physics,
-        measurement,
-        plan: Plan {
-            samples_per_joint: p.samples_per_joint,
-            test_configurations: p.test_configurations,
-            ranges,
-            test_ranges,
-            home,
-            move_earlier_joints: p.move_earlier_joints,
-        },
+    Ok(Plan {
+        samples_per_joint: p.samples_per_joint,
+        test_configurations: p.test_configurations,
+        ranges,
+        test_ranges,
+        home,
+        move_earlier_joints: p.move_earlier_joints,
     })
+}
+
+/// The range a joint's plan gives (`range_deg` or `range_mm` by its kind), within its
+/// `limits`; `key` is the joint's table.
+fn joint_range(
+    keys: &Keys,
+    key: &str,
+    jp: &RawJointPlan,
+    rotary: bool,
+    (lo_lim, hi_lim): (f64, f64),
+) -> Result<Option<(f64, f64)>, ScenarioError> {
+    let (r, unit_key, scale) = match (rotary, &jp.range_deg, &jp.range_mm) {
+        (true, Some(r), None) => (r, "range_deg", std::f64::consts::PI / 180.0),
+        (false, None, Some(r)) => (r, "range_mm", 1e-3),
+        (true, _, Some(_)) => {
+            return Err(keys.error(
+                key,
+                "unexpected range_mm (a revolute joint takes range_deg)".into(),
+            ));
+        }
+        (false, Some(_), _) => {
+            return Err(keys.error(
+                key,
+                "unexpected range_deg (a prismatic joint takes range_mm)".into(),
+            ));
+        }
+        _ => return Ok(None),
+    };
+    let (lo, hi) = match r {
+        RawRange::Symmetric(v) => (-v * scale, v * scale),
+        RawRange::Interval([a, b]) => (a * scale, b * scale),
+    };
+    let shown = |v: f64| show(v / scale);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!(
+                "must be an interval with lower < upper (got [{}, {}])",
+                shown(lo),
+                shown(hi)
+            ),
+        ));
+    }
+    if lo < lo_lim - 1e-12 || hi > hi_lim + 1e-12 {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!(
+                "[{}, {}] leaves the joint's limits [{}, {}]",
+                shown(lo),
+                shown(hi),
+                shown(lo_lim),
+                shown(hi_lim)
+            ),
+        ));
+    }
+    Ok(Some((lo, hi)))
+}
+
+/// The home a joint's plan gives (`home_deg` or `home_mm` by its kind), within its `limits`.
+fn joint_home(
+    keys: &Keys,
+    key: &str,
+    jp: &RawJointPlan,
+    rotary: bool,
+    (lo_lim, hi_lim): (f64, f64),
+) -> Result<Option<f64>, ScenarioError> {
+    let (v, unit_key, shown) = match (rotary, jp.home_deg, jp.home_mm) {
+        (true, Some(v), None) => (v.to_radians(), "home_deg", v),
+        (false, None, Some(v)) => (v * 1e-3, "home_mm", v),
+        (true, _, Some(_)) => {
+            return Err(keys.error(
+                key,
+                "unexpected home_mm (a revolute joint takes home_deg)".into(),
+            ));
+        }
+        (false, Some(_), _) => {
+            return Err(keys.error(
+                key,
+                "unexpected home_deg (a prismatic joint takes home_mm)".into(),
+            ));
+        }
+        _ => return Ok(None),
+    };
+    if !(v >= lo_lim && v <= hi_lim) {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!("{} leaves the joint's limits", show(shown)),
+        ));
+    }
+    Ok(Some(v))
 }
 
 impl RawNonGeometric {
@@ -1185,92 +1240,57 @@ impl RawNonGeometric {
 }
 
 impl RawJointPhysics {
+    /// The value given for `quantity` by the key of a revolute (`rotary`) or prismatic joint
+    /// ([`Quantity::joint_key`]).
+    fn value(&self, quantity: Quantity, rotary: bool) -> Option<f64> {
+        match (quantity, rotary) {
+            (Quantity::Backlash, true) => self.backlash_deg,
+            (Quantity::Backlash, false) => self.backlash_mm,
+            (Quantity::Stiffness, true) => self.stiffness_nm_per_rad,
+            (Quantity::Stiffness, false) => self.stiffness_n_per_m,
+            (Quantity::Friction, true) => self.friction_nm,
+            (Quantity::Friction, false) => self.friction_n,
+            (Quantity::LinkStiffness | Quantity::Gravity, _) => None,
+        }
+    }
+
     /// A key of the other kind of joint, if one is given.
     fn wrong_kind(&self, rotary: bool) -> Option<&'static str> {
-        if rotary {
-            [
-                (self.backlash_mm.is_some(), "backlash_mm"),
-                (self.stiffness_n_per_m.is_some(), "stiffness_n_per_m"),
-                (self.friction_n.is_some(), "friction_n"),
-            ]
-        } else {
-            [
-                (self.backlash_deg.is_some(), "backlash_deg"),
-                (self.stiffness_nm_per_rad.is_some(), "stiffness_nm_per_rad"),
-                (self.friction_nm.is_some(), "friction_nm"),
-            ]
-        }
-        .into_iter()
-        .find_map(|(given, key)| given.then_some(key))
+        Quantity::JOINT
+            .into_iter()
+            .find(|&q| self.value(q, !rotary).is_some())
+            .map(|q| q.joint_key(!rotary))
     }
 
     fn any(&self) -> bool {
-        self.backlash_deg.is_some()
-            || self.backlash_mm.is_some()
-            || self.stiffness_nm_per_rad.is_some()
-            || self.stiffness_n_per_m.is_some()
-            || self.friction_nm.is_some()
-            || self.friction_n.is_some()
+        Quantity::JOINT
+            .into_iter()
+            .any(|q| self.value(q, true).is_some() || self.value(q, false).is_some())
     }
 }
 
 /// Applies the keys of `raw` that fit a joint of this kind (rotary keys to revolute joints,
-/// linear ones to prismatic joints), each checked against its [`Quantity`] range.
+/// linear ones to prismatic joints), each converted and checked by [`Quantity::from_user`].
 fn apply_joint(
+    keys: &Keys,
     p: &mut JointPhysics,
     raw: &RawJointPhysics,
     rotary: bool,
     prefix: &str,
-    err: &dyn Fn(&str, String) -> ScenarioError,
 ) -> Result<(), ScenarioError> {
-    // (key, value as written, scale to SI, quantity, target)
-    let keys: [(&str, Option<f64>, f64, Quantity); 3] = if rotary {
-        [
-            (
-                "backlash_deg",
-                raw.backlash_deg,
-                std::f64::consts::PI / 180.0,
-                Quantity::Backlash,
-            ),
-            (
-                "stiffness_nm_per_rad",
-                raw.stiffness_nm_per_rad,
-                1.0,
-                Quantity::Stiffness,
-            ),
-            ("friction_nm", raw.friction_nm, 1.0, Quantity::Friction),
-        ]
-    } else {
-        [
-            ("backlash_mm", raw.backlash_mm, 1e-3, Quantity::Backlash),
-            (
-                "stiffness_n_per_m",
-                raw.stiffness_n_per_m,
-                1.0,
-                Quantity::Stiffness,
-            ),
-            ("friction_n", raw.friction_n, 1.0, Quantity::Friction),
-        ]
-    };
-    for (key, value, scale, quantity) in keys {
-        let Some(v) = value else { continue };
-        let si = quantity.check(rotary, v * scale).map_err(|_| {
-            let (lo, hi) = quantity.bounds(rotary);
-            err(
-                &format!("{prefix}.{key}"),
-                format!(
-                    "must be a finite number from {} to {} (got {})",
-                    show(lo / scale),
-                    show(hi / scale),
-                    show(v)
-                ),
-            )
-        })?;
-        match quantity {
-            Quantity::Backlash => p.backlash = si,
-            Quantity::Stiffness => p.stiffness = si,
-            _ => p.friction = si,
-        }
+    for quantity in Quantity::JOINT {
+        let Some(v) = raw.value(quantity, rotary) else {
+            continue;
+        };
+        let si = quantity
+            .from_user(rotary, v, quantity.user_unit(rotary))
+            .map_err(|e| {
+                keys.error(
+                    &format!("{prefix}.{}", quantity.joint_key(rotary)),
+                    e.to_string(),
+                )
+            })?;
+        p.set(quantity, si);
     }
     Ok(())
 }

@@ -13,13 +13,19 @@
 
 use nalgebra::Isometry3;
 
-use crate::measure::measurement::{Group, MeasurementSet, Sample, point_measurements};
+use crate::check::{self, show};
+use crate::experiment::plan::{self, Observer, Plan, SamplesPerJointError};
+use crate::measure::measurement::{Group, MeasurementSet};
 use crate::measure::observe::{EndViews, MeasurementSystem, facing_the_rig};
+use crate::measure::paper;
 use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::Robot;
 use crate::score::{TruthScore, against_truth};
 use crate::truth::perturb::{PerturbationSpec, perturb};
-use crate::truth::random::{self, uniform};
+use crate::truth::random;
+
+/// The range a joint is swept over (the plan's own, re-exported for the tests that sweep).
+pub use crate::experiment::plan::swept_range;
 
 /// What to synthesise.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,81 +51,98 @@ impl Default for SynthSpec {
         SynthSpec {
             seed: 1,
             noise_m: 0.0,
-            samples_per_joint: 20,
-            test_samples: 19,
+            samples_per_joint: plan::DEFAULT_SAMPLES_PER_JOINT,
+            test_samples: plan::DEFAULT_TEST_CONFIGURATIONS,
             perturbation: PerturbationSpec::default(),
-            range_fraction: 0.8,
+            range_fraction: plan::DEFAULT_RANGE_FRACTION,
             move_earlier_joints: false,
             camera: None,
         }
     }
 }
 
+/// A [`SynthSpec`] field the rig does not accept; the message names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SynthSpecError {
+    #[error(
+        "noise must be 0 or a number from {} to {} mm (got {} mm)",
+        show(check::MIN_POINT_NOISE_M * 1e3),
+        show(check::MAX_POINT_NOISE_M * 1e3),
+        show(.0 * 1e3)
+    )]
+    PointNoise(f64),
+    #[error("samples per joint {0}")]
+    SamplesPerJoint(#[from] SamplesPerJointError),
+    #[error(
+        "test samples must be at most {max} (got {0})",
+        max = check::MAX_TEST_CONFIGURATIONS
+    )]
+    TestSamples(usize),
+    #[error("range fraction must be in (0, 1] (got {})", show(*.0))]
+    RangeFraction(f64),
+    /// The camera's plate or intrinsics, with their own message.
+    #[error("{0}")]
+    Camera(String),
+    #[error(
+        "image noise must be 0 or a number from {} to {} px (got {} px)",
+        show(check::MIN_IMAGE_NOISE_PX),
+        show(check::MAX_IMAGE_NOISE_PX),
+        show(*.0)
+    )]
+    ImageNoise(f64),
+    #[error("{field} {message}")]
+    Perturbation {
+        field: &'static str,
+        message: String,
+    },
+}
+
 impl SynthSpec {
     /// Checks the spec; the message names the field at fault.
-    pub fn validate(&self) -> Result<(), String> {
-        use crate::check::{self, show};
+    pub fn validate(&self) -> Result<(), SynthSpecError> {
         let noise_ok = |v: f64, lo: f64, hi: f64| v == 0.0 || check::within(v, lo, hi);
         if !noise_ok(
             self.noise_m,
             check::MIN_POINT_NOISE_M,
             check::MAX_POINT_NOISE_M,
         ) {
-            return Err(format!(
-                "noise must be 0 or a number from {} to {} mm (got {} mm)",
-                show(check::MIN_POINT_NOISE_M * 1e3),
-                show(check::MAX_POINT_NOISE_M * 1e3),
-                show(self.noise_m * 1e3)
-            ));
+            return Err(SynthSpecError::PointNoise(self.noise_m));
         }
-        if !(3..=check::MAX_SAMPLES_PER_JOINT).contains(&self.samples_per_joint) {
-            return Err(format!(
-                "samples per joint must be from 3 to {} (got {})",
-                check::MAX_SAMPLES_PER_JOINT,
-                self.samples_per_joint
-            ));
-        }
+        plan::check_samples_per_joint(self.samples_per_joint)?;
         if self.test_samples > check::MAX_TEST_CONFIGURATIONS {
-            return Err(format!(
-                "test samples must be at most {} (got {})",
-                check::MAX_TEST_CONFIGURATIONS,
-                self.test_samples
-            ));
+            return Err(SynthSpecError::TestSamples(self.test_samples));
         }
         if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
-            return Err(format!(
-                "range fraction must be in (0, 1] (got {})",
-                show(self.range_fraction)
-            ));
+            return Err(SynthSpecError::RangeFraction(self.range_fraction));
         }
         if let Some(c) = &self.camera {
-            c.plate.validate()?;
-            c.rig.left.intrinsics.validate()?;
-            c.rig.right.intrinsics.validate()?;
+            c.plate.validate().map_err(camera_error)?;
+            c.rig.left.intrinsics.validate().map_err(camera_error)?;
+            c.rig.right.intrinsics.validate().map_err(camera_error)?;
             if !noise_ok(
                 c.sigma_px(),
                 check::MIN_IMAGE_NOISE_PX,
                 check::MAX_IMAGE_NOISE_PX,
             ) {
-                return Err(format!(
-                    "image noise must be 0 or a number from {} to {} px (got {} px)",
-                    show(check::MIN_IMAGE_NOISE_PX),
-                    show(check::MAX_IMAGE_NOISE_PX),
-                    show(c.sigma_px())
-                ));
+                return Err(SynthSpecError::ImageNoise(c.sigma_px()));
             }
         }
         self.perturbation
             .validate()
-            .map_err(|(field, message)| format!("{field} {message}"))
+            .map_err(|(field, message)| SynthSpecError::Perturbation { field, message })
     }
+}
+
+/// A camera part's own complaint, as a [`SynthSpecError`].
+fn camera_error(e: impl std::fmt::Display) -> SynthSpecError {
+    SynthSpecError::Camera(e.to_string())
 }
 
 /// Why a synthetic problem could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
     #[error("invalid synthesis: {0}")]
-    Spec(String),
+    Spec(#[from] SynthSpecError),
     #[error("robot '{0}' has no movable joint: there is nothing to calibrate")]
     NoMovableJoint(String),
     #[error("a plate is never measured: {0}")]
@@ -139,6 +162,9 @@ pub struct SynthProblem {
     pub ends: Vec<usize>,
     /// Where the true robot's root stands in the measurement frame.
     pub world_from_root: Isometry3<f64>,
+    /// Per end: its views commanded (one per commanded configuration, whether or not the
+    /// configuration left a sample), measured and lost by cause, most frequent first.
+    pub views: Vec<EndViews>,
 }
 
 impl SynthProblem {
@@ -151,94 +177,73 @@ impl SynthProblem {
     pub fn score(&self, identified: &CpcModel) -> TruthScore {
         against_truth(identified, &self.truth_model, &self.test_configurations())
     }
-}
 
-/// The range a joint is swept over.
-pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
-    let (lo, hi) = robot.movable(m).range();
-    let centre = 0.5 * (lo + hi);
-    let half = 0.5 * (hi - lo) * fraction;
-    (centre - half, centre + half)
+    /// Plate (end) views measured, over all ends and commanded configurations.
+    pub fn views_measured(&self) -> usize {
+        self.views.iter().map(|v| v.measured).sum()
+    }
+
+    /// Plate (end) views commanded: one per end and commanded configuration, including the
+    /// configurations at which no end was measured (they leave no row in `data`).
+    pub fn views_commanded(&self) -> usize {
+        self.views.iter().map(|v| v.commanded).sum()
+    }
 }
 
 /// Builds a problem from the nominal robot; refuses an invalid `spec` (see
 /// [`SynthSpec::validate`]) and a robot without a movable joint.
 pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, SynthError> {
-    spec.validate().map_err(SynthError::Spec)?;
+    spec.validate()?;
     if nominal.dof() == 0 {
         return Err(SynthError::NoMovableJoint(nominal.name().to_string()));
     }
     let truth = perturb(nominal, &spec.perturbation, spec.seed);
     let ends = truth.leaf_links();
     let world_from_root = match &spec.camera {
-        Some(_) => facing_the_rig(&truth, &ends, 1.5),
+        Some(_) => facing_the_rig(&truth, &ends, paper::FIXATION_DISTANCE_M),
         None => Isometry3::identity(),
     };
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
-    let mut motion = random::rng(spec.seed, random::stream::CONFIGURATIONS);
+    let plan = Plan::swept(
+        &truth,
+        spec.samples_per_joint,
+        spec.test_samples,
+        spec.range_fraction,
+        spec.move_earlier_joints,
+    );
+    let cmds = plan::commands(&truth, &plan, spec.seed);
     let mut noise = random::rng(spec.seed, random::stream::POINT_NOISE);
-    let home = truth.home();
-    let ranges: Vec<(f64, f64)> = (0..truth.dof())
-        .map(|m| swept_range(&truth, m, spec.range_fraction))
-        .collect();
-    let commanded = truth.dof() * spec.samples_per_joint + spec.test_samples;
-    let mut views = EndViews::for_ends(&truth, &ends, commanded);
-    let mut measure = |group: Group, id: u64, q: Vec<f64>| {
-        let poses = truth.root_from_links(&q);
-        let points: Vec<_> = match &spec.camera {
-            Some(system) => {
-                let world: Vec<Isometry3<f64>> =
-                    poses.iter().map(|p| world_from_root * p).collect();
-                let observed = system.observe(&truth, &world, &ends, &mut noise);
-                EndViews::count_losses(&mut views, &observed);
-                observed.iter().filter_map(|o| o.to_point()).collect()
-            }
-            None => point_measurements(&ends, &poses, spec.noise_m, Some(&mut noise)),
-        };
-        EndViews::count_measured(&mut views, &ends, &points);
-        Sample {
-            group,
-            id,
-            q,
-            points,
-        }
+    let observer = match &spec.camera {
+        Some(system) => Observer::Camera {
+            system,
+            rng: &mut noise,
+        },
+        None => Observer::Points {
+            noise_m: spec.noise_m,
+            rng: Some(&mut noise),
+        },
     };
-    let mut samples = Vec::new();
-    let m_count = spec.samples_per_joint;
-    for k in 0..truth.dof() {
-        let (lo, hi) = ranges[k];
-        for i in 0..m_count {
-            let mut q = home.clone();
-            if spec.move_earlier_joints {
-                for (a, value) in q.iter_mut().enumerate() {
-                    if truth.is_movable_ancestor(a, k) {
-                        *value = uniform(&mut motion, ranges[a].0, ranges[a].1);
-                    }
-                }
-            }
-            q[k] = lo + (hi - lo) * i as f64 / (m_count - 1) as f64;
-            samples.push(measure(Group::Joint(k), i as u64, q));
+    // Without a camera the measurement frame is the root frame: the poses are used as they are.
+    let world_from_links = cmds.iter().map(|c| {
+        let root_from_link = truth.root_from_links(&c.q);
+        match spec.camera {
+            Some(_) => root_from_link.iter().map(|p| world_from_root * p).collect(),
+            None => root_from_link,
         }
-    }
-    for i in 0..spec.test_samples {
-        let q = ranges
-            .iter()
-            .map(|&(lo, hi)| uniform(&mut motion, lo, hi))
-            .collect();
-        samples.push(measure(Group::Test, i as u64, q));
-    }
+    });
     // A configuration where the camera saw no plate leaves no row; a plate never seen is an
     // error, not a file without it.
-    samples.retain(|s| !s.points.is_empty());
-    let unseen = EndViews::unseen(&mut views);
+    let mut measured = plan::measure(&truth, &ends, &cmds, world_from_links, observer);
+    let unseen = EndViews::unseen(&mut measured.views);
     if !unseen.is_empty() {
         return Err(SynthError::Unseen(unseen.join("; ")));
     }
     Ok(SynthProblem {
         truth,
         truth_model,
-        data: MeasurementSet { samples },
+        data: measured.data,
         ends,
         world_from_root,
+        views: measured.views,
     })
 }

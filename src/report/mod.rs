@@ -124,10 +124,12 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
             let mut chi2 = Vec::new();
             for t in &trials {
                 match &t.methods[mi].result {
-                    Err(reason) => match failures.iter_mut().find(|(r, _)| r == reason) {
-                        Some((_, n)) => *n += 1,
-                        None => failures.push((reason.clone(), 1)),
-                    },
+                    Err(reason) => {
+                        match failures.iter_mut().find(|(r, _)| *r == reason.to_string()) {
+                            Some((_, n)) => *n += 1,
+                            None => failures.push((reason.to_string(), 1)),
+                        }
+                    }
                     Ok(score) => {
                         ok += 1;
                         if let Some(r) = &score.refine {

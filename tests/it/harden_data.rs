@@ -549,7 +549,7 @@ fn the_shipped_small_range_pose_experiment_still_identifies() {
         for m in &t.methods {
             match (t.point, m.method, &m.result) {
                 (0, Method::Point, Err(e)) => {
-                    assert!(e.contains("cannot determine the axis"), "{e}")
+                    assert!(e.to_string().contains("cannot determine the axis"), "{e}")
                 }
                 (0, Method::Point, Ok(_)) => panic!("the point method at 5 % must be refused"),
                 (_, _, Err(e)) => panic!("point {} {}: {e}", t.point, m.method.name()),

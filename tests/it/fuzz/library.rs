@@ -646,7 +646,7 @@ fn all_failed(result: &rig::experiment::runner::RunResult) -> Option<String> {
             match &m.result {
                 Ok(_) => return None,
                 Err(e) => {
-                    reason.get_or_insert_with(|| oracle::short(e, 160));
+                    reason.get_or_insert_with(|| oracle::short(&e.to_string(), 160));
                 }
             }
         }

@@ -1,0 +1,255 @@
+//! The calibration plan at work, once for the runner, `synth` and `design`: a [`Plan`] turned
+//! into the configurations the robot is commanded to ([`commands`]), and the commanded
+//! configurations, posed and observed, turned into the measurement set with its tally of plate
+//! views ([`measure`]).
+//!
+//! The plan: for each movable joint in configuration order, `samples_per_joint` values evenly
+//! spaced over its swept range, every other joint at home, or, with `move_earlier_joints`, the
+//! joints before it at random values within their swept ranges; then `test_configurations`
+//! held-out configurations drawn uniformly within the test ranges. Random values come from the
+//! seed's configuration stream ([`crate::truth::random::stream::CONFIGURATIONS`]), in that order.
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use crate::check;
+use crate::measure::measurement::{
+    Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
+};
+use crate::measure::observe::{EndViews, MeasurementSystem};
+use crate::model::robot::Robot;
+use crate::truth::random::{self, Rng, uniform};
+
+/// Calibration samples per joint when a scenario or `synth` names none.
+pub const DEFAULT_SAMPLES_PER_JOINT: usize = 20;
+/// Held-out test configurations when a scenario or `synth` names none.
+pub const DEFAULT_TEST_CONFIGURATIONS: usize = 19;
+/// Fraction of each joint's range swept when a scenario or `synth` names none.
+pub const DEFAULT_RANGE_FRACTION: f64 = 0.8;
+/// Fewest calibration samples per joint: a joint's fit needs three.
+pub const MIN_SAMPLES_PER_JOINT: usize = 3;
+
+/// The calibration plan: what the robot is commanded to.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    pub samples_per_joint: usize,
+    pub test_configurations: usize,
+    /// Swept range of every movable joint (m or rad), in configuration order.
+    pub ranges: Vec<(f64, f64)>,
+    /// Range the test configurations are drawn from, per joint (the calibration ranges unless
+    /// a scenario's `test_range_fraction` is given).
+    pub test_ranges: Vec<(f64, f64)>,
+    /// Value of every joint when it is not the one swept.
+    pub home: Vec<f64>,
+    pub move_earlier_joints: bool,
+}
+
+impl Plan {
+    /// Every joint of `robot` swept over the central `range_fraction` of its limits
+    /// ([`swept_range`]), the test configurations drawn from the same ranges, home at
+    /// [`Robot::home`].
+    pub fn swept(
+        robot: &Robot,
+        samples_per_joint: usize,
+        test_configurations: usize,
+        range_fraction: f64,
+        move_earlier_joints: bool,
+    ) -> Plan {
+        let ranges: Vec<(f64, f64)> = (0..robot.dof())
+            .map(|m| swept_range(robot, m, range_fraction))
+            .collect();
+        Plan {
+            samples_per_joint,
+            test_configurations,
+            test_ranges: ranges.clone(),
+            ranges,
+            home: robot.home(),
+            move_earlier_joints,
+        }
+    }
+}
+
+/// A number of calibration samples per joint the rig does not accept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "must be from {min} to {max} (got {0})",
+    min = MIN_SAMPLES_PER_JOINT,
+    max = check::MAX_SAMPLES_PER_JOINT
+)]
+pub struct SamplesPerJointError(pub usize);
+
+/// Checks a number of calibration samples per joint (from [`MIN_SAMPLES_PER_JOINT`] to
+/// [`check::MAX_SAMPLES_PER_JOINT`]).
+pub fn check_samples_per_joint(n: usize) -> Result<usize, SamplesPerJointError> {
+    if (MIN_SAMPLES_PER_JOINT..=check::MAX_SAMPLES_PER_JOINT).contains(&n) {
+        Ok(n)
+    } else {
+        Err(SamplesPerJointError(n))
+    }
+}
+
+/// The range of movable joint `m` covering `fraction` of its limits, centred on the limits'
+/// middle.
+pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
+    let (lo, hi) = robot.movable(m).range();
+    let centre = 0.5 * (lo + hi);
+    let half = 0.5 * (hi - lo) * fraction;
+    (centre - half, centre + half)
+}
+
+/// One commanded configuration of the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Command {
+    pub group: Group,
+    /// The sample number within its group.
+    pub id: u64,
+    /// Joint values, one per movable joint of the robot, in configuration order.
+    pub q: Vec<f64>,
+}
+
+/// The commanded configurations of `plan` for `robot`, in the order the robot visits them:
+/// every joint's calibration sweep, base first, then the test configurations. Random values
+/// come from `seed`'s configuration stream.
+pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
+    let mut rng = random::rng(seed, random::stream::CONFIGURATIONS);
+    let mut out = Vec::new();
+    let m_count = plan.samples_per_joint;
+    for k in 0..robot.dof() {
+        let (lo, hi) = plan.ranges[k];
+        for i in 0..m_count {
+            let mut q = plan.home.clone();
+            if plan.move_earlier_joints {
+                for (a, value) in q.iter_mut().enumerate() {
+                    if robot.is_movable_ancestor(a, k) {
+                        *value = uniform(&mut rng, plan.ranges[a].0, plan.ranges[a].1);
+                    }
+                }
+            }
+            q[k] = lo + (hi - lo) * i as f64 / (m_count - 1) as f64;
+            out.push(Command {
+                group: Group::Joint(k),
+                id: i as u64,
+                q,
+            });
+        }
+    }
+    for i in 0..plan.test_configurations {
+        let q = plan
+            .test_ranges
+            .iter()
+            .map(|&(lo, hi)| uniform(&mut rng, lo, hi))
+            .collect();
+        out.push(Command {
+            group: Group::Test,
+            id: i as u64,
+            q,
+        });
+    }
+    out
+}
+
+/// The configurations of the test commands, in order.
+pub fn test_configurations(cmds: &[Command]) -> Vec<Vec<f64>> {
+    cmds.iter()
+        .filter(|c| c.group == Group::Test)
+        .map(|c| c.q.clone())
+        .collect()
+}
+
+/// How the ends are measured at each commanded configuration.
+#[derive(Debug)]
+pub enum Observer<'a> {
+    /// The true points plus N(0, σ²) per coordinate, σ = `noise_m`, drawn from `rng` (none
+    /// drawn without it; the points still carry the covariance σ²·I).
+    Points {
+        noise_m: f64,
+        rng: Option<&'a mut Rng>,
+    },
+    /// The stereo camera, its image noise drawn from `rng`.
+    Camera {
+        system: &'a MeasurementSystem,
+        rng: &'a mut Rng,
+    },
+    /// The stereo camera without noise, the points carrying the covariances its noise would
+    /// give ([`MeasurementSystem::observe_expected`]).
+    Expected { system: &'a MeasurementSystem },
+}
+
+impl Observer<'_> {
+    /// The points measured of `ends` of `truth` with its links at `world_from_link`; the lost
+    /// plate views are counted in `views`.
+    fn observe(
+        &mut self,
+        truth: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+        views: &mut [EndViews],
+    ) -> Vec<PointMeasurement> {
+        let observed = match self {
+            Observer::Points { noise_m, rng } => {
+                return point_measurements(ends, world_from_link, *noise_m, rng.as_deref_mut());
+            }
+            Observer::Camera { system, rng } => system.observe(truth, world_from_link, ends, rng),
+            Observer::Expected { system } => system.observe_expected(truth, world_from_link, ends),
+        };
+        EndViews::count_losses(views, &observed);
+        observed.iter().filter_map(|o| o.to_point()).collect()
+    }
+}
+
+/// What the measurement system made of a plan's commands.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// One sample per commanded configuration at which some end was measured.
+    pub data: MeasurementSet,
+    /// Per end: its views commanded (one per command), measured and lost by cause.
+    pub views: Vec<EndViews>,
+}
+
+impl Measured {
+    /// Plate (end) views measured, over all ends and commands.
+    pub fn views_measured(&self) -> usize {
+        self.views.iter().map(|v| v.measured).sum()
+    }
+
+    /// Plate (end) views commanded: one per end and command, counted whether or not the
+    /// command left a sample.
+    pub fn views_commanded(&self) -> usize {
+        self.views.iter().map(|v| v.commanded).sum()
+    }
+}
+
+/// Measures the ends `ends` of `truth` at every command of `cmds`, its links standing at
+/// `world_from_links` (one pose per link for each command, in the measurement frame), with
+/// `observer`. A command at which no end is measured leaves no sample, but its views are
+/// counted as commanded (and lost).
+pub fn measure<I>(
+    truth: &Robot,
+    ends: &[usize],
+    cmds: &[Command],
+    world_from_links: I,
+    mut observer: Observer<'_>,
+) -> Measured
+where
+    I: IntoIterator,
+    I::Item: AsRef<[Isometry3<f64>]>,
+{
+    let mut views = EndViews::for_ends(truth, ends, cmds.len());
+    let mut samples = Vec::with_capacity(cmds.len());
+    for (c, world_from_link) in cmds.iter().zip(world_from_links) {
+        let points = observer.observe(truth, world_from_link.as_ref(), ends, &mut views);
+        EndViews::count_measured(&mut views, ends, &points);
+        if !points.is_empty() {
+            samples.push(Sample {
+                group: c.group,
+                id: c.id,
+                q: c.q.clone(),
+                points,
+            });
+        }
+    }
+    Measured {
+        data: MeasurementSet { samples },
+        views,
+    }
+}
