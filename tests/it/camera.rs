@@ -351,3 +351,30 @@ fn camera_measurements_go_through_the_file_format_and_identify_exactly() {
         );
     }
 }
+
+#[test]
+fn synth_counts_the_views_of_configurations_that_leave_no_sample() {
+    use rig::experiment::synth::{SynthSpec, synthesize};
+    let slider = rig::model::urdf::parse(common::SLIDER_URDF, "slider.urdf").unwrap();
+    let spec = SynthSpec {
+        samples_per_joint: 5,
+        test_samples: 0,
+        range_fraction: 1.0,
+        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+            sigma_px: 0.1,
+        })),
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&slider, &spec).unwrap();
+    // Commanded at -1, -0.5, 0, 0.5 and 1 m: the plate is seen only at 0, so one row is
+    // written, but all five views were commanded (counting rows would say "1 of 1").
+    assert_eq!(problem.data.samples.len(), 1);
+    assert_eq!(problem.data.samples[0].q, vec![0.0]);
+    assert_eq!(problem.views_commanded(), 5);
+    assert_eq!(problem.views_measured(), 1);
+    assert_eq!(problem.views.len(), 1);
+    assert_eq!(
+        problem.views[0].lost,
+        vec![("outside the image".to_string(), 4)]
+    );
+}

@@ -407,3 +407,33 @@ fn design_writes_a_plan_a_robot_can_run() {
         "{stderr}"
     );
 }
+
+#[test]
+fn synth_through_the_camera_counts_the_lost_views_of_a_single_end() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("slider.urdf"), common::SLIDER_URDF).unwrap();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            "slider.urdf",
+            "--out",
+            "slider.csv",
+            "--camera",
+            "gaussian",
+            "--samples-per-joint",
+            "5",
+            "--test-samples",
+            "0",
+            "--range-fraction",
+            "1",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    // Five configurations commanded, the plate seen at one (see `common::SLIDER_URDF`).
+    assert!(
+        stdout.contains("ends plate, stereo camera, image noise 0.1 px, seed 1; 1 of 5 plate views measured)"),
+        "{stdout}"
+    );
+}

@@ -27,3 +27,24 @@ pub fn run_rig(dir: &Path, args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// A robot with one end on one prismatic joint: a plate facing the rig, slid sideways across
+/// the view over ±1 m. At the rig's 1.5 m the paper's cameras see it only near the middle of the
+/// slide (each camera's half field is about 0.38 m wide there).
+pub const SLIDER_URDF: &str = r#"<robot name="slider">
+  <link name="base"/>
+  <link name="carriage"/>
+  <link name="plate"/>
+  <joint name="slide" type="prismatic">
+    <parent link="base"/>
+    <child link="carriage"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/>
+  </joint>
+  <joint name="mount" type="fixed">
+    <parent link="carriage"/>
+    <child link="plate"/>
+    <origin xyz="0 0 0" rpy="0 1.5707963267948966 0"/>
+  </joint>
+</robot>
+"#;

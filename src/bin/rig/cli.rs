@@ -677,8 +677,8 @@ fn synth(args: &SynthArgs) -> Result<String> {
         "gaussian" => format!("stereo camera, image noise {} px", args.noise_px),
         _ => "stereo camera, rendered images".to_string(),
     };
-    let rows: usize = problem.data.samples.iter().map(|s| s.points.len()).sum();
-    let possible = problem.data.samples.len() * problem.ends.len();
+    let rows = problem.views_measured();
+    let possible = problem.views_commanded();
     let seen = if rows < possible {
         format!("; {} of {} plate views measured", rows, possible)
     } else {
