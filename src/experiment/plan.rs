@@ -253,3 +253,64 @@ where
         views,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO_JOINTS: &str = r#"<robot name="two">
+  <link name="base"/>
+  <link name="a"/>
+  <link name="b"/>
+  <joint name="j0" type="revolute">
+    <parent link="base"/>
+    <child link="a"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <joint name="j1" type="prismatic">
+    <parent link="a"/>
+    <child link="b"/>
+    <origin xyz="0.1 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.2" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"#;
+
+    #[test]
+    fn a_plan_commands_every_sweep_then_the_tests_and_counts_every_view() {
+        let robot = crate::model::urdf::parse(TWO_JOINTS, "two.urdf").unwrap();
+        let plan = Plan::swept(&robot, 3, 4, 0.5, true);
+        // The central half of each joint's limits, to rounding.
+        assert_eq!(plan.ranges[0], (-0.5, 0.5));
+        assert!((plan.ranges[1].0 - 0.05).abs() < 1e-15 && (plan.ranges[1].1 - 0.15).abs() < 1e-15);
+        assert_eq!(plan.test_ranges, plan.ranges);
+        let cmds = commands(&robot, &plan, 7);
+        assert_eq!(cmds.len(), 2 * 3 + 4);
+        // Joint 0's sweep: evenly spaced over its range, joint 1 at home.
+        let sweep0: Vec<Vec<f64>> = cmds[..3].iter().map(|c| c.q.clone()).collect();
+        assert_eq!(
+            sweep0,
+            vec![vec![-0.5, 0.0], vec![0.0, 0.0], vec![0.5, 0.0]]
+        );
+        // Joint 1's sweep moves joint 0 (an earlier joint) at random within its range.
+        for (i, c) in cmds[3..6].iter().enumerate() {
+            assert_eq!((c.group, c.id), (Group::Joint(1), i as u64));
+            assert!(c.q[0] >= -0.5 && c.q[0] < 0.5 && c.q[0] != 0.0);
+        }
+        assert_eq!(test_configurations(&cmds).len(), 4);
+        // The same seed, the same commands.
+        assert_eq!(commands(&robot, &plan, 7), cmds);
+        let ends = robot.leaf_links();
+        let poses = cmds.iter().map(|c| robot.root_from_links(&c.q));
+        let observer = Observer::Points {
+            noise_m: 0.0,
+            rng: None,
+        };
+        let measured = measure(&robot, &ends, &cmds, poses, observer);
+        assert_eq!(measured.data.samples.len(), cmds.len());
+        assert_eq!(measured.views_commanded(), cmds.len());
+        assert_eq!(measured.views_measured(), cmds.len());
+    }
+}

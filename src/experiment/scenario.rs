@@ -422,12 +422,8 @@ pub fn load(path: &Path) -> Result<ScenarioSet, ScenarioError> {
 /// paths (the robot URDF is found relative to the scenario file's directory).
 pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     let file = path.display().to_string();
-    let parse_err = |e: toml::de::Error| ScenarioError::Parse {
-        file: file.clone(),
-        message: check::shorten_numbers(e.to_string().trim_end()),
-    };
     // First the file as written, for messages with line numbers.
-    let raw: RawScenario = toml::from_str(text).map_err(parse_err)?;
+    let raw: RawScenario = toml::from_str(text).map_err(|e| toml_error(&file, e))?;
     check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
@@ -436,31 +432,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         key: "robot".into(),
         message: e.to_string(),
     })?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "scenario".into());
-    // The name becomes a folder under `results/`: it must be a plain word.
-    let name = match &raw.name {
-        Some(n) => {
-            crate::report::output::plain_name(n).map_err(|why| ScenarioError::Key {
-                file: file.clone(),
-                key: "name".into(),
-                message: format!("{why} (it names the report folder results/<name>)"),
-            })?;
-            n.clone()
-        }
-        None => {
-            crate::report::output::plain_name(&stem).map_err(|why| ScenarioError::Key {
-                file: file.clone(),
-                key: "name".into(),
-                message: format!(
-                    "the file name's stem {why}, so it cannot name the report folder: give the scenario a name"
-                ),
-            })?;
-            stem
-        }
-    };
+    let name = scenario_name(raw.name.as_deref(), path, &file)?;
     let Some(sweep) = &raw.sweep else {
         let point = validate(raw, &file, &name, robot_path, robot)?;
         return Ok(ScenarioSet {
@@ -470,44 +442,13 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             points: vec![point],
         });
     };
-    if sweep.values.is_empty() || sweep.values.len() > check::MAX_SWEEP_VALUES {
-        return Err(ScenarioError::Key {
-            file,
-            key: "sweep.values".into(),
-            message: format!(
-                "give from 1 to {} values (got {})",
-                check::MAX_SWEEP_VALUES,
-                sweep.values.len()
-            ),
-        });
-    }
-    if let Some(v) = sweep.values.iter().find(|v| !v.is_finite()) {
-        return Err(ScenarioError::Key {
-            file,
-            key: "sweep.values".into(),
-            message: format!("every value must be finite (got {v})"),
-        });
-    }
-    let key = sweep.key.clone();
-    let values = sweep.values.clone();
-    let mut doc: toml::Table = text.parse().map_err(parse_err)?;
+    let (key, values) = (sweep.key.clone(), sweep.values.clone());
+    check_sweep_values(&values, &file)?;
+    let mut doc: toml::Table = text.parse().map_err(|e| toml_error(&file, e))?;
     doc.remove("sweep");
     let mut points = Vec::with_capacity(values.len());
     for &value in &values {
-        let mut variant = doc.clone();
-        set_key(&mut variant, &key, value).map_err(|message| ScenarioError::Key {
-            file: file.clone(),
-            key: "sweep.key".into(),
-            message,
-        })?;
-        let raw: RawScenario =
-            toml::Value::Table(variant)
-                .try_into()
-                .map_err(|e: toml::de::Error| ScenarioError::Key {
-                    file: file.clone(),
-                    key: format!("sweep ({key} = {})", show(value)),
-                    message: check::shorten_numbers(e.to_string().trim_end()),
-                })?;
+        let raw = sweep_variant(&doc, &key, value, &file)?;
         points.push(validate(
             raw,
             &file,
@@ -522,6 +463,81 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         sweep: Some((key, values)),
         points,
     })
+}
+
+fn toml_error(file: &str, e: toml::de::Error) -> ScenarioError {
+    ScenarioError::Parse {
+        file: file.to_string(),
+        message: check::shorten_numbers(e.to_string().trim_end()),
+    }
+}
+
+/// The scenario's name: `name` as given, or the file's stem. It becomes a folder under
+/// `results/`, so it must be a plain word.
+fn scenario_name(name: Option<&str>, path: &Path, file: &str) -> Result<String, ScenarioError> {
+    let name_error = |message: String| ScenarioError::Key {
+        file: file.to_string(),
+        key: "name".into(),
+        message,
+    };
+    if let Some(n) = name {
+        crate::report::output::plain_name(n).map_err(|why| {
+            name_error(format!("{why} (it names the report folder results/<name>)"))
+        })?;
+        return Ok(n.to_string());
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "scenario".into());
+    crate::report::output::plain_name(&stem).map_err(|why| {
+        name_error(format!(
+            "the file name's stem {why}, so it cannot name the report folder: give the scenario a name"
+        ))
+    })?;
+    Ok(stem)
+}
+
+/// `sweep.values`: from 1 to [`check::MAX_SWEEP_VALUES`] finite values.
+fn check_sweep_values(values: &[f64], file: &str) -> Result<(), ScenarioError> {
+    let error = |message: String| ScenarioError::Key {
+        file: file.to_string(),
+        key: "sweep.values".into(),
+        message,
+    };
+    if values.is_empty() || values.len() > check::MAX_SWEEP_VALUES {
+        return Err(error(format!(
+            "give from 1 to {} values (got {})",
+            check::MAX_SWEEP_VALUES,
+            values.len()
+        )));
+    }
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        return Err(error(format!("every value must be finite (got {v})")));
+    }
+    Ok(())
+}
+
+/// The scenario `doc` (without its sweep) with the swept `key` set to `value`.
+fn sweep_variant(
+    doc: &toml::Table,
+    key: &str,
+    value: f64,
+    file: &str,
+) -> Result<RawScenario, ScenarioError> {
+    let mut variant = doc.clone();
+    set_key(&mut variant, key, value).map_err(|message| ScenarioError::Key {
+        file: file.to_string(),
+        key: "sweep.key".into(),
+        message,
+    })?;
+    toml::Value::Table(variant)
+        .try_into()
+        .map_err(|e: toml::de::Error| ScenarioError::Key {
+            file: file.to_string(),
+            key: format!("sweep ({key} = {})", show(value)),
+            message: check::shorten_numbers(e.to_string().trim_end()),
+        })
 }
 
 /// Refuses a float that TOML reads as 0 although it is not (`1e-400`), or as a subnormal
@@ -587,11 +603,14 @@ fn check_floats(text: &str, file: &str) -> Result<(), ScenarioError> {
 /// held an integer or nothing), creating tables on the way.
 fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String> {
     let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
+    let Some((&last, path)) = parts
+        .split_last()
+        .filter(|_| parts.iter().all(|p| !p.is_empty()))
+    else {
         return Err(format!("'{key}' is not a dotted key"));
-    }
+    };
     let mut cur = table;
-    for part in &parts[..parts.len() - 1] {
+    for part in path {
         let entry = cur
             .entry(part.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -599,7 +618,6 @@ fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String>
             .as_table_mut()
             .ok_or_else(|| format!("'{part}' in '{key}' is not a table"))?;
     }
-    let last = parts[parts.len() - 1];
     let integer = match cur.get(last) {
         Some(toml::Value::Float(_)) => false,
         Some(toml::Value::Integer(_)) | None => value.fract() == 0.0 && value.abs() < 9e15,
@@ -1144,22 +1162,21 @@ fn joint_range(
     rotary: bool,
     (lo_lim, hi_lim): (f64, f64),
 ) -> Result<Option<(f64, f64)>, ScenarioError> {
-    let (r, unit_key, scale) = match (rotary, &jp.range_deg, &jp.range_mm) {
-        (true, Some(r), None) => (r, "range_deg", std::f64::consts::PI / 180.0),
-        (false, None, Some(r)) => (r, "range_mm", 1e-3),
-        (true, _, Some(_)) => {
-            return Err(keys.error(
-                key,
-                "unexpected range_mm (a revolute joint takes range_deg)".into(),
-            ));
-        }
-        (false, Some(_), _) => {
-            return Err(keys.error(
-                key,
-                "unexpected range_deg (a prismatic joint takes range_mm)".into(),
-            ));
-        }
-        _ => return Ok(None),
+    let given = key_of_kind(
+        keys,
+        key,
+        "range",
+        rotary,
+        jp.range_deg.as_ref(),
+        jp.range_mm.as_ref(),
+    )?;
+    let Some((r, unit_key)) = given else {
+        return Ok(None);
+    };
+    let scale = if rotary {
+        std::f64::consts::PI / 180.0
+    } else {
+        1e-3
     };
     let (lo, hi) = match r {
         RawRange::Symmetric(v) => (-v * scale, v * scale),
@@ -1199,22 +1216,14 @@ fn joint_home(
     rotary: bool,
     (lo_lim, hi_lim): (f64, f64),
 ) -> Result<Option<f64>, ScenarioError> {
-    let (v, unit_key, shown) = match (rotary, jp.home_deg, jp.home_mm) {
-        (true, Some(v), None) => (v.to_radians(), "home_deg", v),
-        (false, None, Some(v)) => (v * 1e-3, "home_mm", v),
-        (true, _, Some(_)) => {
-            return Err(keys.error(
-                key,
-                "unexpected home_mm (a revolute joint takes home_deg)".into(),
-            ));
-        }
-        (false, Some(_), _) => {
-            return Err(keys.error(
-                key,
-                "unexpected home_deg (a prismatic joint takes home_mm)".into(),
-            ));
-        }
-        _ => return Ok(None),
+    let given = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
+    let Some((shown, unit_key)) = given else {
+        return Ok(None);
+    };
+    let v = if rotary {
+        shown.to_radians()
+    } else {
+        shown * 1e-3
     };
     if !(v >= lo_lim && v <= hi_lim) {
         return Err(keys.error(
@@ -1223,6 +1232,32 @@ fn joint_home(
         ));
     }
     Ok(Some(v))
+}
+
+/// The value of a joint's `{what}_deg` key (`deg`) or `{what}_mm` key (`mm`), whichever its
+/// kind takes (revolute: degrees, prismatic: millimetres), with that key's name; a key of the
+/// other kind is refused. `key` is the joint's table.
+fn key_of_kind<T>(
+    keys: &Keys,
+    key: &str,
+    what: &str,
+    rotary: bool,
+    deg: Option<T>,
+    mm: Option<T>,
+) -> Result<Option<(T, String)>, ScenarioError> {
+    match (rotary, deg, mm) {
+        (true, Some(v), None) => Ok(Some((v, format!("{what}_deg")))),
+        (false, None, Some(v)) => Ok(Some((v, format!("{what}_mm")))),
+        (true, _, Some(_)) => Err(keys.error(
+            key,
+            format!("unexpected {what}_mm (a revolute joint takes {what}_deg)"),
+        )),
+        (false, Some(_), _) => Err(keys.error(
+            key,
+            format!("unexpected {what}_deg (a prismatic joint takes {what}_mm)"),
+        )),
+        _ => Ok(None),
+    }
 }
 
 impl RawNonGeometric {

@@ -2,10 +2,11 @@
 //! held-out test configurations and optional Gaussian point noise, with the truth kept for
 //! scoring. A fixture for tests and benchmarks, and the data behind `rig synth`.
 //!
-//! The plan: for each movable joint in configuration order, `samples_per_joint` values evenly
-//! spaced over the central `range_fraction` of the joint's range, every other joint at home
-//! (zero clamped into its limits), or, with `move_earlier_joints`, the joints before it at random
-//! values within their swept ranges. Test configurations are uniform within the swept ranges.
+//! The plan ([`Plan::swept`], commanded and measured by [`crate::experiment::plan`]): for each
+//! movable joint in configuration order, `samples_per_joint` values evenly spaced over the
+//! central `range_fraction` of the joint's range, every other joint at home (zero clamped into
+//! its limits), or, with `move_earlier_joints`, the joints before it at random values within
+//! their swept ranges. Test configurations are uniform within the swept ranges.
 //! Points are the true robot's URDF forward kinematics at the end links (the measurement frame is
 //! the true robot's root frame), plus N(0, σ²) per coordinate; or, with a camera, the plate
 //! centres and orientations the virtual stereo camera measures (the measurement frame is then the

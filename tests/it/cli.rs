@@ -433,7 +433,9 @@ fn synth_through_the_camera_counts_the_lost_views_of_a_single_end() {
     assert!(ok, "{stderr}");
     // Five configurations commanded, the plate seen at one (see `common::SLIDER_URDF`).
     assert!(
-        stdout.contains("ends plate, stereo camera, image noise 0.1 px, seed 1; 1 of 5 plate views measured)"),
+        stdout.contains(
+            "ends plate, stereo camera, image noise 0.1 px, seed 1; 1 of 5 plate views measured)"
+        ),
         "{stdout}"
     );
 }
