@@ -387,33 +387,20 @@ mod tests {
         // Converted with the same product as `to_radians`, to the bit.
         let backlash = Quantity::Backlash.from_user(true, 0.05, UserUnit::Degree);
         assert_eq!(backlash, Ok(0.05f64.to_radians()));
-        assert_eq!(
-            Quantity::Backlash.from_user(false, 2.0, UserUnit::Millimetre),
-            Ok(2e-3)
-        );
-        let e = Quantity::Backlash
-            .from_user(true, -1.0, UserUnit::Degree)
-            .unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "must be a finite number from 0 to 5.72958 (got -1)"
-        );
-        let e = Quantity::Backlash
-            .from_user(false, 11.0, UserUnit::Millimetre)
-            .unwrap_err();
+        let table = Quantity::Backlash.from_user(false, 2.0, UserUnit::Millimetre);
+        assert_eq!(table, Ok(2e-3));
+        let refused = |q: Quantity, rotary: bool, v: f64, unit: UserUnit| {
+            q.from_user(rotary, v, unit).unwrap_err()
+        };
+        let e = refused(Quantity::Backlash, true, -1.0, UserUnit::Degree);
+        let expected = "must be a finite number from 0 to 5.72958 (got -1)";
+        assert_eq!(e.to_string(), expected);
+        let e = refused(Quantity::Backlash, false, 11.0, UserUnit::Millimetre);
         assert_eq!(e.range(), "from 0 to 10");
-        let e = Quantity::LinkStiffness
-            .from_user(true, -1.0, UserUnit::Si)
-            .unwrap_err();
-        assert_eq!(
-            e.in_si_words(),
-            "must be from 1e-3 to 1e15 N·m/rad (got -1)"
-        );
-        assert!(
-            Quantity::Friction
-                .from_user(true, f64::NAN, UserUnit::Si)
-                .is_err()
-        );
+        let e = refused(Quantity::LinkStiffness, true, -1.0, UserUnit::Si);
+        let expected = "must be from 1e-3 to 1e15 N·m/rad (got -1)";
+        assert_eq!(e.in_si_words(), expected);
+        refused(Quantity::Friction, true, f64::NAN, UserUnit::Si);
         assert_eq!(
             Quantity::Gravity.check(true, 101.0),
             Err("from 0 to 100 m/s²")
