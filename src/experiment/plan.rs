@@ -258,48 +258,45 @@ where
 mod tests {
     use super::*;
 
-    const TWO_JOINTS: &str = r#"<robot name="two">
-  <link name="base"/>
-  <link name="a"/>
-  <link name="b"/>
-  <joint name="j0" type="revolute">
-    <parent link="base"/>
-    <child link="a"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/>
-  </joint>
-  <joint name="j1" type="prismatic">
-    <parent link="a"/>
-    <child link="b"/>
-    <origin xyz="0.1 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.2" effort="1" velocity="1"/>
-  </joint>
-</robot>
-"#;
-
     #[test]
     fn a_plan_commands_every_sweep_then_the_tests_and_counts_every_view() {
-        let robot = crate::model::urdf::parse(TWO_JOINTS, "two.urdf").unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/scara.urdf");
+        let robot = crate::model::urdf::load(&path).unwrap();
+        let n = robot.dof();
         let plan = Plan::swept(&robot, 3, 4, 0.5, true);
-        // The central half of each joint's limits, to rounding.
-        assert_eq!(plan.ranges[0], (-0.5, 0.5));
-        assert!((plan.ranges[1].0 - 0.05).abs() < 1e-15 && (plan.ranges[1].1 - 0.15).abs() < 1e-15);
         assert_eq!(plan.test_ranges, plan.ranges);
         let cmds = commands(&robot, &plan, 7);
-        assert_eq!(cmds.len(), 2 * 3 + 4);
-        // Joint 0's sweep: evenly spaced over its range, joint 1 at home.
-        let sweep0: Vec<Vec<f64>> = cmds[..3].iter().map(|c| c.q.clone()).collect();
-        assert_eq!(
-            sweep0,
-            vec![vec![-0.5, 0.0], vec![0.0, 0.0], vec![0.5, 0.0]]
-        );
-        // Joint 1's sweep moves joint 0 (an earlier joint) at random within its range.
-        for (i, c) in cmds[3..6].iter().enumerate() {
-            assert_eq!((c.group, c.id), (Group::Joint(1), i as u64));
-            assert!(c.q[0] >= -0.5 && c.q[0] < 0.5 && c.q[0] != 0.0);
+        assert_eq!(cmds.len(), n * 3 + 4);
+        for k in 0..n {
+            // The central half of the joint's limits, to rounding.
+            let (lo, hi) = robot.movable(k).range();
+            let (a, b) = plan.ranges[k];
+            assert!((a - (0.75 * lo + 0.25 * hi)).abs() < 1e-12, "joint {k}");
+            assert!((b - (0.25 * lo + 0.75 * hi)).abs() < 1e-12, "joint {k}");
+            // Joint k's sweep: evenly spaced over its range; earlier joints at random within
+            // theirs, later ones at home.
+            for (i, c) in cmds[3 * k..3 * k + 3].iter().enumerate() {
+                assert_eq!((c.group, c.id), (Group::Joint(k), i as u64));
+                let expected = a + (b - a) * i as f64 / 2.0;
+                assert!((c.q[k] - expected).abs() < 1e-12, "joint {k} sample {i}");
+                for (j, &v) in c.q.iter().enumerate().filter(|&(j, _)| j != k) {
+                    if robot.is_movable_ancestor(j, k) {
+                        assert!(v >= plan.ranges[j].0 && v < plan.ranges[j].1);
+                    } else {
+                        assert_eq!(v, plan.home[j]);
+                    }
+                }
+            }
         }
-        assert_eq!(test_configurations(&cmds).len(), 4);
+        let tests = test_configurations(&cmds);
+        assert_eq!(tests.len(), 4);
+        assert!(
+            tests
+                .iter()
+                .flatten()
+                .zip(plan.test_ranges.iter().cycle())
+                .all(|(&v, &(lo, hi))| v >= lo && v < hi)
+        );
         // The same seed, the same commands.
         assert_eq!(commands(&robot, &plan, 7), cmds);
         let ends = robot.leaf_links();
@@ -310,7 +307,7 @@ mod tests {
         };
         let measured = measure(&robot, &ends, &cmds, poses, observer);
         assert_eq!(measured.data.samples.len(), cmds.len());
-        assert_eq!(measured.views_commanded(), cmds.len());
-        assert_eq!(measured.views_measured(), cmds.len());
+        assert_eq!(measured.views_commanded(), cmds.len() * ends.len());
+        assert_eq!(measured.views_measured(), cmds.len() * ends.len());
     }
 }
