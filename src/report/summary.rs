@@ -8,7 +8,7 @@
 use serde::Serialize;
 
 use super::ReportError;
-use crate::experiment::runner::{MethodScore, RunResult, TrialOutcome};
+use crate::experiment::runner::{MethodError, MethodScore, RunResult, TrialOutcome};
 use crate::experiment::scenario::{Method, ScenarioSet};
 
 /// Mean, RMS and max of a figure, in the unit its key names.
@@ -146,12 +146,15 @@ struct MethodTally {
 }
 
 impl MethodTally {
-    fn add(&mut self, result: &Result<MethodScore, String>) {
+    fn add(&mut self, result: &Result<MethodScore, MethodError>) {
         match result {
-            Err(reason) => match self.failures.iter_mut().find(|(r, _)| r == reason) {
-                Some((_, n)) => *n += 1,
-                None => self.failures.push((reason.clone(), 1)),
-            },
+            Err(error) => {
+                let reason = error.to_string();
+                match self.failures.iter_mut().find(|(r, _)| *r == reason) {
+                    Some((_, n)) => *n += 1,
+                    None => self.failures.push((reason, 1)),
+                }
+            }
             Ok(score) => self.add_score(score),
         }
     }
