@@ -30,8 +30,8 @@ fn bench_physics(c: &mut Criterion) {
         .map(|_| {
             (0..head.dof())
                 .map(|m| {
-                    let (lo, hi) = head.movable(m).range();
-                    uniform(&mut rng, 0.8 * lo, 0.8 * hi)
+                    let range = head.movable(m).range();
+                    uniform(&mut rng, 0.8 * range.lower, 0.8 * range.upper)
                 })
                 .collect()
         })

@@ -1052,7 +1052,10 @@ fn validate(
     for (m, home_m) in home.iter_mut().enumerate() {
         let joint = robot.movable(m);
         let rotary = joint.kind.is_rotary();
-        let (lo_lim, hi_lim) = joint.range();
+        let crate::model::robot::JointRange {
+            lower: lo_lim,
+            upper: hi_lim,
+        } = joint.range();
         let mut range = crate::experiment::synth::swept_range(&robot, m, p.range_fraction);
         let key = format!("plan.joints.{}", joint.name);
         if let Some(jp) = p.joints.get(&joint.name) {

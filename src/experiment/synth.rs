@@ -155,9 +155,9 @@ impl SynthProblem {
 
 /// The range a joint is swept over.
 pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
-    let (lo, hi) = robot.movable(m).range();
-    let centre = 0.5 * (lo + hi);
-    let half = 0.5 * (hi - lo) * fraction;
+    let range = robot.movable(m).range();
+    let centre = range.mid();
+    let half = 0.5 * range.span() * fraction;
     (centre - half, centre + half)
 }
 

@@ -42,7 +42,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 
 use crate::check::{self, NumberError, show};
-use crate::model::robot::{JointKind, Robot};
+use crate::model::robot::Robot;
 
 /// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
 /// each side (encoders and commanded values may overshoot a limit slightly; a value further out
@@ -57,14 +57,14 @@ pub const MAX_COVARIANCE_M2: f64 = 1e2;
 /// [`JOINT_MARGIN`] of its range each side, or ±[`check::MAX_REVOLUTE_LIMIT_RAD`] for a
 /// continuous joint.
 pub fn accepted_range(joint: &crate::model::robot::Joint) -> (f64, f64) {
-    match (joint.kind, joint.limits) {
-        (JointKind::Continuous, _) | (_, None) => (
+    match joint.kind.limits() {
+        None => (
             -check::MAX_REVOLUTE_LIMIT_RAD,
             check::MAX_REVOLUTE_LIMIT_RAD,
         ),
-        (_, Some(l)) => {
-            let margin = JOINT_MARGIN * (l.upper - l.lower);
-            (l.lower - margin, l.upper + margin)
+        Some(l) => {
+            let margin = JOINT_MARGIN * l.range.span();
+            (l.range.lower - margin, l.range.upper + margin)
         }
     }
 }
@@ -395,15 +395,15 @@ impl MeasurementSet {
                 let (lo, hi) = accepted_range(joint);
                 if !check::within(v, lo, hi) {
                     let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
-                    let rule = match (joint.kind, joint.limits) {
-                        (JointKind::Continuous, _) | (_, None) => format!(
+                    let rule = match joint.kind.limits() {
+                        None => format!(
                             "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
                             show(hi)
                         ),
-                        (_, Some(l)) => format!(
+                        Some(l) => format!(
                             "limits [{}, {}] {unit}, widened by 5 % of the range: [{}, {}] {unit}",
-                            show(l.lower),
-                            show(l.upper),
+                            show(l.range.lower),
+                            show(l.range.upper),
                             show(lo),
                             show(hi)
                         ),

@@ -294,7 +294,7 @@ impl CpcModel {
             let (parent_link, _) = robot.joint_links(j_index);
             let world_from_urdf_joint = world_from_link[parent_link] * joint.parent_from_joint;
             let parent_from_urdf_joint = world_from_parent.inverse() * world_from_urdf_joint;
-            let a = parent_from_urdf_joint.rotation * joint.axis.into_inner();
+            let a = parent_from_urdf_joint.rotation * robot.movable_axis(k).into_inner();
             let p = parent_from_urdf_joint.translation.vector;
             let (sign, b) = if a.z < 0.0 { (-1.0, -a) } else { (1.0, a) };
             let b = b.normalize();
@@ -422,11 +422,10 @@ impl CpcModel {
             let (p, c) = template.joint_links(j);
             let joint = &template.joints()[j];
             let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
-            let mut axis = joint.axis;
             if let Some(k) = template.movable_index(j) {
                 let frame = frames[k];
                 let dir = frame.rotation * Vector3::z() * self.joints[k].sign;
-                let guess = pose.rotation * joint.axis.into_inner();
+                let guess = pose.rotation * template.movable_axis(k).into_inner();
                 let turn = UnitQuaternion::rotation_between(&guess, &dir).unwrap_or_else(|| {
                     // Opposite directions: half a turn about any perpendicular.
                     let perp = guess
@@ -447,7 +446,9 @@ impl CpcModel {
                     );
                     pose.translation.vector = on_axis;
                 }
-                axis = Unit::new_normalize(pose.rotation.inverse() * dir);
+                joints[j]
+                    .kind
+                    .set_axis(Unit::new_normalize(pose.rotation.inverse() * dir));
             }
             if let Some(e) = end_of_link[c] {
                 let target = points[e].coords;
@@ -471,7 +472,6 @@ impl CpcModel {
             }
             world_from_link[c] = pose;
             joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
-            joints[j].axis = axis;
         }
         Robot::new(
             template.name(),

@@ -30,16 +30,75 @@ use std::collections::HashMap;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
-/// The type of a joint. Floating, planar and spherical joints are not modelled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// The values a joint may take, in joint units (m or rad), `lower` to `upper` inclusive.
+///
+/// [`Robot::new`] requires `lower < upper` of every revolute and prismatic joint's limits; a
+/// continuous joint's range is ±π and a fixed joint's is the single value 0 (see
+/// [`Joint::range`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointRange {
+    pub lower: f64,
+    pub upper: f64,
+}
+
+impl JointRange {
+    pub const fn new(lower: f64, upper: f64) -> JointRange {
+        JointRange { lower, upper }
+    }
+
+    /// `upper − lower`.
+    pub fn span(self) -> f64 {
+        self.upper - self.lower
+    }
+
+    /// The midpoint, `(lower + upper) / 2`.
+    pub fn mid(self) -> f64 {
+        0.5 * (self.lower + self.upper)
+    }
+
+    /// Whether `v` lies in the range, ends included (false for NaN).
+    pub fn contains(self, v: f64) -> bool {
+        self.lower <= v && v <= self.upper
+    }
+
+    /// `v` clamped into the range (as [`f64::clamp`], which panics unless `lower ≤ upper`).
+    pub fn clamp(self, v: f64) -> f64 {
+        v.clamp(self.lower, self.upper)
+    }
+}
+
+/// The URDF `<limit>` of a revolute or prismatic joint, in joint units (m or rad; N or N·m;
+/// m/s or rad/s). An effort or velocity of 0 means "not given".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    pub range: JointRange,
+    pub effort: f64,
+    pub velocity: f64,
+}
+
+/// The type of a joint, with what that type has: the axis of a movable joint (a unit vector in
+/// the joint frame), the limits of a revolute or prismatic one, the effort and velocity of a
+/// continuous one (its `<limit>` without position limits; 0 means "not given"). A fixed joint
+/// has none of these. Floating, planar and spherical joints are not modelled. (As openrr/k's
+/// `JointType` carries the axis in its movable variants.)
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointKind {
     /// Rotation about the axis, within limits.
-    Revolute,
+    Revolute {
+        axis: Unit<Vector3<f64>>,
+        limits: Limits,
+    },
     /// Rotation about the axis, without limits.
-    Continuous,
+    Continuous {
+        axis: Unit<Vector3<f64>>,
+        effort: f64,
+        velocity: f64,
+    },
     /// Translation along the axis, within limits.
-    Prismatic,
+    Prismatic {
+        axis: Unit<Vector3<f64>>,
+        limits: Limits,
+    },
     /// No motion.
     Fixed,
 }
@@ -47,32 +106,62 @@ pub enum JointKind {
 impl JointKind {
     /// Whether the joint has a degree of freedom.
     pub fn is_movable(self) -> bool {
-        self != JointKind::Fixed
+        !matches!(self, JointKind::Fixed)
     }
 
     /// Whether the joint rotates (revolute or continuous).
     pub fn is_rotary(self) -> bool {
-        matches!(self, JointKind::Revolute | JointKind::Continuous)
+        matches!(
+            self,
+            JointKind::Revolute { .. } | JointKind::Continuous { .. }
+        )
     }
 
     /// The URDF spelling.
     pub fn as_str(self) -> &'static str {
         match self {
-            JointKind::Revolute => "revolute",
-            JointKind::Continuous => "continuous",
-            JointKind::Prismatic => "prismatic",
+            JointKind::Revolute { .. } => "revolute",
+            JointKind::Continuous { .. } => "continuous",
+            JointKind::Prismatic { .. } => "prismatic",
             JointKind::Fixed => "fixed",
+        }
+    }
+
+    /// The unit axis of the motion, in the joint frame; `None` for a fixed joint.
+    pub fn axis(self) -> Option<Unit<Vector3<f64>>> {
+        match self {
+            JointKind::Revolute { axis, .. }
+            | JointKind::Continuous { axis, .. }
+            | JointKind::Prismatic { axis, .. } => Some(axis),
+            JointKind::Fixed => None,
+        }
+    }
+
+    /// The limits of a revolute or prismatic joint; `None` for a continuous or fixed one.
+    pub fn limits(self) -> Option<Limits> {
+        match self {
+            JointKind::Revolute { limits, .. } | JointKind::Prismatic { limits, .. } => {
+                Some(limits)
+            }
+            JointKind::Continuous { .. } | JointKind::Fixed => None,
+        }
+    }
+
+    /// Replaces the axis of a movable joint; a fixed joint has none and is left as it is.
+    pub fn set_axis(&mut self, new_axis: Unit<Vector3<f64>>) {
+        match self {
+            JointKind::Revolute { axis, .. }
+            | JointKind::Continuous { axis, .. }
+            | JointKind::Prismatic { axis, .. } => *axis = new_axis,
+            JointKind::Fixed => {}
         }
     }
 }
 
-/// Joint limits, in joint units (m or rad; N or N·m; m/s or rad/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
-    pub lower: f64,
-    pub upper: f64,
-    pub effort: f64,
-    pub velocity: f64,
+impl std::fmt::Display for JointKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// Joint `dynamics` from the URDF (viscous damping and Coulomb friction), kept for the physics.
@@ -86,6 +175,7 @@ pub struct Dynamics {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
     pub name: String,
+    /// Its type, axis and limits.
     pub kind: JointKind,
     /// Name of the parent link.
     pub parent: String,
@@ -93,10 +183,6 @@ pub struct Joint {
     pub child: String,
     /// The URDF `origin`: parent link frame from joint frame.
     pub parent_from_joint: Isometry3<f64>,
-    /// Unit axis of the motion, in the joint frame.
-    pub axis: Unit<Vector3<f64>>,
-    /// Limits; `None` for fixed and continuous joints.
-    pub limits: Option<Limits>,
     pub dynamics: Option<Dynamics>,
 }
 
@@ -104,24 +190,31 @@ impl Joint {
     /// The motion of the joint at value `q`: child link frame seen from the joint frame.
     pub fn joint_from_child(&self, q: f64) -> Isometry3<f64> {
         match self.kind {
-            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&self.axis, q),
-            ),
-            JointKind::Prismatic => Isometry3::from_parts(
-                Translation3::from(self.axis.into_inner() * q),
+            JointKind::Revolute { axis, .. } | JointKind::Continuous { axis, .. } => {
+                Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_axis_angle(&axis, q),
+                )
+            }
+            JointKind::Prismatic { axis, .. } => Isometry3::from_parts(
+                Translation3::from(axis.into_inner() * q),
                 UnitQuaternion::identity(),
             ),
             JointKind::Fixed => Isometry3::identity(),
         }
     }
 
-    /// The range a user may command: the limits, or ±π for a continuous joint.
-    pub fn range(&self) -> (f64, f64) {
-        match (self.kind, self.limits) {
-            (_, Some(l)) => (l.lower, l.upper),
-            (JointKind::Continuous, None) => (-std::f64::consts::PI, std::f64::consts::PI),
-            _ => (0.0, 0.0),
+    /// The range a user may command: the limits, ±π for a continuous joint, 0 to 0 for a
+    /// fixed one.
+    pub fn range(&self) -> JointRange {
+        match self.kind {
+            JointKind::Revolute { limits, .. } | JointKind::Prismatic { limits, .. } => {
+                limits.range
+            }
+            JointKind::Continuous { .. } => {
+                JointRange::new(-std::f64::consts::PI, std::f64::consts::PI)
+            }
+            JointKind::Fixed => JointRange::new(0.0, 0.0),
         }
     }
 }
@@ -615,7 +708,7 @@ pub(crate) fn check_effort_velocity(
     velocity: f64,
 ) -> Result<(), RobotError> {
     let (effort_unit, speed_unit) = match kind {
-        JointKind::Prismatic => (" N", " m/s"),
+        JointKind::Prismatic { .. } => (" N", " m/s"),
         _ => (" N·m", " rad/s"),
     };
     for (v, name, unit) in [
@@ -633,52 +726,61 @@ pub(crate) fn check_effort_velocity(
     Ok(())
 }
 
+/// Checks the limits of a revolute or prismatic joint: finite, within the rig's bound for its
+/// type, `lower < upper`, and the effort and velocity.
+fn check_limits(joint: &Joint, limits: &Limits) -> Result<(), RobotError> {
+    use crate::check::{MAX_PRISMATIC_LIMIT_M, MAX_REVOLUTE_LIMIT_RAD};
+    let (limit, unit) = match joint.kind {
+        JointKind::Prismatic { .. } => (MAX_PRISMATIC_LIMIT_M, " m"),
+        _ => (MAX_REVOLUTE_LIMIT_RAD, " rad"),
+    };
+    let JointRange { lower, upper } = limits.range;
+    for (v, name) in [(lower, "lower"), (upper, "upper")] {
+        if let Some(problem) = out_of_range(v, -limit, false, limit, unit) {
+            return Err(RobotError::BadJoint {
+                joint: joint.name.clone(),
+                element: format!("<limit> {name}"),
+                problem,
+            });
+        }
+    }
+    if lower >= upper {
+        return Err(RobotError::BadLimits {
+            joint: joint.name.clone(),
+            lower,
+            upper,
+        });
+    }
+    check_effort_velocity(&joint.name, joint.kind, limits.effort, limits.velocity)
+}
+
 fn check_joint(joint: &Joint) -> Result<(), RobotError> {
-    use crate::check::{MAX_JOINT_DYNAMICS, MAX_PRISMATIC_LIMIT_M, MAX_REVOLUTE_LIMIT_RAD};
     let bad = |element: &str, problem: String| RobotError::BadJoint {
         joint: joint.name.clone(),
         element: element.to_string(),
         problem,
     };
-    let axis = joint.axis.into_inner();
-    if !axis.iter().all(|v| v.is_finite()) || (axis.norm() - 1.0).abs() > 1e-9 {
-        return Err(RobotError::BadAxis(joint.name.clone()));
+    if let Some(axis) = joint.kind.axis() {
+        let axis = axis.into_inner();
+        if !axis.iter().all(|v| v.is_finite()) || (axis.norm() - 1.0).abs() > 1e-9 {
+            return Err(RobotError::BadAxis(joint.name.clone()));
+        }
     }
     if let Some(p) = bad_pose(&joint.parent_from_joint) {
         return Err(bad("<origin>", p));
     }
-    let (limit, unit) = match joint.kind {
-        JointKind::Prismatic => (MAX_PRISMATIC_LIMIT_M, " m"),
-        _ => (MAX_REVOLUTE_LIMIT_RAD, " rad"),
-    };
-    match (joint.kind, joint.limits) {
-        (JointKind::Revolute | JointKind::Prismatic, None) => {
-            return Err(RobotError::BadLimits {
-                joint: joint.name.clone(),
-                lower: 0.0,
-                upper: 0.0,
-            });
+    match &joint.kind {
+        JointKind::Revolute { limits, .. } | JointKind::Prismatic { limits, .. } => {
+            check_limits(joint, limits)?;
         }
-        (JointKind::Fixed, _) | (_, None) => {}
-        (_, Some(l)) => {
-            for (v, name) in [(l.lower, "lower"), (l.upper, "upper")] {
-                if let Some(p) = out_of_range(v, -limit, false, limit, unit) {
-                    return Err(bad(&format!("<limit> {name}"), p));
-                }
-            }
-            if l.lower >= l.upper {
-                return Err(RobotError::BadLimits {
-                    joint: joint.name.clone(),
-                    lower: l.lower,
-                    upper: l.upper,
-                });
-            }
-            check_effort_velocity(&joint.name, joint.kind, l.effort, l.velocity)?;
-        }
+        JointKind::Continuous {
+            effort, velocity, ..
+        } => check_effort_velocity(&joint.name, joint.kind, *effort, *velocity)?,
+        JointKind::Fixed => {}
     }
     if let Some(d) = joint.dynamics {
         for (v, name) in [(d.damping, "damping"), (d.friction, "friction")] {
-            if let Some(p) = out_of_range(v, 0.0, false, MAX_JOINT_DYNAMICS, "") {
+            if let Some(p) = out_of_range(v, 0.0, false, crate::check::MAX_JOINT_DYNAMICS, "") {
                 return Err(bad(&format!("<dynamics> {name}"), p));
             }
         }
@@ -686,107 +788,115 @@ fn check_joint(joint: &Joint) -> Result<(), RobotError> {
     Ok(())
 }
 
-/// A validated kinematic tree.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Robot {
-    name: String,
-    links: Vec<Link>,
-    joints: Vec<Joint>,
-    materials: Vec<Material>,
-    root: usize,
-    /// Per link: the joint whose child it is (`None` for the root).
-    parent_joint: Vec<Option<usize>>,
-    /// Per joint: parent and child link indices.
-    joint_links: Vec<(usize, usize)>,
-    /// All joints, parents before children (depth first, in declaration order).
-    joint_order: Vec<usize>,
-    /// Movable joints, parents before children: the configuration order.
-    movable: Vec<usize>,
-    /// Per joint: its index in `movable`.
-    movable_index: Vec<Option<usize>>,
-    /// Per link: the last movable joint on its chain from the root (index in `movable`).
-    link_last_movable: Vec<Option<usize>>,
-    /// Per movable joint: the previous movable joint on its chain (index in `movable`).
-    movable_parent: Vec<Option<usize>>,
+/// The robot is not empty, within [`crate::check::MAX_LINKS`] links (not counting the
+/// measurement-frame link the rig adds) and [`crate::check::MAX_MOVABLE_JOINTS`] movable
+/// joints, and its name has no control character.
+fn check_sizes(name: &str, links: &[Link], joints: &[Joint]) -> Result<(), RobotError> {
+    if links.is_empty() {
+        return Err(RobotError::NoLinks);
+    }
+    // The measurement-frame link the rig adds does not count against the limit.
+    let added = links.iter().any(|l| l.name == MEASUREMENT_FRAME_LINK) as usize;
+    if links.len() - added > crate::check::MAX_LINKS {
+        return Err(RobotError::TooManyLinks {
+            count: links.len() - added,
+            max: crate::check::MAX_LINKS,
+        });
+    }
+    let movable_count = joints.iter().filter(|j| j.kind.is_movable()).count();
+    if movable_count > crate::check::MAX_MOVABLE_JOINTS {
+        return Err(RobotError::TooManyMovableJoints {
+            count: movable_count,
+            max: crate::check::MAX_MOVABLE_JOINTS,
+        });
+    }
+    if name.chars().any(char::is_control) {
+        return Err(RobotError::BadRobotName(
+            "contains a control character".into(),
+        ));
+    }
+    Ok(())
 }
 
-impl Robot {
-    /// Builds and validates a robot. Joints refer to links by name.
-    pub fn new(
-        name: impl Into<String>,
-        links: Vec<Link>,
-        joints: Vec<Joint>,
-        materials: Vec<Material>,
-    ) -> Result<Robot, RobotError> {
-        let name = name.into();
-        if links.is_empty() {
-            return Err(RobotError::NoLinks);
-        }
-        // The measurement-frame link the rig adds does not count against the limit.
-        let added = links.iter().any(|l| l.name == MEASUREMENT_FRAME_LINK) as usize;
-        if links.len() - added > crate::check::MAX_LINKS {
-            return Err(RobotError::TooManyLinks {
-                count: links.len() - added,
-                max: crate::check::MAX_LINKS,
-            });
-        }
-        let movable_count = joints.iter().filter(|j| j.kind.is_movable()).count();
-        if movable_count > crate::check::MAX_MOVABLE_JOINTS {
-            return Err(RobotError::TooManyMovableJoints {
-                count: movable_count,
-                max: crate::check::MAX_MOVABLE_JOINTS,
-            });
-        }
-        if name.chars().any(char::is_control) {
-            return Err(RobotError::BadRobotName(
-                "contains a control character".into(),
-            ));
-        }
-        for (kind, names) in [
-            (
-                NameKind::Link,
-                links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>(),
-            ),
-            (
-                NameKind::Joint,
-                joints.iter().map(|j| j.name.as_str()).collect(),
-            ),
-        ] {
-            for (i, n) in names.iter().enumerate() {
-                if n.is_empty() {
-                    return Err(RobotError::EmptyName {
-                        kind,
-                        number: i + 1,
-                    });
-                }
-                if let Some(problem) = bad_name(n) {
-                    return Err(RobotError::BadName {
-                        kind,
-                        name: n.to_string(),
-                        problem,
-                    });
-                }
-            }
-        }
-        for joint in &joints {
-            if crate::measure::measurement::is_reserved_name(&joint.name) {
-                return Err(RobotError::ReservedJointName(joint.name.clone()));
-            }
-        }
-        for m in &materials {
-            if m.name.chars().any(char::is_control) {
-                return Err(RobotError::BadMaterial {
-                    material: m.name.clone(),
-                    problem: "its name contains a control character".into(),
+/// Every link and joint name is non-empty and well formed ([`bad_name`]), and no joint takes a
+/// column name of the measurement file.
+fn check_names(links: &[Link], joints: &[Joint]) -> Result<(), RobotError> {
+    for (kind, names) in [
+        (
+            NameKind::Link,
+            links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>(),
+        ),
+        (
+            NameKind::Joint,
+            joints.iter().map(|j| j.name.as_str()).collect(),
+        ),
+    ] {
+        for (i, n) in names.iter().enumerate() {
+            if n.is_empty() {
+                return Err(RobotError::EmptyName {
+                    kind,
+                    number: i + 1,
                 });
             }
-            if let Some(problem) = m.rgba.as_ref().and_then(bad_rgba) {
-                return Err(RobotError::BadMaterial {
-                    material: m.name.clone(),
+            if let Some(problem) = bad_name(n) {
+                return Err(RobotError::BadName {
+                    kind,
+                    name: n.to_string(),
                     problem,
                 });
             }
         }
+    }
+    for joint in joints {
+        if crate::measure::measurement::is_reserved_name(&joint.name) {
+            return Err(RobotError::ReservedJointName(joint.name.clone()));
+        }
+    }
+    Ok(())
+}
+
+/// The top-level materials have names without control characters and valid colours.
+fn check_materials(materials: &[Material]) -> Result<(), RobotError> {
+    for m in materials {
+        if m.name.chars().any(char::is_control) {
+            return Err(RobotError::BadMaterial {
+                material: m.name.clone(),
+                problem: "its name contains a control character".into(),
+            });
+        }
+        if let Some(problem) = m.rgba.as_ref().and_then(bad_rgba) {
+            return Err(RobotError::BadMaterial {
+                material: m.name.clone(),
+                problem,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The links and joints of a robot being built, joined into a tree by [`Tree::connect`].
+struct Tree<'a> {
+    links: &'a [Link],
+    joints: &'a [Joint],
+    /// Per link: the joint whose child it is (`None` for the root).
+    parent_joint: Vec<Option<usize>>,
+    /// Per joint: parent and child link indices.
+    joint_links: Vec<(usize, usize)>,
+}
+
+/// The configuration order and the chains of the movable joints (see the fields of [`Robot`]).
+struct MovableChains {
+    movable: Vec<usize>,
+    movable_index: Vec<Option<usize>>,
+    link_last_movable: Vec<Option<usize>>,
+    movable_parent: Vec<Option<usize>>,
+}
+
+impl<'a> Tree<'a> {
+    /// Links every joint to its parent and child link by name, joint by joint in declaration
+    /// order, checking each joint's values as it goes: unique link and joint names, known
+    /// links, no joint from a link to itself, at most one parent joint per link.
+    fn connect(links: &'a [Link], joints: &'a [Joint]) -> Result<Tree<'a>, RobotError> {
         let mut link_index = HashMap::new();
         for (i, link) in links.iter().enumerate() {
             if link_index.insert(link.name.clone(), i).is_some() {
@@ -828,13 +938,22 @@ impl Robot {
             joint_links.push((parent, child));
             check_joint(joint)?;
         }
-        for link in &links {
-            check_link(link)?;
-        }
+        Ok(Tree {
+            links,
+            joints,
+            parent_joint,
+            joint_links,
+        })
+    }
+
+    /// The one link that is the child of no joint; without one, an error naming the joints of
+    /// the loop found by walking up from the first link.
+    fn root(&self) -> Result<usize, RobotError> {
+        let (links, joints) = (self.links, self.joints);
         let roots: Vec<usize> = (0..links.len())
-            .filter(|&i| parent_joint[i].is_none())
+            .filter(|&i| self.parent_joint[i].is_none())
             .collect();
-        let root = match roots.as_slice() {
+        match roots.as_slice() {
             [] => {
                 // Walk up from any link until a link repeats: the joints walked form a loop.
                 let mut seen = vec![false; links.len()];
@@ -842,9 +961,9 @@ impl Robot {
                 let mut walked = Vec::new();
                 while !seen[link] {
                     seen[link] = true;
-                    let j = parent_joint[link].expect("every link has a parent joint");
+                    let j = self.parent_joint[link].expect("every link has a parent joint");
                     walked.push((link, j));
-                    link = joint_links[j].0;
+                    link = self.joint_links[j].0;
                 }
                 let start = walked.iter().position(|&(l, _)| l == link).unwrap_or(0);
                 let names: Vec<String> = walked[start..]
@@ -852,28 +971,32 @@ impl Robot {
                     .rev()
                     .map(|&(_, j)| format!("'{}'", joints[j].name))
                     .collect();
-                return Err(RobotError::NoRoot(names.join(", ")));
+                Err(RobotError::NoRoot(names.join(", ")))
             }
-            [r] => *r,
-            many => {
-                return Err(RobotError::SeveralRoots(
-                    many.iter()
-                        .map(|&i| format!("'{}'", links[i].name))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                ));
-            }
-        };
+            [r] => Ok(*r),
+            many => Err(RobotError::SeveralRoots(
+                many.iter()
+                    .map(|&i| format!("'{}'", links[i].name))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )),
+        }
+    }
+
+    /// All joints, parents before children (depth first from `root`, in declaration order);
+    /// an error naming the joints not reached (a loop apart from the root's tree).
+    fn depth_first(&self, root: usize) -> Result<Vec<usize>, RobotError> {
+        let joints = self.joints;
         // Children of each link, in declaration order.
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
-        for (j, &(p, _)) in joint_links.iter().enumerate() {
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); self.links.len()];
+        for (j, &(p, _)) in self.joint_links.iter().enumerate() {
             children[p].push(j);
         }
         let mut joint_order = Vec::with_capacity(joints.len());
         let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
         while let Some(j) = stack.pop() {
             joint_order.push(j);
-            let child = joint_links[j].1;
+            let child = self.joint_links[j].1;
             stack.extend(children[child].iter().rev().copied());
         }
         if joint_order.len() != joints.len() {
@@ -887,15 +1010,21 @@ impl Robot {
                 .collect();
             return Err(RobotError::Unreachable(lost.join(", ")));
         }
-        check_measurement_frame(&links, &joints, root, &joint_links)?;
-        // Every link within MAX_LENGTH_M of the root at any configuration, so that no point of
-        // the robot (or measured on it) leaves the range the rig reads.
+        Ok(joint_order)
+    }
+
+    /// Every link within [`crate::check::MAX_LENGTH_M`] of the root at any configuration, so
+    /// that no point of the robot (or measured on it) leaves the range the rig reads.
+    fn check_reach(&self, joint_order: &[usize], root: usize) -> Result<(), RobotError> {
+        let links = self.links;
         let mut reach = vec![0.0_f64; links.len()];
-        for &j in &joint_order {
-            let joint = &joints[j];
-            let (p, c) = joint_links[j];
-            let travel = match (joint.kind, joint.limits) {
-                (JointKind::Prismatic, Some(l)) => l.lower.abs().max(l.upper.abs()),
+        for &j in joint_order {
+            let joint = &self.joints[j];
+            let (p, c) = self.joint_links[j];
+            let travel = match joint.kind {
+                JointKind::Prismatic { limits, .. } => {
+                    limits.range.lower.abs().max(limits.range.upper.abs())
+                }
                 _ => 0.0,
             };
             reach[c] = reach[p] + joint.parent_from_joint.translation.vector.norm() + travel;
@@ -908,19 +1037,24 @@ impl Robot {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// The movable joints in configuration order and the chains they form.
+    fn movable_chains(&self, joint_order: &[usize]) -> MovableChains {
         let movable: Vec<usize> = joint_order
             .iter()
             .copied()
-            .filter(|&j| joints[j].kind.is_movable())
+            .filter(|&j| self.joints[j].kind.is_movable())
             .collect();
-        let mut movable_index = vec![None; joints.len()];
+        let mut movable_index = vec![None; self.joints.len()];
         for (m, &j) in movable.iter().enumerate() {
             movable_index[j] = Some(m);
         }
-        let mut link_last_movable = vec![None; links.len()];
+        let mut link_last_movable = vec![None; self.links.len()];
         let mut movable_parent = vec![None; movable.len()];
-        for &j in &joint_order {
-            let (p, c) = joint_links[j];
+        for &j in joint_order {
+            let (p, c) = self.joint_links[j];
             let above = link_last_movable[p];
             if let Some(m) = movable_index[j] {
                 movable_parent[m] = above;
@@ -929,6 +1063,65 @@ impl Robot {
                 link_last_movable[c] = above;
             }
         }
+        MovableChains {
+            movable,
+            movable_index,
+            link_last_movable,
+            movable_parent,
+        }
+    }
+}
+
+/// A validated kinematic tree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    name: String,
+    links: Vec<Link>,
+    joints: Vec<Joint>,
+    materials: Vec<Material>,
+    root: usize,
+    /// Per link: the joint whose child it is (`None` for the root).
+    parent_joint: Vec<Option<usize>>,
+    /// Per joint: parent and child link indices.
+    joint_links: Vec<(usize, usize)>,
+    /// All joints, parents before children (depth first, in declaration order).
+    joint_order: Vec<usize>,
+    /// Movable joints, parents before children: the configuration order.
+    movable: Vec<usize>,
+    /// Per joint: its index in `movable`.
+    movable_index: Vec<Option<usize>>,
+    /// Per link: the last movable joint on its chain from the root (index in `movable`).
+    link_last_movable: Vec<Option<usize>>,
+    /// Per movable joint: the previous movable joint on its chain (index in `movable`).
+    movable_parent: Vec<Option<usize>>,
+}
+
+impl Robot {
+    /// Builds and validates a robot. Joints refer to links by name.
+    pub fn new(
+        name: impl Into<String>,
+        links: Vec<Link>,
+        joints: Vec<Joint>,
+        materials: Vec<Material>,
+    ) -> Result<Robot, RobotError> {
+        let name = name.into();
+        check_sizes(&name, &links, &joints)?;
+        check_names(&links, &joints)?;
+        check_materials(&materials)?;
+        let tree = Tree::connect(&links, &joints)?;
+        for link in &links {
+            check_link(link)?;
+        }
+        let root = tree.root()?;
+        let joint_order = tree.depth_first(root)?;
+        check_measurement_frame(&links, &joints, root, &tree.joint_links)?;
+        tree.check_reach(&joint_order, root)?;
+        let chains = tree.movable_chains(&joint_order);
+        let Tree {
+            parent_joint,
+            joint_links,
+            ..
+        } = tree;
         Ok(Robot {
             name,
             links,
@@ -938,10 +1131,10 @@ impl Robot {
             parent_joint,
             joint_links,
             joint_order,
-            movable,
-            movable_index,
-            link_last_movable,
-            movable_parent,
+            movable: chains.movable,
+            movable_index: chains.movable_index,
+            link_last_movable: chains.link_last_movable,
+            movable_parent: chains.movable_parent,
         })
     }
 
@@ -1006,6 +1199,16 @@ impl Robot {
         &self.joints[self.movable[m]]
     }
 
+    /// The unit axis of the `m`-th movable joint, in its joint frame.
+    pub fn movable_axis(&self, m: usize) -> Unit<Vector3<f64>> {
+        match self.movable(m).kind.axis() {
+            Some(axis) => axis,
+            // `Robot::new` puts in `movable` exactly the joints whose kind is movable, and every
+            // movable kind holds an axis; `set_joint_frame` cannot change a joint's kind.
+            None => unreachable!("movable joint without an axis"),
+        }
+    }
+
     /// Position of a joint in the configuration, if it is movable.
     pub fn movable_index(&self, joint: usize) -> Option<usize> {
         self.movable_index[joint]
@@ -1067,10 +1270,7 @@ impl Robot {
     pub fn home(&self) -> Vec<f64> {
         self.movable
             .iter()
-            .map(|&j| {
-                let (lo, hi) = self.joints[j].range();
-                0.0_f64.clamp(lo, hi)
-            })
+            .map(|&j| self.joints[j].range().clamp(0.0))
             .collect()
     }
 
@@ -1089,15 +1289,18 @@ impl Robot {
         poses
     }
 
-    /// Replaces the origin and axis of joint `j` (used by the perturbation).
+    /// Replaces the origin of joint `j` and, when `axis` is given, the axis of a movable joint
+    /// (a fixed joint has none: pass `None`). Used by the perturbation.
     pub fn set_joint_frame(
         &mut self,
         j: usize,
         parent_from_joint: Isometry3<f64>,
-        axis: Unit<Vector3<f64>>,
+        axis: Option<Unit<Vector3<f64>>>,
     ) {
         self.joints[j].parent_from_joint = parent_from_joint;
-        self.joints[j].axis = axis;
+        if let Some(axis) = axis {
+            self.joints[j].kind.set_axis(axis);
+        }
     }
 
     /// Renames the robot.
@@ -1172,8 +1375,6 @@ impl Robot {
             parent: base_name.to_string(),
             child: self.links[self.root].name.clone(),
             parent_from_joint: base_from_root,
-            axis: Vector3::x_axis(),
-            limits: None,
             dynamics: None,
         }];
         joints.extend(self.joints.iter().cloned());
@@ -1194,6 +1395,14 @@ mod tests {
         }
     }
 
+    fn turning() -> JointKind {
+        JointKind::Continuous {
+            axis: Vector3::z_axis(),
+            effort: 0.0,
+            velocity: 0.0,
+        }
+    }
+
     fn joint(name: &str, kind: JointKind, parent: &str, child: &str) -> Joint {
         Joint {
             name: name.into(),
@@ -1201,8 +1410,6 @@ mod tests {
             parent: parent.into(),
             child: child.into(),
             parent_from_joint: Isometry3::translation(0.0, 0.0, 0.1),
-            axis: Vector3::z_axis(),
-            limits: None,
             dynamics: None,
         }
     }
@@ -1211,10 +1418,10 @@ mod tests {
     fn order_and_chains() {
         let links = ["a", "b", "c", "d", "e"].map(link).to_vec();
         let joints = vec![
-            joint("j1", JointKind::Continuous, "a", "b"),
+            joint("j1", turning(), "a", "b"),
             joint("f", JointKind::Fixed, "b", "c"),
-            joint("j2", JointKind::Continuous, "c", "d"),
-            joint("j3", JointKind::Continuous, "b", "e"),
+            joint("j2", turning(), "c", "d"),
+            joint("j3", turning(), "b", "e"),
         ];
         let r = Robot::new("t", links, joints, vec![]).unwrap();
         assert_eq!(r.movable_names(), vec!["j1", "j2", "j3"]);

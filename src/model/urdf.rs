@@ -44,8 +44,8 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use quick_xml::events::{BytesStart, Event};
 
 use crate::model::robot::{
-    Dynamics, Geometry, Inertial, Joint, JointKind, Limits, Link, Material, NameKind, Robot,
-    RobotError, Shape,
+    Dynamics, Geometry, Inertial, Joint, JointKind, JointRange, Limits, Link, Material, NameKind,
+    Robot, RobotError, Shape,
 };
 
 /// Where in a URDF an error is: the file (or other source name) and, when known, the 1-based
@@ -898,71 +898,9 @@ fn urdf_version(v: &str) -> (u32, u32) {
 }
 
 fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<Robot, UrdfError> {
-    let unsupported = |joint: &str, what: &str| UrdfError::Unsupported {
-        at: outline.joint(joint),
-        joint: joint.to_string(),
-        what: what.to_string(),
-    };
     let mut joints = Vec::with_capacity(urdf.joints.len());
     for j in &urdf.joints {
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Revolute => JointKind::Revolute,
-            urdf_rs::JointType::Continuous => JointKind::Continuous,
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            urdf_rs::JointType::Fixed => JointKind::Fixed,
-            urdf_rs::JointType::Floating => return Err(unsupported(&j.name, "a floating joint")),
-            urdf_rs::JointType::Planar => return Err(unsupported(&j.name, "a planar joint")),
-            urdf_rs::JointType::Spherical => return Err(unsupported(&j.name, "a spherical joint")),
-        };
-        if let Some(m) = &j.mimic {
-            return Err(unsupported(
-                &j.name,
-                &format!("a mimic joint (of '{}')", m.joint),
-            ));
-        }
-        let raw_axis = Vector3::from(j.axis.xyz.0);
-        // Scaled first, so that an axis of huge components does not overflow its norm.
-        let scaled_axis = raw_axis / raw_axis.amax().max(f64::MIN_POSITIVE);
-        let axis = if kind.is_movable() {
-            if !raw_axis.iter().all(|v| v.is_finite()) || raw_axis.norm() <= 1e-12 {
-                return Err(outline.robot_error(RobotError::BadAxis(j.name.clone())));
-            }
-            Unit::new_normalize(scaled_axis)
-        } else {
-            // A fixed joint's axis means nothing; keep a valid unit vector.
-            Unit::try_new(scaled_axis, 1e-12).unwrap_or(Vector3::x_axis())
-        };
-        // URDF 1.2 reads an effort or velocity not given as infinite: the rig's "not given" is 0.
-        let given = |v: f64| if v.is_infinite() && v > 0.0 { 0.0 } else { v };
-        let (effort, velocity) = (given(j.limit.effort), given(j.limit.velocity));
-        let limits = match kind {
-            JointKind::Revolute | JointKind::Prismatic => Some(Limits {
-                lower: j.limit.lower,
-                upper: j.limit.upper,
-                effort,
-                velocity,
-            }),
-            JointKind::Continuous => {
-                // The rig keeps no limits for a continuous joint; check what is dropped.
-                crate::model::robot::check_effort_velocity(&j.name, kind, effort, velocity)
-                    .map_err(|e| outline.robot_error(e))?;
-                None
-            }
-            JointKind::Fixed => None,
-        };
-        joints.push(Joint {
-            name: j.name.clone(),
-            kind,
-            parent: j.parent.link.clone(),
-            child: j.child.link.clone(),
-            parent_from_joint: pose_from_urdf(&j.origin),
-            axis,
-            limits,
-            dynamics: j.dynamics.as_ref().map(|d| Dynamics {
-                damping: d.damping,
-                friction: d.friction,
-            }),
-        });
+        joints.push(joint_from_urdf(j, outline)?);
     }
     let mut links = Vec::with_capacity(urdf.links.len());
     for l in &urdf.links {
@@ -970,6 +908,78 @@ fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<Robot, UrdfE
     }
     let materials = urdf.materials.iter().map(material_from_urdf).collect();
     Robot::new(urdf.name, links, joints, materials).map_err(|e| outline.robot_error(e))
+}
+
+/// One joint in the rig's types; refuses the joint types and `mimic` the rig does not model
+/// and a movable joint's zero axis. A fixed joint's axis and limits, and a continuous joint's
+/// position limits, are dropped (their numbers have been checked in stage 1).
+fn joint_from_urdf(j: &urdf_rs::Joint, outline: &Outline<'_>) -> Result<Joint, UrdfError> {
+    type Movable = fn(Unit<Vector3<f64>>, Limits) -> JointKind;
+    let unsupported = |what: &str| UrdfError::Unsupported {
+        at: outline.joint(&j.name),
+        joint: j.name.clone(),
+        what: what.to_string(),
+    };
+    let movable: Option<Movable> = match j.joint_type {
+        urdf_rs::JointType::Revolute => Some(|axis, limits| JointKind::Revolute { axis, limits }),
+        urdf_rs::JointType::Continuous => Some(|axis, limits| JointKind::Continuous {
+            axis,
+            effort: limits.effort,
+            velocity: limits.velocity,
+        }),
+        urdf_rs::JointType::Prismatic => Some(|axis, limits| JointKind::Prismatic { axis, limits }),
+        urdf_rs::JointType::Fixed => None,
+        urdf_rs::JointType::Floating => return Err(unsupported("a floating joint")),
+        urdf_rs::JointType::Planar => return Err(unsupported("a planar joint")),
+        urdf_rs::JointType::Spherical => return Err(unsupported("a spherical joint")),
+    };
+    if let Some(m) = &j.mimic {
+        return Err(unsupported(&format!("a mimic joint (of '{}')", m.joint)));
+    }
+    let kind = match movable {
+        None => JointKind::Fixed,
+        Some(make) => {
+            let raw_axis = Vector3::from(j.axis.xyz.0);
+            if !raw_axis.iter().all(|v| v.is_finite()) || raw_axis.norm() <= 1e-12 {
+                return Err(outline.robot_error(RobotError::BadAxis(j.name.clone())));
+            }
+            // Scaled first, so that an axis of huge components does not overflow its norm.
+            let axis = Unit::new_normalize(raw_axis / raw_axis.amax().max(f64::MIN_POSITIVE));
+            let kind = make(axis, limits_from_urdf(&j.limit));
+            if let JointKind::Continuous {
+                effort, velocity, ..
+            } = kind
+            {
+                // Checked here, before the links, as when the rig dropped these values, so
+                // that a file with several faults reports the same one first.
+                crate::model::robot::check_effort_velocity(&j.name, kind, effort, velocity)
+                    .map_err(|e| outline.robot_error(e))?;
+            }
+            kind
+        }
+    };
+    Ok(Joint {
+        name: j.name.clone(),
+        kind,
+        parent: j.parent.link.clone(),
+        child: j.child.link.clone(),
+        parent_from_joint: pose_from_urdf(&j.origin),
+        dynamics: j.dynamics.as_ref().map(|d| Dynamics {
+            damping: d.damping,
+            friction: d.friction,
+        }),
+    })
+}
+
+/// A `<limit>` as the rig keeps it. URDF 1.2 reads an effort or velocity not given as
+/// infinite: the rig's "not given" is 0.
+fn limits_from_urdf(l: &urdf_rs::JointLimit) -> Limits {
+    let given = |v: f64| if v.is_infinite() && v > 0.0 { 0.0 } else { v };
+    Limits {
+        range: JointRange::new(l.lower, l.upper),
+        effort: given(l.effort),
+        velocity: given(l.velocity),
+    }
 }
 
 /// URDF `origin` (xyz, then fixed-axis roll-pitch-yaw) as an isometry.
@@ -1164,55 +1174,71 @@ fn link_to_urdf(l: &Link) -> urdf_rs::Link {
 }
 
 fn to_urdf(robot: &Robot) -> urdf_rs::Robot {
-    let joints = robot
-        .joints()
-        .iter()
-        .map(|j| {
-            let a = j.axis.into_inner();
-            urdf_rs::Joint {
-                name: j.name.clone(),
-                joint_type: match j.kind {
-                    JointKind::Revolute => urdf_rs::JointType::Revolute,
-                    JointKind::Continuous => urdf_rs::JointType::Continuous,
-                    JointKind::Prismatic => urdf_rs::JointType::Prismatic,
-                    JointKind::Fixed => urdf_rs::JointType::Fixed,
-                },
-                origin: pose_to_urdf(&j.parent_from_joint),
-                parent: urdf_rs::LinkName {
-                    link: j.parent.clone(),
-                },
-                child: urdf_rs::LinkName {
-                    link: j.child.clone(),
-                },
-                axis: urdf_rs::Axis {
-                    xyz: urdf_rs::Vec3([clean(a.x), clean(a.y), clean(a.z)]),
-                },
-                limit: match j.limits.filter(|_| j.kind != JointKind::Fixed) {
-                    Some(l) => urdf_rs::JointLimit {
-                        lower: clean(l.lower),
-                        upper: clean(l.upper),
-                        effort: clean(l.effort),
-                        velocity: clean(l.velocity),
-                        ..Default::default()
-                    },
-                    None => urdf_rs::JointLimit::default(),
-                },
-                calibration: None,
-                dynamics: j.dynamics.map(|d| urdf_rs::Dynamics {
-                    damping: clean(d.damping),
-                    friction: clean(d.friction),
-                }),
-                mimic: None,
-                safety_controller: None,
-            }
-        })
-        .collect();
     urdf_rs::Robot {
         name: robot.name().to_string(),
         version: None,
         links: robot.links().iter().map(link_to_urdf).collect(),
-        joints,
+        joints: robot.joints().iter().map(joint_to_urdf).collect(),
         materials: robot.materials().iter().map(material_to_urdf).collect(),
+    }
+}
+
+/// One joint as URDF. A fixed joint is written with urdf-rs's default axis (1 0 0) and limit
+/// (all 0), which the reader drops; a continuous joint's `<limit>` holds only its effort and
+/// velocity (urdf-rs leaves out the infinite position limits).
+fn joint_to_urdf(j: &Joint) -> urdf_rs::Joint {
+    let limit = |range: JointRange, effort: f64, velocity: f64| urdf_rs::JointLimit {
+        lower: clean(range.lower),
+        upper: clean(range.upper),
+        effort: clean(effort),
+        velocity: clean(velocity),
+        ..Default::default()
+    };
+    let (joint_type, limit) = match j.kind {
+        JointKind::Revolute { limits: l, .. } => (
+            urdf_rs::JointType::Revolute,
+            limit(l.range, l.effort, l.velocity),
+        ),
+        JointKind::Continuous {
+            effort, velocity, ..
+        } => (
+            urdf_rs::JointType::Continuous,
+            limit(
+                JointRange::new(f64::NEG_INFINITY, f64::INFINITY),
+                effort,
+                velocity,
+            ),
+        ),
+        JointKind::Prismatic { limits: l, .. } => (
+            urdf_rs::JointType::Prismatic,
+            limit(l.range, l.effort, l.velocity),
+        ),
+        JointKind::Fixed => (urdf_rs::JointType::Fixed, urdf_rs::JointLimit::default()),
+    };
+    urdf_rs::Joint {
+        name: j.name.clone(),
+        joint_type,
+        origin: pose_to_urdf(&j.parent_from_joint),
+        parent: urdf_rs::LinkName {
+            link: j.parent.clone(),
+        },
+        child: urdf_rs::LinkName {
+            link: j.child.clone(),
+        },
+        axis: match j.kind.axis() {
+            Some(a) => urdf_rs::Axis {
+                xyz: clean3(&a.into_inner()),
+            },
+            None => urdf_rs::Axis::default(),
+        },
+        limit,
+        calibration: None,
+        dynamics: j.dynamics.map(|d| urdf_rs::Dynamics {
+            damping: clean(d.damping),
+            friction: clean(d.friction),
+        }),
+        mimic: None,
+        safety_controller: None,
     }
 }
 
@@ -1237,8 +1263,11 @@ mod tests {
         let r = parse(TWO_LINK, "two.urdf").unwrap();
         assert_eq!(r.dof(), 1);
         let j = &r.joints()[0];
-        assert!((j.axis.z - 1.0).abs() < 1e-15, "axis normalised");
-        assert_eq!(j.limits.unwrap().effort, 5.0);
+        assert!(
+            (j.kind.axis().unwrap().z - 1.0).abs() < 1e-15,
+            "axis normalised"
+        );
+        assert_eq!(j.kind.limits().unwrap().effort, 5.0);
         assert_eq!(r.links()[1].inertial.as_ref().unwrap().mass, 1.5);
         let text = to_string(&r).unwrap();
         let back = parse(&text, "back.urdf").unwrap();

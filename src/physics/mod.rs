@@ -356,13 +356,15 @@ impl PhysicalRobot {
         for &j in robot.joint_order() {
             let joint = &robot.joints()[j];
             let (p, c) = robot.joint_links(j);
-            let b = x_onto(&joint.axis.into_inner());
+            let b = x_onto(&joint.kind.axis().map_or(Vector3::x(), |a| a.into_inner()));
             let frame1 =
                 joint.parent_from_joint * Isometry3::from_parts(Translation3::identity(), b);
             let frame2 = Isometry3::from_parts(Translation3::identity(), b);
             let mask = match joint.kind {
-                JointKind::Revolute | JointKind::Continuous => JointAxesMask::LOCKED_REVOLUTE_AXES,
-                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+                JointKind::Revolute { .. } | JointKind::Continuous { .. } => {
+                    JointAxesMask::LOCKED_REVOLUTE_AXES
+                }
+                JointKind::Prismatic { .. } => JointAxesMask::LOCKED_PRISMATIC_AXES,
                 JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
             };
             let generic = GenericJointBuilder::new(mask)
@@ -377,13 +379,14 @@ impl PhysicalRobot {
             if let Some(m) = robot.movable_index(j) {
                 let physics = params.joint(robot, m);
                 let speed = joint
-                    .limits
+                    .kind
+                    .limits()
                     .map(|l| l.velocity)
                     .filter(|v| v.is_finite() && *v > 0.0)
                     .unwrap_or(settings.default_speed);
                 servo_slots[m] = Some(Servo {
                     handle,
-                    axis: if joint.kind == JointKind::Prismatic {
+                    axis: if matches!(joint.kind, JointKind::Prismatic { .. }) {
                         0
                     } else {
                         3
@@ -618,7 +621,7 @@ impl PhysicalRobot {
                     value: v,
                 });
             }
-            let (lower, upper) = joint.range();
+            let crate::model::robot::JointRange { lower, upper } = joint.range();
             let slack = 1e-9 * (upper - lower).abs().max(1.0);
             if v < lower - slack || v > upper + slack {
                 return Err(PhysicsError::OutsideLimits {
@@ -778,7 +781,7 @@ pub fn static_loads(robot: &Robot, q: &[f64], gravity: f64) -> Vec<f64> {
         let joint = &robot.joints()[j];
         let (parent, _) = robot.joint_links(j);
         let frame = poses[parent] * joint.parent_from_joint;
-        let axis = frame.rotation * joint.axis.into_inner();
+        let axis = frame.rotation * robot.movable_axis(m).into_inner();
         let origin = frame.translation.vector;
         for (i, link) in robot.links().iter().enumerate() {
             let Some(inertial) = &link.inertial else {

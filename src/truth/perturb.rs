@@ -99,9 +99,8 @@ pub fn perturb(nominal: &Robot, spec: &PerturbationSpec, seed: u64) -> Robot {
         let offset = Translation3::new(d[0] * pos, d[1] * pos, d[2] * pos);
         let turn = UnitQuaternion::from_scaled_axis(Vector3::new(d[3], d[4], d[5]) * rot);
         let mut origin = joint.parent_from_joint * Isometry3::from_parts(offset, turn);
-        let mut axis = joint.axis;
-        if joint.kind.is_movable() {
-            let a = axis.into_inner();
+        let mut axis = joint.kind.axis();
+        if let Some(a) = axis.map(Unit::into_inner) {
             let helper = if a.x.abs() < 0.9 {
                 Vector3::x()
             } else {
@@ -110,9 +109,9 @@ pub fn perturb(nominal: &Robot, spec: &PerturbationSpec, seed: u64) -> Robot {
             let e1 = a.cross(&helper).normalize();
             let e2 = a.cross(&e1);
             let tilt_rot = UnitQuaternion::from_scaled_axis((e1 * d[6] + e2 * d[7]) * tilt);
-            axis = Unit::new_normalize(tilt_rot * a);
+            axis = Some(Unit::new_normalize(tilt_rot * a));
         }
-        if joint.kind.is_rotary() {
+        if let Some(axis) = axis.filter(|_| joint.kind.is_rotary()) {
             origin *= UnitQuaternion::from_axis_angle(&axis, d[8] * enc);
         }
         truth.set_joint_frame(j, origin, axis);
@@ -131,7 +130,10 @@ mod tests {
         for (a, b) in same.joints().iter().zip(robot.joints()) {
             let d = a.parent_from_joint.inverse() * b.parent_from_joint;
             assert!(d.translation.vector.norm() < 1e-15 && d.rotation.imag().norm() < 1e-15);
-            assert!((a.axis.into_inner() - b.axis.into_inner()).norm() < 1e-15);
+            assert_eq!(a.kind.is_movable(), b.kind.is_movable());
+            if let (Some(x), Some(y)) = (a.kind.axis(), b.kind.axis()) {
+                assert!((x.into_inner() - y.into_inner()).norm() < 1e-15);
+            }
         }
         let spec = PerturbationSpec::default();
         assert_eq!(perturb(&robot, &spec, 3), perturb(&robot, &spec, 3));
@@ -142,8 +144,8 @@ mod tests {
         for seed in 0..200 {
             let t = perturb(&robot, &spec, seed);
             for &j in t.movable_joints() {
-                let a = t.joints()[j].axis.into_inner();
-                let b = robot.joints()[j].axis.into_inner();
+                let a = t.joints()[j].kind.axis().unwrap().into_inner();
+                let b = robot.joints()[j].kind.axis().unwrap().into_inner();
                 sum += crate::model::cpc::angle_between(&a, &b).powi(2);
                 n += 1.0;
             }

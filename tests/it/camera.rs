@@ -40,8 +40,8 @@ fn noise_free_disks_and_plate_poses_are_exact() {
     for _ in 0..20 {
         let q: Vec<f64> = (0..truth.dof())
             .map(|m| {
-                let (lo, hi) = truth.movable(m).range();
-                uniform(&mut rng, 0.6 * lo, 0.6 * hi)
+                let range = truth.movable(m).range();
+                uniform(&mut rng, 0.6 * range.lower, 0.6 * range.upper)
             })
             .collect();
         let poses = world_poses(&truth, &place, &q);

@@ -8,7 +8,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rig::model::robot::{Robot, RobotError, Shape};
+use rig::model::robot::{JointKind, Robot, RobotError, Shape};
 use rig::model::urdf::{UrdfError, parse};
 
 use crate::common;
@@ -329,7 +329,7 @@ fn joint_limits_must_be_finite_ordered_and_bounded() {
     let (ok, _) = edit(&text, &tilt, "velocity=\"1.5\"", "velocity=\"0\"");
     let robot = parse(&ok, "zero.urdf").unwrap();
     let m = robot.movable_index_by_name("tilt").unwrap();
-    assert_eq!(robot.movable(m).limits.unwrap().velocity, 0.0);
+    assert_eq!(robot.movable(m).kind.limits().unwrap().velocity, 0.0);
 }
 
 #[test]
@@ -1076,10 +1076,20 @@ fn same_robot(a: &Robot, b: &Robot) {
     }
     for (x, y) in a.joints().iter().zip(b.joints()) {
         assert_eq!(
-            (&x.name, x.kind, &x.parent, &x.child, x.limits, x.dynamics),
-            (&y.name, y.kind, &y.parent, &y.child, y.limits, y.dynamics)
+            (&x.name, x.kind.limits(), &x.parent, &x.child, x.dynamics),
+            (&y.name, y.kind.limits(), &y.parent, &y.child, y.dynamics)
         );
-        assert!((x.axis.into_inner() - y.axis.into_inner()).norm() < 1e-15);
+        assert_eq!(
+            (x.kind.as_str(), effort_velocity(x.kind)),
+            (y.kind.as_str(), effort_velocity(y.kind)),
+            "joint {}",
+            x.name
+        );
+        match (x.kind.axis(), y.kind.axis()) {
+            (Some(p), Some(q)) => assert!((p.into_inner() - q.into_inner()).norm() < 1e-15),
+            (None, None) => {}
+            _ => panic!("joint {}: axis lost or gained", x.name),
+        }
         assert!(
             close(&x.parent_from_joint, &y.parent_from_joint),
             "joint {}",
@@ -1087,6 +1097,16 @@ fn same_robot(a: &Robot, b: &Robot) {
         );
     }
     assert_eq!(a.materials(), b.materials());
+}
+
+/// The `<limit>` effort and velocity of a movable joint.
+fn effort_velocity(kind: JointKind) -> Option<(f64, f64)> {
+    match kind {
+        JointKind::Continuous {
+            effort, velocity, ..
+        } => Some((effort, velocity)),
+        _ => kind.limits().map(|l| (l.effort, l.velocity)),
+    }
 }
 
 #[test]
@@ -1259,7 +1279,10 @@ fn robots_built_in_code_are_checked_by_robot_new() {
     );
     let mut joints = robot.joints().to_vec();
     let tilt = robot.joint_index("tilt").unwrap();
-    joints[tilt].limits.as_mut().unwrap().velocity = f64::NAN;
+    let JointKind::Revolute { limits, .. } = &mut joints[tilt].kind else {
+        panic!("tilt is revolute");
+    };
+    limits.velocity = f64::NAN;
     let e = Robot::new("h", robot.links().to_vec(), joints, vec![]).unwrap_err();
     assert!(
         e.to_string()

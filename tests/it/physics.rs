@@ -43,8 +43,8 @@ fn random_head_configs(robot: &Robot, n: usize, seed: u64) -> Vec<Vec<f64>> {
         .map(|_| {
             (0..robot.dof())
                 .map(|m| {
-                    let (lo, hi) = robot.movable(m).range();
-                    uniform(&mut rng, 0.9 * lo, 0.9 * hi)
+                    let range = robot.movable(m).range();
+                    uniform(&mut rng, 0.9 * range.lower, 0.9 * range.upper)
                 })
                 .collect()
         })

@@ -857,8 +857,8 @@ fn sim(args: &SimArgs) -> Result<String> {
             }
             let joint = robot.movable(m);
             let v = parse_joint_value(value, joint.kind.is_rotary(), name)?;
-            let (lo, hi) = joint.range();
-            if !(lo..=hi).contains(&v) {
+            let range = joint.range();
+            if !range.contains(v) {
                 let show = |x: f64| {
                     if joint.kind.is_rotary() {
                         format!("{}deg", check::show(x.to_degrees()))
@@ -869,8 +869,8 @@ fn sim(args: &SimArgs) -> Result<String> {
                 bail!(
                     "--q: joint '{name}': {} is outside its limits [{}, {}]",
                     value.trim(),
-                    show(lo),
-                    show(hi)
+                    show(range.lower),
+                    show(range.upper)
                 );
             }
             q[m] = v;

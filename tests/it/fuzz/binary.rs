@@ -533,8 +533,8 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
                 let mut items = Vec::new();
                 for _ in 0..rng.random_range(1..=3) {
                     let joint = robot.movable(rng.random_range(0..robot.dof()));
-                    let (lo, hi) = joint.range();
-                    let v = lo + (hi - lo) * rng.random_range(0.1..0.9);
+                    let range = joint.range();
+                    let v = range.lower + range.span() * rng.random_range(0.1..0.9);
                     items.push(format!("{}={v:.4}", joint.name));
                 }
                 specs.push(items);

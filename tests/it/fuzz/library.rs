@@ -296,14 +296,12 @@ fn non_physical(robot: &Robot) -> Option<String> {
         }
     }
     for j in robot.joints() {
-        if let Some(l) = &j.limits
-            && (!positive(l.velocity)
-                || !non_negative(l.effort)
-                || !non_negative(l.upper - l.lower))
+        if let Some(l) = j.kind.limits()
+            && (!positive(l.velocity) || !non_negative(l.effort) || !non_negative(l.range.span()))
         {
             return Some(format!(
                 "joint '{}': limits lower {} upper {} effort {} velocity {}",
-                j.name, l.lower, l.upper, l.effort, l.velocity
+                j.name, l.range.lower, l.range.upper, l.effort, l.velocity
             ));
         }
         if let Some(d) = &j.dynamics
