@@ -22,8 +22,9 @@
 //!
 //! Conventions (those of URDF): a joint's `parent_from_joint` maps joint-frame coordinates to the
 //! parent link's frame; its motion is a rotation about (revolute, continuous) or a translation
-//! along (prismatic) `axis`, given in the joint frame; the child link's frame is the joint frame
-//! after that motion. Configurations are slices of joint values, one per *movable* joint, in the
+//! along (prismatic) the `axis` its [`JointKind`] holds, given in the joint frame (a fixed joint
+//! has no axis); the child link's frame is the joint frame after that motion. Ranges of joint
+//! values are [`JointRange`]s. Configurations are slices of joint values, one per *movable* joint, in the
 //! order of [`Robot::movable_joints`] (parents before children), in metres or radians.
 
 use std::collections::HashMap;
@@ -1412,6 +1413,55 @@ mod tests {
             parent_from_joint: Isometry3::translation(0.0, 0.0, 0.1),
             dynamics: None,
         }
+    }
+
+    #[test]
+    fn joint_range_arithmetic() {
+        let r = JointRange::new(-0.5, 1.5);
+        assert_eq!((r.span(), r.mid()), (2.0, 0.5));
+        assert!(r.contains(-0.5) && r.contains(1.5) && r.contains(0.0));
+        assert!(!r.contains(-0.500001) && !r.contains(1.6) && !r.contains(f64::NAN));
+        assert_eq!(
+            (r.clamp(-3.0), r.clamp(0.25), r.clamp(9.0)),
+            (-0.5, 0.25, 1.5)
+        );
+        // The range of each kind: its limits, ±π when continuous, the one value 0 when fixed.
+        let limited = Joint {
+            kind: JointKind::Prismatic {
+                axis: Vector3::x_axis(),
+                limits: Limits {
+                    range: r,
+                    effort: 1.0,
+                    velocity: 2.0,
+                },
+            },
+            ..joint("p", JointKind::Fixed, "a", "b")
+        };
+        assert_eq!(limited.range(), r);
+        let pi = std::f64::consts::PI;
+        assert_eq!(
+            joint("c", turning(), "a", "b").range(),
+            JointRange::new(-pi, pi)
+        );
+        assert_eq!(
+            joint("f", JointKind::Fixed, "a", "b").range(),
+            JointRange::new(0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn a_fixed_joint_has_no_axis_to_set() {
+        let mut fixed = JointKind::Fixed;
+        fixed.set_axis(Vector3::y_axis());
+        assert_eq!(
+            (fixed, fixed.axis(), fixed.limits()),
+            (JointKind::Fixed, None, None)
+        );
+        let mut turning = turning();
+        turning.set_axis(Vector3::y_axis());
+        assert_eq!(turning.axis(), Some(Vector3::y_axis()));
+        assert_eq!(turning.to_string(), "continuous");
+        assert!(turning.limits().is_none() && turning.is_rotary() && turning.is_movable());
     }
 
     #[test]

@@ -25,7 +25,10 @@
 //!    joint when it gives them.
 //! 3. [`Robot::new`] validates the values; its error is placed at the element of the link or
 //!    joint it names. Values that the conversion drops (the mass of a link given as zero or
-//!    negative, the effort and velocity of a continuous joint) are checked here before they go.
+//!    negative) are checked here before they go; so are a continuous joint's effort and
+//!    velocity, at the place they were checked when the rig dropped them. A fixed joint's
+//!    `<axis>` and `<limit>` and a continuous joint's position limits are dropped once their
+//!    numbers have been checked in stage 1: the rig's types have no place for them.
 //!
 //! # Limitations
 //! * `calibration` and `safety_controller` elements are dropped (their numbers must still read).
@@ -433,297 +436,401 @@ struct Open {
     children: Vec<String>,
 }
 
+impl Open {
+    /// What is wrong with a child element `<name>` (local name `local`, node `node`) here, if
+    /// anything: a non-shape in `<geometry>`, a second shape, or a second of a unique child.
+    fn child_problem(&self, node: Node, name: &str, local: &str) -> Option<String> {
+        if self.node == Node::Geometry && !SHAPES.contains(&local) {
+            return Some(format!(
+                "<{name}> is not a shape: <geometry> holds one of <{}>",
+                SHAPES.join(">, <")
+            ));
+        }
+        // <robot>'s children need no count (and counting them would cost time quadratic in
+        // the number of links).
+        if node == Node::Unknown || self.node == Node::Robot {
+            return None;
+        }
+        let unique = UNIQUE_CHILDREN
+            .iter()
+            .any(|(n, c)| *n == self.node && c.contains(&local));
+        let seen = self.children.iter().any(|c| c == local);
+        let twice = (seen && unique) || (self.node == Node::Geometry && !self.children.is_empty());
+        twice.then(|| {
+            if self.node == Node::Geometry {
+                "a second shape in <geometry>".to_string()
+            } else {
+                format!("<{name}> given twice in <{}>", self.name)
+            }
+        })
+    }
+}
+
+/// Stage 1's walk through the document (see the module documentation): what it has seen so
+/// far, and the context that its messages name.
+struct XmlCheck<'a> {
+    outline: Outline<'a>,
+    stack: Vec<Open>,
+    root_seen: bool,
+    anything_seen: bool,
+    version: (u32, u32),
+    /// The link, joint or material being read (`link 'a'`), and which of its parts.
+    owner: String,
+    part: String,
+    visuals: usize,
+    collisions: usize,
+    /// Counted here so that a huge file is refused before urdf-rs reads it all; with the
+    /// offset of the first link and movable joint beyond the limits.
+    link_count: usize,
+    first_excess_link: usize,
+    movable_count: usize,
+    first_excess_joint: usize,
+}
+
 /// Stage 1 of reading (see the module documentation).
 fn check_xml<'a>(text: &'a str, source_name: &'a str) -> Result<Outline<'a>, UrdfError> {
-    let mut outline = Outline {
-        text,
-        source_name,
-        links: HashMap::new(),
-        joints: HashMap::new(),
-    };
-    let xml_error = |offset: usize, message: String| UrdfError::Xml {
-        at: outline_at(text, source_name, offset),
-        message,
-    };
-    let element_error = |offset: usize, message: String| UrdfError::Element {
-        at: outline_at(text, source_name, offset),
-        message,
-    };
+    let mut check = XmlCheck::new(text, source_name);
     let mut reader = quick_xml::Reader::from_str(text);
     reader.config_mut().check_comments = true;
-    let mut stack: Vec<Open> = Vec::new();
-    let mut root_seen = false;
-    let mut anything_seen = false;
-    let mut version = (1, 0);
-    // Context for messages: the link or joint being read, and which of its parts.
-    let mut owner = String::new();
-    let mut visuals = 0;
-    let mut collisions = 0;
-    let mut part = String::new();
-    // Counted here so that a huge file is refused before urdf-rs reads it all.
-    let (mut link_count, mut first_excess_link) = (0, 0);
-    let (mut movable_count, mut first_excess_joint) = (0, 0);
     loop {
         let offset = reader.buffer_position() as usize;
-        let event = reader
-            .read_event()
-            .map_err(|e| xml_error(reader.error_position() as usize, plain_xml_message(&e)))?;
-        let is_empty = matches!(event, Event::Empty(_));
+        let event = reader.read_event().map_err(|e| {
+            check.xml_error(reader.error_position() as usize, plain_xml_message(&e))
+        })?;
         match event {
-            Event::Start(e) | Event::Empty(e) => {
-                anything_seen = true;
-                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                if !is_xml_name(&name) {
-                    return Err(xml_error(
-                        offset,
-                        format!("<{name}>: '{name}' is not an XML element name"),
-                    ));
-                }
-                // urdf-rs knows elements by their local name (without a namespace prefix).
-                let local = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
-                let node = match stack.last_mut() {
-                    None => {
-                        if root_seen {
-                            return Err(xml_error(
-                                offset,
-                                format!(
-                                    "a second root element <{name}> after </robot>: a URDF holds one <robot>"
-                                ),
-                            ));
-                        }
-                        if local != "robot" {
-                            return Err(xml_error(
-                                offset,
-                                format!("the root element is <{name}>, not <robot>"),
-                            ));
-                        }
-                        root_seen = true;
-                        Node::Robot
-                    }
-                    Some(parent) => {
-                        let node = child_node(parent.node, &local);
-                        if parent.node == Node::Geometry && !SHAPES.contains(&local.as_str()) {
-                            return Err(element_error(
-                                offset,
-                                format!(
-                                    "{}: <{name}> is not a shape: <geometry> holds one of <{}>",
-                                    context(&owner, &part),
-                                    SHAPES.join(">, <")
-                                ),
-                            ));
-                        }
-                        // <robot>'s children need no count (and counting them would cost
-                        // time quadratic in the number of links).
-                        if node != Node::Unknown && parent.node != Node::Robot {
-                            let unique = UNIQUE_CHILDREN
-                                .iter()
-                                .any(|(n, c)| *n == parent.node && c.contains(&local.as_str()));
-                            let twice = (parent.children.contains(&local) && unique)
-                                || (parent.node == Node::Geometry && !parent.children.is_empty());
-                            if twice {
-                                let what = if parent.node == Node::Geometry {
-                                    "a second shape in <geometry>".to_string()
-                                } else {
-                                    format!("<{name}> given twice in <{}>", parent.name)
-                                };
-                                return Err(element_error(
-                                    offset,
-                                    format!("{}: {what}", context(&owner, &part)),
-                                ));
-                            }
-                            parent.children.push(local.clone());
-                        }
-                        node
-                    }
-                };
-                let attributes =
-                    read_attributes(&e, &reader, text, offset).map_err(|(at, message)| {
-                        xml_error(
-                            at,
-                            format!("{}: <{name}>: {message}", context(&owner, &part)),
-                        )
-                    })?;
-                let get = |key: &str| attributes.iter().find(|a| a.key == key);
-                match node {
-                    Node::Robot => {
-                        if let Some(a) = get("version") {
-                            version = urdf_version(&a.value);
-                        }
-                    }
-                    Node::Link => {
-                        let n = get("name").map_or(String::new(), |a| a.value.clone());
-                        if n != crate::model::robot::MEASUREMENT_FRAME_LINK {
-                            link_count += 1;
-                            if link_count == crate::check::MAX_LINKS + 1 {
-                                first_excess_link = offset;
-                            }
-                        }
-                        outline.links.entry(n.clone()).or_default().push(offset);
-                        owner = format!("link '{n}'");
-                        (visuals, collisions) = (0, 0);
-                    }
-                    Node::Joint => {
-                        let n = get("name").map_or(String::new(), |a| a.value.clone());
-                        outline.joints.entry(n.clone()).or_default().push(offset);
-                        let t = get("type").map_or("", |a| a.value.as_str());
-                        if matches!(t, "revolute" | "continuous" | "prismatic") {
-                            movable_count += 1;
-                            if movable_count == crate::check::MAX_MOVABLE_JOINTS + 1 {
-                                first_excess_joint = offset;
-                            }
-                        }
-                        owner = format!("joint '{n}'");
-                    }
-                    Node::Material if stack.len() == 1 => {
-                        let n = get("name").map_or(String::new(), |a| a.value.clone());
-                        owner = format!("material '{n}'");
-                    }
-                    Node::Visual => {
-                        visuals += 1;
-                        part = format!("visual {visuals}");
-                    }
-                    Node::Collision => {
-                        collisions += 1;
-                        part = format!("collision {collisions}");
-                    }
-                    Node::Inertial => part = "<inertial>".to_string(),
-                    _ => {}
-                }
-                if node != Node::Unknown {
-                    let (required, numbers) = attribute_rules(node, &local, version);
-                    let here = context(&owner, &part);
-                    for key in required {
-                        if get(key).is_none() {
-                            return Err(element_error(
-                                offset,
-                                format!("{here}: <{name}> has no '{key}' attribute"),
-                            ));
-                        }
-                    }
-                    for (key, count) in numbers {
-                        if let Some(a) = get(key) {
-                            check_numbers(&a.value, count).map_err(|problem| {
-                                element_error(
-                                    a.offset,
-                                    format!("{here}: <{name}> {key}: {problem}"),
-                                )
-                            })?;
-                        }
-                    }
-                    if node == Node::Joint
-                        && let Some(a) = get("type")
-                        && !JOINT_TYPES.contains(&a.value.as_str())
-                    {
-                        let t = &a.value;
-                        return Err(element_error(
-                            a.offset,
-                            format!(
-                                "{here}: type '{t}' is not a URDF joint type ({})",
-                                JOINT_TYPES.join(", ")
-                            ),
-                        ));
-                    }
-                }
-                let open = Open {
-                    node,
-                    name,
-                    offset,
-                    children: Vec::new(),
-                };
-                if is_empty {
-                    close(&open, &owner, &part).map_err(|m| element_error(offset, m))?;
-                    end_part(open.node, &mut owner, &mut part);
-                } else {
-                    stack.push(open);
-                }
-            }
-            Event::End(_) => {
-                if let Some(open) = stack.pop() {
-                    close(&open, &owner, &part).map_err(|m| element_error(open.offset, m))?;
-                    end_part(open.node, &mut owner, &mut part);
-                }
-            }
-            Event::Text(t) => {
-                let is_space = |b: &u8| matches!(b, b' ' | b'\t' | b'\r' | b'\n');
-                if let Some(first) = t.iter().position(|b| !is_space(b)) {
-                    text_error(&stack, &owner, &part, root_seen)
-                        .map_err(|m| xml_error(offset + first, m))?;
-                }
-            }
-            Event::CData(_) | Event::GeneralRef(_) => {
-                text_error(&stack, &owner, &part, root_seen).map_err(|m| xml_error(offset, m))?;
-            }
-            Event::Decl(_) => {
-                let before = text.get(..offset).unwrap_or("");
-                if anything_seen || !before.trim_start_matches('\u{feff}').is_empty() {
-                    return Err(xml_error(
-                        offset,
-                        "the XML declaration <?xml ...?> must come first".to_string(),
-                    ));
-                }
-                anything_seen = true;
-            }
-            Event::DocType(_) => {
-                if root_seen || !stack.is_empty() {
-                    return Err(xml_error(
-                        offset,
-                        "a document type declaration after the root element".to_string(),
-                    ));
-                }
-                anything_seen = true;
-            }
-            Event::Comment(_) | Event::PI(_) => anything_seen = true,
+            Event::Start(e) => check.element(&e, offset, false, &reader)?,
+            Event::Empty(e) => check.element(&e, offset, true, &reader)?,
+            Event::End(_) => check.end_element()?,
+            Event::Text(t) => check.text(&t, offset)?,
+            Event::CData(_) | Event::GeneralRef(_) => check.text_at(offset)?,
+            Event::Decl(_) => check.declaration(offset)?,
+            Event::DocType(_) => check.document_type(offset)?,
+            Event::Comment(_) | Event::PI(_) => check.anything_seen = true,
             Event::Eof => {
-                if let Some(open) = stack.last() {
-                    return Err(xml_error(
-                        text.len(),
-                        format!(
-                            "the document ends inside <{}> (opened at line {}, column {})",
-                            open.name,
-                            line_column(text, open.offset).0,
-                            line_column(text, open.offset).1
-                        ),
-                    ));
-                }
-                if !root_seen {
-                    return Err(xml_error(
-                        text.len(),
-                        "no <robot> element: the document is empty".to_string(),
-                    ));
-                }
+                check.end_of_document()?;
                 break;
             }
         }
     }
-    let too_many = |offset: usize, error: RobotError| UrdfError::Robot {
-        at: outline.at(offset),
-        error: Box::new(error),
-    };
-    if link_count > crate::check::MAX_LINKS {
-        return Err(too_many(
-            first_excess_link,
-            RobotError::TooManyLinks {
-                count: link_count,
-                max: crate::check::MAX_LINKS,
-            },
-        ));
-    }
-    if movable_count > crate::check::MAX_MOVABLE_JOINTS {
-        return Err(too_many(
-            first_excess_joint,
-            RobotError::TooManyMovableJoints {
-                count: movable_count,
-                max: crate::check::MAX_MOVABLE_JOINTS,
-            },
-        ));
-    }
-    Ok(outline)
+    check.finish()
 }
 
-fn outline_at(text: &str, source_name: &str, offset: usize) -> Location {
-    Location {
-        source_name: source_name.to_string(),
-        line_column: Some(line_column(text, offset)),
+impl<'a> XmlCheck<'a> {
+    fn new(text: &'a str, source_name: &'a str) -> XmlCheck<'a> {
+        XmlCheck {
+            outline: Outline {
+                text,
+                source_name,
+                links: HashMap::new(),
+                joints: HashMap::new(),
+            },
+            stack: Vec::new(),
+            root_seen: false,
+            anything_seen: false,
+            version: (1, 0),
+            owner: String::new(),
+            part: String::new(),
+            visuals: 0,
+            collisions: 0,
+            link_count: 0,
+            first_excess_link: 0,
+            movable_count: 0,
+            first_excess_joint: 0,
+        }
+    }
+
+    fn xml_error(&self, offset: usize, message: String) -> UrdfError {
+        UrdfError::Xml {
+            at: self.outline.at(offset),
+            message,
+        }
+    }
+
+    fn element_error(&self, offset: usize, message: String) -> UrdfError {
+        UrdfError::Element {
+            at: self.outline.at(offset),
+            message,
+        }
+    }
+
+    /// The context of a message: `link 'a', collision 2`, `joint 'j'` or `<robot>`.
+    fn here(&self) -> String {
+        context(&self.owner, &self.part)
+    }
+
+    /// A start tag `<name ...>` (or an empty element `<name .../>`) at `offset`.
+    fn element(
+        &mut self,
+        e: &BytesStart<'_>,
+        offset: usize,
+        is_empty: bool,
+        reader: &quick_xml::Reader<&[u8]>,
+    ) -> Result<(), UrdfError> {
+        self.anything_seen = true;
+        let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+        if !is_xml_name(&name) {
+            return Err(self.xml_error(
+                offset,
+                format!("<{name}>: '{name}' is not an XML element name"),
+            ));
+        }
+        // urdf-rs knows elements by their local name (without a namespace prefix).
+        let local = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
+        let node = self.node_of(&name, &local, offset)?;
+        let attributes =
+            read_attributes(e, reader, self.outline.text, offset).map_err(|(at, message)| {
+                self.xml_error(at, format!("{}: <{name}>: {message}", self.here()))
+            })?;
+        self.enter(node, &attributes, offset);
+        if node != Node::Unknown {
+            self.check_attributes(node, &name, &local, &attributes, offset)?;
+        }
+        let open = Open {
+            node,
+            name,
+            offset,
+            children: Vec::new(),
+        };
+        if is_empty {
+            self.close_element(&open)
+        } else {
+            self.stack.push(open);
+            Ok(())
+        }
+    }
+
+    /// The node of a new element, checked against its parent (or as the root element).
+    fn node_of(&mut self, name: &str, local: &str, offset: usize) -> Result<Node, UrdfError> {
+        let Some(parent) = self.stack.last_mut() else {
+            if self.root_seen {
+                return Err(self.xml_error(
+                    offset,
+                    format!(
+                        "a second root element <{name}> after </robot>: a URDF holds one <robot>"
+                    ),
+                ));
+            }
+            if local != "robot" {
+                return Err(
+                    self.xml_error(offset, format!("the root element is <{name}>, not <robot>"))
+                );
+            }
+            self.root_seen = true;
+            return Ok(Node::Robot);
+        };
+        let node = child_node(parent.node, local);
+        match parent.child_problem(node, name, local) {
+            Some(what) => Err(self.element_error(offset, format!("{}: {what}", self.here()))),
+            None => {
+                if node != Node::Unknown && parent.node != Node::Robot {
+                    parent.children.push(local.to_string());
+                }
+                Ok(node)
+            }
+        }
+    }
+
+    /// Notes what a new element starts: the URDF version, a link or joint (its place in the
+    /// outline, the counts), and the context of later messages.
+    fn enter(&mut self, node: Node, attributes: &[Attribute], offset: usize) {
+        let get = |key: &str| attributes.iter().find(|a| a.key == key);
+        let name = || get("name").map_or(String::new(), |a| a.value.clone());
+        match node {
+            Node::Robot => {
+                if let Some(a) = get("version") {
+                    self.version = urdf_version(&a.value);
+                }
+            }
+            Node::Link => {
+                let n = name();
+                if n != crate::model::robot::MEASUREMENT_FRAME_LINK {
+                    self.link_count += 1;
+                    if self.link_count == crate::check::MAX_LINKS + 1 {
+                        self.first_excess_link = offset;
+                    }
+                }
+                self.outline
+                    .links
+                    .entry(n.clone())
+                    .or_default()
+                    .push(offset);
+                self.owner = format!("link '{n}'");
+                (self.visuals, self.collisions) = (0, 0);
+            }
+            Node::Joint => {
+                let n = name();
+                self.outline
+                    .joints
+                    .entry(n.clone())
+                    .or_default()
+                    .push(offset);
+                let t = get("type").map_or("", |a| a.value.as_str());
+                if matches!(t, "revolute" | "continuous" | "prismatic") {
+                    self.movable_count += 1;
+                    if self.movable_count == crate::check::MAX_MOVABLE_JOINTS + 1 {
+                        self.first_excess_joint = offset;
+                    }
+                }
+                self.owner = format!("joint '{n}'");
+            }
+            Node::Material if self.stack.len() == 1 => {
+                self.owner = format!("material '{}'", name());
+            }
+            Node::Visual => {
+                self.visuals += 1;
+                self.part = format!("visual {}", self.visuals);
+            }
+            Node::Collision => {
+                self.collisions += 1;
+                self.part = format!("collision {}", self.collisions);
+            }
+            Node::Inertial => self.part = "<inertial>".to_string(),
+            _ => {}
+        }
+    }
+
+    /// The attributes of a URDF element: those required present, every number readable, a
+    /// joint's type a URDF one.
+    fn check_attributes(
+        &self,
+        node: Node,
+        name: &str,
+        local: &str,
+        attributes: &[Attribute],
+        offset: usize,
+    ) -> Result<(), UrdfError> {
+        let get = |key: &str| attributes.iter().find(|a| a.key == key);
+        let (required, numbers) = attribute_rules(node, local, self.version);
+        let here = self.here();
+        for key in required {
+            if get(key).is_none() {
+                return Err(self
+                    .element_error(offset, format!("{here}: <{name}> has no '{key}' attribute")));
+            }
+        }
+        for (key, count) in numbers {
+            if let Some(a) = get(key) {
+                check_numbers(&a.value, count).map_err(|problem| {
+                    self.element_error(a.offset, format!("{here}: <{name}> {key}: {problem}"))
+                })?;
+            }
+        }
+        if node == Node::Joint
+            && let Some(a) = get("type")
+            && !JOINT_TYPES.contains(&a.value.as_str())
+        {
+            let t = &a.value;
+            return Err(self.element_error(
+                a.offset,
+                format!(
+                    "{here}: type '{t}' is not a URDF joint type ({})",
+                    JOINT_TYPES.join(", ")
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// An element ends: its required children must have been seen; its context ends.
+    fn close_element(&mut self, open: &Open) -> Result<(), UrdfError> {
+        close(open, &self.owner, &self.part).map_err(|m| self.element_error(open.offset, m))?;
+        end_part(open.node, &mut self.owner, &mut self.part);
+        Ok(())
+    }
+
+    fn end_element(&mut self) -> Result<(), UrdfError> {
+        match self.stack.pop() {
+            Some(open) => self.close_element(&open),
+            None => Ok(()),
+        }
+    }
+
+    /// Text at `offset`: an error unless it is only white space.
+    fn text(&self, bytes: &[u8], offset: usize) -> Result<(), UrdfError> {
+        let is_space = |b: &u8| matches!(b, b' ' | b'\t' | b'\r' | b'\n');
+        match bytes.iter().position(|b| !is_space(b)) {
+            Some(first) => self.text_at(offset + first),
+            None => Ok(()),
+        }
+    }
+
+    /// Text (or CDATA, or an entity reference) at `offset`, allowed only where urdf-rs ignores it.
+    fn text_at(&self, offset: usize) -> Result<(), UrdfError> {
+        text_error(&self.stack, &self.owner, &self.part, self.root_seen)
+            .map_err(|m| self.xml_error(offset, m))
+    }
+
+    fn declaration(&mut self, offset: usize) -> Result<(), UrdfError> {
+        let before = self.outline.text.get(..offset).unwrap_or("");
+        if self.anything_seen || !before.trim_start_matches('\u{feff}').is_empty() {
+            return Err(self.xml_error(
+                offset,
+                "the XML declaration <?xml ...?> must come first".to_string(),
+            ));
+        }
+        self.anything_seen = true;
+        Ok(())
+    }
+
+    fn document_type(&mut self, offset: usize) -> Result<(), UrdfError> {
+        if self.root_seen || !self.stack.is_empty() {
+            return Err(self.xml_error(
+                offset,
+                "a document type declaration after the root element".to_string(),
+            ));
+        }
+        self.anything_seen = true;
+        Ok(())
+    }
+
+    /// The end of the text: every element closed, and a `<robot>` seen.
+    fn end_of_document(&self) -> Result<(), UrdfError> {
+        let text = self.outline.text;
+        if let Some(open) = self.stack.last() {
+            return Err(self.xml_error(
+                text.len(),
+                format!(
+                    "the document ends inside <{}> (opened at line {}, column {})",
+                    open.name,
+                    line_column(text, open.offset).0,
+                    line_column(text, open.offset).1
+                ),
+            ));
+        }
+        if !self.root_seen {
+            return Err(self.xml_error(
+                text.len(),
+                "no <robot> element: the document is empty".to_string(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The outline, unless the document has too many links or movable joints.
+    fn finish(self) -> Result<Outline<'a>, UrdfError> {
+        let too_many = |offset: usize, error: RobotError| UrdfError::Robot {
+            at: self.outline.at(offset),
+            error: Box::new(error),
+        };
+        if self.link_count > crate::check::MAX_LINKS {
+            return Err(too_many(
+                self.first_excess_link,
+                RobotError::TooManyLinks {
+                    count: self.link_count,
+                    max: crate::check::MAX_LINKS,
+                },
+            ));
+        }
+        if self.movable_count > crate::check::MAX_MOVABLE_JOINTS {
+            return Err(too_many(
+                self.first_excess_joint,
+                RobotError::TooManyMovableJoints {
+                    count: self.movable_count,
+                    max: crate::check::MAX_MOVABLE_JOINTS,
+                },
+            ));
+        }
+        Ok(self.outline)
     }
 }
 

@@ -1426,3 +1426,35 @@ fn mutated_urdfs_end_cleanly() {
     );
     assert!(accepted > 0 && refused > 0);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Joint kinds: a fixed joint has no axis
+
+#[test]
+fn a_fixed_joints_axis_is_read_and_dropped() {
+    let text = shipped_text("iis_head");
+    let anchor = "<joint name=\"plate_left_mount\" type=\"fixed\">";
+    let original = parse(&text, "head.urdf").unwrap();
+    for axis in ["0 0 1", "0 0 0", "1e300 0 0"] {
+        let with_axis = text.replacen(anchor, &format!("{anchor}<axis xyz=\"{axis}\"/>"), 1);
+        assert_ne!(with_axis, text, "anchor found");
+        let robot = parse(&with_axis, "f.urdf").unwrap();
+        let j = &robot.joints()[robot.joint_index("plate_left_mount").unwrap()];
+        assert_eq!(j.kind, JointKind::Fixed, "axis {axis}");
+        assert_eq!(j.kind.axis(), None);
+        // Nothing else depends on it: the robot is the one without the axis.
+        assert_eq!(robot, original, "axis {axis}");
+        // Written with URDF's default axis, which reads back to the same robot.
+        let written = rig::model::urdf::to_string(&robot).unwrap();
+        let at = written.find("<joint name=\"plate_left_mount\"").unwrap();
+        let element = &written[at..at + written[at..].find("</joint>").unwrap()];
+        assert!(element.contains("<axis xyz=\"1 0 0\"/>"), "{element}");
+        let kinds = |r: &Robot| r.joints().iter().map(|j| j.kind).collect::<Vec<_>>();
+        assert_eq!(kinds(&parse(&written, "w.urdf").unwrap()), kinds(&robot));
+    }
+    // A movable joint keeps its (normalised) axis, which Robot::movable_axis gives.
+    let m = original.movable_index_by_name("tilt").unwrap();
+    let axis = original.movable_axis(m);
+    assert_eq!(original.movable(m).kind.axis(), Some(axis));
+    assert!((axis.norm() - 1.0).abs() < 1e-15);
+}
