@@ -17,7 +17,7 @@ use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
 use crate::measure::observe::{EndViews, MeasurementSystem};
-use crate::model::robot::Robot;
+use crate::model::robot::{JointRange, Robot};
 use crate::truth::random::{self, Rng, uniform};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
@@ -91,7 +91,10 @@ pub fn check_samples_per_joint(n: usize) -> Result<usize, SamplesPerJointError> 
 /// The range of movable joint `m` covering `fraction` of its limits, centred on the limits'
 /// middle.
 pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
-    let (lo, hi) = robot.movable(m).range();
+    let JointRange {
+        lower: lo,
+        upper: hi,
+    } = robot.movable(m).range();
     let centre = 0.5 * (lo + hi);
     let half = 0.5 * (hi - lo) * fraction;
     (centre - half, centre + half)
@@ -269,7 +272,10 @@ mod tests {
         assert_eq!(cmds.len(), n * 3 + 4);
         for k in 0..n {
             // The central half of the joint's limits, to rounding.
-            let (lo, hi) = robot.movable(k).range();
+            let JointRange {
+                lower: lo,
+                upper: hi,
+            } = robot.movable(k).range();
             let (a, b) = plan.ranges[k];
             assert!((a - (0.75 * lo + 0.25 * hi)).abs() < 1e-12, "joint {k}");
             assert!((b - (0.25 * lo + 0.75 * hi)).abs() < 1e-12, "joint {k}");

@@ -16,7 +16,7 @@ use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
 use crate::measure::paper;
 use crate::measure::plate::PlateModel;
-use crate::model::robot::Robot;
+use crate::model::robot::{JointRange, Robot};
 use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
 use crate::truth::perturb::PerturbationSpec;
 
@@ -1160,7 +1160,10 @@ fn joint_range(
     key: &str,
     jp: &RawJointPlan,
     rotary: bool,
-    (lo_lim, hi_lim): (f64, f64),
+    JointRange {
+        lower: lo_lim,
+        upper: hi_lim,
+    }: JointRange,
 ) -> Result<Option<(f64, f64)>, ScenarioError> {
     let given = key_of_kind(
         keys,
@@ -1214,7 +1217,10 @@ fn joint_home(
     key: &str,
     jp: &RawJointPlan,
     rotary: bool,
-    (lo_lim, hi_lim): (f64, f64),
+    JointRange {
+        lower: lo_lim,
+        upper: hi_lim,
+    }: JointRange,
 ) -> Result<Option<f64>, ScenarioError> {
     let given = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
     let Some((shown, unit_key)) = given else {

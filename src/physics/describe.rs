@@ -238,13 +238,16 @@ fn joint(
 ) -> JointDescription {
     let joint = &robot.joints()[j];
     let (parent_link, child_link) = robot.joint_links(j);
-    let joint_from_joint_x =
-        Isometry3::from_parts(Translation3::identity(), x_onto(&joint.axis.into_inner()));
+    let joint_from_joint_x = Isometry3::from_parts(
+        Translation3::identity(),
+        x_onto(&joint.kind.axis().map_or(Vector3::x(), |a| a.into_inner())),
+    );
     let servo = robot.movable_index(j).map(|m| ServoDescription {
         movable: m,
         physics: params.joint(robot, m),
         speed: joint
-            .limits
+            .kind
+            .limits()
             .map(|l| l.velocity)
             .filter(|v| v.is_finite() && *v > 0.0)
             .unwrap_or(settings.default_speed),
@@ -256,8 +259,8 @@ fn joint(
         parent_from_joint_x: joint.parent_from_joint * joint_from_joint_x,
         child_from_joint_x: joint_from_joint_x,
         motion: match joint.kind {
-            JointKind::Revolute | JointKind::Continuous => JointMotion::Revolute,
-            JointKind::Prismatic => JointMotion::Prismatic,
+            JointKind::Revolute { .. } | JointKind::Continuous { .. } => JointMotion::Revolute,
+            JointKind::Prismatic { .. } => JointMotion::Prismatic,
             JointKind::Fixed => JointMotion::Fixed,
         },
         servo,
@@ -307,7 +310,8 @@ mod tests {
                 .rotation
                 * Vector3::x();
             assert!(
-                (x_in_joint - joint.axis.into_inner()).norm() < 1e-12,
+                (x_in_joint - joint.kind.axis().map_or(Vector3::x(), |a| a.into_inner())).norm()
+                    < 1e-12,
                 "joint '{}': x along {x_in_joint:?}",
                 joint.name
             );

@@ -27,7 +27,7 @@ pub fn static_loads(robot: &Robot, q: &[f64], gravity: f64) -> Vec<f64> {
         let joint = &robot.joints()[j];
         let (parent, _) = robot.joint_links(j);
         let frame = poses[parent] * joint.parent_from_joint;
-        let axis = frame.rotation * joint.axis.into_inner();
+        let axis = frame.rotation * robot.movable_axis(m).into_inner();
         let origin = frame.translation.vector;
         for (i, link) in robot.links().iter().enumerate() {
             let Some(inertial) = &link.inertial else {

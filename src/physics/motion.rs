@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use nalgebra::Isometry3;
 
 use crate::check::show;
+use crate::model::robot::JointRange;
 
 use super::loads::static_loads;
 use super::{PhysicalRobot, PhysicsError, Readout};
@@ -47,7 +48,7 @@ impl PhysicalRobot {
                     value: v,
                 });
             }
-            let (lower, upper) = joint.range();
+            let JointRange { lower, upper } = joint.range();
             let slack = 1e-9 * (upper - lower).abs().max(1.0);
             if v < lower - slack || v > upper + slack {
                 return Err(PhysicsError::OutsideLimits {

@@ -8,7 +8,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rig::model::robot::{Robot, RobotError, Shape};
+use rig::model::robot::{JointKind, Robot, RobotError, Shape};
 use rig::model::urdf::{UrdfError, parse};
 
 use crate::common;
@@ -329,7 +329,7 @@ fn joint_limits_must_be_finite_ordered_and_bounded() {
     let (ok, _) = edit(&text, &tilt, "velocity=\"1.5\"", "velocity=\"0\"");
     let robot = parse(&ok, "zero.urdf").unwrap();
     let m = robot.movable_index_by_name("tilt").unwrap();
-    assert_eq!(robot.movable(m).limits.unwrap().velocity, 0.0);
+    assert_eq!(robot.movable(m).kind.limits().unwrap().velocity, 0.0);
 }
 
 #[test]
@@ -1076,10 +1076,20 @@ fn same_robot(a: &Robot, b: &Robot) {
     }
     for (x, y) in a.joints().iter().zip(b.joints()) {
         assert_eq!(
-            (&x.name, x.kind, &x.parent, &x.child, x.limits, x.dynamics),
-            (&y.name, y.kind, &y.parent, &y.child, y.limits, y.dynamics)
+            (&x.name, x.kind.limits(), &x.parent, &x.child, x.dynamics),
+            (&y.name, y.kind.limits(), &y.parent, &y.child, y.dynamics)
         );
-        assert!((x.axis.into_inner() - y.axis.into_inner()).norm() < 1e-15);
+        assert_eq!(
+            (x.kind.as_str(), effort_velocity(x.kind)),
+            (y.kind.as_str(), effort_velocity(y.kind)),
+            "joint {}",
+            x.name
+        );
+        match (x.kind.axis(), y.kind.axis()) {
+            (Some(p), Some(q)) => assert!((p.into_inner() - q.into_inner()).norm() < 1e-15),
+            (None, None) => {}
+            _ => panic!("joint {}: axis lost or gained", x.name),
+        }
         assert!(
             close(&x.parent_from_joint, &y.parent_from_joint),
             "joint {}",
@@ -1087,6 +1097,16 @@ fn same_robot(a: &Robot, b: &Robot) {
         );
     }
     assert_eq!(a.materials(), b.materials());
+}
+
+/// The `<limit>` effort and velocity of a movable joint.
+fn effort_velocity(kind: JointKind) -> Option<(f64, f64)> {
+    match kind {
+        JointKind::Continuous {
+            effort, velocity, ..
+        } => Some((effort, velocity)),
+        _ => kind.limits().map(|l| (l.effort, l.velocity)),
+    }
 }
 
 #[test]
@@ -1259,7 +1279,10 @@ fn robots_built_in_code_are_checked_by_robot_new() {
     );
     let mut joints = robot.joints().to_vec();
     let tilt = robot.joint_index("tilt").unwrap();
-    joints[tilt].limits.as_mut().unwrap().velocity = f64::NAN;
+    let JointKind::Revolute { limits, .. } = &mut joints[tilt].kind else {
+        panic!("tilt is revolute");
+    };
+    limits.velocity = f64::NAN;
     let e = Robot::new("h", robot.links().to_vec(), joints, vec![]).unwrap_err();
     assert!(
         e.to_string()
@@ -1402,4 +1425,36 @@ fn mutated_urdfs_end_cleanly() {
         start.elapsed().as_secs_f64()
     );
     assert!(accepted > 0 && refused > 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Joint kinds: a fixed joint has no axis
+
+#[test]
+fn a_fixed_joints_axis_is_read_and_dropped() {
+    let text = shipped_text("iis_head");
+    let anchor = "<joint name=\"plate_left_mount\" type=\"fixed\">";
+    let original = parse(&text, "head.urdf").unwrap();
+    for axis in ["0 0 1", "0 0 0", "1e300 0 0"] {
+        let with_axis = text.replacen(anchor, &format!("{anchor}<axis xyz=\"{axis}\"/>"), 1);
+        assert_ne!(with_axis, text, "anchor found");
+        let robot = parse(&with_axis, "f.urdf").unwrap();
+        let j = &robot.joints()[robot.joint_index("plate_left_mount").unwrap()];
+        assert_eq!(j.kind, JointKind::Fixed, "axis {axis}");
+        assert_eq!(j.kind.axis(), None);
+        // Nothing else depends on it: the robot is the one without the axis.
+        assert_eq!(robot, original, "axis {axis}");
+        // Written with URDF's default axis, which reads back to the same robot.
+        let written = rig::model::urdf::to_string(&robot).unwrap();
+        let at = written.find("<joint name=\"plate_left_mount\"").unwrap();
+        let element = &written[at..at + written[at..].find("</joint>").unwrap()];
+        assert!(element.contains("<axis xyz=\"1 0 0\"/>"), "{element}");
+        let kinds = |r: &Robot| r.joints().iter().map(|j| j.kind).collect::<Vec<_>>();
+        assert_eq!(kinds(&parse(&written, "w.urdf").unwrap()), kinds(&robot));
+    }
+    // A movable joint keeps its (normalised) axis, which Robot::movable_axis gives.
+    let m = original.movable_index_by_name("tilt").unwrap();
+    let axis = original.movable_axis(m);
+    assert_eq!(original.movable(m).kind.axis(), Some(axis));
+    assert!((axis.norm() - 1.0).abs() < 1e-15);
 }

@@ -183,8 +183,8 @@ fn joint_value(robot: &Robot, m: usize, value: &str) -> Result<f64> {
     let joint = robot.movable(m);
     let rotary = joint.kind.is_rotary();
     let v = parse_joint_value(value, joint.kind.as_str(), rotary, &joint.name)?;
-    let (lo, hi) = joint.range();
-    if !(lo..=hi).contains(&v) {
+    let range = joint.range();
+    if !range.contains(v) {
         let show = |x: f64| {
             if rotary {
                 format!("{}deg", check::show(x.to_degrees()))
@@ -196,8 +196,8 @@ fn joint_value(robot: &Robot, m: usize, value: &str) -> Result<f64> {
             "--q: joint '{}': {} is outside its limits [{}, {}]",
             joint.name,
             value.trim(),
-            show(lo),
-            show(hi)
+            show(range.lower),
+            show(range.upper)
         );
     }
     Ok(v)
