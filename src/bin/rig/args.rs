@@ -10,6 +10,8 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use rig::check;
+use rig::experiment::plan;
+use rig::measure::paper;
 use rig::truth::perturb::PerturbationSpec;
 
 /// A virtual test rig for robot kinematic calibration.
@@ -188,10 +190,12 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 0.0, value_parser = number)]
     pub noise_mm: f64,
     /// Calibration samples per joint (3 to 1000).
-    #[arg(long, default_value_t = 20, value_parser = count::<3, { check::MAX_SAMPLES_PER_JOINT }>)]
+    #[arg(long, default_value_t = plan::DEFAULT_SAMPLES_PER_JOINT,
+          value_parser = count::<{ plan::MIN_SAMPLES_PER_JOINT }, { check::MAX_SAMPLES_PER_JOINT }>)]
     pub samples_per_joint: usize,
     /// Held-out test configurations (at most 10 000).
-    #[arg(long, default_value_t = 19, value_parser = count::<0, { check::MAX_TEST_CONFIGURATIONS }>)]
+    #[arg(long, default_value_t = plan::DEFAULT_TEST_CONFIGURATIONS,
+          value_parser = count::<0, { check::MAX_TEST_CONFIGURATIONS }>)]
     pub test_samples: usize,
     /// Std of joint-origin position errors of the true robot, mm.
     #[arg(long, default_value_t = PerturbationSpec::default().origin_mm, value_parser = number)]
@@ -206,7 +210,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = PerturbationSpec::default().encoder_deg, value_parser = number)]
     pub encoder_deg: f64,
     /// Fraction of each joint's range that its sweep covers, in (0, 1].
-    #[arg(long, default_value_t = 0.8, value_parser = number)]
+    #[arg(long, default_value_t = plan::DEFAULT_RANGE_FRACTION, value_parser = number)]
     pub range_fraction: f64,
     /// Move the joints before the calibrated one at random within each group.
     #[arg(long)]
@@ -215,7 +219,7 @@ pub struct SynthArgs {
     #[arg(long, value_enum, default_value_t = CameraArg::None)]
     pub camera: CameraArg,
     /// Image noise of the `gaussian` camera, pixels per coordinate.
-    #[arg(long, default_value_t = 0.1, value_parser = number)]
+    #[arg(long, default_value_t = paper::IMAGE_NOISE_PX, value_parser = number)]
     pub noise_px: f64,
 }
 

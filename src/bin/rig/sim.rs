@@ -15,7 +15,7 @@ use rig::check;
 use rig::model::robot::Robot;
 use rig::physics::{PhysicalRobot, SimSettings};
 use rig::report::sim::{SimMove, SimRun};
-use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity};
+use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
 
 pub fn run(args: &SimArgs) -> Result<String> {
     let robot = load::urdf(&args.urdf)?;
@@ -77,17 +77,18 @@ fn physics_params(robot: &Robot, args: &SimArgs) -> Result<NonGeometric> {
     Ok(params)
 }
 
-/// A physics flag in its own unit (`scale` converts to SI), checked against its range.
-fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64, scale: f64) -> Result<f64> {
-    quantity.check(rotary, v * scale).map_err(|_| {
-        let (lo, hi) = quantity.bounds(rotary);
-        anyhow::anyhow!(
-            "{name} must be a number from {} to {} (got {})",
-            check::show(lo / scale),
-            check::show(hi / scale),
-            check::show(v)
-        )
-    })
+/// A physics flag in its quantity's user unit (degrees, mm, N·m/rad, N/m), checked against its
+/// range and returned in SI.
+fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64) -> Result<f64> {
+    quantity
+        .from_user(rotary, v, quantity.user_unit(rotary))
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "{name} must be a number {} (got {})",
+                e.range(),
+                check::show(e.given)
+            )
+        })
 }
 
 /// Applies the backlash and stiffness flags to every revolute or every prismatic joint.
@@ -100,19 +101,19 @@ fn joint_flags(robot: &Robot, args: &SimArgs, params: &mut NonGeometric) -> Resu
         }
     };
     if let Some(v) = args.backlash_deg {
-        let v = flag("--backlash-deg", Quantity::Backlash, true, v, PI / 180.0)?;
+        let v = flag("--backlash-deg", Quantity::Backlash, true, v)?;
         apply(true, &|p| p.backlash = v);
     }
     if let Some(v) = args.backlash_mm {
-        let v = flag("--backlash-mm", Quantity::Backlash, false, v, 1e-3)?;
+        let v = flag("--backlash-mm", Quantity::Backlash, false, v)?;
         apply(false, &|p| p.backlash = v);
     }
     if let Some(v) = args.stiffness_nm_per_rad {
-        let v = flag("--stiffness-nm-per-rad", Quantity::Stiffness, true, v, 1.0)?;
+        let v = flag("--stiffness-nm-per-rad", Quantity::Stiffness, true, v)?;
         apply(true, &|p| p.stiffness = v);
     }
     if let Some(v) = args.stiffness_n_per_m {
-        let v = flag("--stiffness-n-per-m", Quantity::Stiffness, false, v, 1.0)?;
+        let v = flag("--stiffness-n-per-m", Quantity::Stiffness, false, v)?;
         apply(false, &|p| p.stiffness = v);
     }
     Ok(())
@@ -131,10 +132,15 @@ fn link_compliance(robot: &Robot, spec: &str) -> Result<LinkCompliance> {
         .map(|v| {
             check::parse_f64(v)
                 .ok()
-                .and_then(|k| Quantity::LinkStiffness.check(true, k).ok())
+                .and_then(|k| {
+                    Quantity::LinkStiffness
+                        .from_user(true, k, UserUnit::Si)
+                        .ok()
+                })
                 .with_context(|| {
                     format!(
-                        "--compliance '{spec}': '{v}' is not a stiffness from 1e-3 to 1e15 N·m/rad"
+                        "--compliance '{spec}': '{v}' is not a stiffness {}",
+                        Quantity::LinkStiffness.rule(true)
                     )
                 })
         })
