@@ -1,4 +1,4 @@
-//! Scoring an identified model (MATH.md §6): against ground truth on held-out configurations,
+//! Scoring an identified model (docs/MATH.md §6): against ground truth on held-out configurations,
 //! against measured test points, and against the nominal robot by frame-invariant axis geometry.
 //!
 //! * Position error: distance between an end's point predicted by the identified model and the
@@ -153,7 +153,7 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
         for k in 0..n {
             let d_true = f_true[k].rotation * Vector3::z() * truth.joints[k].sign;
             let d_id = f_id[k].rotation * Vector3::z() * identified.joints[k].sign;
-            dir_err[k].push(crate::model::cpc::angle_between(&d_true, &d_id));
+            dir_err[k].push(crate::model::geometry::angle_between(&d_true, &d_id));
             if truth.joints[k].kind == AxisKind::Revolute {
                 let c_true = f_true[k].translation.vector;
                 let c_id = f_id[k].translation.vector;
@@ -166,8 +166,8 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
                 } else {
                     near.iter().map(|p| p.coords).sum::<Vector3<f64>>() / near.len() as f64
                 };
-                let foot = crate::model::cpc::project_onto_line(&reference, &c_true, &d_true);
-                let on_id = crate::model::cpc::project_onto_line(&foot, &c_id, &d_id);
+                let foot = crate::model::geometry::project_onto_line(&reference, &c_true, &d_true);
+                let on_id = crate::model::geometry::project_onto_line(&foot, &c_id, &d_id);
                 loc_err[k].push((foot - on_id).norm());
             }
         }

@@ -1,4 +1,4 @@
-//! Closed-form geometric fits used by the identifiers (MATH.md §2a, §2b, §3): the 3-D line fit
+//! Closed-form geometric fits used by the identifiers (docs/MATH.md §2a, §2b, §3): the 3-D line fit
 //! of a prismatic joint and the 3-D circle fit with known angles of a revolute joint, each with
 //! the sign rule that keeps the axis's z component non-negative.
 //!
@@ -16,7 +16,7 @@
 
 use nalgebra::{Matrix3, Rotation3, SMatrix, Vector2, Vector3};
 
-use crate::model::cpc::{rotation_from_axis, rotation_partials, tangent_basis};
+use crate::model::geometry::{perpendicular_basis, rotation_from_axis, rotation_partials};
 
 /// The smallest per-coordinate point noise a fit's standard errors assume, metres (1 nm): no
 /// instrument measures better, and below it the double-precision arithmetic of the chain of
@@ -206,12 +206,12 @@ fn sigma2(ssr: f64, dof: usize) -> f64 {
 /// The directional derivatives of `R(b)` along the two tangent directions of `b`.
 fn tangent_partials(b: &Vector3<f64>) -> ([Matrix3<f64>; 2], [Vector3<f64>; 2]) {
     let p = rotation_partials(b);
-    let (t1, t2) = tangent_basis(b);
+    let (t1, t2) = perpendicular_basis(b);
     let d = |t: &Vector3<f64>| p[0] * t.x + p[1] * t.y + p[2] * t.z;
     ([d(&t1), d(&t2)], [t1, t2])
 }
 
-/// Fits `p_j = a + s·q_j·b` (MATH.md §2a). Needs at least two distinct joint values.
+/// Fits `p_j = a + s·q_j·b` (docs/MATH.md §2a). Needs at least two distinct joint values.
 pub fn fit_line(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
     if points.len() != q.len() || points.len() < 2 {
         return None;
@@ -349,7 +349,7 @@ fn solve_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<CircleSolution> {
     })
 }
 
-/// Fits `V⁻¹·p_j = Rot_z(s·q_j)·y` (MATH.md §2b, §3). Needs at least three distinct angles.
+/// Fits `V⁻¹·p_j = Rot_z(s·q_j)·y` (docs/MATH.md §2b, §3). Needs at least three distinct angles.
 pub fn fit_circle(points: &[Vector3<f64>], q: &[f64]) -> Option<JointFitResult> {
     if points.len() != q.len() || points.len() < 3 {
         return None;
@@ -539,7 +539,8 @@ mod tests {
 #[cfg(test)]
 mod standard_error_tests {
     use super::*;
-    use crate::model::cpc::{AxisKind, CpcJoint, angle_between};
+    use crate::model::cpc::{AxisKind, CpcJoint};
+    use crate::model::geometry::angle_between;
     use nalgebra::Point3;
 
     /// Monte Carlo of a fit against its predicted standard errors: the RMS direction error over
@@ -581,10 +582,10 @@ mod standard_error_tests {
                 // Across the axis, at the foot of the centroid of the true points.
                 let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
                 let a_true = j.parent_from_joint().translation.vector;
-                let foot = crate::model::cpc::project_onto_line(&c, &a_true, &j.axis);
+                let foot = crate::model::geometry::project_onto_line(&c, &a_true, &j.axis);
                 let r = rotation_from_axis(&fit.axis);
                 let a_fit = r * Vector3::new(fit.offset_m.x, fit.offset_m.y, 0.0);
-                let on_fit = crate::model::cpc::project_onto_line(&foot, &a_fit, &fit.axis);
+                let on_fit = crate::model::geometry::project_onto_line(&foot, &a_fit, &fit.axis);
                 loc_err2 += (foot - on_fit).norm_squared();
                 loc_sd2 += sd * sd;
             }

@@ -1,5 +1,5 @@
 //! Method-I, the closed-form point method of Shih, Hung and Lin (1998), for any tree of revolute
-//! and prismatic joints (MATH.md §2–3), and the checks every identifier makes of its data.
+//! and prismatic joints (docs/MATH.md §2–3), and the checks every identifier makes of its data.
 //!
 //! Joints are calibrated base first, in configuration order. For joint `k`, the samples of group
 //! `k` are brought into the moved frame of the previous joint with the joints already identified

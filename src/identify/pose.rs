@@ -1,4 +1,4 @@
-//! The paper's pose-based baselines (MATH.md §4), calibrated base first like Method-I:
+//! The paper's pose-based baselines (docs/MATH.md §4), calibrated base first like Method-I:
 //!
 //! * the orientation step, shared by both: a revolute joint's axis comes from the measured plate
 //!   orientations alone. In the previous joint's moved frame every relative rotation
@@ -32,7 +32,8 @@ use crate::identify::{
     FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
 };
 use crate::measure::measurement::{Group, MeasurementSet};
-use crate::model::cpc::{AxisKind, CpcModel, rotation_from_axis};
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::geometry::rotation_from_axis;
 use crate::model::robot::Robot;
 
 /// The smallest per-plate orientation noise the orientation step's standard error assumes, rad.

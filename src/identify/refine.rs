@@ -1,6 +1,6 @@
 //! Maximum-likelihood refinement of a CPC model and the Cramér–Rao bound of a calibration plan.
 //!
-//! Parameters. The minimal, identifiable set of MATH.md §1, as local coordinates around a model:
+//! Parameters. The minimal, identifiable set of docs/MATH.md §1, as local coordinates around a model:
 //! per joint, two tangent coordinates of its axis `b` (`b' = normalise(b + δ₁e₁ + δ₂e₂)`, with
 //! `e₁, e₂ ⊥ b`), then `(l_x, l_y)` for a revolute joint; per end, its point `y`. Signs stay as
 //! the starting model has them. The Jacobian of every end point with respect to them is analytic
@@ -35,7 +35,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
 use crate::measure::measurement::{Group, MeasurementSet, check_covariance};
-use crate::model::cpc::{AxisKind, CpcModel, rotation_from_axis, rotation_partials};
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::geometry::{perpendicular_basis, rotation_from_axis, rotation_partials};
 use crate::model::robot::Robot;
 
 /// Rows per block of the accumulated normal equations.
@@ -81,13 +82,11 @@ impl Layout {
     }
 }
 
-pub use crate::model::cpc::tangent_basis;
-
 /// The model moved by the local coordinates `delta`.
 pub fn apply(model: &CpcModel, layout: &Layout, delta: &DVector<f64>) -> CpcModel {
     let mut out = model.clone();
     for (j, &(a, l)) in out.joints.iter_mut().zip(&layout.joints) {
-        let (e1, e2) = tangent_basis(&j.axis);
+        let (e1, e2) = perpendicular_basis(&j.axis);
         j.axis = (j.axis + e1 * delta[a] + e2 * delta[a + 1]).normalize();
         if let Some(c) = l {
             j.offset_m += Vector2::new(delta[c], delta[c + 1]);
@@ -128,7 +127,7 @@ impl JointTerms {
         for j in &model.joints {
             r.push(rotation_from_axis(&j.axis).into_inner());
             let partials = rotation_partials(&j.axis);
-            let (e1, e2) = tangent_basis(&j.axis);
+            let (e1, e2) = perpendicular_basis(&j.axis);
             let d = |t: &Vector3<f64>| partials[0] * t.x + partials[1] * t.y + partials[2] * t.z;
             d_r.push([d(&e1), d(&e2)]);
         }

@@ -18,6 +18,8 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::model::geometry::perpendicular_basis;
+
 /// Camera intrinsics.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -158,13 +160,7 @@ impl Camera {
         if c.z - radius * n.cross(&Vector3::z()).norm() <= 0.0 {
             return None;
         }
-        let helper = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let a = n.cross(&helper).normalize();
-        let b = n.cross(&a);
+        let (a, b) = perpendicular_basis(&n);
         let f = self.intrinsics.focal_px();
         let [cu, cv] = self.intrinsics.principal_px;
         let k = Matrix3::new(f, 0.0, cu, 0.0, f, cv, 0.0, 0.0, 1.0);

@@ -28,6 +28,7 @@ use crate::measure::camera::{Camera, StereoRig, Triangulated};
 use crate::measure::measurement::PointMeasurement;
 use crate::measure::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
 use crate::measure::scene::Scene;
+use crate::model::geometry::perpendicular_basis;
 use crate::model::robot::Robot;
 use crate::truth::random::{Rng, normal};
 
@@ -320,13 +321,7 @@ impl EndViews {
 
 /// The eight rim directions used for occlusion tests.
 fn rim_points(centre: &Point3<f64>, normal: &Vector3<f64>, radius: f64) -> Vec<Point3<f64>> {
-    let helper = if normal.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let a = normal.cross(&helper).normalize();
-    let b = normal.cross(&a);
+    let (a, b) = perpendicular_basis(normal);
     let mut pts = vec![*centre];
     for k in 0..8 {
         let phi = k as f64 * std::f64::consts::FRAC_PI_4;
@@ -455,7 +450,7 @@ impl MeasurementSystem {
             return Err(DiskStatus::Behind { camera: camera() });
         };
         let to_camera = cam.centre() - centre;
-        let angle = crate::model::cpc::angle_between(normal, &to_camera);
+        let angle = crate::model::geometry::angle_between(normal, &to_camera);
         if angle > self.visibility.max_angle_rad {
             return Err(DiskStatus::TooOblique {
                 camera: camera(),

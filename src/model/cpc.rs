@@ -1,23 +1,23 @@
 //! The CPC (complete and parametrically continuous) kinematic model of a tree of revolute and
-//! prismatic joints (MATH.md §1): its forward kinematics, the exact conversion from a URDF tree,
+//! prismatic joints (docs/MATH.md §1): its forward kinematics, the exact conversion from a URDF tree,
 //! its export as a calibrated URDF, and the frame-invariant description of consecutive axes.
 //!
 //! Frames. Movable joint `k` has frame `{k}`, whose z axis is the joint axis; `{k'}` is `{k}`
 //! after the joint's motion `Q_k(q) = Rot_z(s_k q)` (revolute) or `Trans(0, 0, s_k q)`
 //! (prismatic). The link matrix `V_k = R(b_k) · Trans(l_x, l_y, 0)` maps `{p'}` (the moved frame
 //! of the parent joint `p`, or the measurement frame for a first joint) to `{k}`; `R(b)` is the
-//! rotation that takes `e_z` to the unit vector `b` about `e_z × b`. Every end carries a point `y`
+//! rotation that takes `e_z` to the unit vector `b` about `e_z × b`
+//! ([`crate::model::geometry::rotation_from_axis`]). Every end carries a point `y`
 //! fixed in the moved frame of the last joint on its chain. The sign `s_k = ±1` keeps `b_z ≥ 0`.
 //!
 //! Redundant parameters are fixed to zero: `β` always, `l_z` for a revolute joint, and all of `l`
-//! for a prismatic one (MATH.md §1). So a prismatic joint has 2 free parameters, a revolute one 4,
+//! for a prismatic one (docs/MATH.md §1). So a prismatic joint has 2 free parameters, a revolute one 4,
 //! and every end 3.
 
-use nalgebra::{
-    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector2, Vector3,
-};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::model::geometry::{angle_between, line_distance, project_onto_line, rotation_from_axis};
 use crate::model::robot::{Joint, Robot};
 
 /// The two kinds of axis the model knows.
@@ -134,77 +134,6 @@ fn joint_list<'a>(joints: impl Iterator<Item = (&'a str, &'static str)>) -> Stri
     } else {
         list.join(", ")
     }
-}
-
-/// `R(b)`: the rotation taking `e_z` onto the unit vector `b` about `e_z × b` (MATH.md §1).
-/// Singular only at `b_z = -1`.
-pub fn rotation_from_axis(b: &Vector3<f64>) -> Rotation3<f64> {
-    let (bx, by, bz) = (b.x, b.y, b.z);
-    let c = 1.0 / (1.0 + bz);
-    Rotation3::from_matrix_unchecked(Matrix3::new(
-        1.0 - bx * bx * c,
-        -bx * by * c,
-        bx,
-        -bx * by * c,
-        1.0 - by * by * c,
-        by,
-        -bx,
-        -by,
-        bz,
-    ))
-}
-
-/// Two unit vectors perpendicular to `b` and to each other.
-pub fn tangent_basis(b: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if b.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = b.cross(&helper).normalize();
-    (e1, b.cross(&e1))
-}
-
-/// `∂R(b)/∂b_x`, `∂R(b)/∂b_y`, `∂R(b)/∂b_z` of the formula of MATH.md §1.
-pub fn rotation_partials(b: &Vector3<f64>) -> [Matrix3<f64>; 3] {
-    let (bx, by, bz) = (b.x, b.y, b.z);
-    let c = 1.0 / (1.0 + bz);
-    let c2 = c * c;
-    [
-        Matrix3::new(
-            -2.0 * bx * c,
-            -by * c,
-            1.0,
-            -by * c,
-            0.0,
-            0.0,
-            -1.0,
-            0.0,
-            0.0,
-        ),
-        Matrix3::new(
-            0.0,
-            -bx * c,
-            0.0,
-            -bx * c,
-            -2.0 * by * c,
-            1.0,
-            0.0,
-            -1.0,
-            0.0,
-        ),
-        Matrix3::new(
-            bx * bx * c2,
-            bx * by * c2,
-            0.0,
-            bx * by * c2,
-            by * by * c2,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        ),
-    ]
 }
 
 impl CpcModel {
@@ -381,6 +310,53 @@ impl CpcModel {
     /// the identified axis. Links before the first revolute joint therefore keep their nominal
     /// offsets from the measurement frame.
     pub fn to_robot(&self, template: &Robot) -> Result<Robot, CpcError> {
+        self.check_structure(template)?;
+        let mut end_of_link = vec![None; template.links().len()];
+        for (e, end) in self.ends.iter().enumerate() {
+            let link = template
+                .link_index(&end.name)
+                .ok_or_else(|| CpcError::UnknownEnd(end.name.clone()))?;
+            end_of_link[link] = Some(e);
+        }
+        let zero = vec![0.0; self.dof()];
+        let nominal = template.root_from_links(&zero);
+        let frames = self.world_from_joint(&zero);
+        let points = self.end_points(&zero);
+        let mut world_from_link = vec![Isometry3::identity(); template.links().len()];
+        let mut joints: Vec<Joint> = template.joints().to_vec();
+        for &j in template.joint_order() {
+            let (p, c) = template.joint_links(j);
+            let joint = &template.joints()[j];
+            let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
+            let mut axis = joint.axis;
+            if let Some(k) = template.movable_index(j) {
+                (pose, axis) = self.onto_identified_axis(k, &frames[k], pose, &joint.axis);
+            }
+            if let Some(e) = end_of_link[c] {
+                let target = points[e].coords;
+                if let Some(k) = template.movable_index(j) {
+                    self.check_end_on_axis(k, &frames[k], e, &target, &joint.name)?;
+                }
+                pose.translation.vector = target;
+            }
+            world_from_link[c] = pose;
+            joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
+            joints[j].axis = axis;
+        }
+        Robot::new(
+            template.name(),
+            template.links().to_vec(),
+            joints,
+            template.materials().to_vec(),
+        )
+        .map_err(|e| CpcError::Export {
+            robot_name: template.name().to_string(),
+            cause: e.to_string(),
+        })
+    }
+
+    /// Refuses a template whose movable joints (names, kinds, count) are not the model's.
+    fn check_structure(&self, template: &Robot) -> Result<(), CpcError> {
         let names: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
         let kinds_match = self.joints.iter().enumerate().all(|(k, j)| {
             k < template.dof()
@@ -405,144 +381,61 @@ impl CpcModel {
                 ),
             });
         }
-        let mut end_of_link = vec![None; template.links().len()];
-        for (e, end) in self.ends.iter().enumerate() {
-            let link = template
-                .link_index(&end.name)
-                .ok_or_else(|| CpcError::UnknownEnd(end.name.clone()))?;
-            end_of_link[link] = Some(e);
-        }
-        let zero = vec![0.0; self.dof()];
-        let nominal = template.root_from_links(&zero);
-        let frames = self.world_from_joint(&zero);
-        let points = self.end_points(&zero);
-        let mut world_from_link = vec![Isometry3::identity(); template.links().len()];
-        let mut joints: Vec<Joint> = template.joints().to_vec();
-        for &j in template.joint_order() {
-            let (p, c) = template.joint_links(j);
-            let joint = &template.joints()[j];
-            let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
-            let mut axis = joint.axis;
-            if let Some(k) = template.movable_index(j) {
-                let frame = frames[k];
-                let dir = frame.rotation * Vector3::z() * self.joints[k].sign;
-                let guess = pose.rotation * joint.axis.into_inner();
-                let turn = UnitQuaternion::rotation_between(&guess, &dir).unwrap_or_else(|| {
-                    // Opposite directions: half a turn about any perpendicular.
-                    let perp = guess
-                        .cross(&Vector3::x())
-                        .try_normalize(1e-6)
-                        .unwrap_or(Vector3::y());
-                    UnitQuaternion::from_axis_angle(
-                        &Unit::new_unchecked(perp),
-                        std::f64::consts::PI,
-                    )
-                });
-                pose.rotation = turn * pose.rotation;
-                if self.joints[k].kind == AxisKind::Revolute {
-                    let on_axis = project_onto_line(
-                        &pose.translation.vector,
-                        &frame.translation.vector,
-                        &dir,
-                    );
-                    pose.translation.vector = on_axis;
-                }
-                axis = Unit::new_normalize(pose.rotation.inverse() * dir);
-            }
-            if let Some(e) = end_of_link[c] {
-                let target = points[e].coords;
-                if let Some(k) = template.movable_index(j)
-                    && self.joints[k].kind == AxisKind::Revolute
-                {
-                    // The moving link's origin must stay on its axis.
-                    let frame = frames[k];
-                    let dir = frame.rotation * Vector3::z();
-                    let foot = project_onto_line(&target, &frame.translation.vector, &dir);
-                    let off = (target - foot).norm();
-                    if off > 1e-9 {
-                        return Err(CpcError::EndOffAxis {
-                            end: self.ends[e].name.clone(),
-                            joint: joint.name.clone(),
-                            distance_mm: off * 1e3,
-                        });
-                    }
-                }
-                pose.translation.vector = target;
-            }
-            world_from_link[c] = pose;
-            joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
-            joints[j].axis = axis;
-        }
-        Robot::new(
-            template.name(),
-            template.links().to_vec(),
-            joints,
-            template.materials().to_vec(),
-        )
-        .map_err(|e| CpcError::Export {
-            robot_name: template.name().to_string(),
-            cause: e.to_string(),
-        })
-    }
-}
-
-/// The angle between two vectors, accurate for small angles (`acos` of a dot product is not:
-/// it cannot resolve angles below about 1e-8 rad).
-pub fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.cross(b).norm().atan2(a.dot(b))
-}
-
-/// The point on the line through `a` with unit direction `d` nearest to `x`.
-pub fn project_onto_line(x: &Vector3<f64>, a: &Vector3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
-    a + d * d.dot(&(x - a))
-}
-
-/// Distance between two lines (`a1 + t·d1`, `a2 + t·d2`, unit directions): the length of the
-/// common normal, or the distance between parallel lines.
-pub fn line_distance(
-    a1: &Vector3<f64>,
-    d1: &Vector3<f64>,
-    a2: &Vector3<f64>,
-    d2: &Vector3<f64>,
-) -> f64 {
-    let n = d1.cross(d2);
-    let w = a2 - a1;
-    if n.norm() < 1e-9 {
-        (w - d1 * d1.dot(&w)).norm()
-    } else {
-        w.dot(&n).abs() / n.norm()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn r_of_b_maps_z_onto_b_and_is_orthonormal() {
-        for b in [
-            Vector3::new(0.0, 0.0, 1.0),
-            Vector3::new(0.3, -0.2, 0.9).normalize(),
-            Vector3::new(1.0, 0.0, 0.0),
-            Vector3::new(-0.6, 0.8, 1e-3).normalize(),
-        ] {
-            let r = rotation_from_axis(&b);
-            assert!((r * Vector3::z() - b).norm() < 1e-15);
-            let m = r.matrix();
-            assert!((m.transpose() * m - nalgebra::Matrix3::identity()).norm() < 1e-15);
-            assert!((m.determinant() - 1.0).abs() < 1e-15);
-        }
+        Ok(())
     }
 
-    #[test]
-    fn line_distance_cases() {
-        let z = Vector3::z();
-        let x = Vector3::x();
-        // Skew lines 0.2 apart.
-        let d = line_distance(&Vector3::zeros(), &z, &Vector3::new(0.0, 0.2, 5.0), &x);
-        assert!((d - 0.2).abs() < 1e-15);
-        // Parallel lines 0.3 apart.
-        let d = line_distance(&Vector3::zeros(), &z, &Vector3::new(0.3, 0.0, 1.0), &z);
-        assert!((d - 0.3).abs() < 1e-15);
+    /// The nominal `pose` of joint `k`'s child link turned by the smallest rotation that aligns
+    /// its URDF axis `urdf_axis` with the identified one (frame `{k}` at zero is `frame`) and, for
+    /// a revolute joint, moved onto the identified axis; with the axis in the turned link frame.
+    fn onto_identified_axis(
+        &self,
+        k: usize,
+        frame: &Isometry3<f64>,
+        mut pose: Isometry3<f64>,
+        urdf_axis: &Unit<Vector3<f64>>,
+    ) -> (Isometry3<f64>, Unit<Vector3<f64>>) {
+        let dir = frame.rotation * Vector3::z() * self.joints[k].sign;
+        let guess = pose.rotation * urdf_axis.into_inner();
+        let turn = UnitQuaternion::rotation_between(&guess, &dir).unwrap_or_else(|| {
+            // Opposite directions: half a turn about any perpendicular.
+            let perp = guess
+                .cross(&Vector3::x())
+                .try_normalize(1e-6)
+                .unwrap_or(Vector3::y());
+            UnitQuaternion::from_axis_angle(&Unit::new_unchecked(perp), std::f64::consts::PI)
+        });
+        pose.rotation = turn * pose.rotation;
+        if self.joints[k].kind == AxisKind::Revolute {
+            let on_axis =
+                project_onto_line(&pose.translation.vector, &frame.translation.vector, &dir);
+            pose.translation.vector = on_axis;
+        }
+        (pose, Unit::new_normalize(pose.rotation.inverse() * dir))
+    }
+
+    /// Refuses end `e`'s point `target` when it is the moving link of revolute joint `k` (URDF
+    /// name `joint`) and lies off that joint's axis: the link's origin must stay on it.
+    fn check_end_on_axis(
+        &self,
+        k: usize,
+        frame: &Isometry3<f64>,
+        e: usize,
+        target: &Vector3<f64>,
+        joint: &str,
+    ) -> Result<(), CpcError> {
+        if self.joints[k].kind != AxisKind::Revolute {
+            return Ok(());
+        }
+        let dir = frame.rotation * Vector3::z();
+        let foot = project_onto_line(target, &frame.translation.vector, &dir);
+        let off = (target - foot).norm();
+        if off > 1e-9 {
+            return Err(CpcError::EndOffAxis {
+                end: self.ends[e].name.clone(),
+                joint: joint.to_string(),
+                distance_mm: off * 1e3,
+            });
+        }
+        Ok(())
     }
 }

@@ -4,7 +4,10 @@
 //! * [`urdf`]: the URDF boundary, the only place that sees `urdf-rs` and `quick-xml`.
 //! * [`cpc`]: the identifier's CPC model, its forward kinematics and the exact conversion from
 //!   and to a `Robot` (docs/MATH.md §1).
+//! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
+//!   angles, lines).
 
 pub mod cpc;
+pub mod geometry;
 pub mod robot;
 pub mod urdf;

@@ -9,6 +9,7 @@
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::model::geometry::perpendicular_basis;
 use crate::model::robot::Robot;
 use crate::truth::random::{self, normal};
 
@@ -102,13 +103,7 @@ pub fn perturb(nominal: &Robot, spec: &PerturbationSpec, seed: u64) -> Robot {
         let mut axis = joint.axis;
         if joint.kind.is_movable() {
             let a = axis.into_inner();
-            let helper = if a.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let e1 = a.cross(&helper).normalize();
-            let e2 = a.cross(&e1);
+            let (e1, e2) = perpendicular_basis(&a);
             let tilt_rot = UnitQuaternion::from_scaled_axis((e1 * d[6] + e2 * d[7]) * tilt);
             axis = Unit::new_normalize(tilt_rot * a);
         }
@@ -144,7 +139,7 @@ mod tests {
             for &j in t.movable_joints() {
                 let a = t.joints()[j].axis.into_inner();
                 let b = robot.joints()[j].axis.into_inner();
-                sum += crate::model::cpc::angle_between(&a, &b).powi(2);
+                sum += crate::model::geometry::angle_between(&a, &b).powi(2);
                 n += 1.0;
             }
         }
