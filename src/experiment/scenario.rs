@@ -931,7 +931,7 @@ fn validate(
             };
             intrinsics
                 .validate()
-                .map_err(|m| err("camera.image_px", m))?;
+                .map_err(|m| err("camera.image_px", m.to_string()))?;
             let distance_m = positive("camera.distance_mm", c.distance_mm)? * 1e-3;
             let rig = StereoRig::converging(
                 positive("camera.baseline_mm", c.baseline_mm)? * 1e-3,
@@ -964,7 +964,9 @@ fn validate(
                 positive("camera.plate.pitch_mm", c.plate.pitch_mm)? * 1e-3,
                 positive("camera.plate.disk_diameter_mm", c.plate.disk_diameter_mm)? * 1e-3,
             );
-            plate.validate().map_err(|m| err("camera.plate", m))?;
+            plate
+                .validate()
+                .map_err(|m| err("camera.plate", m.to_string()))?;
             if c.min_disks > plate.disks.len() {
                 return Err(err(
                     "camera.min_disks",

@@ -93,9 +93,17 @@ impl SynthSpec {
             ));
         }
         if let Some(c) = &self.camera {
-            c.plate.validate()?;
-            c.rig.left.intrinsics.validate()?;
-            c.rig.right.intrinsics.validate()?;
+            c.plate.validate().map_err(|e| e.to_string())?;
+            c.rig
+                .left
+                .intrinsics
+                .validate()
+                .map_err(|e| e.to_string())?;
+            c.rig
+                .right
+                .intrinsics
+                .validate()
+                .map_err(|e| e.to_string())?;
             if !noise_ok(
                 c.sigma_px(),
                 check::MIN_IMAGE_NOISE_PX,

@@ -220,7 +220,7 @@ impl<'a> Rows<'a> {
                 }
                 if weighted {
                     let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
-                    let (lo, _) = check_covariance(&c).map_err(unusable)?;
+                    let (lo, _) = check_covariance(&c).map_err(|e| unusable(e.to_string()))?;
                     if whitening(&c).is_none() {
                         return Err(unusable(
                             "covariance (cov_*_m2) cannot be factorised".to_string(),

@@ -49,28 +49,39 @@ impl Intrinsics {
         self.focal_mm * 1e-3 / (self.pixel_um * 1e-6)
     }
 
-    /// Checks every value; the message names the one at fault.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks every value; the error names the one at fault.
+    pub fn validate(&self) -> Result<(), IntrinsicsError> {
         if !(self.focal_mm.is_finite() && self.focal_mm > 0.0) {
-            return Err(format!(
-                "focal length must be positive (got {} mm)",
-                self.focal_mm
-            ));
+            return Err(IntrinsicsError::Focal {
+                focal_mm: self.focal_mm,
+            });
         }
         if !(self.pixel_um.is_finite() && self.pixel_um > 0.0) {
-            return Err(format!(
-                "pixel size must be positive (got {} µm)",
-                self.pixel_um
-            ));
+            return Err(IntrinsicsError::PixelSize {
+                pixel_um: self.pixel_um,
+            });
         }
         if self.size_px[0] == 0 || self.size_px[1] == 0 {
-            return Err("image size must be at least 1 × 1 pixel".to_string());
+            return Err(IntrinsicsError::ImageSize);
         }
         if !self.principal_px.iter().all(|v| v.is_finite()) {
-            return Err("principal point must be finite".to_string());
+            return Err(IntrinsicsError::PrincipalPoint);
         }
         Ok(())
     }
+}
+
+/// Camera intrinsics that cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum IntrinsicsError {
+    #[error("focal length must be positive (got {focal_mm} mm)")]
+    Focal { focal_mm: f64 },
+    #[error("pixel size must be positive (got {pixel_um} µm)")]
+    PixelSize { pixel_um: f64 },
+    #[error("image size must be at least 1 × 1 pixel")]
+    ImageSize,
+    #[error("principal point must be finite")]
+    PrincipalPoint,
 }
 
 /// A pinhole camera placed in the measurement frame.

@@ -197,36 +197,49 @@ pub fn is_reserved_name(name: &str) -> bool {
         || COVARIANCE_COLUMNS.contains(&name)
 }
 
+/// A point covariance that cannot be used (eigenvalues in m²).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum CovarianceError {
+    #[error("covariance (cov_*_m2) is not finite")]
+    NotFinite,
+    #[error("covariance (cov_*_m2) is not symmetric")]
+    NotSymmetric,
+    #[error(
+        "covariance (cov_*_m2) is not positive definite (eigenvalues {} .. {} m²)",
+        show(*.lowest),
+        show(*.highest)
+    )]
+    NotPositiveDefinite { lowest: f64, highest: f64 },
+    #[error(
+        "covariance (cov_*_m2) has eigenvalues {} .. {} m², outside [{}, {}] m² (a standard deviation from 1e-12 m to 10 m)",
+        show(*.lowest),
+        show(*.highest),
+        show(MIN_COVARIANCE_M2),
+        show(MAX_COVARIANCE_M2)
+    )]
+    OutOfRange { lowest: f64, highest: f64 },
+}
+
 /// Checks a point covariance (m²): finite, symmetric, positive definite, every eigenvalue
 /// within [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]]. Returns its smallest and largest
 /// eigenvalues; the error says what is wrong.
-pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(f64, f64), String> {
+pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(f64, f64), CovarianceError> {
     if cov.iter().any(|v| !v.is_finite()) {
-        return Err("covariance (cov_*_m2) is not finite".to_string());
+        return Err(CovarianceError::NotFinite);
     }
     let scale = cov.amax();
     if (cov - cov.transpose()).amax() > 1e-12 * scale {
-        return Err("covariance (cov_*_m2) is not symmetric".to_string());
+        return Err(CovarianceError::NotSymmetric);
     }
     let eigen = cov.symmetric_eigenvalues();
-    let (lo, hi) = (eigen.min(), eigen.max());
-    if lo <= 0.0 {
-        return Err(format!(
-            "covariance (cov_*_m2) is not positive definite (eigenvalues {} .. {} m²)",
-            show(lo),
-            show(hi)
-        ));
+    let (lowest, highest) = (eigen.min(), eigen.max());
+    if lowest <= 0.0 {
+        return Err(CovarianceError::NotPositiveDefinite { lowest, highest });
     }
-    if lo < MIN_COVARIANCE_M2 || hi > MAX_COVARIANCE_M2 {
-        return Err(format!(
-            "covariance (cov_*_m2) has eigenvalues {} .. {} m², outside [{}, {}] m² (a standard deviation from 1e-12 m to 10 m)",
-            show(lo),
-            show(hi),
-            show(MIN_COVARIANCE_M2),
-            show(MAX_COVARIANCE_M2)
-        ));
+    if lowest < MIN_COVARIANCE_M2 || highest > MAX_COVARIANCE_M2 {
+        return Err(CovarianceError::OutOfRange { lowest, highest });
     }
-    Ok((lo, hi))
+    Ok((lowest, highest))
 }
 
 impl MeasurementSet {
@@ -436,7 +449,7 @@ impl MeasurementSet {
                     .map(|c| number(c))
                     .collect::<Result<_, _>>()?;
                 let cov = Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]);
-                check_covariance(&cov).map_err(row_err)?;
+                check_covariance(&cov).map_err(|e| row_err(e.to_string()))?;
                 Some(cov)
             } else {
                 None

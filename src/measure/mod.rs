@@ -5,10 +5,13 @@
 //! * [`plate`]: the nine-disk plate model and the rigid fit of a plate pose.
 //! * [`scene`]: the robot's collision geometry for ray casts, the only place that sees parry.
 //! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
+//! * [`render`]: the renderer of the `render` observation model: disk patches and their
+//!   centroids.
 //! * [`measurement`]: the measurement set and its CSV format.
 
 pub mod camera;
 pub mod measurement;
 pub mod observe;
 pub mod plate;
+pub mod render;
 pub mod scene;

@@ -27,7 +27,8 @@ use serde::{Deserialize, Serialize};
 use crate::measure::camera::{Camera, StereoRig, Triangulated};
 use crate::measure::measurement::PointMeasurement;
 use crate::measure::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
-use crate::measure::scene::Scene;
+use crate::measure::render::DiskRender;
+use crate::measure::scene::{SURFACE_EPS, Scene};
 use crate::model::geometry::perpendicular_basis;
 use crate::model::robot::Robot;
 use crate::truth::random::{Rng, normal};
@@ -184,7 +185,42 @@ pub struct PlateObservation {
     pub end: usize,
     pub disks: Vec<DiskObservation>,
     /// The pose, or why the plate was not measured.
-    pub pose: Result<PlatePose, String>,
+    pub pose: Result<PlatePose, PlateLoss>,
+}
+
+/// Why a plate's pose was not measured.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlateLoss {
+    /// Fewer disks measured than a pose needs.
+    #[error("only {measured} of {disks} disks visible, {needed} needed ({})", causes_text(.causes))]
+    TooFewDisks {
+        measured: usize,
+        disks: usize,
+        needed: usize,
+        /// Why the other disks were lost ("behind the left camera", "hidden from the right
+        /// camera by LINK", ...), with how many, in the order the causes first appear.
+        causes: Vec<(String, usize)>,
+    },
+    /// The measured disks lie on one line, which leaves the rotation about it free.
+    #[error("the {measured} visible disks lie on one line: no orientation")]
+    Collinear { measured: usize },
+}
+
+/// `3 too oblique to the left camera, 2 outside the right image`.
+fn causes_text(causes: &[(String, usize)]) -> String {
+    let parts: Vec<String> = causes.iter().map(|(w, n)| format!("{n} {w}")).collect();
+    parts.join(", ")
+}
+
+/// A plate in front of the rig, as the disk observations need it.
+struct PlateInView<'a> {
+    robot: &'a Robot,
+    scene: &'a Scene,
+    /// Link index of the end carrying the plate.
+    end: usize,
+    world_from_plate: &'a Isometry3<f64>,
+    /// The plate's normal (its `+z`) in the measurement frame.
+    normal: Vector3<f64>,
 }
 
 impl PlateObservation {
@@ -217,10 +253,7 @@ impl PlateObservation {
                 DiskStatus::Occluded { link, .. } => format!("hidden by {link}"),
                 DiskStatus::NotTriangulated => "not triangulated".to_string(),
             };
-            match counts.iter_mut().find(|(w, _)| *w == why) {
-                Some((_, n)) => *n += 1,
-                None => counts.push((why, 1)),
-            }
+            tally(&mut counts, why);
         }
         // The first of the most common reasons (counts keep the disks' order).
         let best = counts.iter().map(|(_, n)| *n).max();
@@ -284,10 +317,7 @@ impl EndViews {
     /// Counts the cause of a lost view (nothing for a measured one).
     fn count_loss(&mut self, observation: &PlateObservation) {
         if let Some(why) = observation.loss_cause() {
-            match self.lost.iter_mut().find(|(w, _)| *w == why) {
-                Some((_, n)) => *n += 1,
-                None => self.lost.push((why, 1)),
-            }
+            tally(&mut self.lost, why);
         }
     }
 
@@ -330,9 +360,6 @@ fn rim_points(centre: &Point3<f64>, normal: &Vector3<f64>, radius: f64) -> Vec<P
     pts
 }
 
-/// Distance tolerance deciding whether a ray reaches a surface or is blocked in front of it.
-const SURFACE_EPS: f64 = 1e-7;
-
 impl MeasurementSystem {
     /// Observes the plates carried by the end links `ends` of `robot`, whose links are at
     /// `world_from_link` (the plate frame is the end link's frame). Noise comes from `rng`.
@@ -373,78 +400,77 @@ impl MeasurementSystem {
         world_from_plate: &Isometry3<f64>,
         rng: &mut Rng,
     ) -> PlateObservation {
-        let normal = world_from_plate.rotation * Vector3::z();
+        let at = PlateInView {
+            robot,
+            scene,
+            end,
+            world_from_plate,
+            normal: world_from_plate.rotation * Vector3::z(),
+        };
         let centres: Vec<Point3<f64>> = self
             .plate
             .disks
             .iter()
             .map(|d| world_from_plate * d)
             .collect();
-        let mut disks = Vec::with_capacity(centres.len());
-        for c in &centres {
-            let mut status = DiskStatus::Measured;
-            let mut images = [None, None];
-            for (slot, cam) in [&self.rig.left, &self.rig.right].into_iter().enumerate() {
-                // Draw the noise whatever happens, so that one disk's visibility never shifts
-                // another's noise.
-                let noise = Vector2::new(
-                    crate::truth::random::normal(rng),
-                    crate::truth::random::normal(rng),
-                );
-                if status != DiskStatus::Measured {
-                    continue;
-                }
-                match self.image_of(
-                    robot,
-                    scene,
-                    cam,
-                    end,
-                    world_from_plate,
-                    c,
-                    &normal,
-                    noise,
-                    rng,
-                ) {
-                    Ok(px) => images[slot] = Some(px),
-                    Err(s) => status = s,
-                }
-            }
-            let triangulated = match (status == DiskStatus::Measured, images) {
-                (true, [Some(l), Some(r)]) => {
-                    let t = self.rig.triangulate(&l, &r, self.sigma_px());
-                    if t.is_none() {
-                        status = DiskStatus::NotTriangulated;
-                    }
-                    t
-                }
-                _ => None,
-            };
-            disks.push(DiskObservation {
-                status,
-                left_px: images[0],
-                right_px: images[1],
-                triangulated,
-            });
-        }
+        let mut disks: Vec<DiskObservation> = centres
+            .iter()
+            .map(|c| self.observe_disk(&at, c, rng))
+            .collect();
         let pose = self.fit_pose(&mut disks);
         PlateObservation { end, disks, pose }
     }
 
-    /// The image position of one disk in one camera, or why there is none.
-    #[allow(clippy::too_many_arguments)]
+    /// One disk (centre `c`) in both cameras, triangulated when both see it.
+    fn observe_disk(
+        &self,
+        at: &PlateInView<'_>,
+        c: &Point3<f64>,
+        rng: &mut Rng,
+    ) -> DiskObservation {
+        let mut status = DiskStatus::Measured;
+        let mut images = [None, None];
+        for (slot, cam) in [&self.rig.left, &self.rig.right].into_iter().enumerate() {
+            // Draw the noise whatever happens, so that one disk's visibility never shifts
+            // another's noise.
+            let noise = Vector2::new(normal(rng), normal(rng));
+            if status != DiskStatus::Measured {
+                continue;
+            }
+            match self.image_of(at, cam, c, noise, rng) {
+                Ok(px) => images[slot] = Some(px),
+                Err(s) => status = s,
+            }
+        }
+        let triangulated = match (status == DiskStatus::Measured, images) {
+            (true, [Some(l), Some(r)]) => {
+                let t = self.rig.triangulate(&l, &r, self.sigma_px());
+                if t.is_none() {
+                    status = DiskStatus::NotTriangulated;
+                }
+                t
+            }
+            _ => None,
+        };
+        DiskObservation {
+            status,
+            left_px: images[0],
+            right_px: images[1],
+            triangulated,
+        }
+    }
+
+    /// The image position of one disk (centre `centre`) in one camera, or why there is none.
     fn image_of(
         &self,
-        robot: &Robot,
-        scene: &Scene,
+        at: &PlateInView<'_>,
         cam: &Camera,
-        plate_link: usize,
-        world_from_plate: &Isometry3<f64>,
         centre: &Point3<f64>,
-        normal: &Vector3<f64>,
         noise: Vector2<f64>,
         rng: &mut Rng,
     ) -> Result<Point2<f64>, DiskStatus> {
         let radius = self.plate.radius();
+        let normal = &at.normal;
         let camera = || cam.name.clone();
         let Some(ellipse) = cam.disk_image_centre(centre, normal, radius) else {
             return Err(DiskStatus::Behind { camera: camera() });
@@ -462,250 +488,59 @@ impl MeasurementSystem {
         if !cam.in_image(&ellipse, r_px + self.visibility.margin_px) {
             return Err(DiskStatus::OutsideImage { camera: camera() });
         }
+        let hidden_by = |link: usize| DiskStatus::Occluded {
+            camera: camera(),
+            link: at.robot.links()[link].name.clone(),
+        };
         match self.model {
             ObservationModel::Gaussian { sigma_px } => {
                 for p in rim_points(centre, normal, radius) {
                     let (dir, dist) = unit(p - cam.centre());
-                    if let Some(hit) = scene.first_hit(&cam.centre(), &dir, dist - SURFACE_EPS) {
-                        return Err(DiskStatus::Occluded {
-                            camera: camera(),
-                            link: robot.links()[hit.link].name.clone(),
-                        });
+                    if let Some(hit) = at.scene.first_hit(&cam.centre(), &dir, dist - SURFACE_EPS) {
+                        return Err(hidden_by(hit.link));
                     }
                 }
                 Ok(ellipse + noise * sigma_px)
             }
-            ObservationModel::Render(settings) => self
-                .render_centroid(
-                    robot,
-                    scene,
-                    cam,
-                    plate_link,
-                    world_from_plate,
-                    &ellipse,
-                    r_px,
-                    settings,
-                    rng,
-                )
-                .map_err(|link| DiskStatus::Occluded {
-                    camera: camera(),
-                    link,
-                }),
-        }
-    }
-
-    /// Renders the patch around a disk's image and returns its centroid; `Err(link)` if a link
-    /// covers any part of the disk.
-    #[allow(clippy::too_many_arguments)]
-    fn render_centroid(
-        &self,
-        robot: &Robot,
-        scene: &Scene,
-        cam: &Camera,
-        plate_link: usize,
-        world_from_plate: &Isometry3<f64>,
-        ellipse: &Point2<f64>,
-        r_px: f64,
-        s: RenderSettings,
-        rng: &mut Rng,
-    ) -> Result<Point2<f64>, String> {
-        let plate_from_world = world_from_plate.inverse();
-        let r2 = self.plate.radius().powi(2);
-        let this_disk = self.nearest_disk(world_from_plate, cam, ellipse);
-        let level_of = |link: usize| {
-            if link == plate_link {
-                s.plate_level
-            } else {
-                s.link_level
+            ObservationModel::Render(settings) => DiskRender {
+                scene: at.scene,
+                cam,
+                plate: &self.plate,
+                plate_link: at.end,
+                world_from_plate: at.world_from_plate,
+                predicted_px: ellipse,
+                radius_px: r_px,
+                settings,
             }
-        };
-        // What one ray sees: a disk of this plate, a link, or nothing; Err if a link hides
-        // part of this disk.
-        #[derive(Clone, Copy, PartialEq)]
-        enum Seen {
-            Disk,
-            Link(usize),
-            Nothing,
+            .centroid(rng)
+            .map_err(|hidden| hidden_by(hidden.0)),
         }
-        let trace = |px: &Point2<f64>| -> Result<Seen, String> {
-            let (origin, dir) = cam.ray(px);
-            let scene_hit = scene.first_hit(&origin, &dir, f64::INFINITY);
-            // The plate's front face, seen from the front.
-            let o = plate_from_world * origin;
-            let d = plate_from_world.rotation * dir;
-            let face = (d.z < 0.0 && o.z > 0.0).then(|| -o.z / d.z);
-            let disk = face.and_then(|t| {
-                let p = o + d * t;
-                self.plate
-                    .disks
-                    .iter()
-                    .position(|c| (p.x - c.x).powi(2) + (p.y - c.y).powi(2) <= r2)
-                    .map(|k| (t, k))
-            });
-            Ok(match (disk, scene_hit) {
-                (Some((t, k)), Some(h)) if h.distance < t - SURFACE_EPS => {
-                    if k == this_disk {
-                        return Err(robot.links()[h.link].name.clone());
-                    }
-                    Seen::Link(h.link)
-                }
-                (Some(_), _) => Seen::Disk,
-                (None, Some(h)) => Seen::Link(h.link),
-                (None, None) => Seen::Nothing,
-            })
-        };
-        let level = |seen: Seen| match seen {
-            Seen::Disk => s.disk_level,
-            Seen::Link(l) => level_of(l),
-            Seen::Nothing => s.background_level,
-        };
-        let half = (1.3 * r_px + 2.0).ceil() as i64;
-        let (u0, v0) = (ellipse.x.round() as i64, ellipse.y.round() as i64);
-        let threshold = s.plate_level + 3.0 * s.noise_level + 0.5;
-        let n = s.samples.max(1);
-        let side = (2 * half + 1) as usize;
-        // Per pixel of the patch: its grey level, and a link other than the plate it shows.
-        let mut grey = vec![0.0; side * side];
-        let mut foreign: Vec<Option<usize>> = vec![None; side * side];
-        for (iv, v) in ((v0 - half)..=(v0 + half)).enumerate() {
-            for (iu, u) in ((u0 - half)..=(u0 + half)).enumerate() {
-                // Adaptive supersampling: a pixel whose corners and centre all see the same
-                // surface is uniform; only the others are sampled n × n.
-                let (uf, vf) = (u as f64, v as f64);
-                let probes = [
-                    trace(&Point2::new(uf, vf))?,
-                    trace(&Point2::new(uf - 0.5, vf - 0.5))?,
-                    trace(&Point2::new(uf + 0.5, vf - 0.5))?,
-                    trace(&Point2::new(uf - 0.5, vf + 0.5))?,
-                    trace(&Point2::new(uf + 0.5, vf + 0.5))?,
-                ];
-                let mut other = probes.iter().find_map(|p| match p {
-                    Seen::Link(l) if *l != plate_link => Some(*l),
-                    _ => None,
-                });
-                let radiance = if probes.iter().all(|p| *p == probes[0]) {
-                    level(probes[0])
-                } else {
-                    let mut total = 0.0;
-                    for sv in 0..n {
-                        for su in 0..n {
-                            let seen = trace(&Point2::new(
-                                uf - 0.5 + (su as f64 + 0.5) / n as f64,
-                                vf - 0.5 + (sv as f64 + 0.5) / n as f64,
-                            ))?;
-                            if let Seen::Link(l) = seen
-                                && l != plate_link
-                            {
-                                other = Some(l);
-                            }
-                            total += level(seen);
-                        }
-                    }
-                    total / (n * n) as f64
-                };
-                let i = iv * side + iu;
-                grey[i] = (radiance + s.noise_level * normal(rng))
-                    .round()
-                    .clamp(0.0, 255.0);
-                foreign[i] = other;
-            }
-        }
-        // The disk's blob: pixels above the threshold connected to the patch centre. A blob that
-        // touches another link or the patch border cannot be told from its surroundings.
-        let centre = half as usize * side + half as usize;
-        let mut in_blob = vec![false; side * side];
-        let mut stack = vec![centre];
-        let mut sum = Vector2::zeros();
-        let mut weight = 0.0;
-        while let Some(i) = stack.pop() {
-            if in_blob[i] || grey[i] <= threshold {
-                continue;
-            }
-            in_blob[i] = true;
-            let (iu, iv) = (i % side, i / side);
-            if let Some(l) = foreign[i] {
-                return Err(robot.links()[l].name.clone());
-            }
-            if iu == 0 || iv == 0 || iu == side - 1 || iv == side - 1 {
-                return Err(robot.links()[plate_link].name.clone());
-            }
-            let w = grey[i] - s.plate_level;
-            sum += Vector2::new(
-                (u0 - half + iu as i64) as f64,
-                (v0 - half + iv as i64) as f64,
-            ) * w;
-            weight += w;
-            stack.extend([i - 1, i + 1, i - side, i + side]);
-        }
-        if weight <= 0.0 {
-            return Err(robot.links()[plate_link].name.clone());
-        }
-        Ok(Point2::from(sum / weight))
-    }
-
-    /// The disk of the plate whose image centre lies nearest `px` in `cam`.
-    fn nearest_disk(
-        &self,
-        world_from_plate: &Isometry3<f64>,
-        cam: &Camera,
-        px: &Point2<f64>,
-    ) -> usize {
-        let mut best = (f64::INFINITY, 0);
-        for (i, d) in self.plate.disks.iter().enumerate() {
-            if let Some(p) = cam.project(&(world_from_plate * d)) {
-                let dist = (p - px).norm();
-                if dist < best.0 {
-                    best = (dist, i);
-                }
-            }
-        }
-        best.1
     }
 
     /// Fits the plate pose to the measured disks, with eccentricity correction.
-    fn fit_pose(&self, disks: &mut [DiskObservation]) -> Result<PlatePose, String> {
+    fn fit_pose(&self, disks: &mut [DiskObservation]) -> Result<PlatePose, PlateLoss> {
         let used: Vec<usize> = (0..disks.len())
             .filter(|&i| disks[i].status == DiskStatus::Measured)
             .collect();
         if used.len() < self.visibility.min_disks.max(3) {
-            return Err(self.not_measured_reason(disks, used.len()));
+            return Err(self.too_few_disks(disks, used.len()));
         }
         let model: Vec<Point3<f64>> = used.iter().map(|&i| self.plate.disks[i]).collect();
         let fit_once = |disks: &[DiskObservation]| -> Option<Isometry3<f64>> {
             let measured: Vec<Point3<f64>> = used
                 .iter()
-                .map(|&i| disks[i].triangulated.expect("measured").point_in_world)
+                .map(|&i| triangulated(&disks[i]).point_in_world)
                 .collect();
             rigid_fit(&model, &measured)
         };
         let Some(mut pose) = fit_once(disks) else {
-            return Err(format!(
-                "the {} visible disks lie on one line: no orientation",
-                used.len()
-            ));
+            return Err(PlateLoss::Collinear {
+                measured: used.len(),
+            });
         };
         if self.eccentricity_correction {
-            let radius = self.plate.radius();
             for _ in 0..3 {
-                let normal = pose.rotation * Vector3::z();
-                for &i in &used {
-                    let c = pose * self.plate.disks[i];
-                    let shift = |cam: &Camera| -> Option<Vector2<f64>> {
-                        Some(cam.disk_image_centre(&c, &normal, radius)? - cam.project(&c)?)
-                    };
-                    let (Some(sl), Some(sr)) = (shift(&self.rig.left), shift(&self.rig.right))
-                    else {
-                        continue;
-                    };
-                    let d = &mut disks[i];
-                    let (l, r) = (
-                        d.left_px.expect("measured") - sl,
-                        d.right_px.expect("measured") - sr,
-                    );
-                    if let Some(t) = self.rig.triangulate(&l, &r, self.sigma_px()) {
-                        d.triangulated = Some(t);
-                    }
-                }
+                self.correct_eccentricity(&pose, &used, disks);
                 match fit_once(disks) {
                     Some(p) => pose = p,
                     None => break,
@@ -714,14 +549,12 @@ impl MeasurementSystem {
         }
         let covariances: Vec<Matrix3<f64>> = used
             .iter()
-            .map(|&i| disks[i].triangulated.expect("measured").covariance)
+            .map(|&i| triangulated(&disks[i]).covariance)
             .collect();
         let residual_m = (used
             .iter()
             .zip(&model)
-            .map(|(&i, m)| {
-                (pose * m - disks[i].triangulated.expect("measured").point_in_world).norm_squared()
-            })
+            .map(|(&i, m)| (pose * m - triangulated(&disks[i]).point_in_world).norm_squared())
             .sum::<f64>()
             / used.len() as f64)
             .sqrt();
@@ -733,8 +566,41 @@ impl MeasurementSystem {
         })
     }
 
-    fn not_measured_reason(&self, disks: &[DiskObservation], visible: usize) -> String {
-        let mut counts: Vec<(String, usize)> = Vec::new();
+    /// Re-triangulates the measured disks `used` with the perspective shift of their image
+    /// centres, predicted from the fitted `pose`, removed.
+    fn correct_eccentricity(
+        &self,
+        pose: &Isometry3<f64>,
+        used: &[usize],
+        disks: &mut [DiskObservation],
+    ) {
+        let radius = self.plate.radius();
+        let normal = pose.rotation * Vector3::z();
+        for &i in used {
+            let c = pose * self.plate.disks[i];
+            let shift = |cam: &Camera| -> Option<Vector2<f64>> {
+                Some(cam.disk_image_centre(&c, &normal, radius)? - cam.project(&c)?)
+            };
+            let (Some(sl), Some(sr)) = (shift(&self.rig.left), shift(&self.rig.right)) else {
+                continue;
+            };
+            let d = &mut disks[i];
+            // A measured disk has both images (see `observe_disk`).
+            let (Some(left), Some(right)) = (d.left_px, d.right_px) else {
+                continue;
+            };
+            if let Some(t) = self
+                .rig
+                .triangulate(&(left - sl), &(right - sr), self.sigma_px())
+            {
+                d.triangulated = Some(t);
+            }
+        }
+    }
+
+    /// The loss of a plate with only `measured` disks measured, with why the others were lost.
+    fn too_few_disks(&self, disks: &[DiskObservation], measured: usize) -> PlateLoss {
+        let mut causes: Vec<(String, usize)> = Vec::new();
         for d in disks {
             let why = match &d.status {
                 DiskStatus::Measured => continue,
@@ -748,18 +614,29 @@ impl MeasurementSystem {
                 }
                 DiskStatus::NotTriangulated => "not triangulated".to_string(),
             };
-            match counts.iter_mut().find(|(w, _)| *w == why) {
-                Some((_, n)) => *n += 1,
-                None => counts.push((why, 1)),
-            }
+            tally(&mut causes, why);
         }
-        let parts: Vec<String> = counts.iter().map(|(w, n)| format!("{n} {w}")).collect();
-        format!(
-            "only {visible} of {} disks visible, {} needed ({})",
-            disks.len(),
-            self.visibility.min_disks.max(3),
-            parts.join(", ")
-        )
+        PlateLoss::TooFewDisks {
+            measured,
+            disks: disks.len(),
+            needed: self.visibility.min_disks.max(3),
+            causes,
+        }
+    }
+}
+
+/// The triangulated centre of a measured disk.
+fn triangulated(disk: &DiskObservation) -> Triangulated {
+    // A disk is `Measured` only once triangulated (see `observe_disk`), and `fit_pose` reads
+    // only measured disks.
+    disk.triangulated.expect("a measured disk is triangulated")
+}
+
+/// Counts one more `why` in `counts`, which keep the order in which causes first appear.
+fn tally(counts: &mut Vec<(String, usize)>, why: String) {
+    match counts.iter_mut().find(|(w, _)| *w == why) {
+        Some((_, n)) => *n += 1,
+        None => counts.push((why, 1)),
     }
 }
 

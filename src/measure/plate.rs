@@ -51,32 +51,41 @@ impl PlateModel {
     }
 
     /// Checks the layout: at least three disks, positive size, disks not overlapping.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), PlateError> {
         if self.disks.len() < 3 {
-            return Err(format!(
-                "a plate needs at least 3 disks (got {})",
-                self.disks.len()
-            ));
+            return Err(PlateError::TooFewDisks {
+                disks: self.disks.len(),
+            });
         }
         if !(self.disk_diameter_m.is_finite() && self.disk_diameter_m > 0.0) {
-            return Err(format!(
-                "disk diameter must be positive (got {} mm)",
-                self.disk_diameter_m * 1e3
-            ));
+            return Err(PlateError::Diameter {
+                diameter_mm: self.disk_diameter_m * 1e3,
+            });
         }
         for (i, a) in self.disks.iter().enumerate() {
             for b in &self.disks[i + 1..] {
                 if (a - b).norm() < self.disk_diameter_m {
-                    return Err(format!(
-                        "disks overlap: centres {:.1} mm apart, diameter {:.1} mm",
-                        (a - b).norm() * 1e3,
-                        self.disk_diameter_m * 1e3
-                    ));
+                    return Err(PlateError::Overlap {
+                        distance_mm: (a - b).norm() * 1e3,
+                        diameter_mm: self.disk_diameter_m * 1e3,
+                    });
                 }
             }
         }
         Ok(())
     }
+}
+
+/// A plate layout that cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PlateError {
+    #[error("a plate needs at least 3 disks (got {disks})")]
+    TooFewDisks { disks: usize },
+    #[error("disk diameter must be positive (got {diameter_mm} mm)")]
+    Diameter { diameter_mm: f64 },
+    /// Two disks closer than a diameter: centre distance and diameter, mm.
+    #[error("disks overlap: centres {distance_mm:.1} mm apart, diameter {diameter_mm:.1} mm")]
+    Overlap { distance_mm: f64, diameter_mm: f64 },
 }
 
 /// The rigid motion `T` minimising `Σ |T·model_i − measured_i|²` (Arun et al.). `None` when the

@@ -12,6 +12,9 @@ use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape};
 
 use crate::model::robot::{Robot, Shape};
 
+/// Distance tolerance deciding whether a ray reaches a surface or is blocked in front of it, m.
+pub const SURFACE_EPS: f64 = 1e-7;
+
 struct Item {
     link: usize,
     shape: Box<dyn ParryShape>,

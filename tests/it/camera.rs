@@ -292,7 +292,7 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
     let plate = frontal_plate() * Isometry3::rotation(Vector3::y() * 80f64.to_radians());
     let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 });
     let obs = &system.observe(&robot, &[plate], &[0], &mut random::rng(3, 3))[0];
-    let reason = obs.pose.as_ref().unwrap_err();
+    let reason = obs.pose.as_ref().unwrap_err().to_string();
     assert!(
         reason.starts_with("only 0 of 9 disks visible, 4 needed (9 too oblique to the left camera"),
         "{reason}"
