@@ -270,62 +270,28 @@ impl MeasurementSet {
         max_rows: usize,
     ) -> Result<MeasurementSet, DataError> {
         let max_rows = max_rows.min(check::MAX_CSV_ROWS);
-        let header_err = |message: String| DataError::Header {
-            source_name: source_name.to_string(),
-            message,
-        };
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(reader);
         let headers = csv
             .headers()
-            .map_err(|e| header_err(e.to_string()))?
+            .map_err(|e| DataError::Header {
+                source_name: source_name.to_string(),
+                message: e.to_string(),
+            })?
             .clone();
-        let mut column: HashMap<&str, usize> = HashMap::new();
-        let joint_names = robot.movable_names();
-        for (i, name) in headers.iter().enumerate() {
-            let known = FIXED_COLUMNS.contains(&name)
-                || ORIENTATION_COLUMNS.contains(&name)
-                || COVARIANCE_COLUMNS.contains(&name)
-                || joint_names.contains(&name);
-            if !known {
-                return Err(header_err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz and cov_xx_m2 ... cov_zz_m2, and the movable joints of '{}': {})",
-                    robot.name(),
-                    joint_names.join(", ")
-                )));
-            }
-            if column.insert(name, i).is_some() {
-                return Err(header_err(format!("column '{name}' appears twice")));
-            }
-        }
-        for name in FIXED_COLUMNS.iter().chain(joint_names.iter()) {
-            if !column.contains_key(name) {
-                return Err(header_err(format!("missing column '{name}'")));
-            }
-        }
-        let n_orient = ORIENTATION_COLUMNS
-            .iter()
-            .filter(|c| column.contains_key(*c))
-            .count();
-        if n_orient != 0 && n_orient != 4 {
-            return Err(header_err(
-                "orientation needs all four columns qw, qx, qy, qz, or none".to_string(),
-            ));
-        }
-        let n_cov = COVARIANCE_COLUMNS
-            .iter()
-            .filter(|c| column.contains_key(*c))
-            .count();
-        if n_cov != 0 && n_cov != 6 {
-            return Err(header_err(
-                "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string(),
-            ));
-        }
-        let joint_cols: Vec<usize> = joint_names.iter().map(|n| column[n]).collect();
-        let mut samples: Vec<Sample> = Vec::new();
-        let mut index: HashMap<(Group, u64), usize> = HashMap::new();
+        let columns = Columns::of(&headers, robot).map_err(|message| DataError::Header {
+            source_name: source_name.to_string(),
+            message,
+        })?;
+        let rows = RowReader {
+            robot,
+            columns: &columns,
+            joint_names: robot.movable_names(),
+            source_name,
+        };
+        let mut set = SampleIndex::default();
         for (n_rows, record) in csv.records().enumerate() {
             let record = record.map_err(|e| DataError::Row {
                 source_name: source_name.to_string(),
@@ -340,173 +306,21 @@ impl MeasurementSet {
                     limit: max_rows,
                 });
             }
-            let row_err = |message: String| DataError::Row {
-                source_name: source_name.to_string(),
-                line,
-                message,
-            };
-            let field = |name: &str| record.get(column[name]).unwrap_or("");
-            let number = |name: &str| -> Result<f64, DataError> {
-                let text = field(name);
-                check::parse_f64(text).map_err(|e| {
-                    row_err(match e {
-                        NumberError::NotANumber(_) => {
-                            format!("column '{name}' is not a number ('{text}')")
-                        }
-                        NumberError::NotFinite(_) => {
-                            format!("column '{name}' is not finite ('{text}')")
-                        }
-                        NumberError::Underflow(_) => format!(
-                            "column '{name}' is too small to represent ('{text}' would read as 0)"
-                        ),
-                    })
-                })
-            };
-            let coordinate = |name: &str| -> Result<f64, DataError> {
-                let v = number(name)?;
-                if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
-                    return Err(row_err(format!(
-                        "column '{name}' = {} m is outside ±{} m, the largest coordinate the rig reads (check::MAX_LENGTH_M)",
-                        show(v),
-                        show(check::MAX_LENGTH_M)
-                    )));
-                }
-                Ok(v)
-            };
-            let group_text = field("group");
-            let group = if group_text == "test" {
-                Group::Test
-            } else {
-                match robot.movable_index_by_name(group_text) {
-                    Some(m) => Group::Joint(m),
-                    None => {
-                        return Err(row_err(format!(
-                            "group '{group_text}' is neither 'test' nor a movable joint of '{}' ({})",
-                            robot.name(),
-                            joint_names.join(", ")
-                        )));
-                    }
-                }
-            };
-            let id_text = field("sample");
-            let id: u64 = id_text.parse().map_err(|_| {
-                row_err(format!(
-                    "column 'sample' is not a whole number ('{id_text}')"
-                ))
-            })?;
-            let end_text = field("end");
-            let end = robot.link_index(end_text).ok_or_else(|| {
-                row_err(format!(
-                    "end '{end_text}' is not a link of '{}'",
-                    robot.name()
-                ))
-            })?;
-            let mut q = Vec::with_capacity(joint_cols.len());
-            for (m, name) in joint_names.iter().enumerate() {
-                let v = number(name)?;
-                let joint = robot.movable(m);
-                let (lo, hi) = accepted_range(joint);
-                if !check::within(v, lo, hi) {
-                    let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
-                    let rule = match (joint.kind, joint.limits) {
-                        (JointKind::Continuous, _) | (_, None) => format!(
-                            "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
-                            show(hi)
-                        ),
-                        (_, Some(l)) => format!(
-                            "limits [{}, {}] {unit}, widened by 5 % of the range: [{}, {}] {unit}",
-                            show(l.lower),
-                            show(l.upper),
-                            show(lo),
-                            show(hi)
-                        ),
-                    };
-                    return Err(row_err(format!(
-                        "joint '{name}' = {} {unit} is outside the joint's range ({rule})",
-                        show(v)
-                    )));
-                }
-                q.push(v);
-            }
-            let point_in_world = Point3::new(coordinate("x")?, coordinate("y")?, coordinate("z")?);
-            let world_from_plate_rotation = if n_orient == 4 {
-                let w = number("qw")?;
-                let quat = Quaternion::new(w, number("qx")?, number("qy")?, number("qz")?);
-                let norm = quat.norm();
-                if (norm - 1.0).abs() > 1e-6 {
-                    return Err(row_err(format!(
-                        "orientation (qw, qx, qy, qz) is not a unit quaternion (norm {})",
-                        show(norm)
-                    )));
-                }
-                Some(UnitQuaternion::from_quaternion(quat))
-            } else {
-                None
-            };
-            let covariance_m2 = if n_cov == 6 {
-                let v: Vec<f64> = COVARIANCE_COLUMNS
-                    .iter()
-                    .map(|c| number(c))
-                    .collect::<Result<_, _>>()?;
-                let cov = Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]);
-                check_covariance(&cov).map_err(|e| row_err(e.to_string()))?;
-                Some(cov)
-            } else {
-                None
-            };
-            let measurement = PointMeasurement {
-                end,
-                point_in_world,
-                world_from_plate_rotation,
-                covariance_m2,
+            let row = Row {
+                reader: &rows,
+                record: &record,
                 line,
             };
-            match index.get(&(group, id)) {
-                Some(&s) => {
-                    let sample = &mut samples[s];
-                    if let Some((k, _)) = sample
-                        .q
-                        .iter()
-                        .zip(&q)
-                        .enumerate()
-                        .find(|(_, (a, b))| a != b)
-                    {
-                        let first = sample.points[0].line;
-                        return Err(row_err(format!(
-                            "sample {id} of group '{group_text}' has {} = {} here but {} on line {first}: rows of one sample must share their joint values",
-                            joint_names[k],
-                            show(q[k]),
-                            show(sample.q[k])
-                        )));
-                    }
-                    if let Some(other) = sample.point_of(end) {
-                        return Err(row_err(format!(
-                            "end '{end_text}' is measured twice in sample {id} of group '{group_text}' (also on line {})",
-                            other.line
-                        )));
-                    }
-                    // Exactly: a sample holds one row per end, and the default growth would
-                    // reserve four.
-                    sample.points.reserve_exact(1);
-                    sample.points.push(measurement);
-                }
-                None => {
-                    index.insert((group, id), samples.len());
-                    samples.push(Sample {
-                        group,
-                        id,
-                        q,
-                        points: vec![measurement],
-                    });
-                }
-            }
+            set.add(&row, row.parse()?)?;
         }
-        if samples.is_empty() {
+        if set.samples.is_empty() {
             return Err(DataError::Empty {
                 source_name: source_name.to_string(),
             });
         }
-        Ok(MeasurementSet { samples })
+        Ok(MeasurementSet {
+            samples: set.samples,
+        })
     }
 
     /// Whether every point carries an orientation.
@@ -595,6 +409,331 @@ impl MeasurementSet {
             }
         }
         w.flush().map_err(|e| DataError::Write(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// Where each column of a measurement file is, from its header.
+struct Columns {
+    group: usize,
+    sample: usize,
+    end: usize,
+    /// `x`, `y`, `z`.
+    point: [usize; 3],
+    /// One per movable joint, in configuration order.
+    joints: Vec<usize>,
+    /// `qw`, `qx`, `qy`, `qz`, when the file has them.
+    orientation: Option<[usize; 4]>,
+    /// The six `cov_*_m2` columns, when the file has them.
+    covariance: Option<[usize; 6]>,
+}
+
+impl Columns {
+    /// Checks the header against `robot`: every column known and named once, every fixed column
+    /// and joint present, orientation and covariance columns all or none. The error is the
+    /// header message.
+    fn of(headers: &csv::StringRecord, robot: &Robot) -> Result<Columns, String> {
+        let mut column: HashMap<&str, usize> = HashMap::new();
+        let joint_names = robot.movable_names();
+        for (i, name) in headers.iter().enumerate() {
+            let known = FIXED_COLUMNS.contains(&name)
+                || ORIENTATION_COLUMNS.contains(&name)
+                || COVARIANCE_COLUMNS.contains(&name)
+                || joint_names.contains(&name);
+            if !known {
+                return Err(format!(
+                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz and cov_xx_m2 ... cov_zz_m2, and the movable joints of '{}': {})",
+                    robot.name(),
+                    joint_names.join(", ")
+                ));
+            }
+            if column.insert(name, i).is_some() {
+                return Err(format!("column '{name}' appears twice"));
+            }
+        }
+        for name in FIXED_COLUMNS.iter().chain(joint_names.iter()) {
+            if !column.contains_key(name) {
+                return Err(format!("missing column '{name}'"));
+            }
+        }
+        let orientation = all_or_none(&column, ORIENTATION_COLUMNS).ok_or_else(|| {
+            "orientation needs all four columns qw, qx, qy, qz, or none".to_string()
+        })?;
+        let covariance = all_or_none(&column, COVARIANCE_COLUMNS).ok_or_else(|| {
+            "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string()
+        })?;
+        Ok(Columns {
+            group: column["group"],
+            sample: column["sample"],
+            end: column["end"],
+            point: [column["x"], column["y"], column["z"]],
+            joints: joint_names.iter().map(|n| column[n]).collect(),
+            orientation,
+            covariance,
+        })
+    }
+}
+
+/// The columns of an optional group (`names`): `Some(Some(..))` when all are present,
+/// `Some(None)` when none is, `None` when only some are.
+fn all_or_none<const N: usize>(
+    column: &HashMap<&str, usize>,
+    names: [&str; N],
+) -> Option<Option<[usize; N]>> {
+    let present = names.iter().filter(|c| column.contains_key(*c)).count();
+    match present {
+        0 => Some(None),
+        n if n == N => Some(Some(names.map(|c| column[c]))),
+        _ => None,
+    }
+}
+
+/// What every row of one file is read against.
+struct RowReader<'a> {
+    robot: &'a Robot,
+    columns: &'a Columns,
+    joint_names: Vec<&'a str>,
+    source_name: &'a str,
+}
+
+/// One row of a measurement file, being read.
+struct Row<'a> {
+    reader: &'a RowReader<'a>,
+    record: &'a csv::StringRecord,
+    line: u64,
+}
+
+/// A row read: its sample's key and joint values, and its point.
+struct RowData {
+    group: Group,
+    id: u64,
+    q: Vec<f64>,
+    point: PointMeasurement,
+}
+
+impl Row<'_> {
+    /// The error of this row.
+    fn err(&self, message: String) -> DataError {
+        DataError::Row {
+            source_name: self.reader.source_name.to_string(),
+            line: self.line,
+            message,
+        }
+    }
+
+    fn field(&self, col: usize) -> &str {
+        self.record.get(col).unwrap_or("")
+    }
+
+    /// The number in column `col` (named `name`).
+    fn number(&self, name: &str, col: usize) -> Result<f64, DataError> {
+        let text = self.field(col);
+        check::parse_f64(text).map_err(|e| {
+            self.err(match e {
+                NumberError::NotANumber(_) => {
+                    format!("column '{name}' is not a number ('{text}')")
+                }
+                NumberError::NotFinite(_) => format!("column '{name}' is not finite ('{text}')"),
+                NumberError::Underflow(_) => {
+                    format!("column '{name}' is too small to represent ('{text}' would read as 0)")
+                }
+            })
+        })
+    }
+
+    /// A coordinate of the point, within ±[`check::MAX_LENGTH_M`].
+    fn coordinate(&self, name: &str, col: usize) -> Result<f64, DataError> {
+        let v = self.number(name, col)?;
+        if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+            return Err(self.err(format!(
+                "column '{name}' = {} m is outside ±{} m, the largest coordinate the rig reads (check::MAX_LENGTH_M)",
+                show(v),
+                show(check::MAX_LENGTH_M)
+            )));
+        }
+        Ok(v)
+    }
+
+    /// Reads and checks every field of the row, in column-group order: group, sample, end,
+    /// joints, point, orientation, covariance.
+    fn parse(&self) -> Result<RowData, DataError> {
+        let robot = self.reader.robot;
+        let columns = self.reader.columns;
+        let group_text = self.field(columns.group);
+        let group = if group_text == "test" {
+            Group::Test
+        } else {
+            match robot.movable_index_by_name(group_text) {
+                Some(m) => Group::Joint(m),
+                None => {
+                    return Err(self.err(format!(
+                        "group '{group_text}' is neither 'test' nor a movable joint of '{}' ({})",
+                        robot.name(),
+                        self.reader.joint_names.join(", ")
+                    )));
+                }
+            }
+        };
+        let id_text = self.field(columns.sample);
+        let id: u64 = id_text.parse().map_err(|_| {
+            self.err(format!(
+                "column 'sample' is not a whole number ('{id_text}')"
+            ))
+        })?;
+        let end_text = self.field(columns.end);
+        let end = robot.link_index(end_text).ok_or_else(|| {
+            self.err(format!(
+                "end '{end_text}' is not a link of '{}'",
+                robot.name()
+            ))
+        })?;
+        let q = self.joint_values()?;
+        let [x, y, z] = columns.point;
+        let point_in_world = Point3::new(
+            self.coordinate("x", x)?,
+            self.coordinate("y", y)?,
+            self.coordinate("z", z)?,
+        );
+        let point = PointMeasurement {
+            end,
+            point_in_world,
+            world_from_plate_rotation: self.orientation()?,
+            covariance_m2: self.covariance()?,
+            line: self.line,
+        };
+        Ok(RowData {
+            group,
+            id,
+            q,
+            point,
+        })
+    }
+
+    /// The joint values, each within its [`accepted_range`].
+    fn joint_values(&self) -> Result<Vec<f64>, DataError> {
+        let robot = self.reader.robot;
+        let mut q = Vec::with_capacity(self.reader.columns.joints.len());
+        for (m, name) in self.reader.joint_names.iter().enumerate() {
+            let v = self.number(name, self.reader.columns.joints[m])?;
+            let joint = robot.movable(m);
+            let (lo, hi) = accepted_range(joint);
+            if !check::within(v, lo, hi) {
+                let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
+                let rule = match (joint.kind, joint.limits) {
+                    (JointKind::Continuous, _) | (_, None) => format!(
+                        "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
+                        show(hi)
+                    ),
+                    (_, Some(l)) => format!(
+                        "limits [{}, {}] {unit}, widened by 5 % of the range: [{}, {}] {unit}",
+                        show(l.lower),
+                        show(l.upper),
+                        show(lo),
+                        show(hi)
+                    ),
+                };
+                return Err(self.err(format!(
+                    "joint '{name}' = {} {unit} is outside the joint's range ({rule})",
+                    show(v)
+                )));
+            }
+            q.push(v);
+        }
+        Ok(q)
+    }
+
+    /// The plate orientation, a unit quaternion, when the file has its columns.
+    fn orientation(&self) -> Result<Option<UnitQuaternion<f64>>, DataError> {
+        let Some([w, i, j, k]) = self.reader.columns.orientation else {
+            return Ok(None);
+        };
+        let w = self.number("qw", w)?;
+        let quat = Quaternion::new(
+            w,
+            self.number("qx", i)?,
+            self.number("qy", j)?,
+            self.number("qz", k)?,
+        );
+        let norm = quat.norm();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(self.err(format!(
+                "orientation (qw, qx, qy, qz) is not a unit quaternion (norm {})",
+                show(norm)
+            )));
+        }
+        Ok(Some(UnitQuaternion::from_quaternion(quat)))
+    }
+
+    /// The point covariance, checked by [`check_covariance`], when the file has its columns.
+    fn covariance(&self) -> Result<Option<Matrix3<f64>>, DataError> {
+        let Some(cols) = self.reader.columns.covariance else {
+            return Ok(None);
+        };
+        let v: Vec<f64> = COVARIANCE_COLUMNS
+            .iter()
+            .zip(cols)
+            .map(|(name, c)| self.number(name, c))
+            .collect::<Result<_, _>>()?;
+        let cov = Matrix3::new(v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5]);
+        check_covariance(&cov).map_err(|e| self.err(e.to_string()))?;
+        Ok(Some(cov))
+    }
+}
+
+/// The samples read so far, with the index of each `(group, sample)` key.
+#[derive(Default)]
+struct SampleIndex {
+    samples: Vec<Sample>,
+    index: HashMap<(Group, u64), usize>,
+}
+
+impl SampleIndex {
+    /// Adds a row's point to its sample (new or not): rows of one sample must share their joint
+    /// values and measure each end once.
+    fn add(&mut self, row: &Row<'_>, data: RowData) -> Result<(), DataError> {
+        let RowData {
+            group,
+            id,
+            q,
+            point,
+        } = data;
+        let Some(&s) = self.index.get(&(group, id)) else {
+            self.index.insert((group, id), self.samples.len());
+            self.samples.push(Sample {
+                group,
+                id,
+                q,
+                points: vec![point],
+            });
+            return Ok(());
+        };
+        let group_text = row.field(row.reader.columns.group);
+        let sample = &mut self.samples[s];
+        if let Some((k, _)) = sample
+            .q
+            .iter()
+            .zip(&q)
+            .enumerate()
+            .find(|(_, (a, b))| a != b)
+        {
+            let first = sample.points[0].line;
+            return Err(row.err(format!(
+                "sample {id} of group '{group_text}' has {} = {} here but {} on line {first}: rows of one sample must share their joint values",
+                row.reader.joint_names[k],
+                show(q[k]),
+                show(sample.q[k])
+            )));
+        }
+        if let Some(other) = sample.point_of(point.end) {
+            return Err(row.err(format!(
+                "end '{}' is measured twice in sample {id} of group '{group_text}' (also on line {})",
+                row.field(row.reader.columns.end),
+                other.line
+            )));
+        }
+        // Exactly: a sample holds one row per end, and the default growth would reserve four.
+        sample.points.reserve_exact(1);
+        sample.points.push(point);
         Ok(())
     }
 }
