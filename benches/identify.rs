@@ -55,7 +55,7 @@ fn bench_identify(c: &mut Criterion) {
     let tests = measured.test_configurations();
     c.bench_function("cramer_rao_bound/iis_head/M=20", |b| {
         b.iter(|| {
-            rig::identify::refine::bound_rms(
+            rig::identify::bound::bound_rms(
                 &measured.truth_model,
                 &nominal,
                 black_box(&measured.data),

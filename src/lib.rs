@@ -11,7 +11,7 @@
 //!    measurement set ([`measure::measurement`]) made here or read from a user's CSV file.
 //! 4. [`identify`]: the identifiers: the closed-form point method (Method-I) built on the fits
 //!    of [`identify::fit`], the pose-based methods ([`identify::pose`]), the maximum-likelihood
-//!    refinement and the Cramér–Rao bound ([`identify::refine`]).
+//!    refinement ([`identify::refine`]) and the Cramér–Rao bound ([`identify::bound`]).
 //! 5. [`score`]: the identified model scored against the truth.
 //! 6. [`experiment`]: scenarios, the Monte-Carlo runner, synthetic problems, plan design.
 //! 7. [`report`]: summaries, tables, plots and the report folder, written through

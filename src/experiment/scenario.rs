@@ -36,81 +36,8 @@ pub enum ScenarioError {
     },
 }
 
-/// One of the identification methods.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// Method-I, the closed-form point method.
-    Point,
-    /// Method-III, pose-based, translations joint by joint.
-    PoseJoint,
-    /// Method-II, pose-based, all translations at once.
-    PoseAll,
-    /// Maximum-likelihood refinement started from Method-I.
-    Refined,
-}
-
-impl Method {
-    pub const ALL: [Method; 4] = [
-        Method::Point,
-        Method::PoseJoint,
-        Method::PoseAll,
-        Method::Refined,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Point => "point",
-            Method::PoseJoint => "pose-joint",
-            Method::PoseAll => "pose-all",
-            Method::Refined => "refined",
-        }
-    }
-
-    /// Whether the method needs plate orientations.
-    pub fn needs_orientation(self) -> bool {
-        matches!(self, Method::PoseJoint | Method::PoseAll)
-    }
-
-    /// Identifies `robot` from `data` with this method.
-    pub fn identify(
-        self,
-        robot: &Robot,
-        data: &crate::measure::measurement::MeasurementSet,
-    ) -> Result<crate::identify::Identification, crate::identify::IdentifyError> {
-        self.identify_with_report(robot, data).map(|(id, _)| id)
-    }
-
-    /// Identifies, with the refinement's report for the refined method.
-    pub fn identify_with_report(
-        self,
-        robot: &Robot,
-        data: &crate::measure::measurement::MeasurementSet,
-    ) -> Result<
-        (
-            crate::identify::Identification,
-            Option<crate::identify::refine::RefineReport>,
-        ),
-        crate::identify::IdentifyError,
-    > {
-        match self {
-            Method::Point => crate::identify::point_method(robot, data).map(|id| (id, None)),
-            Method::PoseJoint => {
-                crate::identify::pose::pose_joint_method(robot, data).map(|id| (id, None))
-            }
-            Method::PoseAll => {
-                crate::identify::pose::pose_all_method(robot, data).map(|id| (id, None))
-            }
-            Method::Refined => {
-                crate::identify::refine::refined_method(robot, data).map(|(id, r)| (id, Some(r)))
-            }
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == name)
-    }
-}
+/// The identification methods (they live in `identify`; re-exported for scenario files).
+pub use crate::identify::Method;
 
 // ---------------------------------------------------------------------------------------------
 // The raw file.

@@ -12,7 +12,7 @@
 //! parameters (`b`, `l`, `y`): covariance `σ²·(JᵀJ)⁻¹` with `σ²` the residual sum of squares per
 //! residual degree of freedom, floored at [`RESIDUAL_FLOOR_M`]² so that noise-free data are judged
 //! by their numerical conditioning rather than trusted without limit. The identifiers
-//! ([`crate::identify`]) refuse a fit whose predicted errors are too large.
+//! ([`crate::identify::checks`]) refuse a fit whose predicted errors are too large.
 
 use nalgebra::{Matrix3, Rotation3, SMatrix, Vector2, Vector3};
 

@@ -1,97 +1,123 @@
-//! Method-I, the closed-form point method of Shih, Hung and Lin (1998), for any tree of revolute
-//! and prismatic joints (docs/MATH.md §2–3), and the checks every identifier makes of its data.
+//! Stage 4, identification: the identification methods, run through one dispatch
+//! ([`Method`], [`run`]), and what they produce ([`Identification`]) or why they refuse
+//! ([`IdentifyError`]).
 //!
-//! Joints are calibrated base first, in configuration order. For joint `k`, the samples of group
-//! `k` are brought into the moved frame of the previous joint with the joints already identified
-//! (joints before `k` may move within the group), the points of every measured end that moves
-//! with `k` are averaged into one pseudo point (the paper's mean of the branch points on shared
-//! links), and a line (prismatic) or a circle with known angles (revolute) is fitted. Each end's
-//! own point is then found in the moved frame of its last joint.
-//!
-//! What this module refuses, naming the robot, group, joint, sample or line: a robot with no
-//! movable joint, rows that do not fit the robot or are not finite (data made in memory), a
-//! missing group, fewer than three usable samples, a joint that never moves (or a revolute joint
-//! at fewer than three distinct angles), a joint after the calibrated one that moves, a joint
-//! that no measured end moves with, a calibration point that does not trace a circle about its
-//! joint (on the axis), joint values that do not match the measurements (a wrong unit), a
-//! held-out (`test`) row of an end no calibration row measures (it could not be scored), a
-//! single sample far off the fit of the others (an outlier), a fit its data cannot determine, and
-//! an identified model that is not finite.
-//!
-//! Determinacy. Every closed-form fit ([`crate::identify::fit`], and the pose methods' orientation step in
-//! [`crate::identify::pose`]) predicts the standard errors of its axis direction and (revolute joints) of
-//! its axis location from its residual and its design (the spread of the points and joint
-//! values), assuming at least [`crate::identify::fit::RESIDUAL_FLOOR_M`] of noise. A fit is refused when
-//!
-//! * the direction's standard error exceeds [`MAX_DIRECTION_SD_RAD`] (15°), or
-//! * the location's standard error exceeds [`MAX_LOCATION_SD_M`] (10 mm).
-//!
-//! These are standard errors, not tolerances: a fit passing them may still be poor, but one
-//! failing them is not determined by its data (a 15° standard error leaves the axis anywhere
-//! within ±45°). The bounds were set against the shipped scenarios (all four methods): every fit
-//! of fig15, fig16, fig17, ideal and noisy predicts at most 4.2° and 1.6 mm, the pose methods at
-//! a 4.5° vergence sweep (scenarios/range.toml at 5 %) at most 7.6° and 2.6 mm, while the point
-//! method at 5 % and 10 % of the range predicts up to 106° and 26° (its actual errors there reach
-//! 180° and 160°: those trials are now refused), at 15 % at most 11.7°; a sweep of 1e-5 of the
-//! range predicts tens of degrees even without noise (the 1 nm floor), and one of 3e-6 rad
-//! against points that move further is rejected by its residual. (With image noise, which is
-//! larger along the line of sight, the predicted errors are two to four times the actual ones;
-//! with isotropic noise they match, see the tests of [`crate::identify::fit`].)
-//!
-//! Units. The line fit and the orientation step also fit the motion per unit joint value freely
-//! (the slope of the points, the rotation of the plates per radian); when that motion is resolved
-//! (its standard error, times √2, within the direction bound) but differs from 1 by more than
-//! [`SCALE_TOLERANCE`] (20 %) and three of its standard errors, the joint values do not match the
-//! measurements (mm for m, a gear ratio) and the fit is refused, naming the group.
-//!
-//! Outliers. Every fit finds the sample it is most sensitive to and how far that sample lies from
-//! the fit of the others (the externally studentised residual of the linearised fit, see
-//! [`crate::identify::fit::leave_one_out`]). When the fit without it keeps at least [`OUTLIER_MIN_DOF`]
-//! residual degrees of freedom and the sample lies more than [`OUTLIER_FACTOR`] (100) standard
-//! deviations of the others' residual from it, the sample is refused as an outlier, naming its
-//! sample and lines (the shipped scenarios' worst sample lies 19 standard deviations off: image
-//! noise is not uniform). When a fit fails the checks above, the sample farthest from it is left
-//! out and the fit repeated: if the refit passes them and the sample lies more than
-//! [`DIAGNOSIS_OUTLIER_FACTOR`] (20) standard deviations off it, the sample is named as the
-//! cause instead of the design.
+//! * [`point`]: Method-I, the closed-form point method, and the base-first procedure the
+//!   closed-form methods share (docs/MATH.md §2–3).
+//! * [`fit`]: its closed-form line and circle fits with their predicted standard errors.
+//! * [`pose`]: the paper's pose-based baselines, Method-III and Method-II (docs/MATH.md §4).
+//! * [`checks`]: the checks every identifier makes of its data and of its fits (determinacy,
+//!   units, outliers), with their bounds.
+//! * [`likelihood`]: the weighted least-squares problem of a CPC model over the calibration
+//!   rows: local parameters, Jacobian, normal equations, rank.
+//! * [`refine`]: the maximum-likelihood refinement from Method-I (docs/MATH.md §7).
+//! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 
+pub mod bound;
+pub mod checks;
 pub mod fit;
+pub mod likelihood;
+pub mod point;
 pub mod pose;
 pub mod refine;
 
-use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::check::show;
-use crate::identify::fit::{JointFitResult, RESIDUAL_FLOOR_M, fit_circle, fit_line};
-use crate::measure::measurement::{Group, MeasurementSet, Sample};
-use crate::model::cpc::{AxisKind, CpcEnd, CpcJoint, CpcModel};
+use crate::identify::refine::RefineReport;
+use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::Robot;
 
-/// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
-/// and "moves" by this threshold.
-pub const STILL_TOLERANCE: f64 = 1e-6;
-/// Largest predicted standard error of a fitted axis direction, rad (15°).
-pub const MAX_DIRECTION_SD_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
-/// Largest predicted standard error of a fitted revolute axis's location near its points, m.
-pub const MAX_LOCATION_SD_M: f64 = 10e-3;
-/// A sample farther than this many standard deviations from the fit of the other samples of its
-/// group is an outlier, whatever the fit (a gross error: a wrong value or unit in the file).
-pub const OUTLIER_FACTOR: f64 = 100.0;
-/// When a fit fails its other checks: a sample farther than this many standard deviations from
-/// the fit of the others, which passes them, is named as the outlier that made the fit fail.
-pub const DIAGNOSIS_OUTLIER_FACTOR: f64 = 20.0;
-/// Residual degrees of freedom the fit without the worst sample needs before every fit is tested
-/// for an outlier.
-pub const OUTLIER_MIN_DOF: usize = 10;
-/// Largest relative deviation from 1 of a fit's motion per unit joint value (points of a
-/// prismatic joint move 1 m per m, the plates of a revolute joint turn 1 rad per rad), beyond
-/// three standard errors: beyond it the joint values do not match the measurements (a wrong unit:
-/// mm for m, degrees for radians).
-pub const SCALE_TOLERANCE: f64 = 0.2;
-/// Largest length in an identified model (axis offsets, end points), m: a hundred times
-/// [`crate::check::MAX_LENGTH_M`], the largest coordinate read.
-pub const MAX_MODEL_LENGTH_M: f64 = 100.0 * crate::check::MAX_LENGTH_M;
+pub use checks::{check_data, check_model, measured_ends};
+pub use point::point_method;
+
+/// One of the identification methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Method-I, the closed-form point method.
+    Point,
+    /// Method-III, pose-based, translations joint by joint.
+    PoseJoint,
+    /// Method-II, pose-based, all translations at once.
+    PoseAll,
+    /// Maximum-likelihood refinement started from Method-I.
+    Refined,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method::Point,
+        Method::PoseJoint,
+        Method::PoseAll,
+        Method::Refined,
+    ];
+
+    /// The method's name in scenario files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Point => "point",
+            Method::PoseJoint => "pose-joint",
+            Method::PoseAll => "pose-all",
+            Method::Refined => "refined",
+        }
+    }
+
+    /// What the method is, in the paper's terms: `Method-I`, `Method-III`, `Method-II`,
+    /// `maximum likelihood from Method-I`.
+    pub fn description(self) -> &'static str {
+        match self {
+            Method::Point => "Method-I",
+            Method::PoseJoint => "Method-III",
+            Method::PoseAll => "Method-II",
+            Method::Refined => "maximum likelihood from Method-I",
+        }
+    }
+
+    /// Whether the method needs plate orientations.
+    pub fn needs_orientation(self) -> bool {
+        matches!(self, Method::PoseJoint | Method::PoseAll)
+    }
+
+    /// The method called `name`.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Identifies `robot` from `data` with this method: [`run`] without the refinement's report.
+    pub fn identify(
+        self,
+        robot: &Robot,
+        data: &MeasurementSet,
+    ) -> Result<Identification, IdentifyError> {
+        run(self, robot, data).map(|(id, _)| id)
+    }
+
+    /// Identifies, with the refinement's report for the refined method: [`run`].
+    pub fn identify_with_report(
+        self,
+        robot: &Robot,
+        data: &MeasurementSet,
+    ) -> Result<(Identification, Option<RefineReport>), IdentifyError> {
+        run(self, robot, data)
+    }
+}
+
+/// Runs `method` on `data` for `robot` (only its structure is used): the identified model, with
+/// the refinement's report when the method refines.
+pub fn run(
+    method: Method,
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Result<(Identification, Option<RefineReport>), IdentifyError> {
+    match method {
+        Method::Point => point::point_method(robot, data).map(|id| (id, None)),
+        Method::PoseJoint => pose::pose_joint_method(robot, data).map(|id| (id, None)),
+        Method::PoseAll => pose::pose_all_method(robot, data).map(|id| (id, None)),
+        Method::Refined => refine::refined_method(robot, data).map(|(id, r)| (id, Some(r))),
+    }
+}
 
 /// Why the robot could not be identified from the data.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -236,8 +262,8 @@ impl IdentifyError {
     /// A row that cannot be used, named by its group, sample, line and end.
     pub fn unusable_row(
         robot: &Robot,
-        sample: &crate::measure::measurement::Sample,
-        point: &crate::measure::measurement::PointMeasurement,
+        sample: &Sample,
+        point: &PointMeasurement,
         reason: String,
     ) -> IdentifyError {
         IdentifyError::UnusableRow {
@@ -299,20 +325,8 @@ pub struct Identification {
     pub fits: Vec<JointFit>,
 }
 
-/// The ends measured outside the test group, as robot link indices in link order.
-pub fn measured_ends(robot: &Robot, data: &MeasurementSet) -> Vec<usize> {
-    let mut seen = vec![false; robot.links().len()];
-    for s in data.samples.iter().filter(|s| s.group != Group::Test) {
-        for p in &s.points {
-            if let Some(seen) = seen.get_mut(p.end) {
-                *seen = true;
-            }
-        }
-    }
-    (0..seen.len()).filter(|&i| seen[i]).collect()
-}
-
-fn names(robot: &Robot, links: &[usize]) -> String {
+/// The names of `links`, joined with commas.
+pub(crate) fn names(robot: &Robot, links: &[usize]) -> String {
     links
         .iter()
         .map(|&l| robot.links()[l].name.as_str())
@@ -320,649 +334,10 @@ fn names(robot: &Robot, links: &[usize]) -> String {
         .join(", ")
 }
 
-/// The samples of one joint's group, checked, with the ends that move with the joint.
-pub struct GroupData<'a> {
-    pub joint: usize,
-    /// Ends that move with the joint and are measured in the group.
-    pub ends: Vec<usize>,
-    /// Samples that measure every one of `ends`.
-    pub usable: Vec<&'a Sample>,
-    /// All samples of the group.
-    pub all: Vec<&'a Sample>,
-}
-
-/// Collects and checks the group of movable joint `k`.
-pub fn group_data<'a>(
-    robot: &Robot,
-    data: &'a MeasurementSet,
-    k: usize,
-    ends: &[usize],
-) -> Result<GroupData<'a>, IdentifyError> {
-    let name = robot.movable(k).name.clone();
-    let all: Vec<&Sample> = data.group(Group::Joint(k)).collect();
-    if all.is_empty() {
-        return Err(IdentifyError::MissingGroup { joint: name });
-    }
-    let moving: Vec<usize> = ends
-        .iter()
-        .copied()
-        .filter(|&e| robot.link_moves_with(e, k))
-        .collect();
-    if moving.is_empty() {
-        return Err(IdentifyError::NoEnd {
-            joint: name,
-            ends: names(robot, ends),
-        });
-    }
-    // Joints after k must not move within the group.
-    for m in 0..robot.dof() {
-        if !robot.is_movable_ancestor(k, m) {
-            continue;
-        }
-        let (lo, hi) = extremes(&all, m);
-        if hi.q[m] - lo.q[m] > STILL_TOLERANCE {
-            return Err(IdentifyError::LaterJointMoves {
-                group: name,
-                joint: robot.movable(m).name.clone(),
-                sample_a: lo.id,
-                value_a: lo.q[m],
-                sample_b: hi.id,
-                value_b: hi.q[m],
-            });
-        }
-    }
-    let in_group: Vec<usize> = moving
-        .iter()
-        .copied()
-        .filter(|&e| all.iter().any(|s| s.point_of(e).is_some()))
-        .collect();
-    if in_group.is_empty() {
-        return Err(IdentifyError::TooFewSamples {
-            joint: name,
-            usable: 0,
-            ends: names(robot, &moving),
-        });
-    }
-    let usable: Vec<&Sample> = all
-        .iter()
-        .copied()
-        .filter(|s| in_group.iter().all(|&e| s.point_of(e).is_some()))
-        .collect();
-    if usable.len() < 3 {
-        return Err(IdentifyError::TooFewSamples {
-            joint: name,
-            usable: usable.len(),
-            ends: names(robot, &in_group),
-        });
-    }
-    let (lo, hi) = extremes(&usable, k);
-    if hi.q[k] - lo.q[k] <= STILL_TOLERANCE {
-        return Err(IdentifyError::NeverMoves {
-            joint: name,
-            value: lo.q[k],
-        });
-    }
-    if robot.movable(k).kind.is_rotary() {
-        let mut values: Vec<f64> = usable.iter().map(|s| s.q[k]).collect();
-        values.sort_by(f64::total_cmp);
-        values.dedup_by(|a, b| (*a - *b).abs() <= STILL_TOLERANCE);
-        if values.len() < 3 {
-            return Err(IdentifyError::TooFewAngles {
-                joint: name,
-                distinct: values.len(),
-            });
-        }
-    }
-    Ok(GroupData {
-        joint: k,
-        ends: in_group,
-        usable,
-        all,
-    })
-}
-
-/// The samples holding the smallest and largest value of joint `m`.
-fn extremes<'a>(samples: &[&'a Sample], m: usize) -> (&'a Sample, &'a Sample) {
-    let mut lo = samples[0];
-    let mut hi = samples[0];
-    for s in samples {
-        if s.q[m] < lo.q[m] {
-            lo = s;
-        }
-        if s.q[m] > hi.q[m] {
-            hi = s;
-        }
-    }
-    (lo, hi)
-}
-
-/// The moved frame `{p'}` of joint `p` (or the measurement frame for `None`) at `q`, from the
-/// joints identified so far (all of `p`'s chain must be in `joints`).
-pub fn chain_frame(joints: &[CpcJoint], p: Option<usize>, q: &[f64]) -> Isometry3<f64> {
-    let mut chain = Vec::new();
-    let mut cur = p;
-    while let Some(c) = cur {
-        chain.push(c);
-        cur = joints[c].parent;
-    }
-    chain.iter().rev().fold(Isometry3::identity(), |acc, &c| {
-        acc * joints[c].parent_from_joint() * joints[c].joint_from_moved(q[c])
-    })
-}
-
-/// What a per-joint fit gets from the base-first driver.
-pub struct FitInput<'a> {
-    /// The movable joint being calibrated.
-    pub k: usize,
-    /// Its checked group.
-    pub group: &'a GroupData<'a>,
-    /// The joints identified so far (all of `k`'s chain).
-    pub joints: &'a [CpcJoint],
-    /// The pseudo point (mean of the group's ends) of every usable sample, in `{(k-1)'}`.
-    pub points: Vec<Vector3<f64>>,
-    /// The joint's value in every usable sample.
-    pub values: Vec<f64>,
-}
-
-/// Identifies every joint and end of `robot` (only its structure is used) from `data` with the
-/// point method.
-pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
-    base_first(robot, data, |input| {
-        let joint = robot.movable(input.k);
-        if joint.kind.is_rotary() {
-            fit_circle(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "circle",
-            })
-        } else {
-            fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "line",
-            })
-        }
-    })
-}
-
 /// A link's name, or `#index` for an index the robot does not have (data made in memory).
-fn link_name(robot: &Robot, link: usize) -> String {
+pub(crate) fn link_name(robot: &Robot, link: usize) -> String {
     robot
         .links()
         .get(link)
         .map_or_else(|| format!("#{link}"), |l| l.name.clone())
-}
-
-/// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
-/// row fits the robot (its group, joint values and end) and is finite, some end is measured
-/// outside the test group, and every held-out row is of a calibrated end (else the score would
-/// silently leave it out). Returns the calibrated ends (link indices).
-pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
-    if robot.dof() == 0 {
-        return Err(IdentifyError::NothingToCalibrate {
-            robot: robot.name().to_string(),
-        });
-    }
-    // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
-    for s in &data.samples {
-        let bad = |p: &crate::measure::measurement::PointMeasurement, reason: String| {
-            IdentifyError::unusable_row(robot, s, p, reason)
-        };
-        for p in &s.points {
-            if matches!(s.group, Group::Joint(m) if m >= robot.dof()) {
-                return Err(bad(
-                    p,
-                    "the group is not a movable joint of the robot".into(),
-                ));
-            }
-            if s.q.len() != robot.dof() {
-                return Err(bad(
-                    p,
-                    format!(
-                        "{} joint values for a robot of {} movable joints",
-                        s.q.len(),
-                        robot.dof()
-                    ),
-                ));
-            }
-            if p.end >= robot.links().len() {
-                return Err(bad(p, "the end is not a link of the robot".into()));
-            }
-            let finite =
-                s.q.iter().all(|v| v.is_finite()) && p.point_in_world.iter().all(|v| v.is_finite());
-            if !finite {
-                return Err(bad(p, "a joint value or coordinate is not finite".into()));
-            }
-        }
-    }
-    let ends = measured_ends(robot, data);
-    if ends.is_empty() {
-        return Err(IdentifyError::NoData);
-    }
-    for s in data.group(Group::Test) {
-        if let Some(p) = s.points.iter().find(|p| !ends.contains(&p.end)) {
-            return Err(IdentifyError::TestEndNotCalibrated {
-                sample: s.id,
-                line: p.line,
-                end: link_name(robot, p.end),
-                ends: names(robot, &ends),
-            });
-        }
-    }
-    Ok(ends)
-}
-
-/// Checks that every number of an identified model is finite, every axis a unit vector away
-/// from the singularity of `R(b)` at `b_z = -1` (`b_z > -0.5`), every sign ±1 and every length
-/// within [`MAX_MODEL_LENGTH_M`].
-pub fn check_model(model: &CpcModel) -> Result<(), IdentifyError> {
-    let bad = |what: String| Err(IdentifyError::BadModel { what });
-    let long = |v: f64| !crate::check::within(v, -MAX_MODEL_LENGTH_M, MAX_MODEL_LENGTH_M);
-    for j in &model.joints {
-        // R(b) is singular at b_z = -1 (the refinement may carry an axis a little below b_z = 0).
-        let axis_ok = j.axis.iter().all(|v| v.is_finite())
-            && (j.axis.norm() - 1.0).abs() < 1e-6
-            && j.axis.z > -0.5;
-        if !axis_ok {
-            return bad(format!(
-                "joint '{}' has axis ({}, {}, {}), not a finite unit vector with z > -0.5",
-                j.name,
-                show(j.axis.x),
-                show(j.axis.y),
-                show(j.axis.z)
-            ));
-        }
-        if j.offset_m.iter().any(|&v| long(v)) {
-            return bad(format!(
-                "joint '{}' has axis offset ({}, {}) m, beyond ±{} m",
-                j.name,
-                show(j.offset_m.x),
-                show(j.offset_m.y),
-                show(MAX_MODEL_LENGTH_M)
-            ));
-        }
-        if j.sign != 1.0 && j.sign != -1.0 {
-            return bad(format!("joint '{}' has sign {}", j.name, show(j.sign)));
-        }
-    }
-    for e in &model.ends {
-        if e.point_m.iter().any(|&v| long(v)) {
-            return bad(format!(
-                "end '{}' has point ({}, {}, {}) m, beyond ±{} m",
-                e.name,
-                show(e.point_m.x),
-                show(e.point_m.y),
-                show(e.point_m.z),
-                show(MAX_MODEL_LENGTH_M)
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A joint's sweep for a message: `0.00017°` or `0.0024 mm`.
-fn sweep_text(rotary: bool, range: f64) -> String {
-    if rotary {
-        format!("{}°", show(range.to_degrees()))
-    } else {
-        format!("{} mm", show(range * 1e3))
-    }
-}
-
-/// An uncertainty of a direction for a message.
-fn angle_text(sd_rad: f64) -> String {
-    if sd_rad.is_finite() && sd_rad.to_degrees() < 180.0 {
-        format!("direction uncertain by ±{}°", show(sd_rad.to_degrees()))
-    } else {
-        "direction not determined at all".to_string()
-    }
-}
-
-/// What the fit's uncertainties are judged against, for a message.
-fn residual_text(fit: &JointFitResult) -> String {
-    match fit.orientation_residual_rad {
-        Some(r) => format!(
-            "against an orientation residual of {}° RMS",
-            show(r.to_degrees())
-        ),
-        None if fit.residual_rms_m < RESIDUAL_FLOOR_M => format!(
-            "against a fit residual of {} mm (taken as at least {} mm, the numerical floor)",
-            show(fit.residual_rms_m * 1e3),
-            show(RESIDUAL_FLOOR_M * 1e3)
-        ),
-        None => format!(
-            "against a fit residual of {} mm RMS",
-            show(fit.residual_rms_m * 1e3)
-        ),
-    }
-}
-
-/// Whether the fit of joint `k` is determined by its data and traces a proper circle.
-fn judge(
-    robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
-    input: &FitInput<'_>,
-    fit: &JointFitResult,
-) -> Result<(), IdentifyError> {
-    let joint = robot.movable(k);
-    let name = joint.name.clone();
-    if let Some(radius) = fit.radius_m
-        && (radius.is_nan() || radius <= (3.0 * fit.residual_rms_m).max(1e-6))
-    {
-        let n = input.points.len() as f64;
-        let mean = input.points.iter().sum::<Vector3<f64>>() / n;
-        let spread = (input
-            .points
-            .iter()
-            .map(|p| (p - mean).norm_squared())
-            .sum::<f64>()
-            / n)
-            .sqrt();
-        return Err(IdentifyError::PointOnAxis {
-            joint: name,
-            ends: names(robot, &g.ends),
-            radius_mm: radius * 1e3,
-            residual_mm: fit.residual_rms_m * 1e3,
-            spread_mm: spread * 1e3,
-        });
-    }
-    // (Only when the motion itself is resolved: else the direction check below refuses the fit.)
-    if let Some(scale) = fit.scale
-        && std::f64::consts::SQRT_2 * fit.scale_sd <= MAX_DIRECTION_SD_RAD
-        && !crate::check::within(
-            (scale - 1.0).abs(),
-            0.0,
-            SCALE_TOLERANCE.max(3.0 * fit.scale_sd),
-        )
-    {
-        let rotary = fit.orientation_residual_rad.is_some();
-        return Err(IdentifyError::ScaleMismatch {
-            joint: name,
-            what: if rotary { "plates turn" } else { "points move" },
-            scale,
-            unit: if rotary { "rad" } else { "m" },
-            one: if rotary {
-                "turns them 1 rad per rad"
-            } else {
-                "moves them 1 m per m"
-            },
-        });
-    }
-    let sweep = || {
-        let (lo, hi) = extremes(&g.usable, k);
-        sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k])
-    };
-    if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
-        return Err(IdentifyError::Undetermined {
-            joint: name,
-            quantity: "direction",
-            reason: format!(
-                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
-                sweep(),
-                input.points.len(),
-                angle_text(fit.direction_sd_rad),
-                residual_text(fit),
-                show(MAX_DIRECTION_SD_RAD.to_degrees())
-            ),
-        });
-    }
-    if let Some(loc) = fit.location_sd_m
-        && !crate::check::within(loc, 0.0, MAX_LOCATION_SD_M)
-    {
-        let location = if loc.is_finite() {
-            format!("location uncertain by ±{} mm", show(loc * 1e3))
-        } else {
-            "location not determined at all".to_string()
-        };
-        return Err(IdentifyError::Undetermined {
-            joint: name,
-            quantity: "location",
-            reason: format!(
-                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
-                sweep(),
-                input.points.len(),
-                show(fit.residual_rms_m * 1e3),
-                show(MAX_LOCATION_SD_M * 1e3)
-            ),
-        });
-    }
-    Ok(())
-}
-
-/// Parameters of a joint's fit (for residual degrees of freedom).
-fn fit_parameters(rotary: bool) -> usize {
-    if rotary { 7 } else { 5 }
-}
-
-/// The base-first procedure shared by the closed-form methods: for each joint in configuration
-/// order, check its group, bring the pseudo points into the previous joint's moved frame with
-/// the joints identified so far, fit the joint with `fit`, judge the fit (outliers, a point on
-/// the axis, determinacy: see the module docs), then find the points of the ends it carries last.
-pub fn base_first(
-    robot: &Robot,
-    data: &MeasurementSet,
-    mut fit: impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
-) -> Result<Identification, IdentifyError> {
-    let ends = check_data(robot, data)?;
-    let mut joints: Vec<CpcJoint> = Vec::with_capacity(robot.dof());
-    let mut fits = Vec::with_capacity(robot.dof());
-    let mut end_points: Vec<Option<Vector3<f64>>> = vec![None; ends.len()];
-    for k in 0..robot.dof() {
-        let g = group_data(robot, data, k, &ends)?;
-        let joint = robot.movable(k);
-        let parent = robot.movable_parent(k);
-        let mut points = Vec::with_capacity(g.usable.len());
-        let mut values = Vec::with_capacity(g.usable.len());
-        for s in &g.usable {
-            let mut sum = Vector3::zeros();
-            for &e in &g.ends {
-                if let Some(p) = s.point_of(e) {
-                    sum += p.point_in_world.coords;
-                }
-            }
-            let mean = sum / g.ends.len() as f64;
-            let in_parent = chain_frame(&joints, parent, &s.q).inverse() * Point3::from(mean);
-            points.push(in_parent.coords);
-            values.push(s.q[k]);
-        }
-        let kind = if joint.kind.is_rotary() {
-            AxisKind::Revolute
-        } else {
-            AxisKind::Prismatic
-        };
-        let input = FitInput {
-            k,
-            group: &g,
-            joints: &joints,
-            points,
-            values,
-        };
-        let result: JointFitResult = fit(&input)?;
-        let verdict = judge(robot, k, &g, &input, &result);
-        let n = input.points.len();
-        let n_par = fit_parameters(joint.kind.is_rotary());
-        let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
-        match &verdict {
-            // A fit that passed: its most influential sample, from the linearised fit without it.
-            Ok(()) => {
-                if refit_dof >= OUTLIER_MIN_DOF
-                    && let Some(l) = result.leave_one_out
-                    && l.off_m > OUTLIER_FACTOR * l.sigma_m
-                {
-                    return Err(outlier_error(robot, k, &g, l, n, result.radius_m.is_some()));
-                }
-            }
-            // A fit that failed: is one sample to blame? Refit without the worst.
-            Err(_) => {
-                if refit_dof >= 1
-                    && let Some(outlier) = diagnose_outlier(robot, k, &g, &input, &result, &mut fit)
-                {
-                    return Err(outlier);
-                }
-            }
-        }
-        verdict?;
-        let (lo, hi) = extremes(&g.usable, k);
-        fits.push(JointFit {
-            joint: joint.name.clone(),
-            kind,
-            ends: g
-                .ends
-                .iter()
-                .map(|&e| robot.links()[e].name.clone())
-                .collect(),
-            samples: g.usable.len(),
-            skipped: g.all.len() - g.usable.len(),
-            range: hi.q[k] - lo.q[k],
-            residual_rms_m: result.residual_rms_m,
-            radius_m: result.radius_m,
-            sign: result.sign,
-            direction_sd_rad: result.direction_sd_rad,
-            location_sd_m: result.location_sd_m,
-        });
-        joints.push(CpcJoint {
-            name: joint.name.clone(),
-            kind,
-            parent,
-            axis: result.axis,
-            offset_m: result.offset_m,
-            sign: result.sign,
-        });
-        // Ends whose last joint is k: their own point in {k'}, from every sample measuring them.
-        for (i, &e) in ends.iter().enumerate() {
-            if robot.last_movable_of_link(e) != Some(k) {
-                continue;
-            }
-            let mut sum = Vector3::zeros();
-            let mut n = 0.0;
-            for s in &g.all {
-                if let Some(p) = s.point_of(e) {
-                    let frame = chain_frame(&joints, Some(k), &s.q);
-                    sum += (frame.inverse() * p.point_in_world).coords;
-                    n += 1.0;
-                }
-            }
-            if n == 0.0 {
-                return Err(IdentifyError::EndNotInGroup {
-                    joint: joint.name.clone(),
-                    end: robot.links()[e].name.clone(),
-                });
-            }
-            end_points[i] = Some(sum / n);
-        }
-    }
-    // Ends fixed in the measurement frame: the mean of all their calibration measurements (every
-    // calibrated end has at least one, see `measured_ends`).
-    let mut model_ends = Vec::with_capacity(ends.len());
-    for (i, &e) in ends.iter().enumerate() {
-        let point_m = match end_points[i] {
-            Some(p) => p,
-            None => {
-                let pts: Vec<Vector3<f64>> = data
-                    .samples
-                    .iter()
-                    .filter(|s| s.group != Group::Test)
-                    .filter_map(|s| s.point_of(e))
-                    .map(|p| p.point_in_world.coords)
-                    .collect();
-                pts.iter().sum::<Vector3<f64>>() / pts.len().max(1) as f64
-            }
-        };
-        model_ends.push(CpcEnd {
-            name: robot.links()[e].name.clone(),
-            joint: robot.last_movable_of_link(e),
-            point_m,
-        });
-    }
-    let model = CpcModel {
-        joints,
-        ends: model_ends,
-    };
-    check_model(&model)?;
-    Ok(Identification { model, fits })
-}
-
-/// The outlier error for sample `l.index` of the group's usable samples.
-fn outlier_error(
-    robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
-    l: crate::identify::fit::LeaveOneOut,
-    n: usize,
-    circle: bool,
-) -> IdentifyError {
-    let sample = g.usable[l.index];
-    IdentifyError::Outlier {
-        joint: robot.movable(k).name.clone(),
-        sample: sample.id,
-        lines: g
-            .ends
-            .iter()
-            .filter_map(|&e| sample.point_of(e))
-            .map(|p| p.line)
-            .collect(),
-        shape: if circle { "circle" } else { "line" },
-        others: n - 1,
-        off_mm: l.off_m * 1e3,
-        sigma_mm: l.sigma_m * 1e3,
-    }
-}
-
-/// For a fit that failed its checks: leaves out the sample farthest from it and refits; the
-/// outlier error when the refit passes the checks and the sample lies more than
-/// [`DIAGNOSIS_OUTLIER_FACTOR`] standard deviations of its residual from it, else `None`.
-fn diagnose_outlier(
-    robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
-    input: &FitInput<'_>,
-    result: &JointFitResult,
-    fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
-) -> Option<IdentifyError> {
-    let worst = result
-        .deviations_m
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))?
-        .0;
-    let reduced = GroupData {
-        joint: g.joint,
-        ends: g.ends.clone(),
-        usable: without(&g.usable, worst),
-        all: g.all.clone(),
-    };
-    let reduced_input = FitInput {
-        k,
-        group: &reduced,
-        joints: input.joints,
-        points: without(&input.points, worst),
-        values: without(&input.values, worst),
-    };
-    let refit = fit(&reduced_input).ok()?;
-    judge(robot, k, &reduced, &reduced_input, &refit).ok()?;
-    let off = (refit.predict(input.values[worst]) - input.points[worst]).norm();
-    if off.is_nan() || off <= DIAGNOSIS_OUTLIER_FACTOR * refit.sigma_m {
-        return None;
-    }
-    let l = crate::identify::fit::LeaveOneOut {
-        index: worst,
-        off_m: off,
-        sigma_m: refit.sigma_m,
-    };
-    Some(outlier_error(
-        robot,
-        k,
-        g,
-        l,
-        input.points.len(),
-        refit.radius_m.is_some(),
-    ))
-}
-
-/// `v` without its element `i`.
-fn without<T: Copy>(v: &[T], i: usize) -> Vec<T> {
-    v.iter()
-        .enumerate()
-        .filter(|&(j, _)| j != i)
-        .map(|(_, x)| *x)
-        .collect()
 }

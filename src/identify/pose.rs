@@ -15,7 +15,7 @@
 //! Prismatic joints have no orientation signal: both use Method-I's line fit for them. Both need
 //! the plate orientations (`qw,qx,qy,qz`) of the measurement file.
 //!
-//! Determinacy (see [`crate::identify`] for the bounds). The orientation step predicts the
+//! Determinacy (see [`crate::identify::checks`] for the bounds). The orientation step predicts the
 //! standard error of its direction from the spread of the joint values and the residual of the
 //! relative rotations (`σ_R² / Σ(q − q̄)²` per component, `σ_R` the per-plate orientation noise
 //! it implies, at least [`ORIENTATION_FLOOR_RAD`]); the translation step predicts that of the
@@ -28,9 +28,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Ve
 use crate::identify::fit::{
     JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out,
 };
-use crate::identify::{
-    FitInput, Identification, IdentifyError, base_first, chain_frame, check_model,
-};
+use crate::identify::point::{FitInput, base_first, chain_frame};
+use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::geometry::rotation_from_axis;

@@ -1,437 +1,117 @@
-//! Maximum-likelihood refinement of a CPC model and the Cramér–Rao bound of a calibration plan.
-//!
-//! Parameters. The minimal, identifiable set of docs/MATH.md §1, as local coordinates around a model:
-//! per joint, two tangent coordinates of its axis `b` (`b' = normalise(b + δ₁e₁ + δ₂e₂)`, with
-//! `e₁, e₂ ⊥ b`), then `(l_x, l_y)` for a revolute joint; per end, its point `y`. Signs stay as
-//! the starting model has them. The Jacobian of every end point with respect to them is analytic
-//! (tested against finite differences).
+//! Maximum-likelihood refinement of a CPC model (docs/MATH.md §7).
 //!
 //! Refinement minimises `Σ rᵀ Σ⁻¹ r` over all calibration rows, `r` the measured minus the
 //! modelled point and `Σ` the row's covariance (identity when the file has none), by
-//! Levenberg–Marquardt from the closed-form (Method-I) solution. It reports its termination
-//! reason, iterations and the χ² of the residuals against the degrees of freedom: a χ² far above
-//! them means the residuals are larger than the stated noise explains (non-geometric error, or
-//! noise underestimated).
+//! Levenberg–Marquardt in the local parameters of [`crate::identify::likelihood`] from the
+//! closed-form (Method-I) solution. It reports how it ended ([`Termination`]), its iterations and
+//! the χ² of the residuals against the degrees of freedom: a χ² far above them means the
+//! residuals are larger than the stated noise explains (non-geometric error, or noise
+//! underestimated).
 //!
-//! The bound: the Fisher information `JᵀΣ⁻¹J` at the true model over the rows of a plan gives
-//! the parameter covariance any unbiased estimator exceeds, and through the Jacobian at the test
-//! configurations the predicted RMS held-out position error.
-//!
-//! Size. Neither the refinement nor the bound forms the whole Jacobian: they accumulate the
-//! normal equations `JᵀWJ`, `JᵀWr` block by block of [`BLOCK_ROWS`] rows, so their memory beyond
-//! the measurements is a few parameter-sized matrices, whatever the number of rows.
-//!
-//! Determinacy. Every calibration row is used, or the refinement fails naming it (an end the
-//! model lacks, a covariance outside [`crate::measure::measurement::check_covariance`]'s range, or one
-//! more than [`MAX_WEIGHT_RATIO`] times smaller than the median row's, which would swamp the
-//! others in rounding). The
-//! weighted Jacobian must have full rank: its singular values, relative to the largest, after
-//! scaling every parameter column to unit norm (the square roots of the eigenvalues of the
-//! scaled normal matrix), must all exceed [`RCOND`]; otherwise the refinement fails naming the
-//! parameters of the undetermined direction, and the bound is `None`.
+//! Determinacy. Every calibration row is used, or the refinement fails naming it; the weighted
+//! Jacobian must have full rank at the start, or the refinement fails naming the parameters of
+//! the undetermined direction (see [`crate::identify::likelihood`]).
 
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Matrix3, Point3, Vector2, Vector3};
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use serde::{Deserialize, Serialize};
 
+use crate::identify::likelihood::{Rows, apply, cost, normal_equations, rank_check};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
-use crate::measure::measurement::{Group, MeasurementSet, check_covariance};
-use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::geometry::{perpendicular_basis, rotation_from_axis, rotation_partials};
+use crate::measure::measurement::MeasurementSet;
+use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
 
-/// Rows per block of the accumulated normal equations.
-pub const BLOCK_ROWS: usize = 64;
-/// Largest ratio of the median row's covariance to the smallest row's (along their narrowest
-/// directions): a row weighted more than this against the others would swamp them in the
-/// double-precision normal equations.
-pub const MAX_WEIGHT_RATIO: f64 = 1e8;
-/// Smallest singular value of the column-scaled weighted Jacobian, relative to its largest, that
-/// counts as determined.
-pub const RCOND: f64 = 1e-6;
+// Where these lived before the bound and the least-squares problem got their own modules; kept
+// so that existing callers compile (use `identify::bound::bound_rms` and
+// `identify::likelihood::Layout`).
+pub use crate::identify::bound::bound_rms;
+pub use crate::identify::likelihood::Layout;
 
-/// Column layout of the parameter vector.
-#[derive(Debug, Clone)]
-pub struct Layout {
-    /// Per joint: first column of its axis coordinates, and of its `(l_x, l_y)` if revolute.
-    pub joints: Vec<(usize, Option<usize>)>,
-    /// Per end: first column of its point.
-    pub ends: Vec<usize>,
-    pub len: usize,
+/// Most Levenberg–Marquardt iterations.
+pub const MAX_ITERATIONS: usize = 100;
+
+/// Why the refinement stopped (after argmin's `TerminationReason`). Displayed as
+/// `converged: cost changed by 1.234e-15`, `converged: no step lowers the cost` or
+/// `stopped: 100 iterations`, and written so in reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Termination {
+    /// The last accepted step lowered the cost by at most 1e-12 of it, or moved the parameters
+    /// by less than 1e-13: `cost_change` is that step's decrease of the cost.
+    Converged { cost_change: f64 },
+    /// No damped step lowers the cost: the model is at a minimum to rounding.
+    NoDescent,
+    /// The iteration limit was reached before convergence.
+    MaxIterations(usize),
 }
 
-impl Layout {
-    pub fn of(model: &CpcModel) -> Layout {
-        let mut len = 0;
-        let mut joints = Vec::with_capacity(model.joints.len());
-        for j in &model.joints {
-            let axis = len;
-            len += 2;
-            let l = (j.kind == AxisKind::Revolute).then(|| {
-                len += 2;
-                len - 2
-            });
-            joints.push((axis, l));
-        }
-        let ends = (0..model.ends.len())
-            .map(|_| {
-                len += 3;
-                len - 3
-            })
-            .collect();
-        Layout { joints, ends, len }
+impl Termination {
+    /// Whether the refinement converged (to a minimum, by either test) rather than ran out of
+    /// iterations.
+    pub fn converged(&self) -> bool {
+        !matches!(self, Termination::MaxIterations(_))
     }
 }
 
-/// The model moved by the local coordinates `delta`.
-pub fn apply(model: &CpcModel, layout: &Layout, delta: &DVector<f64>) -> CpcModel {
-    let mut out = model.clone();
-    for (j, &(a, l)) in out.joints.iter_mut().zip(&layout.joints) {
-        let (e1, e2) = perpendicular_basis(&j.axis);
-        j.axis = (j.axis + e1 * delta[a] + e2 * delta[a + 1]).normalize();
-        if let Some(c) = l {
-            j.offset_m += Vector2::new(delta[c], delta[c + 1]);
-        }
-    }
-    for (e, &c) in out.ends.iter_mut().zip(&layout.ends) {
-        e.point_m += Vector3::new(delta[c], delta[c + 1], delta[c + 2]);
-    }
-    out
-}
-
-/// End `e`'s point at `q` and its Jacobian (3 × `layout.len`) in the local coordinates.
-pub fn point_and_jacobian(
-    model: &CpcModel,
-    layout: &Layout,
-    e: usize,
-    q: &[f64],
-) -> (Point3<f64>, DMatrix<f64>) {
-    let moved = model.world_from_moved(q);
-    let terms = JointTerms::of(model);
-    let mut columns = vec![Vector3::zeros(); layout.len];
-    let p = point_and_columns(model, layout, &terms, e, &moved, &mut columns);
-    let jac = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
-    (p, jac)
-}
-
-/// What the Jacobian needs of every joint, independent of the configuration: `R(b)` and its
-/// derivatives along the two tangent coordinates.
-struct JointTerms {
-    r: Vec<Matrix3<f64>>,
-    d_r: Vec<[Matrix3<f64>; 2]>,
-}
-
-impl JointTerms {
-    fn of(model: &CpcModel) -> JointTerms {
-        let mut r = Vec::with_capacity(model.joints.len());
-        let mut d_r = Vec::with_capacity(model.joints.len());
-        for j in &model.joints {
-            r.push(rotation_from_axis(&j.axis).into_inner());
-            let partials = rotation_partials(&j.axis);
-            let (e1, e2) = perpendicular_basis(&j.axis);
-            let d = |t: &Vector3<f64>| partials[0] * t.x + partials[1] * t.y + partials[2] * t.z;
-            d_r.push([d(&e1), d(&e2)]);
-        }
-        JointTerms { r, d_r }
-    }
-}
-
-/// End `e`'s point given the moved frames of every joint, and the columns of its Jacobian
-/// (`columns` has `layout.len` entries; those the end does not depend on are set to zero).
-fn point_and_columns(
-    model: &CpcModel,
-    layout: &Layout,
-    terms: &JointTerms,
-    e: usize,
-    moved: &[Isometry3<f64>],
-    columns: &mut [Vector3<f64>],
-) -> Point3<f64> {
-    columns.iter_mut().for_each(|c| *c = Vector3::zeros());
-    let end = &model.ends[e];
-    let frame = end.joint.map_or(Isometry3::identity(), |k| moved[k]);
-    let p = frame * Point3::from(end.point_m);
-    let r_end = frame.rotation.to_rotation_matrix().into_inner();
-    for i in 0..3 {
-        columns[layout.ends[e] + i] = r_end.column(i).into_owned();
-    }
-    let mut cur = end.joint;
-    while let Some(k) = cur {
-        let j = &model.joints[k];
-        let parent = j.parent.map_or(Isometry3::identity(), |p| moved[p]);
-        let a_r = parent.rotation.to_rotation_matrix().into_inner();
-        let r_k = terms.r[k];
-        // The point in the parent's moved frame is R_k (w + l), w in frame {k}.
-        let in_parent = parent.inverse() * p;
-        let w_plus_l = r_k.transpose() * in_parent.coords;
-        let (a_col, l_col) = layout.joints[k];
-        for (i, d_r) in terms.d_r[k].iter().enumerate() {
-            columns[a_col + i] = a_r * (d_r * w_plus_l);
-        }
-        if let Some(c) = l_col {
-            let m = a_r * r_k;
-            columns[c] = m.column(0).into_owned();
-            columns[c + 1] = m.column(1).into_owned();
-        }
-        cur = j.parent;
-    }
-    p
-}
-
-/// The calibration rows of `data` against a model: for every sample outside the test group, its
-/// configuration and, per point, the model's end index, the measured point and the inverse `L⁻¹`
-/// of the Cholesky factor of its covariance (identity when unweighted). Checked once; every row
-/// is used or the whole refinement fails naming it.
-struct Rows<'a> {
-    data: &'a MeasurementSet,
-    /// Model end index of every robot link (`None`: not an end of the model).
-    end_of_link: Vec<Option<usize>>,
-    weighted: bool,
-    count: usize,
-}
-
-impl<'a> Rows<'a> {
-    fn new(
-        model: &CpcModel,
-        robot: &Robot,
-        data: &'a MeasurementSet,
-    ) -> Result<Rows<'a>, IdentifyError> {
-        let end_of_link: Vec<Option<usize>> = robot
-            .links()
-            .iter()
-            .map(|l| model.end_index(&l.name))
-            .collect();
-        let weighted = data.has_covariance();
-        let mut count = 0;
-        // Per row: the smallest eigenvalue of its covariance, for the weight check below.
-        let mut smallest: Vec<f64> = Vec::new();
-        for s in data.samples.iter().filter(|s| s.group != Group::Test) {
-            for p in &s.points {
-                let unusable = |reason: String| IdentifyError::unusable_row(robot, s, p, reason);
-                if end_of_link.get(p.end).copied().flatten().is_none() {
-                    return Err(unusable(
-                        "the end is not an end of the model being refined".to_string(),
-                    ));
-                }
-                if s.q.len() != model.dof() {
-                    return Err(unusable(format!(
-                        "{} joint values for a model of {} joints",
-                        s.q.len(),
-                        model.dof()
-                    )));
-                }
-                if weighted {
-                    let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
-                    let (lo, _) = check_covariance(&c).map_err(|e| unusable(e.to_string()))?;
-                    if whitening(&c).is_none() {
-                        return Err(unusable(
-                            "covariance (cov_*_m2) cannot be factorised".to_string(),
-                        ));
-                    }
-                    smallest.push(lo);
-                }
-                count += 1;
+impl fmt::Display for Termination {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Termination::Converged { cost_change } => {
+                write!(f, "converged: cost changed by {cost_change:.3e}")
             }
-        }
-        if weighted && !smallest.is_empty() {
-            let lowest = smallest.iter().copied().fold(f64::INFINITY, f64::min);
-            let mid = smallest.len() / 2;
-            let median = *smallest.select_nth_unstable_by(mid, f64::total_cmp).1;
-            if median > MAX_WEIGHT_RATIO * lowest {
-                // Name the row.
-                for s in data.samples.iter().filter(|s| s.group != Group::Test) {
-                    for p in &s.points {
-                        let c = p.covariance_m2.unwrap_or_else(Matrix3::zeros);
-                        if check_covariance(&c).is_ok_and(|(lo, _)| lo == lowest) {
-                            return Err(IdentifyError::unusable_row(
-                                robot,
-                                s,
-                                p,
-                                format!(
-                                    "its covariance ({} m² along its narrowest direction) is more than {} times smaller than the median row's ({} m²): weighted by it, the other rows would be lost in rounding",
-                                    crate::check::show(lowest),
-                                    crate::check::show(MAX_WEIGHT_RATIO),
-                                    crate::check::show(median)
-                                ),
-                            ));
-                        }
-                    }
-                }
-            }
-        }
-        Ok(Rows {
-            data,
-            end_of_link,
-            weighted,
-            count,
-        })
-    }
-
-    /// Calls `f(end, measured point, L⁻¹, moved frames)` for every row, sample by sample.
-    fn for_each(
-        &self,
-        model: &CpcModel,
-        mut f: impl FnMut(usize, &Point3<f64>, &Matrix3<f64>, &[Isometry3<f64>]),
-    ) {
-        for s in self.data.samples.iter().filter(|s| s.group != Group::Test) {
-            let moved = model.world_from_moved(&s.q);
-            for p in &s.points {
-                let Some(end) = self.end_of_link[p.end] else {
-                    continue; // excluded by `new`
-                };
-                let l_inv = match (self.weighted, p.covariance_m2) {
-                    (true, Some(c)) => whitening(&c).unwrap_or_else(Matrix3::identity),
-                    _ => Matrix3::identity(),
-                };
-                f(end, &p.point_in_world, &l_inv, &moved);
-            }
+            Termination::NoDescent => write!(f, "converged: no step lowers the cost"),
+            Termination::MaxIterations(n) => write!(f, "stopped: {n} iterations"),
         }
     }
 }
 
-/// `L⁻¹` for a covariance `L·Lᵀ`.
-fn whitening(c: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let l_inv = Cholesky::new(*c)?.l().try_inverse()?;
-    l_inv.iter().all(|v| v.is_finite()).then_some(l_inv)
+/// A text that is not one of [`Termination`]'s.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("not a refinement termination: '{0}'")]
+pub struct UnknownTermination(pub String);
+
+impl FromStr for Termination {
+    type Err = UnknownTermination;
+
+    /// Reads the text [`Termination`]'s `Display` writes (the cost change to its three digits).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || UnknownTermination(s.to_string());
+        if s == "converged: no step lowers the cost" {
+            return Ok(Termination::NoDescent);
+        }
+        if let Some(change) = s.strip_prefix("converged: cost changed by ") {
+            let cost_change = change.parse().map_err(|_| unknown())?;
+            return Ok(Termination::Converged { cost_change });
+        }
+        let n = s
+            .strip_prefix("stopped: ")
+            .and_then(|rest| rest.strip_suffix(" iterations"))
+            .ok_or_else(unknown)?;
+        Ok(Termination::MaxIterations(
+            n.parse().map_err(|_| unknown())?,
+        ))
+    }
 }
 
-/// The weighted cost `Σ |L⁻¹ (measured − modelled)|²` at `model`.
-fn cost(model: &CpcModel, rows: &Rows<'_>) -> f64 {
-    let mut sum = 0.0;
-    rows.for_each(model, |end, point, l_inv, moved| {
-        let e = &model.ends[end];
-        let frame = e.joint.map_or(Isometry3::identity(), |k| moved[k]);
-        let p = frame * Point3::from(e.point_m);
-        sum += (l_inv * (point - p)).norm_squared();
-    });
-    sum
+impl Serialize for Termination {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
 }
 
-/// The weighted normal equations at `model`: `JᵀWJ`, `JᵀWr` and the cost, accumulated block by
-/// block of [`BLOCK_ROWS`] rows.
-fn normal_equations(
-    model: &CpcModel,
-    layout: &Layout,
-    rows: &Rows<'_>,
-) -> (DMatrix<f64>, DVector<f64>, f64) {
-    let n = layout.len;
-    let mut h = DMatrix::zeros(n, n);
-    let mut g = DVector::zeros(n);
-    let mut total = 0.0;
-    let mut jb = DMatrix::zeros(3 * BLOCK_ROWS, n);
-    let mut rb = DVector::zeros(3 * BLOCK_ROWS);
-    let mut columns = vec![Vector3::zeros(); n];
-    let terms = JointTerms::of(model);
-    let mut filled = 0;
-    let flush = |jb: &DMatrix<f64>,
-                 rb: &DVector<f64>,
-                 filled: usize,
-                 h: &mut DMatrix<f64>,
-                 g: &mut DVector<f64>| {
-        let j = jb.rows(0, 3 * filled);
-        let r = rb.rows(0, 3 * filled);
-        h.gemm_tr(1.0, &j, &j, 1.0);
-        g.gemv_tr(1.0, &j, &r, 1.0);
-    };
-    rows.for_each(model, |end, point, l_inv, moved| {
-        let p = point_and_columns(model, layout, &terms, end, moved, &mut columns);
-        let res = l_inv * (point - p);
-        total += res.norm_squared();
-        for i in 0..3 {
-            rb[3 * filled + i] = res[i];
-        }
-        for (c, col) in columns.iter().enumerate() {
-            if col.x != 0.0 || col.y != 0.0 || col.z != 0.0 {
-                let w = l_inv * col;
-                for i in 0..3 {
-                    jb[(3 * filled + i, c)] = w[i];
-                }
-            } else {
-                for i in 0..3 {
-                    jb[(3 * filled + i, c)] = 0.0;
-                }
-            }
-        }
-        filled += 1;
-        if filled == BLOCK_ROWS {
-            flush(&jb, &rb, filled, &mut h, &mut g);
-            filled = 0;
-        }
-    });
-    if filled > 0 {
-        flush(&jb, &rb, filled, &mut h, &mut g);
+impl<'de> Deserialize<'de> for Termination {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
     }
-    (h, g, total)
-}
-
-/// Names of the parameter columns of `layout` for `model`.
-fn parameter_names(model: &CpcModel, layout: &Layout) -> Vec<String> {
-    let mut names = vec![String::new(); layout.len];
-    for (j, &(a, l)) in model.joints.iter().zip(&layout.joints) {
-        names[a] = format!("joint '{}' axis direction", j.name);
-        names[a + 1] = format!("joint '{}' axis direction", j.name);
-        if let Some(c) = l {
-            names[c] = format!("joint '{}' axis location", j.name);
-            names[c + 1] = format!("joint '{}' axis location", j.name);
-        }
-    }
-    for (e, &c) in model.ends.iter().zip(&layout.ends) {
-        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-            names[c + i] = format!("end '{}' {axis}", e.name);
-        }
-    }
-    names
-}
-
-/// The smallest singular value of the column-scaled weighted Jacobian relative to its largest,
-/// from the normal matrix `h`, and the parameters of its direction when it is below [`RCOND`].
-fn rank_check(h: &DMatrix<f64>, model: &CpcModel, layout: &Layout) -> Result<f64, IdentifyError> {
-    let n = h.nrows();
-    if n == 0 {
-        return Ok(1.0);
-    }
-    let names = parameter_names(model, layout);
-    let d: Vec<f64> = (0..n).map(|i| h[(i, i)]).collect();
-    if let Some(i) = d.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-        return Err(IdentifyError::RankDeficient {
-            parameters: names[i].clone(),
-            relative_singular_value: 0.0,
-            threshold: RCOND,
-        });
-    }
-    let scaled = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (d[i] * d[j]).sqrt());
-    let eigen = scaled.symmetric_eigen();
-    let (mut imin, mut imax) = (0, 0);
-    for i in 0..n {
-        if eigen.eigenvalues[i] < eigen.eigenvalues[imin] {
-            imin = i;
-        }
-        if eigen.eigenvalues[i] > eigen.eigenvalues[imax] {
-            imax = i;
-        }
-    }
-    let ratio = (eigen.eigenvalues[imin].max(0.0) / eigen.eigenvalues[imax]).sqrt();
-    if ratio.is_nan() || ratio < RCOND {
-        let mut seen = Vec::new();
-        let v = eigen.eigenvectors.column(imin).into_owned();
-        let listed = crate::identify::pose::weak_parameters(&v, &names);
-        for part in listed.split(", ") {
-            if !seen.contains(&part) {
-                seen.push(part);
-            }
-        }
-        return Err(IdentifyError::RankDeficient {
-            parameters: seen.join(", "),
-            relative_singular_value: if ratio.is_finite() { ratio } else { 0.0 },
-            threshold: RCOND,
-        });
-    }
-    Ok(ratio)
 }
 
 /// How the refinement ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RefineReport {
-    /// `converged: ...` or `stopped: ...`.
-    pub termination: String,
+    pub termination: Termination,
     pub iterations: usize,
     /// Weighted cost before and after (χ² when the covariances are the true ones).
     pub initial_chi2: f64,
@@ -444,8 +124,48 @@ pub struct RefineReport {
     /// Whether the rows carried covariances (else the weights are all one).
     pub weighted: bool,
     /// Smallest singular value of the column-scaled weighted Jacobian at the start, relative to
-    /// its largest (at least [`RCOND`]).
+    /// its largest (at least [`crate::identify::likelihood::RCOND`]).
     pub relative_singular_value: f64,
+}
+
+/// The Levenberg–Marquardt state: the model, its layout and cost, and the damping.
+struct Descent<'a> {
+    rows: &'a Rows<'a>,
+    model: CpcModel,
+    layout: Layout,
+    cost: f64,
+    lambda: f64,
+}
+
+impl Descent<'_> {
+    /// One iteration from the normal equations `h`, `g` at the current model: raises the damping
+    /// until a step lowers the cost and takes it. Returns how the refinement ends, if it does.
+    fn iterate(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> Option<Termination> {
+        while self.lambda < 1e12 {
+            let mut damped = h.clone();
+            for i in 0..self.layout.len {
+                damped[(i, i)] += self.lambda * h[(i, i)].max(1e-30);
+            }
+            let Some(chol) = Cholesky::<f64, Dyn>::new(damped) else {
+                self.lambda *= 10.0;
+                continue;
+            };
+            let delta = chol.solve(g);
+            let candidate = apply(&self.model, &self.layout, &delta);
+            let new_cost = cost(&candidate, self.rows);
+            if new_cost <= self.cost {
+                let gain = self.cost - new_cost;
+                self.layout = Layout::of(&candidate);
+                self.model = candidate;
+                self.cost = new_cost;
+                self.lambda = (self.lambda / 3.0).max(1e-12);
+                let converged = gain <= 1e-12 * self.cost.max(1e-300) || delta.norm() < 1e-13;
+                return converged.then_some(Termination::Converged { cost_change: gain });
+            }
+            self.lambda *= 5.0;
+        }
+        Some(Termination::NoDescent)
+    }
 }
 
 /// Refines `start` (usually Method-I's model) against the calibration rows of `data`. Fails,
@@ -457,81 +177,51 @@ pub fn refine(
     start: &CpcModel,
 ) -> Result<(CpcModel, RefineReport), IdentifyError> {
     let rows = Rows::new(start, robot, data)?;
-    let mut model = start.clone();
-    let mut layout = Layout::of(&model);
-    let initial = cost(&model, &rows);
-    let mut cost_now = initial;
-    let mut lambda = 1e-3;
+    let initial = cost(start, &rows);
+    let mut descent = Descent {
+        rows: &rows,
+        model: start.clone(),
+        layout: Layout::of(start),
+        cost: initial,
+        lambda: 1e-3,
+    };
     let mut iterations = 0;
-    let mut termination = "stopped: 100 iterations".to_string();
+    let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
     let mut relative_singular_value = None;
-    for it in 1..=100 {
+    for it in 1..=MAX_ITERATIONS {
         iterations = it;
-        let (h, g, _) = normal_equations(&model, &layout, &rows);
+        let (h, g, _) = normal_equations(&descent.model, &descent.layout, &rows);
         if relative_singular_value.is_none() {
-            relative_singular_value = Some(rank_check(&h, &model, &layout)?);
+            relative_singular_value = Some(rank_check(&h, &descent.model, &descent.layout)?);
         }
-        let mut accepted = false;
-        while lambda < 1e12 {
-            let mut damped = h.clone();
-            for i in 0..layout.len {
-                damped[(i, i)] += lambda * h[(i, i)].max(1e-30);
-            }
-            let Some(chol) = Cholesky::<f64, Dyn>::new(damped) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let delta = chol.solve(&g);
-            let candidate = apply(&model, &layout, &delta);
-            let new_cost = cost(&candidate, &rows);
-            if new_cost <= cost_now {
-                let gain = cost_now - new_cost;
-                model = candidate;
-                layout = Layout::of(&model);
-                cost_now = new_cost;
-                lambda = (lambda / 3.0).max(1e-12);
-                accepted = true;
-                if gain <= 1e-12 * cost_now.max(1e-300) || delta.norm() < 1e-13 {
-                    termination = format!("converged: cost changed by {gain:.3e}");
-                }
-                break;
-            }
-            lambda *= 5.0;
-        }
-        if !accepted {
-            termination = "converged: no step lowers the cost".to_string();
-            break;
-        }
-        if termination.starts_with("converged") {
+        if let Some(end) = descent.iterate(&h, &g) {
+            termination = end;
             break;
         }
     }
-    check_model(&model)?;
-    if !(initial.is_finite() && cost_now.is_finite()) {
+    check_model(&descent.model)?;
+    if !(initial.is_finite() && descent.cost.is_finite()) {
         return Err(IdentifyError::BadModel {
             what: format!(
                 "the refinement's cost is not finite ({} -> {})",
                 crate::check::show(initial),
-                crate::check::show(cost_now)
+                crate::check::show(descent.cost)
             ),
         });
     }
-    let dof = (3 * rows.count).saturating_sub(layout.len);
-    let weighted = rows.weighted;
-    let model_mismatch = weighted && cost_now > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt();
-    Ok((
-        model,
-        RefineReport {
-            termination,
-            iterations,
-            initial_chi2: initial,
-            chi2: cost_now,
-            dof,
-            model_mismatch,
-            weighted,
-            relative_singular_value: relative_singular_value.unwrap_or(1.0),
-        },
-    ))
+    let dof = (3 * rows.count).saturating_sub(descent.layout.len);
+    let chi2 = descent.cost;
+    let report = RefineReport {
+        termination,
+        iterations,
+        initial_chi2: initial,
+        chi2,
+        dof,
+        model_mismatch: rows.weighted && chi2 > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt(),
+        weighted: rows.weighted,
+        relative_singular_value: relative_singular_value.unwrap_or(1.0),
+    };
+    Ok((descent.model, report))
 }
 
 /// The refined method: Method-I, then refinement.
@@ -545,123 +235,38 @@ pub fn refined_method(
     Ok((id, report))
 }
 
-/// The Cramér–Rao bound of a set of calibration rows for the true model `truth`: the predicted
-/// RMS held-out position error over `test_configs` and every end, metres. `None` when the rows
-/// carry no covariances, a row cannot be used, or the information is rank deficient (see the
-/// module docs): a plan that cannot determine the model has no bound.
-pub fn bound_rms(
-    truth: &CpcModel,
-    robot: &Robot,
-    data: &MeasurementSet,
-    test_configs: &[Vec<f64>],
-) -> Option<f64> {
-    if !data.has_covariance() {
-        return None;
-    }
-    let layout = Layout::of(truth);
-    let rows = Rows::new(truth, robot, data).ok()?;
-    let (info, _, _) = normal_equations(truth, &layout, &rows);
-    rank_check(&info, truth, &layout).ok()?;
-    let cov = Cholesky::new(info)?.inverse();
-    let terms = JointTerms::of(truth);
-    let mut columns = vec![Vector3::zeros(); layout.len];
-    let mut sum = 0.0;
-    let mut n = 0.0;
-    for q in test_configs {
-        if q.len() != truth.dof() {
-            return None;
-        }
-        let moved = truth.world_from_moved(q);
-        for e in 0..truth.ends.len() {
-            point_and_columns(truth, &layout, &terms, e, &moved, &mut columns);
-            let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
-            sum += (&g * &cov * g.transpose()).trace();
-            n += 1.0;
-        }
-    }
-    let rms = (sum / n).sqrt();
-    (n > 0.0 && rms.is_finite()).then_some(rms)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn blocked_normal_equations_equal_the_dense_ones() {
-        // More rows than one block, so that several blocks and a partial one are accumulated.
-        let head = crate::model::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
-        let spec = crate::experiment::synth::SynthSpec {
-            noise_m: 0.1e-3,
-            ..Default::default()
-        };
-        let problem = crate::experiment::synth::synthesize(&head, &spec).unwrap();
-        let start = crate::identify::point_method(&head, &problem.data)
-            .unwrap()
-            .model;
-        let layout = Layout::of(&start);
-        let rows = Rows::new(&start, &head, &problem.data).unwrap();
-        assert!(rows.count > 3 * BLOCK_ROWS && !rows.count.is_multiple_of(BLOCK_ROWS));
-        let (h, g, c) = normal_equations(&start, &layout, &rows);
-        // Dense reference: stack every row's whitened Jacobian and residual.
-        let mut jac = DMatrix::zeros(3 * rows.count, layout.len);
-        let mut r = DVector::zeros(3 * rows.count);
-        let mut i = 0;
-        for s in problem
-            .data
-            .samples
-            .iter()
-            .filter(|s| s.group != Group::Test)
-        {
-            for p in &s.points {
-                let e = start.end_index(&head.links()[p.end].name).unwrap();
-                let (model_p, j) = point_and_jacobian(&start, &layout, e, &s.q);
-                let l_inv = whitening(&p.covariance_m2.unwrap()).unwrap();
-                let l = DMatrix::from_fn(3, 3, |a, b| l_inv[(a, b)]);
-                jac.view_mut((3 * i, 0), (3, layout.len))
-                    .copy_from(&(&l * j));
-                r.fixed_rows_mut::<3>(3 * i)
-                    .copy_from(&(l_inv * (p.point_in_world - model_p)));
-                i += 1;
-            }
+    fn termination_texts_are_the_reports_and_read_back() {
+        for (t, text) in [
+            (
+                Termination::Converged {
+                    cost_change: 1.25e-15,
+                },
+                "converged: cost changed by 1.250e-15",
+            ),
+            (
+                Termination::Converged { cost_change: 0.0 },
+                "converged: cost changed by 0.000e0",
+            ),
+            (Termination::NoDescent, "converged: no step lowers the cost"),
+            (Termination::MaxIterations(100), "stopped: 100 iterations"),
+        ] {
+            assert_eq!(t.to_string(), text);
+            let back: Termination = text.parse().unwrap();
+            assert_eq!(back.to_string(), text);
+            assert_eq!(
+                back.converged(),
+                !matches!(t, Termination::MaxIterations(_))
+            );
+            let json = serde_json::to_string(&t).unwrap();
+            assert_eq!(json, format!("\"{text}\""));
+            assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), back);
         }
-        let h_dense = jac.transpose() * &jac;
-        let g_dense = jac.transpose() * &r;
-        assert!((&h - &h_dense).norm() <= 1e-12 * h_dense.norm());
-        assert!((&g - &g_dense).norm() <= 1e-12 * g_dense.norm().max(1e-300));
-        assert!((c - r.norm_squared()).abs() <= 1e-12 * c);
-        assert!((c - cost(&start, &rows)).abs() <= 1e-12 * c);
-    }
-
-    #[test]
-    fn jacobian_matches_finite_differences() {
-        let head = crate::model::urdf::load(std::path::Path::new("urdf/iis_head.urdf")).unwrap();
-        for seed in 0..3 {
-            let truth = crate::truth::perturb::perturb(&head, &Default::default(), seed);
-            let model =
-                CpcModel::from_robot(&truth, &Isometry3::identity(), &truth.leaf_links()).unwrap();
-            let layout = Layout::of(&model);
-            let q: Vec<f64> = (0..truth.dof())
-                .map(|m| 0.3 * (m as f64 + 1.0) * (-1f64).powi(m as i32 + seed as i32))
-                .collect();
-            for e in 0..model.ends.len() {
-                let (_, jac) = point_and_jacobian(&model, &layout, e, &q);
-                let h = 1e-6;
-                for c in 0..layout.len {
-                    let mut d = DVector::zeros(layout.len);
-                    d[c] = h;
-                    let plus = apply(&model, &layout, &d).end_points(&q)[e];
-                    d[c] = -h;
-                    let minus = apply(&model, &layout, &d).end_points(&q)[e];
-                    let numeric = (plus - minus) / (2.0 * h);
-                    let analytic = jac.column(c);
-                    let err = (numeric - analytic).norm();
-                    assert!(
-                        err < 1e-7 * (1.0 + numeric.norm()),
-                        "end {e} column {c}: {err} ({numeric} vs {analytic})"
-                    );
-                }
-            }
-        }
+        assert!("converged".parse::<Termination>().is_err());
+        assert!("stopped: many iterations".parse::<Termination>().is_err());
     }
 }

@@ -32,11 +32,7 @@ fn refinement_keeps_exact_data_exact() {
     };
     let problem = synthesize(&head, &spec).unwrap();
     let (id, report) = rig::identify::refine::refined_method(&head, &problem.data).unwrap();
-    assert!(
-        report.termination.starts_with("converged"),
-        "{}",
-        report.termination
-    );
+    assert!(report.termination.converged(), "{}", report.termination);
     let score = problem.score(&id.model);
     assert!(score.position.max_m < 1e-9, "{} m", score.position.max_m);
 }
