@@ -58,28 +58,15 @@ struct OrientationAxis {
 fn orientation_axis(robot: &Robot, input: &FitInput<'_>) -> Result<OrientationAxis, IdentifyError> {
     let k = input.k;
     let joint = robot.movable(k);
-    let parent = robot.movable_parent(k);
-    let mut num = Vector3::zeros();
-    let mut den = 0.0;
-    // Relative rotation vectors with their joint differences, for the residual.
-    let mut pairs: Vec<(f64, Vector3<f64>)> = Vec::new();
-    // Σ n_e²·S_e and Σ n_e·S_e over the ends, S_e = Σ (q − q̄)².
-    let (mut n2s, mut ns) = (0.0, 0.0);
+    let mut sums = RotationSums {
+        num: Vector3::zeros(),
+        den: 0.0,
+        pairs: Vec::new(),
+        n2s: 0.0,
+        ns: 0.0,
+    };
     for &e in &input.group.ends {
-        // Plate orientations in {(k-1)'}, with the joint value.
-        let mut rotations: Vec<(f64, UnitQuaternion<f64>)> = Vec::new();
-        for s in &input.group.usable {
-            let Some(p) = s.point_of(e) else { continue };
-            let Some(world_from_plate) = p.world_from_plate_rotation else {
-                return Err(IdentifyError::NoOrientation {
-                    joint: joint.name.clone(),
-                    end: robot.links()[e].name.clone(),
-                    sample: s.id,
-                });
-            };
-            let frame = chain_frame(input.joints, parent, &s.q);
-            rotations.push((s.q[k], frame.rotation.inverse() * world_from_plate));
-        }
+        let rotations = plate_rotations(robot, input, e)?;
         for (i, (qi, ri)) in rotations.iter().enumerate() {
             for (qj, rj) in &rotations[i + 1..] {
                 let dq = qj - qi;
@@ -87,20 +74,20 @@ fn orientation_axis(robot: &Robot, input: &FitInput<'_>) -> Result<OrientationAx
                     continue;
                 }
                 let r = (rj * ri.inverse()).scaled_axis();
-                num += r * dq;
-                den += dq * dq;
-                pairs.push((dq, r));
+                sums.num += r * dq;
+                sums.den += dq * dq;
+                sums.pairs.push((dq, r));
             }
         }
         let n = rotations.len() as f64;
         if n > 0.0 {
             let mean = rotations.iter().map(|(q, _)| q).sum::<f64>() / n;
             let spread: f64 = rotations.iter().map(|(q, _)| (q - mean).powi(2)).sum();
-            n2s += n * n * spread;
-            ns += n * spread;
+            sums.n2s += n * n * spread;
+            sums.ns += n * spread;
         }
     }
-    if pairs.is_empty() {
+    if sums.pairs.is_empty() {
         let values: Vec<f64> = input.group.usable.iter().map(|s| s.q[k]).collect();
         let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -114,44 +101,82 @@ fn orientation_axis(robot: &Robot, input: &FitInput<'_>) -> Result<OrientationAx
             ),
         });
     }
-    let degenerate = || IdentifyError::Degenerate {
+    sums.axis().ok_or_else(|| IdentifyError::Degenerate {
         joint: joint.name.clone(),
         what: "orientation",
-    };
-    let g = num / den.max(1e-300);
-    let d = g.try_normalize(1e-12).ok_or_else(degenerate)?;
-    // e_ij = r_ij − g·Δq ≈ ε_j − ε_i: E|e|² = 6 σ_R².
-    let ssr: f64 = pairs
-        .iter()
-        .map(|(dq, r)| (r - g * *dq).norm_squared())
-        .sum();
-    let sigma_r = (ssr / (6.0 * pairs.len().max(1) as f64))
-        .sqrt()
-        .max(ORIENTATION_FLOOR_RAD);
-    // var(g) per component = σ_R²·Σ n_e²S_e / (Σ n_e S_e)²; two components across the axis.
-    let component_sd = if ns > 0.0 {
-        (sigma_r * sigma_r * n2s / (ns * ns)).sqrt()
-    } else {
-        f64::INFINITY
-    };
-    let direction_sd_rad = 2f64.sqrt() * component_sd / g.norm();
-    let (axis, sign) = if d.z < 0.0 { (-d, -1.0) } else { (d, 1.0) };
-    Ok(OrientationAxis {
-        axis,
-        sign,
-        direction_sd_rad: if direction_sd_rad.is_finite() {
-            direction_sd_rad
-        } else {
-            f64::INFINITY
-        },
-        residual_rad: sigma_r,
-        scale: g.norm(),
-        scale_sd: if component_sd.is_finite() {
-            component_sd
-        } else {
-            f64::INFINITY
-        },
     })
+}
+
+/// The orientations of end `e`'s plate over the group's usable samples, in the moved frame of
+/// the joint's parent `{(k-1)'}`, with the joint value.
+fn plate_rotations(
+    robot: &Robot,
+    input: &FitInput<'_>,
+    e: usize,
+) -> Result<Vec<(f64, UnitQuaternion<f64>)>, IdentifyError> {
+    let k = input.k;
+    let parent = robot.movable_parent(k);
+    let mut rotations: Vec<(f64, UnitQuaternion<f64>)> = Vec::new();
+    for s in &input.group.usable {
+        let Some(p) = s.point_of(e) else { continue };
+        let Some(world_from_plate) = p.world_from_plate_rotation else {
+            return Err(IdentifyError::NoOrientation {
+                joint: robot.movable(k).name.clone(),
+                end: robot.links()[e].name.clone(),
+                sample: s.id,
+            });
+        };
+        let frame = chain_frame(input.joints, parent, &s.q);
+        rotations.push((s.q[k], frame.rotation.inverse() * world_from_plate));
+    }
+    Ok(rotations)
+}
+
+/// What the orientation step accumulates over the sample pairs of every plate.
+struct RotationSums {
+    /// `Σ Δq·r` and `Σ Δq²` over the pairs.
+    num: Vector3<f64>,
+    den: f64,
+    /// Relative rotation vectors with their joint differences, for the residual.
+    pairs: Vec<(f64, Vector3<f64>)>,
+    /// `Σ n_e²·S_e` and `Σ n_e·S_e` over the ends, `S_e = Σ (q − q̄)²`.
+    n2s: f64,
+    ns: f64,
+}
+
+impl RotationSums {
+    /// The least-squares axis with its standard error; `None` when the rotations give no
+    /// direction.
+    fn axis(&self) -> Option<OrientationAxis> {
+        let g = self.num / self.den.max(1e-300);
+        let d = g.try_normalize(1e-12)?;
+        // e_ij = r_ij − g·Δq ≈ ε_j − ε_i: E|e|² = 6 σ_R².
+        let ssr: f64 = self
+            .pairs
+            .iter()
+            .map(|(dq, r)| (r - g * *dq).norm_squared())
+            .sum();
+        let sigma_r = (ssr / (6.0 * self.pairs.len().max(1) as f64))
+            .sqrt()
+            .max(ORIENTATION_FLOOR_RAD);
+        // var(g) per component = σ_R²·Σ n_e²S_e / (Σ n_e S_e)²; two components across the axis.
+        let component_sd = if self.ns > 0.0 {
+            (sigma_r * sigma_r * self.n2s / (self.ns * self.ns)).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let direction_sd_rad = 2f64.sqrt() * component_sd / g.norm();
+        let (axis, sign) = if d.z < 0.0 { (-d, -1.0) } else { (d, 1.0) };
+        let finite_or_inf = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
+        Some(OrientationAxis {
+            axis,
+            sign,
+            direction_sd_rad: finite_or_inf(direction_sd_rad),
+            residual_rad: sigma_r,
+            scale: g.norm(),
+            scale_sd: finite_or_inf(component_sd),
+        })
+    }
 }
 
 /// Method-III's translation step for a revolute joint whose rotation is known.
@@ -259,21 +284,64 @@ pub fn pose_all_method(
     data: &MeasurementSet,
 ) -> Result<Identification, IdentifyError> {
     let mut id = pose_joint_method(robot, data)?;
-    let model = &id.model;
-    // Unknowns: (l_x, l_y) of every revolute joint, then y of every end.
-    let mut col = vec![None; model.joints.len()];
-    let mut n_unknowns = 0;
-    for (k, j) in model.joints.iter().enumerate() {
-        if j.kind == AxisKind::Revolute {
-            col[k] = Some(n_unknowns);
-            n_unknowns += 2;
+    let unknowns = Translations::of(&id.model);
+    let rows = calibration_rows(robot, data, &id.model)?;
+    let n = unknowns.len;
+    let mut a = DMatrix::zeros(3 * rows.len(), n);
+    let mut b = DVector::zeros(3 * rows.len());
+    for (r, row) in rows.iter().enumerate() {
+        let (block, known) = unknowns.design(&id.model, row.end, row.q);
+        a.view_mut((3 * r, 0), (3, n)).copy_from(&block);
+        let rhs = row.point - known;
+        b.fixed_rows_mut::<3>(3 * r).copy_from(&rhs);
+    }
+    let svd = a.clone().svd(true, true);
+    unknowns.check_rank(&id.model, &svd)?;
+    let x = svd
+        .solve(&b, 1e-12)
+        .map_err(|_| IdentifyError::Degenerate {
+            joint: "all joints".into(),
+            what: "translation",
+        })?;
+    let residual = ((&a * &x - &b).norm_squared() / rows.len().max(1) as f64).sqrt();
+    let mut model: CpcModel = id.model.clone();
+    for (k, j) in model.joints.iter_mut().enumerate() {
+        if let Some(c) = unknowns.joint[k] {
+            j.offset_m = Vector2::new(x[c], x[c + 1]);
         }
     }
-    let end_col: Vec<usize> = (0..model.ends.len()).map(|e| n_unknowns + 3 * e).collect();
-    n_unknowns += 3 * model.ends.len();
-    // Every calibration row: its end is an end of the model (check_data and base_first make
-    // every measured end one), so none is left out.
-    let mut rows: Vec<(usize, &[f64], Vector3<f64>)> = Vec::new();
+    for (e, end) in model.ends.iter_mut().enumerate() {
+        let c = unknowns.end[e];
+        end.point_m = Vector3::new(x[c], x[c + 1], x[c + 2]);
+    }
+    for f in id.fits.iter_mut() {
+        if f.kind == AxisKind::Revolute {
+            f.residual_rms_m = residual;
+        }
+    }
+    check_model(&model)?;
+    id.model = model;
+    Ok(id)
+}
+
+/// One calibration row of Method-II.
+struct PoseRow<'a> {
+    /// The model's end.
+    end: usize,
+    /// The configuration.
+    q: &'a [f64],
+    /// The measured point, in the measurement frame.
+    point: Vector3<f64>,
+}
+
+/// Every calibration row of `data`. Its end is an end of the model (check_data and base_first
+/// make every measured end one), so none is left out.
+fn calibration_rows<'a>(
+    robot: &Robot,
+    data: &'a MeasurementSet,
+    model: &CpcModel,
+) -> Result<Vec<PoseRow<'a>>, IdentifyError> {
+    let mut rows = Vec::new();
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
             let name = &robot.links()[p.end].name;
@@ -285,15 +353,46 @@ pub fn pose_all_method(
                     "the end is not an end of the identified model".to_string(),
                 )
             })?;
-            rows.push((e, s.q.as_slice(), p.point_in_world.coords));
+            rows.push(PoseRow {
+                end: e,
+                q: s.q.as_slice(),
+                point: p.point_in_world.coords,
+            });
         }
     }
-    let mut a = DMatrix::zeros(3 * rows.len(), n_unknowns);
-    let mut b = DVector::zeros(3 * rows.len());
-    for (r, (e, q, p)) in rows.iter().enumerate() {
+    Ok(rows)
+}
+
+/// Method-II's unknowns: `(l_x, l_y)` of every revolute joint, then `y` of every end.
+struct Translations {
+    /// Per joint: first column of its `(l_x, l_y)` (revolute joints).
+    joint: Vec<Option<usize>>,
+    /// Per end: first column of its point.
+    end: Vec<usize>,
+    len: usize,
+}
+
+impl Translations {
+    fn of(model: &CpcModel) -> Translations {
+        let mut joint = vec![None; model.joints.len()];
+        let mut len = 0;
+        for (k, j) in model.joints.iter().enumerate() {
+            if j.kind == AxisKind::Revolute {
+                joint[k] = Some(len);
+                len += 2;
+            }
+        }
+        let end: Vec<usize> = (0..model.ends.len()).map(|e| len + 3 * e).collect();
+        len += 3 * model.ends.len();
+        Translations { joint, end, len }
+    }
+
+    /// The rows of the design for end `e` at `q` (3 × `len`), and the part of its position the
+    /// fixed rotations and prismatic motions give.
+    fn design(&self, model: &CpcModel, e: usize, q: &[f64]) -> (DMatrix<f64>, Vector3<f64>) {
         // The chain of the end, root first.
         let mut chain = Vec::new();
-        let mut cur = model.ends[*e].joint;
+        let mut cur = model.ends[e].joint;
         while let Some(c) = cur {
             chain.push(c);
             cur = model.joints[c].parent;
@@ -301,12 +400,12 @@ pub fn pose_all_method(
         chain.reverse();
         let mut rot = Matrix3::identity();
         let mut known = Vector3::zeros();
-        let mut block = DMatrix::zeros(3, n_unknowns);
+        let mut block = DMatrix::zeros(3, self.len);
         for &k in &chain {
             let j = &model.joints[k];
             let r_v = rotation_from_axis(&j.axis).into_inner();
             let frame: Matrix3<f64> = rot * r_v;
-            if let Some(c) = col[k] {
+            if let Some(c) = self.joint[k] {
                 block
                     .fixed_view_mut::<3, 1>(0, c)
                     .copy_from(&frame.column(0));
@@ -323,68 +422,55 @@ pub fn pose_all_method(
                 AxisKind::Prismatic => known += rot * Vector3::z() * (j.sign * q[k]),
             }
         }
-        block.fixed_view_mut::<3, 3>(0, end_col[*e]).copy_from(&rot);
-        a.view_mut((3 * r, 0), (3, n_unknowns)).copy_from(&block);
-        let rhs = p - known;
-        b.fixed_rows_mut::<3>(3 * r).copy_from(&rhs);
+        block.fixed_view_mut::<3, 3>(0, self.end[e]).copy_from(&rot);
+        (block, known)
     }
-    // The joint solve must be of full rank: name the parameters of its weakest direction.
-    let mut names: Vec<String> = Vec::with_capacity(n_unknowns);
-    for (k, j) in model.joints.iter().enumerate() {
-        if col[k].is_some() {
-            names.push(format!("joint '{}' l_x", j.name));
-            names.push(format!("joint '{}' l_y", j.name));
+
+    /// The joint solve must be of full rank: names the parameters of its weakest direction.
+    fn check_rank(
+        &self,
+        model: &CpcModel,
+        svd: &nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    ) -> Result<(), IdentifyError> {
+        let smax = svd.singular_values.max();
+        let Some((i, &smin)) = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.total_cmp(y.1))
+        else {
+            return Ok(());
+        };
+        if !(smin.is_nan() || smin <= POSE_ALL_RCOND * smax) {
+            return Ok(());
         }
-    }
-    for e in &model.ends {
-        for c in ["x", "y", "z"] {
-            names.push(format!("end '{}' {c}", e.name));
-        }
-    }
-    let svd = a.clone().svd(true, true);
-    let smax = svd.singular_values.max();
-    if let Some((i, &smin)) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))
-        && (smin.is_nan() || smin <= POSE_ALL_RCOND * smax)
-    {
         let parameters = match &svd.v_t {
-            Some(v_t) => weak_parameters(&v_t.row(i).transpose(), &names),
+            Some(v_t) => weak_parameters(&v_t.row(i).transpose(), &self.names(model)),
             None => "the translation parameters".to_string(),
         };
-        return Err(IdentifyError::RankDeficient {
+        Err(IdentifyError::RankDeficient {
             parameters,
             relative_singular_value: if smax > 0.0 { smin / smax } else { 0.0 },
             threshold: POSE_ALL_RCOND,
-        });
+        })
     }
-    let x = svd
-        .solve(&b, 1e-12)
-        .map_err(|_| IdentifyError::Degenerate {
-            joint: "all joints".into(),
-            what: "translation",
-        })?;
-    let residual = ((&a * &x - &b).norm_squared() / rows.len().max(1) as f64).sqrt();
-    let mut model: CpcModel = id.model.clone();
-    for (k, j) in model.joints.iter_mut().enumerate() {
-        if let Some(c) = col[k] {
-            j.offset_m = Vector2::new(x[c], x[c + 1]);
+
+    /// The names of the unknowns, in column order.
+    fn names(&self, model: &CpcModel) -> Vec<String> {
+        let mut names: Vec<String> = Vec::with_capacity(self.len);
+        for (k, j) in model.joints.iter().enumerate() {
+            if self.joint[k].is_some() {
+                names.push(format!("joint '{}' l_x", j.name));
+                names.push(format!("joint '{}' l_y", j.name));
+            }
         }
-    }
-    for (e, end) in model.ends.iter_mut().enumerate() {
-        let c = end_col[e];
-        end.point_m = Vector3::new(x[c], x[c + 1], x[c + 2]);
-    }
-    for f in id.fits.iter_mut() {
-        if f.kind == AxisKind::Revolute {
-            f.residual_rms_m = residual;
+        for e in &model.ends {
+            for c in ["x", "y", "z"] {
+                names.push(format!("end '{}' {c}", e.name));
+            }
         }
+        names
     }
-    check_model(&model)?;
-    id.model = model;
-    Ok(id)
 }
 
 /// The parameters that make up a direction of parameter space: those whose components carry
