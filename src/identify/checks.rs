@@ -377,10 +377,9 @@ pub(crate) fn verdict(
     result: &JointFitResult,
     fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
 ) -> Result<(), IdentifyError> {
-    let (k, g) = (input.k, input.group);
-    let verdict = judge(robot, k, g, input, result);
+    let verdict = judge(robot, input, result);
     let n = input.points.len();
-    let n_par = fit_parameters(robot.movable(k).kind.is_rotary());
+    let n_par = fit_parameters(robot.movable(input.k).kind.is_rotary());
     let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
     match &verdict {
         // A fit that passed: its most influential sample, from the linearised fit without it.
@@ -389,13 +388,13 @@ pub(crate) fn verdict(
                 && let Some(l) = result.leave_one_out
                 && l.off_m > OUTLIER_FACTOR * l.sigma_m
             {
-                return Err(outlier_error(robot, k, g, l, n, result.radius_m.is_some()));
+                return Err(outlier_error(robot, input, l, result.radius_m.is_some()));
             }
         }
         // A fit that failed: is one sample to blame? Refit without the worst.
         Err(_) => {
             if refit_dof >= 1
-                && let Some(outlier) = diagnose_outlier(robot, k, g, input, result, fit)
+                && let Some(outlier) = diagnose_outlier(robot, input, result, fit)
             {
                 return Err(outlier);
             }
@@ -404,25 +403,17 @@ pub(crate) fn verdict(
     verdict
 }
 
-/// Whether the fit of joint `k` is determined by its data and traces a proper circle.
-fn judge(
-    robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
-    input: &FitInput<'_>,
-    fit: &JointFitResult,
-) -> Result<(), IdentifyError> {
-    check_circle(robot, k, g, input, fit)?;
-    check_scale(robot, k, fit)?;
-    check_determined(robot, k, g, input, fit)
+/// Whether the fit of joint `input.k` is determined by its data and traces a proper circle.
+fn judge(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> Result<(), IdentifyError> {
+    check_circle(robot, input, fit)?;
+    check_scale(robot, input.k, fit)?;
+    check_determined(robot, input, fit)
 }
 
 /// Refuses a circle fit whose radius is within three times its residual: the point lies on the
 /// axis (or the joint values do not match the points).
 fn check_circle(
     robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
     input: &FitInput<'_>,
     fit: &JointFitResult,
 ) -> Result<(), IdentifyError> {
@@ -442,8 +433,8 @@ fn check_circle(
         / n)
         .sqrt();
     Err(IdentifyError::PointOnAxis {
-        joint: robot.movable(k).name.clone(),
-        ends: names(robot, &g.ends),
+        joint: robot.movable(input.k).name.clone(),
+        ends: names(robot, &input.group.ends),
         radius_mm: radius * 1e3,
         residual_mm: fit.residual_rms_m * 1e3,
         spread_mm: spread * 1e3,
@@ -480,14 +471,13 @@ fn check_scale(robot: &Robot, k: usize, fit: &JointFitResult) -> Result<(), Iden
 /// Refuses a fit whose axis direction or location its data cannot determine.
 fn check_determined(
     robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
     input: &FitInput<'_>,
     fit: &JointFitResult,
 ) -> Result<(), IdentifyError> {
+    let k = input.k;
     let joint = robot.movable(k);
     let sweep = || {
-        let (lo, hi) = extremes(&g.usable, k);
+        let (lo, hi) = extremes(&input.group.usable, k);
         sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k])
     };
     if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
@@ -532,18 +522,18 @@ fn fit_parameters(rotary: bool) -> usize {
     if rotary { 7 } else { 5 }
 }
 
-/// The outlier error for sample `l.index` of the group's usable samples.
+/// The outlier error for sample `l.index` of the usable samples of `input`'s group, against
+/// the line or `circle` fitted to the others.
 fn outlier_error(
     robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
+    input: &FitInput<'_>,
     l: LeaveOneOut,
-    n: usize,
     circle: bool,
 ) -> IdentifyError {
+    let g = input.group;
     let sample = g.usable[l.index];
     IdentifyError::Outlier {
-        joint: robot.movable(k).name.clone(),
+        joint: robot.movable(input.k).name.clone(),
         sample: sample.id,
         lines: g
             .ends
@@ -552,7 +542,7 @@ fn outlier_error(
             .map(|p| p.line)
             .collect(),
         shape: if circle { "circle" } else { "line" },
-        others: n - 1,
+        others: input.points.len() - 1,
         off_mm: l.off_m * 1e3,
         sigma_mm: l.sigma_m * 1e3,
     }
@@ -563,8 +553,6 @@ fn outlier_error(
 /// [`DIAGNOSIS_OUTLIER_FACTOR`] standard deviations of its residual from it, else `None`.
 fn diagnose_outlier(
     robot: &Robot,
-    k: usize,
-    g: &GroupData<'_>,
     input: &FitInput<'_>,
     result: &JointFitResult,
     fit: &mut impl FnMut(&FitInput<'_>) -> Result<JointFitResult, IdentifyError>,
@@ -575,6 +563,7 @@ fn diagnose_outlier(
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))?
         .0;
+    let g = input.group;
     let reduced = GroupData {
         joint: g.joint,
         ends: g.ends.clone(),
@@ -582,14 +571,14 @@ fn diagnose_outlier(
         all: g.all.clone(),
     };
     let reduced_input = FitInput {
-        k,
+        k: input.k,
         group: &reduced,
         joints: input.joints,
         points: without(&input.points, worst),
         values: without(&input.values, worst),
     };
     let refit = fit(&reduced_input).ok()?;
-    judge(robot, k, &reduced, &reduced_input, &refit).ok()?;
+    judge(robot, &reduced_input, &refit).ok()?;
     let off = (refit.predict(input.values[worst]) - input.points[worst]).norm();
     if off.is_nan() || off <= DIAGNOSIS_OUTLIER_FACTOR * refit.sigma_m {
         return None;
@@ -599,14 +588,7 @@ fn diagnose_outlier(
         off_m: off,
         sigma_m: refit.sigma_m,
     };
-    Some(outlier_error(
-        robot,
-        k,
-        g,
-        l,
-        input.points.len(),
-        refit.radius_m.is_some(),
-    ))
+    Some(outlier_error(robot, input, l, refit.radius_m.is_some()))
 }
 
 /// `v` without its element `i`.

@@ -312,7 +312,7 @@ pub struct JointFit {
     /// Radius of the fitted circle, metres (revolute joints).
     pub radius_m: Option<f64>,
     pub sign: f64,
-    /// Predicted standard error of the axis direction, rad (see the module docs).
+    /// Predicted standard error of the axis direction, rad (see [`checks`]).
     pub direction_sd_rad: f64,
     /// Predicted standard error of the axis location near the points, m (revolute joints).
     pub location_sd_m: Option<f64>,

@@ -50,20 +50,24 @@ pub struct FitInput<'a> {
 /// Identifies every joint and end of `robot` (only its structure is used) from `data` with the
 /// point method.
 pub fn point_method(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
-    base_first(robot, data, |input| {
-        let joint = robot.movable(input.k);
-        if joint.kind.is_rotary() {
-            fit_circle(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "circle",
-            })
-        } else {
-            fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "line",
-            })
-        }
-    })
+    base_first(robot, data, |input| point_fit(robot, input))
+}
+
+/// Method-I's fit of joint `input.k`: a circle with known angles (revolute) or a line
+/// (prismatic) through its pseudo points.
+pub fn point_fit(robot: &Robot, input: &FitInput<'_>) -> Result<JointFitResult, IdentifyError> {
+    let joint = robot.movable(input.k);
+    if joint.kind.is_rotary() {
+        fit_circle(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
+            joint: joint.name.clone(),
+            what: "circle",
+        })
+    } else {
+        fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
+            joint: joint.name.clone(),
+            what: "line",
+        })
+    }
 }
 
 /// The base-first procedure shared by the closed-form methods: for each joint in configuration

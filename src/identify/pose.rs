@@ -25,10 +25,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
-use crate::identify::fit::{
-    JointFitResult, RESIDUAL_FLOOR_M, fit_line, inverse_normal, leave_one_out,
-};
-use crate::identify::point::{FitInput, base_first, chain_frame};
+use crate::identify::fit::{JointFitResult, RESIDUAL_FLOOR_M, inverse_normal, leave_one_out};
+use crate::identify::point::{FitInput, base_first, chain_frame, point_fit};
 use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
@@ -269,10 +267,8 @@ pub fn pose_joint_method(
             let orientation = orientation_axis(robot, input)?;
             joint_translation(input, &orientation, &joint.name)
         } else {
-            fit_line(&input.points, &input.values).ok_or(IdentifyError::Degenerate {
-                joint: joint.name.clone(),
-                what: "line",
-            })
+            // No orientation signal: Method-I's line fit.
+            point_fit(robot, input)
         }
     })
 }
