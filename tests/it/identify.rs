@@ -125,3 +125,50 @@ fn head_with_point_noise_stays_below_half_a_millimetre_over_50_seeds() {
         overall * 1e3
     );
 }
+
+#[test]
+fn one_dispatch_runs_every_method_as_its_own_function() {
+    use rig::identify::{Method, run};
+    let head = common::robot("iis_head");
+    let spec = SynthSpec {
+        camera: Some(rig::measure::observe::MeasurementSystem::paper(
+            rig::measure::observe::ObservationModel::Gaussian { sigma_px: 0.1 },
+        )),
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&head, &spec).unwrap();
+    let data = &problem.data;
+    for method in Method::ALL {
+        let (id, report) = run(method, &head, data).unwrap();
+        // The same model, to the bit, as the method's own function; a report only when refined.
+        let (direct, direct_report) = match method {
+            Method::Point => (point_method(&head, data).unwrap(), None),
+            Method::PoseJoint => (
+                rig::identify::pose::pose_joint_method(&head, data).unwrap(),
+                None,
+            ),
+            Method::PoseAll => (
+                rig::identify::pose::pose_all_method(&head, data).unwrap(),
+                None,
+            ),
+            Method::Refined => {
+                let (id, r) = rig::identify::refine::refined_method(&head, data).unwrap();
+                (id, Some(r))
+            }
+        };
+        assert_eq!(id, direct, "{}", method.name());
+        assert_eq!(report, direct_report, "{}", method.name());
+        assert_eq!(Method::from_name(method.name()), Some(method));
+        // The refinement from Method-I at 0.1 px converges, and says so in today's words.
+        if let Some(r) = report {
+            assert!(r.termination.converged(), "{}", r.termination);
+            assert!(r.termination.to_string().starts_with("converged: "));
+        }
+    }
+    // The scenario files' `Method` is the same type.
+    let scenario_method: rig::experiment::scenario::Method = Method::Refined;
+    assert_eq!(
+        scenario_method.description(),
+        "maximum likelihood from Method-I"
+    );
+}
