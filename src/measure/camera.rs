@@ -18,6 +18,8 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::model::geometry::perpendicular_basis;
+
 /// Camera intrinsics.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -48,28 +50,39 @@ impl Intrinsics {
         self.focal_mm * 1e-3 / (self.pixel_um * 1e-6)
     }
 
-    /// Checks every value; the message names the one at fault.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks every value; the error names the one at fault.
+    pub fn validate(&self) -> Result<(), IntrinsicsError> {
         if !(self.focal_mm.is_finite() && self.focal_mm > 0.0) {
-            return Err(format!(
-                "focal length must be positive (got {} mm)",
-                self.focal_mm
-            ));
+            return Err(IntrinsicsError::Focal {
+                focal_mm: self.focal_mm,
+            });
         }
         if !(self.pixel_um.is_finite() && self.pixel_um > 0.0) {
-            return Err(format!(
-                "pixel size must be positive (got {} µm)",
-                self.pixel_um
-            ));
+            return Err(IntrinsicsError::PixelSize {
+                pixel_um: self.pixel_um,
+            });
         }
         if self.size_px[0] == 0 || self.size_px[1] == 0 {
-            return Err("image size must be at least 1 × 1 pixel".to_string());
+            return Err(IntrinsicsError::ImageSize);
         }
         if !self.principal_px.iter().all(|v| v.is_finite()) {
-            return Err("principal point must be finite".to_string());
+            return Err(IntrinsicsError::PrincipalPoint);
         }
         Ok(())
     }
+}
+
+/// Camera intrinsics that cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum IntrinsicsError {
+    #[error("focal length must be positive (got {focal_mm} mm)")]
+    Focal { focal_mm: f64 },
+    #[error("pixel size must be positive (got {pixel_um} µm)")]
+    PixelSize { pixel_um: f64 },
+    #[error("image size must be at least 1 × 1 pixel")]
+    ImageSize,
+    #[error("principal point must be finite")]
+    PrincipalPoint,
 }
 
 /// A pinhole camera placed in the measurement frame.
@@ -159,13 +172,7 @@ impl Camera {
         if c.z - radius * n.cross(&Vector3::z()).norm() <= 0.0 {
             return None;
         }
-        let helper = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let a = n.cross(&helper).normalize();
-        let b = n.cross(&a);
+        let (a, b) = perpendicular_basis(&n);
         let f = self.intrinsics.focal_px();
         let [cu, cv] = self.intrinsics.principal_px;
         let k = Matrix3::new(f, 0.0, cu, 0.0, f, cv, 0.0, 0.0, 1.0);

@@ -7,6 +7,8 @@
 //! * [`paper`]: the paper's measurement system, the defaults every camera, plate and noise
 //!   starts from.
 //! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
+//! * [`render`]: the renderer of the `render` observation model: disk patches and their
+//!   centroids.
 //! * [`measurement`]: the measurement set and its CSV format.
 
 pub mod camera;
@@ -14,4 +16,5 @@ pub mod measurement;
 pub mod observe;
 pub mod paper;
 pub mod plate;
+pub mod render;
 pub mod scene;
