@@ -5,8 +5,10 @@
 //! A prediction takes the scenario's first true robot (pure kinematics: the bound is about the
 //! measurement noise), commands the plan, lets the measurement system observe without noise but
 //! with its covariances ([`crate::measure::observe::MeasurementSystem::observe_expected`]), and evaluates
-//! [`crate::identify::refine::bound_rms`] at the plan's test configurations. A plan in which some plate view
+//! [`crate::identify::bound::bound_rms`] at the plan's test configurations. A plan in which some plate view
 //! is lost is marked: that range is outside what the camera can follow.
+//!
+//! The mathematics: docs/MATH.md §8.
 
 use serde::Serialize;
 
@@ -67,7 +69,7 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
         .map(|s| s.points.len())
         .sum();
     Prediction {
-        bound_rms_m: crate::identify::refine::bound_rms(
+        bound_rms_m: crate::identify::bound::bound_rms(
             &truth_model,
             nominal,
             &measured.data,

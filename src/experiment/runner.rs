@@ -229,7 +229,7 @@ fn run_trial(
     let unseen = EndViews::unseen(&mut measured.views);
     let methods = identify_all(s, &measured.data, unseen, &truth_model, &test_configs);
     let bound_rms_m =
-        crate::identify::refine::bound_rms(&truth_model, nominal, &measured.data, &test_configs);
+        crate::identify::bound::bound_rms(&truth_model, nominal, &measured.data, &test_configs);
     Ok(TrialOutcome {
         point,
         trial,
@@ -259,9 +259,7 @@ fn identify_all(
         .iter()
         .map(|&method| {
             let identified = if unseen.is_empty() {
-                method
-                    .identify_with_report(nominal, data)
-                    .map_err(MethodError::from)
+                crate::identify::run(method, nominal, data).map_err(MethodError::from)
             } else {
                 Err(MethodError::Unseen(unseen.clone()))
             };

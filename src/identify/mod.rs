@@ -93,15 +93,6 @@ impl Method {
     ) -> Result<Identification, IdentifyError> {
         run(self, robot, data).map(|(id, _)| id)
     }
-
-    /// Identifies, with the refinement's report for the refined method: [`run`].
-    pub fn identify_with_report(
-        self,
-        robot: &Robot,
-        data: &MeasurementSet,
-    ) -> Result<(Identification, Option<RefineReport>), IdentifyError> {
-        run(self, robot, data)
-    }
 }
 
 /// Runs `method` on `data` for `robot` (only its structure is used): the identified model, with

@@ -18,17 +18,11 @@ use std::str::FromStr;
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use serde::{Deserialize, Serialize};
 
-use crate::identify::likelihood::{Rows, apply, cost, normal_equations, rank_check};
+use crate::identify::likelihood::{Layout, Rows, apply, cost, normal_equations, rank_check};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
-
-// Where these lived before the bound and the least-squares problem got their own modules; kept
-// so that existing callers compile (use `identify::bound::bound_rms` and
-// `identify::likelihood::Layout`).
-pub use crate::identify::bound::bound_rms;
-pub use crate::identify::likelihood::Layout;
 
 /// Most Levenberg–Marquardt iterations.
 pub const MAX_ITERATIONS: usize = 100;

@@ -11,6 +11,8 @@
 //! to the image conic). Triangulation is optimal for Gaussian pixel noise: Gauss–Newton on the
 //! reprojection error from the midpoint of the two rays, with the first-order covariance
 //! `σ²(JᵀJ)⁻¹`.
+//!
+//! The mathematics: docs/MATH.md §5a–§5d.
 
 use nalgebra::{
     Isometry3, Matrix2x3, Matrix3, Matrix4x3, Point2, Point3, Translation3, UnitQuaternion,

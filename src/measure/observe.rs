@@ -20,6 +20,8 @@
 //!   translation. The perspective shift of each disk's image centre is then predicted from the
 //!   fitted pose and removed (eccentricity correction), and the fit repeated, so that noise-free
 //!   observations give the exact pose.
+//!
+//! The mathematics: docs/MATH.md §5f–§5h.
 
 use nalgebra::{Isometry3, Matrix3, Matrix6, Point2, Point3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};

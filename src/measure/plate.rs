@@ -7,6 +7,8 @@
 //! The pose fit is the least-squares rigid fit of Arun, Huang and Blostein (1987): SVD of the
 //! cross-covariance of the centred point sets, with the determinant fix. Its first-order
 //! covariance, given each measured point's 3×3 covariance, is [`rigid_fit_covariance`].
+//!
+//! The mathematics: docs/MATH.md §5e.
 
 use nalgebra::{
     Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3,

@@ -13,6 +13,8 @@
 //! * Occlusion: a link in front of any part of the disk being measured, a blob pixel that shows
 //!   another link, or a blob that reaches the patch border (or is empty) hides the disk; the
 //!   renderer then names the link ([`HiddenBy`]).
+//!
+//! The mathematics: docs/MATH.md §5g.
 
 use nalgebra::{Isometry3, Point2, Vector2};
 

@@ -43,6 +43,8 @@
 //! * `backlash.rs`: the settling passes that put every joint on its side of the play.
 //! * `loads.rs`: static gravity loads from the kinematics ([`static_loads`]) and the check that
 //!   the servos hold the robot up.
+//!
+//! The mathematics: docs/MATH.md §9.
 
 mod backlash;
 mod describe;

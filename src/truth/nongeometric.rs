@@ -11,6 +11,8 @@
 //! once, by [`Quantity::from_user`].
 //!
 //! No Rapier type appears here.
+//!
+//! The mathematics: docs/MATH.md §9.
 
 use serde::{Deserialize, Serialize};
 

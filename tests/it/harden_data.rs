@@ -197,7 +197,7 @@ fn covariances_must_be_positive_definite_and_within_sane_sizes() {
         .map(|s| s.points.len())
         .sum();
     let parameters =
-        rig::identify::refine::Layout::of(&point_method(&robot, &data).unwrap().model).len;
+        rig::identify::likelihood::Layout::of(&point_method(&robot, &data).unwrap().model).len;
     assert_eq!(report.dof, 3 * rows - parameters);
     // σ = 1e-12 m is the smallest the file may state; among rows of 1e-4 m it would swamp the
     // others in rounding, so the refinement names it rather than give a number.
@@ -238,7 +238,7 @@ fn the_refinement_never_leaves_a_row_out() {
     // Without covariances the bound has nothing to say, and with a bad row it says nothing.
     let tests = problem.test_configurations();
     assert_eq!(
-        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests),
+        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests),
         None
     );
 }
@@ -577,7 +577,7 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     let problem = synthesize(&nominal, &spec).unwrap();
     let tests = problem.test_configurations();
     let bound =
-        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
+        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
     assert!(bound.is_some_and(|b| b > 0.0 && b < 1e-3), "{bound:?}");
     let k = nominal.movable_index_by_name("tilt").unwrap();
     let mut data = problem.data.clone();
@@ -593,7 +593,7 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
         "{e}"
     );
     assert_eq!(
-        rig::identify::refine::bound_rms(&problem.truth_model, &nominal, &data, &tests),
+        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &data, &tests),
         None
     );
 }

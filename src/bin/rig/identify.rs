@@ -28,12 +28,10 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
     let method = Method::from(args.method);
     let data = read_data(&args.data, &nominal, method)?;
     let (identification, refinement) =
-        method
-            .identify_with_report(&nominal, &data)
-            .with_context(|| {
-                let data = args.data.display();
-                format!("{data}: cannot identify '{}'", nominal.name())
-            })?;
+        rig::identify::run(method, &nominal, &data).with_context(|| {
+            let data = args.data.display();
+            format!("{data}: cannot identify '{}'", nominal.name())
+        })?;
     let invariants = invariants(&nominal, &identification)?;
     let test = score::against_test_points(&identification.model, &nominal, &data);
     let truth = match &args.truth {

@@ -7,7 +7,7 @@
 //!   calibrated URDF written and re-read; for one case in eight also the physics
 //!   (`PhysicalRobot::new` and one `move_to`).
 //! * `csv`: `MeasurementSet::from_reader`; when accepted, every method through
-//!   `Method::identify_with_report`, the held-out score, the score against the true robot, and
+//!   `identify::run`, the held-out score, the score against the true robot, and
 //!   the calibrated URDF written and re-read.
 //! * `scenario`: `rig::experiment::scenario::parse` (one case in seven with a mutated robot URDF); for one
 //!   accepted case in eight a cheap run (`rig::experiment::runner::run` on a copy reduced to one trial, one
@@ -368,8 +368,8 @@ fn synth_and_identify(robot: &Robot, seed: u64, ctx: &mut Ctx) -> Result<(), Fai
         )
     })?;
     ctx.ok();
-    ctx.stage("point::identify_with_report (synthesized data)");
-    match Method::Point.identify_with_report(robot, &data) {
+    ctx.stage("point::identify::run (synthesized data)");
+    match rig::identify::run(Method::Point, robot, &data) {
         Ok((id, _)) => {
             ctx.ok();
             finite_value("the identification of synthesized data", &id)?;
@@ -458,8 +458,8 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
     let truth =
         rig::model::urdf::parse(&base.truth_urdf, "truth.urdf").expect("the base truth parses");
     for method in Method::ALL {
-        ctx.stage(&format!("{}::identify_with_report", method.name()));
-        let (id, report) = match method.identify_with_report(robot, &data) {
+        ctx.stage(&format!("{}::identify::run", method.name()));
+        let (id, report) = match rig::identify::run(method, robot, &data) {
             Ok(r) => r,
             Err(e) => {
                 ctx.err(&e.to_string());
