@@ -152,8 +152,8 @@ pub fn study(
                 .map(|&f| {
                     let mut plan = s.plan.clone();
                     plan.ranges[m] = swept_range(&s.robot, m, f);
-                    let (lo, _) = display(s, m, plan.ranges[m].0);
-                    let (hi, _) = display(s, m, plan.ranges[m].1);
+                    let (lo, _) = display(s, m, plan.ranges[m].lower);
+                    let (hi, _) = display(s, m, plan.ranges[m].upper);
                     RangeRow {
                         fraction: f,
                         lo,
@@ -242,8 +242,8 @@ fn recommend(
     let prediction = predict(s, &plan);
     let ranges = (0..s.robot.dof())
         .map(|m| {
-            let (lo, unit) = display(s, m, plan.ranges[m].0);
-            let (hi, _) = display(s, m, plan.ranges[m].1);
+            let (lo, unit) = display(s, m, plan.ranges[m].lower);
+            let (hi, _) = display(s, m, plan.ranges[m].upper);
             (s.robot.movable(m).name.clone(), unit, lo, hi)
         })
         .collect();

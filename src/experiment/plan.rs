@@ -35,10 +35,10 @@ pub struct Plan {
     pub samples_per_joint: usize,
     pub test_configurations: usize,
     /// Swept range of every movable joint (m or rad), in configuration order.
-    pub ranges: Vec<(f64, f64)>,
+    pub ranges: Vec<JointRange>,
     /// Range the test configurations are drawn from, per joint (the calibration ranges unless
     /// a scenario's `test_range_fraction` is given).
-    pub test_ranges: Vec<(f64, f64)>,
+    pub test_ranges: Vec<JointRange>,
     /// Value of every joint when it is not the one swept.
     pub home: Vec<f64>,
     pub move_earlier_joints: bool,
@@ -55,7 +55,7 @@ impl Plan {
         range_fraction: f64,
         move_earlier_joints: bool,
     ) -> Plan {
-        let ranges: Vec<(f64, f64)> = (0..robot.dof())
+        let ranges: Vec<JointRange> = (0..robot.dof())
             .map(|m| swept_range(robot, m, range_fraction))
             .collect();
         Plan {
@@ -90,14 +90,14 @@ pub fn check_samples_per_joint(n: usize) -> Result<usize, SamplesPerJointError> 
 
 /// The range of movable joint `m` covering `fraction` of its limits, centred on the limits'
 /// middle.
-pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> (f64, f64) {
+pub fn swept_range(robot: &Robot, m: usize, fraction: f64) -> JointRange {
     let JointRange {
         lower: lo,
         upper: hi,
     } = robot.movable(m).range();
     let centre = 0.5 * (lo + hi);
     let half = 0.5 * (hi - lo) * fraction;
-    (centre - half, centre + half)
+    JointRange::new(centre - half, centre + half)
 }
 
 /// One commanded configuration of the plan.
@@ -118,13 +118,16 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut out = Vec::new();
     let m_count = plan.samples_per_joint;
     for k in 0..robot.dof() {
-        let (lo, hi) = plan.ranges[k];
+        let JointRange {
+            lower: lo,
+            upper: hi,
+        } = plan.ranges[k];
         for i in 0..m_count {
             let mut q = plan.home.clone();
             if plan.move_earlier_joints {
                 for (a, value) in q.iter_mut().enumerate() {
                     if robot.is_movable_ancestor(a, k) {
-                        *value = uniform(&mut rng, plan.ranges[a].0, plan.ranges[a].1);
+                        *value = uniform(&mut rng, plan.ranges[a].lower, plan.ranges[a].upper);
                     }
                 }
             }
@@ -140,7 +143,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         let q = plan
             .test_ranges
             .iter()
-            .map(|&(lo, hi)| uniform(&mut rng, lo, hi))
+            .map(|r| uniform(&mut rng, r.lower, r.upper))
             .collect();
         out.push(Command {
             group: Group::Test,
@@ -276,7 +279,7 @@ mod tests {
                 lower: lo,
                 upper: hi,
             } = robot.movable(k).range();
-            let (a, b) = plan.ranges[k];
+            let JointRange { lower: a, upper: b } = plan.ranges[k];
             assert!((a - (0.75 * lo + 0.25 * hi)).abs() < 1e-12, "joint {k}");
             assert!((b - (0.25 * lo + 0.75 * hi)).abs() < 1e-12, "joint {k}");
             // Joint k's sweep: evenly spaced over its range; earlier joints at random within
@@ -287,7 +290,7 @@ mod tests {
                 assert!((c.q[k] - expected).abs() < 1e-12, "joint {k} sample {i}");
                 for (j, &v) in c.q.iter().enumerate().filter(|&(j, _)| j != k) {
                     if robot.is_movable_ancestor(j, k) {
-                        assert!(v >= plan.ranges[j].0 && v < plan.ranges[j].1);
+                        assert!(v >= plan.ranges[j].lower && v < plan.ranges[j].upper);
                     } else {
                         assert_eq!(v, plan.home[j]);
                     }
@@ -301,7 +304,7 @@ mod tests {
                 .iter()
                 .flatten()
                 .zip(plan.test_ranges.iter().cycle())
-                .all(|(&v, &(lo, hi))| v >= lo && v < hi)
+                .all(|(&v, r)| v >= r.lower && v < r.upper)
         );
         // The same seed, the same commands.
         assert_eq!(commands(&robot, &plan, 7), cmds);

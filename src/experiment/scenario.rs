@@ -1091,7 +1091,7 @@ fn joint_range(
         lower: lo_lim,
         upper: hi_lim,
     }: JointRange,
-) -> Result<Option<(f64, f64)>, ScenarioError> {
+) -> Result<Option<JointRange>, ScenarioError> {
     let given = key_of_kind(
         keys,
         key,
@@ -1135,7 +1135,7 @@ fn joint_range(
             ),
         ));
     }
-    Ok(Some((lo, hi)))
+    Ok(Some(JointRange::new(lo, hi)))
 }
 
 /// The home a joint's plan gives (`home_deg` or `home_mm` by its kind), within its `limits`.

@@ -25,9 +25,6 @@ use crate::score::{TruthScore, against_truth};
 use crate::truth::perturb::{PerturbationSpec, perturb};
 use crate::truth::random;
 
-/// The range a joint is swept over (the plan's own, re-exported for the tests that sweep).
-pub use crate::experiment::plan::swept_range;
-
 /// What to synthesise.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthSpec {

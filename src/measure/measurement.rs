@@ -42,7 +42,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 
 use crate::check::{self, NumberError, show};
-use crate::model::robot::Robot;
+use crate::model::robot::{JointRange, Robot};
 
 /// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
 /// each side (encoders and commanded values may overshoot a limit slightly; a value further out
@@ -56,15 +56,15 @@ pub const MAX_COVARIANCE_M2: f64 = 1e2;
 /// The range a measured value of movable joint `joint` must lie in: its limits widened by
 /// [`JOINT_MARGIN`] of its range each side, or ±[`check::MAX_REVOLUTE_LIMIT_RAD`] for a
 /// continuous joint.
-pub fn accepted_range(joint: &crate::model::robot::Joint) -> (f64, f64) {
+pub fn accepted_range(joint: &crate::model::robot::Joint) -> JointRange {
     match joint.kind.limits() {
-        None => (
+        None => JointRange::new(
             -check::MAX_REVOLUTE_LIMIT_RAD,
             check::MAX_REVOLUTE_LIMIT_RAD,
         ),
         Some(l) => {
             let margin = JOINT_MARGIN * l.range.span();
-            (l.range.lower - margin, l.range.upper + margin)
+            JointRange::new(l.range.lower - margin, l.range.upper + margin)
         }
     }
 }
@@ -616,7 +616,10 @@ impl Row<'_> {
         for (m, name) in self.reader.joint_names.iter().enumerate() {
             let v = self.number(name, self.reader.columns.joints[m])?;
             let joint = robot.movable(m);
-            let (lo, hi) = accepted_range(joint);
+            let JointRange {
+                lower: lo,
+                upper: hi,
+            } = accepted_range(joint);
             if !check::within(v, lo, hi) {
                 let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
                 let rule = match joint.kind.limits() {

@@ -36,7 +36,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 /// [`Robot::new`] requires `lower < upper` of every revolute and prismatic joint's limits; a
 /// continuous joint's range is ±π and a fixed joint's is the single value 0 (see
 /// [`Joint::range`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct JointRange {
     pub lower: f64,
     pub upper: f64,

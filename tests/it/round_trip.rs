@@ -4,7 +4,8 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use rig::experiment::synth::{SynthSpec, swept_range, synthesize};
+use rig::experiment::plan::swept_range;
+use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::point_method;
 use rig::model::cpc::CpcModel;
 use rig::model::robot::{JointKind, JointRange, Robot};
@@ -19,7 +20,8 @@ fn random_configs(robot: &Robot, n: usize, seed: u64) -> Vec<Vec<f64>> {
         .map(|_| {
             (0..robot.dof())
                 .map(|m| {
-                    let (lo, hi) = swept_range(robot, m, 1.0);
+                    let range = swept_range(robot, m, 1.0);
+                    let (lo, hi) = (range.lower, range.upper);
                     uniform(&mut rng, lo, hi)
                 })
                 .collect()
@@ -170,7 +172,8 @@ fn a_continuous_joint_stays_continuous_with_its_effort_and_velocity() {
         JointRange::new(-std::f64::consts::PI, std::f64::consts::PI)
     );
     assert_eq!(robot.home()[m], 0.0);
-    let (lo, hi) = swept_range(&robot, m, 0.5);
+    let range = swept_range(&robot, m, 0.5);
+    let (lo, hi) = (range.lower, range.upper);
     assert!(
         (lo + 0.5 * std::f64::consts::PI).abs() < 1e-15
             && (hi - 0.5 * std::f64::consts::PI).abs() < 1e-15

@@ -425,7 +425,7 @@ fn physics(robot: &Robot, ctx: &mut Ctx) -> Result<(), Failure> {
     ctx.ok();
     // A quarter of the way into every joint's range.
     let q: Vec<f64> = (0..robot.dof())
-        .map(|m| rig::experiment::synth::swept_range(robot, m, 0.5).1)
+        .map(|m| rig::experiment::plan::swept_range(robot, m, 0.5).upper)
         .collect();
     ctx.stage("physics::move_to");
     match phys.move_to(&q) {
