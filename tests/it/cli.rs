@@ -366,19 +366,6 @@ fn design_writes_a_plan_a_robot_can_run() {
     );
 }
 
-/// Runs the `rig` binary with `args` in `dir`; returns (exit code, stderr).
-fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("rig runs");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
@@ -413,7 +400,7 @@ fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
             "[possible values: ideal, realistic]",
         ),
     ] {
-        let (code, stderr) = rig_exit(dir.path(), &args);
+        let (code, stderr) = common::rig_exit(dir.path(), &args);
         assert_eq!(code, Some(2), "{args:?}: {stderr}");
         assert!(
             stderr.starts_with(&format!("error: invalid value {flag}")),

@@ -42,16 +42,28 @@ pub fn head_edited(from: &str, to: &str, file: &str) -> Robot {
 
 // ---- The binary -----------------------------------------------------------------------------
 
+/// The `rig` binary with `args`, to be run in `dir`.
+pub fn rig_command(dir: &Path, args: &[&str]) -> std::process::Command {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_rig"));
+    command.args(args).current_dir(dir);
+    command
+}
+
 /// Runs the `rig` binary with `args` in `dir`; returns (success, stdout, stderr).
 pub fn run_rig(dir: &Path, args: &[&str]) -> (bool, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("rig runs");
+    let out = rig_command(dir, args).output().expect("rig runs");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Runs the `rig` binary with `args` in `dir`; returns (exit code, stderr).
+pub fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let out = rig_command(dir, args).output().expect("rig runs");
+    (
+        out.status.code(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }

@@ -2,7 +2,7 @@
 //! case asserts the exit code, that the message names the culprit, and what is left on disk.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
 use crate::common::{self, head_urdf};
 
@@ -178,9 +178,7 @@ fn huge_counts_are_refused_with_their_limit() {
 
 /// Runs the binary with stdout connected to `stdout`; returns (exit code, stderr).
 fn run_with_stdout(dir: &Path, args: &[&str], stdout: Stdio) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(args)
-        .current_dir(dir)
+    let out = common::rig_command(dir, args)
         .stdout(stdout)
         .stderr(Stdio::piped())
         .output()
@@ -200,9 +198,7 @@ fn a_closed_stdout_ends_quietly_and_a_full_one_is_an_error() {
     assert!(ok, "{stderr}");
     let args = ["identify", "--urdf", &urdf, "--data", "h.csv"];
     // A pipe whose reader has gone.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(args)
-        .current_dir(dir.path())
+    let mut child = common::rig_command(dir.path(), &args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
