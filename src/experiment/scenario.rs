@@ -1087,10 +1087,7 @@ fn joint_range(
     key: &str,
     jp: &RawJointPlan,
     rotary: bool,
-    JointRange {
-        lower: lo_lim,
-        upper: hi_lim,
-    }: JointRange,
+    limits: JointRange,
 ) -> Result<Option<JointRange>, ScenarioError> {
     let given = key_of_kind(
         keys,
@@ -1123,15 +1120,15 @@ fn joint_range(
             ),
         ));
     }
-    if lo < lo_lim - 1e-12 || hi > hi_lim + 1e-12 {
+    if lo < limits.lower - 1e-12 || hi > limits.upper + 1e-12 {
         return Err(keys.error(
             &format!("{key}.{unit_key}"),
             format!(
                 "[{}, {}] leaves the joint's limits [{}, {}]",
                 shown(lo),
                 shown(hi),
-                shown(lo_lim),
-                shown(hi_lim)
+                shown(limits.lower),
+                shown(limits.upper)
             ),
         ));
     }
@@ -1144,10 +1141,7 @@ fn joint_home(
     key: &str,
     jp: &RawJointPlan,
     rotary: bool,
-    JointRange {
-        lower: lo_lim,
-        upper: hi_lim,
-    }: JointRange,
+    limits: JointRange,
 ) -> Result<Option<f64>, ScenarioError> {
     let given = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
     let Some((shown, unit_key)) = given else {
@@ -1158,7 +1152,7 @@ fn joint_home(
     } else {
         shown * 1e-3
     };
-    if !(v >= lo_lim && v <= hi_lim) {
+    if !limits.contains(v) {
         return Err(keys.error(
             &format!("{key}.{unit_key}"),
             format!("{} leaves the joint's limits", show(shown)),
