@@ -65,6 +65,20 @@ struct RawScenario {
     #[serde(default)]
     plan: RawPlan,
     sweep: Option<RawSweep>,
+    #[serde(default)]
+    expect: Vec<RawExpect>,
+}
+
+/// One `[[expect]]` table: every key optional here, so that a missing one is named by
+/// [`validate_expectations`] with its index.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExpect {
+    metric: Option<String>,
+    method: Option<String>,
+    min: Option<f64>,
+    max: Option<f64>,
+    at: Option<f64>,
 }
 
 fn one() -> u64 {
@@ -308,6 +322,24 @@ pub struct Scenario {
     pub plan: Plan,
 }
 
+/// An expectation of a scenario file (`[[expect]]`): a figure of the summary that must lie
+/// within `[min, max]` after the run. Checked by [`crate::report::expect::check`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Expectation {
+    /// The dotted path of the figure (`truth_position_mm.mean`): one of
+    /// [`crate::report::expect::METHOD_METRICS`] with a method, of
+    /// [`crate::report::expect::POINT_METRICS`] without.
+    pub metric: String,
+    /// The method whose figure it is; `None`: a figure of the sweep point itself.
+    pub method: Option<Method>,
+    /// The smallest value that passes (inclusive), in the figure's unit.
+    pub min: Option<f64>,
+    /// The largest value that passes (inclusive), in the figure's unit.
+    pub max: Option<f64>,
+    /// The sweep value it applies to; `None`: every sweep point (or the only point).
+    pub at: Option<f64>,
+}
+
 /// A scenario file: one scenario, or one per value of its sweep.
 #[derive(Debug, Clone)]
 pub struct ScenarioSet {
@@ -316,6 +348,8 @@ pub struct ScenarioSet {
     /// The swept key and its values, if the file has a `[sweep]`.
     pub sweep: Option<(String, Vec<f64>)>,
     pub points: Vec<Scenario>,
+    /// The file's `[[expect]]` tables, in file order.
+    pub expectations: Vec<Expectation>,
 }
 
 /// Finds a scenario file: the path as given, or a bare name in `scenarios/`.
@@ -360,13 +394,16 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         message: e.to_string(),
     })?;
     let name = scenario_name(raw.name.as_deref(), path, &file)?;
+    let raw_expect = raw.expect.clone();
     let Some(sweep) = &raw.sweep else {
         let point = validate(raw, &file, &name, robot_path, robot)?;
+        let expectations = validate_expectations(&raw_expect, &file, &point.methods, None)?;
         return Ok(ScenarioSet {
             name,
             source: path.to_path_buf(),
             sweep: None,
             points: vec![point],
+            expectations,
         });
     };
     let (key, values) = (sweep.key.clone(), sweep.values.clone());
@@ -384,12 +421,115 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             robot.clone(),
         )?);
     }
+    // The methods are not numeric, so no sweep changes them: the first point's are every point's.
+    let methods = points.first().map_or(&[][..], |p| &p.methods[..]);
+    let expectations = validate_expectations(&raw_expect, &file, methods, Some(&values))?;
     Ok(ScenarioSet {
         name,
         source: path.to_path_buf(),
         sweep: Some((key, values)),
         points,
+        expectations,
     })
+}
+
+/// `[[expect]]`: each table's metric known (for a method's figures or a point's), its method
+/// one of the scenario's `methods`, at least one finite bound with `min <= max`, and its `at`
+/// one of the sweep's `values` (refused without a sweep).
+fn validate_expectations(
+    raw: &[RawExpect],
+    file: &str,
+    methods: &[Method],
+    sweep_values: Option<&[f64]>,
+) -> Result<Vec<Expectation>, ScenarioError> {
+    let keys = Keys { file };
+    let mut out = Vec::with_capacity(raw.len());
+    for (i, e) in raw.iter().enumerate() {
+        let key = |k: &str| format!("expect[{i}].{k}");
+        let method = match &e.method {
+            None => None,
+            Some(name) => Some(
+                Method::from_name(name)
+                    .filter(|m| methods.contains(m))
+                    .ok_or_else(|| {
+                        keys.error(
+                            &key("method"),
+                            format!(
+                                "'{name}' is not one of the scenario's methods ({})",
+                                methods
+                                    .iter()
+                                    .map(|m| m.name())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        )
+                    })?,
+            ),
+        };
+        let Some(metric) = &e.metric else {
+            return Err(keys.error(
+                &key("metric"),
+                "is missing: name the figure to check".into(),
+            ));
+        };
+        crate::report::expect::check_metric(metric, method)
+            .map_err(|message| keys.error(&key("metric"), message))?;
+        for (k, v) in [("min", e.min), ("max", e.max), ("at", e.at)] {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(keys.error(&key(k), format!("must be finite (got {v})")));
+            }
+        }
+        match (e.min, e.max) {
+            (None, None) => {
+                return Err(keys.error(&key("max"), "give min, max or both".into()));
+            }
+            (Some(lo), Some(hi)) if lo > hi => {
+                return Err(keys.error(
+                    &key("min"),
+                    format!("{} is above max {}", show(lo), show(hi)),
+                ));
+            }
+            _ => {}
+        }
+        check_at(&keys, &key("at"), e.at, sweep_values)?;
+        out.push(Expectation {
+            metric: metric.clone(),
+            method,
+            min: e.min,
+            max: e.max,
+            at: e.at,
+        });
+    }
+    Ok(out)
+}
+
+/// An expectation's `at`: one of the sweep's values; refused without a sweep.
+fn check_at(
+    keys: &Keys,
+    key: &str,
+    at: Option<f64>,
+    sweep_values: Option<&[f64]>,
+) -> Result<(), ScenarioError> {
+    match (at, sweep_values) {
+        (None, _) => Ok(()),
+        (Some(_), None) => Err(keys.error(
+            key,
+            "the scenario has no [sweep], so there is no sweep value to be at".into(),
+        )),
+        (Some(a), Some(values)) if values.contains(&a) => Ok(()),
+        (Some(a), Some(values)) => Err(keys.error(
+            key,
+            format!(
+                "{} is not one of the sweep's values ({})",
+                show(a),
+                values
+                    .iter()
+                    .map(|v| show(*v))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
+    }
 }
 
 fn toml_error(file: &str, e: toml::de::Error) -> ScenarioError {

@@ -2,6 +2,8 @@
 //!
 //! * [`summary`]: a scenario run aggregated per sweep point and method ([`Summary`]).
 //! * [`tables`](mod@tables): the summary tables `rig scenario` prints.
+//! * [`expect`]: a scenario's expectations checked against its summary, printed and written as
+//!   JUnit XML.
 //! * [`files`]: the report directory of `rig scenario` (`summary.json`, `trials.csv`, data,
 //!   URDFs, plots).
 //! * [`plots`]: SVG line plots, each series with its own colour and marker.
@@ -16,6 +18,7 @@
 //! thread count except the elapsed times the commands hand in to be printed.
 
 pub mod design;
+pub mod expect;
 pub mod files;
 pub mod identify;
 pub mod output;

@@ -139,15 +139,7 @@ impl FileSet {
     /// Stages `contents` for `dest`. Refuses a destination that is a directory (or has no file
     /// name), or one staged already.
     pub fn add(&mut self, dest: &Path, contents: &[u8]) -> Result<(), OutputError> {
-        if dest.file_name().is_none() {
-            return Err(refused(dest, "names no file"));
-        }
-        if dest.is_dir() {
-            return Err(refused(
-                dest,
-                "is a directory, not a file the rig can write",
-            ));
-        }
+        check_file_destination(dest)?;
         if self.staged.iter().any(|(d, _)| d == dest) {
             return Err(refused(dest, "would be written twice by one command"));
         }
@@ -249,6 +241,21 @@ fn backup_of(dest: &Path) -> Result<PathBuf, OutputError> {
             .and_then(|t| t.keep().map(|(_, p)| p).map_err(|e| e.error)),
     };
     made.map_err(io(dest))
+}
+
+/// Checks, before any work is done, that a file may be written at `dest` (as [`FileSet::add`]
+/// will): it names a file, and is not a directory.
+pub fn check_file_destination(dest: &Path) -> Result<(), OutputError> {
+    if dest.file_name().is_none() {
+        return Err(refused(dest, "names no file"));
+    }
+    if dest.is_dir() {
+        return Err(refused(
+            dest,
+            "is a directory, not a file the rig can write",
+        ));
+    }
+    Ok(())
 }
 
 /// Writes one file atomically (a [`FileSet`] of one).

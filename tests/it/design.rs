@@ -72,6 +72,7 @@ fn the_bound_predicts_the_monte_carlo_and_a_target_gets_a_plan() {
         source: common::crate_path("scenarios/fig16.toml"),
         sweep: None,
         points: vec![confirm],
+        expectations: Vec::new(),
     };
     let (_, summary) = common::run_and_summarise(&set, 2);
     let refined = &summary.points[0].methods[1];

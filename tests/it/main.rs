@@ -7,6 +7,7 @@ mod bad_input;
 mod camera;
 mod cli;
 mod design;
+mod expect;
 mod fuzz;
 mod harden_cli;
 mod harden_data;

@@ -53,6 +53,10 @@ pub struct ScenarioArgs {
     /// Worker threads (default: one per core; at most 256). Results do not depend on it.
     #[arg(long, value_parser = count::<1, { check::MAX_THREADS }>)]
     pub threads: Option<usize>,
+    /// Also write the scenario's expectations as JUnit XML to this file (one test case per
+    /// expectation and sweep point), after the report. A failed expectation exits with code 3.
+    #[arg(long)]
+    pub junit: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

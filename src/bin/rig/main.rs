@@ -21,13 +21,41 @@ use clap::Parser as _;
 
 use args::{Cli, Command};
 
+/// What a command that ran to its end prints, and its exit code.
+pub struct Outcome {
+    /// The report, on stdout.
+    pub text: String,
+    /// 0, or [`rig::report::expect::EXIT_EXPECTATION_FAILED`] (`rig scenario`).
+    pub code: u8,
+    /// A line for stderr (why the code is not 0).
+    pub note: Option<String>,
+}
+
+impl Outcome {
+    /// A report and exit code 0.
+    pub fn success(text: String) -> Outcome {
+        Outcome {
+            text,
+            code: 0,
+            note: None,
+        }
+    }
+}
+
 /// Parses the command line, runs it, prints its report on stdout, and reports an error chain on
 /// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
-/// line clap rejects.
+/// line clap rejects, 3 (`rig scenario`) the run completed and its report was written but an
+/// expectation failed (also when stdout is a closed pipe).
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(report) => print_stdout(&report),
+        Ok(outcome) => {
+            let code = print_stdout(&outcome.text, outcome.code);
+            if let Some(note) = &outcome.note {
+                let _ = writeln!(std::io::stderr().lock(), "{note}");
+            }
+            code
+        }
         Err(e) => {
             let mut stderr = std::io::stderr().lock();
             let _ = writeln!(stderr, "error: {}", error_text(&e));
@@ -36,24 +64,24 @@ fn main() -> ExitCode {
     }
 }
 
-/// Runs a parsed command; returns what it prints on stdout.
-fn run(cli: Cli) -> anyhow::Result<String> {
+/// Runs a parsed command; returns what it prints on stdout and its exit code.
+fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
-        Command::Identify(args) => identify::run(&args),
-        Command::Synth(args) => synth::run(&args),
-        Command::Sim(args) => sim::run(&args),
+        Command::Identify(args) => identify::run(&args).map(Outcome::success),
+        Command::Synth(args) => synth::run(&args).map(Outcome::success),
+        Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),
-        Command::Design(args) => design::run(&args),
+        Command::Design(args) => design::run(&args).map(Outcome::success),
     }
 }
 
-/// Prints the report; a closed pipe ends the program quietly, any other failure (a full disk) is
-/// an error exit.
-fn print_stdout(text: &str) -> ExitCode {
+/// Prints the report and exits with `code`; a closed pipe ends the program quietly (still with
+/// `code`), any other failure (a full disk) is an error exit.
+fn print_stdout(text: &str, code: u8) -> ExitCode {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::from(code),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(code),
         Err(e) => {
             let _ = writeln!(
                 std::io::stderr().lock(),
