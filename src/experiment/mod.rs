@@ -3,12 +3,14 @@
 //! * [`scenario`]: scenario files, raw TOML validated once into typed `Scenario`s.
 //! * [`plan`]: the plan at work: commanded configurations, and the measurement set the
 //!   measurement system makes of them (shared by the runner, synth and design).
+//! * [`expect`]: expectations (`[[expect]]`) and the summary figures they may name.
 //! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
 //!   identification, scores), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
 
 pub mod design;
+pub mod expect;
 pub mod plan;
 pub mod runner;
 pub mod scenario;

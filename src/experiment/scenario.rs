@@ -322,23 +322,7 @@ pub struct Scenario {
     pub plan: Plan,
 }
 
-/// An expectation of a scenario file (`[[expect]]`): a figure of the summary that must lie
-/// within `[min, max]` after the run. Checked by [`crate::report::expect::check`].
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Expectation {
-    /// The dotted path of the figure (`truth_position_mm.mean`): one of
-    /// [`crate::report::expect::METHOD_METRICS`] with a method, of
-    /// [`crate::report::expect::POINT_METRICS`] without.
-    pub metric: String,
-    /// The method whose figure it is; `None`: a figure of the sweep point itself.
-    pub method: Option<Method>,
-    /// The smallest value that passes (inclusive), in the figure's unit.
-    pub min: Option<f64>,
-    /// The largest value that passes (inclusive), in the figure's unit.
-    pub max: Option<f64>,
-    /// The sweep value it applies to; `None`: every sweep point (or the only point).
-    pub at: Option<f64>,
-}
+pub use crate::experiment::expect::Expectation;
 
 /// A scenario file: one scenario, or one per value of its sweep.
 #[derive(Debug, Clone)]
@@ -472,8 +456,8 @@ fn validate_expectations(
                 "is missing: name the figure to check".into(),
             ));
         };
-        crate::report::expect::check_metric(metric, method)
-            .map_err(|message| keys.error(&key("metric"), message))?;
+        crate::experiment::expect::check_metric(metric, method)
+            .map_err(|e| keys.error(&key("metric"), e.to_string()))?;
         for (k, v) in [("min", e.min), ("max", e.max), ("at", e.at)] {
             if let Some(v) = v.filter(|v| !v.is_finite()) {
                 return Err(keys.error(&key(k), format!("must be finite (got {v})")));

@@ -1,6 +1,6 @@
 //! Expectations of a scenario file (`[[expect]]`, [`Expectation`]) checked against the summary
-//! of its run: which figures of the summary an expectation may name ([`METHOD_METRICS`],
-//! [`POINT_METRICS`], [`check_metric`]), the check ([`check`]) into typed results
+//! of its run (the figures an expectation may name are listed in [`crate::experiment::expect`],
+//! and a unit test here holds them to the summary's own fields): the check ([`check`]) into typed results
 //! ([`ExpectationResult`]), the section `rig scenario` prints ([`section`]) and the JUnit XML
 //! file of `--junit` ([`junit`]).
 //!
@@ -14,68 +14,15 @@ use quick_xml::events::{BytesEnd, BytesStart, BytesText, Event};
 
 use super::{MethodSummary, PointSummary, ReportError, Summary, format_err};
 use crate::check::show;
-use crate::experiment::scenario::{Expectation, Method};
+use crate::experiment::expect::Expectation;
+#[cfg(test)]
+use crate::experiment::expect::{METHOD_METRICS, POINT_METRICS, check_metric};
+#[cfg(test)]
+use crate::identify::Method;
 
 /// The exit code of `rig scenario` when the run completed and its report was written, but an
 /// expectation failed.
 pub const EXIT_EXPECTATION_FAILED: u8 = 3;
-
-/// The figures of a method ([`MethodSummary`]) an expectation with a `method` may name.
-pub const METHOD_METRICS: &[&str] = &[
-    "trials_ok",
-    "truth_position_mm.mean",
-    "truth_position_mm.rms",
-    "truth_position_mm.max",
-    "test_position_mm.mean",
-    "test_position_mm.rms",
-    "test_position_mm.max",
-    "last_axis_deg",
-    "rms_over_bound",
-    "model_mismatch_trials",
-    "mean_chi2_per_dof",
-];
-
-/// The figures of a sweep point ([`PointSummary`]) an expectation without a `method` may name.
-pub const POINT_METRICS: &[&str] = &[
-    "trials",
-    "views_measured",
-    "views_commanded",
-    "bound_rms_mm",
-];
-
-/// The figures of [`METHOD_METRICS`] only the refined method has (the χ² test of its residuals).
-pub const REFINED_METRICS: &[&str] = &["model_mismatch_trials", "mean_chi2_per_dof"];
-
-/// Checks that `metric` names a figure `method` has (`None`: a point's figure); the error lists
-/// the valid names.
-pub fn check_metric(metric: &str, method: Option<Method>) -> Result<(), String> {
-    if let Some(m) = method
-        && m != Method::Refined
-        && REFINED_METRICS.contains(&metric)
-    {
-        return Err(format!(
-            "'{metric}' is a figure of the refined method only, not of '{}'",
-            m.name()
-        ));
-    }
-    let for_method = method.is_some();
-    let (valid, whose) = if for_method {
-        (METHOD_METRICS, "a method's")
-    } else {
-        (
-            POINT_METRICS,
-            "a sweep point's (give a method for a method's figures)",
-        )
-    };
-    if valid.contains(&metric) {
-        Ok(())
-    } else {
-        Err(format!(
-            "unknown metric '{metric}' for {whose} figures (known: {})",
-            valid.join(", ")
-        ))
-    }
-}
 
 /// The figure at the dotted `path` of `value` (a summary serialised), if it is a number there.
 fn lookup(value: &serde_json::Value, path: &str) -> Option<f64> {
