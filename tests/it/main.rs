@@ -16,6 +16,7 @@ mod identify;
 mod physics;
 mod pose;
 mod refine;
+mod regression;
 mod report;
 mod round_trip;
 mod scenario;
