@@ -8,6 +8,11 @@
 //! joints before it at random values within their swept ranges; then `test_configurations`
 //! held-out configurations drawn uniformly within the test ranges. Random values come from the
 //! seed's configuration stream ([`crate::truth::random::stream::CONFIGURATIONS`]), in that order.
+//!
+//! A joint approached [`Approach::Unidirectional`] reaches every commanded value by a final move
+//! in the + direction, as in the unidirectional positioning tests of ISO 230-2: each command is
+//! preceded by one waypoint with every such joint at its value − pre-travel (the other joints at
+//! their targets), so the backlash of such a joint is always taken up on the same side.
 
 use nalgebra::Isometry3;
 use serde::Serialize;
@@ -42,6 +47,35 @@ pub struct Plan {
     /// Value of every joint when it is not the one swept.
     pub home: Vec<f64>,
     pub move_earlier_joints: bool,
+    /// How every movable joint reaches its commanded values, in configuration order.
+    pub approach: Vec<Approach>,
+}
+
+/// How a joint reaches its commanded values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Approach {
+    /// Straight from wherever the previous command left it.
+    Direct,
+    /// From `pre_travel` (rad or m, positive) below, by a final move in the + direction.
+    Unidirectional { pre_travel: f64 },
+}
+
+impl Approach {
+    /// The distance the joint backs off below each target before reaching it (0 for direct).
+    pub fn pre_travel(self) -> f64 {
+        match self {
+            Approach::Direct => 0.0,
+            Approach::Unidirectional { pre_travel } => pre_travel,
+        }
+    }
+
+    /// The scenario key's name of this approach (`direct` or `unidirectional`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Approach::Direct => "direct",
+            Approach::Unidirectional { .. } => "unidirectional",
+        }
+    }
 }
 
 impl Plan {
@@ -65,6 +99,7 @@ impl Plan {
             ranges,
             home: robot.home(),
             move_earlier_joints,
+            approach: vec![Approach::Direct; robot.dof()],
         }
     }
 }
@@ -108,6 +143,23 @@ pub struct Command {
     pub id: u64,
     /// Joint values, one per movable joint of the robot, in configuration order.
     pub q: Vec<f64>,
+    /// The configurations the robot passes through, in order, before `q` (nothing is measured
+    /// there): empty when every joint is approached directly.
+    pub waypoints: Vec<Vec<f64>>,
+}
+
+/// The waypoints before `q` under `approach` (one per joint): none when every joint is direct,
+/// else one with every unidirectional joint at its value − pre-travel, the others at `q`.
+pub fn waypoints(approach: &[Approach], q: &[f64]) -> Vec<Vec<f64>> {
+    if approach.iter().all(|a| *a == Approach::Direct) {
+        return Vec::new();
+    }
+    vec![
+        q.iter()
+            .zip(approach)
+            .map(|(v, a)| v - a.pre_travel())
+            .collect(),
+    ]
 }
 
 /// The commanded configurations of `plan` for `robot`, in the order the robot visits them:
@@ -135,6 +187,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
             out.push(Command {
                 group: Group::Joint(k),
                 id: i as u64,
+                waypoints: waypoints(&plan.approach, &q),
                 q,
             });
         }
@@ -144,10 +197,11 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
             .test_ranges
             .iter()
             .map(|r| uniform(&mut rng, r.lower, r.upper))
-            .collect();
+            .collect::<Vec<f64>>();
         out.push(Command {
             group: Group::Test,
             id: i as u64,
+            waypoints: waypoints(&plan.approach, &q),
             q,
         });
     }

@@ -182,6 +182,11 @@ fn physical_poses(
             PhysicalRobot::new(truth, params, SimSettings::default()).map_err(context)?;
         let mut poses = Vec::with_capacity(cmds.len());
         for c in cmds {
+            // The waypoints are passed through, not measured (the plan's approach, which the
+            // cache key holds with the rest of the plan).
+            for w in &c.waypoints {
+                phys.move_to(w).map_err(context)?;
+            }
             poses.push(phys.move_to(&c.q).map_err(context)?.root_from_link);
         }
         Ok(Arc::new(poses))

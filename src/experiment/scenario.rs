@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::check::{self, show};
-use crate::experiment::plan::{self, Plan};
+use crate::experiment::plan::{self, Approach, Plan};
 use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
 use crate::measure::paper;
@@ -241,6 +241,9 @@ struct RawJointPlan {
     range_mm: Option<RawRange>,
     home_deg: Option<f64>,
     home_mm: Option<f64>,
+    approach: Option<String>,
+    pre_travel_deg: Option<f64>,
+    pre_travel_mm: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -251,6 +254,9 @@ struct RawPlan {
     range_fraction: f64,
     test_range_fraction: Option<f64>,
     move_earlier_joints: bool,
+    approach: String,
+    pre_travel_deg: Option<f64>,
+    pre_travel_mm: Option<f64>,
     joints: BTreeMap<String, RawJointPlan>,
 }
 
@@ -262,6 +268,9 @@ impl Default for RawPlan {
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
             test_range_fraction: None,
             move_earlier_joints: false,
+            approach: "direct".into(),
+            pre_travel_deg: None,
+            pre_travel_mm: None,
             joints: BTreeMap::new(),
         }
     }
@@ -804,7 +813,7 @@ fn validate(
             ),
         ));
     }
-    let plan = validate_plan(&keys, &raw.plan, &robot)?;
+    let plan = validate_plan(&keys, &raw.plan, &robot, physics.as_ref())?;
     Ok(Scenario {
         name: name.to_string(),
         description: raw.description,
@@ -1144,8 +1153,13 @@ fn plate_and_visibility(
     Ok((plate, visibility))
 }
 
-/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges.
-fn validate_plan(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Plan, ScenarioError> {
+/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach.
+fn validate_plan(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    physics: Option<&NonGeometric>,
+) -> Result<Plan, ScenarioError> {
     plan::check_samples_per_joint(p.samples_per_joint)
         .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
     if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&p.test_configurations) {
@@ -1194,14 +1208,117 @@ fn validate_plan(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Plan, Scenar
             ));
         }
     };
-    Ok(Plan {
+    let mut plan = Plan {
         samples_per_joint: p.samples_per_joint,
         test_configurations: p.test_configurations,
         ranges,
         test_ranges,
         home,
         move_earlier_joints: p.move_earlier_joints,
-    })
+        approach: Vec::new(),
+    };
+    plan.approach = (0..robot.dof())
+        .map(|m| joint_approach(keys, p, robot, m, physics, &plan))
+        .collect::<Result<_, _>>()?;
+    Ok(plan)
+}
+
+/// The default pre-travel of a joint of this kind (`rotary` or not): 3 × the largest backlash
+/// of the joints of that kind in `physics`, at least 0.1° or 0.1 mm (rad or m).
+fn default_pre_travel(robot: &Robot, rotary: bool, physics: Option<&NonGeometric>) -> f64 {
+    let largest = physics.map_or(0.0, |p| {
+        (0..robot.dof())
+            .filter(|&m| robot.movable(m).kind.is_rotary() == rotary)
+            .map(|m| p.joint(robot, m).backlash)
+            .fold(0.0, f64::max)
+    });
+    let least = if rotary { 0.1f64.to_radians() } else { 1e-4 };
+    (3.0 * largest).max(least)
+}
+
+/// The approach of movable joint `m`: `plan.approach`, or its own `[plan.joints.NAME]
+/// approach`; for a unidirectional joint, the pre-travel (its own key, `[plan]`'s, or
+/// [`default_pre_travel`]), refused when a commanded value − pre-travel leaves the joint's
+/// lower limit.
+fn joint_approach(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    m: usize,
+    physics: Option<&NonGeometric>,
+    plan: &Plan,
+) -> Result<Approach, ScenarioError> {
+    let joint = robot.movable(m);
+    let rotary = joint.kind.is_rotary();
+    let own = p.joints.get(&joint.name);
+    let prefix = format!("plan.joints.{}", joint.name);
+    let (name, name_key) = match own.and_then(|jp| jp.approach.as_deref()) {
+        Some(a) => (a, format!("{prefix}.approach")),
+        None => (p.approach.as_str(), "plan.approach".to_string()),
+    };
+    match name {
+        "direct" => {}
+        "unidirectional" => {}
+        other => {
+            return Err(keys.error(
+                &name_key,
+                format!("unknown approach '{other}' (direct or unidirectional)"),
+            ));
+        }
+    }
+    // `[plan]`'s pre-travel of this joint's kind (the other kind's is for the other joints).
+    let all = if rotary {
+        p.pre_travel_deg
+            .map(|v| (v, "plan.pre_travel_deg".to_string()))
+    } else {
+        p.pre_travel_mm
+            .map(|v| (v, "plan.pre_travel_mm".to_string()))
+    };
+    let mine = match own {
+        Some(jp) => key_of_kind(
+            keys,
+            &prefix,
+            "pre_travel",
+            rotary,
+            jp.pre_travel_deg,
+            jp.pre_travel_mm,
+        )?
+        .map(|(v, k)| (v, format!("{prefix}.{k}"))),
+        None => None,
+    };
+    let scale = if rotary { 1f64.to_radians() } else { 1e-3 };
+    let given = mine.or(all);
+    if let Some((v, key)) = &given {
+        keys.positive(key, *v)?;
+    }
+    if name == "direct" {
+        return Ok(Approach::Direct);
+    }
+    let pre_travel = given.as_ref().map_or_else(
+        || default_pre_travel(robot, rotary, physics),
+        |(v, _)| v * scale,
+    );
+    let lowest = plan.ranges[m]
+        .lower
+        .min(plan.test_ranges[m].lower)
+        .min(plan.home[m]);
+    let limit = joint.range().lower;
+    if lowest - pre_travel < limit - 1e-12 {
+        let unit = if rotary { "°" } else { " mm" };
+        return Err(keys.error(
+            &name_key,
+            format!(
+                "joint '{}' is approached from below, but its lowest commanded value {}{unit} \
+                 − pre-travel {}{unit} = {}{unit} leaves its lower limit {}{unit}",
+                joint.name,
+                show(lowest / scale),
+                show(pre_travel / scale),
+                show((lowest - pre_travel) / scale),
+                show(limit / scale)
+            ),
+        ));
+    }
+    Ok(Approach::Unidirectional { pre_travel })
 }
 
 /// The range a joint's plan gives (`range_deg` or `range_mm` by its kind), within its

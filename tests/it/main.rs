@@ -3,6 +3,7 @@
 
 mod common;
 
+mod approach;
 mod bad_input;
 mod camera;
 mod cli;
