@@ -305,6 +305,7 @@ where
                 id: c.id,
                 q: c.q.clone(),
                 points,
+                approach: None,
             });
         }
     }

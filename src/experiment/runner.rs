@@ -142,10 +142,17 @@ pub fn trial_seed(seed: u64, trial: usize) -> u64 {
     z ^ (z >> 31)
 }
 
-type Poses = Vec<Vec<Isometry3<f64>>>;
+/// What the robot did at every command: every link's pose (root frame), and, from physics,
+/// the sign of every joint's final move into the command.
+#[derive(Debug)]
+struct Poses {
+    root_from_links: Vec<Vec<Isometry3<f64>>>,
+    approach: Option<Vec<Vec<i8>>>,
+}
 type Cache = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<Poses>, TrialError>>>>>;
 
-/// Every link's pose (root frame) at every command: from physics, or pure kinematics.
+/// Every link's pose (root frame) at every command, with the approach directions: from
+/// physics, or pure kinematics (approach not recorded).
 fn physical_poses(
     s: &Scenario,
     truth: &Robot,
@@ -154,9 +161,10 @@ fn physical_poses(
     cache: &Cache,
 ) -> Result<Arc<Poses>, TrialError> {
     let Some(params) = &s.physics else {
-        return Ok(Arc::new(
-            cmds.iter().map(|c| truth.root_from_links(&c.q)).collect(),
-        ));
+        return Ok(Arc::new(Poses {
+            root_from_links: cmds.iter().map(|c| truth.root_from_links(&c.q)).collect(),
+            approach: None,
+        }));
     };
     let key = format!(
         "{}|{}|{}|{}|{}",
@@ -181,6 +189,7 @@ fn physical_poses(
         let mut phys =
             PhysicalRobot::new(truth, params, SimSettings::default()).map_err(context)?;
         let mut poses = Vec::with_capacity(cmds.len());
+        let mut approach = Vec::with_capacity(cmds.len());
         for c in cmds {
             // The waypoints are passed through, not measured (the plan's approach, which the
             // cache key holds with the rest of the plan).
@@ -188,8 +197,12 @@ fn physical_poses(
                 phys.move_to(w).map_err(context)?;
             }
             poses.push(phys.move_to(&c.q).map_err(context)?.root_from_link);
+            approach.push(phys.approach());
         }
-        Ok(Arc::new(poses))
+        Ok(Arc::new(Poses {
+            root_from_links: poses,
+            approach: Some(approach),
+        }))
     })
     .clone()
 }
@@ -222,13 +235,16 @@ fn run_trial(
             rng: &mut noise,
         },
     };
-    let world_from_links = poses.iter().map(|root_from_link| {
+    let world_from_links = poses.root_from_links.iter().map(|root_from_link| {
         root_from_link
             .iter()
             .map(|p| world_from_root * p)
             .collect::<Vec<_>>()
     });
     let mut measured = plan::measure(&truth, &ends, cmds, world_from_links, observer);
+    if let Some(approach) = &poses.approach {
+        record_approach(&mut measured.data, cmds, approach);
+    }
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
     let test_configs = plan::test_configurations(cmds);
     let unseen = EndViews::unseen(&mut measured.views);
@@ -247,6 +263,19 @@ fn run_trial(
         views: measured.views,
         methods,
     })
+}
+
+/// Gives every sample of `data` the approach directions of its command (`approach`, one per
+/// command of `cmds`, in order).
+fn record_approach(data: &mut MeasurementSet, cmds: &[Command], approach: &[Vec<i8>]) {
+    let of: HashMap<_, _> = cmds
+        .iter()
+        .zip(approach)
+        .map(|(c, a)| ((c.group, c.id), a))
+        .collect();
+    for s in &mut data.samples {
+        s.approach = of.get(&(s.group, s.id)).map(|a| a.to_vec());
+    }
 }
 
 /// Identifies the scenario's robot from `data` with every method of the scenario, and scores

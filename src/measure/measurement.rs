@@ -17,6 +17,10 @@
 //!   as a unit quaternion, for the pose-based methods.
 //! * `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2` (optional, all six or none): the
 //!   point's covariance in m², for the weighted refinement.
+//! * `approach_<joint>` (optional, one per movable joint, all or none): the sign of the final
+//!   move of that joint into the sample's configuration, `-1`, `0` (not known, or never moved) or
+//!   `1` (`+1` reads too), as a robot's motion log or the rig's physics knows it; rows of one
+//!   sample must share it.
 //!
 //! Columns may come in any order; unknown columns are an error (so a misspelt joint is caught).
 //! Every error names the file and the line (and the column or joint at fault).
@@ -128,6 +132,8 @@ pub struct Sample {
     /// Joint values, one per movable joint, in configuration order.
     pub q: Vec<f64>,
     pub points: Vec<PointMeasurement>,
+    /// Per movable joint, the sign (−1, 0, +1) of its final move into `q`, when known.
+    pub approach: Option<Vec<i8>>,
 }
 
 impl Sample {
@@ -336,6 +342,11 @@ impl MeasurementSet {
         self.samples.iter().filter(move |s| s.group == group)
     }
 
+    /// Whether every sample carries its approach directions.
+    pub fn has_approach(&self) -> bool {
+        self.samples.iter().all(|s| s.approach.is_some())
+    }
+
     /// Whether every point carries a covariance.
     pub fn has_covariance(&self) -> bool {
         self.samples
@@ -350,6 +361,7 @@ impl MeasurementSet {
         let err = |e: csv::Error| DataError::Write(e.to_string());
         let orient = !self.samples.is_empty() && self.has_orientation();
         let cov = !self.samples.is_empty() && self.has_covariance();
+        let approach = !self.samples.is_empty() && self.has_approach();
         let mut w = csv::Writer::from_writer(writer);
         let mut header: Vec<String> = vec!["group".into(), "sample".into(), "end".into()];
         header.extend(robot.movable_names().iter().map(|s| s.to_string()));
@@ -359,6 +371,9 @@ impl MeasurementSet {
         }
         if cov {
             header.extend(COVARIANCE_COLUMNS.map(String::from));
+        }
+        if approach {
+            header.extend(robot.movable_names().iter().map(|n| approach_column(n)));
         }
         w.write_record(&header).map_err(err)?;
         for s in &self.samples {
@@ -405,6 +420,9 @@ impl MeasurementSet {
                         .map(|v| v.to_string()),
                     );
                 }
+                if let (true, Some(a)) = (approach, &s.approach) {
+                    row.extend(a.iter().map(|v| v.to_string()));
+                }
                 w.write_record(&row).map_err(err)?;
             }
         }
@@ -426,6 +444,13 @@ struct Columns {
     orientation: Option<[usize; 4]>,
     /// The six `cov_*_m2` columns, when the file has them.
     covariance: Option<[usize; 6]>,
+    /// The `approach_<joint>` columns, one per movable joint, when the file has them.
+    approach: Option<Vec<usize>>,
+}
+
+/// The name of movable joint `joint`'s approach column.
+fn approach_column(joint: &str) -> String {
+    format!("approach_{joint}")
 }
 
 impl Columns {
@@ -435,14 +460,16 @@ impl Columns {
     fn of(headers: &csv::StringRecord, robot: &Robot) -> Result<Columns, String> {
         let mut column: HashMap<&str, usize> = HashMap::new();
         let joint_names = robot.movable_names();
+        let approach_names: Vec<String> = joint_names.iter().map(|n| approach_column(n)).collect();
         for (i, name) in headers.iter().enumerate() {
             let known = FIXED_COLUMNS.contains(&name)
                 || ORIENTATION_COLUMNS.contains(&name)
                 || COVARIANCE_COLUMNS.contains(&name)
-                || joint_names.contains(&name);
+                || joint_names.contains(&name)
+                || approach_names.iter().any(|a| a == name);
             if !known {
                 return Err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz and cov_xx_m2 ... cov_zz_m2, and the movable joints of '{}': {})",
+                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2 and approach_<joint>, and the movable joints of '{}': {})",
                     robot.name(),
                     joint_names.join(", ")
                 ));
@@ -462,7 +489,24 @@ impl Columns {
         let covariance = all_or_none(&column, COVARIANCE_COLUMNS).ok_or_else(|| {
             "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string()
         })?;
+        let approach_present = approach_names
+            .iter()
+            .filter(|a| column.contains_key(a.as_str()))
+            .count();
+        let approach = match approach_present {
+            0 => None,
+            n if n == approach_names.len() => {
+                Some(approach_names.iter().map(|a| column[a.as_str()]).collect())
+            }
+            _ => {
+                return Err(format!(
+                    "approach needs a column for every movable joint ({}), or none",
+                    approach_names.join(", ")
+                ));
+            }
+        };
         Ok(Columns {
+            approach,
             group: column["group"],
             sample: column["sample"],
             end: column["end"],
@@ -509,6 +553,7 @@ struct RowData {
     id: u64,
     q: Vec<f64>,
     point: PointMeasurement,
+    approach: Option<Vec<i8>>,
 }
 
 impl Row<'_> {
@@ -606,7 +651,32 @@ impl Row<'_> {
             id,
             q,
             point,
+            approach: self.approach()?,
         })
+    }
+
+    /// The approach directions (−1, 0, +1 per movable joint), when the file has their columns.
+    fn approach(&self) -> Result<Option<Vec<i8>>, DataError> {
+        let Some(cols) = &self.reader.columns.approach else {
+            return Ok(None);
+        };
+        let mut out = Vec::with_capacity(cols.len());
+        for (name, &c) in self.reader.joint_names.iter().zip(cols) {
+            let text = self.field(c);
+            let v = match text {
+                "-1" => -1,
+                "0" => 0,
+                "1" | "+1" => 1,
+                _ => {
+                    return Err(self.err(format!(
+                        "column '{}' must be -1, 0 or 1 (got '{text}')",
+                        approach_column(name)
+                    )));
+                }
+            };
+            out.push(v);
+        }
+        Ok(Some(out))
     }
 
     /// The joint values, each within its [`accepted_range`].
@@ -699,6 +769,7 @@ impl SampleIndex {
             id,
             q,
             point,
+            approach,
         } = data;
         let Some(&s) = self.index.get(&(group, id)) else {
             self.index.insert((group, id), self.samples.len());
@@ -707,11 +778,18 @@ impl SampleIndex {
                 id,
                 q,
                 points: vec![point],
+                approach,
             });
             return Ok(());
         };
         let group_text = row.field(row.reader.columns.group);
         let sample = &mut self.samples[s];
+        if sample.approach != approach {
+            let first = sample.points[0].line;
+            return Err(row.err(format!(
+                "sample {id} of group '{group_text}' has other approach_* values than on line {first}: rows of one sample must share them"
+            )));
+        }
         if let Some((k, _)) = sample
             .q
             .iter()

@@ -282,4 +282,9 @@ impl PhysicalRobot {
     pub fn drive(&self) -> &[f64] {
         &self.drive
     }
+
+    /// Per movable joint, the sign of the last move that changed it: −1, +1, or 0 before any.
+    pub fn approach(&self) -> Vec<i8> {
+        self.approach.iter().map(|&a| a as i8).collect()
+    }
 }

@@ -239,8 +239,10 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     ))
 }
 
-/// The recommended plan as the joint configurations a robot can command: a row per
-/// configuration (group, sample, then every movable joint in URDF units).
+/// The recommended plan as the joint configurations a robot can command, in order: a row per
+/// configuration (group, sample, then every movable joint in URDF units, then its `kind`):
+/// `sample` where the robot is measured, `waypoint` where it only passes through on its way to
+/// the sample of the same group and number (a unidirectional approach).
 pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError> {
     let e = format_err("plan.csv");
     let mut plan_s = s.clone();
@@ -249,17 +251,20 @@ pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError
     let mut csv = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["group".to_string(), "sample".to_string()];
     header.extend(s.robot.movable_names().iter().map(|n| n.to_string()));
+    header.push("kind".to_string());
     csv.write_record(&header).map_err(|x| e(&x))?;
     for c in &cmds {
-        let mut row = vec![
-            match c.group {
-                Group::Joint(m) => s.robot.movable(m).name.clone(),
-                Group::Test => "test".to_string(),
-            },
-            c.id.to_string(),
-        ];
-        row.extend(c.q.iter().map(|v| v.to_string()));
-        csv.write_record(&row).map_err(|x| e(&x))?;
+        let group = match c.group {
+            Group::Joint(m) => s.robot.movable(m).name.clone(),
+            Group::Test => "test".to_string(),
+        };
+        let waypoints = c.waypoints.iter().map(|w| (w, "waypoint"));
+        for (q, kind) in waypoints.chain(std::iter::once((&c.q, "sample"))) {
+            let mut row = vec![group.clone(), c.id.to_string()];
+            row.extend(q.iter().map(|v| v.to_string()));
+            row.push(kind.to_string());
+            csv.write_record(&row).map_err(|x| e(&x))?;
+        }
     }
     csv.into_inner().map_err(|x| e(&x))
 }

@@ -161,3 +161,124 @@ fn unidirectional_approach_lowers_the_measured_held_out_error() {
         "{unidirectional:?} vs {direct:?}"
     );
 }
+
+#[test]
+fn the_design_plan_csv_lists_each_waypoint_before_its_sample() {
+    let set = scenario(
+        "robot = \"../urdf/iis_head.urdf\"\n[plan]\nsamples_per_joint = 3\n\
+         test_configurations = 2\n[plan.joints.pan]\napproach = \"unidirectional\"\n\
+         pre_travel_deg = 2\n",
+    );
+    let s = &set.points[0];
+    let r = rig::experiment::design::Recommendation {
+        target_m: 1e-4,
+        reached: true,
+        samples_per_joint: 3,
+        ranges: Vec::new(),
+        prediction: rig::experiment::design::Prediction {
+            bound_rms_m: None,
+            all_visible: true,
+        },
+        plan: s.plan.clone(),
+    };
+    let csv = String::from_utf8(rig::report::design::plan_csv(s, &r).unwrap()).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(
+        rows[0],
+        [
+            "group",
+            "sample",
+            "table_x",
+            "table_y",
+            "pan",
+            "tilt",
+            "verge_left",
+            "verge_right",
+            "kind"
+        ]
+    );
+    let cmds = commands(s);
+    // A waypoint row then a sample row per command.
+    assert_eq!(rows.len(), 1 + 2 * cmds.len());
+    for (c, pair) in cmds.iter().zip(rows[1..].chunks(2)) {
+        assert_eq!((pair[0][8], pair[1][8]), ("waypoint", "sample"));
+        assert_eq!(pair[0][1], c.id.to_string());
+        let pan = |row: &[&str]| row[4].parse::<f64>().unwrap();
+        assert_eq!(pan(&pair[1]), c.q[2]);
+        assert!((pan(&pair[0]) - (c.q[2] - 2f64.to_radians())).abs() < 1e-15);
+        // Every other joint goes straight to its target.
+        assert_eq!(pair[0][3], pair[1][3]);
+        assert_eq!(pair[0][5], pair[1][5]);
+    }
+}
+
+#[test]
+fn the_physics_approach_directions_reach_the_measurement_file_and_read_back() {
+    use rig::measure::measurement::MeasurementSet;
+    let set = scenario(
+        "robot = \"../urdf/iis_head.urdf\"\ntrials = 1\n[nongeometric]\npreset = \"realistic\"\n\
+         [plan]\nsamples_per_joint = 3\ntest_configurations = 2\n[plan.joints.pan]\n\
+         range_deg = 45\napproach = \"unidirectional\"\n",
+    );
+    let s = &set.points[0];
+    let result = common::run(&set, 2);
+    let data = &result.trials[0].data;
+    let pan = 2;
+    assert_eq!(s.robot.movable_names()[pan], "pan");
+    for sample in &data.samples {
+        let a = sample.approach.as_ref().unwrap();
+        // Pan's final move is always up; every joint has moved by the first test configuration.
+        assert_eq!(a[pan], 1, "{:?} {}", sample.group, sample.id);
+        if sample.group == rig::measure::measurement::Group::Test {
+            assert!(a.iter().all(|&v| v == 1 || v == -1), "{a:?}");
+        }
+    }
+    let mut csv = Vec::new();
+    data.write_csv(&mut csv, &s.robot).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    assert!(text.lines().next().unwrap().ends_with(
+        "approach_table_x,approach_table_y,approach_pan,approach_tilt,approach_verge_left,approach_verge_right"
+    ));
+    let back = MeasurementSet::from_reader(text.as_bytes(), "m.csv", &s.robot).unwrap();
+    let approaches = |d: &MeasurementSet| {
+        d.samples
+            .iter()
+            .map(|s| s.approach.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(approaches(&back), approaches(data));
+    // Bad values and a partial set of columns are named.
+    let header_end = text.find('\n').unwrap();
+    let bad = format!("{}{}", &text[..header_end + 1], {
+        let row = text[header_end + 1..].lines().next().unwrap();
+        let (head, _) = row.rsplit_once(',').unwrap();
+        format!("{head},2\n")
+    });
+    let e = MeasurementSet::from_reader(bad.as_bytes(), "m.csv", &s.robot)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "m.csv line 2: column 'approach_verge_right' must be -1, 0 or 1 (got '2')"
+    );
+    let partial = text.replace(",approach_verge_right", "");
+    let e = MeasurementSet::from_reader(partial.as_bytes(), "m.csv", &s.robot)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("m.csv: header: approach needs a column for every movable joint"),
+        "{e}"
+    );
+    // A direct plan without physics records no approach and writes no columns.
+    let kinematic = scenario(
+        "robot = \"../urdf/iis_head.urdf\"\ntrials = 1\n[nongeometric]\npreset = \"kinematic\"\n\
+         [plan]\nsamples_per_joint = 3\ntest_configurations = 2\n",
+    );
+    let result = common::run(&kinematic, 2);
+    let mut csv = Vec::new();
+    result.trials[0]
+        .data
+        .write_csv(&mut csv, &kinematic.points[0].robot)
+        .unwrap();
+    assert!(!String::from_utf8(csv).unwrap().contains("approach_"));
+}
