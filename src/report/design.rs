@@ -14,6 +14,7 @@ use super::plots::plot_series;
 use super::summary::Summary;
 use super::{ReportError, format_err, opt_4};
 use crate::experiment::design::{Design, Prediction, Recommendation};
+use crate::experiment::plan::Approach;
 use crate::experiment::scenario::{Scenario, ScenarioSet};
 use crate::measure::measurement::Group;
 
@@ -215,12 +216,25 @@ fn samples_plot(run: &DesignRun) -> Result<String, ReportError> {
 /// quoted as TOML needs.
 pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     let mut joints = toml::Table::new();
-    for (name, unit, lo, hi) in &r.ranges {
+    for (m, (name, unit, lo, hi)) in r.ranges.iter().enumerate() {
         let mut joint = toml::Table::new();
         joint.insert(
             format!("range_{unit}"),
             toml::Value::Array(vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]),
         );
+        // A unidirectional joint keeps its approach and pre-travel (in the range's unit).
+        if let Some(&Approach::Unidirectional { pre_travel }) = r.plan.approach.get(m) {
+            let shown = if *unit == "deg" {
+                pre_travel.to_degrees()
+            } else {
+                pre_travel * 1e3
+            };
+            joint.insert(
+                "approach".into(),
+                toml::Value::String("unidirectional".into()),
+            );
+            joint.insert(format!("pre_travel_{unit}"), toml::Value::Float(shown));
+        }
         joints.insert(name.clone(), toml::Value::Table(joint));
     }
     let mut plan = toml::Table::new();

@@ -210,6 +210,34 @@ fn the_design_plan_csv_lists_each_waypoint_before_its_sample() {
         assert_eq!(pair[0][3], pair[1][3]);
         assert_eq!(pair[0][5], pair[1][5]);
     }
+    // The recommended [plan] keeps pan's approach and pre-travel, and reads back.
+    let r = rig::experiment::design::Recommendation {
+        ranges: (0..s.robot.dof())
+            .map(|m| {
+                let j = s.robot.movable(m);
+                let (k, unit) = if j.kind.is_rotary() {
+                    (180.0 / std::f64::consts::PI, "deg")
+                } else {
+                    (1e3, "mm")
+                };
+                (
+                    j.name.clone(),
+                    unit,
+                    s.plan.ranges[m].lower * k,
+                    s.plan.ranges[m].upper * k,
+                )
+            })
+            .collect(),
+        ..r
+    };
+    let toml = rig::report::design::plan_toml(&r).unwrap();
+    assert!(toml.contains("[plan.joints.pan]\n"), "{toml}");
+    assert!(
+        toml.contains("approach = \"unidirectional\"\npre_travel_deg = 2"),
+        "{toml}"
+    );
+    let again = scenario(&format!("robot = \"../urdf/iis_head.urdf\"\n{toml}"));
+    assert_eq!(again.points[0].plan.approach[2], s.plan.approach[2]);
 }
 
 #[test]

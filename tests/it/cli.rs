@@ -349,7 +349,11 @@ fn design_writes_a_plan_a_robot_can_run() {
     assert!(ok, "{stderr}");
     assert!(stdout.contains("recommended plan for 0.080 mm"), "{stdout}");
     let plan = std::fs::read_to_string(out.join("plan.csv")).unwrap();
-    assert!(plan.starts_with("group,sample,table_x,table_y,pan,tilt,verge_left,verge_right\n"));
+    assert!(
+        plan.starts_with("group,sample,table_x,table_y,pan,tilt,verge_left,verge_right,kind\n")
+    );
+    // A direct plan: every row a sample.
+    assert!(plan.lines().skip(1).all(|l| l.ends_with(",sample")));
     let snippet = std::fs::read_to_string(out.join("plan.toml")).unwrap();
     assert!(
         snippet.contains("[plan]\nsamples_per_joint = ")
