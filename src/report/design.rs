@@ -14,6 +14,7 @@ use super::plots::plot_series;
 use super::summary::Summary;
 use super::{ReportError, format_err, opt_4};
 use crate::experiment::design::{Design, Prediction, Recommendation};
+use crate::experiment::plan::Approach;
 use crate::experiment::scenario::{Scenario, ScenarioSet};
 use crate::measure::measurement::Group;
 
@@ -215,12 +216,25 @@ fn samples_plot(run: &DesignRun) -> Result<String, ReportError> {
 /// quoted as TOML needs.
 pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     let mut joints = toml::Table::new();
-    for (name, unit, lo, hi) in &r.ranges {
+    for (m, (name, unit, lo, hi)) in r.ranges.iter().enumerate() {
         let mut joint = toml::Table::new();
         joint.insert(
             format!("range_{unit}"),
             toml::Value::Array(vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]),
         );
+        // A unidirectional joint keeps its approach and pre-travel (in the range's unit).
+        if let Some(&Approach::Unidirectional { pre_travel }) = r.plan.approach.get(m) {
+            let shown = if *unit == "deg" {
+                pre_travel.to_degrees()
+            } else {
+                pre_travel * 1e3
+            };
+            joint.insert(
+                "approach".into(),
+                toml::Value::String("unidirectional".into()),
+            );
+            joint.insert(format!("pre_travel_{unit}"), toml::Value::Float(shown));
+        }
         joints.insert(name.clone(), toml::Value::Table(joint));
     }
     let mut plan = toml::Table::new();
@@ -239,8 +253,10 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     ))
 }
 
-/// The recommended plan as the joint configurations a robot can command: a row per
-/// configuration (group, sample, then every movable joint in URDF units).
+/// The recommended plan as the joint configurations a robot can command, in order: a row per
+/// configuration (group, sample, then every movable joint in URDF units, then its `kind`):
+/// `sample` where the robot is measured, `waypoint` where it only passes through on its way to
+/// the sample of the same group and number (a unidirectional approach).
 pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError> {
     let e = format_err("plan.csv");
     let mut plan_s = s.clone();
@@ -249,17 +265,20 @@ pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError
     let mut csv = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["group".to_string(), "sample".to_string()];
     header.extend(s.robot.movable_names().iter().map(|n| n.to_string()));
+    header.push("kind".to_string());
     csv.write_record(&header).map_err(|x| e(&x))?;
     for c in &cmds {
-        let mut row = vec![
-            match c.group {
-                Group::Joint(m) => s.robot.movable(m).name.clone(),
-                Group::Test => "test".to_string(),
-            },
-            c.id.to_string(),
-        ];
-        row.extend(c.q.iter().map(|v| v.to_string()));
-        csv.write_record(&row).map_err(|x| e(&x))?;
+        let group = match c.group {
+            Group::Joint(m) => s.robot.movable(m).name.clone(),
+            Group::Test => "test".to_string(),
+        };
+        let waypoints = c.waypoints.iter().map(|w| (w, "waypoint"));
+        for (q, kind) in waypoints.chain(std::iter::once((&c.q, "sample"))) {
+            let mut row = vec![group.clone(), c.id.to_string()];
+            row.extend(q.iter().map(|v| v.to_string()));
+            row.push(kind.to_string());
+            csv.write_record(&row).map_err(|x| e(&x))?;
+        }
     }
     csv.into_inner().map_err(|x| e(&x))
 }
