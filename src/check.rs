@@ -173,6 +173,41 @@ fn trim_zeros(s: &str) -> String {
     }
 }
 
+/// Why a name cannot name a file or folder ([`plain_name`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NameError {
+    #[error("is empty")]
+    Empty,
+    #[error("is {0} characters long (at most 100)")]
+    TooLong(usize),
+    #[error(
+        "'{0}' is not a plain word: use letters, digits, '_', '-' and '.', starting with a letter or digit"
+    )]
+    NotPlain(String),
+}
+
+/// Checks that `name` is a plain word that can name a file or folder: 1 to 100 characters from
+/// `A-Z a-z 0-9 _ - .`, starting with a letter or digit (so not `.`, `..`, empty, absolute or
+/// containing a separator).
+pub fn plain_name(name: &str) -> Result<(), NameError> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if name.is_empty() {
+        return Err(NameError::Empty);
+    }
+    if name.len() > 100 {
+        return Err(NameError::TooLong(name.len()));
+    }
+    if !name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphanumeric())
+        || !name.chars().all(ok_char)
+    {
+        return Err(NameError::NotPlain(name.to_string()));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,5 +261,17 @@ mod tests {
             shorten_numbers("é 12345678901234567890123456789"),
             "é 1.23457e28"
         );
+    }
+
+    #[test]
+    fn names_must_be_plain_words() {
+        for ok in ["noisy", "fig16_m20", "a.b-c"] {
+            assert!(plain_name(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "", ".", "..", "../../x", "/etc", "a/b", ".hidden", "a b", "é",
+        ] {
+            assert!(plain_name(bad).is_err(), "{bad:?}");
+        }
     }
 }

@@ -541,7 +541,7 @@ fn scenario_name(name: Option<&str>, path: &Path, file: &str) -> Result<String, 
         message,
     };
     if let Some(n) = name {
-        crate::report::output::plain_name(n).map_err(|why| {
+        crate::check::plain_name(n).map_err(|why| {
             name_error(format!("{why} (it names the report folder results/<name>)"))
         })?;
         return Ok(n.to_string());
@@ -550,7 +550,7 @@ fn scenario_name(name: Option<&str>, path: &Path, file: &str) -> Result<String, 
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "scenario".into());
-    crate::report::output::plain_name(&stem).map_err(|why| {
+    crate::check::plain_name(&stem).map_err(|why| {
         name_error(format!(
             "the file name's stem {why}, so it cannot name the report folder: give the scenario a name"
         ))

@@ -10,8 +10,8 @@
 //!   previous report of the rig, which every report marks with a small manifest,
 //!   [`MANIFEST`]; anything else (a regular file, a directory of other files, the working
 //!   directory or one above it, `/`) is refused before any work is done and again at the swap.
-//! * [`plain_name`]: names taken from user input that become path components (a scenario's
-//!   `name`) must be plain words, so that they stay inside `results/`.
+//! * Names taken from user input that become path components (a scenario's `name`) must be
+//!   plain words ([`crate::check::plain_name`]), so that they stay inside `results/`.
 //!
 //! Files are created with the usual permissions (`0666` less the umask), directories with
 //! `0777` less the umask.
@@ -46,30 +46,6 @@ fn refused(path: &Path, message: impl Into<String>) -> OutputError {
         path: path.to_path_buf(),
         message: message.into(),
     }
-}
-
-/// Checks that `name` is a plain word that can name a file or folder: 1 to 100 characters from
-/// `A-Z a-z 0-9 _ - .`, starting with a letter or digit (so not `.`, `..`, empty, absolute or
-/// containing a separator). Returns why not.
-pub fn plain_name(name: &str) -> Result<(), String> {
-    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
-    if name.is_empty() {
-        return Err("is empty".into());
-    }
-    if name.len() > 100 {
-        return Err(format!("is {} characters long (at most 100)", name.len()));
-    }
-    if !name
-        .chars()
-        .next()
-        .is_some_and(|c| c.is_ascii_alphanumeric())
-        || !name.chars().all(ok_char)
-    {
-        return Err(format!(
-            "'{name}' is not a plain word: use letters, digits, '_', '-' and '.', starting with a letter or digit"
-        ));
-    }
-    Ok(())
 }
 
 fn file_permissions() -> Option<std::fs::Permissions> {
@@ -504,17 +480,5 @@ mod tests {
         names.sort();
         assert_eq!(names, ["file.txt", "mine", "r"]);
         assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
-    }
-
-    #[test]
-    fn names_must_be_plain_words() {
-        for ok in ["noisy", "fig16_m20", "a.b-c"] {
-            assert!(plain_name(ok).is_ok(), "{ok}");
-        }
-        for bad in [
-            "", ".", "..", "../../x", "/etc", "a/b", ".hidden", "a b", "é",
-        ] {
-            assert!(plain_name(bad).is_err(), "{bad:?}");
-        }
     }
 }
