@@ -962,6 +962,8 @@ impl<'a> Tree<'a> {
                 let mut walked = Vec::new();
                 while !seen[link] {
                     seen[link] = true;
+                    // This arm is reached only when no link lacks a parent joint (`roots` is
+                    // empty), so every link has one.
                     let j = self.parent_joint[link].expect("every link has a parent joint");
                     walked.push((link, j));
                     link = self.joint_links[j].0;

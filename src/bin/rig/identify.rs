@@ -87,9 +87,9 @@ fn invariants(nominal: &Robot, id: &Identification) -> Result<Vec<InvariantCompa
         .map(|e| {
             nominal
                 .link_index(&e.name)
-                .expect("ends come from the robot")
+                .with_context(|| format!("end '{}' is not a link of '{}'", e.name, nominal.name()))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let nominal_model = CpcModel::from_robot(nominal, &Isometry3::identity(), &end_links)?;
     Ok(score::compare_invariants(&nominal_model, &id.model))
 }
