@@ -217,16 +217,33 @@ pub fn against_test_points(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Option<PointScore> {
+    against_test_points_with(model, robot, data, |_, s| model.end_points(&s.q))
+}
+
+/// [`against_test_points`] with the model's end points at a sample given by `predict(sample
+/// index in data, sample)` (a model that knows more than the configuration, such as the
+/// compensated method's).
+pub fn against_test_points_with(
+    model: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    predict: impl Fn(usize, &crate::measure::measurement::Sample) -> Vec<Point3<f64>>,
+) -> Option<PointScore> {
     let mut all = Vec::new();
     let mut per_end: Vec<Vec<f64>> = vec![Vec::new(); model.ends.len()];
     let mut configurations = 0;
-    for s in data.group(Group::Test) {
-        let predicted = model.end_points(&s.q);
+    for (index, s) in data.samples.iter().enumerate() {
+        if s.group != Group::Test {
+            continue;
+        }
+        let predicted = predict(index, s);
         let mut used = false;
         for p in &s.points {
             let name = &robot.links()[p.end].name;
-            if let Some(i) = model.end_index(name) {
-                let e = (predicted[i] - p.point_in_world).norm();
+            if let Some(i) = model.end_index(name)
+                && let Some(at) = predicted.get(i)
+            {
+                let e = (at - p.point_in_world).norm();
                 all.push(e);
                 per_end[i].push(e);
                 used = true;
@@ -271,4 +288,120 @@ pub fn compare_invariants(nominal: &CpcModel, identified: &CpcModel) -> Vec<Inva
             })
         })
         .collect()
+}
+
+/// [`against_test_points`] of an identification: with its compensation when it has one (the
+/// compensated method predicts every test point with its compliances and backlash), else of
+/// its model alone. `None` also when the compensation cannot predict the data's test samples.
+pub fn identification_against_test_points(
+    id: &crate::identify::Identification,
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Option<PointScore> {
+    match &id.compensation {
+        None => against_test_points(&id.model, robot, data),
+        Some(c) => {
+            let points = c.end_points(&id.model, robot, data).ok()?;
+            against_test_points_with(&id.model, robot, data, |i, _| points[i].clone())
+        }
+    }
+}
+
+/// One identified non-geometric quantity against the truth, SI.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct QuantityScore {
+    /// The joint, or `link about axis`.
+    pub name: String,
+    /// `stiffness` (N·m/rad, N/m) or `backlash` (rad, m).
+    pub quantity: String,
+    /// Of a revolute joint or a link (else of a prismatic joint).
+    pub rotary: bool,
+    /// `None` for a link the truth does not make compliant (infinitely stiff).
+    pub truth: Option<f64>,
+    /// `None`: not identifiable from the plan.
+    pub identified: Option<f64>,
+    /// |identified − truth| / truth, when both are known and the truth is not zero.
+    pub relative_error: Option<f64>,
+    /// Why it was not identified.
+    pub reason: Option<String>,
+}
+
+impl QuantityScore {
+    /// The SI unit of the values.
+    pub fn unit(&self) -> &'static str {
+        match (self.quantity.as_str(), self.rotary) {
+            ("stiffness", true) => "N·m/rad",
+            ("stiffness", false) => "N/m",
+            (_, true) => "rad",
+            (_, false) => "m",
+        }
+    }
+}
+
+/// The compensated method's identified servo stiffness and backlash of every joint, and link
+/// stiffness of every modelled link axis, against the true non-geometric parameters (`truth`
+/// the true robot they belong to).
+pub fn against_true_nongeometric(
+    compensation: &crate::identify::compensated::Compensation,
+    truth: &Robot,
+    params: &crate::truth::nongeometric::NonGeometric,
+) -> Vec<QuantityScore> {
+    use crate::identify::compensated::Term;
+    let score = |name: String, quantity: &str, rotary: bool, truth: f64, term: &Term| {
+        let invert = quantity == "stiffness";
+        let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
+        QuantityScore {
+            name,
+            quantity: quantity.to_string(),
+            rotary,
+            truth: truth.is_finite().then_some(truth),
+            identified: identified.filter(|v| v.is_finite()),
+            relative_error: identified
+                .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
+                .map(|v| ((v - truth) / truth).abs()),
+            reason: match term {
+                Term::NotIdentifiable { reason } => Some(reason.clone()),
+                Term::Identified { .. } => None,
+            },
+        }
+    };
+    let mut out = Vec::new();
+    for j in &compensation.joints {
+        let Some(m) = truth.movable_index_by_name(&j.joint) else {
+            continue;
+        };
+        let p = params.joint(truth, m);
+        out.push(score(
+            j.joint.clone(),
+            "stiffness",
+            j.rotary,
+            p.stiffness,
+            &j.compliance,
+        ));
+        out.push(score(
+            j.joint.clone(),
+            "backlash",
+            j.rotary,
+            p.backlash,
+            &j.backlash,
+        ));
+    }
+    for l in &compensation.links {
+        let stiffness = params
+            .links
+            .iter()
+            .rev()
+            .find(|c| c.link == l.link)
+            .map_or([f64::INFINITY; 3], |c| c.stiffness);
+        for (a, term) in l.compliance.iter().enumerate() {
+            out.push(score(
+                format!("{} about {}", l.link, ["x", "y", "z"][a]),
+                "stiffness",
+                true,
+                stiffness[a],
+                term,
+            ));
+        }
+    }
+    out
 }

@@ -71,7 +71,7 @@ pub const REFINED_METRICS: &[&str] = &["model_mismatch_trials", "mean_chi2_per_d
 /// the valid names.
 pub fn check_metric(metric: &str, method: Option<Method>) -> Result<(), MetricError> {
     if let Some(m) = method
-        && m != Method::Refined
+        && !m.refines()
         && REFINED_METRICS.contains(&metric)
     {
         return Err(MetricError::RefinedOnly {

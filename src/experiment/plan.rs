@@ -58,22 +58,39 @@ pub enum Approach {
     Direct,
     /// From `pre_travel` (rad or m, positive) below, by a final move in the + direction.
     Unidirectional { pre_travel: f64 },
+    /// Alternately from `pre_travel` below and above: even sample numbers of a group by a final
+    /// move in the + direction, odd ones in the − direction (ISO 230-2's bidirectional test).
+    Bidirectional { pre_travel: f64 },
 }
 
 impl Approach {
-    /// The distance the joint backs off below each target before reaching it (0 for direct).
+    /// The distance the joint backs off from each target before reaching it (0 for direct).
     pub fn pre_travel(self) -> f64 {
         match self {
             Approach::Direct => 0.0,
-            Approach::Unidirectional { pre_travel } => pre_travel,
+            Approach::Unidirectional { pre_travel } | Approach::Bidirectional { pre_travel } => {
+                pre_travel
+            }
         }
     }
 
-    /// The scenario key's name of this approach (`direct` or `unidirectional`).
+    /// Where the joint's waypoint before sample number `id` of a group lies relative to the
+    /// target: −pre-travel (approached from below), +pre-travel (from above) or 0 (direct).
+    pub fn waypoint_offset(self, id: u64) -> f64 {
+        match self {
+            Approach::Direct => 0.0,
+            Approach::Unidirectional { pre_travel } => -pre_travel,
+            Approach::Bidirectional { pre_travel } if id.is_multiple_of(2) => -pre_travel,
+            Approach::Bidirectional { pre_travel } => pre_travel,
+        }
+    }
+
+    /// The scenario key's name of this approach (`direct`, `unidirectional`, `bidirectional`).
     pub fn name(self) -> &'static str {
         match self {
             Approach::Direct => "direct",
             Approach::Unidirectional { .. } => "unidirectional",
+            Approach::Bidirectional { .. } => "bidirectional",
         }
     }
 }
@@ -148,16 +165,17 @@ pub struct Command {
     pub waypoints: Vec<Vec<f64>>,
 }
 
-/// The waypoints before `q` under `approach` (one per joint): none when every joint is direct,
-/// else one with every unidirectional joint at its value − pre-travel, the others at `q`.
-pub fn waypoints(approach: &[Approach], q: &[f64]) -> Vec<Vec<f64>> {
+/// The waypoints before `q`, sample number `id` of its group, under `approach` (one per
+/// joint): none when every joint is direct, else one with every other joint at its value plus
+/// its [`Approach::waypoint_offset`], the direct ones at `q`.
+pub fn waypoints(approach: &[Approach], q: &[f64], id: u64) -> Vec<Vec<f64>> {
     if approach.iter().all(|a| *a == Approach::Direct) {
         return Vec::new();
     }
     vec![
         q.iter()
             .zip(approach)
-            .map(|(v, a)| v - a.pre_travel())
+            .map(|(v, a)| v + a.waypoint_offset(id))
             .collect(),
     ]
 }
@@ -187,7 +205,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
             out.push(Command {
                 group: Group::Joint(k),
                 id: i as u64,
-                waypoints: waypoints(&plan.approach, &q),
+                waypoints: waypoints(&plan.approach, &q, i as u64),
                 q,
             });
         }
@@ -201,7 +219,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         out.push(Command {
             group: Group::Test,
             id: i as u64,
-            waypoints: waypoints(&plan.approach, &q),
+            waypoints: waypoints(&plan.approach, &q, i as u64),
             q,
         });
     }

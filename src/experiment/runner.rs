@@ -22,7 +22,10 @@ use crate::measure::observe::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::Robot;
 use crate::physics::{PhysicalRobot, PhysicsError, SimSettings};
-use crate::score::{PointScore, TruthScore, against_test_points, against_truth};
+use crate::score::{
+    PointScore, QuantityScore, TruthScore, against_true_nongeometric, against_truth,
+    identification_against_test_points,
+};
 use crate::truth::perturb::perturb;
 use crate::truth::random;
 
@@ -98,8 +101,10 @@ pub struct MethodScore {
     pub truth: TruthScore,
     /// Against the measured test points.
     pub test: Option<PointScore>,
-    /// The refinement's report (refined method only).
+    /// The refinement's report (refined and compensated methods).
     pub refine: Option<crate::identify::refine::RefineReport>,
+    /// The compensated method's stiffness and backlash against the truth (else empty).
+    pub nongeometric: Vec<QuantityScore>,
 }
 
 /// One trial of one sweep point.
@@ -119,6 +124,8 @@ pub struct TrialOutcome {
     /// The Cramér–Rao bound on the RMS held-out position error of this trial's plan and
     /// measurements, metres (when the measurements carry covariances).
     pub bound_rms_m: Option<f64>,
+    /// The same for the compensated method's extended model (when the scenario runs it).
+    pub bound_compensated_rms_m: Option<f64>,
     pub methods: Vec<MethodOutcome>,
 }
 
@@ -248,13 +255,34 @@ fn run_trial(
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
     let test_configs = plan::test_configurations(cmds);
     let unseen = EndViews::unseen(&mut measured.views);
-    let methods = identify_all(s, &measured.data, unseen, &truth_model, &test_configs);
+    let methods = identify_all(
+        s,
+        &measured.data,
+        unseen,
+        &truth,
+        &truth_model,
+        &test_configs,
+    );
     let bound_rms_m =
         crate::identify::bound::bound_rms(&truth_model, nominal, &measured.data, &test_configs);
+    // The extended bound only where the compensated method runs (it costs a normal matrix).
+    let bound_compensated_rms_m = s
+        .methods
+        .contains(&Method::Compensated)
+        .then(|| {
+            crate::identify::compensated::bound_rms(
+                &truth_model,
+                nominal,
+                &measured.data,
+                &test_configs,
+            )
+        })
+        .flatten();
     Ok(TrialOutcome {
         point,
         trial,
         bound_rms_m,
+        bound_compensated_rms_m,
         truth,
         world_from_root,
         views_measured: measured.views_measured(),
@@ -285,10 +313,12 @@ fn identify_all(
     s: &Scenario,
     data: &MeasurementSet,
     unseen: Vec<String>,
+    truth: &Robot,
     truth_model: &CpcModel,
     test_configs: &[Vec<f64>],
 ) -> Vec<MethodOutcome> {
     let nominal = &s.robot;
+    let physics = s.physics.as_ref();
     s.methods
         .iter()
         .map(|&method| {
@@ -301,7 +331,16 @@ fn identify_all(
                 method,
                 result: identified.map(|(id, refine)| MethodScore {
                     truth: against_truth(&id.model, truth_model, test_configs),
-                    test: against_test_points(&id.model, nominal, data),
+                    test: identification_against_test_points(&id, nominal, data),
+                    nongeometric: match (&id.compensation, physics) {
+                        (Some(c), Some(params)) => against_true_nongeometric(c, truth, params),
+                        (Some(c), None) => against_true_nongeometric(
+                            c,
+                            truth,
+                            &crate::truth::nongeometric::NonGeometric::ideal(),
+                        ),
+                        _ => Vec::new(),
+                    },
                     model: id.model,
                     refine,
                 }),

@@ -1258,11 +1258,11 @@ fn joint_approach(
     };
     match name {
         "direct" => {}
-        "unidirectional" => {}
+        "unidirectional" | "bidirectional" => {}
         other => {
             return Err(keys.error(
                 &name_key,
-                format!("unknown approach '{other}' (direct or unidirectional)"),
+                format!("unknown approach '{other}' (direct, unidirectional or bidirectional)"),
             ));
         }
     }
@@ -1302,23 +1302,42 @@ fn joint_approach(
         .lower
         .min(plan.test_ranges[m].lower)
         .min(plan.home[m]);
-    let limit = joint.range().lower;
-    if lowest - pre_travel < limit - 1e-12 {
-        let unit = if rotary { "°" } else { " mm" };
-        return Err(keys.error(
+    let highest = plan.ranges[m]
+        .upper
+        .max(plan.test_ranges[m].upper)
+        .max(plan.home[m]);
+    let limits = joint.range();
+    let unit = if rotary { "°" } else { " mm" };
+    let leaves = |side: &str, value: f64, sign: &str, end: f64, limit: &str| {
+        let reached = if sign == "−" {
+            value - pre_travel
+        } else {
+            value + pre_travel
+        };
+        keys.error(
             &name_key,
             format!(
-                "joint '{}' is approached from below, but its lowest commanded value {}{unit} \
-                 − pre-travel {}{unit} = {}{unit} leaves its lower limit {}{unit}",
+                "joint '{}' is approached from {side}, but its {} commanded value {}{unit} \
+                 {sign} pre-travel {}{unit} = {}{unit} leaves its {limit} limit {}{unit}",
                 joint.name,
-                show(lowest / scale),
+                if sign == "−" { "lowest" } else { "highest" },
+                show(value / scale),
                 show(pre_travel / scale),
-                show((lowest - pre_travel) / scale),
-                show(limit / scale)
+                show(reached / scale),
+                show(end / scale)
             ),
-        ));
+        )
+    };
+    if lowest - pre_travel < limits.lower - 1e-12 {
+        return Err(leaves("below", lowest, "−", limits.lower, "lower"));
     }
-    Ok(Approach::Unidirectional { pre_travel })
+    if name == "unidirectional" {
+        return Ok(Approach::Unidirectional { pre_travel });
+    }
+    if highest + pre_travel > limits.upper + 1e-12 {
+        return Err(leaves("above", highest, "+", limits.upper, "upper"));
+    }
+    Ok(Approach::Bidirectional { pre_travel })
 }
 
 /// The range a joint's plan gives (`range_deg` or `range_mm` by its kind), within its

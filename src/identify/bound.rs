@@ -35,6 +35,19 @@ pub fn bound_rms(
     let (info, _, _) = normal_equations(truth, &layout, &rows);
     rank_check(&info, truth, &layout).ok()?;
     let cov = Cholesky::new(info)?.inverse();
+    held_out_rms(truth, &layout, &cov, test_configs)
+}
+
+/// The RMS held-out position error over `test_configs` and every end, metres, that the
+/// covariance `cov` of `truth`'s local parameters (`layout`, the first columns of `cov`)
+/// predicts.
+pub(crate) fn held_out_rms(
+    truth: &CpcModel,
+    layout: &Layout,
+    cov: &DMatrix<f64>,
+    test_configs: &[Vec<f64>],
+) -> Option<f64> {
+    let cov = cov.view((0, 0), (layout.len, layout.len));
     let terms = JointTerms::of(truth);
     let mut columns = vec![Vector3::zeros(); layout.len];
     let mut sum = 0.0;
@@ -45,9 +58,9 @@ pub fn bound_rms(
         }
         let moved = truth.world_from_moved(q);
         for e in 0..truth.ends.len() {
-            point_and_columns(truth, &layout, &terms, e, &moved, &mut columns);
+            point_and_columns(truth, layout, &terms, e, &moved, &mut columns);
             let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
-            sum += (&g * &cov * g.transpose()).trace();
+            sum += (&g * cov * g.transpose()).trace();
             n += 1.0;
         }
     }

@@ -28,7 +28,9 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Isometry3, Matrix3, Point3, Vector2, Vector3};
 
 use crate::identify::IdentifyError;
-use crate::measure::measurement::{Group, MeasurementSet, check_covariance};
+use crate::measure::measurement::{
+    Group, MeasurementSet, PointMeasurement, Sample, check_covariance,
+};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::geometry::{perpendicular_basis, rotation_from_axis, rotation_partials};
 use crate::model::robot::Robot;
@@ -240,23 +242,67 @@ impl<'a> Rows<'a> {
         })
     }
 
-    /// Calls `f(end, measured point, L⁻¹, moved frames)` for every row, sample by sample.
+    /// Calls `f(end, measured point, L⁻¹, moved frames)` for every row, sample by sample, the
+    /// frames those of `model` at the sample's configuration.
     pub(crate) fn for_each(
         &self,
         model: &CpcModel,
         mut f: impl FnMut(usize, &Point3<f64>, &Matrix3<f64>, &[Isometry3<f64>]),
     ) {
-        for s in self.data.samples.iter().filter(|s| s.group != Group::Test) {
-            let moved = model.world_from_moved(&s.q);
+        self.for_each_at(
+            |_, s| model.world_from_moved(&s.q),
+            |_, end, point, l_inv, moved| f(end, point, l_inv, moved),
+        );
+    }
+
+    /// The measurement set the rows come from.
+    pub(crate) fn data(&self) -> &MeasurementSet {
+        self.data
+    }
+
+    /// Calls `f(end, measured point, L⁻¹)` for every row of sample `i` (none for a test sample).
+    pub(crate) fn for_sample(
+        &self,
+        i: usize,
+        mut f: impl FnMut(usize, &Point3<f64>, &Matrix3<f64>),
+    ) {
+        let s = &self.data.samples[i];
+        if s.group == Group::Test {
+            return;
+        }
+        for p in &s.points {
+            if let Some(end) = self.end_of_link[p.end] {
+                f(end, &p.point_in_world, &self.l_inv(p));
+            }
+        }
+    }
+
+    /// `L⁻¹` of a row (identity when unweighted).
+    fn l_inv(&self, p: &PointMeasurement) -> Matrix3<f64> {
+        match (self.weighted, p.covariance_m2) {
+            (true, Some(c)) => whitening(&c).unwrap_or_else(Matrix3::identity),
+            _ => Matrix3::identity(),
+        }
+    }
+
+    /// Calls `f(sample index, end, measured point, L⁻¹, frames)` for every row, sample by
+    /// sample, with the frames `frames(sample index, sample)` gives once per sample (the index is
+    /// the sample's in the measurement set).
+    pub(crate) fn for_each_at(
+        &self,
+        mut frames: impl FnMut(usize, &Sample) -> Vec<Isometry3<f64>>,
+        mut f: impl FnMut(usize, usize, &Point3<f64>, &Matrix3<f64>, &[Isometry3<f64>]),
+    ) {
+        for (i, s) in self.data.samples.iter().enumerate() {
+            if s.group == Group::Test {
+                continue;
+            }
+            let moved = frames(i, s);
             for p in &s.points {
                 let Some(end) = self.end_of_link[p.end] else {
                     continue; // excluded by `new`
                 };
-                let l_inv = match (self.weighted, p.covariance_m2) {
-                    (true, Some(c)) => whitening(&c).unwrap_or_else(Matrix3::identity),
-                    _ => Matrix3::identity(),
-                };
-                f(end, &p.point_in_world, &l_inv, &moved);
+                f(i, end, &p.point_in_world, &self.l_inv(p), &moved);
             }
         }
     }
@@ -322,14 +368,31 @@ pub(crate) fn normal_equations(
     layout: &Layout,
     rows: &Rows<'_>,
 ) -> (DMatrix<f64>, DVector<f64>, f64) {
-    let n = layout.len;
+    let terms = JointTerms::of(model);
+    accumulate(
+        layout.len,
+        rows,
+        |_, s| model.world_from_moved(&s.q),
+        |_, end, moved, columns| point_and_columns(model, layout, &terms, end, moved, columns),
+    )
+}
+
+/// The weighted normal equations of any model of the rows with `n` parameters: `JᵀWJ`, `JᵀWr`
+/// and the cost, accumulated block by block of [`BLOCK_ROWS`] rows. `frames(sample index,
+/// sample)` gives the frames of a sample once; `row(sample index, end, frames, columns)`
+/// returns the modelled point and fills its `n` Jacobian columns.
+pub(crate) fn accumulate(
+    n: usize,
+    rows: &Rows<'_>,
+    frames: impl FnMut(usize, &Sample) -> Vec<Isometry3<f64>>,
+    mut row: impl FnMut(usize, usize, &[Isometry3<f64>], &mut [Vector3<f64>]) -> Point3<f64>,
+) -> (DMatrix<f64>, DVector<f64>, f64) {
     let mut h = DMatrix::zeros(n, n);
     let mut g = DVector::zeros(n);
     let mut total = 0.0;
     let mut jb = DMatrix::zeros(3 * BLOCK_ROWS, n);
     let mut rb = DVector::zeros(3 * BLOCK_ROWS);
     let mut columns = vec![Vector3::zeros(); n];
-    let terms = JointTerms::of(model);
     let mut filled = 0;
     let flush = |jb: &DMatrix<f64>,
                  rb: &DVector<f64>,
@@ -341,8 +404,8 @@ pub(crate) fn normal_equations(
         h.gemm_tr(1.0, &j, &j, 1.0);
         g.gemv_tr(1.0, &j, &r, 1.0);
     };
-    rows.for_each(model, |end, point, l_inv, moved| {
-        let p = point_and_columns(model, layout, &terms, end, moved, &mut columns);
+    rows.for_each_at(frames, |i, end, point, l_inv, moved| {
+        let p = row(i, end, moved, &mut columns);
         let res = l_inv * (point - p);
         total += res.norm_squared();
         for i in 0..3 {
@@ -373,7 +436,7 @@ pub(crate) fn normal_equations(
 }
 
 /// Names of the parameter columns of `layout` for `model`.
-fn parameter_names(model: &CpcModel, layout: &Layout) -> Vec<String> {
+pub(crate) fn parameter_names(model: &CpcModel, layout: &Layout) -> Vec<String> {
     let mut names = vec![String::new(); layout.len];
     for (j, &(a, l)) in model.joints.iter().zip(&layout.joints) {
         names[a] = format!("joint '{}' axis direction", j.name);
@@ -398,12 +461,15 @@ pub(crate) fn rank_check(
     model: &CpcModel,
     layout: &Layout,
 ) -> Result<f64, IdentifyError> {
-    let n = h.nrows();
-    if n == 0 {
+    check_rank(h, &parameter_names(model, layout))
+}
+
+/// [`rank_check`] of a normal matrix whose columns are called `names`.
+pub(crate) fn check_rank(h: &DMatrix<f64>, names: &[String]) -> Result<f64, IdentifyError> {
+    if h.nrows() == 0 {
         return Ok(1.0);
     }
-    let names = parameter_names(model, layout);
-    let d: Vec<f64> = (0..n).map(|i| h[(i, i)]).collect();
+    let d: Vec<f64> = (0..h.nrows()).map(|i| h[(i, i)]).collect();
     if let Some(i) = d.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(IdentifyError::RankDeficient {
             parameters: names[i].clone(),
@@ -411,22 +477,10 @@ pub(crate) fn rank_check(
             threshold: RCOND,
         });
     }
-    let scaled = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (d[i] * d[j]).sqrt());
-    let eigen = scaled.symmetric_eigen();
-    let (mut imin, mut imax) = (0, 0);
-    for i in 0..n {
-        if eigen.eigenvalues[i] < eigen.eigenvalues[imin] {
-            imin = i;
-        }
-        if eigen.eigenvalues[i] > eigen.eigenvalues[imax] {
-            imax = i;
-        }
-    }
-    let ratio = (eigen.eigenvalues[imin].max(0.0) / eigen.eigenvalues[imax]).sqrt();
+    let (ratio, v) = scaled_conditioning(h);
     if ratio.is_nan() || ratio < RCOND {
         let mut seen = Vec::new();
-        let v = eigen.eigenvectors.column(imin).into_owned();
-        let listed = crate::identify::pose::weak_parameters(&v, &names);
+        let listed = crate::identify::pose::weak_parameters(&v, names);
         for part in listed.split(", ") {
             if !seen.contains(&part) {
                 seen.push(part);
@@ -439,6 +493,27 @@ pub(crate) fn rank_check(
         });
     }
     Ok(ratio)
+}
+
+/// The smallest singular value of the column-scaled weighted Jacobian relative to its largest
+/// (from the normal matrix `h`, whose diagonal must be positive) and the unit direction, in the
+/// scaled columns, of the smallest.
+pub(crate) fn scaled_conditioning(h: &DMatrix<f64>) -> (f64, DVector<f64>) {
+    let n = h.nrows();
+    let d: Vec<f64> = (0..n).map(|i| h[(i, i)]).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (d[i] * d[j]).sqrt());
+    let eigen = scaled.symmetric_eigen();
+    let (mut imin, mut imax) = (0, 0);
+    for i in 0..n {
+        if eigen.eigenvalues[i] < eigen.eigenvalues[imin] {
+            imin = i;
+        }
+        if eigen.eigenvalues[i] > eigen.eigenvalues[imax] {
+            imax = i;
+        }
+    }
+    let ratio = (eigen.eigenvalues[imin].max(0.0) / eigen.eigenvalues[imax]).sqrt();
+    (ratio, eigen.eigenvectors.column(imin).into_owned())
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@
 
 pub mod bound;
 pub mod checks;
+pub mod compensated;
 pub mod fit;
 pub mod likelihood;
 pub mod point;
@@ -44,14 +45,18 @@ pub enum Method {
     PoseAll,
     /// Maximum-likelihood refinement started from Method-I.
     Refined,
+    /// Maximum likelihood over the CPC parameters with servo and link compliance and backlash,
+    /// started from Method-I (see [`compensated`]).
+    Compensated,
 }
 
 impl Method {
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Point,
         Method::PoseJoint,
         Method::PoseAll,
         Method::Refined,
+        Method::Compensated,
     ];
 
     /// The method's name in scenario files and on the command line.
@@ -61,6 +66,7 @@ impl Method {
             Method::PoseJoint => "pose-joint",
             Method::PoseAll => "pose-all",
             Method::Refined => "refined",
+            Method::Compensated => "compensated",
         }
     }
 
@@ -72,7 +78,13 @@ impl Method {
             Method::PoseJoint => "Method-III",
             Method::PoseAll => "Method-II",
             Method::Refined => "maximum likelihood from Method-I",
+            Method::Compensated => "maximum likelihood with compliance and backlash, from Method-I",
         }
+    }
+
+    /// Whether the method ends in a maximum-likelihood refinement (and so reports its χ²).
+    pub fn refines(self) -> bool {
+        matches!(self, Method::Refined | Method::Compensated)
     }
 
     /// Whether the method needs plate orientations.
@@ -107,6 +119,9 @@ pub fn run(
         Method::PoseJoint => pose::pose_joint_method(robot, data).map(|id| (id, None)),
         Method::PoseAll => pose::pose_all_method(robot, data).map(|id| (id, None)),
         Method::Refined => refine::refined_method(robot, data).map(|(id, r)| (id, Some(r))),
+        Method::Compensated => {
+            compensated::compensated_method(robot, data).map(|(id, r)| (id, Some(r)))
+        }
     }
 }
 
@@ -314,6 +329,9 @@ pub struct JointFit {
 pub struct Identification {
     pub model: CpcModel,
     pub fits: Vec<JointFit>,
+    /// The identified non-geometric model (compensated method only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compensation: Option<compensated::Compensation>,
 }
 
 /// The names of `links`, joined with commas.

@@ -117,7 +117,11 @@ pub fn base_first(
         ends: model_ends(robot, data, &ends, &end_points),
     };
     check_model(&model)?;
-    Ok(Identification { model, fits })
+    Ok(Identification {
+        model,
+        fits,
+        compensation: None,
+    })
 }
 
 /// The fit input of group `g`: per usable sample, the mean of the group's ends in the moved

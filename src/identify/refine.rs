@@ -122,22 +122,96 @@ pub struct RefineReport {
     pub relative_singular_value: f64,
 }
 
-/// The Levenberg–Marquardt state: the model, its layout and cost, and the damping.
-struct Descent<'a> {
-    rows: &'a Rows<'a>,
-    model: CpcModel,
-    layout: Layout,
-    cost: f64,
-    lambda: f64,
+impl RefineReport {
+    /// The report of a descent that ended by `termination` after `iterations`, its cost going
+    /// from `chi2.0` to `chi2.1`, with `counts.0` residuals and `counts.1` parameters; an error
+    /// when a cost is not finite.
+    pub(crate) fn of(
+        termination: Termination,
+        iterations: usize,
+        (initial, chi2): (f64, f64),
+        (residuals, parameters): (usize, usize),
+        weighted: bool,
+        relative_singular_value: f64,
+    ) -> Result<RefineReport, IdentifyError> {
+        if !(initial.is_finite() && chi2.is_finite()) {
+            return Err(IdentifyError::BadModel {
+                what: format!(
+                    "the refinement's cost is not finite ({} -> {})",
+                    crate::check::show(initial),
+                    crate::check::show(chi2)
+                ),
+            });
+        }
+        let dof = residuals.saturating_sub(parameters);
+        Ok(RefineReport {
+            termination,
+            iterations,
+            initial_chi2: initial,
+            chi2,
+            dof,
+            model_mismatch: weighted && chi2 > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt(),
+            weighted,
+            relative_singular_value,
+        })
+    }
 }
 
-impl Descent<'_> {
-    /// One iteration from the normal equations `h`, `g` at the current model: raises the damping
+/// A least-squares problem Levenberg–Marquardt descends: a state, its cost, and the state moved
+/// by a step of local coordinates.
+pub(crate) trait Problem {
+    type State: Clone;
+    /// The weighted cost at `state`.
+    fn cost(&self, state: &Self::State) -> f64;
+    /// `state` moved by the local coordinates `delta`.
+    fn apply(&self, state: &Self::State, delta: &DVector<f64>) -> Self::State;
+}
+
+/// The plain CPC model over its rows.
+struct CpcProblem<'a> {
+    rows: &'a Rows<'a>,
+    layout: Layout,
+}
+
+impl Problem for CpcProblem<'_> {
+    type State = CpcModel;
+
+    fn cost(&self, state: &CpcModel) -> f64 {
+        cost(state, self.rows)
+    }
+
+    fn apply(&self, state: &CpcModel, delta: &DVector<f64>) -> CpcModel {
+        apply(state, &self.layout, delta)
+    }
+}
+
+/// The Levenberg–Marquardt state: the problem's state and cost, and the damping.
+pub(crate) struct Descent<'a, P: Problem> {
+    pub(crate) problem: &'a P,
+    pub(crate) state: P::State,
+    pub(crate) cost: f64,
+    pub(crate) lambda: f64,
+}
+
+impl<'a, P: Problem> Descent<'a, P> {
+    /// A descent from `state`, damping 1e-3.
+    pub(crate) fn new(problem: &'a P, state: P::State) -> Self {
+        let cost = problem.cost(&state);
+        Descent {
+            problem,
+            state,
+            cost,
+            lambda: 1e-3,
+        }
+    }
+
+    /// One iteration from the normal equations `h`, `g` at the current state: raises the damping
     /// until a step lowers the cost and takes it. Returns how the refinement ends, if it does.
-    fn iterate(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> Option<Termination> {
+    pub(crate) fn iterate(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> Option<Termination> {
+        let n = h.nrows();
         while self.lambda < 1e12 {
             let mut damped = h.clone();
-            for i in 0..self.layout.len {
+            for i in 0..n {
                 damped[(i, i)] += self.lambda * h[(i, i)].max(1e-30);
             }
             let Some(chol) = Cholesky::<f64, Dyn>::new(damped) else {
@@ -145,12 +219,11 @@ impl Descent<'_> {
                 continue;
             };
             let delta = chol.solve(g);
-            let candidate = apply(&self.model, &self.layout, &delta);
-            let new_cost = cost(&candidate, self.rows);
+            let candidate = self.problem.apply(&self.state, &delta);
+            let new_cost = self.problem.cost(&candidate);
             if new_cost <= self.cost {
                 let gain = self.cost - new_cost;
-                self.layout = Layout::of(&candidate);
-                self.model = candidate;
+                self.state = candidate;
                 self.cost = new_cost;
                 self.lambda = (self.lambda / 3.0).max(1e-12);
                 let converged = gain <= 1e-12 * self.cost.max(1e-300) || delta.norm() < 1e-13;
@@ -171,51 +244,36 @@ pub fn refine(
     start: &CpcModel,
 ) -> Result<(CpcModel, RefineReport), IdentifyError> {
     let rows = Rows::new(start, robot, data)?;
-    let initial = cost(start, &rows);
-    let mut descent = Descent {
+    let problem = CpcProblem {
         rows: &rows,
-        model: start.clone(),
         layout: Layout::of(start),
-        cost: initial,
-        lambda: 1e-3,
     };
+    let mut descent = Descent::new(&problem, start.clone());
+    let initial = descent.cost;
     let mut iterations = 0;
     let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
     let mut relative_singular_value = None;
     for it in 1..=MAX_ITERATIONS {
         iterations = it;
-        let (h, g, _) = normal_equations(&descent.model, &descent.layout, &rows);
+        let (h, g, _) = normal_equations(&descent.state, &problem.layout, &rows);
         if relative_singular_value.is_none() {
-            relative_singular_value = Some(rank_check(&h, &descent.model, &descent.layout)?);
+            relative_singular_value = Some(rank_check(&h, &descent.state, &problem.layout)?);
         }
         if let Some(end) = descent.iterate(&h, &g) {
             termination = end;
             break;
         }
     }
-    check_model(&descent.model)?;
-    if !(initial.is_finite() && descent.cost.is_finite()) {
-        return Err(IdentifyError::BadModel {
-            what: format!(
-                "the refinement's cost is not finite ({} -> {})",
-                crate::check::show(initial),
-                crate::check::show(descent.cost)
-            ),
-        });
-    }
-    let dof = (3 * rows.count).saturating_sub(descent.layout.len);
-    let chi2 = descent.cost;
-    let report = RefineReport {
+    check_model(&descent.state)?;
+    let report = RefineReport::of(
         termination,
         iterations,
-        initial_chi2: initial,
-        chi2,
-        dof,
-        model_mismatch: rows.weighted && chi2 > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt(),
-        weighted: rows.weighted,
-        relative_singular_value: relative_singular_value.unwrap_or(1.0),
-    };
-    Ok((descent.model, report))
+        (initial, descent.cost),
+        (3 * rows.count, problem.layout.len),
+        rows.weighted,
+        relative_singular_value.unwrap_or(1.0),
+    )?;
+    Ok((descent.state, report))
 }
 
 /// The refined method: Method-I, then refinement.

@@ -6,8 +6,10 @@
 //!   and to a `Robot` (docs/MATH.md §1).
 //! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
 //!   angles, lines).
+//! * [`loads`]: static gravity loads on joints and links from the URDF inertials.
 
 pub mod cpc;
 pub mod geometry;
+pub mod loads;
 pub mod robot;
 pub mod urdf;

@@ -41,8 +41,8 @@
 //! * `motion.rs`: [`PhysicalRobot::move_to`]: the command checks, the minimum-jerk move, stepping
 //!   and settling.
 //! * `backlash.rs`: the settling passes that put every joint on its side of the play.
-//! * `loads.rs`: static gravity loads from the kinematics ([`static_loads`]) and the check that
-//!   the servos hold the robot up.
+//! * `loads.rs`: the check that the servos hold the robot up, from the static gravity loads of
+//!   the kinematics ([`static_loads`], which [`crate::model::loads`] owns).
 //!
 //! The mathematics: docs/MATH.md §9.
 
@@ -52,7 +52,8 @@ mod insert;
 mod loads;
 mod motion;
 
-pub use loads::{MAX_DEFLECTION_M, MAX_DEFLECTION_RAD, static_loads};
+pub use crate::model::loads::static_loads;
+pub use loads::{MAX_DEFLECTION_M, MAX_DEFLECTION_RAD};
 pub use motion::pose_change;
 
 use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};

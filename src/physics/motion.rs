@@ -9,8 +9,8 @@ use nalgebra::Isometry3;
 use crate::check::show;
 use crate::model::robot::JointRange;
 
-use super::loads::static_loads;
 use super::{PhysicalRobot, PhysicsError, Readout};
+use crate::model::loads::static_loads;
 
 impl PhysicalRobot {
     /// Moves the drives to `q` (one value per movable joint, URDF units), settles, resolves the

@@ -222,8 +222,12 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
             format!("range_{unit}"),
             toml::Value::Array(vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]),
         );
-        // A unidirectional joint keeps its approach and pre-travel (in the range's unit).
-        if let Some(&Approach::Unidirectional { pre_travel }) = r.plan.approach.get(m) {
+        // A joint that is not approached directly keeps its approach and pre-travel (in the
+        // range's unit).
+        if let Some(&approach) = r.plan.approach.get(m)
+            && approach != Approach::Direct
+        {
+            let pre_travel = approach.pre_travel();
             let shown = if *unit == "deg" {
                 pre_travel.to_degrees()
             } else {
@@ -231,7 +235,7 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
             };
             joint.insert(
                 "approach".into(),
-                toml::Value::String("unidirectional".into()),
+                toml::Value::String(approach.name().into()),
             );
             joint.insert(format!("pre_travel_{unit}"), toml::Value::Float(shown));
         }

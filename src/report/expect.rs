@@ -226,6 +226,7 @@ mod tests {
             rms_over_bound: Some(1.1),
             model_mismatch_trials: Some(0),
             mean_chi2_per_dof: Some(1.0),
+            nongeometric: vec![],
         }
     }
 
@@ -265,6 +266,7 @@ mod tests {
             views_measured: 2,
             views_commanded: 3,
             bound_rms_mm: Some(0.1),
+            bound_compensated_rms_mm: None,
             methods: vec![full_method()],
         };
         let mut leaves = Vec::new();

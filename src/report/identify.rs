@@ -99,6 +99,7 @@ fn paper_name(method: Method) -> &'static str {
         Method::PoseJoint => "Method-III",
         Method::PoseAll => "Method-II",
         Method::Refined => "maximum likelihood from Method-I",
+        Method::Compensated => Method::Compensated.description(),
     }
 }
 

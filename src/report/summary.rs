@@ -59,6 +59,29 @@ pub struct MethodSummary {
     /// mean χ²/dof.
     pub model_mismatch_trials: Option<usize>,
     pub mean_chi2_per_dof: Option<f64>,
+    /// Compensated method: every identified stiffness and backlash against the truth.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub nongeometric: Vec<QuantitySummary>,
+}
+
+/// One non-geometric quantity of the compensated method over the trials, SI (`unit`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QuantitySummary {
+    /// The joint, or `link about axis`.
+    pub name: String,
+    /// `stiffness` or `backlash`.
+    pub quantity: String,
+    pub unit: &'static str,
+    /// The true value (of the last trial's truth; `None`: a link the truth keeps rigid).
+    pub truth: Option<f64>,
+    /// Trials that identified it, and those whose plan could not.
+    pub identified_trials: usize,
+    pub not_identifiable_trials: usize,
+    /// Mean over the identifying trials of the identified value and of the relative error.
+    pub mean_identified: Option<f64>,
+    pub mean_relative_error: Option<f64>,
+    /// The first reason given for not identifying it.
+    pub reason: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -71,6 +94,9 @@ pub struct PointSummary {
     /// The Cramér–Rao bound on the RMS held-out position error, mm (root mean square over
     /// trials), when the measurements carry covariances.
     pub bound_rms_mm: Option<f64>,
+    /// The same for the compensated method's extended model, when the scenario runs it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bound_compensated_rms_mm: Option<f64>,
     pub methods: Vec<MethodSummary>,
 }
 
@@ -103,9 +129,13 @@ pub fn summarize(set: &ScenarioSet, run: &RunResult) -> Summary {
 /// The summary of sweep point `p`: its trials, views, bound and methods.
 fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
     let trials: Vec<&TrialOutcome> = run.trials.iter().filter(|t| t.point == p).collect();
-    let bounds: Vec<f64> = trials.iter().filter_map(|t| t.bound_rms_m).collect();
-    let bound_rms_mm = (bounds.len() == trials.len() && !bounds.is_empty())
-        .then(|| (bounds.iter().map(|b| b * b).sum::<f64>() / bounds.len() as f64).sqrt() * 1e3);
+    let rms_mm = |bound: fn(&TrialOutcome) -> Option<f64>| {
+        let bounds: Vec<f64> = trials.iter().filter_map(|t| bound(t)).collect();
+        (bounds.len() == trials.len() && !bounds.is_empty())
+            .then(|| (bounds.iter().map(|b| b * b).sum::<f64>() / bounds.len() as f64).sqrt() * 1e3)
+    };
+    let bound_rms_mm = rms_mm(|t| t.bound_rms_m);
+    let bound_compensated_rms_mm = rms_mm(|t| t.bound_compensated_rms_m);
     let methods = set.points[p]
         .methods
         .iter()
@@ -115,7 +145,12 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
             for t in &trials {
                 tally.add(&t.methods[mi].result);
             }
-            tally.finish(method, bound_rms_mm)
+            let bound = if method == Method::Compensated {
+                bound_compensated_rms_mm
+            } else {
+                bound_rms_mm
+            };
+            tally.finish(method, bound)
         })
         .collect();
     PointSummary {
@@ -124,6 +159,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         views_measured: trials.iter().map(|t| t.views_measured).sum(),
         views_commanded: trials.iter().map(|t| t.views_commanded).sum(),
         bound_rms_mm,
+        bound_compensated_rms_mm,
         methods,
     }
 }
@@ -143,6 +179,18 @@ struct MethodTally {
     axes: Vec<(String, String, f64)>,
     mismatch: usize,
     chi2_per_dof: Vec<f64>,
+    /// Per non-geometric quantity: its last score, the identified values and relative errors,
+    /// trials not identifying it and the first reason.
+    nongeometric: Vec<QuantityTally>,
+}
+
+#[derive(Default)]
+struct QuantityTally {
+    last: Option<crate::score::QuantityScore>,
+    values: Vec<f64>,
+    errors: Vec<f64>,
+    not_identifiable: usize,
+    reason: Option<String>,
 }
 
 impl MethodTally {
@@ -166,6 +214,22 @@ impl MethodTally {
             if r.dof > 0 {
                 self.chi2_per_dof.push(r.chi2 / r.dof as f64);
             }
+        }
+        if self.nongeometric.is_empty() {
+            self.nongeometric = (0..score.nongeometric.len())
+                .map(|_| QuantityTally::default())
+                .collect();
+        }
+        for (acc, q) in self.nongeometric.iter_mut().zip(&score.nongeometric) {
+            match q.identified {
+                Some(v) => acc.values.push(v),
+                None => acc.not_identifiable += 1,
+            }
+            acc.errors.extend(q.relative_error);
+            if acc.reason.is_none() {
+                acc.reason.clone_from(&q.reason);
+            }
+            acc.last = Some(q.clone());
         }
         let mm = |v: f64| v * 1e3;
         let tp = &score.truth.position;
@@ -197,7 +261,7 @@ impl MethodTally {
     fn finish(self, method: Method, bound_rms_mm: Option<f64>) -> MethodSummary {
         let n = self.ok.max(1) as f64;
         let truth_figure = figure(&self.truth);
-        let is_refined = method == Method::Refined;
+        let is_refined = method.refines();
         let last_axes: Vec<EndAxis> = (self.axes.into_iter())
             .map(|(end, joint, sum)| EndAxis {
                 end,
@@ -229,6 +293,11 @@ impl MethodTally {
                     direction_deg: d / n,
                     location_mm: l.map(|v| v / n),
                 })
+                .collect(),
+            nongeometric: self
+                .nongeometric
+                .into_iter()
+                .filter_map(QuantityTally::finish)
                 .collect(),
         }
     }
@@ -345,4 +414,22 @@ fn failure_list(reasons: &[(String, usize)]) -> String {
         ));
     }
     listed.join("; ")
+}
+
+impl QuantityTally {
+    fn finish(self) -> Option<QuantitySummary> {
+        let last = self.last?;
+        let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+        Some(QuantitySummary {
+            unit: last.unit(),
+            name: last.name,
+            quantity: last.quantity,
+            truth: last.truth,
+            identified_trials: self.values.len(),
+            not_identifiable_trials: self.not_identifiable,
+            mean_identified: mean(&self.values),
+            mean_relative_error: mean(&self.errors),
+            reason: self.reason,
+        })
+    }
 }

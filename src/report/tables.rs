@@ -110,6 +110,7 @@ pub fn tables(summary: &Summary) -> String {
     out.push_str(&error_table(summary));
     out.push_str(&bound_table(summary));
     out.push_str(&joint_tables(summary));
+    out.push_str(&nongeometric_tables(summary));
     out
 }
 
@@ -205,6 +206,21 @@ fn bound_table(summary: &Summary) -> String {
         for p in &summary.points {
             let _ = writeln!(out, "{:>14} {}", value_cell(p), opt(p.bound_rms_mm, 4));
         }
+        if summary
+            .points
+            .iter()
+            .any(|p| p.bound_compensated_rms_mm.is_some())
+        {
+            out.push_str("with the compensated method's extended model:\n");
+            for p in &summary.points {
+                let _ = writeln!(
+                    out,
+                    "{:>14} {}",
+                    value_cell(p),
+                    opt(p.bound_compensated_rms_mm, 4)
+                );
+            }
+        }
     }
     out
 }
@@ -244,6 +260,60 @@ fn joint_tables(summary: &Summary) -> String {
                 "    last axis of {} ({}): {:.5} deg",
                 a.end, a.joint, a.error_deg
             );
+        }
+    }
+    out
+}
+
+/// The compensated method's identified stiffness and backlash against the truth: at the only
+/// point, or at the last one of a sweep. Backlash in degrees or mm, stiffness in N·m/rad or N/m.
+fn nongeometric_tables(summary: &Summary) -> String {
+    let mut out = String::new();
+    let Some(p) = summary.points.last() else {
+        return out;
+    };
+    for m in p.methods.iter().filter(|m| !m.nongeometric.is_empty()) {
+        let _ = writeln!(
+            out,
+            "\n{}: identified non-geometric parameters against the truth (mean over trials)",
+            m.method
+        );
+        let _ = writeln!(
+            out,
+            "    {:<24} {:<10} {:>12} {:>12} {:>10} {:>10}",
+            "joint or link", "quantity", "true", "identified", "rel. error", "trials"
+        );
+        let mut reasons: Vec<(String, String)> = Vec::new();
+        for q in &m.nongeometric {
+            // Backlash shown in deg or mm; stiffness in its SI unit.
+            let (scale, unit) = match q.unit {
+                "rad" => (1f64.to_degrees(), "deg"),
+                "m" => (1e3, "mm"),
+                u => (1.0, u),
+            };
+            let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.4}", v * scale));
+            let _ = writeln!(
+                out,
+                "    {:<24} {:<10} {:>12} {:>12} {:>10} {:>4}/{:<5} {unit}",
+                q.name,
+                q.quantity,
+                q.truth
+                    .map_or("rigid".to_string(), |t| format!("{:.4}", t * scale)),
+                show(q.mean_identified),
+                q.mean_relative_error
+                    .map_or("-".to_string(), |e| format!("{:.1} %", 100.0 * e)),
+                q.identified_trials,
+                q.identified_trials + q.not_identifiable_trials,
+            );
+            if let Some(r) = &q.reason {
+                reasons.push((format!("{} {}", q.name, q.quantity), r.clone()));
+            }
+        }
+        if !reasons.is_empty() {
+            let _ = writeln!(out, "    not identifiable from this plan:");
+            for (what, why) in reasons {
+                let _ = writeln!(out, "      {what}: {why}");
+            }
         }
     }
     out

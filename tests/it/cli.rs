@@ -325,7 +325,7 @@ fn identify_with_the_pose_methods() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("[possible values: point, pose-joint, pose-all, refined]"),
+        stderr.contains("[possible values: point, pose-joint, pose-all, refined, compensated]"),
         "{stderr}"
     );
 }
@@ -381,7 +381,7 @@ fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
                 "identify", "--urdf", &urdf, "--data", "x.csv", "--method", "POINT",
             ],
             "'POINT' for '--method <METHOD>'",
-            "[possible values: point, pose-joint, pose-all, refined]",
+            "[possible values: point, pose-joint, pose-all, refined, compensated]",
         ),
         (
             vec![

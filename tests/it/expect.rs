@@ -311,6 +311,7 @@ fn method(name: &str, trials_ok: usize, truth_mean_mm: Option<f64>) -> MethodSum
         rms_over_bound: None,
         model_mismatch_trials: None,
         mean_chi2_per_dof: None,
+        nongeometric: vec![],
     }
 }
 
@@ -338,6 +339,7 @@ fn the_check_of_a_hand_made_summary_gives_the_exact_verdicts() {
         views_measured: 30,
         views_commanded: 36,
         bound_rms_mm: None,
+        bound_compensated_rms_mm: None,
         methods,
     };
     let summary = Summary {

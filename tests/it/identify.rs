@@ -132,6 +132,10 @@ fn one_dispatch_runs_every_method_as_its_own_function() {
                 let (id, r) = rig::identify::refine::refined_method(&head, data).unwrap();
                 (id, Some(r))
             }
+            Method::Compensated => {
+                let (id, r) = rig::identify::compensated::compensated_method(&head, data).unwrap();
+                (id, Some(r))
+            }
         };
         assert_eq!(id, direct, "{}", method.name());
         assert_eq!(report, direct_report, "{}", method.name());

@@ -37,6 +37,7 @@ fn point_method(scale: f64) -> MethodSummary {
         rms_over_bound: Some(3.0),
         model_mismatch_trials: None,
         mean_chi2_per_dof: None,
+        nongeometric: vec![],
     }
 }
 
@@ -58,6 +59,7 @@ fn refined_method(scale: f64) -> MethodSummary {
         rms_over_bound: Some(1.2),
         model_mismatch_trials: Some(1),
         mean_chi2_per_dof: Some(1.5),
+        nongeometric: vec![],
     }
 }
 
@@ -68,6 +70,7 @@ fn point(value: Option<f64>, scale: f64) -> PointSummary {
         views_measured: 300,
         views_commanded: 312,
         bound_rms_mm: Some(0.05 * scale),
+        bound_compensated_rms_mm: None,
         methods: vec![point_method(scale), refined_method(scale)],
     }
 }

@@ -135,6 +135,9 @@ pub enum MethodArg {
     PoseAll,
     /// Maximum likelihood from Method-I (weighted by the cov_*_m2 columns when present).
     Refined,
+    /// Maximum likelihood with servo and link compliance and backlash, from Method-I (uses the
+    /// approach_<joint> columns when present, and the URDF's inertials for the loads).
+    Compensated,
 }
 
 impl From<MethodArg> for rig::experiment::scenario::Method {
@@ -145,6 +148,7 @@ impl From<MethodArg> for rig::experiment::scenario::Method {
             MethodArg::PoseJoint => Method::PoseJoint,
             MethodArg::PoseAll => Method::PoseAll,
             MethodArg::Refined => Method::Refined,
+            MethodArg::Compensated => Method::Compensated,
         }
     }
 }

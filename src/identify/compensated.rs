@@ -1,0 +1,921 @@
+//! The compensated method: maximum likelihood over the CPC parameters together with the
+//! non-geometric error a kinematic model cannot hold (docs/MATH.md §10).
+//!
+//! The link side of movable joint `m` at a sample is modelled as
+//! `q_m + c_m·τ_m(q) + b_m·s_m`: `c_m` the servo compliance (rad per N·m, or m per N), `τ_m`
+//! the static gravity load on the joint computed from the *nominal* robot's inertials at the
+//! commanded configuration ([`crate::model::loads`]), `b_m` the backlash (half-play) and
+//! `s_m ∈ {−1, 0, +1}` the side of the play the link rests on: the load's sign where the load
+//! exceeds the joint's friction, else the side trailing the last move (−approach; 0 before any
+//! move, or when the data carry no approach). The friction is not known: it is estimated per
+//! joint as the load threshold that best explains the data (see [`estimate_friction`]).
+//!
+//! A compliant link (by default the link of each end's last movable joint: the mounts that
+//! carry the measured plates) bends at its root by `θ = diag(c_x, c_y, c_z)·T(q)` about its own
+//! axes, `T` the gravity torque of the link and everything below it about the link's origin, so
+//! every point it carries moves by `R θ × (p − o)` (`R`, `o` the link's frame in the measurement
+//! frame, carried by the identified model).
+//!
+//! Identifiability is decided from the data. A term whose column vanishes or is constant over
+//! the calibration rows (no load, the same load everywhere, always the same side of the play)
+//! cannot be told from an encoder offset; a term whose column the columns already in the fit
+//! nearly explain (its [`independence`] below [`IDENTIFIABLE_INDEPENDENCE`]) cannot be told from
+//! the other parameters. Terms are taken in order: joint compliances, backlashes, link
+//! compliances. Both are left out of the fit and reported as not identifiable, with the
+//! reason; they are never given a value.
+
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::identify::likelihood::{
+    JointTerms, Layout, Rows, accumulate, apply, check_rank, parameter_names, point_and_columns,
+    scaled_conditioning,
+};
+use crate::identify::refine::{Descent, MAX_ITERATIONS, Problem, RefineReport, Termination};
+use crate::identify::{Identification, IdentifyError, check_model, point_method};
+use crate::measure::measurement::{Group, MeasurementSet, Sample};
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::loads::{STANDARD_GRAVITY, link_is_below, link_load, static_loads_at};
+use crate::model::robot::Robot;
+
+/// A load (N·m or N) at most this large counts as no load: a joint whose axis is parallel to
+/// gravity carries rounding, not load.
+pub const LOAD_FLOOR: f64 = 1e-9;
+/// Smallest independence of a non-geometric term's column from the columns already in the fit
+/// (see [`independence`]) for the term to count as identifiable from the plan: below it, the
+/// data cannot tell the term from a combination of the others.
+pub const IDENTIFIABLE_INDEPENDENCE: f64 = 1e-3;
+/// Most rounds of friction estimation and refit.
+pub const MAX_ROUNDS: usize = 4;
+
+/// One identified non-geometric quantity, or why the data cannot determine it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Term {
+    /// The value (SI) and its standard error from the fit's covariance.
+    Identified { value: f64, standard_error: f64 },
+    /// Left out of the fit: the reason.
+    NotIdentifiable { reason: String },
+}
+
+impl Term {
+    /// The identified value, if any.
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            Term::Identified { value, .. } => Some(*value),
+            Term::NotIdentifiable { .. } => None,
+        }
+    }
+}
+
+/// A joint's identified servo compliance and backlash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointCompensation {
+    pub joint: String,
+    /// Revolute (rad, N·m) or prismatic (m, N).
+    pub rotary: bool,
+    /// Compliance, rad/(N·m) or m/N.
+    pub compliance: Term,
+    /// Half-play, rad or m.
+    pub backlash: Term,
+    /// The estimated friction, N·m or N: a load above it holds the joint on the load's side.
+    /// `None` when no calibration sample tells it (then every load counts as holding).
+    pub friction: Option<f64>,
+}
+
+impl JointCompensation {
+    /// The identified stiffness (1 / compliance), when the compliance is identified and positive.
+    pub fn stiffness(&self) -> Option<f64> {
+        self.compliance
+            .value()
+            .filter(|c| *c > 0.0)
+            .map(|c| 1.0 / c)
+    }
+}
+
+/// A link's identified compliance about its own x, y and z axes, rad/(N·m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkCompensation {
+    pub link: String,
+    pub compliance: [Term; 3],
+}
+
+/// The identified non-geometric model that goes with a CPC model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Compensation {
+    /// Gravity along −z of the robot's root frame, m/s², that the loads were computed with.
+    pub gravity: f64,
+    /// Per movable joint, in configuration order.
+    pub joints: Vec<JointCompensation>,
+    pub links: Vec<LinkCompensation>,
+}
+
+/// A non-geometric parameter of the extended model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Extra {
+    /// Compliance of movable joint `m`.
+    Compliance(usize),
+    /// Backlash of movable joint `m`.
+    Backlash(usize),
+    /// Compliance of compensated link `l` about its axis `a`.
+    Link(usize, usize),
+}
+
+/// A compliant link as the model carries it.
+#[derive(Debug, Clone)]
+struct BendingLink {
+    /// Robot link index.
+    link: usize,
+    /// The model joint whose moved frame carries the link.
+    joint: usize,
+    /// The link's frame in that moved frame (from the nominal robot).
+    moved_from_link: Isometry3<f64>,
+    /// Per model end: whether it hangs below the link.
+    carries: Vec<bool>,
+}
+
+/// What the extended model knows of a data set, independent of the parameters: per sample the
+/// nominal loads, the links' torques and the approach, and the compliant links.
+struct Loads<'a> {
+    robot: &'a Robot,
+    gravity: f64,
+    /// Per sample (of the data set), per movable joint.
+    joint: Vec<Vec<f64>>,
+    /// Per sample, per bending link: torque in the link frame.
+    link: Vec<Vec<Vector3<f64>>>,
+    approach: Vec<Option<Vec<i8>>>,
+    links: Vec<BendingLink>,
+}
+
+impl<'a> Loads<'a> {
+    /// The loads of every sample of `samples` on the nominal `robot`, for `model`'s ends, with
+    /// `bending` (robot link indices) as the compliant links.
+    fn new(
+        robot: &'a Robot,
+        model: &CpcModel,
+        samples: &[Sample],
+        bending: &[usize],
+        gravity: f64,
+    ) -> Result<Loads<'a>, IdentifyError> {
+        for (k, j) in model.joints.iter().enumerate() {
+            if k >= robot.dof() || robot.movable(k).name != j.name {
+                return Err(IdentifyError::BadModel {
+                    what: format!(
+                        "model joint '{}' is not movable joint {k} of the robot: the compensated method needs the model's joints in the robot's order",
+                        j.name
+                    ),
+                });
+            }
+        }
+        let nominal = CpcModel::from_robot(robot, &Isometry3::identity(), &robot.leaf_links())
+            .map_err(|e| IdentifyError::BadModel {
+                what: e.to_string(),
+            })?;
+        let zero = vec![0.0; robot.dof()];
+        let moved = nominal.world_from_moved(&zero);
+        let poses = robot.root_from_links(&zero);
+        let mut links = Vec::new();
+        for &link in bending {
+            let Some(joint) = robot.last_movable_of_link(link) else {
+                continue;
+            };
+            let carries = model
+                .ends
+                .iter()
+                .map(|e| {
+                    robot
+                        .link_index(&e.name)
+                        .is_some_and(|i| link_is_below(robot, i, link))
+                })
+                .collect();
+            links.push(BendingLink {
+                link,
+                joint,
+                moved_from_link: moved[joint].inverse() * poses[link],
+                carries,
+            });
+        }
+        let mut joint = Vec::with_capacity(samples.len());
+        let mut link = Vec::with_capacity(samples.len());
+        for s in samples {
+            if s.q.len() != robot.dof() {
+                joint.push(vec![0.0; robot.dof()]);
+                link.push(vec![Vector3::zeros(); links.len()]);
+                continue;
+            }
+            let poses = robot.root_from_links(&s.q);
+            joint.push(static_loads_at(robot, &poses, gravity));
+            link.push(
+                links
+                    .iter()
+                    .map(|b| link_load(robot, &poses, gravity, b.link))
+                    .collect(),
+            );
+        }
+        Ok(Loads {
+            robot,
+            gravity,
+            joint,
+            link,
+            approach: samples.iter().map(|s| s.approach.clone()).collect(),
+            links,
+        })
+    }
+
+    /// The side of joint `m`'s play at sample `i` under friction `friction`.
+    fn side(&self, i: usize, m: usize, friction: f64) -> f64 {
+        let load = self.joint[i][m];
+        if load.abs() > friction.max(LOAD_FLOOR) {
+            load.signum()
+        } else {
+            self.trailing(i, m)
+        }
+    }
+
+    /// The side trailing joint `m`'s last move at sample `i` (0 when unknown or unmoved).
+    fn trailing(&self, i: usize, m: usize) -> f64 {
+        self.approach[i]
+            .as_ref()
+            .and_then(|a| a.get(m))
+            .map_or(0.0, |&a| -f64::from(a))
+    }
+}
+
+/// The parameters of the extended model: the CPC model and the values of the active terms.
+#[derive(Debug, Clone)]
+struct State {
+    model: CpcModel,
+    values: Vec<f64>,
+}
+
+/// The extended least-squares problem with its active terms and the sides of every joint.
+struct Extended<'a> {
+    rows: &'a Rows<'a>,
+    loads: &'a Loads<'a>,
+    layout: Layout,
+    extras: Vec<Extra>,
+    /// Per sample, per movable joint: the side of the play.
+    sides: Vec<Vec<f64>>,
+}
+
+impl Extended<'_> {
+    fn len(&self) -> usize {
+        self.layout.len + self.extras.len()
+    }
+
+    /// The link-side configuration of sample `i` under `values`.
+    fn effective(&self, values: &[f64], i: usize, q: &[f64]) -> Vec<f64> {
+        let mut q = q.to_vec();
+        for (e, v) in self.extras.iter().zip(values) {
+            match *e {
+                Extra::Compliance(m) => q[m] += v * self.loads.joint[i][m],
+                Extra::Backlash(m) => q[m] += v * self.sides[i][m],
+                Extra::Link(..) => {}
+            }
+        }
+        q
+    }
+
+    /// End `end`'s modelled point at sample `i`, the frames those of the effective
+    /// configuration; when `columns` is given, its Jacobian columns too.
+    fn point(
+        &self,
+        state: &State,
+        terms: Option<&JointTerms>,
+        i: usize,
+        end: usize,
+        moved: &[Isometry3<f64>],
+        columns: Option<&mut [Vector3<f64>]>,
+    ) -> Point3<f64> {
+        let model = &state.model;
+        let mut columns = columns;
+        let p = match (terms, columns.as_deref_mut()) {
+            (Some(t), Some(c)) => point_and_columns(model, &self.layout, t, end, moved, c),
+            _ => {
+                let e = &model.ends[end];
+                e.joint.map_or(Isometry3::identity(), |k| moved[k]) * Point3::from(e.point_m)
+            }
+        };
+        let mut cols = columns;
+        let mut bent = p;
+        for (x, (extra, v)) in self.extras.iter().zip(&state.values).enumerate() {
+            let col = match *extra {
+                Extra::Compliance(m) | Extra::Backlash(m) => {
+                    let Some(c) = cols.as_deref_mut() else {
+                        continue;
+                    };
+                    let dq = match *extra {
+                        Extra::Compliance(_) => self.loads.joint[i][m],
+                        _ => self.sides[i][m],
+                    };
+                    c[self.layout.len + x] = joint_column(model, end, m, moved, &p) * dq;
+                    continue;
+                }
+                Extra::Link(l, a) => {
+                    let b = &self.loads.links[l];
+                    if !b.carries[end] {
+                        Vector3::zeros()
+                    } else {
+                        let world_from_link = moved[b.joint] * b.moved_from_link;
+                        let theta = world_from_link.rotation
+                            * (Vector3::ith(a, 1.0) * self.loads.link[i][l][a]);
+                        theta.cross(&(p - Point3::from(world_from_link.translation.vector)))
+                    }
+                }
+            };
+            bent += col * *v;
+            if let Some(c) = cols.as_deref_mut() {
+                c[self.layout.len + x] = col;
+            }
+        }
+        bent
+    }
+
+    /// The frames of sample `i` at `state`.
+    fn frames(&self, state: &State, i: usize, s: &Sample) -> Vec<Isometry3<f64>> {
+        state
+            .model
+            .world_from_moved(&self.effective(&state.values, i, &s.q))
+    }
+
+    /// The weighted normal equations at `state`.
+    fn normal_equations(&self, state: &State) -> (DMatrix<f64>, DVector<f64>, f64) {
+        let terms = JointTerms::of(&state.model);
+        accumulate(
+            self.len(),
+            self.rows,
+            |i, s| self.frames(state, i, s),
+            |i, end, moved, columns| self.point(state, Some(&terms), i, end, moved, Some(columns)),
+        )
+    }
+
+    /// The weighted cost of sample `i` alone at `state`, with joint `m` on side `side`.
+    fn sample_cost(&self, state: &State, i: usize, m: usize, side: f64) -> f64 {
+        let s = &self.rows.data().samples[i];
+        let mut q = self.effective(&state.values, i, &s.q);
+        if let Some(x) = self.extras.iter().position(|e| *e == Extra::Backlash(m)) {
+            q[m] += state.values[x] * (side - self.sides[i][m]);
+        }
+        let moved = state.model.world_from_moved(&q);
+        let mut sum = 0.0;
+        self.rows.for_sample(i, |end, point, l_inv| {
+            let p = self.point(state, None, i, end, &moved, None);
+            sum += (l_inv * (point - p)).norm_squared();
+        });
+        sum
+    }
+
+    /// Names of the parameter columns.
+    fn names(&self, model: &CpcModel) -> Vec<String> {
+        let mut names = parameter_names(model, &self.layout);
+        names.extend(self.extras.iter().map(|e| self.loads.name(*e)));
+        names
+    }
+}
+
+impl Problem for Extended<'_> {
+    type State = State;
+
+    fn cost(&self, state: &State) -> f64 {
+        let mut sum = 0.0;
+        self.rows.for_each_at(
+            |i, s| self.frames(state, i, s),
+            |i, end, point, l_inv, moved| {
+                let p = self.point(state, None, i, end, moved, None);
+                sum += (l_inv * (point - p)).norm_squared();
+            },
+        );
+        sum
+    }
+
+    fn apply(&self, state: &State, delta: &DVector<f64>) -> State {
+        let n = self.layout.len;
+        State {
+            model: apply(&state.model, &self.layout, &delta.rows(0, n).into_owned()),
+            values: state
+                .values
+                .iter()
+                .zip(delta.iter().skip(n))
+                .map(|(v, d)| v + d)
+                .collect(),
+        }
+    }
+}
+
+/// `∂p/∂q_m` of end `end`'s point `p` at the frames `moved`: zero unless joint `m` carries it.
+fn joint_column(
+    model: &CpcModel,
+    end: usize,
+    m: usize,
+    moved: &[Isometry3<f64>],
+    p: &Point3<f64>,
+) -> Vector3<f64> {
+    let mut cur = model.ends[end].joint;
+    while let Some(k) = cur {
+        if k == m {
+            let j = &model.joints[m];
+            let axis = moved[m].rotation * Vector3::z() * j.sign;
+            return match j.kind {
+                AxisKind::Revolute => axis.cross(&(p - Point3::from(moved[m].translation.vector))),
+                AxisKind::Prismatic => axis,
+            };
+        }
+        cur = model.joints[k].parent;
+    }
+    Vector3::zeros()
+}
+
+impl Loads<'_> {
+    /// A term's name in reports.
+    fn name(&self, e: Extra) -> String {
+        match e {
+            Extra::Compliance(m) => format!("joint '{}' compliance", self.robot.movable(m).name),
+            Extra::Backlash(m) => format!("joint '{}' backlash", self.robot.movable(m).name),
+            Extra::Link(l, a) => format!(
+                "link '{}' compliance about {}",
+                self.robot.links()[self.links[l].link].name,
+                ["x", "y", "z"][a]
+            ),
+        }
+    }
+
+    /// Why term `e` cannot be identified from the calibration samples (`calibration`) under
+    /// `sides`, when that shows in its own values alone.
+    fn constant_reason(
+        &self,
+        e: Extra,
+        calibration: &[usize],
+        sides: &[Vec<f64>],
+    ) -> Option<String> {
+        let values: Vec<f64> = calibration
+            .iter()
+            .map(|&i| match e {
+                Extra::Compliance(m) => self.joint[i][m],
+                Extra::Backlash(m) => sides[i][m],
+                Extra::Link(l, a) => self.link[i][l][a],
+            })
+            .collect();
+        let largest = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        match e {
+            Extra::Backlash(_) if largest == 0.0 => Some(
+                "no calibration sample puts the joint on a known side of its play (no approach direction, no load above friction)"
+                    .to_string(),
+            ),
+            Extra::Backlash(_) if hi == lo => Some(format!(
+                "the joint rests on the same side of its play ({}) in every calibration sample: the backlash cannot be told from an encoder offset",
+                if hi > 0.0 { "+" } else { "−" }
+            )),
+            _ if largest <= LOAD_FLOOR => {
+                Some("no gravity load in any calibration sample".to_string())
+            }
+            _ if hi - lo <= 1e-6 * largest => Some(
+                "the same load in every calibration sample: the compliance cannot be told from an encoder offset"
+                    .to_string(),
+            ),
+            _ => None,
+        }
+    }
+}
+
+/// The compliant links the compensated method models by default: the link of each end's last
+/// movable joint (the mount that carries it).
+pub fn default_bending_links(robot: &Robot, model: &CpcModel) -> Vec<usize> {
+    let mut out = Vec::new();
+    for e in &model.ends {
+        let Some(k) = e.joint else { continue };
+        let link = robot.joint_links(robot.movable_joints()[k]).1;
+        if !out.contains(&link) {
+            out.push(link);
+        }
+    }
+    out
+}
+
+/// Chooses the friction of every joint with an identified backlash as the load threshold that
+/// best explains the calibration samples at `state`: the samples whose load side and trailing
+/// side differ are sorted by load, and the split below which they trail and above which the load
+/// holds them that gives the smallest cost is taken (the friction halfway across it). Returns
+/// the frictions (`None`: no sample tells).
+fn estimate_friction(
+    problem: &Extended<'_>,
+    state: &State,
+    calibration: &[usize],
+) -> Vec<Option<f64>> {
+    let loads = problem.loads;
+    (0..loads.robot.dof())
+        .map(|m| {
+            if !problem.extras.contains(&Extra::Backlash(m)) {
+                return None;
+            }
+            let mut telling: Vec<(f64, f64, f64)> = calibration
+                .iter()
+                .filter_map(|&i| {
+                    let load = loads.joint[i][m];
+                    let trailing = loads.trailing(i, m);
+                    (load.abs() > LOAD_FLOOR && load.signum() != trailing).then(|| {
+                        (
+                            load.abs(),
+                            problem.sample_cost(state, i, m, trailing),
+                            problem.sample_cost(state, i, m, load.signum()),
+                        )
+                    })
+                })
+                .collect();
+            if telling.is_empty() {
+                return None;
+            }
+            telling.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Split j: samples below j trail, from j on the load holds them.
+            let mut best = (0, f64::INFINITY);
+            let held: f64 = telling.iter().map(|t| t.2).sum();
+            let mut cost = held;
+            for j in 0..=telling.len() {
+                if j > 0 {
+                    cost += telling[j - 1].1 - telling[j - 1].2;
+                }
+                if cost < best.1 {
+                    best = (j, cost);
+                }
+            }
+            let j = best.0;
+            Some(if j == 0 {
+                0.0
+            } else if j == telling.len() {
+                telling[j - 1].0
+            } else {
+                0.5 * (telling[j - 1].0 + telling[j].0)
+            })
+        })
+        .collect()
+}
+
+/// Every term the robot could have: compliance and backlash of every joint, three compliances
+/// of every bending link.
+fn all_terms(robot: &Robot, links: usize) -> Vec<Extra> {
+    let mut all: Vec<Extra> = (0..robot.dof()).map(Extra::Compliance).collect();
+    all.extend((0..robot.dof()).map(Extra::Backlash));
+    for l in 0..links {
+        all.extend((0..3).map(|a| Extra::Link(l, a)));
+    }
+    all
+}
+
+/// Chooses the identifiable terms at `state` (values of the previously active terms carried
+/// over), recording why each other one is not.
+fn select_terms(
+    problem: &mut Extended<'_>,
+    state: &State,
+    calibration: &[usize],
+    reasons: &mut Vec<(Extra, String)>,
+) -> Result<State, IdentifyError> {
+    let loads = problem.loads;
+    let previous: Vec<(Extra, f64)> = problem
+        .extras
+        .iter()
+        .copied()
+        .zip(state.values.iter().copied())
+        .collect();
+    reasons.clear();
+    let candidates: Vec<Extra> = all_terms(loads.robot, loads.links.len())
+        .into_iter()
+        .filter(
+            |e| match loads.constant_reason(*e, calibration, &problem.sides) {
+                Some(reason) => {
+                    reasons.push((*e, reason));
+                    false
+                }
+                None => true,
+            },
+        )
+        .collect();
+    let value_of = |e: &Extra| {
+        previous
+            .iter()
+            .find(|(p, _)| p == e)
+            .map_or(0.0, |(_, v)| *v)
+    };
+    problem.extras = candidates.clone();
+    let full = State {
+        model: state.model.clone(),
+        values: candidates.iter().map(value_of).collect(),
+    };
+    let (h, _, _) = problem.normal_equations(&full);
+    let n = problem.layout.len;
+    let names = problem.names(&state.model);
+    check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
+    let mut kept: Vec<usize> = (0..n).collect();
+    let mut active = Vec::new();
+    for (x, e) in candidates.iter().enumerate() {
+        kept.push(n + x);
+        let sub = DMatrix::from_fn(kept.len(), kept.len(), |a, b| h[(kept[a], kept[b])]);
+        let independence = independence(&sub);
+        if independence >= IDENTIFIABLE_INDEPENDENCE {
+            active.push(*e);
+            continue;
+        }
+        let (_, v) = scaled_conditioning(&sub);
+        kept.pop();
+        let sub_names: Vec<String> = kept.iter().map(|&c| names[c].clone()).collect();
+        let mut with = sub_names.clone();
+        with.push(names[n + x].clone());
+        let weak = crate::identify::pose::weak_parameters(&v, &with);
+        let others: Vec<&str> = weak.split(", ").filter(|w| *w != names[n + x]).collect();
+        reasons.push((
+            *e,
+            format!(
+                "cannot be told apart from {} in these calibration samples (independence {:.1e} < {:.0e})",
+                if others.is_empty() {
+                    "the other parameters".to_string()
+                } else {
+                    others.join(", ")
+                },
+                independence,
+                IDENTIFIABLE_INDEPENDENCE
+            ),
+        ));
+    }
+    problem.extras = active.clone();
+    Ok(State {
+        model: state.model.clone(),
+        values: active.iter().map(value_of).collect(),
+    })
+}
+
+/// The compensated method: Method-I, then the extended refinement (see the module docs).
+pub fn compensated_method(
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Result<(Identification, RefineReport), IdentifyError> {
+    let mut id = point_method(robot, data)?;
+    let (model, report, compensation) = compensate(robot, data, &id.model)?;
+    id.model = model;
+    id.compensation = Some(compensation);
+    Ok((id, report))
+}
+
+/// The extended refinement from `start`, with the default bending links.
+pub fn compensate(
+    robot: &Robot,
+    data: &MeasurementSet,
+    start: &CpcModel,
+) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
+    let rows = Rows::new(start, robot, data)?;
+    let bending = default_bending_links(robot, start);
+    let loads = Loads::new(robot, start, &data.samples, &bending, STANDARD_GRAVITY)?;
+    let calibration: Vec<usize> = (0..data.samples.len())
+        .filter(|&i| data.samples[i].group != Group::Test)
+        .collect();
+    let mut friction: Vec<Option<f64>> = vec![None; robot.dof()];
+    let sides_under = |friction: &[Option<f64>]| -> Vec<Vec<f64>> {
+        (0..data.samples.len())
+            .map(|i| {
+                (0..robot.dof())
+                    .map(|m| loads.side(i, m, friction[m].unwrap_or(0.0)))
+                    .collect()
+            })
+            .collect()
+    };
+    let mut problem = Extended {
+        rows: &rows,
+        loads: &loads,
+        layout: Layout::of(start),
+        extras: Vec::new(),
+        sides: sides_under(&friction),
+    };
+    let mut state = State {
+        model: start.clone(),
+        values: Vec::new(),
+    };
+    let mut reasons = Vec::new();
+    let mut iterations = 0;
+    let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
+    let mut relative_singular_value = 1.0;
+    let mut initial = None;
+    for round in 0..MAX_ROUNDS {
+        state = select_terms(&mut problem, &state, &calibration, &mut reasons)?;
+        let mut descent = Descent::new(&problem, state.clone());
+        initial.get_or_insert(descent.cost);
+        termination = Termination::MaxIterations(MAX_ITERATIONS);
+        for it in 1..=MAX_ITERATIONS {
+            iterations += 1;
+            let (h, g, _) = problem.normal_equations(&descent.state);
+            if it == 1 && round == 0 {
+                relative_singular_value = check_rank(&h, &problem.names(&descent.state.model))?;
+            }
+            if let Some(end) = descent.iterate(&h, &g) {
+                termination = end;
+                break;
+            }
+        }
+        state = descent.state;
+        let estimated = estimate_friction(&problem, &state, &calibration);
+        if estimated == friction {
+            break;
+        }
+        friction = estimated;
+        problem.sides = sides_under(&friction);
+    }
+    check_model(&state.model)?;
+    let chi2 = Problem::cost(&problem, &state);
+    let report = RefineReport::of(
+        termination,
+        iterations,
+        (initial.unwrap_or(chi2), chi2),
+        (3 * rows.count, problem.len()),
+        rows.weighted,
+        relative_singular_value,
+    )?;
+    let compensation = describe(&problem, &state, &reasons, &friction, &report);
+    Ok((state.model, report, compensation))
+}
+
+/// The identified terms with their standard errors, and the reasons of the others.
+fn describe(
+    problem: &Extended<'_>,
+    state: &State,
+    reasons: &[(Extra, String)],
+    friction: &[Option<f64>],
+    report: &RefineReport,
+) -> Compensation {
+    let (h, _, _) = problem.normal_equations(state);
+    let n = problem.layout.len;
+    // Unweighted rows: scale the covariance by the residual variance.
+    let scale = if report.weighted || report.dof == 0 {
+        1.0
+    } else {
+        report.chi2 / report.dof as f64
+    };
+    let covariance = Cholesky::<f64, Dyn>::new(h).map(|c| c.inverse());
+    let term = |e: Extra| -> Term {
+        if let Some(x) = problem.extras.iter().position(|a| *a == e) {
+            let variance = covariance.as_ref().map_or(f64::NAN, |c| c[(n + x, n + x)]);
+            return Term::Identified {
+                value: state.values[x],
+                standard_error: (variance * scale).max(0.0).sqrt(),
+            };
+        }
+        let reason = reasons
+            .iter()
+            .find(|(r, _)| *r == e)
+            .map_or_else(|| "not modelled".to_string(), |(_, r)| r.clone());
+        Term::NotIdentifiable { reason }
+    };
+    let loads = problem.loads;
+    Compensation {
+        gravity: loads.gravity,
+        joints: (0..loads.robot.dof())
+            .map(|m| JointCompensation {
+                joint: loads.robot.movable(m).name.clone(),
+                rotary: loads.robot.movable(m).kind.is_rotary(),
+                compliance: term(Extra::Compliance(m)),
+                backlash: term(Extra::Backlash(m)),
+                friction: friction[m],
+            })
+            .collect(),
+        links: loads
+            .links
+            .iter()
+            .enumerate()
+            .map(|(l, b)| LinkCompensation {
+                link: loads.robot.links()[b.link].name.clone(),
+                compliance: [0, 1, 2].map(|a| term(Extra::Link(l, a))),
+            })
+            .collect(),
+    }
+}
+
+/// The Cramér–Rao bound of the compensated method for a set of calibration rows and the true
+/// model `truth` (docs/MATH.md §10): the extended information with the terms the rows identify
+/// (chosen as the method chooses them, every friction taken as zero), and through its geometric
+/// block the predicted RMS held-out position error over `test_configs`, metres. `None` when the
+/// rows carry no covariances, cannot be used, or cannot determine the geometry.
+pub fn bound_rms(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Option<f64> {
+    if !data.has_covariance() {
+        return None;
+    }
+    let rows = Rows::new(truth, robot, data).ok()?;
+    let bending = default_bending_links(robot, truth);
+    let loads = Loads::new(robot, truth, &data.samples, &bending, STANDARD_GRAVITY).ok()?;
+    let calibration: Vec<usize> = (0..data.samples.len())
+        .filter(|&i| data.samples[i].group != Group::Test)
+        .collect();
+    let mut problem = Extended {
+        rows: &rows,
+        loads: &loads,
+        layout: Layout::of(truth),
+        extras: Vec::new(),
+        sides: (0..data.samples.len())
+            .map(|i| (0..robot.dof()).map(|m| loads.side(i, m, 0.0)).collect())
+            .collect(),
+    };
+    let start = State {
+        model: truth.clone(),
+        values: Vec::new(),
+    };
+    let state = select_terms(&mut problem, &start, &calibration, &mut Vec::new()).ok()?;
+    let (info, _, _) = problem.normal_equations(&state);
+    let cov = Cholesky::new(info)?.inverse();
+    crate::identify::bound::held_out_rms(truth, &problem.layout, &cov, test_configs)
+}
+
+/// How far the last column of the column-scaled normal matrix `h` stands from the span of the
+/// others: `1/sqrt((H⁻¹)ₙₙ)` of the scaled matrix, 1 for a column orthogonal to them, 0 for one
+/// they explain.
+fn independence(h: &DMatrix<f64>) -> f64 {
+    let n = h.nrows();
+    let d: Vec<f64> = (0..n).map(|i| h[(i, i)]).collect();
+    let scaled = DMatrix::from_fn(n, n, |i, j| h[(i, j)] / (d[i] * d[j]).sqrt());
+    match Cholesky::new(scaled) {
+        Some(c) => {
+            let mut e = DVector::zeros(n);
+            e[n - 1] = 1.0;
+            let x = c.solve(&e);
+            1.0 / x[n - 1].max(1e-300).sqrt()
+        }
+        None => 0.0,
+    }
+}
+
+impl Compensation {
+    /// Every end's point of `model` with this compensation at every sample of `data`
+    /// (`robot`, the nominal robot, gives the loads): the link side of every joint from its
+    /// load and its side of the play (the approach and the estimated friction), and every
+    /// modelled link bent. Indexed like `data.samples`.
+    pub fn end_points(
+        &self,
+        model: &CpcModel,
+        robot: &Robot,
+        data: &MeasurementSet,
+    ) -> Result<Vec<Vec<Point3<f64>>>, IdentifyError> {
+        let bending: Vec<usize> = self
+            .links
+            .iter()
+            .filter_map(|l| robot.link_index(&l.link))
+            .collect();
+        let loads = Loads::new(robot, model, &data.samples, &bending, self.gravity)?;
+        let rows = Rows::new(model, robot, data)?;
+        let mut extras = Vec::new();
+        let mut values = Vec::new();
+        for (m, j) in self.joints.iter().enumerate() {
+            for (term, extra) in [
+                (&j.compliance, Extra::Compliance(m)),
+                (&j.backlash, Extra::Backlash(m)),
+            ] {
+                if let Some(v) = term.value() {
+                    extras.push(extra);
+                    values.push(v);
+                }
+            }
+        }
+        for (l, link) in self.links.iter().enumerate() {
+            for (a, term) in link.compliance.iter().enumerate() {
+                if let Some(v) = term.value() {
+                    extras.push(Extra::Link(l, a));
+                    values.push(v);
+                }
+            }
+        }
+        let sides = (0..data.samples.len())
+            .map(|i| {
+                (0..robot.dof())
+                    .map(|m| {
+                        let friction = self.joints.get(m).and_then(|j| j.friction);
+                        loads.side(i, m, friction.unwrap_or(0.0))
+                    })
+                    .collect()
+            })
+            .collect();
+        let problem = Extended {
+            rows: &rows,
+            loads: &loads,
+            layout: Layout::of(model),
+            extras,
+            sides,
+        };
+        let state = State {
+            model: model.clone(),
+            values,
+        };
+        Ok(data
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                if s.q.len() != model.dof() {
+                    return Vec::new();
+                }
+                let moved = problem.frames(&state, i, s);
+                (0..model.ends.len())
+                    .map(|e| problem.point(&state, None, i, e, &moved, None))
+                    .collect()
+            })
+            .collect())
+    }
+}

@@ -1,0 +1,93 @@
+//! Static gravity loads from the rigid kinematics and the URDF inertials: the load on every
+//! movable joint ([`static_loads`]) and the torque on a link's root ([`link_load`]). The physics
+//! uses them for its first guess of each backlash side and its deflection check; the compensated
+//! identifier uses them, on the nominal robot, as the loads its compliances act on
+//! (docs/MATH.md §10).
+//!
+//! Gravity acts along −z of the robot's root frame.
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::model::robot::Robot;
+
+/// Earth's standard gravity, m/s²: the identifier's gravity (the physics takes its own).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// The static gravity load on every movable joint at configuration `q`, from the rigid
+/// kinematics: the torque about a revolute joint's axis (N·m) or the force along a prismatic
+/// joint's axis (N) that gravity exerts on everything the joint carries. Positive loads push
+/// the joint towards positive values.
+pub fn static_loads(robot: &Robot, q: &[f64], gravity: f64) -> Vec<f64> {
+    let poses = robot.root_from_links(q);
+    static_loads_at(robot, &poses, gravity)
+}
+
+/// [`static_loads`] given every link's pose in the root frame at the configuration.
+pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], gravity: f64) -> Vec<f64> {
+    let g = Vector3::new(0.0, 0.0, -gravity);
+    let mut loads = vec![0.0; robot.dof()];
+    for (m, load) in loads.iter_mut().enumerate() {
+        let j = robot.movable_joints()[m];
+        let joint = &robot.joints()[j];
+        let (parent, _) = robot.joint_links(j);
+        let frame = poses[parent] * joint.parent_from_joint;
+        let axis = frame.rotation * robot.movable_axis(m).into_inner();
+        let origin = frame.translation.vector;
+        for (i, link) in robot.links().iter().enumerate() {
+            let Some(inertial) = &link.inertial else {
+                continue;
+            };
+            if !robot.link_moves_with(i, m) {
+                continue;
+            }
+            let com = (poses[i] * inertial.link_from_inertial).translation.vector;
+            let force = g * inertial.mass;
+            *load += if joint.kind.is_rotary() {
+                axis.dot(&(com - origin).cross(&force))
+            } else {
+                axis.dot(&force)
+            };
+        }
+    }
+    loads
+}
+
+/// Whether link `link` is `ancestor` or hangs below it.
+pub fn link_is_below(robot: &Robot, link: usize, ancestor: usize) -> bool {
+    let mut cur = link;
+    loop {
+        if cur == ancestor {
+            return true;
+        }
+        match robot.parent_joint(cur) {
+            Some(j) => cur = robot.joint_links(j).0,
+            None => return false,
+        }
+    }
+}
+
+/// The gravity torque (N·m) that link `link` and everything below it exert about the link's
+/// origin, in the link's frame, given every link's pose in the root frame (`poses`): what bends
+/// a compliant link at its root.
+pub fn link_load(
+    robot: &Robot,
+    poses: &[Isometry3<f64>],
+    gravity: f64,
+    link: usize,
+) -> Vector3<f64> {
+    let g = Vector3::new(0.0, 0.0, -gravity);
+    let root_from_link = poses[link];
+    let origin = root_from_link.translation.vector;
+    let mut torque = Vector3::zeros();
+    for (i, l) in robot.links().iter().enumerate() {
+        let Some(inertial) = &l.inertial else {
+            continue;
+        };
+        if !link_is_below(robot, i, link) {
+            continue;
+        }
+        let com = (poses[i] * inertial.link_from_inertial).translation.vector;
+        torque += (com - origin).cross(&(g * inertial.mass));
+    }
+    root_from_link.rotation.inverse() * torque
+}
