@@ -7,6 +7,7 @@ mod approach;
 mod bad_input;
 mod camera;
 mod cli;
+mod compensated;
 mod design;
 mod expect;
 mod fuzz;

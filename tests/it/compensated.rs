@@ -1,0 +1,153 @@
+//! The compensated method against data whose non-geometric error is exactly its model: servo
+//! compliance on the nominal gravity loads and backlash on the load's or the trailing side.
+
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::identify::compensated::{Term, compensated_method};
+use rig::identify::refine::refined_method;
+use rig::measure::measurement::{Group, MeasurementSet};
+use rig::model::loads::{STANDARD_GRAVITY, static_loads};
+use rig::score::against_truth;
+
+use crate::common::robot;
+
+/// True compliance (rad/N·m, m/N) and backlash (rad, m) per joint of the head, and the friction
+/// below which a joint trails its last move.
+const COMPLIANCE: [f64; 6] = [0.0, 0.0, 0.0, 1.0 / 600.0, 1.0 / 150.0, 1.0 / 150.0];
+const BACKLASH: [f64; 6] = [1e-5, 1e-5, 8.7e-4, 8.7e-4, 8.7e-4, 8.7e-4];
+const FRICTION: f64 = 0.03;
+
+/// A head data set (0.1 µm noise, earlier joints moving) whose points are moved as the joints'
+/// compliance and backlash move them; every sample approached alternately from below and above.
+fn compliant_data(with_approach: bool) -> (rig::experiment::synth::SynthProblem, MeasurementSet) {
+    let head = robot("iis_head");
+    let spec = SynthSpec {
+        noise_m: 1e-7,
+        move_earlier_joints: true,
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&head, &spec).unwrap();
+    let mut data = problem.data.clone();
+    for s in &mut data.samples {
+        let approach: Vec<i8> = vec![if s.id % 2 == 0 { 1 } else { -1 }; head.dof()];
+        let loads = static_loads(&head, &s.q, STANDARD_GRAVITY);
+        let link_side: Vec<f64> = (0..head.dof())
+            .map(|m| {
+                let side = if loads[m].abs() > FRICTION {
+                    loads[m].signum()
+                } else {
+                    -f64::from(approach[m])
+                };
+                s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
+            })
+            .collect();
+        let at_q = problem.truth_model.end_points(&s.q);
+        let moved = problem.truth_model.end_points(&link_side);
+        for p in &mut s.points {
+            let e = problem
+                .truth_model
+                .end_index(&head.links()[p.end].name)
+                .unwrap();
+            p.point_in_world += moved[e] - at_q[e];
+        }
+        s.approach = with_approach.then_some(approach);
+    }
+    (problem, data)
+}
+
+fn test_configs(data: &MeasurementSet) -> Vec<Vec<f64>> {
+    data.group(Group::Test).map(|s| s.q.clone()).collect()
+}
+
+#[test]
+fn the_compensated_method_recovers_injected_compliance_and_backlash() {
+    let head = robot("iis_head");
+    let (problem, data) = compliant_data(true);
+    let (id, report) = compensated_method(&head, &data).unwrap();
+    let c = id.compensation.as_ref().unwrap();
+    for (m, j) in c.joints.iter().enumerate() {
+        // Backlash: every joint is seen on both sides; within 2 % of the truth.
+        let b = j
+            .backlash
+            .value()
+            .unwrap_or_else(|| panic!("{}: {:?}", j.joint, j.backlash));
+        assert!(
+            (b - BACKLASH[m]).abs() <= 0.02 * BACKLASH[m],
+            "{} backlash {b} vs {}",
+            j.joint,
+            BACKLASH[m]
+        );
+        if m == 3 {
+            // The tilt's stiffness within 2 % of the truth.
+            let k = j.stiffness().unwrap();
+            assert!(
+                (k - 600.0).abs() <= 0.02 * 600.0,
+                "tilt stiffness {k} vs 600"
+            );
+        } else if COMPLIANCE[m] > 0.0 {
+            // The vergence compliance is nearly one with the mounts' bending about their x axes
+            // in this plan (its standard error is a quarter of it even at 0.1 µm noise): the
+            // error is within three of the standard errors the method reports.
+            let Term::Identified {
+                value,
+                standard_error,
+            } = j.compliance
+            else {
+                panic!("{}: {:?}", j.joint, j.compliance)
+            };
+            assert!(
+                (value - COMPLIANCE[m]).abs() <= 3.0 * standard_error,
+                "{} compliance {value} ± {standard_error} vs {}",
+                j.joint,
+                COMPLIANCE[m]
+            );
+        } else {
+            // The table and pan carry no gravity load about their axes: never fitted.
+            assert!(
+                matches!(&j.compliance, Term::NotIdentifiable { reason } if reason.contains("no gravity load")),
+                "{}: {:?}",
+                j.joint,
+                j.compliance
+            );
+        }
+    }
+    // The model explains the data to its noise, and the geometry is the truth's to a few µm.
+    assert!(report.chi2 / report.dof as f64 <= 1.5, "{report:?}");
+    let configs = test_configs(&data);
+    let compensated = against_truth(&id.model, &problem.truth_model, &configs);
+    assert!(
+        compensated.position.max_m <= 5e-6,
+        "{:?}",
+        compensated.position
+    );
+    // The plain refinement cannot hold the same error: it is left with a hundred times more.
+    let (plain, _) = refined_method(&head, &data).unwrap();
+    let refined = against_truth(&plain.model, &problem.truth_model, &configs);
+    assert!(
+        refined.position.mean_m >= 100.0 * compensated.position.mean_m,
+        "refined {:?} vs compensated {:?}",
+        refined.position,
+        compensated.position
+    );
+    // The test points are predicted with the compensation: to the noise.
+    let test = rig::score::identification_against_test_points(&id, &head, &data).unwrap();
+    assert!(test.position.max_m <= 5e-6, "{:?}", test.position);
+}
+
+#[test]
+fn a_backlash_no_sample_puts_on_a_known_side_is_reported_not_fitted() {
+    // Without approach directions, the unloaded table and pan never show a side of their play.
+    let head = robot("iis_head");
+    let (_, data) = compliant_data(false);
+    let (id, _) = compensated_method(&head, &data).unwrap();
+    let c = id.compensation.unwrap();
+    for j in &c.joints[..3] {
+        match &j.backlash {
+            Term::NotIdentifiable { reason } => assert!(
+                reason.contains("no calibration sample puts the joint on a known side"),
+                "{}: {reason}",
+                j.joint
+            ),
+            other => panic!("{}: fitted without a side: {other:?}", j.joint),
+        }
+    }
+}
