@@ -56,6 +56,9 @@ struct ModelJson<'a> {
     test: Option<&'a PointScore>,
     truth: Option<&'a TruthScore>,
     refinement: Option<&'a RefineReport>,
+    /// The compensated method's identified compliance and backlash.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    compensation: Option<&'a crate::identify::compensated::Compensation>,
 }
 
 /// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
@@ -77,6 +80,7 @@ pub fn write_files(
         test: outcome.test.as_ref(),
         truth: outcome.truth.as_ref().map(|(_, t)| t),
         refinement: outcome.refinement.as_ref(),
+        compensation: id.compensation.as_ref(),
     };
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
     let urdf =
@@ -127,6 +131,9 @@ pub fn text(
     out.push_str(&fits_table(nominal, &outcome.identification));
     if let Some(r) = &outcome.refinement {
         out.push_str(&refinement_line(r));
+    }
+    if let Some(c) = &outcome.identification.compensation {
+        out.push_str(&compensation_table(c));
     }
     out.push_str(&invariants_table(&outcome.invariants));
     match &outcome.test {
@@ -331,6 +338,73 @@ pub fn truth_score(t: &TruthScore, path: &str) -> String {
             a.joint,
             a.angle_rad.to_degrees()
         );
+    }
+    out.push('\n');
+    out
+}
+
+/// The compensated method's identified terms: value ± standard error (backlash in degrees or mm,
+/// compliance as a stiffness in N·m/rad or N/m), or why the data cannot determine them.
+fn compensation_table(c: &crate::identify::compensated::Compensation) -> String {
+    use crate::identify::compensated::Term;
+    let mut out = String::from("identified non-geometric parameters:\n");
+    let mut line = |what: String, term: &Term, scale: f64, unit: &str, invert: bool| {
+        let text = match term {
+            Term::Identified {
+                value,
+                standard_error,
+            } if invert => {
+                let k = 1.0 / value;
+                format!(
+                    "{:.4} {unit} (compliance {value:.4e} ± {standard_error:.1e})",
+                    k
+                )
+            }
+            Term::Identified {
+                value,
+                standard_error,
+            } => format!(
+                "{:.5} ± {:.5} {unit}",
+                value * scale,
+                standard_error * scale
+            ),
+            Term::NotIdentifiable { reason } => {
+                format!("not identifiable from this plan: {reason}")
+            }
+        };
+        let _ = writeln!(out, "  {what:<34} {text}");
+    };
+    for j in &c.joints {
+        let (stiffness, backlash, scale) = if j.rotary {
+            ("N·m/rad", "deg", 1f64.to_degrees())
+        } else {
+            ("N/m", "mm", 1e3)
+        };
+        line(
+            format!("{} stiffness", j.joint),
+            &j.compliance,
+            1.0,
+            stiffness,
+            true,
+        );
+        line(
+            format!("{} backlash", j.joint),
+            &j.backlash,
+            scale,
+            backlash,
+            false,
+        );
+    }
+    for l in &c.links {
+        for (a, term) in l.compliance.iter().enumerate() {
+            line(
+                format!("{} stiffness about {}", l.link, ["x", "y", "z"][a]),
+                term,
+                1.0,
+                "N·m/rad",
+                true,
+            );
+        }
     }
     out.push('\n');
     out

@@ -33,7 +33,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
             format!("{data}: cannot identify '{}'", nominal.name())
         })?;
     let invariants = invariants(&nominal, &identification)?;
-    let test = score::against_test_points(&identification.model, &nominal, &data);
+    let test = score::identification_against_test_points(&identification, &nominal, &data);
     let truth = match &args.truth {
         Some(path) => Some((
             path.display().to_string(),
