@@ -1308,19 +1308,37 @@ fn joint_approach(
         .max(plan.home[m]);
     let limits = joint.range();
     let unit = if rotary { "°" } else { " mm" };
-    let leaves = |side: &str, value: f64, sign: &str, end: f64, limit: &str| {
-        let reached = if sign == "−" {
-            value - pre_travel
+    // The error when the waypoints below (`below`) or above the targets leave the limits.
+    let leaves = |below: bool| {
+        let (side, which, value, sign, reached, limit, end) = if below {
+            let v = lowest;
+            (
+                "below",
+                "lowest",
+                v,
+                "−",
+                v - pre_travel,
+                "lower",
+                limits.lower,
+            )
         } else {
-            value + pre_travel
+            let v = highest;
+            (
+                "above",
+                "highest",
+                v,
+                "+",
+                v + pre_travel,
+                "upper",
+                limits.upper,
+            )
         };
         keys.error(
             &name_key,
             format!(
-                "joint '{}' is approached from {side}, but its {} commanded value {}{unit} \
+                "joint '{}' is approached from {side}, but its {which} commanded value {}{unit} \
                  {sign} pre-travel {}{unit} = {}{unit} leaves its {limit} limit {}{unit}",
                 joint.name,
-                if sign == "−" { "lowest" } else { "highest" },
                 show(value / scale),
                 show(pre_travel / scale),
                 show(reached / scale),
@@ -1329,13 +1347,13 @@ fn joint_approach(
         )
     };
     if lowest - pre_travel < limits.lower - 1e-12 {
-        return Err(leaves("below", lowest, "−", limits.lower, "lower"));
+        return Err(leaves(true));
     }
     if name == "unidirectional" {
         return Ok(Approach::Unidirectional { pre_travel });
     }
     if highest + pre_travel > limits.upper + 1e-12 {
-        return Err(leaves("above", highest, "+", limits.upper, "upper"));
+        return Err(leaves(false));
     }
     Ok(Approach::Bidirectional { pre_travel })
 }

@@ -232,6 +232,18 @@ impl<'a> Loads<'a> {
         }
     }
 
+    /// The side of every joint's play at every sample under the frictions `friction` (one per
+    /// movable joint; `None`: every load holds the joint).
+    fn sides(&self, friction: &[Option<f64>]) -> Vec<Vec<f64>> {
+        (0..self.joint.len())
+            .map(|i| {
+                (0..friction.len())
+                    .map(|m| self.side(i, m, friction[m].unwrap_or(0.0)))
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The side trailing joint `m`'s last move at sample `i` (0 when unknown or unmoved).
     fn trailing(&self, i: usize, m: usize) -> f64 {
         self.approach[i]
@@ -248,9 +260,9 @@ struct State {
     values: Vec<f64>,
 }
 
-/// The extended least-squares problem with its active terms and the sides of every joint.
-struct Extended<'a> {
-    rows: &'a Rows<'a>,
+/// The extended model over a data set's samples: the loads, the CPC layout, the active terms
+/// and the side of every joint's play at every sample. It predicts; [`Extended`] fits.
+struct Extension<'a> {
     loads: &'a Loads<'a>,
     layout: Layout,
     extras: Vec<Extra>,
@@ -258,7 +270,7 @@ struct Extended<'a> {
     sides: Vec<Vec<f64>>,
 }
 
-impl Extended<'_> {
+impl Extension<'_> {
     fn len(&self) -> usize {
         self.layout.len + self.extras.len()
     }
@@ -296,21 +308,16 @@ impl Extended<'_> {
                 e.joint.map_or(Isometry3::identity(), |k| moved[k]) * Point3::from(e.point_m)
             }
         };
-        let mut cols = columns;
         let mut bent = p;
         for (x, (extra, v)) in self.extras.iter().zip(&state.values).enumerate() {
             let col = match *extra {
-                Extra::Compliance(m) | Extra::Backlash(m) => {
-                    let Some(c) = cols.as_deref_mut() else {
-                        continue;
-                    };
-                    let dq = match *extra {
-                        Extra::Compliance(_) => self.loads.joint[i][m],
-                        _ => self.sides[i][m],
-                    };
-                    c[self.layout.len + x] = joint_column(model, end, m, moved, &p) * dq;
-                    continue;
+                // A joint term moves the point through the configuration (`frames`): only its
+                // column is wanted here.
+                Extra::Compliance(_) | Extra::Backlash(_) if columns.is_none() => continue,
+                Extra::Compliance(m) => {
+                    joint_column(model, end, m, moved, &p) * self.loads.joint[i][m]
                 }
+                Extra::Backlash(m) => joint_column(model, end, m, moved, &p) * self.sides[i][m],
                 Extra::Link(l, a) => {
                     let b = &self.loads.links[l];
                     if !b.carries[end] {
@@ -319,12 +326,14 @@ impl Extended<'_> {
                         let world_from_link = moved[b.joint] * b.moved_from_link;
                         let theta = world_from_link.rotation
                             * (Vector3::ith(a, 1.0) * self.loads.link[i][l][a]);
-                        theta.cross(&(p - Point3::from(world_from_link.translation.vector)))
+                        let col =
+                            theta.cross(&(p - Point3::from(world_from_link.translation.vector)));
+                        bent += col * *v;
+                        col
                     }
                 }
             };
-            bent += col * *v;
-            if let Some(c) = cols.as_deref_mut() {
+            if let Some(c) = columns.as_deref_mut() {
                 c[self.layout.len + x] = col;
             }
         }
@@ -338,38 +347,54 @@ impl Extended<'_> {
             .world_from_moved(&self.effective(&state.values, i, &s.q))
     }
 
+    /// Names of the parameter columns.
+    fn names(&self, model: &CpcModel) -> Vec<String> {
+        let mut names = parameter_names(model, &self.layout);
+        names.extend(self.extras.iter().map(|e| self.loads.name(*e)));
+        names
+    }
+}
+
+/// The extended least-squares problem: the extended model over the calibration rows.
+struct Extended<'a> {
+    rows: &'a Rows<'a>,
+    ext: Extension<'a>,
+}
+
+impl Extended<'_> {
     /// The weighted normal equations at `state`.
     fn normal_equations(&self, state: &State) -> (DMatrix<f64>, DVector<f64>, f64) {
         let terms = JointTerms::of(&state.model);
         accumulate(
-            self.len(),
+            self.ext.len(),
             self.rows,
-            |i, s| self.frames(state, i, s),
-            |i, end, moved, columns| self.point(state, Some(&terms), i, end, moved, Some(columns)),
+            |i, s| self.ext.frames(state, i, s),
+            |i, end, moved, columns| {
+                self.ext
+                    .point(state, Some(&terms), i, end, moved, Some(columns))
+            },
         )
     }
 
     /// The weighted cost of sample `i` alone at `state`, with joint `m` on side `side`.
     fn sample_cost(&self, state: &State, i: usize, m: usize, side: f64) -> f64 {
         let s = &self.rows.data().samples[i];
-        let mut q = self.effective(&state.values, i, &s.q);
-        if let Some(x) = self.extras.iter().position(|e| *e == Extra::Backlash(m)) {
-            q[m] += state.values[x] * (side - self.sides[i][m]);
+        let mut q = self.ext.effective(&state.values, i, &s.q);
+        if let Some(x) = self
+            .ext
+            .extras
+            .iter()
+            .position(|e| *e == Extra::Backlash(m))
+        {
+            q[m] += state.values[x] * (side - self.ext.sides[i][m]);
         }
         let moved = state.model.world_from_moved(&q);
         let mut sum = 0.0;
         self.rows.for_sample(i, |end, point, l_inv| {
-            let p = self.point(state, None, i, end, &moved, None);
+            let p = self.ext.point(state, None, i, end, &moved, None);
             sum += (l_inv * (point - p)).norm_squared();
         });
         sum
-    }
-
-    /// Names of the parameter columns.
-    fn names(&self, model: &CpcModel) -> Vec<String> {
-        let mut names = parameter_names(model, &self.layout);
-        names.extend(self.extras.iter().map(|e| self.loads.name(*e)));
-        names
     }
 }
 
@@ -379,9 +404,9 @@ impl Problem for Extended<'_> {
     fn cost(&self, state: &State) -> f64 {
         let mut sum = 0.0;
         self.rows.for_each_at(
-            |i, s| self.frames(state, i, s),
+            |i, s| self.ext.frames(state, i, s),
             |i, end, point, l_inv, moved| {
-                let p = self.point(state, None, i, end, moved, None);
+                let p = self.ext.point(state, None, i, end, moved, None);
                 sum += (l_inv * (point - p)).norm_squared();
             },
         );
@@ -389,9 +414,13 @@ impl Problem for Extended<'_> {
     }
 
     fn apply(&self, state: &State, delta: &DVector<f64>) -> State {
-        let n = self.layout.len;
+        let n = self.ext.layout.len;
         State {
-            model: apply(&state.model, &self.layout, &delta.rows(0, n).into_owned()),
+            model: apply(
+                &state.model,
+                &self.ext.layout,
+                &delta.rows(0, n).into_owned(),
+            ),
             values: state
                 .values
                 .iter()
@@ -503,10 +532,10 @@ fn estimate_friction(
     state: &State,
     calibration: &[usize],
 ) -> Vec<Option<f64>> {
-    let loads = problem.loads;
+    let loads = problem.ext.loads;
     (0..loads.robot.dof())
         .map(|m| {
-            if !problem.extras.contains(&Extra::Backlash(m)) {
+            if !problem.ext.extras.contains(&Extra::Backlash(m)) {
                 return None;
             }
             let mut telling: Vec<(f64, f64, f64)> = calibration
@@ -570,8 +599,9 @@ fn select_terms(
     calibration: &[usize],
     reasons: &mut Vec<(Extra, String)>,
 ) -> Result<State, IdentifyError> {
-    let loads = problem.loads;
+    let loads = problem.ext.loads;
     let previous: Vec<(Extra, f64)> = problem
+        .ext
         .extras
         .iter()
         .copied()
@@ -581,7 +611,7 @@ fn select_terms(
     let candidates: Vec<Extra> = all_terms(loads.robot, loads.links.len())
         .into_iter()
         .filter(
-            |e| match loads.constant_reason(*e, calibration, &problem.sides) {
+            |e| match loads.constant_reason(*e, calibration, &problem.ext.sides) {
                 Some(reason) => {
                     reasons.push((*e, reason));
                     false
@@ -596,14 +626,14 @@ fn select_terms(
             .find(|(p, _)| p == e)
             .map_or(0.0, |(_, v)| *v)
     };
-    problem.extras = candidates.clone();
+    problem.ext.extras = candidates.clone();
     let full = State {
         model: state.model.clone(),
         values: candidates.iter().map(value_of).collect(),
     };
     let (h, _, _) = problem.normal_equations(&full);
-    let n = problem.layout.len;
-    let names = problem.names(&state.model);
+    let n = problem.ext.layout.len;
+    let names = problem.ext.names(&state.model);
     check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
     let mut kept: Vec<usize> = (0..n).collect();
     let mut active = Vec::new();
@@ -616,11 +646,9 @@ fn select_terms(
             continue;
         }
         let (_, v) = scaled_conditioning(&sub);
+        let columns: Vec<String> = kept.iter().map(|&c| names[c].clone()).collect();
         kept.pop();
-        let sub_names: Vec<String> = kept.iter().map(|&c| names[c].clone()).collect();
-        let mut with = sub_names.clone();
-        with.push(names[n + x].clone());
-        let weak = crate::identify::pose::weak_parameters(&v, &with);
+        let weak = crate::identify::pose::weak_parameters(&v, &columns);
         let others: Vec<&str> = weak.split(", ").filter(|w| *w != names[n + x]).collect();
         reasons.push((
             *e,
@@ -636,7 +664,7 @@ fn select_terms(
             ),
         ));
     }
-    problem.extras = active.clone();
+    problem.ext.extras = active.clone();
     Ok(State {
         model: state.model.clone(),
         values: active.iter().map(value_of).collect(),
@@ -668,21 +696,14 @@ pub fn compensate(
         .filter(|&i| data.samples[i].group != Group::Test)
         .collect();
     let mut friction: Vec<Option<f64>> = vec![None; robot.dof()];
-    let sides_under = |friction: &[Option<f64>]| -> Vec<Vec<f64>> {
-        (0..data.samples.len())
-            .map(|i| {
-                (0..robot.dof())
-                    .map(|m| loads.side(i, m, friction[m].unwrap_or(0.0)))
-                    .collect()
-            })
-            .collect()
-    };
     let mut problem = Extended {
         rows: &rows,
-        loads: &loads,
-        layout: Layout::of(start),
-        extras: Vec::new(),
-        sides: sides_under(&friction),
+        ext: Extension {
+            loads: &loads,
+            layout: Layout::of(start),
+            extras: Vec::new(),
+            sides: loads.sides(&friction),
+        },
     };
     let mut state = State {
         model: start.clone(),
@@ -702,7 +723,7 @@ pub fn compensate(
             iterations += 1;
             let (h, g, _) = problem.normal_equations(&descent.state);
             if it == 1 && round == 0 {
-                relative_singular_value = check_rank(&h, &problem.names(&descent.state.model))?;
+                relative_singular_value = check_rank(&h, &problem.ext.names(&descent.state.model))?;
             }
             if let Some(end) = descent.iterate(&h, &g) {
                 termination = end;
@@ -715,7 +736,7 @@ pub fn compensate(
             break;
         }
         friction = estimated;
-        problem.sides = sides_under(&friction);
+        problem.ext.sides = loads.sides(&friction);
     }
     check_model(&state.model)?;
     let chi2 = Problem::cost(&problem, &state);
@@ -723,7 +744,7 @@ pub fn compensate(
         termination,
         iterations,
         (initial.unwrap_or(chi2), chi2),
-        (3 * rows.count, problem.len()),
+        (3 * rows.count, problem.ext.len()),
         rows.weighted,
         relative_singular_value,
     )?;
@@ -740,7 +761,7 @@ fn describe(
     report: &RefineReport,
 ) -> Compensation {
     let (h, _, _) = problem.normal_equations(state);
-    let n = problem.layout.len;
+    let n = problem.ext.layout.len;
     // Unweighted rows: scale the covariance by the residual variance.
     let scale = if report.weighted || report.dof == 0 {
         1.0
@@ -749,7 +770,7 @@ fn describe(
     };
     let covariance = Cholesky::<f64, Dyn>::new(h).map(|c| c.inverse());
     let term = |e: Extra| -> Term {
-        if let Some(x) = problem.extras.iter().position(|a| *a == e) {
+        if let Some(x) = problem.ext.extras.iter().position(|a| *a == e) {
             let variance = covariance.as_ref().map_or(f64::NAN, |c| c[(n + x, n + x)]);
             return Term::Identified {
                 value: state.values[x],
@@ -762,7 +783,7 @@ fn describe(
             .map_or_else(|| "not modelled".to_string(), |(_, r)| r.clone());
         Term::NotIdentifiable { reason }
     };
-    let loads = problem.loads;
+    let loads = problem.ext.loads;
     Compensation {
         gravity: loads.gravity,
         joints: (0..loads.robot.dof())
@@ -808,12 +829,12 @@ pub fn bound_rms(
         .collect();
     let mut problem = Extended {
         rows: &rows,
-        loads: &loads,
-        layout: Layout::of(truth),
-        extras: Vec::new(),
-        sides: (0..data.samples.len())
-            .map(|i| (0..robot.dof()).map(|m| loads.side(i, m, 0.0)).collect())
-            .collect(),
+        ext: Extension {
+            loads: &loads,
+            layout: Layout::of(truth),
+            extras: Vec::new(),
+            sides: loads.sides(&vec![None; robot.dof()]),
+        },
     };
     let start = State {
         model: truth.clone(),
@@ -822,7 +843,7 @@ pub fn bound_rms(
     let state = select_terms(&mut problem, &start, &calibration, &mut Vec::new()).ok()?;
     let (info, _, _) = problem.normal_equations(&state);
     let cov = Cholesky::new(info)?.inverse();
-    crate::identify::bound::held_out_rms(truth, &problem.layout, &cov, test_configs)
+    crate::identify::bound::held_out_rms(truth, &problem.ext.layout, &cov, test_configs)
 }
 
 /// How far the last column of the column-scaled normal matrix `h` stands from the span of the
@@ -860,7 +881,6 @@ impl Compensation {
             .filter_map(|l| robot.link_index(&l.link))
             .collect();
         let loads = Loads::new(robot, model, &data.samples, &bending, self.gravity)?;
-        let rows = Rows::new(model, robot, data)?;
         let mut extras = Vec::new();
         let mut values = Vec::new();
         for (m, j) in self.joints.iter().enumerate() {
@@ -882,22 +902,14 @@ impl Compensation {
                 }
             }
         }
-        let sides = (0..data.samples.len())
-            .map(|i| {
-                (0..robot.dof())
-                    .map(|m| {
-                        let friction = self.joints.get(m).and_then(|j| j.friction);
-                        loads.side(i, m, friction.unwrap_or(0.0))
-                    })
-                    .collect()
-            })
+        let friction: Vec<Option<f64>> = (0..robot.dof())
+            .map(|m| self.joints.get(m).and_then(|j| j.friction))
             .collect();
-        let problem = Extended {
-            rows: &rows,
+        let ext = Extension {
+            sides: loads.sides(&friction),
             loads: &loads,
             layout: Layout::of(model),
             extras,
-            sides,
         };
         let state = State {
             model: model.clone(),
@@ -911,9 +923,9 @@ impl Compensation {
                 if s.q.len() != model.dof() {
                     return Vec::new();
                 }
-                let moved = problem.frames(&state, i, s);
+                let moved = ext.frames(&state, i, s);
                 (0..model.ends.len())
-                    .map(|e| problem.point(&state, None, i, e, &moved, None))
+                    .map(|e| ext.point(&state, None, i, e, &moved, None))
                     .collect()
             })
             .collect())

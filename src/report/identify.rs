@@ -96,17 +96,6 @@ pub fn write_files(
     Ok(files)
 }
 
-/// The paper's name of a method.
-fn paper_name(method: Method) -> &'static str {
-    match method {
-        Method::Point => "Method-I",
-        Method::PoseJoint => "Method-III",
-        Method::PoseAll => "Method-II",
-        Method::Refined => "maximum likelihood from Method-I",
-        Method::Compensated => Method::Compensated.description(),
-    }
-}
-
 /// What `rig identify` prints: the outcome, then the files written (or how to write them).
 pub fn text(
     nominal: &Robot,
@@ -123,7 +112,7 @@ pub fn text(
         "rig identify: robot '{}', {} method ({})\ndata: {}: {} calibration samples, {} test configurations\n\n",
         nominal.name(),
         outcome.method.name(),
-        paper_name(outcome.method),
+        outcome.method.description(),
         outcome.data_file,
         n_cal,
         data.group(Group::Test).count()
