@@ -329,12 +329,18 @@ pub struct QuantityScore {
 impl QuantityScore {
     /// The SI unit of the values.
     pub fn unit(&self) -> &'static str {
-        match (self.quantity.as_str(), self.rotary) {
-            ("stiffness", true) => "N·m/rad",
-            ("stiffness", false) => "N/m",
-            (_, true) => "rad",
-            (_, false) => "m",
-        }
+        quantity_unit(&self.quantity, self.rotary)
+    }
+}
+
+/// The SI unit of a non-geometric `quantity` (`stiffness` or `backlash`) of a rotary or
+/// prismatic joint (a link's is rotary).
+pub fn quantity_unit(quantity: &str, rotary: bool) -> &'static str {
+    match (quantity, rotary) {
+        ("stiffness", true) => "N·m/rad",
+        ("stiffness", false) => "N/m",
+        (_, true) => "rad",
+        (_, false) => "m",
     }
 }
 
@@ -347,38 +353,55 @@ pub fn against_true_nongeometric(
     params: &crate::truth::nongeometric::NonGeometric,
 ) -> Vec<QuantityScore> {
     use crate::identify::compensated::Term;
-    let score = |name: String, quantity: &str, rotary: bool, truth: f64, term: &Term| {
-        let invert = quantity == "stiffness";
-        let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
-        QuantityScore {
-            name,
-            quantity: quantity.to_string(),
-            rotary,
-            truth: truth.is_finite().then_some(truth),
-            identified: identified.filter(|v| v.is_finite()),
-            relative_error: identified
-                .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
-                .map(|v| ((v - truth) / truth).abs()),
-            reason: match term {
-                Term::NotIdentifiable { reason } => Some(reason.clone()),
-                Term::Identified { .. } => None,
-            },
-        }
-    };
+    with_true_nongeometric(
+        compensation,
+        truth,
+        params,
+        |name, quantity, rotary, truth, term| {
+            let invert = quantity == "stiffness";
+            let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
+            QuantityScore {
+                name,
+                quantity: quantity.to_string(),
+                rotary,
+                truth: truth.is_finite().then_some(truth),
+                identified: identified.filter(|v| v.is_finite()),
+                relative_error: identified
+                    .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
+                    .map(|v| ((v - truth) / truth).abs()),
+                reason: match term {
+                    Term::NotIdentifiable { reason } => Some(reason.clone()),
+                    Term::Identified { .. } => None,
+                },
+            }
+        },
+    )
+}
+
+/// Every quantity of `compensation` (identified terms, or their bounds) with its true value in
+/// `params`, through `pair(name, quantity, rotary, truth, term)`: per joint its stiffness
+/// (truth N·m/rad or N/m; the term is a compliance) and backlash (rad or m), per compensated
+/// link its stiffness about x, y and z (infinite where the truth has the link rigid).
+pub fn with_true_nongeometric<T, R>(
+    compensation: &crate::identify::compensated::Compensation<T>,
+    truth: &Robot,
+    params: &crate::truth::nongeometric::NonGeometric,
+    pair: impl Fn(String, &'static str, bool, f64, &T) -> R,
+) -> Vec<R> {
     let mut out = Vec::new();
     for j in &compensation.joints {
         let Some(m) = truth.movable_index_by_name(&j.joint) else {
             continue;
         };
         let p = params.joint(truth, m);
-        out.push(score(
+        out.push(pair(
             j.joint.clone(),
             "stiffness",
             j.rotary,
             p.stiffness,
             &j.compliance,
         ));
-        out.push(score(
+        out.push(pair(
             j.joint.clone(),
             "backlash",
             j.rotary,
@@ -394,7 +417,7 @@ pub fn against_true_nongeometric(
             .find(|c| c.link == l.link)
             .map_or([f64::INFINITY; 3], |c| c.stiffness);
         for (a, term) in l.compliance.iter().enumerate() {
-            out.push(score(
+            out.push(pair(
                 format!("{} about {}", l.link, ["x", "y", "z"][a]),
                 "stiffness",
                 true,

@@ -13,11 +13,15 @@
 use serde::Serialize;
 
 use crate::experiment::plan::{
-    Observer, Plan, commands, measure, swept_range, test_configurations,
+    Observer, Plan, approach_of, commands, measure, record_approach, swept_range,
+    test_configurations,
 };
-use crate::experiment::scenario::{Measurement, Scenario};
-use crate::measure::measurement::Group;
+use crate::experiment::scenario::{Measurement, Method, Scenario};
+use crate::identify::compensated::{self, TermBound};
+use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
+use crate::score::with_true_nongeometric;
+use crate::truth::nongeometric::NonGeometric;
 use crate::truth::perturb::perturb;
 
 /// The bound of one plan.
@@ -25,24 +29,52 @@ use crate::truth::perturb::perturb;
 pub struct Prediction {
     /// Predicted RMS held-out position error, metres (`None`: not identifiable).
     pub bound_rms_m: Option<f64>,
+    /// The compensated method's bound (docs/MATH.md §10), metres, when the scenario runs it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compensated_rms_m: Option<f64>,
     /// Whether every plate view of the calibration groups is measured.
     pub all_visible: bool,
 }
 
-/// Predicts the bound of `plan` for scenario `s`, on the scenario's own test configurations
-/// (the working volume), whatever ranges `plan` calibrates over.
-pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
+/// What the compensated method's bound predicts of one non-geometric quantity of the truth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QuantityBound {
+    /// The joint, or `link about axis`.
+    pub name: String,
+    /// `stiffness` (N·m/rad, N/m) or `backlash` (rad, m).
+    pub quantity: String,
+    /// Of a revolute joint or a link (else of a prismatic joint).
+    pub rotary: bool,
+    /// The true value (`None`: a link the truth keeps rigid).
+    pub truth: Option<f64>,
+    /// The smallest standard error of the quantity (first order for a stiffness: the
+    /// compliance's, times the stiffness squared), when the plan identifies it.
+    pub standard_error: Option<f64>,
+    /// The standard error over the true value.
+    pub relative_standard_error: Option<f64>,
+    /// Why the compensated method would leave it out.
+    pub reason: Option<String>,
+}
+
+/// The noise-free measurement of a plan by the scenario's first true robot, with what the
+/// bounds need.
+struct Expected {
+    truth: crate::model::robot::Robot,
+    truth_model: CpcModel,
+    data: MeasurementSet,
+    tests: Vec<Vec<f64>>,
+    all_visible: bool,
+}
+
+/// Measures `plan` as a prediction does (see the module docs); `None` when the truth has no
+/// CPC model.
+fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
     let tests = test_configurations(&commands(&s.robot, &s.plan, s.seed));
     let nominal = &s.robot;
     let ends = nominal.leaf_links();
     let truth = perturb(nominal, &s.truth, s.seed);
     let world_from_root = s.measurement.world_from_root(nominal, &ends);
-    let Ok(truth_model) = CpcModel::from_robot(&truth, &world_from_root, &ends) else {
-        return Prediction {
-            bound_rms_m: None,
-            all_visible: false,
-        };
-    };
+    let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends).ok()?;
     let cmds = commands(nominal, plan, s.seed);
     let observer = match &s.measurement {
         Measurement::Points { noise_m } => Observer::Points {
@@ -58,7 +90,8 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
             .map(|p| world_from_root * p)
             .collect::<Vec<_>>()
     });
-    let measured = measure(&truth, &ends, &cmds, world_from_links, observer);
+    let mut measured = measure(&truth, &ends, &cmds, world_from_links, observer);
+    record_approach(&mut measured.data, &cmds, &approach_of(nominal, &cmds));
     // Every calibration command measured every end (a sample holds at most one point per end).
     let calibration_views = cmds.iter().filter(|c| c.group != Group::Test).count() * ends.len();
     let calibration_measured: usize = measured
@@ -68,15 +101,83 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
         .filter(|s| s.group != Group::Test)
         .map(|s| s.points.len())
         .sum();
-    Prediction {
-        bound_rms_m: crate::identify::bound::bound_rms(
-            &truth_model,
-            nominal,
-            &measured.data,
-            &tests,
-        ),
+    Some(Expected {
+        truth,
+        truth_model,
+        data: measured.data,
+        tests,
         all_visible: calibration_measured == calibration_views,
+    })
+}
+
+/// Predicts the bound of `plan` for scenario `s`, on the scenario's own test configurations
+/// (the working volume), whatever ranges `plan` calibrates over; with the compensated method's
+/// bound when the scenario runs that method.
+pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
+    let Some(e) = expected(s, plan) else {
+        return Prediction {
+            bound_rms_m: None,
+            compensated_rms_m: None,
+            all_visible: false,
+        };
+    };
+    Prediction {
+        bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests),
+        compensated_rms_m: if s.methods.contains(&Method::Compensated) {
+            compensated::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests)
+        } else {
+            None
+        },
+        all_visible: e.all_visible,
     }
+}
+
+/// What the compensated method's bound predicts, for `plan`, of every non-geometric quantity
+/// of the scenario's physics (rigid joints without play when it has none); empty when the
+/// scenario does not run the compensated method or the bound cannot be formed.
+pub fn predict_nongeometric(s: &Scenario, plan: &Plan) -> Vec<QuantityBound> {
+    if !s.methods.contains(&Method::Compensated) {
+        return Vec::new();
+    }
+    let Some(e) = expected(s, plan) else {
+        return Vec::new();
+    };
+    let Some(bound) = compensated::bound(&e.truth_model, &s.robot, &e.data, &e.tests) else {
+        return Vec::new();
+    };
+    let params = s.physics.clone().unwrap_or_else(NonGeometric::ideal);
+    with_true_nongeometric(
+        &bound.terms,
+        &e.truth,
+        &params,
+        |name, quantity, rotary, truth, term| {
+            let truth = truth.is_finite().then_some(truth);
+            let (standard_error, reason) = match term {
+                TermBound::StandardError(se) => {
+                    // A compliance c = 1/k: σ_k = σ_c·k² to first order.
+                    let se = match (quantity, truth) {
+                        ("stiffness", Some(k)) => Some(se * k * k),
+                        ("stiffness", None) => None,
+                        _ => Some(*se),
+                    };
+                    (se.filter(|v| v.is_finite()), None)
+                }
+                TermBound::NotIdentifiable { reason } => (None, Some(reason.clone())),
+            };
+            QuantityBound {
+                name,
+                quantity: quantity.to_string(),
+                rotary,
+                truth,
+                standard_error,
+                relative_standard_error: standard_error
+                    .zip(truth)
+                    .filter(|(_, t)| *t != 0.0)
+                    .map(|(se, t)| se / t.abs()),
+                reason,
+            }
+        },
+    )
 }
 
 /// One row of a range table: a joint's range as a fraction of its limits.
@@ -104,6 +205,10 @@ pub struct Design {
     pub scenario: String,
     /// The scenario's own plan.
     pub planned: Prediction,
+    /// What the planned plan tells of the non-geometric quantities (when the scenario runs the
+    /// compensated method).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub planned_nongeometric: Vec<QuantityBound>,
     pub joints: Vec<JointTable>,
     /// Bound against samples per joint (ranges as planned).
     pub samples: Vec<(usize, Prediction)>,
@@ -120,6 +225,9 @@ pub struct Recommendation {
     /// Per joint: (name, unit, lo, hi) in display units.
     pub ranges: Vec<(String, &'static str, f64, f64)>,
     pub prediction: Prediction,
+    /// What the plan tells of the non-geometric quantities (as [`Design::planned_nongeometric`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub nongeometric: Vec<QuantityBound>,
     #[serde(skip)]
     pub plan: Plan,
 }
@@ -182,6 +290,7 @@ pub fn study(
     Design {
         scenario: s.name.clone(),
         planned,
+        planned_nongeometric: predict_nongeometric(s, &s.plan),
         joints,
         samples,
         recommendation,
@@ -253,6 +362,7 @@ fn recommend(
         samples_per_joint: plan.samples_per_joint,
         ranges,
         prediction,
+        nongeometric: predict_nongeometric(s, &plan),
         plan,
     }
 }

@@ -14,6 +14,8 @@
 //! preceded by one waypoint with every such joint at its value − pre-travel (the other joints at
 //! their targets), so the backlash of such a joint is always taken up on the same side.
 
+use std::collections::HashMap;
+
 use nalgebra::Isometry3;
 use serde::Serialize;
 
@@ -22,7 +24,7 @@ use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
 use crate::measure::observe::{EndViews, MeasurementSystem};
-use crate::model::robot::{JointRange, Robot};
+use crate::model::robot::{JointRange, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
@@ -224,6 +226,41 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         });
     }
     out
+}
+
+/// Gives every sample of `data` the approach directions of its command (`approach`, one per
+/// command of `cmds`, in order).
+pub fn record_approach(data: &mut MeasurementSet, cmds: &[Command], approach: &[Vec<i8>]) {
+    let of: HashMap<_, _> = cmds
+        .iter()
+        .zip(approach)
+        .map(|(c, a)| ((c.group, c.id), a))
+        .collect();
+    for s in &mut data.samples {
+        s.approach = of.get(&(s.group, s.id)).map(|a| a.to_vec());
+    }
+}
+
+/// Per command of `cmds`, in order, the approach direction of every joint (−1, 0 or +1) when
+/// `robot` executes them from its start (the zero configuration, then home) through every
+/// waypoint: what the physics reports, known from the commands alone.
+pub fn approach_of(robot: &Robot, cmds: &[Command]) -> Vec<Vec<i8>> {
+    let mut approach = vec![0.0; robot.dof()];
+    let mut at = vec![0.0; robot.dof()];
+    let mut go = |to: &[f64], approach: &mut Vec<f64>| {
+        track_approach(approach, &at, to);
+        at = to.to_vec();
+    };
+    go(&robot.home(), &mut approach);
+    cmds.iter()
+        .map(|c| {
+            for w in &c.waypoints {
+                go(w, &mut approach);
+            }
+            go(&c.q, &mut approach);
+            approach.iter().map(|&a| a as i8).collect()
+        })
+        .collect()
 }
 
 /// The configurations of the test commands, in order.

@@ -250,7 +250,7 @@ fn run_trial(
     });
     let mut measured = plan::measure(&truth, &ends, cmds, world_from_links, observer);
     if let Some(approach) = &poses.approach {
-        record_approach(&mut measured.data, cmds, approach);
+        plan::record_approach(&mut measured.data, cmds, approach);
     }
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
     let test_configs = plan::test_configurations(cmds);
@@ -291,19 +291,6 @@ fn run_trial(
         views: measured.views,
         methods,
     })
-}
-
-/// Gives every sample of `data` the approach directions of its command (`approach`, one per
-/// command of `cmds`, in order).
-fn record_approach(data: &mut MeasurementSet, cmds: &[Command], approach: &[Vec<i8>]) {
-    let of: HashMap<_, _> = cmds
-        .iter()
-        .zip(approach)
-        .map(|(c, a)| ((c.group, c.id), a))
-        .collect();
-    for s in &mut data.samples {
-        s.approach = of.get(&(s.group, s.id)).map(|a| a.to_vec());
-    }
 }
 
 /// Identifies the scenario's robot from `data` with every method of the scenario, and scores

@@ -24,7 +24,7 @@
 //! compliances. Both are left out of the fit and reported as not identifiable, with the
 //! reason; they are never given a value.
 
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Point3, Vector3};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3, Point3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::identify::likelihood::{
@@ -42,9 +42,13 @@ use crate::model::robot::Robot;
 /// gravity carries rounding, not load.
 pub const LOAD_FLOOR: f64 = 1e-9;
 /// Smallest independence of a non-geometric term's column from the columns already in the fit
-/// (see [`independence`]) for the term to count as identifiable from the plan: below it, the
-/// data cannot tell the term from a combination of the others.
-pub const IDENTIFIABLE_INDEPENDENCE: f64 = 1e-3;
+/// (see [`independence`]) for the term to count as identifiable from the plan. Below it the
+/// others explain all but 5 % of the term's column: its standard error is more than 20 times
+/// what it would be alone, and fitting it passes that uncertainty on to the geometry. On the
+/// realistic head (noisy.toml, 50 trials) leaving such terms out (the camera mounts' bending
+/// about their pitch axes, entangled with the tilt) brings the compensated method from
+/// 0.067 to 0.042 mm on a bidirectional plan, and from 0.114 to 0.066 mm on the direct one.
+pub const IDENTIFIABLE_INDEPENDENCE: f64 = 0.05;
 /// Most rounds of friction estimation and refit.
 pub const MAX_ROUNDS: usize = 4;
 
@@ -68,16 +72,27 @@ impl Term {
     }
 }
 
-/// A joint's identified servo compliance and backlash.
+/// What the Cramér–Rao bound predicts of one non-geometric quantity.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TermBound {
+    /// The smallest standard error (SI) an unbiased identification from such data can have.
+    StandardError(f64),
+    /// The compensated method would leave it out: the reason.
+    NotIdentifiable { reason: String },
+}
+
+/// A joint's identified servo compliance and backlash (`T` = [`Term`]), or what the bound
+/// predicts of them (`T` = [`TermBound`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JointCompensation {
+pub struct JointCompensation<T = Term> {
     pub joint: String,
     /// Revolute (rad, N·m) or prismatic (m, N).
     pub rotary: bool,
     /// Compliance, rad/(N·m) or m/N.
-    pub compliance: Term,
+    pub compliance: T,
     /// Half-play, rad or m.
-    pub backlash: Term,
+    pub backlash: T,
     /// The estimated friction, N·m or N: a load above it holds the joint on the load's side.
     /// `None` when no calibration sample tells it (then every load counts as holding).
     pub friction: Option<f64>,
@@ -95,19 +110,20 @@ impl JointCompensation {
 
 /// A link's identified compliance about its own x, y and z axes, rad/(N·m).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LinkCompensation {
+pub struct LinkCompensation<T = Term> {
     pub link: String,
-    pub compliance: [Term; 3],
+    pub compliance: [T; 3],
 }
 
-/// The identified non-geometric model that goes with a CPC model.
+/// The identified non-geometric model that goes with a CPC model (`T` = [`Term`]), or what
+/// the bound predicts of it (`T` = [`TermBound`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Compensation {
+pub struct Compensation<T = Term> {
     /// Gravity along −z of the robot's root frame, m/s², that the loads were computed with.
     pub gravity: f64,
     /// Per movable joint, in configuration order.
-    pub joints: Vec<JointCompensation>,
-    pub links: Vec<LinkCompensation>,
+    pub joints: Vec<JointCompensation<T>>,
+    pub links: Vec<LinkCompensation<T>>,
 }
 
 /// A non-geometric parameter of the extended model.
@@ -128,10 +144,57 @@ struct BendingLink {
     link: usize,
     /// The model joint whose moved frame carries the link.
     joint: usize,
-    /// The link's frame in that moved frame (from the nominal robot).
-    moved_from_link: Isometry3<f64>,
+    /// The model end, carried by that joint's moved frame, that fixes the link's
+    /// [`joint_frame`].
+    reference: usize,
+    /// The link's frame in that joint frame (from the nominal robot).
+    joint_frame_from_link: Isometry3<f64>,
     /// Per model end: whether it hangs below the link.
     carries: Vec<bool>,
+}
+
+impl BendingLink {
+    /// The link's frame in the measurement frame, given `model`'s moved frames at a sample.
+    fn world_from_link(&self, model: &CpcModel, moved: &[Isometry3<f64>]) -> Isometry3<f64> {
+        let point = moved[self.joint] * Point3::from(model.ends[self.reference].point_m);
+        joint_frame(model, self.joint, moved, &point) * self.joint_frame_from_link
+    }
+}
+
+/// A frame on the moving side of joint `m` that does not depend on how the model represents
+/// the joint (which way its axis points, how its moved frame is turned about the axis): z the
+/// direction of positive motion, x from the axis towards `point` (a point the joint carries),
+/// at right angles to the axis; the origin the foot of `point` on the axis of a revolute joint,
+/// the moved frame's origin for a prismatic one. `moved`: the model's moved frames.
+fn joint_frame(
+    model: &CpcModel,
+    m: usize,
+    moved: &[Isometry3<f64>],
+    point: &Point3<f64>,
+) -> Isometry3<f64> {
+    let j = &model.joints[m];
+    let z = moved[m].rotation * Vector3::z() * j.sign;
+    let o = Point3::from(moved[m].translation.vector);
+    let r = point - o;
+    let along = r.dot(&z);
+    // A point on the axis gives no direction: any square to the axis will do.
+    let x = (r - z * along)
+        .try_normalize(1e-9)
+        .or_else(|| z.cross(&Vector3::x()).try_normalize(1e-6))
+        .unwrap_or_else(|| z.cross(&Vector3::y()).normalize());
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+        x,
+        z.cross(&x),
+        z,
+    ]));
+    let origin = match j.kind {
+        AxisKind::Revolute => o + z * along,
+        AxisKind::Prismatic => o,
+    };
+    Isometry3::from_parts(
+        nalgebra::Translation3::from(origin.coords),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    )
 }
 
 /// What the extended model knows of a data set, independent of the parameters: per sample the
@@ -179,7 +242,7 @@ impl<'a> Loads<'a> {
             let Some(joint) = robot.last_movable_of_link(link) else {
                 continue;
             };
-            let carries = model
+            let carries: Vec<bool> = model
                 .ends
                 .iter()
                 .map(|e| {
@@ -188,10 +251,23 @@ impl<'a> Loads<'a> {
                         .is_some_and(|i| link_is_below(robot, i, link))
                 })
                 .collect();
+            // An end on the link's own joint, in the nominal model too, fixes the joint frame.
+            let Some((reference, nominal_end)) = (0..model.ends.len()).find_map(|e| {
+                let name = &model.ends[e].name;
+                (carries[e] && model.ends[e].joint == Some(joint))
+                    .then(|| nominal.ends.iter().find(|n| &n.name == name))
+                    .flatten()
+                    .map(|n| (e, n))
+            }) else {
+                continue;
+            };
+            let point = moved[joint] * Point3::from(nominal_end.point_m);
             links.push(BendingLink {
                 link,
                 joint,
-                moved_from_link: moved[joint].inverse() * poses[link],
+                reference,
+                joint_frame_from_link: joint_frame(&nominal, joint, &moved, &point).inverse()
+                    * poses[link],
                 carries,
             });
         }
@@ -323,7 +399,7 @@ impl Extension<'_> {
                     if !b.carries[end] {
                         Vector3::zeros()
                     } else {
-                        let world_from_link = moved[b.joint] * b.moved_from_link;
+                        let world_from_link = b.world_from_link(model, moved);
                         let theta = world_from_link.rotation
                             * (Vector3::ith(a, 1.0) * self.loads.link[i][l][a]);
                         let col =
@@ -748,8 +824,28 @@ pub fn compensate(
         rows.weighted,
         relative_singular_value,
     )?;
-    let compensation = describe(&problem, &state, &reasons, &friction, &report);
+    let compensation = describe(&problem, &state, &reasons, &friction);
     Ok((state.model, report, compensation))
+}
+
+/// The standard errors of the parameters at `state` (geometry first, then the terms), from
+/// the inverse of the normal matrix, scaled by the residual variance when the rows carry no
+/// covariances; `None` when the normal matrix is singular.
+fn standard_errors(problem: &Extended<'_>, state: &State) -> Option<Vec<f64>> {
+    let (h, _, _) = problem.normal_equations(state);
+    let n = h.nrows();
+    let observations = 3 * problem.rows.count;
+    let scale = if problem.rows.weighted || observations <= n {
+        1.0
+    } else {
+        Problem::cost(problem, state) / (observations - n) as f64
+    };
+    let covariance = Cholesky::<f64, Dyn>::new(h)?.inverse();
+    Some(
+        (0..n)
+            .map(|i| (covariance[(i, i)] * scale).max(0.0).sqrt())
+            .collect(),
+    )
 }
 
 /// The identified terms with their standard errors, and the reasons of the others.
@@ -758,32 +854,37 @@ fn describe(
     state: &State,
     reasons: &[(Extra, String)],
     friction: &[Option<f64>],
-    report: &RefineReport,
 ) -> Compensation {
-    let (h, _, _) = problem.normal_equations(state);
     let n = problem.ext.layout.len;
-    // Unweighted rows: scale the covariance by the residual variance.
-    let scale = if report.weighted || report.dof == 0 {
-        1.0
-    } else {
-        report.chi2 / report.dof as f64
-    };
-    let covariance = Cholesky::<f64, Dyn>::new(h).map(|c| c.inverse());
+    let errors = standard_errors(problem, state);
     let term = |e: Extra| -> Term {
         if let Some(x) = problem.ext.extras.iter().position(|a| *a == e) {
-            let variance = covariance.as_ref().map_or(f64::NAN, |c| c[(n + x, n + x)]);
             return Term::Identified {
                 value: state.values[x],
-                standard_error: (variance * scale).max(0.0).sqrt(),
+                standard_error: errors.as_ref().map_or(f64::NAN, |se| se[n + x]),
             };
         }
-        let reason = reasons
-            .iter()
-            .find(|(r, _)| *r == e)
-            .map_or_else(|| "not modelled".to_string(), |(_, r)| r.clone());
-        Term::NotIdentifiable { reason }
+        Term::NotIdentifiable {
+            reason: reason_of(reasons, e),
+        }
     };
-    let loads = problem.ext.loads;
+    per_term(problem.ext.loads, friction, term)
+}
+
+/// Why `e` was left out of the fit.
+fn reason_of(reasons: &[(Extra, String)], e: Extra) -> String {
+    reasons
+        .iter()
+        .find(|(r, _)| *r == e)
+        .map_or_else(|| "not modelled".to_string(), |(_, r)| r.clone())
+}
+
+/// The non-geometric model of `loads`, each quantity given by `term`.
+fn per_term<T>(
+    loads: &Loads<'_>,
+    friction: &[Option<f64>],
+    term: impl Fn(Extra) -> T,
+) -> Compensation<T> {
     Compensation {
         gravity: loads.gravity,
         joints: (0..loads.robot.dof())
@@ -807,17 +908,29 @@ fn describe(
     }
 }
 
+/// The Cramér–Rao bound of the compensated method (docs/MATH.md §10).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExtendedBound {
+    /// Predicted RMS held-out position error, metres (`None`: the geometric block cannot be
+    /// inverted).
+    pub rms_m: Option<f64>,
+    /// Per non-geometric quantity, the smallest standard error, or why the method would leave it
+    /// out.
+    pub terms: Compensation<TermBound>,
+}
+
 /// The Cramér–Rao bound of the compensated method for a set of calibration rows and the true
-/// model `truth` (docs/MATH.md §10): the extended information with the terms the rows identify
-/// (chosen as the method chooses them, every friction taken as zero), and through its geometric
-/// block the predicted RMS held-out position error over `test_configs`, metres. `None` when the
-/// rows carry no covariances, cannot be used, or cannot determine the geometry.
-pub fn bound_rms(
+/// model `truth`: the extended information with the terms the rows identify (chosen as the
+/// method chooses them, every friction taken as zero), its inverse's non-geometric diagonal as
+/// the terms' standard errors, and through its geometric block the predicted RMS held-out
+/// position error over `test_configs`, metres. `None` when the rows carry no covariances,
+/// cannot be used, or cannot determine the geometry.
+pub fn bound(
     truth: &CpcModel,
     robot: &Robot,
     data: &MeasurementSet,
     test_configs: &[Vec<f64>],
-) -> Option<f64> {
+) -> Option<ExtendedBound> {
     if !data.has_covariance() {
         return None;
     }
@@ -827,23 +940,47 @@ pub fn bound_rms(
     let calibration: Vec<usize> = (0..data.samples.len())
         .filter(|&i| data.samples[i].group != Group::Test)
         .collect();
+    let friction = vec![None; robot.dof()];
     let mut problem = Extended {
         rows: &rows,
         ext: Extension {
             loads: &loads,
             layout: Layout::of(truth),
             extras: Vec::new(),
-            sides: loads.sides(&vec![None; robot.dof()]),
+            sides: loads.sides(&friction),
         },
     };
     let start = State {
         model: truth.clone(),
         values: Vec::new(),
     };
-    let state = select_terms(&mut problem, &start, &calibration, &mut Vec::new()).ok()?;
+    let mut reasons = Vec::new();
+    let state = select_terms(&mut problem, &start, &calibration, &mut reasons).ok()?;
     let (info, _, _) = problem.normal_equations(&state);
     let cov = Cholesky::new(info)?.inverse();
-    crate::identify::bound::held_out_rms(truth, &problem.ext.layout, &cov, test_configs)
+    let n = problem.ext.layout.len;
+    let terms = per_term(&loads, &friction, |e| {
+        match problem.ext.extras.iter().position(|a| *a == e) {
+            Some(x) => TermBound::StandardError(cov[(n + x, n + x)].max(0.0).sqrt()),
+            None => TermBound::NotIdentifiable {
+                reason: reason_of(&reasons, e),
+            },
+        }
+    });
+    Some(ExtendedBound {
+        rms_m: crate::identify::bound::held_out_rms(truth, &problem.ext.layout, &cov, test_configs),
+        terms,
+    })
+}
+
+/// The predicted RMS held-out position error of the compensated method ([`bound`]), metres.
+pub fn bound_rms(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Option<f64> {
+    bound(truth, robot, data, test_configs)?.rms_m
 }
 
 /// How far the last column of the column-scaled normal matrix `h` stands from the span of the

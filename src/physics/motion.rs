@@ -67,12 +67,7 @@ impl PhysicalRobot {
     fn drive_to(&mut self, q: &[f64]) -> Result<usize, PhysicsError> {
         let start = self.drive.clone();
         let duration = self.move_duration(q, &start)?;
-        for (m, (to, from)) in q.iter().zip(&start).enumerate() {
-            let delta = to - from;
-            if delta.abs() > 1e-12 {
-                self.approach[m] = delta.signum();
-            }
-        }
+        crate::model::robot::track_approach(&mut self.approach, &start, q);
         let move_steps = (duration / self.settings.move_dt).ceil() as usize;
         self.world.integration_parameters.dt = self.settings.move_dt;
         let moved = self.follow_minimum_jerk(q, &start, move_steps);

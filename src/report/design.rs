@@ -12,11 +12,13 @@ use std::path::Path;
 use super::output::ReportDir;
 use super::plots::plot_series;
 use super::summary::Summary;
+use super::tables::shown_unit;
 use super::{ReportError, format_err, opt_4};
-use crate::experiment::design::{Design, Prediction, Recommendation};
+use crate::experiment::design::{Design, Prediction, QuantityBound, Recommendation};
 use crate::experiment::plan::Approach;
 use crate::experiment::scenario::{Scenario, ScenarioSet};
 use crate::measure::measurement::Group;
+use crate::score::quantity_unit;
 
 /// A design study of a scenario set's first point, and the Monte Carlo of its recommended plan
 /// when one was asked for.
@@ -42,13 +44,67 @@ impl DesignRun<'_> {
     }
 }
 
-/// A prediction as printed: the bound in mm, bracketed when plates are lost.
+/// A prediction as printed: the bound in mm (then the compensated method's, after a slash,
+/// when the scenario runs it), bracketed when plates are lost.
 fn mm(p: &Prediction) -> String {
-    match (p.bound_rms_m, p.all_visible) {
-        (Some(b), true) => format!("{:.4}", b * 1e3),
-        (Some(b), false) => format!("({:.4}) plates lost", b * 1e3),
+    let bound = match p.compensated_rms_m {
+        Some(c) => p
+            .bound_rms_m
+            .map(|b| format!("{:.4}/{:.4}", b * 1e3, c * 1e3)),
+        None => p.bound_rms_m.map(|b| format!("{:.4}", b * 1e3)),
+    };
+    match (bound, p.all_visible) {
+        (Some(b), true) => b,
+        (Some(b), false) => format!("({b}) plates lost"),
         (None, _) => "not identifiable".to_string(),
     }
+}
+
+/// What a plan's compensated bound tells of each non-geometric quantity: its true value, the
+/// smallest standard error an identification can reach, relative to the value; or why the
+/// compensated method would leave it out.
+fn nongeometric_table(title: &str, rows: &[QuantityBound]) -> String {
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut out = format!(
+        "
+{title}
+"
+    );
+    let _ = writeln!(
+        out,
+        "    {:<24} {:<10} {:>12} {:>12} {:>10}",
+        "joint or link", "quantity", "true", "bound (SE)", "relative"
+    );
+    let mut reasons = Vec::new();
+    for q in rows {
+        let (scale, unit) = shown_unit(quantity_unit(&q.quantity, q.rotary));
+        let show = |v: Option<f64>, missing: &str| {
+            v.map_or(missing.to_string(), |v| format!("{:.4}", v * scale))
+        };
+        let _ = writeln!(
+            out,
+            "    {:<24} {:<10} {:>12} {:>12} {:>10} {unit}",
+            q.name,
+            q.quantity,
+            show(q.truth, "rigid"),
+            show(q.standard_error, "-"),
+            q.relative_standard_error
+                .map_or("-".to_string(), |e| format!("{:.1} %", 100.0 * e)),
+        );
+        if let Some(r) = &q.reason {
+            reasons.push(format!("      {} {}: {r}", q.name, q.quantity));
+        }
+    }
+    if !reasons.is_empty() {
+        let _ = writeln!(
+            out,
+            "    not identifiable from this plan:\n{}",
+            reasons.join("\n")
+        );
+    }
+    out
 }
 
 /// What `rig design` prints, but for the line naming the files written ([`written_line`]).
@@ -66,13 +122,24 @@ pub fn text(run: &DesignRun) -> String {
         },
         mm(&d.planned)
     );
+    if d.planned.compensated_rms_m.is_some() {
+        out.push_str("(bounds shown as plain/compensated: the refinement's, then the compensated method's)\n\n");
+    }
     out.push_str(&range_table(d, run.fractions));
     out.push_str("\nagainst samples per joint (ranges as planned):\n");
     for (n, p) in &d.samples {
         let _ = writeln!(out, "  M = {n:>3}: {}", mm(p));
     }
+    out.push_str(&nongeometric_table(
+        "what the planned plan tells of the non-geometric parameters (compensated method's bound):",
+        &d.planned_nongeometric,
+    ));
     if let Some(r) = &d.recommendation {
         out.push_str(&recommendation_text(r));
+        out.push_str(&nongeometric_table(
+            "what the recommended plan tells of the non-geometric parameters:",
+            &r.nongeometric,
+        ));
         if let Some(c) = &run.confirmation {
             out.push_str(&confirmation_text(c));
         }

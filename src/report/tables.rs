@@ -265,6 +265,16 @@ fn joint_tables(summary: &Summary) -> String {
     out
 }
 
+/// The scale and unit a non-geometric quantity in SI unit `si` is shown in: backlash in deg
+/// or mm, stiffness in its SI unit.
+pub(super) fn shown_unit(si: &str) -> (f64, &str) {
+    match si {
+        "rad" => (1f64.to_degrees(), "deg"),
+        "m" => (1e3, "mm"),
+        u => (1.0, u),
+    }
+}
+
 /// The compensated method's identified stiffness and backlash against the truth: at the only
 /// point, or at the last one of a sweep. Backlash in degrees or mm, stiffness in N·m/rad or N/m.
 fn nongeometric_tables(summary: &Summary) -> String {
@@ -285,12 +295,7 @@ fn nongeometric_tables(summary: &Summary) -> String {
         );
         let mut reasons: Vec<(String, String)> = Vec::new();
         for q in &m.nongeometric {
-            // Backlash shown in deg or mm; stiffness in its SI unit.
-            let (scale, unit) = match q.unit {
-                "rad" => (1f64.to_degrees(), "deg"),
-                "m" => (1e3, "mm"),
-                u => (1.0, u),
-            };
+            let (scale, unit) = shown_unit(q.unit);
             let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.4}", v * scale));
             let _ = writeln!(
                 out,

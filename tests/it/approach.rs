@@ -177,8 +177,10 @@ fn the_design_plan_csv_lists_each_waypoint_before_its_sample() {
         ranges: Vec::new(),
         prediction: rig::experiment::design::Prediction {
             bound_rms_m: None,
+            compensated_rms_m: None,
             all_visible: true,
         },
+        nongeometric: Vec::new(),
         plan: s.plan.clone(),
     };
     let csv = String::from_utf8(rig::report::design::plan_csv(s, &r).unwrap()).unwrap();

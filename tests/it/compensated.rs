@@ -2,7 +2,7 @@
 //! compliance on the nominal gravity loads and backlash on the load's or the trailing side.
 
 use rig::experiment::synth::{SynthSpec, synthesize};
-use rig::identify::compensated::{Term, compensated_method};
+use rig::identify::compensated::{self, Term, TermBound, compensated_method};
 use rig::identify::refine::refined_method;
 use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::loads::{STANDARD_GRAVITY, static_loads};
@@ -19,9 +19,17 @@ const FRICTION: f64 = 0.03;
 /// A head data set (0.1 µm noise, earlier joints moving) whose points are moved as the joints'
 /// compliance and backlash move them; every sample approached alternately from below and above.
 fn compliant_data(with_approach: bool) -> (rig::experiment::synth::SynthProblem, MeasurementSet) {
+    compliant_data_with(with_approach, 1e-7)
+}
+
+/// [`compliant_data`] at `noise_m` per coordinate.
+fn compliant_data_with(
+    with_approach: bool,
+    noise_m: f64,
+) -> (rig::experiment::synth::SynthProblem, MeasurementSet) {
     let head = robot("iis_head");
     let spec = SynthSpec {
-        noise_m: 1e-7,
+        noise_m,
         move_earlier_joints: true,
         ..SynthSpec::default()
     };
@@ -149,5 +157,75 @@ fn a_backlash_no_sample_puts_on_a_known_side_is_reported_not_fitted() {
             ),
             other => panic!("{}: fitted without a side: {other:?}", j.joint),
         }
+    }
+}
+
+#[test]
+fn the_compensated_estimates_scatter_as_the_extended_bound_predicts() {
+    // 100 data sets at 20 µm noise: the spread of the identified compliance and backlash of
+    // the tilt, and of the pan's backlash, against the standard errors the extended bound
+    // predicts from the plan and the truth alone (the method is efficient). With 100 trials a
+    // standard deviation is known to ±7 % (one sigma): the ratio must lie within [0.8, 1.25].
+    let head = robot("iis_head");
+    let noise_m = 2e-5;
+    let (problem, noisy) = compliant_data_with(true, noise_m);
+    // The same points without noise (and the same truth and plan): every trial draws its own.
+    let (_, exact) = compliant_data_with(true, 0.0);
+    let mut data = noisy.clone();
+    let bound = compensated::bound(&problem.truth_model, &head, &noisy, &test_configs(&noisy))
+        .expect("the plan determines the extended model");
+    let se = |term: &TermBound| match term {
+        TermBound::StandardError(se) => *se,
+        other => panic!("predicted not identifiable: {other:?}"),
+    };
+    let predicted = [
+        se(&bound.terms.joints[3].compliance),
+        se(&bound.terms.joints[3].backlash),
+        se(&bound.terms.joints[2].backlash),
+    ];
+    let truth = [COMPLIANCE[3], BACKLASH[3], BACKLASH[2]];
+    let trials = 100;
+    let mut estimates = vec![Vec::new(); 3];
+    let mut rng = rig::truth::random::rng(7, rig::truth::random::stream::POINT_NOISE);
+    for trial in 1..=trials {
+        for (s, e) in data.samples.iter_mut().zip(&exact.samples) {
+            for (p, q) in s.points.iter_mut().zip(&e.points) {
+                p.point_in_world = q.point_in_world
+                    + noise_m
+                        * nalgebra::Vector3::from_fn(|_, _| rig::truth::random::normal(&mut rng));
+            }
+        }
+        let (id, _) = compensated_method(&head, &data).unwrap();
+        let c = id.compensation.unwrap();
+        for (k, term) in [
+            &c.joints[3].compliance,
+            &c.joints[3].backlash,
+            &c.joints[2].backlash,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            estimates[k].push(
+                term.value()
+                    .unwrap_or_else(|| panic!("trial {trial}: {term:?}")),
+            );
+        }
+    }
+    for k in 0..3 {
+        let n = estimates[k].len() as f64;
+        let mean = estimates[k].iter().sum::<f64>() / n;
+        let sd = (estimates[k].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let ratio = sd / predicted[k];
+        assert!(
+            (0.8..=1.25).contains(&ratio),
+            "quantity {k}: spread {sd:.3e} against the bound's {:.3e} (ratio {ratio:.2})",
+            predicted[k]
+        );
+        // Unbiased: the mean within four standard errors of the mean of the truth.
+        assert!(
+            (mean - truth[k]).abs() <= 4.0 * sd / n.sqrt(),
+            "quantity {k}: mean {mean:.4e} against the truth {:.4e} (spread {sd:.3e})",
+            truth[k]
+        );
     }
 }
