@@ -1,6 +1,8 @@
 //! Speed of the identifier: Method-I on the IIS head with 20 samples per joint (target: well
 //! under a millisecond), the pieces around it, the maximum-likelihood refinement and the
-//! Cramér–Rao bound of one plan.
+//! Cramér–Rao bound of one plan; and, on one trial of the main job (`noisy.toml`: realistic
+//! physics, 0.1 px), the plain refinement against the compensated one (target: at most twice
+//! the plain refinement's time), both from Method-I's model.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -65,5 +67,30 @@ fn bench_identify(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_identify);
+fn bench_compensated(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/noisy.toml");
+    let mut set = rig::experiment::scenario::load(&path).unwrap();
+    set.points[0].trials = 1;
+    let run = rig::experiment::runner::run(
+        &set,
+        rig::experiment::runner::RunOptions {
+            threads: Some(1),
+            progress: false,
+        },
+    )
+    .unwrap();
+    let nominal = &set.points[0].robot;
+    let data = &run.trials[0].data;
+    let start = point_method(nominal, data).unwrap().model;
+    let mut group = c.benchmark_group("noisy.toml trial 0, from Method-I");
+    group.bench_function("refine/iis_head/M=20", |b| {
+        b.iter(|| rig::identify::refine::refine(black_box(nominal), data, &start).unwrap())
+    });
+    group.bench_function("compensate/iis_head/M=20", |b| {
+        b.iter(|| rig::identify::compensated::compensate(black_box(nominal), data, &start).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_identify, bench_compensated);
 criterion_main!(benches);

@@ -322,6 +322,9 @@ pub struct QuantityScore {
     pub identified: Option<f64>,
     /// |identified − truth| / truth, when both are known and the truth is not zero.
     pub relative_error: Option<f64>,
+    /// The standard error of the identified value, the fit's (for a stiffness, first order:
+    /// the compliance's times the stiffness squared).
+    pub standard_error: Option<f64>,
     /// Why it was not identified.
     pub reason: Option<String>,
 }
@@ -360,6 +363,14 @@ pub fn against_true_nongeometric(
         |name, quantity, rotary, truth, term| {
             let invert = quantity == "stiffness";
             let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
+            let standard_error = match term {
+                Term::Identified {
+                    value,
+                    standard_error,
+                } if invert => Some(standard_error / (value * value)),
+                Term::Identified { standard_error, .. } => Some(*standard_error),
+                Term::NotIdentifiable { .. } => None,
+            };
             QuantityScore {
                 name,
                 quantity: quantity.to_string(),
@@ -369,6 +380,7 @@ pub fn against_true_nongeometric(
                 relative_error: identified
                     .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
                     .map(|v| ((v - truth) / truth).abs()),
+                standard_error: standard_error.filter(|v| v.is_finite()),
                 reason: match term {
                     Term::NotIdentifiable { reason } => Some(reason.clone()),
                     Term::Identified { .. } => None,

@@ -674,7 +674,7 @@ fn select_terms(
     state: &State,
     calibration: &[usize],
     reasons: &mut Vec<(Extra, String)>,
-) -> Result<State, IdentifyError> {
+) -> Result<Selection, IdentifyError> {
     let loads = problem.ext.loads;
     let previous: Vec<(Extra, f64)> = problem
         .ext
@@ -707,7 +707,7 @@ fn select_terms(
         model: state.model.clone(),
         values: candidates.iter().map(value_of).collect(),
     };
-    let (h, _, _) = problem.normal_equations(&full);
+    let (h, g, _) = problem.normal_equations(&full);
     let n = problem.ext.layout.len;
     let names = problem.ext.names(&state.model);
     check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
@@ -741,10 +741,40 @@ fn select_terms(
         ));
     }
     problem.ext.extras = active.clone();
-    Ok(State {
-        model: state.model.clone(),
-        values: active.iter().map(value_of).collect(),
+    // Dropped terms at zero leave the active ones' normal equations a block of these.
+    let dropped_at_zero = candidates
+        .iter()
+        .zip(&full.values)
+        .all(|(e, v)| active.contains(e) || *v == 0.0);
+    let normal_equations = dropped_at_zero.then(|| {
+        let index: Vec<usize> = (0..n)
+            .chain(
+                candidates
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, e)| active.contains(e))
+                    .map(|(x, _)| n + x),
+            )
+            .collect();
+        (
+            DMatrix::from_fn(index.len(), index.len(), |a, b| h[(index[a], index[b])]),
+            DVector::from_fn(index.len(), |a, _| g[index[a]]),
+        )
+    });
+    Ok(Selection {
+        state: State {
+            model: state.model.clone(),
+            values: active.iter().map(value_of).collect(),
+        },
+        normal_equations,
     })
+}
+
+/// The identifiable terms chosen at a state: the state with only them, and, when known
+/// already, the normal equations there.
+struct Selection {
+    state: State,
+    normal_equations: Option<(DMatrix<f64>, DVector<f64>)>,
 }
 
 /// The compensated method: Method-I, then the extended refinement (see the module docs).
@@ -790,18 +820,30 @@ pub fn compensate(
     let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
     let mut relative_singular_value = 1.0;
     let mut initial = None;
+    // The normal matrix of the last iteration: at the final state but for its last, converged
+    // step, it gives the standard errors.
+    let mut last_h = None;
     for round in 0..MAX_ROUNDS {
-        state = select_terms(&mut problem, &state, &calibration, &mut reasons)?;
-        let mut descent = Descent::new(&problem, state.clone());
+        let selection = select_terms(&mut problem, &state, &calibration, &mut reasons)?;
+        let mut known = selection.normal_equations;
+        let mut descent = Descent::new(&problem, selection.state);
         initial.get_or_insert(descent.cost);
         termination = Termination::MaxIterations(MAX_ITERATIONS);
         for it in 1..=MAX_ITERATIONS {
             iterations += 1;
-            let (h, g, _) = problem.normal_equations(&descent.state);
+            let (h, g) = match known.take() {
+                Some(hg) => hg,
+                None => {
+                    let (h, g, _) = problem.normal_equations(&descent.state);
+                    (h, g)
+                }
+            };
             if it == 1 && round == 0 {
                 relative_singular_value = check_rank(&h, &problem.ext.names(&descent.state.model))?;
             }
-            if let Some(end) = descent.iterate(&h, &g) {
+            let end = descent.iterate(&h, &g);
+            last_h = Some(h);
+            if let Some(end) = end {
                 termination = end;
                 break;
             }
@@ -824,15 +866,14 @@ pub fn compensate(
         rows.weighted,
         relative_singular_value,
     )?;
-    let compensation = describe(&problem, &state, &reasons, &friction);
+    let compensation = describe(&problem, &state, last_h, &reasons, &friction);
     Ok((state.model, report, compensation))
 }
 
 /// The standard errors of the parameters at `state` (geometry first, then the terms), from
-/// the inverse of the normal matrix, scaled by the residual variance when the rows carry no
-/// covariances; `None` when the normal matrix is singular.
-fn standard_errors(problem: &Extended<'_>, state: &State) -> Option<Vec<f64>> {
-    let (h, _, _) = problem.normal_equations(state);
+/// the inverse of the normal matrix `h` there, scaled by the residual variance when the rows
+/// carry no covariances; `None` when the normal matrix is singular.
+fn standard_errors(problem: &Extended<'_>, state: &State, h: DMatrix<f64>) -> Option<Vec<f64>> {
     let n = h.nrows();
     let observations = 3 * problem.rows.count;
     let scale = if problem.rows.weighted || observations <= n {
@@ -852,11 +893,13 @@ fn standard_errors(problem: &Extended<'_>, state: &State) -> Option<Vec<f64>> {
 fn describe(
     problem: &Extended<'_>,
     state: &State,
+    h: Option<DMatrix<f64>>,
     reasons: &[(Extra, String)],
     friction: &[Option<f64>],
 ) -> Compensation {
     let n = problem.ext.layout.len;
-    let errors = standard_errors(problem, state);
+    let h = h.unwrap_or_else(|| problem.normal_equations(state).0);
+    let errors = standard_errors(problem, state, h);
     let term = |e: Extra| -> Term {
         if let Some(x) = problem.ext.extras.iter().position(|a| *a == e) {
             return Term::Identified {
@@ -955,8 +998,12 @@ pub fn bound(
         values: Vec::new(),
     };
     let mut reasons = Vec::new();
-    let state = select_terms(&mut problem, &start, &calibration, &mut reasons).ok()?;
-    let (info, _, _) = problem.normal_equations(&state);
+    let selection = select_terms(&mut problem, &start, &calibration, &mut reasons).ok()?;
+    // Every term starts at zero: the selection knows the normal equations.
+    let info = match selection.normal_equations {
+        Some((h, _)) => h,
+        None => problem.normal_equations(&selection.state).0,
+    };
     let cov = Cholesky::new(info)?.inverse();
     let n = problem.ext.layout.len;
     let terms = per_term(&loads, &friction, |e| {

@@ -26,6 +26,12 @@ use crate::model::robot::Robot;
 
 /// Most Levenberg–Marquardt iterations.
 pub const MAX_ITERATIONS: usize = 100;
+/// The Levenberg–Marquardt damping of the first step, relative to the normal matrix's diagonal.
+/// Small, since Method-I starts the descent close to the optimum: nearly a Gauss–Newton step,
+/// which on the head converges in about 5 iterations where a damping of 1e-3 took 11 (the
+/// damping slows the steps along the weakly determined directions); a step that raises the
+/// cost raises the damping.
+pub const INITIAL_DAMPING: f64 = 1e-6;
 
 /// Why the refinement stopped (after argmin's `TerminationReason`). Displayed as
 /// `converged: cost changed by 1.234e-15`, `converged: no step lowers the cost` or
@@ -194,14 +200,14 @@ pub(crate) struct Descent<'a, P: Problem> {
 }
 
 impl<'a, P: Problem> Descent<'a, P> {
-    /// A descent from `state`, damping 1e-3.
+    /// A descent from `state`, damping [`INITIAL_DAMPING`].
     pub(crate) fn new(problem: &'a P, state: P::State) -> Self {
         let cost = problem.cost(&state);
         Descent {
             problem,
             state,
             cost,
-            lambda: 1e-3,
+            lambda: INITIAL_DAMPING,
         }
     }
 

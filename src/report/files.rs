@@ -1,5 +1,6 @@
 //! The report directory of `rig scenario`: `summary.json` (every figure), `trials.csv` (one row
-//! per trial and method), `data/` (every trial's measurements in the identifier's format), the
+//! per trial and method), `nongeometric.csv` when the compensated method ran (one row per
+//! trial, method and identified stiffness or backlash, against the truth), `data/` (every trial's measurements in the identifier's format), the
 //! true and calibrated URDFs of the first trial, and, for a sweep, an SVG plot of each figure.
 //!
 //! The directory is built beside its destination and renamed into place
@@ -30,6 +31,9 @@ pub fn write(
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
     report.write("trials.csv", &trials_csv(set, run)?)?;
+    if has_nongeometric(run) {
+        report.write(NONGEOMETRIC_CSV, &nongeometric_csv(set, run)?)?;
+    }
     write_data(&report, set, run)?;
     if let Some(t) = run.trials.first() {
         write_robots(&report, set, t)?;
@@ -149,6 +153,82 @@ fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError
     csv.into_inner().map_err(|x| e(&x))
 }
 
+const NONGEOMETRIC_CSV: &str = "nongeometric.csv";
+
+/// Whether some method identified non-geometric parameters in some trial (the compensated
+/// method ran): then the report has `nongeometric.csv`.
+pub fn has_nongeometric(run: &RunResult) -> bool {
+    run.trials.iter().any(|t| {
+        t.methods
+            .iter()
+            .any(|m| m.result.as_ref().is_ok_and(|s| !s.nongeometric.is_empty()))
+    })
+}
+
+/// `nongeometric.csv`: one row per trial, method and non-geometric quantity, identified
+/// against the truth, in the unit the row names (backlash in deg or mm, stiffness in N·m/rad
+/// or N/m).
+fn nongeometric_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
+    let e = format_err(NONGEOMETRIC_CSV);
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    let mut header = Vec::new();
+    if let Some((k, _)) = &set.sweep {
+        header.push(k.clone());
+    }
+    header.extend(
+        [
+            "trial",
+            "method",
+            "joint_or_link",
+            "quantity",
+            "unit",
+            "true",
+            "identified",
+            "standard_error",
+            "relative_error",
+            "not_identifiable_because",
+        ]
+        .map(String::from),
+    );
+    csv.write_record(&header).map_err(|x| e(&x))?;
+    for t in &run.trials {
+        for m in &t.methods {
+            let Ok(score) = &m.result else { continue };
+            for q in &score.nongeometric {
+                let (scale, unit) = super::tables::shown_unit(q.unit());
+                let cell = |what: &str, v: Option<f64>| {
+                    v.map_or(Ok(String::new()), |v| {
+                        finite_cell(NONGEOMETRIC_CSV, what, v * scale)
+                    })
+                };
+                let mut row = Vec::new();
+                if let Some((_, values)) = &set.sweep {
+                    row.push(values[t.point].to_string());
+                }
+                row.extend([
+                    t.trial.to_string(),
+                    m.method.name().to_string(),
+                    q.name.clone(),
+                    q.quantity.clone(),
+                    unit.to_string(),
+                    // A link the truth keeps rigid.
+                    q.truth.map_or(Ok("rigid".to_string()), |v| {
+                        finite_cell(NONGEOMETRIC_CSV, "a true value", v * scale)
+                    })?,
+                    cell("an identified value", q.identified)?,
+                    cell("a standard error", q.standard_error)?,
+                    q.relative_error.map_or(Ok(String::new()), |v| {
+                        finite_cell(NONGEOMETRIC_CSV, "a relative error", v)
+                    })?,
+                    q.reason.clone().unwrap_or_default(),
+                ]);
+                csv.write_record(&row).map_err(|x| e(&x))?;
+            }
+        }
+    }
+    csv.into_inner().map_err(|x| e(&x))
+}
+
 /// The status and figures of one method in one trial (8 cells; empty figures when it failed).
 fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
     let mm = |what: &str, v: f64| finite_cell(TRIALS_CSV, what, v * 1e3);
@@ -183,10 +263,15 @@ fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
 
 /// The line naming the report directory of `rig scenario` and its files (with plots for a
 /// sweep), and the time taken.
-pub fn written_line(dir: &Path, swept: bool, seconds: f64) -> String {
+pub fn written_line(dir: &Path, swept: bool, nongeometric: bool, seconds: f64) -> String {
     format!(
-        "\nwrote {} (summary.json, trials.csv, data/, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
+        "\nwrote {} (summary.json, trials.csv, {}data/, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
         dir.display(),
+        if nongeometric {
+            "nongeometric.csv, "
+        } else {
+            ""
+        },
         if swept { ", *.svg" } else { "" },
     )
 }

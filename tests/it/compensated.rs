@@ -229,3 +229,130 @@ fn the_compensated_estimates_scatter_as_the_extended_bound_predicts() {
         );
     }
 }
+
+/// A short run of the realistic head with the compensated method on a bidirectional plan.
+const SHORT_COMPENSATED: &str = "robot = \"ROBOT\"\nseed = 13\ntrials = 2\n\
+    methods = [\"refined\", \"compensated\"]\n[nongeometric]\npreset = \"realistic\"\n\
+    [camera]\nmodel = \"gaussian\"\nnoise_px = 0.1\n[plan]\nsamples_per_joint = 20\n\
+    test_configurations = 19\napproach = \"bidirectional\"\nmove_earlier_joints = true\n\
+    [plan.joints.pan]\nrange_deg = 45\n";
+
+#[test]
+fn the_scenario_report_lists_every_identified_stiffness_and_backlash_against_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = SHORT_COMPENSATED.replace("ROBOT", &crate::common::head_urdf());
+    std::fs::write(dir.path().join("short.toml"), text).unwrap();
+    let (ok, stdout, stderr) =
+        crate::common::run_rig(dir.path(), &["scenario", "short.toml", "--out", "out"]);
+    assert!(ok, "{stdout}\n{stderr}");
+    assert!(stdout.contains("nongeometric.csv"), "{stdout}");
+    let mut reader = csv::Reader::from_path(dir.path().join("out/nongeometric.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(
+        header,
+        [
+            "trial",
+            "method",
+            "joint_or_link",
+            "quantity",
+            "unit",
+            "true",
+            "identified",
+            "standard_error",
+            "relative_error",
+            "not_identifiable_because"
+        ]
+    );
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    // 2 trials × (6 joints × 2 quantities + 2 mounts × 3 axes), the compensated method only.
+    assert_eq!(rows.len(), 2 * 18, "{rows:?}");
+    for r in &rows {
+        assert_eq!(&r[1], "compensated");
+        let number = |i: usize| r[i].parse::<f64>().ok().filter(|v| v.is_finite());
+        // Identified (value, standard error and relative error) or a reason, never both.
+        match number(6) {
+            Some(value) => {
+                assert!(number(7).is_some_and(|se| se > 0.0), "{r:?}");
+                let truth = number(5).unwrap();
+                let relative = number(8).unwrap();
+                assert!(
+                    (relative - ((value - truth) / truth).abs()).abs() <= 1e-9 * relative.max(1.0),
+                    "{r:?}"
+                );
+                assert!(r[9].is_empty(), "{r:?}");
+            }
+            None => assert!(!r[9].is_empty() && r[7].is_empty(), "{r:?}"),
+        }
+    }
+    // The preset's truth, in the units the rows name; the pan's play seen on both sides is
+    // identified to within 20 % in both trials.
+    let pan: Vec<_> = rows
+        .iter()
+        .filter(|r| &r[2] == "pan" && &r[3] == "backlash")
+        .collect();
+    assert_eq!(pan.len(), 2);
+    for r in pan {
+        assert_eq!((&r[4], &r[5]), ("deg", "0.05"), "{r:?}");
+        assert!(r[8].parse::<f64>().unwrap() <= 0.2, "{r:?}");
+    }
+    let tilt = rows
+        .iter()
+        .find(|r| &r[2] == "tilt" && &r[3] == "stiffness")
+        .unwrap();
+    assert_eq!((&tilt[4], &tilt[5]), ("N·m/rad", "600"), "{tilt:?}");
+}
+
+#[test]
+fn rig_design_predicts_what_a_plan_tells_of_each_stiffness_and_backlash() {
+    let text = SHORT_COMPENSATED.replace("ROBOT", "../urdf/iis_head.urdf");
+    let set = crate::common::scenario(&text, "scenarios/short.toml");
+    let s = &set.points[0];
+    let rows = rig::experiment::design::predict_nongeometric(s, &s.plan);
+    assert_eq!(rows.len(), 18, "{rows:?}");
+    let find = |name: &str, quantity: &str| {
+        rows.iter()
+            .find(|q| q.name == name && q.quantity == quantity)
+            .unwrap_or_else(|| panic!("{name} {quantity}: {rows:?}"))
+    };
+    // No gravity load about the pan's vertical axis: its stiffness is never identifiable.
+    let pan = find("pan", "stiffness");
+    assert!(
+        pan.standard_error.is_none()
+            && pan
+                .reason
+                .as_deref()
+                .is_some_and(|r| r.contains("no gravity load")),
+        "{pan:?}"
+    );
+    // The pan's play, seen on both sides of it, is well determined: a relative standard
+    // error of a few per cent (0.1 px, M = 20).
+    let play = find("pan", "backlash");
+    assert_eq!(play.truth, Some(0.05f64.to_radians()));
+    let relative = play.relative_standard_error.unwrap();
+    assert!((0.01..0.1).contains(&relative), "{play:?}");
+    // The plan's prediction matches what one of its trials reports as its standard error
+    // (the fit's covariance at the estimate): within 20 %.
+    let run = crate::common::run(&set, 1);
+    let reported = run.trials[0].methods[1]
+        .result
+        .as_ref()
+        .unwrap()
+        .nongeometric
+        .iter()
+        .find(|q| q.name == "pan" && q.quantity == "backlash")
+        .and_then(|q| q.standard_error)
+        .unwrap();
+    let ratio = reported / play.standard_error.unwrap();
+    assert!(
+        (0.8..1.25).contains(&ratio),
+        "reported {reported:e}, predicted {play:?}"
+    );
+    // Without the compensated method, the design predicts nothing of them.
+    let mut plain = s.clone();
+    plain.methods.retain(|m| m.name() != "compensated");
+    assert!(rig::experiment::design::predict_nongeometric(&plain, &plain.plan).is_empty());
+    assert_eq!(
+        rig::experiment::design::predict(&plain, &plain.plan).compensated_rms_m,
+        None
+    );
+}

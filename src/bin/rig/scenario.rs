@@ -48,6 +48,7 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     text.push_str(&rig::report::files::written_line(
         &out_dir,
         set.sweep.is_some(),
+        rig::report::files::has_nongeometric(&result),
         seconds,
     ));
     if let Some(junit) = &args.junit {
