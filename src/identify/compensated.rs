@@ -721,20 +721,13 @@ fn select_terms(
             active.push(*e);
             continue;
         }
-        let (_, v) = scaled_conditioning(&sub);
         let columns: Vec<String> = kept.iter().map(|&c| names[c].clone()).collect();
         kept.pop();
-        let weak = crate::identify::pose::weak_parameters(&v, &columns);
-        let others: Vec<&str> = weak.split(", ").filter(|w| *w != names[n + x]).collect();
+        let others = entangled_with(&sub, &columns);
         reasons.push((
             *e,
             format!(
-                "cannot be told apart from {} in these calibration samples (independence {:.1e} < {:.0e})",
-                if others.is_empty() {
-                    "the other parameters".to_string()
-                } else {
-                    others.join(", ")
-                },
+                "cannot be told apart from {others} in these calibration samples (independence {:.1e} < {:.0e})",
                 independence,
                 IDENTIFIABLE_INDEPENDENCE
             ),
@@ -1028,6 +1021,48 @@ pub fn bound_rms(
     test_configs: &[Vec<f64>],
 ) -> Option<f64> {
     bound(truth, robot, data, test_configs)?.rms_m
+}
+
+/// The parameters the last column of the normal matrix `h` (named by `columns`) is entangled
+/// with: those whose estimates its estimate would correlate with most (|correlation| ≥ 0.5,
+/// at most three, the correlation given), or, where `h` is singular, those of the direction it
+/// leaves undetermined.
+fn entangled_with(h: &DMatrix<f64>, columns: &[String]) -> String {
+    let last = h.nrows() - 1;
+    let named: Vec<String> = match Cholesky::new(h.clone()) {
+        Some(c) => {
+            let cov = c.inverse();
+            let mut correlated: Vec<(f64, &String)> = (0..last)
+                .map(|j| {
+                    let r = cov[(last, j)] / (cov[(last, last)] * cov[(j, j)]).sqrt();
+                    (r, &columns[j])
+                })
+                .filter(|(r, _)| r.abs() >= 0.5)
+                .collect();
+            correlated.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
+            let mut named: Vec<String> = Vec::new();
+            for (r, name) in correlated {
+                // A joint's two axis-direction (or location) parameters share one name.
+                if named.len() < 3 && !named.iter().any(|n| n.starts_with(name.as_str())) {
+                    named.push(format!("{name} (correlation {r:+.2})"));
+                }
+            }
+            named
+        }
+        None => {
+            let (_, v) = scaled_conditioning(h);
+            crate::identify::pose::weak_parameters(&v, columns)
+                .split(", ")
+                .filter(|w| *w != columns[last])
+                .map(String::from)
+                .collect()
+        }
+    };
+    if named.is_empty() {
+        "the other parameters".to_string()
+    } else {
+        named.join(", ")
+    }
 }
 
 /// How far the last column of the column-scaled normal matrix `h` stands from the span of the

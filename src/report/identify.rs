@@ -338,7 +338,7 @@ fn compensation_table(c: &crate::identify::compensated::Compensation) -> String 
     use crate::identify::compensated::Term;
     let mut out = String::from("identified non-geometric parameters:\n");
     let mut line = |what: String, term: &Term, scale: f64, unit: &str, invert: bool| {
-        let text = match term {
+        let mut text = match term {
             Term::Identified {
                 value,
                 standard_error,
@@ -361,6 +361,14 @@ fn compensation_table(c: &crate::identify::compensated::Compensation) -> String 
                 format!("not identifiable from this plan: {reason}")
             }
         };
+        if let Term::Identified {
+            value,
+            standard_error,
+        } = term
+            && value.abs() < 2.0 * standard_error
+        {
+            text.push_str(": within 2 standard errors of zero, not determined by these data");
+        }
         let _ = writeln!(out, "  {what:<34} {text}");
     };
     for j in &c.joints {
