@@ -7,14 +7,16 @@
 //! commanded configuration ([`crate::model::loads`]), `b_m` the backlash (half-play) and
 //! `s_m ∈ {−1, 0, +1}` the side of the play the link rests on: the load's sign where the load
 //! exceeds the joint's friction, else the side trailing the last move (−approach; 0 before any
-//! move, or when the data carry no approach). The friction is not known: it is estimated per
-//! joint as the load threshold that best explains the data (see [`estimate_friction`]).
+//! move, or when the data carry no approach). The friction starts as the nominal URDF's
+//! `<dynamics friction>` and is revised per joint where a load threshold clearly explains the
+//! data better (see [`estimate_friction`]).
 //!
 //! A compliant link (by default the link of each end's last movable joint: the mounts that
 //! carry the measured plates) bends at its root by `θ = diag(c_x, c_y, c_z)·T(q)` about its own
 //! axes, `T` the gravity torque of the link and everything below it about the link's origin, so
 //! every point it carries moves by `R θ × (p − o)` (`R`, `o` the link's frame in the measurement
-//! frame, carried by the identified model).
+//! frame, carried by the identified model through a frame of the joint that does not depend on
+//! how the model represents it: see [`joint_frame`]).
 //!
 //! Identifiability is decided from the data. A term whose column vanishes or is constant over
 //! the calibration rows (no load, the same load everywhere, always the same side of the play)
@@ -46,7 +48,7 @@ pub const LOAD_FLOOR: f64 = 1e-9;
 /// others explain all but 5 % of the term's column: its standard error is more than 20 times
 /// what it would be alone, and fitting it passes that uncertainty on to the geometry. On the
 /// realistic head (noisy.toml, 50 trials) leaving such terms out (the camera mounts' bending
-/// about their pitch axes, entangled with the tilt) brings the compensated method from
+/// about their pitch axes, entangled with the tilt) brought the compensated method from
 /// 0.067 to 0.042 mm on a bidirectional plan, and from 0.114 to 0.066 mm on the direct one.
 pub const IDENTIFIABLE_INDEPENDENCE: f64 = 0.05;
 /// Most rounds of friction estimation and refit.
@@ -452,25 +454,24 @@ impl Extended<'_> {
         )
     }
 
-    /// The weighted cost of sample `i` alone at `state`, with joint `m` on side `side`.
-    fn sample_cost(&self, state: &State, i: usize, m: usize, side: f64) -> f64 {
+    /// How sample `i` at `state` bears on joint `m`'s backlash: `(wᵀe, wᵀw)`, `w` the whitened
+    /// column of the link-side angle of joint `m` over the sample's points, `e` the whitened
+    /// residual with the joint's current backlash taken out (to first order), so that the
+    /// sample's cost with the joint on side `s` and a backlash `b` is `|e − b·s·w|²`.
+    fn backlash_projection(&self, state: &State, i: usize, m: usize, current: f64) -> (f64, f64) {
         let s = &self.rows.data().samples[i];
-        let mut q = self.ext.effective(&state.values, i, &s.q);
-        if let Some(x) = self
-            .ext
-            .extras
-            .iter()
-            .position(|e| *e == Extra::Backlash(m))
-        {
-            q[m] += state.values[x] * (side - self.ext.sides[i][m]);
-        }
+        let q = self.ext.effective(&state.values, i, &s.q);
         let moved = state.model.world_from_moved(&q);
-        let mut sum = 0.0;
+        let side = self.ext.sides[i][m];
+        let (mut we, mut ww) = (0.0, 0.0);
         self.rows.for_sample(i, |end, point, l_inv| {
             let p = self.ext.point(state, None, i, end, &moved, None);
-            sum += (l_inv * (point - p)).norm_squared();
+            let w = l_inv * joint_column(&state.model, end, m, &moved, &p);
+            let e = l_inv * (point - p) + w * (current * side);
+            we += w.dot(&e);
+            ww += w.norm_squared();
         });
-        sum
+        (we, ww)
     }
 }
 
@@ -598,51 +599,120 @@ pub fn default_bending_links(robot: &Robot, model: &CpcModel) -> Vec<usize> {
     out
 }
 
-/// Chooses the friction of every joint with an identified backlash as the load threshold that
-/// best explains the calibration samples at `state`: the samples whose load side and trailing
-/// side differ are sorted by load, and the split below which they trail and above which the load
-/// holds them that gives the smallest cost is taken (the friction halfway across it). Returns
-/// the frictions (`None`: no sample tells).
+/// Per movable joint of `robot`, the friction its URDF declares (`<dynamics friction>`, when
+/// positive): the first guess of the load that holds the joint on its load's side. `None`:
+/// every load holds it until the data say otherwise.
+fn nominal_friction(robot: &Robot) -> Vec<Option<f64>> {
+    (0..robot.dof())
+        .map(|m| {
+            robot
+                .movable(m)
+                .dynamics
+                .map(|d| d.friction)
+                .filter(|f| *f > 0.0 && f.is_finite())
+        })
+        .collect()
+}
+
+/// The friction of every joint with a backlash term at `state`, as the load threshold that,
+/// with the backlash refitted for it, explains the calibration samples best: the samples whose
+/// load side and trailing side differ are sorted by load; for each split (below it they trail,
+/// from it on the load holds them) the backlash that fits the samples best, the rest of the
+/// model fixed, is a one-dimensional least-squares solution, and the split with the smallest cost
+/// gives the friction, halfway across it. Refitting the backlash per split (its profile, rather
+/// than the current value) keeps a backlash the previous sides got wrong from deciding the
+/// sides.
 fn estimate_friction(
     problem: &Extended<'_>,
     state: &State,
     calibration: &[usize],
+    current: &[Option<f64>],
 ) -> Vec<Option<f64>> {
     let loads = problem.ext.loads;
+    // The gains in χ² units: unweighted rows are scaled by their residual variance.
+    let scale = if problem.rows.weighted {
+        1.0
+    } else {
+        let observations = 3 * problem.rows.count;
+        let parameters = problem.ext.len();
+        (Problem::cost(problem, state) / observations.saturating_sub(parameters).max(1) as f64)
+            .max(f64::MIN_POSITIVE)
+    };
     (0..loads.robot.dof())
         .map(|m| {
-            if !problem.ext.extras.contains(&Extra::Backlash(m)) {
-                return None;
-            }
-            let mut telling: Vec<(f64, f64, f64)> = calibration
+            let Some(x) = problem
+                .ext
+                .extras
                 .iter()
-                .filter_map(|&i| {
-                    let load = loads.joint[i][m];
-                    let trailing = loads.trailing(i, m);
-                    (load.abs() > LOAD_FLOOR && load.signum() != trailing).then(|| {
-                        (
-                            load.abs(),
-                            problem.sample_cost(state, i, m, trailing),
-                            problem.sample_cost(state, i, m, load.signum()),
-                        )
-                    })
-                })
-                .collect();
+                .position(|e| *e == Extra::Backlash(m))
+            else {
+                return current[m];
+            };
+            let backlash = state.values[x];
+            // Samples whose side is the same whatever the friction, and the telling ones:
+            // (|load|, trailing side, load side, wᵀe, wᵀw).
+            let (mut fixed_we, mut fixed_ww) = (0.0, 0.0);
+            let mut telling: Vec<(f64, f64, f64, f64, f64)> = Vec::new();
+            for &i in calibration {
+                let load = loads.joint[i][m];
+                let trailing = loads.trailing(i, m);
+                let (we, ww) = problem.backlash_projection(state, i, m, backlash);
+                if load.abs() > LOAD_FLOOR && load.signum() != trailing {
+                    telling.push((load.abs(), trailing, load.signum(), we, ww));
+                } else {
+                    let side = if load.abs() > LOAD_FLOOR {
+                        load.signum()
+                    } else {
+                        trailing
+                    };
+                    fixed_we += side * we;
+                    fixed_ww += side * side * ww;
+                }
+            }
             if telling.is_empty() {
-                return None;
+                return current[m];
             }
             telling.sort_by(|a, b| a.0.total_cmp(&b.0));
-            // Split j: samples below j trail, from j on the load holds them.
-            let mut best = (0, f64::INFINITY);
-            let held: f64 = telling.iter().map(|t| t.2).sum();
-            let mut cost = held;
-            for j in 0..=telling.len() {
-                if j > 0 {
-                    cost += telling[j - 1].1 - telling[j - 1].2;
+            // The split the current friction makes.
+            let now = current[m].unwrap_or(0.0);
+            let now_split = telling
+                .iter()
+                .filter(|t| t.0 <= now.max(LOAD_FLOOR))
+                .count();
+            let mut now_gain = 0.0;
+            // Split j: samples below j trail, from j on the load holds them. The cost is
+            // Σ|e|² − (Σ s·wᵀe)² / Σ s²·wᵀw at the best (non-negative) backlash.
+            let (mut a, mut d) = (fixed_we, fixed_ww);
+            for t in &telling {
+                a += t.2 * t.3;
+                d += t.2 * t.2 * t.4;
+            }
+            let gain = |a: f64, d: f64| {
+                if a > 0.0 && d > 0.0 {
+                    a * a / d / scale
+                } else {
+                    0.0
                 }
-                if cost < best.1 {
-                    best = (j, cost);
+            };
+            let mut best = (0, gain(a, d));
+            if now_split == 0 {
+                now_gain = best.1;
+            }
+            for (j, t) in telling.iter().enumerate() {
+                a += t.1 * t.3 - t.2 * t.3;
+                d += t.1 * t.1 * t.4 - t.2 * t.2 * t.4;
+                let g = gain(a, d);
+                if j + 1 == now_split {
+                    now_gain = g;
                 }
+                if g > best.1 {
+                    best = (j + 1, g);
+                }
+            }
+            // A split found among many fits some of the noise: it replaces the current one only
+            // when it lowers the χ² by more than a change point's penalty, 2·ln(candidates).
+            if best.1 - now_gain <= 2.0 * ((telling.len() + 1) as f64).ln() {
+                return current[m];
             }
             let j = best.0;
             Some(if j == 0 {
@@ -794,7 +864,7 @@ pub fn compensate(
     let calibration: Vec<usize> = (0..data.samples.len())
         .filter(|&i| data.samples[i].group != Group::Test)
         .collect();
-    let mut friction: Vec<Option<f64>> = vec![None; robot.dof()];
+    let mut friction = nominal_friction(robot);
     let mut problem = Extended {
         rows: &rows,
         ext: Extension {
@@ -842,7 +912,7 @@ pub fn compensate(
             }
         }
         state = descent.state;
-        let estimated = estimate_friction(&problem, &state, &calibration);
+        let estimated = estimate_friction(&problem, &state, &calibration, &friction);
         if estimated == friction {
             break;
         }
@@ -976,7 +1046,7 @@ pub fn bound(
     let calibration: Vec<usize> = (0..data.samples.len())
         .filter(|&i| data.samples[i].group != Group::Test)
         .collect();
-    let friction = vec![None; robot.dof()];
+    let friction = nominal_friction(robot);
     let mut problem = Extended {
         rows: &rows,
         ext: Extension {
