@@ -11,11 +11,15 @@ use crate::identify::Method;
 /// Why an expectation's `metric` names no figure it could check.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum MetricError {
-    #[error("'{metric}' is a figure of the refined method only, not of '{method}'")]
+    #[error(
+        "'{metric}' is a figure of the refining methods (refined, compensated) only, not of '{method}'"
+    )]
     RefinedOnly {
         metric: String,
         method: &'static str,
     },
+    #[error("'{metric}' is a figure of the compensated method only: give method = \"compensated\"")]
+    CompensatedOnly { metric: String },
     #[error("unknown metric '{metric}' for {whose} figures (known: {known})")]
     Unknown {
         metric: String,
@@ -62,14 +66,64 @@ pub const POINT_METRICS: &[&str] = &[
     "views_measured",
     "views_commanded",
     "bound_rms_mm",
+    "bound_compensated_rms_mm",
 ];
 
-/// The figures of [`METHOD_METRICS`] only the refined method has (the χ² test of its residuals).
+/// The figures of one non-geometric quantity the compensated method identifies, named
+/// `nongeometric.NAME.QUANTITY.FIELD` (`NAME` a joint, or `LINK about x|y|z`; `QUANTITY`
+/// `stiffness` or `backlash`): the mean over the identifying trials of the relative error
+/// against the truth, and the counts of trials that identified it and that could not.
+pub const NONGEOMETRIC_FIELDS: &[&str] = &[
+    "mean_relative_error",
+    "identified_trials",
+    "not_identifiable_trials",
+];
+
+/// The quantities [`NONGEOMETRIC_FIELDS`] are given for.
+pub const NONGEOMETRIC_QUANTITIES: &[&str] = &["stiffness", "backlash"];
+
+/// Splits a non-geometric metric `nongeometric.NAME.QUANTITY.FIELD` into its name, quantity
+/// and field (`None`: not of that form).
+pub fn nongeometric_metric(metric: &str) -> Option<(&str, &str, &str)> {
+    let rest = metric.strip_prefix("nongeometric.")?;
+    let mut parts = rest.rsplitn(3, '.');
+    let field = parts.next()?;
+    let quantity = parts.next()?;
+    let name = parts.next().filter(|n| !n.is_empty())?;
+    Some((name, quantity, field))
+}
+
+/// The figures of [`METHOD_METRICS`] only the refining methods have (the χ² test of their
+/// residuals).
 pub const REFINED_METRICS: &[&str] = &["model_mismatch_trials", "mean_chi2_per_dof"];
 
 /// Checks that `metric` names a figure `method` has (`None`: a point's figure); the error lists
 /// the valid names.
 pub fn check_metric(metric: &str, method: Option<Method>) -> Result<(), MetricError> {
+    if metric.starts_with("nongeometric.") {
+        if method != Some(Method::Compensated) {
+            return Err(MetricError::CompensatedOnly {
+                metric: metric.to_string(),
+            });
+        }
+        return match nongeometric_metric(metric) {
+            Some((_, quantity, field))
+                if NONGEOMETRIC_QUANTITIES.contains(&quantity)
+                    && NONGEOMETRIC_FIELDS.contains(&field) =>
+            {
+                Ok(())
+            }
+            _ => Err(MetricError::Unknown {
+                metric: metric.to_string(),
+                whose: "the compensated method's non-geometric",
+                known: format!(
+                    "nongeometric.NAME.QUANTITY.FIELD with QUANTITY {} and FIELD {}",
+                    NONGEOMETRIC_QUANTITIES.join(" or "),
+                    NONGEOMETRIC_FIELDS.join(", ")
+                ),
+            }),
+        };
+    }
     if let Some(m) = method
         && !m.refines()
         && REFINED_METRICS.contains(&metric)

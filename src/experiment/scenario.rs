@@ -390,7 +390,8 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     let raw_expect = raw.expect.clone();
     let Some(sweep) = &raw.sweep else {
         let point = validate(raw, &file, &name, robot_path, robot)?;
-        let expectations = validate_expectations(&raw_expect, &file, &point.methods, None)?;
+        let expectations =
+            validate_expectations(&raw_expect, &file, &point.robot, &point.methods, None)?;
         return Ok(ScenarioSet {
             name,
             source: path.to_path_buf(),
@@ -416,7 +417,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     }
     // The methods are not numeric, so no sweep changes them: the first point's are every point's.
     let methods = points.first().map_or(&[][..], |p| &p.methods[..]);
-    let expectations = validate_expectations(&raw_expect, &file, methods, Some(&values))?;
+    let expectations = validate_expectations(&raw_expect, &file, &robot, methods, Some(&values))?;
     Ok(ScenarioSet {
         name,
         source: path.to_path_buf(),
@@ -432,6 +433,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
 fn validate_expectations(
     raw: &[RawExpect],
     file: &str,
+    robot: &Robot,
     methods: &[Method],
     sweep_values: Option<&[f64]>,
 ) -> Result<Vec<Expectation>, ScenarioError> {
@@ -467,6 +469,9 @@ fn validate_expectations(
         };
         crate::experiment::expect::check_metric(metric, method)
             .map_err(|e| keys.error(&key("metric"), e.to_string()))?;
+        if let Some((name, _, _)) = crate::experiment::expect::nongeometric_metric(metric) {
+            check_nongeometric_name(robot, name).map_err(|why| keys.error(&key("metric"), why))?;
+        }
         for (k, v) in [("min", e.min), ("max", e.max), ("at", e.at)] {
             if let Some(v) = v.filter(|v| !v.is_finite()) {
                 return Err(keys.error(&key(k), format!("must be finite (got {v})")));
@@ -494,6 +499,24 @@ fn validate_expectations(
         });
     }
     Ok(out)
+}
+
+/// The `NAME` of a non-geometric metric: a movable joint of `robot`, or `LINK about x|y|z` for
+/// one of its links.
+fn check_nongeometric_name(robot: &Robot, name: &str) -> Result<(), String> {
+    if robot.movable_index_by_name(name).is_some() {
+        return Ok(());
+    }
+    if let Some((link, axis)) = name.rsplit_once(" about ")
+        && robot.link_index(link).is_some()
+        && ["x", "y", "z"].contains(&axis)
+    {
+        return Ok(());
+    }
+    Err(format!(
+        "'{name}' is neither a movable joint of robot '{}' nor 'LINK about x|y|z' for one of its links",
+        robot.name()
+    ))
 }
 
 /// An expectation's `at`: one of the sweep's values; refused without a sweep.

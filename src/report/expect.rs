@@ -14,7 +14,7 @@ use quick_xml::events::{BytesEnd, BytesStart, BytesText, Event};
 
 use super::{MethodSummary, PointSummary, ReportError, Summary, format_err};
 use crate::check::show;
-use crate::experiment::expect::Expectation;
+use crate::experiment::expect::{Expectation, nongeometric_metric};
 #[cfg(test)]
 use crate::experiment::expect::{METHOD_METRICS, POINT_METRICS, check_metric};
 #[cfg(test)]
@@ -31,8 +31,21 @@ fn lookup(value: &serde_json::Value, path: &str) -> Option<f64> {
         .and_then(serde_json::Value::as_f64)
 }
 
-/// The figure `metric` of a method's summary.
+/// The figure `metric` of a method's summary: by its dotted path, or, for
+/// `nongeometric.NAME.QUANTITY.FIELD`, the field of that quantity.
 pub fn method_figure(m: &MethodSummary, metric: &str) -> Option<f64> {
+    if let Some((name, quantity, field)) = nongeometric_metric(metric) {
+        let q = m
+            .nongeometric
+            .iter()
+            .find(|q| q.name == name && q.quantity == quantity)?;
+        return match field {
+            "mean_relative_error" => q.mean_relative_error,
+            "identified_trials" => Some(q.identified_trials as f64),
+            "not_identifiable_trials" => Some(q.not_identifiable_trials as f64),
+            _ => None,
+        };
+    }
     serde_json::to_value(m)
         .ok()
         .and_then(|v| lookup(&v, metric))
@@ -266,7 +279,7 @@ mod tests {
             views_measured: 2,
             views_commanded: 3,
             bound_rms_mm: Some(0.1),
-            bound_compensated_rms_mm: None,
+            bound_compensated_rms_mm: Some(0.2),
             methods: vec![full_method()],
         };
         let mut leaves = Vec::new();

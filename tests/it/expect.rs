@@ -211,7 +211,7 @@ fn bad_expectations_are_refused_before_the_run_naming_the_key() {
         (
             "method = \"point\"\nmetric = \"mean_chi2_per_dof\"\nmax = 2\n",
             "expect[0].metric",
-            &["refined method only, not of 'point'"],
+            &["refining methods (refined, compensated) only, not of 'point'"],
         ),
         (
             "method = \"point\"\nmax = 1\n",
@@ -287,6 +287,130 @@ fn bad_expectations_are_refused_before_the_run_naming_the_key() {
         "{stderr}"
     );
     assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn non_geometric_expectations_name_a_quantity_of_the_robot_and_the_compensated_method() {
+    let parse = |method: &str, metric: &str| {
+        let text = quick(&format!(
+            "[[expect]]\nmethod = \"{method}\"\nmetric = \"{metric}\"\nmax = 0.2\n"
+        ))
+        .replace(
+            "methods = [\"point\", \"refined\"]",
+            "methods = [\"point\", \"compensated\"]",
+        );
+        rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/s.toml"))
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    // A joint's quantity, and a link's about one of its axes.
+    parse(
+        "compensated",
+        "nongeometric.pan.backlash.mean_relative_error",
+    )
+    .unwrap();
+    parse(
+        "compensated",
+        "nongeometric.verge_left_link about y.stiffness.identified_trials",
+    )
+    .unwrap();
+    let cases = [
+        (
+            "point",
+            "nongeometric.pan.backlash.mean_relative_error",
+            "figure of the compensated method only",
+        ),
+        (
+            "compensated",
+            "nongeometric.pan2.backlash.mean_relative_error",
+            "'pan2' is neither a movable joint of robot 'iis_head'",
+        ),
+        (
+            "compensated",
+            "nongeometric.verge_left_link about w.stiffness.identified_trials",
+            "'verge_left_link about w' is neither",
+        ),
+        (
+            "compensated",
+            "nongeometric.pan.damping.mean_relative_error",
+            "QUANTITY stiffness or backlash",
+        ),
+        (
+            "compensated",
+            "nongeometric.pan.backlash.mean_identified",
+            "FIELD mean_relative_error, identified_trials, not_identifiable_trials",
+        ),
+    ];
+    for (method, metric, words) in cases {
+        let e = parse(method, metric).expect_err(metric);
+        assert!(
+            e.contains("s.toml") && e.contains("expect[0].metric: ") && e.contains(words),
+            "{metric}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_non_geometric_expectation_is_checked_against_its_quantity_in_the_summary() {
+    let mut m = method("compensated", 3, Some(0.04));
+    m.nongeometric = vec![rig::report::summary::QuantitySummary {
+        name: "pan".into(),
+        quantity: "backlash".into(),
+        unit: "rad",
+        truth: Some(8.7e-4),
+        identified_trials: 3,
+        not_identifiable_trials: 0,
+        mean_identified: Some(9e-4),
+        mean_relative_error: Some(0.034),
+        reason: None,
+    }];
+    let summary = Summary {
+        scenario: "s".into(),
+        description: None,
+        robot: "head".into(),
+        seed: 1,
+        sweep_key: None,
+        points: vec![PointSummary {
+            value: None,
+            trials: 3,
+            views_measured: 30,
+            views_commanded: 30,
+            bound_rms_mm: None,
+            bound_compensated_rms_mm: None,
+            methods: vec![m],
+        }],
+    };
+    let e = |metric: &str, max: f64| Expectation {
+        metric: metric.into(),
+        method: Some(Method::Compensated),
+        min: None,
+        max: Some(max),
+        at: None,
+    };
+    let results = check(
+        &[
+            e("nongeometric.pan.backlash.mean_relative_error", 0.05),
+            e("nongeometric.pan.backlash.mean_relative_error", 0.03),
+            e("nongeometric.pan.backlash.identified_trials", 3.0),
+            e("nongeometric.tilt.backlash.mean_relative_error", 0.05),
+        ],
+        &summary,
+    );
+    let measured: Vec<_> = results
+        .iter()
+        .map(|r| (r.passed, r.measured.clone()))
+        .collect();
+    assert_eq!(measured[0], (true, Ok(0.034)));
+    assert_eq!(measured[1], (false, Ok(0.034)));
+    assert_eq!(measured[2], (true, Ok(3.0)));
+    // A quantity the summary does not hold fails, with the reason.
+    assert!(!measured[3].0);
+    assert!(
+        measured[3]
+            .1
+            .as_ref()
+            .is_err_and(|why| why.contains("has no nongeometric.tilt"))
+    );
 }
 
 /// A method's summary with the given trials and mean held-out error against the truth.
