@@ -110,16 +110,30 @@ fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
 
 const TRIALS_CSV: &str = "trials.csv";
 
+/// A per-trial CSV file's header: the swept key first, with a sweep, then `columns`.
+fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
+    set.sweep
+        .iter()
+        .map(|(k, _)| k.clone())
+        .chain(columns.iter().map(|c| c.to_string()))
+        .collect()
+}
+
+/// The start of trial `t`'s row in a per-trial CSV file: its sweep value, with a sweep.
+fn sweep_cell(set: &ScenarioSet, t: &TrialOutcome) -> Vec<String> {
+    set.sweep
+        .iter()
+        .map(|(_, values)| values[t.point].to_string())
+        .collect()
+}
+
 /// `trials.csv`: one row per trial and method.
 fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
     let e = format_err(TRIALS_CSV);
     let mut csv = csv::Writer::from_writer(Vec::new());
-    let mut header = Vec::new();
-    if let Some((k, _)) = &set.sweep {
-        header.push(k.clone());
-    }
-    header.extend(
-        [
+    let header = header(
+        set,
+        &[
             "trial",
             "method",
             "status",
@@ -132,16 +146,12 @@ fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError
             "last_axis_deg",
             "views_measured",
             "views_commanded",
-        ]
-        .map(String::from),
+        ],
     );
     csv.write_record(&header).map_err(|x| e(&x))?;
     for t in &run.trials {
         for m in &t.methods {
-            let mut row = Vec::new();
-            if let Some((_, values)) = &set.sweep {
-                row.push(values[t.point].to_string());
-            }
+            let mut row = sweep_cell(set, t);
             row.push(t.trial.to_string());
             row.push(m.method.name().to_string());
             row.extend(method_cells(m)?);
@@ -171,12 +181,9 @@ pub fn has_nongeometric(run: &RunResult) -> bool {
 fn nongeometric_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
     let e = format_err(NONGEOMETRIC_CSV);
     let mut csv = csv::Writer::from_writer(Vec::new());
-    let mut header = Vec::new();
-    if let Some((k, _)) = &set.sweep {
-        header.push(k.clone());
-    }
-    header.extend(
-        [
+    let header = header(
+        set,
+        &[
             "trial",
             "method",
             "joint_or_link",
@@ -187,8 +194,7 @@ fn nongeometric_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, Repor
             "standard_error",
             "relative_error",
             "not_identifiable_because",
-        ]
-        .map(String::from),
+        ],
     );
     csv.write_record(&header).map_err(|x| e(&x))?;
     for t in &run.trials {
@@ -201,10 +207,7 @@ fn nongeometric_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, Repor
                         finite_cell(NONGEOMETRIC_CSV, what, v * scale)
                     })
                 };
-                let mut row = Vec::new();
-                if let Some((_, values)) = &set.sweep {
-                    row.push(values[t.point].to_string());
-                }
+                let mut row = sweep_cell(set, t);
                 row.extend([
                     t.trial.to_string(),
                     m.method.name().to_string(),
