@@ -123,7 +123,7 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
     };
     Prediction {
         bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests),
-        compensated_rms_m: if s.methods.contains(&Method::Compensated) {
+        compensated_rms_m: if s.methods.iter().any(|m| *m == Method::Compensated) {
             compensated::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests)
         } else {
             None
@@ -136,7 +136,7 @@ pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
 /// of the scenario's physics (rigid joints without play when it has none); empty when the
 /// scenario does not run the compensated method or the bound cannot be formed.
 pub fn predict_nongeometric(s: &Scenario, plan: &Plan) -> Vec<QuantityBound> {
-    if !s.methods.contains(&Method::Compensated) {
+    if !s.methods.iter().any(|m| *m == Method::Compensated) {
         return Vec::new();
     }
     let Some(e) = expected(s, plan) else {

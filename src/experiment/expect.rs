@@ -7,6 +7,7 @@
 use serde::Serialize;
 
 use crate::identify::Method;
+use crate::identify::identifier::MethodSpec;
 
 /// Why an expectation's `metric` names no figure it could check.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -14,10 +15,7 @@ pub enum MetricError {
     #[error(
         "'{metric}' is a figure of the refining methods (refined, compensated) only, not of '{method}'"
     )]
-    RefinedOnly {
-        metric: String,
-        method: &'static str,
-    },
+    RefinedOnly { metric: String, method: String },
     #[error("'{metric}' is a figure of the compensated method only: give method = \"compensated\"")]
     CompensatedOnly { metric: String },
     #[error("unknown metric '{metric}' for {whose} figures (known: {known})")]
@@ -36,7 +34,7 @@ pub struct Expectation {
     /// with a method, of [`POINT_METRICS`] without.
     pub metric: String,
     /// The method whose figure it is; `None`: a figure of the sweep point itself.
-    pub method: Option<Method>,
+    pub method: Option<MethodSpec>,
     /// The smallest value that passes (inclusive), in the figure's unit.
     pub min: Option<f64>,
     /// The largest value that passes (inclusive), in the figure's unit.
@@ -99,9 +97,9 @@ pub const REFINED_METRICS: &[&str] = &["model_mismatch_trials", "mean_chi2_per_d
 
 /// Checks that `metric` names a figure `method` has (`None`: a point's figure); the error lists
 /// the valid names.
-pub fn check_metric(metric: &str, method: Option<Method>) -> Result<(), MetricError> {
+pub fn check_metric(metric: &str, method: Option<&MethodSpec>) -> Result<(), MetricError> {
     if metric.starts_with("nongeometric.") {
-        if method != Some(Method::Compensated) {
+        if method.and_then(MethodSpec::builtin) != Some(Method::Compensated) {
             return Err(MetricError::CompensatedOnly {
                 metric: metric.to_string(),
             });
@@ -130,7 +128,7 @@ pub fn check_metric(metric: &str, method: Option<Method>) -> Result<(), MetricEr
     {
         return Err(MetricError::RefinedOnly {
             metric: metric.to_string(),
-            method: m.name(),
+            method: m.name().to_string(),
         });
     }
     let for_method = method.is_some();

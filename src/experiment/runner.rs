@@ -15,8 +15,9 @@ use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 use crate::experiment::plan::{self, Command, Observer};
-use crate::experiment::scenario::{Measurement, Method, Scenario, ScenarioSet};
+use crate::experiment::scenario::{Measurement, Method, MethodSpec, Scenario, ScenarioSet};
 use crate::identify::IdentifyError;
+use crate::identify::identifier::IdentifierError;
 use crate::measure::measurement::MeasurementSet;
 use crate::measure::observe::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
@@ -83,12 +84,24 @@ pub enum MethodError {
     Unseen(Vec<String>),
     #[error(transparent)]
     Identify(#[from] IdentifyError),
+    /// Any other identifier's reason (an external command's, say).
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl From<IdentifierError> for MethodError {
+    fn from(e: IdentifierError) -> Self {
+        match e {
+            IdentifierError::Identify(e) => MethodError::Identify(e),
+            IdentifierError::Failed(why) => MethodError::Failed(why),
+        }
+    }
 }
 
 /// What one method gave in one trial.
 #[derive(Debug, Clone)]
 pub struct MethodOutcome {
-    pub method: Method,
+    pub method: MethodSpec,
     /// The identified model and its scores, or why identification failed.
     pub result: Result<MethodScore, MethodError>,
 }
@@ -268,7 +281,8 @@ fn run_trial(
     // The extended bound only where the compensated method runs (it costs a normal matrix).
     let bound_compensated_rms_m = s
         .methods
-        .contains(&Method::Compensated)
+        .iter()
+        .any(|m| *m == Method::Compensated)
         .then(|| {
             crate::identify::compensated::bound_rms(
                 &truth_model,
@@ -308,14 +322,17 @@ fn identify_all(
     let physics = s.physics.as_ref();
     s.methods
         .iter()
-        .map(|&method| {
+        .map(|method| {
             let identified = if unseen.is_empty() {
-                crate::identify::run(method, nominal, data).map_err(MethodError::from)
+                method
+                    .identify(nominal, data)
+                    .map(|i| (i.identification, i.refine))
+                    .map_err(MethodError::from)
             } else {
                 Err(MethodError::Unseen(unseen.clone()))
             };
             MethodOutcome {
-                method,
+                method: method.clone(),
                 result: identified.map(|(id, refine)| MethodScore {
                     truth: against_truth(&id.model, truth_model, test_configs),
                     test: identification_against_test_points(&id, nominal, data),

@@ -40,6 +40,7 @@ pub enum ScenarioError {
 
 /// The identification methods (they live in `identify`; re-exported for scenario files).
 pub use crate::identify::Method;
+pub use crate::identify::identifier::MethodSpec;
 
 // ---------------------------------------------------------------------------------------------
 // The raw file.
@@ -321,7 +322,7 @@ pub struct Scenario {
     pub robot: Robot,
     pub seed: u64,
     pub trials: usize,
-    pub methods: Vec<Method>,
+    pub methods: Vec<MethodSpec>,
     pub truth: PerturbationSpec,
     /// Draw a new true robot for every trial (else one for all).
     pub truth_per_trial: bool,
@@ -434,7 +435,7 @@ fn validate_expectations(
     raw: &[RawExpect],
     file: &str,
     robot: &Robot,
-    methods: &[Method],
+    methods: &[MethodSpec],
     sweep_values: Option<&[f64]>,
 ) -> Result<Vec<Expectation>, ScenarioError> {
     let keys = Keys { file };
@@ -444,8 +445,10 @@ fn validate_expectations(
         let method = match &e.method {
             None => None,
             Some(name) => Some(
-                Method::from_name(name)
-                    .filter(|m| methods.contains(m))
+                methods
+                    .iter()
+                    .find(|m| m.name() == name)
+                    .cloned()
                     .ok_or_else(|| {
                         keys.error(
                             &key("method"),
@@ -467,7 +470,7 @@ fn validate_expectations(
                 "is missing: name the figure to check".into(),
             ));
         };
-        crate::experiment::expect::check_metric(metric, method)
+        crate::experiment::expect::check_metric(metric, method.as_ref())
             .map_err(|e| keys.error(&key("metric"), e.to_string()))?;
         if let Some((name, _, _)) = crate::experiment::expect::nongeometric_metric(metric) {
             check_nongeometric_name(robot, name).map_err(|why| keys.error(&key("metric"), why))?;
@@ -874,7 +877,7 @@ fn validate_trials(keys: &Keys, trials: usize, robot: &Robot) -> Result<(), Scen
 }
 
 /// `methods`: known names, each once, at least one.
-fn validate_methods(keys: &Keys, names: &[String]) -> Result<Vec<Method>, ScenarioError> {
+fn validate_methods(keys: &Keys, names: &[String]) -> Result<Vec<MethodSpec>, ScenarioError> {
     let mut methods = Vec::new();
     for m in names {
         let method = Method::from_name(m).ok_or_else(|| {
@@ -886,6 +889,7 @@ fn validate_methods(keys: &Keys, names: &[String]) -> Result<Vec<Method>, Scenar
                 ),
             )
         })?;
+        let method = MethodSpec::Builtin(method);
         if !methods.contains(&method) {
             methods.push(method);
         }

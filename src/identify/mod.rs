@@ -12,11 +12,13 @@
 //!   rows: local parameters, Jacobian, normal equations, rank.
 //! * [`refine`]: the maximum-likelihood refinement from Method-I (docs/MATH.md §7).
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
+//! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 
 pub mod bound;
 pub mod checks;
 pub mod compensated;
 pub mod fit;
+pub mod identifier;
 pub mod likelihood;
 pub mod point;
 pub mod pose;

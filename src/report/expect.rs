@@ -100,7 +100,7 @@ pub fn check(expectations: &[Expectation], summary: &Summary) -> Vec<Expectation
 
 /// The figure an expectation names at one point, or why there is none.
 fn measure(e: &Expectation, point: &PointSummary) -> Result<f64, String> {
-    let Some(method) = e.method else {
+    let Some(method) = &e.method else {
         return point_figure(point, &e.metric)
             .ok_or_else(|| format!("this point has no {}", e.metric));
     };
@@ -123,7 +123,10 @@ impl ExpectationResult {
     /// 5`; `sweep_key` names the swept key.
     pub fn name(&self, sweep_key: Option<&str>) -> String {
         let e = &self.expectation;
-        let whose = e.method.map_or(String::new(), |m| format!("{} ", m.name()));
+        let whose = e
+            .method
+            .as_ref()
+            .map_or(String::new(), |m| format!("{} ", m.name()));
         let bounds = match (e.min, e.max) {
             (Some(lo), Some(hi)) => format!("in [{}, {}]", show(lo), show(hi)),
             (Some(lo), None) => format!(">= {}", show(lo)),
@@ -296,7 +299,8 @@ mod tests {
             Some(3.0)
         );
         assert_eq!(point_figure(&point, "views_commanded"), Some(3.0));
-        let (p, r) = (Some(Method::Point), Some(Method::Refined));
+        let (point, refined) = (Method::Point.into(), Method::Refined.into());
+        let (p, r) = (Some(&point), Some(&refined));
         assert!(check_metric("truth_position_mm.mean", p).is_ok());
         assert!(check_metric("truth_position_mm.mean", None).is_err());
         assert!(check_metric("truth_position_mm", p).is_err());

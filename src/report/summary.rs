@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::ReportError;
 use crate::experiment::runner::{MethodError, MethodScore, RunResult, TrialOutcome};
-use crate::experiment::scenario::{Method, ScenarioSet};
+use crate::experiment::scenario::{Method, MethodSpec, ScenarioSet};
 
 /// Mean, RMS and max of a figure, in the unit its key names.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -140,12 +140,12 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         .methods
         .iter()
         .enumerate()
-        .map(|(mi, &method)| {
+        .map(|(mi, method)| {
             let mut tally = MethodTally::default();
             for t in &trials {
                 tally.add(&t.methods[mi].result);
             }
-            let bound = if method == Method::Compensated {
+            let bound = if *method == Method::Compensated {
                 bound_compensated_rms_mm
             } else {
                 bound_rms_mm
@@ -258,7 +258,7 @@ impl MethodTally {
     }
 
     /// The method's summary; `bound_rms_mm` is the point's Cramér–Rao bound.
-    fn finish(self, method: Method, bound_rms_mm: Option<f64>) -> MethodSummary {
+    fn finish(self, method: &MethodSpec, bound_rms_mm: Option<f64>) -> MethodSummary {
         let n = self.ok.max(1) as f64;
         let truth_figure = figure(&self.truth);
         let is_refined = method.refines();

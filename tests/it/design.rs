@@ -10,8 +10,8 @@ fn fig16_at_m20() -> rig::experiment::scenario::Scenario {
     let mut s = set.points.last().unwrap().clone();
     assert_eq!(s.plan.samples_per_joint, 20);
     s.methods = vec![
-        rig::experiment::scenario::Method::Point,
-        rig::experiment::scenario::Method::Refined,
+        rig::experiment::scenario::Method::Point.into(),
+        rig::experiment::scenario::Method::Refined.into(),
     ];
     s
 }

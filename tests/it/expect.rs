@@ -382,7 +382,7 @@ fn a_non_geometric_expectation_is_checked_against_its_quantity_in_the_summary() 
     };
     let e = |metric: &str, max: f64| Expectation {
         metric: metric.into(),
-        method: Some(Method::Compensated),
+        method: Some(Method::Compensated.into()),
         min: None,
         max: Some(max),
         at: None,
@@ -448,7 +448,7 @@ fn expectation(
 ) -> Expectation {
     Expectation {
         metric: metric.into(),
-        method,
+        method: method.map(Into::into),
         min,
         max,
         at,

@@ -505,11 +505,13 @@ fn the_shipped_small_range_pose_experiment_still_identifies() {
     let result = common::run(&common::scenario(&text, "scenarios/range.toml"), 2);
     for t in &result.trials {
         for m in &t.methods {
-            match (t.point, m.method, &m.result) {
-                (0, Method::Point, Err(e)) => {
+            match (t.point, m.method.builtin(), &m.result) {
+                (0, Some(Method::Point), Err(e)) => {
                     assert!(e.to_string().contains("cannot determine the axis"), "{e}")
                 }
-                (0, Method::Point, Ok(_)) => panic!("the point method at 5 % must be refused"),
+                (0, Some(Method::Point), Ok(_)) => {
+                    panic!("the point method at 5 % must be refused")
+                }
                 (_, _, Err(e)) => panic!("point {} {}: {e}", t.point, m.method.name()),
                 (_, _, Ok(s)) => assert!(s.truth.position.rms_m < 1e-3),
             }

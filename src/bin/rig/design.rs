@@ -64,7 +64,7 @@ fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confi
     let mut point = set.points[0].clone();
     point.plan = r.plan.clone();
     point.trials = trials;
-    point.methods = vec![Method::Point, Method::Refined];
+    point.methods = vec![Method::Point.into(), Method::Refined.into()];
     let mut confirm = set.clone();
     confirm.sweep = None;
     confirm.points = vec![point];
