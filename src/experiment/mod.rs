@@ -4,6 +4,7 @@
 //! * [`plan`]: the plan at work: commanded configurations, and the measurement set the
 //!   measurement system makes of them (shared by the runner, synth and design).
 //! * [`expect`]: expectations (`[[expect]]`) and the summary figures they may name.
+//! * [`external`]: a user's identifier behind a command line, run once per trial.
 //! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
 //!   identification, scores), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
@@ -11,6 +12,7 @@
 
 pub mod design;
 pub mod expect;
+pub mod external;
 pub mod plan;
 pub mod runner;
 pub mod scenario;

@@ -56,7 +56,7 @@ struct RawScenario {
     #[serde(default = "twenty")]
     trials: usize,
     #[serde(default = "point_only")]
-    methods: Vec<String>,
+    methods: Vec<toml::Value>,
     #[serde(default)]
     truth: RawTruth,
     #[serde(default)]
@@ -88,8 +88,8 @@ fn one() -> u64 {
 fn twenty() -> usize {
     20
 }
-fn point_only() -> Vec<String> {
-    vec!["point".into()]
+fn point_only() -> Vec<toml::Value> {
+    vec![toml::Value::String("point".into())]
 }
 
 #[derive(Debug, Deserialize)]
@@ -390,7 +390,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     let name = scenario_name(raw.name.as_deref(), path, &file)?;
     let raw_expect = raw.expect.clone();
     let Some(sweep) = &raw.sweep else {
-        let point = validate(raw, &file, &name, robot_path, robot)?;
+        let point = validate(raw, &file, &name, base_dir, robot_path, robot)?;
         let expectations =
             validate_expectations(&raw_expect, &file, &point.robot, &point.methods, None)?;
         return Ok(ScenarioSet {
@@ -412,6 +412,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             raw,
             &file,
             &name,
+            base_dir,
             robot_path.clone(),
             robot.clone(),
         )?);
@@ -819,12 +820,14 @@ fn validate(
     raw: RawScenario,
     file: &str,
     name: &str,
+    base_dir: &Path,
     robot_path: PathBuf,
     robot: Robot,
 ) -> Result<Scenario, ScenarioError> {
     let keys = Keys { file };
     validate_trials(&keys, raw.trials, &robot)?;
-    let methods = validate_methods(&keys, &raw.methods)?;
+    let dir = std::path::absolute(base_dir).unwrap_or_else(|_| base_dir.to_path_buf());
+    let methods = validate_methods(&keys, &raw.methods, &dir)?;
     let truth = validate_truth(&keys, &raw.truth)?;
     let physics = validate_nongeometric(&keys, &raw.nongeometric, &robot)?;
     let measurement = validate_camera(&keys, &raw.camera)?;
@@ -876,28 +879,158 @@ fn validate_trials(keys: &Keys, trials: usize, robot: &Robot) -> Result<(), Scen
     Ok(())
 }
 
-/// `methods`: known names, each once, at least one.
-fn validate_methods(keys: &Keys, names: &[String]) -> Result<Vec<MethodSpec>, ScenarioError> {
-    let mut methods = Vec::new();
-    for m in names {
-        let method = Method::from_name(m).ok_or_else(|| {
-            keys.error(
-                "methods",
-                format!(
-                    "unknown method '{m}' (known: {})",
-                    Method::ALL.map(|m| m.name()).join(", ")
-                ),
-            )
-        })?;
-        let method = MethodSpec::Builtin(method);
-        if !methods.contains(&method) {
-            methods.push(method);
+/// `methods`: each a built-in method's name, or a table: `name` (a built-in's, or the name of
+/// an external method with its `command` and optional `timeout_s`, see
+/// [`crate::experiment::external`]); each name once, at least one. `dir`: the scenario file's
+/// directory, against which an argument naming a file there is made absolute.
+fn validate_methods(
+    keys: &Keys,
+    raw: &[toml::Value],
+    dir: &Path,
+) -> Result<Vec<MethodSpec>, ScenarioError> {
+    let known = || Method::ALL.map(|m| m.name()).join(", ");
+    let mut methods: Vec<MethodSpec> = Vec::new();
+    for (i, value) in raw.iter().enumerate() {
+        let key = |k: &str| format!("methods[{i}]{k}");
+        let method = match value {
+            toml::Value::String(name) => MethodSpec::Builtin(Method::from_name(name).ok_or_else(
+                || {
+                    keys.error(
+                        "methods",
+                        format!(
+                            "unknown method '{name}' (known: {}; an external method is a table with a name and a command)",
+                            known()
+                        ),
+                    )
+                },
+            )?),
+            toml::Value::Table(t) => external_method(keys, &key, t, dir)?,
+            other => {
+                return Err(keys.error(
+                    &key(""),
+                    format!(
+                        "must be a method's name or a table with a name and a command (got a {})",
+                        other.type_str()
+                    ),
+                ));
+            }
+        };
+        if methods.contains(&method) {
+            return Err(keys.error(
+                &key(""),
+                format!("method '{}' is named twice", method.name()),
+            ));
         }
+        methods.push(method);
     }
     if methods.is_empty() {
         return Err(keys.error("methods", "name at least one method".into()));
     }
     Ok(methods)
+}
+
+/// One `methods` table: a built-in method by `name`, or an external one with its `command`.
+fn external_method(
+    keys: &Keys,
+    key: &dyn Fn(&str) -> String,
+    t: &toml::Table,
+    dir: &Path,
+) -> Result<MethodSpec, ScenarioError> {
+    use crate::experiment::external::{DEFAULT_TIMEOUT_S, ExternalCommand, MAX_TIMEOUT_S};
+    if let Some(k) = t
+        .keys()
+        .find(|k| !["name", "command", "timeout_s"].contains(&k.as_str()))
+    {
+        return Err(keys.error(
+            &key(&format!(".{k}")),
+            "unknown key (known: name, command, timeout_s)".into(),
+        ));
+    }
+    let Some(name) = t.get("name").and_then(toml::Value::as_str) else {
+        return Err(keys.error(&key(".name"), "is missing: give the method's name".into()));
+    };
+    let builtin = Method::from_name(name);
+    let Some(command) = t.get("command") else {
+        return match builtin {
+            Some(m) if !t.contains_key("timeout_s") => Ok(MethodSpec::Builtin(m)),
+            Some(_) => Err(keys.error(
+                &key(".timeout_s"),
+                format!("'{name}' is a built-in method: it has no timeout"),
+            )),
+            None => Err(keys.error(
+                &key(".command"),
+                format!("is missing: '{name}' is not a built-in method, so it needs a command"),
+            )),
+        };
+    };
+    if builtin.is_some() {
+        return Err(keys.error(
+            &key(".name"),
+            format!("'{name}' is a built-in method's name: give the external method another"),
+        ));
+    }
+    let valid = !name.is_empty()
+        && name.len() <= 64
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !valid {
+        return Err(keys.error(
+            &key(".name"),
+            format!("'{name}' must be 1 to 64 letters, digits, '-' or '_' (it names report files)"),
+        ));
+    }
+    let args: Vec<String> = match command.as_array() {
+        Some(a) if !a.is_empty() => a
+            .iter()
+            .map(|v| v.as_str().filter(|s| !s.is_empty()).map(String::from))
+            .collect::<Option<Vec<String>>>()
+            .ok_or_else(|| {
+                keys.error(
+                    &key(".command"),
+                    "every argument must be a non-empty string".into(),
+                )
+            })?,
+        _ => {
+            return Err(keys.error(
+                &key(".command"),
+                "must be a non-empty array of strings: the program and its arguments".into(),
+            ));
+        }
+    };
+    // An argument naming a file beside the scenario file (a script, say) is made absolute:
+    // the command runs in a fresh directory.
+    let args = args
+        .into_iter()
+        .map(|a| {
+            let beside = dir.join(&a);
+            if !a.contains('{') && Path::new(&a).is_relative() && beside.is_file() {
+                beside.to_string_lossy().into_owned()
+            } else {
+                a
+            }
+        })
+        .collect();
+    let timeout_s = match t.get("timeout_s") {
+        None => DEFAULT_TIMEOUT_S,
+        Some(v) => {
+            let s = v
+                .as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .filter(|s| s.is_finite() && *s > 0.0 && *s <= MAX_TIMEOUT_S);
+            s.ok_or_else(|| {
+                keys.error(
+                    &key(".timeout_s"),
+                    format!("must be a number of seconds above 0 and at most {MAX_TIMEOUT_S}"),
+                )
+            })?
+        }
+    };
+    Ok(MethodSpec::Custom(std::sync::Arc::new(ExternalCommand {
+        name: name.to_string(),
+        command: args,
+        timeout: std::time::Duration::from_secs_f64(timeout_s),
+    })))
 }
 
 /// `[truth]`: the geometric perturbation.

@@ -10,6 +10,7 @@ mod cli;
 mod compensated;
 mod design;
 mod expect;
+mod external;
 mod fuzz;
 mod harden_cli;
 mod harden_data;

@@ -1,0 +1,19 @@
+#!/bin/sh
+# An external identifier for `rig scenario`, to copy and adapt. The rig calls it once per trial,
+# in a fresh directory, as
+#
+#     sh external_identifier.sh DATA URDF OUT
+#
+# DATA is the trial's measurement file (the CSV `rig identify` reads, see the README), URDF the
+# nominal robot, OUT an empty directory. It must write OUT/calibrated.urdf: the identified
+# robot, its root the measurement frame, its links and joints named as in the nominal. A
+# non-zero exit, a timeout or an unreadable URDF is a failed trial, with the last lines this
+# script wrote to its standard error as the reason.
+#
+# This one hands the data to the rig's own point method (`RIG` names the rig binary, `METHOD`
+# the method); put your identifier in its place.
+set -eu
+data=$1
+urdf=$2
+out=$3
+exec "${RIG:-rig}" identify --urdf "$urdf" --data "$data" --out "$out" --method "${METHOD:-point}" > /dev/null

@@ -1,0 +1,226 @@
+//! External identifiers: a user's command, run once per trial, as an [`Identifier`]. The rig
+//! writes the trial's measurement file (the documented CSV, `data.csv`) and the nominal URDF
+//! (`nominal.urdf`) into a fresh directory, runs the command there with `{data}`, `{urdf}` and
+//! `{out}` in its arguments replaced by their absolute paths (`{out}` an empty directory), and
+//! reads the identified robot from `{out}/calibrated.urdf`: its root is the measurement frame,
+//! its links and joints named as in the nominal, as `rig identify --out` writes it. The
+//! directory is removed afterwards.
+//!
+//! A command that cannot be started, exits with a failure, outlives its timeout (it is killed),
+//! or writes no readable, finite URDF naming the nominal's joints is a failed identification
+//! with the reason and the last lines of its standard error; never a failed run. The reason
+//! names the files by their placeholders, so that it is the same whatever the directory.
+
+use std::io::Read as _;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+
+use crate::identify::Identification;
+use crate::identify::identifier::{Identified, Identifier, IdentifierError};
+use crate::identify::measured_ends;
+use crate::measure::measurement::MeasurementSet;
+use crate::model::cpc::CpcModel;
+use crate::model::robot::Robot;
+
+/// The placeholders of a command's arguments.
+pub const PLACEHOLDERS: [&str; 3] = ["{data}", "{urdf}", "{out}"];
+/// Timeout of a command when the scenario gives none, seconds.
+pub const DEFAULT_TIMEOUT_S: f64 = 60.0;
+/// Longest timeout a scenario may give, seconds (a day).
+pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+/// Lines of the command's standard error quoted in a failure.
+pub const STDERR_LINES: usize = 5;
+/// Characters of standard error quoted at most.
+const STDERR_CHARS: usize = 600;
+
+/// A command that identifies the robot from the files the rig writes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalCommand {
+    /// The method's name in the scenario and the reports.
+    pub name: String,
+    /// The program and its arguments, with placeholders.
+    pub command: Vec<String>,
+    pub timeout: Duration,
+}
+
+impl Identifier for ExternalCommand {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn identify(
+        &self,
+        nominal: &Robot,
+        data: &MeasurementSet,
+    ) -> Result<Identified, IdentifierError> {
+        let dir = tempfile::Builder::new()
+            .prefix("rig-external-")
+            .tempdir()
+            .map_err(|e| {
+                IdentifierError::Failed(format!(
+                    "command '{}': cannot make its directory: {e}",
+                    self.name
+                ))
+            })?;
+        let (data_path, urdf_path, out) = (
+            dir.path().join("data.csv"),
+            dir.path().join("nominal.urdf"),
+            dir.path().join("out"),
+        );
+        // The reason names the files by their placeholders, not by the directory of the
+        // moment, so that the same trial fails with the same words (reports are reproducible).
+        let fail = |what: String| {
+            let mut what = what;
+            for (path, placeholder) in [
+                (&data_path, "{data}"),
+                (&urdf_path, "{urdf}"),
+                (&out, "{out}"),
+                (&dir.path().to_path_buf(), "{dir}"),
+            ] {
+                what = what.replace(path.to_string_lossy().as_ref(), placeholder);
+            }
+            IdentifierError::Failed(format!("command '{}': {what}", self.name))
+        };
+        let mut csv = Vec::new();
+        data.write_csv(&mut csv, nominal)
+            .map_err(|e| fail(format!("cannot write its data: {e}")))?;
+        let urdf = crate::model::urdf::to_string(nominal)
+            .map_err(|e| fail(format!("cannot write the nominal URDF: {e}")))?;
+        std::fs::write(&data_path, csv)
+            .and_then(|()| std::fs::write(&urdf_path, urdf))
+            .and_then(|()| std::fs::create_dir(&out))
+            .map_err(|e| fail(format!("cannot write its files: {e}")))?;
+        let args: Vec<String> = self
+            .command
+            .iter()
+            .map(|a| {
+                a.replace("{data}", &data_path.to_string_lossy())
+                    .replace("{urdf}", &urdf_path.to_string_lossy())
+                    .replace("{out}", &out.to_string_lossy())
+            })
+            .collect();
+        run(&args, dir.path(), self.timeout).map_err(&fail)?;
+        let calibrated = out.join("calibrated.urdf");
+        if !calibrated.is_file() {
+            return Err(fail(format!(
+                "wrote no {{out}}/calibrated.urdf{}",
+                stderr_tail(dir.path())
+            )));
+        }
+        let model = read_model(&calibrated, nominal, data).map_err(|why| {
+            fail(format!(
+                "{{out}}/calibrated.urdf is not the nominal robot calibrated: {why}{}",
+                stderr_tail(dir.path())
+            ))
+        })?;
+        Ok(Identified {
+            identification: Identification {
+                model,
+                fits: Vec::new(),
+                compensation: None,
+            },
+            refine: None,
+        })
+    }
+}
+
+/// Runs `args` in `dir` with its output to files there, killing it after `timeout`.
+fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
+    let (program, rest) = args.split_first().ok_or("is empty")?;
+    let file = |name: &str| {
+        std::fs::File::create(dir.join(name)).map_err(|e| format!("cannot open its {name}: {e}"))
+    };
+    let mut child = Command::new(program)
+        .args(rest)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(file("stdout.txt")?)
+        .stderr(file("stderr.txt")?)
+        .spawn()
+        .map_err(|e| format!("cannot start '{program}': {e}"))?;
+    let start = Instant::now();
+    let mut pause = Duration::from_millis(2);
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) if status.success() => return Ok(()),
+            Ok(Some(status)) => {
+                return Err(format!("failed ({status}){}", stderr_tail(dir)));
+            }
+            Ok(None) if start.elapsed() >= timeout => {
+                // Best effort: a process that is already gone cannot be killed.
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(format!(
+                    "timed out after {} s and was killed{}",
+                    timeout.as_secs_f64(),
+                    stderr_tail(dir)
+                ));
+            }
+            Ok(None) => {
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(Duration::from_millis(50));
+            }
+            Err(e) => return Err(format!("cannot be waited for: {e}")),
+        }
+    }
+}
+
+/// The last [`STDERR_LINES`] lines of the command's standard error in `dir`, as `: …` (empty
+/// when it wrote none).
+fn stderr_tail(dir: &Path) -> String {
+    let mut bytes = Vec::new();
+    if std::fs::File::open(dir.join("stderr.txt"))
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .is_err()
+    {
+        return String::new();
+    }
+    let text = String::from_utf8_lossy(&bytes);
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    if lines.is_empty() {
+        return String::new();
+    }
+    let tail = lines[lines.len().saturating_sub(STDERR_LINES)..].join(" | ");
+    let tail: String = if tail.chars().count() > STDERR_CHARS {
+        let skip = tail.chars().count() - STDERR_CHARS;
+        format!("…{}", tail.chars().skip(skip).collect::<String>())
+    } else {
+        tail
+    };
+    format!("; its standard error ends: {tail}")
+}
+
+/// The CPC model of the calibrated robot at `path`, with the nominal's joints in its order and
+/// the ends `data` measures.
+fn read_model(path: &Path, nominal: &Robot, data: &MeasurementSet) -> Result<CpcModel, String> {
+    let calibrated = crate::model::urdf::load(path).map_err(|e| e.to_string())?;
+    if calibrated.dof() != nominal.dof() {
+        return Err(format!(
+            "has {} movable joints, the nominal {}",
+            calibrated.dof(),
+            nominal.dof()
+        ));
+    }
+    for m in 0..nominal.dof() {
+        let (want, got) = (nominal.movable(m), calibrated.movable(m));
+        if want.name != got.name || want.kind.is_rotary() != got.kind.is_rotary() {
+            return Err(format!(
+                "movable joint {m} is '{}' ({}), the nominal's '{}' ({})",
+                got.name, got.kind, want.name, want.kind
+            ));
+        }
+    }
+    let ends = measured_ends(nominal, data)
+        .into_iter()
+        .map(|e| {
+            let name = &nominal.links()[e].name;
+            calibrated
+                .link_index(name)
+                .ok_or_else(|| format!("has no link '{name}', a measured end of the nominal"))
+        })
+        .collect::<Result<Vec<usize>, String>>()?;
+    CpcModel::from_robot(&calibrated, &Isometry3::identity(), &ends).map_err(|e| e.to_string())
+}

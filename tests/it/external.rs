@@ -1,0 +1,328 @@
+//! External methods in scenarios (`methods = [{ name, command, timeout_s }]`): the rig's own
+//! `rig identify` as the external command scores exactly as the built-in method does, and a
+//! command that fails, hangs, writes nothing or writes garbage is a failed trial with its reason,
+//! never a failed run; bad method tables are refused naming the key.
+
+use rig::experiment::runner::RunResult;
+
+use crate::common::{self, head_urdf};
+
+/// The head, pure kinematics, 0.05 mm point noise, `trials` trials, with `methods` (TOML).
+fn scenario_text(trials: usize, methods: &str) -> String {
+    format!(
+        "robot = \"{}\"\ntrials = {trials}\nmethods = {methods}\n[nongeometric]\npreset = \"kinematic\"\n[camera]\nmodel = \"points\"\npoint_noise_mm = 0.05\n",
+        head_urdf()
+    )
+}
+
+/// An external method running `rig identify` with `extra` arguments.
+fn rig_identify(name: &str, extra: &str) -> String {
+    format!(
+        "{{ name = \"{name}\", command = [\"{}\", \"identify\", \"--urdf\", \"{{urdf}}\", \"--data\", \"{{data}}\", \"--out\", \"{{out}}\"{extra}], timeout_s = 60 }}",
+        env!("CARGO_BIN_EXE_rig")
+    )
+}
+
+fn run(text: &str) -> RunResult {
+    common::run(&common::scenario(text, "scenarios/external.toml"), 2)
+}
+
+#[test]
+fn rig_identify_as_an_external_method_scores_as_the_built_in_method() {
+    let methods = format!(
+        "[\"point\", \"refined\", {}, {}]",
+        rig_identify("ext-point", ""),
+        rig_identify("ext-refined", ", \"--method\", \"refined\"")
+    );
+    let result = run(&scenario_text(4, &methods));
+    assert_eq!(result.trials.len(), 4);
+    for t in &result.trials {
+        let score = |k: usize| {
+            let m = &t.methods[k];
+            m.result
+                .as_ref()
+                .unwrap_or_else(|e| panic!("trial {} {}: {e}", t.trial, m.method.name()))
+        };
+        for (builtin, external) in [(0, 2), (1, 3)] {
+            let (b, e) = (score(builtin), score(external));
+            let (bp, ep) = (&b.truth.position, &e.truth.position);
+            for (x, y) in [
+                (bp.mean_m, ep.mean_m),
+                (bp.rms_m, ep.rms_m),
+                (bp.max_m, ep.max_m),
+            ] {
+                // 1e-9 mm.
+                assert!((x - y).abs() <= 1e-12, "trial {}: {x} against {y}", t.trial);
+            }
+            let (bt, et) = (b.test.as_ref().unwrap(), e.test.as_ref().unwrap());
+            assert!((bt.position.mean_m - et.position.mean_m).abs() <= 1e-12);
+        }
+    }
+}
+
+/// The failure reason of the only method in every trial of `text`.
+fn reasons(text: &str) -> Vec<String> {
+    run(text)
+        .trials
+        .iter()
+        .map(|t| match &t.methods[0].result {
+            Ok(_) => panic!("trial {} succeeded", t.trial),
+            Err(e) => e.to_string(),
+        })
+        .collect()
+}
+
+fn shell(name: &str, script: &str, timeout_s: f64) -> String {
+    format!(
+        "[{{ name = \"{name}\", command = [\"sh\", \"-c\", \"{script}\", \"sh\", \"{{out}}\"], timeout_s = {timeout_s} }}]"
+    )
+}
+
+#[test]
+fn a_failing_hanging_or_garbage_writing_command_is_a_failed_trial_with_its_reason() {
+    let cases = [
+        (
+            shell(
+                "fails",
+                "echo first >&2; echo the real cause >&2; exit 3",
+                10.0,
+            ),
+            vec![
+                "command 'fails'",
+                "exit status: 3",
+                "first | the real cause",
+            ],
+        ),
+        (
+            shell("hangs", "echo waiting >&2; sleep 30", 0.3),
+            vec!["command 'hangs'", "timed out after 0.3 s", "waiting"],
+        ),
+        (
+            shell("silent", "true", 10.0),
+            vec!["command 'silent'", "wrote no {out}/calibrated.urdf"],
+        ),
+        (
+            shell("garbage", "echo not a robot > $1/calibrated.urdf", 10.0),
+            vec!["command 'garbage'", "{out}/calibrated.urdf"],
+        ),
+        (
+            "[{ name = \"missing\", command = [\"/no/such/program\"] }]".to_string(),
+            vec!["command 'missing'", "cannot start '/no/such/program'"],
+        ),
+    ];
+    for (methods, words) in cases {
+        let reasons = reasons(&scenario_text(2, &methods));
+        assert_eq!(reasons.len(), 2);
+        // The same words in every trial: the temporary directory is not named.
+        assert_eq!(reasons[0], reasons[1]);
+        assert!(!reasons[0].contains("rig-external-"), "{}", reasons[0]);
+        for r in &reasons {
+            for w in &words {
+                assert!(r.contains(w), "'{w}' not in: {r}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_calibrated_urdf_that_is_not_the_nominal_robot_is_refused_naming_the_difference() {
+    // A URDF of another robot (the arm), and the head with a non-finite origin.
+    let arm = common::crate_path("urdf/arm6.urdf");
+    let head = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let nan_head = dir.path().join("nan_head.urdf");
+    std::fs::write(
+        &nan_head,
+        head.replacen(
+            "<origin xyz=\"0 0.125 0.03\"",
+            "<origin xyz=\"0 nan 0.03\"",
+            1,
+        ),
+    )
+    .unwrap();
+    for (file, words) in [
+        (arm, vec!["movable joint 0"]),
+        (nan_head, vec!["calibrated.urdf", "finite"]),
+    ] {
+        let script = format!("cp {} $1/calibrated.urdf", file.display());
+        let reasons = reasons(&scenario_text(1, &shell("other", &script, 10.0)));
+        for w in &words {
+            assert!(reasons[0].contains(w), "'{w}' not in: {}", reasons[0]);
+        }
+    }
+}
+
+#[test]
+fn bad_method_tables_are_refused_naming_the_key() {
+    let cases = [
+        ("[{ name = \"x\" }]", "methods[0].command", "is missing"),
+        (
+            "[{ name = \"point\", command = [\"true\"] }]",
+            "methods[0].name",
+            "built-in method's name",
+        ),
+        (
+            "[{ name = \"a b\", command = [\"true\"] }]",
+            "methods[0].name",
+            "letters, digits",
+        ),
+        (
+            "[{ name = \"x\", command = [] }]",
+            "methods[0].command",
+            "non-empty array",
+        ),
+        (
+            "[{ name = \"x\", command = [\"\"] }]",
+            "methods[0].command",
+            "non-empty string",
+        ),
+        (
+            "[{ name = \"x\", command = [\"true\"], timeout_s = -1 }]",
+            "methods[0].timeout_s",
+            "above 0",
+        ),
+        (
+            "[{ name = \"x\", command = [\"true\"], timout_s = 1 }]",
+            "methods[0].timout_s",
+            "unknown key",
+        ),
+        (
+            "[{ name = \"x\", command = [\"true\"] }, { name = \"x\", command = [\"true\"] }]",
+            "methods[1]",
+            "named twice",
+        ),
+        ("[3]", "methods[0]", "a method's name or a table"),
+        ("[\"pointy\"]", "methods", "unknown method 'pointy'"),
+    ];
+    for (methods, key, words) in cases {
+        let text = scenario_text(1, methods);
+        let e = rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/s.toml"))
+            .expect_err(methods)
+            .to_string();
+        assert!(
+            e.contains("s.toml") && e.contains(&format!("{key}: ")) && e.contains(words),
+            "{methods}: {e}"
+        );
+    }
+    // A built-in method may be written as a table too.
+    let text = scenario_text(1, "[{ name = \"refined\" }]");
+    let set =
+        rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/s.toml")).unwrap();
+    assert_eq!(set.points[0].methods[0].name(), "refined");
+}
+
+/// A Rust identifier, as `examples/custom_identifier.rs` has it: Method-I refined.
+#[derive(Debug)]
+struct Refined;
+
+impl rig::identify::identifier::Identifier for Refined {
+    fn name(&self) -> &str {
+        "mine"
+    }
+
+    fn identify(
+        &self,
+        nominal: &rig::model::robot::Robot,
+        data: &rig::measure::measurement::MeasurementSet,
+    ) -> Result<rig::identify::identifier::Identified, rig::identify::identifier::IdentifierError>
+    {
+        let start = rig::identify::point_method(nominal, data)?;
+        let (model, report) = rig::identify::refine::refine(nominal, data, &start.model)?;
+        Ok(rig::identify::identifier::Identified {
+            identification: rig::identify::Identification {
+                model,
+                fits: start.fits,
+                compensation: None,
+            },
+            refine: Some(report),
+        })
+    }
+}
+
+/// A Rust identifier that refuses every data set.
+#[derive(Debug)]
+struct Refuses;
+
+impl rig::identify::identifier::Identifier for Refuses {
+    fn name(&self) -> &str {
+        "refuses"
+    }
+
+    fn identify(
+        &self,
+        _: &rig::model::robot::Robot,
+        _: &rig::measure::measurement::MeasurementSet,
+    ) -> Result<rig::identify::identifier::Identified, rig::identify::identifier::IdentifierError>
+    {
+        Err(rig::identify::identifier::IdentifierError::Failed(
+            "not today".into(),
+        ))
+    }
+}
+
+#[test]
+fn a_rust_identifier_runs_through_the_scenario_like_a_built_in_one() {
+    use rig::experiment::scenario::MethodSpec;
+    let mut set = common::scenario(&scenario_text(3, "[\"refined\"]"), "scenarios/rust.toml");
+    set.points[0]
+        .methods
+        .push(MethodSpec::Custom(std::sync::Arc::new(Refined)));
+    set.points[0]
+        .methods
+        .push(MethodSpec::Custom(std::sync::Arc::new(Refuses)));
+    // The same on one thread as on two.
+    let one = common::run(&set, 1);
+    let two = common::run(&set, 2);
+    for (a, b) in one.trials.iter().zip(&two.trials) {
+        let score = |t: &rig::experiment::runner::TrialOutcome, k: usize| {
+            t.methods[k].result.as_ref().unwrap().truth.position.mean_m
+        };
+        assert_eq!(score(a, 0), score(a, 1), "trial {}", a.trial);
+        assert_eq!(score(a, 1), score(b, 1));
+        assert_eq!(a.methods[1].method.name(), "mine");
+        match &a.methods[2].result {
+            Err(e) => assert_eq!(e.to_string(), "not today"),
+            Ok(_) => panic!("refused"),
+        }
+    }
+    // Its χ² is summarised like the built-in refinement's.
+    let summary = rig::report::summarize(&set, &one);
+    let methods = &summary.points[0].methods;
+    assert_eq!(methods[1].method, "mine");
+    assert_eq!(methods[1].truth_position_mm, methods[0].truth_position_mm);
+    assert_eq!(methods[2].trials_ok, 0);
+}
+
+#[test]
+fn the_example_external_identifier_runs_from_its_scenario_file() {
+    // examples/external.toml with its script beside it, at 2 trials; the script is told where
+    // the rig binary is through `RIG`, set for the command alone.
+    let text = std::fs::read_to_string(common::crate_path("examples/external.toml"))
+        .unwrap()
+        .replace("trials = 10", "trials = 2")
+        .replace(
+            "command = [\"sh\",",
+            &format!(
+                "command = [\"env\", \"RIG={}\", \"sh\",",
+                env!("CARGO_BIN_EXE_rig")
+            ),
+        );
+    assert!(
+        text.contains("RIG="),
+        "the example's command changed: {text}"
+    );
+    let set = common::scenario(&text, "examples/external.toml");
+    let result = common::run(&set, 2);
+    for t in &result.trials {
+        let mean = |k: usize| {
+            let m = &t.methods[k];
+            m.result
+                .as_ref()
+                .unwrap_or_else(|e| panic!("{}: {e}", m.method.name()))
+                .truth
+                .position
+                .mean_m
+        };
+        assert!((mean(0) - mean(1)).abs() <= 1e-12, "trial {}", t.trial);
+    }
+}
