@@ -11,7 +11,7 @@
 //! with the reason and the last lines of its standard error; never a failed run. The reason
 //! names the files by their placeholders, so that it is the same whatever the directory.
 
-use std::io::Read as _;
+use std::io::{Read as _, Seek as _, SeekFrom};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -35,6 +35,8 @@ pub const MAX_TIMEOUT_S: f64 = 86_400.0;
 pub const STDERR_LINES: usize = 5;
 /// Characters of standard error quoted at most.
 const STDERR_CHARS: usize = 600;
+/// Bytes read from the end of the standard error for its last lines.
+const STDERR_READ_BYTES: u64 = 64 * 1024;
 
 /// A command that identifies the robot from the files the rig writes.
 #[derive(Debug, Clone, PartialEq)]
@@ -171,11 +173,14 @@ fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
 /// The last [`STDERR_LINES`] lines of the command's standard error in `dir`, as `: …` (empty
 /// when it wrote none).
 fn stderr_tail(dir: &Path) -> String {
+    // Only the end of what may be a large file is read.
     let mut bytes = Vec::new();
-    if std::fs::File::open(dir.join("stderr.txt"))
-        .and_then(|mut f| f.read_to_end(&mut bytes))
-        .is_err()
-    {
+    let read = std::fs::File::open(dir.join("stderr.txt")).and_then(|mut f| {
+        let len = f.metadata()?.len();
+        f.seek(SeekFrom::Start(len.saturating_sub(STDERR_READ_BYTES)))?;
+        f.read_to_end(&mut bytes)
+    });
+    if read.is_err() {
         return String::new();
     }
     let text = String::from_utf8_lossy(&bytes);
