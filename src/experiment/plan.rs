@@ -51,6 +51,10 @@ pub struct Plan {
     pub move_earlier_joints: bool,
     /// How every movable joint reaches its commanded values, in configuration order.
     pub approach: Vec<Approach>,
+    /// `Some(n)`: instead of the joint-by-joint groups, `n` configurations drawn uniformly
+    /// within the ranges, every joint at once (`plan.kind = "poses"`; the `pose` group).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub poses: Option<usize>,
 }
 
 /// How a joint reaches its commanded values.
@@ -119,6 +123,7 @@ impl Plan {
             home: robot.home(),
             move_earlier_joints,
             approach: vec![Approach::Direct; robot.dof()],
+            poses: None,
         }
     }
 }
@@ -189,7 +194,20 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut rng = random::rng(seed, random::stream::CONFIGURATIONS);
     let mut out = Vec::new();
     let m_count = plan.samples_per_joint;
-    for k in 0..robot.dof() {
+    for i in 0..plan.poses.unwrap_or(0) {
+        let q: Vec<f64> = plan
+            .ranges
+            .iter()
+            .map(|r| uniform(&mut rng, r.lower, r.upper))
+            .collect();
+        out.push(Command {
+            group: Group::Pose,
+            id: i as u64,
+            waypoints: waypoints(&plan.approach, &q, i as u64),
+            q,
+        });
+    }
+    for k in (0..robot.dof()).filter(|_| plan.poses.is_none()) {
         let JointRange {
             lower: lo,
             upper: hi,

@@ -250,6 +250,8 @@ struct RawJointPlan {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct RawPlan {
+    kind: String,
+    poses: Option<usize>,
     samples_per_joint: usize,
     test_configurations: usize,
     range_fraction: f64,
@@ -264,6 +266,8 @@ struct RawPlan {
 impl Default for RawPlan {
     fn default() -> Self {
         RawPlan {
+            kind: "joints".into(),
+            poses: None,
             samples_per_joint: plan::DEFAULT_SAMPLES_PER_JOINT,
             test_configurations: plan::DEFAULT_TEST_CONFIGURATIONS,
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
@@ -843,6 +847,19 @@ fn validate(
         ));
     }
     let plan = validate_plan(&keys, &raw.plan, &robot, physics.as_ref())?;
+    if plan.poses.is_some()
+        && let Some(m) = methods
+            .iter()
+            .find(|m| m.builtin().is_some_and(|b| !b.refines()))
+    {
+        return Err(keys.error(
+            "methods",
+            format!(
+                "method '{}' needs every joint's own calibration group, which plan.kind = \"poses\" does not measure (the refining methods, refined and compensated, identify from any configurations)",
+                m.name()
+            ),
+        ));
+    }
     Ok(Scenario {
         name: name.to_string(),
         description: raw.description,
@@ -1376,11 +1393,51 @@ fn validate_plan(
         home,
         move_earlier_joints: p.move_earlier_joints,
         approach: Vec::new(),
+        poses: plan_poses(keys, p, robot)?,
     };
     plan.approach = (0..robot.dof())
         .map(|m| joint_approach(keys, p, robot, m, physics, &plan))
         .collect::<Result<_, _>>()?;
     Ok(plan)
+}
+
+/// `plan.kind` and `plan.poses`: `None` for the joint-by-joint groups (`"joints"`), else the
+/// number of random configurations (`"poses"`; by default as many as the joint-by-joint plan
+/// would measure, `samples_per_joint` per movable joint).
+fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, ScenarioError> {
+    match p.kind.as_str() {
+        "joints" => match p.poses {
+            None => Ok(None),
+            Some(_) => Err(keys.error(
+                "plan.poses",
+                "is for plan.kind = \"poses\" (this plan is joint by joint)".into(),
+            )),
+        },
+        "poses" => {
+            if p.move_earlier_joints {
+                return Err(keys.error(
+                    "plan.move_earlier_joints",
+                    "is for joint-by-joint plans: in a poses plan every joint moves".into(),
+                ));
+            }
+            let n = p.poses.unwrap_or(p.samples_per_joint * robot.dof());
+            let max = check::MAX_SAMPLES_PER_JOINT * robot.dof().max(1);
+            if !(plan::MIN_SAMPLES_PER_JOINT..=max).contains(&n) {
+                return Err(keys.error(
+                    "plan.poses",
+                    format!(
+                        "must be from {} to {max} (got {n})",
+                        plan::MIN_SAMPLES_PER_JOINT
+                    ),
+                ));
+            }
+            Ok(Some(n))
+        }
+        other => Err(keys.error(
+            "plan.kind",
+            format!("must be \"joints\" or \"poses\" (got \"{other}\")"),
+        )),
+    }
 }
 
 /// The default pre-travel of a joint of this kind (`rotary` or not): 3 × the largest backlash

@@ -223,7 +223,15 @@ pub fn group_data<'a>(
     let name = robot.movable(k).name.clone();
     let all: Vec<&Sample> = data.group(Group::Joint(k)).collect();
     if all.is_empty() {
-        return Err(IdentifyError::MissingGroup { joint: name });
+        let poses = data.samples.iter().any(|s| s.group == Group::Pose);
+        return Err(IdentifyError::MissingGroup {
+            joint: name,
+            hint: if poses {
+                " (the data's pose rows are for the refining methods: refined, compensated)"
+            } else {
+                ""
+            },
+        });
     }
     let moving: Vec<usize> = ends
         .iter()

@@ -34,7 +34,7 @@ use crate::identify::likelihood::{
     scaled_conditioning,
 };
 use crate::identify::refine::{Descent, MAX_ITERATIONS, Problem, RefineReport, Termination};
-use crate::identify::{Identification, IdentifyError, check_model, point_method};
+use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::{Group, MeasurementSet, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::loads::{STANDARD_GRAVITY, link_is_below, link_load, static_loads_at};
@@ -845,7 +845,7 @@ pub fn compensated_method(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Result<(Identification, RefineReport), IdentifyError> {
-    let mut id = point_method(robot, data)?;
+    let mut id = crate::identify::refine::start(robot, data)?;
     let (model, report, compensation) = compensate(robot, data, &id.model)?;
     id.model = model;
     id.compensation = Some(compensation);

@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::show;
 use crate::identify::refine::RefineReport;
-use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::measure::measurement::{MeasurementSet, PointMeasurement, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::Robot;
 
@@ -132,8 +132,10 @@ pub fn run(
 pub enum IdentifyError {
     #[error("robot '{robot}' has no movable joint: nothing to calibrate")]
     NothingToCalibrate { robot: String },
-    #[error("no samples in group '{joint}': every movable joint needs its own calibration group")]
-    MissingGroup { joint: String },
+    #[error(
+        "no samples in group '{joint}': every movable joint needs its own calibration group{hint}"
+    )]
+    MissingGroup { joint: String, hint: &'static str },
     #[error(
         "joint '{joint}': no measured end moves with it (ends in the data: {ends}), so it cannot be calibrated"
     )]
@@ -264,6 +266,10 @@ pub enum IdentifyError {
     },
     #[error("the identified model is not usable: {what}")]
     BadModel { what: String },
+    #[error(
+        "the calibration points cannot place the nominal robot in the measurement frame ({reason}): with pose rows and not every joint's group, the refinement starts from the nominal robot placed by the rigid motion that best maps its end points onto the measured ones"
+    )]
+    NoStart { reason: String },
 }
 
 impl IdentifyError {
@@ -275,11 +281,7 @@ impl IdentifyError {
         reason: String,
     ) -> IdentifyError {
         IdentifyError::UnusableRow {
-            group: match sample.group {
-                Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
-                Group::Joint(m) => format!("#{m}"),
-                Group::Test => "test".to_string(),
-            },
+            group: sample.group.name(robot),
             sample: sample.id,
             line: point.line,
             end: link_name(robot, point.end),

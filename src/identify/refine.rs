@@ -3,7 +3,8 @@
 //! Refinement minimises `Σ rᵀ Σ⁻¹ r` over all calibration rows, `r` the measured minus the
 //! modelled point and `Σ` the row's covariance (identity when the file has none), by
 //! Levenberg–Marquardt in the local parameters of [`crate::identify::likelihood`] from the
-//! closed-form (Method-I) solution. It reports how it ended ([`Termination`]), its iterations and
+//! closed-form (Method-I) solution, or, from data at arbitrary configurations (`pose` rows) without
+//! every joint's group, from the nominal model placed by a rigid fit ([`start`]). It reports how it ended ([`Termination`]), its iterations and
 //! the χ² of the residuals against the degrees of freedom: a χ² far above them means the
 //! residuals are larger than the stated noise explains (non-geometric error, or noise
 //! underestimated).
@@ -15,12 +16,12 @@
 use std::fmt;
 use std::str::FromStr;
 
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3};
 use serde::{Deserialize, Serialize};
 
 use crate::identify::likelihood::{Layout, Rows, apply, cost, normal_equations, rank_check};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
-use crate::measure::measurement::MeasurementSet;
+use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
 
@@ -282,12 +283,57 @@ pub fn refine(
     Ok((descent.state, report))
 }
 
-/// The refined method: Method-I, then refinement.
+/// Where a refining method starts: Method-I's model when every movable joint has its
+/// calibration group or the data hold no `pose` rows; else (arbitrary configurations) the
+/// nominal model placed in the measurement frame by the rigid motion that best maps its end
+/// points at the calibration configurations onto the measured ones (docs/MATH.md §7).
+pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
+    let every_group = (0..robot.dof()).all(|m| data.group(Group::Joint(m)).next().is_some());
+    let poses = data.samples.iter().any(|s| s.group == Group::Pose);
+    if every_group || !poses {
+        return point_method(robot, data);
+    }
+    let ends = crate::identify::measured_ends(robot, data);
+    let bad = |e: crate::model::cpc::CpcError| IdentifyError::BadModel {
+        what: e.to_string(),
+    };
+    let nominal = CpcModel::from_robot(robot, &Isometry3::identity(), &ends).map_err(bad)?;
+    let (mut modelled, mut measured) = (Vec::new(), Vec::new());
+    for s in data.samples.iter().filter(|s| s.group != Group::Test) {
+        if s.q.len() != robot.dof() {
+            continue;
+        }
+        let points = nominal.end_points(&s.q);
+        for p in &s.points {
+            if let Some(e) = nominal.end_index(&robot.links()[p.end].name) {
+                modelled.push(points[e]);
+                measured.push(p.point_in_world);
+            }
+        }
+    }
+    let world_from_root =
+        crate::measure::plate::rigid_fit(&modelled, &measured).ok_or_else(|| {
+            IdentifyError::NoStart {
+                reason: format!(
+                    "{} calibration points, fewer than 3 or all on one line",
+                    modelled.len()
+                ),
+            }
+        })?;
+    Ok(Identification {
+        model: CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?,
+        fits: Vec::new(),
+        compensation: None,
+    })
+}
+
+/// The refined method: Method-I (or, from arbitrary configurations, the placed nominal model:
+/// [`start`]), then refinement.
 pub fn refined_method(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Result<(Identification, RefineReport), IdentifyError> {
-    let mut id = point_method(robot, data)?;
+    let mut id = start(robot, data)?;
     let (model, report) = refine(robot, data, &id.model)?;
     id.model = model;
     Ok((id, report))

@@ -80,6 +80,22 @@ pub enum Group {
     Joint(usize),
     /// Held out for testing.
     Test,
+    /// Calibration at an arbitrary configuration (group `pose`): any joints may differ from
+    /// the other samples'. Only the refining methods use these rows.
+    Pose,
+}
+
+impl Group {
+    /// The group's name in measurement files: the joint's name, `test` or `pose` (`#m` for a
+    /// joint index `robot` does not have).
+    pub fn name(self, robot: &Robot) -> String {
+        match self {
+            Group::Joint(m) if m < robot.dof() => robot.movable(m).name.clone(),
+            Group::Joint(m) => format!("#{m}"),
+            Group::Test => "test".to_string(),
+            Group::Pose => "pose".to_string(),
+        }
+    }
 }
 
 /// One measured calibration point.
@@ -198,6 +214,7 @@ const COVARIANCE_COLUMNS: [&str; 6] = [
 /// of that name could not be told from it: such joint names are refused where URDFs are read.
 pub fn is_reserved_name(name: &str) -> bool {
     name == "test"
+        || name == "pose"
         || FIXED_COLUMNS.contains(&name)
         || ORIENTATION_COLUMNS.contains(&name)
         || COVARIANCE_COLUMNS.contains(&name)
@@ -377,10 +394,7 @@ impl MeasurementSet {
         }
         w.write_record(&header).map_err(err)?;
         for s in &self.samples {
-            let group = match s.group {
-                Group::Joint(m) => robot.movable(m).name.clone(),
-                Group::Test => "test".to_string(),
-            };
+            let group = s.group.name(robot);
             let finite = s.q.iter().all(|v| v.is_finite());
             for p in &s.points {
                 let numbers_finite = finite
@@ -607,12 +621,14 @@ impl Row<'_> {
         let group_text = self.field(columns.group);
         let group = if group_text == "test" {
             Group::Test
+        } else if group_text == "pose" {
+            Group::Pose
         } else {
             match robot.movable_index_by_name(group_text) {
                 Some(m) => Group::Joint(m),
                 None => {
                     return Err(self.err(format!(
-                        "group '{group_text}' is neither 'test' nor a movable joint of '{}' ({})",
+                        "group '{group_text}' is neither 'test', 'pose' nor a movable joint of '{}' ({})",
                         robot.name(),
                         self.reader.joint_names.join(", ")
                     )));

@@ -17,7 +17,6 @@ use super::{ReportError, format_err, opt_4};
 use crate::experiment::design::{Design, Prediction, QuantityBound, Recommendation};
 use crate::experiment::plan::Approach;
 use crate::experiment::scenario::{Scenario, ScenarioSet};
-use crate::measure::measurement::Group;
 use crate::score::quantity_unit;
 
 /// A design study of a scenario set's first point, and the Monte Carlo of its recommended plan
@@ -339,10 +338,7 @@ pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError
     header.push("kind".to_string());
     csv.write_record(&header).map_err(|x| e(&x))?;
     for c in &cmds {
-        let group = match c.group {
-            Group::Joint(m) => s.robot.movable(m).name.clone(),
-            Group::Test => "test".to_string(),
-        };
+        let group = c.group.name(&s.robot);
         let waypoints = c.waypoints.iter().map(|w| (w, "waypoint"));
         for (q, kind) in waypoints.chain(std::iter::once((&c.q, "sample"))) {
             let mut row = vec![group.clone(), c.id.to_string()];

@@ -168,6 +168,9 @@ fn kind_name(nominal: &Robot, fit: &JointFit) -> &'static str {
 /// One row per joint fit: kind, sign, samples, range, radius, residual and the identified axis
 /// in the measurement frame at home.
 pub fn fits_table(nominal: &Robot, id: &Identification) -> String {
+    if id.fits.is_empty() {
+        return "no joint-by-joint fits: the data have pose rows and not every joint's group, so the refinement started from the nominal robot placed in the measurement frame by a rigid fit of its end points\n".to_string();
+    }
     let home = nominal.home();
     let kinds: Vec<&str> = id.fits.iter().map(|f| kind_name(nominal, f)).collect();
     let kw = kinds.iter().map(|k| k.len()).chain([9]).max().unwrap_or(9);

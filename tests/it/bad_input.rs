@@ -70,7 +70,7 @@ fn unknown_end_link_and_group_are_named_with_their_line() {
     edit(&mut lines, group, "panx", |f| f[0] == "tilt");
     let e = read(&robot, &lines).unwrap_err();
     assert!(
-        e.contains("group 'panx' is neither 'test' nor a movable joint"),
+        e.contains("group 'panx' is neither 'test', 'pose' nor a movable joint"),
         "{e}"
     );
 }

@@ -18,6 +18,7 @@ mod harden_urdf;
 mod identify;
 mod physics;
 mod pose;
+mod poses;
 mod refine;
 mod regression;
 mod report;
