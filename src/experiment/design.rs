@@ -210,8 +210,13 @@ pub struct Design {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub planned_nongeometric: Vec<QuantityBound>,
     pub joints: Vec<JointTable>,
-    /// Bound against samples per joint (ranges as planned).
+    /// Bound against samples per joint (ranges as planned; for a poses plan, as many
+    /// configurations as that many samples per joint would make).
     pub samples: Vec<(usize, Prediction)>,
+    /// The other kind of plan with the same number of calibration configurations and the same
+    /// ranges: random poses for a joint-by-joint plan (`"poses"`), or the joint-by-joint plan
+    /// for a poses plan (`"joints"`); with its bound.
+    pub other_kind: (String, Prediction),
     /// The recommended plan, when a target was given.
     pub recommendation: Option<Recommendation>,
 }
@@ -282,15 +287,37 @@ pub fn study(
         .map(|&n| {
             let mut plan = s.plan.clone();
             plan.samples_per_joint = n;
+            if plan.poses.is_some() {
+                plan.poses = Some(n * s.robot.dof());
+            }
             (n, predict(s, &plan))
         })
         .collect();
+    let other_kind = {
+        let mut plan = s.plan.clone();
+        let dof = s.robot.dof().max(1);
+        let kind = match plan.poses {
+            None => {
+                plan.poses = Some(plan.samples_per_joint * dof);
+                plan.move_earlier_joints = false;
+                "poses"
+            }
+            Some(n) => {
+                plan.poses = None;
+                plan.samples_per_joint =
+                    (n / dof).max(crate::experiment::plan::MIN_SAMPLES_PER_JOINT);
+                "joints"
+            }
+        };
+        (kind.to_string(), predict(s, &plan))
+    };
     let recommendation =
         target_m.map(|target| recommend(s, &joints, fractions, sample_counts, target));
     Design {
         scenario: s.name.clone(),
         planned,
         planned_nongeometric: predict_nongeometric(s, &s.plan),
+        other_kind,
         joints,
         samples,
         recommendation,

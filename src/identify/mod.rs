@@ -270,6 +270,14 @@ pub enum IdentifyError {
         "the calibration points cannot place the nominal robot in the measurement frame ({reason}): with pose rows and not every joint's group, the refinement starts from the nominal robot placed by the rigid motion that best maps its end points onto the measured ones"
     )]
     NoStart { reason: String },
+    #[error(
+        "the refinement did not converge in {iterations} iterations (χ² {initial} -> {chi2}): the data do not hold the model near its optimum (too far a start, or rows the model cannot explain)"
+    )]
+    NotConverged {
+        iterations: usize,
+        initial: String,
+        chi2: String,
+    },
 }
 
 impl IdentifyError {

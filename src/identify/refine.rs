@@ -132,7 +132,8 @@ pub struct RefineReport {
 impl RefineReport {
     /// The report of a descent that ended by `termination` after `iterations`, its cost going
     /// from `chi2.0` to `chi2.1`, with `counts.0` residuals and `counts.1` parameters; an error
-    /// when a cost is not finite.
+    /// when a cost is not finite, or when the descent did not converge (a model that is not the
+    /// optimum is not an answer).
     pub(crate) fn of(
         termination: Termination,
         iterations: usize,
@@ -141,6 +142,13 @@ impl RefineReport {
         weighted: bool,
         relative_singular_value: f64,
     ) -> Result<RefineReport, IdentifyError> {
+        if let Termination::MaxIterations(n) = termination {
+            return Err(IdentifyError::NotConverged {
+                iterations: n,
+                initial: crate::check::show(initial),
+                chi2: crate::check::show(chi2),
+            });
+        }
         if !(initial.is_finite() && chi2.is_finite()) {
             return Err(IdentifyError::BadModel {
                 what: format!(

@@ -129,6 +129,17 @@ pub fn text(run: &DesignRun) -> String {
     for (n, p) in &d.samples {
         let _ = writeln!(out, "  M = {n:>3}: {}", mm(p));
     }
+    let (kind, p) = &d.other_kind;
+    let _ = writeln!(
+        out,
+        "\n{} with the same number of configurations and ranges: {}",
+        if kind == "poses" {
+            "random poses (plan.kind = \"poses\", the refining methods only)"
+        } else {
+            "joint by joint (plan.kind = \"joints\")"
+        },
+        mm(p)
+    );
     out.push_str(&nongeometric_table(
         "what the planned plan tells of the non-geometric parameters (compensated method's bound):",
         &d.planned_nongeometric,

@@ -133,3 +133,28 @@ fn pose_plans_are_validated_naming_the_key() {
         rig::experiment::scenario::parse(&text, &common::crate_path("scenarios/s.toml")).unwrap();
     assert_eq!(set.points[0].plan.poses, Some(42));
 }
+
+#[test]
+fn rig_design_compares_a_poses_plan_with_the_joint_by_joint_one() {
+    let text = format!(
+        "robot = \"{}\"\nmethods = [\"refined\"]\n[nongeometric]\npreset = \"kinematic\"\n[camera]\nmodel = \"points\"\npoint_noise_mm = 0.05\n[plan]\nkind = \"poses\"\nsamples_per_joint = 20\n",
+        head_urdf()
+    );
+    let set = common::scenario(&text, "scenarios/poses.toml");
+    let s = &set.points[0];
+    let d = rig::experiment::design::study(s, &[0.5, 1.0], &[5, 10, 20, 40], None);
+    let bound = |p: &rig::experiment::design::Prediction| p.bound_rms_m.unwrap();
+    // More configurations, a lower bound: the samples study scales the poses too.
+    let b: Vec<f64> = d.samples.iter().map(|(_, p)| bound(p)).collect();
+    assert!(b.windows(2).all(|w| w[1] < w[0]), "{b:?}");
+    // At 20 per joint the study's plan is the planned one.
+    assert_eq!(bound(&d.samples[2].1), bound(&d.planned));
+    // The same 120 configurations joint by joint determine the head less well.
+    assert_eq!(d.other_kind.0, "joints");
+    assert!(
+        bound(&d.other_kind.1) > bound(&d.planned),
+        "{:?} {:?}",
+        d.other_kind,
+        d.planned
+    );
+}
