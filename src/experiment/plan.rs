@@ -337,6 +337,8 @@ pub struct Measured {
     pub data: MeasurementSet,
     /// Per end: its views commanded (one per command), measured and lost by cause.
     pub views: Vec<EndViews>,
+    /// The views lost, by group and cause, in the order the plan first lost them.
+    pub lost_by_group: Vec<LostViews>,
 }
 
 impl Measured {
@@ -369,9 +371,20 @@ where
 {
     let mut views = EndViews::for_ends(truth, ends, cmds.len());
     let mut samples = Vec::with_capacity(cmds.len());
+    let mut lost_by_group: Vec<LostViews> = Vec::new();
     for (c, world_from_link) in cmds.iter().zip(world_from_links) {
+        let before: Vec<Vec<(String, usize)>> = views.iter().map(|v| v.lost.clone()).collect();
         let points = observer.observe(truth, world_from_link.as_ref(), ends, &mut views);
         EndViews::count_measured(&mut views, ends, &points);
+        // The causes this command's views were lost for, under its group.
+        for (v, was) in views.iter().zip(&before) {
+            for (cause, n) in &v.lost {
+                let old = was.iter().find(|(w, _)| w == cause).map_or(0, |(_, m)| *m);
+                if *n > old {
+                    LostViews::add(&mut lost_by_group, c.group.name(truth), cause, n - old);
+                }
+            }
+        }
         if !points.is_empty() {
             samples.push(Sample {
                 group: c.group,
@@ -385,6 +398,34 @@ where
     Measured {
         data: MeasurementSet { samples },
         views,
+        lost_by_group,
+    }
+}
+
+/// Plate views lost for one cause in one group of the plan.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct LostViews {
+    /// The group: a joint's name, `pose` or `test`.
+    pub group: String,
+    /// Why (see [`crate::measure::observe::PlateObservation::loss_cause`]).
+    pub cause: String,
+    pub views: usize,
+}
+
+impl LostViews {
+    /// Adds `views` lost for `cause` in `group` to `tally` (in the order first seen).
+    pub fn add(tally: &mut Vec<LostViews>, group: String, cause: &str, views: usize) {
+        match tally
+            .iter_mut()
+            .find(|l| l.group == group && l.cause == cause)
+        {
+            Some(l) => l.views += views,
+            None => tally.push(LostViews {
+                group,
+                cause: cause.to_string(),
+                views,
+            }),
+        }
     }
 }
 

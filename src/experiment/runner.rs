@@ -134,6 +134,8 @@ pub struct TrialOutcome {
     pub views_commanded: usize,
     /// Per end: views measured and lost.
     pub views: Vec<EndViews>,
+    /// The plate views lost, by group and cause.
+    pub lost_by_group: Vec<plan::LostViews>,
     /// The Cramér–Rao bound on the RMS held-out position error of this trial's plan and
     /// measurements, metres (when the measurements carry covariances).
     pub bound_rms_m: Option<f64>,
@@ -303,6 +305,7 @@ fn run_trial(
         views_commanded: measured.views_commanded(),
         data: measured.data,
         views: measured.views,
+        lost_by_group: measured.lost_by_group,
         methods,
     })
 }

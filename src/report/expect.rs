@@ -281,6 +281,7 @@ mod tests {
             trials: 1,
             views_measured: 2,
             views_commanded: 3,
+            lost_views: Vec::new(),
             bound_rms_mm: Some(0.1),
             bound_compensated_rms_mm: Some(0.2),
             methods: vec![full_method()],

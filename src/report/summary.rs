@@ -91,6 +91,9 @@ pub struct PointSummary {
     pub trials: usize,
     pub views_measured: usize,
     pub views_commanded: usize,
+    /// The plate views lost over the trials, by group and cause (none: every view measured).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub lost_views: Vec<crate::experiment::plan::LostViews>,
     /// The Cramér–Rao bound on the RMS held-out position error, mm (root mean square over
     /// trials), when the measurements carry covariances.
     pub bound_rms_mm: Option<f64>,
@@ -158,6 +161,20 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         trials: trials.len(),
         views_measured: trials.iter().map(|t| t.views_measured).sum(),
         views_commanded: trials.iter().map(|t| t.views_commanded).sum(),
+        lost_views: {
+            let mut tally = Vec::new();
+            for t in &trials {
+                for l in &t.lost_by_group {
+                    crate::experiment::plan::LostViews::add(
+                        &mut tally,
+                        l.group.clone(),
+                        &l.cause,
+                        l.views,
+                    );
+                }
+            }
+            tally
+        },
         bound_rms_mm,
         bound_compensated_rms_mm,
         methods,

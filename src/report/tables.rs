@@ -108,9 +108,33 @@ fn value_cell(p: &PointSummary) -> String {
 pub fn tables(summary: &Summary) -> String {
     let mut out = heading(summary);
     out.push_str(&error_table(summary));
+    out.push_str(&lost_views_table(summary));
     out.push_str(&bound_table(summary));
     out.push_str(&joint_tables(summary));
     out.push_str(&nongeometric_tables(summary));
+    out
+}
+
+/// The plate views lost over the trials, by group and cause: at the only point, or at the last
+/// one of a sweep. Nothing when every view was measured.
+fn lost_views_table(summary: &Summary) -> String {
+    let mut out = String::new();
+    let Some(p) = summary.points.last().filter(|p| !p.lost_views.is_empty()) else {
+        return out;
+    };
+    let _ = writeln!(
+        out,
+        "\nplate views lost ({} of {}{}), by group and cause:",
+        p.views_commanded - p.views_measured,
+        p.views_commanded,
+        match (&summary.sweep_key, p.value) {
+            (Some(k), Some(v)) => format!(", at {k} = {v}"),
+            _ => String::new(),
+        }
+    );
+    for l in &p.lost_views {
+        let _ = writeln!(out, "    {:<14} {:>7}  {}", l.group, l.views, l.cause);
+    }
     out
 }
 

@@ -422,3 +422,42 @@ fn synth_counts_the_views_of_configurations_that_leave_no_sample() {
         vec![("outside the image".to_string(), 4)]
     );
 }
+
+#[test]
+fn lost_plate_views_are_counted_by_group_and_cause() {
+    // Pan swung to ±80°: the cameras see the plates too obliquely at the ends of its sweep.
+    let text = "robot = \"../urdf/iis_head.urdf\"\ntrials = 2\n[nongeometric]\npreset = \"kinematic\"\n[camera]\nmodel = \"gaussian\"\nnoise_px = 0.1\n[plan]\nsamples_per_joint = 8\ntest_configurations = 5\n[plan.joints.pan]\nrange_deg = 80\n";
+    let set = common::scenario(text, "scenarios/lost.toml");
+    let (_, summary) = common::run_and_summarise(&set, 2);
+    let p = &summary.points[0];
+    let lost: usize = p.lost_views.iter().map(|l| l.views).sum();
+    assert!(lost > 0, "{:?}", p.lost_views);
+    assert_eq!(
+        lost,
+        p.views_commanded - p.views_measured,
+        "{:?}",
+        p.lost_views
+    );
+    assert!(
+        p.lost_views
+            .iter()
+            .any(|l| l.group == "pan" && l.cause == "too oblique"),
+        "{:?}",
+        p.lost_views
+    );
+    // Every group named is one of the plan's.
+    let robot = &set.points[0].robot;
+    for l in &p.lost_views {
+        assert!(
+            l.group == "test" || robot.movable_index_by_name(&l.group).is_some(),
+            "{l:?}"
+        );
+    }
+    // And summary.json holds them.
+    let json = serde_json::to_value(&summary).unwrap();
+    assert!(
+        json["points"][0]["lost_views"]
+            .as_array()
+            .is_some_and(|a| !a.is_empty())
+    );
+}

@@ -69,6 +69,7 @@ fn point(value: Option<f64>, scale: f64) -> PointSummary {
         trials: 3,
         views_measured: 300,
         views_commanded: 312,
+        lost_views: Vec::new(),
         bound_rms_mm: Some(0.05 * scale),
         bound_compensated_rms_mm: None,
         methods: vec![point_method(scale), refined_method(scale)],
