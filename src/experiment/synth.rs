@@ -38,6 +38,9 @@ pub struct SynthSpec {
     pub range_fraction: f64,
     /// Move the joints before the calibrated one at random within each group.
     pub move_earlier_joints: bool,
+    /// The value of every joint while another is swept (`None`: the robot's home, zero clamped
+    /// into the limits); one per movable joint, within its limits.
+    pub home: Option<Vec<f64>>,
     /// Measure through a virtual stereo camera instead of adding point noise: the robot stands
     /// in front of the rig ([`facing_the_rig`], at the rig's fixation distance) and every
     /// end link carries a plate; `noise_m` is then not used.
@@ -54,6 +57,7 @@ impl Default for SynthSpec {
             perturbation: PerturbationSpec::default(),
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
             move_earlier_joints: false,
+            home: None,
             camera: None,
         }
     }
@@ -147,6 +151,33 @@ pub enum SynthError {
     Unseen(String),
     #[error(transparent)]
     Cpc(#[from] CpcError),
+    #[error("home: {0}")]
+    Home(String),
+}
+
+/// A home configuration for `robot`: one value per movable joint, finite and within limits.
+fn check_home(robot: &Robot, home: &[f64]) -> Result<(), SynthError> {
+    if home.len() != robot.dof() {
+        return Err(SynthError::Home(format!(
+            "{} values for the {} movable joints of '{}'",
+            home.len(),
+            robot.dof(),
+            robot.name()
+        )));
+    }
+    for (m, v) in home.iter().enumerate() {
+        let joint = robot.movable(m);
+        if !joint.range().contains(*v) {
+            return Err(SynthError::Home(format!(
+                "joint '{}': {} is outside its limits [{}, {}] (URDF units)",
+                joint.name,
+                crate::check::show(*v),
+                crate::check::show(joint.range().lower),
+                crate::check::show(joint.range().upper)
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// A synthetic calibration problem with its ground truth.
@@ -202,13 +233,17 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
         None => Isometry3::identity(),
     };
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
-    let plan = Plan::swept(
+    let mut plan = Plan::swept(
         &truth,
         spec.samples_per_joint,
         spec.test_samples,
         spec.range_fraction,
         spec.move_earlier_joints,
     );
+    if let Some(home) = &spec.home {
+        check_home(nominal, home)?;
+        plan.home = home.clone();
+    }
     let cmds = plan::commands(&truth, &plan, spec.seed);
     let mut noise = random::rng(spec.seed, random::stream::POINT_NOISE);
     let observer = match &spec.camera {

@@ -506,3 +506,52 @@ fn synth_through_the_camera_counts_the_lost_views_of_a_single_end() {
         "{stdout}"
     );
 }
+
+#[test]
+fn synth_home_holds_the_other_joints_where_it_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = crate::common::head_urdf();
+    let (ok, _, stderr) = crate::common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &urdf,
+            "--out",
+            "h.csv",
+            "--home",
+            "tilt=20deg,pan=-10deg",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    let robot = crate::common::robot("iis_head");
+    let data =
+        rig::measure::measurement::MeasurementSet::read_csv(&dir.path().join("h.csv"), &robot)
+            .unwrap();
+    let (pan, tilt) = (2, 3);
+    for s in &data.samples {
+        match s.group {
+            // Joints swept after the tilt hold the home's pan and tilt.
+            rig::measure::measurement::Group::Joint(m) if m > tilt => {
+                assert!((s.q[pan] + 10f64.to_radians()).abs() < 1e-12, "{:?}", s.q);
+                assert!((s.q[tilt] - 20f64.to_radians()).abs() < 1e-12, "{:?}", s.q);
+            }
+            _ => {}
+        }
+    }
+    // Outside the limits, or not a joint: refused, naming it.
+    for (home, words) in [
+        (
+            "tilt=60deg",
+            "--home: joint 'tilt': 60deg is outside its limits",
+        ),
+        ("tlt=6deg", "--home: 'tlt' is not a movable joint"),
+    ] {
+        let (ok, _, stderr) = crate::common::run_rig(
+            dir.path(),
+            &["synth", "--urdf", &urdf, "--out", "x.csv", "--home", home],
+        );
+        assert!(!ok && stderr.contains(words), "{home}: {stderr}");
+        assert!(!dir.path().join("x.csv").exists());
+    }
+}

@@ -223,6 +223,11 @@ pub struct SynthArgs {
     /// Move the joints before the calibrated one at random within each group.
     #[arg(long)]
     pub move_earlier_joints: bool,
+    /// The configuration every joint holds while another is swept: NAME=VALUE[,NAME=VALUE...]
+    /// (as `rig sim --q`; joints not named at home, zero clamped into their limits), like a
+    /// scenario's `home_deg` / `home_mm`
+    #[arg(long, value_name = "NAME=VALUE,...")]
+    pub home: Option<String>,
     /// How points are measured.
     #[arg(long, value_enum, default_value_t = CameraArg::None)]
     pub camera: CameraArg,

@@ -28,7 +28,7 @@ pub fn run(args: &SimArgs) -> Result<String> {
             robot.name()
         );
     }
-    let configs = configurations(&robot, &args.q)?;
+    let configs = configurations(&robot, &args.q, "--q")?;
     let start = Instant::now();
     let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default())?;
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -156,8 +156,9 @@ fn link_compliance(robot: &Robot, spec: &str) -> Result<LinkCompliance> {
     })
 }
 
-/// The configurations of the `--q` flags: each starts from the one before (home at first).
-fn configurations(robot: &Robot, specs: &[String]) -> Result<Vec<Vec<f64>>> {
+/// The configurations of the `flag` flags (`NAME=VALUE,...`): each starts from the one before
+/// (home at first).
+pub(crate) fn configurations(robot: &Robot, specs: &[String], flag: &str) -> Result<Vec<Vec<f64>>> {
     let mut configs = Vec::new();
     let mut q = robot.home();
     for spec in specs {
@@ -165,27 +166,27 @@ fn configurations(robot: &Robot, specs: &[String]) -> Result<Vec<Vec<f64>>> {
         for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
             let (name, value) = item
                 .split_once('=')
-                .with_context(|| format!("--q '{item}': expected NAME=VALUE"))?;
+                .with_context(|| format!("{flag} '{item}': expected NAME=VALUE"))?;
             let name = name.trim();
             let m = robot.movable_index_by_name(name).with_context(|| {
                 format!(
-                    "--q: '{name}' is not a movable joint of '{}' ({})",
+                    "{flag}: '{name}' is not a movable joint of '{}' ({})",
                     robot.name(),
                     robot.movable_names().join(", ")
                 )
             })?;
             if std::mem::replace(&mut named[m], true) {
-                bail!("--q '{spec}': joint '{name}' is given twice");
+                bail!("{flag} '{spec}': joint '{name}' is given twice");
             }
-            q[m] = joint_value(robot, m, value)?;
+            q[m] = joint_value(robot, m, value, flag)?;
         }
         configs.push(q.clone());
     }
     Ok(configs)
 }
 
-/// The value of `--q NAME=VALUE` for movable joint `m`, within its limits.
-fn joint_value(robot: &Robot, m: usize, value: &str) -> Result<f64> {
+/// The value of `FLAG NAME=VALUE` for movable joint `m`, within its limits.
+fn joint_value(robot: &Robot, m: usize, value: &str, flag: &str) -> Result<f64> {
     let joint = robot.movable(m);
     let rotary = joint.kind.is_rotary();
     let v = parse_joint_value(value, joint.kind.as_str(), rotary, &joint.name)?;
@@ -199,7 +200,7 @@ fn joint_value(robot: &Robot, m: usize, value: &str) -> Result<f64> {
             }
         };
         bail!(
-            "--q: joint '{}': {} is outside its limits [{}, {}]",
+            "{flag}: joint '{}': {} is outside its limits [{}, {}]",
             joint.name,
             value.trim(),
             show(range.lower),

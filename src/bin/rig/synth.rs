@@ -16,7 +16,12 @@ use rig::truth::perturb::PerturbationSpec;
 
 pub fn run(args: &SynthArgs) -> Result<String> {
     let nominal = load::urdf(&args.urdf)?;
-    let spec = spec(args);
+    let mut spec = spec(args);
+    if let Some(home) = &args.home {
+        let mut configs =
+            crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home")?;
+        spec.home = configs.pop();
+    }
     if let Err(msg) = spec.validate() {
         bail!("invalid option: {msg}");
     }
@@ -40,6 +45,7 @@ fn spec(args: &SynthArgs) -> SynthSpec {
         },
         range_fraction: args.range_fraction,
         move_earlier_joints: args.move_earlier_joints,
+        home: None,
         camera: match args.camera {
             CameraArg::None => None,
             CameraArg::Gaussian => Some(MeasurementSystem::paper(ObservationModel::Gaussian {
