@@ -114,39 +114,43 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
 /// (the working volume), whatever ranges `plan` calibrates over; with the compensated method's
 /// bound when the scenario runs that method.
 pub fn predict(s: &Scenario, plan: &Plan) -> Prediction {
-    let Some(e) = expected(s, plan) else {
-        return Prediction {
-            bound_rms_m: None,
-            compensated_rms_m: None,
-            all_visible: false,
-        };
-    };
-    Prediction {
-        bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests),
-        compensated_rms_m: if s.methods.iter().any(|m| *m == Method::Compensated) {
-            compensated::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests)
-        } else {
-            None
-        },
-        all_visible: e.all_visible,
-    }
+    assess(s, plan).0
 }
 
 /// What the compensated method's bound predicts, for `plan`, of every non-geometric quantity
 /// of the scenario's physics (rigid joints without play when it has none); empty when the
 /// scenario does not run the compensated method or the bound cannot be formed.
 pub fn predict_nongeometric(s: &Scenario, plan: &Plan) -> Vec<QuantityBound> {
-    if !s.methods.iter().any(|m| *m == Method::Compensated) {
-        return Vec::new();
-    }
+    assess(s, plan).1
+}
+
+/// [`predict`] and [`predict_nongeometric`] from one measurement of the plan and one extended
+/// bound.
+pub fn assess(s: &Scenario, plan: &Plan) -> (Prediction, Vec<QuantityBound>) {
     let Some(e) = expected(s, plan) else {
-        return Vec::new();
+        let none = Prediction {
+            bound_rms_m: None,
+            compensated_rms_m: None,
+            all_visible: false,
+        };
+        return (none, Vec::new());
     };
-    let Some(bound) = compensated::bound(&e.truth_model, &s.robot, &e.data, &e.tests) else {
-        return Vec::new();
+    let extended = s
+        .methods
+        .iter()
+        .any(|m| *m == Method::Compensated)
+        .then(|| compensated::bound(&e.truth_model, &s.robot, &e.data, &e.tests))
+        .flatten();
+    let prediction = Prediction {
+        bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests),
+        compensated_rms_m: extended.as_ref().and_then(|b| b.rms_m),
+        all_visible: e.all_visible,
+    };
+    let Some(bound) = extended else {
+        return (prediction, Vec::new());
     };
     let params = s.physics.clone().unwrap_or_else(NonGeometric::ideal);
-    with_true_nongeometric(
+    let quantities = with_true_nongeometric(
         &bound.terms,
         &e.truth,
         &params,
@@ -177,7 +181,8 @@ pub fn predict_nongeometric(s: &Scenario, plan: &Plan) -> Vec<QuantityBound> {
                 reason,
             }
         },
-    )
+    );
+    (prediction, quantities)
 }
 
 /// One row of a range table: a joint's range as a fraction of its limits.
@@ -257,7 +262,7 @@ pub fn study(
     sample_counts: &[usize],
     target_m: Option<f64>,
 ) -> Design {
-    let planned = predict(s, &s.plan);
+    let (planned, planned_nongeometric) = assess(s, &s.plan);
     let joints = (0..s.robot.dof())
         .map(|m| {
             let rows = fractions
@@ -316,7 +321,7 @@ pub fn study(
     Design {
         scenario: s.name.clone(),
         planned,
-        planned_nongeometric: predict_nongeometric(s, &s.plan),
+        planned_nongeometric,
         other_kind,
         joints,
         samples,
@@ -375,7 +380,7 @@ fn recommend(
             }
         }
     }
-    let prediction = predict(s, &plan);
+    let (prediction, nongeometric) = assess(s, &plan);
     let ranges = (0..s.robot.dof())
         .map(|m| {
             let (lo, unit) = display(s, m, plan.ranges[m].lower);
@@ -389,7 +394,7 @@ fn recommend(
         samples_per_joint: plan.samples_per_joint,
         ranges,
         prediction,
-        nongeometric: predict_nongeometric(s, &plan),
+        nongeometric,
         plan,
     }
 }

@@ -433,6 +433,46 @@ impl Extension<'_> {
     }
 }
 
+/// What the extended problem is built on, whatever its terms: the rows and loads of a data set
+/// for a model's layout and ends, and the calibration samples' indices.
+struct Fixed<'a> {
+    rows: Rows<'a>,
+    loads: Loads<'a>,
+    calibration: Vec<usize>,
+}
+
+impl<'a> Fixed<'a> {
+    /// The rows and loads of `data` for `model` (the default bending links).
+    fn new(
+        robot: &'a Robot,
+        data: &'a MeasurementSet,
+        model: &CpcModel,
+    ) -> Result<Fixed<'a>, IdentifyError> {
+        let bending = default_bending_links(robot, model);
+        Ok(Fixed {
+            rows: Rows::new(model, robot, data)?,
+            loads: Loads::new(robot, model, &data.samples, &bending, STANDARD_GRAVITY)?,
+            calibration: (0..data.samples.len())
+                .filter(|&i| data.samples[i].group != Group::Test)
+                .collect(),
+        })
+    }
+
+    /// The extended problem over these rows for `model`'s layout, no term yet, every joint's
+    /// side of its play under `friction`.
+    fn problem(&self, model: &CpcModel, friction: &[Option<f64>]) -> Extended<'_> {
+        Extended {
+            rows: &self.rows,
+            ext: Extension {
+                loads: &self.loads,
+                layout: Layout::of(model),
+                extras: Vec::new(),
+                sides: self.loads.sides(friction),
+            },
+        }
+    }
+}
+
 /// The extended least-squares problem: the extended model over the calibration rows.
 struct Extended<'a> {
     rows: &'a Rows<'a>,
@@ -858,22 +898,11 @@ pub fn compensate(
     data: &MeasurementSet,
     start: &CpcModel,
 ) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
-    let rows = Rows::new(start, robot, data)?;
-    let bending = default_bending_links(robot, start);
-    let loads = Loads::new(robot, start, &data.samples, &bending, STANDARD_GRAVITY)?;
-    let calibration: Vec<usize> = (0..data.samples.len())
-        .filter(|&i| data.samples[i].group != Group::Test)
-        .collect();
+    let fixed = Fixed::new(robot, data, start)?;
+    let calibration = &fixed.calibration;
+    let loads = &fixed.loads;
     let mut friction = nominal_friction(robot);
-    let mut problem = Extended {
-        rows: &rows,
-        ext: Extension {
-            loads: &loads,
-            layout: Layout::of(start),
-            extras: Vec::new(),
-            sides: loads.sides(&friction),
-        },
-    };
+    let mut problem = fixed.problem(start, &friction);
     let mut state = State {
         model: start.clone(),
         values: Vec::new(),
@@ -887,7 +916,7 @@ pub fn compensate(
     // step, it gives the standard errors.
     let mut last_h = None;
     for round in 0..MAX_ROUNDS {
-        let selection = select_terms(&mut problem, &state, &calibration, &mut reasons)?;
+        let selection = select_terms(&mut problem, &state, calibration, &mut reasons)?;
         let mut known = selection.normal_equations;
         let mut descent = Descent::new(&problem, selection.state);
         initial.get_or_insert(descent.cost);
@@ -912,7 +941,7 @@ pub fn compensate(
             }
         }
         state = descent.state;
-        let estimated = estimate_friction(&problem, &state, &calibration, &friction);
+        let estimated = estimate_friction(&problem, &state, calibration, &friction);
         if estimated == friction {
             break;
         }
@@ -925,8 +954,8 @@ pub fn compensate(
         termination,
         iterations,
         (initial.unwrap_or(chi2), chi2),
-        (3 * rows.count, problem.ext.len()),
-        rows.weighted,
+        (3 * fixed.rows.count, problem.ext.len()),
+        fixed.rows.weighted,
         relative_singular_value,
     )?;
     let compensation = describe(&problem, &state, last_h, &reasons, &friction);
@@ -1040,28 +1069,16 @@ pub fn bound(
     if !data.has_covariance() {
         return None;
     }
-    let rows = Rows::new(truth, robot, data).ok()?;
-    let bending = default_bending_links(robot, truth);
-    let loads = Loads::new(robot, truth, &data.samples, &bending, STANDARD_GRAVITY).ok()?;
-    let calibration: Vec<usize> = (0..data.samples.len())
-        .filter(|&i| data.samples[i].group != Group::Test)
-        .collect();
+    let fixed = Fixed::new(robot, data, truth).ok()?;
+    let (calibration, loads) = (&fixed.calibration, &fixed.loads);
     let friction = nominal_friction(robot);
-    let mut problem = Extended {
-        rows: &rows,
-        ext: Extension {
-            loads: &loads,
-            layout: Layout::of(truth),
-            extras: Vec::new(),
-            sides: loads.sides(&friction),
-        },
-    };
+    let mut problem = fixed.problem(truth, &friction);
     let start = State {
         model: truth.clone(),
         values: Vec::new(),
     };
     let mut reasons = Vec::new();
-    let selection = select_terms(&mut problem, &start, &calibration, &mut reasons).ok()?;
+    let selection = select_terms(&mut problem, &start, calibration, &mut reasons).ok()?;
     // Every term starts at zero: the selection knows the normal equations.
     let info = match selection.normal_equations {
         Some((h, _)) => h,
@@ -1069,7 +1086,7 @@ pub fn bound(
     };
     let cov = Cholesky::new(info)?.inverse();
     let n = problem.ext.layout.len;
-    let terms = per_term(&loads, &friction, |e| {
+    let terms = per_term(loads, &friction, |e| {
         match problem.ext.extras.iter().position(|a| *a == e) {
             Some(x) => TermBound::StandardError(cov[(n + x, n + x)].max(0.0).sqrt()),
             None => TermBound::NotIdentifiable {
