@@ -5,14 +5,15 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig};
+use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings};
+use rig::measure::placement::facing;
 
 fn bench_camera(c: &mut Criterion) {
     let head =
         rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
             .unwrap();
     let ends = head.leaf_links();
-    let place = facing_the_rig(&head, &ends, 1.5);
+    let place = facing(&head, &ends, 1.5).unwrap();
     let mut q = head.home();
     q[2] = 0.2; // pan
     q[3] = -0.1; // tilt

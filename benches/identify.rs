@@ -42,9 +42,9 @@ fn bench_identify(c: &mut Criterion) {
     });
     // Refinement and the bound, on the camera's data (with covariances).
     let camera = SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
+        instrument: Some(rig::measure::instrument::Instrument::from(
+            MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 }),
+        )),
         ..SynthSpec::default()
     };
     let measured = synthesize(&nominal, &camera).unwrap();

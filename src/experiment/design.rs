@@ -71,17 +71,17 @@ struct Expected {
 fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
     let tests = test_configurations(&commands(&s.robot, &s.plan, s.seed));
     let nominal = &s.robot;
-    let ends = nominal.leaf_links();
+    let ends = &s.ends;
     let truth = perturb(nominal, &s.truth, s.seed);
-    let world_from_root = s.measurement.world_from_root(nominal, &ends);
-    let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends).ok()?;
+    let world_from_root = s.world_from_root;
+    let truth_model = CpcModel::from_robot(&truth, &world_from_root, ends).ok()?;
     let cmds = commands(nominal, plan, s.seed);
     let observer = match &s.measurement {
         Measurement::Points { noise_m } => Observer::Points {
             noise_m: noise_m.max(1e-12),
             rng: None,
         },
-        Measurement::Camera { system, .. } => Observer::Expected { system },
+        Measurement::Instrument(instrument) => Observer::Expected { instrument },
     };
     let world_from_links = cmds.iter().map(|c| {
         truth
@@ -90,7 +90,7 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
             .map(|p| world_from_root * p)
             .collect::<Vec<_>>()
     });
-    let mut measured = measure(&truth, &ends, &cmds, world_from_links, observer);
+    let mut measured = measure(&truth, ends, &cmds, world_from_links, observer);
     record_approach(&mut measured.data, &cmds, &approach_of(nominal, &cmds));
     // Every calibration command measured every end (a sample holds at most one point per end).
     let calibration_views = cmds.iter().filter(|c| c.group != Group::Test).count() * ends.len();

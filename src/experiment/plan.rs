@@ -20,10 +20,11 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use crate::check;
+use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
-use crate::measure::observe::{EndViews, MeasurementSystem};
+use crate::measure::observe::EndViews;
 use crate::model::robot::{JointRange, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 
@@ -298,14 +299,14 @@ pub enum Observer<'a> {
         noise_m: f64,
         rng: Option<&'a mut Rng>,
     },
-    /// The stereo camera, its image noise drawn from `rng`.
-    Camera {
-        system: &'a MeasurementSystem,
+    /// An instrument (the stereo camera or the tracker), its noise drawn from `rng`.
+    Instrument {
+        instrument: &'a Instrument,
         rng: &'a mut Rng,
     },
-    /// The stereo camera without noise, the points carrying the covariances its noise would
-    /// give ([`MeasurementSystem::observe_expected`]).
-    Expected { system: &'a MeasurementSystem },
+    /// An instrument without noise, the points carrying the covariances its noise would give
+    /// ([`Instrument::observe_expected`]).
+    Expected { instrument: &'a Instrument },
 }
 
 impl Observer<'_> {
@@ -322,11 +323,15 @@ impl Observer<'_> {
             Observer::Points { noise_m, rng } => {
                 return point_measurements(ends, world_from_link, *noise_m, rng.as_deref_mut());
             }
-            Observer::Camera { system, rng } => system.observe(truth, world_from_link, ends, rng),
-            Observer::Expected { system } => system.observe_expected(truth, world_from_link, ends),
+            Observer::Instrument { instrument, rng } => {
+                instrument.observe(truth, world_from_link, ends, rng)
+            }
+            Observer::Expected { instrument } => {
+                instrument.observe_expected(truth, world_from_link, ends)
+            }
         };
         EndViews::count_losses(views, &observed);
-        observed.iter().filter_map(|o| o.to_point()).collect()
+        observed.into_iter().filter_map(Result::ok).collect()
     }
 }
 

@@ -237,7 +237,7 @@ fn run_trial(
     cache: &Cache,
 ) -> Result<TrialOutcome, TrialError> {
     let nominal = &s.robot;
-    let ends = nominal.leaf_links();
+    let ends = &s.ends;
     let truth_seed = if s.truth_per_trial {
         trial_seed(s.seed, trial)
     } else {
@@ -245,15 +245,15 @@ fn run_trial(
     };
     let truth = perturb(nominal, &s.truth, truth_seed);
     let poses = physical_poses(s, &truth, truth_seed, cmds, cache)?;
-    let world_from_root = s.measurement.world_from_root(nominal, &ends);
+    let world_from_root = s.world_from_root;
     let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
     let observer = match &s.measurement {
         Measurement::Points { noise_m } => Observer::Points {
             noise_m: *noise_m,
             rng: Some(&mut noise),
         },
-        Measurement::Camera { system, .. } => Observer::Camera {
-            system,
+        Measurement::Instrument(instrument) => Observer::Instrument {
+            instrument,
             rng: &mut noise,
         },
     };
@@ -263,11 +263,11 @@ fn run_trial(
             .map(|p| world_from_root * p)
             .collect::<Vec<_>>()
     });
-    let mut measured = plan::measure(&truth, &ends, cmds, world_from_links, observer);
+    let mut measured = plan::measure(&truth, ends, cmds, world_from_links, observer);
     if let Some(approach) = &poses.approach {
         plan::record_approach(&mut measured.data, cmds, approach);
     }
-    let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
+    let truth_model = CpcModel::from_robot(&truth, &world_from_root, ends)?;
     let test_configs = plan::test_configurations(cmds);
     let unseen = EndViews::unseen(&mut measured.views);
     let methods = identify_all(

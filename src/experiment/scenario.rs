@@ -13,12 +13,16 @@ use serde::{Deserialize, Serialize};
 use crate::check::{self, show};
 use crate::experiment::plan::{self, Approach, Plan};
 use crate::measure::camera::{Intrinsics, StereoRig};
+use crate::measure::instrument::{Instrument, TargetKind};
 use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
 use crate::measure::paper;
 use crate::measure::plate::PlateModel;
+use crate::measure::tracker::Tracker;
 use crate::model::robot::{JointRange, Robot};
+use crate::model::target::Target;
 use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
 use crate::truth::perturb::PerturbationSpec;
+use nalgebra::Isometry3;
 
 /// A scenario file that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -61,8 +65,10 @@ struct RawScenario {
     truth: RawTruth,
     #[serde(default)]
     nongeometric: RawNonGeometric,
-    #[serde(default)]
-    camera: RawCamera,
+    camera: Option<RawCamera>,
+    tracker: Option<RawTracker>,
+    targets: Option<Vec<RawTarget>>,
+    placement: Option<RawPlacement>,
     #[serde(default)]
     plan: RawPlan,
     sweep: Option<RawSweep>,
@@ -229,6 +235,50 @@ impl Default for RawCamera {
 }
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawTracker {
+    range_noise_um: f64,
+    range_noise_ppm: f64,
+    angle_noise_urad: f64,
+    range_mm: [f64; 2],
+    distance_mm: f64,
+    acceptance_deg: f64,
+    reflector_diameter_mm: f64,
+}
+
+impl Default for RawTracker {
+    fn default() -> Self {
+        let t = Tracker::default();
+        RawTracker {
+            range_noise_um: t.range_noise_m * 1e6,
+            range_noise_ppm: t.range_noise_per_m * 1e6,
+            angle_noise_urad: t.angle_noise_rad * 1e6,
+            range_mm: [t.min_range_m * 1e3, t.max_range_m * 1e3],
+            distance_mm: crate::measure::tracker::DEFAULT_DISTANCE_M * 1e3,
+            acceptance_deg: t.acceptance_rad.to_degrees(),
+            reflector_diameter_mm: 2.0 * t.reflector_radius_m * 1e3,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    link: Option<String>,
+    name: Option<String>,
+    kind: Option<String>,
+    xyz_mm: Option<[f64; 3]>,
+    rpy_deg: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlacement {
+    base_xyz_mm: Option<[f64; 3]>,
+    base_rpy_deg: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Deserialize)]
 #[serde(untagged)]
 enum RawRange {
     Symmetric(f64),
@@ -294,27 +344,10 @@ struct RawSweep {
 /// How the calibration points are measured.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Measurement {
-    /// The true (physical) points plus Gaussian noise per coordinate, metres; the measurement
-    /// frame is the robot's root frame.
+    /// The true (physical) points plus Gaussian noise per coordinate, metres.
     Points { noise_m: f64 },
-    /// The virtual stereo camera; the robot faces the rig `distance_m` ahead.
-    Camera {
-        system: Box<MeasurementSystem>,
-        distance_m: f64,
-    },
-}
-
-impl Measurement {
-    /// Where the robot's root stands in this measurement's frame: the robot's own root frame for
-    /// `Points`, facing the rig for `Camera`.
-    pub fn world_from_root(&self, robot: &Robot, ends: &[usize]) -> nalgebra::Isometry3<f64> {
-        match self {
-            Measurement::Points { .. } => nalgebra::Isometry3::identity(),
-            Measurement::Camera { distance_m, .. } => {
-                crate::measure::observe::facing_the_rig(robot, ends, *distance_m)
-            }
-        }
-    }
+    /// A simulated instrument: the stereo camera or the laser tracker.
+    Instrument(Instrument),
 }
 
 /// A validated scenario (one point of a sweep).
@@ -333,6 +366,10 @@ pub struct Scenario {
     /// Non-geometric error simulated by physics; `None`: pure kinematics, no physics.
     pub physics: Option<NonGeometric>,
     pub measurement: Measurement,
+    /// The links measured (the targets, or the default ends), indices into `robot`'s links.
+    pub ends: Vec<usize>,
+    /// Where the robot's root stands in the measurement frame.
+    pub world_from_root: Isometry3<f64>,
     pub plan: Plan,
 }
 
@@ -833,18 +870,26 @@ fn validate(
     let dir = std::path::absolute(base_dir).unwrap_or_else(|_| base_dir.to_path_buf());
     let methods = validate_methods(&keys, &raw.methods, &dir)?;
     let truth = validate_truth(&keys, &raw.truth)?;
+    let (measurement, distance_m) = validate_measurement(&keys, &raw)?;
+    let (robot, ends) = validate_targets(&keys, raw.targets.as_deref(), &robot, &measurement)?;
     let physics = validate_nongeometric(&keys, &raw.nongeometric, &robot)?;
-    let measurement = validate_camera(&keys, &raw.camera)?;
-    if let (Measurement::Points { .. }, Some(m)) =
-        (&measurement, methods.iter().find(|m| m.needs_orientation()))
-    {
-        return Err(keys.error(
-            "methods",
-            format!(
-                "method '{}' needs plate orientations, which camera.model = \"points\" does not measure",
-                m.name()
-            ),
-        ));
+    let world_from_root =
+        validate_placement(&keys, raw.placement.as_ref(), &robot, &ends, distance_m)?;
+    if let Some(m) = methods.iter().find(|m| m.needs_orientation()) {
+        let without = match &measurement {
+            Measurement::Points { .. } => Some("camera.model = \"points\""),
+            Measurement::Instrument(Instrument::Tracker(_)) => Some("the tracker"),
+            Measurement::Instrument(Instrument::Camera(_)) => None,
+        };
+        if let Some(without) = without {
+            return Err(keys.error(
+                "methods",
+                format!(
+                    "method '{}' needs plate orientations, which {without} does not measure",
+                    m.name()
+                ),
+            ));
+        }
     }
     let plan = validate_plan(&keys, &raw.plan, &robot, physics.as_ref())?;
     if plan.poses.is_some()
@@ -872,8 +917,253 @@ fn validate(
         truth_per_trial: raw.truth.per_trial,
         physics,
         measurement,
+        ends,
+        world_from_root,
         plan,
     })
+}
+
+/// `[camera]` or `[tracker]` (not both): the measurement, and the working distance at which
+/// automatic placement puts the targets (`None` for bare points).
+fn validate_measurement(
+    keys: &Keys,
+    raw: &RawScenario,
+) -> Result<(Measurement, Option<f64>), ScenarioError> {
+    match (&raw.camera, &raw.tracker) {
+        (Some(_), Some(_)) => Err(keys.error(
+            "tracker",
+            "a scenario has one measurement system: give [camera] or [tracker], not both".into(),
+        )),
+        (None, Some(t)) => {
+            let (tracker, distance_m) = validate_tracker(keys, t)?;
+            Ok((
+                Measurement::Instrument(Instrument::Tracker(tracker)),
+                Some(distance_m),
+            ))
+        }
+        (camera, None) => {
+            let default = RawCamera::default();
+            let c = camera.as_ref().unwrap_or(&default);
+            let m = validate_camera(keys, c)?;
+            let distance = match m {
+                Measurement::Points { .. } => None,
+                Measurement::Instrument(_) => Some(c.distance_mm * 1e-3),
+            };
+            Ok((m, distance))
+        }
+    }
+}
+
+/// `[tracker]`: the station's noise, range and reflectors, and its working distance (m).
+fn validate_tracker(keys: &Keys, t: &RawTracker) -> Result<(Tracker, f64), ScenarioError> {
+    let max_mm = check::MAX_LENGTH_M * 1e3;
+    let range_noise_um = keys.non_negative("tracker.range_noise_um", t.range_noise_um)?;
+    keys.bounded("tracker.range_noise_um", range_noise_um, 0.0, 1e5)?;
+    let ppm = keys.non_negative("tracker.range_noise_ppm", t.range_noise_ppm)?;
+    keys.bounded("tracker.range_noise_ppm", ppm, 0.0, 1e4)?;
+    let angle_urad = keys.non_negative("tracker.angle_noise_urad", t.angle_noise_urad)?;
+    keys.bounded("tracker.angle_noise_urad", angle_urad, 0.0, 1e5)?;
+    if range_noise_um + ppm == 0.0 && angle_urad > 0.0
+        || angle_urad == 0.0 && range_noise_um + ppm > 0.0
+    {
+        return Err(keys.error(
+            "tracker.angle_noise_urad",
+            "give both the range and the angle noise, or neither: with one of them 0 the points' covariances are singular".into(),
+        ));
+    }
+    let [lo, hi] = t.range_mm;
+    for v in [lo, hi] {
+        keys.bounded("tracker.range_mm", v, 0.0, max_mm)?;
+    }
+    if !(lo < hi) {
+        return Err(keys.error(
+            "tracker.range_mm",
+            format!(
+                "must be [SHORTEST, LONGEST] with SHORTEST < LONGEST (got [{}, {}])",
+                show(lo),
+                show(hi)
+            ),
+        ));
+    }
+    let distance_mm = keys.positive("tracker.distance_mm", t.distance_mm)?;
+    if !(distance_mm >= lo && distance_mm <= hi) {
+        return Err(keys.error(
+            "tracker.distance_mm",
+            format!(
+                "{} is outside the tracker's range [{}, {}] mm",
+                show(distance_mm),
+                show(lo),
+                show(hi)
+            ),
+        ));
+    }
+    let angle = t.acceptance_deg;
+    if !(angle > 0.0 && angle < 90.0) {
+        return Err(keys.error(
+            "tracker.acceptance_deg",
+            format!("must be in (0, 90) (got {})", show(angle)),
+        ));
+    }
+    let diameter = keys.positive("tracker.reflector_diameter_mm", t.reflector_diameter_mm)?;
+    keys.bounded("tracker.reflector_diameter_mm", diameter, 0.1, 1000.0)?;
+    let tracker = Tracker {
+        range_noise_m: range_noise_um * 1e-6,
+        range_noise_per_m: ppm * 1e-6,
+        angle_noise_rad: angle_urad * 1e-6,
+        min_range_m: lo * 1e-3,
+        max_range_m: hi * 1e-3,
+        acceptance_rad: angle.to_radians(),
+        reflector_radius_m: diameter * 0.5e-3,
+    };
+    tracker.validate().map_err(|m| keys.error("tracker", m))?;
+    Ok((tracker, distance_mm * 1e-3))
+}
+
+/// `[[targets]]`: the robot with its targets' links, and the ends; without the table, the
+/// robot as it is and its default ends (the leaf links some joint moves). Each target's `kind`
+/// must be what the measurement measures (plates for the camera, reflectors for the tracker).
+fn validate_targets(
+    keys: &Keys,
+    raw: Option<&[RawTarget]>,
+    robot: &Robot,
+    measurement: &Measurement,
+) -> Result<(Robot, Vec<usize>), ScenarioError> {
+    let wanted = match measurement {
+        Measurement::Points { .. } => None,
+        Measurement::Instrument(i) => Some(i.target_kind()),
+    };
+    let Some(raw) = raw else {
+        let ends = crate::model::target::default_ends(robot);
+        if ends.is_empty() {
+            return Err(keys.error(
+                "targets",
+                format!(
+                    "no link of '{}' moves with a joint and ends the tree: give [[targets]]",
+                    robot.name()
+                ),
+            ));
+        }
+        return Ok((robot.clone(), ends));
+    };
+    let mut targets = Vec::with_capacity(raw.len());
+    for (i, t) in raw.iter().enumerate() {
+        let key = |k: &str| format!("targets[{i}].{k}");
+        let Some(link) = &t.link else {
+            return Err(keys.error(
+                &key("link"),
+                "is required: the link that carries the target".into(),
+            ));
+        };
+        if let Some(kind) = &t.kind {
+            let known = [TargetKind::Plate, TargetKind::Reflector];
+            let Some(k) = known.iter().find(|k| k.name() == kind) else {
+                return Err(keys.error(
+                    &key("kind"),
+                    format!("unknown kind '{kind}' (plate or reflector)"),
+                ));
+            };
+            if let Some(w) = wanted.filter(|w| w != k) {
+                return Err(keys.error(
+                    &key("kind"),
+                    format!(
+                        "a {} cannot be measured by this scenario's {}, which measures {}s",
+                        k.name(),
+                        if w == TargetKind::Plate {
+                            "camera"
+                        } else {
+                            "tracker"
+                        },
+                        w.name()
+                    ),
+                ));
+            }
+        }
+        let mut offset = [0.0; 6];
+        for (name, values, scale, at) in [
+            ("xyz_mm", t.xyz_mm, 1e-3, 0),
+            ("rpy_deg", t.rpy_deg, std::f64::consts::PI / 180.0, 3),
+        ] {
+            if let Some(v) = values {
+                for (k, x) in v.iter().enumerate() {
+                    let limit = if at == 0 {
+                        check::MAX_LENGTH_M * 1e3
+                    } else {
+                        360.0
+                    };
+                    keys.bounded(&key(name), *x, -limit, limit)?;
+                    offset[at + k] = x * scale;
+                }
+            }
+        }
+        if let Some(n) = &t.name {
+            crate::check::plain_name(n).map_err(|m| keys.error(&key("name"), m.to_string()))?;
+        }
+        let given = t.xyz_mm.is_some() || t.rpy_deg.is_some();
+        targets.push(Target {
+            name: t.name.clone(),
+            link: link.clone(),
+            link_from_target: given.then(|| {
+                crate::model::geometry::pose_from_xyz_rpy(
+                    [offset[0], offset[1], offset[2]],
+                    [offset[3], offset[4], offset[5]],
+                )
+            }),
+        });
+    }
+    crate::model::target::attach(robot, &targets).map_err(|e| {
+        let at = match &e {
+            crate::model::target::TargetError::UnknownLink { index, .. }
+            | crate::model::target::TargetError::Unmoved { index, .. } => {
+                format!("targets[{index}].link")
+            }
+            crate::model::target::TargetError::Duplicate { index, .. }
+            | crate::model::target::TargetError::Robot { index, .. } => {
+                format!("targets[{index}].name")
+            }
+            _ => "targets".to_string(),
+        };
+        keys.error(&at, e.to_string())
+    })
+}
+
+/// `[placement]`: the robot's base pose in the measurement frame; without it, placed so that its
+/// targets at home face the instrument `distance_m` ahead (the robot's own frame for points).
+fn validate_placement(
+    keys: &Keys,
+    raw: Option<&RawPlacement>,
+    robot: &Robot,
+    ends: &[usize],
+    distance_m: Option<f64>,
+) -> Result<Isometry3<f64>, ScenarioError> {
+    if let Some(p) = raw {
+        let Some(xyz) = p.base_xyz_mm else {
+            return Err(keys.error(
+                "placement.base_xyz_mm",
+                "is required with [placement]: where the robot's root stands in the measurement frame (leave [placement] out to place the robot automatically)".into(),
+            ));
+        };
+        let rpy = p.base_rpy_deg.unwrap_or([0.0; 3]);
+        for v in xyz {
+            keys.bounded(
+                "placement.base_xyz_mm",
+                v,
+                -check::MAX_LENGTH_M * 1e3,
+                check::MAX_LENGTH_M * 1e3,
+            )?;
+        }
+        for v in rpy {
+            keys.bounded("placement.base_rpy_deg", v, -360.0, 360.0)?;
+        }
+        return Ok(crate::model::geometry::pose_from_xyz_rpy(
+            xyz.map(|v| v * 1e-3),
+            rpy.map(f64::to_radians),
+        ));
+    }
+    match distance_m {
+        None => Ok(Isometry3::identity()),
+        Some(d) => crate::measure::placement::facing(robot, ends, d)
+            .map_err(|e| keys.error("placement", e.to_string())),
+    }
 }
 
 /// `trials`, and a robot with something to calibrate.
@@ -1086,17 +1376,12 @@ fn validate_nongeometric(
             return Ok(None);
         }
         "ideal" => NonGeometric::ideal(),
-        "realistic" => {
-            let mut p = NonGeometric::realistic_head();
-            p.joints
-                .retain(|(n, _)| robot.movable_index_by_name(n).is_some());
-            p.links.retain(|c| robot.link_index(&c.link).is_some());
-            p
-        }
+        "realistic" => NonGeometric::realistic(robot),
+        "derived" => NonGeometric::derived(robot),
         other => {
             return Err(keys.error(
                 "nongeometric.preset",
-                format!("unknown preset '{other}' (kinematic, ideal or realistic)"),
+                format!("unknown preset '{other}' (kinematic, ideal, realistic or derived)"),
             ));
         }
     };
@@ -1276,17 +1561,16 @@ fn camera_measurement(keys: &Keys, c: &RawCamera) -> Result<Measurement, Scenari
         ObservationModel::Render(RenderSettings::default())
     };
     let (plate, visibility) = plate_and_visibility(keys, c)?;
-    Ok(Measurement::Camera {
-        system: Box::new(MeasurementSystem {
+    Ok(Measurement::Instrument(Instrument::Camera(Box::new(
+        MeasurementSystem {
             rig,
             plate,
             model,
             visibility,
             eccentricity_correction: c.eccentricity_correction,
             covariance_sigma_px: None,
-        }),
-        distance_m,
-    })
+        },
+    ))))
 }
 
 /// The plate of `[camera.plate]` and what counts as a seen disk and plate.

@@ -16,11 +16,14 @@ use nalgebra::Isometry3;
 
 use crate::check::{self, show};
 use crate::experiment::plan::{self, Observer, Plan, SamplesPerJointError};
+use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet};
-use crate::measure::observe::{EndViews, MeasurementSystem, facing_the_rig};
+use crate::measure::observe::EndViews;
 use crate::measure::paper;
+use crate::measure::placement::{PlacementError, facing};
 use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::Robot;
+use crate::model::target::{Target, TargetError};
 use crate::score::{TruthScore, against_truth};
 use crate::truth::perturb::{PerturbationSpec, perturb};
 use crate::truth::random;
@@ -41,10 +44,12 @@ pub struct SynthSpec {
     /// The value of every joint while another is swept (`None`: the robot's home, zero clamped
     /// into the limits); one per movable joint, within its limits.
     pub home: Option<Vec<f64>>,
-    /// Measure through a virtual stereo camera instead of adding point noise: the robot stands
-    /// in front of the rig ([`facing_the_rig`], at the rig's fixation distance) and every
-    /// end link carries a plate; `noise_m` is then not used.
-    pub camera: Option<MeasurementSystem>,
+    /// Measure with an instrument (the virtual stereo camera or the tracker) instead of adding
+    /// point noise: the robot's targets face it ([`facing`], at the camera's fixation distance
+    /// or the tracker's working distance); `noise_m` is then not used.
+    pub instrument: Option<Instrument>,
+    /// What is measured; empty: the default ends (the leaf links some joint moves).
+    pub targets: Vec<Target>,
 }
 
 impl Default for SynthSpec {
@@ -58,7 +63,8 @@ impl Default for SynthSpec {
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
             move_earlier_joints: false,
             home: None,
-            camera: None,
+            instrument: None,
+            targets: Vec::new(),
         }
     }
 }
@@ -82,7 +88,7 @@ pub enum SynthSpecError {
     TestSamples(usize),
     #[error("range fraction must be in (0, 1] (got {})", show(*.0))]
     RangeFraction(f64),
-    /// The camera's plate or intrinsics, with their own message.
+    /// The camera's plate or intrinsics, or the tracker, with their own message.
     #[error("{0}")]
     Camera(String),
     #[error(
@@ -117,7 +123,10 @@ impl SynthSpec {
         if !(self.range_fraction > 0.0 && self.range_fraction <= 1.0) {
             return Err(SynthSpecError::RangeFraction(self.range_fraction));
         }
-        if let Some(c) = &self.camera {
+        if let Some(Instrument::Tracker(t)) = &self.instrument {
+            t.validate().map_err(camera_error)?;
+        }
+        if let Some(Instrument::Camera(c)) = &self.instrument {
             c.plate.validate().map_err(camera_error)?;
             c.rig.left.intrinsics.validate().map_err(camera_error)?;
             c.rig.right.intrinsics.validate().map_err(camera_error)?;
@@ -153,6 +162,10 @@ pub enum SynthError {
     Cpc(#[from] CpcError),
     #[error("home: {0}")]
     Home(String),
+    #[error(transparent)]
+    Target(#[from] TargetError),
+    #[error(transparent)]
+    Placement(#[from] PlacementError),
 }
 
 /// A home configuration for `robot`: one value per movable joint, finite and within limits.
@@ -180,6 +193,15 @@ fn check_home(robot: &Robot, home: &[f64]) -> Result<(), SynthError> {
     Ok(())
 }
 
+/// `robot` with its targets' links and the ends; without targets, the robot and its default
+/// ends.
+fn with_targets(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<usize>), SynthError> {
+    if targets.is_empty() {
+        return Ok((robot.clone(), crate::model::target::default_ends(robot)));
+    }
+    Ok(crate::model::target::attach(robot, targets)?)
+}
+
 /// A synthetic calibration problem with its ground truth.
 #[derive(Debug, Clone)]
 pub struct SynthProblem {
@@ -187,8 +209,10 @@ pub struct SynthProblem {
     /// The true robot's exact CPC model, for scoring.
     pub truth_model: CpcModel,
     pub data: MeasurementSet,
-    /// Link indices of the ends measured (the leaf links).
+    /// Link indices of the ends measured (the targets, or the default ends).
     pub ends: Vec<usize>,
+    /// The nominal robot with its targets' links (the robot given, without targets).
+    pub nominal: Robot,
     /// Where the true robot's root stands in the measurement frame.
     pub world_from_root: Isometry3<f64>,
     /// Per end: its views commanded (one per commanded configuration, whether or not the
@@ -226,10 +250,13 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
     if nominal.dof() == 0 {
         return Err(SynthError::NoMovableJoint(nominal.name().to_string()));
     }
-    let truth = perturb(nominal, &spec.perturbation, spec.seed);
-    let ends = truth.leaf_links();
-    let world_from_root = match &spec.camera {
-        Some(_) => facing_the_rig(&truth, &ends, paper::FIXATION_DISTANCE_M),
+    let (nominal, ends) = with_targets(nominal, &spec.targets)?;
+    let truth = perturb(&nominal, &spec.perturbation, spec.seed);
+    let world_from_root = match &spec.instrument {
+        Some(Instrument::Camera(_)) => facing(&truth, &ends, paper::FIXATION_DISTANCE_M)?,
+        Some(Instrument::Tracker(_)) => {
+            facing(&truth, &ends, crate::measure::tracker::DEFAULT_DISTANCE_M)?
+        }
         None => Isometry3::identity(),
     };
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, &ends)?;
@@ -241,14 +268,14 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
         spec.move_earlier_joints,
     );
     if let Some(home) = &spec.home {
-        check_home(nominal, home)?;
+        check_home(&nominal, home)?;
         plan.home = home.clone();
     }
     let cmds = plan::commands(&truth, &plan, spec.seed);
     let mut noise = random::rng(spec.seed, random::stream::POINT_NOISE);
-    let observer = match &spec.camera {
-        Some(system) => Observer::Camera {
-            system,
+    let observer = match &spec.instrument {
+        Some(instrument) => Observer::Instrument {
+            instrument,
             rng: &mut noise,
         },
         None => Observer::Points {
@@ -259,7 +286,7 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
     // Without a camera the measurement frame is the root frame: the poses are used as they are.
     let world_from_links = cmds.iter().map(|c| {
         let root_from_link = truth.root_from_links(&c.q);
-        match spec.camera {
+        match spec.instrument {
             Some(_) => root_from_link.iter().map(|p| world_from_root * p).collect(),
             None => root_from_link,
         }
@@ -272,6 +299,7 @@ pub fn synthesize(nominal: &Robot, spec: &SynthSpec) -> Result<SynthProblem, Syn
         return Err(SynthError::Unseen(unseen.join("; ")));
     }
     Ok(SynthProblem {
+        nominal,
         truth,
         truth_model,
         data: measured.data,

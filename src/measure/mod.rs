@@ -1,4 +1,5 @@
-//! Stage 3, measurement: the virtual stereo camera looking at the calibration plates, and the
+//! Stage 3, measurement: the virtual stereo camera looking at the calibration plates, the laser
+//! tracker measuring reflectors, and the
 //! measurement set every identifier reads (made here or read from a user's CSV file).
 //!
 //! * [`camera`]: pinhole cameras and the stereo pair: projection, disk images, triangulation.
@@ -6,15 +7,23 @@
 //! * [`scene`]: the robot's collision geometry for ray casts, the only place that sees parry.
 //! * [`paper`]: the paper's measurement system, the defaults every camera, plate and noise
 //!   starts from.
+//! * [`tracker`]: the laser tracker: reflector centres in spherical coordinates, with covariance.
+//! * [`instrument`]: the camera and the tracker behind one face, and what kind of target each
+//!   measures.
 //! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
+//! * [`placement`]: where the robot stands in the measurement frame (given, or facing the
+//!   instrument).
 //! * [`render`]: the renderer of the `render` observation model: disk patches and their
 //!   centroids.
 //! * [`measurement`]: the measurement set and its CSV format.
 
 pub mod camera;
+pub mod instrument;
 pub mod measurement;
 pub mod observe;
 pub mod paper;
+pub mod placement;
 pub mod plate;
 pub mod render;
 pub mod scene;
+pub mod tracker;

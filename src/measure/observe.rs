@@ -300,11 +300,13 @@ impl EndViews {
             .collect()
     }
 
-    /// Counts the causes of the lost views among `observed` (one observation per tally, in the
-    /// order of the ends).
-    pub fn count_losses(views: &mut [EndViews], observed: &[PlateObservation]) {
+    /// Counts the causes of the lost views among `observed` (one view per tally, in the order
+    /// of the ends).
+    pub fn count_losses(views: &mut [EndViews], observed: &[crate::measure::instrument::View]) {
         for (v, o) in views.iter_mut().zip(observed) {
-            v.count_loss(o);
+            if let Err(why) = o {
+                tally(&mut v.lost, why.clone());
+            }
         }
     }
 
@@ -314,13 +316,6 @@ impl EndViews {
             if let Some(k) = ends.iter().position(|&e| e == p.end) {
                 views[k].measured += 1;
             }
-        }
-    }
-
-    /// Counts the cause of a lost view (nothing for a measured one).
-    fn count_loss(&mut self, observation: &PlateObservation) {
-        if let Some(why) = observation.loss_cause() {
-            tally(&mut self.lost, why);
         }
     }
 
@@ -646,25 +641,4 @@ fn tally(counts: &mut Vec<(String, usize)>, why: String) {
 fn unit(v: Vector3<f64>) -> (Vector3<f64>, f64) {
     let n = v.norm();
     (v / n, n)
-}
-
-/// Where a robot stands in front of the rig: its `+x` towards the cameras (the measurement
-/// frame's `−z`), its `+z` up (`−y`), and the mean of its `ends` at home `distance_m` ahead of
-/// the rig on the optical axis. The head's plates face `+x`, so they face the cameras.
-pub fn facing_the_rig(robot: &Robot, ends: &[usize], distance_m: f64) -> Isometry3<f64> {
-    // Columns: the root's x, y, z axes in the measurement frame.
-    let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
-        -Vector3::z(),
-        Vector3::x(),
-        -Vector3::y(),
-    ]));
-    let rotation = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
-    let poses = robot.root_from_links(&robot.home());
-    let mean = ends
-        .iter()
-        .map(|&e| poses[e].translation.vector)
-        .sum::<Vector3<f64>>()
-        / ends.len().max(1) as f64;
-    let t = Vector3::new(0.0, 0.0, distance_m) - rotation * mean;
-    Isometry3::from_parts(nalgebra::Translation3::from(t), rotation)
 }

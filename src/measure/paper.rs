@@ -14,7 +14,7 @@
 pub const BASELINE_M: f64 = 0.524;
 
 /// Distance ahead of the rig at which the two optical axes meet, m: the robot is placed so
-/// that its end links stand there ([`crate::measure::observe::facing_the_rig`]).
+/// that its targets stand there ([`crate::measure::placement::facing`]).
 pub const FIXATION_DISTANCE_M: f64 = 1.5;
 
 /// Focal length of each lens, m (15 mm).

@@ -110,6 +110,17 @@ pub fn line_distance(
     }
 }
 
+/// A pose given as a URDF `origin` is: a translation (m) and fixed-axis roll, pitch, yaw (rad),
+/// `R = Rz(yaw)·Ry(pitch)·Rx(roll)`.
+pub fn pose_from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> nalgebra::Isometry3<f64> {
+    let [x, y, z] = xyz;
+    let [roll, pitch, yaw] = rpy;
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(x, y, z),
+        nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

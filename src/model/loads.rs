@@ -52,6 +52,37 @@ pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], gravity: f64) ->
     loads
 }
 
+/// What movable joint `m` of `robot` carries at configuration `q`, as its servo feels it: the
+/// moment of inertia about a revolute joint's axis (kg·m²) or the mass a prismatic joint moves
+/// (kg), from the URDF inertials of every link it moves.
+pub fn carried_inertia(robot: &Robot, q: &[f64], m: usize) -> f64 {
+    let poses = robot.root_from_links(q);
+    let j = robot.movable_joints()[m];
+    let joint = &robot.joints()[j];
+    let (parent, _) = robot.joint_links(j);
+    let frame = poses[parent] * joint.parent_from_joint;
+    let axis = frame.rotation * robot.movable_axis(m).into_inner();
+    let origin = frame.translation.vector;
+    let mut total = 0.0;
+    for (i, link) in robot.links().iter().enumerate() {
+        let Some(inertial) = &link.inertial else {
+            continue;
+        };
+        if !robot.link_moves_with(i, m) {
+            continue;
+        }
+        if !joint.kind.is_rotary() {
+            total += inertial.mass;
+            continue;
+        }
+        let root_from_inertial = poses[i] * inertial.link_from_inertial;
+        let a = root_from_inertial.rotation.inverse() * axis;
+        let arm = (root_from_inertial.translation.vector - origin).cross(&axis);
+        total += a.dot(&(inertial.inertia * a)) + inertial.mass * arm.norm_squared();
+    }
+    total
+}
+
 /// Whether link `link` is `ancestor` or hangs below it.
 pub fn link_is_below(robot: &Robot, link: usize, ancestor: usize) -> bool {
     let mut cur = link;

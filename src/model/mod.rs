@@ -7,9 +7,11 @@
 //! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
 //!   angles, lines).
 //! * [`loads`]: static gravity loads on joints and links from the URDF inertials.
+//! * [`target`]: what is measured on a robot (targets as end links) and the default ends.
 
 pub mod cpc;
 pub mod geometry;
 pub mod loads;
 pub mod robot;
+pub mod target;
 pub mod urdf;

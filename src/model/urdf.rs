@@ -43,7 +43,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Unit, UnitQuaternion, Vector3};
 use quick_xml::events::{BytesStart, Event};
 
 use crate::model::robot::{
@@ -1091,12 +1091,7 @@ fn limits_from_urdf(l: &urdf_rs::JointLimit) -> Limits {
 
 /// URDF `origin` (xyz, then fixed-axis roll-pitch-yaw) as an isometry.
 fn pose_from_urdf(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = p.xyz.0;
-    let [roll, pitch, yaw] = p.rpy.0;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
-    )
+    crate::model::geometry::pose_from_xyz_rpy(p.xyz.0, p.rpy.0)
 }
 
 /// URDF roll-pitch-yaw of a rotation (`R = Rz(yaw)·Ry(pitch)·Rx(roll)`), accurate to rounding

@@ -79,6 +79,18 @@ pub struct NonGeometric {
     pub gravity: f64,
 }
 
+/// The derived preset's servo deflection at a revolute joint's effort limit, rad (0.1°: a
+/// harmonic drive's at its rated torque).
+pub const RATED_DEFLECTION_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+/// The derived preset's servo deflection at a prismatic joint's effort limit, m (20 µm: a ball
+/// screw's at its rated load).
+pub const RATED_DEFLECTION_M: f64 = 20e-6;
+
+/// The derived preset's natural frequency of a joint without an effort limit, with what it
+/// carries at home, Hz.
+pub const FALLBACK_FREQUENCY_HZ: f64 = 30.0;
+
 /// A parameter set that does not fit the robot.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParameterError {
@@ -146,6 +158,69 @@ impl NonGeometric {
             ],
             gravity: 9.81,
         }
+    }
+
+    /// The realistic set for `robot`: the IIS head's measured set ([`Self::realistic_head`]) when
+    /// the robot has the head's joints, else the set derived from the robot itself
+    /// ([`Self::derived`]).
+    pub fn realistic(robot: &Robot) -> Self {
+        let head = Self::realistic_head();
+        let is_head = head
+            .joints
+            .iter()
+            .all(|(name, _)| robot.movable_index_by_name(name).is_some());
+        if !is_head {
+            return Self::derived(robot);
+        }
+        let mut p = head;
+        p.links.retain(|c| robot.link_index(&c.link).is_some());
+        p
+    }
+
+    /// Physics derived from any robot: every joint's servo deflects [`RATED_DEFLECTION_RAD`]
+    /// (revolute) or [`RATED_DEFLECTION_M`] (prismatic) at its URDF effort limit, as a harmonic
+    /// drive or a ball screw does at its rated load; a joint without an effort limit gets the
+    /// stiffness that puts its natural frequency, with what it carries at home, at
+    /// [`FALLBACK_FREQUENCY_HZ`]. Friction is the URDF's `<dynamics friction>`, else 1 % of the
+    /// effort limit. No backlash and no compliant link unless the scenario gives them; Earth
+    /// gravity.
+    pub fn derived(robot: &Robot) -> Self {
+        let home = robot.home();
+        let mut p = NonGeometric::ideal();
+        for m in 0..robot.dof() {
+            let joint = robot.movable(m);
+            let rotary = joint.kind.is_rotary();
+            let effort = match joint.kind {
+                crate::model::robot::JointKind::Continuous { effort, .. } => effort,
+                kind => kind.limits().map_or(0.0, |l| l.effort),
+            };
+            let stiffness = if effort > 0.0 {
+                effort
+                    / if rotary {
+                        RATED_DEFLECTION_RAD
+                    } else {
+                        RATED_DEFLECTION_M
+                    }
+            } else {
+                let omega = 2.0 * std::f64::consts::PI * FALLBACK_FREQUENCY_HZ;
+                omega * omega * crate::model::loads::carried_inertia(robot, &home, m)
+            };
+            let (lo, hi) = Quantity::Stiffness.bounds(rotary);
+            let friction = joint
+                .dynamics
+                .map(|d| d.friction)
+                .filter(|f| *f > 0.0)
+                .unwrap_or(0.01 * effort);
+            p.set_joint(
+                &joint.name,
+                JointPhysics {
+                    stiffness: stiffness.clamp(lo, hi),
+                    backlash: 0.0,
+                    friction: friction.clamp(1e-3, Quantity::Friction.bounds(rotary).1),
+                },
+            );
+        }
+        p
     }
 
     /// The parameters of movable joint `m` of `robot`.

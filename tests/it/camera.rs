@@ -4,15 +4,16 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
-use rig::measure::observe::{
-    DiskStatus, MeasurementSystem, ObservationModel, RenderSettings, facing_the_rig,
-};
+use rig::measure::observe::{DiskStatus, MeasurementSystem, ObservationModel, RenderSettings};
+use rig::measure::placement::facing;
 use rig::measure::plate::rigid_fit_covariance;
 use rig::model::robot::Robot;
 use rig::truth::random::{self, uniform};
 
+/// The head (or the head with a visor) placed with its two plates facing the rig.
 fn head_in_front(robot: &Robot) -> Isometry3<f64> {
-    facing_the_rig(robot, &robot.leaf_links(), 1.5)
+    let plates = ["plate_left", "plate_right"].map(|p| robot.link_index(p).unwrap());
+    facing(robot, &plates, 1.5).unwrap()
 }
 
 fn world_poses(robot: &Robot, world_from_root: &Isometry3<f64>, q: &[f64]) -> Vec<Isometry3<f64>> {
@@ -404,9 +405,9 @@ fn synth_counts_the_views_of_configurations_that_leave_no_sample() {
         samples_per_joint: 5,
         test_samples: 0,
         range_fraction: 1.0,
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px: 0.1,
-        })),
+        instrument: Some(rig::measure::instrument::Instrument::from(
+            MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 }),
+        )),
         ..SynthSpec::default()
     };
     let problem = synthesize(&slider, &spec).unwrap();

@@ -388,7 +388,7 @@ fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
                 "synth", "--urdf", &urdf, "--out", "x.csv", "--camera", "bogus",
             ],
             "'bogus' for '--camera <CAMERA>'",
-            "[possible values: none, gaussian, render]",
+            "[possible values: none, gaussian, render, tracker]",
         ),
         (
             vec![
@@ -401,7 +401,7 @@ fn enumerated_flags_are_parsed_by_clap_and_refused_with_exit_code_2() {
                 "kinematic",
             ],
             "'kinematic' for '--preset <PRESET>'",
-            "[possible values: ideal, realistic]",
+            "[possible values: ideal, realistic, derived]",
         ),
     ] {
         let (code, stderr) = common::rig_exit(dir.path(), &args);

@@ -101,9 +101,9 @@ pub fn run_and_summarise(set: &ScenarioSet, threads: usize) -> (RunResult, Summa
 /// of `sigma_px` pixels per coordinate.
 pub fn camera_spec(sigma_px: f64) -> SynthSpec {
     SynthSpec {
-        camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-            sigma_px,
-        })),
+        instrument: Some(rig::measure::instrument::Instrument::from(
+            MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px }),
+        )),
         ..SynthSpec::default()
     }
 }

@@ -360,7 +360,7 @@ fn a_sweep_of_1e_5_of_the_range_is_refused_with_or_without_noise() {
     let wide = synthesize(
         &nominal,
         &SynthSpec {
-            camera: spec.camera.clone(),
+            instrument: spec.instrument.clone(),
             ..SynthSpec::default()
         },
     )

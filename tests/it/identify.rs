@@ -108,8 +108,10 @@ fn one_dispatch_runs_every_method_as_its_own_function() {
     use rig::identify::{Method, run};
     let head = common::robot("iis_head");
     let spec = SynthSpec {
-        camera: Some(rig::measure::observe::MeasurementSystem::paper(
-            rig::measure::observe::ObservationModel::Gaussian { sigma_px: 0.1 },
+        instrument: Some(rig::measure::instrument::Instrument::from(
+            rig::measure::observe::MeasurementSystem::paper(
+                rig::measure::observe::ObservationModel::Gaussian { sigma_px: 0.1 },
+            ),
         )),
         ..SynthSpec::default()
     };

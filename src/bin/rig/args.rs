@@ -80,8 +80,12 @@ pub struct DesignArgs {
 pub enum PresetArg {
     /// Rigid, no play.
     Ideal,
-    /// The IIS head's backlash, servo stiffness and link compliance.
+    /// The IIS head's backlash, servo stiffness and link compliance on the head; on any other
+    /// robot, `derived`.
     Realistic,
+    /// Derived from the robot: servo stiffness from each joint's effort limit (0.1° or 20 µm at
+    /// the limit), no backlash, no compliant link.
+    Derived,
 }
 
 impl PresetArg {
@@ -90,6 +94,7 @@ impl PresetArg {
         match self {
             PresetArg::Ideal => "ideal",
             PresetArg::Realistic => "realistic",
+            PresetArg::Derived => "derived",
         }
     }
 }
@@ -181,6 +186,9 @@ pub enum CameraArg {
     Gaussian,
     /// The virtual stereo camera, rendered images.
     Render,
+    /// A laser tracker measuring a reflector on every target (5 µm + 1 ppm in range, 3 µrad
+    /// per angle, 30° acceptance), 2 m from the targets.
+    Tracker,
 }
 
 #[derive(Debug, Args)]
@@ -231,6 +239,12 @@ pub struct SynthArgs {
     /// How points are measured.
     #[arg(long, value_enum, default_value_t = CameraArg::None)]
     pub camera: CameraArg,
+    /// What is measured (repeatable): `LINK` (its frame), `LINK,X,Y,Z` (mm from its frame) or
+    /// `LINK,X,Y,Z,ROLL,PITCH,YAW` (and degrees, as a URDF origin), like a scenario's
+    /// `[[targets]]`; a target with an offset is a new link `LINK_target`, written in
+    /// `<stem>_nominal.urdf`. Default: every leaf link some joint moves.
+    #[arg(long = "target", value_name = "LINK[,X,Y,Z[,R,P,Y]]")]
+    pub targets: Vec<String>,
     /// Image noise of the `gaussian` camera, pixels per coordinate.
     #[arg(long, default_value_t = paper::IMAGE_NOISE_PX, value_parser = number)]
     pub noise_px: f64,

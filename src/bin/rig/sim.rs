@@ -56,14 +56,8 @@ pub fn run(args: &SimArgs) -> Result<String> {
 fn physics_params(robot: &Robot, args: &SimArgs) -> Result<NonGeometric> {
     let mut params = match args.preset {
         PresetArg::Ideal => NonGeometric::ideal(),
-        PresetArg::Realistic => {
-            // The realistic set names the head's joints and links; keep those the robot has.
-            let mut p = NonGeometric::realistic_head();
-            p.joints
-                .retain(|(name, _)| robot.movable_index_by_name(name).is_some());
-            p.links.retain(|c| robot.link_index(&c.link).is_some());
-            p
-        }
+        PresetArg::Realistic => NonGeometric::realistic(robot),
+        PresetArg::Derived => NonGeometric::derived(robot),
     };
     joint_flags(robot, args, &mut params)?;
     for spec in &args.compliance {

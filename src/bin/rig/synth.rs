@@ -8,8 +8,11 @@ use anyhow::{Result, bail};
 use crate::args::{CameraArg, SynthArgs};
 use crate::load;
 use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
+use rig::measure::instrument::Instrument;
 use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings};
+use rig::measure::tracker::Tracker;
 use rig::model::robot::Robot;
+use rig::model::target::Target;
 use rig::model::urdf;
 use rig::report::output::FileSet;
 use rig::truth::perturb::PerturbationSpec;
@@ -17,6 +20,11 @@ use rig::truth::perturb::PerturbationSpec;
 pub fn run(args: &SynthArgs) -> Result<String> {
     let nominal = load::urdf(&args.urdf)?;
     let mut spec = spec(args);
+    spec.targets = args
+        .targets
+        .iter()
+        .map(|t| target(t))
+        .collect::<Result<_>>()?;
     if let Some(home) = &args.home {
         let mut configs =
             crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home")?;
@@ -26,7 +34,7 @@ pub fn run(args: &SynthArgs) -> Result<String> {
         bail!("invalid option: {msg}");
     }
     let problem = synthesize(&nominal, &spec)?;
-    let truth_path = write_files(args, &problem)?;
+    let truth_path = write_files(args, &problem, nominal.links().len())?;
     Ok(summary_line(args, &spec, &nominal, &problem, &truth_path))
 }
 
@@ -46,21 +54,62 @@ fn spec(args: &SynthArgs) -> SynthSpec {
         range_fraction: args.range_fraction,
         move_earlier_joints: args.move_earlier_joints,
         home: None,
-        camera: match args.camera {
+        instrument: match args.camera {
             CameraArg::None => None,
-            CameraArg::Gaussian => Some(MeasurementSystem::paper(ObservationModel::Gaussian {
+            CameraArg::Gaussian => Some(camera(ObservationModel::Gaussian {
                 sigma_px: args.noise_px,
             })),
-            CameraArg::Render => Some(MeasurementSystem::paper(ObservationModel::Render(
-                RenderSettings::default(),
-            ))),
+            CameraArg::Render => Some(camera(ObservationModel::Render(RenderSettings::default()))),
+            CameraArg::Tracker => Some(Instrument::Tracker(Tracker::default())),
         },
+        targets: Vec::new(),
     }
 }
 
-/// Writes the measurement file and the true robot beside it (`<stem>_true.urdf`); returns the
-/// latter's path.
-fn write_files(args: &SynthArgs, problem: &SynthProblem) -> Result<PathBuf> {
+fn camera(model: ObservationModel) -> Instrument {
+    Instrument::Camera(Box::new(MeasurementSystem::paper(model)))
+}
+
+/// `--target LINK[,X,Y,Z[,ROLL,PITCH,YAW]]` (mm, degrees).
+fn target(text: &str) -> Result<Target> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let numbers = parts[1..]
+        .iter()
+        .map(|p| {
+            rig::check::parse_f64(p).map_err(|e| anyhow::anyhow!("--target {text}: '{p}': {e}"))
+        })
+        .collect::<Result<Vec<f64>>>()?;
+    if !matches!(numbers.len(), 0 | 3 | 6) || parts[0].is_empty() {
+        bail!(
+            "--target {text}: give LINK, LINK,X,Y,Z (mm) or LINK,X,Y,Z,ROLL,PITCH,YAW (mm, degrees)"
+        );
+    }
+    let max_mm = rig::check::MAX_LENGTH_M * 1e3;
+    if numbers[..numbers.len().min(3)]
+        .iter()
+        .any(|v| v.abs() > max_mm)
+        || numbers.iter().skip(3).any(|v| v.abs() > 360.0)
+    {
+        bail!("--target {text}: offsets must be within ±{max_mm} mm and angles within ±360°");
+    }
+    let link_from_target = (!numbers.is_empty()).then(|| {
+        let at = |k: usize| numbers.get(k).copied().unwrap_or(0.0);
+        rig::model::geometry::pose_from_xyz_rpy(
+            [at(0) * 1e-3, at(1) * 1e-3, at(2) * 1e-3],
+            [at(3).to_radians(), at(4).to_radians(), at(5).to_radians()],
+        )
+    });
+    Ok(Target {
+        name: None,
+        link: parts[0].to_string(),
+        link_from_target,
+    })
+}
+
+/// Writes the measurement file and the true robot beside it (`<stem>_true.urdf`), and the
+/// nominal robot with its targets' links (`<stem>_nominal.urdf`) when targets added links to the
+/// `given_links` of the URDF given; returns the true robot's path.
+fn write_files(args: &SynthArgs, problem: &SynthProblem, given_links: usize) -> Result<PathBuf> {
     let mut csv = Vec::new();
     problem.data.write_csv(&mut csv, &problem.truth)?;
     let stem = args
@@ -77,6 +126,11 @@ fn write_files(args: &SynthArgs, problem: &SynthProblem) -> Result<PathBuf> {
     let mut files = FileSet::new();
     files.add(&args.out, &csv)?;
     files.add(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())?;
+    // Targets with offsets are links the given URDF lacks: `rig identify` needs them.
+    if problem.nominal.links().len() != given_links {
+        let nominal_path = args.out.with_file_name(format!("{stem}_nominal.urdf"));
+        files.add(&nominal_path, urdf::to_string(&problem.nominal)?.as_bytes())?;
+    }
     files.commit()?;
     Ok(truth_path)
 }
@@ -98,11 +152,17 @@ fn summary_line(
         CameraArg::None => format!("point noise {} mm", args.noise_mm),
         CameraArg::Gaussian => format!("stereo camera, image noise {} px", args.noise_px),
         CameraArg::Render => "stereo camera, rendered images".to_string(),
+        CameraArg::Tracker => "laser tracker".to_string(),
     };
     let rows = problem.views_measured();
     let possible = problem.views_commanded();
     let seen = if rows < possible {
-        format!("; {} of {} plate views measured", rows, possible)
+        let what = if args.camera == CameraArg::Tracker {
+            "reflector"
+        } else {
+            "plate"
+        };
+        format!("; {rows} of {possible} {what} views measured")
     } else {
         String::new()
     };

@@ -233,9 +233,9 @@ impl Bases {
                 "iis_head",
                 head,
                 &SynthSpec {
-                    camera: Some(MeasurementSystem::paper(ObservationModel::Gaussian {
-                        sigma_px: 0.1,
-                    })),
+                    instrument: Some(rig::measure::instrument::Instrument::from(
+                        MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 }),
+                    )),
                     ..small.clone()
                 },
             ),

@@ -1,0 +1,101 @@
+//! The measurement instruments the rig simulates, behind one face: the stereo camera
+//! ([`MeasurementSystem`], nine-disk plates) and the laser tracker ([`Tracker`], reflectors).
+//! Each measures the targets (the ends) of a posed robot and gives, per target, its point with
+//! covariance or why the view was lost, in the words the reports tally.
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use crate::measure::measurement::PointMeasurement;
+use crate::measure::observe::MeasurementSystem;
+use crate::measure::tracker::Tracker;
+use crate::model::robot::Robot;
+use crate::truth::random::Rng;
+
+/// What a target is, for the instrument that measures it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum TargetKind {
+    /// A nine-disk plate (its frame: the plate's centre, `+z` its normal), for the camera.
+    Plate,
+    /// A reflector (its frame: the ball's centre, `+z` the direction it accepts light from),
+    /// for the tracker.
+    Reflector,
+}
+
+impl TargetKind {
+    /// The name a scenario file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetKind::Plate => "plate",
+            TargetKind::Reflector => "reflector",
+        }
+    }
+}
+
+/// A simulated instrument.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Instrument {
+    Camera(Box<MeasurementSystem>),
+    Tracker(Tracker),
+}
+
+impl From<MeasurementSystem> for Instrument {
+    fn from(system: MeasurementSystem) -> Self {
+        Instrument::Camera(Box::new(system))
+    }
+}
+
+/// Per target: its measured point, or why its view was lost.
+pub type View = Result<PointMeasurement, String>;
+
+impl Instrument {
+    /// The kind of target this instrument measures.
+    pub fn target_kind(&self) -> TargetKind {
+        match self {
+            Instrument::Camera(_) => TargetKind::Plate,
+            Instrument::Tracker(_) => TargetKind::Reflector,
+        }
+    }
+
+    /// Measures the targets on the links `ends` of `robot`, its links at `world_from_link`;
+    /// noise from `rng`.
+    pub fn observe(
+        &self,
+        robot: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+        rng: &mut Rng,
+    ) -> Vec<View> {
+        match self {
+            Instrument::Camera(system) => views(system.observe(robot, world_from_link, ends, rng)),
+            Instrument::Tracker(t) => t.observe(robot, world_from_link, ends, Some(rng)),
+        }
+    }
+
+    /// What the instrument measures on average: the exact points, with the covariances its
+    /// noise gives (for predictions).
+    pub fn observe_expected(
+        &self,
+        robot: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+    ) -> Vec<View> {
+        match self {
+            Instrument::Camera(system) => {
+                views(system.observe_expected(robot, world_from_link, ends))
+            }
+            Instrument::Tracker(t) => t.observe(robot, world_from_link, ends, None),
+        }
+    }
+}
+
+/// The camera's plate observations as views.
+fn views(observed: Vec<crate::measure::observe::PlateObservation>) -> Vec<View> {
+    observed
+        .iter()
+        .map(|o| {
+            o.to_point()
+                .ok_or_else(|| o.loss_cause().unwrap_or_default())
+        })
+        .collect()
+}

@@ -1,0 +1,223 @@
+//! The laser tracker: one station measuring the centres of reflectors (spherically mounted
+//! retroreflectors) on the robot, the usual instrument for calibrating arms.
+//!
+//! The station stands at the origin of the measurement frame, its working direction `+z` and its
+//! vertical `−y` (the camera rig's axes, so that placement is the same for both). It measures a
+//! reflector's centre in spherical coordinates: the range `r` (interferometer or absolute
+//! distance meter) with noise `σ_r = a + b·r` (µm plus ppm of the distance), and the horizontal
+//! and vertical angles with noise `σ_θ` each (its encoders). A point is
+//!
+//! ```text
+//! p(r, az, el) = r · (cos el · sin az, −sin el, cos el · cos az)
+//! ```
+//!
+//! and its covariance, to first order, `J · diag(σ_r², σ_θ², σ_θ²) · Jᵀ` with `J = ∂p/∂(r, az,
+//! el)` at the measured coordinates (docs/MATH.md §5i). A reflector is measured when it is
+//! within the station's range, its normal (the target frame's `+z`) points at the station
+//! within the reflector's acceptance angle, and no link lies on the line of sight to the front of
+//! the reflector's ball.
+
+use nalgebra::{Matrix3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::measure::measurement::PointMeasurement;
+use crate::measure::scene::{SURFACE_EPS, Scene};
+use crate::model::robot::Robot;
+use crate::truth::random::{Rng, normal};
+use nalgebra::Isometry3;
+
+/// A tracker station and its reflectors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tracker {
+    /// The constant part of the range noise, m (one standard deviation).
+    pub range_noise_m: f64,
+    /// The part of the range noise proportional to the distance, per unit (1e-6 for 1 ppm).
+    pub range_noise_per_m: f64,
+    /// The noise of each angle, rad.
+    pub angle_noise_rad: f64,
+    /// The shortest and longest distance the station measures, m.
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    /// Largest angle between a reflector's normal and its direction to the station, rad.
+    pub acceptance_rad: f64,
+    /// The radius of a reflector's ball, m: the line of sight ends at its front.
+    pub reflector_radius_m: f64,
+}
+
+impl Default for Tracker {
+    /// A current tracker: a maximum permissible error of about ±(15 µm + 6 µm/m), taken as two
+    /// standard deviations (5 µm + 1 ppm in range, 3 µrad per angle); 0.8 to 20 m; 1.5-inch
+    /// reflectors that accept ±30°.
+    fn default() -> Self {
+        Tracker {
+            range_noise_m: 5e-6,
+            range_noise_per_m: 1e-6,
+            angle_noise_rad: 3e-6,
+            min_range_m: 0.8,
+            max_range_m: 20.0,
+            acceptance_rad: 30f64.to_radians(),
+            reflector_radius_m: 0.01905,
+        }
+    }
+}
+
+/// Where a robot's targets stand from the station unless told otherwise, m.
+pub const DEFAULT_DISTANCE_M: f64 = 2.0;
+
+/// The words for a reflector out of the station's range.
+pub const OUT_OF_RANGE: &str = "out of the tracker's range";
+
+/// Spherical coordinates (range, horizontal angle, vertical angle) of a point seen from the
+/// station.
+fn spherical(p: &Vector3<f64>) -> [f64; 3] {
+    let r = p.norm();
+    let az = p.x.atan2(p.z);
+    let el = (-p.y).atan2(p.x.hypot(p.z));
+    [r, az, el]
+}
+
+/// The point at spherical coordinates `s`, and `∂p/∂(r, az, el)`.
+fn cartesian(s: [f64; 3]) -> (Vector3<f64>, Matrix3<f64>) {
+    let [r, az, el] = s;
+    let (sa, ca) = az.sin_cos();
+    let (se, ce) = el.sin_cos();
+    let u = Vector3::new(ce * sa, -se, ce * ca);
+    let d_az = Vector3::new(r * ce * ca, 0.0, -r * ce * sa);
+    let d_el = Vector3::new(-r * se * sa, -r * ce, -r * se * ca);
+    (u * r, Matrix3::from_columns(&[u, d_az, d_el]))
+}
+
+impl Tracker {
+    /// The standard deviations of (range, angle, angle) at distance `r`.
+    fn sigmas(&self, r: f64) -> [f64; 3] {
+        let s_r = self.range_noise_m + self.range_noise_per_m * r;
+        [s_r, self.angle_noise_rad, self.angle_noise_rad]
+    }
+
+    /// The first-order covariance of a point measured at `point_in_world`, m².
+    pub fn covariance(&self, point_in_world: &Vector3<f64>) -> Matrix3<f64> {
+        let s = spherical(point_in_world);
+        let (_, j) = cartesian(s);
+        let sig = self.sigmas(s[0]);
+        let d = Matrix3::from_diagonal(&Vector3::new(
+            sig[0].powi(2),
+            sig[1].powi(2),
+            sig[2].powi(2),
+        ));
+        j * d * j.transpose()
+    }
+
+    /// Why the reflector of `end` at `world_from_target` is not measured, if it is not.
+    fn lost(
+        &self,
+        robot: &Robot,
+        scene: &Scene,
+        world_from_target: &Isometry3<f64>,
+    ) -> Option<String> {
+        let p = world_from_target.translation.vector;
+        let r = p.norm();
+        if !(r >= self.min_range_m && r <= self.max_range_m) {
+            return Some(OUT_OF_RANGE.to_string());
+        }
+        let normal = world_from_target.rotation * Vector3::z();
+        if crate::model::geometry::angle_between(&normal, &-p) > self.acceptance_rad {
+            return Some("too oblique".to_string());
+        }
+        let dir = p / r;
+        let reach = r - self.reflector_radius_m - SURFACE_EPS;
+        if reach > 0.0
+            && let Some(hit) = scene.first_hit(&Point3::origin(), &dir, reach)
+        {
+            return Some(format!("hidden by {}", robot.links()[hit.link].name));
+        }
+        None
+    }
+
+    /// Measures the reflectors on the links `ends` of `robot` (links at `world_from_link`):
+    /// per end, the point with its covariance, or why it was lost. Noise comes from `rng`
+    /// (three draws per end, whatever happens); without it, the exact points carry the
+    /// covariances the noise would give.
+    pub fn observe(
+        &self,
+        robot: &Robot,
+        world_from_link: &[Isometry3<f64>],
+        ends: &[usize],
+        mut rng: Option<&mut Rng>,
+    ) -> Vec<Result<PointMeasurement, String>> {
+        let scene = Scene::new(robot, world_from_link);
+        ends.iter()
+            .map(|&end| {
+                let noise = match rng.as_deref_mut() {
+                    Some(rng) => [normal(rng), normal(rng), normal(rng)],
+                    None => [0.0; 3],
+                };
+                let at = &world_from_link[end];
+                if let Some(why) = self.lost(robot, &scene, at) {
+                    return Err(why);
+                }
+                let mut s = spherical(&at.translation.vector);
+                let sig = self.sigmas(s[0]);
+                for k in 0..3 {
+                    s[k] += sig[k] * noise[k];
+                }
+                let (p, _) = cartesian(s);
+                Ok(PointMeasurement {
+                    end,
+                    point_in_world: Point3::from(p),
+                    world_from_plate_rotation: None,
+                    covariance_m2: Some(self.covariance(&p)),
+                    line: 0,
+                })
+            })
+            .collect()
+    }
+
+    /// Checks every value; the message names the quantity.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = [
+            self.range_noise_m,
+            self.range_noise_per_m,
+            self.angle_noise_rad,
+            self.min_range_m,
+            self.max_range_m,
+            self.acceptance_rad,
+            self.reflector_radius_m,
+        ];
+        if finite.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err("every tracker value must be finite and not negative".into());
+        }
+        if !(self.min_range_m < self.max_range_m) {
+            return Err(format!(
+                "the shortest range ({} m) must be less than the longest ({} m)",
+                crate::check::show(self.min_range_m),
+                crate::check::show(self.max_range_m)
+            ));
+        }
+        if !(self.acceptance_rad > 0.0 && self.acceptance_rad < std::f64::consts::FRAC_PI_2) {
+            return Err("the reflectors' acceptance angle must be in (0°, 90°)".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spherical_and_cartesian_invert_each_other_and_the_jacobian_is_right() {
+        let p = Vector3::new(0.3, -0.4, 2.1);
+        let s = spherical(&p);
+        let (back, j) = cartesian(s);
+        assert!((back - p).norm() < 1e-15);
+        let h = 1e-7;
+        for k in 0..3 {
+            let mut a = s;
+            let mut b = s;
+            a[k] += h;
+            b[k] -= h;
+            let fd = (cartesian(a).0 - cartesian(b).0) / (2.0 * h);
+            assert!((fd - j.column(k)).norm() < 1e-7, "column {k}");
+        }
+    }
+}
