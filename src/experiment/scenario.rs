@@ -975,7 +975,7 @@ fn validate_tracker(keys: &Keys, t: &RawTracker) -> Result<(Tracker, f64), Scena
     for v in [lo, hi] {
         keys.bounded("tracker.range_mm", v, 0.0, max_mm)?;
     }
-    if !(lo < hi) {
+    if lo >= hi {
         return Err(keys.error(
             "tracker.range_mm",
             format!(

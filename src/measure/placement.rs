@@ -42,7 +42,7 @@ pub fn facing(
         .sum::<Vector3<f64>>()
         / count;
     let length = mean_normal.norm();
-    if !(length > 0.1) {
+    if length.is_nan() || length <= 0.1 {
         return Err(PlacementError::Opposed(length));
     }
     let normal = snap(mean_normal / length);

@@ -186,7 +186,7 @@ impl Tracker {
         if finite.iter().any(|v| !v.is_finite() || *v < 0.0) {
             return Err("every tracker value must be finite and not negative".into());
         }
-        if !(self.min_range_m < self.max_range_m) {
+        if self.min_range_m >= self.max_range_m {
             return Err(format!(
                 "the shortest range ({} m) must be less than the longest ({} m)",
                 crate::check::show(self.min_range_m),
