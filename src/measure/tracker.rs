@@ -161,11 +161,13 @@ impl Tracker {
                     s[k] += sig[k] * noise[k];
                 }
                 let (p, _) = cartesian(s);
+                // A noise-free tracker's covariance is 0, which weighs nothing: none then.
+                let covariance = self.covariance(&p);
                 Ok(PointMeasurement {
                     end,
                     point_in_world: Point3::from(p),
                     world_from_plate_rotation: None,
-                    covariance_m2: Some(self.covariance(&p)),
+                    covariance_m2: Some(covariance).filter(|c| c.cholesky().is_some()),
                     line: 0,
                 })
             })

@@ -124,7 +124,7 @@ fn lost_views_table(summary: &Summary) -> String {
     };
     let _ = writeln!(
         out,
-        "\nplate views lost ({} of {}{}), by group and cause:",
+        "\ntarget views lost ({} of {}{}), by group and cause:",
         p.views_commanded - p.views_measured,
         p.views_commanded,
         match (&summary.sweep_key, p.value) {

@@ -36,7 +36,7 @@ impl JointPhysics {
     /// A joint that is stiff enough to be rigid for calibration purposes, without play.
     pub fn rigid() -> Self {
         JointPhysics {
-            stiffness: 1e12,
+            stiffness: 1e15,
             backlash: 0.0,
             friction: 1e-3,
         }
@@ -77,6 +77,14 @@ pub struct NonGeometric {
     pub links: Vec<LinkCompliance>,
     /// Gravity along −z of the robot's root frame, m/s².
     pub gravity: f64,
+}
+
+/// The URDF effort limit of movable joint `m` (0 when not given).
+fn effort_limit(robot: &Robot, m: usize) -> f64 {
+    match robot.movable(m).kind {
+        crate::model::robot::JointKind::Continuous { effort, .. } => effort,
+        kind => kind.limits().map_or(0.0, |l| l.effort),
+    }
 }
 
 /// The derived preset's servo deflection at a revolute joint's effort limit, rad (0.1°: a
@@ -179,9 +187,9 @@ impl NonGeometric {
 
     /// Physics derived from any robot: every joint's servo deflects [`RATED_DEFLECTION_RAD`]
     /// (revolute) or [`RATED_DEFLECTION_M`] (prismatic) at its URDF effort limit, as a harmonic
-    /// drive or a ball screw does at its rated load; a joint without an effort limit gets the
-    /// stiffness that puts its natural frequency, with what it carries at home, at
-    /// [`FALLBACK_FREQUENCY_HZ`]. Friction is the URDF's `<dynamics friction>`, else 1 % of the
+    /// drive or a ball screw does at its rated load. A joint without an effort limit is driven
+    /// like its nearest ancestor of its kind with one; without such an ancestor, its stiffness
+    /// puts its natural frequency, with what it carries at home, at [`FALLBACK_FREQUENCY_HZ`]. Friction is the URDF's `<dynamics friction>`, else 1 % of the
     /// effort limit. No backlash and no compliant link unless the scenario gives them; Earth
     /// gravity.
     pub fn derived(robot: &Robot) -> Self {
@@ -190,10 +198,17 @@ impl NonGeometric {
         for m in 0..robot.dof() {
             let joint = robot.movable(m);
             let rotary = joint.kind.is_rotary();
-            let effort = match joint.kind {
-                crate::model::robot::JointKind::Continuous { effort, .. } => effort,
-                kind => kind.limits().map_or(0.0, |l| l.effort),
-            };
+            // A joint without an effort limit is driven like its nearest ancestor with one.
+            let mut effort = effort_limit(robot, m);
+            let mut up = robot.movable_parent(m);
+            while effort == 0.0
+                && let Some(a) = up
+            {
+                if robot.movable(a).kind.is_rotary() == rotary {
+                    effort = effort_limit(robot, a);
+                }
+                up = robot.movable_parent(a);
+            }
             let stiffness = if effort > 0.0 {
                 effort
                     / if rotary {

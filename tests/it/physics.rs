@@ -320,40 +320,76 @@ fn the_same_commands_give_bit_identical_poses() {
     assert_eq!(a, b);
 }
 
-#[test]
-fn realistic_head_deviates_from_kinematics_by_tenths_of_a_millimetre() {
-    let head = common::robot("iis_head");
-    let mut phys = PhysicalRobot::new(
-        &head,
-        &NonGeometric::realistic_head(),
-        SimSettings::default(),
-    )
-    .unwrap();
-    let plates = head.leaf_links();
+/// The mean and the largest distance of the links `ends` from where kinematics puts them, over
+/// `configs`, with physics `params`, metres.
+fn deviation_from_kinematics(
+    robot: &Robot,
+    params: &NonGeometric,
+    configs: &[Vec<f64>],
+    ends: &[usize],
+) -> (f64, f64) {
+    let mut phys = PhysicalRobot::new(robot, params, SimSettings::default()).unwrap();
     let mut worst: f64 = 0.0;
     let mut sum = 0.0;
     let mut n = 0.0;
-    for q in random_head_configs(&head, 20, 3) {
-        let r = phys.move_to(&q).unwrap();
-        let fk = head.root_from_links(&q);
-        for &p in &plates {
+    for q in configs {
+        let r = phys.move_to(q).unwrap();
+        let fk = robot.root_from_links(q);
+        for &p in ends {
             let d = (r.root_from_link[p].translation.vector - fk[p].translation.vector).norm();
             worst = worst.max(d);
             sum += d;
             n += 1.0;
         }
     }
+    (sum / n, worst)
+}
+
+#[test]
+fn realistic_head_deviates_from_kinematics_by_tenths_of_a_millimetre() {
+    let head = common::robot("iis_head");
+    let configs = random_head_configs(&head, 20, 3);
+    let params = NonGeometric::realistic_head();
+    let (mean, worst) = deviation_from_kinematics(&head, &params, &configs, &head.leaf_links());
     println!(
         "realistic head: plate deviation from kinematics mean {:.1} µm, max {:.1} µm",
-        sum / n * 1e6,
+        mean * 1e6,
         worst * 1e6
     );
     assert!(worst < 0.5e-3, "max deviation {} mm", worst * 1e3);
     assert!(
-        sum / n > 0.02e-3,
+        mean > 0.02e-3,
         "mean deviation {} mm: no non-geometric error?",
-        sum / n * 1e3
+        mean * 1e3
     );
+}
+
+#[test]
+fn the_derived_preset_deflects_an_arm_by_tens_to_hundreds_of_micrometres() {
+    // Servo stiffness from the effort limits (0.1° at the limit): the six-joint arm's tool
+    // deflects as a real arm's does, not by the 100 mm the head's 500 N·m/rad would give.
+    let arm = common::robot("arm6");
+    let params = NonGeometric::realistic(&arm);
+    assert_eq!(params, NonGeometric::derived(&arm));
+    let configs = random_head_configs(&arm, 30, 4);
+    let tool = [arm.link_index("tool0").unwrap()];
+    let (mean, worst) = deviation_from_kinematics(&arm, &params, &configs, &tool);
+    println!(
+        "arm6, derived preset: tool deviation from kinematics mean {:.1} µm, max {:.1} µm over 30 random configurations",
+        mean * 1e6,
+        worst * 1e6
+    );
+    assert!(mean > 20e-6 && mean < 500e-6, "mean {} µm", mean * 1e6);
+    assert!(worst < 1.5e-3, "max {} µm", worst * 1e6);
+    // Each joint's stiffness is its effort limit over 0.1°; the continuous wrist without an
+    // effort limit is driven like the wrist before it.
+    let k = |name: &str| {
+        let m = arm.movable_index_by_name(name).unwrap();
+        params.joint(&arm, m).stiffness
+    };
+    let rated = 0.1f64.to_radians();
+    assert!((k("shoulder_lift") - 150.0 / rated).abs() < 1e-6);
+    assert!((k("wrist_3") - 28.0 / rated).abs() < 1e-6);
 }
 
 #[test]
