@@ -79,6 +79,10 @@ fn write_robots(
         .map_err(|e| format_err("truth.urdf")(&e))?;
     let text = crate::model::urdf::to_string(&truth).map_err(|e| format_err("truth.urdf")(&e))?;
     report.write("truth.urdf", text.as_bytes())?;
+    // The nominal robot with the scenario's targets: the URDF `rig identify` reads data/ with.
+    let text =
+        crate::model::urdf::to_string(&s.robot).map_err(|e| format_err("nominal.urdf")(&e))?;
+    report.write("nominal.urdf", text.as_bytes())?;
     for m in &t.methods {
         if let Ok(score) = &m.result {
             let file = format!("calibrated_{}.urdf", m.method.name());
@@ -268,7 +272,7 @@ fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
 /// sweep), and the time taken.
 pub fn written_line(dir: &Path, swept: bool, nongeometric: bool, seconds: f64) -> String {
     format!(
-        "\nwrote {} (summary.json, trials.csv, {}data/, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
+        "\nwrote {} (summary.json, trials.csv, {}data/, nominal.urdf, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
         dir.display(),
         if nongeometric {
             "nongeometric.csv, "

@@ -332,3 +332,46 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
         "{err}"
     );
 }
+
+#[test]
+fn a_reports_data_identifies_again_with_its_nominal_urdf_which_holds_the_targets() {
+    // The reflector is a link the arm's URDF lacks; the report's nominal.urdf has it, so
+    // `rig identify` reads the report's data with it.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml"))
+        .unwrap()
+        .replace("trials = 20", "trials = 1")
+        .replace("../urdf/arm6.urdf", &common::crate_path("urdf/arm6.urdf").display().to_string());
+    std::fs::write(dir.path().join("arm.toml"), text).unwrap();
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "arm.toml", "--out", "report"]);
+    assert!(ok, "{stderr}");
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            "report/nominal.urdf",
+            "--data",
+            "report/data/trial000.csv",
+            "--truth",
+            "report/truth.urdf",
+            "--method",
+            "refined",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("smr"), "{stdout}");
+    // The URDF without the target cannot read it, and says which end it lacks.
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            &common::crate_path("urdf/arm6.urdf").display().to_string(),
+            "--data",
+            "report/data/trial000.csv",
+        ],
+    );
+    assert!(!ok);
+    assert!(stderr.contains("smr"), "{stderr}");
+}

@@ -163,6 +163,7 @@ fn the_report_directory_holds_every_output_and_reidentifies() {
         "summary.json",
         "trials.csv",
         rig::report::output::MANIFEST,
+        "nominal.urdf",
         "truth.urdf",
         "calibrated_point.urdf",
         "truth_position_mm.svg",
