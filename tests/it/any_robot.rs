@@ -341,7 +341,10 @@ fn a_reports_data_identifies_again_with_its_nominal_urdf_which_holds_the_targets
     let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml"))
         .unwrap()
         .replace("trials = 20", "trials = 1")
-        .replace("../urdf/arm6.urdf", &common::crate_path("urdf/arm6.urdf").display().to_string());
+        .replace(
+            "../urdf/arm6.urdf",
+            &common::crate_path("urdf/arm6.urdf").display().to_string(),
+        );
     std::fs::write(dir.path().join("arm.toml"), text).unwrap();
     let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "arm.toml", "--out", "report"]);
     assert!(ok, "{stderr}");
