@@ -9,11 +9,13 @@
 //!   identification, scores), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
+//! * [`render`]: what the camera sees in one trial, for `rig render`.
 
 pub mod design;
 pub mod expect;
 pub mod external;
 pub mod plan;
+pub mod render;
 pub mod runner;
 pub mod scenario;
 pub mod synth;

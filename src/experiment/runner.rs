@@ -229,6 +229,41 @@ fn physical_poses(
     .clone()
 }
 
+/// The seed of trial `trial`'s true robot: its own, or the scenario's for every trial.
+fn truth_seed(s: &Scenario, trial: usize) -> u64 {
+    if s.truth_per_trial {
+        trial_seed(s.seed, trial)
+    } else {
+        s.seed
+    }
+}
+
+/// The stream of trial `trial`'s measurement noise (the camera's or the tracker's).
+pub fn measurement_noise(s: &Scenario, trial: usize) -> random::Rng {
+    random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE)
+}
+
+/// Every link's pose in the measurement frame, at every command.
+pub type PosesInWorld = Vec<Vec<Isometry3<f64>>>;
+
+/// Trial `trial` of `s` posed as its run poses it: the true robot, and every link's pose in the
+/// measurement frame at every command of `cmds` (through the physics, when the scenario has it).
+pub fn trial_poses(
+    s: &Scenario,
+    trial: usize,
+    cmds: &[Command],
+) -> Result<(Robot, PosesInWorld), TrialError> {
+    let seed = truth_seed(s, trial);
+    let truth = perturb(&s.robot, &s.truth, seed);
+    let poses = physical_poses(s, &truth, seed, cmds, &Cache::default())?;
+    let world_from_links = poses
+        .root_from_links
+        .iter()
+        .map(|links| links.iter().map(|p| s.world_from_root * p).collect())
+        .collect();
+    Ok((truth, world_from_links))
+}
+
 fn run_trial(
     s: &Scenario,
     point: usize,
@@ -238,15 +273,11 @@ fn run_trial(
 ) -> Result<TrialOutcome, TrialError> {
     let nominal = &s.robot;
     let ends = &s.ends;
-    let truth_seed = if s.truth_per_trial {
-        trial_seed(s.seed, trial)
-    } else {
-        s.seed
-    };
+    let truth_seed = truth_seed(s, trial);
     let truth = perturb(nominal, &s.truth, truth_seed);
     let poses = physical_poses(s, &truth, truth_seed, cmds, cache)?;
     let world_from_root = s.world_from_root;
-    let mut noise = random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE);
+    let mut noise = measurement_noise(s, trial);
     let observer = match &s.measurement {
         Measurement::Points { noise_m } => Observer::Points {
             noise_m: *noise_m,

@@ -13,6 +13,7 @@
 //! * [`observe`]: the measurement system at work: visibility, observation models, plate poses.
 //! * [`placement`]: where the robot stands in the measurement frame (given, or facing the
 //!   instrument).
+//! * [`picture`]: whole camera images of the posed robot, for people (`rig render`).
 //! * [`render`]: the renderer of the `render` observation model: disk patches and their
 //!   centroids.
 //! * [`measurement`]: the measurement set and its CSV format.
@@ -22,6 +23,7 @@ pub mod instrument;
 pub mod measurement;
 pub mod observe;
 pub mod paper;
+pub mod picture;
 pub mod placement;
 pub mod plate;
 pub mod render;

@@ -11,6 +11,8 @@
 //! * [`design`]: what `rig design` prints and writes (plots, the plan as `plan.csv` and
 //!   `plan.toml`, `design.json`).
 //! * [`sim`]: what `rig sim` prints.
+//! * [`images`]: what `rig render` writes: each camera's picture with every disk's fate marked,
+//!   and `disks.csv`.
 //! * [`output`]: files and report directories written so that no file is lost and no half
 //!   output is seen.
 //!
@@ -21,6 +23,7 @@ pub mod design;
 pub mod expect;
 pub mod files;
 pub mod identify;
+pub mod images;
 pub mod output;
 pub mod plots;
 pub mod sim;

@@ -22,6 +22,7 @@ mod pose;
 mod poses;
 mod refine;
 mod regression;
+mod render;
 mod report;
 mod round_trip;
 mod scenario;

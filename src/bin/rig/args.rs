@@ -41,6 +41,29 @@ pub enum Command {
     /// far physics moves its end links from pure kinematics.
     #[command(allow_negative_numbers = true)]
     Sim(SimArgs),
+    /// Draw what the camera sees in one trial of a scenario: each camera's image at every
+    /// commanded configuration as PNG, with the measured disks and the reason for each lost one
+    /// marked, and every disk in disks.csv.
+    Render(RenderArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scenario file (with a [camera] of model gaussian or render).
+    pub file: PathBuf,
+    /// Image directory (default `results/<scenario name>_render/`); replaced atomically, and
+    /// only when it holds a previous report of the rig.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The trial to draw (its true robot, physics and noise, as the run has them).
+    #[arg(long, default_value_t = 0)]
+    pub trial: usize,
+    /// With a [sweep], the sweep point to draw (0 for the first value).
+    #[arg(long, default_value_t = 0)]
+    pub point: usize,
+    /// Draw only the first N commanded configurations (default: every one).
+    #[arg(long, value_parser = count::<1, { check::MAX_TEST_CONFIGURATIONS }>)]
+    pub limit: Option<usize>,
 }
 
 #[derive(Debug, Args)]

@@ -10,6 +10,7 @@ mod args;
 mod design;
 mod identify;
 mod load;
+mod render;
 mod scenario;
 mod sim;
 mod synth;
@@ -72,6 +73,7 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),
         Command::Design(args) => design::run(&args).map(Outcome::success),
+        Command::Render(args) => render::run(&args).map(Outcome::success),
     }
 }
 
