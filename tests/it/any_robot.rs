@@ -378,3 +378,73 @@ fn a_reports_data_identifies_again_with_its_nominal_urdf_which_holds_the_targets
     assert!(!ok);
     assert!(stderr.contains("smr"), "{stderr}");
 }
+
+#[test]
+fn synth_measures_named_targets_with_the_tracker_and_writes_the_nominal_that_holds_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--out",
+            "arm.csv",
+            "--camera",
+            "tracker",
+            "--target",
+            "tool0,0,10,0,-90,0,0",
+            "--samples-per-joint",
+            "10",
+            "--range-fraction",
+            "0.15",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("ends tool0_target, laser tracker"),
+        "{stdout}"
+    );
+    let nominal = rig::model::urdf::load(&dir.path().join("arm_nominal.urdf")).unwrap();
+    let target = nominal.link_index("tool0_target").unwrap();
+    let tool = nominal.link_index("tool0").unwrap();
+    let home = nominal.root_from_links(&nominal.home());
+    let offset = home[tool].inverse() * home[target];
+    assert!((offset.translation.vector - Vector3::new(0.0, 0.01, 0.0)).norm() < 1e-12);
+    // The tracker's points identify the arm (refined, weighed by their covariances) to the
+    // tracker's few micrometres.
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            "arm_nominal.urdf",
+            "--data",
+            "arm.csv",
+            "--method",
+            "refined",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("weighted by the point covariances"),
+        "{stdout}"
+    );
+    // A malformed target is refused with the syntax.
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--out",
+            "b.csv",
+            "--target",
+            "tool0,1,2",
+        ],
+    );
+    assert!(!ok);
+    assert!(stderr.contains("LINK,X,Y,Z"), "{stderr}");
+    assert!(!dir.path().join("b.csv").exists());
+}
