@@ -27,19 +27,9 @@ pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], gravity: f64) ->
     let g = Vector3::new(0.0, 0.0, -gravity);
     let mut loads = vec![0.0; robot.dof()];
     for (m, load) in loads.iter_mut().enumerate() {
-        let j = robot.movable_joints()[m];
-        let joint = &robot.joints()[j];
-        let (parent, _) = robot.joint_links(j);
-        let frame = poses[parent] * joint.parent_from_joint;
-        let axis = frame.rotation * robot.movable_axis(m).into_inner();
-        let origin = frame.translation.vector;
-        for (i, link) in robot.links().iter().enumerate() {
-            let Some(inertial) = &link.inertial else {
-                continue;
-            };
-            if !robot.link_moves_with(i, m) {
-                continue;
-            }
+        let joint = robot.movable(m);
+        let (axis, origin) = axis_in_root(robot, poses, m);
+        for (i, inertial) in carried(robot, m) {
             let com = (poses[i] * inertial.link_from_inertial).translation.vector;
             let force = g * inertial.mass;
             *load += if joint.kind.is_rotary() {
@@ -57,20 +47,10 @@ pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], gravity: f64) ->
 /// (kg), from the URDF inertials of every link it moves.
 pub fn carried_inertia(robot: &Robot, q: &[f64], m: usize) -> f64 {
     let poses = robot.root_from_links(q);
-    let j = robot.movable_joints()[m];
-    let joint = &robot.joints()[j];
-    let (parent, _) = robot.joint_links(j);
-    let frame = poses[parent] * joint.parent_from_joint;
-    let axis = frame.rotation * robot.movable_axis(m).into_inner();
-    let origin = frame.translation.vector;
+    let joint = robot.movable(m);
+    let (axis, origin) = axis_in_root(robot, &poses, m);
     let mut total = 0.0;
-    for (i, link) in robot.links().iter().enumerate() {
-        let Some(inertial) = &link.inertial else {
-            continue;
-        };
-        if !robot.link_moves_with(i, m) {
-            continue;
-        }
+    for (i, inertial) in carried(robot, m) {
         if !joint.kind.is_rotary() {
             total += inertial.mass;
             continue;
@@ -81,6 +61,31 @@ pub fn carried_inertia(robot: &Robot, q: &[f64], m: usize) -> f64 {
         total += a.dot(&(inertial.inertia * a)) + inertial.mass * arm.norm_squared();
     }
     total
+}
+
+/// Movable joint `m`'s axis (unit) and a point on it, in the root frame, with every link at
+/// `poses`.
+fn axis_in_root(robot: &Robot, poses: &[Isometry3<f64>], m: usize) -> (Vector3<f64>, Vector3<f64>) {
+    let j = robot.movable_joints()[m];
+    let (parent, _) = robot.joint_links(j);
+    let frame = poses[parent] * robot.joints()[j].parent_from_joint;
+    (
+        frame.rotation * robot.movable_axis(m).into_inner(),
+        frame.translation.vector,
+    )
+}
+
+/// The links movable joint `m` moves that have an inertial, with it.
+fn carried(
+    robot: &Robot,
+    m: usize,
+) -> impl Iterator<Item = (usize, &crate::model::robot::Inertial)> {
+    robot
+        .links()
+        .iter()
+        .enumerate()
+        .filter(move |(i, _)| robot.link_moves_with(*i, m))
+        .filter_map(|(i, l)| l.inertial.as_ref().map(|inertial| (i, inertial)))
 }
 
 /// Whether link `link` is `ancestor` or hangs below it.
