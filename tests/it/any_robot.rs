@@ -145,7 +145,7 @@ fn assert_complete(name: &str, s: &Summary) {
 
 #[test]
 fn the_arm_measured_by_a_tracker_runs_end_to_end_and_the_compensated_method_meets_the_bound() {
-    let set = shipped("arm6_tracker", &[("trials = 20", "trials = 8")]);
+    let set = shipped("arm6_tracker", &[]);
     let (_, s) = common::run_and_summarise(&set, 2);
     assert_complete("arm6_tracker", &s);
     let compensated = s.points[0]
@@ -162,7 +162,7 @@ fn the_arm_measured_by_a_tracker_runs_end_to_end_and_the_compensated_method_meet
 
 #[test]
 fn the_scara_seen_by_the_camera_runs_end_to_end() {
-    let set = shipped("scara_camera", &[("trials = 20", "trials = 8")]);
+    let set = shipped("scara_camera", &[]);
     let (_, s) = common::run_and_summarise(&set, 2);
     assert_complete("scara_camera", &s);
     let refined = s.points[0]
