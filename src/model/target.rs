@@ -184,6 +184,20 @@ mod tests {
     }
 
     #[test]
+    fn a_leaf_fixed_to_the_root_is_no_default_end() {
+        // As a UR5's `base` frame: a leaf on a fixed joint from the root.
+        let text = r#"<robot name="r">
+          <link name="base_link"/><link name="base"/><link name="arm"/>
+          <joint name="base_frame" type="fixed"><parent link="base_link"/><child link="base"/></joint>
+          <joint name="j" type="continuous"><parent link="base_link"/><child link="arm"/>
+            <axis xyz="0 0 1"/></joint>
+        </robot>"#;
+        let robot = crate::model::urdf::parse(text, "r.urdf").unwrap();
+        assert_eq!(robot.leaf_links().len(), 2);
+        assert_eq!(default_ends(&robot), vec![robot.link_index("arm").unwrap()]);
+    }
+
+    #[test]
     fn targets_that_cannot_be_measured_or_named_are_refused() {
         let robot = arm();
         let at = |link: &str| Target {
