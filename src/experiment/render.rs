@@ -24,9 +24,16 @@ pub enum RenderError {
     NoCamera(&'static str),
     #[error("trial {trial} does not exist: the scenario has {trials} (0 to {})", .trials - 1)]
     NoTrial { trial: usize, trials: usize },
+    #[error(
+        "camera.image_px: {0} × {1} pixels is more than rig render draws ({MAX_PIXELS} pixels per image, e.g. 4096 × 4096)"
+    )]
+    TooLarge(u32, u32),
     #[error(transparent)]
     Trial(#[from] TrialError),
 }
+
+/// Most pixels in one rendered image (a 4096 × 4096 image: 16.8 million rays and 50 MB).
+pub const MAX_PIXELS: u64 = 4096 * 4096;
 
 /// One command as the camera saw it.
 pub struct Frame {
@@ -60,6 +67,10 @@ pub fn observe_trial<'a>(
         }
         Measurement::Points { .. } => return Err(RenderError::NoCamera("bare points")),
     };
+    let [w, h] = system.rig.left.intrinsics.size_px;
+    if u64::from(w) * u64::from(h) > MAX_PIXELS {
+        return Err(RenderError::TooLarge(w, h));
+    }
     if trial >= s.trials {
         return Err(RenderError::NoTrial {
             trial,

@@ -87,6 +87,44 @@ pub enum MethodError {
     /// Any other identifier's reason (an external command's, say).
     #[error("{0}")]
     Failed(String),
+    /// A joint's group had too few samples because the instrument lost its views: the
+    /// identifier's complaint, with the cause.
+    #[error("{source}, because views were lost in that group: {lost}")]
+    Starved {
+        source: IdentifyError,
+        /// `18 outside the image, 2 too oblique`.
+        lost: String,
+    },
+}
+
+impl MethodError {
+    /// The error, with the views lost in the group it names when it is a group without enough
+    /// samples and the trial lost views there (`lost`, by group and cause).
+    fn with_lost_views(self, lost: &[crate::experiment::plan::LostViews]) -> MethodError {
+        let MethodError::Identify(e) = &self else {
+            return self;
+        };
+        let (IdentifyError::MissingGroup { joint, .. }
+        | IdentifyError::TooFewSamples { joint, .. }) = e
+        else {
+            return self;
+        };
+        let causes: Vec<String> = lost
+            .iter()
+            .filter(|l| l.group == *joint)
+            .map(|l| format!("{} {}", l.views, l.cause))
+            .collect();
+        if causes.is_empty() {
+            return self;
+        }
+        match self {
+            MethodError::Identify(source) => MethodError::Starved {
+                source,
+                lost: causes.join(", "),
+            },
+            other => other,
+        }
+    }
 }
 
 impl From<IdentifierError> for MethodError {
@@ -305,6 +343,7 @@ fn run_trial(
         s,
         &measured.data,
         unseen,
+        &measured.lost_by_group,
         &truth,
         &truth_model,
         &test_configs,
@@ -343,11 +382,13 @@ fn run_trial(
 
 /// Identifies the scenario's robot from `data` with every method of the scenario, and scores
 /// each model against the truth at `test_configs`. With ends never measured (`unseen`, their
-/// descriptions), every method fails with that cause.
+/// descriptions), every method fails with that cause; a group starved of samples says which of
+/// its views were `lost`, and why.
 fn identify_all(
     s: &Scenario,
     data: &MeasurementSet,
     unseen: Vec<String>,
+    lost: &[crate::experiment::plan::LostViews],
     truth: &Robot,
     truth_model: &CpcModel,
     test_configs: &[Vec<f64>],
@@ -361,7 +402,7 @@ fn identify_all(
                 method
                     .identify(nominal, data)
                     .map(|i| (i.identification, i.refine))
-                    .map_err(MethodError::from)
+                    .map_err(|e| MethodError::from(e).with_lost_views(lost))
             } else {
                 Err(MethodError::Unseen(unseen.clone()))
             };

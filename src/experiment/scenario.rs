@@ -88,6 +88,29 @@ struct RawExpect {
     at: Option<f64>,
 }
 
+/// An array of exactly `N` values: serde's fixed-size arrays would take the first `N` of a
+/// longer TOML array and drop the rest without a word.
+fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let v = Vec::<T>::deserialize(d)?;
+    let n = v.len();
+    <[T; N]>::try_from(v).map_err(|_| {
+        serde::de::Error::invalid_length(n, &format!("an array of length {N}").as_str())
+    })
+}
+
+/// [`exact`] for an optional key.
+fn exact_opt<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    exact(d).map(Some)
+}
+
 fn one() -> u64 {
     1
 }
@@ -133,10 +156,10 @@ struct RawJointPhysics {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number K or an array [KX, KY, KZ]")]
 enum OneOrThree {
     One(f64),
-    Three([f64; 3]),
+    Three(#[serde(deserialize_with = "exact")] [f64; 3]),
 }
 
 #[derive(Debug, Deserialize)]
@@ -207,6 +230,7 @@ struct RawCamera {
     baseline_mm: f64,
     focal_mm: f64,
     pixel_um: f64,
+    #[serde(deserialize_with = "exact")]
     image_px: [u32; 2],
     distance_mm: f64,
     max_angle_deg: f64,
@@ -240,6 +264,7 @@ struct RawTracker {
     range_noise_um: f64,
     range_noise_ppm: f64,
     angle_noise_urad: f64,
+    #[serde(deserialize_with = "exact")]
     range_mm: [f64; 2],
     distance_mm: f64,
     acceptance_deg: f64,
@@ -267,22 +292,26 @@ struct RawTarget {
     link: Option<String>,
     name: Option<String>,
     kind: Option<String>,
+    #[serde(default, deserialize_with = "exact_opt")]
     xyz_mm: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     rpy_deg: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPlacement {
+    #[serde(default, deserialize_with = "exact_opt")]
     base_xyz_mm: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     base_rpy_deg: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number R (for ±R) or an array [LO, HI]")]
 enum RawRange {
     Symmetric(f64),
-    Interval([f64; 2]),
+    Interval(#[serde(deserialize_with = "exact")] [f64; 2]),
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -444,6 +473,19 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     };
     let (key, values) = (sweep.key.clone(), sweep.values.clone());
     check_sweep_values(&values, &file)?;
+    // A sweep of the instrument the scenario does not use would make one it did not ask for.
+    let absent = match key.split('.').next() {
+        Some("tracker") if raw.tracker.is_none() => Some("[tracker]"),
+        Some("camera") if raw.tracker.is_some() => Some("[camera] (it measures with the tracker)"),
+        _ => None,
+    };
+    if let Some(section) = absent {
+        return Err(ScenarioError::Key {
+            file: file.clone(),
+            key: "sweep.key".into(),
+            message: format!("'{key}' is a key of {section}, which this scenario does not have"),
+        });
+    }
     let mut doc: toml::Table = text.parse().map_err(|e| toml_error(&file, e))?;
     doc.remove("sweep");
     let mut points = Vec::with_capacity(values.len());
@@ -957,18 +999,20 @@ fn validate_measurement(
 /// `[tracker]`: the station's noise, range and reflectors, and its working distance (m).
 fn validate_tracker(keys: &Keys, t: &RawTracker) -> Result<(Tracker, f64), ScenarioError> {
     let max_mm = check::MAX_LENGTH_M * 1e3;
-    let range_noise_um = keys.non_negative("tracker.range_noise_um", t.range_noise_um)?;
-    keys.bounded("tracker.range_noise_um", range_noise_um, 0.0, 1e5)?;
-    let ppm = keys.non_negative("tracker.range_noise_ppm", t.range_noise_ppm)?;
-    keys.bounded("tracker.range_noise_ppm", ppm, 0.0, 1e4)?;
-    let angle_urad = keys.non_negative("tracker.angle_noise_urad", t.angle_noise_urad)?;
-    keys.bounded("tracker.angle_noise_urad", angle_urad, 0.0, 1e5)?;
-    if range_noise_um + ppm == 0.0 && angle_urad > 0.0
-        || angle_urad == 0.0 && range_noise_um + ppm > 0.0
-    {
+    // 0 (none), or from a nanometre (a nanoradian, a thousandth of a ppm): the covariances
+    // then stay within what the refinement accepts.
+    let range_noise_um = keys.noise("tracker.range_noise_um", t.range_noise_um, 1e-3, 1e5)?;
+    let ppm = keys.noise("tracker.range_noise_ppm", t.range_noise_ppm, 1e-3, 1e4)?;
+    let angle_urad = keys.noise("tracker.angle_noise_urad", t.angle_noise_urad, 1e-3, 1e5)?;
+    let zero = match (range_noise_um + ppm == 0.0, angle_urad == 0.0) {
+        (true, false) => Some("tracker.range_noise_um"),
+        (false, true) => Some("tracker.angle_noise_urad"),
+        _ => None,
+    };
+    if let Some(key) = zero {
         return Err(keys.error(
-            "tracker.angle_noise_urad",
-            "give both the range and the angle noise, or neither: with one of them 0 the points' covariances are singular".into(),
+            key,
+            "is 0 while the other noise is not: give both the range and the angle noise, or neither (with one of them 0 the points' covariances are singular)".into(),
         ));
     }
     let [lo, hi] = t.range_mm;

@@ -156,7 +156,7 @@ pub enum SynthError {
     Spec(#[from] SynthSpecError),
     #[error("robot '{0}' has no movable joint: there is nothing to calibrate")]
     NoMovableJoint(String),
-    #[error("a plate is never measured: {0}")]
+    #[error("a target is never measured: {0}")]
     Unseen(String),
     #[error(transparent)]
     Cpc(#[from] CpcError),

@@ -17,7 +17,7 @@ use crate::model::robot::Robot;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlacementError {
     #[error(
-        "the targets at home face opposite ways (their mean normal has length {}), so no placement faces them all to the instrument: give the base pose ([placement] base_xyz_mm, base_rpy_deg) or a home where they face one way",
+        "the targets at home face opposite ways (their mean normal has length {}), so no placement faces them all to the instrument: give the base pose (a scenario's [placement] base_xyz_mm, base_rpy_deg) or a home where they face one way",
         crate::check::show(*.0)
     )]
     Opposed(f64),

@@ -22,7 +22,7 @@ pub const MAX_TARGETS: usize = 64;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     /// Its own link's name; `None`: the carrying link's name when there is no offset, else
-    /// `LINK_target`.
+    /// `LINK_target` (`LINK_target_2`, ... for the next ones on that link).
     pub name: Option<String>,
     /// The link that carries it.
     pub link: String,
@@ -54,7 +54,8 @@ pub enum TargetError {
 }
 
 impl Target {
-    /// The name of the target's end link.
+    /// The name of the target's end link, before [`attach`] tells apart unnamed targets with
+    /// offsets on one link.
     pub fn end_name(&self) -> String {
         match (&self.name, &self.link_from_target) {
             (Some(n), _) => n.clone(),
@@ -101,7 +102,16 @@ pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<usize>), 
                 link: t.link.clone(),
             });
         }
-        let name = t.end_name();
+        let mut name = t.end_name();
+        // A second unnamed target with an offset on one link: LINK_target_2, _3, ...
+        if t.name.is_none() && t.link_from_target.is_some() {
+            let base = name.clone();
+            let mut k = 1;
+            while names.contains(&name) || robot.link_index(&name).is_some() {
+                k += 1;
+                name = format!("{base}_{k}");
+            }
+        }
         if names.contains(&name) {
             return Err(TargetError::Duplicate { index, name });
         }

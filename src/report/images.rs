@@ -208,7 +208,10 @@ impl Frame<'_> {
             .filter_map(|d| cam.project(&(world_from_plate * d)))
             .map(|p| p.y - at.y)
             .fold(0.0, f64::max);
-        let x = (at.x - 4.0 * first.len() as f64).max(4.0) as i64;
+        let right_edge = cam.intrinsics.size_px[0] as i64 - width - 4;
+        let x = ((at.x - 4.0 * first.len() as f64) as i64)
+            .min(right_edge)
+            .max(4);
         let mut y = (at.y + below + 14.0).max(16.0) as i64;
         // Below any label already drawn that it would overlap.
         while let Some(l) = labels

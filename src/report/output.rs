@@ -285,6 +285,17 @@ pub fn check_report_destination(dest: &Path) -> Result<(), OutputError> {
     }
 }
 
+/// The kind of rig report `dir` holds (`scenario`, `design`, `render`), if it holds one.
+pub fn report_kind(dir: &Path) -> Option<String> {
+    if !is_report(dir) {
+        return None;
+    }
+    std::fs::read(dir.join(MANIFEST))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v.get("rig_report")?.as_str().map(str::to_string))
+}
+
 /// Whether `dir` holds a report of the rig (its manifest names it so).
 fn is_report(dir: &Path) -> bool {
     let path = dir.join(MANIFEST);

@@ -289,6 +289,12 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
             "tracker.angle_noise_urad",
             "both",
         ),
+        (
+            "angle_noise_urad = 3.0",
+            "angle_noise_urad = 1e-9",
+            "tracker.angle_noise_urad",
+            "must be 0 or a number from 0.001",
+        ),
         ("[tracker]", "[camera]\n[tracker]", "tracker", "not both"),
         (
             "methods = [\"point\", \"refined\", \"compensated\"]",
@@ -316,6 +322,20 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
             "{to}: {err}"
         );
     }
+    // A fixed-length array with more values than it takes is refused, not cut short.
+    let long = base.replace(
+        "xyz_mm = [0.0, 10.0, 0.0]",
+        "xyz_mm = [0.0, 10.0, 0.0, 5.0]",
+    );
+    let err =
+        rig::experiment::scenario::parse(&long, &common::crate_path("scenarios/arm6_tracker.toml"))
+            .unwrap_err()
+            .to_string();
+    assert!(
+        err.contains("xyz_mm = [0.0, 10.0, 0.0, 5.0]")
+            && err.contains("expected an array of length 3"),
+        "{err}"
+    );
     // Targets at home that face opposite ways cannot be placed automatically.
     let opposed = base.replace(
         "rpy_deg = [-90.0, 0.0, 0.0]",
@@ -431,6 +451,33 @@ fn synth_measures_named_targets_with_the_tracker_and_writes_the_nominal_that_hol
         stdout.contains("weighted by the point covariances"),
         "{stdout}"
     );
+    // Two unnamed targets on one link are told apart; a named one keeps its name.
+    let (ok, stdout, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--out",
+            "two.csv",
+            "--camera",
+            "tracker",
+            "--target",
+            "tool0,0,10,0,-90,0,0",
+            "--target",
+            "tool0,0,10,10,-90,0,0",
+            "--target",
+            "smr=tool0,10,10,0,-90,0,0",
+            "--range-fraction",
+            "0.1",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("ends tool0_target, tool0_target_2, smr"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("two_nominal.urdf"), "{stdout}");
     // A malformed target is refused with the syntax.
     let (ok, _, stderr) = common::run_rig(
         dir.path(),
@@ -447,4 +494,34 @@ fn synth_measures_named_targets_with_the_tracker_and_writes_the_nominal_that_hol
     assert!(!ok);
     assert!(stderr.contains("LINK,X,Y,Z"), "{stderr}");
     assert!(!dir.path().join("b.csv").exists());
+}
+
+#[test]
+fn a_group_starved_by_lost_views_says_which_views_were_lost_and_why() {
+    // The arm seen by the camera without targets or ranges of its own: the shoulder's sweep
+    // takes the tool out of view, and the failure says so rather than blaming the plan.
+    let text = format!(
+        "robot = \"{}\"\ntrials = 2\n[camera]\n[plan]\nsamples_per_joint = 6\n",
+        common::crate_path("urdf/arm6.urdf").display()
+    );
+    let (_, s) = common::run_and_summarise(&common::scenario(&text, "arm.toml"), 1);
+    let point = &s.points[0].methods[0];
+    assert_eq!(point.trials_ok, 0);
+    let (reason, trials) = &point.failures[0];
+    assert_eq!(*trials, 2);
+    assert!(
+        reason.contains("group 'shoulder_lift'")
+            && reason.contains("because views were lost in that group")
+            && reason.contains("outside the image"),
+        "{reason}"
+    );
+    // A sweep of the tracker's keys in a camera scenario is refused, naming the sweep.
+    let sweep = format!("{text}[sweep]\nkey = \"tracker.distance_mm\"\nvalues = [1000]\n");
+    let err = rig::experiment::scenario::parse(&sweep, std::path::Path::new("arm.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("sweep.key") && err.contains("[tracker]"),
+        "{err}"
+    );
 }

@@ -110,4 +110,22 @@ fn render_refuses_a_scenario_without_a_camera_and_a_trial_it_does_not_have() {
     assert!(!ok);
     assert!(stderr.contains("trial 3 does not exist"), "{stderr}");
     assert!(!dir.path().join("p").exists(), "nothing written");
+    // Too large an image to draw.
+    let huge = wide_pan().replace("[camera]\n", "[camera]\nimage_px = [5000, 5000]\n");
+    std::fs::write(dir.path().join("huge.toml"), huge).unwrap();
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["render", "huge.toml", "--out", "p"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("camera.image_px") && stderr.contains("4096"),
+        "{stderr}"
+    );
+    // A scenario's report is not replaced by pictures.
+    let narrow = wide_pan().replace("range_deg = 80", "range_deg = 45");
+    std::fs::write(dir.path().join("wide.toml"), narrow).unwrap();
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "wide.toml", "--out", "r"]);
+    assert!(ok, "{stderr}");
+    let (ok, _, stderr) = common::run_rig(dir.path(), &["render", "wide.toml", "--out", "r"]);
+    assert!(!ok);
+    assert!(stderr.contains("report of rig scenario"), "{stderr}");
+    assert!(dir.path().join("r/summary.json").exists());
 }

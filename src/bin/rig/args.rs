@@ -264,9 +264,10 @@ pub struct SynthArgs {
     pub camera: CameraArg,
     /// What is measured (repeatable): `LINK` (its frame), `LINK,X,Y,Z` (mm from its frame) or
     /// `LINK,X,Y,Z,ROLL,PITCH,YAW` (and degrees, as a URDF origin), like a scenario's
-    /// `[[targets]]`; a target with an offset is a new link `LINK_target`, written in
-    /// `<stem>_nominal.urdf`. Default: every leaf link some joint moves.
-    #[arg(long = "target", value_name = "LINK[,X,Y,Z[,R,P,Y]]")]
+    /// `[[targets]]`, optionally named `NAME=LINK,...`; a target with an offset is a new link
+    /// (`NAME`, or `LINK_target`, `LINK_target_2`, ...), written in `<stem>_nominal.urdf`.
+    /// Default: every leaf link some joint moves.
+    #[arg(long = "target", value_name = "[NAME=]LINK[,X,Y,Z[,R,P,Y]]")]
     pub targets: Vec<String>,
     /// Image noise of the `gaussian` camera, pixels per coordinate.
     #[arg(long, default_value_t = paper::IMAGE_NOISE_PX, value_parser = number)]

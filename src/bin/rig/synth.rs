@@ -33,9 +33,20 @@ pub fn run(args: &SynthArgs) -> Result<String> {
     if let Err(msg) = spec.validate() {
         bail!("invalid option: {msg}");
     }
-    let problem = synthesize(&nominal, &spec)?;
-    let truth_path = write_files(args, &problem, nominal.links().len())?;
-    Ok(summary_line(args, &spec, &nominal, &problem, &truth_path))
+    let problem = synthesize(&nominal, &spec).map_err(|e| match e {
+        rig::experiment::synth::SynthError::Target(t) => anyhow::anyhow!("--target: {t}"),
+        other => other.into(),
+    })?;
+    let (truth_path, nominal_path) = write_files(args, &problem, nominal.links().len())?;
+    let mut line = summary_line(args, &spec, &nominal, &problem, &truth_path);
+    if let Some(p) = nominal_path {
+        line.push_str(&format!(
+            "and the nominal robot with its targets {} (the URDF to identify it with)
+",
+            p.display()
+        ));
+    }
+    Ok(line)
 }
 
 /// The library's specification of the flags (mm and degrees as the perturbation takes them).
@@ -70,9 +81,17 @@ fn camera(model: ObservationModel) -> Instrument {
     Instrument::Camera(Box::new(MeasurementSystem::paper(model)))
 }
 
-/// `--target LINK[,X,Y,Z[,ROLL,PITCH,YAW]]` (mm, degrees).
+/// `--target [NAME=]LINK[,X,Y,Z[,ROLL,PITCH,YAW]]` (mm, degrees).
 fn target(text: &str) -> Result<Target> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let (name, rest) = match text.split_once('=') {
+        Some((n, rest)) => (Some(n.trim().to_string()), rest),
+        None => (None, text),
+    };
+    if let Some(n) = &name {
+        rig::check::plain_name(n)
+            .map_err(|e| anyhow::anyhow!("--target {text}: name '{n}' {e}"))?;
+    }
+    let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
     let numbers = parts[1..]
         .iter()
         .map(|p| {
@@ -100,7 +119,7 @@ fn target(text: &str) -> Result<Target> {
         )
     });
     Ok(Target {
-        name: None,
+        name,
         link: parts[0].to_string(),
         link_from_target,
     })
@@ -108,8 +127,12 @@ fn target(text: &str) -> Result<Target> {
 
 /// Writes the measurement file and the true robot beside it (`<stem>_true.urdf`), and the
 /// nominal robot with its targets' links (`<stem>_nominal.urdf`) when targets added links to the
-/// `given_links` of the URDF given; returns the true robot's path.
-fn write_files(args: &SynthArgs, problem: &SynthProblem, given_links: usize) -> Result<PathBuf> {
+/// `given_links` of the URDF given; returns both paths.
+fn write_files(
+    args: &SynthArgs,
+    problem: &SynthProblem,
+    given_links: usize,
+) -> Result<(PathBuf, Option<PathBuf>)> {
     let mut csv = Vec::new();
     problem.data.write_csv(&mut csv, &problem.truth)?;
     let stem = args
@@ -127,12 +150,13 @@ fn write_files(args: &SynthArgs, problem: &SynthProblem, given_links: usize) -> 
     files.add(&args.out, &csv)?;
     files.add(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())?;
     // Targets with offsets are links the given URDF lacks: `rig identify` needs them.
-    if problem.nominal.links().len() != given_links {
-        let nominal_path = args.out.with_file_name(format!("{stem}_nominal.urdf"));
-        files.add(&nominal_path, urdf::to_string(&problem.nominal)?.as_bytes())?;
+    let nominal_path = (problem.nominal.links().len() != given_links)
+        .then(|| args.out.with_file_name(format!("{stem}_nominal.urdf")));
+    if let Some(path) = &nominal_path {
+        files.add(path, urdf::to_string(&problem.nominal)?.as_bytes())?;
     }
     files.commit()?;
-    Ok(truth_path)
+    Ok((truth_path, nominal_path))
 }
 
 /// What `rig synth` prints: the files written and what they hold.
