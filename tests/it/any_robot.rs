@@ -143,16 +143,26 @@ fn assert_complete(name: &str, s: &Summary) {
     assert!(p.bound_rms_mm.is_some_and(|b| b > 0.0), "{name}");
 }
 
-#[test]
-fn the_arm_measured_by_a_tracker_runs_end_to_end_and_the_compensated_method_meets_the_bound() {
-    let set = shipped("arm6_tracker", &[]);
-    let (_, s) = common::run_and_summarise(&set, 2);
-    assert_complete("arm6_tracker", &s);
-    let compensated = s.points[0]
+/// The shipped scenario `name` run as shipped, and checked complete ([`assert_complete`]).
+fn run_complete(name: &str) -> Summary {
+    let (_, s) = common::run_and_summarise(&shipped(name, &[]), 2);
+    assert_complete(name, &s);
+    s
+}
+
+/// The figures of method `name` at the first point.
+fn method<'a>(s: &'a Summary, name: &str) -> &'a rig::report::MethodSummary {
+    s.points[0]
         .methods
         .iter()
-        .find(|m| m.method == "compensated")
-        .unwrap();
+        .find(|m| m.method == name)
+        .unwrap()
+}
+
+#[test]
+fn the_arm_measured_by_a_tracker_runs_end_to_end_and_the_compensated_method_meets_the_bound() {
+    let s = run_complete("arm6_tracker");
+    let compensated = method(&s, "compensated");
     // The servo sag (0.25 mm on average) is modelled: the residuals are the tracker's noise.
     let chi2 = compensated.mean_chi2_per_dof.unwrap();
     assert!((chi2 - 1.0).abs() < 0.1, "χ²/dof {chi2}");
@@ -162,14 +172,8 @@ fn the_arm_measured_by_a_tracker_runs_end_to_end_and_the_compensated_method_meet
 
 #[test]
 fn the_scara_seen_by_the_camera_runs_end_to_end() {
-    let set = shipped("scara_camera", &[]);
-    let (_, s) = common::run_and_summarise(&set, 2);
-    assert_complete("scara_camera", &s);
-    let refined = s.points[0]
-        .methods
-        .iter()
-        .find(|m| m.method == "refined")
-        .unwrap();
+    let s = run_complete("scara_camera");
+    let refined = method(&s, "refined");
     let ratio = refined.rms_over_bound.unwrap();
     assert!(ratio > 0.7 && ratio < 1.3, "RMS/bound {ratio}");
 }
