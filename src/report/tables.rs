@@ -115,25 +115,24 @@ pub fn tables(summary: &Summary) -> String {
     out
 }
 
-/// The plate views lost over the trials, by group and cause: at the only point, or at the last
-/// one of a sweep. Nothing when every view was measured.
+/// The target views lost over the trials, by group and cause, at every point (of a sweep) that
+/// lost any. Nothing when every view was measured.
 fn lost_views_table(summary: &Summary) -> String {
     let mut out = String::new();
-    let Some(p) = summary.points.last().filter(|p| !p.lost_views.is_empty()) else {
-        return out;
-    };
-    let _ = writeln!(
-        out,
-        "\ntarget views lost ({} of {}{}), by group and cause:",
-        p.views_commanded - p.views_measured,
-        p.views_commanded,
-        match (&summary.sweep_key, p.value) {
-            (Some(k), Some(v)) => format!(", at {k} = {v}"),
-            _ => String::new(),
+    for p in summary.points.iter().filter(|p| !p.lost_views.is_empty()) {
+        let _ = writeln!(
+            out,
+            "\ntarget views lost ({} of {}{}), by group and cause:",
+            p.views_commanded - p.views_measured,
+            p.views_commanded,
+            match (&summary.sweep_key, p.value) {
+                (Some(k), Some(v)) => format!(", at {k} = {v}"),
+                _ => String::new(),
+            }
+        );
+        for l in &p.lost_views {
+            let _ = writeln!(out, "    {:<14} {:>7}  {}", l.group, l.views, l.cause);
         }
-    );
-    for l in &p.lost_views {
-        let _ = writeln!(out, "    {:<14} {:>7}  {}", l.group, l.views, l.cause);
     }
     out
 }

@@ -461,4 +461,15 @@ fn lost_plate_views_are_counted_by_group_and_cause() {
             .as_array()
             .is_some_and(|a| !a.is_empty())
     );
+    // In a sweep, every point that lost views has its own table.
+    let sweep = format!("{text}[sweep]\nkey = \"plan.joints.pan.range_deg\"\nvalues = [75, 80]\n");
+    let set = common::scenario(&sweep, "scenarios/lost.toml");
+    let (_, summary) = common::run_and_summarise(&set, 2);
+    let printed = rig::report::tables(&summary);
+    for (k, p) in summary.points.iter().enumerate() {
+        assert!(!p.lost_views.is_empty(), "point {k}");
+        let v = [75, 80][k];
+        let header = format!(", at plan.joints.pan.range_deg = {v}), by group and cause:");
+        assert!(printed.contains(&header), "{printed}");
+    }
 }
