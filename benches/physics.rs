@@ -1,6 +1,8 @@
-//! Speed of the physical head: moving to and settling one configuration (target: under 10 ms on
-//! one core), for the steps of a calibration sweep and for random test configurations, with the
-//! realistic non-geometric parameters. The number of steps each takes is printed once.
+//! Speed of the physical head: moving to and settling one configuration (targets: at most 1 ms for
+//! a calibration configuration and 2 ms for a random test configuration, on one core), for the
+//! steps of a calibration sweep and for random test configurations, with the realistic
+//! non-geometric parameters; settled from the predicted equilibrium (the default) against every
+//! move simulated (as before), in one run. The number of steps each takes is printed once.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -36,33 +38,41 @@ fn bench_physics(c: &mut Criterion) {
                 .collect()
         })
         .collect();
-    for (label, configs) in [("sweep", &sweep), ("random", &tests)] {
-        let mut phys = PhysicalRobot::new(&head, &params, SimSettings::default()).unwrap();
-        let (mut moves, mut settles, mut passes) = (0, 0, 0);
-        for q in configs.iter() {
-            let r = phys.move_to(q).unwrap();
-            moves += r.move_steps;
-            settles += r.settle_steps;
-            passes += r.passes;
+    // From the predicted equilibrium (the default) and with every move simulated (the rig
+    // before issue 15), side by side in one run.
+    for (path, warm_start) in [("equilibrium", true), ("simulated_moves", false)] {
+        let settings = SimSettings {
+            warm_start,
+            ..SimSettings::default()
+        };
+        for (label, configs) in [("sweep", &sweep), ("random", &tests)] {
+            let mut phys = PhysicalRobot::new(&head, &params, settings).unwrap();
+            let (mut moves, mut settles, mut passes) = (0, 0, 0);
+            for q in configs.iter() {
+                let r = phys.move_to(q).unwrap();
+                moves += r.move_steps;
+                settles += r.settle_steps;
+                passes += r.passes;
+            }
+            let n = configs.len() as f64;
+            println!(
+                "{path}/{label}: per configuration {:.1} move steps (20 ms) + {:.1} settle steps (1 ms), {:.2} passes",
+                moves as f64 / n,
+                settles as f64 / n,
+                passes as f64 / n
+            );
+            let mut phys = PhysicalRobot::new(&head, &params, settings).unwrap();
+            let mut i = 0;
+            c.bench_function(
+                &format!("move_and_settle/iis_head/realistic/{path}/{label}"),
+                |b| {
+                    b.iter(|| {
+                        i = (i + 1) % configs.len();
+                        black_box(phys.move_to(&configs[i]).unwrap())
+                    })
+                },
+            );
         }
-        let n = configs.len() as f64;
-        println!(
-            "{label}: per configuration {:.1} move steps (20 ms) + {:.1} settle steps (1 ms), {:.2} passes",
-            moves as f64 / n,
-            settles as f64 / n,
-            passes as f64 / n
-        );
-        let mut phys = PhysicalRobot::new(&head, &params, SimSettings::default()).unwrap();
-        let mut i = 0;
-        c.bench_function(
-            &format!("move_and_settle/iis_head/realistic/{label}"),
-            |b| {
-                b.iter(|| {
-                    i = (i + 1) % configs.len();
-                    black_box(phys.move_to(&configs[i]).unwrap())
-                })
-            },
-        );
     }
     c.bench_function("build_and_home/iis_head/realistic", |b| {
         b.iter(|| PhysicalRobot::new(black_box(&head), &params, SimSettings::default()).unwrap())

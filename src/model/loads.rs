@@ -65,7 +65,11 @@ pub fn carried_inertia(robot: &Robot, q: &[f64], m: usize) -> f64 {
 
 /// Movable joint `m`'s axis (unit) and a point on it, in the root frame, with every link at
 /// `poses`.
-fn axis_in_root(robot: &Robot, poses: &[Isometry3<f64>], m: usize) -> (Vector3<f64>, Vector3<f64>) {
+pub fn axis_in_root(
+    robot: &Robot,
+    poses: &[Isometry3<f64>],
+    m: usize,
+) -> (Vector3<f64>, Vector3<f64>) {
     let j = robot.movable_joints()[m];
     let (parent, _) = robot.joint_links(j);
     let frame = poses[parent] * robot.joints()[j].parent_from_joint;

@@ -31,6 +31,9 @@ impl PhysicalRobot {
             passes += 1;
             self.offsets = sides.clone();
             self.set_rests(q);
+            if self.settings.warm_start {
+                self.place_at_equilibrium(q, predicted);
+            }
             settle_steps += self.settle(q)?;
             let Some(m) = self.read_sides(q, &trailing, &mut sides) else {
                 return Ok(Settled {

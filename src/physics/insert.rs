@@ -2,7 +2,7 @@
 //! joints in joint order, then the servo and compliance springs and their critical damping. The
 //! order of insertion is part of the simulation's determinism: it is the description's order.
 
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::math::{Matrix as RMatrix, Pose as RPose, Vector as RVector};
 use rapier3d_f64::prelude::{
     ActiveCollisionTypes, ColliderBuilder, GenericJointBuilder, InteractionGroups, JointAxesMask,
@@ -26,8 +26,20 @@ pub(super) struct Servo {
     pub speed: f64,
 }
 
-/// A compliant link's three-axis angular spring: its joint and stiffness about x, y, z.
-type CompliantJoint = (MultibodyJointHandle, [f64; 3]);
+/// One axis of a compliant link's spring: a revolute joint about the link frame's x, y or z
+/// axis, with its stiffness (N·m/rad).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CompliantAxis {
+    pub handle: MultibodyJointHandle,
+    /// The compliant link (robot link index).
+    pub link: usize,
+    /// 0, 1, 2: about the link frame's x, y, z.
+    pub axis: usize,
+    pub stiffness: f64,
+    /// The mass of the light body this axis's joint carries from (kg), at the link's origin.
+    pub light_mass: f64,
+}
+type CompliantJoint = CompliantAxis;
 
 /// A world ready to step, at the zero configuration with every spring at rest.
 pub(super) struct InsertedWorld {
@@ -36,6 +48,8 @@ pub(super) struct InsertedWorld {
     pub link_bodies: Vec<RigidBodyHandle>,
     /// Per movable joint.
     pub servos: Vec<Servo>,
+    /// Every compliant link's three axes, in insertion order.
+    pub compliant: Vec<CompliantAxis>,
 }
 
 /// Builds the Rapier world of `description`.
@@ -47,8 +61,13 @@ pub(super) fn insert(
     world.gravity = RVector::new(0.0, 0.0, -description.gravity);
     world.integration_parameters.dt = settings.dt;
     world.integration_parameters.num_solver_iterations = 1;
-    let (link_bodies, root_bodies) = insert_bodies(&mut world, &description.links);
-    let (servos, compliant) = insert_joints(&mut world, description, &link_bodies, &root_bodies)?;
+    let (link_bodies, root_bodies, mid_bodies) = insert_bodies(&mut world, &description.links);
+    let bodies = BodyHandles {
+        links: &link_bodies,
+        roots: &root_bodies,
+        mids: &mid_bodies,
+    };
+    let (servos, compliant) = insert_joints(&mut world, description, &bodies)?;
     // One step of zero length makes Rapier compute the mass properties.
     world.integration_parameters.dt = 0.0;
     world.step();
@@ -59,17 +78,22 @@ pub(super) fn insert(
         world,
         link_bodies,
         servos,
+        compliant,
     })
 }
 
 /// Inserts every link's body with its colliders, and a compliant link's light root body right
 /// after it. Returns per link its own body and the body its parent joint attaches to.
-fn insert_bodies(
-    world: &mut PhysicsWorld,
-    links: &[LinkBody],
-) -> (Vec<RigidBodyHandle>, Vec<RigidBodyHandle>) {
+type Bodies = (
+    Vec<RigidBodyHandle>,
+    Vec<RigidBodyHandle>,
+    Vec<Option<[RigidBodyHandle; 2]>>,
+);
+
+fn insert_bodies(world: &mut PhysicsWorld, links: &[LinkBody]) -> Bodies {
     let mut link_bodies = Vec::with_capacity(links.len());
     let mut root_bodies = Vec::with_capacity(links.len());
+    let mut mid_bodies = Vec::with_capacity(links.len());
     for link in links {
         let builder = if link.fixed {
             RigidBodyBuilder::fixed()
@@ -88,29 +112,47 @@ fn insert_bodies(
         link_bodies.push(handle);
         let root_body = match &link.compliant_root {
             Some(root) => {
-                let body = RigidBodyBuilder::dynamic()
-                    .pose(to_pose(&link.root_from_link))
-                    .additional_mass_properties(mass_properties(&root.mass))
-                    .can_sleep(false)
-                    .build();
-                world.insert_body(body)
+                // The root body and two more between the three axes' joints, all light.
+                let light = |world: &mut PhysicsWorld| {
+                    let body = RigidBodyBuilder::dynamic()
+                        .pose(to_pose(&link.root_from_link))
+                        .additional_mass_properties(mass_properties(&root.mass))
+                        .can_sleep(false)
+                        .build();
+                    world.insert_body(body)
+                };
+                let root = light(world);
+                let mids = [light(world), light(world)];
+                mid_bodies.push(Some(mids));
+                root
             }
-            None => handle,
+            None => {
+                mid_bodies.push(None);
+                handle
+            }
         };
         root_bodies.push(root_body);
     }
-    (link_bodies, root_bodies)
+    (link_bodies, root_bodies, mid_bodies)
 }
 
 /// Inserts every joint as a multibody joint from the parent's body to the child's root body,
 /// and a compliant child's spherical joint right after it. Returns the servos in movable-joint
 /// order and the compliant joints in insertion order.
+/// The bodies of every link: its own, the one its parent joint attaches to, and a compliant
+/// link's two light bodies between its spring's axes.
+struct BodyHandles<'a> {
+    links: &'a [RigidBodyHandle],
+    roots: &'a [RigidBodyHandle],
+    mids: &'a [Option<[RigidBodyHandle; 2]>],
+}
+
 fn insert_joints(
     world: &mut PhysicsWorld,
     description: &WorldDescription,
-    link_bodies: &[RigidBodyHandle],
-    root_bodies: &[RigidBodyHandle],
+    bodies: &BodyHandles<'_>,
 ) -> Result<(Vec<Servo>, Vec<CompliantJoint>), PhysicsError> {
+    let (link_bodies, root_bodies) = (bodies.links, bodies.roots);
     let mut servo_slots: Vec<Option<Servo>> = Vec::new();
     let mut compliant = Vec::new();
     for joint in &description.joints {
@@ -134,15 +176,46 @@ fn insert_joints(
                 speed: s.speed,
             });
         }
-        if let Some(root) = &description.links[c].compliant_root {
-            let spherical = GenericJointBuilder::new(JointAxesMask::LIN_AXES)
-                .contacts_enabled(false)
-                .build();
-            let h = world
-                .multibody_joints
-                .insert(root_bodies[c], link_bodies[c], spherical, true)
-                .ok_or_else(|| PhysicsError::Build(format!("{} (compliance)", joint.name)))?;
-            compliant.push((h, root.stiffness));
+        if let (Some(root), Some([a, b])) = (&description.links[c].compliant_root, bodies.mids[c]) {
+            // Three revolute joints about the link frame's x, y and z (each with its own exact
+            // coordinate: a three-axis joint's summed angles drift from its rotation).
+            let chain = [(root_bodies[c], a), (a, b), (b, link_bodies[c])];
+            for (axis, (from, to)) in chain.into_iter().enumerate() {
+                let x_onto_axis = match axis {
+                    0 => UnitQuaternion::identity(),
+                    1 => UnitQuaternion::from_axis_angle(
+                        &Vector3::z_axis(),
+                        std::f64::consts::FRAC_PI_2,
+                    ),
+                    _ => UnitQuaternion::from_axis_angle(
+                        &Vector3::y_axis(),
+                        -std::f64::consts::FRAC_PI_2,
+                    ),
+                };
+                let frame = to_pose(&Isometry3::from_parts(
+                    Translation3::identity(),
+                    x_onto_axis,
+                ));
+                let revolute = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(frame)
+                    .local_frame2(frame)
+                    .contacts_enabled(false)
+                    .build();
+                let h = world
+                    .multibody_joints
+                    .insert(from, to, revolute, true)
+                    .ok_or_else(|| PhysicsError::Build(format!("{} (compliance)", joint.name)))?;
+                compliant.push(CompliantAxis {
+                    handle: h,
+                    link: c,
+                    axis,
+                    stiffness: root.stiffness[axis],
+                    light_mass: match root.mass {
+                        super::describe::BodyMass::AtOrigin { mass, .. } => mass,
+                        super::describe::BodyMass::Tensor { mass, .. } => mass,
+                    },
+                });
+            }
         }
     }
     let servos = servo_slots
@@ -180,13 +253,14 @@ fn set_springs(world: &mut PhysicsWorld, servos: &[Servo], compliant: &[Complian
             .joint
             .set_spring(s.axis, s.physics.stiffness, 0.0);
     }
-    for (h, k) in compliant {
+    for c in compliant {
         // As above.
-        let (mb, link) = world.multibody_joints.get_mut(*h).expect("compliant joint");
+        let (mb, link) = world
+            .multibody_joints
+            .get_mut(c.handle)
+            .expect("compliant joint");
         let joint = &mut mb.link_mut(link).expect("compliant link").joint;
-        for (a, stiffness) in k.iter().enumerate() {
-            joint.set_spring(3 + a, *stiffness, 0.0);
-        }
+        joint.set_spring(3, c.stiffness, 0.0);
     }
 }
 
@@ -201,7 +275,7 @@ fn set_critical_damping(
     let any_joint = servos
         .first()
         .map(|s| s.handle)
-        .or_else(|| compliant.first().map(|c| c.0));
+        .or_else(|| compliant.first().map(|c| c.handle));
     let Some(h) = any_joint else {
         return;
     };

@@ -11,9 +11,9 @@
 //!   servo: an implicit spring of the joint's stiffness (N·m/rad or N/m) whose rest position is
 //!   the drive position plus the backlash offset, with critical damping. A loaded joint therefore
 //!   deflects by load/stiffness.
-//! * A compliant link gets a light intermediate body at its root, joined to the link by a
-//!   three-axis angular spring (stiffness per link-frame axis), so the link bends under the load
-//!   it carries.
+//! * A compliant link gets a light intermediate body at its root, joined to the link by three
+//!   revolute springs in a chain about the link frame's x, y and z (with two more light bodies
+//!   between them), so the link bends under the load it carries.
 //! * Backlash (a play of ±δ between drive and link) is a dead band resolved after each move, in
 //!   passes: settle, read the load on each joint; where the load exceeds the joint's friction the
 //!   link rests at +δ or −δ on the side the load pushes it to; where it does not (pan and vergence
@@ -21,11 +21,14 @@
 //!   move in the positive direction, +δ after a negative one, 0 before the first move. Then settle
 //!   again, until no side changes; a side still changing after `max_backlash_passes` passes is
 //!   an error naming the joint.
-//! * A move follows a minimum-jerk profile of every drive, as long as the slowest joint needs at
-//!   its URDF velocity limit; then the robot settles: the largest change of any link's position
-//!   (m) or orientation (rad) over one step stays below `settle_tolerance` for `settle_steps`
-//!   consecutive steps. A simulation that does not settle within `max_settle_steps`, or
-//!   diverges, is an error naming the joint and the configuration.
+//! * A move is checked (its duration at the URDF velocity limits) and the side each joint
+//!   arrives from recorded; then the robot is placed at its predicted static equilibrium (every
+//!   servo deflected and every compliant link bent by its gravity load, docs/MATH.md §9) and
+//!   settles: the largest change of any link's position (m) or orientation (rad) over one step
+//!   stays below `settle_tolerance` for `settle_steps` consecutive steps. With
+//!   `SimSettings::warm_start` off, the move is simulated instead, a minimum-jerk profile of
+//!   every drive. A simulation that does not settle within `max_settle_steps`, or diverges, is an
+//!   error naming the joint and the configuration.
 //! * The readout gives every link's pose and the encoder readings, which are the drive positions
 //!   (the encoders sit on the drive side of the backlash and compliance).
 //!
@@ -38,8 +41,8 @@
 //! * `describe.rs`: the world described from the robot and its non-geometric parameters: bodies,
 //!   colliders, joints, servos and compliant links as plain values, no Rapier type.
 //! * `insert.rs`: that description inserted into a Rapier world, springs and damping set.
-//! * `motion.rs`: [`PhysicalRobot::move_to`]: the command checks, the minimum-jerk move, stepping
-//!   and settling.
+//! * `motion.rs`: [`PhysicalRobot::move_to`]: the command checks, the placement at the predicted
+//!   equilibrium (or the simulated minimum-jerk move), stepping and settling.
 //! * `backlash.rs`: the settling passes that put every joint on its side of the play.
 //! * `loads.rs`: the check that the servos hold the robot up, from the static gravity loads of
 //!   the kinematics ([`static_loads`], which [`crate::model::loads`] owns).
@@ -85,6 +88,9 @@ pub struct SimSettings {
     pub max_backlash_passes: usize,
     /// Speed of a joint whose URDF gives no velocity limit: rad/s or m/s.
     pub default_speed: f64,
+    /// Place the robot at its predicted static equilibrium before settling, instead of
+    /// simulating the move to it.
+    pub warm_start: bool,
 }
 
 impl Default for SimSettings {
@@ -99,6 +105,7 @@ impl Default for SimSettings {
             max_move_s: 600.0,
             max_backlash_passes: 4,
             default_speed: 0.5,
+            warm_start: true,
         }
     }
 }
@@ -231,6 +238,8 @@ pub struct PhysicalRobot {
     link_bodies: Vec<RigidBodyHandle>,
     /// Per movable joint.
     servos: Vec<insert::Servo>,
+    /// Every compliant link's three spring axes.
+    compliant: Vec<insert::CompliantAxis>,
     settings: SimSettings,
     /// Per movable joint: the drive position the last move ended at.
     drive: Vec<f64>,
@@ -263,6 +272,7 @@ impl PhysicalRobot {
             robot: robot.clone(),
             link_bodies: inserted.link_bodies,
             servos: inserted.servos,
+            compliant: inserted.compliant,
             settings,
             drive: vec![0.0; n],
             offsets: vec![0.0; n],

@@ -68,6 +68,12 @@ impl PhysicalRobot {
         let start = self.drive.clone();
         let duration = self.move_duration(q, &start)?;
         crate::model::robot::track_approach(&mut self.approach, &start, q);
+        if self.settings.warm_start {
+            // Where the move ends and from which side each joint arrives are all a measurement
+            // sees; the settling starts from the predicted equilibrium (`place_at_equilibrium`).
+            self.drive = q.to_vec();
+            return Ok(0);
+        }
         let move_steps = (duration / self.settings.move_dt).ceil() as usize;
         self.world.integration_parameters.dt = self.settings.move_dt;
         let moved = self.follow_minimum_jerk(q, &start, move_steps);
@@ -118,6 +124,103 @@ impl PhysicalRobot {
             self.step(q, i)?;
         }
         Ok(())
+    }
+
+    /// Puts the robot at its predicted static equilibrium for drive positions `q`, at rest:
+    /// every servo joint at the drive plus the backlash offset plus the deflection
+    /// `load / stiffness` under the `predicted` static loads, and every compliant link bent by
+    /// `torque / stiffness` about each of its axes under the gravity torque it carries there.
+    pub(super) fn place_at_equilibrium(&mut self, q: &[f64], predicted: &[f64]) {
+        let servo_at = |loads: &[f64]| -> Vec<f64> {
+            (self.servos.iter().enumerate())
+                .map(|(m, s)| q[m] + self.offsets[m] + loads[m] / s.physics.stiffness)
+                .collect()
+        };
+        // The loads move with the deflections and bending they cause: a few fixed-point steps
+        // (each gains the ratio of deflection to lever, about 1e-3).
+        let mut servo_targets = servo_at(predicted);
+        let mut bends = vec![0.0; self.compliant.len()];
+        for _ in 0..4 {
+            let poses = self.bent_poses(&servo_targets, &bends);
+            let mut loads = crate::model::loads::static_loads_at(&self.robot, &poses, self.gravity);
+            self.add_light_body_loads(&poses, &mut loads);
+            for (b, c) in bends.iter_mut().zip(&self.compliant) {
+                let torque =
+                    crate::model::loads::link_load(&self.robot, &poses, self.gravity, c.link);
+                *b = torque[c.axis] / c.stiffness;
+            }
+            servo_targets = servo_at(&loads);
+        }
+        let mut targets: Vec<(rapier3d_f64::prelude::MultibodyJointHandle, usize, f64)> =
+            (self.servos.iter().zip(&servo_targets))
+                .map(|(s, &t)| (s.handle, s.axis, t))
+                .collect();
+        for (c, b) in self.compliant.iter().zip(&bends) {
+            targets.push((c.handle, 3, *b));
+        }
+        let world = &mut self.world;
+        let Some(first) = targets.first().map(|t| t.0) else {
+            return;
+        };
+        let (mb, _) = world.multibody_joints.get_mut(first).expect("servo");
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (handle, axis, target) in &targets {
+            let (mb, link) = world.multibody_joints.get_mut(*handle).expect("joint");
+            let l = mb.link(link).expect("joint link");
+            disp[l.assembly_id()] = target - l.joint().coords()[*axis];
+        }
+        let (mb, _) = world.multibody_joints.get_mut(first).expect("servo");
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&world.bodies, false);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+    }
+
+    /// Adds to `loads` (per movable joint) the weight of the light bodies under the compliant
+    /// links (one per spring axis, at the link's origin), which the URDF's inertials lack.
+    fn add_light_body_loads(&self, poses: &[Isometry3<f64>], loads: &mut [f64]) {
+        let g = nalgebra::Vector3::new(0.0, 0.0, -self.gravity);
+        for c in &self.compliant {
+            let at = poses[c.link].translation.vector;
+            for (m, load) in loads.iter_mut().enumerate() {
+                if !self.robot.link_moves_with(c.link, m) {
+                    continue;
+                }
+                let (axis, origin) = crate::model::loads::axis_in_root(&self.robot, poses, m);
+                let force = g * c.light_mass;
+                *load += if self.robot.movable(m).kind.is_rotary() {
+                    axis.dot(&(at - origin).cross(&force))
+                } else {
+                    axis.dot(&force)
+                };
+            }
+        }
+    }
+
+    /// Every link's pose (root frame) with the link-side joint values `q` and each compliant
+    /// link bent by `bends` (per compliant axis, in `self.compliant`'s order: about x, then y,
+    /// then z of the link frame, as the spring's joints chain them) about its origin.
+    fn bent_poses(&self, q: &[f64], bends: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut poses = self.robot.root_from_links(q);
+        for (c, b) in self.compliant.iter().zip(bends) {
+            let axis = match c.axis {
+                0 => nalgebra::Vector3::x_axis(),
+                1 => nalgebra::Vector3::y_axis(),
+                _ => nalgebra::Vector3::z_axis(),
+            };
+            let at = poses[c.link];
+            let turn =
+                at * Isometry3::from_parts(
+                    nalgebra::Translation3::identity(),
+                    nalgebra::UnitQuaternion::from_axis_angle(&axis, *b),
+                ) * at.inverse();
+            for (l, p) in poses.iter_mut().enumerate() {
+                if crate::model::loads::link_is_below(&self.robot, l, c.link) {
+                    *p = turn * *p;
+                }
+            }
+        }
+        poses
     }
 
     /// `q` in words, for error messages: `name=value, …`.

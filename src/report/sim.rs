@@ -67,10 +67,14 @@ fn move_text(robot: &Robot, i: usize, m: &SimMove) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ");
+    let reached = if r.move_steps == 0 {
+        "placed at its predicted equilibrium".to_string()
+    } else {
+        format!("moved in {} steps", r.move_steps)
+    };
     let mut out = format!(
-        "configuration {}: {q}\n  moved in {} steps, settled in {} steps ({} pass{}), {:.1} ms\n",
+        "configuration {}: {q}\n  {reached}, settled in {} steps ({} pass{}), {:.1} ms\n",
         i + 1,
-        r.move_steps,
         r.settle_steps,
         r.passes,
         if r.passes == 1 { "" } else { "es" },

@@ -517,3 +517,48 @@ fn backlash_passes_that_run_out_are_an_error_naming_the_joint() {
         "simulation settings: max_backlash_passes must be at least 1"
     );
 }
+
+#[test]
+fn settling_from_the_predicted_equilibrium_agrees_with_simulating_the_moves() {
+    // The head with realistic backlash and compliance at 100 random configurations: placed at
+    // its predicted equilibrium and settled (the default), against the moves simulated and
+    // settled (as before issue 15). The same poses within 1e-8 m, in a fraction of the steps.
+    let head = common::robot("iis_head");
+    let params = NonGeometric::realistic_head();
+    let configs = random_head_configs(&head, 100, 11);
+    let run = |warm_start: bool| {
+        let settings = SimSettings {
+            warm_start,
+            ..SimSettings::default()
+        };
+        let mut phys = PhysicalRobot::new(&head, &params, settings).unwrap();
+        let mut steps = 0;
+        let poses: Vec<Vec<Isometry3<f64>>> = configs
+            .iter()
+            .map(|q| {
+                let r = phys.move_to(q).unwrap();
+                steps += r.move_steps + r.settle_steps;
+                r.root_from_link
+            })
+            .collect();
+        (poses, steps)
+    };
+    let (warm, warm_steps) = run(true);
+    let (moved, moved_steps) = run(false);
+    let worst = warm
+        .iter()
+        .zip(&moved)
+        .flat_map(|(a, b)| a.iter().zip(b))
+        .map(|(a, b)| (a.translation.vector - b.translation.vector).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "100 random configurations: largest pose difference {worst:e} m; {} steps per configuration from the predicted equilibrium, {} simulating the moves",
+        warm_steps / 100,
+        moved_steps / 100
+    );
+    assert!(worst < 1e-8, "{worst:e} m");
+    assert!(
+        warm_steps * 3 < moved_steps,
+        "{warm_steps} against {moved_steps}"
+    );
+}
