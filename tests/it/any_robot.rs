@@ -498,6 +498,21 @@ fn synth_measures_named_targets_with_the_tracker_and_writes_the_nominal_that_hol
     assert!(!ok);
     assert!(stderr.contains("LINK,X,Y,Z"), "{stderr}");
     assert!(!dir.path().join("b.csv").exists());
+    // A noise flag the measurement does not use is refused, not ignored.
+    for (camera, flag, words) in [
+        ("tracker", "--noise-px", "--camera tracker does not use it"),
+        ("gaussian", "--noise-mm", "--camera gaussian has its own"),
+    ] {
+        let (ok, _, stderr) = common::run_rig(
+            dir.path(),
+            &[
+                "synth", "--urdf", &arm, "--out", "b.csv", "--camera", camera, flag, "0.2",
+            ],
+        );
+        assert!(!ok);
+        assert!(stderr.contains(words), "{stderr}");
+    }
+    assert!(!dir.path().join("b.csv").exists());
 }
 
 #[test]

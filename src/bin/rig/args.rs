@@ -11,7 +11,6 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use rig::check;
 use rig::experiment::plan;
-use rig::measure::paper;
 use rig::truth::perturb::PerturbationSpec;
 
 /// A virtual test rig for robot kinematic calibration.
@@ -225,9 +224,10 @@ pub struct SynthArgs {
     /// Seed of every random draw (truth, motion, noise).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Standard deviation of the point noise per coordinate, mm.
-    #[arg(long, default_value_t = 0.0, value_parser = number)]
-    pub noise_mm: f64,
+    /// Standard deviation of the point noise per coordinate, mm (with `--camera none`; default
+    /// 0).
+    #[arg(long, value_parser = number)]
+    pub noise_mm: Option<f64>,
     /// Calibration samples per joint (3 to 1000).
     #[arg(long, default_value_t = plan::DEFAULT_SAMPLES_PER_JOINT,
           value_parser = count::<{ plan::MIN_SAMPLES_PER_JOINT }, { check::MAX_SAMPLES_PER_JOINT }>)]
@@ -269,9 +269,9 @@ pub struct SynthArgs {
     /// Default: every leaf link some joint moves.
     #[arg(long = "target", value_name = "[NAME=]LINK[,X,Y,Z[,R,P,Y]]")]
     pub targets: Vec<String>,
-    /// Image noise of the `gaussian` camera, pixels per coordinate.
-    #[arg(long, default_value_t = paper::IMAGE_NOISE_PX, value_parser = number)]
-    pub noise_px: f64,
+    /// Image noise of the `gaussian` camera, pixels per coordinate (default 0.1).
+    #[arg(long, value_parser = number)]
+    pub noise_px: Option<f64>,
 }
 
 /// A number flag: finite, and not so small that it reads as 0.

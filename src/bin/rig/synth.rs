@@ -33,6 +33,19 @@ pub fn run(args: &SynthArgs) -> Result<String> {
     if let Err(msg) = spec.validate() {
         bail!("invalid option: {msg}");
     }
+    // A noise flag the chosen measurement does not use is refused rather than ignored.
+    if args.noise_mm.is_some() && args.camera != CameraArg::None {
+        bail!(
+            "--noise-mm is the point noise of --camera none; --camera {} has its own (--noise-px for gaussian)",
+            camera_name(args.camera)
+        );
+    }
+    if args.noise_px.is_some() && args.camera != CameraArg::Gaussian {
+        bail!(
+            "--noise-px is the image noise of --camera gaussian; --camera {} does not use it",
+            camera_name(args.camera)
+        );
+    }
     let problem = synthesize(&nominal, &spec).map_err(|e| match e {
         rig::experiment::synth::SynthError::Target(t) => anyhow::anyhow!("--target: {t}"),
         other => other.into(),
@@ -53,7 +66,7 @@ pub fn run(args: &SynthArgs) -> Result<String> {
 fn spec(args: &SynthArgs) -> SynthSpec {
     SynthSpec {
         seed: args.seed,
-        noise_m: args.noise_mm * 1e-3,
+        noise_m: args.noise_mm.unwrap_or(0.0) * 1e-3,
         samples_per_joint: args.samples_per_joint,
         test_samples: args.test_samples,
         perturbation: PerturbationSpec {
@@ -68,12 +81,27 @@ fn spec(args: &SynthArgs) -> SynthSpec {
         instrument: match args.camera {
             CameraArg::None => None,
             CameraArg::Gaussian => Some(camera(ObservationModel::Gaussian {
-                sigma_px: args.noise_px,
+                sigma_px: noise_px(args),
             })),
             CameraArg::Render => Some(camera(ObservationModel::Render(RenderSettings::default()))),
             CameraArg::Tracker => Some(Instrument::Tracker(Tracker::default())),
         },
         targets: Vec::new(),
+    }
+}
+
+/// The image noise of the gaussian camera: `--noise-px`, else the paper's.
+fn noise_px(args: &SynthArgs) -> f64 {
+    args.noise_px.unwrap_or(rig::measure::paper::IMAGE_NOISE_PX)
+}
+
+/// The spelling of `--camera`'s value.
+fn camera_name(c: CameraArg) -> &'static str {
+    match c {
+        CameraArg::None => "none",
+        CameraArg::Gaussian => "gaussian",
+        CameraArg::Render => "render",
+        CameraArg::Tracker => "tracker",
     }
 }
 
@@ -173,8 +201,8 @@ fn summary_line(
         .map(|&e| problem.truth.links()[e].name.as_str())
         .collect();
     let noise = match args.camera {
-        CameraArg::None => format!("point noise {} mm", args.noise_mm),
-        CameraArg::Gaussian => format!("stereo camera, image noise {} px", args.noise_px),
+        CameraArg::None => format!("point noise {} mm", args.noise_mm.unwrap_or(0.0)),
+        CameraArg::Gaussian => format!("stereo camera, image noise {} px", noise_px(args)),
         CameraArg::Render => "stereo camera, rendered images".to_string(),
         CameraArg::Tracker => "laser tracker".to_string(),
     };
