@@ -436,8 +436,8 @@ fn synth_measures_named_targets_with_the_tracker_and_writes_the_nominal_that_hol
     let home = nominal.root_from_links(&nominal.home());
     let offset = home[tool].inverse() * home[target];
     assert!((offset.translation.vector - Vector3::new(0.0, 0.01, 0.0)).norm() < 1e-12);
-    // The tracker's points identify the arm (refined, weighed by their covariances) to the
-    // tracker's few micrometres.
+    // `rig identify` reads them with that nominal, and the refinement weighs them by the
+    // tracker's covariances.
     let (ok, stdout, stderr) = common::run_rig(
         dir.path(),
         &[
