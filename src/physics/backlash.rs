@@ -25,6 +25,9 @@ impl PhysicalRobot {
     ) -> Result<Settled, PhysicsError> {
         let trailing = self.trailing_sides();
         let mut sides = self.first_guess_sides(predicted, &trailing);
+        // Per joint: whether a pass found its load beyond friction with the link on the trailing
+        // side, which the link then left for good (see `read_sides`).
+        let mut pushed_off = vec![false; sides.len()];
         let mut settle_steps = 0;
         let mut passes = 0;
         loop {
@@ -35,7 +38,7 @@ impl PhysicalRobot {
                 self.place_at_equilibrium(q, predicted);
             }
             settle_steps += self.settle(q)?;
-            let Some(m) = self.read_sides(q, &trailing, &mut sides) else {
+            let Some(m) = self.read_sides(q, &trailing, &mut sides, &mut pushed_off) else {
                 return Ok(Settled {
                     passes,
                     settle_steps,
@@ -84,7 +87,19 @@ impl PhysicalRobot {
     /// Reads every joint's load from its settled spring at drive positions `q`, records where
     /// the load holds it, and moves `sides` to where the links should rest. Returns the first
     /// joint whose side changed, if any.
-    fn read_sides(&mut self, q: &[f64], trailing: &[f64], sides: &mut [f64]) -> Option<usize> {
+    ///
+    /// A link leaves the trailing side when its load there exceeds the friction (`pushed_off`
+    /// records that it did); on the load's side it then stays as long as the load keeps its
+    /// direction, even where the load there is below the friction (nothing pushes it back).
+    /// Without that memory a load just above the friction at the trailing side and just below
+    /// it at the load's side sent the link back and forth until the passes ran out.
+    fn read_sides(
+        &mut self,
+        q: &[f64],
+        trailing: &[f64],
+        sides: &mut [f64],
+        pushed_off: &mut [bool],
+    ) -> Option<usize> {
         let link = self.link_side();
         let mut changed = None;
         for m in 0..self.servos.len() {
@@ -95,12 +110,17 @@ impl PhysicalRobot {
             let rest = q[m] + self.offsets[m];
             let load = p.stiffness * (link[m] - rest);
             let loaded = load.abs() > p.friction;
-            let side = if loaded {
-                p.backlash * load.signum()
+            let load_side = p.backlash * load.signum();
+            if loaded && sides[m] == trailing[m] {
+                pushed_off[m] = true;
+            }
+            let held = pushed_off[m] && sides[m] == load_side;
+            let side = if loaded || held {
+                load_side
             } else {
                 trailing[m]
             };
-            self.loaded_side[m] = loaded.then_some(side);
+            self.loaded_side[m] = (loaded || held).then_some(side);
             if side != sides[m] {
                 sides[m] = side;
                 changed = changed.or(Some(m));

@@ -177,6 +177,33 @@ fn a_loaded_joint_rests_on_the_loads_side_of_its_play() {
 }
 
 #[test]
+fn a_load_beyond_friction_on_the_trailing_side_keeps_the_link_on_its_side_where_it_is_below() {
+    // A 0.3 m arm at 0.95 rad approached from below: its gravity load, 2.943·cos θ N·m, is
+    // 1.83 N·m at the trailing side (0.90 rad), above the 1.71 N·m friction, and 1.59 N·m at the
+    // load's side (1.00 rad), below it. The load pushes the link over, and nothing pushes it
+    // back: it rests on the load's side (this ran out of backlash passes before).
+    let delta = 0.05;
+    let robot = pendulum("revolute", "0 1 0", [0.3, 0.0, 0.0]);
+    let joint = JointPhysics {
+        stiffness: 1e5,
+        backlash: delta,
+        friction: 0.58 * 9.81 * 0.3,
+    };
+    let mut params = NonGeometric::ideal();
+    params.set_joint("j", joint);
+    let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default()).unwrap();
+    phys.move_to(&[0.5]).unwrap();
+    let r = phys.move_to(&[0.95]).unwrap();
+    let load = 9.81 * 0.3 * (0.95f64 + delta).cos();
+    let expected = 0.95 + delta + load / 1e5;
+    assert!(
+        (r.link_side[0] - expected).abs() < 1e-6,
+        "link at {}, expected {expected}",
+        r.link_side[0]
+    );
+}
+
+#[test]
 fn an_unloaded_joint_rests_on_the_side_it_approached_from() {
     // A vertical axis: gravity gives no torque, so the link trails the drive.
     let (l, delta) = (0.3, 0.01);
