@@ -4,7 +4,6 @@
 //! fate is the one the run met; and each camera's picture of it ([`crate::measure::picture`]).
 
 use nalgebra::Isometry3;
-use rayon::prelude::*;
 
 use crate::experiment::plan::Command;
 use crate::experiment::runner::{TrialError, measurement_noise, trial_poses};
@@ -109,13 +108,11 @@ impl Rendering<'_> {
             .map(|&e| frame.world_from_link[e])
             .collect();
         let settings = RenderSettings::default();
-        let cams = [&self.system.rig.left, &self.system.rig.right];
-        let mut pictures: Vec<Picture> = cams
-            .par_iter()
-            .map(|cam| picture(cam, &scene, &plates, &self.system.plate, &settings))
-            .collect();
-        let right = pictures.pop().expect("two cameras");
-        let left = pictures.pop().expect("two cameras");
+        let draw = |cam| picture(cam, &scene, &plates, &self.system.plate, &settings);
+        let (left, right) = rayon::join(
+            || draw(&self.system.rig.left),
+            || draw(&self.system.rig.right),
+        );
         [left, right]
     }
 }

@@ -101,28 +101,24 @@ impl MethodError {
     /// The error, with the views lost in the group it names when it is a group without enough
     /// samples and the trial lost views there (`lost`, by group and cause).
     fn with_lost_views(self, lost: &[crate::experiment::plan::LostViews]) -> MethodError {
-        let MethodError::Identify(e) = &self else {
+        let MethodError::Identify(source) = self else {
             return self;
         };
         let (IdentifyError::MissingGroup { joint, .. }
-        | IdentifyError::TooFewSamples { joint, .. }) = e
+        | IdentifyError::TooFewSamples { joint, .. }) = &source
         else {
-            return self;
+            return MethodError::Identify(source);
         };
-        let causes: Vec<String> = lost
-            .iter()
+        let causes: Vec<String> = (lost.iter())
             .filter(|l| l.group == *joint)
             .map(|l| format!("{} {}", l.views, l.cause))
             .collect();
         if causes.is_empty() {
-            return self;
+            return MethodError::Identify(source);
         }
-        match self {
-            MethodError::Identify(source) => MethodError::Starved {
-                source,
-                lost: causes.join(", "),
-            },
-            other => other,
+        MethodError::Starved {
+            source,
+            lost: causes.join(", "),
         }
     }
 }

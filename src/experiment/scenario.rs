@@ -875,6 +875,26 @@ impl Keys<'_> {
         ))
     }
 
+    /// A pose given as a URDF origin in user units (`xyz` mm, `rpy` degrees, each with its key),
+    /// every value within ±10 km or ±360°.
+    fn pose(
+        &self,
+        (xyz_key, xyz): (&str, [f64; 3]),
+        (rpy_key, rpy): (&str, [f64; 3]),
+    ) -> Result<Isometry3<f64>, ScenarioError> {
+        let max_mm = check::MAX_LENGTH_M * 1e3;
+        for v in xyz {
+            self.bounded(xyz_key, v, -max_mm, max_mm)?;
+        }
+        for v in rpy {
+            self.bounded(rpy_key, v, -360.0, 360.0)?;
+        }
+        Ok(crate::model::geometry::pose_from_xyz_rpy(
+            xyz.map(|v| v * 1e-3),
+            rpy.map(f64::to_radians),
+        ))
+    }
+
     /// Refuses a name under `prefix` (`plan.joints`) that is not a movable joint of `robot`.
     fn movable_names<'n>(
         &self,
@@ -1122,46 +1142,29 @@ fn validate_targets(
                 ));
             }
         }
-        let mut offset = [0.0; 6];
-        for (name, values, scale, at) in [
-            ("xyz_mm", t.xyz_mm, 1e-3, 0),
-            ("rpy_deg", t.rpy_deg, std::f64::consts::PI / 180.0, 3),
-        ] {
-            if let Some(v) = values {
-                for (k, x) in v.iter().enumerate() {
-                    let limit = if at == 0 {
-                        check::MAX_LENGTH_M * 1e3
-                    } else {
-                        360.0
-                    };
-                    keys.bounded(&key(name), *x, -limit, limit)?;
-                    offset[at + k] = x * scale;
-                }
-            }
-        }
+        let link_from_target = match (t.xyz_mm, t.rpy_deg) {
+            (None, None) => None,
+            (xyz, rpy) => Some(keys.pose(
+                (&key("xyz_mm"), xyz.unwrap_or([0.0; 3])),
+                (&key("rpy_deg"), rpy.unwrap_or([0.0; 3])),
+            )?),
+        };
         if let Some(n) = &t.name {
             crate::check::plain_name(n).map_err(|m| keys.error(&key("name"), m.to_string()))?;
         }
-        let given = t.xyz_mm.is_some() || t.rpy_deg.is_some();
         targets.push(Target {
             name: t.name.clone(),
             link: link.clone(),
-            link_from_target: given.then(|| {
-                crate::model::geometry::pose_from_xyz_rpy(
-                    [offset[0], offset[1], offset[2]],
-                    [offset[3], offset[4], offset[5]],
-                )
-            }),
+            link_from_target,
         });
     }
     crate::model::target::attach(robot, &targets).map_err(|e| {
+        use crate::model::target::TargetError;
         let at = match &e {
-            crate::model::target::TargetError::UnknownLink { index, .. }
-            | crate::model::target::TargetError::Unmoved { index, .. } => {
+            TargetError::UnknownLink { index, .. } | TargetError::Unmoved { index, .. } => {
                 format!("targets[{index}].link")
             }
-            crate::model::target::TargetError::Duplicate { index, .. }
-            | crate::model::target::TargetError::Robot { index, .. } => {
+            TargetError::Duplicate { index, .. } | TargetError::Robot { index, .. } => {
                 format!("targets[{index}].name")
             }
             _ => "targets".to_string(),
@@ -1186,22 +1189,10 @@ fn validate_placement(
                 "is required with [placement]: where the robot's root stands in the measurement frame (leave [placement] out to place the robot automatically)".into(),
             ));
         };
-        let rpy = p.base_rpy_deg.unwrap_or([0.0; 3]);
-        for v in xyz {
-            keys.bounded(
-                "placement.base_xyz_mm",
-                v,
-                -check::MAX_LENGTH_M * 1e3,
-                check::MAX_LENGTH_M * 1e3,
-            )?;
-        }
-        for v in rpy {
-            keys.bounded("placement.base_rpy_deg", v, -360.0, 360.0)?;
-        }
-        return Ok(crate::model::geometry::pose_from_xyz_rpy(
-            xyz.map(|v| v * 1e-3),
-            rpy.map(f64::to_radians),
-        ));
+        return keys.pose(
+            ("placement.base_xyz_mm", xyz),
+            ("placement.base_rpy_deg", p.base_rpy_deg.unwrap_or([0.0; 3])),
+        );
     }
     match distance_m {
         None => Ok(Isometry3::identity()),

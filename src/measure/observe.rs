@@ -159,6 +159,23 @@ pub enum DiskStatus {
     NotTriangulated,
 }
 
+impl DiskStatus {
+    /// Why the disk was lost, naming the camera and the link ("too oblique to the left camera",
+    /// "hidden from the right camera by pan_link"); `None` for a measured disk.
+    pub fn cause(&self) -> Option<String> {
+        Some(match self {
+            DiskStatus::Measured => return None,
+            DiskStatus::Behind { camera } => format!("behind the {camera} camera"),
+            DiskStatus::OutsideImage { camera } => format!("outside the {camera} image"),
+            DiskStatus::TooOblique { camera, .. } => format!("too oblique to the {camera} camera"),
+            DiskStatus::Occluded { camera, link } => {
+                format!("hidden from the {camera} camera by {link}")
+            }
+            DiskStatus::NotTriangulated => "not triangulated".to_string(),
+        })
+    }
+}
+
 /// One disk as the measurement system saw it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiskObservation {
@@ -210,7 +227,7 @@ pub enum PlateLoss {
 }
 
 /// `3 too oblique to the left camera, 2 outside the right image`.
-fn causes_text(causes: &[(String, usize)]) -> String {
+pub(crate) fn causes_text(causes: &[(String, usize)]) -> String {
     let parts: Vec<String> = causes.iter().map(|(w, n)| format!("{n} {w}")).collect();
     parts.join(", ")
 }
@@ -599,19 +616,7 @@ impl MeasurementSystem {
     /// The loss of a plate with only `measured` disks measured, with why the others were lost.
     fn too_few_disks(&self, disks: &[DiskObservation], measured: usize) -> PlateLoss {
         let mut causes: Vec<(String, usize)> = Vec::new();
-        for d in disks {
-            let why = match &d.status {
-                DiskStatus::Measured => continue,
-                DiskStatus::Behind { camera } => format!("behind the {camera} camera"),
-                DiskStatus::OutsideImage { camera } => format!("outside the {camera} image"),
-                DiskStatus::TooOblique { camera, .. } => {
-                    format!("too oblique to the {camera} camera")
-                }
-                DiskStatus::Occluded { camera, link } => {
-                    format!("hidden from the {camera} camera by {link}")
-                }
-                DiskStatus::NotTriangulated => "not triangulated".to_string(),
-            };
+        for why in disks.iter().filter_map(|d| d.status.cause()) {
             tally(&mut causes, why);
         }
         PlateLoss::TooFewDisks {
@@ -631,7 +636,7 @@ fn triangulated(disk: &DiskObservation) -> Triangulated {
 }
 
 /// Counts one more `why` in `counts`, which keep the order in which causes first appear.
-fn tally(counts: &mut Vec<(String, usize)>, why: String) {
+pub(crate) fn tally(counts: &mut Vec<(String, usize)>, why: String) {
     match counts.iter_mut().find(|(w, _)| *w == why) {
         Some((_, n)) => *n += 1,
         None => counts.push((why, 1)),

@@ -91,7 +91,7 @@ pub fn picture(
     };
     let grey: Vec<u8> = (0..height)
         .into_par_iter()
-        .flat_map_iter(|v| (0..width).map(move |u| (u, v)).collect::<Vec<_>>())
+        .flat_map_iter(|v| (0..width).map(move |u| (u, v)))
         .map(|(u, v)| level(seen(u, v)))
         .collect();
     Picture {

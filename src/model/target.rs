@@ -144,6 +144,7 @@ pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<usize>), 
                 source,
             }
         })?;
+    // Every name is a link of `with`: the carrying link itself, or the link pushed for it above.
     let ends = names
         .iter()
         .map(|n| with.link_index(n).expect("every target has its link"))

@@ -144,10 +144,23 @@ impl PhysicalRobot {
             let poses = self.bent_poses(&servo_targets, &bends);
             let mut loads = crate::model::loads::static_loads_at(&self.robot, &poses, self.gravity);
             self.add_light_body_loads(&poses, &mut loads);
+            // A compliant link's three axes follow each other: one torque serves them.
+            let mut torque = None;
             for (b, c) in bends.iter_mut().zip(&self.compliant) {
-                let torque =
-                    crate::model::loads::link_load(&self.robot, &poses, self.gravity, c.link);
-                *b = torque[c.axis] / c.stiffness;
+                let t = match torque {
+                    Some((link, t)) if link == c.link => t,
+                    _ => {
+                        let t = crate::model::loads::link_load(
+                            &self.robot,
+                            &poses,
+                            self.gravity,
+                            c.link,
+                        );
+                        torque = Some((c.link, t));
+                        t
+                    }
+                };
+                *b = t[c.axis] / c.stiffness;
             }
             servo_targets = servo_at(&loads);
         }
@@ -158,18 +171,22 @@ impl PhysicalRobot {
         for (c, b) in self.compliant.iter().zip(&bends) {
             targets.push((c.handle, 3, *b));
         }
-        let world = &mut self.world;
         let Some(first) = targets.first().map(|t| t.0) else {
             return;
         };
-        let (mb, _) = world.multibody_joints.get_mut(first).expect("servo");
+        // The handles come from building this world, which never removes a joint, and the robot
+        // is one tree, hence one multibody (as `insert::set_critical_damping` relies on): every
+        // handle finds its link in the multibody `first` finds.
+        let world = &mut self.world;
+        let links: Vec<(usize, usize, f64)> = (targets.iter())
+            .map(|(h, axis, t)| (world.multibody_joints.get(*h).expect("joint").1, *axis, *t))
+            .collect();
+        let (mb, _) = world.multibody_joints.get_mut(first).expect("joint");
         let mut disp = vec![0.0; mb.ndofs()];
-        for (handle, axis, target) in &targets {
-            let (mb, link) = world.multibody_joints.get_mut(*handle).expect("joint");
+        for (link, axis, target) in links {
             let l = mb.link(link).expect("joint link");
-            disp[l.assembly_id()] = target - l.joint().coords()[*axis];
+            disp[l.assembly_id()] = target - l.joint().coords()[axis];
         }
-        let (mb, _) = world.multibody_joints.get_mut(first).expect("servo");
         mb.apply_displacements(&disp);
         mb.generalized_velocity_mut().fill(0.0);
         mb.forward_kinematics(&world.bodies, false);

@@ -197,8 +197,7 @@ impl Frame<'_> {
         let first = format!("{name}: {measured}/{} disks", o.disks.len());
         let why = o.pose.as_ref().err().map(|loss| match loss {
             PlateLoss::TooFewDisks { causes, .. } => {
-                let parts: Vec<String> = causes.iter().map(|(w, n)| format!("{n} {w}")).collect();
-                format!("lost: {}", parts.join(", "))
+                format!("lost: {}", crate::measure::observe::causes_text(causes))
             }
             PlateLoss::Collinear { .. } => "lost: the disks seen lie on a line".to_string(),
         });
@@ -248,18 +247,12 @@ pub fn disk_rows(
     let mut rows = Vec::new();
     for o in observed {
         for (k, d) in o.disks.iter().enumerate() {
-            let status = match &d.status {
-                DiskStatus::Measured => "measured".to_string(),
-                DiskStatus::Behind { camera } => format!("behind the {camera} camera"),
-                DiskStatus::OutsideImage { camera } => format!("outside the {camera} image"),
-                DiskStatus::TooOblique { camera, angle_rad } => format!(
-                    "too oblique to the {camera} camera ({:.1} deg)",
-                    angle_rad.to_degrees()
-                ),
-                DiskStatus::Occluded { camera, link } => {
-                    format!("hidden from the {camera} camera by {link}")
+            let status = match (&d.status, d.status.cause()) {
+                (DiskStatus::TooOblique { angle_rad, .. }, Some(why)) => {
+                    format!("{why} ({:.1} deg)", angle_rad.to_degrees())
                 }
-                DiskStatus::NotTriangulated => "not triangulated".to_string(),
+                (_, Some(why)) => why,
+                (_, None) => "measured".to_string(),
             };
             let (lu, lv) = px(d.left_px);
             let (ru, rv) = px(d.right_px);
@@ -320,10 +313,7 @@ pub fn write(
             views += 1;
             match o.loss_cause() {
                 None => measured += 1,
-                Some(why) => match lost.iter_mut().find(|(w, _)| *w == why) {
-                    Some((_, n)) => *n += 1,
-                    None => lost.push((why, 1)),
-                },
+                Some(why) => crate::measure::observe::tally(&mut lost, why),
             }
         }
     }
