@@ -75,7 +75,7 @@ fn bench_compensated(c: &mut Criterion) {
         &set,
         rig::experiment::runner::RunOptions {
             threads: Some(1),
-            progress: false,
+            ..Default::default()
         },
     )
     .unwrap();

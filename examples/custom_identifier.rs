@@ -59,7 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &set,
         RunOptions {
             threads: None,
-            progress: false,
+            ..Default::default()
         },
     )?;
     print!(

@@ -10,6 +10,7 @@
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
 //! * [`render`]: what the camera sees in one trial, for `rig render`.
+//! * [`shard`]: which trials shard K of N of a run takes (`rig scenario --shard`).
 
 pub mod design;
 pub mod expect;
@@ -18,4 +19,5 @@ pub mod plan;
 pub mod render;
 pub mod runner;
 pub mod scenario;
+pub mod shard;
 pub mod synth;

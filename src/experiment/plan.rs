@@ -17,7 +17,7 @@
 use std::collections::HashMap;
 
 use nalgebra::Isometry3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::check;
 use crate::measure::instrument::Instrument;
@@ -408,7 +408,7 @@ where
 }
 
 /// Plate views lost for one cause in one group of the plan.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LostViews {
     /// The group: a joint's name, `pose` or `test`.
     pub group: String,

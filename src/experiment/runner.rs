@@ -3,7 +3,8 @@
 //!
 //! Trials run in parallel (rayon) and are collected in order, and every random draw comes from a
 //! stream fixed by the scenario's seed and the trial number, so results are identical whatever
-//! the thread count. The image noise of trial `t` is the same at every sweep point (common
+//! the thread count, and a shard ([`RunOptions::shard`]) gives its trials exactly as the whole
+//! run does. The image noise of trial `t` is the same at every sweep point (common
 //! random numbers), so a sweep's curves are smooth. Physics runs are cached by their inputs (the
 //! true robot, the non-geometric parameters and the motion): trials and sweep points that only
 //! change the measurement reuse them.
@@ -16,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::experiment::plan::{self, Command, Observer};
 use crate::experiment::scenario::{Measurement, Method, MethodSpec, Scenario, ScenarioSet};
+use crate::experiment::shard::{Shard, ShardError};
 use crate::identify::IdentifyError;
 use crate::identify::identifier::IdentifierError;
 use crate::measure::measurement::MeasurementSet;
@@ -40,8 +42,23 @@ pub mod stream {
 pub struct RunOptions {
     /// Worker threads (`None`: one per core).
     pub threads: Option<usize>,
-    /// Show a progress bar on stderr (hidden anyway when stderr is not a terminal).
-    pub progress: bool,
+    /// What to show on stderr while trials run.
+    pub progress: Progress,
+    /// Run only this shard's trials ([`Shard::jobs`]); `None`: every trial.
+    pub shard: Option<Shard>,
+}
+
+/// What a run shows on stderr while its trials run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Progress {
+    /// Nothing.
+    #[default]
+    Hidden,
+    /// A progress bar (drawn only when stderr is a terminal).
+    Bar,
+    /// A line at the start, at every tenth of the trials and at the end: for the logs of a
+    /// batch scheduler, where a bar would be noise.
+    Log,
 }
 
 /// Why a scenario could not run.
@@ -58,6 +75,12 @@ pub enum RunError {
     },
     #[error("cannot start {0} worker threads")]
     Threads(String),
+    #[error("{file}: {error}")]
+    Shard {
+        file: String,
+        #[source]
+        error: ShardError,
+    },
 }
 
 /// Why one trial could not run (which ends the run).
@@ -141,7 +164,7 @@ pub struct MethodOutcome {
 }
 
 /// An identified model with its scores.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MethodScore {
     pub model: CpcModel,
     /// Against the true geometric points at the test configurations.
@@ -272,6 +295,12 @@ fn truth_seed(s: &Scenario, trial: usize) -> u64 {
     }
 }
 
+/// Trial `trial`'s true robot (in its root frame): the scenario's robot perturbed from the
+/// trial's truth seed.
+pub fn true_robot(s: &Scenario, trial: usize) -> Robot {
+    perturb(&s.robot, &s.truth, truth_seed(s, trial))
+}
+
 /// The stream of trial `trial`'s measurement noise (the camera's or the tracker's).
 pub fn measurement_noise(s: &Scenario, trial: usize) -> random::Rng {
     random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE)
@@ -287,9 +316,8 @@ pub fn trial_poses(
     trial: usize,
     cmds: &[Command],
 ) -> Result<(Robot, PosesInWorld), TrialError> {
-    let seed = truth_seed(s, trial);
-    let truth = perturb(&s.robot, &s.truth, seed);
-    let poses = physical_poses(s, &truth, seed, cmds, &Cache::default())?;
+    let truth = true_robot(s, trial);
+    let poses = physical_poses(s, &truth, truth_seed(s, trial), cmds, &Cache::default())?;
     let world_from_links = poses
         .root_from_links
         .iter()
@@ -307,9 +335,8 @@ fn run_trial(
 ) -> Result<TrialOutcome, TrialError> {
     let nominal = &s.robot;
     let ends = &s.ends;
-    let truth_seed = truth_seed(s, trial);
-    let truth = perturb(nominal, &s.truth, truth_seed);
-    let poses = physical_poses(s, &truth, truth_seed, cmds, cache)?;
+    let truth = true_robot(s, trial);
+    let poses = physical_poses(s, &truth, truth_seed(s, trial), cmds, cache)?;
     let world_from_root = s.world_from_root;
     let mut noise = measurement_noise(s, trial);
     let observer = match &s.measurement {
@@ -424,21 +451,82 @@ fn identify_all(
         .collect()
 }
 
-/// The progress bar of a run (hidden unless asked for).
-fn progress_bar(set: &ScenarioSet, jobs: usize, options: RunOptions) -> indicatif::ProgressBar {
-    if !options.progress {
-        return indicatif::ProgressBar::hidden();
+/// What a run shows of its progress on stderr ([`Progress`]).
+enum Meter {
+    Bar(indicatif::ProgressBar),
+    Log {
+        label: String,
+        total: usize,
+        done: std::sync::atomic::AtomicUsize,
+        start: std::time::Instant,
+    },
+}
+
+impl Meter {
+    /// The meter of a run of `jobs` trials of `set` (of one shard, with `options.shard`).
+    fn new(set: &ScenarioSet, jobs: usize, options: RunOptions) -> Meter {
+        let label = match options.shard {
+            Some(shard) => format!("{} shard {shard}", set.name),
+            None => set.name.clone(),
+        };
+        match options.progress {
+            Progress::Hidden => Meter::Bar(indicatif::ProgressBar::hidden()),
+            Progress::Bar => {
+                let bar = indicatif::ProgressBar::new(jobs as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{msg} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+                );
+                bar.set_message(label);
+                Meter::Bar(bar)
+            }
+            Progress::Log => {
+                log_line(&format!("{label}: {jobs} trials to run"));
+                Meter::Log {
+                    label,
+                    total: jobs,
+                    done: std::sync::atomic::AtomicUsize::new(0),
+                    start: std::time::Instant::now(),
+                }
+            }
+        }
     }
-    let bar = indicatif::ProgressBar::new(jobs as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_message(set.name.clone());
-    bar
+
+    /// One more trial done: a log line when it completes a tenth of them.
+    fn inc(&self) {
+        match self {
+            Meter::Bar(bar) => bar.inc(1),
+            Meter::Log {
+                label,
+                total,
+                done,
+                start,
+            } => {
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                if n * 10 / total > (n - 1) * 10 / total {
+                    log_line(&format!(
+                        "{label}: {n}/{total} trials, {:.1} s",
+                        start.elapsed().as_secs_f64()
+                    ));
+                }
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Meter::Bar(bar) = self {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Writes a progress line on stderr (a closed stderr is no reason to stop a run).
+fn log_line(text: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
 }
 
 /// The scenario's name in an error about sweep point `p`: with the swept key and its value.
@@ -451,17 +539,20 @@ fn point_label(set: &ScenarioSet, p: usize) -> String {
     }
 }
 
-/// Runs every sweep point and trial of `set`.
+/// Runs every sweep point and trial of `set`, or those of `options.shard`.
 pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError> {
-    let jobs: Vec<(usize, usize)> = set
-        .points
-        .iter()
-        .enumerate()
-        .flat_map(|(p, s)| (0..s.trials).map(move |t| (p, t)))
-        .collect();
+    let jobs: Vec<(usize, usize)> = match options.shard {
+        None => (set.points.iter().enumerate())
+            .flat_map(|(p, s)| (0..s.trials).map(move |t| (p, t)))
+            .collect(),
+        Some(shard) => shard.jobs(set).map_err(|error| RunError::Shard {
+            file: set.source.display().to_string(),
+            error,
+        })?,
+    };
     let cmds: Vec<Vec<Command>> = set.points.iter().map(commands).collect();
     let cache: Cache = Mutex::new(HashMap::new());
-    let bar = progress_bar(set, jobs.len(), options);
+    let meter = Meter::new(set, jobs.len(), options);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
         builder = builder.num_threads(n);
@@ -488,12 +579,12 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
                 if r.is_err() {
                     failed.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
-                bar.inc(1);
+                meter.inc();
                 Some(r)
             })
             .collect()
     });
-    bar.finish_and_clear();
+    meter.finish();
     if let Some(e) = results.iter().flatten().find_map(|r| r.as_ref().err()) {
         return Err(e.clone());
     }

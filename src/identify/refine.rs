@@ -36,7 +36,8 @@ pub const INITIAL_DAMPING: f64 = 1e-6;
 
 /// Why the refinement stopped (after argmin's `TerminationReason`). Displayed as
 /// `converged: cost changed by 1.234e-15`, `converged: no step lowers the cost` or
-/// `stopped: 100 iterations`, and written so in reports.
+/// `stopped: 100 iterations`, and written so in JSON files, with the cost change's every digit
+/// (`1.2345678901234e-15`) so that it reads back exactly.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Termination {
     /// The last accepted step lowered the cost by at most 1e-12 of it, or moved the parameters
@@ -98,7 +99,13 @@ impl FromStr for Termination {
 
 impl Serialize for Termination {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.collect_str(self)
+        match self {
+            // `{:e}` is the shortest text that reads back as the same number.
+            Termination::Converged { cost_change } => {
+                serializer.collect_str(&format_args!("converged: cost changed by {cost_change:e}"))
+            }
+            _ => serializer.collect_str(self),
+        }
     }
 }
 
@@ -375,9 +382,15 @@ mod tests {
                 !matches!(t, Termination::MaxIterations(_))
             );
             let json = serde_json::to_string(&t).unwrap();
-            assert_eq!(json, format!("\"{text}\""));
-            assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), back);
+            assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), t);
         }
+        // Every digit is written in JSON files, so the value reads back exactly.
+        let t = Termination::Converged {
+            cost_change: 7.344169716816396e-11,
+        };
+        let json = serde_json::to_string(&t).unwrap();
+        assert_eq!(json, "\"converged: cost changed by 7.344169716816396e-11\"");
+        assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), t);
         assert!("converged".parse::<Termination>().is_err());
         assert!("stopped: many iterations".parse::<Termination>().is_err());
     }

@@ -44,6 +44,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
+use serde::{Deserialize, Serialize};
 
 use crate::check::{self, NumberError, show};
 use crate::model::robot::{JointRange, Robot};
@@ -74,7 +75,7 @@ pub fn accepted_range(joint: &crate::model::robot::Joint) -> JointRange {
 }
 
 /// Which calibration group a sample belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Group {
     /// Calibration of the movable joint with this configuration index.
     Joint(usize),
@@ -99,7 +100,7 @@ impl Group {
 }
 
 /// One measured calibration point.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointMeasurement {
     /// Link index (in the robot) of the end carrying the point.
     pub end: usize,
@@ -140,7 +141,7 @@ pub fn point_measurements(
 }
 
 /// One configuration of the robot and the points measured there.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     pub group: Group,
     /// The sample number within its group.
@@ -160,7 +161,7 @@ impl Sample {
 }
 
 /// A set of measurements for one robot.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct MeasurementSet {
     pub samples: Vec<Sample>,
 }

@@ -294,7 +294,7 @@ impl PlateObservation {
 
 /// How often one end (plate) was measured over a set of commanded configurations, and why its
 /// views were lost.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EndViews {
     pub end: String,
     pub commanded: usize,

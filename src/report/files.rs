@@ -30,11 +30,7 @@ pub fn write(
     let report = ReportDir::create(out_dir, "scenario")?;
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
-    report.write("trials.csv", &trials_csv(set, run)?)?;
-    if has_nongeometric(run) {
-        report.write(NONGEOMETRIC_CSV, &nongeometric_csv(set, run)?)?;
-    }
-    write_data(&report, set, run)?;
+    write_rows(&report, set, run)?;
     if let Some(t) = run.trials.first() {
         write_robots(&report, set, t)?;
     }
@@ -46,6 +42,20 @@ pub fn write(
     }
     report.commit()?;
     Ok(())
+}
+
+/// The per-trial files of `run`: `trials.csv`, `nongeometric.csv` (when the compensated method
+/// ran) and `data/` (a shard report has them too).
+pub(crate) fn write_rows(
+    report: &ReportDir,
+    set: &ScenarioSet,
+    run: &RunResult,
+) -> Result<(), ReportError> {
+    report.write(TRIALS_CSV, &trials_csv(set, run)?)?;
+    if has_nongeometric(run) {
+        report.write(NONGEOMETRIC_CSV, &nongeometric_csv(set, run)?)?;
+    }
+    write_data(report, set, run)
 }
 
 /// The measurements of every trial, re-identifiable with `rig identify`.

@@ -13,6 +13,8 @@
 //! * [`sim`]: what `rig sim` prints.
 //! * [`images`]: what `rig render` writes: each camera's picture with every disk's fate marked,
 //!   and `disks.csv`.
+//! * [`shard`]: the partial report of one shard of a run (`rig scenario --shard K/N`), and the
+//!   merge of all shards into the report one process would have written (`rig merge`).
 //! * [`output`]: files and report directories written so that no file is lost and no half
 //!   output is seen.
 //!
@@ -26,6 +28,7 @@ pub mod identify;
 pub mod images;
 pub mod output;
 pub mod plots;
+pub mod shard;
 pub mod sim;
 pub mod summary;
 pub mod tables;

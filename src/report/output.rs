@@ -241,10 +241,12 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), OutputError> {
     set.commit()
 }
 
-/// Checks that a report may be written at `dest`: nothing is there, or an empty directory, or a
-/// previous report of the rig (a directory holding [`MANIFEST`]). Refuses anything else, and a
-/// `dest` that is the working directory or one of its ancestors.
-pub fn check_report_destination(dest: &Path) -> Result<(), OutputError> {
+/// Checks that a report of `kind` may be written at `dest`: nothing is there, or an empty
+/// directory, or a previous report of the rig of the same kind (a directory holding
+/// [`MANIFEST`]). Refuses anything else (a report of another command too: a scenario's report
+/// does not replace a shard's or a design's), and a `dest` that is the working directory or one
+/// of its ancestors.
+pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputError> {
     let why = "the rig replaces only a directory that is empty or holds a previous report of the rig (with its rig-report.json): choose another --out";
     if dest.file_name().is_none() || dest.as_os_str().is_empty() {
         return Err(refused(
@@ -275,17 +277,28 @@ pub fn check_report_destination(dest: &Path) -> Result<(), OutputError> {
         ));
     }
     let mut entries = std::fs::read_dir(dest).map_err(io(dest))?;
-    if entries.next().is_none() || is_report(dest) {
-        Ok(())
-    } else {
-        Err(refused(
-            dest,
-            format!("holds files that are not a report of the rig; {why}"),
-        ))
+    if entries.next().is_none() {
+        return Ok(());
     }
+    if is_report(dest) {
+        return match report_kind(dest).filter(|k| k != kind) {
+            Some(other) => Err(refused(
+                dest,
+                format!(
+                    "holds a report of rig {other}, which a report of rig {kind} does not replace: choose another --out"
+                ),
+            )),
+            None => Ok(()),
+        };
+    }
+    Err(refused(
+        dest,
+        format!("holds files that are not a report of the rig; {why}"),
+    ))
 }
 
-/// The kind of rig report `dir` holds (`scenario`, `design`, `render`), if it holds one.
+/// The kind of rig report `dir` holds (`scenario`, `shard`, `design`, `render`), if it holds
+/// one.
 pub fn report_kind(dir: &Path) -> Option<String> {
     if !is_report(dir) {
         return None;
@@ -325,7 +338,7 @@ impl ReportDir {
     /// Starts a report of `kind` (e.g. `scenario`, `design`) for `dest`, after checking that
     /// `dest` may be replaced.
     pub fn create(dest: &Path, kind: &'static str) -> Result<ReportDir, OutputError> {
-        check_report_destination(dest)?;
+        check_report_destination(dest, kind)?;
         let parent = parent_of(dest);
         std::fs::create_dir_all(&parent).map_err(io(&parent))?;
         let mut builder = tempfile::Builder::new();
@@ -368,7 +381,7 @@ impl ReportDir {
             "rig_version": env!("CARGO_PKG_VERSION"),
         });
         self.write(MANIFEST, format!("{manifest:#}\n").as_bytes())?;
-        check_report_destination(&self.dest)?;
+        check_report_destination(&self.dest, self.kind)?;
         let dest = self.dest.clone();
         let fresh = self.tmp.keep();
         let undo = |e: std::io::Error| {
@@ -482,6 +495,13 @@ mod tests {
         let e = ReportDir::create(&file, "test").unwrap_err().to_string();
         assert!(e.contains("not a directory"), "{e}");
         assert!(ReportDir::create(Path::new("/"), "test").is_err());
+        // A report of another kind is not replaced.
+        let e = ReportDir::create(&dest, "other").unwrap_err().to_string();
+        assert!(
+            e.contains("report of rig test") && e.contains("rig other"),
+            "{e}"
+        );
+        assert!(dest.join("two.csv").is_file());
         assert!(ReportDir::create(Path::new("."), "test").is_err());
         // Nothing but the two outputs and the refused inputs is left behind.
         let mut names: Vec<String> = std::fs::read_dir(dir.path())

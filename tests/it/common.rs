@@ -82,7 +82,7 @@ pub fn run(set: &ScenarioSet, threads: usize) -> RunResult {
         set,
         RunOptions {
             threads: Some(threads),
-            progress: false,
+            ..Default::default()
         },
     )
     .expect("scenario runs")

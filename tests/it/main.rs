@@ -26,3 +26,4 @@ mod render;
 mod report;
 mod round_trip;
 mod scenario;
+mod shard;

@@ -11,6 +11,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use rig::check;
 use rig::experiment::plan;
+use rig::experiment::shard::Shard;
 use rig::truth::perturb::PerturbationSpec;
 
 /// A virtual test rig for robot kinematic calibration.
@@ -40,6 +41,9 @@ pub enum Command {
     /// far physics moves its end links from pure kinematics.
     #[command(allow_negative_numbers = true)]
     Sim(SimArgs),
+    /// Merge the shard reports of one scenario run (rig scenario FILE --shard K/N) into the
+    /// report, tables and expectations the single run gives: byte-identical files.
+    Merge(MergeArgs),
     /// Draw what the camera sees in one trial of a scenario: each camera's image at every
     /// commanded configuration as PNG, with the measured disks and the reason for each lost one
     /// marked, and every disk in disks.csv.
@@ -77,6 +81,29 @@ pub struct ScenarioArgs {
     pub threads: Option<usize>,
     /// Also write the scenario's expectations as JUnit XML to this file (one test case per
     /// expectation and sweep point), after the report. A failed expectation exits with code 3.
+    #[arg(long, conflicts_with = "shard")]
+    pub junit: Option<PathBuf>,
+    /// Run only shard K of N (K from 0 to N-1: a Slurm array's $SLURM_ARRAY_TASK_ID, a
+    /// Kubernetes indexed Job's $JOB_COMPLETION_INDEX) and write its partial report (default
+    /// `results/<scenario name>_shards/shard-K-of-N/`); `rig merge` joins the N of them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard report directories (every shard of the run, once each, in any order).
+    #[arg(required = true, num_args = 1..)]
+    pub dirs: Vec<PathBuf>,
+    /// Report directory (default `results/<scenario name>/`, as `rig scenario` writes it);
+    /// replaced atomically, and only when it holds a previous scenario report.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The scenario file, when it is no longer where the shards ran it (it must be unchanged).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Also write the scenario's expectations as JUnit XML to this file. A failed expectation
+    /// exits with code 3.
     #[arg(long)]
     pub junit: Option<PathBuf>,
 }

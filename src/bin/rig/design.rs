@@ -70,7 +70,8 @@ fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confi
     confirm.points = vec![point];
     let options = RunOptions {
         threads: None,
-        progress: true,
+        progress: runner::Progress::Bar,
+        shard: None,
     };
     let result = runner::run(&confirm, options)?;
     let summary = rig::report::summarize(&confirm, &result);

@@ -1,15 +1,16 @@
 //! The `rig` command: see `rig --help` and the README.
 //!
 //! A thin layer over the library, as ripgrep's: [`args`] holds the flags as clap parses them;
-//! each subcommand's module ([`identify`], [`synth`], [`sim`], [`scenario`], [`design`]) turns
-//! them into the library's arguments, calls the library and hands the typed result to the
-//! library's printers ([`rig::report`]); this file runs the subcommand, prints its report and
-//! chooses the exit code.
+//! each subcommand's module ([`identify`], [`synth`], [`sim`], [`scenario`], [`merge`],
+//! [`design`], [`render`]) turns them into the library's arguments, calls the library and hands
+//! the typed result to the library's printers ([`rig::report`]); this file runs the subcommand,
+//! prints its report and chooses the exit code.
 
 mod args;
 mod design;
 mod identify;
 mod load;
+mod merge;
 mod render;
 mod scenario;
 mod sim;
@@ -45,7 +46,7 @@ impl Outcome {
 
 /// Parses the command line, runs it, prints its report on stdout, and reports an error chain on
 /// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
-/// line clap rejects, 3 (`rig scenario`) the run completed and its report was written but an
+/// line clap rejects, 3 (`rig scenario`, `rig merge`) the run completed and its report was written but an
 /// expectation failed (also when stdout is a closed pipe).
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -73,6 +74,7 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),
         Command::Design(args) => design::run(&args).map(Outcome::success),
+        Command::Merge(args) => merge::run(&args),
         Command::Render(args) => render::run(&args).map(Outcome::success),
     }
 }

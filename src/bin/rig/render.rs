@@ -24,14 +24,8 @@ pub fn run(args: &RenderArgs) -> Result<String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_render", set.name)));
-    output::check_report_destination(&out_dir)?;
     // Pictures replace only pictures: a scenario's or a design's report is not theirs to take.
-    if let Some(kind) = output::report_kind(&out_dir).filter(|k| k != "render") {
-        bail!(
-            "{}: holds a report of rig {kind}, which rig render does not replace: choose another --out",
-            out_dir.display()
-        );
-    }
+    output::check_report_destination(&out_dir, "render")?;
     let start = Instant::now();
     let mut cmds = rig::experiment::runner::commands(s);
     if let Some(n) = args.limit {

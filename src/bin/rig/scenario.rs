@@ -1,8 +1,10 @@
 //! `rig scenario`: a scenario run over all its trials, its summary printed
 //! ([`rig::report::tables`]), its report directory written ([`rig::report::write`]), its
-//! expectations checked ([`rig::report::expect`]) and, with `--junit`, written as JUnit XML.
+//! expectations checked ([`rig::report::expect`]) and, with `--junit`, written as JUnit XML;
+//! with `--shard K/N`, one shard's trials and its partial report ([`rig::report::shard`]).
 
-use std::path::PathBuf;
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
@@ -10,34 +12,58 @@ use anyhow::Result;
 use crate::Outcome;
 use crate::args::ScenarioArgs;
 use crate::load;
-use rig::experiment::runner::{self, RunOptions};
+use rig::experiment::runner::{self, Progress, RunOptions, RunResult};
+use rig::experiment::scenario::ScenarioSet;
+use rig::experiment::shard::Shard;
 use rig::report::expect::{self, EXIT_EXPECTATION_FAILED};
 use rig::report::output;
 
 pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     let set = load::scenario(&args.file)?;
+    if let Some(shard) = args.shard {
+        return run_shard(&set, shard, args);
+    }
     let out_dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
     // Refuse destinations that cannot take the outputs before spending the run on them.
-    output::check_report_destination(&out_dir)?;
-    if let Some(junit) = &args.junit {
-        output::check_file_destination(junit)?;
-    }
+    check_destinations(&out_dir, args.junit.as_deref())?;
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
-        progress: true,
+        progress: Progress::Bar,
+        shard: None,
     };
     let result = runner::run(&set, options)?;
-    let summary = rig::report::summarize(&set, &result);
+    report(&set, &result, &out_dir, args.junit.as_deref(), start)
+}
+
+/// Refuses a report directory (`out_dir`) and JUnit file that cannot take a scenario's report.
+pub fn check_destinations(out_dir: &Path, junit: Option<&Path>) -> Result<()> {
+    output::check_report_destination(out_dir, "scenario")?;
+    if let Some(junit) = junit {
+        output::check_file_destination(junit)?;
+    }
+    Ok(())
+}
+
+/// Summarizes a whole run (`rig scenario`'s, or the shards `rig merge` joined), writes its report
+/// and JUnit XML, and checks its expectations: the tables printed and the exit code.
+pub fn report(
+    set: &ScenarioSet,
+    result: &RunResult,
+    out_dir: &Path,
+    junit: Option<&Path>,
+    start: Instant,
+) -> Result<Outcome> {
+    let summary = rig::report::summarize(set, result);
     // `write` refuses a run in which a method never succeeded (report::check_successes).
-    rig::report::write(&set, &result, &summary, &out_dir)?;
+    rig::report::write(set, result, &summary, out_dir)?;
     let seconds = start.elapsed().as_secs_f64();
     let results = expect::check(&set.expectations, &summary);
     let sweep_key = summary.sweep_key.as_deref();
-    if let Some(junit) = &args.junit {
+    if let Some(junit) = junit {
         let xml = expect::junit(&set.name, &results, sweep_key)?;
         output::write_atomic(junit, &xml)?;
     }
@@ -46,12 +72,12 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
         text.push_str(&expect::section(&results, sweep_key));
     }
     text.push_str(&rig::report::files::written_line(
-        &out_dir,
+        out_dir,
         set.sweep.is_some(),
-        rig::report::files::has_nongeometric(&result),
+        rig::report::files::has_nongeometric(result),
         seconds,
     ));
-    if let Some(junit) = &args.junit {
+    if let Some(junit) = junit {
         text.push_str(&format!("JUnit XML: {}\n", junit.display()));
     }
     let failed = results.iter().filter(|r| !r.passed).count();
@@ -63,6 +89,39 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
         code: EXIT_EXPECTATION_FAILED,
         note: Some(failure_note(&results, sweep_key)),
     })
+}
+
+/// `rig scenario FILE --shard K/N`: runs the shard's trials and writes its partial report; a
+/// progress bar in a terminal, else a line per tenth of the trials (a batch job's log).
+fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Outcome> {
+    let out_dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("results")
+            .join(format!("{}_shards", set.name))
+            .join(format!("shard-{}-of-{}", shard.index, shard.count))
+    });
+    output::check_report_destination(&out_dir, rig::report::shard::KIND)?;
+    let manifest = rig::report::shard::manifest(set, shard)?;
+    let start = Instant::now();
+    let options = RunOptions {
+        threads: args.threads,
+        progress: if std::io::stderr().is_terminal() {
+            Progress::Bar
+        } else {
+            Progress::Log
+        },
+        shard: Some(shard),
+    };
+    let result = runner::run(set, options)?;
+    rig::report::shard::write(set, &result, &manifest, &out_dir)?;
+    Ok(Outcome::success(format!(
+        "{} shard {shard}: {} of {} trials in {:.1} s\nwrote {} (shard.json, outcomes.json, trials.csv, data/): merge the {} shards with rig merge DIR... [--out REPORT]\n",
+        set.name,
+        manifest.trials.len(),
+        manifest.jobs,
+        start.elapsed().as_secs_f64(),
+        out_dir.display(),
+        shard.count,
+    )))
 }
 
 /// The stderr line of a run whose expectations failed: how many, and each failed one named.

@@ -579,7 +579,7 @@ fn run_scenario(
         &reduced,
         rig::experiment::runner::RunOptions {
             threads: Some(1),
-            progress: false,
+            ..Default::default()
         },
     ) {
         Ok(r) => r,

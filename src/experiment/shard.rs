@@ -1,0 +1,156 @@
+//! Shards of a scenario run: which (sweep point, trial) jobs shard K of N runs.
+//!
+//! The jobs are ordered trial by trial, each trial's sweep points together, and cut into N
+//! contiguous blocks whose sizes differ by at most one. A trial's sweep points then share one
+//! shard, and with it the physics they share when only the measurement is swept (the runner's
+//! cache), and a sweep whose points cost unequally is spread evenly. Which shard runs a job
+//! changes nothing in its result: every trial draws from its own fixed streams
+//! ([`super::runner`]). The shard reports themselves are written and merged by
+//! [`crate::report::shard`].
+
+use std::fmt;
+use std::str::FromStr;
+
+use super::scenario::ScenarioSet;
+
+/// The most shards a run may be cut into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// Shard `index` of `count` (`index` from 0, as a Slurm array's task id or a Kubernetes
+/// indexed Job's completion index).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+/// Why a shard cannot be run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ShardError {
+    /// `K/N` could not be read.
+    #[error("'{text}': {reason}")]
+    Syntax { text: String, reason: String },
+    /// More shards than jobs: some would run nothing.
+    #[error(
+        "shard {shard}: the scenario has {jobs} trial(s) in all (sweep points × trials), so it can be cut into at most {jobs} shards"
+    )]
+    TooMany { shard: Shard, jobs: usize },
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = ShardError;
+
+    /// Reads `K/N`: shard K of N, 0 ≤ K < N ≤ [`MAX_SHARDS`].
+    fn from_str(text: &str) -> Result<Shard, ShardError> {
+        let err = |reason: String| ShardError::Syntax {
+            text: text.to_string(),
+            reason,
+        };
+        let (k, n) = text
+            .split_once('/')
+            .ok_or_else(|| err("expected K/N, shard K of N (K from 0 to N-1), e.g. 0/4".into()))?;
+        let number = |s: &str, what: &str| {
+            s.trim()
+                .parse::<usize>()
+                .map_err(|_| err(format!("{what} '{s}' is not a whole number")))
+        };
+        let (index, count) = (number(k, "K")?, number(n, "N")?);
+        if count == 0 || count > MAX_SHARDS {
+            return Err(err(format!(
+                "N must be from 1 to {MAX_SHARDS} (the number of shards)"
+            )));
+        }
+        if index >= count {
+            return Err(err(format!(
+                "K must be below N: shards are numbered 0 to {}",
+                count - 1
+            )));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// Every (sweep point, trial) job of `set` in the order shards are cut from: by trial, then
+/// sweep point.
+pub fn order(set: &ScenarioSet) -> Vec<(usize, usize)> {
+    let most = set.points.iter().map(|s| s.trials).max().unwrap_or(0);
+    (0..most)
+        .flat_map(|t| {
+            (set.points.iter().enumerate())
+                .filter(move |(_, s)| t < s.trials)
+                .map(move |(p, _)| (p, t))
+        })
+        .collect()
+}
+
+impl Shard {
+    /// The jobs of `set` this shard runs, as (sweep point, trial), ordered by sweep point then
+    /// trial (the order of a run's results).
+    pub fn jobs(&self, set: &ScenarioSet) -> Result<Vec<(usize, usize)>, ShardError> {
+        let all = order(set);
+        if self.count > all.len() {
+            return Err(ShardError::TooMany {
+                shard: *self,
+                jobs: all.len(),
+            });
+        }
+        let mut jobs = all[self.block(all.len())].to_vec();
+        jobs.sort_unstable();
+        Ok(jobs)
+    }
+
+    /// This shard's block of `len` jobs in [`order`].
+    fn block(&self, len: usize) -> std::ops::Range<usize> {
+        self.index * len / self.count..(self.index + 1) * len / self.count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_k_of_n_and_refuses_what_is_not_one() {
+        assert_eq!("2/7".parse(), Ok(Shard { index: 2, count: 7 }));
+        assert_eq!(" 0 / 1 ".parse(), Ok(Shard { index: 0, count: 1 }));
+        for (text, says) in [
+            ("7/7", "below N"),
+            ("0/0", "from 1"),
+            ("3", "K/N"),
+            ("a/2", "K 'a'"),
+            ("1/-2", "N '-2'"),
+            ("0/100001", "from 1 to 100000"),
+        ] {
+            let e = text.parse::<Shard>().unwrap_err().to_string();
+            assert!(e.contains(text) && e.contains(says), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_blocks_cover_every_job_once_and_differ_by_at_most_one() {
+        for len in 1..40 {
+            for count in 1..=len {
+                let blocks: Vec<_> = (0..count)
+                    .map(|index| Shard { index, count }.block(len))
+                    .collect();
+                assert_eq!(blocks[0].start, 0);
+                assert_eq!(blocks[count - 1].end, len);
+                for w in blocks.windows(2) {
+                    assert_eq!(w[0].end, w[1].start, "{len} jobs, {count} shards");
+                }
+                let sizes: Vec<usize> = blocks.iter().map(|b| b.len()).collect();
+                let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+                assert!(
+                    *lo >= 1 && hi - lo <= 1,
+                    "{len} jobs, {count} shards: {sizes:?}"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,501 @@
+//! Shard reports and their merge: what `rig scenario FILE --shard K/N` writes, and how
+//! `rig merge` puts the shards back together into the run one process would have made.
+//!
+//! A shard report is a report directory ([`super::output::ReportDir`], kind `shard`) holding
+//!
+//! * `shard.json`, its [`Manifest`]: the rig's version, the scenario file and its robot URDF with
+//!   their SHA-256, K and N, and the (sweep point, trial) pairs the shard ran;
+//! * `outcomes.json`: every trial's outcome as the runner gave it (measurements, views, bounds,
+//!   each method's model and scores, or its failure's text), numbers written so that they read
+//!   back bit for bit (checked before the shard is written);
+//! * `trials.csv`, `nongeometric.csv` and `data/`: the shard's rows and measurement files, as in a
+//!   scenario's report, for a look before the merge.
+//!
+//! The merge checks that the shards come from one rig version, one scenario file (unchanged
+//! since) and one N, and that every shard is there exactly once with the trials it should have;
+//! it re-derives each trial's true robot from the scenario (it is a function of the seed), and
+//! hands the run to [`super::summarize`] and [`super::write`] as `rig scenario` does, so the
+//! merged report is byte-identical to a single run's. A failed method's reason comes back as
+//! its text ([`MethodError::Failed`]), which is all a report shows of it.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::output::{self, ReportDir};
+use super::{ReportError, format_err};
+use crate::experiment::plan::LostViews;
+use crate::experiment::runner::{
+    MethodError, MethodOutcome, MethodScore, RunResult, TrialOutcome, true_robot,
+};
+use crate::experiment::scenario::{self, ScenarioError, ScenarioSet};
+use crate::experiment::shard::{Shard, ShardError, order};
+use crate::measure::measurement::MeasurementSet;
+use crate::measure::observe::EndViews;
+
+/// The manifest file of a shard report.
+pub const SHARD_FILE: &str = "shard.json";
+/// The trial outcomes of a shard report.
+pub const OUTCOMES_FILE: &str = "outcomes.json";
+/// The report kind of a shard ([`output::MANIFEST`]).
+pub const KIND: &str = "shard";
+/// The version of the shard files' layout.
+const FORMAT: u32 = 1;
+/// The largest `shard.json` read (its trial list: about 12 bytes per trial).
+const MAX_MANIFEST_BYTES: u64 = 16 << 20;
+
+/// A file a run read, and the SHA-256 of its bytes.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileDigest {
+    /// Its absolute path when the shard ran.
+    pub path: String,
+    pub sha256: String,
+}
+
+impl FileDigest {
+    /// The digest of the file at `path` (named by its absolute path when it has one).
+    pub fn of(path: &Path) -> std::io::Result<FileDigest> {
+        let bytes = std::fs::read(path)?;
+        let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        Ok(FileDigest {
+            path: path.display().to_string(),
+            sha256: sha256_hex(&bytes),
+        })
+    }
+}
+
+/// The SHA-256 of `bytes`, in lower-case hexadecimal.
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// What a shard is a part of, and which part: `shard.json`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub format: u32,
+    pub rig_version: String,
+    /// The scenario's name.
+    pub scenario: String,
+    pub scenario_file: FileDigest,
+    /// The robot URDF the scenario names.
+    pub robot_file: FileDigest,
+    /// K, from 0.
+    pub shard: usize,
+    /// N.
+    pub shards: usize,
+    /// The trials of all N shards together (sweep points × trials).
+    pub jobs: usize,
+    /// The (sweep point, trial) pairs this shard ran, in the order of `outcomes.json`.
+    pub trials: Vec<(usize, usize)>,
+}
+
+/// Why a shard could not be written or the shards merged.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// A file the manifest names could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// A shard directory that is not one, or whose files cannot be used.
+    #[error("{}: {message}", dir.display())]
+    Shard { dir: PathBuf, message: String },
+    /// The shards do not make one whole run (missing, duplicated, of different runs).
+    #[error("{0}")]
+    Set(String),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("{0}")]
+    Partition(#[from] ShardError),
+}
+
+/// The manifest of shard `shard` of `set` (reading the scenario and robot files to hash them).
+pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError> {
+    let digest = |path: &Path| {
+        FileDigest::of(path).map_err(|source| MergeError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    Ok(Manifest {
+        format: FORMAT,
+        rig_version: env!("CARGO_PKG_VERSION").to_string(),
+        scenario: set.name.clone(),
+        scenario_file: digest(&set.source)?,
+        robot_file: digest(&set.points[0].robot_path)?,
+        shard: shard.index,
+        shards: shard.count,
+        jobs: order(set).len(),
+        trials: shard.jobs(set)?,
+    })
+}
+
+/// One trial's outcome as `outcomes.json` holds it: a [`TrialOutcome`] without the true robot
+/// and the root's pose (the scenario gives both), with each method by name and a failure by its
+/// text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StoredTrial {
+    point: usize,
+    trial: usize,
+    data: MeasurementSet,
+    views_measured: usize,
+    views_commanded: usize,
+    views: Vec<EndViews>,
+    lost_by_group: Vec<LostViews>,
+    bound_rms_m: Option<f64>,
+    bound_compensated_rms_m: Option<f64>,
+    methods: Vec<(String, Result<MethodScore, String>)>,
+}
+
+impl StoredTrial {
+    fn of(t: &TrialOutcome) -> StoredTrial {
+        StoredTrial {
+            point: t.point,
+            trial: t.trial,
+            data: t.data.clone(),
+            views_measured: t.views_measured,
+            views_commanded: t.views_commanded,
+            views: t.views.clone(),
+            lost_by_group: t.lost_by_group.clone(),
+            bound_rms_m: t.bound_rms_m,
+            bound_compensated_rms_m: t.bound_compensated_rms_m,
+            methods: (t.methods.iter())
+                .map(|m| {
+                    let result = m.result.clone().map_err(|e| e.to_string());
+                    (m.method.name().to_string(), result)
+                })
+                .collect(),
+        }
+    }
+
+    /// The trial's outcome in `set`, or why the stored trial does not belong to it.
+    fn outcome(self, set: &ScenarioSet) -> Result<TrialOutcome, String> {
+        let s = (set.points.get(self.point))
+            .ok_or_else(|| format!("sweep point {} is not in the scenario", self.point))?;
+        if self.methods.len() != s.methods.len() {
+            return Err(format!(
+                "trial {} has {} methods, the scenario {}",
+                self.trial,
+                self.methods.len(),
+                s.methods.len()
+            ));
+        }
+        let methods = (s.methods.iter().zip(self.methods))
+            .map(|(spec, (name, result))| {
+                if spec.name() != name {
+                    return Err(format!(
+                        "trial {} has method '{name}' where the scenario has '{}'",
+                        self.trial,
+                        spec.name()
+                    ));
+                }
+                Ok(MethodOutcome {
+                    method: spec.clone(),
+                    result: result.map_err(MethodError::Failed),
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        Ok(TrialOutcome {
+            point: self.point,
+            trial: self.trial,
+            truth: true_robot(s, self.trial),
+            world_from_root: s.world_from_root,
+            data: self.data,
+            views_measured: self.views_measured,
+            views_commanded: self.views_commanded,
+            views: self.views,
+            lost_by_group: self.lost_by_group,
+            bound_rms_m: self.bound_rms_m,
+            bound_compensated_rms_m: self.bound_compensated_rms_m,
+            methods,
+        })
+    }
+}
+
+/// Writes the report of one shard's `run` into `out_dir` (absent, empty or a previous shard
+/// report); it appears whole or not at all.
+pub fn write(
+    set: &ScenarioSet,
+    run: &RunResult,
+    manifest: &Manifest,
+    out_dir: &Path,
+) -> Result<(), ReportError> {
+    let stored: Vec<StoredTrial> = run.trials.iter().map(StoredTrial::of).collect();
+    let ran: Vec<(usize, usize)> = stored.iter().map(|t| (t.point, t.trial)).collect();
+    if ran != manifest.trials {
+        return Err(format_err(OUTCOMES_FILE)(
+            &"the run's trials are not the shard's (a defect of the rig)",
+        ));
+    }
+    let outcomes = serde_json::to_vec(&stored).map_err(|e| format_err(OUTCOMES_FILE)(&e))?;
+    // The merge must read back what the run gave, bit for bit (a number that is not finite
+    // would not).
+    let back: Result<Vec<StoredTrial>, _> = serde_json::from_slice(&outcomes);
+    if back.as_ref().ok() != Some(&stored) {
+        return Err(format_err(OUTCOMES_FILE)(
+            &"a trial's outcome does not read back as it was written (a number that is not finite?)",
+        ));
+    }
+    let report = ReportDir::create(out_dir, KIND)?;
+    let json = serde_json::to_string_pretty(manifest).map_err(|e| format_err(SHARD_FILE)(&e))?;
+    report.write(SHARD_FILE, (json + "\n").as_bytes())?;
+    report.write(OUTCOMES_FILE, &outcomes)?;
+    super::files::write_rows(&report, set, run)?;
+    report.commit()?;
+    Ok(())
+}
+
+/// The run the shards in `dirs` make together, with the scenario they ran (read from the path
+/// in their manifests, or from `scenario` when given: the file must be unchanged).
+pub fn merge(
+    dirs: &[PathBuf],
+    scenario: Option<&Path>,
+) -> Result<(ScenarioSet, RunResult), MergeError> {
+    let manifests = dirs
+        .iter()
+        .map(|dir| read_manifest(dir).map(|m| (dir.as_path(), m)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let Some((first_dir, first)) = manifests.first() else {
+        return Err(MergeError::Set("no shard directories given".into()));
+    };
+    for (dir, m) in &manifests[1..] {
+        same_run(first_dir, first, dir, m)?;
+    }
+    let mut by_index: BTreeMap<usize, &Path> = BTreeMap::new();
+    for (dir, m) in &manifests {
+        if let Some(other) = by_index.insert(m.shard, dir) {
+            return Err(MergeError::Set(format!(
+                "{} and {} are both shard {}/{}: give each shard once",
+                other.display(),
+                dir.display(),
+                m.shard,
+                m.shards
+            )));
+        }
+    }
+    let missing: Vec<String> = (0..first.shards)
+        .filter(|k| !by_index.contains_key(k))
+        .map(|k| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        let given: Vec<String> = by_index.keys().map(usize::to_string).collect();
+        return Err(MergeError::Set(format!(
+            "shard{} {} of {} {} missing (the directories given hold shard{} {}): run {} (rig scenario {} --shard K/{}) and merge them all",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            first.shards,
+            if missing.len() == 1 { "is" } else { "are" },
+            if given.len() == 1 { "" } else { "s" },
+            given.join(", "),
+            if missing.len() == 1 { "it" } else { "them" },
+            first.scenario_file.path,
+            first.shards,
+        )));
+    }
+    let set = read_scenario(first, scenario)?;
+    let mut trials = Vec::with_capacity(first.jobs);
+    for (dir, m) in &manifests {
+        let shard = Shard {
+            index: m.shard,
+            count: m.shards,
+        };
+        if shard.jobs(&set)? != m.trials {
+            return Err(shard_error(
+                dir,
+                format!("{SHARD_FILE}: its trials are not those of shard {shard} of the scenario"),
+            ));
+        }
+        for stored in read_outcomes(dir, m)? {
+            trials.push(
+                stored
+                    .outcome(&set)
+                    .map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}")))?,
+            );
+        }
+    }
+    trials.sort_by_key(|t| (t.point, t.trial));
+    Ok((set, RunResult { trials }))
+}
+
+fn shard_error(dir: &Path, message: String) -> MergeError {
+    MergeError::Shard {
+        dir: dir.to_path_buf(),
+        message,
+    }
+}
+
+/// The manifest of the shard report in `dir`, refusing a directory that is not one and a shard
+/// of another rig version.
+fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
+    let err = |message: String| shard_error(dir, message);
+    match output::report_kind(dir) {
+        Some(kind) if kind == KIND => {}
+        Some(kind) => {
+            return Err(err(format!(
+                "holds a report of rig {kind}, not a shard (rig scenario FILE --shard K/N writes one)"
+            )));
+        }
+        None if !dir.is_dir() => return Err(err("no such directory".into())),
+        None => {
+            return Err(err(format!(
+                "is not a shard report of the rig (it has no {} naming it one)",
+                output::MANIFEST
+            )));
+        }
+    }
+    let path = dir.join(SHARD_FILE);
+    let size = std::fs::metadata(&path)
+        .map_err(|e| err(format!("{SHARD_FILE}: {e}")))?
+        .len();
+    if size > MAX_MANIFEST_BYTES {
+        return Err(err(format!(
+            "{SHARD_FILE}: {size} bytes, more than a shard's manifest can have ({MAX_MANIFEST_BYTES})"
+        )));
+    }
+    let bytes = std::fs::read(&path).map_err(|e| err(format!("{SHARD_FILE}: {e}")))?;
+    let m: Manifest =
+        serde_json::from_slice(&bytes).map_err(|e| err(format!("{SHARD_FILE}: {e}")))?;
+    if m.format != FORMAT {
+        return Err(err(format!(
+            "{SHARD_FILE}: format {}, this rig reads format {FORMAT}",
+            m.format
+        )));
+    }
+    let version = env!("CARGO_PKG_VERSION");
+    if m.rig_version != version {
+        return Err(err(format!(
+            "written by rig {}, and this is rig {version}: run every shard and the merge with one version of the rig",
+            m.rig_version
+        )));
+    }
+    if m.shards == 0 || m.shard >= m.shards {
+        return Err(err(format!(
+            "{SHARD_FILE}: shard {} of {} is not a shard",
+            m.shard, m.shards
+        )));
+    }
+    Ok(m)
+}
+
+/// Refuses a shard (`dir`, `m`) of another run than the first (`first_dir`, `first`).
+fn same_run(
+    first_dir: &Path,
+    first: &Manifest,
+    dir: &Path,
+    m: &Manifest,
+) -> Result<(), MergeError> {
+    let describe = |m: &Manifest| {
+        format!(
+            "scenario '{}' ({}, sha256 {}; robot {}, sha256 {})",
+            m.scenario,
+            m.scenario_file.path,
+            short(&m.scenario_file.sha256),
+            m.robot_file.path,
+            short(&m.robot_file.sha256)
+        )
+    };
+    if m.scenario_file.sha256 != first.scenario_file.sha256
+        || m.robot_file.sha256 != first.robot_file.sha256
+    {
+        return Err(shard_error(
+            dir,
+            format!(
+                "a shard of another run than {}: {} against {}",
+                first_dir.display(),
+                describe(m),
+                describe(first)
+            ),
+        ));
+    }
+    if m.shards != first.shards || m.jobs != first.jobs {
+        return Err(shard_error(
+            dir,
+            format!(
+                "shard {}/{} of {} trials, and {} is shard {}/{} of {}: merge the shards of one run, cut into one N",
+                m.shard,
+                m.shards,
+                m.jobs,
+                first_dir.display(),
+                first.shard,
+                first.shards,
+                first.jobs
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The first 12 hexadecimal digits of a digest.
+fn short(sha256: &str) -> &str {
+    sha256.get(..12).unwrap_or(sha256)
+}
+
+/// The scenario the shards ran: the file at `path` (else the manifest's), which must hash as
+/// it did, as must its robot.
+fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, MergeError> {
+    let named = path.is_some();
+    let path = path.map_or_else(|| PathBuf::from(&m.scenario_file.path), Path::to_path_buf);
+    let hint = if named {
+        ""
+    } else {
+        " (if the scenario file has moved, name it with --scenario)"
+    };
+    let bytes = std::fs::read(&path).map_err(|e| {
+        MergeError::Set(format!(
+            "{}: cannot read the scenario the shards ran: {e}{hint}",
+            path.display()
+        ))
+    })?;
+    let sha = sha256_hex(&bytes);
+    if sha != m.scenario_file.sha256 {
+        return Err(MergeError::Set(format!(
+            "{}: not the scenario file the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
+            path.display(),
+            short(&sha),
+            short(&m.scenario_file.sha256),
+            m.scenario_file.path
+        )));
+    }
+    let set = scenario::load(&path)?;
+    let robot = &set.points[0].robot_path;
+    let digest = FileDigest::of(robot).map_err(|source| MergeError::Io {
+        path: robot.clone(),
+        source,
+    })?;
+    if digest.sha256 != m.robot_file.sha256 {
+        return Err(MergeError::Set(format!(
+            "{}: not the robot the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
+            robot.display(),
+            short(&digest.sha256),
+            short(&m.robot_file.sha256),
+            m.robot_file.path
+        )));
+    }
+    Ok(set)
+}
+
+/// The stored trials of the shard in `dir`, which must be those its manifest `m` names.
+fn read_outcomes(dir: &Path, m: &Manifest) -> Result<Vec<StoredTrial>, MergeError> {
+    let err = |message: String| shard_error(dir, format!("{OUTCOMES_FILE}: {message}"));
+    let file = std::fs::File::open(dir.join(OUTCOMES_FILE)).map_err(|e| err(e.to_string()))?;
+    let stored: Vec<StoredTrial> =
+        serde_json::from_reader(std::io::BufReader::new(file)).map_err(|e| err(e.to_string()))?;
+    let held: Vec<(usize, usize)> = stored.iter().map(|t| (t.point, t.trial)).collect();
+    if held != m.trials {
+        return Err(err(format!(
+            "holds {} trials that are not the {} its {SHARD_FILE} names",
+            held.len(),
+            m.trials.len()
+        )));
+    }
+    Ok(stored)
+}

@@ -1,0 +1,327 @@
+//! Sharded runs: `rig scenario FILE --shard K/N` run as separate processes and joined by
+//! `rig merge` give the single run's report byte for byte (a noise sweep, and a physics sweep
+//! whose trials share one true robot); a missing, duplicated or foreign shard, a changed
+//! scenario and a shard of another version are refused, naming the directory at fault.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::common::{crate_path, head_urdf, rig_exit, run_rig};
+
+/// Every file under `dir`: its path relative to `dir`, and its bytes.
+fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<String, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(root, &path, files);
+            } else {
+                let rel = path.strip_prefix(root).unwrap().display().to_string();
+                files.insert(rel, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    let mut files = BTreeMap::new();
+    walk(dir, dir, &mut files);
+    files
+}
+
+/// A copy, in `dir`, of the shipped scenario `name` (a path under `scenarios/`) with its robot
+/// named by absolute path and each `(from, to)` of `edits` applied once.
+fn shipped_copy(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let source = crate_path(&format!("scenarios/{name}"));
+    let mut text = std::fs::read_to_string(&source).unwrap();
+    let line = (text.lines())
+        .find(|l| l.starts_with("robot = "))
+        .unwrap()
+        .to_string();
+    let rel = line.trim_start_matches("robot = ").trim_matches('"');
+    let robot = source.parent().unwrap().join(rel).canonicalize().unwrap();
+    text = text.replacen(&line, &format!("robot = \"{}\"", robot.display()), 1);
+    for (from, to) in edits {
+        assert!(text.contains(from), "'{from}' is not in {name}");
+        text = text.replacen(from, to, 1);
+    }
+    let path = dir.join(Path::new(name).file_name().unwrap());
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The printed report without its last line (the elapsed time).
+fn tables(stdout: &str) -> &str {
+    stdout.trim_end().rsplit_once('\n').map_or("", |(t, _)| t)
+}
+
+/// Runs `scenario` once, then as `n` shard processes merged, for each `n` of `counts`: each
+/// merge's report directory must equal the single run's file for file, byte for byte, and its
+/// printed tables the single run's.
+fn shards_merge_to_the_single_run(dir: &Path, scenario: &Path, counts: &[usize]) {
+    let file = scenario.to_str().unwrap();
+    let (ok, single_out, stderr) = run_rig(dir, &["scenario", file, "--out", "single"]);
+    assert!(ok, "{stderr}");
+    let single = tree(&dir.join("single"));
+    assert!(
+        single.keys().any(|f| f.starts_with("data/")),
+        "{:?}",
+        single.keys()
+    );
+    for &n in counts {
+        let mut shards = Vec::new();
+        for k in 0..n {
+            let out = format!("shards{n}/{k}");
+            let shard = format!("{k}/{n}");
+            let (ok, stdout, stderr) =
+                run_rig(dir, &["scenario", file, "--shard", &shard, "--out", &out]);
+            assert!(ok, "shard {shard}: {stderr}");
+            assert!(stdout.contains(&format!("shard {shard}: ")), "{stdout}");
+            // Not a terminal: the progress is a few log lines, the last one with every trial.
+            // stdout: `NAME shard K/N: T of J trials in S s`.
+            let t = stdout.split(": ").nth(1).and_then(|t| t.split(' ').next());
+            let last = stderr.lines().last().unwrap_or_default();
+            assert!(
+                t.is_some_and(|t| last.contains(&format!("shard {shard}: {t}/{t} trials"))),
+                "shard {shard}'s log: {stderr}"
+            );
+            assert!(stderr.lines().count() <= 11, "{stderr}");
+            shards.push(out);
+        }
+        // Given in another order than K's.
+        shards.reverse();
+        let merged = format!("merged{n}");
+        let mut args = vec!["merge"];
+        args.extend(shards.iter().map(String::as_str));
+        args.extend(["--out", &merged]);
+        let (ok, stdout, stderr) = run_rig(dir, &args);
+        assert!(ok, "merge of {n}: {stderr}");
+        assert_eq!(tables(&stdout), tables(&single_out), "merge of {n} shards");
+        let got = tree(&dir.join(&merged));
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            single.keys().collect::<Vec<_>>(),
+            "merge of {n} shards"
+        );
+        for (name, bytes) in &single {
+            assert!(got[name] == *bytes, "merge of {n} shards: {name} differs");
+        }
+    }
+}
+
+#[test]
+fn shards_of_a_noise_sweep_merge_to_the_single_runs_report() {
+    // Figure 17 (11 noise levels, 3 methods) with 6 trials instead of 50: 66 trials, cut
+    // unevenly by 7.
+    let dir = tempfile::tempdir().unwrap();
+    let file = shipped_copy(dir.path(), "fig17.toml", &[("trials = 50", "trials = 6")]);
+    shards_merge_to_the_single_run(dir.path(), &file, &[1, 2, 3, 7]);
+}
+
+#[test]
+fn shards_of_a_physics_sweep_merge_to_the_single_runs_report() {
+    // The realistic head's backlash swept over 3 values, 10 trials of one true robot each.
+    let dir = tempfile::tempdir().unwrap();
+    let file = shipped_copy(dir.path(), "regression/backlash_grows.toml", &[]);
+    shards_merge_to_the_single_run(dir.path(), &file, &[1, 2, 3, 7]);
+}
+
+/// A quick scenario: the head, pure kinematics, point noise, `trials` trials, seed `seed`.
+fn quick(trials: usize, seed: u64) -> String {
+    format!(
+        "name = \"quick\"\nrobot = \"{}\"\nseed = {seed}\ntrials = {trials}\nmethods = [\"point\"]\n[nongeometric]\npreset = \"kinematic\"\n[camera]\nmodel = \"points\"\npoint_noise_mm = 0.05\n[plan]\nsamples_per_joint = 6\ntest_configurations = 5\n",
+        head_urdf()
+    )
+}
+
+/// Runs shard `k` of `n` of `file` into `out`; panics if it fails.
+fn shard(dir: &Path, file: &str, k: usize, n: usize, out: &str) {
+    let spec = format!("{k}/{n}");
+    let (ok, _, stderr) = run_rig(dir, &["scenario", file, "--shard", &spec, "--out", out]);
+    assert!(ok, "{file} shard {spec}: {stderr}");
+}
+
+/// `rig merge DIRS --out merged`: its exit code and stderr.
+fn merge(dir: &Path, dirs: &[&str], extra: &[&str]) -> (Option<i32>, String) {
+    let mut args = vec!["merge"];
+    args.extend_from_slice(dirs);
+    args.extend_from_slice(&["--out", "merged"]);
+    args.extend_from_slice(extra);
+    rig_exit(dir, &args)
+}
+
+#[test]
+fn missing_duplicated_and_foreign_shards_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("a.toml"), quick(3, 1)).unwrap();
+    std::fs::write(d.join("b.toml"), quick(3, 2)).unwrap();
+    for k in 0..3 {
+        shard(d, "a.toml", k, 3, &format!("a{k}"));
+    }
+    shard(d, "b.toml", 1, 3, "b1");
+    shard(d, "a.toml", 0, 2, "a0of2");
+    let refused = |dirs: &[&str], says: &[&str]| {
+        let (code, stderr) = merge(d, dirs, &[]);
+        assert_eq!(code, Some(1), "{dirs:?}: {stderr}");
+        for s in says {
+            assert!(stderr.contains(s), "{dirs:?}: '{s}' not in: {stderr}");
+        }
+        assert!(!d.join("merged").exists(), "{dirs:?}");
+    };
+    refused(
+        &["a0", "a2"],
+        &["shard 1 of 3 is missing", "hold shards 0, 2", "--shard K/3"],
+    );
+    std::fs::create_dir(d.join("copy")).unwrap();
+    for f in ["rig-report.json", "shard.json", "outcomes.json"] {
+        std::fs::copy(d.join("a0").join(f), d.join("copy").join(f)).unwrap();
+    }
+    refused(
+        &["a0", "a1", "a2", "copy"],
+        &["a0 and copy are both shard 0/3"],
+    );
+    refused(
+        &["a0", "b1", "a2"],
+        &["b1: a shard of another run than a0", "b.toml", "a.toml"],
+    );
+    refused(&["a0", "a1", "a0of2"], &["a0of2: shard 0/2", "one N"]);
+    refused(
+        &["a0", "a1", "a2", "nowhere"],
+        &["nowhere: no such directory"],
+    );
+    // The three shards of a.toml merge; its single run's report is not a shard.
+    let (code, stderr) = merge(d, &["a2", "a0", "a1"], &[]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stderr) = rig_exit(d, &["merge", "merged", "--out", "again"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("merged: holds a report of rig scenario, not a shard"),
+        "{stderr}"
+    );
+    // A merge does not replace a shard, nor a shard a scenario's report.
+    let (code, stderr) = rig_exit(d, &["merge", "a0", "a1", "a2", "--out", "b1"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("b1: holds a report of rig shard"),
+        "{stderr}"
+    );
+    assert!(d.join("b1/outcomes.json").is_file());
+    let (code, stderr) = rig_exit(
+        d,
+        &["scenario", "a.toml", "--shard", "0/3", "--out", "merged"],
+    );
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("merged: holds a report of rig scenario"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = quick(2, 1);
+    std::fs::write(d.join("a.toml"), &text).unwrap();
+    shard(d, "a.toml", 0, 2, "s0");
+    shard(d, "a.toml", 1, 2, "s1");
+    // The scenario changed since the shards ran.
+    std::fs::write(d.join("a.toml"), format!("{text}# edited\n")).unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &[]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("a.toml: not the scenario file the shards ran"),
+        "{stderr}"
+    );
+    // Moved: the merge says how to name it; named, the unchanged file is taken.
+    std::fs::remove_file(d.join("a.toml")).unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &[]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("--scenario"), "{stderr}");
+    std::fs::write(d.join("moved.toml"), &text).unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    // A shard of another version of the rig.
+    let manifest = d.join("s1/shard.json");
+    let original = std::fs::read_to_string(&manifest).unwrap();
+    let version = format!("\"rig_version\": \"{}\"", env!("CARGO_PKG_VERSION"));
+    assert!(original.contains(&version), "{original}");
+    std::fs::write(
+        &manifest,
+        original.replace(&version, "\"rig_version\": \"0.0.1\""),
+    )
+    .unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("s1: written by rig 0.0.1"), "{stderr}");
+    std::fs::write(&manifest, &original).unwrap();
+    // Outcomes cut short, or of other trials than the manifest names.
+    let outcomes = d.join("s0/outcomes.json");
+    let bytes = std::fs::read(&outcomes).unwrap();
+    std::fs::write(&outcomes, &bytes[..bytes.len() / 2]).unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("s0: outcomes.json: EOF"), "{stderr}");
+    std::fs::write(&outcomes, b"[]").unwrap();
+    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("s0: outcomes.json: holds 0 trials that are not the 1"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn shard_flags_out_of_range_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("a.toml"), quick(3, 1)).unwrap();
+    for (spec, code, says) in [
+        ("3/3", 2, "K must be below N"),
+        ("0/0", 2, "N must be from 1"),
+        ("1", 2, "expected K/N"),
+        ("0/4", 1, "can be cut into at most 3 shards"),
+    ] {
+        let (got, stderr) = rig_exit(d, &["scenario", "a.toml", "--shard", spec, "--out", "o"]);
+        assert_eq!(got, Some(code), "--shard {spec}: {stderr}");
+        assert!(stderr.contains(says), "--shard {spec}: {stderr}");
+        assert!(!d.join("o").exists());
+    }
+    let (got, stderr) = rig_exit(
+        d,
+        &["scenario", "a.toml", "--shard", "0/3", "--junit", "j.xml"],
+    );
+    assert_eq!(got, Some(2), "{stderr}");
+    assert!(stderr.contains("--junit"), "{stderr}");
+}
+
+#[test]
+fn a_merge_checks_the_expectations_as_the_single_run_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = format!(
+        "{}[[expect]]\nmethod = \"point\"\nmetric = \"truth_position_mm.mean\"\nmax = 1e-9\n",
+        quick(3, 1)
+    );
+    std::fs::write(d.join("a.toml"), text).unwrap();
+    let (code, stderr) = rig_exit(
+        d,
+        &[
+            "scenario",
+            "a.toml",
+            "--out",
+            "single",
+            "--junit",
+            "single.xml",
+        ],
+    );
+    assert_eq!(code, Some(3), "{stderr}");
+    for k in 0..2 {
+        shard(d, "a.toml", k, 2, &format!("s{k}"));
+    }
+    let (code, merged_stderr) = merge(d, &["s0", "s1"], &["--junit", "merged.xml"]);
+    assert_eq!(code, Some(3), "{merged_stderr}");
+    assert_eq!(merged_stderr, stderr);
+    assert_eq!(
+        std::fs::read(d.join("merged.xml")).unwrap(),
+        std::fs::read(d.join("single.xml")).unwrap()
+    );
+}
