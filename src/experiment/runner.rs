@@ -245,14 +245,7 @@ fn physical_poses(
             approach: None,
         }));
     };
-    let key = format!(
-        "{}|{}|{}|{}|{}",
-        s.robot_path.display(),
-        truth_seed,
-        serde_json::to_string(&s.truth).unwrap_or_default(),
-        serde_json::to_string(params).unwrap_or_default(),
-        serde_json::to_string(&s.plan).unwrap_or_default()
-    );
+    let key = format!("{}|{truth_seed}", physics_identity(s).unwrap_or_default());
     let cell = {
         // A worker that panicked holding the lock left the map whole (an entry is a cell that
         // is filled once or not at all): go on with it.
@@ -286,8 +279,22 @@ fn physical_poses(
     .clone()
 }
 
+/// What a sweep point's physics runs depend on besides the truth's seed (`None` without
+/// physics): the robot, the truth's spread, the non-geometric parameters and the plan. Trials
+/// with the same identity and truth seed share one physics run (the cache).
+pub(crate) fn physics_identity(s: &Scenario) -> Option<String> {
+    let params = s.physics.as_ref()?;
+    Some(format!(
+        "{}|{}|{}|{}",
+        s.robot_path.display(),
+        serde_json::to_string(&s.truth).unwrap_or_default(),
+        serde_json::to_string(params).unwrap_or_default(),
+        serde_json::to_string(&s.plan).unwrap_or_default()
+    ))
+}
+
 /// The seed of trial `trial`'s true robot: its own, or the scenario's for every trial.
-fn truth_seed(s: &Scenario, trial: usize) -> u64 {
+pub(crate) fn truth_seed(s: &Scenario, trial: usize) -> u64 {
     if s.truth_per_trial {
         trial_seed(s.seed, trial)
     } else {

@@ -1,16 +1,18 @@
 //! Shards of a scenario run: which (sweep point, trial) jobs shard K of N runs.
 //!
-//! The jobs are ordered trial by trial, each trial's sweep points together, and cut into N
-//! contiguous blocks whose sizes differ by at most one. A trial's sweep points then share one
-//! shard, and with it the physics they share when only the measurement is swept (the runner's
-//! cache), and a sweep whose points cost unequally is spread evenly. Which shard runs a job
-//! changes nothing in its result: every trial draws from its own fixed streams
-//! ([`super::runner`]). The shard reports themselves are written and merged by
+//! The jobs are ordered so that those sharing one physics run (the runner's cache) are
+//! together, and otherwise trial by trial, each trial's sweep points together ([`order`]); the
+//! order is cut into N contiguous blocks whose sizes differ by at most one. A shard then repeats
+//! as little physics as it can of another's, and a sweep whose points cost unequally is spread
+//! evenly where the physics allows. Which shard runs a job changes nothing in its result: every
+//! trial draws from its own fixed streams ([`super::runner`]). The shard reports themselves are written and merged by
 //! [`crate::report::shard`].
 
+use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
+use super::runner;
 use super::scenario::ScenarioSet;
 
 /// The most shards a run may be cut into.
@@ -32,7 +34,7 @@ pub enum ShardError {
     Syntax { text: String, reason: String },
     /// More shards than jobs: some would run nothing.
     #[error(
-        "shard {shard}: the scenario has {jobs} trial(s) in all (sweep points × trials), so it can be cut into at most {jobs} shards"
+        "the scenario has {jobs} trial(s) in all (sweep points × trials), so it can be cut into at most {jobs} shards, not {}", shard.count
     )]
     TooMany { shard: Shard, jobs: usize },
 }
@@ -77,16 +79,41 @@ impl FromStr for Shard {
 }
 
 /// Every (sweep point, trial) job of `set` in the order shards are cut from: by trial, then
-/// sweep point.
+/// sweep point, except that jobs sharing one physics run (the same true robot, non-geometric
+/// parameters and plan: [`runner::physics_identity`]) are kept together, where the first of them
+/// comes. Without physics, and when every trial has its own true robot and physics, that is
+/// plain trial-major order; with one true robot for all trials (the default) and a swept plan or
+/// physics key, it is sweep point by sweep point, so that no shard repeats another's physics.
 pub fn order(set: &ScenarioSet) -> Vec<(usize, usize)> {
     let most = set.points.iter().map(|s| s.trials).max().unwrap_or(0);
-    (0..most)
-        .flat_map(|t| {
-            (set.points.iter().enumerate())
-                .filter(move |(_, s)| t < s.trials)
-                .map(move |(p, _)| (p, t))
+    let trial_major = (0..most).flat_map(|t| {
+        (set.points.iter().enumerate())
+            .filter(move |(_, s)| t < s.trials)
+            .map(move |(p, _)| (p, t))
+    });
+    // Each sweep point's physics identity, numbered (equal identities, one number).
+    let mut identities: HashMap<String, usize> = HashMap::new();
+    let identity: Vec<Option<usize>> = (set.points.iter())
+        .map(|s| {
+            let next = identities.len();
+            runner::physics_identity(s).map(|id| *identities.entry(id).or_insert(next))
         })
-        .collect()
+        .collect();
+    let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
+    let mut group_of: HashMap<(usize, u64), usize> = HashMap::new();
+    for (p, t) in trial_major {
+        let shared = identity[p].map(|id| (id, runner::truth_seed(&set.points[p], t)));
+        match shared.and_then(|key| group_of.get(&key)) {
+            Some(&g) => groups[g].push((p, t)),
+            None => {
+                if let Some(key) = shared {
+                    group_of.insert(key, groups.len());
+                }
+                groups.push(vec![(p, t)]);
+            }
+        }
+    }
+    groups.concat()
 }
 
 impl Shard {

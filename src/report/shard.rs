@@ -21,6 +21,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -302,28 +303,40 @@ pub fn merge(
         )));
     }
     let set = read_scenario(first, scenario)?;
+    // The shards are read in parallel; the first error in the order given is reported.
+    let read: Vec<Result<Vec<TrialOutcome>, MergeError>> = manifests
+        .par_iter()
+        .map(|(dir, m)| shard_outcomes(&set, dir, m))
+        .collect();
     let mut trials = Vec::with_capacity(first.jobs);
-    for (dir, m) in &manifests {
-        let shard = Shard {
-            index: m.shard,
-            count: m.shards,
-        };
-        if shard.jobs(&set)? != m.trials {
-            return Err(shard_error(
-                dir,
-                format!("{SHARD_FILE}: its trials are not those of shard {shard} of the scenario"),
-            ));
-        }
-        for stored in read_outcomes(dir, m)? {
-            trials.push(
-                stored
-                    .outcome(&set)
-                    .map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}")))?,
-            );
-        }
+    for outcomes in read {
+        trials.extend(outcomes?);
     }
     trials.sort_by_key(|t| (t.point, t.trial));
     Ok((set, RunResult { trials }))
+}
+
+/// The trials of the shard in `dir` (manifest `m`) as outcomes of `set`.
+fn shard_outcomes(
+    set: &ScenarioSet,
+    dir: &Path,
+    m: &Manifest,
+) -> Result<Vec<TrialOutcome>, MergeError> {
+    let shard = Shard {
+        index: m.shard,
+        count: m.shards,
+    };
+    if shard.jobs(set)? != m.trials {
+        return Err(shard_error(
+            dir,
+            format!("{SHARD_FILE}: its trials are not those of shard {shard} of the scenario"),
+        ));
+    }
+    (read_outcomes(dir, m)?.into_iter())
+        .map(|stored| {
+            (stored.outcome(set)).map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}")))
+        })
+        .collect()
 }
 
 fn shard_error(dir: &Path, message: String) -> MergeError {

@@ -325,3 +325,52 @@ fn a_merge_checks_the_expectations_as_the_single_run_does() {
         std::fs::read(d.join("single.xml")).unwrap()
     );
 }
+
+/// Every shard's jobs of `set`, for `n` shards; each job of the set exactly once among them.
+fn cut(set: &rig::experiment::scenario::ScenarioSet, n: usize) -> Vec<Vec<(usize, usize)>> {
+    use rig::experiment::shard::Shard;
+    let shards: Vec<Vec<(usize, usize)>> = (0..n)
+        .map(|index| Shard { index, count: n }.jobs(set).unwrap())
+        .collect();
+    let mut all: Vec<(usize, usize)> = shards.concat();
+    all.sort_unstable();
+    let expected: Vec<(usize, usize)> = (set.points.iter().enumerate())
+        .flat_map(|(p, s)| (0..s.trials).map(move |t| (p, t)))
+        .collect();
+    assert_eq!(all, expected, "{n} shards");
+    shards
+}
+
+/// The number of distinct values of `key` among `jobs`.
+fn distinct(jobs: &[(usize, usize)], key: impl Fn(&(usize, usize)) -> usize) -> usize {
+    jobs.iter()
+        .map(key)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len()
+}
+
+#[test]
+fn shards_repeat_as_little_of_each_others_physics_as_they_can() {
+    let head = |tables: &str| {
+        format!(
+            "robot = \"../urdf/iis_head.urdf\"\ntrials = 7\nmethods = [\"point\"]\n[nongeometric]\npreset = \"realistic\"\n[camera]\nmodel = \"gaussian\"\n{tables}"
+        )
+    };
+    // One true robot for every trial (the default) and the plan swept: a sweep point's trials
+    // share one physics run, so the shards run 3 + N - 1 of them at most, not 3 N.
+    let text = head("[sweep]\nkey = \"plan.samples_per_joint\"\nvalues = [4, 6, 8]\n");
+    let set = crate::common::scenario(&text, "scenarios/shard_plan.toml");
+    for n in 1..=21 {
+        let runs: usize = cut(&set, n).iter().map(|j| distinct(j, |&(p, _)| p)).sum();
+        assert!(runs < 3 + n, "{n} shards run {runs} physics runs");
+    }
+    // A true robot per trial and only the noise swept: a trial's sweep points share one run.
+    let text = head(
+        "[truth]\nper_trial = true\n[sweep]\nkey = \"camera.noise_px\"\nvalues = [0.1, 0.2, 0.3]\n",
+    );
+    let set = crate::common::scenario(&text, "scenarios/shard_noise.toml");
+    for n in 1..=21 {
+        let runs: usize = cut(&set, n).iter().map(|j| distinct(j, |&(_, t)| t)).sum();
+        assert!(runs < 7 + n, "{n} shards run {runs} physics runs");
+    }
+}

@@ -7,7 +7,7 @@ use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 
 use crate::Outcome;
 use crate::args::ScenarioArgs;
@@ -100,7 +100,8 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
             .join(format!("shard-{}-of-{}", shard.index, shard.count))
     });
     output::check_report_destination(&out_dir, rig::report::shard::KIND)?;
-    let manifest = rig::report::shard::manifest(set, shard)?;
+    let manifest = rig::report::shard::manifest(set, shard)
+        .with_context(|| format!("{}: --shard {shard}", set.source.display()))?;
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
