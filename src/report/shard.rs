@@ -283,20 +283,19 @@ pub fn merge(
             )));
         }
     }
-    let missing: Vec<String> = (0..first.shards)
+    let missing: Vec<usize> = (0..first.shards)
         .filter(|k| !by_index.contains_key(k))
-        .map(|k| k.to_string())
         .collect();
     if !missing.is_empty() {
-        let given: Vec<String> = by_index.keys().map(usize::to_string).collect();
+        let given: Vec<usize> = by_index.keys().copied().collect();
         return Err(MergeError::Set(format!(
             "shard{} {} of {} {} missing (the directories given hold shard{} {}): run {} (rig scenario {} --shard K/{}) and merge them all",
             if missing.len() == 1 { "" } else { "s" },
-            missing.join(", "),
+            runs(&missing),
             first.shards,
             if missing.len() == 1 { "is" } else { "are" },
             if given.len() == 1 { "" } else { "s" },
-            given.join(", "),
+            runs(&given),
             if missing.len() == 1 { "it" } else { "them" },
             first.scenario_file.path,
             first.shards,
@@ -337,6 +336,25 @@ fn shard_outcomes(
             (stored.outcome(set)).map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}")))
         })
         .collect()
+}
+
+/// Ascending shard numbers as runs: `0-3, 5, 7-9`.
+fn runs(numbers: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < numbers.len() {
+        let mut j = i;
+        while j + 1 < numbers.len() && numbers[j + 1] == numbers[j] + 1 {
+            j += 1;
+        }
+        parts.push(match j - i {
+            0 => numbers[i].to_string(),
+            1 => format!("{}, {}", numbers[i], numbers[j]),
+            _ => format!("{}-{}", numbers[i], numbers[j]),
+        });
+        i = j + 1;
+    }
+    parts.join(", ")
 }
 
 fn shard_error(dir: &Path, message: String) -> MergeError {
@@ -511,4 +529,16 @@ fn read_outcomes(dir: &Path, m: &Manifest) -> Result<Vec<StoredTrial>, MergeErro
         )));
     }
     Ok(stored)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn shard_numbers_are_said_as_runs() {
+        assert_eq!(super::runs(&[]), "");
+        assert_eq!(super::runs(&[4]), "4");
+        assert_eq!(super::runs(&[0, 1, 3, 5, 6, 7, 9]), "0, 1, 3, 5-7, 9");
+        let all: Vec<usize> = (0..100_000).filter(|&k| k != 17).collect();
+        assert_eq!(super::runs(&all), "0-16, 18-99999");
+    }
 }

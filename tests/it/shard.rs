@@ -138,6 +138,12 @@ fn shard(dir: &Path, file: &str, k: usize, n: usize, out: &str) {
     assert!(ok, "{file} shard {spec}: {stderr}");
 }
 
+/// Asserts that a command's (exit code, stderr) is an error (exit 1) whose message says `says`.
+fn fails_with((code, stderr): (Option<i32>, String), says: &str) {
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains(says), "'{says}' not in: {stderr}");
+}
+
 /// `rig merge DIRS --out merged`: its exit code and stderr.
 fn merge(dir: &Path, dirs: &[&str], extra: &[&str]) -> (Option<i32>, String) {
     let mut args = vec!["merge"];
@@ -190,28 +196,22 @@ fn missing_duplicated_and_foreign_shards_are_refused_by_name() {
     // The three shards of a.toml merge; its single run's report is not a shard.
     let (code, stderr) = merge(d, &["a2", "a0", "a1"], &[]);
     assert_eq!(code, Some(0), "{stderr}");
-    let (code, stderr) = rig_exit(d, &["merge", "merged", "--out", "again"]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("merged: holds a report of rig scenario, not a shard"),
-        "{stderr}"
+    fails_with(
+        rig_exit(d, &["merge", "merged", "--out", "again"]),
+        "merged: holds a report of rig scenario, not a shard",
     );
     // A merge does not replace a shard, nor a shard a scenario's report.
-    let (code, stderr) = rig_exit(d, &["merge", "a0", "a1", "a2", "--out", "b1"]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("b1: holds a report of rig shard"),
-        "{stderr}"
+    fails_with(
+        rig_exit(d, &["merge", "a0", "a1", "a2", "--out", "b1"]),
+        "b1: holds a report of rig shard",
     );
     assert!(d.join("b1/outcomes.json").is_file());
-    let (code, stderr) = rig_exit(
-        d,
-        &["scenario", "a.toml", "--shard", "0/3", "--out", "merged"],
-    );
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("merged: holds a report of rig scenario"),
-        "{stderr}"
+    fails_with(
+        rig_exit(
+            d,
+            &["scenario", "a.toml", "--shard", "0/3", "--out", "merged"],
+        ),
+        "merged: holds a report of rig scenario",
     );
 }
 
@@ -225,17 +225,13 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
     shard(d, "a.toml", 1, 2, "s1");
     // The scenario changed since the shards ran.
     std::fs::write(d.join("a.toml"), format!("{text}# edited\n")).unwrap();
-    let (code, stderr) = merge(d, &["s0", "s1"], &[]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("a.toml: not the scenario file the shards ran"),
-        "{stderr}"
+    fails_with(
+        merge(d, &["s0", "s1"], &[]),
+        "a.toml: not the scenario file the shards ran",
     );
     // Moved: the merge says how to name it; named, the unchanged file is taken.
     std::fs::remove_file(d.join("a.toml")).unwrap();
-    let (code, stderr) = merge(d, &["s0", "s1"], &[]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("--scenario"), "{stderr}");
+    fails_with(merge(d, &["s0", "s1"], &[]), "--scenario");
     std::fs::write(d.join("moved.toml"), &text).unwrap();
     let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
     assert_eq!(code, Some(0), "{stderr}");
@@ -249,23 +245,23 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
         original.replace(&version, "\"rig_version\": \"0.0.1\""),
     )
     .unwrap();
-    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("s1: written by rig 0.0.1"), "{stderr}");
+    fails_with(
+        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
+        "s1: written by rig 0.0.1",
+    );
     std::fs::write(&manifest, &original).unwrap();
     // Outcomes cut short, or of other trials than the manifest names.
     let outcomes = d.join("s0/outcomes.json");
     let bytes = std::fs::read(&outcomes).unwrap();
     std::fs::write(&outcomes, &bytes[..bytes.len() / 2]).unwrap();
-    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("s0: outcomes.json: EOF"), "{stderr}");
+    fails_with(
+        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
+        "s0: outcomes.json: EOF",
+    );
     std::fs::write(&outcomes, b"[]").unwrap();
-    let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
-    assert_eq!(code, Some(1), "{stderr}");
-    assert!(
-        stderr.contains("s0: outcomes.json: holds 0 trials that are not the 1"),
-        "{stderr}"
+    fails_with(
+        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
+        "s0: outcomes.json: holds 0 trials that are not the 1",
     );
 }
 
