@@ -53,6 +53,15 @@ impl Identifier for ExternalCommand {
         &self.name
     }
 
+    /// The command's arguments that name files (the scenario made those beside it absolute):
+    /// its script, say. A program found on `PATH`, and what the script itself reads, are not.
+    fn input_files(&self) -> Vec<std::path::PathBuf> {
+        (self.command.iter())
+            .map(std::path::PathBuf::from)
+            .filter(|p| p.is_absolute() && p.is_file())
+            .collect()
+    }
+
     fn identify(
         &self,
         nominal: &Robot,

@@ -491,7 +491,8 @@ impl Meter {
                 Meter::Bar(bar)
             }
             Progress::Log => {
-                log_line(&format!("{label}: {jobs} trials to run"));
+                let s = if jobs == 1 { "" } else { "s" };
+                log_line(&format!("{label}: {jobs} trial{s} to run"));
                 Meter::Log {
                     label,
                     total: jobs,

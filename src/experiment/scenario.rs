@@ -416,6 +416,28 @@ pub struct ScenarioSet {
     pub expectations: Vec<Expectation>,
 }
 
+impl ScenarioSet {
+    /// The files the scenario's external identifiers name (their scripts), each once, in the
+    /// order of the methods.
+    pub fn identifier_files(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = Vec::new();
+        for f in (self.points.iter().flat_map(|s| &s.methods)).flat_map(|m| m.input_files()) {
+            if !files.contains(&f) {
+                files.push(f);
+            }
+        }
+        files
+    }
+
+    /// Every file a run of the scenario reads: the scenario file, its robot URDF and the files
+    /// its external identifiers name. A command's outputs must not replace them.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.source.clone(), self.points[0].robot_path.clone()];
+        files.extend(self.identifier_files());
+        files
+    }
+}
+
 /// Finds a scenario file: the path as given, or a bare name in `scenarios/`.
 pub fn resolve(name: &Path) -> PathBuf {
     if name.exists() || name.components().count() > 1 {
@@ -929,7 +951,13 @@ fn validate(
 ) -> Result<Scenario, ScenarioError> {
     let keys = Keys { file };
     validate_trials(&keys, raw.trials, &robot)?;
-    let dir = std::path::absolute(base_dir).unwrap_or_else(|_| base_dir.to_path_buf());
+    // A bare file name's parent is the empty path, which `absolute` refuses: it is `.`.
+    let here = if base_dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        base_dir
+    };
+    let dir = std::path::absolute(here).unwrap_or_else(|_| base_dir.to_path_buf());
     let methods = validate_methods(&keys, &raw.methods, &dir)?;
     let truth = validate_truth(&keys, &raw.truth)?;
     let (measurement, distance_m) = validate_measurement(&keys, &raw)?;

@@ -47,6 +47,11 @@ pub trait Identifier: Send + Sync + std::fmt::Debug {
         nominal: &Robot,
         data: &MeasurementSet,
     ) -> Result<Identified, IdentifierError>;
+    /// The files besides the robot and the data that the identification depends on (an
+    /// external command's script, say): a sharded run checks that every shard saw them alike.
+    fn input_files(&self) -> Vec<std::path::PathBuf> {
+        Vec::new()
+    }
 }
 
 impl Identifier for Method {
@@ -88,6 +93,15 @@ impl MethodSpec {
         match self {
             MethodSpec::Builtin(m) => Some(*m),
             MethodSpec::Custom(_) => None,
+        }
+    }
+
+    /// The files besides the robot and the data that its identification depends on
+    /// ([`Identifier::input_files`]).
+    pub fn input_files(&self) -> Vec<std::path::PathBuf> {
+        match self {
+            MethodSpec::Builtin(_) => Vec::new(),
+            MethodSpec::Custom(c) => c.input_files(),
         }
     }
 

@@ -231,7 +231,88 @@ pub fn check_file_destination(dest: &Path) -> Result<(), OutputError> {
             "is a directory, not a file the rig can write",
         ));
     }
+    // The folders to create must be creatable: the nearest one that exists is a folder.
+    if let Some(existing) = (dest.ancestors().skip(1))
+        .filter(|a| !a.as_os_str().is_empty())
+        .find(|a| std::fs::symlink_metadata(a).is_ok())
+        && !existing.is_dir()
+    {
+        return Err(refused(
+            dest,
+            format!("{} is not a directory", existing.display()),
+        ));
+    }
     Ok(())
+}
+
+/// Checks, before any work is done, that a JUnit report may be written at `dest`: a file
+/// destination ([`check_file_destination`]) that is absent or holds a previous JUnit report
+/// (any other file there is the user's, and is not replaced).
+pub fn check_junit_destination(dest: &Path) -> Result<(), OutputError> {
+    use std::io::Read as _;
+    check_file_destination(dest)?;
+    let Ok(file) = std::fs::File::open(dest) else {
+        return Ok(());
+    };
+    let mut head = Vec::new();
+    file.take(4096).read_to_end(&mut head).map_err(io(dest))?;
+    let text = String::from_utf8_lossy(&head);
+    if text.trim_start().starts_with("<?xml") && text.contains("<testsuite") {
+        return Ok(());
+    }
+    Err(refused(
+        dest,
+        "holds a file that is not a JUnit report, which the rig does not replace: choose another --junit",
+    ))
+}
+
+/// Refuses an output `dest` (a file or a report directory to be written) that is one of the
+/// command's `inputs` (files or directories it reads or writes besides), lies inside one, or
+/// contains one: writing it would replace them. Paths are compared as resolved (symbolic links
+/// and `..` followed as far as the path exists).
+pub fn check_apart(dest: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let out = resolved(dest);
+    for input in inputs {
+        let other = resolved(input);
+        if out.starts_with(&other) || other.starts_with(&out) {
+            return Err(refused(
+                dest,
+                format!(
+                    "is, holds or lies inside {}, which the command reads or writes: choose another destination",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `path` made absolute with its longest existing ancestor canonicalized (symbolic links and
+/// `..` resolved) and the rest appended, `.` and `..` in it applied by name.
+fn resolved(path: &Path) -> PathBuf {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut rest = Vec::new();
+    let mut base = absolute.as_path();
+    let mut resolved = loop {
+        if let Ok(c) = base.canonicalize() {
+            break c;
+        }
+        match (base.parent(), base.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                base = parent;
+            }
+            _ => break base.to_path_buf(),
+        }
+    };
+    for name in rest.iter().rev() {
+        if name == ".." {
+            resolved.pop();
+        } else if name != "." {
+            resolved.push(name);
+        }
+    }
+    resolved
 }
 
 /// Writes one file atomically (a [`FileSet`] of one).

@@ -32,9 +32,11 @@ use crate::experiment::runner::{
     MethodError, MethodOutcome, MethodScore, RunResult, TrialOutcome, true_robot,
 };
 use crate::experiment::scenario::{self, ScenarioError, ScenarioSet};
-use crate::experiment::shard::{Shard, ShardError, order};
-use crate::measure::measurement::MeasurementSet;
+use crate::experiment::shard::{MAX_SHARDS, Shard, ShardError, order};
+use crate::measure::measurement::{Group, MeasurementSet};
 use crate::measure::observe::EndViews;
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::robot::Robot;
 
 /// The manifest file of a shard report.
 pub const SHARD_FILE: &str = "shard.json";
@@ -46,6 +48,8 @@ pub const KIND: &str = "shard";
 const FORMAT: u32 = 1;
 /// The largest `shard.json` read (its trial list: about 12 bytes per trial).
 const MAX_MANIFEST_BYTES: u64 = 16 << 20;
+/// The largest `outcomes.json` read: 16 GiB (a trial of the head takes about 130 kB).
+const MAX_OUTCOMES_BYTES: u64 = 16 << 30;
 
 /// A file a run read, and the SHA-256 of its bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -87,6 +91,8 @@ pub struct Manifest {
     pub scenario_file: FileDigest,
     /// The robot URDF the scenario names.
     pub robot_file: FileDigest,
+    /// The files the scenario's external identifiers name (their scripts).
+    pub identifier_files: Vec<FileDigest>,
     /// K, from 0.
     pub shard: usize,
     /// N.
@@ -95,6 +101,8 @@ pub struct Manifest {
     pub jobs: usize,
     /// The (sweep point, trial) pairs this shard ran, in the order of `outcomes.json`.
     pub trials: Vec<(usize, usize)>,
+    /// The SHA-256 of `outcomes.json` (empty until the shard is written).
+    pub outcomes_sha256: String,
 }
 
 /// Why a shard could not be written or the shards merged.
@@ -132,10 +140,14 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
         scenario: set.name.clone(),
         scenario_file: digest(&set.source)?,
         robot_file: digest(&set.points[0].robot_path)?,
+        identifier_files: (set.identifier_files().iter())
+            .map(|f| digest(f))
+            .collect::<Result<_, _>>()?,
         shard: shard.index,
         shards: shard.count,
         jobs: order(set).len(),
         trials: shard.jobs(set)?,
+        outcomes_sha256: String::new(),
     })
 }
 
@@ -205,10 +217,21 @@ impl StoredTrial {
                 })
             })
             .collect::<Result<Vec<_>, String>>()?;
+        let truth = true_robot(s, self.trial);
+        let in_trial = |e: String| format!("trial {}: {e}", self.trial);
+        fits_robot(&self.data, &s.robot).map_err(in_trial)?;
+        let truth_model = CpcModel::from_robot(&truth, &s.world_from_root, &s.ends)
+            .map_err(|e| in_trial(e.to_string()))?;
+        for m in &methods {
+            if let Ok(score) = &m.result {
+                same_structure(&score.model, &truth_model)
+                    .map_err(|e| in_trial(format!("method '{}': {e}", m.method.name())))?;
+            }
+        }
         Ok(TrialOutcome {
             point: self.point,
             trial: self.trial,
-            truth: true_robot(s, self.trial),
+            truth,
             world_from_root: s.world_from_root,
             data: self.data,
             views_measured: self.views_measured,
@@ -220,6 +243,44 @@ impl StoredTrial {
             methods,
         })
     }
+}
+
+/// Refuses measurements whose indices do not fit `robot` (they would be read out of range): a
+/// shard altered consistently with its hash, or written by another build.
+fn fits_robot(data: &MeasurementSet, robot: &Robot) -> Result<(), String> {
+    let dof = robot.dof();
+    for s in &data.samples {
+        let sample = format!("sample {} of group {}", s.id, s.group.name(robot));
+        if matches!(s.group, Group::Joint(m) if m >= dof)
+            || s.q.len() != dof
+            || s.approach.as_ref().is_some_and(|a| a.len() != dof)
+        {
+            return Err(format!(
+                "{sample} does not fit a robot of {dof} movable joints"
+            ));
+        }
+        if s.points.iter().any(|p| p.end >= robot.links().len()) {
+            return Err(format!("{sample} measures a link the robot does not have"));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses an identified model whose joints and ends are not those of the truth's model
+/// (their names, kinds and chain): its indices would be read out of range.
+fn same_structure(model: &CpcModel, truth: &CpcModel) -> Result<(), String> {
+    let joints = |m: &CpcModel| -> Vec<(String, AxisKind, Option<usize>)> {
+        (m.joints.iter())
+            .map(|j| (j.name.clone(), j.kind, j.parent))
+            .collect()
+    };
+    let ends = |m: &CpcModel| -> Vec<(String, Option<usize>)> {
+        m.ends.iter().map(|e| (e.name.clone(), e.joint)).collect()
+    };
+    if joints(model) != joints(truth) || ends(model) != ends(truth) {
+        return Err("the identified model's joints or ends are not the robot's".into());
+    }
+    Ok(())
 }
 
 /// Writes the report of one shard's `run` into `out_dir` (absent, empty or a previous shard
@@ -246,8 +307,12 @@ pub fn write(
             &"a trial's outcome does not read back as it was written (a number that is not finite?)",
         ));
     }
+    let manifest = Manifest {
+        outcomes_sha256: sha256_hex(&outcomes),
+        ..manifest.clone()
+    };
     let report = ReportDir::create(out_dir, KIND)?;
-    let json = serde_json::to_string_pretty(manifest).map_err(|e| format_err(SHARD_FILE)(&e))?;
+    let json = serde_json::to_string_pretty(&manifest).map_err(|e| format_err(SHARD_FILE)(&e))?;
     report.write(SHARD_FILE, (json + "\n").as_bytes())?;
     report.write(OUTCOMES_FILE, &outcomes)?;
     super::files::write_rows(&report, set, run)?;
@@ -325,7 +390,8 @@ fn shard_outcomes(
         index: m.shard,
         count: m.shards,
     };
-    if shard.jobs(set)? != m.trials {
+    let jobs = (shard.jobs(set)).map_err(|e| shard_error(dir, format!("{SHARD_FILE}: {e}")))?;
+    if jobs != m.trials {
         return Err(shard_error(
             dir,
             format!("{SHARD_FILE}: its trials are not those of shard {shard} of the scenario"),
@@ -375,6 +441,9 @@ fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
                 "holds a report of rig {kind}, not a shard (rig scenario FILE --shard K/N writes one)"
             )));
         }
+        None if dir.exists() && !dir.is_dir() => {
+            return Err(err("is not a directory (a shard report is one)".into()));
+        }
         None if !dir.is_dir() => return Err(err("no such directory".into())),
         None => {
             return Err(err(format!(
@@ -383,16 +452,7 @@ fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
             )));
         }
     }
-    let path = dir.join(SHARD_FILE);
-    let size = std::fs::metadata(&path)
-        .map_err(|e| err(format!("{SHARD_FILE}: {e}")))?
-        .len();
-    if size > MAX_MANIFEST_BYTES {
-        return Err(err(format!(
-            "{SHARD_FILE}: {size} bytes, more than a shard's manifest can have ({MAX_MANIFEST_BYTES})"
-        )));
-    }
-    let bytes = std::fs::read(&path).map_err(|e| err(format!("{SHARD_FILE}: {e}")))?;
+    let bytes = read_file(dir, SHARD_FILE, MAX_MANIFEST_BYTES)?;
     let m: Manifest =
         serde_json::from_slice(&bytes).map_err(|e| err(format!("{SHARD_FILE}: {e}")))?;
     if m.format != FORMAT {
@@ -408,13 +468,46 @@ fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
             m.rig_version
         )));
     }
-    if m.shards == 0 || m.shard >= m.shards {
+    if m.shards == 0 || m.shards > MAX_SHARDS || m.shards > m.jobs || m.shard >= m.shards {
         return Err(err(format!(
-            "{SHARD_FILE}: shard {} of {} is not a shard",
-            m.shard, m.shards
+            "{SHARD_FILE}: shard {} of {} of {} trials is not a shard (1 to {MAX_SHARDS} shards of at least a trial each)",
+            m.shard, m.shards, m.jobs
+        )));
+    }
+    if m.trials.len() > m.jobs {
+        return Err(err(format!(
+            "{SHARD_FILE}: {} trials of a run of {}",
+            m.trials.len(),
+            m.jobs
         )));
     }
     Ok(m)
+}
+
+/// The bytes of the regular file `name` in the shard directory `dir`, refused beyond `limit`
+/// bytes (and anything that is not a regular file: a device or a pipe could be endless).
+fn read_file(dir: &Path, name: &str, limit: u64) -> Result<Vec<u8>, MergeError> {
+    use std::io::Read as _;
+    let err = |message: String| shard_error(dir, format!("{name}: {message}"));
+    let path = dir.join(name);
+    let meta = std::fs::metadata(&path).map_err(|e| err(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(err("is not a regular file".into()));
+    }
+    if meta.len() > limit {
+        return Err(err(format!(
+            "{} bytes, more than the {limit} it may have",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(&path)
+        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+        .map_err(|e| err(e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(err(format!("more than the {limit} bytes it may have")));
+    }
+    Ok(bytes)
 }
 
 /// Refuses a shard (`dir`, `m`) of another run than the first (`first_dir`, `first`).
@@ -434,9 +527,13 @@ fn same_run(
             short(&m.robot_file.sha256)
         )
     };
-    if m.scenario_file.sha256 != first.scenario_file.sha256
-        || m.robot_file.sha256 != first.robot_file.sha256
-    {
+    let shas = |m: &Manifest| -> Vec<String> {
+        (std::iter::once(&m.scenario_file).chain(&m.identifier_files))
+            .chain(std::iter::once(&m.robot_file))
+            .map(|f| f.sha256.clone())
+            .collect()
+    };
+    if m.scenario != first.scenario || shas(m) != shas(first) {
         return Err(shard_error(
             dir,
             format!(
@@ -480,12 +577,18 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
     } else {
         " (if the scenario file has moved, name it with --scenario)"
     };
-    let bytes = std::fs::read(&path).map_err(|e| {
+    let cannot = |e: String| {
         MergeError::Set(format!(
             "{}: cannot read the scenario the shards ran: {e}{hint}",
             path.display()
         ))
-    })?;
+    };
+    match std::fs::metadata(&path) {
+        Ok(meta) if !meta.is_file() => return Err(cannot("not a regular file".into())),
+        Err(e) => return Err(cannot(e.to_string())),
+        Ok(_) => {}
+    }
+    let bytes = std::fs::read(&path).map_err(|e| cannot(e.to_string()))?;
     let sha = sha256_hex(&bytes);
     if sha != m.scenario_file.sha256 {
         return Err(MergeError::Set(format!(
@@ -497,19 +600,35 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
         )));
     }
     let set = scenario::load(&path)?;
-    let robot = &set.points[0].robot_path;
-    let digest = FileDigest::of(robot).map_err(|source| MergeError::Io {
-        path: robot.clone(),
-        source,
-    })?;
-    if digest.sha256 != m.robot_file.sha256 {
+    // The robot and the identifiers' files, as the shards saw them.
+    let now: Vec<PathBuf> = std::iter::once(set.points[0].robot_path.clone())
+        .chain(set.identifier_files())
+        .collect();
+    let then: Vec<&FileDigest> = std::iter::once(&m.robot_file)
+        .chain(&m.identifier_files)
+        .collect();
+    if now.len() != then.len() {
         return Err(MergeError::Set(format!(
-            "{}: not the robot the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
-            robot.display(),
-            short(&digest.sha256),
-            short(&m.robot_file.sha256),
-            m.robot_file.path
+            "{}: its external identifiers name {} files, and when the shards ran {}",
+            path.display(),
+            now.len() - 1,
+            then.len() - 1
         )));
+    }
+    for (file, was) in now.iter().zip(then) {
+        let digest = FileDigest::of(file).map_err(|source| MergeError::Io {
+            path: file.clone(),
+            source,
+        })?;
+        if digest.sha256 != was.sha256 {
+            return Err(MergeError::Set(format!(
+                "{}: not the file the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
+                file.display(),
+                short(&digest.sha256),
+                short(&was.sha256),
+                was.path
+            )));
+        }
     }
     Ok(set)
 }
@@ -517,13 +636,21 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
 /// The stored trials of the shard in `dir`, which must be those its manifest `m` names.
 fn read_outcomes(dir: &Path, m: &Manifest) -> Result<Vec<StoredTrial>, MergeError> {
     let err = |message: String| shard_error(dir, format!("{OUTCOMES_FILE}: {message}"));
-    let file = std::fs::File::open(dir.join(OUTCOMES_FILE)).map_err(|e| err(e.to_string()))?;
+    let bytes = read_file(dir, OUTCOMES_FILE, MAX_OUTCOMES_BYTES)?;
+    let sha = sha256_hex(&bytes);
+    if sha != m.outcomes_sha256 {
+        return Err(err(format!(
+            "its sha256 is {}, and its {SHARD_FILE} says {}: the shard was altered or damaged since it ran; run it again",
+            short(&sha),
+            short(&m.outcomes_sha256)
+        )));
+    }
     let stored: Vec<StoredTrial> =
-        serde_json::from_reader(std::io::BufReader::new(file)).map_err(|e| err(e.to_string()))?;
+        serde_json::from_slice(&bytes).map_err(|e| err(e.to_string()))?;
     let held: Vec<(usize, usize)> = stored.iter().map(|t| (t.point, t.trial)).collect();
     if held != m.trials {
         return Err(err(format!(
-            "holds {} trials that are not the {} its {SHARD_FILE} names",
+            "holds other trials ({} of them) than the {} its {SHARD_FILE} names",
             held.len(),
             m.trials.len()
         )));

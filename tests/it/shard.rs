@@ -189,6 +189,16 @@ fn missing_duplicated_and_foreign_shards_are_refused_by_name() {
         &["b1: a shard of another run than a0", "b.toml", "a.toml"],
     );
     refused(&["a0", "a1", "a0of2"], &["a0of2: shard 0/2", "one N"]);
+    // Byte-identical files of two names are two scenarios (named after their files).
+    let unnamed = quick(3, 1).replace("name = \"quick\"\n", "");
+    std::fs::write(d.join("p.toml"), &unnamed).unwrap();
+    std::fs::write(d.join("r.toml"), &unnamed).unwrap();
+    shard(d, "p.toml", 0, 2, "p0");
+    shard(d, "r.toml", 1, 2, "r1");
+    refused(
+        &["p0", "r1"],
+        &["r1: a shard of another run than p0", "'r'", "'p'"],
+    );
     refused(
         &["a0", "a1", "a2", "nowhere"],
         &["nowhere: no such directory"],
@@ -250,19 +260,53 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
         "s1: written by rig 0.0.1",
     );
     std::fs::write(&manifest, &original).unwrap();
-    // Outcomes cut short, or of other trials than the manifest names.
+    // Outcomes damaged since the shard ran: their hash is not the manifest's.
     let outcomes = d.join("s0/outcomes.json");
-    let bytes = std::fs::read(&outcomes).unwrap();
-    std::fs::write(&outcomes, &bytes[..bytes.len() / 2]).unwrap();
+    let good = std::fs::read(&outcomes).unwrap();
+    std::fs::write(&outcomes, &good[..good.len() / 2]).unwrap();
     fails_with(
         merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
-        "s0: outcomes.json: EOF",
+        "s0: outcomes.json: its sha256 is",
     );
-    std::fs::write(&outcomes, b"[]").unwrap();
-    fails_with(
-        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
-        "s0: outcomes.json: holds 0 trials that are not the 1",
-    );
+    // Outcomes altered with their hash (or written by another build): other trials, or
+    // indices the robot does not have, are refused rather than read out of range.
+    type Alter = fn(&mut serde_json::Value);
+    let altered: [(&str, Alter); 4] = [
+        ("holds other trials (0 of them) than the 1", |v| {
+            *v = serde_json::json!([])
+        }),
+        ("measures a link the robot does not have", |v| {
+            v[0]["data"]["samples"][0]["points"][0]["end"] = 999.into()
+        }),
+        ("does not fit a robot of 6 movable joints", |v| {
+            v[0]["data"]["samples"][0]["q"] = serde_json::json!([0.0])
+        }),
+        (
+            "method 'point': the identified model's joints or ends",
+            |v| v[0]["methods"][0][1]["Ok"]["model"]["joints"][2]["parent"] = 99.into(),
+        ),
+    ];
+    for (says, alter) in altered {
+        let mut value: serde_json::Value = serde_json::from_slice(&good).unwrap();
+        alter(&mut value);
+        let bytes = serde_json::to_vec(&value).unwrap();
+        std::fs::write(&outcomes, &bytes).unwrap();
+        let manifest_path = d.join("s0/shard.json");
+        let mut manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&manifest_path).unwrap()).unwrap();
+        let sha: String = (sha2::Digest::finalize(sha2::Digest::chain_update(
+            <sha2::Sha256 as sha2::Digest>::new(),
+            &bytes,
+        )))
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+        manifest["outcomes_sha256"] = sha.into();
+        std::fs::write(&manifest_path, manifest.to_string()).unwrap();
+        let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
+        fails_with((code, stderr.clone()), says);
+        assert!(stderr.contains("error: s0: outcomes.json: "), "{stderr}");
+    }
 }
 
 #[test]
@@ -369,4 +413,98 @@ fn shards_repeat_as_little_of_each_others_physics_as_they_can() {
         let runs: usize = cut(&set, n).iter().map(|j| distinct(j, |&(_, t)| t)).sum();
         assert!(runs < 7 + n, "{n} shards run {runs} physics runs");
     }
+}
+
+#[test]
+fn outputs_never_replace_the_commands_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = quick(2, 1);
+    std::fs::write(d.join("a.toml"), &text).unwrap();
+    shard(d, "a.toml", 0, 2, "s0");
+    shard(d, "a.toml", 1, 2, "s1");
+    std::fs::write(d.join("afile"), "mine").unwrap();
+    // A JUnit file does not replace the scenario or a user's file, is not written into the
+    // report, and its folder must be one; all refused before anything is written.
+    for (junit, says) in [
+        ("a.toml", "a.toml: holds a file that is not a JUnit report"),
+        (
+            "s0/shard.json",
+            "shard.json: holds a file that is not a JUnit report",
+        ),
+        ("mx", "mx: is, holds or lies inside mx"),
+        ("mx/j.xml", "mx/j.xml: is, holds or lies inside mx"),
+        ("afile/j.xml", "afile is not a directory"),
+    ] {
+        fails_with(merge_to(d, &["s0", "s1"], "mx", &["--junit", junit]), says);
+        assert!(!d.join("mx").exists(), "--junit {junit}");
+        fails_with(
+            rig_exit(d, &["scenario", "a.toml", "--out", "mx", "--junit", junit]),
+            says,
+        );
+        assert!(!d.join("mx").exists(), "--junit {junit}");
+    }
+    assert_eq!(std::fs::read_to_string(d.join("a.toml")).unwrap(), text);
+    // A previous JUnit report is replaced.
+    let (code, stderr) = merge_to(d, &["s0", "s1"], "mx", &["--junit", "j.xml"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stderr) = merge_to(d, &["s0", "s1"], "mx", &["--junit", "j.xml"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    // Shards kept inside a previous report are not lost by replacing it with their merge.
+    std::fs::create_dir(d.join("mx/shards")).unwrap();
+    for s in ["s0", "s1"] {
+        std::fs::rename(d.join(s), d.join("mx/shards").join(s)).unwrap();
+    }
+    fails_with(
+        merge_to(d, &["mx/shards/s0", "mx/shards/s1"], "mx", &[]),
+        "mx: is, holds or lies inside mx/shards/s0",
+    );
+    assert!(d.join("mx/shards/s1/outcomes.json").is_file());
+    // Nor is a scenario kept inside the report it writes.
+    std::fs::write(d.join("mx/b.toml"), &text).unwrap();
+    fails_with(
+        rig_exit(d, &["scenario", "mx/b.toml", "--out", "mx"]),
+        "mx: is, holds or lies inside mx/b.toml",
+    );
+    assert!(d.join("mx/b.toml").is_file());
+}
+
+/// `rig merge DIRS --out OUT EXTRA`: its exit code and stderr.
+fn merge_to(dir: &Path, dirs: &[&str], out: &str, extra: &[&str]) -> (Option<i32>, String) {
+    let mut args = vec!["merge"];
+    args.extend_from_slice(dirs);
+    args.extend_from_slice(&["--out", out]);
+    args.extend_from_slice(extra);
+    rig_exit(dir, &args)
+}
+
+#[test]
+fn shards_that_ran_an_external_identifiers_script_of_another_content_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // An identifier that returns the nominal robot.
+    let script = d.join("calib.sh");
+    std::fs::write(&script, "cp \"$1\" \"$2/calibrated.urdf\"\n").unwrap();
+    let text = quick(2, 1).replace(
+        "methods = [\"point\"]",
+        "methods = [\"point\", { name = \"mine\", command = [\"sh\", \"calib.sh\", \"{urdf}\", \"{out}\"] }]",
+    );
+    std::fs::write(d.join("x.toml"), &text).unwrap();
+    // A bare file name finds the script beside it, as `./x.toml` does.
+    shard(d, "x.toml", 0, 2, "s0");
+    std::fs::write(&script, "# edited\ncp \"$1\" \"$2/calibrated.urdf\"\n").unwrap();
+    shard(d, "x.toml", 1, 2, "s1");
+    fails_with(
+        merge(d, &["s0", "s1"], &[]),
+        "s1: a shard of another run than s0",
+    );
+    // Both shards from the first script, which changed since.
+    shard(d, "x.toml", 0, 2, "s0");
+    let (code, stderr) = merge(d, &["s0", "s1"], &[]);
+    assert_eq!(code, Some(0), "{stderr}");
+    std::fs::write(&script, "cp \"$1\" \"$2/calibrated.urdf\"\n").unwrap();
+    fails_with(
+        merge(d, &["s0", "s1"], &[]),
+        "calib.sh: not the file the shards ran",
+    );
 }

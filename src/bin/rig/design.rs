@@ -35,6 +35,7 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
     // Refuse a destination that cannot take the design before studying.
+    rig::report::output::check_apart(&dir, &set.input_files())?;
     let report = ReportDir::create(&dir, "design")?;
     let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
     let design = study(

@@ -28,7 +28,7 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
     // Refuse destinations that cannot take the outputs before spending the run on them.
-    check_destinations(&out_dir, args.junit.as_deref())?;
+    check_destinations(&out_dir, args.junit.as_deref(), &set.input_files())?;
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
@@ -39,11 +39,16 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     report(&set, &result, &out_dir, args.junit.as_deref(), start)
 }
 
-/// Refuses a report directory (`out_dir`) and JUnit file that cannot take a scenario's report.
-pub fn check_destinations(out_dir: &Path, junit: Option<&Path>) -> Result<()> {
+/// Refuses a report directory (`out_dir`) and JUnit file that cannot take a scenario's report,
+/// or that would replace the command's `inputs` (or the JUnit file the report).
+pub fn check_destinations(out_dir: &Path, junit: Option<&Path>, inputs: &[PathBuf]) -> Result<()> {
     output::check_report_destination(out_dir, "scenario")?;
+    output::check_apart(out_dir, inputs)?;
     if let Some(junit) = junit {
-        output::check_file_destination(junit)?;
+        output::check_junit_destination(junit)?;
+        let mut others = inputs.to_vec();
+        others.push(out_dir.to_path_buf());
+        output::check_apart(junit, &others)?;
     }
     Ok(())
 }
@@ -100,6 +105,7 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
             .join(format!("shard-{}-of-{}", shard.index, shard.count))
     });
     output::check_report_destination(&out_dir, rig::report::shard::KIND)?;
+    output::check_apart(&out_dir, &set.input_files())?;
     let manifest = rig::report::shard::manifest(set, shard)
         .with_context(|| format!("{}: --shard {shard}", set.source.display()))?;
     let start = Instant::now();
@@ -114,14 +120,21 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
     };
     let result = runner::run(set, options)?;
     rig::report::shard::write(set, &result, &manifest, &out_dir)?;
+    let next = if shard.count == 1 {
+        "make it the report with rig merge DIR [--out REPORT]".to_string()
+    } else {
+        format!(
+            "join the {} shards with rig merge DIR... [--out REPORT]",
+            shard.count
+        )
+    };
     Ok(Outcome::success(format!(
-        "{} shard {shard}: {} of {} trials in {:.1} s\nwrote {} (shard.json, outcomes.json, trials.csv, data/): merge the {} shards with rig merge DIR... [--out REPORT]\n",
+        "{} shard {shard}: {} of {} trials in {:.1} s\nwrote {} (shard.json, outcomes.json, trials.csv, data/): {next}\n",
         set.name,
         manifest.trials.len(),
         manifest.jobs,
         start.elapsed().as_secs_f64(),
         out_dir.display(),
-        shard.count,
     )))
 }
 
