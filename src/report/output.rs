@@ -405,14 +405,65 @@ fn is_report(dir: &Path) -> bool {
         .is_some_and(|v| v.get("rig_report").is_some())
 }
 
+/// The report directories under construction (their temporary paths), which
+/// [`remove_unfinished`] removes when the process is stopped. Held while a report is swapped in,
+/// so that a stop never comes between the swap's two renames.
+static UNFINISHED: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn unfinished_list() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // The list stays whole whatever a panicking holder was doing (a push or a retain).
+    UNFINISHED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Removes every report directory still under construction: for a signal handler, just before
+/// the process exits (a batch scheduler's SIGTERM at its time limit, Ctrl-C), so that no
+/// half-built report is left beside its destination. A swap in progress completes first.
+pub fn remove_unfinished() {
+    let mut list = unfinished_list();
+    for path in list.drain(..) {
+        let _ = std::fs::remove_dir_all(path);
+    }
+}
+
+/// A temporary report directory's place in [`UNFINISHED`], given up when it is dropped or
+/// released.
+#[derive(Debug)]
+struct Unfinished(Option<PathBuf>);
+
+impl Unfinished {
+    /// Lists `path` in `list` (the locked [`UNFINISHED`]).
+    fn new(path: &Path, list: &mut Vec<PathBuf>) -> Unfinished {
+        list.push(path.to_path_buf());
+        Unfinished(Some(path.to_path_buf()))
+    }
+
+    /// Gives up the place in `list` (the locked [`UNFINISHED`]).
+    fn release(mut self, list: &mut Vec<PathBuf>) {
+        if let Some(path) = self.0.take() {
+            list.retain(|p| *p != path);
+        }
+    }
+}
+
+impl Drop for Unfinished {
+    fn drop(&mut self) {
+        if let Some(path) = self.0.take() {
+            unfinished_list().retain(|p| *p != path);
+        }
+    }
+}
+
 /// A report directory under construction: files are written into a fresh directory beside the
-/// destination, which [`ReportDir::commit`] swaps in as a whole. Dropped without a commit, it
-/// leaves nothing behind.
+/// destination, which [`ReportDir::commit`] swaps in as a whole. Dropped without a commit, or
+/// with the process stopped by a signal ([`remove_unfinished`]), it leaves nothing behind.
 #[derive(Debug)]
 pub struct ReportDir {
     tmp: tempfile::TempDir,
     dest: PathBuf,
     kind: &'static str,
+    unfinished: Unfinished,
 }
 
 impl ReportDir {
@@ -427,11 +478,16 @@ impl ReportDir {
         if let Some(p) = dir_permissions() {
             builder.permissions(p);
         }
+        // Made and listed at once, so that a stop removes it.
+        let mut list = unfinished_list();
         let tmp = builder.tempdir_in(&parent).map_err(io(&parent))?;
+        let unfinished = Unfinished::new(tmp.path(), &mut list);
+        drop(list);
         Ok(ReportDir {
             tmp,
             dest: dest.to_path_buf(),
             kind,
+            unfinished,
         })
     }
 
@@ -448,6 +504,11 @@ impl ReportDir {
     /// Writes `contents` to `rel` (a relative path of plain names) inside the report.
     pub fn write(&self, rel: &str, contents: &[u8]) -> Result<(), OutputError> {
         let path = self.tmp.path().join(rel);
+        // Not into a directory a stop has removed (its folders would be made anew).
+        let list = unfinished_list();
+        if !list.iter().any(|p| p == self.tmp.path()) {
+            return Err(refused(&self.dest, "the command is being stopped"));
+        }
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).map_err(io(&self.dest.join(rel)))?;
         }
@@ -463,8 +524,16 @@ impl ReportDir {
         });
         self.write(MANIFEST, format!("{manifest:#}\n").as_bytes())?;
         check_report_destination(&self.dest, self.kind)?;
-        let dest = self.dest.clone();
-        let fresh = self.tmp.keep();
+        let ReportDir {
+            tmp,
+            dest,
+            unfinished,
+            ..
+        } = self;
+        // No stop between here and the end of the swap: the handler waits for the list.
+        let mut list = unfinished_list();
+        unfinished.release(&mut list);
+        let fresh = tmp.keep();
         let undo = |e: std::io::Error| {
             let _ = std::fs::remove_dir_all(&fresh);
             io(&dest)(e)

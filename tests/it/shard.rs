@@ -508,3 +508,65 @@ fn shards_that_ran_an_external_identifiers_script_of_another_content_are_refused
         "calib.sh: not the file the shards ran",
     );
 }
+
+/// Stopped by SIGTERM (a batch scheduler's time limit) while it writes its report, a shard
+/// exits with 130 and leaves neither its report nor a half-built one beside it.
+#[cfg(unix)]
+#[test]
+fn a_shard_stopped_while_writing_leaves_nothing_behind() {
+    use std::io::BufRead as _;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("a.toml"),
+        quick(600, 1).replace("samples_per_joint = 6", "samples_per_joint = 40"),
+    )
+    .unwrap();
+    let mut child = crate::common::rig_command(
+        d,
+        &["scenario", "a.toml", "--shard", "0/1", "--out", "out/s"],
+    )
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::piped())
+    .spawn()
+    .unwrap();
+    // The last progress line comes when every trial has run; the shard then builds its
+    // report beside `out/s`: stop it once that has begun.
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = Vec::new();
+    for line in std::io::BufReader::new(stderr).lines() {
+        let line = line.unwrap();
+        let done = line.contains("600/600 trials");
+        lines.push(line);
+        if done {
+            break;
+        }
+    }
+    let building = |d: &Path| {
+        std::fs::read_dir(d.join("out")).is_ok_and(|mut entries| {
+            entries.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().starts_with(".rig-")))
+        })
+    };
+    while !building(d) && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    // The shell's own `kill`, which every POSIX system has.
+    let killed = std::process::Command::new("sh")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
+        .status()
+        .unwrap();
+    assert!(killed.success() || child.try_wait().unwrap().is_some());
+    let status = child.wait().unwrap();
+    let left: Vec<String> = std::fs::read_dir(d.join("out"))
+        .map(|entries| {
+            (entries.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())).collect()
+        })
+        .unwrap_or_default();
+    match status.code() {
+        // Stopped: nothing is left, neither the report nor its temporary directory.
+        Some(130) => assert!(left.is_empty(), "{left:?}"),
+        // Done before the signal came: the report alone.
+        Some(0) => assert_eq!(left, ["s"]),
+        other => panic!("exit {other:?}: {lines:?}"),
+    }
+}

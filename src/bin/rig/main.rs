@@ -23,6 +23,10 @@ use clap::Parser as _;
 
 use args::{Cli, Command};
 
+/// The exit code of a command stopped by SIGINT, SIGTERM or SIGHUP (128 + SIGINT's number, as
+/// shells report Ctrl-C).
+const EXIT_STOPPED: i32 = 130;
+
 /// What a command that ran to its end prints, and its exit code.
 pub struct Outcome {
     /// The report, on stdout.
@@ -47,8 +51,18 @@ impl Outcome {
 /// Parses the command line, runs it, prints its report on stdout, and reports an error chain on
 /// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
 /// line clap rejects, 3 (`rig scenario`, `rig merge`) the run completed and its report was written but an
-/// expectation failed (also when stdout is a closed pipe).
+/// expectation failed (also when stdout is a closed pipe), 130 stopped by a signal.
 fn main() -> ExitCode {
+    // A stop (Ctrl-C, a batch scheduler's SIGTERM at its time limit) removes the report
+    // directories being built, so that none is left half-written beside its destination.
+    let _ = ctrlc::set_handler(|| {
+        rig::report::output::remove_unfinished();
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "error: stopped by a signal; the outputs being written were removed"
+        );
+        std::process::exit(EXIT_STOPPED);
+    });
     let cli = Cli::parse();
     match run(cli) {
         Ok(outcome) => {
