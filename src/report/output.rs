@@ -470,6 +470,8 @@ impl ReportDir {
     /// Starts a report of `kind` (e.g. `scenario`, `design`) for `dest`, after checking that
     /// `dest` may be replaced.
     pub fn create(dest: &Path, kind: &'static str) -> Result<ReportDir, OutputError> {
+        // `out/./` is `out` (a rename onto `out/.` would fail after all the work).
+        let dest: &Path = &dest.components().collect::<PathBuf>();
         check_report_destination(dest, kind)?;
         let parent = parent_of(dest);
         std::fs::create_dir_all(&parent).map_err(io(&parent))?;
