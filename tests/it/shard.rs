@@ -146,11 +146,7 @@ fn fails_with((code, stderr): (Option<i32>, String), says: &str) {
 
 /// `rig merge DIRS --out merged`: its exit code and stderr.
 fn merge(dir: &Path, dirs: &[&str], extra: &[&str]) -> (Option<i32>, String) {
-    let mut args = vec!["merge"];
-    args.extend_from_slice(dirs);
-    args.extend_from_slice(&["--out", "merged"]);
-    args.extend_from_slice(extra);
-    rig_exit(dir, &args)
+    merge_to(dir, dirs, "merged", extra)
 }
 
 #[test]
@@ -225,14 +221,21 @@ fn missing_duplicated_and_foreign_shards_are_refused_by_name() {
     );
 }
 
+/// A temporary directory holding `a.toml` (a quick scenario of 2 trials, also returned) and its
+/// two shards `s0` and `s1`.
+fn two_shards() -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let text = quick(2, 1);
+    std::fs::write(dir.path().join("a.toml"), &text).unwrap();
+    shard(dir.path(), "a.toml", 0, 2, "s0");
+    shard(dir.path(), "a.toml", 1, 2, "s1");
+    (dir, text)
+}
+
 #[test]
 fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, text) = two_shards();
     let d = dir.path();
-    let text = quick(2, 1);
-    std::fs::write(d.join("a.toml"), &text).unwrap();
-    shard(d, "a.toml", 0, 2, "s0");
-    shard(d, "a.toml", 1, 2, "s1");
     // The scenario changed since the shards ran.
     std::fs::write(d.join("a.toml"), format!("{text}# edited\n")).unwrap();
     fails_with(
@@ -417,12 +420,8 @@ fn shards_repeat_as_little_of_each_others_physics_as_they_can() {
 
 #[test]
 fn outputs_never_replace_the_commands_inputs() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, text) = two_shards();
     let d = dir.path();
-    let text = quick(2, 1);
-    std::fs::write(d.join("a.toml"), &text).unwrap();
-    shard(d, "a.toml", 0, 2, "s0");
-    shard(d, "a.toml", 1, 2, "s1");
     std::fs::write(d.join("afile"), "mine").unwrap();
     // A JUnit file does not replace the scenario or a user's file, is not written into the
     // report, and its folder must be one; all refused before anything is written.
