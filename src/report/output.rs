@@ -546,7 +546,17 @@ impl ReportDir {
                 .prefix(".rig-old-")
                 .make_in(&parent, |p| std::fs::rename(&dest, p))
                 .and_then(|t| t.keep().map(|(_, p)| p).map_err(|e| e.error));
-            let old = old.map_err(undo)?;
+            let old = old.map_err(|e| match e.kind() {
+                // Another command swapped its own report in between.
+                std::io::ErrorKind::NotFound => {
+                    let _ = std::fs::remove_dir_all(&fresh);
+                    refused(
+                        &dest,
+                        "was moved away while this report was being put in its place: is another rig command writing it at the same time?",
+                    )
+                }
+                _ => undo(e),
+            })?;
             if let Err(e) = std::fs::rename(&fresh, &dest) {
                 let _ = std::fs::rename(&old, &dest);
                 return Err(undo(e));
