@@ -86,6 +86,8 @@ fn sha256_hex(bytes: &[u8]) -> String {
 pub struct Manifest {
     pub format: u32,
     pub rig_version: String,
+    /// The fingerprint of the source the rig was built from (`src/build.rs`).
+    pub rig_source: String,
     /// The scenario's name.
     pub scenario: String,
     pub scenario_file: FileDigest,
@@ -137,6 +139,7 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
     Ok(Manifest {
         format: FORMAT,
         rig_version: env!("CARGO_PKG_VERSION").to_string(),
+        rig_source: env!("RIG_SOURCE_ID").to_string(),
         scenario: set.name.clone(),
         scenario_file: digest(&set.source)?,
         robot_file: digest(&set.points[0].robot_path)?,
@@ -466,6 +469,13 @@ fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
         return Err(err(format!(
             "written by rig {}, and this is rig {version}: run every shard and the merge with one version of the rig",
             m.rig_version
+        )));
+    }
+    let source = env!("RIG_SOURCE_ID");
+    if m.rig_source != source {
+        return Err(err(format!(
+            "written by a rig built from other source (fingerprint {}, this rig's {source}): run every shard and the merge with one build of the rig",
+            m.rig_source
         )));
     }
     if m.shards == 0 || m.shards > MAX_SHARDS || m.shards > m.jobs || m.shard >= m.shards {

@@ -262,6 +262,24 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
         merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
         "s1: written by rig 0.0.1",
     );
+    // A build of other source with the same version number (`rig --version` shows its
+    // fingerprint).
+    let (ok, stdout, _) = crate::common::run_rig(d, &["--version"]);
+    let source = stdout
+        .split("(source ")
+        .nth(1)
+        .and_then(|s| s.strip_suffix(")\n"));
+    let source = format!("\"rig_source\": \"{}\"", source.unwrap_or("?"));
+    assert!(ok && original.contains(&source), "{stdout} {original}");
+    std::fs::write(
+        &manifest,
+        original.replace(&source, "\"rig_source\": \"0\""),
+    )
+    .unwrap();
+    fails_with(
+        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
+        "s1: written by a rig built from other source (fingerprint 0",
+    );
     std::fs::write(&manifest, &original).unwrap();
     // Outcomes damaged since the shard ran: their hash is not the manifest's.
     let outcomes = d.join("s0/outcomes.json");

@@ -16,7 +16,12 @@ use rig::truth::perturb::PerturbationSpec;
 
 /// A virtual test rig for robot kinematic calibration.
 #[derive(Debug, Parser)]
-#[command(name = "rig", version, about, long_about = None)]
+#[command(
+    name = "rig",
+    version = concat!(env!("CARGO_PKG_VERSION"), " (source ", env!("RIG_SOURCE_ID"), ")"),
+    about,
+    long_about = None
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
