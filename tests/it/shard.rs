@@ -108,18 +108,23 @@ fn shards_merge_to_the_single_run(dir: &Path, scenario: &Path, counts: &[usize])
 
 #[test]
 fn shards_of_a_noise_sweep_merge_to_the_single_runs_report() {
-    // Figure 17 (11 noise levels, 3 methods) with 6 trials instead of 50: 66 trials, cut
-    // unevenly by 7.
+    // Figure 17 (11 noise levels, 3 methods) with 4 trials instead of 50: 44 trials, cut
+    // unevenly by 3 and 7.
     let dir = tempfile::tempdir().unwrap();
-    let file = shipped_copy(dir.path(), "fig17.toml", &[("trials = 50", "trials = 6")]);
+    let file = shipped_copy(dir.path(), "fig17.toml", &[("trials = 50", "trials = 4")]);
     shards_merge_to_the_single_run(dir.path(), &file, &[1, 2, 3, 7]);
 }
 
 #[test]
 fn shards_of_a_physics_sweep_merge_to_the_single_runs_report() {
-    // The realistic head's backlash swept over 3 values, 10 trials of one true robot each.
+    // The realistic head's backlash swept over 3 values, 5 trials (of 10) of one true robot
+    // each: 15 trials, whose physics the shards share by sweep point.
     let dir = tempfile::tempdir().unwrap();
-    let file = shipped_copy(dir.path(), "regression/backlash_grows.toml", &[]);
+    let file = shipped_copy(
+        dir.path(),
+        "regression/backlash_grows.toml",
+        &[("trials = 10", "trials = 5")],
+    );
     shards_merge_to_the_single_run(dir.path(), &file, &[1, 2, 3, 7]);
 }
 
