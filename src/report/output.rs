@@ -103,7 +103,9 @@ fn remove_empty_dirs(dirs: &[PathBuf]) {
 /// The files of one command, written together or not at all.
 #[derive(Debug, Default)]
 pub struct FileSet {
-    staged: Vec<(PathBuf, tempfile::NamedTempFile)>,
+    /// Each destination, its staged file, and the staged file's place among the outputs a stop
+    /// removes ([`remove_unfinished`]).
+    staged: Vec<(PathBuf, tempfile::NamedTempFile, Unfinished)>,
     created_dirs: Vec<PathBuf>,
 }
 
@@ -116,7 +118,7 @@ impl FileSet {
     /// name), or one staged already.
     pub fn add(&mut self, dest: &Path, contents: &[u8]) -> Result<(), OutputError> {
         check_file_destination(dest)?;
-        if self.staged.iter().any(|(d, _)| d == dest) {
+        if self.staged.iter().any(|(d, _, _)| d == dest) {
             return Err(refused(dest, "would be written twice by one command"));
         }
         let dir = parent_of(dest);
@@ -127,17 +129,29 @@ impl FileSet {
         if let Some(p) = file_permissions() {
             builder.permissions(p);
         }
+        // Made and listed at once, so that a stop removes it.
+        let mut list = unfinished_list();
         let mut tmp = builder.tempfile_in(&dir).map_err(io(dest))?;
+        let unfinished = Unfinished::new(tmp.path(), &mut list);
+        drop(list);
         tmp.write_all(contents).map_err(io(dest))?;
         tmp.as_file().sync_all().map_err(io(dest))?;
-        self.staged.push((dest.to_path_buf(), tmp));
+        self.staged.push((dest.to_path_buf(), tmp, unfinished));
         Ok(())
     }
 
     /// Renames every staged file into place. If one cannot be, the files already renamed are
     /// restored (or removed, where there was none) and the error is returned.
     pub fn commit(mut self) -> Result<(), OutputError> {
-        let staged = std::mem::take(&mut self.staged);
+        // No stop between here and the last rename: the handler waits for the list.
+        let mut list = unfinished_list();
+        let staged: Vec<(PathBuf, tempfile::NamedTempFile)> = std::mem::take(&mut self.staged)
+            .into_iter()
+            .map(|(dest, tmp, unfinished)| {
+                unfinished.release(&mut list);
+                (dest, tmp)
+            })
+            .collect();
         let dests: Vec<PathBuf> = staged.iter().map(|(d, _)| d.clone()).collect();
         if let Some(d) = dests.iter().find(|d| d.is_dir()) {
             return Err(refused(d, "is a directory, not a file the rig can write"));
@@ -405,9 +419,9 @@ fn is_report(dir: &Path) -> bool {
         .is_some_and(|v| v.get("rig_report").is_some())
 }
 
-/// The report directories under construction (their temporary paths), which
-/// [`remove_unfinished`] removes when the process is stopped. Held while a report is swapped in,
-/// so that a stop never comes between the swap's two renames.
+/// The outputs under construction (the temporary paths of report directories and of staged
+/// files), which [`remove_unfinished`] removes when the process is stopped. Held while outputs
+/// are renamed into place, so that a stop never comes between the renames of one command.
 static UNFINISHED: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
 fn unfinished_list() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
@@ -417,18 +431,22 @@ fn unfinished_list() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
         .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// Removes every report directory still under construction: for a signal handler, just before
-/// the process exits (a batch scheduler's SIGTERM at its time limit, Ctrl-C), so that no
-/// half-built report is left beside its destination. A swap in progress completes first.
+/// Removes every output still under construction (report directories, staged files): for a
+/// signal handler, just before the process exits (a batch scheduler's SIGTERM at its time
+/// limit, Ctrl-C), so that nothing half-built is left beside its destination. Renames in
+/// progress complete first.
 pub fn remove_unfinished() {
     let mut list = unfinished_list();
     for path in list.drain(..) {
-        let _ = std::fs::remove_dir_all(path);
+        let _ = match std::fs::symlink_metadata(&path) {
+            Ok(meta) if meta.is_dir() => std::fs::remove_dir_all(&path),
+            _ => std::fs::remove_file(&path),
+        };
     }
 }
 
-/// A temporary report directory's place in [`UNFINISHED`], given up when it is dropped or
-/// released.
+/// A temporary output's place (a report directory's, a staged file's) in [`UNFINISHED`], given
+/// up when it is dropped or released.
 #[derive(Debug)]
 struct Unfinished(Option<PathBuf>);
 
