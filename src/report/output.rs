@@ -375,8 +375,8 @@ pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputErr
     if entries.next().is_none() {
         return Ok(());
     }
-    if is_report(dest) {
-        return match report_kind(dest).filter(|k| k != kind) {
+    if let Some(manifest) = manifest_of(dest) {
+        return match kind_of(&manifest).filter(|k| *k != kind) {
             Some(other) => Err(refused(
                 dest,
                 format!(
@@ -395,28 +395,26 @@ pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputErr
 /// The kind of rig report `dir` holds (`scenario`, `shard`, `design`, `render`), if it holds
 /// one.
 pub fn report_kind(dir: &Path) -> Option<String> {
-    if !is_report(dir) {
-        return None;
-    }
-    std::fs::read(dir.join(MANIFEST))
-        .ok()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .and_then(|v| v.get("rig_report")?.as_str().map(str::to_string))
+    kind_of(&manifest_of(dir)?).map(str::to_string)
 }
 
-/// Whether `dir` holds a report of the rig (its manifest names it so).
-fn is_report(dir: &Path) -> bool {
+/// The kind a report's manifest names, when it names one.
+fn kind_of(manifest: &serde_json::Value) -> Option<&str> {
+    manifest.get("rig_report")?.as_str()
+}
+
+/// The manifest of the report of the rig in `dir`, if `dir` holds one (a small regular file
+/// [`MANIFEST`] naming itself a report).
+fn manifest_of(dir: &Path) -> Option<serde_json::Value> {
     let path = dir.join(MANIFEST);
-    let Ok(meta) = std::fs::symlink_metadata(&path) else {
-        return false;
-    };
+    let meta = std::fs::symlink_metadata(&path).ok()?;
     if !meta.is_file() || meta.len() > 4096 {
-        return false;
+        return None;
     }
     std::fs::read(&path)
         .ok()
         .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .is_some_and(|v| v.get("rig_report").is_some())
+        .filter(|v| v.get("rig_report").is_some())
 }
 
 /// The outputs under construction (the temporary paths of report directories and of staged
