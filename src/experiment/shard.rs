@@ -120,7 +120,12 @@ impl Shard {
     /// The jobs of `set` this shard runs, as (sweep point, trial), ordered by sweep point then
     /// trial (the order of a run's results).
     pub fn jobs(&self, set: &ScenarioSet) -> Result<Vec<(usize, usize)>, ShardError> {
-        let all = order(set);
+        self.cut(&order(set))
+    }
+
+    /// This shard's jobs of `all`, a run's jobs in [`order`] (for a caller that cuts it for
+    /// many shards), ordered by sweep point then trial.
+    pub fn cut(&self, all: &[(usize, usize)]) -> Result<Vec<(usize, usize)>, ShardError> {
         if self.count > all.len() {
             return Err(ShardError::TooMany {
                 shard: *self,

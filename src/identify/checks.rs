@@ -83,17 +83,11 @@ pub const SCALE_TOLERANCE: f64 = 0.2;
 /// [`crate::check::MAX_LENGTH_M`], the largest coordinate read.
 pub const MAX_MODEL_LENGTH_M: f64 = 100.0 * crate::check::MAX_LENGTH_M;
 
-/// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
-/// row fits the robot (its group, joint values and end) and is finite, some end is measured
-/// outside the test group, and every held-out row is of a calibrated end (else the score would
-/// silently leave it out). Returns the calibrated ends (link indices).
-pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
-    if robot.dof() == 0 {
-        return Err(IdentifyError::NothingToCalibrate {
-            robot: robot.name().to_string(),
-        });
-    }
-    // (Data read from a file satisfy these; data made in memory are checked rather than trusted.)
+/// Checks that every row of `data` fits `robot` (its group is a movable joint's, `test` or
+/// `pose`, it has a value per movable joint and its end is a link) and is finite. (Data read
+/// from a file satisfy these; data made in memory, or read back from a shard, are checked
+/// rather than trusted.)
+pub fn check_rows(robot: &Robot, data: &MeasurementSet) -> Result<(), IdentifyError> {
     for s in &data.samples {
         let bad =
             |p: &PointMeasurement, reason: String| IdentifyError::unusable_row(robot, s, p, reason);
@@ -124,6 +118,20 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, Id
             }
         }
     }
+    Ok(())
+}
+
+/// The checks every identifier makes of the data as a whole: the robot has a movable joint, every
+/// row fits the robot (its group, joint values and end) and is finite, some end is measured
+/// outside the test group, and every held-out row is of a calibrated end (else the score would
+/// silently leave it out). Returns the calibrated ends (link indices).
+pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
+    if robot.dof() == 0 {
+        return Err(IdentifyError::NothingToCalibrate {
+            robot: robot.name().to_string(),
+        });
+    }
+    check_rows(robot, data)?;
     let ends = measured_ends(robot, data);
     if ends.is_empty() {
         return Err(IdentifyError::NoData);

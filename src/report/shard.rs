@@ -33,7 +33,7 @@ use crate::experiment::runner::{
 };
 use crate::experiment::scenario::{self, ScenarioError, ScenarioSet};
 use crate::experiment::shard::{MAX_SHARDS, Shard, ShardError, order};
-use crate::measure::measurement::{Group, MeasurementSet};
+use crate::measure::measurement::MeasurementSet;
 use crate::measure::observe::EndViews;
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::Robot;
@@ -130,6 +130,7 @@ pub enum MergeError {
 
 /// The manifest of shard `shard` of `set` (reading the scenario and robot files to hash them).
 pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError> {
+    let all = order(set);
     let digest = |path: &Path| {
         FileDigest::of(path).map_err(|source| MergeError::Io {
             path: path.to_path_buf(),
@@ -148,8 +149,8 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
             .collect::<Result<_, _>>()?,
         shard: shard.index,
         shards: shard.count,
-        jobs: order(set).len(),
-        trials: shard.jobs(set)?,
+        jobs: all.len(),
+        trials: shard.cut(&all)?,
         outcomes_sha256: String::new(),
     })
 }
@@ -251,22 +252,17 @@ impl StoredTrial {
 /// Refuses measurements whose indices do not fit `robot` (they would be read out of range): a
 /// shard altered consistently with its hash, or written by another build.
 fn fits_robot(data: &MeasurementSet, robot: &Robot) -> Result<(), String> {
+    crate::identify::checks::check_rows(robot, data).map_err(|e| e.to_string())?;
+    // The approach signs, which the identifiers' rows do not carry.
     let dof = robot.dof();
-    for s in &data.samples {
-        let sample = format!("sample {} of group {}", s.id, s.group.name(robot));
-        if matches!(s.group, Group::Joint(m) if m >= dof)
-            || s.q.len() != dof
-            || s.approach.as_ref().is_some_and(|a| a.len() != dof)
-        {
-            return Err(format!(
-                "{sample} does not fit a robot of {dof} movable joints"
-            ));
-        }
-        if s.points.iter().any(|p| p.end >= robot.links().len()) {
-            return Err(format!("{sample} measures a link the robot does not have"));
-        }
+    match (data.samples.iter()).find(|s| s.approach.as_ref().is_some_and(|a| a.len() != dof)) {
+        Some(s) => Err(format!(
+            "sample {} of group {} has approach signs that do not fit a robot of {dof} movable joints",
+            s.id,
+            s.group.name(robot)
+        )),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Refuses an identified model whose joints and ends are not those of the truth's model
@@ -371,9 +367,10 @@ pub fn merge(
     }
     let set = read_scenario(first, scenario)?;
     // The shards are read in parallel; the first error in the order given is reported.
+    let all = order(&set);
     let read: Vec<Result<Vec<TrialOutcome>, MergeError>> = manifests
         .par_iter()
-        .map(|(dir, m)| shard_outcomes(&set, dir, m))
+        .map(|(dir, m)| shard_outcomes(&set, &all, dir, m))
         .collect();
     let mut trials = Vec::with_capacity(first.jobs);
     for outcomes in read {
@@ -383,9 +380,11 @@ pub fn merge(
     Ok((set, RunResult { trials }))
 }
 
-/// The trials of the shard in `dir` (manifest `m`) as outcomes of `set`.
+/// The trials of the shard in `dir` (manifest `m`) as outcomes of `set`, whose jobs in
+/// [`order`] are `all`.
 fn shard_outcomes(
     set: &ScenarioSet,
+    all: &[(usize, usize)],
     dir: &Path,
     m: &Manifest,
 ) -> Result<Vec<TrialOutcome>, MergeError> {
@@ -393,7 +392,7 @@ fn shard_outcomes(
         index: m.shard,
         count: m.shards,
     };
-    let jobs = (shard.jobs(set)).map_err(|e| shard_error(dir, format!("{SHARD_FILE}: {e}")))?;
+    let jobs = (shard.cut(all)).map_err(|e| shard_error(dir, format!("{SHARD_FILE}: {e}")))?;
     if jobs != m.trials {
         return Err(shard_error(
             dir,

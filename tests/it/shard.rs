@@ -253,38 +253,34 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
     std::fs::write(d.join("moved.toml"), &text).unwrap();
     let (code, stderr) = merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]);
     assert_eq!(code, Some(0), "{stderr}");
-    // A shard of another version of the rig.
+    // A shard of another version of the rig, or of a build of other source with the same
+    // version number (`rig --version` shows its fingerprint).
     let manifest = d.join("s1/shard.json");
     let original = std::fs::read_to_string(&manifest).unwrap();
-    let version = format!("\"rig_version\": \"{}\"", env!("CARGO_PKG_VERSION"));
-    assert!(original.contains(&version), "{original}");
-    std::fs::write(
-        &manifest,
-        original.replace(&version, "\"rig_version\": \"0.0.1\""),
-    )
-    .unwrap();
-    fails_with(
-        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
-        "s1: written by rig 0.0.1",
-    );
-    // A build of other source with the same version number (`rig --version` shows its
-    // fingerprint).
     let (ok, stdout, _) = crate::common::run_rig(d, &["--version"]);
     let source = stdout
         .split("(source ")
         .nth(1)
         .and_then(|s| s.strip_suffix(")\n"));
-    let source = format!("\"rig_source\": \"{}\"", source.unwrap_or("?"));
-    assert!(ok && original.contains(&source), "{stdout} {original}");
-    std::fs::write(
-        &manifest,
-        original.replace(&source, "\"rig_source\": \"0\""),
-    )
-    .unwrap();
-    fails_with(
-        merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]),
-        "s1: written by a rig built from other source (fingerprint 0",
-    );
+    assert!(ok && source.is_some(), "{stdout}");
+    for (field, value, says) in [
+        (
+            "rig_version",
+            env!("CARGO_PKG_VERSION"),
+            "s1: written by rig 0.0.1",
+        ),
+        (
+            "rig_source",
+            source.unwrap_or_default(),
+            "s1: written by a rig built from other source (fingerprint 0.0.1",
+        ),
+    ] {
+        let ours = format!("\"{field}\": \"{value}\"");
+        assert!(original.contains(&ours), "{original}");
+        let theirs = original.replace(&ours, &format!("\"{field}\": \"0.0.1\""));
+        std::fs::write(&manifest, theirs).unwrap();
+        fails_with(merge(d, &["s0", "s1"], &["--scenario", "moved.toml"]), says);
+    }
     std::fs::write(&manifest, &original).unwrap();
     // Outcomes damaged since the shard ran: their hash is not the manifest's.
     let outcomes = d.join("s0/outcomes.json");
@@ -301,10 +297,10 @@ fn a_changed_scenario_another_version_or_altered_outcomes_are_refused() {
         ("holds other trials (0 of them) than the 1", |v| {
             *v = serde_json::json!([])
         }),
-        ("measures a link the robot does not have", |v| {
+        ("the end is not a link of the robot", |v| {
             v[0]["data"]["samples"][0]["points"][0]["end"] = 999.into()
         }),
-        ("does not fit a robot of 6 movable joints", |v| {
+        ("1 joint values for a robot of 6 movable joints", |v| {
             v[0]["data"]["samples"][0]["q"] = serde_json::json!([0.0])
         }),
         (
