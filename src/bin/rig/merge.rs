@@ -14,7 +14,7 @@ pub fn run(args: &MergeArgs) -> Result<Outcome> {
     let start = Instant::now();
     // A destination given is checked before the shards are read.
     if let Some(out) = &args.out {
-        scenario::check_destinations(out, args.junit.as_deref(), &args.dirs)?;
+        scenario::check_destinations(out, "scenario", args.junit.as_deref(), &args.dirs)?;
     }
     let scenario_file = (args.scenario.as_deref()).map(rig::experiment::scenario::resolve);
     let (set, result) = rig::report::shard::merge(&args.dirs, scenario_file.as_deref())?;
@@ -24,6 +24,6 @@ pub fn run(args: &MergeArgs) -> Result<Outcome> {
         .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
     let mut inputs = args.dirs.clone();
     inputs.extend(set.input_files());
-    scenario::check_destinations(&out_dir, args.junit.as_deref(), &inputs)?;
+    scenario::check_destinations(&out_dir, "scenario", args.junit.as_deref(), &inputs)?;
     scenario::report(&set, &result, &out_dir, args.junit.as_deref(), start)
 }

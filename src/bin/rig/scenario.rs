@@ -28,7 +28,12 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&set.name));
     // Refuse destinations that cannot take the outputs before spending the run on them.
-    check_destinations(&out_dir, args.junit.as_deref(), &set.input_files())?;
+    check_destinations(
+        &out_dir,
+        "scenario",
+        args.junit.as_deref(),
+        &set.input_files(),
+    )?;
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
@@ -39,10 +44,15 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     report(&set, &result, &out_dir, args.junit.as_deref(), start)
 }
 
-/// Refuses a report directory (`out_dir`) and JUnit file that cannot take a scenario's report,
-/// or that would replace the command's `inputs` (or the JUnit file the report).
-pub fn check_destinations(out_dir: &Path, junit: Option<&Path>, inputs: &[PathBuf]) -> Result<()> {
-    output::check_report_destination(out_dir, "scenario")?;
+/// Refuses a report directory (`out_dir`, for a report of `kind`) and JUnit file that cannot
+/// take the report, or that would replace the command's `inputs` (or the JUnit file the report).
+pub fn check_destinations(
+    out_dir: &Path,
+    kind: &str,
+    junit: Option<&Path>,
+    inputs: &[PathBuf],
+) -> Result<()> {
+    output::check_report_destination(out_dir, kind)?;
     output::check_apart(out_dir, inputs)?;
     if let Some(junit) = junit {
         output::check_junit_destination(junit)?;
@@ -104,8 +114,7 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
             .join(format!("{}_shards", set.name))
             .join(format!("shard-{}-of-{}", shard.index, shard.count))
     });
-    output::check_report_destination(&out_dir, rig::report::shard::KIND)?;
-    output::check_apart(&out_dir, &set.input_files())?;
+    check_destinations(&out_dir, rig::report::shard::KIND, None, &set.input_files())?;
     let manifest = rig::report::shard::manifest(set, shard)
         .with_context(|| format!("{}: --shard {shard}", set.source.display()))?;
     let start = Instant::now();
