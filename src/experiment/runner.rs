@@ -464,7 +464,8 @@ enum Meter {
     Log {
         label: String,
         total: usize,
-        done: std::sync::atomic::AtomicUsize,
+        /// Trials done, held while their line is written, so that the lines come in order.
+        done: Mutex<usize>,
         start: std::time::Instant,
     },
 }
@@ -496,7 +497,7 @@ impl Meter {
                 Meter::Log {
                     label,
                     total: jobs,
-                    done: std::sync::atomic::AtomicUsize::new(0),
+                    done: Mutex::new(0),
                     start: std::time::Instant::now(),
                 }
             }
@@ -513,7 +514,10 @@ impl Meter {
                 done,
                 start,
             } => {
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                // A worker that panicked holding the count left it a count.
+                let mut count = done.lock().unwrap_or_else(PoisonError::into_inner);
+                *count += 1;
+                let n = *count;
                 if n * 10 / total > (n - 1) * 10 / total {
                     log_line(&format!(
                         "{label}: {n}/{total} trials, {:.1} s",
