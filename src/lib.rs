@@ -18,7 +18,8 @@
 //!    [`report::output`] so that no file is lost.
 //!
 //! [`check`] holds what every boundary refuses: the sane range of every number read and the
-//! bound on every count. `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
+//! bound on every count; [`stop`] what a stop (Ctrl-C, SIGTERM) undoes, and the lock that keeps it
+//! from tearing a commit. `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
 //! states the mathematics as implemented.
 //!
 //! Units are SI throughout (m, rad, s, kg); millimetres, degrees and pixels appear only at the
@@ -33,6 +34,7 @@ pub mod model;
 pub mod physics;
 pub mod report;
 pub mod score;
+pub mod stop;
 pub mod truth;
 
 pub use nalgebra;

@@ -62,20 +62,22 @@ impl Identifier for ExternalCommand {
             .collect()
     }
 
+    fn command_line(&self) -> Option<Vec<String>> {
+        Some(self.command.clone())
+    }
+
     fn identify(
         &self,
         nominal: &Robot,
         data: &MeasurementSet,
     ) -> Result<Identified, IdentifierError> {
-        let dir = tempfile::Builder::new()
-            .prefix("rig-external-")
-            .tempdir()
-            .map_err(|e| {
-                IdentifierError::Failed(format!(
-                    "command '{}': cannot make its directory: {e}",
-                    self.name
-                ))
-            })?;
+        // A stop kills the command and removes this folder (crate::stop).
+        let dir = crate::stop::temp_folder("rig-external-").map_err(|e| {
+            IdentifierError::Failed(format!(
+                "command '{}': cannot make its directory: {e}",
+                self.name
+            ))
+        })?;
         let (data_path, urdf_path, out) = (
             dir.path().join("data.csv"),
             dir.path().join("nominal.urdf"),
@@ -138,45 +140,58 @@ impl Identifier for ExternalCommand {
     }
 }
 
-/// Runs `args` in `dir` with its output to files there, killing it after `timeout`.
+/// Runs `args` in `dir` with its output to files there, in a process group of its own: killed
+/// with everything it started after `timeout`, and whatever it left running killed when it
+/// ends (a stop of the rig kills the group too: [`crate::stop::spawn`]).
 fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
     let (program, rest) = args.split_first().ok_or("is empty")?;
     let file = |name: &str| {
         std::fs::File::create(dir.join(name)).map_err(|e| format!("cannot open its {name}: {e}"))
     };
-    let mut child = Command::new(program)
+    let mut command = Command::new(program);
+    command
         .args(rest)
         .current_dir(dir)
         .stdin(Stdio::null())
         .stdout(file("stdout.txt")?)
-        .stderr(file("stderr.txt")?)
-        .spawn()
-        .map_err(|e| format!("cannot start '{program}': {e}"))?;
-    let start = Instant::now();
-    let mut pause = Duration::from_millis(2);
-    loop {
-        match child.try_wait() {
-            Ok(Some(status)) if status.success() => return Ok(()),
-            Ok(Some(status)) => {
-                return Err(format!("failed ({status}){}", stderr_tail(dir)));
-            }
-            Ok(None) if start.elapsed() >= timeout => {
-                // Best effort: a process that is already gone cannot be killed.
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(format!(
-                    "timed out after {} s and was killed{}",
-                    timeout.as_secs_f64(),
-                    stderr_tail(dir)
-                ));
-            }
-            Ok(None) => {
-                std::thread::sleep(pause);
-                pause = (pause * 2).min(Duration::from_millis(50));
-            }
-            Err(e) => return Err(format!("cannot be waited for: {e}")),
-        }
+        .stderr(file("stderr.txt")?);
+    let mut spawned = crate::stop::spawn(&mut command)
+        .map_err(|e| format!("cannot start {}: {e}", quoted(program)))?;
+    let exited = spawned
+        .wait_exit_until(Instant::now() + timeout)
+        .map_err(|e| format!("cannot be waited for: {e}"))?;
+    let status = (spawned.finish()).map_err(|e| format!("cannot be waited for: {e}"))?;
+    if !exited {
+        return Err(format!(
+            "timed out after {} s and was killed{}",
+            crate::check::show(timeout.as_secs_f64()),
+            stderr_tail(dir)
+        ));
     }
+    if !status.success() {
+        return Err(format!("failed ({status}){}", stderr_tail(dir)));
+    }
+    Ok(())
+}
+
+/// `text` in quotes with its control characters escaped (`\n`, `\u{1b}`), as a message shows
+/// what a user or a program wrote.
+fn quoted(text: &str) -> String {
+    format!("'{}'", escaped(text))
+}
+
+/// `text` with its control characters escaped, so that nothing another program wrote (an
+/// escape sequence) reaches the terminal raw.
+fn escaped(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// The last [`STDERR_LINES`] lines of the command's standard error in `dir`, as `: …` (empty
@@ -197,7 +212,7 @@ fn stderr_tail(dir: &Path) -> String {
     if lines.is_empty() {
         return String::new();
     }
-    let tail = lines[lines.len().saturating_sub(STDERR_LINES)..].join(" | ");
+    let tail = escaped(&lines[lines.len().saturating_sub(STDERR_LINES)..].join(" | "));
     let tail: String = if tail.chars().count() > STDERR_CHARS {
         let skip = tail.chars().count() - STDERR_CHARS;
         format!("…{}", tail.chars().skip(skip).collect::<String>())

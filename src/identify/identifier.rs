@@ -52,6 +52,11 @@ pub trait Identifier: Send + Sync + std::fmt::Debug {
     fn input_files(&self) -> Vec<std::path::PathBuf> {
         Vec::new()
     }
+    /// The command line it runs, if it runs another program (shown to the user before a run:
+    /// a scenario's commands run with the user's rights).
+    fn command_line(&self) -> Option<Vec<String>> {
+        None
+    }
 }
 
 impl Identifier for Method {
@@ -102,6 +107,14 @@ impl MethodSpec {
         match self {
             MethodSpec::Builtin(_) => Vec::new(),
             MethodSpec::Custom(c) => c.input_files(),
+        }
+    }
+
+    /// The command line it runs, if it runs another program ([`Identifier::command_line`]).
+    pub fn command_line(&self) -> Option<Vec<String>> {
+        match self {
+            MethodSpec::Builtin(_) => None,
+            MethodSpec::Custom(c) => c.command_line(),
         }
     }
 

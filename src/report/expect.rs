@@ -184,6 +184,14 @@ pub fn junit(
         None,
     )))
     .map_err(|e| err(&e))?;
+    // The mark by which a later run knows the file is the rig's to replace.
+    let mark = crate::report::output::JUNIT_MARK;
+    let mark = mark
+        .strip_prefix("<!--")
+        .and_then(|m| m.strip_suffix("-->"))
+        .unwrap_or(mark);
+    w.write_event(Event::Comment(BytesText::from_escaped(mark)))
+        .map_err(|e| err(&e))?;
     let (tests, failures) = (results.len().to_string(), failed.to_string());
     let suite = BytesStart::new("testsuite").with_attributes([
         ("name", scenario),

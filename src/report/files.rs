@@ -17,15 +17,26 @@ use crate::experiment::runner::{MethodOutcome, RunResult, TrialOutcome};
 use crate::experiment::scenario::ScenarioSet;
 
 /// Writes the report into `out_dir`, which must be absent, empty or a previous report of the
-/// rig (see [`ReportDir`]); it appears whole or not at all. A run in which some method
-/// succeeded in no trial is refused ([`check_successes`]); a trial that measured nothing has
-/// no data file.
+/// rig (see [`ReportDir`]); it appears whole or not at all ([`build`], then the commit).
 pub fn write(
     set: &ScenarioSet,
     run: &RunResult,
     summary: &Summary,
     out_dir: &Path,
 ) -> Result<(), ReportError> {
+    build(set, run, summary, out_dir)?.commit()?;
+    Ok(())
+}
+
+/// Builds the report for `out_dir` beside it, to be committed (with the command's other
+/// outputs, a JUnit file: [`super::output::Outputs`]). A run in which some method succeeded in
+/// no trial is refused ([`check_successes`]); a trial that measured nothing has no data file.
+pub fn build(
+    set: &ScenarioSet,
+    run: &RunResult,
+    summary: &Summary,
+    out_dir: &Path,
+) -> Result<ReportDir, ReportError> {
     check_successes(summary)?;
     let report = ReportDir::create(out_dir, "scenario")?;
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
@@ -40,8 +51,7 @@ pub fn write(
             report.write(&format!("{file}.svg"), svg.as_bytes())?;
         }
     }
-    report.commit()?;
-    Ok(())
+    Ok(report)
 }
 
 /// The per-trial files of `run`: `trials.csv`, `nongeometric.csv` (when the compensated method

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::output::FileSet;
+use super::output::Outputs;
 use super::{ReportError, format_err};
 use crate::experiment::scenario::Method;
 use crate::identify::refine::RefineReport;
@@ -85,15 +85,20 @@ pub fn write_files(
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
     let urdf =
         crate::model::urdf::to_string(calibrated).map_err(|e| format_err("calibrated.urdf")(&e))?;
-    let files = IdentifyFiles {
-        calibrated_urdf: dir.join("calibrated.urdf"),
-        model_json: dir.join("model.json"),
-    };
-    let mut set = FileSet::new();
+    let files = file_paths(dir);
+    let mut set = Outputs::new();
     set.add(&files.calibrated_urdf, urdf.as_bytes())?;
     set.add(&files.model_json, (json + "\n").as_bytes())?;
     set.commit()?;
     Ok(files)
+}
+
+/// The files `rig identify --out DIR` writes.
+pub fn file_paths(dir: &Path) -> IdentifyFiles {
+    IdentifyFiles {
+        calibrated_urdf: dir.join("calibrated.urdf"),
+        model_json: dir.join("model.json"),
+    }
 }
 
 /// What `rig identify` prints: the outcome, then the files written (or how to write them).

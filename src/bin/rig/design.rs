@@ -13,7 +13,7 @@ use rig::experiment::design::{Recommendation, study};
 use rig::experiment::runner::{self, RunOptions};
 use rig::experiment::scenario::{Method, ScenarioSet};
 use rig::report::design::{Confirmation, DesignRun};
-use rig::report::output::ReportDir;
+use rig::report::output::{Destination, ReportDir};
 
 /// The samples per joint the study tries.
 const SAMPLE_COUNTS: [usize; 10] = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
@@ -35,7 +35,11 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_design", s.name)));
     // Refuse a destination that cannot take the design before studying.
-    rig::report::output::check_apart(&dir, &set.input_files())?;
+    let outputs = [Destination::Report {
+        dir: &dir,
+        kind: "design",
+    }];
+    rig::report::output::check_destinations(&outputs, &set.input_files())?;
     let report = ReportDir::create(&dir, "design")?;
     let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
     let design = study(

@@ -15,14 +15,26 @@ use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::cpc::CpcModel;
 use rig::model::robot::Robot;
 use rig::report::identify::IdentifyOutcome;
+use rig::report::output::{self, Destination};
 use rig::score::{self, InvariantComparison, TruthScore};
 
 pub fn run(args: &IdentifyArgs) -> Result<String> {
-    if let Some(dir) = &args.out
-        && dir.exists()
-        && !dir.is_dir()
-    {
-        bail!("--out {}: exists and is not a directory", dir.display());
+    if let Some(dir) = &args.out {
+        if dir.exists() && !dir.is_dir() {
+            bail!("--out {}: exists and is not a directory", dir.display());
+        }
+        // Neither file may be one of the inputs (`--urdf DIR/calibrated.urdf --out DIR`, the
+        // natural way to iterate a calibration, would replace its own input).
+        let files = rig::report::identify::file_paths(dir);
+        let mut inputs = vec![args.urdf.clone(), args.data.clone()];
+        inputs.extend(args.truth.clone());
+        output::check_destinations(
+            &[
+                Destination::File(&files.calibrated_urdf),
+                Destination::File(&files.model_json),
+            ],
+            &inputs,
+        )?;
     }
     let nominal = load::urdf(&args.urdf)?;
     let method = Method::from(args.method);

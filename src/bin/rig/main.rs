@@ -17,7 +17,6 @@ mod sim;
 mod synth;
 
 use std::io::Write as _;
-use std::process::ExitCode;
 
 use clap::Parser as _;
 
@@ -52,11 +51,13 @@ impl Outcome {
 /// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
 /// line clap rejects, 3 (`rig scenario`, `rig merge`) the run completed and its report was written but an
 /// expectation failed (also when stdout is a closed pipe), 130 stopped by a signal.
-fn main() -> ExitCode {
-    // A stop (Ctrl-C, a batch scheduler's SIGTERM at its time limit) removes the report
-    // directories being built, so that none is left half-written beside its destination.
+fn main() {
+    // A stop (Ctrl-C, a batch scheduler's SIGTERM at its time limit) waits for a commit in
+    // progress, kills the external commands running and removes the outputs being built; it
+    // exits holding the stop lock, so nothing starts after it (rig::stop).
     let _ = ctrlc::set_handler(|| {
-        rig::report::output::remove_unfinished();
+        let mut held = rig::stop::hold();
+        held.undo_all();
         let _ = writeln!(
             std::io::stderr().lock(),
             "error: stopped by a signal; the outputs being written were removed"
@@ -64,7 +65,7 @@ fn main() -> ExitCode {
         std::process::exit(EXIT_STOPPED);
     });
     let cli = Cli::parse();
-    match run(cli) {
+    let code = match run(cli) {
         Ok(outcome) => {
             let code = print_stdout(&outcome.text, outcome.code);
             if let Some(note) = &outcome.note {
@@ -75,9 +76,13 @@ fn main() -> ExitCode {
         Err(e) => {
             let mut stderr = std::io::stderr().lock();
             let _ = writeln!(stderr, "error: {}", error_text(&e));
-            ExitCode::FAILURE
+            1
         }
-    }
+    };
+    // Exits under the stop lock: a stop that has begun ends the process with its own code,
+    // whatever this command was doing; one that comes later finds nothing to undo.
+    let _held = rig::stop::hold();
+    std::process::exit(i32::from(code))
 }
 
 /// Runs a parsed command; returns what it prints on stdout and its exit code.
@@ -93,19 +98,19 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
     }
 }
 
-/// Prints the report and exits with `code`; a closed pipe ends the program quietly (still with
+/// Prints the report and returns `code`; a closed pipe ends the program quietly (still with
 /// `code`), any other failure (a full disk) is an error exit.
-fn print_stdout(text: &str, code: u8) -> ExitCode {
+fn print_stdout(text: &str, code: u8) -> u8 {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Ok(()) => ExitCode::from(code),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::from(code),
+        Ok(()) => code,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => code,
         Err(e) => {
             let _ = writeln!(
                 std::io::stderr().lock(),
                 "error: cannot write to standard output: {e}"
             );
-            ExitCode::FAILURE
+            1
         }
     }
 }

@@ -25,8 +25,11 @@ pub fn run(args: &RenderArgs) -> Result<String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_render", set.name)));
     // Pictures replace only pictures: a scenario's or a design's report is not theirs to take.
-    output::check_report_destination(&out_dir, "render")?;
-    output::check_apart(&out_dir, &set.input_files())?;
+    let outputs = [output::Destination::Report {
+        dir: &out_dir,
+        kind: "render",
+    }];
+    output::check_destinations(&outputs, &set.input_files())?;
     let start = Instant::now();
     let mut cmds = rig::experiment::runner::commands(s);
     if let Some(n) = args.limit {

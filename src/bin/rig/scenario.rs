@@ -3,7 +3,7 @@
 //! expectations checked ([`rig::report::expect`]) and, with `--junit`, written as JUnit XML;
 //! with `--shard K/N`, one shard's trials and its partial report ([`rig::report::shard`]).
 
-use std::io::IsTerminal as _;
+use std::io::{IsTerminal as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -16,7 +16,7 @@ use rig::experiment::runner::{self, Progress, RunOptions, RunResult};
 use rig::experiment::scenario::ScenarioSet;
 use rig::experiment::shard::Shard;
 use rig::report::expect::{self, EXIT_EXPECTATION_FAILED};
-use rig::report::output;
+use rig::report::output::{self, Destination};
 
 pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     let set = load::scenario(&args.file)?;
@@ -34,6 +34,7 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
         args.junit.as_deref(),
         &set.input_files(),
     )?;
+    announce_commands(&set);
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
@@ -45,22 +46,40 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
 }
 
 /// Refuses a report directory (`out_dir`, for a report of `kind`) and JUnit file that cannot
-/// take the report, or that would replace the command's `inputs` (or the JUnit file the report).
+/// take the report, or that would replace the command's `inputs` (or each other).
 pub fn check_destinations(
     out_dir: &Path,
     kind: &str,
     junit: Option<&Path>,
     inputs: &[PathBuf],
 ) -> Result<()> {
-    output::check_report_destination(out_dir, kind)?;
-    output::check_apart(out_dir, inputs)?;
-    if let Some(junit) = junit {
-        output::check_junit_destination(junit)?;
-        let mut others = inputs.to_vec();
-        others.push(out_dir.to_path_buf());
-        output::check_apart(junit, &others)?;
-    }
+    let mut outputs = vec![Destination::Report { dir: out_dir, kind }];
+    outputs.extend(junit.map(Destination::Junit));
+    output::check_destinations(&outputs, inputs)?;
     Ok(())
+}
+
+/// Says on stderr, before the run, which external commands the scenario runs (with the
+/// user's rights: a scenario file from someone else runs their commands).
+pub fn announce_commands(set: &ScenarioSet) {
+    let mut commands: Vec<(&str, Vec<String>)> = Vec::new();
+    for m in set.points.iter().flat_map(|s| &s.methods) {
+        if let Some(argv) = m.command_line()
+            && !commands.iter().any(|(n, a)| *n == m.name() && *a == argv)
+        {
+            commands.push((m.name(), argv));
+        }
+    }
+    let mut stderr = std::io::stderr().lock();
+    for (name, argv) in commands {
+        let shown: Vec<String> = argv.iter().map(|a| format!("{a:?}")).collect();
+        let _ = writeln!(
+            stderr,
+            "note: {}: method '{name}' runs the command [{}] once per trial",
+            set.source.display(),
+            shown.join(", ")
+        );
+    }
 }
 
 /// Summarizes a whole run (`rig scenario`'s, or the shards `rig merge` joined), writes its report
@@ -73,15 +92,20 @@ pub fn report(
     start: Instant,
 ) -> Result<Outcome> {
     let summary = rig::report::summarize(set, result);
-    // `write` refuses a run in which a method never succeeded (report::check_successes).
-    rig::report::write(set, result, &summary, out_dir)?;
-    let seconds = start.elapsed().as_secs_f64();
+    // `build` refuses a run in which a method never succeeded (report::check_successes).
+    let report = rig::report::files::build(set, result, &summary, out_dir)?;
     let results = expect::check(&set.expectations, &summary);
     let sweep_key = summary.sweep_key.as_deref();
+    // The report and its JUnit file are put in place together: a stop leaves both of the
+    // previous run or both of this one.
+    let mut outputs = output::Outputs::new();
+    outputs.add_report(report)?;
     if let Some(junit) = junit {
         let xml = expect::junit(&set.name, &results, sweep_key)?;
-        output::write_atomic(junit, &xml)?;
+        outputs.add(junit, &xml)?;
     }
+    outputs.commit()?;
+    let seconds = start.elapsed().as_secs_f64();
     let mut text = rig::report::tables(&summary);
     if !results.is_empty() {
         text.push_str(&expect::section(&results, sweep_key));
@@ -117,6 +141,7 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
     check_destinations(&out_dir, rig::report::shard::KIND, None, &set.input_files())?;
     let manifest = rig::report::shard::manifest(set, shard)
         .with_context(|| format!("{}: --shard {shard}", set.source.display()))?;
+    announce_commands(set);
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,

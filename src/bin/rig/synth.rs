@@ -14,17 +14,28 @@ use rig::measure::tracker::Tracker;
 use rig::model::robot::Robot;
 use rig::model::target::Target;
 use rig::model::urdf;
-use rig::report::output::FileSet;
+use rig::report::output::{Destination, Outputs};
 use rig::truth::perturb::PerturbationSpec;
 
 pub fn run(args: &SynthArgs) -> Result<String> {
-    let nominal = load::urdf(&args.urdf)?;
     let mut spec = spec(args);
     spec.targets = args
         .targets
         .iter()
         .map(|t| target(t))
         .collect::<Result<_>>()?;
+    // None of the files written may be the URDF read (`--out robot.urdf`, or `--out head.csv`
+    // beside an input `head_true.urdf`).
+    let paths = OutputPaths::of(&args.out);
+    let mut outputs = vec![
+        Destination::File(&args.out),
+        Destination::File(&paths.truth),
+    ];
+    if spec.targets.iter().any(|t| t.link_from_target.is_some()) {
+        outputs.push(Destination::File(&paths.nominal));
+    }
+    rig::report::output::check_destinations(&outputs, std::slice::from_ref(&args.urdf))?;
+    let nominal = load::urdf(&args.urdf)?;
     if let Some(home) = &args.home {
         let mut configs =
             crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home")?;
@@ -153,6 +164,26 @@ fn target(text: &str) -> Result<Target> {
     })
 }
 
+/// The files written beside the measurement file `out`: the true robot
+/// (`<stem>_true.urdf`) and the nominal robot with its targets' links (`<stem>_nominal.urdf`).
+struct OutputPaths {
+    truth: PathBuf,
+    nominal: PathBuf,
+}
+
+impl OutputPaths {
+    fn of(out: &std::path::Path) -> OutputPaths {
+        let stem = out
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "data".to_string());
+        OutputPaths {
+            truth: out.with_file_name(format!("{stem}_true.urdf")),
+            nominal: out.with_file_name(format!("{stem}_nominal.urdf")),
+        }
+    }
+}
+
 /// Writes the measurement file and the true robot beside it (`<stem>_true.urdf`), and the
 /// nominal robot with its targets' links (`<stem>_nominal.urdf`) when targets added links to the
 /// `given_links` of the URDF given; returns both paths.
@@ -163,23 +194,20 @@ fn write_files(
 ) -> Result<(PathBuf, Option<PathBuf>)> {
     let mut csv = Vec::new();
     problem.data.write_csv(&mut csv, &problem.truth)?;
-    let stem = args
-        .out
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "data".to_string());
-    let truth_path = args.out.with_file_name(format!("{stem}_true.urdf"));
+    let OutputPaths {
+        truth: truth_path,
+        nominal,
+    } = OutputPaths::of(&args.out);
     // The true robot as it stands in the measurement frame, so that `identify --truth` compares
     // like with like. Everything is made before anything is written; then both files or neither.
     let truth_in_world = problem
         .truth
         .in_measurement_frame(&problem.world_from_root)?;
-    let mut files = FileSet::new();
+    let mut files = Outputs::new();
     files.add(&args.out, &csv)?;
     files.add(&truth_path, urdf::to_string(&truth_in_world)?.as_bytes())?;
     // Targets with offsets are links the given URDF lacks: `rig identify` needs them.
-    let nominal_path = (problem.nominal.links().len() != given_links)
-        .then(|| args.out.with_file_name(format!("{stem}_nominal.urdf")));
+    let nominal_path = (problem.nominal.links().len() != given_links).then_some(nominal);
     if let Some(path) = &nominal_path {
         files.add(path, urdf::to_string(&problem.nominal)?.as_bytes())?;
     }
