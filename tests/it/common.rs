@@ -68,6 +68,30 @@ pub fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
     )
 }
 
+/// What is under `dir`, to compare before and after a command: every file with its bytes,
+/// every folder, every symbolic link with its target (not followed), by relative path.
+pub fn snapshot(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, entries: &mut std::collections::BTreeMap<String, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            let rel = path.strip_prefix(root).unwrap().display().to_string();
+            let meta = std::fs::symlink_metadata(&path).unwrap();
+            if meta.is_symlink() {
+                let target = std::fs::read_link(&path).unwrap();
+                entries.insert(rel, format!("-> {}", target.display()).into_bytes());
+            } else if meta.is_dir() {
+                entries.insert(format!("{rel}/"), Vec::new());
+                walk(root, &path, entries);
+            } else {
+                entries.insert(rel, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    let mut entries = std::collections::BTreeMap::new();
+    walk(dir, dir, &mut entries);
+    entries
+}
+
 // ---- Scenarios: parse, run, summarise -------------------------------------------------------
 
 /// Parses scenario text as if it were the crate's file `file` (e.g. `scenarios/test.toml`, so

@@ -17,6 +17,7 @@ mod harden_cli;
 mod harden_data;
 mod harden_urdf;
 mod identify;
+mod nothing_lost;
 mod physics;
 mod pose;
 mod poses;

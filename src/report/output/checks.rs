@@ -47,16 +47,17 @@ impl Destination<'_> {
 /// none is, holds or lies inside one of `inputs` or another output ([`check_apart`]).
 pub fn check_destinations(outputs: &[Destination], inputs: &[PathBuf]) -> Result<(), OutputError> {
     for (i, out) in outputs.iter().enumerate() {
-        match *out {
-            Destination::Report { dir, kind } => check_report_destination(dir, kind)?,
-            Destination::File(p) => check_file_destination(p)?,
-            Destination::Junit(p) => check_junit_destination(p)?,
-        }
+        // Meeting an input is said first: it is what would be lost.
         check_apart(out.path(), inputs)?;
         let others: Vec<PathBuf> = (outputs[..i].iter())
             .map(|o| o.path().to_path_buf())
             .collect();
         check_apart_outputs(out.path(), &others)?;
+        match *out {
+            Destination::Report { dir, kind } => check_report_destination(dir, kind)?,
+            Destination::File(p) => check_file_destination(p)?,
+            Destination::Junit(p) => check_junit_destination(p)?,
+        }
     }
     Ok(())
 }
@@ -283,7 +284,14 @@ pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputErr
     check_names(dest)?;
     let meta = match std::fs::symlink_metadata(dest) {
         Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return check_folder_writable(dest),
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            return check_folder_writable(dest);
+        }
         Err(e) => return Err(io(dest)(e)),
     };
     if meta.file_type().is_symlink() {
