@@ -428,3 +428,106 @@ fn walkdir(dir: &Path) -> Vec<std::path::PathBuf> {
     }
     all
 }
+
+/// Whether the process `pid` has ended (gone, or a zombie waiting to be reaped).
+#[cfg(target_os = "linux")]
+fn ended(pid: &str) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        // The state follows the command name in parentheses.
+        Ok(stat) => stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|s| s.trim_start().starts_with('Z')),
+    }
+}
+
+/// A scenario whose method `slow` starts a grandchild (`sleep 30`, its pid appended to
+/// `pids`) and waits for it, with a timeout of `timeout_s`.
+#[cfg(target_os = "linux")]
+fn with_grandchild(d: &Path, timeout_s: f64) -> std::path::PathBuf {
+    let pids = d.join("pids");
+    let script = format!("sleep 30 & echo $! >> '{}'; wait", pids.display());
+    let methods = format!(
+        "[\"point\", {{ name = \"slow\", command = [\"sh\", \"-c\", \"{script}\"], timeout_s = {timeout_s} }}]"
+    );
+    std::fs::write(
+        d.join("g.toml"),
+        quick_scenario("g", "head.urdf", 1, &methods),
+    )
+    .unwrap();
+    std::fs::create_dir(d.join("tmp")).unwrap();
+    pids
+}
+
+/// The rig's temporary folders left in `tmp`.
+fn rig_temporaries(tmp: &Path) -> Vec<String> {
+    std::fs::read_dir(tmp)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("rig-"))
+        .collect()
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_timed_out_command_leaves_no_process_and_no_folder() {
+    let dir = sandbox();
+    let d = dir.path();
+    let pids = with_grandchild(d, 0.3);
+    let out = rig_command(d, &["scenario", "g.toml", "--out", "r"])
+        .env("TMPDIR", d.join("tmp"))
+        .output()
+        .unwrap();
+    // The method fails every trial, so the run reports that and writes nothing.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("timed out after 0.3 s and was killed"),
+        "{stderr}"
+    );
+    let pids = std::fs::read_to_string(pids).unwrap();
+    assert_eq!(pids.lines().count(), 3, "one grandchild per trial");
+    for pid in pids.lines() {
+        assert!(ended(pid), "the grandchild {pid} still runs");
+    }
+    assert_eq!(rig_temporaries(&d.join("tmp")), Vec::<String>::new());
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_stopped_run_leaves_no_process_and_no_folder() {
+    use rustix::process::{Pid, Signal, kill_process};
+    let dir = sandbox();
+    let d = dir.path();
+    let pids = with_grandchild(d, 60.0);
+    let before = snapshot(d);
+    let child = rig_command(d, &["scenario", "g.toml", "--out", "r", "--junit", "j.xml"])
+        .env("TMPDIR", d.join("tmp"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Stopped once the first grandchild runs.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&pids).map_or(true, |p| p.is_empty()) {
+        assert!(start.elapsed().as_secs() < 30, "no grandchild started");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let pid = Pid::from_raw(child.id() as i32).unwrap();
+    kill_process(pid, Signal::TERM).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("stopped by a signal"), "{stderr}");
+    let started = std::fs::read_to_string(&pids).unwrap();
+    for pid in started.lines() {
+        assert!(ended(pid), "the grandchild {pid} still runs");
+    }
+    assert_eq!(rig_temporaries(&d.join("tmp")), Vec::<String>::new());
+    std::fs::remove_file(&pids).unwrap();
+    assert!(
+        snapshot(d) == before,
+        "no report, no JUnit file, nothing staged"
+    );
+}
