@@ -42,6 +42,7 @@
 //! an implausible held-out error, runs in which no trial succeeded.
 
 mod binary;
+mod external;
 mod inputs;
 mod library;
 mod mutate;

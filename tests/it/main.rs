@@ -28,3 +28,5 @@ mod report;
 mod round_trip;
 mod scenario;
 mod shard;
+#[cfg(unix)]
+mod stops;

@@ -431,7 +431,7 @@ fn walkdir(dir: &Path) -> Vec<std::path::PathBuf> {
 
 /// Whether the process `pid` has ended (gone, or a zombie waiting to be reaped).
 #[cfg(target_os = "linux")]
-fn ended(pid: &str) -> bool {
+pub fn ended(pid: &str) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Err(_) => true,
         // The state follows the command name in parentheses.
