@@ -37,6 +37,10 @@
 //! * `RIG_FUZZ_LIB_TIMEOUT_S`, `RIG_FUZZ_BIN_TIMEOUT_S`: the time bounds, seconds.
 //! * `RIG_FUZZ_JOBS=N`: parallel lanes (default 2).
 //!
+//! Two more cases, each its own test: `fuzz::stops` stops `rig scenario --junit`, `identify`,
+//! `synth` and `merge` at random moments (`RIG_STOP_COUNT=N` stops per command, default 25;
+//! `RIG_STOP_SEED`), and `fuzz::external` runs misbehaving external identifiers.
+//!
 //! Non-failing notes are tallied too: messages that print very long numbers or repeat
 //! themselves, non-physical values `urdf::parse` accepts (negative sizes, masses), successes with
 //! an implausible held-out error, runs in which no trial succeeded.
@@ -47,6 +51,8 @@ mod inputs;
 mod library;
 mod mutate;
 mod oracle;
+#[cfg(unix)]
+mod stops;
 mod worker;
 
 use std::collections::{BTreeMap, VecDeque};

@@ -28,5 +28,3 @@ mod report;
 mod round_trip;
 mod scenario;
 mod shard;
-#[cfg(unix)]
-mod stops;
