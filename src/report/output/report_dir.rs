@@ -91,6 +91,8 @@ impl ReportDir {
     /// with the stop lock held; gives up its registrations.
     pub(super) fn swap_in(mut self, held: &mut Held) -> Result<Swap, OutputError> {
         let Some(tmp) = self.tmp.take() else {
+            // Given up here: dropping a registration would wait for the lock held.
+            self.discard(held);
             return Err(refused(&self.dest, "the report was put in place already"));
         };
         // Still registered: a stop would remove it.
