@@ -444,21 +444,43 @@ fn outputs_never_replace_the_commands_inputs() {
     std::fs::write(d.join("afile"), "mine").unwrap();
     // A JUnit file does not replace the scenario or a user's file, is not written into the
     // report, and its folder must be one; all refused before anything is written.
-    for (junit, says) in [
-        ("a.toml", "a.toml: holds a file that is not a JUnit report"),
+    // The merge knows the scenario it joins once it has read the shards, and the scenario
+    // knows its file at once: what each says first of the scenario as --junit differs.
+    for (junit, merge_says, scenario_says) in [
+        (
+            "a.toml",
+            "a.toml: holds a file that is not a JUnit report",
+            "a.toml: is, holds or lies inside a.toml",
+        ),
         (
             "s0/shard.json",
+            "s0/shard.json: is, holds or lies inside s0",
             "shard.json: holds a file that is not a JUnit report",
         ),
-        ("mx", "mx: is, holds or lies inside mx"),
-        ("mx/j.xml", "mx/j.xml: is, holds or lies inside mx"),
-        ("afile/j.xml", "afile is not a directory"),
+        (
+            "mx",
+            "mx: is, holds or lies inside mx",
+            "mx: is, holds or lies inside mx",
+        ),
+        (
+            "mx/j.xml",
+            "mx/j.xml: is, holds or lies inside mx",
+            "mx/j.xml: is, holds or lies inside mx",
+        ),
+        (
+            "afile/j.xml",
+            "afile is not a directory",
+            "afile is not a directory",
+        ),
     ] {
-        fails_with(merge_to(d, &["s0", "s1"], "mx", &["--junit", junit]), says);
+        fails_with(
+            merge_to(d, &["s0", "s1"], "mx", &["--junit", junit]),
+            merge_says,
+        );
         assert!(!d.join("mx").exists(), "--junit {junit}");
         fails_with(
             rig_exit(d, &["scenario", "a.toml", "--out", "mx", "--junit", junit]),
-            says,
+            scenario_says,
         );
         assert!(!d.join("mx").exists(), "--junit {junit}");
     }

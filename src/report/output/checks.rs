@@ -47,7 +47,11 @@ impl Destination<'_> {
 /// none is, holds or lies inside one of `inputs` or another output ([`check_apart`]).
 pub fn check_destinations(outputs: &[Destination], inputs: &[PathBuf]) -> Result<(), OutputError> {
     for (i, out) in outputs.iter().enumerate() {
-        // Meeting an input is said first: it is what would be lost.
+        // Meeting an input is said first (after a report directory that is the working
+        // directory or `.`): it is what would be lost.
+        if let Destination::Report { dir, .. } = out {
+            check_not_here(dir)?;
+        }
         check_apart(out.path(), inputs)?;
         let others: Vec<PathBuf> = (outputs[..i].iter())
             .map(|o| o.path().to_path_buf())
@@ -267,6 +271,29 @@ pub(super) fn resolved(path: &Path) -> PathBuf {
     resolved
 }
 
+/// What a report directory may replace, as refusals say it.
+const REPLACES_ONLY: &str = "the rig replaces only a directory that is empty or holds a previous report of the rig (with its rig-report.json): choose another --out";
+
+/// Refuses a report directory `dest` that names no folder (`.`, `/`, `..`) or is the working
+/// directory or one of its ancestors: said before anything else, it is what the user meant.
+fn check_not_here(dest: &Path) -> Result<(), OutputError> {
+    if dest.file_name().is_none() || dest.as_os_str().is_empty() {
+        return Err(refused(
+            dest,
+            format!("is not a directory the rig can replace; {REPLACES_ONLY}"),
+        ));
+    }
+    if let (Ok(here), Ok(there)) = (std::env::current_dir(), dest.canonicalize())
+        && here.starts_with(&there)
+    {
+        return Err(refused(
+            dest,
+            format!("is the working directory or contains it; {REPLACES_ONLY}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks that a report of `kind` may be written at `dest`: nothing is there, or an empty
 /// directory, or a previous report of the rig of the same kind (a directory holding
 /// [`super::MANIFEST`] naming the kind) whose folders can be removed; the folder it goes in is
@@ -274,13 +301,7 @@ pub(super) fn resolved(path: &Path) -> PathBuf {
 /// not replace a shard's or a design's), and a `dest` that is the working directory or one of
 /// its ancestors.
 pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputError> {
-    let why = "the rig replaces only a directory that is empty or holds a previous report of the rig (with its rig-report.json): choose another --out";
-    if dest.file_name().is_none() || dest.as_os_str().is_empty() {
-        return Err(refused(
-            dest,
-            format!("is not a directory the rig can replace; {why}"),
-        ));
-    }
+    check_not_here(dest)?;
     check_names(dest)?;
     let meta = match std::fs::symlink_metadata(dest) {
         Ok(m) => m,
@@ -295,20 +316,15 @@ pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputErr
         Err(e) => return Err(io(dest)(e)),
     };
     if meta.file_type().is_symlink() {
-        return Err(refused(dest, format!("is a symbolic link; {why}")));
+        return Err(refused(
+            dest,
+            format!("is a symbolic link; {REPLACES_ONLY}"),
+        ));
     }
     if !meta.is_dir() {
         return Err(refused(
             dest,
-            format!("exists and is not a directory; {why}"),
-        ));
-    }
-    if let (Ok(here), Ok(there)) = (std::env::current_dir(), dest.canonicalize())
-        && here.starts_with(&there)
-    {
-        return Err(refused(
-            dest,
-            format!("is the working directory or contains it; {why}"),
+            format!("exists and is not a directory; {REPLACES_ONLY}"),
         ));
     }
     check_folder_writable(dest)?;
@@ -319,7 +335,7 @@ pub fn check_report_destination(dest: &Path, kind: &str) -> Result<(), OutputErr
     let Some(manifest) = super::manifest_of(dest) else {
         return Err(refused(
             dest,
-            format!("holds files that are not a report of the rig; {why}"),
+            format!("holds files that are not a report of the rig; {REPLACES_ONLY}"),
         ));
     };
     let other = super::kind_of(&manifest).unwrap_or_default();
