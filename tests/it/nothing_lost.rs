@@ -251,37 +251,23 @@ fn destinations_that_cannot_take_the_outputs_are_refused_before_the_run() {
         assert!(stderr.contains(says), "{args:?}: '{says}' not in {stderr}");
         assert!(snapshot(d) == before, "{args:?} changed the sandbox");
     }
-    // A JUnit file in a folder that does not exist yet: the folder is made, with the report.
-    let (code, stderr) = rig_exit(
-        d,
-        &[
-            "scenario",
-            "a.toml",
-            "--out",
-            "o",
-            "--junit",
-            "ci/new/j.xml",
-        ],
-    );
-    assert_eq!(code, Some(0), "{stderr}");
-    let junit = std::fs::read_to_string(d.join("ci/new/j.xml")).unwrap();
-    assert!(
-        junit.lines().nth(1) == Some(rig::report::output::JUNIT_MARK),
-        "{junit}"
-    );
-    // And replaced by the next run.
-    let (code, stderr) = rig_exit(
-        d,
-        &[
-            "scenario",
-            "a.toml",
-            "--out",
-            "o",
-            "--junit",
-            "ci/new/j.xml",
-        ],
-    );
-    assert_eq!(code, Some(0), "{stderr}");
+    // A JUnit file in a folder that does not exist yet: the folder is made, with the report;
+    // the next run replaces it.
+    let args = [
+        "scenario",
+        "a.toml",
+        "--out",
+        "o",
+        "--junit",
+        "ci/new/j.xml",
+    ];
+    for _run in 0..2 {
+        let (code, stderr) = rig_exit(d, &args);
+        assert_eq!(code, Some(0), "{stderr}");
+        let junit = std::fs::read_to_string(d.join("ci/new/j.xml")).unwrap();
+        let mark = rig::report::output::JUNIT_MARK;
+        assert!(junit.lines().nth(1) == Some(mark), "{junit}");
+    }
 }
 
 #[test]

@@ -120,6 +120,38 @@ impl MadeDirs {
     }
 }
 
+/// Makes, in one hold of the stop lock, the folders `dir` lacks and a fresh entry in it (by
+/// `make`, with a builder naming it `prefix` and a random suffix, permissions `mode` less the
+/// umask), each registered so that a stop removes it.
+fn stage_in<T: AsRef<Path>>(
+    dir: &Path,
+    prefix: &str,
+    mode: u32,
+    make: impl FnOnce(&tempfile::Builder, &Path) -> std::io::Result<T>,
+) -> Result<(T, Registration, MadeDirs), OutputError> {
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(prefix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(mode));
+    }
+    #[cfg(not(unix))]
+    let _ = mode;
+    let mut held = stop::hold();
+    let mut made = MadeDirs::make(&mut held, dir)?;
+    match make(&builder, dir) {
+        Ok(entry) => {
+            let registration = held.remove_on_stop(entry.as_ref());
+            Ok((entry, registration, made))
+        }
+        Err(e) => {
+            made.remove_empty(&mut held);
+            Err(io(dir)(e))
+        }
+    }
+}
+
 /// A file staged beside its destination: written, not yet renamed into place.
 #[derive(Debug)]
 struct StagedFile {
@@ -134,25 +166,11 @@ impl StagedFile {
     fn stage(dest: &Path, contents: &[u8]) -> Result<StagedFile, OutputError> {
         check_file_destination(dest)?;
         let dir = parent_of(dest);
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".rig-");
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o666));
-        }
-        // Made and registered in one hold, so that a stop removes it.
-        let mut held = stop::hold();
-        let mut made = MadeDirs::make(&mut held, &dir)?;
-        let tmp = match builder.tempfile_in(&dir) {
-            Ok(t) => t,
-            Err(e) => {
-                made.remove_empty(&mut held);
-                return Err(io(dest)(e));
-            }
-        };
-        let registration = held.remove_on_stop(tmp.path());
-        drop(held);
+        let (tmp, registration, made) = stage_in(&dir, ".rig-", 0o666, |b, d| b.tempfile_in(d))
+            .map_err(|e| match e {
+                OutputError::Io { error, .. } => io(dest)(error),
+                other => other,
+            })?;
         let mut staged = StagedFile {
             dest: dest.to_path_buf(),
             tmp: Some(tmp),

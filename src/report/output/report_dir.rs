@@ -5,7 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{MANIFEST, MadeDirs, OutputError, check_report_destination, io, parent_of, refused};
+use super::{
+    MANIFEST, MadeDirs, OutputError, check_report_destination, io, parent_of, refused, stage_in,
+};
 use crate::stop::{self, Held, Registration};
 
 /// A report directory under construction: files are written into a fresh directory beside the
@@ -29,24 +31,8 @@ impl ReportDir {
         let dest: PathBuf = dest.components().collect();
         check_report_destination(&dest, kind)?;
         let parent = parent_of(&dest);
-        let mut builder = tempfile::Builder::new();
-        builder.prefix(".rig-report-");
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            builder.permissions(std::fs::Permissions::from_mode(0o777));
-        }
-        // Made and registered in one hold, so that a stop removes them.
-        let mut held = stop::hold();
-        let mut made = MadeDirs::make(&mut held, &parent)?;
-        let tmp = match builder.tempdir_in(&parent) {
-            Ok(t) => t,
-            Err(e) => {
-                made.remove_empty(&mut held);
-                return Err(io(&dest)(e));
-            }
-        };
-        let registration = held.remove_on_stop(tmp.path());
+        let (tmp, registration, made) =
+            stage_in(&parent, ".rig-report-", 0o777, |b, d| b.tempdir_in(d))?;
         Ok(ReportDir {
             tmp: Some(tmp),
             dest,
