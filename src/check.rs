@@ -5,8 +5,13 @@
 //! range stated here; every count is bounded, so that no input can exhaust memory or run for
 //! ever. The README's section "What the rig refuses" lists these limits; keep the two in step.
 //!
-//! Numbers in error messages go through [`show`], so that `1e300` prints as `1e300`, not as 301
-//! digits.
+//! Numbers in error messages go through [`show`] (computed values, six significant digits) or
+//! [`given`] (a value as the user gave it, every digit that matters), so that `1e300` prints as
+//! `1e300`, not as 301 digits; text a user gave goes through [`escape`], so that a message stays
+//! one line.
+//!
+//! The files a user names are bounded too (their size and the length of their lines, per kind
+//! of file: the constants `MAX_*_BYTES` here), and read only through [`crate::input`].
 
 /// Largest length or coordinate the rig reads anywhere (URDF origins, shape sizes, measured
 /// points, plan ranges), metres: 10 km, far beyond any robot or instrument.
@@ -52,14 +57,34 @@ pub const MAX_PLATE_GRID: usize = 20;
 /// Most rows of a measurement file.
 pub const MAX_CSV_ROWS: usize = 2_000_000;
 
+/// Largest URDF the rig reads, bytes: 16 MiB (a robot of the most links the rig takes, 256, needs
+/// a few hundred kB).
+pub const MAX_URDF_BYTES: u64 = 16 << 20;
+/// Longest line of a URDF, bytes: 1 MiB, so that a URDF written on one line (as some tools write
+/// them) still reads.
+pub const MAX_URDF_LINE_BYTES: u64 = 1 << 20;
+/// Largest scenario file, bytes: 1 MiB.
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+/// Longest line of a scenario file, bytes: 64 KiB (a sweep of the most values, 1000, on one line
+/// takes about 26 kB).
+pub const MAX_SCENARIO_LINE_BYTES: u64 = 64 << 10;
+/// Largest measurement file, bytes: 8 GiB, room for [`MAX_CSV_ROWS`] rows of 4 KiB (a row of a
+/// robot of the most movable joints, 64, with every optional column takes about 2 kB).
+pub const MAX_CSV_BYTES: u64 = 8 << 30;
+/// Longest line of a measurement file, bytes: 64 KiB.
+pub const MAX_CSV_LINE_BYTES: u64 = 64 << 10;
+/// Largest file the rig reads only to hash it for a shard's manifest (an external identifier's
+/// script or program), bytes: 1 GiB.
+pub const MAX_HASHED_BYTES: u64 = 1 << 30;
+
 /// Why a number could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum NumberError {
-    #[error("'{0}' is not a number")]
+    #[error("'{}' is not a number", escape(.0))]
     NotANumber(String),
-    #[error("'{0}' is not finite")]
+    #[error("'{}' is not finite", escape(.0))]
     NotFinite(String),
-    #[error("'{0}' is too small to represent (it would read as 0)")]
+    #[error("'{}' is too small to represent (it would read as 0)", escape(.0))]
     Underflow(String),
 }
 
@@ -111,6 +136,50 @@ pub fn show(v: f64) -> String {
         }
     };
     if s == "-0" { "0".to_string() } else { s }
+}
+
+/// A number a user gave, for a message: the shortest form that reads back as the same `f64`
+/// (every digit that matters: `360.0001`, not `360`), in exponent form where [`show`] uses it,
+/// below 1e-4 and from 1e7 in magnitude (`1e300`, `1e-300`, `2e9`), so that it is at most 24
+/// characters long and survives [`shorten_numbers`]. Computed values go through [`show`].
+pub fn given(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() || v == 0.0 || (1e-4..1e7).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Text a user gave (a value, a name, a path), for a message: every control character (line
+/// breaks, tabs, ESC, DEL, C1) and every character that breaks or reorders a line (U+2028,
+/// U+2029, the bidirectional marks, embeddings, overrides and isolates) as an escape: `\n`,
+/// `\r`, `\t`, `\u{1b}`. So a message stays one line and shows what was given; nothing else
+/// changes (not even `\`), so escaping twice changes nothing more.
+pub fn escape(text: &str) -> std::borrow::Cow<'_, str> {
+    let special = |c: char| {
+        c.is_control()
+            || matches!(
+                c,
+                '\u{2028}' | '\u{2029}' | '\u{200e}' | '\u{200f}' | '\u{61c}'
+            )
+            || ('\u{202a}'..='\u{202e}').contains(&c)
+            || ('\u{2066}'..='\u{2069}').contains(&c)
+    };
+    if !text.chars().any(special) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if special(c) => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 /// `text` with every decimal number longer than 24 characters (as some parsers print `1e300`)
@@ -181,7 +250,8 @@ pub enum NameError {
     #[error("is {0} characters long (at most 100)")]
     TooLong(usize),
     #[error(
-        "'{0}' is not a plain word: use letters, digits, '_', '-' and '.', starting with a letter or digit"
+        "'{}' is not a plain word: use letters, digits, '_', '-' and '.', starting with a letter or digit",
+        escape(.0)
     )]
     NotPlain(String),
 }
@@ -245,6 +315,47 @@ mod tests {
         assert_eq!(show(f64::MAX).len(), "1.79769e308".len());
         assert_eq!(show(f64::NAN), "NaN");
         assert_eq!(show(2.0), "2");
+    }
+
+    #[test]
+    fn given_numbers_keep_their_digits_and_stay_short() {
+        assert_eq!(given(360.0001), "360.0001");
+        assert_eq!(given(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(given(1e300), "1e300");
+        assert_eq!(given(1e-300), "1e-300");
+        assert_eq!(given(-2.5e-7), "-2.5e-7");
+        assert_eq!(given(1e12), "1e12");
+        assert_eq!(given(1234567.25), "1234567.25");
+        assert_eq!(given(0.001), "0.001");
+        assert_eq!(given(12.0), "12");
+        assert_eq!(given(0.0), "0");
+        for v in [
+            -1.2345678901234567e-300,
+            -1.2345678901234567e-4,
+            -9.876543210987654e6,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+        ] {
+            let text = given(v);
+            assert!(text.len() <= 24, "{text}");
+            assert_eq!(text.parse::<f64>(), Ok(v), "reads back");
+            assert_eq!(
+                shorten_numbers(&format!("(got {text})")),
+                format!("(got {text})")
+            );
+        }
+    }
+
+    #[test]
+    fn control_characters_are_escaped_once() {
+        assert_eq!(escape("plain 'é' \\ text"), "plain 'é' \\ text");
+        assert_eq!(escape("a\nb\tc\u{1b}[31m\r"), "a\\nb\\tc\\u{1b}[31m\\r");
+        assert_eq!(
+            escape("x\u{7f}\u{85}\u{2028}\u{202e}"),
+            "x\\u{7f}\\u{85}\\u{2028}\\u{202e}"
+        );
+        let once = escape("a\nb\u{1b}").into_owned();
+        assert_eq!(escape(&once), once);
     }
 
     #[test]
