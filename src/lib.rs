@@ -18,7 +18,8 @@
 //!    [`report::output`] so that no file is lost.
 //!
 //! [`check`] holds what every boundary refuses: the sane range of every number read and the
-//! bound on every count. `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
+//! bound on every count and file size; [`input`] is the one door through which every file a
+//! user names is read (regular files only, their size and line lengths bounded). `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
 //! states the mathematics as implemented.
 //!
 //! Units are SI throughout (m, rad, s, kg); millimetres, degrees and pixels appear only at the
@@ -28,6 +29,7 @@
 pub mod check;
 pub mod experiment;
 pub mod identify;
+pub mod input;
 pub mod measure;
 pub mod model;
 pub mod physics;

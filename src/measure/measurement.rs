@@ -37,16 +37,19 @@
 //! * the covariance is positive definite with every eigenvalue within
 //!   [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]] = [1e-24, 1e2] m², that is a standard
 //!   deviation from 1e-12 m to 10 m along every direction;
-//! * there are at most [`crate::check::MAX_CSV_ROWS`] rows.
+//! * there are at most [`crate::check::MAX_CSV_ROWS`] rows, no line is longer than
+//!   [`crate::check::MAX_CSV_LINE_BYTES`] and a file is at most [`crate::check::MAX_CSV_BYTES`]
+//!   (a file is opened by [`crate::input::open`]: a regular file only).
 
 use std::collections::HashMap;
 use std::io::{Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
-use crate::check::{self, NumberError, show};
+use crate::check::{self, NumberError, escape, given, show};
+use crate::input::{Bounded, InputError, Kind};
 use crate::model::robot::{JointRange, Robot};
 
 /// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
@@ -169,34 +172,33 @@ pub struct MeasurementSet {
 /// Why a measurement file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
-    /// (The I/O error's text is in the message; it is not also exposed as a source.)
-    #[error("{}: cannot read: {error}", .path.display())]
-    Io {
-        path: PathBuf,
-        error: std::io::Error,
-    },
-    #[error("{source_name}: header: {message}")]
+    /// The file could not be read ([`crate::input`]: not a regular file, too large, a line
+    /// too long, or an I/O error; its text is in the message, not also exposed as a source).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error("{}: header: {}", escape(source_name), escape(message))]
     Header {
         source_name: String,
         message: String,
     },
-    #[error("{source_name} line {line}: {message}")]
+    #[error("{} line {line}: {}", escape(source_name), escape(message))]
     Row {
         source_name: String,
         line: u64,
         message: String,
     },
-    #[error("{source_name}: no measurement rows")]
+    #[error("{}: no measurement rows", escape(source_name))]
     Empty { source_name: String },
     #[error(
-        "{source_name} line {line}: more than {limit} rows: a measurement file may hold at most {limit} rows"
+        "{} line {line}: more than {limit} rows: a measurement file may hold at most {limit} rows",
+        escape(source_name)
     )]
     TooManyRows {
         source_name: String,
         line: u64,
         limit: usize,
     },
-    #[error("cannot write measurements: {0}")]
+    #[error("cannot write measurements: {}", escape(.0))]
     Write(String),
 }
 
@@ -267,16 +269,16 @@ pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(f64, f64), CovarianceErro
 }
 
 impl MeasurementSet {
-    /// Reads a measurement file for `robot`.
+    /// Reads a measurement file for `robot` (opened by [`crate::input::open`]: a regular file of
+    /// at most [`check::MAX_CSV_BYTES`]).
     pub fn read_csv(path: &Path, robot: &Robot) -> Result<MeasurementSet, DataError> {
-        let file = std::fs::File::open(path).map_err(|error| DataError::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
+        let file = crate::input::open(path, Kind::Measurements)?;
         Self::from_reader(file, &path.display().to_string(), robot)
     }
 
-    /// Reads measurements from any reader; `source_name` prefixes every error.
+    /// Reads measurements from any reader; `source_name` prefixes every error. The reader is
+    /// read through [`Bounded`]: at most [`check::MAX_CSV_BYTES`], each line at most
+    /// [`check::MAX_CSV_LINE_BYTES`], refused naming the line.
     pub fn from_reader(
         reader: impl Read,
         source_name: &str,
@@ -297,12 +299,14 @@ impl MeasurementSet {
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
-            .from_reader(reader);
+            .from_reader(Bounded::new(reader, Kind::Measurements));
         let headers = csv
             .headers()
-            .map_err(|e| DataError::Header {
-                source_name: source_name.to_string(),
-                message: e.to_string(),
+            .map_err(|e| {
+                overrun(source_name, &e).unwrap_or_else(|| DataError::Header {
+                    source_name: source_name.to_string(),
+                    message: e.to_string(),
+                })
             })?
             .clone();
         let columns = Columns::of(&headers, robot).map_err(|message| DataError::Header {
@@ -317,10 +321,12 @@ impl MeasurementSet {
         };
         let mut set = SampleIndex::default();
         for (n_rows, record) in csv.records().enumerate() {
-            let record = record.map_err(|e| DataError::Row {
-                source_name: source_name.to_string(),
-                line: e.position().map_or(0, |p| p.line()),
-                message: e.to_string(),
+            let record = record.map_err(|e| {
+                overrun(source_name, &e).unwrap_or_else(|| DataError::Row {
+                    source_name: source_name.to_string(),
+                    line: e.position().map_or(0, |p| p.line()),
+                    message: e.to_string(),
+                })
             })?;
             let line = record.position().map_or(0, |p| p.line());
             if n_rows >= max_rows {
@@ -443,6 +449,16 @@ impl MeasurementSet {
         }
         w.flush().map_err(|e| DataError::Write(e.to_string()))?;
         Ok(())
+    }
+}
+
+/// The error of a bound of [`Bounded`] the file overran, if `e` is one (it reaches the `csv`
+/// reader as an I/O error).
+fn overrun(source_name: &str, e: &csv::Error) -> Option<DataError> {
+    match e.kind() {
+        csv::ErrorKind::Io(io) => crate::input::overrun(io)
+            .map(|o| InputError::from_overrun(Path::new(source_name), o).into()),
+        _ => None,
     }
 }
 
@@ -607,7 +623,7 @@ impl Row<'_> {
         if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
             return Err(self.err(format!(
                 "column '{name}' = {} m is outside ±{} m, the largest coordinate the rig reads (check::MAX_LENGTH_M)",
-                show(v),
+                given(v),
                 show(check::MAX_LENGTH_M)
             )));
         }
@@ -724,7 +740,7 @@ impl Row<'_> {
                 };
                 return Err(self.err(format!(
                     "joint '{name}' = {} {unit} is outside the joint's range ({rule})",
-                    show(v)
+                    given(v)
                 )));
             }
             q.push(v);
@@ -818,8 +834,8 @@ impl SampleIndex {
             return Err(row.err(format!(
                 "sample {id} of group '{group_text}' has {} = {} here but {} on line {first}: rows of one sample must share their joint values",
                 row.reader.joint_names[k],
-                show(q[k]),
-                show(sample.q[k])
+                given(q[k]),
+                given(sample.q[k])
             )));
         }
         if let Some(other) = sample.point_of(point.end) {

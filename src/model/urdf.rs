@@ -6,8 +6,10 @@
 //! [`Robot::new`]) closed loops, a missing or ambiguous root, and every number out of its sane
 //! range (see [`crate::check`] and the `robot` module).
 //!
-//! Reading has three stages, so that no bad file gets past it and every error names the file,
-//! the line and column, the link or joint and the element or attribute at fault:
+//! A file is read through [`crate::input`] (a regular file of at most
+//! [`crate::check::MAX_URDF_BYTES`], lines of at most [`crate::check::MAX_URDF_LINE_BYTES`],
+//! UTF-8). Reading then has three stages, so that no bad file gets past it and every error
+//! names the file, the line and column, the link or joint and the element or attribute at fault:
 //! 1. [quick-xml](quick_xml) checks that the text is well-formed XML with exactly one root element,
 //!    `<robot>`, and nothing but comments, processing instructions, a declaration and a
 //!    document type outside it, and valid XML names (quick-xml does not check them); then that
@@ -41,67 +43,58 @@
 //!   to the same `f64` values ([`to_string`] checks that the text it returns reads back).
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Unit, UnitQuaternion, Vector3};
 use quick_xml::events::{BytesStart, Event};
 
+use crate::check::escape;
+use crate::input::{InputError, Kind, line_column};
 use crate::model::robot::{
     Dynamics, Geometry, Inertial, Joint, JointKind, JointRange, Limits, Link, Material, NameKind,
     Robot, RobotError, Shape,
 };
 
-/// Where in a URDF an error is: the file (or other source name) and, when known, the 1-based
-/// line and column (in characters). Shown as `file:line:column` or `file`.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Location {
-    pub source_name: String,
-    pub line_column: Option<(usize, usize)>,
-}
-
-impl std::fmt::Display for Location {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self.line_column {
-            Some((line, column)) => write!(f, "{}:{line}:{column}", self.source_name),
-            None => f.write_str(&self.source_name),
-        }
-    }
-}
+pub use crate::input::Location;
 
 /// Why a URDF could not be read or written. Each message is complete in itself: no variant
-/// exposes an inner error as its `source`, so a printed cause chain never repeats.
+/// exposes an inner error as its `source`, so a printed cause chain never repeats. Each is one
+/// line: text from the file (names, attribute values) is shown escaped ([`escape`]).
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
-    #[error("{path}: cannot read: {error}")]
-    Io {
-        path: PathBuf,
-        error: std::io::Error,
-    },
+    /// The file could not be read ([`crate::input`]: not a regular file, too large, a line
+    /// too long, not UTF-8, or an I/O error).
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The text is not well-formed XML, or not one `<robot>` element.
-    #[error("{at}: not a well-formed URDF document: {message}")]
+    #[error("{at}: not a well-formed URDF document: {}", escape(message))]
     Xml { at: Location, message: String },
     /// An element or attribute that `urdf-rs` reads is missing, repeated or malformed.
-    #[error("{at}: {message}")]
+    #[error("{at}: {}", escape(message))]
     Element { at: Location, message: String },
     /// `urdf-rs` refused the (well-formed) document.
-    #[error("{source_name}: not valid URDF: {message}")]
+    #[error("{}: not valid URDF: {}", escape(source_name), escape(message))]
     Parse {
         source_name: String,
         message: String,
     },
-    #[error("{at}: joint '{joint}' is {what}, which the rig does not model")]
+    #[error(
+        "{at}: joint '{}' is {}, which the rig does not model",
+        escape(joint),
+        escape(what)
+    )]
     Unsupported {
         at: Location,
         joint: String,
         what: String,
     },
     /// The robot the URDF describes is not one the rig can use.
-    #[error("{at}: {error}")]
+    #[error("{at}: {}", escape(&error.to_string()))]
     Robot {
         at: Location,
         error: Box<RobotError>,
     },
-    #[error("cannot write URDF: {0}")]
+    #[error("cannot write URDF: {}", escape(.0))]
     Write(String),
 }
 
@@ -117,10 +110,7 @@ impl UrdfError {
 
 /// Reads and validates a URDF file.
 pub fn load(path: &Path) -> Result<Robot, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|error| UrdfError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let text = crate::input::read_to_string(path, Kind::Urdf)?;
     parse(&text, &path.display().to_string())
 }
 
@@ -253,20 +243,6 @@ impl Outline<'_> {
             error: Box::new(error),
         }
     }
-}
-
-/// 1-based line and column (in characters) of byte `offset` of `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
 }
 
 /// The URDF elements `urdf-rs` reads, by their place in the document.

@@ -265,8 +265,16 @@ pub fn check_file_destination(dest: &Path) -> Result<(), OutputError> {
 pub fn check_junit_destination(dest: &Path) -> Result<(), OutputError> {
     use std::io::Read as _;
     check_file_destination(dest)?;
-    let Ok(file) = std::fs::File::open(dest) else {
-        return Ok(());
+    // Opened as user input: a FIFO there must not block the command (crate::input).
+    let file = match crate::input::open(dest, crate::input::Kind::Hashed) {
+        Ok(file) => file,
+        Err(crate::input::InputError::Io { .. }) => return Ok(()),
+        Err(e) => {
+            return Err(refused(
+                dest,
+                format!("{}: choose another --junit", e.reason()),
+            ));
+        }
     };
     let mut head = Vec::new();
     file.take(4096).read_to_end(&mut head).map_err(io(dest))?;

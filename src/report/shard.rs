@@ -63,7 +63,7 @@ pub struct FileDigest {
 impl FileDigest {
     /// The digest of the file at `path` (named by its absolute path when it has one).
     pub fn of(path: &Path) -> std::io::Result<FileDigest> {
-        let bytes = std::fs::read(path)?;
+        let bytes = crate::input::read(path, crate::input::Kind::Hashed)?;
         let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
         Ok(FileDigest {
             path: path.display().to_string(),
@@ -597,7 +597,8 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
         Err(e) => return Err(cannot(e.to_string())),
         Ok(_) => {}
     }
-    let bytes = std::fs::read(&path).map_err(|e| cannot(e.to_string()))?;
+    let bytes = crate::input::read(&path, crate::input::Kind::Scenario)
+        .map_err(|e| cannot(std::io::Error::from(e).to_string()))?;
     let sha = sha256_hex(&bytes);
     if sha != m.scenario_file.sha256 {
         return Err(MergeError::Set(format!(
