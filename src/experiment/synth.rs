@@ -76,7 +76,7 @@ pub enum SynthSpecError {
         "noise must be 0 or a number from {} to {} mm (got {} mm)",
         show(check::MIN_POINT_NOISE_M * 1e3),
         show(check::MAX_POINT_NOISE_M * 1e3),
-        show(.0 * 1e3)
+        check::given(.0 / 1e-3)
     )]
     PointNoise(f64),
     #[error("samples per joint {0}")]
@@ -86,7 +86,7 @@ pub enum SynthSpecError {
         max = check::MAX_TEST_CONFIGURATIONS
     )]
     TestSamples(usize),
-    #[error("range fraction must be in (0, 1] (got {})", show(*.0))]
+    #[error("range fraction must be in (0, 1] (got {})", check::given(*.0))]
     RangeFraction(f64),
     /// The camera's plate or intrinsics, or the tracker, with their own message.
     #[error("{0}")]
@@ -95,7 +95,7 @@ pub enum SynthSpecError {
         "image noise must be 0 or a number from {} to {} px (got {} px)",
         show(check::MIN_IMAGE_NOISE_PX),
         show(check::MAX_IMAGE_NOISE_PX),
-        show(*.0)
+        check::given(*.0)
     )]
     ImageNoise(f64),
     #[error("{field} {message}")]

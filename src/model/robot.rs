@@ -375,8 +375,8 @@ pub enum RobotError {
     BadAxis(String),
     #[error(
         "joint '{joint}' has an empty or inverted range (lower limit {}, upper limit {}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed",
-        crate::check::show(*.lower),
-        crate::check::show(*.upper)
+        crate::check::given(*.lower),
+        crate::check::given(*.upper)
     )]
     BadLimits {
         joint: String,
@@ -463,7 +463,7 @@ fn out_of_range(v: f64, lo: f64, lo_open: bool, hi: f64, unit: &str) -> Option<S
         let need = if lo_open { ">" } else { "≥" };
         format!(
             "is {}{unit}; it must be finite, {need} {} and at most {}{unit}",
-            show(v),
+            crate::check::given(v),
             show(lo),
             show(hi)
         )
@@ -479,7 +479,7 @@ fn bad_pose(pose: &Isometry3<f64>) -> Option<String> {
         if !crate::check::within(*v, -MAX_LENGTH_M, MAX_LENGTH_M) {
             return Some(format!(
                 "xyz ({axis}) is {} m; it must be finite and at most {} m in magnitude",
-                show(*v),
+                crate::check::given(*v),
                 show(MAX_LENGTH_M)
             ));
         }
@@ -517,7 +517,7 @@ fn bad_shape(shape: &Shape) -> Option<String> {
                     (!v.is_finite() || *v == 0.0 || v.abs() > MAX_SCALE).then(|| {
                         format!(
                             "<mesh> scale ({axis}) is {}; it must be finite, non-zero and at most {} in magnitude",
-                            show(*v),
+                            crate::check::given(*v),
                             show(MAX_SCALE)
                         )
                     })
@@ -551,7 +551,7 @@ fn bad_rgba(rgba: &[f64; 4]) -> Option<String> {
         (!crate::check::within(*v, 0.0, 1.0)).then(|| {
             format!(
                 "<color> rgba ({c}) is {}; it must be finite and within [0, 1]",
-                crate::check::show(*v)
+                crate::check::given(*v)
             )
         })
     })
@@ -578,7 +578,7 @@ pub(crate) fn bad_mass_properties(mass: f64, inertia: &Matrix3<f64>) -> Option<S
         if !v.is_finite() || v.abs() > MAX_INERTIA_KG_M2 {
             return Some(format!(
                 "<inertia> {name} is {} kg·m²; it must be finite and at most {} kg·m² in magnitude",
-                show(v),
+                crate::check::given(v),
                 show(MAX_INERTIA_KG_M2)
             ));
         }

@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::check::show;
+use crate::check::{given, show};
 use crate::model::robot::Robot;
 
 /// A joint's servo and transmission.
@@ -108,7 +108,7 @@ pub enum ParameterError {
     UnknownLink(String),
     #[error("link compliance on '{0}', the root link: the root is fixed and cannot bend")]
     RootLink(String),
-    #[error("{what} must be {rule} (got {})", crate::check::show(*value))]
+    #[error("{what} must be {rule} (got {})", crate::check::given(*value))]
     OutOfRange {
         what: String,
         rule: &'static str,
@@ -440,7 +440,7 @@ impl UserUnit {
 /// [`Quantity::from_user`]). Displayed with the range in the unit it was given in:
 /// "must be a finite number from 0 to 5.72958 (got -1)".
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("must be a finite number {} (got {})", self.range(), show(self.given))]
+#[error("must be a finite number {} (got {})", self.range(), crate::check::given(self.given))]
 pub struct OutOfRange {
     pub quantity: Quantity,
     pub rotary: bool,
@@ -466,7 +466,7 @@ impl OutOfRange {
     /// "must be from 1e-3 to 1e15 N·m/rad (got -1)": the rule in SI words, for a value given in
     /// SI.
     pub fn in_si_words(&self) -> String {
-        format!("must be {} (got {})", self.rule(), show(self.given))
+        format!("must be {} (got {})", self.rule(), given(self.given))
     }
 }
 

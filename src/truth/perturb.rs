@@ -66,7 +66,7 @@ impl PerturbationSpec {
                     format!(
                         "must be a number from 0 to {} (got {})",
                         crate::check::show(hi),
-                        crate::check::show(v)
+                        crate::check::given(v)
                     ),
                 ));
             }

@@ -950,7 +950,8 @@ fn numbers_in_messages_are_short() {
         "xyz=\"0 0 123456789012345678901234567890123456789012345678901234567890\"",
     );
     let msg = message(&bad, "big.urdf");
-    names(&msg, &["z) is 1.23457e59 m"]);
+    // As given: the 17 digits of the nearest double, in exponent form.
+    names(&msg, &["z) is 1.2345678901234567e59 m"]);
     assert!(msg.len() < 200, "{msg}");
 }
 

@@ -27,7 +27,7 @@ pub fn run(args: &DesignArgs) -> Result<String> {
     {
         bail!(
             "--target-mm must be a positive number of mm, at most 1e6 (got {})",
-            check::show(t)
+            check::given(t)
         );
     }
     let dir = args

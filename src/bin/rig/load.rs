@@ -31,7 +31,7 @@ fn mesh_note(path: &Path, robot: &Robot) {
         let _ = writeln!(
             std::io::stderr().lock(),
             "note: {}: {n} mesh shape{} kept in written URDFs but not used for physics or occlusion (only boxes, cylinders, capsules and spheres are)",
-            path.display(),
+            rig::check::escape(&path.display().to_string()),
             if n == 1 { " is" } else { "s are" }
         );
     }

@@ -111,7 +111,8 @@ fn print_stdout(text: &str, code: u8) -> ExitCode {
 }
 
 /// An error and its causes in one line, each cause once: a cause whose text its context already
-/// contains is not repeated.
+/// contains is not repeated; a value it echoes with a line break or another control character
+/// shows it escaped.
 fn error_text(e: &anyhow::Error) -> String {
     let mut text = e.to_string();
     for cause in e.chain().skip(1) {
@@ -121,5 +122,5 @@ fn error_text(e: &anyhow::Error) -> String {
             text.push_str(&c);
         }
     }
-    rig::check::shorten_numbers(&text)
+    rig::check::escape(&rig::check::shorten_numbers(&text)).into_owned()
 }

@@ -80,7 +80,7 @@ fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64) -> Result<f64> {
             anyhow::anyhow!(
                 "{name} must be a number {} (got {})",
                 e.range(),
-                check::show(e.given)
+                check::given(e.given)
             )
         })
 }
