@@ -18,6 +18,10 @@ pub enum MetricError {
     RefinedOnly { metric: String, method: String },
     #[error("'{metric}' is a figure of the compensated method only: give method = \"compensated\"")]
     CompensatedOnly { metric: String },
+    #[error(
+        "'{metric}' is a figure of the compensated method's bound, which a scenario without the compensated method does not compute (its methods: {methods}): add \"compensated\" to methods or check another figure"
+    )]
+    WithoutCompensated { metric: String, methods: String },
     #[error("unknown metric '{metric}' for {whose} figures (known: {known})")]
     Unknown {
         metric: String,
@@ -66,6 +70,10 @@ pub const POINT_METRICS: &[&str] = &[
     "bound_rms_mm",
     "bound_compensated_rms_mm",
 ];
+
+/// The figures of [`POINT_METRICS`] that exist only where the compensated method runs (its
+/// extended Cramér–Rao bound).
+pub const COMPENSATED_POINT_METRICS: &[&str] = &["bound_compensated_rms_mm"];
 
 /// The figures of one non-geometric quantity the compensated method identifies, named
 /// `nongeometric.NAME.QUANTITY.FIELD` (`NAME` a joint, or `LINK about x|y|z`; `QUANTITY`
@@ -149,4 +157,23 @@ pub fn check_metric(metric: &str, method: Option<&MethodSpec>) -> Result<(), Met
             known: valid.join(", "),
         })
     }
+}
+
+/// Checks that `metric` is a figure a run of `methods` has: one of
+/// [`COMPENSATED_POINT_METRICS`] needs the compensated method among them (a method's own
+/// figures are checked against it by [`check_metric`]).
+pub fn check_computed(metric: &str, methods: &[MethodSpec]) -> Result<(), MetricError> {
+    if COMPENSATED_POINT_METRICS.contains(&metric)
+        && !methods
+            .iter()
+            .any(|m| m.builtin() == Some(Method::Compensated))
+    {
+        return Err(MetricError::WithoutCompensated {
+            metric: metric.to_string(),
+            methods: (methods.iter().map(MethodSpec::name))
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    Ok(())
 }

@@ -31,6 +31,8 @@ pub const PLACEHOLDERS: [&str; 3] = ["{data}", "{urdf}", "{out}"];
 pub const DEFAULT_TIMEOUT_S: f64 = 60.0;
 /// Longest timeout a scenario may give, seconds (a day).
 pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+/// Shortest timeout a scenario may give, seconds (1 ms: a shorter one could not start a process).
+pub const MIN_TIMEOUT_S: f64 = 1e-3;
 /// Lines of the command's standard error quoted in a failure.
 pub const STDERR_LINES: usize = 5;
 /// Characters of standard error quoted at most.

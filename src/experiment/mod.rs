@@ -1,6 +1,8 @@
 //! Stage 6, the experiment: what to run and running it.
 //!
 //! * [`scenario`]: scenario files, raw TOML validated once into typed `Scenario`s.
+//! * [`toml_text`]: a scenario file's text: TOML errors as one line with their key, and floats
+//!   TOML would read as another number.
 //! * [`plan`]: the plan at work: commanded configurations, and the measurement set the
 //!   measurement system makes of them (shared by the runner, synth and design).
 //! * [`expect`]: expectations (`[[expect]]`) and the summary figures they may name.
@@ -21,3 +23,4 @@ pub mod runner;
 pub mod scenario;
 pub mod shard;
 pub mod synth;
+pub mod toml_text;

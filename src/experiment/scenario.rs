@@ -10,8 +10,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::check::{self, show};
+use crate::check::{self, escape, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
+use crate::experiment::toml_text;
+use crate::input::{InputError, Kind, Location};
 use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::instrument::{Instrument, TargetKind};
 use crate::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings, Visibility};
@@ -24,17 +26,22 @@ use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Qua
 use crate::truth::perturb::PerturbationSpec;
 use nalgebra::Isometry3;
 
-/// A scenario file that cannot be used.
+/// A scenario file that cannot be used. Each message is one line: text from the file is shown
+/// escaped ([`check::escape`]).
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
+    /// The file could not be read ([`crate::input`]).
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// Not TOML, or not a scenario's keys and types: at the file's line and column, and the
+    /// key there when the error points into one ([`crate::experiment::toml_text`]).
+    #[error("{at}: {}{}", key.as_ref().map_or(String::new(), |k| format!("{}: ", escape(k))), escape(message))]
+    Parse {
+        at: Location,
+        key: Option<String>,
+        message: String,
     },
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: {key}: {message}")]
+    #[error("{}: {}: {}", escape(file), escape(key), escape(message))]
     Key {
         file: String,
         key: String,
@@ -458,10 +465,7 @@ pub fn resolve(name: &Path) -> PathBuf {
 
 /// Reads and validates a scenario file.
 pub fn load(path: &Path) -> Result<ScenarioSet, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::input::read_to_string(path, Kind::Scenario)?;
     parse(&text, path)
 }
 
@@ -470,8 +474,8 @@ pub fn load(path: &Path) -> Result<ScenarioSet, ScenarioError> {
 pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     let file = path.display().to_string();
     // First the file as written, for messages with line numbers.
-    let raw: RawScenario = toml::from_str(text).map_err(|e| toml_error(&file, e))?;
-    check_floats(text, &file)?;
+    let raw: RawScenario = toml::from_str(text).map_err(|e| toml_text::error(&file, text, &e))?;
+    toml_text::check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
     let robot = crate::model::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
@@ -508,7 +512,9 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             message: format!("'{key}' is a key of {section}, which this scenario does not have"),
         });
     }
-    let mut doc: toml::Table = text.parse().map_err(|e| toml_error(&file, e))?;
+    let mut doc: toml::Table = text
+        .parse()
+        .map_err(|e| toml_text::error(&file, text, &e))?;
     doc.remove("sweep");
     let mut points = Vec::with_capacity(values.len());
     for &value in &values {
@@ -577,6 +583,7 @@ fn validate_expectations(
             ));
         };
         crate::experiment::expect::check_metric(metric, method.as_ref())
+            .and_then(|()| crate::experiment::expect::check_computed(metric, methods))
             .map_err(|e| keys.error(&key("metric"), e.to_string()))?;
         if let Some((name, _, _)) = crate::experiment::expect::nongeometric_metric(metric) {
             check_nongeometric_name(robot, name).map_err(|why| keys.error(&key("metric"), why))?;
@@ -657,13 +664,6 @@ fn check_at(
     }
 }
 
-fn toml_error(file: &str, e: toml::de::Error) -> ScenarioError {
-    ScenarioError::Parse {
-        file: file.to_string(),
-        message: check::shorten_numbers(e.to_string().trim_end()),
-    }
-}
-
 /// The scenario's name: `name` as given, or the file's stem. It becomes a folder under
 /// `results/`, so it must be a plain word.
 fn scenario_name(name: Option<&str>, path: &Path, file: &str) -> Result<String, ScenarioError> {
@@ -727,68 +727,9 @@ fn sweep_variant(
         .try_into()
         .map_err(|e: toml::de::Error| ScenarioError::Key {
             file: file.to_string(),
-            key: format!("sweep ({key} = {})", show(value)),
-            message: check::shorten_numbers(e.to_string().trim_end()),
+            key: format!("sweep ({key} = {})", given(value)),
+            message: check::shorten_numbers(e.message().trim_end()),
         })
-}
-
-/// Refuses a float that TOML reads as 0 although it is not (`1e-400`), or as a subnormal
-/// number, naming its key and line: such a number is silently a different one.
-fn check_floats(text: &str, file: &str) -> Result<(), ScenarioError> {
-    use toml::de::{DeTable, DeValue};
-    fn walk(
-        value: &DeValue<'_>,
-        key: &str,
-        span: std::ops::Range<usize>,
-        found: &mut Option<(String, String, std::ops::Range<usize>)>,
-    ) {
-        if found.is_some() {
-            return;
-        }
-        match value {
-            DeValue::Float(f) => {
-                if let Err(check::NumberError::Underflow(t)) = check::parse_f64(f.as_str()) {
-                    *found = Some((key.to_string(), t, span));
-                }
-            }
-            DeValue::Array(items) => {
-                for (i, item) in items.iter().enumerate() {
-                    walk(item.get_ref(), &format!("{key}[{i}]"), item.span(), found);
-                }
-            }
-            DeValue::Table(t) => {
-                for (k, v) in t.iter() {
-                    let name = if key.is_empty() {
-                        k.get_ref().to_string()
-                    } else {
-                        format!("{key}.{}", k.get_ref())
-                    };
-                    walk(v.get_ref(), &name, v.span(), found);
-                }
-            }
-            _ => {}
-        }
-    }
-    let Ok(doc) = DeTable::parse(text) else {
-        return Ok(()); // the typed parse has reported any syntax error already
-    };
-    let mut found = None;
-    for (k, v) in doc.get_ref().iter() {
-        walk(v.get_ref(), k.get_ref(), v.span(), &mut found);
-    }
-    match found {
-        None => Ok(()),
-        Some((key, literal, span)) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            Err(ScenarioError::Key {
-                file: file.to_string(),
-                key,
-                message: format!(
-                    "line {line}: {literal} is too small to represent (it would read as 0)"
-                ),
-            })
-        }
-    }
 }
 
 /// Sets the dotted `key` of a TOML table to a number (an integer when it is whole and the key
@@ -849,7 +790,7 @@ impl Keys<'_> {
         } else {
             Err(self.error(
                 key,
-                format!("must be a finite, non-negative number (got {v})"),
+                format!("must be a finite, non-negative number (got {})", given(v)),
             ))
         }
     }
@@ -858,7 +799,7 @@ impl Keys<'_> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
-            Err(self.error(key, format!("must be a positive number (got {v})")))
+            Err(self.error(key, format!("must be a positive number (got {})", given(v))))
         }
     }
 
@@ -872,7 +813,7 @@ impl Keys<'_> {
                     "must be a number from {} to {} (got {})",
                     show(lo),
                     show(hi),
-                    show(v)
+                    given(v)
                 ),
             ))
         }
@@ -892,7 +833,7 @@ impl Keys<'_> {
                 "must be 0 or a number from {} to {} (got {})",
                 show(lo),
                 show(hi),
-                show(v)
+                given(v)
             ),
         ))
     }
@@ -1072,8 +1013,8 @@ fn validate_tracker(keys: &Keys, t: &RawTracker) -> Result<(Tracker, f64), Scena
             "tracker.range_mm",
             format!(
                 "must be [SHORTEST, LONGEST] with SHORTEST < LONGEST (got [{}, {}])",
-                show(lo),
-                show(hi)
+                given(lo),
+                given(hi)
             ),
         ));
     }
@@ -1093,7 +1034,7 @@ fn validate_tracker(keys: &Keys, t: &RawTracker) -> Result<(Tracker, f64), Scena
     if !(angle > 0.0 && angle < 90.0) {
         return Err(keys.error(
             "tracker.acceptance_deg",
-            format!("must be in (0, 90) (got {})", show(angle)),
+            format!("must be in (0, 90) (got {})", given(angle)),
         ));
     }
     let diameter = keys.positive("tracker.reflector_diameter_mm", t.reflector_diameter_mm)?;
@@ -1306,7 +1247,7 @@ fn external_method(
     t: &toml::Table,
     dir: &Path,
 ) -> Result<MethodSpec, ScenarioError> {
-    use crate::experiment::external::{DEFAULT_TIMEOUT_S, ExternalCommand, MAX_TIMEOUT_S};
+    use crate::experiment::external::ExternalCommand;
     if let Some(k) = t
         .keys()
         .find(|k| !["name", "command", "timeout_s"].contains(&k.as_str()))
@@ -1368,39 +1309,64 @@ fn external_method(
             ));
         }
     };
-    // An argument naming a file beside the scenario file (a script, say) is made absolute:
-    // the command runs in a fresh directory.
-    let args = args
-        .into_iter()
-        .map(|a| {
-            let beside = dir.join(&a);
-            if !a.contains('{') && Path::new(&a).is_relative() && beside.is_file() {
-                beside.to_string_lossy().into_owned()
-            } else {
-                a
-            }
-        })
-        .collect();
-    let timeout_s = match t.get("timeout_s") {
-        None => DEFAULT_TIMEOUT_S,
-        Some(v) => {
-            let s = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .filter(|s| s.is_finite() && *s > 0.0 && *s <= MAX_TIMEOUT_S);
-            s.ok_or_else(|| {
-                keys.error(
-                    &key(".timeout_s"),
-                    format!("must be a number of seconds above 0 and at most {MAX_TIMEOUT_S}"),
-                )
-            })?
-        }
-    };
+    let args = external_args(args, dir);
+    let timeout_s = external_timeout(keys, &key(".timeout_s"), t.get("timeout_s"))?;
     Ok(MethodSpec::Custom(std::sync::Arc::new(ExternalCommand {
         name: name.to_string(),
         command: args,
         timeout: std::time::Duration::from_secs_f64(timeout_s),
     })))
+}
+
+/// An external command's arguments as it runs them, in a fresh directory: an argument naming a
+/// file beside the scenario file (in `dir`: a script, say) made absolute, and so the program
+/// when it is written with a `/`; a program without one is found on `PATH` (a file named `sh`
+/// beside the scenario is not `sh`).
+fn external_args(args: Vec<String>, dir: &Path) -> Vec<String> {
+    (args.into_iter().enumerate())
+        .map(|(i, a)| {
+            let beside = dir.join(&a);
+            let relative = !a.contains('{') && Path::new(&a).is_relative();
+            let file = if i == 0 {
+                a.contains('/')
+            } else {
+                beside.is_file()
+            };
+            if relative && file {
+                beside.to_string_lossy().into_owned()
+            } else {
+                a
+            }
+        })
+        .collect()
+}
+
+/// An external method's `timeout_s` (`key`), seconds: from
+/// [`MIN_TIMEOUT_S`](crate::experiment::external::MIN_TIMEOUT_S) to
+/// [`MAX_TIMEOUT_S`](crate::experiment::external::MAX_TIMEOUT_S), by default
+/// [`DEFAULT_TIMEOUT_S`](crate::experiment::external::DEFAULT_TIMEOUT_S).
+fn external_timeout(
+    keys: &Keys,
+    key: &str,
+    value: Option<&toml::Value>,
+) -> Result<f64, ScenarioError> {
+    use crate::experiment::external::{DEFAULT_TIMEOUT_S, MAX_TIMEOUT_S, MIN_TIMEOUT_S};
+    let Some(v) = value else {
+        return Ok(DEFAULT_TIMEOUT_S);
+    };
+    let s = v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    let got = s.map_or_else(|| format!("a {}", v.type_str()), given);
+    s.filter(|s| check::within(*s, MIN_TIMEOUT_S, MAX_TIMEOUT_S))
+        .ok_or_else(|| {
+            keys.error(
+                key,
+                format!(
+                    "must be a number of seconds from {} to {} (got {got})",
+                    show(MIN_TIMEOUT_S),
+                    show(MAX_TIMEOUT_S)
+                ),
+            )
+        })
 }
 
 /// `[truth]`: the geometric perturbation.
@@ -1645,7 +1611,7 @@ fn plate_and_visibility(
     if !(angle > 0.0 && angle < 90.0) {
         return Err(keys.error(
             "camera.max_angle_deg",
-            format!("must be in (0, 90) (got {angle})"),
+            format!("must be in (0, 90) (got {})", given(angle)),
         ));
     }
     if c.min_disks < 3 {
@@ -1699,7 +1665,7 @@ fn validate_plan(
     if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
         return Err(keys.error(
             "plan.range_fraction",
-            format!("must be in (0, 1] (got {})", p.range_fraction),
+            format!("must be in (0, 1] (got {})", given(p.range_fraction)),
         ));
     }
     keys.movable_names("plan.joints", p.joints.keys(), robot)?;
@@ -1728,7 +1694,7 @@ fn validate_plan(
         Some(f) => {
             return Err(keys.error(
                 "plan.test_range_fraction",
-                format!("must be in (0, 1] (got {f})"),
+                format!("must be in (0, 1] (got {})", given(f)),
             ));
         }
     };
@@ -1768,13 +1734,16 @@ fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, 
                 ));
             }
             let n = p.poses.unwrap_or(p.samples_per_joint * robot.dof());
-            let max = check::MAX_SAMPLES_PER_JOINT * robot.dof().max(1);
-            if !(plan::MIN_SAMPLES_PER_JOINT..=max).contains(&n) {
+            let per_joint = plan::MIN_SAMPLES_PER_JOINT..=check::MAX_SAMPLES_PER_JOINT;
+            let dof = robot.dof().max(1);
+            let (min, max) = (per_joint.start() * dof, per_joint.end() * dof);
+            if !(min..=max).contains(&n) {
                 return Err(keys.error(
                     "plan.poses",
                     format!(
-                        "must be from {} to {max} (got {n})",
-                        plan::MIN_SAMPLES_PER_JOINT
+                        "must be from {min} to {max}, {} to {} per movable joint of the {dof} (got {n})",
+                        per_joint.start(),
+                        per_joint.end()
                     ),
                 ));
             }
@@ -1931,7 +1900,7 @@ fn joint_range(
     rotary: bool,
     limits: JointRange,
 ) -> Result<Option<JointRange>, ScenarioError> {
-    let given = key_of_kind(
+    let value = key_of_kind(
         keys,
         key,
         "range",
@@ -1939,7 +1908,7 @@ fn joint_range(
         jp.range_deg.as_ref(),
         jp.range_mm.as_ref(),
     )?;
-    let Some((r, unit_key)) = given else {
+    let Some((r, unit_key)) = value else {
         return Ok(None);
     };
     let scale = if rotary {
@@ -1947,18 +1916,19 @@ fn joint_range(
     } else {
         1e-3
     };
-    let (lo, hi) = match r {
-        RawRange::Symmetric(v) => (-v * scale, v * scale),
-        RawRange::Interval([a, b]) => (a * scale, b * scale),
+    // The interval as given (user units), and in SI.
+    let [a, b] = match r {
+        RawRange::Symmetric(v) => [-v, *v],
+        RawRange::Interval(ab) => *ab,
     };
-    let shown = |v: f64| show(v / scale);
+    let (lo, hi) = (a * scale, b * scale);
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         return Err(keys.error(
             &format!("{key}.{unit_key}"),
             format!(
                 "must be an interval with lower < upper (got [{}, {}])",
-                shown(lo),
-                shown(hi)
+                given(a),
+                given(b)
             ),
         ));
     }
@@ -1967,10 +1937,10 @@ fn joint_range(
             &format!("{key}.{unit_key}"),
             format!(
                 "[{}, {}] leaves the joint's limits [{}, {}]",
-                shown(lo),
-                shown(hi),
-                shown(limits.lower),
-                shown(limits.upper)
+                given(a),
+                given(b),
+                show(limits.lower / scale),
+                show(limits.upper / scale)
             ),
         ));
     }
@@ -1985,8 +1955,8 @@ fn joint_home(
     rotary: bool,
     limits: JointRange,
 ) -> Result<Option<f64>, ScenarioError> {
-    let given = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
-    let Some((shown, unit_key)) = given else {
+    let value = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
+    let Some((shown, unit_key)) = value else {
         return Ok(None);
     };
     let v = if rotary {
@@ -1997,7 +1967,7 @@ fn joint_home(
     if !limits.contains(v) {
         return Err(keys.error(
             &format!("{key}.{unit_key}"),
-            format!("{} leaves the joint's limits", show(shown)),
+            format!("{} leaves the joint's limits", given(shown)),
         ));
     }
     Ok(Some(v))

@@ -335,8 +335,12 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
         rig::experiment::scenario::parse(&long, &common::crate_path("scenarios/arm6_tracker.toml"))
             .unwrap_err()
             .to_string();
+    let line = long[..long.find("xyz_mm = [0.0, 10.0, 0.0, 5.0]").unwrap()]
+        .matches('\n')
+        .count()
+        + 1;
     assert!(
-        err.contains("xyz_mm = [0.0, 10.0, 0.0, 5.0]")
+        err.contains(&format!("arm6_tracker.toml:{line}:10: targets[0].xyz_mm: "))
             && err.contains("expected an array of length 3"),
         "{err}"
     );

@@ -179,7 +179,7 @@ fn bad_method_tables_are_refused_naming_the_key() {
         (
             "[{ name = \"x\", command = [\"true\"], timeout_s = -1 }]",
             "methods[0].timeout_s",
-            "above 0",
+            "from 0.001 to 86400 (got -1)",
         ),
         (
             "[{ name = \"x\", command = [\"true\"], timout_s = 1 }]",

@@ -90,7 +90,7 @@ fn pose_plans_are_validated_naming_the_key() {
         (
             "kind = \"poses\"\nposes = 2\n",
             "plan.poses",
-            "must be from 3",
+            "must be from 18 to 6000, 3 to 1000 per movable joint of the 6 (got 2)",
         ),
         (
             "kind = \"poses\"\nmove_earlier_joints = true\n",

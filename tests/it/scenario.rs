@@ -215,7 +215,10 @@ fn bad_scenario_files_name_the_key() {
     for (extra, expected) in [
         ("trails = 3\n", "unknown field `trails`"),
         ("[camera]\nnoize_px = 0.1\n", "unknown field `noize_px`"),
-        ("trials = \"many\"\n", "trials"),
+        (
+            "trials = \"many\"\n",
+            "bad.toml:2:10: trials: invalid type: string \"many\", expected usize",
+        ),
         (
             "[camera]\nnoise_px = -0.1\n",
             "bad.toml: camera.noise_px: must be 0 or a number from 1e-6 to 100 (got -0.1)",
