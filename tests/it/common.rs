@@ -68,6 +68,65 @@ pub fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
     )
 }
 
+/// How a bounded run of the binary ([`rig_bounded`]) ended.
+#[derive(Debug)]
+pub struct BoundedRun {
+    /// The exit code; `None`: killed by a signal (a crash, or the timeout).
+    pub code: Option<i32>,
+    pub stderr: String,
+    /// Killed because it outlived its time.
+    pub timed_out: bool,
+}
+
+/// Runs the `rig` binary with `args` in `dir`, stdin empty and stdout discarded, its address
+/// space limited to `memory_mib` MiB (`ulimit -v`) and killed after `timeout`: a case that
+/// hangs or exhausts memory fails its test instead of stalling or exhausting the machine.
+pub fn rig_bounded(
+    dir: &Path,
+    args: &[&str],
+    timeout: std::time::Duration,
+    memory_mib: u64,
+) -> BoundedRun {
+    use std::io::Read as _;
+    use std::process::Stdio;
+    let mut child = std::process::Command::new("/bin/sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v {} 2>/dev/null; exec \"$0\" \"$@\"",
+            memory_mib * 1024
+        ))
+        .arg(env!("CARGO_BIN_EXE_rig"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("rig starts");
+    let mut pipe = child.stderr.take().expect("piped");
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = pipe.read_to_string(&mut text);
+        text
+    });
+    let start = std::time::Instant::now();
+    let (status, timed_out) = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break (Some(status), false);
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            break (child.wait().ok(), true);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    BoundedRun {
+        code: status.and_then(|s| s.code()),
+        stderr: reader.join().unwrap_or_default(),
+        timed_out,
+    }
+}
+
 // ---- Scenarios: parse, run, summarise -------------------------------------------------------
 
 /// Parses scenario text as if it were the crate's file `file` (e.g. `scenarios/test.toml`, so

@@ -15,6 +15,7 @@ mod external;
 mod fuzz;
 mod harden_cli;
 mod harden_data;
+mod harden_inputs;
 mod harden_urdf;
 mod identify;
 mod physics;
