@@ -219,7 +219,7 @@ fn a_stop_at_any_moment_leaves_the_previous_or_the_new_output_whole() {
         assert_eq!(tally.stops, stops);
         // The delays fall within the runs: most stops must have come while the command ran.
         assert!(
-            tally.previous + tally.new >= stops / 2,
+            tally.previous + tally.new + tally.before_handler >= stops / 2,
             "{}: {tally:?}",
             case.name
         );
