@@ -377,9 +377,7 @@ pub fn against_true_nongeometric(
                 rotary,
                 truth: truth.is_finite().then_some(truth),
                 identified: identified.filter(|v| v.is_finite()),
-                relative_error: identified
-                    .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
-                    .map(|v| ((v - truth) / truth).abs()),
+                relative_error: relative_error(identified, truth),
                 standard_error: standard_error.filter(|v| v.is_finite()),
                 reason: match term {
                     Term::NotIdentifiable { reason } => Some(reason.clone()),
@@ -388,6 +386,25 @@ pub fn against_true_nongeometric(
             }
         },
     )
+}
+
+/// |identified − truth| / truth of a non-geometric quantity, when the identified value is known
+/// and finite and the truth finite and not zero.
+pub fn relative_error(identified: Option<f64>, truth: f64) -> Option<f64> {
+    identified
+        .filter(|v| v.is_finite() && truth != 0.0 && truth.is_finite())
+        .map(|v| ((v - truth) / truth).abs())
+}
+
+/// The true stiffness of link `link` about its frame's x, y and z axes in `params`, N·m/rad
+/// (infinite where `params` keeps the link rigid).
+pub fn true_link_stiffness(
+    params: &crate::truth::nongeometric::NonGeometric,
+    link: &str,
+) -> [f64; 3] {
+    (params.links.iter().rev())
+        .find(|c| c.link == link)
+        .map_or([f64::INFINITY; 3], |c| c.stiffness)
 }
 
 /// Every quantity of `compensation` (identified terms, or their bounds) with its true value in
@@ -422,12 +439,7 @@ pub fn with_true_nongeometric<T, R>(
         ));
     }
     for l in &compensation.links {
-        let stiffness = params
-            .links
-            .iter()
-            .rev()
-            .find(|c| c.link == l.link)
-            .map_or([f64::INFINITY; 3], |c| c.stiffness);
+        let stiffness = true_link_stiffness(params, &l.link);
         for (a, term) in l.compliance.iter().enumerate() {
             out.push(pair(
                 format!("{} about {}", l.link, ["x", "y", "z"][a]),

@@ -340,7 +340,6 @@ fn run_trial(
     cmds: &[Command],
     cache: &Cache,
 ) -> Result<TrialOutcome, TrialError> {
-    let nominal = &s.robot;
     let ends = &s.ends;
     let truth = true_robot(s, trial);
     let poses = physical_poses(s, &truth, truth_seed(s, trial), cmds, cache)?;
@@ -378,22 +377,8 @@ fn run_trial(
         &truth_model,
         &test_configs,
     );
-    let bound_rms_m =
-        crate::identify::bound::bound_rms(&truth_model, nominal, &measured.data, &test_configs);
-    // The extended bound only where the compensated method runs (it costs a normal matrix).
-    let bound_compensated_rms_m = s
-        .methods
-        .iter()
-        .any(|m| *m == Method::Compensated)
-        .then(|| {
-            crate::identify::compensated::bound_rms(
-                &truth_model,
-                nominal,
-                &measured.data,
-                &test_configs,
-            )
-        })
-        .flatten();
+    let (bound_rms_m, bound_compensated_rms_m) =
+        bounds(s, &truth_model, &measured.data, &test_configs);
     Ok(TrialOutcome {
         point,
         trial,
@@ -408,6 +393,24 @@ fn run_trial(
         lost_by_group: measured.lost_by_group,
         methods,
     })
+}
+
+/// The Cramér–Rao bounds on the RMS held-out position error of a trial of `s` that measured
+/// `data` (the truth's model `truth_model`, the plan's test configurations `test_configs`),
+/// metres: the plain one (when the measurements carry covariances), and the compensated
+/// method's extended one where the scenario runs that method.
+pub fn bounds(
+    s: &Scenario,
+    truth_model: &CpcModel,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> (Option<f64>, Option<f64>) {
+    let plain = crate::identify::bound::bound_rms(truth_model, &s.robot, data, test_configs);
+    // The extended bound only where the compensated method runs (it costs a normal matrix).
+    let compensated = (s.methods.iter().any(|m| *m == Method::Compensated))
+        .then(|| crate::identify::compensated::bound_rms(truth_model, &s.robot, data, test_configs))
+        .flatten();
+    (plain, compensated)
 }
 
 /// Identifies the scenario's robot from `data` with every method of the scenario, and scores

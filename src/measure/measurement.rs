@@ -40,6 +40,11 @@
 //! * there are at most [`crate::check::MAX_CSV_ROWS`] rows, no line is longer than
 //!   [`crate::check::MAX_CSV_LINE_BYTES`] and a file is at most [`crate::check::MAX_CSV_BYTES`]
 //!   (a file is opened by [`crate::input::open`]: a regular file only).
+//!
+//! The checks of the values are functions of their own ([`check_coordinate`],
+//! [`check_joint_value`], [`check_orientation`], [`check_covariance`]), which
+//! [`MeasurementSet::check_values`] applies to measurements made elsewhere (a shard's stored
+//! ones), so that those are held to what a file is.
 
 use std::collections::HashMap;
 use std::io::{Read, Write};
@@ -48,34 +53,18 @@ use std::path::Path;
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
-use crate::check::{self, NumberError, escape, given, show};
+use crate::check::{self, NumberError, escape, given};
 use crate::input::{Bounded, InputError, Kind};
-use crate::model::robot::{JointRange, Robot};
+use crate::model::robot::Robot;
 
-/// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
-/// each side (encoders and commanded values may overshoot a limit slightly; a value further out
-/// is a wrong column or unit).
-pub const JOINT_MARGIN: f64 = 0.05;
-/// Smallest eigenvalue of a point covariance, m² (a standard deviation of 1e-12 m).
-pub const MIN_COVARIANCE_M2: f64 = 1e-24;
-/// Largest eigenvalue of a point covariance, m² (a standard deviation of 10 m).
-pub const MAX_COVARIANCE_M2: f64 = 1e2;
+mod values;
 
-/// The range a measured value of movable joint `joint` must lie in: its limits widened by
-/// [`JOINT_MARGIN`] of its range each side, or ±[`check::MAX_REVOLUTE_LIMIT_RAD`] for a
-/// continuous joint.
-pub fn accepted_range(joint: &crate::model::robot::Joint) -> JointRange {
-    match joint.kind.limits() {
-        None => JointRange::new(
-            -check::MAX_REVOLUTE_LIMIT_RAD,
-            check::MAX_REVOLUTE_LIMIT_RAD,
-        ),
-        Some(l) => {
-            let margin = JOINT_MARGIN * l.range.span();
-            JointRange::new(l.range.lower - margin, l.range.upper + margin)
-        }
-    }
-}
+use values::POINT_COLUMNS;
+pub use values::{
+    CovarianceError, JOINT_MARGIN, MAX_COVARIANCE_M2, MIN_COVARIANCE_M2, SampleValueError,
+    ValueError, accepted_range, check_coordinate, check_covariance, check_joint_value,
+    check_orientation,
+};
 
 /// Which calibration group a sample belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -136,11 +125,17 @@ pub fn point_measurements(
                 end: e,
                 point_in_world: Point3::from(world_from_link[e].translation.vector + n * noise_m),
                 world_from_plate_rotation: None,
-                covariance_m2: (noise_m > 0.0).then(|| Matrix3::identity() * noise_m.powi(2)),
+                covariance_m2: point_covariance(noise_m),
                 line: 0,
             }
         })
         .collect()
+}
+
+/// The covariance of a point measured with N(0, σ²) noise per coordinate, σ = `noise_m`: σ²·I,
+/// none when σ = 0 (it would weigh nothing).
+pub fn point_covariance(noise_m: f64) -> Option<Matrix3<f64>> {
+    (noise_m > 0.0).then(|| Matrix3::identity() * noise_m.powi(2))
 }
 
 /// One configuration of the robot and the points measured there.
@@ -221,51 +216,6 @@ pub fn is_reserved_name(name: &str) -> bool {
         || FIXED_COLUMNS.contains(&name)
         || ORIENTATION_COLUMNS.contains(&name)
         || COVARIANCE_COLUMNS.contains(&name)
-}
-
-/// A point covariance that cannot be used (eigenvalues in m²).
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum CovarianceError {
-    #[error("covariance (cov_*_m2) is not finite")]
-    NotFinite,
-    #[error("covariance (cov_*_m2) is not symmetric")]
-    NotSymmetric,
-    #[error(
-        "covariance (cov_*_m2) is not positive definite (eigenvalues {} .. {} m²)",
-        show(*.lowest),
-        show(*.highest)
-    )]
-    NotPositiveDefinite { lowest: f64, highest: f64 },
-    #[error(
-        "covariance (cov_*_m2) has eigenvalues {} .. {} m², outside [{}, {}] m² (a standard deviation from 1e-12 m to 10 m)",
-        show(*.lowest),
-        show(*.highest),
-        show(MIN_COVARIANCE_M2),
-        show(MAX_COVARIANCE_M2)
-    )]
-    OutOfRange { lowest: f64, highest: f64 },
-}
-
-/// Checks a point covariance (m²): finite, symmetric, positive definite, every eigenvalue
-/// within [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]]. Returns its smallest and largest
-/// eigenvalues; the error says what is wrong.
-pub fn check_covariance(cov: &Matrix3<f64>) -> Result<(f64, f64), CovarianceError> {
-    if cov.iter().any(|v| !v.is_finite()) {
-        return Err(CovarianceError::NotFinite);
-    }
-    let scale = cov.amax();
-    if (cov - cov.transpose()).amax() > 1e-12 * scale {
-        return Err(CovarianceError::NotSymmetric);
-    }
-    let eigen = cov.symmetric_eigenvalues();
-    let (lowest, highest) = (eigen.min(), eigen.max());
-    if lowest <= 0.0 {
-        return Err(CovarianceError::NotPositiveDefinite { lowest, highest });
-    }
-    if lowest < MIN_COVARIANCE_M2 || highest > MAX_COVARIANCE_M2 {
-        return Err(CovarianceError::OutOfRange { lowest, highest });
-    }
-    Ok((lowest, highest))
 }
 
 impl MeasurementSet {
@@ -617,16 +567,10 @@ impl Row<'_> {
         })
     }
 
-    /// A coordinate of the point, within ±[`check::MAX_LENGTH_M`].
-    fn coordinate(&self, name: &str, col: usize) -> Result<f64, DataError> {
-        let v = self.number(name, col)?;
-        if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
-            return Err(self.err(format!(
-                "column '{name}' = {} m is outside ±{} m, the largest coordinate the rig reads (check::MAX_LENGTH_M)",
-                given(v),
-                show(check::MAX_LENGTH_M)
-            )));
-        }
+    /// Coordinate `axis` of the point (0, 1, 2: `x`, `y`, `z`), checked by [`check_coordinate`].
+    fn coordinate(&self, axis: usize, col: usize) -> Result<f64, DataError> {
+        let v = self.number(POINT_COLUMNS[axis], col)?;
+        check_coordinate(axis, v).map_err(|e| self.err(e.to_string()))?;
         Ok(v)
     }
 
@@ -668,9 +612,9 @@ impl Row<'_> {
         let q = self.joint_values()?;
         let [x, y, z] = columns.point;
         let point_in_world = Point3::new(
-            self.coordinate("x", x)?,
-            self.coordinate("y", y)?,
-            self.coordinate("z", z)?,
+            self.coordinate(0, x)?,
+            self.coordinate(1, y)?,
+            self.coordinate(2, z)?,
         );
         let point = PointMeasurement {
             end,
@@ -712,37 +656,13 @@ impl Row<'_> {
         Ok(Some(out))
     }
 
-    /// The joint values, each within its [`accepted_range`].
+    /// The joint values, each checked by [`check_joint_value`].
     fn joint_values(&self) -> Result<Vec<f64>, DataError> {
         let robot = self.reader.robot;
         let mut q = Vec::with_capacity(self.reader.columns.joints.len());
         for (m, name) in self.reader.joint_names.iter().enumerate() {
             let v = self.number(name, self.reader.columns.joints[m])?;
-            let joint = robot.movable(m);
-            let JointRange {
-                lower: lo,
-                upper: hi,
-            } = accepted_range(joint);
-            if !check::within(v, lo, hi) {
-                let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
-                let rule = match joint.kind.limits() {
-                    None => format!(
-                        "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
-                        show(hi)
-                    ),
-                    Some(l) => format!(
-                        "limits [{}, {}] {unit}, widened by 5 % of the range: [{}, {}] {unit}",
-                        show(l.range.lower),
-                        show(l.range.upper),
-                        show(lo),
-                        show(hi)
-                    ),
-                };
-                return Err(self.err(format!(
-                    "joint '{name}' = {} {unit} is outside the joint's range ({rule})",
-                    given(v)
-                )));
-            }
+            check_joint_value(robot, m, v).map_err(|e| self.err(e.to_string()))?;
             q.push(v);
         }
         Ok(q)
@@ -760,13 +680,7 @@ impl Row<'_> {
             self.number("qy", j)?,
             self.number("qz", k)?,
         );
-        let norm = quat.norm();
-        if (norm - 1.0).abs() > 1e-6 {
-            return Err(self.err(format!(
-                "orientation (qw, qx, qy, qz) is not a unit quaternion (norm {})",
-                show(norm)
-            )));
-        }
+        check_orientation(&quat).map_err(|e| self.err(e.to_string()))?;
         Ok(Some(UnitQuaternion::from_quaternion(quat)))
     }
 

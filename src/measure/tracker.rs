@@ -94,6 +94,24 @@ impl Tracker {
         [s_r, self.angle_noise_rad, self.angle_noise_rad]
     }
 
+    /// The distances from the station a measured point can lie at, m: the range, widened on
+    /// each side by ten standard deviations of the range noise there (a reflector just inside
+    /// the range reads a little beyond it with its noise; ten deviations, never).
+    pub fn measured_range_m(&self) -> (f64, f64) {
+        let widen = |r: f64| 10.0 * self.sigmas(r)[0];
+        (
+            (self.min_range_m - widen(self.min_range_m)).max(0.0),
+            self.max_range_m + widen(self.max_range_m),
+        )
+    }
+
+    /// The covariance a point measured at `point_in_world` carries, m²: its first-order
+    /// [`Tracker::covariance`], none where that is not positive definite (a noise-free
+    /// tracker's is 0, which weighs nothing).
+    pub fn measured_covariance(&self, point_in_world: &Vector3<f64>) -> Option<Matrix3<f64>> {
+        Some(self.covariance(point_in_world)).filter(|c| c.cholesky().is_some())
+    }
+
     /// The first-order covariance of a point measured at `point_in_world`, m².
     pub fn covariance(&self, point_in_world: &Vector3<f64>) -> Matrix3<f64> {
         let s = spherical(point_in_world);
@@ -161,13 +179,11 @@ impl Tracker {
                     s[k] += sig[k] * noise[k];
                 }
                 let (p, _) = cartesian(s);
-                // A noise-free tracker's covariance is 0, which weighs nothing: none then.
-                let covariance = self.covariance(&p);
                 Ok(PointMeasurement {
                     end,
                     point_in_world: Point3::from(p),
                     world_from_plate_rotation: None,
-                    covariance_m2: Some(covariance).filter(|c| c.cholesky().is_some()),
+                    covariance_m2: self.measured_covariance(&p),
                     line: 0,
                 })
             })

@@ -27,16 +27,14 @@ use sha2::{Digest, Sha256};
 
 use super::output::{self, ReportDir};
 use super::{ReportError, format_err};
-use crate::experiment::plan::LostViews;
-use crate::experiment::runner::{
-    MethodError, MethodOutcome, MethodScore, RunResult, TrialOutcome, true_robot,
-};
+use crate::experiment::runner::{RunResult, TrialOutcome};
 use crate::experiment::scenario::{self, ScenarioError, ScenarioSet};
 use crate::experiment::shard::{MAX_SHARDS, Shard, ShardError, order};
-use crate::measure::measurement::MeasurementSet;
-use crate::measure::observe::EndViews;
-use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::Robot;
+
+mod stored;
+
+pub use stored::MAX_FIGURE;
+use stored::{PointPlan, StoredTrial};
 
 /// The manifest file of a shard report.
 pub const SHARD_FILE: &str = "shard.json";
@@ -50,6 +48,8 @@ const FORMAT: u32 = 1;
 const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 /// The largest `outcomes.json` read: 16 GiB (a trial of the head takes about 130 kB).
 const MAX_OUTCOMES_BYTES: u64 = 16 << 30;
+/// The most trials (sweep points × trials) a run may have: what a scenario file may ask for.
+pub const MAX_JOBS: usize = crate::check::MAX_TRIALS * crate::check::MAX_SWEEP_VALUES;
 
 /// A file a run read, and the SHA-256 of its bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -155,133 +155,6 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
     })
 }
 
-/// One trial's outcome as `outcomes.json` holds it: a [`TrialOutcome`] without the true robot
-/// and the root's pose (the scenario gives both), with each method by name and a failure by its
-/// text.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct StoredTrial {
-    point: usize,
-    trial: usize,
-    data: MeasurementSet,
-    views_measured: usize,
-    views_commanded: usize,
-    views: Vec<EndViews>,
-    lost_by_group: Vec<LostViews>,
-    bound_rms_m: Option<f64>,
-    bound_compensated_rms_m: Option<f64>,
-    methods: Vec<(String, Result<MethodScore, String>)>,
-}
-
-impl StoredTrial {
-    fn of(t: &TrialOutcome) -> StoredTrial {
-        StoredTrial {
-            point: t.point,
-            trial: t.trial,
-            data: t.data.clone(),
-            views_measured: t.views_measured,
-            views_commanded: t.views_commanded,
-            views: t.views.clone(),
-            lost_by_group: t.lost_by_group.clone(),
-            bound_rms_m: t.bound_rms_m,
-            bound_compensated_rms_m: t.bound_compensated_rms_m,
-            methods: (t.methods.iter())
-                .map(|m| {
-                    let result = m.result.clone().map_err(|e| e.to_string());
-                    (m.method.name().to_string(), result)
-                })
-                .collect(),
-        }
-    }
-
-    /// The trial's outcome in `set`, or why the stored trial does not belong to it.
-    fn outcome(self, set: &ScenarioSet) -> Result<TrialOutcome, String> {
-        let s = (set.points.get(self.point))
-            .ok_or_else(|| format!("sweep point {} is not in the scenario", self.point))?;
-        if self.methods.len() != s.methods.len() {
-            return Err(format!(
-                "trial {} has {} methods, the scenario {}",
-                self.trial,
-                self.methods.len(),
-                s.methods.len()
-            ));
-        }
-        let methods = (s.methods.iter().zip(self.methods))
-            .map(|(spec, (name, result))| {
-                if spec.name() != name {
-                    return Err(format!(
-                        "trial {} has method '{name}' where the scenario has '{}'",
-                        self.trial,
-                        spec.name()
-                    ));
-                }
-                Ok(MethodOutcome {
-                    method: spec.clone(),
-                    result: result.map_err(MethodError::Failed),
-                })
-            })
-            .collect::<Result<Vec<_>, String>>()?;
-        let truth = true_robot(s, self.trial);
-        let in_trial = |e: String| format!("trial {}: {e}", self.trial);
-        fits_robot(&self.data, &s.robot).map_err(in_trial)?;
-        let truth_model = CpcModel::from_robot(&truth, &s.world_from_root, &s.ends)
-            .map_err(|e| in_trial(e.to_string()))?;
-        for m in &methods {
-            if let Ok(score) = &m.result {
-                same_structure(&score.model, &truth_model)
-                    .map_err(|e| in_trial(format!("method '{}': {e}", m.method.name())))?;
-            }
-        }
-        Ok(TrialOutcome {
-            point: self.point,
-            trial: self.trial,
-            truth,
-            world_from_root: s.world_from_root,
-            data: self.data,
-            views_measured: self.views_measured,
-            views_commanded: self.views_commanded,
-            views: self.views,
-            lost_by_group: self.lost_by_group,
-            bound_rms_m: self.bound_rms_m,
-            bound_compensated_rms_m: self.bound_compensated_rms_m,
-            methods,
-        })
-    }
-}
-
-/// Refuses measurements whose indices do not fit `robot` (they would be read out of range): a
-/// shard altered consistently with its hash, or written by another build.
-fn fits_robot(data: &MeasurementSet, robot: &Robot) -> Result<(), String> {
-    crate::identify::checks::check_rows(robot, data).map_err(|e| e.to_string())?;
-    // The approach signs, which the identifiers' rows do not carry.
-    let dof = robot.dof();
-    match (data.samples.iter()).find(|s| s.approach.as_ref().is_some_and(|a| a.len() != dof)) {
-        Some(s) => Err(format!(
-            "sample {} of group {} has approach signs that do not fit a robot of {dof} movable joints",
-            s.id,
-            s.group.name(robot)
-        )),
-        None => Ok(()),
-    }
-}
-
-/// Refuses an identified model whose joints and ends are not those of the truth's model
-/// (their names, kinds and chain): its indices would be read out of range.
-fn same_structure(model: &CpcModel, truth: &CpcModel) -> Result<(), String> {
-    let joints = |m: &CpcModel| -> Vec<(String, AxisKind, Option<usize>)> {
-        (m.joints.iter())
-            .map(|j| (j.name.clone(), j.kind, j.parent))
-            .collect()
-    };
-    let ends = |m: &CpcModel| -> Vec<(String, Option<usize>)> {
-        m.ends.iter().map(|e| (e.name.clone(), e.joint)).collect()
-    };
-    if joints(model) != joints(truth) || ends(model) != ends(truth) {
-        return Err("the identified model's joints or ends are not the robot's".into());
-    }
-    Ok(())
-}
-
 /// Writes the report of one shard's `run` into `out_dir` (absent, empty or a previous shard
 /// report); it appears whole or not at all.
 pub fn write(
@@ -366,13 +239,27 @@ pub fn merge(
         )));
     }
     let set = read_scenario(first, scenario)?;
-    // The shards are read in parallel; the first error in the order given is reported.
     let all = order(&set);
+    // Before anything is sized by it.
+    for (dir, m) in &manifests {
+        if m.jobs != all.len() {
+            return Err(shard_error(
+                dir,
+                format!(
+                    "{SHARD_FILE}: jobs is {}, and the scenario has {} trials (sweep points × trials)",
+                    m.jobs,
+                    all.len()
+                ),
+            ));
+        }
+    }
+    let plans: Vec<PointPlan> = set.points.par_iter().map(PointPlan::of).collect();
+    // The shards are read in parallel; the first error in the order given is reported.
     let read: Vec<Result<Vec<TrialOutcome>, MergeError>> = manifests
         .par_iter()
-        .map(|(dir, m)| shard_outcomes(&set, &all, dir, m))
+        .map(|(dir, m)| shard_outcomes(&set, &plans, &all, dir, m))
         .collect();
-    let mut trials = Vec::with_capacity(first.jobs);
+    let mut trials = Vec::with_capacity(all.len());
     for outcomes in read {
         trials.extend(outcomes?);
     }
@@ -380,10 +267,12 @@ pub fn merge(
     Ok((set, RunResult { trials }))
 }
 
-/// The trials of the shard in `dir` (manifest `m`) as outcomes of `set`, whose jobs in
-/// [`order`] are `all`.
+/// The trials of the shard in `dir` (manifest `m`) as outcomes of `set`, whose sweep points'
+/// plans are `plans` and whose jobs in [`order`] are `all`; each stored trial checked
+/// ([`stored`]).
 fn shard_outcomes(
     set: &ScenarioSet,
+    plans: &[PointPlan],
     all: &[(usize, usize)],
     dir: &Path,
     m: &Manifest,
@@ -399,10 +288,11 @@ fn shard_outcomes(
             format!("{SHARD_FILE}: its trials are not those of shard {shard} of the scenario"),
         ));
     }
-    (read_outcomes(dir, m)?.into_iter())
-        .map(|stored| {
-            (stored.outcome(set)).map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}")))
-        })
+    let outcomes: Vec<Result<TrialOutcome, String>> = (read_outcomes(dir, m)?.into_par_iter())
+        .map(|stored| stored.outcome(set, plans))
+        .collect();
+    (outcomes.into_iter())
+        .map(|o| o.map_err(|e| shard_error(dir, format!("{OUTCOMES_FILE}: {e}"))))
         .collect()
 }
 
@@ -475,6 +365,14 @@ fn read_manifest(dir: &Path) -> Result<Manifest, MergeError> {
         return Err(err(format!(
             "written by a rig built from other source (fingerprint {}, this rig's {source}): run every shard and the merge with one build of the rig",
             m.rig_source
+        )));
+    }
+    if m.jobs > MAX_JOBS {
+        return Err(err(format!(
+            "{SHARD_FILE}: jobs is {}, more than the {MAX_JOBS} trials a run may have ({} trials × {} sweep values)",
+            m.jobs,
+            crate::check::MAX_TRIALS,
+            crate::check::MAX_SWEEP_VALUES
         )));
     }
     if m.shards == 0 || m.shards > MAX_SHARDS || m.shards > m.jobs || m.shard >= m.shards {

@@ -11,7 +11,10 @@
 //! and moved lines, truncation, garbage and repeated documents, numbers swapped for `NaN`, `inf`,
 //! `-inf`, `1e308`, `-0`, `1e-400`, huge integers (`18446744073709551615`, `1e12`), negatives and
 //! empty strings, names swapped for reserved and hostile words, CSV columns and header rewritten,
-//! TOML keys set to special values or the wrong type; and the binary's flag values.
+//! TOML keys set to special values or the wrong type; the binary's flag values; and real shard
+//! reports' `shard.json` and `outcomes.json`, edited as JSON (numbers set to special values,
+//! strings, arrays and keys changed) with the hash of the outcomes updated so that the edit
+//! gets past it.
 //!
 //! Targets:
 //! * `urdf`, `csv`, `scenario`: the library (`fuzz::library` says which calls), run in worker
@@ -19,7 +22,9 @@
 //!   abort ends only the worker;
 //! * `bin`: the binary (`fuzz::binary`), `identify`, `synth`, `sim`, `scenario` and `design`, each
 //!   with one mutated file or flag (or stdout on `/dev/full` or a closed pipe), run in a fresh
-//!   sandbox holding files of the user that must survive, killed after [`BIN_TIMEOUT`].
+//!   sandbox holding files of the user that must survive, killed after [`BIN_TIMEOUT`];
+//! * `shard`: `rig merge` of two edited shards (`fuzz::shard`), in the same sandbox under the
+//!   same oracle, and its error one line.
 //!
 //! Every case is generated from the seed, its target and its index alone, so any case can be
 //! rerun by itself. The test prints a tally per target (cases, clean errors, successes, panics,
@@ -28,12 +33,12 @@
 //! of failing cases are written under `target/fuzz-failures/` with a `REPORT.md`.
 //!
 //! Environment variables:
-//! * `RIG_FUZZ_SCALE=N`: N times as many cases (default 1: about 3 000 library and 200 binary
-//!   cases, well under a minute on two cores); `RIG_FUZZ_SCALE=100` for a long run.
+//! * `RIG_FUZZ_SCALE=N`: N times as many cases (default 1: about 3 000 library, 200 binary and
+//!   200 shard cases, well under a minute on two cores); `RIG_FUZZ_SCALE=100` for a long run.
 //! * `RIG_FUZZ_SEED=S`: another seed (default [`DEFAULT_SEED`]).
-//! * `RIG_FUZZ_CASE=TARGET:INDEX` (e.g. `urdf:17`, `bin:42`): run that one case and print its
+//! * `RIG_FUZZ_CASE=TARGET:INDEX` (e.g. `urdf:17`, `bin:42`, `shard:7`): run that one case and print its
 //!   input, what was changed, its outcome and backtrace (a binary case keeps its sandbox).
-//! * `RIG_FUZZ_TARGETS=urdf,csv,scenario,bin`: run only these targets.
+//! * `RIG_FUZZ_TARGETS=urdf,csv,scenario,bin,shard`: run only these targets.
 //! * `RIG_FUZZ_LIB_TIMEOUT_S`, `RIG_FUZZ_BIN_TIMEOUT_S`: the time bounds, seconds.
 //! * `RIG_FUZZ_JOBS=N`: parallel lanes (default 2).
 //!
@@ -51,6 +56,7 @@ mod inputs;
 mod library;
 mod mutate;
 mod oracle;
+mod shard;
 #[cfg(unix)]
 mod stops;
 mod worker;
@@ -77,11 +83,14 @@ const URDF_CASES: u64 = 1200;
 const CSV_CASES: u64 = 900;
 const SCENARIO_CASES: u64 = 900;
 const BIN_CASES: u64 = 200;
+const SHARD_CASES: u64 = 200;
 
 /// Library cases per worker process (restarted after a hang or a crash anyway).
 const LIB_BATCH: u64 = 150;
 /// Binary cases per batch of a lane.
 const BIN_BATCH: u64 = 10;
+/// Shard cases per batch of a lane.
+const SHARD_BATCH: u64 = 20;
 
 struct Config {
     seed: u64,
@@ -118,7 +127,7 @@ impl Config {
         let targets = std::env::var("RIG_FUZZ_TARGETS")
             .map(|v| v.split(',').map(|s| s.trim().to_string()).collect())
             .unwrap_or_else(|_| {
-                ["urdf", "csv", "scenario", "bin"]
+                ["urdf", "csv", "scenario", "bin", "shard"]
                     .map(String::from)
                     .to_vec()
             });
@@ -138,13 +147,14 @@ impl Config {
 enum Batch {
     Library(Target, std::ops::Range<u64>),
     Binary(std::ops::Range<u64>),
+    Shard(std::ops::Range<u64>),
 }
 
 /// One case's result.
 struct CaseResult {
     /// `urdf`, `csv`, `scenario`, `bin identify`, ...
     label: String,
-    /// `urdf`, `csv`, `scenario` or `bin`: with `index`, what `RIG_FUZZ_CASE` takes.
+    /// `urdf`, `csv`, `scenario`, `bin` or `shard`: with `index`, what `RIG_FUZZ_CASE` takes.
     target: String,
     index: u64,
     outcome: Outcome,
@@ -206,17 +216,28 @@ fn mutated_inputs_end_cleanly() {
             s += BIN_BATCH;
         }
     }
+    let mut shards = Vec::new();
+    if config.targets.iter().any(|t| t == "shard") {
+        let n = SHARD_CASES * config.scale;
+        let mut s = 0;
+        while s < n {
+            shards.push(Batch::Shard(s..(s + SHARD_BATCH).min(n)));
+            s += SHARD_BATCH;
+        }
+    }
     // Interleave, so that both lanes share the slow binary cases.
-    let (mut li, mut bi) = (lib.into_iter(), bin.into_iter());
+    let (mut li, mut bi, mut si) = (lib.into_iter(), bin.into_iter(), shards.into_iter());
     loop {
         let l = li.next();
         let b1 = bi.next();
         let b2 = bi.next();
-        if l.is_none() && b1.is_none() {
+        let s = si.next();
+        if l.is_none() && b1.is_none() && s.is_none() {
             break;
         }
         queue.extend(l);
         queue.extend(b1);
+        queue.extend(s);
         queue.extend(b2);
     }
     let queue = Mutex::new(queue);
@@ -279,6 +300,21 @@ fn run_batch(config: &Config, bases: &Bases, batch: Batch) -> Vec<CaseResult> {
                 CaseResult {
                     label: case.label(),
                     target: "bin".to_string(),
+                    index,
+                    outcome,
+                    time: t0.elapsed(),
+                }
+            })
+            .collect(),
+        Batch::Shard(range) => range
+            .map(|index| {
+                let case = shard::generate(config.seed, index);
+                let sb = binary::sandbox(&case);
+                let t0 = Instant::now();
+                let outcome = binary::run(&case, bases, &sb, config.bin_timeout);
+                CaseResult {
+                    label: "shard merge".to_string(),
+                    target: "shard".to_string(),
                     index,
                     outcome,
                     time: t0.elapsed(),
@@ -441,6 +477,15 @@ fn classes<'a>(
     map
 }
 
+/// Case `index` of a target run by the binary: `shard`'s, else `bin`'s.
+fn binary_case(config: &Config, bases: &Bases, target: &str, index: u64) -> binary::BinCase {
+    if target == "shard" {
+        shard::generate(config.seed, index)
+    } else {
+        binary::generate(config.seed, index, bases)
+    }
+}
+
 /// Files saved for case `target:index`, with a short description.
 fn save_inputs(
     config: &Config,
@@ -471,14 +516,19 @@ fn save_inputs(
             }
         }
         None => {
-            let case = binary::generate(config.seed, index, bases);
-            let d = dir.join(format!("bin-{:05}-{}", index, case.sub));
+            let case = binary_case(config, bases, target, index);
+            let d = dir.join(format!("{target}-{:05}-{}", index, case.sub));
             let _ = std::fs::create_dir_all(&d);
             for (name, bytes, base) in &case.files {
-                let _ = std::fs::write(d.join(name), bytes);
+                let path = d.join(name);
+                let _ = path.parent().map(std::fs::create_dir_all);
+                let _ = std::fs::write(&path, bytes);
                 if let Some((base_name, base)) = base {
                     let _ = writeln!(description, "  {name} (from {base_name}):");
-                    description.push_str(&mutate::diff(base, bytes));
+                    // A shard's JSON is one long line: its changes say where it was edited.
+                    if !name.ends_with(".json") {
+                        description.push_str(&mutate::diff(base, bytes));
+                    }
                 }
             }
             let _ = std::fs::write(d.join("cmd.txt"), format!("{}\n", case.command_line()));
@@ -589,11 +639,11 @@ fn run_one(config: &Config, bases: &Bases, target: &str, index: u64) {
             r.pop().expect("one result").1
         }
         None => {
-            assert_eq!(
-                target, "bin",
-                "RIG_FUZZ_CASE: unknown target '{target}' (urdf, csv, scenario or bin)"
+            assert!(
+                target == "bin" || target == "shard",
+                "RIG_FUZZ_CASE: unknown target '{target}' (urdf, csv, scenario, bin or shard)"
             );
-            let case = binary::generate(config.seed, index, bases);
+            let case = binary_case(config, bases, target, index);
             let sb = binary::sandbox(&case);
             let o = binary::run(&case, bases, &sb, config.bin_timeout);
             let kept = sb.root.keep();

@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use crate::common::{crate_path, head_urdf, rig_exit, run_rig};
 
+pub mod tamper;
+
 /// Every file under `dir`: its path relative to `dir`, and its bytes.
 fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<String, Vec<u8>>) {

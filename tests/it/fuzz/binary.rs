@@ -735,7 +735,9 @@ pub fn sandbox(case: &BinCase) -> Sandbox {
     }
     let cwd = root.path().join("a/b/cwd");
     for (name, bytes, _) in &case.files {
-        std::fs::write(cwd.join(name), bytes).expect("sandbox");
+        let path = cwd.join(name);
+        std::fs::create_dir_all(path.parent().expect("a parent")).expect("sandbox");
+        std::fs::write(path, bytes).expect("sandbox");
     }
     Sandbox { root, cwd }
 }
@@ -989,6 +991,14 @@ fn error(
         return Outcome::new(
             Kind::Violation,
             format!("{label}: unexpected exit code {code}"),
+            format!("exit {code}; stderr: {}", oracle::short(stderr.trim(), 300)),
+        );
+    }
+    // `rig merge` prints nothing but its error (no progress, no warning).
+    if case.sub == "merge" && stderr.trim_end().lines().count() > 1 {
+        return Outcome::new(
+            Kind::Violation,
+            format!("{label}: an error of more than one line"),
             format!("exit {code}; stderr: {}", oracle::short(stderr.trim(), 300)),
         );
     }
