@@ -234,8 +234,8 @@ pub fn overrun(error: &io::Error) -> Option<Overrun> {
     error.get_ref()?.downcast_ref::<Overrun>().copied()
 }
 
-/// What the file at `path` is, when it is not a regular file.
-fn not_regular(file_type: std::fs::FileType) -> Option<&'static str> {
+/// What a file of `file_type` is, when it is not a regular file (`a FIFO (named pipe)`).
+pub fn not_regular(file_type: std::fs::FileType) -> Option<&'static str> {
     if file_type.is_file() {
         return None;
     }

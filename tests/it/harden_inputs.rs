@@ -112,9 +112,21 @@ fn a_fifo_is_refused_at_once_whatever_reads_it() {
     refused(
         d,
         &["scenario", "q.toml", "--junit", "fifo", "--out", "o"],
-        &["fifo: is not a regular file: choose another --junit"],
+        &["fifo: is a FIFO (named pipe), not a file the rig can write: choose another --junit"],
+    );
+    // A FIFO as a file destination: renaming the output over it would replace it.
+    refused(
+        d,
+        &["synth", "--urdf", &urdf, "--out", "fifo"],
+        &["fifo: is a FIFO (named pipe), not a file the rig can write: choose another destination"],
     );
     assert!(!d.join("o").exists() && !d.join("x.csv").exists());
+    assert!(is_fifo(&d.join("fifo")), "the FIFO was replaced");
+}
+
+fn is_fifo(path: &Path) -> bool {
+    use std::os::unix::fs::FileTypeExt as _;
+    std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_fifo())
 }
 
 #[test]

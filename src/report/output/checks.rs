@@ -85,16 +85,26 @@ fn check_apart_outputs(dest: &Path, others: &[PathBuf]) -> Result<(), OutputErro
 }
 
 /// Checks, before any work is done, that a file may be written at `dest`: it names a file, is
-/// not a directory, its names are not too long, and its folder exists and is writable or can
-/// be made (the nearest folder that exists is a writable folder).
+/// absent or a regular file (not a directory, FIFO, device or socket, which a staged file
+/// renamed over it would replace), its names are not too long, and its folder exists and is
+/// writable or can be made (the nearest folder that exists is a writable folder).
 pub fn check_file_destination(dest: &Path) -> Result<(), OutputError> {
+    check_file_at(dest, "another destination")
+}
+
+/// [`check_file_destination`], naming `choose` (`another destination`, `another --junit`) as
+/// the way out of a refusal.
+fn check_file_at(dest: &Path, choose: &str) -> Result<(), OutputError> {
     if dest.file_name().is_none() {
         return Err(refused(dest, "names no file"));
     }
-    if dest.is_dir() {
+    // A path that cannot be looked at is left to the folder checks below, which name why.
+    if let Ok(meta) = std::fs::metadata(dest)
+        && let Some(what) = crate::input::not_regular(meta.file_type())
+    {
         return Err(refused(
             dest,
-            "is a directory, not a file the rig can write",
+            format!("is {what}, not a file the rig can write: choose {choose}"),
         ));
     }
     check_names(dest)?;
@@ -177,17 +187,9 @@ fn writable(dir: &Path) -> bool {
 /// destination ([`check_file_destination`]) that is absent or holds a JUnit report the rig
 /// wrote (marked by [`JUNIT_MARK`]); any other file there is the user's, and is not replaced.
 pub fn check_junit_destination(dest: &Path) -> Result<(), OutputError> {
-    check_file_destination(dest)?;
-    let meta = match std::fs::metadata(dest) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(io(dest)(e)),
-    };
-    if !meta.is_file() {
-        return Err(refused(
-            dest,
-            "is not a regular file: choose another --junit",
-        ));
+    check_file_at(dest, "another --junit")?;
+    if !dest.exists() {
+        return Ok(());
     }
     let mut head = Vec::new();
     std::fs::File::open(dest)
