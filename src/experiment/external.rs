@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Isometry3;
 
+use crate::check;
 use crate::identify::Identification;
 use crate::identify::identifier::{Identified, Identifier, IdentifierError};
 use crate::identify::measured_ends;
@@ -119,7 +120,9 @@ impl Identifier for ExternalCommand {
             .collect();
         run(&args, dir.path(), self.timeout).map_err(&fail)?;
         let calibrated = out.join("calibrated.urdf");
-        if !calibrated.is_file() {
+        // Whatever is there (a link, a FIFO, a folder, a huge file) is read by the URDF
+        // reader, which says what it is; only nothing at all is "wrote no".
+        if std::fs::symlink_metadata(&calibrated).is_err() {
             return Err(fail(format!(
                 "wrote no {{out}}/calibrated.urdf{}",
                 stderr_tail(dir.path())
@@ -166,7 +169,7 @@ fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
     if !exited {
         return Err(format!(
             "timed out after {} s and was killed{}",
-            crate::check::show(timeout.as_secs_f64()),
+            check::show(timeout.as_secs_f64()),
             stderr_tail(dir)
         ));
     }
@@ -176,24 +179,10 @@ fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
     Ok(())
 }
 
-/// `text` in quotes with its control characters escaped (`\n`, `\u{1b}`), as a message shows
-/// what a user or a program wrote.
+/// `text` in quotes with its control characters escaped ([`check::escape`]), as a message
+/// shows what a user or a program wrote.
 fn quoted(text: &str) -> String {
-    format!("'{}'", escaped(text))
-}
-
-/// `text` with its control characters escaped, so that nothing another program wrote (an
-/// escape sequence) reaches the terminal raw.
-fn escaped(text: &str) -> String {
-    text.chars()
-        .map(|c| {
-            if c.is_control() {
-                c.escape_default().to_string()
-            } else {
-                c.to_string()
-            }
-        })
-        .collect()
+    format!("'{}'", check::escape(text))
 }
 
 /// The last [`STDERR_LINES`] lines of the command's standard error in `dir`, as `: …` (empty
@@ -214,7 +203,8 @@ fn stderr_tail(dir: &Path) -> String {
     if lines.is_empty() {
         return String::new();
     }
-    let tail = escaped(&lines[lines.len().saturating_sub(STDERR_LINES)..].join(" | "));
+    let tail =
+        check::escape(&lines[lines.len().saturating_sub(STDERR_LINES)..].join(" | ")).into_owned();
     let tail: String = if tail.chars().count() > STDERR_CHARS {
         let skip = tail.chars().count() - STDERR_CHARS;
         format!("…{}", tail.chars().skip(skip).collect::<String>())

@@ -1,9 +1,9 @@
 //! Misbehaving external identifiers: commands that fail, die, hang, leave processes behind,
 //! write escape sequences and floods to their standard error, or put garbage, non-finite
-//! numbers, links, pipes or huge files where the rig reads their calibrated robot. Each runs as a
-//! method of one scenario beside the point method; each must be a failed trial with its reason
-//! (`trials.csv`), the run must end in bounded time with the point method's report, and nothing
-//! may be left: no process of theirs, no temporary folder.
+//! numbers, links, FIFOs, folders or a sparse 3 GB file where the rig reads their calibrated
+//! robot. Each runs as a method of one scenario beside the point method; each must be a failed
+//! trial with its reason (`trials.csv`), the run must end in bounded time with the point
+//! method's report, and nothing may be left: no process of theirs, no temporary folder.
 
 use std::path::Path;
 
@@ -70,10 +70,22 @@ const MISBEHAVIOURS: &[(&str, &str, f64, &str)] = &[
         "wrote no {out}/calibrated.urdf",
     ),
     (
+        "writes-a-fifo",
+        "mkfifo \"$1/calibrated.urdf\"",
+        10.0,
+        "cannot read: it is a FIFO (named pipe), not a regular file",
+    ),
+    (
+        "writes-a-sparse-3-gb-file",
+        "truncate -s 3G \"$1/calibrated.urdf\"",
+        10.0,
+        "cannot read: 3221225472 bytes (3 GiB), more than the 16777216 bytes (16 MiB) a URDF may have",
+    ),
+    (
         "writes-a-folder",
         "mkdir \"$1/calibrated.urdf\"",
         10.0,
-        "wrote no {out}/calibrated.urdf",
+        "cannot read: it is a directory, not a regular file",
     ),
 ];
 
