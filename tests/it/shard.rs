@@ -3,30 +3,11 @@
 //! whose trials share one true robot); a missing, duplicated or foreign shard, a changed
 //! scenario and a shard of another version are refused, naming the directory at fault.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::common::{crate_path, head_urdf, rig_exit, run_rig};
+use crate::common::{self, crate_path, head_urdf, rig_exit, run_rig};
 
 pub mod tamper;
-
-/// Every file under `dir`: its path relative to `dir`, and its bytes.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<String, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.is_dir() {
-                walk(root, &path, files);
-            } else {
-                let rel = path.strip_prefix(root).unwrap().display().to_string();
-                files.insert(rel, std::fs::read(&path).unwrap());
-            }
-        }
-    }
-    let mut files = BTreeMap::new();
-    walk(dir, dir, &mut files);
-    files
-}
 
 /// A copy, in `dir`, of the shipped scenario `name` (a path under `scenarios/`) with its robot
 /// named by absolute path and each `(from, to)` of `edits` applied once.
@@ -61,7 +42,7 @@ fn shards_merge_to_the_single_run(dir: &Path, scenario: &Path, counts: &[usize])
     let file = scenario.to_str().unwrap();
     let (ok, single_out, stderr) = run_rig(dir, &["scenario", file, "--out", "single"]);
     assert!(ok, "{stderr}");
-    let single = tree(&dir.join("single"));
+    let single = common::snapshot(&dir.join("single"));
     assert!(
         single.keys().any(|f| f.starts_with("data/")),
         "{:?}",
@@ -96,7 +77,7 @@ fn shards_merge_to_the_single_run(dir: &Path, scenario: &Path, counts: &[usize])
         let (ok, stdout, stderr) = run_rig(dir, &args);
         assert!(ok, "merge of {n}: {stderr}");
         assert_eq!(tables(&stdout), tables(&single_out), "merge of {n} shards");
-        let got = tree(&dir.join(&merged));
+        let got = common::snapshot(&dir.join(&merged));
         assert_eq!(
             got.keys().collect::<Vec<_>>(),
             single.keys().collect::<Vec<_>>(),
