@@ -252,6 +252,7 @@ fn stress(d: &Path, case: &Case, stops: usize, rng: &mut ChaCha8Rng) -> Tally {
             state = None;
         }
         let next = state.map_or(0, |s| 1 - s);
+        let spawned = Instant::now();
         let mut child = rig_command(d, &case.versions[next])
             .env("TMPDIR", d.join("tmp"))
             .stdout(std::process::Stdio::null())
@@ -276,6 +277,12 @@ fn stress(d: &Path, case: &Case, stops: usize, rng: &mut ChaCha8Rng) -> Tally {
             s
         };
         let status = child.wait().unwrap();
+        if status.success() {
+            // The references may have run while other tests loaded the machine: a run that
+            // ended before its stop says how long a run takes now, so that the delays stay
+            // within the runs.
+            took = took.min(spawned.elapsed());
+        }
         let now = contents(&out);
         let is_new = now == reference[next];
         let is_previous = match state {
