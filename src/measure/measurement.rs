@@ -56,6 +56,7 @@ use serde::{Deserialize, Serialize};
 use crate::check::{self, NumberError, escape, given};
 use crate::input::{Bounded, InputError, Kind};
 use crate::model::robot::Robot;
+use crate::model::robot::names::{COVARIANCE_COLUMNS, FIXED_COLUMNS, ORIENTATION_COLUMNS};
 
 mod values;
 
@@ -195,27 +196,6 @@ pub enum DataError {
     },
     #[error("cannot write measurements: {}", escape(.0))]
     Write(String),
-}
-
-const FIXED_COLUMNS: [&str; 6] = ["group", "sample", "end", "x", "y", "z"];
-const ORIENTATION_COLUMNS: [&str; 4] = ["qw", "qx", "qy", "qz"];
-const COVARIANCE_COLUMNS: [&str; 6] = [
-    "cov_xx_m2",
-    "cov_xy_m2",
-    "cov_xz_m2",
-    "cov_yy_m2",
-    "cov_yz_m2",
-    "cov_zz_m2",
-];
-
-/// Whether `name` is one of the file format's own columns (or the `test` group), so that a joint
-/// of that name could not be told from it: such joint names are refused where URDFs are read.
-pub fn is_reserved_name(name: &str) -> bool {
-    name == "test"
-        || name == "pose"
-        || FIXED_COLUMNS.contains(&name)
-        || ORIENTATION_COLUMNS.contains(&name)
-        || COVARIANCE_COLUMNS.contains(&name)
 }
 
 impl MeasurementSet {

@@ -509,7 +509,7 @@ fn damping_and_friction_must_be_finite_and_non_negative() {
 fn joints_may_not_take_the_measurement_files_column_names() {
     let text = head();
     for name in ["x", "group", "test", "qw", "sample", "end", "cov_xx_m2"] {
-        assert!(rig::measure::measurement::is_reserved_name(name));
+        assert!(rig::model::robot::is_reserved_name(name));
         let bad = text.replace("name=\"tilt\"", &format!("name=\"{name}\""));
         let msg = message(&bad, "r.urdf");
         let at = position_of(&bad, "r.urdf", &format!("<joint name=\"{name}\""));
