@@ -5,8 +5,9 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rig::measure::observe::{MeasurementSystem, ObservationModel, RenderSettings};
+use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::measure::placement::facing;
+use rig::measure::render::RenderSettings;
 
 fn bench_camera(c: &mut Criterion) {
     let head =

@@ -24,7 +24,7 @@ use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
-use crate::measure::observe::EndViews;
+use crate::measure::view::EndViews;
 use crate::model::robot::{JointRange, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 

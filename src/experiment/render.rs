@@ -9,8 +9,9 @@ use crate::experiment::plan::Command;
 use crate::experiment::runner::{TrialError, measurement_noise, trial_poses};
 use crate::experiment::scenario::{Measurement, Scenario};
 use crate::measure::instrument::Instrument;
-use crate::measure::observe::{MeasurementSystem, PlateObservation, RenderSettings};
+use crate::measure::observe::{MeasurementSystem, PlateObservation};
 use crate::measure::picture::{Picture, picture};
+use crate::measure::render::RenderSettings;
 use crate::measure::scene::Scene;
 use crate::model::robot::Robot;
 

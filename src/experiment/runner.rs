@@ -21,7 +21,7 @@ use crate::experiment::shard::{Shard, ShardError};
 use crate::identify::IdentifyError;
 use crate::identify::identifier::IdentifierError;
 use crate::measure::measurement::MeasurementSet;
-use crate::measure::observe::EndViews;
+use crate::measure::view::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::Robot;
 use crate::physics::{PhysicalRobot, PhysicsError, SimSettings};

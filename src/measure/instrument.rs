@@ -6,9 +6,9 @@
 use nalgebra::Isometry3;
 use serde::Serialize;
 
-use crate::measure::measurement::PointMeasurement;
 use crate::measure::observe::MeasurementSystem;
 use crate::measure::tracker::Tracker;
+use crate::measure::view::View;
 use crate::model::robot::Robot;
 use crate::truth::random::Rng;
 
@@ -44,9 +44,6 @@ impl From<MeasurementSystem> for Instrument {
         Instrument::Camera(Box::new(system))
     }
 }
-
-/// Per target: its measured point, or why its view was lost.
-pub type View = Result<PointMeasurement, String>;
 
 impl Instrument {
     /// The kind of target this instrument measures.

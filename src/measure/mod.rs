@@ -14,8 +14,10 @@
 //! * [`placement`]: where the robot stands in the measurement frame (given, or facing the
 //!   instrument).
 //! * [`picture`]: whole camera images of the posed robot, for people (`rig render`).
-//! * [`render`]: the renderer of the `render` observation model: disk patches and their
-//!   centroids.
+//! * [`render`]: the renderer of the `render` observation model and its settings: disk patches
+//!   and their centroids.
+//! * [`view`]: what an instrument makes of one target (its point, or why the view was lost),
+//!   and the tallies of the views of each end.
 //! * [`measurement`]: the measurement set and its CSV format.
 
 pub mod camera;
@@ -29,3 +31,4 @@ pub mod plate;
 pub mod render;
 pub mod scene;
 pub mod tracker;
+pub mod view;

@@ -29,8 +29,9 @@ use serde::{Deserialize, Serialize};
 use crate::measure::camera::{Camera, StereoRig, Triangulated};
 use crate::measure::measurement::PointMeasurement;
 use crate::measure::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
-use crate::measure::render::DiskRender;
+use crate::measure::render::{DiskRender, RenderSettings};
 use crate::measure::scene::{SURFACE_EPS, Scene};
+use crate::measure::view::tally;
 use crate::model::geometry::perpendicular_basis;
 use crate::model::robot::Robot;
 use crate::truth::random::{Rng, normal};
@@ -42,37 +43,6 @@ pub enum ObservationModel {
     Gaussian { sigma_px: f64 },
     /// Rendered patches and their centroids.
     Render(RenderSettings),
-}
-
-/// Rendering of disk patches.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RenderSettings {
-    /// Samples per pixel along each axis (`samples²` rays per pixel).
-    pub samples: usize,
-    /// Grey levels (0..255) of a white disk, the plate, another link, and the background.
-    pub disk_level: f64,
-    pub plate_level: f64,
-    pub link_level: f64,
-    pub background_level: f64,
-    /// Standard deviation of the sensor noise, grey levels.
-    pub noise_level: f64,
-    /// The centroid noise these settings give, pixels: used for the triangulation covariance
-    /// (measured by `tests/camera.rs`).
-    pub centroid_sigma_px: f64,
-}
-
-impl Default for RenderSettings {
-    fn default() -> Self {
-        RenderSettings {
-            samples: 8,
-            disk_level: 200.0,
-            plate_level: 30.0,
-            link_level: 80.0,
-            background_level: 10.0,
-            noise_level: 2.0,
-            centroid_sigma_px: 0.007,
-        }
-    }
 }
 
 /// What counts as a visible disk and a measured plate.
@@ -289,78 +259,6 @@ impl PlateObservation {
     pub fn point_covariance(&self) -> Option<Matrix3<f64>> {
         let pose = self.pose.as_ref().ok()?;
         Some(pose.covariance.fixed_view::<3, 3>(3, 3).into_owned())
-    }
-}
-
-/// How often one end (plate) was measured over a set of commanded configurations, and why its
-/// views were lost.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EndViews {
-    pub end: String,
-    pub commanded: usize,
-    pub measured: usize,
-    /// Lost views by cause (see [`PlateObservation::loss_cause`]), most frequent first once
-    /// [`EndViews::unseen`] has sorted them.
-    pub lost: Vec<(String, usize)>,
-}
-
-impl EndViews {
-    /// One tally per end of `robot` (link indices `ends`), each commanded `commanded` times.
-    pub fn for_ends(robot: &Robot, ends: &[usize], commanded: usize) -> Vec<EndViews> {
-        ends.iter()
-            .map(|&e| EndViews {
-                end: robot.links()[e].name.clone(),
-                commanded,
-                measured: 0,
-                lost: Vec::new(),
-            })
-            .collect()
-    }
-
-    /// Counts the causes of the lost views among `observed` (one view per tally, in the order
-    /// of the ends).
-    pub fn count_losses(views: &mut [EndViews], observed: &[crate::measure::instrument::View]) {
-        for (v, o) in views.iter_mut().zip(observed) {
-            if let Err(why) = o {
-                tally(&mut v.lost, why.clone());
-            }
-        }
-    }
-
-    /// Counts the measured `points` of `ends` (the link indices the tallies were made for).
-    pub fn count_measured(views: &mut [EndViews], ends: &[usize], points: &[PointMeasurement]) {
-        for p in points {
-            if let Some(k) = ends.iter().position(|&e| e == p.end) {
-                views[k].measured += 1;
-            }
-        }
-    }
-
-    /// Sorts every tally's causes, most frequent first, and describes the ends never measured.
-    pub fn unseen(views: &mut [EndViews]) -> Vec<String> {
-        for v in views.iter_mut() {
-            v.lost
-                .sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-        }
-        views
-            .iter()
-            .filter(|v| v.measured == 0)
-            .map(EndViews::describe)
-            .collect()
-    }
-
-    /// "plate_left: 0 of 120 views measured: 120 outside the image".
-    pub fn describe(&self) -> String {
-        let lost: Vec<String> = self.lost.iter().map(|(w, n)| format!("{n} {w}")).collect();
-        let mut s = format!(
-            "{}: {} of {} views measured",
-            self.end, self.measured, self.commanded
-        );
-        if !lost.is_empty() {
-            s.push_str(": ");
-            s.push_str(&lost.join(", "));
-        }
-        s
     }
 }
 
@@ -633,14 +531,6 @@ fn triangulated(disk: &DiskObservation) -> Triangulated {
     // A disk is `Measured` only once triangulated (see `observe_disk`), and `fit_pose` reads
     // only measured disks.
     disk.triangulated.expect("a measured disk is triangulated")
-}
-
-/// Counts one more `why` in `counts`, which keep the order in which causes first appear.
-pub(crate) fn tally(counts: &mut Vec<(String, usize)>, why: String) {
-    match counts.iter_mut().find(|(w, _)| *w == why) {
-        Some((_, n)) => *n += 1,
-        None => counts.push((why, 1)),
-    }
 }
 
 fn unit(v: Vector3<f64>) -> (Vector3<f64>, f64) {

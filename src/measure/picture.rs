@@ -11,8 +11,8 @@ use nalgebra::{Isometry3, Point2};
 use rayon::prelude::*;
 
 use crate::measure::camera::Camera;
-use crate::measure::observe::RenderSettings;
 use crate::measure::plate::PlateModel;
+use crate::measure::render::RenderSettings;
 use crate::measure::scene::Scene;
 
 /// How far behind a link's surface a plate face may lie and still be drawn in front of it, m.

@@ -1,6 +1,6 @@
-//! The renderer of the `render` observation model: the image patch around one disk's predicted
-//! image, made by casting rays against the plate's disks, the plate and every link, and the
-//! centroid of the disk's blob in it.
+//! The renderer of the `render` observation model and its settings ([`RenderSettings`]): the
+//! image patch around one disk's predicted image, made by casting rays against the plate's
+//! disks, the plate and every link, and the centroid of the disk's blob in it.
 //!
 //! * Rays: five per pixel (its corners and centre); a pixel whose five rays disagree (an edge)
 //!   is sampled `samples × samples` instead ([`RenderSettings::samples`]).
@@ -17,12 +17,43 @@
 //! The mathematics: docs/MATH.md §5g.
 
 use nalgebra::{Isometry3, Point2, Vector2};
+use serde::{Deserialize, Serialize};
 
 use crate::measure::camera::Camera;
-use crate::measure::observe::RenderSettings;
 use crate::measure::plate::PlateModel;
 use crate::measure::scene::{SURFACE_EPS, Scene};
 use crate::truth::random::{Rng, normal};
+
+/// Rendering of disk patches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RenderSettings {
+    /// Samples per pixel along each axis (`samples²` rays per pixel).
+    pub samples: usize,
+    /// Grey levels (0..255) of a white disk, the plate, another link, and the background.
+    pub disk_level: f64,
+    pub plate_level: f64,
+    pub link_level: f64,
+    pub background_level: f64,
+    /// Standard deviation of the sensor noise, grey levels.
+    pub noise_level: f64,
+    /// The centroid noise these settings give, pixels: used for the triangulation covariance
+    /// (measured by `tests/camera.rs`).
+    pub centroid_sigma_px: f64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            samples: 8,
+            disk_level: 200.0,
+            plate_level: 30.0,
+            link_level: 80.0,
+            background_level: 10.0,
+            noise_level: 2.0,
+            centroid_sigma_px: 0.007,
+        }
+    }
+}
 
 /// The disk cannot be measured: the link (robot link index) hides it, or, for the plate's own
 /// link, its blob cannot be told from its surroundings.

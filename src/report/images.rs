@@ -313,7 +313,7 @@ pub fn write(
             views += 1;
             match o.loss_cause() {
                 None => measured += 1,
-                Some(why) => crate::measure::observe::tally(&mut lost, why),
+                Some(why) => crate::measure::view::tally(&mut lost, why),
             }
         }
     }

@@ -4,9 +4,10 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
-use rig::measure::observe::{DiskStatus, MeasurementSystem, ObservationModel, RenderSettings};
+use rig::measure::observe::{DiskStatus, MeasurementSystem, ObservationModel};
 use rig::measure::placement::facing;
 use rig::measure::plate::rigid_fit_covariance;
+use rig::measure::render::RenderSettings;
 use rig::model::robot::Robot;
 use rig::truth::random::{self, uniform};
 

@@ -43,7 +43,7 @@ use crate::identify::check_model;
 use crate::identify::refine::{MAX_ITERATIONS, RefineReport, Termination};
 use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
-use crate::measure::observe::EndViews;
+use crate::measure::view::EndViews;
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::Robot;
 use crate::score::{
