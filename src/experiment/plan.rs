@@ -24,7 +24,7 @@ use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
-use crate::measure::view::EndViews;
+use crate::measure::view::{EndViews, ViewLoss};
 use crate::model::robot::{JointRange, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 
@@ -378,7 +378,7 @@ where
     let mut samples = Vec::with_capacity(cmds.len());
     let mut lost_by_group: Vec<LostViews> = Vec::new();
     for (c, world_from_link) in cmds.iter().zip(world_from_links) {
-        let before: Vec<Vec<(String, usize)>> = views.iter().map(|v| v.lost.clone()).collect();
+        let before: Vec<Vec<(ViewLoss, usize)>> = views.iter().map(|v| v.lost.clone()).collect();
         let points = observer.observe(truth, world_from_link.as_ref(), ends, &mut views);
         EndViews::count_measured(&mut views, ends, &points);
         // The causes this command's views were lost for, under its group.
@@ -412,22 +412,22 @@ where
 pub struct LostViews {
     /// The group: a joint's name, `pose` or `test`.
     pub group: String,
-    /// Why (see [`crate::measure::observe::PlateObservation::loss_cause`]).
-    pub cause: String,
+    /// Why (shown as its text).
+    pub cause: ViewLoss,
     pub views: usize,
 }
 
 impl LostViews {
     /// Adds `views` lost for `cause` in `group` to `tally` (in the order first seen).
-    pub fn add(tally: &mut Vec<LostViews>, group: String, cause: &str, views: usize) {
+    pub fn add(tally: &mut Vec<LostViews>, group: String, cause: &ViewLoss, views: usize) {
         match tally
             .iter_mut()
-            .find(|l| l.group == group && l.cause == cause)
+            .find(|l| l.group == group && l.cause == *cause)
         {
             Some(l) => l.views += views,
             None => tally.push(LostViews {
                 group,
-                cause: cause.to_string(),
+                cause: cause.clone(),
                 views,
             }),
         }

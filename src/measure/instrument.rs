@@ -1,12 +1,12 @@
 //! The measurement instruments the rig simulates, behind one face: the stereo camera
 //! ([`MeasurementSystem`], nine-disk plates) and the laser tracker ([`Tracker`], reflectors).
 //! Each measures the targets (the ends) of a posed robot and gives, per target, its point with
-//! covariance or why the view was lost, in the words the reports tally.
+//! covariance or why the view was lost ([`View`]).
 
 use nalgebra::Isometry3;
 use serde::Serialize;
 
-use crate::measure::observe::MeasurementSystem;
+use crate::measure::observe::{MeasurementSystem, PlateObservation};
 use crate::measure::tracker::Tracker;
 use crate::measure::view::View;
 use crate::model::robot::Robot;
@@ -87,12 +87,6 @@ impl Instrument {
 }
 
 /// The camera's plate observations as views.
-fn views(observed: Vec<crate::measure::observe::PlateObservation>) -> Vec<View> {
-    observed
-        .iter()
-        .map(|o| {
-            o.to_point()
-                .ok_or_else(|| o.loss_cause().unwrap_or_default())
-        })
-        .collect()
+fn views(observed: Vec<PlateObservation>) -> Vec<View> {
+    observed.iter().map(PlateObservation::view).collect()
 }

@@ -31,7 +31,7 @@ use crate::measure::measurement::PointMeasurement;
 use crate::measure::plate::{PlateModel, rigid_fit, rigid_fit_covariance};
 use crate::measure::render::{DiskRender, RenderSettings};
 use crate::measure::scene::{SURFACE_EPS, Scene};
-use crate::measure::view::tally;
+use crate::measure::view::{View, ViewLoss, tally};
 use crate::model::geometry::perpendicular_basis;
 use crate::model::robot::Robot;
 use crate::truth::random::{Rng, normal};
@@ -226,33 +226,38 @@ impl PlateObservation {
         })
     }
 
-    /// Why the plate was not measured, in a few words (the most common reason among its lost
-    /// disks: "outside the image", "too oblique", "hidden by LINK", "behind the camera", "not
-    /// triangulated"), or `None` when it was measured.
-    pub fn loss_cause(&self) -> Option<String> {
-        if self.pose.is_ok() {
-            return None;
-        }
-        let mut counts: Vec<(String, usize)> = Vec::new();
+    /// The calibration point measurement, or why the plate was not measured.
+    pub fn view(&self) -> View {
+        self.to_point().ok_or_else(|| self.cause_of_loss())
+    }
+
+    /// Why the plate was not measured (the most common reason among its lost disks: "outside
+    /// the image", "too oblique", "hidden by LINK", "behind the camera", "not triangulated"), or
+    /// `None` when it was measured.
+    pub fn loss_cause(&self) -> Option<ViewLoss> {
+        self.pose.is_err().then(|| self.cause_of_loss())
+    }
+
+    /// The most common reason among the lost disks, the first of them on a tie (counts keep
+    /// the disks' order); "disks in a line" when no disk was lost.
+    fn cause_of_loss(&self) -> ViewLoss {
+        let mut counts: Vec<(ViewLoss, usize)> = Vec::new();
         for d in &self.disks {
             let why = match &d.status {
                 DiskStatus::Measured => continue,
-                DiskStatus::Behind { .. } => "behind the camera".to_string(),
-                DiskStatus::OutsideImage { .. } => "outside the image".to_string(),
-                DiskStatus::TooOblique { .. } => "too oblique".to_string(),
-                DiskStatus::Occluded { link, .. } => format!("hidden by {link}"),
-                DiskStatus::NotTriangulated => "not triangulated".to_string(),
+                DiskStatus::Behind { .. } => ViewLoss::BehindCamera,
+                DiskStatus::OutsideImage { .. } => ViewLoss::OutsideImage,
+                DiskStatus::TooOblique { .. } => ViewLoss::TooOblique,
+                DiskStatus::Occluded { link, .. } => ViewLoss::HiddenBy { link: link.clone() },
+                DiskStatus::NotTriangulated => ViewLoss::NotTriangulated,
             };
             tally(&mut counts, why);
         }
-        // The first of the most common reasons (counts keep the disks' order).
         let best = counts.iter().map(|(_, n)| *n).max();
-        Some(
-            counts
-                .into_iter()
-                .find(|(_, n)| Some(*n) == best)
-                .map_or("disks in a line".to_string(), |(w, _)| w),
-        )
+        counts
+            .into_iter()
+            .find(|(_, n)| Some(*n) == best)
+            .map_or(ViewLoss::DisksInLine, |(w, _)| w)
     }
 
     /// The point's 3×3 covariance (the translation block of the pose covariance), m².

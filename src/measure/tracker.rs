@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::measure::measurement::PointMeasurement;
 use crate::measure::scene::{SURFACE_EPS, Scene};
+use crate::measure::view::{View, ViewLoss};
 use crate::model::robot::Robot;
 use crate::truth::random::{Rng, normal};
 use nalgebra::Isometry3;
@@ -63,9 +64,6 @@ impl Default for Tracker {
 
 /// Where a robot's targets stand from the station unless told otherwise, m.
 pub const DEFAULT_DISTANCE_M: f64 = 2.0;
-
-/// The words for a reflector out of the station's range.
-pub const OUT_OF_RANGE: &str = "out of the tracker's range";
 
 /// Spherical coordinates (range, horizontal angle, vertical angle) of a point seen from the
 /// station.
@@ -131,22 +129,24 @@ impl Tracker {
         robot: &Robot,
         scene: &Scene,
         world_from_target: &Isometry3<f64>,
-    ) -> Option<String> {
+    ) -> Option<ViewLoss> {
         let p = world_from_target.translation.vector;
         let r = p.norm();
         if !(r >= self.min_range_m && r <= self.max_range_m) {
-            return Some(OUT_OF_RANGE.to_string());
+            return Some(ViewLoss::OutOfRange);
         }
         let normal = world_from_target.rotation * Vector3::z();
         if crate::model::geometry::angle_between(&normal, &-p) > self.acceptance_rad {
-            return Some("too oblique".to_string());
+            return Some(ViewLoss::TooOblique);
         }
         let dir = p / r;
         let reach = r - self.reflector_radius_m - SURFACE_EPS;
         if reach > 0.0
             && let Some(hit) = scene.first_hit(&Point3::origin(), &dir, reach)
         {
-            return Some(format!("hidden by {}", robot.links()[hit.link].name));
+            return Some(ViewLoss::HiddenBy {
+                link: robot.links()[hit.link].name.clone(),
+            });
         }
         None
     }
@@ -161,7 +161,7 @@ impl Tracker {
         world_from_link: &[Isometry3<f64>],
         ends: &[usize],
         mut rng: Option<&mut Rng>,
-    ) -> Vec<Result<PointMeasurement, String>> {
+    ) -> Vec<View> {
         let scene = Scene::new(robot, world_from_link);
         ends.iter()
             .map(|&end| {

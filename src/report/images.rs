@@ -300,7 +300,7 @@ pub fn write(
     let mut csv = String::from(DISKS_HEADER);
     csv.push('\n');
     let (mut measured, mut views) = (0, 0);
-    let mut lost: Vec<(String, usize)> = Vec::new();
+    let mut lost: Vec<(crate::measure::view::ViewLoss, usize)> = Vec::new();
     for (f, [left, right]) in rendering.frames.iter().zip(&images) {
         report.write(&format!("cmd{:03}_left.png", f.index), left)?;
         report.write(&format!("cmd{:03}_right.png", f.index), right)?;

@@ -6,7 +6,8 @@ use crate::common;
 
 use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
 use rig::experiment::scenario::ScenarioSet;
-use rig::measure::tracker::{OUT_OF_RANGE, Tracker};
+use rig::measure::tracker::Tracker;
+use rig::measure::view::ViewLoss;
 use rig::model::robot::Robot;
 use rig::report::Summary;
 use rig::truth::random;
@@ -99,13 +100,13 @@ fn tracker_views_are_lost_out_of_range_too_oblique_or_hidden_by_a_link() {
         tracker.observe(&robot, &poses, &[smr], None).remove(0)
     };
     assert!(view([0.0, 0.0], 2.0).is_ok());
-    assert_eq!(view([0.0, 0.0], 0.5).unwrap_err(), OUT_OF_RANGE);
-    assert_eq!(view([0.0, 0.0], 25.0).unwrap_err(), OUT_OF_RANGE);
+    assert!(matches!(view([0.0, 0.0], 0.5), Err(ViewLoss::OutOfRange)));
+    assert!(matches!(view([0.0, 0.0], 25.0), Err(ViewLoss::OutOfRange)));
     // The bar turned by 40° turns the reflector beyond its 30° acceptance.
-    assert_eq!(view([0.7, 0.0], 2.0).unwrap_err(), "too oblique");
+    assert!(matches!(view([0.7, 0.0], 2.0), Err(ViewLoss::TooOblique)));
     // The shield swung up between the station and the reflector.
     let hidden = view([0.0, std::f64::consts::FRAC_PI_2], 2.0);
-    assert_eq!(hidden.unwrap_err(), "hidden by shield");
+    assert!(matches!(hidden, Err(ViewLoss::HiddenBy { link }) if link == "shield"));
 }
 
 /// `scenarios/NAME.toml` with `edits` (text replacements) applied, parsed as if shipped.

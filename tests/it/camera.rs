@@ -8,6 +8,7 @@ use rig::measure::observe::{DiskStatus, MeasurementSystem, ObservationModel};
 use rig::measure::placement::facing;
 use rig::measure::plate::rigid_fit_covariance;
 use rig::measure::render::RenderSettings;
+use rig::measure::view::ViewLoss;
 use rig::model::robot::Robot;
 use rig::truth::random::{self, uniform};
 
@@ -419,10 +420,7 @@ fn synth_counts_the_views_of_configurations_that_leave_no_sample() {
     assert_eq!(problem.views_commanded(), 5);
     assert_eq!(problem.views_measured(), 1);
     assert_eq!(problem.views.len(), 1);
-    assert_eq!(
-        problem.views[0].lost,
-        vec![("outside the image".to_string(), 4)]
-    );
+    assert_eq!(problem.views[0].lost, vec![(ViewLoss::OutsideImage, 4)]);
 }
 
 #[test]
@@ -443,7 +441,7 @@ fn lost_plate_views_are_counted_by_group_and_cause() {
     assert!(
         p.lost_views
             .iter()
-            .any(|l| l.group == "pan" && l.cause == "too oblique"),
+            .any(|l| l.group == "pan" && l.cause == ViewLoss::TooOblique),
         "{:?}",
         p.lost_views
     );

@@ -43,7 +43,7 @@ use crate::identify::check_model;
 use crate::identify::refine::{MAX_ITERATIONS, RefineReport, Termination};
 use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
-use crate::measure::view::EndViews;
+use crate::measure::view::{EndViews, ViewLoss};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::Robot;
 use crate::score::{
@@ -241,7 +241,7 @@ impl StoredTrial {
                 s.ends.len()
             ));
         }
-        let mut lost_by_cause: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut lost_by_cause: BTreeMap<&ViewLoss, usize> = BTreeMap::new();
         let mut measured = 0;
         for (v, &e) in self.views.iter().zip(&s.ends) {
             let end = &s.robot.links()[e].name;
@@ -256,7 +256,7 @@ impl StoredTrial {
                 if *n == 0 || *n > commanded || v.lost[..i].iter().any(|(c, _)| c == cause) {
                     return Err(format!(
                         "views of '{end}': {n} lost for '{}', of {commanded} commanded (or that cause twice)",
-                        shown(cause)
+                        shown(&cause.to_string())
                     ));
                 }
                 lost = lost.saturating_add(*n);
@@ -295,9 +295,9 @@ impl StoredTrial {
         &self,
         plan: &PointPlan,
         ends: usize,
-        by_end: &BTreeMap<&str, usize>,
+        by_end: &BTreeMap<&ViewLoss, usize>,
     ) -> Result<(), String> {
-        let mut by_group: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut by_group: BTreeMap<&ViewLoss, usize> = BTreeMap::new();
         for (i, l) in self.lost_by_group.iter().enumerate() {
             let commands = plan.per_group.get(&l.group).copied().unwrap_or(0);
             let twice =
@@ -307,7 +307,7 @@ impl StoredTrial {
                     "lost_by_group: {} views of group '{}' lost for '{}', where the plan commands {} views of the group (or that group and cause twice)",
                     l.views,
                     shown(&l.group),
-                    shown(&l.cause),
+                    shown(&l.cause.to_string()),
                     commands * ends
                 ));
             }
@@ -317,13 +317,13 @@ impl StoredTrial {
         if by_group != *by_end {
             let cause = (by_group.keys().chain(by_end.keys()))
                 .find(|c| by_group.get(*c) != by_end.get(*c))
-                .copied()
-                .unwrap_or_default();
-            let count = |m: &BTreeMap<&str, usize>| m.get(cause).copied().unwrap_or(0);
+                .copied();
+            let count =
+                |m: &BTreeMap<&ViewLoss, usize>| cause.and_then(|c| m.get(c)).copied().unwrap_or(0);
             return Err(format!(
                 "lost_by_group: {} views lost for '{}' by group, and {} by end",
                 count(&by_group),
-                shown(cause),
+                shown(&cause.map(ViewLoss::to_string).unwrap_or_default()),
                 count(by_end)
             ));
         }
