@@ -52,10 +52,9 @@ use nalgebra::Vector3;
 
 use crate::check::show;
 use crate::identify::fit::{JointFitResult, LeaveOneOut, RESIDUAL_FLOOR_M};
-use crate::identify::point::FitInput;
 use crate::identify::{IdentifyError, link_name, names};
 use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
-use crate::model::cpc::CpcModel;
+use crate::model::cpc::{CpcJoint, CpcModel};
 use crate::model::robot::Robot;
 
 /// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
@@ -219,6 +218,21 @@ pub struct GroupData<'a> {
     pub usable: Vec<&'a Sample>,
     /// All samples of the group.
     pub all: Vec<&'a Sample>,
+}
+
+/// What a per-joint fit gets from the base-first driver ([`crate::identify::base_first`]),
+/// and what its checks judge it on.
+pub struct FitInput<'a> {
+    /// The movable joint being calibrated.
+    pub k: usize,
+    /// Its checked group.
+    pub group: &'a GroupData<'a>,
+    /// The joints identified so far (all of `k`'s chain).
+    pub joints: &'a [CpcJoint],
+    /// The pseudo point (mean of the group's ends) of every usable sample, in `{(k-1)'}`.
+    pub points: Vec<Vector3<f64>>,
+    /// The joint's value in every usable sample.
+    pub values: Vec<f64>,
 }
 
 /// Collects and checks the group of movable joint `k`.

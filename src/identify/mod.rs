@@ -14,6 +14,7 @@
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 
+pub mod base_first;
 pub mod bound;
 pub mod checks;
 pub mod compensated;
