@@ -380,7 +380,7 @@ pub fn against_true_nongeometric(
                 relative_error: relative_error(identified, truth),
                 standard_error: standard_error.filter(|v| v.is_finite()),
                 reason: match term {
-                    Term::NotIdentifiable { reason } => Some(reason.clone()),
+                    Term::NotIdentifiable { reason } => Some(reason.to_string()),
                     Term::Identified { .. } => None,
                 },
             }

@@ -139,11 +139,12 @@ pub fn assess(s: &Scenario, plan: &Plan) -> (Prediction, Vec<QuantityBound>) {
         .methods
         .iter()
         .any(|m| *m == Method::Compensated)
-        .then(|| compensated::bound(&e.truth_model, &s.robot, &e.data, &e.tests))
+        .then(|| compensated::bound(&e.truth_model, &s.robot, &e.data, &e.tests).ok())
         .flatten();
     let prediction = Prediction {
-        bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests),
-        compensated_rms_m: extended.as_ref().and_then(|b| b.rms_m),
+        bound_rms_m: crate::identify::bound::bound_rms(&e.truth_model, &s.robot, &e.data, &e.tests)
+            .ok(),
+        compensated_rms_m: extended.as_ref().and_then(|b| b.rms_m.clone().ok()),
         all_visible: e.all_visible,
     };
     let Some(bound) = extended else {
@@ -166,7 +167,7 @@ pub fn assess(s: &Scenario, plan: &Plan) -> (Prediction, Vec<QuantityBound>) {
                     };
                     (se.filter(|v| v.is_finite()), None)
                 }
-                TermBound::NotIdentifiable { reason } => (None, Some(reason.clone())),
+                TermBound::NotIdentifiable { reason } => (None, Some(reason.to_string())),
             };
             QuantityBound {
                 name,

@@ -405,10 +405,12 @@ pub fn bounds(
     data: &MeasurementSet,
     test_configs: &[Vec<f64>],
 ) -> (Option<f64>, Option<f64>) {
-    let plain = crate::identify::bound::bound_rms(truth_model, &s.robot, data, test_configs);
+    let plain = crate::identify::bound::bound_rms(truth_model, &s.robot, data, test_configs).ok();
     // The extended bound only where the compensated method runs (it costs a normal matrix).
     let compensated = (s.methods.iter().any(|m| *m == Method::Compensated))
-        .then(|| crate::identify::compensated::bound_rms(truth_model, &s.robot, data, test_configs))
+        .then(|| {
+            crate::identify::compensated::bound_rms(truth_model, &s.robot, data, test_configs).ok()
+        })
         .flatten();
     (plain, compensated)
 }

@@ -6,10 +6,11 @@
 //! The information is accumulated like the refinement's normal equations, in the same local
 //! parameters, with the same checks of the rows and of the rank
 //! ([`crate::identify::likelihood`]): a plan whose rows cannot be used, or that cannot determine
-//! the model, has no bound.
+//! the model, has no bound; why not is said by a [`BoundError`].
 
 use nalgebra::{Cholesky, DMatrix, Vector3};
 
+use crate::identify::IdentifyError;
 use crate::identify::likelihood::{
     JointTerms, Layout, Rows, normal_equations, point_and_columns, rank_check,
 };
@@ -17,44 +18,76 @@ use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
 
+/// Why a plan has no Cramér–Rao bound.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoundError {
+    /// Without covariances there is no information to invert.
+    #[error("the measurements carry no covariances")]
+    NoCovariance,
+    /// A row cannot be used, or the rows cannot determine the model.
+    #[error(transparent)]
+    Rows(#[from] IdentifyError),
+    /// The information matrix is not positive definite.
+    #[error("the information matrix cannot be inverted")]
+    Singular,
+    /// A test configuration has not one value per joint of the model.
+    #[error("test configuration {index} has {values} joint values, the model {dof} joints")]
+    TestConfiguration {
+        index: usize,
+        values: usize,
+        dof: usize,
+    },
+    /// No test point to predict the error at (no configuration, or no end).
+    #[error("no test point to predict the error at")]
+    NoTestPoint,
+    /// The predicted error is not a finite number.
+    #[error("the predicted error is not finite")]
+    NotFinite,
+}
+
 /// The Cramér–Rao bound of a set of calibration rows for the true model `truth`: the predicted
-/// RMS held-out position error over `test_configs` and every end, metres. `None` when the rows
-/// carry no covariances, a row cannot be used, or the information is rank deficient (see
+/// RMS held-out position error over `test_configs` and every end, metres. An error when the
+/// rows carry no covariances, a row cannot be used, or the information is rank deficient (see
 /// [`crate::identify::likelihood`]): a plan that cannot determine the model has no bound.
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
     data: &MeasurementSet,
     test_configs: &[Vec<f64>],
-) -> Option<f64> {
+) -> Result<f64, BoundError> {
     if !data.has_covariance() {
-        return None;
+        return Err(BoundError::NoCovariance);
     }
     let layout = Layout::of(truth);
-    let rows = Rows::new(truth, robot, data).ok()?;
+    let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);
-    rank_check(&info, truth, &layout).ok()?;
-    let cov = Cholesky::new(info)?.inverse();
+    rank_check(&info, truth, &layout)?;
+    let cov = Cholesky::new(info).ok_or(BoundError::Singular)?.inverse();
     held_out_rms(truth, &layout, &cov, test_configs)
 }
 
 /// The RMS held-out position error over `test_configs` and every end, metres, that the
 /// covariance `cov` of `truth`'s local parameters (`layout`, the first columns of `cov`)
-/// predicts.
+/// predicts; an error when a configuration does not fit the model, there is no test point, or
+/// the figure is not finite.
 pub(crate) fn held_out_rms(
     truth: &CpcModel,
     layout: &Layout,
     cov: &DMatrix<f64>,
     test_configs: &[Vec<f64>],
-) -> Option<f64> {
+) -> Result<f64, BoundError> {
     let cov = cov.view((0, 0), (layout.len, layout.len));
     let terms = JointTerms::of(truth);
     let mut columns = vec![Vector3::zeros(); layout.len];
     let mut sum = 0.0;
     let mut n = 0.0;
-    for q in test_configs {
+    for (index, q) in test_configs.iter().enumerate() {
         if q.len() != truth.dof() {
-            return None;
+            return Err(BoundError::TestConfiguration {
+                index,
+                values: q.len(),
+                dof: truth.dof(),
+            });
         }
         let moved = truth.world_from_moved(q);
         for e in 0..truth.ends.len() {
@@ -65,5 +98,11 @@ pub(crate) fn held_out_rms(
         }
     }
     let rms = (sum / n).sqrt();
-    (n > 0.0 && rms.is_finite()).then_some(rms)
+    if n == 0.0 {
+        return Err(BoundError::NoTestPoint);
+    }
+    if !rms.is_finite() {
+        return Err(BoundError::NotFinite);
+    }
+    Ok(rms)
 }

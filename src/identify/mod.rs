@@ -21,6 +21,7 @@ pub mod compensated;
 pub mod fit;
 pub mod identifier;
 pub mod likelihood;
+pub mod lm;
 pub mod point;
 pub mod pose;
 pub mod refine;
@@ -338,7 +339,7 @@ pub struct JointFit {
 }
 
 /// An identified model and how it was obtained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Identification {
     pub model: CpcModel,
     pub fits: Vec<JointFit>,

@@ -33,4 +33,3 @@ pub fn point_fit(robot: &Robot, input: &FitInput<'_>) -> Result<JointFitResult, 
         })
     }
 }
-

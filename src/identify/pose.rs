@@ -25,9 +25,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
-use crate::identify::fit::{JointFitResult, RESIDUAL_FLOOR_M, inverse_normal, leave_one_out};
 use crate::identify::base_first::{base_first, chain_frame};
 use crate::identify::checks::FitInput;
+use crate::identify::fit::{JointFitResult, RESIDUAL_FLOOR_M, inverse_normal, leave_one_out};
 use crate::identify::point::point_fit;
 use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::{Group, MeasurementSet};

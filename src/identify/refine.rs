@@ -2,7 +2,7 @@
 //!
 //! Refinement minimises `Σ rᵀ Σ⁻¹ r` over all calibration rows, `r` the measured minus the
 //! modelled point and `Σ` the row's covariance (identity when the file has none), by
-//! Levenberg–Marquardt in the local parameters of [`crate::identify::likelihood`] from the
+//! Levenberg–Marquardt ([`crate::identify::lm`]) in the local parameters of [`crate::identify::likelihood`] from the
 //! closed-form (Method-I) solution, or, from data at arbitrary configurations (`pose` rows) without
 //! every joint's group, from the nominal model placed by a rigid fit ([`start`]). It reports how it ended ([`Termination`]), its iterations and
 //! the χ² of the residuals against the degrees of freedom: a χ² far above them means the
@@ -13,108 +13,15 @@
 //! Jacobian must have full rank at the start, or the refinement fails naming the parameters of
 //! the undetermined direction (see [`crate::identify::likelihood`]).
 
-use std::fmt;
-use std::str::FromStr;
-
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Isometry3};
+use nalgebra::{DVector, Isometry3};
 use serde::{Deserialize, Serialize};
 
 use crate::identify::likelihood::{Layout, Rows, apply, cost, normal_equations, rank_check};
+use crate::identify::lm::{Problem, Termination, descend};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
-
-/// Most Levenberg–Marquardt iterations.
-pub const MAX_ITERATIONS: usize = 100;
-/// The Levenberg–Marquardt damping of the first step, relative to the normal matrix's diagonal.
-/// Small, since Method-I starts the descent close to the optimum: nearly a Gauss–Newton step,
-/// which on the head converges in about 5 iterations where a damping of 1e-3 took 11 (the
-/// damping slows the steps along the weakly determined directions); a step that raises the
-/// cost raises the damping.
-pub const INITIAL_DAMPING: f64 = 1e-6;
-
-/// Why the refinement stopped (after argmin's `TerminationReason`). Displayed as
-/// `converged: cost changed by 1.234e-15`, `converged: no step lowers the cost` or
-/// `stopped: 100 iterations`, and written so in JSON files, with the cost change's every digit
-/// (`1.2345678901234e-15`) so that it reads back exactly.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Termination {
-    /// The last accepted step lowered the cost by at most 1e-12 of it, or moved the parameters
-    /// by less than 1e-13: `cost_change` is that step's decrease of the cost.
-    Converged { cost_change: f64 },
-    /// No damped step lowers the cost: the model is at a minimum to rounding.
-    NoDescent,
-    /// The iteration limit was reached before convergence.
-    MaxIterations(usize),
-}
-
-impl Termination {
-    /// Whether the refinement converged (to a minimum, by either test) rather than ran out of
-    /// iterations.
-    pub fn converged(&self) -> bool {
-        !matches!(self, Termination::MaxIterations(_))
-    }
-}
-
-impl fmt::Display for Termination {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Termination::Converged { cost_change } => {
-                write!(f, "converged: cost changed by {cost_change:.3e}")
-            }
-            Termination::NoDescent => write!(f, "converged: no step lowers the cost"),
-            Termination::MaxIterations(n) => write!(f, "stopped: {n} iterations"),
-        }
-    }
-}
-
-/// A text that is not one of [`Termination`]'s.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("not a refinement termination: '{0}'")]
-pub struct UnknownTermination(pub String);
-
-impl FromStr for Termination {
-    type Err = UnknownTermination;
-
-    /// Reads the text [`Termination`]'s `Display` writes (the cost change to its three digits).
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let unknown = || UnknownTermination(s.to_string());
-        if s == "converged: no step lowers the cost" {
-            return Ok(Termination::NoDescent);
-        }
-        if let Some(change) = s.strip_prefix("converged: cost changed by ") {
-            let cost_change = change.parse().map_err(|_| unknown())?;
-            return Ok(Termination::Converged { cost_change });
-        }
-        let n = s
-            .strip_prefix("stopped: ")
-            .and_then(|rest| rest.strip_suffix(" iterations"))
-            .ok_or_else(unknown)?;
-        Ok(Termination::MaxIterations(
-            n.parse().map_err(|_| unknown())?,
-        ))
-    }
-}
-
-impl Serialize for Termination {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        match self {
-            // `{:e}` is the shortest text that reads back as the same number.
-            Termination::Converged { cost_change } => {
-                serializer.collect_str(&format_args!("converged: cost changed by {cost_change:e}"))
-            }
-            _ => serializer.collect_str(self),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for Termination {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(deserializer)?;
-        text.parse().map_err(serde::de::Error::custom)
-    }
-}
 
 /// How the refinement ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -179,16 +86,6 @@ impl RefineReport {
     }
 }
 
-/// A least-squares problem Levenberg–Marquardt descends: a state, its cost, and the state moved
-/// by a step of local coordinates.
-pub(crate) trait Problem {
-    type State: Clone;
-    /// The weighted cost at `state`.
-    fn cost(&self, state: &Self::State) -> f64;
-    /// `state` moved by the local coordinates `delta`.
-    fn apply(&self, state: &Self::State, delta: &DVector<f64>) -> Self::State;
-}
-
 /// The plain CPC model over its rows.
 struct CpcProblem<'a> {
     rows: &'a Rows<'a>,
@@ -207,56 +104,6 @@ impl Problem for CpcProblem<'_> {
     }
 }
 
-/// The Levenberg–Marquardt state: the problem's state and cost, and the damping.
-pub(crate) struct Descent<'a, P: Problem> {
-    pub(crate) problem: &'a P,
-    pub(crate) state: P::State,
-    pub(crate) cost: f64,
-    pub(crate) lambda: f64,
-}
-
-impl<'a, P: Problem> Descent<'a, P> {
-    /// A descent from `state`, damping [`INITIAL_DAMPING`].
-    pub(crate) fn new(problem: &'a P, state: P::State) -> Self {
-        let cost = problem.cost(&state);
-        Descent {
-            problem,
-            state,
-            cost,
-            lambda: INITIAL_DAMPING,
-        }
-    }
-
-    /// One iteration from the normal equations `h`, `g` at the current state: raises the damping
-    /// until a step lowers the cost and takes it. Returns how the refinement ends, if it does.
-    pub(crate) fn iterate(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> Option<Termination> {
-        let n = h.nrows();
-        while self.lambda < 1e12 {
-            let mut damped = h.clone();
-            for i in 0..n {
-                damped[(i, i)] += self.lambda * h[(i, i)].max(1e-30);
-            }
-            let Some(chol) = Cholesky::<f64, Dyn>::new(damped) else {
-                self.lambda *= 10.0;
-                continue;
-            };
-            let delta = chol.solve(g);
-            let candidate = self.problem.apply(&self.state, &delta);
-            let new_cost = self.problem.cost(&candidate);
-            if new_cost <= self.cost {
-                let gain = self.cost - new_cost;
-                self.state = candidate;
-                self.cost = new_cost;
-                self.lambda = (self.lambda / 3.0).max(1e-12);
-                let converged = gain <= 1e-12 * self.cost.max(1e-300) || delta.norm() < 1e-13;
-                return converged.then_some(Termination::Converged { cost_change: gain });
-            }
-            self.lambda *= 5.0;
-        }
-        Some(Termination::NoDescent)
-    }
-}
-
 /// Refines `start` (usually Method-I's model) against the calibration rows of `data`. Fails,
 /// naming the row, when a row cannot be used, and, naming the parameters, when the rows cannot
 /// determine the model (see the module docs).
@@ -270,32 +117,24 @@ pub fn refine(
         rows: &rows,
         layout: Layout::of(start),
     };
-    let mut descent = Descent::new(&problem, start.clone());
-    let initial = descent.cost;
-    let mut iterations = 0;
-    let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
     let mut relative_singular_value = None;
-    for it in 1..=MAX_ITERATIONS {
-        iterations = it;
-        let (h, g, _) = normal_equations(&descent.state, &problem.layout, &rows);
+    let descended = descend(&problem, start.clone(), |_, state| {
+        let (h, g, _) = normal_equations(state, &problem.layout, &rows);
         if relative_singular_value.is_none() {
-            relative_singular_value = Some(rank_check(&h, &descent.state, &problem.layout)?);
+            relative_singular_value = Some(rank_check(&h, state, &problem.layout)?);
         }
-        if let Some(end) = descent.iterate(&h, &g) {
-            termination = end;
-            break;
-        }
-    }
-    check_model(&descent.state)?;
+        Ok((h, g))
+    })?;
+    check_model(&descended.state)?;
     let report = RefineReport::of(
-        termination,
-        iterations,
-        (initial, descent.cost),
+        descended.termination,
+        descended.iterations,
+        (descended.initial_cost, descended.cost),
         (3 * rows.count, problem.layout.len),
         rows.weighted,
         relative_singular_value.unwrap_or(1.0),
     )?;
-    Ok((descent.state, report))
+    Ok((descended.state, report))
 }
 
 /// Where a refining method starts: Method-I's model when every movable joint has its
@@ -352,46 +191,4 @@ pub fn refined_method(
     let (model, report) = refine(robot, data, &id.model)?;
     id.model = model;
     Ok((id, report))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn termination_texts_are_the_reports_and_read_back() {
-        for (t, text) in [
-            (
-                Termination::Converged {
-                    cost_change: 1.25e-15,
-                },
-                "converged: cost changed by 1.250e-15",
-            ),
-            (
-                Termination::Converged { cost_change: 0.0 },
-                "converged: cost changed by 0.000e0",
-            ),
-            (Termination::NoDescent, "converged: no step lowers the cost"),
-            (Termination::MaxIterations(100), "stopped: 100 iterations"),
-        ] {
-            assert_eq!(t.to_string(), text);
-            let back: Termination = text.parse().unwrap();
-            assert_eq!(back.to_string(), text);
-            assert_eq!(
-                back.converged(),
-                !matches!(t, Termination::MaxIterations(_))
-            );
-            let json = serde_json::to_string(&t).unwrap();
-            assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), t);
-        }
-        // Every digit is written in JSON files, so the value reads back exactly.
-        let t = Termination::Converged {
-            cost_change: 7.344169716816396e-11,
-        };
-        let json = serde_json::to_string(&t).unwrap();
-        assert_eq!(json, "\"converged: cost changed by 7.344169716816396e-11\"");
-        assert_eq!(serde_json::from_str::<Termination>(&json).unwrap(), t);
-        assert!("converged".parse::<Termination>().is_err());
-        assert!("stopped: many iterations".parse::<Termination>().is_err());
-    }
 }

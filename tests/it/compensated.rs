@@ -2,7 +2,7 @@
 //! compliance on the nominal gravity loads and backlash on the load's or the trailing side.
 
 use rig::experiment::synth::{SynthSpec, synthesize};
-use rig::identify::compensated::{self, Term, TermBound, compensated_method};
+use rig::identify::compensated::{self, Term, TermBound, Unidentifiable, compensated_method};
 use rig::identify::refine::refined_method;
 use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::loads::{STANDARD_GRAVITY, static_loads};
@@ -111,7 +111,12 @@ fn the_compensated_method_recovers_injected_compliance_and_backlash() {
         } else {
             // The table and pan carry no gravity load about their axes: never fitted.
             assert!(
-                matches!(&j.compliance, Term::NotIdentifiable { reason } if reason.contains("no gravity load")),
+                matches!(
+                    &j.compliance,
+                    Term::NotIdentifiable {
+                        reason: Unidentifiable::NoLoad
+                    }
+                ),
                 "{}: {:?}",
                 j.joint,
                 j.compliance
@@ -150,11 +155,9 @@ fn a_backlash_no_sample_puts_on_a_known_side_is_reported_not_fitted() {
     let c = id.compensation.unwrap();
     for j in &c.joints[..3] {
         match &j.backlash {
-            Term::NotIdentifiable { reason } => assert!(
-                reason.contains("no calibration sample puts the joint on a known side"),
-                "{}: {reason}",
-                j.joint
-            ),
+            Term::NotIdentifiable {
+                reason: Unidentifiable::NoKnownSide,
+            } => {}
             other => panic!("{}: fitted without a side: {other:?}", j.joint),
         }
     }

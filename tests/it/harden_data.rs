@@ -9,6 +9,7 @@ use crate::common::{self, column as col, head_csv_lines as head_lines, read_line
 use nalgebra::{Matrix3, Vector2, Vector3};
 use rig::experiment::scenario::Method;
 use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::identify::bound::BoundError;
 use rig::identify::{IdentifyError, check_model, point_method};
 use rig::measure::measurement::{DataError, Group, MeasurementSet};
 use rig::model::cpc::{AxisKind, CpcModel};
@@ -237,9 +238,17 @@ fn the_refinement_never_leaves_a_row_out() {
     );
     // Without covariances the bound has nothing to say, and with a bad row it says nothing.
     let tests = problem.test_configurations();
-    assert_eq!(
-        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests),
-        None
+    let bound =
+        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
+    assert!(
+        matches!(
+            &bound,
+            Err(BoundError::Rows(IdentifyError::UnusableRow {
+                sample: 3,
+                ..
+            }))
+        ),
+        "{bound:?}"
     );
 }
 
@@ -580,7 +589,7 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     let tests = problem.test_configurations();
     let bound =
         rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
-    assert!(bound.is_some_and(|b| b > 0.0 && b < 1e-3), "{bound:?}");
+    assert!(bound.as_ref().is_ok_and(|b| *b > 0.0 && *b < 1e-3), "{bound:?}");
     let k = nominal.movable_index_by_name("tilt").unwrap();
     let mut data = problem.data.clone();
     data.samples.retain(|s| s.group != Group::Joint(k));
@@ -594,9 +603,13 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
             .starts_with("the data cannot determine joint 'tilt' axis"),
         "{e}"
     );
-    assert_eq!(
-        rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &data, &tests),
-        None
+    let bound = rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &data, &tests);
+    assert!(
+        matches!(
+            &bound,
+            Err(BoundError::Rows(IdentifyError::RankDeficient { parameters, .. })) if parameters.contains("joint 'tilt' axis")
+        ),
+        "{bound:?}"
     );
 }
 

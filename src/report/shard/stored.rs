@@ -40,7 +40,8 @@ use crate::experiment::runner::{
 };
 use crate::experiment::scenario::{Measurement, Method, MethodSpec, Scenario, ScenarioSet};
 use crate::identify::check_model;
-use crate::identify::refine::{MAX_ITERATIONS, RefineReport, Termination};
+use crate::identify::lm::{MAX_ITERATIONS, Termination};
+use crate::identify::refine::RefineReport;
 use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
 use crate::measure::observe::EndViews;

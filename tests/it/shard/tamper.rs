@@ -173,7 +173,7 @@ fn stored_measurements_counts_and_scores_no_run_gives_are_refused() {
         ),
         (
             "method 'point': a refinement report",
-            |t| method(t, 0)["refine"] = json!({"termination": "converged: no step lowers the cost", "iterations": 1, "initial_chi2": 1.0, "chi2": 1.0, "dof": 1, "model_mismatch": false, "weighted": true, "relative_singular_value": 1.0}),
+            |t| method(t, 0)["refine"] = json!({"termination": "no_descent", "iterations": 1, "initial_chi2": 1.0, "chi2": 1.0, "dof": 1, "model_mismatch": false, "weighted": true, "relative_singular_value": 1.0}),
         ),
     ];
     each_refused(d, "trial 0: ", edits);

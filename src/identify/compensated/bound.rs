@@ -1,0 +1,82 @@
+//! The Cramér–Rao bound of the compensated method (docs/MATH.md §10): the extended information
+//! at the true model with the terms the plan identifies, each term's smallest standard error,
+//! and the predicted RMS held-out position error.
+
+use nalgebra::Cholesky;
+
+use super::describe::{cause_of, per_term};
+use super::friction::nominal_friction;
+use super::model::{ExtendedParameters, RowsAndLoads};
+use super::select::select_terms;
+use super::terms::{Compensation, TermBound};
+use crate::identify::bound::{BoundError, held_out_rms};
+use crate::measure::measurement::MeasurementSet;
+use crate::model::cpc::CpcModel;
+use crate::model::robot::Robot;
+
+/// The Cramér–Rao bound of the compensated method (docs/MATH.md §10).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtendedBound {
+    /// Predicted RMS held-out position error, metres, or why there is none (the geometric
+    /// block cannot be inverted, no test point).
+    pub rms_m: Result<f64, BoundError>,
+    /// Per non-geometric quantity, the smallest standard error, or why the method would leave it
+    /// out.
+    pub terms: Compensation<TermBound>,
+}
+
+/// The Cramér–Rao bound of the compensated method for a set of calibration rows and the true
+/// model `truth`: the extended information with the terms the rows identify (chosen as the
+/// method chooses them, every friction taken as zero), its inverse's non-geometric diagonal as
+/// the terms' standard errors, and through its geometric block the predicted RMS held-out
+/// position error over `test_configs`, metres. An error when the rows carry no covariances,
+/// cannot be used, or cannot determine the geometry.
+pub fn bound(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Result<ExtendedBound, BoundError> {
+    if !data.has_covariance() {
+        return Err(BoundError::NoCovariance);
+    }
+    let prepared = RowsAndLoads::new(robot, data, truth)?;
+    let (calibration, loads) = (&prepared.calibration, &prepared.loads);
+    let friction = nominal_friction(robot);
+    let mut problem = prepared.problem(truth, &friction);
+    let start = ExtendedParameters {
+        model: truth.clone(),
+        values: Vec::new(),
+    };
+    let mut reasons = Vec::new();
+    let selection = select_terms(&mut problem, &start, calibration, &mut reasons)?;
+    // Every term starts at zero: the selection knows the normal equations.
+    let info = match selection.normal_equations {
+        Some((h, _)) => h,
+        None => problem.normal_equations(&selection.state).0,
+    };
+    let cov = Cholesky::new(info).ok_or(BoundError::Singular)?.inverse();
+    let n = problem.extended.layout.len;
+    let terms = per_term(loads, &friction, |e| {
+        match problem.extended.terms.iter().position(|a| *a == e) {
+            Some(x) => TermBound::StandardError(cov[(n + x, n + x)].max(0.0).sqrt()),
+            None => TermBound::NotIdentifiable {
+                reason: cause_of(&reasons, e),
+            },
+        }
+    });
+    Ok(ExtendedBound {
+        rms_m: held_out_rms(truth, &problem.extended.layout, &cov, test_configs),
+        terms,
+    })
+}
+
+/// The predicted RMS held-out position error of the compensated method ([`bound`]), metres.
+pub fn bound_rms(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Result<f64, BoundError> {
+    bound(truth, robot, data, test_configs)?.rms_m
+}

@@ -1,0 +1,260 @@
+//! What the extended model knows of a data set whatever its parameters: per sample the
+//! nominal gravity loads on the joints (docs/MATH.md §10), the compliant links' torques and the
+//! approach, the side of each joint's play, and the compliant links with their
+//! representation-free joint frames ([`joint_frame`]).
+
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+use super::LOAD_FLOOR;
+use super::terms::NonGeometricTerm;
+use crate::identify::IdentifyError;
+use crate::measure::measurement::Sample;
+use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::loads::{link_is_below, link_load, static_loads_at};
+use crate::model::robot::Robot;
+
+/// A compliant link as the model carries it.
+#[derive(Debug, Clone)]
+pub(super) struct BendingLink {
+    /// Robot link index.
+    pub(super) link: usize,
+    /// The model joint whose moved frame carries the link.
+    pub(super) joint: usize,
+    /// The model end, carried by that joint's moved frame, that fixes the link's
+    /// [`joint_frame`].
+    pub(super) reference: usize,
+    /// The link's frame in that joint frame (from the nominal robot).
+    pub(super) joint_frame_from_link: Isometry3<f64>,
+    /// Per model end: whether it hangs below the link.
+    pub(super) carries: Vec<bool>,
+}
+
+impl BendingLink {
+    /// The link's frame in the measurement frame, given `model`'s moved frames at a sample.
+    pub(super) fn world_from_link(
+        &self,
+        model: &CpcModel,
+        moved: &[Isometry3<f64>],
+    ) -> Isometry3<f64> {
+        let point = moved[self.joint] * Point3::from(model.ends[self.reference].point_m);
+        joint_frame(model, self.joint, moved, &point) * self.joint_frame_from_link
+    }
+}
+
+/// A frame on the moving side of joint `m` that does not depend on how the model represents
+/// the joint (which way its axis points, how its moved frame is turned about the axis): z the
+/// direction of positive motion, x from the axis towards `point` (a point the joint carries),
+/// at right angles to the axis; the origin the foot of `point` on the axis of a revolute joint,
+/// the moved frame's origin for a prismatic one. `moved`: the model's moved frames.
+pub(super) fn joint_frame(
+    model: &CpcModel,
+    m: usize,
+    moved: &[Isometry3<f64>],
+    point: &Point3<f64>,
+) -> Isometry3<f64> {
+    let j = &model.joints[m];
+    let z = moved[m].rotation * Vector3::z() * j.sign;
+    let o = Point3::from(moved[m].translation.vector);
+    let r = point - o;
+    let along = r.dot(&z);
+    // A point on the axis gives no direction: any square to the axis will do.
+    let x = (r - z * along)
+        .try_normalize(1e-9)
+        .or_else(|| z.cross(&Vector3::x()).try_normalize(1e-6))
+        .unwrap_or_else(|| z.cross(&Vector3::y()).normalize());
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+        x,
+        z.cross(&x),
+        z,
+    ]));
+    let origin = match j.kind {
+        AxisKind::Revolute => o + z * along,
+        AxisKind::Prismatic => o,
+    };
+    Isometry3::from_parts(
+        nalgebra::Translation3::from(origin.coords),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    )
+}
+
+/// What the extended model knows of a data set, independent of the parameters: per sample the
+/// nominal loads, the links' torques and the approach, and the compliant links.
+pub(super) struct Loads<'a> {
+    pub(super) robot: &'a Robot,
+    pub(super) gravity: f64,
+    /// Per sample (of the data set), per movable joint.
+    pub(super) joint: Vec<Vec<f64>>,
+    /// Per sample, per bending link: torque in the link frame.
+    pub(super) link: Vec<Vec<Vector3<f64>>>,
+    pub(super) approach: Vec<Option<Vec<i8>>>,
+    pub(super) links: Vec<BendingLink>,
+}
+
+impl<'a> Loads<'a> {
+    /// The loads of every sample of `samples` on the nominal `robot`, for `model`'s ends, with
+    /// `bending` (robot link indices) as the compliant links.
+    pub(super) fn new(
+        robot: &'a Robot,
+        model: &CpcModel,
+        samples: &[Sample],
+        bending: &[usize],
+        gravity: f64,
+    ) -> Result<Loads<'a>, IdentifyError> {
+        check_joint_order(robot, model)?;
+        let links = bending_links(robot, model, bending)?;
+        let mut joint = Vec::with_capacity(samples.len());
+        let mut link = Vec::with_capacity(samples.len());
+        for s in samples {
+            if s.q.len() != robot.dof() {
+                joint.push(vec![0.0; robot.dof()]);
+                link.push(vec![Vector3::zeros(); links.len()]);
+                continue;
+            }
+            let poses = robot.root_from_links(&s.q);
+            joint.push(static_loads_at(robot, &poses, gravity));
+            link.push(
+                links
+                    .iter()
+                    .map(|b| link_load(robot, &poses, gravity, b.link))
+                    .collect(),
+            );
+        }
+        Ok(Loads {
+            robot,
+            gravity,
+            joint,
+            link,
+            approach: samples.iter().map(|s| s.approach.clone()).collect(),
+            links,
+        })
+    }
+
+    /// The side of joint `m`'s play at sample `i` under friction `friction`.
+    pub(super) fn side(&self, i: usize, m: usize, friction: f64) -> f64 {
+        let load = self.joint[i][m];
+        if load.abs() > friction.max(LOAD_FLOOR) {
+            load.signum()
+        } else {
+            self.trailing(i, m)
+        }
+    }
+
+    /// The side of every joint's play at every sample under the frictions `friction` (one per
+    /// movable joint; `None`: every load holds the joint).
+    pub(super) fn sides(&self, friction: &[Option<f64>]) -> Vec<Vec<f64>> {
+        (0..self.joint.len())
+            .map(|i| {
+                (0..friction.len())
+                    .map(|m| self.side(i, m, friction[m].unwrap_or(0.0)))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The side trailing joint `m`'s last move at sample `i` (0 when unknown or unmoved).
+    pub(super) fn trailing(&self, i: usize, m: usize) -> f64 {
+        self.approach[i]
+            .as_ref()
+            .and_then(|a| a.get(m))
+            .map_or(0.0, |&a| -f64::from(a))
+    }
+}
+
+impl Loads<'_> {
+    /// A term's name in reports.
+    pub(super) fn name(&self, e: NonGeometricTerm) -> String {
+        match e {
+            NonGeometricTerm::JointCompliance(m) => {
+                format!("joint '{}' compliance", self.robot.movable(m).name)
+            }
+            NonGeometricTerm::Backlash(m) => {
+                format!("joint '{}' backlash", self.robot.movable(m).name)
+            }
+            NonGeometricTerm::LinkCompliance(l, a) => format!(
+                "link '{}' compliance about {}",
+                self.robot.links()[self.links[l].link].name,
+                ["x", "y", "z"][a]
+            ),
+        }
+    }
+}
+
+/// Refuses a model whose joints are not the robot's movable joints in the robot's order.
+fn check_joint_order(robot: &Robot, model: &CpcModel) -> Result<(), IdentifyError> {
+    for (k, j) in model.joints.iter().enumerate() {
+        if k >= robot.dof() || robot.movable(k).name != j.name {
+            return Err(IdentifyError::BadModel {
+                what: format!(
+                    "model joint '{}' is not movable joint {k} of the robot: the compensated method needs the model's joints in the robot's order",
+                    j.name
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The compliant links among `bending` (robot link indices) that `model` can carry: each with
+/// its last movable joint, an end on that joint fixing its joint frame, and the ends below it.
+fn bending_links(
+    robot: &Robot,
+    model: &CpcModel,
+    bending: &[usize],
+) -> Result<Vec<BendingLink>, IdentifyError> {
+    let nominal = CpcModel::from_robot(robot, &Isometry3::identity(), &robot.leaf_links())
+        .map_err(|e| IdentifyError::BadModel {
+            what: e.to_string(),
+        })?;
+    let zero = vec![0.0; robot.dof()];
+    let moved = nominal.world_from_moved(&zero);
+    let poses = robot.root_from_links(&zero);
+    let mut links = Vec::new();
+    for &link in bending {
+        let Some(joint) = robot.last_movable_of_link(link) else {
+            continue;
+        };
+        let carries: Vec<bool> = model
+            .ends
+            .iter()
+            .map(|e| {
+                robot
+                    .link_index(&e.name)
+                    .is_some_and(|i| link_is_below(robot, i, link))
+            })
+            .collect();
+        // An end on the link's own joint, in the nominal model too, fixes the joint frame.
+        let Some((reference, nominal_end)) = (0..model.ends.len()).find_map(|e| {
+            let name = &model.ends[e].name;
+            (carries[e] && model.ends[e].joint == Some(joint))
+                .then(|| nominal.ends.iter().find(|n| &n.name == name))
+                .flatten()
+                .map(|n| (e, n))
+        }) else {
+            continue;
+        };
+        let point = moved[joint] * Point3::from(nominal_end.point_m);
+        links.push(BendingLink {
+            link,
+            joint,
+            reference,
+            joint_frame_from_link: joint_frame(&nominal, joint, &moved, &point).inverse()
+                * poses[link],
+            carries,
+        });
+    }
+    Ok(links)
+}
+
+/// The compliant links the compensated method models by default: the link of each end's last
+/// movable joint (the mount that carries it).
+pub fn default_bending_links(robot: &Robot, model: &CpcModel) -> Vec<usize> {
+    let mut out = Vec::new();
+    for e in &model.ends {
+        let Some(k) = e.joint else { continue };
+        let link = robot.joint_links(robot.movable_joints()[k]).1;
+        if !out.contains(&link) {
+            out.push(link);
+        }
+    }
+    out
+}

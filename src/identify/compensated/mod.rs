@@ -1,0 +1,156 @@
+//! The compensated method: maximum likelihood over the CPC parameters together with the
+//! non-geometric error a kinematic model cannot hold (docs/MATH.md §10).
+//!
+//! The link side of movable joint `m` at a sample is modelled as
+//! `q_m + c_m·τ_m(q) + b_m·s_m`: `c_m` the servo compliance (rad per N·m, or m per N), `τ_m`
+//! the static gravity load on the joint computed from the *nominal* robot's inertials at the
+//! commanded configuration ([`crate::model::loads`]), `b_m` the backlash (half-play) and
+//! `s_m ∈ {−1, 0, +1}` the side of the play the link rests on: the load's sign where the load
+//! exceeds the joint's friction, else the side trailing the last move (−approach; 0 before any
+//! move, or when the data carry no approach). The friction starts as the nominal URDF's
+//! `<dynamics friction>` and is revised per joint where a load threshold clearly explains the
+//! data better (see [`friction::estimate_friction`]).
+//!
+//! A compliant link (by default the link of each end's last movable joint: the mounts that
+//! carry the measured plates) bends at its root by `θ = diag(c_x, c_y, c_z)·T(q)` about its own
+//! axes, `T` the gravity torque of the link and everything below it about the link's origin, so
+//! every point it carries moves by `R θ × (p − o)` (`R`, `o` the link's frame in the measurement
+//! frame, carried by the identified model through a frame of the joint that does not depend on
+//! how the model represents it: see [`loads::joint_frame`]).
+//!
+//! Identifiability is decided from the data. A term whose column vanishes or is constant over
+//! the calibration rows (no load, the same load everywhere, always the same side of the play)
+//! cannot be told from an encoder offset; a term whose column the columns already in the fit
+//! nearly explain (its [`select::independence`] below [`IDENTIFIABLE_INDEPENDENCE`]) cannot be told from
+//! the other parameters. Terms are taken in order: joint compliances, backlashes, link
+//! compliances. Both are left out of the fit and reported as not identifiable, with the
+//! cause ([`Unidentifiable`]); they are never given a value.
+//!
+//! The parameters are fitted by the one Levenberg–Marquardt driver ([`crate::identify::lm`]),
+//! in rounds: choose the identifiable terms, descend, re-estimate the frictions, until they
+//! settle. The files: [`terms`] (what the method reports), [`loads`] (what a data set gives the
+//! model whatever its parameters), [`model`] (the extended model and its problem), [`select`]
+//! (identifiability), [`friction`], [`describe`] (the report from the fit), [`predict`] (test
+//! points from a report), [`bound`] (the extended Cramér–Rao bound).
+
+mod bound;
+mod describe;
+mod friction;
+mod loads;
+mod model;
+mod predict;
+mod select;
+mod terms;
+
+#[cfg(test)]
+mod tests;
+
+pub use bound::{ExtendedBound, bound, bound_rms};
+pub use loads::default_bending_links;
+pub use terms::{
+    Compensation, JointCompensation, LinkCompensation, Term, TermBound, Unidentifiable,
+};
+
+use describe::describe;
+use friction::{estimate_friction, nominal_friction};
+use model::{ExtendedParameters, RowsAndLoads};
+use select::select_terms;
+
+use crate::identify::likelihood::check_rank;
+use crate::identify::lm::{MAX_ITERATIONS, Problem, Termination, descend};
+use crate::identify::refine::RefineReport;
+use crate::identify::{Identification, IdentifyError, check_model};
+use crate::measure::measurement::MeasurementSet;
+use crate::model::cpc::CpcModel;
+use crate::model::robot::Robot;
+
+/// A load (N·m or N) at most this large counts as no load: a joint whose axis is parallel to
+/// gravity carries rounding, not load.
+pub const LOAD_FLOOR: f64 = 1e-9;
+/// Smallest independence of a non-geometric term's column from the columns already in the fit
+/// (see [`independence`]) for the term to count as identifiable from the plan. Below it the
+/// others explain all but 5 % of the term's column: its standard error is more than 20 times
+/// what it would be alone, and fitting it passes that uncertainty on to the geometry. On the
+/// realistic head (noisy.toml, 50 trials) leaving such terms out (the camera mounts' bending
+/// about their pitch axes, entangled with the tilt) brought the compensated method from
+/// 0.067 to 0.042 mm on a bidirectional plan, and from 0.114 to 0.066 mm on the direct one.
+pub const IDENTIFIABLE_INDEPENDENCE: f64 = 0.05;
+/// Most rounds of friction estimation and refit.
+pub const MAX_ROUNDS: usize = 4;
+
+/// The compensated method: Method-I, then the extended refinement (see the module docs).
+pub fn compensated_method(
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Result<(Identification, RefineReport), IdentifyError> {
+    let mut id = crate::identify::refine::start(robot, data)?;
+    let (model, report, compensation) = compensate(robot, data, &id.model)?;
+    id.model = model;
+    id.compensation = Some(compensation);
+    Ok((id, report))
+}
+
+/// The extended refinement from `start`, with the default bending links.
+pub fn compensate(
+    robot: &Robot,
+    data: &MeasurementSet,
+    start: &CpcModel,
+) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
+    let prepared = RowsAndLoads::new(robot, data, start)?;
+    let calibration = &prepared.calibration;
+    let loads = &prepared.loads;
+    let mut friction = nominal_friction(robot);
+    let mut problem = prepared.problem(start, &friction);
+    let mut state = ExtendedParameters {
+        model: start.clone(),
+        values: Vec::new(),
+    };
+    let mut reasons = Vec::new();
+    let mut iterations = 0;
+    let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
+    let mut relative_singular_value = 1.0;
+    let mut initial = None;
+    // The normal matrix of the last iteration: at the final state but for its last, converged
+    // step, it gives the standard errors.
+    let mut last_h = None;
+    for round in 0..MAX_ROUNDS {
+        let selection = select_terms(&mut problem, &state, calibration, &mut reasons)?;
+        let mut known = selection.normal_equations;
+        let descended = descend(&problem, selection.state, |it, state| {
+            let (h, g) = match known.take() {
+                Some(hg) => hg,
+                None => {
+                    let (h, g, _) = problem.normal_equations(state);
+                    (h, g)
+                }
+            };
+            if it == 1 && round == 0 {
+                relative_singular_value = check_rank(&h, &problem.extended.names(&state.model))?;
+            }
+            Ok((h, g))
+        })?;
+        initial.get_or_insert(descended.initial_cost);
+        iterations += descended.iterations;
+        termination = descended.termination;
+        last_h = descended.last_normal_matrix;
+        state = descended.state;
+        let estimated = estimate_friction(&problem, &state, calibration, &friction);
+        if estimated == friction {
+            break;
+        }
+        friction = estimated;
+        problem.extended.sides = loads.sides(&friction);
+    }
+    check_model(&state.model)?;
+    let chi2 = Problem::cost(&problem, &state);
+    let report = RefineReport::of(
+        termination,
+        iterations,
+        (initial.unwrap_or(chi2), chi2),
+        (3 * prepared.rows.count, problem.extended.len()),
+        prepared.rows.weighted,
+        relative_singular_value,
+    )?;
+    let compensation = describe(&problem, &state, last_h, &reasons, &friction);
+    Ok((state.model, report, compensation))
+}
