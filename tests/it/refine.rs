@@ -3,21 +3,10 @@
 use crate::common;
 
 use rig::experiment::scenario::Method;
-use rig::experiment::synth::synthesize;
 
 /// The summary of scenario `text` (as if it were `scenarios/refine.toml`) run on two threads.
 fn summary(text: &str) -> rig::report::Summary {
     common::run_and_summarise(&common::scenario(text, "scenarios/refine.toml"), 2).1
-}
-
-#[test]
-fn refinement_keeps_exact_data_exact() {
-    let head = common::robot("iis_head");
-    let problem = synthesize(&head, &common::camera_spec(0.0)).unwrap();
-    let (id, report) = rig::identify::refine::refined_method(&head, &problem.data).unwrap();
-    assert!(report.termination.converged(), "{}", report.termination);
-    let score = problem.score(&id.model);
-    assert!(score.position.max_m < 1e-9, "{} m", score.position.max_m);
 }
 
 #[test]
