@@ -14,12 +14,14 @@
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 
+pub mod base_first;
 pub mod bound;
 pub mod checks;
 pub mod compensated;
 pub mod fit;
 pub mod identifier;
 pub mod likelihood;
+pub mod lm;
 pub mod point;
 pub mod pose;
 pub mod refine;
@@ -337,7 +339,7 @@ pub struct JointFit {
 }
 
 /// An identified model and how it was obtained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Identification {
     pub model: CpcModel,
     pub fits: Vec<JointFit>,
