@@ -12,6 +12,7 @@
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
 //! * [`render`]: what the camera sees in one trial, for `rig render`.
+//! * [`seeds`]: per-trial seeds, the runner's random streams and the physics cache key.
 //! * [`shard`]: which trials shard K of N of a run takes (`rig scenario --shard`).
 
 pub mod design;
@@ -21,6 +22,7 @@ pub mod plan;
 pub mod render;
 pub mod runner;
 pub mod scenario;
+pub mod seeds;
 pub mod shard;
 pub mod synth;
 pub mod toml_text;

@@ -6,8 +6,9 @@
 use nalgebra::Isometry3;
 
 use crate::experiment::plan::Command;
-use crate::experiment::runner::{TrialError, measurement_noise, trial_poses};
+use crate::experiment::runner::{TrialError, trial_poses};
 use crate::experiment::scenario::{Measurement, Scenario};
+use crate::experiment::seeds::measurement_noise;
 use crate::measure::instrument::Instrument;
 use crate::measure::observe::{MeasurementSystem, PlateObservation, RenderSettings};
 use crate::measure::picture::{Picture, picture};

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::experiment::plan::{self, Command, Observer};
 use crate::experiment::scenario::{Measurement, Method, MethodSpec, Scenario, ScenarioSet};
+use crate::experiment::seeds::{PhysicsKey, measurement_noise, truth_seed};
 use crate::experiment::shard::{Shard, ShardError};
 use crate::identify::IdentifyError;
 use crate::identify::identifier::IdentifierError;
@@ -30,35 +31,48 @@ use crate::score::{
     identification_against_test_points,
 };
 use crate::truth::perturb::perturb;
-use crate::truth::random;
-
-/// Stream numbers of the runner's random draws (see [`crate::truth::random`]).
-pub mod stream {
-    pub const IMAGE_NOISE: u64 = 4;
-}
 
 /// How to run.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct RunOptions {
+#[derive(Clone, Copy)]
+pub struct RunOptions<'p> {
     /// Worker threads (`None`: one per core).
     pub threads: Option<usize>,
-    /// What to show on stderr while trials run.
-    pub progress: Progress,
+    /// What is told of the trials' progress while they run.
+    pub progress: &'p dyn Progress,
     /// Run only this shard's trials ([`Shard::jobs`]); `None`: every trial.
     pub shard: Option<Shard>,
 }
 
-/// What a run shows on stderr while its trials run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Progress {
-    /// Nothing.
-    #[default]
-    Hidden,
-    /// A progress bar (drawn only when stderr is a terminal).
-    Bar,
-    /// A line at the start, at every tenth of the trials and at the end: for the logs of a
-    /// batch scheduler, where a bar would be noise.
-    Log,
+impl Default for RunOptions<'_> {
+    /// One worker per core, no progress shown, every trial.
+    fn default() -> Self {
+        RunOptions {
+            threads: None,
+            progress: &NoProgress,
+            shard: None,
+        }
+    }
+}
+
+/// An observer of a run's progress: the runner calls it, the caller shows it (the `rig` binary
+/// as a bar or log lines). It is called from the worker threads.
+pub trait Progress: Sync {
+    /// The run `label` (the scenario's name, with the shard it runs) starts its `total` trials.
+    fn start(&self, label: &str, total: usize);
+    /// One more trial is done.
+    fn advance(&self);
+    /// The run's trials are done (or it ended at a trial that could not run).
+    fn finish(&self);
+}
+
+/// A run that shows nothing of its progress.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn start(&self, _label: &str, _total: usize) {}
+    fn advance(&self) {}
+    fn finish(&self) {}
 }
 
 /// Why a scenario could not run.
@@ -213,14 +227,6 @@ pub fn commands(s: &Scenario) -> Vec<Command> {
     plan::commands(&s.robot, &s.plan, s.seed)
 }
 
-/// A seed for trial `trial` derived from the scenario seed (splitmix64).
-pub fn trial_seed(seed: u64, trial: usize) -> u64 {
-    let mut z = seed ^ (trial as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// What the robot did at every command: every link's pose (root frame), and, from physics,
 /// the sign of every joint's final move into the command.
 #[derive(Debug)]
@@ -228,24 +234,23 @@ struct Poses {
     root_from_links: Vec<Vec<Isometry3<f64>>>,
     approach: Option<Vec<Vec<i8>>>,
 }
-type Cache = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<Poses>, TrialError>>>>>;
+type Cache = Mutex<HashMap<PhysicsKey, Arc<OnceLock<Result<Arc<Poses>, TrialError>>>>>;
 
 /// Every link's pose (root frame) at every command, with the approach directions: from
 /// physics, or pure kinematics (approach not recorded).
 fn physical_poses(
     s: &Scenario,
     truth: &Robot,
-    truth_seed: u64,
+    trial: usize,
     cmds: &[Command],
     cache: &Cache,
 ) -> Result<Arc<Poses>, TrialError> {
-    let Some(params) = &s.physics else {
+    let (Some(params), Some(key)) = (&s.physics, PhysicsKey::of(s, trial)) else {
         return Ok(Arc::new(Poses {
             root_from_links: cmds.iter().map(|c| truth.root_from_links(&c.q)).collect(),
             approach: None,
         }));
     };
-    let key = format!("{}|{truth_seed}", physics_identity(s).unwrap_or_default());
     let cell = {
         // A worker that panicked holding the lock left the map whole (an entry is a cell that
         // is filled once or not at all): go on with it.
@@ -279,38 +284,10 @@ fn physical_poses(
     .clone()
 }
 
-/// What a sweep point's physics runs depend on besides the truth's seed (`None` without
-/// physics): the robot, the truth's spread, the non-geometric parameters and the plan. Trials
-/// with the same identity and truth seed share one physics run (the cache).
-pub(crate) fn physics_identity(s: &Scenario) -> Option<String> {
-    let params = s.physics.as_ref()?;
-    Some(format!(
-        "{}|{}|{}|{}",
-        s.robot_path.display(),
-        serde_json::to_string(&s.truth).unwrap_or_default(),
-        serde_json::to_string(params).unwrap_or_default(),
-        serde_json::to_string(&s.plan).unwrap_or_default()
-    ))
-}
-
-/// The seed of trial `trial`'s true robot: its own, or the scenario's for every trial.
-pub(crate) fn truth_seed(s: &Scenario, trial: usize) -> u64 {
-    if s.truth_per_trial {
-        trial_seed(s.seed, trial)
-    } else {
-        s.seed
-    }
-}
-
 /// Trial `trial`'s true robot (in its root frame): the scenario's robot perturbed from the
 /// trial's truth seed.
 pub fn true_robot(s: &Scenario, trial: usize) -> Robot {
     perturb(&s.robot, &s.truth, truth_seed(s, trial))
-}
-
-/// The stream of trial `trial`'s measurement noise (the camera's or the tracker's).
-pub fn measurement_noise(s: &Scenario, trial: usize) -> random::Rng {
-    random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE)
 }
 
 /// Every link's pose in the measurement frame, at every command.
@@ -324,7 +301,7 @@ pub fn trial_poses(
     cmds: &[Command],
 ) -> Result<(Robot, PosesInWorld), TrialError> {
     let truth = true_robot(s, trial);
-    let poses = physical_poses(s, &truth, truth_seed(s, trial), cmds, &Cache::default())?;
+    let poses = physical_poses(s, &truth, trial, cmds, &Cache::default())?;
     let world_from_links = poses
         .root_from_links
         .iter()
@@ -342,7 +319,7 @@ fn run_trial(
 ) -> Result<TrialOutcome, TrialError> {
     let ends = &s.ends;
     let truth = true_robot(s, trial);
-    let poses = physical_poses(s, &truth, truth_seed(s, trial), cmds, cache)?;
+    let poses = physical_poses(s, &truth, trial, cmds, cache)?;
     let world_from_root = s.world_from_root;
     let mut noise = measurement_noise(s, trial);
     let observer = match &s.measurement {
@@ -461,89 +438,6 @@ fn identify_all(
         .collect()
 }
 
-/// What a run shows of its progress on stderr ([`Progress`]).
-enum Meter {
-    Bar(indicatif::ProgressBar),
-    Log {
-        label: String,
-        total: usize,
-        /// Trials done, held while their line is written, so that the lines come in order.
-        done: Mutex<usize>,
-        start: std::time::Instant,
-    },
-}
-
-impl Meter {
-    /// The meter of a run of `jobs` trials of `set` (of one shard, with `options.shard`).
-    fn new(set: &ScenarioSet, jobs: usize, options: RunOptions) -> Meter {
-        let label = match options.shard {
-            Some(shard) => format!("{} shard {shard}", set.name),
-            None => set.name.clone(),
-        };
-        match options.progress {
-            Progress::Hidden => Meter::Bar(indicatif::ProgressBar::hidden()),
-            Progress::Bar => {
-                let bar = indicatif::ProgressBar::new(jobs as u64);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template(
-                        "{msg} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}",
-                    )
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                    .progress_chars("=> "),
-                );
-                bar.set_message(label);
-                Meter::Bar(bar)
-            }
-            Progress::Log => {
-                let s = if jobs == 1 { "" } else { "s" };
-                log_line(&format!("{label}: {jobs} trial{s} to run"));
-                Meter::Log {
-                    label,
-                    total: jobs,
-                    done: Mutex::new(0),
-                    start: std::time::Instant::now(),
-                }
-            }
-        }
-    }
-
-    /// One more trial done: a log line when it completes a tenth of them.
-    fn inc(&self) {
-        match self {
-            Meter::Bar(bar) => bar.inc(1),
-            Meter::Log {
-                label,
-                total,
-                done,
-                start,
-            } => {
-                // A worker that panicked holding the count left it a count.
-                let mut count = done.lock().unwrap_or_else(PoisonError::into_inner);
-                *count += 1;
-                let n = *count;
-                if n * 10 / total > (n - 1) * 10 / total {
-                    log_line(&format!(
-                        "{label}: {n}/{total} trials, {:.1} s",
-                        start.elapsed().as_secs_f64()
-                    ));
-                }
-            }
-        }
-    }
-
-    fn finish(&self) {
-        if let Meter::Bar(bar) = self {
-            bar.finish_and_clear();
-        }
-    }
-}
-
-/// Writes a progress line on stderr (a closed stderr is no reason to stop a run).
-fn log_line(text: &str) {
-    use std::io::Write as _;
-    let _ = writeln!(std::io::stderr().lock(), "{text}");
-}
-
 /// The scenario's name in an error about sweep point `p`: with the swept key and its value.
 fn point_label(set: &ScenarioSet, p: usize) -> String {
     match &set.sweep {
@@ -555,7 +449,7 @@ fn point_label(set: &ScenarioSet, p: usize) -> String {
 }
 
 /// Runs every sweep point and trial of `set`, or those of `options.shard`.
-pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError> {
+pub fn run(set: &ScenarioSet, options: RunOptions<'_>) -> Result<RunResult, RunError> {
     let jobs: Vec<(usize, usize)> = match options.shard {
         None => (set.points.iter().enumerate())
             .flat_map(|(p, s)| (0..s.trials).map(move |t| (p, t)))
@@ -567,7 +461,12 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
     };
     let cmds: Vec<Vec<Command>> = set.points.iter().map(commands).collect();
     let cache: Cache = Mutex::new(HashMap::new());
-    let meter = Meter::new(set, jobs.len(), options);
+    let label = match options.shard {
+        Some(shard) => format!("{} shard {shard}", set.name),
+        None => set.name.clone(),
+    };
+    let progress = options.progress;
+    progress.start(&label, jobs.len());
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
         builder = builder.num_threads(n);
@@ -594,12 +493,12 @@ pub fn run(set: &ScenarioSet, options: RunOptions) -> Result<RunResult, RunError
                 if r.is_err() {
                     failed.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
-                meter.inc();
+                progress.advance();
                 Some(r)
             })
             .collect()
     });
-    meter.finish();
+    progress.finish();
     if let Some(e) = results.iter().flatten().find_map(|r| r.as_ref().err()) {
         return Err(e.clone());
     }

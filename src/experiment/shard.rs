@@ -5,15 +5,15 @@
 //! order is cut into N contiguous blocks whose sizes differ by at most one. A shard then repeats
 //! as little physics as it can of another's, and a sweep whose points cost unequally is spread
 //! evenly where the physics allows. Which shard runs a job changes nothing in its result: every
-//! trial draws from its own fixed streams ([`super::runner`]). The shard reports themselves are written and merged by
+//! trial draws from its own fixed streams ([`super::seeds`]). The shard reports themselves are written and merged by
 //! [`crate::report::shard`].
 
 use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
-use super::runner;
 use super::scenario::ScenarioSet;
+use super::seeds::{PhysicsIdentity, truth_seed};
 
 /// The most shards a run may be cut into.
 pub const MAX_SHARDS: usize = 100_000;
@@ -80,7 +80,7 @@ impl FromStr for Shard {
 
 /// Every (sweep point, trial) job of `set` in the order shards are cut from: by trial, then
 /// sweep point, except that jobs sharing one physics run (the same true robot, non-geometric
-/// parameters and plan: [`runner::physics_identity`]) are kept together, where the first of them
+/// parameters and plan: [`PhysicsIdentity`]) are kept together, where the first of them
 /// comes. Without physics, and when every trial has its own true robot and physics, that is
 /// plain trial-major order; with one true robot for all trials (the default) and a swept plan or
 /// physics key, it is sweep point by sweep point, so that no shard repeats another's physics.
@@ -92,17 +92,17 @@ pub fn order(set: &ScenarioSet) -> Vec<(usize, usize)> {
             .map(move |(p, _)| (p, t))
     });
     // Each sweep point's physics identity, numbered (equal identities, one number).
-    let mut identities: HashMap<String, usize> = HashMap::new();
+    let mut identities: HashMap<PhysicsIdentity, usize> = HashMap::new();
     let identity: Vec<Option<usize>> = (set.points.iter())
         .map(|s| {
             let next = identities.len();
-            runner::physics_identity(s).map(|id| *identities.entry(id).or_insert(next))
+            PhysicsIdentity::of(s).map(|id| *identities.entry(id).or_insert(next))
         })
         .collect();
     let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
     let mut group_of: HashMap<(usize, u64), usize> = HashMap::new();
     for (p, t) in trial_major {
-        let shared = identity[p].map(|id| (id, runner::truth_seed(&set.points[p], t)));
+        let shared = identity[p].map(|id| (id, truth_seed(&set.points[p], t)));
         match shared.and_then(|key| group_of.get(&key)) {
             Some(&g) => groups[g].push((p, t)),
             None => {

@@ -75,7 +75,7 @@ fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confi
     confirm.points = vec![point];
     let options = RunOptions {
         threads: None,
-        progress: runner::Progress::Bar,
+        progress: &crate::progress::Bar::default(),
         shard: None,
     };
     let result = runner::run(&confirm, options)?;

@@ -4,13 +4,14 @@
 //! each subcommand's module ([`identify`], [`synth`], [`sim`], [`scenario`], [`merge`],
 //! [`design`], [`render`]) turns them into the library's arguments, calls the library and hands
 //! the typed result to the library's printers ([`rig::report`]); this file runs the subcommand,
-//! prints its report and chooses the exit code.
+//! prints its report and chooses the exit code; [`progress`] shows a run's progress.
 
 mod args;
 mod design;
 mod identify;
 mod load;
 mod merge;
+mod progress;
 mod render;
 mod scenario;
 mod sim;

@@ -12,6 +12,7 @@ use anyhow::{Context as _, Result};
 use crate::Outcome;
 use crate::args::ScenarioArgs;
 use crate::load;
+use crate::progress::{Bar, Log};
 use rig::experiment::runner::{self, Progress, RunOptions, RunResult};
 use rig::experiment::scenario::ScenarioSet;
 use rig::experiment::shard::Shard;
@@ -38,7 +39,7 @@ pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
     let start = Instant::now();
     let options = RunOptions {
         threads: args.threads,
-        progress: Progress::Bar,
+        progress: &Bar::default(),
         shard: None,
     };
     let result = runner::run(&set, options)?;
@@ -143,13 +144,15 @@ fn run_shard(set: &ScenarioSet, shard: Shard, args: &ScenarioArgs) -> Result<Out
         .with_context(|| format!("{}: --shard {shard}", set.source.display()))?;
     announce_commands(set);
     let start = Instant::now();
+    let (bar, log) = (Bar::default(), Log::default());
+    let progress: &dyn Progress = if std::io::stderr().is_terminal() {
+        &bar
+    } else {
+        &log
+    };
     let options = RunOptions {
         threads: args.threads,
-        progress: if std::io::stderr().is_terminal() {
-            Progress::Bar
-        } else {
-            Progress::Log
-        },
+        progress,
         shard: Some(shard),
     };
     let result = runner::run(set, options)?;
