@@ -9,7 +9,7 @@ use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
 use crate::check;
-use crate::experiment::scenario::ScenarioError;
+use crate::experiment::scenario::error::ScenarioError;
 use crate::input::{Location, line_column};
 
 /// What [`walk_document`] calls on every key: its dotted name, its value (`None`: the span is

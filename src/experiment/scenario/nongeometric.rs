@@ -1,0 +1,191 @@
+//! `[nongeometric]`: the preset, the keys for every joint and each joint's own, the compliant
+//! links and gravity, into the [`NonGeometric`] parameters physics simulates.
+
+use super::error::ScenarioError;
+use super::keys::Keys;
+use super::raw::{OneOrThree, Preset, RawJointPhysics, RawLinkCompliance, RawNonGeometric};
+use crate::model::robot::Robot;
+use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
+
+/// `[nongeometric]`: the preset, then the keys for every joint, each joint's own keys, the
+/// compliant links and gravity; `None` for the kinematic preset (no physics).
+pub(super) fn validate_nongeometric(
+    keys: &Keys,
+    ng: &RawNonGeometric,
+    robot: &Robot,
+) -> Result<Option<NonGeometric>, ScenarioError> {
+    let preset = ng.preset.known(|other| {
+        keys.error(
+            "nongeometric.preset",
+            format!("unknown preset '{other}' (kinematic, ideal, realistic or derived)"),
+        )
+    })?;
+    let mut p = match preset {
+        Preset::Kinematic => {
+            let overrides_given = ng.all().any()
+                || !ng.joints.is_empty()
+                || ng.links.is_some()
+                || ng.gravity_m_per_s2.is_some();
+            if overrides_given {
+                return Err(keys.error(
+                    "nongeometric",
+                    "the kinematic preset simulates no physics, so it takes no other keys".into(),
+                ));
+            }
+            return Ok(None);
+        }
+        Preset::Ideal => NonGeometric::ideal(),
+        Preset::Realistic => NonGeometric::realistic(robot),
+        Preset::Derived => NonGeometric::derived(robot),
+    };
+    for m in 0..robot.dof() {
+        let jp = joint_physics(keys, ng, robot, m, &p)?;
+        p.set_joint(&robot.movable(m).name, jp);
+    }
+    keys.movable_names("nongeometric.joints", ng.joints.keys(), robot)?;
+    if let Some(links) = &ng.links {
+        p.links = link_compliances(keys, links, robot)?;
+    }
+    if let Some(g) = ng.gravity_m_per_s2 {
+        p.gravity = Quantity::Gravity
+            .from_user(true, g, UserUnit::Si)
+            .map_err(|e| keys.error("nongeometric.gravity_m_per_s2", e.in_si_words()))?;
+    }
+    p.validate(robot)
+        .map_err(|e| keys.error("nongeometric", e.to_string()))?;
+    Ok(Some(p))
+}
+
+/// The physics of movable joint `m`: `p`'s, then the `[nongeometric]` keys for every joint of
+/// its kind, then its own `[nongeometric.joints.NAME]` keys.
+pub(super) fn joint_physics(
+    keys: &Keys,
+    ng: &RawNonGeometric,
+    robot: &Robot,
+    m: usize,
+    p: &NonGeometric,
+) -> Result<JointPhysics, ScenarioError> {
+    let joint = robot.movable(m);
+    let rotary = joint.kind.is_rotary();
+    let mut jp = p.joint(robot, m);
+    apply_joint(keys, &mut jp, &ng.all(), rotary, "nongeometric")?;
+    let Some(own) = ng.joints.get(&joint.name) else {
+        return Ok(jp);
+    };
+    if let Some(key) = own.wrong_kind(rotary) {
+        let (kind, suffixes) = if rotary {
+            ("revolute", "_deg/_nm_per_rad/_nm")
+        } else {
+            ("prismatic", "_mm/_n_per_m/_n")
+        };
+        return Err(keys.error(
+            &format!("nongeometric.joints.{}.{key}", joint.name),
+            format!("'{}' is {kind}: use the {suffixes} keys", joint.name),
+        ));
+    }
+    let prefix = format!("nongeometric.joints.{}", joint.name);
+    apply_joint(keys, &mut jp, own, rotary, &prefix)?;
+    Ok(jp)
+}
+
+/// `nongeometric.links`: the compliant links, replacing the preset's.
+pub(super) fn link_compliances(
+    keys: &Keys,
+    links: &[RawLinkCompliance],
+    robot: &Robot,
+) -> Result<Vec<LinkCompliance>, ScenarioError> {
+    let mut out = Vec::with_capacity(links.len());
+    for (i, l) in links.iter().enumerate() {
+        let key = format!("nongeometric.links[{i}]");
+        if robot.link_index(&l.link).is_none() {
+            return Err(keys.error(
+                &format!("{key}.link"),
+                format!("'{}' is not a link of '{}'", l.link, robot.name()),
+            ));
+        }
+        let stiffness = match l.stiffness_nm_per_rad {
+            OneOrThree::One(k) => [k; 3],
+            OneOrThree::Three(k) => k,
+        };
+        for k in stiffness {
+            Quantity::LinkStiffness
+                .from_user(true, k, UserUnit::Si)
+                .map_err(|e| keys.error(&format!("{key}.stiffness_nm_per_rad"), e.in_si_words()))?;
+        }
+        out.push(LinkCompliance {
+            link: l.link.clone(),
+            stiffness,
+        });
+    }
+    Ok(out)
+}
+
+impl RawNonGeometric {
+    /// The keys that apply to every joint (of the matching kind).
+    fn all(&self) -> RawJointPhysics {
+        RawJointPhysics {
+            backlash_deg: self.backlash_deg,
+            backlash_mm: self.backlash_mm,
+            stiffness_nm_per_rad: self.stiffness_nm_per_rad,
+            stiffness_n_per_m: self.stiffness_n_per_m,
+            friction_nm: self.friction_nm,
+            friction_n: self.friction_n,
+        }
+    }
+}
+
+impl RawJointPhysics {
+    /// The value given for `quantity` by the key of a revolute (`rotary`) or prismatic joint
+    /// ([`Quantity::joint_key`]).
+    fn value(&self, quantity: Quantity, rotary: bool) -> Option<f64> {
+        match (quantity, rotary) {
+            (Quantity::Backlash, true) => self.backlash_deg,
+            (Quantity::Backlash, false) => self.backlash_mm,
+            (Quantity::Stiffness, true) => self.stiffness_nm_per_rad,
+            (Quantity::Stiffness, false) => self.stiffness_n_per_m,
+            (Quantity::Friction, true) => self.friction_nm,
+            (Quantity::Friction, false) => self.friction_n,
+            (Quantity::LinkStiffness | Quantity::Gravity, _) => None,
+        }
+    }
+
+    /// A key of the other kind of joint, if one is given.
+    fn wrong_kind(&self, rotary: bool) -> Option<&'static str> {
+        Quantity::JOINT
+            .into_iter()
+            .find(|&q| self.value(q, !rotary).is_some())
+            .map(|q| q.joint_key(!rotary))
+    }
+
+    fn any(&self) -> bool {
+        Quantity::JOINT
+            .into_iter()
+            .any(|q| self.value(q, true).is_some() || self.value(q, false).is_some())
+    }
+}
+
+/// Applies the keys of `raw` that fit a joint of this kind (rotary keys to revolute joints,
+/// linear ones to prismatic joints), each converted and checked by [`Quantity::from_user`].
+pub(super) fn apply_joint(
+    keys: &Keys,
+    p: &mut JointPhysics,
+    raw: &RawJointPhysics,
+    rotary: bool,
+    prefix: &str,
+) -> Result<(), ScenarioError> {
+    for quantity in Quantity::JOINT {
+        let Some(v) = raw.value(quantity, rotary) else {
+            continue;
+        };
+        let si = quantity
+            .from_user(rotary, v, quantity.user_unit(rotary))
+            .map_err(|e| {
+                keys.error(
+                    &format!("{prefix}.{}", quantity.joint_key(rotary)),
+                    e.to_string(),
+                )
+            })?;
+        p.set(quantity, si);
+    }
+    Ok(())
+}

@@ -1,0 +1,391 @@
+//! `[plan]`: the counts, each joint's range and home, the test ranges, the kind (joint by joint
+//! or random poses) and each joint's approach, into the [`Plan`].
+
+use super::error::ScenarioError;
+use super::keys::Keys;
+use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
+use crate::check::{self, given, show};
+use crate::experiment::plan::{self, Approach, Plan};
+use crate::model::robot::{JointRange, Robot};
+use crate::truth::nongeometric::NonGeometric;
+
+/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach.
+pub(super) fn validate_plan(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    physics: Option<&NonGeometric>,
+) -> Result<Plan, ScenarioError> {
+    plan::check_samples_per_joint(p.samples_per_joint)
+        .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
+    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&p.test_configurations) {
+        return Err(keys.error(
+            "plan.test_configurations",
+            format!(
+                "must be from 1 to {} (got {})",
+                check::MAX_TEST_CONFIGURATIONS,
+                p.test_configurations
+            ),
+        ));
+    }
+    if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
+        return Err(keys.error(
+            "plan.range_fraction",
+            format!("must be in (0, 1] (got {})", given(p.range_fraction)),
+        ));
+    }
+    keys.movable_names("plan.joints", p.joints.keys(), robot)?;
+    let mut ranges = Vec::with_capacity(robot.dof());
+    let mut home = robot.home();
+    for (m, home_m) in home.iter_mut().enumerate() {
+        let joint = robot.movable(m);
+        let mut range = plan::swept_range(robot, m, p.range_fraction);
+        if let Some(jp) = p.joints.get(&joint.name) {
+            let key = format!("plan.joints.{}", joint.name);
+            let rotary = joint.kind.is_rotary();
+            if let Some(given) = joint_range(keys, &key, jp, rotary, joint.range())? {
+                range = given;
+            }
+            if let Some(given) = joint_home(keys, &key, jp, rotary, joint.range())? {
+                *home_m = given;
+            }
+        }
+        ranges.push(range);
+    }
+    let test_ranges = match p.test_range_fraction {
+        None => ranges.clone(),
+        Some(f) if f > 0.0 && f <= 1.0 => (0..robot.dof())
+            .map(|m| plan::swept_range(robot, m, f))
+            .collect(),
+        Some(f) => {
+            return Err(keys.error(
+                "plan.test_range_fraction",
+                format!("must be in (0, 1] (got {})", given(f)),
+            ));
+        }
+    };
+    let mut plan = Plan {
+        samples_per_joint: p.samples_per_joint,
+        test_configurations: p.test_configurations,
+        ranges,
+        test_ranges,
+        home,
+        move_earlier_joints: p.move_earlier_joints,
+        approach: Vec::new(),
+        poses: plan_poses(keys, p, robot)?,
+    };
+    plan.approach = (0..robot.dof())
+        .map(|m| joint_approach(keys, p, robot, m, physics, &plan))
+        .collect::<Result<_, _>>()?;
+    Ok(plan)
+}
+
+/// `plan.kind` and `plan.poses`: `None` for the joint-by-joint groups (`"joints"`), else the
+/// number of random configurations (`"poses"`; by default as many as the joint-by-joint plan
+/// would measure, `samples_per_joint` per movable joint).
+fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, ScenarioError> {
+    let kind = p.kind.known(|other| {
+        keys.error(
+            "plan.kind",
+            format!("must be \"joints\" or \"poses\" (got \"{other}\")"),
+        )
+    })?;
+    match kind {
+        PlanKind::Joints => match p.poses {
+            None => Ok(None),
+            Some(_) => Err(keys.error(
+                "plan.poses",
+                "is for plan.kind = \"poses\" (this plan is joint by joint)".into(),
+            )),
+        },
+        PlanKind::Poses => {
+            if p.move_earlier_joints {
+                return Err(keys.error(
+                    "plan.move_earlier_joints",
+                    "is for joint-by-joint plans: in a poses plan every joint moves".into(),
+                ));
+            }
+            let n = p.poses.unwrap_or(p.samples_per_joint * robot.dof());
+            let per_joint = plan::MIN_SAMPLES_PER_JOINT..=check::MAX_SAMPLES_PER_JOINT;
+            let dof = robot.dof().max(1);
+            let (min, max) = (per_joint.start() * dof, per_joint.end() * dof);
+            if !(min..=max).contains(&n) {
+                return Err(keys.error(
+                    "plan.poses",
+                    format!(
+                        "must be from {min} to {max}, {} to {} per movable joint of the {dof} (got {n})",
+                        per_joint.start(),
+                        per_joint.end()
+                    ),
+                ));
+            }
+            Ok(Some(n))
+        }
+    }
+}
+
+/// The default pre-travel of a joint of this kind (`rotary` or not): 3 × the largest backlash
+/// of the joints of that kind in `physics`, at least 0.1° or 0.1 mm (rad or m).
+fn default_pre_travel(robot: &Robot, rotary: bool, physics: Option<&NonGeometric>) -> f64 {
+    let largest = physics.map_or(0.0, |p| {
+        (0..robot.dof())
+            .filter(|&m| robot.movable(m).kind.is_rotary() == rotary)
+            .map(|m| p.joint(robot, m).backlash)
+            .fold(0.0, f64::max)
+    });
+    let least = if rotary { 0.1f64.to_radians() } else { 1e-4 };
+    (3.0 * largest).max(least)
+}
+
+/// The approach of movable joint `m`: `plan.approach`, or its own `[plan.joints.NAME]
+/// approach`; for a unidirectional joint, the pre-travel (its own key, `[plan]`'s, or
+/// [`default_pre_travel`]), refused when a commanded value − pre-travel leaves the joint's
+/// lower limit.
+fn joint_approach(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    m: usize,
+    physics: Option<&NonGeometric>,
+    plan: &Plan,
+) -> Result<Approach, ScenarioError> {
+    let joint = robot.movable(m);
+    let rotary = joint.kind.is_rotary();
+    let own = p.joints.get(&joint.name);
+    let prefix = format!("plan.joints.{}", joint.name);
+    let (name, name_key) = match own.and_then(|jp| jp.approach.as_ref()) {
+        Some(a) => (a, format!("{prefix}.approach")),
+        None => (&p.approach, "plan.approach".to_string()),
+    };
+    let name = name.known(|other| {
+        keys.error(
+            &name_key,
+            format!("unknown approach '{other}' (direct, unidirectional or bidirectional)"),
+        )
+    })?;
+    let given = given_pre_travel(keys, p, own, &prefix, rotary)?;
+    if name == ApproachName::Direct {
+        return Ok(Approach::Direct);
+    }
+    let scale = if rotary { 1f64.to_radians() } else { 1e-3 };
+    let pre_travel =
+        given.map_or_else(|| default_pre_travel(robot, rotary, physics), |v| v * scale);
+    let reach = Reach {
+        keys,
+        key: &name_key,
+        robot,
+        m,
+        plan,
+        pre_travel,
+    };
+    reach.within(true)?;
+    if name == ApproachName::Unidirectional {
+        return Ok(Approach::Unidirectional { pre_travel });
+    }
+    reach.within(false)?;
+    Ok(Approach::Bidirectional { pre_travel })
+}
+
+/// The pre-travel given for a joint of this kind (`rotary` or not), user units: its own key
+/// (in `own`, the joint's table `prefix`), else `[plan]`'s of its kind (the other kind's is for
+/// the other joints); each checked positive.
+fn given_pre_travel(
+    keys: &Keys,
+    p: &RawPlan,
+    own: Option<&RawJointPlan>,
+    prefix: &str,
+    rotary: bool,
+) -> Result<Option<f64>, ScenarioError> {
+    let all = if rotary {
+        p.pre_travel_deg
+            .map(|v| (v, "plan.pre_travel_deg".to_string()))
+    } else {
+        p.pre_travel_mm
+            .map(|v| (v, "plan.pre_travel_mm".to_string()))
+    };
+    let mine = match own {
+        Some(jp) => key_of_kind(
+            keys,
+            prefix,
+            "pre_travel",
+            rotary,
+            jp.pre_travel_deg,
+            jp.pre_travel_mm,
+        )?
+        .map(|(v, k)| (v, format!("{prefix}.{k}"))),
+        None => None,
+    };
+    let given = mine.or(all);
+    if let Some((v, key)) = &given {
+        keys.positive(key, *v)?;
+    }
+    Ok(given.map(|(v, _)| v))
+}
+
+/// Whether the waypoints of movable joint `m`, `pre_travel` (SI) beyond its commanded values
+/// in `plan`, stay within its limits; `key` names the approach in the error.
+struct Reach<'a> {
+    keys: &'a Keys<'a>,
+    key: &'a str,
+    robot: &'a Robot,
+    m: usize,
+    plan: &'a Plan,
+    pre_travel: f64,
+}
+
+impl Reach<'_> {
+    /// The waypoints below the commanded values (`below`), or above them, within the limits.
+    fn within(&self, below: bool) -> Result<(), ScenarioError> {
+        let (plan, m, pre_travel) = (self.plan, self.m, self.pre_travel);
+        let joint = self.robot.movable(m);
+        let limits = joint.range();
+        let lowest = plan.ranges[m]
+            .lower
+            .min(plan.test_ranges[m].lower)
+            .min(plan.home[m]);
+        let highest = plan.ranges[m]
+            .upper
+            .max(plan.test_ranges[m].upper)
+            .max(plan.home[m]);
+        let (side, which, value, sign, reached, limit, end) = if below {
+            let v = lowest;
+            let reached = v - pre_travel;
+            let leaves = reached < limits.lower - 1e-12;
+            if !leaves {
+                return Ok(());
+            }
+            ("below", "lowest", v, "−", reached, "lower", limits.lower)
+        } else {
+            let v = highest;
+            let reached = v + pre_travel;
+            let leaves = reached > limits.upper + 1e-12;
+            if !leaves {
+                return Ok(());
+            }
+            ("above", "highest", v, "+", reached, "upper", limits.upper)
+        };
+        let rotary = joint.kind.is_rotary();
+        let scale = if rotary { 1f64.to_radians() } else { 1e-3 };
+        let unit = if rotary { "°" } else { " mm" };
+        Err(self.keys.error(
+            self.key,
+            format!(
+                "joint '{}' is approached from {side}, but its {which} commanded value {}{unit} \
+                 {sign} pre-travel {}{unit} = {}{unit} leaves its {limit} limit {}{unit}",
+                joint.name,
+                show(value / scale),
+                show(pre_travel / scale),
+                show(reached / scale),
+                show(end / scale)
+            ),
+        ))
+    }
+}
+
+/// The range a joint's plan gives (`range_deg` or `range_mm` by its kind), within its
+/// `limits`; `key` is the joint's table.
+fn joint_range(
+    keys: &Keys,
+    key: &str,
+    jp: &RawJointPlan,
+    rotary: bool,
+    limits: JointRange,
+) -> Result<Option<JointRange>, ScenarioError> {
+    let value = key_of_kind(
+        keys,
+        key,
+        "range",
+        rotary,
+        jp.range_deg.as_ref(),
+        jp.range_mm.as_ref(),
+    )?;
+    let Some((r, unit_key)) = value else {
+        return Ok(None);
+    };
+    let scale = if rotary {
+        std::f64::consts::PI / 180.0
+    } else {
+        1e-3
+    };
+    // The interval as given (user units), and in SI.
+    let [a, b] = match r {
+        RawRange::Symmetric(v) => [-v, *v],
+        RawRange::Interval(ab) => *ab,
+    };
+    let (lo, hi) = (a * scale, b * scale);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!(
+                "must be an interval with lower < upper (got [{}, {}])",
+                given(a),
+                given(b)
+            ),
+        ));
+    }
+    if lo < limits.lower - 1e-12 || hi > limits.upper + 1e-12 {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!(
+                "[{}, {}] leaves the joint's limits [{}, {}]",
+                given(a),
+                given(b),
+                show(limits.lower / scale),
+                show(limits.upper / scale)
+            ),
+        ));
+    }
+    Ok(Some(JointRange::new(lo, hi)))
+}
+
+/// The home a joint's plan gives (`home_deg` or `home_mm` by its kind), within its `limits`.
+fn joint_home(
+    keys: &Keys,
+    key: &str,
+    jp: &RawJointPlan,
+    rotary: bool,
+    limits: JointRange,
+) -> Result<Option<f64>, ScenarioError> {
+    let value = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
+    let Some((shown, unit_key)) = value else {
+        return Ok(None);
+    };
+    let v = if rotary {
+        shown.to_radians()
+    } else {
+        shown * 1e-3
+    };
+    if !limits.contains(v) {
+        return Err(keys.error(
+            &format!("{key}.{unit_key}"),
+            format!("{} leaves the joint's limits", given(shown)),
+        ));
+    }
+    Ok(Some(v))
+}
+
+/// The value of a joint's `{what}_deg` key (`deg`) or `{what}_mm` key (`mm`), whichever its
+/// kind takes (revolute: degrees, prismatic: millimetres), with that key's name; a key of the
+/// other kind is refused. `key` is the joint's table.
+fn key_of_kind<T>(
+    keys: &Keys,
+    key: &str,
+    what: &str,
+    rotary: bool,
+    deg: Option<T>,
+    mm: Option<T>,
+) -> Result<Option<(T, String)>, ScenarioError> {
+    match (rotary, deg, mm) {
+        (true, Some(v), None) => Ok(Some((v, format!("{what}_deg")))),
+        (false, None, Some(v)) => Ok(Some((v, format!("{what}_mm")))),
+        (true, _, Some(_)) => Err(keys.error(
+            key,
+            format!("unexpected {what}_mm (a revolute joint takes {what}_deg)"),
+        )),
+        (false, Some(_), _) => Err(keys.error(
+            key,
+            format!("unexpected {what}_deg (a prismatic joint takes {what}_mm)"),
+        )),
+        _ => Ok(None),
+    }
+}
