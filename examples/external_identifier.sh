@@ -4,7 +4,7 @@
 #
 #     sh external_identifier.sh DATA URDF OUT
 #
-# DATA is the trial's measurement file (the CSV `rig identify` reads, see the README), URDF the
+# DATA is the trial's measurement file (the CSV `rig identify` reads, see docs/guide/measurement-file.md), URDF the
 # nominal robot, OUT an empty directory. It must write OUT/calibrated.urdf: the identified
 # robot, its root the measurement frame, its links and joints named as in the nominal. A
 # non-zero exit, a timeout or an unreadable URDF is a failed trial, with the last lines this

@@ -3,7 +3,7 @@
 //!
 //! Every number read from a user (URDF, CSV, scenario TOML, flags) must be finite and within the
 //! range stated here; every count is bounded, so that no input can exhaust memory or run for
-//! ever. The README's section "What the rig refuses" lists these limits; keep the two in step.
+//! ever. docs/guide/refusals.md ("What the rig refuses") lists these limits; keep the two in step.
 //!
 //! Numbers in error messages go through [`show`] (computed values, six significant digits) or
 //! [`given`] (a value as the user gave it, every digit that matters), so that `1e300` prints as
