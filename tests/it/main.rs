@@ -10,6 +10,7 @@ mod camera;
 mod cli;
 mod compensated;
 mod design;
+mod docs;
 mod expect;
 mod external;
 mod fuzz;
