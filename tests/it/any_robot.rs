@@ -111,12 +111,8 @@ fn tracker_views_are_lost_out_of_range_too_oblique_or_hidden_by_a_link() {
 /// `scenarios/NAME.toml` with `edits` (text replacements) applied, parsed as if shipped.
 fn shipped(name: &str, edits: &[(&str, &str)]) -> ScenarioSet {
     let path = format!("scenarios/{name}.toml");
-    let mut text = std::fs::read_to_string(common::crate_path(&path)).unwrap();
-    for (from, to) in edits {
-        assert!(text.contains(from), "{name}: no '{from}'");
-        text = text.replace(from, to);
-    }
-    common::scenario(&text, &path)
+    let text = std::fs::read_to_string(common::crate_path(&path)).unwrap();
+    common::scenario(&common::edited(&text, edits), &path)
 }
 
 /// Every trial of every method succeeded, at least 95 % of the views were measured, and the
@@ -313,8 +309,7 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
             "is required",
         ),
     ] {
-        assert!(base.contains(from), "{from}");
-        let text = base.replacen(from, to, 1);
+        let text = common::edited(&base, &[(from, to)]);
         let err = rig::experiment::scenario::parse(
             &text,
             &common::crate_path("scenarios/arm6_tracker.toml"),
@@ -327,9 +322,12 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
         );
     }
     // A fixed-length array with more values than it takes is refused, not cut short.
-    let long = base.replace(
-        "xyz_mm = [0.0, 10.0, 0.0]",
-        "xyz_mm = [0.0, 10.0, 0.0, 5.0]",
+    let long = common::edited(
+        &base,
+        &[(
+            "xyz_mm = [0.0, 10.0, 0.0]",
+            "xyz_mm = [0.0, 10.0, 0.0, 5.0]",
+        )],
     );
     let err =
         rig::experiment::scenario::parse(&long, &common::crate_path("scenarios/arm6_tracker.toml"))
@@ -345,9 +343,12 @@ fn bad_targets_tracker_keys_and_placements_are_refused_naming_the_key() {
         "{err}"
     );
     // Targets at home that face opposite ways cannot be placed automatically.
-    let opposed = base.replace(
-        "rpy_deg = [-90.0, 0.0, 0.0]",
-        "rpy_deg = [-90.0, 0.0, 0.0]\n\n[[targets]]\nname = \"back\"\nlink = \"tool0\"\nrpy_deg = [90.0, 0.0, 0.0]",
+    let opposed = common::edited(
+        &base,
+        &[(
+            "rpy_deg = [-90.0, 0.0, 0.0]",
+            "rpy_deg = [-90.0, 0.0, 0.0]\n\n[[targets]]\nname = \"back\"\nlink = \"tool0\"\nrpy_deg = [90.0, 0.0, 0.0]",
+        )],
     );
     let err = rig::experiment::scenario::parse(
         &opposed,
@@ -366,13 +367,12 @@ fn a_reports_data_identifies_again_with_its_nominal_urdf_which_holds_the_targets
     // The reflector is a link the arm's URDF lacks; the report's nominal.urdf has it, so
     // `rig identify` reads the report's data with it.
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml"))
-        .unwrap()
-        .replace("trials = 20", "trials = 1")
-        .replace(
-            "../urdf/arm6.urdf",
-            &common::crate_path("urdf/arm6.urdf").display().to_string(),
-        );
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap();
+    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let text = common::edited(
+        &text,
+        &[("trials = 20", "trials = 1"), ("../urdf/arm6.urdf", &arm)],
+    );
     std::fs::write(dir.path().join("arm.toml"), text).unwrap();
     let (ok, _, stderr) = common::run_rig(dir.path(), &["scenario", "arm.toml", "--out", "report"]);
     assert!(ok, "{stderr}");

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests: the crate's files and robots, the `rig` binary,
 //! scenarios run and summarised, synthetic problems identified and scored, the exact-recovery
-//! asserts, and the editing of a measurement file line by line.
+//! asserts, shipped files edited (`edited`, which fails when its pattern is absent), and the
+//! editing of a measurement file line by line.
 
 use std::path::{Path, PathBuf};
 
@@ -31,12 +32,41 @@ pub fn head_urdf() -> String {
     crate_path("urdf/iis_head.urdf").display().to_string()
 }
 
+/// `text` with each edit `(from, to)` made in turn: the first `from` replaced by `to`. Panics
+/// naming `from` when it is not there, so that a test editing a shipped file that has changed
+/// fails instead of silently testing the unedited file.
+#[track_caller]
+pub fn edited(text: &str, edits: &[(&str, &str)]) -> String {
+    let mut text = text.to_string();
+    for (from, to) in edits {
+        assert!(
+            text.contains(from),
+            "the text to edit has no '{from}' (to be replaced by '{to}')"
+        );
+        text = text.replacen(from, to, 1);
+    }
+    text
+}
+
+/// As `edited`, with each `from` replaced wherever it occurs (a name renamed throughout).
+#[track_caller]
+pub fn edited_everywhere(text: &str, edits: &[(&str, &str)]) -> String {
+    let mut text = text.to_string();
+    for (from, to) in edits {
+        assert!(
+            text.contains(from),
+            "the text to edit has no '{from}' (to be replaced by '{to}')"
+        );
+        text = text.replace(from, to);
+    }
+    text
+}
+
 /// The shipped head with the first `from` in its URDF text replaced by `to`, parsed as if it
 /// were the file `file`.
 pub fn head_edited(from: &str, to: &str, file: &str) -> Robot {
     let text = std::fs::read_to_string(crate_path("urdf/iis_head.urdf")).expect("shipped URDF");
-    let edited = text.replacen(from, to, 1);
-    assert_ne!(edited, text, "'{from}' is not in the head's URDF");
+    let edited = edited(&text, &[(from, to)]);
     rig::model::urdf::parse(&edited, file).expect("the edited URDF parses")
 }
 

@@ -133,10 +133,9 @@ fn a_calibrated_urdf_that_is_not_the_nominal_robot_is_refused_naming_the_differe
     let nan_head = dir.path().join("nan_head.urdf");
     std::fs::write(
         &nan_head,
-        head.replacen(
-            "<origin xyz=\"0 0.125 0.03\"",
-            "<origin xyz=\"0 nan 0.03\"",
-            1,
+        common::edited(
+            &head,
+            &[("<origin xyz=\"0 0.125 0.03\"", "<origin xyz=\"0 nan 0.03\"")],
         ),
     )
     .unwrap();
@@ -297,16 +296,18 @@ fn a_rust_identifier_runs_through_the_scenario_like_a_built_in_one() {
 fn the_example_external_identifier_runs_from_its_scenario_file() {
     // examples/external.toml with its script beside it, at 2 trials; the script is told where
     // the rig binary is through `RIG`, set for the command alone.
-    let text = std::fs::read_to_string(common::crate_path("examples/external.toml"))
-        .unwrap()
-        .replace("trials = 10", "trials = 2")
-        .replace(
-            "command = [\"sh\",",
-            &format!(
-                "command = [\"env\", \"RIG={}\", \"sh\",",
-                env!("CARGO_BIN_EXE_rig")
-            ),
-        );
+    let text = std::fs::read_to_string(common::crate_path("examples/external.toml")).unwrap();
+    let command = format!(
+        "command = [\"env\", \"RIG={}\", \"sh\",",
+        env!("CARGO_BIN_EXE_rig")
+    );
+    let text = common::edited(
+        &text,
+        &[
+            ("trials = 10", "trials = 2"),
+            ("command = [\"sh\",", &command),
+        ],
+    );
     assert!(
         text.contains("RIG="),
         "the example's command changed: {text}"

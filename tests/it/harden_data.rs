@@ -498,9 +498,15 @@ fn the_shipped_small_range_pose_experiment_still_identifies() {
     // scenarios/range.toml at 5 % of the range: the pose methods keep working; the point method
     // (whose axes were up to 180° off there) is refused.
     let text = std::fs::read_to_string(common::crate_path("scenarios/range.toml")).unwrap();
-    let text = text.replace("trials = 30", "trials = 2").replace(
-        "values = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]",
-        "values = [0.05, 0.15]",
+    let text = common::edited(
+        &text,
+        &[
+            ("trials = 30", "trials = 2"),
+            (
+                "values = [0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5]",
+                "values = [0.05, 0.15]",
+            ),
+        ],
     );
     let result = common::run(&common::scenario(&text, "scenarios/range.toml"), 2);
     for t in &result.trials {

@@ -296,10 +296,12 @@ fn echoed_values_with_line_breaks_and_escapes_stay_on_one_line() {
     );
     // URDF: an attribute value.
     let head = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
-    let bad = head.replacen(
-        "<joint name=\"tilt\" type=\"revolute\">",
-        "<joint name=\"tilt\" type=\"revo\n\tlute\u{1b}\">",
-        1,
+    let bad = common::edited(
+        &head,
+        &[(
+            "<joint name=\"tilt\" type=\"revolute\">",
+            "<joint name=\"tilt\" type=\"revo\n\tlute\u{1b}\">",
+        )],
     );
     std::fs::write(d.join("bad.urdf"), bad).unwrap();
     refused(
@@ -360,8 +362,7 @@ fn a_value_out_of_range_is_shown_as_given() {
     );
     let head = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
     let (from, to) = ("xyz=\"0 0 0.15\"", "xyz=\"0 0 10000.000001\"");
-    assert!(head.contains(from));
-    std::fs::write(d.join("far.urdf"), head.replacen(from, to, 1)).unwrap();
+    std::fs::write(d.join("far.urdf"), common::edited(&head, &[(from, to)])).unwrap();
     refused(
         d,
         &["sim", "--urdf", "far.urdf", "--q", "pan=0"],

@@ -344,7 +344,7 @@ fn a_continuous_joints_limit_is_checked_too() {
             let e = s + joint[s..].find("/>").unwrap() + 2;
             format!("{}<limit {attrs}/>{}", &joint[..s], &joint[e..])
         } else {
-            joint.replace("<axis", &format!("<limit {attrs}/><axis"))
+            common::edited(joint, &[("<axis", &format!("<limit {attrs}/><axis"))])
         };
         text.replace(joint, &replaced)
     };
@@ -510,7 +510,7 @@ fn joints_may_not_take_the_measurement_files_column_names() {
     let text = head();
     for name in ["x", "group", "test", "qw", "sample", "end", "cov_xx_m2"] {
         assert!(rig::measure::measurement::is_reserved_name(name));
-        let bad = text.replace("name=\"tilt\"", &format!("name=\"{name}\""));
+        let bad = common::edited(&text, &[("name=\"tilt\"", &format!("name=\"{name}\""))]);
         let msg = message(&bad, "r.urdf");
         let at = position_of(&bad, "r.urdf", &format!("<joint name=\"{name}\""));
         assert!(
@@ -519,7 +519,7 @@ fn joints_may_not_take_the_measurement_files_column_names() {
         );
     }
     // Fixed joints too: the rule does not depend on the joint's type.
-    let bad = text.replace("name=\"plate_left_mount\"", "name=\"z\"");
+    let bad = common::edited(&text, &[("name=\"plate_left_mount\"", "name=\"z\"")]);
     names(
         &message(&bad, "r.urdf"),
         &["joint name 'z' is a column name"],
@@ -530,11 +530,14 @@ fn joints_may_not_take_the_measurement_files_column_names() {
 fn names_must_be_non_empty_and_fit_the_measurement_file() {
     let text = head();
     let msg = message(
-        &text.replace("<link name=\"pan_link\">", "<link name=\"\">"),
+        &common::edited(&text, &[("<link name=\"pan_link\">", "<link name=\"\">")]),
         "n.urdf",
     );
     names(&msg, &["n.urdf:", "link number 4 has an empty name"]);
-    let msg = message(&text.replace("name=\"tilt\"", "name=\"\""), "n.urdf");
+    let msg = message(
+        &common::edited(&text, &[("name=\"tilt\"", "name=\"\"")]),
+        "n.urdf",
+    );
     names(&msg, &["joint number 4 has an empty name"]);
     for (name, expected) in [
         ("ti,lt", "contains ','"),
@@ -542,7 +545,7 @@ fn names_must_be_non_empty_and_fit_the_measurement_file() {
         ("#tilt", "starts with '#'"),
         ("ti=lt", "contains '='"),
     ] {
-        let bad = text.replace("name=\"tilt\"", &format!("name=\"{name}\""));
+        let bad = common::edited(&text, &[("name=\"tilt\"", &format!("name=\"{name}\""))]);
         let msg = message(&bad, "n.urdf");
         names(&msg, &[&format!("joint name '{name}' {expected}")]);
     }
@@ -552,22 +555,28 @@ fn names_must_be_non_empty_and_fit_the_measurement_file() {
 fn the_measurement_frame_names_are_reserved() {
     let text = head();
     // A link of that name that is not the rig's empty root.
-    let bad = text.replace("\"tilt_link\"", "\"measurement_frame\"");
+    let bad = common::edited_everywhere(&text, &[("\"tilt_link\"", "\"measurement_frame\"")]);
     let msg = message(&bad, "mf.urdf");
     let at = position_of(&bad, "mf.urdf", "<link name=\"measurement_frame\"");
     assert!(
         msg.starts_with(&format!("{at}: link name 'measurement_frame' is reserved")),
         "{msg}"
     );
-    let bad = text.replace(
-        "name=\"plate_left_mount\"",
-        "name=\"measurement_frame_mount\"",
+    let bad = common::edited(
+        &text,
+        &[(
+            "name=\"plate_left_mount\"",
+            "name=\"measurement_frame_mount\"",
+        )],
     );
     names(
         &message(&bad, "mf.urdf"),
         &["joint name 'measurement_frame_mount' is reserved"],
     );
-    let bad = text.replace("name=\"plate_left_mount\"", "name=\"measurement_frame\"");
+    let bad = common::edited(
+        &text,
+        &[("name=\"plate_left_mount\"", "name=\"measurement_frame\"")],
+    );
     names(
         &message(&bad, "mf.urdf"),
         &["joint name 'measurement_frame' is reserved"],
@@ -661,11 +670,14 @@ fn xml_errors_give_line_and_column() {
     // An unterminated attribute, and a stray '<'.
     for (bad_text, needle) in [
         (
-            text.replacen("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 1 0/>", 1),
+            common::edited(&text, &[("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 1 0/>")]),
             "<axis xyz=\"0 1 0/>",
         ),
         (
-            text.replacen("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 1 0\"/ <", 1),
+            common::edited(
+                &text,
+                &[("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 1 0\"/ <")],
+            ),
             "<axis xyz=\"0 1 0\"/ <",
         ),
     ] {
@@ -813,10 +825,12 @@ fn malformed_numbers_and_structure_are_placed_exactly() {
 fn urdf_rs_errors_are_plain_and_name_the_joint() {
     // URDF 1.2 makes urdf-rs check limits itself; its message names the joint, and the error is
     // placed at it.
-    let text = head().replacen(
-        "<robot name=\"iis_head\">",
-        "<robot name=\"iis_head\" version=\"1.2\">",
-        1,
+    let text = common::edited(
+        &head(),
+        &[(
+            "<robot name=\"iis_head\">",
+            "<robot name=\"iis_head\" version=\"1.2\">",
+        )],
     );
     parse(&text, "v12.urdf").unwrap();
     let (bad, _) = edit(
@@ -921,7 +935,10 @@ fn link_and_movable_joint_counts_are_bounded() {
 fn causes_are_not_repeated() {
     use std::error::Error;
     let text = head();
-    let bad = text.replace("<child link=\"tilt_link\"/>", "<child link=\"nope\"/>");
+    let bad = common::edited(
+        &text,
+        &[("<child link=\"tilt_link\"/>", "<child link=\"nope\"/>")],
+    );
     let e = error(&bad, "u.urdf");
     assert!(e.source().is_none());
     let chain = format!("{:#}", anyhow::Error::from(e));
@@ -1017,9 +1034,9 @@ fn synth_refuses_a_negative_radius_and_writes_nothing() {
 
 #[test]
 fn synth_refuses_a_joint_named_like_a_column_and_writes_nothing() {
-    let bad = head().replace("name=\"tilt\"", "name=\"qw\"");
+    let bad = common::edited(&head(), &[("name=\"tilt\"", "name=\"qw\"")]);
     synth_refuses(&bad, &["joint name 'qw' is a column name"]);
-    let bad = head().replacen("<robot", "garbage<robot", 1);
+    let bad = common::edited(&head(), &[("<robot", "garbage<robot")]);
     synth_refuses(&bad, &["text before the <robot> element"]);
 }
 

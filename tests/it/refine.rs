@@ -25,13 +25,17 @@ fn refined_error_meets_the_cramer_rao_bound() {
     // ideal.toml at 0.1 px: no non-geometric error, so the refined (maximum-likelihood) estimate
     // should be efficient, and the bound should predict its Monte-Carlo RMS.
     let text = std::fs::read_to_string(common::crate_path("scenarios/ideal.toml")).unwrap();
-    let text = text
-        .replace("trials = 3", "trials = 100")
-        .replace("noise_px = 0.0", "noise_px = 0.1")
-        .replace(
-            "methods = [\"point\"]",
-            "methods = [\"point\", \"pose-joint\", \"pose-all\", \"refined\"]",
-        );
+    let text = common::edited(
+        &text,
+        &[
+            ("trials = 3", "trials = 100"),
+            ("noise_px = 0.0", "noise_px = 0.1"),
+            (
+                "methods = [\"point\"]",
+                "methods = [\"point\", \"pose-joint\", \"pose-all\", \"refined\"]",
+            ),
+        ],
+    );
     let s = summary(&text);
     let p = &s.points[0];
     let bound = p.bound_rms_mm.unwrap();
@@ -72,9 +76,15 @@ fn refined_error_meets_the_cramer_rao_bound() {
 #[test]
 fn refinement_helps_on_noisy_and_reports_the_non_geometric_error() {
     let text = std::fs::read_to_string(common::crate_path("scenarios/noisy.toml")).unwrap();
-    let text = text.replace("trials = 50", "trials = 10").replace(
-        "methods = [\"point\"]",
-        "methods = [\"point\", \"refined\"]",
+    let text = common::edited(
+        &text,
+        &[
+            ("trials = 50", "trials = 10"),
+            (
+                "methods = [\"point\", \"refined\", \"compensated\"]",
+                "methods = [\"point\", \"refined\"]",
+            ),
+        ],
     );
     let s = summary(&text);
     let m = &s.points[0].methods;

@@ -32,7 +32,7 @@ fn truth_mean_mm(s: &Summary, point: usize) -> f64 {
 fn ideal_pipeline_adds_no_error_of_its_own() {
     // Rigid physics, noise-free camera: every error below 1e-6 mm.
     let text = std::fs::read_to_string(common::crate_path("scenarios/ideal.toml")).unwrap();
-    let text = text.replace("trials = 3", "trials = 2");
+    let text = common::edited(&text, &[("trials = 3", "trials = 2")]);
     let (_, s) = summary_of(&text, 2);
     let m = &s.points[0].methods[0];
     assert_eq!(m.trials_ok, 2);

@@ -21,10 +21,7 @@ fn shipped_copy(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
     let rel = line.trim_start_matches("robot = ").trim_matches('"');
     let robot = source.parent().unwrap().join(rel).canonicalize().unwrap();
     text = text.replacen(&line, &format!("robot = \"{}\"", robot.display()), 1);
-    for (from, to) in edits {
-        assert!(text.contains(from), "'{from}' is not in {name}");
-        text = text.replacen(from, to, 1);
-    }
+    let text = common::edited(&text, edits);
     let path = dir.join(Path::new(name).file_name().unwrap());
     std::fs::write(&path, text).unwrap();
     path
