@@ -176,6 +176,20 @@ fn stored_measurements_counts_and_scores_no_run_gives_are_refused() {
             |t| method(t, 0)["refine"] = json!({"termination": "converged: no step lowers the cost", "iterations": 1, "initial_chi2": 1.0, "chi2": 1.0, "dof": 1, "model_mismatch": false, "weighted": true, "relative_singular_value": 1.0}),
         ),
     ];
+    // A cause of a lost view no instrument gives is refused as the file is read.
+    let good = std::fs::read(d.join("s0/outcomes.json")).unwrap();
+    alter_outcomes(&d.join("s0"), |v| {
+        v[0]["views"][0]["lost"] = json!([["lost in the fog", 1]])
+    });
+    refused_cleanly(
+        d,
+        &["s0", "s1"],
+        &[
+            "error: s0: outcomes.json: ",
+            "'lost in the fog' is not a cause of a lost view",
+        ],
+    );
+    write_outcomes(&d.join("s0"), &good);
     each_refused(d, "trial 0: ", edits);
 }
 
