@@ -434,3 +434,47 @@ pub(super) struct RawMethodTable {
     #[serde(flatten)]
     pub(super) unknown: BTreeMap<String, toml::Value>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize)]
+    struct One {
+        approach: Choice<ApproachName>,
+    }
+
+    #[test]
+    fn a_choice_is_a_known_value_or_the_text_given() {
+        let read = |text: &str| toml::from_str::<One>(text).map(|o| o.approach);
+        assert_eq!(
+            read("approach = \"bidirectional\"").unwrap(),
+            Choice::Known(ApproachName::Bidirectional)
+        );
+        assert_eq!(
+            read("approach = \"Direct\"").unwrap(),
+            Choice::Unknown("Direct".into())
+        );
+        // Not a string: refused as a string key is.
+        let e = read("approach = 3").unwrap_err();
+        assert!(e.message().contains("expected a string"), "{e}");
+    }
+
+    #[test]
+    fn method_entries_are_names_tables_or_anything_else() {
+        #[derive(Debug, Deserialize)]
+        struct Methods {
+            methods: Vec<RawMethod>,
+        }
+        let m: Methods =
+            toml::from_str("methods = [\"point\", { name = \"x\", extra = 1 }, 3]").unwrap();
+        assert!(matches!(&m.methods[0], RawMethod::Name(n) if n == "point"));
+        assert!(
+            matches!(&m.methods[1], RawMethod::Table(t) if t.unknown.contains_key("extra") && t.command.is_none())
+        );
+        assert!(matches!(
+            &m.methods[2],
+            RawMethod::Other(toml::Value::Integer(3))
+        ));
+    }
+}
