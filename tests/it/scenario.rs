@@ -293,3 +293,55 @@ fn bad_scenario_files_name_the_key() {
         "{e}"
     );
 }
+
+/// A [`rig::experiment::runner::Progress`] that records what the runner told it.
+#[derive(Default)]
+struct Recorded {
+    /// Each `start`'s label and total.
+    starts: std::sync::Mutex<Vec<(String, usize)>>,
+    advances: std::sync::atomic::AtomicUsize,
+    finishes: std::sync::atomic::AtomicUsize,
+}
+
+impl rig::experiment::runner::Progress for Recorded {
+    fn start(&self, label: &str, total: usize) {
+        self.starts.lock().unwrap().push((label.to_string(), total));
+    }
+    fn advance(&self) {
+        self.advances
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }
+    fn finish(&self) {
+        self.finishes
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+#[test]
+fn a_run_tells_its_observer_of_every_trial_once() {
+    use std::sync::atomic::Ordering::SeqCst;
+    let text = format!(
+        "trials = 3\n{HEAD}\n[nongeometric]\npreset = \"kinematic\"\n[sweep]\nkey = \"camera.noise_px\"\nvalues = [0.0, 0.2]\n"
+    );
+    let set = scenario(&text);
+    for (shard, label, total) in [
+        (None, "test", 6),
+        (
+            Some(rig::experiment::shard::Shard { index: 1, count: 2 }),
+            "test shard 1/2",
+            3,
+        ),
+    ] {
+        let seen = Recorded::default();
+        let options = RunOptions {
+            threads: Some(2),
+            progress: &seen,
+            shard,
+        };
+        let result = run(&set, options).unwrap();
+        assert_eq!(result.trials.len(), total);
+        assert_eq!(*seen.starts.lock().unwrap(), [(label.to_string(), total)]);
+        assert_eq!(seen.advances.load(SeqCst), total, "{label}");
+        assert_eq!(seen.finishes.load(SeqCst), 1, "{label}");
+    }
+}
