@@ -589,7 +589,10 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     let tests = problem.test_configurations();
     let bound =
         rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &problem.data, &tests);
-    assert!(bound.as_ref().is_ok_and(|b| *b > 0.0 && *b < 1e-3), "{bound:?}");
+    assert!(
+        bound.as_ref().is_ok_and(|b| *b > 0.0 && *b < 1e-3),
+        "{bound:?}"
+    );
     let k = nominal.movable_index_by_name("tilt").unwrap();
     let mut data = problem.data.clone();
     data.samples.retain(|s| s.group != Group::Joint(k));

@@ -80,8 +80,13 @@ fn extended_jacobian_columns_match_central_differences() {
                         .extended
                         .point(&moved_state, None, i, e, &frames, None)
                 };
-                let first = if bent { geometric } else { 0 };
-                for c in first..len {
+                // Bent links: only the link columns are exact (see the docs above).
+                let checked_here = |c: usize| {
+                    !bent
+                        || (c >= geometric
+                            && matches!(terms[c - geometric], NonGeometricTerm::LinkCompliance(..)))
+                };
+                for c in (0..len).filter(|&c| checked_here(c)) {
                     let mut d = DVector::zeros(len);
                     d[c] = h;
                     let plus = at(&d);
