@@ -10,9 +10,9 @@ use crate::check::{self, given, show};
 use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::instrument::Instrument;
 use crate::measure::observe::{MeasurementSystem, ObservationModel, Visibility};
-use crate::measure::render::RenderSettings;
 use crate::measure::paper;
 use crate::measure::plate::PlateModel;
+use crate::measure::render::RenderSettings;
 use crate::measure::tracker::Tracker;
 
 /// How the calibration points are measured.
