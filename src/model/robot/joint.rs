@@ -6,9 +6,9 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// The values a joint may take, in joint units (m or rad), `lower` to `upper` inclusive.
 ///
-/// [`Robot::new`](super::Robot::new) requires `lower < upper` of every revolute and prismatic joint's limits; a
-/// continuous joint's range is ±π and a fixed joint's is the single value 0 (see
-/// [`Joint::range`]).
+/// [`Robot::new`](super::Robot::new) requires `lower < upper` of every revolute and prismatic
+/// joint's limits; a continuous joint's range is ±π and a fixed joint's is the single value 0
+/// (see [`Joint::range`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct JointRange {
     pub lower: f64,

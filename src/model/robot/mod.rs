@@ -48,9 +48,8 @@ pub use names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, is_reserved_nam
 pub use validate::MAX_SCALE;
 pub(crate) use validate::{bad_mass_properties, check_effort_velocity};
 
-use names::{check_measurement_frame, check_names};
 use topology::Tree;
-use validate::{check_link, check_materials, check_sizes};
+use validate::{check_link, check_materials, check_measurement_frame, check_names, check_sizes};
 
 /// A validated kinematic tree.
 #[derive(Debug, Clone, PartialEq)]

@@ -19,7 +19,8 @@ pub(super) struct Tree<'a> {
     pub(super) joint_links: Vec<(usize, usize)>,
 }
 
-/// The configuration order and the chains of the movable joints (see the fields of [`Robot`](super::Robot)).
+/// The configuration order and the chains of the movable joints (see the fields of
+/// [`Robot`](super::Robot)).
 pub(super) struct MovableChains {
     pub(super) movable: Vec<usize>,
     pub(super) movable_index: Vec<Option<usize>>,

@@ -1,13 +1,15 @@
 //! The value checks of [`Robot::new`](super::Robot::new): every number of a link, joint and
 //! material finite and within the ranges of [`crate::check`], inertia tensors symmetric
-//! positive semi-definite, and the robot's size within the rig's bounds.
+//! positive semi-definite, the robot's size within the rig's bounds, and the names of its links
+//! and joints by the rules of [`super::names`].
 
 use nalgebra::{Isometry3, Matrix3};
 
+use super::error::NameKind;
 use super::error::RobotError;
 use super::joint::{Joint, JointKind, JointRange, Limits};
 use super::link::{Link, Material, Shape};
-use super::names::MEASUREMENT_FRAME_LINK;
+use super::names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, bad_name, is_reserved_name};
 
 /// What is wrong with a number that must lie in `[lo, hi]`, in words, or `None` if it does.
 /// `unit` follows each number (e.g. `" m"`); `lo_open` makes the lower bound exclusive.
@@ -327,6 +329,87 @@ pub(super) fn check_materials(materials: &[Material]) -> Result<(), RobotError> 
                 material: m.name.clone(),
                 problem,
             });
+        }
+    }
+    Ok(())
+}
+
+/// The reserved names appear only as the rig's own measurement frame: an empty root link
+/// [`MEASUREMENT_FRAME_LINK`] whose one joint is the fixed joint [`MEASUREMENT_FRAME_JOINT`]
+/// (as [`Robot::in_measurement_frame`](super::Robot::in_measurement_frame) builds it and the
+/// rig writes it in `*_true.urdf`).
+pub(super) fn check_measurement_frame(
+    links: &[Link],
+    joints: &[Joint],
+    root: usize,
+    joint_links: &[(usize, usize)],
+) -> Result<(), RobotError> {
+    let reserved = |kind, name: &str| RobotError::ReservedFrameName {
+        kind,
+        name: name.to_string(),
+    };
+    for (i, link) in links.iter().enumerate() {
+        if link.name == MEASUREMENT_FRAME_JOINT {
+            return Err(reserved(NameKind::Link, &link.name));
+        }
+        if link.name == MEASUREMENT_FRAME_LINK {
+            let children: Vec<usize> = (0..joints.len())
+                .filter(|&j| joint_links[j].0 == i)
+                .collect();
+            let is_mount = |j: usize| {
+                joints[j].name == MEASUREMENT_FRAME_JOINT && joints[j].kind == JointKind::Fixed
+            };
+            let empty =
+                link.inertial.is_none() && link.visuals.is_empty() && link.collisions.is_empty();
+            if i != root || !empty || children.len() != 1 || !is_mount(children[0]) {
+                return Err(reserved(NameKind::Link, &link.name));
+            }
+        }
+    }
+    for (j, joint) in joints.iter().enumerate() {
+        let parent = &links[joint_links[j].0].name;
+        if joint.name == MEASUREMENT_FRAME_LINK
+            || (joint.name == MEASUREMENT_FRAME_JOINT
+                && (parent != MEASUREMENT_FRAME_LINK || joint.kind != JointKind::Fixed))
+        {
+            return Err(reserved(NameKind::Joint, &joint.name));
+        }
+    }
+    Ok(())
+}
+
+/// Every link and joint name is non-empty and well formed ([`bad_name`]), and no joint takes a
+/// column name of the measurement file.
+pub(super) fn check_names(links: &[Link], joints: &[Joint]) -> Result<(), RobotError> {
+    for (kind, names) in [
+        (
+            NameKind::Link,
+            links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>(),
+        ),
+        (
+            NameKind::Joint,
+            joints.iter().map(|j| j.name.as_str()).collect(),
+        ),
+    ] {
+        for (i, n) in names.iter().enumerate() {
+            if n.is_empty() {
+                return Err(RobotError::EmptyName {
+                    kind,
+                    number: i + 1,
+                });
+            }
+            if let Some(problem) = bad_name(n) {
+                return Err(RobotError::BadName {
+                    kind,
+                    name: n.to_string(),
+                    problem,
+                });
+            }
+        }
+    }
+    for joint in joints {
+        if is_reserved_name(&joint.name) {
+            return Err(RobotError::ReservedJointName(joint.name.clone()));
         }
     }
     Ok(())
