@@ -25,7 +25,7 @@ use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
 use crate::measure::view::{EndViews, ViewLoss};
-use crate::model::robot::{JointRange, Robot, track_approach};
+use crate::model::robot::{ApproachSide, JointRange, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
@@ -247,9 +247,13 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     out
 }
 
-/// Gives every sample of `data` the approach directions of its command (`approach`, one per
-/// command of `cmds`, in order).
-pub fn record_approach(data: &mut MeasurementSet, cmds: &[Command], approach: &[Vec<i8>]) {
+/// Gives every sample of `data` the approach sides of its command (`approach`, one per command
+/// of `cmds`, in order).
+pub fn record_approach(
+    data: &mut MeasurementSet,
+    cmds: &[Command],
+    approach: &[Vec<ApproachSide>],
+) {
     let of: HashMap<_, _> = cmds
         .iter()
         .zip(approach)
@@ -260,13 +264,13 @@ pub fn record_approach(data: &mut MeasurementSet, cmds: &[Command], approach: &[
     }
 }
 
-/// Per command of `cmds`, in order, the approach direction of every joint (−1, 0 or +1) when
-/// `robot` executes them from its start (the zero configuration, then home) through every
-/// waypoint: what the physics reports, known from the commands alone.
-pub fn approach_of(robot: &Robot, cmds: &[Command]) -> Vec<Vec<i8>> {
-    let mut approach = vec![0.0; robot.dof()];
+/// Per command of `cmds`, in order, the approach side of every joint when `robot` executes them
+/// from its start (the zero configuration, then home) through every waypoint: what the physics
+/// reports, known from the commands alone.
+pub fn approach_of(robot: &Robot, cmds: &[Command]) -> Vec<Vec<ApproachSide>> {
+    let mut approach = vec![ApproachSide::Unknown; robot.dof()];
     let mut at = vec![0.0; robot.dof()];
-    let mut go = |to: &[f64], approach: &mut Vec<f64>| {
+    let mut go = |to: &[f64], approach: &mut Vec<ApproachSide>| {
         track_approach(approach, &at, to);
         at = to.to_vec();
     };
@@ -277,7 +281,7 @@ pub fn approach_of(robot: &Robot, cmds: &[Command]) -> Vec<Vec<i8>> {
                 go(w, &mut approach);
             }
             go(&c.q, &mut approach);
-            approach.iter().map(|&a| a as i8).collect()
+            approach.clone()
         })
         .collect()
 }

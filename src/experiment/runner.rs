@@ -24,7 +24,7 @@ use crate::identify::identifier::IdentifierError;
 use crate::measure::measurement::MeasurementSet;
 use crate::measure::view::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{ApproachSide, Robot};
 use crate::physics::{PhysicalRobot, PhysicsError, SimSettings};
 use crate::score::{
     PointScore, QuantityScore, TruthScore, against_true_nongeometric, against_truth,
@@ -228,15 +228,15 @@ pub fn commands(s: &Scenario) -> Vec<Command> {
 }
 
 /// What the robot did at every command: every link's pose (root frame), and, from physics,
-/// the sign of every joint's final move into the command.
+/// the side of every joint's final move into the command.
 #[derive(Debug)]
 struct Poses {
     root_from_links: Vec<Vec<Isometry3<f64>>>,
-    approach: Option<Vec<Vec<i8>>>,
+    approach: Option<Vec<Vec<ApproachSide>>>,
 }
 type Cache = Mutex<HashMap<PhysicsKey, Arc<OnceLock<Result<Arc<Poses>, TrialError>>>>>;
 
-/// Every link's pose (root frame) at every command, with the approach directions: from
+/// Every link's pose (root frame) at every command, with the approach sides: from
 /// physics, or pure kinematics (approach not recorded).
 fn physical_poses(
     s: &Scenario,
@@ -274,7 +274,7 @@ fn physical_poses(
                 phys.move_to(w).map_err(context)?;
             }
             poses.push(phys.move_to(&c.q).map_err(context)?.root_from_link);
-            approach.push(phys.approach());
+            approach.push(phys.approach().to_vec());
         }
         Ok(Arc::new(Poses {
             root_from_links: poses,

@@ -55,8 +55,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::escape;
 use crate::input::InputError;
-use crate::model::robot::Robot;
 use crate::model::robot::names::{COVARIANCE_COLUMNS, FIXED_COLUMNS, ORIENTATION_COLUMNS};
+use crate::model::robot::{ApproachSide, Robot};
 
 mod read;
 mod values;
@@ -149,8 +149,8 @@ pub struct Sample {
     /// Joint values, one per movable joint, in configuration order.
     pub q: Vec<f64>,
     pub points: Vec<PointMeasurement>,
-    /// Per movable joint, the sign (−1, 0, +1) of its final move into `q`, when known.
-    pub approach: Option<Vec<i8>>,
+    /// Per movable joint, the side of its final move into `q`, when known.
+    pub approach: Option<Vec<ApproachSide>>,
 }
 
 impl Sample {

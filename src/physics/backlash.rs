@@ -60,7 +60,7 @@ impl PhysicalRobot {
         self.servos
             .iter()
             .zip(&self.approach)
-            .map(|(s, approach)| -s.physics.backlash * approach)
+            .map(|(s, approach)| -s.physics.backlash * approach.sign())
             .collect()
     }
 

@@ -62,7 +62,7 @@ pub use motion::pose_change;
 use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};
 
 use crate::check::show;
-use crate::model::robot::Robot;
+use crate::model::robot::{ApproachSide, Robot};
 use crate::truth::nongeometric::{NonGeometric, ParameterError};
 
 /// Numerical settings of the simulation.
@@ -245,8 +245,8 @@ pub struct PhysicalRobot {
     drive: Vec<f64>,
     /// Per movable joint: the backlash offset of the servo's rest from the drive.
     offsets: Vec<f64>,
-    /// Per movable joint: the sign of the last move that changed it (0 before any).
-    approach: Vec<f64>,
+    /// Per movable joint: the side of the last move that changed it (unknown before any).
+    approach: Vec<ApproachSide>,
     /// Per joint: the side (±backlash) where the load held the link at the last configuration,
     /// if it was loaded there: the first guess for the next one.
     loaded_side: Vec<Option<f64>>,
@@ -276,7 +276,7 @@ impl PhysicalRobot {
             settings,
             drive: vec![0.0; n],
             offsets: vec![0.0; n],
-            approach: vec![0.0; n],
+            approach: vec![ApproachSide::Unknown; n],
             loaded_side: vec![None; n],
             gravity: params.gravity,
         };
@@ -294,8 +294,8 @@ impl PhysicalRobot {
         &self.drive
     }
 
-    /// Per movable joint, the sign of the last move that changed it: −1, +1, or 0 before any.
-    pub fn approach(&self) -> Vec<i8> {
-        self.approach.iter().map(|&a| a as i8).collect()
+    /// Per movable joint, the side of the last move that changed it (unknown before any).
+    pub fn approach(&self) -> &[ApproachSide] {
+        &self.approach
     }
 }

@@ -6,6 +6,7 @@ use crate::common;
 use rig::experiment::plan::Approach;
 use rig::experiment::runner::commands;
 use rig::experiment::scenario::{ScenarioSet, parse};
+use rig::model::robot::ApproachSide;
 
 fn scenario(text: &str) -> ScenarioSet {
     common::scenario(text, "scenarios/test.toml")
@@ -258,9 +259,15 @@ fn the_physics_approach_directions_reach_the_measurement_file_and_read_back() {
     for sample in &data.samples {
         let a = sample.approach.as_ref().unwrap();
         // Pan's final move is always up; every joint has moved by the first test configuration.
-        assert_eq!(a[pan], 1, "{:?} {}", sample.group, sample.id);
+        assert_eq!(
+            a[pan],
+            ApproachSide::FromBelow,
+            "{:?} {}",
+            sample.group,
+            sample.id
+        );
         if sample.group == rig::measure::measurement::Group::Test {
-            assert!(a.iter().all(|&v| v == 1 || v == -1), "{a:?}");
+            assert!(a.iter().all(|side| side.is_known()), "{a:?}");
         }
     }
     let mut csv = Vec::new();

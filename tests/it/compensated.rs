@@ -6,6 +6,7 @@ use rig::identify::compensated::{self, Term, TermBound, Unidentifiable, compensa
 use rig::identify::refine::refined_method;
 use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::loads::{STANDARD_GRAVITY, static_loads};
+use rig::model::robot::ApproachSide;
 use rig::score::against_truth;
 
 use crate::common::robot;
@@ -36,14 +37,19 @@ fn compliant_data_with(
     let problem = synthesize(&head, &spec).unwrap();
     let mut data = problem.data.clone();
     for s in &mut data.samples {
-        let approach: Vec<i8> = vec![if s.id % 2 == 0 { 1 } else { -1 }; head.dof()];
+        let side = if s.id % 2 == 0 {
+            ApproachSide::FromBelow
+        } else {
+            ApproachSide::FromAbove
+        };
+        let approach = vec![side; head.dof()];
         let loads = static_loads(&head, &s.q, STANDARD_GRAVITY);
         let link_side: Vec<f64> = (0..head.dof())
             .map(|m| {
                 let side = if loads[m].abs() > FRICTION {
                     loads[m].signum()
                 } else {
-                    -f64::from(approach[m])
+                    -approach[m].sign()
                 };
                 s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
             })

@@ -11,7 +11,7 @@ use crate::identify::IdentifyError;
 use crate::measure::measurement::Sample;
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::loads::{link_is_below, link_load, static_loads_at};
-use crate::model::robot::Robot;
+use crate::model::robot::{ApproachSide, Robot};
 
 /// A compliant link as the model carries it.
 #[derive(Debug, Clone)]
@@ -86,7 +86,7 @@ pub(super) struct Loads<'a> {
     pub(super) joint: Vec<Vec<f64>>,
     /// Per sample, per bending link: torque in the link frame.
     pub(super) link: Vec<Vec<Vector3<f64>>>,
-    pub(super) approach: Vec<Option<Vec<i8>>>,
+    pub(super) approach: Vec<Option<Vec<ApproachSide>>>,
     pub(super) links: Vec<BendingLink>,
 }
 
@@ -156,7 +156,7 @@ impl<'a> Loads<'a> {
         self.approach[i]
             .as_ref()
             .and_then(|a| a.get(m))
-            .map_or(0.0, |&a| -f64::from(a))
+            .map_or(0.0, |a| -a.sign())
     }
 }
 

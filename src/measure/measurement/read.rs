@@ -18,7 +18,7 @@ use super::{
 };
 use crate::check::{self, NumberError, given};
 use crate::input::{Bounded, InputError, Kind};
-use crate::model::robot::Robot;
+use crate::model::robot::{ApproachSide, Robot};
 
 impl MeasurementSet {
     /// Reads a measurement file for `robot` (opened by [`crate::input::open`]: a regular file of
@@ -233,7 +233,7 @@ struct RowData {
     id: u64,
     q: Vec<f64>,
     point: PointMeasurement,
-    approach: Option<Vec<i8>>,
+    approach: Option<Vec<ApproachSide>>,
 }
 
 impl Row<'_> {
@@ -331,8 +331,8 @@ impl Row<'_> {
         })
     }
 
-    /// The approach directions (−1, 0, +1 per movable joint), when the file has their columns.
-    fn approach(&self) -> Result<Option<Vec<i8>>, DataError> {
+    /// The approach sides (−1, 0, +1 per movable joint), when the file has their columns.
+    fn approach(&self) -> Result<Option<Vec<ApproachSide>>, DataError> {
         let Some(cols) = &self.reader.columns.approach else {
             return Ok(None);
         };
@@ -340,9 +340,9 @@ impl Row<'_> {
         for (name, &c) in self.reader.joint_names.iter().zip(cols) {
             let text = self.field(c);
             let v = match text {
-                "-1" => -1,
-                "0" => 0,
-                "1" | "+1" => 1,
+                "-1" => ApproachSide::FromAbove,
+                "0" => ApproachSide::Unknown,
+                "1" | "+1" => ApproachSide::FromBelow,
                 _ => {
                     return Err(self.err(format!(
                         "column '{}' must be -1, 0 or 1 (got '{text}')",

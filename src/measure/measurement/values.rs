@@ -13,7 +13,7 @@
 
 use nalgebra::{Matrix3, Quaternion};
 
-use super::{MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement, approach_column};
+use super::{MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement};
 use crate::check::{self, given, show};
 use crate::model::robot::{JointRange, Robot};
 
@@ -113,8 +113,6 @@ pub enum ValueError {
     Orientation { norm: f64 },
     #[error(transparent)]
     Covariance(#[from] CovarianceError),
-    #[error("{} is {value}, not -1, 0 or 1", approach_column(.joint))]
-    Approach { joint: String, value: i8 },
     /// A value no measurement file can hold: a non-zero number below the smallest normal
     /// double, which [`check::parse_f64`] refuses to read.
     #[error(
@@ -254,12 +252,6 @@ impl MeasurementSet {
                 check_joint_value(robot, m, v)
                     .and_then(|()| check_representable(|| format!("joint '{}'", names[m]), v))
                     .map_err(|e| at(None, e))?;
-            }
-            for (joint, &value) in names.iter().zip(s.approach.iter().flatten()) {
-                if !(-1..=1).contains(&value) {
-                    let joint = joint.to_string();
-                    return Err(at(None, ValueError::Approach { joint, value }));
-                }
             }
             for p in &s.points {
                 check_point(p).map_err(|e| at(Some(p.end), e))?;

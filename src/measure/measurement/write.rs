@@ -101,7 +101,7 @@ fn row(
         row.extend(upper.iter().map(|v| v.to_string()));
     }
     if let (true, Some(a)) = (optional.approach, &s.approach) {
-        row.extend(a.iter().map(|v| v.to_string()));
+        row.extend(a.iter().map(|side| side.as_i8().to_string()));
     }
     Ok(row)
 }

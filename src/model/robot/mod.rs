@@ -40,7 +40,7 @@ mod tests;
 
 use nalgebra::{Isometry3, Unit, Vector3};
 
-pub use approach::{MOVE_THRESHOLD, track_approach};
+pub use approach::{ApproachSide, MOVE_THRESHOLD, NotASide, track_approach};
 pub use error::{Culprit, NameKind, RobotError};
 pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits};
 pub use link::{Geometry, Inertial, Link, Material, Shape};

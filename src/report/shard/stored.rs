@@ -46,7 +46,7 @@ use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
 use crate::measure::view::{EndViews, ViewLoss};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{ApproachSide, Robot};
 use crate::score::{
     self, ErrorStats, PointScore, QuantityScore, against_test_points, against_truth,
 };
@@ -78,12 +78,12 @@ pub(super) struct StoredTrial {
 
 /// What the checks of a sweep point's stored trials take from its scenario, derived once for
 /// all of them: the plan's commands, where each `(group, sample)` is among them, the approach
-/// signs the physics records at each (with physics), the commands of each group (by name), the
+/// sides the physics records at each (with physics), the commands of each group (by name), the
 /// test configurations, and the non-geometric parameters the compensated method's quantities
 /// are scored against.
 pub(super) struct PointPlan {
     cmds: Vec<Command>,
-    approach: Option<Vec<Vec<i8>>>,
+    approach: Option<Vec<Vec<ApproachSide>>>,
     at: HashMap<(Group, u64), usize>,
     per_group: HashMap<String, usize>,
     test_configs: Vec<Vec<f64>>,
