@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 
 /// Summary of a set of distances, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -314,8 +314,10 @@ pub struct QuantityScore {
     pub name: String,
     /// `stiffness` (N·m/rad, N/m) or `backlash` (rad, m).
     pub quantity: String,
-    /// Of a revolute joint or a link (else of a prismatic joint).
-    pub rotary: bool,
+    /// Rotary for a revolute joint or a link, linear for a prismatic joint; `rotary` (true or
+    /// false) in reports.
+    #[serde(rename = "rotary", with = "crate::model::robot::rotary_flag")]
+    pub motion: Motion,
     /// `None` for a link the truth does not make compliant (infinitely stiff).
     pub truth: Option<f64>,
     /// `None`: not identifiable from the plan.
@@ -332,18 +334,17 @@ pub struct QuantityScore {
 impl QuantityScore {
     /// The SI unit of the values.
     pub fn unit(&self) -> &'static str {
-        quantity_unit(&self.quantity, self.rotary)
+        quantity_unit(&self.quantity, self.motion)
     }
 }
 
-/// The SI unit of a non-geometric `quantity` (`stiffness` or `backlash`) of a rotary or
-/// prismatic joint (a link's is rotary).
-pub fn quantity_unit(quantity: &str, rotary: bool) -> &'static str {
-    match (quantity, rotary) {
-        ("stiffness", true) => "N·m/rad",
-        ("stiffness", false) => "N/m",
-        (_, true) => "rad",
-        (_, false) => "m",
+/// The SI unit of a non-geometric `quantity` (`stiffness` or `backlash`) of a joint of this
+/// `motion` (a link's is rotary).
+pub fn quantity_unit(quantity: &str, motion: Motion) -> &'static str {
+    match (quantity, motion) {
+        ("stiffness", Motion::Rotary) => "N·m/rad",
+        ("stiffness", Motion::Linear) => "N/m",
+        (_, motion) => motion.unit(),
     }
 }
 
@@ -360,7 +361,7 @@ pub fn against_true_nongeometric(
         compensation,
         truth,
         params,
-        |name, quantity, rotary, truth, term| {
+        |name, quantity, motion, truth, term| {
             let invert = quantity == "stiffness";
             let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
             let standard_error = match term {
@@ -374,7 +375,7 @@ pub fn against_true_nongeometric(
             QuantityScore {
                 name,
                 quantity: quantity.to_string(),
-                rotary,
+                motion,
                 truth: truth.is_finite().then_some(truth),
                 identified: identified.filter(|v| v.is_finite()),
                 relative_error: relative_error(identified, truth),
@@ -408,14 +409,14 @@ pub fn true_link_stiffness(
 }
 
 /// Every quantity of `compensation` (identified terms, or their bounds) with its true value in
-/// `params`, through `pair(name, quantity, rotary, truth, term)`: per joint its stiffness
+/// `params`, through `pair(name, quantity, motion, truth, term)`: per joint its stiffness
 /// (truth N·m/rad or N/m; the term is a compliance) and backlash (rad or m), per compensated
 /// link its stiffness about x, y and z (infinite where the truth has the link rigid).
 pub fn with_true_nongeometric<T, R>(
     compensation: &crate::identify::compensated::Compensation<T>,
     truth: &Robot,
     params: &crate::truth::nongeometric::NonGeometric,
-    pair: impl Fn(String, &'static str, bool, f64, &T) -> R,
+    pair: impl Fn(String, &'static str, Motion, f64, &T) -> R,
 ) -> Vec<R> {
     let mut out = Vec::new();
     for j in &compensation.joints {
@@ -426,14 +427,14 @@ pub fn with_true_nongeometric<T, R>(
         out.push(pair(
             j.joint.clone(),
             "stiffness",
-            j.rotary,
+            j.motion,
             p.stiffness,
             &j.compliance,
         ));
         out.push(pair(
             j.joint.clone(),
             "backlash",
-            j.rotary,
+            j.motion,
             p.backlash,
             &j.backlash,
         ));
@@ -444,7 +445,7 @@ pub fn with_true_nongeometric<T, R>(
             out.push(pair(
                 format!("{} about {}", l.link, ["x", "y", "z"][a]),
                 "stiffness",
-                true,
+                Motion::Rotary,
                 stiffness[a],
                 term,
             ));

@@ -20,6 +20,7 @@ use crate::experiment::scenario::{Measurement, Method, Scenario};
 use crate::identify::compensated::{self, TermBound};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
+use crate::model::robot::Motion;
 use crate::score::with_true_nongeometric;
 use crate::truth::nongeometric::NonGeometric;
 use crate::truth::perturb::perturb;
@@ -43,8 +44,10 @@ pub struct QuantityBound {
     pub name: String,
     /// `stiffness` (N·m/rad, N/m) or `backlash` (rad, m).
     pub quantity: String,
-    /// Of a revolute joint or a link (else of a prismatic joint).
-    pub rotary: bool,
+    /// Rotary for a revolute joint or a link, linear for a prismatic joint; `rotary` (true or
+    /// false) in reports.
+    #[serde(rename = "rotary", with = "crate::model::robot::rotary_flag")]
+    pub motion: Motion,
     /// The true value (`None`: a link the truth keeps rigid).
     pub truth: Option<f64>,
     /// The smallest standard error of the quantity (first order for a stiffness: the
@@ -155,7 +158,7 @@ pub fn assess(s: &Scenario, plan: &Plan) -> (Prediction, Vec<QuantityBound>) {
         &bound.terms,
         &e.truth,
         &params,
-        |name, quantity, rotary, truth, term| {
+        |name, quantity, motion, truth, term| {
             let truth = truth.is_finite().then_some(truth);
             let (standard_error, reason) = match term {
                 TermBound::StandardError(se) => {
@@ -172,7 +175,7 @@ pub fn assess(s: &Scenario, plan: &Plan) -> (Prediction, Vec<QuantityBound>) {
             QuantityBound {
                 name,
                 quantity: quantity.to_string(),
-                rotary,
+                motion,
                 truth,
                 standard_error,
                 relative_standard_error: standard_error
@@ -244,10 +247,9 @@ pub struct Recommendation {
 }
 
 fn display(s: &Scenario, m: usize, v: f64) -> (f64, &'static str) {
-    if s.robot.movable(m).kind.is_rotary() {
-        (v.to_degrees(), "deg")
-    } else {
-        (v * 1e3, "mm")
+    match s.robot.movable_motion(m) {
+        Motion::Rotary => (v.to_degrees(), "deg"),
+        Motion::Linear => (v * 1e3, "mm"),
     }
 }
 

@@ -55,7 +55,7 @@ use crate::identify::fit::{JointFitResult, LeaveOneOut, RESIDUAL_FLOOR_M};
 use crate::identify::{IdentifyError, link_name, names};
 use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
 use crate::model::cpc::{CpcJoint, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 
 /// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
 /// and "moves" by this threshold.
@@ -362,11 +362,10 @@ pub(crate) fn extremes<'a>(samples: &[&'a Sample], m: usize) -> (&'a Sample, &'a
 }
 
 /// A joint's sweep for a message: `0.00017°` or `0.0024 mm`.
-fn sweep_text(rotary: bool, range: f64) -> String {
-    if rotary {
-        format!("{}°", show(range.to_degrees()))
-    } else {
-        format!("{} mm", show(range * 1e3))
+fn sweep_text(motion: Motion, range: f64) -> String {
+    match motion {
+        Motion::Rotary => format!("{}°", show(range.to_degrees())),
+        Motion::Linear => format!("{} mm", show(range * 1e3)),
     }
 }
 
@@ -409,7 +408,7 @@ pub(crate) fn verdict(
 ) -> Result<(), IdentifyError> {
     let verdict = judge(robot, input, result);
     let n = input.points.len();
-    let n_par = fit_parameters(robot.movable(input.k).kind.is_rotary());
+    let n_par = fit_parameters(robot.movable_motion(input.k));
     let refit_dof = (3 * n.saturating_sub(1)).saturating_sub(n_par);
     match &verdict {
         // A fit that passed: its most influential sample, from the linearised fit without it.
@@ -508,7 +507,7 @@ fn check_determined(
     let joint = robot.movable(k);
     let sweep = || {
         let (lo, hi) = extremes(&input.group.usable, k);
-        sweep_text(joint.kind.is_rotary(), hi.q[k] - lo.q[k])
+        sweep_text(robot.movable_motion(k), hi.q[k] - lo.q[k])
     };
     if !crate::check::within(fit.direction_sd_rad, 0.0, MAX_DIRECTION_SD_RAD) {
         return Err(IdentifyError::Undetermined {
@@ -548,8 +547,11 @@ fn check_determined(
 }
 
 /// Parameters of a joint's fit (for residual degrees of freedom).
-fn fit_parameters(rotary: bool) -> usize {
-    if rotary { 7 } else { 5 }
+fn fit_parameters(motion: Motion) -> usize {
+    match motion {
+        Motion::Rotary => 7,
+        Motion::Linear => 5,
+    }
 }
 
 /// The outlier error for sample `l.index` of the usable samples of `input`'s group, against

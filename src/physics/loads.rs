@@ -4,6 +4,7 @@
 //! falls over, not a calibration problem, and would only ring for thousands of steps.
 
 use super::{PhysicalRobot, PhysicsError};
+use crate::model::robot::Motion;
 
 /// Largest static deflection of a servo (load/stiffness) the rig simulates, rad and m: far
 /// beyond any real servo's, small enough that the robot still stands where it was commanded.
@@ -19,13 +20,12 @@ impl PhysicalRobot {
         predicted: &[f64],
     ) -> Result<(), PhysicsError> {
         for (m, load) in predicted.iter().enumerate() {
-            let rotary = self.robot.movable(m).kind.is_rotary();
+            let motion = self.robot.movable_motion(m);
             let stiffness = self.servos[m].physics.stiffness;
             let deflection = load.abs() / stiffness;
-            let max = if rotary {
-                MAX_DEFLECTION_RAD
-            } else {
-                MAX_DEFLECTION_M
+            let max = match motion {
+                Motion::Rotary => MAX_DEFLECTION_RAD,
+                Motion::Linear => MAX_DEFLECTION_M,
             };
             if deflection > max {
                 return Err(PhysicsError::TooCompliant {
@@ -35,7 +35,7 @@ impl PhysicalRobot {
                     stiffness,
                     deflection,
                     max,
-                    unit: if rotary { "rad" } else { "m" },
+                    unit: motion.unit(),
                 });
             }
         }

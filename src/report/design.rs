@@ -78,7 +78,7 @@ fn nongeometric_table(title: &str, rows: &[QuantityBound]) -> String {
     );
     let mut reasons = Vec::new();
     for q in rows {
-        let (scale, unit) = shown_unit(quantity_unit(&q.quantity, q.rotary));
+        let (scale, unit) = shown_unit(quantity_unit(&q.quantity, q.motion));
         let show = |v: Option<f64>, missing: &str| {
             v.map_or(missing.to_string(), |v| format!("{:.4}", v * scale))
         };

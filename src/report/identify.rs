@@ -17,7 +17,7 @@ use crate::identify::refine::RefineReport;
 use crate::identify::{Identification, JointFit};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 use crate::score::{ErrorStats, InvariantComparison, PointScore, TruthScore};
 
 /// Everything `rig identify` found about a robot from one measurement file.
@@ -380,10 +380,9 @@ fn compensation_table(c: &crate::identify::compensated::Compensation) -> String 
         let _ = writeln!(out, "  {what:<34} {text}");
     };
     for j in &c.joints {
-        let (stiffness, backlash, scale) = if j.rotary {
-            ("N·m/rad", "deg", 1f64.to_degrees())
-        } else {
-            ("N/m", "mm", 1e3)
+        let (stiffness, backlash, scale) = match j.motion {
+            Motion::Rotary => ("N·m/rad", "deg", 1f64.to_degrees()),
+            Motion::Linear => ("N/m", "mm", 1e3),
         };
         line(
             format!("{} stiffness", j.joint),

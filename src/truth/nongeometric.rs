@@ -17,7 +17,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::check::{given, show};
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 
 /// A joint's servo and transmission.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -197,30 +197,29 @@ impl NonGeometric {
         let mut p = NonGeometric::ideal();
         for m in 0..robot.dof() {
             let joint = robot.movable(m);
-            let rotary = joint.kind.is_rotary();
+            let motion = robot.movable_motion(m);
             // A joint without an effort limit is driven like its nearest ancestor with one.
             let mut effort = effort_limit(robot, m);
             let mut up = robot.movable_parent(m);
             while effort == 0.0
                 && let Some(a) = up
             {
-                if robot.movable(a).kind.is_rotary() == rotary {
+                if robot.movable_motion(a) == motion {
                     effort = effort_limit(robot, a);
                 }
                 up = robot.movable_parent(a);
             }
             let stiffness = if effort > 0.0 {
                 effort
-                    / if rotary {
-                        RATED_DEFLECTION_RAD
-                    } else {
-                        RATED_DEFLECTION_M
+                    / match motion {
+                        Motion::Rotary => RATED_DEFLECTION_RAD,
+                        Motion::Linear => RATED_DEFLECTION_M,
                     }
             } else {
                 let omega = 2.0 * std::f64::consts::PI * FALLBACK_FREQUENCY_HZ;
                 omega * omega * crate::model::loads::carried_inertia(robot, &home, m)
             };
-            let (lo, hi) = Quantity::Stiffness.bounds(rotary);
+            let (lo, hi) = Quantity::Stiffness.bounds(motion);
             let friction = joint
                 .dynamics
                 .map(|d| d.friction)
@@ -231,7 +230,7 @@ impl NonGeometric {
                 JointPhysics {
                     stiffness: stiffness.clamp(lo, hi),
                     backlash: 0.0,
-                    friction: friction.clamp(1e-3, Quantity::Friction.bounds(rotary).1),
+                    friction: friction.clamp(1e-3, Quantity::Friction.bounds(motion).1),
                 },
             );
         }
@@ -246,10 +245,9 @@ impl NonGeometric {
             .rev()
             .find(|(name, _)| *name == joint.name)
             .map(|(_, p)| *p)
-            .unwrap_or(if joint.kind.is_rotary() {
-                self.default_revolute
-            } else {
-                self.default_prismatic
+            .unwrap_or(match robot.movable_motion(m) {
+                Motion::Rotary => self.default_revolute,
+                Motion::Linear => self.default_prismatic,
             })
     }
 
@@ -262,13 +260,13 @@ impl NonGeometric {
     /// Checks every value (against [`Quantity::bounds`]) and every name against `robot`. Joint
     /// values are checked for the kind of joint they act on (a backlash in rad or m).
     pub fn validate(&self, robot: &Robot) -> Result<(), ParameterError> {
-        let in_range = |what: String, quantity: Quantity, rotary: bool, value: f64| {
+        let in_range = |what: String, quantity: Quantity, motion: Motion, value: f64| {
             quantity
-                .check(rotary, value)
+                .check(motion, value)
                 .map(|_| ())
                 .map_err(|rule| ParameterError::OutOfRange { what, rule, value })
         };
-        let check = |label: &str, p: &JointPhysics, rotary: bool| -> Result<(), ParameterError> {
+        let check = |label: &str, p: &JointPhysics, motion: Motion| -> Result<(), ParameterError> {
             for (quantity, value) in [
                 (Quantity::Stiffness, p.stiffness),
                 (Quantity::Backlash, p.backlash),
@@ -277,23 +275,27 @@ impl NonGeometric {
                 in_range(
                     format!("{label} {}", quantity.name()),
                     quantity,
-                    rotary,
+                    motion,
                     value,
                 )?;
             }
             Ok(())
         };
-        check("default revolute joint", &self.default_revolute, true)?;
-        check("default prismatic joint", &self.default_prismatic, false)?;
+        check(
+            "default revolute joint",
+            &self.default_revolute,
+            Motion::Rotary,
+        )?;
+        check(
+            "default prismatic joint",
+            &self.default_prismatic,
+            Motion::Linear,
+        )?;
         for (name, p) in &self.joints {
             let Some(m) = robot.movable_index_by_name(name) else {
                 return Err(ParameterError::UnknownJoint(name.clone()));
             };
-            check(
-                &format!("joint '{name}'"),
-                p,
-                robot.movable(m).kind.is_rotary(),
-            )?;
+            check(&format!("joint '{name}'"), p, robot.movable_motion(m))?;
         }
         for c in &self.links {
             let Some(link) = robot.link_index(&c.link) else {
@@ -304,10 +306,15 @@ impl NonGeometric {
             }
             for (axis, k) in ["x", "y", "z"].iter().zip(c.stiffness) {
                 let what = format!("link '{}' compliance stiffness about {axis}", c.link);
-                in_range(what, Quantity::LinkStiffness, true, k)?;
+                in_range(what, Quantity::LinkStiffness, Motion::Rotary, k)?;
             }
         }
-        in_range("gravity".to_string(), Quantity::Gravity, true, self.gravity)
+        in_range(
+            "gravity".to_string(),
+            Quantity::Gravity,
+            Motion::Rotary,
+            self.gravity,
+        )
     }
 }
 
@@ -332,11 +339,12 @@ impl Quantity {
     /// The quantities of a joint, in the order scenario keys and flags list them.
     pub const JOINT: [Quantity; 3] = [Quantity::Backlash, Quantity::Stiffness, Quantity::Friction];
 
-    /// The accepted range, in SI units, for a revolute (`rotary`) or prismatic joint.
-    pub fn bounds(self, rotary: bool) -> (f64, f64) {
+    /// The accepted range, in SI units, for a joint of this `motion` (a link's stiffness is
+    /// rotary; gravity has one range for both).
+    pub fn bounds(self, motion: Motion) -> (f64, f64) {
         match self {
             Quantity::Stiffness | Quantity::LinkStiffness => (1e-3, 1e15),
-            Quantity::Backlash if rotary => (0.0, 0.1),
+            Quantity::Backlash if motion.is_rotary() => (0.0, 0.1),
             Quantity::Backlash => (0.0, 0.01),
             Quantity::Friction => (0.0, 1e6),
             Quantity::Gravity => (0.0, 100.0),
@@ -354,37 +362,41 @@ impl Quantity {
     }
 
     /// The accepted range in words with its SI unit ("from 0 to 0.1 rad (5.73°)").
-    pub fn rule(self, rotary: bool) -> &'static str {
-        match (self, rotary) {
-            (Quantity::Stiffness | Quantity::LinkStiffness, true) => "from 1e-3 to 1e15 N·m/rad",
-            (Quantity::Stiffness | Quantity::LinkStiffness, false) => "from 1e-3 to 1e15 N/m",
-            (Quantity::Backlash, true) => "from 0 to 0.1 rad (5.73°)",
-            (Quantity::Backlash, false) => "from 0 to 0.01 m (10 mm)",
+    pub fn rule(self, motion: Motion) -> &'static str {
+        match (self, motion) {
+            (Quantity::Stiffness | Quantity::LinkStiffness, Motion::Rotary) => {
+                "from 1e-3 to 1e15 N·m/rad"
+            }
+            (Quantity::Stiffness | Quantity::LinkStiffness, Motion::Linear) => {
+                "from 1e-3 to 1e15 N/m"
+            }
+            (Quantity::Backlash, Motion::Rotary) => "from 0 to 0.1 rad (5.73°)",
+            (Quantity::Backlash, Motion::Linear) => "from 0 to 0.01 m (10 mm)",
             (Quantity::Friction, _) => "from 0 to 1e6 N·m (or N)",
             (Quantity::Gravity, _) => "from 0 to 100 m/s²",
         }
     }
 
-    /// The unit a user gives this quantity in for a revolute (`rotary`) or prismatic joint
-    /// (scenario keys, command-line flags): degrees or millimetres for a backlash, SI otherwise.
-    pub fn user_unit(self, rotary: bool) -> UserUnit {
-        match (self, rotary) {
-            (Quantity::Backlash, true) => UserUnit::Degree,
-            (Quantity::Backlash, false) => UserUnit::Millimetre,
+    /// The unit a user gives this quantity in for a joint of this `motion` (scenario keys,
+    /// command-line flags): degrees or millimetres for a backlash, SI otherwise.
+    pub fn user_unit(self, motion: Motion) -> UserUnit {
+        match (self, motion) {
+            (Quantity::Backlash, Motion::Rotary) => UserUnit::Degree,
+            (Quantity::Backlash, Motion::Linear) => UserUnit::Millimetre,
             _ => UserUnit::Si,
         }
     }
 
-    /// The scenario key of a joint quantity for a revolute (`rotary`) or prismatic joint, its
-    /// unit in its name ("backlash_deg", "stiffness_n_per_m"; a flag is the same with dashes).
-    pub fn joint_key(self, rotary: bool) -> &'static str {
-        match (self, rotary) {
-            (Quantity::Backlash, true) => "backlash_deg",
-            (Quantity::Backlash, false) => "backlash_mm",
-            (Quantity::Stiffness, true) => "stiffness_nm_per_rad",
-            (Quantity::Stiffness, false) => "stiffness_n_per_m",
-            (Quantity::Friction, true) => "friction_nm",
-            (Quantity::Friction, false) => "friction_n",
+    /// The scenario key of a joint quantity for a joint of this `motion`, its unit in its name
+    /// ("backlash_deg", "stiffness_n_per_m"; a flag is the same with dashes).
+    pub fn joint_key(self, motion: Motion) -> &'static str {
+        match (self, motion) {
+            (Quantity::Backlash, Motion::Rotary) => "backlash_deg",
+            (Quantity::Backlash, Motion::Linear) => "backlash_mm",
+            (Quantity::Stiffness, Motion::Rotary) => "stiffness_nm_per_rad",
+            (Quantity::Stiffness, Motion::Linear) => "stiffness_n_per_m",
+            (Quantity::Friction, Motion::Rotary) => "friction_nm",
+            (Quantity::Friction, Motion::Linear) => "friction_n",
             (Quantity::LinkStiffness, _) => "stiffness_nm_per_rad",
             (Quantity::Gravity, _) => "gravity_m_per_s2",
         }
@@ -392,15 +404,15 @@ impl Quantity {
 
     /// Converts `value`, given in `unit`, to SI and checks it against [`Quantity::bounds`]: the
     /// one check of every physics value a user gives.
-    pub fn from_user(self, rotary: bool, value: f64, unit: UserUnit) -> Result<f64, OutOfRange> {
+    pub fn from_user(self, motion: Motion, value: f64, unit: UserUnit) -> Result<f64, OutOfRange> {
         let si = value * unit.to_si();
-        let (lo, hi) = self.bounds(rotary);
+        let (lo, hi) = self.bounds(motion);
         if crate::check::within(si, lo, hi) {
             Ok(si)
         } else {
             Err(OutOfRange {
                 quantity: self,
-                rotary,
+                motion,
                 unit,
                 given: value,
             })
@@ -408,8 +420,8 @@ impl Quantity {
     }
 
     /// Checks `value` (SI); on failure, the rule it breaks, in words with units.
-    pub fn check(self, rotary: bool, value: f64) -> Result<f64, &'static str> {
-        self.from_user(rotary, value, UserUnit::Si)
+    pub fn check(self, motion: Motion, value: f64) -> Result<f64, &'static str> {
+        self.from_user(motion, value, UserUnit::Si)
             .map_err(|e| e.rule())
     }
 }
@@ -443,7 +455,8 @@ impl UserUnit {
 #[error("must be a finite number {} (got {})", self.range(), crate::check::given(self.given))]
 pub struct OutOfRange {
     pub quantity: Quantity,
-    pub rotary: bool,
+    /// The motion of the joint the value is for (rotary for a link's or gravity's).
+    pub motion: Motion,
     /// The unit `given` is in.
     pub unit: UserUnit,
     /// The value as given.
@@ -453,14 +466,14 @@ pub struct OutOfRange {
 impl OutOfRange {
     /// The accepted range in the unit the value was given in ("from 0 to 5.72958").
     pub fn range(&self) -> String {
-        let (lo, hi) = self.quantity.bounds(self.rotary);
+        let (lo, hi) = self.quantity.bounds(self.motion);
         let scale = self.unit.to_si();
         format!("from {} to {}", show(lo / scale), show(hi / scale))
     }
 
     /// The accepted range in words with its SI unit (see [`Quantity::rule`]).
     pub fn rule(&self) -> &'static str {
-        self.quantity.rule(self.rotary)
+        self.quantity.rule(self.motion)
     }
 
     /// "must be from 1e-3 to 1e15 N·m/rad (got -1)": the rule in SI words, for a value given in
@@ -477,24 +490,29 @@ mod tests {
     #[test]
     fn a_user_value_is_converted_to_si_and_checked_in_its_own_unit() {
         // Converted with the same product as `to_radians`, to the bit.
-        let backlash = Quantity::Backlash.from_user(true, 0.05, UserUnit::Degree);
+        let backlash = Quantity::Backlash.from_user(Motion::Rotary, 0.05, UserUnit::Degree);
         assert_eq!(backlash, Ok(0.05f64.to_radians()));
-        let table = Quantity::Backlash.from_user(false, 2.0, UserUnit::Millimetre);
+        let table = Quantity::Backlash.from_user(Motion::Linear, 2.0, UserUnit::Millimetre);
         assert_eq!(table, Ok(2e-3));
-        let refused = |q: Quantity, rotary: bool, v: f64, unit: UserUnit| {
-            q.from_user(rotary, v, unit).unwrap_err()
+        let refused = |q: Quantity, motion: Motion, v: f64, unit: UserUnit| {
+            q.from_user(motion, v, unit).unwrap_err()
         };
-        let e = refused(Quantity::Backlash, true, -1.0, UserUnit::Degree);
+        let e = refused(Quantity::Backlash, Motion::Rotary, -1.0, UserUnit::Degree);
         let expected = "must be a finite number from 0 to 5.72958 (got -1)";
         assert_eq!(e.to_string(), expected);
-        let e = refused(Quantity::Backlash, false, 11.0, UserUnit::Millimetre);
+        let e = refused(
+            Quantity::Backlash,
+            Motion::Linear,
+            11.0,
+            UserUnit::Millimetre,
+        );
         assert_eq!(e.range(), "from 0 to 10");
-        let e = refused(Quantity::LinkStiffness, true, -1.0, UserUnit::Si);
+        let e = refused(Quantity::LinkStiffness, Motion::Rotary, -1.0, UserUnit::Si);
         let expected = "must be from 1e-3 to 1e15 N·m/rad (got -1)";
         assert_eq!(e.in_si_words(), expected);
-        refused(Quantity::Friction, true, f64::NAN, UserUnit::Si);
+        refused(Quantity::Friction, Motion::Rotary, f64::NAN, UserUnit::Si);
         assert_eq!(
-            Quantity::Gravity.check(true, 101.0),
+            Quantity::Gravity.check(Motion::Rotary, 101.0),
             Err("from 0 to 100 m/s²")
         );
     }

@@ -12,7 +12,7 @@ use anyhow::{Context, Result, bail};
 use crate::args::{PresetArg, SimArgs};
 use crate::load;
 use rig::check;
-use rig::model::robot::Robot;
+use rig::model::robot::{Motion, Robot};
 use rig::physics::{PhysicalRobot, SimSettings};
 use rig::report::sim::{SimMove, SimRun};
 use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
@@ -73,9 +73,9 @@ fn physics_params(robot: &Robot, args: &SimArgs) -> Result<NonGeometric> {
 
 /// A physics flag in its quantity's user unit (degrees, mm, N·m/rad, N/m), checked against its
 /// range and returned in SI.
-fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64) -> Result<f64> {
+fn flag(name: &str, quantity: Quantity, motion: Motion, v: f64) -> Result<f64> {
     quantity
-        .from_user(rotary, v, quantity.user_unit(rotary))
+        .from_user(motion, v, quantity.user_unit(motion))
         .map_err(|e| {
             anyhow::anyhow!(
                 "{name} must be a number {} (got {})",
@@ -87,28 +87,38 @@ fn flag(name: &str, quantity: Quantity, rotary: bool, v: f64) -> Result<f64> {
 
 /// Applies the backlash and stiffness flags to every revolute or every prismatic joint.
 fn joint_flags(robot: &Robot, args: &SimArgs, params: &mut NonGeometric) -> Result<()> {
-    let mut apply = |rotary: bool, set: &dyn Fn(&mut JointPhysics)| {
-        for m in (0..robot.dof()).filter(|&m| robot.movable(m).kind.is_rotary() == rotary) {
+    let mut apply = |motion: Motion, set: &dyn Fn(&mut JointPhysics)| {
+        for m in (0..robot.dof()).filter(|&m| robot.movable_motion(m) == motion) {
             let mut p = params.joint(robot, m);
             set(&mut p);
             params.set_joint(&robot.movable(m).name, p);
         }
     };
     if let Some(v) = args.backlash_deg {
-        let v = flag("--backlash-deg", Quantity::Backlash, true, v)?;
-        apply(true, &|p| p.backlash = v);
+        let v = flag("--backlash-deg", Quantity::Backlash, Motion::Rotary, v)?;
+        apply(Motion::Rotary, &|p| p.backlash = v);
     }
     if let Some(v) = args.backlash_mm {
-        let v = flag("--backlash-mm", Quantity::Backlash, false, v)?;
-        apply(false, &|p| p.backlash = v);
+        let v = flag("--backlash-mm", Quantity::Backlash, Motion::Linear, v)?;
+        apply(Motion::Linear, &|p| p.backlash = v);
     }
     if let Some(v) = args.stiffness_nm_per_rad {
-        let v = flag("--stiffness-nm-per-rad", Quantity::Stiffness, true, v)?;
-        apply(true, &|p| p.stiffness = v);
+        let v = flag(
+            "--stiffness-nm-per-rad",
+            Quantity::Stiffness,
+            Motion::Rotary,
+            v,
+        )?;
+        apply(Motion::Rotary, &|p| p.stiffness = v);
     }
     if let Some(v) = args.stiffness_n_per_m {
-        let v = flag("--stiffness-n-per-m", Quantity::Stiffness, false, v)?;
-        apply(false, &|p| p.stiffness = v);
+        let v = flag(
+            "--stiffness-n-per-m",
+            Quantity::Stiffness,
+            Motion::Linear,
+            v,
+        )?;
+        apply(Motion::Linear, &|p| p.stiffness = v);
     }
     Ok(())
 }
@@ -128,13 +138,13 @@ fn link_compliance(robot: &Robot, spec: &str) -> Result<LinkCompliance> {
                 .ok()
                 .and_then(|k| {
                     Quantity::LinkStiffness
-                        .from_user(true, k, UserUnit::Si)
+                        .from_user(Motion::Rotary, k, UserUnit::Si)
                         .ok()
                 })
                 .with_context(|| {
                     format!(
                         "--compliance '{spec}': '{v}' is not a stiffness {}",
-                        Quantity::LinkStiffness.rule(true)
+                        Quantity::LinkStiffness.rule(Motion::Rotary)
                     )
                 })
         })
@@ -182,16 +192,13 @@ pub(crate) fn configurations(robot: &Robot, specs: &[String], flag: &str) -> Res
 /// The value of `FLAG NAME=VALUE` for movable joint `m`, within its limits.
 fn joint_value(robot: &Robot, m: usize, value: &str, flag: &str) -> Result<f64> {
     let joint = robot.movable(m);
-    let rotary = joint.kind.is_rotary();
-    let v = parse_joint_value(value, joint.kind.as_str(), rotary, &joint.name)?;
+    let motion = robot.movable_motion(m);
+    let v = parse_joint_value(value, joint.kind.as_str(), motion, &joint.name)?;
     let range = joint.range();
     if !range.contains(v) {
-        let show = |x: f64| {
-            if rotary {
-                format!("{}deg", check::show(x.to_degrees()))
-            } else {
-                format!("{}mm", check::show(x * 1e3))
-            }
+        let show = |x: f64| match motion {
+            Motion::Rotary => format!("{}deg", check::show(x.to_degrees())),
+            Motion::Linear => format!("{}mm", check::show(x * 1e3)),
         };
         bail!(
             "{flag}: joint '{}': {} is outside its limits [{}, {}]",
@@ -206,26 +213,27 @@ fn joint_value(robot: &Robot, m: usize, value: &str, flag: &str) -> Result<f64> 
 
 /// Parses `10deg`, `0.2rad`, `15mm`, `0.015m` or a bare number (URDF units) for a joint of
 /// kind `kind` (its URDF name).
-fn parse_joint_value(text: &str, kind: &str, rotary: bool, joint: &str) -> Result<f64> {
+fn parse_joint_value(text: &str, kind: &str, motion: Motion, joint: &str) -> Result<f64> {
     let t = text.trim();
-    let (number, scale, unit_rotary) = if let Some(v) = t.strip_suffix("deg") {
-        (v, PI / 180.0, Some(true))
+    let (number, scale, unit_motion) = if let Some(v) = t.strip_suffix("deg") {
+        (v, PI / 180.0, Some(Motion::Rotary))
     } else if let Some(v) = t.strip_suffix("rad") {
-        (v, 1.0, Some(true))
+        (v, 1.0, Some(Motion::Rotary))
     } else if let Some(v) = t.strip_suffix("mm") {
-        (v, 1e-3, Some(false))
+        (v, 1e-3, Some(Motion::Linear))
     } else if let Some(v) = t.strip_suffix('m') {
-        (v, 1.0, Some(false))
+        (v, 1.0, Some(Motion::Linear))
     } else {
         (t, 1.0, None)
     };
-    if let Some(u) = unit_rotary
-        && u != rotary
+    if let Some(u) = unit_motion
+        && u != motion
     {
-        bail!(
-            "--q: joint '{joint}' is {kind} but '{text}' is {}",
-            if u { "an angle" } else { "a length" }
-        );
+        let what = match u {
+            Motion::Rotary => "an angle",
+            Motion::Linear => "a length",
+        };
+        bail!("--q: joint '{joint}' is {kind} but '{text}' is {what}");
     }
     let v = check::parse_f64(number).with_context(|| format!("--q: joint '{joint}'"))?;
     Ok(v * scale)

@@ -4,7 +4,7 @@
 use super::error::ScenarioError;
 use super::keys::Keys;
 use super::raw::{OneOrThree, Preset, RawJointPhysics, RawLinkCompliance, RawNonGeometric};
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric, Quantity, UserUnit};
 
 /// `[nongeometric]`: the preset, then the keys for every joint, each joint's own keys, the
@@ -48,7 +48,7 @@ pub(super) fn validate_nongeometric(
     }
     if let Some(g) = ng.gravity_m_per_s2 {
         p.gravity = Quantity::Gravity
-            .from_user(true, g, UserUnit::Si)
+            .from_user(Motion::Rotary, g, UserUnit::Si)
             .map_err(|e| keys.error("nongeometric.gravity_m_per_s2", e.in_si_words()))?;
     }
     p.validate(robot)
@@ -66,17 +66,16 @@ pub(super) fn joint_physics(
     p: &NonGeometric,
 ) -> Result<JointPhysics, ScenarioError> {
     let joint = robot.movable(m);
-    let rotary = joint.kind.is_rotary();
+    let motion = robot.movable_motion(m);
     let mut jp = p.joint(robot, m);
-    apply_joint(keys, &mut jp, &ng.all(), rotary, "nongeometric")?;
+    apply_joint(keys, &mut jp, &ng.all(), motion, "nongeometric")?;
     let Some(own) = ng.joints.get(&joint.name) else {
         return Ok(jp);
     };
-    if let Some(key) = own.wrong_kind(rotary) {
-        let (kind, suffixes) = if rotary {
-            ("revolute", "_deg/_nm_per_rad/_nm")
-        } else {
-            ("prismatic", "_mm/_n_per_m/_n")
+    if let Some(key) = own.wrong_kind(motion) {
+        let (kind, suffixes) = match motion {
+            Motion::Rotary => ("revolute", "_deg/_nm_per_rad/_nm"),
+            Motion::Linear => ("prismatic", "_mm/_n_per_m/_n"),
         };
         return Err(keys.error(
             &format!("nongeometric.joints.{}.{key}", joint.name),
@@ -84,7 +83,7 @@ pub(super) fn joint_physics(
         ));
     }
     let prefix = format!("nongeometric.joints.{}", joint.name);
-    apply_joint(keys, &mut jp, own, rotary, &prefix)?;
+    apply_joint(keys, &mut jp, own, motion, &prefix)?;
     Ok(jp)
 }
 
@@ -109,7 +108,7 @@ pub(super) fn link_compliances(
         };
         for k in stiffness {
             Quantity::LinkStiffness
-                .from_user(true, k, UserUnit::Si)
+                .from_user(Motion::Rotary, k, UserUnit::Si)
                 .map_err(|e| keys.error(&format!("{key}.stiffness_nm_per_rad"), e.in_si_words()))?;
         }
         out.push(LinkCompliance {
@@ -135,32 +134,34 @@ impl RawNonGeometric {
 }
 
 impl RawJointPhysics {
-    /// The value given for `quantity` by the key of a revolute (`rotary`) or prismatic joint
+    /// The value given for `quantity` by the key for a joint of this `motion`
     /// ([`Quantity::joint_key`]).
-    fn value(&self, quantity: Quantity, rotary: bool) -> Option<f64> {
-        match (quantity, rotary) {
-            (Quantity::Backlash, true) => self.backlash_deg,
-            (Quantity::Backlash, false) => self.backlash_mm,
-            (Quantity::Stiffness, true) => self.stiffness_nm_per_rad,
-            (Quantity::Stiffness, false) => self.stiffness_n_per_m,
-            (Quantity::Friction, true) => self.friction_nm,
-            (Quantity::Friction, false) => self.friction_n,
+    fn value(&self, quantity: Quantity, motion: Motion) -> Option<f64> {
+        match (quantity, motion) {
+            (Quantity::Backlash, Motion::Rotary) => self.backlash_deg,
+            (Quantity::Backlash, Motion::Linear) => self.backlash_mm,
+            (Quantity::Stiffness, Motion::Rotary) => self.stiffness_nm_per_rad,
+            (Quantity::Stiffness, Motion::Linear) => self.stiffness_n_per_m,
+            (Quantity::Friction, Motion::Rotary) => self.friction_nm,
+            (Quantity::Friction, Motion::Linear) => self.friction_n,
             (Quantity::LinkStiffness | Quantity::Gravity, _) => None,
         }
     }
 
     /// A key of the other kind of joint, if one is given.
-    fn wrong_kind(&self, rotary: bool) -> Option<&'static str> {
+    fn wrong_kind(&self, motion: Motion) -> Option<&'static str> {
         Quantity::JOINT
             .into_iter()
-            .find(|&q| self.value(q, !rotary).is_some())
-            .map(|q| q.joint_key(!rotary))
+            .find(|&q| self.value(q, motion.other()).is_some())
+            .map(|q| q.joint_key(motion.other()))
     }
 
     fn any(&self) -> bool {
-        Quantity::JOINT
-            .into_iter()
-            .any(|q| self.value(q, true).is_some() || self.value(q, false).is_some())
+        Quantity::JOINT.into_iter().any(|q| {
+            [Motion::Rotary, Motion::Linear]
+                .iter()
+                .any(|&m| self.value(q, m).is_some())
+        })
     }
 }
 
@@ -170,18 +171,18 @@ pub(super) fn apply_joint(
     keys: &Keys,
     p: &mut JointPhysics,
     raw: &RawJointPhysics,
-    rotary: bool,
+    motion: Motion,
     prefix: &str,
 ) -> Result<(), ScenarioError> {
     for quantity in Quantity::JOINT {
-        let Some(v) = raw.value(quantity, rotary) else {
+        let Some(v) = raw.value(quantity, motion) else {
             continue;
         };
         let si = quantity
-            .from_user(rotary, v, quantity.user_unit(rotary))
+            .from_user(motion, v, quantity.user_unit(motion))
             .map_err(|e| {
                 keys.error(
-                    &format!("{prefix}.{}", quantity.joint_key(rotary)),
+                    &format!("{prefix}.{}", quantity.joint_key(motion)),
                     e.to_string(),
                 )
             })?;

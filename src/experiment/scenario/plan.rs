@@ -6,7 +6,7 @@ use super::keys::Keys;
 use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
 use crate::check::{self, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
-use crate::model::robot::{JointRange, Robot};
+use crate::model::robot::{JointRange, Motion, Robot};
 use crate::truth::nongeometric::NonGeometric;
 
 /// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach.
@@ -42,11 +42,11 @@ pub(super) fn validate_plan(
         let mut range = plan::swept_range(robot, m, p.range_fraction);
         if let Some(jp) = p.joints.get(&joint.name) {
             let key = format!("plan.joints.{}", joint.name);
-            let rotary = joint.kind.is_rotary();
-            if let Some(given) = joint_range(keys, &key, jp, rotary, joint.range())? {
+            let motion = robot.movable_motion(m);
+            if let Some(given) = joint_range(keys, &key, jp, motion, joint.range())? {
                 range = given;
             }
-            if let Some(given) = joint_home(keys, &key, jp, rotary, joint.range())? {
+            if let Some(given) = joint_home(keys, &key, jp, motion, joint.range())? {
                 *home_m = given;
             }
         }
@@ -124,16 +124,19 @@ fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, 
     }
 }
 
-/// The default pre-travel of a joint of this kind (`rotary` or not): 3 × the largest backlash
-/// of the joints of that kind in `physics`, at least 0.1° or 0.1 mm (rad or m).
-fn default_pre_travel(robot: &Robot, rotary: bool, physics: Option<&NonGeometric>) -> f64 {
+/// The default pre-travel of a joint of this `motion`: 3 × the largest backlash of the joints
+/// of that motion in `physics`, at least 0.1° or 0.1 mm (rad or m).
+fn default_pre_travel(robot: &Robot, motion: Motion, physics: Option<&NonGeometric>) -> f64 {
     let largest = physics.map_or(0.0, |p| {
         (0..robot.dof())
-            .filter(|&m| robot.movable(m).kind.is_rotary() == rotary)
+            .filter(|&m| robot.movable_motion(m) == motion)
             .map(|m| p.joint(robot, m).backlash)
             .fold(0.0, f64::max)
     });
-    let least = if rotary { 0.1f64.to_radians() } else { 1e-4 };
+    let least = match motion {
+        Motion::Rotary => 0.1f64.to_radians(),
+        Motion::Linear => 1e-4,
+    };
     (3.0 * largest).max(least)
 }
 
@@ -150,7 +153,7 @@ fn joint_approach(
     plan: &Plan,
 ) -> Result<Approach, ScenarioError> {
     let joint = robot.movable(m);
-    let rotary = joint.kind.is_rotary();
+    let motion = robot.movable_motion(m);
     let own = p.joints.get(&joint.name);
     let prefix = format!("plan.joints.{}", joint.name);
     let (name, name_key) = match own.and_then(|jp| jp.approach.as_ref()) {
@@ -163,13 +166,14 @@ fn joint_approach(
             format!("unknown approach '{other}' (direct, unidirectional or bidirectional)"),
         )
     })?;
-    let given = given_pre_travel(keys, p, own, &prefix, rotary)?;
+    let given = given_pre_travel(keys, p, own, &prefix, motion)?;
     if name == ApproachName::Direct {
         return Ok(Approach::Direct);
     }
-    let scale = if rotary { 1f64.to_radians() } else { 1e-3 };
-    let pre_travel =
-        given.map_or_else(|| default_pre_travel(robot, rotary, physics), |v| v * scale);
+    let pre_travel = given.map_or_else(
+        || default_pre_travel(robot, motion, physics),
+        |v| v * motion.user_scale(),
+    );
     let reach = Reach {
         keys,
         key: &name_key,
@@ -186,7 +190,7 @@ fn joint_approach(
     Ok(Approach::Bidirectional { pre_travel })
 }
 
-/// The pre-travel given for a joint of this kind (`rotary` or not), user units: its own key
+/// The pre-travel given for a joint of this `motion`, user units: its own key
 /// (in `own`, the joint's table `prefix`), else `[plan]`'s of its kind (the other kind's is for
 /// the other joints); each checked positive.
 fn given_pre_travel(
@@ -194,21 +198,18 @@ fn given_pre_travel(
     p: &RawPlan,
     own: Option<&RawJointPlan>,
     prefix: &str,
-    rotary: bool,
+    motion: Motion,
 ) -> Result<Option<f64>, ScenarioError> {
-    let all = if rotary {
-        p.pre_travel_deg
-            .map(|v| (v, "plan.pre_travel_deg".to_string()))
-    } else {
-        p.pre_travel_mm
-            .map(|v| (v, "plan.pre_travel_mm".to_string()))
+    let all = match motion {
+        Motion::Rotary => (p.pre_travel_deg).map(|v| (v, "plan.pre_travel_deg".to_string())),
+        Motion::Linear => (p.pre_travel_mm).map(|v| (v, "plan.pre_travel_mm".to_string())),
     };
     let mine = match own {
         Some(jp) => key_of_kind(
             keys,
             prefix,
             "pre_travel",
-            rotary,
+            motion,
             jp.pre_travel_deg,
             jp.pre_travel_mm,
         )?
@@ -264,9 +265,9 @@ impl Reach<'_> {
             }
             ("above", "highest", v, "+", reached, "upper", limits.upper)
         };
-        let rotary = joint.kind.is_rotary();
-        let scale = if rotary { 1f64.to_radians() } else { 1e-3 };
-        let unit = if rotary { "°" } else { " mm" };
+        let motion = self.robot.movable_motion(m);
+        let scale = motion.user_scale();
+        let unit = motion.user_unit_suffix();
         Err(self.keys.error(
             self.key,
             format!(
@@ -288,25 +289,21 @@ fn joint_range(
     keys: &Keys,
     key: &str,
     jp: &RawJointPlan,
-    rotary: bool,
+    motion: Motion,
     limits: JointRange,
 ) -> Result<Option<JointRange>, ScenarioError> {
     let value = key_of_kind(
         keys,
         key,
         "range",
-        rotary,
+        motion,
         jp.range_deg.as_ref(),
         jp.range_mm.as_ref(),
     )?;
     let Some((r, unit_key)) = value else {
         return Ok(None);
     };
-    let scale = if rotary {
-        std::f64::consts::PI / 180.0
-    } else {
-        1e-3
-    };
+    let scale = motion.user_scale();
     // The interval as given (user units), and in SI.
     let [a, b] = match r {
         RawRange::Symmetric(v) => [-v, *v],
@@ -343,18 +340,14 @@ fn joint_home(
     keys: &Keys,
     key: &str,
     jp: &RawJointPlan,
-    rotary: bool,
+    motion: Motion,
     limits: JointRange,
 ) -> Result<Option<f64>, ScenarioError> {
-    let value = key_of_kind(keys, key, "home", rotary, jp.home_deg, jp.home_mm)?;
+    let value = key_of_kind(keys, key, "home", motion, jp.home_deg, jp.home_mm)?;
     let Some((shown, unit_key)) = value else {
         return Ok(None);
     };
-    let v = if rotary {
-        shown.to_radians()
-    } else {
-        shown * 1e-3
-    };
+    let v = shown * motion.user_scale();
     if !limits.contains(v) {
         return Err(keys.error(
             &format!("{key}.{unit_key}"),
@@ -371,18 +364,18 @@ fn key_of_kind<T>(
     keys: &Keys,
     key: &str,
     what: &str,
-    rotary: bool,
+    motion: Motion,
     deg: Option<T>,
     mm: Option<T>,
 ) -> Result<Option<(T, String)>, ScenarioError> {
-    match (rotary, deg, mm) {
-        (true, Some(v), None) => Ok(Some((v, format!("{what}_deg")))),
-        (false, None, Some(v)) => Ok(Some((v, format!("{what}_mm")))),
-        (true, _, Some(_)) => Err(keys.error(
+    match (motion, deg, mm) {
+        (Motion::Rotary, Some(v), None) => Ok(Some((v, format!("{what}_deg")))),
+        (Motion::Linear, None, Some(v)) => Ok(Some((v, format!("{what}_mm")))),
+        (Motion::Rotary, _, Some(_)) => Err(keys.error(
             key,
             format!("unexpected {what}_mm (a revolute joint takes {what}_deg)"),
         )),
-        (false, Some(_), _) => Err(keys.error(
+        (Motion::Linear, Some(_), _) => Err(keys.error(
             key,
             format!("unexpected {what}_deg (a prismatic joint takes {what}_mm)"),
         )),

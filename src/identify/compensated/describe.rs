@@ -81,7 +81,7 @@ pub(super) fn per_term<T>(
         joints: (0..loads.robot.dof())
             .map(|m| JointCompensation {
                 joint: loads.robot.movable(m).name.clone(),
-                rotary: loads.robot.movable(m).kind.is_rotary(),
+                motion: loads.robot.movable_motion(m),
                 compliance: term(NonGeometricTerm::JointCompliance(m)),
                 backlash: term(NonGeometricTerm::Backlash(m)),
                 friction: friction[m],

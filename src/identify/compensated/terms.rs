@@ -7,6 +7,7 @@ use std::fmt;
 use serde::Serialize;
 
 use super::IDENTIFIABLE_INDEPENDENCE;
+use crate::model::robot::Motion;
 
 /// One identified non-geometric quantity, or why the data cannot determine it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -43,8 +44,9 @@ pub enum TermBound {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointCompensation<T = Term> {
     pub joint: String,
-    /// Revolute (rad, N·m) or prismatic (m, N).
-    pub rotary: bool,
+    /// Rotary (rad, N·m) or linear (m, N); `rotary` (true or false) in reports.
+    #[serde(rename = "rotary", with = "crate::model::robot::rotary_flag")]
+    pub motion: Motion,
     /// Compliance, rad/(N·m) or m/N.
     pub compliance: T,
     /// Half-play, rad or m.

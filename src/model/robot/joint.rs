@@ -50,6 +50,74 @@ pub struct Limits {
     pub velocity: f64,
 }
 
+/// How a movable joint moves: turning (revolute, continuous) or sliding (prismatic). It sets
+/// the units of the joint's value and of its physics (rad or m, N·m/rad or N/m).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Motion {
+    /// About the axis: values in rad, shown in degrees.
+    Rotary,
+    /// Along the axis: values in m, shown in millimetres.
+    Linear,
+}
+
+impl Motion {
+    /// Whether the joint turns.
+    pub fn is_rotary(self) -> bool {
+        self == Motion::Rotary
+    }
+
+    /// The other motion.
+    pub fn other(self) -> Motion {
+        match self {
+            Motion::Rotary => Motion::Linear,
+            Motion::Linear => Motion::Rotary,
+        }
+    }
+
+    /// The SI unit of a joint value: "rad" or "m".
+    pub fn unit(self) -> &'static str {
+        match self {
+            Motion::Rotary => "rad",
+            Motion::Linear => "m",
+        }
+    }
+
+    /// The unit users see joint values in, as written after a number: "°" or " mm".
+    pub fn user_unit_suffix(self) -> &'static str {
+        match self {
+            Motion::Rotary => "°",
+            Motion::Linear => " mm",
+        }
+    }
+
+    /// The factor from the unit users give joint values in (degrees, millimetres) to SI.
+    pub fn user_scale(self) -> f64 {
+        match self {
+            Motion::Rotary => 1f64.to_radians(),
+            Motion::Linear => 1e-3,
+        }
+    }
+}
+
+/// Serde for a [`Motion`] kept in reports as the flag `rotary` (true: rotary, false: linear):
+/// `#[serde(rename = "rotary", with = "crate::model::robot::rotary_flag")]`.
+pub mod rotary_flag {
+    use super::Motion;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(motion: &Motion, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bool(motion.is_rotary())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Motion, D::Error> {
+        Ok(if bool::deserialize(d)? {
+            Motion::Rotary
+        } else {
+            Motion::Linear
+        })
+    }
+}
+
 /// The type of a joint, with what that type has: the axis of a movable joint (a unit vector in
 /// the joint frame), the limits of a revolute or prismatic one, the effort and velocity of a
 /// continuous one (its `<limit>` without position limits; 0 means "not given"). A fixed joint
@@ -89,6 +157,15 @@ impl JointKind {
             self,
             JointKind::Revolute { .. } | JointKind::Continuous { .. }
         )
+    }
+
+    /// How the joint moves; `None` for a fixed joint.
+    pub fn motion(self) -> Option<Motion> {
+        match self {
+            JointKind::Revolute { .. } | JointKind::Continuous { .. } => Some(Motion::Rotary),
+            JointKind::Prismatic { .. } => Some(Motion::Linear),
+            JointKind::Fixed => None,
+        }
     }
 
     /// The URDF spelling.

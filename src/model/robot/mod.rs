@@ -42,7 +42,7 @@ use nalgebra::{Isometry3, Unit, Vector3};
 
 pub use approach::{ApproachSide, MOVE_THRESHOLD, NotASide, track_approach};
 pub use error::{Culprit, NameKind, RobotError};
-pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits};
+pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits, Motion, rotary_flag};
 pub use link::{Geometry, Inertial, Link, Material, Shape};
 pub use names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, is_reserved_name};
 pub use validate::MAX_SCALE;
@@ -185,6 +185,15 @@ impl Robot {
             // `Robot::new` puts in `movable` exactly the joints whose kind is movable, and every
             // movable kind holds an axis; `set_joint_frame` cannot change a joint's kind.
             None => unreachable!("movable joint without an axis"),
+        }
+    }
+
+    /// How the `m`-th movable joint moves.
+    pub fn movable_motion(&self, m: usize) -> Motion {
+        match self.movable(m).kind.motion() {
+            Some(motion) => motion,
+            // As for `movable_axis`: every joint in `movable` has a movable kind.
+            None => unreachable!("movable joint without a motion"),
         }
     }
 

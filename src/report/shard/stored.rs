@@ -46,7 +46,7 @@ use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
 use crate::measure::view::{EndViews, ViewLoss};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::{ApproachSide, Robot};
+use crate::model::robot::{ApproachSide, Motion, Robot};
 use crate::score::{
     self, ErrorStats, PointScore, QuantityScore, against_test_points, against_truth,
 };
@@ -622,7 +622,7 @@ fn true_quantity(q: &QuantityScore, truth: &Robot, params: &NonGeometric) -> Res
     if let Some(m) = truth.movable_index_by_name(&q.name) {
         let p = params.joint(truth, m);
         return match q.quantity.as_str() {
-            _ if q.rotary != truth.movable(m).kind.is_rotary() => Err(unknown()),
+            _ if q.motion != truth.movable_motion(m) => Err(unknown()),
             "stiffness" => Ok(p.stiffness),
             "backlash" => Ok(p.backlash),
             _ => Err(unknown()),
@@ -630,7 +630,7 @@ fn true_quantity(q: &QuantityScore, truth: &Robot, params: &NonGeometric) -> Res
     }
     let (link, axis) = q.name.rsplit_once(" about ").ok_or_else(unknown)?;
     let a = (["x", "y", "z"].iter().position(|x| *x == axis)).ok_or_else(unknown)?;
-    if truth.link_index(link).is_none() || q.quantity != "stiffness" || !q.rotary {
+    if truth.link_index(link).is_none() || q.quantity != "stiffness" || q.motion != Motion::Rotary {
         return Err(unknown());
     }
     Ok(score::true_link_stiffness(params, link)[a])
