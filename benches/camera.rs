@@ -2,7 +2,6 @@
 //! each observation model.
 
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rig::measure::observe::{MeasurementSystem, ObservationModel};
@@ -10,9 +9,7 @@ use rig::measure::placement::facing;
 use rig::measure::render::RenderSettings;
 
 fn bench_camera(c: &mut Criterion) {
-    let head =
-        rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
-            .unwrap();
+    let head = rig_benches::iis_head();
     let ends = head.leaf_links();
     let place = facing(&head, &ends, 1.5).unwrap();
     let mut q = head.home();

@@ -5,7 +5,6 @@
 //! the plain refinement's time), both from Method-I's model.
 
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
@@ -14,13 +13,8 @@ use rig::identify::point_method;
 use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::model::cpc::CpcModel;
 
-fn head() -> rig::model::robot::Robot {
-    rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
-        .unwrap()
-}
-
 fn bench_identify(c: &mut Criterion) {
-    let nominal = head();
+    let nominal = rig_benches::iis_head();
     let spec = SynthSpec {
         noise_m: 0.1e-3,
         samples_per_joint: 20,
@@ -68,7 +62,7 @@ fn bench_identify(c: &mut Criterion) {
 }
 
 fn bench_compensated(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/noisy.toml");
+    let path = rig_benches::repo_file("scenarios/noisy.toml");
     let mut set = rig::experiment::scenario::load(&path).unwrap();
     set.points[0].trials = 1;
     let run = rig::experiment::runner::run(

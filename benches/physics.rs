@@ -5,7 +5,6 @@
 //! move simulated (as before), in one run. The number of steps each takes is printed once.
 
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rig::physics::{PhysicalRobot, SimSettings};
@@ -13,9 +12,7 @@ use rig::truth::nongeometric::NonGeometric;
 use rig::truth::random::{self, uniform};
 
 fn bench_physics(c: &mut Criterion) {
-    let head =
-        rig::model::urdf::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/iis_head.urdf"))
-            .unwrap();
+    let head = rig_benches::iis_head();
     let params = NonGeometric::realistic_head();
     // A pan sweep as in a calibration plan: 20 samples over 144°, back and forth.
     let pan = head.movable_index_by_name("pan").unwrap();
