@@ -239,7 +239,7 @@ pub fn against_test_points_with(
         let predicted = predict(index, s);
         let mut used = false;
         for p in &s.points {
-            let name = &robot.links()[p.end].name;
+            let name = &robot.link(p.end).name;
             if let Some(i) = model.end_index(name)
                 && let Some(at) = predicted.get(i)
             {

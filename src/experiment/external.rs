@@ -24,7 +24,7 @@ use crate::identify::identifier::{Identified, Identifier, IdentifierError};
 use crate::identify::measured_ends;
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// The placeholders of a command's arguments.
 pub const PLACEHOLDERS: [&str; 3] = ["{data}", "{urdf}", "{out}"];
@@ -237,11 +237,11 @@ fn read_model(path: &Path, nominal: &Robot, data: &MeasurementSet) -> Result<Cpc
     let ends = measured_ends(nominal, data)
         .into_iter()
         .map(|e| {
-            let name = &nominal.links()[e].name;
+            let name = &nominal.link(e).name;
             calibrated
                 .link_index(name)
                 .ok_or_else(|| format!("has no link '{name}', a measured end of the nominal"))
         })
-        .collect::<Result<Vec<usize>, String>>()?;
+        .collect::<Result<Vec<LinkIndex>, String>>()?;
     CpcModel::from_robot(&calibrated, &Isometry3::identity(), &ends).map_err(|e| e.to_string())
 }

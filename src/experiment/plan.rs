@@ -25,7 +25,7 @@ use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
 use crate::measure::view::{EndViews, ViewLoss};
-use crate::model::robot::{ApproachSide, JointRange, Robot, track_approach};
+use crate::model::robot::{ApproachSide, JointRange, LinkIndex, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
@@ -320,7 +320,7 @@ impl Observer<'_> {
         &mut self,
         truth: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
         views: &mut [EndViews],
     ) -> Vec<PointMeasurement> {
         let observed = match self {
@@ -369,7 +369,7 @@ impl Measured {
 /// counted as commanded (and lost).
 pub fn measure<I>(
     truth: &Robot,
-    ends: &[usize],
+    ends: &[LinkIndex],
     cmds: &[Command],
     world_from_links: I,
     mut observer: Observer<'_>,

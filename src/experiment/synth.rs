@@ -22,7 +22,7 @@ use crate::measure::paper;
 use crate::measure::placement::{PlacementError, facing};
 use crate::measure::view::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::model::target::{Target, TargetError};
 use crate::score::{TruthScore, against_truth};
 use crate::truth::perturb::{PerturbationSpec, perturb};
@@ -195,7 +195,7 @@ fn check_home(robot: &Robot, home: &[f64]) -> Result<(), SynthError> {
 
 /// `robot` with its targets' links and the ends; without targets, the robot and its default
 /// ends.
-fn with_targets(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<usize>), SynthError> {
+fn with_targets(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex>), SynthError> {
     if targets.is_empty() {
         return Ok((robot.clone(), crate::model::target::default_ends(robot)));
     }
@@ -210,7 +210,7 @@ pub struct SynthProblem {
     pub truth_model: CpcModel,
     pub data: MeasurementSet,
     /// Link indices of the ends measured (the targets, or the default ends).
-    pub ends: Vec<usize>,
+    pub ends: Vec<LinkIndex>,
     /// The nominal robot with its targets' links (the robot given, without targets).
     pub nominal: Robot,
     /// Where the true robot's root stands in the measurement frame.

@@ -19,7 +19,7 @@ use crate::identify::fit::JointFitResult;
 use crate::identify::{Identification, IdentifyError, JointFit};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcEnd, CpcJoint, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// The moved frame `{p'}` of joint `p` (or the measurement frame for `None`) at `q`, from the
 /// joints identified so far (all of `p`'s chain must be in `joints`).
@@ -132,11 +132,7 @@ fn joint_fit(
     JointFit {
         joint: robot.movable(k).name.clone(),
         kind,
-        ends: g
-            .ends
-            .iter()
-            .map(|&e| robot.links()[e].name.clone())
-            .collect(),
+        ends: g.ends.iter().map(|&e| robot.link(e).name.clone()).collect(),
         samples: g.usable.len(),
         skipped: g.all.len() - g.usable.len(),
         range: hi.q[k] - lo.q[k],
@@ -154,7 +150,7 @@ fn own_point(
     robot: &Robot,
     g: &GroupData<'_>,
     joints: &[CpcJoint],
-    e: usize,
+    e: LinkIndex,
 ) -> Result<Vector3<f64>, IdentifyError> {
     let k = g.joint;
     let mut sum = Vector3::zeros();
@@ -169,7 +165,7 @@ fn own_point(
     if n == 0.0 {
         return Err(IdentifyError::EndNotInGroup {
             joint: robot.movable(k).name.clone(),
-            end: robot.links()[e].name.clone(),
+            end: robot.link(e).name.clone(),
         });
     }
     Ok(sum / n)
@@ -181,7 +177,7 @@ fn own_point(
 fn model_ends(
     robot: &Robot,
     data: &MeasurementSet,
-    ends: &[usize],
+    ends: &[LinkIndex],
     end_points: &[Option<Vector3<f64>>],
 ) -> Vec<CpcEnd> {
     let mut model_ends = Vec::with_capacity(ends.len());
@@ -200,7 +196,7 @@ fn model_ends(
             }
         };
         model_ends.push(CpcEnd {
-            name: robot.links()[e].name.clone(),
+            name: robot.link(e).name.clone(),
             joint: robot.last_movable_of_link(e),
             point_m,
         });

@@ -55,7 +55,7 @@ use crate::identify::fit::{JointFitResult, LeaveOneOut, RESIDUAL_FLOOR_M};
 use crate::identify::{IdentifyError, link_name, names};
 use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
 use crate::model::cpc::{CpcJoint, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// Joint values that differ by less than this (m or rad) count as equal: a joint "stays fixed"
 /// and "moves" by this threshold.
@@ -107,7 +107,7 @@ pub fn check_rows(robot: &Robot, data: &MeasurementSet) -> Result<(), IdentifyEr
                     ),
                 ));
             }
-            if p.end >= robot.links().len() {
+            if robot.try_link(p.end).is_none() {
                 return Err(bad(p, "the end is not a link of the robot".into()));
             }
             let finite =
@@ -124,7 +124,7 @@ pub fn check_rows(robot: &Robot, data: &MeasurementSet) -> Result<(), IdentifyEr
 /// row fits the robot (its group, joint values and end) and is finite, some end is measured
 /// outside the test group, and every held-out row is of a calibrated end (else the score would
 /// silently leave it out). Returns the calibrated ends (link indices).
-pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<usize>, IdentifyError> {
+pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<LinkIndex>, IdentifyError> {
     if robot.dof() == 0 {
         return Err(IdentifyError::NothingToCalibrate {
             robot: robot.name().to_string(),
@@ -197,23 +197,23 @@ pub fn check_model(model: &CpcModel) -> Result<(), IdentifyError> {
 }
 
 /// The ends measured outside the test group, as robot link indices in link order.
-pub fn measured_ends(robot: &Robot, data: &MeasurementSet) -> Vec<usize> {
+pub fn measured_ends(robot: &Robot, data: &MeasurementSet) -> Vec<LinkIndex> {
     let mut seen = vec![false; robot.links().len()];
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
-            if let Some(seen) = seen.get_mut(p.end) {
+            if let Some(seen) = seen.get_mut(p.end.get()) {
                 *seen = true;
             }
         }
     }
-    (0..seen.len()).filter(|&i| seen[i]).collect()
+    robot.link_indices().filter(|&i| seen[i]).collect()
 }
 
 /// The samples of one joint's group, checked, with the ends that move with the joint.
 pub struct GroupData<'a> {
     pub joint: usize,
     /// Ends that move with the joint and are measured in the group.
-    pub ends: Vec<usize>,
+    pub ends: Vec<LinkIndex>,
     /// Samples that measure every one of `ends`.
     pub usable: Vec<&'a Sample>,
     /// All samples of the group.
@@ -240,7 +240,7 @@ pub fn group_data<'a>(
     robot: &Robot,
     data: &'a MeasurementSet,
     k: usize,
-    ends: &[usize],
+    ends: &[LinkIndex],
 ) -> Result<GroupData<'a>, IdentifyError> {
     let name = robot.movable(k).name.clone();
     let all: Vec<&Sample> = data.group(Group::Joint(k)).collect();
@@ -255,7 +255,7 @@ pub fn group_data<'a>(
             },
         });
     }
-    let moving: Vec<usize> = ends
+    let moving: Vec<LinkIndex> = ends
         .iter()
         .copied()
         .filter(|&e| robot.link_moves_with(e, k))
@@ -267,7 +267,7 @@ pub fn group_data<'a>(
         });
     }
     check_later_joints_still(robot, k, &all)?;
-    let in_group: Vec<usize> = moving
+    let in_group: Vec<LinkIndex> = moving
         .iter()
         .copied()
         .filter(|&e| all.iter().any(|s| s.point_of(e).is_some()))

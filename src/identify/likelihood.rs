@@ -206,7 +206,7 @@ impl<'a> Rows<'a> {
         for s in data.samples.iter().filter(|s| s.group != Group::Test) {
             for p in &s.points {
                 let unusable = |reason: String| IdentifyError::unusable_row(robot, s, p, reason);
-                if end_of_link.get(p.end).copied().flatten().is_none() {
+                if end_of_link.get(p.end.get()).copied().flatten().is_none() {
                     return Err(unusable(
                         "the end is not an end of the model being refined".to_string(),
                     ));
@@ -547,7 +547,7 @@ mod tests {
             .filter(|s| s.group != Group::Test)
         {
             for p in &s.points {
-                let e = start.end_index(&head.links()[p.end].name).unwrap();
+                let e = start.end_index(&head.link(p.end).name).unwrap();
                 let (model_p, j) = point_and_jacobian(&start, &layout, e, &s.q);
                 let l_inv = whitening(&p.covariance_m2.unwrap()).unwrap();
                 let l = DMatrix::from_fn(3, 3, |a, b| l_inv[(a, b)]);

@@ -32,7 +32,7 @@ use crate::check::show;
 use crate::identify::refine::RefineReport;
 use crate::measure::measurement::{MeasurementSet, PointMeasurement, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 pub use checks::{check_data, check_model, measured_ends};
 pub use point::point_method;
@@ -349,18 +349,17 @@ pub struct Identification {
 }
 
 /// The names of `links`, joined with commas.
-pub(crate) fn names(robot: &Robot, links: &[usize]) -> String {
+pub(crate) fn names(robot: &Robot, links: &[LinkIndex]) -> String {
     links
         .iter()
-        .map(|&l| robot.links()[l].name.as_str())
+        .map(|&l| robot.link(l).name.as_str())
         .collect::<Vec<_>>()
         .join(", ")
 }
 
 /// A link's name, or `#index` for an index the robot does not have (data made in memory).
-pub(crate) fn link_name(robot: &Robot, link: usize) -> String {
+pub(crate) fn link_name(robot: &Robot, link: LinkIndex) -> String {
     robot
-        .links()
-        .get(link)
+        .try_link(link)
         .map_or_else(|| format!("#{link}"), |l| l.name.clone())
 }

@@ -33,7 +33,7 @@ use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::geometry::rotation_from_axis;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// The smallest per-plate orientation noise the orientation step's standard error assumes, rad.
 pub const ORIENTATION_FLOOR_RAD: f64 = 1e-9;
@@ -112,7 +112,7 @@ fn orientation_axis(robot: &Robot, input: &FitInput<'_>) -> Result<OrientationAx
 fn plate_rotations(
     robot: &Robot,
     input: &FitInput<'_>,
-    e: usize,
+    e: LinkIndex,
 ) -> Result<Vec<(f64, UnitQuaternion<f64>)>, IdentifyError> {
     let k = input.k;
     let parent = robot.movable_parent(k);
@@ -122,7 +122,7 @@ fn plate_rotations(
         let Some(world_from_plate) = p.world_from_plate_rotation else {
             return Err(IdentifyError::NoOrientation {
                 joint: robot.movable(k).name.clone(),
-                end: robot.links()[e].name.clone(),
+                end: robot.link(e).name.clone(),
                 sample: s.id,
             });
         };
@@ -342,7 +342,7 @@ fn calibration_rows<'a>(
     let mut rows = Vec::new();
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         for p in &s.points {
-            let name = &robot.links()[p.end].name;
+            let name = &robot.link(p.end).name;
             let e = model.end_index(name).ok_or_else(|| {
                 IdentifyError::unusable_row(
                     robot,

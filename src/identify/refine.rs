@@ -159,7 +159,7 @@ pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, Ide
         }
         let points = nominal.end_points(&s.q);
         for p in &s.points {
-            if let Some(e) = nominal.end_index(&robot.links()[p.end].name) {
+            if let Some(e) = nominal.end_index(&robot.link(p.end).name) {
                 modelled.push(points[e]);
                 measured.push(p.point_in_world);
             }

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::measure::observe::{MeasurementSystem, PlateObservation};
 use crate::measure::tracker::Tracker;
 use crate::measure::view::View;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::random::Rng;
 
 /// What a target is, for the instrument that measures it.
@@ -60,7 +60,7 @@ impl Instrument {
         &self,
         robot: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
         rng: &mut Rng,
     ) -> Vec<View> {
         match self {
@@ -75,7 +75,7 @@ impl Instrument {
         &self,
         robot: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
     ) -> Vec<View> {
         match self {
             Instrument::Camera(system) => {

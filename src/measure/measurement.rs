@@ -56,7 +56,7 @@ use serde::{Deserialize, Serialize};
 use crate::check::escape;
 use crate::input::InputError;
 use crate::model::robot::names::{COVARIANCE_COLUMNS, FIXED_COLUMNS, ORIENTATION_COLUMNS};
-use crate::model::robot::{ApproachSide, Robot};
+use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 mod read;
 mod values;
@@ -97,7 +97,7 @@ impl Group {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointMeasurement {
     /// Link index (in the robot) of the end carrying the point.
-    pub end: usize,
+    pub end: LinkIndex,
     /// The point in the measurement frame, metres.
     pub point_in_world: Point3<f64>,
     /// The plate's orientation in the measurement frame, when measured.
@@ -112,7 +112,7 @@ pub struct PointMeasurement {
 /// coordinate with σ = `noise_m` drawn from `rng` (none drawn without it), each carrying the
 /// covariance σ²·I (none when σ = 0). Three draws per end, in order.
 pub fn point_measurements(
-    ends: &[usize],
+    ends: &[LinkIndex],
     world_from_link: &[nalgebra::Isometry3<f64>],
     noise_m: f64,
     mut rng: Option<&mut crate::truth::random::Rng>,
@@ -155,7 +155,7 @@ pub struct Sample {
 
 impl Sample {
     /// The measurement of end `end` (a link index), if present.
-    pub fn point_of(&self, end: usize) -> Option<&PointMeasurement> {
+    pub fn point_of(&self, end: LinkIndex) -> Option<&PointMeasurement> {
         self.points.iter().find(|p| p.end == end)
     }
 }

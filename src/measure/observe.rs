@@ -33,7 +33,7 @@ use crate::measure::render::{DiskRender, RenderSettings};
 use crate::measure::scene::{SURFACE_EPS, Scene};
 use crate::measure::view::{View, ViewLoss, tally};
 use crate::model::geometry::perpendicular_basis;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::random::{Rng, normal};
 
 /// How disk images are made.
@@ -172,7 +172,7 @@ pub struct PlatePose {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlateObservation {
     /// Link index of the end carrying the plate.
-    pub end: usize,
+    pub end: LinkIndex,
     pub disks: Vec<DiskObservation>,
     /// The pose, or why the plate was not measured.
     pub pose: Result<PlatePose, PlateLoss>,
@@ -207,7 +207,7 @@ struct PlateInView<'a> {
     robot: &'a Robot,
     scene: &'a Scene,
     /// Link index of the end carrying the plate.
-    end: usize,
+    end: LinkIndex,
     world_from_plate: &'a Isometry3<f64>,
     /// The plate's normal (its `+z`) in the measurement frame.
     normal: Vector3<f64>,
@@ -285,7 +285,7 @@ impl MeasurementSystem {
         &self,
         robot: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
         rng: &mut Rng,
     ) -> Vec<PlateObservation> {
         let scene = Scene::new(robot, world_from_link);
@@ -300,7 +300,7 @@ impl MeasurementSystem {
         &self,
         robot: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
     ) -> Vec<PlateObservation> {
         let sigma_px = self.sigma_px();
         let mut exact = self.clone();
@@ -314,7 +314,7 @@ impl MeasurementSystem {
         &self,
         robot: &Robot,
         scene: &Scene,
-        end: usize,
+        end: LinkIndex,
         world_from_plate: &Isometry3<f64>,
         rng: &mut Rng,
     ) -> PlateObservation {
@@ -406,9 +406,9 @@ impl MeasurementSystem {
         if !cam.in_image(&ellipse, r_px + self.visibility.margin_px) {
             return Err(DiskStatus::OutsideImage { camera: camera() });
         }
-        let hidden_by = |link: usize| DiskStatus::Occluded {
+        let hidden_by = |link: LinkIndex| DiskStatus::Occluded {
             camera: camera(),
-            link: at.robot.links()[link].name.clone(),
+            link: at.robot.link(link).name.clone(),
         };
         match self.model {
             ObservationModel::Gaussian { sigma_px } => {

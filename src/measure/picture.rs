@@ -14,6 +14,7 @@ use crate::measure::camera::Camera;
 use crate::measure::plate::PlateModel;
 use crate::measure::render::RenderSettings;
 use crate::measure::scene::Scene;
+use crate::model::robot::LinkIndex;
 
 /// How far behind a link's surface a plate face may lie and still be drawn in front of it, m.
 const FLUSH_M: f64 = 1e-6;
@@ -30,7 +31,7 @@ pub struct Picture {
 enum Seen {
     Disk,
     Plate,
-    Link(usize),
+    Link(LinkIndex),
     Nothing,
 }
 
@@ -84,7 +85,7 @@ pub fn picture(
         let v = match s {
             Seen::Disk => settings.disk_level,
             Seen::Plate => settings.plate_level,
-            Seen::Link(l) => settings.link_level + ((l * 37) % 60) as f64 - 30.0,
+            Seen::Link(l) => settings.link_level + ((l.get() * 37) % 60) as f64 - 30.0,
             Seen::Nothing => settings.background_level,
         };
         v.round().clamp(0.0, 255.0) as u8

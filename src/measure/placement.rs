@@ -11,7 +11,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// Why a robot cannot be placed automatically.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -31,7 +31,7 @@ const AXIS_SNAP: f64 = 1e-9;
 /// `distance_m` ahead of it.
 pub fn facing(
     robot: &Robot,
-    ends: &[usize],
+    ends: &[LinkIndex],
     distance_m: f64,
 ) -> Result<Isometry3<f64>, PlacementError> {
     let poses = robot.root_from_links(&robot.home());

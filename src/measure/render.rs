@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::measure::camera::Camera;
 use crate::measure::plate::PlateModel;
 use crate::measure::scene::{SURFACE_EPS, Scene};
+use crate::model::robot::LinkIndex;
 use crate::truth::random::{Rng, normal};
 
 /// Rendering of disk patches.
@@ -58,7 +59,7 @@ impl Default for RenderSettings {
 /// The disk cannot be measured: the link (robot link index) hides it, or, for the plate's own
 /// link, its blob cannot be told from its surroundings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct HiddenBy(pub usize);
+pub struct HiddenBy(pub LinkIndex);
 
 /// One disk to render: where its plate is, which camera looks, and where its image should be.
 #[derive(Clone, Copy)]
@@ -68,7 +69,7 @@ pub struct DiskRender<'a> {
     pub cam: &'a Camera,
     pub plate: &'a PlateModel,
     /// Robot link index of the link carrying the plate.
-    pub plate_link: usize,
+    pub plate_link: LinkIndex,
     pub world_from_plate: &'a Isometry3<f64>,
     /// The predicted image centre of the disk, pixels: the patch is centred on it, and the disk
     /// whose image centre lies nearest it is the one measured.
@@ -84,7 +85,7 @@ enum Seen {
     /// A disk of the plate.
     Disk,
     /// A link of the robot (the plate's own link shows the plate).
-    Link(usize),
+    Link(LinkIndex),
     Nothing,
 }
 
@@ -96,7 +97,7 @@ struct Patch {
     centre_px: (i64, i64),
     /// Per pixel, row by row: its 8-bit grey level, and a link other than the plate it shows.
     grey: Vec<f64>,
-    foreign: Vec<Option<usize>>,
+    foreign: Vec<Option<LinkIndex>>,
 }
 
 impl DiskRender<'_> {
@@ -131,7 +132,7 @@ impl DiskRender<'_> {
         );
         let side = (2 * half + 1) as usize;
         let mut grey = vec![0.0; side * side];
-        let mut foreign: Vec<Option<usize>> = vec![None; side * side];
+        let mut foreign: Vec<Option<LinkIndex>> = vec![None; side * side];
         for (iv, v) in ((v0 - half)..=(v0 + half)).enumerate() {
             for (iu, u) in ((u0 - half)..=(u0 + half)).enumerate() {
                 let (radiance, other) = tracer.pixel(u as f64, v as f64)?;
@@ -206,7 +207,7 @@ impl Tracer<'_> {
     }
 
     /// A link other than the plate's that a ray sees.
-    fn other_link(&self, seen: Seen) -> Option<usize> {
+    fn other_link(&self, seen: Seen) -> Option<LinkIndex> {
         match seen {
             Seen::Link(l) if l != self.disk.plate_link => Some(l),
             _ => None,
@@ -216,7 +217,7 @@ impl Tracer<'_> {
     /// The mean grey level of pixel `(u, v)` and a link other than the plate it shows (the
     /// last one sampled). Adaptive supersampling: a pixel whose corners and centre all see the
     /// same surface is uniform; only the others are sampled n × n.
-    fn pixel(&self, uf: f64, vf: f64) -> Result<(f64, Option<usize>), HiddenBy> {
+    fn pixel(&self, uf: f64, vf: f64) -> Result<(f64, Option<LinkIndex>), HiddenBy> {
         let probes = [
             self.trace(&Point2::new(uf, vf))?,
             self.trace(&Point2::new(uf - 0.5, vf - 0.5))?,
@@ -254,7 +255,7 @@ impl Patch {
         &self,
         threshold: f64,
         plate_level: f64,
-        plate_link: usize,
+        plate_link: LinkIndex,
     ) -> Result<Point2<f64>, HiddenBy> {
         let (side, half) = (self.side, self.half);
         let (u0, v0) = self.centre_px;

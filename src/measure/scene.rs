@@ -10,13 +10,13 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::query::Ray;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape};
 
-use crate::model::robot::{Robot, Shape};
+use crate::model::robot::{LinkIndex, Robot, Shape};
 
 /// Distance tolerance deciding whether a ray reaches a surface or is blocked in front of it, m.
 pub const SURFACE_EPS: f64 = 1e-7;
 
 struct Item {
-    link: usize,
+    link: LinkIndex,
     shape: Box<dyn ParryShape>,
     world_from_shape: Pose,
     /// Bounding sphere in the measurement frame, for a cheap early-out.
@@ -33,7 +33,7 @@ pub struct Scene {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
     pub distance: f64,
-    pub link: usize,
+    pub link: LinkIndex,
 }
 
 impl Scene {
@@ -44,7 +44,7 @@ impl Scene {
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
         );
         let mut items = Vec::new();
-        for (link, l) in robot.links().iter().enumerate() {
+        for (link, l) in robot.indexed_links() {
             for g in &l.collisions {
                 let pose = world_from_link[link] * g.link_from_shape;
                 let (shape, pose): (Box<dyn ParryShape>, Isometry3<f64>) = match &g.shape {

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::measure::measurement::PointMeasurement;
 use crate::measure::scene::{SURFACE_EPS, Scene};
 use crate::measure::view::{View, ViewLoss};
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::random::{Rng, normal};
 use nalgebra::Isometry3;
 
@@ -145,7 +145,7 @@ impl Tracker {
             && let Some(hit) = scene.first_hit(&Point3::origin(), &dir, reach)
         {
             return Some(ViewLoss::HiddenBy {
-                link: robot.links()[hit.link].name.clone(),
+                link: robot.link(hit.link).name.clone(),
             });
         }
         None
@@ -159,7 +159,7 @@ impl Tracker {
         &self,
         robot: &Robot,
         world_from_link: &[Isometry3<f64>],
-        ends: &[usize],
+        ends: &[LinkIndex],
         mut rng: Option<&mut Rng>,
     ) -> Vec<View> {
         let scene = Scene::new(robot, world_from_link);

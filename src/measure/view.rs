@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::measure::measurement::PointMeasurement;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// Per target: its measured point, or why its view was lost.
 pub type View = Result<PointMeasurement, ViewLoss>;
@@ -110,10 +110,10 @@ pub struct EndViews {
 
 impl EndViews {
     /// One tally per end of `robot` (link indices `ends`), each commanded `commanded` times.
-    pub fn for_ends(robot: &Robot, ends: &[usize], commanded: usize) -> Vec<EndViews> {
+    pub fn for_ends(robot: &Robot, ends: &[LinkIndex], commanded: usize) -> Vec<EndViews> {
         ends.iter()
             .map(|&e| EndViews {
-                end: robot.links()[e].name.clone(),
+                end: robot.link(e).name.clone(),
                 commanded,
                 measured: 0,
                 lost: Vec::new(),
@@ -132,7 +132,7 @@ impl EndViews {
     }
 
     /// Counts the measured `points` of `ends` (the link indices the tallies were made for).
-    pub fn count_measured(views: &mut [EndViews], ends: &[usize], points: &[PointMeasurement]) {
+    pub fn count_measured(views: &mut [EndViews], ends: &[LinkIndex], points: &[PointMeasurement]) {
         for p in points {
             if let Some(k) = ends.iter().position(|&e| e == p.end) {
                 views[k].measured += 1;

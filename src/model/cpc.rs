@@ -18,7 +18,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector2, V
 use serde::{Deserialize, Serialize};
 
 use crate::model::geometry::{angle_between, line_distance, project_onto_line, rotation_from_axis};
-use crate::model::robot::{Joint, Robot};
+use crate::model::robot::{Joint, LinkIndex, Robot};
 
 /// The two kinds of axis the model knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -205,7 +205,7 @@ impl CpcModel {
     pub fn from_robot(
         robot: &Robot,
         world_from_root: &Isometry3<f64>,
-        end_links: &[usize],
+        end_links: &[LinkIndex],
     ) -> Result<CpcModel, CpcError> {
         let zero = vec![0.0; robot.dof()];
         let world_from_link: Vec<Isometry3<f64>> = robot
@@ -216,8 +216,8 @@ impl CpcModel {
         let mut moved: Vec<Isometry3<f64>> = Vec::with_capacity(robot.dof());
         let mut joints = Vec::with_capacity(robot.dof());
         for k in 0..robot.dof() {
-            let j_index = robot.movable_joints()[k];
-            let joint: &Joint = &robot.joints()[j_index];
+            let j_index = robot.movable_joint(k);
+            let joint: &Joint = robot.joint(j_index);
             let parent = robot.movable_parent(k);
             let world_from_parent = parent.map_or(Isometry3::identity(), |p| moved[p]);
             let (parent_link, _) = robot.joint_links(j_index);
@@ -252,14 +252,14 @@ impl CpcModel {
         }
         let mut ends = Vec::with_capacity(end_links.len());
         for &link in end_links {
-            if link >= robot.links().len() {
-                return Err(CpcError::NoSuchLink(link));
+            if link.get() >= robot.links().len() {
+                return Err(CpcError::NoSuchLink(link.get()));
             }
             let joint = robot.last_movable_of_link(link);
             let frame = joint.map_or(Isometry3::identity(), |k| moved[k]);
             let point = frame.inverse() * Point3::from(world_from_link[link].translation.vector);
             ends.push(CpcEnd {
-                name: robot.links()[link].name.clone(),
+                name: robot.link(link).name.clone(),
                 joint,
                 point_m: point.coords,
             });
@@ -326,13 +326,13 @@ impl CpcModel {
         let mut joints: Vec<Joint> = template.joints().to_vec();
         for &j in template.joint_order() {
             let (p, c) = template.joint_links(j);
-            let joint = &template.joints()[j];
+            let joint = template.joint(j);
             let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
             if let Some(k) = template.movable_index(j) {
                 let axis;
                 (pose, axis) =
                     self.onto_identified_axis(k, &frames[k], pose, &template.movable_axis(k));
-                joints[j].kind.set_axis(axis);
+                joints[j.get()].kind.set_axis(axis);
             }
             if let Some(e) = end_of_link[c] {
                 let target = points[e].coords;
@@ -342,7 +342,7 @@ impl CpcModel {
                 pose.translation.vector = target;
             }
             world_from_link[c] = pose;
-            joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
+            joints[j.get()].parent_from_joint = world_from_link[p].inverse() * pose;
         }
         Robot::new(
             template.name(),

@@ -8,7 +8,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 /// Earth's standard gravity, m/s²: the identifier's gravity (the physics takes its own).
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -70,9 +70,9 @@ pub fn axis_in_root(
     poses: &[Isometry3<f64>],
     m: usize,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let j = robot.movable_joints()[m];
+    let j = robot.movable_joint(m);
     let (parent, _) = robot.joint_links(j);
-    let frame = poses[parent] * robot.joints()[j].parent_from_joint;
+    let frame = poses[parent] * robot.joint(j).parent_from_joint;
     (
         frame.rotation * robot.movable_axis(m).into_inner(),
         frame.translation.vector,
@@ -83,17 +83,15 @@ pub fn axis_in_root(
 fn carried(
     robot: &Robot,
     m: usize,
-) -> impl Iterator<Item = (usize, &crate::model::robot::Inertial)> {
+) -> impl Iterator<Item = (LinkIndex, &crate::model::robot::Inertial)> {
     robot
-        .links()
-        .iter()
-        .enumerate()
-        .filter(move |(i, _)| robot.link_moves_with(*i, m))
+        .indexed_links()
+        .filter(move |&(i, _)| robot.link_moves_with(i, m))
         .filter_map(|(i, l)| l.inertial.as_ref().map(|inertial| (i, inertial)))
 }
 
 /// Whether link `link` is `ancestor` or hangs below it.
-pub fn link_is_below(robot: &Robot, link: usize, ancestor: usize) -> bool {
+pub fn link_is_below(robot: &Robot, link: LinkIndex, ancestor: LinkIndex) -> bool {
     let mut cur = link;
     loop {
         if cur == ancestor {
@@ -113,13 +111,13 @@ pub fn link_load(
     robot: &Robot,
     poses: &[Isometry3<f64>],
     gravity: f64,
-    link: usize,
+    link: LinkIndex,
 ) -> Vector3<f64> {
     let g = Vector3::new(0.0, 0.0, -gravity);
     let root_from_link = poses[link];
     let origin = root_from_link.translation.vector;
     let mut torque = Vector3::zeros();
-    for (i, l) in robot.links().iter().enumerate() {
+    for (i, l) in robot.indexed_links() {
         let Some(inertial) = &l.inertial else {
             continue;
         };

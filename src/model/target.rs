@@ -13,7 +13,7 @@
 
 use nalgebra::Isometry3;
 
-use crate::model::robot::{Joint, JointKind, Link, Robot, RobotError};
+use crate::model::robot::{Joint, JointKind, Link, LinkIndex, Robot, RobotError};
 
 /// Most targets on one robot.
 pub const MAX_TARGETS: usize = 64;
@@ -67,7 +67,7 @@ impl Target {
 
 /// The ends of `robot` when no target is given: its leaf links that some joint moves, in link
 /// order.
-pub fn default_ends(robot: &Robot) -> Vec<usize> {
+pub fn default_ends(robot: &Robot) -> Vec<LinkIndex> {
     robot
         .leaf_links()
         .into_iter()
@@ -77,7 +77,7 @@ pub fn default_ends(robot: &Robot) -> Vec<usize> {
 
 /// `robot` with a link for every target that needs one, and the link indices of the targets (the
 /// ends), in the targets' order.
-pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<usize>), TargetError> {
+pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex>), TargetError> {
     if targets.is_empty() {
         return Err(TargetError::None);
     }
@@ -179,8 +179,8 @@ mod tests {
         ];
         let (with, ends) = attach(&robot, &targets).unwrap();
         assert_eq!(with.links().len(), robot.links().len() + 1);
-        assert_eq!(with.links()[ends[0]].name, "tool0");
-        assert_eq!(with.links()[ends[1]].name, "smr");
+        assert_eq!(with.link(ends[0]).name, "tool0");
+        assert_eq!(with.link(ends[1]).name, "smr");
         assert_eq!(with.dof(), robot.dof());
         let q: Vec<f64> = (0..robot.dof()).map(|k| 0.1 * k as f64 - 0.2).collect();
         let poses = with.root_from_links(&q);

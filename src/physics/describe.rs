@@ -8,7 +8,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
-use crate::model::robot::{JointKind, Link, Robot, Shape};
+use crate::model::robot::{JointIndex, JointKind, Link, LinkIndex, Robot, Shape};
 use crate::truth::nongeometric::{JointPhysics, NonGeometric};
 
 use super::SimSettings;
@@ -86,8 +86,8 @@ pub(super) enum JointMotion {
 /// body, or its light root body if the link is compliant).
 pub(super) struct JointDescription {
     pub name: String,
-    pub parent_link: usize,
-    pub child_link: usize,
+    pub parent_link: LinkIndex,
+    pub child_link: LinkIndex,
     /// The joint frame, turned to put +x on the axis, in the parent link frame.
     pub parent_from_joint_x: Isometry3<f64>,
     /// The same frame in the child's root body frame.
@@ -116,9 +116,7 @@ pub(super) fn describe(
     let zero = vec![0.0; robot.dof()];
     let poses = robot.root_from_links(&zero);
     let links = robot
-        .links()
-        .iter()
-        .enumerate()
+        .indexed_links()
         .map(|(i, link)| LinkBody {
             fixed: i == robot.root(),
             root_from_link: poses[i],
@@ -234,9 +232,9 @@ fn joint(
     robot: &Robot,
     params: &NonGeometric,
     settings: &SimSettings,
-    j: usize,
+    j: JointIndex,
 ) -> JointDescription {
-    let joint = &robot.joints()[j];
+    let joint = robot.joint(j);
     let (parent_link, child_link) = robot.joint_links(j);
     let joint_from_joint_x = Isometry3::from_parts(
         Translation3::identity(),
@@ -279,7 +277,8 @@ mod tests {
         let world = describe(&head, &params, &SimSettings::default());
         assert_eq!(world.links.len(), head.links().len());
         assert_eq!(world.joints.len(), head.joints().len());
-        let fixed: Vec<usize> = (0..world.links.len())
+        let fixed: Vec<LinkIndex> = head
+            .link_indices()
             .filter(|&i| world.links[i].fixed)
             .collect();
         assert_eq!(fixed, vec![head.root()]);
@@ -305,7 +304,7 @@ mod tests {
         assert_eq!(servos[pan], (pan, 800.0));
         // Every joint frame puts +x on the URDF axis (to 1e-12).
         for (description, &j) in world.joints.iter().zip(head.joint_order()) {
-            let joint = &head.joints()[j];
+            let joint = head.joint(j);
             let x_in_joint = (joint.parent_from_joint.inverse() * description.parent_from_joint_x)
                 .rotation
                 * Vector3::x();

@@ -9,6 +9,7 @@ use rapier3d_f64::prelude::{
     MassProperties, MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
+use crate::model::robot::LinkIndex;
 use crate::truth::nongeometric::JointPhysics;
 
 use super::describe::{
@@ -31,8 +32,8 @@ pub(super) struct Servo {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct CompliantAxis {
     pub handle: MultibodyJointHandle,
-    /// The compliant link (robot link index).
-    pub link: usize,
+    /// The compliant link.
+    pub link: LinkIndex,
     /// 0, 1, 2: about the link frame's x, y, z.
     pub axis: usize,
     pub stiffness: f64,

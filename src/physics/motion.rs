@@ -231,7 +231,7 @@ impl PhysicalRobot {
                     nalgebra::Translation3::identity(),
                     nalgebra::UnitQuaternion::from_axis_angle(&axis, *b),
                 ) * at.inverse();
-            for (l, p) in poses.iter_mut().enumerate() {
+            for (l, p) in self.robot.link_indices().zip(poses.iter_mut()) {
                 if crate::model::loads::link_is_below(&self.robot, l, c.link) {
                     *p = turn * *p;
                 }
@@ -292,7 +292,7 @@ impl PhysicalRobot {
     /// The joint whose child link moved most between two pose sets.
     fn busiest_joint(&self, before: &[Isometry3<f64>], after: &[Isometry3<f64>]) -> String {
         let mut best = (f64::NEG_INFINITY, self.robot.root());
-        for (i, (a, b)) in before.iter().zip(after).enumerate() {
+        for (i, (a, b)) in self.robot.link_indices().zip(before.iter().zip(after)) {
             let d = pose_change(a, b);
             let d = if d.is_finite() { d } else { f64::INFINITY };
             if d > best.0 {
@@ -304,9 +304,9 @@ impl PhysicalRobot {
             // Name the movable joint that carries the link.
             Some(j) => match self.robot.last_movable_of_link(link) {
                 Some(m) => self.robot.movable(m).name.clone(),
-                None => self.robot.joints()[j].name.clone(),
+                None => self.robot.joint(j).name.clone(),
             },
-            None => self.robot.links()[link].name.clone(),
+            None => self.robot.link(link).name.clone(),
         }
     }
 

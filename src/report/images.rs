@@ -188,7 +188,7 @@ impl Frame<'_> {
         let Some(at) = cam.project(&world_from_plate.translation.vector.into()) else {
             return;
         };
-        let name = &self.robot.links()[o.end].name;
+        let name = &self.robot.link(o.end).name;
         let measured = o
             .disks
             .iter()
@@ -258,7 +258,7 @@ pub fn disk_rows(
             let (ru, rv) = px(d.right_px);
             rows.push(format!(
                 "{command},{group},{sample},{},{k},{status},{lu},{lv},{ru},{rv}",
-                robot.links()[o.end].name
+                robot.link(o.end).name
             ));
         }
     }

@@ -104,7 +104,7 @@ fn ends_table(robot: &Robot, m: &SimMove) -> String {
         let _ = writeln!(
             out,
             "  {:<16} {:>10.4} {:>10.4} {:>10.4} {:>14.2} {:>16.2}",
-            robot.links()[e].name,
+            robot.link(e).name,
             p.x * 1e3,
             p.y * 1e3,
             p.z * 1e3,

@@ -92,7 +92,7 @@ pub fn perturb(nominal: &Robot, spec: &PerturbationSpec, seed: u64) -> Robot {
     let rot = spec.origin_deg.to_radians();
     let tilt = spec.axis_deg.to_radians();
     let enc = spec.encoder_deg.to_radians();
-    for (j, joint) in nominal.joints().iter().enumerate() {
+    for (j, joint) in nominal.indexed_joints() {
         let mut d = [0.0; 9];
         for v in &mut d {
             *v = normal(&mut rng);
@@ -139,8 +139,8 @@ mod tests {
         for seed in 0..200 {
             let t = perturb(&robot, &spec, seed);
             for &j in t.movable_joints() {
-                let a = t.joints()[j].kind.axis().unwrap().into_inner();
-                let b = robot.joints()[j].kind.axis().unwrap().into_inner();
+                let a = t.joint(j).kind.axis().unwrap().into_inner();
+                let b = robot.joint(j).kind.axis().unwrap().into_inner();
                 sum += crate::model::geometry::angle_between(&a, &b).powi(2);
                 n += 1.0;
             }

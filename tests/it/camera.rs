@@ -106,7 +106,7 @@ fn figure_13_disk_error_matches_the_first_order_prediction() {
         let mut sq = Vector3::zeros();
         let trials = 1000;
         for _ in 0..trials {
-            let obs = &system.observe(&robot, &[plate], &[0], &mut rng)[0];
+            let obs = &system.observe(&robot, &[plate], &[robot.root()], &mut rng)[0];
             let e = obs.disks[4].triangulated.unwrap().point_in_world - centre;
             sq += e.component_mul(&e);
         }
@@ -161,7 +161,7 @@ fn figure_14_plate_orientation_error_matches_the_first_order_prediction() {
         let trials = 1000;
         let mut sq = 0.0;
         for _ in 0..trials {
-            let obs = &system.observe(&robot, &[plate], &[0], &mut rng)[0];
+            let obs = &system.observe(&robot, &[plate], &[robot.root()], &mut rng)[0];
             let pose = obs.pose.as_ref().unwrap();
             sq += rotation_error(&pose.world_from_plate.rotation, &plate.rotation).powi(2);
         }
@@ -197,12 +197,12 @@ fn rendered_centroids_are_unbiased_with_stated_noise() {
     let mut n = 0.0;
     for (i, shift) in [0.0, 0.25e-3, 0.5e-3, 0.33e-3].iter().enumerate() {
         let plate = Translation3::new(*shift, 0.6 * shift, 0.0) * frontal_plate();
-        let truth = &exact.observe(&robot, &[plate], &[0], &mut random::rng(0, 0))[0];
+        let truth = &exact.observe(&robot, &[plate], &[robot.root()], &mut random::rng(0, 0))[0];
         let mut rng = random::rng(15, i as u64);
         let trials = 30;
         let mut sum = vec![nalgebra::Vector2::zeros(); truth.disks.len()];
         for _ in 0..trials {
-            let obs = &render.observe(&robot, &[plate], &[0], &mut rng)[0];
+            let obs = &render.observe(&robot, &[plate], &[robot.root()], &mut rng)[0];
             for (k, (d, t)) in obs.disks.iter().zip(&truth.disks).enumerate() {
                 assert_eq!(d.status, DiskStatus::Measured);
                 let e = d.left_px.unwrap() - t.left_px.unwrap();
@@ -292,7 +292,7 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
     // Turned 80° away from the rig: every disk is too oblique.
     let plate = frontal_plate() * Isometry3::rotation(Vector3::y() * 80f64.to_radians());
     let system = MeasurementSystem::paper(ObservationModel::Gaussian { sigma_px: 0.1 });
-    let obs = &system.observe(&robot, &[plate], &[0], &mut random::rng(3, 3))[0];
+    let obs = &system.observe(&robot, &[plate], &[robot.root()], &mut random::rng(3, 3))[0];
     let reason = obs.pose.as_ref().unwrap_err().to_string();
     assert!(
         reason.starts_with("only 0 of 9 disks visible, 4 needed (9 too oblique to the left camera"),
@@ -300,7 +300,12 @@ fn a_plate_with_too_few_disks_is_not_measured_and_says_why() {
     );
     assert!(obs.to_point().is_none());
     // Facing the rig, the measurement carries the pose for the identifier's file format.
-    let obs = &system.observe(&robot, &[frontal_plate()], &[0], &mut random::rng(3, 3))[0];
+    let obs = &system.observe(
+        &robot,
+        &[frontal_plate()],
+        &[robot.root()],
+        &mut random::rng(3, 3),
+    )[0];
     let point = obs.to_point().unwrap();
     assert!((point.point_in_world - Point3::new(0.013, -0.007, 1.5)).norm() < 2e-3);
     assert!(point.world_from_plate_rotation.is_some());

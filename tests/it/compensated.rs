@@ -59,7 +59,7 @@ fn compliant_data_with(
         for p in &mut s.points {
             let e = problem
                 .truth_model
-                .end_index(&head.links()[p.end].name)
+                .end_index(&head.link(p.end).name)
                 .unwrap();
             p.point_in_world += moved[e] - at_q[e];
         }

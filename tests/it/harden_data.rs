@@ -13,7 +13,7 @@ use rig::identify::bound::BoundError;
 use rig::identify::{IdentifyError, check_model, point_method};
 use rig::measure::measurement::{DataError, Group, MeasurementSet};
 use rig::model::cpc::{AxisKind, CpcModel};
-use rig::model::robot::Robot;
+use rig::model::robot::{LinkIndex, Robot};
 
 const METHODS: [Method; 4] = [
     Method::Point,
@@ -682,7 +682,7 @@ fn data_made_in_memory_are_checked_not_trusted() {
     let mut short = problem.data.clone();
     short.samples[9].q.pop();
     let mut no_link = problem.data.clone();
-    no_link.samples[2].points[1].end = 999;
+    no_link.samples[2].points[1].end = LinkIndex::new(999);
     for (data, want) in [
         (
             &nan,

@@ -594,7 +594,7 @@ fn a_true_urdf_in_its_measurement_frame_reads_back_and_moves_again() {
     let framed = head.in_measurement_frame(&w1).unwrap();
     let text = rig::model::urdf::to_string(&framed).unwrap();
     let back = parse(&text, "true.urdf").unwrap();
-    assert_eq!(back.links()[back.root()].name, "measurement_frame");
+    assert_eq!(back.link(back.root()).name, "measurement_frame");
     // Placing it in a second frame composes the mounts instead of adding a second one.
     let w2 = Isometry3::from_parts(
         Translation3::new(0.0, 2.0, 0.0),
@@ -987,7 +987,7 @@ fn meshes_are_counted_not_read() {
     );
     let robot = parse(&with_mesh, "mesh.urdf").expect("a missing mesh file is not an error");
     assert_eq!(robot.mesh_count(), 1);
-    let link = &robot.links()[robot.link_index("pan_link").unwrap()];
+    let link = &robot.link(robot.link_index("pan_link").unwrap());
     assert!(
         matches!(&link.visuals[0].shape, Shape::Mesh { filename, .. } if filename == "package://missing/pan.stl")
     );
@@ -1297,7 +1297,7 @@ fn robots_built_in_code_are_checked_by_robot_new() {
     );
     let mut joints = robot.joints().to_vec();
     let tilt = robot.joint_index("tilt").unwrap();
-    let JointKind::Revolute { limits, .. } = &mut joints[tilt].kind else {
+    let JointKind::Revolute { limits, .. } = &mut joints[tilt.get()].kind else {
         panic!("tilt is revolute");
     };
     limits.velocity = f64::NAN;
@@ -1308,7 +1308,7 @@ fn robots_built_in_code_are_checked_by_robot_new() {
         "{e}"
     );
     let mut joints = robot.joints().to_vec();
-    joints[tilt].parent_from_joint.translation.vector = Vector3::new(0.0, f64::INFINITY, 0.0);
+    joints[tilt.get()].parent_from_joint.translation.vector = Vector3::new(0.0, f64::INFINITY, 0.0);
     let e = Robot::new("h", robot.links().to_vec(), joints, vec![]).unwrap_err();
     assert!(
         e.to_string()
@@ -1457,7 +1457,7 @@ fn a_fixed_joints_axis_is_read_and_dropped() {
         let with_axis = text.replacen(anchor, &format!("{anchor}<axis xyz=\"{axis}\"/>"), 1);
         assert_ne!(with_axis, text, "anchor found");
         let robot = parse(&with_axis, "f.urdf").unwrap();
-        let j = &robot.joints()[robot.joint_index("plate_left_mount").unwrap()];
+        let j = &robot.joint(robot.joint_index("plate_left_mount").unwrap());
         assert_eq!(j.kind, JointKind::Fixed, "axis {axis}");
         assert_eq!(j.kind.axis(), None);
         // Nothing else depends on it: the robot is the one without the axis.

@@ -5,7 +5,7 @@
 use crate::common;
 
 use nalgebra::{Isometry3, Vector3};
-use rig::model::robot::Robot;
+use rig::model::robot::{LinkIndex, Robot};
 use rig::physics::{PhysicalRobot, PhysicsError, SimSettings};
 use rig::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
 use rig::truth::random::{self, uniform};
@@ -68,7 +68,7 @@ fn rigid_physics_equals_kinematics_over_20_configurations() {
         let r = phys.move_to(&q).unwrap();
         assert_eq!(r.encoder, q);
         let fk = truth.root_from_links(&q);
-        for (i, (a, b)) in r.root_from_link.iter().zip(&fk).enumerate() {
+        for (i, (a, b)) in truth.link_indices().zip(r.root_from_link.iter().zip(&fk)) {
             let d = (a.translation.vector - b.translation.vector).norm();
             let rot = rotation_error(a, b);
             if truth.leaf_links().contains(&i) {
@@ -78,7 +78,7 @@ fn rigid_physics_equals_kinematics_over_20_configurations() {
             assert!(
                 d < 1e-6 && rot < 10e-6,
                 "link {}: {d} m, {rot} rad",
-                truth.links()[i].name
+                truth.link(i).name
             );
         }
     }
@@ -299,7 +299,7 @@ fn a_compliant_link_bends_by_the_lumped_model_amount() {
     let root = poses[link];
     let mut torque = Vector3::zeros();
     for i in [link, plate] {
-        let inertial = head.links()[i].inertial.as_ref().unwrap();
+        let inertial = head.link(i).inertial.as_ref().unwrap();
         let com = (poses[i] * inertial.link_from_inertial).translation.vector;
         torque +=
             (com - root.translation.vector).cross(&Vector3::new(0.0, 0.0, -9.81 * inertial.mass));
@@ -353,7 +353,7 @@ fn deviation_from_kinematics(
     robot: &Robot,
     params: &NonGeometric,
     configs: &[Vec<f64>],
-    ends: &[usize],
+    ends: &[LinkIndex],
 ) -> (f64, f64) {
     let mut phys = PhysicalRobot::new(robot, params, SimSettings::default()).unwrap();
     let mut worst: f64 = 0.0;

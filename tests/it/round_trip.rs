@@ -8,7 +8,7 @@ use rig::experiment::plan::swept_range;
 use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::point_method;
 use rig::model::cpc::CpcModel;
-use rig::model::robot::{JointKind, JointRange, Robot};
+use rig::model::robot::{JointKind, JointRange, LinkIndex, Robot};
 use rig::truth::perturb::{PerturbationSpec, perturb};
 use rig::truth::random::{self, uniform};
 
@@ -101,7 +101,7 @@ fn calibrated_urdf_reproduces_the_identified_model() {
         let id = point_method(&nominal, &problem.data).unwrap();
         let text = rig::model::urdf::to_string(&id.model.to_robot(&nominal).unwrap()).unwrap();
         let calibrated = rig::model::urdf::parse(&text, "calibrated.urdf").unwrap();
-        let ends: Vec<usize> = id
+        let ends: Vec<LinkIndex> = id
             .model
             .ends
             .iter()
@@ -142,7 +142,7 @@ fn arm6_with_wrist_limit(attrs: &str) -> String {
 
 /// The continuous joint `wrist_3` of `robot`: its axis, effort and velocity.
 fn wrist_3(robot: &Robot) -> (Vector3<f64>, f64, f64) {
-    let j = &robot.joints()[robot.joint_index("wrist_3").unwrap()];
+    let j = &robot.joint(robot.joint_index("wrist_3").unwrap());
     match j.kind {
         JointKind::Continuous {
             axis,
@@ -219,7 +219,7 @@ fn a_continuous_joint_survives_perturbation_and_calibration_export() {
         let j = r.joint_index("wrist_3").unwrap();
         let (parent, _) = r.joint_links(j);
         let home = r.root_from_links(&vec![0.0; r.dof()]);
-        (home[parent] * r.joints()[j].parent_from_joint).rotation * wrist_3(r).0
+        (home[parent] * r.joint(j).parent_from_joint).rotation * wrist_3(r).0
     };
     let (exported, true_axis) = (root_from_axis(&calibrated), root_from_axis(&truth));
     assert!(

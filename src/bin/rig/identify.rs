@@ -13,7 +13,7 @@ use rig::experiment::scenario::Method;
 use rig::identify::Identification;
 use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::cpc::CpcModel;
-use rig::model::robot::Robot;
+use rig::model::robot::{LinkIndex, Robot};
 use rig::report::identify::IdentifyOutcome;
 use rig::report::output::{self, Destination};
 use rig::score::{self, InvariantComparison, TruthScore};
@@ -95,7 +95,7 @@ fn read_data(path: &Path, nominal: &Robot, method: Method) -> Result<Measurement
 
 /// Consecutive axes of the identified model against the nominal robot's.
 fn invariants(nominal: &Robot, id: &Identification) -> Result<Vec<InvariantComparison>> {
-    let end_links: Vec<usize> = (id.model.ends.iter())
+    let end_links: Vec<LinkIndex> = (id.model.ends.iter())
         .map(|e| {
             nominal
                 .link_index(&e.name)
@@ -126,7 +126,7 @@ fn truth_score(
             nominal.movable_names().join(", ")
         );
     }
-    let links: Vec<usize> = (id.model.ends.iter())
+    let links: Vec<LinkIndex> = (id.model.ends.iter())
         .map(|e| {
             truth.link_index(&e.name).with_context(|| {
                 let path = path.display();

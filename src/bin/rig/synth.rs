@@ -227,7 +227,7 @@ fn summary_line(
     let ends: Vec<&str> = problem
         .ends
         .iter()
-        .map(|&e| problem.truth.links()[e].name.as_str())
+        .map(|&e| problem.truth.link(e).name.as_str())
         .collect();
     let noise = match args.camera {
         CameraArg::None => format!("point noise {} mm", args.noise_mm.unwrap_or(0.0)),

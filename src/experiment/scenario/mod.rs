@@ -19,7 +19,7 @@ use crate::experiment::plan::Plan;
 use crate::experiment::toml_text;
 use crate::input::Kind;
 use crate::measure::instrument::Instrument;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::nongeometric::NonGeometric;
 use crate::truth::perturb::PerturbationSpec;
 
@@ -61,7 +61,7 @@ pub struct Scenario {
     pub physics: Option<NonGeometric>,
     pub measurement: Measurement,
     /// The links measured (the targets, or the default ends), indices into `robot`'s links.
-    pub ends: Vec<usize>,
+    pub ends: Vec<LinkIndex>,
     /// Where the robot's root stands in the measurement frame.
     pub world_from_root: Isometry3<f64>,
     pub plan: Plan,

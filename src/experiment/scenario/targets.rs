@@ -8,7 +8,7 @@ use super::instrument::Measurement;
 use super::keys::Keys;
 use super::raw::{Choice, RawPlacement, RawTarget, TargetKindName};
 use crate::measure::instrument::TargetKind;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 use crate::model::target::Target;
 
 /// `[[targets]]`: the robot with its targets' links, and the ends; without the table, the
@@ -19,7 +19,7 @@ pub(super) fn validate_targets(
     raw: Option<&[RawTarget]>,
     robot: &Robot,
     measurement: &Measurement,
-) -> Result<(Robot, Vec<usize>), ScenarioError> {
+) -> Result<(Robot, Vec<LinkIndex>), ScenarioError> {
     let wanted = match measurement {
         Measurement::Points { .. } => None,
         Measurement::Instrument(i) => Some(i.target_kind()),
@@ -126,7 +126,7 @@ pub(super) fn validate_placement(
     keys: &Keys,
     raw: Option<&RawPlacement>,
     robot: &Robot,
-    ends: &[usize],
+    ends: &[LinkIndex],
     distance_m: Option<f64>,
 ) -> Result<Isometry3<f64>, ScenarioError> {
     if let Some(p) = raw {

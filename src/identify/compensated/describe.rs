@@ -92,7 +92,7 @@ pub(super) fn per_term<T>(
             .iter()
             .enumerate()
             .map(|(l, b)| LinkCompensation {
-                link: loads.robot.links()[b.link].name.clone(),
+                link: loads.robot.link(b.link).name.clone(),
                 compliance: [0, 1, 2].map(|a| term(NonGeometricTerm::LinkCompliance(l, a))),
             })
             .collect(),

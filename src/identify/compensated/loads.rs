@@ -11,13 +11,12 @@ use crate::identify::IdentifyError;
 use crate::measure::measurement::Sample;
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::loads::{link_is_below, link_load, static_loads_at};
-use crate::model::robot::{ApproachSide, Robot};
+use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 /// A compliant link as the model carries it.
 #[derive(Debug, Clone)]
 pub(super) struct BendingLink {
-    /// Robot link index.
-    pub(super) link: usize,
+    pub(super) link: LinkIndex,
     /// The model joint whose moved frame carries the link.
     pub(super) joint: usize,
     /// The model end, carried by that joint's moved frame, that fixes the link's
@@ -97,7 +96,7 @@ impl<'a> Loads<'a> {
         robot: &'a Robot,
         model: &CpcModel,
         samples: &[Sample],
-        bending: &[usize],
+        bending: &[LinkIndex],
         gravity: f64,
     ) -> Result<Loads<'a>, IdentifyError> {
         check_joint_order(robot, model)?;
@@ -172,7 +171,7 @@ impl Loads<'_> {
             }
             NonGeometricTerm::LinkCompliance(l, a) => format!(
                 "link '{}' compliance about {}",
-                self.robot.links()[self.links[l].link].name,
+                self.robot.link(self.links[l].link).name,
                 ["x", "y", "z"][a]
             ),
         }
@@ -199,7 +198,7 @@ fn check_joint_order(robot: &Robot, model: &CpcModel) -> Result<(), IdentifyErro
 fn bending_links(
     robot: &Robot,
     model: &CpcModel,
-    bending: &[usize],
+    bending: &[LinkIndex],
 ) -> Result<Vec<BendingLink>, IdentifyError> {
     let nominal = CpcModel::from_robot(robot, &Isometry3::identity(), &robot.leaf_links())
         .map_err(|e| IdentifyError::BadModel {
@@ -247,11 +246,11 @@ fn bending_links(
 
 /// The compliant links the compensated method models by default: the link of each end's last
 /// movable joint (the mount that carries it).
-pub fn default_bending_links(robot: &Robot, model: &CpcModel) -> Vec<usize> {
+pub fn default_bending_links(robot: &Robot, model: &CpcModel) -> Vec<LinkIndex> {
     let mut out = Vec::new();
     for e in &model.ends {
         let Some(k) = e.joint else { continue };
-        let link = robot.joint_links(robot.movable_joints()[k]).1;
+        let link = robot.joint_links(robot.movable_joint(k)).1;
         if !out.contains(&link) {
             out.push(link);
         }

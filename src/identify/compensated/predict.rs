@@ -10,7 +10,7 @@ use crate::identify::IdentifyError;
 use crate::identify::likelihood::Layout;
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
-use crate::model::robot::Robot;
+use crate::model::robot::{LinkIndex, Robot};
 
 impl Compensation {
     /// Every end's point of `model` with this compensation at every sample of `data`
@@ -23,7 +23,7 @@ impl Compensation {
         robot: &Robot,
         data: &MeasurementSet,
     ) -> Result<Vec<Vec<Point3<f64>>>, IdentifyError> {
-        let bending: Vec<usize> = self
+        let bending: Vec<LinkIndex> = self
             .links
             .iter()
             .filter_map(|l| robot.link_index(&l.link))

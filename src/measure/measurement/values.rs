@@ -15,7 +15,7 @@ use nalgebra::{Matrix3, Quaternion};
 
 use super::{MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement};
 use crate::check::{self, given, show};
-use crate::model::robot::{JointRange, Robot};
+use crate::model::robot::{JointRange, LinkIndex, Robot};
 
 /// How far past its URDF limits a joint value may read, as a fraction of the joint's range on
 /// each side (encoders and commanded values may overshoot a limit slightly; a value further out
@@ -234,14 +234,14 @@ impl MeasurementSet {
     /// ([`crate::identify::checks::check_rows`] says so of any set).
     pub fn check_values(&self, robot: &Robot) -> Result<(), Box<SampleValueError>> {
         for s in &self.samples {
-            let at = |end: Option<usize>, error: ValueError| {
+            let at = |end: Option<LinkIndex>, error: ValueError| {
                 Box::new(SampleValueError {
                     group: s.group.name(robot),
                     sample: s.id,
                     end: end.map(|e| {
                         robot
                             .links()
-                            .get(e)
+                            .get(e.get())
                             .map_or(format!("#{e}"), |l| l.name.clone())
                     }),
                     error,

@@ -70,7 +70,7 @@ fn row(
     p: &PointMeasurement,
     optional: Optional,
 ) -> Result<Vec<String>, DataError> {
-    let end = &robot.links()[p.end].name;
+    let end = &robot.link(p.end).name;
     let finite = s.q.iter().all(|v| v.is_finite())
         && p.point_in_world.iter().all(|v| v.is_finite())
         && p.world_from_plate_rotation

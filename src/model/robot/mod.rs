@@ -29,6 +29,7 @@
 
 mod approach;
 mod error;
+mod index;
 mod joint;
 mod link;
 pub mod names;
@@ -42,6 +43,7 @@ use nalgebra::{Isometry3, Unit, Vector3};
 
 pub use approach::{ApproachSide, MOVE_THRESHOLD, NotASide, track_approach};
 pub use error::{Culprit, NameKind, RobotError};
+pub use index::{JointIndex, LinkIndex};
 pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits};
 pub use link::{Geometry, Inertial, Link, Material, Shape};
 pub use names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, is_reserved_name};
@@ -58,16 +60,16 @@ pub struct Robot {
     links: Vec<Link>,
     joints: Vec<Joint>,
     materials: Vec<Material>,
-    root: usize,
+    root: LinkIndex,
     /// Per link: the joint whose child it is (`None` for the root).
-    parent_joint: Vec<Option<usize>>,
+    parent_joint: Vec<Option<JointIndex>>,
     /// Per joint: parent and child link indices.
-    joint_links: Vec<(usize, usize)>,
+    joint_links: Vec<(LinkIndex, LinkIndex)>,
     /// All joints, parents before children (depth first, in declaration order).
-    joint_order: Vec<usize>,
+    joint_order: Vec<JointIndex>,
     /// Movable joints, parents before children: the configuration order.
-    movable: Vec<usize>,
-    /// Per joint: its index in `movable`.
+    movable: Vec<JointIndex>,
+    /// Per joint (by [`JointIndex::get`]): its index in `movable`.
     movable_index: Vec<Option<usize>>,
     /// Per link: the last movable joint on its chain from the root (index in `movable`).
     link_last_movable: Vec<Option<usize>>,
@@ -101,16 +103,19 @@ impl Robot {
             joint_links,
             ..
         } = tree;
+        let (link, joint) = (LinkIndex, JointIndex);
         Ok(Robot {
             name,
             links,
             joints,
             materials,
-            root,
-            parent_joint,
-            joint_links,
-            joint_order,
-            movable: chains.movable,
+            root: link(root),
+            parent_joint: parent_joint.into_iter().map(|j| j.map(joint)).collect(),
+            joint_links: (joint_links.into_iter())
+                .map(|(p, c)| (link(p), link(c)))
+                .collect(),
+            joint_order: joint_order.into_iter().map(joint).collect(),
+            movable: chains.movable.into_iter().map(joint).collect(),
             movable_index: chains.movable_index,
             link_last_movable: chains.link_last_movable,
             movable_parent: chains.movable_parent,
@@ -136,35 +141,80 @@ impl Robot {
     }
 
     /// Index of the root link.
-    pub fn root(&self) -> usize {
+    pub fn root(&self) -> LinkIndex {
         self.root
     }
 
-    pub fn link_index(&self, name: &str) -> Option<usize> {
-        self.links.iter().position(|l| l.name == name)
+    /// The link at `link`.
+    pub fn link(&self, link: LinkIndex) -> &Link {
+        &self.links[link.0]
     }
 
-    pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
+    /// The link at `link`, if `robot` has one there (an index from elsewhere: a stored
+    /// measurement set, say).
+    pub fn try_link(&self, link: LinkIndex) -> Option<&Link> {
+        self.links.get(link.0)
+    }
+
+    /// The joint at `joint`.
+    pub fn joint(&self, joint: JointIndex) -> &Joint {
+        &self.joints[joint.0]
+    }
+
+    /// The indices of all links, in declaration order (that of [`Robot::links`]).
+    pub fn link_indices(&self) -> impl Iterator<Item = LinkIndex> + use<> {
+        (0..self.links.len()).map(LinkIndex)
+    }
+
+    /// Every link with its index, in declaration order.
+    pub fn indexed_links(&self) -> impl Iterator<Item = (LinkIndex, &Link)> {
+        self.links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (LinkIndex(i), l))
+    }
+
+    /// Every joint with its index, in declaration order.
+    pub fn indexed_joints(&self) -> impl Iterator<Item = (JointIndex, &Joint)> {
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| (JointIndex(j), joint))
+    }
+
+    /// The index of the link called `name`.
+    pub fn link_index(&self, name: &str) -> Option<LinkIndex> {
+        self.links
+            .iter()
+            .position(|l| l.name == name)
+            .map(LinkIndex)
+    }
+
+    /// The index of the joint (movable or fixed) called `name`.
+    pub fn joint_index(&self, name: &str) -> Option<JointIndex> {
+        self.joints
+            .iter()
+            .position(|j| j.name == name)
+            .map(JointIndex)
     }
 
     /// Parent and child link indices of joint `j`.
-    pub fn joint_links(&self, j: usize) -> (usize, usize) {
-        self.joint_links[j]
+    pub fn joint_links(&self, j: JointIndex) -> (LinkIndex, LinkIndex) {
+        self.joint_links[j.0]
     }
 
     /// The joint whose child is link `link` (`None` for the root).
-    pub fn parent_joint(&self, link: usize) -> Option<usize> {
+    pub fn parent_joint(&self, link: LinkIndex) -> Option<JointIndex> {
         self.parent_joint[link]
     }
 
     /// All joint indices, parents before children.
-    pub fn joint_order(&self) -> &[usize] {
+    pub fn joint_order(&self) -> &[JointIndex] {
         &self.joint_order
     }
 
     /// Joint indices of the movable joints, in configuration order.
-    pub fn movable_joints(&self) -> &[usize] {
+    pub fn movable_joints(&self) -> &[JointIndex] {
         &self.movable
     }
 
@@ -175,7 +225,12 @@ impl Robot {
 
     /// The `m`-th movable joint.
     pub fn movable(&self, m: usize) -> &Joint {
-        &self.joints[self.movable[m]]
+        self.joint(self.movable[m])
+    }
+
+    /// The joint index of the `m`-th movable joint.
+    pub fn movable_joint(&self, m: usize) -> JointIndex {
+        self.movable[m]
     }
 
     /// The unit axis of the `m`-th movable joint, in its joint frame.
@@ -189,20 +244,20 @@ impl Robot {
     }
 
     /// Position of a joint in the configuration, if it is movable.
-    pub fn movable_index(&self, joint: usize) -> Option<usize> {
-        self.movable_index[joint]
+    pub fn movable_index(&self, joint: JointIndex) -> Option<usize> {
+        self.movable_index[joint.0]
     }
 
     /// Configuration index of the movable joint called `name`.
     pub fn movable_index_by_name(&self, name: &str) -> Option<usize> {
-        self.joint_index(name).and_then(|j| self.movable_index[j])
+        self.joint_index(name).and_then(|j| self.movable_index(j))
     }
 
     /// Names of the movable joints, in configuration order.
     pub fn movable_names(&self) -> Vec<&str> {
         self.movable
             .iter()
-            .map(|&j| self.joints[j].name.as_str())
+            .map(|&j| self.joint(j).name.as_str())
             .collect()
     }
 
@@ -212,7 +267,7 @@ impl Robot {
     }
 
     /// The last movable joint on the chain from the root to `link`.
-    pub fn last_movable_of_link(&self, link: usize) -> Option<usize> {
+    pub fn last_movable_of_link(&self, link: LinkIndex) -> Option<usize> {
         self.link_last_movable[link]
     }
 
@@ -229,7 +284,7 @@ impl Robot {
     }
 
     /// Whether link `link` moves with movable joint `m` (joint `m` is on its chain).
-    pub fn link_moves_with(&self, link: usize, m: usize) -> bool {
+    pub fn link_moves_with(&self, link: LinkIndex, m: usize) -> bool {
         match self.link_last_movable[link] {
             Some(last) => last == m || self.is_movable_ancestor(m, last),
             None => false,
@@ -237,19 +292,19 @@ impl Robot {
     }
 
     /// Links that are the parent of no joint.
-    pub fn leaf_links(&self) -> Vec<usize> {
+    pub fn leaf_links(&self) -> Vec<LinkIndex> {
         let mut is_parent = vec![false; self.links.len()];
         for &(p, _) in &self.joint_links {
             is_parent[p] = true;
         }
-        (0..self.links.len()).filter(|&i| !is_parent[i]).collect()
+        self.link_indices().filter(|&i| !is_parent[i]).collect()
     }
 
     /// A configuration of zeros, clamped into each joint's range.
     pub fn home(&self) -> Vec<f64> {
         self.movable
             .iter()
-            .map(|&j| self.joints[j].range().clamp(0.0))
+            .map(|&j| self.joint(j).range().clamp(0.0))
             .collect()
     }
 
@@ -260,9 +315,9 @@ impl Robot {
         assert_eq!(q.len(), self.movable.len(), "configuration length");
         let mut poses = vec![Isometry3::identity(); self.links.len()];
         for &j in &self.joint_order {
-            let joint = &self.joints[j];
-            let (p, c) = self.joint_links[j];
-            let value = self.movable_index[j].map_or(0.0, |m| q[m]);
+            let joint = self.joint(j);
+            let (p, c) = self.joint_links(j);
+            let value = self.movable_index(j).map_or(0.0, |m| q[m]);
             poses[c] = poses[p] * joint.parent_from_joint * joint.joint_from_child(value);
         }
         poses
@@ -272,13 +327,13 @@ impl Robot {
     /// (a fixed joint has none: pass `None`). Used by the perturbation.
     pub fn set_joint_frame(
         &mut self,
-        j: usize,
+        j: JointIndex,
         parent_from_joint: Isometry3<f64>,
         axis: Option<Unit<Vector3<f64>>>,
     ) {
-        self.joints[j].parent_from_joint = parent_from_joint;
+        self.joints[j.0].parent_from_joint = parent_from_joint;
         if let Some(axis) = axis {
-            self.joints[j].kind.set_axis(axis);
+            self.joints[j.0].kind.set_axis(axis);
         }
     }
 
@@ -298,7 +353,7 @@ impl Robot {
         if *world_from_root == Isometry3::identity() {
             return Ok(self.clone());
         }
-        if self.links[self.root].name == MEASUREMENT_FRAME_LINK {
+        if self.link(self.root).name == MEASUREMENT_FRAME_LINK {
             // Robot::new allows the name only with one child joint, the fixed mount.
             let mut joints = self.joints.clone();
             if let Some(mount) = joints
@@ -352,7 +407,7 @@ impl Robot {
             name: joint_name.to_string(),
             kind: JointKind::Fixed,
             parent: base_name.to_string(),
-            child: self.links[self.root].name.clone(),
+            child: self.link(self.root).name.clone(),
             parent_from_joint: base_from_root,
             dynamics: None,
         }];

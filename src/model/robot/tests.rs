@@ -95,9 +95,10 @@ fn order_and_chains() {
     assert!(r.is_movable_ancestor(0, 2));
     assert!(!r.is_movable_ancestor(1, 2));
     assert_eq!(r.last_movable_of_link(r.link_index("c").unwrap()), Some(0));
-    assert_eq!(r.leaf_links(), vec![3, 4]);
+    let (d, e) = (r.link_index("d").unwrap(), r.link_index("e").unwrap());
+    assert_eq!(r.leaf_links(), vec![d, e]);
     let poses = r.root_from_links(&[0.0, 0.0, 0.0]);
-    assert!((poses[3].translation.z - 0.3).abs() < 1e-15);
+    assert!((poses[d].translation.z - 0.3).abs() < 1e-15);
 }
 
 #[test]

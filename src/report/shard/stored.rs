@@ -245,7 +245,7 @@ impl StoredTrial {
         let mut lost_by_cause: BTreeMap<&ViewLoss, usize> = BTreeMap::new();
         let mut measured = 0;
         for (v, &e) in self.views.iter().zip(&s.ends) {
-            let end = &s.robot.links()[e].name;
+            let end = &s.robot.link(e).name;
             if v.end != *end {
                 return Err(format!(
                     "views of end '{}' where the scenario measures '{end}'",
@@ -425,7 +425,7 @@ fn check_data(data: &MeasurementSet, s: &Scenario, plan: &PointPlan) -> Result<(
         }
         let mut last = None;
         for p in &sample.points {
-            let end = &robot.links()[p.end].name;
+            let end = &robot.link(p.end).name;
             let k = s.ends.iter().position(|&e| e == p.end);
             if k.is_none() || k <= last {
                 return Err(format!(

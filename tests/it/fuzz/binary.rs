@@ -559,10 +559,8 @@ pub fn generate(seed: u64, index: u64, bases: &Bases) -> BinCase {
             for items in specs {
                 args.extend(["--q".into(), items.join(",")]);
             }
-            let link = robot
-                .links()
-                .get(robot.leaf_links().first().copied().unwrap_or(0))
-                .map_or("base_link".to_string(), |l| l.name.clone());
+            let link = (robot.leaf_links().first())
+                .map_or("base_link".to_string(), |&l| robot.link(l).name.clone());
             let mutated = f.flag().then(|| rng.random_range(0..SIM_FLAGS.len()));
             add_flags(rng, SIM_FLAGS, mutated, &link, &mut args, &mut ops);
         }

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::Isometry3;
 use rig::experiment::scenario::Method;
 use rig::measure::measurement::MeasurementSet;
-use rig::model::robot::Robot;
+use rig::model::robot::{LinkIndex, Robot};
 
 use super::inputs::Bases;
 use super::mutate::{self, Format, Rng, chance, pick};
@@ -490,7 +490,7 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
             ));
         }
         // Against the true robot, as `rig identify --truth` does.
-        let links: Option<Vec<usize>> = id
+        let links: Option<Vec<LinkIndex>> = id
             .model
             .ends
             .iter()
@@ -513,7 +513,7 @@ fn run_csv(case: &LibCase, bases: &Bases, ctx: &mut Ctx) -> Result<Kind, Failure
             )?;
         }
         // The consecutive axes against the nominal, as `rig identify` prints them.
-        let ends: Option<Vec<usize>> = id
+        let ends: Option<Vec<LinkIndex>> = id
             .model
             .ends
             .iter()
