@@ -100,7 +100,7 @@ pub struct AxisPair {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CpcError {
     #[error("link index {0} is not a link of the robot")]
-    NoSuchLink(usize),
+    NoSuchLink(LinkIndex),
     #[error(
         "the model's movable joints ({model}) do not match the movable joints of robot '{robot_name}' ({robot})"
     )]
@@ -252,8 +252,8 @@ impl CpcModel {
         }
         let mut ends = Vec::with_capacity(end_links.len());
         for &link in end_links {
-            if link.get() >= robot.links().len() {
-                return Err(CpcError::NoSuchLink(link.get()));
+            if robot.try_link(link).is_none() {
+                return Err(CpcError::NoSuchLink(link));
             }
             let joint = robot.last_movable_of_link(link);
             let frame = joint.map_or(Isometry3::identity(), |k| moved[k]);
@@ -332,7 +332,7 @@ impl CpcModel {
                 let axis;
                 (pose, axis) =
                     self.onto_identified_axis(k, &frames[k], pose, &template.movable_axis(k));
-                joints[j.get()].kind.set_axis(axis);
+                joints[j].kind.set_axis(axis);
             }
             if let Some(e) = end_of_link[c] {
                 let target = points[e].coords;
@@ -342,7 +342,7 @@ impl CpcModel {
                 pose.translation.vector = target;
             }
             world_from_link[c] = pose;
-            joints[j.get()].parent_from_joint = world_from_link[p].inverse() * pose;
+            joints[j].parent_from_joint = world_from_link[p].inverse() * pose;
         }
         Robot::new(
             template.name(),

@@ -1297,7 +1297,7 @@ fn robots_built_in_code_are_checked_by_robot_new() {
     );
     let mut joints = robot.joints().to_vec();
     let tilt = robot.joint_index("tilt").unwrap();
-    let JointKind::Revolute { limits, .. } = &mut joints[tilt.get()].kind else {
+    let JointKind::Revolute { limits, .. } = &mut joints[tilt].kind else {
         panic!("tilt is revolute");
     };
     limits.velocity = f64::NAN;
@@ -1308,7 +1308,7 @@ fn robots_built_in_code_are_checked_by_robot_new() {
         "{e}"
     );
     let mut joints = robot.joints().to_vec();
-    joints[tilt.get()].parent_from_joint.translation.vector = Vector3::new(0.0, f64::INFINITY, 0.0);
+    joints[tilt].parent_from_joint.translation.vector = Vector3::new(0.0, f64::INFINITY, 0.0);
     let e = Robot::new("h", robot.links().to_vec(), joints, vec![]).unwrap_err();
     assert!(
         e.to_string()

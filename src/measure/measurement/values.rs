@@ -240,8 +240,7 @@ impl MeasurementSet {
                     sample: s.id,
                     end: end.map(|e| {
                         robot
-                            .links()
-                            .get(e.get())
+                            .try_link(e)
                             .map_or(format!("#{e}"), |l| l.name.clone())
                     }),
                     error,

@@ -2,11 +2,13 @@
 //! order) and [`JointIndex`] (a joint, in [`Robot::joints`](super::Robot::joints) order), so that
 //! a link index passed where a joint index is meant does not compile. The robot hands them out;
 //! per-link vectors (the poses of [`Robot::root_from_links`](super::Robot::root_from_links), for
-//! one) are indexed by a `LinkIndex` directly.
+//! one) are indexed by a `LinkIndex` directly, and lists of [`Joint`]s by a `JointIndex`.
 
 use std::ops::{Index, IndexMut};
 
 use serde::{Deserialize, Serialize};
+
+use super::joint::Joint;
 
 /// The index of a link of a robot: its position in [`Robot::links`](super::Robot::links)
 /// (declaration order), and in every per-link vector such as the poses of
@@ -66,6 +68,34 @@ impl<T> Index<LinkIndex> for [T] {
 impl<T> IndexMut<LinkIndex> for [T] {
     fn index_mut(&mut self, link: LinkIndex) -> &mut T {
         &mut self[link.0]
+    }
+}
+
+/// A list of joints in declaration order (a robot's, or a copy being edited) is indexed by a
+/// [`JointIndex`].
+impl Index<JointIndex> for [Joint] {
+    type Output = Joint;
+    fn index(&self, joint: JointIndex) -> &Joint {
+        &self[joint.0]
+    }
+}
+
+impl IndexMut<JointIndex> for [Joint] {
+    fn index_mut(&mut self, joint: JointIndex) -> &mut Joint {
+        &mut self[joint.0]
+    }
+}
+
+impl Index<JointIndex> for Vec<Joint> {
+    type Output = Joint;
+    fn index(&self, joint: JointIndex) -> &Joint {
+        &self[joint.0]
+    }
+}
+
+impl IndexMut<JointIndex> for Vec<Joint> {
+    fn index_mut(&mut self, joint: JointIndex) -> &mut Joint {
+        &mut self[joint.0]
     }
 }
 

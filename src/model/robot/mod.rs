@@ -331,9 +331,9 @@ impl Robot {
         parent_from_joint: Isometry3<f64>,
         axis: Option<Unit<Vector3<f64>>>,
     ) {
-        self.joints[j.0].parent_from_joint = parent_from_joint;
+        self.joints[j].parent_from_joint = parent_from_joint;
         if let Some(axis) = axis {
-            self.joints[j.0].kind.set_axis(axis);
+            self.joints[j].kind.set_axis(axis);
         }
     }
 
