@@ -26,6 +26,11 @@
 //! has no axis); the child link's frame is the joint frame after that motion. Ranges of joint
 //! values are [`JointRange`]s. Configurations are slices of joint values, one per *movable* joint, in the
 //! order of [`Robot::movable_joints`] (parents before children), in metres or radians.
+//!
+//! Index spaces: a link is named by a [`LinkIndex`] (its place in [`Robot::links`], and in every
+//! per-link vector such as the poses of [`Robot::root_from_links`]), a joint by a [`JointIndex`]
+//! (its place in [`Robot::joints`]); a movable joint by its place `m` in the configuration, a
+//! bare `usize` (it indexes `q`, Jacobian columns and the CPC model's joints alike).
 
 mod approach;
 mod error;
