@@ -111,3 +111,19 @@ impl<T> IndexMut<LinkIndex> for Vec<T> {
         &mut self[link.0]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_index_is_stored_as_its_bare_number() {
+        assert_eq!(serde_json::to_string(&LinkIndex(3)).unwrap(), "3");
+        assert_eq!(serde_json::to_string(&JointIndex(7)).unwrap(), "7");
+        let back: LinkIndex = serde_json::from_str("3").unwrap();
+        assert_eq!(back, LinkIndex(3));
+        let poses = vec![10, 11, 12, 13];
+        assert_eq!(poses[LinkIndex(2)], 12);
+        assert_eq!(poses.as_slice()[LinkIndex(3)], 13);
+    }
+}
