@@ -18,7 +18,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector2, V
 use serde::{Deserialize, Serialize};
 
 use crate::model::geometry::{angle_between, line_distance, project_onto_line, rotation_from_axis};
-use crate::model::robot::{Joint, Robot};
+use crate::model::robot::{Joint, LinkIndex, Robot};
 
 /// The two kinds of axis the model knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,7 +100,7 @@ pub struct AxisPair {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CpcError {
     #[error("link index {0} is not a link of the robot")]
-    NoSuchLink(usize),
+    NoSuchLink(LinkIndex),
     #[error(
         "the model's movable joints ({model}) do not match the movable joints of robot '{robot_name}' ({robot})"
     )]
@@ -205,7 +205,7 @@ impl CpcModel {
     pub fn from_robot(
         robot: &Robot,
         world_from_root: &Isometry3<f64>,
-        end_links: &[usize],
+        end_links: &[LinkIndex],
     ) -> Result<CpcModel, CpcError> {
         let zero = vec![0.0; robot.dof()];
         let world_from_link: Vec<Isometry3<f64>> = robot
@@ -216,8 +216,8 @@ impl CpcModel {
         let mut moved: Vec<Isometry3<f64>> = Vec::with_capacity(robot.dof());
         let mut joints = Vec::with_capacity(robot.dof());
         for k in 0..robot.dof() {
-            let j_index = robot.movable_joints()[k];
-            let joint: &Joint = &robot.joints()[j_index];
+            let j_index = robot.movable_joint(k);
+            let joint: &Joint = robot.joint(j_index);
             let parent = robot.movable_parent(k);
             let world_from_parent = parent.map_or(Isometry3::identity(), |p| moved[p]);
             let (parent_link, _) = robot.joint_links(j_index);
@@ -252,14 +252,14 @@ impl CpcModel {
         }
         let mut ends = Vec::with_capacity(end_links.len());
         for &link in end_links {
-            if link >= robot.links().len() {
+            if robot.try_link(link).is_none() {
                 return Err(CpcError::NoSuchLink(link));
             }
             let joint = robot.last_movable_of_link(link);
             let frame = joint.map_or(Isometry3::identity(), |k| moved[k]);
             let point = frame.inverse() * Point3::from(world_from_link[link].translation.vector);
             ends.push(CpcEnd {
-                name: robot.links()[link].name.clone(),
+                name: robot.link(link).name.clone(),
                 joint,
                 point_m: point.coords,
             });
@@ -326,7 +326,7 @@ impl CpcModel {
         let mut joints: Vec<Joint> = template.joints().to_vec();
         for &j in template.joint_order() {
             let (p, c) = template.joint_links(j);
-            let joint = &template.joints()[j];
+            let joint = template.joint(j);
             let mut pose = world_from_link[p] * (nominal[p].inverse() * nominal[c]);
             if let Some(k) = template.movable_index(j) {
                 let axis;
