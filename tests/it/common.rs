@@ -340,3 +340,19 @@ pub const SLIDER_URDF: &str = r#"<robot name="slider">
   </joint>
 </robot>
 "#;
+
+/// `path` with `.` and `..` folded lexically (no file-system access, so a missing file stays
+/// missing).
+pub fn normalise_path(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}

@@ -17,9 +17,9 @@
 //!   every stale citation at once.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
-use crate::common::crate_path;
+use crate::common::{self, crate_path};
 
 // ---- Markdown ---------------------------------------------------------------------------------
 
@@ -201,21 +201,6 @@ fn blank_paragraph(text: &str, first_line: usize, spans: &mut Vec<(usize, String
 
 // ---- Links --------------------------------------------------------------------------------------
 
-/// A path with `.` and `..` folded (no file-system access, so a missing file stays missing).
-fn normalise(path: &Path) -> PathBuf {
-    let mut out = PathBuf::new();
-    for c in path.components() {
-        match c {
-            Component::ParentDir => {
-                out.pop();
-            }
-            Component::CurDir => {}
-            c => out.push(c),
-        }
-    }
-    out
-}
-
 /// The broken links of `text`, the Markdown file `file` (relative to the crate), each as
 /// `file:line: target: why`.
 fn broken_links(file: &str, text: &str) -> Vec<String> {
@@ -230,7 +215,7 @@ fn broken_links(file: &str, text: &str) -> Vec<String> {
         let resolved = if path.is_empty() {
             PathBuf::from(file)
         } else {
-            normalise(&here.join(path))
+            common::normalise_path(&here.join(path))
         };
         let on_disk = crate_path(&resolved.to_string_lossy());
         let why = if target.is_empty() {

@@ -671,21 +671,6 @@ fn stays_inside(path: &Path, depth: i32) -> bool {
     d >= 1
 }
 
-/// `path` with `.` and `..` resolved lexically.
-fn normalise_path(path: &Path) -> PathBuf {
-    let mut out = PathBuf::new();
-    for c in path.components() {
-        match c {
-            Component::ParentDir => {
-                out.pop();
-            }
-            Component::CurDir => {}
-            other => out.push(other.as_os_str()),
-        }
-    }
-    out
-}
-
 /// Every path under `root` with a hash of its contents (directories: `None`).
 fn snapshot(root: &Path) -> BTreeMap<PathBuf, Option<u64>> {
     let mut map = BTreeMap::new();
@@ -1096,7 +1081,7 @@ fn files_kept(
                 || !case
                     .outputs
                     .iter()
-                    .any(|o| normalise_path(&cwd_rel.join(o)) == **p)
+                    .any(|o| crate::common::normalise_path(&cwd_rel.join(o)) == **p)
         })
         .cloned()
         .collect();
@@ -1109,7 +1094,7 @@ fn files_kept(
     let allowed: Vec<PathBuf> = case
         .outputs
         .iter()
-        .map(|o| normalise_path(&cwd_rel.join(o)))
+        .map(|o| crate::common::normalise_path(&cwd_rel.join(o)))
         .collect();
     let inside = |p: &Path| {
         allowed
