@@ -10,10 +10,10 @@
 
 use nalgebra::{Cholesky, DMatrix, Vector3};
 
-use crate::identify::IdentifyError;
 use crate::identify::likelihood::{
-    JointTerms, Layout, Rows, normal_equations, point_and_columns, rank_check,
+    JointTerms, Layout, Rows, normal_equations, parameter_names, point_and_columns, rank_check,
 };
+use crate::identify::{IdentifyError, determined};
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -47,8 +47,10 @@ pub enum BoundError {
 
 /// The Cramér–Rao bound of a set of calibration rows for the true model `truth`: the predicted
 /// RMS held-out position error over `test_configs` and every end, metres. An error when the
-/// rows carry no covariances, a row cannot be used, or the information is rank deficient (see
-/// [`crate::identify::likelihood`]): a plan that cannot determine the model has no bound.
+/// rows carry no covariances or a row cannot be used. Where the rows leave directions of the
+/// parameters undetermined ([`crate::identify::determined`]), the bound is the identifiable
+/// model's, the covariance of an estimate that keeps those directions fixed; unless a test
+/// point moves along one of them, which no plan with these rows bounds (an error naming it).
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
@@ -61,9 +63,68 @@ pub fn bound_rms(
     let layout = Layout::of(truth);
     let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);
-    rank_check(&info, truth, &layout)?;
-    let cov = Cholesky::new(info).ok_or(BoundError::Singular)?.inverse();
+    let cov = match determined::subspace(&info, &parameter_names(truth, &layout)) {
+        None => {
+            rank_check(&info, truth, &layout)?;
+            Cholesky::new(info).ok_or(BoundError::Singular)?.inverse()
+        }
+        Some(subspace) => identifiable_covariance(truth, &layout, &info, &subspace, test_configs)?,
+    };
     held_out_rms(truth, &layout, &cov, test_configs)
+}
+
+/// The covariance of the estimate that keeps `subspace`'s undetermined directions of `info`
+/// fixed, `P (Pᵀ I P)⁻¹ Pᵀ` with `P` its basis; an error naming the first undetermined
+/// direction a test point moves along.
+fn identifiable_covariance(
+    truth: &CpcModel,
+    layout: &Layout,
+    info: &DMatrix<f64>,
+    subspace: &determined::Subspace,
+    test_configs: &[Vec<f64>],
+) -> Result<DMatrix<f64>, BoundError> {
+    let tests = test_information(truth, layout, test_configs)?;
+    if let Some((k, _)) = subspace.seen_by(info, &tests) {
+        return Err(BoundError::Rows(IdentifyError::RankDeficient {
+            parameters: subspace.undetermined[k].parameters.clone(),
+            relative_singular_value: subspace.undetermined[k].relative_singular_value,
+            threshold: crate::identify::likelihood::RCOND,
+        }));
+    }
+    let p = &subspace.basis;
+    let reduced = p.transpose() * info * p;
+    let inverse = Cholesky::new(reduced)
+        .ok_or(BoundError::Singular)?
+        .inverse();
+    Ok(p * inverse * p.transpose())
+}
+
+/// `Σ GᵀG` over `test_configs` and every end, `G` the end point's Jacobian in `layout`'s
+/// parameters: how the test points move with the parameters.
+fn test_information(
+    truth: &CpcModel,
+    layout: &Layout,
+    test_configs: &[Vec<f64>],
+) -> Result<DMatrix<f64>, BoundError> {
+    let terms = JointTerms::of(truth);
+    let mut columns = vec![Vector3::zeros(); layout.len];
+    let mut sum = DMatrix::zeros(layout.len, layout.len);
+    for (index, q) in test_configs.iter().enumerate() {
+        if q.len() != truth.dof() {
+            return Err(BoundError::TestConfiguration {
+                index,
+                values: q.len(),
+                dof: truth.dof(),
+            });
+        }
+        let moved = truth.world_from_moved(q);
+        for e in 0..truth.ends.len() {
+            point_and_columns(truth, layout, &terms, e, &moved, &mut columns);
+            let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
+            sum += g.transpose() * g;
+        }
+    }
+    Ok(sum)
 }
 
 /// The RMS held-out position error over `test_configs` and every end, metres, that the

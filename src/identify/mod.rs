@@ -18,6 +18,7 @@ pub mod base_first;
 pub mod bound;
 pub mod checks;
 pub mod compensated;
+pub mod determined;
 pub mod fit;
 pub mod identifier;
 pub mod likelihood;
@@ -280,6 +281,19 @@ pub enum IdentifyError {
         initial: String,
         chi2: String,
     },
+}
+
+impl IdentifyError {
+    /// Whether the error says no sweep of a joint can give its circle (the point method's fit
+    /// of its axis): the target lies on the joint's axis, or no measured end moves with it. The
+    /// refinement can still identify what the rows determine. (A sweep too small, too few
+    /// values or samples are not such errors: a wider or denser sweep gives the circle.)
+    pub fn sweep_cannot_help(&self) -> bool {
+        matches!(
+            self,
+            IdentifyError::PointOnAxis { .. } | IdentifyError::NoEnd { .. }
+        )
+    }
 }
 
 impl IdentifyError {

@@ -9,14 +9,21 @@
 //! residuals are larger than the stated noise explains (non-geometric error, or noise
 //! underestimated).
 //!
-//! Determinacy. Every calibration row is used, or the refinement fails naming it; the weighted
-//! Jacobian must have full rank at the start, or the refinement fails naming the parameters of
-//! the undetermined direction (see [`crate::identify::likelihood`]).
+//! Determinacy. Every calibration row is used, or the refinement fails naming it. Where the
+//! weighted Jacobian at the start does not determine every direction of the parameters, the
+//! refinement steps only within the directions it determines ([`crate::identify::determined`]),
+//! every undetermined combination keeping its starting value, and reports those it left
+//! ([`RefineReport::undetermined`]).
 
-use nalgebra::{DVector, Isometry3};
+use std::cell::RefCell;
+
+use nalgebra::{DMatrix, DVector, Isometry3};
 use serde::{Deserialize, Serialize};
 
-use crate::identify::likelihood::{Layout, Rows, apply, cost, normal_equations, rank_check};
+use crate::identify::determined::{self, UndeterminedDirection};
+use crate::identify::likelihood::{
+    Layout, Rows, apply, cost, normal_equations, parameter_names, rank_check,
+};
 use crate::identify::lm::{Problem, Termination, descend};
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
 use crate::measure::measurement::{Group, MeasurementSet};
@@ -39,8 +46,13 @@ pub struct RefineReport {
     /// Whether the rows carried covariances (else the weights are all one).
     pub weighted: bool,
     /// Smallest singular value of the column-scaled weighted Jacobian at the start, relative to
-    /// its largest (at least [`crate::identify::likelihood::RCOND`]).
+    /// its largest (at least [`crate::identify::likelihood::RCOND`]), among the directions
+    /// identified.
     pub relative_singular_value: f64,
+    /// The directions the rows do not determine, kept at their starting values (none when the
+    /// rows determine the whole model).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub undetermined: Vec<UndeterminedDirection>,
 }
 
 impl RefineReport {
@@ -82,6 +94,7 @@ impl RefineReport {
             model_mismatch: weighted && chi2 > dof as f64 + 4.0 * (2.0 * dof as f64).sqrt(),
             weighted,
             relative_singular_value,
+            undetermined: Vec::new(),
         })
     }
 }
@@ -104,9 +117,29 @@ impl Problem for CpcProblem<'_> {
     }
 }
 
+/// A problem stepped only within the columns of `basis`: a step `z` moves the inner problem by
+/// `basis · z`. The basis is that of the current iterate's normal matrix, set with its normal
+/// equations before any step is tried.
+struct Within<'a, P> {
+    inner: &'a P,
+    basis: RefCell<DMatrix<f64>>,
+}
+
+impl<P: Problem> Problem for Within<'_, P> {
+    type State = P::State;
+
+    fn cost(&self, state: &P::State) -> f64 {
+        self.inner.cost(state)
+    }
+
+    fn apply(&self, state: &P::State, z: &DVector<f64>) -> P::State {
+        self.inner.apply(state, &(&*self.basis.borrow() * z))
+    }
+}
+
 /// Refines `start` (usually Method-I's model) against the calibration rows of `data`. Fails,
-/// naming the row, when a row cannot be used, and, naming the parameters, when the rows cannot
-/// determine the model (see the module docs).
+/// naming the row, when a row cannot be used; identifies what the rows determine and reports
+/// the rest (see the module docs).
 pub fn refine(
     robot: &Robot,
     data: &MeasurementSet,
@@ -117,12 +150,18 @@ pub fn refine(
         rows: &rows,
         layout: Layout::of(start),
     };
-    let mut relative_singular_value = None;
+    let (h, g, _) = normal_equations(start, &problem.layout, &rows);
+    if let Some(subspace) = determined::subspace(&h, &parameter_names(start, &problem.layout)) {
+        return refine_within(&problem, start, subspace);
+    }
+    let relative_singular_value = rank_check(&h, start, &problem.layout)?;
+    // The first iteration's normal equations are those at the start, just computed.
+    let mut first = Some((h, g));
     let descended = descend(&problem, start.clone(), |_, state| {
-        let (h, g, _) = normal_equations(state, &problem.layout, &rows);
-        if relative_singular_value.is_none() {
-            relative_singular_value = Some(rank_check(&h, state, &problem.layout)?);
+        if let Some(first) = first.take() {
+            return Ok(first);
         }
+        let (h, g, _) = normal_equations(state, &problem.layout, &rows);
         Ok((h, g))
     })?;
     check_model(&descended.state)?;
@@ -132,21 +171,70 @@ pub fn refine(
         (descended.initial_cost, descended.cost),
         (3 * rows.count, problem.layout.len),
         rows.weighted,
-        relative_singular_value.unwrap_or(1.0),
+        relative_singular_value,
     )?;
     Ok((descended.state, report))
 }
 
+/// [`refine`] within the determined subspace of each iterate (`subspace`: the start's): as
+/// many directions as the start leaves undetermined are left out at every iterate, the least
+/// determined there, since they turn as the model moves.
+fn refine_within(
+    problem: &CpcProblem<'_>,
+    start: &CpcModel,
+    subspace: determined::Subspace,
+) -> Result<(CpcModel, RefineReport), IdentifyError> {
+    let names = parameter_names(start, &problem.layout);
+    let within = Within {
+        inner: problem,
+        basis: RefCell::new(subspace.basis.clone()),
+    };
+    let descended = descend(&within, start.clone(), |it, state| {
+        let (h, g, _) = normal_equations(state, &problem.layout, problem.rows);
+        if it > 1 {
+            let turned = determined::below(&h, &names, determined::TURNED_RCOND);
+            *within.basis.borrow_mut() =
+                turned.map_or_else(|| DMatrix::identity(h.nrows(), h.nrows()), |s| s.basis);
+        }
+        let basis = within.basis.borrow();
+        let ht = basis.transpose();
+        Ok((&ht * h * &*basis, ht * g))
+    })?;
+    check_model(&descended.state)?;
+    let mut report = RefineReport::of(
+        descended.termination,
+        descended.iterations,
+        (descended.initial_cost, descended.cost),
+        (3 * problem.rows.count, subspace.basis.ncols()),
+        problem.rows.weighted,
+        subspace.smallest_determined,
+    )?;
+    report.undetermined = subspace.undetermined;
+    Ok((descended.state, report))
+}
+
 /// Where a refining method starts: Method-I's model when every movable joint has its
-/// calibration group or the data hold no `pose` rows; else (arbitrary configurations) the
-/// nominal model placed in the measurement frame by the rigid motion that best maps its end
+/// calibration group or the data hold no `pose` rows, unless no sweep can give a joint's circle
+/// ([`IdentifyError::sweep_cannot_help`]); else (arbitrary configurations) the nominal
+/// model placed in the measurement frame by the rigid motion that best maps its end
 /// points at the calibration configurations onto the measured ones (docs/MATH.md §7).
 pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
     let every_group = (0..robot.dof()).all(|m| data.group(Group::Joint(m)).next().is_some());
     let poses = data.samples.iter().any(|s| s.group == Group::Pose);
     if every_group || !poses {
-        return point_method(robot, data);
+        return match point_method(robot, data) {
+            // A joint whose circle no sweep gives (a target on its axis) leaves the
+            // refinement to identify what the rows determine.
+            Err(e) if e.sweep_cannot_help() => placed_nominal(robot, data).map_err(|_| e),
+            other => other,
+        };
     }
+    placed_nominal(robot, data)
+}
+
+/// The nominal model placed in the measurement frame by the rigid motion that best maps its
+/// end points at the calibration configurations onto the measured ones.
+fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
     let ends = crate::identify::measured_ends(robot, data);
     let bad = |e: crate::model::cpc::CpcError| IdentifyError::BadModel {
         what: e.to_string(),

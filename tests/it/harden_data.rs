@@ -588,7 +588,8 @@ fn an_outlier_is_named_as_such_with_its_sample_and_line() {
 #[test]
 fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     // Without its group, the tilt joint never moves: its axis is undetermined by the rows. The
-    // refinement (started from the truth) and the bound both say so instead of giving a number.
+    // refinement (started from the truth) identifies the rest and names it; the bound, whose
+    // test points move with tilt, says so instead of giving a number.
     let nominal = common::robot("iis_head");
     let spec = common::camera_spec(0.1);
     let problem = synthesize(&nominal, &spec).unwrap();
@@ -602,16 +603,15 @@ fn the_refinement_names_the_parameters_its_data_cannot_determine() {
     let k = nominal.movable_index_by_name("tilt").unwrap();
     let mut data = problem.data.clone();
     data.samples.retain(|s| s.group != Group::Joint(k));
-    let e = rig::identify::refine::refine(&nominal, &data, &problem.truth_model).unwrap_err();
+    // The refinement identifies the rest and names what it left: tilt's axis.
+    let (_, report) = rig::identify::refine::refine(&nominal, &data, &problem.truth_model).unwrap();
     assert!(
-        matches!(&e, IdentifyError::RankDeficient { parameters, .. } if parameters.contains("joint 'tilt' axis")),
-        "{e}"
+        !report.undetermined.is_empty()
+            && (report.undetermined.iter()).all(|d| d.parameters.contains("joint 'tilt' axis")),
+        "{:?}",
+        report.undetermined
     );
-    assert!(
-        e.to_string()
-            .starts_with("the data cannot determine joint 'tilt' axis"),
-        "{e}"
-    );
+    // The test points move with tilt, so no bound holds for them.
     let bound = rig::identify::bound::bound_rms(&problem.truth_model, &nominal, &data, &tests);
     assert!(
         matches!(

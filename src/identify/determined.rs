@@ -1,0 +1,205 @@
+//! What a set of rows determines (docs/MATH.md §7, "Undetermined directions"): the split of the
+//! local parameters into the directions the weighted Jacobian determines and those it does not,
+//! read from the eigen-decomposition of the column-scaled normal matrix. The refinement steps
+//! only within the determined subspace ([`Subspace::basis`]), so that every undetermined
+//! combination keeps its starting value, and reports each undetermined direction by the
+//! parameters it moves ([`UndeterminedDirection`]).
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::identify::likelihood::RCOND;
+
+/// One direction of the local parameters the rows do not determine: the parameters it moves
+/// (joint and end names, largest first) and its relative singular value (below [`RCOND`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UndeterminedDirection {
+    pub parameters: String,
+    pub relative_singular_value: f64,
+}
+
+/// The determined subspace of a normal matrix with undetermined directions.
+#[derive(Debug, Clone)]
+pub struct Subspace {
+    /// Columns spanning the determined directions in the local parameters: a step is
+    /// `basis · z` for `z` with one entry per determined direction.
+    pub basis: DMatrix<f64>,
+    /// The directions left out.
+    pub undetermined: Vec<UndeterminedDirection>,
+    /// Each of them as a step of the local parameters (in the order of `undetermined`), scaled
+    /// as the columns are: a unit step of the column-scaled problem.
+    pub directions: Vec<DVector<f64>>,
+    /// The smallest relative singular value among the determined directions.
+    pub smallest_determined: f64,
+}
+
+/// The determined subspace of the normal matrix `h` (columns called `names`), or `None` when
+/// the rows determine every direction: every column has a positive diagonal and every relative
+/// singular value of the column-scaled Jacobian is at least [`RCOND`].
+pub fn subspace(h: &DMatrix<f64>, names: &[String]) -> Option<Subspace> {
+    below(h, names, RCOND)
+}
+
+/// The relative singular value below which a descent that started with undetermined
+/// directions keeps leaving a direction out at later iterates: away from the start's exact
+/// symmetry (a target on a joint's axis), the directions it left are determined only by the
+/// noise, to relative singular values of about 1e-5 on the arm at 0.1 mm.
+pub const TURNED_RCOND: f64 = 1e-4;
+
+/// As [`subspace`], with `threshold` in place of [`RCOND`].
+pub fn below(h: &DMatrix<f64>, names: &[String], threshold: f64) -> Option<Subspace> {
+    let split = Split::of(h)?;
+    let left: Vec<usize> = (0..h.nrows())
+        .filter(|&i| split.ratio(i) < threshold)
+        .collect();
+    (!left.is_empty()).then(|| split.subspace(&left, names))
+}
+
+/// The eigen-decomposition of a normal matrix with its columns scaled to a unit diagonal.
+struct Split {
+    /// The column scales: the diagonal (1 where it is not positive).
+    d: Vec<f64>,
+    eigen: nalgebra::SymmetricEigen<f64, nalgebra::Dyn>,
+    largest: f64,
+}
+
+impl Split {
+    /// The split of `h`; `None` when no direction is determined at all.
+    fn of(h: &DMatrix<f64>) -> Option<Split> {
+        let n = h.nrows();
+        // A column no row moves has a zero diagonal: scaled by 1 it is a zero column, an
+        // eigenvector of eigenvalue 0, and so undetermined.
+        let d: Vec<f64> = (0..n)
+            .map(|i| h[(i, i)])
+            .map(|v| if v.is_finite() && v > 0.0 { v } else { 1.0 })
+            .collect();
+        let scaled = DMatrix::from_fn(n, n, |i, j| {
+            if h[(i, i)] > 0.0 && h[(j, j)] > 0.0 {
+                h[(i, j)] / (d[i] * d[j]).sqrt()
+            } else {
+                0.0
+            }
+        });
+        let eigen = scaled.symmetric_eigen();
+        let largest = eigen.eigenvalues.max();
+        (largest.is_finite() && largest > 0.0).then_some(Split { d, eigen, largest })
+    }
+
+    /// The relative singular value of eigen-direction `i`.
+    fn ratio(&self, i: usize) -> f64 {
+        (self.eigen.eigenvalues[i].max(0.0) / self.largest).sqrt()
+    }
+
+    /// The subspace without the eigen-directions `left` (parameters called `names`).
+    fn subspace(&self, left: &[usize], names: &[String]) -> Subspace {
+        let n = self.d.len();
+        let determined: Vec<usize> = (0..n).filter(|i| !left.contains(i)).collect();
+        let basis = DMatrix::from_fn(n, determined.len(), |r, c| {
+            self.eigen.eigenvectors[(r, determined[c])] / self.d[r].sqrt()
+        });
+        let mut out: Vec<(UndeterminedDirection, DVector<f64>)> = left
+            .iter()
+            .map(|&i| {
+                let v = self.eigen.eigenvectors.column(i).into_owned();
+                let direction = UndeterminedDirection {
+                    parameters: direction_parameters(&v, names),
+                    relative_singular_value: self.ratio(i),
+                };
+                (
+                    direction,
+                    DVector::from_fn(n, |r, _| v[r] / self.d[r].sqrt()),
+                )
+            })
+            .collect();
+        out.sort_by(|a, b| a.0.parameters.cmp(&b.0.parameters));
+        let (undetermined, directions) = out.into_iter().unzip();
+        Subspace {
+            basis,
+            undetermined,
+            directions,
+            smallest_determined: determined
+                .iter()
+                .map(|&i| self.ratio(i))
+                .fold(1.0, f64::min),
+        }
+    }
+}
+
+impl Subspace {
+    /// The first undetermined direction that `other` (a normal matrix over other points, such
+    /// as the test points, in the same parameters as `h`, the normal matrix this subspace was
+    /// split from) sees: its relative singular value in `other`, column-scaled as `h` is, at
+    /// least [`RCOND`]. With its index in [`Subspace::undetermined`] and that value.
+    pub fn seen_by(&self, h: &DMatrix<f64>, other: &DMatrix<f64>) -> Option<(usize, f64)> {
+        let n = h.nrows();
+        let d: Vec<f64> = (0..n)
+            .map(|i| h[(i, i)])
+            .map(|v| if v.is_finite() && v > 0.0 { v } else { 1.0 })
+            .collect();
+        let scaled = DMatrix::from_fn(n, n, |i, j| other[(i, j)] / (d[i] * d[j]).sqrt());
+        let largest = scaled.symmetric_eigen().eigenvalues.max();
+        if !(largest.is_finite() && largest > 0.0) {
+            return None;
+        }
+        self.directions.iter().enumerate().find_map(|(k, u)| {
+            let seen = ((u.transpose() * other * u)[(0, 0)].max(0.0) / largest).sqrt();
+            (seen >= RCOND).then_some((k, seen))
+        })
+    }
+}
+
+/// The parameters a direction `v` (scaled columns, unit) moves: the names of its components
+/// above a tenth of its largest, each once, largest first.
+fn direction_parameters(v: &DVector<f64>, names: &[String]) -> String {
+    let biggest = v.amax();
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&a, &b| v[b].abs().total_cmp(&v[a].abs()).then(a.cmp(&b)));
+    let mut seen: Vec<&str> = Vec::new();
+    for i in order {
+        if v[i].abs() >= 0.1 * biggest && !seen.contains(&names[i].as_str()) {
+            seen.push(&names[i]);
+        }
+    }
+    seen.join(" together with ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(n: usize) -> Vec<String> {
+        (0..n).map(|i| format!("p{i}")).collect()
+    }
+
+    #[test]
+    fn a_full_rank_matrix_has_no_undetermined_direction() {
+        let h = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
+        assert!(subspace(&h, &names(2)).is_none());
+    }
+
+    #[test]
+    fn a_combination_no_row_sees_is_left_out_and_named() {
+        // Rows see p0 + p1 and p2, never p0 − p1.
+        let j = DMatrix::from_row_slice(2, 3, &[1.0, 1.0, 0.0, 0.0, 0.0, 2.0]);
+        let h = j.transpose() * &j;
+        let s = subspace(&h, &names(3)).unwrap();
+        assert_eq!(s.basis.ncols(), 2);
+        assert_eq!(s.undetermined.len(), 1);
+        assert_eq!(s.undetermined[0].parameters, "p0 together with p1");
+        assert!(s.undetermined[0].relative_singular_value < 1e-7);
+        // Every step the basis spans keeps p0 − p1 where it was.
+        for c in 0..s.basis.ncols() {
+            assert!(
+                (s.basis[(0, c)] - s.basis[(1, c)]).abs() < 1e-12,
+                "{}",
+                s.basis
+            );
+        }
+        // A parameter with no influence at all is undetermined by itself.
+        let h = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
+        let s = subspace(&h, &names(2)).unwrap();
+        assert_eq!(s.undetermined[0].parameters, "p1");
+        assert_eq!(s.basis.ncols(), 1);
+        assert!((s.basis[(0, 0)].abs() - 1.0).abs() < 1e-15 && s.basis[(1, 0)] == 0.0);
+    }
+}
