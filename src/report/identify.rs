@@ -221,8 +221,26 @@ pub fn fits_table(nominal: &Robot, id: &Identification) -> String {
     out
 }
 
-/// How the refinement ended, and its χ² before and after.
+/// How the refinement ended, and its χ² before and after; then the directions it left
+/// undetermined, one per line.
 pub fn refinement_line(r: &RefineReport) -> String {
+    let mut out = refinement_summary(r);
+    if !r.undetermined.is_empty() {
+        out.pop();
+        out.push_str("undetermined by the data, kept at the start (nominal or Method-I):\n");
+        for d in &r.undetermined {
+            out.push_str(&format!(
+                "  {} (relative singular value {:.1e})\n",
+                d.parameters, d.relative_singular_value
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// How the refinement ended, and its χ² before and after.
+fn refinement_summary(r: &RefineReport) -> String {
     format!(
         "refinement: {} after {} iterations; {} χ² {:.1} -> {:.1} on {} degrees of freedom ({:.2} per dof){}\n\n",
         r.termination,

@@ -38,6 +38,17 @@ fn a_target_on_the_last_axis_is_refined_within_what_the_data_determine() {
         assert!(d.relative_singular_value < 1e-6, "{d:?}");
     }
     assert!(report.chi2 < 1e-20, "noise-free: χ² {}", report.chi2);
+    let printed = rig::report::identify::refinement_line(&report);
+    assert!(
+        printed.contains(
+            "undetermined by the data, kept at the start (nominal or Method-I):\n  joint '"
+        ),
+        "{printed}"
+    );
+    assert_eq!(
+        printed.matches(" (relative singular value ").count(),
+        report.undetermined.len()
+    );
     // Noise-free and rigid: the truth at the target, at held-out configurations, to 1e-9 mm.
     let score = problem.score(&id.model);
     println!(
