@@ -250,6 +250,7 @@ mod tests {
             rms_over_bound: Some(1.1),
             model_mismatch_trials: Some(0),
             mean_chi2_per_dof: Some(1.0),
+            undetermined: vec![],
             nongeometric: vec![],
         }
     }

@@ -59,6 +59,10 @@ pub struct MethodSummary {
     /// mean χ²/dof.
     pub model_mismatch_trials: Option<usize>,
     pub mean_chi2_per_dof: Option<f64>,
+    /// Refining methods: each direction of the parameters the data left undetermined (the
+    /// parameters it moves) with the number of trials that left it, most frequent first.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub undetermined: Vec<(String, usize)>,
     /// Compensated method: every identified stiffness and backlash against the truth.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub nongeometric: Vec<QuantitySummary>,
@@ -196,6 +200,8 @@ struct MethodTally {
     axes: Vec<(String, String, f64)>,
     mismatch: usize,
     chi2_per_dof: Vec<f64>,
+    /// Refining methods: the undetermined directions (their parameters) and their trials.
+    undetermined: Vec<(String, usize)>,
     /// Per non-geometric quantity: its last score, the identified values and relative errors,
     /// trials not identifying it and the first reason.
     nongeometric: Vec<QuantityTally>,
@@ -228,6 +234,16 @@ impl MethodTally {
         self.ok += 1;
         if let Some(r) = &score.refine {
             self.mismatch += usize::from(r.model_mismatch);
+            for d in &r.undetermined {
+                match self
+                    .undetermined
+                    .iter_mut()
+                    .find(|(p, _)| *p == d.parameters)
+                {
+                    Some((_, n)) => *n += 1,
+                    None => self.undetermined.push((d.parameters.clone(), 1)),
+                }
+            }
             if r.dof > 0 {
                 self.chi2_per_dof.push(r.chi2 / r.dof as f64);
             }
@@ -297,6 +313,11 @@ impl MethodTally {
                 _ => None,
             },
             model_mismatch_trials: is_refined.then_some(self.mismatch),
+            undetermined: {
+                let mut u = self.undetermined;
+                u.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+                u
+            },
             mean_chi2_per_dof: (is_refined && !chi2.is_empty())
                 .then(|| chi2.iter().sum::<f64>() / chi2.len() as f64),
             test_position_mm: figure(&self.test),

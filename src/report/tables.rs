@@ -210,6 +210,12 @@ fn method_row(p: &PointSummary, m: &MethodSummary) -> MethodRow {
             }
         ));
     }
+    for (parameters, n) in &m.undetermined {
+        notes.push(format!(
+            "undetermined by the data in {n} of {} trials, kept at the start: {parameters}",
+            m.trials_ok
+        ));
+    }
     for (reason, n, alike) in group_reasons(&m.failures) {
         let alike = if alike > 1 {
             format!(" (and {} more alike but for their numbers)", alike - 1)

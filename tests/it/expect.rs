@@ -436,6 +436,7 @@ fn method(name: &str, trials_ok: usize, truth_mean_mm: Option<f64>) -> MethodSum
         rms_over_bound: None,
         model_mismatch_trials: None,
         mean_chi2_per_dof: None,
+        undetermined: vec![],
         nongeometric: vec![],
     }
 }

@@ -37,6 +37,7 @@ fn point_method(scale: f64) -> MethodSummary {
         rms_over_bound: Some(3.0),
         model_mismatch_trials: None,
         mean_chi2_per_dof: None,
+        undetermined: vec![],
         nongeometric: vec![],
     }
 }
@@ -59,6 +60,7 @@ fn refined_method(scale: f64) -> MethodSummary {
         rms_over_bound: Some(1.2),
         model_mismatch_trials: Some(1),
         mean_chi2_per_dof: Some(1.5),
+        undetermined: vec![],
         nongeometric: vec![],
     }
 }
@@ -231,6 +233,22 @@ fn printed_tables_match_the_golden_text() {
         let text = rig::report::tables(&summary);
         assert_eq!(text, expected, "{name}: the printed tables changed");
     }
+}
+
+#[test]
+fn the_directions_the_data_left_undetermined_are_printed_with_their_trials() {
+    let mut summary = single();
+    let refined = &mut summary.points[0].methods[1];
+    refined.undetermined = vec![(
+        "joint 'wrist_3' axis direction together with end 'smr' z".into(),
+        3,
+    )];
+    let text = rig::report::tables(&summary);
+    assert!(
+        text.contains("undetermined by the data in 3 of 3 trials, kept at the start: joint 'wrist_3' axis direction together with end 'smr' z"),
+        "{text}"
+    );
+    assert!(!rig::report::tables(&single()).contains("undetermined"));
 }
 
 #[test]
