@@ -76,6 +76,15 @@ pub const MAX_CSV_LINE_BYTES: u64 = 64 << 10;
 /// Largest file the rig reads only to hash it for a shard's manifest (an external identifier's
 /// script or program), bytes: 1 GiB.
 pub const MAX_HASHED_BYTES: u64 = 1 << 30;
+/// Largest mesh file (STL, OBJ, COLLADA) the rig reads, bytes: 32 MiB (a binary STL of
+/// 600 000 triangles; robot collision meshes are a few hundred kB).
+pub const MAX_MESH_BYTES: u64 = 32 << 20;
+/// Most triangles of one mesh file.
+pub const MAX_MESH_TRIANGLES: usize = 1_000_000;
+/// Most vertices of one mesh file (an STL repeats each triangle's three).
+pub const MAX_MESH_VERTICES: usize = 3 * MAX_MESH_TRIANGLES;
+/// Most triangles of all the meshes of one robot.
+pub const MAX_ROBOT_MESH_TRIANGLES: usize = 4_000_000;
 
 /// Why a number could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

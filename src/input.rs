@@ -1,6 +1,7 @@
 //! The one door through which the rig reads a file a user names: every URDF (`--urdf`,
 //! `--truth`, a scenario's `robot`, an external identifier's `calibrated.urdf`), every scenario
-//! file, every measurement file and every file hashed for a shard's manifest is opened here.
+//! file, every measurement file, every mesh a URDF names and every file hashed for a shard's
+//! manifest is opened here.
 //!
 //! A file is checked like any other user input, before and while it is read:
 //!
@@ -37,6 +38,8 @@ pub enum Kind {
     /// A file read only to hash it for a shard's manifest (an external identifier's script or
     /// program): any bytes, no line bound.
     Hashed,
+    /// A mesh a URDF names (STL, OBJ, COLLADA): any bytes, no line bound.
+    Mesh,
 }
 
 impl Kind {
@@ -47,6 +50,7 @@ impl Kind {
             Kind::Scenario => check::MAX_SCENARIO_BYTES,
             Kind::Measurements => check::MAX_CSV_BYTES,
             Kind::Hashed => check::MAX_HASHED_BYTES,
+            Kind::Mesh => check::MAX_MESH_BYTES,
         }
     }
 
@@ -57,7 +61,7 @@ impl Kind {
             Kind::Urdf => Some(check::MAX_URDF_LINE_BYTES),
             Kind::Scenario => Some(check::MAX_SCENARIO_LINE_BYTES),
             Kind::Measurements => Some(check::MAX_CSV_LINE_BYTES),
-            Kind::Hashed => None,
+            Kind::Hashed | Kind::Mesh => None,
         }
     }
 }
@@ -69,6 +73,7 @@ impl std::fmt::Display for Kind {
             Kind::Scenario => "a scenario file",
             Kind::Measurements => "a measurement file",
             Kind::Hashed => "a file the rig hashes",
+            Kind::Mesh => "a mesh file",
         })
     }
 }

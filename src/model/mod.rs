@@ -7,11 +7,15 @@
 //! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
 //!   angles, lines).
 //! * [`loads`]: static gravity loads on joints and links from the URDF inertials.
+//! * [`mesh`]: mesh files (STL, OBJ, COLLADA) found (`package://`, `[packages]`,
+//!   `ROS_PACKAGE_PATH`) and read into the robot's mesh shapes; the only place that sees
+//!   `mesh-loader`.
 //! * [`target`]: what is measured on a robot (targets as end links) and the default ends.
 
 pub mod cpc;
 pub mod geometry;
 pub mod loads;
+pub mod mesh;
 pub mod robot;
 pub mod target;
 pub mod urdf;

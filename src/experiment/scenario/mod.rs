@@ -6,7 +6,7 @@
 //! file and the key (`noisy.toml: camera.noise_px: ...`).
 //!
 //! The file as written is `raw`'s; one validator per section turns it into the scenario:
-//! `methods`, `instrument` (`[camera]` or `[tracker]`), `targets` (`[[targets]]`,
+//! `meshes` (the robot with its meshes read, `meshes` and `[packages]`), `methods`, `instrument` (`[camera]` or `[tracker]`), `targets` (`[[targets]]`,
 //! `[placement]`), `nongeometric`, `plan`, `sweep` and `expectations` (`[[expect]]`), each
 //! naming a bad key through `keys`; `error` holds [`ScenarioError`].
 
@@ -27,6 +27,7 @@ pub(crate) mod error;
 mod expectations;
 mod instrument;
 mod keys;
+mod meshes;
 mod methods;
 mod nongeometric;
 mod plan;
@@ -135,11 +136,7 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     toml_text::check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
-    let robot = crate::model::urdf::load(&robot_path).map_err(|e| ScenarioError::Key {
-        file: file.clone(),
-        key: "robot".into(),
-        message: e.to_string(),
-    })?;
+    let robot = meshes::load_robot(&Keys { file: &file }, &raw, base_dir, &robot_path)?;
     let name = scenario_name(raw.name.as_deref(), path, &file)?;
     let raw_expect = raw.expect.clone();
     let point = |raw| {

@@ -18,6 +18,10 @@ pub(super) struct RawScenario {
     pub(super) name: Option<String>,
     pub(super) description: Option<String>,
     pub(super) robot: String,
+    #[serde(default = "load_meshes")]
+    pub(super) meshes: Choice<MeshesName>,
+    #[serde(default)]
+    pub(super) packages: BTreeMap<String, String>,
     #[serde(default = "default_seed")]
     pub(super) seed: u64,
     #[serde(default = "default_trials")]
@@ -72,6 +76,11 @@ where
     T: Deserialize<'de>,
 {
     exact(d).map(Some)
+}
+
+/// `meshes` when the file names none: read them.
+pub(super) fn load_meshes() -> Choice<MeshesName> {
+    Choice::Known(MeshesName::Load)
 }
 
 /// The seed of a scenario that names none.
@@ -361,6 +370,16 @@ impl<T: Copy> Choice<T> {
             Choice::Unknown(text) => Err(refuse(text)),
         }
     }
+}
+
+/// `meshes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum MeshesName {
+    /// Read the robot's meshes: they hide targets.
+    Load,
+    /// Skip them (as the rig did before it read meshes).
+    Ignore,
 }
 
 /// `nongeometric.preset`.

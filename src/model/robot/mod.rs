@@ -50,7 +50,7 @@ pub use approach::{ApproachSide, MOVE_THRESHOLD, NotASide, track_approach};
 pub use error::{Culprit, NameKind, RobotError};
 pub use index::{JointIndex, LinkIndex};
 pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits, Motion, rotary_flag};
-pub use link::{Geometry, Inertial, Link, Material, Shape};
+pub use link::{Geometry, Inertial, Link, Material, Shape, TriangleMesh};
 pub use names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, is_reserved_name};
 pub use validate::MAX_SCALE;
 pub(crate) use validate::{bad_mass_properties, check_effort_velocity};
@@ -390,14 +390,32 @@ impl Robot {
         )
     }
 
-    /// Number of mesh shapes among the visual and collision geometry. The rig reads no mesh
-    /// files: meshes take no part in physics (collisions) or in the camera's occlusion test, so
-    /// a front end may want to say so once when this is not zero.
+    /// Number of mesh shapes among the visual and collision geometry. Meshes take no part in
+    /// physics; they hide targets only once read ([`crate::model::mesh::load`],
+    /// [`Robot::loaded_mesh_count`]), so a front end may want to say so once when this is not
+    /// zero.
     pub fn mesh_count(&self) -> usize {
         self.links
             .iter()
             .flat_map(|l| l.visuals.iter().chain(&l.collisions))
             .filter(|g| matches!(g.shape, Shape::Mesh { .. }))
+            .count()
+    }
+
+    /// Number of mesh shapes whose triangles have been read (they hide targets).
+    pub fn loaded_mesh_count(&self) -> usize {
+        self.links
+            .iter()
+            .flat_map(|l| l.visuals.iter().chain(&l.collisions))
+            .filter(|g| {
+                matches!(
+                    g.shape,
+                    Shape::Mesh {
+                        loaded: Some(_),
+                        ..
+                    }
+                )
+            })
             .count()
     }
 

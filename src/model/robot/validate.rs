@@ -65,7 +65,9 @@ fn bad_shape(shape: &Shape) -> Option<String> {
         Shape::Capsule { radius, length } => size(*radius, "<capsule> radius", true)
             .or_else(|| size(*length, "<capsule> length", false)),
         Shape::Sphere { radius } => size(*radius, "<sphere> radius", true),
-        Shape::Mesh { filename, scale } => {
+        Shape::Mesh {
+            filename, scale, ..
+        } => {
             if filename.chars().any(char::is_control) {
                 return Some("<mesh> filename contains a control character".to_string());
             }

@@ -125,6 +125,7 @@ fn shape_from_urdf(g: &urdf_rs::Geometry) -> Shape {
         urdf_rs::Geometry::Mesh { filename, scale } => Shape::Mesh {
             filename: filename.clone(),
             scale: scale.map(|s| Vector3::from(s.0)),
+            loaded: None,
         },
     }
 }

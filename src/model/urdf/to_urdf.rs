@@ -62,7 +62,9 @@ fn shape_to_urdf(s: &Shape) -> urdf_rs::Geometry {
         Shape::Sphere { radius } => urdf_rs::Geometry::Sphere {
             radius: clean(*radius),
         },
-        Shape::Mesh { filename, scale } => urdf_rs::Geometry::Mesh {
+        Shape::Mesh {
+            filename, scale, ..
+        } => urdf_rs::Geometry::Mesh {
             filename: filename.clone(),
             scale: scale.as_ref().map(clean3),
         },
