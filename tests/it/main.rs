@@ -19,6 +19,7 @@ mod harden_data;
 mod harden_inputs;
 mod harden_urdf;
 mod identify;
+mod meshes;
 mod nothing_lost;
 mod physics;
 mod pose;
