@@ -217,6 +217,8 @@ fn a_missing_mesh_is_an_error_naming_the_link_and_the_path() {
     copy_box(d, "meshes/box.stl");
     let s = parse(d, &scenario_text("arm.urdf", "")).unwrap();
     assert_eq!(home_view(&s), hidden_by_screen());
+    // The mesh is one of the run's inputs, which no output may replace.
+    assert_eq!(s.mesh_files, vec![tried.clone()]);
     let err = parse(d, &scenario_text("arm.urdf", "meshes = \"skip\"")).unwrap_err();
     assert!(
         err.ends_with("meshes: must be \"load\" or \"ignore\" (got \"skip\")"),

@@ -14,13 +14,14 @@ use crate::model::robot::Robot;
 /// Most entries of `[packages]`.
 pub const MAX_PACKAGES: usize = 256;
 
-/// The robot of `raw.robot` (at `robot_path`), with its meshes read when the file says so.
+/// The robot of `raw.robot` (at `robot_path`), with its meshes read when the file says so, and
+/// the mesh files read.
 pub(super) fn load_robot(
     keys: &Keys,
     raw: &RawScenario,
     base_dir: &Path,
     robot_path: &Path,
-) -> Result<Robot, ScenarioError> {
+) -> Result<(Robot, Vec<PathBuf>), ScenarioError> {
     let policy = raw.meshes.known(|other| {
         keys.error(
             "meshes",
@@ -31,7 +32,7 @@ pub(super) fn load_robot(
     let robot =
         crate::model::urdf::load(robot_path).map_err(|e| keys.error("robot", e.to_string()))?;
     if policy == MeshesName::Ignore || robot.mesh_count() == 0 {
-        return Ok(robot);
+        return Ok((robot, vec![]));
     }
     let paths = MeshPaths {
         urdf_dir: robot_path.parent().unwrap_or(Path::new(".")).to_path_buf(),

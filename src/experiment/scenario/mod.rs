@@ -52,6 +52,8 @@ pub struct Scenario {
     pub description: Option<String>,
     pub robot_path: PathBuf,
     pub robot: Robot,
+    /// The mesh files the robot's meshes were read from (none with `meshes = "ignore"`).
+    pub mesh_files: Vec<PathBuf>,
     pub seed: u64,
     pub trials: usize,
     pub methods: Vec<MethodSpec>,
@@ -93,10 +95,12 @@ impl ScenarioSet {
         files
     }
 
-    /// Every file a run of the scenario reads: the scenario file, its robot URDF and the files
-    /// its external identifiers name. A command's outputs must not replace them.
+    /// Every file a run of the scenario reads: the scenario file, its robot URDF, the robot's
+    /// mesh files and the files its external identifiers name. A command's outputs must not
+    /// replace them.
     pub fn input_files(&self) -> Vec<PathBuf> {
         let mut files = vec![self.source.clone(), self.points[0].robot_path.clone()];
+        files.extend(self.points[0].mesh_files.iter().cloned());
         files.extend(self.identifier_files());
         files
     }
@@ -136,7 +140,8 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
     toml_text::check_floats(text, &file)?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let robot_path = base_dir.join(&raw.robot);
-    let robot = meshes::load_robot(&Keys { file: &file }, &raw, base_dir, &robot_path)?;
+    let (robot, mesh_files) =
+        meshes::load_robot(&Keys { file: &file }, &raw, base_dir, &robot_path)?;
     let name = scenario_name(raw.name.as_deref(), path, &file)?;
     let raw_expect = raw.expect.clone();
     let point = |raw| {
@@ -148,6 +153,10 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
             robot_path.clone(),
             robot.clone(),
         )
+        .map(|s| Scenario {
+            mesh_files: mesh_files.clone(),
+            ..s
+        })
     };
     let (sweep, points) = match raw.sweep.take() {
         None => (None, vec![point(raw)?]),
@@ -235,6 +244,7 @@ fn validate(
         description: raw.description,
         robot_path,
         robot,
+        mesh_files: vec![],
         seed: raw.seed,
         trials: raw.trials,
         methods,

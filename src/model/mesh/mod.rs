@@ -43,9 +43,11 @@ pub struct MeshError {
     pub reason: String,
 }
 
-/// `robot` with the triangles of every mesh of its seen geometry read (the rest unchanged).
-pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<Robot, MeshError> {
+/// `robot` with the triangles of every mesh of its seen geometry read (the rest unchanged), and
+/// the files read, each once, in the order first read.
+pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<(Robot, Vec<PathBuf>), MeshError> {
     let mut links = robot.links().to_vec();
+    let mut files: Vec<PathBuf> = Vec::new();
     let mut cache: HashMap<(PathBuf, [u64; 3]), Arc<TriangleMesh>> = HashMap::new();
     let mut total = 0usize;
     for link in &mut links {
@@ -87,6 +89,9 @@ pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<Robot, MeshError> {
                     })?;
                     let m = Arc::new(m);
                     cache.insert(key, m.clone());
+                    if !files.contains(&path) {
+                        files.push(path.clone());
+                    }
                     m
                 }
             };
@@ -110,6 +115,7 @@ pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<Robot, MeshError> {
         robot.joints().to_vec(),
         robot.materials().to_vec(),
     )
+    .map(|robot| (robot, files))
     .map_err(|e| MeshError {
         link: String::new(),
         element: String::new(),

@@ -34,8 +34,9 @@
 //!
 //! # Limitations
 //! * `calibration` and `safety_controller` elements are dropped (their numbers must still read).
-//! * Mesh geometry is kept for round trips but no stage of the rig reads mesh files; a missing
-//!   mesh file is not an error. [`Robot::mesh_count`] tells a front end whether to say so.
+//! * Mesh geometry is kept for round trips; mesh files are not read here (a missing one is not
+//!   an error), but afterwards by [`crate::model::mesh::load`] where a scenario asks for it.
+//!   [`Robot::mesh_count`] tells a front end whether to say so.
 //! * A link without `<inertial>` has no mass (urdf-rs reads it as mass 0; the rig treats a zero
 //!   mass as "none given", and then ignores its inertia once it has checked it).
 //! * Elements `urdf-rs` ignores (`<gazebo>`, `<transmission>`, unknown children) are not checked.
