@@ -90,12 +90,17 @@ fn home_view(s: &Scenario) -> View {
         .remove(0)
 }
 
-/// The shipped arm with a link `screen` fixed to its base at `xyz` (base frame) whose collision
-/// is `geometry`.
-fn arm_with_screen(xyz: &Vector3<f64>, geometry: &str) -> String {
+/// The shipped arm with a link `screen` fixed to its base at `xyz` (base frame) whose elements
+/// are `body` (or, without a `<`, whose collision geometry is `body`).
+fn arm_with_screen(xyz: &Vector3<f64>, body: &str) -> String {
     let arm = std::fs::read_to_string(common::crate_path("urdf/arm6.urdf")).unwrap();
+    let body = if body.starts_with("<collision") || body.starts_with("<visual") {
+        body.to_string()
+    } else {
+        format!("<collision><geometry>{body}</geometry></collision>")
+    };
     let screen = format!(
-        r#"  <link name="screen"><collision><geometry>{geometry}</geometry></collision></link>
+        r#"  <link name="screen">{body}</link>
   <joint name="screen_mount" type="fixed"><parent link="base_link"/><child link="screen"/><origin xyz="{} {} {}"/></joint>
 </robot>"#,
         xyz.x, xyz.y, xyz.z
@@ -281,6 +286,35 @@ fn package_paths_are_found_through_ros_package_path() {
     assert!(!summary.contains("hidden by screen"), "{summary}");
 }
 
+#[test]
+fn a_link_without_collision_is_seen_by_its_visual_geometry() {
+    let mesh = |file: &str| {
+        format!(r#"<geometry><mesh filename="{file}" scale="{SCALE} {SCALE} {SCALE}"/></geometry>"#)
+    };
+    // Collision geometry given: the visual mesh is not read (its file may be absent).
+    let size = 2.0 * HALF * SCALE;
+    let both = format!(
+        r#"<visual>{}</visual><collision><geometry><box size="{size} {size} {size}"/></geometry></collision>"#,
+        mesh("absent.stl")
+    );
+    let (dir, _) = setup(&both);
+    let s = parse(dir.path(), &scenario_text("arm.urdf", "")).unwrap();
+    assert_eq!((s.robot.mesh_count(), s.robot.loaded_mesh_count()), (1, 0));
+    assert_eq!(home_view(&s), hidden_by_screen());
+    // Only visual geometry: it hides, and a missing file is named as the visual element.
+    let (dir, _) = setup(&format!("<visual>{}</visual>", mesh("box.stl")));
+    let d = dir.path();
+    let err = parse(d, &scenario_text("arm.urdf", "")).unwrap_err();
+    assert!(
+        err.contains("link 'screen' visual 1: mesh 'box.stl': "),
+        "{err}"
+    );
+    copy_box(d, "box.stl");
+    let s = parse(d, &scenario_text("arm.urdf", "")).unwrap();
+    assert_eq!(s.robot.loaded_mesh_count(), 1);
+    assert_eq!(home_view(&s), hidden_by_screen());
+}
+
 /// Each triangle as its three corners.
 fn corners(m: &rig::model::robot::TriangleMesh) -> Vec<[Point3<f64>; 3]> {
     let v = m.vertices();
@@ -341,4 +375,52 @@ fn stl_obj_and_collada_give_the_same_triangles() {
         read::parse(b"v 0 0 0\n", Path::new("x.obj"), one).unwrap_err(),
         "it has no triangles"
     );
+}
+
+/// The head's first plate behind a screen mesh: `rig render` draws it hidden by the screen.
+#[test]
+fn rig_render_sees_a_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = |robot: &str| {
+        format!(
+            "robot = \"{robot}\"\ntrials = 1\n\n[nongeometric]\npreset = \"kinematic\"\n\n[camera]\nmodel = \"gaussian\"\n"
+        )
+    };
+    let head = common::crate_path("urdf/iis_head.urdf");
+    let plain = parse(d, &text(&head.display().to_string())).unwrap();
+    let world = world_at_home(&plain);
+    let plate = world[plain.ends[0].get()].translation.vector;
+    let at = plain.world_from_root.inverse() * Point3::from(plate * 0.5);
+    let urdf = std::fs::read_to_string(&head).unwrap().replace(
+        "</robot>",
+        &format!(
+            r#"  <link name="screen"><collision><geometry><mesh filename="box.obj"/></geometry></collision></link>
+  <joint name="screen_mount" type="fixed"><parent link="base_link"/><child link="screen"/><origin xyz="{} {} {}"/></joint>
+</robot>"#,
+            at.x, at.y, at.z
+        ),
+    );
+    std::fs::write(d.join("head.urdf"), urdf).unwrap();
+    std::fs::copy(fixture("box.obj"), d.join("box.obj")).unwrap();
+    std::fs::write(d.join("screen.toml"), text("head.urdf")).unwrap();
+    let (ok, stdout, stderr) = common::run_rig(d, &["render", "screen.toml", "--limit", "1"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("hidden by screen"), "{stdout}");
+    let disks = std::fs::read_to_string(d.join("results/screen_render/disks.csv")).unwrap();
+    assert!(
+        disks.contains(",hidden from the right camera by screen,"),
+        "{disks}"
+    );
+    // Ignored, the screen hides nothing.
+    std::fs::write(
+        d.join("screen.toml"),
+        format!("meshes = \"ignore\"\n{}", text("head.urdf")),
+    )
+    .unwrap();
+    let (ok, stdout, stderr) = common::run_rig(d, &["render", "screen.toml", "--limit", "1"]);
+    assert!(ok, "{stderr}");
+    assert!(!stdout.contains("by screen"), "{stdout}");
+    let disks = std::fs::read_to_string(d.join("results/screen_render/disks.csv")).unwrap();
+    assert!(!disks.contains("by screen"), "{disks}");
 }
