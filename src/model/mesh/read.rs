@@ -71,3 +71,55 @@ pub fn parse(bytes: &[u8], path: &Path, scale: [f64; 3]) -> Result<TriangleMesh,
     }
     TriangleMesh::new(vertices, triangles)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRIANGLE: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+    #[test]
+    fn a_mesh_reads_scaled_and_its_faults_are_named() {
+        let obj = Path::new("m.obj");
+        let m = parse(TRIANGLE.as_bytes(), obj, [0.5, 2.0, 1.0]).unwrap();
+        assert_eq!(m.triangles(), &[[0, 1, 2]]);
+        assert_eq!(m.vertices()[1], Point3::new(0.5, 0.0, 0.0));
+        assert_eq!(m.vertices()[2], Point3::new(0.0, 2.0, 0.0));
+        // A mesh in millimetres, read as metres.
+        let far = TRIANGLE.replace("v 1 0 0", "v 20000 0 0");
+        assert_eq!(
+            parse(far.as_bytes(), obj, [1.0; 3]).unwrap_err(),
+            "vertex 1 lies 20000 m from the shape frame; the rig takes at most 10000 m (is the mesh in millimetres without a scale?)"
+        );
+        let err = parse(b"v 0 0 0\nf 1 2 3\n", obj, [1.0; 3]).unwrap_err();
+        assert_eq!(err, "cannot parse it: face index out of bounds (1) (m.obj:3:1)");
+        // A material library is never opened.
+        let with_mtl = format!("mtllib /etc/passwd\n{TRIANGLE}");
+        assert!(parse(with_mtl.as_bytes(), obj, [1.0; 3]).is_ok());
+    }
+
+    #[test]
+    fn the_triangle_mesh_checks_its_counts_and_indices() {
+        let v = vec![Point3::origin(); 3];
+        assert_eq!(
+            TriangleMesh::new(v.clone(), vec![]).unwrap_err(),
+            "it has no triangles"
+        );
+        assert_eq!(
+            TriangleMesh::new(v.clone(), vec![[0, 1, 3]]).unwrap_err(),
+            "triangle 0 names a vertex beyond the 3 there are"
+        );
+        let mut bad = v.clone();
+        bad[2].y = f64::NAN;
+        assert_eq!(
+            TriangleMesh::new(bad, vec![[0, 1, 2]]).unwrap_err(),
+            "vertex 2 is not finite"
+        );
+        let many = vec![[0, 1, 2]; crate::check::MAX_MESH_TRIANGLES + 1];
+        assert!(
+            TriangleMesh::new(v, many)
+                .unwrap_err()
+                .starts_with("it has 1000001 triangles and 3 vertices; the rig reads at most")
+        );
+    }
+}
