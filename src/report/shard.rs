@@ -95,6 +95,9 @@ pub struct Manifest {
     pub robot_file: FileDigest,
     /// The files the scenario's external identifiers name (their scripts).
     pub identifier_files: Vec<FileDigest>,
+    /// The mesh files the robot's meshes were read from (absent when none were).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mesh_files: Vec<FileDigest>,
     /// K, from 0.
     pub shard: usize,
     /// N.
@@ -145,6 +148,9 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
         scenario_file: digest(&set.source)?,
         robot_file: digest(&set.points[0].robot_path)?,
         identifier_files: (set.identifier_files().iter())
+            .map(|f| digest(f))
+            .collect::<Result<_, _>>()?,
+        mesh_files: (set.points[0].mesh_files.iter())
             .map(|f| digest(f))
             .collect::<Result<_, _>>()?,
         shard: shard.index,
@@ -523,22 +529,37 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
             then.len() - 1
         )));
     }
-    for (file, was) in now.iter().zip(then) {
-        let digest = FileDigest::of(file).map_err(|source| MergeError::Io {
-            path: file.clone(),
-            source,
-        })?;
-        if digest.sha256 != was.sha256 {
-            return Err(MergeError::Set(format!(
-                "{}: not the file the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
-                file.display(),
-                short(&digest.sha256),
-                short(&was.sha256),
-                was.path
-            )));
-        }
+    let meshes = &set.points[0].mesh_files;
+    if meshes.len() != m.mesh_files.len() {
+        return Err(MergeError::Set(format!(
+            "{}: its robot's meshes are read from {} files, and when the shards ran from {}",
+            path.display(),
+            meshes.len(),
+            m.mesh_files.len()
+        )));
+    }
+    for (file, was) in now.iter().zip(then).chain(meshes.iter().zip(&m.mesh_files)) {
+        same_file(file, was)?;
     }
     Ok(set)
+}
+
+/// The file at `file` hashes as it did when the shards ran (`was`).
+fn same_file(file: &Path, was: &FileDigest) -> Result<(), MergeError> {
+    let digest = FileDigest::of(file).map_err(|source| MergeError::Io {
+        path: file.to_path_buf(),
+        source,
+    })?;
+    if digest.sha256 != was.sha256 {
+        return Err(MergeError::Set(format!(
+            "{}: not the file the shards ran: its sha256 is {}, theirs {} ({}); has it changed since?",
+            file.display(),
+            short(&digest.sha256),
+            short(&was.sha256),
+            was.path
+        )));
+    }
+    Ok(())
 }
 
 /// The stored trials of the shard in `dir`, which must be those its manifest `m` names.

@@ -424,3 +424,53 @@ fn rig_render_sees_a_mesh() {
     let disks = std::fs::read_to_string(d.join("results/screen_render/disks.csv")).unwrap();
     assert!(!disks.contains("by screen"), "{disks}");
 }
+
+/// A shard's manifest hashes the mesh files, and the merge refuses a mesh changed since.
+#[test]
+fn shards_hash_the_meshes_and_merge_refuses_a_changed_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A screen on the base where it hides nothing: inside the base link.
+    let urdf = arm_with_screen(
+        &Vector3::zeros(),
+        r#"<mesh filename="box.stl" scale="0.1 0.1 0.1"/>"#,
+    );
+    std::fs::write(d.join("arm.urdf"), urdf).unwrap();
+    copy_box(d, "box.stl");
+    std::fs::write(
+        d.join("screen.toml"),
+        scenario_text("arm.urdf", "").replace("trials = 1", "trials = 2"),
+    )
+    .unwrap();
+    let shards = [
+        "results/screen_shards/shard-0-of-2",
+        "results/screen_shards/shard-1-of-2",
+    ];
+    for k in ["0/2", "1/2"] {
+        let (ok, _, stderr) = common::run_rig(d, &["scenario", "screen.toml", "--shard", k]);
+        assert!(ok, "{stderr}");
+    }
+    let manifest = std::fs::read_to_string(d.join(shards[0]).join("shard.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    let meshes = json["mesh_files"].as_array().expect("mesh_files");
+    assert_eq!(meshes.len(), 1);
+    assert!(
+        meshes[0]["path"].as_str().unwrap().ends_with("/box.stl"),
+        "{manifest}"
+    );
+    // The mesh changed since the shards ran.
+    let stl = d.join("box.stl");
+    let text = std::fs::read_to_string(&stl).unwrap();
+    std::fs::write(&stl, text.replace("solid box", "solid boxes")).unwrap();
+    let mut merge = vec!["merge"];
+    merge.extend(shards);
+    let (ok, _, stderr) = common::run_rig(d, &merge);
+    assert!(!ok);
+    assert!(
+        stderr.contains("box.stl: not the file the shards ran: its sha256 is "),
+        "{stderr}"
+    );
+    std::fs::write(&stl, text).unwrap();
+    let (ok, _, stderr) = common::run_rig(d, &merge);
+    assert!(ok, "{stderr}");
+}

@@ -92,7 +92,10 @@ mod tests {
             "vertex 1 lies 20000 m from the shape frame; the rig takes at most 10000 m (is the mesh in millimetres without a scale?)"
         );
         let err = parse(b"v 0 0 0\nf 1 2 3\n", obj, [1.0; 3]).unwrap_err();
-        assert_eq!(err, "cannot parse it: face index out of bounds (1) (m.obj:3:1)");
+        assert_eq!(
+            err,
+            "cannot parse it: face index out of bounds (1) (m.obj:3:1)"
+        );
         // A material library is never opened.
         let with_mtl = format!("mtllib /etc/passwd\n{TRIANGLE}");
         assert!(parse(with_mtl.as_bytes(), obj, [1.0; 3]).is_ok());
