@@ -20,27 +20,34 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::check::escape;
-use crate::model::robot::{Robot, Shape, TriangleMesh};
+use crate::model::robot::{Robot, RobotError, Shape, TriangleMesh};
 
 pub use paths::MeshPaths;
 
-/// Why a robot's meshes could not be loaded: one line naming the link, the element (`collision
-/// 2`, `visual 1`), the mesh's filename as the URDF writes it and what went wrong (with the path
-/// tried, when there was one).
+/// Why a robot's meshes could not be loaded, in one line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "link '{}' {element}: mesh '{}': {}; meshes = \"ignore\" in the scenario skips meshes",
-    escape(link),
-    escape(filename),
-    escape(reason)
-)]
-pub struct MeshError {
-    pub link: String,
-    pub element: String,
-    pub filename: String,
-    /// The file read, when the filename resolved to one.
-    pub path: Option<PathBuf>,
-    pub reason: String,
+pub enum MeshError {
+    /// A mesh that could not be found or read: the link, the element (`collision 2`,
+    /// `visual 1`), the mesh's filename as the URDF writes it and what went wrong (starting with
+    /// the path tried, when there was one).
+    #[error(
+        "link '{}' {element}: mesh '{}': {}; meshes = \"ignore\" in the scenario skips meshes",
+        escape(link),
+        escape(filename),
+        escape(reason)
+    )]
+    Mesh {
+        link: String,
+        element: String,
+        filename: String,
+        /// The file read, when the filename resolved to one.
+        path: Option<PathBuf>,
+        reason: String,
+    },
+    /// The robot with its meshes did not validate again (a defect of the rig: reading meshes
+    /// changes no value the validation checks).
+    #[error("the robot with its meshes does not validate: {0}")]
+    Robot(RobotError),
 }
 
 /// `robot` with the triangles of every mesh of its seen geometry read (the rest unchanged), and
@@ -71,7 +78,7 @@ pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<(Robot, Vec<PathBuf>), M
             else {
                 continue;
             };
-            let fail = |path: Option<PathBuf>, reason: String| MeshError {
+            let fail = |path: Option<PathBuf>, reason: String| MeshError::Mesh {
                 link: name.clone(),
                 element: format!("{kind} {}", i + 1),
                 filename: filename.clone(),
@@ -116,11 +123,5 @@ pub fn load(robot: &Robot, paths: &MeshPaths) -> Result<(Robot, Vec<PathBuf>), M
         robot.materials().to_vec(),
     )
     .map(|robot| (robot, files))
-    .map_err(|e| MeshError {
-        link: String::new(),
-        element: String::new(),
-        filename: String::new(),
-        path: None,
-        reason: format!("the robot with its meshes does not validate: {e}"),
-    })
+    .map_err(MeshError::Robot)
 }
