@@ -279,7 +279,7 @@ fn package_paths_are_found_through_ros_package_path() {
     let (ok, stderr) = run(None);
     assert!(ok, "{stderr}");
     assert!(
-        stderr.contains("note: arm.urdf: 1 mesh shape not read (meshes = \"ignore\""),
+        stderr.contains("note: arm.urdf: 1 mesh shape is kept in written URDFs but not used for physics or occlusion (meshes = \"ignore\")"),
         "{stderr}"
     );
     let summary = std::fs::read_to_string(d.join("results/screen/summary.json")).unwrap();
@@ -473,4 +473,58 @@ fn shards_hash_the_meshes_and_merge_refuses_a_changed_one() {
     std::fs::write(&stl, text).unwrap();
     let (ok, _, stderr) = common::run_rig(d, &merge);
     assert!(ok, "{stderr}");
+}
+
+/// `rig synth` reads a bare URDF's meshes (relative to the URDF) unless `--meshes ignore`: a
+/// mesh wall before the head's plates hides every view.
+#[test]
+fn synth_reads_meshes_unless_told_not_to() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = std::fs::read_to_string(common::head_urdf()).unwrap();
+    let at = head.find("<link name=\"base_link\">").unwrap();
+    let close = at + head[at..].find("</link>").unwrap();
+    // The cube stretched to 0.01 × 20 × 20 m, 0.4 m before the head.
+    let wall = r#"<collision><origin xyz="0.4 0 0"/><geometry><mesh filename="meshes/box.stl" scale="0.08 160 160"/></geometry></collision>"#;
+    std::fs::write(
+        d.join("walled.urdf"),
+        format!("{}{wall}{}", &head[..close], &head[close..]),
+    )
+    .unwrap();
+    let synth = |extra: &[&str]| {
+        let mut args = vec![
+            "synth",
+            "--urdf",
+            "walled.urdf",
+            "--out",
+            "w.csv",
+            "--camera",
+            "gaussian",
+        ];
+        args.extend(extra);
+        common::run_rig(d, &args)
+    };
+    let (ok, _, stderr) = synth(&[]);
+    assert!(!ok);
+    assert!(
+        stderr.contains(&format!(
+            "walled.urdf: link 'base_link' collision 2: mesh 'meshes/box.stl': {}: cannot read: No such file or directory (os error 2); --meshes ignore skips meshes",
+            Path::new("meshes/box.stl").display()
+        )),
+        "{stderr}"
+    );
+    copy_box(d, "meshes/box.stl");
+    let (ok, _, stderr) = synth(&[]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("plate_left: 0 of 139 views measured")
+            && stderr.contains("hidden by base_link"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = synth(&["--meshes", "ignore"]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stderr.contains("note: walled.urdf: 1 mesh shape is kept in written URDFs but not used for physics or occlusion (--meshes ignore)"),
+        "{stderr}"
+    );
 }

@@ -304,6 +304,17 @@ pub struct SynthArgs {
     /// Image noise of the `gaussian` camera, pixels per coordinate (default 0.1).
     #[arg(long, value_parser = number)]
     pub noise_px: Option<f64>,
+    /// `load`: read the URDF's meshes (relative to the URDF, `package://` through
+    /// ROS_PACKAGE_PATH), which hide targets from --camera and --tracker; `ignore`: skip them.
+    #[arg(long, value_enum, default_value_t = MeshesArg::Load)]
+    pub meshes: MeshesArg,
+}
+
+/// Whether `rig synth` reads the robot's meshes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MeshesArg {
+    Load,
+    Ignore,
 }
 
 /// A number flag: finite, and not so small that it reads as 0.

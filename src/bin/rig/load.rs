@@ -12,7 +12,32 @@ use rig::model::robot::Robot;
 /// The robot of a URDF file.
 pub fn urdf(path: &Path) -> Result<Robot> {
     let robot = rig::model::urdf::load(path)?;
-    mesh_note(path, &robot, false);
+    mesh_note(path, &robot, BARE);
+    Ok(robot)
+}
+
+/// The robot of a URDF file with its meshes read when `meshes` (found relative to the URDF and
+/// through `ROS_PACKAGE_PATH`), for a command that casts rays without a scenario (`rig synth`).
+pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
+    let robot = rig::model::urdf::load(path)?;
+    if !meshes || robot.mesh_count() == 0 {
+        mesh_note(path, &robot, "--meshes ignore");
+        return Ok(robot);
+    }
+    let paths = rig::model::mesh::MeshPaths {
+        urdf_dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        packages: Default::default(),
+        ros_package_path: std::env::var_os("ROS_PACKAGE_PATH")
+            .map(|v| rig::model::mesh::MeshPaths::split_ros_package_path(&v))
+            .unwrap_or_default(),
+    };
+    let (robot, _) = rig::model::mesh::load(&robot, &paths).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {e}; --meshes ignore skips meshes",
+            rig::check::escape(&path.display().to_string())
+        )
+    })?;
+    mesh_note(path, &robot, NONE_SEEN);
     Ok(robot)
 }
 
@@ -20,41 +45,53 @@ pub fn urdf(path: &Path) -> Result<Robot> {
 pub fn scenario(file: &Path) -> Result<ScenarioSet> {
     let path = rig::experiment::scenario::resolve(file);
     let set = rig::experiment::scenario::load(&path)?;
-    mesh_note(&set.points[0].robot_path, &set.points[0].robot, true);
+    let robot = &set.points[0].robot;
+    let why = if any_seen_mesh(robot) {
+        "meshes = \"ignore\""
+    } else {
+        NONE_SEEN
+    };
+    mesh_note(&set.points[0].robot_path, robot, why);
     Ok(set)
 }
 
-/// Says once per file what becomes of the robot's mesh geometry: a scenario's robot has its
-/// meshes read (they hide targets; `meshes = "ignore"` skips them), a bare URDF's are not read.
-/// No mesh takes part in physics.
-fn mesh_note(path: &Path, robot: &Robot, scenario: bool) {
+/// Says once per file what becomes of the robot's mesh geometry: how many mesh shapes were read
+/// (they hide targets), or that none was and why (`unread`). No mesh takes part in physics.
+fn mesh_note(path: &Path, robot: &Robot, unread: &str) {
     let n = robot.mesh_count();
     if n == 0 {
         return;
     }
     let file = rig::check::escape(&path.display().to_string()).into_owned();
-    let shapes = |n: usize| format!("{n} mesh shape{}", if n == 1 { "" } else { "s" });
     let read = robot.loaded_mesh_count();
-    let text = if !scenario {
+    let text = if read == 0 {
         format!(
-            "{} kept in written URDFs but not used for physics or occlusion (commands given a bare URDF read no mesh; a scenario's robot's meshes hide targets: docs/guide/meshes.md)",
+            "{} kept in written URDFs but not used for physics or occlusion ({unread})",
             if n == 1 {
                 "1 mesh shape is".to_string()
             } else {
                 format!("{n} mesh shapes are")
             }
         )
-    } else if read == 0 {
-        format!(
-            "{} not read (meshes = \"ignore\", or none is seen geometry): no mesh hides a target",
-            shapes(n)
-        )
     } else {
         format!(
-            "{} of {} read: they hide targets (line of sight, camera occlusion, rendered images) but take no part in physics",
-            read,
-            shapes(n)
+            "{read} of {n} mesh shape{} read: they hide targets (line of sight, camera occlusion, rendered images) but take no part in physics",
+            if n == 1 { "" } else { "s" }
         )
     };
     let _ = writeln!(std::io::stderr().lock(), "note: {file}: {text}");
+}
+
+/// Why a bare URDF's meshes were not read.
+const BARE: &str =
+    "this command reads no mesh; a scenario's robot's meshes hide targets: docs/guide/meshes.md";
+/// Why meshes read were none.
+const NONE_SEEN: &str =
+    "none is a link's seen geometry: its collision elements, or its visual ones where it has none";
+
+/// Whether some link's seen geometry is a mesh.
+fn any_seen_mesh(robot: &Robot) -> bool {
+    (robot.links().iter())
+        .flat_map(|l| l.seen_geometry())
+        .any(|g| matches!(g.shape, rig::model::robot::Shape::Mesh { .. }))
 }

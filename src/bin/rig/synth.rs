@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 
-use crate::args::{CameraArg, SynthArgs};
+use crate::args::{CameraArg, MeshesArg, SynthArgs};
 use crate::load;
 use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
 use rig::measure::instrument::Instrument;
@@ -36,7 +36,7 @@ pub fn run(args: &SynthArgs) -> Result<String> {
         outputs.push(Destination::File(&paths.nominal));
     }
     rig::report::output::check_destinations(&outputs, std::slice::from_ref(&args.urdf))?;
-    let nominal = load::urdf(&args.urdf)?;
+    let nominal = load::urdf_with_meshes(&args.urdf, args.meshes == MeshesArg::Load)?;
     if let Some(home) = &args.home {
         let mut configs =
             crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home")?;

@@ -45,7 +45,7 @@ pub(super) fn load_robot(
         keys.error(
             "robot",
             format!(
-                "{}: {e}",
+                "{}: {e}; meshes = \"ignore\" in the scenario skips meshes",
                 crate::check::escape(&robot_path.display().to_string())
             ),
         )

@@ -10,7 +10,8 @@
 //! [`crate::check::MAX_LENGTH_M`]); a robot's meshes together hold at most
 //! [`crate::check::MAX_ROBOT_MESH_TRIANGLES`] triangles. A file named twice with the same scale is
 //! read once. Every failure is a [`MeshError`] naming the link, the element, the filename as
-//! written and the path tried, and saying that `meshes = "ignore"` skips meshes.
+//! written and the path tried; the caller adds how to skip meshes (a scenario's
+//! `meshes = "ignore"`, `rig synth --meshes ignore`).
 
 pub mod paths;
 pub mod read;
@@ -31,7 +32,7 @@ pub enum MeshError {
     /// `visual 1`), the mesh's filename as the URDF writes it and what went wrong (starting with
     /// the path tried, when there was one).
     #[error(
-        "link '{}' {element}: mesh '{}': {}; meshes = \"ignore\" in the scenario skips meshes",
+        "link '{}' {element}: mesh '{}': {}",
         escape(link),
         escape(filename),
         escape(reason)
