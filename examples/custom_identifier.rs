@@ -39,6 +39,7 @@ impl Identifier for MyIdentifier {
                 model,
                 fits: start.fits,
                 compensation: None,
+                held: Vec::new(),
             },
             refine: Some(report),
         })

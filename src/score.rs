@@ -126,7 +126,7 @@ fn end_moves_with(model: &CpcModel, e: usize, k: usize) -> bool {
 
 /// Scores `identified` against `truth` (same joints, in the same measurement frame) at the
 /// held-out configurations `configs`. Ends are matched by name; ends the identified model lacks
-/// are left out.
+/// are left out, and so are the axis errors of joints that move no end (held joints).
 pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64>]) -> TruthScore {
     assert_eq!(identified.dof(), truth.dof(), "models of different robots");
     let pairs: Vec<(usize, usize)> = truth
@@ -172,7 +172,9 @@ pub fn against_truth(identified: &CpcModel, truth: &CpcModel, configs: &[Vec<f64
             }
         }
     }
+    // A joint that moves no end (a held one) has no axis error the ends could tell.
     let joints = (0..n)
+        .filter(|&k| (0..truth.ends.len()).any(|e| end_moves_with(truth, e, k)))
         .map(|k| JointError {
             joint: truth.joints[k].name.clone(),
             direction_rad: rms(&dir_err[k]),

@@ -296,14 +296,14 @@ pub fn study(
             let mut plan = s.plan.clone();
             plan.samples_per_joint = n;
             if plan.poses.is_some() {
-                plan.poses = Some(n * s.robot.dof());
+                plan.poses = Some(n * plan.calibrated_count(s.robot.dof()));
             }
             (n, predict(s, &plan))
         })
         .collect();
     let other_kind = {
         let mut plan = s.plan.clone();
-        let dof = s.robot.dof().max(1);
+        let dof = plan.calibrated_count(s.robot.dof()).max(1);
         let kind = match plan.poses {
             None => {
                 plan.poses = Some(plan.samples_per_joint * dof);

@@ -139,6 +139,7 @@ impl Identifier for ExternalCommand {
                 model,
                 fits: Vec::new(),
                 compensation: None,
+                held: Vec::new(),
             },
             refine: None,
         })

@@ -8,6 +8,9 @@
 //! joints before it at random values within their swept ranges; then `test_configurations`
 //! held-out configurations drawn uniformly within the test ranges. Random values come from the
 //! seed's configuration stream ([`crate::truth::random::stream::CONFIGURATIONS`]), in that order.
+//! A held joint ([`Plan::held`]: one that moves no target, [`joints_moving_no_end`]) has no
+//! sweep and stays at its home in every command; no value is drawn for it, so the other joints'
+//! values are those the same robot without it would get.
 //!
 //! A joint approached [`Approach::Unidirectional`] reaches every commanded value by a final move
 //! in the + direction, as in the unidirectional positioning tests of ISO 230-2: each command is
@@ -56,6 +59,11 @@ pub struct Plan {
     /// within the ranges, every joint at once (`plan.kind = "poses"`; the `pose` group).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub poses: Option<usize>,
+    /// The held joints (configuration indices, ascending): joints that move no target. Each
+    /// stays at its `home` value in every command (calibration, test and waypoint) and has no
+    /// calibration group; its range and approach are not used.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<usize>,
 }
 
 /// How a joint reaches its commanded values.
@@ -125,8 +133,37 @@ impl Plan {
             move_earlier_joints,
             approach: vec![Approach::Direct; robot.dof()],
             poses: None,
+            held: Vec::new(),
         }
     }
+
+    /// Whether movable joint `m` is held (see [`Plan::held`]).
+    pub fn is_held(&self, m: usize) -> bool {
+        self.held.contains(&m)
+    }
+
+    /// The number of calibrated (not held) joints of a robot of `dof` movable joints.
+    pub fn calibrated_count(&self, dof: usize) -> usize {
+        dof - self.held.len()
+    }
+
+    /// A value drawn uniformly within `range` for joint `m`, or its home when it is held (no
+    /// draw: the other joints' draws are those of the same robot without it).
+    fn draw(&self, rng: &mut Rng, m: usize, range: &JointRange) -> f64 {
+        if self.is_held(m) {
+            self.home[m]
+        } else {
+            uniform(rng, range.lower, range.upper)
+        }
+    }
+}
+
+/// The movable joints of `robot` that move none of `ends` (configuration indices, ascending):
+/// the joints a plan holds.
+pub fn joints_moving_no_end(robot: &Robot, ends: &[LinkIndex]) -> Vec<usize> {
+    (0..robot.dof())
+        .filter(|&m| !ends.iter().any(|&e| robot.link_moves_with(e, m)))
+        .collect()
 }
 
 /// A number of calibration samples per joint the rig does not accept.
@@ -196,10 +233,8 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut out = Vec::new();
     let m_count = plan.samples_per_joint;
     for i in 0..plan.poses.unwrap_or(0) {
-        let q: Vec<f64> = plan
-            .ranges
-            .iter()
-            .map(|r| uniform(&mut rng, r.lower, r.upper))
+        let q: Vec<f64> = (plan.ranges.iter().enumerate())
+            .map(|(m, r)| plan.draw(&mut rng, m, r))
             .collect();
         out.push(Command {
             group: Group::Pose,
@@ -208,7 +243,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
             q,
         });
     }
-    for k in (0..robot.dof()).filter(|_| plan.poses.is_none()) {
+    for k in (0..robot.dof()).filter(|&k| plan.poses.is_none() && !plan.is_held(k)) {
         let JointRange {
             lower: lo,
             upper: hi,
@@ -232,10 +267,8 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         }
     }
     for i in 0..plan.test_configurations {
-        let q = plan
-            .test_ranges
-            .iter()
-            .map(|r| uniform(&mut rng, r.lower, r.upper))
+        let q = (plan.test_ranges.iter().enumerate())
+            .map(|(m, r)| plan.draw(&mut rng, m, r))
             .collect::<Vec<f64>>();
         out.push(Command {
             group: Group::Test,

@@ -103,6 +103,7 @@ struct PlanBits {
     /// Each joint's approach: 0 direct, 1 unidirectional, 2 bidirectional, with its pre-travel.
     approach: Vec<(u8, Bits)>,
     poses: Option<usize>,
+    held: Vec<usize>,
 }
 
 impl PhysicsIdentity {
@@ -165,6 +166,7 @@ impl PlanBits {
             move_earlier_joints,
             approach,
             poses,
+            held,
         } = p;
         let approach_bits = |a: &Approach| match *a {
             Approach::Direct => (0, Bits::from(0.0)),
@@ -180,6 +182,7 @@ impl PlanBits {
             move_earlier_joints: *move_earlier_joints,
             approach: approach.iter().map(approach_bits).collect(),
             poses: *poses,
+            held: held.clone(),
         }
     }
 }

@@ -86,6 +86,7 @@ pub fn base_first(
         model,
         fits,
         compensation: None,
+        held: Vec::new(),
     })
 }
 

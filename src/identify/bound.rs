@@ -11,6 +11,7 @@
 use nalgebra::{Cholesky, DMatrix, Vector3};
 
 use crate::identify::IdentifyError;
+use crate::identify::held::Hold;
 use crate::identify::likelihood::{
     JointTerms, Layout, Rows, normal_equations, point_and_columns, rank_check,
 };
@@ -49,6 +50,7 @@ pub enum BoundError {
 /// RMS held-out position error over `test_configs` and every end, metres. An error when the
 /// rows carry no covariances, a row cannot be used, or the information is rank deficient (see
 /// [`crate::identify::likelihood`]): a plan that cannot determine the model has no bound.
+/// The joints the rows hold ([`Hold`]) are no parameters of it.
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
@@ -58,6 +60,22 @@ pub fn bound_rms(
     if !data.has_covariance() {
         return Err(BoundError::NoCovariance);
     }
+    match Hold::of(robot, data)? {
+        None => plain_bound_rms(truth, robot, data, test_configs),
+        Some(hold) => {
+            let tests: Vec<Vec<f64>> = test_configs.iter().map(|q| hold.configuration(q)).collect();
+            plain_bound_rms(&hold.model(truth), &hold.robot, &hold.data(data), &tests)
+        }
+    }
+}
+
+/// [`bound_rms`] with every movable joint a parameter.
+fn plain_bound_rms(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Result<f64, BoundError> {
     let layout = Layout::of(truth);
     let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);

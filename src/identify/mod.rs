@@ -13,12 +13,15 @@
 //! * [`refine`]: the maximum-likelihood refinement from Method-I (docs/MATH.md §7).
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
+//! * [`held`]: the joints the data hold (moving no measured end, at one value), which every
+//!   method leaves out and the identified model keeps at their nominal.
 
 pub mod base_first;
 pub mod bound;
 pub mod checks;
 pub mod compensated;
 pub mod fit;
+pub mod held;
 pub mod identifier;
 pub mod likelihood;
 pub mod lm;
@@ -112,8 +115,24 @@ impl Method {
 }
 
 /// Runs `method` on `data` for `robot` (only its structure is used): the identified model, with
-/// the refinement's report when the method refines.
+/// the refinement's report when the method refines. The joints the data hold
+/// ([`held::Hold`]) are left out of the identification and keep their nominal parameters.
 pub fn run(
+    method: Method,
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Result<(Identification, Option<RefineReport>), IdentifyError> {
+    let Some(hold) = held::Hold::of(robot, data)? else {
+        return run_method(method, robot, data);
+    };
+    let (mut id, report) = run_method(method, &hold.robot, &hold.data(data))?;
+    id.model = hold.expand(&id.model, robot)?;
+    id.held = hold.held;
+    Ok((id, report))
+}
+
+/// Runs `method` on `data` for `robot`, every movable joint calibrated.
+fn run_method(
     method: Method,
     robot: &Robot,
     data: &MeasurementSet,
@@ -142,6 +161,21 @@ pub enum IdentifyError {
         "joint '{joint}': no measured end moves with it (ends in the data: {ends}), so it cannot be calibrated"
     )]
     NoEnd { joint: String, ends: String },
+    #[error(
+        "joint '{joint}' moves no measured end (ends in the data: {ends}), so it cannot be calibrated, and it is not held at one value either: group '{group_a}' sample {sample_a} has it at {}, group '{group_b}' sample {sample_b} at {}. Keep it at one value in every row (it is then held: left at its nominal), or measure an end it moves",
+        show(*.value_a),
+        show(*.value_b)
+    )]
+    NotHeld {
+        joint: String,
+        ends: String,
+        group_a: String,
+        sample_a: u64,
+        value_a: f64,
+        group_b: String,
+        sample_b: u64,
+        value_b: f64,
+    },
     #[error(
         "group '{joint}': {usable} usable samples, at least 3 are needed (a sample is usable when it measures every end that moves with the joint: {ends})"
     )]
@@ -346,6 +380,9 @@ pub struct Identification {
     /// The identified non-geometric model (compensated method only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub compensation: Option<compensated::Compensation>,
+    /// The joints the data hold ([`held`]): not identified, kept at their nominal in `model`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<held::HeldJoint>,
 }
 
 /// The names of `links`, joined with commas.

@@ -178,6 +178,7 @@ pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, Ide
         model: CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?,
         fits: Vec::new(),
         compensation: None,
+        held: Vec::new(),
     })
 }
 

@@ -59,6 +59,9 @@ struct ModelJson<'a> {
     /// The compensated method's identified compliance and backlash.
     #[serde(skip_serializing_if = "Option::is_none")]
     compensation: Option<&'a crate::identify::compensated::Compensation>,
+    /// The joints the data hold (kept at their nominal in `model`).
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    held: &'a [crate::identify::held::HeldJoint],
 }
 
 /// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
@@ -81,6 +84,7 @@ pub fn write_files(
         truth: outcome.truth.as_ref().map(|(_, t)| t),
         refinement: outcome.refinement.as_ref(),
         compensation: id.compensation.as_ref(),
+        held: &id.held,
     };
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
     let urdf =
@@ -123,6 +127,7 @@ pub fn text(
         data.group(Group::Test).count()
     );
     out.push_str(&fits_table(nominal, &outcome.identification));
+    out.push_str(&held_lines(&outcome.identification.held));
     if let Some(r) = &outcome.refinement {
         out.push_str(&refinement_line(r));
     }
@@ -148,6 +153,29 @@ pub fn text(
         }
         None => out.push_str("(use --out DIR to write calibrated.urdf and model.json)\n"),
     }
+    out
+}
+
+/// The joints the data hold, each with its value: nothing when none is.
+pub fn held_lines(held: &[crate::identify::held::HeldJoint]) -> String {
+    let mut out = String::new();
+    if held.is_empty() {
+        return out;
+    }
+    out.push_str("held joints (not calibrated, kept at their nominal in the model):\n");
+    for h in held {
+        let (value, unit) = match h.motion {
+            Motion::Rotary => (h.value.to_degrees(), "deg"),
+            Motion::Linear => (h.value * 1e3, "mm"),
+        };
+        let _ = writeln!(
+            out,
+            "    {:<14} held at {} {unit}: moves no measured end, one value in every row",
+            h.joint,
+            crate::check::show(value)
+        );
+    }
+    out.push('\n');
     out
 }
 

@@ -84,10 +84,46 @@ pub struct QuantitySummary {
     pub reason: Option<String>,
 }
 
+/// A joint the plan holds: it moves no target, so it is neither swept nor calibrated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HeldSummary {
+    pub joint: String,
+    /// Where it stays in every command, degrees (revolute joints) or mm (prismatic ones).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value_mm: Option<f64>,
+    /// Why it is held: `moves no target`.
+    pub reason: &'static str,
+}
+
+/// Why a plan holds a joint, as reports say it.
+pub const HELD_REASON: &str = "moves no target";
+
+/// The joints the plan of `s` holds, with their values in user units.
+pub fn held_joints(s: &crate::experiment::scenario::Scenario) -> Vec<HeldSummary> {
+    use crate::model::robot::Motion;
+    (s.plan.held.iter())
+        .map(|&m| {
+            let value = s.plan.home[m] / s.robot.movable_motion(m).user_scale();
+            let rotary = s.robot.movable_motion(m) == Motion::Rotary;
+            HeldSummary {
+                joint: s.robot.movable(m).name.clone(),
+                value_deg: rotary.then_some(value),
+                value_mm: (!rotary).then_some(value),
+                reason: HELD_REASON,
+            }
+        })
+        .collect()
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PointSummary {
     /// The swept key's value at this point.
     pub value: Option<f64>,
+    /// The joints the plan holds (none: every movable joint is calibrated).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<HeldSummary>,
     pub trials: usize,
     pub views_measured: usize,
     pub views_commanded: usize,
@@ -158,6 +194,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         .collect();
     PointSummary {
         value: set.sweep.as_ref().map(|(_, v)| v[p]),
+        held: held_joints(&set.points[p]),
         trials: trials.len(),
         views_measured: trials.iter().map(|t| t.views_measured).sum(),
         views_commanded: trials.iter().map(|t| t.views_commanded).sum(),

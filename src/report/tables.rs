@@ -107,6 +107,7 @@ fn value_cell(p: &PointSummary) -> String {
 /// The summary tables printed on stdout.
 pub fn tables(summary: &Summary) -> String {
     let mut out = heading(summary);
+    out.push_str(&held_table(summary));
     out.push_str(&error_table(summary));
     out.push_str(&lost_views_table(summary));
     out.push_str(&bound_table(summary));
@@ -132,6 +133,31 @@ fn lost_views_table(summary: &Summary) -> String {
         );
         for l in &p.lost_views {
             let _ = writeln!(out, "    {:<14} {:>7}  {}", l.group, l.views, l.cause);
+        }
+    }
+    out
+}
+
+/// The joints held at every point (of a sweep) that holds any: each with its value and why.
+/// Nothing when every movable joint is calibrated.
+fn held_table(summary: &Summary) -> String {
+    let mut out = String::new();
+    for p in summary.points.iter().filter(|p| !p.held.is_empty()) {
+        let at = match (&summary.sweep_key, p.value) {
+            (Some(k), Some(v)) => format!(" at {k} = {v}"),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            out,
+            "\nheld joints{at} (not swept, not calibrated: one value in every command):"
+        );
+        for h in &p.held {
+            let value = match (h.value_deg, h.value_mm) {
+                (Some(v), _) => format!("{v} deg"),
+                (None, Some(v)) => format!("{v} mm"),
+                (None, None) => String::new(),
+            };
+            let _ = writeln!(out, "    {:<14} held at {value}: {}", h.joint, h.reason);
         }
     }
     out

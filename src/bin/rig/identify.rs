@@ -103,7 +103,10 @@ fn invariants(nominal: &Robot, id: &Identification) -> Result<Vec<InvariantCompa
         })
         .collect::<Result<_>>()?;
     let nominal_model = CpcModel::from_robot(nominal, &Isometry3::identity(), &end_links)?;
-    Ok(score::compare_invariants(&nominal_model, &id.model))
+    // A held joint keeps its nominal: its axes tell nothing of the data.
+    let mut pairs = score::compare_invariants(&nominal_model, &id.model);
+    pairs.retain(|p| !id.held.iter().any(|h| h.joint == p.joint));
+    Ok(pairs)
 }
 
 /// The identified model scored against the true robot of `path` at the data's test

@@ -231,7 +231,7 @@ fn validate(
     let world_from_root =
         targets::validate_placement(&keys, raw.placement.as_ref(), &robot, &ends, distance_m)?;
     check_methods_measured(&keys, &methods, &measurement)?;
-    let plan = plan::validate_plan(&keys, &raw.plan, &robot, physics.as_ref())?;
+    let plan = plan::validate_plan(&keys, &raw.plan, &robot, &ends, physics.as_ref())?;
     check_methods_planned(&keys, &methods, &plan)?;
     Ok(Scenario {
         name: name.to_string(),

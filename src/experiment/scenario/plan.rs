@@ -6,14 +6,16 @@ use super::keys::Keys;
 use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
 use crate::check::{self, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
-use crate::model::robot::{JointRange, Motion, Robot};
+use crate::model::robot::{JointRange, LinkIndex, Motion, Robot};
 use crate::truth::nongeometric::NonGeometric;
 
-/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach.
+/// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach;
+/// the joints that move none of `ends` held (at their home or `hold_deg`/`hold_mm`).
 pub(super) fn validate_plan(
     keys: &Keys,
     p: &RawPlan,
     robot: &Robot,
+    ends: &[LinkIndex],
     physics: Option<&NonGeometric>,
 ) -> Result<Plan, ScenarioError> {
     plan::check_samples_per_joint(p.samples_per_joint)
@@ -35,19 +37,31 @@ pub(super) fn validate_plan(
         ));
     }
     keys.movable_names("plan.joints", p.joints.keys(), robot)?;
+    let held = plan::joints_moving_no_end(robot, ends);
     let mut ranges = Vec::with_capacity(robot.dof());
     let mut home = robot.home();
     for (m, home_m) in home.iter_mut().enumerate() {
         let joint = robot.movable(m);
         let mut range = plan::swept_range(robot, m, p.range_fraction);
         if let Some(jp) = p.joints.get(&joint.name) {
-            let key = format!("plan.joints.{}", joint.name);
-            let motion = robot.movable_motion(m);
-            if let Some(given) = joint_range(keys, &key, jp, motion, joint.range())? {
-                range = given;
-            }
-            if let Some(given) = joint_home(keys, &key, jp, motion, joint.range())? {
-                *home_m = given;
+            let own = JointKeys {
+                keys,
+                key: format!("plan.joints.{}", joint.name),
+                robot,
+                m,
+                jp,
+            };
+            if held.contains(&m) {
+                *home_m = own.held_home(*home_m)?;
+            } else {
+                own.refuse_hold(ends)?;
+                let (motion, limits) = (robot.movable_motion(m), joint.range());
+                if let Some(given) = joint_range(keys, &own.key, jp, motion, limits)? {
+                    range = given;
+                }
+                if let Some(given) = joint_home(keys, &own.key, jp, motion, limits)? {
+                    *home_m = given;
+                }
             }
         }
         ranges.push(range);
@@ -72,18 +86,28 @@ pub(super) fn validate_plan(
         home,
         move_earlier_joints: p.move_earlier_joints,
         approach: Vec::new(),
-        poses: plan_poses(keys, p, robot)?,
+        poses: plan_poses(keys, p, robot.dof() - held.len(), !held.is_empty())?,
+        held,
     };
     plan.approach = (0..robot.dof())
-        .map(|m| joint_approach(keys, p, robot, m, physics, &plan))
+        .map(|m| match plan.is_held(m) {
+            true => Ok(Approach::Direct),
+            false => joint_approach(keys, p, robot, m, physics, &plan),
+        })
         .collect::<Result<_, _>>()?;
     Ok(plan)
 }
 
 /// `plan.kind` and `plan.poses`: `None` for the joint-by-joint groups (`"joints"`), else the
 /// number of random configurations (`"poses"`; by default as many as the joint-by-joint plan
-/// would measure, `samples_per_joint` per movable joint).
-fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, ScenarioError> {
+/// would measure, `samples_per_joint` per calibrated joint, of which there are `calibrated`;
+/// `held`: some joints are held).
+fn plan_poses(
+    keys: &Keys,
+    p: &RawPlan,
+    calibrated: usize,
+    held: bool,
+) -> Result<Option<usize>, ScenarioError> {
     let kind = p.kind.known(|other| {
         keys.error(
             "plan.kind",
@@ -105,15 +129,16 @@ fn plan_poses(keys: &Keys, p: &RawPlan, robot: &Robot) -> Result<Option<usize>, 
                     "is for joint-by-joint plans: in a poses plan every joint moves".into(),
                 ));
             }
-            let n = p.poses.unwrap_or(p.samples_per_joint * robot.dof());
+            let n = p.poses.unwrap_or(p.samples_per_joint * calibrated);
             let per_joint = plan::MIN_SAMPLES_PER_JOINT..=check::MAX_SAMPLES_PER_JOINT;
-            let dof = robot.dof().max(1);
+            let dof = calibrated.max(1);
+            let which = if held { "calibrated" } else { "movable" };
             let (min, max) = (per_joint.start() * dof, per_joint.end() * dof);
             if !(min..=max).contains(&n) {
                 return Err(keys.error(
                     "plan.poses",
                     format!(
-                        "must be from {min} to {max}, {} to {} per movable joint of the {dof} (got {n})",
+                        "must be from {min} to {max}, {} to {} per {which} joint of the {dof} (got {n})",
                         per_joint.start(),
                         per_joint.end()
                     ),
@@ -380,5 +405,93 @@ fn key_of_kind<T>(
             format!("unexpected {what}_deg (a prismatic joint takes {what}_mm)"),
         )),
         _ => Ok(None),
+    }
+}
+
+/// The table `[plan.joints.NAME]` of movable joint `m` (`key` its name).
+struct JointKeys<'a> {
+    keys: &'a Keys<'a>,
+    key: String,
+    robot: &'a Robot,
+    m: usize,
+    jp: &'a RawJointPlan,
+}
+
+impl JointKeys<'_> {
+    /// The value a held joint stays at: `hold_deg`/`hold_mm` (by its kind) or `home_deg`/
+    /// `home_mm` (not both), within its limits, else `home`; its keys for sweeping and
+    /// approaching refused (it does not move).
+    fn held_home(&self, home: f64) -> Result<f64, ScenarioError> {
+        let (keys, key, jp) = (self.keys, &self.key, self.jp);
+        let joint = self.robot.movable(self.m);
+        let motion = self.robot.movable_motion(self.m);
+        let unused = [
+            ("range_deg", jp.range_deg.is_some(), "swept"),
+            ("range_mm", jp.range_mm.is_some(), "swept"),
+            ("approach", jp.approach.is_some(), "moved"),
+            ("pre_travel_deg", jp.pre_travel_deg.is_some(), "moved"),
+            ("pre_travel_mm", jp.pre_travel_mm.is_some(), "moved"),
+        ];
+        if let Some((unit_key, _, what)) = unused.iter().find(|(_, given, _)| *given) {
+            return Err(keys.error(
+                &format!("{key}.{unit_key}"),
+                format!(
+                    "joint '{}' moves no target, so it is held (at its home, or at {}), not {what}",
+                    joint.name,
+                    match motion {
+                        Motion::Rotary => "hold_deg",
+                        Motion::Linear => "hold_mm",
+                    }
+                ),
+            ));
+        }
+        let hold = key_of_kind(keys, key, "hold", motion, jp.hold_deg, jp.hold_mm)?;
+        let given_home = joint_home(keys, key, jp, motion, joint.range())?;
+        let Some((shown, unit_key)) = hold else {
+            return Ok(given_home.unwrap_or(home));
+        };
+        if given_home.is_some() {
+            return Err(keys.error(
+                key,
+                format!(
+                    "give {unit_key} or home_{}, not both: a held joint stays at its home",
+                    &unit_key[5..]
+                ),
+            ));
+        }
+        let v = shown * motion.user_scale();
+        let limits = joint.range();
+        if !limits.contains(v) {
+            let scale = motion.user_scale();
+            return Err(keys.error(
+                &format!("{key}.{unit_key}"),
+                format!(
+                    "{} leaves the joint's limits [{}, {}]",
+                    given(shown),
+                    show(limits.lower / scale),
+                    show(limits.upper / scale)
+                ),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Refuses `hold_deg`/`hold_mm` on a joint that moves one of `ends` (it is calibrated).
+    fn refuse_hold(&self, ends: &[LinkIndex]) -> Result<(), ScenarioError> {
+        let unit_key = match (self.jp.hold_deg, self.jp.hold_mm) {
+            (Some(_), _) => "hold_deg",
+            (None, Some(_)) => "hold_mm",
+            (None, None) => return Ok(()),
+        };
+        let robot = self.robot;
+        let moved = ends.iter().find(|&&e| robot.link_moves_with(e, self.m));
+        let target = moved.map_or(String::new(), |&e| robot.link(e).name.clone());
+        Err(self.keys.error(
+            &format!("{}.{unit_key}", self.key),
+            format!(
+                "joint '{}' moves target '{target}', so it is calibrated, not held (only a joint that moves no target is held)",
+                robot.movable(self.m).name
+            ),
+        ))
     }
 }

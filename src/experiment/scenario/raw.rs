@@ -289,6 +289,8 @@ pub(super) struct RawJointPlan {
     pub(super) range_mm: Option<RawRange>,
     pub(super) home_deg: Option<f64>,
     pub(super) home_mm: Option<f64>,
+    pub(super) hold_deg: Option<f64>,
+    pub(super) hold_mm: Option<f64>,
     pub(super) approach: Option<Choice<ApproachName>>,
     pub(super) pre_travel_deg: Option<f64>,
     pub(super) pre_travel_mm: Option<f64>,
