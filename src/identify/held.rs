@@ -11,11 +11,12 @@
 //! nominal robot's root frame), and [`crate::identify::Identification::held`] lists it.
 //!
 //! A joint that moves no measured end but changes value in the data can be neither calibrated
-//! nor held: that is an error naming it and two samples ([`IdentifyError::NotHeld`]).
+//! nor held: that is an error naming it and two samples ([`NotHeld`]).
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use crate::check::show;
 use crate::identify::checks::{STILL_TOLERANCE, check_data};
 use crate::identify::{IdentifyError, names};
 use crate::measure::measurement::{Group, MeasurementSet, Sample};
@@ -31,6 +32,27 @@ pub struct HeldJoint {
     pub motion: Motion,
     /// The value it keeps in every row, rad or m.
     pub value: f64,
+}
+
+/// A joint that moves no measured end but changes value in the data: it can be neither
+/// calibrated nor held. Two samples where its values differ are named.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "joint '{joint}' moves no measured end (ends in the data: {ends}), so it cannot be calibrated, and it is not held at one value either: group '{group_a}' sample {sample_a} has it at {}, group '{group_b}' sample {sample_b} at {}. Keep it at one value in every row (it is then held: left at its nominal), or measure an end it moves",
+    show(*.value_a),
+    show(*.value_b)
+)]
+pub struct NotHeld {
+    pub joint: String,
+    /// The measured ends, named.
+    pub ends: String,
+    pub group_a: String,
+    pub sample_a: u64,
+    /// Its value there, rad or m.
+    pub value_a: f64,
+    pub group_b: String,
+    pub sample_b: u64,
+    pub value_b: f64,
 }
 
 /// A robot with its held joints fixed, and the maps between its configurations and the full
@@ -73,7 +95,7 @@ impl Hold {
             if let Some(s) =
                 (data.samples.iter()).find(|s| (s.q[m] - first.q[m]).abs() > STILL_TOLERANCE)
             {
-                return Err(IdentifyError::NotHeld {
+                return Err(IdentifyError::NotHeld(Box::new(NotHeld {
                     joint: joint.name.clone(),
                     ends: ends(),
                     group_a: first.group.name(robot),
@@ -82,7 +104,7 @@ impl Hold {
                     group_b: s.group.name(robot),
                     sample_b: s.id,
                     value_b: s.q[m],
-                });
+                })));
             }
             held.push((m, first.q[m]));
         }

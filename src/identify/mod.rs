@@ -161,21 +161,9 @@ pub enum IdentifyError {
         "joint '{joint}': no measured end moves with it (ends in the data: {ends}), so it cannot be calibrated"
     )]
     NoEnd { joint: String, ends: String },
-    #[error(
-        "joint '{joint}' moves no measured end (ends in the data: {ends}), so it cannot be calibrated, and it is not held at one value either: group '{group_a}' sample {sample_a} has it at {}, group '{group_b}' sample {sample_b} at {}. Keep it at one value in every row (it is then held: left at its nominal), or measure an end it moves",
-        show(*.value_a),
-        show(*.value_b)
-    )]
-    NotHeld {
-        joint: String,
-        ends: String,
-        group_a: String,
-        sample_a: u64,
-        value_a: f64,
-        group_b: String,
-        sample_b: u64,
-        value_b: f64,
-    },
+    /// A joint moving no measured end that changes value in the data ([`held`]).
+    #[error(transparent)]
+    NotHeld(Box<held::NotHeld>),
     #[error(
         "group '{joint}': {usable} usable samples, at least 3 are needed (a sample is usable when it measures every end that moves with the joint: {ends})"
     )]

@@ -285,6 +285,7 @@ mod tests {
         listed.sort();
         assert_eq!(leaves, listed);
         let point = PointSummary {
+            held: Vec::new(),
             value: None, // the sweep value is where, not what: not a metric
             trials: 1,
             views_measured: 2,

@@ -232,6 +232,7 @@ impl rig::identify::identifier::Identifier for Refined {
                 model,
                 fits: start.fits,
                 compensation: None,
+                held: Vec::new(),
             },
             refine: Some(report),
         })

@@ -18,6 +18,7 @@ mod harden_cli;
 mod harden_data;
 mod harden_inputs;
 mod harden_urdf;
+mod held;
 mod identify;
 mod nothing_lost;
 mod physics;

@@ -38,34 +38,7 @@ pub(super) fn validate_plan(
     }
     keys.movable_names("plan.joints", p.joints.keys(), robot)?;
     let held = plan::joints_moving_no_end(robot, ends);
-    let mut ranges = Vec::with_capacity(robot.dof());
-    let mut home = robot.home();
-    for (m, home_m) in home.iter_mut().enumerate() {
-        let joint = robot.movable(m);
-        let mut range = plan::swept_range(robot, m, p.range_fraction);
-        if let Some(jp) = p.joints.get(&joint.name) {
-            let own = JointKeys {
-                keys,
-                key: format!("plan.joints.{}", joint.name),
-                robot,
-                m,
-                jp,
-            };
-            if held.contains(&m) {
-                *home_m = own.held_home(*home_m)?;
-            } else {
-                own.refuse_hold(ends)?;
-                let (motion, limits) = (robot.movable_motion(m), joint.range());
-                if let Some(given) = joint_range(keys, &own.key, jp, motion, limits)? {
-                    range = given;
-                }
-                if let Some(given) = joint_home(keys, &own.key, jp, motion, limits)? {
-                    *home_m = given;
-                }
-            }
-        }
-        ranges.push(range);
-    }
+    let (ranges, home) = ranges_and_homes(keys, p, robot, ends, &held)?;
     let test_ranges = match p.test_range_fraction {
         None => ranges.clone(),
         Some(f) if f > 0.0 && f <= 1.0 => (0..robot.dof())
@@ -96,6 +69,47 @@ pub(super) fn validate_plan(
         })
         .collect::<Result<_, _>>()?;
     Ok(plan)
+}
+
+/// Every joint's swept range and home: the central `range_fraction` of its limits and
+/// [`Robot::home`], or its own `[plan.joints.NAME]` keys; a joint in `held` (moving none of
+/// `ends`) at its hold.
+fn ranges_and_homes(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    ends: &[LinkIndex],
+    held: &[usize],
+) -> Result<(Vec<JointRange>, Vec<f64>), ScenarioError> {
+    let mut ranges = Vec::with_capacity(robot.dof());
+    let mut home = robot.home();
+    for (m, home_m) in home.iter_mut().enumerate() {
+        let joint = robot.movable(m);
+        let mut range = plan::swept_range(robot, m, p.range_fraction);
+        if let Some(jp) = p.joints.get(&joint.name) {
+            let own = JointKeys {
+                keys,
+                key: format!("plan.joints.{}", joint.name),
+                robot,
+                m,
+                jp,
+            };
+            if held.contains(&m) {
+                *home_m = own.held_home(*home_m)?;
+            } else {
+                own.refuse_hold(ends)?;
+                let (motion, limits) = (robot.movable_motion(m), joint.range());
+                if let Some(given) = joint_range(keys, &own.key, jp, motion, limits)? {
+                    range = given;
+                }
+                if let Some(given) = joint_home(keys, &own.key, jp, motion, limits)? {
+                    *home_m = given;
+                }
+            }
+        }
+        ranges.push(range);
+    }
+    Ok((ranges, home))
 }
 
 /// `plan.kind` and `plan.poses`: `None` for the joint-by-joint groups (`"joints"`), else the
