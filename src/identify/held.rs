@@ -6,9 +6,9 @@
 //! ([`crate::identify::run`]) and the Cramér–Rao bounds see the robot with that joint fixed at its
 //! value ([`Hold::robot`]) and the data without its column ([`Hold::data`]), so the identified
 //! parameters of every other joint are those of the same robot without it, bit for bit, and no
-//! check or rank test ever names it. The identified model then gets the held joint back with
-//! its nominal parameters ([`Hold::expand`]: those of the nominal robot's CPC model, in the
-//! nominal robot's root frame), and [`crate::identify::Identification::held`] lists it.
+//! check or rank test ever names it. The identified model then gets the held joint back where
+//! the nominal robot has it on its parent link ([`Hold::expand`]: the calibrated URDF keeps its
+//! nominal origin and axis), and [`crate::identify::Identification::held`] lists it.
 //!
 //! A joint that moves no measured end but changes value in the data can be neither calibrated
 //! nor held: that is an error naming it and two samples ([`NotHeld`]).
@@ -209,8 +209,8 @@ impl Hold {
     }
 
     /// The model of the full robot from `reduced`, a model of [`Hold::robot`]: its joints and
-    /// ends as identified, each held joint with the parameters of `nominal`'s CPC model (in its
-    /// root frame), unchanged.
+    /// ends as identified, each held joint where `nominal` has it on its parent link
+    /// ([`Hold::placed`]).
     pub fn expand(&self, reduced: &CpcModel, nominal: &Robot) -> Result<CpcModel, IdentifyError> {
         let nominal_model =
             CpcModel::from_robot(nominal, &Isometry3::identity(), &[]).map_err(|e| {
@@ -234,6 +234,52 @@ impl Hold {
                 ..e.clone()
             })
             .collect();
-        Ok(CpcModel { joints, ends })
+        Ok(self.placed(CpcModel { joints, ends }, nominal))
+    }
+
+    /// `model` with each held joint where `nominal` has it on its parent link, as the calibrated
+    /// robot ([`CpcModel::to_robot`]) places that link: its URDF frame at the nominal pose in
+    /// the calibrated parent link, so that the calibrated URDF keeps the held joint's nominal
+    /// origin and axis. `model` as it is (the held joints as in `nominal`'s CPC model, in its
+    /// root frame) when it cannot be exported.
+    fn placed(&self, mut model: CpcModel, nominal: &Robot) -> CpcModel {
+        let Ok(exported) = model.to_robot(nominal) else {
+            return model;
+        };
+        let zero = vec![0.0; nominal.dof()];
+        let (nominal_links, mut links) = (
+            nominal.root_from_links(&zero),
+            exported.root_from_links(&zero),
+        );
+        // Links below a held joint: chained from their parent link as in the nominal robot.
+        let mut below = vec![false; links.len()];
+        for &j in nominal.joint_order() {
+            let (p, c) = nominal.joint_links(j);
+            let held = nominal
+                .movable_index(j)
+                .is_some_and(|m| self.reduced_of[m].is_none());
+            if held || below[p.get()] {
+                below[c.get()] = true;
+                links[c] = links[p] * (nominal_links[p].inverse() * nominal_links[c]);
+            }
+        }
+        let mut moved: Vec<Isometry3<f64>> = Vec::with_capacity(model.dof());
+        for m in 0..model.dof() {
+            let parent = model.joints[m].parent;
+            let world_from_parent = parent.map_or(Isometry3::identity(), |p| moved[p]);
+            if self.reduced_of[m].is_none() {
+                let j = nominal.movable_joint(m);
+                let (p, _) = nominal.joint_links(j);
+                let world_from_urdf_joint = links[p] * nominal.joint(j).parent_from_joint;
+                model.joints[m] = CpcJoint::from_urdf_joint(
+                    nominal.joint(j),
+                    parent,
+                    &(world_from_parent.inverse() * world_from_urdf_joint),
+                    &nominal.movable_axis(m),
+                );
+            }
+            moved.push(world_from_parent * model.joints[m].parent_from_joint());
+        }
+        model
     }
 }

@@ -46,6 +46,41 @@ pub struct CpcJoint {
 }
 
 impl CpcJoint {
+    /// The CPC joint of the URDF movable joint `joint` (its unit `axis`), whose joint frame
+    /// sits at `parent_from_urdf_joint` in the moved frame of its parent `parent` (or the
+    /// measurement frame) at zero.
+    pub fn from_urdf_joint(
+        joint: &Joint,
+        parent: Option<usize>,
+        parent_from_urdf_joint: &Isometry3<f64>,
+        axis: &Unit<Vector3<f64>>,
+    ) -> CpcJoint {
+        let a = parent_from_urdf_joint.rotation * axis.into_inner();
+        let p = parent_from_urdf_joint.translation.vector;
+        let (sign, b) = if a.z < 0.0 { (-1.0, -a) } else { (1.0, a) };
+        let b = b.normalize();
+        let kind = if joint.kind.is_rotary() {
+            AxisKind::Revolute
+        } else {
+            AxisKind::Prismatic
+        };
+        let offset_m = match kind {
+            AxisKind::Revolute => {
+                let w = rotation_from_axis(&b).transpose() * p;
+                Vector2::new(w.x, w.y)
+            }
+            AxisKind::Prismatic => Vector2::zeros(),
+        };
+        CpcJoint {
+            name: joint.name.clone(),
+            kind,
+            parent,
+            axis: b,
+            offset_m,
+            sign,
+        }
+    }
+
     /// `V`: the parent's moved frame from this joint's frame.
     pub fn parent_from_joint(&self) -> Isometry3<f64> {
         let r = rotation_from_axis(&self.axis);
@@ -223,30 +258,12 @@ impl CpcModel {
             let (parent_link, _) = robot.joint_links(j_index);
             let world_from_urdf_joint = world_from_link[parent_link] * joint.parent_from_joint;
             let parent_from_urdf_joint = world_from_parent.inverse() * world_from_urdf_joint;
-            let a = parent_from_urdf_joint.rotation * robot.movable_axis(k).into_inner();
-            let p = parent_from_urdf_joint.translation.vector;
-            let (sign, b) = if a.z < 0.0 { (-1.0, -a) } else { (1.0, a) };
-            let b = b.normalize();
-            let kind = if joint.kind.is_rotary() {
-                AxisKind::Revolute
-            } else {
-                AxisKind::Prismatic
-            };
-            let offset_m = match kind {
-                AxisKind::Revolute => {
-                    let w = rotation_from_axis(&b).transpose() * p;
-                    Vector2::new(w.x, w.y)
-                }
-                AxisKind::Prismatic => Vector2::zeros(),
-            };
-            let cj = CpcJoint {
-                name: joint.name.clone(),
-                kind,
+            let cj = CpcJoint::from_urdf_joint(
+                joint,
                 parent,
-                axis: b,
-                offset_m,
-                sign,
-            };
+                &parent_from_urdf_joint,
+                &robot.movable_axis(k),
+            );
             moved.push(world_from_parent * cj.parent_from_joint());
             joints.push(cj);
         }

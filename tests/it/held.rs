@@ -116,8 +116,6 @@ fn load(path: &Path) -> ScenarioSet {
 /// `plain`, bit for bit, and scored alike; the finger kept the nominal model's parameters.
 fn assert_same_identification(set: &ScenarioSet, finger: &RunResult, plain: &RunResult) {
     let s = &set.points[0];
-    let nominal = CpcModel::from_robot(&s.robot, &Isometry3::identity(), &[]).unwrap();
-    let f = s.robot.movable_index_by_name("finger").unwrap();
     for (tf, tp) in finger.trials.iter().zip(&plain.trials) {
         assert_eq!(tf.world_from_root, tp.world_from_root);
         assert_eq!(tf.data.samples.len(), tp.data.samples.len());
@@ -142,12 +140,37 @@ fn assert_same_identification(set: &ScenarioSet, finger: &RunResult, plain: &Run
                 assert_eq!(a.model.joints[k], *j, "{what}: joint {}", j.name);
             }
             assert_eq!(a.model.ends, b.model.ends, "{what}");
-            assert_eq!(a.model.joints[f], nominal.joints[f], "{what}: the finger");
+            assert_finger_nominal_on_its_link(&a.model, &b.model, s, &what);
             assert_eq!(a.truth, b.truth, "{what}");
             assert_eq!(a.test, b.test, "{what}");
             assert_eq!(a.refine, b.refine, "{what}");
         }
     }
+}
+
+/// The calibrated robot of `finger` (a model of the arm with the finger) has every joint of
+/// `plain`'s calibrated robot as it has them, and the finger where the nominal has it on its
+/// link (origin and axis to 1e-12).
+fn assert_finger_nominal_on_its_link(
+    finger: &CpcModel,
+    plain: &CpcModel,
+    s: &rig::experiment::scenario::Scenario,
+    what: &str,
+) {
+    let with = finger.to_robot(&s.robot).unwrap();
+    let plain_robot = rig::model::urdf::parse(&arm_text(false), "plain.urdf").unwrap();
+    let without = plain.to_robot(&plain_robot).unwrap();
+    for j in without.joints() {
+        let k = with.joint_index(&j.name).unwrap();
+        assert_eq!(with.joint(k), j, "{what}: joint {}", j.name);
+    }
+    let k = with.joint_index("finger").unwrap();
+    let (got, nominal) = (with.joint(k), s.robot.joint(k));
+    let d = got.parent_from_joint.inverse() * nominal.parent_from_joint;
+    assert!(d.translation.vector.norm() < 1e-12, "{what}: {d}");
+    assert!(d.rotation.angle() < 1e-12, "{what}: {d}");
+    let (a, b) = (got.kind.axis().unwrap(), nominal.kind.axis().unwrap());
+    assert!((a.into_inner() - b.into_inner()).norm() < 1e-12, "{what}");
 }
 
 #[test]
