@@ -4,7 +4,6 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Isometry3;
 use rig::experiment::runner::RunResult;
 use rig::experiment::scenario::{self, ScenarioSet};
 use rig::identify::IdentifyError;
