@@ -266,7 +266,9 @@ pub fn study(
     target_m: Option<f64>,
 ) -> Design {
     let (planned, planned_nongeometric) = assess(s, &s.plan);
+    // A held joint's range is never swept: it has no table.
     let joints = (0..s.robot.dof())
+        .filter(|&m| !s.plan.is_held(m))
         .map(|m| {
             let rows = fractions
                 .iter()
@@ -342,7 +344,10 @@ fn recommend(
     target: f64,
 ) -> Recommendation {
     let mut plan = s.plan.clone();
-    for (m, table) in joints.iter().enumerate() {
+    for table in joints {
+        let Some(m) = s.robot.movable_index_by_name(&table.joint) else {
+            continue;
+        };
         if let Some(best) = table
             .rows
             .iter()
@@ -370,7 +375,7 @@ fn recommend(
     }
     plan.samples_per_joint = best.1;
     if reached {
-        for m in 0..s.robot.dof() {
+        for m in (0..s.robot.dof()).filter(|&m| !s.plan.is_held(m)) {
             let mut sorted: Vec<f64> = fractions.to_vec();
             sorted.sort_by(f64::total_cmp);
             for f in sorted {
@@ -385,6 +390,7 @@ fn recommend(
     }
     let (prediction, nongeometric) = assess(s, &plan);
     let ranges = (0..s.robot.dof())
+        .filter(|&m| !s.plan.is_held(m))
         .map(|m| {
             let (lo, unit) = display(s, m, plan.ranges[m].lower);
             let (hi, _) = display(s, m, plan.ranges[m].upper);

@@ -473,3 +473,24 @@ fn with_derived_physics_every_trial_runs_and_the_finger_is_held() {
     assert!(summary.points[0].bound_rms_mm.is_some());
     assert!(summary.points[0].bound_compensated_rms_mm.is_some());
 }
+
+#[test]
+fn rig_design_studies_the_calibrated_joints_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let (finger_file, plain_file) = write_pair(dir.path(), r#"["refined"]"#, "");
+    let (finger_set, plain_set) = (load(&finger_file), load(&plain_file));
+    let study = |set: &ScenarioSet| {
+        rig::experiment::design::study(&set.points[0], &[0.25, 0.5], &[10, 20], Some(1e-3))
+    };
+    let (with, without) = (study(&finger_set), study(&plain_set));
+    let names = |d: &rig::experiment::design::Design| -> Vec<String> {
+        d.joints.iter().map(|t| t.joint.clone()).collect()
+    };
+    assert_eq!(names(&with), names(&without));
+    assert_eq!(with.joints.len(), 6);
+    assert!(with.planned.bound_rms_m.is_some());
+    assert_eq!(with.planned.bound_rms_m, without.planned.bound_rms_m);
+    let recommended = with.recommendation.as_ref().unwrap();
+    assert!(recommended.ranges.iter().all(|r| r.0 != "finger"));
+    assert_eq!(recommended.plan.held, finger_set.points[0].plan.held);
+}
