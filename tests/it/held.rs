@@ -167,7 +167,7 @@ fn assert_finger_nominal_on_its_link(
     let (got, nominal) = (with.joint(k), s.robot.joint(k));
     let d = got.parent_from_joint.inverse() * nominal.parent_from_joint;
     assert!(d.translation.vector.norm() < 1e-12, "{what}: {d}");
-    assert!(d.rotation.angle() < 1e-12, "{what}: {d}");
+    assert!(d.rotation.imag().norm() < 1e-12, "{what}: {d}");
     let (a, b) = (got.kind.axis().unwrap(), nominal.kind.axis().unwrap());
     assert!((a.into_inner() - b.into_inner()).norm() < 1e-12, "{what}");
 }
@@ -493,4 +493,54 @@ fn rig_design_studies_the_calibrated_joints_only() {
     let recommended = with.recommendation.as_ref().unwrap();
     assert!(recommended.ranges.iter().all(|r| r.0 != "finger"));
     assert_eq!(recommended.plan.held, finger_set.points[0].plan.held);
+}
+
+#[test]
+fn a_held_joint_on_a_held_joint_is_held_at_its_hold_and_kept_nominal() {
+    let tip = r#"  <joint name="finger_tip" type="revolute">
+    <parent link="finger_link"/>
+    <child link="finger_tip_link"/>
+    <origin xyz="0.01 0 0.02" rpy="0.3 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="5" velocity="1"/>
+  </joint>
+  <link name="finger_tip_link"/>
+</robot>"#;
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = edited(&arm_text(true), &[("</robot>", tip)]);
+    std::fs::write(dir.path().join("tip.urdf"), urdf).unwrap();
+    let extra = "[plan.joints.finger]\nhold_mm = 30\n\n[plan.joints.finger_tip]\nhold_deg = 40\n";
+    let text = scenario_text("tip.urdf", r#"["point", "refined"]"#, "kinematic", extra);
+    let path = dir.path().join("tip.toml");
+    std::fs::write(&path, text).unwrap();
+    let set = load(&path);
+    let s = &set.points[0];
+    let (f, t) = (
+        s.robot.movable_index_by_name("finger").unwrap(),
+        s.robot.movable_index_by_name("finger_tip").unwrap(),
+    );
+    assert_eq!(s.plan.held, vec![f, t]);
+    let (result, summary) = run_and_summarise(&set, 2);
+    let printed = rig::report::tables(&summary);
+    assert!(printed.contains("    finger         held at 30 mm: moves no target\n"));
+    assert!(printed.contains("    finger_tip     held at 40 deg: moves no target\n"));
+    for m in &summary.points[0].methods {
+        assert_eq!(m.trials_ok, 3, "{}: {:?}", m.method, m.failures);
+    }
+    for trial in &result.trials {
+        assert!(trial.data.samples.iter().all(|x| x.q[f] == 0.03));
+        assert!((trial.data.samples.iter()).all(|x| x.q[t] == 40f64.to_radians()));
+        for m in &trial.methods {
+            let calibrated = m.result.as_ref().unwrap().model.to_robot(&s.robot).unwrap();
+            for name in ["finger", "finger_tip"] {
+                let k = s.robot.joint_index(name).unwrap();
+                let d = calibrated.joint(k).parent_from_joint.inverse()
+                    * s.robot.joint(k).parent_from_joint;
+                // CpcModel::to_robot turns each link onto its axis by nalgebra's
+                // `rotation_between`, whose acos is good to about 1.5e-8 rad near parallel.
+                assert!(d.translation.vector.norm() < 1e-9, "{name}: {d}");
+                assert!(d.rotation.imag().norm() < 1e-7, "{name}: {:?}", d.rotation);
+            }
+        }
+    }
 }
