@@ -236,8 +236,11 @@ pub struct Recommendation {
     /// Whether the target is reached; otherwise the plan is the best found.
     pub reached: bool,
     pub samples_per_joint: usize,
-    /// Per joint: (name, unit, lo, hi) in display units.
+    /// Per calibrated joint: (name, unit, lo, hi) in display units.
     pub ranges: Vec<(String, &'static str, f64, f64)>,
+    /// Per held joint: (name, unit, value) in display units.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<(String, &'static str, f64)>,
     pub prediction: Prediction,
     /// What the plan tells of the non-geometric quantities (as [`Design::planned_nongeometric`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -402,6 +405,12 @@ fn recommend(
         reached,
         samples_per_joint: plan.samples_per_joint,
         ranges,
+        held: (plan.held.iter())
+            .map(|&m| {
+                let (v, unit) = display(s, m, plan.home[m]);
+                (s.robot.movable(m).name.clone(), unit, v)
+            })
+            .collect(),
         prediction,
         nongeometric,
         plan,

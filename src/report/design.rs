@@ -293,7 +293,9 @@ fn samples_plot(run: &DesignRun) -> Result<String, ReportError> {
 /// quoted as TOML needs.
 pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     let mut joints = toml::Table::new();
-    for (m, (name, unit, lo, hi)) in r.ranges.iter().enumerate() {
+    // The ranges are the calibrated joints', in configuration order.
+    let calibrated = (0..r.plan.approach.len()).filter(|&m| !r.plan.is_held(m));
+    for (m, (name, unit, lo, hi)) in calibrated.zip(&r.ranges) {
         let mut joint = toml::Table::new();
         joint.insert(
             format!("range_{unit}"),
@@ -316,6 +318,11 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
             );
             joint.insert(format!("pre_travel_{unit}"), toml::Value::Float(shown));
         }
+        joints.insert(name.clone(), toml::Value::Table(joint));
+    }
+    for (name, unit, value) in &r.held {
+        let mut joint = toml::Table::new();
+        joint.insert(format!("hold_{unit}"), toml::Value::Float(*value));
         joints.insert(name.clone(), toml::Value::Table(joint));
     }
     let mut plan = toml::Table::new();

@@ -176,6 +176,7 @@ fn the_design_plan_csv_lists_each_waypoint_before_its_sample() {
         reached: true,
         samples_per_joint: 3,
         ranges: Vec::new(),
+        held: Vec::new(),
         prediction: rig::experiment::design::Prediction {
             bound_rms_m: None,
             compensated_rms_m: None,

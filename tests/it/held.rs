@@ -493,6 +493,14 @@ fn rig_design_studies_the_calibrated_joints_only() {
     let recommended = with.recommendation.as_ref().unwrap();
     assert!(recommended.ranges.iter().all(|r| r.0 != "finger"));
     assert_eq!(recommended.plan.held, finger_set.points[0].plan.held);
+    assert_eq!(recommended.held, vec![("finger".to_string(), "mm", 0.0)]);
+    // The plan to paste holds the finger and sweeps the others.
+    let toml = rig::report::design::plan_toml(recommended).unwrap();
+    let table: toml::Table = toml.parse().unwrap();
+    let joints = table["plan"]["joints"].as_table().unwrap();
+    assert_eq!(joints.len(), 7);
+    assert_eq!(joints["finger"].to_string(), "{ hold_mm = 0.0 }");
+    assert!(joints["wrist_3"].get("range_deg").is_some());
 }
 
 #[test]
