@@ -1,5 +1,7 @@
 //! `[plan]`: the counts, each joint's range and home, the test ranges, the kind (joint by joint
-//! or random poses) and each joint's approach, into the [`Plan`].
+//! or random poses) and each joint's approach, into the [`Plan`]; the joints that move no
+//! target held, each at its home or its `hold_deg`/`hold_mm` (the keys of its table checked:
+//! a hold only on a held joint, within its limits, and no range or approach on one).
 
 use super::error::ScenarioError;
 use super::keys::Keys;
