@@ -209,8 +209,9 @@ impl Hold {
     }
 
     /// The model of the full robot from `reduced`, a model of [`Hold::robot`]: its joints and
-    /// ends as identified, each held joint where `nominal` has it on its parent link
-    /// ([`Hold::placed`]).
+    /// ends as identified, each held joint where `nominal` has it on its parent link (its URDF
+    /// frame at the nominal pose in that link as the calibrated robot,
+    /// [`CpcModel::to_robot`], places it).
     pub fn expand(&self, reduced: &CpcModel, nominal: &Robot) -> Result<CpcModel, IdentifyError> {
         let nominal_model =
             CpcModel::from_robot(nominal, &Isometry3::identity(), &[]).map_err(|e| {
