@@ -303,7 +303,15 @@ pub fn identification_against_test_points(
     match &id.compensation {
         None => against_test_points(&id.model, robot, data),
         Some(c) => {
-            let points = c.end_points(&id.model, robot, data).ok()?;
+            // The compensation is of the calibrated joints: with joints held, of the robot
+            // with them fixed (crate::identify::held).
+            let points = match crate::identify::held::Hold::of(robot, data) {
+                Ok(Some(hold)) => {
+                    c.end_points(&hold.model(&id.model), &hold.robot, &hold.data(data))
+                }
+                _ => c.end_points(&id.model, robot, data),
+            }
+            .ok()?;
             against_test_points_with(&id.model, robot, data, |i, _| points[i].clone())
         }
     }

@@ -153,8 +153,8 @@ fn held_table(summary: &Summary) -> String {
         );
         for h in &p.held {
             let value = match (h.value_deg, h.value_mm) {
-                (Some(v), _) => format!("{v} deg"),
-                (None, Some(v)) => format!("{v} mm"),
+                (Some(v), _) => format!("{} deg", crate::check::show(v)),
+                (None, Some(v)) => format!("{} mm", crate::check::show(v)),
                 (None, None) => String::new(),
             };
             let _ = writeln!(out, "    {:<14} held at {value}: {}", h.joint, h.reason);

@@ -552,3 +552,125 @@ fn a_held_joint_on_a_held_joint_is_held_at_its_hold_and_kept_nominal() {
         }
     }
 }
+
+/// A fan on the head's base, declared first (so it is movable joint 0, before the table), on a
+/// branch that carries no plate.
+const FAN: &str = r#"  <joint name="fan" type="revolute">
+    <parent link="base_link"/>
+    <child link="fan_link"/>
+    <origin xyz="-0.1 0 0.05" rpy="0 0.4 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="2" velocity="1"/>
+  </joint>
+  <link name="fan_link"/>
+  <joint name="table_x" type="prismatic">"#;
+
+#[test]
+fn a_held_first_joint_on_the_heads_base_changes_no_method_of_the_head() {
+    let dir = tempfile::tempdir().unwrap();
+    let head = std::fs::read_to_string(crate_path("urdf/iis_head.urdf")).unwrap();
+    let with_fan = edited(
+        &head,
+        &[(r#"  <joint name="table_x" type="prismatic">"#, FAN)],
+    );
+    let mut sets = Vec::new();
+    for (stem, urdf) in [("fan", with_fan), ("head", head)] {
+        std::fs::write(dir.path().join(format!("{stem}.urdf")), urdf).unwrap();
+        // No spread of the truth: the fan's draws, which come first, then move nothing.
+        let text = format!(
+            r#"robot = "{stem}.urdf"
+seed = 2
+trials = 2
+methods = ["point", "pose-joint", "pose-all", "refined", "compensated"]
+
+[truth]
+origin_mm = 0.0
+origin_deg = 0.0
+axis_deg = 0.0
+encoder_deg = 0.0
+
+[nongeometric]
+preset = "kinematic"
+
+[camera]
+model = "gaussian"
+noise_px = 0.1
+
+[[targets]]
+link = "plate_left"
+
+[[targets]]
+link = "plate_right"
+
+[plan]
+samples_per_joint = 12
+test_configurations = 10
+
+[plan.joints.pan]
+range_deg = 45
+
+[plan.joints.fan]
+hold_deg = 30
+"#
+        );
+        // The head without the fan has no table for it.
+        let text = if stem == "head" {
+            text.replace("\n[plan.joints.fan]\nhold_deg = 30\n", "")
+        } else {
+            text
+        };
+        let path = dir.path().join(format!("{stem}.toml"));
+        std::fs::write(&path, text).unwrap();
+        sets.push(load(&path));
+    }
+    let s = &sets[0].points[0];
+    assert_eq!(s.robot.movable_index_by_name("fan"), Some(0));
+    assert_eq!(s.plan.held, vec![0]);
+    let (fan, summary) = run_and_summarise(&sets[0], 2);
+    let (head, _) = run_and_summarise(&sets[1], 2);
+    assert!(
+        rig::report::tables(&summary)
+            .contains("    fan            held at 30 deg: moves no target\n")
+    );
+    for m in &summary.points[0].methods {
+        assert_eq!(m.trials_ok, 2, "{}: {:?}", m.method, m.failures);
+    }
+    let calibrated_fan = |model: &CpcModel| {
+        let robot = model.to_robot(&s.robot).unwrap();
+        robot.joint(robot.joint_index("fan").unwrap()).clone()
+    };
+    let nominal_fan = s.robot.joint(s.robot.joint_index("fan").unwrap());
+    for (tf, th) in fan.trials.iter().zip(&head.trials) {
+        assert!(tf.data.samples.iter().all(|x| x.q[0] == 30f64.to_radians()));
+        assert_eq!(tf.bound_rms_m, th.bound_rms_m);
+        for (mf, mh) in tf.methods.iter().zip(&th.methods) {
+            let what = format!("trial {} {}", tf.trial, mf.method.name());
+            let (a, b) = (mf.result.as_ref().unwrap(), mh.result.as_ref().unwrap());
+            assert_eq!(
+                &a.model.joints[1..],
+                &shifted(&b.model).joints[..],
+                "{what}"
+            );
+            assert_eq!(a.model.ends, shifted(&b.model).ends, "{what}");
+            assert_eq!(a.truth, b.truth, "{what}");
+            assert_eq!(a.test, b.test, "{what}");
+            // The fan, on the measurement frame's root, where the nominal has it.
+            let got = calibrated_fan(&a.model);
+            let d = got.parent_from_joint.inverse() * nominal_fan.parent_from_joint;
+            assert!(d.translation.vector.norm() < 1e-9, "{what}: {d}");
+            assert!(d.rotation.imag().norm() < 1e-7, "{what}: {d}");
+        }
+    }
+}
+
+/// The head's model with every joint index one later (the fan's robot has it first).
+fn shifted(model: &CpcModel) -> CpcModel {
+    let mut m = model.clone();
+    for j in &mut m.joints {
+        j.parent = j.parent.map(|p| p + 1);
+    }
+    for e in &mut m.ends {
+        e.joint = e.joint.map(|k| k + 1);
+    }
+    m
+}
