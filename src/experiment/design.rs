@@ -236,8 +236,11 @@ pub struct Recommendation {
     /// Whether the target is reached; otherwise the plan is the best found.
     pub reached: bool,
     pub samples_per_joint: usize,
-    /// Per joint: (name, unit, lo, hi) in display units.
+    /// Per calibrated joint: (name, unit, lo, hi) in display units.
     pub ranges: Vec<(String, &'static str, f64, f64)>,
+    /// Per held joint: (name, unit, value) in display units.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<(String, &'static str, f64)>,
     pub prediction: Prediction,
     /// What the plan tells of the non-geometric quantities (as [`Design::planned_nongeometric`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -266,7 +269,9 @@ pub fn study(
     target_m: Option<f64>,
 ) -> Design {
     let (planned, planned_nongeometric) = assess(s, &s.plan);
+    // A held joint's range is never swept: it has no table.
     let joints = (0..s.robot.dof())
+        .filter(|&m| !s.plan.is_held(m))
         .map(|m| {
             let rows = fractions
                 .iter()
@@ -296,14 +301,14 @@ pub fn study(
             let mut plan = s.plan.clone();
             plan.samples_per_joint = n;
             if plan.poses.is_some() {
-                plan.poses = Some(n * s.robot.dof());
+                plan.poses = Some(n * plan.calibrated_count(s.robot.dof()));
             }
             (n, predict(s, &plan))
         })
         .collect();
     let other_kind = {
         let mut plan = s.plan.clone();
-        let dof = s.robot.dof().max(1);
+        let dof = plan.calibrated_count(s.robot.dof()).max(1);
         let kind = match plan.poses {
             None => {
                 plan.poses = Some(plan.samples_per_joint * dof);
@@ -342,7 +347,10 @@ fn recommend(
     target: f64,
 ) -> Recommendation {
     let mut plan = s.plan.clone();
-    for (m, table) in joints.iter().enumerate() {
+    for table in joints {
+        let Some(m) = s.robot.movable_index_by_name(&table.joint) else {
+            continue;
+        };
         if let Some(best) = table
             .rows
             .iter()
@@ -370,7 +378,7 @@ fn recommend(
     }
     plan.samples_per_joint = best.1;
     if reached {
-        for m in 0..s.robot.dof() {
+        for m in (0..s.robot.dof()).filter(|&m| !s.plan.is_held(m)) {
             let mut sorted: Vec<f64> = fractions.to_vec();
             sorted.sort_by(f64::total_cmp);
             for f in sorted {
@@ -385,6 +393,7 @@ fn recommend(
     }
     let (prediction, nongeometric) = assess(s, &plan);
     let ranges = (0..s.robot.dof())
+        .filter(|&m| !s.plan.is_held(m))
         .map(|m| {
             let (lo, unit) = display(s, m, plan.ranges[m].lower);
             let (hi, _) = display(s, m, plan.ranges[m].upper);
@@ -396,6 +405,12 @@ fn recommend(
         reached,
         samples_per_joint: plan.samples_per_joint,
         ranges,
+        held: (plan.held.iter())
+            .map(|&m| {
+                let (v, unit) = display(s, m, plan.home[m]);
+                (s.robot.movable(m).name.clone(), unit, v)
+            })
+            .collect(),
         prediction,
         nongeometric,
         plan,

@@ -10,6 +10,7 @@
 
 use nalgebra::{Cholesky, DMatrix, Vector3};
 
+use crate::identify::held::Hold;
 use crate::identify::likelihood::{
     JointTerms, Layout, Rows, normal_equations, parameter_names, point_and_columns, rank_check,
 };
@@ -51,6 +52,7 @@ pub enum BoundError {
 /// parameters undetermined ([`crate::identify::determined`]), the bound is the identifiable
 /// model's, the covariance of an estimate that keeps those directions fixed; unless a test
 /// point moves along one of them, which no plan with these rows bounds (an error naming it).
+/// The joints the rows hold ([`Hold`]) are no parameters of it.
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
@@ -60,6 +62,22 @@ pub fn bound_rms(
     if !data.has_covariance() {
         return Err(BoundError::NoCovariance);
     }
+    match Hold::of(robot, data)? {
+        None => plain_bound_rms(truth, robot, data, test_configs),
+        Some(hold) => {
+            let tests: Vec<Vec<f64>> = test_configs.iter().map(|q| hold.configuration(q)).collect();
+            plain_bound_rms(&hold.model(truth), &hold.robot, &hold.data(data), &tests)
+        }
+    }
+}
+
+/// [`bound_rms`] with every movable joint a parameter.
+fn plain_bound_rms(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+) -> Result<f64, BoundError> {
     let layout = Layout::of(truth);
     let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);

@@ -266,6 +266,7 @@ fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification
         model: CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?,
         fits: Vec::new(),
         compensation: None,
+        held: Vec::new(),
     })
 }
 
