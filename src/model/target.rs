@@ -9,7 +9,9 @@
 //! perturbation moves the target's mount as it moves every other joint origin.
 //!
 //! Without targets, the ends are the robot's leaf links that some joint moves (a leaf fixed to
-//! the root, such as a `base` frame, measures nothing about the joints).
+//! the root, such as a `base` frame, measures nothing about the joints) and no mimic joint
+//! moves. A target that a mimic joint moves is refused: the rig moves every joint on its own, so
+//! it cannot keep a mimic joint with the joint it follows.
 
 use nalgebra::Isometry3;
 
@@ -41,6 +43,15 @@ pub enum TargetError {
         "target {index} on link '{link}': no joint moves that link, so its measurements tell nothing about the joints"
     )]
     Unmoved { index: usize, link: String },
+    #[error(
+        "target {index} on link '{link}': joint '{joint}' moves that link and mimics joint '{leader}' in the URDF; the rig moves every joint on its own and cannot keep the two together: put the target on a link no mimic joint moves, or make '{joint}' fixed, or delete its <mimic> if it is driven on its own"
+    )]
+    MovedByMimic {
+        index: usize,
+        link: String,
+        joint: String,
+        leader: String,
+    },
     #[error("{count} targets; the rig handles at most {MAX_TARGETS}")]
     TooMany { count: usize },
     #[error("no target: give at least one")]
@@ -65,14 +76,27 @@ impl Target {
     }
 }
 
-/// The ends of `robot` when no target is given: its leaf links that some joint moves, in link
-/// order.
+/// The ends of `robot` when no target is given: its leaf links that some joint moves and no
+/// mimic joint moves, in link order.
 pub fn default_ends(robot: &Robot) -> Vec<LinkIndex> {
     robot
         .leaf_links()
         .into_iter()
-        .filter(|&l| robot.last_movable_of_link(l).is_some())
+        .filter(|&l| robot.last_movable_of_link(l).is_some() && mimic_above(robot, l).is_none())
         .collect()
+}
+
+/// The first joint with a `<mimic>` on the chain from `link` up to the root, if any.
+pub fn mimic_above(robot: &Robot, link: LinkIndex) -> Option<&Joint> {
+    let mut at = link;
+    while let Some(j) = robot.parent_joint(at) {
+        let joint = robot.joint(j);
+        if joint.mimic.is_some() {
+            return Some(joint);
+        }
+        at = robot.joint_links(j).0;
+    }
+    None
 }
 
 /// `robot` with a link for every target that needs one, and the link indices of the targets (the
@@ -100,6 +124,14 @@ pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex
             return Err(TargetError::Unmoved {
                 index,
                 link: t.link.clone(),
+            });
+        }
+        if let Some(j) = mimic_above(robot, carrier) {
+            return Err(TargetError::MovedByMimic {
+                index,
+                link: t.link.clone(),
+                joint: j.name.clone(),
+                leader: j.mimic.as_ref().map_or(String::new(), |m| m.joint.clone()),
             });
         }
         let mut name = t.end_name();
@@ -132,6 +164,7 @@ pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex
             child: name.clone(),
             parent_from_joint: t.link_from_target.unwrap_or_else(Isometry3::identity),
             dynamics: None,
+            mimic: None,
         });
     }
     let with =

@@ -1,5 +1,5 @@
-//! Reading the robots and scenarios the flags name, with the note every command gives about
-//! mesh geometry.
+//! Reading the robots and scenarios the flags name, with the notes every command gives about
+//! mesh geometry and mimic joints.
 
 use std::io::Write as _;
 use std::path::Path;
@@ -13,6 +13,7 @@ use rig::model::robot::Robot;
 pub fn urdf(path: &Path) -> Result<Robot> {
     let robot = rig::model::urdf::load(path)?;
     mesh_note(path, &robot);
+    mimic_note(path, &robot);
     Ok(robot)
 }
 
@@ -21,6 +22,7 @@ pub fn scenario(file: &Path) -> Result<ScenarioSet> {
     let path = rig::experiment::scenario::resolve(file);
     let set = rig::experiment::scenario::load(&path)?;
     mesh_note(&set.points[0].robot_path, &set.points[0].robot);
+    mimic_note(&set.points[0].robot_path, &set.points[0].robot);
     Ok(set)
 }
 
@@ -33,6 +35,26 @@ fn mesh_note(path: &Path, robot: &Robot) {
             "note: {}: {n} mesh shape{} kept in written URDFs but not used for physics or occlusion (only boxes, cylinders, capsules and spheres are)",
             rig::check::escape(&path.display().to_string()),
             if n == 1 { " is" } else { "s are" }
+        );
+    }
+}
+
+/// Says once per file which joints carry a `<mimic>`: the rig moves them on their own.
+fn mimic_note(path: &Path, robot: &Robot) {
+    let names: Vec<String> = (robot.joints().iter())
+        .filter_map(|j| {
+            j.mimic
+                .as_ref()
+                .map(|m| format!("'{}' (of '{}')", j.name, m.joint))
+        })
+        .collect();
+    if !names.is_empty() {
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "note: {}: mimic joint{} {}: the rig moves each joint on its own and refuses a target that a mimic joint moves",
+            rig::check::escape(&path.display().to_string()),
+            if names.len() == 1 { "" } else { "s" },
+            rig::check::escape(&names.join(", "))
         );
     }
 }

@@ -43,7 +43,9 @@ pub(super) fn validate_targets(
     crate::model::target::attach(robot, &targets).map_err(|e| {
         use crate::model::target::TargetError;
         let at = match &e {
-            TargetError::UnknownLink { index, .. } | TargetError::Unmoved { index, .. } => {
+            TargetError::UnknownLink { index, .. }
+            | TargetError::Unmoved { index, .. }
+            | TargetError::MovedByMimic { index, .. } => {
                 format!("targets[{index}].link")
             }
             TargetError::Duplicate { index, .. } | TargetError::Robot { index, .. } => {

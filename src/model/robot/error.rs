@@ -80,7 +80,9 @@ pub enum RobotError {
     SeveralRoots(String),
     #[error("joints {0} form a loop unreachable from the root")]
     Unreachable(String),
-    #[error("joint '{0}' has a zero or non-finite axis")]
+    #[error(
+        "joint '{0}' has a zero or non-finite axis: give <axis xyz> the direction it moves along or about, or make the joint fixed"
+    )]
     BadAxis(String),
     #[error(
         "joint '{joint}' has an empty or inverted range (lower limit {}, upper limit {}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed",
@@ -109,6 +111,9 @@ pub enum RobotError {
         element: String,
         problem: String,
     },
+    /// A `<mimic>` that names no movable joint, or whose numbers are out of range.
+    #[error("joint '{joint}': <mimic> {problem}")]
+    BadMimic { joint: String, problem: String },
     #[error("material '{material}': {problem}")]
     BadMaterial { material: String, problem: String },
     #[error(
@@ -156,6 +161,7 @@ impl RobotError {
             | E::BadAxis(joint)
             | E::BadLimits { joint, .. }
             | E::BadJoint { joint, .. }
+            | E::BadMimic { joint, .. }
             | E::TooFar { joint, .. } => first(NameKind::Joint, joint),
             E::BadLink { link, .. } => first(NameKind::Link, link),
             _ => return None,

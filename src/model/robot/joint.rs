@@ -222,6 +222,19 @@ pub struct Dynamics {
     pub friction: f64,
 }
 
+/// A URDF `<mimic>`: the joint's value is meant to be `multiplier × leader + offset`. The rig
+/// keeps it (and writes it back) but moves a mimic joint on its own, like any other joint: a
+/// target moved by one is refused ([`crate::model::target::attach`]), and a joint that moves no
+/// target only ever stays at one value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mimic {
+    /// The movable joint this one follows.
+    pub joint: String,
+    pub multiplier: f64,
+    /// In the joint's units (rad or m).
+    pub offset: f64,
+}
+
 /// One joint of the tree.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
@@ -235,6 +248,8 @@ pub struct Joint {
     /// The URDF `origin`: parent link frame from joint frame.
     pub parent_from_joint: Isometry3<f64>,
     pub dynamics: Option<Dynamics>,
+    /// The URDF `<mimic>` of a movable joint, if it has one.
+    pub mimic: Option<Mimic>,
 }
 
 impl Joint {

@@ -49,14 +49,16 @@ use nalgebra::{Isometry3, Unit, Vector3};
 pub use approach::{ApproachSide, MOVE_THRESHOLD, NotASide, track_approach};
 pub use error::{Culprit, NameKind, RobotError};
 pub use index::{JointIndex, LinkIndex};
-pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits, Motion, rotary_flag};
+pub use joint::{Dynamics, Joint, JointKind, JointRange, Limits, Mimic, Motion, rotary_flag};
 pub use link::{Geometry, Inertial, Link, Material, Shape};
 pub use names::{MEASUREMENT_FRAME_JOINT, MEASUREMENT_FRAME_LINK, is_reserved_name};
 pub use validate::MAX_SCALE;
 pub(crate) use validate::{bad_mass_properties, check_effort_velocity};
 
 use topology::Tree;
-use validate::{check_link, check_materials, check_measurement_frame, check_names, check_sizes};
+use validate::{
+    check_link, check_materials, check_measurement_frame, check_mimics, check_names, check_sizes,
+};
 
 /// A validated kinematic tree.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,6 +97,7 @@ impl Robot {
         check_names(&links, &joints)?;
         check_materials(&materials)?;
         let tree = Tree::connect(&links, &joints)?;
+        check_mimics(&joints)?;
         for link in &links {
             check_link(link)?;
         }
@@ -424,6 +427,7 @@ impl Robot {
             child: self.link(self.root).name.clone(),
             parent_from_joint: base_from_root,
             dynamics: None,
+            mimic: None,
         }];
         joints.extend(self.joints.iter().cloned());
         Robot::new(self.name.clone(), links, joints, self.materials.clone())

@@ -27,6 +27,7 @@ fn joint(name: &str, kind: JointKind, parent: &str, child: &str) -> Joint {
         child: child.into(),
         parent_from_joint: Isometry3::translation(0.0, 0.0, 0.1),
         dynamics: None,
+        mimic: None,
     }
 }
 

@@ -285,6 +285,49 @@ pub(super) fn check_joint(joint: &Joint) -> Result<(), RobotError> {
     Ok(())
 }
 
+/// Every `<mimic>` follows another movable joint of the robot, with a finite multiplier of at
+/// most [`MAX_MIMIC_MULTIPLIER`] in magnitude and an offset within the bound of the joint's
+/// limits.
+pub(super) fn check_mimics(joints: &[Joint]) -> Result<(), RobotError> {
+    use crate::check::{MAX_PRISMATIC_LIMIT_M, MAX_REVOLUTE_LIMIT_RAD};
+    for joint in joints {
+        let Some(m) = &joint.mimic else { continue };
+        let bad = |problem: String| RobotError::BadMimic {
+            joint: joint.name.clone(),
+            problem,
+        };
+        let leader = joints.iter().find(|j| j.name == m.joint);
+        if m.joint == joint.name || !leader.is_some_and(|l| l.kind.axis().is_some()) {
+            return Err(bad(format!(
+                "names joint '{}', which is not another movable joint of the robot: name the joint it follows, or delete <mimic>",
+                m.joint
+            )));
+        }
+        let (limit, unit) = match joint.kind {
+            JointKind::Prismatic { .. } => (MAX_PRISMATIC_LIMIT_M, " m"),
+            _ => (MAX_REVOLUTE_LIMIT_RAD, " rad"),
+        };
+        let problem = out_of_range(
+            m.multiplier,
+            -MAX_MIMIC_MULTIPLIER,
+            false,
+            MAX_MIMIC_MULTIPLIER,
+            "",
+        )
+        .map(|p| format!("multiplier {p}"))
+        .or_else(|| {
+            out_of_range(m.offset, -limit, false, limit, unit).map(|p| format!("offset {p}"))
+        });
+        if let Some(p) = problem {
+            return Err(bad(p));
+        }
+    }
+    Ok(())
+}
+
+/// The largest `<mimic multiplier>` magnitude the rig reads.
+pub const MAX_MIMIC_MULTIPLIER: f64 = 1e3;
+
 /// The robot is not empty, within [`crate::check::MAX_LINKS`] links (not counting the
 /// measurement-frame link the rig adds) and [`crate::check::MAX_MOVABLE_JOINTS`] movable
 /// joints, and its name has no control character.

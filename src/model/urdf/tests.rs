@@ -78,7 +78,10 @@ fn rejects_what_it_cannot_model() {
     );
     let mimic = TWO_LINK.replace("<axis", "<mimic joint=\"k\"/><axis");
     let e = parse(&mimic, "m.urdf").unwrap_err().to_string();
-    assert!(e.contains("mimic") && e.contains("'j'"), "{e}");
+    assert_eq!(
+        e,
+        "m.urdf:8:7: joint 'j': <mimic> names joint 'k', which is not another movable joint of the robot: name the joint it follows, or delete <mimic>"
+    );
     let zero = TWO_LINK.replace("0 0 2", "0 0 0");
     let e = parse(&zero, "z.urdf").unwrap_err().to_string();
     assert!(e.contains("'j'") && e.contains("axis"), "{e}");

@@ -7,8 +7,8 @@ use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use super::UrdfError;
 use super::outline::Outline;
 use crate::model::robot::{
-    Dynamics, Geometry, Inertial, Joint, JointKind, JointRange, Limits, Link, Material, Robot,
-    RobotError, Shape,
+    Dynamics, Geometry, Inertial, Joint, JointKind, JointRange, Limits, Link, Material, Mimic,
+    Robot, RobotError, Shape,
 };
 
 pub(super) fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<Robot, UrdfError> {
@@ -24,9 +24,10 @@ pub(super) fn from_urdf(urdf: urdf_rs::Robot, outline: &Outline<'_>) -> Result<R
     Robot::new(urdf.name, links, joints, materials).map_err(|e| outline.robot_error(e))
 }
 
-/// One joint in the rig's types; refuses the joint types and `mimic` the rig does not model
-/// and a movable joint's zero axis. A fixed joint's axis and limits, and a continuous joint's
-/// position limits, are dropped (their numbers have been checked in stage 1).
+/// One joint in the rig's types; refuses the joint types the rig does not model and a movable
+/// joint's zero axis. A fixed joint's axis, limits and `<mimic>`, and a continuous joint's
+/// position limits, are dropped (their numbers have been checked in stage 1). A movable joint's
+/// `<mimic>` is kept (multiplier 1 and offset 0 when not given); [`Robot::new`] checks it.
 fn joint_from_urdf(j: &urdf_rs::Joint, outline: &Outline<'_>) -> Result<Joint, UrdfError> {
     type Movable = fn(Unit<Vector3<f64>>, Limits) -> JointKind;
     let unsupported = |what: &str| UrdfError::Unsupported {
@@ -47,9 +48,6 @@ fn joint_from_urdf(j: &urdf_rs::Joint, outline: &Outline<'_>) -> Result<Joint, U
         urdf_rs::JointType::Planar => return Err(unsupported("a planar joint")),
         urdf_rs::JointType::Spherical => return Err(unsupported("a spherical joint")),
     };
-    if let Some(m) = &j.mimic {
-        return Err(unsupported(&format!("a mimic joint (of '{}')", m.joint)));
-    }
     let kind = match movable {
         None => JointKind::Fixed,
         Some(make) => {
@@ -82,6 +80,15 @@ fn joint_from_urdf(j: &urdf_rs::Joint, outline: &Outline<'_>) -> Result<Joint, U
             damping: d.damping,
             friction: d.friction,
         }),
+        // A fixed joint does not move: its `<mimic>` means nothing and is dropped.
+        mimic: match (&j.mimic, kind) {
+            (_, JointKind::Fixed) | (None, _) => None,
+            (Some(m), _) => Some(Mimic {
+                joint: m.joint.clone(),
+                multiplier: m.multiplier.unwrap_or(1.0),
+                offset: m.offset.unwrap_or(0.0),
+            }),
+        },
     })
 }
 
@@ -129,6 +136,7 @@ fn shape_from_urdf(g: &urdf_rs::Geometry) -> Shape {
     }
 }
 
+/// One link in the rig's types; shapes without extent ([`is_empty_shape`]) are dropped.
 fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
     let i = &l.inertial.inertia;
     let mass = l.inertial.mass.value;
@@ -156,6 +164,7 @@ fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
         visuals: l
             .visual
             .iter()
+            .filter(|v| !is_empty_shape(&v.geometry))
             .map(|v| Geometry {
                 name: v.name.clone(),
                 link_from_shape: pose_from_urdf(&v.origin),
@@ -166,6 +175,7 @@ fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
         collisions: l
             .collision
             .iter()
+            .filter(|c| !is_empty_shape(&c.geometry))
             .map(|c| Geometry {
                 name: c.name.clone(),
                 link_from_shape: pose_from_urdf(&c.origin),
@@ -174,4 +184,18 @@ fn link_from_urdf(l: &urdf_rs::Link) -> Result<Link, RobotError> {
             })
             .collect(),
     })
+}
+
+/// Whether a shape is a point, with nothing to draw or to hide anything behind: a box of sides
+/// 0 0 0, a sphere of radius 0, or a cylinder or capsule of radius and length 0 (upstream files
+/// give such placeholders). Such a shape is dropped; any other size is checked by
+/// [`Robot::new`] (a flat box or a line is refused there).
+fn is_empty_shape(g: &urdf_rs::Geometry) -> bool {
+    match g {
+        urdf_rs::Geometry::Box { size } => size.0 == [0.0; 3],
+        urdf_rs::Geometry::Sphere { radius } => *radius == 0.0,
+        urdf_rs::Geometry::Cylinder { radius, length }
+        | urdf_rs::Geometry::Capsule { radius, length } => *radius == 0.0 && *length == 0.0,
+        urdf_rs::Geometry::Mesh { .. } => false,
+    }
 }

@@ -176,7 +176,11 @@ fn joint_to_urdf(j: &Joint) -> urdf_rs::Joint {
             damping: clean(d.damping),
             friction: clean(d.friction),
         }),
-        mimic: None,
+        mimic: j.mimic.as_ref().map(|m| urdf_rs::Mimic {
+            joint: m.joint.clone(),
+            multiplier: Some(clean(m.multiplier)),
+            offset: Some(clean(m.offset)),
+        }),
         safety_controller: None,
     }
 }

@@ -174,8 +174,15 @@ impl Open {
     /// anything: a non-shape in `<geometry>`, a second shape, or a second of a unique child.
     pub(super) fn child_problem(&self, node: Node, name: &str, local: &str) -> Option<String> {
         if self.node == Node::Geometry && !SHAPES.contains(&local) {
+            let home = match local {
+                "origin" | "material" => {
+                    ": move it out of <geometry>, beside it in its <visual> or <collision>"
+                        .to_string()
+                }
+                _ => String::new(),
+            };
             return Some(format!(
-                "<{name}> is not a shape: <geometry> holds one of <{}>",
+                "<{name}> is not a shape: <geometry> holds one of <{}>{home}",
                 SHAPES.join(">, <")
             ));
         }
@@ -193,7 +200,10 @@ impl Open {
             if self.node == Node::Geometry {
                 "a second shape in <geometry>".to_string()
             } else {
-                format!("<{name}> given twice in <{}>", self.name)
+                format!(
+                    "<{name}> given twice in <{}>: delete the one you do not mean (ROS's parser reads the first; the rig does not guess)",
+                    self.name
+                )
             }
         })
     }
