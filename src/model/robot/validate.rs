@@ -297,7 +297,7 @@ pub(super) fn check_mimics(joints: &[Joint]) -> Result<(), RobotError> {
             problem,
         };
         let leader = joints.iter().find(|j| j.name == m.joint);
-        if m.joint == joint.name || !leader.is_some_and(|l| l.kind.axis().is_some()) {
+        if m.joint == joint.name || leader.is_none_or(|l| l.kind.axis().is_none()) {
             return Err(bad(format!(
                 "names joint '{}', which is not another movable joint of the robot: name the joint it follows, or delete <mimic>",
                 m.joint
