@@ -30,3 +30,4 @@ mod report;
 mod round_trip;
 mod scenario;
 mod shard;
+mod upstream;
