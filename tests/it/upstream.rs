@@ -3,6 +3,9 @@
 //! names the file, line, joint or link and says what to change. And the shipped public arm,
 //! `urdf/ur5/ur5.urdf`, loads as it is.
 
+// Upstream files round π (3.14159, 1.5708): these tests give those values on purpose.
+#![allow(clippy::approx_constant)]
+
 use nalgebra::Vector3;
 use rig::model::robot::{JointKind, JointRange, Mimic, Robot, Shape};
 use rig::model::target::{Target, TargetError, attach, default_ends};
