@@ -2,7 +2,7 @@
 //!
 //! This is the only module that sees `urdf-rs` types. It maps URDF elements one to one onto the
 //! rig's own types and rejects what the rig cannot model, naming the joint at fault:
-//! floating, planar and spherical joints, `mimic` joints, zero axes, and (through
+//! floating, planar and spherical joints, a movable joint's zero axis, and (through
 //! [`Robot::new`]) closed loops, a missing or ambiguous root, and every number out of its sane
 //! range (see [`crate::check`] and the `robot` module).
 //!
@@ -31,6 +31,11 @@
 //!    velocity, at the place they were checked when the rig dropped them. A fixed joint's
 //!    `<axis>` and `<limit>` and a continuous joint's position limits are dropped once their
 //!    numbers have been checked in stage 1: the rig's types have no place for them.
+//!
+//! Upstream forms with one meaning are read as they mean (docs/guide/robots.md lists them): a
+//! `<mimic>` is kept on its joint ([`crate::model::robot::Mimic`]), a fixed joint's axis and
+//! mimic are dropped, and point-sized placeholder shapes (a box of sides 0 0 0, a sphere of
+//! radius 0) are dropped.
 //!
 //! # Limitations
 //! * `calibration` and `safety_controller` elements are dropped (their numbers must still read).
