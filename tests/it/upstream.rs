@@ -193,7 +193,27 @@ fn travel_beyond_a_full_turn_is_legal_up_to_two_turns() {
     );
     assert_eq!(
         refusal(&beyond),
-        "up.urdf:6:3: joint 'j1': <limit> lower is -13 rad; it must be finite, ≥ -12.5664 and at most 12.5664 rad"
+        "up.urdf:6:3: joint 'j1': <limit> lower is -13 rad; it must be finite, ≥ -12.5664 and at most 12.5664 rad (two turns each way): a joint that turns without end is continuous"
+    );
+}
+
+#[test]
+fn a_revolute_joint_without_limits_is_refused_saying_what_to_change() {
+    let text = arm("revolute", r#"<axis xyz="0 0 1"/>"#, "");
+    assert_eq!(
+        refusal(&text),
+        "up.urdf:6:3: joint 'j1' has an empty or inverted range (lower limit 0, upper limit 0; URDF reads a <limit>, or its lower or upper, not given as 0): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed, and one that turns without end continuous"
+    );
+    // A "limit" of ±999999 rad (a mobile base's turning joint) is no limit.
+    let endless = arm(
+        "revolute",
+        r#"<axis xyz="0 0 1"/><limit lower="-999999" upper="999999" effort="10" velocity="1"/>"#,
+        "",
+    );
+    assert!(
+        refusal(&endless).ends_with("a joint that turns without end is continuous"),
+        "{}",
+        refusal(&endless)
     );
 }
 

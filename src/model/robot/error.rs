@@ -85,9 +85,10 @@ pub enum RobotError {
     )]
     BadAxis(String),
     #[error(
-        "joint '{joint}' has an empty or inverted range (lower limit {}, upper limit {}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed",
+        "joint '{joint}' has an empty or inverted range (lower limit {}, upper limit {}{}): a revolute or prismatic joint needs <limit> with lower < upper; make a joint that cannot move fixed, and one that turns without end continuous",
         crate::check::given(*.lower),
-        crate::check::given(*.upper)
+        crate::check::given(*.upper),
+        if *.lower == 0.0 && *.upper == 0.0 { "; URDF reads a <limit>, or its lower or upper, not given as 0" } else { "" }
     )]
     BadLimits {
         joint: String,

@@ -233,7 +233,12 @@ fn check_limits(joint: &Joint, limits: &Limits) -> Result<(), RobotError> {
     };
     let JointRange { lower, upper } = limits.range;
     for (v, name) in [(lower, "lower"), (upper, "upper")] {
-        if let Some(problem) = out_of_range(v, -limit, false, limit, unit) {
+        if let Some(mut problem) = out_of_range(v, -limit, false, limit, unit) {
+            if !matches!(joint.kind, JointKind::Prismatic { .. }) && v.abs() > limit {
+                problem.push_str(
+                    " (two turns each way): a joint that turns without end is continuous",
+                );
+            }
             return Err(RobotError::BadJoint {
                 joint: joint.name.clone(),
                 element: format!("<limit> {name}"),
