@@ -99,6 +99,31 @@ pub fn mimic_above(robot: &Robot, link: LinkIndex) -> Option<&Joint> {
     None
 }
 
+/// Target `index`'s link: a link of `robot` that some joint moves and no mimic joint moves.
+fn check_carrier(robot: &Robot, index: usize, t: &Target) -> Result<(), TargetError> {
+    let Some(carrier) = robot.link_index(&t.link) else {
+        return Err(TargetError::UnknownLink {
+            index,
+            link: t.link.clone(),
+        });
+    };
+    if robot.last_movable_of_link(carrier).is_none() {
+        return Err(TargetError::Unmoved {
+            index,
+            link: t.link.clone(),
+        });
+    }
+    if let Some(j) = mimic_above(robot, carrier) {
+        return Err(TargetError::MovedByMimic {
+            index,
+            link: t.link.clone(),
+            joint: j.name.clone(),
+            leader: j.mimic.as_ref().map_or(String::new(), |m| m.joint.clone()),
+        });
+    }
+    Ok(())
+}
+
 /// `robot` with a link for every target that needs one, and the link indices of the targets (the
 /// ends), in the targets' order.
 pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex>), TargetError> {
@@ -114,26 +139,7 @@ pub fn attach(robot: &Robot, targets: &[Target]) -> Result<(Robot, Vec<LinkIndex
     let mut joints: Vec<Joint> = robot.joints().to_vec();
     let mut names: Vec<String> = Vec::with_capacity(targets.len());
     for (index, t) in targets.iter().enumerate() {
-        let Some(carrier) = robot.link_index(&t.link) else {
-            return Err(TargetError::UnknownLink {
-                index,
-                link: t.link.clone(),
-            });
-        };
-        if robot.last_movable_of_link(carrier).is_none() {
-            return Err(TargetError::Unmoved {
-                index,
-                link: t.link.clone(),
-            });
-        }
-        if let Some(j) = mimic_above(robot, carrier) {
-            return Err(TargetError::MovedByMimic {
-                index,
-                link: t.link.clone(),
-                joint: j.name.clone(),
-                leader: j.mimic.as_ref().map_or(String::new(), |m| m.joint.clone()),
-            });
-        }
+        check_carrier(robot, index, t)?;
         let mut name = t.end_name();
         // A second unnamed target with an offset on one link: LINK_target_2, _3, ...
         if t.name.is_none() && t.link_from_target.is_some() {
