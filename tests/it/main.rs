@@ -33,3 +33,4 @@ mod round_trip;
 mod scenario;
 mod shard;
 mod undetermined;
+mod upstream;

@@ -1,5 +1,5 @@
-//! Reading the robots and scenarios the flags name, with the note every command gives about
-//! mesh geometry (a scenario's robot has its meshes read, a bare URDF's not).
+//! Reading the robots and scenarios the flags name, with the notes every command gives about
+//! mesh geometry (a scenario's robot has its meshes read, a bare URDF's not) and mimic joints.
 
 use std::io::Write as _;
 use std::path::Path;
@@ -13,6 +13,7 @@ use rig::model::robot::Robot;
 pub fn urdf(path: &Path) -> Result<Robot> {
     let robot = rig::model::urdf::load(path)?;
     mesh_note(path, &robot, BARE);
+    mimic_note(path, &robot);
     Ok(robot)
 }
 
@@ -22,6 +23,7 @@ pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
     let robot = rig::model::urdf::load(path)?;
     if !meshes || robot.mesh_count() == 0 {
         mesh_note(path, &robot, "--meshes ignore");
+        mimic_note(path, &robot);
         return Ok(robot);
     }
     let paths = rig::model::mesh::MeshPaths {
@@ -38,6 +40,7 @@ pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
         )
     })?;
     mesh_note(path, &robot, NONE_SEEN);
+    mimic_note(path, &robot);
     Ok(robot)
 }
 
@@ -52,6 +55,7 @@ pub fn scenario(file: &Path) -> Result<ScenarioSet> {
         NONE_SEEN
     };
     mesh_note(&set.points[0].robot_path, robot, why);
+    mimic_note(&set.points[0].robot_path, robot);
     Ok(set)
 }
 
@@ -94,4 +98,24 @@ fn any_seen_mesh(robot: &Robot) -> bool {
     (robot.links().iter())
         .flat_map(|l| l.seen_geometry())
         .any(|g| matches!(g.shape, rig::model::robot::Shape::Mesh { .. }))
+}
+
+/// Says once per file which joints carry a `<mimic>`: the rig moves them on their own.
+fn mimic_note(path: &Path, robot: &Robot) {
+    let names: Vec<String> = (robot.joints().iter())
+        .filter_map(|j| {
+            j.mimic
+                .as_ref()
+                .map(|m| format!("'{}' (of '{}')", j.name, m.joint))
+        })
+        .collect();
+    if !names.is_empty() {
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "note: {}: mimic joint{} {}: the rig moves each joint on its own and refuses a target that a mimic joint moves",
+            rig::check::escape(&path.display().to_string()),
+            if names.len() == 1 { "" } else { "s" },
+            rig::check::escape(&names.join(", "))
+        );
+    }
 }
