@@ -124,9 +124,22 @@ fn test_information(
     layout: &Layout,
     test_configs: &[Vec<f64>],
 ) -> Result<DMatrix<f64>, BoundError> {
+    let mut sum = DMatrix::zeros(layout.len, layout.len);
+    for_each_test_jacobian(truth, layout, test_configs, |g| sum += g.transpose() * g)?;
+    Ok(sum)
+}
+
+/// Calls `f` with the 3 × parameters Jacobian `G` of every end at every one of `test_configs`
+/// (configurations in order, ends in order); an error when a configuration does not fit the
+/// model.
+fn for_each_test_jacobian(
+    truth: &CpcModel,
+    layout: &Layout,
+    test_configs: &[Vec<f64>],
+    mut f: impl FnMut(&DMatrix<f64>),
+) -> Result<(), BoundError> {
     let terms = JointTerms::of(truth);
     let mut columns = vec![Vector3::zeros(); layout.len];
-    let mut sum = DMatrix::zeros(layout.len, layout.len);
     for (index, q) in test_configs.iter().enumerate() {
         if q.len() != truth.dof() {
             return Err(BoundError::TestConfiguration {
@@ -138,11 +151,10 @@ fn test_information(
         let moved = truth.world_from_moved(q);
         for e in 0..truth.ends.len() {
             point_and_columns(truth, layout, &terms, e, &moved, &mut columns);
-            let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
-            sum += g.transpose() * g;
+            f(&DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]));
         }
     }
-    Ok(sum)
+    Ok(())
 }
 
 /// The RMS held-out position error over `test_configs` and every end, metres, that the
@@ -156,26 +168,12 @@ pub(crate) fn held_out_rms(
     test_configs: &[Vec<f64>],
 ) -> Result<f64, BoundError> {
     let cov = cov.view((0, 0), (layout.len, layout.len));
-    let terms = JointTerms::of(truth);
-    let mut columns = vec![Vector3::zeros(); layout.len];
     let mut sum = 0.0;
     let mut n = 0.0;
-    for (index, q) in test_configs.iter().enumerate() {
-        if q.len() != truth.dof() {
-            return Err(BoundError::TestConfiguration {
-                index,
-                values: q.len(),
-                dof: truth.dof(),
-            });
-        }
-        let moved = truth.world_from_moved(q);
-        for e in 0..truth.ends.len() {
-            point_and_columns(truth, layout, &terms, e, &moved, &mut columns);
-            let g = DMatrix::from_fn(3, layout.len, |r, c| columns[c][r]);
-            sum += (&g * cov * g.transpose()).trace();
-            n += 1.0;
-        }
-    }
+    for_each_test_jacobian(truth, layout, test_configs, |g| {
+        sum += (g * cov * g.transpose()).trace();
+        n += 1.0;
+    })?;
     let rms = (sum / n).sqrt();
     if n == 0.0 {
         return Err(BoundError::NoTestPoint);
