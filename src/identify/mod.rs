@@ -193,7 +193,7 @@ pub enum IdentifyError {
         value_b: f64,
     },
     #[error(
-        "group '{joint}': the points of {ends} do not trace a circle about the joint: the fitted radius, {} mm, is within three times the fit residual of {} mm RMS (the points spread {} mm RMS about their mean). Either the calibration point lies on the joint's axis (move it off the axis) or the joint values do not match the points",
+        "group '{joint}': the points of {ends} do not trace a circle about the joint: the fitted radius, {} mm, is within three times the fit residual of {} mm RMS (the points spread {} mm RMS about their mean). Either the calibration point lies on the joint's axis, where no sweep helps (give it an offset across the axis, a target's xyz_mm, or use the refined method, which identifies what the data determine and names the rest), or the joint values do not match the points",
         show(*.radius_mm),
         show(*.residual_mm),
         show(*.spread_mm)

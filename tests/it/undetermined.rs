@@ -29,6 +29,13 @@ fn a_target_on_the_last_axis_is_refined_within_what_the_data_determine() {
     let e = rig::identify::point_method(&robot, &problem.data).unwrap_err();
     assert!(e.sweep_cannot_help(), "{e}");
     assert!(e.to_string().starts_with("group 'wrist_3'"), "{e}");
+    assert!(
+        e.to_string().contains(
+            "lies on the joint's axis, where no sweep helps (give it an offset across the axis"
+        ),
+        "{e}"
+    );
+    assert!(!e.to_string().contains("wider"), "{e}");
     let (id, report) = refined_method(&robot, &problem.data).unwrap();
     assert!(report.termination.converged(), "{report:?}");
     // What is left: wrist_3's axis (direction and location) with the tool point it carries.
