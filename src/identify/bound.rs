@@ -10,11 +10,12 @@
 
 use nalgebra::{Cholesky, DMatrix, Vector3};
 
-use crate::identify::held::Hold;
+use crate::identify::IdentifyError;
+use crate::identify::determined::{self, Determined};
+use crate::identify::held;
 use crate::identify::likelihood::{
     JointTerms, Layout, Rows, normal_equations, parameter_names, point_and_columns, rank_check,
 };
-use crate::identify::{IdentifyError, determined};
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -52,7 +53,7 @@ pub enum BoundError {
 /// parameters undetermined ([`crate::identify::determined`]), the bound is the identifiable
 /// model's, the covariance of an estimate that keeps those directions fixed; unless a test
 /// point moves along one of them, which no plan with these rows bounds (an error naming it).
-/// The joints the rows hold ([`Hold`]) are no parameters of it.
+/// The joints the rows hold ([`Hold`](held::Hold)) are no parameters of it.
 pub fn bound_rms(
     truth: &CpcModel,
     robot: &Robot,
@@ -62,13 +63,7 @@ pub fn bound_rms(
     if !data.has_covariance() {
         return Err(BoundError::NoCovariance);
     }
-    match Hold::of(robot, data)? {
-        None => plain_bound_rms(truth, robot, data, test_configs),
-        Some(hold) => {
-            let tests: Vec<Vec<f64>> = test_configs.iter().map(|q| hold.configuration(q)).collect();
-            plain_bound_rms(&hold.model(truth), &hold.robot, &hold.data(data), &tests)
-        }
-    }
+    held::without_held(truth, robot, data, test_configs, plain_bound_rms)
 }
 
 /// [`bound_rms`] with every movable joint a parameter.
@@ -81,12 +76,16 @@ fn plain_bound_rms(
     let layout = Layout::of(truth);
     let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);
-    let cov = match determined::subspace(&info, &parameter_names(truth, &layout)) {
-        None => {
-            rank_check(&info, truth, &layout)?;
+    let cov = match determined::determined(&info, &parameter_names(truth, &layout)) {
+        Some(Determined::Part(subspace)) => {
+            identifiable_covariance(truth, &layout, &info, &subspace, test_configs)?
+        }
+        every_or_none => {
+            if every_or_none.is_none() {
+                rank_check(&info, truth, &layout)?;
+            }
             Cholesky::new(info).ok_or(BoundError::Singular)?.inverse()
         }
-        Some(subspace) => identifiable_covariance(truth, &layout, &info, &subspace, test_configs)?,
     };
     held_out_rms(truth, &layout, &cov, test_configs)
 }
@@ -102,7 +101,7 @@ fn identifiable_covariance(
     test_configs: &[Vec<f64>],
 ) -> Result<DMatrix<f64>, BoundError> {
     let tests = test_information(truth, layout, test_configs)?;
-    if let Some((k, _)) = subspace.seen_by(info, &tests) {
+    if let Some((k, _)) = subspace.seen_by(&tests) {
         return Err(BoundError::Rows(IdentifyError::RankDeficient {
             parameters: subspace.undetermined[k].parameters.clone(),
             relative_singular_value: subspace.undetermined[k].relative_singular_value,

@@ -31,12 +31,24 @@ pub struct Subspace {
     pub directions: Vec<DVector<f64>>,
     /// The smallest relative singular value among the determined directions.
     pub smallest_determined: f64,
+    /// The scale of each column of the normal matrix it was split from (its diagonal, 1 where
+    /// that is not positive).
+    column_scales: Vec<f64>,
 }
 
-/// The determined subspace of the normal matrix `h` (columns called `names`), or `None` when
-/// the rows determine every direction: every column has a positive diagonal and every relative
-/// singular value of the column-scaled Jacobian is at least [`RCOND`].
-pub fn subspace(h: &DMatrix<f64>, names: &[String]) -> Option<Subspace> {
+/// What a normal matrix determines.
+#[derive(Debug, Clone)]
+pub enum Determined {
+    /// Every direction: every column has a positive diagonal and every relative singular value
+    /// of the column-scaled Jacobian is at least the threshold; the smallest of them.
+    All { relative_singular_value: f64 },
+    /// Some directions only.
+    Part(Subspace),
+}
+
+/// What the normal matrix `h` (columns called `names`) determines, at [`RCOND`]; `None` when its
+/// decomposition has no finite positive eigenvalue (the likelihood's rank check then says why).
+pub fn determined(h: &DMatrix<f64>, names: &[String]) -> Option<Determined> {
     below(h, names, RCOND)
 }
 
@@ -46,13 +58,19 @@ pub fn subspace(h: &DMatrix<f64>, names: &[String]) -> Option<Subspace> {
 /// noise, to relative singular values of about 1e-5 on the arm at 0.1 mm.
 pub const TURNED_RCOND: f64 = 1e-4;
 
-/// As [`subspace`], with `threshold` in place of [`RCOND`].
-pub fn below(h: &DMatrix<f64>, names: &[String], threshold: f64) -> Option<Subspace> {
+/// As [`determined`], with `threshold` in place of [`RCOND`].
+pub fn below(h: &DMatrix<f64>, names: &[String], threshold: f64) -> Option<Determined> {
     let split = Split::of(h)?;
     let left: Vec<usize> = (0..h.nrows())
         .filter(|&i| split.ratio(i) < threshold)
         .collect();
-    (!left.is_empty()).then(|| split.subspace(&left, names))
+    Some(if left.is_empty() {
+        Determined::All {
+            relative_singular_value: (0..h.nrows()).map(|i| split.ratio(i)).fold(1.0, f64::min),
+        }
+    } else {
+        Determined::Part(split.subspace(&left, names))
+    })
 }
 
 /// The eigen-decomposition of a normal matrix with its columns scaled to a unit diagonal.
@@ -121,21 +139,18 @@ impl Split {
                 .iter()
                 .map(|&i| self.ratio(i))
                 .fold(1.0, f64::min),
+            column_scales: self.d.clone(),
         }
     }
 }
 
 impl Subspace {
     /// The first undetermined direction that `other` (a normal matrix over other points, such
-    /// as the test points, in the same parameters as `h`, the normal matrix this subspace was
-    /// split from) sees: its relative singular value in `other`, column-scaled as `h` is, at
-    /// least [`RCOND`]. With its index in [`Subspace::undetermined`] and that value.
-    pub fn seen_by(&self, h: &DMatrix<f64>, other: &DMatrix<f64>) -> Option<(usize, f64)> {
-        let n = h.nrows();
-        let d: Vec<f64> = (0..n)
-            .map(|i| h[(i, i)])
-            .map(|v| if v.is_finite() && v > 0.0 { v } else { 1.0 })
-            .collect();
+    /// as the test points, in the same parameters as the one this subspace was split from)
+    /// sees: its relative singular value in `other`, column-scaled as that matrix is, at least
+    /// [`RCOND`]. With its index in [`Subspace::undetermined`] and that value.
+    pub fn seen_by(&self, other: &DMatrix<f64>) -> Option<(usize, f64)> {
+        let (n, d) = (other.nrows(), &self.column_scales);
         let scaled = DMatrix::from_fn(n, n, |i, j| other[(i, j)] / (d[i] * d[j]).sqrt());
         let largest = scaled.symmetric_eigen().eigenvalues.max();
         if !(largest.is_finite() && largest > 0.0) {
@@ -171,10 +186,26 @@ mod tests {
         (0..n).map(|i| format!("p{i}")).collect()
     }
 
+    /// The subspace of `h` (of `n` columns), which must leave a direction undetermined.
+    fn part(h: &DMatrix<f64>, n: usize) -> Subspace {
+        match determined(h, &names(n)) {
+            Some(Determined::Part(s)) => s,
+            other => panic!("{h}: {other:?}"),
+        }
+    }
+
     #[test]
     fn a_full_rank_matrix_has_no_undetermined_direction() {
         let h = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
-        assert!(subspace(&h, &names(2)).is_none());
+        let Some(Determined::All {
+            relative_singular_value,
+        }) = determined(&h, &names(2))
+        else {
+            panic!("{h} determines every direction");
+        };
+        // Scaled to a unit diagonal: [[1, a], [a, 1]], a = 1/√12, eigenvalues 1 ± a.
+        let a = 1.0 / 12f64.sqrt();
+        assert!((relative_singular_value - ((1.0 - a) / (1.0 + a)).sqrt()).abs() < 1e-15);
     }
 
     #[test]
@@ -182,7 +213,7 @@ mod tests {
         // Rows see p0 + p1 and p2, never p0 − p1.
         let j = DMatrix::from_row_slice(2, 3, &[1.0, 1.0, 0.0, 0.0, 0.0, 2.0]);
         let h = j.transpose() * &j;
-        let s = subspace(&h, &names(3)).unwrap();
+        let s = part(&h, 3);
         assert_eq!(s.basis.ncols(), 2);
         assert_eq!(s.undetermined.len(), 1);
         assert_eq!(s.undetermined[0].parameters, "p0 together with p1");
@@ -197,7 +228,7 @@ mod tests {
         }
         // A parameter with no influence at all is undetermined by itself.
         let h = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
-        let s = subspace(&h, &names(2)).unwrap();
+        let s = part(&h, 2);
         assert_eq!(s.undetermined[0].parameters, "p1");
         assert_eq!(s.basis.ncols(), 1);
         assert!((s.basis[(0, 0)].abs() - 1.0).abs() < 1e-15 && s.basis[(1, 0)] == 0.0);

@@ -55,6 +55,25 @@ pub struct NotHeld {
     pub value_b: f64,
 }
 
+/// `bound(truth, robot, data, test_configs)` on what `data` leave to calibrate: on the robot,
+/// data, model and test configurations without the joints the data hold ([`Hold`]) when there
+/// are any, else as given. How both Cramér–Rao bounds leave held joints out.
+pub(crate) fn without_held<T, E: From<IdentifyError>>(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    test_configs: &[Vec<f64>],
+    bound: impl FnOnce(&CpcModel, &Robot, &MeasurementSet, &[Vec<f64>]) -> Result<T, E>,
+) -> Result<T, E> {
+    match Hold::of(robot, data)? {
+        None => bound(truth, robot, data, test_configs),
+        Some(hold) => {
+            let tests: Vec<Vec<f64>> = test_configs.iter().map(|q| hold.configuration(q)).collect();
+            bound(&hold.model(truth), &hold.robot, &hold.data(data), &tests)
+        }
+    }
+}
+
 /// A robot with its held joints fixed, and the maps between its configurations and the full
 /// robot's.
 #[derive(Debug, Clone)]

@@ -20,7 +20,7 @@ use std::cell::RefCell;
 use nalgebra::{DMatrix, DVector, Isometry3};
 use serde::{Deserialize, Serialize};
 
-use crate::identify::determined::{self, UndeterminedDirection};
+use crate::identify::determined::{self, Determined, UndeterminedDirection};
 use crate::identify::likelihood::{
     Layout, Rows, apply, cost, normal_equations, parameter_names, rank_check,
 };
@@ -151,10 +151,16 @@ pub fn refine(
         layout: Layout::of(start),
     };
     let (h, g, _) = normal_equations(start, &problem.layout, &rows);
-    if let Some(subspace) = determined::subspace(&h, &parameter_names(start, &problem.layout)) {
-        return refine_within(&problem, start, subspace);
-    }
-    let relative_singular_value = rank_check(&h, start, &problem.layout)?;
+    let names = parameter_names(start, &problem.layout);
+    let relative_singular_value = match determined::determined(&h, &names) {
+        Some(Determined::All {
+            relative_singular_value,
+        }) => relative_singular_value,
+        Some(Determined::Part(subspace)) => {
+            return refine_within(&problem, start, (h, g), &names, subspace);
+        }
+        None => rank_check(&h, start, &problem.layout)?,
+    };
     // The first iteration's normal equations are those at the start, just computed.
     let mut first = Some((h, g));
     let descended = descend(&problem, start.clone(), |_, state| {
@@ -176,26 +182,35 @@ pub fn refine(
     Ok((descended.state, report))
 }
 
-/// [`refine`] within the determined subspace of each iterate (`subspace`: the start's): as
-/// many directions as the start leaves undetermined are left out at every iterate, the least
-/// determined there, since they turn as the model moves.
+/// [`refine`] within the determined subspace of each iterate: the start's `subspace` (of its
+/// normal equations `first`, parameters called `names`), then at every later iterate the
+/// directions at or above [`determined::TURNED_RCOND`] of its own, since the undetermined ones
+/// turn as the model moves (docs/MATH.md §7).
 fn refine_within(
     problem: &CpcProblem<'_>,
     start: &CpcModel,
+    first: (DMatrix<f64>, DVector<f64>),
+    names: &[String],
     subspace: determined::Subspace,
 ) -> Result<(CpcModel, RefineReport), IdentifyError> {
-    let names = parameter_names(start, &problem.layout);
     let within = Within {
         inner: problem,
         basis: RefCell::new(subspace.basis.clone()),
     };
-    let descended = descend(&within, start.clone(), |it, state| {
-        let (h, g, _) = normal_equations(state, &problem.layout, problem.rows);
-        if it > 1 {
-            let turned = determined::below(&h, &names, determined::TURNED_RCOND);
-            *within.basis.borrow_mut() =
-                turned.map_or_else(|| DMatrix::identity(h.nrows(), h.nrows()), |s| s.basis);
-        }
+    let mut first = Some(first);
+    let descended = descend(&within, start.clone(), |_, state| {
+        let (h, g) = match first.take() {
+            Some(at_start) => at_start,
+            None => {
+                let (h, g, _) = normal_equations(state, &problem.layout, problem.rows);
+                *within.basis.borrow_mut() =
+                    match determined::below(&h, names, determined::TURNED_RCOND) {
+                        Some(Determined::Part(turned)) => turned.basis,
+                        _ => DMatrix::identity(h.nrows(), h.nrows()),
+                    };
+                (h, g)
+            }
+        };
         let basis = within.basis.borrow();
         let ht = basis.transpose();
         Ok((&ht * h * &*basis, ht * g))

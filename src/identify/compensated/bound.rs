@@ -10,7 +10,7 @@ use super::model::{ExtendedParameters, RowsAndLoads};
 use super::select::select_terms;
 use super::terms::{Compensation, TermBound};
 use crate::identify::bound::{BoundError, held_out_rms};
-use crate::identify::held::Hold;
+use crate::identify::held;
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -32,7 +32,7 @@ pub struct ExtendedBound {
 /// the terms' standard errors, and through its geometric block the predicted RMS held-out
 /// position error over `test_configs`, metres. An error when the rows carry no covariances,
 /// cannot be used, or cannot determine the geometry. The joints the rows hold
-/// ([`Hold`]) are no parameters of it and have no terms.
+/// ([`Hold`](held::Hold)) are no parameters of it and have no terms.
 pub fn bound(
     truth: &CpcModel,
     robot: &Robot,
@@ -42,13 +42,7 @@ pub fn bound(
     if !data.has_covariance() {
         return Err(BoundError::NoCovariance);
     }
-    match Hold::of(robot, data)? {
-        None => every_joint_bound(truth, robot, data, test_configs),
-        Some(hold) => {
-            let tests: Vec<Vec<f64>> = test_configs.iter().map(|q| hold.configuration(q)).collect();
-            every_joint_bound(&hold.model(truth), &hold.robot, &hold.data(data), &tests)
-        }
-    }
+    held::without_held(truth, robot, data, test_configs, every_joint_bound)
 }
 
 /// [`bound`] with every movable joint a parameter.
