@@ -47,7 +47,7 @@ pub struct Expectation {
     pub at: Option<f64>,
 }
 
-/// The figures of a method ([`MethodSummary`]) an expectation with a `method` may name.
+/// The figures of a method ([`MethodSummary`](crate::report::MethodSummary)) an expectation with a `method` may name.
 pub const METHOD_METRICS: &[&str] = &[
     "trials_ok",
     "truth_position_mm.mean",
@@ -62,7 +62,7 @@ pub const METHOD_METRICS: &[&str] = &[
     "mean_chi2_per_dof",
 ];
 
-/// The figures of a sweep point ([`PointSummary`]) an expectation without a `method` may name.
+/// The figures of a sweep point ([`PointSummary`](crate::report::PointSummary)) an expectation without a `method` may name.
 pub const POINT_METRICS: &[&str] = &[
     "trials",
     "views_measured",

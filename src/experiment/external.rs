@@ -180,7 +180,7 @@ fn run(args: &[String], dir: &Path, timeout: Duration) -> Result<(), String> {
     Ok(())
 }
 
-/// `text` in quotes with its control characters escaped ([`check::escape`]), as a message
+/// `text` in quotes with its control characters escaped ([`crate::check::escape`]), as a message
 /// shows what a user or a program wrote.
 fn quoted(text: &str) -> String {
     format!("'{}'", check::escape(text))

@@ -1,7 +1,7 @@
 //! The one Levenberg–Marquardt driver (docs/MATH.md §7), shared by the maximum-likelihood
 //! refinement ([`crate::identify::refine`]) and the compensated method
-//! ([`crate::identify::compensated`]): a [`Problem`] says its cost and how a step moves its
-//! state; the caller gives the normal equations at each iterate; [`descend`] damps, steps and
+//! ([`crate::identify::compensated`]): a `Problem` says its cost and how a step moves its
+//! state; the caller gives the normal equations at each iterate; `descend` damps, steps and
 //! decides when to stop, and says how it ended ([`Termination`]).
 
 use std::fmt;

@@ -16,7 +16,7 @@
 //! it re-derives each trial's true robot from the scenario (it is a function of the seed), and
 //! hands the run to [`super::summarize`] and [`super::write`] as `rig scenario` does, so the
 //! merged report is byte-identical to a single run's. A failed method's reason comes back as
-//! its text ([`MethodError::Failed`]), which is all a report shows of it.
+//! its text ([`MethodError::Failed`](crate::experiment::runner::MethodError::Failed)), which is all a report shows of it.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

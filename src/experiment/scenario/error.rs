@@ -5,7 +5,7 @@ use crate::check::escape;
 use crate::input::{InputError, Location};
 
 /// A scenario file that cannot be used. Each message is one line: text from the file is shown
-/// escaped ([`check::escape`]).
+/// escaped ([`crate::check::escape`]).
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read ([`crate::input`]).

@@ -9,28 +9,28 @@
 //! exceeds the joint's friction, else the side trailing the last move (−approach; 0 before any
 //! move, or when the data carry no approach). The friction starts as the nominal URDF's
 //! `<dynamics friction>` and is revised per joint where a load threshold clearly explains the
-//! data better (see [`friction::estimate_friction`]).
+//! data better (see `friction::estimate_friction`).
 //!
 //! A compliant link (by default the link of each end's last movable joint: the mounts that
 //! carry the measured plates) bends at its root by `θ = diag(c_x, c_y, c_z)·T(q)` about its own
 //! axes, `T` the gravity torque of the link and everything below it about the link's origin, so
 //! every point it carries moves by `R θ × (p − o)` (`R`, `o` the link's frame in the measurement
 //! frame, carried by the identified model through a frame of the joint that does not depend on
-//! how the model represents it: see [`loads::joint_frame`]).
+//! how the model represents it: see `loads::joint_frame`).
 //!
 //! Identifiability is decided from the data. A term whose column vanishes or is constant over
 //! the calibration rows (no load, the same load everywhere, always the same side of the play)
 //! cannot be told from an encoder offset; a term whose column the columns already in the fit
-//! nearly explain (its [`select::independence`] below [`IDENTIFIABLE_INDEPENDENCE`]) cannot be told from
+//! nearly explain (its `select::independence` below [`IDENTIFIABLE_INDEPENDENCE`]) cannot be told from
 //! the other parameters. Terms are taken in order: joint compliances, backlashes, link
 //! compliances. Both are left out of the fit and reported as not identifiable, with the
 //! cause ([`Unidentifiable`]); they are never given a value.
 //!
 //! The parameters are fitted by the one Levenberg–Marquardt driver ([`crate::identify::lm`]),
 //! in rounds: choose the identifiable terms, descend, re-estimate the frictions, until they
-//! settle. The files: [`terms`] (what the method reports), [`loads`] (what a data set gives the
-//! model whatever its parameters), [`model`] (the extended model and its problem), [`select`]
-//! (identifiability), [`friction`], [`describe`] (the report from the fit), [`predict`] (test
+//! settle. The files: `terms` (what the method reports), `loads` (what a data set gives the
+//! model whatever its parameters), `model` (the extended model and its problem), `select`
+//! (identifiability), `friction`, `describe` (the report from the fit), `predict` (test
 //! points from a report), [`bound`] (the extended Cramér–Rao bound).
 
 mod bound;
@@ -68,7 +68,7 @@ use crate::model::robot::Robot;
 /// gravity carries rounding, not load.
 pub const LOAD_FLOOR: f64 = 1e-9;
 /// Smallest independence of a non-geometric term's column from the columns already in the fit
-/// (see [`independence`]) for the term to count as identifiable from the plan. Below it the
+/// (see `select::independence`) for the term to count as identifiable from the plan. Below it the
 /// others explain all but 5 % of the term's column: its standard error is more than 20 times
 /// what it would be alone, and fitting it passes that uncertainty on to the geometry. On the
 /// realistic head (noisy.toml, 50 trials) leaving such terms out (the camera mounts' bending

@@ -1,4 +1,4 @@
-//! The rules for the names of links and joints: what a name may contain ([`bad_name`]), the
+//! The rules for the names of links and joints: what a name may contain (`bad_name`), the
 //! names the model reserves (the rig's measurement frame, [`MEASUREMENT_FRAME_LINK`] and
 //! [`MEASUREMENT_FRAME_JOINT`]), and the column names of the measurement file that no joint may
 //! take ([`is_reserved_name`]); [`Robot::new`](super::Robot::new) applies them. The column

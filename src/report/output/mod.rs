@@ -1,7 +1,7 @@
 //! Output files and report directories, written so that a user never loses a file and never
 //! sees half an output.
 //!
-//! * [`checks`]: before any work, every destination of a command is checked
+//! * `checks`: before any work, every destination of a command is checked
 //!   ([`check_destinations`]): it can take its output, its folder is writable, and it is not one
 //!   of the command's inputs nor holds one.
 //! * [`ReportDir`]: a report directory (`rig scenario`, `rig design`, `rig render`, a shard) is
