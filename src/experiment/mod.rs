@@ -5,6 +5,7 @@
 //!   TOML would read as another number.
 //! * [`plan`]: the plan at work: commanded configurations, and the measurement set the
 //!   measurement system makes of them (shared by the runner, synth and design).
+//! * [`visible`]: plans the instrument can see: visible poses plans and visible ranges.
 //! * [`expect`]: expectations (`[[expect]]`) and the summary figures they may name.
 //! * [`external`]: a user's identifier behind a command line, run once per trial.
 //! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
@@ -26,3 +27,4 @@ pub mod seeds;
 pub mod shard;
 pub mod synth;
 pub mod toml_text;
+pub mod visible;

@@ -64,6 +64,42 @@ pub struct Plan {
     /// calibration group; its range and approach are not used.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held: Vec<usize>,
+    /// The joints whose swept range is `range = "visible"` (configuration indices, ascending;
+    /// their `ranges` already the visible ones, [`crate::experiment::visible::visible_range`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub visible: Vec<usize>,
+    /// A visible plan's configurations, drawn when the scenario was loaded
+    /// ([`crate::experiment::visible::draw`]): [`commands`] takes its poses and tests instead
+    /// of drawing its own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drawn: Option<Drawn>,
+}
+
+/// What drawing a visible plan took.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Acceptance {
+    /// Configurations kept (calibration and test).
+    pub accepted: usize,
+    /// Configurations drawn.
+    pub drawn: usize,
+}
+
+impl Acceptance {
+    /// The fraction of the draws kept.
+    pub fn rate(&self) -> f64 {
+        self.accepted as f64 / self.drawn.max(1) as f64
+    }
+}
+
+/// The configurations of a visible plan, drawn when the scenario is loaded
+/// ([`crate::experiment::visible::draw`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Drawn {
+    /// The calibration configurations of a poses plan (empty for a joint plan).
+    pub poses: Vec<Vec<f64>>,
+    /// The test configurations.
+    pub tests: Vec<Vec<f64>>,
+    pub acceptance: Acceptance,
 }
 
 /// How a joint reaches its commanded values.
@@ -134,6 +170,8 @@ impl Plan {
             approach: vec![Approach::Direct; robot.dof()],
             poses: None,
             held: Vec::new(),
+            visible: Vec::new(),
+            drawn: None,
         }
     }
 
@@ -149,7 +187,7 @@ impl Plan {
 
     /// A value drawn uniformly within `range` for joint `m`, or its home when it is held (no
     /// draw: the other joints' draws are those of the same robot without it).
-    fn draw(&self, rng: &mut Rng, m: usize, range: &JointRange) -> f64 {
+    pub(crate) fn draw(&self, rng: &mut Rng, m: usize, range: &JointRange) -> f64 {
         if self.is_held(m) {
             self.home[m]
         } else {
@@ -232,16 +270,20 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut rng = random::rng(seed, random::stream::CONFIGURATIONS);
     let mut out = Vec::new();
     let m_count = plan.samples_per_joint;
+    let command = |group, i: usize, q: Vec<f64>| Command {
+        group,
+        id: i as u64,
+        waypoints: waypoints(&plan.approach, &q, i as u64),
+        q,
+    };
     for i in 0..plan.poses.unwrap_or(0) {
-        let q: Vec<f64> = (plan.ranges.iter().enumerate())
-            .map(|(m, r)| plan.draw(&mut rng, m, r))
-            .collect();
-        out.push(Command {
-            group: Group::Pose,
-            id: i as u64,
-            waypoints: waypoints(&plan.approach, &q, i as u64),
-            q,
-        });
+        let q: Vec<f64> = match &plan.drawn {
+            Some(drawn) => drawn.poses[i].clone(),
+            None => (plan.ranges.iter().enumerate())
+                .map(|(m, r)| plan.draw(&mut rng, m, r))
+                .collect(),
+        };
+        out.push(command(Group::Pose, i, q));
     }
     for k in (0..robot.dof()).filter(|&k| plan.poses.is_none() && !plan.is_held(k)) {
         let JointRange {
@@ -258,24 +300,17 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
                 }
             }
             q[k] = lo + (hi - lo) * i as f64 / (m_count - 1) as f64;
-            out.push(Command {
-                group: Group::Joint(k),
-                id: i as u64,
-                waypoints: waypoints(&plan.approach, &q, i as u64),
-                q,
-            });
+            out.push(command(Group::Joint(k), i, q));
         }
     }
     for i in 0..plan.test_configurations {
-        let q = (plan.test_ranges.iter().enumerate())
-            .map(|(m, r)| plan.draw(&mut rng, m, r))
-            .collect::<Vec<f64>>();
-        out.push(Command {
-            group: Group::Test,
-            id: i as u64,
-            waypoints: waypoints(&plan.approach, &q, i as u64),
-            q,
-        });
+        let q = match &plan.drawn {
+            Some(drawn) => drawn.tests[i].clone(),
+            None => (plan.test_ranges.iter().enumerate())
+                .map(|(m, r)| plan.draw(&mut rng, m, r))
+                .collect::<Vec<f64>>(),
+        };
+        out.push(command(Group::Test, i, q));
     }
     out
 }

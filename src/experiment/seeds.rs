@@ -104,6 +104,8 @@ struct PlanBits {
     approach: Vec<(u8, Bits)>,
     poses: Option<usize>,
     held: Vec<usize>,
+    /// A visible plan's drawn calibration and test configurations.
+    drawn: Option<[Vec<Vec<Bits>>; 2]>,
 }
 
 impl PhysicsIdentity {
@@ -167,7 +169,14 @@ impl PlanBits {
             approach,
             poses,
             held,
+            visible: _,
+            drawn,
         } = p;
+        let configuration_bits = |qs: &[Vec<f64>]| -> Vec<Vec<Bits>> {
+            qs.iter()
+                .map(|q| q.iter().map(|&v| v.into()).collect())
+                .collect()
+        };
         let approach_bits = |a: &Approach| match *a {
             Approach::Direct => (0, Bits::from(0.0)),
             Approach::Unidirectional { pre_travel } => (1, pre_travel.into()),
@@ -183,6 +192,8 @@ impl PlanBits {
             approach: approach.iter().map(approach_bits).collect(),
             poses: *poses,
             held: held.clone(),
+            drawn: (drawn.as_ref())
+                .map(|d| [configuration_bits(&d.poses), configuration_bits(&d.tests)]),
         }
     }
 }

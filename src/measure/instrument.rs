@@ -86,6 +86,46 @@ impl Instrument {
     }
 }
 
+/// How much a planned view keeps clear of the instrument's limits, so that the true robot, off
+/// the nominal by its geometric and non-geometric error, is measured where the nominal was
+/// planned to be: angles from a target's normal 5° inside the largest, distances 2 % inside the
+/// tracker's range, lines of sight to a reflector clear by 20 mm, disk images 20 px inside the
+/// image margin, and every disk of a plate seen.
+pub const PLANNING_ANGLE_MARGIN_RAD: f64 = 5.0 * (std::f64::consts::PI / 180.0);
+/// See [`PLANNING_ANGLE_MARGIN_RAD`].
+pub const PLANNING_RANGE_MARGIN: f64 = 0.02;
+/// See [`PLANNING_ANGLE_MARGIN_RAD`].
+pub const PLANNING_CLEARANCE_M: f64 = 0.020;
+/// See [`PLANNING_ANGLE_MARGIN_RAD`].
+pub const PLANNING_IMAGE_MARGIN_PX: f64 = 20.0;
+
+impl Instrument {
+    /// This instrument with the planning margins ([`PLANNING_ANGLE_MARGIN_RAD`] and the
+    /// others): what a plan asks of a view on the nominal robot.
+    pub fn with_planning_margin(&self) -> Instrument {
+        match self {
+            Instrument::Camera(system) => {
+                let mut s = system.as_ref().clone();
+                let v = &mut s.visibility;
+                v.max_angle_rad =
+                    (v.max_angle_rad - PLANNING_ANGLE_MARGIN_RAD).max(0.5 * v.max_angle_rad);
+                v.margin_px += PLANNING_IMAGE_MARGIN_PX;
+                v.min_disks = s.plate.disks.len();
+                Instrument::Camera(Box::new(s))
+            }
+            Instrument::Tracker(t) => {
+                let mut t = *t;
+                t.acceptance_rad =
+                    (t.acceptance_rad - PLANNING_ANGLE_MARGIN_RAD).max(0.5 * t.acceptance_rad);
+                t.min_range_m *= 1.0 + PLANNING_RANGE_MARGIN;
+                t.max_range_m *= 1.0 - PLANNING_RANGE_MARGIN;
+                t.clearance_m = PLANNING_CLEARANCE_M;
+                Instrument::Tracker(t)
+            }
+        }
+    }
+}
+
 /// The camera's plate observations as views.
 fn views(observed: Vec<PlateObservation>) -> Vec<View> {
     observed.iter().map(PlateObservation::view).collect()

@@ -43,6 +43,17 @@ pub struct Tracker {
     pub acceptance_rad: f64,
     /// The radius of a reflector's ball, m: the line of sight ends at its front.
     pub reflector_radius_m: f64,
+    /// How far every link must keep from the line of sight, m, at the reflector (0: the line
+    /// itself must be clear). Only plans ask for more ([`crate::measure::instrument`]'s
+    /// planning margins): four more lines, to points this far from the reflector across the
+    /// line of sight, must be clear too.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearance_m: f64,
+}
+
+/// Whether `v` is zero (a clearance left out of a stored tracker).
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Tracker {
@@ -58,6 +69,7 @@ impl Default for Tracker {
             max_range_m: 20.0,
             acceptance_rad: 30f64.to_radians(),
             reflector_radius_m: 0.01905,
+            clearance_m: 0.0,
         }
     }
 }
@@ -141,12 +153,28 @@ impl Tracker {
         }
         let dir = p / r;
         let reach = r - self.reflector_radius_m - SURFACE_EPS;
-        if reach > 0.0
-            && let Some(hit) = scene.first_hit(&Point3::origin(), &dir, reach)
-        {
-            return Some(ViewLoss::HiddenBy {
-                link: robot.link(hit.link).name.clone(),
-            });
+        if reach <= 0.0 {
+            return None;
+        }
+        let hidden = |to: &Vector3<f64>| {
+            let d = to.norm();
+            (scene.first_hit(&Point3::origin(), &(to / d), d - (r - reach))).map(|hit| {
+                ViewLoss::HiddenBy {
+                    link: robot.link(hit.link).name.clone(),
+                }
+            })
+        };
+        if let Some(why) = hidden(&p) {
+            return Some(why);
+        }
+        if self.clearance_m > 0.0 {
+            let (a, b) = crate::model::geometry::perpendicular_basis(&dir);
+            let c = self.clearance_m;
+            for off in [a * c, -a * c, b * c, -b * c] {
+                if let Some(why) = hidden(&(p + off)) {
+                    return Some(why);
+                }
+            }
         }
         None
     }

@@ -18,6 +18,9 @@ pub mod stream {
     pub const POINT_NOISE: u64 = 2;
     /// Random test configurations and calibration motions.
     pub const CONFIGURATIONS: u64 = 3;
+    /// The configurations a visibility-aware plan draws (`crate::experiment::visible`), kept
+    /// apart from [`CONFIGURATIONS`] so that a joint plan's other draws stay what they were.
+    pub const VISIBLE_CONFIGURATIONS: u64 = 4;
 }
 
 /// A generator for `seed` and the purpose `stream`.

@@ -120,6 +120,7 @@ pub(super) fn validate_tracker(
         max_range_m: hi * 1e-3,
         acceptance_rad: angle.to_radians(),
         reflector_radius_m: diameter * 0.5e-3,
+        clearance_m: 0.0,
     };
     tracker.validate().map_err(|m| keys.error("tracker", m))?;
     Ok((tracker, distance_mm * 1e-3))

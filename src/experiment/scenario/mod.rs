@@ -17,6 +17,7 @@ use nalgebra::Isometry3;
 use crate::check;
 use crate::experiment::plan::Plan;
 use crate::experiment::toml_text;
+use crate::experiment::visible::Sight;
 use crate::input::Kind;
 use crate::measure::instrument::Instrument;
 use crate::model::robot::{LinkIndex, Robot};
@@ -34,6 +35,7 @@ mod plan;
 mod raw;
 mod sweep;
 mod targets;
+mod visible;
 
 pub use error::ScenarioError;
 pub use instrument::Measurement;
@@ -237,7 +239,19 @@ fn validate(
     let world_from_root =
         targets::validate_placement(&keys, raw.placement.as_ref(), &robot, &ends, distance_m)?;
     check_methods_measured(&keys, &methods, &measurement)?;
-    let plan = plan::validate_plan(&keys, &raw.plan, &robot, &ends, physics.as_ref())?;
+    let sight = match &measurement {
+        Measurement::Instrument(i) => Some(Sight::new(&robot, &ends, i, world_from_root)),
+        Measurement::Points { .. } => None,
+    };
+    let plan = plan::validate_plan(
+        &keys,
+        &raw.plan,
+        &robot,
+        &ends,
+        physics.as_ref(),
+        sight.as_ref(),
+        raw.seed,
+    )?;
     check_methods_planned(&keys, &methods, &plan)?;
     Ok(Scenario {
         name: name.to_string(),

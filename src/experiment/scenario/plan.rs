@@ -6,19 +6,24 @@
 use super::error::ScenarioError;
 use super::keys::Keys;
 use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
+use super::visible;
 use crate::check::{self, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
+use crate::experiment::visible::Sight;
 use crate::model::robot::{JointRange, LinkIndex, Motion, Robot};
 use crate::truth::nongeometric::NonGeometric;
 
 /// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach;
-/// the joints that move none of `ends` held (at their home or `hold_deg`/`hold_mm`).
+/// the joints that move none of `ends` held (at their home or `hold_deg`/`hold_mm`); with
+/// `sight` (the scenario's instrument), the visible ranges and the visible draw from `seed`.
 pub(super) fn validate_plan(
     keys: &Keys,
     p: &RawPlan,
     robot: &Robot,
     ends: &[LinkIndex],
     physics: Option<&NonGeometric>,
+    sight: Option<&Sight>,
+    seed: u64,
 ) -> Result<Plan, ScenarioError> {
     plan::check_samples_per_joint(p.samples_per_joint)
         .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
@@ -63,7 +68,13 @@ pub(super) fn validate_plan(
         approach: Vec::new(),
         poses: plan_poses(keys, p, robot.dof() - held.len(), !held.is_empty())?,
         held,
+        visible: Vec::new(),
+        drawn: None,
     };
+    let visible_joints = visible::visible_joints(keys, p, robot, &plan)?;
+    if let Some(sight) = sight {
+        visible::make_visible(keys, p, &mut plan, visible_joints, sight, seed)?;
+    }
     plan.approach = (0..robot.dof())
         .map(|m| match plan.is_held(m) {
             true => Ok(Approach::Direct),
@@ -442,6 +453,7 @@ impl JointKeys<'_> {
         let joint = self.robot.movable(self.m);
         let motion = self.robot.movable_motion(self.m);
         let unused = [
+            ("range", jp.range.is_some(), "swept"),
             ("range_deg", jp.range_deg.is_some(), "swept"),
             ("range_mm", jp.range_mm.is_some(), "swept"),
             ("approach", jp.approach.is_some(), "moved"),

@@ -294,6 +294,7 @@ pub(super) enum RawRange {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawJointPlan {
+    pub(super) range: Option<Choice<RangeName>>,
     pub(super) range_deg: Option<RawRange>,
     pub(super) range_mm: Option<RawRange>,
     pub(super) home_deg: Option<f64>,
@@ -312,6 +313,7 @@ pub(super) struct RawPlan {
     pub(super) poses: Option<usize>,
     pub(super) samples_per_joint: usize,
     pub(super) test_configurations: usize,
+    pub(super) range: Option<Choice<RangeName>>,
     pub(super) range_fraction: f64,
     pub(super) test_range_fraction: Option<f64>,
     pub(super) move_earlier_joints: bool,
@@ -328,6 +330,7 @@ impl Default for RawPlan {
             poses: None,
             samples_per_joint: plan::DEFAULT_SAMPLES_PER_JOINT,
             test_configurations: plan::DEFAULT_TEST_CONFIGURATIONS,
+            range: None,
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
             test_range_fraction: None,
             move_earlier_joints: false,
@@ -423,6 +426,14 @@ pub(super) enum PlanKind {
     Joints,
     /// Random configurations, every joint at once.
     Poses,
+}
+
+/// `plan.range` and `plan.joints.NAME.range`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum RangeName {
+    /// The widest range about home over which every target stays measurable.
+    Visible,
 }
 
 /// `plan.approach` and `plan.joints.NAME.approach`.
