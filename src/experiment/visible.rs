@@ -64,6 +64,13 @@ impl<'a> Sight<'a> {
     /// Why some target is not measurable at `q` (the first target's cause), or `None` when
     /// every target is.
     pub fn loss(&self, q: &[f64]) -> Option<(LinkIndex, ViewLoss)> {
+        // The cheap checks first, on the targets' own chains.
+        for &end in self.ends {
+            let world_from_target = self.world_from_root * self.robot.root_from_link(q, end);
+            if let Some(why) = self.instrument.lost_unhidden(&world_from_target) {
+                return Some((end, why));
+            }
+        }
         let world_from_link: Vec<Isometry3<f64>> = (self.robot.root_from_links(q).iter())
             .map(|root_from_link| self.world_from_root * root_from_link)
             .collect();

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::measure::observe::{MeasurementSystem, PlateObservation};
 use crate::measure::tracker::Tracker;
-use crate::measure::view::View;
+use crate::measure::view::{View, ViewLoss};
 use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::random::Rng;
 
@@ -82,6 +82,27 @@ impl Instrument {
                 views(system.observe_expected(robot, world_from_link, ends))
             }
             Instrument::Tracker(t) => t.observe(robot, world_from_link, ends, None),
+        }
+    }
+}
+
+impl Instrument {
+    /// Why this instrument cannot measure a target at `world_from_target` for a reason that
+    /// needs no line of sight, if it cannot: a reflector out of range or turned away, a plate
+    /// whose centre is turned beyond the view angle from either camera. The cheap checks a
+    /// plan makes before it casts rays.
+    pub fn lost_unhidden(&self, world_from_target: &Isometry3<f64>) -> Option<ViewLoss> {
+        match self {
+            Instrument::Tracker(t) => t.lost_unhidden(world_from_target),
+            Instrument::Camera(system) => {
+                let normal = world_from_target.rotation * nalgebra::Vector3::z();
+                let centre = nalgebra::Point3::from(world_from_target.translation.vector);
+                let oblique = [&system.rig.left, &system.rig.right].iter().any(|c| {
+                    crate::model::geometry::angle_between(&normal, &(c.centre() - centre))
+                        > system.visibility.max_angle_rad
+                });
+                oblique.then_some(ViewLoss::TooOblique)
+            }
         }
     }
 }

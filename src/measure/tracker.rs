@@ -135,13 +135,9 @@ impl Tracker {
         j * d * j.transpose()
     }
 
-    /// Why the reflector of `end` at `world_from_target` is not measured, if it is not.
-    fn lost(
-        &self,
-        robot: &Robot,
-        scene: &Scene,
-        world_from_target: &Isometry3<f64>,
-    ) -> Option<ViewLoss> {
+    /// Why a reflector at `world_from_target` is out of range or turned away, if it is: the
+    /// checks that need no line of sight.
+    pub fn lost_unhidden(&self, world_from_target: &Isometry3<f64>) -> Option<ViewLoss> {
         let p = world_from_target.translation.vector;
         let r = p.norm();
         if !(r >= self.min_range_m && r <= self.max_range_m) {
@@ -151,27 +147,43 @@ impl Tracker {
         if crate::model::geometry::angle_between(&normal, &-p) > self.acceptance_rad {
             return Some(ViewLoss::TooOblique);
         }
+        None
+    }
+
+    /// Why the reflector of `end` at `world_from_target` is not measured, if it is not.
+    fn lost(
+        &self,
+        robot: &Robot,
+        scene: &Scene,
+        world_from_target: &Isometry3<f64>,
+    ) -> Option<ViewLoss> {
+        if let Some(why) = self.lost_unhidden(world_from_target) {
+            return Some(why);
+        }
+        let p = world_from_target.translation.vector;
+        let r = p.norm();
         let dir = p / r;
         let reach = r - self.reflector_radius_m - SURFACE_EPS;
         if reach <= 0.0 {
             return None;
         }
-        let hidden = |to: &Vector3<f64>| {
-            let d = to.norm();
-            (scene.first_hit(&Point3::origin(), &(to / d), d - (r - reach))).map(|hit| {
+        // The line to `to` (the reflector's centre, or a point beside it), up to `reach`.
+        let hidden = |to: &Vector3<f64>, reach: f64| {
+            (scene.first_hit(&Point3::origin(), &(to / to.norm()), reach)).map(|hit| {
                 ViewLoss::HiddenBy {
                     link: robot.link(hit.link).name.clone(),
                 }
             })
         };
-        if let Some(why) = hidden(&p) {
+        if let Some(why) = hidden(&p, reach) {
             return Some(why);
         }
         if self.clearance_m > 0.0 {
             let (a, b) = crate::model::geometry::perpendicular_basis(&dir);
             let c = self.clearance_m;
             for off in [a * c, -a * c, b * c, -b * c] {
-                if let Some(why) = hidden(&(p + off)) {
+                let beside = p + off;
+                if let Some(why) = hidden(&beside, beside.norm() - (r - reach)) {
                     return Some(why);
                 }
             }

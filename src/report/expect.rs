@@ -287,6 +287,7 @@ mod tests {
         assert_eq!(leaves, listed);
         let point = PointSummary {
             held: Vec::new(),
+            visible_plan: None,
             value: None, // the sweep value is where, not what: not a metric
             trials: 1,
             views_measured: 2,

@@ -15,6 +15,7 @@
 //!   and `disks.csv`.
 //! * [`shard`]: the partial report of one shard of a run (`rig scenario --shard K/N`), and the
 //!   merge of all shards into the report one process would have written (`rig merge`).
+//! * [`visible`](mod@visible): what a plan made visible (visible ranges, the draw's acceptance).
 //! * [`output`]: files and report directories written so that no file is lost and no half
 //!   output is seen.
 //!
@@ -32,6 +33,7 @@ pub mod shard;
 pub mod sim;
 pub mod summary;
 pub mod tables;
+pub mod visible;
 
 pub use files::write;
 pub use plots::plot_series;

@@ -128,6 +128,9 @@ pub struct PointSummary {
     /// The joints the plan holds (none: every movable joint is calibrated).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub held: Vec<HeldSummary>,
+    /// What the plan made visible (`None`: a plan drawn without looking).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub visible_plan: Option<crate::report::visible::VisiblePlan>,
     pub trials: usize,
     pub views_measured: usize,
     pub views_commanded: usize,
@@ -199,6 +202,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
     PointSummary {
         value: set.sweep.as_ref().map(|(_, v)| v[p]),
         held: held_joints(&set.points[p]),
+        visible_plan: crate::report::visible::VisiblePlan::of(&set.points[p]),
         trials: trials.len(),
         views_measured: trials.iter().map(|t| t.views_measured).sum(),
         views_commanded: trials.iter().map(|t| t.views_commanded).sum(),

@@ -138,15 +138,22 @@ fn lost_views_table(summary: &Summary) -> String {
     out
 }
 
-/// The joints held at every point (of a sweep) that holds any: each with its value and why.
-/// Nothing when every movable joint is calibrated.
+/// What each point's plan made visible, and the joints held at every point (of a sweep) that
+/// holds any: each with its value and why. Nothing when no plan looked and every movable joint
+/// is calibrated.
 fn held_table(summary: &Summary) -> String {
     let mut out = String::new();
+    let at = |p: &PointSummary| match (&summary.sweep_key, p.value) {
+        (Some(k), Some(v)) => format!(" at {k} = {v}"),
+        _ => String::new(),
+    };
+    for p in &summary.points {
+        if let Some(v) = &p.visible_plan {
+            out.push_str(&v.lines(&at(p)));
+        }
+    }
     for p in summary.points.iter().filter(|p| !p.held.is_empty()) {
-        let at = match (&summary.sweep_key, p.value) {
-            (Some(k), Some(v)) => format!(" at {k} = {v}"),
-            _ => String::new(),
-        };
+        let at = at(p);
         let _ = writeln!(
             out,
             "\nheld joints{at} (not swept, not calibrated: one value in every command):"

@@ -91,6 +91,32 @@ fn tracker_points_scatter_as_their_first_order_covariance_over_1000_draws() {
 }
 
 #[test]
+fn a_clearance_hides_a_reflector_before_its_line_of_sight_is_crossed() {
+    // The shield swinging up towards the line of sight: with a plan's 20 mm clearance it hides
+    // the reflector at a smaller angle than without, and never where it does not without.
+    let robot = bar();
+    let smr = robot.link_index("smr").unwrap();
+    let plain = Tracker::default();
+    let clear = Tracker {
+        clearance_m: 0.02,
+        ..plain
+    };
+    let first_hidden = |t: &Tracker| {
+        (0..=200).find(|&k| {
+            let a = std::f64::consts::FRAC_PI_2 * k as f64 / 200.0;
+            let poses = in_front(&robot, &[0.0, a], 2.0);
+            matches!(
+                t.observe(&robot, &poses, &[smr], None)[0],
+                Err(ViewLoss::HiddenBy { .. })
+            )
+        })
+    };
+    let (with, without) = (first_hidden(&clear).unwrap(), first_hidden(&plain).unwrap());
+    println!("shield hides from step {with} with a 20 mm clearance, {without} without");
+    assert!(with < without, "{with} {without}");
+}
+
+#[test]
 fn tracker_views_are_lost_out_of_range_too_oblique_or_hidden_by_a_link() {
     let robot = bar();
     let smr = robot.link_index("smr").unwrap();

@@ -372,6 +372,7 @@ fn a_non_geometric_expectation_is_checked_against_its_quantity_in_the_summary() 
         sweep_key: None,
         points: vec![PointSummary {
             held: Vec::new(),
+            visible_plan: None,
             value: None,
             trials: 3,
             views_measured: 30,
@@ -462,6 +463,7 @@ fn expectation(
 fn the_check_of_a_hand_made_summary_gives_the_exact_verdicts() {
     let point = |value: f64, methods: Vec<MethodSummary>| PointSummary {
         held: Vec::new(),
+        visible_plan: None,
         value: Some(value),
         trials: 3,
         views_measured: 30,

@@ -34,3 +34,4 @@ mod scenario;
 mod shard;
 mod undetermined;
 mod upstream;
+mod visible;

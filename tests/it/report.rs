@@ -68,6 +68,7 @@ fn refined_method(scale: f64) -> MethodSummary {
 fn point(value: Option<f64>, scale: f64) -> PointSummary {
     PointSummary {
         held: Vec::new(),
+        visible_plan: None,
         value,
         trials: 3,
         views_measured: 300,

@@ -340,6 +340,21 @@ impl Robot {
         poses
     }
 
+    /// Forward kinematics of one link: its pose in the root frame at `q` (the chain from the
+    /// root only; [`Robot::root_from_links`] gives every link's).
+    pub fn root_from_link(&self, q: &[f64], link: LinkIndex) -> Isometry3<f64> {
+        let mut child_from_link = Isometry3::identity();
+        let mut at = link;
+        while let Some(j) = self.parent_joint(at) {
+            let joint = self.joint(j);
+            let value = self.movable_index(j).map_or(0.0, |m| q[m]);
+            child_from_link =
+                joint.parent_from_joint * joint.joint_from_child(value) * child_from_link;
+            at = self.joint_links(j).0;
+        }
+        child_from_link
+    }
+
     /// Replaces the origin of joint `j` and, when `axis` is given, the axis of a movable joint
     /// (a fixed joint has none: pass `None`). Used by the perturbation.
     pub fn set_joint_frame(
