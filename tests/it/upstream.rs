@@ -491,3 +491,39 @@ fn the_shipped_ur5_loads_as_published() {
     // Every shipped byte is the upstream file's: the licence travels with it.
     assert!(common::crate_path("urdf/ur5/LICENSE").is_file());
 }
+
+#[test]
+fn derived_physics_without_efforts_or_masses_is_refused_naming_the_cause() {
+    // The iiwa as published: effort="0" on every joint and no <inertial> anywhere. The derived
+    // physics has nothing to derive a servo from, and without this check the simulation crept
+    // for 20 000 steps ("did not settle ... still moves 1.1e-7 per step").
+    let urdf = std::fs::read_to_string(common::crate_path("urdf/arm6.urdf")).unwrap();
+    let mut bare = String::new();
+    let mut rest = urdf.as_str();
+    while let Some(a) = rest.find("<inertial>") {
+        let b = a + rest[a..].find("</inertial>").unwrap() + "</inertial>".len();
+        bare.push_str(&rest[..a]);
+        rest = &rest[b..];
+    }
+    bare.push_str(rest);
+    let bare = bare.replace("effort=\"150\"", "effort=\"0\"");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bare.urdf"), &bare).unwrap();
+    let scenario = "robot = \"bare.urdf\"\ntrials = 1\nmethods = [\"refined\"]\n\n[nongeometric]\npreset = \"derived\"\n\n[tracker]\n\n[[targets]]\nlink = \"tool0\"\nkind = \"reflector\"\nxyz_mm = [0.0, 20.0, 20.0]\n";
+    let path = dir.path().join("bare.toml");
+    std::fs::write(&path, scenario).unwrap();
+    let e = rig::experiment::scenario::load(&path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("nongeometric: nothing gives joint 'shoulder_pan''s servo a stiffness")
+            && e.contains("no effort limit")
+            && e.contains("'shoulder_link'")
+            && e.contains("without <inertial>"),
+        "{e}"
+    );
+    // Given the efforts back, the masses are not needed: the rated deflection gives the servo.
+    let efforts = bare.replace("effort=\"0\"", "effort=\"150\"");
+    std::fs::write(dir.path().join("bare.urdf"), efforts).unwrap();
+    rig::experiment::scenario::load(&path).unwrap();
+}

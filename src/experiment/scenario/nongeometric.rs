@@ -53,7 +53,36 @@ pub(super) fn validate_nongeometric(
     }
     p.validate(robot)
         .map_err(|e| keys.error("nongeometric", e.to_string()))?;
+    check_derivable(keys, robot, &p)?;
     Ok(Some(p))
+}
+
+/// Refuses a joint whose servo nothing gave a stiffness: no effort limit (its own or an
+/// ancestor's) for the derived preset's rated deflection, and no mass it moves for its natural
+/// frequency, so the stiffness sits at its floor and the simulation creeps without settling.
+fn check_derivable(keys: &Keys, robot: &Robot, p: &NonGeometric) -> Result<(), ScenarioError> {
+    let home = robot.home();
+    for m in 0..robot.dof() {
+        let motion = robot.movable_motion(m);
+        let floor = Quantity::Stiffness.bounds(motion).0;
+        let carried = crate::model::loads::carried_inertia(robot, &home, m);
+        if p.joint(robot, m).stiffness > floor || carried > 0.0 {
+            continue;
+        }
+        let joint = &robot.movable(m).name;
+        let massless: Vec<String> = (robot.indexed_links())
+            .filter(|(l, link)| robot.link_moves_with(*l, m) && link.inertial.is_none())
+            .map(|(_, link)| format!("'{}'", link.name))
+            .collect();
+        return Err(keys.error(
+            "nongeometric",
+            format!(
+                "nothing gives joint '{joint}''s servo a stiffness: it has no effort limit (effort=\"0\" or none), nor has any joint before it, and the links it moves carry no mass ({} without <inertial>), so the derived physics has neither a rated torque nor a natural frequency to derive it from; give the joint its effort limit or those links their <inertial> in the URDF, or its stiffness in [nongeometric.joints.{joint}] (or preset = \"kinematic\")",
+                massless.join(", ")
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The physics of movable joint `m`: `p`'s, then the `[nongeometric]` keys for every joint of
