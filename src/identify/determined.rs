@@ -11,11 +11,35 @@ use serde::{Deserialize, Serialize};
 use crate::identify::likelihood::RCOND;
 
 /// One direction of the local parameters the rows do not determine: the parameters it moves
-/// (joint and end names, largest first) and its relative singular value (below [`RCOND`]).
+/// (joint and end names, largest first), its relative singular value (below [`RCOND`]), and,
+/// once [`crate::identify::undetermined::describe`] has seen the model and the rows, the
+/// direction in words (joint and quantity) and its cause where the rig can tell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UndeterminedDirection {
     pub parameters: String,
     pub relative_singular_value: f64,
+    /// The quantities it moves, largest first: "axis direction of joint 'wrist_3' together
+    /// with the point of end 'tool' across joint 'wrist_3''s axis".
+    #[serde(default)]
+    pub description: String,
+    /// Why the rows do not determine it, where the rig can tell (a target on a joint's axis).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause: Option<String>,
+}
+
+impl UndeterminedDirection {
+    /// The direction in words with its cause: how reports print it and how summaries count it.
+    pub fn words(&self) -> String {
+        let what = if self.description.is_empty() {
+            &self.parameters
+        } else {
+            &self.description
+        };
+        match &self.cause {
+            Some(cause) => format!("{what} ({cause})"),
+            None => what.clone(),
+        }
+    }
 }
 
 /// The determined subspace of a normal matrix with undetermined directions.
@@ -27,7 +51,9 @@ pub struct Subspace {
     /// The directions left out.
     pub undetermined: Vec<UndeterminedDirection>,
     /// Each of them as a step of the local parameters (in the order of `undetermined`), scaled
-    /// as the columns are: a unit step of the column-scaled problem.
+    /// as the columns are: a unit step of the column-scaled problem. They span the eigenvectors
+    /// left out, combined so that each moves one pivot parameter that no other moves (see
+    /// `canonical`), which makes them the same from trial to trial.
     pub directions: Vec<DVector<f64>>,
     /// The smallest relative singular value among the determined directions.
     pub smallest_determined: f64,
@@ -108,6 +134,19 @@ impl Split {
         (self.eigen.eigenvalues[i].max(0.0) / self.largest).sqrt()
     }
 
+    /// The relative singular value of the unit scaled direction `v`, which lies in the span of
+    /// the eigen-directions `left`.
+    fn rayleigh(&self, v: &DVector<f64>, left: &[usize]) -> f64 {
+        let quotient: f64 = left
+            .iter()
+            .map(|&i| {
+                self.eigen.eigenvalues[i].max(0.0)
+                    * self.eigen.eigenvectors.column(i).dot(v).powi(2)
+            })
+            .sum();
+        (quotient / self.largest).sqrt()
+    }
+
     /// The subspace without the eigen-directions `left` (parameters called `names`).
     fn subspace(&self, left: &[usize], names: &[String]) -> Subspace {
         let n = self.d.len();
@@ -115,22 +154,22 @@ impl Split {
         let basis = DMatrix::from_fn(n, determined.len(), |r, c| {
             self.eigen.eigenvectors[(r, determined[c])] / self.d[r].sqrt()
         });
-        let mut out: Vec<(UndeterminedDirection, DVector<f64>)> = left
-            .iter()
-            .map(|&i| {
-                let v = self.eigen.eigenvectors.column(i).into_owned();
+        let vectors = DMatrix::from_fn(n, left.len(), |r, c| self.eigen.eigenvectors[(r, left[c])]);
+        let (undetermined, directions) = canonical(&vectors)
+            .into_iter()
+            .map(|v| {
                 let direction = UndeterminedDirection {
                     parameters: direction_parameters(&v, names),
-                    relative_singular_value: self.ratio(i),
+                    relative_singular_value: self.rayleigh(&v, left),
+                    description: String::new(),
+                    cause: None,
                 };
                 (
                     direction,
                     DVector::from_fn(n, |r, _| v[r] / self.d[r].sqrt()),
                 )
             })
-            .collect();
-        out.sort_by(|a, b| a.0.parameters.cmp(&b.0.parameters));
-        let (undetermined, directions) = out.into_iter().unzip();
+            .unzip();
         Subspace {
             basis,
             undetermined,
@@ -145,6 +184,12 @@ impl Split {
 }
 
 impl Subspace {
+    /// Undetermined direction `k` as a unit step of the column-scaled problem.
+    pub(crate) fn scaled_direction(&self, k: usize) -> DVector<f64> {
+        let u = &self.directions[k];
+        DVector::from_fn(u.len(), |r, _| u[r] * self.column_scales[r].sqrt())
+    }
+
     /// The first undetermined direction that `other` (a normal matrix over other points, such
     /// as the test points, in the same parameters as the one this subspace was split from)
     /// sees: its relative singular value in `other`, column-scaled as that matrix is, at least
@@ -161,6 +206,37 @@ impl Subspace {
             (seen >= RCOND).then_some((k, seen))
         })
     }
+}
+
+/// The unit columns spanning the same space as the orthonormal columns `v` (n × m), each
+/// moving one pivot parameter that the others do not move: pivots chosen greedily, the parameter
+/// with the largest part of the space not yet pivoted first; then `v · v_P⁻¹`, `v_P` the pivot
+/// rows (the reduced echelon form of `vᵀ`, as a rank-revealing QR with column pivoting gives
+/// it), each column normalised. Pivots in parameter order.
+fn canonical(v: &DMatrix<f64>) -> Vec<DVector<f64>> {
+    let (n, m) = v.shape();
+    let mut rest = v.clone();
+    let mut pivots = Vec::with_capacity(m);
+    for _ in 0..m {
+        let Some(i) = (0..n).filter(|i| !pivots.contains(i)).max_by(|&a, &b| {
+            rest.row(a)
+                .norm()
+                .total_cmp(&rest.row(b).norm())
+                .then(b.cmp(&a))
+        }) else {
+            break;
+        };
+        let row = rest.row(i).transpose() / rest.row(i).norm().max(f64::MIN_POSITIVE);
+        rest -= &rest * &row * row.transpose();
+        pivots.push(i);
+    }
+    pivots.sort_unstable();
+    let at_pivots = DMatrix::from_fn(m, m, |r, c| v[(pivots[r], c)]);
+    let Some(inverse) = at_pivots.try_inverse() else {
+        return v.column_iter().map(|c| c.into_owned()).collect();
+    };
+    let combined = v * inverse;
+    combined.column_iter().map(|c| c.normalize()).collect()
 }
 
 /// The parameters a direction `v` (scaled columns, unit) moves: the names of its components

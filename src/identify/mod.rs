@@ -11,6 +11,8 @@
 //! * [`likelihood`]: the weighted least-squares problem of a CPC model over the calibration
 //!   rows: local parameters, Jacobian, normal equations, rank.
 //! * [`refine`]: the maximum-likelihood refinement from Method-I (docs/MATH.md §7).
+//! * [`determined`]: what a set of rows determines, the subspace the refining methods step in;
+//!   [`undetermined`]: each direction left out in words, with its cause.
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 //! * [`held`]: the joints the data hold (moving no measured end, at one value), which every
@@ -29,6 +31,7 @@ pub mod lm;
 pub mod point;
 pub mod pose;
 pub mod refine;
+pub mod undetermined;
 
 use serde::{Deserialize, Serialize};
 

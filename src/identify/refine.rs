@@ -191,7 +191,7 @@ fn refine_within(
     start: &CpcModel,
     first: (DMatrix<f64>, DVector<f64>),
     names: &[String],
-    subspace: determined::Subspace,
+    mut subspace: determined::Subspace,
 ) -> Result<(CpcModel, RefineReport), IdentifyError> {
     let within = Within {
         inner: problem,
@@ -224,6 +224,12 @@ fn refine_within(
         problem.rows.weighted,
         subspace.smallest_determined,
     )?;
+    crate::identify::undetermined::describe(
+        &mut subspace,
+        start,
+        &problem.layout,
+        problem.rows.data(),
+    );
     report.undetermined = subspace.undetermined;
     Ok((descended.state, report))
 }

@@ -62,6 +62,10 @@ struct ModelJson<'a> {
     /// The joints the data hold (kept at their nominal in `model`).
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
     held: &'a [crate::identify::held::HeldJoint],
+    /// The directions the data left undetermined (kept at the start in `model`), in words with
+    /// their causes: the refinement's, at the top level.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    undetermined: &'a [crate::identify::determined::UndeterminedDirection],
 }
 
 /// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
@@ -85,6 +89,10 @@ pub fn write_files(
         refinement: outcome.refinement.as_ref(),
         compensation: id.compensation.as_ref(),
         held: &id.held,
+        undetermined: outcome
+            .refinement
+            .as_ref()
+            .map_or(&[][..], |r| &r.undetermined[..]),
     };
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
     let urdf =
@@ -258,8 +266,9 @@ pub fn refinement_line(r: &RefineReport) -> String {
         out.push_str("undetermined by the data, kept at the start (nominal or Method-I):\n");
         for d in &r.undetermined {
             out.push_str(&format!(
-                "  {} (relative singular value {:.1e})\n",
-                d.parameters, d.relative_singular_value
+                "  {}; relative singular value {:.1e}\n",
+                d.words(),
+                d.relative_singular_value
             ));
         }
         out.push('\n');

@@ -59,8 +59,9 @@ pub struct MethodSummary {
     /// mean χ²/dof.
     pub model_mismatch_trials: Option<usize>,
     pub mean_chi2_per_dof: Option<f64>,
-    /// Refining methods: each direction of the parameters the data left undetermined (the
-    /// parameters it moves) with the number of trials that left it, most frequent first.
+    /// Refining methods: each direction of the parameters the data left undetermined, in words
+    /// with its cause where the rig can tell ([`UndeterminedDirection::words`](crate::identify::determined::UndeterminedDirection::words)),
+    /// with the number of trials that left it, most frequent first.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub undetermined: Vec<(String, usize)>,
     /// Compensated method: every identified stiffness and backlash against the truth.
@@ -237,7 +238,7 @@ struct MethodTally {
     axes: Vec<(String, String, f64)>,
     mismatch: usize,
     chi2_per_dof: Vec<f64>,
-    /// Refining methods: the undetermined directions (their parameters) and their trials.
+    /// Refining methods: the undetermined directions (in words) and their trials.
     undetermined: Vec<(String, usize)>,
     /// Per non-geometric quantity: its last score, the identified values and relative errors,
     /// trials not identifying it and the first reason.
@@ -272,13 +273,10 @@ impl MethodTally {
         if let Some(r) = &score.refine {
             self.mismatch += usize::from(r.model_mismatch);
             for d in &r.undetermined {
-                match self
-                    .undetermined
-                    .iter_mut()
-                    .find(|(p, _)| *p == d.parameters)
-                {
+                let words = d.words();
+                match self.undetermined.iter_mut().find(|(p, _)| *p == words) {
                     Some((_, n)) => *n += 1,
-                    None => self.undetermined.push((d.parameters.clone(), 1)),
+                    None => self.undetermined.push((words, 1)),
                 }
             }
             if r.dof > 0 {

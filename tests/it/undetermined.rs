@@ -38,23 +38,61 @@ fn a_target_on_the_last_axis_is_refined_within_what_the_data_determine() {
     assert!(!e.to_string().contains("wider"), "{e}");
     let (id, report) = refined_method(&robot, &problem.data).unwrap();
     assert!(report.termination.converged(), "{report:?}");
-    // What is left: wrist_3's axis (direction and location) with the tool point it carries.
+    // What is left: wrist_3's and wrist_2's axes (direction and location) with the point.
     assert!(!report.undetermined.is_empty() && report.undetermined.len() <= 4);
     for d in &report.undetermined {
-        assert!(d.parameters.contains("joint 'wrist_3' axis"), "{d:?}");
+        // The directions are combined to move few parameters each (determined::canonical), so
+        // one may move wrist_2's axis alone (the target lies on it too, at wrist_3's home).
+        assert!(
+            d.parameters.contains("joint 'wrist_3' axis")
+                || d.parameters.contains("joint 'wrist_2' axis"),
+            "{d:?}"
+        );
+        for other in ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1"] {
+            assert!(!d.parameters.contains(&format!("'{other}'")), "{d:?}");
+        }
         assert!(d.relative_singular_value < 1e-6, "{d:?}");
+        // In words, with the cause: the target (wrist_3's origin) lies on wrist_3's axis, and
+        // in the nominal start on wrist_2's axis too, as wrist_3's origin does.
+        for joint in ["wrist_2", "wrist_3"] {
+            let cause = format!(
+                "end 'wrist_3_link' lies 0.0 mm from joint '{joint}''s axis in its calibration rows, so turning the joint does not move it"
+            );
+            assert_eq!(
+                d.description.contains(&format!("of joint '{joint}'")),
+                d.cause.as_deref().is_some_and(|c| c.contains(&cause)),
+                "{d:?}"
+            );
+        }
+        assert!(d.cause.is_some(), "{d:?}");
     }
+    assert!(
+        report
+            .undetermined
+            .iter()
+            .any(|d| d.words().contains("from joint 'wrist_3''s axis")),
+        "{:?}",
+        report.undetermined
+    );
     assert!(report.chi2 < 1e-20, "noise-free: χ² {}", report.chi2);
     let printed = rig::report::identify::refinement_line(&report);
     assert!(
         printed.contains(
-            "undetermined by the data, kept at the start (nominal or Method-I):\n  joint '"
+            "undetermined by the data, kept at the start (nominal or Method-I):\n  axis direction and location of joint '"
         ),
         "{printed}"
     );
     assert_eq!(
-        printed.matches(" (relative singular value ").count(),
+        printed.matches("; relative singular value ").count(),
         report.undetermined.len()
+    );
+    assert_eq!(
+        printed.matches(" lies 0.0 mm from joint '").count(),
+        report
+            .undetermined
+            .iter()
+            .map(|d| d.words().matches(" lies ").count())
+            .sum::<usize>()
     );
     // Noise-free and rigid: the truth at the target, at held-out configurations, to 1e-9 mm.
     let score = problem.score(&id.model);
@@ -107,4 +145,56 @@ fn with_noise_the_refinement_meets_the_identifiable_models_bound() {
         (bound2 / 100.0).sqrt() * 1e3
     );
     assert!((ratio - 1.0).abs() < 0.10, "RMS / bound {ratio}");
+}
+
+/// The shipped arm, true to its nominal, with its tool point moved to `xyz` (metres, in
+/// wrist_3's link).
+fn arm_with_the_tool_at(xyz: &str) -> Robot {
+    let text = std::fs::read_to_string(common::crate_path("urdf/arm6.urdf")).unwrap();
+    let text = common::edited(
+        &text,
+        &[(
+            r#"<origin xyz="0.05 0.082 0.02""#,
+            &format!(r#"<origin xyz="{xyz}""#),
+        )],
+    );
+    rig::model::urdf::parse(&text, "arm6_tool_moved.urdf").unwrap()
+}
+
+#[test]
+fn a_target_on_an_intermediate_axis_is_named_with_its_cause() {
+    // The tool point 50 mm out along wrist_3's link z: at wrist_3's home it lies on wrist_2's
+    // axis (the truth is the nominal robot, so exactly), and wrist_2's sweep, wrist_3 at home,
+    // does not move it; the other groups keep wrist_2 at home.
+    let robot = arm_with_the_tool_at("0 0 0.05");
+    let spec = SynthSpec {
+        perturbation: rig::truth::perturb::PerturbationSpec::none(),
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&robot, &spec).unwrap();
+    let e = rig::identify::point_method(&robot, &problem.data).unwrap_err();
+    assert!(e.sweep_cannot_help(), "{e}");
+    assert!(e.to_string().starts_with("group 'wrist_2'"), "{e}");
+    let (id, report) = refined_method(&robot, &problem.data).unwrap();
+    assert!(!report.undetermined.is_empty(), "{report:?}");
+    for d in &report.undetermined {
+        assert!(d.description.contains("of joint 'wrist_2'"), "{d:?}");
+        assert_eq!(
+            d.cause.as_deref(),
+            Some(
+                "end 'tool0' lies 0.0 mm from joint 'wrist_2''s axis in its calibration rows, so turning the joint does not move it"
+            ),
+            "{d:?}"
+        );
+    }
+    println!("{}", rig::report::identify::refinement_line(&report));
+    let score = problem.score(&id.model);
+    assert!(score.position.max_m < 1e-12, "{} m", score.position.max_m);
+    // The shipped tool point, 50 mm off wrist_2's axis and 82 mm off wrist_3's: nothing
+    // undetermined, though shoulder_lift, elbow and wrist_1 are parallel (no degeneracy of the
+    // CPC model).
+    let robot = arm_with_the_tool_at("0.05 0.082 0.02");
+    let problem = synthesize(&robot, &spec).unwrap();
+    let (_, report) = refined_method(&robot, &problem.data).unwrap();
+    assert!(report.undetermined.is_empty(), "{report:?}");
 }
