@@ -77,9 +77,13 @@ fn plain_bound_rms(
     let rows = Rows::new(truth, robot, data)?;
     let (info, _, _) = normal_equations(truth, &layout, &rows);
     let cov = match determined::determined(&info, &parameter_names(truth, &layout)) {
-        Some(Determined::Part(subspace)) => {
-            identifiable_covariance(truth, &layout, &info, &subspace, test_configs)?
-        }
+        Some(Determined::Part(subspace)) => identifiable_covariance(
+            truth,
+            &layout,
+            &info,
+            (&subspace, &subspace.basis),
+            test_configs,
+        )?,
         every_or_none => {
             if every_or_none.is_none() {
                 rank_check(&info, truth, &layout)?;
@@ -90,14 +94,16 @@ fn plain_bound_rms(
     held_out_rms(truth, &layout, &cov, test_configs)
 }
 
-/// The covariance of the estimate that keeps `subspace`'s undetermined directions of `info`
-/// fixed, `P (Pᵀ I P)⁻¹ Pᵀ` with `P` its basis; an error naming the first undetermined
-/// direction a test point moves along.
-fn identifiable_covariance(
+/// The covariance of the estimate that keeps `subspace`'s undetermined directions of the
+/// geometric block of `info` fixed, `P (Pᵀ I P)⁻¹ Pᵀ` with `P` the basis `p` (the subspace's
+/// own, or one extended by further parameters kept whole after the geometric ones:
+/// [`determined::extended_basis`]); an error naming the first undetermined direction a test
+/// point moves along.
+pub(crate) fn identifiable_covariance(
     truth: &CpcModel,
     layout: &Layout,
     info: &DMatrix<f64>,
-    subspace: &determined::Subspace,
+    (subspace, p): (&determined::Subspace, &DMatrix<f64>),
     test_configs: &[Vec<f64>],
 ) -> Result<DMatrix<f64>, BoundError> {
     let tests = test_information(truth, layout, test_configs)?;
@@ -108,7 +114,6 @@ fn identifiable_covariance(
             threshold: crate::identify::likelihood::RCOND,
         }));
     }
-    let p = &subspace.basis;
     let reduced = p.transpose() * info * p;
     let inverse = Cholesky::new(reduced)
         .ok_or(BoundError::Singular)?

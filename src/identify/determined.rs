@@ -99,6 +99,32 @@ pub fn below(h: &DMatrix<f64>, names: &[String], threshold: f64) -> Option<Deter
     })
 }
 
+/// `basis` (n × r) with `extra` more parameters after its `n`, each kept whole: the block
+/// diagonal of `basis` and the identity of size `extra`.
+pub(crate) fn extended_basis(basis: &DMatrix<f64>, extra: usize) -> DMatrix<f64> {
+    let (n, r) = basis.shape();
+    let mut out = DMatrix::zeros(n + extra, r + extra);
+    out.view_mut((0, 0), (n, r)).copy_from(basis);
+    for i in 0..extra {
+        out[(n + i, r + i)] = 1.0;
+    }
+    out
+}
+
+/// The basis a descent that started with undetermined directions steps in at a later iterate
+/// whose normal matrix is `h`, its first `names.len()` columns the geometric parameters (called
+/// `names`), the others kept whole: the geometric block's directions at or above
+/// [`TURNED_RCOND`] (every direction when none is below it).
+pub(crate) fn turned_basis(h: &DMatrix<f64>, names: &[String]) -> DMatrix<f64> {
+    let n = names.len();
+    let geometric = h.view((0, 0), (n, n)).into_owned();
+    let basis = match below(&geometric, names, TURNED_RCOND) {
+        Some(Determined::Part(turned)) => turned.basis,
+        _ => DMatrix::identity(n, n),
+    };
+    extended_basis(&basis, h.nrows() - n)
+}
+
 /// The eigen-decomposition of a normal matrix with its columns scaled to a unit diagonal.
 struct Split {
     /// The column scales: the diagonal (1 where it is not positive).

@@ -137,6 +137,40 @@ impl<P: Problem> Problem for Within<'_, P> {
     }
 }
 
+/// Levenberg–Marquardt on `problem` from `start` within the columns of `basis` at the start
+/// (whose full normal equations are `first`), then, at every later iterate, of
+/// [`determined::turned_basis`] of its full normal equations (`normal(state)`), the first
+/// `names.len()` parameters (called `names`) the geometric ones it splits, any after them kept
+/// whole. How the refined and the compensated methods step within what the rows determine
+/// (docs/MATH.md §7).
+pub(crate) fn descend_within<P: Problem>(
+    problem: &P,
+    start: P::State,
+    basis: DMatrix<f64>,
+    first: (DMatrix<f64>, DVector<f64>),
+    names: &[String],
+    mut normal: impl FnMut(&P::State) -> (DMatrix<f64>, DVector<f64>),
+) -> Result<crate::identify::lm::Descended<P::State>, IdentifyError> {
+    let within = Within {
+        inner: problem,
+        basis: RefCell::new(basis),
+    };
+    let mut first = Some(first);
+    descend(&within, start, |_, state| {
+        let (h, g) = match first.take() {
+            Some(at_start) => at_start,
+            None => {
+                let (h, g) = normal(state);
+                *within.basis.borrow_mut() = determined::turned_basis(&h, names);
+                (h, g)
+            }
+        };
+        let basis = within.basis.borrow();
+        let ht = basis.transpose();
+        Ok((&ht * h * &*basis, ht * g))
+    })
+}
+
 /// Refines `start` (usually Method-I's model) against the calibration rows of `data`. Fails,
 /// naming the row, when a row cannot be used; identifies what the rows determine and reports
 /// the rest (see the module docs).
@@ -193,28 +227,17 @@ fn refine_within(
     names: &[String],
     mut subspace: determined::Subspace,
 ) -> Result<(CpcModel, RefineReport), IdentifyError> {
-    let within = Within {
-        inner: problem,
-        basis: RefCell::new(subspace.basis.clone()),
-    };
-    let mut first = Some(first);
-    let descended = descend(&within, start.clone(), |_, state| {
-        let (h, g) = match first.take() {
-            Some(at_start) => at_start,
-            None => {
-                let (h, g, _) = normal_equations(state, &problem.layout, problem.rows);
-                *within.basis.borrow_mut() =
-                    match determined::below(&h, names, determined::TURNED_RCOND) {
-                        Some(Determined::Part(turned)) => turned.basis,
-                        _ => DMatrix::identity(h.nrows(), h.nrows()),
-                    };
-                (h, g)
-            }
-        };
-        let basis = within.basis.borrow();
-        let ht = basis.transpose();
-        Ok((&ht * h * &*basis, ht * g))
-    })?;
+    let descended = descend_within(
+        problem,
+        start.clone(),
+        subspace.basis.clone(),
+        first,
+        names,
+        |state| {
+            let (h, g, _) = normal_equations(state, &problem.layout, problem.rows);
+            (h, g)
+        },
+    )?;
     check_model(&descended.state)?;
     let mut report = RefineReport::of(
         descended.termination,

@@ -198,3 +198,60 @@ fn a_target_on_an_intermediate_axis_is_named_with_its_cause() {
     let (_, report) = refined_method(&robot, &problem.data).unwrap();
     assert!(report.undetermined.is_empty(), "{report:?}");
 }
+
+#[test]
+fn the_compensated_method_identifies_what_the_data_determine() {
+    // Noise-free and rigid: the compensated method steps within the determined geometric
+    // directions too, names what it left, and reproduces the truth at held-out configurations.
+    let robot = arm_with_the_target_on_the_last_axis();
+    let problem = synthesize(&robot, &SynthSpec::default()).unwrap();
+    let (id, report) =
+        rig::identify::compensated::compensated_method(&robot, &problem.data).unwrap();
+    assert!(report.termination.converged(), "{report:?}");
+    assert!(!report.undetermined.is_empty(), "{report:?}");
+    for d in &report.undetermined {
+        assert!(d.relative_singular_value < 1e-6, "{d:?}");
+        assert!(
+            d.cause
+                .as_deref()
+                .is_some_and(|c| c.starts_with("end 'wrist_3_link' lies 0.0 mm from joint '")),
+            "{d:?}"
+        );
+    }
+    let score = problem.score(&id.model);
+    assert!(
+        score.position.max_m < common::EXACT,
+        "held-out position error {} m",
+        score.position.max_m
+    );
+    // With 0.1 mm of noise, its RMS against its extended bound of the identifiable model.
+    let (mut error2, mut bound2) = (0.0, 0.0);
+    let trials = 100;
+    for seed in 1..=trials {
+        let spec = SynthSpec {
+            seed,
+            noise_m: 0.1e-3,
+            ..SynthSpec::default()
+        };
+        let problem = synthesize(&robot, &spec).unwrap();
+        let (id, report) =
+            rig::identify::compensated::compensated_method(&robot, &problem.data).unwrap();
+        assert!(!report.undetermined.is_empty(), "seed {seed}");
+        error2 += problem.score(&id.model).position.rms_m.powi(2);
+        let tests = problem.test_configurations();
+        let bound = rig::identify::compensated::bound_rms(
+            &problem.truth_model,
+            &robot,
+            &problem.data,
+            &tests,
+        );
+        bound2 += bound.unwrap().powi(2);
+    }
+    let ratio = (error2 / bound2).sqrt();
+    println!(
+        "compensated, target on wrist_3's axis, 0.1 mm, {trials} trials: RMS {:.4} mm, extended bound {:.4} mm, ratio {ratio:.3}",
+        (error2 / trials as f64).sqrt() * 1e3,
+        (bound2 / trials as f64).sqrt() * 1e3
+    );
+    assert!((ratio - 1.0).abs() < 0.10, "RMS / bound {ratio}");
+}

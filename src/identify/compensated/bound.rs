@@ -9,8 +9,10 @@ use super::friction::nominal_friction;
 use super::model::{ExtendedParameters, RowsAndLoads};
 use super::select::select_terms;
 use super::terms::{Compensation, TermBound};
-use crate::identify::bound::{BoundError, held_out_rms};
+use crate::identify::bound::{BoundError, held_out_rms, identifiable_covariance};
+use crate::identify::determined::{Determined, determined, extended_basis};
 use crate::identify::held;
+use crate::identify::likelihood::parameter_names;
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -30,8 +32,9 @@ pub struct ExtendedBound {
 /// model `truth`: the extended information with the terms the rows identify (chosen as the
 /// method chooses them, every friction taken as zero), its inverse's non-geometric diagonal as
 /// the terms' standard errors, and through its geometric block the predicted RMS held-out
-/// position error over `test_configs`, metres. An error when the rows carry no covariances,
-/// cannot be used, or cannot determine the geometry. The joints the rows hold
+/// position error over `test_configs`, metres. An error when the rows carry no covariances or
+/// cannot be used. Where they leave geometric directions undetermined, the bound is the
+/// identifiable model's, those directions kept fixed (as [`crate::identify::bound::bound_rms`]'s). The joints the rows hold
 /// ([`Hold`](held::Hold)) are no parameters of it and have no terms.
 pub fn bound(
     truth: &CpcModel,
@@ -61,13 +64,27 @@ fn every_joint_bound(
         values: Vec::new(),
     };
     let mut reasons = Vec::new();
-    let selection = select_terms(&mut problem, &start, calibration, &mut reasons)?;
+    let names = parameter_names(truth, &problem.extended.layout);
+    let undetermined = match determined(&problem.normal_equations(&start).0, &names) {
+        Some(Determined::Part(subspace)) => Some(subspace),
+        _ => None,
+    };
+    let basis = undetermined.as_ref().map(|s| &s.basis);
+    let selection = select_terms(&mut problem, &start, calibration, &mut reasons, basis)?;
     // Every term starts at zero: the selection knows the normal equations.
     let info = match selection.normal_equations {
         Some((h, _)) => h,
         None => problem.normal_equations(&selection.state).0,
     };
-    let cov = Cholesky::new(info).ok_or(BoundError::Singular)?.inverse();
+    let cov = match &undetermined {
+        None => Cholesky::new(info).ok_or(BoundError::Singular)?.inverse(),
+        Some(subspace) => {
+            // The identifiable model's: the undetermined geometric directions kept fixed.
+            let p = extended_basis(&subspace.basis, problem.extended.terms.len());
+            let layout = &problem.extended.layout;
+            identifiable_covariance(truth, layout, &info, (subspace, &p), test_configs)?
+        }
+    };
     let n = problem.extended.layout.len;
     let terms = per_term(loads, &friction, |e| {
         match problem.extended.terms.iter().position(|a| *a == e) {

@@ -42,8 +42,9 @@ pub(super) fn describe(
     reasons: &[(NonGeometricTerm, Unidentifiable)],
     friction: &[Option<f64>],
 ) -> Compensation {
-    let n = problem.extended.layout.len;
     let h = h.unwrap_or_else(|| problem.normal_equations(state).0);
+    // The geometric columns of `h`: every geometric parameter, or the directions determined.
+    let n = h.nrows() - problem.extended.terms.len();
     let errors = standard_errors(problem, state, h);
     let term = |e: NonGeometricTerm| -> Term {
         if let Some(x) = problem.extended.terms.iter().position(|a| *a == e) {

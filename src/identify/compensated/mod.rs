@@ -56,9 +56,11 @@ use friction::{estimate_friction, nominal_friction};
 use model::{ExtendedParameters, RowsAndLoads};
 use select::select_terms;
 
-use crate::identify::likelihood::check_rank;
+use crate::identify::determined::{self, extended_basis};
+use crate::identify::likelihood::{check_rank, parameter_names};
 use crate::identify::lm::{MAX_ITERATIONS, Problem, Termination, descend};
 use crate::identify::refine::RefineReport;
+use crate::identify::refine::descend_within;
 use crate::identify::{Identification, IdentifyError, check_model};
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
@@ -90,7 +92,10 @@ pub fn compensated_method(
     Ok((id, report))
 }
 
-/// The extended refinement from `start`, with the default bending links.
+/// The extended refinement from `start`, with the default bending links. Where the calibration
+/// rows do not determine every direction of the geometry at the start, it steps within the
+/// geometric directions they determine, as the refined method does
+/// ([`crate::identify::refine::descend_within`]), each term whole, and reports the others.
 pub fn compensate(
     robot: &Robot,
     data: &MeasurementSet,
@@ -105,30 +110,48 @@ pub fn compensate(
         model: start.clone(),
         values: Vec::new(),
     };
+    let names = parameter_names(start, &problem.extended.layout);
+    let mut undetermined = undetermined_geometry(&problem, &state, &names);
     let mut reasons = Vec::new();
     let mut iterations = 0;
     let mut termination = Termination::MaxIterations(MAX_ITERATIONS);
-    let mut relative_singular_value = 1.0;
+    let mut relative_singular_value = undetermined.as_ref().map_or(1.0, |s| s.smallest_determined);
     let mut initial = None;
-    // The normal matrix of the last iteration: at the final state but for its last, converged
-    // step, it gives the standard errors.
+    // The normal matrix of the last iteration (in the determined directions, when stepping
+    // within them): at the final state but for its last, converged step, it gives the
+    // standard errors.
     let mut last_h = None;
+    let mut left = 0;
     for round in 0..MAX_ROUNDS {
-        let selection = select_terms(&mut problem, &state, calibration, &mut reasons)?;
-        let mut known = selection.normal_equations;
-        let descended = descend(&problem, selection.state, |it, state| {
-            let (h, g) = match known.take() {
-                Some(hg) => hg,
-                None => {
-                    let (h, g, _) = problem.normal_equations(state);
+        let basis = undetermined.as_ref().map(|s| match round {
+            0 => s.basis.clone(),
+            _ => geometric_basis(&problem.normal_equations(&state).0, &names),
+        });
+        let selection = select_terms(
+            &mut problem,
+            &state,
+            calibration,
+            &mut reasons,
+            basis.as_ref(),
+        )?;
+        let descended = match basis {
+            None => descend_whole(&problem, selection, round, &mut relative_singular_value)?,
+            Some(basis) => {
+                left = basis.nrows() - basis.ncols();
+                let first = match selection.normal_equations {
+                    Some(hg) => hg,
+                    None => {
+                        let (h, g, _) = problem.normal_equations(&selection.state);
+                        (h, g)
+                    }
+                };
+                let basis = extended_basis(&basis, problem.extended.terms.len());
+                descend_within(&problem, selection.state, basis, first, &names, |s| {
+                    let (h, g, _) = problem.normal_equations(s);
                     (h, g)
-                }
-            };
-            if it == 1 && round == 0 {
-                relative_singular_value = check_rank(&h, &problem.extended.names(&state.model))?;
+                })?
             }
-            Ok((h, g))
-        })?;
+        };
         initial.get_or_insert(descended.initial_cost);
         iterations += descended.iterations;
         termination = descended.termination;
@@ -143,14 +166,67 @@ pub fn compensate(
     }
     check_model(&state.model)?;
     let chi2 = Problem::cost(&problem, &state);
-    let report = RefineReport::of(
+    let mut report = RefineReport::of(
         termination,
         iterations,
         (initial.unwrap_or(chi2), chi2),
-        (3 * prepared.rows.count, problem.extended.len()),
+        (3 * prepared.rows.count, problem.extended.len() - left),
         prepared.rows.weighted,
         relative_singular_value,
     )?;
+    if let Some(mut subspace) = undetermined.take() {
+        let layout = &problem.extended.layout;
+        crate::identify::undetermined::describe(&mut subspace, start, layout, data);
+        report.undetermined = subspace.undetermined;
+    }
     let compensation = describe(&problem, &state, last_h, &reasons, &friction);
     Ok((state.model, report, compensation))
+}
+
+/// The geometric directions the calibration rows leave undetermined at `state` (no term yet;
+/// geometric parameters called `names`), if any ([`determined::determined`]).
+fn undetermined_geometry(
+    problem: &model::ExtendedProblem<'_>,
+    state: &ExtendedParameters,
+    names: &[String],
+) -> Option<determined::Subspace> {
+    match determined::determined(&problem.normal_equations(state).0, names) {
+        Some(determined::Determined::Part(subspace)) => Some(subspace),
+        _ => None,
+    }
+}
+
+/// The basis of the geometric directions at or above [`determined::TURNED_RCOND`] of the
+/// normal matrix `h`, its first `names.len()` columns the geometry.
+fn geometric_basis(h: &nalgebra::DMatrix<f64>, names: &[String]) -> nalgebra::DMatrix<f64> {
+    let n = names.len();
+    let extended = determined::turned_basis(h, names);
+    let extra = h.nrows() - n;
+    extended
+        .view((0, 0), (n, extended.ncols() - extra))
+        .into_owned()
+}
+
+/// One round's descent over every parameter of the selection, the geometry determined whole:
+/// the rank check at the first round's first iteration sets `relative_singular_value`.
+fn descend_whole<'p>(
+    problem: &model::ExtendedProblem<'p>,
+    selection: select::Selection,
+    round: usize,
+    relative_singular_value: &mut f64,
+) -> Result<crate::identify::lm::Descended<ExtendedParameters>, IdentifyError> {
+    let mut known = selection.normal_equations;
+    descend(problem, selection.state, |it, state| {
+        let (h, g) = match known.take() {
+            Some(hg) => hg,
+            None => {
+                let (h, g, _) = problem.normal_equations(state);
+                (h, g)
+            }
+        };
+        if it == 1 && round == 0 {
+            *relative_singular_value = check_rank(&h, &problem.extended.names(&state.model))?;
+        }
+        Ok((h, g))
+    })
 }

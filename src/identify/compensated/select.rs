@@ -12,6 +12,7 @@ use super::model::{ExtendedParameters, ExtendedProblem};
 use super::terms::{NonGeometricTerm, Unidentifiable};
 use super::{IDENTIFIABLE_INDEPENDENCE, LOAD_FLOOR};
 use crate::identify::IdentifyError;
+use crate::identify::determined::extended_basis;
 use crate::identify::likelihood::{check_rank, scaled_conditioning};
 use crate::model::robot::Robot;
 
@@ -36,12 +37,16 @@ pub(super) struct Selection {
 }
 
 /// Chooses the identifiable terms at `state` (values of the previously active terms carried
-/// over), recording why each other one is not.
+/// over), recording why each other one is not. With `geometry`, a basis of the geometric
+/// directions the rows determine (the others undetermined, [`crate::identify::determined`]),
+/// a term's independence is that from those directions; without, the geometry must be
+/// determined whole (the rank check).
 pub(super) fn select_terms(
     problem: &mut ExtendedProblem<'_>,
     state: &ExtendedParameters,
     calibration: &[usize],
     reasons: &mut Vec<(NonGeometricTerm, Unidentifiable)>,
+    geometry: Option<&DMatrix<f64>>,
 ) -> Result<Selection, IdentifyError> {
     let previous: Vec<(NonGeometricTerm, f64)> = problem
         .extended
@@ -66,8 +71,22 @@ pub(super) fn select_terms(
     let (h, g, _) = problem.normal_equations(&full);
     let n = problem.extended.layout.len;
     let names = problem.extended.names(&state.model);
-    check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
-    let active = independent_terms(&h, n, &candidates, &names, reasons);
+    let active = match geometry {
+        None => {
+            check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
+            independent_terms(&h, n, &candidates, &names, reasons)
+        }
+        Some(basis) => {
+            let p = extended_basis(basis, candidates.len());
+            let reduced = p.transpose() * &h * &p;
+            let r = basis.ncols();
+            let mut columns: Vec<String> = (1..=r)
+                .map(|i| format!("determined geometric direction {i}"))
+                .collect();
+            columns.extend_from_slice(&names[n..]);
+            independent_terms(&reduced, r, &candidates, &columns, reasons)
+        }
+    };
     problem.extended.terms = active.clone();
     // Dropped terms at zero leave the active ones' normal equations a block of these.
     let dropped_at_zero = candidates
