@@ -160,6 +160,22 @@ impl MethodError {
     }
 }
 
+/// `e` with the ends it asks to move said as the scenario's `[[targets]]` entries
+/// (`targets[0]`), when the scenario gives them.
+fn naming_targets(s: &Scenario, e: MethodError) -> MethodError {
+    let MethodError::Identify(e) = e else {
+        return e;
+    };
+    if !s.ends_are_targets {
+        return MethodError::Identify(e);
+    }
+    MethodError::Identify(e.naming_targets(|end| {
+        (s.ends.iter())
+            .position(|&l| s.robot.link(l).name == end)
+            .map(|i| format!("targets[{i}]"))
+    }))
+}
+
 impl From<IdentifierError> for MethodError {
     fn from(e: IdentifierError) -> Self {
         match e {
@@ -414,7 +430,7 @@ fn identify_all(
                 method
                     .identify(nominal, data)
                     .map(|i| (i.identification, i.refine))
-                    .map_err(|e| MethodError::from(e).with_lost_views(lost))
+                    .map_err(|e| naming_targets(s, MethodError::from(e)).with_lost_views(lost))
             } else {
                 Err(MethodError::Unseen(unseen.clone()))
             };

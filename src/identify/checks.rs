@@ -461,12 +461,20 @@ fn check_circle(
         .sum::<f64>()
         / n)
         .sqrt();
+    let ends = names(robot, &input.group.ends);
+    let quoted: Vec<String> = ends.split(", ").map(|e| format!("'{e}'")).collect();
     Err(IdentifyError::PointOnAxis {
         joint: robot.movable(input.k).name.clone(),
-        ends: names(robot, &input.group.ends),
+        to_move: format!(
+            "{} {}",
+            if quoted.len() == 1 { "end" } else { "ends" },
+            quoted.join(" and ")
+        ),
+        ends,
         radius_mm: radius * 1e3,
         residual_mm: fit.residual_rms_m * 1e3,
         spread_mm: spread * 1e3,
+        least_offset_mm: crate::identify::least_offset_m(fit.residual_rms_m) * 1e3,
     })
 }
 

@@ -196,10 +196,12 @@ pub enum IdentifyError {
         value_b: f64,
     },
     #[error(
-        "group '{joint}': the points of {ends} do not trace a circle about the joint: the fitted radius, {} mm, is within three times the fit residual of {} mm RMS (the points spread {} mm RMS about their mean). Either the calibration point lies on the joint's axis, where no sweep helps (give it an offset across the axis, a target's xyz_mm, or use the refined method, which identifies what the data determine and names the rest), or the joint values do not match the points",
-        show(*.radius_mm),
+        "group '{joint}': {} lies {} mm from {joint}'s axis (the fitted radius, within three times the fit residual of {} mm RMS; the points spread {} mm RMS about their mean), where no sweep helps: give {to_move} an offset of at least {} mm across it, or use the refined method, which identifies what the data determine and names the rest (or, if the point is not on the axis, the joint values do not match the points)",
+        subject(.ends),
+        distance_text(*.radius_mm, *.spread_mm),
         show(*.residual_mm),
-        show(*.spread_mm)
+        show(*.spread_mm),
+        show(*.least_offset_mm)
     )]
     PointOnAxis {
         joint: String,
@@ -207,6 +209,11 @@ pub enum IdentifyError {
         radius_mm: f64,
         residual_mm: f64,
         spread_mm: f64,
+        /// What to move: `end 'smr'` (the end links), or in a scenario `targets[0]`
+        /// ([`IdentifyError::naming_targets`]).
+        to_move: String,
+        /// The least offset across the axis that determines the circle: [`least_offset_m`], mm.
+        least_offset_mm: f64,
     },
     #[error("group '{joint}': the {what} fit is degenerate")]
     Degenerate { joint: String, what: &'static str },
@@ -321,7 +328,76 @@ impl IdentifyError {
     }
 }
 
+/// The least offset of a target across a joint's axis the advice of
+/// [`IdentifyError::PointOnAxis`] asks for, metres: [`LEAST_OFFSET_M`], or
+/// [`LEAST_OFFSET_RESIDUALS`] times the circle fit's residual (the noise) when that is larger.
+pub fn least_offset_m(residual_m: f64) -> f64 {
+    let from_noise = LEAST_OFFSET_RESIDUALS * residual_m;
+    if from_noise.is_finite() {
+        LEAST_OFFSET_M.max(from_noise)
+    } else {
+        LEAST_OFFSET_M
+    }
+}
+
+/// The least offset across a joint's axis the point method's advice asks for, metres, whatever
+/// the noise (docs/guide/methods.md): on the shipped arm at 0.1 mm it determines the circles to
+/// a small fraction of the checks' bounds, and it clears the truth's perturbation of the joint
+/// origins (1 mm) twentyfold.
+pub const LEAST_OFFSET_M: f64 = 20e-3;
+/// The least offset across a joint's axis in fit residuals: at 200 times the noise, a circle of
+/// ten points over a sixth of a turn tilts by under a degree.
+pub const LEAST_OFFSET_RESIDUALS: f64 = 200.0;
+
+/// What a [`IdentifyError::PointOnAxis`] says lies on the axis: the end (`smr`), or the mean
+/// point of the ends averaged into the pseudo point (`the mean point of a, b`).
+fn subject(ends: &str) -> String {
+    if ends.contains(", ") {
+        format!("the mean point of {ends}")
+    } else {
+        ends.to_string()
+    }
+}
+
+/// The distance a [`IdentifyError::PointOnAxis`] reports, mm: the fitted radius to 0.1 mm, or
+/// `at most` the points' spread when the radius is not a number.
+fn distance_text(radius_mm: f64, spread_mm: f64) -> String {
+    if radius_mm.is_finite() {
+        format!("{radius_mm:.1}")
+    } else {
+        format!("at most {spread_mm:.1}")
+    }
+}
+
 impl IdentifyError {
+    /// The error with the ends it names to move said as the scenario's `[[targets]]` entries:
+    /// `target_of(end)` gives `targets[i]` for an end that is a target (`None`: keep the end).
+    pub fn naming_targets(self, target_of: impl Fn(&str) -> Option<String>) -> IdentifyError {
+        match self {
+            IdentifyError::PointOnAxis {
+                joint,
+                ends,
+                radius_mm,
+                residual_mm,
+                spread_mm,
+                to_move,
+                least_offset_mm,
+            } => {
+                let named: Option<Vec<String>> = ends.split(", ").map(&target_of).collect();
+                IdentifyError::PointOnAxis {
+                    to_move: named.map_or(to_move, |n| n.join(" and ")),
+                    joint,
+                    ends,
+                    radius_mm,
+                    residual_mm,
+                    spread_mm,
+                    least_offset_mm,
+                }
+            }
+            other => other,
+        }
+    }
+
     /// A row that cannot be used, named by its group, sample, line and end.
     pub fn unusable_row(
         robot: &Robot,

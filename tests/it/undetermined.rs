@@ -29,12 +29,20 @@ fn a_target_on_the_last_axis_is_refined_within_what_the_data_determine() {
     let e = rig::identify::point_method(&robot, &problem.data).unwrap_err();
     assert!(e.sweep_cannot_help(), "{e}");
     assert!(e.to_string().starts_with("group 'wrist_3'"), "{e}");
+    // Which end to move, how far it is from the axis, and by how much to move it.
     assert!(
-        e.to_string().contains(
-            "lies on the joint's axis, where no sweep helps (give it an offset across the axis"
+        e.to_string().starts_with(
+            "group 'wrist_3': wrist_3_link lies 0.0 mm from wrist_3's axis (the fitted radius"
         ),
         "{e}"
     );
+    assert!(
+        e.to_string().contains(
+            "), where no sweep helps: give end 'wrist_3_link' an offset of at least 20 mm across it, or use the refined method"
+        ),
+        "{e}"
+    );
+    assert!(!e.to_string().contains("sweep help") || !e.to_string().contains("wider"));
     assert!(!e.to_string().contains("wider"), "{e}");
     let (id, report) = refined_method(&robot, &problem.data).unwrap();
     assert!(report.termination.converged(), "{report:?}");
@@ -254,4 +262,78 @@ fn the_compensated_method_identifies_what_the_data_determine() {
         (bound2 / trials as f64).sqrt() * 1e3
     );
     assert!((ratio - 1.0).abs() < 0.10, "RMS / bound {ratio}");
+}
+
+#[test]
+fn a_reflector_on_the_flanges_axis_in_a_scenario() {
+    // The issue's case: the tracker's reflector on the last joint's axis (at wrist_3's origin,
+    // which every truth keeps on the axis when the joint origins keep their positions), in a
+    // scenario with derived physics. The point method says which target to
+    // move and by how much; the refining methods run every trial and count what they left.
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap();
+    let text = common::edited(
+        &text,
+        &[
+            ("trials = 20", "trials = 3"),
+            ("[tracker]", "[truth]\norigin_mm = 0.0\n\n[tracker]"),
+            (r#"link = "tool0""#, r#"link = "wrist_3_link""#),
+            ("xyz_mm = [0.0, 10.0, 0.0]\n", ""),
+        ],
+    );
+    let set = common::scenario(&text, "scenarios/on_axis.toml");
+    let (_, summary) = common::run_and_summarise(&set, 2);
+    let method = |name: &str| {
+        (summary.points[0].methods.iter())
+            .find(|m| m.method == name)
+            .unwrap()
+    };
+    let point = method("point");
+    assert_eq!(point.trials_ok, 0);
+    for (reason, _) in &point.failures {
+        assert!(
+            reason.starts_with("group 'wrist_3': smr lies 0.0 mm from wrist_3's axis"),
+            "{reason}"
+        );
+        assert!(
+            reason.contains(
+                "where no sweep helps: give targets[0] an offset of at least 20 mm across it"
+            ),
+            "{reason}"
+        );
+    }
+    for name in ["refined", "compensated"] {
+        let m = method(name);
+        assert_eq!(m.trials_ok, 3, "{name}: {:?}", m.failures);
+        assert!(!m.undetermined.is_empty(), "{name}");
+        // wrist_3's origin lies on wrist_2's axis too in the nominal robot the methods start from.
+        assert!(
+            (m.undetermined.iter())
+                .any(|(w, _)| w.contains("end 'smr' lies 0.0 mm from joint 'wrist_3''s axis")),
+            "{name}: {:?}",
+            m.undetermined
+        );
+        for (words, trials) in &m.undetermined {
+            assert!(
+                words.contains("(end 'smr' lies 0.0 mm from joint 'wrist_"),
+                "{name}: {words}"
+            );
+            assert!(*trials >= 1 && *trials <= 3, "{name}: {words}: {trials}");
+        }
+    }
+    // The compensated method leaves out the terms that move no point (wrist_2's and wrist_3's,
+    // the mount's bending about its root, where the reflector sits) and meets its extended
+    // bound of the identifiable model (0.90 of it on these 3 trials).
+    let compensated = method("compensated");
+    let ratio = compensated.rms_over_bound.unwrap();
+    assert!(ratio < 1.5, "compensated RMS / extended bound {ratio}");
+    let printed = rig::report::tables(&summary);
+    println!("{printed}");
+    assert!(
+        printed.contains("wrist_3 backlash: it moves no measured point: every point it could move lies on its joint's axis"),
+        "{printed}"
+    );
+    assert!(
+        printed.contains("undetermined by the data in "),
+        "{printed}"
+    );
 }

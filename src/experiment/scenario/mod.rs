@@ -65,6 +65,9 @@ pub struct Scenario {
     pub measurement: Measurement,
     /// The links measured (the targets, or the default ends), indices into `robot`'s links.
     pub ends: Vec<LinkIndex>,
+    /// Whether `ends` are the `[[targets]]` entries, in order (`ends[i]` is `targets[i]`'s),
+    /// rather than the default ends.
+    pub ends_are_targets: bool,
     /// Where the robot's root stands in the measurement frame.
     pub world_from_root: Isometry3<f64>,
     pub plan: Plan,
@@ -231,6 +234,7 @@ fn validate(
     let methods = methods::validate_methods(&keys, &raw.methods, &dir)?;
     let truth = validate_truth(&keys, &raw.truth)?;
     let (measurement, distance_m) = instrument::validate_measurement(&keys, &raw)?;
+    let ends_are_targets = raw.targets.is_some();
     let (robot, ends) =
         targets::validate_targets(&keys, raw.targets.as_deref(), &robot, &measurement)?;
     let physics = nongeometric::validate_nongeometric(&keys, &raw.nongeometric, &robot)?;
@@ -253,6 +257,7 @@ fn validate(
         physics,
         measurement,
         ends,
+        ends_are_targets,
         world_from_root,
         plan,
     })

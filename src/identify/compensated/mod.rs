@@ -77,6 +77,12 @@ pub const LOAD_FLOOR: f64 = 1e-9;
 /// about their pitch axes, entangled with the tilt) brought the compensated method from
 /// 0.067 to 0.042 mm on a bidirectional plan, and from 0.114 to 0.066 mm on the direct one.
 pub const IDENTIFIABLE_INDEPENDENCE: f64 = 0.05;
+/// Largest motion of any measured point per unit of a term's rotation (m per rad: its distance
+/// from the joint's axis, or from the bending link's root), over the calibration rows at the
+/// start, at which the term moves no point and is left out ([`Unidentifiable::MovesNoPoint`]):
+/// rounding, not a lever. Checked where the geometry leaves directions undetermined (a target
+/// on an axis), where such terms arise.
+pub const LEVER_FLOOR_M: f64 = 1e-9;
 /// Most rounds of friction estimation and refit.
 pub const MAX_ROUNDS: usize = 4;
 

@@ -5,12 +5,13 @@
 //! order: joint compliances, backlashes, link compliances; each one left out gets its cause
 //! ([`Unidentifiable`]).
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector, Vector3};
 
 use super::loads::Loads;
+use super::model::joint_column;
 use super::model::{ExtendedParameters, ExtendedProblem};
 use super::terms::{NonGeometricTerm, Unidentifiable};
-use super::{IDENTIFIABLE_INDEPENDENCE, LOAD_FLOOR};
+use super::{IDENTIFIABLE_INDEPENDENCE, LEVER_FLOOR_M, LOAD_FLOOR};
 use crate::identify::IdentifyError;
 use crate::identify::determined::extended_basis;
 use crate::identify::likelihood::{check_rank, scaled_conditioning};
@@ -56,7 +57,16 @@ pub(super) fn select_terms(
         .zip(state.values.iter().copied())
         .collect();
     reasons.clear();
-    let candidates = varying_terms(problem, calibration, reasons);
+    let mut candidates = varying_terms(problem, calibration, reasons);
+    if geometry.is_some() {
+        candidates.retain(|e| {
+            let moves = lever(problem, &state.model, *e, calibration) > LEVER_FLOOR_M;
+            if !moves {
+                reasons.push((*e, Unidentifiable::MovesNoPoint));
+            }
+            moves
+        });
+    }
     let value_of = |e: &NonGeometricTerm| {
         previous
             .iter()
@@ -101,6 +111,50 @@ pub(super) fn select_terms(
         },
         normal_equations,
     })
+}
+
+/// The largest motion of any measured point per unit rotation of term `e` (per rad of its
+/// joint, or of its link about the term's axis) over the calibration samples `calibration`, at
+/// `model` and the commanded configurations, metres.
+fn lever(
+    problem: &ExtendedProblem<'_>,
+    model: &crate::model::cpc::CpcModel,
+    e: NonGeometricTerm,
+    calibration: &[usize],
+) -> f64 {
+    let mut largest = 0.0f64;
+    for &i in calibration {
+        let s = &problem.rows.data().samples[i];
+        if s.q.len() != model.dof() {
+            continue;
+        }
+        let moved = model.world_from_moved(&s.q);
+        problem.rows.for_sample(i, |end, _, _| {
+            let end_model = &model.ends[end];
+            let frame = end_model
+                .joint
+                .map_or(nalgebra::Isometry3::identity(), |k| moved[k]);
+            let p = frame * nalgebra::Point3::from(end_model.point_m);
+            let motion = match e {
+                NonGeometricTerm::JointCompliance(m) | NonGeometricTerm::Backlash(m) => {
+                    joint_column(model, end, m, &moved, &p).norm()
+                }
+                NonGeometricTerm::LinkCompliance(l, a) => {
+                    let b = &problem.extended.loads.links[l];
+                    if b.carries[end] {
+                        let world_from_link = b.world_from_link(model, &moved);
+                        let axis = world_from_link.rotation * Vector3::ith(a, 1.0);
+                        let root = nalgebra::Point3::from(world_from_link.translation.vector);
+                        axis.cross(&(p - root)).norm()
+                    } else {
+                        0.0
+                    }
+                }
+            };
+            largest = largest.max(motion);
+        });
+    }
+    largest
 }
 
 /// The terms whose own values vary over the calibration samples under the problem's sides; the

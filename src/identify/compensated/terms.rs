@@ -107,6 +107,9 @@ pub enum Unidentifiable {
     },
     /// The method does not model the term.
     NotModelled,
+    /// The term moves no measured point: every point it could move lies on its joint's axis
+    /// (or at its bending link's root), within [`LEVER_FLOOR_M`](super::LEVER_FLOOR_M).
+    MovesNoPoint,
 }
 
 impl fmt::Display for Unidentifiable {
@@ -140,6 +143,9 @@ impl fmt::Display for Unidentifiable {
                 )
             }
             Unidentifiable::NotModelled => f.write_str("not modelled"),
+            Unidentifiable::MovesNoPoint => f.write_str(
+                "it moves no measured point: every point it could move lies on its joint's axis (or at its link's root)",
+            ),
         }
     }
 }
