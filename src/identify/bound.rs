@@ -82,7 +82,7 @@ fn plain_bound_rms(
             &layout,
             &info,
             (&subspace, &subspace.basis),
-            test_configs,
+            (data, test_configs),
         )?,
         every_or_none => {
             if every_or_none.is_none() {
@@ -104,14 +104,19 @@ pub(crate) fn identifiable_covariance(
     layout: &Layout,
     info: &DMatrix<f64>,
     (subspace, p): (&determined::Subspace, &DMatrix<f64>),
-    test_configs: &[Vec<f64>],
+    (data, test_configs): (&MeasurementSet, &[Vec<f64>]),
 ) -> Result<DMatrix<f64>, BoundError> {
     let tests = test_information(truth, layout, test_configs)?;
     if let Some((k, _)) = subspace.seen_by(&tests) {
+        // Its cause, where the rig can tell (a target on an axis, which no sweep helps).
+        let mut described = subspace.clone();
+        crate::identify::undetermined::describe(&mut described, truth, layout, data);
+        let direction = &described.undetermined[k];
         return Err(BoundError::Rows(IdentifyError::RankDeficient {
-            parameters: subspace.undetermined[k].parameters.clone(),
-            relative_singular_value: subspace.undetermined[k].relative_singular_value,
+            parameters: direction.parameters.clone(),
+            relative_singular_value: direction.relative_singular_value,
             threshold: crate::identify::likelihood::RCOND,
+            cause: direction.cause.clone(),
         }));
     }
     let reduced = p.transpose() * info * p;

@@ -505,6 +505,29 @@ fn check_scale(robot: &Robot, k: usize, fit: &JointFitResult) -> Result<(), Iden
     Ok(())
 }
 
+/// What else helps a circle fit whose point lies closer to the axis than the least offset
+/// ([`crate::identify::least_offset_m`]): `; or give end 'E' an offset of at least N mm across
+/// the axis (it lies R mm from it)`; nothing for a line fit or a point far enough out.
+fn offset_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> String {
+    let least = crate::identify::least_offset_m(fit.residual_rms_m);
+    match fit.radius_m {
+        Some(r) if r.is_finite() && r < least => {
+            let ends: Vec<String> = names(robot, &input.group.ends)
+                .split(", ")
+                .map(|e| format!("'{e}'"))
+                .collect();
+            format!(
+                "; or give {} {} an offset of at least {} mm across the axis (it lies {:.1} mm from it)",
+                if ends.len() == 1 { "end" } else { "ends" },
+                ends.join(" and "),
+                show(least * 1e3),
+                r * 1e3
+            )
+        }
+        _ => String::new(),
+    }
+}
+
 /// Refuses a fit whose axis direction or location its data cannot determine.
 fn check_determined(
     robot: &Robot,
@@ -522,12 +545,13 @@ fn check_determined(
             joint: joint.name.clone(),
             quantity: "direction",
             reason: format!(
-                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples{}",
                 sweep(),
                 input.points.len(),
                 angle_text(fit.direction_sd_rad),
                 residual_text(fit),
-                show(MAX_DIRECTION_SD_RAD.to_degrees())
+                show(MAX_DIRECTION_SD_RAD.to_degrees()),
+                offset_advice(robot, input, fit)
             ),
         });
     }
@@ -543,11 +567,12 @@ fn check_determined(
             joint: joint.name.clone(),
             quantity: "location",
             reason: format!(
-                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples",
+                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples{}",
                 sweep(),
                 input.points.len(),
                 show(fit.residual_rms_m * 1e3),
-                show(MAX_LOCATION_SD_M * 1e3)
+                show(MAX_LOCATION_SD_M * 1e3),
+                offset_advice(robot, input, fit)
             ),
         });
     }

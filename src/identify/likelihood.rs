@@ -475,6 +475,7 @@ pub(crate) fn check_rank(h: &DMatrix<f64>, names: &[String]) -> Result<f64, Iden
             parameters: names[i].clone(),
             relative_singular_value: 0.0,
             threshold: RCOND,
+            cause: None,
         });
     }
     let (ratio, v) = scaled_conditioning(h);
@@ -490,6 +491,7 @@ pub(crate) fn check_rank(h: &DMatrix<f64>, names: &[String]) -> Result<f64, Iden
             parameters: seen.join(", "),
             relative_singular_value: if ratio.is_finite() { ratio } else { 0.0 },
             threshold: RCOND,
+            cause: None,
         });
     }
     Ok(ratio)

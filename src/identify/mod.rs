@@ -289,15 +289,19 @@ pub enum IdentifyError {
         reason: String,
     },
     #[error(
-        "the data cannot determine {parameters}: the refinement's weighted Jacobian has relative singular value {} (below {}) along that direction; calibrate the joints named over wider sweeps or with more samples",
+        "the data cannot determine {parameters}: the refinement's weighted Jacobian has relative singular value {} (below {}) along that direction; {}",
         show(*.relative_singular_value),
-        show(*.threshold)
+        show(*.threshold),
+        rank_remedy(.cause)
     )]
     RankDeficient {
         /// The parameters (joint and end names) of the undetermined direction.
         parameters: String,
         relative_singular_value: f64,
         threshold: f64,
+        /// Why, where the rig can tell (a target on a joint's axis:
+        /// [`undetermined`]); no sweep helps then.
+        cause: Option<String>,
     },
     #[error("the identified model is not usable: {what}")]
     BadModel { what: String },
@@ -345,9 +349,10 @@ pub fn least_offset_m(residual_m: f64) -> f64 {
 /// a small fraction of the checks' bounds, and it clears the truth's perturbation of the joint
 /// origins (1 mm) twentyfold.
 pub const LEAST_OFFSET_M: f64 = 20e-3;
-/// The least offset across a joint's axis in fit residuals: at 200 times the noise, a circle of
-/// ten points over a sixth of a turn tilts by under a degree.
-pub const LEAST_OFFSET_RESIDUALS: f64 = 200.0;
+/// The least offset across a joint's axis in fit residuals (the noise): at 20 times the noise,
+/// ten points over a sixth of a turn give the circle's axis direction to a few degrees, well
+/// within the check's 15° (docs/MATH.md §2c, §2d).
+pub const LEAST_OFFSET_RESIDUALS: f64 = 20.0;
 
 /// What a [`IdentifyError::PointOnAxis`] says lies on the axis: the end (`smr`), or the mean
 /// point of the ends averaged into the pseudo point (`the mean point of a, b`).
@@ -356,6 +361,18 @@ fn subject(ends: &str) -> String {
         format!("the mean point of {ends}")
     } else {
         ends.to_string()
+    }
+}
+
+/// What a [`IdentifyError::RankDeficient`] advises: wider sweeps or more samples, unless its
+/// cause is one no sweep helps (a target on an axis).
+fn rank_remedy(cause: &Option<String>) -> String {
+    match cause {
+        None => "calibrate the joints named over wider sweeps or with more samples".to_string(),
+        Some(cause) => format!(
+            "{cause}, where no sweep helps: give that end an offset of at least {} mm across the axis",
+            show(LEAST_OFFSET_M * 1e3)
+        ),
     }
 }
 

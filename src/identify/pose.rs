@@ -450,6 +450,7 @@ impl Translations {
             parameters,
             relative_singular_value: if smax > 0.0 { smin / smax } else { 0.0 },
             threshold: POSE_ALL_RCOND,
+            cause: None,
         })
     }
 

@@ -337,3 +337,42 @@ fn a_reflector_on_the_flanges_axis_in_a_scenario() {
         "{printed}"
     );
 }
+
+#[test]
+fn errors_advise_a_sweep_only_where_one_helps() {
+    // A target 2 mm off wrist_3's axis, swept over a small arc with 0.25 mm of noise: a wider
+    // sweep helps, and so does a larger offset, which the error says with the figures.
+    let robot = arm_with_the_tool_at("0 0.082 0.002");
+    let spec = SynthSpec {
+        noise_m: 0.25e-3,
+        range_fraction: 0.05,
+        perturbation: rig::truth::perturb::PerturbationSpec::none(),
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&robot, &spec).unwrap();
+    let e = rig::identify::point_method(&robot, &problem.data).unwrap_err();
+    println!("{e}");
+    assert!(!e.sweep_cannot_help(), "{e}");
+    assert!(
+        e.to_string().starts_with("group 'wrist_3': the sweep of "),
+        "{e}"
+    );
+    let text = e.to_string();
+    let (_, lies) = text
+        .split_once("sweep a wider range or take more samples; or give end 'tool0' an offset of at least 20 mm across the axis (it lies ")
+        .unwrap_or_else(|| panic!("{text}"));
+    // The fitted radius: 2 mm out, give or take the noise (0.44 mm RMS residual).
+    let radius: f64 = lies.strip_suffix(" mm from it)").unwrap().parse().unwrap();
+    assert!((radius - 2.0).abs() < 1.5, "{text}");
+    // An undetermined direction whose cause is a target on an axis advises no sweep.
+    let e = rig::identify::IdentifyError::RankDeficient {
+        parameters: "joint 'wrist_3' axis direction".into(),
+        relative_singular_value: 1e-9,
+        threshold: 1e-6,
+        cause: Some("end 'smr' lies 0.0 mm from joint 'wrist_3''s axis in its calibration rows, so turning the joint does not move it".into()),
+    };
+    assert_eq!(
+        e.to_string(),
+        "the data cannot determine joint 'wrist_3' axis direction: the refinement's weighted Jacobian has relative singular value 1e-9 (below 1e-6) along that direction; end 'smr' lies 0.0 mm from joint 'wrist_3''s axis in its calibration rows, so turning the joint does not move it, where no sweep helps: give that end an offset of at least 20 mm across the axis"
+    );
+}

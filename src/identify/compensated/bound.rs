@@ -82,7 +82,8 @@ fn every_joint_bound(
             // The identifiable model's: the undetermined geometric directions kept fixed.
             let p = extended_basis(&subspace.basis, problem.extended.terms.len());
             let layout = &problem.extended.layout;
-            identifiable_covariance(truth, layout, &info, (subspace, &p), test_configs)?
+            let rows = (data, test_configs);
+            identifiable_covariance(truth, layout, &info, (subspace, &p), rows)?
         }
     };
     let n = problem.extended.layout.len;
