@@ -12,7 +12,7 @@ use crate::identify::likelihood::RCOND;
 
 /// One direction of the local parameters the rows do not determine: the parameters it moves
 /// (joint and end names, largest first), its relative singular value (below [`RCOND`]), and,
-/// once [`crate::identify::undetermined::describe`] has seen the model and the rows, the
+/// once [`crate::identify::undetermined`] has seen the model and the rows, the
 /// direction in words (joint and quantity) and its cause where the rig can tell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UndeterminedDirection {

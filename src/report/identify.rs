@@ -210,7 +210,7 @@ fn kind_name(nominal: &Robot, fit: &JointFit) -> &'static str {
 /// in the measurement frame at home.
 pub fn fits_table(nominal: &Robot, id: &Identification) -> String {
     if id.fits.is_empty() {
-        return "no joint-by-joint fits: the data have pose rows and not every joint's group, so the refinement started from the nominal robot placed in the measurement frame by a rigid fit of its end points\n".to_string();
+        return "no joint-by-joint fits: the refinement started from the nominal robot placed in the measurement frame by a rigid fit of its end points (the data have pose rows and not every joint's group, or no sweep gives some joint's circle: a target on its axis)\n".to_string();
     }
     let home = nominal.home();
     let kinds: Vec<&str> = id.fits.iter().map(|f| kind_name(nominal, f)).collect();

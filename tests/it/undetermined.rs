@@ -376,3 +376,68 @@ fn errors_advise_a_sweep_only_where_one_helps() {
         "the data cannot determine joint 'wrist_3' axis direction: the refinement's weighted Jacobian has relative singular value 1e-9 (below 1e-6) along that direction; end 'smr' lies 0.0 mm from joint 'wrist_3''s axis in its calibration rows, so turning the joint does not move it, where no sweep helps: give that end an offset of at least 20 mm across the axis"
     );
 }
+
+#[test]
+fn rig_identify_prints_and_writes_what_the_data_leave_undetermined() {
+    // End to end: rig synth on the arm without its tool, then rig identify. The point method
+    // names the end to move; the refined method prints the directions in words and writes them
+    // to model.json.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(common::crate_path("urdf/arm6.urdf")).unwrap();
+    let tool =
+        &text[text.find(r#"  <joint name="tool_mount""#).unwrap()..text.find("</robot>").unwrap()];
+    std::fs::write(
+        dir.path().join("arm.urdf"),
+        common::edited(&text, &[(tool, "")]),
+    )
+    .unwrap();
+    let synth = [
+        "synth", "--urdf", "arm.urdf", "--out", "arm.csv", "--seed", "7",
+    ];
+    let (ok, _, stderr) = common::run_rig(dir.path(), &synth);
+    assert!(ok, "{stderr}");
+    let identify = ["identify", "--urdf", "arm.urdf", "--data", "arm.csv"];
+    let (ok, _, stderr) = common::run_rig(dir.path(), &identify);
+    assert!(!ok);
+    assert!(
+        stderr.contains("group 'wrist_3': wrist_3_link lies 0.0 mm from wrist_3's axis")
+            && stderr.contains("give end 'wrist_3_link' an offset of at least 20 mm across it"),
+        "{stderr}"
+    );
+    let mut refined = identify.to_vec();
+    refined.extend(["--method", "refined", "--out", "out"]);
+    let (ok, stdout, stderr) = common::run_rig(dir.path(), &refined);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("undetermined by the data, kept at the start (nominal or Method-I):\n  axis direction and location of joint 'wrist_")
+            && stdout.contains("(end 'wrist_3_link' lies 0.0 mm from joint 'wrist_3''s axis in its calibration rows"),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/model.json")).unwrap())
+            .unwrap();
+    let listed = json["undetermined"]
+        .as_array()
+        .expect("model.json lists them");
+    assert_eq!(
+        listed.len(),
+        json["refinement"]["undetermined"].as_array().unwrap().len()
+    );
+    assert!(!listed.is_empty());
+    for d in listed {
+        assert!(
+            d["description"]
+                .as_str()
+                .unwrap()
+                .contains("of joint 'wrist_"),
+            "{d}"
+        );
+        assert!(
+            d["cause"]
+                .as_str()
+                .unwrap()
+                .starts_with("end 'wrist_3_link' lies 0.0 mm from joint 'wrist_"),
+            "{d}"
+        );
+    }
+}

@@ -101,7 +101,7 @@ pub fn compensated_method(
 /// The extended refinement from `start`, with the default bending links. Where the calibration
 /// rows do not determine every direction of the geometry at the start, it steps within the
 /// geometric directions they determine, as the refined method does
-/// ([`crate::identify::refine::descend_within`]), each term whole, and reports the others.
+/// (the refinement's descent within the subspace, shared), each term whole, and reports the others.
 pub fn compensate(
     robot: &Robot,
     data: &MeasurementSet,
