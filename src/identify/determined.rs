@@ -335,4 +335,40 @@ mod tests {
         assert_eq!(s.basis.ncols(), 1);
         assert!((s.basis[(0, 0)].abs() - 1.0).abs() < 1e-15 && s.basis[(1, 0)] == 0.0);
     }
+
+    #[test]
+    fn the_directions_left_out_are_the_same_whatever_basis_spans_them() {
+        // Rows see p0 + p1, p2 + p3 and p4, never p0 − p1 or p2 − p3: any rotation of those two
+        // spans the undetermined space, and the canonical directions are them, each alone.
+        let a = std::f64::consts::FRAC_1_SQRT_2;
+        let u = DVector::from_row_slice(&[a, -a, 0.0, 0.0, 0.0]);
+        let w = DVector::from_row_slice(&[0.0, 0.0, a, -a, 0.0]);
+        for angle in [0.0f64, 0.3, 1.1, 2.5] {
+            let (c, s) = (angle.cos(), angle.sin());
+            let v = DMatrix::from_columns(&[&u * c + &w * s, &w * c - &u * s]);
+            let out = canonical(&v);
+            assert_eq!(out.len(), 2);
+            for (got, want) in out.iter().zip([&u, &w]) {
+                assert!((got.dot(want).abs() - 1.0).abs() < 1e-12, "{angle}: {got}");
+            }
+        }
+        // Through the subspace: named each by its own pair.
+        let j = DMatrix::from_row_slice(
+            3,
+            5,
+            &[
+                1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0,
+            ],
+        );
+        let s = part(&(j.transpose() * &j), 5);
+        let named: Vec<&str> = s
+            .undetermined
+            .iter()
+            .map(|d| d.parameters.as_str())
+            .collect();
+        assert_eq!(named, ["p0 together with p1", "p2 together with p3"]);
+        for d in &s.undetermined {
+            assert!(d.relative_singular_value < 1e-7, "{d:?}");
+        }
+    }
 }
