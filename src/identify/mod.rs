@@ -11,6 +11,8 @@
 //! * [`likelihood`]: the weighted least-squares problem of a CPC model over the calibration
 //!   rows: local parameters, Jacobian, normal equations, rank.
 //! * [`refine`]: the maximum-likelihood refinement from Method-I (docs/MATH.md §7).
+//! * [`determined`]: what a set of rows determines, the subspace the refining methods step in;
+//!   [`undetermined`]: each direction left out in words, with its cause.
 //! * [`bound`]: the Cramér–Rao bound of a calibration plan (docs/MATH.md §8).
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 //! * [`held`]: the joints the data hold (moving no measured end, at one value), which every
@@ -29,6 +31,7 @@ pub mod lm;
 pub mod point;
 pub mod pose;
 pub mod refine;
+pub mod undetermined;
 
 use serde::{Deserialize, Serialize};
 
@@ -193,10 +196,12 @@ pub enum IdentifyError {
         value_b: f64,
     },
     #[error(
-        "group '{joint}': the points of {ends} do not trace a circle about the joint: the fitted radius, {} mm, is within three times the fit residual of {} mm RMS (the points spread {} mm RMS about their mean). Either the calibration point lies on the joint's axis, where no sweep helps (give it an offset across the axis, a target's xyz_mm, or use the refined method, which identifies what the data determine and names the rest), or the joint values do not match the points",
-        show(*.radius_mm),
+        "group '{joint}': {} lies {} mm from {joint}'s axis (the fitted radius, within three times the fit residual of {} mm RMS; the points spread {} mm RMS about their mean), where no sweep helps: give {to_move} an offset of at least {} mm across it, or use the refined method, which identifies what the data determine and names the rest (or, if the point is not on the axis, the joint values do not match the points)",
+        subject(.ends),
+        distance_text(*.radius_mm, *.spread_mm),
         show(*.residual_mm),
-        show(*.spread_mm)
+        show(*.spread_mm),
+        show(*.least_offset_mm)
     )]
     PointOnAxis {
         joint: String,
@@ -204,6 +209,11 @@ pub enum IdentifyError {
         radius_mm: f64,
         residual_mm: f64,
         spread_mm: f64,
+        /// What to move: `end 'smr'` (the end links), or in a scenario `targets[0]`
+        /// ([`IdentifyError::naming_targets`]).
+        to_move: String,
+        /// The least offset across the axis that determines the circle: [`least_offset_m`], mm.
+        least_offset_mm: f64,
     },
     #[error("group '{joint}': the {what} fit is degenerate")]
     Degenerate { joint: String, what: &'static str },
@@ -279,15 +289,19 @@ pub enum IdentifyError {
         reason: String,
     },
     #[error(
-        "the data cannot determine {parameters}: the refinement's weighted Jacobian has relative singular value {} (below {}) along that direction; calibrate the joints named over wider sweeps or with more samples",
+        "the data cannot determine {parameters}: the refinement's weighted Jacobian has relative singular value {} (below {}) along that direction; {}",
         show(*.relative_singular_value),
-        show(*.threshold)
+        show(*.threshold),
+        rank_remedy(.cause)
     )]
     RankDeficient {
         /// The parameters (joint and end names) of the undetermined direction.
         parameters: String,
         relative_singular_value: f64,
         threshold: f64,
+        /// Why, where the rig can tell (a target on a joint's axis:
+        /// [`undetermined`]); no sweep helps then.
+        cause: Option<String>,
     },
     #[error("the identified model is not usable: {what}")]
     BadModel { what: String },
@@ -318,7 +332,89 @@ impl IdentifyError {
     }
 }
 
+/// The least offset of a target across a joint's axis the advice of
+/// [`IdentifyError::PointOnAxis`] asks for, metres: [`LEAST_OFFSET_M`], or
+/// [`LEAST_OFFSET_RESIDUALS`] times the circle fit's residual (the noise) when that is larger.
+pub fn least_offset_m(residual_m: f64) -> f64 {
+    let from_noise = LEAST_OFFSET_RESIDUALS * residual_m;
+    if from_noise.is_finite() {
+        LEAST_OFFSET_M.max(from_noise)
+    } else {
+        LEAST_OFFSET_M
+    }
+}
+
+/// The least offset across a joint's axis the point method's advice asks for, metres, whatever
+/// the noise (docs/guide/methods.md): on the shipped arm at 0.1 mm it determines the circles to
+/// a small fraction of the checks' bounds, and it clears the truth's perturbation of the joint
+/// origins (1 mm) twentyfold.
+pub const LEAST_OFFSET_M: f64 = 20e-3;
+/// The least offset across a joint's axis in fit residuals (the noise): at 20 times the noise,
+/// ten points over a sixth of a turn give the circle's axis direction to a few degrees, well
+/// within the check's 15° (docs/MATH.md §2c, §2d).
+pub const LEAST_OFFSET_RESIDUALS: f64 = 20.0;
+
+/// What a [`IdentifyError::PointOnAxis`] says lies on the axis: the end (`smr`), or the mean
+/// point of the ends averaged into the pseudo point (`the mean point of a, b`).
+fn subject(ends: &str) -> String {
+    if ends.contains(", ") {
+        format!("the mean point of {ends}")
+    } else {
+        ends.to_string()
+    }
+}
+
+/// What a [`IdentifyError::RankDeficient`] advises: wider sweeps or more samples, unless its
+/// cause is one no sweep helps (a target on an axis).
+fn rank_remedy(cause: &Option<String>) -> String {
+    match cause {
+        None => "calibrate the joints named over wider sweeps or with more samples".to_string(),
+        Some(cause) => format!(
+            "{cause}, where no sweep helps: give that end an offset of at least {} mm across the axis",
+            show(LEAST_OFFSET_M * 1e3)
+        ),
+    }
+}
+
+/// The distance a [`IdentifyError::PointOnAxis`] reports, mm: the fitted radius to 0.1 mm, or
+/// `at most` the points' spread when the radius is not a number.
+fn distance_text(radius_mm: f64, spread_mm: f64) -> String {
+    if radius_mm.is_finite() {
+        format!("{radius_mm:.1}")
+    } else {
+        format!("at most {spread_mm:.1}")
+    }
+}
+
 impl IdentifyError {
+    /// The error with the ends it names to move said as the scenario's `[[targets]]` entries:
+    /// `target_of(end)` gives `targets[i]` for an end that is a target (`None`: keep the end).
+    pub fn naming_targets(self, target_of: impl Fn(&str) -> Option<String>) -> IdentifyError {
+        match self {
+            IdentifyError::PointOnAxis {
+                joint,
+                ends,
+                radius_mm,
+                residual_mm,
+                spread_mm,
+                to_move,
+                least_offset_mm,
+            } => {
+                let named: Option<Vec<String>> = ends.split(", ").map(&target_of).collect();
+                IdentifyError::PointOnAxis {
+                    to_move: named.map_or(to_move, |n| n.join(" and ")),
+                    joint,
+                    ends,
+                    radius_mm,
+                    residual_mm,
+                    spread_mm,
+                    least_offset_mm,
+                }
+            }
+            other => other,
+        }
+    }
+
     /// A row that cannot be used, named by its group, sample, line and end.
     pub fn unusable_row(
         robot: &Robot,

@@ -5,13 +5,15 @@
 //! order: joint compliances, backlashes, link compliances; each one left out gets its cause
 //! ([`Unidentifiable`]).
 
-use nalgebra::{Cholesky, DMatrix, DVector};
+use nalgebra::{Cholesky, DMatrix, DVector, Vector3};
 
 use super::loads::Loads;
+use super::model::joint_column;
 use super::model::{ExtendedParameters, ExtendedProblem};
 use super::terms::{NonGeometricTerm, Unidentifiable};
-use super::{IDENTIFIABLE_INDEPENDENCE, LOAD_FLOOR};
+use super::{IDENTIFIABLE_INDEPENDENCE, LEVER_FLOOR_M, LOAD_FLOOR};
 use crate::identify::IdentifyError;
+use crate::identify::determined::extended_basis;
 use crate::identify::likelihood::{check_rank, scaled_conditioning};
 use crate::model::robot::Robot;
 
@@ -36,12 +38,16 @@ pub(super) struct Selection {
 }
 
 /// Chooses the identifiable terms at `state` (values of the previously active terms carried
-/// over), recording why each other one is not.
+/// over), recording why each other one is not. With `geometry`, a basis of the geometric
+/// directions the rows determine (the others undetermined, [`crate::identify::determined`]),
+/// a term's independence is that from those directions; without, the geometry must be
+/// determined whole (the rank check).
 pub(super) fn select_terms(
     problem: &mut ExtendedProblem<'_>,
     state: &ExtendedParameters,
     calibration: &[usize],
     reasons: &mut Vec<(NonGeometricTerm, Unidentifiable)>,
+    geometry: Option<&DMatrix<f64>>,
 ) -> Result<Selection, IdentifyError> {
     let previous: Vec<(NonGeometricTerm, f64)> = problem
         .extended
@@ -51,7 +57,16 @@ pub(super) fn select_terms(
         .zip(state.values.iter().copied())
         .collect();
     reasons.clear();
-    let candidates = varying_terms(problem, calibration, reasons);
+    let mut candidates = varying_terms(problem, calibration, reasons);
+    if geometry.is_some() {
+        candidates.retain(|e| {
+            let moves = lever(problem, &state.model, *e, calibration) > LEVER_FLOOR_M;
+            if !moves {
+                reasons.push((*e, Unidentifiable::MovesNoPoint));
+            }
+            moves
+        });
+    }
     let value_of = |e: &NonGeometricTerm| {
         previous
             .iter()
@@ -66,8 +81,22 @@ pub(super) fn select_terms(
     let (h, g, _) = problem.normal_equations(&full);
     let n = problem.extended.layout.len;
     let names = problem.extended.names(&state.model);
-    check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
-    let active = independent_terms(&h, n, &candidates, &names, reasons);
+    let active = match geometry {
+        None => {
+            check_rank(&h.view((0, 0), (n, n)).into_owned(), &names[..n])?;
+            independent_terms(&h, n, &candidates, &names, reasons)
+        }
+        Some(basis) => {
+            let p = extended_basis(basis, candidates.len());
+            let reduced = p.transpose() * &h * &p;
+            let r = basis.ncols();
+            let mut columns: Vec<String> = (1..=r)
+                .map(|i| format!("determined geometric direction {i}"))
+                .collect();
+            columns.extend_from_slice(&names[n..]);
+            independent_terms(&reduced, r, &candidates, &columns, reasons)
+        }
+    };
     problem.extended.terms = active.clone();
     // Dropped terms at zero leave the active ones' normal equations a block of these.
     let dropped_at_zero = candidates
@@ -82,6 +111,50 @@ pub(super) fn select_terms(
         },
         normal_equations,
     })
+}
+
+/// The largest motion of any measured point per unit rotation of term `e` (per rad of its
+/// joint, or of its link about the term's axis) over the calibration samples `calibration`, at
+/// `model` and the commanded configurations, metres.
+fn lever(
+    problem: &ExtendedProblem<'_>,
+    model: &crate::model::cpc::CpcModel,
+    e: NonGeometricTerm,
+    calibration: &[usize],
+) -> f64 {
+    let mut largest = 0.0f64;
+    for &i in calibration {
+        let s = &problem.rows.data().samples[i];
+        if s.q.len() != model.dof() {
+            continue;
+        }
+        let moved = model.world_from_moved(&s.q);
+        problem.rows.for_sample(i, |end, _, _| {
+            let end_model = &model.ends[end];
+            let frame = end_model
+                .joint
+                .map_or(nalgebra::Isometry3::identity(), |k| moved[k]);
+            let p = frame * nalgebra::Point3::from(end_model.point_m);
+            let motion = match e {
+                NonGeometricTerm::JointCompliance(m) | NonGeometricTerm::Backlash(m) => {
+                    joint_column(model, end, m, &moved, &p).norm()
+                }
+                NonGeometricTerm::LinkCompliance(l, a) => {
+                    let b = &problem.extended.loads.links[l];
+                    if b.carries[end] {
+                        let world_from_link = b.world_from_link(model, &moved);
+                        let axis = world_from_link.rotation * Vector3::ith(a, 1.0);
+                        let root = nalgebra::Point3::from(world_from_link.translation.vector);
+                        axis.cross(&(p - root)).norm()
+                    } else {
+                        0.0
+                    }
+                }
+            };
+            largest = largest.max(motion);
+        });
+    }
+    largest
 }
 
 /// The terms whose own values vary over the calibration samples under the problem's sides; the
