@@ -11,6 +11,8 @@
 //!   identification, scores), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
+//! * [`init`]: `rig init`: a scenario for a new robot (target, offset, instrument, plan),
+//!   every choice commented in the file.
 //! * [`render`]: what the camera sees in one trial, for `rig render`.
 //! * [`seeds`]: per-trial seeds, the runner's random streams and the physics cache key.
 //! * [`shard`]: which trials shard K of N of a run takes (`rig scenario --shard`).
@@ -18,6 +20,7 @@
 pub mod design;
 pub mod expect;
 pub mod external;
+pub mod init;
 pub mod plan;
 pub mod render;
 pub mod runner;

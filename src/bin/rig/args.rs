@@ -49,10 +49,45 @@ pub enum Command {
     /// Merge the shard reports of one scenario run (rig scenario FILE --shard K/N) into the
     /// report, tables and expectations the single run gives: byte-identical files.
     Merge(MergeArgs),
+    /// Write a scenario for a robot: its target where the arm ends (or --target), off every
+    /// joint's axis and facing the instrument, visible plans, the point, refined and
+    /// compensated methods and derived physics, every choice commented in the file.
+    Init(InitArgs),
     /// Draw what the camera sees in one trial of a scenario: each camera's image at every
     /// commanded configuration as PNG, with the measured disks and the reason for each lost one
     /// marked, and every disk in disks.csv.
     Render(RenderArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct InitArgs {
+    /// The robot's URDF.
+    pub urdf: PathBuf,
+    /// The link that carries the target (default: where the arm ends, the tip of its longest
+    /// chain of joints short of a gripper's or tool's joints).
+    #[arg(long, value_name = "LINK")]
+    pub target: Option<String>,
+    /// Measure with a laser tracker and a reflector (the default).
+    #[arg(long, conflicts_with = "camera")]
+    pub tracker: bool,
+    /// Measure with the stereo camera and a nine-disk plate.
+    #[arg(long)]
+    pub camera: bool,
+    /// Monte-Carlo trials the scenario runs.
+    #[arg(long, default_value_t = 20, value_parser = count::<1, { check::MAX_TRIALS }>)]
+    pub trials: usize,
+    /// The scenario file to write (default `<URDF stem>_tracker.toml` or `_camera.toml` in the
+    /// current folder, whose folder must exist); an existing file only with --force.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace the scenario file if it exists (never the URDF or a mesh).
+    #[arg(long)]
+    pub force: bool,
+    /// `load`: read the URDF's meshes as the scenario will (relative to the URDF, `package://`
+    /// through ROS_PACKAGE_PATH), which hide targets; `ignore`: skip them, and write
+    /// `meshes = "ignore"`.
+    #[arg(long, value_enum, default_value_t = MeshesArg::Load)]
+    pub meshes: MeshesArg,
 }
 
 #[derive(Debug, Args)]

@@ -2,7 +2,7 @@
 //! mesh geometry (a scenario's robot has its meshes read, a bare URDF's not) and mimic joints.
 
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 
@@ -20,11 +20,16 @@ pub fn urdf(path: &Path) -> Result<Robot> {
 /// The robot of a URDF file with its meshes read when `meshes` (found relative to the URDF and
 /// through `ROS_PACKAGE_PATH`), for a command that casts rays without a scenario (`rig synth`).
 pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
+    urdf_with_mesh_files(path, meshes).map(|(robot, _)| robot)
+}
+
+/// [`urdf_with_meshes`], with the mesh files read.
+pub fn urdf_with_mesh_files(path: &Path, meshes: bool) -> Result<(Robot, Vec<PathBuf>)> {
     let robot = rig::model::urdf::load(path)?;
     if !meshes || robot.mesh_count() == 0 {
         mesh_note(path, &robot, "--meshes ignore");
         mimic_note(path, &robot);
-        return Ok(robot);
+        return Ok((robot, vec![]));
     }
     let paths = rig::model::mesh::MeshPaths {
         urdf_dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
@@ -33,7 +38,7 @@ pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
             .map(|v| rig::model::mesh::MeshPaths::split_ros_package_path(&v))
             .unwrap_or_default(),
     };
-    let (robot, _) = rig::model::mesh::load(&robot, &paths).map_err(|e| {
+    let (robot, files) = rig::model::mesh::load(&robot, &paths).map_err(|e| {
         anyhow::anyhow!(
             "{}: {e}; --meshes ignore skips meshes",
             rig::check::escape(&path.display().to_string())
@@ -41,7 +46,7 @@ pub fn urdf_with_meshes(path: &Path, meshes: bool) -> Result<Robot> {
     })?;
     mesh_note(path, &robot, NONE_SEEN);
     mimic_note(path, &robot);
-    Ok(robot)
+    Ok((robot, files))
 }
 
 /// The scenario set of a file (a bare name is looked up in `scenarios/`).

@@ -2,13 +2,14 @@
 //!
 //! A thin layer over the library, as ripgrep's: [`args`] holds the flags as clap parses them;
 //! each subcommand's module ([`identify`], [`synth`], [`sim`], [`scenario`], [`merge`],
-//! [`design`], [`render`]) turns them into the library's arguments, calls the library and hands
+//! [`design`], [`render`], [`init`]) turns them into the library's arguments, calls the library and hands
 //! the typed result to the library's printers ([`rig::report`]); this file runs the subcommand,
 //! prints its report and chooses the exit code; [`progress`] shows a run's progress.
 
 mod args;
 mod design;
 mod identify;
+mod init;
 mod load;
 mod merge;
 mod progress;
@@ -96,6 +97,7 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Design(args) => design::run(&args).map(Outcome::success),
         Command::Merge(args) => merge::run(&args),
         Command::Render(args) => render::run(&args).map(Outcome::success),
+        Command::Init(args) => init::run(&args).map(Outcome::success),
     }
 }
 
