@@ -145,6 +145,9 @@ impl Hold {
                     j.parent_from_joint *= j.joint_from_child(value);
                     j.kind = JointKind::Fixed;
                     j.dynamics = None;
+                    // A fixed joint follows no other (a gripper's mimic finger, held with
+                    // the finger it follows).
+                    j.mimic = None;
                 }
                 None => {
                     reduced_of[m] = Some(kept.len());

@@ -8,8 +8,9 @@
 //! directions across the axis (every 45° from the link frame's axis most nearly across it) the
 //! one farthest from every calibrated joint's axis at home is taken, and it must lie at least
 //! [`MIN_AXIS_DISTANCE_M`] from each. Each place is then measured at home by the scenario's own
-//! instrument, the robot placed as the scenario will place it (facing the instrument at its
-//! working distance): the first measured one is kept.
+//! instrument with the margins a visible plan keeps ([`Instrument::with_planning_margin`]), the
+//! robot placed as the scenario will place it (facing the instrument at its working distance):
+//! the first measured one is kept.
 //!
 //! Working distance: the tracker's is its default 2 m, or more for a big robot, so that no
 //! configuration brings the target within 0.2 m of the tracker's shortest range (the target
@@ -131,7 +132,8 @@ fn instrument(kind: InitInstrument, reach_m: f64) -> Result<(Instrument, f64), I
                 sigma_px: CAMERA_NOISE_PX,
             };
             let d = crate::measure::paper::FIXATION_DISTANCE_M;
-            Ok((MeasurementSystem::paper(model).into(), d))
+            let camera: Instrument = MeasurementSystem::paper(model).into();
+            Ok((camera.with_planning_margin(), d))
         }
         InitInstrument::Tracker => {
             let t = Tracker::default();
@@ -145,7 +147,7 @@ fn instrument(kind: InitInstrument, reach_m: f64) -> Result<(Instrument, f64), I
                     max_mm: show(max * 1e3),
                 });
             }
-            Ok((Instrument::Tracker(t), d))
+            Ok((Instrument::Tracker(t).with_planning_margin(), d))
         }
     }
 }
