@@ -20,6 +20,7 @@ mod harden_inputs;
 mod harden_urdf;
 mod held;
 mod identify;
+mod init;
 mod meshes;
 mod nothing_lost;
 mod physics;
