@@ -133,30 +133,52 @@ fn runs_well(set: &ScenarioSet, what: &str) {
     assert!(rms <= 1.5 * bound, "{what}: {rms} mm against {bound} mm");
 }
 
+/// The shipped UR5's folder copied into `dir/ur5` (its meshes beside it), with the gripper on
+/// its flange as `ur5/gripper_ur5.urdf`.
+fn gripper_ur5(dir: &Path) {
+    copy_dir(&crate_path("urdf/ur5"), &dir.join("ur5"));
+    let text = std::fs::read_to_string(crate_path("urdf/ur5/ur5.urdf")).unwrap();
+    let gripper = GRIPPER.replacen("<parent link=\"tool0\"/>", "<parent link=\"ee_link\"/>", 1);
+    let urdf = edited(&text, &[("</robot>", &format!("{gripper}</robot>"))]);
+    std::fs::write(dir.join("ur5/gripper_ur5.urdf"), urdf).unwrap();
+}
+
 #[test]
-fn the_gripper_arm_runs_from_rig_init_with_the_tracker() {
+fn a_ur5_with_a_gripper_runs_from_rig_init_with_the_tracker() {
     let dir = tempfile::tempdir().unwrap();
-    write_robot(dir.path(), "gripper_arm", &gripper_arm());
-    let out = init(
-        dir.path(),
-        &["robots/gripper_arm.urdf", "--tracker", "--trials", "3"],
-    );
+    gripper_ur5(dir.path());
+    let out = init(dir.path(), &["ur5/gripper_ur5.urdf", "--trials", "3"]);
     assert!(out.contains("smr on hand (where the arm ends)"), "{out}");
-    let file = dir.path().join("gripper_arm_tracker.toml");
+    let file = dir.path().join("gripper_ur5_tracker.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     let toml: toml::Table = text.parse().unwrap();
-    assert_eq!(toml["robot"].as_str(), Some("robots/gripper_arm.urdf"));
+    assert_eq!(toml["robot"].as_str(), Some("ur5/gripper_ur5.urdf"));
+    // Its meshes' package is the folder they ship in.
+    assert_eq!(toml["packages"]["ur_description"].as_str(), Some("ur5"));
     assert_eq!(toml["plan"]["kind"].as_str(), Some("poses"));
     assert_eq!(toml["nongeometric"]["preset"].as_str(), Some("derived"));
     let set = scenario::load(&file).unwrap();
     let s = &set.points[0];
+    assert_eq!(s.mesh_files.len(), 7);
     // The fingers move no target: held, the arm's six joints calibrated.
     let held: Vec<&str> = (s.plan.held.iter())
         .map(|&m| s.robot.movable(m).name.as_str())
         .collect();
     assert_eq!(held, ["finger_1", "finger_2"]);
     assert!(nearest_axis_m(&set) >= MIN_AXIS_DISTANCE_M - 1e-9);
-    runs_well(&set, "gripper arm, tracker");
+    runs_well(&set, "UR5 with a gripper, tracker");
+}
+
+#[test]
+fn the_gripper_arm_holds_its_fingers_and_keeps_off_every_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    write_robot(dir.path(), "gripper_arm", &gripper_arm());
+    let out = init(dir.path(), &["robots/gripper_arm.urdf", "--tracker"]);
+    assert!(out.contains("smr on hand (where the arm ends)"), "{out}");
+    let set = scenario::load(&dir.path().join("gripper_arm_tracker.toml")).unwrap();
+    let s = &set.points[0];
+    assert_eq!(s.plan.held.len(), 2);
+    assert!(nearest_axis_m(&set) >= MIN_AXIS_DISTANCE_M - 1e-9);
 }
 
 #[test]
