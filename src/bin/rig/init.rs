@@ -149,7 +149,17 @@ fn summary(s: &init::Setup, out: &Path, seconds: f64) -> String {
         PlanChoice::VisiblePoses => "configurations where the target is measurable (poses)",
     };
     let shown = check::escape(&out.display().to_string()).into_owned();
-    format!(
+    let note = if s.massless {
+        format!(
+            "note      {}\n",
+            init::MASSLESS
+                .strip_prefix("Note: ")
+                .unwrap_or(init::MASSLESS)
+        )
+    } else {
+        String::new()
+    };
+    note + &format!(
         "target    {} on {} ({}), {} mm across {}'s axis, {} mm from the nearest axis ({})\n\
          instrument {} at {} mm\n\
          plan      {plan}: {} calibrated joint(s){}\n\

@@ -26,7 +26,7 @@ use crate::measure::view::ViewLoss;
 use crate::model::robot::{LinkIndex, Robot};
 
 pub use place::{ACROSS_M, MIN_AXIS_DISTANCE_M, MIN_SWEEP_RAD, STANDOFF_M};
-pub use text::{Invocation, scenario_text};
+pub use text::{Invocation, MASSLESS, scenario_text};
 
 /// Joint plans for at most this many calibrated joints; above it, a poses plan.
 pub const MAX_JOINT_PLAN_JOINTS: usize = 4;
@@ -148,6 +148,9 @@ pub struct Setup {
     pub calibrated: Vec<String>,
     pub held: Vec<String>,
     pub plan: PlanChoice,
+    /// Whether no link of the robot has an `<inertial>` (the derived physics then has no mass
+    /// to take from the URDF).
+    pub massless: bool,
     /// For the camera: the view's half extent at the working distance (m), and the joint whose
     /// smallest useful sweep moves the plate farthest, with that motion (m).
     pub camera_view: Option<(f64, String, f64)>,
@@ -215,6 +218,7 @@ pub fn set_up(
         calibrated: names(true),
         held: names(false),
         plan,
+        massless: robot.links().iter().all(|l| l.inertial.is_none()),
         camera_view: placed.camera_view,
     })
 }

@@ -180,19 +180,32 @@ fn rpy_of_normal(v: &Vector3<f64>) -> [f64; 3] {
 }
 
 /// The last joint's axis in the frame of `link` (a point on it and its direction, pointing
-/// out of the link), and a unit vector across it along the link's axes where it can.
+/// out of the link), and a unit vector across it along the link's axes where it can. Out of
+/// the link: away from the first link origin up the chain (the joint's parent link's, then its
+/// ancestors') that lies more than [`OUT_TOLERANCE_M`] along the axis from the link's origin
+/// (a flange frame often sits on its joint's origin); along the axis as the URDF gives it when
+/// none does.
 fn last_axis_in_link(
     robot: &Robot,
     link: LinkIndex,
     last: &Axis,
 ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let link_pose = robot.root_from_links(&robot.home())[link];
+    let poses = robot.root_from_links(&robot.home());
+    let link_pose = poses[link];
     let inv = link_pose.inverse();
     let a = inv.rotation * last.direction;
     let c = (inv * nalgebra::Point3::from(last.point)).coords;
-    // Out of the link: from the joint's origin towards the link's (or +axis when they meet).
-    let out = a.dot(&(-c));
-    let a = if out < -1e-6 { -a } else { a };
+    let mut behind = vec![c];
+    let mut at = link;
+    while let Some(j) = robot.parent_joint(at) {
+        at = robot.joint_links(j).0;
+        behind.push((inv * poses[at]).translation.vector);
+    }
+    let out = (behind.iter())
+        .map(|p| a.dot(&(-p)))
+        .find(|d| d.abs() > OUT_TOLERANCE_M)
+        .unwrap_or(1.0);
+    let a = if out < 0.0 { -a } else { a };
     // The origin's foot on the axis.
     let foot = c - a * a.dot(&c);
     let e = (0..3)
@@ -202,6 +215,10 @@ fn last_axis_in_link(
     let b1 = (e - a * a.dot(&e)).normalize();
     (foot, a, b1)
 }
+
+/// How far along the last joint's axis a link origin up the chain must lie from the target's
+/// link for "out of the link" to follow it, m.
+const OUT_TOLERANCE_M: f64 = 1e-3;
 
 /// What every place tried shares: the robot and link, the axes, the instrument.
 struct Search<'a> {

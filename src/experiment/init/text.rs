@@ -158,8 +158,16 @@ fn header(t: &mut String, s: &Setup, inv: &Invocation) {
         "Derived from the robot itself: each servo deflects 0.1° (or 20 µm) at its URDF effort \
          limit, as a harmonic drive does at its rated load; no backlash, no compliant link.",
     );
+    if s.massless {
+        comment(t, MASSLESS);
+    }
     let _ = writeln!(t, "preset = \"derived\"");
 }
+
+/// The note on a URDF without inertials, in the file and printed.
+pub const MASSLESS: &str = "Note: no link of this URDF has an <inertial>, so the derived \
+    physics has no mass to take from it (docs/guide/physics.md): give the maker's inertials, or \
+    preset = \"kinematic\" for the geometry alone.";
 
 /// `methods`, and why.
 fn methods(t: &mut String, s: &Setup) {
