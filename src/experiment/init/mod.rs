@@ -119,6 +119,17 @@ pub enum PlanChoice {
     VisiblePoses,
 }
 
+/// How a plate's motion fits the camera's view, at the working distance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraView {
+    /// Half the view's smaller extent, less the plate's half size, m.
+    pub half_view_m: f64,
+    /// The joint whose smallest useful sweep ([`MIN_SWEEP_RAD`]) moves the plate farthest.
+    pub joint: String,
+    /// How far that sweep (joint plans), or every joint's at once (poses plans), moves it, m.
+    pub moved_m: f64,
+}
+
 /// Every choice `rig init` makes for one robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setup {
@@ -151,9 +162,8 @@ pub struct Setup {
     /// Whether no link of the robot has an `<inertial>` (the derived physics then has no mass
     /// to take from the URDF).
     pub massless: bool,
-    /// For the camera: the view's half extent at the working distance (m), and the joint whose
-    /// smallest useful sweep moves the plate farthest, with that motion (m).
-    pub camera_view: Option<(f64, String, f64)>,
+    /// For the camera: how the plate's motion fits its view.
+    pub camera_view: Option<CameraView>,
 }
 
 impl Setup {

@@ -21,7 +21,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use super::{InitError, InitInstrument, PlanChoice};
+use super::{CameraView, InitError, InitInstrument, PlanChoice};
 use crate::check::show;
 use crate::measure::camera::Intrinsics;
 use crate::measure::instrument::Instrument;
@@ -56,7 +56,7 @@ pub(super) struct Placed {
     pub nearest_axis: (String, f64),
     pub distance_m: f64,
     pub reach_m: f64,
-    pub camera_view: Option<(f64, String, f64)>,
+    pub camera_view: Option<CameraView>,
 }
 
 /// A calibrated joint's axis at home, in the root frame.
@@ -424,7 +424,7 @@ fn camera_fits(
     kind: InitInstrument,
     plan: PlanChoice,
     distance_m: f64,
-) -> Result<Option<(f64, String, f64)>, InitError> {
+) -> Result<Option<CameraView>, InitError> {
     if kind != InitInstrument::Camera {
         return Ok(None);
     }
@@ -475,5 +475,9 @@ fn camera_fits(
             distance_mm: show(distance_m * 1e3),
         });
     }
-    Ok(Some((half, worst.0, moved)))
+    Ok(Some(CameraView {
+        half_view_m: half,
+        joint: worst.0,
+        moved_m: moved,
+    }))
 }

@@ -210,7 +210,10 @@ fn instrument(t: &mut String, s: &Setup) {
             let _ = writeln!(t, "distance_mm = {d}");
         }
         InitInstrument::Camera => {
-            let (half, joint, moved) = s.camera_view.clone().unwrap_or_default();
+            let (half, joint, moved) = match &s.camera_view {
+                Some(v) => (v.half_view_m, v.joint.as_str(), v.moved_m),
+                None => (0.0, "", 0.0),
+            };
             let _ = writeln!(t, "\n[camera]");
             let all = match s.plan {
                 PlanChoice::VisiblePoses => "10° of every joint at once moves",
