@@ -35,3 +35,4 @@ mod scenario;
 mod shard;
 mod undetermined;
 mod upstream;
+mod visible;
