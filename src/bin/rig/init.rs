@@ -55,9 +55,11 @@ pub fn run(args: &InitArgs) -> Result<String> {
         packages,
     };
     let text = init::scenario_text(&setup, &invocation);
-    init::check_loads(&text, &out).context(
-        "rig init wrote a scenario the rig does not load (a bug in rig init: please report it)",
-    )?;
+    init::check_loads(&text, &out).with_context(|| {
+        format!(
+            "{shown}: rig init cannot set this robot up: the scenario it would write does not load"
+        )
+    })?;
     let mut outputs = Outputs::new();
     outputs.add(&out, text.as_bytes())?;
     outputs.commit()?;
