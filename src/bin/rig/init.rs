@@ -167,19 +167,19 @@ fn summary(s: &init::Setup, out: &Path, seconds: f64) -> String {
          plan      {plan}: {} calibrated joint(s){}\n\
          methods   {}\n\
          wrote {shown} in {seconds:.2} s; run it with: rig scenario {shown}\n",
-        s.target_name,
+        s.placed.target_name,
         s.link,
         if s.link_given {
             "--target"
         } else {
             "where the arm ends"
         },
-        check::show(s.across_m * 1e3),
-        s.last_joint,
-        check::show((s.nearest_axis.1 * 1e3 * 10.0).round() / 10.0),
-        s.nearest_axis.0,
+        check::show(s.placed.across_m * 1e3),
+        s.placed.last_joint,
+        check::show((s.placed.nearest_axis.1 * 1e3 * 10.0).round() / 10.0),
+        s.placed.nearest_axis.0,
         s.instrument.name(),
-        check::show(s.distance_m * 1e3),
+        check::show(s.placed.distance_m * 1e3),
         s.calibrated.len(),
         if s.held.is_empty() {
             String::new()

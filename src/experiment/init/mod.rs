@@ -20,12 +20,10 @@ mod text;
 
 use std::path::Path;
 
-use nalgebra::Vector3;
-
 use crate::measure::view::ViewLoss;
 use crate::model::robot::{LinkIndex, Robot};
 
-pub use place::{ACROSS_M, MIN_AXIS_DISTANCE_M, MIN_SWEEP_RAD, STANDOFF_M};
+pub use place::{ACROSS_M, MIN_AXIS_DISTANCE_M, MIN_SWEEP_RAD, Placed, STANDOFF_M};
 pub use text::{Invocation, MASSLESS, scenario_text};
 
 /// Joint plans for at most this many calibrated joints; above it, a poses plan.
@@ -134,27 +132,12 @@ pub struct CameraView {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setup {
     pub instrument: InitInstrument,
-    /// The link that carries the target, and the target's own name (`smr` or `plate`, or with
-    /// a number when the robot has a link or joint of that name).
+    /// The link that carries the target.
     pub link: String,
-    pub target_name: String,
     /// Whether the link was the user's (`--target`) rather than where the arm ends.
     pub link_given: bool,
-    /// The last movable joint on the link's chain: the target sits across its axis.
-    pub last_joint: String,
-    /// Where the target sits on the link (m), and its orientation (URDF rpy, rad): its `+z`
-    /// along the last joint's axis, out of the link.
-    pub xyz_m: Vector3<f64>,
-    pub rpy_rad: [f64; 3],
-    /// How far the target sits across the last joint's axis and out along it, m.
-    pub across_m: f64,
-    pub standoff_m: f64,
-    /// The joint whose axis passes nearest the target at home, and that distance (m).
-    pub nearest_axis: (String, f64),
-    /// Where automatic placement puts the target from the instrument, m.
-    pub distance_m: f64,
-    /// The robot's reach from its root to the target (an upper bound), m.
-    pub reach_m: f64,
+    /// Where the target sits and faces, and the working distance.
+    pub placed: Placed,
     /// The joints that move the target (calibrated), and the others (held).
     pub calibrated: Vec<String>,
     pub held: Vec<String>,
@@ -162,8 +145,6 @@ pub struct Setup {
     /// Whether no link of the robot has an `<inertial>` (the derived physics then has no mass
     /// to take from the URDF).
     pub massless: bool,
-    /// For the camera: how the plate's motion fits its view.
-    pub camera_view: Option<CameraView>,
 }
 
 impl Setup {
@@ -215,21 +196,12 @@ pub fn set_up(
     Ok(Setup {
         instrument,
         link: robot.link(link).name.clone(),
-        target_name: placed.target_name,
         link_given,
-        last_joint: placed.last_joint,
-        xyz_m: placed.xyz_m,
-        rpy_rad: placed.rpy_rad,
-        across_m: placed.across_m,
-        standoff_m: placed.standoff_m,
-        nearest_axis: placed.nearest_axis,
-        distance_m: placed.distance_m,
-        reach_m: placed.reach_m,
+        placed,
         calibrated: names(true),
         held: names(false),
         plan,
         massless: robot.links().iter().all(|l| l.inertial.is_none()),
-        camera_view: placed.camera_view,
     })
 }
 

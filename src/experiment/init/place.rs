@@ -46,16 +46,27 @@ pub(super) const CAMERA_NOISE_PX: f64 = 0.1;
 const DIRECTIONS: usize = 8;
 
 /// Where the target goes, and the working distance.
-pub(super) struct Placed {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placed {
+    /// The target's own name (`smr` or `plate`, or with a number when the robot has a link or
+    /// joint of that name).
     pub target_name: String,
+    /// The last movable joint on the link's chain: the target sits across its axis.
     pub last_joint: String,
+    /// Where the target sits on the link (m), and its orientation (URDF rpy, rad): its `+z`
+    /// along the last joint's axis, out of the link.
     pub xyz_m: Vector3<f64>,
     pub rpy_rad: [f64; 3],
+    /// How far the target sits across the last joint's axis and out along it, m.
     pub across_m: f64,
     pub standoff_m: f64,
+    /// The joint whose axis passes nearest the target at home, and that distance (m).
     pub nearest_axis: (String, f64),
+    /// Where automatic placement puts the target from the instrument, m.
     pub distance_m: f64,
+    /// The robot's reach from its root to the target (an upper bound), m.
     pub reach_m: f64,
+    /// For the camera: how the plate's motion fits its view.
     pub camera_view: Option<CameraView>,
 }
 

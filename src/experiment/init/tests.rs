@@ -160,7 +160,10 @@ fn the_target_sits_off_every_axis_its_normal_along_the_last_one() {
         let r = shipped(name);
         let s = set_up(&r, None, instrument).unwrap();
         assert_eq!(s.link, "tool0", "{name}");
-        assert!(s.nearest_axis.1 >= MIN_AXIS_DISTANCE_M, "{name}: {s:?}");
+        assert!(
+            s.placed.nearest_axis.1 >= MIN_AXIS_DISTANCE_M,
+            "{name}: {s:?}"
+        );
         // The normal lies along the last joint's axis, in the link's frame.
         let link = r.link_index(&s.link).unwrap();
         let poses = r.root_from_links(&r.home());
@@ -168,7 +171,7 @@ fn the_target_sits_off_every_axis_its_normal_along_the_last_one() {
         let j = r.movable_joint(m);
         let frame = poses[r.joint_links(j).0] * r.joint(j).parent_from_joint;
         let axis = poses[link].rotation.inverse() * frame.rotation * r.movable_axis(m).into_inner();
-        let [roll, pitch, yaw] = s.rpy_rad;
+        let [roll, pitch, yaw] = s.placed.rpy_rad;
         let normal =
             nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw) * nalgebra::Vector3::z();
         assert!(
@@ -177,9 +180,12 @@ fn the_target_sits_off_every_axis_its_normal_along_the_last_one() {
         );
         // Across the last axis by the stated amount.
         let c = (poses[link].inverse() * nalgebra::Point3::from(frame.translation.vector)).coords;
-        let off = s.xyz_m - c;
+        let off = s.placed.xyz_m - c;
         let across = (off - axis * axis.dot(&off)).norm();
-        assert!((across - s.across_m).abs() < 1e-9, "{name}: {across}");
+        assert!(
+            (across - s.placed.across_m).abs() < 1e-9,
+            "{name}: {across}"
+        );
         let expected = if r.dof() > MAX_JOINT_PLAN_JOINTS {
             PlanChoice::VisiblePoses
         } else {

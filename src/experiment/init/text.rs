@@ -192,7 +192,7 @@ fn methods(t: &mut String, s: &Setup) {
 
 /// `[tracker]` or `[camera]`, and the placement.
 fn instrument(t: &mut String, s: &Setup) {
-    let d = num(s.distance_m * 1e3, 1);
+    let d = num(s.placed.distance_m * 1e3, 1);
     match s.instrument {
         InitInstrument::Tracker => {
             let _ = writeln!(t, "\n[tracker]");
@@ -204,13 +204,13 @@ fn instrument(t: &mut String, s: &Setup) {
                      ahead at home: 2 m, or more for a robot of this reach ({} mm from its first \
                      joint at most), so that no configuration brings it within 0.2 m of the \
                      tracker's shortest range.",
-                    num(s.reach_m * 1e3, 0)
+                    num(s.placed.reach_m * 1e3, 0)
                 ),
             );
             let _ = writeln!(t, "distance_mm = {d}");
         }
         InitInstrument::Camera => {
-            let (half, joint, moved) = match &s.camera_view {
+            let (half, joint, moved) = match &s.placed.camera_view {
                 Some(v) => (v.half_view_m, v.joint.as_str(), v.moved_m),
                 None => (0.0, "", 0.0),
             };
@@ -266,7 +266,7 @@ fn target(t: &mut String, s: &Setup) {
             ),
         );
     }
-    let _ = writeln!(t, "name = {}", string(&s.target_name));
+    let _ = writeln!(t, "name = {}", string(&s.placed.target_name));
     let _ = writeln!(t, "link = {}", string(&s.link));
     let _ = writeln!(t, "kind = \"{kind}\"");
     comment(
@@ -275,24 +275,32 @@ fn target(t: &mut String, s: &Setup) {
             "{} mm across the axis of '{}' (the last joint that moves it), so that its circle \
              has a radius, and {} mm out along it, clear of the link. At home it lies {} mm from \
              the nearest joint axis ('{}'); rig init wants at least {} mm from every one.",
-            num(s.across_m * 1e3, 1),
-            s.last_joint,
-            num(s.standoff_m * 1e3, 1),
-            num(s.nearest_axis.1 * 1e3, 1),
-            s.nearest_axis.0,
+            num(s.placed.across_m * 1e3, 1),
+            s.placed.last_joint,
+            num(s.placed.standoff_m * 1e3, 1),
+            num(s.placed.nearest_axis.1 * 1e3, 1),
+            s.placed.nearest_axis.0,
             num(MIN_AXIS_DISTANCE_M * 1e3, 0),
         ),
     );
-    let _ = writeln!(t, "xyz_mm = {}", array(s.xyz_m.iter().map(|v| v * 1e3), 3));
+    let _ = writeln!(
+        t,
+        "xyz_mm = {}",
+        array(s.placed.xyz_m.iter().map(|v| v * 1e3), 3)
+    );
     comment(
         t,
         &format!(
             "Its normal (+z) along that axis, out of the link: turning '{}' spins the {kind} \
              about its normal, so it keeps facing {faces}.",
-            s.last_joint
+            s.placed.last_joint
         ),
     );
-    let _ = writeln!(t, "rpy_deg = {}", array(s.rpy_rad.map(f64::to_degrees), 6));
+    let _ = writeln!(
+        t,
+        "rpy_deg = {}",
+        array(s.placed.rpy_rad.map(f64::to_degrees), 6)
+    );
 }
 
 /// `[plan]`, and why.
