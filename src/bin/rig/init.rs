@@ -61,7 +61,11 @@ pub fn run(args: &InitArgs) -> Result<String> {
         )
     })?;
     let mut outputs = Outputs::new();
-    outputs.add(&out, text.as_bytes())?;
+    // Without --force, a file made meanwhile is not replaced either.
+    match args.force {
+        true => outputs.add(&out, text.as_bytes())?,
+        false => outputs.add_new(&out, text.as_bytes())?,
+    }
     outputs.commit()?;
     Ok(summary(&setup, &out, start.elapsed().as_secs_f64()))
 }

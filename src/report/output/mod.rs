@@ -160,6 +160,8 @@ struct StagedFile {
     tmp: Option<tempfile::NamedTempFile>,
     registration: Option<Registration>,
     made: MadeDirs,
+    /// Put in place only where no file is (atomically: never over one made meanwhile).
+    new_only: bool,
 }
 
 impl StagedFile {
@@ -176,6 +178,7 @@ impl StagedFile {
             tmp: Some(tmp),
             registration: Some(registration),
             made,
+            new_only: false,
         };
         let file = staged.tmp.as_mut().map(|t| t.as_file_mut());
         if let Some(f) = file {
@@ -286,6 +289,16 @@ impl Outputs {
         Ok(())
     }
 
+    /// As [`Outputs::add`], for a file that must not exist: the commit refuses it if one is
+    /// there, or appears before it (the file is linked into place, never renamed over another).
+    pub fn add_new(&mut self, dest: &Path, contents: &[u8]) -> Result<(), OutputError> {
+        self.refuse_twice(dest)?;
+        let mut staged = StagedFile::stage(dest, contents)?;
+        staged.new_only = true;
+        self.staged.push(Staged::File(staged));
+        Ok(())
+    }
+
     /// Adds a report directory built with [`ReportDir`], committed with the files.
     pub fn add_report(&mut self, report: ReportDir) -> Result<(), OutputError> {
         self.refuse_twice(report.dest())?;
@@ -371,6 +384,10 @@ fn put_in_place(item: Staged, held: &mut Held) -> Result<Done, OutputError> {
                         "is a directory, not a file the rig can write",
                     ));
                 }
+                Ok(_) if f.new_only => {
+                    f.discard(held);
+                    return Err(refused(&dest, "exists (and is kept)"));
+                }
                 Ok(_) => match backup_of(&dest) {
                     Ok(b) => Some(b),
                     Err(e) => {
@@ -384,7 +401,11 @@ fn put_in_place(item: Staged, held: &mut Held) -> Result<Done, OutputError> {
                 .tmp
                 .take()
                 .expect("a staged file is staged until put in place");
-            if let Err(e) = tmp.persist(&dest) {
+            let persisted = match f.new_only {
+                true => tmp.persist_noclobber(&dest),
+                false => tmp.persist(&dest),
+            };
+            if let Err(e) = persisted {
                 let _ = e.file.close();
                 if let Some(b) = &backup {
                     let _ = std::fs::remove_file(b);

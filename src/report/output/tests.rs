@@ -221,3 +221,33 @@ fn destinations_are_refused_when_their_names_are_too_long_or_they_meet_an_input(
         "an output inside another"
     );
 }
+
+#[test]
+fn a_new_only_file_is_never_put_over_one_that_exists_or_appears_before_the_commit() {
+    let dir = tempfile::tempdir().unwrap();
+    let dest = dir.path().join("scenario.toml");
+    // Nothing there: written.
+    let mut outputs = Outputs::new();
+    outputs.add_new(&dest, b"first").unwrap();
+    outputs.commit().unwrap();
+    assert_eq!(std::fs::read(&dest).unwrap(), b"first");
+    // There already: refused at the commit, the file kept.
+    let mut outputs = Outputs::new();
+    outputs.add_new(&dest, b"second").unwrap();
+    let e = outputs.commit().unwrap_err().to_string();
+    assert!(e.contains("exists"), "{e}");
+    assert_eq!(std::fs::read(&dest).unwrap(), b"first");
+    // Made between staging and commit: refused too, the other file kept.
+    let late = dir.path().join("late.toml");
+    let mut outputs = Outputs::new();
+    outputs.add_new(&late, b"mine").unwrap();
+    std::fs::write(&late, b"theirs").unwrap();
+    assert!(outputs.commit().is_err());
+    assert_eq!(std::fs::read(&late).unwrap(), b"theirs");
+    // Nothing of the rig's left beside them.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
