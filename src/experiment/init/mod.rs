@@ -235,7 +235,7 @@ const MAX_LISTED: usize = 40;
 
 /// The names of the links some joint moves and no mimic joint moves, comma-separated (the
 /// first [`MAX_LISTED`]).
-fn moved_links(robot: &Robot) -> String {
+pub(super) fn moved_links(robot: &Robot) -> String {
     let names: Vec<&str> = (robot.indexed_links())
         .filter(|(l, _)| {
             robot.last_movable_of_link(*l).is_some()

@@ -262,7 +262,12 @@ pub(super) fn place(
     plan: PlanChoice,
 ) -> Result<Placed, InitError> {
     let axes = axes(robot, calibrated);
-    let last = axes.last().expect("a moved link has a calibrated joint");
+    let Some(last) = axes.last() else {
+        return Err(InitError::Unmoved {
+            link: robot.link(link).name.clone(),
+            known: super::moved_links(robot),
+        });
+    };
     let last_joint = last.name.clone();
     let (foot, a, b1) = last_axis_in_link(robot, link, last);
     let reach_m = reach(robot, link) + ACROSS_M[1] + STANDOFF_M[2];
