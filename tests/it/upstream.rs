@@ -34,6 +34,15 @@ fn arm(j1_type: &str, j1_children: &str, extra: &str) -> String {
     )
 }
 
+/// [`arm`] with a revolute `j1` turning about z within ±1 rad, and `extra` after it.
+fn revolute_arm(extra: &str) -> String {
+    arm(
+        "revolute",
+        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+        extra,
+    )
+}
+
 fn load(text: &str) -> Robot {
     match parse(text, "up.urdf") {
         Ok(r) => r,
@@ -100,11 +109,7 @@ fn a_continuous_joint_without_limits_reads_as_continuous() {
 
 #[test]
 fn a_zero_axis_on_a_fixed_joint_is_irrelevant_and_on_a_movable_one_refused() {
-    let with = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
-        "",
-    );
+    let with = revolute_arm("");
     let zero = with.replace(
         r#"<child link="base_link"/>"#,
         r#"<child link="base_link"/><axis xyz="0 0 0"/>"#,
@@ -219,11 +224,7 @@ fn a_revolute_joint_without_limits_is_refused_saying_what_to_change() {
 
 #[test]
 fn a_material_inside_a_collision_is_ignored() {
-    let text = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
-        "",
-    )
+    let text = revolute_arm("")
     .replace(
         r#"<link name="l1"><inertial>"#,
         r#"<link name="l1"><collision><geometry><box size="0.1 0.1 0.1"/></geometry><material name="grey"><color rgba="0.5 0.5 0.5 1"/></material></collision><visual><geometry><box size="0.1 0.1 0.1"/></geometry><material name="grey"><color rgba="0.5 0.5 0.5 1"/></material></visual><inertial>"#,
@@ -263,11 +264,7 @@ fn mimic_joints_are_read_kept_and_written_back() {
         ),
     ]
     .concat();
-    let text = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
-        &gripper,
-    );
+    let text = revolute_arm(&gripper);
     let robot = load(&text);
     assert_eq!(robot.dof(), 5, "every mimic joint is a joint of its own");
     assert_eq!(joint(&robot, "finger_l").mimic, None);
@@ -349,9 +346,7 @@ fn mimic_joints_are_read_kept_and_written_back() {
 
 #[test]
 fn a_world_root_and_base_frames_are_read_as_they_are() {
-    let text = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
+    let text = revolute_arm(
         // ROS-Industrial's `base` frame: fixed to base_link, turned by π (rounded).
         r#"<joint name="base_link-base" type="fixed"><origin rpy="0 0 3.14159"/><parent link="base_link"/><child link="base"/></joint><link name="base"/>"#,
     );
@@ -383,11 +378,7 @@ fn a_world_root_and_base_frames_are_read_as_they_are() {
 fn point_sized_placeholder_shapes_are_dropped_and_flat_ones_refused() {
     // Kinova's and Rethink's files give `<box size="0 0 0"/>` visuals, Drake's Atlas spheres of
     // radius 0.
-    let text = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
-        "",
-    )
+    let text = revolute_arm("")
     .replace(
         r#"<link name="l1"><inertial>"#,
         r#"<link name="l1"><visual><geometry><box size="0 0 0"/></geometry></visual><collision><geometry><sphere radius="0"/></geometry></collision><collision><geometry><cylinder radius="0" length="0"/></geometry></collision><collision><geometry><sphere radius="0.05"/></geometry></collision><inertial>"#,
@@ -408,11 +399,7 @@ fn point_sized_placeholder_shapes_are_dropped_and_flat_ones_refused() {
 fn elements_given_twice_or_misplaced_are_refused_saying_what_to_change() {
     // A hand-edited xArm file gives a joint two origins, and a table link a material inside its
     // geometry.
-    let text = arm(
-        "revolute",
-        r#"<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>"#,
-        "",
-    );
+    let text = revolute_arm("");
     let twice = text.replace(
         r#"<origin xyz="0 0 0.1"/>"#,
         r#"<origin xyz="0 0 0.1"/><origin xyz="0 0 0.2"/>"#,
