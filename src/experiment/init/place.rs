@@ -417,18 +417,22 @@ fn farthest_across(
     (b1, b2): (Vector3<f64>, Vector3<f64>),
     across: f64,
 ) -> (Vector3<f64>, (String, f64)) {
-    let mut best: Option<(Vector3<f64>, (String, f64))> = None;
-    for k in 0..DIRECTIONS {
+    let place = |k: usize| {
         let t = k as f64 * std::f64::consts::TAU / DIRECTIONS as f64;
         let u = b1 * t.cos() + b2 * t.sin();
         let p = (centre + u * across).map(|v| if v.abs() < 1e-12 { 0.0 } else { v });
         let in_root = (link_pose * nalgebra::Point3::from(p)).coords;
-        let near = nearest(axes, &in_root);
-        if best.as_ref().is_none_or(|(_, b)| near.1 > b.1 + 1e-9) {
-            best = Some((p, near));
+        (p, nearest(axes, &in_root))
+    };
+    // The first direction, then any later one farther from every axis (ties keep the first).
+    let mut best = place(0);
+    for k in 1..DIRECTIONS {
+        let other = place(k);
+        if other.1.1 > best.1.1 + 1e-9 {
+            best = other;
         }
     }
-    best.expect("DIRECTIONS is not zero")
+    best
 }
 
 /// For the camera: the view's half extent at `distance_m`, and the joint whose smallest useful
