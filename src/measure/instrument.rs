@@ -98,8 +98,10 @@ impl Instrument {
                 let normal = world_from_target.rotation * nalgebra::Vector3::z();
                 let centre = nalgebra::Point3::from(world_from_target.translation.vector);
                 let oblique = [&system.rig.left, &system.rig.right].iter().any(|c| {
-                    crate::model::geometry::angle_between(&normal, &(c.centre() - centre))
-                        > system.visibility.max_angle_rad
+                    system
+                        .visibility
+                        .too_oblique(&normal, &(c.centre() - centre))
+                        .0
                 });
                 oblique.then_some(ViewLoss::TooOblique)
             }

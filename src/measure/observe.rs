@@ -56,6 +56,15 @@ pub struct Visibility {
     pub min_disks: usize,
 }
 
+impl Visibility {
+    /// Whether a disk (or plate) of normal `normal` is turned beyond the largest view angle from
+    /// a camera in the direction `to_camera`; with the angle, rad.
+    pub fn too_oblique(&self, normal: &Vector3<f64>, to_camera: &Vector3<f64>) -> (bool, f64) {
+        let angle = crate::model::geometry::angle_between(normal, to_camera);
+        (angle > self.max_angle_rad, angle)
+    }
+}
+
 impl Default for Visibility {
     fn default() -> Self {
         use crate::measure::paper;
@@ -394,8 +403,8 @@ impl MeasurementSystem {
             return Err(DiskStatus::Behind { camera: camera() });
         };
         let to_camera = cam.centre() - centre;
-        let angle = crate::model::geometry::angle_between(normal, &to_camera);
-        if angle > self.visibility.max_angle_rad {
+        let (oblique, angle) = self.visibility.too_oblique(normal, &to_camera);
+        if oblique {
             return Err(DiskStatus::TooOblique {
                 camera: camera(),
                 angle_rad: angle,
