@@ -95,6 +95,7 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
     });
     let mut measured = measure(&truth, ends, &cmds, world_from_links, observer);
     record_approach(&mut measured.data, &cmds, &approach_of(nominal, &cmds));
+    measured.data.gravity_in_world = s.stated_gravity();
     // Every calibration command measured every end (a sample holds at most one point per end).
     let calibration_views = cmds.iter().filter(|c| c.group != Group::Test).count() * ends.len();
     let calibration_measured: usize = measured

@@ -473,7 +473,10 @@ where
         }
     }
     Measured {
-        data: MeasurementSet { samples },
+        data: MeasurementSet {
+            samples,
+            gravity_in_world: None,
+        },
         views,
         lost_by_group,
     }

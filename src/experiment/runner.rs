@@ -358,6 +358,7 @@ fn run_trial(
     if let Some(approach) = &poses.approach {
         plan::record_approach(&mut measured.data, cmds, approach);
     }
+    measured.data.gravity_in_world = s.stated_gravity();
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, ends)?;
     let test_configs = plan::test_configurations(cmds);
     let unseen = EndViews::unseen(&mut measured.views);

@@ -207,7 +207,10 @@ impl Hold {
                 }),
             })
             .collect();
-        MeasurementSet { samples }
+        MeasurementSet {
+            samples,
+            gravity_in_world: data.gravity_in_world,
+        }
     }
 
     /// The model of the full robot `full` without its held joints (a model of

@@ -17,6 +17,10 @@
 //!   as a unit quaternion, for the pose-based methods.
 //! * `cov_xx_m2,cov_xy_m2,cov_xz_m2,cov_yy_m2,cov_yz_m2,cov_zz_m2` (optional, all six or none): the
 //!   point's covariance in m², for the weighted refinement.
+//! * `gravity_x_mps2,gravity_y_mps2,gravity_z_mps2` (optional, all three or none, the same on
+//!   every row): gravity in the measurement frame, m/s² (`0,0,-9.81` for a levelled
+//!   instrument), its magnitude within [[`MIN_GRAVITY_MPS2`], [`MAX_GRAVITY_MPS2`]]. The
+//!   compensated method takes its loads with it; without it, along −z of the robot's root.
 //! * `approach_<joint>` (optional, one per movable joint, all or none): the sign of the final
 //!   move of that joint into the sample's configuration, `-1`, `0` (not known, or never moved) or
 //!   `1` (`+1` reads too), as a robot's motion log or the rig's physics knows it; rows of one
@@ -50,12 +54,14 @@
 //! (`read`: the header, the rows, their gathering into samples), writing one (`write`), and the
 //! checks of one value (`values`).
 
-use nalgebra::{Matrix3, Point3, UnitQuaternion};
+use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::check::escape;
 use crate::input::InputError;
-use crate::model::robot::names::{COVARIANCE_COLUMNS, FIXED_COLUMNS, ORIENTATION_COLUMNS};
+use crate::model::robot::names::{
+    COVARIANCE_COLUMNS, FIXED_COLUMNS, GRAVITY_COLUMNS, ORIENTATION_COLUMNS,
+};
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 mod read;
@@ -64,8 +70,8 @@ mod write;
 
 pub use values::{
     CovarianceError, JOINT_MARGIN, MAX_COVARIANCE_M2, MIN_COVARIANCE_M2, SampleValueError,
-    ValueError, accepted_range, check_coordinate, check_covariance, check_joint_value,
-    check_orientation,
+    ValueError, accepted_range, check_coordinate, check_covariance, check_gravity,
+    check_joint_value, check_orientation,
 };
 
 /// Which calibration group a sample belongs to.
@@ -164,7 +170,17 @@ impl Sample {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct MeasurementSet {
     pub samples: Vec<Sample>,
+    /// Gravity in the measurement frame, m/s², when known (a levelled instrument's `−z`, or the
+    /// rig's physics): the compensated method takes its loads with it.
+    #[serde(default)]
+    pub gravity_in_world: Option<Vector3<f64>>,
 }
+
+/// Smallest magnitude of a stated gravity, m/s² (1: a unit vector is refused as a direction
+/// given for the vector).
+pub const MIN_GRAVITY_MPS2: f64 = 1.0 + 1e-6;
+/// Largest magnitude of a stated gravity, m/s² (the physics's own bound).
+pub const MAX_GRAVITY_MPS2: f64 = 100.0;
 
 /// Why a measurement file could not be used.
 #[derive(Debug, thiserror::Error)]

@@ -4,7 +4,9 @@
 //! identifier uses them, on the nominal robot, as the loads its compliances act on
 //! (docs/MATH.md §10).
 //!
-//! Gravity acts along −z of the robot's root frame.
+//! Gravity is a vector in the robot's root frame (m/s²): the physics's along the root's −z
+//! ([`down_root_z`]), the compensated identifier's turned as the identified robot stands
+//! (docs/MATH.md §10).
 
 use nalgebra::{Isometry3, Vector3};
 
@@ -17,21 +19,27 @@ pub const STANDARD_GRAVITY: f64 = 9.81;
 /// kinematics: the torque about a revolute joint's axis (N·m) or the force along a prismatic
 /// joint's axis (N) that gravity exerts on everything the joint carries. Positive loads push
 /// the joint towards positive values.
+/// Gravity `gravity` (m/s²) acts along −z of the root frame.
 pub fn static_loads(robot: &Robot, q: &[f64], gravity: f64) -> Vec<f64> {
     let poses = robot.root_from_links(q);
-    static_loads_at(robot, &poses, gravity)
+    static_loads_at(robot, &poses, &down_root_z(gravity))
 }
 
-/// [`static_loads`] given every link's pose in the root frame at the configuration.
-pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], gravity: f64) -> Vec<f64> {
-    let g = Vector3::new(0.0, 0.0, -gravity);
+/// Gravity of `gravity` m/s² along −z of the root frame, as a vector in that frame.
+pub fn down_root_z(gravity: f64) -> Vector3<f64> {
+    Vector3::new(0.0, 0.0, -gravity)
+}
+
+/// [`static_loads`] given every link's pose in the root frame at the configuration, and
+/// gravity `g` in the root frame (m/s²).
+pub fn static_loads_at(robot: &Robot, poses: &[Isometry3<f64>], g: &Vector3<f64>) -> Vec<f64> {
     let mut loads = vec![0.0; robot.dof()];
     for (m, load) in loads.iter_mut().enumerate() {
         let joint = robot.movable(m);
         let (axis, origin) = axis_in_root(robot, poses, m);
         for (i, inertial) in carried(robot, m) {
             let com = (poses[i] * inertial.link_from_inertial).translation.vector;
-            let force = g * inertial.mass;
+            let force = *g * inertial.mass;
             *load += if joint.kind.is_rotary() {
                 axis.dot(&(com - origin).cross(&force))
             } else {
@@ -105,15 +113,14 @@ pub fn link_is_below(robot: &Robot, link: LinkIndex, ancestor: LinkIndex) -> boo
 }
 
 /// The gravity torque (N·m) that link `link` and everything below it exert about the link's
-/// origin, in the link's frame, given every link's pose in the root frame (`poses`): what bends
-/// a compliant link at its root.
+/// origin, in the link's frame, given every link's pose in the root frame (`poses`) and gravity
+/// `g` in the root frame (m/s²): what bends a compliant link at its root.
 pub fn link_load(
     robot: &Robot,
     poses: &[Isometry3<f64>],
-    gravity: f64,
+    g: &Vector3<f64>,
     link: LinkIndex,
 ) -> Vector3<f64> {
-    let g = Vector3::new(0.0, 0.0, -gravity);
     let root_from_link = poses[link];
     let origin = root_from_link.translation.vector;
     let mut torque = Vector3::zeros();
@@ -125,7 +132,7 @@ pub fn link_load(
             continue;
         }
         let com = (poses[i] * inertial.link_from_inertial).translation.vector;
-        torque += (com - origin).cross(&(g * inertial.mass));
+        torque += (com - origin).cross(&(*g * inertial.mass));
     }
     root_from_link.rotation.inverse() * torque
 }

@@ -140,9 +140,10 @@ impl PhysicalRobot {
         // (each gains the ratio of deflection to lever, about 1e-3).
         let mut servo_targets = servo_at(predicted);
         let mut bends = vec![0.0; self.compliant.len()];
+        let g = crate::model::loads::down_root_z(self.gravity);
         for _ in 0..4 {
             let poses = self.bent_poses(&servo_targets, &bends);
-            let mut loads = crate::model::loads::static_loads_at(&self.robot, &poses, self.gravity);
+            let mut loads = crate::model::loads::static_loads_at(&self.robot, &poses, &g);
             self.add_light_body_loads(&poses, &mut loads);
             // A compliant link's three axes follow each other: one torque serves them.
             let mut torque = None;
@@ -150,12 +151,7 @@ impl PhysicalRobot {
                 let t = match torque {
                     Some((link, t)) if link == c.link => t,
                     _ => {
-                        let t = crate::model::loads::link_load(
-                            &self.robot,
-                            &poses,
-                            self.gravity,
-                            c.link,
-                        );
+                        let t = crate::model::loads::link_load(&self.robot, &poses, &g, c.link);
                         torque = Some((c.link, t));
                         t
                     }
@@ -196,7 +192,7 @@ impl PhysicalRobot {
     /// Adds to `loads` (per movable joint) the weight of the light bodies under the compliant
     /// links (one per spring axis, at the link's origin), which the URDF's inertials lack.
     fn add_light_body_loads(&self, poses: &[Isometry3<f64>], loads: &mut [f64]) {
-        let g = nalgebra::Vector3::new(0.0, 0.0, -self.gravity);
+        let g = crate::model::loads::down_root_z(self.gravity);
         for c in &self.compliant {
             let at = poses[c.link].translation.vector;
             for (m, load) in loads.iter_mut().enumerate() {

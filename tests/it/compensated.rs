@@ -365,3 +365,43 @@ fn rig_design_predicts_what_a_plan_tells_of_each_stiffness_and_backlash() {
         None
     );
 }
+
+/// A first axis the true robot leans: the shipped UR5 (`scenarios/ur5_tracker.toml`, 4 trials)
+/// with every joint origin turned by 1.5° and no other geometric error, servo sag from the
+/// derived physics. The trial's data state gravity in the measurement frame (the scenario's
+/// placement), and the compensated method takes its loads on the identified geometry under it,
+/// so the lean's load on the vertical first axis is modelled: its held-out RMS within 1.5 times
+/// its extended bound. With the loads on the nominal robot, gravity along its root's −z, it
+/// was 1.88 times.
+#[test]
+fn a_leaning_first_axis_is_loaded_as_the_true_robot_is() {
+    let path = crate::common::crate_path("scenarios/ur5_tracker.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replacen("trials = 20", "trials = 4", 1)
+        + "\n[truth]\norigin_mm = 0.0\norigin_deg = 1.5\naxis_deg = 0.0\nencoder_deg = 0.0\n";
+    let set = rig::experiment::scenario::parse(&text, &path).unwrap();
+    let (result, summary) = crate::common::run_and_summarise(&set, 2);
+    let s = &set.points[0];
+    let down = s.world_from_root.rotation * nalgebra::Vector3::new(0.0, 0.0, -9.81);
+    for t in &result.trials {
+        let stated = t.data.gravity_in_world.unwrap();
+        assert!((stated - down).norm() < 1e-12, "{stated} {down}");
+    }
+    let (id, _) = compensated_method(&s.robot, &result.trials[0].data).unwrap();
+    let compensation = id.compensation.unwrap();
+    assert_eq!(
+        compensation.gravity_in_world_mps2,
+        result.trials[0].data.gravity_in_world
+    );
+    let p = &summary.points[0];
+    let c = p
+        .methods
+        .iter()
+        .find(|m| m.method == "compensated")
+        .unwrap();
+    assert_eq!(c.trials_ok, 4, "{:?}", c.failures);
+    let rms = c.truth_position_mm.as_ref().unwrap().rms;
+    let bound = p.bound_compensated_rms_mm.unwrap();
+    assert!(rms <= 1.5 * bound, "{rms} mm against {bound} mm");
+}

@@ -778,3 +778,49 @@ fn numbers_in_identification_messages_are_short() {
         "group 'pan': the joint never moves (it stays at 0.123457 in every sample)"
     );
 }
+
+/// Gravity in the measurement frame, as a file states it: written and read back exactly, the
+/// same on every row; a unit vector (a direction given for m/s²), rows that differ and a
+/// partial set of columns refused, naming the line and the columns.
+#[test]
+fn the_gravity_a_file_states_reads_back_and_is_checked() {
+    let head = common::robot("iis_head");
+    let mut data = synthesize(&head, &noisy()).unwrap().data;
+    let g = Vector3::new(0.1, -0.2, -9.8);
+    data.gravity_in_world = Some(g);
+    let mut text = Vec::new();
+    data.write_csv(&mut text, &head).unwrap();
+    let text = String::from_utf8(text).unwrap();
+    let back = MeasurementSet::from_reader(text.as_bytes(), "g.csv", &head).unwrap();
+    assert_eq!(back.gravity_in_world, Some(g));
+    let lines: Vec<String> = text.lines().map(String::from).collect();
+    let z = col(&lines, "gravity_z_mps2");
+    let e = read_err(&head, &set(&lines, 2, z, "-9.7"));
+    assert_eq!(
+        e,
+        "data.csv line 3: gravity_*_mps2 differ from line 2: the file states one gravity, the same on every row"
+    );
+    let unit: Vec<String> = (lines.iter().enumerate())
+        .map(|(i, l)| match i {
+            0 => l.clone(),
+            _ => {
+                let l = common::with_field(l, col(&lines, "gravity_x_mps2"), "0");
+                let l = common::with_field(&l, col(&lines, "gravity_y_mps2"), "0");
+                common::with_field(&l, z, "-1")
+            }
+        })
+        .collect();
+    let e = read_err(&head, &unit);
+    assert!(
+        e.starts_with("data.csv line 2: gravity (gravity_*_mps2) has magnitude 1 m/s², outside [1, 100] m/s²: a unit vector is a direction"),
+        "{e}"
+    );
+    let partial = text.replace(",gravity_z_mps2", "");
+    let e = MeasurementSet::from_reader(partial.as_bytes(), "g.csv", &head)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("g.csv: header: gravity needs all three columns"),
+        "{e}"
+    );
+}

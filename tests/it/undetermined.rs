@@ -322,7 +322,7 @@ fn a_reflector_on_the_flanges_axis_in_a_scenario() {
     }
     // The compensated method leaves out the terms that move no point (wrist_2's and wrist_3's,
     // the mount's bending about its root, where the reflector sits) and meets its extended
-    // bound of the identifiable model (0.90 of it on these 3 trials).
+    // bound of the identifiable model (1.01 of it on these 3 trials).
     let compensated = method("compensated");
     let ratio = compensated.rms_over_bound.unwrap();
     assert!(ratio < 1.5, "compensated RMS / extended bound {ratio}");

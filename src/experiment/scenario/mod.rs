@@ -75,6 +75,20 @@ pub struct Scenario {
     pub plan: Plan,
 }
 
+impl Scenario {
+    /// Gravity in the measurement frame as the scenario's physics has it (along −z of the
+    /// robot's root, which the scenario places), as its trials' data state it; none where it is
+    /// weaker than a measurement file states ([`crate::measure::measurement::check_gravity`]).
+    pub fn stated_gravity(&self) -> Option<nalgebra::Vector3<f64>> {
+        let g =
+            (self.physics.as_ref()).map_or(crate::model::loads::STANDARD_GRAVITY, |p| p.gravity);
+        let in_world = self.world_from_root.rotation * crate::model::loads::down_root_z(g);
+        crate::measure::measurement::check_gravity(&in_world)
+            .ok()
+            .map(|()| in_world)
+    }
+}
+
 /// A scenario file: one scenario, or one per value of its sweep.
 #[derive(Debug, Clone)]
 pub struct ScenarioSet {

@@ -78,7 +78,7 @@ pub(super) fn per_term<T>(
     term: impl Fn(NonGeometricTerm) -> T,
 ) -> Compensation<T> {
     Compensation {
-        gravity: loads.gravity,
+        gravity_in_world_mps2: loads.gravity_in_world,
         joints: (0..loads.robot.dof())
             .map(|m| JointCompensation {
                 joint: loads.robot.movable(m).name.clone(),

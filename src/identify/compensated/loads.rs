@@ -1,16 +1,20 @@
-//! What the extended model knows of a data set whatever its parameters: per sample the
-//! nominal gravity loads on the joints (docs/MATH.md §10), the compliant links' torques and the
-//! approach, the side of each joint's play, and the compliant links with their
-//! representation-free joint frames ([`joint_frame`]).
+//! What the extended model knows of a data set whatever its parameters: per sample the gravity
+//! loads on the joints (docs/MATH.md §10) and the compliant links' torques, taken on a model's
+//! geometry under the gravity the data state (`super::masses`) or else on the nominal robot with
+//! gravity along its root's −z, the approach, the side of each joint's play, and the compliant
+//! links with their representation-free joint frames ([`joint_frame`]).
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 use super::LOAD_FLOOR;
+use super::masses::Masses;
 use super::terms::NonGeometricTerm;
 use crate::identify::IdentifyError;
 use crate::measure::measurement::Sample;
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::loads::{link_is_below, link_load, static_loads_at};
+use crate::model::loads::{
+    STANDARD_GRAVITY, down_root_z, link_is_below, link_load, static_loads_at,
+};
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 /// A compliant link as the model carries it.
@@ -80,49 +84,84 @@ pub(super) fn joint_frame(
 /// nominal loads, the links' torques and the approach, and the compliant links.
 pub(super) struct Loads<'a> {
     pub(super) robot: &'a Robot,
-    pub(super) gravity: f64,
+    /// Gravity in the measurement frame, m/s², when the data state it (else along −z of the
+    /// robot's root, [`STANDARD_GRAVITY`]).
+    pub(super) gravity_in_world: Option<Vector3<f64>>,
     /// Per sample (of the data set), per movable joint.
     pub(super) joint: Vec<Vec<f64>>,
     /// Per sample, per bending link: torque in the link frame.
     pub(super) link: Vec<Vec<Vector3<f64>>>,
+    /// [`Loads::joint`] and [`Loads::link`] on the nominal robot standing level (gravity along
+    /// its root's −z): a compliance they leave without load is loaded only by the lean
+    /// (`select`).
+    pub(super) level: (Vec<Vec<f64>>, Vec<Vec<Vector3<f64>>>),
     pub(super) approach: Vec<Option<Vec<ApproachSide>>>,
     pub(super) links: Vec<BendingLink>,
 }
 
 impl<'a> Loads<'a> {
-    /// The loads of every sample of `samples` on the nominal `robot`, for `model`'s ends, with
-    /// `bending` (robot link indices) as the compliant links.
+    /// The loads of every sample of `samples` for `model`'s ends, with `bending` (robot link
+    /// indices) as the compliant links: under gravity `gravity_in_world` (m/s², in the
+    /// measurement frame) on `model`'s geometry, or without it on the nominal `robot` with
+    /// [`STANDARD_GRAVITY`] along its root's −z.
     pub(super) fn new(
         robot: &'a Robot,
         model: &CpcModel,
         samples: &[Sample],
         bending: &[LinkIndex],
-        gravity: f64,
+        gravity_in_world: Option<Vector3<f64>>,
     ) -> Result<Loads<'a>, IdentifyError> {
         check_joint_order(robot, model)?;
         let links = bending_links(robot, model, bending)?;
+        let masses = match gravity_in_world {
+            None => None,
+            Some(g) => Some(Masses::new(robot, model, samples, g).ok_or_else(|| {
+                IdentifyError::BadModel {
+                    what: "the calibration configurations place the model's end points on a line: where the robot stands under gravity is undetermined".to_string(),
+                }
+            })?),
+        };
+        let down = down_root_z(STANDARD_GRAVITY);
+        let mut level = (
+            Vec::with_capacity(samples.len()),
+            Vec::with_capacity(samples.len()),
+        );
         let mut joint = Vec::with_capacity(samples.len());
         let mut link = Vec::with_capacity(samples.len());
         for s in samples {
             if s.q.len() != robot.dof() {
-                joint.push(vec![0.0; robot.dof()]);
-                link.push(vec![Vector3::zeros(); links.len()]);
+                level.0.push(vec![0.0; robot.dof()]);
+                level.1.push(vec![Vector3::zeros(); links.len()]);
                 continue;
             }
             let poses = robot.root_from_links(&s.q);
-            joint.push(static_loads_at(robot, &poses, gravity));
+            level.0.push(static_loads_at(robot, &poses, &down));
+            level.1.push(
+                (links.iter())
+                    .map(|b| link_load(robot, &poses, &down, b.link))
+                    .collect(),
+            );
+            let Some(masses) = &masses else { continue };
+            let moved = model.world_from_moved(&s.q);
+            joint.push(masses.joint_loads(robot, model, &moved));
             link.push(
-                links
-                    .iter()
-                    .map(|b| link_load(robot, &poses, gravity, b.link))
+                (links.iter())
+                    .map(|b| {
+                        let at = b.world_from_link(model, &moved);
+                        masses.link_load(robot, model, &moved, b.link, &at)
+                    })
                     .collect(),
             );
         }
+        if masses.is_none() {
+            (joint, link) = level.clone();
+        }
         Ok(Loads {
             robot,
-            gravity,
+            gravity_in_world: masses.as_ref().map(Masses::gravity),
             joint,
             link,
+            level,
             approach: samples.iter().map(|s| s.approach.clone()).collect(),
             links,
         })

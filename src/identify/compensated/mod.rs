@@ -3,8 +3,10 @@
 //!
 //! The link side of movable joint `m` at a sample is modelled as
 //! `q_m + c_m·τ_m(q) + b_m·s_m`: `c_m` the servo compliance (rad per N·m, or m per N), `τ_m`
-//! the static gravity load on the joint computed from the *nominal* robot's inertials at the
-//! commanded configuration ([`crate::model::loads`]), `b_m` the backlash (half-play) and
+//! the static gravity load on the joint from the nominal robot's inertials at the commanded
+//! configuration: where the data state gravity in the measurement frame, the masses carried by
+//! a model's geometry (`masses`: the start's, then the first pass's), else on the nominal robot
+//! with gravity along its root's −z ([`crate::model::loads`]); `b_m` the backlash (half-play) and
 //! `s_m ∈ {−1, 0, +1}` the side of the play the link rests on: the load's sign where the load
 //! exceeds the joint's friction, else the side trailing the last move (−approach; 0 before any
 //! move, or when the data carry no approach). The friction starts as the nominal URDF's
@@ -20,7 +22,8 @@
 //!
 //! Identifiability is decided from the data. A term whose column vanishes or is constant over
 //! the calibration rows (no load, the same load everywhere, always the same side of the play)
-//! cannot be told from an encoder offset; a term whose column the columns already in the fit
+//! cannot be told from an encoder offset; a compliance that only the robot's lean loads (none
+//! on the nominal robot standing level) is too little to fit; a term whose column the columns already in the fit
 //! nearly explain (its `select::independence` below [`IDENTIFIABLE_INDEPENDENCE`]) cannot be told from
 //! the other parameters. Terms are taken in order: joint compliances, backlashes, link
 //! compliances. Both are left out of the fit and reported as not identifiable, with the
@@ -29,7 +32,8 @@
 //! The parameters are fitted by the one Levenberg–Marquardt driver ([`crate::identify::lm`]),
 //! in rounds: choose the identifiable terms, descend, re-estimate the frictions, until they
 //! settle. The files: `terms` (what the method reports), `loads` (what a data set gives the
-//! model whatever its parameters), `model` (the extended model and its problem), `select`
+//! model whatever its parameters), `masses` (the robot's masses on a model's geometry), `model`
+//! (the extended model and its problem), `select`
 //! (identifiability), `friction`, `describe` (the report from the fit), `predict` (test
 //! points from a report), [`bound`] (the extended Cramér–Rao bound).
 
@@ -37,6 +41,7 @@ mod bound;
 mod describe;
 mod friction;
 mod loads;
+mod masses;
 mod model;
 mod predict;
 mod select;
@@ -83,16 +88,40 @@ pub const IDENTIFIABLE_INDEPENDENCE: f64 = 0.05;
 /// rounding, not a lever. Checked where the geometry leaves directions undetermined (a target
 /// on an axis), where such terms arise.
 pub const LEVER_FLOOR_M: f64 = 1e-9;
+/// Passes of the extended refinement where the data state gravity (the loads are then taken on
+/// the geometry a pass starts from, `masses`): from Method-I's model the loads carry its error,
+/// which the servo sag has bent; from the first pass's they are the identified robot's. On the
+/// UR10e and Kinova Gen3 descriptions (`rig init`, derived physics, 10 trials) the compensated
+/// RMS went from 1.74 and 2.16 times its bound with one pass to 0.98 and 1.09 with two; a third
+/// changed neither at two decimals.
+pub const PASSES_UNDER_STATED_GRAVITY: usize = 2;
 /// Most rounds of friction estimation and refit.
 pub const MAX_ROUNDS: usize = 4;
 
-/// The compensated method: Method-I, then the extended refinement (see the module docs).
+/// The compensated method: Method-I, then the extended refinement (see the module docs); where
+/// the data state gravity, twice ([`PASSES_UNDER_STATED_GRAVITY`]): the second from the same
+/// start with the loads taken on the first's model, and the report counts both.
 pub fn compensated_method(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Result<(Identification, RefineReport), IdentifyError> {
     let mut id = crate::identify::refine::start(robot, data)?;
-    let (model, report, compensation) = compensate(robot, data, &id.model)?;
+    let passes = match data.gravity_in_world {
+        Some(_) => PASSES_UNDER_STATED_GRAVITY,
+        None => 1,
+    };
+    let start = id.model.clone();
+    let mut loads_on = start.clone();
+    let (mut iterations, mut initial_chi2) = (0, None);
+    for _ in 1..passes {
+        let (model, report, _) = compensate_at(robot, data, &start, &loads_on)?;
+        iterations += report.iterations;
+        initial_chi2.get_or_insert(report.initial_chi2);
+        loads_on = model;
+    }
+    let (model, mut report, compensation) = compensate_at(robot, data, &start, &loads_on)?;
+    report.iterations += iterations;
+    report.initial_chi2 = initial_chi2.unwrap_or(report.initial_chi2);
     id.model = model;
     id.compensation = Some(compensation);
     Ok((id, report))
@@ -107,7 +136,28 @@ pub fn compensate(
     data: &MeasurementSet,
     start: &CpcModel,
 ) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
-    let prepared = RowsAndLoads::new(robot, data, start)?;
+    compensate_at(robot, data, start, start)
+}
+
+/// [`compensate`], with the loads taken on `loads_on` (a model of the same layout and ends;
+/// under a stated gravity the loads depend on its geometry, `masses`).
+fn compensate_at(
+    robot: &Robot,
+    data: &MeasurementSet,
+    start: &CpcModel,
+    loads_on: &CpcModel,
+) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
+    let prepared = RowsAndLoads::with_loads_on(robot, data, start, loads_on)?;
+    refine_extended(&prepared, robot, data, start)
+}
+
+/// The extended refinement over `prepared` (the rows and loads of `data`) from `start`.
+fn refine_extended(
+    prepared: &RowsAndLoads<'_>,
+    robot: &Robot,
+    data: &MeasurementSet,
+    start: &CpcModel,
+) -> Result<(CpcModel, RefineReport, Compensation), IdentifyError> {
     let calibration = &prepared.calibration;
     let loads = &prepared.loads;
     let mut friction = nominal_friction(robot);

@@ -14,7 +14,6 @@ use crate::identify::likelihood::{
 use crate::identify::lm::Problem;
 use crate::measure::measurement::{Group, MeasurementSet, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
-use crate::model::loads::STANDARD_GRAVITY;
 use crate::model::robot::Robot;
 
 /// The parameters of the extended model: the CPC model and the values of the active terms.
@@ -145,10 +144,22 @@ impl<'a> RowsAndLoads<'a> {
         data: &'a MeasurementSet,
         model: &CpcModel,
     ) -> Result<RowsAndLoads<'a>, IdentifyError> {
+        Self::with_loads_on(robot, data, model, model)
+    }
+
+    /// [`RowsAndLoads::new`] with the loads taken on `loads_on`, a model of `model`'s layout
+    /// and ends (under a stated gravity the loads depend on its geometry).
+    pub(super) fn with_loads_on(
+        robot: &'a Robot,
+        data: &'a MeasurementSet,
+        model: &CpcModel,
+        loads_on: &CpcModel,
+    ) -> Result<RowsAndLoads<'a>, IdentifyError> {
         let bending = default_bending_links(robot, model);
+        let gravity = data.gravity_in_world;
         Ok(RowsAndLoads {
             rows: Rows::new(model, robot, data)?,
-            loads: Loads::new(robot, model, &data.samples, &bending, STANDARD_GRAVITY)?,
+            loads: Loads::new(robot, loads_on, &data.samples, &bending, gravity)?,
             calibration: (0..data.samples.len())
                 .filter(|&i| data.samples[i].group != Group::Test)
                 .collect(),

@@ -28,7 +28,13 @@ impl Compensation {
             .iter()
             .filter_map(|l| robot.link_index(&l.link))
             .collect();
-        let loads = Loads::new(robot, model, &data.samples, &bending, self.gravity)?;
+        let loads = Loads::new(
+            robot,
+            model,
+            &data.samples,
+            &bending,
+            self.gravity_in_world_mps2,
+        )?;
         let mut terms = Vec::new();
         let mut values = Vec::new();
         for (m, j) in self.joints.iter().enumerate() {

@@ -254,6 +254,17 @@ impl Loads<'_> {
             })
             .collect();
         let largest = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let level = calibration.iter().map(|&i| match e {
+            NonGeometricTerm::JointCompliance(m) => self.level.0[i][m].abs(),
+            NonGeometricTerm::Backlash(_) => f64::INFINITY,
+            NonGeometricTerm::LinkCompliance(l, a) => self.level.1[i][l][a].abs(),
+        });
+        if level.fold(0.0f64, f64::max) <= LOAD_FLOOR {
+            return Some(match largest <= LOAD_FLOOR {
+                true => Unidentifiable::NoLoad,
+                false => Unidentifiable::LeanOnly,
+            });
+        }
         let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         match e {

@@ -4,6 +4,7 @@
 
 use std::fmt;
 
+use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::IDENTIFIABLE_INDEPENDENCE;
@@ -77,8 +78,11 @@ pub struct LinkCompensation<T = Term> {
 /// the bound predicts of it (`T` = [`TermBound`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Compensation<T = Term> {
-    /// Gravity along −z of the robot's root frame, m/s², that the loads were computed with.
-    pub gravity: f64,
+    /// Gravity in the measurement frame, m/s², that the loads were taken under on the model's
+    /// geometry, as the data state it; `None`: the data state none, and the loads are the
+    /// nominal robot's with [`crate::model::loads::STANDARD_GRAVITY`] along its root's −z
+    /// (docs/MATH.md §10).
+    pub gravity_in_world_mps2: Option<Vector3<f64>>,
     /// Per movable joint, in configuration order.
     pub joints: Vec<JointCompensation<T>>,
     pub links: Vec<LinkCompensation<T>>,
@@ -96,6 +100,11 @@ pub enum Unidentifiable {
     SameSide { positive: bool },
     /// A compliance: no calibration sample loads it.
     NoLoad,
+    /// A compliance: only the robot's lean loads it (the nominal robot standing level loads it
+    /// in no calibration sample: a vertical axis), too little to fit. On the realistic head
+    /// (noisy.toml, 50 trials) fitting such terms (the pan's, the vergences', the camera
+    /// mounts') made the compensated method worse in 39 trials, 0.0654 to 0.0689 mm on average.
+    LeanOnly,
     /// A compliance: every calibration sample loads it alike.
     SameLoad,
     /// The columns already in the fit nearly explain the term's: its `independence` (below
@@ -124,6 +133,9 @@ impl fmt::Display for Unidentifiable {
                 if *positive { "+" } else { "−" }
             ),
             Unidentifiable::NoLoad => f.write_str("no gravity load in any calibration sample"),
+            Unidentifiable::LeanOnly => f.write_str(
+                "no gravity load on the nominal robot standing level: only the lean and offsets of the robot as modelled load it, too little to fit",
+            ),
             Unidentifiable::SameLoad => f.write_str(
                 "the same load in every calibration sample: the compliance cannot be told from an encoder offset",
             ),

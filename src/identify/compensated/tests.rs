@@ -160,3 +160,53 @@ fn causes_read_as_the_reports_give_them() {
         );
     }
 }
+
+/// The masses on a model give its robot's gravity loads: on the nominal arm's own model, placed
+/// anywhere in the measurement frame with gravity along its root's −z, the nominal loads to
+/// 1e-9 N·m (the anchored frames and the placement agree); on a perturbed arm's model (origins
+/// 1 mm and 0.5°, axes 0.5°, encoders 1°), the true arm's loads, where the nominal robot's are
+/// off by the lean and the links' turns. Tolerance: the largest error at most a fifth of the
+/// nominal loads' largest error, and the first joint's (vertical, loaded only by the lean) at
+/// most a tenth of its true load's largest value.
+#[test]
+fn masses_on_a_model_give_its_robots_loads() {
+    let arm = crate::model::urdf::load(std::path::Path::new("urdf/arm6.urdf")).unwrap();
+    let ends = arm.leaf_links();
+    let w = Isometry3::from_parts(
+        nalgebra::Translation3::new(0.3, -0.2, 1.4),
+        nalgebra::UnitQuaternion::from_euler_angles(0.4, -0.3, 2.0),
+    );
+    let data = crate::experiment::synth::synthesize(&arm, &Default::default())
+        .unwrap()
+        .data;
+    let down = w.rotation * Vector3::new(0.0, 0.0, -9.81);
+    let nominal = CpcModel::from_robot(&arm, &w, &ends).unwrap();
+    let masses = super::masses::Masses::new(&arm, &nominal, &data.samples, down).unwrap();
+    for s in data.samples.iter().take(20) {
+        let expected = crate::model::loads::static_loads(&arm, &s.q, 9.81);
+        let got = masses.joint_loads(&arm, &nominal, &nominal.world_from_moved(&s.q));
+        for (e, g) in expected.iter().zip(&got) {
+            assert!((e - g).abs() < 1e-9, "{expected:?} {got:?}");
+        }
+    }
+    let truth = crate::truth::perturb::perturb(&arm, &Default::default(), 3);
+    let model = CpcModel::from_robot(&truth, &w, &ends).unwrap();
+    let masses = super::masses::Masses::new(&arm, &model, &data.samples, down).unwrap();
+    let (mut new, mut old, mut first, mut first_true) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for s in &data.samples {
+        let truth_loads = crate::model::loads::static_loads(&truth, &s.q, 9.81);
+        let nominal_loads = crate::model::loads::static_loads(&arm, &s.q, 9.81);
+        let got = masses.joint_loads(&arm, &model, &model.world_from_moved(&s.q));
+        for m in 0..arm.dof() {
+            new = new.max((got[m] - truth_loads[m]).abs());
+            old = old.max((nominal_loads[m] - truth_loads[m]).abs());
+        }
+        first = first.max((got[0] - truth_loads[0]).abs());
+        first_true = first_true.max(truth_loads[0].abs());
+    }
+    assert!(new <= old / 5.0, "largest error {new} N·m, nominal's {old}");
+    assert!(
+        first <= first_true / 10.0,
+        "first joint {first} of {first_true} N·m"
+    );
+}

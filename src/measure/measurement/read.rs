@@ -2,19 +2,19 @@
 //! checked against the robot (every column known and named once, the optional groups all or
 //! none), each row's fields read and checked (the values by [`super::values`]), and the rows
 //! gathered into samples (rows of one sample share its joint values and approach, and measure
-//! each end once). Every refusal is a [`DataError`] naming the file and the line.
+//! each end once; every row states the same gravity). Every refusal is a [`DataError`] naming the file and the line.
 
 use std::collections::HashMap;
 use std::io::Read;
 use std::path::Path;
 
-use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion};
+use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion, Vector3};
 
 use super::values::POINT_COLUMNS;
 use super::{
-    COVARIANCE_COLUMNS, DataError, FIXED_COLUMNS, Group, MeasurementSet, ORIENTATION_COLUMNS,
-    PointMeasurement, Sample, approach_column, check_coordinate, check_covariance,
-    check_joint_value, check_orientation,
+    COVARIANCE_COLUMNS, DataError, FIXED_COLUMNS, GRAVITY_COLUMNS, Group, MeasurementSet,
+    ORIENTATION_COLUMNS, PointMeasurement, Sample, approach_column, check_coordinate,
+    check_covariance, check_gravity, check_joint_value, check_orientation,
 };
 use crate::check::{self, NumberError, given};
 use crate::input::{Bounded, InputError, Kind};
@@ -72,6 +72,7 @@ impl MeasurementSet {
             source_name,
         };
         let mut set = SampleIndex::default();
+        let mut gravity: Option<(Vector3<f64>, u64)> = None;
         for (n_rows, record) in csv.records().enumerate() {
             let record = record.map_err(|e| {
                 overrun(source_name, &e).unwrap_or_else(|| DataError::Row {
@@ -94,6 +95,17 @@ impl MeasurementSet {
                 line,
             };
             set.add(&row, row.parse()?)?;
+            if let Some(g) = row.gravity()? {
+                match gravity {
+                    None => gravity = Some((g, line)),
+                    Some((first, first_line)) if first != g => {
+                        return Err(row.err(format!(
+                            "gravity_*_mps2 differ from line {first_line}: the file states one gravity, the same on every row"
+                        )));
+                    }
+                    Some(_) => {}
+                }
+            }
         }
         if set.samples.is_empty() {
             return Err(DataError::Empty {
@@ -102,6 +114,7 @@ impl MeasurementSet {
         }
         Ok(MeasurementSet {
             samples: set.samples,
+            gravity_in_world: gravity.map(|(g, _)| g),
         })
     }
 }
@@ -131,6 +144,8 @@ struct Columns {
     covariance: Option<[usize; 6]>,
     /// The `approach_<joint>` columns, one per movable joint, when the file has them.
     approach: Option<Vec<usize>>,
+    /// The three `gravity_*_mps2` columns, when the file has them.
+    gravity: Option<[usize; 3]>,
 }
 
 impl Columns {
@@ -145,11 +160,12 @@ impl Columns {
             let known = FIXED_COLUMNS.contains(&name)
                 || ORIENTATION_COLUMNS.contains(&name)
                 || COVARIANCE_COLUMNS.contains(&name)
+                || GRAVITY_COLUMNS.contains(&name)
                 || joint_names.contains(&name)
                 || approach_names.iter().any(|a| a == name);
             if !known {
                 return Err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2 and approach_<joint>, and the movable joints of '{}': {})",
+                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2 and approach_<joint>, and the movable joints of '{}': {})",
                     robot.name(),
                     joint_names.join(", ")
                 ));
@@ -168,6 +184,10 @@ impl Columns {
         })?;
         let covariance = all_or_none(&column, COVARIANCE_COLUMNS).ok_or_else(|| {
             "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string()
+        })?;
+        let gravity = all_or_none(&column, GRAVITY_COLUMNS).ok_or_else(|| {
+            "gravity needs all three columns gravity_x_mps2, gravity_y_mps2, gravity_z_mps2, or none"
+                .to_string()
         })?;
         let approach_present = approach_names
             .iter()
@@ -194,6 +214,7 @@ impl Columns {
             joints: joint_names.iter().map(|n| column[n]).collect(),
             orientation,
             covariance,
+            gravity,
         })
     }
 }
@@ -365,6 +386,20 @@ impl Row<'_> {
             q.push(v);
         }
         Ok(q)
+    }
+
+    /// The gravity the row states (m/s², checked by [`check_gravity`]), when the file has its
+    /// columns.
+    fn gravity(&self) -> Result<Option<Vector3<f64>>, DataError> {
+        let Some(cols) = self.reader.columns.gravity else {
+            return Ok(None);
+        };
+        let mut g = Vector3::zeros();
+        for (k, (name, c)) in GRAVITY_COLUMNS.iter().zip(cols).enumerate() {
+            g[k] = self.number(name, c)?;
+        }
+        check_gravity(&g).map_err(|e| self.err(e.to_string()))?;
+        Ok(Some(g))
     }
 
     /// The plate orientation, a unit quaternion, when the file has its columns.

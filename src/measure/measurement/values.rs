@@ -8,12 +8,16 @@
 //! * a plate orientation a unit quaternion ([`check_orientation`]);
 //! * a covariance symmetric positive definite, its eigenvalues within
 //!   [[`MIN_COVARIANCE_M2`], [`MAX_COVARIANCE_M2`]] ([`check_covariance`]);
+//! * a stated gravity finite, of magnitude within [[`MIN_GRAVITY_MPS2`], [`MAX_GRAVITY_MPS2`]]
+//!   m/s² ([`check_gravity`]);
 //! * (made elsewhere) approach signs −1, 0 or 1, and no number too small to be written in a file
 //!   and read back (subnormal), which the file's reader refuses as it parses.
 
-use nalgebra::{Matrix3, Quaternion};
+use nalgebra::{Matrix3, Quaternion, Vector3};
 
-use super::{MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement};
+use super::{
+    MAX_GRAVITY_MPS2, MIN_GRAVITY_MPS2, MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement,
+};
 use crate::check::{self, given, show};
 use crate::model::robot::{JointRange, LinkIndex, Robot};
 
@@ -113,6 +117,17 @@ pub enum ValueError {
     Orientation { norm: f64 },
     #[error(transparent)]
     Covariance(#[from] CovarianceError),
+    #[error(
+        "gravity (gravity_*_mps2) has magnitude {} m/s², outside [1, {}] m/s²{}",
+        given(*.magnitude),
+        show(MAX_GRAVITY_MPS2),
+        if (*.magnitude - 1.0).abs() <= 1e-3 {
+            ": a unit vector is a direction, and the columns take gravity in m/s² (0,0,-9.81 for a levelled instrument)"
+        } else {
+            ""
+        }
+    )]
+    Gravity { magnitude: f64 },
     /// A value no measurement file can hold: a non-zero number below the smallest normal
     /// double, which [`check::parse_f64`] refuses to read.
     #[error(
@@ -190,6 +205,16 @@ pub fn check_orientation(quaternion: &Quaternion<f64>) -> Result<(), ValueError>
     Ok(())
 }
 
+/// Checks a stated gravity (m/s², in the measurement frame): finite, its magnitude within
+/// [[`MIN_GRAVITY_MPS2`], [`MAX_GRAVITY_MPS2`]].
+pub fn check_gravity(gravity: &Vector3<f64>) -> Result<(), ValueError> {
+    let magnitude = gravity.norm();
+    if check::within(magnitude, MIN_GRAVITY_MPS2, MAX_GRAVITY_MPS2) {
+        return Ok(());
+    }
+    Err(ValueError::Gravity { magnitude })
+}
+
 /// Checks the values of a point made elsewhere as a file's row is read: its coordinates
 /// ([`check_coordinate`]), orientation ([`check_orientation`]) and covariance
 /// ([`check_covariance`]), and that none is too small to read back.
@@ -233,6 +258,19 @@ impl MeasurementSet {
     /// `robot` and its points ends that are links of `robot`
     /// ([`crate::identify::checks::check_rows`] says so of any set).
     pub fn check_values(&self, robot: &Robot) -> Result<(), Box<SampleValueError>> {
+        if let (Some(g), Some(s)) = (&self.gravity_in_world, self.samples.first()) {
+            let error = check_gravity(g)
+                .and_then(|()| {
+                    (g.iter()).try_for_each(|&v| check_representable(|| "gravity".into(), v))
+                })
+                .map_err(|error| SampleValueError {
+                    group: s.group.name(robot),
+                    sample: s.id,
+                    end: None,
+                    error,
+                });
+            error.map_err(Box::new)?;
+        }
         for s in &self.samples {
             let at = |end: Option<LinkIndex>, error: ValueError| {
                 Box::new(SampleValueError {

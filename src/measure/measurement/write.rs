@@ -1,12 +1,12 @@
 //! Writing a measurement set in the format of [`crate::measure::measurement`]: the header, then
 //! one row per measured point, with the orientation, covariance and approach columns when every
-//! point (sample) has them. A value that is not finite is refused rather than written.
+//! point (sample) has them, and the gravity columns when the set states it. A value that is not finite is refused rather than written.
 
 use std::io::Write;
 
 use super::{
-    COVARIANCE_COLUMNS, DataError, MeasurementSet, ORIENTATION_COLUMNS, PointMeasurement, Sample,
-    approach_column,
+    COVARIANCE_COLUMNS, DataError, GRAVITY_COLUMNS, MeasurementSet, ORIENTATION_COLUMNS,
+    PointMeasurement, Sample, approach_column,
 };
 use crate::model::robot::Robot;
 
@@ -16,6 +16,8 @@ struct Optional {
     orientation: bool,
     covariance: bool,
     approach: bool,
+    /// Gravity in the measurement frame, m/s², on every row.
+    gravity: Option<nalgebra::Vector3<f64>>,
 }
 
 impl MeasurementSet {
@@ -29,6 +31,7 @@ impl MeasurementSet {
             orientation: any && self.has_orientation(),
             covariance: any && self.has_covariance(),
             approach: any && self.has_approach(),
+            gravity: self.gravity_in_world,
         };
         let mut w = csv::Writer::from_writer(writer);
         w.write_record(header(robot, optional)).map_err(err)?;
@@ -55,6 +58,9 @@ fn header(robot: &Robot, optional: Optional) -> Vec<String> {
     if optional.covariance {
         header.extend(COVARIANCE_COLUMNS.map(String::from));
     }
+    if optional.gravity.is_some() {
+        header.extend(GRAVITY_COLUMNS.map(String::from));
+    }
     if optional.approach {
         header.extend(robot.movable_names().iter().map(|n| approach_column(n)));
     }
@@ -76,7 +82,10 @@ fn row(
         && p.world_from_plate_rotation
             .is_none_or(|r| r.coords.iter().all(|v| v.is_finite()))
         && p.covariance_m2
-            .is_none_or(|c| c.iter().all(|v| v.is_finite()));
+            .is_none_or(|c| c.iter().all(|v| v.is_finite()))
+        && optional
+            .gravity
+            .is_none_or(|g| g.iter().all(|v| v.is_finite()));
     if !finite {
         return Err(DataError::Write(format!(
             "sample {} of group '{group}', end '{end}': a value is not finite",
@@ -99,6 +108,9 @@ fn row(
             c[(2, 2)],
         ];
         row.extend(upper.iter().map(|v| v.to_string()));
+    }
+    if let Some(g) = optional.gravity {
+        row.extend(g.iter().map(|v| v.to_string()));
     }
     if let (true, Some(a)) = (optional.approach, &s.approach) {
         row.extend(a.iter().map(|side| side.as_i8().to_string()));

@@ -30,6 +30,10 @@ pub const COVARIANCE_COLUMNS: [&str; 6] = [
     "cov_zz_m2",
 ];
 
+/// The measurement file's gravity columns (gravity in the measurement frame, m/s²), all or
+/// none.
+pub const GRAVITY_COLUMNS: [&str; 3] = ["gravity_x_mps2", "gravity_y_mps2", "gravity_z_mps2"];
+
 /// Whether `name` is one of the measurement file's own columns (or the `test` group), so that a
 /// joint of that name could not be told from it: such joint names are refused where URDFs are
 /// read.
@@ -39,6 +43,7 @@ pub fn is_reserved_name(name: &str) -> bool {
         || FIXED_COLUMNS.contains(&name)
         || ORIENTATION_COLUMNS.contains(&name)
         || COVARIANCE_COLUMNS.contains(&name)
+        || GRAVITY_COLUMNS.contains(&name)
 }
 
 /// What is wrong with a name, or `None`: names are non-empty, have no whitespace at either end
