@@ -72,6 +72,7 @@ struct Expected {
 /// Measures `plan` as a prediction does (see the module docs); `None` when the truth has no
 /// CPC model.
 fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
+    let plan = &drawn_anew(s, plan)?;
     let tests = test_configurations(&commands(&s.robot, &s.plan, s.seed));
     let nominal = &s.robot;
     let ends = &s.ends;
@@ -112,6 +113,26 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
         tests,
         all_visible: calibration_measured == calibration_views,
     })
+}
+
+/// `plan` (a variant of the scenario's) with its configurations drawn measurable anew for its
+/// own ranges and counts where the instrument plans by sight (a poses plan, or visible joints),
+/// as the scenario's loading draws its own ([`crate::experiment::visible::draw`]); `None` when
+/// too few are measurable.
+fn drawn_anew(s: &Scenario, plan: &Plan) -> Option<Plan> {
+    let mut plan = plan.clone();
+    plan.drawn = None;
+    let Measurement::Instrument(instrument) = &s.measurement else {
+        return Some(plan);
+    };
+    if plan.poses.is_none() && plan.visible.is_empty() {
+        return Some(plan);
+    }
+    let sight =
+        crate::experiment::visible::Sight::new(&s.robot, &s.ends, instrument, s.world_from_root);
+    let poses = plan.poses.unwrap_or(0);
+    plan.drawn = Some(crate::experiment::visible::draw(&sight, &plan, poses, s.seed).ok()?);
+    Some(plan)
 }
 
 /// Predicts the bound of `plan` for scenario `s`, on the scenario's own test configurations

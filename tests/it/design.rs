@@ -89,3 +89,45 @@ fn the_bound_predicts_the_monte_carlo_and_a_target_gets_a_plan() {
     let d = study(&s, &[0.4, 0.8], &[10, 20], Some(1e-6));
     assert!(!d.recommendation.unwrap().reached);
 }
+
+/// A visible poses plan's variants are drawn measurable anew for their own counts and ranges,
+/// as the scenario's loading draws its own: more configurations than the scenario drew no longer
+/// run off its list (a panic), every variant is measured whole, the bound falls as 1/√M (within
+/// 10 % from M = 10 to 40), and the planned plan's bound is that of the plan the scenario runs
+/// (the same draw), within 0.1 % (the run's covariances come from noisy images).
+#[test]
+fn a_visible_poses_plan_is_designed_on_configurations_drawn_for_each_variant() {
+    let text = std::fs::read_to_string(common::crate_path("scenarios/noisy.toml"))
+        .unwrap()
+        .replacen(
+            "test_configurations = 19",
+            "test_configurations = 19\nkind = \"poses\"\nposes = 60",
+            1,
+        )
+        .replacen("trials = 50", "trials = 1", 1)
+        .replacen(
+            "methods = [\"point\", \"refined\", \"compensated\"]",
+            "methods = [\"refined\"]",
+            1,
+        );
+    let set = common::scenario(&text, "scenarios/noisy_poses.toml");
+    let s = &set.points[0];
+    assert_eq!(s.plan.drawn.as_ref().unwrap().poses.len(), 60);
+    let d = study(s, &[0.8], &[4, 10, 20, 40], None);
+    let by_m: Vec<f64> = (d.samples.iter())
+        .map(|(n, p)| {
+            assert!(p.all_visible, "M = {n}: a view lost");
+            p.bound_rms_m.unwrap()
+        })
+        .collect();
+    for w in by_m.windows(2) {
+        assert!(w[1] < w[0], "{by_m:?}");
+    }
+    assert!((by_m[3] / by_m[1] - 0.5).abs() < 0.05, "{by_m:?}");
+    let planned = d.planned.bound_rms_m.unwrap();
+    let (result, _) = common::run_and_summarise(&set, 1);
+    let run = result.trials[0].bound_rms_m.unwrap();
+    println!("planned {planned:e} m, the run's {run:e} m");
+    assert!((run - planned).abs() <= 1e-3 * planned, "{planned} {run}");
+    assert!(d.planned.all_visible);
+}
