@@ -91,7 +91,7 @@ pub enum InitError {
         xyz_mm: String,
     },
     #[error(
-        "the robot is too big for the stereo camera's view: {why}; the view is {view_mm} mm across at {distance_mm} mm. Use --tracker, or a link nearer the joints' axes (--target)"
+        "the robot is too big for the stereo camera's view: {why} from home, either way; the view, less the plate, reaches {view_mm} mm from its centre at {distance_mm} mm. Use --tracker, or a link nearer the joints' axes (--target)"
     )]
     TooBigForCamera {
         why: String,

@@ -491,7 +491,7 @@ fn camera_fits(
     if moved > half {
         return Err(InitError::TooBigForCamera {
             why,
-            view_mm: show(2.0 * half * 1e3),
+            view_mm: show(half * 1e3),
             distance_mm: show(distance_m * 1e3),
         });
     }
