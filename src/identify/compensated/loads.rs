@@ -2,16 +2,17 @@
 //! loads on the joints (docs/MATH.md §10) and the compliant links' torques, taken on a model's
 //! geometry under the gravity the data state (`super::masses`) or else on the nominal robot with
 //! gravity along its root's −z, the approach, the side of each joint's play, and the compliant
-//! links with their representation-free joint frames ([`joint_frame`]).
+//! links with their representation-free joint frames (`frames::joint_frame`).
 
-use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::LOAD_FLOOR;
+use super::frames::joint_frame;
 use super::masses::Masses;
 use super::terms::NonGeometricTerm;
 use crate::identify::IdentifyError;
 use crate::measure::measurement::Sample;
-use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::cpc::CpcModel;
 use crate::model::loads::{
     STANDARD_GRAVITY, down_root_z, link_is_below, link_load, static_loads_at,
 };
@@ -42,42 +43,6 @@ impl BendingLink {
         let point = moved[self.joint] * Point3::from(model.ends[self.reference].point_m);
         joint_frame(model, self.joint, moved, &point) * self.joint_frame_from_link
     }
-}
-
-/// A frame on the moving side of joint `m` that does not depend on how the model represents
-/// the joint (which way its axis points, how its moved frame is turned about the axis): z the
-/// direction of positive motion, x from the axis towards `point` (a point the joint carries),
-/// at right angles to the axis; the origin the foot of `point` on the axis of a revolute joint,
-/// the moved frame's origin for a prismatic one. `moved`: the model's moved frames.
-pub(super) fn joint_frame(
-    model: &CpcModel,
-    m: usize,
-    moved: &[Isometry3<f64>],
-    point: &Point3<f64>,
-) -> Isometry3<f64> {
-    let j = &model.joints[m];
-    let z = moved[m].rotation * Vector3::z() * j.sign;
-    let o = Point3::from(moved[m].translation.vector);
-    let r = point - o;
-    let along = r.dot(&z);
-    // A point on the axis gives no direction: any square to the axis will do.
-    let x = (r - z * along)
-        .try_normalize(1e-9)
-        .or_else(|| z.cross(&Vector3::x()).try_normalize(1e-6))
-        .unwrap_or_else(|| z.cross(&Vector3::y()).normalize());
-    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
-        x,
-        z.cross(&x),
-        z,
-    ]));
-    let origin = match j.kind {
-        AxisKind::Revolute => o + z * along,
-        AxisKind::Prismatic => o,
-    };
-    Isometry3::from_parts(
-        nalgebra::Translation3::from(origin.coords),
-        UnitQuaternion::from_rotation_matrix(&rotation),
-    )
 }
 
 /// What the extended model knows of a data set, independent of the parameters: per sample the

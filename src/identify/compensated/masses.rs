@@ -14,7 +14,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::loads::joint_frame;
+use super::frames::joint_frame;
 use crate::measure::measurement::{Group, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::loads::link_is_below;

@@ -18,7 +18,7 @@
 //! axes, `T` the gravity torque of the link and everything below it about the link's origin, so
 //! every point it carries moves by `R θ × (p − o)` (`R`, `o` the link's frame in the measurement
 //! frame, carried by the identified model through a frame of the joint that does not depend on
-//! how the model represents it: see `loads::joint_frame`).
+//! how the model represents it: see `frames::joint_frame`).
 //!
 //! Identifiability is decided from the data. A term whose column vanishes or is constant over
 //! the calibration rows (no load, the same load everywhere, always the same side of the play)
@@ -39,6 +39,7 @@
 
 mod bound;
 mod describe;
+mod frames;
 mod friction;
 mod loads;
 mod masses;
