@@ -78,14 +78,9 @@ impl<'a> Loads<'a> {
     ) -> Result<Loads<'a>, IdentifyError> {
         check_joint_order(robot, model)?;
         let links = bending_links(robot, model, bending)?;
-        let masses = match gravity_in_world {
-            None => None,
-            Some(g) => Some(Masses::new(robot, model, samples, g).ok_or_else(|| {
-                IdentifyError::BadModel {
-                    what: "the calibration configurations place the model's end points on a line: where the robot stands under gravity is undetermined".to_string(),
-                }
-            })?),
-        };
+        let masses = (gravity_in_world)
+            .map(|g| Masses::new(robot, model, samples, g))
+            .transpose()?;
         let down = down_root_z(STANDARD_GRAVITY);
         let mut level = (
             Vec::with_capacity(samples.len()),

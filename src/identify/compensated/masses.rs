@@ -15,6 +15,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::frames::joint_frame;
+use crate::identify::IdentifyError;
 use crate::measure::measurement::{Group, Sample};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::loads::link_is_below;
@@ -64,18 +65,26 @@ impl Masses {
     /// The masses of `robot` (the model's joints are its movable joints, in order) under
     /// gravity `gravity` (m/s², in the measurement frame). The nominal robot is placed where
     /// `model` stands (the rigid motion that best maps its end points onto the model's at the
-    /// calibration configurations of `samples`) to fix each mass in its frame; `None` when the
-    /// nominal model cannot be made or the configurations place the ends on a line.
+    /// calibration configurations of `samples`) to fix each mass in its frame; refused when an
+    /// end is not a link of `robot`, the nominal model cannot be made, or the configurations
+    /// place the ends on a line.
     pub(super) fn new(
         robot: &Robot,
         model: &CpcModel,
         samples: &[Sample],
         gravity: Vector3<f64>,
-    ) -> Option<Masses> {
+    ) -> Result<Masses, IdentifyError> {
+        let bad = |what: String| IdentifyError::BadModel { what };
         let ends: Vec<LinkIndex> = (model.ends.iter())
-            .map(|e| robot.link_index(&e.name))
-            .collect::<Option<_>>()?;
-        let in_root = CpcModel::from_robot(robot, &Isometry3::identity(), &ends).ok()?;
+            .map(|e| {
+                (robot.link_index(&e.name))
+                    .ok_or_else(|| bad(format!("end '{}' is not a link of the robot", e.name)))
+            })
+            .collect::<Result<_, _>>()?;
+        let nominal_at = |w: &Isometry3<f64>| {
+            CpcModel::from_robot(robot, w, &ends).map_err(|e| bad(e.to_string()))
+        };
+        let in_root = nominal_at(&Isometry3::identity())?;
         let (mut from, mut to) = (Vec::new(), Vec::new());
         for s in samples.iter().filter(|s| s.q.len() == robot.dof()) {
             if s.group != Group::Test {
@@ -83,8 +92,10 @@ impl Masses {
                 to.extend(model.end_points(&s.q));
             }
         }
-        let world_from_root = crate::measure::plate::rigid_fit(&from, &to)?;
-        let nominal = CpcModel::from_robot(robot, &world_from_root, &ends).ok()?;
+        let world_from_root = crate::measure::plate::rigid_fit(&from, &to).ok_or_else(|| {
+            bad("the calibration configurations place the model's end points on a line: where the robot stands under gravity is undetermined".to_string())
+        })?;
+        let nominal = nominal_at(&world_from_root)?;
         let zero = vec![0.0; robot.dof()];
         let moved = nominal.world_from_moved(&zero);
         let poses = robot.root_from_links(&zero);
@@ -106,7 +117,7 @@ impl Masses {
                 })
             })
             .collect();
-        Some(Masses { masses, gravity })
+        Ok(Masses { masses, gravity })
     }
 
     /// Gravity in the measurement frame, m/s².
