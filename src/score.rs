@@ -101,8 +101,13 @@ pub struct InvariantComparison {
     pub parent: String,
     pub nominal_angle_rad: f64,
     pub identified_angle_rad: f64,
-    pub nominal_common_normal_m: Option<f64>,
-    pub identified_common_normal_m: Option<f64>,
+    /// The distance between the two axes, nominal and identified, metres: the common normal's
+    /// length, or where the nominal axes are within [`crate::model::cpc::NEAR_PARALLEL_RAD`] of
+    /// parallel the distance at the robot (`at_robot`), whose foot stays by the link.
+    pub nominal_distance_m: Option<f64>,
+    pub identified_distance_m: Option<f64>,
+    /// Whether the distances are those at the robot rather than the common normals.
+    pub at_robot: bool,
 }
 
 fn rms(values: &[f64]) -> f64 {
@@ -280,13 +285,20 @@ pub fn compare_invariants(nominal: &CpcModel, identified: &CpcModel) -> Vec<Inva
         .into_iter()
         .filter_map(|id| {
             let nom = nominal_pairs.iter().find(|p| p.joint == id.joint)?;
+            let at_robot = nom.angle_rad.min(std::f64::consts::PI - nom.angle_rad)
+                < crate::model::cpc::NEAR_PARALLEL_RAD;
+            let distance = |p: &crate::model::cpc::AxisPair| match at_robot {
+                true => p.at_robot_m,
+                false => p.common_normal_m,
+            };
             Some(InvariantComparison {
                 joint: id.joint.clone(),
                 parent: id.parent.clone(),
                 nominal_angle_rad: nom.angle_rad,
                 identified_angle_rad: id.angle_rad,
-                nominal_common_normal_m: nom.common_normal_m,
-                identified_common_normal_m: id.common_normal_m,
+                nominal_distance_m: distance(nom),
+                identified_distance_m: distance(&id),
+                at_robot,
             })
         })
         .collect()

@@ -129,7 +129,17 @@ pub struct AxisPair {
     /// Length of the common normal of the two axis lines, metres; `None` when either joint is
     /// prismatic (a prismatic axis has no location).
     pub common_normal_m: Option<f64>,
+    /// Distance between the two axis lines at the robot, metres: from the child's axis point
+    /// nearest the parent's origin (the foot nearest the link they join) to the parent's axis.
+    /// For nearly parallel axes the common normal's foot runs off along them (1 052 mm away on a
+    /// tracker-calibrated arm) and its length with it; this one stays where the link is. `None`
+    /// when either joint is prismatic.
+    pub at_robot_m: Option<f64>,
 }
+
+/// Nominal axes nearer parallel than this (rad, 10°) are compared by their distance at the
+/// robot ([`AxisPair::at_robot_m`]), others by their common normal.
+pub const NEAR_PARALLEL_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
 
 /// Why a model cannot be built or exported.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -297,20 +307,20 @@ impl CpcModel {
             let v = j.parent_from_joint();
             let d_child = v.rotation * Vector3::z() * j.sign;
             let angle_rad = angle_between(&d_parent, &d_child);
-            let common_normal_m = match (parent.kind, j.kind) {
-                (AxisKind::Revolute, AxisKind::Revolute) => Some(line_distance(
-                    &Vector3::zeros(),
-                    &d_parent,
-                    &v.translation.vector,
-                    &d_child,
-                )),
-                _ => None,
-            };
+            let revolute = (parent.kind, j.kind) == (AxisKind::Revolute, AxisKind::Revolute);
+            let child_point = v.translation.vector;
+            let common_normal_m = revolute
+                .then(|| line_distance(&Vector3::zeros(), &d_parent, &child_point, &d_child));
+            let at_robot_m = revolute.then(|| {
+                let foot = project_onto_line(&Vector3::zeros(), &child_point, &d_child);
+                (foot - d_parent * d_parent.dot(&foot)).norm()
+            });
             out.push(AxisPair {
                 joint: j.name.clone(),
                 parent: parent.name.clone(),
                 angle_rad,
                 common_normal_m,
+                at_robot_m,
             });
         }
         out

@@ -299,31 +299,33 @@ fn refinement_summary(r: &RefineReport) -> String {
     )
 }
 
-/// Consecutive axes against the nominal: angle and common normal (empty without a pair).
+/// Consecutive axes against the nominal: angle and distance (the common normal, or at the robot
+/// for nearly parallel axes, marked `*`; empty without a pair).
 pub fn invariants_table(inv: &[InvariantComparison]) -> String {
     if inv.is_empty() {
         return String::new();
     }
     let mut out = format!(
-        "consecutive axes against the nominal: angle (deg) and common normal (mm)\n{:<14} {:<14} {:>11} {:>11} {:>9} {:>11} {:>11} {:>9}\n",
+        "consecutive axes against the nominal: angle (deg) and distance (mm: the common normal, or * at the robot where the nominal axes are within 10° of parallel)\n{:<14} {:<14} {:>11} {:>11} {:>9} {:>11} {:>11} {:>9}\n",
         "joint", "after", "nominal", "identified", "diff", "nominal", "identified", "diff"
     );
     let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.3}", v * 1e3));
     for c in inv {
-        let diff = match (c.nominal_common_normal_m, c.identified_common_normal_m) {
+        let diff = match (c.nominal_distance_m, c.identified_distance_m) {
             (Some(a), Some(b)) => format!("{:+.3}", (b - a) * 1e3),
             _ => "-".to_string(),
         };
+        let star = if c.at_robot { "*" } else { " " };
         let _ = writeln!(
             out,
-            "{:<14} {:<14} {:>11.4} {:>11.4} {:>+9.4} {:>11} {:>11} {:>9}",
+            "{:<14} {:<14} {:>11.4} {:>11.4} {:>+9.4} {:>10}{star} {:>11} {:>9}",
             c.joint,
             c.parent,
             c.nominal_angle_rad.to_degrees(),
             c.identified_angle_rad.to_degrees(),
             (c.identified_angle_rad - c.nominal_angle_rad).to_degrees(),
-            mm(c.nominal_common_normal_m),
-            mm(c.identified_common_normal_m),
+            mm(c.nominal_distance_m),
+            mm(c.identified_distance_m),
             diff
         );
     }

@@ -155,3 +155,41 @@ fn one_dispatch_runs_every_method_as_its_own_function() {
         "maximum likelihood from Method-I"
     );
 }
+
+/// Nearly parallel axes are compared at the robot: the arm's elbow axis tilted 1.9° towards the
+/// shoulder's (the two then meet far away, so their common normal is 0 where the nominal's is
+/// 425 mm) reads within 2 mm of 425 mm at the robot, the foot nearest the link they join (the
+/// tilt moves that foot by about 1 mm); perpendicular axes keep their common normal.
+#[test]
+fn nearly_parallel_axes_are_compared_at_the_robot() {
+    let arm = common::robot("arm6");
+    let mut tilted = arm.clone();
+    let j = tilted.joint_index("elbow").unwrap();
+    let origin = tilted.joint(j).parent_from_joint;
+    let axis = nalgebra::Unit::new_normalize(nalgebra::Vector3::new(
+        0.0,
+        1.9f64.to_radians().cos(),
+        1.9f64.to_radians().sin(),
+    ));
+    tilted.set_joint_frame(j, origin, Some(axis));
+    let w = nalgebra::Isometry3::identity();
+    let ends = arm.leaf_links();
+    let nominal = rig::model::cpc::CpcModel::from_robot(&arm, &w, &ends).unwrap();
+    let model = rig::model::cpc::CpcModel::from_robot(&tilted, &w, &ends).unwrap();
+    let pair = (model.axis_pairs().into_iter())
+        .find(|p| p.joint == "elbow")
+        .unwrap();
+    assert!(pair.common_normal_m.unwrap() < 1e-6, "{pair:?}");
+    let inv = rig::score::compare_invariants(&nominal, &model);
+    let elbow = inv.iter().find(|c| c.joint == "elbow").unwrap();
+    assert!(elbow.at_robot);
+    assert!(
+        (elbow.nominal_distance_m.unwrap() - 0.425).abs() < 1e-9,
+        "{elbow:?}"
+    );
+    let d = elbow.identified_distance_m.unwrap();
+    assert!((d - 0.425).abs() < 2e-3, "{elbow:?}");
+    let lift = inv.iter().find(|c| c.joint == "shoulder_lift").unwrap();
+    assert!(!lift.at_robot);
+    assert!(lift.nominal_distance_m.unwrap() < 1e-9, "{lift:?}");
+}
