@@ -78,7 +78,7 @@ fn identify_errors_name_the_file_and_write_nothing() {
     assert!(stdout.is_empty());
     assert_eq!(
         stderr.trim(),
-        "error: bad.csv line 2: end 'plate_lft' is not a link of 'iis_head'"
+        "error: bad.csv line 2: end 'plate_lft' is not a link of 'iis_head': a target the URDF lacks (a reflector, a plate) is given to rig identify as --target plate_lft=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or added to the URDF as a link"
     );
     assert!(!dir.path().join("out").exists(), "no output on failure");
 
@@ -554,4 +554,88 @@ fn synth_home_holds_the_other_joints_where_it_says() {
         assert!(!ok && stderr.contains(words), "{home}: {stderr}");
         assert!(!dir.path().join("x.csv").exists());
     }
+}
+
+/// `rig identify --target`: a reflector the URDF lacks, named as the file's `end`, identified
+/// from the plain URDF. The offset is a starting guess: with none, or a wrong one, the errors
+/// against the test points and the truth are those from the nominal URDF `rig synth` wrote with
+/// the target as a link (every printed line of them identical); a target left out is named with
+/// the fix, and an unnamed one refused.
+#[test]
+fn identify_takes_the_targets_the_urdf_lacks() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--target",
+            "smr=tool0,0,10,0",
+            "--camera",
+            "none",
+            "--noise-mm",
+            "0.005",
+            "--out",
+            "arm.csv",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    let run = |urdf: &str, extra: &[&str]| {
+        let mut args = vec![
+            "identify",
+            "--urdf",
+            urdf,
+            "--data",
+            "arm.csv",
+            "--method",
+            "refined",
+            "--truth",
+            "arm_true.urdf",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, stdout, stderr) = common::run_rig(dir.path(), &args);
+        assert!(ok, "{stderr}");
+        stdout.replace(urdf, "URDF")
+    };
+    let with_link = run("arm_nominal.urdf", &[]);
+    let positions = |text: &str| -> Vec<String> {
+        (text.lines())
+            .filter(|l| l.contains("mean") && l.contains("RMS"))
+            .map(String::from)
+            .collect()
+    };
+    for guess in ["smr=tool0", "smr=tool0,0,10,0", "smr=tool0,20,-5,7"] {
+        let text = run(&arm, &["--target", guess]);
+        assert_eq!(positions(&text), positions(&with_link), "{guess}");
+        assert!(!positions(&text).is_empty());
+    }
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &["identify", "--urdf", &arm, "--data", "arm.csv"],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.contains("end 'smr' is not a link of 'arm6': a target the URDF lacks")
+            && stderr.contains("--target smr=LINK[,X,Y,Z]"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            &arm,
+            "--data",
+            "arm.csv",
+            "--target",
+            "tool0,0,10,0",
+        ],
+    );
+    assert!(!ok);
+    assert!(
+        stderr.contains("--target tool0,0,10,0: name it as the measurement file's end column does"),
+        "{stderr}"
+    );
 }

@@ -264,6 +264,12 @@ pub struct IdentifyArgs {
     /// Identification method.
     #[arg(long, value_enum, default_value_t = MethodArg::Point)]
     pub method: MethodArg,
+    /// A measured target the URDF lacks (repeatable): `NAME=LINK` (at the link's frame),
+    /// `NAME=LINK,X,Y,Z` (mm from it) or `NAME=LINK,X,Y,Z,ROLL,PITCH,YAW` (and degrees), its
+    /// `NAME` the measurement file's `end`. The offset is a starting guess: the methods identify
+    /// where the target is. calibrated.urdf holds the targets as links.
+    #[arg(long = "target", value_name = "NAME=LINK[,X,Y,Z[,R,P,Y]]")]
+    pub targets: Vec<String>,
 }
 
 /// How `rig synth` measures the plate points.

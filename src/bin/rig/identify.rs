@@ -18,6 +18,25 @@ use rig::report::identify::IdentifyOutcome;
 use rig::report::output::{self, Destination};
 use rig::score::{self, InvariantComparison, TruthScore};
 
+/// `robot` with the `--target` links added (each named: the measurement file's `end`).
+fn with_targets(robot: Robot, texts: &[String]) -> Result<Robot> {
+    if texts.is_empty() {
+        return Ok(robot);
+    }
+    let targets = (texts.iter())
+        .map(|t| {
+            let target = load::target(t)?;
+            if target.name.is_none() {
+                bail!("--target {t}: name it as the measurement file's end column does: NAME=LINK[,X,Y,Z]");
+            }
+            Ok(target)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let (robot, _) = rig::model::target::attach(&robot, &targets)
+        .map_err(|e| anyhow::anyhow!("--target: {e}"))?;
+    Ok(robot)
+}
+
 pub fn run(args: &IdentifyArgs) -> Result<String> {
     if let Some(dir) = &args.out {
         if dir.exists() && !dir.is_dir() {
@@ -36,7 +55,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
             &inputs,
         )?;
     }
-    let nominal = load::urdf(&args.urdf)?;
+    let nominal = with_targets(load::urdf(&args.urdf)?, &args.targets)?;
     let method = Method::from(args.method);
     let data = read_data(&args.data, &nominal, method)?;
     let (identification, refinement) =

@@ -4,10 +4,11 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 
 use rig::experiment::scenario::ScenarioSet;
 use rig::model::robot::Robot;
+use rig::model::target::Target;
 
 /// The robot of a URDF file.
 pub fn urdf(path: &Path) -> Result<Robot> {
@@ -123,4 +124,48 @@ fn mimic_note(path: &Path, robot: &Robot) {
             rig::check::escape(&names.join(", "))
         );
     }
+}
+
+/// `--target [NAME=]LINK[,X,Y,Z[,ROLL,PITCH,YAW]]` (mm, degrees).
+pub fn target(text: &str) -> Result<Target> {
+    let (name, rest) = match text.split_once('=') {
+        Some((n, rest)) => (Some(n.trim().to_string()), rest),
+        None => (None, text),
+    };
+    if let Some(n) = &name {
+        rig::check::plain_name(n)
+            .map_err(|e| anyhow::anyhow!("--target {text}: name '{n}' {e}"))?;
+    }
+    let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
+    let numbers = parts[1..]
+        .iter()
+        .map(|p| {
+            rig::check::parse_f64(p).map_err(|e| anyhow::anyhow!("--target {text}: '{p}': {e}"))
+        })
+        .collect::<Result<Vec<f64>>>()?;
+    if !matches!(numbers.len(), 0 | 3 | 6) || parts[0].is_empty() {
+        bail!(
+            "--target {text}: give LINK, LINK,X,Y,Z (mm) or LINK,X,Y,Z,ROLL,PITCH,YAW (mm, degrees)"
+        );
+    }
+    let max_mm = rig::check::MAX_LENGTH_M * 1e3;
+    if numbers[..numbers.len().min(3)]
+        .iter()
+        .any(|v| v.abs() > max_mm)
+        || numbers.iter().skip(3).any(|v| v.abs() > 360.0)
+    {
+        bail!("--target {text}: offsets must be within ±{max_mm} mm and angles within ±360°");
+    }
+    let link_from_target = (!numbers.is_empty()).then(|| {
+        let at = |k: usize| numbers.get(k).copied().unwrap_or(0.0);
+        rig::model::geometry::pose_from_xyz_rpy(
+            [at(0) * 1e-3, at(1) * 1e-3, at(2) * 1e-3],
+            [at(3).to_radians(), at(4).to_radians(), at(5).to_radians()],
+        )
+    });
+    Ok(Target {
+        name,
+        link: parts[0].to_string(),
+        link_from_target,
+    })
 }

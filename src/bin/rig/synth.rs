@@ -13,7 +13,6 @@ use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::measure::render::RenderSettings;
 use rig::measure::tracker::Tracker;
 use rig::model::robot::Robot;
-use rig::model::target::Target;
 use rig::model::urdf;
 use rig::report::output::{Destination, Outputs};
 use rig::truth::perturb::PerturbationSpec;
@@ -23,7 +22,7 @@ pub fn run(args: &SynthArgs) -> Result<String> {
     spec.targets = args
         .targets
         .iter()
-        .map(|t| target(t))
+        .map(|t| load::target(t))
         .collect::<Result<_>>()?;
     // None of the files written may be the URDF read (`--out robot.urdf`, or `--out head.csv`
     // beside an input `head_true.urdf`).
@@ -119,50 +118,6 @@ fn camera_name(c: CameraArg) -> &'static str {
 
 fn camera(model: ObservationModel) -> Instrument {
     Instrument::Camera(Box::new(MeasurementSystem::paper(model)))
-}
-
-/// `--target [NAME=]LINK[,X,Y,Z[,ROLL,PITCH,YAW]]` (mm, degrees).
-fn target(text: &str) -> Result<Target> {
-    let (name, rest) = match text.split_once('=') {
-        Some((n, rest)) => (Some(n.trim().to_string()), rest),
-        None => (None, text),
-    };
-    if let Some(n) = &name {
-        rig::check::plain_name(n)
-            .map_err(|e| anyhow::anyhow!("--target {text}: name '{n}' {e}"))?;
-    }
-    let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
-    let numbers = parts[1..]
-        .iter()
-        .map(|p| {
-            rig::check::parse_f64(p).map_err(|e| anyhow::anyhow!("--target {text}: '{p}': {e}"))
-        })
-        .collect::<Result<Vec<f64>>>()?;
-    if !matches!(numbers.len(), 0 | 3 | 6) || parts[0].is_empty() {
-        bail!(
-            "--target {text}: give LINK, LINK,X,Y,Z (mm) or LINK,X,Y,Z,ROLL,PITCH,YAW (mm, degrees)"
-        );
-    }
-    let max_mm = rig::check::MAX_LENGTH_M * 1e3;
-    if numbers[..numbers.len().min(3)]
-        .iter()
-        .any(|v| v.abs() > max_mm)
-        || numbers.iter().skip(3).any(|v| v.abs() > 360.0)
-    {
-        bail!("--target {text}: offsets must be within ±{max_mm} mm and angles within ±360°");
-    }
-    let link_from_target = (!numbers.is_empty()).then(|| {
-        let at = |k: usize| numbers.get(k).copied().unwrap_or(0.0);
-        rig::model::geometry::pose_from_xyz_rpy(
-            [at(0) * 1e-3, at(1) * 1e-3, at(2) * 1e-3],
-            [at(3).to_radians(), at(4).to_radians(), at(5).to_radians()],
-        )
-    });
-    Ok(Target {
-        name,
-        link: parts[0].to_string(),
-        link_from_target,
-    })
 }
 
 /// The files written beside the measurement file `out`: the true robot

@@ -325,7 +325,7 @@ impl Row<'_> {
         let end_text = self.field(columns.end);
         let end = robot.link_index(end_text).ok_or_else(|| {
             self.err(format!(
-                "end '{end_text}' is not a link of '{}'",
+                "end '{end_text}' is not a link of '{}': a target the URDF lacks (a reflector, a plate) is given to rig identify as --target {end_text}=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or added to the URDF as a link",
                 robot.name()
             ))
         })?;
