@@ -65,6 +65,7 @@ use crate::model::robot::names::{
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 mod read;
+mod units;
 mod values;
 mod write;
 

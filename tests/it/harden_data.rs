@@ -824,3 +824,76 @@ fn the_gravity_a_file_states_reads_back_and_is_checked() {
         "{e}"
     );
 }
+
+/// Units named in the header: the head's file with its points in mm and its revolute joints in
+/// degrees (prismatic in mm) reads to the SI file's values within 1e-15 relative (a mm or a degree
+/// times its factor rounds once); a unit that does not fit the joint, and a quantity given twice,
+/// are refused naming the columns.
+#[test]
+fn units_named_in_the_header_read_into_si() {
+    let head = common::robot("iis_head");
+    let data = synthesize(&head, &noisy()).unwrap().data;
+    let mut si = Vec::new();
+    data.write_csv(&mut si, &head).unwrap();
+    let si = String::from_utf8(si).unwrap();
+    let lines: Vec<String> = si.lines().map(String::from).collect();
+    let names: Vec<String> = lines[0].split(',').map(String::from).collect();
+    let scale_of = |name: &str| -> Option<(String, f64)> {
+        match name {
+            "x" | "y" | "z" => Some((format!("{name}_mm"), 1e3)),
+            "table_x" | "table_y" => Some((format!("{name}_mm"), 1e3)),
+            "pan" | "tilt" | "verge_left" | "verge_right" => {
+                Some((format!("{name}_deg"), 1f64.to_degrees()))
+            }
+            _ => None,
+        }
+    };
+    let mut edge = vec![
+        (names.iter())
+            .map(|n| scale_of(n).map_or(n.clone(), |(h, _)| h))
+            .collect::<Vec<_>>()
+            .join(","),
+    ];
+    for l in &lines[1..] {
+        let fields: Vec<String> = (l.split(',').zip(&names))
+            .map(|(v, n)| match scale_of(n) {
+                Some((_, k)) => (v.parse::<f64>().unwrap() * k).to_string(),
+                None => v.to_string(),
+            })
+            .collect();
+        edge.push(fields.join(","));
+    }
+    let back = read(&head, &edge).unwrap();
+    for (a, b) in back.samples.iter().zip(&data.samples) {
+        for (x, y) in a.q.iter().zip(&b.q) {
+            assert!((x - y).abs() <= 1e-15 * y.abs().max(1.0), "{x} {y}");
+        }
+        for (p, q) in a.points.iter().zip(&b.points) {
+            let d = (p.point_in_world - q.point_in_world).norm();
+            assert!(d <= 1e-15 * q.point_in_world.coords.norm(), "{d}");
+        }
+    }
+    let with = |from: &str, to: &str| -> Vec<String> {
+        let mut out = lines.clone();
+        out[0] = out[0].replacen(from, to, 1);
+        out
+    };
+    assert_eq!(
+        read_err(&head, &with(",table_x,", ",table_x_deg,")),
+        "data.csv: header: column 'table_x_deg': joint 'table_x' is prismatic: give its values in millimetres ('table_x_mm') or metres ('table_x_m', or 'table_x')"
+    );
+    assert_eq!(
+        read_err(&head, &with(",tilt,", ",tilt_mm,")),
+        "data.csv: header: column 'tilt_mm': joint 'tilt' is revolute: give its values in degrees ('tilt_deg') or radians ('tilt_rad', or 'tilt')"
+    );
+    let twice: Vec<String> = (lines.iter().enumerate())
+        .map(|(i, l)| match i {
+            0 => format!("{l},x_mm"),
+            _ => format!("{l},0"),
+        })
+        .collect();
+    assert_eq!(
+        read_err(&head, &twice),
+        "data.csv: header: columns 'x' and 'x_mm' both give 'x'"
+    );
+}

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion, Vector3};
 
-use super::values::POINT_COLUMNS;
+use super::units::unit_of;
 use super::{
     COVARIANCE_COLUMNS, DataError, FIXED_COLUMNS, GRAVITY_COLUMNS, Group, MeasurementSet,
     ORIENTATION_COLUMNS, PointMeasurement, Sample, approach_column, check_coordinate,
@@ -146,6 +146,17 @@ struct Columns {
     approach: Option<Vec<usize>>,
     /// The three `gravity_*_mps2` columns, when the file has them.
     gravity: Option<[usize; 3]>,
+    /// Per coordinate and per movable joint: its column's header and the factor to SI.
+    point_units: [(String, f64); 3],
+    joint_units: Vec<(String, f64)>,
+}
+
+/// The header and factor to SI of the column giving `name`: its unit suffix's, or `name` in SI.
+fn unit_or_si(units: &HashMap<String, (String, f64)>, name: &str) -> (String, f64) {
+    units
+        .get(name)
+        .cloned()
+        .unwrap_or_else(|| (name.to_string(), 1.0))
 }
 
 impl Columns {
@@ -153,10 +164,14 @@ impl Columns {
     /// and joint present, orientation and covariance columns all or none. The error is the
     /// header message.
     fn of(headers: &csv::StringRecord, robot: &Robot) -> Result<Columns, String> {
-        let mut column: HashMap<&str, usize> = HashMap::new();
+        let mut column: HashMap<String, usize> = HashMap::new();
+        // Per column with a unit suffix: its header and the factor to SI.
+        let mut units: HashMap<String, (String, f64)> = HashMap::new();
         let joint_names = robot.movable_names();
         let approach_names: Vec<String> = joint_names.iter().map(|n| approach_column(n)).collect();
-        for (i, name) in headers.iter().enumerate() {
+        for (i, header) in headers.iter().enumerate() {
+            let unit = unit_of(header, robot)?;
+            let name = unit.as_ref().map_or(header, |u| u.column.as_str());
             let known = FIXED_COLUMNS.contains(&name)
                 || ORIENTATION_COLUMNS.contains(&name)
                 || COVARIANCE_COLUMNS.contains(&name)
@@ -165,17 +180,25 @@ impl Columns {
                 || approach_names.iter().any(|a| a == name);
             if !known {
                 return Err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z, optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2 and approach_<joint>, and the movable joints of '{}': {})",
+                    "unknown column '{name}' (expected group, sample, end, x, y, z (or x_mm ...), optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2 and approach_<joint>, and the movable joints of '{}' (NAME in rad or m, or NAME_deg, NAME_mm ...): {})",
                     robot.name(),
                     joint_names.join(", ")
                 ));
             }
-            if column.insert(name, i).is_some() {
-                return Err(format!("column '{name}' appears twice"));
+            if let Some(&first) = column.get(name) {
+                let earlier = headers.get(first).unwrap_or(name);
+                return Err(match earlier == header {
+                    true => format!("column '{name}' appears twice"),
+                    false => format!("columns '{earlier}' and '{header}' both give '{name}'"),
+                });
+            }
+            column.insert(name.to_string(), i);
+            if let Some(u) = unit {
+                units.insert(u.column, (header.to_string(), u.to_si));
             }
         }
         for name in FIXED_COLUMNS.iter().chain(joint_names.iter()) {
-            if !column.contains_key(name) {
+            if !column.contains_key(*name) {
                 return Err(format!("missing column '{name}'"));
             }
         }
@@ -211,7 +234,9 @@ impl Columns {
             sample: column["sample"],
             end: column["end"],
             point: [column["x"], column["y"], column["z"]],
-            joints: joint_names.iter().map(|n| column[n]).collect(),
+            joints: joint_names.iter().map(|n| column[*n]).collect(),
+            point_units: ["x", "y", "z"].map(|c| unit_or_si(&units, c)),
+            joint_units: joint_names.iter().map(|n| unit_or_si(&units, n)).collect(),
             orientation,
             covariance,
             gravity,
@@ -222,10 +247,10 @@ impl Columns {
 /// The columns of an optional group (`names`): `Some(Some(..))` when all are present,
 /// `Some(None)` when none is, `None` when only some are.
 fn all_or_none<const N: usize>(
-    column: &HashMap<&str, usize>,
+    column: &HashMap<String, usize>,
     names: [&str; N],
 ) -> Option<Option<[usize; N]>> {
-    let present = names.iter().filter(|c| column.contains_key(*c)).count();
+    let present = names.iter().filter(|c| column.contains_key(**c)).count();
     match present {
         0 => Some(None),
         n if n == N => Some(Some(names.map(|c| column[c]))),
@@ -289,7 +314,8 @@ impl Row<'_> {
 
     /// Coordinate `axis` of the point (0, 1, 2: `x`, `y`, `z`), checked by [`check_coordinate`].
     fn coordinate(&self, axis: usize, col: usize) -> Result<f64, DataError> {
-        let v = self.number(POINT_COLUMNS[axis], col)?;
+        let (header, to_si) = &self.reader.columns.point_units[axis.min(2)];
+        let v = self.number(header, col)? * to_si;
         check_coordinate(axis, v).map_err(|e| self.err(e.to_string()))?;
         Ok(v)
     }
@@ -380,8 +406,8 @@ impl Row<'_> {
     fn joint_values(&self) -> Result<Vec<f64>, DataError> {
         let robot = self.reader.robot;
         let mut q = Vec::with_capacity(self.reader.columns.joints.len());
-        for (m, name) in self.reader.joint_names.iter().enumerate() {
-            let v = self.number(name, self.reader.columns.joints[m])?;
+        for (m, (header, to_si)) in self.reader.columns.joint_units.iter().enumerate() {
+            let v = self.number(header, self.reader.columns.joints[m])? * to_si;
             check_joint_value(robot, m, v).map_err(|e| self.err(e.to_string()))?;
             q.push(v);
         }
