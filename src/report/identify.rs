@@ -397,13 +397,11 @@ pub fn truth_score(t: &TruthScore, path: &str) -> String {
     out
 }
 
-/// The compensated method's identified terms: value ± standard error (backlash in degrees or mm,
-/// compliance as a stiffness in N·m/rad or N/m), or why the data cannot determine them.
-fn compensation_table(c: &crate::identify::compensated::Compensation) -> String {
-    use crate::identify::compensated::Term;
+/// The heading of [`compensation_table`]: which loads the compensation took.
+fn compensation_heading(c: &crate::identify::compensated::Compensation) -> String {
     // Millimetres per second squared: rounding's -0 printed as 0.
     let mm = |v: f64| (v * 1e3).round() / 1e3 + 0.0;
-    let mut out = match c.gravity_in_world_mps2 {
+    match c.gravity_in_world_mps2 {
         Some(g) => format!(
             "identified non-geometric parameters (loads on the identified geometry under the gravity the data state, ({}, {}, {}) m/s² in the measurement frame):\n",
             mm(g.x),
@@ -413,7 +411,14 @@ fn compensation_table(c: &crate::identify::compensated::Compensation) -> String 
         None => String::from(
             "identified non-geometric parameters (loads on the nominal robot, gravity along its root's -z: the data state no gravity_*_mps2, docs/guide/compensated.md#gravity):\n",
         ),
-    };
+    }
+}
+
+/// The compensated method's identified terms: value ± standard error (backlash in degrees or mm,
+/// compliance as a stiffness in N·m/rad or N/m), or why the data cannot determine them.
+fn compensation_table(c: &crate::identify::compensated::Compensation) -> String {
+    use crate::identify::compensated::Term;
+    let mut out = compensation_heading(c);
     let mut line = |what: String, term: &Term, scale: f64, unit: &str, invert: bool| {
         let mut text = match term {
             Term::Identified {
