@@ -135,6 +135,7 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<LinkIndex>
     if ends.is_empty() {
         return Err(IdentifyError::NoData);
     }
+    check_point_scale(robot, data, &ends)?;
     for s in data.group(Group::Test) {
         if let Some(p) = s.points.iter().find(|p| !ends.contains(&p.end)) {
             return Err(IdentifyError::TestEndNotCalibrated {
@@ -146,6 +147,72 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<LinkIndex>
         }
     }
     Ok(ends)
+}
+
+/// How many times the measured points' spread may exceed the nominal robot's: a unit mistake is
+/// 1000 (mm), 100 (cm) or 39.4 (inches); the true robot's own error is a few per cent.
+pub const SCALE_MISMATCH: f64 = 10.0;
+
+/// Refuses measured points at another scale than the nominal robot: the RMS distance of the
+/// calibration points from their centre against that of the nominal robot's targets at the same
+/// configurations (frame-free: a rigid motion leaves it), more than [`SCALE_MISMATCH`] times as
+/// much, naming the likely unit. Nominal targets spreading less than 1 mm are not judged, nor are
+/// points spreading less than the nominal's: a joint's values in another unit do that, and its
+/// group's fit names the joint.
+pub fn check_point_scale(
+    robot: &Robot,
+    data: &MeasurementSet,
+    ends: &[LinkIndex],
+) -> Result<(), IdentifyError> {
+    let Ok(nominal) = CpcModel::from_robot(robot, &nalgebra::Isometry3::identity(), ends) else {
+        return Ok(());
+    };
+    let (mut measured, mut modelled) = (Vec::new(), Vec::new());
+    for s in data
+        .samples
+        .iter()
+        .filter(|s| s.group != Group::Test && s.q.len() == robot.dof())
+    {
+        let points = nominal.end_points(&s.q);
+        for p in &s.points {
+            if let Some(e) = nominal.end_index(&robot.link(p.end).name) {
+                measured.push(p.point_in_world.coords);
+                modelled.push(points[e].coords);
+            }
+        }
+    }
+    let spread = |v: &[Vector3<f64>]| {
+        let n = v.len().max(1) as f64;
+        let centre = v.iter().sum::<Vector3<f64>>() / n;
+        (v.iter().map(|p| (p - centre).norm_squared()).sum::<f64>() / n).sqrt()
+    };
+    let (measured_m, nominal_m) = (spread(&measured), spread(&modelled));
+    if nominal_m < 1e-3 {
+        return Ok(());
+    }
+    let ratio = measured_m / nominal_m;
+    if ratio <= SCALE_MISMATCH {
+        return Ok(());
+    }
+    let hint = match ratio {
+        r if (500.0..2000.0).contains(&r) => {
+            "the points look like millimetres: name the columns x_mm, y_mm, z_mm, or give metres"
+        }
+        r if (50.0..200.0).contains(&r) => {
+            "the points look like centimetres: give them in metres (or millimetres as x_mm, y_mm, z_mm)"
+        }
+        r if (30.0..50.0).contains(&r) => {
+            "the points look like inches: give them in metres (or millimetres as x_mm, y_mm, z_mm)"
+        }
+        _ => {
+            "the points are not in metres, or not of this robot: check the URDF, the end column and the points' unit"
+        }
+    };
+    Err(IdentifyError::UnitMismatch {
+        measured_m,
+        nominal_m,
+        hint,
+    })
 }
 
 /// Checks that every number of an identified model is finite, every axis a unit vector away

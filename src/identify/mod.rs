@@ -280,6 +280,17 @@ pub enum IdentifyError {
         end: String,
         ends: String,
     },
+    #[error(
+        "the measured points spread {} m about their centre, the nominal robot's targets {} m at the same configurations: {} times as much; {hint}",
+        show(*.measured_m),
+        show(*.nominal_m),
+        show(*.measured_m / *.nominal_m)
+    )]
+    UnitMismatch {
+        measured_m: f64,
+        nominal_m: f64,
+        hint: &'static str,
+    },
     #[error("group '{group}', sample {sample}{}: end '{end}': {reason}", lines_text(&[*.line]))]
     UnusableRow {
         group: String,

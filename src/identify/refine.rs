@@ -280,6 +280,7 @@ pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, Ide
 /// end points at the calibration configurations onto the measured ones.
 fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
     let ends = crate::identify::measured_ends(robot, data);
+    crate::identify::checks::check_point_scale(robot, data, &ends)?;
     let bad = |e: crate::model::cpc::CpcError| IdentifyError::BadModel {
         what: e.to_string(),
     };

@@ -897,3 +897,50 @@ fn units_named_in_the_header_read_into_si() {
         "data.csv: header: columns 'x' and 'x_mm' both give 'x'"
     );
 }
+
+/// A unit mistake is named with its fix: points left in millimetres (1000 times the nominal
+/// robot's spread) are refused by every method, naming millimetres and the `x_mm` columns, where
+/// a sweep's fit would otherwise blame the sweep; a joint value in degrees is refused naming the
+/// `_deg` column that would take it; five times the spread is still read (a true robot is off by a
+/// few per cent, not a factor).
+#[test]
+fn a_unit_mistake_names_the_unit() {
+    let head = common::robot("iis_head");
+    let data = synthesize(&head, &noisy()).unwrap().data;
+    let mut mm = data.clone();
+    for s in &mut mm.samples {
+        for p in &mut s.points {
+            p.point_in_world.coords *= 1e3;
+        }
+    }
+    for method in [Method::Point, Method::Refined, Method::Compensated] {
+        let e = rig::identify::run(method, &head, &mm)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(
+                "times as much; the points look like millimetres: name the columns x_mm, y_mm, z_mm"
+            ),
+            "{method:?}: {e}"
+        );
+    }
+    let mut scaled = data.clone();
+    for s in &mut scaled.samples {
+        for p in &mut s.points {
+            p.point_in_world.coords *= 5.0;
+        }
+    }
+    let e = rig::identify::run(Method::Point, &head, &scaled).map(|_| ());
+    assert!(
+        !matches!(e, Err(IdentifyError::UnitMismatch { .. })),
+        "{e:?}"
+    );
+    let (_, lines) = head_lines(&noisy());
+    let tilt = col(&lines, "tilt");
+    let degrees: f64 = 30.0;
+    let e = read_err(&head, &set(&lines, 1, tilt, &degrees.to_string()));
+    assert!(
+        e.ends_with("in degrees it would fit: name the column 'tilt_deg')"),
+        "{e}"
+    );
+}

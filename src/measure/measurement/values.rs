@@ -175,6 +175,20 @@ pub fn check_joint_value(robot: &Robot, m: usize, value: f64) -> Result<(), Valu
         return Ok(());
     }
     let unit = if joint.kind.is_rotary() { "rad" } else { "m" };
+    // A value far outside that fits once read as degrees or millimetres was likely given in them.
+    let (factor, suffix, unit_name) = match joint.kind.is_rotary() {
+        true => (1f64.to_radians(), "deg", "degrees"),
+        false => (1e-3, "mm", "millimetres"),
+    };
+    let far = value.abs() > 3.0 * lo.abs().max(hi.abs());
+    let fits_as = if far && check::within(value * factor, lo, hi) {
+        format!(
+            "; in {unit_name} it would fit: name the column '{}_{suffix}'",
+            joint.name
+        )
+    } else {
+        String::new()
+    };
     let rule = match joint.kind.limits() {
         None => format!(
             "continuous: a value within ±{} {unit} (check::MAX_REVOLUTE_LIMIT_RAD)",
@@ -187,7 +201,7 @@ pub fn check_joint_value(robot: &Robot, m: usize, value: f64) -> Result<(), Valu
             show(lo),
             show(hi)
         ),
-    };
+    } + &fits_as;
     Err(ValueError::Joint {
         joint: joint.name.clone(),
         value,
