@@ -235,6 +235,35 @@ impl MeasurementSet {
         self.samples.iter().all(|s| s.approach.is_some())
     }
 
+    /// Gives every point the covariance `covariance` says of it (m², from its position in the
+    /// measurement frame: an instrument's noise model), each checked by [`check_covariance`].
+    /// Refused when a point has one already (the file's own `cov_*_m2`), or a computed one is
+    /// out of range, naming the row (`source_name`, its line).
+    pub fn assign_covariances(
+        &mut self,
+        source_name: &str,
+        covariance: impl Fn(&Point3<f64>) -> Matrix3<f64>,
+    ) -> Result<(), DataError> {
+        for p in self.samples.iter_mut().flat_map(|s| s.points.iter_mut()) {
+            let err = |message: String| DataError::Row {
+                source_name: source_name.to_string(),
+                line: p.line,
+                message,
+            };
+            if p.covariance_m2.is_some() {
+                return Err(err("the file states its own covariances (cov_*_m2): give them or an instrument's noise, not both".to_string()));
+            }
+            let c = covariance(&p.point_in_world);
+            check_covariance(&c).map_err(|e| {
+                err(format!(
+                    "the instrument's noise gives this point a covariance that cannot be used: {e}"
+                ))
+            })?;
+            p.covariance_m2 = Some(c);
+        }
+        Ok(())
+    }
+
     /// Whether every point carries a covariance.
     pub fn has_covariance(&self) -> bool {
         self.samples

@@ -639,3 +639,85 @@ fn identify_takes_the_targets_the_urdf_lacks() {
         "{stderr}"
     );
 }
+
+/// `rig identify --noise-mm` / `--tracker`: real data without covariance columns weighted by the
+/// instrument's noise model, so that χ² means something. Points drawn at 5 µm per coordinate
+/// and identified with `--noise-mm 0.005` give χ²/dof within 4 standard deviations of 1 (333
+/// degrees of freedom: ±0.31); a file with its own covariances and a malformed --tracker are
+/// refused.
+#[test]
+fn identify_weighs_real_data_by_the_instruments_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let (ok, _, stderr) = common::run_rig(
+        dir.path(),
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--target",
+            "smr=tool0,0,10,0",
+            "--camera",
+            "none",
+            "--noise-mm",
+            "0.005",
+            "--out",
+            "arm.csv",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    let text = std::fs::read_to_string(dir.path().join("arm.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !header[i].starts_with("cov_"))
+        .collect();
+    let plain: String = (text.lines())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",") + "\n"
+        })
+        .collect();
+    std::fs::write(dir.path().join("plain.csv"), plain).unwrap();
+    let identify = |data: &str, extra: &[&str]| {
+        let mut args = vec![
+            "identify",
+            "--urdf",
+            "arm_nominal.urdf",
+            "--data",
+            data,
+            "--method",
+            "refined",
+        ];
+        args.extend_from_slice(extra);
+        common::run_rig(dir.path(), &args)
+    };
+    let (ok, stdout, stderr) = identify("plain.csv", &["--noise-mm", "0.005"]);
+    assert!(ok, "{stderr}");
+    let per_dof: f64 = (stdout
+        .split(" per dof")
+        .next()
+        .unwrap()
+        .rsplit('(')
+        .next()
+        .unwrap())
+    .trim()
+    .parse()
+    .unwrap();
+    assert!((per_dof - 1.0).abs() < 0.31, "{stdout}");
+    assert!(
+        stdout.contains("weighted by the point covariances"),
+        "{stdout}"
+    );
+    let (ok, _, stderr) = identify("arm.csv", &["--noise-mm", "0.005"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("arm.csv line 2: the file states its own covariances"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = identify("plain.csv", &["--tracker", "5,1"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("--tracker 5,1: give UM,PPM,URAD"),
+        "{stderr}"
+    );
+}

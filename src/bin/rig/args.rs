@@ -270,6 +270,14 @@ pub struct IdentifyArgs {
     /// where the target is. calibrated.urdf holds the targets as links.
     #[arg(long = "target", value_name = "NAME=LINK[,X,Y,Z[,R,P,Y]]")]
     pub targets: Vec<String>,
+    /// The points come from a laser tracker at the measurement frame's origin: each gets the
+    /// covariance of its noise model (range UM µm + PPM per million of the distance, each angle
+    /// URAD µrad; default 5,1,3), so that χ², the bound and the outlier gate mean something.
+    #[arg(long, value_name = "UM,PPM,URAD", num_args = 0..=1, default_missing_value = "5,1,3", conflicts_with = "noise_mm")]
+    pub tracker: Option<String>,
+    /// Every point's noise, mm (one standard deviation per coordinate).
+    #[arg(long, value_name = "MM")]
+    pub noise_mm: Option<f64>,
 }
 
 /// How `rig synth` measures the plate points.

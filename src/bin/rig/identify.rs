@@ -57,7 +57,8 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
     }
     let nominal = with_targets(load::urdf(&args.urdf)?, &args.targets)?;
     let method = Method::from(args.method);
-    let data = read_data(&args.data, &nominal, method)?;
+    let mut data = read_data(&args.data, &nominal, method)?;
+    with_noise(&mut data, args)?;
     let (identification, refinement) =
         rig::identify::run(method, &nominal, &data).with_context(|| {
             let data = args.data.display();
@@ -110,6 +111,33 @@ fn read_data(path: &Path, nominal: &Robot, method: Method) -> Result<Measurement
         );
     }
     Ok(data)
+}
+
+/// Gives the points the covariance of the instrument `--tracker` or `--noise-mm` names.
+fn with_noise(data: &mut MeasurementSet, args: &IdentifyArgs) -> Result<()> {
+    let source = args.data.display().to_string();
+    if let Some(text) = &args.tracker {
+        let numbers = (text.split(','))
+            .map(|v| rig::check::parse_f64(v.trim()).ok().filter(|v| *v >= 0.0 && *v <= 1e5))
+            .collect::<Option<Vec<f64>>>()
+            .filter(|v| v.len() == 3 && v.iter().any(|x| *x > 0.0))
+            .with_context(|| format!("--tracker {text}: give UM,PPM,URAD, three numbers from 0 to 1e5, not all 0 (e.g. 5,1,3)"))?;
+        let tracker = rig::measure::tracker::Tracker {
+            range_noise_m: numbers[0] * 1e-6,
+            range_noise_per_m: numbers[1] * 1e-6,
+            angle_noise_rad: numbers[2] * 1e-6,
+            ..Default::default()
+        };
+        data.assign_covariances(&source, |p| tracker.covariance(&p.coords))?;
+    }
+    if let Some(mm) = args.noise_mm {
+        if !rig::check::within(mm, 1e-6, 100.0) {
+            bail!("--noise-mm {mm}: give a standard deviation from 1e-6 to 100 mm");
+        }
+        let c = nalgebra::Matrix3::identity() * (mm * 1e-3).powi(2);
+        data.assign_covariances(&source, |_| c)?;
+    }
+    Ok(())
 }
 
 /// Consecutive axes of the identified model against the nominal robot's.
