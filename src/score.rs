@@ -312,21 +312,77 @@ pub fn identification_against_test_points(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Option<PointScore> {
-    match &id.compensation {
-        None => against_test_points(&id.model, robot, data),
-        Some(c) => {
-            // The compensation is of the calibrated joints: with joints held, of the robot
-            // with them fixed (crate::identify::held).
-            let points = match crate::identify::held::Hold::of(robot, data) {
-                Ok(Some(hold)) => {
-                    c.end_points(&hold.model(&id.model), &hold.robot, &hold.data(data))
-                }
-                _ => c.end_points(&id.model, robot, data),
-            }
-            .ok()?;
-            against_test_points_with(&id.model, robot, data, |i, _| points[i].clone())
+    let points = identification_points(id, robot, data)?;
+    against_test_points_with(&id.model, robot, data, |i, _| points[i].clone())
+}
+
+/// Every end's point an identification predicts at every sample of `data` (indexed like
+/// `data.samples`, ends like the model's): with its compensation when it has one, else of its
+/// model alone; `None` when the compensation cannot predict them.
+fn identification_points(
+    id: &crate::identify::Identification,
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Option<Vec<Vec<Point3<f64>>>> {
+    let Some(c) = &id.compensation else {
+        let at = |s: &crate::measure::measurement::Sample| match s.q.len() == id.model.dof() {
+            true => id.model.end_points(&s.q),
+            false => Vec::new(),
+        };
+        return Some(data.samples.iter().map(at).collect());
+    };
+    // The compensation is of the calibrated joints: with joints held, of the robot with them
+    // fixed (crate::identify::held).
+    match crate::identify::held::Hold::of(robot, data) {
+        Ok(Some(hold)) => c.end_points(&hold.model(&id.model), &hold.robot, &hold.data(data)),
+        _ => c.end_points(&id.model, robot, data),
+    }
+    .ok()
+}
+
+/// One measured point against the identified model's prediction: its row, the residual
+/// (measured − predicted, mm, measurement frame) and its length.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RowResidual {
+    pub group: String,
+    pub sample: u64,
+    pub end: String,
+    /// The file's line (0 for points made elsewhere).
+    pub line: u64,
+    pub residual_mm: [f64; 3],
+    pub distance_mm: f64,
+    /// A held-out (`test`) row: an error of prediction rather than a residual of the fit.
+    pub held_out: bool,
+}
+
+/// Every measured point of `data` against what identification `id` predicts there, in the
+/// data's order; `None` when the identification cannot predict them.
+pub fn row_residuals(
+    id: &crate::identify::Identification,
+    robot: &Robot,
+    data: &MeasurementSet,
+) -> Option<Vec<RowResidual>> {
+    let points = identification_points(id, robot, data)?;
+    let mut out = Vec::new();
+    for (s, predicted) in data.samples.iter().zip(&points) {
+        for p in &s.points {
+            let name = &robot.link(p.end).name;
+            let Some(at) = id.model.end_index(name).and_then(|i| predicted.get(i)) else {
+                continue;
+            };
+            let r = (p.point_in_world - at) * 1e3;
+            out.push(RowResidual {
+                group: s.group.name(robot),
+                sample: s.id,
+                end: name.clone(),
+                line: p.line,
+                residual_mm: [r.x, r.y, r.z],
+                distance_mm: r.norm(),
+                held_out: s.group == Group::Test,
+            });
         }
     }
+    Some(out)
 }
 
 /// One identified non-geometric quantity against the truth, SI.

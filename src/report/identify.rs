@@ -35,6 +35,8 @@ pub struct IdentifyOutcome {
     pub test: Option<PointScore>,
     /// Against the true robot (its file as the user named it), when given.
     pub truth: Option<(String, TruthScore)>,
+    /// Every measured point against the identified model's prediction, when it can predict them.
+    pub residuals: Option<Vec<crate::score::RowResidual>>,
 }
 
 /// The files written by [`write_files`].
@@ -42,6 +44,7 @@ pub struct IdentifyOutcome {
 pub struct IdentifyFiles {
     pub calibrated_urdf: PathBuf,
     pub model_json: PathBuf,
+    pub residuals_csv: PathBuf,
 }
 
 /// Everything `rig identify` writes to model.json.
@@ -66,6 +69,8 @@ struct ModelJson<'a> {
     /// their causes: the refinement's, at the top level.
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
     undetermined: &'a [crate::identify::determined::UndeterminedDirection],
+    /// The fit's RMS residual and its largest residuals (every row in residuals.csv).
+    residuals: Option<super::residuals::ResidualSummary>,
 }
 
 /// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
@@ -93,14 +98,17 @@ pub fn write_files(
             .refinement
             .as_ref()
             .map_or(&[][..], |r| &r.undetermined[..]),
+        residuals: (outcome.residuals.as_deref()).and_then(super::residuals::summary),
     };
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
     let urdf =
         crate::model::urdf::to_string(calibrated).map_err(|e| format_err("calibrated.urdf")(&e))?;
     let files = file_paths(dir);
+    let residuals = super::residuals::csv(outcome.residuals.as_deref().unwrap_or_default())?;
     let mut set = Outputs::new();
     set.add(&files.calibrated_urdf, urdf.as_bytes())?;
     set.add(&files.model_json, (json + "\n").as_bytes())?;
+    set.add(&files.residuals_csv, residuals.as_bytes())?;
     set.commit()?;
     Ok(files)
 }
@@ -110,6 +118,7 @@ pub fn file_paths(dir: &Path) -> IdentifyFiles {
     IdentifyFiles {
         calibrated_urdf: dir.join("calibrated.urdf"),
         model_json: dir.join("model.json"),
+        residuals_csv: dir.join("residuals.csv"),
     }
 }
 
@@ -143,6 +152,9 @@ pub fn text(
         out.push_str(&compensation_table(c));
     }
     out.push_str(&invariants_table(&outcome.invariants));
+    if let Some(s) = (outcome.residuals.as_deref()).and_then(super::residuals::summary) {
+        out.push_str(&super::residuals::text(&s));
+    }
     match &outcome.test {
         Some(t) => out.push_str(&point_score(t)),
         None => out.push_str("no test rows: no held-out position errors\n\n"),
@@ -154,12 +166,15 @@ pub fn text(
         Some(f) => {
             let _ = writeln!(
                 out,
-                "wrote {} and {}",
+                "wrote {}, {} and {}",
                 f.calibrated_urdf.display(),
-                f.model_json.display()
+                f.model_json.display(),
+                f.residuals_csv.display()
             );
         }
-        None => out.push_str("(use --out DIR to write calibrated.urdf and model.json)\n"),
+        None => {
+            out.push_str("(use --out DIR to write calibrated.urdf, model.json and residuals.csv)\n")
+        }
     }
     out
 }

@@ -29,6 +29,7 @@ pub mod identify;
 pub mod images;
 pub mod output;
 pub mod plots;
+pub mod residuals;
 pub mod shard;
 pub mod sim;
 pub mod summary;

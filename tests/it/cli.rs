@@ -40,7 +40,8 @@ fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
         "consecutive axes against the nominal",
         "held-out position error against the measured test points (19 configurations)",
         "against the true robot head_true.urdf",
-        "wrote out/calibrated.urdf and out/model.json",
+        "wrote out/calibrated.urdf, out/model.json and out/residuals.csv",
+        "fit residuals: RMS",
     ] {
         assert!(
             stdout.contains(expected),
@@ -691,8 +692,40 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
         args.extend_from_slice(extra);
         common::run_rig(dir.path(), &args)
     };
-    let (ok, stdout, stderr) = identify("plain.csv", &["--noise-mm", "0.005"]);
+    let (ok, stdout, stderr) = identify("plain.csv", &["--noise-mm", "0.005", "--out", "out"]);
     assert!(ok, "{stderr}");
+    // The residuals: every measured point once; the calibration points' RMS that of 5 µm per
+    // coordinate less what 27 parameters absorb of 360 (8.3 µm, within 10 %), the model.json
+    // and printed figure the same; the held-out rows' RMS the test error printed.
+    let residuals = std::fs::read_to_string(dir.path().join("out/residuals.csv")).unwrap();
+    let rows: Vec<Vec<String>> = (residuals.lines().skip(1))
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), text.lines().count() - 1);
+    let rms = |held: &str| {
+        let d: Vec<f64> = (rows.iter().filter(|r| r[8] == held))
+            .map(|r| r[7].parse::<f64>().unwrap())
+            .collect();
+        (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt()
+    };
+    let fit = rms("false");
+    let expected = 5e-3 * 3f64.sqrt() * (333.0f64 / 360.0).sqrt();
+    assert!(
+        (fit / expected - 1.0).abs() < 0.1,
+        "{fit} mm against {expected}"
+    );
+    assert!(
+        stdout.contains(&format!(
+            "fit residuals: RMS {fit:.4} mm over 120 calibration points"
+        )),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/model.json")).unwrap())
+            .unwrap();
+    assert!((json["residuals"]["fit_rms_mm"].as_f64().unwrap() - fit).abs() < 1e-12);
+    let test_rms = format!("RMS    {:.4} mm", rms("true"));
+    assert!(stdout.contains(&test_rms), "{test_rms} in {stdout}");
     let per_dof: f64 = (stdout
         .split(" per dof")
         .next()

@@ -255,7 +255,7 @@ pub struct IdentifyArgs {
     /// The measurement file (CSV; see the README for the format).
     #[arg(long)]
     pub data: PathBuf,
-    /// Directory to write calibrated.urdf and model.json into.
+    /// Directory to write calibrated.urdf, model.json and residuals.csv into.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// The true URDF, when known (e.g. from `rig synth`): also score against it.

@@ -51,6 +51,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
             &[
                 Destination::File(&files.calibrated_urdf),
                 Destination::File(&files.model_json),
+                Destination::File(&files.residuals_csv),
             ],
             &inputs,
         )?;
@@ -66,6 +67,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         })?;
     let invariants = invariants(&nominal, &identification)?;
     let test = score::identification_against_test_points(&identification, &nominal, &data);
+    let residuals = score::row_residuals(&identification, &nominal, &data);
     let truth = match &args.truth {
         Some(path) => Some((
             path.display().to_string(),
@@ -88,6 +90,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         invariants,
         test,
         truth,
+        residuals,
     };
     let written = (args.out.as_deref())
         .map(|dir| rig::report::identify::write_files(dir, &nominal, &outcome, &calibrated))

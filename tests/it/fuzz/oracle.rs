@@ -489,6 +489,19 @@ pub fn check_file(
     let notes = Vec::new();
     let class_name = generic_name(&shown);
     match ext {
+        // rig identify's residuals: rows of a measurement file's keys and numbers, every one finite.
+        _ if shown == "residuals.csv" => {
+            let bad = (text.lines().skip(1))
+                .flat_map(|l| l.split(',').skip(3))
+                .find(|v| v.parse::<f64>().is_ok_and(|x| !x.is_finite()) || v.contains("NaN"));
+            if let Some(v) = bad {
+                return Err(fail(
+                    Kind::NonFinite,
+                    format!("written {class_name} holds a non-finite number"),
+                    format!("{shown}: {v}"),
+                ));
+            }
+        }
         _ if text.starts_with("group,sample,end") && robot.is_some() => {
             let robot = robot.expect("checked");
             let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
