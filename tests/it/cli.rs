@@ -565,24 +565,7 @@ fn synth_home_holds_the_other_joints_where_it_says() {
 #[test]
 fn identify_takes_the_targets_the_urdf_lacks() {
     let dir = tempfile::tempdir().unwrap();
-    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
-    let (ok, _, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "synth",
-            "--urdf",
-            &arm,
-            "--target",
-            "smr=tool0,0,10,0",
-            "--camera",
-            "none",
-            "--noise-mm",
-            "0.005",
-            "--out",
-            "arm.csv",
-        ],
-    );
-    assert!(ok, "{stderr}");
+    let arm = synth_arm(dir.path());
     let run = |urdf: &str, extra: &[&str]| {
         let mut args = vec![
             "identify",
@@ -649,24 +632,7 @@ fn identify_takes_the_targets_the_urdf_lacks() {
 #[test]
 fn identify_weighs_real_data_by_the_instruments_noise() {
     let dir = tempfile::tempdir().unwrap();
-    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
-    let (ok, _, stderr) = common::run_rig(
-        dir.path(),
-        &[
-            "synth",
-            "--urdf",
-            &arm,
-            "--target",
-            "smr=tool0,0,10,0",
-            "--camera",
-            "none",
-            "--noise-mm",
-            "0.005",
-            "--out",
-            "arm.csv",
-        ],
-    );
-    assert!(ok, "{stderr}");
+    synth_arm(dir.path());
     let text = std::fs::read_to_string(dir.path().join("arm.csv")).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let keep: Vec<usize> = (0..header.len())
@@ -753,4 +719,29 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
         stderr.contains("--tracker 5,1: give UM,PPM,URAD"),
         "{stderr}"
     );
+}
+
+/// `rig synth` of the shipped arm into `dir/arm.csv`: a reflector `smr` on `tool0` 10 mm off
+/// its axis, points at 5 µm per coordinate (with the nominal and true URDFs beside it); returns
+/// the arm's URDF path.
+fn synth_arm(dir: &Path) -> String {
+    let arm = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let (ok, _, stderr) = common::run_rig(
+        dir,
+        &[
+            "synth",
+            "--urdf",
+            &arm,
+            "--target",
+            "smr=tool0,0,10,0",
+            "--camera",
+            "none",
+            "--noise-mm",
+            "0.005",
+            "--out",
+            "arm.csv",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    arm
 }
