@@ -312,6 +312,9 @@ pub fn identification_against_test_points(
     robot: &Robot,
     data: &MeasurementSet,
 ) -> Option<PointScore> {
+    if id.compensation.is_none() {
+        return against_test_points(&id.model, robot, data);
+    }
     let points = identification_points(id, robot, data)?;
     against_test_points_with(&id.model, robot, data, |i, _| points[i].clone())
 }
@@ -319,7 +322,7 @@ pub fn identification_against_test_points(
 /// Every end's point an identification predicts at every sample of `data` (indexed like
 /// `data.samples`, ends like the model's): with its compensation when it has one, else of its
 /// model alone; `None` when the compensation cannot predict them.
-fn identification_points(
+pub fn identification_points(
     id: &crate::identify::Identification,
     robot: &Robot,
     data: &MeasurementSet,
@@ -355,19 +358,19 @@ pub struct RowResidual {
     pub held_out: bool,
 }
 
-/// Every measured point of `data` against what identification `id` predicts there, in the
-/// data's order; `None` when the identification cannot predict them.
+/// Every measured point of `data` against `predicted`, the ends' points (of `model`) that an
+/// identification predicts at each sample ([`identification_points`]), in the data's order.
 pub fn row_residuals(
-    id: &crate::identify::Identification,
+    model: &CpcModel,
     robot: &Robot,
     data: &MeasurementSet,
-) -> Option<Vec<RowResidual>> {
-    let points = identification_points(id, robot, data)?;
+    predicted: &[Vec<Point3<f64>>],
+) -> Vec<RowResidual> {
     let mut out = Vec::new();
-    for (s, predicted) in data.samples.iter().zip(&points) {
+    for (s, predicted) in data.samples.iter().zip(predicted) {
         for p in &s.points {
             let name = &robot.link(p.end).name;
-            let Some(at) = id.model.end_index(name).and_then(|i| predicted.get(i)) else {
+            let Some(at) = model.end_index(name).and_then(|i| predicted.get(i)) else {
                 continue;
             };
             let r = (p.point_in_world - at) * 1e3;
@@ -382,7 +385,7 @@ pub fn row_residuals(
             });
         }
     }
-    Some(out)
+    out
 }
 
 /// One identified non-geometric quantity against the truth, SI.

@@ -120,6 +120,10 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
 /// as the scenario's loading draws its own ([`crate::experiment::visible::draw`]); `None` when
 /// too few are measurable.
 fn drawn_anew(s: &Scenario, plan: &Plan) -> Option<Plan> {
+    // The scenario's own plan was drawn so when it was read.
+    if plan == &s.plan {
+        return Some(plan.clone());
+    }
     let mut plan = plan.clone();
     plan.drawn = None;
     let Measurement::Instrument(instrument) = &s.measurement else {

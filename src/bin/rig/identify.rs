@@ -66,8 +66,12 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
             format!("{data}: cannot identify '{}'", nominal.name())
         })?;
     let invariants = invariants(&nominal, &identification)?;
-    let test = score::identification_against_test_points(&identification, &nominal, &data);
-    let residuals = score::row_residuals(&identification, &nominal, &data);
+    // One prediction of every sample serves the test score and the residuals.
+    let predicted = score::identification_points(&identification, &nominal, &data);
+    let model = &identification.model;
+    let test = (predicted.as_ref())
+        .and_then(|p| score::against_test_points_with(model, &nominal, &data, |i, _| p[i].clone()));
+    let residuals = (predicted.as_ref()).map(|p| score::row_residuals(model, &nominal, &data, p));
     let truth = match &args.truth {
         Some(path) => Some((
             path.display().to_string(),
