@@ -64,10 +64,14 @@ use crate::model::robot::names::{
 };
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
+mod columns;
 mod read;
 mod units;
 mod values;
 mod write;
+
+pub use read::ReadOptions;
+pub use write::{FileFormat, Layout};
 
 pub use values::{
     CovarianceError, JOINT_MARGIN, MAX_COVARIANCE_M2, MIN_COVARIANCE_M2, SampleValueError,

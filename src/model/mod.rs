@@ -2,6 +2,7 @@
 //!
 //! * [`robot`]: the validated kinematic tree ([`robot::Robot`]) every stage reads.
 //! * [`urdf`]: the URDF boundary, the only place that sees `urdf-rs` and `quick-xml`.
+//! * [`coupling`]: joint couplings, the controller's joint values as the URDF's (and back).
 //! * [`cpc`]: the identifier's CPC model, its forward kinematics and the exact conversion from
 //!   and to a `Robot` (docs/MATH.md §1).
 //! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
@@ -12,6 +13,7 @@
 //!   `mesh-loader`.
 //! * [`target`]: what is measured on a robot (targets as end links) and the default ends.
 
+pub mod coupling;
 pub mod cpc;
 pub mod geometry;
 pub mod loads;

@@ -33,6 +33,7 @@ mod report;
 mod round_trip;
 mod scenario;
 mod shard;
+mod tracker_export;
 mod undetermined;
 mod upstream;
 mod visible;

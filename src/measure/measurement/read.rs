@@ -1,8 +1,10 @@
 //! Reading a measurement file in the format of [`crate::measure::measurement`]: the header
-//! checked against the robot (every column known and named once, the optional groups all or
-//! none), each row's fields read and checked (the values by [`super::values`]), and the rows
+//! checked against the robot ([`super::columns`]: every column known and named once, the
+//! layout, the optional groups all or none), each row's fields read and checked (the values by
+//! [`super::values`], the joint values after the file's couplings, [`Couplings`]), and the rows
 //! gathered into samples (rows of one sample share its joint values and approach, and measure
-//! each end once; every row states the same gravity). Every refusal is a [`DataError`] naming the file and the line.
+//! each end once; every row states the same gravity). Every refusal is a [`DataError`] naming
+//! the file and the line.
 
 use std::collections::HashMap;
 use std::io::Read;
@@ -10,22 +12,42 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion, Vector3};
 
-use super::units::unit_of;
+use super::columns::{Column, Columns, PointColumns};
 use super::{
-    COVARIANCE_COLUMNS, DataError, FIXED_COLUMNS, GRAVITY_COLUMNS, Group, MeasurementSet,
-    ORIENTATION_COLUMNS, PointMeasurement, Sample, approach_column, check_coordinate,
-    check_covariance, check_gravity, check_joint_value, check_orientation,
+    COVARIANCE_COLUMNS, DataError, GRAVITY_COLUMNS, Group, MeasurementSet, PointMeasurement,
+    Sample, approach_column, check_coordinate, check_covariance, check_gravity, check_joint_value,
+    check_orientation,
 };
 use crate::check::{self, NumberError, given};
 use crate::input::{Bounded, InputError, Kind};
-use crate::model::robot::{ApproachSide, Robot};
+use crate::model::coupling::Couplings;
+use crate::model::robot::{ApproachSide, LinkIndex, Robot};
+
+/// How a file is read beyond its own header: the couplings its joint values need, and a row
+/// budget tighter than [`check::MAX_CSV_ROWS`].
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// The URDF's joint values as combinations of the file's (`--couple`, `[couplings]`).
+    pub couplings: Couplings,
+    /// At most this many rows (capped at [`check::MAX_CSV_ROWS`]).
+    pub max_rows: Option<usize>,
+}
 
 impl MeasurementSet {
     /// Reads a measurement file for `robot` (opened by [`crate::input::open`]: a regular file of
     /// at most [`check::MAX_CSV_BYTES`]).
     pub fn read_csv(path: &Path, robot: &Robot) -> Result<MeasurementSet, DataError> {
+        Self::read_csv_with(path, robot, &ReadOptions::default())
+    }
+
+    /// [`MeasurementSet::read_csv`] with `options` (the file's couplings).
+    pub fn read_csv_with(
+        path: &Path,
+        robot: &Robot,
+        options: &ReadOptions,
+    ) -> Result<MeasurementSet, DataError> {
         let file = crate::input::open(path, Kind::Measurements)?;
-        Self::from_reader(file, &path.display().to_string(), robot)
+        Self::from_reader_with(file, &path.display().to_string(), robot, options)
     }
 
     /// Reads measurements from any reader; `source_name` prefixes every error. The reader is
@@ -36,7 +58,7 @@ impl MeasurementSet {
         source_name: &str,
         robot: &Robot,
     ) -> Result<MeasurementSet, DataError> {
-        Self::from_reader_with_limit(reader, source_name, robot, check::MAX_CSV_ROWS)
+        Self::from_reader_with(reader, source_name, robot, &ReadOptions::default())
     }
 
     /// [`MeasurementSet::from_reader`] with at most `max_rows` rows instead of
@@ -47,7 +69,24 @@ impl MeasurementSet {
         robot: &Robot,
         max_rows: usize,
     ) -> Result<MeasurementSet, DataError> {
-        let max_rows = max_rows.min(check::MAX_CSV_ROWS);
+        let options = ReadOptions {
+            max_rows: Some(max_rows),
+            ..ReadOptions::default()
+        };
+        Self::from_reader_with(reader, source_name, robot, &options)
+    }
+
+    /// Reads measurements from any reader with `options`.
+    pub fn from_reader_with(
+        reader: impl Read,
+        source_name: &str,
+        robot: &Robot,
+        options: &ReadOptions,
+    ) -> Result<MeasurementSet, DataError> {
+        let max_rows = options
+            .max_rows
+            .unwrap_or(check::MAX_CSV_ROWS)
+            .min(check::MAX_CSV_ROWS);
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
@@ -70,6 +109,7 @@ impl MeasurementSet {
             columns: &columns,
             joint_names: robot.movable_names(),
             source_name,
+            couplings: &options.couplings,
         };
         let mut set = SampleIndex::default();
         let mut gravity: Option<(Vector3<f64>, u64)> = None;
@@ -93,6 +133,7 @@ impl MeasurementSet {
                 reader: &rows,
                 record: &record,
                 line,
+                ordinal: n_rows as u64 + 1,
             };
             set.add(&row, row.parse()?)?;
             if let Some(g) = row.gravity()? {
@@ -129,141 +170,13 @@ fn overrun(source_name: &str, e: &csv::Error) -> Option<DataError> {
     }
 }
 
-/// Where each column of a measurement file is, from its header.
-struct Columns {
-    group: usize,
-    sample: usize,
-    end: usize,
-    /// `x`, `y`, `z`.
-    point: [usize; 3],
-    /// One per movable joint, in configuration order.
-    joints: Vec<usize>,
-    /// `qw`, `qx`, `qy`, `qz`, when the file has them.
-    orientation: Option<[usize; 4]>,
-    /// The six `cov_*_m2` columns, when the file has them.
-    covariance: Option<[usize; 6]>,
-    /// The `approach_<joint>` columns, one per movable joint, when the file has them.
-    approach: Option<Vec<usize>>,
-    /// The three `gravity_*_mps2` columns, when the file has them.
-    gravity: Option<[usize; 3]>,
-    /// Per coordinate and per movable joint: its column's header and the factor to SI.
-    point_units: [(String, f64); 3],
-    joint_units: Vec<(String, f64)>,
-}
-
-/// The header and factor to SI of the column giving `name`: its unit suffix's, or `name` in SI.
-fn unit_or_si(units: &HashMap<String, (String, f64)>, name: &str) -> (String, f64) {
-    units
-        .get(name)
-        .cloned()
-        .unwrap_or_else(|| (name.to_string(), 1.0))
-}
-
-impl Columns {
-    /// Checks the header against `robot`: every column known and named once, every fixed column
-    /// and joint present, orientation and covariance columns all or none. The error is the
-    /// header message.
-    fn of(headers: &csv::StringRecord, robot: &Robot) -> Result<Columns, String> {
-        let mut column: HashMap<String, usize> = HashMap::new();
-        // Per column with a unit suffix: its header and the factor to SI.
-        let mut units: HashMap<String, (String, f64)> = HashMap::new();
-        let joint_names = robot.movable_names();
-        let approach_names: Vec<String> = joint_names.iter().map(|n| approach_column(n)).collect();
-        for (i, header) in headers.iter().enumerate() {
-            let unit = unit_of(header, robot)?;
-            let name = unit.as_ref().map_or(header, |u| u.column.as_str());
-            let known = FIXED_COLUMNS.contains(&name)
-                || ORIENTATION_COLUMNS.contains(&name)
-                || COVARIANCE_COLUMNS.contains(&name)
-                || GRAVITY_COLUMNS.contains(&name)
-                || joint_names.contains(&name)
-                || approach_names.iter().any(|a| a == name);
-            if !known {
-                return Err(format!(
-                    "unknown column '{name}' (expected group, sample, end, x, y, z (or x_mm ...), optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2 and approach_<joint>, and the movable joints of '{}' (NAME in rad or m, or NAME_deg, NAME_mm ...): {})",
-                    robot.name(),
-                    joint_names.join(", ")
-                ));
-            }
-            if let Some(&first) = column.get(name) {
-                let earlier = headers.get(first).unwrap_or(name);
-                return Err(match earlier == header {
-                    true => format!("column '{name}' appears twice"),
-                    false => format!("columns '{earlier}' and '{header}' both give '{name}'"),
-                });
-            }
-            column.insert(name.to_string(), i);
-            if let Some(u) = unit {
-                units.insert(u.column, (header.to_string(), u.to_si));
-            }
-        }
-        for name in FIXED_COLUMNS.iter().chain(joint_names.iter()) {
-            if !column.contains_key(*name) {
-                return Err(format!("missing column '{name}'"));
-            }
-        }
-        let orientation = all_or_none(&column, ORIENTATION_COLUMNS).ok_or_else(|| {
-            "orientation needs all four columns qw, qx, qy, qz, or none".to_string()
-        })?;
-        let covariance = all_or_none(&column, COVARIANCE_COLUMNS).ok_or_else(|| {
-            "covariance needs all six columns cov_xx_m2, cov_xy_m2, cov_xz_m2, cov_yy_m2, cov_yz_m2, cov_zz_m2, or none".to_string()
-        })?;
-        let gravity = all_or_none(&column, GRAVITY_COLUMNS).ok_or_else(|| {
-            "gravity needs all three columns gravity_x_mps2, gravity_y_mps2, gravity_z_mps2, or none"
-                .to_string()
-        })?;
-        let approach_present = approach_names
-            .iter()
-            .filter(|a| column.contains_key(a.as_str()))
-            .count();
-        let approach = match approach_present {
-            0 => None,
-            n if n == approach_names.len() => {
-                Some(approach_names.iter().map(|a| column[a.as_str()]).collect())
-            }
-            _ => {
-                return Err(format!(
-                    "approach needs a column for every movable joint ({}), or none",
-                    approach_names.join(", ")
-                ));
-            }
-        };
-        Ok(Columns {
-            approach,
-            group: column["group"],
-            sample: column["sample"],
-            end: column["end"],
-            point: [column["x"], column["y"], column["z"]],
-            joints: joint_names.iter().map(|n| column[*n]).collect(),
-            point_units: ["x", "y", "z"].map(|c| unit_or_si(&units, c)),
-            joint_units: joint_names.iter().map(|n| unit_or_si(&units, n)).collect(),
-            orientation,
-            covariance,
-            gravity,
-        })
-    }
-}
-
-/// The columns of an optional group (`names`): `Some(Some(..))` when all are present,
-/// `Some(None)` when none is, `None` when only some are.
-fn all_or_none<const N: usize>(
-    column: &HashMap<String, usize>,
-    names: [&str; N],
-) -> Option<Option<[usize; N]>> {
-    let present = names.iter().filter(|c| column.contains_key(**c)).count();
-    match present {
-        0 => Some(None),
-        n if n == N => Some(Some(names.map(|c| column[c]))),
-        _ => None,
-    }
-}
-
 /// What every row of one file is read against.
 struct RowReader<'a> {
     robot: &'a Robot,
     columns: &'a Columns,
     joint_names: Vec<&'a str>,
     source_name: &'a str,
+    couplings: &'a Couplings,
 }
 
 /// One row of a measurement file, being read.
@@ -271,14 +184,18 @@ struct Row<'a> {
     reader: &'a RowReader<'a>,
     record: &'a csv::StringRecord,
     line: u64,
+    /// The row's place among the file's rows, from 1: a wide file's sample number when it has
+    /// no `sample` column.
+    ordinal: u64,
 }
 
-/// A row read: its sample's key and joint values, and its point.
+/// A row read: its sample's key and joint values, and its points (one in the long layout, one
+/// per end measured in the wide one).
 struct RowData {
     group: Group,
     id: u64,
     q: Vec<f64>,
-    point: PointMeasurement,
+    points: Vec<PointMeasurement>,
     approach: Option<Vec<ApproachSide>>,
 }
 
@@ -312,20 +229,80 @@ impl Row<'_> {
         })
     }
 
-    /// Coordinate `axis` of the point (0, 1, 2: `x`, `y`, `z`), checked by [`check_coordinate`].
-    fn coordinate(&self, axis: usize, col: usize) -> Result<f64, DataError> {
-        let (header, to_si) = &self.reader.columns.point_units[axis.min(2)];
-        let v = self.number(header, col)? * to_si;
-        check_coordinate(axis, v).map_err(|e| self.err(e.to_string()))?;
-        Ok(v)
+    /// The point of columns `xyz` in SI, each coordinate checked by [`check_coordinate`]
+    /// (`end`: the wide layout's end, named in the error).
+    fn point(&self, xyz: &[Column; 3], end: Option<&str>) -> Result<Point3<f64>, DataError> {
+        let mut p = Point3::origin();
+        for (axis, c) in xyz.iter().enumerate() {
+            p[axis] = self.number(&c.header, c.index)? * c.to_si;
+            check_coordinate(axis, p[axis]).map_err(|e| {
+                self.err(match end {
+                    None => e.to_string(),
+                    Some(end) => format!("end '{end}': {e}"),
+                })
+            })?;
+        }
+        Ok(p)
     }
 
-    /// Reads and checks every field of the row, in column-group order: group, sample, end,
-    /// joints, point, orientation, covariance.
+    /// The row's points: its one point (long layout), or every end whose three columns are
+    /// filled (wide; an end left empty was not measured).
+    fn points(&self) -> Result<Vec<PointMeasurement>, DataError> {
+        let robot = self.reader.robot;
+        let point = |end: LinkIndex, point_in_world: Point3<f64>| PointMeasurement {
+            end,
+            point_in_world,
+            world_from_plate_rotation: None,
+            covariance_m2: None,
+            line: self.line,
+        };
+        let ends = match &self.reader.columns.points {
+            PointColumns::Long { end, xyz } => {
+                let end_text = self.field(*end);
+                let end = robot.link_index(end_text).ok_or_else(|| {
+                    self.err(format!(
+                        "end '{end_text}' is not a link of '{}': a target the URDF lacks (a reflector, a plate) is given to rig identify as --target {end_text}=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or added to the URDF as a link",
+                        robot.name()
+                    ))
+                })?;
+                let mut p = point(end, self.point(xyz, None)?);
+                p.world_from_plate_rotation = self.orientation()?;
+                p.covariance_m2 = self.covariance()?;
+                return Ok(vec![p]);
+            }
+            PointColumns::Wide(ends) => ends,
+        };
+        let mut points = Vec::with_capacity(ends.len());
+        for (end, xyz) in ends {
+            let filled = xyz
+                .iter()
+                .filter(|c| !self.field(c.index).is_empty())
+                .count();
+            let name = &robot.link(*end).name;
+            match filled {
+                0 => continue,
+                3 => points.push(point(*end, self.point(xyz, Some(name))?)),
+                _ => {
+                    return Err(self.err(format!(
+                        "end '{name}' has {filled} of its three coordinates: give all three, or leave all empty where it was not measured"
+                    )));
+                }
+            }
+        }
+        if points.is_empty() {
+            return Err(self.err(
+                "no end is measured on this row (every END_x, END_y, END_z is empty)".to_string(),
+            ));
+        }
+        Ok(points)
+    }
+
+    /// Reads and checks every field of the row, in column-group order: group, sample, joints,
+    /// points (with orientation and covariance), approach.
     fn parse(&self) -> Result<RowData, DataError> {
         let robot = self.reader.robot;
         let columns = self.reader.columns;
-        let group_text = self.field(columns.group);
+        let group_text = columns.group.map_or("pose", |c| self.field(c));
         let group = if group_text == "test" {
             Group::Test
         } else if group_text == "pose" {
@@ -342,38 +319,22 @@ impl Row<'_> {
                 }
             }
         };
-        let id_text = self.field(columns.sample);
-        let id: u64 = id_text.parse().map_err(|_| {
-            self.err(format!(
-                "column 'sample' is not a whole number ('{id_text}')"
-            ))
-        })?;
-        let end_text = self.field(columns.end);
-        let end = robot.link_index(end_text).ok_or_else(|| {
-            self.err(format!(
-                "end '{end_text}' is not a link of '{}': a target the URDF lacks (a reflector, a plate) is given to rig identify as --target {end_text}=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or added to the URDF as a link",
-                robot.name()
-            ))
-        })?;
-        let q = self.joint_values()?;
-        let [x, y, z] = columns.point;
-        let point_in_world = Point3::new(
-            self.coordinate(0, x)?,
-            self.coordinate(1, y)?,
-            self.coordinate(2, z)?,
-        );
-        let point = PointMeasurement {
-            end,
-            point_in_world,
-            world_from_plate_rotation: self.orientation()?,
-            covariance_m2: self.covariance()?,
-            line: self.line,
+        let id = match columns.sample {
+            None => self.ordinal,
+            Some(c) => {
+                let id_text = self.field(c);
+                id_text.parse().map_err(|_| {
+                    self.err(format!(
+                        "column 'sample' is not a whole number ('{id_text}')"
+                    ))
+                })?
+            }
         };
         Ok(RowData {
             group,
             id,
-            q,
-            point,
+            q: self.joint_values()?,
+            points: self.points()?,
             approach: self.approach()?,
         })
     }
@@ -402,14 +363,26 @@ impl Row<'_> {
         Ok(Some(out))
     }
 
-    /// The joint values, each checked by [`check_joint_value`].
+    /// The joint values in the URDF's terms (the file's through its couplings), each checked by
+    /// [`check_joint_value`].
     fn joint_values(&self) -> Result<Vec<f64>, DataError> {
         let robot = self.reader.robot;
-        let mut q = Vec::with_capacity(self.reader.columns.joints.len());
-        for (m, (header, to_si)) in self.reader.columns.joint_units.iter().enumerate() {
-            let v = self.number(header, self.reader.columns.joints[m])? * to_si;
-            check_joint_value(robot, m, v).map_err(|e| self.err(e.to_string()))?;
-            q.push(v);
+        let couplings = self.reader.couplings;
+        let file_q = self
+            .reader
+            .columns
+            .joints
+            .iter()
+            .map(|c| Ok(self.number(&c.header, c.index)? * c.to_si))
+            .collect::<Result<Vec<f64>, DataError>>()?;
+        let q = couplings.urdf_from_file(&file_q);
+        for (m, &v) in q.iter().enumerate() {
+            check_joint_value(robot, m, v).map_err(|e| {
+                self.err(match couplings.of_joint(m) {
+                    None => e.to_string(),
+                    Some(c) => format!("{e}, its value by the coupling {c}"),
+                })
+            })?;
         }
         Ok(q)
     }
@@ -475,7 +448,7 @@ impl SampleIndex {
             group,
             id,
             q,
-            point,
+            points,
             approach,
         } = data;
         let Some(&s) = self.index.get(&(group, id)) else {
@@ -484,12 +457,12 @@ impl SampleIndex {
                 group,
                 id,
                 q,
-                points: vec![point],
+                points,
                 approach,
             });
             return Ok(());
         };
-        let group_text = row.field(row.reader.columns.group);
+        let group_text = group.name(row.reader.robot);
         let sample = &mut self.samples[s];
         if sample.approach != approach {
             let first = sample.points[0].line;
@@ -512,16 +485,18 @@ impl SampleIndex {
                 given(sample.q[k])
             )));
         }
-        if let Some(other) = sample.point_of(point.end) {
-            return Err(row.err(format!(
-                "end '{}' is measured twice in sample {id} of group '{group_text}' (also on line {})",
-                row.field(row.reader.columns.end),
-                other.line
-            )));
+        for point in points {
+            if let Some(other) = sample.point_of(point.end) {
+                return Err(row.err(format!(
+                    "end '{}' is measured twice in sample {id} of group '{group_text}' (also on line {})",
+                    row.reader.robot.link(point.end).name,
+                    other.line
+                )));
+            }
+            // Exactly: a sample holds one row per end, and the default growth would reserve four.
+            sample.points.reserve_exact(1);
+            sample.points.push(point);
         }
-        // Exactly: a sample holds one row per end, and the default growth would reserve four.
-        sample.points.reserve_exact(1);
-        sample.points.push(point);
         Ok(())
     }
 }

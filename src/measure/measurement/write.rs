@@ -1,6 +1,9 @@
 //! Writing a measurement set in the format of [`crate::measure::measurement`]: the header, then
 //! one row per measured point, with the orientation, covariance and approach columns when every
-//! point (sample) has them, and the gravity columns when the set states it. A value that is not finite is refused rather than written.
+//! point (sample) has them, and the gravity columns when the set states it; or, in a
+//! [`FileFormat`] of the user's, the wide layout (one row per sample, positions only), points in
+//! mm and joints in degrees (mm), the joint values the controller's through the couplings. A
+//! value that is not finite is refused rather than written.
 
 use std::io::Write;
 
@@ -8,7 +11,30 @@ use super::{
     COVARIANCE_COLUMNS, DataError, GRAVITY_COLUMNS, MeasurementSet, ORIENTATION_COLUMNS,
     PointMeasurement, Sample, approach_column,
 };
-use crate::model::robot::Robot;
+use crate::model::coupling::Couplings;
+use crate::model::robot::{LinkIndex, Motion, Robot};
+
+/// How the points of a file are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layout {
+    /// One row per measured point (`end`, `x`, `y`, `z`).
+    #[default]
+    Long,
+    /// One row per sample, `END_x`, `END_y`, `END_z` per end, as tracker software exports:
+    /// positions only (a set with orientations is refused; covariances are not written).
+    Wide,
+}
+
+/// The form a written file takes: layout, units and the controller's joint values.
+#[derive(Debug, Clone, Default)]
+pub struct FileFormat {
+    pub layout: Layout,
+    /// Points in millimetres (`x_mm`), revolute joints in degrees and prismatic ones in
+    /// millimetres (`NAME_deg`, `NAME_mm`); otherwise SI.
+    pub millimetres_degrees: bool,
+    /// The joint values written are the file's (the controller's) of these couplings.
+    pub couplings: Couplings,
+}
 
 /// The optional column groups a written file has.
 #[derive(Debug, Clone, Copy)]
@@ -25,6 +51,19 @@ impl MeasurementSet {
     /// has them, approach columns when every sample has them). Refuses a non-finite value
     /// rather than write it.
     pub fn write_csv(&self, writer: impl Write, robot: &Robot) -> Result<(), DataError> {
+        self.write_csv_as(writer, robot, &FileFormat::default())
+    }
+
+    /// Writes the set in `format`.
+    pub fn write_csv_as(
+        &self,
+        writer: impl Write,
+        robot: &Robot,
+        format: &FileFormat,
+    ) -> Result<(), DataError> {
+        if format.layout == Layout::Wide {
+            return self.write_wide(writer, robot, format);
+        }
         let err = |e: csv::Error| DataError::Write(e.to_string());
         let any = !self.samples.is_empty();
         let optional = Optional {
@@ -34,11 +73,12 @@ impl MeasurementSet {
             gravity: self.gravity_in_world,
         };
         let mut w = csv::Writer::from_writer(writer);
-        w.write_record(header(robot, optional)).map_err(err)?;
+        w.write_record(header(robot, optional, format))
+            .map_err(err)?;
         for s in &self.samples {
             let group = s.group.name(robot);
             for p in &s.points {
-                w.write_record(row(robot, s, &group, p, optional)?)
+                w.write_record(row(robot, s, &group, p, optional, format)?)
                     .map_err(err)?;
             }
         }
@@ -47,11 +87,146 @@ impl MeasurementSet {
     }
 }
 
+impl MeasurementSet {
+    /// Writes the set in the wide layout: one row per sample, an end's three columns empty
+    /// where the sample does not measure it.
+    fn write_wide(
+        &self,
+        writer: impl Write,
+        robot: &Robot,
+        format: &FileFormat,
+    ) -> Result<(), DataError> {
+        if self
+            .samples
+            .iter()
+            .flat_map(|s| &s.points)
+            .any(|p| p.world_from_plate_rotation.is_some())
+        {
+            return Err(DataError::Write("the wide layout carries positions only: measurements with orientations (plates) need the long layout".to_string()));
+        }
+        let mut ends: Vec<LinkIndex> = Vec::new();
+        for p in self.samples.iter().flat_map(|s| &s.points) {
+            if !ends.contains(&p.end) {
+                ends.push(p.end);
+            }
+        }
+        let approach = !self.samples.is_empty() && self.has_approach();
+        let mut header: Vec<String> = vec!["group".into(), "sample".into()];
+        header.extend(joint_headers(robot, format));
+        let unit = if format.millimetres_degrees {
+            "_mm"
+        } else {
+            ""
+        };
+        for &e in &ends {
+            let name = &robot.link(e).name;
+            header.extend(["x", "y", "z"].map(|c| format!("{name}_{c}{unit}")));
+        }
+        if self.gravity_in_world.is_some() {
+            header.extend(GRAVITY_COLUMNS.map(String::from));
+        }
+        if approach {
+            header.extend(robot.movable_names().iter().map(|n| approach_column(n)));
+        }
+        let err = |e: csv::Error| DataError::Write(e.to_string());
+        let mut w = csv::Writer::from_writer(writer);
+        w.write_record(&header).map_err(err)?;
+        for s in &self.samples {
+            let group = s.group.name(robot);
+            let mut row = vec![group.clone(), s.id.to_string()];
+            row.extend(joint_fields(robot, s, &group, format)?);
+            for &e in &ends {
+                match s.point_of(e) {
+                    None => row.extend(["", "", ""].map(String::from)),
+                    Some(p) => row.extend(point_fields(p, s, &group, robot, format)?),
+                }
+            }
+            if let Some(g) = self.gravity_in_world {
+                row.extend(g.iter().map(|v| v.to_string()));
+            }
+            if let (true, Some(a)) = (approach, &s.approach) {
+                row.extend(a.iter().map(|side| side.as_i8().to_string()));
+            }
+            w.write_record(&row).map_err(err)?;
+        }
+        w.flush().map_err(|e| DataError::Write(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// The joint columns' headers in `format`.
+fn joint_headers(robot: &Robot, format: &FileFormat) -> Vec<String> {
+    let names = robot.movable_names();
+    names
+        .iter()
+        .enumerate()
+        .map(
+            |(m, n)| match (format.millimetres_degrees, robot.movable_motion(m)) {
+                (false, _) => n.to_string(),
+                (true, Motion::Rotary) => format!("{n}_deg"),
+                (true, Motion::Linear) => format!("{n}_mm"),
+            },
+        )
+        .collect()
+}
+
+/// Sample `s`'s joint values as the file holds them (the couplings' file values, in the
+/// format's units), refused when not finite.
+fn joint_fields(
+    robot: &Robot,
+    s: &Sample,
+    group: &str,
+    format: &FileFormat,
+) -> Result<Vec<String>, DataError> {
+    let q = format.couplings.file_from_urdf(&s.q);
+    if q.iter().any(|v| !v.is_finite()) {
+        return Err(DataError::Write(format!(
+            "sample {} of group '{group}': a joint value is not finite",
+            s.id
+        )));
+    }
+    Ok(q.iter()
+        .enumerate()
+        .map(
+            |(m, v)| match (format.millimetres_degrees, robot.movable_motion(m)) {
+                (false, _) => v.to_string(),
+                (true, Motion::Rotary) => v.to_degrees().to_string(),
+                (true, Motion::Linear) => (v * 1e3).to_string(),
+            },
+        )
+        .collect())
+}
+
+/// Point `p`'s coordinates in the format's unit, refused when not finite.
+fn point_fields(
+    p: &PointMeasurement,
+    s: &Sample,
+    group: &str,
+    robot: &Robot,
+    format: &FileFormat,
+) -> Result<Vec<String>, DataError> {
+    if p.point_in_world.iter().any(|v| !v.is_finite()) {
+        return Err(DataError::Write(format!(
+            "sample {} of group '{group}', end '{}': a coordinate is not finite",
+            s.id,
+            robot.link(p.end).name
+        )));
+    }
+    let scale = if format.millimetres_degrees { 1e3 } else { 1.0 };
+    Ok(p.point_in_world
+        .iter()
+        .map(|v| (v * scale).to_string())
+        .collect())
+}
+
 /// The header: the fixed columns, the joints of `robot`, the point, and the optional groups.
-fn header(robot: &Robot, optional: Optional) -> Vec<String> {
+fn header(robot: &Robot, optional: Optional, format: &FileFormat) -> Vec<String> {
     let mut header: Vec<String> = vec!["group".into(), "sample".into(), "end".into()];
-    header.extend(robot.movable_names().iter().map(|s| s.to_string()));
-    header.extend(["x", "y", "z"].map(String::from));
+    header.extend(joint_headers(robot, format));
+    match format.millimetres_degrees {
+        true => header.extend(["x_mm", "y_mm", "z_mm"].map(String::from)),
+        false => header.extend(["x", "y", "z"].map(String::from)),
+    }
     if optional.orientation {
         header.extend(ORIENTATION_COLUMNS.map(String::from));
     }
@@ -75,6 +250,7 @@ fn row(
     group: &str,
     p: &PointMeasurement,
     optional: Optional,
+    format: &FileFormat,
 ) -> Result<Vec<String>, DataError> {
     let end = &robot.link(p.end).name;
     let finite = s.q.iter().all(|v| v.is_finite())
@@ -93,8 +269,8 @@ fn row(
         )));
     }
     let mut row = vec![group.to_string(), s.id.to_string(), end.clone()];
-    row.extend(s.q.iter().map(|v| v.to_string()));
-    row.extend(p.point_in_world.coords.iter().map(|v| v.to_string()));
+    row.extend(joint_fields(robot, s, group, format)?);
+    row.extend(point_fields(p, s, group, robot, format)?);
     if let (true, Some(r)) = (optional.orientation, p.world_from_plate_rotation) {
         row.extend([r.w, r.i, r.j, r.k].iter().map(|v| v.to_string()));
     }

@@ -1,0 +1,173 @@
+//! A tracker export as tracker software writes it: the wide layout (one row per configuration,
+//! every reflector's x, y, z), millimetres and degrees, the controller's coupled J3; read with
+//! nothing but a header line and the couplings (issue 26).
+
+use nalgebra::{Isometry3, Vector3};
+use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
+use rig::measure::instrument::Instrument;
+use rig::measure::measurement::{FileFormat, Layout, MeasurementSet, ReadOptions};
+use rig::measure::tracker::Tracker;
+use rig::model::coupling::Couplings;
+use rig::model::target::Target;
+
+use crate::common;
+
+/// The FANUC convention on the shipped arm: the controller's elbow is measured from the
+/// horizontal.
+pub const ELBOW_COUPLING: &str = "elbow=elbow+shoulder_lift";
+
+/// Three reflectors on the flange, off its axis.
+pub fn three_reflectors() -> Vec<Target> {
+    [
+        (0.06, 0.0, 0.02),
+        (-0.03, 0.052, 0.02),
+        (-0.03, -0.052, 0.02),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, &(x, y, z))| Target {
+        name: Some(format!("smr{}", i + 1)),
+        link: "tool0".into(),
+        link_from_target: Some(Isometry3::translation(x, y, z)),
+    })
+    .collect()
+}
+
+/// The shipped arm measured by the tracker at three reflectors (`seed`, the tracker's noise
+/// when `noisy`).
+pub fn arm_with_reflectors(seed: u64, noisy: bool) -> SynthProblem {
+    let mut tracker = Tracker::default();
+    if !noisy {
+        tracker.range_noise_m = 0.0;
+        tracker.range_noise_per_m = 0.0;
+        tracker.angle_noise_rad = 0.0;
+    }
+    let spec = SynthSpec {
+        seed,
+        instrument: Some(Instrument::Tracker(tracker)),
+        targets: three_reflectors(),
+        samples_per_joint: 8,
+        test_samples: 12,
+        ..SynthSpec::default()
+    };
+    synthesize(&common::robot("arm6"), &spec).unwrap()
+}
+
+/// `data` written as a tracker export (wide, mm and degrees, the controller's values).
+pub fn export(problem: &SynthProblem, couplings: &Couplings) -> Vec<u8> {
+    let format = FileFormat {
+        layout: Layout::Wide,
+        millimetres_degrees: true,
+        couplings: couplings.clone(),
+    };
+    let mut out = Vec::new();
+    problem
+        .data
+        .write_csv_as(&mut out, &problem.nominal, &format)
+        .unwrap();
+    out
+}
+
+#[test]
+fn a_wide_export_in_mm_and_degrees_with_a_coupled_elbow_reads_back_exactly() {
+    let problem = arm_with_reflectors(3, false);
+    let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+    let text = export(&problem, &couplings);
+    let text = String::from_utf8(text).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(header.starts_with("group,sample,shoulder_pan_deg,shoulder_lift_deg,elbow_deg"));
+    assert!(
+        header.contains("smr1_x_mm,smr1_y_mm,smr1_z_mm,smr2_x_mm"),
+        "{header}"
+    );
+    // One row per configuration.
+    assert_eq!(text.lines().count(), problem.data.samples.len() + 1);
+    let options = ReadOptions {
+        couplings,
+        ..ReadOptions::default()
+    };
+    let back =
+        MeasurementSet::from_reader_with(text.as_bytes(), "export.csv", &problem.nominal, &options)
+            .unwrap();
+    assert_eq!(back.samples.len(), problem.data.samples.len());
+    let mut worst_point_mm = 0.0f64;
+    let mut worst_joint = 0.0f64;
+    for (a, b) in back.samples.iter().zip(&problem.data.samples) {
+        assert_eq!((a.group, a.id), (b.group, b.id));
+        for (qa, qb) in a.q.iter().zip(&b.q) {
+            worst_joint = worst_joint.max((qa - qb).abs());
+        }
+        assert_eq!(a.points.len(), b.points.len());
+        for (pa, pb) in a.points.iter().zip(&b.points) {
+            assert_eq!(pa.end, pb.end);
+            worst_point_mm =
+                worst_point_mm.max((pa.point_in_world - pb.point_in_world).norm() * 1e3);
+        }
+    }
+    assert!(
+        worst_point_mm < 1e-9,
+        "points back within {worst_point_mm} mm"
+    );
+    assert!(worst_joint < 1e-12, "joints back within {worst_joint} rad");
+}
+
+#[test]
+fn the_controllers_elbow_differs_from_the_urdfs_by_the_shoulder() {
+    let problem = arm_with_reflectors(3, false);
+    let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+    let s = &problem.data.samples[5];
+    let file_q = couplings.file_from_urdf(&s.q);
+    assert!((file_q[2] - (s.q[2] - s.q[1])).abs() < 1e-15);
+    assert_eq!(file_q[1], s.q[1]);
+}
+
+#[test]
+fn a_wide_file_without_group_and_sample_is_pose_rows_and_an_empty_end_is_unmeasured() {
+    let robot = rig::model::target::attach(&common::robot("arm6"), &three_reflectors())
+        .unwrap()
+        .0;
+    let text = "shoulder_pan,shoulder_lift,elbow,wrist_1,wrist_2,wrist_3,smr1_x_mm,smr1_y_mm,smr1_z_mm,smr2_x,smr2_y,smr2_z\n\
+                0,0,0,0,0,0,100,200,300,0.1,0.2,0.3\n\
+                0.1,0,0,0,0,0,101,201,301,,,\n";
+    let set = MeasurementSet::from_reader(text.as_bytes(), "w.csv", &robot).unwrap();
+    assert_eq!(set.samples.len(), 2);
+    assert!(
+        set.samples
+            .iter()
+            .all(|s| s.group == rig::measure::measurement::Group::Pose)
+    );
+    assert_eq!((set.samples[0].id, set.samples[1].id), (1, 2));
+    assert_eq!(set.samples[0].points.len(), 2);
+    assert_eq!(set.samples[1].points.len(), 1);
+    let p = set.samples[0].points[0].point_in_world;
+    assert!((p.coords - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-15);
+    let err = |t: &str| {
+        MeasurementSet::from_reader(t.as_bytes(), "w.csv", &robot)
+            .unwrap_err()
+            .to_string()
+    };
+    let partial = text.replace("101,201,301,,,", "101,201,301,0.1,,");
+    assert!(err(&partial).contains("w.csv line 3: end 'smr2' has 1 of its three coordinates"));
+    let unknown = text.replace("smr2_x,", "smr9_x,");
+    let e = err(&unknown);
+    assert!(
+        e.contains("'smr9' is not a link") && e.contains("--target smr9=LINK"),
+        "{e}"
+    );
+    let missing = text.replace("smr2_z", "smr2_q");
+    assert!(err(&missing).contains("unknown column 'smr2_q'"));
+    let half = text.replace(",smr2_x,smr2_y,smr2_z", ",smr2_x,smr2_y,smr3_z");
+    let e = err(&half);
+    assert!(
+        e.contains("end 'smr2' needs all three columns smr2_x, smr2_y, smr2_z"),
+        "{e}"
+    );
+    let mixed = text.replace("smr2_x,smr2_y,smr2_z", "x,y,z");
+    assert!(
+        err(&mixed).contains("mixes the long layout"),
+        "{}",
+        err(&mixed)
+    );
+    let cov = text.replace("smr2_z\n", "smr2_z,qw,qx,qy,qz\n");
+    assert!(err(&cov).contains("positions only"), "{}", err(&cov));
+}
