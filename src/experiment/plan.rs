@@ -476,6 +476,7 @@ where
         data: MeasurementSet {
             samples,
             gravity_in_world: None,
+            coupled_joints: Vec::new(),
         },
         views,
         lost_by_group,

@@ -227,12 +227,18 @@ pub fn check_model(model: &CpcModel) -> Result<(), IdentifyError> {
             && (j.axis.norm() - 1.0).abs() < 1e-6
             && j.axis.z > -0.5;
         if !axis_ok {
+            let turned = j.axis.iter().all(|v| v.is_finite()) && (j.axis.norm() - 1.0).abs() < 1e-6;
             return bad(format!(
-                "joint '{}' has axis ({}, {}, {}), not a finite unit vector with z > -0.5",
+                "joint '{}' has axis ({}, {}, {}), {}",
                 j.name,
                 show(j.axis.x),
                 show(j.axis.y),
-                show(j.axis.z)
+                show(j.axis.z),
+                match turned {
+                    true =>
+                        "more than 120° from its parent joint's axis, near where the CPC model is singular: the data do not fit the robot's kinematics (a joint the controller measures from another, given without its --couple; a joint's sign, unit or column)",
+                    false => "not a finite unit vector",
+                }
             ));
         }
         if j.offset_m.iter().any(|&v| long(v)) {
@@ -333,7 +339,7 @@ pub fn group_data<'a>(
             ends: names(robot, ends),
         });
     }
-    check_later_joints_still(robot, k, &all)?;
+    check_later_joints_still(robot, k, &all, &data.coupled_joints)?;
     let in_group: Vec<LinkIndex> = moving
         .iter()
         .copied()
@@ -367,25 +373,53 @@ pub fn group_data<'a>(
     })
 }
 
-/// Refuses a group of joint `k` (its samples `all`) in which a joint after `k` moves.
-fn check_later_joints_still(robot: &Robot, k: usize, all: &[&Sample]) -> Result<(), IdentifyError> {
+/// Refuses a group of joint `k` (its samples `all`) in which a joint after `k` moves, saying
+/// whether it follows `k` exactly and was given through a coupling (`coupled`: the file's
+/// coupled joints).
+fn check_later_joints_still(
+    robot: &Robot,
+    k: usize,
+    all: &[&Sample],
+    coupled: &[String],
+) -> Result<(), IdentifyError> {
     for m in 0..robot.dof() {
         if !robot.is_movable_ancestor(k, m) {
             continue;
         }
         let (lo, hi) = extremes(all, m);
         if hi.q[m] - lo.q[m] > STILL_TOLERANCE {
+            let joint = robot.movable(m).name.clone();
             return Err(IdentifyError::LaterJointMoves {
                 group: robot.movable(k).name.clone(),
-                joint: robot.movable(m).name.clone(),
+                coupled: coupled.contains(&joint),
+                joint,
                 sample_a: lo.id,
                 value_a: lo.q[m],
                 sample_b: hi.id,
                 value_b: hi.q[m],
+                moves_with: follows(all, k, m),
             });
         }
     }
     Ok(())
+}
+
+/// The change of joint `m` per change of joint `k` when `m` follows `k` exactly over `all`
+/// (a straight line through every sample's values within [`STILL_TOLERANCE`]).
+fn follows(all: &[&Sample], k: usize, m: usize) -> Option<f64> {
+    let n = all.len() as f64;
+    let mean = |j: usize| all.iter().map(|s| s.q[j]).sum::<f64>() / n;
+    let (mk, mm) = (mean(k), mean(m));
+    let skk: f64 = all.iter().map(|s| (s.q[k] - mk).powi(2)).sum();
+    let skm: f64 = all.iter().map(|s| (s.q[k] - mk) * (s.q[m] - mm)).sum();
+    if all.len() < 3 || skk <= STILL_TOLERANCE.powi(2) {
+        return None;
+    }
+    let r = skm / skk;
+    let exact = all
+        .iter()
+        .all(|s| ((s.q[m] - mm) - r * (s.q[k] - mk)).abs() <= STILL_TOLERANCE);
+    (exact && r.is_finite()).then_some(r)
 }
 
 /// Refuses a group of joint `k` (its usable samples) in which the joint never moves, or, for a
@@ -595,6 +629,46 @@ fn offset_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> S
     }
 }
 
+/// The fit residual, as a share of the points' spread, above which a group's points follow no
+/// one joint's motion (a measurement's noise and a robot's non-geometric error leave well under
+/// 1 %).
+const NOT_ONE_MOTION: f64 = 0.05;
+
+/// What helps an undetermined fit: a wider or denser sweep (or an offset, [`offset_advice`]),
+/// unless the points follow no one joint's motion ([`NOT_ONE_MOTION`]), where no sweep helps and
+/// the joint values do not match the points.
+fn sweep_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> String {
+    let n = input.points.len() as f64;
+    let mean = input.points.iter().sum::<Vector3<f64>>() / n;
+    let spread = (input
+        .points
+        .iter()
+        .map(|p| (p - mean).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    if !(fit.residual_rms_m > NOT_ONE_MOTION * spread && fit.residual_rms_m > 1e-3) {
+        return format!(
+            "sweep a wider range or take more samples{}",
+            offset_advice(robot, input, fit)
+        );
+    }
+    let k = input.k;
+    let name = &robot.movable(k).name;
+    let coupling = (0..robot.dof())
+        .find(|&m| robot.movable_parent(m) == Some(k))
+        .map(|m| {
+            let next = &robot.movable(m).name;
+            format!(" (e.g. --couple '{next}={next}+{name}' for a J3 measured from the horizontal, as on FANUC and ABB arms)")
+        })
+        .unwrap_or_default();
+    format!(
+        "but the points follow no one joint's motion: the fit residual is {} % of their spread ({} mm RMS), far beyond any measurement's noise, and no sweep helps: the joint values do not match the points. A controller that measures a joint from another gives its values through a coupling{coupling}; else check the joint columns and their units, and that the points are this robot's",
+        show((100.0 * fit.residual_rms_m / spread).round()),
+        show(spread * 1e3)
+    )
+}
+
 /// Refuses a fit whose axis direction or location its data cannot determine.
 fn check_determined(
     robot: &Robot,
@@ -612,13 +686,13 @@ fn check_determined(
             joint: joint.name.clone(),
             quantity: "direction",
             reason: format!(
-                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); sweep a wider range or take more samples{}",
+                "the sweep of {} over {} samples cannot determine the axis: {} {} (at most ±{}° is accepted); {}",
                 sweep(),
                 input.points.len(),
                 angle_text(fit.direction_sd_rad),
                 residual_text(fit),
                 show(MAX_DIRECTION_SD_RAD.to_degrees()),
-                offset_advice(robot, input, fit)
+                sweep_advice(robot, input, fit)
             ),
         });
     }
@@ -634,12 +708,12 @@ fn check_determined(
             joint: joint.name.clone(),
             quantity: "location",
             reason: format!(
-                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); sweep a wider range or take more samples{}",
+                "the sweep of {} over {} samples cannot locate the axis: {location} against a fit residual of {} mm RMS (at most ±{} mm is accepted); {}",
                 sweep(),
                 input.points.len(),
                 show(fit.residual_rms_m * 1e3),
                 show(MAX_LOCATION_SD_M * 1e3),
-                offset_advice(robot, input, fit)
+                sweep_advice(robot, input, fit)
             ),
         });
     }

@@ -210,6 +210,7 @@ impl Hold {
         MeasurementSet {
             samples,
             gravity_in_world: data.gravity_in_world,
+            coupled_joints: data.coupled_joints.clone(),
         }
     }
 

@@ -183,9 +183,10 @@ pub enum IdentifyError {
     )]
     TooFewAngles { joint: String, distinct: usize },
     #[error(
-        "group '{group}': joint '{joint}' comes after '{group}' but moves (sample {sample_a}: {}, sample {sample_b}: {}); joints after the calibrated one must stay fixed",
+        "group '{group}': joint '{joint}' comes after '{group}' but moves (sample {sample_a}: {}, sample {sample_b}: {}); {}",
         show(*.value_a),
-        show(*.value_b)
+        show(*.value_b),
+        later_joint_advice(group, joint, *.moves_with, *.coupled)
     )]
     LaterJointMoves {
         group: String,
@@ -194,6 +195,11 @@ pub enum IdentifyError {
         value_a: f64,
         sample_b: u64,
         value_b: f64,
+        /// The change of `joint` per change of `group`'s joint when it follows it exactly (a
+        /// controller's coupled joint).
+        moves_with: Option<f64>,
+        /// Whether the file gave `joint` through a coupling.
+        coupled: bool,
     },
     #[error(
         "group '{joint}': {} lies {} mm from {joint}'s axis (the fitted radius, within three times the fit residual of {} mm RMS; the points spread {} mm RMS about their mean), where no sweep helps: give {to_move} an offset of at least {} mm across it, or use the refined method, which identifies what the data determine and names the rest (or, if the point is not on the axis, the joint values do not match the points)",
@@ -340,6 +346,44 @@ impl IdentifyError {
             self,
             IdentifyError::PointOnAxis { .. } | IdentifyError::NoEnd { .. }
         )
+    }
+
+    /// Whether the point method refused a group's shape rather than the data: a later joint
+    /// moving that the file gave through a coupling (the controller's sweep moves it), too few
+    /// usable samples or values, a joint that never moves (a later joint moving uncoupled may be
+    /// a coupling the user did not state, which no start mends). The refining methods then start from the nominal placed by a
+    /// rigid fit and use every row.
+    pub fn group_shape_only(&self) -> bool {
+        match self {
+            IdentifyError::LaterJointMoves { coupled, .. } => *coupled,
+            IdentifyError::TooFewSamples { .. }
+            | IdentifyError::TooFewAngles { .. }
+            | IdentifyError::NeverMoves { .. } => true,
+            other => other.sweep_cannot_help(),
+        }
+    }
+}
+
+/// The advice of [`IdentifyError::LaterJointMoves`]: the coupling a joint that follows the
+/// swept one exactly asks for, or what the methods need.
+fn later_joint_advice(group: &str, joint: &str, moves_with: Option<f64>, coupled: bool) -> String {
+    match (moves_with, coupled) {
+        (Some(_), true) => format!(
+            "with its coupling, the controller's sweep of '{group}' moves the URDF's '{joint}' too: the point method needs sweeps of one URDF joint; the refined and compensated methods take any configurations"
+        ),
+        (Some(r), false) => {
+            let c = -r;
+            let term = match c {
+                c if (c - 1.0).abs() < 1e-6 => format!("+{group}"),
+                c if (c + 1.0).abs() < 1e-6 => format!("-{group}"),
+                c => format!("{:+}*{group}", crate::check::show(c).parse::<f64>().unwrap_or(c)),
+            };
+            format!(
+                "it follows '{group}' exactly ({} per unit of '{group}'): if the controller measures '{joint}' from another link (J3 from the horizontal, as on FANUC and ABB arms), the file holds the controller's values: give rig identify the coupling, --couple '{joint}={joint}{term}'; if both joints really moved, only the refined and compensated methods can use the rows",
+                show(r)
+            )
+        }
+        (None, _) => "joints after the calibrated one must stay fixed (rows where several joints move are group 'pose', for the refined and compensated methods)".to_string(),
     }
 }
 

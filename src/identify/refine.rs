@@ -258,8 +258,9 @@ fn refine_within(
 }
 
 /// Where a refining method starts: Method-I's model when every movable joint has its
-/// calibration group or the data hold no `pose` rows, unless no sweep can give a joint's circle
-/// ([`IdentifyError::sweep_cannot_help`]); else (arbitrary configurations) the nominal
+/// calibration group or the data hold no `pose` rows, unless a group cannot serve as its sweep
+/// ([`IdentifyError::group_shape_only`]: no sweep can give the joint's circle, too few usable
+/// samples, a coupled joint moving with the swept one); else (arbitrary configurations) the nominal
 /// model placed in the measurement frame by the rigid motion that best maps its end
 /// points at the calibration configurations onto the measured ones (docs/MATH.md §7).
 pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
@@ -267,9 +268,10 @@ pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, Ide
     let poses = data.samples.iter().any(|s| s.group == Group::Pose);
     if every_group || !poses {
         return match point_method(robot, data) {
-            // A joint whose circle no sweep gives (a target on its axis) leaves the
-            // refinement to identify what the rows determine.
-            Err(e) if e.sweep_cannot_help() => placed_nominal(robot, data).map_err(|_| e),
+            // A joint whose circle no sweep gives (a target on its axis), or a group the point
+            // method cannot use as a sweep, leaves the refinement to identify what the rows
+            // determine.
+            Err(e) if e.group_shape_only() => placed_nominal(robot, data).map_err(|_| e),
             other => other,
         };
     }

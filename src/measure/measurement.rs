@@ -179,6 +179,10 @@ pub struct MeasurementSet {
     /// rig's physics): the compensated method takes its loads with it.
     #[serde(default)]
     pub gravity_in_world: Option<Vector3<f64>>,
+    /// The URDF joints whose values the file gave through a coupling (`--couple`): the
+    /// identifiers' advice on a joint that moves with another takes them as stated.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub coupled_joints: Vec<String>,
 }
 
 /// Smallest magnitude of a stated gravity, m/s² (1: a unit vector is refused as a direction

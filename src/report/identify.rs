@@ -37,6 +37,8 @@ pub struct IdentifyOutcome {
     pub truth: Option<(String, TruthScore)>,
     /// Every measured point against the identified model's prediction, when it can predict them.
     pub residuals: Option<Vec<crate::score::RowResidual>>,
+    /// The couplings the file's joint values were read through (`--couple`), written out.
+    pub couplings: Vec<String>,
 }
 
 /// The files written by [`write_files`].
@@ -53,6 +55,10 @@ struct ModelJson<'a> {
     robot: &'a str,
     method: &'static str,
     data: &'a str,
+    /// The couplings the file's joint values were read through: the URDF joint values the
+    /// model takes are these combinations of the controller's.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    couplings: &'a [String],
     model: &'a CpcModel,
     fits: &'a [JointFit],
     invariants: &'a [InvariantComparison],
@@ -86,6 +92,7 @@ pub fn write_files(
         robot: nominal.name(),
         method: outcome.method.name(),
         data: &outcome.data_file,
+        couplings: &outcome.couplings,
         model: &id.model,
         fits: &id.fits,
         invariants: &outcome.invariants,
@@ -143,6 +150,13 @@ pub fn text(
         n_cal,
         data.group(Group::Test).count()
     );
+    if !outcome.couplings.is_empty() {
+        let _ = writeln!(
+            out,
+            "couplings: {} (the URDF's joint values from the file's)\n",
+            outcome.couplings.join("; ")
+        );
+    }
     out.push_str(&fits_table(nominal, &outcome.identification));
     out.push_str(&held_lines(&outcome.identification.held));
     if let Some(r) = &outcome.refinement {
@@ -225,7 +239,7 @@ fn kind_name(nominal: &Robot, fit: &JointFit) -> &'static str {
 /// in the measurement frame at home.
 pub fn fits_table(nominal: &Robot, id: &Identification) -> String {
     if id.fits.is_empty() {
-        return "no joint-by-joint fits: the refinement started from the nominal robot placed in the measurement frame by a rigid fit of its end points (the data have pose rows and not every joint's group, or no sweep gives some joint's circle: a target on its axis)\n".to_string();
+        return "no joint-by-joint fits: the refinement started from the nominal robot placed in the measurement frame by a rigid fit of its end points (the data have pose rows and not every joint's group, a group the point method cannot use as a sweep: too few usable samples or values, a coupled joint moving with the swept one, or no sweep gives some joint's circle: a target on its axis)\n".to_string();
     }
     let home = nominal.home();
     let kinds: Vec<&str> = id.fits.iter().map(|f| kind_name(nominal, f)).collect();

@@ -5,7 +5,7 @@
 use nalgebra::{Isometry3, Vector3};
 use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
 use rig::measure::instrument::Instrument;
-use rig::measure::measurement::{FileFormat, Layout, MeasurementSet, ReadOptions};
+use rig::measure::measurement::{FileFormat, Group, Layout, MeasurementSet, ReadOptions};
 use rig::measure::tracker::Tracker;
 use rig::model::coupling::Couplings;
 use rig::model::target::Target;
@@ -36,7 +36,11 @@ pub fn three_reflectors() -> Vec<Target> {
 /// The shipped arm measured by the tracker at three reflectors (`seed`, the tracker's noise
 /// when `noisy`).
 pub fn arm_with_reflectors(seed: u64, noisy: bool) -> SynthProblem {
-    let mut tracker = Tracker::default();
+    // Reflectors seen from every configuration of the sweeps (85° acceptance).
+    let mut tracker = Tracker {
+        acceptance_rad: 85f64.to_radians(),
+        ..Tracker::default()
+    };
     if !noisy {
         tracker.range_noise_m = 0.0;
         tracker.range_noise_per_m = 0.0;
@@ -48,6 +52,7 @@ pub fn arm_with_reflectors(seed: u64, noisy: bool) -> SynthProblem {
         targets: three_reflectors(),
         samples_per_joint: 8,
         test_samples: 12,
+        range_fraction: 0.5,
         ..SynthSpec::default()
     };
     synthesize(&common::robot("arm6"), &spec).unwrap()
@@ -170,4 +175,111 @@ fn a_wide_file_without_group_and_sample_is_pose_rows_and_an_empty_end_is_unmeasu
     );
     let cov = text.replace("smr2_z\n", "smr2_z,qw,qx,qy,qz\n");
     assert!(err(&cov).contains("positions only"), "{}", err(&cov));
+}
+
+/// The problem's data as a controller sweeping its own joints one by one would give them: in
+/// each joint's group the controller's other values stay at home, so the URDF's coupled joints
+/// move with the swept one; every point the true robot's, noise-free.
+pub fn controller_sweeps(problem: &SynthProblem, couplings: &Couplings) -> MeasurementSet {
+    let mut data = problem.data.clone();
+    for s in data.samples.iter_mut().filter(|s| s.group != Group::Test) {
+        // The plan's values taken as the controller's.
+        s.q = couplings.urdf_from_file(&s.q);
+        let points = problem.truth_model.end_points(&s.q);
+        for p in &mut s.points {
+            let name = &problem.nominal.link(p.end).name;
+            let e = problem.truth_model.end_index(name).unwrap();
+            p.point_in_world = points[e];
+        }
+    }
+    data
+}
+
+#[test]
+fn controller_sweeps_of_a_coupled_arm_with_reflectors_given_without_offsets_identify_exactly() {
+    let problem = arm_with_reflectors(4, false);
+    let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+    let data = controller_sweeps(&problem, &couplings);
+    // The export a user has, read as rig identify reads it: the reflectors at the flange's
+    // frame (offsets unknown), the coupling stated.
+    let exported = SynthProblem {
+        data,
+        ..problem.clone()
+    };
+    let text = export(&exported, &couplings);
+    let targets: Vec<Target> = (three_reflectors().into_iter())
+        .map(|t| Target {
+            link_from_target: None,
+            ..t
+        })
+        .collect();
+    let nominal = rig::model::target::attach(&common::robot("arm6"), &targets)
+        .unwrap()
+        .0;
+    let options = ReadOptions {
+        couplings,
+        ..ReadOptions::default()
+    };
+    let data =
+        MeasurementSet::from_reader_with(&text[..], "export.csv", &nominal, &options).unwrap();
+    let point = rig::identify::point_method(&nominal, &data)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        point.contains("with its coupling, the controller's sweep of 'shoulder_lift' moves the URDF's 'elbow' too"),
+        "{point}"
+    );
+    let (id, report) = rig::identify::refine::refined_method(&nominal, &data).unwrap();
+    assert!(report.undetermined.is_empty(), "{:?}", report.undetermined);
+    let score = problem.score(&id.model);
+    assert!(
+        score.position.max_m * 1e3 < 1e-9,
+        "{} mm",
+        score.position.max_m * 1e3
+    );
+}
+
+#[test]
+fn controller_values_read_without_their_coupling_name_the_coupling() {
+    let problem = arm_with_reflectors(5, false);
+    let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+    // The plan's sweeps of the URDF's joints, exported in the controller's values, read as if
+    // they were the URDF's.
+    let text = export(&problem, &couplings);
+    let data = MeasurementSet::from_reader(&text[..], "export.csv", &problem.nominal).unwrap();
+    for e in [
+        rig::identify::point_method(&problem.nominal, &data).unwrap_err(),
+        rig::identify::refine::refined_method(&problem.nominal, &data).unwrap_err(),
+    ] {
+        let e = e.to_string();
+        assert!(
+            e.contains("joint 'elbow' comes after 'shoulder_lift' but moves")
+                && e.contains(
+                    "it follows 'shoulder_lift' exactly (-1 per unit of 'shoulder_lift')"
+                )
+                && e.contains("--couple 'elbow=elbow+shoulder_lift'"),
+            "{e}"
+        );
+    }
+    // The controller's own sweeps read uncoupled: each group is clean, but no model fits.
+    let sweeps = controller_sweeps(&problem, &couplings);
+    let exported = SynthProblem {
+        data: sweeps,
+        ..problem.clone()
+    };
+    let text = export(&exported, &couplings);
+    let data = MeasurementSet::from_reader(&text[..], "export.csv", &problem.nominal).unwrap();
+    for e in [
+        rig::identify::point_method(&problem.nominal, &data).unwrap_err(),
+        rig::identify::refine::refined_method(&problem.nominal, &data).unwrap_err(),
+    ] {
+        let e = e.to_string();
+        assert!(
+            e.starts_with("group 'shoulder_lift': the sweep of")
+                && e.contains("the points follow no one joint's motion")
+                && e.contains("--couple 'elbow=elbow+shoulder_lift'")
+                && !e.contains("sweep a wider range"),
+            "{e}"
+        );
+    }
 }

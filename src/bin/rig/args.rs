@@ -216,6 +216,12 @@ pub struct SimArgs {
     /// (home at first). Repeatable: the configurations are visited in order.
     #[arg(long, value_name = "NAME=VALUE,...", required = true)]
     pub q: Vec<String>,
+    /// A joint coupling (repeatable): `NAME=EXPR`, the URDF joint's value as a linear
+    /// combination of the controller's (--q's) values, e.g. `joint_3=joint_3+joint_2` for
+    /// an arm whose controller measures J3 from the horizontal; joints not named are the
+    /// controller's values themselves.
+    #[arg(long = "couple", value_name = "NAME=EXPR")]
+    pub couplings: Vec<String>,
 }
 
 /// The identification method of `rig identify`.
@@ -278,6 +284,12 @@ pub struct IdentifyArgs {
     /// Every point's noise, mm (one standard deviation per coordinate).
     #[arg(long, value_name = "MM")]
     pub noise_mm: Option<f64>,
+    /// A joint coupling (repeatable): `NAME=EXPR`, the URDF joint's value as a linear
+    /// combination of the controller's (the file's) values, e.g. `joint_3=joint_3+joint_2` for
+    /// an arm whose controller measures J3 from the horizontal; joints not named are the
+    /// controller's values themselves.
+    #[arg(long = "couple", value_name = "NAME=EXPR")]
+    pub couplings: Vec<String>,
 }
 
 /// How `rig synth` measures the plate points.
@@ -357,6 +369,34 @@ pub struct SynthArgs {
     /// ROS_PACKAGE_PATH), which hide targets from --camera and --tracker; `ignore`: skip them.
     #[arg(long, value_enum, default_value_t = MeshesArg::Load)]
     pub meshes: MeshesArg,
+    /// A joint coupling (repeatable): `NAME=EXPR`, the URDF joint's value as a linear
+    /// combination of the controller's (the file's) values, written in the file, e.g. `joint_3=joint_3+joint_2` for
+    /// an arm whose controller measures J3 from the horizontal; joints not named are the
+    /// controller's values themselves.
+    #[arg(long = "couple", value_name = "NAME=EXPR")]
+    pub couplings: Vec<String>,
+    /// `long`: one row per measured point; `wide`: one row per configuration with END_x,
+    /// END_y, END_z for every end, as tracker software exports (positions only).
+    #[arg(long, value_enum, default_value_t = LayoutArg::Long)]
+    pub layout: LayoutArg,
+    /// `si`: metres and radians; `mm-deg`: points in mm (`x_mm`), revolute joints in degrees
+    /// (`NAME_deg`), prismatic ones in mm (`NAME_mm`).
+    #[arg(long, value_enum, default_value_t = UnitsArg::Si)]
+    pub units: UnitsArg,
+}
+
+/// The layout of `rig synth`'s file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LayoutArg {
+    Long,
+    Wide,
+}
+
+/// The units of `rig synth`'s file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum UnitsArg {
+    Si,
+    MmDeg,
 }
 
 /// Whether `rig synth` reads the robot's meshes.

@@ -11,7 +11,8 @@ use crate::args::IdentifyArgs;
 use crate::load;
 use rig::experiment::scenario::Method;
 use rig::identify::Identification;
-use rig::measure::measurement::{Group, MeasurementSet};
+use rig::measure::measurement::{Group, MeasurementSet, ReadOptions};
+use rig::model::coupling::Couplings;
 use rig::model::cpc::CpcModel;
 use rig::model::robot::{LinkIndex, Robot};
 use rig::report::identify::IdentifyOutcome;
@@ -58,7 +59,8 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
     }
     let nominal = with_targets(load::urdf(&args.urdf)?, &args.targets)?;
     let method = Method::from(args.method);
-    let mut data = read_data(&args.data, &nominal, method)?;
+    let couplings = load::couplings(&args.couplings, &nominal)?;
+    let mut data = read_data(&args.data, &nominal, method, &couplings)?;
     with_noise(&mut data, args)?;
     let (identification, refinement) =
         rig::identify::run(method, &nominal, &data).with_context(|| {
@@ -95,6 +97,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         test,
         truth,
         residuals,
+        couplings: couplings.texts(),
     };
     let written = (args.out.as_deref())
         .map(|dir| rig::report::identify::write_files(dir, &nominal, &outcome, &calibrated))
@@ -108,8 +111,17 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
 }
 
 /// The measurement file, which must have what `method` needs.
-fn read_data(path: &Path, nominal: &Robot, method: Method) -> Result<MeasurementSet> {
-    let data = MeasurementSet::read_csv(path, nominal)?;
+fn read_data(
+    path: &Path,
+    nominal: &Robot,
+    method: Method,
+    couplings: &Couplings,
+) -> Result<MeasurementSet> {
+    let options = ReadOptions {
+        couplings: couplings.clone(),
+        ..ReadOptions::default()
+    };
+    let data = MeasurementSet::read_csv_with(path, nominal, &options)?;
     if method.needs_orientation() && !data.has_orientation() {
         bail!(
             "{}: method '{}' needs the plate orientation columns qw, qx, qy, qz on every row",

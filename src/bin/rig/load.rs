@@ -169,3 +169,9 @@ pub fn target(text: &str) -> Result<Target> {
         link_from_target,
     })
 }
+
+/// The `--couple NAME=EXPR` flags for `robot` (none: no coupling).
+pub fn couplings(texts: &[String], robot: &Robot) -> Result<rig::model::coupling::Couplings> {
+    rig::model::coupling::Couplings::parse(texts, robot)
+        .map_err(|e| anyhow::anyhow!("--couple: {e}"))
+}

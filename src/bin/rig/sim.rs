@@ -12,6 +12,7 @@ use anyhow::{Context, Result, bail};
 use crate::args::{PresetArg, SimArgs};
 use crate::load;
 use rig::check;
+use rig::model::coupling::Couplings;
 use rig::model::robot::{Motion, Robot};
 use rig::physics::{PhysicalRobot, SimSettings};
 use rig::report::sim::{SimMove, SimRun};
@@ -28,7 +29,8 @@ pub fn run(args: &SimArgs) -> Result<String> {
             robot.name()
         );
     }
-    let configs = configurations(&robot, &args.q, "--q")?;
+    let couplings = load::couplings(&args.couplings, &robot)?;
+    let configs = configurations(&robot, &args.q, "--q", &couplings)?;
     let start = Instant::now();
     let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default())?;
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -160,28 +162,83 @@ fn link_compliance(robot: &Robot, spec: &str) -> Result<LinkCompliance> {
     })
 }
 
-/// The configurations of the `flag` flags (`NAME=VALUE,...`): each starts from the one before
-/// (home at first).
-pub(crate) fn configurations(robot: &Robot, specs: &[String], flag: &str) -> Result<Vec<Vec<f64>>> {
+/// The configurations of the `flag` flags (`NAME=VALUE,...`), in the URDF's joint values: each
+/// starts from the one before (home at first). With `couplings` the values named are the
+/// controller's, and the URDF's they give are checked against the limits.
+pub(crate) fn configurations(
+    robot: &Robot,
+    specs: &[String],
+    flag: &str,
+    couplings: &Couplings,
+) -> Result<Vec<Vec<f64>>> {
+    if couplings.is_empty() {
+        return uncoupled_configurations(robot, specs, flag);
+    }
+    let mut configs = Vec::new();
+    let mut file_q = couplings.file_from_urdf(&robot.home());
+    for spec in specs {
+        for (m, value) in named_values(robot, spec, flag)? {
+            let joint = robot.movable(m);
+            file_q[m] = parse_joint_value(
+                value,
+                joint.kind.as_str(),
+                robot.movable_motion(m),
+                &joint.name,
+            )?;
+        }
+        let q = couplings.urdf_from_file(&file_q);
+        for (m, &v) in q.iter().enumerate() {
+            let joint = robot.movable(m);
+            let range = joint.range();
+            if !range.contains(v) {
+                let show = |x: f64| match robot.movable_motion(m) {
+                    Motion::Rotary => format!("{}deg", check::show(x.to_degrees())),
+                    Motion::Linear => format!("{}mm", check::show(x * 1e3)),
+                };
+                bail!(
+                    "{flag} '{spec}': joint '{}' would be at {} (by the coupling {}), outside its limits [{}, {}]",
+                    joint.name,
+                    show(v),
+                    couplings.of_joint(m).unwrap_or_else(|| joint.name.clone()),
+                    show(range.lower),
+                    show(range.upper)
+                );
+            }
+        }
+        configs.push(q);
+    }
+    Ok(configs)
+}
+
+/// Each `NAME=VALUE` of `spec`: the movable joint and its value's text, each joint once.
+fn named_values<'a>(robot: &Robot, spec: &'a str, flag: &str) -> Result<Vec<(usize, &'a str)>> {
+    let mut named = Vec::new();
+    for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
+        let (name, value) = item
+            .split_once('=')
+            .with_context(|| format!("{flag} '{item}': expected NAME=VALUE"))?;
+        let name = name.trim();
+        let m = robot.movable_index_by_name(name).with_context(|| {
+            format!(
+                "{flag}: '{name}' is not a movable joint of '{}' ({})",
+                robot.name(),
+                robot.movable_names().join(", ")
+            )
+        })?;
+        if named.iter().any(|&(n, _)| n == m) {
+            bail!("{flag} '{spec}': joint '{name}' is given twice");
+        }
+        named.push((m, value));
+    }
+    Ok(named)
+}
+
+/// [`configurations`] without couplings: each value checked against its joint's limits.
+fn uncoupled_configurations(robot: &Robot, specs: &[String], flag: &str) -> Result<Vec<Vec<f64>>> {
     let mut configs = Vec::new();
     let mut q = robot.home();
     for spec in specs {
-        let mut named = vec![false; robot.dof()];
-        for item in spec.split(',').filter(|s| !s.trim().is_empty()) {
-            let (name, value) = item
-                .split_once('=')
-                .with_context(|| format!("{flag} '{item}': expected NAME=VALUE"))?;
-            let name = name.trim();
-            let m = robot.movable_index_by_name(name).with_context(|| {
-                format!(
-                    "{flag}: '{name}' is not a movable joint of '{}' ({})",
-                    robot.name(),
-                    robot.movable_names().join(", ")
-                )
-            })?;
-            if std::mem::replace(&mut named[m], true) {
-                bail!("{flag} '{spec}': joint '{name}' is given twice");
-            }
+        for (m, value) in named_values(robot, spec, flag)? {
             q[m] = joint_value(robot, m, value, flag)?;
         }
         configs.push(q.clone());

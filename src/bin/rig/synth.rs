@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 
-use crate::args::{CameraArg, MeshesArg, SynthArgs};
+use crate::args::{CameraArg, LayoutArg, MeshesArg, SynthArgs, UnitsArg};
 use crate::load;
 use rig::experiment::synth::{SynthProblem, SynthSpec, synthesize};
 use rig::measure::instrument::Instrument;
+use rig::measure::measurement::{FileFormat, Layout};
 use rig::measure::observe::{MeasurementSystem, ObservationModel};
 use rig::measure::render::RenderSettings;
 use rig::measure::tracker::Tracker;
@@ -36,9 +37,10 @@ pub fn run(args: &SynthArgs) -> Result<String> {
     }
     rig::report::output::check_destinations(&outputs, std::slice::from_ref(&args.urdf))?;
     let nominal = load::urdf_with_meshes(&args.urdf, args.meshes == MeshesArg::Load)?;
+    let couplings = load::couplings(&args.couplings, &nominal)?;
     if let Some(home) = &args.home {
         let mut configs =
-            crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home")?;
+            crate::sim::configurations(&nominal, std::slice::from_ref(home), "--home", &couplings)?;
         spec.home = configs.pop();
     }
     if let Err(msg) = spec.validate() {
@@ -61,8 +63,24 @@ pub fn run(args: &SynthArgs) -> Result<String> {
         rig::experiment::synth::SynthError::Target(t) => anyhow::anyhow!("--target: {t}"),
         other => other.into(),
     })?;
-    let (truth_path, nominal_path) = write_files(args, &problem, nominal.links().len())?;
+    let format = FileFormat {
+        layout: match args.layout {
+            LayoutArg::Long => Layout::Long,
+            LayoutArg::Wide => Layout::Wide,
+        },
+        millimetres_degrees: args.units == UnitsArg::MmDeg,
+        couplings,
+    };
+    if format.layout == Layout::Wide
+        && matches!(args.camera, CameraArg::Gaussian | CameraArg::Render)
+    {
+        bail!(
+            "--layout wide carries positions only, and the camera measures plates with their orientations: use --layout long, or --camera tracker or none"
+        );
+    }
+    let (truth_path, nominal_path) = write_files(args, &problem, nominal.links().len(), &format)?;
     let mut line = summary_line(args, &spec, &nominal, &problem, &truth_path);
+    line.push_str(&format_line(&format, &problem));
     if let Some(p) = nominal_path {
         line.push_str(&format!(
             "and the nominal robot with its targets {} (the URDF to identify it with)
@@ -147,9 +165,12 @@ fn write_files(
     args: &SynthArgs,
     problem: &SynthProblem,
     given_links: usize,
+    format: &FileFormat,
 ) -> Result<(PathBuf, Option<PathBuf>)> {
     let mut csv = Vec::new();
-    problem.data.write_csv(&mut csv, &problem.truth)?;
+    problem
+        .data
+        .write_csv_as(&mut csv, &problem.truth, format)?;
     let OutputPaths {
         truth: truth_path,
         nominal,
@@ -169,6 +190,39 @@ fn write_files(
     }
     files.commit()?;
     Ok((truth_path, nominal_path))
+}
+
+/// How the file is written, when not the default: layout, units, couplings.
+fn format_line(format: &FileFormat, problem: &SynthProblem) -> String {
+    let mut parts = Vec::new();
+    if format.layout == Layout::Wide {
+        let covariances = match problem.data.has_covariance() {
+            true => ", no covariances: rig identify --tracker (or --noise-mm) gives them",
+            false => "",
+        };
+        parts.push(format!(
+            "wide layout (one row per configuration, positions only{covariances})"
+        ));
+    }
+    if format.millimetres_degrees {
+        parts.push("points in mm, revolute joints in degrees, prismatic ones in mm".to_string());
+    }
+    if !format.couplings.is_empty() {
+        parts.push(format!(
+            "joint values the controller's: read them with --couple {}",
+            format
+                .couplings
+                .texts()
+                .iter()
+                .map(|t| format!("'{}'", t.replace(' ', "")))
+                .collect::<Vec<_>>()
+                .join(" --couple ")
+        ));
+    }
+    match parts.is_empty() {
+        true => String::new(),
+        false => format!("the file: {}\n", parts.join("; ")),
+    }
 }
 
 /// What `rig synth` prints: the files written and what they hold.

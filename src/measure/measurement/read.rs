@@ -153,9 +153,14 @@ impl MeasurementSet {
                 source_name: source_name.to_string(),
             });
         }
+        let names = robot.movable_names();
         Ok(MeasurementSet {
             samples: set.samples,
             gravity_in_world: gravity.map(|(g, _)| g),
+            coupled_joints: (0..robot.dof())
+                .filter(|&m| options.couplings.of_joint(m).is_some())
+                .map(|m| names[m].to_string())
+                .collect(),
         })
     }
 }
