@@ -2,6 +2,7 @@
 //!
 //! * [`robot`]: the validated kinematic tree ([`robot::Robot`]) every stage reads.
 //! * [`urdf`]: the URDF boundary, the only place that sees `urdf-rs` and `quick-xml`.
+//! * [`base_frame`]: a calibrated robot in its own base frame, and its corrections to the nominal.
 //! * [`coupling`]: joint couplings, the controller's joint values as the URDF's (and back).
 //! * [`cpc`]: the identifier's CPC model, its forward kinematics and the exact conversion from
 //!   and to a `Robot` (docs/MATH.md §1).
@@ -13,6 +14,7 @@
 //!   `mesh-loader`.
 //! * [`target`]: what is measured on a robot (targets as end links) and the default ends.
 
+pub mod base_frame;
 pub mod coupling;
 pub mod cpc;
 pub mod geometry;

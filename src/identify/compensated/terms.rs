@@ -5,13 +5,13 @@
 use std::fmt;
 
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::IDENTIFIABLE_INDEPENDENCE;
 use crate::model::robot::Motion;
 
 /// One identified non-geometric quantity, or why the data cannot determine it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Term {
     /// The value (SI) and its standard error from the fit's covariance.
@@ -42,7 +42,7 @@ pub enum TermBound {
 
 /// A joint's identified servo compliance and backlash (`T` = [`Term`]), or what the bound
 /// predicts of them (`T` = [`TermBound`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointCompensation<T = Term> {
     pub joint: String,
     /// Rotary (rad, N·m) or linear (m, N); `rotary` (true or false) in reports.
@@ -68,7 +68,7 @@ impl JointCompensation {
 }
 
 /// A link's identified compliance about its own x, y and z axes, rad/(N·m).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinkCompensation<T = Term> {
     pub link: String,
     pub compliance: [T; 3],
@@ -76,7 +76,7 @@ pub struct LinkCompensation<T = Term> {
 
 /// The identified non-geometric model that goes with a CPC model (`T` = [`Term`]), or what
 /// the bound predicts of it (`T` = [`TermBound`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Compensation<T = Term> {
     /// Gravity in the measurement frame, m/s², that the loads were taken under on the model's
     /// geometry, as the data state it; `None`: the data state none, and the loads are the
@@ -119,6 +119,9 @@ pub enum Unidentifiable {
     /// The term moves no measured point: every point it could move lies on its joint's axis
     /// (or at its bending link's root), within [`LEVER_FLOOR_M`](super::LEVER_FLOOR_M).
     MovesNoPoint,
+    /// A reason as a stored report states it, read back (`rig predict`'s model.json) where it is
+    /// none of the other causes' texts.
+    Stated(String),
 }
 
 impl fmt::Display for Unidentifiable {
@@ -155,6 +158,7 @@ impl fmt::Display for Unidentifiable {
                 )
             }
             Unidentifiable::NotModelled => f.write_str("not modelled"),
+            Unidentifiable::Stated(text) => f.write_str(text),
             Unidentifiable::MovesNoPoint => f.write_str(
                 "it moves no measured point: every point it could move lies on its joint's axis (or at its link's root)",
             ),
@@ -166,6 +170,27 @@ impl Serialize for Unidentifiable {
     /// As its text, as the reports give it.
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         serializer.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Unidentifiable {
+    /// From its text: the cause whose text it is, else [`Unidentifiable::Stated`].
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        let causes = [
+            Unidentifiable::NoKnownSide,
+            Unidentifiable::SameSide { positive: true },
+            Unidentifiable::SameSide { positive: false },
+            Unidentifiable::NoLoad,
+            Unidentifiable::LeanOnly,
+            Unidentifiable::SameLoad,
+            Unidentifiable::NotModelled,
+            Unidentifiable::MovesNoPoint,
+        ];
+        Ok(causes
+            .into_iter()
+            .find(|c| c.to_string() == text)
+            .unwrap_or(Unidentifiable::Stated(text)))
     }
 }
 

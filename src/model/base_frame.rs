@@ -1,0 +1,203 @@
+//! A calibrated robot in its own base frame, as a controller takes it (docs/guide/deploy.md):
+//! the nominal's joint origins with corrections, and the measurement frame's pose beside it.
+//!
+//! [`crate::model::cpc::CpcModel::to_robot`] roots the calibrated robot at the measurement
+//! frame: exact kinematics, but every origin up to the first moving link holds where the robot
+//! stood. [`in_base_frame`] moves that pose out into `measurement_from_base`, chosen so that
+//! the links up to the first movable joint's child are the nominal's: joint 1 keeps its nominal
+//! origin and every correction sits in the joints after it (the base's yaw about joint 1 and
+//! joint 1's encoder offset cannot be told apart; the base takes both). [`corrections`] lists
+//! each joint's origin against the nominal's (ROS `robot_calibration` style).
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use serde::Serialize;
+
+use crate::model::robot::{LinkIndex, Robot, RobotError};
+
+/// A calibrated robot in its base frame and where that frame stands in the measurement frame.
+#[derive(Debug, Clone)]
+pub struct InBaseFrame {
+    /// Rooted at the nominal's root link, its forward kinematics the calibrated robot's moved by
+    /// `measurement_from_base⁻¹`.
+    pub robot: Robot,
+    pub measurement_from_base: Isometry3<f64>,
+}
+
+/// `calibrated` (rooted at the measurement frame, as `CpcModel::to_robot` makes it from
+/// `nominal`) in the base frame of `nominal`; a robot without movable joints stays as it is.
+pub fn in_base_frame(calibrated: &Robot, nominal: &Robot) -> Result<InBaseFrame, RobotError> {
+    if calibrated.dof() == 0 || nominal.dof() != calibrated.dof() {
+        return Ok(InBaseFrame {
+            robot: calibrated.clone(),
+            measurement_from_base: Isometry3::identity(),
+        });
+    }
+    let zero = vec![0.0; calibrated.dof()];
+    let measured = calibrated.root_from_links(&zero);
+    let drawn = nominal.root_from_links(&zero);
+    let (_, first_child) = calibrated.joint_links(calibrated.movable_joint(0));
+    let measured_first = measured[first_child] * gauge(calibrated, nominal, &measured, &drawn);
+    let measurement_from_base = measured_first * drawn[first_child].inverse();
+    let base_only = base_links(calibrated, first_child);
+    // The first moving link takes the gauge's frame (the nominal's pose in the base frame);
+    // every link after it keeps its measured pose.
+    let base_from_link: Vec<Isometry3<f64>> = (0..measured.len())
+        .map(|l| match base_only[l] || l == first_child.get() {
+            true => drawn[l],
+            false => measurement_from_base.inverse() * measured[l],
+        })
+        .collect();
+    let base_from_link = slid_along_axes(calibrated, nominal, base_from_link);
+    let mut joints = calibrated.joints().to_vec();
+    for &j in calibrated.joint_order() {
+        let (p, c) = calibrated.joint_links(j);
+        // At zero every joint's motion is the identity: its origin is the child's pose.
+        joints[j.get()].parent_from_joint = base_from_link[p].inverse() * base_from_link[c];
+    }
+    let robot = Robot::new(
+        calibrated.name(),
+        calibrated.links().to_vec(),
+        joints,
+        calibrated.materials().to_vec(),
+    )?;
+    Ok(InBaseFrame {
+        robot,
+        measurement_from_base,
+    })
+}
+
+/// The pose, in the calibrated first moving link's frame, that link takes in the base frame: its
+/// turn about joint 1's axis and shift along it (anywhere, for a prismatic joint 1), which no
+/// measurement tells from the base's pose and joint 1's zero (they commute with joint 1's
+/// motion), chosen so that the next movable joint's origin is nearest the nominal's. The
+/// identity when no movable joint follows.
+fn gauge(
+    calibrated: &Robot,
+    nominal: &Robot,
+    measured: &[Isometry3<f64>],
+    drawn: &[Isometry3<f64>],
+) -> Isometry3<f64> {
+    let first = calibrated.joint(calibrated.movable_joint(0));
+    let (_, c1) = calibrated.joint_links(calibrated.movable_joint(0));
+    let (Some(next), Some(axis)) = (
+        (1..calibrated.dof()).find(|&m| calibrated.movable_parent(m) == Some(0)),
+        first.kind.axis(),
+    ) else {
+        return Isometry3::identity();
+    };
+    let (_, c2) = calibrated.joint_links(calibrated.movable_joint(next));
+    let (_, n2) = nominal.joint_links(nominal.movable_joint(next));
+    let (_, n1) = nominal.joint_links(nominal.movable_joint(0));
+    // What the first link's frame would have to be turned and moved by for the next joint's
+    // origin to be exactly nominal; of it, the part joint 1's gauge can take.
+    let wanted =
+        measured[c1].inverse() * measured[c2] * (drawn[n1].inverse() * drawn[n2]).inverse();
+    let angle = twist_about(&wanted.rotation, &axis);
+    let shift = wanted.translation.vector;
+    let shift = match first.kind.is_rotary() {
+        true => axis.into_inner() * shift.dot(&axis),
+        false => shift,
+    };
+    Isometry3::from_parts(shift.into(), UnitQuaternion::from_axis_angle(&axis, angle))
+}
+
+/// `base_from_link` with every movable joint after the first slid along its own axis (a
+/// revolute joint's origin anywhere on its axis, a prismatic one's anywhere: neither is seen in
+/// any measurement) to the point nearest its nominal origin, each joint's child link frame
+/// moved with it and every other link kept.
+fn slid_along_axes(
+    calibrated: &Robot,
+    nominal: &Robot,
+    mut base_from_link: Vec<Isometry3<f64>>,
+) -> Vec<Isometry3<f64>> {
+    for m in 1..calibrated.dof() {
+        let j = calibrated.movable_joint(m);
+        let joint = calibrated.joint(j);
+        let Some(axis) = joint.kind.axis() else {
+            continue;
+        };
+        let (p, c) = calibrated.joint_links(j);
+        let origin = base_from_link[p].inverse() * base_from_link[c];
+        let drawn = nominal.joint(nominal.movable_joint(m)).parent_from_joint;
+        let towards = drawn.translation.vector - origin.translation.vector;
+        let along = origin.rotation * axis.into_inner();
+        let shift = match joint.kind.is_rotary() {
+            true => along * towards.dot(&along),
+            false => towards,
+        };
+        // The shift, in the parent's frame, taken into the child's.
+        let in_child = origin.rotation.inverse() * shift;
+        base_from_link[c] *= nalgebra::Translation3::from(in_child);
+    }
+    base_from_link
+}
+
+/// Per link: whether it lies on the path from the root to the parent of `first_child` (the
+/// base, before the first movable joint).
+fn base_links(robot: &Robot, first_child: LinkIndex) -> Vec<bool> {
+    let mut base = vec![false; robot.links().len()];
+    let mut link = first_child;
+    while let Some(j) = robot.parent_joint(link) {
+        link = robot.joint_links(j).0;
+        base[link.get()] = true;
+    }
+    base
+}
+
+/// One joint's origin in a calibrated robot against the nominal's, in the parent link's frame.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointCorrection {
+    pub joint: String,
+    /// Calibrated minus nominal origin translation, mm.
+    pub dxyz_mm: [f64; 3],
+    /// The rotation from the nominal origin to the calibrated one (`nominal⁻¹ · calibrated`)
+    /// as URDF roll, pitch, yaw, degrees.
+    pub drpy_deg: [f64; 3],
+    /// Of that rotation, the part about the joint's own axis (a movable joint's encoder
+    /// offset; the rest tilts the axis), degrees; `None` for a fixed joint.
+    pub about_axis_deg: Option<f64>,
+    /// The angle between the nominal and the calibrated axis in the parent link's frame,
+    /// degrees; `None` for a fixed joint.
+    pub axis_tilt_deg: Option<f64>,
+}
+
+/// Every joint of `calibrated` whose origin differs from `nominal`'s, in the URDF's joint
+/// order (the two robots have the same joints: `calibrated` made from `nominal`).
+pub fn corrections(calibrated: &Robot, nominal: &Robot) -> Vec<JointCorrection> {
+    let mut out = Vec::new();
+    for joint in calibrated.joints() {
+        let Some(j) = nominal.joint_index(&joint.name) else {
+            continue;
+        };
+        let drawn = nominal.joint(j);
+        let delta = drawn.parent_from_joint.inverse() * joint.parent_from_joint;
+        let dxyz =
+            joint.parent_from_joint.translation.vector - drawn.parent_from_joint.translation.vector;
+        if dxyz.norm() < 1e-12 && delta.rotation.angle() < 1e-12 {
+            continue;
+        }
+        let (r, p, y) = crate::model::urdf::rpy_from_rotation(&delta.rotation);
+        let axes = joint.kind.axis().zip(drawn.kind.axis());
+        out.push(JointCorrection {
+            joint: joint.name.clone(),
+            dxyz_mm: (dxyz * 1e3).into(),
+            drpy_deg: [r, p, y].map(f64::to_degrees),
+            about_axis_deg: axes.map(|(a, _)| twist_about(&delta.rotation, &a).to_degrees()),
+            axis_tilt_deg: axes.map(|(a, n)| {
+                let in_parent = joint.parent_from_joint.rotation * a.into_inner();
+                let nominal = drawn.parent_from_joint.rotation * n.into_inner();
+                in_parent.angle(&nominal).to_degrees()
+            }),
+        });
+    }
+    out
+}
+
+/// The angle of `rotation`'s twist about `axis` (its swing–twist decomposition), rad.
+fn twist_about(rotation: &UnitQuaternion<f64>, axis: &Vector3<f64>) -> f64 {
+    let q = rotation.quaternion();
+    2.0 * q.imag().dot(axis).atan2(q.w)
+}
+
+#[cfg(test)]
+mod tests;
