@@ -11,9 +11,12 @@
 # script wrote to its standard error as the reason.
 #
 # This one hands the data to the rig's own point method (`RIG` names the rig binary, `METHOD`
-# the method); put your identifier in its place.
+# the method) and gives back its calibrated robot in the measurement frame
+# (calibrated_measurement_frame.urdf; rig identify's calibrated.urdf is in the robot's base
+# frame); put your identifier in its place.
 set -eu
 data=$1
 urdf=$2
 out=$3
-exec "${RIG:-rig}" identify --urdf "$urdf" --data "$data" --out "$out" --method "${METHOD:-point}" > /dev/null
+"${RIG:-rig}" identify --urdf "$urdf" --data "$data" --out "$out/rig" --method "${METHOD:-point}" > /dev/null
+mv "$out/rig/calibrated_measurement_frame.urdf" "$out/calibrated.urdf"

@@ -47,7 +47,7 @@ pub fn in_base_frame(calibrated: &Robot, nominal: &Robot) -> Result<InBaseFrame,
             false => measurement_from_base.inverse() * measured[l],
         })
         .collect();
-    let base_from_link = slid_along_axes(calibrated, nominal, base_from_link);
+    let base_from_link = fitted_gauges(calibrated, nominal, base_from_link);
     let mut joints = calibrated.joints().to_vec();
     for &j in calibrated.joint_order() {
         let (p, c) = calibrated.joint_links(j);
@@ -101,15 +101,17 @@ fn gauge(
     Isometry3::from_parts(shift.into(), UnitQuaternion::from_axis_angle(&axis, angle))
 }
 
-/// `base_from_link` with every movable joint after the first slid along its own axis (a
-/// revolute joint's origin anywhere on its axis, a prismatic one's anywhere: neither is seen in
-/// any measurement) to the point nearest its nominal origin, each joint's child link frame
-/// moved with it and every other link kept.
-fn slid_along_axes(
+/// `base_from_link` with every movable joint after the first turned about and slid along its
+/// own axis, its child link frame moved with it and every other link kept: neither is seen in
+/// any measurement (both commute with the joint's motion). The turn brings the next joint's
+/// origin nearest the nominal's (so that an encoder offset shows as the joint's own turn), the
+/// slide the joint's origin (a revolute joint's along its axis, a prismatic one's anywhere).
+fn fitted_gauges(
     calibrated: &Robot,
     nominal: &Robot,
     mut base_from_link: Vec<Isometry3<f64>>,
 ) -> Vec<Isometry3<f64>> {
+    let drawn = nominal.root_from_links(&vec![0.0; nominal.dof()]);
     for m in 1..calibrated.dof() {
         let j = calibrated.movable_joint(m);
         let joint = calibrated.joint(j);
@@ -117,9 +119,19 @@ fn slid_along_axes(
             continue;
         };
         let (p, c) = calibrated.joint_links(j);
+        let next = (calibrated.joint_order().iter())
+            .map(|&n| calibrated.joint_links(n))
+            .find(|&(parent, _)| parent == c);
+        if let Some((_, after)) = next {
+            let wanted = base_from_link[c].inverse()
+                * base_from_link[after]
+                * (drawn[c].inverse() * drawn[after]).inverse();
+            let turn = UnitQuaternion::from_axis_angle(&axis, twist_about(&wanted.rotation, &axis));
+            base_from_link[c] *= turn;
+        }
         let origin = base_from_link[p].inverse() * base_from_link[c];
-        let drawn = nominal.joint(nominal.movable_joint(m)).parent_from_joint;
-        let towards = drawn.translation.vector - origin.translation.vector;
+        let drawn_origin = nominal.joint(nominal.movable_joint(m)).parent_from_joint;
+        let towards = drawn_origin.translation.vector - origin.translation.vector;
         let along = origin.rotation * axis.into_inner();
         let shift = match joint.kind.is_rotary() {
             true => along * towards.dot(&along),
@@ -173,7 +185,8 @@ pub fn corrections(calibrated: &Robot, nominal: &Robot) -> Vec<JointCorrection> 
         let delta = drawn.parent_from_joint.inverse() * joint.parent_from_joint;
         let dxyz =
             joint.parent_from_joint.translation.vector - drawn.parent_from_joint.translation.vector;
-        if dxyz.norm() < 1e-12 && delta.rotation.angle() < 1e-12 {
+        // Below a micrometre and a microradian: the gauges' rounding, not a correction.
+        if dxyz.norm() < 1e-6 && delta.rotation.angle() < 1e-6 {
             continue;
         }
         let (r, p, y) = crate::model::urdf::rpy_from_rotation(&delta.rotation);

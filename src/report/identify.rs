@@ -44,9 +44,32 @@ pub struct IdentifyOutcome {
 /// The files written by [`write_files`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentifyFiles {
+    /// The calibrated robot in its base frame.
     pub calibrated_urdf: PathBuf,
+    /// The calibrated robot under a `measurement_frame` root.
+    pub calibrated_measurement_urdf: PathBuf,
+    /// The nominal robot with its targets, as identified (for `rig predict`).
+    pub nominal_urdf: PathBuf,
     pub model_json: PathBuf,
     pub residuals_csv: PathBuf,
+    pub corrections_csv: PathBuf,
+    /// The compensated method's terms (written by that method only).
+    pub compensation_json: PathBuf,
+}
+
+impl IdentifyFiles {
+    /// Every file path, the compensation's included.
+    pub fn all(&self) -> [&PathBuf; 7] {
+        [
+            &self.calibrated_urdf,
+            &self.calibrated_measurement_urdf,
+            &self.nominal_urdf,
+            &self.model_json,
+            &self.residuals_csv,
+            &self.corrections_csv,
+            &self.compensation_json,
+        ]
+    }
 }
 
 /// Everything `rig identify` writes to model.json.
@@ -77,15 +100,19 @@ struct ModelJson<'a> {
     undetermined: &'a [crate::identify::determined::UndeterminedDirection],
     /// The fit's RMS residual and its largest residuals (every row in residuals.csv).
     residuals: Option<super::residuals::ResidualSummary>,
+    /// Where calibrated.urdf's base frame stands in the measurement frame.
+    measurement_from_base: super::deploy::PoseJson,
+    /// calibrated.urdf's joint origins against the nominal's.
+    corrections: &'a [crate::model::base_frame::JointCorrection],
 }
 
-/// Writes `calibrated.urdf` (the `calibrated` robot) and `model.json` into `dir`, both or
-/// neither.
+/// Writes every file of [`IdentifyFiles`] into `dir` (compensation.json for the compensated
+/// method only), all or none.
 pub fn write_files(
     dir: &Path,
     nominal: &Robot,
     outcome: &IdentifyOutcome,
-    calibrated: &Robot,
+    calibrated: &super::deploy::Calibrated,
 ) -> Result<IdentifyFiles, ReportError> {
     let id = &outcome.identification;
     let json = ModelJson {
@@ -106,16 +133,44 @@ pub fn write_files(
             .as_ref()
             .map_or(&[][..], |r| &r.undetermined[..]),
         residuals: (outcome.residuals.as_deref()).and_then(super::residuals::summary),
+        measurement_from_base: super::deploy::PoseJson::of(&calibrated.base.measurement_from_base),
+        corrections: &calibrated.corrections,
     };
     let json = serde_json::to_string_pretty(&json).map_err(|e| format_err("model.json")(&e))?;
-    let urdf =
-        crate::model::urdf::to_string(calibrated).map_err(|e| format_err("calibrated.urdf")(&e))?;
+    let urdf = |robot: &Robot, file: &str| {
+        crate::model::urdf::to_string(robot).map_err(|e| format_err(file)(&e))
+    };
     let files = file_paths(dir);
     let residuals = super::residuals::csv(outcome.residuals.as_deref().unwrap_or_default())?;
     let mut set = Outputs::new();
-    set.add(&files.calibrated_urdf, urdf.as_bytes())?;
+    set.add(
+        &files.calibrated_urdf,
+        urdf(&calibrated.base.robot, "calibrated.urdf")?.as_bytes(),
+    )?;
+    set.add(
+        &files.calibrated_measurement_urdf,
+        urdf(
+            &calibrated.in_measurement_frame,
+            "calibrated_measurement_frame.urdf",
+        )?
+        .as_bytes(),
+    )?;
+    set.add(
+        &files.nominal_urdf,
+        urdf(nominal, "nominal.urdf")?.as_bytes(),
+    )?;
     set.add(&files.model_json, (json + "\n").as_bytes())?;
     set.add(&files.residuals_csv, residuals.as_bytes())?;
+    set.add(
+        &files.corrections_csv,
+        super::deploy::corrections_csv(&calibrated.corrections)?.as_bytes(),
+    )?;
+    if let Some(c) = &id.compensation {
+        set.add(
+            &files.compensation_json,
+            super::deploy::compensation_json(c)?.as_bytes(),
+        )?;
+    }
     set.commit()?;
     Ok(files)
 }
@@ -124,8 +179,12 @@ pub fn write_files(
 pub fn file_paths(dir: &Path) -> IdentifyFiles {
     IdentifyFiles {
         calibrated_urdf: dir.join("calibrated.urdf"),
+        calibrated_measurement_urdf: dir.join("calibrated_measurement_frame.urdf"),
+        nominal_urdf: dir.join("nominal.urdf"),
         model_json: dir.join("model.json"),
         residuals_csv: dir.join("residuals.csv"),
+        corrections_csv: dir.join("corrections.csv"),
+        compensation_json: dir.join("compensation.json"),
     }
 }
 
@@ -134,6 +193,7 @@ pub fn text(
     nominal: &Robot,
     data: &MeasurementSet,
     outcome: &IdentifyOutcome,
+    calibrated: &super::deploy::Calibrated,
     written: Option<&IdentifyFiles>,
 ) -> String {
     let n_cal = data
@@ -176,19 +236,22 @@ pub fn text(
     if let Some((path, t)) = &outcome.truth {
         out.push_str(&truth_score(t, path));
     }
+    out.push_str(&super::deploy::corrections_text(calibrated));
+    if outcome.identification.compensation.is_some() {
+        out.push_str("the URDFs carry the identified geometry only: the compensation (servo compliance, backlash, friction, link compliance) is in compensation.json and model.json, and rig predict --model DIR applies both\n");
+    }
     match written {
         Some(f) => {
-            let _ = writeln!(
-                out,
-                "wrote {}, {} and {}",
-                f.calibrated_urdf.display(),
-                f.model_json.display(),
-                f.residuals_csv.display()
-            );
+            let compensated = outcome.identification.compensation.is_some();
+            let names: Vec<String> = (f.all().iter())
+                .filter(|p| compensated || **p != &f.compensation_json)
+                .map(|p| p.display().to_string())
+                .collect();
+            let _ = writeln!(out, "wrote {}", names.join(", "));
         }
-        None => {
-            out.push_str("(use --out DIR to write calibrated.urdf, model.json and residuals.csv)\n")
-        }
+        None => out.push_str(
+            "(use --out DIR to write calibrated.urdf (base frame), calibrated_measurement_frame.urdf, nominal.urdf, model.json, residuals.csv, corrections.csv and, for the compensated method, compensation.json)\n",
+        ),
     }
     out
 }

@@ -15,10 +15,11 @@ fn scenario_text(trials: usize, methods: &str) -> String {
     )
 }
 
-/// An external method running `rig identify` with `extra` arguments.
+/// An external method running `rig identify` with `extra` arguments (`--method refined`),
+/// handing back its calibrated robot in the measurement frame as `{out}/calibrated.urdf`.
 fn rig_identify(name: &str, extra: &str) -> String {
     format!(
-        "{{ name = \"{name}\", command = [\"{}\", \"identify\", \"--urdf\", \"{{urdf}}\", \"--data\", \"{{data}}\", \"--out\", \"{{out}}\"{extra}], timeout_s = 60 }}",
+        "{{ name = \"{name}\", command = [\"sh\", \"-c\", \"'{}' identify --urdf '{{urdf}}' --data '{{data}}' --out '{{out}}/rig' {extra} > /dev/null && mv '{{out}}/rig/calibrated_measurement_frame.urdf' '{{out}}/calibrated.urdf'\"], timeout_s = 60 }}",
         env!("CARGO_BIN_EXE_rig")
     )
 }
@@ -32,7 +33,7 @@ fn rig_identify_as_an_external_method_scores_as_the_built_in_method() {
     let methods = format!(
         "[\"point\", \"refined\", {}, {}]",
         rig_identify("ext-point", ""),
-        rig_identify("ext-refined", ", \"--method\", \"refined\"")
+        rig_identify("ext-refined", "--method refined")
     );
     let result = run(&scenario_text(4, &methods));
     assert_eq!(result.trials.len(), 4);

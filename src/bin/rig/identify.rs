@@ -15,6 +15,7 @@ use rig::measure::measurement::{Group, MeasurementSet, ReadOptions};
 use rig::model::coupling::Couplings;
 use rig::model::cpc::CpcModel;
 use rig::model::robot::{LinkIndex, Robot};
+use rig::report::deploy::Calibrated;
 use rig::report::identify::IdentifyOutcome;
 use rig::report::output::{self, Destination};
 use rig::score::{self, InvariantComparison, TruthScore};
@@ -48,14 +49,12 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         let files = rig::report::identify::file_paths(dir);
         let mut inputs = vec![args.urdf.clone(), args.data.clone()];
         inputs.extend(args.truth.clone());
-        output::check_destinations(
-            &[
-                Destination::File(&files.calibrated_urdf),
-                Destination::File(&files.model_json),
-                Destination::File(&files.residuals_csv),
-            ],
-            &inputs,
-        )?;
+        let destinations: Vec<Destination> = files
+            .all()
+            .into_iter()
+            .map(|p| Destination::File(p))
+            .collect();
+        output::check_destinations(&destinations, &inputs)?;
     }
     let nominal = with_targets(load::urdf(&args.urdf)?, &args.targets)?;
     let method = Method::from(args.method);
@@ -81,13 +80,18 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         )),
         None => None,
     };
-    let calibrated = identification.model.to_robot(&nominal).with_context(|| {
+    let export = |e: &dyn std::fmt::Display| {
         let urdf = args.urdf.display();
-        format!(
-            "{urdf}: cannot export the calibrated URDF of '{}'",
+        anyhow::anyhow!(
+            "{urdf}: cannot export the calibrated URDF of '{}': {e}",
             nominal.name()
         )
-    })?;
+    };
+    let calibrated = identification
+        .model
+        .to_robot(&nominal)
+        .map_err(|e| export(&e))?;
+    let calibrated = Calibrated::new(&calibrated, &nominal).map_err(|e| export(&e))?;
     let outcome = IdentifyOutcome {
         method,
         data_file: args.data.display().to_string(),
@@ -106,6 +110,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         &nominal,
         &data,
         &outcome,
+        &calibrated,
         written.as_ref(),
     ))
 }
