@@ -40,6 +40,9 @@ pub enum Kind {
     Hashed,
     /// A mesh a URDF names (STL, OBJ, COLLADA): any bytes, no line bound.
     Mesh,
+    /// A model `rig identify` wrote (`model.json`): as large as a URDF, no line bound (it is
+    /// pretty-printed JSON).
+    Model,
 }
 
 impl Kind {
@@ -51,6 +54,7 @@ impl Kind {
             Kind::Measurements => check::MAX_CSV_BYTES,
             Kind::Hashed => check::MAX_HASHED_BYTES,
             Kind::Mesh => check::MAX_MESH_BYTES,
+            Kind::Model => check::MAX_URDF_BYTES,
         }
     }
 
@@ -61,7 +65,7 @@ impl Kind {
             Kind::Urdf => Some(check::MAX_URDF_LINE_BYTES),
             Kind::Scenario => Some(check::MAX_SCENARIO_LINE_BYTES),
             Kind::Measurements => Some(check::MAX_CSV_LINE_BYTES),
-            Kind::Hashed | Kind::Mesh => None,
+            Kind::Hashed | Kind::Mesh | Kind::Model => None,
         }
     }
 }
@@ -74,6 +78,7 @@ impl std::fmt::Display for Kind {
             Kind::Measurements => "a measurement file",
             Kind::Hashed => "a file the rig hashes",
             Kind::Mesh => "a mesh file",
+            Kind::Model => "a model file",
         })
     }
 }

@@ -88,17 +88,19 @@ fn gauge(
     let (_, c2) = calibrated.joint_links(calibrated.movable_joint(next));
     let (_, n2) = nominal.joint_links(nominal.movable_joint(next));
     let (_, n1) = nominal.joint_links(nominal.movable_joint(0));
-    // What the first link's frame would have to be turned and moved by for the next joint's
-    // origin to be exactly nominal; of it, the part joint 1's gauge can take.
-    let wanted =
-        measured[c1].inverse() * measured[c2] * (drawn[n1].inverse() * drawn[n2]).inverse();
-    let angle = twist_about(&wanted.rotation, &axis);
-    let shift = wanted.translation.vector;
+    // The turn and shift of the first link's frame that bring the next joint's origin nearest
+    // the nominal's, within what joint 1's gauge can take.
+    let found = measured[c1].inverse() * measured[c2];
+    let drawn_next = drawn[n1].inverse() * drawn[n2];
+    let next_axes = next_axes(calibrated, nominal, calibrated.movable_joint(next));
+    let turn =
+        UnitQuaternion::from_axis_angle(&axis, turn_towards(&found, &drawn_next, &axis, next_axes));
+    let shift = found.translation.vector - turn * drawn_next.translation.vector;
     let shift = match first.kind.is_rotary() {
         true => axis.into_inner() * shift.dot(&axis),
         false => shift,
     };
-    Isometry3::from_parts(shift.into(), UnitQuaternion::from_axis_angle(&axis, angle))
+    Isometry3::from_parts(shift.into(), turn)
 }
 
 /// `base_from_link` with every movable joint after the first turned about and slid along its
@@ -120,14 +122,15 @@ fn fitted_gauges(
         };
         let (p, c) = calibrated.joint_links(j);
         let next = (calibrated.joint_order().iter())
-            .map(|&n| calibrated.joint_links(n))
-            .find(|&(parent, _)| parent == c);
-        if let Some((_, after)) = next {
-            let wanted = base_from_link[c].inverse()
-                * base_from_link[after]
-                * (drawn[c].inverse() * drawn[after]).inverse();
-            let turn = UnitQuaternion::from_axis_angle(&axis, twist_about(&wanted.rotation, &axis));
-            base_from_link[c] *= turn;
+            .copied()
+            .find(|&n| calibrated.joint_links(n).0 == c);
+        if let Some(n) = next {
+            let after = calibrated.joint_links(n).1;
+            let found = base_from_link[c].inverse() * base_from_link[after];
+            let drawn_next = drawn[c].inverse() * drawn[after];
+            let axes = next_axes(calibrated, nominal, n);
+            let angle = turn_towards(&found, &drawn_next, &axis, axes);
+            base_from_link[c] *= UnitQuaternion::from_axis_angle(&axis, angle);
         }
         let origin = base_from_link[p].inverse() * base_from_link[c];
         let drawn_origin = nominal.joint(nominal.movable_joint(m)).parent_from_joint;
@@ -142,6 +145,20 @@ fn fitted_gauges(
         base_from_link[c] *= nalgebra::Translation3::from(in_child);
     }
     base_from_link
+}
+
+/// The axis of joint `j` of `calibrated` in its own frame, and the nominal's, when it moves.
+fn next_axes(
+    calibrated: &Robot,
+    nominal: &Robot,
+    j: crate::model::robot::JointIndex,
+) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let joint = calibrated.joint(j);
+    let drawn = nominal.joint(nominal.joint_index(&joint.name)?);
+    Some((
+        joint.kind.axis()?.into_inner(),
+        drawn.kind.axis()?.into_inner(),
+    ))
 }
 
 /// Per link: whether it lies on the path from the root to the parent of `first_child` (the
@@ -204,6 +221,39 @@ pub fn corrections(calibrated: &Robot, nominal: &Robot) -> Vec<JointCorrection> 
         });
     }
     out
+}
+
+/// The turn about `axis` of a link frame that brings the next joint (its origin `found` in
+/// that frame, the nominal's `drawn`; its axes in its own frame, calibrated and nominal, when it
+/// moves) nearest the nominal's, by what the measurements fix: the next axis's direction where
+/// it crosses `axis` (at least 10°), the next axis's line where it is parallel (at least 1 mm
+/// off), else the next frame's rotation.
+fn turn_towards(
+    found: &Isometry3<f64>,
+    drawn: &Isometry3<f64>,
+    axis: &nalgebra::Unit<Vector3<f64>>,
+    next_axes: Option<(Vector3<f64>, Vector3<f64>)>,
+) -> f64 {
+    let across = |t: Vector3<f64>| t - axis.into_inner() * t.dot(axis);
+    let angle = |u: Vector3<f64>, v: Vector3<f64>| v.cross(&u).dot(axis).atan2(v.dot(&u));
+    if let Some((a_found, a_drawn)) = next_axes {
+        let (u, v) = (
+            across(found.rotation * a_found),
+            across(drawn.rotation * a_drawn),
+        );
+        let crossing = 10f64.to_radians().sin();
+        if u.norm() >= crossing && v.norm() >= crossing {
+            return angle(u, v);
+        }
+        let (u, v) = (
+            across(found.translation.vector),
+            across(drawn.translation.vector),
+        );
+        if u.norm() >= 1e-3 && v.norm() >= 1e-3 {
+            return angle(u, v);
+        }
+    }
+    twist_about(&(found.rotation * drawn.rotation.inverse()), axis)
 }
 
 /// The angle of `rotation`'s twist about `axis` (its swing–twist decomposition), rad.

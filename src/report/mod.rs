@@ -30,6 +30,7 @@ pub mod identify;
 pub mod images;
 pub mod output;
 pub mod plots;
+pub mod predict;
 pub mod residuals;
 pub mod shard;
 pub mod sim;

@@ -9,6 +9,7 @@ mod bad_input;
 mod camera;
 mod cli;
 mod compensated;
+mod deploy;
 mod design;
 mod docs;
 mod expect;

@@ -31,6 +31,10 @@ pub struct Cli {
 pub enum Command {
     /// Identify a robot's kinematic parameters from a measurement CSV file (point method).
     Identify(IdentifyArgs),
+    /// Apply a model `rig identify --out DIR` wrote (geometry, couplings and the compensated
+    /// method's compensation) to a measurement file's configurations: the predicted points
+    /// against the measured ones.
+    Predict(PredictArgs),
     /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
     #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
@@ -290,6 +294,20 @@ pub struct IdentifyArgs {
     /// controller's values themselves.
     #[arg(long = "couple", value_name = "NAME=EXPR")]
     pub couplings: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    /// The folder `rig identify --out DIR` wrote (model.json and nominal.urdf).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The measurement file whose configurations to predict (its points are compared with the
+    /// prediction); read with the model's couplings.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Write every predicted point beside the measured one (CSV, mm) to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// How `rig synth` measures the plate points.

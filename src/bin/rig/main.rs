@@ -12,6 +12,7 @@ mod identify;
 mod init;
 mod load;
 mod merge;
+mod predict;
 mod progress;
 mod render;
 mod scenario;
@@ -91,6 +92,7 @@ fn main() {
 fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Identify(args) => identify::run(&args).map(Outcome::success),
+        Command::Predict(args) => predict::run(&args).map(Outcome::success),
         Command::Synth(args) => synth::run(&args).map(Outcome::success),
         Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),

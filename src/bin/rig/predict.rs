@@ -1,0 +1,76 @@
+//! `rig predict`: a saved model ([`rig::report::predict::SavedModel`]) applied to a measurement
+//! file's configurations, its prediction against the measured points printed and, with
+//! `--out`, written.
+
+use anyhow::{Context, Result};
+
+use crate::args::PredictArgs;
+use rig::measure::measurement::{MeasurementSet, ReadOptions};
+use rig::model::coupling::Couplings;
+use rig::report::output::{self, Destination, Outputs};
+use rig::report::predict::SavedModel;
+use rig::score;
+
+pub fn run(args: &PredictArgs) -> Result<String> {
+    if let Some(out) = &args.out {
+        let inputs = [
+            args.data.clone(),
+            args.model.join("model.json"),
+            args.model.join("nominal.urdf"),
+        ];
+        output::check_destinations(&[Destination::File(out)], &inputs)?;
+    }
+    let saved = SavedModel::read(&args.model)?;
+    let nominal = &saved.nominal;
+    let couplings = Couplings::parse(&saved.couplings, nominal).with_context(|| {
+        format!(
+            "{}: the model's couplings",
+            args.model.join("model.json").display()
+        )
+    })?;
+    let options = ReadOptions {
+        couplings,
+        ..ReadOptions::default()
+    };
+    let data = MeasurementSet::read_csv_with(&args.data, nominal, &options)?;
+    let id = &saved.identification;
+    let predicted = score::identification_points(id, nominal, &data).with_context(|| {
+        format!(
+            "{}: the model cannot predict these configurations (a held joint moves, or a sample has another robot's joints)",
+            args.data.display()
+        )
+    })?;
+    let model = &id.model;
+    let test = score::against_test_points_with(model, nominal, &data, |i, _| predicted[i].clone());
+    let rows = score::row_residuals(model, nominal, &data, &predicted);
+    let mut text = format!(
+        "rig predict: robot '{}', {} method's model from {}{}\ndata: {}: {} samples\n\n",
+        nominal.name(),
+        saved.method,
+        args.model.display(),
+        match saved.couplings.is_empty() {
+            true => String::new(),
+            false => format!(", couplings {}", saved.couplings.join("; ")),
+        },
+        args.data.display(),
+        data.samples.len()
+    );
+    if let Some(s) = rig::report::residuals::summary(&rows) {
+        text.push_str(
+            &rig::report::residuals::text(&s)
+                .replace("fit residuals:", "calibration rows against the prediction:"),
+        );
+    }
+    match &test {
+        Some(t) => text.push_str(&rig::report::identify::point_score(t)),
+        None => text.push_str("no test rows\n\n"),
+    }
+    if let Some(out) = &args.out {
+        let csv = rig::report::predict::predicted_csv(nominal, model, &data, &predicted)?;
+        let mut files = Outputs::new();
+        files.add(out, csv.as_bytes())?;
+        files.commit()?;
+        text.push_str(&format!("wrote {}\n", out.display()));
+    }
+    Ok(text)
+}

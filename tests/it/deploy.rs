@@ -1,0 +1,184 @@
+//! What `rig identify` gives a controller and `rig predict` applies (issue 26): the calibrated
+//! robot in its base frame, and the compensated method's model, whose URDF is geometry only.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+
+use crate::common::{self, run_rig};
+
+/// One trial of the shipped arm with the tracker and realistic (servo-compliant) physics, its
+/// report in `dir/out`; `truth`, a `[truth]` table, or none for the scenario's; `ideal`: rigid
+/// physics instead.
+fn arm_trial(dir: &Path, truth: &str, ideal: bool) {
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap();
+    let urdf = common::crate_path("urdf/arm6.urdf");
+    let text = text.replace("trials = 20", "trials = 1").replace(
+        "\"../urdf/arm6.urdf\"",
+        &format!("{:?}", urdf.display().to_string()),
+    ) + truth;
+    let text = match ideal {
+        true => text.replace("preset = \"realistic\"", "preset = \"ideal\""),
+        false => text,
+    };
+    std::fs::write(dir.join("arm.toml"), text).unwrap();
+    let (ok, _, stderr) = run_rig(dir, &["scenario", "arm.toml", "--out", "out"]);
+    assert!(ok, "{stderr}");
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The RMS of column `error_mm` over the test rows of a predicted.csv.
+fn test_rms_mm(path: &Path) -> f64 {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let errors: Vec<f64> = r
+        .records()
+        .map(|r| r.unwrap())
+        .filter(|r| &r[0] == "test")
+        .map(|r| r[10].parse::<f64>().unwrap())
+        .collect();
+    assert!(!errors.is_empty());
+    (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt()
+}
+
+#[test]
+fn predict_reproduces_the_compensated_models_held_out_error_and_its_urdf_alone_does_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    arm_trial(d, "", false);
+    let identify = [
+        "identify",
+        "--urdf",
+        "out/nominal.urdf",
+        "--data",
+        "out/data/trial000.csv",
+        "--method",
+        "compensated",
+        "--out",
+        "m",
+    ];
+    let (ok, stdout, stderr) = run_rig(d, &identify);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("the URDFs carry the identified geometry only"),
+        "{stdout}"
+    );
+    assert!(d.join("m/compensation.json").exists());
+    let reported_mm = json(&d.join("m/model.json"))["test"]["position"]["rms_m"]
+        .as_f64()
+        .unwrap()
+        * 1e3;
+    let predict = [
+        "predict",
+        "--model",
+        "m",
+        "--data",
+        "out/data/trial000.csv",
+        "--out",
+        "p.csv",
+    ];
+    let (ok, stdout, stderr) = run_rig(d, &predict);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("compensated method's model"), "{stdout}");
+    let predicted_mm = test_rms_mm(&d.join("p.csv"));
+    assert!(
+        (predicted_mm - reported_mm).abs() < 1e-9,
+        "rig predict {predicted_mm} mm against rig identify's {reported_mm} mm"
+    );
+    // The URDF alone (geometry only) at the same test configurations.
+    let urdf = rig::model::urdf::load(&d.join("m/calibrated_measurement_frame.urdf")).unwrap();
+    let nominal = rig::model::urdf::load(&d.join("out/nominal.urdf")).unwrap();
+    let data = rig::measure::measurement::MeasurementSet::read_csv(
+        &d.join("out/data/trial000.csv"),
+        &nominal,
+    )
+    .unwrap();
+    let (mut sum, mut n) = (0.0, 0);
+    for s in data.group(rig::measure::measurement::Group::Test) {
+        let poses = urdf.root_from_links(&s.q);
+        for p in &s.points {
+            let link = urdf.link_index(&nominal.link(p.end).name).unwrap();
+            sum += (Point3::from(poses[link].translation.vector) - p.point_in_world).norm_squared();
+            n += 1;
+        }
+    }
+    let geometry_only_mm = (sum / n as f64).sqrt() * 1e3;
+    assert!(
+        geometry_only_mm > 1.5 * reported_mm,
+        "the URDF alone {geometry_only_mm} mm, the whole model {reported_mm} mm"
+    );
+}
+
+#[test]
+fn the_calibrated_urdf_is_in_the_base_frame_near_the_nominal_with_the_models_kinematics() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // An industrial arm's errors: 1 mm and 0.1° per joint origin, 0.1° of axis tilt and of
+    // encoder offset (the default's 0.5° tilts alone move the wrist 9 mm over the arm's
+    // length), rigid (servo sag would show as encoder offsets in a geometric model).
+    let truth = "\n[truth]\norigin_mm = 1.0\norigin_deg = 0.1\naxis_deg = 0.1\nencoder_deg = 0.1\n";
+    arm_trial(d, truth, true);
+    let identify = [
+        "identify",
+        "--urdf",
+        "out/nominal.urdf",
+        "--data",
+        "out/data/trial000.csv",
+        "--method",
+        "refined",
+        "--out",
+        "m",
+    ];
+    let (ok, stdout, stderr) = run_rig(d, &identify);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("calibrated URDF in the robot's base frame"),
+        "{stdout}"
+    );
+    let nominal = rig::model::urdf::load(&d.join("out/nominal.urdf")).unwrap();
+    let calibrated = rig::model::urdf::load(&d.join("m/calibrated.urdf")).unwrap();
+    // Every joint origin within 5 mm and 0.5° of the nominal's.
+    for j in nominal.joints() {
+        let c = calibrated.joint(calibrated.joint_index(&j.name).unwrap());
+        let d_mm = (c.parent_from_joint.translation.vector
+            - j.parent_from_joint.translation.vector)
+            .norm()
+            * 1e3;
+        let d_deg = c
+            .parent_from_joint
+            .rotation
+            .angle_to(&j.parent_from_joint.rotation)
+            .to_degrees();
+        assert!(
+            d_mm < 5.0 && d_deg < 0.5,
+            "{}: {d_mm} mm, {d_deg} deg",
+            j.name
+        );
+    }
+    // Its kinematics, placed by measurement_from_base, are the identified model's.
+    let saved = json(&d.join("m/model.json"));
+    let pose = &saved["measurement_from_base"];
+    let xyz: Vec<f64> = serde_json::from_value(pose["xyz_m"].clone()).unwrap();
+    let q: Vec<f64> = serde_json::from_value(pose["quaternion_wxyz"].clone()).unwrap();
+    let measurement_from_base = Isometry3::from_parts(
+        Translation3::new(xyz[0], xyz[1], xyz[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
+    );
+    let model: rig::model::cpc::CpcModel = serde_json::from_value(saved["model"].clone()).unwrap();
+    let mut worst = 0.0f64;
+    for config in [
+        vec![0.0; 6],
+        vec![0.2, -0.5, 0.9, -0.3, 0.4, 1.2],
+        vec![-0.4, 0.3, -0.8, 0.6, -0.2, -2.0],
+    ] {
+        let poses = calibrated.root_from_links(&config);
+        for (e, p) in model.ends.iter().zip(model.end_points(&config)) {
+            let link = calibrated.link_index(&e.name).unwrap();
+            let at = measurement_from_base * Point3::from(poses[link].translation.vector);
+            worst = worst.max((at - p).norm());
+        }
+    }
+    assert!(worst < 1e-12, "{worst} m");
+}
