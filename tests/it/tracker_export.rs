@@ -283,3 +283,148 @@ fn controller_values_read_without_their_coupling_name_the_coupling() {
         );
     }
 }
+
+#[test]
+fn with_the_trackers_noise_the_refined_export_meets_the_bound() {
+    // 50 data sets, each a tracker export (wide, mm and degrees, the controller's coupled
+    // elbow) read back as rig identify --couple --tracker reads it: the refined method's RMS
+    // held-out error against the truth within 10 % of the Cramér–Rao bound.
+    let (mut error2, mut bound2) = (0.0, 0.0);
+    let trials = 50;
+    for seed in 1..=trials {
+        let problem = arm_with_reflectors(seed, true);
+        let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+        let text = export(&problem, &couplings);
+        let options = ReadOptions {
+            couplings,
+            ..ReadOptions::default()
+        };
+        let mut data =
+            MeasurementSet::from_reader_with(&text[..], "export.csv", &problem.nominal, &options)
+                .unwrap();
+        assert!(!data.has_covariance());
+        let tracker = Tracker::default();
+        data.assign_covariances("export.csv", |p| tracker.covariance(&p.coords))
+            .unwrap();
+        let (id, _) = rig::identify::refine::refined_method(&problem.nominal, &data).unwrap();
+        error2 += problem.score(&id.model).position.rms_m.powi(2);
+        let tests = problem.test_configurations();
+        let bound =
+            rig::identify::bound::bound_rms(&problem.truth_model, &problem.nominal, &data, &tests);
+        bound2 += bound.unwrap().powi(2);
+    }
+    let ratio = (error2 / bound2).sqrt();
+    println!(
+        "tracker export, coupled elbow, three reflectors, {trials} data sets: RMS {:.5} mm, bound {:.5} mm, ratio {ratio:.3}",
+        (error2 / trials as f64).sqrt() * 1e3,
+        (bound2 / trials as f64).sqrt() * 1e3
+    );
+    assert!((ratio - 1.0).abs() < 0.10, "RMS / bound {ratio}");
+}
+
+#[test]
+fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_names_its_fix() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let urdf = common::crate_path("urdf/arm6.urdf");
+    let urdf = urdf.to_str().unwrap();
+    let reflectors = [
+        "smr1=tool0,60,0,20",
+        "smr2=tool0,-30,52,20",
+        "smr3=tool0,-30,-52,20",
+    ];
+    let mut synth = vec![
+        "synth",
+        "--urdf",
+        urdf,
+        "--out",
+        "export.csv",
+        "--camera",
+        "none",
+        "--noise-mm",
+        "0.01",
+        "--layout",
+        "wide",
+        "--units",
+        "mm-deg",
+        "--couple",
+        ELBOW_COUPLING,
+        "--meshes",
+        "ignore",
+    ];
+    for r in &reflectors {
+        synth.extend(["--target", r]);
+    }
+    let (ok, stdout, stderr) = common::run_rig(d, &synth);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("read them with --couple 'elbow=elbow+shoulder_lift'"),
+        "{stdout}"
+    );
+    let header = std::fs::read_to_string(d.join("export.csv")).unwrap();
+    assert!(
+        header.starts_with("group,sample,shoulder_pan_deg,"),
+        "{header}"
+    );
+    let mut identify = vec![
+        "identify",
+        "--urdf",
+        urdf,
+        "--data",
+        "export.csv",
+        "--truth",
+        "export_true.urdf",
+        "--method",
+        "refined",
+        "--noise-mm",
+        "0.01",
+    ];
+    // The reflectors at the flange's frame: their offsets are a starting guess.
+    for r in ["smr1=tool0", "smr2=tool0", "smr3=tool0"] {
+        identify.extend(["--target", r]);
+    }
+    let with = |extra: &[&'static str]| {
+        let mut args = identify.clone();
+        args.extend_from_slice(extra);
+        common::run_rig(d, &args)
+    };
+    let (ok, stdout, stderr) = with(&["--couple", ELBOW_COUPLING]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("couplings: elbow = elbow + shoulder_lift"),
+        "{stdout}"
+    );
+    // The controller's elbow read as the URDF's: a value past the URDF's limits (here a test
+    // row's) or, within them, the sweeps (tracker_export's library tests) name the coupling.
+    let (ok, _, stderr) = with(&[]);
+    assert!(
+        !ok && stderr.contains("give rig identify the coupling")
+            && stderr.contains("'elbow=elbow+shoulder_lift'"),
+        "{stderr}"
+    );
+    // A reflector the URDF lacks.
+    let mut missing = identify.clone();
+    missing.truncate(identify.len() - 2);
+    let (ok, _, stderr) = common::run_rig(d, &missing);
+    assert!(
+        !ok && stderr.contains("'smr3' is not a link") && stderr.contains("--target smr3=LINK"),
+        "{stderr}"
+    );
+    // Millimetres read as metres.
+    let text = std::fs::read_to_string(d.join("export.csv")).unwrap();
+    std::fs::write(
+        d.join("metres.csv"),
+        text.replacen("_x_mm", "_x", 3)
+            .replacen("_y_mm", "_y", 3)
+            .replacen("_z_mm", "_z", 3),
+    )
+    .unwrap();
+    let mut metres = identify.clone();
+    metres[4] = "metres.csv";
+    metres.extend(["--couple", ELBOW_COUPLING]);
+    let (ok, _, stderr) = common::run_rig(d, &metres);
+    assert!(
+        !ok && stderr.contains("millimetres") && stderr.contains("x_mm"),
+        "{stderr}"
+    );
+}

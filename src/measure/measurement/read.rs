@@ -384,8 +384,14 @@ impl Row<'_> {
         for (m, &v) in q.iter().enumerate() {
             check_joint_value(robot, m, v).map_err(|e| {
                 self.err(match couplings.of_joint(m) {
-                    None => e.to_string(),
                     Some(c) => format!("{e}, its value by the coupling {c}"),
+                    // A controller's coupled joint (J3 from the horizontal) reads so.
+                    None if robot.movable_parent(m).is_some() => format!(
+                        "{e}; if the controller measures '{}' from another joint's link, give rig identify the coupling (--couple, e.g. '{0}={0}+{}')",
+                        self.reader.joint_names[m],
+                        robot.movable_parent(m).map_or("", |p| self.reader.joint_names[p])
+                    ),
+                    None => e.to_string(),
                 })
             })?;
         }
