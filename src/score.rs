@@ -356,6 +356,9 @@ pub struct RowResidual {
     pub distance_mm: f64,
     /// A held-out (`test`) row: an error of prediction rather than a residual of the fit.
     pub held_out: bool,
+    /// The residual in standard deviations of the point's covariance, `√(rᵀ Σ⁻¹ r)`, when the
+    /// point has one.
+    pub sigmas: Option<f64>,
 }
 
 /// Every measured point of `data` against `predicted`, the ends' points (of `model`) that an
@@ -373,7 +376,11 @@ pub fn row_residuals(
             let Some(at) = model.end_index(name).and_then(|i| predicted.get(i)) else {
                 continue;
             };
-            let r = (p.point_in_world - at) * 1e3;
+            let r_m = p.point_in_world - at;
+            let sigmas = (p.covariance_m2)
+                .and_then(|c| c.try_inverse())
+                .map(|w| r_m.dot(&(w * r_m)).max(0.0).sqrt());
+            let r = r_m * 1e3;
             out.push(RowResidual {
                 group: s.group.name(robot),
                 sample: s.id,
@@ -382,6 +389,7 @@ pub fn row_residuals(
                 residual_mm: [r.x, r.y, r.z],
                 distance_mm: r.norm(),
                 held_out: s.group == Group::Test,
+                sigmas,
             });
         }
     }

@@ -7,10 +7,15 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use super::{ReportError, format_err};
+use crate::check::show;
 use crate::score::RowResidual;
 
-/// How many of the largest calibration residuals are printed and kept in `model.json`.
+/// How many of the largest calibration residuals (and held-out errors) are printed and kept in
+/// `model.json`.
 pub const LARGEST: usize = 5;
+/// The outlier gate on a row with a covariance: a residual beyond this many of its standard
+/// deviations (`√(rᵀ Σ⁻¹ r)`; χ² with 3 degrees of freedom passes it once in about 10⁵ rows).
+pub const GATE_SIGMAS: f64 = 5.0;
 
 /// The residuals in brief.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -20,6 +25,11 @@ pub struct ResidualSummary {
     pub calibration_points: usize,
     /// The largest calibration residuals, largest first.
     pub largest: Vec<RowResidual>,
+    /// The largest held-out errors, largest first (none without test rows).
+    pub largest_held_out: Vec<RowResidual>,
+    /// The calibration rows beyond the outlier gate ([`GATE_SIGMAS`]); `None` when the rows
+    /// carry no covariances (no gate).
+    pub beyond_gate: Option<usize>,
 }
 
 /// The summary of `rows` (`None` without a calibration row).
@@ -35,11 +45,20 @@ pub fn summary(rows: &[RowResidual]) -> Option<ResidualSummary> {
         .sum::<f64>()
         / n as f64)
         .sqrt();
+    let beyond_gate = (calibration.iter().all(|r| r.sigmas.is_some())).then(|| {
+        (calibration.iter())
+            .filter(|r| r.sigmas.is_some_and(|s| s > GATE_SIGMAS))
+            .count()
+    });
     calibration.sort_by(|a, b| b.distance_mm.total_cmp(&a.distance_mm));
+    let mut held_out: Vec<&RowResidual> = rows.iter().filter(|r| r.held_out).collect();
+    held_out.sort_by(|a, b| b.distance_mm.total_cmp(&a.distance_mm));
     Some(ResidualSummary {
         fit_rms_mm,
         calibration_points: n,
         largest: calibration.into_iter().take(LARGEST).cloned().collect(),
+        largest_held_out: held_out.into_iter().take(LARGEST).cloned().collect(),
+        beyond_gate,
     })
 }
 
@@ -49,11 +68,34 @@ pub fn text(s: &ResidualSummary) -> String {
         "fit residuals: RMS {:.4} mm over {} calibration points; the largest:\n",
         s.fit_rms_mm, s.calibration_points
     );
-    for r in &s.largest {
+    rows_text(&mut out, &s.largest);
+    let _ = writeln!(
+        out,
+        "    outlier gate ({} standard deviations of a row's covariance): {}",
+        show(GATE_SIGMAS),
+        match s.beyond_gate {
+            None => "not applied, the rows carry no covariances (give the instrument's noise: --tracker or --noise-mm)".to_string(),
+            Some(0) => "no calibration row beyond it".to_string(),
+            Some(n) if 10 * n > s.calibration_points => format!("{n} of {} calibration rows beyond it: not a few outliers, the model does not explain the data (a non-geometric error it lacks: the compensated method models servo sag and backlash; or the noise stated is too small)", s.calibration_points),
+            Some(n) => format!("{n} calibration rows beyond it: check them (a wrong value or unit, a configuration outside the rest's range)"),
+        }
+    );
+    if !s.largest_held_out.is_empty() {
+        out.push_str("largest held-out errors:\n");
+        rows_text(&mut out, &s.largest_held_out);
+    }
+    out.push('\n');
+    out
+}
+
+/// One line per row: its distance, in standard deviations when known, and where it is.
+fn rows_text(out: &mut String, rows: &[RowResidual]) {
+    for r in rows {
         let _ = writeln!(
             out,
-            "    {:.4} mm  group '{}', sample {}, end '{}'{}",
+            "    {:.4} mm{}  group '{}', sample {}, end '{}'{}",
             r.distance_mm,
+            r.sigmas.map_or(String::new(), |v| format!(" ({v:.1} σ)")),
             r.group,
             r.sample,
             r.end,
@@ -64,8 +106,6 @@ pub fn text(s: &ResidualSummary) -> String {
             }
         );
     }
-    out.push('\n');
-    out
 }
 
 /// `residuals.csv`: one row per measured point, its residual (measured − predicted) in mm.
@@ -82,6 +122,7 @@ pub fn csv(rows: &[RowResidual]) -> Result<String, ReportError> {
         "dz_mm",
         "distance_mm",
         "held_out",
+        "sigmas",
     ])
     .map_err(|e| err(&e))?;
     for r in rows {
@@ -96,6 +137,7 @@ pub fn csv(rows: &[RowResidual]) -> Result<String, ReportError> {
             z.to_string(),
             r.distance_mm.to_string(),
             r.held_out.to_string(),
+            r.sigmas.map_or(String::new(), |v| v.to_string()),
         ])
         .map_err(|e| err(&e))?;
     }

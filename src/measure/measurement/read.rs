@@ -385,8 +385,9 @@ impl Row<'_> {
             check_joint_value(robot, m, v).map_err(|e| {
                 self.err(match couplings.of_joint(m) {
                     Some(c) => format!("{e}, its value by the coupling {c}"),
-                    // A controller's coupled joint (J3 from the horizontal) reads so.
-                    None if robot.movable_parent(m).is_some() => format!(
+                    // A controller's coupled joint (J3 from the horizontal) reads so, unless
+                    // another unit would fit (the likelier mistake, named already).
+                    None if robot.movable_parent(m).is_some() && !e.to_string().contains("would fit") => format!(
                         "{e}; if the controller measures '{}' from another joint's link, give rig identify the coupling (--couple, e.g. '{0}={0}+{}')",
                         self.reader.joint_names[m],
                         robot.movable_parent(m).map_or("", |p| self.reader.joint_names[p])
