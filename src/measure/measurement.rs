@@ -243,14 +243,15 @@ impl MeasurementSet {
         self.samples.iter().all(|s| s.approach.is_some())
     }
 
-    /// Gives every point the covariance `covariance` says of it (m², from its position in the
-    /// measurement frame: an instrument's noise model), each checked by [`check_covariance`].
-    /// Refused when a point has one already (the file's own `cov_*_m2`), or a computed one is
-    /// out of range, naming the row (`source_name`, its line).
+    /// Gives every point the covariance `covariance` says of it (m², from its position and
+    /// orientation in the measurement frame: an instrument's noise model, or why it has none),
+    /// each checked by [`check_covariance`]. Refused when a point has one already (the file's
+    /// own `cov_*_m2`), has none, or a computed one is out of range, naming the row
+    /// (`source_name`, its line).
     pub fn assign_covariances(
         &mut self,
         source_name: &str,
-        covariance: impl Fn(&Point3<f64>) -> Matrix3<f64>,
+        covariance: impl Fn(&PointMeasurement) -> Result<Matrix3<f64>, String>,
     ) -> Result<(), DataError> {
         for p in self.samples.iter_mut().flat_map(|s| s.points.iter_mut()) {
             let err = |message: String| DataError::Row {
@@ -261,7 +262,7 @@ impl MeasurementSet {
             if p.covariance_m2.is_some() {
                 return Err(err("the file states its own covariances (cov_*_m2): give them or an instrument's noise, not both".to_string()));
             }
-            let c = covariance(&p.point_in_world);
+            let c = covariance(p).map_err(err)?;
             check_covariance(&c).map_err(|e| {
                 err(format!(
                     "the instrument's noise gives this point a covariance that cannot be used: {e}"

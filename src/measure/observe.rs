@@ -303,6 +303,25 @@ impl MeasurementSystem {
             .collect()
     }
 
+    /// The first-order covariance of the origin of a plate at `world_from_plate` measured with
+    /// pixel noise `sigma_px` on every disk (the translation block of the plate pose's
+    /// covariance, every disk used): what the system states of such a point. `None` where a disk
+    /// projects into neither camera.
+    pub fn plate_point_covariance(
+        &self,
+        world_from_plate: &Isometry3<f64>,
+        sigma_px: f64,
+    ) -> Option<Matrix3<f64>> {
+        let covariances: Vec<Matrix3<f64>> = (self.plate.disks.iter())
+            .map(|d| {
+                self.rig
+                    .predicted_covariance(&(world_from_plate * d), sigma_px)
+            })
+            .collect::<Option<_>>()?;
+        let pose = rigid_fit_covariance(world_from_plate, &self.plate.disks, &covariances);
+        Some(pose.fixed_view::<3, 3>(3, 3).into_owned())
+    }
+
     /// What the system measures on average: the exact disk image centres (no noise, no
     /// rendering), with the covariances of this system's noise. For predictions.
     pub fn observe_expected(

@@ -634,17 +634,7 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
     let dir = tempfile::tempdir().unwrap();
     synth_arm(dir.path());
     let text = std::fs::read_to_string(dir.path().join("arm.csv")).unwrap();
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&i| !header[i].starts_with("cov_"))
-        .collect();
-    let plain: String = (text.lines())
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",") + "\n"
-        })
-        .collect();
-    std::fs::write(dir.path().join("plain.csv"), plain).unwrap();
+    std::fs::write(dir.path().join("plain.csv"), without_columns(&text, "cov_")).unwrap();
     let identify = |data: &str, extra: &[&str]| {
         let mut args = vec![
             "identify",
@@ -717,6 +707,70 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
     assert!(!ok);
     assert!(
         stderr.contains("--tracker 5,1: give UM,PPM,URAD"),
+        "{stderr}"
+    );
+}
+
+/// A measurement file's `text` without the columns whose headers start with `prefix`.
+fn without_columns(text: &str, prefix: &str) -> String {
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !header[i].starts_with(prefix))
+        .collect();
+    (text.lines())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(",") + "\n"
+        })
+        .collect()
+}
+
+/// `rig identify --camera-noise-px`: plates measured by the stereo camera at 0.1 px, their
+/// covariance columns removed, weighed by the camera's own model of a plate's pose: χ²/dof
+/// within 4 standard deviations of 1 (670 degrees of freedom: ±0.22); a file without the
+/// plates' orientations is refused, naming them.
+#[test]
+fn identify_weighs_plates_by_the_cameras_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = head_urdf();
+    let synth = [
+        "synth",
+        "--urdf",
+        &urdf,
+        "--out",
+        "head.csv",
+        "--camera",
+        "gaussian",
+        "--noise-px",
+        "0.1",
+        "--meshes",
+        "ignore",
+    ];
+    let (ok, _, stderr) = common::run_rig(dir.path(), &synth);
+    assert!(ok, "{stderr}");
+    let text = std::fs::read_to_string(dir.path().join("head.csv")).unwrap();
+    std::fs::write(dir.path().join("plain.csv"), without_columns(&text, "cov_")).unwrap();
+    let flags = ["--method", "refined", "--camera-noise-px", "0.1"];
+    let (ok, stdout, stderr) = identify(dir.path(), "plain.csv", &flags);
+    assert!(ok, "{stderr}");
+    let per_dof: f64 = (stdout
+        .split(" per dof")
+        .next()
+        .unwrap()
+        .rsplit('(')
+        .next()
+        .unwrap())
+    .trim()
+    .parse()
+    .unwrap();
+    assert!((per_dof - 1.0).abs() < 0.22, "{stdout}");
+    let plain = without_columns(&without_columns(&text, "cov_"), "q");
+    std::fs::write(dir.path().join("points.csv"), plain).unwrap();
+    let (ok, _, stderr) = identify(dir.path(), "points.csv", &flags);
+    assert!(
+        !ok && stderr.contains(
+            "points.csv line 2: --camera-noise-px needs the plate's orientation (qw, qx, qy, qz)"
+        ),
         "{stderr}"
     );
 }

@@ -304,8 +304,10 @@ fn with_the_trackers_noise_the_refined_export_meets_the_bound() {
                 .unwrap();
         assert!(!data.has_covariance());
         let tracker = Tracker::default();
-        data.assign_covariances("export.csv", |p| tracker.covariance(&p.coords))
-            .unwrap();
+        data.assign_covariances("export.csv", |p| {
+            Ok(tracker.covariance(&p.point_in_world.coords))
+        })
+        .unwrap();
         let (id, _) = rig::identify::refine::refined_method(&problem.nominal, &data).unwrap();
         error2 += problem.score(&id.model).position.rms_m.powi(2);
         let tests = problem.test_configurations();

@@ -152,14 +152,30 @@ fn with_noise(data: &mut MeasurementSet, args: &IdentifyArgs) -> Result<()> {
             angle_noise_rad: numbers[2] * 1e-6,
             ..Default::default()
         };
-        data.assign_covariances(&source, |p| tracker.covariance(&p.coords))?;
+        data.assign_covariances(
+            &source,
+            |p| Ok(tracker.covariance(&p.point_in_world.coords)),
+        )?;
     }
     if let Some(mm) = args.noise_mm {
         if !rig::check::within(mm, 1e-6, 100.0) {
             bail!("--noise-mm {mm}: give a standard deviation from 1e-6 to 100 mm");
         }
         let c = nalgebra::Matrix3::identity() * (mm * 1e-3).powi(2);
-        data.assign_covariances(&source, |_| c)?;
+        data.assign_covariances(&source, |_| Ok(c))?;
+    }
+    if let Some(px) = args.camera_noise_px {
+        if !rig::check::within(px, 1e-6, 100.0) {
+            bail!("--camera-noise-px {px}: give a standard deviation from 1e-6 to 100 px");
+        }
+        let camera = rig::measure::observe::MeasurementSystem::paper(
+            rig::measure::observe::ObservationModel::Gaussian { sigma_px: px },
+        );
+        data.assign_covariances(&source, |p| {
+            let rotation = p.world_from_plate_rotation.ok_or("--camera-noise-px needs the plate's orientation (qw, qx, qy, qz) on every row: a plate's point covariance depends on how it faces the cameras")?;
+            let pose = nalgebra::Isometry3::from_parts(p.point_in_world.coords.into(), rotation);
+            camera.plate_point_covariance(&pose, px).ok_or_else(|| "the plate is not in view of both cameras of the paper's stereo rig (the measurement frame is the rig's, as in rig synth --camera and the camera scenarios)".to_string())
+        })?;
     }
     Ok(())
 }
