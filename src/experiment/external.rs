@@ -49,6 +49,8 @@ pub struct ExternalCommand {
     /// The program and its arguments, with placeholders.
     pub command: Vec<String>,
     pub timeout: Duration,
+    /// The scenario's couplings: `{data}` holds the controller's joint values.
+    pub couplings: crate::model::coupling::Couplings,
 }
 
 impl Identifier for ExternalCommand {
@@ -101,7 +103,11 @@ impl Identifier for ExternalCommand {
             IdentifierError::Failed(format!("command '{}': {what}", self.name))
         };
         let mut csv = Vec::new();
-        data.write_csv(&mut csv, nominal)
+        let format = crate::measure::measurement::FileFormat {
+            couplings: self.couplings.clone(),
+            ..Default::default()
+        };
+        data.write_csv_as(&mut csv, nominal, &format)
             .map_err(|e| fail(format!("cannot write its data: {e}")))?;
         let urdf = crate::model::urdf::to_string(nominal)
             .map_err(|e| fail(format!("cannot write the nominal URDF: {e}")))?;

@@ -77,8 +77,12 @@ fn write_data(report: &ReportDir, set: &ScenarioSet, run: &RunResult) -> Result<
             None => format!("data/trial{:03}.csv", t.trial),
         };
         let mut bytes = Vec::new();
+        let format = crate::measure::measurement::FileFormat {
+            couplings: set.points[t.point].couplings.clone(),
+            ..Default::default()
+        };
         t.data
-            .write_csv(&mut bytes, robot)
+            .write_csv_as(&mut bytes, robot, &format)
             .map_err(|e| format_err(&name)(&e))?;
         report.write(&name, &bytes)?;
     }

@@ -182,3 +182,83 @@ fn the_calibrated_urdf_is_in_the_base_frame_near_the_nominal_with_the_models_kin
     }
     assert!(worst < 1e-12, "{worst} m");
 }
+
+#[test]
+fn a_scenarios_couplings_write_the_controllers_values_and_identify_reads_them_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    arm_trial(
+        d,
+        "\n[couplings]\nelbow = \"elbow + shoulder_lift\"\n",
+        true,
+    );
+    let nominal = rig::model::urdf::load(&d.join("out/nominal.urdf")).unwrap();
+    let couplings =
+        rig::model::coupling::Couplings::parse(&["elbow=elbow+shoulder_lift"], &nominal).unwrap();
+    let plain = rig::measure::measurement::MeasurementSet::read_csv(
+        &d.join("out/data/trial000.csv"),
+        &nominal,
+    );
+    let options = rig::measure::measurement::ReadOptions {
+        couplings: couplings.clone(),
+        ..Default::default()
+    };
+    let coupled = rig::measure::measurement::MeasurementSet::read_csv_with(
+        &d.join("out/data/trial000.csv"),
+        &nominal,
+        &options,
+    )
+    .unwrap();
+    // The file holds the controller's elbow: elbow − shoulder_lift of the URDF's.
+    let s = coupled.samples.iter().find(|s| s.q[1] != 0.0).unwrap();
+    match plain {
+        Ok(plain) => {
+            let p = (plain.samples.iter())
+                .find(|p| p.group == s.group && p.id == s.id)
+                .unwrap();
+            assert!((p.q[2] - (s.q[2] - s.q[1])).abs() < 1e-12);
+        }
+        Err(e) => assert!(
+            e.to_string().contains("give rig identify the coupling"),
+            "{e}"
+        ),
+    }
+    // rig identify --couple scores as the scenario's refined method did (the file's values
+    // round to their digits through the coupling: to 1e-6 mm).
+    let (ok, stdout, stderr) = run_rig(
+        d,
+        &[
+            "identify",
+            "--urdf",
+            "out/nominal.urdf",
+            "--data",
+            "out/data/trial000.csv",
+            "--method",
+            "refined",
+            "--couple",
+            "elbow=elbow+shoulder_lift",
+            "--out",
+            "m",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("couplings: elbow = elbow + shoulder_lift"),
+        "{stdout}"
+    );
+    let trials = std::fs::read_to_string(d.join("out/trials.csv")).unwrap();
+    let refined: Vec<&str> = (trials.lines())
+        .find(|l| l.starts_with("0,refined,ok,"))
+        .unwrap()
+        .split(',')
+        .collect();
+    let scenario_mm: f64 = refined[7].parse().unwrap();
+    let identify_mm = json(&d.join("m/model.json"))["test"]["position"]["rms_m"]
+        .as_f64()
+        .unwrap()
+        * 1e3;
+    assert!(
+        (scenario_mm - identify_mm).abs() < 1e-6,
+        "{scenario_mm} mm in the scenario, {identify_mm} mm by rig identify"
+    );
+}

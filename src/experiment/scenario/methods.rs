@@ -18,6 +18,7 @@ pub(super) fn validate_methods(
     keys: &Keys,
     raw: &[RawMethod],
     dir: &Path,
+    couplings: &crate::model::coupling::Couplings,
 ) -> Result<Vec<MethodSpec>, ScenarioError> {
     let mut methods: Vec<MethodSpec> = Vec::new();
     for (i, entry) in raw.iter().enumerate() {
@@ -28,7 +29,7 @@ pub(super) fn validate_methods(
             RawMethod::Table(t) if t.unknown.contains_key(TOML_DATETIME) => {
                 return Err(not_a_method(keys, &key(""), "datetime"));
             }
-            RawMethod::Table(t) => method_table(keys, &key, t, dir)?,
+            RawMethod::Table(t) => method_table(keys, &key, t, dir, couplings)?,
             RawMethod::Other(other) => {
                 return Err(not_a_method(keys, &key(""), other.type_str()));
             }
@@ -78,6 +79,7 @@ fn method_table(
     key: &dyn Fn(&str) -> String,
     t: &RawMethodTable,
     dir: &Path,
+    couplings: &crate::model::coupling::Couplings,
 ) -> Result<MethodSpec, ScenarioError> {
     use crate::experiment::external::ExternalCommand;
     if let Some(k) = t.unknown.keys().next() {
@@ -116,6 +118,7 @@ fn method_table(
         name: name.to_string(),
         command: external_args(args, dir),
         timeout: std::time::Duration::from_secs_f64(timeout_s),
+        couplings: couplings.clone(),
     })))
 }
 

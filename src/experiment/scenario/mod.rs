@@ -10,6 +10,7 @@
 //! `[placement]`), `nongeometric`, `plan`, `sweep` and `expectations` (`[[expect]]`), each
 //! naming a bad key through `keys`; `error` holds [`ScenarioError`].
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
@@ -20,6 +21,7 @@ use crate::experiment::toml_text;
 use crate::experiment::visible::Sight;
 use crate::input::Kind;
 use crate::measure::instrument::Instrument;
+use crate::model::coupling::Couplings;
 use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::nongeometric::NonGeometric;
 use crate::truth::perturb::PerturbationSpec;
@@ -73,6 +75,9 @@ pub struct Scenario {
     /// Where the robot's root stands in the measurement frame.
     pub world_from_root: Isometry3<f64>,
     pub plan: Plan,
+    /// The controller's joint values (`[couplings]`): the trials' data files, and an external
+    /// identifier's `{data}`, hold them; plans and the built-in methods use the URDF's.
+    pub couplings: Couplings,
 }
 
 impl Scenario {
@@ -247,7 +252,8 @@ fn validate(
         base_dir
     };
     let dir = std::path::absolute(here).unwrap_or_else(|_| base_dir.to_path_buf());
-    let methods = methods::validate_methods(&keys, &raw.methods, &dir)?;
+    let couplings = validate_couplings(&keys, &raw.couplings, &robot)?;
+    let methods = methods::validate_methods(&keys, &raw.methods, &dir, &couplings)?;
     let truth = validate_truth(&keys, &raw.truth)?;
     let (measurement, distance_m) = instrument::validate_measurement(&keys, &raw)?;
     let ends_are_targets = raw.targets.is_some();
@@ -288,7 +294,22 @@ fn validate(
         ends_are_targets,
         world_from_root,
         plan,
+        couplings,
     })
+}
+
+/// `[couplings]`: each `NAME = "EXPR"` parsed for `robot`, the whole map invertible.
+fn validate_couplings(
+    keys: &Keys,
+    raw: &BTreeMap<String, String>,
+    robot: &Robot,
+) -> Result<Couplings, ScenarioError> {
+    let texts: Vec<String> = raw.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    for (name, text) in raw.keys().zip(&texts) {
+        Couplings::parse(std::slice::from_ref(text), robot)
+            .map_err(|e| keys.error(&format!("couplings.{name}"), e.message))?;
+    }
+    Couplings::parse(&texts, robot).map_err(|e| keys.error("couplings", e.message))
 }
 
 /// `trials`, and a robot with something to calibrate.

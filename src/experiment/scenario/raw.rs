@@ -41,6 +41,9 @@ pub(super) struct RawScenario {
     pub(super) sweep: Option<RawSweep>,
     #[serde(default)]
     pub(super) expect: Vec<RawExpect>,
+    /// `NAME = "EXPR"`: the controller's joint values ([`crate::model::coupling`]).
+    #[serde(default)]
+    pub(super) couplings: BTreeMap<String, String>,
 }
 
 /// One `[[expect]]` table: every key optional here, so that a missing one is named by
