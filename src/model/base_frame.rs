@@ -1,5 +1,5 @@
-//! A calibrated robot in its own base frame, as a controller takes it (docs/guide/deploy.md):
-//! the nominal's joint origins with corrections, and the measurement frame's pose beside it.
+//! A calibrated robot in its own base frame, as a controller takes it (docs/MATH.md §1, "The
+//! calibrated robot in its base frame"; docs/guide/deploy.md): the nominal's joint origins with corrections, and the measurement frame's pose beside it.
 //!
 //! [`crate::model::cpc::CpcModel::to_robot`] roots the calibrated robot at the measurement
 //! frame: exact kinematics, but every origin up to the first moving link holds where the robot

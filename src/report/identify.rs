@@ -227,7 +227,7 @@ pub fn text(
     }
     out.push_str(&invariants_table(&outcome.invariants));
     if let Some(s) = (outcome.residuals.as_deref()).and_then(super::residuals::summary) {
-        out.push_str(&super::residuals::text(&s));
+        out.push_str(&super::residuals::text(&s, true));
     }
     match &outcome.test {
         Some(t) => out.push_str(&point_score(t)),

@@ -62,15 +62,17 @@ pub fn summary(rows: &[RowResidual]) -> Option<ResidualSummary> {
     })
 }
 
-/// The printed lines of `s`.
-pub fn text(s: &ResidualSummary) -> String {
+/// The printed lines of `s`, with the outlier gate's verdict when `gate` (a fit's residuals;
+/// not a prediction's).
+pub fn text(s: &ResidualSummary, gate: bool) -> String {
     let mut out = format!(
         "fit residuals: RMS {:.4} mm over {} calibration points; the largest:\n",
         s.fit_rms_mm, s.calibration_points
     );
     rows_text(&mut out, &s.largest);
-    let _ = writeln!(
-        out,
+    if gate {
+        let _ = writeln!(
+            out,
         "    outlier gate ({} standard deviations of a row's covariance): {}",
         show(GATE_SIGMAS),
         match s.beyond_gate {
@@ -80,6 +82,7 @@ pub fn text(s: &ResidualSummary) -> String {
             Some(n) => format!("{n} calibration rows beyond it: check them (a wrong value or unit, a configuration outside the rest's range)"),
         }
     );
+    }
     if !s.largest_held_out.is_empty() {
         out.push_str("largest held-out errors:\n");
         rows_text(&mut out, &s.largest_held_out);

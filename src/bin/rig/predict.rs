@@ -57,7 +57,7 @@ pub fn run(args: &PredictArgs) -> Result<String> {
     );
     if let Some(s) = rig::report::residuals::summary(&rows) {
         text.push_str(
-            &rig::report::residuals::text(&s)
+            &rig::report::residuals::text(&s, false)
                 .replace("fit residuals:", "calibration rows against the prediction:"),
         );
     }
