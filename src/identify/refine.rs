@@ -17,7 +17,7 @@
 
 use std::cell::RefCell;
 
-use nalgebra::{DMatrix, DVector, Isometry3};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::identify::determined::{self, Determined, UndeterminedDirection};
@@ -25,10 +25,11 @@ use crate::identify::likelihood::{
     Layout, Rows, apply, cost, normal_equations, parameter_names, rank_check,
 };
 use crate::identify::lm::{Problem, Termination, descend};
+use crate::identify::undetermined::ON_AXIS_M;
 use crate::identify::{Identification, IdentifyError, check_model, point_method};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
-use crate::model::robot::Robot;
+use crate::model::robot::{Motion, Robot};
 
 /// How the refinement ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -278,28 +279,109 @@ pub fn start(robot: &Robot, data: &MeasurementSet) -> Result<Identification, Ide
     placed_nominal(robot, data)
 }
 
+/// Most rounds of the start's alternation between the placement and the targets' points.
+const PLACEMENT_ROUNDS: usize = 50;
+/// How much the placement's RMS residual must fall for the start to take the targets' points
+/// from the data (a reflector whose offset was not given): at least this factor.
+const OFFSETS_FROM_DATA_GAIN: f64 = 2.0;
+
 /// The nominal model placed in the measurement frame by the rigid motion that best maps its
-/// end points at the calibration configurations onto the measured ones.
+/// end points at the calibration configurations onto the measured ones (docs/MATH.md §7). An
+/// end the URDF puts on its last revolute joint's axis (within [`ON_AXIS_M`]: a reflector given
+/// at the flange's frame) is placed where the data put it instead, estimated with the placement
+/// in alternation, when that at least halves the placement's residual; else the nominal's point
+/// stays (a target truly on the axis: the refinement names what that leaves undetermined).
 fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification, IdentifyError> {
     let ends = crate::identify::measured_ends(robot, data);
     crate::identify::checks::check_point_scale(robot, data, &ends)?;
     let bad = |e: crate::model::cpc::CpcError| IdentifyError::BadModel {
         what: e.to_string(),
     };
-    let nominal = CpcModel::from_robot(robot, &Isometry3::identity(), &ends).map_err(bad)?;
-    let (mut modelled, mut measured) = (Vec::new(), Vec::new());
+    let model = CpcModel::from_robot(robot, &Isometry3::identity(), &ends).map_err(bad)?;
+    // Per calibration point: its end in the model, the end's frame in the root frame, the point.
+    let mut rows: Vec<(usize, Isometry3<f64>, Point3<f64>)> = Vec::new();
     for s in data.samples.iter().filter(|s| s.group != Group::Test) {
         if s.q.len() != robot.dof() {
             continue;
         }
-        let points = nominal.end_points(&s.q);
+        let frames = model.world_from_moved(&s.q);
         for p in &s.points {
-            if let Some(e) = nominal.end_index(&robot.link(p.end).name) {
-                modelled.push(points[e]);
-                measured.push(p.point_in_world);
+            if let Some(e) = model.end_index(&robot.link(p.end).name) {
+                let frame = model.ends[e]
+                    .joint
+                    .map_or(Isometry3::identity(), |k| frames[k]);
+                rows.push((e, frame, p.point_in_world));
             }
         }
     }
+    let (world_from_root, rms) = placement(&model, &rows)?;
+    let on_axis: Vec<bool> = (model.ends.iter())
+        .map(|e| {
+            e.joint.is_some_and(|k| {
+                robot.movable_motion(k) == Motion::Rotary && e.point_m.xy().norm() < ON_AXIS_M
+            })
+        })
+        .collect();
+    let mut in_world = CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?;
+    if let Some((at, estimated)) = on_axis
+        .contains(&true)
+        .then(|| points_placed_from_data(&model, &rows, world_from_root, &on_axis))
+        .transpose()?
+        .filter(|(at, estimated)| {
+            placement(estimated, &rows).is_ok_and(|p| p.1 * OFFSETS_FROM_DATA_GAIN <= rms)
+                && *at != world_from_root
+        })
+    {
+        // The points taken into the placed model's own frames (its canonical frames are not
+        // the root-frame model's moved by the placement).
+        in_world = CpcModel::from_robot(robot, &at, &ends).map_err(bad)?;
+        let zero = vec![0.0; robot.dof()];
+        let root_frames = estimated.world_from_moved(&zero);
+        let world_frames = in_world.world_from_moved(&zero);
+        for (end, start) in in_world.ends.iter_mut().zip(&estimated.ends) {
+            if let Some(k) = end.joint {
+                let point = at * root_frames[k] * Point3::from(start.point_m);
+                end.point_m = world_frames[k].inverse_transform_point(&point).coords;
+            }
+        }
+    }
+    Ok(Identification {
+        model: in_world,
+        fits: Vec::new(),
+        compensation: None,
+        held: Vec::new(),
+    })
+}
+
+/// `model` (in its root frame) with the `chosen` ends' points estimated from `rows` in
+/// alternation with the placement (from `world_from_root`), and the placement.
+fn points_placed_from_data(
+    model: &CpcModel,
+    rows: &[(usize, Isometry3<f64>, Point3<f64>)],
+    mut world_from_root: Isometry3<f64>,
+    chosen: &[bool],
+) -> Result<(Isometry3<f64>, CpcModel), IdentifyError> {
+    let mut estimated = model.clone();
+    for _ in 0..PLACEMENT_ROUNDS {
+        let moved = points_from_data(&mut estimated, rows, &world_from_root, chosen);
+        world_from_root = placement(&estimated, rows)?.0;
+        if moved < 1e-12 {
+            break;
+        }
+    }
+    Ok((world_from_root, estimated))
+}
+
+/// The rigid motion that best maps `model`'s end points at `rows` (end, end frame in the root
+/// frame, measured point) onto the measured ones, and the RMS distance it leaves.
+fn placement(
+    model: &CpcModel,
+    rows: &[(usize, Isometry3<f64>, Point3<f64>)],
+) -> Result<(Isometry3<f64>, f64), IdentifyError> {
+    let modelled: Vec<Point3<f64>> = (rows.iter())
+        .map(|(e, frame, _)| frame * Point3::from(model.ends[*e].point_m))
+        .collect();
+    let measured: Vec<Point3<f64>> = rows.iter().map(|r| r.2).collect();
     let world_from_root =
         crate::measure::plate::rigid_fit(&modelled, &measured).ok_or_else(|| {
             IdentifyError::NoStart {
@@ -309,12 +391,36 @@ fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification
                 ),
             }
         })?;
-    Ok(Identification {
-        model: CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?,
-        fits: Vec::new(),
-        compensation: None,
-        held: Vec::new(),
-    })
+    let rms = ((modelled.iter().zip(&measured))
+        .map(|(m, y)| (world_from_root * m - y).norm_squared())
+        .sum::<f64>()
+        / modelled.len() as f64)
+        .sqrt();
+    Ok((world_from_root, rms))
+}
+
+/// Sets each end `chosen` to the mean of its measured points taken into its frame placed by
+/// `world_from_root` (the least-squares point of rigid frames); returns the largest move, m.
+fn points_from_data(
+    model: &mut CpcModel,
+    rows: &[(usize, Isometry3<f64>, Point3<f64>)],
+    world_from_root: &Isometry3<f64>,
+    chosen: &[bool],
+) -> f64 {
+    let mut sums = vec![(Vector3::zeros(), 0usize); model.ends.len()];
+    for (e, frame, y) in rows {
+        sums[*e].0 += (world_from_root * frame).inverse_transform_point(y).coords;
+        sums[*e].1 += 1;
+    }
+    let mut moved = 0.0f64;
+    for ((end, (sum, n)), &chosen) in model.ends.iter_mut().zip(&sums).zip(chosen) {
+        if chosen && *n > 0 {
+            let point = sum / *n as f64;
+            moved = moved.max((point - end.point_m).norm());
+            end.point_m = point;
+        }
+    }
+    moved
 }
 
 /// The refined method: Method-I (or, from arbitrary configurations, the placed nominal model:

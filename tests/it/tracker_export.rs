@@ -430,3 +430,40 @@ fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_na
         "{stderr}"
     );
 }
+
+#[test]
+fn a_reflector_given_at_the_flanges_frame_starts_where_the_data_put_it() {
+    // The shipped arm measured at arbitrary configurations (a poses plan, rigid physics), its
+    // reflector 60 mm off the flange's axis; identified with the reflector given at the last
+    // link's frame, on wrist_3's axis, the start takes the reflector from the data: nothing
+    // left undetermined, the same model as from the true offset.
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml"))
+        .unwrap()
+        .replace("trials = 20", "trials = 1")
+        .replace("xyz_mm = [0.0, 10.0, 0.0]", "xyz_mm = [0.0, 60.0, 0.0]")
+        .replace("preset = \"realistic\"", "preset = \"ideal\"")
+        .replace("samples_per_joint = 20", "kind = \"poses\"\nposes = 60")
+        .replace(
+            "methods = [\"point\", \"refined\", \"compensated\"]",
+            "methods = [\"refined\"]",
+        );
+    let set = common::scenario(&text, "scenarios/arm6_tracker.toml");
+    let run = common::run(&set, 1);
+    let data = &run.trials[0].data;
+    let robot = &set.points[0].robot;
+    let (given, _) = rig::identify::refine::refined_method(robot, data).unwrap();
+    // At wrist_3_link's frame, which lies on wrist_3's axis.
+    let bare = Target {
+        name: Some("smr".into()),
+        link: "wrist_3_link".into(),
+        link_from_target: None,
+    };
+    let at_flange = rig::model::target::attach(&common::robot("arm6"), &[bare])
+        .unwrap()
+        .0;
+    let (found, report) = rig::identify::refine::refined_method(&at_flange, data).unwrap();
+    assert!(report.undetermined.is_empty(), "{:?}", report.undetermined);
+    let q = [0.3, -0.4, 0.5, 0.2, -0.6, 1.0];
+    let (a, b) = (given.model.end_points(&q)[0], found.model.end_points(&q)[0]);
+    assert!((a - b).norm() < 1e-9, "{} m apart", (a - b).norm());
+}
