@@ -397,29 +397,11 @@ fn check_later_joints_still(
                 value_a: lo.q[m],
                 sample_b: hi.id,
                 value_b: hi.q[m],
-                moves_with: follows(all, k, m),
+                moves_with: super::diagnose::follows(all, k, m, STILL_TOLERANCE),
             });
         }
     }
     Ok(())
-}
-
-/// The change of joint `m` per change of joint `k` when `m` follows `k` exactly over `all`
-/// (a straight line through every sample's values within [`STILL_TOLERANCE`]).
-fn follows(all: &[&Sample], k: usize, m: usize) -> Option<f64> {
-    let n = all.len() as f64;
-    let mean = |j: usize| all.iter().map(|s| s.q[j]).sum::<f64>() / n;
-    let (mk, mm) = (mean(k), mean(m));
-    let skk: f64 = all.iter().map(|s| (s.q[k] - mk).powi(2)).sum();
-    let skm: f64 = all.iter().map(|s| (s.q[k] - mk) * (s.q[m] - mm)).sum();
-    if all.len() < 3 || skk <= STILL_TOLERANCE.powi(2) {
-        return None;
-    }
-    let r = skm / skk;
-    let exact = all
-        .iter()
-        .all(|s| ((s.q[m] - mm) - r * (s.q[k] - mk)).abs() <= STILL_TOLERANCE);
-    (exact && r.is_finite()).then_some(r)
 }
 
 /// Refuses a group of joint `k` (its usable samples) in which the joint never moves, or, for a
@@ -609,7 +591,7 @@ fn check_scale(robot: &Robot, k: usize, fit: &JointFitResult) -> Result<(), Iden
 /// What else helps a circle fit whose point lies closer to the axis than the least offset
 /// ([`crate::identify::least_offset_m`]): `; or give end 'E' an offset of at least N mm across
 /// the axis (it lies R mm from it)`; nothing for a line fit or a point far enough out.
-fn offset_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> String {
+pub(super) fn offset_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> String {
     let least = crate::identify::least_offset_m(fit.residual_rms_m);
     match fit.radius_m {
         Some(r) if r.is_finite() && r < least => {
@@ -627,46 +609,6 @@ fn offset_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> S
         }
         _ => String::new(),
     }
-}
-
-/// The fit residual, as a share of the points' spread, above which a group's points follow no
-/// one joint's motion (a measurement's noise and a robot's non-geometric error leave well under
-/// 1 %).
-const NOT_ONE_MOTION: f64 = 0.05;
-
-/// What helps an undetermined fit: a wider or denser sweep (or an offset, [`offset_advice`]),
-/// unless the points follow no one joint's motion ([`NOT_ONE_MOTION`]), where no sweep helps and
-/// the joint values do not match the points.
-fn sweep_advice(robot: &Robot, input: &FitInput<'_>, fit: &JointFitResult) -> String {
-    let n = input.points.len() as f64;
-    let mean = input.points.iter().sum::<Vector3<f64>>() / n;
-    let spread = (input
-        .points
-        .iter()
-        .map(|p| (p - mean).norm_squared())
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    if !(fit.residual_rms_m > NOT_ONE_MOTION * spread && fit.residual_rms_m > 1e-3) {
-        return format!(
-            "sweep a wider range or take more samples{}",
-            offset_advice(robot, input, fit)
-        );
-    }
-    let k = input.k;
-    let name = &robot.movable(k).name;
-    let coupling = (0..robot.dof())
-        .find(|&m| robot.movable_parent(m) == Some(k))
-        .map(|m| {
-            let next = &robot.movable(m).name;
-            format!(" (e.g. --couple '{next}={next}+{name}' for a J3 measured from the horizontal, as on FANUC and ABB arms)")
-        })
-        .unwrap_or_default();
-    format!(
-        "but the points follow no one joint's motion: the fit residual is {} % of their spread ({} mm RMS), far beyond any measurement's noise, and no sweep helps: the joint values do not match the points. A controller that measures a joint from another gives its values through a coupling{coupling}; else check the joint columns and their units, and that the points are this robot's",
-        show((100.0 * fit.residual_rms_m / spread).round()),
-        show(spread * 1e3)
-    )
 }
 
 /// Refuses a fit whose axis direction or location its data cannot determine.
@@ -692,7 +634,13 @@ fn check_determined(
                 angle_text(fit.direction_sd_rad),
                 residual_text(fit),
                 show(MAX_DIRECTION_SD_RAD.to_degrees()),
-                sweep_advice(robot, input, fit)
+                super::diagnose::sweep_advice(
+                    robot,
+                    k,
+                    &input.points,
+                    offset_advice(robot, input, fit),
+                    fit
+                )
             ),
         });
     }
@@ -713,7 +661,13 @@ fn check_determined(
                 input.points.len(),
                 show(fit.residual_rms_m * 1e3),
                 show(MAX_LOCATION_SD_M * 1e3),
-                sweep_advice(robot, input, fit)
+                super::diagnose::sweep_advice(
+                    robot,
+                    k,
+                    &input.points,
+                    offset_advice(robot, input, fit),
+                    fit
+                )
             ),
         });
     }

@@ -17,12 +17,15 @@
 //! * [`identifier`]: the interface every identifier implements, built-in or the user's.
 //! * [`held`]: the joints the data hold (moving no measured end, at one value), which every
 //!   method leaves out and the identified model keeps at their nominal.
+//! * `diagnose`: what a refused group's data tell of the cause (a coupled joint, joint values that
+//!   do not match the points), for the refusals' advice.
 
 pub mod base_first;
 pub mod bound;
 pub mod checks;
 pub mod compensated;
 pub mod determined;
+mod diagnose;
 pub mod fit;
 pub mod held;
 pub mod identifier;
@@ -186,7 +189,7 @@ pub enum IdentifyError {
         "group '{group}': joint '{joint}' comes after '{group}' but moves (sample {sample_a}: {}, sample {sample_b}: {}); {}",
         show(*.value_a),
         show(*.value_b),
-        later_joint_advice(group, joint, *.moves_with, *.coupled)
+        diagnose::later_joint_advice(group, joint, *.moves_with, *.coupled)
     )]
     LaterJointMoves {
         group: String,
@@ -361,29 +364,6 @@ impl IdentifyError {
             | IdentifyError::NeverMoves { .. } => true,
             other => other.sweep_cannot_help(),
         }
-    }
-}
-
-/// The advice of [`IdentifyError::LaterJointMoves`]: the coupling a joint that follows the
-/// swept one exactly asks for, or what the methods need.
-fn later_joint_advice(group: &str, joint: &str, moves_with: Option<f64>, coupled: bool) -> String {
-    match (moves_with, coupled) {
-        (Some(_), true) => format!(
-            "with its coupling, the controller's sweep of '{group}' moves the URDF's '{joint}' too: the point method needs sweeps of one URDF joint; the refined and compensated methods take any configurations"
-        ),
-        (Some(r), false) => {
-            let c = -r;
-            let term = match c {
-                c if (c - 1.0).abs() < 1e-6 => format!("+{group}"),
-                c if (c + 1.0).abs() < 1e-6 => format!("-{group}"),
-                c => format!("{:+}*{group}", crate::check::show(c).parse::<f64>().unwrap_or(c)),
-            };
-            format!(
-                "it follows '{group}' exactly ({} per unit of '{group}'): if the controller measures '{joint}' from another link (J3 from the horizontal, as on FANUC and ABB arms), the file holds the controller's values: give rig identify the coupling, --couple '{joint}={joint}{term}'; if both joints really moved, only the refined and compensated methods can use the rows",
-                show(r)
-            )
-        }
-        (None, _) => "joints after the calibrated one must stay fixed (rows where several joints move are group 'pose', for the refined and compensated methods)".to_string(),
     }
 }
 

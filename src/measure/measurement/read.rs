@@ -137,15 +137,7 @@ impl MeasurementSet {
             };
             set.add(&row, row.parse()?)?;
             if let Some(g) = row.gravity()? {
-                match gravity {
-                    None => gravity = Some((g, line)),
-                    Some((first, first_line)) if first != g => {
-                        return Err(row.err(format!(
-                            "gravity_*_mps2 differ from line {first_line}: the file states one gravity, the same on every row"
-                        )));
-                    }
-                    Some(_) => {}
-                }
+                same_gravity(&mut gravity, g, &row)?;
             }
         }
         if set.samples.is_empty() {
@@ -163,6 +155,24 @@ impl MeasurementSet {
                 .collect(),
         })
     }
+}
+
+/// Keeps the first row's gravity (with its line) and refuses a row stating another.
+fn same_gravity(
+    first: &mut Option<(Vector3<f64>, u64)>,
+    g: Vector3<f64>,
+    row: &Row<'_>,
+) -> Result<(), DataError> {
+    match *first {
+        None => *first = Some((g, row.line)),
+        Some((stated, line)) if stated != g => {
+            return Err(row.err(format!(
+                "gravity_*_mps2 differ from line {line}: the file states one gravity, the same on every row"
+            )));
+        }
+        Some(_) => {}
+    }
+    Ok(())
 }
 
 /// The error of a bound of [`Bounded`] the file overran, if `e` is one (it reaches the `csv`
