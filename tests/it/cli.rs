@@ -682,16 +682,7 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
     assert!((json["residuals"]["fit_rms_mm"].as_f64().unwrap() - fit).abs() < 1e-12);
     let test_rms = format!("RMS    {:.4} mm", rms("true"));
     assert!(stdout.contains(&test_rms), "{test_rms} in {stdout}");
-    let per_dof: f64 = (stdout
-        .split(" per dof")
-        .next()
-        .unwrap()
-        .rsplit('(')
-        .next()
-        .unwrap())
-    .trim()
-    .parse()
-    .unwrap();
+    let per_dof = chi2_per_dof(&stdout);
     assert!((per_dof - 1.0).abs() < 0.31, "{stdout}");
     assert!(
         stdout.contains("weighted by the point covariances"),
@@ -709,6 +700,20 @@ fn identify_weighs_real_data_by_the_instruments_noise() {
         stderr.contains("--tracker 5,1: give UM,PPM,URAD"),
         "{stderr}"
     );
+}
+
+/// The χ² per degree of freedom `rig identify` printed in `stdout`.
+fn chi2_per_dof(stdout: &str) -> f64 {
+    (stdout
+        .split(" per dof")
+        .next()
+        .unwrap()
+        .rsplit('(')
+        .next()
+        .unwrap())
+    .trim()
+    .parse()
+    .unwrap()
 }
 
 /// A measurement file's `text` without the columns whose headers start with `prefix`.
@@ -753,16 +758,7 @@ fn identify_weighs_plates_by_the_cameras_noise() {
     let flags = ["--method", "refined", "--camera-noise-px", "0.1"];
     let (ok, stdout, stderr) = identify(dir.path(), "plain.csv", &flags);
     assert!(ok, "{stderr}");
-    let per_dof: f64 = (stdout
-        .split(" per dof")
-        .next()
-        .unwrap()
-        .rsplit('(')
-        .next()
-        .unwrap())
-    .trim()
-    .parse()
-    .unwrap();
+    let per_dof = chi2_per_dof(&stdout);
     assert!((per_dof - 1.0).abs() < 0.22, "{stdout}");
     let plain = without_columns(&without_columns(&text, "cov_"), "q");
     std::fs::write(dir.path().join("points.csv"), plain).unwrap();

@@ -26,6 +26,23 @@ fn arm_trial(dir: &Path, truth: &str, ideal: bool) {
     assert!(ok, "{stderr}");
 }
 
+/// `rig identify` with `flags` on the trial of [`arm_trial`] into `d/m`: its stdout.
+fn identify_trial(d: &Path, flags: &[&str]) -> String {
+    let mut identify = vec![
+        "identify",
+        "--urdf",
+        "out/nominal.urdf",
+        "--data",
+        "out/data/trial000.csv",
+        "--out",
+        "m",
+    ];
+    identify.extend_from_slice(flags);
+    let (ok, stdout, stderr) = run_rig(d, &identify);
+    assert!(ok, "{stderr}");
+    stdout
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -48,19 +65,7 @@ fn predict_reproduces_the_compensated_models_held_out_error_and_its_urdf_alone_d
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     arm_trial(d, "", false);
-    let identify = [
-        "identify",
-        "--urdf",
-        "out/nominal.urdf",
-        "--data",
-        "out/data/trial000.csv",
-        "--method",
-        "compensated",
-        "--out",
-        "m",
-    ];
-    let (ok, stdout, stderr) = run_rig(d, &identify);
-    assert!(ok, "{stderr}");
+    let stdout = identify_trial(d, &["--method", "compensated"]);
     assert!(
         stdout.contains("the URDFs carry the identified geometry only"),
         "{stdout}"
@@ -120,19 +125,7 @@ fn the_calibrated_urdf_is_in_the_base_frame_near_the_nominal_with_the_models_kin
     // length), rigid (servo sag would show as encoder offsets in a geometric model).
     let truth = "\n[truth]\norigin_mm = 1.0\norigin_deg = 0.1\naxis_deg = 0.1\nencoder_deg = 0.1\n";
     arm_trial(d, truth, true);
-    let identify = [
-        "identify",
-        "--urdf",
-        "out/nominal.urdf",
-        "--data",
-        "out/data/trial000.csv",
-        "--method",
-        "refined",
-        "--out",
-        "m",
-    ];
-    let (ok, stdout, stderr) = run_rig(d, &identify);
-    assert!(ok, "{stderr}");
+    let stdout = identify_trial(d, &["--method", "refined"]);
     assert!(
         stdout.contains("calibrated URDF in the robot's base frame"),
         "{stdout}"
@@ -225,23 +218,15 @@ fn a_scenarios_couplings_write_the_controllers_values_and_identify_reads_them_ba
     }
     // rig identify --couple scores as the scenario's refined method did (the file's values
     // round to their digits through the coupling: to 1e-6 mm).
-    let (ok, stdout, stderr) = run_rig(
+    let stdout = identify_trial(
         d,
         &[
-            "identify",
-            "--urdf",
-            "out/nominal.urdf",
-            "--data",
-            "out/data/trial000.csv",
             "--method",
             "refined",
             "--couple",
             "elbow=elbow+shoulder_lift",
-            "--out",
-            "m",
         ],
     );
-    assert!(ok, "{stderr}");
     assert!(
         stdout.contains("couplings: elbow = elbow + shoulder_lift"),
         "{stdout}"

@@ -239,19 +239,26 @@ fn controller_sweeps_of_a_coupled_arm_with_reflectors_given_without_offsets_iden
     );
 }
 
+/// The point and the refined method's refusals of the export `text` read without couplings.
+fn uncoupled_refusals(problem: &SynthProblem, text: &[u8]) -> [String; 2] {
+    let data = MeasurementSet::from_reader(text, "export.csv", &problem.nominal).unwrap();
+    [
+        rig::identify::point_method(&problem.nominal, &data)
+            .unwrap_err()
+            .to_string(),
+        rig::identify::refine::refined_method(&problem.nominal, &data)
+            .unwrap_err()
+            .to_string(),
+    ]
+}
+
 #[test]
 fn controller_values_read_without_their_coupling_name_the_coupling() {
     let problem = arm_with_reflectors(5, false);
     let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
     // The plan's sweeps of the URDF's joints, exported in the controller's values, read as if
     // they were the URDF's.
-    let text = export(&problem, &couplings);
-    let data = MeasurementSet::from_reader(&text[..], "export.csv", &problem.nominal).unwrap();
-    for e in [
-        rig::identify::point_method(&problem.nominal, &data).unwrap_err(),
-        rig::identify::refine::refined_method(&problem.nominal, &data).unwrap_err(),
-    ] {
-        let e = e.to_string();
+    for e in uncoupled_refusals(&problem, &export(&problem, &couplings)) {
         assert!(
             e.contains("joint 'elbow' comes after 'shoulder_lift' but moves")
                 && e.contains(
@@ -267,13 +274,7 @@ fn controller_values_read_without_their_coupling_name_the_coupling() {
         data: sweeps,
         ..problem.clone()
     };
-    let text = export(&exported, &couplings);
-    let data = MeasurementSet::from_reader(&text[..], "export.csv", &problem.nominal).unwrap();
-    for e in [
-        rig::identify::point_method(&problem.nominal, &data).unwrap_err(),
-        rig::identify::refine::refined_method(&problem.nominal, &data).unwrap_err(),
-    ] {
-        let e = e.to_string();
+    for e in uncoupled_refusals(&problem, &export(&exported, &couplings)) {
         assert!(
             e.starts_with("group 'shoulder_lift': the sweep of")
                 && e.contains("the points follow no one joint's motion")
