@@ -26,7 +26,12 @@ pub struct InBaseFrame {
 /// `calibrated` (rooted at the measurement frame, as `CpcModel::to_robot` makes it from
 /// `nominal`) in the base frame of `nominal`; a robot without movable joints stays as it is.
 pub fn in_base_frame(calibrated: &Robot, nominal: &Robot) -> Result<InBaseFrame, RobotError> {
-    if calibrated.dof() == 0 || nominal.dof() != calibrated.dof() {
+    // Not made from `nominal` (another robot's links or joints): nothing to take from it.
+    if calibrated.dof() == 0
+        || nominal.dof() != calibrated.dof()
+        || nominal.links().len() != calibrated.links().len()
+        || nominal.movable_names() != calibrated.movable_names()
+    {
         return Ok(InBaseFrame {
             robot: calibrated.clone(),
             measurement_from_base: Isometry3::identity(),

@@ -94,6 +94,9 @@ impl SavedModel {
                 nominal.movable_names().join(", ")
             )));
         }
+        if let Some(c) = &json.compensation {
+            check_compensation(c, &nominal).map_err(content)?;
+        }
         Ok(SavedModel {
             nominal,
             method: json.method,
@@ -105,6 +108,38 @@ impl SavedModel {
                 held: json.held,
             },
         })
+    }
+}
+
+/// Refuses a compensation that is not of `nominal`'s joints (in configuration order, held ones
+/// left out) and links.
+fn check_compensation(c: &Compensation, nominal: &Robot) -> Result<(), String> {
+    let names = nominal.movable_names();
+    let mut from = 0;
+    for j in &c.joints {
+        match names[from..].iter().position(|n| *n == j.joint) {
+            Some(i) => from += i + 1,
+            None => {
+                return Err(format!(
+                    "the compensation's joint '{}' is not a movable joint of '{}' in order ({})",
+                    j.joint,
+                    nominal.name(),
+                    names.join(", ")
+                ));
+            }
+        }
+    }
+    match c
+        .links
+        .iter()
+        .find(|l| nominal.link_index(&l.link).is_none())
+    {
+        Some(l) => Err(format!(
+            "the compensation's link '{}' is not a link of '{}'",
+            l.link,
+            nominal.name()
+        )),
+        None => Ok(()),
     }
 }
 
