@@ -17,6 +17,8 @@ use crate::model::robot::{Motion, Robot};
 
 /// Largest magnitude of a coupling's coefficient.
 pub const MAX_COEFFICIENT: f64 = 1e3;
+/// Smallest magnitude of a coupling's coefficient (a gear's cross-coupling is 1e-2 or so).
+pub const MIN_COEFFICIENT: f64 = 1e-6;
 /// Longest coupling text, bytes.
 const MAX_TEXT_BYTES: usize = 1000;
 /// Largest condition number (1-norm) of the whole map: beyond it the file's values would be
@@ -65,7 +67,7 @@ impl Couplings {
         for text in texts {
             let text = text.as_ref();
             let err = |message: String| CouplingError {
-                text: text.to_string(),
+                text: shortened(text),
                 message,
             };
             let c = parse_one(text, robot).map_err(err)?;
@@ -101,15 +103,17 @@ impl Couplings {
                 a[(c.joint, k)] = coef;
             }
         }
-        let all = texts
-            .iter()
-            .map(|t| t.as_ref())
-            .collect::<Vec<_>>()
-            .join(", ");
+        let all = shortened(
+            &texts
+                .iter()
+                .map(|t| t.as_ref())
+                .collect::<Vec<_>>()
+                .join(", "),
+        );
         let singular = |why: &str| CouplingError {
             text: all.clone(),
             message: format!(
-                "{why}: the file's joint values could not be recovered from the URDF's, so no plan or data could be written in them"
+                "{why}: the file's joint values could not be recovered from the URDF's (nor the URDF's told apart from them)"
             ),
         };
         let inverse = a
@@ -239,7 +243,21 @@ fn parse_one(text: &str, robot: &Robot) -> Result<Coupling, String> {
             ));
         }
     }
+    if terms == [(joint, 1.0)] {
+        return Err(format!(
+            "'{}' is given as itself: that is no coupling; leave it out",
+            names[joint]
+        ));
+    }
     Ok(Coupling { joint, terms })
+}
+
+/// `text` for a message: at most 80 characters.
+fn shortened(text: &str) -> String {
+    match text.char_indices().nth(80) {
+        Some((at, _)) => format!("{}…", &text[..at]),
+        None => text.to_string(),
+    }
 }
 
 fn motion_name(m: Motion) -> &'static str {
@@ -306,7 +324,10 @@ impl Expression<'_> {
             } else if first {
                 1.0
             } else {
-                return Err(format!("expected '+' or '-' before '{}'", self.rest()));
+                return Err(format!(
+                    "expected '+' or '-' before '{}'",
+                    shortened(self.rest())
+                ));
             };
             first = false;
             terms.push(self.term(sign)?);
@@ -327,7 +348,7 @@ impl Expression<'_> {
         if !self.eat('*') {
             return Err(format!(
                 "expected '*' and a joint after the number (a coupling has no constant term) at '{}'",
-                self.rest()
+                shortened(self.rest())
             ));
         }
         self.skip_space();
@@ -335,7 +356,7 @@ impl Expression<'_> {
             format!(
                 "expected a movable joint ({}) at '{}'",
                 self.names.join(", "),
-                self.rest()
+                shortened(self.rest())
             )
         })?;
         Ok((n, checked(coef)?))
@@ -373,22 +394,26 @@ impl Expression<'_> {
             false => len,
         };
         let text = &rest[..len];
-        let v = crate::check::parse_f64(text).map_err(|_| {
-            format!(
-                "expected a number or a movable joint ({}) at '{rest}'",
-                self.names.join(", ")
-            )
+        let v = crate::check::parse_f64(text).map_err(|e| match e {
+            crate::check::NumberError::NotANumber(_) => format!(
+                "expected a number or a movable joint ({}) at '{}'",
+                self.names.join(", "),
+                shortened(rest)
+            ),
+            other => format!("coefficient '{text}': {other}"),
         })?;
         self.at += len;
         Ok(v)
     }
 }
 
-/// `coef` when usable as a coefficient: non-zero, within ±[`MAX_COEFFICIENT`].
+/// `coef` when usable as a coefficient: its magnitude within [[`MIN_COEFFICIENT`],
+/// [`MAX_COEFFICIENT`]].
 fn checked(coef: f64) -> Result<f64, String> {
-    if coef == 0.0 || coef.abs() > MAX_COEFFICIENT {
+    if !(MIN_COEFFICIENT..=MAX_COEFFICIENT).contains(&coef.abs()) {
         return Err(format!(
-            "coefficient {coef} is zero or beyond ±{MAX_COEFFICIENT}"
+            "coefficient {} is outside ±[{MIN_COEFFICIENT:e}, {MAX_COEFFICIENT}] (zero or too small to couple, or too large)",
+            crate::check::given(coef)
         ));
     }
     Ok(coef)

@@ -145,16 +145,28 @@ fn first_joint(robot: &Robot) -> String {
 /// What `compensation.json` holds.
 #[derive(Debug, Serialize)]
 struct CompensationFile<'a> {
+    /// The method that wrote it.
+    method: &'static str,
     /// What the file is to the URDF beside it.
     applies_to: &'static str,
-    compensation: &'a Compensation,
+    compensation: Option<&'a Compensation>,
 }
 
 /// `compensation.json`: the compensated method's terms, with what they act on and their
-/// standard errors, beside the geometry-only URDF.
-pub fn compensation_json(c: &Compensation) -> Result<String, ReportError> {
+/// standard errors, beside the geometry-only URDF; `null` for a method that identifies the
+/// geometry only.
+pub fn compensation_json(
+    c: Option<&Compensation>,
+    method: crate::experiment::scenario::Method,
+) -> Result<String, ReportError> {
     let file = CompensationFile {
-        applies_to: "calibrated.urdf carries the identified geometry only; these servo compliances (rad/(N·m) or m/N), backlashes (half-play, rad or m), frictions (N·m or N) and link compliances act on top of it under the gravity loads of the robot's inertials. rig predict --model DIR applies both.",
+        method: method.name(),
+        applies_to: match c {
+            Some(_) => {
+                "calibrated.urdf carries the identified geometry only; these servo compliances (rad/(N·m) or m/N), backlashes (half-play, rad or m), frictions (N·m or N) and link compliances act on top of it under the gravity loads of the robot's inertials. rig predict --model DIR applies both."
+            }
+            None => "this method identifies the geometry only: calibrated.urdf is the whole model.",
+        },
         compensation: c,
     };
     serde_json::to_string_pretty(&file)

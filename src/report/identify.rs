@@ -53,7 +53,7 @@ pub struct IdentifyFiles {
     pub model_json: PathBuf,
     pub residuals_csv: PathBuf,
     pub corrections_csv: PathBuf,
-    /// The compensated method's terms (written by that method only).
+    /// The compensated method's terms (`null` for the other methods).
     pub compensation_json: PathBuf,
 }
 
@@ -106,8 +106,7 @@ struct ModelJson<'a> {
     corrections: &'a [crate::model::base_frame::JointCorrection],
 }
 
-/// Writes every file of [`IdentifyFiles`] into `dir` (compensation.json for the compensated
-/// method only), all or none.
+/// Writes every file of [`IdentifyFiles`] into `dir`, all or none.
 pub fn write_files(
     dir: &Path,
     nominal: &Robot,
@@ -165,12 +164,11 @@ pub fn write_files(
         &files.corrections_csv,
         super::deploy::corrections_csv(&calibrated.corrections)?.as_bytes(),
     )?;
-    if let Some(c) = &id.compensation {
-        set.add(
-            &files.compensation_json,
-            super::deploy::compensation_json(c)?.as_bytes(),
-        )?;
-    }
+    // Every method writes it, so that a folder never keeps another run's compensation.
+    set.add(
+        &files.compensation_json,
+        super::deploy::compensation_json(id.compensation.as_ref(), outcome.method)?.as_bytes(),
+    )?;
     set.commit()?;
     Ok(files)
 }
@@ -242,15 +240,13 @@ pub fn text(
     }
     match written {
         Some(f) => {
-            let compensated = outcome.identification.compensation.is_some();
             let names: Vec<String> = (f.all().iter())
-                .filter(|p| compensated || **p != &f.compensation_json)
                 .map(|p| p.display().to_string())
                 .collect();
             let _ = writeln!(out, "wrote {}", names.join(", "));
         }
         None => out.push_str(
-            "(use --out DIR to write calibrated.urdf (base frame), calibrated_measurement_frame.urdf, nominal.urdf, model.json, residuals.csv, corrections.csv and, for the compensated method, compensation.json)\n",
+            "(use --out DIR to write calibrated.urdf (base frame), calibrated_measurement_frame.urdf, nominal.urdf, model.json, residuals.csv, corrections.csv and compensation.json)\n",
         ),
     }
     out

@@ -37,6 +37,7 @@ pub struct SavedModel {
 /// The fields of `model.json` a prediction reads.
 #[derive(Debug, Deserialize)]
 struct ModelJson {
+    robot: String,
     method: String,
     #[serde(default)]
     couplings: Vec<String>,
@@ -80,23 +81,7 @@ impl SavedModel {
             .map_err(|e| content(format!("not a model rig identify wrote: {e}")))?;
         crate::identify::check_model(&json.model).map_err(|e| content(e.to_string()))?;
         let nominal = crate::model::urdf::load(&dir.join("nominal.urdf"))?;
-        let names: Vec<&str> = json.model.joints.iter().map(|j| j.name.as_str()).collect();
-        let ends_known = json
-            .model
-            .ends
-            .iter()
-            .all(|e| nominal.link_index(&e.name).is_some());
-        if names != nominal.movable_names() || !ends_known {
-            return Err(content(format!(
-                "the model's joints ({}) and ends are not those of nominal.urdf's robot '{}' ({}): the folder mixes two identifications",
-                names.join(", "),
-                nominal.name(),
-                nominal.movable_names().join(", ")
-            )));
-        }
-        if let Some(c) = &json.compensation {
-            check_compensation(c, &nominal).map_err(content)?;
-        }
+        check_saved(&json, &nominal).map_err(content)?;
         Ok(SavedModel {
             nominal,
             method: json.method,
@@ -111,23 +96,68 @@ impl SavedModel {
     }
 }
 
-/// Refuses a compensation that is not of `nominal`'s joints (in configuration order, held ones
-/// left out) and links.
-fn check_compensation(c: &Compensation, nominal: &Robot) -> Result<(), String> {
-    let names = nominal.movable_names();
-    let mut from = 0;
-    for j in &c.joints {
-        match names[from..].iter().position(|n| *n == j.joint) {
-            Some(i) => from += i + 1,
-            None => {
-                return Err(format!(
-                    "the compensation's joint '{}' is not a movable joint of '{}' in order ({})",
-                    j.joint,
-                    nominal.name(),
-                    names.join(", ")
-                ));
-            }
-        }
+/// Refuses a saved model that is not of `nominal`'s robot (its name, joints and ends), whose
+/// method is unknown or disagrees with its compensation, or whose compensation is not of the
+/// robot's calibrated joints and links or states an impossible gravity.
+fn check_saved(json: &ModelJson, nominal: &Robot) -> Result<(), String> {
+    if json.robot != nominal.name() {
+        return Err(format!(
+            "the model is of robot '{}', nominal.urdf of '{}': the folder mixes two identifications",
+            json.robot,
+            nominal.name()
+        ));
+    }
+    let names: Vec<&str> = json.model.joints.iter().map(|j| j.name.as_str()).collect();
+    if names != nominal.movable_names() {
+        return Err(format!(
+            "the model's joints ({}) are not nominal.urdf's movable joints ({})",
+            names.join(", "),
+            nominal.movable_names().join(", ")
+        ));
+    }
+    let missing: Vec<&str> = (json.model.ends.iter())
+        .filter(|e| nominal.link_index(&e.name).is_none())
+        .map(|e| e.name.as_str())
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "the model's ends {} are not links of nominal.urdf (its targets missing: the folder mixes two identifications)",
+            missing.join(", ")
+        ));
+    }
+    let method = crate::experiment::scenario::Method::from_name(&json.method)
+        .ok_or_else(|| format!("method '{}' is not one of the rig's", json.method))?;
+    let compensated = method == crate::experiment::scenario::Method::Compensated;
+    match (&json.compensation, compensated) {
+        (Some(c), true) => check_compensation(c, nominal, &json.held),
+        (None, false) => Ok(()),
+        (None, true) => Err("the compensated method's model has no compensation".to_string()),
+        (Some(_), false) => Err(format!(
+            "method '{}' has no compensation, but the model holds one",
+            json.method
+        )),
+    }
+}
+
+/// Refuses a compensation that is not of `nominal`'s calibrated joints (every movable joint
+/// but the `held` ones, in configuration order) and links, or whose gravity no measurement
+/// file could state.
+fn check_compensation(c: &Compensation, nominal: &Robot, held: &[HeldJoint]) -> Result<(), String> {
+    let calibrated: Vec<&str> = (nominal.movable_names().into_iter())
+        .filter(|n| held.iter().all(|h| h.joint != *n))
+        .collect();
+    let joints: Vec<&str> = c.joints.iter().map(|j| j.joint.as_str()).collect();
+    if joints != calibrated {
+        return Err(format!(
+            "the compensation's joints ({}) are not the calibrated joints of '{}' ({})",
+            joints.join(", "),
+            nominal.name(),
+            calibrated.join(", ")
+        ));
+    }
+    if let Some(g) = &c.gravity_in_world_mps2 {
+        crate::measure::measurement::check_gravity(g)
+            .map_err(|e| format!("the compensation's gravity: {e}"))?;
     }
     match c
         .links

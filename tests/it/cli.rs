@@ -40,7 +40,7 @@ fn synth_then_identify_writes_a_calibrated_urdf_and_model() {
         "consecutive axes against the nominal",
         "held-out position error against the measured test points (19 configurations)",
         "against the true robot head_true.urdf",
-        "wrote out/calibrated.urdf, out/calibrated_measurement_frame.urdf, out/nominal.urdf, out/model.json, out/residuals.csv, out/corrections.csv\n",
+        "wrote out/calibrated.urdf, out/calibrated_measurement_frame.urdf, out/nominal.urdf, out/model.json, out/residuals.csv, out/corrections.csv, out/compensation.json\n",
         "fit residuals: RMS",
     ] {
         assert!(

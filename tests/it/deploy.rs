@@ -247,3 +247,157 @@ fn a_scenarios_couplings_write_the_controllers_values_and_identify_reads_them_ba
         "{scenario_mm} mm in the scenario, {identify_mm} mm by rig identify"
     );
 }
+
+/// `v` as the `&str`s `run_rig` takes.
+fn args(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+/// `dir/ex.csv`, a wide tracker export of the shipped arm (three reflectors, coupled elbow), its
+/// refined model in `dir/cal`; returns the identify arguments.
+fn export_and_model(d: &Path) -> Vec<String> {
+    let urdf = common::crate_path("urdf/arm6.urdf").display().to_string();
+    let mut synth: Vec<String> = [
+        "synth",
+        "--urdf",
+        &urdf,
+        "--out",
+        "ex.csv",
+        "--camera",
+        "none",
+        "--noise-mm",
+        "0.01",
+        "--layout",
+        "wide",
+        "--units",
+        "mm-deg",
+        "--couple",
+        "elbow=elbow+shoulder_lift",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut identify: Vec<String> = [
+        "identify",
+        "--urdf",
+        &urdf,
+        "--data",
+        "ex.csv",
+        "--noise-mm",
+        "0.01",
+        "--couple",
+        "elbow=elbow+shoulder_lift",
+    ]
+    .map(String::from)
+    .to_vec();
+    for (name, at) in [
+        ("smr1", "60,0,20"),
+        ("smr2", "-30,52,20"),
+        ("smr3", "-30,-52,20"),
+    ] {
+        synth.extend(["--target".into(), format!("{name}=tool0,{at}")]);
+        identify.extend(["--target".into(), format!("{name}=tool0")]);
+    }
+    let (ok, _, stderr) = run_rig(d, &args(&synth));
+    assert!(ok, "{stderr}");
+    let mut first = identify.clone();
+    first.extend(["--method", "compensated", "--out", "cal"].map(String::from));
+    let (ok, _, stderr) = run_rig(d, &args(&first));
+    assert!(ok, "{stderr}");
+    identify
+}
+
+#[test]
+fn the_model_folder_is_whole_and_predict_refuses_what_it_cannot_predict() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let identify = export_and_model(d);
+    let run = |extra: &[&str]| {
+        let mut args: Vec<&str> = identify.iter().map(String::as_str).collect();
+        args.extend_from_slice(extra);
+        run_rig(d, &args)
+    };
+    // A refined run into the same folder leaves no compensated run's compensation.
+    let (ok, _, stderr) = run(&["--method", "refined", "--out", "cal"]);
+    assert!(ok, "{stderr}");
+    let c = json(&d.join("cal/compensation.json"));
+    assert!(
+        c["compensation"].is_null() && c["method"] == "refined",
+        "{c}"
+    );
+    // A target the data never measure.
+    let (ok, _, stderr) = run(&["--target", "smr4=tool0,5,5,5"]);
+    assert!(
+        !ok && stderr.contains("--target smr4=tool0,5,5,5: ex.csv measures no end 'smr4'"),
+        "{stderr}"
+    );
+    // predict: nothing of the model's folder is replaced, an end it does not predict is named.
+    let (ok, _, stderr) = run_rig(
+        d,
+        &[
+            "predict",
+            "--model",
+            "cal",
+            "--data",
+            "ex.csv",
+            "--out",
+            "cal/calibrated.urdf",
+        ],
+    );
+    assert!(!ok && stderr.contains("cal"), "{stderr}");
+    assert!(
+        std::fs::read_to_string(d.join("cal/calibrated.urdf"))
+            .unwrap()
+            .contains("<robot")
+    );
+    let text = std::fs::read_to_string(d.join("ex.csv")).unwrap();
+    let first = text.lines().next().unwrap().replace("smr3_", "tool0_");
+    std::fs::write(
+        d.join("tool.csv"),
+        text.replacen(text.lines().next().unwrap(), &first, 1),
+    )
+    .unwrap();
+    let (ok, _, stderr) = run_rig(d, &["predict", "--model", "cal", "--data", "tool.csv"]);
+    assert!(
+        !ok && stderr.contains("tool.csv line 2: end 'tool0' is not one the model predicts"),
+        "{stderr}"
+    );
+    // An edited model.json: its method against its compensation, another robot.
+    let saved = std::fs::read_to_string(d.join("cal/model.json")).unwrap();
+    for (from, to, says) in [
+        (
+            "\"method\": \"refined\"",
+            "\"method\": \"compensated\"",
+            "the compensated method's model has no compensation",
+        ),
+        (
+            "\"method\": \"refined\"",
+            "\"method\": \"bogus\"",
+            "method 'bogus' is not one of the rig's",
+        ),
+        (
+            "\"robot\": \"arm6\"",
+            "\"robot\": \"other\"",
+            "the model is of robot 'other'",
+        ),
+    ] {
+        assert!(saved.contains(from));
+        std::fs::write(d.join("cal/model.json"), saved.replacen(from, to, 1)).unwrap();
+        let (ok, _, stderr) = run_rig(d, &["predict", "--model", "cal", "--data", "ex.csv"]);
+        assert!(!ok && stderr.contains(says), "{stderr}");
+    }
+    std::fs::write(d.join("cal/model.json"), &saved).unwrap();
+    // A value far past its limits in a column that names its unit: no unit hint, the value as
+    // written.
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<&str> = lines[1].split(',').collect();
+    cells[4] = "9000";
+    lines[1] = cells.join(",");
+    std::fs::write(d.join("far.csv"), lines.join("\n") + "\n").unwrap();
+    let (ok, _, stderr) = run_rig(d, &["predict", "--model", "cal", "--data", "far.csv"]);
+    assert!(
+        !ok && stderr.contains("far.csv line 2: joint 'elbow'")
+            && stderr.contains("the column 'elbow_deg' holds 9000")
+            && !stderr.contains("would fit"),
+        "{stderr}"
+    );
+}

@@ -156,7 +156,7 @@ fn a_wide_file_without_group_and_sample_is_pose_rows_and_an_empty_end_is_unmeasu
     let unknown = text.replace("smr2_x,", "smr9_x,");
     let e = err(&unknown);
     assert!(
-        e.contains("'smr9' is not a link") && e.contains("--target smr9=LINK"),
+        e.contains("'smr9' is neither a link of 'arm6'") && e.contains("--target smr9=LINK"),
         "{e}"
     );
     let missing = text.replace("smr2_z", "smr2_q");
@@ -410,7 +410,7 @@ fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_na
     missing.truncate(identify.len() - 2);
     let (ok, _, stderr) = common::run_rig(d, &missing);
     assert!(
-        !ok && stderr.contains("'smr3' is not a link") && stderr.contains("--target smr3=LINK"),
+        !ok && stderr.contains("'smr3' is neither a link") && stderr.contains("--target smr3=LINK"),
         "{stderr}"
     );
     // Millimetres read as metres.

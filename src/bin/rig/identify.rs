@@ -60,6 +60,17 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
     let method = Method::from(args.method);
     let couplings = load::couplings(&args.couplings, &nominal)?;
     let mut data = read_data(&args.data, &nominal, method, &couplings)?;
+    for t in &args.targets {
+        let name = t.split_once('=').map_or(t.as_str(), |(n, _)| n.trim());
+        let measured =
+            (data.samples.iter().flat_map(|s| &s.points)).any(|p| nominal.link(p.end).name == name);
+        if !measured {
+            bail!(
+                "--target {t}: {} measures no end '{name}': a target the data do not measure cannot be identified (check its name against the file's end column or END_x headers)",
+                args.data.display()
+            );
+        }
+    }
     with_noise(&mut data, args)?;
     let (identification, refinement) =
         rig::identify::run(method, &nominal, &data).with_context(|| {
@@ -172,7 +183,7 @@ fn with_noise(data: &mut MeasurementSet, args: &IdentifyArgs) -> Result<()> {
             rig::measure::observe::ObservationModel::Gaussian { sigma_px: px },
         );
         data.assign_covariances(&source, |p| {
-            let rotation = p.world_from_plate_rotation.ok_or("--camera-noise-px needs the plate's orientation (qw, qx, qy, qz) on every row: a plate's point covariance depends on how it faces the cameras")?;
+            let rotation = p.world_from_plate_rotation.ok_or("--camera-noise-px needs the plate's orientation (qw, qx, qy, qz) on every row, in the long layout (the wide one carries positions only): a plate's point covariance depends on how it faces the cameras")?;
             let pose = nalgebra::Isometry3::from_parts(p.point_in_world.coords.into(), rotation);
             camera.plate_point_covariance(&pose, px).ok_or_else(|| "the plate is not in view of both cameras of the paper's stereo rig (the measurement frame is the rig's, as in rig synth --camera and the camera scenarios)".to_string())
         })?;

@@ -2,7 +2,7 @@
 //! file's configurations, its prediction against the measured points printed and, with
 //! `--out`, written.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 use crate::args::PredictArgs;
 use rig::measure::measurement::{MeasurementSet, ReadOptions};
@@ -13,11 +13,8 @@ use rig::score;
 
 pub fn run(args: &PredictArgs) -> Result<String> {
     if let Some(out) = &args.out {
-        let inputs = [
-            args.data.clone(),
-            args.model.join("model.json"),
-            args.model.join("nominal.urdf"),
-        ];
+        // Nothing in the model's folder may be replaced (its URDFs are the deliverable).
+        let inputs = [args.data.clone(), args.model.clone()];
         output::check_destinations(&[Destination::File(out)], &inputs)?;
     }
     let saved = SavedModel::read(&args.model)?;
@@ -34,6 +31,18 @@ pub fn run(args: &PredictArgs) -> Result<String> {
     };
     let data = MeasurementSet::read_csv_with(&args.data, nominal, &options)?;
     let id = &saved.identification;
+    if let Some((p, name)) = (data.samples.iter().flat_map(|s| &s.points))
+        .map(|p| (p, &nominal.link(p.end).name))
+        .find(|(_, name)| id.model.end_index(name).is_none())
+    {
+        let ends: Vec<&str> = id.model.ends.iter().map(|e| e.name.as_str()).collect();
+        bail!(
+            "{} line {}: end '{name}' is not one the model predicts (its ends: {})",
+            args.data.display(),
+            p.line,
+            ends.join(", ")
+        );
+    }
     let predicted = score::identification_points(id, nominal, &data).with_context(|| {
         format!(
             "{}: the model cannot predict these configurations (a held joint moves, or a sample has another robot's joints)",

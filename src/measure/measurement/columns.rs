@@ -238,8 +238,9 @@ fn wide_point(header: &str, robot: &Robot) -> Result<(LinkIndex, usize, f64), St
             return Ok((link, axis, to_si));
         }
         return Err(format!(
-            "column '{header}': '{end}' is not a link of '{}': a target the URDF lacks (a reflector) is given to rig identify as --target {end}=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or added to the URDF as a link",
-            robot.name()
+            "unknown column '{header}': '{end}' is neither a link of '{}' nor one of its movable joints ({}); if it is a target the URDF lacks (a reflector), give it to rig identify as --target {end}=LINK[,X,Y,Z] (the link carrying it, its offset in mm), or add it to the URDF as a link",
+            robot.name(),
+            robot.movable_names().join(", ")
         ));
     }
     Err(format!(

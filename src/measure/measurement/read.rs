@@ -15,8 +15,8 @@ use nalgebra::{Matrix3, Point3, Quaternion, UnitQuaternion, Vector3};
 use super::columns::{Column, Columns, PointColumns};
 use super::{
     COVARIANCE_COLUMNS, DataError, GRAVITY_COLUMNS, Group, MeasurementSet, PointMeasurement,
-    Sample, approach_column, check_coordinate, check_covariance, check_gravity, check_joint_value,
-    check_orientation,
+    Sample, ValueError, approach_column, check_coordinate, check_covariance, check_gravity,
+    check_joint_value, check_orientation,
 };
 use crate::check::{self, NumberError, given};
 use crate::input::{Bounded, InputError, Kind};
@@ -251,9 +251,17 @@ impl Row<'_> {
         for (axis, c) in xyz.iter().enumerate() {
             p[axis] = self.number(&c.header, c.index)? * c.to_si;
             check_coordinate(axis, p[axis]).map_err(|e| {
-                self.err(match end {
-                    None => e.to_string(),
-                    Some(end) => format!("end '{end}': {e}"),
+                self.err(match (end, c.to_si != 1.0 || end.is_some()) {
+                    (None, false) => e.to_string(),
+                    // The column as written, its value in its own unit.
+                    (end, _) => format!(
+                        "{}column '{}' = {} ({}): outside ±{} km, the largest coordinate the rig reads",
+                        end.map_or(String::new(), |e| format!("end '{e}': ")),
+                        c.header,
+                        crate::check::given(p[axis] / c.to_si),
+                        if c.to_si == 1.0 { "m" } else { "mm" },
+                        crate::check::show(crate::check::MAX_LENGTH_M * 1e-3)
+                    ),
                 })
             })?;
         }
@@ -383,16 +391,25 @@ impl Row<'_> {
     fn joint_values(&self) -> Result<Vec<f64>, DataError> {
         let robot = self.reader.robot;
         let couplings = self.reader.couplings;
-        let file_q = self
-            .reader
-            .columns
-            .joints
-            .iter()
+        let columns = &self.reader.columns.joints;
+        let file_q = (columns.iter())
             .map(|c| Ok(self.number(&c.header, c.index)? * c.to_si))
             .collect::<Result<Vec<f64>, DataError>>()?;
         let q = couplings.urdf_from_file(&file_q);
         for (m, &v) in q.iter().enumerate() {
+            // A column that names its unit needs no hint at one.
+            let named = columns[m].header != self.reader.joint_names[m];
             check_joint_value(robot, m, v).map_err(|e| {
+                let e = match (named, e) {
+                    (true, ValueError::Joint { joint, value, unit, rule }) => ValueError::Joint {
+                        rule: rule.split("; in ").next().unwrap_or(&rule).to_string()
+                            + &format!("; the column '{}' holds {}", columns[m].header, given(file_q[m] / columns[m].to_si)),
+                        joint,
+                        value,
+                        unit,
+                    },
+                    (_, e) => e,
+                };
                 self.err(match couplings.of_joint(m) {
                     Some(c) => format!("{e}, its value by the coupling {c}"),
                     // A controller's coupled joint (J3 from the horizontal) reads so, unless

@@ -56,9 +56,15 @@ fn every_mistake_is_named() {
     assert!(message(&["elbow=elbow+0.1"]).contains("no constant term"));
     assert!(message(&["elbow=elbow elbow"]).contains("expected '+' or '-'"));
     assert!(message(&["elbow=elbow+elbow"]).contains("appears twice"));
-    assert!(message(&["elbow=elbow", "elbow=elbow+wrist_1"]).contains("coupled twice"));
-    assert!(message(&["elbow=0*wrist_1+elbow"]).contains("zero"));
-    assert!(message(&["elbow=1e9*wrist_1+elbow"]).contains("beyond"));
+    assert!(message(&["elbow=elbow-wrist_1", "elbow=elbow+wrist_1"]).contains("coupled twice"));
+    assert!(message(&["elbow=0*wrist_1+elbow"]).contains("outside ±[1e-6, 1000]"));
+    assert!(message(&["elbow=1e-300*wrist_1+elbow"]).contains("outside ±[1e-6, 1000]"));
+    assert!(message(&["elbow=1e9*wrist_1+elbow"]).contains("outside ±[1e-6, 1000]"));
+    assert!(message(&["elbow=1e999*wrist_1+elbow"]).contains("coefficient '1e999'"));
+    assert!(message(&["elbow=elbow"]).contains("given as itself"));
+    assert!(message(&["elbow=1*elbow"]).contains("given as itself"));
+    let long = format!("elbow=elbow+{}wrist_1", " ".repeat(100_000));
+    assert!(message(&[long.as_str()]).len() < 400);
     // Two joints given by the same file value: nothing recovers the file's values.
     let singular = message(&["elbow=shoulder_lift"]);
     assert!(singular.contains("not invertible"), "{singular}");
