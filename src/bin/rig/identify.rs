@@ -60,17 +60,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
     let method = Method::from(args.method);
     let couplings = load::couplings(&args.couplings, &nominal)?;
     let mut data = read_data(&args.data, &nominal, method, &couplings)?;
-    for t in &args.targets {
-        let name = t.split_once('=').map_or(t.as_str(), |(n, _)| n.trim());
-        let measured =
-            (data.samples.iter().flat_map(|s| &s.points)).any(|p| nominal.link(p.end).name == name);
-        if !measured {
-            bail!(
-                "--target {t}: {} measures no end '{name}': a target the data do not measure cannot be identified (check its name against the file's end column or END_x headers)",
-                args.data.display()
-            );
-        }
-    }
+    check_targets_measured(args, &nominal, &data)?;
     with_noise(&mut data, args)?;
     let (identification, refinement) =
         rig::identify::run(method, &nominal, &data).with_context(|| {
@@ -124,6 +114,26 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
         &calibrated,
         written.as_ref(),
     ))
+}
+
+/// Refuses a `--target` the data never measure: it could not be identified.
+fn check_targets_measured(
+    args: &IdentifyArgs,
+    nominal: &Robot,
+    data: &MeasurementSet,
+) -> Result<()> {
+    for t in &args.targets {
+        let name = t.split_once('=').map_or(t.as_str(), |(n, _)| n.trim());
+        let measured =
+            (data.samples.iter().flat_map(|s| &s.points)).any(|p| nominal.link(p.end).name == name);
+        if !measured {
+            bail!(
+                "--target {t}: {} measures no end '{name}': a target the data do not measure cannot be identified (check its name against the file's end column or END_x headers)",
+                args.data.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// The measurement file, which must have what `method` needs.
