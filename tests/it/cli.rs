@@ -762,6 +762,12 @@ fn identify_weighs_plates_by_the_cameras_noise() {
     assert!((per_dof - 1.0).abs() < 0.22, "{stdout}");
     let plain = without_columns(&without_columns(&text, "cov_"), "q");
     std::fs::write(dir.path().join("points.csv"), plain).unwrap();
+    let (ok, _, stderr) = identify(dir.path(), "points.csv", &["--camera-noise-px", "-1"]);
+    assert!(
+        !ok && stderr
+            .contains("--camera-noise-px -1: give a standard deviation from 1e-6 to 100 px"),
+        "{stderr}"
+    );
     let (ok, _, stderr) = identify(dir.path(), "points.csv", &flags);
     assert!(
         !ok && stderr.contains(

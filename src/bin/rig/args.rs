@@ -286,12 +286,22 @@ pub struct IdentifyArgs {
     #[arg(long, value_name = "UM,PPM,URAD", num_args = 0..=1, default_missing_value = "5,1,3", conflicts_with = "noise_mm")]
     pub tracker: Option<String>,
     /// Every point's noise, mm (one standard deviation per coordinate).
-    #[arg(long, value_name = "MM", conflicts_with = "camera_noise_px")]
+    #[arg(
+        long,
+        value_name = "MM",
+        conflicts_with = "camera_noise_px",
+        allow_negative_numbers = true
+    )]
     pub noise_mm: Option<f64>,
     /// The points are plates measured by the paper's stereo camera (the measurement frame its
     /// rig's) with this image noise per disk coordinate, pixels: each point gets the first-order
     /// covariance of its plate's pose (needs qw, qx, qy, qz).
-    #[arg(long, value_name = "PX", conflicts_with = "tracker")]
+    #[arg(
+        long,
+        value_name = "PX",
+        conflicts_with = "tracker",
+        allow_negative_numbers = true
+    )]
     pub camera_noise_px: Option<f64>,
     /// A joint coupling (repeatable): `NAME=EXPR`, the URDF joint's value as a linear
     /// combination of the controller's (the file's) values, e.g. `joint_3=joint_3+joint_2` for

@@ -56,6 +56,7 @@ pub fn run(args: &IdentifyArgs) -> Result<String> {
             .collect();
         output::check_destinations(&destinations, &inputs)?;
     }
+    check_noise_flags(args)?;
     let nominal = with_targets(load::urdf(&args.urdf)?, &args.targets)?;
     let method = Method::from(args.method);
     let couplings = load::couplings(&args.couplings, &nominal)?;
@@ -158,6 +159,23 @@ fn read_data(
     Ok(data)
 }
 
+/// Refuses a noise flag out of its range, before anything is read.
+fn check_noise_flags(args: &IdentifyArgs) -> Result<()> {
+    if let Some(mm) = args
+        .noise_mm
+        .filter(|mm| !rig::check::within(*mm, 1e-6, 100.0))
+    {
+        bail!("--noise-mm {mm}: give a standard deviation from 1e-6 to 100 mm");
+    }
+    if let Some(px) = args
+        .camera_noise_px
+        .filter(|px| !rig::check::within(*px, 1e-6, 100.0))
+    {
+        bail!("--camera-noise-px {px}: give a standard deviation from 1e-6 to 100 px");
+    }
+    Ok(())
+}
+
 /// Gives the points the covariance of the instrument `--tracker` or `--noise-mm` names.
 fn with_noise(data: &mut MeasurementSet, args: &IdentifyArgs) -> Result<()> {
     let source = args.data.display().to_string();
@@ -179,16 +197,10 @@ fn with_noise(data: &mut MeasurementSet, args: &IdentifyArgs) -> Result<()> {
         )?;
     }
     if let Some(mm) = args.noise_mm {
-        if !rig::check::within(mm, 1e-6, 100.0) {
-            bail!("--noise-mm {mm}: give a standard deviation from 1e-6 to 100 mm");
-        }
         let c = nalgebra::Matrix3::identity() * (mm * 1e-3).powi(2);
         data.assign_covariances(&source, |_| Ok(c))?;
     }
     if let Some(px) = args.camera_noise_px {
-        if !rig::check::within(px, 1e-6, 100.0) {
-            bail!("--camera-noise-px {px}: give a standard deviation from 1e-6 to 100 px");
-        }
         let camera = rig::measure::observe::MeasurementSystem::paper(
             rig::measure::observe::ObservationModel::Gaussian { sigma_px: px },
         );
