@@ -8,6 +8,7 @@
 //!   and to a `Robot` (docs/MATH.md §1).
 //! * [`geometry`]: the geometry helpers every stage shares (`R(b)`, a perpendicular basis,
 //!   angles, lines).
+//! * [`inverse`]: the inverse of a CPC model's geometry: the joint values that send targets to points.
 //! * [`loads`]: static gravity loads on joints and links from the URDF inertials.
 //! * [`mesh`]: mesh files (STL, OBJ, COLLADA) found (`package://`, `[packages]`,
 //!   `ROS_PACKAGE_PATH`) and read into the robot's mesh shapes; the only place that sees
@@ -18,6 +19,7 @@ pub mod base_frame;
 pub mod coupling;
 pub mod cpc;
 pub mod geometry;
+pub mod inverse;
 pub mod loads;
 pub mod mesh;
 pub mod robot;
