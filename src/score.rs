@@ -334,13 +334,7 @@ pub fn identification_points(
         };
         return Some(data.samples.iter().map(at).collect());
     };
-    // The compensation is of the calibrated joints: with joints held, of the robot with them
-    // fixed (crate::identify::held).
-    match crate::identify::held::Hold::of(robot, data) {
-        Ok(Some(hold)) => c.end_points(&hold.model(&id.model), &hold.robot, &hold.data(data)),
-        _ => c.end_points(&id.model, robot, data),
-    }
-    .ok()
+    c.predict(&id.model, robot, data).ok()
 }
 
 /// One measured point against the identified model's prediction: its row, the residual

@@ -1,6 +1,7 @@
 //! The compensated method against data whose non-geometric error is exactly its model: servo
 //! compliance on the nominal gravity loads and backlash on the load's or the trailing side.
 
+use crate::common;
 use rig::experiment::synth::{SynthSpec, synthesize};
 use rig::identify::compensated::{self, Term, TermBound, Unidentifiable, compensated_method};
 use rig::identify::refine::refined_method;
@@ -404,4 +405,64 @@ fn a_leaning_first_axis_is_loaded_as_the_true_robot_is() {
     let rms = c.truth_position_mm.as_ref().unwrap().rms;
     let bound = p.bound_compensated_rms_mm.unwrap();
     assert!(rms <= 1.5 * bound, "{rms} mm against {bound} mm");
+}
+
+#[test]
+fn the_compensated_inverse_meets_its_targets_under_the_sag_and_differs_from_the_geometrys() {
+    // One trial of arm6_tracker.toml (realistic servo sag): the compensated model's inverse
+    // brings its own prediction to the targets within 1e-12 m (1e-9 mm), with commands that
+    // differ from the geometric inverse's by the sag.
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml"))
+        .unwrap()
+        .replace("trials = 20", "trials = 1");
+    let set = common::scenario(&text, "scenarios/arm6_tracker.toml");
+    let run = common::run(&set, 1);
+    let (data, robot) = (&run.trials[0].data, &set.points[0].robot);
+    let (id, _) = rig::identify::compensated::compensated_method(robot, data).unwrap();
+    let compensation = id.compensation.as_ref().unwrap();
+    let ranges: Vec<_> = (0..robot.dof()).map(|m| robot.movable(m).range()).collect();
+    let at = |q: &[f64], s: &rig::measure::measurement::Sample| {
+        let one = MeasurementSet {
+            samples: vec![rig::measure::measurement::Sample {
+                q: q.to_vec(),
+                ..s.clone()
+            }],
+            gravity_in_world: data.gravity_in_world,
+            coupled_joints: Vec::new(),
+        };
+        compensation
+            .predict(&id.model, robot, &one)
+            .unwrap()
+            .remove(0)
+    };
+    let (mut worst, mut moved) = (0.0f64, 0.0f64);
+    for s in data.group(Group::Test).take(5) {
+        let targets: Vec<rig::model::inverse::PointTarget> = (at(&s.q, s).into_iter().enumerate())
+            .map(|(end, point)| rig::model::inverse::PointTarget { end, point })
+            .collect();
+        let start: Vec<f64> = s.q.iter().map(|v| v + 0.05).collect();
+        let q = compensation
+            .inverse(
+                &id.model,
+                robot,
+                &ranges,
+                &targets,
+                &start,
+                s.approach.as_deref(),
+            )
+            .unwrap();
+        for (t, p) in targets.iter().zip(at(&q, s)) {
+            worst = worst.max((p - t.point).norm());
+        }
+        // The geometry's commands for the same points miss them under the sag.
+        let geometric = rig::model::inverse::inverse(&id.model, &ranges, &targets, &start).unwrap();
+        for (t, p) in targets.iter().zip(at(&geometric, s)) {
+            moved = moved.max((p - t.point).norm());
+        }
+    }
+    assert!(worst < 1e-12, "the compensated inverse misses by {worst} m");
+    assert!(
+        moved > 1e-5,
+        "the geometry's commands miss by {moved} m under the sag"
+    );
 }

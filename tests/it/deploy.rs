@@ -92,6 +92,26 @@ fn predict_reproduces_the_compensated_models_held_out_error_and_its_urdf_alone_d
         (predicted_mm - reported_mm).abs() < 1e-9,
         "rig predict {predicted_mm} mm against rig identify's {reported_mm} mm"
     );
+    // A file of the test rows alone: the masses' placement is the model's, not the rows'.
+    let text = std::fs::read_to_string(d.join("out/data/trial000.csv")).unwrap();
+    let test_only: String = (text.lines())
+        .enumerate()
+        .filter(|(i, l)| *i == 0 || l.starts_with("test,"))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("test.csv"), test_only).unwrap();
+    let (ok, _, stderr) = run_rig(
+        d,
+        &[
+            "predict", "--model", "m", "--data", "test.csv", "--out", "t.csv",
+        ],
+    );
+    assert!(ok, "{stderr}");
+    let alone_mm = test_rms_mm(&d.join("t.csv"));
+    assert!(
+        (alone_mm - reported_mm).abs() < 1e-9,
+        "{alone_mm} mm on the test rows alone"
+    );
     // The URDF alone (geometry only) at the same test configurations.
     let urdf = rig::model::urdf::load(&d.join("m/calibrated_measurement_frame.urdf")).unwrap();
     let nominal = rig::model::urdf::load(&d.join("out/nominal.urdf")).unwrap();

@@ -43,12 +43,24 @@ pub fn run(args: &PredictArgs) -> Result<String> {
             ends.join(", ")
         );
     }
-    let predicted = score::identification_points(id, nominal, &data).with_context(|| {
-        format!(
-            "{}: the model cannot predict these configurations (a held joint moves, or a sample has another robot's joints)",
+    let predicted = match (
+        score::identification_points(id, nominal, &data),
+        &id.compensation,
+    ) {
+        (Some(p), _) => p,
+        (None, Some(c)) => {
+            let why = c.predict(&id.model, nominal, &data).err();
+            bail!(
+                "{}: the compensated model cannot predict these configurations: {}",
+                args.data.display(),
+                why.map_or("a held joint moves".to_string(), |e| e.to_string())
+            );
+        }
+        (None, None) => bail!(
+            "{}: the model cannot predict these configurations (a sample has another robot's joints)",
             args.data.display()
-        )
-    })?;
+        ),
+    };
     let model = &id.model;
     let test = score::against_test_points_with(model, nominal, &data, |i, _| predicted[i].clone());
     let rows = score::row_residuals(model, nominal, &data, &predicted);

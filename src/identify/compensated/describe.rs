@@ -79,6 +79,7 @@ pub(super) fn per_term<T>(
 ) -> Compensation<T> {
     Compensation {
         gravity_in_world_mps2: loads.gravity_in_world,
+        nominal_placement: None,
         joints: (0..loads.robot.dof())
             .map(|m| JointCompensation {
                 joint: loads.robot.movable(m).name.clone(),

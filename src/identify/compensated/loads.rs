@@ -68,18 +68,21 @@ impl<'a> Loads<'a> {
     /// The loads of every sample of `samples` for `model`'s ends, with `bending` (robot link
     /// indices) as the compliant links: under gravity `gravity_in_world` (m/s², in the
     /// measurement frame) on `model`'s geometry, or without it on the nominal `robot` with
-    /// [`STANDARD_GRAVITY`] along its root's −z.
+    /// [`STANDARD_GRAVITY`] along its root's −z; the nominal robot's masses placed at
+    /// `placement` (a compensation's [`Compensation::nominal_placement`](super::Compensation)),
+    /// or where the calibration samples put it.
     pub(super) fn new(
         robot: &'a Robot,
         model: &CpcModel,
         samples: &[Sample],
         bending: &[LinkIndex],
         gravity_in_world: Option<Vector3<f64>>,
+        placement: Option<Isometry3<f64>>,
     ) -> Result<Loads<'a>, IdentifyError> {
         check_joint_order(robot, model)?;
         let links = bending_links(robot, model, bending)?;
         let masses = (gravity_in_world)
-            .map(|g| Masses::new(robot, model, samples, g))
+            .map(|g| Masses::new(robot, model, samples, g, placement))
             .transpose()?;
         let down = down_root_z(STANDARD_GRAVITY);
         let mut level = (

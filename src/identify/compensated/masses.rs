@@ -61,7 +61,44 @@ pub(super) struct Masses {
     gravity: Vector3<f64>,
 }
 
+/// The end links of `model` in `robot`, and the nominal model of `robot` at `world_from_root`.
+fn nominal_at(
+    robot: &Robot,
+    model: &CpcModel,
+    world_from_root: &Isometry3<f64>,
+) -> Result<CpcModel, IdentifyError> {
+    let bad = |what: String| IdentifyError::BadModel { what };
+    let ends: Vec<LinkIndex> = (model.ends.iter())
+        .map(|e| {
+            (robot.link_index(&e.name))
+                .ok_or_else(|| bad(format!("end '{}' is not a link of the robot", e.name)))
+        })
+        .collect::<Result<_, _>>()?;
+    CpcModel::from_robot(robot, world_from_root, &ends).map_err(|e| bad(e.to_string()))
+}
+
 impl Masses {
+    /// Where the nominal `robot` stands when `model` does: the rigid motion that best maps its
+    /// end points onto the model's at the calibration configurations of `samples`; refused when
+    /// they place the ends on a line.
+    pub(super) fn placement(
+        robot: &Robot,
+        model: &CpcModel,
+        samples: &[Sample],
+    ) -> Result<Isometry3<f64>, IdentifyError> {
+        let in_root = nominal_at(robot, model, &Isometry3::identity())?;
+        let (mut from, mut to) = (Vec::new(), Vec::new());
+        for s in samples.iter().filter(|s| s.q.len() == robot.dof()) {
+            if s.group != Group::Test {
+                from.extend(in_root.end_points(&s.q));
+                to.extend(model.end_points(&s.q));
+            }
+        }
+        crate::measure::plate::rigid_fit(&from, &to).ok_or_else(|| IdentifyError::BadModel {
+            what: "the calibration configurations place the model's end points on a line: where the robot stands under gravity is undetermined".to_string(),
+        })
+    }
+
     /// The masses of `robot` (the model's joints are its movable joints, in order) under
     /// gravity `gravity` (m/s², in the measurement frame). The nominal robot is placed where
     /// `model` stands (the rigid motion that best maps its end points onto the model's at the
@@ -73,29 +110,13 @@ impl Masses {
         model: &CpcModel,
         samples: &[Sample],
         gravity: Vector3<f64>,
+        placement: Option<Isometry3<f64>>,
     ) -> Result<Masses, IdentifyError> {
-        let bad = |what: String| IdentifyError::BadModel { what };
-        let ends: Vec<LinkIndex> = (model.ends.iter())
-            .map(|e| {
-                (robot.link_index(&e.name))
-                    .ok_or_else(|| bad(format!("end '{}' is not a link of the robot", e.name)))
-            })
-            .collect::<Result<_, _>>()?;
-        let nominal_at = |w: &Isometry3<f64>| {
-            CpcModel::from_robot(robot, w, &ends).map_err(|e| bad(e.to_string()))
+        let world_from_root = match placement {
+            Some(p) => p,
+            None => Self::placement(robot, model, samples)?,
         };
-        let in_root = nominal_at(&Isometry3::identity())?;
-        let (mut from, mut to) = (Vec::new(), Vec::new());
-        for s in samples.iter().filter(|s| s.q.len() == robot.dof()) {
-            if s.group != Group::Test {
-                from.extend(in_root.end_points(&s.q));
-                to.extend(model.end_points(&s.q));
-            }
-        }
-        let world_from_root = crate::measure::plate::rigid_fit(&from, &to).ok_or_else(|| {
-            bad("the calibration configurations place the model's end points on a line: where the robot stands under gravity is undetermined".to_string())
-        })?;
-        let nominal = nominal_at(&world_from_root)?;
+        let nominal = nominal_at(robot, model, &world_from_root)?;
         let zero = vec![0.0; robot.dof()];
         let moved = nominal.world_from_moved(&zero);
         let poses = robot.root_from_links(&zero);

@@ -41,6 +41,7 @@ mod bound;
 mod describe;
 mod frames;
 mod friction;
+mod inverse;
 mod loads;
 mod masses;
 mod model;
@@ -52,6 +53,7 @@ mod terms;
 mod tests;
 
 pub use bound::{ExtendedBound, bound, bound_rms};
+pub use inverse::CompensatedInverseError;
 pub use loads::default_bending_links;
 pub use terms::{
     Compensation, JointCompensation, LinkCompensation, Term, TermBound, Unidentifiable,
@@ -120,9 +122,14 @@ pub fn compensated_method(
         initial_chi2.get_or_insert(report.initial_chi2);
         loads_on = model;
     }
-    let (model, mut report, compensation) = compensate_at(robot, data, &start, &loads_on)?;
+    let (model, mut report, mut compensation) = compensate_at(robot, data, &start, &loads_on)?;
     report.iterations += iterations;
     report.initial_chi2 = initial_chi2.unwrap_or(report.initial_chi2);
+    // The masses' placement its predictions take, whatever rows they are of.
+    if data.gravity_in_world.is_some() {
+        compensation.nominal_placement =
+            Some(masses::Masses::placement(robot, &model, &data.samples)?);
+    }
     id.model = model;
     id.compensation = Some(compensation);
     Ok((id, report))

@@ -159,7 +159,7 @@ impl<'a> RowsAndLoads<'a> {
         let gravity = data.gravity_in_world;
         Ok(RowsAndLoads {
             rows: Rows::new(model, robot, data)?,
-            loads: Loads::new(robot, loads_on, &data.samples, &bending, gravity)?,
+            loads: Loads::new(robot, loads_on, &data.samples, &bending, gravity, None)?,
             calibration: (0..data.samples.len())
                 .filter(|&i| data.samples[i].group != Group::Test)
                 .collect(),

@@ -13,6 +13,21 @@ use crate::model::cpc::CpcModel;
 use crate::model::robot::{LinkIndex, Robot};
 
 impl Compensation {
+    /// [`Compensation::end_points`] of `model` (the full robot's), the joints `data` holds
+    /// left out as the identification left them ([`crate::identify::held`]): the compensation
+    /// is of the calibrated joints.
+    pub fn predict(
+        &self,
+        model: &CpcModel,
+        robot: &Robot,
+        data: &MeasurementSet,
+    ) -> Result<Vec<Vec<Point3<f64>>>, IdentifyError> {
+        match crate::identify::held::Hold::of(robot, data) {
+            Ok(Some(hold)) => self.end_points(&hold.model(model), &hold.robot, &hold.data(data)),
+            _ => self.end_points(model, robot, data),
+        }
+    }
+
     /// Every end's point of `model` with this compensation at every sample of `data`
     /// (`robot`, the nominal robot, gives the loads): the link side of every joint from its
     /// load and its side of the play (the approach and the estimated friction), and every
@@ -34,6 +49,7 @@ impl Compensation {
             &data.samples,
             &bending,
             self.gravity_in_world_mps2,
+            self.nominal_placement,
         )?;
         let mut terms = Vec::new();
         let mut values = Vec::new();

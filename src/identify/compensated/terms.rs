@@ -83,6 +83,12 @@ pub struct Compensation<T = Term> {
     /// nominal robot's with [`crate::model::loads::STANDARD_GRAVITY`] along its root's −z
     /// (docs/MATH.md §10).
     pub gravity_in_world_mps2: Option<Vector3<f64>>,
+    /// Where the nominal robot stands, in the measurement frame, for its masses on the model's
+    /// geometry (under a stated gravity): fixed when the model was identified, so that its
+    /// predictions do not depend on the rows predicted (a file of test rows only, one
+    /// configuration of the inverse). `None`: placed by the rows' calibration samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nominal_placement: Option<nalgebra::Isometry3<f64>>,
     /// Per movable joint, in configuration order.
     pub joints: Vec<JointCompensation<T>>,
     pub links: Vec<LinkCompensation<T>>,

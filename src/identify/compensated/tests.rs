@@ -181,7 +181,7 @@ fn masses_on_a_model_give_its_robots_loads() {
         .data;
     let down = w.rotation * Vector3::new(0.0, 0.0, -9.81);
     let nominal = CpcModel::from_robot(&arm, &w, &ends).unwrap();
-    let masses = super::masses::Masses::new(&arm, &nominal, &data.samples, down).unwrap();
+    let masses = super::masses::Masses::new(&arm, &nominal, &data.samples, down, None).unwrap();
     for s in data.samples.iter().take(20) {
         let expected = crate::model::loads::static_loads(&arm, &s.q, 9.81);
         let got = masses.joint_loads(&arm, &nominal, &nominal.world_from_moved(&s.q));
@@ -191,7 +191,7 @@ fn masses_on_a_model_give_its_robots_loads() {
     }
     let truth = crate::truth::perturb::perturb(&arm, &Default::default(), 3);
     let model = CpcModel::from_robot(&truth, &w, &ends).unwrap();
-    let masses = super::masses::Masses::new(&arm, &model, &data.samples, down).unwrap();
+    let masses = super::masses::Masses::new(&arm, &model, &data.samples, down, None).unwrap();
     let (mut new, mut old, mut first, mut first_true) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for s in &data.samples {
         let truth_loads = crate::model::loads::static_loads(&truth, &s.q, 9.81);

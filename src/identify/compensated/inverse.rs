@@ -1,0 +1,108 @@
+//! The inverse of the compensated method's whole model (docs/MATH.md §10, "The inverse"): the
+//! commands that bring the targets where they are sent when the robot sags under its load and
+//! rests on the approach side of its play. The geometric inverse ([`crate::model::inverse`])
+//! of the targets moved back by the deflection the compensation predicts at the commands, again
+//! until the compensated prediction meets every target.
+
+use nalgebra::Point3;
+
+use super::terms::Compensation;
+use crate::measure::measurement::{Group, MeasurementSet, PointMeasurement, Sample};
+use crate::model::cpc::CpcModel;
+use crate::model::inverse::{InverseError, PointTarget, REACHED_M, inverse};
+use crate::model::robot::{ApproachSide, JointRange, Robot};
+
+/// Most rounds of deflection and geometric inverse.
+const ROUNDS: usize = 30;
+
+/// Why the compensated model has no commands for the targets.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompensatedInverseError {
+    #[error(transparent)]
+    Geometry(#[from] InverseError),
+    #[error("the compensation cannot predict the ends at the commands: {0}")]
+    Prediction(String),
+    #[error(
+        "the deflection does not settle: after {ROUNDS} rounds an end stays {} mm from its target (compliances too large for the loads to be predicted at the commands)",
+        crate::check::show(*.miss_mm)
+    )]
+    Unsettled { miss_mm: f64 },
+}
+
+impl Compensation {
+    /// The commands, within `ranges`, that bring every target to its point under `model` with
+    /// this compensation (`robot`: the nominal robot, its masses; `approach`: each joint's side
+    /// of its final move, as the plan approaches), found from `start`.
+    pub fn inverse(
+        &self,
+        model: &CpcModel,
+        robot: &Robot,
+        ranges: &[JointRange],
+        targets: &[PointTarget],
+        start: &[f64],
+        approach: Option<&[ApproachSide]>,
+    ) -> Result<Vec<f64>, CompensatedInverseError> {
+        let mut q = inverse(model, ranges, targets, start)?;
+        let mut miss = f64::INFINITY;
+        for _ in 0..ROUNDS {
+            let predicted = self.at(model, robot, &q, targets, approach)?;
+            let geometric = model.end_points(&q);
+            miss = (targets.iter())
+                .map(|t| (predicted[t.end] - t.point).norm())
+                .fold(0.0, f64::max);
+            if miss <= REACHED_M {
+                return Ok(q);
+            }
+            // Each target moved back by the deflection the compensation adds at `q`.
+            let moved: Vec<PointTarget> = (targets.iter())
+                .map(|t| PointTarget {
+                    end: t.end,
+                    point: t.point - (predicted[t.end] - geometric[t.end]),
+                })
+                .collect();
+            q = inverse(model, ranges, &moved, &q)?;
+        }
+        Err(CompensatedInverseError::Unsettled {
+            miss_mm: miss * 1e3,
+        })
+    }
+
+    /// Every end's compensated point at commands `q` (the targets' ends measured, approached
+    /// from `approach`).
+    fn at(
+        &self,
+        model: &CpcModel,
+        robot: &Robot,
+        q: &[f64],
+        targets: &[PointTarget],
+        approach: Option<&[ApproachSide]>,
+    ) -> Result<Vec<Point3<f64>>, CompensatedInverseError> {
+        let points = (targets.iter())
+            .filter_map(|t| robot.link_index(&model.ends[t.end].name))
+            .map(|end| PointMeasurement {
+                end,
+                point_in_world: Point3::origin(),
+                world_from_plate_rotation: None,
+                covariance_m2: None,
+                line: 0,
+            })
+            .collect();
+        let data = MeasurementSet {
+            samples: vec![Sample {
+                group: Group::Pose,
+                id: 0,
+                q: q.to_vec(),
+                points,
+                approach: approach.map(<[ApproachSide]>::to_vec),
+            }],
+            gravity_in_world: self.gravity_in_world_mps2,
+            coupled_joints: Vec::new(),
+        };
+        let mut predicted = (self.predict(model, robot, &data))
+            .map_err(|e| CompensatedInverseError::Prediction(e.to_string()))?;
+        predicted
+            .pop()
+            .filter(|p| p.len() == model.ends.len())
+            .ok_or_else(|| CompensatedInverseError::Prediction("no point predicted".to_string()))
+    }
+}
