@@ -31,36 +31,7 @@ pub fn run(args: &PredictArgs) -> Result<String> {
     };
     let data = MeasurementSet::read_csv_with(&args.data, nominal, &options)?;
     let id = &saved.identification;
-    if let Some((p, name)) = (data.samples.iter().flat_map(|s| &s.points))
-        .map(|p| (p, &nominal.link(p.end).name))
-        .find(|(_, name)| id.model.end_index(name).is_none())
-    {
-        let ends: Vec<&str> = id.model.ends.iter().map(|e| e.name.as_str()).collect();
-        bail!(
-            "{} line {}: end '{name}' is not one the model predicts (its ends: {})",
-            args.data.display(),
-            p.line,
-            ends.join(", ")
-        );
-    }
-    let predicted = match (
-        score::identification_points(id, nominal, &data),
-        &id.compensation,
-    ) {
-        (Some(p), _) => p,
-        (None, Some(c)) => {
-            let why = c.predict(&id.model, nominal, &data).err();
-            bail!(
-                "{}: the compensated model cannot predict these configurations: {}",
-                args.data.display(),
-                why.map_or("a held joint moves".to_string(), |e| e.to_string())
-            );
-        }
-        (None, None) => bail!(
-            "{}: the model cannot predict these configurations (a sample has another robot's joints)",
-            args.data.display()
-        ),
-    };
+    let predicted = predicted(args, nominal, id, &data)?;
     let model = &id.model;
     let test = score::against_test_points_with(model, nominal, &data, |i, _| predicted[i].clone());
     let rows = score::row_residuals(model, nominal, &data, &predicted);
@@ -94,4 +65,45 @@ pub fn run(args: &PredictArgs) -> Result<String> {
         text.push_str(&format!("wrote {}\n", out.display()));
     }
     Ok(text)
+}
+
+/// Every sample's predicted points, or why the model cannot predict them: a row whose end the
+/// model does not predict is refused naming its line.
+fn predicted(
+    args: &PredictArgs,
+    nominal: &rig::model::robot::Robot,
+    id: &rig::identify::Identification,
+    data: &MeasurementSet,
+) -> Result<Vec<Vec<nalgebra::Point3<f64>>>> {
+    if let Some((p, name)) = (data.samples.iter().flat_map(|s| &s.points))
+        .map(|p| (p, &nominal.link(p.end).name))
+        .find(|(_, name)| id.model.end_index(name).is_none())
+    {
+        let ends: Vec<&str> = id.model.ends.iter().map(|e| e.name.as_str()).collect();
+        bail!(
+            "{} line {}: end '{name}' is not one the model predicts (its ends: {})",
+            args.data.display(),
+            p.line,
+            ends.join(", ")
+        );
+    }
+    let predicted = match (
+        score::identification_points(id, nominal, data),
+        &id.compensation,
+    ) {
+        (Some(p), _) => p,
+        (None, Some(c)) => {
+            let why = c.predict(&id.model, nominal, data).err();
+            bail!(
+                "{}: the compensated model cannot predict these configurations: {}",
+                args.data.display(),
+                why.map_or("a held joint moves".to_string(), |e| e.to_string())
+            );
+        }
+        (None, None) => bail!(
+            "{}: the model cannot predict these configurations (a sample has another robot's joints)",
+            args.data.display()
+        ),
+    };
+    Ok(predicted)
 }
