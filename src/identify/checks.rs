@@ -149,6 +149,9 @@ pub fn check_data(robot: &Robot, data: &MeasurementSet) -> Result<Vec<LinkIndex>
     Ok(ends)
 }
 
+/// One end's measured points and the nominal robot's at the same configurations.
+type EndPoints = (Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
 /// How many times the measured points' spread may exceed the nominal robot's: a unit mistake is
 /// 1000 (mm), 100 (cm) or 39.4 (inches); the true robot's own error is a few per cent.
 pub const SCALE_MISMATCH: f64 = 10.0;
@@ -167,7 +170,8 @@ pub fn check_point_scale(
     let Ok(nominal) = CpcModel::from_robot(robot, &nalgebra::Isometry3::identity(), ends) else {
         return Ok(());
     };
-    let (mut measured, mut modelled) = (Vec::new(), Vec::new());
+    // Per end of the model: its measured and its nominal points.
+    let mut per_end: Vec<EndPoints> = vec![(Vec::new(), Vec::new()); nominal.ends.len()];
     for s in data
         .samples
         .iter()
@@ -176,8 +180,8 @@ pub fn check_point_scale(
         let points = nominal.end_points(&s.q);
         for p in &s.points {
             if let Some(e) = nominal.end_index(&robot.link(p.end).name) {
-                measured.push(p.point_in_world.coords);
-                modelled.push(points[e].coords);
+                per_end[e].0.push(p.point_in_world.coords);
+                per_end[e].1.push(points[e].coords);
             }
         }
     }
@@ -186,7 +190,17 @@ pub fn check_point_scale(
         let centre = v.iter().sum::<Vector3<f64>>() / n;
         (v.iter().map(|p| (p - centre).norm_squared()).sum::<f64>() / n).sqrt()
     };
+    let measured: Vec<Vector3<f64>> = per_end.iter().flat_map(|e| e.0.clone()).collect();
+    let modelled: Vec<Vector3<f64>> = per_end.iter().flat_map(|e| e.1.clone()).collect();
     let (measured_m, nominal_m) = (spread(&measured), spread(&modelled));
+    let out_of_scale = |(m, n): &EndPoints| {
+        !m.is_empty() && spread(n) >= 1e-3 && spread(m) > SCALE_MISMATCH * spread(n)
+    };
+    let at_fault: Vec<String> = (per_end.iter().zip(&nominal.ends))
+        .filter(|(e, _)| out_of_scale(e))
+        .map(|(_, end)| format!("'{}'", end.name))
+        .collect();
+    let measured_ends = per_end.iter().filter(|e| !e.0.is_empty()).count();
     if nominal_m < 1e-3 {
         return Ok(());
     }
@@ -212,6 +226,10 @@ pub fn check_point_scale(
         measured_m,
         nominal_m,
         hint,
+        ends_at_fault: match at_fault.len() < measured_ends {
+            true => at_fault,
+            false => Vec::new(),
+        },
     })
 }
 

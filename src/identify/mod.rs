@@ -290,15 +290,22 @@ pub enum IdentifyError {
         ends: String,
     },
     #[error(
-        "the measured points spread {} m about their centre, the nominal robot's targets {} m at the same configurations: {} times as much; {hint}",
+        "the measured points spread {} m about their centre, the nominal robot's targets {} m at the same configurations: {} times as much; {hint}{}",
         show(*.measured_m),
         show(*.nominal_m),
-        show(*.measured_m / *.nominal_m)
+        show(*.measured_m / *.nominal_m),
+        match .ends_at_fault.is_empty() {
+            true => String::new(),
+            false => format!(" (only end {}: its columns)", .ends_at_fault.join(", end ")),
+        }
     )]
     UnitMismatch {
         measured_m: f64,
         nominal_m: f64,
         hint: &'static str,
+        /// The ends whose own points spread out of scale, when the others' do not (a unit
+        /// mistake in some ends' columns only); empty when all do.
+        ends_at_fault: Vec<String>,
     },
     #[error("group '{group}', sample {sample}{}: end '{end}': {reason}", lines_text(&[*.line]))]
     UnusableRow {

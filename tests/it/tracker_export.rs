@@ -427,7 +427,22 @@ fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_na
     metres.extend(["--couple", ELBOW_COUPLING]);
     let (ok, _, stderr) = common::run_rig(d, &metres);
     assert!(
-        !ok && stderr.contains("millimetres") && stderr.contains("x_mm"),
+        !ok && stderr.contains("millimetres")
+            && stderr.contains("x_mm")
+            && !stderr.contains("only end"),
+        "{stderr}"
+    );
+    // One reflector's columns only: it is named.
+    std::fs::write(
+        d.join("metres.csv"),
+        text.replace("smr1_x_mm", "smr1_x")
+            .replace("smr1_y_mm", "smr1_y")
+            .replace("smr1_z_mm", "smr1_z"),
+    )
+    .unwrap();
+    let (ok, _, stderr) = common::run_rig(d, &metres);
+    assert!(
+        !ok && stderr.contains("(only end 'smr1': its columns)"),
         "{stderr}"
     );
 }
