@@ -23,6 +23,8 @@ use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::{Motion, Robot};
 
+pub mod accuracy;
+
 /// Summary of a set of distances, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
