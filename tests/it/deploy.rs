@@ -277,25 +277,7 @@ fn args(v: &[String]) -> Vec<&str> {
 /// refined model in `dir/cal`; returns the identify arguments.
 fn export_and_model(d: &Path) -> Vec<String> {
     let urdf = common::crate_path("urdf/arm6.urdf").display().to_string();
-    let mut synth: Vec<String> = [
-        "synth",
-        "--urdf",
-        &urdf,
-        "--out",
-        "ex.csv",
-        "--camera",
-        "none",
-        "--noise-mm",
-        "0.01",
-        "--layout",
-        "wide",
-        "--units",
-        "mm-deg",
-        "--couple",
-        "elbow=elbow+shoulder_lift",
-    ]
-    .map(String::from)
-    .to_vec();
+    let synth = crate::tracker_export::synth_export_flags(&urdf, "ex.csv");
     let mut identify: Vec<String> = [
         "identify",
         "--urdf",
@@ -309,12 +291,7 @@ fn export_and_model(d: &Path) -> Vec<String> {
     ]
     .map(String::from)
     .to_vec();
-    for (name, at) in [
-        ("smr1", "60,0,20"),
-        ("smr2", "-30,52,20"),
-        ("smr3", "-30,-52,20"),
-    ] {
-        synth.extend(["--target".into(), format!("{name}=tool0,{at}")]);
+    for name in ["smr1", "smr2", "smr3"] {
         identify.extend(["--target".into(), format!("{name}=tool0")]);
     }
     let (ok, _, stderr) = run_rig(d, &args(&synth));

@@ -58,6 +58,41 @@ pub fn arm_with_reflectors(seed: u64, noisy: bool) -> SynthProblem {
     synthesize(&common::robot("arm6"), &spec).unwrap()
 }
 
+/// `rig synth`'s flags for a tracker export of the shipped arm (`urdf`) into `out`: wide, mm
+/// and degrees, the coupled elbow, 0.01 mm of point noise, the three reflectors of
+/// [`three_reflectors`].
+pub fn synth_export_flags(urdf: &str, out: &str) -> Vec<String> {
+    let mut flags: Vec<String> = [
+        "synth",
+        "--urdf",
+        urdf,
+        "--out",
+        out,
+        "--camera",
+        "none",
+        "--noise-mm",
+        "0.01",
+        "--layout",
+        "wide",
+        "--units",
+        "mm-deg",
+        "--couple",
+        ELBOW_COUPLING,
+        "--meshes",
+        "ignore",
+    ]
+    .map(String::from)
+    .to_vec();
+    for r in [
+        "smr1=tool0,60,0,20",
+        "smr2=tool0,-30,52,20",
+        "smr3=tool0,-30,-52,20",
+    ] {
+        flags.extend(["--target".to_string(), r.to_string()]);
+    }
+    flags
+}
+
 /// `data` written as a tracker export (wide, mm and degrees, the controller's values).
 pub fn export(problem: &SynthProblem, couplings: &Couplings) -> Vec<u8> {
     let format = FileFormat {
@@ -331,33 +366,8 @@ fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_na
     let d = dir.path();
     let urdf = common::crate_path("urdf/arm6.urdf");
     let urdf = urdf.to_str().unwrap();
-    let reflectors = [
-        "smr1=tool0,60,0,20",
-        "smr2=tool0,-30,52,20",
-        "smr3=tool0,-30,-52,20",
-    ];
-    let mut synth = vec![
-        "synth",
-        "--urdf",
-        urdf,
-        "--out",
-        "export.csv",
-        "--camera",
-        "none",
-        "--noise-mm",
-        "0.01",
-        "--layout",
-        "wide",
-        "--units",
-        "mm-deg",
-        "--couple",
-        ELBOW_COUPLING,
-        "--meshes",
-        "ignore",
-    ];
-    for r in &reflectors {
-        synth.extend(["--target", r]);
-    }
+    let synth = synth_export_flags(urdf, "export.csv");
+    let synth: Vec<&str> = synth.iter().map(String::as_str).collect();
     let (ok, stdout, stderr) = common::run_rig(d, &synth);
     assert!(ok, "{stderr}");
     assert!(
