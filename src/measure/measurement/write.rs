@@ -61,6 +61,9 @@ impl MeasurementSet {
         robot: &Robot,
         format: &FileFormat,
     ) -> Result<(), DataError> {
+        if self.gravity_in_world.is_some_and(|g| g.iter().any(|v| !v.is_finite())) {
+            return Err(DataError::Write("the stated gravity is not finite".to_string()));
+        }
         if format.layout == Layout::Wide {
             return self.write_wide(writer, robot, format);
         }
@@ -253,15 +256,12 @@ fn row(
     format: &FileFormat,
 ) -> Result<Vec<String>, DataError> {
     let end = &robot.link(p.end).name;
-    let finite = s.q.iter().all(|v| v.is_finite())
-        && p.point_in_world.iter().all(|v| v.is_finite())
-        && p.world_from_plate_rotation
-            .is_none_or(|r| r.coords.iter().all(|v| v.is_finite()))
+    // The joints and the point are checked where they are formatted, the gravity once per set.
+    let finite = p
+        .world_from_plate_rotation
+        .is_none_or(|r| r.coords.iter().all(|v| v.is_finite()))
         && p.covariance_m2
-            .is_none_or(|c| c.iter().all(|v| v.is_finite()))
-        && optional
-            .gravity
-            .is_none_or(|g| g.iter().all(|v| v.is_finite()));
+            .is_none_or(|c| c.iter().all(|v| v.is_finite()));
     if !finite {
         return Err(DataError::Write(format!(
             "sample {} of group '{group}', end '{end}': a value is not finite",
