@@ -323,14 +323,11 @@ fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification
         })
         .collect();
     let mut in_world = CpcModel::from_robot(robot, &world_from_root, &ends).map_err(bad)?;
-    if let Some((at, estimated)) = on_axis
+    if let Some((at, estimated, _)) = on_axis
         .contains(&true)
         .then(|| points_placed_from_data(&model, &rows, world_from_root, &on_axis))
         .transpose()?
-        .filter(|(at, estimated)| {
-            placement(estimated, &rows).is_ok_and(|p| p.1 * OFFSETS_FROM_DATA_GAIN <= rms)
-                && *at != world_from_root
-        })
+        .filter(|(at, _, left)| left * OFFSETS_FROM_DATA_GAIN <= rms && *at != world_from_root)
     {
         // The points taken into the placed model's own frames (its canonical frames are not
         // the root-frame model's moved by the placement).
@@ -354,22 +351,24 @@ fn placed_nominal(robot: &Robot, data: &MeasurementSet) -> Result<Identification
 }
 
 /// `model` (in its root frame) with the `chosen` ends' points estimated from `rows` in
-/// alternation with the placement (from `world_from_root`), and the placement.
+/// alternation with the placement (from `world_from_root`): the placement, the model and the
+/// RMS distance the placement leaves.
 fn points_placed_from_data(
     model: &CpcModel,
     rows: &[(usize, Isometry3<f64>, Point3<f64>)],
     mut world_from_root: Isometry3<f64>,
     chosen: &[bool],
-) -> Result<(Isometry3<f64>, CpcModel), IdentifyError> {
+) -> Result<(Isometry3<f64>, CpcModel, f64), IdentifyError> {
     let mut estimated = model.clone();
+    let mut rms = f64::INFINITY;
     for _ in 0..PLACEMENT_ROUNDS {
         let moved = points_from_data(&mut estimated, rows, &world_from_root, chosen);
-        world_from_root = placement(&estimated, rows)?.0;
+        (world_from_root, rms) = placement(&estimated, rows)?;
         if moved < 1e-12 {
             break;
         }
     }
-    Ok((world_from_root, estimated))
+    Ok((world_from_root, estimated, rms))
 }
 
 /// The rigid motion that best maps `model`'s end points at `rows` (end, end frame in the root

@@ -61,8 +61,13 @@ impl MeasurementSet {
         robot: &Robot,
         format: &FileFormat,
     ) -> Result<(), DataError> {
-        if self.gravity_in_world.is_some_and(|g| g.iter().any(|v| !v.is_finite())) {
-            return Err(DataError::Write("the stated gravity is not finite".to_string()));
+        if self
+            .gravity_in_world
+            .is_some_and(|g| g.iter().any(|v| !v.is_finite()))
+        {
+            return Err(DataError::Write(
+                "the stated gravity is not finite".to_string(),
+            ));
         }
         if format.layout == Layout::Wide {
             return self.write_wide(writer, robot, format);
