@@ -32,10 +32,7 @@ fn bench_inverse(c: &mut Criterion) {
     let q = [0.3, -0.6, 0.9, -0.4, 0.5, 1.1];
     let points = model.end_points(&q);
     let targets: Vec<PointTarget> = (0..3)
-        .map(|end| PointTarget {
-            end,
-            point: points[end],
-        })
+        .map(|end| PointTarget::at(end, points[end]))
         .collect();
     let start: Vec<f64> = q.iter().map(|v| v + 0.05).collect();
     c.bench_function("inverse/arm6/three_reflectors", |b| {

@@ -4,21 +4,41 @@
 //! its joint's range. A target the model cannot reach within the ranges, or a solution at which
 //! the targets' motion loses a direction (a singularity), is refused with the reason.
 
-use nalgebra::{DMatrix, DVector, Point3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Point3, UnitQuaternion, Vector3};
 
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::JointRange;
 
-/// One end sent to a point of the measurement frame.
+/// One end sent to a point of the measurement frame, and, where it is held, an orientation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointTarget {
     /// The end's index in the model.
     pub end: usize,
     pub point: Point3<f64>,
+    /// The orientation the end's frame (its last joint's frame, moved) must have in the
+    /// measurement frame (`None`: any).
+    pub orientation: Option<UnitQuaternion<f64>>,
 }
+
+impl PointTarget {
+    /// End `end` sent to `point`, in any orientation.
+    pub fn at(end: usize, point: Point3<f64>) -> PointTarget {
+        PointTarget {
+            end,
+            point,
+            orientation: None,
+        }
+    }
+}
+
+/// The length an orientation residual of one radian counts as in the descent, m: a lever of
+/// a tool's size.
+const ORIENTATION_LEVER_M: f64 = 0.1;
 
 /// How close the solution must bring every target, m (1e-9 mm).
 pub const REACHED_M: f64 = 1e-12;
+/// How close it must bring every held orientation, rad.
+pub const REACHED_RAD: f64 = 1e-12;
 /// The smallest singular value of the targets' Jacobian, relative to its largest, at which a
 /// solution is not singular.
 pub const SINGULAR_RCOND: f64 = 1e-8;
@@ -39,13 +59,16 @@ pub enum InverseError {
         dof: usize,
     },
     #[error(
-        "unreachable: end '{end}' stays {} mm from its target{}",
+        "unreachable: end '{end}' stays {} mm from its target{}{}",
         crate::check::show(*.miss_mm),
+        turned_text(*.turned_deg),
         limits_text(.at_limits)
     )]
     Unreachable {
         end: String,
         miss_mm: f64,
+        /// The largest angle of a held orientation from its target, when one is missed, deg.
+        turned_deg: Option<f64>,
         /// The joints at a limit of their range where the descent stopped.
         at_limits: Vec<String>,
     },
@@ -58,6 +81,15 @@ pub enum InverseError {
         wanted: usize,
         relative_singular_value: f64,
     },
+}
+
+fn turned_text(deg: Option<f64>) -> String {
+    deg.map_or(String::new(), |d| {
+        format!(
+            " and turned {} deg from its orientation",
+            crate::check::show(d)
+        )
+    })
 }
 
 fn limits_text(joints: &[String]) -> String {
@@ -89,7 +121,7 @@ pub fn inverse(
     let mut residual = residuals(model, targets, &q);
     let mut lambda = 1e-3;
     for _ in 0..MAX_ITERATIONS {
-        if max_miss(&residual) <= REACHED_M {
+        if reached(targets, &residual) {
             break;
         }
         let j = jacobian(model, targets, &q);
@@ -119,10 +151,10 @@ pub fn inverse(
             break;
         }
     }
-    if max_miss(&residual) > REACHED_M {
+    if !reached(targets, &residual) {
         return Err(unreachable(model, ranges, targets, &q, &residual));
     }
-    check_singular(&jacobian(model, targets, &q), targets.len())?;
+    check_singular(&jacobian(model, targets, &q))?;
     Ok(q)
 }
 
@@ -154,34 +186,81 @@ fn check_shape(
     Ok(())
 }
 
-/// Target minus modelled point, stacked per target, m.
+/// The rows of each target in the stacked residual and Jacobian: 3 for its point, 3 more for
+/// its orientation when held; each target's first row.
+fn rows(targets: &[PointTarget]) -> (usize, Vec<usize>) {
+    let mut at = Vec::with_capacity(targets.len());
+    let mut n = 0;
+    for t in targets {
+        at.push(n);
+        n += if t.orientation.is_some() { 6 } else { 3 };
+    }
+    (n, at)
+}
+
+/// Target minus modelled point, m, and for a held orientation the rotation from the modelled
+/// one to the target's (its axis-angle vector, in the measurement frame) times
+/// [`ORIENTATION_LEVER_M`], stacked per target.
 fn residuals(model: &CpcModel, targets: &[PointTarget], q: &[f64]) -> DVector<f64> {
     let points = model.end_points(q);
-    let mut r = DVector::zeros(3 * targets.len());
-    for (i, t) in targets.iter().enumerate() {
+    let moved = model.world_from_moved(q);
+    let (n, at) = rows(targets);
+    let mut r = DVector::zeros(n);
+    for (t, &i) in targets.iter().zip(&at) {
         let d = t.point - points[t.end];
-        r.fixed_rows_mut::<3>(3 * i).copy_from(&d);
+        r.fixed_rows_mut::<3>(i).copy_from(&d);
+        if let (Some(wanted), Some(k)) = (t.orientation, model.ends[t.end].joint) {
+            let turn = (wanted * moved[k].rotation.inverse()).scaled_axis();
+            r.fixed_rows_mut::<3>(i + 3)
+                .copy_from(&(turn * ORIENTATION_LEVER_M));
+        }
     }
     r
 }
 
-/// The largest distance of a target from its point, m.
-fn max_miss(residual: &DVector<f64>) -> f64 {
-    (0..residual.len() / 3)
-        .map(|i| residual.fixed_rows::<3>(3 * i).norm())
-        .fold(0.0, f64::max)
+/// The largest distance of a target from its point, m, and the largest angle of a held
+/// orientation from its target, rad.
+fn misses(targets: &[PointTarget], residual: &DVector<f64>) -> (f64, f64) {
+    let (_, at) = rows(targets);
+    let mut miss = (0.0f64, 0.0f64);
+    for (t, &i) in targets.iter().zip(&at) {
+        miss.0 = miss.0.max(residual.fixed_rows::<3>(i).norm());
+        if t.orientation.is_some() {
+            miss.1 = miss
+                .1
+                .max(residual.fixed_rows::<3>(i + 3).norm() / ORIENTATION_LEVER_M);
+        }
+    }
+    miss
 }
 
-/// `∂ point / ∂ q` of every target (3 rows each): a revolute joint turns the point about its
-/// axis line, a prismatic one moves it along its axis; joints not on the end's chain, not at
-/// all.
+/// Whether every target is reached.
+fn reached(targets: &[PointTarget], residual: &DVector<f64>) -> bool {
+    let (m, rad) = misses(targets, residual);
+    m <= REACHED_M && rad <= REACHED_RAD
+}
+
+/// `∂ residual / ∂ q`'s negative of every target: per point 3 rows (a revolute joint turns the
+/// point about its axis line, a prismatic one moves it along its axis), per held orientation 3
+/// more (a revolute joint turns the frame about its axis: the turn's effect on the residual's
+/// rotation vector through the inverse right Jacobian of SO(3) at it, times
+/// [`ORIENTATION_LEVER_M`]); joints not on the end's chain, not at all.
 fn jacobian(model: &CpcModel, targets: &[PointTarget], q: &[f64]) -> DMatrix<f64> {
     let frames = model.world_from_joint(q);
+    let moved = model.world_from_moved(q);
     let points = model.end_points(q);
-    let mut j = DMatrix::zeros(3 * targets.len(), model.dof());
-    for (i, t) in targets.iter().enumerate() {
-        let mut at = model.ends[t.end].joint;
-        while let Some(k) = at {
+    let (n, at) = rows(targets);
+    let mut j = DMatrix::zeros(n, model.dof());
+    for (t, &i) in targets.iter().zip(&at) {
+        let turn_rows = match (t.orientation, model.ends[t.end].joint) {
+            (Some(wanted), Some(k)) => {
+                let phi = (wanted * moved[k].rotation.inverse()).scaled_axis();
+                inverse_right_jacobian(&phi) * ORIENTATION_LEVER_M
+            }
+            _ => Matrix3::zeros(),
+        };
+        let mut chain = model.ends[t.end].joint;
+        while let Some(k) = chain {
             let joint = &model.joints[k];
             let dir = frames[k].rotation * Vector3::z() * joint.sign;
             let column = match joint.kind {
@@ -190,17 +269,35 @@ fn jacobian(model: &CpcModel, targets: &[PointTarget], q: &[f64]) -> DMatrix<f64
                 }
                 AxisKind::Prismatic => dir,
             };
-            j.fixed_view_mut::<3, 1>(3 * i, k).copy_from(&column);
-            at = joint.parent;
+            j.fixed_view_mut::<3, 1>(i, k).copy_from(&column);
+            if t.orientation.is_some() && joint.kind == AxisKind::Revolute {
+                j.fixed_view_mut::<3, 1>(i + 3, k)
+                    .copy_from(&(turn_rows * dir));
+            }
+            chain = joint.parent;
         }
     }
     j
 }
 
+/// The inverse right Jacobian of SO(3) at rotation vector `phi`: how `log(R · exp(−δ))`
+/// changes with a small turn `δ` (`−J_r⁻¹(φ) δ`), docs/MATH.md §1, "The inverse".
+fn inverse_right_jacobian(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let theta = phi.norm();
+    let k = phi.cross_matrix();
+    // (1/θ² − (1 + cos θ)/(2 θ sin θ)), with its series 1/12 + θ²/720 near 0.
+    let c = if theta < 1e-4 {
+        1.0 / 12.0 + theta * theta / 720.0
+    } else {
+        1.0 / (theta * theta) - (1.0 + theta.cos()) / (2.0 * theta * theta.sin())
+    };
+    Matrix3::identity() + k * 0.5 + k * k * c
+}
+
 /// Refuses a solution at which the targets' Jacobian `j` loses a direction: fewer independent
-/// directions than the targets ask (3 each, at most the joints).
-fn check_singular(j: &DMatrix<f64>, targets: usize) -> Result<(), InverseError> {
-    let wanted = (3 * targets).min(j.ncols());
+/// directions than the targets ask (3 each, 3 more for a held orientation, at most the joints).
+fn check_singular(j: &DMatrix<f64>) -> Result<(), InverseError> {
+    let wanted = j.nrows().min(j.ncols());
     let sv = j.clone().svd(false, false).singular_values;
     let largest = sv.max();
     let mut sorted: Vec<f64> = sv.iter().copied().collect();
@@ -221,7 +318,8 @@ fn check_singular(j: &DMatrix<f64>, targets: usize) -> Result<(), InverseError> 
     })
 }
 
-/// The unreachable error: the end farthest from its target, and the joints at their limits.
+/// The unreachable error: the end farthest from its target (or from its orientation, when
+/// every point is reached), and the joints at their limits.
 fn unreachable(
     model: &CpcModel,
     ranges: &[JointRange],
@@ -229,8 +327,9 @@ fn unreachable(
     q: &[f64],
     residual: &DVector<f64>,
 ) -> InverseError {
-    let (i, miss) = (0..targets.len())
-        .map(|i| (i, residual.fixed_rows::<3>(3 * i).norm()))
+    let (_, at) = rows(targets);
+    let (i, miss) = (at.iter().enumerate())
+        .map(|(i, &r)| (i, residual.fixed_rows::<3>(r).norm()))
         .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
     let at_limits = (q.iter().zip(ranges).enumerate())
         .filter(|(_, (v, r))| {
@@ -239,9 +338,11 @@ fn unreachable(
         })
         .map(|(k, _)| model.joints[k].name.clone())
         .collect();
+    let (_, turned_rad) = misses(targets, residual);
     InverseError::Unreachable {
         end: model.ends[targets[i].end].name.clone(),
         miss_mm: miss * 1e3,
+        turned_deg: (turned_rad > REACHED_RAD).then_some(turned_rad.to_degrees()),
         at_limits,
     }
 }

@@ -438,7 +438,7 @@ fn the_compensated_inverse_meets_its_targets_under_the_sag_and_differs_from_the_
     let (mut worst, mut moved) = (0.0f64, 0.0f64);
     for s in data.group(Group::Test).take(5) {
         let targets: Vec<rig::model::inverse::PointTarget> = (at(&s.q, s).into_iter().enumerate())
-            .map(|(end, point)| rig::model::inverse::PointTarget { end, point })
+            .map(|(end, point)| rig::model::inverse::PointTarget::at(end, point))
             .collect();
         let start: Vec<f64> = s.q.iter().map(|v| v + 0.05).collect();
         let q = compensation
