@@ -45,7 +45,7 @@ impl Compensation {
         let mut q = inverse(model, ranges, targets, start)?;
         let mut miss = f64::INFINITY;
         for _ in 0..ROUNDS {
-            let predicted = self.at(model, robot, &q, targets, approach)?;
+            let predicted = self.at(model, robot, &q, approach)?;
             let geometric = model.end_points(&q);
             miss = (targets.iter())
                 .map(|t| (predicted[t.end] - t.point).norm())
@@ -56,8 +56,8 @@ impl Compensation {
             // Each target moved back by the deflection the compensation adds at `q`.
             let moved: Vec<PointTarget> = (targets.iter())
                 .map(|t| PointTarget {
-                    end: t.end,
                     point: t.point - (predicted[t.end] - geometric[t.end]),
+                    ..*t
                 })
                 .collect();
             q = inverse(model, ranges, &moved, &q)?;
@@ -67,18 +67,18 @@ impl Compensation {
         })
     }
 
-    /// Every end's compensated point at commands `q` (the targets' ends measured, approached
-    /// from `approach`).
+    /// Every end's compensated point at commands `q` (approached from `approach`).
     fn at(
         &self,
         model: &CpcModel,
         robot: &Robot,
         q: &[f64],
-        targets: &[PointTarget],
         approach: Option<&[ApproachSide]>,
     ) -> Result<Vec<Point3<f64>>, CompensatedInverseError> {
-        let points = (targets.iter())
-            .filter_map(|t| robot.link_index(&model.ends[t.end].name))
+        // Every end measured, as in the calibration data, so that the joints held are those
+        // the identification held (only the targets' points are used).
+        let points = (model.ends.iter())
+            .filter_map(|e| robot.link_index(&e.name))
             .map(|end| PointMeasurement {
                 end,
                 point_in_world: Point3::origin(),

@@ -38,6 +38,15 @@ impl Compensation {
         robot: &Robot,
         data: &MeasurementSet,
     ) -> Result<Vec<Vec<Point3<f64>>>, IdentifyError> {
+        if self.joints.len() > model.dof() {
+            return Err(IdentifyError::BadModel {
+                what: format!(
+                    "a compensation of {} joints for a model of {} (the data hold joints the identification did not)",
+                    self.joints.len(),
+                    model.dof()
+                ),
+            });
+        }
         let bending: Vec<LinkIndex> = self
             .links
             .iter()
