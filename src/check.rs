@@ -44,6 +44,10 @@ pub const MAX_MOVABLE_JOINTS: usize = 64;
 
 /// Most Monte-Carlo trials of one scenario (or one `rig design --confirm`).
 pub const MAX_TRIALS: usize = 100_000;
+/// Most poses of a scenario's accuracy test (`[accuracy]`).
+pub const MAX_ACCURACY_POSES: usize = 100;
+/// Most cycles of a scenario's accuracy test.
+pub const MAX_ACCURACY_CYCLES: usize = 1_000;
 /// Most calibration samples per joint of a plan.
 pub const MAX_SAMPLES_PER_JOINT: usize = 1_000;
 /// Most held-out test configurations of a plan.

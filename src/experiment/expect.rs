@@ -22,6 +22,10 @@ pub enum MetricError {
         "'{metric}' is a figure of the compensated method's bound, which a scenario without the compensated method does not compute (its methods: {methods}): add \"compensated\" to methods or check another figure"
     )]
     WithoutCompensated { metric: String, methods: String },
+    #[error(
+        "'{metric}' is a figure of the accuracy test, which this scenario does not run: add an [accuracy] table or check another figure"
+    )]
+    WithoutAccuracy { metric: String },
     #[error("unknown metric '{metric}' for {whose} figures (known: {known})")]
     Unknown {
         metric: String,
@@ -60,6 +64,12 @@ pub const METHOD_METRICS: &[&str] = &[
     "rms_over_bound",
     "model_mismatch_trials",
     "mean_chi2_per_dof",
+    "accuracy.trials_ok",
+    "accuracy.ap_mm",
+    "accuracy.rp_mm",
+    "accuracy.ad_mm",
+    "accuracy.rd_mm",
+    "accuracy.views_lost",
 ];
 
 /// The figures of a sweep point ([`PointSummary`](crate::report::PointSummary)) an expectation without a `method` may name.
@@ -69,6 +79,12 @@ pub const POINT_METRICS: &[&str] = &[
     "views_commanded",
     "bound_rms_mm",
     "bound_compensated_rms_mm",
+    "accuracy.nominal.trials_ok",
+    "accuracy.nominal.ap_mm",
+    "accuracy.nominal.rp_mm",
+    "accuracy.nominal.ad_mm",
+    "accuracy.nominal.rd_mm",
+    "accuracy.nominal.views_lost",
 ];
 
 /// The figures of [`POINT_METRICS`] that exist only where the compensated method runs (its
@@ -160,9 +176,19 @@ pub fn check_metric(metric: &str, method: Option<&MethodSpec>) -> Result<(), Met
 }
 
 /// Checks that `metric` is a figure a run of `methods` has: one of
-/// [`COMPENSATED_POINT_METRICS`] needs the compensated method among them (a method's own
-/// figures are checked against it by [`check_metric`]).
-pub fn check_computed(metric: &str, methods: &[MethodSpec]) -> Result<(), MetricError> {
+/// [`COMPENSATED_POINT_METRICS`] needs the compensated method among them, an `accuracy.` one
+/// the scenario's accuracy test (`accuracy`: it has one); a method's own figures are checked
+/// against it by [`check_metric`].
+pub fn check_computed(
+    metric: &str,
+    methods: &[MethodSpec],
+    accuracy: bool,
+) -> Result<(), MetricError> {
+    if metric.starts_with("accuracy.") && !accuracy {
+        return Err(MetricError::WithoutAccuracy {
+            metric: metric.to_string(),
+        });
+    }
     if COMPENSATED_POINT_METRICS.contains(&metric)
         && !methods
             .iter()

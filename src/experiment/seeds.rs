@@ -17,6 +17,9 @@ use crate::truth::random;
 /// Stream numbers of the runner's random draws (see [`crate::truth::random`]).
 pub mod stream {
     pub const IMAGE_NOISE: u64 = 4;
+    /// The instrument's noise in the accuracy test (`[accuracy]`), the same draws for every
+    /// model of a trial (common random numbers).
+    pub const ACCURACY_NOISE: u64 = 5;
 }
 
 /// A seed for trial `trial` derived from the scenario seed (splitmix64).
@@ -39,6 +42,11 @@ pub fn truth_seed(s: &Scenario, trial: usize) -> u64 {
 /// The stream of trial `trial`'s measurement noise (the camera's or the tracker's).
 pub fn measurement_noise(s: &Scenario, trial: usize) -> random::Rng {
     random::rng(trial_seed(s.seed, trial), stream::IMAGE_NOISE)
+}
+
+/// The instrument noise of trial `trial`'s accuracy test, drawn afresh for every model.
+pub fn accuracy_noise(s: &Scenario, trial: usize) -> random::Rng {
+    random::rng(trial_seed(s.seed, trial), stream::ACCURACY_NOISE)
 }
 
 /// A number as its bits: two set-ups share a physics run only when each of their numbers is the

@@ -252,6 +252,20 @@ mod tests {
             mean_chi2_per_dof: Some(1.0),
             undetermined: vec![],
             nongeometric: vec![],
+            accuracy: Some(full_accuracy()),
+        }
+    }
+
+    fn full_accuracy() -> crate::report::accuracy::AccuracySummary {
+        crate::report::accuracy::AccuracySummary {
+            trials_ok: 1,
+            failures: vec![],
+            ap_mm: Some(0.1),
+            rp_mm: Some(0.01),
+            ad_mm: Some(0.05),
+            rd_mm: Some(0.02),
+            views_lost: 0,
+            poses: vec![],
         }
     }
 
@@ -295,6 +309,10 @@ mod tests {
             lost_views: Vec::new(),
             bound_rms_mm: Some(0.1),
             bound_compensated_rms_mm: Some(0.2),
+            accuracy: Some(crate::report::accuracy::PointAccuracy {
+                test: "a test".into(),
+                nominal: full_accuracy(),
+            }),
             methods: vec![full_method()],
         };
         let mut leaves = Vec::new();

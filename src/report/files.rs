@@ -9,6 +9,7 @@
 
 use std::path::Path;
 
+use super::accuracy::{self, ACCURACY_CSV, ACCURACY_SVG};
 use super::output::ReportDir;
 use super::plots::{SWEEP_PLOTS, sweep_plot};
 use super::summary::{Summary, check_successes};
@@ -44,6 +45,15 @@ pub fn build(
     write_rows(&report, set, run)?;
     if let Some(t) = run.trials.first() {
         write_robots(&report, set, t)?;
+    }
+    if set.points.iter().any(|s| s.accuracy.is_some()) {
+        report.write(ACCURACY_CSV, &accuracy::csv(set, run)?)?;
+        if let Some(p) = summary.points.first() {
+            report.write(
+                ACCURACY_SVG,
+                accuracy::plot(&summary.scenario, p)?.as_bytes(),
+            )?;
+        }
     }
     if let Some((key, _)) = &set.sweep {
         for (file, caption, value) in SWEEP_PLOTS {

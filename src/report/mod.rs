@@ -22,6 +22,7 @@
 //! Printed text is in mm and degrees, like the command line; nothing here depends on timing or
 //! thread count except the elapsed times the commands hand in to be printed.
 
+pub mod accuracy;
 pub mod deploy;
 pub mod design;
 pub mod expect;

@@ -7,6 +7,7 @@
 //! their (colour, marker) pair, and the first 7 differ in both. The legend shows each series'
 //! line and marker.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::element::ComposedElement;
 use plotters::prelude::*;
 
@@ -223,34 +224,107 @@ pub fn plot_series(
             .y_desc(y_label)
             .draw()
             .map_err(|x| e(&x))?;
-        for (i, (name, pts)) in series.iter().enumerate() {
-            let (colour, marker) = series_style(i);
-            chart
-                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|x| e(&x))?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    let (circle, polygon) = marker.parts(colour);
-                    EmptyElement::at((x, y))
-                        + PathElement::new(vec![(0, 0), (20, 0)], colour.stroke_width(2))
-                        + EmptyElement::at((10, 0))
-                        + circle
-                        + polygon
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| marker.at(p, colour)))
-                .map_err(|x| e(&x))?;
-        }
-        chart
-            .configure_series_labels()
-            .position(legend_corner(series))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        draw_series(&mut chart, series, title)?;
         root.present().map_err(|x| e(&x))?;
     }
     Ok(svg)
+}
+
+/// An SVG plot of named series over categories (`names`, at x = 1, 2, …) on a logarithmic y
+/// axis, for figures that span decades (empty when there is no positive point to plot).
+pub fn plot_categories_log(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    names: &[String],
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<String, ReportError> {
+    let ys = || {
+        series
+            .iter()
+            .flat_map(|s| &s.1)
+            .map(|p| p.1)
+            .filter(|y| *y > 0.0)
+    };
+    let (Some(lo), Some(hi)) = (ys().reduce(f64::min), ys().reduce(f64::max)) else {
+        return Ok(String::new());
+    };
+    let series: Vec<(String, Vec<(f64, f64)>)> = (series.iter())
+        .map(|(n, p)| (n.clone(), p.iter().copied().filter(|p| p.1 > 0.0).collect()))
+        .collect();
+    let mut svg = String::new();
+    let e = format_err(title);
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let top = names.len() as f64 + 0.5;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            // Room above the curves for the legend.
+            .build_cartesian_2d(0.5..top, (lo / 2.0..hi * 8.0).log_scale())
+            .map_err(|x| e(&x))?;
+        let name_at = |x: &f64| {
+            let k = x.round();
+            let i = k as usize;
+            match (x - k).abs() < 1e-6 && i >= 1 && i <= names.len() {
+                true => names[i - 1].clone(),
+                false => String::new(),
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_labels(4 * names.len() + 1)
+            .x_label_formatter(&name_at)
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .draw()
+            .map_err(|x| e(&x))?;
+        draw_series(&mut chart, &series, title)?;
+        root.present().map_err(|x| e(&x))?;
+    }
+    Ok(svg)
+}
+
+/// Draws each series (its line, markers and legend entry) on `chart`; `title` names the plot
+/// in errors.
+fn draw_series<'a, Y>(
+    chart: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<RangedCoordf64, Y>>,
+    series: &[(String, Vec<(f64, f64)>)],
+    title: &str,
+) -> Result<(), ReportError>
+where
+    Y: Ranged<ValueType = f64>,
+{
+    let e = format_err(title);
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let (colour, marker) = series_style(i);
+        chart
+            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            .map_err(|x| e(&x))?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                let (circle, polygon) = marker.parts(colour);
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (20, 0)], colour.stroke_width(2))
+                    + EmptyElement::at((10, 0))
+                    + circle
+                    + polygon
+            });
+        chart
+            .draw_series(pts.iter().map(|&p| marker.at(p, colour)))
+            .map_err(|x| e(&x))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(legend_corner(series))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(&x))?;
+    Ok(())
 }
 
 /// The upper corner the curves leave empty: left when some curve rises.

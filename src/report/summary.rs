@@ -67,6 +67,9 @@ pub struct MethodSummary {
     /// Compensated method: every identified stiffness and backlash against the truth.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub nongeometric: Vec<QuantitySummary>,
+    /// The accuracy test with this method's models, when the scenario has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<crate::report::accuracy::AccuracySummary>,
 }
 
 /// One non-geometric quantity of the compensated method over the trials, SI (`unit`).
@@ -144,6 +147,10 @@ pub struct PointSummary {
     /// The same for the compensated method's extended model, when the scenario runs it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bound_compensated_rms_mm: Option<f64>,
+    /// The accuracy test (`[accuracy]`) and the nominal model's figures, when the scenario has
+    /// one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<crate::report::accuracy::PointAccuracy>,
     pub methods: Vec<MethodSummary>,
 }
 
@@ -197,7 +204,10 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
             } else {
                 bound_rms_mm
             };
-            tally.finish(method, bound)
+            MethodSummary {
+                accuracy: crate::report::accuracy::method_summary(&set.points[p], &trials, mi),
+                ..tally.finish(method, bound)
+            }
         })
         .collect();
     PointSummary {
@@ -223,6 +233,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         },
         bound_rms_mm,
         bound_compensated_rms_mm,
+        accuracy: crate::report::accuracy::point_accuracy(&set.points[p], &trials),
         methods,
     }
 }
@@ -376,6 +387,7 @@ impl MethodTally {
                 .into_iter()
                 .filter_map(QuantityTally::finish)
                 .collect(),
+            accuracy: None,
         }
     }
 }

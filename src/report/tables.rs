@@ -109,6 +109,9 @@ pub fn tables(summary: &Summary) -> String {
     let mut out = heading(summary);
     out.push_str(&held_table(summary));
     out.push_str(&error_table(summary));
+    for p in &summary.points {
+        out.push_str(&super::accuracy::table(p));
+    }
     out.push_str(&lost_views_table(summary));
     out.push_str(&bound_table(summary));
     out.push_str(&joint_tables(summary));

@@ -2,7 +2,9 @@
 //! "ISO 9283"): the test cube's five poses, and from the positions attained over the cycles the
 //! position accuracy AP (the distance from the commanded position to the barycentre of the
 //! attained ones) and the position repeatability RP (the mean distance from the barycentre plus
-//! three standard deviations of it).
+//! three standard deviations of it); between two poses the distance accuracy AD (the mean
+//! attained distance against the commanded one) and repeatability RD (three standard
+//! deviations of the attained distances); and a whole test's figures ([`AccuracyScore`]).
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -58,6 +60,111 @@ pub fn pose_accuracy(commanded: &Point3<f64>, attained: &[Point3<f64>]) -> Optio
     })
 }
 
+/// ISO 9283's distance accuracy and repeatability between two poses.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DistanceAccuracy {
+    /// The two poses, indices into the test's poses.
+    pub between: [usize; 2],
+    /// The mean attained distance minus the commanded one, in magnitude, m.
+    pub ad_m: f64,
+    /// Three standard deviations of the attained distances, m.
+    pub rd_m: f64,
+}
+
+/// AD and RD between two poses commanded at `commanded`, attained at the pairs `attained` (one
+/// per cycle that measured both); `None` with fewer than two pairs.
+pub fn distance_accuracy(
+    between: [usize; 2],
+    commanded: [&Point3<f64>; 2],
+    attained: &[(Point3<f64>, Point3<f64>)],
+) -> Option<DistanceAccuracy> {
+    let n = attained.len();
+    if n < 2 {
+        return None;
+    }
+    let d: Vec<f64> = attained.iter().map(|(a, b)| (a - b).norm()).collect();
+    let mean = d.iter().sum::<f64>() / n as f64;
+    let s = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    Some(DistanceAccuracy {
+        between,
+        ad_m: (mean - (commanded[0] - commanded[1]).norm()).abs(),
+        rd_m: 3.0 * s,
+    })
+}
+
+/// Where a target went at one arrival of an accuracy test, as the instrument measured it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Attained {
+    pub cycle: usize,
+    /// The pose's index in the test's poses.
+    pub pose: usize,
+    pub measured_in_world: Point3<f64>,
+}
+
+/// A whole accuracy test of one model on one true robot: each pose's AP and RP, the distance
+/// figures, and every measured arrival.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AccuracyScore {
+    /// Per pose, in the test's order (`None`: fewer than two cycles measured it).
+    pub poses: Vec<Option<PoseAccuracy>>,
+    pub distance: Option<DistanceAccuracy>,
+    /// Arrivals at which the instrument lost the target's view.
+    pub views_lost: usize,
+    pub attained: Vec<Attained>,
+}
+
+impl AccuracyScore {
+    /// The test's figures from the commanded positions (`commanded[pose]`), the arrivals
+    /// measured (`attained`), the views lost and the pair of poses the distance is taken
+    /// between.
+    pub fn new(
+        commanded: &[Point3<f64>],
+        attained: Vec<Attained>,
+        views_lost: usize,
+        between: [usize; 2],
+    ) -> AccuracyScore {
+        let at = |pose: usize| -> Vec<Point3<f64>> {
+            (attained.iter())
+                .filter(|a| a.pose == pose)
+                .map(|a| a.measured_in_world)
+                .collect()
+        };
+        let poses = (commanded.iter().enumerate())
+            .map(|(i, c)| pose_accuracy(c, &at(i)))
+            .collect();
+        let pairs: Vec<(Point3<f64>, Point3<f64>)> = (attained.iter())
+            .filter(|a| a.pose == between[0])
+            .filter_map(|a| {
+                (attained.iter())
+                    .find(|b| b.pose == between[1] && b.cycle == a.cycle)
+                    .map(|b| (a.measured_in_world, b.measured_in_world))
+            })
+            .collect();
+        let distance = (between.iter().all(|&i| i < commanded.len()))
+            .then(|| {
+                let c = [&commanded[between[0]], &commanded[between[1]]];
+                distance_accuracy(between, c, &pairs)
+            })
+            .flatten();
+        AccuracyScore {
+            poses,
+            distance,
+            views_lost,
+            attained,
+        }
+    }
+
+    /// The worst pose's AP, m (`None`: no pose measured twice).
+    pub fn ap_m(&self) -> Option<f64> {
+        self.poses.iter().flatten().map(|p| p.ap_m).reduce(f64::max)
+    }
+
+    /// The worst pose's RP, m.
+    pub fn rp_m(&self) -> Option<f64> {
+        self.poses.iter().flatten().map(|p| p.rp_m).reduce(f64::max)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +215,53 @@ mod tests {
             b.rp_m
         );
         assert!(pose_accuracy(&commanded, &attained[..1]).is_none());
+    }
+
+    #[test]
+    fn ad_and_rd_compare_the_attained_distances_with_the_commanded_one() {
+        let c = [Point3::origin(), Point3::new(0.1, 0.0, 0.0)];
+        // Attained distances 100.2, 100.4, 100.6 mm: mean 100.4, s = 0.2 mm.
+        let pairs: Vec<_> = [0.2e-3, 0.4e-3, 0.6e-3]
+            .iter()
+            .map(|&e| (Point3::new(0.0, 0.5, 0.0), Point3::new(0.1 + e, 0.5, 0.0)))
+            .collect();
+        let d = distance_accuracy([0, 1], [&c[0], &c[1]], &pairs).unwrap();
+        assert!((d.ad_m - 0.4e-3).abs() < 1e-15, "{}", d.ad_m);
+        assert!((d.rd_m - 0.6e-3).abs() < 1e-15, "{}", d.rd_m);
+        assert!(distance_accuracy([0, 1], [&c[0], &c[1]], &pairs[..1]).is_none());
+    }
+
+    #[test]
+    fn a_test_takes_each_poses_arrivals_and_pairs_the_distance_by_cycle() {
+        let commanded = [Point3::origin(), Point3::new(1.0, 0.0, 0.0)];
+        let arrival = |cycle, pose, x: f64| Attained {
+            cycle,
+            pose,
+            measured_in_world: Point3::new(x, 0.0, 0.0),
+        };
+        // Pose 1 lost in cycle 2: the distance pairs cycles 0 and 1 only.
+        let attained = vec![
+            arrival(0, 0, 0.001),
+            arrival(0, 1, 1.001),
+            arrival(1, 0, 0.003),
+            arrival(1, 1, 1.005),
+            arrival(2, 0, 0.002),
+        ];
+        let s = AccuracyScore::new(&commanded, attained, 1, [0, 1]);
+        let p0 = s.poses[0].unwrap();
+        assert_eq!(p0.cycles, 3);
+        assert!((p0.ap_m - 0.002).abs() < 1e-15);
+        let p1 = s.poses[1].unwrap();
+        assert!((p1.ap_m - 0.003).abs() < 1e-12);
+        assert!((s.ap_m().unwrap() - 0.003).abs() < 1e-12);
+        let d = s.distance.unwrap();
+        // Distances 1.000 and 1.002: mean 1.001, s = √2·0.001.
+        assert!((d.ad_m - 0.001).abs() < 1e-12, "{}", d.ad_m);
+        assert!(
+            (d.rd_m - 3.0 * 2f64.sqrt() * 0.001).abs() < 1e-12,
+            "{}",
+            d.rd_m
+        );
+        assert_eq!(s.views_lost, 1);
     }
 }

@@ -380,6 +380,7 @@ fn a_non_geometric_expectation_is_checked_against_its_quantity_in_the_summary() 
             lost_views: Vec::new(),
             bound_rms_mm: None,
             bound_compensated_rms_mm: None,
+            accuracy: None,
             methods: vec![m],
         }],
     };
@@ -440,6 +441,7 @@ fn method(name: &str, trials_ok: usize, truth_mean_mm: Option<f64>) -> MethodSum
         mean_chi2_per_dof: None,
         undetermined: vec![],
         nongeometric: vec![],
+        accuracy: None,
     }
 }
 
@@ -471,6 +473,7 @@ fn the_check_of_a_hand_made_summary_gives_the_exact_verdicts() {
         lost_views: Vec::new(),
         bound_rms_mm: None,
         bound_compensated_rms_mm: None,
+        accuracy: None,
         methods,
     };
     let summary = Summary {

@@ -3,6 +3,7 @@
 
 mod common;
 
+mod accuracy;
 mod any_robot;
 mod approach;
 mod bad_input;

@@ -39,6 +39,7 @@ fn point_method(scale: f64) -> MethodSummary {
         mean_chi2_per_dof: None,
         undetermined: vec![],
         nongeometric: vec![],
+        accuracy: None,
     }
 }
 
@@ -62,6 +63,7 @@ fn refined_method(scale: f64) -> MethodSummary {
         mean_chi2_per_dof: Some(1.5),
         undetermined: vec![],
         nongeometric: vec![],
+        accuracy: None,
     }
 }
 
@@ -76,6 +78,7 @@ fn point(value: Option<f64>, scale: f64) -> PointSummary {
         lost_views: Vec::new(),
         bound_rms_mm: Some(0.05 * scale),
         bound_compensated_rms_mm: None,
+        accuracy: None,
         methods: vec![point_method(scale), refined_method(scale)],
     }
 }

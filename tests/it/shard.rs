@@ -108,6 +108,21 @@ fn shards_of_a_physics_sweep_merge_to_the_single_runs_report() {
     shards_merge_to_the_single_run(dir.path(), &file, &[1, 2, 3, 7]);
 }
 
+#[test]
+fn shards_of_an_accuracy_test_merge_to_the_single_runs_report() {
+    // The arm's ISO 9283 test (issue 27) through every model, 4 trials cut by 3: the stored
+    // arrivals give the single run's accuracy.csv, accuracy.svg and figures.
+    let dir = tempfile::tempdir().unwrap();
+    let file = shipped_copy(
+        dir.path(),
+        "arm6_tracker.toml",
+        &[("trials = 20", "trials = 4")],
+    );
+    shards_merge_to_the_single_run(dir.path(), &file, &[3]);
+    let csv = std::fs::read_to_string(dir.path().join("merged3/accuracy.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 4 * 150);
+}
+
 /// A quick scenario: the head, pure kinematics, point noise, `trials` trials, seed `seed`.
 fn quick(trials: usize, seed: u64) -> String {
     format!(

@@ -15,8 +15,8 @@ use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use nalgebra::Isometry3;
 use rayon::prelude::*;
 
-use crate::experiment::plan::{self, Command, Observer};
-use crate::experiment::scenario::{Measurement, Method, MethodSpec, Scenario, ScenarioSet};
+use crate::experiment::plan::{self, Command};
+use crate::experiment::scenario::{Method, MethodSpec, Scenario, ScenarioSet};
 use crate::experiment::seeds::{PhysicsKey, measurement_noise, truth_seed};
 use crate::experiment::shard::{Shard, ShardError};
 use crate::identify::IdentifyError;
@@ -26,11 +26,15 @@ use crate::measure::view::EndViews;
 use crate::model::cpc::{CpcError, CpcModel};
 use crate::model::robot::{ApproachSide, Robot};
 use crate::physics::{PhysicalRobot, PhysicsError, SimSettings};
+use crate::score::accuracy::AccuracyScore;
 use crate::score::{
     PointScore, QuantityScore, TruthScore, against_true_nongeometric, against_truth,
     identification_against_test_points,
 };
 use crate::truth::perturb::perturb;
+
+pub mod accuracy;
+use accuracy::Controller;
 
 /// How to run.
 #[derive(Clone, Copy)]
@@ -205,6 +209,10 @@ pub struct MethodScore {
     pub refine: Option<crate::identify::refine::RefineReport>,
     /// The compensated method's stiffness and backlash against the truth (else empty).
     pub nongeometric: Vec<QuantityScore>,
+    /// The accuracy test with this model's commands, when the scenario has one: its figures,
+    /// or why it could not run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<Result<AccuracyScore, String>>,
 }
 
 /// One trial of one sweep point.
@@ -229,6 +237,9 @@ pub struct TrialOutcome {
     /// The same for the compensated method's extended model (when the scenario runs it).
     pub bound_compensated_rms_m: Option<f64>,
     pub methods: Vec<MethodOutcome>,
+    /// The accuracy test with the nominal model's commands (before calibration), when the
+    /// scenario has one: its figures, or why it could not run.
+    pub accuracy_nominal: Option<Result<AccuracyScore, String>>,
 }
 
 /// All trials of a scenario set, ordered by sweep point then trial.
@@ -279,25 +290,36 @@ fn physical_poses(
         source,
     };
     cell.get_or_init(|| {
-        let mut phys =
-            PhysicalRobot::new(truth, params, SimSettings::default()).map_err(context)?;
-        let mut poses = Vec::with_capacity(cmds.len());
-        let mut approach = Vec::with_capacity(cmds.len());
-        for c in cmds {
-            // The waypoints are passed through, not measured (the plan's approach, which the
-            // cache key holds with the rest of the plan).
-            for w in &c.waypoints {
-                phys.move_to(w).map_err(context)?;
-            }
-            poses.push(phys.move_to(&c.q).map_err(context)?.root_from_link);
-            approach.push(phys.approach().to_vec());
-        }
-        Ok(Arc::new(Poses {
-            root_from_links: poses,
-            approach: Some(approach),
-        }))
+        physics_poses(truth, params, cmds)
+            .map(Arc::new)
+            .map_err(context)
     })
     .clone()
+}
+
+/// Every link's pose (root frame) and every joint's approach side at every command of `cmds`,
+/// `truth` moved by the physics of `params` from its home, through each command's waypoints.
+fn physics_poses(
+    truth: &Robot,
+    params: &crate::truth::nongeometric::NonGeometric,
+    cmds: &[Command],
+) -> Result<Poses, PhysicsError> {
+    let mut phys = PhysicalRobot::new(truth, params, SimSettings::default())?;
+    let mut poses = Vec::with_capacity(cmds.len());
+    let mut approach = Vec::with_capacity(cmds.len());
+    for c in cmds {
+        // The waypoints are passed through, not measured (the plan's approach, which the
+        // cache key holds with the rest of the plan).
+        for w in &c.waypoints {
+            phys.move_to(w)?;
+        }
+        poses.push(phys.move_to(&c.q)?.root_from_link);
+        approach.push(phys.approach().to_vec());
+    }
+    Ok(Poses {
+        root_from_links: poses,
+        approach: Some(approach),
+    })
 }
 
 /// Trial `trial`'s true robot (in its root frame): the scenario's robot perturbed from the
@@ -338,16 +360,7 @@ fn run_trial(
     let poses = physical_poses(s, &truth, trial, cmds, cache)?;
     let world_from_root = s.world_from_root;
     let mut noise = measurement_noise(s, trial);
-    let observer = match &s.measurement {
-        Measurement::Points { noise_m } => Observer::Points {
-            noise_m: *noise_m,
-            rng: Some(&mut noise),
-        },
-        Measurement::Instrument(instrument) => Observer::Instrument {
-            instrument,
-            rng: &mut noise,
-        },
-    };
+    let observer = s.measurement.observer(&mut noise);
     let world_from_links = poses.root_from_links.iter().map(|root_from_link| {
         root_from_link
             .iter()
@@ -362,15 +375,20 @@ fn run_trial(
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, ends)?;
     let test_configs = plan::test_configurations(cmds);
     let unseen = EndViews::unseen(&mut measured.views);
+    let trial_truth = TrialTruth {
+        trial,
+        robot: &truth,
+        model: &truth_model,
+    };
     let methods = identify_all(
         s,
         &measured.data,
         unseen,
         &measured.lost_by_group,
-        &truth,
-        &truth_model,
+        &trial_truth,
         &test_configs,
     );
+    let accuracy_nominal = accuracy_of(s, &trial_truth, Controller::Nominal);
     let (bound_rms_m, bound_compensated_rms_m) =
         bounds(s, &truth_model, &measured.data, &test_configs);
     Ok(TrialOutcome {
@@ -386,6 +404,7 @@ fn run_trial(
         views: measured.views,
         lost_by_group: measured.lost_by_group,
         methods,
+        accuracy_nominal,
     })
 }
 
@@ -409,21 +428,29 @@ pub fn bounds(
     (plain, compensated)
 }
 
+/// A trial's truth, as the scoring sees it.
+struct TrialTruth<'a> {
+    trial: usize,
+    robot: &'a Robot,
+    model: &'a CpcModel,
+}
+
 /// Identifies the scenario's robot from `data` with every method of the scenario, and scores
-/// each model against the truth at `test_configs`. With ends never measured (`unseen`, their
-/// descriptions), every method fails with that cause; a group starved of samples says which of
-/// its views were `lost`, and why.
+/// each model against the truth at `test_configs` (and, with `[accuracy]`, by the accuracy test
+/// on the true robot). With ends never measured (`unseen`, their descriptions), every method
+/// fails with that cause; a group starved of samples says which of its views were `lost`, and
+/// why.
 fn identify_all(
     s: &Scenario,
     data: &MeasurementSet,
     unseen: Vec<String>,
     lost: &[crate::experiment::plan::LostViews],
-    truth: &Robot,
-    truth_model: &CpcModel,
+    truth: &TrialTruth<'_>,
     test_configs: &[Vec<f64>],
 ) -> Vec<MethodOutcome> {
     let nominal = &s.robot;
-    let physics = s.physics.as_ref();
+    let params =
+        (s.physics.clone()).unwrap_or_else(crate::truth::nongeometric::NonGeometric::ideal);
     s.methods
         .iter()
         .map(|method| {
@@ -437,24 +464,42 @@ fn identify_all(
             };
             MethodOutcome {
                 method: method.clone(),
-                result: identified.map(|(id, refine)| MethodScore {
-                    truth: against_truth(&id.model, truth_model, test_configs),
-                    test: identification_against_test_points(&id, nominal, data),
-                    nongeometric: match (&id.compensation, physics) {
-                        (Some(c), Some(params)) => against_true_nongeometric(c, truth, params),
-                        (Some(c), None) => against_true_nongeometric(
-                            c,
-                            truth,
-                            &crate::truth::nongeometric::NonGeometric::ideal(),
-                        ),
-                        _ => Vec::new(),
-                    },
-                    model: id.model,
-                    refine,
+                result: identified.map(|(id, refine)| {
+                    let controller = match &id.compensation {
+                        Some(compensation) => Controller::Compensated {
+                            model: &id.model,
+                            compensation,
+                        },
+                        None => Controller::Geometric(&id.model),
+                    };
+                    MethodScore {
+                        truth: against_truth(&id.model, truth.model, test_configs),
+                        test: identification_against_test_points(&id, nominal, data),
+                        nongeometric: (id.compensation.as_ref())
+                            .map(|c| against_true_nongeometric(c, truth.robot, &params))
+                            .unwrap_or_default(),
+                        accuracy: accuracy_of(s, truth, controller),
+                        model: id.model,
+                        refine,
+                    }
                 }),
             }
         })
         .collect()
+}
+
+/// The accuracy test of `s` (when it has one) on the trial's true robot, the commands given by
+/// `controller`, or why it could not run.
+fn accuracy_of(
+    s: &Scenario,
+    truth: &TrialTruth<'_>,
+    controller: Controller<'_>,
+) -> Option<Result<AccuracyScore, String>> {
+    let test = s.accuracy.as_ref()?;
+    Some(
+        accuracy::accuracy_test(s, test, truth.robot, truth.trial, controller)
+            .map_err(|e| e.to_string()),
+    )
 }
 
 /// The scenario's name in an error about sweep point `p`: with the swept key and its value.

@@ -11,13 +11,15 @@ use crate::model::robot::Robot;
 
 /// `[[expect]]`: each table's metric known (for a method's figures or a point's), its method
 /// one of the scenario's `methods`, at least one finite bound with `min <= max`, and its `at`
-/// one of the sweep's `values` (refused without a sweep).
+/// one of the sweep's `values` (refused without a sweep); the accuracy test's figures only where
+/// the scenario runs it (`accuracy`).
 pub(super) fn validate_expectations(
     raw: &[RawExpect],
     file: &str,
     robot: &Robot,
     methods: &[MethodSpec],
     sweep_values: Option<&[f64]>,
+    accuracy: bool,
 ) -> Result<Vec<Expectation>, ScenarioError> {
     let keys = Keys { file };
     let mut out = Vec::with_capacity(raw.len());
@@ -52,7 +54,7 @@ pub(super) fn validate_expectations(
             ));
         };
         crate::experiment::expect::check_metric(metric, method.as_ref())
-            .and_then(|()| crate::experiment::expect::check_computed(metric, methods))
+            .and_then(|()| crate::experiment::expect::check_computed(metric, methods, accuracy))
             .map_err(|e| keys.error(&key("metric"), e.to_string()))?;
         if let Some((name, _, _)) = crate::experiment::expect::nongeometric_metric(metric) {
             check_nongeometric_name(robot, name).map_err(|why| keys.error(&key("metric"), why))?;

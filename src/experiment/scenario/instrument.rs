@@ -7,6 +7,7 @@ use super::error::ScenarioError;
 use super::keys::Keys;
 use super::raw::{CameraModel, RawCamera, RawScenario, RawTracker};
 use crate::check::{self, given, show};
+use crate::experiment::plan::Observer;
 use crate::measure::camera::{Intrinsics, StereoRig};
 use crate::measure::instrument::Instrument;
 use crate::measure::observe::{MeasurementSystem, ObservationModel, Visibility};
@@ -22,6 +23,19 @@ pub enum Measurement {
     Points { noise_m: f64 },
     /// A simulated instrument: the stereo camera or the laser tracker.
     Instrument(Instrument),
+}
+
+impl Measurement {
+    /// The observer that measures with this measurement's noise, drawn from `rng`.
+    pub fn observer<'a>(&'a self, rng: &'a mut crate::truth::random::Rng) -> Observer<'a> {
+        match self {
+            Measurement::Points { noise_m } => Observer::Points {
+                noise_m: *noise_m,
+                rng: Some(rng),
+            },
+            Measurement::Instrument(instrument) => Observer::Instrument { instrument, rng },
+        }
+    }
 }
 
 /// `[camera]` or `[tracker]` (not both): the measurement, and the working distance at which

@@ -26,6 +26,7 @@ use crate::model::robot::{LinkIndex, Robot};
 use crate::truth::nongeometric::NonGeometric;
 use crate::truth::perturb::PerturbationSpec;
 
+mod accuracy;
 pub(crate) mod error;
 mod expectations;
 mod instrument;
@@ -39,6 +40,7 @@ mod sweep;
 mod targets;
 mod visible;
 
+pub use accuracy::{AccuracyTest, TestPose};
 pub use error::ScenarioError;
 pub use instrument::Measurement;
 use keys::Keys;
@@ -78,6 +80,8 @@ pub struct Scenario {
     /// The controller's joint values (`[couplings]`): the trials' data files, and an external
     /// identifier's `{data}`, hold them; plans and the built-in methods use the URDF's.
     pub couplings: Couplings,
+    /// `[accuracy]`: ISO 9283's test of every model on the true robot.
+    pub accuracy: Option<AccuracyTest>,
 }
 
 impl Scenario {
@@ -197,8 +201,9 @@ pub fn parse(text: &str, path: &Path) -> Result<ScenarioSet, ScenarioError> {
         None => (&points[0].robot, None),
         Some((_, values)) => (&robot, Some(&values[..])),
     };
+    let accuracy = points.iter().all(|p| p.accuracy.is_some());
     let expectations =
-        expectations::validate_expectations(&raw_expect, &file, robot, methods, values)?;
+        expectations::validate_expectations(&raw_expect, &file, robot, methods, values, accuracy)?;
     Ok(ScenarioSet {
         name,
         source: path.to_path_buf(),
@@ -277,6 +282,15 @@ fn validate(
         raw.seed,
     )?;
     check_methods_planned(&keys, &methods, &plan)?;
+    let accuracy = accuracy::validate_accuracy(
+        &keys,
+        raw.accuracy.as_ref(),
+        &robot,
+        &ends,
+        &world_from_root,
+        &plan,
+        sight.as_ref(),
+    )?;
     Ok(Scenario {
         name: name.to_string(),
         description: raw.description,
@@ -295,6 +309,7 @@ fn validate(
         world_from_root,
         plan,
         couplings,
+        accuracy,
     })
 }
 

@@ -44,6 +44,39 @@ pub(super) struct RawScenario {
     /// `NAME = "EXPR"`: the controller's joint values ([`crate::model::coupling`]).
     #[serde(default)]
     pub(super) couplings: BTreeMap<String, String>,
+    pub(super) accuracy: Option<RawAccuracy>,
+}
+
+/// `[accuracy]`: ISO 9283's test cube (`edge_mm`, `centre_mm`) or the user's own points, in
+/// the robot's base frame.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawAccuracy {
+    pub(super) target: Option<String>,
+    pub(super) edge_mm: Option<f64>,
+    #[serde(default, deserialize_with = "exact_opt")]
+    pub(super) centre_mm: Option<[f64; 3]>,
+    pub(super) points_mm: Option<Vec<Xyz>>,
+    /// The configuration the test starts from (the plan's home but for these revolute joints).
+    #[serde(default)]
+    pub(super) centre_joints_deg: BTreeMap<String, f64>,
+    /// The same for prismatic joints.
+    #[serde(default)]
+    pub(super) centre_joints_mm: BTreeMap<String, f64>,
+    /// Whether the end's frame keeps its orientation at the centre configuration through the
+    /// test (default: where its chain has six joints or more).
+    pub(super) hold_orientation: Option<bool>,
+    #[serde(default = "iso_cycles")]
+    pub(super) cycles: usize,
+}
+
+/// Three coordinates, exactly.
+#[derive(Debug, Clone, Copy, Deserialize)]
+pub(super) struct Xyz(#[serde(deserialize_with = "exact")] pub(super) [f64; 3]);
+
+/// The cycles of ISO 9283's pose test.
+pub(super) fn iso_cycles() -> usize {
+    30
 }
 
 /// One `[[expect]]` table: every key optional here, so that a missing one is named by

@@ -47,10 +47,14 @@ use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
 use crate::measure::view::{EndViews, ViewLoss};
 use crate::model::cpc::{AxisKind, CpcModel};
 use crate::model::robot::{ApproachSide, Motion, Robot};
+use crate::score::accuracy::AccuracyScore;
 use crate::score::{
     self, ErrorStats, PointScore, QuantityScore, against_test_points, against_truth,
 };
 use crate::truth::nongeometric::NonGeometric;
+
+mod accuracy;
+use accuracy::check_accuracy;
 
 /// The largest magnitude of a stored figure that is not recomputed (χ², the compensated
 /// method's held-out errors, identified stiffness and backlash): far beyond what a run gives
@@ -74,6 +78,8 @@ pub(super) struct StoredTrial {
     bound_rms_m: Option<f64>,
     bound_compensated_rms_m: Option<f64>,
     methods: Vec<(String, Result<MethodScore, String>)>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    accuracy_nominal: Option<Result<AccuracyScore, String>>,
 }
 
 /// What the checks of a sweep point's stored trials take from its scenario, derived once for
@@ -148,6 +154,7 @@ impl StoredTrial {
                     (m.method.name().to_string(), result)
                 })
                 .collect(),
+            accuracy_nominal: t.accuracy_nominal.clone(),
         }
     }
 
@@ -170,6 +177,8 @@ impl StoredTrial {
         let truth_model = CpcModel::from_robot(&truth, &s.world_from_root, &s.ends)
             .map_err(|e| in_trial(e.to_string()))?;
         self.check_bounds(s, plan, &truth_model).map_err(in_trial)?;
+        check_accuracy(s, self.accuracy_nominal.as_ref())
+            .map_err(|e| in_trial(format!("the nominal model's {e}")))?;
         let scoring = Scoring {
             s,
             plan,
@@ -202,6 +211,7 @@ impl StoredTrial {
             bound_rms_m: self.bound_rms_m,
             bound_compensated_rms_m: self.bound_compensated_rms_m,
             methods,
+            accuracy_nominal: self.accuracy_nominal,
         })
     }
 
@@ -517,6 +527,7 @@ impl Scoring<'_> {
             ));
         }
         self.check_test(method, score.test.as_ref(), &score.model)?;
+        check_accuracy(self.s, score.accuracy.as_ref())?;
         match (&score.refine, method.refines()) {
             (Some(r), true) => check_refine(r, self.data)?,
             (None, false) => {}

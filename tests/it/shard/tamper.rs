@@ -257,6 +257,37 @@ fn stored_tracker_points_refinements_and_compensations_no_run_gives_are_refused(
             let q = method(t, 2)["nongeometric"][2].clone();
             method(t, 0)["nongeometric"] = json!([q]);
         }),
+        // The accuracy test (issue 27): its figures are those of its arrivals, one per cycle
+        // and pose.
+        (
+            "the nominal model's accuracy test: figures its measured positions do not give",
+            |t| t["accuracy_nominal"]["Ok"]["poses"][0]["ap_m"] = json!(0.5e-3),
+        ),
+        (
+            "method 'refined': accuracy test: 149 arrivals measured and 0 lost, where the test has 150",
+            |t| {
+                let a = &mut method(t, 1)["accuracy"]["Ok"]["attained"];
+                a.as_array_mut().unwrap().pop();
+            },
+        ),
+        (
+            "method 'point': accuracy test: pose 4 measured twice in cycle 0",
+            |t| {
+                let a = &mut method(t, 0)["accuracy"]["Ok"]["attained"];
+                a[1]["pose"] = a[0]["pose"].clone();
+            },
+        ),
+        (
+            "method 'point': accuracy test: an arrival (cycle 0, pose 4) outside the test or the sane lengths",
+            |t| {
+                method(t, 0)["accuracy"]["Ok"]["attained"][0]["measured_in_world"] =
+                    json!([0.0, 0.0, 2e4])
+            },
+        ),
+        (
+            "method 'compensated': no accuracy test, and the scenario has one",
+            |t| method(t, 2)["accuracy"] = Value::Null,
+        ),
     ];
     each_refused(d, "trial 0: ", edits);
 }
