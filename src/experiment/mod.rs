@@ -8,6 +8,8 @@
 //! * [`visible`]: plans the instrument can see: visible poses plans and visible ranges.
 //! * [`expect`]: expectations (`[[expect]]`) and the summary figures they may name.
 //! * [`external`]: a user's identifier behind a command line, run once per trial.
+//! * [`program`]: a robot program from an identified model: target points through its
+//!   inverse (`rig compensate`).
 //! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
 //!   identification, scores), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
@@ -23,6 +25,7 @@ pub mod expect;
 pub mod external;
 pub mod init;
 pub mod plan;
+pub mod program;
 pub mod render;
 pub mod runner;
 pub mod scenario;

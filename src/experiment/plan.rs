@@ -263,6 +263,24 @@ pub fn waypoints(approach: &[Approach], q: &[f64], id: u64) -> Vec<Vec<f64>> {
     ]
 }
 
+/// Each joint's limits, less the pre-travel its approach (one per movable joint) backs off by:
+/// below for a unidirectional joint, on both sides for a bidirectional one, so that every
+/// waypoint stays within the limits too (a range narrower than that: its lower end).
+pub fn approach_ranges(robot: &Robot, approach: &[Approach]) -> Vec<JointRange> {
+    (0..robot.dof())
+        .map(|m| {
+            let r = robot.movable(m).range();
+            let (below, above) = match approach.get(m) {
+                Some(Approach::Unidirectional { pre_travel }) => (*pre_travel, 0.0),
+                Some(Approach::Bidirectional { pre_travel }) => (*pre_travel, *pre_travel),
+                _ => (0.0, 0.0),
+            };
+            let lower = (r.lower + below).min(r.upper);
+            JointRange::new(lower, (r.upper - above).max(lower))
+        })
+        .collect()
+}
+
 /// The commanded configurations of `plan` for `robot`, in the order the robot visits them:
 /// every joint's calibration sweep, base first, then the test configurations. Random values
 /// come from `seed`'s configuration stream.

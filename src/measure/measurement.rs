@@ -66,7 +66,7 @@ use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 mod columns;
 mod read;
-mod units;
+pub mod units;
 mod values;
 mod write;
 

@@ -44,7 +44,7 @@ impl Calibrated {
 }
 
 /// A pose as model.json gives it: translation, URDF roll–pitch–yaw and the quaternion.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct PoseJson {
     pub xyz_m: [f64; 3],
     pub rpy_deg: [f64; 3],
@@ -52,6 +52,27 @@ pub struct PoseJson {
 }
 
 impl PoseJson {
+    /// The pose read back: from its translation and quaternion (the rpy are for people), or
+    /// why it is not a pose (a coordinate beyond ±10 km, a quaternion not of unit length to
+    /// 1e-9).
+    pub fn pose(&self) -> Result<Isometry3<f64>, String> {
+        if !(self.xyz_m.iter()).all(|v| {
+            crate::check::within(*v, -crate::check::MAX_LENGTH_M, crate::check::MAX_LENGTH_M)
+        }) {
+            return Err("its xyz_m are not coordinates within 10 km".into());
+        }
+        let [w, i, j, k] = self.quaternion_wxyz;
+        let q = nalgebra::Quaternion::new(w, i, j, k);
+        let unit = (q.norm() - 1.0).abs() < 1e-9;
+        if !unit {
+            return Err("its quaternion_wxyz is not of unit length".into());
+        }
+        Ok(Isometry3::from_parts(
+            nalgebra::Translation3::from(nalgebra::Vector3::from(self.xyz_m)),
+            nalgebra::UnitQuaternion::from_quaternion(q),
+        ))
+    }
+
     pub fn of(pose: &Isometry3<f64>) -> PoseJson {
         let (r, p, y) = crate::model::urdf::rpy_from_rotation(&pose.rotation);
         let q = pose.rotation.quaternion();

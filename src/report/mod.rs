@@ -32,6 +32,7 @@ pub mod images;
 pub mod output;
 pub mod plots;
 pub mod predict;
+pub mod program;
 pub mod residuals;
 pub mod shard;
 pub mod sim;

@@ -32,6 +32,9 @@ pub struct SavedModel {
     /// The couplings the data were read through, written out (`--couple`).
     pub couplings: Vec<String>,
     pub identification: Identification,
+    /// Where the robot's base stands in the measurement frame (`None`: a model.json without
+    /// it).
+    pub measurement_from_base: Option<nalgebra::Isometry3<f64>>,
 }
 
 /// The fields of `model.json` a prediction reads.
@@ -46,6 +49,8 @@ struct ModelJson {
     compensation: Option<Compensation>,
     #[serde(default)]
     held: Vec<HeldJoint>,
+    #[serde(default)]
+    measurement_from_base: Option<super::deploy::PoseJson>,
 }
 
 /// Why a model folder cannot be used.
@@ -81,8 +86,15 @@ impl SavedModel {
             .map_err(|e| content(format!("not a model rig identify wrote: {e}")))?;
         crate::identify::check_model(&json.model).map_err(|e| content(e.to_string()))?;
         let nominal = crate::model::urdf::load(&dir.join("nominal.urdf"))?;
-        check_saved(&json, &nominal).map_err(content)?;
+        check_saved(&json, &nominal).map_err(&content)?;
+        let measurement_from_base = (json.measurement_from_base.as_ref())
+            .map(|p| {
+                p.pose()
+                    .map_err(|e| content(format!("measurement_from_base: {e}")))
+            })
+            .transpose()?;
         Ok(SavedModel {
+            measurement_from_base,
             nominal,
             method: json.method,
             couplings: json.couplings,

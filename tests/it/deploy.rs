@@ -10,7 +10,7 @@ use crate::common::{self, run_rig};
 /// One trial of the shipped arm with the tracker and realistic (servo-compliant) physics, its
 /// report in `dir/out`; `truth`, a `[truth]` table, or none for the scenario's; `ideal`: rigid
 /// physics instead.
-fn arm_trial(dir: &Path, truth: &str, ideal: bool) {
+pub(crate) fn arm_trial(dir: &Path, truth: &str, ideal: bool) {
     let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap();
     let urdf = common::crate_path("urdf/arm6.urdf");
     let text = text.replace("trials = 20", "trials = 1").replace(
@@ -27,7 +27,7 @@ fn arm_trial(dir: &Path, truth: &str, ideal: bool) {
 }
 
 /// `rig identify` with `flags` on the trial of [`arm_trial`] into `d/m`: its stdout.
-fn identify_trial(d: &Path, flags: &[&str]) -> String {
+pub(crate) fn identify_trial(d: &Path, flags: &[&str]) -> String {
     let mut identify = vec![
         "identify",
         "--urdf",

@@ -9,6 +9,7 @@ mod approach;
 mod bad_input;
 mod camera;
 mod cli;
+mod compensate;
 mod compensated;
 mod deploy;
 mod design;

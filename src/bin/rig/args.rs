@@ -35,6 +35,12 @@ pub enum Command {
     /// method's compensation) to a measurement file's configurations: the predicted points
     /// against the measured ones.
     Predict(PredictArgs),
+    /// Write a robot program from a model `rig identify --out DIR` wrote: each target point of
+    /// a CSV file sent through the model's inverse (geometry, couplings and the compensated
+    /// method's sag and backlash), in the controller's joint values, with approach waypoints
+    /// where the joints approach unidirectionally.
+    #[command(allow_negative_numbers = true)]
+    Compensate(CompensateArgs),
     /// Write purely kinematic synthetic measurements of a perturbed robot (and its true URDF).
     #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
@@ -323,6 +329,58 @@ pub struct PredictArgs {
     /// Write every predicted point beside the measured one (CSV, mm) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CompensateArgs {
+    /// The folder `rig identify --out DIR` wrote (model.json and nominal.urdf).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The targets: a CSV with x_mm, y_mm, z_mm (or x_m, y_m, z_m), when the model has several
+    /// ends target (an end's name), and optionally every joint's value (NAME_deg, NAME_mm, as
+    /// in measurement files: the configuration taught for the target, where its inverse
+    /// starts); one row per target, in the program's order.
+    #[arg(long)]
+    pub targets: PathBuf,
+    /// The frame the targets are given in: the robot's base frame (the calibrated URDF's), or
+    /// the measurement frame (the instrument's).
+    #[arg(long, value_enum, default_value_t = FrameArg::Base)]
+    pub frame: FrameArg,
+    /// How every joint reaches its targets: straight, or by a final move in the + direction
+    /// from a waypoint --pre-travel-deg (or -mm) below.
+    #[arg(long, value_enum, default_value_t = ApproachArg::Direct)]
+    pub approach: ApproachArg,
+    /// Hold each end frame's orientation at the one the model gives at its target's joint
+    /// values (the targets file must give every joint's, the configuration taught for it).
+    #[arg(long)]
+    pub hold_orientation: bool,
+    /// The unidirectional approach's back-off of the revolute joints, degrees.
+    #[arg(long, default_value_t = 1.0, value_parser = number)]
+    pub pre_travel_deg: f64,
+    /// The unidirectional approach's back-off of the prismatic joints, mm.
+    #[arg(long, default_value_t = 1.0, value_parser = number)]
+    pub pre_travel_mm: f64,
+    /// Write the program (CSV: every step, every joint in the controller's values) to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The frame `rig compensate`'s targets are given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FrameArg {
+    /// The robot's base frame (the calibrated URDF's root).
+    Base,
+    /// The measurement frame (the instrument's).
+    Measurement,
+}
+
+/// How `rig compensate`'s joints reach their targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ApproachArg {
+    /// Straight from the previous target.
+    Direct,
+    /// By a final move in the + direction from a waypoint the pre-travel below.
+    Unidirectional,
 }
 
 /// How `rig synth` measures the plate points.

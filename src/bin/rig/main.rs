@@ -7,6 +7,7 @@
 //! prints its report and chooses the exit code; [`progress`] shows a run's progress.
 
 mod args;
+mod compensate;
 mod design;
 mod identify;
 mod init;
@@ -93,6 +94,7 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Identify(args) => identify::run(&args).map(Outcome::success),
         Command::Predict(args) => predict::run(&args).map(Outcome::success),
+        Command::Compensate(args) => compensate::run(&args).map(Outcome::success),
         Command::Synth(args) => synth::run(&args).map(Outcome::success),
         Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),

@@ -18,13 +18,10 @@ use crate::experiment::seeds::accuracy_noise;
 use crate::identify::compensated::{CompensatedInverseError, Compensation};
 use crate::measure::measurement::Group;
 use crate::model::cpc::CpcModel;
-use crate::model::inverse::{InverseError, inverse};
+use crate::model::inverse::{InverseError, PointTarget, inverse};
 use crate::model::robot::{ApproachSide, Robot};
 use crate::physics::PhysicsError;
 use crate::score::accuracy::{AccuracyScore, Attained};
-
-/// Most rounds of the compensated commands and the approach sides they give.
-const APPROACH_ROUNDS: usize = 4;
 
 /// What gives the commands: a controller with the nominal model, or an identified one.
 #[derive(Debug, Clone, Copy)]
@@ -131,39 +128,25 @@ pub fn pose_commands(
     }
 }
 
-/// The compensated model's commands: its inverse with no approach side known, then with the
-/// sides each joint arrives from in the cycle those commands make, until the sides stay.
+/// The compensated model's commands: its inverse with the sides each joint arrives from in the
+/// cycle the commands make ([`Compensation::inverse_sequence`]).
 fn compensated_commands(
     s: &Scenario,
     test: &AccuracyTest,
     model: &CpcModel,
     compensation: &Compensation,
 ) -> Result<Vec<Vec<f64>>, AccuracyError> {
-    let solve = |k: usize, start: &[f64], sides: Option<&[ApproachSide]>| {
-        let p = &test.poses[k];
-        let t = [test.target(model, k)];
-        (compensation.inverse(model, &s.robot, &test.ranges, &t, start, sides)).map_err(|source| {
-            AccuracyError::Compensated {
-                pose: p.name.clone(),
-                source,
-            }
-        })
-    };
-    let mut q = (0..test.poses.len())
-        .map(|k| solve(k, &test.poses[k].nominal_q, None))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut sides = arrival_sides(s, test, &q);
-    for _ in 0..APPROACH_ROUNDS {
-        q = (0..test.poses.len())
-            .map(|k| solve(k, &q[k], Some(&sides[k])))
-            .collect::<Result<Vec<_>, _>>()?;
-        let now = arrival_sides(s, test, &q);
-        if now == sides {
-            break;
-        }
-        sides = now;
-    }
-    Ok(q)
+    let targets: Vec<Vec<PointTarget>> = (0..test.poses.len())
+        .map(|k| vec![test.target(model, k)])
+        .collect();
+    let starts: Vec<Vec<f64>> = test.poses.iter().map(|p| p.nominal_q.clone()).collect();
+    (compensation.inverse_sequence(model, &s.robot, &test.ranges, &targets, &starts, |q| {
+        arrival_sides(s, test, q)
+    }))
+    .map_err(|(k, source)| AccuracyError::Compensated {
+        pose: test.poses[k].name.clone(),
+        source,
+    })
 }
 
 /// Each pose's approach sides at its last arrival in the cycle the commands `q` make.

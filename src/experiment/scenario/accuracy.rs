@@ -10,7 +10,7 @@ use super::error::ScenarioError;
 use super::keys::Keys;
 use super::raw::RawAccuracy;
 use crate::check::{self, show};
-use crate::experiment::plan::{Approach, Plan};
+use crate::experiment::plan::Plan;
 use crate::experiment::visible::Sight;
 use crate::model::cpc::CpcModel;
 use crate::model::inverse::{PointTarget, inverse};
@@ -313,21 +313,12 @@ fn target_end(
     Ok(end)
 }
 
-/// Each joint's limits, less the pre-travel its approach backs off by, so that every waypoint
-/// stays within the limits too.
+/// Each joint's limits, less the pre-travel its approach backs off by
+/// ([`crate::experiment::plan::approach_ranges`]); a held joint stays at its home.
 fn inverse_ranges(robot: &Robot, plan: &Plan) -> Vec<JointRange> {
-    (0..robot.dof())
-        .map(|m| {
-            let r = robot.movable(m).range();
-            let (below, above) = match plan.approach[m] {
-                Approach::Direct => (0.0, 0.0),
-                Approach::Unidirectional { pre_travel } => (pre_travel, 0.0),
-                Approach::Bidirectional { pre_travel } => (pre_travel, pre_travel),
-            };
-            if plan.is_held(m) || r.upper - r.lower <= below + above {
-                return JointRange::new(plan.home[m], plan.home[m]);
-            }
-            JointRange::new(r.lower + below, r.upper - above)
-        })
-        .collect()
+    let mut ranges = crate::experiment::plan::approach_ranges(robot, &plan.approach);
+    for &m in &plan.held {
+        ranges[m] = JointRange::new(plan.home[m], plan.home[m]);
+    }
+    ranges
 }

@@ -67,6 +67,39 @@ impl Compensation {
         })
     }
 
+    /// The commands for a sequence of targets visited in order (`targets[k]` from
+    /// `starts[k]`), each joint's backlash on the side it arrives from: first with no side
+    /// known, then with the sides `sides` finds from the commands (one list per target), again
+    /// until the sides stay (at most [`ROUNDS`] times). The error names the target at fault.
+    pub fn inverse_sequence(
+        &self,
+        model: &CpcModel,
+        robot: &Robot,
+        ranges: &[JointRange],
+        targets: &[Vec<PointTarget>],
+        starts: &[Vec<f64>],
+        sides: impl Fn(&[Vec<f64>]) -> Vec<Vec<ApproachSide>>,
+    ) -> Result<Vec<Vec<f64>>, (usize, CompensatedInverseError)> {
+        let solve = |k: usize, start: &[f64], side: Option<&[ApproachSide]>| {
+            (self.inverse(model, robot, ranges, &targets[k], start, side)).map_err(|e| (k, e))
+        };
+        let mut q = (0..targets.len())
+            .map(|k| solve(k, &starts[k], None))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut at = sides(&q);
+        for _ in 0..ROUNDS {
+            q = (0..targets.len())
+                .map(|k| solve(k, &q[k], Some(&at[k])))
+                .collect::<Result<Vec<_>, _>>()?;
+            let now = sides(&q);
+            if now == at {
+                break;
+            }
+            at = now;
+        }
+        Ok(q)
+    }
+
     /// Every end's compensated point at commands `q` (approached from `approach`).
     fn at(
         &self,

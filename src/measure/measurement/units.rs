@@ -9,15 +9,15 @@ use crate::model::robot::{Motion, Robot};
 /// What a column with a unit suffix holds: the quantity's plain column name and the factor that
 /// takes its values to SI.
 #[derive(Debug, Clone, PartialEq)]
-pub(super) struct Unit {
-    pub(super) column: String,
-    pub(super) to_si: f64,
+pub struct Unit {
+    pub column: String,
+    pub to_si: f64,
 }
 
 /// The quantity and factor of `header` when it carries a unit suffix (`None`: no suffix this
 /// module reads, or a movable joint's own name); an error naming the unit a joint takes when
 /// the suffix does not fit its motion.
-pub(super) fn unit_of(header: &str, robot: &Robot) -> Result<Option<Unit>, String> {
+pub fn unit_of(header: &str, robot: &Robot) -> Result<Option<Unit>, String> {
     let names = robot.movable_names();
     if names.contains(&header) {
         return Ok(None);

@@ -1,0 +1,150 @@
+//! `rig compensate`: a saved model ([`rig::report::predict::SavedModel`]) turned into a robot
+//! program for a file of target points ([`rig::experiment::program`]), printed and, with
+//! `--out`, written.
+
+use anyhow::{Context, Result, bail};
+use nalgebra::Isometry3;
+
+use crate::args::{ApproachArg, CompensateArgs, FrameArg};
+use rig::experiment::plan::Approach;
+use rig::experiment::program::{self, ProgramTarget};
+use rig::identify::Identification;
+use rig::model::coupling::Couplings;
+use rig::model::cpc::CpcModel;
+use rig::model::robot::{Motion, Robot};
+use rig::report::output::{self, Destination, Outputs};
+use rig::report::predict::SavedModel;
+
+pub fn run(args: &CompensateArgs) -> Result<String> {
+    if let Some(out) = &args.out {
+        // Nothing in the model's folder may be replaced (its URDFs are the deliverable).
+        let inputs = [args.targets.clone(), args.model.clone()];
+        output::check_destinations(&[Destination::File(out)], &inputs)?;
+    }
+    let saved = SavedModel::read(&args.model)?;
+    let nominal = &saved.nominal;
+    let model_json = args.model.join("model.json");
+    let couplings = Couplings::parse(&saved.couplings, nominal)
+        .with_context(|| format!("{}: the model's couplings", model_json.display()))?;
+    let base = saved.measurement_from_base;
+    let world_from_given = match (args.frame, base) {
+        (FrameArg::Measurement, _) => Isometry3::identity(),
+        (FrameArg::Base, Some(base)) => base,
+        (FrameArg::Base, None) => bail!(
+            "{}: no measurement_from_base (a model of an older rig): give the targets in the measurement frame (--frame measurement)",
+            model_json.display()
+        ),
+    };
+    let id = &saved.identification;
+    let targets = program::read_targets(
+        &args.targets,
+        &id.model,
+        nominal,
+        &couplings,
+        &world_from_given,
+    )?;
+    let approach = approach(args, nominal)?;
+    let file = args.targets.display().to_string();
+    let hold = args.hold_orientation;
+    let steps = program::program(id, nominal, &targets, &approach, hold, &file)?;
+    let nominal_q = base
+        .and_then(|b| nominal_commands(nominal, &id.model, &b, &targets, (&approach, hold), &file));
+    let frame = match args.frame {
+        FrameArg::Base => "the robot's base frame",
+        FrameArg::Measurement => "the measurement frame",
+    };
+    let mut text = format!(
+        "rig compensate: robot '{}', {} method's model from {}{}\ntargets: {}: {} in {frame}; {}\n\n",
+        nominal.name(),
+        saved.method,
+        args.model.display(),
+        match saved.couplings.is_empty() {
+            true => String::new(),
+            false => format!(
+                ", joint values through the couplings {}",
+                saved.couplings.join("; ")
+            ),
+        },
+        args.targets.display(),
+        targets.len(),
+        match args.approach {
+            ApproachArg::Direct => "every joint straight to each target".to_string(),
+            ApproachArg::Unidirectional => format!(
+                "a waypoint before each target, every joint {} deg (or {} mm) below it",
+                rig::check::given(args.pre_travel_deg),
+                rig::check::given(args.pre_travel_mm)
+            ),
+        }
+    );
+    text.push_str(&rig::report::program::program_text(
+        nominal,
+        &couplings,
+        &steps,
+        nominal_q.as_deref(),
+    ));
+    if let Some(out) = &args.out {
+        let ends: Vec<String> = id.model.ends.iter().map(|e| e.name.clone()).collect();
+        let csv = rig::report::program::program_csv(nominal, &couplings, &ends, &targets, &steps)?;
+        let mut files = Outputs::new();
+        files.add(out, csv.as_bytes())?;
+        files.commit()?;
+        text.push_str(&format!("wrote {}\n", out.display()));
+    }
+    Ok(text)
+}
+
+/// Every joint's approach: direct, or unidirectional with the flags' pre-travel.
+fn approach(args: &CompensateArgs, robot: &Robot) -> Result<Vec<Approach>> {
+    if args.approach == ApproachArg::Direct {
+        return Ok(vec![Approach::Direct; robot.dof()]);
+    }
+    let deg = rig::check::within(args.pre_travel_deg, 1e-6, 90.0);
+    let mm = rig::check::within(args.pre_travel_mm, 1e-6, 1e3);
+    if !deg || !mm {
+        bail!(
+            "--pre-travel-deg must be from 1e-6 to 90 and --pre-travel-mm from 1e-6 to 1000 (got {} deg, {} mm)",
+            rig::check::given(args.pre_travel_deg),
+            rig::check::given(args.pre_travel_mm)
+        );
+    }
+    Ok((0..robot.dof())
+        .map(|m| Approach::Unidirectional {
+            pre_travel: match robot.movable_motion(m) {
+                Motion::Rotary => args.pre_travel_deg.to_radians(),
+                Motion::Linear => args.pre_travel_mm * 1e-3,
+            },
+        })
+        .collect())
+}
+
+/// The nominal model's commands for the same targets, its base where the calibrated one
+/// stands (`None` where the nominal robot cannot reach them).
+fn nominal_commands(
+    nominal: &Robot,
+    model: &CpcModel,
+    measurement_from_base: &Isometry3<f64>,
+    targets: &[ProgramTarget],
+    (approach, hold_orientation): (&[Approach], bool),
+    file: &str,
+) -> Option<Vec<Vec<f64>>> {
+    let ends: Option<Vec<_>> = model
+        .ends
+        .iter()
+        .map(|e| nominal.link_index(&e.name))
+        .collect();
+    let nominal_model = CpcModel::from_robot(nominal, measurement_from_base, &ends?).ok()?;
+    let id = Identification {
+        model: nominal_model,
+        fits: Vec::new(),
+        compensation: None,
+        held: Vec::new(),
+    };
+    let steps = program::program(&id, nominal, targets, approach, hold_orientation, file).ok()?;
+    Some(
+        steps
+            .into_iter()
+            .filter(|s| s.target.is_some())
+            .map(|s| s.q)
+            .collect(),
+    )
+}

@@ -1,0 +1,352 @@
+//! A robot program from an identified model (`rig compensate`, docs/guide/deploy.md): the
+//! target points of a CSV file ([`read_targets`]), each sent through the model's inverse in the
+//! file's order ([`program`]): the geometric inverse of its CPC model, or for the compensated
+//! method its whole model's (the sag under the load, the backlash on the side each joint
+//! arrives from), with a waypoint before each target where the joints approach
+//! unidirectionally.
+//!
+//! A target is solved from the joint values the file gives with it (the configuration taught
+//! for it), else from the target before (the first from the robot's home), so that a redundant
+//! robot moves as little as the targets let it.
+
+use nalgebra::{Isometry3, Point3};
+
+use crate::check;
+use crate::experiment::plan::{self, Approach, Command};
+use crate::identify::Identification;
+use crate::identify::compensated::CompensatedInverseError;
+use crate::input::{InputError, Kind};
+use crate::measure::measurement::Group;
+use crate::measure::measurement::units::unit_of;
+use crate::model::coupling::Couplings;
+use crate::model::cpc::CpcModel;
+use crate::model::inverse::{InverseError, PointTarget, inverse};
+use crate::model::robot::Robot;
+
+/// Most targets of a program.
+pub const MAX_PROGRAM_TARGETS: usize = 100_000;
+
+/// One target of a program: an end of the model sent to a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgramTarget {
+    /// The end's index in the model.
+    pub end: usize,
+    pub point_in_world: Point3<f64>,
+    /// The point as the file gives it (in its frame), m.
+    pub point_given: Point3<f64>,
+    /// The joint values the file gives with it (the configuration taught for it, URDF values
+    /// after the couplings): where its inverse starts, and with a held orientation the
+    /// orientation it holds.
+    pub start: Option<Vec<f64>>,
+    /// The line of the targets file that gives it.
+    pub line: u64,
+}
+
+/// One step of a program: a waypoint (passed through) or a target's commands.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// The target reached (an index into the targets), or `None` for a waypoint.
+    pub target: Option<usize>,
+    /// Every movable joint's command, URDF values in configuration order.
+    pub q: Vec<f64>,
+}
+
+/// Why there is no program.
+#[derive(Debug, thiserror::Error)]
+pub enum ProgramError {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error("{file} line {line}: {message}")]
+    Row {
+        file: String,
+        line: u64,
+        message: String,
+    },
+    #[error("{file}: {message}")]
+    File { file: String, message: String },
+    #[error("{file} line {line}: {source}")]
+    Inverse {
+        file: String,
+        line: u64,
+        source: InverseError,
+    },
+    #[error("{file} line {line}: {source}")]
+    Compensated {
+        file: String,
+        line: u64,
+        source: CompensatedInverseError,
+    },
+}
+
+/// The targets of `path`: a header with `x_mm, y_mm, z_mm` (or `x_m, y_m, z_m`), unless
+/// `model` has one end `target` (an end's name), and optionally every movable joint of `robot`
+/// (as a measurement file names them, `NAME`, `NAME_deg`, `NAME_mm`: the controller's values,
+/// through `couplings`); one row per target, `#` comments. The points are given in the frame
+/// `world_from_given` places in the measurement frame.
+pub fn read_targets(
+    path: &std::path::Path,
+    model: &CpcModel,
+    robot: &Robot,
+    couplings: &Couplings,
+    world_from_given: &Isometry3<f64>,
+) -> Result<Vec<ProgramTarget>, ProgramError> {
+    let file = check::escape(&path.display().to_string()).to_string();
+    let text = crate::input::read_to_string(path, Kind::Measurements)?;
+    let file_error = |message: String| ProgramError::File {
+        file: file.clone(),
+        message,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header = reader
+        .headers()
+        .map_err(|e| file_error(e.to_string()))?
+        .clone();
+    let (columns, scale) = coordinate_columns(&header).map_err(&file_error)?;
+    let target = header.iter().position(|h| h == "target");
+    let joints = joint_columns(&header, robot).map_err(&file_error)?;
+    if target.is_none() && model.ends.len() > 1 {
+        let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
+        return Err(file_error(format!(
+            "no 'target' column, and the model has {} ends ({}): name each row's",
+            ends.len(),
+            ends.join(", ")
+        )));
+    }
+    let mut out = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| file_error(e.to_string()))?;
+        let line = record.position().map_or(0, |p| p.line());
+        let row = |message: String| ProgramError::Row {
+            file: file.clone(),
+            line,
+            message,
+        };
+        if out.len() == MAX_PROGRAM_TARGETS {
+            return Err(row(format!("more than {MAX_PROGRAM_TARGETS} targets")));
+        }
+        let end = match target.map(|c| record.get(c).unwrap_or_default()) {
+            None => 0,
+            Some(name) => model.end_index(name).ok_or_else(|| {
+                let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
+                row(format!(
+                    "target '{}' is not an end of the model ({})",
+                    check::escape(name),
+                    ends.join(", ")
+                ))
+            })?,
+        };
+        let mut xyz = [0.0; 3];
+        for (v, (&c, axis)) in xyz.iter_mut().zip(columns.iter().zip(["x", "y", "z"])) {
+            let cell = record.get(c).unwrap_or_default();
+            let value = check::parse_f64(cell).map_err(|e| row(format!("{axis}: {e}")))? * scale;
+            if !check::within(value, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+                return Err(row(format!(
+                    "{axis}: {} is farther than 10 km",
+                    check::given(value)
+                )));
+            }
+            *v = value;
+        }
+        let start = match &joints {
+            None => None,
+            Some(columns) => Some(start_of(&record, columns, robot, couplings).map_err(row)?),
+        };
+        out.push(ProgramTarget {
+            end,
+            point_in_world: world_from_given * Point3::from(xyz),
+            point_given: Point3::from(xyz),
+            start,
+            line,
+        });
+    }
+    if out.is_empty() {
+        return Err(file_error("no target rows".into()));
+    }
+    Ok(out)
+}
+
+/// Every movable joint's column and its factor to SI, when the header names the joints (all of
+/// them, or none).
+fn joint_columns(
+    header: &csv::StringRecord,
+    robot: &Robot,
+) -> Result<Option<Vec<(usize, f64)>>, String> {
+    let mut found: Vec<Option<(usize, f64)>> = vec![None; robot.dof()];
+    for (c, h) in header.iter().enumerate() {
+        let (name, to_si) = match unit_of(h, robot)? {
+            Some(unit) => (unit.column, unit.to_si),
+            None => (h.to_string(), 1.0),
+        };
+        if let Some(m) = robot.movable_index_by_name(&name) {
+            if found[m].is_some() {
+                return Err(format!("joint '{name}' has two columns"));
+            }
+            found[m] = Some((c, to_si));
+        }
+    }
+    if found.iter().all(Option::is_none) {
+        return Ok(None);
+    }
+    let missing: Vec<&str> = (found.iter().enumerate())
+        .filter(|(_, f)| f.is_none())
+        .map(|(m, _)| robot.movable(m).name.as_str())
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "the header gives some joints' values but not {}: give every joint's (the configuration taught for each target) or none",
+            missing.join(", ")
+        ));
+    }
+    Ok(Some(found.into_iter().flatten().collect()))
+}
+
+/// A row's joint values (the controller's, at `columns`) as URDF values, within each joint's
+/// limits.
+fn start_of(
+    record: &csv::StringRecord,
+    columns: &[(usize, f64)],
+    robot: &Robot,
+    couplings: &Couplings,
+) -> Result<Vec<f64>, String> {
+    let mut file_q = Vec::with_capacity(columns.len());
+    for (m, &(c, to_si)) in columns.iter().enumerate() {
+        let name = &robot.movable(m).name;
+        let cell = record.get(c).unwrap_or_default();
+        let v = check::parse_f64(cell).map_err(|e| format!("{name}: {e}"))? * to_si;
+        file_q.push(v);
+    }
+    let q = couplings.urdf_from_file(&file_q);
+    for (m, v) in q.iter().enumerate() {
+        let r = robot.movable(m).range();
+        if !(r.lower..=r.upper).contains(v) {
+            let scale = robot.movable_motion(m).user_scale();
+            return Err(format!(
+                "joint '{}' at {} is outside its limits [{}, {}] ({})",
+                robot.movable(m).name,
+                check::show(v / scale),
+                check::show(r.lower / scale),
+                check::show(r.upper / scale),
+                match robot.movable_motion(m) {
+                    crate::model::robot::Motion::Rotary => "deg",
+                    crate::model::robot::Motion::Linear => "mm",
+                }
+            ));
+        }
+    }
+    Ok(q)
+}
+
+/// The columns of x, y and z and their unit (m per value): `_mm` or `_m`, all three alike.
+fn coordinate_columns(header: &csv::StringRecord) -> Result<([usize; 3], f64), String> {
+    for (suffix, scale) in [("_mm", 1e-3), ("_m", 1.0)] {
+        let found: Vec<Option<usize>> = ["x", "y", "z"]
+            .iter()
+            .map(|a| header.iter().position(|h| h == format!("{a}{suffix}")))
+            .collect();
+        if let [Some(x), Some(y), Some(z)] = found[..] {
+            return Ok(([x, y, z], scale));
+        }
+    }
+    Err(format!(
+        "the header ({}) has no x_mm, y_mm, z_mm (or x_m, y_m, z_m) columns",
+        check::escape(&header.iter().collect::<Vec<_>>().join(","))
+    ))
+}
+
+/// The program for `targets` (from `file`, named in errors) under the identified model `id` of
+/// `nominal`, every joint approaching as `approach` says (one per movable joint) and kept
+/// within its limits (less its pre-travel); with `hold_orientation`, each end frame keeps the
+/// orientation the model gives it at its target's joint values.
+pub fn program(
+    id: &Identification,
+    nominal: &Robot,
+    targets: &[ProgramTarget],
+    approach: &[Approach],
+    hold_orientation: bool,
+    file: &str,
+) -> Result<Vec<Step>, ProgramError> {
+    let model = &id.model;
+    let ranges = plan::approach_ranges(nominal, approach);
+    let wanted = |t: &ProgramTarget| {
+        let orientation = (t.start.as_ref())
+            .filter(|_| hold_orientation)
+            .zip(model.ends[t.end].joint)
+            .map(|(q, k)| model.world_from_moved(q)[k].rotation);
+        vec![PointTarget {
+            orientation,
+            ..PointTarget::at(t.end, t.point_in_world)
+        }]
+    };
+    if let Some(t) = targets
+        .iter()
+        .find(|t| hold_orientation && t.start.is_none())
+    {
+        return Err(ProgramError::Row {
+            file: file.to_string(),
+            line: t.line,
+            message: "a held orientation is the one at the target's joint values, which the file does not give".into(),
+        });
+    }
+    // Each target from its own joint values, or from the one before: the geometric solutions
+    // chain, and start the compensated model's.
+    let mut geometric: Vec<Vec<f64>> = Vec::with_capacity(targets.len());
+    for t in targets {
+        let start = (t.start.clone())
+            .or_else(|| geometric.last().cloned())
+            .unwrap_or_else(|| nominal.home());
+        let q = inverse(model, &ranges, &wanted(t), &start).map_err(|source| {
+            ProgramError::Inverse {
+                file: file.to_string(),
+                line: t.line,
+                source,
+            }
+        })?;
+        geometric.push(q);
+    }
+    let q = match &id.compensation {
+        None => geometric,
+        Some(c) => {
+            let all: Vec<Vec<PointTarget>> = targets.iter().map(wanted).collect();
+            // The side of every joint's last move into each target, from the home on.
+            let arrivals = |q: &[Vec<f64>]| plan::approach_of(nominal, &commands(q, approach));
+            (c.inverse_sequence(model, nominal, &ranges, &all, &geometric, arrivals)).map_err(
+                |(k, source)| ProgramError::Compensated {
+                    file: file.to_string(),
+                    line: targets[k].line,
+                    source,
+                },
+            )?
+        }
+    };
+    Ok(steps(&q, approach))
+}
+
+/// The commands of `q` (one per target, in order) with their approach waypoints.
+fn commands(q: &[Vec<f64>], approach: &[Approach]) -> Vec<Command> {
+    (q.iter().enumerate())
+        .map(|(k, q)| Command {
+            group: Group::Pose,
+            id: k as u64,
+            q: q.clone(),
+            waypoints: plan::waypoints(approach, q, k as u64),
+        })
+        .collect()
+}
+
+/// The program's steps: each target's waypoints, then the target.
+fn steps(q: &[Vec<f64>], approach: &[Approach]) -> Vec<Step> {
+    let mut out = Vec::with_capacity(2 * q.len());
+    for (k, c) in commands(q, approach).into_iter().enumerate() {
+        for w in c.waypoints {
+            out.push(Step { target: None, q: w });
+        }
+        out.push(Step {
+            target: Some(k),
+            q: c.q,
+        });
+    }
+    out
+}
