@@ -6,11 +6,15 @@
 //!   JUnit XML.
 //! * [`files`]: the report directory of `rig scenario` (`summary.json`, `trials.csv`, data,
 //!   URDFs, plots).
+//! * [`accuracy`]: a scenario's ISO 9283 accuracy test per model (`accuracy.csv`,
+//!   `accuracy.svg`, the printed section).
 //! * [`plots`]: SVG line plots, each series with its own colour and marker.
 //! * [`identify`]: what `rig identify` prints and writes (`calibrated.urdf`, `model.json`).
 //! * [`design`]: what `rig design` prints and writes (plots, the plan as `plan.csv` and
 //!   `plan.toml`, `design.json`).
 //! * [`sim`]: what `rig sim` prints.
+//! * [`deploy`], [`predict`], [`program`]: what `rig identify` gives a controller, `rig predict`'s
+//!   model folder read back, and `rig compensate`'s robot program.
 //! * [`images`]: what `rig render` writes: each camera's picture with every disk's fate marked,
 //!   and `disks.csv`.
 //! * [`shard`]: the partial report of one shard of a run (`rig scenario --shard K/N`), and the
