@@ -74,8 +74,10 @@ pub fn in_base_frame(calibrated: &Robot, nominal: &Robot) -> Result<InBaseFrame,
 /// The pose, in the calibrated first moving link's frame, that link takes in the base frame: its
 /// turn about joint 1's axis and shift along it (anywhere, for a prismatic joint 1), which no
 /// measurement tells from the base's pose and joint 1's zero (they commute with joint 1's
-/// motion), chosen so that the next movable joint's origin is nearest the nominal's. The
-/// identity when no movable joint follows.
+/// motion), chosen so that the next movable joint's origin is nearest the nominal's; for a
+/// prismatic joint 1, whose frame's place no measurement fixes, so that the revolute joints it
+/// carries lie nearest their nominal places ([`axis_line_shift`]). The identity when no movable
+/// joint follows.
 fn gauge(
     calibrated: &Robot,
     nominal: &Robot,
@@ -100,12 +102,51 @@ fn gauge(
     let next_axes = next_axes(calibrated, nominal, calibrated.movable_joint(next));
     let turn =
         UnitQuaternion::from_axis_angle(&axis, turn_towards(&found, &drawn_next, &axis, next_axes));
-    let shift = found.translation.vector - turn * drawn_next.translation.vector;
     let shift = match first.kind.is_rotary() {
-        true => axis.into_inner() * shift.dot(&axis),
-        false => shift,
+        true => {
+            let shift = found.translation.vector - turn * drawn_next.translation.vector;
+            axis.into_inner() * shift.dot(&axis)
+        }
+        // A prismatic joint's frame stands anywhere: no measurement places it. The revolute
+        // joints it carries do stand somewhere, each on its axis line: the shift brings their
+        // nominal origins nearest those lines (least squares across each axis).
+        false => axis_line_shift(calibrated, nominal, (measured, drawn), turn)
+            .unwrap_or_else(|| found.translation.vector - turn * drawn_next.translation.vector),
     };
     Isometry3::from_parts(shift.into(), turn)
+}
+
+/// For a prismatic joint 1 turned by `turn`: the shift of its child's frame that brings every
+/// revolute joint it carries nearest its axis line, the nominal's origin (`drawn`) against the
+/// calibrated line (`measured`), both in that frame; `None` when it carries none, or their
+/// lines leave a direction free (parallel axes only: the shift then matches the next joint).
+fn axis_line_shift(
+    calibrated: &Robot,
+    nominal: &Robot,
+    (measured, drawn): (&[Isometry3<f64>], &[Isometry3<f64>]),
+    turn: UnitQuaternion<f64>,
+) -> Option<Vector3<f64>> {
+    let (_, c1) = calibrated.joint_links(calibrated.movable_joint(0));
+    let (_, n1) = nominal.joint_links(nominal.movable_joint(0));
+    let mut normal = nalgebra::Matrix3::zeros();
+    let mut rhs = Vector3::zeros();
+    for m in (1..calibrated.dof()).filter(|&m| calibrated.is_movable_ancestor(0, m)) {
+        let joint = calibrated.joint(calibrated.movable_joint(m));
+        let Some(axis) = joint.kind.axis().filter(|_| joint.kind.is_rotary()) else {
+            continue;
+        };
+        let (_, c) = calibrated.joint_links(calibrated.movable_joint(m));
+        let (_, n) = nominal.joint_links(nominal.movable_joint(m));
+        let found = measured[c1].inverse() * measured[c];
+        let drawn_at = drawn[n1].inverse() * drawn[n];
+        let u = found.rotation * axis.into_inner();
+        let across = nalgebra::Matrix3::identity() - u * u.transpose();
+        normal += across;
+        rhs += across * (found.translation.vector - turn * drawn_at.translation.vector);
+    }
+    let svd = normal.svd(true, true);
+    let free = svd.singular_values.iter().any(|s| *s < 1e-6);
+    (!free).then(|| svd.solve(&rhs, 1e-12).ok()).flatten()
 }
 
 /// `base_from_link` with every movable joint after the first turned about and slid along its

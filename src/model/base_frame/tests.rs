@@ -1,9 +1,15 @@
 use super::*;
 use crate::model::cpc::CpcModel;
 
-fn arm() -> Robot {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/arm6.urdf");
+fn load(name: &str) -> Robot {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("urdf")
+        .join(name);
     crate::model::urdf::load(&path).unwrap()
+}
+
+fn arm() -> Robot {
+    load("arm6.urdf")
 }
 
 #[test]
@@ -55,5 +61,41 @@ fn the_base_frame_keeps_the_kinematics_and_the_nominal_base() {
         let d = Vector3::from(j.dxyz_mm).norm();
         assert!(d < 5.0, "{j:?}");
         assert!(j.drpy_deg.iter().all(|a| a.abs() < 0.5), "{j:?}");
+    }
+}
+
+#[test]
+fn a_robot_on_prismatic_joints_stands_where_it_was_placed() {
+    // The head: table_x and table_y prismatic, then pan. A prismatic frame's place is no
+    // measured fact; the base must still stand where the robot does (1.5 m from the camera),
+    // and pan's origin stay the nominal's, not take that distance.
+    let nominal = load("iis_head.urdf");
+    let spec = crate::truth::perturb::PerturbationSpec::default();
+    let truth = crate::truth::perturb::perturb(&nominal, &spec, 3);
+    let ends: Vec<_> = ["plate_left", "plate_right"]
+        .iter()
+        .map(|n| nominal.link_index(n).unwrap())
+        .collect();
+    let world_from_root =
+        Isometry3::new(Vector3::new(0.0, 0.3, 1.55), Vector3::new(1.2, -0.1, 0.2));
+    let model = CpcModel::from_robot(&truth, &world_from_root, &ends).unwrap();
+    let calibrated = model.to_robot(&nominal).unwrap();
+    let InBaseFrame {
+        robot,
+        measurement_from_base,
+    } = in_base_frame(&calibrated, &nominal).unwrap();
+    let off =
+        (measurement_from_base.translation.vector - world_from_root.translation.vector).norm();
+    assert!(off < 0.01, "the base {off} m from where the robot stands");
+    let q = [0.02, -0.03, 0.3, -0.2, 0.1, -0.1];
+    for (e, &end) in ends.iter().enumerate() {
+        let in_base = robot.root_from_links(&q)[end];
+        let p = measurement_from_base * nalgebra::Point3::from(in_base.translation.vector);
+        assert!((p - model.end_points(&q)[e]).norm() < 1e-12);
+    }
+    // The perturbation's size (1 mm and 0.5° per origin, 1° of encoder) and no more.
+    for j in &corrections(&robot, &nominal) {
+        let d = Vector3::from(j.dxyz_mm).norm();
+        assert!(d < 10.0, "{j:?}");
     }
 }
