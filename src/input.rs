@@ -415,6 +415,115 @@ impl<R: Read> Read for Bounded<R> {
     }
 }
 
+/// What the CSV readers read a file through, so that their line numbers are the file's: a CR
+/// before an LF is dropped (the `csv` crate counts a CRLF record's line one short, csv#395),
+/// and the lines csv skips (empty, or a `#` comment) are noted, because csv numbers the record
+/// after them by the first of them ([`SkippedLines::line`] corrects it). Nothing else changes.
+#[derive(Debug)]
+pub struct CsvLines<R> {
+    inner: R,
+    /// The last byte read was a CR, not yet given out (its LF may follow).
+    pending_cr: bool,
+    /// The line being read, from 1, and whether any of its bytes was read yet.
+    line: u64,
+    line_started: bool,
+    skipped: SkippedLines,
+    /// Bytes read from `inner`, transformed; those from `given` on not yet given out.
+    out: Vec<u8>,
+    given: usize,
+    done: bool,
+}
+
+/// The lines of a file the `csv` crate skips (empty, or starting with `#`), ascending; shared
+/// with the [`CsvLines`] that notes them.
+#[derive(Debug, Clone, Default)]
+pub struct SkippedLines(std::rc::Rc<std::cell::RefCell<Vec<u64>>>);
+
+impl SkippedLines {
+    /// The line a record csv numbers `reported` starts at: past the skipped lines from there.
+    pub fn line(&self, reported: u64) -> u64 {
+        let skipped = self.0.borrow();
+        let mut line = reported;
+        while skipped.binary_search(&line).is_ok() {
+            line += 1;
+        }
+        line
+    }
+}
+
+impl<R: Read> CsvLines<R> {
+    pub fn new(inner: R) -> CsvLines<R> {
+        CsvLines {
+            inner,
+            pending_cr: false,
+            line: 1,
+            line_started: false,
+            skipped: SkippedLines::default(),
+            out: Vec::new(),
+            given: 0,
+            done: false,
+        }
+    }
+
+    /// The handle on the lines skipped, to correct the reader's line numbers with.
+    pub fn skipped(&self) -> SkippedLines {
+        self.skipped.clone()
+    }
+
+    /// One byte of the file, given out (`b`) after its line's start is judged.
+    fn give(&mut self, b: u8) {
+        if !self.line_started {
+            self.line_started = true;
+            if b == b'\n' || b == b'#' {
+                self.skipped.0.borrow_mut().push(self.line);
+            }
+        }
+        self.out.push(b);
+        if b == b'\n' {
+            self.line += 1;
+            self.line_started = false;
+        }
+    }
+
+    /// Reads one chunk of `inner` into `out`, transformed.
+    fn fill(&mut self) -> io::Result<()> {
+        let mut chunk = [0u8; 8192];
+        let n = self.inner.read(&mut chunk)?;
+        self.out.clear();
+        self.given = 0;
+        if n == 0 {
+            self.done = true;
+            if std::mem::take(&mut self.pending_cr) {
+                self.give(b'\r');
+            }
+            return Ok(());
+        }
+        for &b in &chunk[..n] {
+            if std::mem::take(&mut self.pending_cr) && b != b'\n' {
+                self.give(b'\r');
+            }
+            match b {
+                b'\r' => self.pending_cr = true,
+                _ => self.give(b),
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<R: Read> Read for CsvLines<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        while self.given == self.out.len() && !self.done {
+            self.fill()?;
+        }
+        let rest = &self.out[self.given..];
+        let n = buf.len().min(rest.len());
+        buf[..n].copy_from_slice(&rest[..n]);
+        self.given += n;
+        Ok(n)
+    }
+}
+
 /// Where in a text a message is: the file (or other source name) and, when known, the 1-based
 /// line and column (in characters). Shown as `file:line:column` or `file`, with control
 /// characters of the name escaped.

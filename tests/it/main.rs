@@ -24,6 +24,7 @@ mod harden_urdf;
 mod held;
 mod identify;
 mod init;
+mod line_numbers;
 mod meshes;
 mod nothing_lost;
 mod physics;

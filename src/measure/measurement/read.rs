@@ -87,10 +87,12 @@ impl MeasurementSet {
             .max_rows
             .unwrap_or(check::MAX_CSV_ROWS)
             .min(check::MAX_CSV_ROWS);
+        let lines = crate::input::CsvLines::new(Bounded::new(reader, Kind::Measurements));
+        let skipped = lines.skipped();
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
-            .from_reader(Bounded::new(reader, Kind::Measurements));
+            .from_reader(lines);
         let headers = csv
             .headers()
             .map_err(|e| {
@@ -117,11 +119,11 @@ impl MeasurementSet {
             let record = record.map_err(|e| {
                 overrun(source_name, &e).unwrap_or_else(|| DataError::Row {
                     source_name: source_name.to_string(),
-                    line: e.position().map_or(0, |p| p.line()),
+                    line: e.position().map_or(0, |p| skipped.line(p.line())),
                     message: e.to_string(),
                 })
             })?;
-            let line = record.position().map_or(0, |p| p.line());
+            let line = record.position().map_or(0, |p| skipped.line(p.line()));
             if n_rows >= max_rows {
                 return Err(DataError::TooManyRows {
                     source_name: source_name.to_string(),
