@@ -48,6 +48,8 @@ pub const MAX_TRIALS: usize = 100_000;
 pub const MAX_ACCURACY_POSES: usize = 100;
 /// Most cycles of a scenario's accuracy test.
 pub const MAX_ACCURACY_CYCLES: usize = 1_000;
+/// Most moves of an accuracy test per model and trial (cycles × poses).
+pub const MAX_ACCURACY_ARRIVALS: usize = 10_000;
 /// Most calibration samples per joint of a plan.
 pub const MAX_SAMPLES_PER_JOINT: usize = 1_000;
 /// Most held-out test configurations of a plan.

@@ -9,7 +9,7 @@
 //! for it), else from the target before (the first from the robot's home), so that a redundant
 //! robot moves as little as the targets let it.
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::check;
 use crate::experiment::plan::{self, Approach, Command};
@@ -32,8 +32,8 @@ pub struct ProgramTarget {
     /// The end's index in the model.
     pub end: usize,
     pub point_in_world: Point3<f64>,
-    /// The point as the file gives it (in its frame), m.
-    pub point_given: Point3<f64>,
+    /// The point as the file gives it (in its frame), mm.
+    pub point_given_mm: [f64; 3],
     /// The joint values the file gives with it (the configuration taught for it, URDF values
     /// after the couplings): where its inverse starts, and with a held orientation the
     /// orientation it holds.
@@ -64,11 +64,13 @@ pub enum ProgramError {
     },
     #[error("{file}: {message}")]
     File { file: String, message: String },
-    #[error("{file} line {line}: {source}")]
+    #[error("{file} line {line}: {source}{hint}")]
     Inverse {
         file: String,
         line: u64,
         source: InverseError,
+        /// What narrowed the limits, when a joint stopped at one.
+        hint: &'static str,
     },
     #[error("{file} line {line}: {source}")]
     Compensated {
@@ -81,8 +83,8 @@ pub enum ProgramError {
 /// The targets of `path`: a header with `x_mm, y_mm, z_mm` (or `x_m, y_m, z_m`), unless
 /// `model` has one end `target` (an end's name), and optionally every movable joint of `robot`
 /// (as a measurement file names them, `NAME`, `NAME_deg`, `NAME_mm`: the controller's values,
-/// through `couplings`); one row per target, `#` comments. The points are given in the frame
-/// `world_from_given` places in the measurement frame.
+/// through `couplings`), each column once and no other; one row per target, `#` comments. The
+/// points are given in the frame `world_from_given` places in the measurement frame.
 pub fn read_targets(
     path: &std::path::Path,
     model: &CpcModel,
@@ -96,76 +98,137 @@ pub fn read_targets(
         file: file.clone(),
         message,
     };
+    let lines = crate::input::CsvLines::new(text.as_bytes());
+    let skipped = lines.skipped();
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
+        .from_reader(lines);
     let header = reader
         .headers()
         .map_err(|e| file_error(e.to_string()))?
         .clone();
-    let (columns, scale) = coordinate_columns(&header).map_err(&file_error)?;
-    let target = header.iter().position(|h| h == "target");
-    let joints = joint_columns(&header, robot).map_err(&file_error)?;
-    if target.is_none() && model.ends.len() > 1 {
-        let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
-        return Err(file_error(format!(
-            "no 'target' column, and the model has {} ends ({}): name each row's",
-            ends.len(),
-            ends.join(", ")
-        )));
-    }
+    let header = Header::of(&header, model, robot).map_err(&file_error)?;
     let mut out = Vec::new();
     for record in reader.records() {
         let record = record.map_err(|e| file_error(e.to_string()))?;
-        let line = record.position().map_or(0, |p| p.line());
-        let row = |message: String| ProgramError::Row {
+        let line = record.position().map_or(0, |p| skipped.line(p.line()));
+        if out.len() == MAX_PROGRAM_TARGETS {
+            return Err(ProgramError::Row {
+                file: file.clone(),
+                line,
+                message: format!("more than {MAX_PROGRAM_TARGETS} targets"),
+            });
+        }
+        let target = header.target(&record, model, robot, couplings, line);
+        let target = target.map_err(|message| ProgramError::Row {
             file: file.clone(),
             line,
             message,
-        };
-        if out.len() == MAX_PROGRAM_TARGETS {
-            return Err(row(format!("more than {MAX_PROGRAM_TARGETS} targets")));
-        }
-        let end = match target.map(|c| record.get(c).unwrap_or_default()) {
-            None => 0,
-            Some(name) => model.end_index(name).ok_or_else(|| {
-                let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
-                row(format!(
-                    "target '{}' is not an end of the model ({})",
-                    check::escape(name),
-                    ends.join(", ")
-                ))
-            })?,
-        };
-        let mut xyz = [0.0; 3];
-        for (v, (&c, axis)) in xyz.iter_mut().zip(columns.iter().zip(["x", "y", "z"])) {
-            let cell = record.get(c).unwrap_or_default();
-            let value = check::parse_f64(cell).map_err(|e| row(format!("{axis}: {e}")))? * scale;
-            if !check::within(value, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
-                return Err(row(format!(
-                    "{axis}: {} is farther than 10 km",
-                    check::given(value)
-                )));
-            }
-            *v = value;
-        }
-        let start = match &joints {
-            None => None,
-            Some(columns) => Some(start_of(&record, columns, robot, couplings).map_err(row)?),
-        };
+        })?;
         out.push(ProgramTarget {
-            end,
-            point_in_world: world_from_given * Point3::from(xyz),
-            point_given: Point3::from(xyz),
-            start,
-            line,
+            point_in_world: world_from_given * target.point_in_world,
+            ..target
         });
     }
     if out.is_empty() {
         return Err(file_error("no target rows".into()));
     }
     Ok(out)
+}
+
+/// What a targets file's header gives: the coordinates' columns and their unit, the target's
+/// column, every joint's column and its factor to SI.
+struct Header {
+    xyz: [usize; 3],
+    /// The coordinates' unit, m.
+    scale: f64,
+    unit: &'static str,
+    target: Option<usize>,
+    joints: Option<Vec<(usize, f64)>>,
+}
+
+impl Header {
+    fn of(header: &csv::StringRecord, model: &CpcModel, robot: &Robot) -> Result<Header, String> {
+        let (xyz, scale, unit) = coordinate_columns(header)?;
+        let target = header.iter().position(|h| h == "target");
+        let joints = joint_columns(header, robot)?;
+        let mut known: Vec<usize> = xyz.to_vec();
+        known.extend(target);
+        known.extend(joints.iter().flatten().map(|(c, _)| *c));
+        for (c, h) in header.iter().enumerate() {
+            if header.iter().filter(|o| *o == h).count() > 1 {
+                return Err(format!("column '{}' is given twice", check::escape(h)));
+            }
+            if !known.contains(&c) {
+                return Err(format!(
+                    "column '{}' is not one of a targets file (x{unit}, y{unit}, z{unit}, target, and every joint's value, as {})",
+                    check::escape(h),
+                    robot.movable_names().join(", ")
+                ));
+            }
+        }
+        if target.is_none() && model.ends.len() > 1 {
+            let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
+            return Err(format!(
+                "no 'target' column, and the model has {} ends ({}): name each row's",
+                ends.len(),
+                ends.join(", ")
+            ));
+        }
+        Ok(Header {
+            xyz,
+            scale,
+            unit,
+            target,
+            joints,
+        })
+    }
+
+    /// The target of one row (`line`), its point in the file's frame.
+    fn target(
+        &self,
+        record: &csv::StringRecord,
+        model: &CpcModel,
+        robot: &Robot,
+        couplings: &Couplings,
+        line: u64,
+    ) -> Result<ProgramTarget, String> {
+        let end = match self.target.map(|c| record.get(c).unwrap_or_default()) {
+            None => 0,
+            Some(name) => model.end_index(name).ok_or_else(|| {
+                let ends: Vec<&str> = model.ends.iter().map(|e| e.name.as_str()).collect();
+                format!(
+                    "target '{}' is not an end of the model ({})",
+                    check::escape(name),
+                    ends.join(", ")
+                )
+            })?,
+        };
+        let mut given = [0.0; 3];
+        for (v, (&c, axis)) in given.iter_mut().zip(self.xyz.iter().zip(["x", "y", "z"])) {
+            let column = format!("{axis}{}", self.unit);
+            let cell = record.get(c).unwrap_or_default();
+            *v = check::parse_f64(cell).map_err(|e| format!("{column}: {e}"))?;
+            if !check::within(*v * self.scale, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+                return Err(format!(
+                    "{column}: {} is farther than 10 km",
+                    check::given(*v)
+                ));
+            }
+        }
+        let start = match &self.joints {
+            None => None,
+            Some(columns) => Some(start_of(record, columns, robot, couplings)?),
+        };
+        Ok(ProgramTarget {
+            end,
+            point_in_world: Point3::from(Vector3::from(given) * self.scale),
+            point_given_mm: given.map(|v| v * self.scale * 1e3),
+            start,
+            line,
+        })
+    }
 }
 
 /// Every movable joint's column and its factor to SI, when the header names the joints (all of
@@ -239,15 +302,18 @@ fn start_of(
     Ok(q)
 }
 
-/// The columns of x, y and z and their unit (m per value): `_mm` or `_m`, all three alike.
-fn coordinate_columns(header: &csv::StringRecord) -> Result<([usize; 3], f64), String> {
+/// The columns of x, y and z, their unit (m per value) and its suffix: `_mm` or `_m`, all three
+/// alike.
+fn coordinate_columns(
+    header: &csv::StringRecord,
+) -> Result<([usize; 3], f64, &'static str), String> {
     for (suffix, scale) in [("_mm", 1e-3), ("_m", 1.0)] {
         let found: Vec<Option<usize>> = ["x", "y", "z"]
             .iter()
             .map(|a| header.iter().position(|h| h == format!("{a}{suffix}")))
             .collect();
         if let [Some(x), Some(y), Some(z)] = found[..] {
-            return Ok(([x, y, z], scale));
+            return Ok(([x, y, z], scale, suffix));
         }
     }
     Err(format!(
@@ -298,10 +364,16 @@ pub fn program(
             .or_else(|| geometric.last().cloned())
             .unwrap_or_else(|| nominal.home());
         let q = inverse(model, &ranges, &wanted(t), &start).map_err(|source| {
+            let at_limit = matches!(&source, InverseError::Unreachable { at_limits, .. } if !at_limits.is_empty());
+            let narrowed = approach.iter().any(|a| a.pre_travel() > 0.0);
             ProgramError::Inverse {
                 file: file.to_string(),
                 line: t.line,
                 source,
+                hint: match at_limit && narrowed {
+                    true => " (each joint's limits less its pre-travel, so that the waypoint before the target stays within them)",
+                    false => "",
+                },
             }
         })?;
         geometric.push(q);

@@ -216,6 +216,19 @@ impl CpcModel {
             .map(|j| j.parent.map_or(Isometry3::identity(), |p| moved[p]) * j.parent_from_joint())
             .collect()
     }
+    /// Whether `other` has this model's structure: the same joints (names, kinds, parents)
+    /// and ends (names, last joints). The geometry may differ.
+    pub fn same_structure(&self, other: &CpcModel) -> bool {
+        let joints = |m: &CpcModel| -> Vec<(String, AxisKind, Option<usize>)> {
+            (m.joints.iter())
+                .map(|j| (j.name.clone(), j.kind, j.parent))
+                .collect()
+        };
+        let ends = |m: &CpcModel| -> Vec<(String, Option<usize>)> {
+            m.ends.iter().map(|e| (e.name.clone(), e.joint)).collect()
+        };
+        joints(self) == joints(other) && ends(self) == ends(other)
+    }
 
     /// Every end's point in the measurement frame at configuration `q`.
     pub fn end_points(&self, q: &[f64]) -> Vec<Point3<f64>> {

@@ -67,10 +67,19 @@ impl PoseJson {
         if !unit {
             return Err("its quaternion_wxyz is not of unit length".into());
         }
-        Ok(Isometry3::from_parts(
+        let pose = Isometry3::from_parts(
             nalgebra::Translation3::from(nalgebra::Vector3::from(self.xyz_m)),
             nalgebra::UnitQuaternion::from_quaternion(q),
-        ))
+        );
+        let rpy = crate::model::geometry::pose_from_xyz_rpy(
+            self.xyz_m,
+            self.rpy_deg.map(f64::to_radians),
+        );
+        let same = rpy.rotation.angle_to(&pose.rotation) < 1e-6;
+        if !same {
+            return Err("its rpy_deg and quaternion_wxyz are not the same rotation".into());
+        }
+        Ok(pose)
     }
 
     pub fn of(pose: &Isometry3<f64>) -> PoseJson {

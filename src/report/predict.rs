@@ -137,6 +137,20 @@ fn check_saved(json: &ModelJson, nominal: &Robot) -> Result<(), String> {
             missing.join(", ")
         ));
     }
+    // The ends' joints and every joint's kind and parent, as the nominal robot has them: a
+    // model of another structure would be indexed past its joints.
+    let ends: Option<Vec<_>> = (json.model.ends.iter())
+        .map(|e| nominal.link_index(&e.name))
+        .collect();
+    let drawn = ends
+        .filter(|e| !e.is_empty())
+        .and_then(|e| CpcModel::from_robot(nominal, &nalgebra::Isometry3::identity(), &e).ok());
+    if !drawn.is_some_and(|d| json.model.same_structure(&d)) {
+        return Err(
+            "the model's joints (their kinds and parents) or its ends (their joints) are not those of nominal.urdf: the folder mixes two identifications, or model.json was edited"
+                .to_string(),
+        );
+    }
     let method = crate::experiment::scenario::Method::from_name(&json.method)
         .ok_or_else(|| format!("method '{}' is not one of the rig's", json.method))?;
     let compensated = method == crate::experiment::scenario::Method::Compensated;
@@ -166,6 +180,16 @@ fn check_compensation(c: &Compensation, nominal: &Robot, held: &[HeldJoint]) -> 
             nominal.name(),
             calibrated.join(", ")
         ));
+    }
+    if let Some(p) = &c.nominal_placement {
+        let q = p.rotation.quaternion();
+        let unit = (q.norm() - 1.0).abs() < 1e-9;
+        let near = (p.translation.vector.iter()).all(|v| {
+            crate::check::within(*v, -crate::check::MAX_LENGTH_M, crate::check::MAX_LENGTH_M)
+        });
+        if !unit || !near {
+            return Err("the compensation's nominal_placement is not a pose (a unit quaternion, coordinates within 10 km)".to_string());
+        }
     }
     if let Some(g) = &c.gravity_in_world_mps2 {
         crate::measure::measurement::check_gravity(g)

@@ -57,7 +57,7 @@ pub fn program_csv(
                     ends[t.end].clone(),
                     t.line.to_string(),
                 ]);
-                row.extend(t.point_given.iter().map(|v| (v * 1e3).to_string()));
+                row.extend(t.point_given_mm.iter().map(|v| v.to_string()));
             }
             None => row.extend(["waypoint", "", "", "", "", ""].map(String::from)),
         }

@@ -269,6 +269,39 @@ fn a_test_the_robot_or_the_instrument_cannot_do_is_refused_naming_the_pose() {
         "{e}"
     );
     let e = refused(
+        "head_accuracy",
+        &[("edge_mm = 50", "edge_mm = 50\nhold_orientation = true")],
+    );
+    assert!(
+        e.contains("accuracy.hold_orientation: target 'plate_left' is moved by 5 joints: holding its orientation as well as its position takes six"),
+        "{e}"
+    );
+    let e = refused(
+        "head_accuracy",
+        &[(
+            "edge_mm = 50",
+            "points_mm = [[60.0, 125.0, 310.0], [70.0, 125.0, 310.0], [60.0, 125.0, 310.0]]",
+        )],
+    );
+    assert!(
+        e.contains("accuracy.points_mm[2]: is points_mm[0] again"),
+        "{e}"
+    );
+    let eleven: Vec<String> = (0..11)
+        .map(|i| format!("[{}.0, 125.0, 310.0]", 50 + i))
+        .collect();
+    let many = format!("points_mm = [{}]\ncycles = 1000", eleven.join(", "));
+    let e = refused("head_accuracy", &[("edge_mm = 50", &many)]);
+    assert!(
+        e.contains("accuracy.cycles: 1000 cycles of 11 poses are 11000 moves per model and trial, more than 10000"),
+        "{e}"
+    );
+    let e = refused("head_accuracy", &[("edge_mm = 50", "edge_mm = 0.0001")]);
+    assert!(
+        e.contains("accuracy.edge_mm: must be a number from 0.001"),
+        "{e}"
+    );
+    let e = refused(
         "noisy",
         &[(
             "[plan]",

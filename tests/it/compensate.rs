@@ -206,7 +206,10 @@ fn targets_the_model_cannot_meet_or_a_file_it_cannot_read_are_refused_naming_the
         "{e}"
     );
     let e = refused("nan.csv", "x_mm,y_mm,z_mm\n200,nan,750\n", &[]);
-    assert!(e.contains("nan.csv line 2: y: "), "{e}");
+    assert!(
+        e.contains("nan.csv line 2: y_mm: 'nan' is not finite"),
+        "{e}"
+    );
     let e = refused(
         "some.csv",
         "x_mm,y_mm,z_mm,elbow_deg\n200,210,750,10\n",
@@ -244,4 +247,52 @@ fn targets_the_model_cannot_meet_or_a_file_it_cannot_read_are_refused_naming_the
         std::fs::read_to_string(d.join("same.csv")).unwrap(),
         "x_mm,y_mm,z_mm\n200,210,750\n"
     );
+}
+
+#[test]
+fn a_model_json_of_another_structure_is_refused_not_indexed_past() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    arm_trial(d, "", true);
+    identify_trial(d, &["--method", "compensated"]);
+    std::fs::write(d.join("t.csv"), "x_mm,y_mm,z_mm\n200,210,750\n").unwrap();
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("m/model.json")).unwrap()).unwrap();
+    let edits: [(&str, fn(&mut serde_json::Value)); 6] = [
+        ("an end's joint past the model", |m| {
+            m["model"]["ends"][0]["joint"] = serde_json::json!(99)
+        }),
+        ("no ends", |m| m["model"]["ends"] = serde_json::json!([])),
+        ("a joint its own parent", |m| {
+            m["model"]["joints"][1]["parent"] = serde_json::json!(1)
+        }),
+        ("a parent later than its child", |m| {
+            m["model"]["joints"][0]["parent"] = serde_json::json!(5)
+        }),
+        ("a revolute joint made prismatic", |m| {
+            m["model"]["joints"][2]["kind"] = serde_json::json!("Prismatic")
+        }),
+        ("a placement that is no rotation", |m| {
+            m["compensation"]["nominal_placement"]["rotation"] =
+                serde_json::json!([2.0, 0.0, 0.0, 0.0])
+        }),
+    ];
+    for (what, edit) in edits {
+        let mut m = good.clone();
+        edit(&mut m);
+        std::fs::write(d.join("m/model.json"), m.to_string()).unwrap();
+        for command in ["compensate", "predict"] {
+            let (flag, file) = match command {
+                "compensate" => ("--targets", "t.csv"),
+                _ => ("--data", "out/data/trial000.csv"),
+            };
+            let (code, e) = common::rig_exit(d, &[command, "--model", "m", flag, file]);
+            assert_eq!(code, Some(1), "{what}, {command}: {e}");
+            assert!(
+                e.starts_with("error: ") && e.contains("model.json"),
+                "{what}, {command}: {e}"
+            );
+            assert!(!e.contains("panicked"), "{what}: {e}");
+        }
+    }
 }

@@ -354,12 +354,12 @@ pub struct CompensateArgs {
     /// values (the targets file must give every joint's, the configuration taught for it).
     #[arg(long)]
     pub hold_orientation: bool,
-    /// The unidirectional approach's back-off of the revolute joints, degrees.
-    #[arg(long, default_value_t = 1.0, value_parser = number)]
-    pub pre_travel_deg: f64,
-    /// The unidirectional approach's back-off of the prismatic joints, mm.
-    #[arg(long, default_value_t = 1.0, value_parser = number)]
-    pub pre_travel_mm: f64,
+    /// The unidirectional approach's back-off of the revolute joints, degrees [default: 1].
+    #[arg(long, value_parser = number)]
+    pub pre_travel_deg: Option<f64>,
+    /// The unidirectional approach's back-off of the prismatic joints, mm [default: 1].
+    #[arg(long, value_parser = number)]
+    pub pre_travel_mm: Option<f64>,
     /// Write the program (CSV: every step, every joint in the controller's values) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,

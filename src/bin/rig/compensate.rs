@@ -71,8 +71,8 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
             ApproachArg::Direct => "every joint straight to each target".to_string(),
             ApproachArg::Unidirectional => format!(
                 "a waypoint before each target, every joint {} deg (or {} mm) below it",
-                rig::check::given(args.pre_travel_deg),
-                rig::check::given(args.pre_travel_mm)
+                rig::check::given(args.pre_travel_deg.unwrap_or(1.0)),
+                rig::check::given(args.pre_travel_mm.unwrap_or(1.0))
             ),
         }
     );
@@ -82,6 +82,11 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
         &steps,
         nominal_q.as_deref(),
     ));
+    let taught = targets.iter().all(|t| t.start.is_some());
+    let redundant = !hold && id.model.dof() > 3;
+    if redundant && !taught && nominal_q.is_some() {
+        text.push_str("(no taught joint values: a robot with more joints than a point needs takes the posture its inverse finds, so the difference from the nominal model's commands includes posture; give every joint's value per target, and --hold-orientation)\n");
+    }
     if let Some(out) = &args.out {
         let ends: Vec<String> = id.model.ends.iter().map(|e| e.name.clone()).collect();
         let csv = rig::report::program::program_csv(nominal, &couplings, &ends, &targets, &steps)?;
@@ -93,25 +98,51 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
     Ok(text)
 }
 
-/// Every joint's approach: direct, or unidirectional with the flags' pre-travel.
+/// Every joint's approach: direct, or unidirectional with the flags' pre-travel (1° and 1 mm
+/// unless given). A pre-travel given where it does nothing is refused.
 fn approach(args: &CompensateArgs, robot: &Robot) -> Result<Vec<Approach>> {
+    let given = |v: Option<f64>| v.map(rig::check::given);
     if args.approach == ApproachArg::Direct {
+        if let Some(v) = given(args.pre_travel_deg).or(given(args.pre_travel_mm)) {
+            bail!(
+                "a pre-travel ({v}) is for --approach unidirectional: the direct approach has none"
+            );
+        }
         return Ok(vec![Approach::Direct; robot.dof()]);
     }
-    let deg = rig::check::within(args.pre_travel_deg, 1e-6, 90.0);
-    let mm = rig::check::within(args.pre_travel_mm, 1e-6, 1e3);
-    if !deg || !mm {
+    let has = |motion| (0..robot.dof()).any(|m| robot.movable_motion(m) == motion);
+    for (v, motion, flag, kind) in [
+        (
+            args.pre_travel_deg,
+            Motion::Rotary,
+            "--pre-travel-deg",
+            "revolute",
+        ),
+        (
+            args.pre_travel_mm,
+            Motion::Linear,
+            "--pre-travel-mm",
+            "prismatic",
+        ),
+    ] {
+        if v.is_some() && !has(motion) {
+            bail!("{flag}: robot '{}' has no {kind} joint", robot.name());
+        }
+    }
+    let deg = args.pre_travel_deg.unwrap_or(1.0);
+    let mm = args.pre_travel_mm.unwrap_or(1.0);
+    if !rig::check::within(deg, 1e-6, 90.0) || !rig::check::within(mm, 1e-6, 1e3) {
         bail!(
             "--pre-travel-deg must be from 1e-6 to 90 and --pre-travel-mm from 1e-6 to 1000 (got {} deg, {} mm)",
-            rig::check::given(args.pre_travel_deg),
-            rig::check::given(args.pre_travel_mm)
+            rig::check::given(deg),
+            rig::check::given(mm)
         );
     }
     Ok((0..robot.dof())
         .map(|m| Approach::Unidirectional {
             pre_travel: match robot.movable_motion(m) {
-                Motion::Rotary => args.pre_travel_deg.to_radians(),
-                Motion::Linear => args.pre_travel_mm * 1e-3,
+                Motion::Rotary => deg.to_radians(),
+                Motion::Linear => mm * 1e-3,
             },
         })
         .collect())

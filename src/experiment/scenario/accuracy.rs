@@ -99,9 +99,13 @@ pub(super) fn validate_accuracy(
         return Err(keys.error(
             "accuracy.cycles",
             format!(
-                "must be from 2 to {} (got {}): repeatability needs two cycles at least",
+                "must be from 2 to {} (got {}){}",
                 check::MAX_ACCURACY_CYCLES,
-                raw.cycles
+                raw.cycles,
+                match raw.cycles < 2 {
+                    true => ": repeatability needs two cycles at least",
+                    false => "",
+                }
             ),
         ));
     }
@@ -112,6 +116,28 @@ pub(super) fn validate_accuracy(
     let home_in_base = world_from_root.inverse() * model.end_points(&start)[end];
     let (key, named, order, distance_between, cube_edge_m) =
         poses_in_base(keys, raw, home_in_base)?;
+    let arrivals = raw.cycles * named.len();
+    if arrivals > check::MAX_ACCURACY_ARRIVALS {
+        return Err(keys.error(
+            "accuracy.cycles",
+            format!(
+                "{} cycles of {} poses are {arrivals} moves per model and trial, more than {}",
+                raw.cycles,
+                named.len(),
+                check::MAX_ACCURACY_ARRIVALS
+            ),
+        ));
+    }
+    let joints = chain_joints(&model, end);
+    if raw.hold_orientation == Some(true) && joints < 6 {
+        return Err(keys.error(
+            "accuracy.hold_orientation",
+            format!(
+                "target '{}' is moved by {joints} joints: holding its orientation as well as its position takes six",
+                robot.link(ends[end]).name
+            ),
+        ));
+    }
     let mut test = AccuracyTest {
         end,
         poses: Vec::with_capacity(named.len()),
@@ -120,9 +146,7 @@ pub(super) fn validate_accuracy(
         distance_between,
         cube_edge_m,
         ranges: inverse_ranges(robot, plan),
-        hold_orientation: raw
-            .hold_orientation
-            .unwrap_or_else(|| chain_joints(&model, end) >= 6),
+        hold_orientation: raw.hold_orientation.unwrap_or(joints >= 6),
         centre_q: start,
     };
     for (name, commanded_in_base) in named {
@@ -188,7 +212,9 @@ fn poses_in_base(
     let max_mm = check::MAX_LENGTH_M * 1e3;
     match (raw.edge_mm, &raw.points_mm) {
         (Some(edge_mm), None) => {
-            let edge_mm = keys.bounded("accuracy.edge_mm", edge_mm, f64::MIN_POSITIVE, max_mm)?;
+            // From a micrometre: smaller, the poses' distances are below what any instrument
+            // tells apart.
+            let edge_mm = keys.bounded("accuracy.edge_mm", edge_mm, 1e-3, max_mm)?;
             let centre = match raw.centre_mm {
                 Some(c) => {
                     for v in c {
@@ -231,6 +257,12 @@ fn poses_in_base(
             for (i, p) in points.iter().enumerate() {
                 for v in p.0 {
                     keys.bounded(&format!("{key}[{i}]"), v, -max_mm, max_mm)?;
+                }
+                if let Some(j) = points[..i].iter().position(|q| q.0 == p.0) {
+                    return Err(keys.error(
+                        &format!("{key}[{i}]"),
+                        format!("is points_mm[{j}] again: each point once (the test's distance is between two of them)"),
+                    ));
                 }
                 named.push((format!("points_mm[{i}]"), Point3::from(Vector3::from(p.0) * 1e-3)));
             }

@@ -70,7 +70,7 @@ impl Compensation {
     /// The commands for a sequence of targets visited in order (`targets[k]` from
     /// `starts[k]`), each joint's backlash on the side it arrives from: first with no side
     /// known, then with the sides `sides` finds from the commands (one list per target), again
-    /// until the sides stay (at most [`ROUNDS`] times). The error names the target at fault.
+    /// until the sides stay (at most 30 times). The error names the target at fault.
     pub fn inverse_sequence(
         &self,
         model: &CpcModel,

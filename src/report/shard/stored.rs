@@ -45,7 +45,7 @@ use crate::identify::refine::RefineReport;
 use crate::measure::instrument::Instrument;
 use crate::measure::measurement::{Group, MeasurementSet, point_covariance};
 use crate::measure::view::{EndViews, ViewLoss};
-use crate::model::cpc::{AxisKind, CpcModel};
+use crate::model::cpc::CpcModel;
 use crate::model::robot::{ApproachSide, Motion, Robot};
 use crate::score::accuracy::AccuracyScore;
 use crate::score::{
@@ -481,23 +481,6 @@ fn expected_extras(measurement: &Measurement, point: &Point3<f64>) -> Option<Opt
     }
 }
 
-/// Refuses an identified model whose joints and ends are not those of the truth's model
-/// (their names, kinds and chain): its indices would be read out of range.
-fn same_structure(model: &CpcModel, truth: &CpcModel) -> Result<(), String> {
-    let joints = |m: &CpcModel| -> Vec<(String, AxisKind, Option<usize>)> {
-        (m.joints.iter())
-            .map(|j| (j.name.clone(), j.kind, j.parent))
-            .collect()
-    };
-    let ends = |m: &CpcModel| -> Vec<(String, Option<usize>)> {
-        m.ends.iter().map(|e| (e.name.clone(), e.joint)).collect()
-    };
-    if joints(model) != joints(truth) || ends(model) != ends(truth) {
-        return Err("the identified model's joints or ends are not the robot's".into());
-    }
-    Ok(())
-}
-
 /// What a stored method score of one trial is checked against.
 struct Scoring<'a> {
     s: &'a Scenario,
@@ -517,7 +500,9 @@ impl Scoring<'_> {
     /// Refuses a score of `method` that is not the one its model and the trial give.
     fn check(&self, method: &MethodSpec, score: &MethodScore) -> Result<(), String> {
         check_model(&score.model).map_err(|e| e.to_string())?;
-        same_structure(&score.model, self.truth_model)?;
+        if !score.model.same_structure(self.truth_model) {
+            return Err("the identified model's joints or ends are not the robot's".into());
+        }
         let truth = against_truth(&score.model, self.truth_model, &self.plan.test_configs);
         if truth != score.truth {
             return Err(format!(
