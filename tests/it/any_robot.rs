@@ -261,9 +261,22 @@ fn automatic_placement_faces_the_targets_to_the_instrument() {
     assert!((at_home.translation.vector - Vector3::new(0.0, 0.0, 3.0)).norm() < 1e-12);
     let normal = at_home.rotation * Vector3::z();
     assert!((normal + Vector3::z()).norm() < 1e-12, "{normal}");
-    // An explicit base pose is taken as given.
-    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap()
-        + "\n[placement]\nbase_xyz_mm = [100, -200, 2500]\nbase_rpy_deg = [90, 0, 0]\n";
+    // An explicit base pose is taken as given (without the accuracy test, whose cube the
+    // tracker would not see from there: refused, naming the pose).
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_tracker.toml")).unwrap();
+    let placed = "\n[placement]\nbase_xyz_mm = [100, -200, 2500]\nbase_rpy_deg = [90, 0, 0]\n";
+    let e = rig::experiment::scenario::parse(
+        &(text.clone() + placed),
+        &common::crate_path("scenarios/arm6_tracker.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("accuracy.edge_mm: P1 at (") && e.contains("would not measure"),
+        "{e}"
+    );
+    let without_test = text.split("\n[accuracy]").next().unwrap().to_string();
+    let text = without_test + placed;
     let set = common::scenario(&text, "scenarios/arm6_tracker.toml");
     let p = set.points[0].world_from_root;
     assert!((p.translation.vector - Vector3::new(0.1, -0.2, 2.5)).norm() < 1e-15);

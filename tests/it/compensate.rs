@@ -249,6 +249,9 @@ fn targets_the_model_cannot_meet_or_a_file_it_cannot_read_are_refused_naming_the
     );
 }
 
+/// An edit of model.json.
+type Edit = fn(&mut serde_json::Value);
+
 #[test]
 fn a_model_json_of_another_structure_is_refused_not_indexed_past() {
     let dir = tempfile::tempdir().unwrap();
@@ -258,7 +261,7 @@ fn a_model_json_of_another_structure_is_refused_not_indexed_past() {
     std::fs::write(d.join("t.csv"), "x_mm,y_mm,z_mm\n200,210,750\n").unwrap();
     let good: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("m/model.json")).unwrap()).unwrap();
-    let edits: [(&str, fn(&mut serde_json::Value)); 6] = [
+    let edits: [(&str, Edit); 6] = [
         ("an end's joint past the model", |m| {
             m["model"]["ends"][0]["joint"] = serde_json::json!(99)
         }),
