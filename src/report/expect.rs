@@ -256,8 +256,8 @@ mod tests {
         }
     }
 
-    fn full_accuracy() -> crate::report::accuracy::AccuracySummary {
-        crate::report::accuracy::AccuracySummary {
+    fn full_accuracy() -> crate::report::summary::accuracy::AccuracySummary {
+        crate::report::summary::accuracy::AccuracySummary {
             trials_ok: 1,
             failures: vec![],
             ap_mm: Some(0.1),
@@ -309,7 +309,7 @@ mod tests {
             lost_views: Vec::new(),
             bound_rms_mm: Some(0.1),
             bound_compensated_rms_mm: Some(0.2),
-            accuracy: Some(crate::report::accuracy::PointAccuracy {
+            accuracy: Some(crate::report::summary::accuracy::PointAccuracy {
                 test: "a test".into(),
                 nominal: full_accuracy(),
             }),

@@ -7,6 +7,8 @@
 
 use serde::Serialize;
 
+pub mod accuracy;
+
 use super::ReportError;
 use crate::experiment::runner::{MethodError, MethodScore, RunResult, TrialOutcome};
 use crate::experiment::scenario::{Method, MethodSpec, ScenarioSet};
@@ -69,7 +71,7 @@ pub struct MethodSummary {
     pub nongeometric: Vec<QuantitySummary>,
     /// The accuracy test with this method's models, when the scenario has one.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub accuracy: Option<crate::report::accuracy::AccuracySummary>,
+    pub accuracy: Option<accuracy::AccuracySummary>,
 }
 
 /// One non-geometric quantity of the compensated method over the trials, SI (`unit`).
@@ -150,7 +152,7 @@ pub struct PointSummary {
     /// The accuracy test (`[accuracy]`) and the nominal model's figures, when the scenario has
     /// one.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub accuracy: Option<crate::report::accuracy::PointAccuracy>,
+    pub accuracy: Option<accuracy::PointAccuracy>,
     pub methods: Vec<MethodSummary>,
 }
 
@@ -205,7 +207,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
                 bound_rms_mm
             };
             MethodSummary {
-                accuracy: crate::report::accuracy::method_summary(&set.points[p], &trials, mi),
+                accuracy: accuracy::method_summary(&set.points[p], &trials, mi),
                 ..tally.finish(method, bound)
             }
         })
@@ -233,7 +235,7 @@ fn point_summary(set: &ScenarioSet, run: &RunResult, p: usize) -> PointSummary {
         },
         bound_rms_mm,
         bound_compensated_rms_mm,
-        accuracy: crate::report::accuracy::point_accuracy(&set.points[p], &trials),
+        accuracy: accuracy::point_accuracy(&set.points[p], &trials),
         methods,
     }
 }

@@ -3,7 +3,7 @@
 //! user's own points, the test's files and expectations, and the refusals when the file is read.
 
 use rig::experiment::scenario::ScenarioSet;
-use rig::report::accuracy::AccuracySummary;
+use rig::report::summary::accuracy::AccuracySummary;
 use rig::report::{MethodSummary, PointSummary};
 
 use crate::common;

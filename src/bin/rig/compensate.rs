@@ -27,14 +27,7 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
     let couplings = Couplings::parse(&saved.couplings, nominal)
         .with_context(|| format!("{}: the model's couplings", model_json.display()))?;
     let base = saved.measurement_from_base;
-    let world_from_given = match (args.frame, base) {
-        (FrameArg::Measurement, _) => Isometry3::identity(),
-        (FrameArg::Base, Some(base)) => base,
-        (FrameArg::Base, None) => bail!(
-            "{}: no measurement_from_base (a model of an older rig): give the targets in the measurement frame (--frame measurement)",
-            model_json.display()
-        ),
-    };
+    let world_from_given = frame(args, base, &model_json)?;
     let id = &saved.identification;
     let targets = program::read_targets(
         &args.targets,
@@ -96,6 +89,23 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
         text.push_str(&format!("wrote {}\n", out.display()));
     }
     Ok(text)
+}
+
+/// Where the targets' frame stands in the measurement frame: the base's pose (`base`, from
+/// `model_json`) or the measurement frame itself.
+fn frame(
+    args: &CompensateArgs,
+    base: Option<Isometry3<f64>>,
+    model_json: &std::path::Path,
+) -> Result<Isometry3<f64>> {
+    match (args.frame, base) {
+        (FrameArg::Measurement, _) => Ok(Isometry3::identity()),
+        (FrameArg::Base, Some(base)) => Ok(base),
+        (FrameArg::Base, None) => bail!(
+            "{}: no measurement_from_base (a model of an older rig): give the targets in the measurement frame (--frame measurement)",
+            model_json.display()
+        ),
+    }
 }
 
 /// Every joint's approach: direct, or unidirectional with the flags' pre-travel (1° and 1 mm

@@ -95,20 +95,7 @@ pub(super) fn validate_accuracy(
     let Some(raw) = raw else {
         return Ok(None);
     };
-    if !(2..=check::MAX_ACCURACY_CYCLES).contains(&raw.cycles) {
-        return Err(keys.error(
-            "accuracy.cycles",
-            format!(
-                "must be from 2 to {} (got {}){}",
-                check::MAX_ACCURACY_CYCLES,
-                raw.cycles,
-                match raw.cycles < 2 {
-                    true => ": repeatability needs two cycles at least",
-                    false => "",
-                }
-            ),
-        ));
-    }
+    check_cycles(keys, raw.cycles)?;
     let end = target_end(keys, raw.target.as_deref(), robot, ends)?;
     let model = CpcModel::from_robot(robot, world_from_root, ends)
         .map_err(|e| keys.error("accuracy", e.to_string()))?;
@@ -149,42 +136,87 @@ pub(super) fn validate_accuracy(
         hold_orientation: raw.hold_orientation.unwrap_or(joints >= 6),
         centre_q: start,
     };
+    let world = PoseContext {
+        model: &model,
+        robot,
+        world_from_root,
+        sight,
+    };
     for (name, commanded_in_base) in named {
-        let c = commanded_in_base.coords * 1e3;
-        let at = format!(
-            "{name} at ({}, {}, {}) mm in the robot's base frame",
-            show(c.x),
-            show(c.y),
-            show(c.z)
-        );
-        test.poses.push(TestPose {
-            name,
-            commanded_in_world: world_from_root * commanded_in_base,
-            commanded_in_base,
-            nominal_q: Vec::new(),
-        });
-        let k = test.poses.len() - 1;
-        // The first pose from the centre configuration, the others from the first's solution,
-        // so that a redundant robot keeps its posture through the test.
-        let start = test
-            .poses
-            .first()
-            .filter(|_| k > 0)
-            .map_or(&test.centre_q, |p| &p.nominal_q);
-        let nominal_q = inverse(&model, &test.ranges, &[test.target(&model, k)], start)
-            .map_err(|e| keys.error(key, format!("{at}, for the nominal robot: {e}")))?;
-        if let Some((link, loss)) = sight.and_then(|sight| sight.loss(&nominal_q)) {
-            return Err(keys.error(
-                key,
-                format!(
-                    "{at}: the instrument would not measure target '{}' there on the nominal robot ({loss}): place the test where the instrument sees the target",
-                    robot.link(link).name
-                ),
-            ));
-        }
-        test.poses[k].nominal_q = nominal_q;
+        add_pose(keys, key, &mut test, &world, name, commanded_in_base)?;
     }
     Ok(Some(test))
+}
+
+/// What a pose of the test is solved and seen with.
+struct PoseContext<'a> {
+    model: &'a CpcModel,
+    robot: &'a Robot,
+    world_from_root: &'a Isometry3<f64>,
+    sight: Option<&'a Sight<'a>>,
+}
+
+/// Adds pose `name` at `commanded_in_base` to `test`, solved for the nominal robot (the first
+/// pose from the centre configuration, the others from the first's solution, so that a
+/// redundant robot keeps its posture through the test) and seen by the instrument, or the
+/// error naming it under `key`.
+fn add_pose(
+    keys: &Keys,
+    key: &str,
+    test: &mut AccuracyTest,
+    world: &PoseContext<'_>,
+    name: String,
+    commanded_in_base: Point3<f64>,
+) -> Result<(), ScenarioError> {
+    let c = commanded_in_base.coords * 1e3;
+    let at = format!(
+        "{name} at ({}, {}, {}) mm in the robot's base frame",
+        show(c.x),
+        show(c.y),
+        show(c.z)
+    );
+    test.poses.push(TestPose {
+        name,
+        commanded_in_world: world.world_from_root * commanded_in_base,
+        commanded_in_base,
+        nominal_q: Vec::new(),
+    });
+    let k = test.poses.len() - 1;
+    let start = (test.poses.first())
+        .filter(|_| k > 0)
+        .map_or(&test.centre_q, |p| &p.nominal_q);
+    let target = [test.target(world.model, k)];
+    let nominal_q = inverse(world.model, &test.ranges, &target, start)
+        .map_err(|e| keys.error(key, format!("{at}, for the nominal robot: {e}")))?;
+    if let Some((link, loss)) = world.sight.and_then(|sight| sight.loss(&nominal_q)) {
+        return Err(keys.error(
+            key,
+            format!(
+                "{at}: the instrument would not measure target '{}' there on the nominal robot ({loss}): place the test where the instrument sees the target",
+                world.robot.link(link).name
+            ),
+        ));
+    }
+    test.poses[k].nominal_q = nominal_q;
+    Ok(())
+}
+
+/// `cycles` from 2 to [`check::MAX_ACCURACY_CYCLES`].
+fn check_cycles(keys: &Keys, cycles: usize) -> Result<(), ScenarioError> {
+    if (2..=check::MAX_ACCURACY_CYCLES).contains(&cycles) {
+        return Ok(());
+    }
+    Err(keys.error(
+        "accuracy.cycles",
+        format!(
+            "must be from 2 to {} (got {cycles}){}",
+            check::MAX_ACCURACY_CYCLES,
+            match cycles < 2 {
+                true => ": repeatability needs two cycles at least",
+                false => "",
+            }
+        ),
+    ))
 }
 
 /// The joints on end `end`'s chain.
