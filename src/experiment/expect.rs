@@ -69,6 +69,7 @@ pub const METHOD_METRICS: &[&str] = &[
     "accuracy.rp_mm",
     "accuracy.ad_mm",
     "accuracy.rd_mm",
+    "accuracy.rp_deg",
     "accuracy.views_lost",
 ];
 
@@ -84,6 +85,7 @@ pub const POINT_METRICS: &[&str] = &[
     "accuracy.nominal.rp_mm",
     "accuracy.nominal.ad_mm",
     "accuracy.nominal.rd_mm",
+    "accuracy.nominal.rp_deg",
     "accuracy.nominal.views_lost",
 ];
 

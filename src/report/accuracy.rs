@@ -30,8 +30,8 @@ pub fn table(point: &PointSummary) -> String {
     );
     let _ = writeln!(
         out,
-        "    {:<12} {:>7} {:>9} {:>9} {:>9} {:>9} {:>6}   AP per pose",
-        "model", "ok", "AP", "RP", "AD", "RD", "lost"
+        "    {:<12} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}   AP per pose",
+        "model", "ok", "AP", "RP", "AD", "RD", "RP deg", "lost"
     );
     let cell = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
     let rows = std::iter::once(("nominal", &accuracy.nominal)).chain(
@@ -42,13 +42,14 @@ pub fn table(point: &PointSummary) -> String {
         let tried = a.trials_ok + a.failures.iter().map(|f| f.1).sum::<usize>();
         let _ = writeln!(
             out,
-            "    {:<12} {:>7} {:>9} {:>9} {:>9} {:>9} {:>6}   {}",
+            "    {:<12} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>6}   {}",
             name,
             format!("{}/{tried}", a.trials_ok),
             cell(a.ap_mm),
             cell(a.rp_mm),
             cell(a.ad_mm),
             cell(a.rd_mm),
+            cell(a.rp_deg),
             a.views_lost,
             per_pose.join(" ")
         );
@@ -60,10 +61,11 @@ pub fn table(point: &PointSummary) -> String {
 }
 
 /// `accuracy.csv`: one row per trial, model, cycle and pose measured, commanded and measured
-/// positions in the robot's base frame, mm.
+/// positions in the robot's base frame, mm, and the measured orientation there (a quaternion,
+/// empty where the instrument measures none).
 pub fn csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
     let mut out = String::from(
-        "point,trial,model,cycle,pose,commanded_x_mm,commanded_y_mm,commanded_z_mm,measured_x_mm,measured_y_mm,measured_z_mm\n",
+        "point,trial,model,cycle,pose,commanded_x_mm,commanded_y_mm,commanded_z_mm,measured_x_mm,measured_y_mm,measured_z_mm,measured_qw,measured_qx,measured_qy,measured_qz\n",
     );
     for t in &run.trials {
         let s = &set.points[t.point];
@@ -74,9 +76,16 @@ pub fn csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
                 let pose = &test.poses[a.pose];
                 let c = pose.commanded_in_base.coords * 1e3;
                 let m = (s.world_from_root.inverse() * a.measured_in_world).coords * 1e3;
+                // The orientation in the base frame too, where it was measured.
+                let q = (a.orientation_in_world)
+                    .map(|q| s.world_from_root.rotation.inverse() * q)
+                    .map_or(",,,".to_string(), |q| {
+                        let q = q.quaternion();
+                        format!("{},{},{},{}", q.w, q.i, q.j, q.k)
+                    });
                 let _ = writeln!(
                     out,
-                    "{},{},{model},{},{},{},{},{},{},{},{}",
+                    "{},{},{model},{},{},{},{},{},{},{},{},{q}",
                     t.point, t.trial, a.cycle, pose.name, c.x, c.y, c.z, m.x, m.y, m.z
                 );
             }

@@ -264,6 +264,7 @@ mod tests {
             rp_mm: Some(0.01),
             ad_mm: Some(0.05),
             rd_mm: Some(0.02),
+            rp_deg: Some(0.003),
             views_lost: 0,
             poses: vec![],
         }

@@ -6,7 +6,7 @@
 //! attained distance against the commanded one) and repeatability RD (three standard
 //! deviations of the attained distances); and a whole test's figures ([`AccuracyScore`]).
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The five poses of ISO 9283's test: P1 at the centre of the cube of edge `edge_m` centred at
@@ -40,6 +40,11 @@ pub struct PoseAccuracy {
     pub rp_m: f64,
     /// How many cycles.
     pub cycles: usize,
+    /// Where the instrument measures orientation (the camera's plates): the orientation
+    /// repeatability, the mean angle of the attained orientations from their mean plus three
+    /// standard deviations of those angles (the position formula on rotations), rad.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rp_rad: Option<f64>,
 }
 
 /// ISO 9283's AP and RP of one pose; `None` with fewer than two attained positions.
@@ -57,7 +62,32 @@ pub fn pose_accuracy(commanded: &Point3<f64>, attained: &[Point3<f64>]) -> Optio
         ap_m: (barycentre - commanded).norm(),
         rp_m: mean + 3.0 * s,
         cycles: n,
+        rp_rad: None,
     })
+}
+
+/// The orientation repeatability of `attained` orientations (at least two): the mean angle from
+/// their mean (the normalised sum of the quaternions, each on the first's side) plus three
+/// standard deviations of those angles, rad.
+pub fn orientation_repeatability(attained: &[UnitQuaternion<f64>]) -> Option<f64> {
+    let n = attained.len();
+    let first = attained.first()?;
+    if n < 2 {
+        return None;
+    }
+    let sum = (attained.iter()).fold(nalgebra::Quaternion::identity() * 0.0, |acc, q| {
+        let q = q.into_inner();
+        acc + if q.dot(&first.into_inner()) < 0.0 {
+            -q
+        } else {
+            q
+        }
+    });
+    let mean = UnitQuaternion::try_new(sum, 1e-12)?;
+    let l: Vec<f64> = attained.iter().map(|q| q.angle_to(&mean)).collect();
+    let m = l.iter().sum::<f64>() / n as f64;
+    let s = (l.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    Some(m + 3.0 * s)
 }
 
 /// ISO 9283's distance accuracy and repeatability between two poses.
@@ -99,6 +129,9 @@ pub struct Attained {
     /// The pose's index in the test's poses.
     pub pose: usize,
     pub measured_in_world: Point3<f64>,
+    /// The orientation measured, where the instrument measures one (the camera's plates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_in_world: Option<UnitQuaternion<f64>>,
 }
 
 /// A whole accuracy test of one model on one true robot: each pose's AP and RP, the distance
@@ -129,8 +162,19 @@ impl AccuracyScore {
                 .map(|a| a.measured_in_world)
                 .collect()
         };
+        let turned = |pose: usize| -> Option<Vec<UnitQuaternion<f64>>> {
+            (attained.iter())
+                .filter(|a| a.pose == pose)
+                .map(|a| a.orientation_in_world)
+                .collect()
+        };
         let poses = (commanded.iter().enumerate())
-            .map(|(i, c)| pose_accuracy(c, &at(i)))
+            .map(|(i, c)| {
+                pose_accuracy(c, &at(i)).map(|p| PoseAccuracy {
+                    rp_rad: turned(i).and_then(|q| orientation_repeatability(&q)),
+                    ..p
+                })
+            })
             .collect();
         let pairs: Vec<(Point3<f64>, Point3<f64>)> = (attained.iter())
             .filter(|a| a.pose == between[0])
@@ -162,6 +206,15 @@ impl AccuracyScore {
     /// The worst pose's RP, m.
     pub fn rp_m(&self) -> Option<f64> {
         self.poses.iter().flatten().map(|p| p.rp_m).reduce(f64::max)
+    }
+
+    /// The worst pose's orientation RP, rad (where the instrument measures orientation).
+    pub fn rp_rad(&self) -> Option<f64> {
+        self.poses
+            .iter()
+            .flatten()
+            .filter_map(|p| p.rp_rad)
+            .reduce(f64::max)
     }
 }
 
@@ -238,6 +291,7 @@ mod tests {
             cycle,
             pose,
             measured_in_world: Point3::new(x, 0.0, 0.0),
+            orientation_in_world: None,
         };
         // Pose 1 lost in cycle 2: the distance pairs cycles 0 and 1 only.
         let attained = vec![
@@ -263,5 +317,29 @@ mod tests {
             d.rd_m
         );
         assert_eq!(s.views_lost, 1);
+        assert!(s.rp_rad().is_none());
+    }
+
+    #[test]
+    fn orientation_rp_is_the_position_formula_on_the_angles_from_the_mean() {
+        // Four orientations 1 mrad about ±x and ±y of a common one: each 1 mrad from the mean,
+        // no spread.
+        let base = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);
+        let turns = [Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y()];
+        let q: Vec<_> = turns
+            .iter()
+            .map(|a| base * UnitQuaternion::from_scaled_axis(a * 1e-3))
+            .collect();
+        let rp = orientation_repeatability(&q).unwrap();
+        assert!((rp - 1e-3).abs() < 1e-12, "{rp}");
+        // The sign of a quaternion does not matter.
+        let flipped: Vec<_> = (q.iter().enumerate())
+            .map(|(i, q)| match i % 2 {
+                0 => *q,
+                _ => UnitQuaternion::new_unchecked(-q.into_inner()),
+            })
+            .collect();
+        assert!((orientation_repeatability(&flipped).unwrap() - rp).abs() < 1e-12);
+        assert!(orientation_repeatability(&q[..1]).is_none());
     }
 }

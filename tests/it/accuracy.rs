@@ -75,6 +75,10 @@ fn calibration_buys_the_arm_its_accuracy_and_leaves_its_repeatability() {
     // RP is the noise's: 3 m from a tracker of 5 µm + 1 ppm and 3 µrad, some 9 µm per axis.
     let rp = nominal.rp_mm.unwrap();
     assert!((0.015..0.06).contains(&rp), "RP {rp} mm");
+    assert!(
+        nominal.rp_deg.is_none(),
+        "a tracker measures no orientation"
+    );
 }
 
 #[test]
@@ -119,8 +123,18 @@ fn the_head_sends_a_plate_through_each_model_and_the_compensated_one_is_best() {
             ap(m)
         );
     }
+    // The camera measures the plates' orientation: its repeatability, the noise's through the
+    // plate fit (each disk's depth 0.4 mm at 1.5 m over the plate's ±20 mm: about 0.5° per
+    // axis), is every model's too; the tracker measures none.
+    let rp_deg = nominal.rp_deg.unwrap();
+    assert!((0.5..3.0).contains(&rp_deg), "orientation RP {rp_deg} deg");
     for m in ["point", "refined", "compensated"] {
         assert_same_rp(accuracy(p, m), nominal, 0.02, m);
+        let rp = accuracy(p, m).rp_deg.unwrap();
+        assert!(
+            (rp - rp_deg).abs() <= 0.02 * rp_deg,
+            "{m}: {rp} deg against {rp_deg}"
+        );
     }
 }
 

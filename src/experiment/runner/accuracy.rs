@@ -86,6 +86,7 @@ pub fn accuracy_test(
                 cycle: k / n,
                 pose: test.order[k % n],
                 measured_in_world: point.point_in_world,
+                orientation_in_world: point.world_from_plate_rotation,
             })
         })
         .collect();

@@ -27,6 +27,10 @@ pub struct AccuracySummary {
     pub ad_mm: Option<f64>,
     /// Mean distance repeatability.
     pub rd_mm: Option<f64>,
+    /// The worst pose's mean orientation repeatability, where the instrument measures
+    /// orientation (the camera's plates).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rp_deg: Option<f64>,
     /// Arrivals at which the instrument lost the target, over the trials.
     pub views_lost: usize,
     pub poses: Vec<PoseSummary>,
@@ -38,6 +42,8 @@ pub struct PoseSummary {
     pub pose: String,
     pub ap_mm: Option<f64>,
     pub rp_mm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rp_deg: Option<f64>,
 }
 
 fn mean(v: &[f64]) -> Option<f64> {
@@ -52,6 +58,7 @@ impl AccuracySummary {
     ) -> AccuracySummary {
         let n = test.poses.len();
         let (mut ap, mut rp) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+        let mut rp_deg = vec![Vec::new(); n];
         let (mut ad, mut rd) = (Vec::new(), Vec::new());
         let mut failures: Vec<(String, usize)> = Vec::new();
         let (mut ok, mut views_lost) = (0, 0);
@@ -72,6 +79,7 @@ impl AccuracySummary {
                 if let Some(p) = p {
                     ap[k].push(p.ap_m * 1e3);
                     rp[k].push(p.rp_m * 1e3);
+                    rp_deg[k].extend(p.rp_rad.map(f64::to_degrees));
                 }
             }
             if let Some(d) = &score.distance {
@@ -84,6 +92,7 @@ impl AccuracySummary {
                 pose: p.name.clone(),
                 ap_mm: mean(&ap[k]),
                 rp_mm: mean(&rp[k]),
+                rp_deg: mean(&rp_deg[k]),
             })
             .collect();
         let worst =
@@ -95,6 +104,7 @@ impl AccuracySummary {
             rp_mm: worst(|p| p.rp_mm),
             ad_mm: mean(&ad),
             rd_mm: mean(&rd),
+            rp_deg: worst(|p| p.rp_deg),
             views_lost,
             poses,
         }

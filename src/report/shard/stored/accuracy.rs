@@ -38,10 +38,11 @@ pub(super) fn check_accuracy(
         let inside = a
             .measured_in_world
             .iter()
-            .all(|v| within(*v, -MAX_LENGTH_M, MAX_LENGTH_M));
+            .all(|v| within(*v, -MAX_LENGTH_M, MAX_LENGTH_M))
+            && (a.orientation_in_world.iter()).all(|q| (q.into_inner().norm() - 1.0).abs() < 1e-9);
         if a.cycle >= test.cycles || a.pose >= test.poses.len() || !inside {
             return Err(format!(
-                "accuracy test: an arrival (cycle {}, pose {}) outside the test or the sane lengths",
+                "accuracy test: an arrival (cycle {}, pose {}) outside the test or the sane lengths, or not a rotation",
                 a.cycle, a.pose
             ));
         }
