@@ -11,7 +11,7 @@
 //! * [`program`]: a robot program from an identified model: target points through its
 //!   inverse (`rig compensate`).
 //! * [`runner`]: the Monte-Carlo trials of a scenario (truth, physics, measurement,
-//!   identification, scores), in parallel and in a fixed order.
+//!   identification, scores, the accuracy test), in parallel and in a fixed order.
 //! * [`synth`]: purely kinematic synthetic problems that keep their ground truth.
 //! * [`design`]: plan design from the Cramér–Rao bound.
 //! * [`init`]: `rig init`: a scenario for a new robot (target, offset, instrument, plan),

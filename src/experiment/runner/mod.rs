@@ -1,5 +1,7 @@
 //! Running a scenario: for every sweep point and trial, the truth, the physics, the measurement,
-//! the identification with every method, and the scores against ground truth.
+//! the identification with every method, and the scores against ground truth; with an
+//! `[accuracy]` table, ISO 9283's test of the nominal model and of every method's on the true
+//! robot ([`accuracy`]).
 //!
 //! Trials run in parallel (rayon) and are collected in order, and every random draw comes from a
 //! stream fixed by the scenario's seed and the trial number, so results are identical whatever
