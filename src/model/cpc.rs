@@ -216,6 +216,11 @@ impl CpcModel {
             .map(|j| j.parent.map_or(Isometry3::identity(), |p| moved[p]) * j.parent_from_joint())
             .collect()
     }
+    /// How many joints move end `end` (the joints on its chain).
+    pub fn chain_joints(&self, end: usize) -> usize {
+        std::iter::successors(self.ends[end].joint, |&k| self.joints[k].parent).count()
+    }
+
     /// Whether `other` has this model's structure: the same joints (names, kinds, parents)
     /// and ends (names, last joints). The geometry may differ.
     pub fn same_structure(&self, other: &CpcModel) -> bool {

@@ -82,6 +82,11 @@ fn on_a_rigid_noise_free_arm_the_refined_models_program_reaches_the_true_points(
     );
     assert!(ok, "{stderr}");
     assert!(stdout.contains("5 in the robot's base frame"), "{stdout}");
+    // One reflector on six joints, no taught joint values: the posture is the inverse's.
+    assert!(
+        stdout.contains("no taught joint values") && stdout.contains(", and --hold-orientation)"),
+        "{stdout}"
+    );
     let rows = program_rows(&d.join("program.csv"));
     assert_eq!(rows.len(), 5);
     // The true robot (truth.urdf, in the measurement frame) at the commands.

@@ -75,11 +75,8 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
         &steps,
         nominal_q.as_deref(),
     ));
-    let taught = targets.iter().all(|t| t.start.is_some());
-    let redundant = !hold && id.model.dof() > 3;
-    if redundant && !taught && nominal_q.is_some() {
-        text.push_str("(no taught joint values: a robot with more joints than a point needs takes the posture its inverse finds, so the difference from the nominal model's commands includes posture; give every joint's value per target, and --hold-orientation)\n");
-    }
+    text.push_str(&posture_note(id, &targets, hold, nominal_q.is_some()));
+
     if let Some(out) = &args.out {
         let ends: Vec<String> = id.model.ends.iter().map(|e| e.name.clone()).collect();
         let csv = rig::report::program::program_csv(nominal, &couplings, &ends, &targets, &steps)?;
@@ -89,6 +86,33 @@ pub fn run(args: &CompensateArgs) -> Result<String> {
         text.push_str(&format!("wrote {}\n", out.display()));
     }
     Ok(text)
+}
+
+/// Without taught joint values (and no held orientation), that a robot with joints to spare
+/// takes the posture its inverse finds, so the difference from the nominal model's commands
+/// (when there are some) includes it; and, where the chain could hold the end's orientation,
+/// the flag that would.
+fn posture_note(
+    id: &Identification,
+    targets: &[ProgramTarget],
+    hold: bool,
+    compared: bool,
+) -> String {
+    let taught = targets.iter().all(|t| t.start.is_some());
+    let most = (targets.iter())
+        .map(|t| id.model.chain_joints(t.end))
+        .max()
+        .unwrap_or(0);
+    if hold || taught || most <= 3 || !compared {
+        return String::new();
+    }
+    format!(
+        "(no taught joint values: a robot with more joints than a point needs takes the posture its inverse finds, so the difference from the nominal model's commands includes posture; give every joint's value per target{})\n",
+        match most >= 6 {
+            true => ", and --hold-orientation",
+            false => "",
+        }
+    )
 }
 
 /// Where the targets' frame stands in the measurement frame: the base's pose (`base`, from

@@ -115,7 +115,7 @@ pub(super) fn validate_accuracy(
             ),
         ));
     }
-    let joints = chain_joints(&model, end);
+    let joints = model.chain_joints(end);
     if raw.hold_orientation == Some(true) && joints < 6 {
         return Err(keys.error(
             "accuracy.hold_orientation",
@@ -217,11 +217,6 @@ fn check_cycles(keys: &Keys, cycles: usize) -> Result<(), ScenarioError> {
             }
         ),
     ))
-}
-
-/// The joints on end `end`'s chain.
-fn chain_joints(model: &CpcModel, end: usize) -> usize {
-    std::iter::successors(model.ends[end].joint, |&k| model.joints[k].parent).count()
 }
 
 /// The key a pose's error names, the poses (named, in the base frame), the cycle's order, the
