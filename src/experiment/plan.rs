@@ -248,6 +248,19 @@ pub struct Command {
     pub waypoints: Vec<Vec<f64>>,
 }
 
+impl Command {
+    /// Sample `id` of `group` at `q`, reached through its waypoints under `approach` (one per
+    /// joint, [`waypoints`]).
+    pub fn approached(group: Group, id: u64, q: &[f64], approach: &[Approach]) -> Command {
+        Command {
+            group,
+            id,
+            q: q.to_vec(),
+            waypoints: waypoints(approach, q, id),
+        }
+    }
+}
+
 /// The waypoints before `q`, sample number `id` of its group, under `approach` (one per
 /// joint): none when every joint is direct, else one with every other joint at its value plus
 /// its [`Approach::waypoint_offset`], the direct ones at `q`.
@@ -288,12 +301,8 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut rng = random::rng(seed, random::stream::CONFIGURATIONS);
     let mut out = Vec::new();
     let m_count = plan.samples_per_joint;
-    let command = |group, i: usize, q: Vec<f64>| Command {
-        group,
-        id: i as u64,
-        waypoints: waypoints(&plan.approach, &q, i as u64),
-        q,
-    };
+    let command =
+        |group, i: usize, q: Vec<f64>| Command::approached(group, i as u64, &q, &plan.approach);
     for i in 0..plan.poses.unwrap_or(0) {
         let q: Vec<f64> = match &plan.drawn {
             Some(drawn) => drawn.poses[i].clone(),

@@ -399,12 +399,7 @@ pub fn program(
 /// The commands of `q` (one per target, in order) with their approach waypoints.
 fn commands(q: &[Vec<f64>], approach: &[Approach]) -> Vec<Command> {
     (q.iter().enumerate())
-        .map(|(k, q)| Command {
-            group: Group::Pose,
-            id: k as u64,
-            q: q.clone(),
-            waypoints: plan::waypoints(approach, q, k as u64),
-        })
+        .map(|(k, q)| Command::approached(Group::Pose, k as u64, q, approach))
         .collect()
 }
 

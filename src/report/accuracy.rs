@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use super::ReportError;
 use super::plots::plot_categories_log;
 use super::summary::PointSummary;
+use super::summary::accuracy::AccuracySummary;
 use crate::experiment::runner::RunResult;
 use crate::experiment::scenario::ScenarioSet;
 use crate::score::accuracy::AccuracyScore;
@@ -16,6 +17,15 @@ use crate::score::accuracy::AccuracyScore;
 pub const ACCURACY_CSV: &str = "accuracy.csv";
 /// The report's plot of each model's AP per pose.
 pub const ACCURACY_SVG: &str = "accuracy.svg";
+
+/// Every model's figures at sweep point `point`: the nominal's, then each method's that ran the
+/// test (none without a test).
+fn models(point: &PointSummary) -> impl Iterator<Item = (&str, &AccuracySummary)> {
+    let nominal = (point.accuracy.iter()).map(|a| ("nominal", &a.nominal));
+    let methods =
+        (point.methods.iter()).filter_map(|m| m.accuracy.as_ref().map(|a| (m.method.as_str(), a)));
+    nominal.chain(methods)
+}
 
 /// The printed section of a sweep point's accuracy tests (empty without a test).
 pub fn table(point: &PointSummary) -> String {
@@ -34,10 +44,7 @@ pub fn table(point: &PointSummary) -> String {
         "model", "ok", "AP", "RP", "AD", "RD", "RP deg", "lost"
     );
     let cell = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
-    let rows = std::iter::once(("nominal", &accuracy.nominal)).chain(
-        (point.methods.iter()).filter_map(|m| m.accuracy.as_ref().map(|a| (m.method.as_str(), a))),
-    );
-    for (name, a) in rows {
+    for (name, a) in models(point) {
         let per_pose: Vec<String> = a.poses.iter().map(|p| cell(p.ap_mm)).collect();
         let tried = a.trials_ok + a.failures.iter().map(|f| f.1).sum::<usize>();
         let _ = writeln!(
@@ -108,10 +115,7 @@ pub fn plot(scenario: &str, point: &PointSummary) -> Result<String, ReportError>
     let Some(accuracy) = &point.accuracy else {
         return Ok(String::new());
     };
-    let rows = std::iter::once(("nominal", &accuracy.nominal)).chain(
-        (point.methods.iter()).filter_map(|m| m.accuracy.as_ref().map(|a| (m.method.as_str(), a))),
-    );
-    let series: Vec<(String, Vec<(f64, f64)>)> = rows
+    let series: Vec<(String, Vec<(f64, f64)>)> = models(point)
         .map(|(name, a)| {
             let points = (a.poses.iter().enumerate())
                 .filter_map(|(k, p)| Some(((k + 1) as f64, p.ap_mm?)))

@@ -2,30 +2,22 @@
 //! program for a file of target points ([`rig::experiment::program`]), printed and, with
 //! `--out`, written.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use nalgebra::Isometry3;
 
 use crate::args::{ApproachArg, CompensateArgs, FrameArg};
 use rig::experiment::plan::Approach;
 use rig::experiment::program::{self, ProgramTarget};
 use rig::identify::Identification;
-use rig::model::coupling::Couplings;
 use rig::model::cpc::CpcModel;
 use rig::model::robot::{Motion, Robot};
-use rig::report::output::{self, Destination, Outputs};
-use rig::report::predict::SavedModel;
+use rig::report::output::Outputs;
 
 pub fn run(args: &CompensateArgs) -> Result<String> {
-    if let Some(out) = &args.out {
-        // Nothing in the model's folder may be replaced (its URDFs are the deliverable).
-        let inputs = [args.targets.clone(), args.model.clone()];
-        output::check_destinations(&[Destination::File(out)], &inputs)?;
-    }
-    let saved = SavedModel::read(&args.model)?;
+    let (saved, couplings) =
+        crate::load::saved_model(&args.model, &args.targets, args.out.as_deref())?;
     let nominal = &saved.nominal;
     let model_json = args.model.join("model.json");
-    let couplings = Couplings::parse(&saved.couplings, nominal)
-        .with_context(|| format!("{}: the model's couplings", model_json.display()))?;
     let base = saved.measurement_from_base;
     let world_from_given = frame(args, base, &model_json)?;
     let id = &saved.identification;

@@ -175,3 +175,32 @@ pub fn couplings(texts: &[String], robot: &Robot) -> Result<rig::model::coupling
     rig::model::coupling::Couplings::parse(texts, robot)
         .map_err(|e| anyhow::anyhow!("--couple: {e}"))
 }
+
+/// The model folder `dir` (`rig identify --out`) for a command that reads `input` with it and
+/// writes `out`: the destination checked first (neither the input nor anything in the model's
+/// folder, whose URDFs are the deliverable, may be replaced), then the model read and its
+/// couplings parsed.
+pub fn saved_model(
+    dir: &Path,
+    input: &Path,
+    out: Option<&Path>,
+) -> Result<(
+    rig::report::predict::SavedModel,
+    rig::model::coupling::Couplings,
+)> {
+    use anyhow::Context as _;
+    use rig::report::output::{self, Destination};
+    if let Some(out) = out {
+        let inputs = [input.to_path_buf(), dir.to_path_buf()];
+        output::check_destinations(&[Destination::File(out)], &inputs)?;
+    }
+    let saved = rig::report::predict::SavedModel::read(dir)?;
+    let couplings = rig::model::coupling::Couplings::parse(&saved.couplings, &saved.nominal)
+        .with_context(|| {
+            format!(
+                "{}: the model's couplings",
+                dir.join("model.json").display()
+            )
+        })?;
+    Ok((saved, couplings))
+}

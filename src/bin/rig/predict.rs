@@ -2,29 +2,17 @@
 //! file's configurations, its prediction against the measured points printed and, with
 //! `--out`, written.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 
 use crate::args::PredictArgs;
 use rig::measure::measurement::{MeasurementSet, ReadOptions};
-use rig::model::coupling::Couplings;
-use rig::report::output::{self, Destination, Outputs};
-use rig::report::predict::SavedModel;
+use rig::report::output::Outputs;
 use rig::score;
 
 pub fn run(args: &PredictArgs) -> Result<String> {
-    if let Some(out) = &args.out {
-        // Nothing in the model's folder may be replaced (its URDFs are the deliverable).
-        let inputs = [args.data.clone(), args.model.clone()];
-        output::check_destinations(&[Destination::File(out)], &inputs)?;
-    }
-    let saved = SavedModel::read(&args.model)?;
+    let (saved, couplings) =
+        crate::load::saved_model(&args.model, &args.data, args.out.as_deref())?;
     let nominal = &saved.nominal;
-    let couplings = Couplings::parse(&saved.couplings, nominal).with_context(|| {
-        format!(
-            "{}: the model's couplings",
-            args.model.join("model.json").display()
-        )
-    })?;
     let options = ReadOptions {
         couplings,
         ..ReadOptions::default()

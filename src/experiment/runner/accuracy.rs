@@ -165,12 +165,7 @@ fn arrival_sides(s: &Scenario, test: &AccuracyTest, q: &[Vec<f64>]) -> Vec<Vec<A
 /// then every cycle's poses in order (sample number `cycle · poses + k`), each through the
 /// plan's approach waypoints.
 fn cycle(s: &Scenario, test: &AccuracyTest, q: &[Vec<f64>]) -> Vec<Command> {
-    let command = |id: u64, q: &[f64]| Command {
-        group: Group::Pose,
-        id,
-        q: q.to_vec(),
-        waypoints: plan::waypoints(&s.plan.approach, q, id),
-    };
+    let command = |id: u64, q: &[f64]| Command::approached(Group::Pose, id, q, &s.plan.approach);
     let n = test.order.len();
     let last = test.order[n - 1];
     let mut cmds = Vec::with_capacity(1 + test.cycles * n);

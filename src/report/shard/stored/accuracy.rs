@@ -16,14 +16,11 @@ pub(super) fn check_accuracy(
     s: &Scenario,
     stored: Option<&Result<AccuracyScore, String>>,
 ) -> Result<(), String> {
-    let score = match (&s.accuracy, stored) {
+    let (test, score) = match (&s.accuracy, stored) {
         (None, None) | (Some(_), Some(Err(_))) => return Ok(()),
         (None, Some(_)) => return Err("an accuracy test, and the scenario has none".into()),
         (Some(_), None) => return Err("no accuracy test, and the scenario has one".into()),
-        (Some(_), Some(Ok(score))) => score,
-    };
-    let Some(test) = &s.accuracy else {
-        return Ok(());
+        (Some(test), Some(Ok(score))) => (test, score),
     };
     let arrivals = test.cycles * test.order.len();
     if score.attained.len() > arrivals || score.attained.len() + score.views_lost != arrivals {
