@@ -20,6 +20,7 @@
 //! * [`seeds`]: per-trial seeds, the runner's random streams and the physics cache key.
 //! * [`shard`]: which trials shard K of N of a run takes (`rig scenario --shard`).
 
+pub mod configurations;
 pub mod design;
 pub mod expect;
 pub mod external;

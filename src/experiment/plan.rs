@@ -73,6 +73,35 @@ pub struct Plan {
     /// of drawing its own.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub drawn: Option<Drawn>,
+    /// `plan.kind = "list"`: the configurations a file lists, commanded in its order instead of
+    /// the joint-by-joint groups or poses (then the test configurations drawn, unless it lists
+    /// its own).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub list: Option<ListPlan>,
+}
+
+/// A list plan's configurations ([`crate::experiment::configurations`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ListPlan {
+    /// The file, as the scenario resolves it.
+    pub file: std::path::PathBuf,
+    /// Every configuration listed (calibration and test), in the file's order.
+    pub configurations: Vec<ListedCommand>,
+}
+
+/// One configuration of a list plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ListedCommand {
+    pub group: Group,
+    pub id: u64,
+    pub q: Vec<f64>,
+}
+
+impl ListPlan {
+    /// Whether the file lists test configurations (else the plan draws them).
+    pub fn lists_tests(&self) -> bool {
+        self.configurations.iter().any(|c| c.group == Group::Test)
+    }
 }
 
 /// What drawing a visible plan took.
@@ -172,7 +201,32 @@ impl Plan {
             held: Vec::new(),
             visible: Vec::new(),
             drawn: None,
+            list: None,
         }
+    }
+
+    /// The lowest and highest value movable joint `m` may be commanded to: over its range, its
+    /// test range and its home, or over a list plan's values, its home and (when the plan draws
+    /// its tests) its test range.
+    pub fn commanded_span(&self, m: usize) -> (f64, f64) {
+        let mut values = vec![self.home[m]];
+        match &self.list {
+            Some(list) => {
+                values.extend(list.configurations.iter().map(|c| c.q[m]));
+                if !list.lists_tests() {
+                    values.extend([self.test_ranges[m].lower, self.test_ranges[m].upper]);
+                }
+            }
+            None => values.extend([
+                self.ranges[m].lower,
+                self.ranges[m].upper,
+                self.test_ranges[m].lower,
+                self.test_ranges[m].upper,
+            ]),
+        }
+        let lowest = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let highest = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lowest, highest)
     }
 
     /// Whether movable joint `m` is held (see [`Plan::held`]).
@@ -295,8 +349,9 @@ pub fn approach_ranges(robot: &Robot, approach: &[Approach]) -> Vec<JointRange> 
 }
 
 /// The commanded configurations of `plan` for `robot`, in the order the robot visits them:
-/// every joint's calibration sweep, base first, then the test configurations. Random values
-/// come from `seed`'s configuration stream.
+/// every joint's calibration sweep, base first (or a poses plan's configurations, or a list
+/// plan's in its file's order), then the test configurations (unless the list gives them).
+/// Random values come from `seed`'s configuration stream.
 pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
     let mut rng = random::rng(seed, random::stream::CONFIGURATIONS);
     let mut out = Vec::new();
@@ -312,7 +367,16 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         };
         out.push(command(Group::Pose, i, q));
     }
-    for k in (0..robot.dof()).filter(|&k| plan.poses.is_none() && !plan.is_held(k)) {
+    if let Some(list) = &plan.list {
+        for c in &list.configurations {
+            out.push(Command::approached(c.group, c.id, &c.q, &plan.approach));
+        }
+        if list.lists_tests() {
+            return out;
+        }
+    }
+    let sweeps = plan.poses.is_none() && plan.list.is_none();
+    for k in (0..robot.dof()).filter(|&k| sweeps && !plan.is_held(k)) {
         let JointRange {
             lower: lo,
             upper: hi,

@@ -12,12 +12,12 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::check;
+use crate::experiment::configurations::JointColumns;
 use crate::experiment::plan::{self, Approach, Command};
 use crate::identify::Identification;
 use crate::identify::compensated::CompensatedInverseError;
 use crate::input::{InputError, Kind};
 use crate::measure::measurement::Group;
-use crate::measure::measurement::units::unit_of;
 use crate::model::coupling::Couplings;
 use crate::model::cpc::CpcModel;
 use crate::model::inverse::{InverseError, PointTarget, inverse};
@@ -145,22 +145,21 @@ struct Header {
     scale: f64,
     unit: &'static str,
     target: Option<usize>,
-    joints: Option<Vec<(usize, f64)>>,
+    joints: Option<JointColumns>,
 }
 
 impl Header {
     fn of(header: &csv::StringRecord, model: &CpcModel, robot: &Robot) -> Result<Header, String> {
         let (xyz, scale, unit) = coordinate_columns(header)?;
         let target = header.iter().position(|h| h == "target");
-        let joints = joint_columns(header, robot)?;
+        let joints = JointColumns::of(header, robot)?;
         let mut known: Vec<usize> = xyz.to_vec();
         known.extend(target);
-        known.extend(joints.iter().flatten().map(|(c, _)| *c));
         for (c, h) in header.iter().enumerate() {
             if header.iter().filter(|o| *o == h).count() > 1 {
                 return Err(format!("column '{}' is given twice", check::escape(h)));
             }
-            if !known.contains(&c) {
+            if !known.contains(&c) && !joints.as_ref().is_some_and(|j| j.has(c)) {
                 return Err(format!(
                     "column '{}' is not one of a targets file (x{unit}, y{unit}, z{unit}, target, and every joint's value, as {})",
                     check::escape(h),
@@ -219,7 +218,7 @@ impl Header {
         }
         let start = match &self.joints {
             None => None,
-            Some(columns) => Some(start_of(record, columns, robot, couplings)?),
+            Some(columns) => Some(columns.configuration(record, robot, couplings)?),
         };
         Ok(ProgramTarget {
             end,
@@ -229,77 +228,6 @@ impl Header {
             line,
         })
     }
-}
-
-/// Every movable joint's column and its factor to SI, when the header names the joints (all of
-/// them, or none).
-fn joint_columns(
-    header: &csv::StringRecord,
-    robot: &Robot,
-) -> Result<Option<Vec<(usize, f64)>>, String> {
-    let mut found: Vec<Option<(usize, f64)>> = vec![None; robot.dof()];
-    for (c, h) in header.iter().enumerate() {
-        let (name, to_si) = match unit_of(h, robot)? {
-            Some(unit) => (unit.column, unit.to_si),
-            None => (h.to_string(), 1.0),
-        };
-        if let Some(m) = robot.movable_index_by_name(&name) {
-            if found[m].is_some() {
-                return Err(format!("joint '{name}' has two columns"));
-            }
-            found[m] = Some((c, to_si));
-        }
-    }
-    if found.iter().all(Option::is_none) {
-        return Ok(None);
-    }
-    let missing: Vec<&str> = (found.iter().enumerate())
-        .filter(|(_, f)| f.is_none())
-        .map(|(m, _)| robot.movable(m).name.as_str())
-        .collect();
-    if !missing.is_empty() {
-        return Err(format!(
-            "the header gives some joints' values but not {}: give every joint's (the configuration taught for each target) or none",
-            missing.join(", ")
-        ));
-    }
-    Ok(Some(found.into_iter().flatten().collect()))
-}
-
-/// A row's joint values (the controller's, at `columns`) as URDF values, within each joint's
-/// limits.
-fn start_of(
-    record: &csv::StringRecord,
-    columns: &[(usize, f64)],
-    robot: &Robot,
-    couplings: &Couplings,
-) -> Result<Vec<f64>, String> {
-    let mut file_q = Vec::with_capacity(columns.len());
-    for (m, &(c, to_si)) in columns.iter().enumerate() {
-        let name = &robot.movable(m).name;
-        let cell = record.get(c).unwrap_or_default();
-        let v = check::parse_f64(cell).map_err(|e| format!("{name}: {e}"))? * to_si;
-        file_q.push(v);
-    }
-    let q = couplings.urdf_from_file(&file_q);
-    for (m, v) in q.iter().enumerate() {
-        let r = robot.movable(m).range();
-        if !(r.lower..=r.upper).contains(v) {
-            let scale = robot.movable_motion(m).user_scale();
-            return Err(format!(
-                "joint '{}' at {} is outside its limits [{}, {}] ({})",
-                robot.movable(m).name,
-                check::show(v / scale),
-                check::show(r.lower / scale),
-                check::show(r.upper / scale),
-                match robot.movable_motion(m) {
-                    crate::model::robot::Motion::Rotary => "deg",
-                    crate::model::robot::Motion::Linear => "mm",
-                }
-            ));
-        }
-    }
-    Ok(q)
 }
 
 /// The columns of x, y and z, their unit (m per value) and its suffix: `_mm` or `_m`, all three

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use crate::experiment::plan::{Approach, Plan};
 use crate::experiment::scenario::Scenario;
+use crate::measure::measurement::Group;
 use crate::model::robot::JointRange;
 use crate::truth::nongeometric::{JointPhysics, LinkCompliance, NonGeometric};
 use crate::truth::perturb::PerturbationSpec;
@@ -114,6 +115,8 @@ struct PlanBits {
     held: Vec<usize>,
     /// A visible plan's drawn calibration and test configurations.
     drawn: Option<[Vec<Vec<Bits>>; 2]>,
+    /// A list plan's configurations.
+    list: Vec<(Group, u64, Vec<Bits>)>,
 }
 
 impl PhysicsIdentity {
@@ -179,6 +182,7 @@ impl PlanBits {
             held,
             visible: _,
             drawn,
+            list,
         } = p;
         let configuration_bits = |qs: &[Vec<f64>]| -> Vec<Vec<Bits>> {
             qs.iter()
@@ -202,6 +206,9 @@ impl PlanBits {
             held: held.clone(),
             drawn: (drawn.as_ref())
                 .map(|d| [configuration_bits(&d.poses), configuration_bits(&d.tests)]),
+            list: (list.iter().flat_map(|l| &l.configurations))
+                .map(|c| (c.group, c.id, c.q.iter().map(|&v| v.into()).collect()))
+                .collect(),
         }
     }
 }

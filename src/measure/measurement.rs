@@ -102,6 +102,15 @@ impl Group {
             Group::Pose => "pose".to_string(),
         }
     }
+
+    /// The group a measurement file names `name`: `test`, `pose` or a movable joint of `robot`.
+    pub fn parse(name: &str, robot: &Robot) -> Option<Group> {
+        match name {
+            "test" => Some(Group::Test),
+            "pose" => Some(Group::Pose),
+            _ => robot.movable_index_by_name(name).map(Group::Joint),
+        }
+    }
 }
 
 /// One measured calibration point.

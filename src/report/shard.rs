@@ -98,6 +98,9 @@ pub struct Manifest {
     /// The mesh files the robot's meshes were read from (absent when none were).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mesh_files: Vec<FileDigest>,
+    /// The files the scenario's list plans read (absent when none do).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plan_files: Vec<FileDigest>,
     /// K, from 0.
     pub shard: usize,
     /// N.
@@ -151,6 +154,9 @@ pub fn manifest(set: &ScenarioSet, shard: Shard) -> Result<Manifest, MergeError>
             .map(|f| digest(f))
             .collect::<Result<_, _>>()?,
         mesh_files: (set.points[0].mesh_files.iter())
+            .map(|f| digest(f))
+            .collect::<Result<_, _>>()?,
+        plan_files: (set.plan_files().iter())
             .map(|f| digest(f))
             .collect::<Result<_, _>>()?,
         shard: shard.index,
@@ -530,15 +536,26 @@ fn read_scenario(m: &Manifest, path: Option<&Path>) -> Result<ScenarioSet, Merge
         )));
     }
     let meshes = &set.points[0].mesh_files;
-    if meshes.len() != m.mesh_files.len() {
-        return Err(MergeError::Set(format!(
-            "{}: its robot's meshes are read from {} files, and when the shards ran from {}",
-            path.display(),
-            meshes.len(),
-            m.mesh_files.len()
-        )));
+    let plans = set.plan_files();
+    let read_from = [
+        ("its robot's meshes are read", meshes, &m.mesh_files),
+        ("its list plans are read", &plans, &m.plan_files),
+    ];
+    for (what, now, then) in read_from {
+        if now.len() != then.len() {
+            return Err(MergeError::Set(format!(
+                "{}: {what} from {} files, and when the shards ran from {}",
+                path.display(),
+                now.len(),
+                then.len()
+            )));
+        }
     }
-    for (file, was) in now.iter().zip(then).chain(meshes.iter().zip(&m.mesh_files)) {
+    let others = meshes
+        .iter()
+        .zip(&m.mesh_files)
+        .chain(plans.iter().zip(&m.plan_files));
+    for (file, was) in now.iter().zip(then).chain(others) {
         same_file(file, was)?;
     }
     Ok(set)

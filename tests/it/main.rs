@@ -25,6 +25,7 @@ mod held;
 mod identify;
 mod init;
 mod line_numbers;
+mod list_plan;
 mod meshes;
 mod nothing_lost;
 mod physics;

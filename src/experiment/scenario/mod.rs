@@ -31,6 +31,7 @@ pub(crate) mod error;
 mod expectations;
 mod instrument;
 mod keys;
+mod list;
 mod meshes;
 mod methods;
 mod nongeometric;
@@ -124,12 +125,24 @@ impl ScenarioSet {
     }
 
     /// Every file a run of the scenario reads: the scenario file, its robot URDF, the robot's
-    /// mesh files and the files its external identifiers name. A command's outputs must not
+    /// mesh files, the files its external identifiers name and its list plans' files. A command's outputs must not
     /// replace them.
     pub fn input_files(&self) -> Vec<PathBuf> {
         let mut files = vec![self.source.clone(), self.points[0].robot_path.clone()];
         files.extend(self.points[0].mesh_files.iter().cloned());
         files.extend(self.identifier_files());
+        files.extend(self.plan_files());
+        files
+    }
+
+    /// The files the scenario's list plans read, each once, in the order of the sweep points.
+    pub fn plan_files(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = Vec::new();
+        for f in self.points.iter().filter_map(|s| s.plan.list.as_ref()) {
+            if !files.contains(&f.file) {
+                files.push(f.file.clone());
+            }
+        }
         files
     }
 }
@@ -279,9 +292,9 @@ fn validate(
         &ends,
         physics.as_ref(),
         sight.as_ref(),
-        raw.seed,
+        (raw.seed, &couplings, &dir),
     )?;
-    check_methods_planned(&keys, &methods, &plan)?;
+    check_methods_planned(&keys, &methods, &plan, &robot)?;
     let accuracy = accuracy::validate_accuracy(
         &keys,
         raw.accuracy.as_ref(),
@@ -390,18 +403,40 @@ fn check_methods_planned(
     keys: &Keys,
     methods: &[MethodSpec],
     plan: &Plan,
+    robot: &Robot,
 ) -> Result<(), ScenarioError> {
     let not_refining = methods
         .iter()
         .find(|m| m.builtin().is_some_and(|b| !b.refines()));
-    match (plan.poses, not_refining) {
-        (Some(_), Some(m)) => Err(keys.error(
+    let Some(m) = not_refining else {
+        return Ok(());
+    };
+    let needs = "the refining methods, refined and compensated, identify from any configurations";
+    if plan.poses.is_some() {
+        return Err(keys.error(
             "methods",
             format!(
-                "method '{}' needs every joint's own calibration group, which plan.kind = \"poses\" does not measure (the refining methods, refined and compensated, identify from any configurations)",
+                "method '{}' needs every joint's own calibration group, which plan.kind = \"poses\" does not measure ({needs})",
                 m.name()
             ),
-        )),
-        _ => Ok(()),
+        ));
     }
+    let Some(list) = &plan.list else {
+        return Ok(());
+    };
+    let calibrated = (0..plan.home.len()).filter(|&k| !plan.is_held(k));
+    for k in calibrated {
+        let group = crate::measure::measurement::Group::Joint(k);
+        if !list.configurations.iter().any(|c| c.group == group) {
+            return Err(keys.error(
+                "methods",
+                format!(
+                    "method '{}' needs every joint's own calibration group, and the list plan's file lists none for joint '{}' (a group column naming the joint: {needs})",
+                    m.name(),
+                    robot.movable(k).name
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -5,17 +5,22 @@
 
 use super::error::ScenarioError;
 use super::keys::Keys;
-use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
+use std::path::Path;
+
+use super::list;
+use super::raw::{ApproachName, Choice, PlanKind, RawJointPlan, RawPlan, RawRange};
 use super::visible;
 use crate::check::{self, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
 use crate::experiment::visible::Sight;
+use crate::model::coupling::Couplings;
 use crate::model::robot::{JointRange, LinkIndex, Motion, Robot};
 use crate::truth::nongeometric::NonGeometric;
 
 /// `[plan]`: the counts, the ranges and homes of every joint, the test ranges, the approach;
 /// the joints that move none of `ends` held (at their home or `hold_deg`/`hold_mm`); with
-/// `sight` (the scenario's instrument), the visible ranges and the visible draw from `seed`.
+/// `sight` (the scenario's instrument), the visible ranges and the visible draw from `seed`; a
+/// list plan's file read from `dir` through `couplings`.
 pub(super) fn validate_plan(
     keys: &Keys,
     p: &RawPlan,
@@ -23,17 +28,19 @@ pub(super) fn validate_plan(
     ends: &[LinkIndex],
     physics: Option<&NonGeometric>,
     sight: Option<&Sight>,
-    seed: u64,
+    (seed, couplings, dir): (u64, &Couplings, &Path),
 ) -> Result<Plan, ScenarioError> {
     plan::check_samples_per_joint(p.samples_per_joint)
         .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
-    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&p.test_configurations) {
+    let test_configurations = p
+        .test_configurations
+        .unwrap_or(plan::DEFAULT_TEST_CONFIGURATIONS);
+    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&test_configurations) {
         return Err(keys.error(
             "plan.test_configurations",
             format!(
-                "must be from 1 to {} (got {})",
+                "must be from 1 to {} (got {test_configurations})",
                 check::MAX_TEST_CONFIGURATIONS,
-                p.test_configurations
             ),
         ));
     }
@@ -58,18 +65,37 @@ pub(super) fn validate_plan(
             ));
         }
     };
+    let poses = plan_poses(keys, p, robot.dof() - held.len(), !held.is_empty())?;
+    let list = match p.kind {
+        Choice::Known(PlanKind::List) => {
+            let list = list::list_plan(keys, p, (robot, couplings), (&held, &home), dir)?;
+            Some(list)
+        }
+        _ if p.file.is_some() => {
+            return Err(keys.error(
+                "plan.file",
+                "is for plan.kind = \"list\" (this plan draws its own configurations)".into(),
+            ));
+        }
+        _ => None,
+    };
+    let test_configurations = match &list {
+        Some(l) => list::test_count(keys, p, l, test_configurations)?,
+        None => test_configurations,
+    };
     let mut plan = Plan {
         samples_per_joint: p.samples_per_joint,
-        test_configurations: p.test_configurations,
+        test_configurations,
         ranges,
         test_ranges,
         home,
         move_earlier_joints: p.move_earlier_joints,
         approach: Vec::new(),
-        poses: plan_poses(keys, p, robot.dof() - held.len(), !held.is_empty())?,
+        poses,
         held,
         visible: Vec::new(),
         drawn: None,
+        list,
     };
     let visible_joints = visible::visible_joints(keys, p, robot, &plan)?;
     if let Some(sight) = sight {
@@ -138,10 +164,11 @@ fn plan_poses(
     let kind = p.kind.known(|other| {
         keys.error(
             "plan.kind",
-            format!("must be \"joints\" or \"poses\" (got \"{other}\")"),
+            format!("must be \"joints\", \"poses\" or \"list\" (got \"{other}\")"),
         )
     })?;
     match kind {
+        PlanKind::List => Ok(None),
         PlanKind::Joints => match p.poses {
             None => Ok(None),
             Some(_) => Err(keys.error(
@@ -292,14 +319,7 @@ impl Reach<'_> {
         let (plan, m, pre_travel) = (self.plan, self.m, self.pre_travel);
         let joint = self.robot.movable(m);
         let limits = joint.range();
-        let lowest = plan.ranges[m]
-            .lower
-            .min(plan.test_ranges[m].lower)
-            .min(plan.home[m]);
-        let highest = plan.ranges[m]
-            .upper
-            .max(plan.test_ranges[m].upper)
-            .max(plan.home[m]);
+        let (lowest, highest) = plan.commanded_span(m);
         let (side, which, value, sign, reached, limit, end) = if below {
             let v = lowest;
             let reached = v - pre_travel;

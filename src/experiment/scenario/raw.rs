@@ -347,8 +347,9 @@ pub(super) struct RawJointPlan {
 pub(super) struct RawPlan {
     pub(super) kind: Choice<PlanKind>,
     pub(super) poses: Option<usize>,
+    pub(super) file: Option<String>,
     pub(super) samples_per_joint: usize,
-    pub(super) test_configurations: usize,
+    pub(super) test_configurations: Option<usize>,
     pub(super) range: Option<Choice<RangeName>>,
     pub(super) range_fraction: f64,
     pub(super) test_range_fraction: Option<f64>,
@@ -364,8 +365,9 @@ impl Default for RawPlan {
         RawPlan {
             kind: Choice::Known(PlanKind::Joints),
             poses: None,
+            file: None,
             samples_per_joint: plan::DEFAULT_SAMPLES_PER_JOINT,
-            test_configurations: plan::DEFAULT_TEST_CONFIGURATIONS,
+            test_configurations: None,
             range: None,
             range_fraction: plan::DEFAULT_RANGE_FRACTION,
             test_range_fraction: None,
@@ -462,6 +464,8 @@ pub(super) enum PlanKind {
     Joints,
     /// Random configurations, every joint at once.
     Poses,
+    /// The configurations a file lists.
+    List,
 }
 
 /// `plan.range` and `plan.joints.NAME.range`.

@@ -328,21 +328,12 @@ impl Row<'_> {
         let robot = self.reader.robot;
         let columns = self.reader.columns;
         let group_text = columns.group.map_or("pose", |c| self.field(c));
-        let group = if group_text == "test" {
-            Group::Test
-        } else if group_text == "pose" {
-            Group::Pose
-        } else {
-            match robot.movable_index_by_name(group_text) {
-                Some(m) => Group::Joint(m),
-                None => {
-                    return Err(self.err(format!(
-                        "group '{group_text}' is neither 'test', 'pose' nor a movable joint of '{}' ({})",
-                        robot.name(),
-                        self.reader.joint_names.join(", ")
-                    )));
-                }
-            }
+        let Some(group) = Group::parse(group_text, robot) else {
+            return Err(self.err(format!(
+                "group '{group_text}' is neither 'test', 'pose' nor a movable joint of '{}' ({})",
+                robot.name(),
+                self.reader.joint_names.join(", ")
+            )));
         };
         let id = match columns.sample {
             None => self.ordinal,
