@@ -5,10 +5,10 @@
 //! Every movable joint has one column, in the controller's values as a measurement file names
 //! them (`NAME`, SI; `NAME_deg`, `NAME_rad`, `NAME_mm`, `NAME_m`), through the scenario's
 //! couplings; each value is within the joint's limits. Optional columns: `group` (a movable
-//! joint's name, `pose` or `test`; `pose` when absent), `id` (the sample number within its
-//! group; by default the rows of the group so far), and the columns of the program `rig design`
-//! writes (`step`, and `kind`: `measure`, or `waypoint` for a row that only passes through,
-//! which is skipped: a plan's waypoints come from its approach). `#` starts a comment line.
+//! joint's name, `pose` or `test`; `pose` when absent), `sample` (the sample number within its
+//! group; by default the rows of the group so far), and `kind`, the column of the program
+//! `rig design` writes (`sample`, or `waypoint` for a row the robot only passes through, which
+//! is skipped: a plan's waypoints come from its approach). `#` starts a comment line.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -134,10 +134,10 @@ impl JointColumns {
 }
 
 /// The optional columns of a configuration file.
-const OTHER_COLUMNS: [&str; 4] = ["group", "id", "step", "kind"];
+const OTHER_COLUMNS: [&str; 3] = ["group", "sample", "kind"];
 
 /// The configurations `path` lists (see the module docs), in its order, for `robot` whose
-/// controller's values pass through `couplings`; every row checked, (group, id) pairs once.
+/// controller's values pass through `couplings`; every row checked, (group, sample) pairs once.
 pub fn read(
     path: &Path,
     robot: &Robot,
@@ -182,7 +182,7 @@ pub fn read(
     Ok(out)
 }
 
-/// The rows read so far: each group's count, and the line of each (group, id).
+/// The rows read so far: each group's count, and the line of each (group, sample).
 #[derive(Default)]
 struct Seen {
     per_group: HashMap<Group, u64>,
@@ -193,8 +193,7 @@ struct Seen {
 struct Header {
     joints: JointColumns,
     group: Option<usize>,
-    id: Option<usize>,
-    step: Option<usize>,
+    sample: Option<usize>,
     kind: Option<usize>,
 }
 
@@ -213,7 +212,7 @@ impl Header {
             }
             if !joints.has(c) && !OTHER_COLUMNS.contains(&h) {
                 return Err(format!(
-                    "column '{}' is not one of a configuration file (every joint's value, as {}; group, id, step, kind)",
+                    "column '{}' is not one of a configuration file (every joint's value, as {}; group, sample, kind)",
                     check::escape(h),
                     robot.movable_names().join(", ")
                 ));
@@ -222,8 +221,7 @@ impl Header {
         Ok(Header {
             joints,
             group: at("group"),
-            id: at("id"),
-            step: at("step"),
+            sample: at("sample"),
             kind: at("kind"),
         })
     }
@@ -239,11 +237,11 @@ impl Header {
     ) -> Option<Result<Listed, String>> {
         let cell = |c: Option<usize>| c.map(|c| record.get(c).unwrap_or_default());
         match cell(self.kind) {
-            None | Some("measure") => {}
+            None | Some("sample") => {}
             Some("waypoint") => return None,
             Some(other) => {
                 return Some(Err(format!(
-                    "kind '{}' is neither 'measure' nor 'waypoint'",
+                    "kind '{}' is neither 'sample' nor 'waypoint'",
                     check::escape(other)
                 )));
             }
@@ -260,10 +258,6 @@ impl Header {
         line: u64,
     ) -> Result<Listed, String> {
         let cell = |c: Option<usize>| c.map(|c| record.get(c).unwrap_or_default());
-        if let Some(step) = cell(self.step) {
-            step.parse::<u64>()
-                .map_err(|_| format!("step '{}' is not a whole number", check::escape(step)))?;
-        }
         let group = match cell(self.group) {
             None => Group::Pose,
             Some(name) => Group::parse(name, robot).ok_or_else(|| {
@@ -275,16 +269,16 @@ impl Header {
             })?,
         };
         let count = seen.per_group.entry(group).or_insert(0);
-        let id = match cell(self.id) {
+        let id = match cell(self.sample) {
             None => *count,
             Some(text) => text
                 .parse::<u64>()
-                .map_err(|_| format!("id '{}' is not a whole number", check::escape(text)))?,
+                .map_err(|_| format!("sample '{}' is not a whole number", check::escape(text)))?,
         };
         *count += 1;
         if let Some(twin) = seen.lines.insert((group, id), line) {
             return Err(format!(
-                "group '{}' id {id} is listed twice (line {twin} too)",
+                "group '{}' sample {id} is listed twice (line {twin} too)",
                 group.name(robot)
             ));
         }

@@ -31,6 +31,7 @@ pub mod render;
 pub mod runner;
 pub mod scenario;
 pub mod seeds;
+pub mod select;
 pub mod shard;
 pub mod synth;
 pub mod toml_text;

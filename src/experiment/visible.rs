@@ -160,6 +160,32 @@ impl Rejections {
 pub fn draw(sight: &Sight, plan: &Plan, poses: usize, seed: u64) -> Result<Drawn, VisibleError> {
     let mut rng = random::rng(seed, stream::VISIBLE_CONFIGURATIONS);
     let wanted = poses + plan.test_configurations;
+    let (mut kept, acceptance) = keep_measurable(Some(sight), wanted, &mut rng, |rng, k| {
+        let ranges = match k < poses {
+            true => &plan.ranges,
+            false => &plan.test_ranges,
+        };
+        (ranges.iter().enumerate())
+            .map(|(m, r)| plan.draw(rng, m, r))
+            .collect()
+    })?;
+    let tests = kept.split_off(poses);
+    Ok(Drawn {
+        poses: kept,
+        tests,
+        acceptance,
+    })
+}
+
+/// `wanted` configurations of `next(rng, number kept so far)`, each kept only where `sight`
+/// measures every target (every one without a sight), at most [`DRAWS_PER_CONFIGURATION`]
+/// draws for each kept.
+pub fn keep_measurable(
+    sight: Option<&Sight>,
+    wanted: usize,
+    rng: &mut random::Rng,
+    mut next: impl FnMut(&mut random::Rng, usize) -> Vec<f64>,
+) -> Result<(Vec<Vec<f64>>, Acceptance), VisibleError> {
     let cap = wanted * DRAWS_PER_CONFIGURATION;
     let mut rejected = Rejections::default();
     let mut drawn = 0;
@@ -170,31 +196,21 @@ pub fn draw(sight: &Sight, plan: &Plan, poses: usize, seed: u64) -> Result<Drawn
                 kept: kept.len(),
                 drawn,
                 wanted,
-                cause: rejected.commonest(sight.robot),
+                cause: sight.and_then(|s| rejected.commonest(s.robot)),
             });
         }
-        let ranges = match kept.len() < poses {
-            true => &plan.ranges,
-            false => &plan.test_ranges,
-        };
-        let q: Vec<f64> = (ranges.iter().enumerate())
-            .map(|(m, r)| plan.draw(&mut rng, m, r))
-            .collect();
+        let q = next(rng, kept.len());
         drawn += 1;
-        match sight.loss(&q) {
+        match sight.and_then(|s| s.loss(&q)) {
             None => kept.push(q),
             Some(why) => rejected.add(why),
         }
     }
-    let tests = kept.split_off(poses);
-    Ok(Drawn {
-        poses: kept,
-        tests,
-        acceptance: Acceptance {
-            accepted: wanted,
-            drawn,
-        },
-    })
+    let acceptance = Acceptance {
+        accepted: wanted,
+        drawn,
+    };
+    Ok((kept, acceptance))
 }
 
 /// The widest range of movable joint `m` about `plan.home[m]`, within `within`, over which

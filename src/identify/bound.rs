@@ -192,3 +192,97 @@ pub(crate) fn held_out_rms(
     }
     Ok(rms)
 }
+
+/// What choosing calibration rows needs of a set of candidate rows (docs/MATH.md §8): each
+/// calibration sample's whitened Jacobian block `Fᵢ` in coordinates `z` of the directions the
+/// candidates together determine (the local parameters are `P z`), so that a subset `S` of them
+/// has the information `Σ_{i∈S} FᵢᵀFᵢ`; and the matrices whose trace against its inverse gives
+/// the predicted mean squared held-out error and the parameters' total variance.
+#[derive(Debug, Clone)]
+pub struct DesignInformation {
+    /// Per calibration sample of the data that has a row, in order: its index in the data
+    /// and its block (3 rows per point × the determined directions).
+    pub blocks: Vec<(usize, DMatrix<f64>)>,
+    /// `Pᵀ (Σ GᵀG / n) P` over the evaluation configurations and every end: `tr(held_out ·
+    /// M⁻¹)` is the predicted mean squared held-out position error, m².
+    pub held_out: DMatrix<f64>,
+    /// `PᵀP`: `tr(parameters · M⁻¹)` is the sum of the local parameters' variances (m and rad).
+    pub parameters: DMatrix<f64>,
+}
+
+/// The [`DesignInformation`] of the calibration rows of `data` (the candidates, with
+/// covariances) for the model `truth`, evaluated over `evaluation` configurations. An error when
+/// the rows cannot be used, or an evaluation point moves along a direction no candidate
+/// determines (which no choice among them bounds). Held joints are no parameters of it.
+pub fn design_information(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    evaluation: &[Vec<f64>],
+) -> Result<DesignInformation, BoundError> {
+    if !data.has_covariance() {
+        return Err(BoundError::NoCovariance);
+    }
+    held::without_held(truth, robot, data, evaluation, plain_design_information)
+}
+
+/// [`design_information`] with every movable joint a parameter.
+fn plain_design_information(
+    truth: &CpcModel,
+    robot: &Robot,
+    data: &MeasurementSet,
+    evaluation: &[Vec<f64>],
+) -> Result<DesignInformation, BoundError> {
+    let layout = Layout::of(truth);
+    let rows = Rows::new(truth, robot, data)?;
+    let (info, _, _) = normal_equations(truth, &layout, &rows);
+    let tests = test_information(truth, &layout, evaluation)?;
+    let p = match determined::determined(&info, &parameter_names(truth, &layout)) {
+        Some(Determined::Part(subspace)) => {
+            // Refused as the bound refuses it: a test point along an undetermined direction.
+            identifiable_covariance(
+                truth,
+                &layout,
+                &info,
+                (&subspace, &subspace.basis),
+                (data, evaluation),
+            )?;
+            subspace.basis
+        }
+        Some(Determined::All { .. }) => DMatrix::identity(layout.len, layout.len),
+        None => {
+            rank_check(&info, truth, &layout)?;
+            return Err(BoundError::Singular);
+        }
+    };
+    let terms = JointTerms::of(truth);
+    let mut columns = vec![Vector3::zeros(); layout.len];
+    // Per sample: its index, and its points' whitened columns, point by point.
+    let mut blocks: Vec<(usize, Vec<Vector3<f64>>)> = Vec::new();
+    rows.for_each_at(
+        |_, s| truth.world_from_moved(&s.q),
+        |i, end, _, l_inv, moved| {
+            point_and_columns(truth, &layout, &terms, end, moved, &mut columns);
+            if blocks.last().is_none_or(|b| b.0 != i) {
+                blocks.push((i, Vec::new()));
+            }
+            if let Some(b) = blocks.last_mut() {
+                b.1.extend(columns.iter().map(|c| l_inv * c));
+            }
+        },
+    );
+    let n = layout.len;
+    let blocks = (blocks.into_iter())
+        .map(|(i, whitened)| {
+            let rows = 3 * whitened.len() / n;
+            let f = DMatrix::from_fn(rows, n, |r, c| whitened[(r / 3) * n + c][r % 3]);
+            (i, f * &p)
+        })
+        .collect();
+    let count = (evaluation.len() * truth.ends.len()).max(1) as f64;
+    Ok(DesignInformation {
+        blocks,
+        held_out: p.transpose() * tests * &p / count,
+        parameters: p.transpose() * &p,
+    })
+}

@@ -15,7 +15,7 @@ use super::summary::Summary;
 use super::tables::shown_unit;
 use super::{ReportError, format_err, opt_4};
 use crate::experiment::design::{Design, Prediction, QuantityBound, Recommendation};
-use crate::experiment::plan::Approach;
+use crate::experiment::plan::{Approach, Command};
 use crate::experiment::scenario::{Scenario, ScenarioSet};
 use crate::score::quantity_unit;
 
@@ -341,26 +341,32 @@ pub fn plan_toml(r: &Recommendation) -> Result<String, ReportError> {
     ))
 }
 
-/// The recommended plan as the joint configurations a robot can command, in order: a row per
-/// configuration (group, sample, then every movable joint in URDF units, then its `kind`):
-/// `sample` where the robot is measured, `waypoint` where it only passes through on its way to
-/// the sample of the same group and number (a unidirectional approach).
+/// The recommended plan as the joint configurations a robot can command ([`program_csv`]).
 pub fn plan_csv(s: &Scenario, r: &Recommendation) -> Result<Vec<u8>, ReportError> {
-    let e = format_err("plan.csv");
     let mut plan_s = s.clone();
     plan_s.plan = r.plan.clone();
-    let cmds = crate::experiment::runner::commands(&plan_s);
+    program_csv(s, &crate::experiment::runner::commands(&plan_s))
+}
+
+/// A plan's commands `cmds` as the joint configurations a robot can command, in order: a row
+/// per configuration (group, sample, then every movable joint in the controller's values
+/// through `s`'s couplings, SI, then its `kind`): `sample` where the robot is measured,
+/// `waypoint` where it only passes through on its way to the sample of the same group and
+/// number (a unidirectional approach). A list plan reads it back
+/// ([`crate::experiment::configurations`]).
+pub fn program_csv(s: &Scenario, cmds: &[Command]) -> Result<Vec<u8>, ReportError> {
+    let e = format_err("plan.csv");
     let mut csv = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["group".to_string(), "sample".to_string()];
     header.extend(s.robot.movable_names().iter().map(|n| n.to_string()));
     header.push("kind".to_string());
     csv.write_record(&header).map_err(|x| e(&x))?;
-    for c in &cmds {
+    for c in cmds {
         let group = c.group.name(&s.robot);
         let waypoints = c.waypoints.iter().map(|w| (w, "waypoint"));
         for (q, kind) in waypoints.chain(std::iter::once((&c.q, "sample"))) {
             let mut row = vec![group.clone(), c.id.to_string()];
-            row.extend(q.iter().map(|v| v.to_string()));
+            row.extend(s.couplings.file_from_urdf(q).iter().map(|v| v.to_string()));
             row.push(kind.to_string());
             csv.write_record(&row).map_err(|x| e(&x))?;
         }

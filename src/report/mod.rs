@@ -38,6 +38,7 @@ pub mod plots;
 pub mod predict;
 pub mod program;
 pub mod residuals;
+pub mod select;
 pub mod shard;
 pub mod sim;
 pub mod summary;

@@ -21,6 +21,15 @@ pub mod stream {
     /// The configurations a visibility-aware plan draws (`crate::experiment::visible`), kept
     /// apart from [`CONFIGURATIONS`] so that a joint plan's other draws stay what they were.
     pub const VISIBLE_CONFIGURATIONS: u64 = 4;
+    /// The candidates `rig design --select` draws (`crate::experiment::select`).
+    pub const DESIGN_CANDIDATES: u64 = 6;
+    /// The configurations a selection minimises the predicted held-out error over.
+    pub const DESIGN_EVALUATION: u64 = 7;
+    /// The configurations a selection's predicted error is checked on, drawn apart from those
+    /// it was chosen for.
+    pub const DESIGN_CHECK: u64 = 8;
+    /// The random choices a selection is compared with.
+    pub const DESIGN_RANDOM: u64 = 9;
 }
 
 /// A generator for `seed` and the purpose `stream`.

@@ -18,11 +18,11 @@ fn shipped_text(name: &str, edits: &[(&str, &str)]) -> String {
 }
 
 /// A configuration file of `set`'s plan, SI values (exact in decimal), `with_tests` or without
-/// the test rows; `group` and `id` columns.
+/// the test rows; `group` and `sample` columns.
 fn configuration_file(set: &ScenarioSet, with_tests: bool) -> String {
     let s = &set.points[0];
     let robot = &s.robot;
-    let mut text = String::from("group,id");
+    let mut text = String::from("group,sample");
     for m in 0..robot.dof() {
         let unit = match robot.movable_motion(m) {
             rig::model::robot::Motion::Rotary => "rad",
@@ -133,11 +133,11 @@ fn a_list_plans_faults_are_refused_naming_the_file_the_line_and_the_joint() {
             ],
         ),
         (
-            format!("{HEADER},id\npose,0,0,0,0,0,0,3\npose,0,0,1,0,0,0,3\n"),
+            format!("{HEADER},sample\npose,0,0,0,0,0,0,3\npose,0,0,1,0,0,0,3\n"),
             refined,
             vec![
                 "list.csv line 3",
-                "group 'pose' id 3 is listed twice (line 2 too)",
+                "group 'pose' sample 3 is listed twice (line 2 too)",
             ],
         ),
         (
@@ -178,7 +178,7 @@ fn a_list_plans_faults_are_refused_naming_the_file_the_line_and_the_joint() {
         (
             format!("kind,{HEADER}\nhop,pose,0,0,0,0,0,0\n"),
             refined,
-            vec!["line 2", "kind 'hop' is neither 'measure' nor 'waypoint'"],
+            vec!["line 2", "kind 'hop' is neither 'sample' nor 'waypoint'"],
         ),
         (
             format!("{HEADER}\n"),
@@ -225,7 +225,7 @@ fn a_list_plans_faults_are_refused_naming_the_file_the_line_and_the_joint() {
 fn a_list_plan_runs_its_rows_in_order_with_the_approach_its_plan_gives() {
     // The program rig design writes: waypoint rows are skipped, the plan's approach makes its own.
     let csv = format!(
-        "step,kind,{HEADER}\n1,waypoint,pose,0,0,-1,0,0,0\n2,measure,pose,0,0,0,0,0,0\n3,measure,pose,10,-5,20,10,5,-5\n4,measure,test,-10,5,-20,-10,-5,5\n"
+        "kind,{HEADER}\nwaypoint,pose,0,0,-1,0,0,0\nsample,pose,0,0,0,0,0,0\nsample,pose,10,-5,20,10,5,-5\nsample,test,-10,5,-20,-10,-5,5\n"
     );
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("program.csv");

@@ -165,13 +165,48 @@ pub struct DesignArgs {
     /// Target RMS held-out position error, mm: recommend the smallest plan that reaches it.
     #[arg(long, value_parser = number)]
     pub target_mm: Option<f64>,
-    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined);
-    /// needs --target-mm.
-    #[arg(long, requires = "target_mm", value_parser = count::<1, { check::MAX_TRIALS }>)]
+    /// Confirm the recommended plan by a Monte Carlo of this many trials (point and refined;
+    /// with --select, the selected plan by the scenario's refining methods); needs --target-mm
+    /// or --select.
+    #[arg(long, value_parser = count::<1, { check::MAX_TRIALS }>)]
     pub confirm: Option<usize>,
-    /// Output directory (default `results/<scenario name>_design/`).
+    /// Select this many calibration configurations among candidates, the plan a list of them
+    /// (docs/guide/design.md).
+    #[arg(long, value_parser = count::<1, { rig::experiment::select::candidates::MAX_CANDIDATES }>)]
+    pub select: Option<usize>,
+    /// What the selection minimises: the predicted held-out error, or the D- or A-optimal
+    /// criterion.
+    #[arg(long, value_enum, default_value = "heldout", requires = "select")]
+    pub criterion: CriterionArg,
+    /// Candidates: the configurations of this file (as a list plan's file).
+    #[arg(long, requires = "select", conflicts_with_all = ["candidates_random", "candidates_grid"])]
+    pub candidates: Option<PathBuf>,
+    /// Candidates: this many drawn uniformly within the plan's ranges, measurable by the
+    /// instrument (the default: 1000).
+    #[arg(long, requires = "select", conflicts_with = "candidates_grid", value_parser = count::<1, { rig::experiment::select::candidates::MAX_CANDIDATES }>)]
+    pub candidates_random: Option<usize>,
+    /// Candidates: a grid of this many values per calibrated joint over the plan's ranges.
+    #[arg(long, requires = "select", value_parser = count::<2, 100>)]
+    pub candidates_grid: Option<usize>,
+    /// Configurations the predicted held-out error is averaged over (and as many drawn apart
+    /// to check it on).
+    #[arg(long, requires = "select", default_value_t = 1000, value_parser = count::<1, 100_000>)]
+    pub evaluation: usize,
+    /// Output directory (default `results/<scenario name>_design/`, with --select
+    /// `results/<scenario name>_select/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// `rig design --criterion`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CriterionArg {
+    /// The predicted RMS held-out position error over the working space.
+    Heldout,
+    /// D-optimal: the determinant of the information.
+    D,
+    /// A-optimal: the sum of the parameters' variances.
+    A,
 }
 
 /// The starting physics parameter set of `rig sim`.

@@ -17,6 +17,7 @@ mod predict;
 mod progress;
 mod render;
 mod scenario;
+mod select;
 mod sim;
 mod synth;
 

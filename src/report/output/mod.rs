@@ -38,7 +38,7 @@ use crate::stop::{self, Held, Registration};
 /// The manifest file that marks a directory as a report of the rig.
 pub const MANIFEST: &str = "rig-report.json";
 /// The kinds of report the rig writes, as their manifests name them.
-pub const KINDS: [&str; 4] = ["scenario", "shard", "design", "render"];
+pub const KINDS: [&str; 5] = ["scenario", "shard", "design", "selection", "render"];
 
 /// Why an output could not be written.
 #[derive(Debug, thiserror::Error)]

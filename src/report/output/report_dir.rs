@@ -27,6 +27,11 @@ impl ReportDir {
     /// Starts a report of `kind` (e.g. `scenario`, `design`) for `dest`, after checking that
     /// `dest` may be replaced.
     pub fn create(dest: &Path, kind: &'static str) -> Result<ReportDir, OutputError> {
+        // A kind the rig would not recognise later could never be replaced (a defect).
+        assert!(
+            super::checks::is_kind(kind),
+            "report kind '{kind}' is not in KINDS"
+        );
         // `out/./` is `out` (a rename onto `out/.` would fail after all the work).
         let dest: PathBuf = dest.components().collect();
         check_report_destination(&dest, kind)?;

@@ -1,0 +1,106 @@
+//! `rig design --select N`: the selection of [`rig::experiment::select`], printed and written by
+//! [`rig::report::select`], and with `--confirm` a Monte Carlo of the selected plan.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+
+use crate::args::{CriterionArg, DesignArgs};
+use rig::check;
+use rig::experiment::runner::{self, RunOptions};
+use rig::experiment::scenario::ScenarioSet;
+use rig::experiment::select::candidates::Source;
+use rig::experiment::select::{Criterion, SelectSpec, Selection, select};
+use rig::report::output::{Destination, ReportDir};
+
+pub fn run(args: &DesignArgs, set: &ScenarioSet, start: Instant) -> Result<String> {
+    let s = &set.points[0];
+    let Some(n) = args.select else {
+        bail!("--select names the number of configurations");
+    };
+    if let Some(t) = args.target_mm
+        && !check::within(t, 1e-6, 1e6)
+    {
+        bail!(
+            "--target-mm must be a positive number of mm, at most 1e6 (got {})",
+            check::given(t)
+        );
+    }
+    let source = match (&args.candidates, args.candidates_grid) {
+        (Some(file), _) => Source::File(file.clone()),
+        (None, Some(per_joint)) => Source::Grid(per_joint),
+        (None, None) => Source::Random(args.candidates_random.unwrap_or(1000)),
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}_select", s.name)));
+    let mut inputs = set.input_files();
+    inputs.extend(args.candidates.iter().cloned());
+    let outputs = [Destination::Report {
+        dir: &dir,
+        kind: "selection",
+    }];
+    rig::report::output::check_destinations(&outputs, &inputs)?;
+    let report = ReportDir::create(&dir, "selection")?;
+    let spec = SelectSpec {
+        n,
+        criterion: match args.criterion {
+            CriterionArg::Heldout => Criterion::Heldout,
+            CriterionArg::D => Criterion::D,
+            CriterionArg::A => Criterion::A,
+        },
+        source,
+        evaluation: args.evaluation,
+        target_m: args.target_mm.map(|t| t * 1e-3),
+    };
+    let selection = select(s, &spec)?;
+    let mut text = rig::report::select::text(s, &selection);
+    if let Some(trials) = args.confirm {
+        text += &confirm(set, &selection, trials)?;
+    }
+    let files = rig::report::select::write(report, s, &selection)?;
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(text + &rig::report::design::written_line(&dir, &files, seconds))
+}
+
+/// A Monte Carlo of `trials` trials of the selected plan by the scenario's refining methods.
+fn confirm(set: &ScenarioSet, selection: &Selection, trials: usize) -> Result<String> {
+    let mut point = set.points[0].clone();
+    point.plan = selection.plan.clone();
+    point.trials = trials;
+    point
+        .methods
+        .retain(|m| m.builtin().is_none_or(|b| b.refines()));
+    if point.methods.is_empty() {
+        bail!(
+            "--confirm: the scenario runs no method that identifies from any configurations (refined, compensated)"
+        );
+    }
+    let mut confirm = set.clone();
+    confirm.sweep = None;
+    confirm.points = vec![point];
+    let options = RunOptions {
+        threads: None,
+        progress: &crate::progress::Bar::default(),
+        shard: None,
+    };
+    let result = runner::run(&confirm, options)?;
+    let summary = rig::report::summarize(&confirm, &result);
+    rig::report::check_successes(&summary)?;
+    let p = &summary.points[0];
+    let mut out = format!("\nMonte Carlo of the selected plan ({trials} trials):\n");
+    for m in &p.methods {
+        let rms = m.truth_position_mm.map(|f| f.rms);
+        let ratio = rms.zip(p.bound_rms_mm).map(|(r, b)| r / b);
+        out += &format!(
+            "  {:<11} RMS held-out error {} mm against the truth (bound {} mm, ratio {})\n",
+            m.method,
+            rms.map_or("none".into(), |v| format!("{v:.4}")),
+            p.bound_rms_mm.map_or("none".into(), |v| format!("{v:.4}")),
+            ratio.map_or("none".into(), |v| format!("{v:.3}")),
+        );
+    }
+    Ok(out)
+}
