@@ -15,6 +15,7 @@ use crate::identify::determined::{self, Determined};
 use crate::identify::held;
 use crate::identify::likelihood::{
     JointTerms, Layout, Rows, normal_equations, parameter_names, point_and_columns, rank_check,
+    sample_blocks,
 };
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
@@ -45,6 +46,9 @@ pub enum BoundError {
     /// The predicted error is not a finite number.
     #[error("the predicted error is not finite")]
     NotFinite,
+    /// The non-geometric terms named for the compensated method's bound cannot be used.
+    #[error("{0}")]
+    Terms(String),
 }
 
 /// The Cramér–Rao bound of a set of calibration rows for the true model `truth`: the predicted
@@ -128,7 +132,7 @@ pub(crate) fn identifiable_covariance(
 
 /// `Σ GᵀG` over `test_configs` and every end, `G` the end point's Jacobian in `layout`'s
 /// parameters: how the test points move with the parameters.
-fn test_information(
+pub(crate) fn test_information(
     truth: &CpcModel,
     layout: &Layout,
     test_configs: &[Vec<f64>],
@@ -256,29 +260,13 @@ fn plain_design_information(
         }
     };
     let terms = JointTerms::of(truth);
-    let mut columns = vec![Vector3::zeros(); layout.len];
-    // Per sample: its index, and its points' whitened columns, point by point.
-    let mut blocks: Vec<(usize, Vec<Vector3<f64>>)> = Vec::new();
-    rows.for_each_at(
+    let blocks = sample_blocks(
+        layout.len,
+        &rows,
         |_, s| truth.world_from_moved(&s.q),
-        |i, end, _, l_inv, moved| {
-            point_and_columns(truth, &layout, &terms, end, moved, &mut columns);
-            if blocks.last().is_none_or(|b| b.0 != i) {
-                blocks.push((i, Vec::new()));
-            }
-            if let Some(b) = blocks.last_mut() {
-                b.1.extend(columns.iter().map(|c| l_inv * c));
-            }
-        },
+        |_, end, moved, columns| point_and_columns(truth, &layout, &terms, end, moved, columns),
     );
-    let n = layout.len;
-    let blocks = (blocks.into_iter())
-        .map(|(i, whitened)| {
-            let rows = 3 * whitened.len() / n;
-            let f = DMatrix::from_fn(rows, n, |r, c| whitened[(r / 3) * n + c][r % 3]);
-            (i, f * &p)
-        })
-        .collect();
+    let blocks = (blocks.into_iter()).map(|(i, f)| (i, f * &p)).collect();
     let count = (evaluation.len() * truth.ends.len()).max(1) as f64;
     Ok(DesignInformation {
         blocks,

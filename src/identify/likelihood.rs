@@ -435,6 +435,36 @@ pub(crate) fn accumulate(
     (h, g, total)
 }
 
+/// Each calibration sample's whitened Jacobian block (3 rows per point × `n` columns) of any
+/// model of the rows with `n` parameters, with the sample's index; `frames` and `row` as
+/// [`accumulate`] takes them.
+pub(crate) fn sample_blocks(
+    n: usize,
+    rows: &Rows<'_>,
+    frames: impl FnMut(usize, &Sample) -> Vec<Isometry3<f64>>,
+    mut row: impl FnMut(usize, usize, &[Isometry3<f64>], &mut [Vector3<f64>]) -> Point3<f64>,
+) -> Vec<(usize, DMatrix<f64>)> {
+    let mut columns = vec![Vector3::zeros(); n];
+    // Per sample: its index, and its points' whitened columns, point by point.
+    let mut blocks: Vec<(usize, Vec<Vector3<f64>>)> = Vec::new();
+    rows.for_each_at(frames, |i, end, _, l_inv, moved| {
+        row(i, end, moved, &mut columns);
+        if blocks.last().is_none_or(|b| b.0 != i) {
+            blocks.push((i, Vec::new()));
+        }
+        if let Some(b) = blocks.last_mut() {
+            b.1.extend(columns.iter().map(|c| l_inv * c));
+        }
+    });
+    (blocks.into_iter())
+        .map(|(i, whitened)| {
+            let count = 3 * whitened.len() / n.max(1);
+            let f = DMatrix::from_fn(count, n, |r, c| whitened[(r / 3) * n + c][r % 3]);
+            (i, f)
+        })
+        .collect()
+}
+
 /// Names of the parameter columns of `layout` for `model`.
 pub(crate) fn parameter_names(model: &CpcModel, layout: &Layout) -> Vec<String> {
     let mut names = vec![String::new(); layout.len];

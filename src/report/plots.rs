@@ -239,6 +239,58 @@ pub fn plot_categories_log(
     names: &[String],
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<String, ReportError> {
+    let name_at = |x: &f64| {
+        let k = x.round();
+        let i = k as usize;
+        match (x - k).abs() < 1e-6 && i >= 1 && i <= names.len() {
+            true => names[i - 1].clone(),
+            false => String::new(),
+        }
+    };
+    let x_axis = XAxis {
+        range: (0.5, names.len() as f64 + 0.5),
+        labels: 4 * names.len() + 1,
+        format: &name_at,
+    };
+    plot_log_y(title, (x_label, y_label), &x_axis, series)
+}
+
+/// An SVG line plot of named series of (x, y) points on a logarithmic y axis (empty when there
+/// is no positive point to plot).
+pub fn plot_series_log_y(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<String, ReportError> {
+    let xs = || series.iter().flat_map(|s| &s.1).map(|p| p.0);
+    let (Some(x0), Some(x1)) = (xs().reduce(f64::min), xs().reduce(f64::max)) else {
+        return Ok(String::new());
+    };
+    let pad = 0.05 * (x1 - x0).max(1.0);
+    let format = |x: &f64| format!("{x}");
+    let x_axis = XAxis {
+        range: (x0 - pad, x1 + pad),
+        labels: 10,
+        format: &format,
+    };
+    plot_log_y(title, (x_label, y_label), &x_axis, series)
+}
+
+/// The x axis of a plot on a logarithmic y axis: its range, how many labels, and their text.
+struct XAxis<'a> {
+    range: (f64, f64),
+    labels: usize,
+    format: &'a dyn Fn(&f64) -> String,
+}
+
+/// The plot of [`plot_categories_log`] and [`plot_series_log_y`].
+fn plot_log_y(
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    x_axis: &XAxis,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<String, ReportError> {
     let ys = || {
         series
             .iter()
@@ -257,27 +309,21 @@ pub fn plot_categories_log(
     {
         let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(|x| e(&x))?;
-        let top = names.len() as f64 + 0.5;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
             // Room above the curves for the legend.
-            .build_cartesian_2d(0.5..top, (lo / 2.0..hi * 8.0).log_scale())
+            .build_cartesian_2d(
+                x_axis.range.0..x_axis.range.1,
+                (lo / 2.0..hi * 8.0).log_scale(),
+            )
             .map_err(|x| e(&x))?;
-        let name_at = |x: &f64| {
-            let k = x.round();
-            let i = k as usize;
-            match (x - k).abs() < 1e-6 && i >= 1 && i <= names.len() {
-                true => names[i - 1].clone(),
-                false => String::new(),
-            }
-        };
         chart
             .configure_mesh()
-            .x_labels(4 * names.len() + 1)
-            .x_label_formatter(&name_at)
+            .x_labels(x_axis.labels)
+            .x_label_formatter(x_axis.format)
             .x_desc(x_label)
             .y_desc(y_label)
             .draw()

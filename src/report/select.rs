@@ -10,7 +10,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use super::output::ReportDir;
-use super::plots::plot_series;
+use super::plots::plot_series_log_y;
 use super::{ReportError, format_err};
 use crate::experiment::plan::Approach;
 use crate::experiment::scenario::Scenario;
@@ -24,6 +24,8 @@ use crate::model::robot::Motion;
 struct Figures<'a> {
     scenario: &'a str,
     criterion: Criterion,
+    #[serde(skip_serializing_if = "<[String]>::is_empty")]
+    terms: &'a [String],
     n: usize,
     candidates: usize,
     candidates_considered: usize,
@@ -62,6 +64,13 @@ pub fn text(s: &Scenario, sel: &Selection) -> String {
         sel.exchanges,
         sel.choice_s
     );
+    if !sel.terms.is_empty() {
+        let _ = writeln!(
+            out,
+            "  for the compensated method, weighing its terms: {}",
+            sel.terms.join(", ")
+        );
+    }
     if c.considered > c.configurations.len() {
         let _ = writeln!(
             out,
@@ -146,6 +155,7 @@ pub fn write(
     let figures = Figures {
         scenario: &s.name,
         criterion: sel.criterion,
+        terms: &sel.terms,
         n: sel.chosen.len(),
         candidates: sel.candidates.configurations.len(),
         candidates_considered: sel.candidates.considered,
@@ -263,7 +273,7 @@ fn curve_plot(s: &Scenario, sel: &Selection) -> Result<String, ReportError> {
             finite(|k| k.random.largest_m),
         ),
     ];
-    plot_series(
+    plot_series_log_y(
         &format!(
             "{}: predicted RMS held-out error against configurations",
             s.name

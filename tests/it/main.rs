@@ -37,6 +37,7 @@ mod render;
 mod report;
 mod round_trip;
 mod scenario;
+mod select;
 mod shard;
 mod tracker_export;
 mod undetermined;

@@ -178,6 +178,19 @@ pub struct DesignArgs {
     /// criterion.
     #[arg(long, value_enum, default_value = "heldout", requires = "select")]
     pub criterion: CriterionArg,
+    /// The model the selection is for: the geometric (CPC) model, or the compensated method's
+    /// extended one.
+    #[arg(
+        long = "for",
+        value_enum,
+        default_value = "geometric",
+        requires = "select"
+    )]
+    pub for_model: ModelArg,
+    /// With --for compensated: only these terms, comma-separated (`tilt.stiffness`,
+    /// `tilt.backlash`); by default every term the method identifies from the candidates.
+    #[arg(long, requires = "select", value_delimiter = ',')]
+    pub identify: Vec<String>,
     /// Candidates: the configurations of this file (as a list plan's file).
     #[arg(long, requires = "select", conflicts_with_all = ["candidates_random", "candidates_grid"])]
     pub candidates: Option<PathBuf>,
@@ -196,6 +209,15 @@ pub struct DesignArgs {
     /// `results/<scenario name>_select/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// `rig design --for`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModelArg {
+    /// The CPC model of the point and refined methods.
+    Geometric,
+    /// The compensated method's model: the CPC model with servo stiffness and backlash.
+    Compensated,
 }
 
 /// `rig design --criterion`.

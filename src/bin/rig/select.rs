@@ -6,12 +6,13 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 
-use crate::args::{CriterionArg, DesignArgs};
+use crate::args::{CriterionArg, DesignArgs, ModelArg};
 use rig::check;
 use rig::experiment::runner::{self, RunOptions};
 use rig::experiment::scenario::ScenarioSet;
 use rig::experiment::select::candidates::Source;
-use rig::experiment::select::{Criterion, SelectSpec, Selection, select};
+use rig::experiment::select::{Criterion, ModelFor, SelectSpec, Selection, select};
+use rig::identify::compensated::NamedTerm;
 use rig::report::output::{Destination, ReportDir};
 
 pub fn run(args: &DesignArgs, set: &ScenarioSet, start: Instant) -> Result<String> {
@@ -51,6 +52,7 @@ pub fn run(args: &DesignArgs, set: &ScenarioSet, start: Instant) -> Result<Strin
             CriterionArg::D => Criterion::D,
             CriterionArg::A => Criterion::A,
         },
+        model: model_for(args, s)?,
         source,
         evaluation: args.evaluation,
         target_m: args.target_mm.map(|t| t * 1e-3),
@@ -63,6 +65,42 @@ pub fn run(args: &DesignArgs, set: &ScenarioSet, start: Instant) -> Result<Strin
     let files = rig::report::select::write(report, s, &selection)?;
     let seconds = start.elapsed().as_secs_f64();
     Ok(text + &rig::report::design::written_line(&dir, &files, seconds))
+}
+
+/// The model of `--for` and `--identify`, the named terms' joints of `s`'s robot.
+fn model_for(args: &DesignArgs, s: &rig::experiment::scenario::Scenario) -> Result<ModelFor> {
+    if args.for_model == ModelArg::Geometric {
+        if !args.identify.is_empty() {
+            bail!(
+                "--identify names terms of the compensated method's model: give --for compensated"
+            );
+        }
+        return Ok(ModelFor::Geometric);
+    }
+    if args.identify.is_empty() {
+        return Ok(ModelFor::Compensated { named: None });
+    }
+    let mut named = Vec::new();
+    for entry in &args.identify {
+        let (joint, quantity) = entry.rsplit_once('.').unwrap_or((entry.as_str(), ""));
+        let Some(m) = s.robot.movable_index_by_name(joint) else {
+            bail!(
+                "--identify '{}': '{}' is not a movable joint of the robot ({})",
+                check::escape(entry),
+                check::escape(joint),
+                s.robot.movable_names().join(", ")
+            );
+        };
+        named.push(match quantity {
+            "stiffness" => NamedTerm::Stiffness(m),
+            "backlash" => NamedTerm::Backlash(m),
+            _ => bail!(
+                "--identify '{}': give JOINT.stiffness or JOINT.backlash",
+                check::escape(entry)
+            ),
+        });
+    }
+    Ok(ModelFor::Compensated { named: Some(named) })
 }
 
 /// A Monte Carlo of `trials` trials of the selected plan by the scenario's refining methods.
@@ -93,12 +131,17 @@ fn confirm(set: &ScenarioSet, selection: &Selection, trials: usize) -> Result<St
     let mut out = format!("\nMonte Carlo of the selected plan ({trials} trials):\n");
     for m in &p.methods {
         let rms = m.truth_position_mm.map(|f| f.rms);
-        let ratio = rms.zip(p.bound_rms_mm).map(|(r, b)| r / b);
+        // The compensated method's bound is its extended model's.
+        let bound = match m.method.as_str() {
+            "compensated" => p.bound_compensated_rms_mm,
+            _ => p.bound_rms_mm,
+        };
+        let ratio = rms.zip(bound).map(|(r, b)| r / b);
         out += &format!(
             "  {:<11} RMS held-out error {} mm against the truth (bound {} mm, ratio {})\n",
             m.method,
             rms.map_or("none".into(), |v| format!("{v:.4}")),
-            p.bound_rms_mm.map_or("none".into(), |v| format!("{v:.4}")),
+            bound.map_or("none".into(), |v| format!("{v:.4}")),
             ratio.map_or("none".into(), |v| format!("{v:.3}")),
         );
     }

@@ -25,6 +25,7 @@ use crate::experiment::plan::{
 };
 use crate::experiment::scenario::{Measurement, Scenario};
 use crate::identify::bound::{BoundError, bound_rms, design_information};
+use crate::identify::compensated::{self, NamedTerm};
 use crate::measure::measurement::{Group, MeasurementSet};
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -35,6 +36,10 @@ use exchange::{ExchangeError, Objective};
 
 /// Random choices a selection is compared with.
 pub const RANDOM_DRAWS: usize = 20;
+
+/// The most times a choice for the compensated method is made again for the terms the method
+/// would identify on it.
+pub const TERM_ROUNDS: usize = 3;
 
 /// What a selection minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -58,11 +63,22 @@ impl Criterion {
     }
 }
 
+/// The model a selection is made for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelFor {
+    /// The CPC model (the point, refined methods).
+    Geometric,
+    /// The compensated method's extended model, with the terms it identifies from all the
+    /// candidates, or only those named.
+    Compensated { named: Option<Vec<NamedTerm>> },
+}
+
 /// What to select.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SelectSpec {
     pub n: usize,
     pub criterion: Criterion,
+    pub model: ModelFor,
     pub source: Source,
     /// Evaluation configurations (and as many to check on).
     pub evaluation: usize,
@@ -129,6 +145,8 @@ pub struct Recommended {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Selection {
     pub criterion: Criterion,
+    /// The compensated method's terms the choice weighed (empty for the geometric model).
+    pub terms: Vec<String>,
     pub candidates: Candidates,
     /// The directions of the model the candidates determine.
     pub directions: usize,
@@ -152,6 +170,8 @@ pub struct Selection {
 /// What every choice of one scenario shares.
 struct Context<'a> {
     s: &'a Scenario,
+    nominal: CpcModel,
+    compensated: bool,
     candidates: Vec<Vec<f64>>,
     /// Per block of the information: its candidate.
     of_block: Vec<usize>,
@@ -195,11 +215,19 @@ fn measured(s: &Scenario, robot: &Robot, qs: &[Vec<f64>]) -> MeasurementSet {
             .map(|p| s.world_from_root * p)
             .collect::<Vec<_>>()
     });
-    plan::measure(robot, &s.ends, &cmds, world_from_links, observer).data
+    let mut data = plan::measure(robot, &s.ends, &cmds, world_from_links, observer).data;
+    data.gravity_in_world = s.stated_gravity();
+    data
 }
 
 impl<'a> Context<'a> {
-    fn new(s: &'a Scenario, spec: &SelectSpec) -> Result<(Context<'a>, Candidates), SelectError> {
+    /// The context of `spec` for `s`, the candidates, and the compensated method's terms
+    /// weighed.
+    fn new(
+        s: &'a Scenario,
+        spec: &SelectSpec,
+        terms: Option<&[NamedTerm]>,
+    ) -> Result<(Context<'a>, Candidates, Vec<NamedTerm>), SelectError> {
         let found = candidates::candidates(s, &spec.source)?;
         let model = |robot: &Robot| {
             CpcModel::from_robot(robot, &s.world_from_root, &s.ends)
@@ -208,13 +236,24 @@ impl<'a> Context<'a> {
         let nominal = model(&s.robot)?;
         let evaluation = drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_EVALUATION);
         let data = measured(s, &s.robot, &found.configurations);
-        let info = design_information(&nominal, &s.robot, &data, &evaluation)?;
+        let (info, terms) = match &spec.model {
+            ModelFor::Geometric => (
+                design_information(&nominal, &s.robot, &data, &evaluation)?,
+                Vec::new(),
+            ),
+            ModelFor::Compensated { named } => {
+                let named = terms.or(named.as_deref());
+                compensated::design_information(&nominal, &s.robot, &data, &evaluation, named)?
+            }
+        };
         let (of_block, blocks) = (info.blocks.into_iter())
             .map(|(i, f)| (data.samples[i].id as usize, f))
             .unzip();
         let truth = perturb(&s.robot, &s.truth, s.seed);
         let context = Context {
             s,
+            nominal,
+            compensated: spec.model != ModelFor::Geometric,
             candidates: found.configurations.clone(),
             of_block,
             blocks,
@@ -226,7 +265,7 @@ impl<'a> Context<'a> {
             check: drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_CHECK),
             tests: test_configurations(&plan::commands(&s.robot, &s.plan, s.seed)),
         };
-        Ok((context, found))
+        Ok((context, found, terms))
     }
 
     fn directions(&self) -> usize {
@@ -250,7 +289,19 @@ impl<'a> Context<'a> {
     fn bound(&self, chosen: &[usize], at: &[Vec<f64>]) -> Result<f64, SelectError> {
         let qs: Vec<Vec<f64>> = chosen.iter().map(|&i| self.candidates[i].clone()).collect();
         let data = measured(self.s, &self.truth, &qs);
-        Ok(bound_rms(&self.truth_model, &self.s.robot, &data, at)?)
+        Ok(match self.compensated {
+            true => compensated::bound_rms(&self.truth_model, &self.s.robot, &data, at)?,
+            false => bound_rms(&self.truth_model, &self.s.robot, &data, at)?,
+        })
+    }
+
+    /// The terms the compensated method identifies from the candidates `chosen`, measured on
+    /// the nominal robot.
+    fn terms_on(&self, chosen: &[usize]) -> Result<Vec<NamedTerm>, SelectError> {
+        let qs: Vec<Vec<f64>> = chosen.iter().map(|&i| self.candidates[i].clone()).collect();
+        let data = measured(self.s, &self.s.robot, &qs);
+        let robot = &self.s.robot;
+        Ok(compensated::design_information(&self.nominal, robot, &data, &self.evaluation, None)?.1)
     }
 
     /// `RANDOM_DRAWS` random choices of `n` candidates, each judged over the check set.
@@ -288,8 +339,23 @@ impl<'a> Context<'a> {
 /// Selects `spec.n` configurations for scenario `s` (see the module docs).
 pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError> {
     let started = Instant::now();
-    let (context, found) = Context::new(s, spec)?;
-    let chosen = context.choose(spec.criterion, spec.n)?;
+    let (mut context, found, mut terms) = Context::new(s, spec, None)?;
+    let mut chosen = context.choose(spec.criterion, spec.n)?;
+    // The compensated method chooses its terms on the data it is given: where it would choose
+    // others on the configurations chosen than on all the candidates, the choice is made again
+    // for those.
+    let automatic = spec.model == (ModelFor::Compensated { named: None });
+    for _ in 0..TERM_ROUNDS {
+        if !automatic || !s.plan.held.is_empty() {
+            break;
+        }
+        let on_chosen = context.terms_on(&chosen.chosen)?;
+        if on_chosen == terms {
+            break;
+        }
+        (context, _, terms) = Context::new(s, spec, Some(&on_chosen))?;
+        chosen = context.choose(spec.criterion, spec.n)?;
+    }
     let choice_s = started.elapsed().as_secs_f64();
     let qs: Vec<Vec<f64>> = (chosen.chosen.iter())
         .map(|&i| context.candidates[i].clone())
@@ -309,6 +375,7 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
     let plan = list_plan(s, &context.candidates, &ordered, &context.tests);
     Ok(Selection {
         criterion: spec.criterion,
+        terms: terms.iter().map(|t| t.name(&s.robot)).collect(),
         candidates: found,
         directions: context.directions(),
         chosen: ordered,

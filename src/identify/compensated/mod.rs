@@ -39,6 +39,7 @@
 
 mod bound;
 mod describe;
+mod design;
 mod frames;
 mod friction;
 mod inverse;
@@ -53,6 +54,7 @@ mod terms;
 mod tests;
 
 pub use bound::{ExtendedBound, bound, bound_rms};
+pub use design::{NamedTerm, design_information};
 pub use inverse::CompensatedInverseError;
 pub use loads::default_bending_links;
 pub use terms::{

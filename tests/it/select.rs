@@ -1,0 +1,287 @@
+//! Measurement design by selection (`rig design --select`): the arm anchor against random
+//! choices and the figures the issue states for FIGAROH, the held-out criterion against the
+//! D-optimal one, the selected plan run as a list plan (its Monte Carlo against its bound, and
+//! against the random plan's), candidates from a grid and a file, and the refusals.
+
+use rig::experiment::plan::commands;
+use rig::experiment::scenario::{Scenario, ScenarioSet};
+use rig::experiment::select::candidates::Source;
+use rig::experiment::select::{Criterion, SelectSpec, Selection, select};
+
+use crate::common;
+
+fn arm() -> ScenarioSet {
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_design.toml")).unwrap();
+    common::scenario(&text, "scenarios/arm6_design.toml")
+}
+
+fn spec(n: usize, criterion: Criterion, source: Source) -> SelectSpec {
+    SelectSpec {
+        n,
+        criterion,
+        model: rig::experiment::select::ModelFor::Geometric,
+        source,
+        evaluation: 1000,
+        target_m: None,
+    }
+}
+
+fn selected(s: &Scenario, n: usize, criterion: Criterion) -> Selection {
+    select(s, &spec(n, criterion, Source::Random(1000))).unwrap()
+}
+
+#[test]
+fn the_arms_selection_predicts_less_than_random_choices_and_figaroh_s_best() {
+    let set = arm();
+    let s = &set.points[0];
+    let sel = selected(s, 20, Criterion::Heldout);
+    let (p, r) = (sel.predicted, sel.random);
+    println!(
+        "selected 20 of 1000: {:.2} µm (evaluation {:.2}, tests {:.2}); random median {:.2} ({:.2}–{:.2})",
+        p.check_m * 1e6,
+        p.evaluation_m * 1e6,
+        p.tests_m * 1e6,
+        r.median_m * 1e6,
+        r.least_m * 1e6,
+        r.largest_m * 1e6
+    );
+    // FIGAROH 1.0.2's exchange (Detmax) with 20 predicts 12.3 µm; its random 20, 15.7 µm
+    // (14.7–17.7 over draws), 60 random 7.2 µm.
+    assert!(p.check_m <= 12.3e-6, "{} µm", p.check_m * 1e6);
+    assert!(p.check_m < r.least_m, "below every random choice of 20");
+    assert!((14.0e-6..18.0e-6).contains(&r.median_m), "{}", r.median_m);
+    let at_60 = sel.curve.iter().find(|k| k.n == 60).unwrap();
+    assert!(
+        (at_60.random.median_m / 7.2e-6 - 1.0).abs() < 0.1,
+        "{}",
+        at_60.random.median_m
+    );
+    // Each set predicts what it was chosen for and what it was not alike (1000 configurations).
+    assert!((p.evaluation_m / p.check_m - 1.0).abs() < 0.05);
+    // The bound falls with the number selected, and the selection stays below random.
+    for w in sel.curve.windows(2) {
+        assert!(w[1].selected_m < w[0].selected_m, "{:?}", sel.curve);
+    }
+    assert!(sel.curve.iter().all(|k| k.selected_m < k.random.median_m));
+    // The held-out criterion against the D-optimal one, over the configurations drawn apart.
+    let d = selected(s, 20, Criterion::D);
+    println!("D-optimal 20: {:.2} µm", d.predicted.check_m * 1e6);
+    assert!(sel.predicted.check_m < d.predicted.check_m);
+    // The same selection for the same scenario.
+    assert_eq!(selected(s, 20, Criterion::Heldout).chosen, sel.chosen);
+}
+
+/// The scenario `set` with its plan the list `plan.toml` and `plan.csv` of `sel` in `dir`.
+fn as_written(set: &ScenarioSet, sel: &Selection, dir: &std::path::Path) -> ScenarioSet {
+    let s = &set.points[0];
+    let report = rig::report::output::ReportDir::create(&dir.join("sel"), "selection").unwrap();
+    rig::report::select::write(report, s, sel).unwrap();
+    let table = std::fs::read_to_string(dir.join("sel/plan.toml")).unwrap();
+    let table = table.replace(
+        "file = \"plan.csv\"",
+        &format!("file = \"{}\"", dir.join("sel/plan.csv").display()),
+    );
+    let text = std::fs::read_to_string(&set.source).unwrap();
+    let plan_at = text.find("[plan]").unwrap();
+    common::scenario(
+        &format!("{}{table}", &text[..plan_at]),
+        "scenarios/arm6_design.toml",
+    )
+}
+
+#[test]
+fn the_selected_plan_runs_as_written_and_its_monte_carlo_meets_its_bound() {
+    let set = arm();
+    let s = &set.points[0];
+    let sel = selected(s, 20, Criterion::Heldout);
+    let dir = tempfile::tempdir().unwrap();
+    let listed = as_written(&set, &sel, dir.path());
+    let l = &listed.points[0];
+    // The plan as written commands exactly what the selection chose, then the scenario's tests.
+    let mut chosen = s.clone();
+    chosen.plan = sel.plan.clone();
+    assert!(
+        commands(&l.robot, &l.plan, l.seed) == commands(&chosen.robot, &chosen.plan, chosen.seed)
+    );
+    let tests = rig::experiment::plan::test_configurations(&commands(&s.robot, &s.plan, s.seed));
+    assert_eq!(
+        rig::experiment::plan::test_configurations(&commands(&l.robot, &l.plan, l.seed)),
+        tests
+    );
+    // 50 trials: the refined model's RMS held-out error within 10 % of the bound, and below the
+    // random plan's (the shipped scenario's 20 random configurations).
+    let (_, selected) = common::run_and_summarise(&listed, 2);
+    let (_, random) = common::run_and_summarise(&set, 2);
+    let rms = |sum: &rig::report::Summary| {
+        let p = &sum.points[0];
+        (
+            p.methods[0].truth_position_mm.unwrap().rms,
+            p.bound_rms_mm.unwrap(),
+        )
+    };
+    let ((rms_s, bound_s), (rms_r, bound_r)) = (rms(&selected), rms(&random));
+    println!(
+        "selected: RMS {rms_s:.5} mm, bound {bound_s:.5}; random: RMS {rms_r:.5}, bound {bound_r:.5}"
+    );
+    assert!(
+        (rms_s / bound_s - 1.0).abs() <= 0.1,
+        "RMS/bound {}",
+        rms_s / bound_s
+    );
+    assert!(rms_s < rms_r);
+    // The scenario's bound is the selection's over its tests.
+    assert!((bound_s / (sel.predicted.tests_m * 1e3) - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn candidates_come_from_a_grid_or_a_file_and_bad_requests_are_refused() {
+    let set = arm();
+    let s = &set.points[0];
+    // A grid of 3 values per joint: 729 candidates.
+    let grid = select(s, &spec(20, Criterion::Heldout, Source::Grid(3))).unwrap();
+    assert_eq!(grid.candidates.configurations.len(), 729);
+    assert!(grid.predicted.check_m < grid.random.median_m);
+    // A file: the selection's own program, read back (waypoint rows and tests included).
+    let sel = selected(s, 20, Criterion::Heldout);
+    let dir = tempfile::tempdir().unwrap();
+    as_written(&set, &sel, dir.path());
+    let file = dir.path().join("sel/plan.csv");
+    let again = select(s, &spec(20, Criterion::Heldout, Source::File(file.clone()))).unwrap();
+    // 20 calibration and 19 test rows; choosing 20 of them picks the calibration ones back.
+    assert_eq!(again.candidates.configurations.len(), 39);
+    // Too few to determine the model's 27 directions at 3 rows each.
+    let e = select(s, &spec(5, Criterion::Heldout, Source::Random(1000)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("fewer than the 27 directions") && e.contains("choose at least 9"),
+        "{e}"
+    );
+    let e = select(s, &spec(40, Criterion::Heldout, Source::File(file.clone())))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("40 of 39 candidates"), "{e}");
+    let e = select(s, &spec(20, Criterion::D, Source::Grid(6)))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("at most 20000"), "{e}");
+    std::fs::write(&file, "group,shoulder_pan\npose,0\n").unwrap();
+    let e = select(s, &spec(20, Criterion::D, Source::File(file.clone())))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("plan.csv") && e.contains("not shoulder_lift"),
+        "{e}"
+    );
+}
+
+#[test]
+fn rig_design_select_writes_the_program_and_refuses_what_it_cannot_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = common::crate_path("scenarios/arm6_design.toml");
+    let scenario = scenario.to_str().unwrap();
+    let (ok, out, err) = common::run_rig(
+        dir.path(),
+        &[
+            "design",
+            scenario,
+            "--select",
+            "20",
+            "--candidates-random",
+            "300",
+            "--target-mm",
+            "0.01",
+            "--out",
+            "sel",
+        ],
+    );
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("20 of 300 candidates selected by the held-out error criterion"),
+        "{out}"
+    );
+    assert!(out.contains("recommended:"), "{out}");
+    for f in [
+        "plan.csv",
+        "plan.toml",
+        "bound_vs_n.csv",
+        "bound_vs_n.svg",
+        "selection.json",
+        "rig-report.json",
+    ] {
+        assert!(dir.path().join("sel").join(f).is_file(), "{f}");
+    }
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("sel/selection.json")).unwrap(),
+    )
+    .unwrap();
+    let rec = &json["recommendation"];
+    assert!(
+        rec["reached"].as_bool().unwrap() && rec["check_m"].as_f64().unwrap() <= 1e-5,
+        "{rec}"
+    );
+    // A second run replaces the selection; a design report is not replaced by it.
+    let (ok, _, err) = common::run_rig(
+        dir.path(),
+        &[
+            "design",
+            scenario,
+            "--select",
+            "20",
+            "--candidates-random",
+            "300",
+            "--out",
+            "sel",
+        ],
+    );
+    assert!(ok, "{err}");
+    for (args, wanted) in [
+        (vec!["--confirm", "3"], "--confirm needs --target-mm"),
+        (
+            vec![
+                "--select",
+                "20",
+                "--candidates-grid",
+                "3",
+                "--candidates-random",
+                "9",
+            ],
+            "cannot be used with",
+        ),
+        (vec!["--criterion", "d"], "--select"),
+        (vec!["--select", "5", "--out", "five"], "choose at least 9"),
+    ] {
+        let mut all = vec!["design", scenario];
+        all.extend(args);
+        let (ok, _, err) = common::run_rig(dir.path(), &all);
+        assert!(!ok && err.contains(wanted), "{all:?}: {err}");
+    }
+    assert!(!dir.path().join("five").exists());
+}
+
+#[test]
+fn a_selection_for_the_compensated_method_weighs_its_terms() {
+    let text = std::fs::read_to_string(common::crate_path("scenarios/noisy.toml")).unwrap();
+    let set = common::scenario(&text, "scenarios/noisy.toml");
+    let s = &set.points[0];
+    let named = vec![
+        rig::identify::compensated::NamedTerm::Stiffness(3),
+        rig::identify::compensated::NamedTerm::Backlash(3),
+    ];
+    let spec = SelectSpec {
+        model: rig::experiment::select::ModelFor::Compensated { named: Some(named) },
+        ..spec(40, Criterion::Heldout, Source::Random(400))
+    };
+    let sel = select(s, &spec).unwrap();
+    assert_eq!(sel.terms, ["tilt stiffness", "tilt backlash"]);
+    // The head's plates at 0.1 px: the choice predicts less than the median random choice, and
+    // the geometric model's choice predicts less than the compensated method's.
+    println!(
+        "compensated: {:?} against random {:?}",
+        sel.predicted, sel.random
+    );
+    assert!(sel.predicted.check_m < sel.random.median_m);
+    let geometric = select(s, &spec(40, Criterion::Heldout, Source::Random(400))).unwrap();
+    assert!(geometric.terms.is_empty());
+    assert!(geometric.predicted.check_m < sel.predicted.check_m);
+}
