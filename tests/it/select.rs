@@ -268,11 +268,11 @@ fn a_selection_for_the_compensated_method_weighs_its_terms() {
         rig::identify::compensated::NamedTerm::Stiffness(3),
         rig::identify::compensated::NamedTerm::Backlash(3),
     ];
-    let spec = SelectSpec {
+    let for_compensated = SelectSpec {
         model: rig::experiment::select::ModelFor::Compensated { named: Some(named) },
         ..spec(40, Criterion::Heldout, Source::Random(400))
     };
-    let sel = select(s, &spec).unwrap();
+    let sel = select(s, &for_compensated).unwrap();
     assert_eq!(sel.terms, ["tilt stiffness", "tilt backlash"]);
     // The head's plates at 0.1 px: the choice predicts less than the median random choice, and
     // the geometric model's choice predicts less than the compensated method's.
