@@ -84,7 +84,7 @@ fn pose_plans_are_validated_naming_the_key() {
         (
             "kind = \"random\"\n",
             "plan.kind",
-            "\"joints\" or \"poses\"",
+            "\"joints\", \"poses\" or \"list\"",
         ),
         ("poses = 10\n", "plan.poses", "plan.kind = \"poses\""),
         (
