@@ -415,6 +415,23 @@ impl<R: Read> Read for Bounded<R> {
     }
 }
 
+/// A CSV file a user names (a targets or a configuration file), read here as text of `kind`:
+/// a reader of its records (`#` comment lines, fields trimmed) through [`CsvLines`], and the
+/// handle that corrects its line numbers.
+pub fn csv_records(
+    path: &Path,
+    kind: Kind,
+) -> Result<(csv::Reader<CsvLines<io::Cursor<Vec<u8>>>>, SkippedLines), InputError> {
+    let text = read_to_string(path, kind)?;
+    let lines = CsvLines::new(io::Cursor::new(text.into_bytes()));
+    let skipped = lines.skipped();
+    let reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(lines);
+    Ok((reader, skipped))
+}
+
 /// What the CSV readers read a file through, so that their line numbers are the file's: a CR
 /// before an LF is dropped (the `csv` crate counts a CRLF record's line one short, csv#395),
 /// and the lines csv skips (empty, or a `#` comment) are noted, because csv numbers the record

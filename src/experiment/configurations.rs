@@ -144,17 +144,11 @@ pub fn read(
     couplings: &Couplings,
 ) -> Result<Vec<Listed>, ConfigurationsError> {
     let file = check::escape(&path.display().to_string()).to_string();
-    let text = crate::input::read_to_string(path, Kind::Measurements)?;
+    let (mut reader, skipped) = crate::input::csv_records(path, Kind::Measurements)?;
     let file_error = |message: String| ConfigurationsError::File {
         file: file.clone(),
         message,
     };
-    let lines = crate::input::CsvLines::new(text.as_bytes());
-    let skipped = lines.skipped();
-    let mut reader = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(lines);
     let header = reader.headers().map_err(|e| file_error(e.to_string()))?;
     let header = Header::of(header, robot).map_err(&file_error)?;
     let mut out: Vec<Listed> = Vec::new();
@@ -246,43 +240,34 @@ impl Header {
                 )));
             }
         }
-        Some(self.listed(record, robot, couplings, seen, line))
-    }
-
-    fn listed(
-        &self,
-        record: &csv::StringRecord,
-        robot: &Robot,
-        couplings: &Couplings,
-        seen: &mut Seen,
-        line: u64,
-    ) -> Result<Listed, String> {
-        let cell = |c: Option<usize>| c.map(|c| record.get(c).unwrap_or_default());
-        let group = match cell(self.group) {
-            None => Group::Pose,
-            Some(name) => Group::parse(name, robot).ok_or_else(|| {
-                format!(
-                    "group '{}' is neither 'test', 'pose' nor a movable joint ({})",
-                    check::escape(name),
-                    robot.movable_names().join(", ")
-                )
-            })?,
+        let mut listed = || -> Result<Listed, String> {
+            let group = match cell(self.group) {
+                None => Group::Pose,
+                Some(name) => Group::parse(name, robot).ok_or_else(|| {
+                    format!(
+                        "group '{}' is neither 'test', 'pose' nor a movable joint ({})",
+                        check::escape(name),
+                        robot.movable_names().join(", ")
+                    )
+                })?,
+            };
+            let count = seen.per_group.entry(group).or_insert(0);
+            let id = match cell(self.sample) {
+                None => *count,
+                Some(text) => text.parse::<u64>().map_err(|_| {
+                    format!("sample '{}' is not a whole number", check::escape(text))
+                })?,
+            };
+            *count += 1;
+            if let Some(twin) = seen.lines.insert((group, id), line) {
+                return Err(format!(
+                    "group '{}' sample {id} is listed twice (line {twin} too)",
+                    group.name(robot)
+                ));
+            }
+            let q = self.joints.configuration(record, robot, couplings)?;
+            Ok(Listed { group, id, q, line })
         };
-        let count = seen.per_group.entry(group).or_insert(0);
-        let id = match cell(self.sample) {
-            None => *count,
-            Some(text) => text
-                .parse::<u64>()
-                .map_err(|_| format!("sample '{}' is not a whole number", check::escape(text)))?,
-        };
-        *count += 1;
-        if let Some(twin) = seen.lines.insert((group, id), line) {
-            return Err(format!(
-                "group '{}' sample {id} is listed twice (line {twin} too)",
-                group.name(robot)
-            ));
-        }
-        let q = self.joints.configuration(record, robot, couplings)?;
-        Ok(Listed { group, id, q, line })
+        Some(listed())
     }
 }

@@ -93,17 +93,11 @@ pub fn read_targets(
     world_from_given: &Isometry3<f64>,
 ) -> Result<Vec<ProgramTarget>, ProgramError> {
     let file = check::escape(&path.display().to_string()).to_string();
-    let text = crate::input::read_to_string(path, Kind::Measurements)?;
+    let (mut reader, skipped) = crate::input::csv_records(path, Kind::Measurements)?;
     let file_error = |message: String| ProgramError::File {
         file: file.clone(),
         message,
     };
-    let lines = crate::input::CsvLines::new(text.as_bytes());
-    let skipped = lines.skipped();
-    let mut reader = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_reader(lines);
     let header = reader
         .headers()
         .map_err(|e| file_error(e.to_string()))?

@@ -11,9 +11,10 @@ use crate::load;
 use rig::check;
 use rig::experiment::design::{Recommendation, study};
 use rig::experiment::runner::{self, RunOptions};
-use rig::experiment::scenario::{Method, ScenarioSet};
+use rig::experiment::scenario::{Method, Scenario, ScenarioSet};
 use rig::report::design::{Confirmation, DesignRun};
 use rig::report::output::{Destination, ReportDir};
+use rig::report::summary::Summary;
 
 /// The samples per joint the study tries.
 const SAMPLE_COUNTS: [usize; 10] = [4, 6, 8, 10, 12, 16, 20, 25, 30, 40];
@@ -76,6 +77,13 @@ fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confi
     point.plan = r.plan.clone();
     point.trials = trials;
     point.methods = vec![Method::Point.into(), Method::Refined.into()];
+    let summary = monte_carlo(set, point)?;
+    Ok(Confirmation { trials, summary })
+}
+
+/// The summary of a run of `set` with its one point `point` (no sweep), every method of it
+/// succeeding in some trial.
+pub fn monte_carlo(set: &ScenarioSet, point: Scenario) -> Result<Summary> {
     let mut confirm = set.clone();
     confirm.sweep = None;
     confirm.points = vec![point];
@@ -87,5 +95,5 @@ fn confirm(set: &ScenarioSet, r: &Recommendation, trials: usize) -> Result<Confi
     let result = runner::run(&confirm, options)?;
     let summary = rig::report::summarize(&confirm, &result);
     rig::report::check_successes(&summary)?;
-    Ok(Confirmation { trials, summary })
+    Ok(summary)
 }

@@ -8,7 +8,6 @@ use anyhow::{Result, bail};
 
 use crate::args::{CriterionArg, DesignArgs, ModelArg};
 use rig::check;
-use rig::experiment::runner::{self, RunOptions};
 use rig::experiment::scenario::ScenarioSet;
 use rig::experiment::select::candidates::Source;
 use rig::experiment::select::{Criterion, ModelFor, SelectSpec, Selection, select};
@@ -116,17 +115,7 @@ fn confirm(set: &ScenarioSet, selection: &Selection, trials: usize) -> Result<St
             "--confirm: the scenario runs no method that identifies from any configurations (refined, compensated)"
         );
     }
-    let mut confirm = set.clone();
-    confirm.sweep = None;
-    confirm.points = vec![point];
-    let options = RunOptions {
-        threads: None,
-        progress: &crate::progress::Bar::default(),
-        shard: None,
-    };
-    let result = runner::run(&confirm, options)?;
-    let summary = rig::report::summarize(&confirm, &result);
-    rig::report::check_successes(&summary)?;
+    let summary = crate::design::monte_carlo(set, point)?;
     let p = &summary.points[0];
     let mut out = format!("\nMonte Carlo of the selected plan ({trials} trials):\n");
     for m in &p.methods {

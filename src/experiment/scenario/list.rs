@@ -7,7 +7,7 @@ use std::path::Path;
 
 use super::error::ScenarioError;
 use super::keys::Keys;
-use super::raw::RawPlan;
+use super::raw::{Choice, PlanKind, RawPlan};
 use crate::check::{self, show};
 use crate::experiment::configurations;
 use crate::experiment::plan::{ListPlan, ListedCommand};
@@ -15,10 +15,35 @@ use crate::measure::measurement::Group;
 use crate::model::coupling::Couplings;
 use crate::model::robot::Robot;
 
+/// A list plan's configurations when `p` is one (`plan.kind = "list"`), and the plan's test
+/// configurations: its file's, or `drawn` (the key's or its default). `plan.file` is refused
+/// for another kind.
+pub(super) fn of_plan(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: (&Robot, &Couplings),
+    hold: (&[usize], &[f64]),
+    dir: &Path,
+    drawn: usize,
+) -> Result<(Option<ListPlan>, usize), ScenarioError> {
+    match p.kind {
+        Choice::Known(PlanKind::List) => {
+            let list = list_plan(keys, p, robot, hold, dir)?;
+            let tests = test_count(keys, p, &list, drawn)?;
+            Ok((Some(list), tests))
+        }
+        _ if p.file.is_some() => Err(keys.error(
+            "plan.file",
+            "is for plan.kind = \"list\" (this plan draws its own configurations)".into(),
+        )),
+        _ => Ok((None, drawn)),
+    }
+}
+
 /// The list plan of `p` (`plan.file`, read from `dir`), checked for `robot`: each held joint
 /// (`held`, at `home`) listed at its hold. An error naming `plan.file` when the file cannot be
 /// used.
-pub(super) fn list_plan(
+fn list_plan(
     keys: &Keys,
     p: &RawPlan,
     (robot, couplings): (&Robot, &Couplings),
@@ -83,7 +108,7 @@ pub(super) fn list_plan(
 /// The test configurations of a list plan: those its file lists (then `plan.test_configurations`
 /// is not given), else `drawn` (the key's or its default); the file must list some calibration
 /// configuration.
-pub(super) fn test_count(
+fn test_count(
     keys: &Keys,
     p: &RawPlan,
     list: &ListPlan,

@@ -8,7 +8,7 @@ use super::keys::Keys;
 use std::path::Path;
 
 use super::list;
-use super::raw::{ApproachName, Choice, PlanKind, RawJointPlan, RawPlan, RawRange};
+use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
 use super::visible;
 use crate::check::{self, given, show};
 use crate::experiment::plan::{self, Approach, Plan};
@@ -66,23 +66,14 @@ pub(super) fn validate_plan(
         }
     };
     let poses = plan_poses(keys, p, robot.dof() - held.len(), !held.is_empty())?;
-    let list = match p.kind {
-        Choice::Known(PlanKind::List) => {
-            let list = list::list_plan(keys, p, (robot, couplings), (&held, &home), dir)?;
-            Some(list)
-        }
-        _ if p.file.is_some() => {
-            return Err(keys.error(
-                "plan.file",
-                "is for plan.kind = \"list\" (this plan draws its own configurations)".into(),
-            ));
-        }
-        _ => None,
-    };
-    let test_configurations = match &list {
-        Some(l) => list::test_count(keys, p, l, test_configurations)?,
-        None => test_configurations,
-    };
+    let (list, test_configurations) = list::of_plan(
+        keys,
+        p,
+        (robot, couplings),
+        (&held, &home),
+        dir,
+        test_configurations,
+    )?;
     let mut plan = Plan {
         samples_per_joint: p.samples_per_joint,
         test_configurations,

@@ -272,6 +272,12 @@ impl<'a> Context<'a> {
         self.held_out.nrows()
     }
 
+    /// The fewest configurations that can determine the directions (at least 1).
+    fn least(&self) -> usize {
+        let rows = self.blocks.iter().map(DMatrix::nrows).max().unwrap_or(3);
+        self.directions().div_ceil(rows.max(1)).max(1)
+    }
+
     /// The `n` candidates `criterion` chooses (indices into the candidates), with the sweeps
     /// and exchanges it took.
     fn choose(&self, criterion: Criterion, n: usize) -> Result<exchange::Chosen, SelectError> {
@@ -405,14 +411,7 @@ fn curve_counts(least: usize, n: usize, candidates: usize) -> Vec<usize> {
 
 /// The selection's and random choices' bounds against the number of configurations.
 fn curve(context: &Context<'_>, spec: &SelectSpec) -> Result<Vec<CurvePoint>, SelectError> {
-    let rows = context
-        .blocks
-        .iter()
-        .map(DMatrix::nrows)
-        .max()
-        .unwrap_or(3)
-        .max(1);
-    let least = context.directions().div_ceil(rows);
+    let least = context.least();
     let mut out = Vec::new();
     for k in curve_counts(least, spec.n, context.candidates.len()) {
         let chosen = match context.choose(spec.criterion, k) {
@@ -439,14 +438,7 @@ fn recommend(
     target_m: f64,
 ) -> Result<Recommended, SelectError> {
     let k_max = context.candidates.len();
-    let rows = context
-        .blocks
-        .iter()
-        .map(DMatrix::nrows)
-        .max()
-        .unwrap_or(3)
-        .max(1);
-    let least = context.directions().div_ceil(rows).max(1);
+    let least = context.least();
     let reaches = |k: usize| -> Option<f64> {
         let chosen = context.choose(criterion, k).ok()?.chosen;
         context.bound(&chosen, &context.check).ok()
