@@ -415,13 +415,13 @@ impl<R: Read> Read for Bounded<R> {
     }
 }
 
+/// The records of a CSV file read whole ([`csv_records`]).
+pub type CsvRecords = csv::Reader<CsvLines<io::Cursor<Vec<u8>>>>;
+
 /// A CSV file a user names (a targets or a configuration file), read here as text of `kind`:
 /// a reader of its records (`#` comment lines, fields trimmed) through [`CsvLines`], and the
 /// handle that corrects its line numbers.
-pub fn csv_records(
-    path: &Path,
-    kind: Kind,
-) -> Result<(csv::Reader<CsvLines<io::Cursor<Vec<u8>>>>, SkippedLines), InputError> {
+pub fn csv_records(path: &Path, kind: Kind) -> Result<(CsvRecords, SkippedLines), InputError> {
     let text = read_to_string(path, kind)?;
     let lines = CsvLines::new(io::Cursor::new(text.into_bytes()));
     let skipped = lines.skipped();
