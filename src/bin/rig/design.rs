@@ -23,9 +23,6 @@ pub fn run(args: &DesignArgs) -> Result<String> {
     let start = Instant::now();
     let set = load::scenario(&args.file)?;
     let s = &set.points[0];
-    if args.select.is_some() {
-        return crate::select::run(args, &set, start);
-    }
     if args.confirm.is_some() && args.target_mm.is_none() {
         bail!("--confirm needs --target-mm (the plan to confirm) or --select");
     }

@@ -99,6 +99,7 @@ fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Synth(args) => synth::run(&args).map(Outcome::success),
         Command::Sim(args) => sim::run(&args).map(Outcome::success),
         Command::Scenario(args) => scenario::run(&args),
+        Command::Design(args) if args.select.is_some() => select::run(&args).map(Outcome::success),
         Command::Design(args) => design::run(&args).map(Outcome::success),
         Command::Merge(args) => merge::run(&args),
         Command::Render(args) => render::run(&args).map(Outcome::success),

@@ -14,7 +14,9 @@ use rig::experiment::select::{Criterion, ModelFor, SelectSpec, Selection, select
 use rig::identify::compensated::NamedTerm;
 use rig::report::output::{Destination, ReportDir};
 
-pub fn run(args: &DesignArgs, set: &ScenarioSet, start: Instant) -> Result<String> {
+pub fn run(args: &DesignArgs) -> Result<String> {
+    let start = Instant::now();
+    let set = &crate::load::scenario(&args.file)?;
     let s = &set.points[0];
     let Some(n) = args.select else {
         bail!("--select names the number of configurations");
