@@ -285,3 +285,23 @@ fn a_selection_for_the_compensated_method_weighs_its_terms() {
     assert!(geometric.terms.is_empty());
     assert!(geometric.predicted.check_m < sel.predicted.check_m);
 }
+
+#[test]
+fn where_the_robot_works_in_part_of_its_range_the_held_out_criterion_beats_the_determinant() {
+    // The arm calibrated from candidates within 80 % of its limits, used within the central 40 %.
+    let text = std::fs::read_to_string(common::crate_path("scenarios/arm6_design.toml")).unwrap();
+    let text = common::edited(
+        &text,
+        &[("poses = 20\n", "poses = 20\ntest_range_fraction = 0.4\n")],
+    );
+    let set = common::scenario(&text, "scenarios/arm6_design.toml");
+    let s = &set.points[0];
+    let heldout = selected(s, 20, Criterion::Heldout).predicted.check_m;
+    let d = selected(s, 20, Criterion::D).predicted.check_m;
+    println!(
+        "working space 40 %: held-out {:.2} µm, D-optimal {:.2} µm",
+        heldout * 1e6,
+        d * 1e6
+    );
+    assert!(heldout < 0.9 * d, "held-out {heldout}, D-optimal {d}");
+}
