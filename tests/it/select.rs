@@ -305,3 +305,39 @@ fn where_the_robot_works_in_part_of_its_range_the_held_out_criterion_beats_the_d
     );
     assert!(heldout < 0.9 * d, "held-out {heldout}, D-optimal {d}");
 }
+
+#[test]
+fn file_candidates_beyond_the_reach_of_their_approach_are_left_out_and_said() {
+    // The head approached unidirectionally: a candidate at pan's lower limit has its waypoint
+    // below the limit.
+    let path = "scenarios/regression/unidirectional_lowers_measured.toml";
+    let text = std::fs::read_to_string(common::crate_path(path)).unwrap();
+    let set = common::scenario(&text, path);
+    let s = &set.points[0];
+    let drawn = rig::experiment::select::candidates::candidates(s, &Source::Random(30)).unwrap();
+    let robot = &s.robot;
+    let mut csv = robot.movable_names().join(",") + "\n";
+    let mut rows = drawn.configurations.clone();
+    let mut at_limit = rows[0].clone();
+    at_limit[2] = robot.movable(2).range().lower;
+    rows.push(at_limit);
+    for q in &rows {
+        csv += &(q
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+            + "\n");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("candidates.csv");
+    std::fs::write(&file, csv).unwrap();
+    let read = rig::experiment::select::candidates::candidates(s, &Source::File(file)).unwrap();
+    assert_eq!((read.considered, read.configurations.len()), (31, 30));
+    assert_eq!(read.configurations, drawn.configurations);
+    let why = read.left_out.unwrap();
+    assert!(
+        why.contains("1 within a pre-travel of a joint's limit"),
+        "{why}"
+    );
+}

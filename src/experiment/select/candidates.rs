@@ -1,15 +1,17 @@
 //! The configurations a selection chooses among: drawn uniformly within the plan's ranges
 //! (`--candidates-random K`), a grid over them (`--candidates-grid PER_JOINT`), or a user's file
 //! of reachable configurations (`--candidates FILE`, read as a list plan's file is:
-//! [`crate::experiment::configurations`]); held joints at their hold, and with an instrument only
-//! the configurations in which it measures every target ([`Sight`], the planning margins).
+//! [`crate::experiment::configurations`]); held joints at their hold, every joint within the
+//! limits its approach's waypoints leave ([`approach_ranges`]), and with an instrument only the
+//! configurations in which it measures every target ([`Sight`], the planning margins).
 
 use std::path::PathBuf;
 
 use crate::experiment::configurations::{self, ConfigurationsError};
-use crate::experiment::plan::Plan;
+use crate::experiment::plan::{Plan, approach_ranges};
 use crate::experiment::scenario::{Measurement, Scenario};
 use crate::experiment::visible::{Sight, VisibleError, keep_measurable};
+use crate::model::robot::JointRange;
 use crate::truth::random::{self, stream};
 
 /// Most candidates a selection chooses among.
@@ -54,13 +56,21 @@ pub fn candidates(s: &Scenario, source: &Source) -> Result<Candidates, Candidate
         Measurement::Points { .. } => None,
     };
     let plan = &s.plan;
+    // Every joint's range, within the limits its approach's waypoints leave.
+    let reach = approach_ranges(&s.robot, &plan.approach);
+    let ranges: Vec<JointRange> = (plan.ranges.iter().zip(&reach))
+        .map(|(r, a)| {
+            let lower = r.lower.max(a.lower).min(a.upper);
+            JointRange::new(lower, r.upper.min(a.upper).max(lower))
+        })
+        .collect();
     match source {
         Source::Random(k) => {
             check_count(*k)?;
             let mut rng = random::rng(s.seed, stream::DESIGN_CANDIDATES);
             let (configurations, acceptance) =
                 keep_measurable(sight.as_ref(), *k, &mut rng, |rng, _| {
-                    (plan.ranges.iter().enumerate())
+                    (ranges.iter().enumerate())
                         .map(|(m, r)| plan.draw(rng, m, r))
                         .collect()
                 })?;
@@ -70,12 +80,12 @@ pub fn candidates(s: &Scenario, source: &Source) -> Result<Candidates, Candidate
                 left_out: None,
             })
         }
-        Source::Grid(per_joint) => filtered(sight.as_ref(), grid(plan, *per_joint)?),
+        Source::Grid(per_joint) => filtered(sight.as_ref(), grid(plan, &ranges, *per_joint)?),
         Source::File(path) => {
             let listed = configurations::read(path, &s.robot, &s.couplings)?;
             let qs: Vec<Vec<f64>> = listed.into_iter().map(|l| l.q).collect();
             // A held joint stays at its hold.
-            let qs = (qs.into_iter())
+            let qs: Vec<Vec<f64>> = (qs.into_iter())
                 .map(|mut q| {
                     for &m in &plan.held {
                         q[m] = plan.home[m];
@@ -83,7 +93,23 @@ pub fn candidates(s: &Scenario, source: &Source) -> Result<Candidates, Candidate
                     q
                 })
                 .collect();
-            filtered(sight.as_ref(), qs)
+            let (qs, out_of_reach): (Vec<Vec<f64>>, Vec<Vec<f64>>) =
+                (qs.into_iter()).partition(|q| {
+                    q.iter()
+                        .zip(&reach)
+                        .all(|(v, r)| r.lower <= *v && *v <= r.upper)
+                });
+            let mut found = filtered(sight.as_ref(), qs)?;
+            if !out_of_reach.is_empty() {
+                found.considered += out_of_reach.len();
+                found.left_out.get_or_insert_with(|| {
+                    format!(
+                        "{} within a pre-travel of a joint's limit, which its approach's waypoint would leave",
+                        out_of_reach.len()
+                    )
+                });
+            }
+            Ok(found)
         }
     }
 }
@@ -100,7 +126,11 @@ fn check_count(k: usize) -> Result<(), CandidatesError> {
 
 /// The grid of `per_joint` values per calibrated joint over the plan's ranges (the held ones at
 /// their hold), first joint slowest.
-fn grid(plan: &Plan, per_joint: usize) -> Result<Vec<Vec<f64>>, CandidatesError> {
+fn grid(
+    plan: &Plan,
+    ranges: &[JointRange],
+    per_joint: usize,
+) -> Result<Vec<Vec<f64>>, CandidatesError> {
     let calibrated: Vec<usize> = (0..plan.home.len()).filter(|&m| !plan.is_held(m)).collect();
     let total = (per_joint as f64).powi(calibrated.len() as i32);
     if per_joint < 2 || total > MAX_CANDIDATES as f64 {
@@ -111,7 +141,7 @@ fn grid(plan: &Plan, per_joint: usize) -> Result<Vec<Vec<f64>>, CandidatesError>
     }
     let mut out = vec![plan.home.clone()];
     for &m in &calibrated {
-        let r = plan.ranges[m];
+        let r = ranges[m];
         out = (out.into_iter())
             .flat_map(|q| {
                 (0..per_joint).map(move |i| {
