@@ -22,6 +22,7 @@ pub mod geometry;
 pub mod inverse;
 pub mod loads;
 pub mod mesh;
+pub mod payload;
 pub mod robot;
 pub mod target;
 pub mod urdf;

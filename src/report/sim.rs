@@ -29,6 +29,54 @@ pub struct SimMove {
     pub elapsed_ms: f64,
 }
 
+/// What a payload does: the robot carrying it (its link `link`) against the same robot without
+/// it, moved through the same configurations (`unloaded`).
+#[derive(Debug, Clone)]
+pub struct PayloadEffect<'a> {
+    pub payload: &'a crate::model::payload::Payload,
+    pub link: crate::model::robot::LinkIndex,
+    pub unloaded: &'a SimRun,
+}
+
+/// The deflection a payload causes, per configuration: how far the payload's point and every
+/// end link stand from where they stand without it, and every joint's link-side change.
+pub fn payload_text(loaded: &Robot, run: &SimRun, effect: &PayloadEffect) -> String {
+    let p = effect.payload;
+    let mut out = format!(
+        "the deflection a payload of {} kg on '{}' causes (against the robot without it)\n",
+        p.mass_kg, p.link
+    );
+    let carrier = loaded.link_index(&p.link);
+    for (i, (with, without)) in run.moves.iter().zip(&effect.unloaded.moves).enumerate() {
+        let (a, b) = (&with.readout, &without.readout);
+        let at_with = a.root_from_link[effect.link].translation.vector;
+        let at_without = carrier.map_or(at_with, |c| {
+            (b.root_from_link[c] * nalgebra::Point3::from(p.link_from_mass)).coords
+        });
+        let _ = writeln!(
+            out,
+            "  configuration {}: the payload's point moves {:.2} um",
+            i + 1,
+            (at_with - at_without).norm() * 1e6
+        );
+        for m in 0..loaded.dof() {
+            let j = loaded.movable(m);
+            let (scale, unit) = if j.kind.is_rotary() {
+                (1e6, "urad")
+            } else {
+                (1e6, "um")
+            };
+            let _ = writeln!(
+                out,
+                "    {:<16} {:>12.2} {unit}",
+                j.name,
+                tidy((a.link_side[m] - b.link_side[m]) * scale, 2)
+            );
+        }
+    }
+    out
+}
+
 /// `v` with a negative zero (or a value that prints as one at `decimals`) shown as 0.
 fn tidy(v: f64, decimals: i32) -> f64 {
     if v.abs() < 0.5 * 10f64.powi(-decimals) {

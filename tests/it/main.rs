@@ -28,6 +28,7 @@ mod line_numbers;
 mod list_plan;
 mod meshes;
 mod nothing_lost;
+mod payload;
 mod physics;
 mod pose;
 mod poses;

@@ -278,6 +278,10 @@ pub struct SimArgs {
     /// Make a link compliant: LINK=K (N·m/rad about all three axes) or LINK=KX,KY,KZ. Repeatable.
     #[arg(long, value_name = "LINK=K")]
     pub compliance: Vec<String>,
+    /// Carry a payload: LINK=KG, or LINK=KG,X,Y,Z with its offset in the link's frame (mm); the
+    /// deflection it causes is printed against the robot without it.
+    #[arg(long, value_name = "LINK=KG[,X,Y,Z]")]
+    pub payload: Option<String>,
     /// A configuration to move to: NAME=VALUE[,NAME=VALUE...], values in URDF units (rad, m)
     /// or with a unit: 10deg, 0.2rad, 15mm, 0.015m. Joints not named keep their previous value
     /// (home at first). Repeatable: the configurations are visited in order.

@@ -31,26 +31,85 @@ pub fn run(args: &SimArgs) -> Result<String> {
     }
     let couplings = load::couplings(&args.couplings, &robot)?;
     let configs = configurations(&robot, &args.q, "--q", &couplings)?;
+    let Some(spec) = &args.payload else {
+        let run = simulate(&robot, &params, args.preset.name(), &configs)?;
+        return Ok(rig::report::sim::text(&robot, &run));
+    };
+    let payload = payload(spec, &robot)?;
+    let (loaded, link) = rig::model::payload::attach(&robot, &payload)
+        .map_err(|e| anyhow::anyhow!("--payload '{}': {e}", check::escape(spec)))?;
+    for q in &configs {
+        rig::model::payload::check_effort(&loaded, &payload, q, params.gravity)
+            .map_err(|e| anyhow::anyhow!("--payload '{}': {e}", check::escape(spec)))?;
+    }
+    let run = simulate(&loaded, &params, args.preset.name(), &configs)?;
+    let unloaded = simulate(&robot, &params, args.preset.name(), &configs)?;
+    let effect = rig::report::sim::PayloadEffect {
+        payload: &payload,
+        link,
+        unloaded: &unloaded,
+    };
+    Ok(rig::report::sim::text(&loaded, &run)
+        + &rig::report::sim::payload_text(&loaded, &run, &effect))
+}
+
+/// `robot` under `params` moved through `configs`.
+fn simulate(
+    robot: &Robot,
+    params: &NonGeometric,
+    preset: &'static str,
+    configs: &[Vec<f64>],
+) -> Result<SimRun> {
     let start = Instant::now();
-    let mut phys = PhysicalRobot::new(&robot, &params, SimSettings::default())?;
+    let mut phys = PhysicalRobot::new(robot, params, SimSettings::default())?;
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
     let mut moves = Vec::new();
     for q in configs {
         let t = Instant::now();
-        let readout = phys.move_to(&q)?;
+        let readout = phys.move_to(q)?;
         let elapsed_ms = t.elapsed().as_secs_f64() * 1e3;
         moves.push(SimMove {
-            q,
+            q: q.clone(),
             readout,
             elapsed_ms,
         });
     }
-    let run = SimRun {
-        preset: args.preset.name(),
+    Ok(SimRun {
+        preset,
         build_ms,
         moves,
+    })
+}
+
+/// `--payload LINK=KG[,X,Y,Z]` (the offset in mm).
+fn payload(spec: &str, robot: &Robot) -> Result<rig::model::payload::Payload> {
+    let shown = check::escape(spec);
+    let Some((link, values)) = spec.split_once('=') else {
+        bail!("--payload '{shown}': give LINK=KG or LINK=KG,X,Y,Z (the offset in mm)");
     };
-    Ok(rig::report::sim::text(&robot, &run))
+    let numbers: Vec<f64> = (values.split(','))
+        .map(|v| check::parse_f64(v.trim()))
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--payload '{shown}': {e}"))?;
+    let offset_mm = match numbers[..] {
+        [_] => [0.0; 3],
+        [_, x, y, z] => [x, y, z],
+        _ => bail!("--payload '{shown}': give LINK=KG or LINK=KG,X,Y,Z (the offset in mm)"),
+    };
+    if robot.link_index(link.trim()).is_none() {
+        let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
+        bail!(
+            "--payload '{shown}': '{}' is not a link of robot '{}' ({})",
+            check::escape(link.trim()),
+            robot.name(),
+            links.join(", ")
+        );
+    }
+    Ok(rig::model::payload::Payload {
+        link: link.trim().to_string(),
+        mass_kg: numbers[0],
+        link_from_mass: nalgebra::Vector3::from(offset_mm) * 1e-3,
+    })
 }
 
 /// The physics parameters: the preset, then the joint flags, then each `--compliance`; checked

@@ -1,0 +1,219 @@
+//! Payloads: a known mass carried rigidly by a link, as elastostatic calibration loads a robot
+//! (docs/guide/sim.md, `rig sim --payload`). A payload is a link of its own on a fixed joint
+//! to its carrier, its mass a point at its offset (the inertia of a 1 mm sphere of that mass,
+//! [`POINT_RADIUS_M`], so that the physics has a body to move), added to a copy of the robot
+//! ([`attach`]); everything that reads the robot's masses (the physics, the static loads)
+//! then carries it. A payload the robot cannot hold is refused, naming the joint whose static
+//! load would exceed its URDF effort limit ([`check_effort`]).
+
+use nalgebra::{Isometry3, Matrix3, Translation3, Vector3};
+
+use crate::check;
+use crate::model::loads::static_loads;
+use crate::model::robot::{Inertial, Joint, JointKind, Link, LinkIndex, Robot, RobotError};
+
+/// The radius of the sphere whose inertia a point payload takes, m.
+pub const POINT_RADIUS_M: f64 = 1e-3;
+
+/// A payload: `mass_kg` at `link_from_mass` (m, in the carrier's frame) on the link `link`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Payload {
+    pub link: String,
+    pub mass_kg: f64,
+    pub link_from_mass: Vector3<f64>,
+}
+
+/// Why a payload cannot be carried.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PayloadError {
+    #[error("payload link '{link}' is not a link of robot '{robot}' ({links})")]
+    UnknownLink {
+        link: String,
+        robot: String,
+        links: String,
+    },
+    #[error("payload mass must be more than 0 and at most {} kg (got {})", check::show(check::MAX_MASS_KG), check::given(*.mass_kg))]
+    Mass { mass_kg: f64 },
+    #[error("payload offset must be within ±10 km (got {})", check::given(*.offset_m))]
+    Offset { offset_m: f64 },
+    #[error("the robot with the payload: {0}")]
+    Robot(#[from] RobotError),
+    #[error(
+        "a payload of {} kg on '{link}' loads joint '{joint}' with {} {unit} at {at}, beyond its effort limit of {} {unit}",
+        check::show(*.mass_kg),
+        check::show(*.load),
+        check::show(*.limit)
+    )]
+    Effort {
+        mass_kg: f64,
+        link: String,
+        joint: String,
+        /// Its static load, N·m or N.
+        load: f64,
+        limit: f64,
+        unit: &'static str,
+        /// The configuration, in words.
+        at: String,
+    },
+}
+
+/// `robot` with `payload` as a link of its own (named `payload`, or `payload_2`, … where the
+/// robot has one), and that link's index.
+pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), PayloadError> {
+    if robot.link_index(&payload.link).is_none() {
+        let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
+        return Err(PayloadError::UnknownLink {
+            link: payload.link.clone(),
+            robot: robot.name().to_string(),
+            links: links.join(", "),
+        });
+    }
+    if !check::within(payload.mass_kg, f64::MIN_POSITIVE, check::MAX_MASS_KG) {
+        return Err(PayloadError::Mass {
+            mass_kg: payload.mass_kg,
+        });
+    }
+    if let Some(&v) = (payload.link_from_mass.iter())
+        .find(|v| !check::within(**v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M))
+    {
+        return Err(PayloadError::Offset { offset_m: v });
+    }
+    let mut name = "payload".to_string();
+    let mut k = 1;
+    while robot.link_index(&name).is_some() {
+        k += 1;
+        name = format!("payload_{k}");
+    }
+    let m = payload.mass_kg;
+    let sphere = 0.4 * m * POINT_RADIUS_M * POINT_RADIUS_M;
+    let mut links: Vec<Link> = robot.links().to_vec();
+    links.push(Link {
+        name: name.clone(),
+        inertial: Some(Inertial {
+            link_from_inertial: Isometry3::identity(),
+            mass: m,
+            inertia: Matrix3::identity() * sphere,
+        }),
+        visuals: vec![],
+        collisions: vec![],
+    });
+    let mut joints: Vec<Joint> = robot.joints().to_vec();
+    joints.push(Joint {
+        name: format!("{name}_mount"),
+        kind: JointKind::Fixed,
+        parent: payload.link.clone(),
+        child: name.clone(),
+        parent_from_joint: Isometry3::from_parts(
+            Translation3::from(payload.link_from_mass),
+            Default::default(),
+        ),
+        dynamics: None,
+        mimic: None,
+    });
+    let with = Robot::new(robot.name(), links, joints, robot.materials().to_vec())?;
+    let index = with
+        .link_index(&name)
+        .ok_or_else(|| PayloadError::UnknownLink {
+            link: name.clone(),
+            robot: robot.name().to_string(),
+            links: String::new(),
+        })?;
+    Ok((with, index))
+}
+
+/// Refuses `payload` (attached in `with`) when at configuration `q` some joint's static load
+/// under gravity `gravity` (m/s², along the root's −z) exceeds its URDF effort limit (joints
+/// without one are not checked).
+pub fn check_effort(
+    with: &Robot,
+    payload: &Payload,
+    q: &[f64],
+    gravity: f64,
+) -> Result<(), PayloadError> {
+    let loads = static_loads(with, q, gravity);
+    for (m, load) in loads.iter().enumerate() {
+        let joint = with.movable(m);
+        let limit = joint.kind.limits().map_or(0.0, |l| l.effort);
+        if limit > 0.0 && load.abs() > limit {
+            let motion = with.movable_motion(m);
+            let at: Vec<String> = (0..with.dof())
+                .map(|j| {
+                    let mj = with.movable_motion(j);
+                    format!(
+                        "{} = {}{}",
+                        with.movable(j).name,
+                        check::show(q[j] / mj.user_scale()),
+                        mj.user_unit_suffix()
+                    )
+                })
+                .collect();
+            return Err(PayloadError::Effort {
+                mass_kg: payload.mass_kg,
+                link: payload.link.clone(),
+                joint: joint.name.clone(),
+                load: load.abs(),
+                limit,
+                unit: match motion {
+                    crate::model::robot::Motion::Rotary => "N·m",
+                    crate::model::robot::Motion::Linear => "N",
+                },
+                at: at.join(", "),
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_payload_adds_its_weight_times_its_lever_to_every_joint_that_carries_it() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/arm6.urdf");
+        let robot = crate::model::urdf::load(&path).unwrap();
+        let q = vec![0.0, -0.5, 0.7, 0.2, 0.4, 0.0];
+        let payload = Payload {
+            link: "tool0".into(),
+            mass_kg: 2.0,
+            link_from_mass: Vector3::new(0.0, 0.0, 0.05),
+        };
+        let (with, index) = attach(&robot, &payload).unwrap();
+        assert_eq!(with.link(index).name, "payload");
+        let (before, after) = (
+            static_loads(&robot, &q, 9.81),
+            static_loads(&with, &q, 9.81),
+        );
+        // The payload's own load: its weight about each axis, through the rigid kinematics.
+        let poses = with.root_from_links(&q);
+        let at = poses[index.get()].translation.vector;
+        let weight = Vector3::new(0.0, 0.0, -9.81 * 2.0);
+        for m in 0..robot.dof() {
+            let (axis, origin) = crate::model::loads::axis_in_root(&with, &poses, m);
+            let expected = axis.dot(&(at - origin).cross(&weight));
+            assert!((after[m] - before[m] - expected).abs() < 1e-9, "joint {m}");
+        }
+        // Beyond the effort limits: refused naming the joint.
+        let heavy = Payload {
+            mass_kg: 1e4,
+            ..payload.clone()
+        };
+        let (with, _) = attach(&robot, &heavy).unwrap();
+        let e = check_effort(&with, &heavy, &q, 9.81)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("loads joint 'shoulder_lift'") && e.contains("effort limit"),
+            "{e}"
+        );
+        let e = attach(
+            &robot,
+            &Payload {
+                link: "nope".into(),
+                ..payload
+            },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("'nope' is not a link"));
+    }
+}
