@@ -30,10 +30,10 @@ fn a_payloads_deflection_is_its_load_over_each_servos_stiffness() {
         .zip(static_loads(&robot, &q, g))
         .map(|(l, l0)| l - l0)
         .collect();
-    for m in 0..robot.dof() {
+    for (m, load) in extra.iter().enumerate() {
         let k = params.joint(&robot, m).stiffness;
         let deflection = a.link_side[m] - b.link_side[m];
-        let expected = extra[m] / k;
+        let expected = load / k;
         println!(
             "{}: {:.3} µrad, load/k {:.3} µrad",
             robot.movable(m).name,
