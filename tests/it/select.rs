@@ -15,6 +15,7 @@ fn arm() -> ScenarioSet {
     common::scenario(&text, "scenarios/arm6_design.toml")
 }
 
+/// A selection judged against random choices and the number.
 fn spec(n: usize, criterion: Criterion, source: Source) -> SelectSpec {
     SelectSpec {
         n,
@@ -23,11 +24,25 @@ fn spec(n: usize, criterion: Criterion, source: Source) -> SelectSpec {
         source,
         evaluation: 1000,
         target_m: None,
+        compare: true,
+    }
+}
+
+/// A selection alone, not judged against random choices.
+fn alone(n: usize, criterion: Criterion, source: Source) -> SelectSpec {
+    SelectSpec {
+        compare: false,
+        ..spec(n, criterion, source)
     }
 }
 
 fn selected(s: &Scenario, n: usize, criterion: Criterion) -> Selection {
     select(s, &spec(n, criterion, Source::Random(1000))).unwrap()
+}
+
+/// [`selected`] without the comparison.
+fn chosen_alone(s: &Scenario, n: usize, criterion: Criterion) -> Selection {
+    select(s, &alone(n, criterion, Source::Random(1000))).unwrap()
 }
 
 #[test]
@@ -64,11 +79,11 @@ fn the_arms_selection_predicts_less_than_random_choices_and_figaroh_s_best() {
     }
     assert!(sel.curve.iter().all(|k| k.selected_m < k.random.median_m));
     // The held-out criterion against the D-optimal one, over the configurations drawn apart.
-    let d = selected(s, 20, Criterion::D);
+    let d = chosen_alone(s, 20, Criterion::D);
     println!("D-optimal 20: {:.2} µm", d.predicted.check_m * 1e6);
     assert!(sel.predicted.check_m < d.predicted.check_m);
     // The same selection for the same scenario.
-    assert_eq!(selected(s, 20, Criterion::Heldout).chosen, sel.chosen);
+    assert_eq!(chosen_alone(s, 20, Criterion::Heldout).chosen, sel.chosen);
 }
 
 /// The scenario `set` with its plan the list `plan.toml` and `plan.csv` of `sel` in `dir`.
@@ -93,7 +108,7 @@ fn as_written(set: &ScenarioSet, sel: &Selection, dir: &std::path::Path) -> Scen
 fn the_selected_plan_runs_as_written_and_its_monte_carlo_meets_its_bound() {
     let set = arm();
     let s = &set.points[0];
-    let sel = selected(s, 20, Criterion::Heldout);
+    let sel = chosen_alone(s, 20, Criterion::Heldout);
     let dir = tempfile::tempdir().unwrap();
     let listed = as_written(&set, &sel, dir.path());
     let l = &listed.points[0];
@@ -142,11 +157,15 @@ fn candidates_come_from_a_grid_or_a_file_and_bad_requests_are_refused() {
     assert_eq!(grid.candidates.configurations.len(), 729);
     assert!(grid.predicted.check_m < grid.random.median_m);
     // A file: the selection's own program, read back (waypoint rows and tests included).
-    let sel = selected(s, 20, Criterion::Heldout);
+    let sel = chosen_alone(s, 20, Criterion::Heldout);
     let dir = tempfile::tempdir().unwrap();
     as_written(&set, &sel, dir.path());
     let file = dir.path().join("sel/plan.csv");
-    let again = select(s, &spec(20, Criterion::Heldout, Source::File(file.clone()))).unwrap();
+    let again = select(
+        s,
+        &alone(20, Criterion::Heldout, Source::File(file.clone())),
+    )
+    .unwrap();
     // 20 calibration and 19 test rows; choosing 20 of them picks the calibration ones back.
     assert_eq!(again.candidates.configurations.len(), 39);
     // Too few to determine the model's 27 directions at 3 rows each.
@@ -281,7 +300,7 @@ fn a_selection_for_the_compensated_method_weighs_its_terms() {
         sel.predicted, sel.random
     );
     assert!(sel.predicted.check_m < sel.random.median_m);
-    let geometric = select(s, &spec(40, Criterion::Heldout, Source::Random(400))).unwrap();
+    let geometric = select(s, &alone(40, Criterion::Heldout, Source::Random(400))).unwrap();
     assert!(geometric.terms.is_empty());
     assert!(geometric.predicted.check_m < sel.predicted.check_m);
 }
@@ -296,8 +315,8 @@ fn where_the_robot_works_in_part_of_its_range_the_held_out_criterion_beats_the_d
     );
     let set = common::scenario(&text, "scenarios/arm6_design.toml");
     let s = &set.points[0];
-    let heldout = selected(s, 20, Criterion::Heldout).predicted.check_m;
-    let d = selected(s, 20, Criterion::D).predicted.check_m;
+    let heldout = chosen_alone(s, 20, Criterion::Heldout).predicted.check_m;
+    let d = chosen_alone(s, 20, Criterion::D).predicted.check_m;
     println!(
         "working space 40 %: held-out {:.2} µm, D-optimal {:.2} µm",
         heldout * 1e6,

@@ -57,6 +57,7 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         source,
         evaluation: args.evaluation,
         target_m: args.target_mm.map(|t| t * 1e-3),
+        compare: true,
     };
     let selection = select(s, &spec)?;
     let mut text = rig::report::select::text(s, &selection);

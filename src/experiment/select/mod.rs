@@ -85,6 +85,9 @@ pub struct SelectSpec {
     /// A target RMS held-out error, m: the smallest number of selected configurations that
     /// reaches it.
     pub target_m: Option<f64>,
+    /// Whether to judge the choice against random choices and against the number (the curve);
+    /// without, `Selection::random` and `curve` are empty.
+    pub compare: bool,
 }
 
 /// Why there is no selection.
@@ -119,6 +122,18 @@ pub struct RandomChoices {
     pub median_m: f64,
     pub least_m: f64,
     pub largest_m: f64,
+}
+
+impl RandomChoices {
+    /// No draws: what a selection that was not compared has.
+    pub fn none() -> RandomChoices {
+        RandomChoices {
+            draws: 0,
+            median_m: f64::INFINITY,
+            least_m: f64::INFINITY,
+            largest_m: f64::INFINITY,
+        }
+    }
 }
 
 /// One point of the bound against the number of configurations.
@@ -373,7 +388,10 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
         check_m: context.bound(&ordered, &context.check)?,
         tests_m: context.bound(&ordered, &context.tests)?,
     };
-    let curve = curve(&context, spec)?;
+    let (curve, random) = match spec.compare {
+        true => (curve(&context, spec)?, context.random(spec.n)?),
+        false => (Vec::new(), RandomChoices::none()),
+    };
     let recommendation = match spec.target_m {
         Some(t) => Some(recommend(&context, spec.criterion, t)?),
         None => None,
@@ -387,7 +405,7 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
         chosen: ordered,
         path_s,
         predicted,
-        random: context.random(spec.n)?,
+        random,
         curve,
         recommendation,
         sweeps: chosen.sweeps,
