@@ -119,13 +119,17 @@ impl JointColumns {
             if !(r.lower..=r.upper).contains(v) {
                 let motion = robot.movable_motion(m);
                 let scale = motion.user_scale();
+                let unit = motion.user_unit_suffix();
+                // A value too large to show in degrees is shown as given, in SI.
+                let at = match (v / scale).is_finite() {
+                    true => format!("{}{unit}", check::show(v / scale)),
+                    false => format!("{} (SI)", check::show(*v)),
+                };
                 return Err(format!(
-                    "joint '{}' at {}{unit} is outside its limits [{}{unit}, {}{unit}]",
+                    "joint '{}' at {at} is outside its limits [{}{unit}, {}{unit}]",
                     robot.movable(m).name,
-                    check::show(v / scale),
                     check::show(r.lower / scale),
                     check::show(r.upper / scale),
-                    unit = motion.user_unit_suffix(),
                 ));
             }
         }

@@ -184,6 +184,22 @@ fn candidates_come_from_a_grid_or_a_file_and_bad_requests_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("at most 20000"), "{e}");
+    // Fewer candidates than asked for: said before any information is formed.
+    let names = "shoulder_pan,shoulder_lift,elbow,wrist_1,wrist_2,wrist_3";
+    std::fs::write(&file, format!("{names}\n0,-1,1,0,1,0\n")).unwrap();
+    let e = select(s, &alone(20, Criterion::D, Source::File(file.clone())))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("20 of 1 candidates cannot be chosen"), "{e}");
+    // A value too large to show in degrees, shown as given.
+    std::fs::write(&file, format!("{names}\n1e308,0,0,0,0,0\n")).unwrap();
+    let e = select(s, &alone(20, Criterion::D, Source::File(file.clone())))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line 2: joint 'shoulder_pan' at 1e308 (SI) is outside its limits"),
+        "{e}"
+    );
     std::fs::write(&file, "group,shoulder_pan\npose,0\n").unwrap();
     let e = select(s, &spec(20, Criterion::D, Source::File(file.clone())))
         .unwrap_err()

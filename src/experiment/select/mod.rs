@@ -244,6 +244,13 @@ impl<'a> Context<'a> {
         terms: Option<&[NamedTerm]>,
     ) -> Result<(Context<'a>, Candidates, Vec<NamedTerm>), SelectError> {
         let found = candidates::candidates(s, &spec.source)?;
+        if spec.n > found.configurations.len() {
+            return Err(ExchangeError::TooMany {
+                n: spec.n,
+                candidates: found.configurations.len(),
+            }
+            .into());
+        }
         let model = |robot: &Robot| {
             CpcModel::from_robot(robot, &s.world_from_root, &s.ends)
                 .map_err(|e| SelectError::Scenario(e.to_string()))
