@@ -262,3 +262,39 @@ fn a_list_plan_runs_its_rows_in_order_with_the_approach_its_plan_gives() {
     assert!((c.waypoints[0][0] - 0.009).abs() < 1e-15);
     assert!((c.waypoints[0][2] - 18f64.to_radians()).abs() < 1e-15);
 }
+
+#[test]
+fn a_list_plan_lists_a_held_joint_at_its_hold() {
+    // The arm measured on its forearm: the wrist joints move no target and are held at home.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("list.csv");
+    let names = "shoulder_pan,shoulder_lift,elbow,wrist_1,wrist_2,wrist_3";
+    let text = |file: &Path| {
+        format!(
+            "robot = \"{}\"\nmethods = [\"refined\"]\n[camera]\nmodel = \"points\"\n[[targets]]\nlink = \"forearm_link\"\nkind = \"reflector\"\nxyz_mm = [0.0, 0.0, 100.0]\n[plan]\nkind = \"list\"\nfile = \"{}\"\n",
+            common::crate_path("urdf/arm6.urdf").display(),
+            file.display()
+        )
+    };
+    let scenario = common::crate_path("scenarios/s.toml");
+    std::fs::write(
+        &file,
+        format!("{names}\n0.1,-1,1,0,0,0\n0.2,-1.2,1.1,0,0,0.5\n"),
+    )
+    .unwrap();
+    let e = rig::experiment::scenario::parse(&text(&file), &scenario)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line 3: joint 'wrist_3' moves no target, so it is held at 0°, and the line has it at 28.6479°"),
+        "{e}"
+    );
+    // At its hold, accepted.
+    std::fs::write(
+        &file,
+        format!("{names}\n0.1,-1,1,0,0,0\n0.2,-1.2,1.1,0,0,0\n"),
+    )
+    .unwrap();
+    let set = rig::experiment::scenario::parse(&text(&file), &scenario).unwrap();
+    assert_eq!(set.points[0].plan.held, [3, 4, 5]);
+}
