@@ -13,8 +13,8 @@
 use serde::Serialize;
 
 use crate::experiment::plan::{
-    Observer, Plan, approach_of, commands, measure, record_approach, swept_range,
-    test_configurations,
+    Command, Measured, Observer, Plan, approach_of, commands, measure, record_approach,
+    swept_range, test_configurations,
 };
 use crate::experiment::scenario::{Measurement, Method, Scenario};
 use crate::identify::compensated::{self, TermBound};
@@ -80,23 +80,8 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
     let world_from_root = s.world_from_root;
     let truth_model = CpcModel::from_robot(&truth, &world_from_root, ends).ok()?;
     let cmds = commands(nominal, plan, s.seed);
-    let observer = match &s.measurement {
-        Measurement::Points { noise_m } => Observer::Points {
-            noise_m: noise_m.max(1e-12),
-            rng: None,
-        },
-        Measurement::Instrument(instrument) => Observer::Expected { instrument },
-    };
-    let world_from_links = cmds.iter().map(|c| {
-        truth
-            .root_from_links(&c.q)
-            .into_iter()
-            .map(|p| world_from_root * p)
-            .collect::<Vec<_>>()
-    });
-    let mut measured = measure(&truth, ends, &cmds, world_from_links, observer);
+    let mut measured = measure_expected(s, &truth, &cmds);
     record_approach(&mut measured.data, &cmds, &approach_of(nominal, &cmds));
-    measured.data.gravity_in_world = s.stated_gravity();
     // Every calibration command measured every end (a sample holds at most one point per end).
     let calibration_views = cmds.iter().filter(|c| c.group != Group::Test).count() * ends.len();
     let calibration_measured: usize = measured
@@ -113,6 +98,31 @@ fn expected(s: &Scenario, plan: &Plan) -> Option<Expected> {
         tests,
         all_visible: calibration_measured == calibration_views,
     })
+}
+
+/// The commands `cmds` measured on `robot`, placed as `s` places it, as every bound of a design
+/// takes them: by `s`'s measurement system without noise but with the covariances its noise
+/// gives (a point model's `max(σ, 1e-12)`), the data stating `s`'s gravity.
+pub(crate) fn measure_expected(
+    s: &Scenario,
+    robot: &crate::model::robot::Robot,
+    cmds: &[Command],
+) -> Measured {
+    let observer = match &s.measurement {
+        Measurement::Points { noise_m } => Observer::Points {
+            noise_m: noise_m.max(1e-12),
+            rng: None,
+        },
+        Measurement::Instrument(instrument) => Observer::Expected { instrument },
+    };
+    let world_from_links = cmds.iter().map(|c| {
+        (robot.root_from_links(&c.q).into_iter())
+            .map(|p| s.world_from_root * p)
+            .collect::<Vec<_>>()
+    });
+    let mut measured = measure(robot, &s.ends, cmds, world_from_links, observer);
+    measured.data.gravity_in_world = s.stated_gravity();
+    measured
 }
 
 /// `plan` (a variant of the scenario's) with its configurations drawn measurable anew for its

@@ -124,10 +124,10 @@ impl fmt::Display for Cause {
 
 /// Rejected configurations by cause, in the order first seen.
 #[derive(Debug, Default)]
-struct Rejections(Vec<((LinkIndex, ViewLoss), usize)>);
+pub(crate) struct Rejections(Vec<((LinkIndex, ViewLoss), usize)>);
 
 impl Rejections {
-    fn add(&mut self, why: (LinkIndex, ViewLoss)) {
+    pub(crate) fn add(&mut self, why: (LinkIndex, ViewLoss)) {
         match self.0.iter_mut().find(|(w, _)| *w == why) {
             Some((_, n)) => *n += 1,
             None => self.0.push((why, 1)),
@@ -135,7 +135,7 @@ impl Rejections {
     }
 
     /// The commonest cause (the first seen among equals).
-    fn commonest(&self, robot: &Robot) -> Option<Cause> {
+    pub(crate) fn commonest(&self, robot: &Robot) -> Option<Cause> {
         let of = self.0.iter().map(|(_, n)| n).sum();
         let mut best: Option<&((LinkIndex, ViewLoss), usize)> = None;
         for r in &self.0 {

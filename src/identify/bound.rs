@@ -266,11 +266,26 @@ fn plain_design_information(
         |_, s| truth.world_from_moved(&s.q),
         |_, end, moved, columns| point_and_columns(truth, &layout, &terms, end, moved, columns),
     );
-    let blocks = (blocks.into_iter()).map(|(i, f)| (i, f * &p)).collect();
-    let count = (evaluation.len() * truth.ends.len()).max(1) as f64;
-    Ok(DesignInformation {
-        blocks,
-        held_out: p.transpose() * tests * &p / count,
-        parameters: p.transpose() * &p,
-    })
+    let points = evaluation.len() * truth.ends.len();
+    Ok(DesignInformation::in_coordinates(
+        blocks, &p, &tests, points,
+    ))
+}
+
+impl DesignInformation {
+    /// The information of the whitened blocks `blocks` (in the local parameters) in the
+    /// coordinates `z` of the basis `p` (the parameters `p·z`), with `tests` the sum of `GᵀG`
+    /// over `points` evaluation points.
+    pub(crate) fn in_coordinates(
+        blocks: Vec<(usize, DMatrix<f64>)>,
+        p: &DMatrix<f64>,
+        tests: &DMatrix<f64>,
+        points: usize,
+    ) -> DesignInformation {
+        DesignInformation {
+            blocks: (blocks.into_iter()).map(|(i, f)| (i, f * p)).collect(),
+            held_out: p.transpose() * tests * p / points.max(1) as f64,
+            parameters: p.transpose() * p,
+        }
+    }
 }

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use crate::experiment::configurations::{self, ConfigurationsError};
 use crate::experiment::plan::{Plan, approach_ranges};
 use crate::experiment::scenario::{Measurement, Scenario};
-use crate::experiment::visible::{Sight, VisibleError, keep_measurable};
+use crate::experiment::visible::{Rejections, Sight, VisibleError, keep_measurable};
 use crate::model::robot::JointRange;
 use crate::truth::random::{self, stream};
 
@@ -159,29 +159,19 @@ fn grid(
 fn filtered(sight: Option<&Sight>, qs: Vec<Vec<f64>>) -> Result<Candidates, CandidatesError> {
     check_count(qs.len())?;
     let considered = qs.len();
-    let mut causes: Vec<(String, usize)> = Vec::new();
+    let mut rejected = Rejections::default();
     let mut kept = Vec::with_capacity(qs.len());
     for q in qs {
-        match sight.and_then(|s| s.loss(&q).map(|(end, why)| (s, end, why))) {
+        match sight.and_then(|s| s.loss(&q)) {
             None => kept.push(q),
-            Some((s, end, why)) => {
-                let cause = format!("target '{}' {why}", s.robot().link(end).name);
-                match causes.iter_mut().find(|(c, _)| *c == cause) {
-                    Some((_, n)) => *n += 1,
-                    None => causes.push((cause, 1)),
-                }
-            }
-        }
-    }
-    let mut commonest: Option<&(String, usize)> = None;
-    for c in &causes {
-        if commonest.is_none_or(|b| c.1 > b.1) {
-            commonest = Some(c);
+            Some(why) => rejected.add(why),
         }
     }
     Ok(Candidates {
         configurations: kept,
         considered,
-        left_out: commonest.map(|(c, n)| format!("{c} ({n} of them)")),
+        left_out: sight
+            .and_then(|s| rejected.commonest(s.robot()))
+            .map(|c| c.to_string()),
     })
 }

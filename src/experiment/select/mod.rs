@@ -20,10 +20,8 @@ use std::time::Instant;
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use crate::experiment::plan::{
-    self, Command, ListPlan, ListedCommand, Observer, Plan, test_configurations,
-};
-use crate::experiment::scenario::{Measurement, Scenario};
+use crate::experiment::plan::{self, Command, ListPlan, ListedCommand, Plan, test_configurations};
+use crate::experiment::scenario::Scenario;
 use crate::identify::bound::{BoundError, bound_rms, design_information};
 use crate::identify::compensated::{self, NamedTerm};
 use crate::measure::measurement::{Group, MeasurementSet};
@@ -187,7 +185,9 @@ struct Context<'a> {
     s: &'a Scenario,
     nominal: CpcModel,
     compensated: bool,
-    candidates: Vec<Vec<f64>>,
+    found: Candidates,
+    /// The candidates measured on the nominal robot.
+    data: MeasurementSet,
     /// Per block of the information: its candidate.
     of_block: Vec<usize>,
     blocks: Vec<DMatrix<f64>>,
@@ -212,37 +212,23 @@ fn drawn(plan: &Plan, count: usize, seed: u64, stream: u64) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The measurement of `robot` (placed as `s` places it) at `qs`, every sample in the pose group
-/// numbered by its index, without noise but with its covariances.
+/// The measurement of `robot` at `qs` as a design takes it
+/// ([`crate::experiment::design::measure_expected`]), every sample in the pose group numbered
+/// by its index.
 fn measured(s: &Scenario, robot: &Robot, qs: &[Vec<f64>]) -> MeasurementSet {
     let cmds: Vec<Command> = (qs.iter().enumerate())
         .map(|(i, q)| Command::approached(Group::Pose, i as u64, q, &[]))
         .collect();
-    let observer = match &s.measurement {
-        Measurement::Points { noise_m } => Observer::Points {
-            noise_m: noise_m.max(1e-12),
-            rng: None,
-        },
-        Measurement::Instrument(instrument) => Observer::Expected { instrument },
-    };
-    let world_from_links = qs.iter().map(|q| {
-        (robot.root_from_links(q).into_iter())
-            .map(|p| s.world_from_root * p)
-            .collect::<Vec<_>>()
-    });
-    let mut data = plan::measure(robot, &s.ends, &cmds, world_from_links, observer).data;
-    data.gravity_in_world = s.stated_gravity();
-    data
+    crate::experiment::design::measure_expected(s, robot, &cmds).data
 }
 
 impl<'a> Context<'a> {
-    /// The context of `spec` for `s`, the candidates, and the compensated method's terms
-    /// weighed.
+    /// The context of `spec` for `s`, its information formed for `spec`'s model, and the
+    /// compensated method's terms it weighs.
     fn new(
         s: &'a Scenario,
         spec: &SelectSpec,
-        terms: Option<&[NamedTerm]>,
-    ) -> Result<(Context<'a>, Candidates, Vec<NamedTerm>), SelectError> {
+    ) -> Result<(Context<'a>, Vec<NamedTerm>), SelectError> {
         let found = candidates::candidates(s, &spec.source)?;
         if spec.n > found.configurations.len() {
             return Err(ExchangeError::TooMany {
@@ -255,39 +241,51 @@ impl<'a> Context<'a> {
             CpcModel::from_robot(robot, &s.world_from_root, &s.ends)
                 .map_err(|e| SelectError::Scenario(e.to_string()))
         };
-        let nominal = model(&s.robot)?;
-        let evaluation = drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_EVALUATION);
-        let data = measured(s, &s.robot, &found.configurations);
-        let (info, terms) = match &spec.model {
+        let truth = perturb(&s.robot, &s.truth, s.seed);
+        let mut context = Context {
+            s,
+            nominal: model(&s.robot)?,
+            compensated: spec.model != ModelFor::Geometric,
+            data: measured(s, &s.robot, &found.configurations),
+            found,
+            of_block: Vec::new(),
+            blocks: Vec::new(),
+            held_out: DMatrix::zeros(0, 0),
+            parameters: DMatrix::zeros(0, 0),
+            truth_model: model(&truth)?,
+            truth,
+            evaluation: drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_EVALUATION),
+            check: drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_CHECK),
+            tests: test_configurations(&plan::commands(&s.robot, &s.plan, s.seed)),
+        };
+        let terms = context.inform(&spec.model, None)?;
+        Ok((context, terms))
+    }
+
+    /// Forms the candidates' information for `model` (with `terms` in place of the terms it
+    /// names, when given); the compensated method's terms it weighs.
+    fn inform(
+        &mut self,
+        model: &ModelFor,
+        terms: Option<&[NamedTerm]>,
+    ) -> Result<Vec<NamedTerm>, SelectError> {
+        let (s, data) = (self.s, &self.data);
+        let (info, terms) = match model {
             ModelFor::Geometric => (
-                design_information(&nominal, &s.robot, &data, &evaluation)?,
+                design_information(&self.nominal, &s.robot, data, &self.evaluation)?,
                 Vec::new(),
             ),
             ModelFor::Compensated { named } => {
                 let named = terms.or(named.as_deref());
-                compensated::design_information(&nominal, &s.robot, &data, &evaluation, named)?
+                let at = &self.evaluation;
+                compensated::design_information(&self.nominal, &s.robot, data, at, named)?
             }
         };
-        let (of_block, blocks) = (info.blocks.into_iter())
+        (self.of_block, self.blocks) = (info.blocks.into_iter())
             .map(|(i, f)| (data.samples[i].id as usize, f))
             .unzip();
-        let truth = perturb(&s.robot, &s.truth, s.seed);
-        let context = Context {
-            s,
-            nominal,
-            compensated: spec.model != ModelFor::Geometric,
-            candidates: found.configurations.clone(),
-            of_block,
-            blocks,
-            held_out: info.held_out,
-            parameters: info.parameters,
-            truth_model: model(&truth)?,
-            truth,
-            evaluation,
-            check: drawn(&s.plan, spec.evaluation, s.seed, stream::DESIGN_CHECK),
-            tests: test_configurations(&plan::commands(&s.robot, &s.plan, s.seed)),
-        };
-        Ok((context, found, terms))
+        (self.held_out, self.parameters) = (info.held_out, info.parameters);
+        Ok(terms)
     }
 
     fn directions(&self) -> usize {
@@ -315,7 +313,10 @@ impl<'a> Context<'a> {
 
     /// The bound of the truth measured at candidates `chosen` over `at`, m.
     fn bound(&self, chosen: &[usize], at: &[Vec<f64>]) -> Result<f64, SelectError> {
-        let qs: Vec<Vec<f64>> = chosen.iter().map(|&i| self.candidates[i].clone()).collect();
+        let qs: Vec<Vec<f64>> = chosen
+            .iter()
+            .map(|&i| self.found.configurations[i].clone())
+            .collect();
         let data = measured(self.s, &self.truth, &qs);
         Ok(match self.compensated {
             true => compensated::bound_rms(&self.truth_model, &self.s.robot, &data, at)?,
@@ -326,7 +327,10 @@ impl<'a> Context<'a> {
     /// The terms the compensated method identifies from the candidates `chosen`, measured on
     /// the nominal robot.
     fn terms_on(&self, chosen: &[usize]) -> Result<Vec<NamedTerm>, SelectError> {
-        let qs: Vec<Vec<f64>> = chosen.iter().map(|&i| self.candidates[i].clone()).collect();
+        let qs: Vec<Vec<f64>> = chosen
+            .iter()
+            .map(|&i| self.found.configurations[i].clone())
+            .collect();
         let data = measured(self.s, &self.s.robot, &qs);
         let robot = &self.s.robot;
         Ok(compensated::design_information(&self.nominal, robot, &data, &self.evaluation, None)?.1)
@@ -337,7 +341,7 @@ impl<'a> Context<'a> {
         let mut rng = random::rng(self.s.seed ^ n as u64, stream::DESIGN_RANDOM);
         let mut bounds = Vec::with_capacity(RANDOM_DRAWS);
         for _ in 0..RANDOM_DRAWS {
-            let mut order: Vec<usize> = (0..self.candidates.len()).collect();
+            let mut order: Vec<usize> = (0..self.found.configurations.len()).collect();
             for k in 0..n {
                 let j = k
                     + (random::uniform(&mut rng, 0.0, (order.len() - k) as f64) as usize)
@@ -367,7 +371,7 @@ impl<'a> Context<'a> {
 /// Selects `spec.n` configurations for scenario `s` (see the module docs).
 pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError> {
     let started = Instant::now();
-    let (mut context, found, mut terms) = Context::new(s, spec, None)?;
+    let (mut context, mut terms) = Context::new(s, spec)?;
     let mut chosen = context.choose(spec.criterion, spec.n)?;
     // The compensated method chooses its terms on the data it is given: where it would choose
     // others on the configurations chosen than on all the candidates, the choice is made again
@@ -381,12 +385,12 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
         if on_chosen == terms {
             break;
         }
-        (context, _, terms) = Context::new(s, spec, Some(&on_chosen))?;
+        terms = context.inform(&spec.model, Some(&on_chosen))?;
         chosen = context.choose(spec.criterion, spec.n)?;
     }
     let choice_s = started.elapsed().as_secs_f64();
     let qs: Vec<Vec<f64>> = (chosen.chosen.iter())
-        .map(|&i| context.candidates[i].clone())
+        .map(|&i| context.found.configurations[i].clone())
         .collect();
     let (path, path_s) = order::short_path(&s.robot, &s.plan.home, &qs);
     let ordered: Vec<usize> = path.iter().map(|&k| chosen.chosen[k]).collect();
@@ -403,11 +407,10 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
         Some(t) => Some(recommend(&context, spec.criterion, t)?),
         None => None,
     };
-    let plan = list_plan(s, &context.candidates, &ordered, &context.tests);
+    let plan = list_plan(s, &context.found.configurations, &ordered, &context.tests);
     Ok(Selection {
         criterion: spec.criterion,
         terms: terms.iter().map(|t| t.name(&s.robot)).collect(),
-        candidates: found,
         directions: context.directions(),
         chosen: ordered,
         path_s,
@@ -419,6 +422,7 @@ pub fn select(s: &Scenario, spec: &SelectSpec) -> Result<Selection, SelectError>
         exchanges: chosen.exchanges,
         choice_s,
         plan,
+        candidates: context.found,
     })
 }
 
@@ -438,7 +442,7 @@ fn curve_counts(least: usize, n: usize, candidates: usize) -> Vec<usize> {
 fn curve(context: &Context<'_>, spec: &SelectSpec) -> Result<Vec<CurvePoint>, SelectError> {
     let least = context.least();
     let mut out = Vec::new();
-    for k in curve_counts(least, spec.n, context.candidates.len()) {
+    for k in curve_counts(least, spec.n, context.found.configurations.len()) {
         let chosen = match context.choose(spec.criterion, k) {
             Ok(c) => c.chosen,
             Err(_) => continue, // too few to determine the model
@@ -462,7 +466,7 @@ fn recommend(
     criterion: Criterion,
     target_m: f64,
 ) -> Result<Recommended, SelectError> {
-    let k_max = context.candidates.len();
+    let k_max = context.found.configurations.len();
     let least = context.least();
     let reaches = |k: usize| -> Option<f64> {
         let chosen = context.choose(criterion, k).ok()?.chosen;

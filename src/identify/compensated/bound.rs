@@ -6,11 +6,12 @@ use nalgebra::Cholesky;
 
 use super::describe::{cause_of, per_term};
 use super::friction::nominal_friction;
-use super::model::{ExtendedParameters, RowsAndLoads};
-use super::select::select_terms;
-use super::terms::{Compensation, TermBound};
+use super::model::{ExtendedParameters, ExtendedProblem, RowsAndLoads};
+use super::select::{Selection, select_terms};
+use super::terms::{Compensation, NonGeometricTerm, TermBound, Unidentifiable};
+use crate::identify::IdentifyError;
 use crate::identify::bound::{BoundError, held_out_rms, identifiable_covariance};
-use crate::identify::determined::{Determined, determined, extended_basis};
+use crate::identify::determined::{Determined, Subspace, determined, extended_basis};
 use crate::identify::held;
 use crate::identify::likelihood::parameter_names;
 use crate::measure::measurement::MeasurementSet;
@@ -56,21 +57,11 @@ fn every_joint_bound(
     test_configs: &[Vec<f64>],
 ) -> Result<ExtendedBound, BoundError> {
     let prepared = RowsAndLoads::new(robot, data, truth)?;
-    let (calibration, loads) = (&prepared.calibration, &prepared.loads);
+    let loads = &prepared.loads;
     let friction = nominal_friction(robot);
-    let mut problem = prepared.problem(truth, &friction);
-    let start = ExtendedParameters {
-        model: truth.clone(),
-        values: Vec::new(),
-    };
-    let mut reasons = Vec::new();
-    let names = parameter_names(truth, &problem.extended.layout);
-    let undetermined = match determined(&problem.normal_equations(&start).0, &names) {
-        Some(Determined::Part(subspace)) => Some(subspace),
-        _ => None,
-    };
-    let basis = undetermined.as_ref().map(|s| &s.basis);
-    let selection = select_terms(&mut problem, &start, calibration, &mut reasons, basis)?;
+    let chosen = choose_terms(&prepared, truth, &friction)?;
+    let (problem, selection, reasons) = (chosen.problem, chosen.selection, chosen.reasons);
+    let undetermined = chosen.undetermined;
     // Every term starts at zero: the selection knows the normal equations.
     let info = match selection.normal_equations {
         Some((h, _)) => h,
@@ -98,6 +89,47 @@ fn every_joint_bound(
     Ok(ExtendedBound {
         rms_m: held_out_rms(truth, &problem.extended.layout, &cov, test_configs),
         terms,
+    })
+}
+
+/// The extended problem over prepared rows with the terms the compensated method chooses at the
+/// model, every term at zero: what both its bound and its design information start from.
+pub(super) struct ChosenTerms<'a> {
+    pub(super) problem: ExtendedProblem<'a>,
+    pub(super) selection: Selection,
+    /// Why each term left out is.
+    pub(super) reasons: Vec<(NonGeometricTerm, Unidentifiable)>,
+    /// The geometric directions the rows leave undetermined, when they leave any.
+    pub(super) undetermined: Option<Subspace>,
+}
+
+/// The terms the compensated method chooses on `prepared`'s rows at `truth` (the joints'
+/// sides of play under `friction`), independence taken from the geometric directions the rows
+/// determine.
+pub(super) fn choose_terms<'a>(
+    prepared: &'a RowsAndLoads<'a>,
+    truth: &CpcModel,
+    friction: &[Option<f64>],
+) -> Result<ChosenTerms<'a>, IdentifyError> {
+    let mut problem = prepared.problem(truth, friction);
+    let start = ExtendedParameters {
+        model: truth.clone(),
+        values: Vec::new(),
+    };
+    let names = parameter_names(truth, &problem.extended.layout);
+    let undetermined = match determined(&problem.normal_equations(&start).0, &names) {
+        Some(Determined::Part(subspace)) => Some(subspace),
+        _ => None,
+    };
+    let basis = undetermined.as_ref().map(|s| &s.basis);
+    let mut reasons = Vec::new();
+    let calibration = &prepared.calibration;
+    let selection = select_terms(&mut problem, &start, calibration, &mut reasons, basis)?;
+    Ok(ChosenTerms {
+        problem,
+        selection,
+        reasons,
+        undetermined,
     })
 }
 

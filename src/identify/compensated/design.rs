@@ -6,16 +6,16 @@
 
 use nalgebra::DMatrix;
 
+use super::bound::choose_terms;
 use super::friction::nominal_friction;
 use super::model::{ExtendedParameters, RowsAndLoads};
-use super::select::select_terms;
 use super::terms::NonGeometricTerm;
 use crate::identify::bound::{
     BoundError, DesignInformation, identifiable_covariance, test_information,
 };
-use crate::identify::determined::{Determined, determined, extended_basis};
+use crate::identify::determined::extended_basis;
 use crate::identify::held;
-use crate::identify::likelihood::{JointTerms, parameter_names, sample_blocks};
+use crate::identify::likelihood::{JointTerms, sample_blocks};
 use crate::measure::measurement::MeasurementSet;
 use crate::model::cpc::CpcModel;
 use crate::model::robot::Robot;
@@ -94,26 +94,10 @@ fn every_joint_information(
 ) -> Result<(DesignInformation, Vec<NamedTerm>), BoundError> {
     let prepared = RowsAndLoads::new(robot, data, truth)?;
     let friction = nominal_friction(robot);
-    let mut problem = prepared.problem(truth, &friction);
-    let start = ExtendedParameters {
-        model: truth.clone(),
-        values: Vec::new(),
-    };
+    let chosen = choose_terms(&prepared, truth, &friction)?;
+    let (mut problem, selection, subspace) =
+        (chosen.problem, chosen.selection, chosen.undetermined);
     let layout = problem.extended.layout.clone();
-    let names = parameter_names(truth, &layout);
-    let subspace = match determined(&problem.normal_equations(&start).0, &names) {
-        Some(Determined::Part(subspace)) => Some(subspace),
-        _ => None,
-    };
-    let basis = subspace.as_ref().map(|s| &s.basis);
-    let mut reasons = Vec::new();
-    let selection = select_terms(
-        &mut problem,
-        &start,
-        &prepared.calibration,
-        &mut reasons,
-        basis,
-    )?;
     if let Some(named) = named {
         problem.extended.terms = named.iter().map(|n| n.term()).collect();
     }
@@ -148,12 +132,8 @@ fn every_joint_information(
     tests
         .view_mut((0, 0), (layout.len, layout.len))
         .copy_from(&test_information(truth, &layout, evaluation)?);
-    let count = (evaluation.len() * truth.ends.len()).max(1) as f64;
-    let information = DesignInformation {
-        blocks: (blocks.into_iter()).map(|(i, f)| (i, f * &p)).collect(),
-        held_out: p.transpose() * tests * &p / count,
-        parameters: p.transpose() * &p,
-    };
+    let points = evaluation.len() * truth.ends.len();
+    let information = DesignInformation::in_coordinates(blocks, &p, &tests, points);
     let terms = problem
         .extended
         .terms

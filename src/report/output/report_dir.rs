@@ -27,7 +27,9 @@ impl ReportDir {
     /// Starts a report of `kind` (e.g. `scenario`, `design`) for `dest`, after checking that
     /// `dest` may be replaced.
     pub fn create(dest: &Path, kind: &'static str) -> Result<ReportDir, OutputError> {
-        // A kind the rig would not recognise later could never be replaced (a defect).
+        // Unreachable from input: `kind` is a `&'static str` literal at every caller, never a
+        // user's text. A kind missing from KINDS would make a report the rig could never replace
+        // (a defect of the rig, caught by every test that writes one).
         assert!(
             super::checks::is_kind(kind),
             "report kind '{kind}' is not in KINDS"
