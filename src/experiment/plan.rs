@@ -16,6 +16,13 @@
 //! in the + direction, as in the unidirectional positioning tests of ISO 230-2: each command is
 //! preceded by one waypoint with every such joint at its value − pre-travel (the other joints at
 //! their targets), so the backlash of such a joint is always taken up on the same side.
+//!
+//! Payloads (`plan.payloads_kg`, [`PlanPayloads`]): every calibration configuration measured
+//! under each payload, as elastostatic calibration measures a robot, in the order that changes
+//! the payload least (every configuration under the first mass, then every one under the next,
+//! …), the test configurations unloaded (with the 0 kg block where the set has one, else after
+//! the payload comes off). The physics runs each block of one payload from the robot's start
+//! ([`payload_blocks`]).
 
 use std::collections::HashMap;
 
@@ -28,8 +35,12 @@ use crate::measure::measurement::{
     Group, MeasurementSet, PointMeasurement, Sample, point_measurements,
 };
 use crate::measure::view::{EndViews, ViewLoss};
+use crate::model::payload::Payload;
+
+mod payloads;
 use crate::model::robot::{ApproachSide, JointRange, LinkIndex, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
+pub use payloads::{MAX_PAYLOADS, PlanPayloads, load_payloads, payload_blocks};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
 pub const DEFAULT_SAMPLES_PER_JOINT: usize = 20;
@@ -78,6 +89,9 @@ pub struct Plan {
     /// its own).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub list: Option<ListPlan>,
+    /// `plan.payloads_kg`: the payloads every calibration configuration is measured under.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payloads: Option<PlanPayloads>,
 }
 
 /// A list plan's configurations ([`crate::experiment::configurations`]).
@@ -202,6 +216,7 @@ impl Plan {
             visible: Vec::new(),
             drawn: None,
             list: None,
+            payloads: None,
         }
     }
 
@@ -300,6 +315,8 @@ pub struct Command {
     /// The configurations the robot passes through, in order, before `q` (nothing is measured
     /// there): empty when every joint is approached directly.
     pub waypoints: Vec<Vec<f64>>,
+    /// The payload the robot carries at `q` (none: unloaded).
+    pub payload: Option<Payload>,
 }
 
 impl Command {
@@ -311,6 +328,7 @@ impl Command {
             id,
             q: q.to_vec(),
             waypoints: waypoints(approach, q, id),
+            payload: None,
         }
     }
 }
@@ -372,7 +390,7 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
             out.push(Command::approached(c.group, c.id, &c.q, &plan.approach));
         }
         if list.lists_tests() {
-            return out;
+            return with_payloads(out, plan);
         }
     }
     let sweeps = plan.poses.is_none() && plan.list.is_none();
@@ -403,7 +421,15 @@ pub fn commands(robot: &Robot, plan: &Plan, seed: u64) -> Vec<Command> {
         };
         out.push(command(Group::Test, i, q));
     }
-    out
+    with_payloads(out, plan)
+}
+
+/// `cmds` under `plan`'s payloads, if it has them.
+fn with_payloads(cmds: Vec<Command>, plan: &Plan) -> Vec<Command> {
+    match &plan.payloads {
+        Some(p) => load_payloads(cmds, p),
+        None => cmds,
+    }
 }
 
 /// Gives every sample of `data` the approach sides of its command (`approach`, one per command
@@ -424,25 +450,27 @@ pub fn record_approach(
 }
 
 /// Per command of `cmds`, in order, the approach side of every joint when `robot` executes them
-/// from its start (the zero configuration, then home) through every waypoint: what the physics
-/// reports, known from the commands alone.
+/// from its start (the zero configuration, then home) through every waypoint, each block of one
+/// payload from the start again: what the physics reports, known from the commands alone.
 pub fn approach_of(robot: &Robot, cmds: &[Command]) -> Vec<Vec<ApproachSide>> {
-    let mut approach = vec![ApproachSide::Unknown; robot.dof()];
-    let mut at = vec![0.0; robot.dof()];
-    let mut go = |to: &[f64], approach: &mut Vec<ApproachSide>| {
-        track_approach(approach, &at, to);
-        at = to.to_vec();
-    };
-    go(&robot.home(), &mut approach);
-    cmds.iter()
-        .map(|c| {
+    let mut out = Vec::with_capacity(cmds.len());
+    for block in payload_blocks(cmds) {
+        let mut approach = vec![ApproachSide::Unknown; robot.dof()];
+        let mut at = vec![0.0; robot.dof()];
+        let mut go = |to: &[f64], approach: &mut Vec<ApproachSide>| {
+            track_approach(approach, &at, to);
+            at = to.to_vec();
+        };
+        go(&robot.home(), &mut approach);
+        for c in &cmds[block] {
             for w in &c.waypoints {
                 go(w, &mut approach);
             }
             go(&c.q, &mut approach);
-            approach.clone()
-        })
-        .collect()
+            out.push(approach.clone());
+        }
+    }
+    out
 }
 
 /// The configurations of the test commands, in order.
@@ -560,6 +588,7 @@ where
                 q: c.q.clone(),
                 points,
                 approach: None,
+                payload: c.payload.clone(),
             });
         }
     }

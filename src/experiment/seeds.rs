@@ -117,6 +117,8 @@ struct PlanBits {
     drawn: Option<[Vec<Vec<Bits>>; 2]>,
     /// A list plan's configurations.
     list: Vec<(Group, u64, Vec<Bits>)>,
+    /// The payloads: their link, offset and masses.
+    payloads: Option<(String, [Bits; 3], Vec<Bits>)>,
 }
 
 impl PhysicsIdentity {
@@ -183,6 +185,7 @@ impl PlanBits {
             visible: _,
             drawn,
             list,
+            payloads,
         } = p;
         let configuration_bits = |qs: &[Vec<f64>]| -> Vec<Vec<Bits>> {
             qs.iter()
@@ -209,6 +212,13 @@ impl PlanBits {
             list: (list.iter().flat_map(|l| &l.configurations))
                 .map(|c| (c.group, c.id, c.q.iter().map(|&v| v.into()).collect()))
                 .collect(),
+            payloads: payloads.as_ref().map(|p| {
+                (
+                    p.link.clone(),
+                    [0, 1, 2].map(|k| p.link_from_mass[k].into()),
+                    p.masses_kg.iter().map(|&m| m.into()).collect(),
+                )
+            }),
         }
     }
 }

@@ -199,6 +199,7 @@ impl Hold {
                 id: s.id,
                 q: self.configuration(&s.q),
                 points: s.points.clone(),
+                payload: s.payload.clone(),
                 approach: (s.approach.as_ref()).map(|a| {
                     self.kept
                         .iter()

@@ -59,6 +59,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::escape;
 use crate::input::InputError;
+use crate::model::payload::Payload;
 use crate::model::robot::names::{
     COVARIANCE_COLUMNS, FIXED_COLUMNS, GRAVITY_COLUMNS, ORIENTATION_COLUMNS,
 };
@@ -171,6 +172,9 @@ pub struct Sample {
     pub points: Vec<PointMeasurement>,
     /// Per movable joint, the side of its final move into `q`, when known.
     pub approach: Option<Vec<ApproachSide>>,
+    /// The payload the robot carried when the sample was measured (none: unloaded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<Payload>,
 }
 
 impl Sample {

@@ -16,7 +16,7 @@ use crate::model::robot::{Inertial, Joint, JointKind, Link, LinkIndex, Robot, Ro
 pub const POINT_RADIUS_M: f64 = 1e-3;
 
 /// A payload: `mass_kg` at `link_from_mass` (m, in the carrier's frame) on the link `link`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Payload {
     pub link: String,
     pub mass_kg: f64,

@@ -146,6 +146,9 @@ impl SimSettings {
 pub enum PhysicsError {
     #[error(transparent)]
     Parameters(#[from] ParameterError),
+    /// A payload could not be attached to the robot simulated.
+    #[error(transparent)]
+    Payload(Box<crate::model::payload::PayloadError>),
     #[error("simulation settings: {0}")]
     Settings(String),
     #[error("a configuration needs {expected} joint values, got {got}")]

@@ -141,6 +141,7 @@ fn the_compensated_models_program_meets_every_target_under_that_model() {
             id: k as u64,
             q: pair[1].q.clone(),
             waypoints: vec![pair[0].q.clone()],
+            payload: None,
         })
         .collect();
     let sides = plan::approach_of(nominal, &cmds);
@@ -159,6 +160,7 @@ fn the_compensated_models_program_meets_every_target_under_that_model() {
                     line: 0,
                 }],
                 approach: Some(side),
+                payload: None,
             })
             .collect(),
         gravity_in_world: id.compensation.as_ref().unwrap().gravity_in_world_mps2,

@@ -300,23 +300,38 @@ fn physical_poses(
 }
 
 /// Every link's pose (root frame) and every joint's approach side at every command of `cmds`,
-/// `truth` moved by the physics of `params` from its home, through each command's waypoints.
+/// `truth` moved by the physics of `params` from its home, through each command's waypoints;
+/// each block of one payload ([`plan::payload_blocks`]) a run of its own, the payload attached.
 fn physics_poses(
     truth: &Robot,
     params: &crate::truth::nongeometric::NonGeometric,
     cmds: &[Command],
 ) -> Result<Poses, PhysicsError> {
-    let mut phys = PhysicalRobot::new(truth, params, SimSettings::default())?;
     let mut poses = Vec::with_capacity(cmds.len());
     let mut approach = Vec::with_capacity(cmds.len());
-    for c in cmds {
-        // The waypoints are passed through, not measured (the plan's approach, which the
-        // cache key holds with the rest of the plan).
-        for w in &c.waypoints {
-            phys.move_to(w)?;
+    for block in plan::payload_blocks(cmds) {
+        let loaded = match &cmds[block.start].payload {
+            Some(p) => Some(
+                (crate::model::payload::attach(truth, p))
+                    .map_err(|e| PhysicsError::Payload(Box::new(e)))?
+                    .0,
+            ),
+            None => None,
+        };
+        let robot = loaded.as_ref().unwrap_or(truth);
+        let mut phys = PhysicalRobot::new(robot, params, SimSettings::default())?;
+        for c in &cmds[block] {
+            // The waypoints are passed through, not measured (the plan's approach, which the
+            // cache key holds with the rest of the plan).
+            for w in &c.waypoints {
+                phys.move_to(w)?;
+            }
+            let mut root_from_link = phys.move_to(&c.q)?.root_from_link;
+            // The payload's own link (the last) is not the truth's.
+            root_from_link.truncate(truth.links().len());
+            poses.push(root_from_link);
+            approach.push(phys.approach().to_vec());
         }
-        poses.push(phys.move_to(&c.q)?.root_from_link);
-        approach.push(phys.approach().to_vec());
     }
     Ok(Poses {
         root_from_links: poses,

@@ -35,6 +35,7 @@ mod list;
 mod meshes;
 mod methods;
 mod nongeometric;
+mod payloads;
 mod plan;
 mod raw;
 mod sweep;

@@ -8,6 +8,7 @@ use super::keys::Keys;
 use std::path::Path;
 
 use super::list;
+use super::payloads;
 use super::raw::{ApproachName, PlanKind, RawJointPlan, RawPlan, RawRange};
 use super::visible;
 use crate::check::{self, given, show};
@@ -87,6 +88,7 @@ pub(super) fn validate_plan(
         visible: Vec::new(),
         drawn: None,
         list,
+        payloads: payloads::of_plan(keys, p, robot, ends)?,
     };
     let visible_joints = visible::visible_joints(keys, p, robot, &plan)?;
     if let Some(sight) = sight {
@@ -98,6 +100,8 @@ pub(super) fn validate_plan(
             false => joint_approach(keys, p, robot, m, physics, &plan),
         })
         .collect::<Result<_, _>>()?;
+    let gravity = physics.map_or(crate::model::loads::STANDARD_GRAVITY, |p| p.gravity);
+    payloads::check_efforts(keys, &plan, robot, gravity, seed)?;
     Ok(plan)
 }
 

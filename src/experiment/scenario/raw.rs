@@ -358,6 +358,9 @@ pub(super) struct RawPlan {
     pub(super) pre_travel_deg: Option<f64>,
     pub(super) pre_travel_mm: Option<f64>,
     pub(super) joints: BTreeMap<String, RawJointPlan>,
+    pub(super) payloads_kg: Option<Vec<f64>>,
+    pub(super) payload_link: Option<String>,
+    pub(super) payload_offset_mm: Option<[f64; 3]>,
 }
 
 impl Default for RawPlan {
@@ -376,6 +379,9 @@ impl Default for RawPlan {
             pre_travel_deg: None,
             pre_travel_mm: None,
             joints: BTreeMap::new(),
+            payloads_kg: None,
+            payload_link: None,
+            payload_offset_mm: None,
         }
     }
 }

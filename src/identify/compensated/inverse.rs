@@ -127,6 +127,7 @@ impl Compensation {
                 q: q.to_vec(),
                 points,
                 approach: approach.map(<[ApproachSide]>::to_vec),
+                payload: None,
             }],
             gravity_in_world: self.gravity_in_world_mps2,
             coupled_joints: Vec::new(),

@@ -2,7 +2,8 @@
 //! loads on the joints (docs/MATH.md §10) and the compliant links' torques, taken on a model's
 //! geometry under the gravity the data state (`super::masses`) or else on the nominal robot with
 //! gravity along its root's −z, the approach, the side of each joint's play, and the compliant
-//! links with their representation-free joint frames (`frames::joint_frame`).
+//! links with their representation-free joint frames (`frames::joint_frame`). A sample measured
+//! under a payload takes its loads with the payload's mass on its link.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -16,6 +17,7 @@ use crate::model::cpc::CpcModel;
 use crate::model::loads::{
     STANDARD_GRAVITY, down_root_z, link_is_below, link_load, static_loads_at,
 };
+use crate::model::payload::{Payload, attach};
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 /// A compliant link as the model carries it.
@@ -81,9 +83,15 @@ impl<'a> Loads<'a> {
     ) -> Result<Loads<'a>, IdentifyError> {
         check_joint_order(robot, model)?;
         let links = bending_links(robot, model, bending)?;
+        // Every payload's masses placed as the robot's are.
+        let placement = match (gravity_in_world, placement) {
+            (Some(_), None) => Some(Masses::placement(robot, model, samples)?),
+            (_, p) => p,
+        };
         let masses = (gravity_in_world)
             .map(|g| Masses::new(robot, model, samples, g, placement))
             .transpose()?;
+        let loaded = Loaded::of(robot, model, samples, gravity_in_world, placement)?;
         let down = down_root_z(STANDARD_GRAVITY);
         let mut level = (
             Vec::with_capacity(samples.len()),
@@ -97,6 +105,7 @@ impl<'a> Loads<'a> {
                 level.1.push(vec![Vector3::zeros(); links.len()]);
                 continue;
             }
+            let (robot, masses) = loaded.get(s).unwrap_or((robot, masses.as_ref()));
             let poses = robot.root_from_links(&s.q);
             level.0.push(static_loads_at(robot, &poses, &down));
             level.1.push(
@@ -104,7 +113,7 @@ impl<'a> Loads<'a> {
                     .map(|b| link_load(robot, &poses, &down, b.link))
                     .collect(),
             );
-            let Some(masses) = &masses else { continue };
+            let Some(masses) = masses else { continue };
             let moved = model.world_from_moved(&s.q);
             joint.push(masses.joint_loads(robot, model, &moved));
             link.push(
@@ -177,6 +186,44 @@ impl Loads<'_> {
                 ["x", "y", "z"][a]
             ),
         }
+    }
+}
+
+/// The robot carrying each payload of a data set, with its masses under the stated gravity.
+struct Loaded(Vec<(Payload, Robot, Option<Masses>)>);
+
+impl Loaded {
+    /// Every distinct payload of `samples` on `robot` (its masses placed at `placement` under
+    /// `gravity_in_world`, when stated); refused when a payload cannot be attached.
+    fn of(
+        robot: &Robot,
+        model: &CpcModel,
+        samples: &[Sample],
+        gravity_in_world: Option<Vector3<f64>>,
+        placement: Option<Isometry3<f64>>,
+    ) -> Result<Loaded, IdentifyError> {
+        let mut out: Vec<(Payload, Robot, Option<Masses>)> = Vec::new();
+        for p in samples.iter().filter_map(|s| s.payload.as_ref()) {
+            if out.iter().any(|(q, ..)| q == p) {
+                continue;
+            }
+            let (with, _) = attach(robot, p).map_err(|e| IdentifyError::BadModel {
+                what: format!("a sample's payload: {e}"),
+            })?;
+            let masses = (gravity_in_world)
+                .map(|g| Masses::new(&with, model, samples, g, placement))
+                .transpose()?;
+            out.push((p.clone(), with, masses));
+        }
+        Ok(Loaded(out))
+    }
+
+    /// The robot carrying sample `s`'s payload and its masses, when it has one.
+    fn get(&self, s: &Sample) -> Option<(&Robot, Option<&Masses>)> {
+        let p = s.payload.as_ref()?;
+        (self.0.iter())
+            .find(|(q, ..)| q == p)
+            .map(|(_, r, m)| (r, m.as_ref()))
     }
 }
 

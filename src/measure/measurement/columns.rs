@@ -15,6 +15,7 @@ use super::values::POINT_COLUMNS;
 use super::{
     COVARIANCE_COLUMNS, FIXED_COLUMNS, GRAVITY_COLUMNS, ORIENTATION_COLUMNS, approach_column,
 };
+use crate::model::robot::names::PAYLOAD_COLUMNS;
 use crate::model::robot::{LinkIndex, Robot};
 
 /// One column: where it is, its header (for messages) and the factor that takes its values to
@@ -50,6 +51,16 @@ pub(super) struct Columns {
     pub(super) approach: Option<Vec<usize>>,
     /// The three `gravity_*_mps2` columns, when the file has them.
     pub(super) gravity: Option<[usize; 3]>,
+    /// The payload columns, when the file has them.
+    pub(super) payload: Option<PayloadColumns>,
+}
+
+/// Where a row's payload is: its mass, its link and (when given) its offset.
+#[derive(Debug, Clone)]
+pub(super) struct PayloadColumns {
+    pub(super) kg: usize,
+    pub(super) link: usize,
+    pub(super) offset: Option<[Column; 3]>,
 }
 
 /// What the header's columns name.
@@ -90,6 +101,7 @@ impl Columns {
             "gravity needs all three columns gravity_x_mps2, gravity_y_mps2, gravity_z_mps2, or none"
                 .to_string()
         })?;
+        let payload = payload_columns(column)?;
         if !long && (orientation.is_some() || covariance.is_some()) {
             return Err("the wide layout (END_x, END_y, END_z for each end) carries positions only: orientations (qw ...) and covariances (cov_*_m2) are per point and need the long layout (end, x, y, z on one row per point); a tracker's noise is given to rig identify as --tracker".to_string());
         }
@@ -110,7 +122,29 @@ impl Columns {
             covariance: covariance.map(to_array),
             approach,
             gravity: gravity.map(to_array),
+            payload,
         })
+    }
+}
+
+/// The payload columns: none, or `payload_kg` with `payload_link` and, optionally, all three
+/// offset columns.
+fn payload_columns(column: &HashMap<String, Column>) -> Result<Option<PayloadColumns>, String> {
+    let [kg, link, x, y, z] = PAYLOAD_COLUMNS.map(|c| column.get(c));
+    let offset = match (x, y, z) {
+        (None, None, None) => None,
+        (Some(x), Some(y), Some(z)) => Some([x.clone(), y.clone(), z.clone()]),
+        _ => return Err("a payload's offset needs all three columns payload_x, payload_y, payload_z (each in m, or _mm), or none".to_string()),
+    };
+    match (kg, link) {
+        (Some(kg), Some(link)) => Ok(Some(PayloadColumns {
+            kg: kg.index,
+            link: link.index,
+            offset,
+        })),
+        (None, None) if offset.is_none() => Ok(None),
+        (Some(_), None) => Err("column 'payload_kg' needs 'payload_link', the link that carries the payload".to_string()),
+        _ => Err("the payload columns (payload_link, payload_x ...) need 'payload_kg', the mass each row was measured under".to_string()),
     }
 }
 
@@ -140,6 +174,7 @@ impl Named {
                 || ORIENTATION_COLUMNS.contains(&name)
                 || COVARIANCE_COLUMNS.contains(&name)
                 || GRAVITY_COLUMNS.contains(&name)
+                || PAYLOAD_COLUMNS.contains(&name)
                 || joint_names.contains(&name)
                 || approach_names.iter().any(|a| a == name);
             let (key, wide) = match known {
@@ -244,7 +279,7 @@ fn wide_point(header: &str, robot: &Robot) -> Result<(LinkIndex, usize, f64), St
         ));
     }
     Err(format!(
-        "unknown column '{header}' (expected group, sample, and end, x, y, z (or x_mm ...) or END_x, END_y, END_z per end; optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2 and approach_<joint>; and the movable joints of '{}' (NAME in rad or m, or NAME_deg, NAME_mm ...): {})",
+        "unknown column '{header}' (expected group, sample, and end, x, y, z (or x_mm ...) or END_x, END_y, END_z per end; optional qw, qx, qy, qz, cov_xx_m2 ... cov_zz_m2, gravity_x_mps2, gravity_y_mps2, gravity_z_mps2, payload_kg, payload_link, payload_x_m ... and approach_<joint>; and the movable joints of '{}' (NAME in rad or m, or NAME_deg, NAME_mm ...): {})",
         robot.name(),
         robot.movable_names().join(", ")
     ))

@@ -3,7 +3,7 @@
 //! layout, the optional groups all or none), each row's fields read and checked (the values by
 //! [`super::values`], the joint values after the file's couplings, [`Couplings`]), and the rows
 //! gathered into samples (rows of one sample share its joint values and approach, and measure
-//! each end once; every row states the same gravity). Every refusal is a [`DataError`] naming
+//! each end once; every row states the same gravity; rows of one sample share its payload). Every refusal is a [`DataError`] naming
 //! the file and the line.
 
 use std::collections::HashMap;
@@ -21,6 +21,7 @@ use super::{
 use crate::check::{self, NumberError, given};
 use crate::input::{Bounded, InputError, Kind};
 use crate::model::coupling::Couplings;
+use crate::model::payload::Payload;
 use crate::model::robot::{ApproachSide, LinkIndex, Robot};
 
 /// How a file is read beyond its own header: the couplings its joint values need, and a row
@@ -214,6 +215,7 @@ struct RowData {
     q: Vec<f64>,
     points: Vec<PointMeasurement>,
     approach: Option<Vec<ApproachSide>>,
+    payload: Option<Payload>,
 }
 
 impl Row<'_> {
@@ -352,7 +354,56 @@ impl Row<'_> {
             q: self.joint_values()?,
             points: self.points()?,
             approach: self.approach()?,
+            payload: self.payload()?,
         })
+    }
+
+    /// The payload the row was measured under, when the file has its columns and the mass is
+    /// not 0: a mass within [0, [`check::MAX_MASS_KG`]] kg, a link of the robot, an offset
+    /// within ±[`check::MAX_LENGTH_M`] (0 without its columns).
+    fn payload(&self) -> Result<Option<Payload>, DataError> {
+        let Some(cols) = &self.reader.columns.payload else {
+            return Ok(None);
+        };
+        let mass_kg = self.number("payload_kg", cols.kg)?;
+        if !check::within(mass_kg, 0.0, check::MAX_MASS_KG) {
+            return Err(self.err(format!(
+                "column 'payload_kg' must be within 0 and {} kg (got {})",
+                check::show(check::MAX_MASS_KG),
+                given(mass_kg)
+            )));
+        }
+        if mass_kg == 0.0 {
+            return Ok(None);
+        }
+        let robot = self.reader.robot;
+        let link = self.field(cols.link);
+        if robot.link_index(link).is_none() {
+            let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
+            return Err(self.err(format!(
+                "column 'payload_link': '{}' is not a link of '{}' ({})",
+                check::escape(link),
+                robot.name(),
+                links.join(", ")
+            )));
+        }
+        let mut link_from_mass = Vector3::zeros();
+        for (k, c) in cols.offset.iter().flatten().enumerate() {
+            let v = self.number(&c.header, c.index)? * c.to_si;
+            if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+                return Err(self.err(format!(
+                    "column '{}' must be within ±10 km (got {})",
+                    c.header,
+                    given(v / c.to_si)
+                )));
+            }
+            link_from_mass[k] = v;
+        }
+        Ok(Some(Payload {
+            link: link.to_string(),
+            mass_kg,
+            link_from_mass,
+        }))
     }
 
     /// The approach sides (−1, 0, +1 per movable joint), when the file has their columns.
@@ -482,6 +533,7 @@ impl SampleIndex {
             q,
             points,
             approach,
+            payload,
         } = data;
         let Some(&s) = self.index.get(&(group, id)) else {
             self.index.insert((group, id), self.samples.len());
@@ -491,6 +543,7 @@ impl SampleIndex {
                 q,
                 points,
                 approach,
+                payload,
             });
             return Ok(());
         };
@@ -500,6 +553,12 @@ impl SampleIndex {
             let first = sample.points[0].line;
             return Err(row.err(format!(
                 "sample {id} of group '{group_text}' has other approach_* values than on line {first}: rows of one sample must share them"
+            )));
+        }
+        if sample.payload != payload {
+            let first = sample.points[0].line;
+            return Err(row.err(format!(
+                "sample {id} of group '{group_text}' has another payload (payload_*) than on line {first}: rows of one sample must share it"
             )));
         }
         if let Some((k, _)) = sample

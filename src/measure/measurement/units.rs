@@ -1,9 +1,11 @@
 //! Units a measurement file's header names (docs/guide/measurement-file.md): a point or joint
-//! column may carry its unit as a suffix, `x_mm` or `x_m` for a coordinate, `NAME_deg` or
+//! column may carry its unit as a suffix, `x_mm` or `x_m` for a coordinate (and a payload's
+//! offset, `payload_x_mm`), `NAME_deg` or
 //! `NAME_rad` for a revolute joint, `NAME_mm` or `NAME_m` for a prismatic one; without one the
 //! column is in SI (m, rad). The reader multiplies each value by its column's factor to SI.
 
 use super::values::POINT_COLUMNS;
+use crate::model::robot::names::PAYLOAD_COLUMNS;
 use crate::model::robot::{Motion, Robot};
 
 /// What a column with a unit suffix holds: the quantity's plain column name and the factor that
@@ -31,7 +33,7 @@ pub fn unit_of(header: &str, robot: &Robot) -> Result<Option<Unit>, String> {
     for (suffix, to_si) in [("_mm", 1e-3), ("_m", 1.0)] {
         if let Some(stem) = header
             .strip_suffix(suffix)
-            .filter(|s| POINT_COLUMNS.contains(s))
+            .filter(|s| POINT_COLUMNS.contains(s) || PAYLOAD_COLUMNS[2..].contains(s))
         {
             return Ok(unit(stem, to_si));
         }

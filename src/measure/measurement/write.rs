@@ -1,6 +1,7 @@
 //! Writing a measurement set in the format of [`crate::measure::measurement`]: the header, then
 //! one row per measured point, with the orientation, covariance and approach columns when every
-//! point (sample) has them, and the gravity columns when the set states it; or, in a
+//! point (sample) has them, the gravity columns when the set states it, and the payload columns
+//! when a sample carries one; or, in a
 //! [`FileFormat`] of the user's, the wide layout (one row per sample, positions only), points in
 //! mm and joints in degrees (mm), the joint values the controller's through the couplings. A
 //! value that is not finite is refused rather than written.
@@ -44,6 +45,8 @@ struct Optional {
     approach: bool,
     /// Gravity in the measurement frame, m/s², on every row.
     gravity: Option<nalgebra::Vector3<f64>>,
+    /// Whether some sample carries a payload (then every row states its own, 0 kg unloaded).
+    payload: bool,
 }
 
 impl MeasurementSet {
@@ -79,6 +82,7 @@ impl MeasurementSet {
             covariance: any && self.has_covariance(),
             approach: any && self.has_approach(),
             gravity: self.gravity_in_world,
+            payload: self.samples.iter().any(|s| s.payload.is_some()),
         };
         let mut w = csv::Writer::from_writer(writer);
         w.write_record(header(robot, optional, format))
@@ -119,6 +123,7 @@ impl MeasurementSet {
             }
         }
         let approach = !self.samples.is_empty() && self.has_approach();
+        let payload = self.samples.iter().any(|s| s.payload.is_some());
         let mut header: Vec<String> = vec!["group".into(), "sample".into()];
         header.extend(joint_headers(robot, format));
         let unit = if format.millimetres_degrees {
@@ -132,6 +137,9 @@ impl MeasurementSet {
         }
         if self.gravity_in_world.is_some() {
             header.extend(GRAVITY_COLUMNS.map(String::from));
+        }
+        if payload {
+            header.extend(PAYLOAD_HEADER.map(String::from));
         }
         if approach {
             header.extend(robot.movable_names().iter().map(|n| approach_column(n)));
@@ -151,6 +159,9 @@ impl MeasurementSet {
             }
             if let Some(g) = self.gravity_in_world {
                 row.extend(g.iter().map(|v| v.to_string()));
+            }
+            if payload {
+                row.extend(payload_fields(s, &group)?);
             }
             if let (true, Some(a)) = (approach, &s.approach) {
                 row.extend(a.iter().map(|side| side.as_i8().to_string()));
@@ -227,6 +238,32 @@ fn point_fields(
         .collect())
 }
 
+/// The payload columns as written: the offset in metres.
+const PAYLOAD_HEADER: [&str; 5] = [
+    "payload_kg",
+    "payload_link",
+    "payload_x_m",
+    "payload_y_m",
+    "payload_z_m",
+];
+
+/// Sample `s`'s payload fields (`0` kg and an empty link when unloaded), refused when not
+/// finite.
+fn payload_fields(s: &Sample, group: &str) -> Result<Vec<String>, DataError> {
+    let Some(p) = &s.payload else {
+        return Ok(["0", "", "0", "0", "0"].map(String::from).to_vec());
+    };
+    if !p.mass_kg.is_finite() || p.link_from_mass.iter().any(|v| !v.is_finite()) {
+        return Err(DataError::Write(format!(
+            "sample {} of group '{group}': the payload is not finite",
+            s.id
+        )));
+    }
+    let mut fields = vec![p.mass_kg.to_string(), p.link.clone()];
+    fields.extend(p.link_from_mass.iter().map(|v| v.to_string()));
+    Ok(fields)
+}
+
 /// The header: the fixed columns, the joints of `robot`, the point, and the optional groups.
 fn header(robot: &Robot, optional: Optional, format: &FileFormat) -> Vec<String> {
     let mut header: Vec<String> = vec!["group".into(), "sample".into(), "end".into()];
@@ -243,6 +280,9 @@ fn header(robot: &Robot, optional: Optional, format: &FileFormat) -> Vec<String>
     }
     if optional.gravity.is_some() {
         header.extend(GRAVITY_COLUMNS.map(String::from));
+    }
+    if optional.payload {
+        header.extend(PAYLOAD_HEADER.map(String::from));
     }
     if optional.approach {
         header.extend(robot.movable_names().iter().map(|n| approach_column(n)));
@@ -292,6 +332,9 @@ fn row(
     }
     if let Some(g) = optional.gravity {
         row.extend(g.iter().map(|v| v.to_string()));
+    }
+    if optional.payload {
+        row.extend(payload_fields(s, group)?);
     }
     if let (true, Some(a)) = (optional.approach, &s.approach) {
         row.extend(a.iter().map(|side| side.as_i8().to_string()));

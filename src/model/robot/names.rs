@@ -34,6 +34,16 @@ pub const COVARIANCE_COLUMNS: [&str; 6] = [
 /// none.
 pub const GRAVITY_COLUMNS: [&str; 3] = ["gravity_x_mps2", "gravity_y_mps2", "gravity_z_mps2"];
 
+/// The measurement file's payload columns: the mass (kg) a sample was measured under, the link
+/// carrying it, and its offset in that link's frame (each `_m` or `_mm`; all three or none).
+pub const PAYLOAD_COLUMNS: [&str; 5] = [
+    "payload_kg",
+    "payload_link",
+    "payload_x",
+    "payload_y",
+    "payload_z",
+];
+
 /// Whether `name` is one of the measurement file's own columns (or the `test` group), so that a
 /// joint of that name could not be told from it: such joint names are refused where URDFs are
 /// read.
@@ -44,6 +54,7 @@ pub fn is_reserved_name(name: &str) -> bool {
         || ORIENTATION_COLUMNS.contains(&name)
         || COVARIANCE_COLUMNS.contains(&name)
         || GRAVITY_COLUMNS.contains(&name)
+        || PAYLOAD_COLUMNS.contains(&name)
 }
 
 /// What is wrong with a name, or `None`: names are non-empty, have no whitespace at either end

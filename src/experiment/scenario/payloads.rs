@@ -1,0 +1,118 @@
+//! `plan.payloads_kg`, `plan.payload_link` and `plan.payload_offset_mm`: the payloads every
+//! calibration configuration is measured under ([`PlanPayloads`]), on the first target's link
+//! unless another is named; each mass one the robot can hold at every configuration it is
+//! measured at (its joints' static loads within their URDF effort limits).
+
+use super::error::ScenarioError;
+use super::keys::Keys;
+use super::raw::RawPlan;
+use crate::check::{self, given, show};
+use crate::experiment::plan::{self, MAX_PAYLOADS, Plan, PlanPayloads};
+use crate::model::payload::{attach, check_effort};
+use crate::model::robot::{LinkIndex, Robot};
+
+/// The payloads of `p`, checked against `robot` (the first of `ends` their default link).
+pub(super) fn of_plan(
+    keys: &Keys,
+    p: &RawPlan,
+    robot: &Robot,
+    ends: &[LinkIndex],
+) -> Result<Option<PlanPayloads>, ScenarioError> {
+    let Some(masses) = &p.payloads_kg else {
+        for (key, given) in [
+            ("plan.payload_link", p.payload_link.is_some()),
+            ("plan.payload_offset_mm", p.payload_offset_mm.is_some()),
+        ] {
+            if given {
+                return Err(keys.error(
+                    key,
+                    "places the payloads of plan.payloads_kg, which this plan does not give".into(),
+                ));
+            }
+        }
+        return Ok(None);
+    };
+    let key = "plan.payloads_kg";
+    if masses.is_empty() || masses.len() > MAX_PAYLOADS {
+        return Err(keys.error(
+            key,
+            format!(
+                "must list from 1 to {MAX_PAYLOADS} masses in kg, e.g. [0, 2, 5] (got {})",
+                masses.len()
+            ),
+        ));
+    }
+    for (k, &m) in masses.iter().enumerate() {
+        if !check::within(m, 0.0, check::MAX_MASS_KG) {
+            return Err(keys.error(
+                key,
+                format!(
+                    "masses must be within 0 and {} kg (got {})",
+                    show(check::MAX_MASS_KG),
+                    given(m)
+                ),
+            ));
+        }
+        if masses[..k].contains(&m) {
+            return Err(keys.error(
+                key,
+                format!("lists {} kg twice: each mass is measured once", show(m)),
+            ));
+        }
+    }
+    let link = match &p.payload_link {
+        Some(name) if robot.link_index(name).is_some() => name.clone(),
+        Some(name) => {
+            let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
+            return Err(keys.error(
+                "plan.payload_link",
+                format!(
+                    "'{}' is not a link of '{}' ({})",
+                    check::escape(name),
+                    robot.name(),
+                    links.join(", ")
+                ),
+            ));
+        }
+        None => robot.link(ends[0]).name.clone(),
+    };
+    let offset_mm = p.payload_offset_mm.unwrap_or([0.0; 3]);
+    if let Some(&v) = offset_mm.iter().find(|v| !check::within(**v, -1e7, 1e7)) {
+        return Err(keys.error(
+            "plan.payload_offset_mm",
+            format!("must be within ±10 km (got {})", given(v)),
+        ));
+    }
+    Ok(Some(PlanPayloads {
+        link,
+        link_from_mass: nalgebra::Vector3::from(offset_mm) * 1e-3,
+        masses_kg: masses.clone(),
+    }))
+}
+
+/// Refuses a payload of `plan` that would load a joint of `robot` beyond its effort limit
+/// (under `gravity`, m/s²) at a configuration it is measured at (the commands of `seed`).
+pub(super) fn check_efforts(
+    keys: &Keys,
+    plan: &Plan,
+    robot: &Robot,
+    gravity: f64,
+    seed: u64,
+) -> Result<(), ScenarioError> {
+    let Some(payloads) = &plan.payloads else {
+        return Ok(());
+    };
+    let cmds = plan::commands(robot, plan, seed);
+    for &mass_kg in &payloads.masses_kg {
+        let Some(payload) = payloads.payload(mass_kg) else {
+            continue;
+        };
+        let fail =
+            |e: crate::model::payload::PayloadError| keys.error("plan.payloads_kg", e.to_string());
+        let (with, _) = attach(robot, &payload).map_err(fail)?;
+        for c in cmds.iter().filter(|c| c.payload.as_ref() == Some(&payload)) {
+            check_effort(&with, &payload, &c.q, gravity).map_err(fail)?;
+        }
+    }
+    Ok(())
+}

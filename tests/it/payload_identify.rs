@@ -1,0 +1,272 @@
+//! Payloads in identification (`plan.payloads_kg`, the `payload_*` columns): the compensated
+//! method takes each sample's payload into its loads, so that the same configurations measured
+//! under several known masses tell a servo's compliance from the geometry it mimics.
+
+use nalgebra::Vector3;
+
+use rig::experiment::synth::{SynthSpec, synthesize};
+use rig::identify::compensated::{self, Term, TermBound, compensated_method};
+use rig::measure::measurement::{Group, MeasurementSet};
+use rig::model::loads::{STANDARD_GRAVITY, static_loads};
+use rig::model::payload::{Payload, attach};
+use rig::model::robot::ApproachSide;
+
+use crate::common;
+
+/// The head's true compliance (rad/N·m) and backlash (rad) per joint: the tilt's and the
+/// vergence servos', as the compensated model has them.
+const COMPLIANCE: [f64; 6] = [0.0, 0.0, 0.0, 1.0 / 600.0, 1.0 / 150.0, 1.0 / 150.0];
+const BACKLASH: [f64; 6] = [1e-5, 1e-5, 8.7e-4, 8.7e-4, 8.7e-4, 8.7e-4];
+const FRICTION: f64 = 0.03;
+
+/// The payloads: on the left plate, 30 mm out along its normal.
+fn payload(mass_kg: f64) -> Option<Payload> {
+    (mass_kg > 0.0).then(|| Payload {
+        link: "plate_left".into(),
+        mass_kg,
+        link_from_mass: Vector3::new(0.0, 0.0, 0.03),
+    })
+}
+
+/// A head data set (`noise_m` per coordinate, earlier joints moving, alternate approach sides)
+/// whose every calibration configuration is measured under each of `masses_kg`, the points
+/// moved as the joints' compliance (under the load with the payload) and backlash move them;
+/// the test configurations unloaded.
+fn loaded_head(
+    masses_kg: &[f64],
+    noise_m: f64,
+) -> (rig::experiment::synth::SynthProblem, MeasurementSet) {
+    let head = common::robot("iis_head");
+    let spec = SynthSpec {
+        noise_m,
+        move_earlier_joints: true,
+        ..SynthSpec::default()
+    };
+    let problem = synthesize(&head, &spec).unwrap();
+    let stride = problem.data.samples.iter().map(|s| s.id + 1).max().unwrap();
+    let mut data = MeasurementSet {
+        samples: Vec::new(),
+        ..problem.data.clone()
+    };
+    for (k, &mass) in masses_kg.iter().enumerate() {
+        for s in problem
+            .data
+            .samples
+            .iter()
+            .filter(|s| s.group != Group::Test)
+        {
+            let mut s = s.clone();
+            s.id += k as u64 * stride;
+            s.payload = payload(mass);
+            data.samples.push(s);
+        }
+    }
+    data.samples
+        .extend(problem.data.group(Group::Test).cloned());
+    for s in &mut data.samples {
+        let side = if s.id % 2 == 0 {
+            ApproachSide::FromBelow
+        } else {
+            ApproachSide::FromAbove
+        };
+        let approach = vec![side; head.dof()];
+        let loads = match &s.payload {
+            Some(p) => static_loads(&attach(&head, p).unwrap().0, &s.q, STANDARD_GRAVITY),
+            None => static_loads(&head, &s.q, STANDARD_GRAVITY),
+        };
+        let link_side: Vec<f64> = (0..head.dof())
+            .map(|m| {
+                let side = if loads[m].abs() > FRICTION {
+                    loads[m].signum()
+                } else {
+                    -approach[m].sign()
+                };
+                s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
+            })
+            .collect();
+        let at_q = problem.truth_model.end_points(&s.q);
+        let moved = problem.truth_model.end_points(&link_side);
+        for p in &mut s.points {
+            let e = (problem.truth_model)
+                .end_index(&head.link(p.end).name)
+                .unwrap();
+            p.point_in_world += moved[e] - at_q[e];
+        }
+        s.approach = Some(approach);
+    }
+    (problem, data)
+}
+
+fn tilt_stiffness(data: &MeasurementSet) -> Term {
+    let head = common::robot("iis_head");
+    let (id, _) = compensated_method(&head, data).unwrap();
+    id.compensation.unwrap().joints[3].compliance.clone()
+}
+
+#[test]
+fn noise_free_payloads_give_the_tilts_stiffness_exactly() {
+    let (_, data) = loaded_head(&[0.0, 1.0, 2.0], 0.0);
+    let Term::Identified { value, .. } = tilt_stiffness(&data) else {
+        panic!("the tilt's compliance is not identified with payloads")
+    };
+    let relative = (1.0 / value - 600.0).abs() / 600.0;
+    assert!(
+        relative <= 1e-6,
+        "tilt stiffness {} N·m/rad against 600 ({relative:.1e})",
+        1.0 / value
+    );
+}
+
+/// The extended bound's standard error of the tilt's compliance for `data` (rad/N·m).
+fn predicted_tilt_se(problem: &rig::experiment::synth::SynthProblem, data: &MeasurementSet) -> f64 {
+    let head = common::robot("iis_head");
+    let tests: Vec<Vec<f64>> = data.group(Group::Test).map(|s| s.q.clone()).collect();
+    let bound = compensated::bound(&problem.truth_model, &head, data, &tests)
+        .expect("the plan determines the extended model");
+    match bound.terms.joints[3].compliance {
+        TermBound::StandardError(se) => se,
+        ref other => panic!("predicted not identifiable: {other:?}"),
+    }
+}
+
+#[test]
+fn with_payloads_the_tilts_stiffness_scatters_as_the_extended_bound_predicts() {
+    // 100 data sets at 20 µm noise under 0, 1 and 2 kg: the spread of the tilt's identified
+    // compliance against the standard error the extended bound predicts from the plan and the
+    // truth alone. With 100 trials a standard deviation is known to ±7 % (one sigma): the ratio
+    // must lie within [0.8, 1.25]. The payloads shrink the predicted error several-fold
+    // against the same configurations measured unloaded three times over.
+    let noise_m = 2e-5;
+    let masses = [0.0, 1.0, 2.0];
+    let (problem, noisy) = loaded_head(&masses, noise_m);
+    let (_, exact) = loaded_head(&masses, 0.0);
+    let predicted = predicted_tilt_se(&problem, &noisy);
+    let (_, unloaded) = loaded_head(&[0.0; 3], noise_m);
+    let unloaded_se = predicted_tilt_se(&problem, &unloaded);
+    println!(
+        "tilt compliance: predicted standard error {:.2} % with payloads, {:.2} % unloaded",
+        100.0 * predicted / COMPLIANCE[3],
+        100.0 * unloaded_se / COMPLIANCE[3]
+    );
+    assert!(
+        predicted <= 0.25 * unloaded_se,
+        "{predicted:.3e} vs {unloaded_se:.3e}"
+    );
+    let mut data = noisy.clone();
+    let mut rng = rig::truth::random::rng(11, rig::truth::random::stream::POINT_NOISE);
+    let mut estimates = Vec::new();
+    for trial in 1..=100 {
+        for (s, e) in data.samples.iter_mut().zip(&exact.samples) {
+            for (p, q) in s.points.iter_mut().zip(&e.points) {
+                p.point_in_world = q.point_in_world
+                    + noise_m * Vector3::from_fn(|_, _| rig::truth::random::normal(&mut rng));
+            }
+        }
+        let term = tilt_stiffness(&data);
+        estimates.push(
+            term.value()
+                .unwrap_or_else(|| panic!("trial {trial}: {term:?}")),
+        );
+    }
+    let n = estimates.len() as f64;
+    let mean = estimates.iter().sum::<f64>() / n;
+    let sd = (estimates.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let ratio = sd / predicted;
+    println!("spread {sd:.3e} against the bound's {predicted:.3e} (ratio {ratio:.3})");
+    assert!((0.8..=1.25).contains(&ratio), "ratio {ratio:.3}");
+    assert!(
+        (mean - COMPLIANCE[3]).abs() <= 4.0 * sd / n.sqrt(),
+        "mean {mean:.4e} against the truth {:.4e}",
+        COMPLIANCE[3]
+    );
+}
+
+/// A one-row head file with `extra_header` and `extra_row` after the point columns.
+fn head_file(extra_header: &str, rows: &[&str]) -> String {
+    let mut text = format!(
+        "group,sample,end,table_x,table_y,pan,tilt,verge_left,verge_right,x,y,z{extra_header}\n"
+    );
+    for (k, extra) in rows.iter().enumerate() {
+        let end = ["plate_left", "plate_right"][k % 2];
+        text += &format!("pose,0,{end},0,0,0,0,0,0,0.1,0.2,1.0{extra}\n");
+    }
+    text
+}
+
+#[test]
+fn a_measurement_file_carries_each_samples_payload_and_refuses_a_bad_one() {
+    let head = common::robot("iis_head");
+    let (_, data) = loaded_head(&[0.0, 1.5], 1e-6);
+    let mut written = Vec::new();
+    data.write_csv(&mut written, &head).unwrap();
+    let text = String::from_utf8(written).unwrap();
+    assert!(
+        (text.lines().next().unwrap())
+            .contains(",payload_kg,payload_link,payload_x_m,payload_y_m,payload_z_m"),
+        "{}",
+        text.lines().next().unwrap()
+    );
+    let back = MeasurementSet::from_reader(text.as_bytes(), "loaded.csv", &head).unwrap();
+    assert_eq!(back.samples.len(), data.samples.len());
+    for (a, b) in back.samples.iter().zip(&data.samples) {
+        assert_eq!(a.payload, b.payload, "sample {} of {:?}", b.id, b.group);
+    }
+    assert_eq!(
+        (back.samples.iter())
+            .filter(|s| s.payload.as_ref().is_some_and(|p| p.mass_kg == 1.5))
+            .count(),
+        data.samples
+            .iter()
+            .filter(|s| s.group != Group::Test)
+            .count()
+            / 2
+    );
+    // The offset in mm, and 0 kg as unloaded whatever the link cell holds.
+    let read = |text: &str| MeasurementSet::from_reader(text.as_bytes(), "p.csv", &head);
+    let set = read(&head_file(
+        ",payload_kg,payload_link,payload_x_mm,payload_y_mm,payload_z_mm",
+        &[",2,plate_left,0,0,30", ",2,plate_left,0,0,30"],
+    ))
+    .unwrap();
+    let p = set.samples[0].payload.as_ref().unwrap();
+    assert_eq!((p.link.as_str(), p.mass_kg), ("plate_left", 2.0));
+    assert!((p.link_from_mass - Vector3::new(0.0, 0.0, 0.03)).norm() < 1e-15);
+    let set = read(&head_file(",payload_kg,payload_link", &[",0,"])).unwrap();
+    assert!(set.samples[0].payload.is_none());
+    for (header, rows, wanted) in [
+        (
+            ",payload_kg",
+            vec![",2"],
+            "header: column 'payload_kg' needs 'payload_link'",
+        ),
+        (",payload_link", vec![",tilt_link"], "need 'payload_kg'"),
+        (
+            ",payload_kg,payload_link,payload_x_mm",
+            vec![",2,plate_left,1"],
+            "needs all three columns payload_x, payload_y, payload_z",
+        ),
+        (
+            ",payload_kg,payload_link",
+            vec![",2,nope"],
+            "line 2: column 'payload_link': 'nope' is not a link of 'iis_head'",
+        ),
+        (
+            ",payload_kg,payload_link",
+            vec![",-1,plate_left"],
+            "line 2: column 'payload_kg' must be within 0 and",
+        ),
+        (
+            ",payload_kg,payload_link",
+            vec![",inf,plate_left"],
+            "line 2: column 'payload_kg' is not finite",
+        ),
+        (
+            ",payload_kg,payload_link",
+            vec![",2,plate_left", ",3,plate_left"],
+            "line 3: sample 0 of group 'pose' has another payload (payload_*) than on line 2",
+        ),
+    ] {
+        let e = read(&head_file(header, &rows)).unwrap_err().to_string();
+        assert!(e.contains(wanted), "{header}: {e}");
+    }
+}
