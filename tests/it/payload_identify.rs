@@ -270,3 +270,90 @@ fn a_measurement_file_carries_each_samples_payload_and_refuses_a_bad_one() {
         assert!(e.contains(wanted), "{header}: {e}");
     }
 }
+
+/// The realistic head measured under `payloads` (TOML), `trials` trials, the compensated method.
+fn head_scenario(payloads: &str, trials: usize) -> String {
+    format!(
+        "robot = \"../urdf/iis_head.urdf\"\nseed = 3\ntrials = {trials}\n\
+         methods = [\"refined\", \"compensated\"]\n[nongeometric]\npreset = \"realistic\"\n\
+         [camera]\nmodel = \"gaussian\"\nnoise_px = 0.1\n[plan]\nsamples_per_joint = 20\n\
+         test_configurations = 19\n{payloads}\n[plan.joints.pan]\nrange_deg = 45\n"
+    )
+}
+
+#[test]
+fn a_plan_measures_every_configuration_under_each_payload_and_identifies_the_tilts_stiffness() {
+    let set = common::scenario(
+        &head_scenario("payloads_kg = [0, 1, 2]", 2),
+        "scenarios/payloads.toml",
+    );
+    let s = &set.points[0];
+    let cmds = rig::experiment::runner::commands(s);
+    // 6 joints × 20 samples under each of 3 masses, and 19 tests with the unloaded block.
+    assert_eq!(cmds.len(), 3 * 120 + 19);
+    let blocks = rig::experiment::plan::payload_blocks(&cmds);
+    assert_eq!(blocks, vec![0..139, 139..259, 259..379]);
+    assert!(cmds[..139].iter().all(|c| c.payload.is_none()));
+    let p = cmds[200].payload.as_ref().unwrap();
+    assert_eq!((p.link.as_str(), p.mass_kg), ("plate_left", 1.0));
+    let (result, _) = common::run_and_summarise(&set, 2);
+    let truth = 600.0;
+    for t in &result.trials {
+        let loaded = t
+            .data
+            .samples
+            .iter()
+            .filter(|s| s.payload.is_some())
+            .count();
+        assert!(loaded >= 230, "trial {}: {loaded} loaded samples", t.trial);
+        let compensated = t.methods[1].result.as_ref().unwrap();
+        let tilt = (compensated.nongeometric.iter())
+            .find(|q| q.name == "tilt" && q.quantity == "stiffness")
+            .unwrap();
+        let k = tilt.identified.expect("the tilt's stiffness is identified");
+        assert_eq!(tilt.truth, Some(truth));
+        assert!(
+            (k - truth).abs() <= 0.1 * truth,
+            "trial {}: tilt stiffness {k} against {truth}",
+            t.trial
+        );
+    }
+}
+
+#[test]
+fn a_plans_payloads_are_refused_naming_the_key_and_beyond_the_effort_limit_the_joint() {
+    let parse = |payloads: &str| {
+        rig::experiment::scenario::parse(
+            &head_scenario(payloads, 1),
+            &common::crate_path("scenarios/payloads.toml"),
+        )
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
+    };
+    for (payloads, wanted) in [
+        (
+            "payloads_kg = [0, 40]",
+            "plan.payloads_kg: a payload of 40 kg on 'plate_left' loads joint 'tilt' with",
+        ),
+        ("payloads_kg = [0, 1, 1]", "lists 1 kg twice"),
+        ("payloads_kg = []", "must list from 1 to 16 masses"),
+        ("payloads_kg = [-2]", "masses must be within 0 and"),
+        (
+            "payloads_kg = [0, 1]\npayload_link = \"nope\"",
+            "plan.payload_link: 'nope' is not a link of 'iis_head'",
+        ),
+        (
+            "payload_link = \"plate_left\"",
+            "plan.payload_link: places the payloads of plan.payloads_kg",
+        ),
+        (
+            "payloads_kg = [0, 1]\npayload_offset_mm = [0, 0, 1e9]",
+            "plan.payload_offset_mm: must be within ±10 km",
+        ),
+    ] {
+        let e = parse(payloads);
+        assert!(e.contains(wanted), "{payloads}: {e}");
+    }
+    assert!(parse("payloads_kg = [0, 40]").contains("beyond its effort limit of 20 N·m"));
+}
