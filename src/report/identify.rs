@@ -572,6 +572,35 @@ fn compensation_table(c: &crate::identify::compensated::Compensation) -> String 
             );
         }
     }
+    if let Some(p) = &c.payloads {
+        out.push_str(&payload_lines(p));
+    }
     out.push('\n');
+    out
+}
+
+/// The payloads the calibration samples were measured under and what only they made
+/// identifiable.
+fn payload_lines(p: &crate::identify::compensated::PayloadSet) -> String {
+    let masses: Vec<String> = p.masses_kg.iter().map(|m| crate::check::show(*m)).collect();
+    let links: Vec<String> = p.links.iter().map(|l| format!("'{l}'")).collect();
+    let mut out = format!(
+        "  measured under payloads of {} kg on {}",
+        masses.join(", "),
+        links.join(", ")
+    );
+    out += &match &p.made_identifiable {
+        None => {
+            "; no calibration sample unloaded that determines the geometry alone, to compare with\n"
+                .to_string()
+        }
+        Some(made) if made.is_empty() => {
+            "; the unloaded samples alone identify the same terms\n".to_string()
+        }
+        Some(made) => format!(
+            "; identifiable only with them (the unloaded samples alone leave them out): {}\n",
+            made.join(", ")
+        ),
+    };
     out
 }

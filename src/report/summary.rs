@@ -92,6 +92,13 @@ pub struct QuantitySummary {
     pub mean_relative_error: Option<f64>,
     /// The first reason given for not identifying it.
     pub reason: Option<String>,
+    /// Trials in which only the payloads made it identifiable.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub by_payloads_trials: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A joint the plan holds: it moves no target, so it is neither swept nor calibrated.
@@ -269,6 +276,7 @@ struct QuantityTally {
     errors: Vec<f64>,
     not_identifiable: usize,
     reason: Option<String>,
+    by_payloads: usize,
 }
 
 impl MethodTally {
@@ -311,6 +319,7 @@ impl MethodTally {
                 None => acc.not_identifiable += 1,
             }
             acc.errors.extend(q.relative_error);
+            acc.by_payloads += usize::from(q.by_payloads);
             if acc.reason.is_none() {
                 acc.reason.clone_from(&q.reason);
             }
@@ -521,6 +530,7 @@ impl QuantityTally {
             mean_identified: mean(&self.values),
             mean_relative_error: mean(&self.errors),
             reason: self.reason,
+            by_payloads_trials: self.by_payloads,
         })
     }
 }

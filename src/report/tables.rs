@@ -379,6 +379,23 @@ fn nongeometric_tables(summary: &Summary) -> String {
                 reasons.push((format!("{} {}", q.name, q.quantity), r.clone()));
             }
         }
+        let by_payloads: Vec<String> = (m.nongeometric.iter())
+            .filter(|q| q.by_payloads_trials > 0)
+            .map(|q| {
+                let all = q.identified_trials + q.not_identifiable_trials;
+                format!(
+                    "{} {} ({}/{all} trials)",
+                    q.name, q.quantity, q.by_payloads_trials
+                )
+            })
+            .collect();
+        if !by_payloads.is_empty() {
+            let _ = writeln!(
+                out,
+                "    identifiable only with the payloads (the unloaded samples alone leave them out): {}",
+                by_payloads.join(", ")
+            );
+        }
         if !reasons.is_empty() {
             let _ = writeln!(out, "    not identifiable from this plan:");
             for (what, why) in reasons {

@@ -414,6 +414,10 @@ pub struct QuantityScore {
     pub standard_error: Option<f64>,
     /// Why it was not identified.
     pub reason: Option<String>,
+    /// Identified only thanks to the payloads: the unloaded calibration samples alone would
+    /// leave it out ([`crate::identify::compensated::PayloadSet`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub by_payloads: bool,
 }
 
 impl QuantityScore {
@@ -448,6 +452,10 @@ pub fn against_true_nongeometric(
         params,
         |name, quantity, motion, truth, term| {
             let invert = quantity == "stiffness";
+            let what = format!("{name} {quantity}");
+            let by_payloads = (compensation.payloads.as_ref())
+                .and_then(|p| p.made_identifiable.as_ref())
+                .is_some_and(|made| made.contains(&what));
             let identified = term.value().map(|v| if invert { 1.0 / v } else { v });
             let standard_error = match term {
                 Term::Identified {
@@ -469,6 +477,7 @@ pub fn against_true_nongeometric(
                     Term::NotIdentifiable { reason } => Some(reason.to_string()),
                     Term::Identified { .. } => None,
                 },
+                by_payloads,
             }
         },
     )

@@ -363,6 +363,7 @@ fn a_non_geometric_expectation_is_checked_against_its_quantity_in_the_summary() 
         mean_identified: Some(9e-4),
         mean_relative_error: Some(0.034),
         reason: None,
+        by_payloads_trials: 0,
     }];
     let summary = Summary {
         scenario: "s".into(),

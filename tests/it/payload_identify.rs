@@ -357,3 +357,45 @@ fn a_plans_payloads_are_refused_naming_the_key_and_beyond_the_effort_limit_the_j
     }
     assert!(parse("payloads_kg = [0, 40]").contains("beyond its effort limit of 20 N·m"));
 }
+
+#[test]
+fn rig_identify_reads_a_trials_payloads_and_says_what_only_they_made_identifiable() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = common::crate_path("urdf/iis_head.urdf");
+    let text = head_scenario("payloads_kg = [0, 1, 2]", 1)
+        .replace("../urdf/iis_head.urdf", urdf.to_str().unwrap());
+    std::fs::write(dir.path().join("loaded.toml"), text).unwrap();
+    let (ok, out, err) = common::run_rig(dir.path(), &["scenario", "loaded.toml", "--out", "out"]);
+    assert!(ok, "{out}\n{err}");
+    // The terms only the payloads made identifiable in the one trial, as the summary lists them.
+    let listed =
+        "identifiable only with the payloads (the unloaded samples alone leave them out): ";
+    let line = (out.lines())
+        .find_map(|l| l.trim().strip_prefix(listed))
+        .unwrap_or_else(|| panic!("{out}"));
+    let terms: Vec<&str> = (line.split(", "))
+        .map(|t| t.strip_suffix(" (1/1 trials)").unwrap())
+        .collect();
+    assert!(!terms.is_empty());
+    let summary = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
+    assert!(summary.contains("\"by_payloads_trials\": 1"), "{summary}");
+    let (ok, out, err) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--data",
+            "out/data/trial000.csv",
+            "--method",
+            "compensated",
+        ],
+    );
+    assert!(ok, "{out}\n{err}");
+    // The same terms from the trial's file.
+    let said = format!(
+        "measured under payloads of 0, 1, 2 kg on 'plate_left'; identifiable only with them (the unloaded samples alone leave them out): {}\n",
+        terms.join(", ")
+    );
+    assert!(out.contains(&said), "{said}\n{out}");
+}

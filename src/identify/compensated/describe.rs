@@ -98,5 +98,6 @@ pub(super) fn per_term<T>(
                 compliance: [0, 1, 2].map(|a| term(NonGeometricTerm::LinkCompliance(l, a))),
             })
             .collect(),
+        payloads: None,
     }
 }

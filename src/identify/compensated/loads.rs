@@ -171,6 +171,22 @@ impl<'a> Loads<'a> {
 }
 
 impl Loads<'_> {
+    /// A term's quantity as the scores name it: `tilt stiffness`, `tilt backlash`,
+    /// `plate_link about y stiffness`.
+    pub(super) fn quantity_name(&self, e: NonGeometricTerm) -> String {
+        match e {
+            NonGeometricTerm::JointCompliance(m) => {
+                format!("{} stiffness", self.robot.movable(m).name)
+            }
+            NonGeometricTerm::Backlash(m) => format!("{} backlash", self.robot.movable(m).name),
+            NonGeometricTerm::LinkCompliance(l, a) => format!(
+                "{} about {} stiffness",
+                self.robot.link(self.links[l].link).name,
+                ["x", "y", "z"][a]
+            ),
+        }
+    }
+
     /// A term's name in reports.
     pub(super) fn name(&self, e: NonGeometricTerm) -> String {
         match e {

@@ -34,7 +34,7 @@
 //! settle. The files: `terms` (what the method reports), `loads` (what a data set gives the
 //! model whatever its parameters), `masses` (the robot's masses on a model's geometry), `model`
 //! (the extended model and its problem), `select`
-//! (identifiability), `friction`, `describe` (the report from the fit), `predict` (test
+//! (identifiability), `payloads` (what a data set's payloads make identifiable), `friction`, `describe` (the report from the fit), `predict` (test
 //! points from a report), [`bound`] (the extended Cramér–Rao bound).
 
 mod bound;
@@ -46,6 +46,7 @@ mod inverse;
 mod loads;
 mod masses;
 mod model;
+mod payloads;
 mod predict;
 mod select;
 mod terms;
@@ -58,7 +59,7 @@ pub use design::{NamedTerm, design_information};
 pub use inverse::CompensatedInverseError;
 pub use loads::default_bending_links;
 pub use terms::{
-    Compensation, JointCompensation, LinkCompensation, Term, TermBound, Unidentifiable,
+    Compensation, JointCompensation, LinkCompensation, PayloadSet, Term, TermBound, Unidentifiable,
 };
 
 use describe::describe;
@@ -231,6 +232,9 @@ fn refine_extended(
         problem.extended.sides = loads.sides(&friction);
     }
     check_model(&state.model)?;
+    let active = problem.extended.terms.clone();
+    let within = undetermined.is_some();
+    let payloads = payloads::payload_set(robot, data, &state, &active, &friction, within);
     let chi2 = Problem::cost(&problem, &state);
     let mut report = RefineReport::of(
         termination,
@@ -245,7 +249,8 @@ fn refine_extended(
         crate::identify::undetermined::describe(&mut subspace, start, layout, data);
         report.undetermined = subspace.undetermined;
     }
-    let compensation = describe(&problem, &state, last_h, &reasons, &friction);
+    let mut compensation = describe(&problem, &state, last_h, &reasons, &friction);
+    compensation.payloads = payloads;
     Ok((state.model, report, compensation))
 }
 
@@ -264,7 +269,10 @@ fn undetermined_geometry(
 
 /// The basis of the geometric directions at or above [`determined::TURNED_RCOND`] of the
 /// normal matrix `h`, its first `names.len()` columns the geometry.
-fn geometric_basis(h: &nalgebra::DMatrix<f64>, names: &[String]) -> nalgebra::DMatrix<f64> {
+pub(super) fn geometric_basis(
+    h: &nalgebra::DMatrix<f64>,
+    names: &[String],
+) -> nalgebra::DMatrix<f64> {
     let n = names.len();
     let extended = determined::turned_basis(h, names);
     let extra = h.nrows() - n;

@@ -92,6 +92,24 @@ pub struct Compensation<T = Term> {
     /// Per movable joint, in configuration order.
     pub joints: Vec<JointCompensation<T>>,
     pub links: Vec<LinkCompensation<T>>,
+    /// The payloads the calibration samples were measured under, when some were, and the terms
+    /// that only they make identifiable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payloads: Option<PayloadSet>,
+}
+
+/// The payloads of a data set's calibration samples, and what they bring.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PayloadSet {
+    /// Every mass measured under, kg, ascending (0 where some samples are unloaded).
+    pub masses_kg: Vec<f64>,
+    /// The links carrying them.
+    pub links: Vec<String>,
+    /// The identified quantities (`tilt stiffness`, `plate_link about y stiffness`) that the
+    /// same choice over the unloaded calibration samples alone would leave out; `None` where
+    /// no calibration sample is unloaded or those alone do not determine the geometry (no
+    /// comparison can be made).
+    pub made_identifiable: Option<Vec<String>>,
 }
 
 /// Why a non-geometric term is left out of the fit (see the module docs of
