@@ -25,6 +25,7 @@ pub mod design;
 pub mod expect;
 pub mod external;
 pub mod init;
+pub mod payload_design;
 pub mod plan;
 pub mod program;
 pub mod render;

@@ -153,15 +153,81 @@ pub fn check_effort(
                 joint: joint.name.clone(),
                 load: load.abs(),
                 limit,
-                unit: match motion {
-                    crate::model::robot::Motion::Rotary => "N·m",
-                    crate::model::robot::Motion::Linear => "N",
-                },
+                unit: load_unit(motion),
                 at: at.join(", "),
             });
         }
     }
     Ok(())
+}
+
+/// The unit of a joint's load: N·m about a revolute axis, N along a prismatic one.
+fn load_unit(motion: crate::model::robot::Motion) -> &'static str {
+    match motion {
+        crate::model::robot::Motion::Rotary => "N·m",
+        crate::model::robot::Motion::Linear => "N",
+    }
+}
+
+/// The heaviest payload a robot can carry at a place, and what bounds it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Rating {
+    /// kg.
+    pub mass_kg: f64,
+    /// The joint whose effort limit it reaches.
+    pub joint: String,
+    /// Its effort limit, in `unit`.
+    pub limit: f64,
+    /// `N·m` (a revolute joint) or `N`.
+    pub unit: &'static str,
+    /// The configuration (index into those given) where it reaches it.
+    pub at: usize,
+}
+
+/// The heaviest mass `robot` can carry at `link_from_mass` on `link` at every configuration of
+/// `configurations` without a joint's static load (under `gravity`, m/s²) passing its URDF
+/// effort limit: a joint's load is affine in the mass. `None` when no effort limit bounds it
+/// (no joint with a limit carries the payload's weight); a rating of 0 where the robot's own
+/// weight already passes a limit.
+pub fn rating(
+    robot: &Robot,
+    link: &str,
+    link_from_mass: &Vector3<f64>,
+    configurations: &[Vec<f64>],
+    gravity: f64,
+) -> Result<Option<Rating>, PayloadError> {
+    let unit = Payload {
+        link: link.to_string(),
+        mass_kg: 1.0,
+        link_from_mass: *link_from_mass,
+    };
+    let (with, _) = attach(robot, &unit)?;
+    let mut best: Option<Rating> = None;
+    for (at, q) in configurations.iter().enumerate() {
+        let (own, loaded) = (
+            static_loads(robot, q, gravity),
+            static_loads(&with, q, gravity),
+        );
+        for m in 0..robot.dof() {
+            let limit = robot.movable(m).kind.limits().map_or(0.0, |l| l.effort);
+            let per_kg = loaded[m] - own[m];
+            if limit <= 0.0 || per_kg.abs() < 1e-12 {
+                continue;
+            }
+            // |own + per_kg·mass| ≤ limit, the mass growing the load in per_kg's direction.
+            let mass_kg = ((limit - own[m] * per_kg.signum()) / per_kg.abs()).max(0.0);
+            if best.as_ref().is_none_or(|b| mass_kg < b.mass_kg) {
+                best = Some(Rating {
+                    mass_kg,
+                    joint: robot.movable(m).name.clone(),
+                    limit,
+                    unit: load_unit(robot.movable_motion(m)),
+                    at,
+                });
+            }
+        }
+    }
+    Ok(best)
 }
 
 #[cfg(test)]

@@ -28,6 +28,8 @@ pub struct DesignRun<'a> {
     pub fractions: &'a [f64],
     pub design: &'a Design,
     pub confirmation: Option<Confirmation>,
+    /// `--payloads`, `--target-se`: the payload study.
+    pub payloads: Option<crate::experiment::payload_design::PayloadStudy>,
 }
 
 /// The Monte Carlo of a recommended plan.
@@ -154,6 +156,9 @@ pub fn text(run: &DesignRun) -> String {
             out.push_str(&confirmation_text(c));
         }
     }
+    if let Some(p) = &run.payloads {
+        out.push_str(&super::payload_design::text(p));
+    }
     out
 }
 
@@ -244,6 +249,11 @@ pub fn write(report: ReportDir, run: &DesignRun) -> Result<Vec<&'static str>, Re
     let json = serde_json::to_string_pretty(d).map_err(|e| format_err("design.json")(&e))?;
     report.write("design.json", (json + "\n").as_bytes())?;
     files.push("design.json");
+    if let Some(p) = &run.payloads {
+        let json = serde_json::to_string_pretty(p).map_err(|e| format_err("payloads.json")(&e))?;
+        report.write("payloads.json", (json + "\n").as_bytes())?;
+        files.push("payloads.json");
+    }
     report.commit()?;
     Ok(files)
 }

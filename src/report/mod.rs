@@ -34,6 +34,7 @@ pub mod files;
 pub mod identify;
 pub mod images;
 pub mod output;
+pub mod payload_design;
 pub mod plots;
 pub mod predict;
 pub mod program;

@@ -29,6 +29,7 @@ mod list_plan;
 mod meshes;
 mod nothing_lost;
 mod payload;
+mod payload_design;
 mod payload_identify;
 mod physics;
 mod pose;

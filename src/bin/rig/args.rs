@@ -205,6 +205,16 @@ pub struct DesignArgs {
     /// to check it on).
     #[arg(long, requires = "select", default_value_t = 1000, value_parser = count::<1, 100_000>)]
     pub evaluation: usize,
+    /// Predict each servo stiffness's standard error when every calibration configuration is
+    /// measured under these payloads, kg, comma-separated (`0,2,5`; on the plan's payload
+    /// link, else the first target's); repeat to compare sets.
+    #[arg(long, value_name = "KG,KG,...", conflicts_with = "select")]
+    pub payloads: Vec<String>,
+    /// Recommend the smallest payload set within the robot's rating that brings each servo
+    /// stiffness the payloads load to this relative standard error (`10%`), or one joint's
+    /// (`tilt=5%`); repeatable.
+    #[arg(long, value_name = "[JOINT=]PERCENT%", conflicts_with = "select")]
+    pub target_se: Vec<String>,
     /// Output directory (default `results/<scenario name>_design/`, with --select
     /// `results/<scenario name>_select/`).
     #[arg(long)]

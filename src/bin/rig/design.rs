@@ -10,6 +10,7 @@ use crate::args::DesignArgs;
 use crate::load;
 use rig::check;
 use rig::experiment::design::{Recommendation, study};
+use rig::experiment::payload_design::{PayloadStudy, StiffnessTarget};
 use rig::experiment::runner::{self, RunOptions};
 use rig::experiment::scenario::{Method, Scenario, ScenarioSet};
 use rig::report::design::{Confirmation, DesignRun};
@@ -61,10 +62,68 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         fractions: &fractions,
         design: &design,
         confirmation,
+        payloads: payload_study(s, args)?,
     };
     let files = rig::report::design::write(report, &run)?;
     let seconds = start.elapsed().as_secs_f64();
     Ok(rig::report::design::text(&run) + &rig::report::design::written_line(&dir, &files, seconds))
+}
+
+/// The payload study `--payloads` and `--target-se` ask for (none without them).
+fn payload_study(s: &Scenario, args: &DesignArgs) -> Result<Option<PayloadStudy>> {
+    if args.payloads.is_empty() && args.target_se.is_empty() {
+        return Ok(None);
+    }
+    if !s.methods.iter().any(|m| *m == Method::Compensated) {
+        bail!(
+            "--payloads and --target-se predict the compensated method's servo stiffness: scenario '{}' does not run it (add \"compensated\" to methods)",
+            s.name
+        );
+    }
+    let asked = (args.payloads.iter())
+        .map(|set| masses(set))
+        .collect::<Result<Vec<_>>>()?;
+    let targets = (args.target_se.iter())
+        .map(|t| target(t))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some(rig::experiment::payload_design::study(
+        s, &asked, &targets,
+    )?))
+}
+
+/// `--payloads 0,2,5`: masses in kg.
+fn masses(text: &str) -> Result<Vec<f64>> {
+    (text.split(','))
+        .map(|m| {
+            check::parse_f64(m.trim()).map_err(|e| {
+                anyhow::anyhow!(
+                    "--payloads '{}': {e} (give masses in kg, e.g. 0,2,5)",
+                    check::escape(text)
+                )
+            })
+        })
+        .collect()
+}
+
+/// `--target-se 10%` or `--target-se tilt=5%`.
+fn target(text: &str) -> Result<StiffnessTarget> {
+    let (joint, percent) = match text.split_once('=') {
+        Some((j, p)) => (Some(j.trim().to_string()), p),
+        None => (None, text),
+    };
+    let shown = check::escape(text);
+    let value = (percent.trim().strip_suffix('%')).ok_or_else(|| {
+        anyhow::anyhow!("--target-se '{shown}': give a percentage, e.g. 10% or tilt=5%")
+    })?;
+    let v = check::parse_f64(value.trim())
+        .map_err(|e| anyhow::anyhow!("--target-se '{shown}': {e}"))?;
+    if !check::within(v, 1e-6, 1000.0) {
+        bail!("--target-se '{shown}': the percentage must be more than 0 and at most 1000");
+    }
+    Ok(StiffnessTarget {
+        joint,
+        relative_se: v / 100.0,
+    })
 }
 
 /// A Monte Carlo of `trials` trials of the recommended plan, point and refined methods, which
