@@ -107,6 +107,7 @@ pub fn predict_set(s: &Scenario, masses_kg: &[f64]) -> SetPrediction {
         link,
         link_from_mass,
         masses_kg: masses_kg.to_vec(),
+        box_m: s.plan.payloads.as_ref().and_then(|p| p.box_m),
     });
     let joints = s.robot.movable_names();
     let stiffness = (predict_nongeometric(s, &plan).into_iter())

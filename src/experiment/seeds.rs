@@ -117,8 +117,8 @@ struct PlanBits {
     drawn: Option<[Vec<Vec<Bits>>; 2]>,
     /// A list plan's configurations.
     list: Vec<(Group, u64, Vec<Bits>)>,
-    /// The payloads: their link, offset and masses.
-    payloads: Option<(String, [Bits; 3], Vec<Bits>)>,
+    /// The payloads: their link, offset, masses and box.
+    payloads: Option<(String, [Bits; 3], Vec<Bits>, Option<[Bits; 3]>)>,
 }
 
 impl PhysicsIdentity {
@@ -217,6 +217,7 @@ impl PlanBits {
                     p.link.clone(),
                     [0, 1, 2].map(|k| p.link_from_mass[k].into()),
                     p.masses_kg.iter().map(|&m| m.into()).collect(),
+                    p.box_m.map(|b| [0, 1, 2].map(|k| b[k].into())),
                 )
             }),
         }

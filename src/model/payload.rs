@@ -1,7 +1,7 @@
 //! Payloads: a known mass carried rigidly by a link, as elastostatic calibration loads a robot
 //! (docs/guide/sim.md, `rig sim --payload`). A payload is a link of its own on a fixed joint
 //! to its carrier, its mass a point at its offset (the inertia of a 1 mm sphere of that mass,
-//! [`POINT_RADIUS_M`], so that the physics has a body to move), added to a copy of the robot
+//! [`POINT_RADIUS_M`], so that the physics has a body to move, or a given box's), added to a copy of the robot
 //! ([`attach`]); everything that reads the robot's masses (the physics, the static loads)
 //! then carries it. A payload the robot cannot hold is refused, naming the joint whose static
 //! load would exceed its URDF effort limit ([`check_effort`]).
@@ -21,6 +21,11 @@ pub struct Payload {
     pub link: String,
     pub mass_kg: f64,
     pub link_from_mass: Vector3<f64>,
+    /// A box's edges along the carrier's axes, m, for its inertia (none: a point mass, the
+    /// inertia of a [`POINT_RADIUS_M`] sphere). Only the physics's motion feels it: the static
+    /// loads are the mass's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_m: Option<Vector3<f64>>,
 }
 
 /// Why a payload cannot be carried.
@@ -36,6 +41,8 @@ pub enum PayloadError {
     Mass { mass_kg: f64 },
     #[error("payload offset must be within ±10 km (got {})", check::given(*.offset_m))]
     Offset { offset_m: f64 },
+    #[error("a payload box's edges must be from 1 mm to 10 km (got {} m)", check::given(*.edge_m))]
+    Box { edge_m: f64 },
     #[error("the robot with the payload: {0}")]
     Robot(#[from] RobotError),
     #[error(
@@ -78,6 +85,11 @@ pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), Pa
     {
         return Err(PayloadError::Offset { offset_m: v });
     }
+    if let Some(&v) = (payload.box_m.iter().flatten())
+        .find(|v| !check::within(**v, POINT_RADIUS_M, check::MAX_LENGTH_M))
+    {
+        return Err(PayloadError::Box { edge_m: v });
+    }
     let mut name = "payload".to_string();
     let mut k = 1;
     while robot.link_index(&name).is_some() {
@@ -85,14 +97,24 @@ pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), Pa
         name = format!("payload_{k}");
     }
     let m = payload.mass_kg;
-    let sphere = 0.4 * m * POINT_RADIUS_M * POINT_RADIUS_M;
+    let inertia = match payload.box_m {
+        // A solid box: m (b² + c²) / 12 about its first axis, and so on.
+        Some(e) => {
+            Matrix3::from_diagonal(&Vector3::new(
+                e.y * e.y + e.z * e.z,
+                e.x * e.x + e.z * e.z,
+                e.x * e.x + e.y * e.y,
+            )) * (m / 12.0)
+        }
+        None => Matrix3::identity() * (0.4 * m * POINT_RADIUS_M * POINT_RADIUS_M),
+    };
     let mut links: Vec<Link> = robot.links().to_vec();
     links.push(Link {
         name: name.clone(),
         inertial: Some(Inertial {
             link_from_inertial: Isometry3::identity(),
             mass: m,
-            inertia: Matrix3::identity() * sphere,
+            inertia,
         }),
         visuals: vec![],
         collisions: vec![],
@@ -200,6 +222,7 @@ pub fn rating(
         link: link.to_string(),
         mass_kg: 1.0,
         link_from_mass: *link_from_mass,
+        box_m: None,
     };
     let (with, _) = attach(robot, &unit)?;
     let mut best: Option<Rating> = None;
@@ -243,6 +266,7 @@ mod tests {
             link: "tool0".into(),
             mass_kg: 2.0,
             link_from_mass: Vector3::new(0.0, 0.0, 0.05),
+            box_m: None,
         };
         let (with, index) = attach(&robot, &payload).unwrap();
         assert_eq!(with.link(index).name, "payload");
@@ -272,6 +296,15 @@ mod tests {
             e.contains("loads joint 'shoulder_lift'") && e.contains("effort limit"),
             "{e}"
         );
+        // A box's inertia: m (b² + c²) / 12 about its first edge, and so on.
+        let boxed = Payload {
+            box_m: Some(Vector3::new(0.1, 0.2, 0.3)),
+            ..payload.clone()
+        };
+        let (with, index) = attach(&robot, &boxed).unwrap();
+        let inertia = with.link(index).inertial.as_ref().unwrap().inertia;
+        let expected = Vector3::new(0.13, 0.10, 0.05) * (2.0 / 12.0);
+        assert!((inertia.diagonal() - expected).norm() < 1e-15, "{inertia}");
         let e = attach(
             &robot,
             &Payload {

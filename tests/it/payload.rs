@@ -19,6 +19,7 @@ fn a_payloads_deflection_is_its_load_over_each_servos_stiffness() {
         link: "tool0".into(),
         mass_kg: 2.0,
         link_from_mass: Vector3::new(0.02, 0.0, 0.05),
+        box_m: None,
     };
     let (loaded, _) = attach(&robot, &payload).unwrap();
     let q = vec![0.3, -0.5, 0.7, 0.2, 0.4, -0.3];
@@ -102,6 +103,7 @@ fn rig_sim_shows_a_payloads_deflection_and_refuses_one_beyond_the_effort_limits(
         link: "tool0".into(),
         mass_kg: 500.0,
         link_from_mass: Vector3::zeros(),
+        box_m: None,
     };
     let (loaded, _) = attach(&robot, &heavy).unwrap();
     assert!(check_effort(&loaded, &heavy, &[0.0, -0.5, 0.7, 0.0, 0.0, 0.0], 9.81).is_err());

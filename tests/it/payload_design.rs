@@ -32,6 +32,7 @@ fn the_smallest_payload_set_meets_the_target_and_the_rating_is_the_effort_limits
             link: "plate_left".into(),
             mass_kg,
             link_from_mass: nalgebra::Vector3::zeros(),
+            box_m: None,
         };
         let (with, _) = attach(&s.robot, &payload).unwrap();
         let g = s.physics.as_ref().unwrap().gravity;

@@ -25,6 +25,7 @@ fn payload(mass_kg: f64) -> Option<Payload> {
         link: "plate_left".into(),
         mass_kg,
         link_from_mass: Vector3::new(0.0, 0.0, 0.03),
+        box_m: None,
     })
 }
 
@@ -346,6 +347,10 @@ fn a_plans_payloads_are_refused_naming_the_key_and_beyond_the_effort_limit_the_j
         (
             "payload_link = \"plate_left\"",
             "plan.payload_link: places the payloads of plan.payloads_kg",
+        ),
+        (
+            "payloads_kg = [0, 1]\npayload_box_mm = [0.5, 50, 50]",
+            "plan.payload_box_mm: each edge must be from 1 mm to 10 km (got 0.5)",
         ),
         (
             "payloads_kg = [0, 1]\npayload_offset_mm = [0, 0, 1e9]",

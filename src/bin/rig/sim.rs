@@ -109,6 +109,7 @@ fn payload(spec: &str, robot: &Robot) -> Result<rig::model::payload::Payload> {
         link: link.trim().to_string(),
         mass_kg: numbers[0],
         link_from_mass: nalgebra::Vector3::from(offset_mm) * 1e-3,
+        box_m: None,
     })
 }
 

@@ -24,6 +24,9 @@ pub struct PlanPayloads {
     pub link_from_mass: Vector3<f64>,
     /// The masses, kg (0: unloaded), distinct, in the order measured.
     pub masses_kg: Vec<f64>,
+    /// Each payload a box of these edges, m, for its inertia (none: a point mass).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub box_m: Option<Vector3<f64>>,
 }
 
 impl PlanPayloads {
@@ -33,6 +36,7 @@ impl PlanPayloads {
             link: self.link.clone(),
             mass_kg,
             link_from_mass: self.link_from_mass,
+            box_m: self.box_m,
         })
     }
 }

@@ -1,4 +1,4 @@
-//! `plan.payloads_kg`, `plan.payload_link` and `plan.payload_offset_mm`: the payloads every
+//! `plan.payloads_kg`, `plan.payload_link`, `plan.payload_offset_mm` and `plan.payload_box_mm`: the payloads every
 //! calibration configuration is measured under ([`PlanPayloads`]), on the first target's link
 //! unless another is named; each mass one the robot can hold at every configuration it is
 //! measured at (its joints' static loads within their URDF effort limits).
@@ -22,6 +22,7 @@ pub(super) fn of_plan(
         for (key, given) in [
             ("plan.payload_link", p.payload_link.is_some()),
             ("plan.payload_offset_mm", p.payload_offset_mm.is_some()),
+            ("plan.payload_box_mm", p.payload_box_mm.is_some()),
         ] {
             if given {
                 return Err(keys.error(
@@ -83,10 +84,17 @@ pub(super) fn of_plan(
             format!("must be within ±10 km (got {})", given(v)),
         ));
     }
+    if let Some(&v) = (p.payload_box_mm.iter().flatten()).find(|v| !check::within(**v, 1.0, 1e7)) {
+        return Err(keys.error(
+            "plan.payload_box_mm",
+            format!("each edge must be from 1 mm to 10 km (got {})", given(v)),
+        ));
+    }
     Ok(Some(PlanPayloads {
         link,
         link_from_mass: nalgebra::Vector3::from(offset_mm) * 1e-3,
         masses_kg: masses.clone(),
+        box_m: p.payload_box_mm.map(|b| nalgebra::Vector3::from(b) * 1e-3),
     }))
 }
 

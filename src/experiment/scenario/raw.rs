@@ -361,6 +361,7 @@ pub(super) struct RawPlan {
     pub(super) payloads_kg: Option<Vec<f64>>,
     pub(super) payload_link: Option<String>,
     pub(super) payload_offset_mm: Option<[f64; 3]>,
+    pub(super) payload_box_mm: Option<[f64; 3]>,
 }
 
 impl Default for RawPlan {
@@ -382,6 +383,7 @@ impl Default for RawPlan {
             payloads_kg: None,
             payload_link: None,
             payload_offset_mm: None,
+            payload_box_mm: None,
         }
     }
 }

@@ -403,6 +403,7 @@ impl Row<'_> {
             link: link.to_string(),
             mass_kg,
             link_from_mass,
+            box_m: None,
         }))
     }
 
