@@ -105,6 +105,7 @@ mod tests {
             link: "tool".into(),
             link_from_mass: Vector3::zeros(),
             masses_kg: vec![2.0, 0.0, 5.0],
+            box_m: None,
         };
         let loaded = load_payloads(cmds, &payloads);
         let shown: Vec<(Group, u64, f64)> = (loaded.iter())
