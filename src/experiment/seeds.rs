@@ -117,9 +117,13 @@ struct PlanBits {
     drawn: Option<[Vec<Vec<Bits>>; 2]>,
     /// A list plan's configurations.
     list: Vec<(Group, u64, Vec<Bits>)>,
-    /// The payloads: their link, offset, masses and box.
-    payloads: Option<(String, [Bits; 3], Vec<Bits>, Option<[Bits; 3]>)>,
+    /// The payloads.
+    payloads: Option<PayloadBits>,
 }
+
+/// [`crate::experiment::plan::PlanPayloads`] as bits: the link, offset, masses and box.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct PayloadBits(String, [Bits; 3], Vec<Bits>, Option<[Bits; 3]>);
 
 impl PhysicsIdentity {
     /// The identity of `s`'s physics runs; `None` without physics.
@@ -213,7 +217,7 @@ impl PlanBits {
                 .map(|c| (c.group, c.id, c.q.iter().map(|&v| v.into()).collect()))
                 .collect(),
             payloads: payloads.as_ref().map(|p| {
-                (
+                PayloadBits(
                     p.link.clone(),
                     [0, 1, 2].map(|k| p.link_from_mass[k].into()),
                     p.masses_kg.iter().map(|&m| m.into()).collect(),
