@@ -112,10 +112,14 @@ fn nongeometric_table(title: &str, rows: &[QuantityBound]) -> String {
 pub fn text(run: &DesignRun) -> String {
     let s = run.scenario();
     let d = run.design;
+    let planned = match (&s.plan.list, s.plan.poses) {
+        (Some(l), _) => format!("{} configurations listed", l.configurations.len()),
+        (None, Some(n)) => format!("{n} poses planned"),
+        (None, None) => format!("{} samples per joint planned", s.plan.samples_per_joint),
+    };
     let mut out = format!(
-        "rig design: scenario '{}' ({} samples per joint planned{}): predicted RMS held-out position error (Cramér–Rao bound, mm) {}\n\n",
+        "rig design: scenario '{}' ({planned}{}): predicted RMS held-out position error (Cramér–Rao bound, mm) {}\n\n",
         s.name,
-        s.plan.samples_per_joint,
         if run.set.sweep.is_some() {
             "; the sweep is ignored"
         } else {
