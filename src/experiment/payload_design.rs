@@ -141,11 +141,12 @@ pub fn study(
     let (link, link_from_mass) = mount(s);
     let mut unloaded_plan = s.plan.clone();
     unloaded_plan.payloads = None;
-    let configurations: Vec<Vec<f64>> = (plan::commands(&s.robot, &unloaded_plan, s.seed)
-        .into_iter())
-    .filter(|c| c.group != crate::measure::measurement::Group::Test)
-    .map(|c| c.q)
-    .collect();
+    // Every configuration a payload is carried through: the calibration ones and their waypoints.
+    let cmds = plan::commands(&s.robot, &unloaded_plan, s.seed);
+    let configurations: Vec<Vec<f64>> = (cmds.into_iter())
+        .filter(|c| c.group != crate::measure::measurement::Group::Test)
+        .flat_map(|c| c.waypoints.into_iter().chain([c.q]))
+        .collect();
     let rating = rating(
         &s.robot,
         &link,

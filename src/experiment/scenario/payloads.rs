@@ -1,7 +1,8 @@
-//! `plan.payloads_kg`, `plan.payload_link`, `plan.payload_offset_mm` and `plan.payload_box_mm`: the payloads every
-//! calibration configuration is measured under ([`PlanPayloads`]), on the first target's link
-//! unless another is named; each mass one the robot can hold at every configuration it is
-//! measured at (its joints' static loads within their URDF effort limits).
+//! `plan.payloads_kg`, `plan.payload_link`, `plan.payload_offset_mm` and
+//! `plan.payload_box_mm`: the payloads every calibration configuration is measured under
+//! ([`PlanPayloads`]), on the first target's link unless another is named; each mass one the
+//! robot can hold at every configuration it is carried through (its joints' static loads within
+//! their URDF effort limits, at the measured configurations and the waypoints before them).
 
 use super::error::ScenarioError;
 use super::keys::Keys;
@@ -99,7 +100,8 @@ pub(super) fn of_plan(
 }
 
 /// Refuses a payload of `plan` that would load a joint of `robot` beyond its effort limit
-/// (under `gravity`, m/s²) at a configuration it is measured at (the commands of `seed`).
+/// (under `gravity`, m/s²) at a configuration it is carried through (the commands of `seed`,
+/// their waypoints too).
 pub(super) fn check_efforts(
     keys: &Keys,
     plan: &Plan,
@@ -119,7 +121,9 @@ pub(super) fn check_efforts(
             |e: crate::model::payload::PayloadError| keys.error("plan.payloads_kg", e.to_string());
         let (with, _) = attach(robot, &payload).map_err(fail)?;
         for c in cmds.iter().filter(|c| c.payload.as_ref() == Some(&payload)) {
-            check_effort(&with, &payload, &c.q, gravity).map_err(fail)?;
+            for q in c.waypoints.iter().chain([&c.q]) {
+                check_effort(&with, &payload, q, gravity).map_err(fail)?;
+            }
         }
     }
     Ok(())

@@ -32,10 +32,11 @@
 //! The parameters are fitted by the one Levenberg–Marquardt driver ([`crate::identify::lm`]),
 //! in rounds: choose the identifiable terms, descend, re-estimate the frictions, until they
 //! settle. The files: `terms` (what the method reports), `loads` (what a data set gives the
-//! model whatever its parameters), `masses` (the robot's masses on a model's geometry), `model`
-//! (the extended model and its problem), `select`
-//! (identifiability), `payloads` (what a data set's payloads make identifiable), `friction`, `describe` (the report from the fit), `predict` (test
-//! points from a report), [`bound`] (the extended Cramér–Rao bound).
+//! model whatever its parameters, each sample's payload included), `masses` (the robot's masses
+//! on a model's geometry), `model` (the extended model and its problem), `select`
+//! (identifiability), `payloads` (what a data set's payloads make identifiable), `friction`,
+//! `describe` (the report from the fit), `predict` (test points from a report), [`bound`] (the
+//! extended Cramér–Rao bound).
 
 mod bound;
 mod describe;
