@@ -2,7 +2,8 @@
 //! `--target-se`, docs/guide/design.md "Payloads"): what the compensated method's extended
 //! bound predicts of each servo stiffness when the scenario's calibration configurations are
 //! measured under a set of payloads ([`predict_set`]), the heaviest payload the robot's effort
-//! limits allow at those configurations ([`crate::model::payload::rating`]), and the smallest
+//! limits and the physics's largest deflection allow at those configurations
+//! ([`crate::model::payload::rating`], [`crate::physics::payload_limits`]), and the smallest
 //! set that brings every targeted stiffness's relative standard error to its target
 //! ([`recommend`]): fewest masses first (0 and the rating, then three and four evenly spaced
 //! masses up to it), then the lightest heaviest mass, by bisection.
@@ -14,7 +15,7 @@ use crate::experiment::design::{QuantityBound, predict_nongeometric};
 use crate::experiment::plan::{self, PlanPayloads};
 use crate::experiment::scenario::Scenario;
 use crate::model::loads::STANDARD_GRAVITY;
-use crate::model::payload::{PayloadError, Rating, rating};
+use crate::model::payload::{PayloadError, Rated, Rating, rating};
 
 /// Most masses a recommended set has.
 pub const MAX_LEVELS: usize = 4;
@@ -82,6 +83,10 @@ pub enum PayloadDesignError {
     },
     #[error("--payloads: {0}")]
     Masses(String),
+    #[error(
+        "a payload on '{link}' loads no joint at any planned configuration (no joint moves the link, or its weight pulls along every axis that does): it cannot tell a stiffness; put it on a link the joints carry (plan.payload_link)"
+    )]
+    LoadsNoJoint { link: String },
 }
 
 /// Where the study's payloads sit: the plan's payloads' link and offset, else the first
@@ -147,13 +152,19 @@ pub fn study(
         .filter(|c| c.group != crate::measure::measurement::Group::Test)
         .flat_map(|c| c.waypoints.into_iter().chain([c.q]))
         .collect();
-    let rating = rating(
+    let limits = crate::physics::payload_limits(&s.robot, s.physics.as_ref());
+    let rated = rating(
         &s.robot,
-        &link,
-        &link_from_mass,
+        (&link, &link_from_mass),
         &configurations,
         gravity(s),
+        &limits,
     )?;
+    let rating = match rated {
+        Rated::Bound(r) => Some(r),
+        Rated::Unbounded => None,
+        Rated::LoadsNoJoint => return Err(PayloadDesignError::LoadsNoJoint { link }),
+    };
     for set in asked {
         check_masses(set, rating.as_ref(), &link)?;
     }
@@ -169,40 +180,19 @@ pub fn study(
     })
 }
 
-/// Refuses a set with a mass out of range, twice, or beyond `rating`.
+/// Refuses a set [`plan::check_masses`] refuses, or with a mass beyond `rating`.
 fn check_masses(
     set: &[f64],
     rating: Option<&Rating>,
     link: &str,
 ) -> Result<(), PayloadDesignError> {
-    if set.is_empty() || set.len() > plan::MAX_PAYLOADS {
-        return Err(PayloadDesignError::Masses(format!(
-            "give from 1 to {} masses in kg (got {})",
-            plan::MAX_PAYLOADS,
-            set.len()
-        )));
-    }
-    for (k, &m) in set.iter().enumerate() {
-        if !crate::check::within(m, 0.0, crate::check::MAX_MASS_KG) {
-            return Err(PayloadDesignError::Masses(format!(
-                "masses must be within 0 and {} kg (got {})",
-                crate::check::show(crate::check::MAX_MASS_KG),
-                crate::check::given(m)
-            )));
-        }
-        if set[..k].contains(&m) {
-            return Err(PayloadDesignError::Masses(format!(
-                "lists {} kg twice: each mass is measured once",
-                crate::check::show(m)
-            )));
-        }
+    plan::check_masses(set).map_err(PayloadDesignError::Masses)?;
+    for &m in set {
         if let Some(r) = rating.filter(|r| m > r.mass_kg) {
             return Err(PayloadDesignError::Masses(format!(
-                "{} kg on '{link}' would load joint '{}' beyond its effort limit of {} {} at a planned configuration: the robot carries at most {} kg there",
+                "{} kg on '{link}' is too heavy: at a planned configuration {} at {} kg",
                 crate::check::show(m),
-                r.joint,
-                crate::check::show(r.limit),
-                r.unit,
+                r.reached(),
                 crate::check::show(r.mass_kg)
             )));
         }
@@ -245,8 +235,8 @@ fn recommend(
 ) -> Result<SetPrediction, String> {
     let Some(rating) = rating.filter(|r| r.mass_kg > 0.0) else {
         return Err(match rating {
-            None => "no effort limit in the URDF bounds the payload, so the robot's payload rating is unknown: give the sets to compare with --payloads".to_string(),
-            Some(r) => format!("joint '{}' passes its effort limit under the robot's own weight at a planned configuration: it can carry no payload", r.joint),
+            None => "neither an effort limit in the URDF nor the physics bounds the payload, so the robot's payload rating is unknown: compare sets with --payloads instead".to_string(),
+            Some(r) => format!("{} under the robot's own weight at a planned configuration: it can carry no payload", r.reached()),
         });
     };
     let top = predict_set(s, &levels(2, rating.mass_kg));
@@ -295,7 +285,7 @@ fn recommend(
         .map(|(q, se)| format!("{} at {} %", q.name, percent(se)))
         .collect();
     Err(format!(
-        "even {MAX_LEVELS} payloads up to the rating of {} kg leave {}: the effort limits bound the deflection a payload can cause, so it takes more configurations (plan.samples_per_joint, plan.poses) or less measurement noise",
+        "even {MAX_LEVELS} payloads up to the rating of {} kg leave {}: the rating bounds the deflection a payload can cause, so it takes more configurations (plan.samples_per_joint, plan.poses) or less measurement noise",
         crate::check::show(rating.mass_kg),
         short.join(", ")
     ))

@@ -40,7 +40,7 @@ use crate::model::payload::Payload;
 mod payloads;
 use crate::model::robot::{ApproachSide, JointRange, LinkIndex, Robot, track_approach};
 use crate::truth::random::{self, Rng, uniform};
-pub use payloads::{MAX_PAYLOADS, PlanPayloads, load_payloads, payload_blocks};
+pub use payloads::{MAX_PAYLOADS, PlanPayloads, check_masses, load_payloads, payload_blocks};
 
 /// Calibration samples per joint when a scenario or `synth` names none.
 pub const DEFAULT_SAMPLES_PER_JOINT: usize = 20;

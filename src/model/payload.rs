@@ -14,6 +14,9 @@ use crate::model::robot::{Inertial, Joint, JointKind, Link, LinkIndex, Robot, Ro
 
 /// The radius of the sphere whose inertia a point payload takes, m.
 pub const POINT_RADIUS_M: f64 = 1e-3;
+/// The farthest a payload's centre of mass may sit from its link's origin along each axis, and
+/// the largest edge of a payload box, m.
+pub const MAX_PAYLOAD_EXTENT_M: f64 = 10.0;
 
 /// A payload: `mass_kg` at `link_from_mass` (m, in the carrier's frame) on the link `link`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -39,10 +42,15 @@ pub enum PayloadError {
     },
     #[error("payload mass must be more than 0 and at most {} kg (got {})", check::show(check::MAX_MASS_KG), check::given(*.mass_kg))]
     Mass { mass_kg: f64 },
-    #[error("payload offset must be within ±10 km (got {})", check::given(*.offset_m))]
+    #[error("payload offset must be within ±10 m (got {} m)", check::given(*.offset_m))]
     Offset { offset_m: f64 },
-    #[error("a payload box's edges must be from 1 mm to 10 km (got {} m)", check::given(*.edge_m))]
+    #[error("a payload box's edges must be from 1 mm to 10 m (got {} m)", check::given(*.edge_m))]
     Box { edge_m: f64 },
+    #[error(
+        "a payload box of {} kg with these edges has a moment of inertia of {} kg·m², beyond the {} kg·m² the rig accepts",
+        check::show(*.mass_kg), check::show(*.inertia), check::show(check::MAX_INERTIA_KG_M2)
+    )]
+    Inertia { mass_kg: f64, inertia: f64 },
     #[error("the robot with the payload: {0}")]
     Robot(#[from] RobotError),
     #[error(
@@ -67,29 +75,7 @@ pub enum PayloadError {
 /// `robot` with `payload` as a link of its own (named `payload`, or `payload_2`, … where the
 /// robot has one), and that link's index.
 pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), PayloadError> {
-    if robot.link_index(&payload.link).is_none() {
-        let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
-        return Err(PayloadError::UnknownLink {
-            link: payload.link.clone(),
-            robot: robot.name().to_string(),
-            links: links.join(", "),
-        });
-    }
-    if !check::within(payload.mass_kg, f64::MIN_POSITIVE, check::MAX_MASS_KG) {
-        return Err(PayloadError::Mass {
-            mass_kg: payload.mass_kg,
-        });
-    }
-    if let Some(&v) = (payload.link_from_mass.iter())
-        .find(|v| !check::within(**v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M))
-    {
-        return Err(PayloadError::Offset { offset_m: v });
-    }
-    if let Some(&v) = (payload.box_m.iter().flatten())
-        .find(|v| !check::within(**v, POINT_RADIUS_M, check::MAX_LENGTH_M))
-    {
-        return Err(PayloadError::Box { edge_m: v });
-    }
+    check_payload(robot, payload)?;
     let mut name = "payload".to_string();
     let mut k = 1;
     while robot.link_index(&name).is_some() {
@@ -97,17 +83,7 @@ pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), Pa
         name = format!("payload_{k}");
     }
     let m = payload.mass_kg;
-    let inertia = match payload.box_m {
-        // A solid box: m (b² + c²) / 12 about its first axis, and so on.
-        Some(e) => {
-            Matrix3::from_diagonal(&Vector3::new(
-                e.y * e.y + e.z * e.z,
-                e.x * e.x + e.z * e.z,
-                e.x * e.x + e.y * e.y,
-            )) * (m / 12.0)
-        }
-        None => Matrix3::identity() * (0.4 * m * POINT_RADIUS_M * POINT_RADIUS_M),
-    };
+    let inertia = inertia_of(payload)?;
     let mut links: Vec<Link> = robot.links().to_vec();
     links.push(Link {
         name: name.clone(),
@@ -141,6 +117,60 @@ pub fn attach(robot: &Robot, payload: &Payload) -> Result<(Robot, LinkIndex), Pa
             links: String::new(),
         })?;
     Ok((with, index))
+}
+
+/// Refuses a payload on no link of `robot`, of a mass out of range, or placed or shaped beyond
+/// [`MAX_PAYLOAD_EXTENT_M`].
+fn check_payload(robot: &Robot, payload: &Payload) -> Result<(), PayloadError> {
+    if robot.link_index(&payload.link).is_none() {
+        let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
+        return Err(PayloadError::UnknownLink {
+            link: payload.link.clone(),
+            robot: robot.name().to_string(),
+            links: links.join(", "),
+        });
+    }
+    if !check::within(payload.mass_kg, f64::MIN_POSITIVE, check::MAX_MASS_KG) {
+        return Err(PayloadError::Mass {
+            mass_kg: payload.mass_kg,
+        });
+    }
+    if let Some(&v) = (payload.link_from_mass.iter())
+        .find(|v| !check::within(**v, -MAX_PAYLOAD_EXTENT_M, MAX_PAYLOAD_EXTENT_M))
+    {
+        return Err(PayloadError::Offset { offset_m: v });
+    }
+    if let Some(&v) = (payload.box_m.iter().flatten())
+        .find(|v| !check::within(**v, POINT_RADIUS_M, MAX_PAYLOAD_EXTENT_M))
+    {
+        return Err(PayloadError::Box { edge_m: v });
+    }
+    Ok(())
+}
+
+/// The inertia of `payload` about its centre of mass: a solid box's, `m (b² + c²) / 12` about
+/// its first edge and so on, or a [`POINT_RADIUS_M`] sphere's; refused beyond
+/// [`check::MAX_INERTIA_KG_M2`].
+fn inertia_of(payload: &Payload) -> Result<Matrix3<f64>, PayloadError> {
+    let m = payload.mass_kg;
+    let inertia = match payload.box_m {
+        Some(e) => {
+            Matrix3::from_diagonal(&Vector3::new(
+                e.y * e.y + e.z * e.z,
+                e.x * e.x + e.z * e.z,
+                e.x * e.x + e.y * e.y,
+            )) * (m / 12.0)
+        }
+        None => Matrix3::identity() * (0.4 * m * POINT_RADIUS_M * POINT_RADIUS_M),
+    };
+    let largest = inertia.diagonal().max();
+    if largest > check::MAX_INERTIA_KG_M2 {
+        return Err(PayloadError::Inertia {
+            mass_kg: m,
+            inertia: largest,
+        });
+    }
+    Ok(inertia)
 }
 
 /// Refuses `payload` (attached in `with`) when at configuration `q` some joint's static load
@@ -191,33 +221,86 @@ fn load_unit(motion: crate::model::robot::Motion) -> &'static str {
     }
 }
 
+/// What bounds the load a payload may put on a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum LoadLimit {
+    /// The joint's URDF effort limit.
+    Effort,
+    /// The largest static load the physics simulates: the servo's stiffness times the largest
+    /// deflection ([`crate::physics::MAX_DEFLECTION_RAD`], `_M`).
+    Deflection,
+}
+
 /// The heaviest payload a robot can carry at a place, and what bounds it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Rating {
     /// kg.
     pub mass_kg: f64,
-    /// The joint whose effort limit it reaches.
+    /// The joint whose limit it reaches.
     pub joint: String,
-    /// Its effort limit, in `unit`.
+    /// That limit on the joint's load, in `unit`.
     pub limit: f64,
     /// `N·m` (a revolute joint) or `N`.
     pub unit: &'static str,
+    /// Which limit it is.
+    pub bound: LoadLimit,
     /// The configuration (index into those given) where it reaches it.
     pub at: usize,
 }
 
+impl Rating {
+    /// What it reaches, in words: `joint 'tilt' reaches its effort limit of 20 N·m`.
+    pub fn reached(&self) -> String {
+        match self.bound {
+            LoadLimit::Effort => format!(
+                "joint '{}' reaches its effort limit of {} {}",
+                self.joint,
+                check::show(self.limit),
+                self.unit
+            ),
+            LoadLimit::Deflection => format!(
+                "joint '{}' reaches the largest deflection the rig simulates (a load of {} {} on its servo)",
+                self.joint,
+                check::show(self.limit),
+                self.unit
+            ),
+        }
+    }
+}
+
+/// What the limits make of a payload at a place.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub enum Rated {
+    /// At most this heavy.
+    Bound(Rating),
+    /// The payload loads a joint, but no limit bounds it.
+    Unbounded,
+    /// The payload loads no joint at any configuration given (a link no joint moves, or a
+    /// weight along every axis it hangs from).
+    LoadsNoJoint,
+}
+
+/// Every movable joint's URDF effort limit as a [`LoadLimit::Effort`] (0: none).
+pub fn effort_limits(robot: &Robot) -> Vec<(f64, LoadLimit)> {
+    (0..robot.dof())
+        .map(|m| {
+            let effort = robot.movable(m).kind.limits().map_or(0.0, |l| l.effort);
+            (effort, LoadLimit::Effort)
+        })
+        .collect()
+}
+
 /// The heaviest mass `robot` can carry at `link_from_mass` on `link` at every configuration of
-/// `configurations` without a joint's static load (under `gravity`, m/s²) passing its URDF
-/// effort limit: a joint's load is affine in the mass. `None` when no effort limit bounds it
-/// (no joint with a limit carries the payload's weight); a rating of 0 where the robot's own
-/// weight already passes a limit.
+/// `configurations` without a joint's static load (under `gravity`, m/s²) passing its limit in
+/// `limits` (per movable joint, the largest |load| and what it is; 0 for none): a joint's load
+/// is affine in the mass. A rating of 0 where the robot's own weight already passes a limit.
 pub fn rating(
     robot: &Robot,
-    link: &str,
-    link_from_mass: &Vector3<f64>,
+    (link, link_from_mass): (&str, &Vector3<f64>),
     configurations: &[Vec<f64>],
     gravity: f64,
-) -> Result<Option<Rating>, PayloadError> {
+    limits: &[(f64, LoadLimit)],
+) -> Result<Rated, PayloadError> {
     let unit = Payload {
         link: link.to_string(),
         mass_kg: 1.0,
@@ -225,16 +308,17 @@ pub fn rating(
         box_m: None,
     };
     let (with, _) = attach(robot, &unit)?;
-    let mut best: Option<Rating> = None;
+    let (mut best, mut loads_a_joint): (Option<Rating>, bool) = (None, false);
     for (at, q) in configurations.iter().enumerate() {
-        let (own, loaded) = (
-            static_loads(robot, q, gravity),
-            static_loads(&with, q, gravity),
-        );
-        for m in 0..robot.dof() {
-            let limit = robot.movable(m).kind.limits().map_or(0.0, |l| l.effort);
+        let own = static_loads(robot, q, gravity);
+        let loaded = static_loads(&with, q, gravity);
+        for (m, &(limit, bound)) in limits.iter().enumerate().take(robot.dof()) {
             let per_kg = loaded[m] - own[m];
-            if limit <= 0.0 || per_kg.abs() < 1e-12 {
+            if per_kg.abs() < 1e-12 {
+                continue;
+            }
+            loads_a_joint = true;
+            if !(limit > 0.0 && limit.is_finite()) {
                 continue;
             }
             // |own + per_kg·mass| ≤ limit, the mass growing the load in per_kg's direction.
@@ -245,12 +329,17 @@ pub fn rating(
                     joint: robot.movable(m).name.clone(),
                     limit,
                     unit: load_unit(robot.movable_motion(m)),
+                    bound,
                     at,
                 });
             }
         }
     }
-    Ok(best)
+    Ok(match (best, loads_a_joint) {
+        (Some(r), _) => Rated::Bound(r),
+        (None, true) => Rated::Unbounded,
+        (None, false) => Rated::LoadsNoJoint,
+    })
 }
 
 #[cfg(test)]

@@ -56,7 +56,7 @@ mod loads;
 mod motion;
 
 pub use crate::model::loads::static_loads;
-pub use loads::{MAX_DEFLECTION_M, MAX_DEFLECTION_RAD};
+pub use loads::{MAX_DEFLECTION_M, MAX_DEFLECTION_RAD, payload_limits};
 pub use motion::pose_change;
 
 use rapier3d_f64::prelude::{PhysicsWorld, RigidBodyHandle};
@@ -141,6 +141,11 @@ impl SimSettings {
     }
 }
 
+/// The unit of the load on a joint whose motion is in `unit` (`rad`: N·m, else N).
+fn load_unit(unit: &str) -> &'static str {
+    if unit == "rad" { "N·m" } else { "N" }
+}
+
 /// Why the simulation could not give a measurement.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PhysicsError {
@@ -177,8 +182,8 @@ pub enum PhysicsError {
         max_seconds: f64,
     },
     #[error(
-        "joint '{joint}' at ({configuration}): its gravity load of {} against a servo stiffness of {} would deflect it by {} {unit}, beyond the {} {unit} the rig simulates (stiffen the servo)",
-        show(*load), show(*stiffness), show(*deflection), show(*max)
+        "joint '{joint}' at ({configuration}): its gravity load of {} {} against a servo stiffness of {} {}/{unit} would deflect it by {} {unit}, beyond the {} {unit} the rig simulates (stiffen the servo, or lighten what it carries)",
+        show(*load), load_unit(unit), show(*stiffness), load_unit(unit), show(*deflection), show(*max)
     )]
     TooCompliant {
         joint: String,

@@ -220,8 +220,12 @@ pub fn text(
     if let Some(r) = &outcome.refinement {
         out.push_str(&refinement_line(r));
     }
-    if let Some(c) = &outcome.identification.compensation {
-        out.push_str(&compensation_table(c));
+    match &outcome.identification.compensation {
+        Some(c) => out.push_str(&compensation_table(c)),
+        None if data.samples.iter().any(|s| s.payload.is_some()) => out.push_str(
+            "the file's payload columns: only the compensated method (--method compensated) takes a payload into its loads; this method fits every row as if unloaded, the payloads' deflections left in its residuals\n\n",
+        ),
+        None => {}
     }
     out.push_str(&invariants_table(&outcome.invariants));
     if let Some(s) = (outcome.residuals.as_deref()).and_then(super::residuals::summary) {
@@ -502,43 +506,74 @@ fn compensation_heading(c: &crate::identify::compensated::Compensation) -> Strin
     }
 }
 
+/// One identified term as printed: a compliance as its stiffness (`invert`) with its value and
+/// standard error, a backlash in `unit` (`scale` from SI), or why it is not identifiable; flagged
+/// when within two standard errors of zero, or negative beyond them.
+fn term_text(
+    term: &crate::identify::compensated::Term,
+    scale: f64,
+    unit: &str,
+    invert: bool,
+) -> String {
+    use crate::identify::compensated::Term;
+    let mut text = match term {
+        Term::Identified {
+            value,
+            standard_error,
+        } if invert => {
+            let k = 1.0 / value;
+            format!(
+                "{:.4} {unit} (compliance {value:.4e} ± {standard_error:.1e})",
+                k
+            )
+        }
+        Term::Identified {
+            value,
+            standard_error,
+        } => format!(
+            "{:.5} ± {:.5} {unit}",
+            value * scale,
+            standard_error * scale
+        ),
+        Term::NotIdentifiable { reason } => {
+            format!("not identifiable from this plan: {reason}")
+        }
+    };
+    if let Term::Identified {
+        value,
+        standard_error,
+    } = term
+        && value.abs() < 2.0 * standard_error
+    {
+        text.push_str(": within 2 standard errors of zero, not determined by these data");
+    } else if let Term::Identified {
+        value,
+        standard_error,
+    } = term
+        && *value < 0.0
+    {
+        let _ = write!(
+            text,
+            ": negative, {:.0} standard errors below zero, which no {} is: the loads or sides the data state disagree with the motion they show ({})",
+            -value / standard_error,
+            if invert { "compliance" } else { "play" },
+            if invert {
+                "a payload_kg label, a payload's link, offset or unit, or a load the URDF's inertials lack"
+            } else {
+                "the approach_* columns, or a friction the model does not have"
+            }
+        );
+    }
+    text
+}
+
 /// The compensated method's identified terms: value ± standard error (backlash in degrees or mm,
 /// compliance as a stiffness in N·m/rad or N/m), or why the data cannot determine them.
 fn compensation_table(c: &crate::identify::compensated::Compensation) -> String {
     use crate::identify::compensated::Term;
     let mut out = compensation_heading(c);
     let mut line = |what: String, term: &Term, scale: f64, unit: &str, invert: bool| {
-        let mut text = match term {
-            Term::Identified {
-                value,
-                standard_error,
-            } if invert => {
-                let k = 1.0 / value;
-                format!(
-                    "{:.4} {unit} (compliance {value:.4e} ± {standard_error:.1e})",
-                    k
-                )
-            }
-            Term::Identified {
-                value,
-                standard_error,
-            } => format!(
-                "{:.5} ± {:.5} {unit}",
-                value * scale,
-                standard_error * scale
-            ),
-            Term::NotIdentifiable { reason } => {
-                format!("not identifiable from this plan: {reason}")
-            }
-        };
-        if let Term::Identified {
-            value,
-            standard_error,
-        } = term
-            && value.abs() < 2.0 * standard_error
-        {
-            text.push_str(": within 2 standard errors of zero, not determined by these data");
-        }
+        let text = term_text(term, scale, unit, invert);
         let _ = writeln!(out, "  {what:<34} {text}");
     };
     for j in &c.joints {

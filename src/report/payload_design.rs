@@ -37,14 +37,14 @@ pub fn text(p: &PayloadStudy) -> String {
         Some(r) => {
             let _ = writeln!(
                 out,
-                "  rating: at most {:.3} kg there (joint '{}' reaches its effort limit of {} {} at a planned configuration)",
+                "  rating: at most {:.3} kg there ({} at a planned configuration)",
                 r.mass_kg,
-                r.joint,
-                show(r.limit),
-                r.unit
+                r.reached()
             );
         }
-        None => out.push_str("  rating: unknown (no URDF effort limit bounds the payload)\n"),
+        None => out.push_str(
+            "  rating: unknown (neither an effort limit nor the physics bounds the payload)\n",
+        ),
     }
     let mut columns: Vec<(String, &SetPrediction)> = vec![("unloaded".to_string(), &p.unloaded)];
     columns.extend(p.asked.iter().map(|a| (masses(a), a)));

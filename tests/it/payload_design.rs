@@ -73,7 +73,7 @@ fn rig_design_refuses_a_payload_beyond_the_rating_and_a_target_no_payload_can_re
     let (ok, _, err) = design(&["--payloads", "0,100"]);
     assert!(!ok);
     assert!(
-        err.contains("--payloads: 100 kg on 'plate_left' would load joint 'tilt' beyond its effort limit of 20 N·m"),
+        err.contains("--payloads: 100 kg on 'plate_left' is too heavy: at a planned configuration joint 'tilt' reaches its effort limit of 20 N·m"),
         "{err}"
     );
     let (ok, out, err) = design(&["--target-se", "pan=5%"]);
@@ -89,8 +89,14 @@ fn rig_design_refuses_a_payload_beyond_the_rating_and_a_target_no_payload_can_re
     assert!(out.contains("0, 2 kg"), "{out}");
     let json = std::fs::read_to_string(dir.path().join("out/payloads.json")).unwrap();
     assert!(json.contains("\"masses_kg\""), "{json}");
+    let (ok, _, err) = design(&["--target-se", "tilt=5%", "--target-se", "tilt=10%"]);
+    assert!(
+        !ok && err.contains("--target-se is given twice for joint 'tilt'"),
+        "{err}"
+    );
     for (flag, wanted) in [
         ("10", "give a percentage"),
+        ("150%", "at most 100"),
         ("nope=5%", "'nope', which is not a movable joint"),
     ] {
         let (ok, _, err) = design(&["--target-se", flag]);

@@ -264,7 +264,7 @@ fn a_measurement_file_carries_each_samples_payload_and_refuses_a_bad_one() {
         (
             ",payload_kg,payload_link",
             vec![",2,plate_left", ",3,plate_left"],
-            "line 3: sample 0 of group 'pose' has another payload (payload_*) than on line 2",
+            "line 3: sample 0 of group 'pose' has another payload_kg than on line 2",
         ),
     ] {
         let e = read(&head_file(header, &rows)).unwrap_err().to_string();
@@ -338,6 +338,11 @@ fn a_plans_payloads_are_refused_naming_the_key_and_beyond_the_effort_limit_the_j
             "plan.payloads_kg: a payload of 40 kg on 'plate_left' loads joint 'tilt' with",
         ),
         ("payloads_kg = [0, 1, 1]", "lists 1 kg twice"),
+        ("payloads_kg = [0]", "lists no mass above 0 kg"),
+        (
+            "payloads_kg = [0, 1]\npayload_link = \"base_link\"",
+            "plan.payload_link: a payload on 'base_link' loads no joint at any planned configuration",
+        ),
         ("payloads_kg = []", "must list from 1 to 16 masses"),
         ("payloads_kg = [-2]", "masses must be within 0 and"),
         (
@@ -350,11 +355,11 @@ fn a_plans_payloads_are_refused_naming_the_key_and_beyond_the_effort_limit_the_j
         ),
         (
             "payloads_kg = [0, 1]\npayload_box_mm = [0.5, 50, 50]",
-            "plan.payload_box_mm: each edge must be from 1 mm to 10 km (got 0.5)",
+            "plan.payload_box_mm: each edge must be from 1 to 10000 mm (got 0.5)",
         ),
         (
             "payloads_kg = [0, 1]\npayload_offset_mm = [0, 0, 1e9]",
-            "plan.payload_offset_mm: must be within ±10 km",
+            "plan.payload_offset_mm: must be within ±10000 mm",
         ),
     ] {
         let e = parse(payloads);
@@ -403,4 +408,68 @@ fn rig_identify_reads_a_trials_payloads_and_says_what_only_they_made_identifiabl
         terms.join(", ")
     );
     assert!(out.contains(&said), "{said}\n{out}");
+    // The 0 and 2 kg labels swapped, as a user might: the fit turns the tilt's compliance
+    // negative, and the report says that no compliance is, naming the likely causes.
+    let text = std::fs::read_to_string(dir.path().join("out/data/trial000.csv")).unwrap();
+    let swapped: String = (text.lines())
+        .map(|l| {
+            if l.contains(",0,,0,0,0,") {
+                l.replacen(",0,,0,0,0,", ",2,plate_left,0,0,0,", 1)
+            } else {
+                l.replacen(",2,plate_left,0,0,0,", ",0,,0,0,0,", 1)
+            }
+        })
+        .map(|l| l + "\n")
+        .collect();
+    std::fs::write(dir.path().join("swapped.csv"), swapped).unwrap();
+    let (ok, out, err) = common::run_rig(
+        dir.path(),
+        &[
+            "identify",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--data",
+            "swapped.csv",
+            "--method",
+            "compensated",
+        ],
+    );
+    assert!(ok, "{out}\n{err}");
+    let tilt = (out.lines())
+        .find(|l| l.trim_start().starts_with("tilt stiffness"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        tilt.contains("standard errors below zero, which no compliance is")
+            && tilt.contains("a payload_kg label"),
+        "{tilt}"
+    );
+}
+
+#[test]
+fn a_payload_the_physics_cannot_carry_is_refused_where_no_effort_limit_bounds_it() {
+    // The tilt without an effort limit: its 600 N·m/rad servo would sag past the 0.1 rad the
+    // rig simulates under 1000 kg, which is said naming the key, the joint and the mass it
+    // carries at most.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(common::crate_path("urdf/iis_head.urdf")).unwrap();
+    let urdf = common::edited(
+        &text,
+        &[(
+            "<limit lower=\"-0.7853981633974483\" upper=\"0.7853981633974483\" effort=\"20\"",
+            "<limit lower=\"-0.7853981633974483\" upper=\"0.7853981633974483\" effort=\"0\"",
+        )],
+    );
+    std::fs::write(dir.path().join("head.urdf"), urdf).unwrap();
+    let scenario = head_scenario("payloads_kg = [0, 1000]", 1).replace(
+        "../urdf/iis_head.urdf",
+        dir.path().join("head.urdf").to_str().unwrap(),
+    );
+    let e = rig::experiment::scenario::parse(&scenario, &dir.path().join("s.toml"))
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("plan.payloads_kg: 1000 kg on 'plate_left' is too heavy: at a planned configuration joint 'tilt' reaches the largest deflection the rig simulates (a load of 60 N·m on its servo) at"),
+        "{e}"
+    );
 }

@@ -85,7 +85,17 @@ fn payload_study(s: &Scenario, args: &DesignArgs) -> Result<Option<PayloadStudy>
         .collect::<Result<Vec<_>>>()?;
     let targets = (args.target_se.iter())
         .map(|t| target(t))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Result<Vec<StiffnessTarget>>>()?;
+    for (k, t) in targets.iter().enumerate() {
+        if targets[..k].iter().any(|u| u.joint == t.joint) {
+            bail!(
+                "--target-se is given twice for {}: give one target each",
+                t.joint
+                    .as_ref()
+                    .map_or("every loaded joint".to_string(), |j| format!("joint '{j}'"))
+            );
+        }
+    }
     Ok(Some(rig::experiment::payload_design::study(
         s, &asked, &targets,
     )?))
@@ -117,8 +127,8 @@ fn target(text: &str) -> Result<StiffnessTarget> {
     })?;
     let v = check::parse_f64(value.trim())
         .map_err(|e| anyhow::anyhow!("--target-se '{shown}': {e}"))?;
-    if !check::within(v, 1e-6, 1000.0) {
-        bail!("--target-se '{shown}': the percentage must be more than 0 and at most 1000");
+    if !check::within(v, 1e-6, 100.0) {
+        bail!("--target-se '{shown}': the percentage must be more than 0 and at most 100");
     }
     Ok(StiffnessTarget {
         joint,

@@ -42,6 +42,22 @@ pub fn run(args: &SimArgs) -> Result<String> {
         rig::model::payload::check_effort(&loaded, &payload, q, params.gravity)
             .map_err(|e| anyhow::anyhow!("--payload '{}': {e}", check::escape(spec)))?;
     }
+    // The physics's own bound: the largest deflection it simulates.
+    let limits = rig::physics::payload_limits(&robot, Some(&params));
+    let mount = (payload.link.as_str(), &payload.link_from_mass);
+    let rated = rig::model::payload::rating(&robot, mount, &configs, params.gravity, &limits)?;
+    if let rig::model::payload::Rated::Bound(r) = rated
+        && payload.mass_kg > r.mass_kg
+    {
+        bail!(
+            "--payload '{}': {} kg is too heavy: at configuration {} of --q {} at {} kg",
+            check::escape(spec),
+            check::show(payload.mass_kg),
+            r.at + 1,
+            r.reached(),
+            check::show(r.mass_kg)
+        );
+    }
     let run = simulate(&loaded, &params, args.preset.name(), &configs)?;
     let unloaded = simulate(&robot, &params, args.preset.name(), &configs)?;
     let effect = rig::report::sim::PayloadEffect {
@@ -96,6 +112,14 @@ fn payload(spec: &str, robot: &Robot) -> Result<rig::model::payload::Payload> {
         [_, x, y, z] => [x, y, z],
         _ => bail!("--payload '{shown}': give LINK=KG or LINK=KG,X,Y,Z (the offset in mm)"),
     };
+    let extent_mm = 1e3 * rig::model::payload::MAX_PAYLOAD_EXTENT_M;
+    if let Some(v) = offset_mm.iter().find(|v| v.abs() > extent_mm) {
+        bail!(
+            "--payload '{shown}': the offset must be within ±{} mm of the link's origin (got {} mm)",
+            check::show(extent_mm),
+            check::given(*v)
+        );
+    }
     if robot.link_index(link.trim()).is_none() {
         let links: Vec<&str> = robot.links().iter().map(|l| l.name.as_str()).collect();
         bail!(

@@ -41,6 +41,39 @@ impl PlanPayloads {
     }
 }
 
+/// Refuses a payload set that is empty or longer than [`MAX_PAYLOADS`], has a mass outside 0
+/// to [`crate::check::MAX_MASS_KG`] kg or twice, or none above 0: the reason.
+pub fn check_masses(masses: &[f64]) -> Result<(), String> {
+    use crate::check::{MAX_MASS_KG, given, show, within};
+    if masses.is_empty() || masses.len() > MAX_PAYLOADS {
+        return Err(format!(
+            "must list from 1 to {MAX_PAYLOADS} masses in kg, e.g. [0, 2, 5] (got {})",
+            masses.len()
+        ));
+    }
+    for (k, &m) in masses.iter().enumerate() {
+        if !within(m, 0.0, MAX_MASS_KG) {
+            return Err(format!(
+                "masses must be within 0 and {} kg (got {})",
+                show(MAX_MASS_KG),
+                given(m)
+            ));
+        }
+        if masses[..k].contains(&m) {
+            return Err(format!(
+                "lists {} kg twice: each mass is measured once",
+                show(m)
+            ));
+        }
+    }
+    if masses.iter().all(|&m| m == 0.0) {
+        return Err(
+            "lists no mass above 0 kg: give the payloads to measure under, e.g. [0, 2, 5]".into(),
+        );
+    }
+    Ok(())
+}
+
 /// `cmds` measured under `payloads`: every calibration command once per mass, numbered
 /// `id + k·stride` under the `k`-th mass (`stride` one more than the largest calibration
 /// number), so that a sample's number says its payload's place; the test commands once,

@@ -8,9 +8,10 @@ use super::error::ScenarioError;
 use super::keys::Keys;
 use super::raw::RawPlan;
 use crate::check::{self, given, show};
-use crate::experiment::plan::{self, MAX_PAYLOADS, Plan, PlanPayloads};
-use crate::model::payload::{attach, check_effort};
+use crate::experiment::plan::{self, Plan, PlanPayloads};
+use crate::model::payload::{MAX_PAYLOAD_EXTENT_M, Rated, attach, check_effort, rating};
 use crate::model::robot::{LinkIndex, Robot};
+use crate::truth::nongeometric::NonGeometric;
 
 /// The payloads of `p`, checked against `robot` (the first of `ends` their default link).
 pub(super) fn of_plan(
@@ -34,34 +35,7 @@ pub(super) fn of_plan(
         }
         return Ok(None);
     };
-    let key = "plan.payloads_kg";
-    if masses.is_empty() || masses.len() > MAX_PAYLOADS {
-        return Err(keys.error(
-            key,
-            format!(
-                "must list from 1 to {MAX_PAYLOADS} masses in kg, e.g. [0, 2, 5] (got {})",
-                masses.len()
-            ),
-        ));
-    }
-    for (k, &m) in masses.iter().enumerate() {
-        if !check::within(m, 0.0, check::MAX_MASS_KG) {
-            return Err(keys.error(
-                key,
-                format!(
-                    "masses must be within 0 and {} kg (got {})",
-                    show(check::MAX_MASS_KG),
-                    given(m)
-                ),
-            ));
-        }
-        if masses[..k].contains(&m) {
-            return Err(keys.error(
-                key,
-                format!("lists {} kg twice: each mass is measured once", show(m)),
-            ));
-        }
-    }
+    plan::check_masses(masses).map_err(|e| keys.error("plan.payloads_kg", e))?;
     let link = match &p.payload_link {
         Some(name) if robot.link_index(name).is_some() => name.clone(),
         Some(name) => {
@@ -79,16 +53,23 @@ pub(super) fn of_plan(
         None => robot.link(ends[0]).name.clone(),
     };
     let offset_mm = p.payload_offset_mm.unwrap_or([0.0; 3]);
-    if let Some(&v) = offset_mm.iter().find(|v| !check::within(**v, -1e7, 1e7)) {
+    let extent_mm = 1e3 * MAX_PAYLOAD_EXTENT_M;
+    if let Some(&v) = (offset_mm.iter()).find(|v| !check::within(**v, -extent_mm, extent_mm)) {
         return Err(keys.error(
             "plan.payload_offset_mm",
-            format!("must be within ±10 km (got {})", given(v)),
+            format!("must be within ±{} mm (got {})", show(extent_mm), given(v)),
         ));
     }
-    if let Some(&v) = (p.payload_box_mm.iter().flatten()).find(|v| !check::within(**v, 1.0, 1e7)) {
+    if let Some(&v) =
+        (p.payload_box_mm.iter().flatten()).find(|v| !check::within(**v, 1.0, extent_mm))
+    {
         return Err(keys.error(
             "plan.payload_box_mm",
-            format!("each edge must be from 1 mm to 10 km (got {})", given(v)),
+            format!(
+                "each edge must be from 1 to {} mm (got {})",
+                show(extent_mm),
+                given(v)
+            ),
         ));
     }
     Ok(Some(PlanPayloads {
@@ -101,17 +82,19 @@ pub(super) fn of_plan(
 
 /// Refuses a payload of `plan` that would load a joint of `robot` beyond its effort limit
 /// (under `gravity`, m/s²) at a configuration it is carried through (the commands of `seed`,
-/// their waypoints too).
+/// their waypoints too), or deflect its servo (under `physics`) beyond what the rig simulates;
+/// and payloads that load no joint.
 pub(super) fn check_efforts(
     keys: &Keys,
     plan: &Plan,
     robot: &Robot,
-    gravity: f64,
+    physics: Option<&NonGeometric>,
     seed: u64,
 ) -> Result<(), ScenarioError> {
     let Some(payloads) = &plan.payloads else {
         return Ok(());
     };
+    let gravity = physics.map_or(crate::model::loads::STANDARD_GRAVITY, |p| p.gravity);
     let cmds = plan::commands(robot, plan, seed);
     for &mass_kg in &payloads.masses_kg {
         let Some(payload) = payloads.payload(mass_kg) else {
@@ -126,5 +109,30 @@ pub(super) fn check_efforts(
             }
         }
     }
-    Ok(())
+    let carried: Vec<Vec<f64>> = (cmds.iter())
+        .filter(|c| c.payload.is_some())
+        .flat_map(|c| c.waypoints.iter().chain([&c.q]).cloned())
+        .collect();
+    let limits = crate::physics::payload_limits(robot, physics);
+    let mount = (payloads.link.as_str(), &payloads.link_from_mass);
+    let rated = rating(robot, mount, &carried, gravity, &limits)
+        .map_err(|e| keys.error("plan.payloads_kg", e.to_string()))?;
+    let heaviest = payloads.masses_kg.iter().copied().fold(0.0, f64::max);
+    match rated {
+        Rated::LoadsNoJoint => Err(keys.error(
+            "plan.payload_link",
+            format!("a payload on '{}' loads no joint at any planned configuration (no joint moves the link, or its weight pulls along every axis that does): it would measure every configuration again and tell nothing", payloads.link),
+        )),
+        Rated::Bound(r) if heaviest > r.mass_kg => Err(keys.error(
+            "plan.payloads_kg",
+            format!(
+                "{} kg on '{}' is too heavy: at a planned configuration {} at {} kg",
+                show(heaviest),
+                payloads.link,
+                r.reached(),
+                show(r.mass_kg)
+            ),
+        )),
+        _ => Ok(()),
+    }
 }

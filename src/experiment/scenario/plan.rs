@@ -33,18 +33,7 @@ pub(super) fn validate_plan(
 ) -> Result<Plan, ScenarioError> {
     plan::check_samples_per_joint(p.samples_per_joint)
         .map_err(|e| keys.error("plan.samples_per_joint", e.to_string()))?;
-    let test_configurations = p
-        .test_configurations
-        .unwrap_or(plan::DEFAULT_TEST_CONFIGURATIONS);
-    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&test_configurations) {
-        return Err(keys.error(
-            "plan.test_configurations",
-            format!(
-                "must be from 1 to {} (got {test_configurations})",
-                check::MAX_TEST_CONFIGURATIONS,
-            ),
-        ));
-    }
+    let test_configurations = test_count(keys, p)?;
     if !(p.range_fraction > 0.0 && p.range_fraction <= 1.0) {
         return Err(keys.error(
             "plan.range_fraction",
@@ -100,9 +89,23 @@ pub(super) fn validate_plan(
             false => joint_approach(keys, p, robot, m, physics, &plan),
         })
         .collect::<Result<_, _>>()?;
-    let gravity = physics.map_or(crate::model::loads::STANDARD_GRAVITY, |p| p.gravity);
-    payloads::check_efforts(keys, &plan, robot, gravity, seed)?;
+    payloads::check_efforts(keys, &plan, robot, physics, seed)?;
     Ok(plan)
+}
+
+/// `plan.test_configurations`, or its default, checked.
+fn test_count(keys: &Keys, p: &RawPlan) -> Result<usize, ScenarioError> {
+    let n = (p.test_configurations).unwrap_or(plan::DEFAULT_TEST_CONFIGURATIONS);
+    if !(1..=check::MAX_TEST_CONFIGURATIONS).contains(&n) {
+        return Err(keys.error(
+            "plan.test_configurations",
+            format!(
+                "must be from 1 to {} (got {n})",
+                check::MAX_TEST_CONFIGURATIONS
+            ),
+        ));
+    }
+    Ok(n)
 }
 
 /// Every joint's swept range and home: the central `range_fraction` of its limits and

@@ -390,10 +390,12 @@ impl Row<'_> {
         let mut link_from_mass = Vector3::zeros();
         for (k, c) in cols.offset.iter().flatten().enumerate() {
             let v = self.number(&c.header, c.index)? * c.to_si;
-            if !check::within(v, -check::MAX_LENGTH_M, check::MAX_LENGTH_M) {
+            let extent = crate::model::payload::MAX_PAYLOAD_EXTENT_M;
+            if !check::within(v, -extent, extent) {
                 return Err(self.err(format!(
-                    "column '{}' must be within ±10 km (got {})",
+                    "column '{}' must be within ±{} m of the link's origin (got {})",
                     c.header,
+                    check::show(extent),
                     given(v / c.to_si)
                 )));
             }
@@ -558,8 +560,14 @@ impl SampleIndex {
         }
         if sample.payload != payload {
             let first = sample.points[0].line;
+            let (a, b) = (sample.payload.as_ref(), payload.as_ref());
+            let what = match (a.map(|p| p.mass_kg), b.map(|p| p.mass_kg)) {
+                (x, y) if x != y => "payload_kg",
+                _ if a.map(|p| &p.link) != b.map(|p| &p.link) => "payload_link",
+                _ => "payload offset (payload_x, payload_y, payload_z)",
+            };
             return Err(row.err(format!(
-                "sample {id} of group '{group_text}' has another payload (payload_*) than on line {first}: rows of one sample must share it"
+                "sample {id} of group '{group_text}' has another {what} than on line {first}: rows of one sample share its payload (a configuration measured under another payload is a sample of its own number)"
             )));
         }
         if let Some((k, _)) = sample
