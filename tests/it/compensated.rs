@@ -14,7 +14,7 @@ use crate::common::robot;
 
 /// True compliance (rad/N·m, m/N) and backlash (rad, m) per joint of the head, and the friction
 /// below which a joint trails its last move.
-const COMPLIANCE: [f64; 6] = [0.0, 0.0, 0.0, 1.0 / 600.0, 1.0 / 150.0, 1.0 / 150.0];
+pub(crate) const COMPLIANCE: [f64; 6] = [0.0, 0.0, 0.0, 1.0 / 600.0, 1.0 / 150.0, 1.0 / 150.0];
 const BACKLASH: [f64; 6] = [1e-5, 1e-5, 8.7e-4, 8.7e-4, 8.7e-4, 8.7e-4];
 const FRICTION: f64 = 0.03;
 
@@ -38,35 +38,48 @@ fn compliant_data_with(
     let problem = synthesize(&head, &spec).unwrap();
     let mut data = problem.data.clone();
     for s in &mut data.samples {
-        let side = if s.id % 2 == 0 {
-            ApproachSide::FromBelow
-        } else {
-            ApproachSide::FromAbove
-        };
-        let approach = vec![side; head.dof()];
         let loads = static_loads(&head, &s.q, STANDARD_GRAVITY);
-        let link_side: Vec<f64> = (0..head.dof())
-            .map(|m| {
-                let side = if loads[m].abs() > FRICTION {
-                    loads[m].signum()
-                } else {
-                    -approach[m].sign()
-                };
-                s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
-            })
-            .collect();
-        let at_q = problem.truth_model.end_points(&s.q);
-        let moved = problem.truth_model.end_points(&link_side);
-        for p in &mut s.points {
-            let e = problem
-                .truth_model
-                .end_index(&head.link(p.end).name)
-                .unwrap();
-            p.point_in_world += moved[e] - at_q[e];
-        }
+        let approach = deflect(&problem, &head, s, &loads);
         s.approach = with_approach.then_some(approach);
     }
     (problem, data)
+}
+
+/// Moves sample `s`'s points as the joints' compliance ([`COMPLIANCE`], under `loads`) and
+/// backlash ([`BACKLASH`], on the load's side above [`FRICTION`], else trailing the approach)
+/// move them on `problem`'s truth, each joint approached from below at even sample numbers and
+/// from above at odd ones; the approach.
+pub(crate) fn deflect(
+    problem: &rig::experiment::synth::SynthProblem,
+    head: &rig::model::robot::Robot,
+    s: &mut rig::measure::measurement::Sample,
+    loads: &[f64],
+) -> Vec<ApproachSide> {
+    let side = if s.id.is_multiple_of(2) {
+        ApproachSide::FromBelow
+    } else {
+        ApproachSide::FromAbove
+    };
+    let approach = vec![side; head.dof()];
+    let link_side: Vec<f64> = (0..head.dof())
+        .map(|m| {
+            let side = if loads[m].abs() > FRICTION {
+                loads[m].signum()
+            } else {
+                -approach[m].sign()
+            };
+            s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
+        })
+        .collect();
+    let at_q = problem.truth_model.end_points(&s.q);
+    let moved = problem.truth_model.end_points(&link_side);
+    for p in &mut s.points {
+        let e = (problem.truth_model)
+            .end_index(&head.link(p.end).name)
+            .unwrap();
+        p.point_in_world += moved[e] - at_q[e];
+    }
+    approach
 }
 
 fn test_configs(data: &MeasurementSet) -> Vec<Vec<f64>> {

@@ -9,15 +9,8 @@ use rig::identify::compensated::{self, Term, TermBound, compensated_method};
 use rig::measure::measurement::{Group, MeasurementSet};
 use rig::model::loads::{STANDARD_GRAVITY, static_loads};
 use rig::model::payload::{Payload, attach};
-use rig::model::robot::ApproachSide;
 
 use crate::common;
-
-/// The head's true compliance (rad/N·m) and backlash (rad) per joint: the tilt's and the
-/// vergence servos', as the compensated model has them.
-const COMPLIANCE: [f64; 6] = [0.0, 0.0, 0.0, 1.0 / 600.0, 1.0 / 150.0, 1.0 / 150.0];
-const BACKLASH: [f64; 6] = [1e-5, 1e-5, 8.7e-4, 8.7e-4, 8.7e-4, 8.7e-4];
-const FRICTION: f64 = 0.03;
 
 /// The payloads: on the left plate, 30 mm out along its normal.
 fn payload(mass_kg: f64) -> Option<Payload> {
@@ -65,35 +58,11 @@ fn loaded_head(
     data.samples
         .extend(problem.data.group(Group::Test).cloned());
     for s in &mut data.samples {
-        let side = if s.id % 2 == 0 {
-            ApproachSide::FromBelow
-        } else {
-            ApproachSide::FromAbove
-        };
-        let approach = vec![side; head.dof()];
         let loads = match &s.payload {
             Some(p) => static_loads(&attach(&head, p).unwrap().0, &s.q, STANDARD_GRAVITY),
             None => static_loads(&head, &s.q, STANDARD_GRAVITY),
         };
-        let link_side: Vec<f64> = (0..head.dof())
-            .map(|m| {
-                let side = if loads[m].abs() > FRICTION {
-                    loads[m].signum()
-                } else {
-                    -approach[m].sign()
-                };
-                s.q[m] + COMPLIANCE[m] * loads[m] + BACKLASH[m] * side
-            })
-            .collect();
-        let at_q = problem.truth_model.end_points(&s.q);
-        let moved = problem.truth_model.end_points(&link_side);
-        for p in &mut s.points {
-            let e = (problem.truth_model)
-                .end_index(&head.link(p.end).name)
-                .unwrap();
-            p.point_in_world += moved[e] - at_q[e];
-        }
-        s.approach = Some(approach);
+        s.approach = Some(crate::compensated::deflect(&problem, &head, s, &loads));
     }
     (problem, data)
 }
@@ -146,8 +115,8 @@ fn with_payloads_the_tilts_stiffness_scatters_as_the_extended_bound_predicts() {
     let unloaded_se = predicted_tilt_se(&problem, &unloaded);
     println!(
         "tilt compliance: predicted standard error {:.2} % with payloads, {:.2} % unloaded",
-        100.0 * predicted / COMPLIANCE[3],
-        100.0 * unloaded_se / COMPLIANCE[3]
+        100.0 * predicted / crate::compensated::COMPLIANCE[3],
+        100.0 * unloaded_se / crate::compensated::COMPLIANCE[3]
     );
     assert!(
         predicted <= 0.25 * unloaded_se,
@@ -176,9 +145,9 @@ fn with_payloads_the_tilts_stiffness_scatters_as_the_extended_bound_predicts() {
     println!("spread {sd:.3e} against the bound's {predicted:.3e} (ratio {ratio:.3})");
     assert!((0.8..=1.25).contains(&ratio), "ratio {ratio:.3}");
     assert!(
-        (mean - COMPLIANCE[3]).abs() <= 4.0 * sd / n.sqrt(),
+        (mean - crate::compensated::COMPLIANCE[3]).abs() <= 4.0 * sd / n.sqrt(),
         "mean {mean:.4e} against the truth {:.4e}",
-        COMPLIANCE[3]
+        crate::compensated::COMPLIANCE[3]
     );
 }
 
@@ -389,18 +358,20 @@ fn rig_identify_reads_a_trials_payloads_and_says_what_only_they_made_identifiabl
     assert!(!terms.is_empty());
     let summary = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
     assert!(summary.contains("\"by_payloads_trials\": 1"), "{summary}");
-    let (ok, out, err) = common::run_rig(
-        dir.path(),
-        &[
+    let identify = |data: &str| {
+        let urdf = urdf.to_str().unwrap();
+        let args = [
             "identify",
             "--urdf",
-            urdf.to_str().unwrap(),
+            urdf,
             "--data",
-            "out/data/trial000.csv",
+            data,
             "--method",
             "compensated",
-        ],
-    );
+        ];
+        common::run_rig(dir.path(), &args)
+    };
+    let (ok, out, err) = identify("out/data/trial000.csv");
     assert!(ok, "{out}\n{err}");
     // The same terms from the trial's file.
     let said = format!(
@@ -422,18 +393,7 @@ fn rig_identify_reads_a_trials_payloads_and_says_what_only_they_made_identifiabl
         .map(|l| l + "\n")
         .collect();
     std::fs::write(dir.path().join("swapped.csv"), swapped).unwrap();
-    let (ok, out, err) = common::run_rig(
-        dir.path(),
-        &[
-            "identify",
-            "--urdf",
-            urdf.to_str().unwrap(),
-            "--data",
-            "swapped.csv",
-            "--method",
-            "compensated",
-        ],
-    );
+    let (ok, out, err) = identify("swapped.csv");
     assert!(ok, "{out}\n{err}");
     let tilt = (out.lines())
         .find(|l| l.trim_start().starts_with("tilt stiffness"))
