@@ -22,7 +22,8 @@ fn payload(mass_kg: f64) -> Option<Payload> {
     })
 }
 
-/// A head data set (`noise_m` per coordinate, earlier joints moving, alternate approach sides)
+/// A head data set (`noise_m` per coordinate, 10 samples per joint, earlier joints moving,
+/// alternate approach sides)
 /// whose every calibration configuration is measured under each of `masses_kg`, the points
 /// moved as the joints' compliance (under the load with the payload) and backlash move them;
 /// the test configurations unloaded.
@@ -34,6 +35,7 @@ fn loaded_head(
     let spec = SynthSpec {
         noise_m,
         move_earlier_joints: true,
+        samples_per_joint: 10,
         ..SynthSpec::default()
     };
     let problem = synthesize(&head, &spec).unwrap();

@@ -45,6 +45,8 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         kind: "design",
     }];
     rig::report::output::check_destinations(&outputs, &set.input_files())?;
+    // The payload study's refusals come before the design's work.
+    let payloads = payload_study(s, args)?;
     let report = ReportDir::create(&dir, "design")?;
     let fractions: Vec<f64> = (1..=10).map(|i| i as f64 / 10.0).collect();
     let design = study(
@@ -62,7 +64,7 @@ pub fn run(args: &DesignArgs) -> Result<String> {
         fractions: &fractions,
         design: &design,
         confirmation,
-        payloads: payload_study(s, args)?,
+        payloads,
     };
     let files = rig::report::design::write(report, &run)?;
     let seconds = start.elapsed().as_secs_f64();
