@@ -5,7 +5,7 @@
 //! limits and the physics's largest deflection allow at those configurations
 //! ([`crate::model::payload::rating`], [`crate::physics::payload_limits`]), and the smallest
 //! set that brings every targeted stiffness's relative standard error to its target
-//! ([`recommend`]): fewest masses first (0 and the rating, then three and four evenly spaced
+//! (`recommend`): fewest masses first (0 and the rating, then three and four evenly spaced
 //! masses up to it), then the lightest heaviest mass, by bisection.
 
 use nalgebra::Vector3;
