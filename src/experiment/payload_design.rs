@@ -189,12 +189,10 @@ fn check_masses(
     plan::check_masses(set).map_err(PayloadDesignError::Masses)?;
     for &m in set {
         if let Some(r) = rating.filter(|r| m > r.mass_kg) {
-            return Err(PayloadDesignError::Masses(format!(
-                "{} kg on '{link}' is too heavy: at a planned configuration {} at {} kg",
-                crate::check::show(m),
-                r.reached(),
-                crate::check::show(r.mass_kg)
-            )));
+            let what = format!("{} kg on '{link}'", crate::check::show(m));
+            return Err(PayloadDesignError::Masses(
+                r.too_heavy(&what, "a planned configuration"),
+            ));
         }
     }
     Ok(())
@@ -258,8 +256,12 @@ fn recommend(
             ));
         }
     }
+    // Each count of masses at the rating; two masses there were predicted above.
+    let mut at_rating = top;
     for n in 2..=MAX_LEVELS {
-        let at_rating = predict_set(s, &levels(n, rating.mass_kg));
+        if n > 2 {
+            at_rating = predict_set(s, &levels(n, rating.mass_kg));
+        }
         if !meets(&at_rating, targets, &loaded) {
             continue;
         }
@@ -274,7 +276,8 @@ fn recommend(
         }
         return Ok(best);
     }
-    let worst = predict_set(s, &levels(MAX_LEVELS, rating.mass_kg));
+    // The most the rating allows, MAX_LEVELS masses up to it, still short.
+    let worst = at_rating;
     let short: Vec<String> = (worst.stiffness.iter())
         .filter_map(|q| Some((q, q.relative_standard_error?)))
         .filter(|(q, se)| {

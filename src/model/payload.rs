@@ -249,6 +249,17 @@ pub struct Rating {
 }
 
 impl Rating {
+    /// The refusal of a payload `what` (`40 kg on 'plate_left'`) heavier than the rating, which
+    /// it reaches `at` (`a planned configuration`): `… is too heavy: at … joint 'tilt' reaches
+    /// its effort limit of 20 N·m at 25.4 kg`.
+    pub fn too_heavy(&self, what: &str, at: &str) -> String {
+        format!(
+            "{what} is too heavy: at {at} {} at {} kg",
+            self.reached(),
+            check::show(self.mass_kg)
+        )
+    }
+
     /// What it reaches, in words: `joint 'tilt' reaches its effort limit of 20 N·m`.
     pub fn reached(&self) -> String {
         match self.bound {

@@ -49,13 +49,12 @@ pub fn run(args: &SimArgs) -> Result<String> {
     if let rig::model::payload::Rated::Bound(r) = rated
         && payload.mass_kg > r.mass_kg
     {
+        let what = format!("{} kg", check::show(payload.mass_kg));
+        let at = format!("configuration {} of --q", r.at + 1);
         bail!(
-            "--payload '{}': {} kg is too heavy: at configuration {} of --q {} at {} kg",
+            "--payload '{}': {}",
             check::escape(spec),
-            check::show(payload.mass_kg),
-            r.at + 1,
-            r.reached(),
-            check::show(r.mass_kg)
+            r.too_heavy(&what, &at)
         );
     }
     let run = simulate(&loaded, &params, args.preset.name(), &configs)?;

@@ -125,12 +125,9 @@ pub(super) fn check_efforts(
         )),
         Rated::Bound(r) if heaviest > r.mass_kg => Err(keys.error(
             "plan.payloads_kg",
-            format!(
-                "{} kg on '{}' is too heavy: at a planned configuration {} at {} kg",
-                show(heaviest),
-                payloads.link,
-                r.reached(),
-                show(r.mass_kg)
+            r.too_heavy(
+                &format!("{} kg on '{}'", show(heaviest), payloads.link),
+                "a planned configuration",
             ),
         )),
         _ => Ok(()),
