@@ -19,20 +19,12 @@ source "$env_file"
 for k in "$@"; do
     [[ $k =~ ^[0-9]+$ && $k -lt $N ]] || { echo "rerun.sh: shard '$k' is not one of 0 to $((N - 1))" >&2; exit 2; }
 done
-scancel "$MERGE" 2>/dev/null || true
-export RIG SCENARIO N SHARDS RESULTS
-name=$(basename "$SCENARIO" .toml)
+stuck=$MERGE
+scancel "$stuck" 2>/dev/null || true
 tasks=$(IFS=,; echo "$*")
-array=$(sbatch --parsable --array="$tasks" --chdir="$DIR" \
-    --cpus-per-task="$CPUS" ${MEM:+--mem="$MEM"} --time="$TIME" \
-    --output="$LOGS/rig-shard-${name}-N${N}-%A_%a.log" --export=ALL \
-    "$here/rig-shard.sbatch")
-array=${array%%;*}
-merge=$(sbatch --parsable --dependency=afterok:"$array" --chdir="$DIR" \
-    --cpus-per-task=1 ${MEM:+--mem="$MEM"} --time="$TIME" \
-    --output="$LOGS/rig-merge-${name}-N${N}-%j.log" --export=ALL \
-    "$here/rig-merge.sbatch")
-merge=${merge%%;*}
-sed -i "s/^MERGE=.*/MERGE=$merge/" "$env_file"
-echo "array job $array: shards $tasks of $name again"
-echo "merge job $merge: runs when they have succeeded, into $RESULTS (merge job $MERGE cancelled)"
+# shellcheck source=jobs.sh
+source "$here/jobs.sh"
+submit_jobs "$tasks"
+sed -i "s/^MERGE=.*/MERGE=$MERGE/" "$env_file"
+echo "array job $ARRAY: shards $tasks of $(basename "$SCENARIO" .toml) again"
+echo "merge job $MERGE: runs when they have succeeded, into $RESULTS (merge job $stuck cancelled)"

@@ -35,18 +35,10 @@ SHARDS=$PWD/shards/$name/N$N
 RESULTS=$PWD/results/$name
 LOGS=$PWD/logs
 mkdir -p "$LOGS" "$SHARDS" "$(dirname "$RESULTS")"
-export RIG SCENARIO N SHARDS RESULTS
-# --parsable prints "id" or "id;cluster": the id is the part before any ';'.
-array=$(sbatch --parsable --array=0-$((N - 1)) --chdir="$PWD" \
-    --cpus-per-task="$CPUS" ${MEM:+--mem="$MEM"} --time="$TIME" \
-    --output="$LOGS/rig-shard-${name}-N${N}-%A_%a.log" --export=ALL \
-    "$here/rig-shard.sbatch")
-array=${array%%;*}
-merge=$(sbatch --parsable --dependency=afterok:"$array" --chdir="$PWD" \
-    --cpus-per-task=1 ${MEM:+--mem="$MEM"} --time="$TIME" \
-    --output="$LOGS/rig-merge-${name}-N${N}-%j.log" --export=ALL \
-    "$here/rig-merge.sbatch")
-merge=${merge%%;*}
+DIR=$PWD
+# shellcheck source=jobs.sh
+source "$here/jobs.sh"
+submit_jobs "0-$((N - 1))"
 cat > "$SHARDS.env" <<ENV
 DIR='$PWD'
 RIG='$RIG'
@@ -58,8 +50,8 @@ LOGS='$LOGS'
 CPUS=$CPUS
 MEM='$MEM'
 TIME=$TIME
-ARRAY=$array
-MERGE=$merge
+ARRAY=$ARRAY
+MERGE=$MERGE
 ENV
-echo "array job $array: $N shards of $name into $SHARDS"
-echo "merge job $merge: runs when every shard has succeeded, into $RESULTS"
+echo "array job $ARRAY: $N shards of $name into $SHARDS"
+echo "merge job $MERGE: runs when every shard has succeeded, into $RESULTS"
