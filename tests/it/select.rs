@@ -215,21 +215,14 @@ fn rig_design_select_writes_the_program_and_refuses_what_it_cannot_do() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = common::crate_path("scenarios/arm6_design.toml");
     let scenario = scenario.to_str().unwrap();
-    let (ok, out, err) = common::run_rig(
-        dir.path(),
-        &[
-            "design",
-            scenario,
-            "--select",
-            "20",
-            "--candidates-random",
-            "300",
-            "--target-mm",
-            "0.01",
-            "--out",
-            "sel",
-        ],
-    );
+    // rig design on the scenario with `args` after it.
+    let design = |args: &[&str]| {
+        let mut all = vec!["design", scenario];
+        all.extend_from_slice(args);
+        common::run_rig(dir.path(), &all)
+    };
+    let select = ["--select", "20", "--candidates-random", "300"];
+    let (ok, out, err) = design(&[&select[..], &["--target-mm", "0.01", "--out", "sel"]].concat());
     assert!(ok, "{err}");
     assert!(
         out.contains("20 of 300 candidates selected by the held-out error criterion"),
@@ -256,19 +249,7 @@ fn rig_design_select_writes_the_program_and_refuses_what_it_cannot_do() {
         "{rec}"
     );
     // A second run replaces the selection; a design report is not replaced by it.
-    let (ok, _, err) = common::run_rig(
-        dir.path(),
-        &[
-            "design",
-            scenario,
-            "--select",
-            "20",
-            "--candidates-random",
-            "300",
-            "--out",
-            "sel",
-        ],
-    );
+    let (ok, _, err) = design(&[&select[..], &["--out", "sel"]].concat());
     assert!(ok, "{err}");
     for (args, wanted) in [
         (vec!["--confirm", "3"], "--confirm needs --target-mm"),
@@ -286,10 +267,8 @@ fn rig_design_select_writes_the_program_and_refuses_what_it_cannot_do() {
         (vec!["--criterion", "d"], "--select"),
         (vec!["--select", "5", "--out", "five"], "choose at least 9"),
     ] {
-        let mut all = vec!["design", scenario];
-        all.extend(args);
-        let (ok, _, err) = common::run_rig(dir.path(), &all);
-        assert!(!ok && err.contains(wanted), "{all:?}: {err}");
+        let (ok, _, err) = design(&args);
+        assert!(!ok && err.contains(wanted), "{args:?}: {err}");
     }
     assert!(!dir.path().join("five").exists());
 }
