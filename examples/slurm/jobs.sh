@@ -8,6 +8,7 @@
 # submit_jobs TASKS: submits the shard array tasks TASKS (an sbatch --array list: 0-15, or 2,5)
 #   and the merge that waits for them, with the submission's variables (DIR, RIG, SCENARIO, N,
 #   SHARDS, RESULTS, LOGS, CPUS, MEM, TIME) set; sets ARRAY and MERGE to the two job ids.
+#   submit_array TASKS and submit_merge [SBATCH OPTION...] are its two halves.
 # write_env FILE: records those variables and the job ids in FILE, for rerun.sh.
 parse_options() {
     local allowed=$1 me
@@ -36,23 +37,37 @@ parse_options() {
 }
 
 submit_jobs() {
-    local here name
-    here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-    name=$(basename "$SCENARIO" .toml)
+    submit_array "$1"
+    submit_merge --dependency=afterok:"$ARRAY"
+}
+
+# The folder of these scripts, for the sbatch files beside them.
+JOBS_HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+
+# Exports what the jobs read, and makes the logs' folder: Slurm opens the logs before the job
+# starts, and a missing folder fails the job with exit 0:53 and no log at all.
+prepare_jobs() {
+    JOB_NAME=$(basename "$SCENARIO" .toml)
     export RIG SCENARIO N SHARDS RESULTS
-    # Slurm opens the logs before the job starts: a missing folder fails the job with exit 0:53
-    # and no log at all.
     mkdir -p "$LOGS"
+}
+
+submit_array() {
+    prepare_jobs
     # --parsable prints "id" or "id;cluster": the id is the part before any ';'.
     ARRAY=$(sbatch --parsable --array="$1" --chdir="$DIR" \
         --cpus-per-task="$CPUS" ${MEM:+--mem="$MEM"} --time="$TIME" \
-        --output="$LOGS/rig-shard-${name}-N${N}-%A_%a.log" --export=ALL \
-        "$here/rig-shard.sbatch")
+        --output="$LOGS/rig-shard-${JOB_NAME}-N${N}-%A_%a.log" --export=ALL \
+        "$JOBS_HERE/rig-shard.sbatch")
     ARRAY=${ARRAY%%;*}
-    MERGE=$(sbatch --parsable --dependency=afterok:"$ARRAY" --chdir="$DIR" \
+}
+
+submit_merge() {
+    prepare_jobs
+    MERGE=$(sbatch --parsable "$@" --chdir="$DIR" \
         --cpus-per-task=1 ${MEM:+--mem="$MEM"} --time="$TIME" \
-        --output="$LOGS/rig-merge-${name}-N${N}-%j.log" --export=ALL \
-        "$here/rig-merge.sbatch")
+        --output="$LOGS/rig-merge-${JOB_NAME}-N${N}-%j.log" --export=ALL \
+        "$JOBS_HERE/rig-merge.sbatch")
     MERGE=${MERGE%%;*}
 }
 
