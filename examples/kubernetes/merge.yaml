@@ -1,6 +1,7 @@
 # The merge of a scenario's N shards into its report, once the shards' Job is complete
 # (docs/scale-out.md). SCENARIO and N as in shards.yaml. The report goes to /work/results/NAME/,
-# its JUnit file beside it. Exit 3 (an expectation failed, the report written) fails this Job.
+# its JUnit file beside it. Exit 3 (an expectation failed) or 4 (a method succeeded in no trial),
+# the report written, fails this Job.
 apiVersion: batch/v1
 kind: Job
 metadata:

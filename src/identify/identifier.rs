@@ -31,8 +31,8 @@ pub enum IdentifierError {
 }
 
 /// An identifier: the nominal robot (its structure, joint names and inertials) and a
-/// measurement set (`data`, the calibration rows and the `test` rows) in, the identified model
-/// out. The model's joints are the robot's movable joints in configuration order and its ends
+/// measurement set (`data`: in a scenario, the calibration rows alone; the rig keeps the `test`
+/// rows and scores the model on them) in, the identified model out. The model's joints are the robot's movable joints in configuration order and its ends
 /// the measured end links, in the measurement frame (see [`crate::model::cpc::CpcModel`]).
 ///
 /// It is called from the runner's worker threads, one trial at a time per thread: it must be
@@ -129,7 +129,11 @@ impl MethodSpec {
         self.builtin().is_some_and(Method::needs_orientation)
     }
 
-    /// Identifies the robot from `data` with this method.
+    /// Identifies the robot from `data` with this method. Any identifier but the rig's own is
+    /// given the calibration samples alone ([`MeasurementSet::calibration_only`]): the held-out
+    /// `test` rows, which score it, are withheld. The built-in methods never use them (each
+    /// skips `Group::Test`), and are given `data` as it is, so that their fits keep the samples'
+    /// indices.
     pub fn identify(
         &self,
         nominal: &Robot,
@@ -137,7 +141,7 @@ impl MethodSpec {
     ) -> Result<Identified, IdentifierError> {
         match self {
             MethodSpec::Builtin(m) => Identifier::identify(m, nominal, data),
-            MethodSpec::Custom(c) => c.identify(nominal, data),
+            MethodSpec::Custom(c) => c.identify(nominal, &data.calibration_only()),
         }
     }
 }

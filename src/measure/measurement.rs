@@ -251,6 +251,19 @@ impl MeasurementSet {
         self.samples.iter().filter(move |s| s.group == group)
     }
 
+    /// The set without its held-out (`test`) samples: what an identifier other than the rig's
+    /// own is given, so that it cannot fit the rows it is scored on.
+    pub fn calibration_only(&self) -> MeasurementSet {
+        MeasurementSet {
+            samples: (self.samples.iter())
+                .filter(|s| s.group != Group::Test)
+                .cloned()
+                .collect(),
+            gravity_in_world: self.gravity_in_world,
+            coupled_joints: self.coupled_joints.clone(),
+        }
+    }
+
     /// Whether every sample carries its approach directions.
     pub fn has_approach(&self) -> bool {
         self.samples.iter().all(|s| s.approach.is_some())

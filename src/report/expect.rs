@@ -24,6 +24,11 @@ use crate::identify::Method;
 /// expectation failed.
 pub const EXIT_EXPECTATION_FAILED: u8 = 3;
 
+/// The exit code of `rig scenario` when the run completed and its report was written, every
+/// expectation held, but some method succeeded in no trial (it is in the report as failed, with
+/// its reasons).
+pub const EXIT_METHOD_FAILED: u8 = 4;
+
 /// The figure at the dotted `path` of `value` (a summary serialised), if it is a number there.
 fn lookup(value: &serde_json::Value, path: &str) -> Option<f64> {
     path.split('.')

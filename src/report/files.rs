@@ -30,15 +30,16 @@ pub fn write(
 }
 
 /// Builds the report for `out_dir` beside it, to be committed (with the command's other
-/// outputs, a JUnit file: [`super::output::Outputs`]). A run in which some method succeeded in
-/// no trial is refused ([`check_successes`]); a trial that measured nothing has no data file.
+/// outputs, a JUnit file: [`super::output::Outputs`]). A run in which no method succeeded in
+/// any trial is refused ([`check_successes`]); a method that never did is in the report as
+/// failed, with its reasons. A trial that measured nothing has no data file.
 pub fn build(
     set: &ScenarioSet,
     run: &RunResult,
     summary: &Summary,
     out_dir: &Path,
 ) -> Result<ReportDir, ReportError> {
-    check_successes(summary)?;
+    check_successes(summary, false)?;
     let report = ReportDir::create(out_dir, "scenario")?;
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;

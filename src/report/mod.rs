@@ -50,7 +50,7 @@ pub use files::write;
 pub use plots::plot_series;
 pub use summary::{
     EndAxis, Figure, JointSummary, MethodSummary, PointSummary, Summary, check_successes,
-    group_reasons, summarize,
+    group_reasons, never_succeeded, summarize,
 };
 pub use tables::tables;
 

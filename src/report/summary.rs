@@ -1,6 +1,7 @@
 //! The summary of a scenario run: its trials aggregated per sweep point and method
 //! ([`summarize`]), the failure reasons grouped by what they say ([`group_reasons`]), and the
-//! refusal of a run in which a method never succeeded ([`check_successes`]).
+//! refusal of a run in which no method ever succeeded ([`check_successes`]); the methods that
+//! never did ([`never_succeeded`]).
 //!
 //! Every figure is in the unit its field names (mm, deg); the summary is what `summary.json`
 //! holds, so the order in which values are summed here is part of the file's bytes.
@@ -453,14 +454,14 @@ fn reason_class(r: &str) -> String {
     c
 }
 
-/// Refuses a run in which some method succeeded in no trial (at any sweep point): its figures
-/// would be empty, so the run says nothing about it. The message gives each such method's
-/// reasons with their counts.
-pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
+/// The methods that succeeded in no trial at any sweep point, each as `method 'x' succeeded in
+/// no trial (its reasons with their counts)`. The report keeps them, as failed, beside the
+/// others' results.
+pub fn never_succeeded(summary: &Summary) -> Vec<String> {
     let Some(first) = summary.points.first() else {
-        return Ok(());
+        return Vec::new();
     };
-    let lines: Vec<String> = (first.methods.iter().enumerate())
+    (first.methods.iter().enumerate())
         .filter(|&(mi, _)| summary.points.iter().all(|p| p.methods[mi].trials_ok == 0))
         .map(|(mi, m)| {
             format!(
@@ -469,14 +470,22 @@ pub fn check_successes(summary: &Summary) -> Result<(), ReportError> {
                 failure_list(&method_reasons(summary, mi))
             )
         })
-        .collect();
-    if lines.is_empty() {
+        .collect()
+}
+
+/// Refuses a run in which no method succeeded in any trial (with `every`, one in which some
+/// method did not): its report would hold no figure, so the run says nothing. The message gives
+/// each such method's reasons with their counts.
+pub fn check_successes(summary: &Summary, every: bool) -> Result<(), ReportError> {
+    let never = never_succeeded(summary);
+    let methods = summary.points.first().map_or(0, |p| p.methods.len());
+    if never.is_empty() || (!every && never.len() < methods) {
         Ok(())
     } else {
         Err(ReportError::NoSuccess(format!(
             "scenario '{}': {}; no report written",
             summary.scenario,
-            lines.join("; ")
+            never.join("; ")
         )))
     }
 }

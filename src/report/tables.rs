@@ -304,6 +304,10 @@ fn joint_tables(summary: &Summary) -> String {
         "\nper-joint axis errors against the truth{at} (mean over trials)"
     );
     for m in &p.methods {
+        if m.trials_ok == 0 {
+            let _ = writeln!(out, "  {}: no trial succeeded", m.method);
+            continue;
+        }
         let _ = writeln!(out, "  {}:", m.method);
         let rows: Vec<[String; 3]> = (m.joints.iter())
             .map(|j| {

@@ -329,3 +329,117 @@ fn the_example_external_identifier_runs_from_its_scenario_file() {
         assert!((mean(0) - mean(1)).abs() <= 1e-12, "trial {}", t.trial);
     }
 }
+
+/// A Rust identifier that counts the held-out samples it is given, then identifies by the point
+/// method.
+#[derive(Debug, Default)]
+struct Peeks(std::sync::atomic::AtomicUsize);
+
+impl rig::identify::identifier::Identifier for Peeks {
+    fn name(&self) -> &str {
+        "peeks"
+    }
+
+    fn identify(
+        &self,
+        nominal: &rig::model::robot::Robot,
+        data: &rig::measure::measurement::MeasurementSet,
+    ) -> Result<rig::identify::identifier::Identified, rig::identify::identifier::IdentifierError>
+    {
+        let test = data.group(rig::measure::measurement::Group::Test).count();
+        self.0.fetch_add(test, std::sync::atomic::Ordering::Relaxed);
+        let identification = rig::identify::point_method(nominal, data)?;
+        Ok(rig::identify::identifier::Identified {
+            identification,
+            refine: None,
+        })
+    }
+}
+
+#[test]
+fn the_held_out_rows_are_withheld_from_every_identifier_but_the_rigs_own() {
+    use rig::experiment::scenario::MethodSpec;
+    // An external command that fails when its data hold a `test` row, else runs rig identify.
+    let external = rig_identify("ext-point", "").replacen(
+        "\"sh\", \"-c\", \"",
+        "\"sh\", \"-c\", \"if grep -q '^test,' '{data}'; then echo saw test rows >&2; exit 9; fi; ",
+        1,
+    );
+    assert!(external.contains("grep -q"), "{external}");
+    let mut set = common::scenario(
+        &scenario_text(3, &format!("[\"point\", {external}]")),
+        "scenarios/withheld.toml",
+    );
+    let peeks = std::sync::Arc::new(Peeks::default());
+    set.points[0]
+        .methods
+        .push(MethodSpec::Custom(peeks.clone()));
+    let result = common::run(&set, 2);
+    assert_eq!(peeks.0.load(std::sync::atomic::Ordering::Relaxed), 0);
+    for t in &result.trials {
+        let test_rows = (t.data.samples.iter())
+            .filter(|s| s.group == rig::measure::measurement::Group::Test)
+            .count();
+        assert!(
+            test_rows >= 10,
+            "trial {}: {test_rows} test samples",
+            t.trial
+        );
+        let point = t.methods[0].result.as_ref().expect("point");
+        for k in [1, 2] {
+            let m = &t.methods[k];
+            let score = (m.result.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", m.method.name()));
+            // The rig still scores them on the rows it kept: as the built-in method, 1e-9 mm.
+            let (a, b) = (&point.test.as_ref().unwrap(), &score.test.as_ref().unwrap());
+            assert!((a.position.mean_m - b.position.mean_m).abs() <= 1e-12);
+            assert_eq!(a.position.count, b.position.count);
+        }
+    }
+}
+
+#[test]
+fn a_method_that_fails_every_trial_is_reported_as_failed_beside_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let methods = "[\"point\", { name = \"never\", command = [\"sh\", \"-c\", \"echo no luck >&2; exit 1\"] }]";
+    let text = scenario_text(2, methods);
+    std::fs::write(d.join("s.toml"), &text).unwrap();
+    let (code, stderr) = common::rig_exit(d, &["scenario", "s.toml", "--out", "r"]);
+    assert_eq!(code, Some(4), "{stderr}");
+    assert!(
+        stderr.contains("method 'never' succeeded in no trial (2 of 2: command 'never': failed (exit status: 1); its standard error ends: no luck): in the report as failed, beside the others' results (exit code 4)"),
+        "{stderr}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
+    let methods = &summary["points"][0]["methods"];
+    assert_eq!(methods[0]["method"], "point");
+    assert_eq!(methods[0]["trials_ok"], 2);
+    let mean = methods[0]["truth_position_mm"]["mean"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean < 0.5, "point's held-out error {mean} mm");
+    assert_eq!(methods[1]["trials_ok"], 0);
+    assert_eq!(methods[1]["failures"][0][1], 2);
+    assert!(methods[1]["truth_position_mm"].is_null());
+    let rows = std::fs::read_to_string(d.join("r/trials.csv")).unwrap();
+    assert_eq!(
+        rows.lines()
+            .filter(|l| l.contains(",never,failed: command 'never'"))
+            .count(),
+        2,
+        "{rows}"
+    );
+    assert!(d.join("r/calibrated_point.urdf").is_file());
+    assert!(!d.join("r/calibrated_never.urdf").exists());
+    // A failed expectation outranks it: exit 3, and the note names both.
+    let expect =
+        "\n[[expect]]\nmethod = \"point\"\nmetric = \"truth_position_mm.mean\"\nmax = 0.0001\n";
+    std::fs::write(d.join("s.toml"), text + expect).unwrap();
+    let (code, stderr) = common::rig_exit(d, &["scenario", "s.toml", "--out", "r"]);
+    assert_eq!(code, Some(3), "{stderr}");
+    assert!(
+        stderr.contains("1 of 1 expectations failed")
+            && stderr.contains("method 'never' succeeded in no trial"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("(exit code 4)"), "{stderr}");
+}

@@ -511,7 +511,8 @@ fn the_program_is_found_on_path_unless_written_with_a_slash() {
     );
     // The run: the `sh` on PATH runs (and fails the trial), the one beside does not.
     let (code, stderr) = common::rig_exit(&d, &["scenario", "s.toml", "--out", "r"]);
-    assert_eq!(code, Some(1), "{stderr}");
+    // 4: the report is written, with x as failed beside point's results.
+    assert_eq!(code, Some(4), "{stderr}");
     assert!(
         stderr.contains(
             "method 'x' succeeded in no trial (1 of 1: command 'x': failed (exit status: 1)"

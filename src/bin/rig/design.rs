@@ -162,6 +162,7 @@ pub fn monte_carlo(set: &ScenarioSet, point: Scenario) -> Result<Summary> {
     };
     let result = runner::run(&confirm, options)?;
     let summary = rig::report::summarize(&confirm, &result);
-    rig::report::check_successes(&summary)?;
+    // The recommendation is confirmed only by a run in which every method succeeded.
+    rig::report::check_successes(&summary, true)?;
     Ok(summary)
 }

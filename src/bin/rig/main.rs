@@ -35,7 +35,8 @@ const EXIT_STOPPED: i32 = 130;
 pub struct Outcome {
     /// The report, on stdout.
     pub text: String,
-    /// 0, or [`rig::report::expect::EXIT_EXPECTATION_FAILED`] (`rig scenario`).
+    /// 0, or [`rig::report::expect::EXIT_EXPECTATION_FAILED`] or
+    /// [`rig::report::expect::EXIT_METHOD_FAILED`] (`rig scenario`, `rig merge`).
     pub code: u8,
     /// A line for stderr (why the code is not 0).
     pub note: Option<String>,
@@ -55,7 +56,8 @@ impl Outcome {
 /// Parses the command line, runs it, prints its report on stdout, and reports an error chain on
 /// stderr. Exit codes: 0 success (also when stdout is a closed pipe), 1 an error, 2 a command
 /// line clap rejects, 3 (`rig scenario`, `rig merge`) the run completed and its report was written but an
-/// expectation failed (also when stdout is a closed pipe), 130 stopped by a signal.
+/// expectation failed, 4 (the same) the report was written but a method succeeded in no trial
+/// (both also when stdout is a closed pipe), 130 stopped by a signal.
 fn main() {
     // A stop (Ctrl-C, a batch scheduler's SIGTERM at its time limit) waits for a commit in
     // progress, kills the external commands running and removes the outputs being built; it

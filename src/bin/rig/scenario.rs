@@ -16,7 +16,7 @@ use crate::progress::{Bar, Log};
 use rig::experiment::runner::{self, Progress, RunOptions, RunResult};
 use rig::experiment::scenario::ScenarioSet;
 use rig::experiment::shard::Shard;
-use rig::report::expect::{self, EXIT_EXPECTATION_FAILED};
+use rig::report::expect::{self, EXIT_EXPECTATION_FAILED, EXIT_METHOD_FAILED};
 use rig::report::output::{self, Destination};
 
 pub fn run(args: &ScenarioArgs) -> Result<Outcome> {
@@ -93,7 +93,7 @@ pub fn report(
     start: Instant,
 ) -> Result<Outcome> {
     let summary = rig::report::summarize(set, result);
-    // `build` refuses a run in which a method never succeeded (report::check_successes).
+    // `build` refuses a run in which no method ever succeeded (report::check_successes).
     let report = rig::report::files::build(set, result, &summary, out_dir)?;
     let results = expect::check(&set.expectations, &summary);
     let sweep_key = summary.sweep_key.as_deref();
@@ -120,14 +120,32 @@ pub fn report(
     if let Some(junit) = junit {
         text.push_str(&format!("JUnit XML: {}\n", junit.display()));
     }
+    // A failed expectation outranks a method that never succeeded; the note names both.
+    let never = rig::report::never_succeeded(&summary);
     let failed = results.iter().filter(|r| !r.passed).count();
-    if failed == 0 {
-        return Ok(Outcome::success(text));
+    let mut notes = Vec::new();
+    if failed > 0 {
+        notes.push(failure_note(&results, sweep_key));
     }
+    if !never.is_empty() {
+        notes.push(format!(
+            "{}: in the report as failed, beside the others' results{}",
+            never.join("; "),
+            match failed {
+                0 => format!(" (exit code {EXIT_METHOD_FAILED})"),
+                _ => String::new(),
+            }
+        ));
+    }
+    let code = match (failed, never.is_empty()) {
+        (0, true) => return Ok(Outcome::success(text)),
+        (0, false) => EXIT_METHOD_FAILED,
+        _ => EXIT_EXPECTATION_FAILED,
+    };
     Ok(Outcome {
         text,
-        code: EXIT_EXPECTATION_FAILED,
-        note: Some(failure_note(&results, sweep_key)),
+        code,
+        note: Some(notes.join("\n")),
     })
 }
 
