@@ -202,7 +202,7 @@ def main():
     code, err = run_pod(merge, 0, work, rig)
     if code != 0:
         fail(f"the merge after the recovery exited {code}: {err}")
-    diff = subprocess.run(["diff", "-r", single, os.path.join(work, "results", "small")],
+    diff = subprocess.run(["diff", "-r", "-x", "timings.csv", "-x", "timings.json", single, os.path.join(work, "results", "small")],
                           capture_output=True, text=True)
     if diff.returncode != 0:
         fail(f"the merged report differs from the single run: {diff.stdout[:400]}")
@@ -216,7 +216,7 @@ def main():
     if run_pod(listed, 3, work, rig)[0] != EXIT_USAGE:
         fail("a pod beyond the shards listed in ONLY did not refuse")
     code, out = run_pod(merge, 0, work, rig)
-    diff = subprocess.run(["diff", "-r", single, os.path.join(work, "results", "small")], capture_output=True)
+    diff = subprocess.run(["diff", "-r", "-x", "timings.csv", "-x", "timings.json", single, os.path.join(work, "results", "small")], capture_output=True)
     if code != 0 or diff.returncode != 0:
         fail(f"the merge after re-running shards 1-2,0 exited {code} or differs: {out}")
 

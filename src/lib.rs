@@ -20,7 +20,8 @@
 //! [`check`] holds what every boundary refuses: the sane range of every number read and the
 //! bound on every count and file size; [`input`] is the one door through which every file a
 //! user names is read (regular files only, their size and line lengths bounded); [`stop`] what a
-//! stop (Ctrl-C, SIGTERM) undoes, and the lock that keeps it from tearing a commit.
+//! stop (Ctrl-C, SIGTERM) undoes, and the lock that keeps it from tearing a commit; [`clock`]
+//! what a piece of work costs in wall and CPU time (the commands it ran included).
 //! `ARCHITECTURE.md` maps the modules and the data flow; `docs/MATH.md`
 //! states the mathematics as implemented.
 //!
@@ -29,6 +30,7 @@
 //! `rig` binary's (`src/bin/rig/`); no library module parses flags.
 
 pub mod check;
+pub mod clock;
 pub mod experiment;
 pub mod identify;
 pub mod input;

@@ -240,8 +240,10 @@ impl Spawned {
     }
 
     /// Kills the command's whole process group (whatever of it still runs), reaps the child and
-    /// gives up the registration: returns the child's exit status.
+    /// gives up the registration: returns the child's exit status. Its CPU time is counted to
+    /// this thread first ([`crate::clock`]).
     pub fn finish(mut self) -> std::io::Result<std::process::ExitStatus> {
+        crate::clock::command_ending(self.child.id());
         kill_group(self.child.id());
         #[cfg(not(unix))]
         let _ = self.child.kill();
@@ -257,6 +259,7 @@ impl Drop for Spawned {
     /// A command given up (an error while waiting) is killed with its group and reaped.
     fn drop(&mut self) {
         if let Some(group) = self.group.take() {
+            crate::clock::command_ending(self.child.id());
             kill_group(self.child.id());
             let _ = self.child.kill();
             let _ = self.child.wait();

@@ -44,6 +44,12 @@ pub fn build(
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
     write_rows(&report, set, run)?;
+    let timings = super::timings::summarize(set, run);
+    report.write(super::timings::TIMINGS_CSV, &super::timings::csv(set, run)?)?;
+    report.write(
+        super::timings::TIMINGS_JSON,
+        &super::timings::json(&timings)?,
+    )?;
     if let Some(t) = run.trials.first() {
         write_robots(&report, set, t)?;
     }
@@ -307,7 +313,7 @@ fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
 /// sweep), and the time taken.
 pub fn written_line(dir: &Path, swept: bool, nongeometric: bool, seconds: f64) -> String {
     format!(
-        "\nwrote {} (summary.json, trials.csv, {}data/, nominal.urdf, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
+        "\nwrote {} (summary.json, trials.csv, {}timings.csv, timings.json, data/, nominal.urdf, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
         dir.display(),
         if nongeometric {
             "nongeometric.csv, "

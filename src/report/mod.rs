@@ -6,6 +6,8 @@
 //!   JUnit XML.
 //! * [`files`]: the report directory of `rig scenario` (`summary.json`, `trials.csv`, data,
 //!   URDFs, plots).
+//! * [`timings`]: what each method cost per trial (`timings.csv`, `timings.json`, the printed
+//!   line), apart from the reproducible results.
 //! * [`accuracy`]: a scenario's ISO 9283 accuracy test per model (`accuracy.csv`,
 //!   `accuracy.svg`, the printed section).
 //! * [`plots`]: SVG line plots, each series with its own colour and marker.
@@ -24,7 +26,8 @@
 //!   output is seen.
 //!
 //! Printed text is in mm and degrees, like the command line; nothing here depends on timing or
-//! thread count except the elapsed times the commands hand in to be printed.
+//! thread count except the elapsed times the commands hand in to be printed and the methods'
+//! times ([`timings`]).
 
 pub mod accuracy;
 pub mod deploy;
@@ -44,6 +47,7 @@ pub mod shard;
 pub mod sim;
 pub mod summary;
 pub mod tables;
+pub mod timings;
 pub mod visible;
 
 pub use files::write;

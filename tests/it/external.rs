@@ -443,3 +443,88 @@ fn a_method_that_fails_every_trial_is_reported_as_failed_beside_the_others() {
     );
     assert!(!stderr.contains("(exit code 4)"), "{stderr}");
 }
+
+/// A Rust identifier that sleeps `0` seconds, then identifies by the point method.
+#[derive(Debug)]
+struct Sleeps(f64);
+
+impl rig::identify::identifier::Identifier for Sleeps {
+    fn name(&self) -> &str {
+        "sleeps"
+    }
+
+    fn identify(
+        &self,
+        nominal: &rig::model::robot::Robot,
+        data: &rig::measure::measurement::MeasurementSet,
+    ) -> Result<rig::identify::identifier::Identified, rig::identify::identifier::IdentifierError>
+    {
+        std::thread::sleep(std::time::Duration::from_secs_f64(self.0));
+        Ok(rig::identify::identifier::Identified {
+            identification: rig::identify::point_method(nominal, data)?,
+            refine: None,
+        })
+    }
+}
+
+#[test]
+fn every_method_is_timed_per_trial_in_wall_and_cpu_time_apart_from_the_results() {
+    use rig::experiment::scenario::MethodSpec;
+    // An external command that spins for a while (its CPU time, not the rig's), then runs rig
+    // identify; a Rust identifier that sleeps 50 ms (wall time, no CPU time).
+    let busy = rig_identify("busy", "").replacen(
+        "\"sh\", \"-c\", \"",
+        "\"sh\", \"-c\", \"i=0; while [ $i -lt 100000 ]; do i=$((i+1)); done; ",
+        1,
+    );
+    let mut set = common::scenario(
+        &scenario_text(3, &format!("[\"point\", {busy}]")),
+        "scenarios/timed.toml",
+    );
+    set.points[0]
+        .methods
+        .push(MethodSpec::Custom(std::sync::Arc::new(Sleeps(0.05))));
+    let result = common::run(&set, 2);
+    let dir = tempfile::tempdir().unwrap();
+    let summary = rig::report::summarize(&set, &result);
+    rig::report::files::write(&set, &result, &summary, &dir.path().join("r")).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("r/timings.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("trial,method,status,wall_s,cpu_s"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 9, "{csv}");
+    for row in &rows {
+        let (wall, cpu): (f64, f64) = (row[3].parse().unwrap(), row[4].parse().unwrap());
+        assert_eq!(row[2], "ok", "{row:?}");
+        assert!(wall > 0.0 && cpu >= 0.0, "{row:?}");
+        match row[1] {
+            // The shell's loop takes well over 50 ms of CPU on any machine, and its CPU time
+            // is at most its wall time (10 ms for the kernel's tick).
+            "busy" => assert!(cpu > 0.05 && cpu <= wall + 0.01, "{row:?}"),
+            "sleeps" => assert!(wall >= 0.05 && cpu < 0.03, "{row:?}"),
+            "point" => assert!(wall < 0.5 && cpu <= wall + 1e-3, "{row:?}"),
+            other => panic!("method {other}"),
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r/timings.json")).unwrap())
+            .unwrap();
+    let sleeps = &json["methods"][2];
+    assert_eq!(
+        (&sleeps["method"], &sleeps["trials"]),
+        (&serde_json::json!("sleeps"), &serde_json::json!(3))
+    );
+    assert!(sleeps["median_wall_s"].as_f64().unwrap() >= 0.05);
+    // The results hold no time: the summary and trials.csv are the same from run to run.
+    let again = common::run(&set, 1);
+    let other = tempfile::tempdir().unwrap();
+    let summary_again = rig::report::summarize(&set, &again);
+    rig::report::files::write(&set, &again, &summary_again, &other.path().join("r")).unwrap();
+    for file in ["summary.json", "trials.csv"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("r").join(file)).unwrap(),
+            std::fs::read(other.path().join("r").join(file)).unwrap(),
+            "{file}"
+        );
+    }
+}

@@ -465,9 +465,9 @@ fn a_timed_out_command_leaves_no_process_and_no_folder() {
         .env("TMPDIR", d.join("tmp"))
         .output()
         .unwrap();
-    // The method fails every trial, so the run reports that and writes nothing.
+    // The method fails every trial: the run reports it as failed beside the point method.
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(
         stderr.contains("timed out after 0.3 s and was killed"),
         "{stderr}"

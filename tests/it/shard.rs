@@ -27,10 +27,17 @@ fn shipped_copy(dir: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
     path
 }
 
-/// The printed report without its last line (the elapsed time).
-fn tables(stdout: &str) -> &str {
-    stdout.trim_end().rsplit_once('\n').map_or("", |(t, _)| t)
+/// The printed report without its last line (the elapsed time) and the methods' times.
+fn tables(stdout: &str) -> String {
+    let text = stdout.trim_end().rsplit_once('\n').map_or("", |(t, _)| t);
+    (text.lines())
+        .filter(|l| !l.starts_with("identification time per trial"))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
+
+/// The files of a report that depend on the machine, not on the scenario and its seed.
+const TIMINGS: [&str; 2] = ["timings.csv", "timings.json"];
 
 /// Runs `scenario` once, then as `n` shard processes merged, for each `n` of `counts`: each
 /// merge's report directory must equal the single run's file for file, byte for byte, and its
@@ -81,6 +88,14 @@ fn shards_merge_to_the_single_run(dir: &Path, scenario: &Path, counts: &[usize])
             "merge of {n} shards"
         );
         for (name, bytes) in &single {
+            if TIMINGS.contains(&name.as_str()) {
+                // The shards' own times: a row per trial and method, as in the single run.
+                let rows = |b: &[u8]| b.iter().filter(|&&c| c == b'\n').count();
+                if name == "timings.csv" {
+                    assert_eq!(rows(&got[name]), rows(bytes), "merge of {n} shards: {name}");
+                }
+                continue;
+            }
             assert!(got[name] == *bytes, "merge of {n} shards: {name} differs");
         }
     }

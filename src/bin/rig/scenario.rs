@@ -111,6 +111,9 @@ pub fn report(
     if !results.is_empty() {
         text.push_str(&expect::section(&results, sweep_key));
     }
+    text.push_str(&rig::report::timings::line(
+        &rig::report::timings::summarize(set, result),
+    ));
     text.push_str(&rig::report::files::written_line(
         out_dir,
         set.sweep.is_some(),

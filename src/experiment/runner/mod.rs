@@ -197,6 +197,9 @@ pub struct MethodOutcome {
     pub method: MethodSpec,
     /// The identified model and its scores, or why identification failed.
     pub result: Result<MethodScore, MethodError>,
+    /// What the identification cost (`None`: it did not run, the ends being unseen). The
+    /// scores, which do not depend on it, are not timed.
+    pub timing: Option<crate::clock::Timing>,
 }
 
 /// An identified model with its scores.
@@ -471,16 +474,18 @@ fn identify_all(
     s.methods
         .iter()
         .map(|method| {
-            let identified = if unseen.is_empty() {
-                method
-                    .identify(nominal, data)
+            let (identified, timing) = if unseen.is_empty() {
+                let (identified, timing) = crate::clock::timed(|| method.identify(nominal, data));
+                let identified = identified
                     .map(|i| (i.identification, i.refine))
-                    .map_err(|e| naming_targets(s, MethodError::from(e)).with_lost_views(lost))
+                    .map_err(|e| naming_targets(s, MethodError::from(e)).with_lost_views(lost));
+                (identified, Some(timing))
             } else {
-                Err(MethodError::Unseen(unseen.clone()))
+                (Err(MethodError::Unseen(unseen.clone())), None)
             };
             MethodOutcome {
                 method: method.clone(),
+                timing,
                 result: identified.map(|(id, refine)| {
                     let controller = match &id.compensation {
                         Some(compensation) => Controller::Compensated {

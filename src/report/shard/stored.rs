@@ -34,6 +34,7 @@ use nalgebra::{Matrix3, Point3};
 use serde::{Deserialize, Serialize};
 
 use crate::check::{show, within};
+use crate::clock::Timing;
 use crate::experiment::plan::{self, Command, LostViews};
 use crate::experiment::runner::{
     self, MethodError, MethodOutcome, MethodScore, TrialOutcome, true_robot,
@@ -78,6 +79,8 @@ pub(super) struct StoredTrial {
     bound_rms_m: Option<f64>,
     bound_compensated_rms_m: Option<f64>,
     methods: Vec<(String, Result<MethodScore, String>)>,
+    /// What each method's identification cost, in the order of `methods`.
+    timings: Vec<Option<Timing>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     accuracy_nominal: Option<Result<AccuracyScore, String>>,
 }
@@ -154,6 +157,7 @@ impl StoredTrial {
                     (m.method.name().to_string(), result)
                 })
                 .collect(),
+            timings: t.methods.iter().map(|m| m.timing).collect(),
             accuracy_nominal: t.accuracy_nominal.clone(),
         }
     }
@@ -187,6 +191,7 @@ impl StoredTrial {
             truth_model: &truth_model,
         };
         let unseen = self.views.iter().any(|v| v.measured == 0);
+        check_timings(&methods, unseen).map_err(in_trial)?;
         for m in &methods {
             let name = m.method.name();
             let Ok(score) = &m.result else { continue };
@@ -218,15 +223,16 @@ impl StoredTrial {
     /// The methods' outcomes, which must be those of the scenario's methods, by name and in
     /// order.
     fn methods(&self, s: &Scenario) -> Result<Vec<MethodOutcome>, String> {
-        if self.methods.len() != s.methods.len() {
+        if self.methods.len() != s.methods.len() || self.timings.len() != s.methods.len() {
             return Err(format!(
-                "{} methods, and the scenario has {}",
+                "{} methods and {} timings, and the scenario has {} methods",
                 self.methods.len(),
+                self.timings.len(),
                 s.methods.len()
             ));
         }
-        (s.methods.iter().zip(&self.methods))
-            .map(|(spec, (name, result))| {
+        (s.methods.iter().zip(&self.methods).zip(&self.timings))
+            .map(|((spec, (name, result)), timing)| {
                 if spec.name() != name {
                     return Err(format!(
                         "method '{}' where the scenario has '{}'",
@@ -237,6 +243,7 @@ impl StoredTrial {
                 Ok(MethodOutcome {
                     method: spec.clone(),
                     result: result.clone().map_err(MethodError::Failed),
+                    timing: *timing,
                 })
             })
             .collect()
@@ -680,6 +687,38 @@ fn check_refine(r: &RefineReport, data: &MeasurementSet) -> Result<(), String> {
             if r.model_mismatch { "" } else { "no " },
             r.iterations
         ));
+    }
+    Ok(())
+}
+
+/// Longest time a stored identification may have taken, s (a year: far beyond any timeout).
+pub const MAX_TIMING_S: f64 = 3.2e7;
+
+/// Refuses timings a run cannot give: a method timed in a trial whose ends were not all seen
+/// (no method ran), one not timed in a trial where every method ran, or a time that is not a
+/// number from 0 to [`MAX_TIMING_S`].
+fn check_timings(methods: &[MethodOutcome], unseen: bool) -> Result<(), String> {
+    for m in methods {
+        let name = m.method.name();
+        let Some(t) = m.timing else {
+            if unseen {
+                continue;
+            }
+            return Err(format!("method '{name}' ran untimed"));
+        };
+        if unseen {
+            return Err(format!(
+                "method '{name}' is timed, though an end was never measured"
+            ));
+        }
+        for (what, value) in [("wall", Some(t.wall_s)), ("CPU", t.cpu_s)] {
+            if let Some(v) = value.filter(|v| !(0.0..=MAX_TIMING_S).contains(v)) {
+                return Err(format!(
+                    "method '{name}': a {what} time of {} s",
+                    crate::check::show(v)
+                ));
+            }
+        }
     }
     Ok(())
 }

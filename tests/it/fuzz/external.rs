@@ -5,7 +5,6 @@
 //! trial with its reason (`trials.csv`), the run must end in bounded time with the point
 //! method's report, and nothing may be left: no process of theirs, no temporary folder.
 
-use std::path::Path;
 
 use crate::common::{crate_path, rig_command};
 use crate::nothing_lost::quick_scenario;
@@ -115,15 +114,17 @@ fn misbehaving_external_commands_fail_their_trials_and_leave_nothing() {
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    // Every method but the point method fails every trial, so no report is written; the
-    // reasons are on stderr, one line.
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    // Every method but the point method fails every trial: the report is written with them as
+    // failed (exit 4), and their reasons are on stderr, one line.
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(start.elapsed().as_secs() < 60, "bounded in time");
     assert!(
         !stderr.contains('\u{1b}'),
         "no raw escape sequence reaches the terminal"
     );
-    let error = stderr.lines().find(|l| l.starts_with("error:")).unwrap();
+    let error = (stderr.lines())
+        .find(|l| l.contains("succeeded in no trial"))
+        .unwrap();
     for (name, _, _, says) in MISBEHAVIOURS {
         let reason = error
             .split("method '")
@@ -141,5 +142,15 @@ fn misbehaving_external_commands_fail_their_trials_and_leave_nothing() {
     }
     let left: Vec<_> = std::fs::read_dir(d.join("tmp")).unwrap().collect();
     assert!(left.is_empty(), "temporary folders left: {left:?}");
-    assert!(!Path::new(&d.join("r")).exists());
+    let summary = std::fs::read_to_string(d.join("r/summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+    let methods = summary["points"][0]["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), MISBEHAVIOURS.len() + 1);
+    assert_eq!(methods[0]["trials_ok"], 2, "the point method");
+    for (m, (name, ..)) in methods[1..].iter().zip(MISBEHAVIOURS) {
+        assert_eq!(
+            (&m["method"], &m["trials_ok"]),
+            (&serde_json::json!(name), &serde_json::json!(0))
+        );
+    }
 }

@@ -171,6 +171,17 @@ fn stored_measurements_counts_and_scores_no_run_gives_are_refused() {
             "method 'point': the identified model is not usable: joint 'table_x' has axis (0, 0, 2)",
             |t| method(t, 0)["model"]["joints"][0]["axis"] = json!([0.0, 0.0, 2.0]),
         ),
+        // Times no identification takes, or one where none ran.
+        ("method 'point': a wall time of -1 s", |t| {
+            t["timings"][0]["wall_s"] = json!(-1.0)
+        }),
+        ("method 'point': a CPU time of 1e300 s", |t| {
+            t["timings"][0]["cpu_s"] = json!(1e300)
+        }),
+        ("method 'point' ran untimed", |t| {
+            t["timings"][0] = Value::Null
+        }),
+        ("1 methods and 0 timings", |t| t["timings"] = json!([])),
         (
             "method 'point': a refinement report",
             |t| method(t, 0)["refine"] = json!({"termination": "no_descent", "iterations": 1, "initial_chi2": 1.0, "chi2": 1.0, "dof": 1, "model_mismatch": false, "weighted": true, "relative_singular_value": 1.0}),
