@@ -140,6 +140,12 @@ impl Identifier for ExternalCommand {
                 stderr_tail(dir.path())
             ))
         })?;
+        check_frame(&model, nominal, data).map_err(|why| {
+            fail(format!(
+                "{{out}}/calibrated.urdf {why}{}",
+                stderr_tail(dir.path())
+            ))
+        })?;
         Ok(Identified {
             identification: Identification {
                 model,
@@ -219,6 +225,62 @@ fn stderr_tail(dir: &Path) -> String {
         tail
     };
     format!("; its standard error ends: {tail}")
+}
+
+/// How many times farther a calibrated robot's predictions may miss its calibration points than
+/// they do once moved by the best rigid motion, before its root is taken for another frame than
+/// the measurement frame.
+pub const FRAME_MISS_RATIO: f64 = 10.0;
+/// The least RMS miss, m, refused as a frame error (0.1 mm: below it a rigid move matters
+/// little to a score, and noise-free data's rounding cannot reach it).
+pub const FRAME_MISS_MIN_M: f64 = 1e-4;
+
+/// Refuses a model whose predictions miss the calibration points of `data` by far more than the
+/// same predictions moved rigidly do ([`FRAME_MISS_RATIO`], [`FRAME_MISS_MIN_M`]): its shape
+/// fits and its frame does not, which is a URDF left in another frame (the robot's base, say)
+/// than the measurement frame the contract asks for. A model that fits badly in any frame is
+/// scored as it is.
+fn check_frame(model: &CpcModel, nominal: &Robot, data: &MeasurementSet) -> Result<(), String> {
+    let ends = measured_ends(nominal, data);
+    let (mut predicted, mut measured) = (Vec::new(), Vec::new());
+    for s in data.samples.iter().filter(|s| s.q.len() == model.dof()) {
+        let points = model.end_points(&s.q);
+        for p in &s.points {
+            if let Some(e) = ends.iter().position(|&l| l == p.end) {
+                predicted.push(points[e]);
+                measured.push(p.point_in_world);
+            }
+        }
+    }
+    let rms = |a: &[nalgebra::Point3<f64>]| {
+        let sum: f64 = a
+            .iter()
+            .zip(&measured)
+            .map(|(x, y)| (x - y).norm_squared())
+            .sum();
+        (sum / a.len().max(1) as f64).sqrt()
+    };
+    let miss = rms(&predicted);
+    let Some(moved) = crate::measure::plate::rigid_fit(&predicted, &measured) else {
+        return Ok(());
+    };
+    let aligned: Vec<_> = predicted.iter().map(|p| moved * p).collect();
+    let miss_aligned = rms(&aligned);
+    if miss <= FRAME_MISS_MIN_M || miss <= FRAME_MISS_RATIO * miss_aligned {
+        return Ok(());
+    }
+    Err(format!(
+        "misses its calibration points by {} mm RMS, and by {} mm once moved rigidly (by {} mm \
+         and {}°): is its root the measurement frame, with where the robot stands identified? \
+         Accepted: a root link at the instrument's origin, or the rig's root '{}' on a fixed joint '{}' to the robot's base \
+         (as rig identify --out writes calibrated_measurement_frame.urdf)",
+        check::show(miss * 1e3),
+        check::show(miss_aligned * 1e3),
+        check::show(moved.translation.vector.norm() * 1e3),
+        check::show(moved.rotation.angle().to_degrees()),
+        crate::model::robot::MEASUREMENT_FRAME_LINK,
+        crate::model::robot::MEASUREMENT_FRAME_JOINT,
+    ))
 }
 
 /// The CPC model of the calibrated robot at `path`, with the nominal's joints in its order and

@@ -528,3 +528,52 @@ fn every_method_is_timed_per_trial_in_wall_and_cpu_time_apart_from_the_results()
         );
     }
 }
+
+#[test]
+fn a_calibrated_urdf_left_in_another_frame_than_the_measurement_frame_is_refused() {
+    // rig identify's calibrated.urdf is in the robot's base frame; its
+    // calibrated_measurement_frame.urdf is in the measurement frame, and stays so with its root
+    // renamed (any root link at the instrument's origin is accepted).
+    let form = |name: &str, file: &str, rename: &str| {
+        rig_identify(name, "").replace(
+            "mv '{out}/rig/calibrated_measurement_frame.urdf' '{out}/calibrated.urdf'",
+            &format!("sed {rename} '{{out}}/rig/{file}' > '{{out}}/calibrated.urdf'"),
+        )
+    };
+    let methods = format!(
+        "[\"point\", {}, {}]",
+        form("base", "calibrated.urdf", "-e ''"),
+        form(
+            "renamed",
+            "calibrated_measurement_frame.urdf",
+            "-e 's/measurement_frame/instrument/g'"
+        ),
+    );
+    assert!(
+        methods.contains("s/measurement_frame/instrument/g"),
+        "{methods}"
+    );
+    let result = run(&scenario_text(2, &methods));
+    for t in &result.trials {
+        let point = t.methods[0].result.as_ref().expect("point");
+        match &t.methods[1].result {
+            Err(e) => {
+                let e = e.to_string();
+                assert!(
+                    e.contains("{out}/calibrated.urdf misses its calibration points by")
+                        && e.contains("is its root the measurement frame, with where the robot stands identified?"),
+                    "{e}"
+                );
+            }
+            Ok(_) => panic!("trial {}: a URDF in the base frame was scored", t.trial),
+        }
+        let renamed = t.methods[2].result.as_ref().expect("the renamed root");
+        let (a, b) = (&point.truth.position, &renamed.truth.position);
+        assert!(
+            (a.mean_m - b.mean_m).abs() <= 1e-12,
+            "{} against {}",
+            a.mean_m,
+            b.mean_m
+        );
+    }
+}

@@ -5,7 +5,6 @@
 //! trial with its reason (`trials.csv`), the run must end in bounded time with the point
 //! method's report, and nothing may be left: no process of theirs, no temporary folder.
 
-
 use crate::common::{crate_path, rig_command};
 use crate::nothing_lost::quick_scenario;
 
