@@ -9,6 +9,7 @@ mod approach;
 mod bad_input;
 mod camera;
 mod cli;
+mod comments;
 mod compensate;
 mod compensated;
 mod deploy;
