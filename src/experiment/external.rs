@@ -51,6 +51,58 @@ pub struct ExternalCommand {
     pub timeout: Duration,
     /// The scenario's couplings: `{data}` holds the controller's joint values.
     pub couplings: crate::model::coupling::Couplings,
+    /// Whether the command's standard output and error are kept for the report
+    /// (`keep_output = true`: [`take_kept_output`]).
+    pub keep_output: bool,
+}
+
+/// Bytes of each of a command's two streams kept for the report at most: the last ones.
+pub const MAX_KEPT_OUTPUT_BYTES: u64 = 1 << 20;
+
+/// A command's standard output and error, as kept for the report (the last
+/// [`MAX_KEPT_OUTPUT_BYTES`] of each, lossy UTF-8).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CommandOutput {
+    pub stdout: String,
+    pub stderr: String,
+}
+
+thread_local! {
+    /// The output of the last command this thread ran with `keep_output`.
+    static KEPT: std::cell::RefCell<Option<CommandOutput>> = const { std::cell::RefCell::new(None) };
+}
+
+/// The output of the command that this thread's last identification ran with `keep_output`
+/// (taken: a second call gives `None`). The runner takes it after each method.
+pub fn take_kept_output() -> Option<CommandOutput> {
+    KEPT.with(|k| k.borrow_mut().take())
+}
+
+/// Keeps the output the command left in `dir` for [`take_kept_output`].
+fn keep_output(dir: &Path) {
+    let read = |name: &str| {
+        let mut bytes = Vec::new();
+        let cut = std::fs::File::open(dir.join(name)).and_then(|mut f| {
+            let len = f.metadata()?.len();
+            let skip = len.saturating_sub(MAX_KEPT_OUTPUT_BYTES);
+            f.seek(SeekFrom::Start(skip))?;
+            f.read_to_end(&mut bytes)?;
+            Ok(skip)
+        });
+        match cut {
+            Ok(0) => String::from_utf8_lossy(&bytes).into_owned(),
+            Ok(skip) => format!(
+                "[the first {skip} bytes cut: {MAX_KEPT_OUTPUT_BYTES} kept]\n{}",
+                String::from_utf8_lossy(&bytes)
+            ),
+            Err(e) => format!("[not kept: {e}]\n"),
+        }
+    };
+    let output = CommandOutput {
+        stdout: read("stdout.txt"),
+        stderr: read("stderr.txt"),
+    };
+    KEPT.with(|k| *k.borrow_mut() = Some(output));
 }
 
 impl Identifier for ExternalCommand {
@@ -69,6 +121,10 @@ impl Identifier for ExternalCommand {
 
     fn command_line(&self) -> Option<Vec<String>> {
         Some(self.command.clone())
+    }
+
+    fn keeps_output(&self) -> bool {
+        self.keep_output
     }
 
     fn identify(
@@ -124,7 +180,11 @@ impl Identifier for ExternalCommand {
                     .replace("{out}", &out.to_string_lossy())
             })
             .collect();
-        run(&args, dir.path(), self.timeout).map_err(&fail)?;
+        let ran = run(&args, dir.path(), self.timeout);
+        if self.keep_output {
+            keep_output(dir.path());
+        }
+        ran.map_err(&fail)?;
         let calibrated = out.join("calibrated.urdf");
         // Whatever is there (a link, a FIFO, a folder, a huge file) is read by the URDF
         // reader, which says what it is; only nothing at all is "wrote no".

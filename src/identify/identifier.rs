@@ -57,6 +57,11 @@ pub trait Identifier: Send + Sync + std::fmt::Debug {
     fn command_line(&self) -> Option<Vec<String>> {
         None
     }
+    /// Whether the output of the command it runs is kept for the report (an external
+    /// method's `keep_output`).
+    fn keeps_output(&self) -> bool {
+        false
+    }
 }
 
 impl Identifier for Method {
@@ -115,6 +120,15 @@ impl MethodSpec {
         match self {
             MethodSpec::Builtin(_) => None,
             MethodSpec::Custom(c) => c.command_line(),
+        }
+    }
+
+    /// Whether the output of the command it runs is kept for the report
+    /// ([`Identifier::keeps_output`]).
+    pub fn keeps_output(&self) -> bool {
+        match self {
+            MethodSpec::Builtin(_) => false,
+            MethodSpec::Custom(c) => c.keeps_output(),
         }
     }
 

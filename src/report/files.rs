@@ -50,6 +50,7 @@ pub fn build(
         super::timings::TIMINGS_JSON,
         &super::timings::json(&timings)?,
     )?;
+    write_outputs(&report, set, run)?;
     if let Some(t) = run.trials.first() {
         write_robots(&report, set, t)?;
     }
@@ -85,14 +86,38 @@ pub(crate) fn write_rows(
     write_data(report, set, run)
 }
 
+/// The name of trial `t`'s file in a per-trial folder: `trialNNN`, or `pointPP_trialNNN` in a
+/// sweep.
+fn trial_file(set: &ScenarioSet, t: &TrialOutcome) -> String {
+    match &set.sweep {
+        Some(_) => format!("point{:02}_trial{:03}", t.point, t.trial),
+        None => format!("trial{:03}", t.trial),
+    }
+}
+
+/// The output of every command run with `keep_output`: `outputs/<method>/<trial>.stdout.txt`
+/// and `.stderr.txt` (method names are letters, digits, `-` and `_`).
+fn write_outputs(
+    report: &ReportDir,
+    set: &ScenarioSet,
+    run: &RunResult,
+) -> Result<(), ReportError> {
+    for t in &run.trials {
+        for m in &t.methods {
+            let Some(output) = &m.output else { continue };
+            let stem = format!("outputs/{}/{}", m.method.name(), trial_file(set, t));
+            report.write(&format!("{stem}.stdout.txt"), output.stdout.as_bytes())?;
+            report.write(&format!("{stem}.stderr.txt"), output.stderr.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
 /// The measurements of every trial, re-identifiable with `rig identify`.
 fn write_data(report: &ReportDir, set: &ScenarioSet, run: &RunResult) -> Result<(), ReportError> {
     for t in run.trials.iter().filter(|t| !t.data.samples.is_empty()) {
         let robot = &set.points[t.point].robot;
-        let name = match &set.sweep {
-            Some(_) => format!("data/point{:02}_trial{:03}.csv", t.point, t.trial),
-            None => format!("data/trial{:03}.csv", t.trial),
-        };
+        let name = format!("data/{}.csv", trial_file(set, t));
         let mut bytes = Vec::new();
         let format = crate::measure::measurement::FileFormat {
             couplings: set.points[t.point].couplings.clone(),

@@ -577,3 +577,56 @@ fn a_calibrated_urdf_left_in_another_frame_than_the_measurement_frame_is_refused
         );
     }
 }
+
+#[test]
+fn a_command_with_keep_output_has_its_output_in_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let kept = rig_identify("kept", "")
+        .replacen(
+            "\"sh\", \"-c\", \"",
+            "\"sh\", \"-c\", \"echo rows $(wc -l < '{data}'); echo a warning >&2; ",
+            1,
+        )
+        .replace("timeout_s = 60 }", "timeout_s = 60, keep_output = true }");
+    assert!(kept.contains("keep_output = true"), "{kept}");
+    let failing = "{ name = \"failing\", command = [\"sh\", \"-c\", \"echo tried; echo gave up >&2; exit 3\"], keep_output = true }";
+    let methods = format!("[\"point\", {kept}, {failing}]");
+    std::fs::write(d.join("s.toml"), scenario_text(2, &methods)).unwrap();
+    let (code, stderr) = common::rig_exit(d, &["scenario", "s.toml", "--out", "r"]);
+    assert_eq!(code, Some(4), "{stderr}");
+    for trial in ["trial000", "trial001"] {
+        let read = |m: &str, stream: &str| {
+            std::fs::read_to_string(d.join(format!("r/outputs/{m}/{trial}.{stream}.txt")))
+                .unwrap_or_else(|e| panic!("{m} {trial} {stream}: {e}"))
+        };
+        // The calibration rows alone: the data file's lines, header included.
+        let rows = std::fs::read_to_string(d.join(format!("r/data/{trial}.csv")))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with("test,"))
+            .count();
+        assert_eq!(read("kept", "stdout"), format!("rows {rows}\n"));
+        assert_eq!(read("kept", "stderr"), "a warning\n");
+        // A failed trial's output is kept too.
+        assert_eq!(read("failing", "stdout"), "tried\n");
+        assert_eq!(read("failing", "stderr"), "gave up\n");
+    }
+    assert!(!d.join("r/outputs/point").exists());
+    // Refused: not a boolean, or on a built-in method.
+    for (methods, says) in [
+        (
+            "[{ name = \"x\", command = [\"true\"], keep_output = \"yes\" }]",
+            "methods[0].keep_output: must be true or false (got \"yes\")",
+        ),
+        (
+            "[{ name = \"point\", keep_output = true }]",
+            "methods[0].keep_output: 'point' is a built-in method: it runs no command",
+        ),
+    ] {
+        std::fs::write(d.join("bad.toml"), scenario_text(2, methods)).unwrap();
+        let (code, stderr) = common::rig_exit(d, &["scenario", "bad.toml", "--out", "b"]);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(stderr.contains(says), "{says}: {stderr}");
+    }
+}

@@ -200,6 +200,8 @@ pub struct MethodOutcome {
     /// What the identification cost (`None`: it did not run, the ends being unseen). The
     /// scores, which do not depend on it, are not timed.
     pub timing: Option<crate::clock::Timing>,
+    /// The output of the command it ran, for a method with `keep_output`.
+    pub output: Option<crate::experiment::external::CommandOutput>,
 }
 
 /// An identified model with its scores.
@@ -475,6 +477,8 @@ fn identify_all(
         .iter()
         .map(|method| {
             let (identified, timing) = if unseen.is_empty() {
+                // The output kept by this thread's previous command, if any, is not this one's.
+                let _ = crate::experiment::external::take_kept_output();
                 let (identified, timing) = crate::clock::timed(|| method.identify(nominal, data));
                 let identified = identified
                     .map(|i| (i.identification, i.refine))
@@ -486,6 +490,7 @@ fn identify_all(
             MethodOutcome {
                 method: method.clone(),
                 timing,
+                output: crate::experiment::external::take_kept_output(),
                 result: identified.map(|(id, refine)| {
                     let controller = match &id.compensation {
                         Some(compensation) => Controller::Compensated {

@@ -85,7 +85,7 @@ fn method_table(
     if let Some(k) = t.unknown.keys().next() {
         return Err(keys.error(
             &key(&format!(".{k}")),
-            "unknown key (known: name, command, timeout_s)".into(),
+            "unknown key (known: name, command, timeout_s, keep_output)".into(),
         ));
     }
     let Some(name) = t.name.as_ref().and_then(toml::Value::as_str) else {
@@ -94,10 +94,12 @@ fn method_table(
     let builtin = Method::from_name(name);
     let Some(command) = &t.command else {
         return match builtin {
-            Some(m) if t.timeout_s.is_none() => Ok(MethodSpec::Builtin(m)),
+            Some(m) if t.timeout_s.is_none() && t.keep_output.is_none() => {
+                Ok(MethodSpec::Builtin(m))
+            }
             Some(_) => Err(keys.error(
-                &key(".timeout_s"),
-                format!("'{name}' is a built-in method: it has no timeout"),
+                &key(if t.timeout_s.is_some() { ".timeout_s" } else { ".keep_output" }),
+                format!("'{name}' is a built-in method: it runs no command, so it has no timeout and no output"),
             )),
             None => Err(keys.error(
                 &key(".command"),
@@ -114,11 +116,22 @@ fn method_table(
     check_external_name(keys, &key(".name"), name)?;
     let args = external_command(keys, &key(".command"), command)?;
     let timeout_s = external_timeout(keys, &key(".timeout_s"), t.timeout_s.as_ref())?;
+    let keep_output = match &t.keep_output {
+        None => false,
+        Some(toml::Value::Boolean(b)) => *b,
+        Some(other) => {
+            return Err(keys.error(
+                &key(".keep_output"),
+                format!("must be true or false (got {other})"),
+            ));
+        }
+    };
     Ok(MethodSpec::Custom(std::sync::Arc::new(ExternalCommand {
         name: name.to_string(),
         command: external_args(args, dir),
         timeout: std::time::Duration::from_secs_f64(timeout_s),
         couplings: couplings.clone(),
+        keep_output,
     })))
 }
 

@@ -510,6 +510,7 @@ pub(super) struct RawMethodTable {
     pub(super) name: Option<toml::Value>,
     pub(super) command: Option<toml::Value>,
     pub(super) timeout_s: Option<toml::Value>,
+    pub(super) keep_output: Option<toml::Value>,
     /// Any other key (refused).
     #[serde(flatten)]
     pub(super) unknown: BTreeMap<String, toml::Value>,

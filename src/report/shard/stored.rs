@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::{show, within};
 use crate::clock::Timing;
+use crate::experiment::external::{CommandOutput, MAX_KEPT_OUTPUT_BYTES};
 use crate::experiment::plan::{self, Command, LostViews};
 use crate::experiment::runner::{
     self, MethodError, MethodOutcome, MethodScore, TrialOutcome, true_robot,
@@ -81,6 +82,10 @@ pub(super) struct StoredTrial {
     methods: Vec<(String, Result<MethodScore, String>)>,
     /// What each method's identification cost, in the order of `methods`.
     timings: Vec<Option<Timing>>,
+    /// The output of each method's command, where it keeps it (`keep_output`), in the order of
+    /// `methods`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    outputs: Vec<Option<CommandOutput>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     accuracy_nominal: Option<Result<AccuracyScore, String>>,
 }
@@ -158,6 +163,10 @@ impl StoredTrial {
                 })
                 .collect(),
             timings: t.methods.iter().map(|m| m.timing).collect(),
+            outputs: match t.methods.iter().any(|m| m.output.is_some()) {
+                true => t.methods.iter().map(|m| m.output.clone()).collect(),
+                false => Vec::new(),
+            },
             accuracy_nominal: t.accuracy_nominal.clone(),
         }
     }
@@ -231,22 +240,36 @@ impl StoredTrial {
                 s.methods.len()
             ));
         }
-        (s.methods.iter().zip(&self.methods).zip(&self.timings))
-            .map(|((spec, (name, result)), timing)| {
-                if spec.name() != name {
-                    return Err(format!(
-                        "method '{}' where the scenario has '{}'",
-                        shown(name),
-                        spec.name()
-                    ));
-                }
-                Ok(MethodOutcome {
-                    method: spec.clone(),
-                    result: result.clone().map_err(MethodError::Failed),
-                    timing: *timing,
-                })
+        if !self.outputs.is_empty() && self.outputs.len() != s.methods.len() {
+            return Err(format!(
+                "{} methods' outputs, and the scenario has {} methods",
+                self.outputs.len(),
+                s.methods.len()
+            ));
+        }
+        (s.methods
+            .iter()
+            .zip(&self.methods)
+            .zip(&self.timings)
+            .enumerate())
+        .map(|(k, ((spec, (name, result)), timing))| {
+            if spec.name() != name {
+                return Err(format!(
+                    "method '{}' where the scenario has '{}'",
+                    shown(name),
+                    spec.name()
+                ));
+            }
+            let output = self.outputs.get(k).cloned().flatten();
+            check_output(spec, output.as_ref())?;
+            Ok(MethodOutcome {
+                method: spec.clone(),
+                result: result.clone().map_err(MethodError::Failed),
+                timing: *timing,
+                output,
             })
-            .collect()
+        })
+        .collect()
     }
 
     /// Refuses view counts that are not those the plan of `s` (`plan`) and the data make.
@@ -687,6 +710,30 @@ fn check_refine(r: &RefineReport, data: &MeasurementSet) -> Result<(), String> {
             if r.model_mismatch { "" } else { "no " },
             r.iterations
         ));
+    }
+    Ok(())
+}
+
+/// Refuses a stored command output of a method that keeps none, or one longer than what is
+/// kept (each stream's last [`MAX_KEPT_OUTPUT_BYTES`], and the line saying it was cut).
+fn check_output(spec: &MethodSpec, output: Option<&CommandOutput>) -> Result<(), String> {
+    let Some(output) = output else {
+        return Ok(());
+    };
+    let name = spec.name();
+    if !spec.keeps_output() {
+        return Err(format!(
+            "method '{name}' keeps no output, and one is stored"
+        ));
+    }
+    let most = 3 * MAX_KEPT_OUTPUT_BYTES as usize + 100;
+    for (stream, text) in [("stdout", &output.stdout), ("stderr", &output.stderr)] {
+        if text.len() > most {
+            return Err(format!(
+                "method '{name}': a {stream} of {} bytes, more than is kept",
+                text.len()
+            ));
+        }
     }
     Ok(())
 }

@@ -182,6 +182,9 @@ fn stored_measurements_counts_and_scores_no_run_gives_are_refused() {
             t["timings"][0] = Value::Null
         }),
         ("1 methods and 0 timings", |t| t["timings"] = json!([])),
+        ("method 'point' keeps no output, and one is stored", |t| {
+            t["outputs"] = json!([{"stdout": "made up", "stderr": ""}])
+        }),
         (
             "method 'point': a refinement report",
             |t| method(t, 0)["refine"] = json!({"termination": "no_descent", "iterations": 1, "initial_chi2": 1.0, "chi2": 1.0, "dof": 1, "model_mismatch": false, "weighted": true, "relative_singular_value": 1.0}),
