@@ -158,19 +158,8 @@ impl Identifier for ExternalCommand {
             }
             IdentifierError::Failed(format!("command '{}': {what}", self.name))
         };
-        let mut csv = Vec::new();
-        let format = crate::measure::measurement::FileFormat {
-            couplings: self.couplings.clone(),
-            ..Default::default()
-        };
-        data.write_csv_as(&mut csv, nominal, &format)
-            .map_err(|e| fail(format!("cannot write its data: {e}")))?;
-        let urdf = crate::model::urdf::to_string(nominal)
-            .map_err(|e| fail(format!("cannot write the nominal URDF: {e}")))?;
-        std::fs::write(&data_path, csv)
-            .and_then(|()| std::fs::write(&urdf_path, urdf))
-            .and_then(|()| std::fs::create_dir(&out))
-            .map_err(|e| fail(format!("cannot write its files: {e}")))?;
+        self.write_inputs(nominal, data, &data_path, &urdf_path, &out)
+            .map_err(&fail)?;
         let args: Vec<String> = self
             .command
             .iter()
@@ -185,27 +174,7 @@ impl Identifier for ExternalCommand {
             keep_output(dir.path());
         }
         ran.map_err(&fail)?;
-        let calibrated = out.join("calibrated.urdf");
-        // Whatever is there (a link, a FIFO, a folder, a huge file) is read by the URDF
-        // reader, which says what it is; only nothing at all is "wrote no".
-        if std::fs::symlink_metadata(&calibrated).is_err() {
-            return Err(fail(format!(
-                "wrote no {{out}}/calibrated.urdf{}",
-                stderr_tail(dir.path())
-            )));
-        }
-        let model = read_model(&calibrated, nominal, data).map_err(|why| {
-            fail(format!(
-                "{{out}}/calibrated.urdf is not the nominal robot calibrated: {why}{}",
-                stderr_tail(dir.path())
-            ))
-        })?;
-        check_frame(&model, nominal, data).map_err(|why| {
-            fail(format!(
-                "{{out}}/calibrated.urdf {why}{}",
-                stderr_tail(dir.path())
-            ))
-        })?;
+        let model = read_calibrated(&out, dir.path(), nominal, data).map_err(&fail)?;
         Ok(Identified {
             identification: Identification {
                 model,
@@ -216,6 +185,61 @@ impl Identifier for ExternalCommand {
             refine: None,
         })
     }
+}
+
+impl ExternalCommand {
+    /// Writes the command's inputs: the data file at `data_path`, the nominal URDF at
+    /// `urdf_path`, and the empty folder `out`.
+    fn write_inputs(
+        &self,
+        nominal: &Robot,
+        data: &MeasurementSet,
+        data_path: &Path,
+        urdf_path: &Path,
+        out: &Path,
+    ) -> Result<(), String> {
+        let mut csv = Vec::new();
+        let format = crate::measure::measurement::FileFormat {
+            couplings: self.couplings.clone(),
+            ..Default::default()
+        };
+        data.write_csv_as(&mut csv, nominal, &format)
+            .map_err(|e| format!("cannot write its data: {e}"))?;
+        let urdf = crate::model::urdf::to_string(nominal)
+            .map_err(|e| format!("cannot write the nominal URDF: {e}"))?;
+        std::fs::write(data_path, csv)
+            .and_then(|()| std::fs::write(urdf_path, urdf))
+            .and_then(|()| std::fs::create_dir(out))
+            .map_err(|e| format!("cannot write its files: {e}"))
+    }
+}
+
+/// The model of the calibrated robot the command wrote in `out` (run in `dir`), held to the
+/// nominal robot and to the frame contract ([`check_frame`]).
+fn read_calibrated(
+    out: &Path,
+    dir: &Path,
+    nominal: &Robot,
+    data: &MeasurementSet,
+) -> Result<CpcModel, String> {
+    let calibrated = out.join("calibrated.urdf");
+    // Whatever is there (a link, a FIFO, a folder, a huge file) is read by the URDF reader,
+    // which says what it is; only nothing at all is "wrote no".
+    if std::fs::symlink_metadata(&calibrated).is_err() {
+        return Err(format!(
+            "wrote no {{out}}/calibrated.urdf{}",
+            stderr_tail(dir)
+        ));
+    }
+    let model = read_model(&calibrated, nominal, data).map_err(|why| {
+        format!(
+            "{{out}}/calibrated.urdf is not the nominal robot calibrated: {why}{}",
+            stderr_tail(dir)
+        )
+    })?;
+    check_frame(&model, nominal, data)
+        .map_err(|why| format!("{{out}}/calibrated.urdf {why}{}", stderr_tail(dir)))?;
+    Ok(model)
 }
 
 /// Runs `args` in `dir` with its output to files there, in a process group of its own: killed
