@@ -26,7 +26,22 @@ use crate::nothing_lost::quick_scenario;
 type Contents = Option<BTreeMap<String, Vec<u8>>>;
 
 fn contents(dir: &Path) -> Contents {
-    dir.is_dir().then(|| snapshot(dir))
+    dir.is_dir().then(|| {
+        let mut files = snapshot(dir);
+        // The methods' times differ from run to run: only that they are there, and parse as the
+        // rig's CSV and JSON, is compared.
+        for (name, bytes) in files.iter_mut() {
+            if name.ends_with("timings.csv") || name.ends_with("timings.json") {
+                let text = String::from_utf8(std::mem::take(bytes)).unwrap();
+                let whole = match name.ends_with(".json") {
+                    true => serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+                    false => text.starts_with("trial,method,status,wall_s,cpu_s\n"),
+                };
+                *bytes = format!("timings, whole: {whole}").into_bytes();
+            }
+        }
+        files
+    })
 }
 
 /// One command's two versions, writing into `out/`.
