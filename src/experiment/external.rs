@@ -61,7 +61,7 @@ pub const MAX_KEPT_OUTPUT_BYTES: u64 = 1 << 20;
 
 /// A command's standard output and error, as kept for the report (the last
 /// [`MAX_KEPT_OUTPUT_BYTES`] of each, lossy UTF-8).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CommandOutput {
     pub stdout: String,
     pub stderr: String,
@@ -91,10 +91,21 @@ fn keep_output(dir: &Path) {
         });
         match cut {
             Ok(0) => String::from_utf8_lossy(&bytes).into_owned(),
-            Ok(skip) => format!(
-                "[the first {skip} bytes cut: {MAX_KEPT_OUTPUT_BYTES} kept]\n{}",
-                String::from_utf8_lossy(&bytes)
-            ),
+            Ok(skip) => {
+                // Cut where a character starts, not inside one.
+                let start = bytes
+                    .iter()
+                    .take(3)
+                    .take_while(|&&b| b & 0xC0 == 0x80)
+                    .count();
+                format!(
+                    "[the first {} of {} bytes cut; the last {} kept]\n{}",
+                    skip + start as u64,
+                    skip + bytes.len() as u64,
+                    bytes.len() - start,
+                    String::from_utf8_lossy(&bytes[start..])
+                )
+            }
             Err(e) => format!("[not kept: {e}]\n"),
         }
     };
@@ -132,11 +143,26 @@ impl Identifier for ExternalCommand {
         nominal: &Robot,
         data: &MeasurementSet,
     ) -> Result<Identified, IdentifierError> {
+        if self.keep_output {
+            // Replaced by the command's output once it has run: a trial that fails before is
+            // kept with nothing.
+            KEPT.with(|k| *k.borrow_mut() = Some(CommandOutput::default()));
+        }
         // A stop kills the command and removes this folder (crate::stop).
         let dir = crate::stop::temp_folder("rig-external-").map_err(|e| {
+            // The error names the folder's random name: only its cause is given, so that every
+            // trial fails with the same words.
+            // tempfile's error reads "{cause} at path {folder}".
+            let text = e.to_string();
+            let cause = text
+                .split(" at path ")
+                .next()
+                .unwrap_or_default()
+                .to_string();
             IdentifierError::Failed(format!(
-                "command '{}': cannot make its directory: {e}",
-                self.name
+                "command '{}': cannot make its directory in {} (TMPDIR): {cause}",
+                self.name,
+                std::env::temp_dir().display()
             ))
         })?;
         let (data_path, urdf_path, out) = (
@@ -146,15 +172,23 @@ impl Identifier for ExternalCommand {
         );
         // The reason names the files by their placeholders, not by the directory of the
         // moment, so that the same trial fails with the same words (reports are reproducible).
+        // The folder's path as given and as the command sees it (TMPDIR may be a symbolic link).
+        let mut places: Vec<(String, &str)> = Vec::new();
+        let real = std::fs::canonicalize(dir.path()).ok();
+        for base in std::iter::once(dir.path()).chain(real.as_deref()) {
+            for (name, placeholder) in [
+                ("data.csv", "{data}"),
+                ("nominal.urdf", "{urdf}"),
+                ("out", "{out}"),
+            ] {
+                places.push((base.join(name).to_string_lossy().into_owned(), placeholder));
+            }
+            places.push((base.to_string_lossy().into_owned(), "{dir}"));
+        }
         let fail = |what: String| {
             let mut what = what;
-            for (path, placeholder) in [
-                (&data_path, "{data}"),
-                (&urdf_path, "{urdf}"),
-                (&out, "{out}"),
-                (&dir.path().to_path_buf(), "{dir}"),
-            ] {
-                what = what.replace(path.to_string_lossy().as_ref(), placeholder);
+            for (path, placeholder) in &places {
+                what = what.replace(path.as_str(), placeholder);
             }
             IdentifierError::Failed(format!("command '{}': {what}", self.name))
         };
@@ -315,9 +349,9 @@ fn stderr_tail(dir: &Path) -> String {
 /// they do once moved by the best rigid motion, before its root is taken for another frame than
 /// the measurement frame.
 pub const FRAME_MISS_RATIO: f64 = 10.0;
-/// The least RMS miss, m, refused as a frame error (0.1 mm: below it a rigid move matters
-/// little to a score, and noise-free data's rounding cannot reach it).
-pub const FRAME_MISS_MIN_M: f64 = 1e-4;
+/// The least RMS miss, m, refused as a frame error (1 mm: below it, a genuine identification's
+/// error in where the robot stands is scored as it is, as any other error).
+pub const FRAME_MISS_MIN_M: f64 = 1e-3;
 
 /// Refuses a model whose predictions miss the calibration points of `data` by far more than the
 /// same predictions moved rigidly do ([`FRAME_MISS_RATIO`], [`FRAME_MISS_MIN_M`]): its shape

@@ -336,15 +336,17 @@ fn method_cells(m: &MethodOutcome) -> Result<Vec<String>, ReportError> {
 
 /// The line naming the report directory of `rig scenario` and its files (with plots for a
 /// sweep), and the time taken.
-pub fn written_line(dir: &Path, swept: bool, nongeometric: bool, seconds: f64) -> String {
+pub fn written_line(dir: &Path, run: &RunResult, swept: bool, seconds: f64) -> String {
+    let outputs = (run.trials.iter()).any(|t| t.methods.iter().any(|m| m.output.is_some()));
     format!(
-        "\nwrote {} (summary.json, trials.csv, {}timings.csv, timings.json, data/, nominal.urdf, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
+        "\nwrote {} (summary.json, trials.csv, {}timings.csv, timings.json, data/, {}nominal.urdf, truth.urdf, calibrated_*.urdf{}) in {seconds:.1} s\n",
         dir.display(),
-        if nongeometric {
+        if has_nongeometric(run) {
             "nongeometric.csv, "
         } else {
             ""
         },
+        if outputs { "outputs/, " } else { "" },
         if swept { ", *.svg" } else { "" },
     )
 }

@@ -128,8 +128,9 @@ pub fn csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
             row.push(t.trial.to_string());
             row.push(m.method.name().to_string());
             row.push(if m.result.is_ok() { "ok" } else { "failed" }.to_string());
-            row.push(timing.wall_s.to_string());
-            row.push(timing.cpu_s.map_or(String::new(), |c| c.to_string()));
+            // To the microsecond: the clocks' grain.
+            row.push(format!("{:.6}", timing.wall_s));
+            row.push(timing.cpu_s.map_or(String::new(), |c| format!("{c:.6}")));
             csv.write_record(&row).map_err(|x| e(&x))?;
         }
     }

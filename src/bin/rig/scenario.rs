@@ -116,8 +116,8 @@ pub fn report(
     ));
     text.push_str(&rig::report::files::written_line(
         out_dir,
+        result,
         set.sweep.is_some(),
-        rig::report::files::has_nongeometric(result),
         seconds,
     ));
     if let Some(junit) = junit {

@@ -261,7 +261,7 @@ impl StoredTrial {
                 ));
             }
             let output = self.outputs.get(k).cloned().flatten();
-            check_output(spec, output.as_ref())?;
+            check_output(spec, output.as_ref(), timing.is_some())?;
             Ok(MethodOutcome {
                 method: spec.clone(),
                 result: result.clone().map_err(MethodError::Failed),
@@ -714,13 +714,23 @@ fn check_refine(r: &RefineReport, data: &MeasurementSet) -> Result<(), String> {
     Ok(())
 }
 
-/// Refuses a stored command output of a method that keeps none, or one longer than what is
-/// kept (each stream's last [`MAX_KEPT_OUTPUT_BYTES`], and the line saying it was cut).
-fn check_output(spec: &MethodSpec, output: Option<&CommandOutput>) -> Result<(), String> {
+/// Refuses a stored command output of a method that keeps none, none of one that keeps it and
+/// ran, or one longer than what is kept (each stream's last [`MAX_KEPT_OUTPUT_BYTES`], and the
+/// line saying it was cut).
+fn check_output(
+    spec: &MethodSpec,
+    output: Option<&CommandOutput>,
+    ran: bool,
+) -> Result<(), String> {
+    let name = spec.name();
     let Some(output) = output else {
+        if spec.keeps_output() && ran {
+            return Err(format!(
+                "method '{name}' keeps its output, and none is stored"
+            ));
+        }
         return Ok(());
     };
-    let name = spec.name();
     if !spec.keeps_output() {
         return Err(format!(
             "method '{name}' keeps no output, and one is stored"

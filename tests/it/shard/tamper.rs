@@ -347,3 +347,32 @@ fn edited_job_counts_are_refused_before_anything_is_sized_by_them() {
     let (code, stderr) = merge_to(d, &["s0", "s1"], "out", &[]);
     assert_eq!(code, Some(0), "{stderr}");
 }
+
+#[test]
+fn a_kept_output_taken_out_of_a_shard_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = quick(2, 1).replace(
+        "methods = [\"point\"]",
+        "methods = [\"point\", { name = \"talks\", command = [\"sh\", \"-c\", \"echo hello; exit 1\"], keep_output = true }]",
+    );
+    assert!(text.contains("keep_output"), "{text}");
+    std::fs::write(d.join("a.toml"), text).unwrap();
+    shard(d, "a.toml", 0, 2, "s0");
+    shard(d, "a.toml", 1, 2, "s1");
+    // Unedited, the merge writes the outputs (exit 4: the command fails every trial).
+    let (code, stderr) = merge_to(d, &["s0", "s1"], "out", &[]);
+    assert_eq!(code, Some(4), "{stderr}");
+    let kept = std::fs::read_to_string(d.join("out/outputs/talks/trial001.stdout.txt")).unwrap();
+    assert_eq!(kept, "hello\n");
+    std::fs::remove_dir_all(d.join("out")).unwrap();
+    alter_outcomes(&d.join("s0"), |v| v[0]["outputs"][1] = Value::Null);
+    refused_cleanly(
+        d,
+        &["s0", "s1"],
+        &[
+            "error: s0: outcomes.json: trial 0: ",
+            "method 'talks' keeps its output, and none is stored",
+        ],
+    );
+}
