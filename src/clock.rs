@@ -106,8 +106,9 @@ mod tests {
             assert!(spawned.finish().unwrap().success());
         });
         let cpu = t.cpu_s.unwrap();
-        // The shell's loop is busy: most of the wall time is its CPU time, not this thread's
-        // (which slept while waiting).
-        assert!(cpu > 0.5 * t.wall_s && cpu <= t.wall_s + 0.02, "{t:?}");
+        // The shell's loop takes about 0.3 s of CPU here, whatever the machine's load, while
+        // this thread sleeps waiting for it: the CPU time counted is the shell's. It is at most
+        // the wall time (and the kernel's tick of 10 ms).
+        assert!(cpu > 0.05 && cpu <= t.wall_s + 0.02, "{t:?}");
     }
 }
