@@ -390,8 +390,9 @@ fn check_frame(model: &CpcModel, nominal: &Robot, data: &MeasurementSet) -> Resu
     Err(format!(
         "misses its calibration points by {} mm RMS, and by {} mm once moved rigidly (by {} mm \
          and {}°): is its root the measurement frame, with where the robot stands identified? \
-         Accepted: a root link at the instrument's origin, or the rig's root '{}' on a fixed joint '{}' to the robot's base \
-         (as rig identify --out writes calibrated_measurement_frame.urdf)",
+         Accepted: a root link at the instrument's origin, or the rig's root '{}' on a fixed \
+         joint '{}' to the robot's base (as rig identify --out writes \
+         calibrated_measurement_frame.urdf)",
         check::show(miss * 1e3),
         check::show(miss_aligned * 1e3),
         check::show(moved.translation.vector.norm() * 1e3),

@@ -32,8 +32,9 @@ pub enum IdentifierError {
 
 /// An identifier: the nominal robot (its structure, joint names and inertials) and a
 /// measurement set (`data`: in a scenario, the calibration rows alone; the rig keeps the `test`
-/// rows and scores the model on them) in, the identified model out. The model's joints are the robot's movable joints in configuration order and its ends
-/// the measured end links, in the measurement frame (see [`crate::model::cpc::CpcModel`]).
+/// rows and scores the model on them) in, the identified model out. The model's joints are the
+/// robot's movable joints in configuration order and its ends the measured end links, in the
+/// measurement frame (see [`crate::model::cpc::CpcModel`]).
 ///
 /// It is called from the runner's worker threads, one trial at a time per thread: it must be
 /// `Send + Sync`, and for results that do not depend on the thread count it must give the same

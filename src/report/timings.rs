@@ -65,7 +65,8 @@ fn median(mut values: Vec<f64>) -> Option<f64> {
     }
 }
 
-/// The medians of method `mi` over the trials of `run` at sweep point `point` (every point: `None`).
+/// The medians of method `mi` over the trials of `run` at sweep point `point` (at every point:
+/// `None`).
 fn method_times(
     set: &ScenarioSet,
     run: &RunResult,
