@@ -78,20 +78,23 @@ pub fn take_kept_output() -> Option<CommandOutput> {
     KEPT.with(|k| k.borrow_mut().take())
 }
 
+/// The last `most` bytes of the file at `path` (only the end of what may be a large file is
+/// read), and how many bytes before them were skipped.
+fn read_tail(path: &Path, most: u64) -> std::io::Result<(u64, Vec<u8>)> {
+    let mut f = std::fs::File::open(path)?;
+    let skip = f.metadata()?.len().saturating_sub(most);
+    f.seek(SeekFrom::Start(skip))?;
+    let mut bytes = Vec::new();
+    f.read_to_end(&mut bytes)?;
+    Ok((skip, bytes))
+}
+
 /// Keeps the output the command left in `dir` for [`take_kept_output`].
 fn keep_output(dir: &Path) {
     let read = |name: &str| {
-        let mut bytes = Vec::new();
-        let cut = std::fs::File::open(dir.join(name)).and_then(|mut f| {
-            let len = f.metadata()?.len();
-            let skip = len.saturating_sub(MAX_KEPT_OUTPUT_BYTES);
-            f.seek(SeekFrom::Start(skip))?;
-            f.read_to_end(&mut bytes)?;
-            Ok(skip)
-        });
-        match cut {
-            Ok(0) => String::from_utf8_lossy(&bytes).into_owned(),
-            Ok(skip) => {
+        match read_tail(&dir.join(name), MAX_KEPT_OUTPUT_BYTES) {
+            Ok((0, bytes)) => String::from_utf8_lossy(&bytes).into_owned(),
+            Ok((skip, bytes)) => {
                 // Cut where a character starts, not inside one.
                 let start = bytes
                     .iter()
@@ -319,16 +322,9 @@ fn quoted(text: &str) -> String {
 /// The last [`STDERR_LINES`] lines of the command's standard error in `dir`, as `: …` (empty
 /// when it wrote none).
 fn stderr_tail(dir: &Path) -> String {
-    // Only the end of what may be a large file is read.
-    let mut bytes = Vec::new();
-    let read = std::fs::File::open(dir.join("stderr.txt")).and_then(|mut f| {
-        let len = f.metadata()?.len();
-        f.seek(SeekFrom::Start(len.saturating_sub(STDERR_READ_BYTES)))?;
-        f.read_to_end(&mut bytes)
-    });
-    if read.is_err() {
+    let Ok((_, bytes)) = read_tail(&dir.join("stderr.txt"), STDERR_READ_BYTES) else {
         return String::new();
-    }
+    };
     let text = String::from_utf8_lossy(&bytes);
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     if lines.is_empty() {
@@ -359,13 +355,14 @@ pub const FRAME_MISS_MIN_M: f64 = 1e-3;
 /// than the measurement frame the contract asks for. A model that fits badly in any frame is
 /// scored as it is.
 fn check_frame(model: &CpcModel, nominal: &Robot, data: &MeasurementSet) -> Result<(), String> {
-    let ends = measured_ends(nominal, data);
     let (mut predicted, mut measured) = (Vec::new(), Vec::new());
     for s in data.samples.iter().filter(|s| s.q.len() == model.dof()) {
         let points = model.end_points(&s.q);
         for p in &s.points {
-            if let Some(e) = ends.iter().position(|&l| l == p.end) {
-                predicted.push(points[e]);
+            if let Some(&at) =
+                (model.end_index(&nominal.link(p.end).name)).and_then(|e| points.get(e))
+            {
+                predicted.push(at);
                 measured.push(p.point_in_world);
             }
         }

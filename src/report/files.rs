@@ -181,7 +181,7 @@ fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
 const TRIALS_CSV: &str = "trials.csv";
 
 /// A per-trial CSV file's header: the swept key first, with a sweep, then `columns`.
-fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
+pub(super) fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
     set.sweep
         .iter()
         .map(|(k, _)| k.clone())
@@ -190,7 +190,7 @@ fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
 }
 
 /// The start of trial `t`'s row in a per-trial CSV file: its sweep value, with a sweep.
-fn sweep_cell(set: &ScenarioSet, t: &TrialOutcome) -> Vec<String> {
+pub(super) fn sweep_cell(set: &ScenarioSet, t: &TrialOutcome) -> Vec<String> {
     set.sweep
         .iter()
         .map(|(_, values)| values[t.point].to_string())

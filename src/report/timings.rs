@@ -10,6 +10,7 @@
 
 use serde::Serialize;
 
+use super::files::{header, sweep_cell};
 use super::{ReportError, format_err};
 use crate::experiment::runner::RunResult;
 use crate::experiment::scenario::ScenarioSet;
@@ -117,15 +118,12 @@ pub fn json(timings: &Timings) -> Result<Vec<u8>, ReportError> {
 pub fn csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {
     let e = format_err(TIMINGS_CSV);
     let mut csv = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<&str> = set.sweep.iter().map(|(k, _)| k.as_str()).collect();
-    header.extend(["trial", "method", "status", "wall_s", "cpu_s"]);
+    let header = header(set, &["trial", "method", "status", "wall_s", "cpu_s"]);
     csv.write_record(&header).map_err(|x| e(&x))?;
     for t in &run.trials {
         for m in &t.methods {
             let Some(timing) = m.timing else { continue };
-            let mut row: Vec<String> = (set.sweep.iter())
-                .map(|(_, values)| values[t.point].to_string())
-                .collect();
+            let mut row = sweep_cell(set, t);
             row.push(t.trial.to_string());
             row.push(m.method.name().to_string());
             row.push(if m.result.is_ok() { "ok" } else { "failed" }.to_string());

@@ -769,11 +769,8 @@ fn check_timings(methods: &[MethodOutcome], unseen: bool) -> Result<(), String> 
             ));
         }
         for (what, value) in [("wall", Some(t.wall_s)), ("CPU", t.cpu_s)] {
-            if let Some(v) = value.filter(|v| !(0.0..=MAX_TIMING_S).contains(v)) {
-                return Err(format!(
-                    "method '{name}': a {what} time of {} s",
-                    crate::check::show(v)
-                ));
+            if let Some(v) = value.filter(|&v| !within(v, 0.0, MAX_TIMING_S)) {
+                return Err(format!("method '{name}': a {what} time of {} s", show(v)));
             }
         }
     }
