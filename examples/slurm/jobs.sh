@@ -44,31 +44,32 @@ submit_jobs() {
 # The folder of these scripts, for the sbatch files beside them.
 JOBS_HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 
-# Exports what the jobs read, and makes the logs' folder: Slurm opens the logs before the job
-# starts, and a missing folder fails the job with exit 0:53 and no log at all.
-prepare_jobs() {
-    JOB_NAME=$(basename "$SCENARIO" .toml)
+# sbatch_job SCRIPT PER_TASK LOG [SBATCH OPTION...]: submits SCRIPT (beside these scripts) with
+# PER_TASK CPUs, the submission's memory and time, its variables exported, in DIR, its log
+# LOGS/LOG; prints its id. Slurm opens the log before the job starts, and a missing folder fails
+# the job with exit 0:53 and no log at all, so the folder is made first.
+sbatch_job() {
+    local script=$1 per_task=$2 log=$3 id
+    shift 3
     export RIG SCENARIO N SHARDS RESULTS
     mkdir -p "$LOGS"
+    id=$(sbatch --parsable "$@" --chdir="$DIR" \
+        --cpus-per-task="$per_task" ${MEM:+--mem="$MEM"} --time="$TIME" \
+        --output="$LOGS/$log" --export=ALL "$JOBS_HERE/$script")
+    # --parsable prints "id" or "id;cluster": the id is the part before any ';'.
+    echo "${id%%;*}"
 }
 
 submit_array() {
-    prepare_jobs
-    # --parsable prints "id" or "id;cluster": the id is the part before any ';'.
-    ARRAY=$(sbatch --parsable --array="$1" --chdir="$DIR" \
-        --cpus-per-task="$CPUS" ${MEM:+--mem="$MEM"} --time="$TIME" \
-        --output="$LOGS/rig-shard-${JOB_NAME}-N${N}-%A_%a.log" --export=ALL \
-        "$JOBS_HERE/rig-shard.sbatch")
-    ARRAY=${ARRAY%%;*}
+    local name
+    name=$(basename "$SCENARIO" .toml)
+    ARRAY=$(sbatch_job rig-shard.sbatch "$CPUS" "rig-shard-$name-N$N-%A_%a.log" --array="$1")
 }
 
 submit_merge() {
-    prepare_jobs
-    MERGE=$(sbatch --parsable "$@" --chdir="$DIR" \
-        --cpus-per-task=1 ${MEM:+--mem="$MEM"} --time="$TIME" \
-        --output="$LOGS/rig-merge-${JOB_NAME}-N${N}-%j.log" --export=ALL \
-        "$JOBS_HERE/rig-merge.sbatch")
-    MERGE=${MERGE%%;*}
+    local name
+    name=$(basename "$SCENARIO" .toml)
+    MERGE=$(sbatch_job rig-merge.sbatch 1 "rig-merge-$name-N$N-%j.log" "$@")
 }
 
 write_env() {
