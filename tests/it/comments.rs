@@ -191,6 +191,54 @@ const CLAIMS: &[(&str, &str, &str, f64)] = &[
         "trials",
         10.0,
     ),
+    (
+        "examples/figaroh/contest_ideal.toml",
+        "10 trials",
+        "trials",
+        10.0,
+    ),
+    (
+        "examples/figaroh/contest_ideal.toml",
+        "the station 3 m away",
+        "tracker.distance_mm",
+        3000.0,
+    ),
+    (
+        "examples/figaroh/contest_ideal.toml",
+        "sweep ±15°",
+        "plan.joints.shoulder_pan.range_deg",
+        15.0,
+    ),
+    (
+        "examples/figaroh/contest_ideal.toml",
+        "sweep ±15°",
+        "plan.joints.wrist_2.range_deg",
+        15.0,
+    ),
+    (
+        "examples/figaroh/contest_derived.toml",
+        "10 trials",
+        "trials",
+        10.0,
+    ),
+    (
+        "examples/figaroh/contest_derived.toml",
+        "the station 3 m away",
+        "tracker.distance_mm",
+        3000.0,
+    ),
+    (
+        "examples/figaroh/contest_derived.toml",
+        "sweep ±15°",
+        "plan.joints.shoulder_pan.range_deg",
+        15.0,
+    ),
+    (
+        "examples/figaroh/contest_derived.toml",
+        "sweep ±15°",
+        "plan.joints.wrist_2.range_deg",
+        15.0,
+    ),
 ];
 
 /// The comment lines of a TOML text, joined (a claim may run over a line break).

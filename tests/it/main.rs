@@ -17,6 +17,7 @@ mod design;
 mod docs;
 mod expect;
 mod external;
+mod figaroh;
 mod fuzz;
 mod harden_cli;
 mod harden_data;
