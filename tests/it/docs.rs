@@ -1,8 +1,9 @@
 //! The documentation against the files it names.
 //!
-//! * Every relative link (`[text](target)`, outside code) in README.md, scenarios/ and docs/
-//!   resolves to a file or folder of the crate, and a `#anchor` to a heading of that file (its
-//!   GitHub slug: lower case, punctuation dropped, spaces as `-`, `-1`, `-2` for repeats).
+//! * Every relative link (`[text](target)`, outside code) in README.md, scenarios/, docs/ and
+//!   examples/ resolves to a file or folder of the crate, and a `#anchor` to a heading of that
+//!   file (its GitHub slug: lower case, punctuation dropped, spaces as `-`, `-1`, `-2` for
+//!   repeats).
 //! * Every code name docs/MATH.md and ARCHITECTURE.md cite resolves to src/. A code name is a
 //!   token inside a code span or a fenced block that is a path of two or more identifiers joined
 //!   by `::` (an optional `rig::` or `crate::` in front), or a `src/` path. A path starting in
@@ -261,6 +262,7 @@ fn documentation() -> Vec<String> {
     let mut files = vec!["README.md".to_string(), "ARCHITECTURE.md".to_string()];
     walk(&crate_path("docs"), "docs", &mut files);
     walk(&crate_path("scenarios"), "scenarios", &mut files);
+    walk(&crate_path("examples"), "examples", &mut files);
     files.sort();
     files
 }
