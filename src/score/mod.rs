@@ -504,8 +504,9 @@ pub fn true_link_stiffness(
 
 /// Every quantity of `compensation` (identified terms, or their bounds) with its true value in
 /// `params`, through `pair(name, quantity, motion, truth, term)`: per joint its stiffness
-/// (truth N·m/rad or N/m; the term is a compliance) and backlash (rad or m), per compensated
-/// link its stiffness about x, y and z (infinite where the truth has the link rigid).
+/// (truth N·m/rad or N/m, infinite where the truth has the joint rigid; the term is a
+/// compliance) and backlash (rad or m), per compensated link its stiffness about x, y and z
+/// (infinite where the truth has the link rigid).
 pub fn with_true_nongeometric<T, R>(
     compensation: &crate::identify::compensated::Compensation<T>,
     truth: &Robot,
@@ -522,7 +523,7 @@ pub fn with_true_nongeometric<T, R>(
             j.joint.clone(),
             "stiffness",
             j.motion,
-            p.stiffness,
+            p.true_stiffness(),
             &j.compliance,
         ));
         out.push(pair(

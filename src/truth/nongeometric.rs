@@ -33,12 +33,27 @@ pub struct JointPhysics {
 }
 
 impl JointPhysics {
+    /// The stiffness of [`JointPhysics::rigid`], N·m/rad or N/m: the largest a scenario
+    /// accepts, and what the rig counts as rigid.
+    pub const RIGID_STIFFNESS: f64 = 1e15;
+
     /// A joint that is stiff enough to be rigid for calibration purposes, without play.
     pub fn rigid() -> Self {
         JointPhysics {
-            stiffness: 1e15,
+            stiffness: Self::RIGID_STIFFNESS,
             backlash: 0.0,
             friction: 1e-3,
+        }
+    }
+
+    /// The stiffness to score an identified one against: infinite for a joint as stiff as
+    /// [`JointPhysics::rigid`], as a rigid link's is, so that a rigid truth is shown as rigid
+    /// rather than as 1e15 with a relative error of 100 %.
+    pub fn true_stiffness(&self) -> f64 {
+        if self.stiffness >= Self::RIGID_STIFFNESS {
+            f64::INFINITY
+        } else {
+            self.stiffness
         }
     }
 
@@ -343,7 +358,7 @@ impl Quantity {
     /// rotary; gravity has one range for both).
     pub fn bounds(self, motion: Motion) -> (f64, f64) {
         match self {
-            Quantity::Stiffness | Quantity::LinkStiffness => (1e-3, 1e15),
+            Quantity::Stiffness | Quantity::LinkStiffness => (1e-3, JointPhysics::RIGID_STIFFNESS),
             Quantity::Backlash if motion.is_rotary() => (0.0, 0.1),
             Quantity::Backlash => (0.0, 0.01),
             Quantity::Friction => (0.0, 1e6),

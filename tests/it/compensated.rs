@@ -326,6 +326,34 @@ fn the_scenario_report_lists_every_identified_stiffness_and_backlash_against_the
 }
 
 #[test]
+fn a_rigid_truth_is_scored_as_rigid_not_as_a_stiffness_missed_by_100_percent() {
+    // The ideal preset keeps every joint rigid (1e15 N·m/rad in the simulation): the
+    // compensated method's stiffnesses have no true value to be a relative error of; the
+    // backlash has one (0), without a relative error either.
+    let text = SHORT_COMPENSATED
+        .replace("ROBOT", "../urdf/iis_head.urdf")
+        .replace("preset = \"realistic\"", "preset = \"ideal\"");
+    let set = crate::common::scenario(&text, "scenarios/short.toml");
+    let (_, summary) = crate::common::run_and_summarise(&set, 2);
+    let compensated = &summary.points[0].methods[1];
+    assert_eq!(compensated.method, "compensated");
+    let stiffnesses: Vec<_> = (compensated.nongeometric.iter())
+        .filter(|q| q.quantity == "stiffness")
+        .collect();
+    assert_eq!(stiffnesses.len(), 6 + 2 * 3, "{stiffnesses:?}");
+    for q in stiffnesses {
+        assert_eq!((q.truth, q.mean_relative_error), (None, None), "{q:?}");
+    }
+    for q in compensated
+        .nongeometric
+        .iter()
+        .filter(|q| q.quantity == "backlash")
+    {
+        assert_eq!((q.truth, q.mean_relative_error), (Some(0.0), None), "{q:?}");
+    }
+}
+
+#[test]
 fn rig_design_predicts_what_a_plan_tells_of_each_stiffness_and_backlash() {
     let text = SHORT_COMPENSATED.replace("ROBOT", "../urdf/iis_head.urdf");
     let set = crate::common::scenario(&text, "scenarios/short.toml");
