@@ -14,9 +14,16 @@
 # the method) and gives back its calibrated robot in the measurement frame
 # (calibrated_measurement_frame.urdf; rig identify's calibrated.urdf is in the robot's base
 # frame); put your identifier in its place.
+#
+# With a scenario's [couplings], DATA's joint values are the controller's, and its first lines
+# state each coupling ("# coupling: elbow = elbow + shoulder_lift"); they are handed to rig
+# identify as --couple, which maps the values to the URDF's.
 set -eu
 data=$1
 urdf=$2
 out=$3
-"${RIG:-rig}" identify --urdf "$urdf" --data "$data" --out "$out/rig" --method "${METHOD:-point}" > /dev/null
+couple=$(sed -n 's/^# coupling: //p' "$data" | tr -d ' ' | sed 's/^/--couple=/')
+# $couple is split on purpose: one --couple=NAME=EXPR word per coupling, none without.
+# shellcheck disable=SC2086
+"${RIG:-rig}" identify --urdf "$urdf" --data "$data" --out "$out/rig" --method "${METHOD:-point}" $couple > /dev/null
 mv "$out/rig/calibrated_measurement_frame.urdf" "$out/calibrated.urdf"

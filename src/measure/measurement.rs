@@ -72,7 +72,7 @@ mod values;
 mod write;
 
 pub use read::ReadOptions;
-pub use write::{FileFormat, Layout};
+pub use write::{COUPLING_COMMENT, FileFormat, Layout};
 
 pub use values::{
     CovarianceError, JOINT_MARGIN, MAX_COVARIANCE_M2, MIN_COVARIANCE_M2, SampleValueError,

@@ -347,15 +347,13 @@ fn the_model_folder_is_whole_and_predict_refuses_what_it_cannot_predict() {
             .contains("<robot")
     );
     let text = std::fs::read_to_string(d.join("ex.csv")).unwrap();
-    let first = text.lines().next().unwrap().replace("smr3_", "tool0_");
-    std::fs::write(
-        d.join("tool.csv"),
-        text.replacen(text.lines().next().unwrap(), &first, 1),
-    )
-    .unwrap();
+    // Line 1 states the coupling, line 2 is the header.
+    let header = text.lines().nth(1).unwrap();
+    let first = header.replace("smr3_", "tool0_");
+    std::fs::write(d.join("tool.csv"), text.replacen(header, &first, 1)).unwrap();
     let (ok, _, stderr) = run_rig(d, &["predict", "--model", "cal", "--data", "tool.csv"]);
     assert!(
-        !ok && stderr.contains("tool.csv line 2: end 'tool0' is not one the model predicts"),
+        !ok && stderr.contains("tool.csv line 3: end 'tool0' is not one the model predicts"),
         "{stderr}"
     );
     // An edited model.json: its method against its compensation, another robot.
@@ -386,13 +384,13 @@ fn the_model_folder_is_whole_and_predict_refuses_what_it_cannot_predict() {
     // A value far past its limits in a column that names its unit: no unit hint, the value as
     // written.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let mut cells: Vec<&str> = lines[1].split(',').collect();
+    let mut cells: Vec<&str> = lines[2].split(',').collect();
     cells[4] = "9000";
-    lines[1] = cells.join(",");
+    lines[2] = cells.join(",");
     std::fs::write(d.join("far.csv"), lines.join("\n") + "\n").unwrap();
     let (ok, _, stderr) = run_rig(d, &["predict", "--model", "cal", "--data", "far.csv"]);
     assert!(
-        !ok && stderr.contains("far.csv line 2: joint 'elbow'")
+        !ok && stderr.contains("far.csv line 3: joint 'elbow'")
             && stderr.contains("the column 'elbow_deg' holds 9000")
             && !stderr.contains("would fit"),
         "{stderr}"

@@ -296,9 +296,24 @@ fn a_rust_identifier_runs_through_the_scenario_like_a_built_in_one() {
 
 #[test]
 fn the_example_external_identifier_runs_from_its_scenario_file() {
-    // examples/external.toml with its script beside it, at 2 trials; the script is told where
-    // the rig binary is through `RIG`, set for the command alone.
-    let text = std::fs::read_to_string(common::crate_path("examples/external.toml")).unwrap();
+    example_external_scores_as_the_point_method("");
+}
+
+#[test]
+fn the_example_external_identifier_reads_a_scenarios_couplings_from_its_data() {
+    // {data} holds the controller's tilt values and states the coupling on its first line; the
+    // script hands it to rig identify, which scores as the point method (the values round-trip
+    // through the coupling and their 17 digits). Without it, rig identify refuses the pan
+    // sweep, whose file moves the tilt.
+    example_external_scores_as_the_point_method("\n[couplings]\ntilt = \"tilt + 0.5*pan\"\n");
+}
+
+/// examples/external.toml with `extra` appended, at 2 trials, its script beside it; the
+/// script is told where the rig binary is through `RIG`, set for the command alone. Its
+/// held-out error is the point method's in every trial.
+fn example_external_scores_as_the_point_method(extra: &str) {
+    let text =
+        std::fs::read_to_string(common::crate_path("examples/external.toml")).unwrap() + extra;
     let command = format!(
         "command = [\"env\", \"RIG={}\", \"sh\",",
         env!("CARGO_BIN_EXE_rig")

@@ -114,14 +114,21 @@ fn a_wide_export_in_mm_and_degrees_with_a_coupled_elbow_reads_back_exactly() {
     let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
     let text = export(&problem, &couplings);
     let text = String::from_utf8(text).unwrap();
-    let header = text.lines().next().unwrap();
+    // The coupling first, as --couple reads it back, so a reader knows the values are the
+    // controller's.
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("# coupling: elbow = elbow + shoulder_lift")
+    );
+    let header = lines.next().unwrap();
     assert!(header.starts_with("group,sample,shoulder_pan_deg,shoulder_lift_deg,elbow_deg"));
     assert!(
         header.contains("smr1_x_mm,smr1_y_mm,smr1_z_mm,smr2_x_mm"),
         "{header}"
     );
     // One row per configuration.
-    assert_eq!(text.lines().count(), problem.data.samples.len() + 1);
+    assert_eq!(text.lines().count(), problem.data.samples.len() + 2);
     let options = ReadOptions {
         couplings,
         ..ReadOptions::default()
@@ -376,7 +383,9 @@ fn a_tracker_export_is_identified_with_rig_identifys_options_and_each_mistake_na
     );
     let header = std::fs::read_to_string(d.join("export.csv")).unwrap();
     assert!(
-        header.starts_with("group,sample,shoulder_pan_deg,"),
+        header.starts_with(
+            "# coupling: elbow = elbow + shoulder_lift\ngroup,sample,shoulder_pan_deg,"
+        ),
         "{header}"
     );
     let mut identify = vec![

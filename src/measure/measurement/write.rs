@@ -3,8 +3,8 @@
 //! point (sample) has them, the gravity columns when the set states it, and the payload columns
 //! when a sample carries one; or, in a
 //! [`FileFormat`] of the user's, the wide layout (one row per sample, positions only), points in
-//! mm and joints in degrees (mm), the joint values the controller's through the couplings. A
-//! value that is not finite is refused rather than written.
+//! mm and joints in degrees (mm), the joint values the controller's through the couplings (each
+//! stated in a comment line first). A value that is not finite is refused rather than written.
 
 use std::io::Write;
 
@@ -14,6 +14,9 @@ use super::{
 };
 use crate::model::coupling::Couplings;
 use crate::model::robot::{LinkIndex, Motion, Robot};
+
+/// The start of the comment line that states one of a written file's couplings.
+pub const COUPLING_COMMENT: &str = "# coupling:";
 
 /// How the points of a file are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -57,10 +60,12 @@ impl MeasurementSet {
         self.write_csv_as(writer, robot, &FileFormat::default())
     }
 
-    /// Writes the set in `format`.
+    /// Writes the set in `format`. Through couplings, the file starts with one comment line per
+    /// coupling, `# coupling: joint_3 = joint_3 + joint_2` (what `--couple` reads back), so
+    /// that whoever reads the file knows its joint values are the controller's.
     pub fn write_csv_as(
         &self,
-        writer: impl Write,
+        mut writer: impl Write,
         robot: &Robot,
         format: &FileFormat,
     ) -> Result<(), DataError> {
@@ -71,6 +76,10 @@ impl MeasurementSet {
             return Err(DataError::Write(
                 "the stated gravity is not finite".to_string(),
             ));
+        }
+        for text in format.couplings.texts() {
+            writeln!(writer, "{COUPLING_COMMENT} {text}")
+                .map_err(|e| DataError::Write(e.to_string()))?;
         }
         if format.layout == Layout::Wide {
             return self.write_wide(writer, robot, format);
