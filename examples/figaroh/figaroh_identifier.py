@@ -34,6 +34,7 @@ import csv
 import logging
 import math
 import os
+import re
 import sys
 import types
 import warnings
@@ -49,6 +50,9 @@ IGNORED_PREFIXES = ("cov_", "gravity_", "approach_", "payload_")
 IGNORED_COLUMNS = {"qw", "qx", "qy", "qz"}
 ROOT_LINK = "measurement_frame"
 ROOT_JOINT = "measurement_frame_mount"
+# A coupling the rig states on DATA's first lines when its joint values are the controller's.
+COUPLING_PREFIX = "# coupling:"
+NUMBER = r"\d+(?:\.\d*)?(?:[eE][+-]?\d+)?"
 
 
 class Refusal(Exception):
@@ -67,8 +71,14 @@ class Urdf:
         except (OSError, ET.ParseError) as e:
             raise Refusal(f"{path}: cannot read the URDF: {e}")
         robot = self.tree.getroot()
+        if robot.tag != "robot":
+            raise Refusal(f"{path}: not a URDF (its root element is <{robot.tag}>, not <robot>)")
         self.links = [link.get("name") for link in robot.findall("link")]
         self.joints = {j.get("name"): j for j in robot.findall("joint")}
+        for name, joint in self.joints.items():
+            for end in ("parent", "child"):
+                if joint.find(end) is None or joint.find(end).get("link") is None:
+                    raise Refusal(f"{path}: joint {name!r} has no <{end} link=...>")
         children = {j.find("child").get("link") for j in self.joints.values()}
         roots = [link for link in self.links if link not in children]
         if len(roots) != 1:
@@ -82,6 +92,13 @@ class Urdf:
         odd = [n for n, t in self.movable.items() if t not in MOVABLE]
         if odd:
             raise Refusal(f"{path}: FIGAROH's calibration takes one-DOF joints; {odd} are not")
+        # FIGAROH finds a joint's parameters by substring (`j_name in key`): 'joint1' would
+        # take 'joint10''s, which FIGAROH refuses with "Not all parameters are updated"
+        nested = [(a, b) for a in self.movable for b in self.movable if a != b and a in b]
+        if nested:
+            a, b = nested[0]
+            raise Refusal(f"{path}: joint {a!r} is part of the name {b!r}: FIGAROH matches "
+                          "parameters to joints by substring, so it cannot tell them apart")
 
     def check_end(self, end):
         """Refuse an end link whose origin cannot take the tool point: it needs a fixed joint."""
@@ -97,6 +114,9 @@ class Urdf:
 
 def column_roles(header, urdf, path):
     """Map each used column to (kind, name, scale): kind "meta", "joint" or "point"."""
+    if "end" not in header and any(re.fullmatch(r".+_[xyz](_mm|_m)?", c) for c in header):
+        raise Refusal(f"{path}: the wide layout (END_x, END_y, END_z columns) is not read: give "
+                      "one row per point, with an end column (rig synth --layout long)")
     roles, seen = {}, {}
     for col in header:
         name, _, unit = col.rpartition("_")
@@ -126,18 +146,65 @@ def column_roles(header, urdf, path):
     required = ("group", "sample", "end", "x", "y", "z", *urdf.movable)
     missing = [c for c in required if c not in seen]
     if missing:
-        wide = " (the wide layout is not read: give one row per point)" if "end" in missing else ""
-        raise Refusal(f"{path}: missing columns {missing}{wide}")
+        raise Refusal(f"{path}: missing columns {missing}")
     return roles
 
 
+def parse_coupling(text, movable, where):
+    """One coupling as the rig writes it, `NAME = EXPR`: (NAME, {joint: coefficient}).
+
+    EXPR is `[+|-][COEF*]JOINT` terms (or `JOINT*COEF`), as docs/guide/measurement-file.md's
+    couplings; joints are matched by name, the longest first.
+    """
+    name, _, expr = (part.strip() for part in text.partition("="))
+    s, terms, i = expr.replace(" ", ""), {}, 0
+    names = sorted(movable, key=len, reverse=True)
+    while i < len(s):
+        sign = 1.0
+        if s[i] in "+-":
+            sign, i = (-1.0 if s[i] == "-" else 1.0), i + 1
+        elif i > 0:
+            raise Refusal(f"{where}: coupling {text!r}: expected + or - at {s[i:]!r}")
+        coefficient = re.compile(NUMBER + r"\*").match(s, i)
+        if coefficient:
+            sign, i = sign * float(coefficient.group()[:-1]), coefficient.end()
+        joint = next((n for n in names if s.startswith(n, i)), None)
+        if joint is None or joint in terms:
+            raise Refusal(f"{where}: coupling {text!r}: {s[i:]!r} does not start with a movable "
+                          "joint named once")
+        i += len(joint)
+        factor = re.compile(r"\*(" + NUMBER + ")").match(s, i)
+        if factor:
+            sign, i = sign * float(factor.group(1)), factor.end()
+        terms[joint] = sign
+    if name not in movable or not terms:
+        raise Refusal(f"{where}: coupling {text!r}: not NAME = EXPR of the URDF's movable joints")
+    return name, terms
+
+
+def apply_couplings(joints, couplings):
+    """The URDF's joint values from the file's (the controller's), through the couplings."""
+    urdf = dict(joints)
+    for name, terms in couplings:
+        urdf[name] = [sum(c * joints[j][i] for j, c in terms.items())
+                      for i in range(len(joints[name]))]
+    return urdf
+
+
 def read_measurements(path, urdf):
-    """The calibration rows of DATA: (end link, {joint: values}, points), in SI units."""
+    """The calibration rows of DATA: (end link, {joint: values}, points), in SI units, the
+    joint values the URDF's (through the couplings DATA states, when it states any)."""
     try:
-        with open(path, newline="") as f:
-            lines = [(i, line) for i, line in enumerate(f, 1) if not line.startswith("#")]
+        # utf-8-sig drops a byte-order mark; a byte that is not UTF-8 (in a comment, say) is
+        # kept as U+FFFD, and refused where a number should be
+        with open(path, newline="", encoding="utf-8-sig", errors="replace") as f:
+            numbered = list(enumerate(f, 1))
     except OSError as e:
         raise Refusal(f"{path}: cannot read: {e}")
+    couplings = [parse_coupling(line[len(COUPLING_PREFIX):].strip(), urdf.movable,
+                                f"{path}:{i}")
+                 for i, line in numbered if line.startswith(COUPLING_PREFIX)]
+    lines = [(i, line) for i, line in numbered if not line.startswith("#")]
     rows = list(zip((i for i, _ in lines), csv.reader(line for _, line in lines)))
     if not rows:
         raise Refusal(f"{path}: no header line")
@@ -169,13 +236,15 @@ def read_measurements(path, urdf):
             else:
                 point[name] = value
         points.append([point["x"], point["y"], point["z"]])
+    if not points:
+        raise Refusal(f"{path} has no calibration rows")
     if len(ends) != 1:
         raise Refusal(f"FIGAROH's geometric calibration takes one measured end; {path} has "
                       f"{len(ends)} ({', '.join(sorted(ends))})")
     end = ends.pop()
     if end not in urdf.links:
         raise Refusal(f"{path}: end {end!r} is not a link of the URDF")
-    return end, joints, points
+    return end, apply_couplings(joints, couplings), points
 
 
 # ── FIGAROH's inputs ──────────────────────────────────────────────
@@ -371,7 +440,10 @@ def run(data_path, urdf_path, out):
     end, joints, points = read_measurements(data_path, urdf)
     urdf.check_end(end)
     work = os.path.join(os.path.abspath(out), "figaroh")
-    os.makedirs(work, exist_ok=True)
+    try:
+        os.makedirs(work, exist_ok=True)
+    except OSError as e:
+        raise Refusal(f"{out}: cannot make the folder for FIGAROH's inputs: {e}")
     figaroh = import_figaroh(work)
     files = {k: os.path.join(work, k) for k in ("robot.urdf", "data.csv", "config.yaml")}
     write_figaroh_urdf(urdf, files["robot.urdf"])
