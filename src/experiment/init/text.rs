@@ -136,7 +136,7 @@ fn header(t: &mut String, s: &Setup, inv: &Invocation) {
     let _ = writeln!(t, "seed = 1");
     comment(
         t,
-        "Monte-Carlo trials, each a perturbed true robot measured anew (--trials).",
+        "Monte-Carlo trials, each a perturbed true robot measured anew (rig init --trials sets it).",
     );
     let _ = writeln!(t, "trials = {}", inv.trials);
     methods(t, s);
