@@ -151,23 +151,7 @@ impl Identifier for ExternalCommand {
             // kept with nothing.
             KEPT.with(|k| *k.borrow_mut() = Some(CommandOutput::default()));
         }
-        // A stop kills the command and removes this folder (crate::stop).
-        let dir = crate::stop::temp_folder("rig-external-").map_err(|e| {
-            // The error names the folder's random name: only its cause is given, so that every
-            // trial fails with the same words.
-            // tempfile's error reads "{cause} at path {folder}".
-            let text = e.to_string();
-            let cause = text
-                .split(" at path ")
-                .next()
-                .unwrap_or_default()
-                .to_string();
-            IdentifierError::Failed(format!(
-                "command '{}': cannot make its directory in {} (TMPDIR): {cause}",
-                self.name,
-                std::env::temp_dir().display()
-            ))
-        })?;
+        let dir = self.make_folder()?;
         let (data_path, urdf_path, out) = (
             dir.path().join("data.csv"),
             dir.path().join("nominal.urdf"),
@@ -175,19 +159,7 @@ impl Identifier for ExternalCommand {
         );
         // The reason names the files by their placeholders, not by the directory of the
         // moment, so that the same trial fails with the same words (reports are reproducible).
-        // The folder's path as given and as the command sees it (TMPDIR may be a symbolic link).
-        let mut places: Vec<(String, &str)> = Vec::new();
-        let real = std::fs::canonicalize(dir.path()).ok();
-        for base in std::iter::once(dir.path()).chain(real.as_deref()) {
-            for (name, placeholder) in [
-                ("data.csv", "{data}"),
-                ("nominal.urdf", "{urdf}"),
-                ("out", "{out}"),
-            ] {
-                places.push((base.join(name).to_string_lossy().into_owned(), placeholder));
-            }
-            places.push((base.to_string_lossy().into_owned(), "{dir}"));
-        }
+        let places = placeholders(dir.path());
         let fail = |what: String| {
             let mut what = what;
             for (path, placeholder) in &places {
@@ -225,6 +197,27 @@ impl Identifier for ExternalCommand {
 }
 
 impl ExternalCommand {
+    /// The trial's folder of the command, or why it cannot be made.
+    fn make_folder(&self) -> Result<crate::stop::TempFolder, IdentifierError> {
+        // A stop kills the command and removes this folder (crate::stop).
+        crate::stop::temp_folder("rig-external-").map_err(|e| {
+            // The error names the folder's random name: only its cause is given, so that every
+            // trial fails with the same words.
+            // tempfile's error reads "{cause} at path {folder}".
+            let text = e.to_string();
+            let cause = text
+                .split(" at path ")
+                .next()
+                .unwrap_or_default()
+                .to_string();
+            IdentifierError::Failed(format!(
+                "command '{}': cannot make its directory in {} (TMPDIR): {cause}",
+                self.name,
+                std::env::temp_dir().display()
+            ))
+        })
+    }
+
     /// Writes the command's inputs: the data file at `data_path`, the nominal URDF at
     /// `urdf_path`, and the empty folder `out`.
     fn write_inputs(
@@ -249,6 +242,24 @@ impl ExternalCommand {
             .and_then(|()| std::fs::create_dir(out))
             .map_err(|e| format!("cannot write its files: {e}"))
     }
+}
+
+/// Each path of the command's folder `dir` a reason may name, as given and as the command sees
+/// it (TMPDIR may be a symbolic link), with the placeholder that replaces it.
+fn placeholders(dir: &Path) -> Vec<(String, &'static str)> {
+    let mut places = Vec::new();
+    let real = std::fs::canonicalize(dir).ok();
+    for base in std::iter::once(dir).chain(real.as_deref()) {
+        for (name, placeholder) in [
+            ("data.csv", "{data}"),
+            ("nominal.urdf", "{urdf}"),
+            ("out", "{out}"),
+        ] {
+            places.push((base.join(name).to_string_lossy().into_owned(), placeholder));
+        }
+        places.push((base.to_string_lossy().into_owned(), "{dir}"));
+    }
+    places
 }
 
 /// The model of the calibrated robot the command wrote in `out` (run in `dir`), held to the

@@ -13,7 +13,7 @@ use super::accuracy::{self, ACCURACY_CSV, ACCURACY_SVG};
 use super::output::ReportDir;
 use super::plots::{SWEEP_PLOTS, sweep_plot};
 use super::summary::{Summary, check_successes};
-use super::{ReportError, format_err};
+use super::{ReportError, format_err, header, sweep_cell};
 use crate::experiment::runner::{MethodOutcome, RunResult, TrialOutcome};
 use crate::experiment::scenario::ScenarioSet;
 
@@ -179,23 +179,6 @@ fn finite_cell(file: &str, what: &str, v: f64) -> Result<String, ReportError> {
 }
 
 const TRIALS_CSV: &str = "trials.csv";
-
-/// A per-trial CSV file's header: the swept key first, with a sweep, then `columns`.
-pub(super) fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
-    set.sweep
-        .iter()
-        .map(|(k, _)| k.clone())
-        .chain(columns.iter().map(|c| c.to_string()))
-        .collect()
-}
-
-/// The start of trial `t`'s row in a per-trial CSV file: its sweep value, with a sweep.
-pub(super) fn sweep_cell(set: &ScenarioSet, t: &TrialOutcome) -> Vec<String> {
-    set.sweep
-        .iter()
-        .map(|(_, values)| values[t.point].to_string())
-        .collect()
-}
 
 /// `trials.csv`: one row per trial and method.
 fn trials_csv(set: &ScenarioSet, run: &RunResult) -> Result<Vec<u8>, ReportError> {

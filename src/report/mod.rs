@@ -58,6 +58,9 @@ pub use summary::{
 };
 pub use tables::tables;
 
+use crate::experiment::runner::TrialOutcome;
+use crate::experiment::scenario::ScenarioSet;
+
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -80,4 +83,21 @@ fn format_err(file: &str) -> impl Fn(&dyn std::fmt::Display) -> ReportError + '_
 /// A value to 4 decimals, or `-` when there is none.
 fn opt_4(v: Option<f64>) -> String {
     v.map_or("-".to_string(), |v| format!("{v:.4}"))
+}
+
+/// A per-trial CSV file's header: the swept key first, with a sweep, then `columns`.
+fn header(set: &ScenarioSet, columns: &[&str]) -> Vec<String> {
+    set.sweep
+        .iter()
+        .map(|(k, _)| k.clone())
+        .chain(columns.iter().map(|c| c.to_string()))
+        .collect()
+}
+
+/// The start of trial `t`'s row in a per-trial CSV file: its sweep value, with a sweep.
+fn sweep_cell(set: &ScenarioSet, t: &TrialOutcome) -> Vec<String> {
+    set.sweep
+        .iter()
+        .map(|(_, values)| values[t.point].to_string())
+        .collect()
 }

@@ -10,8 +10,7 @@
 
 use serde::Serialize;
 
-use super::files::{header, sweep_cell};
-use super::{ReportError, format_err};
+use super::{ReportError, format_err, header, sweep_cell};
 use crate::experiment::runner::RunResult;
 use crate::experiment::scenario::ScenarioSet;
 
