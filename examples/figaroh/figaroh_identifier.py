@@ -160,14 +160,14 @@ def parse_coupling(text, movable, where):
     s, terms, i = expr.replace(" ", ""), {}, 0
     names = sorted(movable, key=len, reverse=True)
     while i < len(s):
-        sign = 1.0
+        coef = 1.0
         if s[i] in "+-":
-            sign, i = (-1.0 if s[i] == "-" else 1.0), i + 1
+            coef, i = (-1.0 if s[i] == "-" else 1.0), i + 1
         elif i > 0:
             raise Refusal(f"{where}: coupling {text!r}: expected + or - at {s[i:]!r}")
         coefficient = re.compile(NUMBER + r"\*").match(s, i)
         if coefficient:
-            sign, i = sign * float(coefficient.group()[:-1]), coefficient.end()
+            coef, i = coef * float(coefficient.group()[:-1]), coefficient.end()
         joint = next((n for n in names if s.startswith(n, i)), None)
         if joint is None or joint in terms:
             raise Refusal(f"{where}: coupling {text!r}: {s[i:]!r} does not start with a movable "
@@ -175,8 +175,8 @@ def parse_coupling(text, movable, where):
         i += len(joint)
         factor = re.compile(r"\*(" + NUMBER + ")").match(s, i)
         if factor:
-            sign, i = sign * float(factor.group(1)), factor.end()
-        terms[joint] = sign
+            coef, i = coef * float(factor.group(1)), factor.end()
+        terms[joint] = coef
     if name not in movable or not terms:
         raise Refusal(f"{where}: coupling {text!r}: not NAME = EXPR of the URDF's movable joints")
     return name, terms
