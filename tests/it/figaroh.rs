@@ -2,7 +2,7 @@
 //! toolbox in the loop, when a Python that imports `figaroh` is found (`FIGAROH_PYTHON`, or
 //! `python3` on the PATH); otherwise the test says on stderr that it skipped its run, and why
 //! (`.ci/run` prints which happened). `FIGAROH_PYTHON` set to a Python without the toolbox is a
-//! failure, not a skip.
+//! failure, not a skip. The contest files themselves are checked everywhere.
 
 use std::process::Command;
 
@@ -92,4 +92,23 @@ fn the_figaroh_example_reads_the_controllers_joint_values_through_the_couplings(
     };
     // As above, one trial (measured: 0.0509 and 0.0526 mm, as without the coupling).
     assert!((f - r).abs() <= 0.10 * r, "figaroh {f} mm, refined {r} mm");
+}
+
+#[test]
+fn the_contest_scenarios_are_valid_and_run_the_wrapper_beside_them() {
+    // Checked where FIGAROH is not installed too, so that CI catches a broken contest file.
+    for physics in ["ideal", "derived"] {
+        let file = format!("examples/figaroh/contest_{physics}.toml");
+        let text = std::fs::read_to_string(common::crate_path(&file)).unwrap();
+        let set = common::scenario(&text, &file);
+        assert_eq!(set.name, format!("figaroh_{physics}"));
+        let methods: Vec<&str> = (set.points[0].methods.iter()).map(|m| m.name()).collect();
+        assert_eq!(methods, ["point", "refined", "compensated", "figaroh"]);
+        assert_eq!(
+            set.identifier_files(),
+            [common::crate_path("examples/figaroh/figaroh.sh")],
+            "{file}"
+        );
+        assert_eq!(set.points[0].trials, 10, "{file}");
+    }
 }
