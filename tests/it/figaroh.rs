@@ -1,5 +1,5 @@
-//! The FIGAROH example (`examples/figaroh/`): its contest scenario run at 2 trials with the
-//! toolbox in the loop, when a Python that imports `figaroh` is found (`FIGAROH_PYTHON`, or
+//! The FIGAROH example (`examples/figaroh/`): its contest scenario run with the toolbox in the
+//! loop (2 trials, and 1 with a coupling), when a Python that imports `figaroh` is found (`FIGAROH_PYTHON`, or
 //! `python3` on the PATH); otherwise the test says on stderr that it skipped its run, and why
 //! (`.ci/run` prints which happened). `FIGAROH_PYTHON` set to a Python without the toolbox is a
 //! failure, not a skip. The contest files themselves are checked everywhere.
