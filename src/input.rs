@@ -435,7 +435,8 @@ pub fn csv_records(path: &Path, kind: Kind) -> Result<(CsvRecords, SkippedLines)
 /// What the CSV readers read a file through, so that their line numbers are the file's: a CR
 /// before an LF is dropped (the `csv` crate counts a CRLF record's line one short, csv#395),
 /// and the lines csv skips (empty, or a `#` comment) are noted, because csv numbers the record
-/// after them by the first of them ([`SkippedLines::line`] corrects it). Nothing else changes.
+/// after them by the first of them ([`SkippedLines::line`] corrects it). The comment lines before
+/// the first other line are kept ([`LeadingComments`]). Nothing else changes.
 #[derive(Debug)]
 pub struct CsvLines<R> {
     inner: R,
@@ -445,6 +446,11 @@ pub struct CsvLines<R> {
     line: u64,
     line_started: bool,
     skipped: SkippedLines,
+    leading: LeadingComments,
+    /// The comment line being read while every line before it was a comment: its bytes.
+    comment: Option<Vec<u8>>,
+    /// A line that is not a comment was read: later comments are not leading.
+    past_leading: bool,
     /// Bytes read from `inner`, transformed; those from `given` on not yet given out.
     out: Vec<u8>,
     given: usize,
@@ -468,6 +474,25 @@ impl SkippedLines {
     }
 }
 
+/// The comment lines at the start of a file, before its first other line (the header): each
+/// line's number and text (from its `#`, lossy UTF-8, the line end dropped), at most
+/// [`LeadingComments::MAX`] of them; shared with the [`CsvLines`] that reads them.
+#[derive(Debug, Clone, Default)]
+pub struct LeadingComments(std::rc::Rc<std::cell::RefCell<Vec<(u64, String)>>>);
+
+/// The bytes of a leading comment line kept; the rest of a longer line is dropped.
+const MAX_KEPT_COMMENT: usize = 4096;
+
+impl LeadingComments {
+    /// The most leading comment lines kept; later ones are skipped unread.
+    pub const MAX: usize = 1000;
+
+    /// The lines kept so far (all of them once the header is read).
+    pub fn lines(&self) -> Vec<(u64, String)> {
+        self.0.borrow().clone()
+    }
+}
+
 impl<R: Read> CsvLines<R> {
     pub fn new(inner: R) -> CsvLines<R> {
         CsvLines {
@@ -476,6 +501,9 @@ impl<R: Read> CsvLines<R> {
             line: 1,
             line_started: false,
             skipped: SkippedLines::default(),
+            leading: LeadingComments::default(),
+            comment: None,
+            past_leading: false,
             out: Vec::new(),
             given: 0,
             done: false,
@@ -487,6 +515,11 @@ impl<R: Read> CsvLines<R> {
         self.skipped.clone()
     }
 
+    /// The handle on the file's leading comment lines.
+    pub fn leading_comments(&self) -> LeadingComments {
+        self.leading.clone()
+    }
+
     /// One byte of the file, given out (`b`) after its line's start is judged.
     fn give(&mut self, b: u8) {
         if !self.line_started {
@@ -494,11 +527,23 @@ impl<R: Read> CsvLines<R> {
             if b == b'\n' || b == b'#' {
                 self.skipped.0.borrow_mut().push(self.line);
             }
+            let keep = self.leading.0.borrow().len() < LeadingComments::MAX;
+            match b {
+                b'#' if !self.past_leading && keep => self.comment = Some(Vec::new()),
+                b'#' | b'\n' => {}
+                _ => self.past_leading = true,
+            }
         }
         self.out.push(b);
         if b == b'\n' {
+            if let Some(text) = self.comment.take() {
+                let text = String::from_utf8_lossy(&text).into_owned();
+                self.leading.0.borrow_mut().push((self.line, text));
+            }
             self.line += 1;
             self.line_started = false;
+        } else if let Some(text) = self.comment.as_mut().filter(|t| t.len() < MAX_KEPT_COMMENT) {
+            text.push(b);
         }
     }
 

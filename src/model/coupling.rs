@@ -142,6 +142,24 @@ impl Couplings {
         self.couplings.is_empty()
     }
 
+    /// Whether `other` maps a file's joint values to the URDF's as these do (whatever the order
+    /// or spelling of their terms), to 1e-12.
+    pub fn same_map(&self, other: &Couplings) -> bool {
+        match (self.is_empty(), other.is_empty()) {
+            (true, true) => true,
+            (false, false) => {
+                let (a, b) = (&self.urdf_from_file, &other.urdf_from_file);
+                a.shape() == b.shape() && (a - b).amax() <= 1e-12
+            }
+            _ => false,
+        }
+    }
+
+    /// Every coupling as `--couple` takes it, without spaces (`joint_3=joint_3+joint_2`).
+    pub fn flag_texts(&self) -> Vec<String> {
+        self.texts().iter().map(|t| t.replace(' ', "")).collect()
+    }
+
     /// The URDF's joint values of the file's `file_q` (configuration order).
     pub fn urdf_from_file(&self, file_q: &[f64]) -> Vec<f64> {
         self.apply(&self.urdf_from_file, file_q)

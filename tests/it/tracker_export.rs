@@ -283,7 +283,14 @@ fn controller_sweeps_of_a_coupled_arm_with_reflectors_given_without_offsets_iden
 
 /// The point and the refined method's refusals of the export `text` read without couplings.
 fn uncoupled_refusals(problem: &SynthProblem, text: &[u8]) -> [String; 2] {
-    let data = MeasurementSet::from_reader(text, "export.csv", &problem.nominal).unwrap();
+    // A tracker's own export, without the line stating the coupling the rig writes.
+    let text = String::from_utf8_lossy(text);
+    let text: String = (text.lines())
+        .filter(|l| !l.starts_with("# coupling:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let data =
+        MeasurementSet::from_reader(text.as_bytes(), "export.csv", &problem.nominal).unwrap();
     [
         rig::identify::point_method(&problem.nominal, &data)
             .unwrap_err()
@@ -292,6 +299,38 @@ fn uncoupled_refusals(problem: &SynthProblem, text: &[u8]) -> [String; 2] {
             .unwrap_err()
             .to_string(),
     ]
+}
+
+#[test]
+fn a_file_stating_its_couplings_is_read_with_them_or_refused_naming_them() {
+    let problem = arm_with_reflectors(3, false);
+    let couplings = Couplings::parse(&[ELBOW_COUPLING], &problem.nominal).unwrap();
+    let text = export(&problem, &couplings);
+    let read = |given: &[&str]| {
+        let options = ReadOptions {
+            couplings: Couplings::parse(given, &problem.nominal).unwrap(),
+            ..ReadOptions::default()
+        };
+        MeasurementSet::from_reader_with(&text[..], "export.csv", &problem.nominal, &options)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    // The same map, however spelt, reads.
+    assert_eq!(read(&[ELBOW_COUPLING]), Ok(()));
+    assert_eq!(read(&["elbow = shoulder_lift + elbow"]), Ok(()));
+    // None, or another, is refused naming line 1 and the flag that reads the file.
+    let none = read(&[]).unwrap_err();
+    assert!(
+        none.contains("export.csv line 1")
+            && none.contains("its joint values are the controller's")
+            && none.contains("--couple 'elbow=elbow+shoulder_lift'"),
+        "{none}"
+    );
+    let other = read(&["elbow=elbow-shoulder_lift"]).unwrap_err();
+    assert!(
+        other.contains("but they were given as elbow = elbow - shoulder_lift"),
+        "{other}"
+    );
 }
 
 #[test]

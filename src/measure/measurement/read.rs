@@ -90,23 +90,13 @@ impl MeasurementSet {
             .min(check::MAX_CSV_ROWS);
         let lines = crate::input::CsvLines::new(Bounded::new(reader, Kind::Measurements));
         let skipped = lines.skipped();
+        let leading = lines.leading_comments();
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(lines);
-        let headers = csv
-            .headers()
-            .map_err(|e| {
-                overrun(source_name, &e).unwrap_or_else(|| DataError::Header {
-                    source_name: source_name.to_string(),
-                    message: e.to_string(),
-                })
-            })?
-            .clone();
-        let columns = Columns::of(&headers, robot).map_err(|message| DataError::Header {
-            source_name: source_name.to_string(),
-            message,
-        })?;
+        let columns = read_header(&mut csv, source_name, robot)?;
+        check_stated_couplings(&leading.lines(), source_name, robot, &options.couplings)?;
         let rows = RowReader {
             robot,
             columns: &columns,
@@ -599,4 +589,64 @@ impl SampleIndex {
         }
         Ok(())
     }
+}
+
+/// The columns of the file's header line, or the refusal naming the file.
+fn read_header<R: Read>(
+    csv: &mut csv::Reader<R>,
+    source_name: &str,
+    robot: &Robot,
+) -> Result<Columns, DataError> {
+    let headers = csv.headers().map_err(|e| {
+        overrun(source_name, &e).unwrap_or_else(|| DataError::Header {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })
+    })?;
+    Columns::of(headers, robot).map_err(|message| DataError::Header {
+        source_name: source_name.to_string(),
+        message,
+    })
+}
+
+/// Refuses a file whose leading `# coupling:` lines (as the rig writes them through couplings,
+/// [`super::COUPLING_COMMENT`]) state other couplings than those it is read with: its joint
+/// values would be read as the URDF's, or through the wrong map. Names the first such line.
+fn check_stated_couplings(
+    leading: &[(u64, String)],
+    source_name: &str,
+    robot: &Robot,
+    read_with: &Couplings,
+) -> Result<(), DataError> {
+    let stated: Vec<(u64, &str)> = (leading.iter())
+        .filter_map(|(line, text)| {
+            Some((*line, text.strip_prefix(super::COUPLING_COMMENT)?.trim()))
+        })
+        .collect();
+    let Some(&(line, _)) = stated.first() else {
+        return Ok(());
+    };
+    let err = |message: String| DataError::Row {
+        source_name: source_name.to_string(),
+        line,
+        message,
+    };
+    let texts: Vec<&str> = stated.iter().map(|(_, t)| *t).collect();
+    let stated = Couplings::parse(&texts, robot)
+        .map_err(|e| err(format!("states a coupling the robot cannot have: {e}")))?;
+    if stated.same_map(read_with) {
+        return Ok(());
+    }
+    let flags = (stated.flag_texts().iter())
+        .map(|t| format!("--couple '{t}'"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    Err(err(match read_with.is_empty() {
+        true => format!(
+            "the file states the couplings {stated}: its joint values are the controller's; give rig identify the coupling, {flags}"
+        ),
+        false => format!(
+            "the file states the couplings {stated}, but they were given as {read_with}: {flags}"
+        ),
+    }))
 }
