@@ -25,7 +25,8 @@ pub fn write(
     summary: &Summary,
     out_dir: &Path,
 ) -> Result<(), ReportError> {
-    build(set, run, summary, out_dir)?.commit()?;
+    let timings = super::timings::summarize(set, run);
+    build(set, run, summary, &timings, out_dir)?.commit()?;
     Ok(())
 }
 
@@ -37,6 +38,7 @@ pub fn build(
     set: &ScenarioSet,
     run: &RunResult,
     summary: &Summary,
+    timings: &super::timings::Timings,
     out_dir: &Path,
 ) -> Result<ReportDir, ReportError> {
     check_successes(summary, false)?;
@@ -44,11 +46,10 @@ pub fn build(
     let json = serde_json::to_string_pretty(summary).map_err(|e| format_err("summary.json")(&e))?;
     report.write("summary.json", (json + "\n").as_bytes())?;
     write_rows(&report, set, run)?;
-    let timings = super::timings::summarize(set, run);
     report.write(super::timings::TIMINGS_CSV, &super::timings::csv(set, run)?)?;
     report.write(
         super::timings::TIMINGS_JSON,
-        &super::timings::json(&timings)?,
+        &super::timings::json(timings)?,
     )?;
     write_outputs(&report, set, run)?;
     if let Some(t) = run.trials.first() {

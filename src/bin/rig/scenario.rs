@@ -94,7 +94,9 @@ pub fn report(
 ) -> Result<Outcome> {
     let summary = rig::report::summarize(set, result);
     // `build` refuses a run in which no method ever succeeded (report::check_successes).
-    let report = rig::report::files::build(set, result, &summary, out_dir)?;
+    // Once, for timings.json and the printed line.
+    let timings = rig::report::timings::summarize(set, result);
+    let report = rig::report::files::build(set, result, &summary, &timings, out_dir)?;
     let results = expect::check(&set.expectations, &summary);
     let sweep_key = summary.sweep_key.as_deref();
     // The report and its JUnit file are put in place together: a stop leaves both of the
@@ -111,9 +113,7 @@ pub fn report(
     if !results.is_empty() {
         text.push_str(&expect::section(&results, sweep_key));
     }
-    text.push_str(&rig::report::timings::line(
-        &rig::report::timings::summarize(set, result),
-    ));
+    text.push_str(&rig::report::timings::line(&timings));
     text.push_str(&rig::report::files::written_line(
         out_dir,
         result,
