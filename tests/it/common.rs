@@ -91,7 +91,18 @@ pub fn run_rig(dir: &Path, args: &[&str]) -> (bool, String, String) {
 
 /// Runs the `rig` binary with `args` in `dir`; returns (exit code, stderr).
 pub fn rig_exit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
-    let out = rig_command(dir, args).output().expect("rig runs");
+    exit_and_stderr(rig_command(dir, args))
+}
+
+/// As [`rig_exit`], with `TMPDIR` set to `tmp` (where the rig makes its commands' folders).
+pub fn rig_exit_in_tmpdir(dir: &Path, args: &[&str], tmp: &Path) -> (Option<i32>, String) {
+    let mut command = rig_command(dir, args);
+    command.env("TMPDIR", tmp);
+    exit_and_stderr(command)
+}
+
+fn exit_and_stderr(mut command: std::process::Command) -> (Option<i32>, String) {
+    let out = command.output().expect("rig runs");
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stderr).into_owned(),

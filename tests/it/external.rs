@@ -654,12 +654,9 @@ fn a_commands_folder_is_named_by_its_placeholder_also_through_a_linked_tmpdir() 
     std::os::unix::fs::symlink(d.join("real"), d.join("tmp")).unwrap();
     let methods = "[\"point\", { name = \"where\", command = [\"sh\", \"-c\", \"echo in $PWD >&2; exit 1\"] }]";
     std::fs::write(d.join("s.toml"), scenario_text(2, methods)).unwrap();
-    let out = common::rig_command(d, &["scenario", "s.toml", "--out", "r"])
-        .env("TMPDIR", d.join("tmp"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    let args = ["scenario", "s.toml", "--out", "r"];
+    let (code, stderr) = common::rig_exit_in_tmpdir(d, &args, &d.join("tmp"));
+    assert_eq!(code, Some(4), "{stderr}");
     // One reason for both trials, the folder by its placeholder (the shell sees the real path).
     assert!(
         stderr.contains(
@@ -668,11 +665,7 @@ fn a_commands_folder_is_named_by_its_placeholder_also_through_a_linked_tmpdir() 
         "{stderr}"
     );
     // And no TMPDIR at all is one reason, not one per folder name.
-    let out = common::rig_command(d, &["scenario", "s.toml", "--out", "r"])
-        .env("TMPDIR", d.join("nowhere"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let (_, stderr) = common::rig_exit_in_tmpdir(d, &args, &d.join("nowhere"));
     assert!(
         stderr.contains("(2 of 2: command 'where': cannot make its directory in ")
             && stderr.contains("(TMPDIR): No such file or directory"),

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use crate::common::{crate_path, rig_command, rig_exit, run_rig, snapshot};
+use crate::common::{crate_path, rig_command, rig_exit, rig_exit_in_tmpdir, run_rig, snapshot};
 
 /// A quick scenario of the head (pure kinematics, point noise) named `name`, its robot
 /// `robot`, with the methods `methods` (TOML).
@@ -461,13 +461,10 @@ fn a_timed_out_command_leaves_no_process_and_no_folder() {
     let dir = sandbox();
     let d = dir.path();
     let pids = with_grandchild(d, 0.3);
-    let out = rig_command(d, &["scenario", "g.toml", "--out", "r"])
-        .env("TMPDIR", d.join("tmp"))
-        .output()
-        .unwrap();
+    let args = ["scenario", "g.toml", "--out", "r"];
+    let (code, stderr) = rig_exit_in_tmpdir(d, &args, &d.join("tmp"));
     // The method fails every trial: the run reports it as failed beside the point method.
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert_eq!(code, Some(4), "{stderr}");
     assert!(
         stderr.contains("timed out after 0.3 s and was killed"),
         "{stderr}"
